@@ -1,0 +1,180 @@
+"""Anny bodies: phenotype sampling, posing, and the per-vertex DensePose attributes.
+
+The DensePose template is Anny's rest-pose mesh at the neutral phenotype (every phenotype 0.5):
+vertex i of every person gets the same template coordinate, normalised to [0, 1]^3 by the fixed
+:data:`TEMPLATE_BOX`, so a template coordinate is a body-surface correspondence across people.
+
+Part indices follow DensePose's 24 parts. Each face takes the body segment that dominates its
+vertices' skinning weights (bones grouped into torso, upper/lower arm, upper/lower leg, hand,
+foot and head, left and right), then front/back from the sign of its rest-pose normal along the
+body's forward axis (-Y), and head left/right from the side of the body's midplane (x = 0).
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from pathlib import Path
+
+import numpy as np
+
+ANNY_VERSION = "0.6.2"
+NUM_JOINTS = 23
+
+# Fixed normalisation box of the template coordinates, metres in Anny's rest frame
+# (x: body left, y: body back, z: up). Written to dataset.json; never change it within a format.
+TEMPLATE_BOX = {"min": [-0.60, -0.40, -0.95], "max": [0.60, 0.20, 0.85]}
+
+# DensePose part indices (0 = background).
+PART_NAMES = [
+    "background", "torso_back", "torso_front", "right_hand", "left_hand", "left_foot",
+    "right_foot", "upper_leg_right_back", "upper_leg_left_back", "upper_leg_right_front",
+    "upper_leg_left_front", "lower_leg_right_back", "lower_leg_left_back",
+    "lower_leg_right_front", "lower_leg_left_front", "upper_arm_left_front",
+    "upper_arm_right_front", "upper_arm_left_back", "upper_arm_right_back",
+    "lower_arm_left_front", "lower_arm_right_front", "lower_arm_left_back",
+    "lower_arm_right_back", "head_right", "head_left",
+]
+
+# Segment -> (front part, back part). Segments are named by the side of the person.
+_SEGMENT_PARTS = {
+    "torso": (2, 1),
+    "upper_leg.R": (9, 7), "upper_leg.L": (10, 8),
+    "lower_leg.R": (13, 11), "lower_leg.L": (14, 12),
+    "upper_arm.L": (15, 17), "upper_arm.R": (16, 18),
+    "lower_arm.L": (19, 21), "lower_arm.R": (20, 22),
+    "hand.R": (3, 3), "hand.L": (4, 4),
+    "foot.L": (5, 5), "foot.R": (6, 6),
+}
+
+
+def _bone_segment(label: str) -> str:
+    side = label.rsplit(".", 1)[1] if "." in label else ""
+    base = label.rsplit(".", 1)[0]
+    if base.startswith(("neck", "head", "eye")):
+        return "head"
+    if base.startswith(("upperleg",)):
+        return f"upper_leg.{side}"
+    if base.startswith(("lowerleg",)):
+        return f"lower_leg.{side}"
+    if base.startswith(("foot", "toe")):
+        return f"foot.{side}"
+    if base.startswith(("upperarm", "shoulder")):
+        return f"upper_arm.{side}"
+    if base.startswith(("lowerarm",)):
+        return f"lower_arm.{side}"
+    if base.startswith(("wrist", "finger", "metacarpal")):
+        return f"hand.{side}"
+    return "torso"  # root, pelvis, spine, clavicle
+
+
+def anny_cache_dir() -> Path:
+    """The one project-controlled Anny cache (env ``ANNY_CACHE_DIR``, else ``./.cache/anny``)."""
+    return Path(os.environ.get("ANNY_CACHE_DIR", Path.cwd() / ".cache" / "anny")).resolve()
+
+
+class BodyModel:
+    """Anny with its keypoint regressor and the fixed DensePose attributes of its topology."""
+
+    def __init__(self) -> None:
+        import torch
+
+        os.environ.setdefault("ANNY_CACHE_DIR", str(anny_cache_dir()))
+        import anny
+        import anny.paths
+
+        anny.paths.set_anny_cache_path(os.environ["ANNY_CACHE_DIR"])
+        self._torch = torch
+        self.model = anny.Anny(skinning_method="lbs")
+        self.keypoints = anny.KeypointsRegressor.coco(self.model)
+        if len(self.keypoints.labels) != NUM_JOINTS:
+            raise RuntimeError(f"Anny COCO regressor has {len(self.keypoints.labels)} keypoints")
+        self.joint_names = list(self.keypoints.labels)
+        self.faces = self.model.faces.cpu().numpy().astype(np.int32)
+        uv = self.model.texture_coordinates.cpu().numpy()
+        self.face_uv = uv[self.model.face_texture_coordinate_indices.cpu().numpy()].astype(
+            np.float32
+        )
+        with torch.no_grad():
+            rest = self.model(phenotype_kwargs={k: 0.5 for k in self.model.phenotype_labels})
+        self.template_rest = rest["rest_vertices"][0].cpu().numpy()
+        lo, hi = np.array(TEMPLATE_BOX["min"]), np.array(TEMPLATE_BOX["max"])
+        if (self.template_rest < lo).any() or (self.template_rest > hi).any():
+            raise RuntimeError("Anny's neutral template does not fit TEMPLATE_BOX")
+        self.template = ((self.template_rest - lo) / (hi - lo)).astype(np.float32)
+        self.face_part = self._face_parts()
+
+    @property
+    def phenotype_labels(self) -> list[str]:
+        return list(self.model.phenotype_labels)
+
+    def _face_parts(self) -> np.ndarray:
+        labels = list(self.model.bone_labels)
+        segments = sorted({_bone_segment(b) for b in labels})
+        seg_index = np.array([segments.index(_bone_segment(b)) for b in labels])
+        bone_idx = self.model.vertex_bone_indices.cpu().numpy()
+        bone_w = self.model.vertex_bone_weights.cpu().numpy()
+        n_vert = bone_idx.shape[0]
+        seg_w = np.zeros((n_vert, len(segments)))
+        np.add.at(seg_w, (np.repeat(np.arange(n_vert), bone_idx.shape[1]), seg_index[bone_idx].ravel()),
+                  bone_w.ravel())
+        face_seg = seg_w[self.faces].sum(axis=1).argmax(axis=1)
+        tri = self.template_rest[self.faces]
+        normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        front = normal[:, 1] < 0.0  # the body faces -Y
+        left = tri.mean(axis=1)[:, 0] > 0.0
+        parts = np.zeros(len(self.faces), dtype=np.int32)
+        for s, name in enumerate(segments):
+            sel = face_seg == s
+            if name == "head":
+                parts[sel & left] = 24
+                parts[sel & ~left] = 23
+            else:
+                f_part, b_part = _SEGMENT_PARTS[name]
+                parts[sel & front] = f_part
+                parts[sel & ~front] = b_part
+        return parts
+
+    def standing(self, phenotype: dict[str, float], arm_down_deg: float, elbow_deg: float,
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """Vertices (V, 3) and COCO-23 joints (23, 3) of a standing person in Anny's frame,
+        translated so the lowest vertex touches z = 0 and the pelvis is above the origin."""
+        torch = self._torch
+        import roma
+
+        def rot(axis: int, deg: float) -> "torch.Tensor":
+            vec = torch.zeros(3, dtype=torch.float64)
+            vec[axis] = np.deg2rad(deg)
+            m = torch.eye(4, dtype=torch.float64)[None]
+            m[0, :3, :3] = roma.rotvec_to_rotmat(vec)
+            return m
+
+        pose = {
+            "upperarm01.L": rot(1, arm_down_deg), "upperarm01.R": rot(1, -arm_down_deg),
+            "lowerarm01.L": rot(2, elbow_deg), "lowerarm01.R": rot(2, -elbow_deg),
+        }
+        with torch.no_grad():
+            out = self.model(pose_parameters=pose, phenotype_kwargs=dict(phenotype))
+            joints = self.keypoints(out)[0].cpu().numpy()
+        verts = out["vertices"][0].cpu().numpy()
+        offset = np.array([0.0, 0.0, -verts[:, 2].min()])
+        return verts + offset, joints + offset
+
+
+@functools.lru_cache(maxsize=1)
+def body_model() -> BodyModel:
+    """The process-wide Anny model (building it costs ~0.5 s once the cache exists)."""
+    return BodyModel()
+
+
+def sample_phenotype(rng: np.random.Generator, labels: list[str]) -> dict[str, float]:
+    """Mostly adults: age and height kept away from Anny's extremes (issue 4 refines priors)."""
+    pheno = {}
+    for label in labels:
+        if label == "age":
+            pheno[label] = float(rng.uniform(0.5, 0.9))
+        elif label == "gender":
+            pheno[label] = float(rng.uniform(0.0, 1.0))
+        else:
+            pheno[label] = float(np.clip(rng.normal(0.5, 0.15), 0.1, 0.9))
+    return pheno

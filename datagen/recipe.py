@@ -1,0 +1,209 @@
+"""Dataset recipes: YAML in, validated frozen dataclasses out.
+
+A recipe is the whole description of a dataset. Every key is known: an unknown key, a value of the
+wrong type or out of range is one :class:`RecipeError` that names the key path, so a typo never
+silently falls back to a default.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import types
+import typing
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+
+class RecipeError(ValueError):
+    """A recipe that cannot be used; the message names the offending key."""
+
+
+Range = tuple[float, float]
+"""An inclusive ``[low, high]`` interval that values are drawn from uniformly."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RoomRecipe:
+    size_x: Range = (4.0, 6.0)
+    size_y: Range = (4.0, 6.0)
+    height: Range = (2.5, 3.0)
+
+    def check(self, path: str) -> None:
+        _check_range(self.size_x, f"{path}.size_x", 2.0, 30.0)
+        _check_range(self.size_y, f"{path}.size_y", 2.0, 30.0)
+        _check_range(self.height, f"{path}.height", 2.0, 6.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class PersonsRecipe:
+    count: tuple[int, int] = (1, 2)
+    # Clearance between two people's footprints and from the walls, in metres.
+    spacing: float = 0.3
+
+    def check(self, path: str) -> None:
+        lo, hi = self.count
+        if not 1 <= lo <= hi <= 12:
+            raise RecipeError(f"{path}.count: need 1 <= low <= high <= 12, got {list(self.count)}")
+        if not 0.0 <= self.spacing <= 2.0:
+            raise RecipeError(f"{path}.spacing: must be in [0, 2] metres, got {self.spacing}")
+
+
+@dataclasses.dataclass(frozen=True)
+class CamerasRecipe:
+    views: int = 3
+    width: int = 160
+    height: int = 120
+    hfov_deg: Range = (50.0, 70.0)
+    distance: Range = (2.0, 3.5)
+    height_m: Range = (1.0, 1.8)
+    # Azimuth span of the ring the views are spread over (360 = all around).
+    arc_deg: float = 120.0
+
+    def check(self, path: str) -> None:
+        if not 1 <= self.views <= 64:
+            raise RecipeError(f"{path}.views: must be in [1, 64], got {self.views}")
+        for key in ("width", "height"):
+            value = getattr(self, key)
+            if not 16 <= value <= 4096:
+                raise RecipeError(f"{path}.{key}: must be in [16, 4096] pixels, got {value}")
+        _check_range(self.hfov_deg, f"{path}.hfov_deg", 10.0, 120.0)
+        _check_range(self.distance, f"{path}.distance", 0.5, 20.0)
+        _check_range(self.height_m, f"{path}.height_m", 0.2, 5.0)
+        if not 0.0 <= self.arc_deg <= 360.0:
+            raise RecipeError(f"{path}.arc_deg: must be in [0, 360], got {self.arc_deg}")
+
+
+@dataclasses.dataclass(frozen=True)
+class RenderRecipe:
+    samples: int = 16
+    denoise: bool = True
+    # Recycle the Blender session after this many scenes (its memory grows over long runs).
+    max_scenes_per_session: int = 50
+
+    def check(self, path: str) -> None:
+        if not 1 <= self.samples <= 65536:
+            raise RecipeError(f"{path}.samples: must be in [1, 65536], got {self.samples}")
+        if self.max_scenes_per_session < 1:
+            raise RecipeError(f"{path}.max_scenes_per_session: must be >= 1")
+
+
+@dataclasses.dataclass(frozen=True)
+class Recipe:
+    name: str = "dataset"
+    seed: int = 0
+    scenes: int = 4
+    scenes_per_shard: int = 2
+    room: RoomRecipe = RoomRecipe()
+    persons: PersonsRecipe = PersonsRecipe()
+    cameras: CamerasRecipe = CamerasRecipe()
+    render: RenderRecipe = RenderRecipe()
+
+    def check(self, path: str = "recipe") -> None:
+        if not self.name or not self.name.replace("-", "").replace("_", "").isalnum():
+            raise RecipeError(f"{path}.name: use letters, digits, '-' and '_', got {self.name!r}")
+        if not 0 <= self.seed < 2**63:
+            raise RecipeError(f"{path}.seed: must be in [0, 2**63), got {self.seed}")
+        if not 1 <= self.scenes <= 10_000_000:
+            raise RecipeError(f"{path}.scenes: must be in [1, 10_000_000], got {self.scenes}")
+        if self.scenes_per_shard < 1:
+            raise RecipeError(f"{path}.scenes_per_shard: must be >= 1, got {self.scenes_per_shard}")
+
+    @property
+    def num_shards(self) -> int:
+        return -(-self.scenes // self.scenes_per_shard)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The resolved recipe (every default filled in) as plain JSON types."""
+        return json.loads(json.dumps(dataclasses.asdict(self)))
+
+    def sha256(self) -> str:
+        canonical = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(canonical.encode()).hexdigest()
+
+
+def load_recipe(path: str | Path) -> Recipe:
+    """Read and validate a recipe YAML file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise RecipeError(f"{path}: cannot read recipe ({exc.strerror})") from exc
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise RecipeError(f"{path}: not valid YAML ({exc})") from exc
+    try:
+        return recipe_from_dict(data if data is not None else {})
+    except RecipeError as exc:
+        raise RecipeError(f"{path}: {exc}") from None
+
+
+def recipe_from_dict(data: Any) -> Recipe:
+    recipe = _build(Recipe, data, "recipe")
+    return recipe
+
+
+def _build(cls: type, data: Any, path: str) -> Any:
+    if not isinstance(data, dict):
+        raise RecipeError(f"{path}: expected a mapping, got {type(data).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise RecipeError(
+            f"{path}.{unknown[0]}: unknown key (allowed: {', '.join(sorted(fields))})"
+        )
+    hints = typing.get_type_hints(cls)
+    values = {}
+    for name, value in data.items():
+        values[name] = _coerce(hints[name], value, f"{path}.{name}")
+    obj = cls(**values)
+    # Nested defaults were not coerced above; they are valid by construction but check anyway.
+    for name, field in fields.items():
+        sub = getattr(obj, name)
+        if dataclasses.is_dataclass(sub) and name not in values:
+            sub.check(f"{path}.{name}")
+    obj.check(path)
+    return obj
+
+
+def _coerce(hint: Any, value: Any, path: str) -> Any:
+    if dataclasses.is_dataclass(hint):
+        return _build(hint, value, path)
+    origin = typing.get_origin(hint)
+    if origin is tuple:
+        args = typing.get_args(hint)
+        if not isinstance(value, (list, tuple)) or len(value) != len(args):
+            raise RecipeError(f"{path}: expected a list of {len(args)} numbers, got {value!r}")
+        return tuple(_coerce(a, v, f"{path}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise RecipeError(f"{path}: expected true or false, got {value!r}")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise RecipeError(f"{path}: expected an integer, got {value!r}")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise RecipeError(f"{path}: expected a number, got {value!r}")
+        value = float(value)
+        if value != value or value in (float("inf"), float("-inf")):
+            raise RecipeError(f"{path}: must be finite, got {value}")
+        return value
+    if hint is str:
+        if not isinstance(value, str):
+            raise RecipeError(f"{path}: expected a string, got {value!r}")
+        return value
+    if isinstance(hint, types.UnionType):  # pragma: no cover - no unions in the schema yet
+        raise RecipeError(f"{path}: unsupported schema type {hint}")
+    raise RecipeError(f"{path}: unsupported schema type {hint}")
+
+
+def _check_range(value: Range, path: str, lo: float, hi: float) -> None:
+    a, b = value
+    if not lo <= a <= b <= hi:
+        raise RecipeError(f"{path}: need {lo} <= low <= high <= {hi}, got {list(value)}")

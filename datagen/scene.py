@@ -1,0 +1,172 @@
+"""Recipe + scene index -> :class:`SceneSpec`, a pure function (no bpy, no global RNG)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from datagen.humans import body_model, sample_phenotype
+from datagen.recipe import Recipe
+from datagen.spec import (
+    CameraSpec,
+    Material,
+    MeshPart,
+    PersonSpec,
+    RoomSpec,
+    SceneSpec,
+    intrinsics,
+    look_at_cam2world,
+)
+
+WALL_MARGIN = 0.25  # cameras keep this far from walls, floor and ceiling
+MIN_KEYPOINTS_IN_FRAME = 0.6
+
+
+class SceneError(RuntimeError):
+    """A scene that cannot satisfy its recipe (e.g. people do not fit in the room)."""
+
+
+def scene_seed(recipe_seed: int, index: int) -> int:
+    """The 63-bit seed of one scene, derived from the recipe seed and the global scene index."""
+    state = np.random.SeedSequence([recipe_seed, index]).generate_state(2, np.uint32)
+    return int((int(state[0]) << 31) ^ int(state[1])) & ((1 << 63) - 1)
+
+
+def build_scene(recipe: Recipe, index: int) -> SceneSpec:
+    seed = scene_seed(recipe.seed, index)
+    rng = np.random.default_rng(seed)
+    room = _sample_room(recipe, rng)
+    persons = _place_persons(recipe, room, rng)
+    cameras = _place_cameras(recipe, room, persons, rng)
+    return SceneSpec(index=index, seed=seed, room=room, persons=persons, cameras=cameras)
+
+
+def _uniform(rng: np.random.Generator, r: tuple[float, float]) -> float:
+    return float(rng.uniform(r[0], r[1])) if r[1] > r[0] else float(r[0])
+
+
+def _sample_material(rng: np.random.Generator, value: tuple[float, float],
+                     scale: tuple[float, float]) -> Material:
+    hue_shift = rng.uniform(-0.15, 0.15, size=3)
+    base = np.clip(_uniform(rng, value) + hue_shift, 0.02, 0.95)
+    noise = np.clip(base * rng.uniform(0.5, 0.85), 0.01, 0.95)
+    return Material(
+        base_color=tuple(float(c) for c in base),
+        noise_color=tuple(float(c) for c in noise),
+        noise_scale_m=_uniform(rng, scale),
+        roughness=float(rng.uniform(0.4, 0.9)),
+    )
+
+
+def _sample_room(recipe: Recipe, rng: np.random.Generator) -> RoomSpec:
+    r = recipe.room
+    size = (_uniform(rng, r.size_x), _uniform(rng, r.size_y), _uniform(rng, r.height))
+    # Colour temperature 2700-6500 K approximated by a warm/cool tint.
+    warmth = rng.uniform(0.0, 1.0)
+    light_color = (1.0, float(0.85 + 0.15 * warmth), float(0.7 + 0.3 * warmth))
+    return RoomSpec(
+        size=size,
+        floor=_sample_material(rng, (0.25, 0.6), (0.05, 0.3)),
+        walls=_sample_material(rng, (0.5, 0.85), (0.1, 0.5)),
+        ceiling=_sample_material(rng, (0.7, 0.9), (0.2, 0.6)),
+        light_power_w=float(rng.uniform(400.0, 900.0) * size[0] * size[1] / 20.0),
+        light_color=light_color,
+    )
+
+
+def _place_persons(recipe: Recipe, room: RoomSpec, rng: np.random.Generator) -> list[PersonSpec]:
+    body = body_model()
+    lo, hi = recipe.persons.count
+    count = int(rng.integers(lo, hi + 1))
+    half = np.array(room.size[:2]) / 2.0
+    persons: list[PersonSpec] = []
+    for pid in range(1, count + 1):
+        phenotype = sample_phenotype(rng, body.phenotype_labels)
+        arm = float(rng.uniform(25.0, 45.0))
+        elbow = float(rng.uniform(5.0, 35.0))
+        verts, joints = body.standing(phenotype, arm, elbow)
+        radius = float(np.linalg.norm(verts[:, :2], axis=1).max())
+        clearance = radius + recipe.persons.spacing
+        if np.any(half - clearance <= 0):
+            raise SceneError(f"room {room.size[0]:.2f}x{room.size[1]:.2f} m too small for a person")
+        for _attempt in range(200):
+            pos = rng.uniform(-half + clearance, half - clearance)
+            if all(np.linalg.norm(pos - np.array(p.position)) >= clearance + p.footprint_radius
+                   for p in persons):
+                break
+        else:
+            raise SceneError(f"person {pid} does not fit in a {room.size[0]:.2f}x"
+                             f"{room.size[1]:.2f} m room with {len(persons)} others")
+        yaw = float(rng.uniform(-np.pi, np.pi))
+        c, s = np.cos(yaw), np.sin(yaw)
+        rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        shift = np.array([pos[0], pos[1], 0.0])
+        skin = np.array([0.85, 0.62, 0.5]) * rng.uniform(0.35, 1.05)
+        persons.append(PersonSpec(
+            id=pid,
+            phenotype=phenotype,
+            pose_source=f"standing(arm_down={arm:.1f},elbow={elbow:.1f})",
+            position=(float(pos[0]), float(pos[1])),
+            yaw=yaw,
+            joints3d=joints @ rot.T + shift,
+            meshes=[MeshPart(
+                role="body",
+                vertices=(verts @ rot.T + shift).astype(np.float32),
+                faces=body.faces,
+                template=body.template,
+                uv=body.face_uv,
+                part=body.face_part,
+            )],
+            skin_color=tuple(float(x) for x in np.clip(skin, 0.05, 1.0)),
+            footprint_radius=radius,
+        ))
+    return persons
+
+
+def keypoints_in_frame(cam: CameraSpec, joints: np.ndarray) -> float:
+    uv, z = cam.project(joints)
+    inside = (z > 0.05) & (uv[:, 0] >= -0.5) & (uv[:, 0] <= cam.width - 0.5) \
+        & (uv[:, 1] >= -0.5) & (uv[:, 1] <= cam.height - 0.5)
+    return float(inside.mean())
+
+
+def _place_cameras(recipe: Recipe, room: RoomSpec, persons: list[PersonSpec],
+                   rng: np.random.Generator) -> list[CameraSpec]:
+    cfg = recipe.cameras
+    half = np.array(room.size[:2]) / 2.0 - WALL_MARGIN
+    centre = np.mean([p.position for p in persons], axis=0)
+    target_z = float(np.mean([p.joints3d[:, 2].max() for p in persons]) * 0.55)
+    base_az = rng.uniform(-np.pi, np.pi)
+    step = np.deg2rad(cfg.arc_deg) / max(cfg.views - (0 if cfg.arc_deg >= 360 else 1), 1)
+    cameras = []
+    for v in range(cfg.views):
+        for attempt in range(300):
+            jitter = rng.uniform(-0.5, 0.5) * step * 0.5 if attempt < 150 else rng.uniform(-np.pi, np.pi)
+            az = base_az + v * step + jitter
+            dist = _uniform(rng, cfg.distance)
+            height = min(_uniform(rng, cfg.height_m), room.size[2] - WALL_MARGIN)
+            eye_xy = centre + dist * np.array([np.cos(az), np.sin(az)])
+            if np.any(np.abs(eye_xy) > half):
+                # Slide the camera in along its ray until it is inside the room.
+                t = np.min(np.where(np.abs(eye_xy - centre) > 1e-9,
+                                    (half * np.sign(eye_xy - centre) - centre) / (eye_xy - centre),
+                                    np.inf))
+                eye_xy = centre + (eye_xy - centre) * min(t, 1.0)
+            if any(np.linalg.norm(eye_xy - np.array(p.position)) < p.footprint_radius + 0.5
+                   for p in persons):
+                continue
+            eye = np.array([eye_xy[0], eye_xy[1], height])
+            target = np.array([centre[0], centre[1], target_z]) + rng.normal(0.0, 0.1, size=3)
+            hfov = _uniform(rng, cfg.hfov_deg)
+            cx = (cfg.width - 1) / 2.0 + rng.normal(0.0, 0.01 * cfg.width)
+            cy = (cfg.height - 1) / 2.0 + rng.normal(0.0, 0.01 * cfg.height)
+            cam = CameraSpec(
+                name=f"v{v:02d}", width=cfg.width, height=cfg.height,
+                K=intrinsics(cfg.width, cfg.height, hfov, cx, cy),
+                cam2world=look_at_cam2world(eye, target),
+            )
+            if max(keypoints_in_frame(cam, p.joints3d) for p in persons) >= MIN_KEYPOINTS_IN_FRAME:
+                cameras.append(cam)
+                break
+        else:
+            raise SceneError(f"no camera position for view v{v:02d} sees a person")
+    return cameras
