@@ -68,7 +68,7 @@ def _sample_room(recipe: Recipe, rng: np.random.Generator) -> RoomSpec:
         floor=_sample_material(rng, (0.25, 0.6), (0.05, 0.3)),
         walls=_sample_material(rng, (0.5, 0.85), (0.1, 0.5)),
         ceiling=_sample_material(rng, (0.7, 0.9), (0.2, 0.6)),
-        light_power_w=float(rng.uniform(400.0, 900.0) * size[0] * size[1] / 20.0),
+        light_power_w=float(rng.uniform(60.0, 140.0) * size[0] * size[1] / 20.0),
         light_color=light_color,
     )
 
@@ -151,7 +151,7 @@ def _place_cameras(recipe: Recipe, room: RoomSpec, persons: list[PersonSpec],
                                     (half * np.sign(eye_xy - centre) - centre) / (eye_xy - centre),
                                     np.inf))
                 eye_xy = centre + (eye_xy - centre) * min(t, 1.0)
-            if any(np.linalg.norm(eye_xy - np.array(p.position)) < p.footprint_radius + 0.5
+            if any(np.linalg.norm(eye_xy - np.array(p.position)) < p.footprint_radius + 1.0
                    for p in persons):
                 continue
             eye = np.array([eye_xy[0], eye_xy[1], height])

@@ -1,0 +1,170 @@
+"""Typed wrappers over the bpy calls the renderer needs, and context managers that undo
+temporary scene edits. This package and ``blender_addons/`` are the only places importing bpy."""
+
+from __future__ import annotations
+
+import contextlib
+from typing import Any, Iterator, Sequence
+
+import bpy
+import mathutils
+import numpy as np
+
+# OpenCV camera axes (x right, y down, z forward) -> Blender camera axes (x right, y up, -z forward).
+CV_TO_BLENDER_CAMERA = np.diag([1.0, -1.0, -1.0, 1.0])
+
+
+def reset_scene() -> bpy.types.Scene:
+    """An empty factory-default file, with its data blocks purged."""
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    return bpy.context.scene
+
+
+def link(obj: bpy.types.Object, scene: bpy.types.Scene) -> bpy.types.Object:
+    scene.collection.objects.link(obj)
+    return obj
+
+
+def mesh_object(name: str, vertices: np.ndarray, faces: np.ndarray, *,
+                corner_uv: np.ndarray | None = None,
+                point_vectors: dict[str, np.ndarray] | None = None,
+                face_floats: dict[str, np.ndarray] | None = None,
+                smooth: bool = True) -> bpy.types.Object:
+    """A triangle mesh object built with ``foreach_set`` (fast for 10^4-10^5 faces).
+
+    vertices (V, 3) float; faces (F, 3) int; corner_uv (F, 3, 2); point_vectors name -> (V, 3);
+    face_floats name -> (F,).
+    """
+    vertices = np.ascontiguousarray(vertices, dtype=np.float32)
+    faces = np.ascontiguousarray(faces, dtype=np.int32)
+    n_faces = len(faces)
+    mesh = bpy.data.meshes.new(name)
+    mesh.vertices.add(len(vertices))
+    mesh.vertices.foreach_set("co", vertices.ravel())
+    mesh.loops.add(3 * n_faces)
+    mesh.loops.foreach_set("vertex_index", faces.ravel())
+    mesh.polygons.add(n_faces)
+    mesh.polygons.foreach_set("loop_start", np.arange(0, 3 * n_faces, 3, dtype=np.int32))
+    mesh.polygons.foreach_set("use_smooth", np.full(n_faces, smooth, dtype=bool))
+    if corner_uv is not None:
+        uv = mesh.uv_layers.new(name="UVMap")
+        uv.data.foreach_set("uv", np.ascontiguousarray(corner_uv, dtype=np.float32).ravel())
+    for attr_name, values in (point_vectors or {}).items():
+        attr = mesh.attributes.new(attr_name, "FLOAT_VECTOR", "POINT")
+        attr.data.foreach_set("vector", np.ascontiguousarray(values, dtype=np.float32).ravel())
+    for attr_name, values in (face_floats or {}).items():
+        attr = mesh.attributes.new(attr_name, "FLOAT", "FACE")
+        attr.data.foreach_set("value", np.ascontiguousarray(values, dtype=np.float32).ravel())
+    mesh.update()
+    mesh.validate(clean_customdata=False)
+    return bpy.data.objects.new(name, mesh)
+
+
+def camera_object(name: str, K: np.ndarray, cam2world: np.ndarray, width: int,
+                  height: int) -> bpy.types.Object:
+    """A Blender camera reproducing an OpenCV pinhole camera exactly (square pixels).
+
+    Blender's shift moves the view plane in units of the fitted (horizontal) sensor size, so
+    the principal point (pixel-centre convention) maps to shift = ((W-1)/2 - cx) / W and
+    (cy - (H-1)/2) / W.
+    """
+    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+    if abs(fx - fy) > 1e-6 * fx:
+        raise ValueError(f"camera {name}: non-square pixels (fx={fx}, fy={fy}) are not supported")
+    cam = bpy.data.cameras.new(name)
+    cam.sensor_fit = "HORIZONTAL"
+    cam.sensor_width = 36.0
+    cam.lens_unit = "MILLIMETERS"
+    cam.lens = float(fx * cam.sensor_width / width)
+    cam.shift_x = float(((width - 1) / 2.0 - cx) / width)
+    cam.shift_y = float((cy - (height - 1) / 2.0) / width)
+    cam.clip_start = 0.01
+    cam.clip_end = 1000.0
+    obj = bpy.data.objects.new(name, cam)
+    # A plain nested list would be read column-major; mathutils.Matrix takes rows.
+    obj.matrix_world = mathutils.Matrix((cam2world @ CV_TO_BLENDER_CAMERA).tolist())
+    return obj
+
+
+def node(tree: bpy.types.NodeTree, kind: str, **props: Any) -> bpy.types.Node:
+    n = tree.nodes.new(kind)
+    for key, value in props.items():
+        setattr(n, key, value)
+    return n
+
+
+def principled_material(name: str, base_color: Sequence[float], roughness: float, *,
+                        noise_color: Sequence[float] | None = None,
+                        noise_scale_m: float = 0.2) -> bpy.types.Material:
+    """Principled BSDF; with ``noise_color``, base colour is mixed by object-space noise whose
+    feature size is ``noise_scale_m`` metres (texture that stereo matching can lock onto)."""
+    mat = bpy.data.materials.new(name)
+    mat.use_nodes = True
+    tree = mat.node_tree
+    bsdf = tree.nodes["Principled BSDF"]
+    bsdf.inputs["Base Color"].default_value = (*base_color, 1.0)
+    bsdf.inputs["Roughness"].default_value = roughness
+    if noise_color is not None:
+        coords = node(tree, "ShaderNodeTexCoord")
+        noise = node(tree, "ShaderNodeTexNoise")
+        noise.inputs["Scale"].default_value = 1.0 / max(noise_scale_m, 1e-3)
+        noise.inputs["Detail"].default_value = 6.0
+        mix = node(tree, "ShaderNodeMix", data_type="RGBA")
+        mix.inputs["A"].default_value = (*base_color, 1.0)
+        mix.inputs["B"].default_value = (*noise_color, 1.0)
+        tree.links.new(coords.outputs["Object"], noise.inputs["Vector"])
+        tree.links.new(noise.outputs["Fac"], mix.inputs["Factor"])
+        tree.links.new(mix.outputs["Result"], bsdf.inputs["Base Color"])
+    return mat
+
+
+def add_aov_outputs(mat: bpy.types.Material, color_aovs: dict[str, str],
+                    value_aovs: dict[str, str], uv_aov: str | None = None) -> None:
+    """Route mesh attributes to AOV outputs: color AOV name -> attribute, value AOV name ->
+    attribute, and optionally the UV map to a color AOV (U, V, 0). The material keeps its BSDF
+    (an AOV-only material writes its AOVs twice)."""
+    tree = mat.node_tree
+    for aov_name, attr_name in color_aovs.items():
+        attr = node(tree, "ShaderNodeAttribute", attribute_name=attr_name, attribute_type="GEOMETRY")
+        out = node(tree, "ShaderNodeOutputAOV", aov_name=aov_name)
+        tree.links.new(attr.outputs["Vector"], out.inputs["Color"])
+    for aov_name, attr_name in value_aovs.items():
+        attr = node(tree, "ShaderNodeAttribute", attribute_name=attr_name, attribute_type="GEOMETRY")
+        out = node(tree, "ShaderNodeOutputAOV", aov_name=aov_name)
+        tree.links.new(attr.outputs["Fac"], out.inputs["Value"])
+    if uv_aov is not None:
+        uv = node(tree, "ShaderNodeUVMap", uv_map="UVMap")
+        out = node(tree, "ShaderNodeOutputAOV", aov_name=uv_aov)
+        tree.links.new(uv.outputs["UV"], out.inputs["Color"])
+
+
+@contextlib.contextmanager
+def hidden_for_render(objects: Sequence[bpy.types.Object]) -> Iterator[None]:
+    previous = [o.hide_render for o in objects]
+    try:
+        for o in objects:
+            o.hide_render = True
+        yield
+    finally:
+        for o, was in zip(objects, previous):
+            o.hide_render = was
+
+
+@contextlib.contextmanager
+def overridden(target: Any, **values: Any) -> Iterator[None]:
+    """Set attributes of an RNA struct for the duration of the block, then restore them."""
+    previous = {k: getattr(target, k) for k in values}
+    try:
+        for k, v in values.items():
+            setattr(target, k, v)
+        yield
+    finally:
+        for k, v in previous.items():
+            setattr(target, k, v)
+
+
+def render_to_file(scene: bpy.types.Scene, camera: bpy.types.Object, path: str) -> None:
+    """Render one still; in background mode the result is only reachable through a file."""
+    scene.camera = camera
+    scene.render.filepath = path
+    bpy.ops.render.render(write_still=True)

@@ -1,0 +1,182 @@
+"""``hamgen validate``: checksums, members, decodability and value conventions of a dataset."""
+
+from __future__ import annotations
+
+import dataclasses
+import tarfile
+from pathlib import Path
+
+import numpy as np
+
+from datagen.shards import (
+    DP_CHANNELS,
+    ShardFormatError,
+    decode_scene,
+    group_members,
+    iter_tar,
+    load_manifest,
+    scene_key,
+    sha256_file,
+)
+
+MANIFEST_KEYS = ("format", "name", "seed", "recipe", "recipe_sha256", "generator", "scenes",
+                 "views", "shards")
+SCENE_KEYS = ("scene", "seed", "room", "views", "persons")
+PERSON_KEYS = ("id", "phenotype", "pose_source", "joints3d", "keypoints2d")
+NUM_PARTS = 24
+
+
+@dataclasses.dataclass
+class Problem:
+    where: str  # "shard-000000.tar" or "shard-000000.tar:scene-0000003"
+    what: str
+
+    def __str__(self) -> str:
+        return f"{self.where}: {self.what}"
+
+
+@dataclasses.dataclass
+class Report:
+    scenes: int = 0
+    views: int = 0
+    shards: int = 0
+    problems: list[Problem] = dataclasses.field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+    def text(self) -> str:
+        lines = [f"checked {self.shards} shard(s), {self.scenes} scene(s), {self.views} view(s)"]
+        if self.ok:
+            lines.append("OK")
+        else:
+            bad_shards = sorted({p.where.split(":")[0] for p in self.problems})
+            lines.append(f"FAILED: {len(self.problems)} problem(s) in {', '.join(bad_shards)}")
+            lines += [f"  {p}" for p in self.problems]
+        return "\n".join(lines)
+
+
+def validate_dataset(out_dir: str | Path) -> Report:
+    out = Path(out_dir)
+    report = Report()
+    try:
+        manifest = load_manifest(out)
+    except ShardFormatError as exc:
+        report.problems.append(Problem("dataset.json", str(exc)))
+        return report
+    missing = [k for k in MANIFEST_KEYS if k not in manifest]
+    if missing:
+        report.problems.append(Problem("dataset.json", f"missing keys {missing}"))
+        return report
+    seen_scenes: set[int] = set()
+    for entry in manifest["shards"]:
+        report.shards += 1
+        _validate_shard(out, entry, report, seen_scenes)
+    if report.scenes != manifest["scenes"]:
+        report.problems.append(Problem(
+            "dataset.json", f"says {manifest['scenes']} scenes, shards hold {report.scenes}"))
+    if report.views != manifest["views"]:
+        report.problems.append(Problem(
+            "dataset.json", f"says {manifest['views']} views, shards hold {report.views}"))
+    return report
+
+
+def _validate_shard(out: Path, entry: dict, report: Report, seen: set[int]) -> None:
+    name = entry.get("file", "?")
+    path = out / name
+    if not path.exists():
+        report.problems.append(Problem(name, "file missing"))
+        return
+    size = path.stat().st_size
+    if size != entry.get("bytes"):
+        report.problems.append(Problem(name, f"size {size} bytes, manifest says {entry.get('bytes')}"))
+    digest = sha256_file(path)
+    if digest != entry.get("sha256"):
+        report.problems.append(Problem(name, f"sha256 mismatch (file {digest[:12]}…, manifest "
+                                             f"{str(entry.get('sha256'))[:12]}…)"))
+    scenes = views = 0
+    try:
+        for key, members in group_members(iter_tar(path)):
+            where = f"{name}:{key}"
+            try:
+                scene = decode_scene(key, members)
+            except ShardFormatError as exc:
+                report.problems.append(Problem(where, str(exc)))
+                continue
+            scenes += 1
+            views += len(scene.views)
+            if scene.index in seen:
+                report.problems.append(Problem(where, f"scene {scene.index} appears twice"))
+            seen.add(scene.index)
+            for problem in check_scene(key, scene):
+                report.problems.append(Problem(where, problem))
+    except (tarfile.TarError, OSError, EOFError) as exc:
+        report.problems.append(Problem(name, f"unreadable tar ({exc})"))
+    report.scenes += scenes
+    report.views += views
+    if scenes != entry.get("scenes") or views != entry.get("views"):
+        report.problems.append(Problem(
+            name, f"holds {scenes} scenes / {views} views, manifest says "
+                  f"{entry.get('scenes')} / {entry.get('views')}"))
+
+
+def check_scene(key: str, scene) -> list[str]:
+    """Convention checks of one decoded scene; returns human-readable problems."""
+    problems = []
+    rec = scene.record
+    missing = [k for k in SCENE_KEYS if k not in rec]
+    if missing:
+        return [f"scene JSON lacks {missing}"]
+    if key != scene_key(rec["scene"]):
+        problems.append(f"key {key} does not match scene index {rec['scene']}")
+    person_ids = set()
+    for person in rec["persons"]:
+        lacking = [k for k in PERSON_KEYS if k not in person]
+        if lacking:
+            problems.append(f"person {person.get('id')} lacks {lacking}")
+            continue
+        person_ids.add(int(person["id"]))
+        if np.asarray(person["joints3d"]).shape != (23, 3):
+            problems.append(f"person {person['id']}: joints3d is not 23x3")
+    for vrec, view in zip(rec["views"], scene.views):
+        tag = vrec["name"]
+        h, w = vrec["height"], vrec["width"]
+        K = np.asarray(vrec["K"], dtype=float)
+        c2w = np.asarray(vrec["cam2world"], dtype=float)
+        if K.shape != (3, 3) or K[0, 0] <= 0 or K[1, 1] <= 0 or K[2].tolist() != [0, 0, 1] \
+                or not (-0.5 <= K[0, 2] <= w - 0.5 and -0.5 <= K[1, 2] <= h - 0.5):
+            problems.append(f"{tag}: K is not a sane pinhole matrix")
+        if c2w.shape != (4, 4) or not np.allclose(c2w[:3, :3] @ c2w[:3, :3].T, np.eye(3), atol=1e-5) \
+                or not np.isclose(np.linalg.det(c2w[:3, :3]), 1.0, atol=1e-5) \
+                or c2w[3].tolist() != [0, 0, 0, 1]:
+            problems.append(f"{tag}: cam2world is not a rigid transform")
+        for arr, what in ((view.rgb, "rgb"), (view.depth, "depth"), (view.inst, "inst"),
+                          (view.body, "body"), (view.dp, "dp")):
+            if arr.shape[:2] != (h, w):
+                problems.append(f"{tag}: {what} is {arr.shape[:2]}, expected {(h, w)}")
+        if problems:
+            continue
+        if not np.isfinite(view.depth).all() or (view.depth < 0).any():
+            problems.append(f"{tag}: depth has non-finite or negative values")
+        ids = set(np.unique(view.inst).tolist()) - {0}
+        if not ids <= person_ids:
+            problems.append(f"{tag}: inst ids {sorted(ids - person_ids)} are not persons")
+        body_ids = set(np.unique(view.body).tolist()) - {0}
+        if not body_ids <= person_ids:
+            problems.append(f"{tag}: body ids {sorted(body_ids - person_ids)} are not persons")
+        if ((view.body > 0) & (view.inst == 0)).any():
+            problems.append(f"{tag}: body mask not inside the instance mask")
+        off_body = view.body == 0
+        if np.abs(view.dp[off_body]).max(initial=0.0) != 0.0:
+            problems.append(f"{tag}: dp is not exactly 0 outside the body mask")
+        on = ~off_body
+        tpl = view.dp[..., :3][on]
+        if tpl.size and (tpl.min() < 0.0 or tpl.max() > 1.0):
+            problems.append(f"{tag}: template coordinates outside [0, 1]")
+        part = view.dp[..., DP_CHANNELS.index("I")][on]
+        if part.size and (np.any(part != np.rint(part)) or part.min() < 1 or part.max() > NUM_PARTS):
+            problems.append(f"{tag}: part index not an integer in 1..{NUM_PARTS} on the body")
+    if len(rec["views"]) != len(scene.views):
+        problems.append("view records and view members differ")
+    return problems
