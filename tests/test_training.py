@@ -343,7 +343,7 @@ def test_overfit_one_batch(dataset_dir):
         opt.zero_grad()
         loss.backward()
         opt.step()
-        losses.append(float(loss))
+        losses.append(loss.item())
         regrs.append(det["regr"])
     assert losses[-1] < losses[0] - 0.5 * abs(losses[0]), losses
     assert min(regrs[-5:]) < 0.6 * regrs[0], regrs

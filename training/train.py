@@ -227,7 +227,7 @@ def fit(data: str | Path, out: str | Path, *, steps: int | None = None, minutes:
             optimizer.step()
             t2 = time.monotonic()
             step += 1
-            last_loss = float(loss)
+            last_loss = loss.item()
             first_loss = last_loss if first_loss is None else first_loss
             step_times.append(t2 - t0)
             record = {"step": step, "loss": last_loss, **details, "lr": lr,
