@@ -179,6 +179,13 @@ def test_loader_shapes_and_conventions(dataset_dir):
     assert batch1["label"] == [p[0]["label"] for p in pairs[:3]]
 
 
+def test_loader_with_workers_covers_every_shard_once(dataset_dir):
+    ds = PairDataset(dataset_dir, resolution=(56, 42), pairs_per_scene=1, seed=0)
+    loader = torch.utils.data.DataLoader(ds, batch_size=2, num_workers=2, collate_fn=collate_pairs)
+    labels = sorted(label for v1, _ in loader for label in v1["label"])
+    assert labels == sorted(f"scene-{i:07d}" for i in range(4) for _ in range(2))
+
+
 def _views_by_name(ds: PairDataset, label: str) -> dict[str, dict]:
     out = {}
     for a, b in ds:

@@ -39,8 +39,8 @@ def avg_dis_factor(pts1: torch.Tensor, pts2: torch.Tensor, valid1: torch.Tensor,
                    valid2: torch.Tensor) -> torch.Tensor:
     """Per-sample mean distance to the origin over the valid pixels of both views: B, clamped
     at 1e-8 (norm_mode 'avg_dis')."""
-    d1 = pts1.norm(dim=-1) * valid1
-    d2 = pts2.norm(dim=-1) * valid2
+    d1 = torch.where(valid1, pts1.norm(dim=-1), 0.0)
+    d2 = torch.where(valid2, pts2.norm(dim=-1), 0.0)
     n = valid1.flatten(1).sum(1) + valid2.flatten(1).sum(1)
     total = d1.flatten(1).sum(1) + d2.flatten(1).sum(1)
     return (total / (n + 1e-8)).clamp(min=1e-8)
@@ -69,7 +69,7 @@ def regression_errors(view1: dict, view2: dict, pred1: dict, pred2: dict) -> tup
 def _masked_mean(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """Mean of ``x`` over ``mask`` (any shape); 0 (keeping the graph) when nothing is valid."""
     n = mask.sum()
-    return (x * mask).sum() / n.clamp(min=1)
+    return torch.where(mask, x, torch.zeros_like(x)).sum() / n.clamp(min=1)
 
 
 def conf_regr3d_loss(view1: dict, view2: dict, pred1: dict, pred2: dict,
@@ -92,7 +92,7 @@ def conf_regr3d_loss(view1: dict, view2: dict, pred1: dict, pred2: dict,
         details = {
             "regr1": float(_masked_mean(err1, valid1)),
             "regr2": float(_masked_mean(err2, valid2)),
-            "regr": float(((err1 * valid1).sum() + (err2 * valid2).sum()) / n),
+            "regr": float((err1[valid1].sum() + err2[valid2].sum()) / n),
             "conf1": float(_masked_mean(c1, valid1)),
             "conf2": float(_masked_mean(c2, valid2)),
             "conf_loss1": float(l1),

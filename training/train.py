@@ -119,13 +119,16 @@ def turbo(x: np.ndarray) -> np.ndarray:
 
 def colorize(values: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
     """HxW floats -> HxWx3 uint8, range from the 2nd..98th percentile over ``mask``; masked-out
-    pixels black."""
+    pixels black; a constant map gets the middle colour."""
     mask = np.isfinite(values) if mask is None else (mask & np.isfinite(values))
     out = np.zeros(values.shape + (3,), dtype=np.uint8)
     if not mask.any():
         return out
     lo, hi = np.percentile(values[mask], [2, 98])
-    norm = (values - lo) / max(hi - lo, 1e-8)
+    if hi - lo <= 1e-6 * max(abs(hi), abs(lo), 1e-6):
+        norm = np.full(values.shape, 0.5)  # (nearly) constant: mid colour rather than the bottom
+    else:
+        norm = (values - lo) / (hi - lo)
     out[mask] = turbo(norm[mask])
     return out
 
