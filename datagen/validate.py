@@ -151,11 +151,13 @@ def check_scene(key: str, scene) -> list[str]:
                 or not np.isclose(np.linalg.det(c2w[:3, :3]), 1.0, atol=1e-5) \
                 or c2w[3].tolist() != [0, 0, 0, 1]:
             problems.append(f"{tag}: cam2world is not a rigid transform")
-        for arr, what in ((view.rgb, "rgb"), (view.depth, "depth"), (view.inst, "inst"),
-                          (view.body, "body"), (view.dp, "dp")):
-            if arr.shape[:2] != (h, w):
-                problems.append(f"{tag}: {what} is {arr.shape[:2]}, expected {(h, w)}")
-        if problems:
+        wrong_shape = [f"{tag}: {what} is {arr.shape[:2]}, expected {(h, w)}"
+                       for arr, what in ((view.rgb, "rgb"), (view.depth, "depth"),
+                                         (view.inst, "inst"), (view.body, "body"),
+                                         (view.dp, "dp"))
+                       if arr.shape[:2] != (h, w)]
+        if wrong_shape:
+            problems += wrong_shape
             continue
         if not np.isfinite(view.depth).all() or (view.depth < 0).any():
             problems.append(f"{tag}: depth has non-finite or negative values")

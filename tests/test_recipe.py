@@ -1,0 +1,61 @@
+from pathlib import Path
+
+import pytest
+
+from datagen.recipe import Recipe, RecipeError, load_recipe, recipe_from_dict
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_demo_recipe_loads_and_resolves_defaults():
+    recipe = load_recipe(ROOT / "manifests" / "demo.yaml")
+    assert recipe.name == "demo"
+    assert recipe.num_shards == -(-recipe.scenes // recipe.scenes_per_shard)
+    resolved = recipe.to_dict()
+    assert resolved["render"]["max_scenes_per_session"] == recipe.render.max_scenes_per_session
+    assert recipe_from_dict(resolved) == recipe  # the resolved recipe is itself a valid recipe
+
+
+def test_sha256_depends_on_content_only():
+    a = recipe_from_dict({"name": "x", "seed": 3})
+    b = recipe_from_dict({"seed": 3, "name": "x"})
+    c = recipe_from_dict({"name": "x", "seed": 4})
+    assert a.sha256() == b.sha256() != c.sha256()
+
+
+@pytest.mark.parametrize("data, message", [
+    ({"scenez": 3}, "recipe.scenez: unknown key"),
+    ({"cameras": {"fov": 3}}, "recipe.cameras.fov: unknown key"),
+    ({"scenes": "many"}, "recipe.scenes: expected an integer"),
+    ({"scenes": 2.5}, "recipe.scenes: expected an integer"),
+    ({"render": {"denoise": "yes"}}, "recipe.render.denoise: expected true or false"),
+    ({"room": {"height": [3.0, 2.5]}}, "recipe.room.height: need"),
+    ({"room": {"size_x": [4.0]}}, "recipe.room.size_x: expected a list of 2"),
+    ({"cameras": {"views": 0}}, "recipe.cameras.views: must be in"),
+    ({"persons": {"count": [3, 1]}}, "recipe.persons.count"),
+    ({"name": "bad name!"}, "recipe.name"),
+    ({"room": 5}, "recipe.room: expected a mapping"),
+])
+def test_bad_values_name_the_key(data, message):
+    with pytest.raises(RecipeError, match=message.replace(".", r"\.").replace("[", r"\[")):
+        recipe_from_dict(data)
+
+
+def test_bad_yaml_file_names_the_file(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("scenes: [1, 2\n")
+    with pytest.raises(RecipeError, match="bad.yaml: not valid YAML"):
+        load_recipe(bad)
+    with pytest.raises(RecipeError, match="cannot read recipe"):
+        load_recipe(tmp_path / "missing.yaml")
+
+
+def test_yaml_cannot_construct_python_objects(tmp_path):
+    evil = tmp_path / "evil.yaml"
+    evil.write_text("name: !!python/object/apply:os.system ['true']\n")
+    with pytest.raises(RecipeError, match="not valid YAML"):
+        load_recipe(evil)
+
+
+def test_defaults_are_valid():
+    Recipe().check()
