@@ -407,3 +407,11 @@ def test_cli_help_and_arguments(capsys):
         assert flag in text
     with pytest.raises(SystemExit):
         main(["fit", "--data", "x", "--out", "y", "--steps", "1", "--resolution", "100x50"])
+
+
+def test_fit_stops_on_minutes_and_needs_a_limit(dataset_dir, tmp_path):
+    summary = fit(dataset_dir, tmp_path / "m", minutes=0.0, resolution=(56, 42), previews=1, log=None)
+    assert summary["steps"] == 0 and summary["stopped_by"] == "minutes" and summary["first_loss"] is None
+    assert load_checkpoint(tmp_path / "m" / "checkpoint.pt")["step"] == 0
+    with pytest.raises(ValueError):
+        fit(dataset_dir, tmp_path / "n", log=None)
