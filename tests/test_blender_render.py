@@ -136,8 +136,10 @@ def test_a_known_point_projects_onto_its_rendered_pixel(rendered):
     column = view.inst[:, int(round(u))]
     first_row = np.argmax(column > 0)
     assert abs(first_row - v) <= 1.0, (first_row, v)
-    # The body point nearest the camera faces it: its pixel shows it at its own depth.
-    uv, z = cam.project(verts)
+    # The front-torso point nearest the camera faces it: its pixel shows it at its own depth.
+    body = spec.persons[0].meshes[0]
+    torso = np.unique(body.faces[body.part == 2])
+    uv, z = cam.project(verts[torso])
     u, v = np.rint(uv[np.argmin(z)]).astype(int)
-    assert view.inst[v, u] == 1
+    assert view.inst[v, u] == 1 and view.dp[v, u, 5] == 2
     assert abs(view.depth[v, u] - z.min()) < 0.01
