@@ -99,7 +99,6 @@ def principled_material(name: str, base_color: Sequence[float], roughness: float
     """Principled BSDF; with ``noise_color``, base colour is mixed by object-space noise whose
     feature size is ``noise_scale_m`` metres (texture that stereo matching can lock onto)."""
     mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
     tree = mat.node_tree
     bsdf = tree.nodes["Principled BSDF"]
     bsdf.inputs["Base Color"].default_value = (*base_color, 1.0)

@@ -103,7 +103,6 @@ class BlenderRenderer:
             aov.name = name
             aov.type = kind
         world = bpy.data.worlds.new("world")
-        world.use_nodes = True
         world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.05, 0.05, 0.06, 1)
         scene.world = world
 

@@ -1,0 +1,101 @@
+"""hamgen generate / validate / preview end to end on a tiny recipe (renders through bpy)."""
+
+
+import numpy as np
+import pytest
+import yaml
+
+from datagen.cli import main
+from datagen.shards import FORMAT, iter_shard, load_manifest
+
+pytestmark = pytest.mark.blender
+
+TINY = {
+    "name": "tiny", "seed": 5, "scenes": 2, "scenes_per_shard": 1,
+    "room": {"size_x": [4.0, 4.5], "size_y": [4.0, 4.5]},
+    "persons": {"count": [1, 2]},
+    "cameras": {"views": 2, "width": 64, "height": 48},
+    "render": {"samples": 2, "denoise": False},
+}
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    root = tmp_path_factory.mktemp("gen")
+    recipe = root / "tiny.yaml"
+    recipe.write_text(yaml.safe_dump(TINY))
+    out = root / "out"
+    assert main(["generate", str(recipe), "--out", str(out)]) == 0
+    return recipe, out
+
+
+def test_layout_and_manifest_follow_the_format(dataset):
+    _, out = dataset
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["dataset.json", "recipe.json", "shard-000000.json", "shard-000000.tar",
+                     "shard-000001.json", "shard-000001.tar"]
+    m = load_manifest(out)
+    assert m["format"] == FORMAT and m["scenes"] == 2 and m["views"] == 4
+    assert m["generator"]["blender"].startswith("5.0") and m["generator"]["anny"] == "0.6.2"
+    assert m["recipe"]["cameras"]["width"] == 64 and len(m["recipe_sha256"]) == 64
+    assert len(m["joint_names"]) == 23 and len(m["part_names"]) == 25
+    for entry in m["shards"]:
+        scenes = list(iter_shard(out / entry["file"]))
+        assert len(scenes) == entry["scenes"] == 1
+        rec = scenes[0].record
+        for person in rec["persons"]:
+            kp = person["keypoints2d"]
+            assert set(kp) == {"v00", "v01"} and all(len(rows) == 23 for rows in kp.values())
+            assert any(row[2] == 2 for rows in kp.values() for row in rows)
+        for view in scenes[0].views:
+            ids = {p["id"] for p in rec["persons"]}
+            assert set(np.unique(view.inst)) - {0} <= ids
+            assert view.rgb.mean() > 5, "lit, not black"
+
+
+def test_validate_passes_then_catches_a_flipped_byte(dataset, tmp_path, capsys):
+    _, out = dataset
+    assert main(["validate", str(out)]) == 0
+    assert "OK" in capsys.readouterr().out
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    for p in out.iterdir():
+        (bad / p.name).write_bytes(p.read_bytes())
+    tar = bad / "shard-000001.tar"
+    data = bytearray(tar.read_bytes())
+    data[2000] ^= 0x10
+    tar.write_bytes(bytes(data))
+    assert main(["validate", str(bad)]) == 1
+    text = capsys.readouterr().out
+    assert "shard-000001.tar" in text and "shard-000000.tar:" not in text
+
+
+def test_rerun_skips_complete_shards_and_refuses_another_recipe(dataset, capsys):
+    recipe, out = dataset
+    before = {p.name: p.read_bytes() for p in out.glob("shard-*.tar")}
+    assert main(["generate", str(recipe), "--out", str(out)]) == 0
+    assert capsys.readouterr().err.count("complete, skipped") == 2
+    assert before == {p.name: p.read_bytes() for p in out.glob("shard-*.tar")}
+    other = recipe.with_name("other.yaml")
+    other.write_text(yaml.safe_dump({**TINY, "seed": 6}))
+    assert main(["generate", str(other), "--out", str(out)]) == 2
+    assert "another recipe" in capsys.readouterr().err
+
+
+def test_bad_recipe_is_one_clear_error(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({**TINY, "cameras": {"viewz": 2}}))
+    assert main(["generate", str(bad), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "recipe.cameras.viewz: unknown key" in err and "Traceback" not in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_preview_writes_a_png(dataset, tmp_path):
+    _, out = dataset
+    png = tmp_path / "sheet.png"
+    assert main(["preview", str(out), "--out", str(png)]) == 0
+    from PIL import Image
+
+    img = Image.open(png)
+    assert img.width == 6 * 64 and img.height > 2 * 48
