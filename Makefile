@@ -1,0 +1,32 @@
+# The two commands of the README: `make demo` and `make test`. Both create the environment first.
+PYTHON ?= python3.11
+VENV   := .venv
+BIN    := $(VENV)/bin
+OUT    ?= out
+DEMO_MINUTES ?= 3
+export ANNY_CACHE_DIR ?= $(CURDIR)/.cache/anny
+
+.PHONY: env demo test clean
+
+$(BIN)/.installed: pyproject.toml
+	$(PYTHON) -c 'import sys; assert sys.version_info[:2] == (3, 11), "Python 3.11 is required (bpy 5.0.1)"'
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	touch $@
+
+env: $(BIN)/.installed
+
+# Render manifests/demo.yaml, validate it, preview it, train a tiny model on it for a few minutes.
+demo: env
+	$(BIN)/hamgen generate manifests/demo.yaml --out $(OUT)/demo
+	$(BIN)/hamgen validate $(OUT)/demo
+	$(BIN)/hamgen preview $(OUT)/demo --out $(OUT)/demo-preview.png
+	$(BIN)/hamtrain fit --data $(OUT)/demo --out $(OUT)/train --minutes $(DEMO_MINUTES) --steps 100000
+	@echo "demo done: dataset $(OUT)/demo, preview $(OUT)/demo-preview.png, model $(OUT)/train (previews in $(OUT)/train/previews)"
+
+test: env
+	$(BIN)/python -m pytest -q
+
+clean:
+	rm -rf $(OUT)
