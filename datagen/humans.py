@@ -69,8 +69,14 @@ def _bone_segment(label: str) -> str:
 
 
 def anny_cache_dir() -> Path:
-    """The one project-controlled Anny cache (env ``ANNY_CACHE_DIR``, else ``./.cache/anny``)."""
-    return Path(os.environ.get("ANNY_CACHE_DIR", Path.cwd() / ".cache" / "anny")).resolve()
+    """The one Anny cache (~790 MB, built once): env ``ANNY_CACHE_DIR``; else ``.cache/anny`` in
+    the project checkout this package runs from; else ``~/.cache/hamgen/anny``."""
+    if "ANNY_CACHE_DIR" in os.environ:
+        return Path(os.environ["ANNY_CACHE_DIR"]).resolve()
+    checkout = Path(__file__).resolve().parents[1]
+    if (checkout / "pyproject.toml").is_file():
+        return checkout / ".cache" / "anny"
+    return Path.home() / ".cache" / "hamgen" / "anny"
 
 
 class BodyModel:

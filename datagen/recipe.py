@@ -81,14 +81,10 @@ class CamerasRecipe:
 class RenderRecipe:
     samples: int = 16
     denoise: bool = True
-    # Recycle the Blender session after this many scenes (its memory grows over long runs).
-    max_scenes_per_session: int = 50
 
     def check(self, path: str) -> None:
         if not 1 <= self.samples <= 65536:
             raise RecipeError(f"{path}.samples: must be in [1, 65536], got {self.samples}")
-        if self.max_scenes_per_session < 1:
-            raise RecipeError(f"{path}.max_scenes_per_session: must be >= 1")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -21,4 +21,3 @@ cameras:
 render:
   samples: 16
   denoise: true
-  max_scenes_per_session: 50

@@ -12,7 +12,7 @@ def test_demo_recipe_loads_and_resolves_defaults():
     assert recipe.name == "demo"
     assert recipe.num_shards == -(-recipe.scenes // recipe.scenes_per_shard)
     resolved = recipe.to_dict()
-    assert resolved["render"]["max_scenes_per_session"] == recipe.render.max_scenes_per_session
+    assert resolved["render"] == {"samples": recipe.render.samples, "denoise": True}
     assert recipe_from_dict(resolved) == recipe  # the resolved recipe is itself a valid recipe
 
 
