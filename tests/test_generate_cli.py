@@ -99,3 +99,35 @@ def test_preview_writes_a_png(dataset, tmp_path):
 
     img = Image.open(png)
     assert img.width == 6 * 64 and img.height > 2 * 48
+
+
+def test_views_agree_in_3d_and_the_trainer_loader_reads_them(dataset):
+    """Depth + K + cam2world of two rendered views describe the same surfaces."""
+    from training.data.shards import PairDataset
+
+    _, out = dataset
+    scene = next(iter_shard(out / "shard-000000.tar"))
+    (a, b), (ra, rb) = scene.views[:2], scene.record["views"][:2]
+    Ka, Kb = np.array(ra["K"]), np.array(rb["K"])
+    Ta, Tb = np.array(ra["cam2world"]), np.array(rb["cam2world"])
+    v, u = np.nonzero(a.depth > 0)
+    rays = np.stack([u, v, np.ones_like(u)], -1) @ np.linalg.inv(Ka).T
+    world = (rays * a.depth[v, u][:, None]) @ Ta[:3, :3].T + Ta[:3, 3]
+    cam_b = (world - Tb[:3, 3]) @ Tb[:3, :3]
+    pix = cam_b @ Kb.T
+    fu, fv = pix[:, 0] / pix[:, 2], pix[:, 1] / pix[:, 2]
+    ub, vb = np.rint(fu).astype(int), np.rint(fv).astype(int)
+    inside = (cam_b[:, 2] > 0) & (ub >= 0) & (ub < b.depth.shape[1]) & (vb >= 0) & (vb < b.depth.shape[0])
+    assert inside.mean() > 0.2, "the two views overlap"
+    # Points landing near a pixel centre of view b must be what b sees there (up to occlusion).
+    centred = inside & (np.abs(fu - ub) < 0.1) & (np.abs(fv - vb) < 0.1)
+    assert centred.sum() > 20
+    err = np.abs(b.depth[vb[centred], ub[centred]] - cam_b[centred, 2]) / cam_b[centred, 2]
+    # A wrong convention (ray length, transposed pose, pixel-edge K) breaks nearly every point;
+    # occlusion between these widely spaced views breaks a minority.
+    assert np.median(err) < 5e-3 and (err < 0.01).mean() > 0.5
+
+    ds = PairDataset(out, resolution=(56, 42), pairs_per_scene=1, shuffle_buffer=0)
+    v1, v2 = next(iter(ds))
+    assert v1["img"].shape == (3, 42, 56) and v1["pts3d"].shape == (42, 56, 3)
+    assert ds.skipped == 0
