@@ -10,22 +10,29 @@ from PIL import Image, ImageDraw
 
 from datagen.shards import ViewData, atomic_write_bytes, iter_shard, load_manifest
 
-# Piecewise-linear approximation of a perceptual colormap (dark blue -> yellow).
-_DEPTH_KNOTS = np.array([[0.05, 0.03, 0.25], [0.15, 0.35, 0.6], [0.1, 0.65, 0.55],
-                         [0.55, 0.85, 0.3], [0.99, 0.9, 0.15]])
+
+def turbo(x: np.ndarray) -> np.ndarray:
+    """Colour-map values in [0, 1] (any shape S) to uint8 S x 3 (polynomial fit of 'turbo')."""
+    x = np.clip(x, 0.0, 1.0)[..., None]
+    r = 0.13572138 + x * (4.61539260 + x * (-42.66032258 + x * (132.13108234 + x * (-152.94239396 + x * 59.28637943))))
+    g = 0.09140261 + x * (2.19418839 + x * (4.84296658 + x * (-14.18503333 + x * (4.27729857 + x * 2.82956604))))
+    b = 0.10667330 + x * (12.64194608 + x * (-60.58204836 + x * (110.36276771 + x * (-89.90310912 + x * 27.34824973))))
+    return (np.clip(np.concatenate([r, g, b], axis=-1), 0, 1) * 255).astype(np.uint8)
 
 
-def colorize_depth(depth: np.ndarray) -> np.ndarray:
-    valid = depth > 0
-    out = np.zeros(depth.shape + (3,), dtype=np.uint8)
-    if not valid.any():
+def colorize(values: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+    """HxW floats -> HxWx3 uint8, range from the 2nd..98th percentile over ``mask``; masked-out
+    pixels black; a constant map gets the middle colour."""
+    mask = np.isfinite(values) if mask is None else (mask & np.isfinite(values))
+    out = np.zeros(values.shape + (3,), dtype=np.uint8)
+    if not mask.any():
         return out
-    lo, hi = np.percentile(depth[valid], [1, 99])
-    t = np.clip((depth - lo) / max(hi - lo, 1e-6), 0, 1) * (len(_DEPTH_KNOTS) - 1)
-    i = np.minimum(t.astype(int), len(_DEPTH_KNOTS) - 2)
-    f = (t - i)[..., None]
-    rgb = _DEPTH_KNOTS[i] * (1 - f) + _DEPTH_KNOTS[i + 1] * f
-    out[valid] = (rgb[valid] * 255).astype(np.uint8)
+    lo, hi = np.percentile(values[mask], [2, 98])
+    if hi - lo <= 1e-6 * max(abs(hi), abs(lo), 1e-6):
+        norm = np.full(values.shape, 0.5)  # (nearly) constant: mid colour rather than the bottom
+    else:
+        norm = (values - lo) / (hi - lo)
+    out[mask] = turbo(norm[mask])
     return out
 
 
@@ -41,7 +48,7 @@ def colorize_labels(labels: np.ndarray) -> np.ndarray:
 def view_row(view: ViewData) -> np.ndarray:
     template = (np.clip(view.dp[..., :3], 0, 1) * 255).astype(np.uint8)
     return np.concatenate([
-        view.rgb, colorize_depth(view.depth), colorize_labels(view.inst),
+        view.rgb, colorize(view.depth, view.depth > 0), colorize_labels(view.inst),
         colorize_labels(view.body), template, colorize_labels(np.rint(view.dp[..., 5])),
     ], axis=1)
 

@@ -23,6 +23,7 @@ import torch
 from PIL import Image
 from torch.utils.data import DataLoader
 
+from datagen.preview import colorize
 from datagen.shards import atomic_write_json
 from training.data.shards import DEFAULT_RESOLUTION, PairDataset, collate_pairs
 from training.losses import conf_regr3d_loss
@@ -107,31 +108,6 @@ def batches(dataset: PairDataset, batch_size: int, num_workers: int, start_epoch
 
 
 # ----------------------------------------------------------------------------------- previews
-
-def turbo(x: np.ndarray) -> np.ndarray:
-    """Colour-map values in [0, 1] (any shape S) to uint8 S x 3 (polynomial fit of 'turbo')."""
-    x = np.clip(x, 0.0, 1.0)[..., None]
-    r = 0.13572138 + x * (4.61539260 + x * (-42.66032258 + x * (132.13108234 + x * (-152.94239396 + x * 59.28637943))))
-    g = 0.09140261 + x * (2.19418839 + x * (4.84296658 + x * (-14.18503333 + x * (4.27729857 + x * 2.82956604))))
-    b = 0.10667330 + x * (12.64194608 + x * (-60.58204836 + x * (110.36276771 + x * (-89.90310912 + x * 27.34824973))))
-    return (np.clip(np.concatenate([r, g, b], axis=-1), 0, 1) * 255).astype(np.uint8)
-
-
-def colorize(values: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
-    """HxW floats -> HxWx3 uint8, range from the 2nd..98th percentile over ``mask``; masked-out
-    pixels black; a constant map gets the middle colour."""
-    mask = np.isfinite(values) if mask is None else (mask & np.isfinite(values))
-    out = np.zeros(values.shape + (3,), dtype=np.uint8)
-    if not mask.any():
-        return out
-    lo, hi = np.percentile(values[mask], [2, 98])
-    if hi - lo <= 1e-6 * max(abs(hi), abs(lo), 1e-6):
-        norm = np.full(values.shape, 0.5)  # (nearly) constant: mid colour rather than the bottom
-    else:
-        norm = (values - lo) / (hi - lo)
-    out[mask] = turbo(norm[mask])
-    return out
-
 
 def preview_row(img: torch.Tensor, gt_depth: torch.Tensor, valid: torch.Tensor,
                 pred_pts: torch.Tensor, conf: torch.Tensor) -> np.ndarray:
