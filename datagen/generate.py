@@ -123,11 +123,15 @@ def generate(recipe: Recipe, out: str | Path, *, force: bool = False, rgb: bool 
     from datagen.blender.renderer import BlenderRenderer, RenderSettings
 
     out = Path(out)
+    shards = range(recipe.num_shards) if shards is None else shards
+    if shards.start < 0 or shards.stop > recipe.num_shards or len(shards) == 0:
+        raise GenerateError(f"--shards {shards.start}:{shards.stop} is outside the recipe's "
+                            f"{recipe.num_shards} shard(s) (0:{recipe.num_shards})")
     out.mkdir(parents=True, exist_ok=True)
     _check_recipe_lock(out, recipe, force)
-    for stale in out.glob(f"*{TMP_SUFFIX}"):
-        stale.unlink()
-    shards = range(recipe.num_shards) if shards is None else shards
+    # Only this run's shards: another machine may be writing other shards into the same folder.
+    for shard in shards:
+        (out / (shard_name(shard) + TMP_SUFFIX)).unlink(missing_ok=True)
     settings = RenderSettings(samples=recipe.render.samples, denoise=recipe.render.denoise, rgb=rgb)
     renderer = BlenderRenderer(settings)
     t_start = time.perf_counter()

@@ -82,6 +82,13 @@ def test_rerun_skips_complete_shards_and_refuses_another_recipe(dataset, capsys)
     assert "another recipe" in capsys.readouterr().err
 
 
+def test_shard_slice_outside_the_recipe_is_refused(dataset, tmp_path, capsys):
+    recipe, _ = dataset
+    assert main(["generate", str(recipe), "--out", str(tmp_path / "o"), "--shards", "2:4"]) == 2
+    assert "outside the recipe's 2 shard(s)" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
 def test_bad_recipe_is_one_clear_error(tmp_path, capsys):
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump({**TINY, "cameras": {"viewz": 2}}))
