@@ -138,3 +138,17 @@ def test_views_agree_in_3d_and_the_trainer_loader_reads_them(dataset):
     v1, v2 = next(iter(ds))
     assert v1["img"].shape == (3, 42, 56) and v1["pts3d"].shape == (42, 56, 3)
     assert ds.skipped == 0
+
+
+def test_no_rgb_rerender_gives_identical_annotations(dataset, tmp_path):
+    """Same recipe and seed -> byte-identical exact maps; --no-rgb skips only the beauty pass."""
+    recipe, out = dataset
+    again = tmp_path / "again"
+    assert main(["generate", str(recipe), "--out", str(again), "--no-rgb"]) == 0
+    for shard in ("shard-000000.tar", "shard-000001.tar"):
+        first, second = next(iter_shard(out / shard)), next(iter_shard(again / shard))
+        assert first.record == second.record
+        for a, b in zip(first.views, second.views):
+            for field in ("depth", "inst", "body", "dp"):
+                np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+            assert b.rgb.max() == 0 and a.rgb.max() > 0
