@@ -8,7 +8,6 @@ from the sidecars at the end.
 from __future__ import annotations
 
 import json
-import logging
 import sys
 import time
 from pathlib import Path
@@ -31,8 +30,6 @@ from datagen.shards import (
     shard_name,
 )
 from datagen.spec import SceneSpec
-
-log = logging.getLogger(__name__)
 
 
 class GenerateError(RuntimeError):
