@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import types
 import typing
 from pathlib import Path
 from typing import Any
@@ -33,9 +32,9 @@ class RoomRecipe:
     height: Range = (2.5, 3.0)
 
     def check(self, path: str) -> None:
-        _check_range(self.size_x, f"{path}.size_x", 2.0, 30.0)
-        _check_range(self.size_y, f"{path}.size_y", 2.0, 30.0)
-        _check_range(self.height, f"{path}.height", 2.0, 6.0)
+        check_range(self.size_x, f"{path}.size_x", 2.0, 30.0)
+        check_range(self.size_y, f"{path}.size_y", 2.0, 30.0)
+        check_range(self.height, f"{path}.height", 2.0, 6.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,9 +69,9 @@ class CamerasRecipe:
             value = getattr(self, key)
             if not 16 <= value <= 4096:
                 raise RecipeError(f"{path}.{key}: must be in [16, 4096] pixels, got {value}")
-        _check_range(self.hfov_deg, f"{path}.hfov_deg", 10.0, 120.0)
-        _check_range(self.distance, f"{path}.distance", 0.5, 20.0)
-        _check_range(self.height_m, f"{path}.height_m", 0.2, 5.0)
+        check_range(self.hfov_deg, f"{path}.hfov_deg", 10.0, 120.0)
+        check_range(self.distance, f"{path}.distance", 0.5, 20.0)
+        check_range(self.height_m, f"{path}.height_m", 0.2, 5.0)
         if not 0.0 <= self.arc_deg <= 360.0:
             raise RecipeError(f"{path}.arc_deg: must be in [0, 360], got {self.arc_deg}")
 
@@ -170,6 +169,17 @@ def _coerce(hint: Any, value: Any, path: str) -> Any:
     if dataclasses.is_dataclass(hint):
         return _build(hint, value, path)
     origin = typing.get_origin(hint)
+    if origin is dict:
+        key_hint, value_hint = typing.get_args(hint)
+        if not isinstance(value, dict):
+            raise RecipeError(f"{path}: expected a mapping, got {value!r}")
+        return {_coerce(key_hint, k, f"{path}"): _coerce(value_hint, v, f"{path}.{k}")
+                for k, v in value.items()}
+    if origin is tuple and typing.get_args(hint)[-1] is Ellipsis:
+        item_hint = typing.get_args(hint)[0]
+        if not isinstance(value, (list, tuple)):
+            raise RecipeError(f"{path}: expected a list, got {value!r}")
+        return tuple(_coerce(item_hint, v, f"{path}[{i}]") for i, v in enumerate(value))
     if origin is tuple:
         args = typing.get_args(hint)
         if not isinstance(value, (list, tuple)) or len(value) != len(args):
@@ -194,12 +204,21 @@ def _coerce(hint: Any, value: Any, path: str) -> Any:
         if not isinstance(value, str):
             raise RecipeError(f"{path}: expected a string, got {value!r}")
         return value
-    if isinstance(hint, types.UnionType):  # pragma: no cover - no unions in the schema yet
-        raise RecipeError(f"{path}: unsupported schema type {hint}")
     raise RecipeError(f"{path}: unsupported schema type {hint}")
 
 
-def _check_range(value: Range, path: str, lo: float, hi: float) -> None:
+def check_weights(weights: dict[str, float], path: str, allowed: tuple[str, ...]) -> None:
+    """A mix such as ``{living: 2, bedroom: 1}``: known names, weights >= 0, not all zero."""
+    for name, w in weights.items():
+        if name not in allowed:
+            raise RecipeError(f"{path}.{name}: unknown name (allowed: {', '.join(allowed)})")
+        if w < 0:
+            raise RecipeError(f"{path}.{name}: weight must be >= 0, got {w}")
+    if weights and sum(weights.values()) <= 0:
+        raise RecipeError(f"{path}: at least one weight must be > 0")
+
+
+def check_range(value: Range, path: str, lo: float, hi: float) -> None:
     a, b = value
     if not lo <= a <= b <= hi:
         raise RecipeError(f"{path}: need {lo} <= low <= high <= {hi}, got {list(value)}")

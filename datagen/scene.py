@@ -8,11 +8,14 @@ from datagen.humans import body_model, sample_phenotype
 from datagen.recipe import Recipe
 from datagen.spec import (
     CameraSpec,
+    FloorGrid,
+    LightSpec,
     Material,
     MeshPart,
     PersonSpec,
     RoomSpec,
     SceneSpec,
+    StaticMesh,
     intrinsics,
     look_at_cam2world,
 )
@@ -63,8 +66,8 @@ def _sample_room(recipe: Recipe, rng: np.random.Generator) -> RoomSpec:
     # Colour temperature 2700-6500 K approximated by a warm/cool tint.
     warmth = rng.uniform(0.0, 1.0)
     light_color = (1.0, float(0.85 + 0.15 * warmth), float(0.7 + 0.3 * warmth))
-    return RoomSpec(
-        size=size,
+    return box_room(
+        size,
         floor=_sample_material(rng, (0.25, 0.6), (0.05, 0.3)),
         walls=_sample_material(rng, (0.5, 0.85), (0.1, 0.5)),
         ceiling=_sample_material(rng, (0.7, 0.9), (0.2, 0.6)),
@@ -73,11 +76,40 @@ def _sample_room(recipe: Recipe, rng: np.random.Generator) -> RoomSpec:
     )
 
 
+def box_room(size: tuple[float, float, float], floor: Material, walls: Material,
+             ceiling: Material, light_power_w: float,
+             light_color: tuple[float, float, float]) -> RoomSpec:
+    """An empty axis-aligned box room centred on the origin, lit by one ceiling panel."""
+    hx, hy, h = size[0] / 2.0, size[1] / 2.0, size[2]
+    quad = np.array([[0, 1, 2], [0, 2, 3]])
+    # Wound so normals face into the room.
+    surfaces = {
+        "floor": ("floor", [(-hx, -hy, 0), (hx, -hy, 0), (hx, hy, 0), (-hx, hy, 0)], floor),
+        "ceiling": ("ceiling", [(-hx, -hy, h), (-hx, hy, h), (hx, hy, h), (hx, -hy, h)], ceiling),
+        "wall_south": ("wall", [(-hx, -hy, 0), (-hx, -hy, h), (hx, -hy, h), (hx, -hy, 0)], walls),
+        "wall_north": ("wall", [(-hx, hy, 0), (hx, hy, 0), (hx, hy, h), (-hx, hy, h)], walls),
+        "wall_west": ("wall", [(-hx, -hy, 0), (-hx, hy, 0), (-hx, hy, h), (-hx, -hy, h)], walls),
+        "wall_east": ("wall", [(hx, -hy, 0), (hx, -hy, h), (hx, hy, h), (hx, hy, 0)], walls),
+    }
+    meshes = [StaticMesh(name=name, category=cat, vertices=np.array(corners, dtype=np.float32),
+                         faces=quad, materials=[mat])
+              for name, (cat, corners, mat) in surfaces.items()]
+    light = LightSpec(name="ceiling_light", kind="AREA", location=(0.0, 0.0, h - 0.02),
+                      direction=(0.0, 0.0, -1.0), energy=light_power_w, color=light_color,
+                      size=size[0] / 3.0, size_y=size[1] / 3.0)
+    cell = 0.1
+    nx, ny = int(np.ceil(size[0] / cell)), int(np.ceil(size[1] / cell))
+    grid = FloorGrid(origin=(-hx, -hy), cell=cell, free=np.ones((ny, nx), dtype=bool))
+    outline = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
+    return RoomSpec(room_type="box", outline=outline, height=h, meshes=meshes, lights=[light],
+                    free_floor=grid, meta={"size": [float(x) for x in size]})
+
+
 def _place_persons(recipe: Recipe, room: RoomSpec, rng: np.random.Generator) -> list[PersonSpec]:
     body = body_model()
     lo, hi = recipe.persons.count
     count = int(rng.integers(lo, hi + 1))
-    half = np.array(room.size[:2]) / 2.0
+    half = np.array(room.meta["size"][:2]) / 2.0
     persons: list[PersonSpec] = []
     for pid in range(1, count + 1):
         phenotype = sample_phenotype(rng, body.phenotype_labels)
@@ -87,15 +119,15 @@ def _place_persons(recipe: Recipe, room: RoomSpec, rng: np.random.Generator) -> 
         radius = float(np.linalg.norm(verts[:, :2], axis=1).max())
         clearance = radius + recipe.persons.spacing
         if np.any(half - clearance <= 0):
-            raise SceneError(f"room {room.size[0]:.2f}x{room.size[1]:.2f} m too small for a person")
+            raise SceneError(f"room {2 * half[0]:.2f}x{2 * half[1]:.2f} m too small for a person")
         for _attempt in range(200):
             pos = rng.uniform(-half + clearance, half - clearance)
             if all(np.linalg.norm(pos - np.array(p.position)) >= clearance + p.footprint_radius
                    for p in persons):
                 break
         else:
-            raise SceneError(f"person {pid} does not fit in a {room.size[0]:.2f}x"
-                             f"{room.size[1]:.2f} m room with {len(persons)} others")
+            raise SceneError(f"person {pid} does not fit in a {2 * half[0]:.2f}x"
+                             f"{2 * half[1]:.2f} m room with {len(persons)} others")
         yaw = float(rng.uniform(-np.pi, np.pi))
         c, s = np.cos(yaw), np.sin(yaw)
         rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -132,7 +164,7 @@ def keypoints_in_frame(cam: CameraSpec, joints: np.ndarray) -> float:
 def _place_cameras(recipe: Recipe, room: RoomSpec, persons: list[PersonSpec],
                    rng: np.random.Generator) -> list[CameraSpec]:
     cfg = recipe.cameras
-    half = np.array(room.size[:2]) / 2.0 - WALL_MARGIN
+    half = np.array(room.meta["size"][:2]) / 2.0 - WALL_MARGIN
     centre = np.mean([p.position for p in persons], axis=0)
     target_z = float(np.mean([p.joints3d[:, 2].max() for p in persons]) * 0.55)
     base_az = rng.uniform(-np.pi, np.pi)
@@ -143,7 +175,7 @@ def _place_cameras(recipe: Recipe, room: RoomSpec, persons: list[PersonSpec],
             jitter = rng.uniform(-0.5, 0.5) * step * 0.5 if attempt < 150 else rng.uniform(-np.pi, np.pi)
             az = base_az + v * step + jitter
             dist = _uniform(rng, cfg.distance)
-            height = min(_uniform(rng, cfg.height_m), room.size[2] - WALL_MARGIN)
+            height = min(_uniform(rng, cfg.height_m), room.height - WALL_MARGIN)
             eye_xy = centre + dist * np.array([np.cos(az), np.sin(az)])
             if np.any(np.abs(eye_xy) > half):
                 # Slide the camera in along its ray until it is inside the room.

@@ -15,29 +15,187 @@ from typing import Any
 import numpy as np
 
 
+MATERIAL_KINDS = ("plaster", "wood", "tiles", "carpet", "fabric", "metal", "glass", "marble",
+                  "plastic", "skin", "emission")
+
+
 @dataclasses.dataclass
 class Material:
-    """A procedural surface: base colour, a second colour mixed in by noise of a given scale."""
+    """A procedural surface the renderer turns into a shader graph.
+
+    ``kind`` picks the shader family (:data:`MATERIAL_KINDS`); ``base_color`` and ``noise_color``
+    are the two colours it mixes, ``noise_scale_m`` the size of its texture features in metres
+    (plank width, tile size, weave period...), ``pattern`` a family-specific variant (e.g.
+    "stripes" for fabric, "herringbone" for wood) and ``params`` any further numbers it needs.
+    """
 
     base_color: tuple[float, float, float]
     noise_color: tuple[float, float, float]
     noise_scale_m: float
     roughness: float
+    kind: str = "plaster"
+    metallic: float = 0.0
+    transmission: float = 0.0
+    emission_strength: float = 0.0
+    pattern: str = ""
+    params: dict[str, float] = dataclasses.field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"kind": self.kind, "pattern": self.pattern,
+                "base_color": [round(float(c), 4) for c in self.base_color]}
+
+
+@dataclasses.dataclass
+class StaticMesh:
+    """One non-person mesh of the room: a shell piece (floor, wall, ceiling), furniture or decor.
+
+    ``vertices`` (V, 3) world coordinates; ``faces`` (F, 3) int; ``materials`` the mesh's
+    materials and ``face_material`` (F,) the index into them of each face (None = all 0).
+    ``collides``: people and cameras must keep out of it (False for rugs, pictures, curtains).
+    """
+
+    name: str
+    category: str  # "floor", "wall", "ceiling", "sofa", "chair", ...
+    vertices: np.ndarray
+    faces: np.ndarray
+    materials: list[Material]
+    face_material: np.ndarray | None = None
+    collides: bool = True
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        v = np.asarray(self.vertices, dtype=float)
+        return v.min(axis=0), v.max(axis=0)
+
+
+@dataclasses.dataclass
+class LightSpec:
+    """A light. ``direction`` is where it points (unit, world); ``energy`` is watts, or W/m^2
+    irradiance for a SUN; ``size``/``size_y`` metres for AREA lights and soft shadows."""
+
+    name: str
+    kind: str  # "POINT", "AREA", "SPOT", "SUN"
+    location: tuple[float, float, float]
+    direction: tuple[float, float, float]
+    energy: float
+    color: tuple[float, float, float]
+    size: float = 0.1
+    size_y: float = 0.1
+    spot_angle_deg: float = 60.0
+
+    def to_json(self) -> dict[str, Any]:
+        return {"name": self.name, "kind": self.kind, "energy": round(float(self.energy), 3),
+                "color": [round(float(c), 4) for c in self.color]}
+
+
+@dataclasses.dataclass
+class Seat:
+    """A surface a person can sit on. ``position`` is the centre of the seat's top surface
+    (world; z = seat height); a sitter faces ``yaw`` (radians about +Z, 0 = facing +X)."""
+
+    object: str  # name of the StaticMesh it belongs to
+    category: str  # "chair", "sofa", "bed", "armchair", "bench", ...
+    position: tuple[float, float, float]
+    yaw: float
+    width: float  # along the sitter's left-right axis, metres
+    depth: float  # along the sitter's facing axis, metres
+
+    def to_json(self) -> dict[str, Any]:
+        return {"object": self.object, "category": self.category,
+                "position": [round(float(x), 4) for x in self.position],
+                "yaw": round(float(self.yaw), 5), "width": round(float(self.width), 4),
+                "depth": round(float(self.depth), 4)}
+
+
+@dataclasses.dataclass
+class FloorGrid:
+    """Where people may stand: ``free[j, i]`` is True when the cell whose lower corner is
+    ``origin + (i, j) * cell`` is inside the rooms, clear of furniture and of door swings."""
+
+    origin: tuple[float, float]
+    cell: float
+    free: np.ndarray  # (ny, nx) bool
+
+    def free_at(self, xy: np.ndarray) -> np.ndarray:
+        """(N,) bool: whether each world point (N, 2) lies in a free cell."""
+        xy = np.atleast_2d(np.asarray(xy, dtype=float))
+        ij = np.floor((xy - np.asarray(self.origin)) / self.cell).astype(int)
+        ny, nx = self.free.shape
+        ok = (ij[:, 0] >= 0) & (ij[:, 0] < nx) & (ij[:, 1] >= 0) & (ij[:, 1] < ny)
+        out = np.zeros(len(xy), dtype=bool)
+        out[ok] = self.free[ij[ok, 1], ij[ok, 0]]
+        return out
+
+    def free_area_m2(self) -> float:
+        return float(self.free.sum()) * self.cell**2
+
+    def to_json(self) -> dict[str, Any]:
+        return {"origin": [float(self.origin[0]), float(self.origin[1])], "cell": self.cell,
+                "shape": list(self.free.shape), "free_area_m2": round(self.free_area_m2(), 3)}
 
 
 @dataclasses.dataclass
 class RoomSpec:
-    """An axis-aligned box room with its floor at z = 0, spanning [-sx/2, sx/2] x [-sy/2, sy/2]."""
+    """A furnished room or apartment with its floor at z = 0.
 
-    size: tuple[float, float, float]
-    floor: Material
-    walls: Material
-    ceiling: Material
-    light_power_w: float
-    light_color: tuple[float, float, float]
+    ``outline`` (N, 2) is the counter-clockwise polygon of the floor inside the walls (the union
+    of an apartment's rooms); ``meshes`` every non-person surface (shell, furniture, decor);
+    ``free_floor`` where people may stand; ``seats`` where they may sit.
+    """
+
+    room_type: str
+    outline: np.ndarray
+    height: float
+    meshes: list[StaticMesh]
+    lights: list[LightSpec]
+    free_floor: FloorGrid
+    seats: list[Seat] = dataclasses.field(default_factory=list)
+    world_color: tuple[float, float, float] = (0.05, 0.05, 0.06)
+    world_strength: float = 1.0
+    sky: dict[str, float] | None = None  # sun/sky parameters seen through windows, if any
+    meta: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+    def contains(self, xy: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """(N,) bool: points (N, 2) inside the outline and at least ``margin`` from its edges."""
+        return polygon_contains(self.outline, xy, margin)
+
+    def obstacles(self) -> list[tuple[str, np.ndarray, np.ndarray]]:
+        """(name, min, max) world boxes of every mesh people and cameras must keep out of,
+        except the shell's floor and ceiling."""
+        return [(m.name, *m.bounds()) for m in self.meshes
+                if m.collides and m.category not in ("floor", "ceiling")]
 
     def to_json(self) -> dict[str, Any]:
-        return {"type": "box", "size": list(self.size), "light_power_w": self.light_power_w}
+        counts: dict[str, int] = {}
+        for m in self.meshes:
+            counts[m.category] = counts.get(m.category, 0) + 1
+        return {
+            "type": self.room_type,
+            "outline": np.asarray(self.outline, dtype=float).round(4).tolist(),
+            "height": round(float(self.height), 4),
+            "objects": counts,
+            "lights": [light.to_json() for light in self.lights],
+            "seats": [seat.to_json() for seat in self.seats],
+            "free_floor": self.free_floor.to_json(),
+            **self.meta,
+        }
+
+
+def polygon_contains(polygon: np.ndarray, xy: np.ndarray, margin: float = 0.0) -> np.ndarray:
+    """Even-odd point-in-polygon test with an inward margin; polygon (N, 2), points (M, 2)."""
+    poly = np.asarray(polygon, dtype=float)
+    pts = np.atleast_2d(np.asarray(xy, dtype=float))
+    a, b = poly, np.roll(poly, -1, axis=0)
+    px, py = pts[:, None, 0], pts[:, None, 1]
+    crosses = ((a[:, 1] > py) != (b[:, 1] > py))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_at = a[:, 0] + (py - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
+    inside = (crosses & (px < x_at)).sum(axis=1) % 2 == 1
+    if margin > 0:
+        ab = b - a
+        t = np.clip(((pts[:, None] - a) * ab).sum(-1) / np.maximum((ab**2).sum(-1), 1e-12), 0, 1)
+        dist = np.linalg.norm(pts[:, None] - (a + t[..., None] * ab), axis=-1).min(axis=1)
+        inside &= dist >= margin
+    return inside
 
 
 @dataclasses.dataclass
@@ -55,6 +213,8 @@ class MeshPart:
     template: np.ndarray | None = None
     uv: np.ndarray | None = None
     part: np.ndarray | None = None
+    material: Material | None = None  # None: the person's skin (body) or a plain fabric
+    name: str = ""  # e.g. "tshirt", "ponytail"
 
 
 @dataclasses.dataclass

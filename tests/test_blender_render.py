@@ -5,12 +5,12 @@ import pytest
 import trimesh
 
 from datagen.humans import body_model
+from datagen.scene import box_room
 from datagen.spec import (
     CameraSpec,
     Material,
     MeshPart,
     PersonSpec,
-    RoomSpec,
     SceneSpec,
     intrinsics,
     look_at_cam2world,
@@ -49,7 +49,7 @@ def make_spec(with_garment: bool) -> SceneSpec:
                         footprint_radius=0.3)
     cam = CameraSpec("v00", W, H, intrinsics(W, H, 70.0, cx=31.0, cy=24.2),
                      look_at_cam2world(EYE, EYE + np.array([0.0, 1.0, 0.0])))
-    room = RoomSpec(size=ROOM, floor=_material(0.4), walls=_material(0.7), ceiling=_material(0.8),
+    room = box_room(ROOM, floor=_material(0.4), walls=_material(0.7), ceiling=_material(0.8),
                     light_power_w=120.0, light_color=(1.0, 0.95, 0.9))
     return SceneSpec(index=0, seed=0, room=room, persons=[person], cameras=[cam])
 

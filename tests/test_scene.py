@@ -22,7 +22,7 @@ def test_same_seed_same_scene_and_different_index_differs():
 @pytest.mark.parametrize("index", range(8))
 def test_people_stand_in_the_room_apart_and_cameras_see_them(index):
     spec = build_scene(RECIPE, index)
-    half = np.array(spec.room.size[:2]) / 2
+    half = np.array(spec.room.meta["size"][:2]) / 2
     assert 2 <= len(spec.persons) <= 4
     for p in spec.persons:
         v = p.meshes[0].vertices
@@ -35,7 +35,7 @@ def test_people_stand_in_the_room_apart_and_cameras_see_them(index):
             assert gap >= p.footprint_radius + q.footprint_radius
     for cam in spec.cameras:
         eye = cam.cam2world[:3, 3]
-        assert (np.abs(eye[:2]) < half).all() and 0 < eye[2] < spec.room.size[2]
+        assert (np.abs(eye[:2]) < half).all() and 0 < eye[2] < spec.room.height
         R = cam.cam2world[:3, :3]
         np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-9)
         assert np.isclose(np.linalg.det(R), 1.0)

@@ -26,7 +26,7 @@ def add_person(context: bpy.types.Context, seed: int, arm_down_deg: float,
                elbow_deg: float) -> bpy.types.Object:
     """Link a new person mesh at the 3D cursor; phenotype drawn from ``seed``."""
     from datagen.blender import bpy_helpers as bh
-    from datagen.blender.renderer import AOV_PART, AOV_TEMPLATE, AOV_UV
+    from datagen.blender.person_builder import AOV_PART, AOV_TEMPLATE, AOV_UV
     from datagen.humans import body_model, sample_phenotype
 
     body = body_model()

@@ -13,16 +13,15 @@ import time
 from pathlib import Path
 
 import bpy
+import mathutils
 import numpy as np
 
 from datagen.blender import bpy_helpers as bh
+from datagen.blender.materials import build_material
+from datagen.blender.person_builder import AOV_PART, AOV_TEMPLATE, AOV_UV, person_objects
 from datagen.codecs import decode_png, read_exr_file
 from datagen.shards import ViewData
-from datagen.spec import RoomSpec, SceneSpec
-
-AOV_TEMPLATE = "hg_template"
-AOV_UV = "hg_uv"
-AOV_PART = "hg_part"
+from datagen.spec import LightSpec, RoomSpec, SceneSpec, StaticMesh
 NO_HIT_DEPTH = 1e9  # Cycles writes 1e10 where a ray escapes
 DATA_PASS_FILTER_WIDTH = 0.01  # px: the single sample sits on the pixel centre
 
@@ -57,10 +56,9 @@ class BlenderRenderer:
         _build_room(scene, spec.room)
         hidden_in_body_pass = []
         for person in spec.persons:
-            for k, part in enumerate(person.meshes):
-                obj = _person_mesh(person.id, k, part, person.skin_color)
+            for obj in person_objects(person):
                 bh.link(obj, scene)
-                if part.role != "body":
+                if obj["hamgen_role"] != "body":
                     hidden_in_body_pass.append(obj)
         cameras = [bh.link(bh.camera_object(c.name, c.K, c.cam2world, c.width, c.height), scene)
                    for c in spec.cameras]
@@ -102,9 +100,6 @@ class BlenderRenderer:
             aov = layer.aovs.add()
             aov.name = name
             aov.type = kind
-        world = bpy.data.worlds.new("world")
-        world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.05, 0.05, 0.06, 1)
-        scene.world = world
 
     def _render_view(self, scene: bpy.types.Scene, cam: bpy.types.Object, name: str,
                      hidden: list[bpy.types.Object], tmp: Path) -> ViewData:
@@ -179,49 +174,44 @@ def _read_passes(path: Path) -> dict[str, np.ndarray]:
 
 
 def _build_room(scene: bpy.types.Scene, room: RoomSpec) -> None:
-    hx, hy = room.size[0] / 2.0, room.size[1] / 2.0
-    h = room.size[2]
-    # Quads as two triangles each, wound so normals face into the room.
-    surfaces = {
-        "floor": ([(-hx, -hy, 0), (hx, -hy, 0), (hx, hy, 0), (-hx, hy, 0)], room.floor),
-        "ceiling": ([(-hx, -hy, h), (-hx, hy, h), (hx, hy, h), (hx, -hy, h)], room.ceiling),
-        "wall_south": ([(-hx, -hy, 0), (-hx, -hy, h), (hx, -hy, h), (hx, -hy, 0)], room.walls),
-        "wall_north": ([(-hx, hy, 0), (hx, hy, 0), (hx, hy, h), (-hx, hy, h)], room.walls),
-        "wall_west": ([(-hx, -hy, 0), (-hx, hy, 0), (-hx, hy, h), (-hx, -hy, h)], room.walls),
-        "wall_east": ([(hx, -hy, 0), (hx, -hy, h), (hx, hy, h), (hx, hy, 0)], room.walls),
-    }
-    for name, (corners, material) in surfaces.items():
-        obj = bh.mesh_object(name, np.array(corners, dtype=float),
-                             np.array([[0, 1, 2], [0, 2, 3]]), smooth=False)
-        obj.data.materials.append(bh.principled_material(
-            f"{name}_mat", material.base_color, material.roughness,
-            noise_color=material.noise_color, noise_scale_m=material.noise_scale_m))
-        obj.pass_index = 0
-        bh.link(obj, scene)
-    light_data = bpy.data.lights.new("ceiling_light", "AREA")
-    light_data.shape = "RECTANGLE"
-    light_data.size = room.size[0] / 3.0
-    light_data.size_y = room.size[1] / 3.0
-    light_data.energy = room.light_power_w
-    light_data.color = room.light_color
-    light = bpy.data.objects.new("ceiling_light", light_data)
-    light.location = (0.0, 0.0, h - 0.02)
-    bh.link(light, scene)
+    world = bpy.data.worlds.new("world")
+    background = world.node_tree.nodes["Background"]
+    background.inputs["Color"].default_value = (*room.world_color, 1.0)
+    background.inputs["Strength"].default_value = room.world_strength
+    scene.world = world
+    for mesh in room.meshes:
+        bh.link(_static_object(mesh), scene)
+    for light in room.lights:
+        bh.link(_light_object(light), scene)
 
 
-def _person_mesh(pid: int, k: int, part, skin_color) -> bpy.types.Object:
-    name = f"person{pid:02d}_{part.role}{k}"
-    if part.role == "body":
-        obj = bh.mesh_object(name, part.vertices, part.faces, corner_uv=part.uv,
-                             point_vectors={AOV_TEMPLATE: part.template},
-                             face_floats={AOV_PART: part.part.astype(np.float32)})
-        mat = bh.principled_material(f"{name}_skin", skin_color, 0.5)
-        bh.add_aov_outputs(mat, {AOV_TEMPLATE: AOV_TEMPLATE}, {AOV_PART: AOV_PART}, uv_aov=AOV_UV)
-    else:
-        obj = bh.mesh_object(name, part.vertices, part.faces)
-        mat = bh.principled_material(f"{name}_fabric", (0.3, 0.3, 0.35), 0.8)
-    obj.data.materials.append(mat)
-    obj.pass_index = pid
+def _static_object(mesh: StaticMesh) -> bpy.types.Object:
+    obj = bh.mesh_object(mesh.name, mesh.vertices, mesh.faces, smooth=False)
+    for k, material in enumerate(mesh.materials):
+        obj.data.materials.append(build_material(f"{mesh.name}_mat{k}", material))
+    if mesh.face_material is not None:
+        obj.data.polygons.foreach_set("material_index",
+                                      np.ascontiguousarray(mesh.face_material, dtype=np.int32))
+    obj.pass_index = 0
+    return obj
+
+
+def _light_object(light: LightSpec) -> bpy.types.Object:
+    data = bpy.data.lights.new(light.name, light.kind)
+    data.energy = light.energy
+    data.color = light.color
+    if light.kind == "AREA":
+        data.shape = "RECTANGLE"
+        data.size, data.size_y = light.size, light.size_y
+    elif light.kind in ("POINT", "SPOT"):
+        data.shadow_soft_size = light.size
+        if light.kind == "SPOT":
+            data.spot_size = np.deg2rad(light.spot_angle_deg)
+    obj = bpy.data.objects.new(light.name, data)
+    obj.location = light.location
+    # Blender lights shine along their local -Z.
+    obj.rotation_mode = "QUATERNION"
+    obj.rotation_quaternion = mathutils.Vector(light.direction).to_track_quat("-Z", "Y")
     return obj
 
 
