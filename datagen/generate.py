@@ -117,7 +117,7 @@ def generate(recipe: Recipe, out: str | Path, *, force: bool = False, rgb: bool 
              progress: Callable[[str], None] = lambda msg: print(msg, file=sys.stderr, flush=True),
              ) -> dict[str, Any] | None:
     """Render the recipe's shards into ``out``; returns the manifest once every shard exists."""
-    from datagen.blender.renderer import BlenderRenderer, RenderSettings
+    from datagen.blender.renderer import BlenderRenderer, render_settings
 
     out = Path(out)
     shards = range(recipe.num_shards) if shards is None else shards
@@ -129,7 +129,7 @@ def generate(recipe: Recipe, out: str | Path, *, force: bool = False, rgb: bool 
     # Only this run's shards: another machine may be writing other shards into the same folder.
     for shard in shards:
         (out / (shard_name(shard) + TMP_SUFFIX)).unlink(missing_ok=True)
-    settings = RenderSettings(samples=recipe.render.samples, denoise=recipe.render.denoise, rgb=rgb)
+    settings = render_settings(recipe.render, rgb=rgb)
     renderer = BlenderRenderer(settings)
     t_start = time.perf_counter()
     done_scenes = done_views = 0

@@ -20,6 +20,7 @@ from datagen.blender import bpy_helpers as bh
 from datagen.blender.materials import build_material
 from datagen.blender.person_builder import AOV_PART, AOV_TEMPLATE, AOV_UV, person_objects
 from datagen.codecs import decode_png, read_exr_file
+from datagen.recipe import RenderRecipe
 from datagen.shards import ViewData
 from datagen.spec import LightSpec, RoomSpec, SceneSpec, StaticMesh
 NO_HIT_DEPTH = 1e9  # Cycles writes 1e10 where a ray escapes
@@ -32,6 +33,11 @@ class RenderSettings:
     denoise: bool = True
     rgb: bool = True
     device: str = "CPU"
+
+
+def render_settings(render: RenderRecipe, rgb: bool = True) -> RenderSettings:
+    """The renderer settings a recipe's ``render`` section asks for."""
+    return RenderSettings(samples=render.samples, denoise=render.denoise, rgb=rgb)
 
 
 @dataclasses.dataclass
