@@ -48,6 +48,13 @@ class RenderTimings:
     read_s: float = 0.0
 
 
+@dataclasses.dataclass
+class BuiltScene:
+    scene: bpy.types.Scene
+    cameras: list[bpy.types.Object]
+    hidden_in_body_pass: list[bpy.types.Object]  # garments and hair
+
+
 class BlenderRenderer:
     """One Blender session; :meth:`render` resets the file, so sessions can be reused."""
 
@@ -55,7 +62,8 @@ class BlenderRenderer:
         self.settings = settings
         self.timings = RenderTimings()
 
-    def render(self, spec: SceneSpec) -> list[ViewData]:
+    def build(self, spec: SceneSpec) -> BuiltScene:
+        """Reset Blender and translate ``spec`` into a ready-to-render scene."""
         t0 = time.perf_counter()
         scene = bh.reset_scene()
         self._configure(scene)
@@ -69,14 +77,17 @@ class BlenderRenderer:
         cameras = [bh.link(bh.camera_object(c.name, c.K, c.cam2world, c.width, c.height), scene)
                    for c in spec.cameras]
         self.timings.build_s += time.perf_counter() - t0
+        return BuiltScene(scene, cameras, hidden_in_body_pass)
 
+    def render(self, spec: SceneSpec) -> list[ViewData]:
+        built = self.build(spec)
         views = []
         with tempfile.TemporaryDirectory(prefix="hamgen-render-") as tmp:
-            for cam_spec, cam in zip(spec.cameras, cameras):
-                scene.render.resolution_x = cam_spec.width
-                scene.render.resolution_y = cam_spec.height
-                views.append(self._render_view(scene, cam, cam_spec.name, hidden_in_body_pass,
-                                               Path(tmp)))
+            for cam_spec, cam in zip(spec.cameras, built.cameras):
+                built.scene.render.resolution_x = cam_spec.width
+                built.scene.render.resolution_y = cam_spec.height
+                views.append(self._render_view(built.scene, cam, cam_spec.name,
+                                               built.hidden_in_body_pass, Path(tmp)))
         return views
 
     def _configure(self, scene: bpy.types.Scene) -> None:
