@@ -78,12 +78,32 @@ class CamerasRecipe:
 
 @dataclasses.dataclass(frozen=True)
 class RenderRecipe:
-    samples: int = 16
+    # Named Cycles settings of the RGB render (datagen/render_presets.py); samples > 0 and
+    # denoise override the preset's.
+    preset: str = "default"
+    samples: int = 0
     denoise: bool = True
+    # "auto": the first GPU Cycles finds (OptiX, CUDA, HIP, oneAPI), else the CPU.
+    device: str = "auto"
+    # png8: sRGB 8-bit PNG (Standard view transform); png16: sRGB 16-bit PNG; exr: linear
+    # scene-referred half-float EXR.
+    rgb_format: str = "png8"
 
     def check(self, path: str) -> None:
-        if not 1 <= self.samples <= 65536:
-            raise RecipeError(f"{path}.samples: must be in [1, 65536], got {self.samples}")
+        from datagen.render_presets import DEVICES, PRESETS, RGB_FORMATS
+
+        if self.preset not in PRESETS:
+            raise RecipeError(f"{path}.preset: unknown preset {self.preset!r} "
+                              f"(allowed: {', '.join(PRESETS)})")
+        if not 0 <= self.samples <= 65536:
+            raise RecipeError(f"{path}.samples: must be in [0, 65536] (0 = the preset's), "
+                              f"got {self.samples}")
+        if self.device not in DEVICES:
+            raise RecipeError(f"{path}.device: must be one of {', '.join(DEVICES)}, "
+                              f"got {self.device!r}")
+        if self.rgb_format not in RGB_FORMATS:
+            raise RecipeError(f"{path}.rgb_format: must be one of {', '.join(RGB_FORMATS)}, "
+                              f"got {self.rgb_format!r}")
 
 
 @dataclasses.dataclass(frozen=True)

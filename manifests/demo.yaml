@@ -19,5 +19,4 @@ cameras:
   height_m: [1.0, 1.8]
   arc_deg: 120.0
 render:
-  samples: 16
-  denoise: true
+  preset: default

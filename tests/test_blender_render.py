@@ -57,8 +57,9 @@ def make_spec(with_garment: bool) -> SceneSpec:
 @pytest.fixture(scope="module")
 def rendered():
     from datagen.blender.renderer import BlenderRenderer, RenderSettings
+    from datagen.render_presets import preset
 
-    renderer = BlenderRenderer(RenderSettings(samples=4, denoise=True))
+    renderer = BlenderRenderer(RenderSettings(preset=preset("draft"), device="cpu"))
     out = {}
     for garment in (False, True):
         spec = make_spec(garment)

@@ -12,7 +12,8 @@ def test_demo_recipe_loads_and_resolves_defaults():
     assert recipe.name == "demo"
     assert recipe.num_shards == -(-recipe.scenes // recipe.scenes_per_shard)
     resolved = recipe.to_dict()
-    assert resolved["render"] == {"samples": recipe.render.samples, "denoise": True}
+    assert resolved["render"] == {"preset": "default", "samples": recipe.render.samples,
+                                  "denoise": True, "device": "auto", "rgb_format": "png8"}
     assert recipe_from_dict(resolved) == recipe  # the resolved recipe is itself a valid recipe
 
 
@@ -35,6 +36,9 @@ def test_sha256_depends_on_content_only():
     ({"persons": {"count": [3, 1]}}, "recipe.persons.count"),
     ({"name": "bad name!"}, "recipe.name"),
     ({"room": 5}, "recipe.room: expected a mapping"),
+    ({"render": {"preset": "ultra"}}, "recipe.render.preset: unknown preset 'ultra'"),
+    ({"render": {"device": "tpu"}}, "recipe.render.device: must be one of auto, cpu, gpu"),
+    ({"render": {"rgb_format": "jpg"}}, "recipe.render.rgb_format: must be one of"),
 ])
 def test_bad_values_name_the_key(data, message):
     with pytest.raises(RecipeError, match=message.replace(".", r"\.").replace("[", r"\[")):

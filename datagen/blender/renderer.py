@@ -21,6 +21,7 @@ from datagen.blender.materials import build_material
 from datagen.blender.person_builder import AOV_PART, AOV_TEMPLATE, AOV_UV, person_objects
 from datagen.codecs import decode_png, read_exr_file
 from datagen.recipe import RenderRecipe
+from datagen.render_presets import RenderPreset, preset
 from datagen.shards import ViewData
 from datagen.spec import LightSpec, RoomSpec, SceneSpec, StaticMesh
 NO_HIT_DEPTH = 1e9  # Cycles writes 1e10 where a ray escapes
@@ -29,15 +30,49 @@ DATA_PASS_FILTER_WIDTH = 0.01  # px: the single sample sits on the pixel centre
 
 @dataclasses.dataclass
 class RenderSettings:
-    samples: int = 16
-    denoise: bool = True
-    rgb: bool = True
-    device: str = "CPU"
+    preset: RenderPreset = dataclasses.field(default_factory=lambda: preset("default"))
+    rgb: bool = True  # False: only the exact data passes (geometry-only datasets)
+    device: str = "auto"  # "auto", "cpu" or "gpu"
+    rgb_format: str = "png8"
 
 
 def render_settings(render: RenderRecipe, rgb: bool = True) -> RenderSettings:
     """The renderer settings a recipe's ``render`` section asks for."""
-    return RenderSettings(samples=render.samples, denoise=render.denoise, rgb=rgb)
+    overrides: dict[str, object] = {"denoise": render.denoise}
+    if render.samples > 0:
+        overrides["samples"] = render.samples
+    return RenderSettings(preset=preset(render.preset, **overrides), rgb=rgb,
+                          device=render.device, rgb_format=render.rgb_format)
+
+
+class DeviceError(RuntimeError):
+    """``device: gpu`` was asked for but Cycles finds no GPU."""
+
+
+GPU_BACKENDS = ("OPTIX", "CUDA", "HIP", "ONEAPI", "METAL")
+
+
+def select_device(choice: str) -> tuple[str, str]:
+    """(Cycles device "CPU"/"GPU", backend name) for ``choice`` in auto/cpu/gpu."""
+    if choice == "cpu":
+        return "CPU", "CPU"
+    prefs = bpy.context.preferences.addons["cycles"].preferences
+    available = {t[0] for t in prefs.get_device_types(bpy.context)}
+    for backend in GPU_BACKENDS:
+        if backend not in available:
+            continue
+        prefs.compute_device_type = backend
+        prefs.refresh_devices()
+        gpus = [d for d in prefs.get_devices_for_type(backend) if d.type != "CPU"]
+        if gpus:
+            for d in prefs.get_devices_for_type(backend):
+                d.use = d.type != "CPU"
+            return "GPU", backend
+    if choice == "gpu":
+        raise DeviceError("render.device is 'gpu' but Cycles finds no OptiX/CUDA/HIP/oneAPI/"
+                          "Metal device on this machine")
+    prefs.compute_device_type = "NONE"
+    return "CPU", "CPU"
 
 
 @dataclasses.dataclass
@@ -61,6 +96,7 @@ class BlenderRenderer:
     def __init__(self, settings: RenderSettings) -> None:
         self.settings = settings
         self.timings = RenderTimings()
+        self.backend = "CPU"
 
     def build(self, spec: SceneSpec) -> BuiltScene:
         """Reset Blender and translate ``spec`` into a ready-to-render scene."""
@@ -91,22 +127,35 @@ class BlenderRenderer:
         return views
 
     def _configure(self, scene: bpy.types.Scene) -> None:
-        s = self.settings
+        s, p = self.settings, self.settings.preset
         scene.render.engine = "CYCLES"
-        scene.cycles.device = s.device
+        scene.cycles.device, self.backend = select_device(s.device)
         scene.render.resolution_percentage = 100
         scene.render.pixel_aspect_x = scene.render.pixel_aspect_y = 1.0
         scene.render.use_persistent_data = True
         scene.render.film_transparent = False
-        scene.cycles.use_adaptive_sampling = True
-        scene.cycles.use_light_tree = True
-        scene.cycles.max_bounces = 4
-        scene.cycles.diffuse_bounces = 2
-        scene.cycles.glossy_bounces = 2
-        scene.cycles.transmission_bounces = 4
-        scene.cycles.transparent_max_bounces = 8
-        scene.cycles.sample_clamp_indirect = 10.0
-        scene.cycles.seed = 0
+        c = scene.cycles
+        c.samples = p.samples
+        c.use_adaptive_sampling = True
+        c.adaptive_threshold = p.adaptive_threshold
+        c.adaptive_min_samples = p.adaptive_min_samples
+        c.use_light_tree = True
+        c.max_bounces = p.max_bounces
+        c.diffuse_bounces = p.diffuse_bounces
+        c.glossy_bounces = p.glossy_bounces
+        c.transmission_bounces = p.transmission_bounces
+        c.transparent_max_bounces = p.transparent_max_bounces
+        c.volume_bounces = 0
+        c.sample_clamp_direct = 0.0
+        c.sample_clamp_indirect = p.sample_clamp_indirect
+        c.caustics_reflective = c.caustics_refractive = p.caustics
+        c.use_denoising = p.denoise
+        c.denoiser = "OPENIMAGEDENOISE"
+        c.denoising_input_passes = "RGB_ALBEDO_NORMAL"
+        c.denoising_prefilter = p.denoising_prefilter
+        c.denoising_quality = p.denoising_quality
+        c.denoising_use_gpu = scene.cycles.device == "GPU"
+        c.seed = 0
         scene.view_settings.view_transform = "Standard"
         scene.view_settings.look = "None"
         scene.display_settings.display_device = "sRGB"
@@ -129,10 +178,7 @@ class BlenderRenderer:
             img.file_format = "PNG"
             img.color_mode = "RGB"
             img.color_depth = "8"
-            with bh.overridden(scene.cycles, samples=s.samples, use_denoising=s.denoise,
-                               denoiser="OPENIMAGEDENOISE",
-                               denoising_input_passes="RGB_ALBEDO_NORMAL"):
-                bh.render_to_file(scene, cam, str(tmp / f"{name}.rgb.png"))
+            bh.render_to_file(scene, cam, str(tmp / f"{name}.rgb.png"))
             self.timings.rgb_s += time.perf_counter() - t0
             rgb = decode_png((tmp / f"{name}.rgb.png").read_bytes())
         else:
