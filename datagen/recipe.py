@@ -51,16 +51,31 @@ class PersonsRecipe:
             raise RecipeError(f"{path}.spacing: must be in [0, 2] metres, got {self.spacing}")
 
 
+CAMERA_RIGS = ("arc", "ring", "free", "video")
+
+
 @dataclasses.dataclass(frozen=True)
 class CamerasRecipe:
-    views: int = 3
-    width: int = 160
-    height: int = 120
-    hfov_deg: Range = (50.0, 70.0)
-    distance: Range = (2.0, 3.5)
-    height_m: Range = (1.0, 1.8)
-    # Azimuth span of the ring the views are spread over (360 = all around).
+    # Cameras per scene for the arc, ring and free rigs (a video rig has video_frames instead).
+    views: int = 4
+    width: int = 224
+    height: int = 168
+    # Each scene draws one rig with these weights: "arc" (views spread over arc_deg around the
+    # people), "ring" (all around), "free" (anywhere in free space, each aimed at a person),
+    # "video" (a smooth trajectory of closely spaced frames).
+    rigs: dict[str, float] = dataclasses.field(
+        default_factory=lambda: {"arc": 0.4, "ring": 0.2, "free": 0.3, "video": 0.1})
+    hfov_deg: Range = (40.0, 90.0)
+    # Standard deviation of the principal point from the image centre, fraction of the size.
+    principal_jitter: float = 0.01
+    distance: Range = (1.8, 4.0)  # horizontal distance to the people looked at (arc, ring)
+    height_m: Range = (0.8, 2.2)
     arc_deg: float = 120.0
+    video_frames: tuple[int, int] = (8, 16)
+    video_speed_mps: Range = (0.4, 1.2)  # at 30 frames per second
+    # Cameras keep this far from walls, furniture boxes, floor and ceiling (metres).
+    clearance_m: float = 0.25
+    min_keypoints_in_frame: float = 0.6
 
     def check(self, path: str) -> None:
         if not 1 <= self.views <= 64:
@@ -69,11 +84,27 @@ class CamerasRecipe:
             value = getattr(self, key)
             if not 16 <= value <= 4096:
                 raise RecipeError(f"{path}.{key}: must be in [16, 4096] pixels, got {value}")
+        check_weights(self.rigs, f"{path}.rigs", CAMERA_RIGS)
+        if not self.rigs:
+            raise RecipeError(f"{path}.rigs: give at least one rig ({', '.join(CAMERA_RIGS)})")
         check_range(self.hfov_deg, f"{path}.hfov_deg", 10.0, 120.0)
+        if not 0.0 <= self.principal_jitter <= 0.1:
+            raise RecipeError(f"{path}.principal_jitter: must be in [0, 0.1], "
+                              f"got {self.principal_jitter}")
         check_range(self.distance, f"{path}.distance", 0.5, 20.0)
         check_range(self.height_m, f"{path}.height_m", 0.2, 5.0)
         if not 0.0 <= self.arc_deg <= 360.0:
             raise RecipeError(f"{path}.arc_deg: must be in [0, 360], got {self.arc_deg}")
+        lo, hi = self.video_frames
+        if not 2 <= lo <= hi <= 300:
+            raise RecipeError(f"{path}.video_frames: need 2 <= low <= high <= 300, "
+                              f"got {list(self.video_frames)}")
+        check_range(self.video_speed_mps, f"{path}.video_speed_mps", 0.0, 5.0)
+        if not 0.0 <= self.clearance_m <= 2.0:
+            raise RecipeError(f"{path}.clearance_m: must be in [0, 2], got {self.clearance_m}")
+        if not 0.0 < self.min_keypoints_in_frame <= 1.0:
+            raise RecipeError(f"{path}.min_keypoints_in_frame: must be in (0, 1], "
+                              f"got {self.min_keypoints_in_frame}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -107,6 +138,33 @@ class RenderRecipe:
 
 
 @dataclasses.dataclass(frozen=True)
+class WorkersRecipe:
+    """How shards are rendered, not what they hold: left out of :meth:`Recipe.sha256`, so
+    changing it neither changes the data nor locks a half-rendered folder."""
+
+    # A Blender worker process is replaced after the shard in which it reaches this many scenes
+    # (Blender's memory grows over long sessions).
+    recycle_after: int = 20
+    # A shard whose worker crashed is rendered again up to this many times.
+    retries: int = 2
+    # Resources each shard task asks of Ray (``--executor ray``).
+    cpus_per_task: float = 1.0
+    gpus_per_task: float = 0.0
+
+    def check(self, path: str) -> None:
+        if self.recycle_after < 1:
+            raise RecipeError(f"{path}.recycle_after: must be >= 1, got {self.recycle_after}")
+        if not 0 <= self.retries <= 10:
+            raise RecipeError(f"{path}.retries: must be in [0, 10], got {self.retries}")
+        if not 0.0 < self.cpus_per_task <= 1024:
+            raise RecipeError(f"{path}.cpus_per_task: must be in (0, 1024], "
+                              f"got {self.cpus_per_task}")
+        if not 0.0 <= self.gpus_per_task <= 64:
+            raise RecipeError(f"{path}.gpus_per_task: must be in [0, 64], "
+                              f"got {self.gpus_per_task}")
+
+
+@dataclasses.dataclass(frozen=True)
 class Recipe:
     name: str = "dataset"
     seed: int = 0
@@ -116,6 +174,7 @@ class Recipe:
     persons: PersonsRecipe = PersonsRecipe()
     cameras: CamerasRecipe = CamerasRecipe()
     render: RenderRecipe = RenderRecipe()
+    workers: WorkersRecipe = WorkersRecipe()
 
     def check(self, path: str = "recipe") -> None:
         if not self.name or not self.name.replace("-", "").replace("_", "").isalnum():
@@ -136,7 +195,9 @@ class Recipe:
         return json.loads(json.dumps(dataclasses.asdict(self)))
 
     def sha256(self) -> str:
-        canonical = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        """Hash of what the data depends on: every section but ``workers``."""
+        content = {k: v for k, v in self.to_dict().items() if k != "workers"}
+        canonical = json.dumps(content, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(canonical.encode()).hexdigest()
 
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from datagen.cameras import CameraPlacementError, place_cameras
 from datagen.humans import body_model, sample_phenotype
 from datagen.recipe import Recipe
 from datagen.spec import (
-    CameraSpec,
     FloorGrid,
     LightSpec,
     Material,
@@ -16,12 +16,9 @@ from datagen.spec import (
     RoomSpec,
     SceneSpec,
     StaticMesh,
-    intrinsics,
-    look_at_cam2world,
 )
 
-WALL_MARGIN = 0.25  # cameras keep this far from walls, floor and ceiling
-MIN_KEYPOINTS_IN_FRAME = 0.6
+ATTEMPTS = 8  # a scene whose constraints cannot be met is redrawn from a derived seed
 
 
 class SceneError(RuntimeError):
@@ -35,12 +32,27 @@ def scene_seed(recipe_seed: int, index: int) -> int:
 
 
 def build_scene(recipe: Recipe, index: int) -> SceneSpec:
+    """The scene of global index ``index``: room, then people, then cameras.
+
+    When a draw cannot satisfy its constraints (people do not fit, no camera sees anyone), the
+    scene is drawn again from ``SeedSequence([seed, attempt])``: still a pure function of the
+    recipe and the index.
+    """
     seed = scene_seed(recipe.seed, index)
-    rng = np.random.default_rng(seed)
-    room = _sample_room(recipe, rng)
-    persons = _place_persons(recipe, room, rng)
-    cameras = _place_cameras(recipe, room, persons, rng)
-    return SceneSpec(index=index, seed=seed, room=room, persons=persons, cameras=cameras)
+    failures = []
+    for attempt in range(ATTEMPTS):
+        rng = np.random.default_rng(seed if attempt == 0 else np.random.SeedSequence([seed, attempt]))
+        try:
+            room = _sample_room(recipe, rng)
+            persons = _place_persons(recipe, room, rng)
+            rig, cameras = place_cameras(recipe.cameras, room, persons, rng)
+        except (SceneError, CameraPlacementError) as exc:
+            failures.append(str(exc))
+            continue
+        return SceneSpec(index=index, seed=seed, room=room, persons=persons, cameras=cameras,
+                         rig=rig, attempt=attempt)
+    raise SceneError(f"scene {index} (seed {seed}): no valid draw in {ATTEMPTS} attempts; "
+                     f"last: {failures[-1]}")
 
 
 def _uniform(rng: np.random.Generator, r: tuple[float, float]) -> float:
@@ -152,53 +164,3 @@ def _place_persons(recipe: Recipe, room: RoomSpec, rng: np.random.Generator) -> 
             footprint_radius=radius,
         ))
     return persons
-
-
-def keypoints_in_frame(cam: CameraSpec, joints: np.ndarray) -> float:
-    uv, z = cam.project(joints)
-    inside = (z > 0.05) & (uv[:, 0] >= -0.5) & (uv[:, 0] <= cam.width - 0.5) \
-        & (uv[:, 1] >= -0.5) & (uv[:, 1] <= cam.height - 0.5)
-    return float(inside.mean())
-
-
-def _place_cameras(recipe: Recipe, room: RoomSpec, persons: list[PersonSpec],
-                   rng: np.random.Generator) -> list[CameraSpec]:
-    cfg = recipe.cameras
-    half = np.array(room.meta["size"][:2]) / 2.0 - WALL_MARGIN
-    centre = np.mean([p.position for p in persons], axis=0)
-    target_z = float(np.mean([p.joints3d[:, 2].max() for p in persons]) * 0.55)
-    base_az = rng.uniform(-np.pi, np.pi)
-    step = np.deg2rad(cfg.arc_deg) / max(cfg.views - (0 if cfg.arc_deg >= 360 else 1), 1)
-    cameras = []
-    for v in range(cfg.views):
-        for attempt in range(300):
-            jitter = rng.uniform(-0.5, 0.5) * step * 0.5 if attempt < 150 else rng.uniform(-np.pi, np.pi)
-            az = base_az + v * step + jitter
-            dist = _uniform(rng, cfg.distance)
-            height = min(_uniform(rng, cfg.height_m), room.height - WALL_MARGIN)
-            eye_xy = centre + dist * np.array([np.cos(az), np.sin(az)])
-            if np.any(np.abs(eye_xy) > half):
-                # Slide the camera in along its ray until it is inside the room.
-                t = np.min(np.where(np.abs(eye_xy - centre) > 1e-9,
-                                    (half * np.sign(eye_xy - centre) - centre) / (eye_xy - centre),
-                                    np.inf))
-                eye_xy = centre + (eye_xy - centre) * min(t, 1.0)
-            if any(np.linalg.norm(eye_xy - np.array(p.position)) < p.footprint_radius + 1.0
-                   for p in persons):
-                continue
-            eye = np.array([eye_xy[0], eye_xy[1], height])
-            target = np.array([centre[0], centre[1], target_z]) + rng.normal(0.0, 0.1, size=3)
-            hfov = _uniform(rng, cfg.hfov_deg)
-            cx = (cfg.width - 1) / 2.0 + rng.normal(0.0, 0.01 * cfg.width)
-            cy = (cfg.height - 1) / 2.0 + rng.normal(0.0, 0.01 * cfg.height)
-            cam = CameraSpec(
-                name=f"v{v:02d}", width=cfg.width, height=cfg.height,
-                K=intrinsics(cfg.width, cfg.height, hfov, cx, cy),
-                cam2world=look_at_cam2world(eye, target),
-            )
-            if max(keypoints_in_frame(cam, p.joints3d) for p in persons) >= MIN_KEYPOINTS_IN_FRAME:
-                cameras.append(cam)
-                break
-        else:
-            raise SceneError(f"no camera position for view v{v:02d} sees a person")
-    return cameras

@@ -276,12 +276,16 @@ class SceneSpec:
     room: RoomSpec
     persons: list[PersonSpec]
     cameras: list[CameraSpec]
+    rig: str = "arc"  # the camera rig that placed the views (datagen/cameras.py)
+    attempt: int = 0  # which redraw of the scene's seed satisfied its constraints
 
     def to_json(self) -> dict[str, Any]:
         """The scene record of ``scene-NNNNNNN.json``, without the render-time keypoints2d."""
         return {
             "scene": self.index,
             "seed": self.seed,
+            "attempt": self.attempt,
+            "rig": self.rig,
             "room": self.room.to_json(),
             "views": [c.to_json() for c in self.cameras],
             "persons": [p.to_json() for p in self.persons],

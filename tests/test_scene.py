@@ -3,7 +3,8 @@ import pytest
 
 from datagen.humans import PART_NAMES, TEMPLATE_BOX, body_model
 from datagen.recipe import recipe_from_dict
-from datagen.scene import MIN_KEYPOINTS_IN_FRAME, build_scene, keypoints_in_frame, scene_seed
+from datagen.cameras import keypoints_in_frame
+from datagen.scene import build_scene, scene_seed
 from datagen.spec import intrinsics, look_at_cam2world
 
 RECIPE = recipe_from_dict({"name": "t", "seed": 7, "scenes": 20,
@@ -39,7 +40,7 @@ def test_people_stand_in_the_room_apart_and_cameras_see_them(index):
         R = cam.cam2world[:3, :3]
         np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-9)
         assert np.isclose(np.linalg.det(R), 1.0)
-        assert max(keypoints_in_frame(cam, p.joints3d) for p in spec.persons) >= MIN_KEYPOINTS_IN_FRAME
+        assert max(keypoints_in_frame(cam, p.joints3d).mean() for p in spec.persons) >= 0.6
 
 
 def test_look_at_and_intrinsics_follow_opencv():

@@ -1,0 +1,280 @@
+"""Camera rigs: where the views of a scene are, what they see. Pure numpy, no bpy.
+
+Rigs (``recipe.cameras.rigs`` picks one per scene by weight):
+
+- ``arc``: ``views`` cameras spread over ``arc_deg`` of azimuth around the people, each at its own
+  distance and height, aimed at the group;
+- ``ring``: the same all around (360 degrees);
+- ``free``: each camera anywhere in the free space, aimed at one person;
+- ``video``: a smooth trajectory of ``video_frames`` closely spaced frames (30 fps at a walking
+  or panning speed), one set of intrinsics.
+
+Every camera is inside the room (at least ``clearance_m`` from the outline, floor and ceiling),
+outside every furniture box and wall, not closer than 0.5 m to a person, and sees at least one
+person with ``min_keypoints_in_frame`` of their keypoints inside the image and unoccluded by
+furniture boxes and walls.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from datagen.recipe import CamerasRecipe
+from datagen.spec import CameraSpec, PersonSpec, RoomSpec, intrinsics, look_at_cam2world
+
+FPS = 30.0
+PERSON_CLEARANCE_M = 0.5
+
+
+class CameraPlacementError(RuntimeError):
+    """No camera position satisfies the rig's constraints in this scene."""
+
+
+def keypoints_in_frame(cam: CameraSpec, joints: np.ndarray) -> np.ndarray:
+    """(N,) bool: joints (N, 3) in front of the camera and inside the image."""
+    uv, z = cam.project(joints)
+    return (z > 0.05) & (uv[:, 0] >= -0.5) & (uv[:, 0] <= cam.width - 0.5) \
+        & (uv[:, 1] >= -0.5) & (uv[:, 1] <= cam.height - 0.5)
+
+
+def segments_hit_boxes(start: np.ndarray, ends: np.ndarray, lo: np.ndarray,
+                       hi: np.ndarray) -> np.ndarray:
+    """(N,) bool: whether the segment start -> ends[n] passes through any box [lo[k], hi[k]].
+
+    start (3,), ends (N, 3), lo/hi (K, 3). Slab test on the open segment (0, 1), so a segment
+    that ends on a box face (a keypoint on a seat) is not blocked by it.
+    """
+    if len(lo) == 0:
+        return np.zeros(len(ends), dtype=bool)
+    d = ends - start  # (N, 3)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / d[:, None, :]  # (N, 1, 3)
+        t0 = (lo[None] - start) * inv
+        t1 = (hi[None] - start) * inv
+    tmin = np.nanmax(np.minimum(t0, t1), axis=-1)  # (N, K)
+    tmax = np.nanmin(np.maximum(t0, t1), axis=-1)
+    # A zero direction component: inside the slab iff start is within it.
+    inside_slab = (start >= lo) & (start <= hi)  # (K, 3)
+    parallel = (d[:, None, :] == 0) & ~inside_slab[None]
+    hit = (tmin < tmax) & (tmax > 1e-3) & (tmin < 1.0 - 1e-3) & ~parallel.any(-1)
+    return hit.any(axis=1)
+
+
+class FreeSpace:
+    """The room as cameras see it: where a camera may be, and what blocks its lines of sight."""
+
+    def __init__(self, room: RoomSpec, persons: list[PersonSpec], clearance: float) -> None:
+        self.room = room
+        self.persons = persons
+        self.clearance = clearance
+        boxes = [(lo, hi) for name, lo, hi in room.obstacles()]
+        self.lo = np.array([b[0] for b in boxes]).reshape(-1, 3)
+        self.hi = np.array([b[1] for b in boxes]).reshape(-1, 3)
+        self.walls = [m for m in room.meshes if m.category == "wall" and m.collides]
+        # A wall mesh may span the whole outline (its box would cover the room), so walls are
+        # tested against their triangles, furniture against its boxes.
+        furniture = [i for i, (name, _, _) in enumerate(room.obstacles())
+                     if not any(w.name == name for w in self.walls)]
+        self.f_lo, self.f_hi = self.lo[furniture], self.hi[furniture]
+        self._wall_mesh = None
+        if self.walls:
+            import trimesh
+
+            self._wall_mesh = trimesh.util.concatenate([
+                trimesh.Trimesh(np.asarray(w.vertices, float), np.asarray(w.faces), process=False)
+                for w in self.walls])
+
+    def camera_ok(self, eye: np.ndarray) -> bool:
+        c = self.clearance
+        if not (c <= eye[2] <= self.room.height - c):
+            return False
+        if not self.room.contains(eye[None, :2], margin=c)[0]:
+            return False
+        if len(self.f_lo) and np.any(np.all((eye >= self.f_lo - c) & (eye <= self.f_hi + c),
+                                            axis=1)):
+            return False
+        for p in self.persons:
+            if np.linalg.norm(eye[:2] - np.asarray(p.position)) < p.footprint_radius + \
+                    PERSON_CLEARANCE_M:
+                return False
+        if self._wall_mesh is not None:
+            import trimesh
+
+            _, dist, _ = trimesh.proximity.closest_point(self._wall_mesh, eye[None])
+            if dist[0] < c:
+                return False
+        return True
+
+    def unoccluded(self, eye: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """(N,) bool: the segment eye -> point crosses no furniture box and no wall."""
+        free = ~segments_hit_boxes(eye, points, self.f_lo, self.f_hi)
+        if self._wall_mesh is not None and free.any():
+            d = points - eye
+            length = np.linalg.norm(d, axis=1)
+            locs, ray_idx, _ = self._wall_mesh.ray.intersects_location(
+                np.repeat(eye[None], len(points), 0), d / length[:, None], multiple_hits=False)
+            if len(ray_idx):
+                hit_dist = np.linalg.norm(locs - eye, axis=1)
+                blocked = ray_idx[hit_dist < length[ray_idx] - 1e-3]
+                free[blocked] = False
+        return free
+
+    def sees_a_person(self, cam: CameraSpec, min_fraction: float) -> bool:
+        eye = cam.cam2world[:3, 3]
+        for p in self.persons:
+            ok = keypoints_in_frame(cam, p.joints3d)
+            if ok.mean() < min_fraction:
+                continue
+            ok[ok] = self.unoccluded(eye, p.joints3d[ok])
+            if ok.mean() >= min_fraction:
+                return True
+        return False
+
+
+def _uniform(rng: np.random.Generator, r: tuple[float, float]) -> float:
+    return float(rng.uniform(r[0], r[1])) if r[1] > r[0] else float(r[0])
+
+
+def sample_intrinsics(cfg: CamerasRecipe, rng: np.random.Generator) -> np.ndarray:
+    hfov = _uniform(rng, cfg.hfov_deg)
+    jitter = np.clip(rng.normal(0.0, cfg.principal_jitter, size=2), -3 * cfg.principal_jitter,
+                     3 * cfg.principal_jitter)
+    cx = (cfg.width - 1) / 2.0 + jitter[0] * cfg.width
+    cy = (cfg.height - 1) / 2.0 + jitter[1] * cfg.height
+    return intrinsics(cfg.width, cfg.height, hfov, cx, cy)
+
+
+def _torso_target(p: PersonSpec) -> np.ndarray:
+    """A point between the person's hips and shoulders (COCO indices 5, 6, 11, 12)."""
+    return p.joints3d[[5, 6, 11, 12]].mean(axis=0)
+
+
+def place_cameras(cfg: CamerasRecipe, room: RoomSpec, persons: list[PersonSpec],
+                  rng: np.random.Generator) -> tuple[str, list[CameraSpec]]:
+    """(rig name, cameras) for one scene; raises :class:`CameraPlacementError`."""
+    if not persons:
+        raise CameraPlacementError("a scene needs at least one person to aim cameras at")
+    names = sorted(cfg.rigs)
+    weights = np.array([cfg.rigs[n] for n in names], dtype=float)
+    rig = names[int(rng.choice(len(names), p=weights / weights.sum()))]
+    space = FreeSpace(room, persons, cfg.clearance_m)
+    if rig in ("arc", "ring"):
+        cams = _arc_rig(cfg, space, rng, 360.0 if rig == "ring" else cfg.arc_deg)
+    elif rig == "free":
+        cams = _free_rig(cfg, space, rng)
+    else:
+        cams = _video_rig(cfg, space, rng)
+    return rig, cams
+
+
+def _camera(cfg: CamerasRecipe, name: str, K: np.ndarray, eye: np.ndarray,
+            target: np.ndarray, frame: int = 0) -> CameraSpec | None:
+    if np.linalg.norm((target - eye)[:2]) < 1e-3:
+        return None
+    return CameraSpec(name=name, width=cfg.width, height=cfg.height, K=K,
+                      cam2world=look_at_cam2world(eye, target), frame=frame)
+
+
+def _arc_rig(cfg: CamerasRecipe, space: FreeSpace, rng: np.random.Generator,
+             arc_deg: float) -> list[CameraSpec]:
+    persons = space.persons
+    centre = np.mean([p.position for p in persons], axis=0)
+    target_z = float(np.mean([_torso_target(p)[2] for p in persons]))
+    full = arc_deg >= 360.0
+    step = np.deg2rad(arc_deg) / max(cfg.views - (0 if full else 1), 1)
+    cameras: list[CameraSpec] = []
+    for _attempt_rig in range(8):
+        base_az = rng.uniform(-np.pi, np.pi)
+        cameras = []
+        for v in range(cfg.views):
+            for attempt in range(120):
+                # Stay near the rig's slot first; later attempts may wander around the group.
+                spread = 0.25 * step if attempt < 60 else np.pi
+                az = base_az + v * step + rng.uniform(-1.0, 1.0) * spread
+                dist = _uniform(rng, cfg.distance) * (1.0 if attempt < 40 else
+                                                     rng.uniform(0.5, 1.0))
+                eye = np.array([*(centre + dist * np.array([np.cos(az), np.sin(az)])),
+                                _uniform(rng, cfg.height_m)])
+                eye[2] = min(eye[2], space.room.height - cfg.clearance_m - 1e-3)
+                if not space.camera_ok(eye):
+                    continue
+                target = np.array([centre[0], centre[1], target_z]) + rng.normal(0.0, 0.1, 3)
+                cam = _camera(cfg, f"v{v:02d}", sample_intrinsics(cfg, rng), eye, target)
+                if cam is not None and space.sees_a_person(cam, cfg.min_keypoints_in_frame):
+                    cameras.append(cam)
+                    break
+            else:
+                break
+        if len(cameras) == cfg.views:
+            return cameras
+    raise CameraPlacementError(f"arc rig: found only {len(cameras)} of {cfg.views} camera "
+                               f"positions that see a person")
+
+
+def _random_eye(cfg: CamerasRecipe, space: FreeSpace, rng: np.random.Generator,
+                tries: int = 200) -> np.ndarray | None:
+    grid = space.room.free_floor
+    free_cells = np.argwhere(grid.free)
+    if len(free_cells) == 0:
+        return None
+    for _ in range(tries):
+        j, i = free_cells[rng.integers(len(free_cells))]
+        xy = np.asarray(grid.origin) + (np.array([i, j]) + rng.uniform(0, 1, 2)) * grid.cell
+        eye = np.array([xy[0], xy[1], _uniform(rng, cfg.height_m)])
+        eye[2] = min(eye[2], space.room.height - cfg.clearance_m - 1e-3)
+        if space.camera_ok(eye):
+            return eye
+    return None
+
+
+def _free_rig(cfg: CamerasRecipe, space: FreeSpace, rng: np.random.Generator) -> list[CameraSpec]:
+    cameras: list[CameraSpec] = []
+    for v in range(cfg.views):
+        for _attempt in range(150):
+            eye = _random_eye(cfg, space, rng, tries=20)
+            if eye is None:
+                continue
+            person = space.persons[int(rng.integers(len(space.persons)))]
+            target = _torso_target(person) + rng.normal(0.0, 0.15, 3)
+            cam = _camera(cfg, f"v{v:02d}", sample_intrinsics(cfg, rng), eye, target)
+            if cam is not None and space.sees_a_person(cam, cfg.min_keypoints_in_frame):
+                cameras.append(cam)
+                break
+        else:
+            raise CameraPlacementError(f"free rig: no position for view v{v:02d} sees a person")
+    return cameras
+
+
+def _video_rig(cfg: CamerasRecipe, space: FreeSpace, rng: np.random.Generator) -> list[CameraSpec]:
+    lo, hi = cfg.video_frames
+    n = int(rng.integers(lo, hi + 1))
+    for _attempt in range(60):
+        start = _random_eye(cfg, space, rng, tries=20)
+        if start is None:
+            continue
+        person = space.persons[int(rng.integers(len(space.persons)))]
+        look = _torso_target(person)
+        # A dolly along a gently curving path while the aim drifts smoothly over the person.
+        speed = _uniform(rng, cfg.video_speed_mps) / FPS
+        heading = rng.uniform(-np.pi, np.pi)
+        turn = rng.uniform(-0.02, 0.02)
+        bob = rng.uniform(0.0, 0.01)
+        drift = rng.normal(0.0, 0.004, 3)
+        K = sample_intrinsics(cfg, rng)
+        frames = []
+        eye = start.copy()
+        for f in range(n):
+            if f:
+                heading += turn
+                eye = eye + speed * np.array([np.cos(heading), np.sin(heading), 0.0])
+                eye[2] = start[2] + bob * np.sin(0.5 * f)
+            if not space.camera_ok(eye):
+                break
+            cam = _camera(cfg, f"v{f:02d}", K, eye, look + f * drift, frame=f)
+            if cam is None or not space.sees_a_person(cam, cfg.min_keypoints_in_frame):
+                break
+            frames.append(cam)
+        if len(frames) == n:
+            return frames
+    raise CameraPlacementError(f"video rig: no {n}-frame trajectory stays clear and sees a "
+                               "person")

@@ -1,0 +1,153 @@
+"""Camera rigs: every camera inside the room, clear of furniture and people, seeing someone."""
+
+import numpy as np
+import pytest
+
+from datagen.cameras import (
+    CameraPlacementError,
+    FreeSpace,
+    keypoints_in_frame,
+    place_cameras,
+    segments_hit_boxes,
+)
+from datagen.recipe import recipe_from_dict
+from datagen.scene import box_room
+from datagen.spec import Material, PersonSpec, StaticMesh
+
+GREY = Material(base_color=(0.5, 0.5, 0.5), noise_color=(0.4, 0.4, 0.4), noise_scale_m=0.2,
+                roughness=0.5)
+
+
+def stick_person(pid: int, x: float, y: float) -> PersonSpec:
+    """23 COCO-like keypoints of a 1.7 m person standing at (x, y): a thin column of points."""
+    rng = np.random.default_rng(pid)
+    z = np.linspace(0.08, 1.7, 23)[::-1]
+    xy = np.array([x, y]) + rng.uniform(-0.15, 0.15, size=(23, 2))
+    return PersonSpec(id=pid, phenotype={}, pose_source="test", position=(x, y), yaw=0.0,
+                      joints3d=np.column_stack([xy, z]), meshes=[], skin_color=(0.8, 0.6, 0.5),
+                      footprint_radius=0.3)
+
+
+def box_mesh(name: str, lo, hi) -> StaticMesh:
+    import trimesh
+
+    box = trimesh.creation.box(bounds=np.array([lo, hi], dtype=float))
+    return StaticMesh(name=name, category="wardrobe", vertices=box.vertices, faces=box.faces,
+                      materials=[GREY])
+
+
+def room_with(*meshes: StaticMesh, size=(6.0, 5.0, 2.8)):
+    room = box_room(size, GREY, GREY, GREY, 100.0, (1.0, 1.0, 1.0))
+    room.meshes.extend(meshes)
+    return room
+
+
+def cameras_cfg(**kw):
+    return recipe_from_dict({"cameras": kw}).cameras
+
+
+def check_constraints(cfg, room, persons, cams):
+    space = FreeSpace(room, persons, cfg.clearance_m)
+    for cam in cams:
+        eye = cam.cam2world[:3, 3]
+        assert room.contains(eye[None, :2], margin=cfg.clearance_m)[0]
+        assert cfg.clearance_m <= eye[2] <= room.height - cfg.clearance_m
+        for _, lo, hi in room.obstacles():
+            if (hi - lo).min() > 0.05:  # furniture, not a flat wall quad
+                assert not np.all((eye >= lo) & (eye <= hi)), "camera inside an object"
+        for p in persons:
+            assert np.linalg.norm(eye[:2] - np.asarray(p.position)) > p.footprint_radius
+        R = cam.cam2world[:3, :3]
+        np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-9)
+        hfov = np.rad2deg(2 * np.arctan(cam.width / 2 / cam.K[0, 0]))
+        assert cfg.hfov_deg[0] - 1e-6 <= hfov <= cfg.hfov_deg[1] + 1e-6
+        assert abs(cam.K[0, 2] - (cam.width - 1) / 2) <= 3 * cfg.principal_jitter * cam.width
+        assert space.sees_a_person(cam, cfg.min_keypoints_in_frame)
+        best = max(keypoints_in_frame(cam, p.joints3d).mean() for p in persons)
+        assert best >= cfg.min_keypoints_in_frame
+
+
+@pytest.mark.parametrize("rig", ["arc", "ring", "free", "video"])
+@pytest.mark.parametrize("seed", range(6))
+def test_every_rig_meets_its_constraints_in_a_furnished_room(rig, seed):
+    cfg = cameras_cfg(rigs={rig: 1.0}, views=6)
+    room = room_with(box_mesh("wardrobe", (2.3, -1.0, 0.0), (3.0, 1.0, 2.0)),
+                     box_mesh("table", (-1.0, -0.6, 0.0), (-0.2, 0.2, 0.75)))
+    persons = [stick_person(1, 0.8, 0.8), stick_person(2, -1.5, 1.2), stick_person(3, 0.5, -1.5)]
+    rng = np.random.default_rng(seed)
+    name, cams = place_cameras(cfg, room, persons, rng)
+    assert name == rig
+    if rig == "video":
+        assert cfg.video_frames[0] <= len(cams) <= cfg.video_frames[1]
+    else:
+        assert len(cams) == cfg.views
+    check_constraints(cfg, room, persons, cams)
+
+
+def test_video_frames_are_a_smooth_trajectory_with_one_camera():
+    cfg = cameras_cfg(rigs={"video": 1.0}, video_frames=[12, 12])
+    persons = [stick_person(1, 0.0, 0.0)]
+    _, cams = place_cameras(cfg, room_with(), persons, np.random.default_rng(3))
+    eyes = np.array([c.cam2world[:3, 3] for c in cams])
+    steps = np.linalg.norm(np.diff(eyes, axis=0), axis=1)
+    assert steps.max() <= cfg.video_speed_mps[1] / 30.0 + 0.01  # 30 fps, plus the height bob
+    assert steps.min() > 0.0
+    accel = np.linalg.norm(np.diff(eyes, n=2, axis=0), axis=1)
+    assert accel.max() < 0.01, "no jumps: the second difference of the path stays small"
+    forward = np.array([c.cam2world[:3, 2] for c in cams])
+    assert (np.sum(forward[1:] * forward[:-1], axis=1) > np.cos(np.deg2rad(3))).all()
+    assert [c.frame for c in cams] == list(range(12))
+    assert all(np.array_equal(c.K, cams[0].K) for c in cams)
+
+
+def test_same_generator_state_same_cameras():
+    cfg = cameras_cfg()
+    persons = [stick_person(1, 0.0, 0.5), stick_person(2, 1.0, -1.0)]
+    a = place_cameras(cfg, room_with(), persons, np.random.default_rng(11))
+    b = place_cameras(cfg, room_with(), persons, np.random.default_rng(11))
+    assert a[0] == b[0]
+    for ca, cb in zip(a[1], b[1]):
+        np.testing.assert_array_equal(ca.cam2world, cb.cam2world)
+        np.testing.assert_array_equal(ca.K, cb.K)
+
+
+def test_segment_box_occlusion_known_cases():
+    lo, hi = np.array([[0.0, 0.0, 0.0]]), np.array([[1.0, 1.0, 1.0]])
+    start = np.array([-1.0, 0.5, 0.5])
+    ends = np.array([
+        [2.0, 0.5, 0.5],    # straight through
+        [-0.5, 0.5, 0.5],   # stops before the box
+        [0.0, 0.5, 0.5],    # ends on its face: a keypoint resting on the box is visible
+        [2.0, 0.5, 2.5],    # passes over it
+        [2.0, 2.5, 0.5],    # diagonal that misses the corner
+        [2.0, 0.5, 0.9],    # grazes in through the top half
+    ])
+    np.testing.assert_array_equal(segments_hit_boxes(start, ends, lo, hi),
+                                  [True, False, False, False, False, True])
+
+
+def test_a_person_hidden_behind_a_wardrobe_is_not_seen():
+    persons = [stick_person(1, 2.0, 0.0)]
+    wall = box_mesh("wardrobe", (1.0, -2.5, 0.0), (1.5, 2.5, 2.5))  # spans the room's width
+    space = FreeSpace(room_with(wall), persons, 0.25)
+    eye = np.array([-1.0, 0.0, 1.2])
+    assert not space.unoccluded(eye, persons[0].joints3d).any()
+    space_open = FreeSpace(room_with(), persons, 0.25)
+    assert space_open.unoccluded(eye, persons[0].joints3d).all()
+    # A narrow room cut by a full-width cupboard: the only places a camera may stand (away
+    # from the person) are behind the cupboard.
+    cut = room_with(box_mesh("cupboard", (-0.8, 1.1, 0.0), (0.8, 1.2, 2.5)), size=(1.6, 5.0, 2.8))
+    with pytest.raises(CameraPlacementError, match="sees a person"):
+        place_cameras(cameras_cfg(rigs={"free": 1.0}), cut, [stick_person(1, 0.0, 1.9)],
+                      np.random.default_rng(0))
+
+
+def test_unknown_rig_and_bad_ranges_are_recipe_errors():
+    from datagen.recipe import RecipeError
+
+    with pytest.raises(RecipeError, match=r"recipe.cameras.rigs.dolly: unknown name"):
+        cameras_cfg(rigs={"dolly": 1.0})
+    with pytest.raises(RecipeError, match=r"recipe.cameras.video_frames"):
+        cameras_cfg(video_frames=[30, 5])
+    with pytest.raises(RecipeError, match=r"recipe.cameras.rigs: at least one weight"):
+        cameras_cfg(rigs={"arc": 0.0})
