@@ -1,74 +1,126 @@
-"""``hamtrain``: train the two-view pointmap network on a ``hamgen-shards/1`` dataset.
+"""``hamtrain``: train the HAMSt3R-style network on hamgen shards.
 
-Usage: ``hamtrain fit --data DIR --out DIR [--steps N] [--minutes M] ...`` (or
-``python -m training.cli fit ...``).
+Usage: ``hamtrain fit --data DIR --out DIR [--steps N] [--minutes M] ...`` or
+``hamtrain fit --config training/configs/demo.yaml --out DIR [key.sub=value ...]``
+(or ``python -m training.cli ...``). Subcommands register a parser builder and a runner in
+:data:`COMMANDS`.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from typing import Any, Callable
 
 from datagen.shards import ShardFormatError
-from training.model.net import CONFIGS
-from training.train import CheckpointError, fit
+from training.config import ConfigError, build_config
+from training.evaluate import add_eval_parser, run_eval
+from training.infer import add_infer_parser, run_infer
+from training.model.hamst3r import CONFIGS
 
 
-def parse_resolution(text: str) -> tuple[int, int]:
-    """``"224x168"`` -> ``(224, 168)`` (width, height)."""
+def parse_resolution(text: str) -> list[int]:
+    """``"224x168"`` -> ``[224, 168]`` (width, height)."""
     try:
         w, h = (int(p) for p in text.lower().split("x"))
     except ValueError:
         raise argparse.ArgumentTypeError(f"resolution must look like 224x168, got {text!r}") from None
-    if w <= 0 or h <= 0 or w % 14 or h % 14:
-        raise argparse.ArgumentTypeError(f"resolution {w}x{h}: both sides must be positive multiples of 14")
-    return w, h
+    if w <= 0 or h <= 0 or w % 14 or h % 14 or max(w, h) > 518:
+        raise argparse.ArgumentTypeError(f"resolution {w}x{h}: sides must be positive multiples of 14, at most 518")
+    return [w, h]
+
+
+def add_fit_parser(sub) -> None:
+    f = sub.add_parser(
+        "fit", help="train (resuming from OUT/checkpoint.pt when present)",
+        description="Train on hamgen shards; writes OUT/checkpoint.pt, OUT/log.jsonl, OUT/tb/ (TensorBoard), "
+                    "OUT/previews/*.png and OUT/summary.json. Settings: defaults <- --config YAML <- flags <- "
+                    "trailing key.sub=value overrides (values parsed as YAML). Stops at --steps (a total) or "
+                    "after --minutes, whichever comes first.")
+    f.add_argument("overrides", nargs="*", metavar="key.sub=value", help="config overrides, e.g. optim.lr=3e-4")
+    f.add_argument("--config", metavar="YAML", help="training config (see training/configs/)")
+    f.add_argument("--data", action="append", metavar="DIR",
+                   help="hamgen dataset directory (repeat for several, equal weights); replaces data.sources")
+    f.add_argument("--heldout", metavar="DIR", help="held-out hamgen dataset evaluated at start and end")
+    f.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    f.add_argument("--steps", type=int, metavar="N", help="train until this total step count")
+    f.add_argument("--minutes", type=float, metavar="M", help="wall-clock limit in minutes")
+    f.add_argument("--size", choices=sorted(CONFIGS), help="model size")
+    f.add_argument("--batch-size", type=int, metavar="B", help="pairs per micro-batch per process")
+    f.add_argument("--lr", type=float, help="AdamW learning rate")
+    f.add_argument("--resolution", type=parse_resolution, metavar="WxH", action="append",
+                   help="training resolution (repeat for several aspect ratios, one per batch)")
+    f.add_argument("--seed", type=int, help="seed for init, data order and sampling")
+    f.add_argument("--workers", type=int, help="DataLoader worker processes")
+    f.add_argument("--threads", type=int, help="torch threads")
+    f.add_argument("--checkpoint-every", type=int, metavar="N", help="steps between checkpoints")
+    f.add_argument("--previews", type=int, metavar="N", help="preview pairs to render at the end")
+    f.add_argument("--no-resume", action="store_true", help="start afresh even if OUT/checkpoint.pt exists")
+    f.add_argument("--resume", action="store_true", help="resume from OUT/checkpoint.pt (the default)")
+
+
+def fit_flags(args: argparse.Namespace) -> dict[str, Any]:
+    """The flags given, as a nested config dict (absent flags leave the config alone)."""
+    flags: dict[str, Any] = {"data": {}, "model": {}, "optim": {}, "train": {}}
+    if args.data:
+        flags["data"]["sources"] = [{"path": d} for d in args.data]
+    if args.heldout:
+        flags["data"]["heldout"] = args.heldout
+    if args.resolution:
+        flags["data"]["resolutions"] = args.resolution
+    if args.size:
+        flags["model"]["size"] = args.size
+    if args.lr is not None:
+        flags["optim"]["lr"] = args.lr
+    for name, key in (("steps", "steps"), ("minutes", "minutes"), ("batch_size", "batch_size"), ("seed", "seed"),
+                      ("workers", "workers"), ("threads", "threads"), ("checkpoint_every", "checkpoint_every"),
+                      ("previews", "previews")):
+        if getattr(args, name) is not None:
+            flags["train"][key] = getattr(args, name)
+    if args.steps is not None or args.minutes is not None:  # a limit given here replaces the config's
+        flags["train"].setdefault("steps", None)
+        flags["train"].setdefault("minutes", None)
+    if args.no_resume:
+        flags["train"]["resume"] = False
+    return {k: v for k, v in flags.items() if v}
+
+
+def run_fit(args: argparse.Namespace) -> int:
+    from training.engine.checkpoint import CheckpointError
+    from training.engine.loop import NonFiniteLoss, fit
+    from training.model.weights import WeightsError
+    try:
+        config = build_config(args.config, fit_flags(args), args.overrides)
+        fit(config, args.out)
+    except (ConfigError, CheckpointError, ShardFormatError, WeightsError, NonFiniteLoss) as exc:
+        print(f"hamtrain fit: error: {exc}", file=sys.stderr)
+        return 1
+    except ValueError as exc:
+        print(f"hamtrain fit: error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+# name -> (add the subparser, run the parsed arguments -> exit code)
+COMMANDS: dict[str, tuple[Callable, Callable[[argparse.Namespace], int]]] = {
+    "fit": (add_fit_parser, run_fit),
+    "infer": (add_infer_parser, run_infer),  # issue 8: training/infer.py
+    "eval": (add_eval_parser, run_eval),  # issue 8: training/evaluate.py
+}
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="hamtrain", description="Train a DUSt3R-style two-view pointmap network on hamgen shards.")
+        prog="hamtrain", description="Train and use a HAMSt3R-style two-view network on hamgen shards.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    f = sub.add_parser(
-        "fit", help="train (or resume training) and write log, checkpoint, previews, summary",
-        description="Train on DIR's shards; writes OUT/log.jsonl, OUT/checkpoint.pt, OUT/previews/*.png "
-                    "and OUT/summary.json. Stops at --steps (a total step count, so a resumed run "
-                    "continues up to it) or after --minutes, whichever comes first.")
-    f.add_argument("--data", required=True, metavar="DIR", help="dataset directory (dataset.json + shard-*.tar)")
-    f.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    f.add_argument("--steps", type=int, default=None, metavar="N", help="train until this total step count")
-    f.add_argument("--minutes", type=float, default=None, metavar="M", help="wall-clock limit in minutes")
-    f.add_argument("--size", choices=sorted(CONFIGS), default="tiny", help="model size (default: tiny)")
-    f.add_argument("--batch-size", type=int, default=2, metavar="B", help="pairs per step (default: 2)")
-    f.add_argument("--lr", type=float, default=1e-4, help="AdamW learning rate (default: 1e-4)")
-    f.add_argument("--resolution", type=parse_resolution, default=(224, 168), metavar="WxH",
-                   help="training resolution, sides multiples of 14 (default: 224x168)")
-    f.add_argument("--seed", type=int, default=0, help="seed for init, data order and pair sampling (default: 0)")
-    f.add_argument("--pairs-per-scene", type=int, default=2, metavar="K",
-                   help="view pairs drawn per scene, each used in both orders (default: 2)")
-    f.add_argument("--workers", type=int, default=0, help="DataLoader worker processes (default: 0)")
-    f.add_argument("--checkpoint-every", type=int, default=50, metavar="N", help="steps between checkpoints (default: 50)")
-    f.add_argument("--previews", type=int, default=4, metavar="N", help="preview pairs to render at the end (default: 4)")
-    f.add_argument("--resume", nargs="?", const=True, default=False, metavar="CKPT",
-                   help="resume from OUT/checkpoint.pt (or from CKPT if given)")
+    for add, _run in COMMANDS.values():
+        add(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    if args.command == "fit":
-        if args.steps is None and args.minutes is None:
-            print("hamtrain fit: give --steps and/or --minutes", file=sys.stderr)
-            return 2
-        try:
-            fit(args.data, args.out, steps=args.steps, minutes=args.minutes, size=args.size,
-                batch_size=args.batch_size, lr=args.lr, resolution=args.resolution, seed=args.seed,
-                resume=args.resume, pairs_per_scene=args.pairs_per_scene, num_workers=args.workers,
-                checkpoint_every=args.checkpoint_every, previews=args.previews)
-        except (CheckpointError, ShardFormatError) as exc:
-            print(f"hamtrain fit: error: {exc}", file=sys.stderr)
-            return 1
-    return 0
+    return COMMANDS[args.command][1](args)
 
 
 if __name__ == "__main__":

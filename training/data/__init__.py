@@ -1,5 +1,11 @@
-"""Data loading for training: view pairs from ``hamgen-shards/1`` datasets."""
+"""Training data: view pairs from ``hamgen-shards/1`` datasets (and dust3r-layout data).
 
-from training.data.shards import PairDataset, collate_pairs, make_view
+- :mod:`~training.data.stream`: :class:`PairStream` (batches), :class:`SourceSpec`, :class:`StreamConfig`
+- :mod:`~training.data.views`: the view dict; :mod:`~training.data.pairs`: co-visibility
+- :mod:`~training.data.sources`: webdataset reader and the dust3r-layout adapter
+- :mod:`~training.data.geometry`: crop/resize/intrinsics helpers
+"""
 
-__all__ = ["PairDataset", "collate_pairs", "make_view"]
+from training.data.stream import PairStream, SourceSpec, StreamConfig, collate_views, first_pairs
+
+__all__ = ["PairStream", "SourceSpec", "StreamConfig", "collate_views", "first_pairs"]

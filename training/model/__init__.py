@@ -1,5 +1,5 @@
-"""Two-view pointmap network (DUSt3R/MASt3R style); see :mod:`training.model.net`."""
+"""The HAMSt3R-style two-view network (:mod:`training.model.hamst3r`; output contract there)."""
 
-from training.model.net import CONFIGS, ModelConfig, PairNet, build_model, count_parameters, get_config
+from training.model.hamst3r import CONFIGS, HAMSt3R, ModelConfig, build_model, count_parameters, get_config
 
-__all__ = ["CONFIGS", "ModelConfig", "PairNet", "build_model", "count_parameters", "get_config"]
+__all__ = ["CONFIGS", "HAMSt3R", "ModelConfig", "build_model", "count_parameters", "get_config"]

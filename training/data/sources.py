@@ -1,0 +1,205 @@
+"""Training data sources. A source yields *scene items* for one reader (one DDP rank x loader
+worker), endlessly, epoch after epoch: ``(label, record, loader)`` where ``record`` is the scene
+JSON (views with ``name``/``K``/``cam2world``, optional ``covisibility``, ``persons``) and
+``loader(view_index) -> RawView`` decodes one view on demand (so views of skipped or unpicked
+pairs are never decoded).
+
+- :class:`HamgenSource`: a ``hamgen-shards/1`` directory read with webdataset.
+- :class:`Dust3rDirSource`: the adapter for data in dust3r's preprocessed per-frame layout.
+
+Splitting: reader ``r`` of ``R`` takes shards ``r, r + R, ...`` when there are at least ``R``
+shards (scenes ``r, r + R, ...`` of every shard otherwise). Epoch ``e`` reads its shards in an
+order shuffled by ``(seed, e)``.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+import numpy as np
+import webdataset as wds
+from PIL import Image
+
+from datagen import codecs
+from datagen.shards import ShardFormatError, load_manifest
+from training.data.views import RawView, decode_hamgen_view
+
+SceneItem = tuple[str, dict[str, Any], Callable[[int], RawView]]
+
+
+class SkipCounter:
+    """Counts skipped (corrupt) samples of one reader; keeps the first 20 messages."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.messages: list[str] = []
+
+    def skip(self, what: str) -> None:
+        self.count += 1
+        if len(self.messages) < 20:
+            self.messages.append(what)
+        warnings.warn(f"skipping sample: {what}", RuntimeWarning, stacklevel=2)
+
+
+def _split(items: list, reader: int, readers: int) -> tuple[list, int, int]:
+    """(my items, sample stride, sample offset) for reader ``reader`` of ``readers``."""
+    if len(items) >= readers:
+        return items[reader::readers], 1, 0
+    return items, readers, reader
+
+
+def _identity(src):
+    return src
+
+
+class HamgenSource:
+    """Scenes of a ``hamgen-shards/1`` dataset (``dataset.json`` + ``shard-*.tar``)."""
+
+    def __init__(self, root: str | Path) -> None:
+        self.root = Path(root)
+        self.manifest = load_manifest(self.root)
+        self.name = str(self.manifest.get("name", self.root.name))
+        self.shards = [str(self.root / s["file"]) for s in self.manifest.get("shards", [])]
+        if not self.shards:
+            raise ShardFormatError(f"{self.root / 'dataset.json'}: lists no shards")
+        missing = [p for p in self.shards if not Path(p).is_file()]
+        if missing:
+            raise ShardFormatError(f"{self.root}: missing shard files {', '.join(missing)}")
+
+    def scenes(self, *, seed: int, reader: int, readers: int, skips: SkipCounter,
+               epochs: int | None = None) -> Iterator[SceneItem]:
+        epoch = 0
+        while epochs is None or epoch < epochs:
+            order = np.random.default_rng([seed, epoch, 7]).permutation(len(self.shards))
+            mine, stride, offset = _split([self.shards[i] for i in order], reader, readers)
+
+            def on_error(exc: BaseException) -> bool:
+                skips.skip(f"tar read error: {exc!r}")
+                return True
+
+            data = wds.WebDataset(mine, shardshuffle=False, handler=on_error, nodesplitter=_identity,
+                                  workersplitter=_identity, empty_check=False)
+            for k, sample in enumerate(data):
+                if k % stride != offset:
+                    continue
+                key = sample.get("__key__", "?")
+                try:
+                    item = self._item(key, sample)
+                except (ShardFormatError, KeyError, TypeError, ValueError) as exc:
+                    skips.skip(f"{sample.get('__url__', '?')}:{key}: {exc}")
+                    continue
+                yield item
+            epoch += 1
+
+    def _item(self, key: str, sample: dict[str, Any]) -> SceneItem:
+        members = {k: v for k, v in sample.items() if not k.startswith("__")}
+        if "json" not in members:
+            raise ShardFormatError(f"{key}: no {key}.json")
+        try:
+            record = json.loads(members["json"])
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ShardFormatError(f"{key}.json: not valid JSON ({exc})") from exc
+        views = record.get("views")
+        if not isinstance(views, list) or not views:
+            raise ShardFormatError(f"{key}.json: no views")
+
+        def load(i: int) -> RawView:
+            return decode_hamgen_view(key, members, views[i])
+
+        return f"{self.name}/{key}", record, load
+
+
+class Dust3rDirSource:
+    """Adapter for generic multi-view data in dust3r's preprocessed per-frame layout
+    (as dust3r's ``datasets_preprocess`` writes MegaDepth / BlendedMVS-style sets)::
+
+        ROOT/<scene>/<frame>.jpg (or .png)   the image
+        ROOT/<scene>/<frame>.exr             depth, one float channel, metres, 0 = none
+                     (or <frame>.npy, H x W float)
+        ROOT/<scene>/<frame>.npz             camera_intrinsics (or intrinsics) 3 x 3,
+                                             camera_pose (or cam2world) 4 x 4, OpenCV
+
+    A scene is a folder with at least two complete frames. Such data carries no people: it
+    supervises only pointmaps and matching. The record gets no covisibility, so pairs are
+    chosen by the optical-axis estimate.
+    """
+
+    def __init__(self, root: str | Path) -> None:
+        self.root = Path(root)
+        if not self.root.is_dir():
+            raise ShardFormatError(f"{self.root}: not a directory")
+        self.name = self.root.name
+        self.scene_dirs = sorted(p for p in self.root.iterdir() if p.is_dir())
+        if not self.scene_dirs:
+            raise ShardFormatError(f"{self.root}: no scene folders")
+
+    @staticmethod
+    def frames(scene: Path) -> list[Path]:
+        """Frame stems with image, depth and camera files."""
+        out = []
+        for npz in sorted(scene.glob("*.npz")):
+            stem = npz.with_suffix("")
+            has_img = stem.with_suffix(".jpg").is_file() or stem.with_suffix(".png").is_file()
+            has_depth = stem.with_suffix(".exr").is_file() or stem.with_suffix(".npy").is_file()
+            if has_img and has_depth:
+                out.append(stem)
+        return out
+
+    @staticmethod
+    def camera(stem: Path) -> tuple[np.ndarray, np.ndarray]:
+        with np.load(stem.with_suffix(".npz"), allow_pickle=False) as z:
+            K = z["camera_intrinsics"] if "camera_intrinsics" in z else z["intrinsics"]
+            T = z["camera_pose"] if "camera_pose" in z else z["cam2world"]
+        return np.asarray(K, dtype=np.float64).reshape(3, 3), np.asarray(T, dtype=np.float64).reshape(4, 4)
+
+    @staticmethod
+    def read(stem: Path) -> RawView:
+        img_path = stem.with_suffix(".jpg") if stem.with_suffix(".jpg").is_file() else stem.with_suffix(".png")
+        rgb = codecs.decode_png(img_path.read_bytes()) if img_path.suffix == ".png" else _read_jpeg(img_path)
+        if stem.with_suffix(".exr").is_file():
+            chans = codecs.read_exr_file(str(stem.with_suffix(".exr")))
+            depth = next(iter(chans.values())).astype(np.float32)
+        else:
+            depth = np.load(stem.with_suffix(".npy"), allow_pickle=False).astype(np.float32)
+        K, T = Dust3rDirSource.camera(stem)
+        if depth.shape != rgb.shape[:2]:
+            raise ShardFormatError(f"{stem}: depth {depth.shape} and image {rgb.shape[:2]} sizes differ")
+        return RawView(name=stem.name, rgb=rgb[..., :3], depth=depth, K=K, cam2world=T)
+
+    def scenes(self, *, seed: int, reader: int, readers: int, skips: SkipCounter,
+               epochs: int | None = None) -> Iterator[SceneItem]:
+        epoch = 0
+        while epochs is None or epoch < epochs:
+            order = np.random.default_rng([seed, epoch, 7]).permutation(len(self.scene_dirs))
+            for scene in [self.scene_dirs[i] for i in order][reader::readers]:
+                try:
+                    stems = self.frames(scene)
+                    if len(stems) < 2:
+                        raise ShardFormatError(f"{scene}: fewer than two complete frames")
+                    views = []
+                    for s in stems:
+                        K, T = self.camera(s)
+                        views.append({"name": s.name, "K": K.tolist(), "cam2world": T.tolist()})
+                except (OSError, KeyError, ValueError) as exc:
+                    skips.skip(f"{scene}: {exc}")
+                    continue
+                yield (f"{self.name}/{scene.name}", {"views": views},
+                       lambda i, stems=stems: self.read(stems[i]))
+            epoch += 1
+
+
+def _read_jpeg(path: Path) -> np.ndarray:
+    with Image.open(path) as im:
+        return np.asarray(im.convert("RGB"))
+
+
+def open_source(kind: str, path: str | Path):
+    """A source of kind ``hamgen`` or ``dust3r`` at ``path``."""
+    if kind == "hamgen":
+        return HamgenSource(path)
+    if kind == "dust3r":
+        return Dust3rDirSource(path)
+    raise ValueError(f"unknown data source kind {kind!r} (hamgen, dust3r)")

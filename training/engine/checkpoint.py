@@ -1,0 +1,79 @@
+"""Checkpoints: ``{"format", "model", "optimizer", "scheduler", "step", "config"}`` with the
+config as plain data, written atomically (temp file, fsync, rename), read with
+``torch.load(weights_only=True)``. :func:`load_model` rebuilds a trained model from one."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from training.model.hamst3r import HAMSt3R, build_model, get_config
+
+CHECKPOINT_FORMAT = "hamtrain-checkpoint/2"
+CHECKPOINT_NAME = "checkpoint.pt"
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that cannot be used; the message names the file."""
+
+
+def save_checkpoint(path: str | Path, *, model: torch.nn.Module, optimizer: torch.optim.Optimizer | None,
+                    scheduler: Any | None, step: int, config: dict[str, Any],
+                    extra: dict[str, Any] | None = None) -> None:
+    """Write a checkpoint atomically: ``<path>.tmp``, fsync, ``os.replace``."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    state = {"format": CHECKPOINT_FORMAT, "model": model.state_dict(),
+             "optimizer": optimizer.state_dict() if optimizer is not None else {},
+             "scheduler": scheduler.state_dict() if scheduler is not None else {},
+             "step": int(step), "config": config, "extra": extra or {}}
+    with open(tmp, "wb") as f:
+        torch.save(state, f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def load_checkpoint(path: str | Path) -> dict[str, Any]:
+    """Read and check a checkpoint (``weights_only=True``); :class:`CheckpointError` naming the
+    file when it is missing, unreadable or not ours."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{path}: no such checkpoint")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises many types for bad bytes / unsafe pickles
+        raise CheckpointError(f"{path}: not a readable checkpoint ({type(exc).__name__}: {exc})") from exc
+    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+        got = state.get("format") if isinstance(state, dict) else type(state).__name__
+        raise CheckpointError(f"{path}: not a {CHECKPOINT_FORMAT} checkpoint (format {got!r})")
+    missing = [k for k in ("model", "optimizer", "scheduler", "step", "config") if k not in state]
+    if missing:
+        raise CheckpointError(f"{path}: checkpoint lacks {', '.join(missing)}")
+    return state
+
+
+def model_config_of(config: dict[str, Any]) -> dict[str, Any]:
+    """The full :class:`~training.model.ModelConfig` fields a training config resolves to."""
+    m = config["model"]
+    base = get_config(m["size"]).to_dict()
+    base.update(m.get("overrides") or {})
+    if "resolved" in m:
+        base.update(m["resolved"])
+    return base
+
+
+def load_model(ckpt_path: str | Path, device: str | torch.device = "cpu") -> tuple[HAMSt3R, dict[str, Any]]:
+    """``(model, config)`` from a checkpoint: the model rebuilt from the saved config, weights
+    loaded, in eval mode on ``device``; ``config`` the plain-data training config."""
+    state = load_checkpoint(ckpt_path)
+    config = state["config"]
+    try:
+        model = build_model(model_config_of(config))
+        model.load_state_dict(state["model"])
+    except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+        raise CheckpointError(f"{ckpt_path}: does not rebuild a model ({exc})") from exc
+    return model.to(device).eval(), config

@@ -1,0 +1,191 @@
+"""HAMSt3R-style two-view network: DINOv2/DUNE ViT/14 encoder, MASt3R decoders, human heads.
+
+Both images go through one shared (siamese) :class:`~training.model.encoder.DinoViT` (frozen by
+default, as the paper freezes DUNE); ``decoder_embed`` maps its tokens to the decoder width; two
+CroCo decoders ``dec_blocks`` (view 1) and ``dec_blocks2`` (view 2) run in lockstep, each block
+cross-attending to the other view's previous-layer tokens (RoPE2D positions); ``dec_norm``
+normalises the last layer. Heads per view (``downstream_head1/2``: pointmap, confidence,
+descriptors; ``densepose_head1/2``) and one shared :class:`~training.model.heads.InstanceHead`.
+
+Output contract (kept stable for fusion / fitting / metrics code)
+-----------------------------------------------------------------
+``model(view1, view2)`` with dust3r view dicts (only ``img``, B x 3 x H x W in [-1, 1], is
+read; both views one size, sides multiples of the patch) returns ``(pred1, pred2)``:
+
+- ``pred1["pts3d"]`` B x H x W x 3: view 1's points in view 1's camera frame;
+  ``pred2["pts3d_in_other_view"]`` B x H x W x 3: view 2's points, also in view 1's frame
+  (DUSt3R depth mode 'exp'). Scale: normalised ('avg_dis') unless trained metric.
+- each pred: ``conf`` B x H x W (>= 1, ``1 + exp``), ``desc`` B x H x W x 24 (unit L2 norm),
+  ``desc_conf`` B x H x W (>= 1), ``densepose`` B x H x W x 3 in [0, 1] (template coordinates),
+  ``body_logit`` B x H x W.
+- pred1 only: ``inst_logits`` B x Q x 2 (index 0 = human, 1 = no-object), ``inst_masks``
+  B x Q x 2 x H x W (mask logits for view 1 at ``[:, :, 0]``, view 2 at ``[:, :, 1]``; a person is
+  one query in both views), ``aux``: list of ``{"inst_logits", "inst_masks"}`` of the earlier
+  instance-decoder layers (deep supervision).
+
+Tensors come out float32 (also under bf16 autocast). Notation: B batch, Q queries.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import torch
+from torch import nn
+
+from training.model.decoder import DecoderBlock, RoPE2D, token_positions
+from training.model.encoder import DinoViT
+from training.model.heads import DensePoseHead, InstanceHead, PointDescHead, init_weights
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelConfig:
+    """Hyper-parameters of :class:`HAMSt3R` (plain data; stored in checkpoints)."""
+
+    patch_size: int = 14
+    enc_dim: int = 768
+    enc_depth: int = 12
+    enc_heads: int = 12
+    enc_registers: int = 4
+    enc_pos_grid: int = 37  # DINOv2 pretraining grid: 518 px / 14
+    enc_layerscale: float = 1e-5
+    dec_dim: int = 768
+    dec_depth: int = 12
+    dec_heads: int = 12
+    mlp_ratio: float = 4.0
+    rope_base: float = 100.0
+    desc_dim: int = 24
+    desc_hidden_factor: float = 4.0
+    inst_queries: int = 20
+    inst_dim: int = 256
+    inst_layers: int = 6
+    inst_heads: int = 8
+    inst_mask_dim: int = 256
+    inst_subpatch: int = 2
+    freeze_encoder: bool = True
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "ModelConfig":
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f"unknown model config keys: {', '.join(unknown)}")
+        return cls(**d)
+
+
+CONFIGS: dict[str, ModelConfig] = {
+    # CPU tests and the demo: a few hundred thousand parameters per part
+    "tiny": ModelConfig(enc_dim=128, enc_depth=3, enc_heads=4, enc_pos_grid=16, dec_dim=96, dec_depth=2,
+                        dec_heads=4, desc_hidden_factor=1.0, inst_queries=8, inst_dim=64, inst_layers=2,
+                        inst_heads=4, inst_mask_dim=32),
+    # ViT-S/14 encoder (loads dinov2_vits14_reg4), a 6-layer decoder
+    "small": ModelConfig(enc_dim=384, enc_depth=12, enc_heads=6, dec_dim=384, dec_depth=6, dec_heads=6,
+                         desc_hidden_factor=2.0, inst_queries=16, inst_dim=128, inst_layers=3, inst_heads=4,
+                         inst_mask_dim=64),
+    # the paper: ViT-B/14 DUNE encoder 768/12/12 + 4 registers, ViT-B decoder 768/12/12
+    "base": ModelConfig(),
+}
+
+
+def get_config(size: str) -> ModelConfig:
+    try:
+        return CONFIGS[size]
+    except KeyError:
+        raise ValueError(f"unknown model size {size!r}; choose one of {', '.join(CONFIGS)}") from None
+
+
+class HAMSt3R(nn.Module):
+    """See the module docstring for the output contract. Parameter names: ``encoder.*`` are
+    DINOv2's, ``decoder_embed``/``dec_blocks``/``dec_blocks2``/``dec_norm`` and
+    ``downstream_head{1,2}.{proj,head_local_features}`` are MASt3R's (:mod:`training.model.weights`)."""
+
+    def __init__(self, config: ModelConfig) -> None:
+        super().__init__()
+        c = self.config = config
+        self.encoder = DinoViT(patch=c.patch_size, dim=c.enc_dim, depth=c.enc_depth, heads=c.enc_heads,
+                               registers=c.enc_registers, pos_grid=c.enc_pos_grid, mlp_ratio=c.mlp_ratio,
+                               layerscale=c.enc_layerscale)
+        rope = RoPE2D(c.rope_base)
+        self.decoder_embed = nn.Linear(c.enc_dim, c.dec_dim)
+        self.dec_blocks = nn.ModuleList(DecoderBlock(c.dec_dim, c.dec_heads, c.mlp_ratio, rope) for _ in range(c.dec_depth))
+        self.dec_blocks2 = nn.ModuleList(DecoderBlock(c.dec_dim, c.dec_heads, c.mlp_ratio, rope) for _ in range(c.dec_depth))
+        self.dec_norm = nn.LayerNorm(c.dec_dim, eps=1e-6)
+        self.downstream_head1 = PointDescHead(c.enc_dim, c.dec_dim, c.patch_size, c.desc_dim, c.desc_hidden_factor)
+        self.downstream_head2 = PointDescHead(c.enc_dim, c.dec_dim, c.patch_size, c.desc_dim, c.desc_hidden_factor)
+        self.densepose_head1 = DensePoseHead(c.dec_dim, c.patch_size)
+        self.densepose_head2 = DensePoseHead(c.dec_dim, c.patch_size)
+        self.instance_head = InstanceHead(c.dec_dim, c.patch_size, queries=c.inst_queries, dim=c.inst_dim,
+                                          layers=c.inst_layers, heads=c.inst_heads, mask_dim=c.inst_mask_dim,
+                                          subpatch=c.inst_subpatch)
+        for name, module in self.named_children():
+            if name != "encoder":
+                module.apply(init_weights)
+        self.encoder.patch_embed.apply(init_weights)
+        self.set_encoder_frozen(c.freeze_encoder)
+
+    def set_encoder_frozen(self, frozen: bool) -> None:
+        """Freeze (no gradients, eval mode) or unfreeze the encoder."""
+        self.encoder_frozen = bool(frozen)
+        self.encoder.requires_grad_(not frozen)
+        if frozen:
+            self.encoder.eval()
+
+    def train(self, mode: bool = True) -> "HAMSt3R":
+        super().train(mode)
+        if getattr(self, "encoder_frozen", False):
+            self.encoder.eval()
+        return self
+
+    def encode(self, img: torch.Tensor) -> tuple[torch.Tensor, tuple[int, int]]:
+        """B x 3 x H x W -> encoder patch tokens B x N x De and the grid (gh, gw)."""
+        if self.encoder_frozen:
+            with torch.no_grad():
+                return self.encoder(img)
+        return self.encoder(img)
+
+    def decode(self, f1: torch.Tensor, f2: torch.Tensor, grid: tuple[int, int]) -> tuple[torch.Tensor, torch.Tensor]:
+        """Encoder tokens of both views (B x N x De) -> final decoder tokens (B x N x Dd)."""
+        pos = token_positions(*grid, device=f1.device)
+        x1, x2 = self.decoder_embed(f1), self.decoder_embed(f2)
+        for blk1, blk2 in zip(self.dec_blocks, self.dec_blocks2):
+            x1, x2 = blk1(x1, x2, pos, pos), blk2(x2, x1, pos, pos)
+        return self.dec_norm(x1), self.dec_norm(x2)
+
+    def forward(self, view1: dict | torch.Tensor, view2: dict | torch.Tensor) -> tuple[dict, dict]:
+        img1 = view1["img"] if isinstance(view1, dict) else view1
+        img2 = view2["img"] if isinstance(view2, dict) else view2
+        if img1.shape != img2.shape:
+            raise ValueError(f"both views must have one shape, got {tuple(img1.shape)} and {tuple(img2.shape)}")
+        b = img1.shape[0]
+        feats, grid = self.encode(torch.cat([img1, img2], dim=0))  # siamese: one pass for both
+        e1, e2 = feats[:b], feats[b:]
+        d1, d2 = self.decode(e1, e2, grid)
+        pred1 = {**self.downstream_head1(e1, d1, grid), **self.densepose_head1(d1, grid)}
+        res2 = {**self.downstream_head2(e2, d2, grid), **self.densepose_head2(d2, grid)}
+        pred1.update(self.instance_head(d1, d2, grid))
+        pred2 = {"pts3d_in_other_view": res2.pop("pts3d"), **res2}
+        return pred1, pred2
+
+
+def build_model(size: str | ModelConfig | dict = "tiny", seed: int = 0, **overrides: Any) -> HAMSt3R:
+    """A freshly initialised :class:`HAMSt3R`, its weights a function of ``seed`` only (the global
+    torch RNG is forked, so the caller's RNG state is untouched). ``overrides`` replace config fields."""
+    if isinstance(size, dict):
+        config = ModelConfig.from_dict(size)
+    elif isinstance(size, ModelConfig):
+        config = size
+    else:
+        config = get_config(size)
+    if overrides:
+        config = dataclasses.replace(config, **overrides)
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        return HAMSt3R(config)
+
+
+def count_parameters(model: nn.Module, trainable_only: bool = False) -> int:
+    return sum(p.numel() for p in model.parameters() if p.requires_grad or not trainable_only)
