@@ -8,22 +8,24 @@ export ANNY_CACHE_DIR ?= $(CURDIR)/.cache/anny
 
 .PHONY: env demo test clean
 
+# The ray extra is part of the environment so that the test suite runs the Ray executor for real.
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -c 'import sys; assert sys.version_info[:2] == (3, 11), "Python 3.11 is required (bpy 5.0.1)"'
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,ray]'
 	touch $@
 
 env: $(BIN)/.installed
 
 # Render manifests/demo.yaml, validate it, preview it, train a tiny model on it for a few minutes.
 demo: env
-	$(BIN)/hamgen generate manifests/demo.yaml --out $(OUT)/demo
+	$(BIN)/hamgen generate manifests/demo.yaml --out $(OUT)/demo --workers 2
 	$(BIN)/hamgen validate $(OUT)/demo
 	$(BIN)/hamgen preview $(OUT)/demo --out $(OUT)/demo-preview.png
+	$(BIN)/hamgen stats $(OUT)/demo --plot $(OUT)/demo-stats.png
 	$(BIN)/hamtrain fit --data $(OUT)/demo --out $(OUT)/train --minutes $(DEMO_MINUTES) --steps 100000
-	@echo "demo done: dataset $(OUT)/demo, preview $(OUT)/demo-preview.png, model $(OUT)/train (previews in $(OUT)/train/previews)"
+	@echo "demo done: dataset $(OUT)/demo, preview $(OUT)/demo-preview.png, stats $(OUT)/demo-stats.png, model $(OUT)/train (previews in $(OUT)/train/previews)"
 
 test: env
 	$(BIN)/python -m pytest -q

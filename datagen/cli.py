@@ -1,9 +1,10 @@
-"""``hamgen``: generate, validate and preview human-centric multi-view datasets."""
+"""``hamgen``: generate, validate, preview and summarise human-centric multi-view datasets."""
 
 from __future__ import annotations
 
 import argparse
 import sys
+import traceback
 from pathlib import Path
 
 from datagen.recipe import RecipeError, load_recipe
@@ -39,6 +40,18 @@ def build_parser() -> argparse.ArgumentParser:
                      help="render only the exact passes (RGB left black)")
     gen.add_argument("--shards", type=_parse_slice, default=None, metavar="A:B",
                      help="render only shards A..B-1 (e.g. for SLURM arrays)")
+    gen.add_argument("--workers", type=int, default=1, metavar="N",
+                     help="Blender worker processes (local) or CPUs of the local Ray instance; "
+                          "0 = render in this process (default 1)")
+    gen.add_argument("--executor", choices=("local", "ray"), default="local",
+                     help="local: a pool of worker processes (default); ray: one Ray task per "
+                          "shard (pip install '.[ray]')")
+    gen.add_argument("--ray-address", default=None, metavar="ADDR",
+                     help="Ray cluster to submit to (e.g. auto, ray://head:10001); default: "
+                          "start a local instance")
+    gen.add_argument("--scene", type=int, default=None, metavar="N",
+                     help="render scene N alone, in this process, into OUT/scenes/ (to "
+                          "reproduce a failure the report names)")
 
     val = sub.add_parser("validate", help="check a dataset's shards against the format",
                          description="Verify checksums, members, decodability and conventions "
@@ -46,23 +59,55 @@ def build_parser() -> argparse.ArgumentParser:
                                      "finite and >= 0, K and cam2world sane). Exit 1 on problems.")
     val.add_argument("dataset", type=Path, help="folder holding dataset.json")
 
-    prev = sub.add_parser("preview", help="write a contact sheet PNG of a dataset")
+    prev = sub.add_parser(
+        "preview", help="contact sheets and point clouds of a dataset",
+        description="--out X.png: one overview sheet (a row per view of the first scenes). "
+                    "--out FOLDER: per scene, scene-NNNNNNN.png (RGB, depth, instance overlay, "
+                    "body mask, template coords, parts, 2D keypoints) and scene-NNNNNNN.ply (the "
+                    "point cloud from depth + cameras).")
     prev.add_argument("dataset", type=Path)
-    prev.add_argument("--out", type=Path, required=True, help="PNG path")
-    prev.add_argument("--scenes", type=int, default=3)
-    prev.add_argument("--views", type=int, default=4)
+    prev.add_argument("--out", type=Path, required=True, help="PNG path, or a folder")
+    prev.add_argument("--scene", type=int, action="append", default=None, metavar="N",
+                      help="scene to preview (repeatable; folder output); default the first "
+                           "--scenes")
+    prev.add_argument("--scenes", type=int, default=3, help="how many scenes (default 3)")
+    prev.add_argument("--views", type=int, default=4, help="views per scene (default 4)")
+    prev.add_argument("--color", choices=("rgb", "person"), default="rgb",
+                      help="point cloud colours: the render, or one colour per person")
+
+    st = sub.add_parser("stats", help="what a dataset holds: table and plot",
+                        description="Scenes, views, persons per scene, visible person pixels, "
+                                    "depth range, camera baselines, co-visibility.")
+    st.add_argument("dataset", type=Path)
+    st.add_argument("--plot", type=Path, default=None, help="write histograms to this PNG")
+    st.add_argument("--json", type=Path, default=None, help="write the summary as JSON")
+    st.add_argument("--max-scenes", type=int, default=None, help="read at most this many scenes")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.command == "generate":
-        from datagen.generate import GenerateError, generate
+        from datagen.generate import (
+            GenerateError,
+            SceneFailure,
+            generate,
+            render_one_scene,
+        )
 
         try:
             recipe = load_recipe(args.recipe)
+            if args.scene is not None:
+                try:
+                    path = render_one_scene(recipe, args.out, args.scene, rgb=not args.no_rgb)
+                except SceneFailure as exc:  # reproducing a failure: show where it happened
+                    traceback.print_exception(exc.__cause__ or exc)
+                    raise
+                print(f"wrote scene {args.scene} to {path}")
+                return 0
             manifest = generate(recipe, args.out, force=args.force, rgb=not args.no_rgb,
-                                shards=args.shards)
+                                shards=args.shards, workers=args.workers,
+                                executor=args.executor, ray_address=args.ray_address)
         except (RecipeError, GenerateError) as exc:
             print(f"hamgen generate: error: {exc}", file=sys.stderr)
             return 2
@@ -80,16 +125,35 @@ def main(argv: list[str] | None = None) -> int:
         print(report.text())
         return 0 if report.ok else 1
     if args.command == "preview":
-        from datagen.preview import write_contact_sheet
+        from datagen.preview import write_contact_sheet, write_scene_previews
         from datagen.shards import ShardFormatError
 
         try:
-            path = write_contact_sheet(args.dataset, args.out, max_scenes=args.scenes,
-                                       max_views=args.views)
+            if args.out.suffix.lower() == ".png":
+                paths = [write_contact_sheet(args.dataset, args.out, max_scenes=args.scenes,
+                                             max_views=args.views)]
+            else:
+                paths = write_scene_previews(args.dataset, args.out, args.scene, args.scenes,
+                                             args.views, args.color)
         except (ShardFormatError, ValueError) as exc:
             print(f"hamgen preview: error: {exc}", file=sys.stderr)
             return 2
-        print(f"wrote {path}")
+        for path in paths:
+            print(f"wrote {path}")
+        return 0
+    if args.command == "stats":
+        from datagen.shards import ShardFormatError
+        from datagen.stats import write_stats
+
+        try:
+            stats = write_stats(args.dataset, args.plot, args.json, args.max_scenes)
+        except ShardFormatError as exc:
+            print(f"hamgen stats: error: {exc}", file=sys.stderr)
+            return 2
+        print(stats.table())
+        for path in (args.plot, args.json):
+            if path is not None:
+                print(f"wrote {path}")
         return 0
     return 2
 

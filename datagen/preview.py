@@ -1,4 +1,6 @@
-"""Contact sheets of a dataset: per view RGB, depth, instances, body mask, template coords, parts."""
+"""Previews of a dataset: an overview contact sheet (a row per view: RGB, depth, instances, body
+mask, template coords, parts), per-scene sheets with instance overlay and 2D keypoints, and per-scene
+point clouds (PLY) from depth + cameras coloured by RGB or by person."""
 
 from __future__ import annotations
 
@@ -8,7 +10,18 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw
 
-from datagen.shards import ViewData, atomic_write_bytes, iter_shard, load_manifest
+from datagen.geometry import backproject
+from datagen.shards import (
+    SceneData,
+    ViewData,
+    atomic_write_bytes,
+    decode_scene,
+    group_members,
+    iter_shard,
+    iter_tar,
+    load_manifest,
+    scene_key,
+)
 
 
 def turbo(x: np.ndarray) -> np.ndarray:
@@ -90,3 +103,140 @@ def write_contact_sheet(out_dir: str | Path, png_path: str | Path, **kwargs) -> 
     png_path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(png_path, buf.getvalue())
     return png_path
+
+
+# ------------------------------------------------------------------ per-scene sheets and clouds
+
+SCENE_COLUMNS = ("RGB", "depth", "instances", "body mask", "template coords", "parts", "keypoints")
+MIN_TILE_WIDTH = 192  # small renders are enlarged (nearest neighbour) so keypoints stay legible
+
+
+def find_scenes(out_dir: str | Path, indices: list[int] | None = None, count: int = 3
+                ) -> list[SceneData]:
+    """Decoded scenes of a dataset: those of ``indices`` (all must exist), else the first
+    ``count``. Only the wanted samples are decoded."""
+    out = Path(out_dir)
+    wanted = None if indices is None else set(indices)
+    found: dict[int, SceneData] = {}
+    for entry in load_manifest(out)["shards"]:
+        for key, members in group_members(iter_tar(out / entry["file"])):
+            if wanted is not None and key not in {scene_key(i) for i in wanted}:
+                continue
+            scene = decode_scene(key, members)
+            found[scene.index] = scene
+            if wanted is None and len(found) == count:
+                return list(found.values())
+            if wanted is not None and wanted <= set(found):
+                return [found[i] for i in indices]
+    if wanted is not None:
+        raise ValueError(f"{out}: no scene {sorted(wanted - set(found))} in this dataset")
+    if not found:
+        raise ValueError(f"{out}: no scenes to preview")
+    return list(found.values())
+
+
+def _enlarge(img: np.ndarray, k: int) -> np.ndarray:
+    return np.repeat(np.repeat(img, k, axis=0), k, axis=1)
+
+
+def instance_overlay(rgb: np.ndarray, inst: np.ndarray, alpha: float = 0.55) -> np.ndarray:
+    """RGB with each person's pixels tinted by its label colour (HxWx3 uint8)."""
+    colours = colorize_labels(inst).astype(float)
+    on = (inst > 0)[..., None]
+    return np.where(on, (1 - alpha) * rgb + alpha * colours, rgb).astype(np.uint8)
+
+
+def scene_sheet(scene: SceneData, max_views: int = 8) -> Image.Image:
+    """One scene: a row per view, :data:`SCENE_COLUMNS` as columns; keypoints drawn as dots in
+    the person's instance colour (filled: visible, ring: occluded; out of frame: not drawn)."""
+    views = scene.views[:max_views]
+    h, w = views[0].depth.shape
+    k = max(1, -(-MIN_TILE_WIDTH // w))
+    header, gap = 30, 2  # scene line, then column titles
+    sheet = Image.new("RGB", (len(SCENE_COLUMNS) * w * k, header + len(views) * (h * k + gap)))
+    draw = ImageDraw.Draw(sheet)
+    persons = scene.record.get("persons", [])
+    draw.text((4, 2), f"scene {scene.index}  seed {scene.record.get('seed')}  "
+                      f"{len(persons)} person(s)  {len(scene.views)} view(s)", fill=(255, 255, 0))
+    for i, title in enumerate(SCENE_COLUMNS):
+        draw.text((i * w * k + 4, 16), title, fill=(255, 255, 255))
+    palette = {p["id"]: tuple(int(c) for c in colorize_labels(np.array([[p["id"]]]))[0, 0])
+               for p in persons}
+    x_kp = (len(SCENE_COLUMNS) - 1) * w * k
+    for row, view in enumerate(views):
+        rgb = _as_srgb8(view.rgb)
+        tiles = [rgb, colorize(view.depth, view.depth > 0), instance_overlay(rgb, view.inst),
+                 colorize_labels(view.body), (np.clip(view.dp[..., :3], 0, 1) * 255).astype(np.uint8),
+                 colorize_labels(np.rint(view.dp[..., 5])), rgb]
+        y0 = header + row * (h * k + gap)
+        sheet.paste(Image.fromarray(_enlarge(np.concatenate(tiles, axis=1), k)), (0, y0))
+        for person in persons:
+            colour = palette.get(person["id"], (255, 255, 255))
+            for u, v, vis in person.get("keypoints2d", {}).get(view.name, []):
+                if vis == 0:
+                    continue
+                cx, cy, r = x_kp + (u + 0.5) * k - 0.5, y0 + (v + 0.5) * k - 0.5, max(2, k)
+                box = (cx - r, cy - r, cx + r, cy + r)
+                if vis == 2:
+                    draw.ellipse(box, fill=colour, outline=(0, 0, 0))
+                else:
+                    draw.ellipse(box, outline=colour, width=max(1, k // 2))
+        draw.text((4, y0 + 2), view.name, fill=(255, 255, 255))
+    return sheet
+
+
+def _as_srgb8(rgb: np.ndarray) -> np.ndarray:
+    """uint8 sRGB for display; linear float RGB (``rgb_format: exr``) gets a 2.2 gamma."""
+    rgb = np.asarray(rgb)
+    if rgb.dtype == np.uint8:
+        return rgb
+    if rgb.dtype == np.uint16:
+        return (rgb >> 8).astype(np.uint8)
+    return (np.clip(rgb, 0, 1) ** (1 / 2.2) * 255).astype(np.uint8)
+
+
+def scene_points(scene: SceneData, color: str = "rgb", max_points: int = 300_000
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """World points (N, 3) float64 and colours (N, 3) uint8 of every view's depth pixels.
+    ``color``: "rgb" (the render) or "person" (instance colour, background grey)."""
+    if color not in ("rgb", "person"):
+        raise ValueError(f"color must be 'rgb' or 'person', got {color!r}")
+    total = sum(int((v.depth > 0).sum()) for v in scene.views)
+    stride = max(1, int(np.ceil(np.sqrt(total / max_points))))
+    points, colours = [], []
+    for rec, view in zip(scene.record["views"], scene.views):
+        h, w = view.depth.shape
+        v, u = np.mgrid[0:h:stride, 0:w:stride]
+        u, v = u.ravel(), v.ravel()
+        keep = view.depth[v, u] > 0
+        u, v = u[keep], v[keep]
+        points.append(backproject(view.depth, np.asarray(rec["K"], float),
+                                  np.asarray(rec["cam2world"], float), u, v))
+        if color == "rgb":
+            colours.append(_as_srgb8(view.rgb)[v, u][..., :3])
+        else:
+            inst = view.inst[v, u]
+            colours.append(np.where((inst > 0)[:, None], colorize_labels(inst[None])[0], 128))
+    return np.concatenate(points), np.concatenate(colours).astype(np.uint8)
+
+
+def write_scene_previews(out_dir: str | Path, folder: str | Path, indices: list[int] | None = None,
+                         count: int = 3, max_views: int = 8, color: str = "rgb") -> list[Path]:
+    """Per scene ``scene-NNNNNNN.png`` (:func:`scene_sheet`) and ``scene-NNNNNNN.ply`` (the
+    point cloud of :func:`scene_points`) in ``folder``; returns the paths written."""
+    import trimesh
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for scene in find_scenes(out_dir, indices, count):
+        key = scene_key(scene.index)
+        buf = io.BytesIO()
+        scene_sheet(scene, max_views).save(buf, format="PNG")
+        atomic_write_bytes(folder / f"{key}.png", buf.getvalue())
+        points, colours = scene_points(scene, color)
+        cloud = trimesh.PointCloud(points, colors=np.concatenate(
+            [colours, np.full((len(colours), 1), 255, np.uint8)], axis=1))
+        atomic_write_bytes(folder / f"{key}.ply", cloud.export(file_type="ply"))
+        written += [folder / f"{key}.png", folder / f"{key}.ply"]
+    return written

@@ -163,12 +163,13 @@ def atomic_write_json(path: str | Path, obj: Any) -> None:
 
 class ShardWriter:
     """Writes one shard to ``shard-NNNNNN.tar.tmp``; :meth:`close` renames it into place and writes
-    its sidecar ``shard-NNNNNN.json``. Leaving the ``with`` block by an exception deletes it."""
+    its sidecar ``shard-NNNNNN.json`` (``path`` overrides the name, e.g. for a lone scene).
+    Leaving the ``with`` block by an exception deletes it."""
 
-    def __init__(self, out_dir: str | Path, shard_index: int) -> None:
+    def __init__(self, out_dir: str | Path, shard_index: int, path: str | Path | None = None) -> None:
         self.out_dir = Path(out_dir)
         self.index = shard_index
-        self.path = self.out_dir / shard_name(shard_index)
+        self.path = self.out_dir / shard_name(shard_index) if path is None else Path(path)
         self.tmp_path = self.path.with_name(self.path.name + TMP_SUFFIX)
         self._file = open(self.tmp_path, "wb")
         self._tar = tarfile.open(fileobj=self._file, mode="w", format=tarfile.USTAR_FORMAT)

@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import tarfile
 from pathlib import Path
 
 import numpy as np
 
+from datagen.geometry import reprojection_agreement
 from datagen.shards import (
     DP_CHANNELS,
+    TMP_SUFFIX,
     ShardFormatError,
     decode_scene,
     group_members,
@@ -24,6 +27,12 @@ MANIFEST_KEYS = ("format", "name", "seed", "recipe", "recipe_sha256", "generator
 SCENE_KEYS = ("scene", "seed", "room", "views", "persons")
 PERSON_KEYS = ("id", "phenotype", "pose_source", "joints3d", "keypoints2d")
 NUM_PARTS = 24
+# Multi-view check: views v0->v1->...->v0, this many sampled pixels each. A pair fails
+# when more than IN_FRONT_LIMIT of the checked points lie in front of what the other view sees
+# (occlusion only ever puts them behind); too few checked points (little overlap) skip the pair.
+REPROJECT_PIXELS = 400
+REPROJECT_MIN_CHECKED = 40
+IN_FRONT_LIMIT = 0.15
 
 
 @dataclasses.dataclass
@@ -40,14 +49,18 @@ class Report:
     scenes: int = 0
     views: int = 0
     shards: int = 0
+    reprojected_pairs: int = 0
     problems: list[Problem] = dataclasses.field(default_factory=list)
+    notes: list[str] = dataclasses.field(default_factory=list)  # worth knowing, not errors
 
     @property
     def ok(self) -> bool:
         return not self.problems
 
     def text(self) -> str:
-        lines = [f"checked {self.shards} shard(s), {self.scenes} scene(s), {self.views} view(s)"]
+        lines = [(f"checked {self.shards} shard(s), {self.scenes} scene(s), {self.views} "
+                  f"view(s); multi-view reprojection on {self.reprojected_pairs} view pair(s)")]
+        lines += [f"note: {n}" for n in self.notes]
         if self.ok:
             lines.append("OK")
         else:
@@ -73,6 +86,10 @@ def validate_dataset(out_dir: str | Path) -> Report:
     for entry in manifest["shards"]:
         report.shards += 1
         _validate_shard(out, entry, report, seen_scenes)
+    stray = sorted(p.name for p in out.glob(f"*{TMP_SUFFIX}"))
+    if stray:
+        report.notes.append(f"temporary files (a run in progress or interrupted): "
+                            f"{', '.join(stray)}")
     if report.scenes != manifest["scenes"]:
         report.problems.append(Problem(
             "dataset.json", f"says {manifest['scenes']} scenes, shards hold {report.scenes}"))
@@ -88,6 +105,14 @@ def _validate_shard(out: Path, entry: dict, report: Report, seen: set[int]) -> N
     if not path.exists():
         report.problems.append(Problem(name, "file missing"))
         return
+    sidecar = path.with_suffix(".json")
+    if sidecar.exists():
+        try:
+            if json.loads(sidecar.read_text()) != entry:
+                report.problems.append(Problem(name, f"sidecar {sidecar.name} disagrees with "
+                                                     "dataset.json"))
+        except json.JSONDecodeError:
+            report.problems.append(Problem(name, f"sidecar {sidecar.name} is not valid JSON"))
     size = path.stat().st_size
     if size != entry.get("bytes"):
         report.problems.append(Problem(name, f"size {size} bytes, manifest says {entry.get('bytes')}"))
@@ -110,6 +135,10 @@ def _validate_shard(out: Path, entry: dict, report: Report, seen: set[int]) -> N
                 report.problems.append(Problem(where, f"scene {scene.index} appears twice"))
             seen.add(scene.index)
             for problem in check_scene(key, scene):
+                report.problems.append(Problem(where, problem))
+            pairs, problems = check_reprojection(scene)
+            report.reprojected_pairs += pairs
+            for problem in problems:
                 report.problems.append(Problem(where, problem))
     except (tarfile.TarError, OSError, EOFError) as exc:
         report.problems.append(Problem(name, f"unreadable tar ({exc})"))
@@ -182,3 +211,41 @@ def check_scene(key: str, scene) -> list[str]:
     if len(rec["views"]) != len(scene.views):
         problems.append("view records and view members differ")
     return problems
+
+
+def check_reprojection(scene, pixels: int = REPROJECT_PIXELS) -> tuple[int, list[str]]:
+    """Sampled multi-view consistency of depth + K + cam2world: (pairs checked, problems).
+    The sample is drawn from a generator seeded by the scene index, so reports are repeatable."""
+    rec = scene.record
+    views = list(zip(rec.get("views", []), scene.views))
+    if len(views) < 2:
+        return 0, []
+    rng = np.random.default_rng(int(rec.get("scene", 0)))
+    # A ring: every view is the source once, so a wrong camera anywhere shows up.
+    ring = [(a, (a + 1) % len(views)) for a in range(len(views))]
+    checked, problems = 0, []
+    for a, b in ring:
+        (ra, va), (rb, vb) = views[a], views[b]
+        try:
+            Ka, Ta = np.asarray(ra["K"], float), np.asarray(ra["cam2world"], float)
+            Kb, Tb = np.asarray(rb["K"], float), np.asarray(rb["cam2world"], float)
+            if Ka.shape != (3, 3) or Kb.shape != (3, 3) or Ta.shape != (4, 4) or Tb.shape != (4, 4):
+                continue  # reported by check_scene
+            w = va.depth.shape[1]
+            valid = np.flatnonzero((va.depth > 0) & np.isfinite(va.depth))
+            if len(valid) == 0:
+                continue
+            pick = rng.choice(valid, size=min(pixels, len(valid)), replace=False)
+            result = reprojection_agreement(va.depth, Ka, Ta, vb.depth, Kb, Tb,
+                                            pick % w, pick // w)
+        except (KeyError, IndexError, ValueError, np.linalg.LinAlgError):
+            continue
+        if result.checked < REPROJECT_MIN_CHECKED:
+            continue
+        checked += 1
+        if result.in_front_share > IN_FRONT_LIMIT:
+            problems.append(
+                f"{ra['name']}->{rb['name']}: {100 * result.in_front_share:.0f} % of "
+                f"{result.checked} reprojected points lie in front of what {rb['name']} sees "
+                f"(depth, K or cam2world disagree; {100 * result.agree_share:.0f} % agree)")
+    return checked, problems

@@ -1,5 +1,6 @@
 """hamgen generate / validate / preview end to end on a tiny recipe (renders through bpy)."""
 
+import json
 
 import numpy as np
 import pytest
@@ -12,7 +13,6 @@ pytestmark = pytest.mark.blender
 
 TINY = {
     "name": "tiny", "seed": 5, "scenes": 2, "scenes_per_shard": 1,
-    "room": {"size_x": [4.0, 4.5], "size_y": [4.0, 4.5]},
     "persons": {"count": [1, 2]},
     "cameras": {"views": 2, "width": 64, "height": 48},
     "render": {"samples": 2, "denoise": False},
@@ -32,8 +32,13 @@ def dataset(tmp_path_factory):
 def test_layout_and_manifest_follow_the_format(dataset):
     _, out = dataset
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["dataset.json", "recipe.json", "shard-000000.json", "shard-000000.tar",
-                     "shard-000001.json", "shard-000001.tar"]
+    assert names == ["dataset.json", "logs", "recipe.json", "shard-000000.json",
+                     "shard-000000.tar", "shard-000001.json", "shard-000001.tar"]
+    (run_logs,) = (out / "logs").iterdir()  # one folder per generator run: host-pid
+    assert (run_logs / "worker-00.log").exists()
+    scenes_log = [json.loads(line) for line in (run_logs / "scenes.jsonl").read_text().splitlines()]
+    assert sorted(e["scene"] for e in scenes_log) == [0, 1]
+    assert all(e["peak_rss_mb"] > 100 and e["views"] == 2 for e in scenes_log)
     m = load_manifest(out)
     assert m["format"] == FORMAT and m["scenes"] == 2 and m["views"] == 4
     assert m["generator"]["blender"].startswith("5.0") and m["generator"]["anny"] == "0.6.2"
@@ -59,7 +64,7 @@ def test_validate_passes_then_catches_a_flipped_byte(dataset, tmp_path, capsys):
     assert "OK" in capsys.readouterr().out
     bad = tmp_path / "bad"
     bad.mkdir()
-    for p in out.iterdir():
+    for p in out.glob("*.*"):
         (bad / p.name).write_bytes(p.read_bytes())
     tar = bad / "shard-000001.tar"
     data = bytearray(tar.read_bytes())

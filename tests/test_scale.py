@@ -1,0 +1,151 @@
+"""Shards at scale: the result does not depend on how it was made.
+
+One uninterrupted single-worker run is the reference; a run killed with SIGKILL mid-shard and
+rerun, a two-worker run, a run whose worker was killed, and a Ray run on a local instance with two
+workers must all give byte-identical scene JSON and annotation members, and RGB within the
+sampler's noise.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from datagen.cli import main
+from datagen.codecs import decode_png
+from datagen.shards import iter_tar, load_manifest
+from datagen.validate import validate_dataset
+
+pytestmark = pytest.mark.blender
+
+RECIPE = {
+    "name": "scale", "seed": 11, "scenes": 3, "scenes_per_shard": 1,
+    "persons": {"count": [1, 2]},
+    "cameras": {"views": 2, "width": 64, "height": 48},
+    "render": {"samples": 2, "denoise": False},
+    "workers": {"recycle_after": 2},
+}
+WAIT_S = 240
+
+
+@pytest.fixture(scope="module")
+def recipe_path(tmp_path_factory):
+    path = tmp_path_factory.mktemp("recipe") / "scale.yaml"
+    path.write_text(yaml.safe_dump(RECIPE))
+    return path
+
+
+@pytest.fixture(scope="module")
+def reference(recipe_path, tmp_path_factory):
+    out = tmp_path_factory.mktemp("reference") / "out"
+    assert main(["generate", str(recipe_path), "--out", str(out), "--workers", "1"]) == 0
+    return out
+
+
+def members(out: Path) -> dict[str, bytes]:
+    return {name: data for entry in load_manifest(out)["shards"]
+            for name, data in iter_tar(out / entry["file"])}
+
+
+def assert_same_dataset(reference: Path, other: Path) -> None:
+    ref, got = members(reference), members(other)
+    assert sorted(ref) == sorted(got)
+    assert len(ref) == 3 * (1 + 2 * 5)
+    for name, data in ref.items():
+        if name.endswith(".rgb.png"):
+            a, b = decode_png(data).astype(float), decode_png(got[name]).astype(float)
+            assert a.max() > 0 and np.abs(a - b).mean() <= 2.0, name
+        else:  # scene JSON, depth, inst, body, dp: bit for bit
+            assert data == got[name], name
+    assert not list(other.rglob("*.tmp")), "no temporary file is left behind"
+    report = validate_dataset(other)
+    assert report.ok, report.text()
+
+
+def generator(recipe_path: Path, out: Path, *args: str) -> subprocess.Popen:
+    log = open(out.parent / f"{out.name}.stderr", "wb")
+    return subprocess.Popen(
+        [sys.executable, "-m", "datagen.cli", "generate", str(recipe_path), "--out", str(out),
+         *args], stdout=subprocess.DEVNULL, stderr=log)
+
+
+def wait_for(condition, proc: subprocess.Popen, what: str) -> None:
+    deadline = time.monotonic() + WAIT_S
+    while not condition():
+        assert proc.poll() is None, f"generator ended (rc {proc.returncode}) before {what}"
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.02)
+
+
+def worker_pids(out: Path) -> list[int]:
+    pids = []
+    for log in out.glob("logs/*/worker-*.log"):
+        for line in log.read_text(errors="replace").splitlines():
+            if line.startswith("worker pid ") and line.endswith("scenes)"):
+                pids.append(int(line.split()[2]))
+    return pids
+
+
+def gone(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0]
+    except FileNotFoundError:
+        return True
+    return state in ("Z", "X")  # a zombie no one reaped has stopped all the same
+
+
+def test_kill_9_mid_shard_then_rerun_matches_an_uninterrupted_run(reference, recipe_path,
+                                                                   tmp_path, capsys):
+    out = tmp_path / "killed"
+    proc = generator(recipe_path, out, "--workers", "2")
+    # Mid-shard: one shard complete, another one's temporary file open.
+    wait_for(lambda: any(out.glob("shard-*.json")) and any(out.glob("shard-*.tar.tmp")),
+             proc, "a complete shard and a shard being written")
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert list(out.glob("*.tmp")) and not (out / "dataset.json").exists()
+    pids = worker_pids(out)
+    assert len(pids) == 2
+    deadline = time.monotonic() + 10
+    while not all(gone(p) for p in pids) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert all(gone(p) for p in pids), "workers die with the generator"
+
+    assert main(["generate", str(recipe_path), "--out", str(out), "--workers", "2"]) == 0
+    assert "complete, skipped" in capsys.readouterr().err
+    assert_same_dataset(reference, out)
+
+
+def test_a_worker_killed_mid_shard_is_replaced_and_the_shard_rendered_again(
+        reference, recipe_path, tmp_path):
+    out = tmp_path / "crash"
+    proc = generator(recipe_path, out, "--workers", "1")
+    wait_for(lambda: worker_pids(out) and any(out.glob("shard-*.tar.tmp")), proc,
+             "a worker writing a shard")
+    os.kill(worker_pids(out)[0], signal.SIGKILL)
+    assert proc.wait(timeout=WAIT_S) == 0
+    err = (tmp_path / "crash.stderr").read_text()
+    assert "died (killed by SIGKILL)" in err and "rendering it again" in err
+    assert len(worker_pids(out)) >= 2
+    assert_same_dataset(reference, out)
+
+
+def test_two_local_workers_and_two_ray_workers_match_one_worker(reference, recipe_path, tmp_path):
+    import ray  # the optional extra; CI installs it, so this runs for real
+
+    assert not ray.is_initialized()
+    out = tmp_path / "ray"
+    assert main(["generate", str(recipe_path), "--out", str(out), "--executor", "ray",
+                 "--workers", "2"]) == 0
+    assert not ray.is_initialized(), "the local Ray instance is shut down afterwards"
+    assert_same_dataset(reference, out)
+    ray_logs = list(out.glob("logs/*/ray-*.log"))
+    assert ray_logs, "each Ray worker process logs to the dataset's log folder"
+    scenes_log = next(out.glob("logs/*/scenes.jsonl")).read_text()
+    assert scenes_log.count('"worker": "ray:') == 3
