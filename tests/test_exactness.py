@@ -1,0 +1,183 @@
+"""Independent proof that the exact passes are exact.
+
+A furnished room with three people (one in a loose garment) is rendered by Cycles with
+``--no-rgb``; the same scene is ray-cast here through every pixel centre with mathutils' BVH
+(plain geometry, no renderer), and the two must agree: depth within 1e-4 relative, instance IDs
+on >= 99.9 % of pixels, template coordinates within 1e-3 on >= 99 % of body pixels, part index on
+>= 99.9 %. Then depth reprojected from one view into another with K and cam2world must agree
+within 1 % on co-visible pixels.
+"""
+
+import numpy as np
+import pytest
+import trimesh
+from scipy.ndimage import map_coordinates, maximum_filter, minimum_filter
+
+from datagen.cameras import place_cameras
+from datagen.covisibility import reprojection_agreement, unproject
+from datagen.humans import body_model
+from datagen.recipe import recipe_from_dict
+from datagen.scene import box_room
+from datagen.spec import Material, MeshPart, PersonSpec, SceneSpec, StaticMesh
+
+pytestmark = pytest.mark.blender
+W, H = 128, 96
+
+
+def _mat(c):
+    return Material(base_color=(c, c, c), noise_color=(c / 2, c / 2, c / 2), noise_scale_m=0.2,
+                    roughness=0.6)
+
+
+def _person(pid, xy, yaw, arm, garment):
+    body = body_model()
+    verts, joints = body.standing({k: 0.5 for k in body.phenotype_labels}, arm, 15.0)
+    c, s = np.cos(yaw), np.sin(yaw)
+    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    shift = np.array([xy[0], xy[1], 0.0])
+    verts, joints = verts @ rot.T + shift, joints @ rot.T + shift
+    meshes = [MeshPart("body", verts.astype(np.float32), body.faces, body.template, body.face_uv,
+                       body.face_part)]
+    if garment:
+        hips = verts[(verts[:, 2] > 0.75) & (verts[:, 2] < 1.05)]
+        centre = hips[:, :2].mean(axis=0)
+        radius = np.linalg.norm(hips[:, :2] - centre, axis=1).max() + 0.03
+        skirt = trimesh.creation.cone(radius=radius + 0.12, height=0.9, sections=40)
+        skirt.apply_transform(np.diag([1.0, 1.0, -1.0, 1.0]))  # apex up
+        skirt = skirt.slice_plane([0, 0, -0.45], [0, 0, -1.0])  # cut to a frustum
+        skirt.apply_translation([centre[0], centre[1], 0.5 + 0.9])
+        meshes.append(MeshPart("garment", skirt.vertices.astype(np.float32),
+                               skirt.faces.astype(np.int32)))
+    return PersonSpec(id=pid, phenotype={}, pose_source="test", position=tuple(xy), yaw=yaw,
+                      joints3d=joints, meshes=meshes, skin_color=(0.8, 0.6, 0.5),
+                      footprint_radius=float(np.linalg.norm(verts[:, :2] - shift[:2], axis=1).max()))
+
+
+def make_scene() -> SceneSpec:
+    room = box_room((6.0, 5.0, 2.7), _mat(0.4), _mat(0.7), _mat(0.8), 150.0, (1.0, 0.95, 0.9))
+    table = trimesh.creation.box(bounds=[[-0.4, 1.2, 0.0], [0.5, 1.9, 0.75]])
+    room.meshes.append(StaticMesh("table", "dining_table", table.vertices, table.faces,
+                                  [_mat(0.3)]))
+    persons = [_person(1, (-1.2, 0.2), 0.3, 30.0, garment=True),
+               _person(2, (0.2, -0.4), -0.8, 40.0, garment=False),
+               _person(3, (1.5, 0.6), 2.5, 25.0, garment=False)]
+    cfg = recipe_from_dict({"cameras": {"views": 3, "width": W, "height": H,
+                                        "rigs": {"arc": 1.0}, "arc_deg": 70.0}}).cameras
+    _, cams = place_cameras(cfg, room, persons, np.random.default_rng(4))
+    return SceneSpec(index=0, seed=0, room=room, persons=persons, cameras=cams)
+
+
+@pytest.fixture(scope="module")
+def rendered():
+    from datagen.blender.renderer import BlenderRenderer, RenderSettings
+
+    spec = make_scene()
+    return spec, BlenderRenderer(RenderSettings(rgb=False, device="cpu")).render(spec)
+
+
+def raycast(spec: SceneSpec, cam, with_garments: bool):
+    """Per pixel centre: planar depth, person ID, template coordinate (3) and part, by BVH."""
+    from mathutils import Vector
+    from mathutils.bvhtree import BVHTree
+
+    meshes = [(0, m.vertices, m.faces, None) for m in spec.room.meshes]
+    for p in spec.persons:
+        for part in p.meshes:
+            if part.role == "body" or with_garments:
+                meshes.append((p.id, part.vertices, part.faces, part if part.role == "body"
+                               else None))
+    verts = np.concatenate([np.asarray(m[1], float) for m in meshes])
+    offsets = np.cumsum([0] + [len(m[1]) for m in meshes])
+    faces = np.concatenate([np.asarray(m[2]) + o for m, o in zip(meshes, offsets)])
+    face_owner = np.concatenate([np.full(len(m[2]), k) for k, m in enumerate(meshes)])
+    face_start = np.cumsum([0] + [len(m[2]) for m in meshes])
+    tree = BVHTree.FromPolygons(verts.tolist(), faces.tolist(), epsilon=0.0)
+
+    eye = cam.cam2world[:3, 3]
+    forward = cam.cam2world[:3, 2]
+    depth = np.zeros((H, W))
+    ids = np.zeros((H, W), dtype=np.uint16)
+    tpl = np.zeros((H, W, 3))
+    part_idx = np.zeros((H, W))
+    kinv = np.linalg.inv(cam.K)
+    for v in range(H):
+        for u in range(W):
+            d = cam.cam2world[:3, :3] @ (kinv @ np.array([u, v, 1.0]))
+            loc, _, f, _ = tree.ray_cast(Vector(eye), Vector(d / np.linalg.norm(d)))
+            if loc is None:
+                continue
+            loc = np.array(loc)
+            depth[v, u] = (loc - eye) @ forward
+            owner = face_owner[f]
+            pid, _, _, body = meshes[owner]
+            ids[v, u] = pid
+            if body is not None:
+                local = f - face_start[owner]
+                tri = np.asarray(body.vertices, float)[body.faces[local]]
+                bary = trimesh.triangles.points_to_barycentric(tri[None], loc[None])[0]
+                tpl[v, u] = bary @ body.template[body.faces[local]]
+                part_idx[v, u] = body.part[local]
+    return depth, ids, tpl, part_idx
+
+
+@pytest.fixture(scope="module")
+def raycasts(rendered):
+    spec, _ = rendered
+    return [(raycast(spec, cam, True), raycast(spec, cam, False)) for cam in spec.cameras]
+
+
+def test_depth_and_instance_ids_match_an_independent_ray_cast(rendered, raycasts):
+    spec, views = rendered
+    for view, ((depth, ids, _, _), _) in zip(views, raycasts):
+        assert (depth > 0).all() and (view.depth > 0).all(), "a closed room"
+        same_id = view.inst == ids
+        assert same_id.mean() >= 0.999, f"{view.name}: {(~same_id).sum()} pixels differ"
+        rel = np.abs(view.depth - depth) / depth
+        assert np.percentile(rel[same_id], 99.9) < 1e-4, view.name
+        assert len(np.unique(ids)) >= 3, "the view sees at least two people"
+
+
+def test_body_pass_matches_a_ray_cast_without_garments(rendered, raycasts):
+    spec, views = rendered
+    dressed_px = 0
+    for view, ((_, inst_ids, _, _), (_, body_ids, tpl, part)) in zip(views, raycasts):
+        assert (view.body == body_ids).mean() >= 0.999, view.name
+        on = (view.body > 0) & (body_ids > 0)
+        assert on.sum() > 100
+        err = np.abs(view.dp[..., :3] - tpl)[on].max(axis=1)
+        assert (err <= 1e-3).mean() >= 0.99, f"{view.name}: template error {np.percentile(err, 99)}"
+        assert (view.dp[..., 5][on] == part[on]).mean() >= 0.999
+        assert not ((view.body > 0) & (view.inst != view.body)).any(), "body pixels keep their ID"
+        dressed_px += int(((view.inst == 1) & (view.body != 1)).sum())
+    assert dressed_px > 0, "person 1's skirt hides body pixels in the instance mask"
+
+
+def test_depth_reprojects_across_views_on_covisible_pixels(rendered):
+    """Co-visible = lands inside view j where j's depth is locally smooth (3x3 spread < 2 %: j's
+    depth is interpolated between pixel centres, which is only meaningful off depth edges) and
+    is not hidden there behind a nearer surface."""
+    spec, views = rendered
+    checked = 0
+    for i, (ci, vi) in enumerate(zip(spec.cameras, views)):
+        ys, xs = np.nonzero(vi.depth > 0)
+        for j, (cj, vj) in enumerate(zip(spec.cameras, views)):
+            if i == j:
+                continue
+            inside, _, _ = reprojection_agreement(ci, vi.depth, cj, vj.depth)
+            uv, z = cj.project(unproject(ci, vi.depth, ys, xs))
+            # j's depth at the exact sub-pixel position (bilinear; smooth surfaces only).
+            target = map_coordinates(vj.depth, [uv[:, 1], uv[:, 0]], order=1, mode="nearest")
+            rel = np.abs(target - z) / z
+            u = np.rint(uv[:, 0]).astype(int).clip(0, W - 1)
+            v = np.rint(uv[:, 1]).astype(int).clip(0, H - 1)
+            spread = maximum_filter(vj.depth, 3) - minimum_filter(vj.depth, 3)
+            smooth = inside & (spread[v, u] < 0.02 * z)
+            covisible = smooth & (target > z * 0.99)  # not hidden behind a nearer surface
+            if covisible.sum() < 200:
+                continue
+            checked += 1
+            assert (rel[covisible] < 0.01).mean() >= 0.99, (i, j, np.percentile(rel[covisible], 99))
+            # Nothing is seen through: a wrong K, pose or ray-length depth would put view j's
+            # surface behind reprojected points.
+            assert (target > z * 1.01)[smooth].mean() < 0.01, (i, j)
+    assert checked >= 4
