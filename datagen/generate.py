@@ -34,6 +34,7 @@ from datagen.shards import (
     sha256_file,
     shard_name,
 )
+from datagen.covisibility import covisibility
 from datagen.spec import SceneSpec
 
 
@@ -65,6 +66,7 @@ def scene_record(spec: SceneSpec, views: list[ViewData]) -> dict[str, Any]:
     kp = keypoints2d(spec, views)
     for person in record["persons"]:
         person["keypoints2d"] = kp[person["id"]]
+    record["covisibility"] = covisibility(spec.cameras, [v.depth for v in views]).round(4).tolist()
     return record
 
 
