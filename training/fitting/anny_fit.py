@@ -118,16 +118,23 @@ class AnnyFitter:
     def fit(self, points: np.ndarray, template: np.ndarray, weights: np.ndarray | None = None,
             iters: tuple[int, int] = (150, 40), lr: float = 0.03, pose_weight: float = 1e-3,
             limit_weight: float = 10.0, shape_weight: float = 1e-3, charbonnier_m: float = 0.01,
-            max_snap_m: float = 0.05, num_threads: int | None = 1) -> FitResult:
+            max_snap_m: float = 0.05, max_points: int = 2000, rng: np.random.Generator | None = None,
+            num_threads: int | None = 1) -> FitResult:
         """Fit to ``points`` (M, 3) with template coordinates ``template`` (M, 3) in [0, 1] and
         optional per-point ``weights`` (M,). ``iters`` = (pose stage, joint stage) Adam steps.
         Points whose template coordinate is more than ``max_snap_m`` from the template surface are
-        ignored (not a plausible body location). ``num_threads``: torch threads while fitting
+        ignored (not a plausible body location). At most ``max_points`` points are used, a random
+        subset drawn from ``rng`` (default: a generator seeded 0, so fits are repeatable). ``num_threads``: torch threads while fitting
         (restored after; small tensors, see :func:`training.fusion.alignment.global_align`)."""
         previous = torch.get_num_threads()
         if num_threads is not None:
             torch.set_num_threads(num_threads)
         try:
+            points, template = np.asarray(points, np.float64), np.asarray(template, np.float64)
+            if len(points) > max_points:
+                pick = np.sort((rng or np.random.default_rng(0)).choice(len(points), max_points, replace=False))
+                points, template = points[pick], template[pick]
+                weights = None if weights is None else np.asarray(weights)[pick]
             return self._fit(points, template, weights, iters, lr, pose_weight, limit_weight,
                              shape_weight, charbonnier_m, max_snap_m)
         finally:

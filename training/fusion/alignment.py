@@ -77,6 +77,12 @@ def _check(preds: list[PairPrediction], n_images: int) -> tuple[int, int]:
         raise ValueError("global_align: no pair predictions")
     h, w = preds[0].pts_i.shape[:2]
     for p in preds:
+        # Non-finite network outputs get no weight (and harmless coordinates).
+        for pts, conf in ((p.pts_i, p.conf_i), (p.pts_j, p.conf_j)):
+            bad = ~np.isfinite(pts).all(axis=-1) | ~np.isfinite(conf)
+            if bad.any():
+                pts[bad] = 0.0
+                conf[bad] = 1.0
         if not (0 <= p.i < n_images and 0 <= p.j < n_images):
             raise ValueError(f"global_align: pair ({p.i}, {p.j}) outside 0..{n_images - 1}")
         for a in (p.pts_i, p.pts_j):
@@ -141,7 +147,13 @@ def initialise(preds: list[PairPrediction], n_images: int,
             K[n] = np.asarray(known_K[n], dtype=np.float64)
         else:
             pp = ((w - 1) / 2.0, (h - 1) / 2.0)
-            f = focal_from_pointmap(p.pts_i.astype(np.float64), wts, pp)
+            try:
+                f = focal_from_pointmap(p.pts_i.astype(np.float64), wts, pp)
+            except ValueError:  # (almost) no point in front of the camera
+                f = float("nan")
+            # A poor network can imply a negative or absurd focal: keep it in a sane range
+            # (horizontal field of view between ~3 and ~137 degrees); NaN -> 60 degrees.
+            f = float(np.clip(f, 0.2 * w, 20.0 * w)) if np.isfinite(f) else w / (2 * np.tan(np.radians(30)))
             K[n] = [[f, 0.0, pp[0]], [0.0, f, pp[1]], [0.0, 0.0, 1.0]]
         s, R, t = umeyama(p.pts_i.reshape(-1, 3), world[n].reshape(-1, 3), wts.ravel())
         cam2world[n] = sim_to_matrix(1.0, R, t)

@@ -1,0 +1,116 @@
+"""The inference pipeline (pairs -> alignment -> fusion -> exports) with a stand-in network that
+returns ground-truth-derived predictions in the model's output contract: this tests the fusion,
+not the network."""
+
+import json
+
+import numpy as np
+import torch
+from PIL import Image
+
+from training.fusion.export import read_glb, read_ply
+from training.fusion.geometry import invert_rigid, transform, umeyama, unproject
+from training.infer import load_images, reconstruct, write_reconstruction
+
+H, W, N, Q = 24, 32, 4, 5
+
+
+def look_at(centre, target):
+    z = target - centre
+    z /= np.linalg.norm(z)
+    x = np.cross(z, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    T = np.eye(4)
+    T[:3, :3] = np.stack([x, np.cross(z, x), z], axis=1)
+    T[:3, 3] = centre
+    return T
+
+
+def synthetic_scene(rng):
+    c2w = np.stack([look_at(np.array([3 * np.cos(a), 3 * np.sin(a), 1.5]), np.array([0, 0, 1.0]))
+                    for a in np.linspace(0.0, 1.8, N)])
+    K = np.array([[30.0, 0, (W - 1) / 2], [0, 30.0, (H - 1) / 2], [0, 0, 1]])
+    yy, xx = np.mgrid[0:H, 0:W]
+    depth = np.stack([2.5 + 0.5 * np.sin(xx / 5 + k) + 0.3 * np.cos(yy / 4) for k in range(N)])
+    inst = np.zeros((N, H, W), np.int64)
+    for n in range(N):
+        inst[n, 3:15, 2 + n:9 + n] = 1
+        inst[n, 8:22, 14 + n:20 + n] = 2
+        inst[n, 12:20, 24:30] = 3 if n != 1 else 0  # person 3 hidden in image 1
+    dp = np.where((inst > 0)[..., None], rng.uniform(0, 1, (N, H, W, 3)), 0.0)
+    return c2w, K, depth, inst, dp
+
+
+class StandIn(torch.nn.Module):
+    """Answers each pair from the ground truth, in the contract of docs/training.md; instance
+    queries come in a pair-dependent shuffled order, with rejected no-object queries mixed in."""
+
+    def __init__(self, names, c2w, K, depth, inst, dp):
+        super().__init__()
+        self.index = {n: k for k, n in enumerate(names)}
+        self.c2w, self.K, self.depth, self.inst, self.dp = c2w, K, depth, inst, dp
+
+    def forward(self, view1, view2):
+        out1 = {k: [] for k in ("pts3d", "conf", "densepose", "body_logit", "inst_logits", "inst_masks")}
+        out2 = {k: [] for k in ("pts3d_in_other_view", "conf", "densepose", "body_logit")}
+        for a, b in zip(view1["instance"], view2["instance"]):
+            i, j = self.index[a], self.index[b]
+            to_i = invert_rigid(self.c2w[i]) @ self.c2w[j]
+            out1["pts3d"].append(unproject(self.depth[i], self.K))
+            out2["pts3d_in_other_view"].append(transform(to_i, unproject(self.depth[j], self.K)))
+            for out, k in ((out1, i), (out2, j)):
+                out["conf"].append(np.full((H, W), 5.0))
+                out["densepose"].append(self.dp[k])
+                out["body_logit"].append(np.where(self.inst[k] > 0, 6.0, -6.0))
+            pids = [p for p in (1, 2, 3) if (self.inst[i] == p).any() or (self.inst[j] == p).any()]
+            order = np.random.default_rng([i, j]).permutation(Q)  # query slot of each person / empty
+            logits = np.tile([-5.0, 5.0], (Q, 1))
+            masks = np.full((Q, 2, H, W), -8.0)
+            for slot, p in zip(order, pids):
+                logits[slot] = [5.0, -5.0]
+                masks[slot, 0] = np.where(self.inst[i] == p, 8.0, -8.0)
+                masks[slot, 1] = np.where(self.inst[j] == p, 8.0, -8.0)
+            out1["inst_logits"].append(logits)
+            out1["inst_masks"].append(masks)
+        stack = lambda d: {k: torch.tensor(np.stack(v), dtype=torch.float32) for k, v in d.items()}
+        return stack(out1), stack(out2)
+
+
+def test_reconstruct_and_export_with_stand_in_network(tmp_path):
+    rng = np.random.default_rng(0)
+    c2w, K, depth, inst, dp = synthetic_scene(rng)
+    names = [f"cam{k}" for k in range(N)]
+    rgb = rng.integers(0, 255, (N, H, W, 3)).astype(np.uint8)
+    rec = reconstruct(StandIn(names, c2w, K, depth, inst, dp), rgb, names, batch_size=5, align_iters=100, fit=False)
+    assert set(rec.timings) == {"pairs", "alignment", "fusion", "fitting", "total"}
+    # Cameras: exact predictions -> centres within 1 cm after a similarity fit, focal within 1 %.
+    s, R, t = umeyama(rec.alignment.cam2world[:, :3, 3], c2w[:, :3, 3])
+    assert np.linalg.norm(s * rec.alignment.cam2world[:, :3, 3] @ R.T + t - c2w[:, :3, 3], axis=1).max() < 0.01
+    assert np.abs(rec.alignment.K[:, 0, 0] / 30 - 1).max() < 0.01
+    # Persons: three IDs, one consistent relabelling of the truth in every image.
+    labels = rec.association.labels
+    mapping = {int(p): int(np.bincount(inst[labels == p]).argmax()) for p in np.unique(labels) if p}
+    assert sorted(mapping.values()) == [1, 2, 3]
+    assert (np.vectorize(lambda v: mapping.get(int(v), 0))(labels) == inst).all()
+    # DensePose fused from identical predictions is the prediction, on body points only.
+    assert np.allclose(rec.densepose, dp, atol=1e-5)
+    assert rec.points.body.sum() == (inst > 0).sum() and len(rec.points) == N * H * W
+    paths = write_reconstruction(rec, tmp_path)
+    assert {p.name for p in paths} >= {"points.ply", "points.glb", "cameras.json", "views.png", "persons.json"}
+    ply = read_ply((tmp_path / "points.ply").read_bytes())
+    assert len(ply) == N * H * W and set(np.unique(ply["person_id"])) == {0, 1, 2, 3}
+    _, attrs = read_glb((tmp_path / "points.glb").read_bytes())
+    assert (attrs["_PERSON_ID"] == ply["person_id"]).all()
+    cams = json.loads((tmp_path / "cameras.json").read_text())
+    assert np.allclose(cams["views"][0]["cam2world"], np.eye(4), atol=1e-6)
+    assert Image.open(tmp_path / "views.png").size[1] > N * H
+
+
+def test_load_images_resizes_like_the_loader(tmp_path):
+    path = tmp_path / "a.png"
+    Image.fromarray(np.zeros((60, 100, 3), np.uint8)).save(path)
+    K = np.array([[50.0, 0, 49.5], [0, 50.0, 29.5], [0, 0, 1]])
+    rgb, Ks = load_images([path], (56, 28), [K])
+    assert rgb.shape == (1, 28, 56, 3)
+    # Scale 0.56 to cover 56 wide (100 -> 56, 60 -> 34), then a 3-row centre crop.
+    assert np.isclose(Ks[0, 0, 0], 50 * 0.56) and np.isclose(Ks[0, 0, 2], (56 - 1) / 2, atol=0.3)
