@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import re
 from pathlib import Path
 from typing import Any
 
@@ -112,6 +113,20 @@ def merge(base: dict[str, Any], new: dict[str, Any]) -> dict[str, Any]:
     return _merge(base, new, "", OPEN_KEYS)
 
 
+_SCI = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)[eE][+-]?\d+$")
+
+
+def fix_numbers(node: Any) -> Any:
+    """YAML 1.1 (PyYAML) reads ``3e-4`` (no dot) as a string; turn such strings into floats."""
+    if isinstance(node, dict):
+        return {k: fix_numbers(v) for k, v in node.items()}
+    if isinstance(node, list):
+        return [fix_numbers(v) for v in node]
+    if isinstance(node, str) and _SCI.match(node):
+        return float(node)
+    return node
+
+
 def parse_override(text: str) -> dict[str, Any]:
     """``"optim.lr=3e-4"`` -> ``{"optim": {"lr": 0.0003}}`` (value via ``yaml.safe_load``)."""
     if "=" not in text:
@@ -124,7 +139,7 @@ def parse_override(text: str) -> dict[str, Any]:
         value = yaml.safe_load(raw) if raw.strip() else None
     except yaml.YAMLError as exc:
         raise ConfigError(f"override {key}: value {raw!r} is not valid YAML ({exc})") from None
-    out: dict[str, Any] = value
+    out: dict[str, Any] = fix_numbers(value)
     for p in reversed(parts):
         out = {p: out}
     return out
@@ -141,7 +156,7 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
         return {}
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: top level must be a mapping")
-    return data
+    return fix_numbers(data)
 
 
 def _check_type(path: str, value: Any, default: Any) -> None:
