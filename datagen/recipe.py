@@ -25,30 +25,118 @@ Range = tuple[float, float]
 """An inclusive ``[low, high]`` interval that values are drawn from uniformly."""
 
 
+ROOM_TYPES = ("living", "bedroom", "kitchen", "dining", "office", "gym", "studio", "hall")
+
+
+def _default_room_types() -> dict[str, float]:
+    return {"living": 1.0, "bedroom": 1.0, "kitchen": 0.8, "dining": 0.6, "office": 0.7,
+            "gym": 0.35, "studio": 0.35, "hall": 0.2}
+
+
+def _default_room_areas() -> dict[str, tuple[float, float]]:
+    return {"living": (15.0, 40.0), "bedroom": (9.0, 20.0), "kitchen": (8.0, 18.0),
+            "dining": (10.0, 24.0), "office": (8.0, 18.0), "gym": (30.0, 60.0),
+            "studio": (35.0, 60.0), "hall": (30.0, 60.0)}
+
+
 @dataclasses.dataclass(frozen=True)
 class RoomRecipe:
-    size_x: Range = (4.0, 6.0)
-    size_y: Range = (4.0, 6.0)
-    height: Range = (2.5, 3.0)
+    """The procedural rooms engine (``datagen/rooms``): see docs/rooms.md."""
+
+    # Weights of the main room type; apartments add rooms of the five domestic types.
+    types: dict[str, float] = dataclasses.field(default_factory=_default_room_types)
+    # Floor area range (m^2) per room type.
+    area_m2: dict[str, tuple[float, float]] = dataclasses.field(default_factory=_default_room_areas)
+    height: Range = (2.4, 3.2)
+    apartment_prob: float = 0.35  # a 2-3 room apartment instead of a single room
+    apartment_rooms: tuple[int, int] = (2, 3)
+    l_shape_prob: float = 0.3  # single rooms of >= 14 m^2 that are L-shaped
+    clutter: Range = (0.6, 1.4)  # scales how many optional pieces (decor, extra shelves) are tried
+    min_free_fraction: float = 0.3  # optional pieces stop before free floor drops below this
+    curtain_prob: float = 0.6
+    daylight_prob: float = 0.7  # sun + sky through the windows, else night (lamps on)
+    light_intensity: Range = (0.7, 1.4)  # scales ceiling-fixture and lamp power
+    color_temp_k: Range = (2700.0, 5500.0)  # ceiling fixtures' colour temperature
+    sun_elevation_deg: Range = (8.0, 60.0)
 
     def check(self, path: str) -> None:
-        check_range(self.size_x, f"{path}.size_x", 2.0, 30.0)
-        check_range(self.size_y, f"{path}.size_y", 2.0, 30.0)
-        check_range(self.height, f"{path}.height", 2.0, 6.0)
+        if not self.types:
+            raise RecipeError(f"{path}.types: give at least one room type")
+        check_weights(self.types, f"{path}.types", ROOM_TYPES)
+        for name, rng in self.area_m2.items():
+            if name not in ROOM_TYPES:
+                raise RecipeError(f"{path}.area_m2.{name}: unknown room type "
+                                  f"(allowed: {', '.join(ROOM_TYPES)})")
+            check_range(rng, f"{path}.area_m2.{name}", 6.0, 200.0)
+        missing = [k for k, w in self.types.items() if w > 0 and k not in self.area_m2]
+        if missing:
+            raise RecipeError(f"{path}.area_m2: no area range for room type {missing[0]}")
+        check_range(self.height, f"{path}.height", 2.2, 6.0)
+        lo, hi = self.apartment_rooms
+        if not 2 <= lo <= hi <= 3:
+            raise RecipeError(f"{path}.apartment_rooms: need 2 <= low <= high <= 3, "
+                              f"got {list(self.apartment_rooms)}")
+        for key in ("apartment_prob", "l_shape_prob", "curtain_prob", "daylight_prob"):
+            value = getattr(self, key)
+            if not 0.0 <= value <= 1.0:
+                raise RecipeError(f"{path}.{key}: must be in [0, 1], got {value}")
+        if not 0.0 <= self.min_free_fraction <= 0.8:
+            raise RecipeError(f"{path}.min_free_fraction: must be in [0, 0.8], "
+                              f"got {self.min_free_fraction}")
+        check_range(self.clutter, f"{path}.clutter", 0.0, 3.0)
+        check_range(self.light_intensity, f"{path}.light_intensity", 0.05, 10.0)
+        check_range(self.color_temp_k, f"{path}.color_temp_k", 1500.0, 12000.0)
+        check_range(self.sun_elevation_deg, f"{path}.sun_elevation_deg", 1.0, 90.0)
+
+
+def _default_age_mix() -> dict[str, float]:
+    return {"child": 0.12, "adult": 0.75, "elder": 0.13}
+
+
+def _default_pose_families() -> dict[str, float]:
+    return {"standing": 3.0, "walking": 2.0, "reaching": 1.0, "waving": 0.7, "leaning": 1.0,
+            "crouching": 0.5, "lying": 0.15}
 
 
 @dataclasses.dataclass(frozen=True)
 class PersonsRecipe:
-    count: tuple[int, int] = (1, 2)
-    # Clearance between two people's footprints and from the walls, in metres.
-    spacing: float = 0.3
+    """People (datagen/people, docs/people.md): how many, who, what they wear, how they pose."""
+
+    count: tuple[int, int] = (1, 8)
+    count_mode: float = 5.0  # counts are drawn around this (Gaussian, sd 1.8) within ``count``
+    # Minimum gap between two people's meshes, metres.
+    spacing: float = 0.05
+    # Which age groups people are drawn from (child 3-17, adult 18-69, elder 70-90 years).
+    age_mix: dict[str, float] = dataclasses.field(default_factory=_default_age_mix)
+    # Relative frequency of each garment / hair style (1 = the built-in prior).
+    garments: dict[str, float] = dataclasses.field(default_factory=dict)
+    hair: dict[str, float] = dataclasses.field(default_factory=dict)
+    # Pose families of the people who do not sit (built-in pose library).
+    pose_families: dict[str, float] = dataclasses.field(default_factory=_default_pose_families)
+    sitting_prob: float = 0.3  # chance a person sits, when the room has a free seat
 
     def check(self, path: str) -> None:
+        from datagen.people.garments import GARMENTS
+        from datagen.people.hair import HAIR_STYLES
+        from datagen.people.phenotypes import AGE_GROUPS
+        from datagen.people.poses import FAMILIES
+
         lo, hi = self.count
         if not 1 <= lo <= hi <= 12:
             raise RecipeError(f"{path}.count: need 1 <= low <= high <= 12, got {list(self.count)}")
+        if not 0.0 <= self.count_mode <= 12.0:
+            raise RecipeError(f"{path}.count_mode: must be in [0, 12], got {self.count_mode}")
         if not 0.0 <= self.spacing <= 2.0:
             raise RecipeError(f"{path}.spacing: must be in [0, 2] metres, got {self.spacing}")
+        check_weights(self.age_mix, f"{path}.age_mix", AGE_GROUPS)
+        check_weights(self.garments, f"{path}.garments", GARMENTS)
+        check_weights(self.hair, f"{path}.hair", HAIR_STYLES)
+        check_weights(self.pose_families, f"{path}.pose_families",
+                      tuple(f for f in FAMILIES if f != "sitting"))
+        if not self.pose_families or not self.age_mix:
+            raise RecipeError(f"{path}.pose_families/age_mix: need at least one entry")
+        if not 0.0 <= self.sitting_prob <= 1.0:
+            raise RecipeError(f"{path}.sitting_prob: must be in [0, 1], got {self.sitting_prob}")
 
 
 CAMERA_RIGS = ("arc", "ring", "free", "video")
@@ -116,8 +204,8 @@ class RenderRecipe:
     denoise: bool = True
     # "auto": the first GPU Cycles finds (OptiX, CUDA, HIP, oneAPI), else the CPU.
     device: str = "auto"
-    # png8: sRGB 8-bit PNG (Standard view transform); png16: sRGB 16-bit PNG; exr: linear
-    # scene-referred half-float EXR.
+    # png8: the sRGB 8-bit PNG only (Standard view transform); exr: also the same render as
+    # linear scene-referred RGB (member rgb.exr), for HDR or custom tone mapping.
     rgb_format: str = "png8"
 
     def check(self, path: str) -> None:

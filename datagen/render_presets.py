@@ -46,7 +46,7 @@ PRESETS: dict[str, RenderPreset] = {
 }
 
 DEVICES = ("auto", "cpu", "gpu")
-RGB_FORMATS = ("png8", "png16", "exr")
+RGB_FORMATS = ("png8", "exr")
 
 
 def preset(name: str, **overrides) -> RenderPreset:

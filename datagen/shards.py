@@ -48,6 +48,8 @@ class ViewData:
     inst: np.ndarray  # uint16 HxW
     body: np.ndarray  # uint16 HxW
     dp: np.ndarray  # float32 HxWx6
+    # float32 HxWx3 linear scene-referred RGB (member rgb.exr), when the recipe asks for it.
+    rgb_linear: np.ndarray | None = None
 
 
 @dataclasses.dataclass
@@ -72,6 +74,9 @@ def encode_scene(scene: SceneData) -> list[tuple[str, bytes]]:
             (f"{prefix}.dp.exr", codecs.encode_exr(
                 {name: dp[..., i] for i, name in enumerate(DP_CHANNELS)})),
         ]
+        if view.rgb_linear is not None:
+            members.append((f"{prefix}.rgb.exr", codecs.encode_exr(
+                {c: view.rgb_linear[..., i] for i, c in enumerate("RGB")})))
     return members
 
 
@@ -103,9 +108,16 @@ def decode_scene(key: str, members: dict[str, bytes]) -> SceneData:
         lacking = [c for c in DP_CHANNELS if c not in dp]
         if lacking:
             raise ShardFormatError(f"{key}.{name}.dp.exr: no channel {', '.join(lacking)}")
+        rgb_linear = None
+        if f"{name}.rgb.exr" in members:
+            try:
+                lin = codecs.decode_exr(members[f"{name}.rgb.exr"])
+                rgb_linear = np.stack([lin[c] for c in "RGB"], axis=-1)
+            except (codecs.DecodeError, KeyError) as exc:
+                raise ShardFormatError(f"{key}.{name}.rgb.exr: {exc}") from exc
         views.append(ViewData(
             name=name, rgb=rgb, depth=depth["Z"], inst=inst, body=body,
-            dp=np.stack([dp[c] for c in DP_CHANNELS], axis=-1),
+            dp=np.stack([dp[c] for c in DP_CHANNELS], axis=-1), rgb_linear=rgb_linear,
         ))
     return SceneData(index=int(record.get("scene", -1)), record=record, views=views)
 

@@ -181,3 +181,24 @@ def test_depth_reprojects_across_views_on_covisible_pixels(rendered):
             # surface behind reprojected points.
             assert (target > z * 1.01)[smooth].mean() < 0.01, (i, j)
     assert checked >= 4
+
+
+def test_linear_exr_output_matches_the_srgb_png():
+    """rgb_format exr: the same render saved scene-linear; the Standard view transform of it
+    is the 8-bit PNG (up to dithering and quantisation)."""
+    from datagen.blender.renderer import BlenderRenderer, RenderSettings
+    from datagen.render_presets import preset
+    from datagen.shards import SceneData, decode_scene, encode_scene
+
+    spec = make_scene()
+    spec.cameras = spec.cameras[:1]
+    settings = RenderSettings(preset=preset("draft"), device="cpu", rgb_format="exr")
+    view = BlenderRenderer(settings).render(spec)[0]
+    lin = view.rgb_linear
+    assert lin.shape == (H, W, 3) and lin.dtype == np.float32 and lin.min() >= 0
+    c = np.clip(lin, 0.0, 1.0)
+    srgb = np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1 / 2.4) - 0.055) * 255
+    assert np.median(np.abs(srgb - view.rgb)) <= 1.0 and np.percentile(np.abs(srgb - view.rgb), 99) <= 3
+    members = dict(encode_scene(SceneData(0, {"views": [{"name": view.name}]}, [view])))
+    back = decode_scene("scene-0000000", {k.split(".", 1)[1]: v for k, v in members.items()})
+    np.testing.assert_array_equal(back.views[0].rgb_linear, lin)

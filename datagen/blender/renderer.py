@@ -19,6 +19,7 @@ import numpy as np
 from datagen.blender import bpy_helpers as bh
 from datagen.blender.materials import build_material
 from datagen.blender.person_builder import AOV_PART, AOV_TEMPLATE, AOV_UV, person_objects
+from datagen.blender.world import build_world
 from datagen.codecs import decode_png, read_exr_file
 from datagen.recipe import RenderRecipe
 from datagen.render_presets import RenderPreset, preset
@@ -181,8 +182,20 @@ class BlenderRenderer:
             bh.render_to_file(scene, cam, str(tmp / f"{name}.rgb.png"))
             self.timings.rgb_s += time.perf_counter() - t0
             rgb = decode_png((tmp / f"{name}.rgb.png").read_bytes())
+            if s.rgb_format == "exr":
+                # The same render result, saved scene-linear (EXR ignores the view transform).
+                img.file_format = "OPEN_EXR"
+                img.color_depth = "32"
+                img.exr_codec = "ZIP"
+                bpy.data.images["Render Result"].save_render(str(tmp / f"{name}.rgb.exr"),
+                                                             scene=scene)
+                by_channel = {k.split(".")[-1]: v
+                              for k, v in read_exr_file(str(tmp / f"{name}.rgb.exr")).items()}
+                rgb_linear = np.stack([by_channel[c] for c in "RGB"], axis=-1)
         else:
             rgb = np.zeros((h, w, 3), dtype=np.uint8)
+        if not (s.rgb and s.rgb_format == "exr"):
+            rgb_linear = None
 
         t0 = time.perf_counter()
         img.media_type = "MULTI_LAYER_IMAGE"
@@ -211,7 +224,8 @@ class BlenderRenderer:
         dp = np.concatenate([body["template"], body["uv"][..., :2],
                              np.rint(body["part"])[..., None]], axis=-1)
         dp = np.where(on_body[..., None], dp, 0.0).astype(np.float32)
-        return ViewData(name=name, rgb=rgb, depth=depth, inst=inst, body=body_ids, dp=dp)
+        return ViewData(name=name, rgb=rgb, depth=depth, inst=inst, body=body_ids, dp=dp,
+                        rgb_linear=rgb_linear)
 
 
 def _read_passes(path: Path) -> dict[str, np.ndarray]:
@@ -237,11 +251,7 @@ def _read_passes(path: Path) -> dict[str, np.ndarray]:
 
 
 def _build_room(scene: bpy.types.Scene, room: RoomSpec) -> None:
-    world = bpy.data.worlds.new("world")
-    background = world.node_tree.nodes["Background"]
-    background.inputs["Color"].default_value = (*room.world_color, 1.0)
-    background.inputs["Strength"].default_value = room.world_strength
-    scene.world = world
+    build_world(scene, room)  # the sky seen through windows, or a flat colour
     for mesh in room.meshes:
         bh.link(_static_object(mesh), scene)
     for light in room.lights:
@@ -251,7 +261,8 @@ def _build_room(scene: bpy.types.Scene, room: RoomSpec) -> None:
 def _static_object(mesh: StaticMesh) -> bpy.types.Object:
     obj = bh.mesh_object(mesh.name, mesh.vertices, mesh.faces, smooth=False)
     for k, material in enumerate(mesh.materials):
-        obj.data.materials.append(build_material(f"{mesh.name}_mat{k}", material))
+        # Rooms repeat materials across pieces: equal specs share one Blender material.
+        obj.data.materials.append(build_material(f"{mesh.name}_mat{k}", material, shared=True))
     if mesh.face_material is not None:
         obj.data.polygons.foreach_set("material_index",
                                       np.ascontiguousarray(mesh.face_material, dtype=np.int32))
