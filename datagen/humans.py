@@ -12,8 +12,11 @@ body's forward axis (-Y), and head left/right from the side of the body's midpla
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import functools
 import os
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -79,6 +82,41 @@ def anny_cache_dir() -> Path:
     return Path.home() / ".cache" / "hamgen" / "anny"
 
 
+@contextlib.contextmanager
+def single_thread() -> Iterator[None]:
+    """Run torch on one thread: Anny's small ops are 5-10x slower when two threads fight over
+    shared cores, and generation runs one process per core anyway."""
+    import torch
+
+    previous = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)
+
+
+@dataclasses.dataclass
+class RestBody:
+    """One phenotype in Anny's rest pose. vertices (V, 3); bone_poses (B, 4, 4) rest bone frames
+    (local +Y along the bone); ``torch_rest`` Anny's rest-model tensors, reused by posing."""
+
+    phenotype: dict[str, float]
+    torch_rest: dict
+    vertices: np.ndarray
+    bone_poses: np.ndarray
+
+
+@dataclasses.dataclass
+class PosedBody:
+    """T posed frames: vertices (T, V, 3), joints (T, 23, 3) COCO-23, bone_poses (T, B, 4, 4),
+    all in Anny's world frame (z up, the rest pelvis near the origin)."""
+
+    vertices: np.ndarray
+    joints: np.ndarray
+    bone_poses: np.ndarray
+
+
 class BodyModel:
     """Anny with its keypoint regressor and the fixed DensePose attributes of its topology."""
 
@@ -104,11 +142,51 @@ class BodyModel:
         with torch.no_grad():
             rest = self.model(phenotype_kwargs={k: 0.5 for k in self.model.phenotype_labels})
         self.template_rest = rest["rest_vertices"][0].cpu().numpy()
+        with torch.no_grad():
+            # COCO-23 keypoints of the neutral rest template (23, 3), landmarks for garment cuts.
+            self.template_joints = self.keypoints({"vertices": rest["rest_vertices"]})[0].numpy()
         lo, hi = np.array(TEMPLATE_BOX["min"]), np.array(TEMPLATE_BOX["max"])
         if (self.template_rest < lo).any() or (self.template_rest > hi).any():
             raise RuntimeError("Anny's neutral template does not fit TEMPLATE_BOX")
         self.template = ((self.template_rest - lo) / (hi - lo)).astype(np.float32)
         self.face_part = self._face_parts()
+        self.bone_labels = list(self.model.bone_labels)
+        self.bone_parents = [int(p) for p in self.model.bone_parents]
+        # Per-vertex skinning, for garments that follow the body: (V, K) bone indices / weights.
+        self.vertex_bone_indices = self.model.vertex_bone_indices.cpu().numpy()
+        self.vertex_bone_weights = self.model.vertex_bone_weights.cpu().numpy()
+
+    def rest(self, phenotype: dict[str, float]) -> RestBody:
+        """The rest-pose mesh and bone frames of one phenotype."""
+        torch = self._torch
+        with torch.no_grad(), single_thread():
+            coeffs = self.model.get_phenotype_blendshape_coefficients(
+                **{k: float(v) for k, v in phenotype.items()})
+            out = self.model.get_rest_model(coeffs)
+        return RestBody(dict(phenotype), out, out["rest_vertices"][0].cpu().numpy(),
+                        out["rest_bone_poses"][0].cpu().numpy())
+
+    def pose(self, rest: RestBody, world_rotations: np.ndarray,
+             root_offset: np.ndarray | None = None) -> PosedBody:
+        """Pose ``rest`` with per-bone world rotation deltas (T, B, 3, 3) (rest -> posed, see
+        :mod:`datagen.people.retarget`); the root head moves by ``root_offset`` (T, 3)."""
+        torch = self._torch
+        n_frames = len(world_rotations)
+        rest_poses = torch.as_tensor(rest.bone_poses)[None]
+        delta = torch.zeros((n_frames, len(self.bone_labels), 4, 4), dtype=rest_poses.dtype)
+        delta[..., :3, :3] = torch.as_tensor(world_rotations) @ rest_poses[..., :3, :3]
+        delta[..., 3, 3] = 1.0
+        delta[:, 0, :3, 3] = rest_poses[:, 0, :3, 3]
+        if root_offset is not None:
+            delta[:, 0, :3, 3] += torch.as_tensor(np.asarray(root_offset, dtype=float))
+        with torch.no_grad(), single_thread():
+            out = rest.torch_rest
+            transforms, poses = self.model.get_bone_transforms(
+                delta, out["rest_bone_poses"], pose_parameterization="world-orient")
+            verts = self.model.get_skinned_vertices(
+                out["rest_vertices"].expand(n_frames, -1, -1), transforms)
+            joints = self.keypoints({"vertices": verts})
+        return PosedBody(verts.cpu().numpy(), joints.cpu().numpy(), poses.cpu().numpy())
 
     @property
     def phenotype_labels(self) -> list[str]:
@@ -148,7 +226,7 @@ class BodyModel:
         torch = self._torch
         import roma
 
-        def rot(axis: int, deg: float) -> "torch.Tensor":
+        def rot(axis: int, deg: float) -> torch.Tensor:
             vec = torch.zeros(3, dtype=torch.float64)
             vec[axis] = np.deg2rad(deg)
             m = torch.eye(4, dtype=torch.float64)[None]

@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from datagen.cameras import CameraPlacementError, place_cameras
-from datagen.humans import body_model, sample_phenotype
+from datagen.humans import body_model
+from datagen.people.placement import PlacementError, place_persons
 from datagen.recipe import Recipe
 from datagen.spec import (
     FloorGrid,
     LightSpec,
     Material,
-    MeshPart,
     PersonSpec,
     RoomSpec,
     SceneSpec,
@@ -73,19 +73,11 @@ def _sample_material(rng: np.random.Generator, value: tuple[float, float],
 
 
 def _sample_room(recipe: Recipe, rng: np.random.Generator) -> RoomSpec:
-    r = recipe.room
-    size = (_uniform(rng, r.size_x), _uniform(rng, r.size_y), _uniform(rng, r.height))
-    # Colour temperature 2700-6500 K approximated by a warm/cool tint.
-    warmth = rng.uniform(0.0, 1.0)
-    light_color = (1.0, float(0.85 + 0.15 * warmth), float(0.7 + 0.3 * warmth))
-    return box_room(
-        size,
-        floor=_sample_material(rng, (0.25, 0.6), (0.05, 0.3)),
-        walls=_sample_material(rng, (0.5, 0.85), (0.1, 0.5)),
-        ceiling=_sample_material(rng, (0.7, 0.9), (0.2, 0.6)),
-        light_power_w=float(rng.uniform(60.0, 140.0) * size[0] * size[1] / 20.0),
-        light_color=light_color,
-    )
+    """A furnished room or small apartment from the rooms engine (``datagen/rooms``); its
+    bounding box is centred on the origin and ``meta["size"]`` is that box's size."""
+    from datagen.rooms import build_room
+
+    return build_room(recipe.room, rng)
 
 
 def box_room(size: tuple[float, float, float], floor: Material, walls: Material,
@@ -118,49 +110,8 @@ def box_room(size: tuple[float, float, float], floor: Material, walls: Material,
 
 
 def _place_persons(recipe: Recipe, room: RoomSpec, rng: np.random.Generator) -> list[PersonSpec]:
-    body = body_model()
-    lo, hi = recipe.persons.count
-    count = int(rng.integers(lo, hi + 1))
-    half = np.array(room.meta["size"][:2]) / 2.0
-    persons: list[PersonSpec] = []
-    for pid in range(1, count + 1):
-        phenotype = sample_phenotype(rng, body.phenotype_labels)
-        arm = float(rng.uniform(25.0, 45.0))
-        elbow = float(rng.uniform(5.0, 35.0))
-        verts, joints = body.standing(phenotype, arm, elbow)
-        radius = float(np.linalg.norm(verts[:, :2], axis=1).max())
-        clearance = radius + recipe.persons.spacing
-        if np.any(half - clearance <= 0):
-            raise SceneError(f"room {2 * half[0]:.2f}x{2 * half[1]:.2f} m too small for a person")
-        for _attempt in range(200):
-            pos = rng.uniform(-half + clearance, half - clearance)
-            if all(np.linalg.norm(pos - np.array(p.position)) >= clearance + p.footprint_radius
-                   for p in persons):
-                break
-        else:
-            raise SceneError(f"person {pid} does not fit in a {2 * half[0]:.2f}x"
-                             f"{2 * half[1]:.2f} m room with {len(persons)} others")
-        yaw = float(rng.uniform(-np.pi, np.pi))
-        c, s = np.cos(yaw), np.sin(yaw)
-        rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        shift = np.array([pos[0], pos[1], 0.0])
-        skin = np.array([0.85, 0.62, 0.5]) * rng.uniform(0.35, 1.05)
-        persons.append(PersonSpec(
-            id=pid,
-            phenotype=phenotype,
-            pose_source=f"standing(arm_down={arm:.1f},elbow={elbow:.1f})",
-            position=(float(pos[0]), float(pos[1])),
-            yaw=yaw,
-            joints3d=joints @ rot.T + shift,
-            meshes=[MeshPart(
-                role="body",
-                vertices=(verts @ rot.T + shift).astype(np.float32),
-                faces=body.faces,
-                template=body.template,
-                uv=body.face_uv,
-                part=body.face_part,
-            )],
-            skin_color=tuple(float(x) for x in np.clip(skin, 0.05, 1.0)),
-            footprint_radius=radius,
-        ))
-    return persons
+    """Dressed, posed people on the room's free floor and seats (datagen/people/placement.py)."""
+    try:
+        return place_persons(recipe, room, rng, body_model())
+    except PlacementError as exc:
+        raise SceneError(str(exc)) from None

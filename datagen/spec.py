@@ -228,9 +228,16 @@ class PersonSpec:
     meshes: list[MeshPart]
     skin_color: tuple[float, float, float]
     footprint_radius: float
+    # The pose record: source ("library:<family>" / "amass:<file>"), family, frame, and the
+    # SMPL-layout local joint rotations it was retargeted from (axis-angle, (22 or 52, 3)).
+    pose: dict[str, Any] = dataclasses.field(default_factory=dict)
+    clothing: list[str] = dataclasses.field(default_factory=list)  # garment names
+    hair: str = ""  # hair style ("short", "long", "ponytail", "bun", "bald")
+    seat: dict[str, Any] | None = None  # the Seat.to_json() a sitting person sits on
+    body: dict[str, Any] = dataclasses.field(default_factory=dict)  # age group, years, stature, skin
 
     def to_json(self) -> dict[str, Any]:
-        return {
+        out = {
             "id": self.id,
             "phenotype": {k: round(float(v), 6) for k, v in self.phenotype.items()},
             "pose_source": self.pose_source,
@@ -238,6 +245,10 @@ class PersonSpec:
             "yaw": float(self.yaw),
             "joints3d": np.asarray(self.joints3d, dtype=float).round(6).tolist(),
         }
+        if self.pose:
+            out.update(pose=self.pose, clothing=list(self.clothing), hair=self.hair,
+                       seat=self.seat, body=self.body)
+        return out
 
 
 @dataclasses.dataclass

@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
 from datagen.humans import PART_NAMES, TEMPLATE_BOX, body_model
 from datagen.recipe import recipe_from_dict
@@ -26,14 +27,17 @@ def test_people_stand_in_the_room_apart_and_cameras_see_them(index):
     half = np.array(spec.room.meta["size"][:2]) / 2
     assert 2 <= len(spec.persons) <= 4
     for p in spec.persons:
-        v = p.meshes[0].vertices
-        assert abs(v[:, 2].min()) < 1e-5, "feet on the floor"
-        assert (np.abs(v[:, :2]) < half).all(), "inside the walls"
+        v = np.concatenate([m.vertices for m in p.meshes])
+        lowest = v[:, 2].min()
+        assert (lowest >= -1e-4) and (p.seat is not None or lowest < 1e-4), "feet on the floor"
+        assert spec.room.contains(v[:, :2]).all(), "inside the walls"
         assert p.joints3d.shape == (23, 3)
+        assert p.meshes[0].role == "body" and p.pose["family"] and p.clothing is not None
     for i, p in enumerate(spec.persons):
         for q in spec.persons[i + 1:]:
-            gap = np.linalg.norm(np.subtract(p.position, q.position))
-            assert gap >= p.footprint_radius + q.footprint_radius
+            vq = np.concatenate([m.vertices for m in q.meshes])
+            gap, _ = cKDTree(vq).query(np.concatenate([m.vertices for m in p.meshes]))
+            assert gap.min() >= 0.02, "people keep apart at mesh level"
     for cam in spec.cameras:
         eye = cam.cam2world[:3, 3]
         assert (np.abs(eye[:2]) < half).all() and 0 < eye[2] < spec.room.height

@@ -1,0 +1,255 @@
+"""Put people into a room: on free floor or on seats, never inside each other, furniture or walls.
+
+Standing people (and crouching/lying ones) stand on a free cell of ``RoomSpec.free_floor`` with
+their lowest point at z = 0, facing roughly the room's centre. Sitters go on an unused
+``RoomSpec.seats`` place (sofas hold several), buttocks on the seat surface, back against the
+seat's back edge, facing the seat's yaw; their feet must not go through the floor.
+
+Every candidate is checked at mesh level (:func:`collision`) against the people already placed
+(no vertex of one closer than ``PERSON_CLEARANCE`` to a vertex of another: with Anny's ~1-2 cm
+triangles this rules out interpenetration), against every colliding furniture mesh (no vertex
+more than ``FURNITURE_TOLERANCE`` inside it, via the closest triangle and its normal), the walls
+(every vertex inside the outline, ``RoomSpec.contains``) and the ceiling. Cheap bounding-box tests
+run first, so most candidates cost one KD-tree query or none.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import trimesh
+from scipy.spatial import cKDTree
+
+from datagen.humans import BodyModel
+from datagen.people.person import LocalPerson, build_local_person, sample_look
+from datagen.people.poses import FAMILIES, library_pose
+from datagen.spec import PersonSpec, RoomSpec
+
+PERSON_CLEARANCE = 0.02  # metres between two people's meshes
+FURNITURE_TOLERANCE = 0.01  # how deep a vertex may sit in furniture (seat cushions)
+WALL_MARGIN = 0.01
+SEAT_SPACING = 0.6  # metres of seat width per sitter
+STANDING_ATTEMPTS = 60
+
+
+class PlacementError(RuntimeError):
+    pass
+
+
+FURNITURE_SAMPLE_SPACING = 0.02  # metres between surface samples of furniture
+SEARCH_RADIUS = 0.25
+
+
+@dataclasses.dataclass
+class _Obstacle:
+    """A colliding furniture mesh as dense surface samples with their face normals: a point's
+    depth inside is -(p - q) . n for its nearest sample q, exact under flat faces whatever the
+    sample spacing, conservative at edges."""
+
+    name: str
+    lo: np.ndarray
+    hi: np.ndarray
+    samples: np.ndarray  # (S, 3)
+    normals: np.ndarray  # (S, 3) outward
+    tree: cKDTree
+
+    def inside_depth(self, points: np.ndarray) -> np.ndarray:
+        """(N,) how far each point is inside the mesh (<= 0: outside). Points farther than
+        ``SEARCH_RADIUS`` from every sample count as outside: a connected mesh that goes deeper
+        crosses the surface, and its points there are caught (the search is also ~100x faster
+        with the bound)."""
+        dist, idx = self.tree.query(points, distance_upper_bound=SEARCH_RADIUS)
+        found = np.isfinite(dist)
+        depth = np.zeros(len(points))
+        i = idx[found]
+        depth[found] = -np.einsum("ij,ij->i", points[found] - self.samples[i], self.normals[i])
+        return depth
+
+
+def furniture_obstacles(room: RoomSpec) -> list[_Obstacle]:
+    out = []
+    for m in room.meshes:
+        if not m.collides or m.category in ("floor", "ceiling", "wall"):
+            continue
+        mesh = trimesh.Trimesh(np.asarray(m.vertices, float), np.asarray(m.faces), process=False)
+        keep = mesh.area_faces > 1e-10
+        if not keep.any():
+            continue
+        count = int(np.clip(mesh.area / FURNITURE_SAMPLE_SPACING**2, 64, 200_000))
+        samples, face = trimesh.sample.sample_surface(mesh, count, seed=0)
+        # Face corners too, so thin parts (legs, edges) are never missed between samples.
+        samples = np.concatenate([samples, mesh.triangles_center, mesh.vertices])
+        normals = np.concatenate([mesh.face_normals[face], mesh.face_normals,
+                                  mesh.vertex_normals])
+        lo, hi = m.bounds()
+        out.append(_Obstacle(m.name, lo, hi, samples, normals, cKDTree(samples)))
+    return out
+
+
+@dataclasses.dataclass
+class _Placed:
+    spec: PersonSpec
+    points: np.ndarray  # all vertices (N, 3)
+    lo: np.ndarray
+    hi: np.ndarray
+    tree: cKDTree | None = None
+
+    def kdtree(self) -> cKDTree:
+        if self.tree is None:
+            self.tree = cKDTree(self.points)
+        return self.tree
+
+
+def collision(points: np.ndarray, room: RoomSpec, obstacles: list[_Obstacle],
+              others: list[_Placed], clearance: float = PERSON_CLEARANCE) -> str | None:
+    """Why ``points`` (N, 3) world vertices of one person cannot be there, or None. A quick
+    pass on every 7th vertex rejects most bad candidates before the full check."""
+    why = _collision(points[::7], room, obstacles, others, clearance)
+    return why if why is not None else _collision(points, room, obstacles, others, clearance)
+
+
+def _collision(points: np.ndarray, room: RoomSpec, obstacles: list[_Obstacle],
+               others: list[_Placed], clearance: float) -> str | None:
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    if hi[2] > room.height - 0.03:
+        return "ceiling"
+    if lo[2] < -1e-4:
+        return "floor"
+    if not room.contains(points[::3, :2], WALL_MARGIN).all():
+        return "wall"
+    for ob in obstacles:
+        if (lo > ob.hi + FURNITURE_TOLERANCE).any() or (hi < ob.lo - FURNITURE_TOLERANCE).any():
+            continue
+        near = np.all((points >= ob.lo - 0.02) & (points <= ob.hi + 0.02), axis=1)
+        if near.any() and (ob.inside_depth(points[near]) > FURNITURE_TOLERANCE).any():
+            return f"furniture:{ob.name}"
+    for other in others:
+        if (lo > other.hi + clearance).any() or (hi < other.lo - clearance).any():
+            continue
+        near = np.all((points >= other.lo - clearance) & (points <= other.hi + clearance), axis=1)
+        if near.any():
+            dist, _ = other.kdtree().query(points[near], distance_upper_bound=clearance)
+            if np.isfinite(dist).any():
+                return f"person:{other.spec.id}"
+    return None
+
+
+def _count(rng: np.random.Generator, lo: int, hi: int, mode: float) -> int:
+    ks = np.arange(lo, hi + 1)
+    w = np.exp(-0.5 * ((ks - np.clip(mode, lo, hi)) / 1.8) ** 2)
+    return int(rng.choice(ks, p=w / w.sum()))
+
+
+def _seat_places(room: RoomSpec) -> list[tuple[dict, np.ndarray, float, float]]:
+    """(seat json, centre (3,), yaw, depth) per sitting place; a wide seat holds several."""
+    places = []
+    for seat in room.seats:
+        n = max(1, int(seat.width // SEAT_SPACING))
+        across = np.array([-np.sin(seat.yaw), np.cos(seat.yaw), 0.0])
+        for k in range(n):
+            off = (k - (n - 1) / 2) * seat.width / n
+            places.append((seat.to_json(), np.asarray(seat.position, float) + off * across,
+                           float(seat.yaw), float(seat.depth)))
+    return places
+
+
+def _pick_family(rng: np.random.Generator, weights: dict[str, float]) -> str:
+    names = [f for f in FAMILIES if f != "sitting" and weights.get(f, 0.0) > 0]
+    if not names:
+        return "standing"
+    w = np.array([weights[f] for f in names])
+    return names[int(rng.choice(len(names), p=w / w.sum()))]
+
+
+def _facing(rng: np.random.Generator, xy: np.ndarray, target: np.ndarray) -> float:
+    to = target - xy
+    base = np.arctan2(to[1], to[0]) if np.linalg.norm(to) > 0.3 else rng.uniform(-np.pi, np.pi)
+    return float(base + rng.normal(0.0, 0.6))
+
+
+def place_persons(recipe, room: RoomSpec, rng: np.random.Generator, body: BodyModel,
+                  count: int | None = None) -> list[PersonSpec]:
+    """``recipe.persons`` says how many (count range, mode), which pose families, how often
+    people sit; raises :class:`PlacementError` when not even one person fits."""
+    cfg = recipe.persons
+    n = count if count is not None else _count(rng, *cfg.count, cfg.count_mode)
+    obstacles = furniture_obstacles(room)
+    places = _seat_places(room)
+    rng.shuffle(places)
+    free_cells = np.argwhere(room.free_floor.free)  # (K, 2) as (j, i)
+    centre = np.asarray(room.outline, float).mean(axis=0)
+    placed: list[_Placed] = []
+    clearance = max(PERSON_CLEARANCE, cfg.spacing)
+    for pid in range(1, n + 1):
+        look = sample_look(rng, body, cfg)
+        person = None
+        if places and rng.random() < cfg.sitting_prob:
+            person = _try_sit(rng, body, look, room, obstacles, placed, places, pid, clearance)
+        if person is None:
+            person = _try_stand(rng, body, look, room, obstacles, placed, free_cells, centre,
+                                pid, cfg, clearance)
+        if person is None:
+            if not placed:
+                raise PlacementError(f"no room for even one person in a {room.room_type} room "
+                                     f"with {room.free_floor.free_area_m2():.1f} m^2 free floor")
+            break  # the room is full: fewer people than drawn
+        placed.append(person)
+    return [p.spec for p in placed]
+
+
+def _as_placed(spec: PersonSpec) -> _Placed:
+    pts = np.concatenate([m.vertices for m in spec.meshes]).astype(float)
+    return _Placed(spec, pts, pts.min(axis=0), pts.max(axis=0))
+
+
+def _try_stand(rng, body, look, room, obstacles, placed, free_cells, centre, pid, cfg,
+               clearance):
+    if len(free_cells) == 0:
+        return None
+    grid = room.free_floor
+    for attempt in range(STANDING_ATTEMPTS):
+        if attempt % 20 == 0:  # a new pose every 20 positions
+            family = _pick_family(rng, dict(cfg.pose_families))
+            local = build_local_person(body, look, library_pose(family, rng),
+                                       loose_ok=family != "crouching" and family != "lying")
+            feet = local.all_vertices()
+            feet = feet[feet[:, 2] < 0.12][:, :2]
+        j, i = free_cells[rng.integers(len(free_cells))]
+        xy = np.asarray(grid.origin) + (np.array([i, j]) + rng.uniform(0.1, 0.9, 2)) * grid.cell
+        yaw = _facing(rng, xy, centre)
+        theta = yaw + np.pi / 2
+        rot = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+        if not grid.free_at(feet[::5] @ rot.T + xy).all():
+            continue
+        spec = local.placed(pid, (float(xy[0]), float(xy[1])), yaw)
+        cand = _as_placed(spec)
+        if collision(cand.points, room, obstacles, placed, clearance) is None:
+            return cand
+    return None
+
+
+def _try_sit(rng, body, look, room, obstacles, placed, places, pid, clearance):
+    for _ in range(min(len(places), 4)):
+        seat_json, centre, yaw, depth = places.pop()
+        facing = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        for _pose in range(3):
+            local: LocalPerson = build_local_person(body, look, library_pose("sitting", rng),
+                                                    loose_ok=False)
+            contact_z, back_y = local.seat_contact
+            lift = centre[2] + 0.005 - contact_z  # buttocks just on the seat surface
+            if lift < -1e-3:  # legs longer than the seat is high: feet would go through the floor
+                continue
+            # Local +Y (the back) maps to -facing; put the buttocks' back near the seat's back.
+            for slide in np.arange(0.03, max(depth / 2, 0.05), 0.03):
+                back_edge = centre - facing * (depth / 2 - slide)
+                xy = back_edge[:2] + facing[:2] * back_y
+                spec = local.placed(pid, (float(xy[0]), float(xy[1])), yaw, z=float(lift),
+                                    seat=seat_json)
+                cand = _as_placed(spec)
+                why = collision(cand.points, room, obstacles, placed, clearance)
+                if why is None:
+                    return cand
+                if not why.startswith("furniture"):
+                    break
+    return None

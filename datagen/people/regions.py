@@ -1,0 +1,101 @@
+"""Body regions on Anny's fixed topology, for growing garments and hair from the body surface.
+
+Every vertex gets, from the neutral rest template (so the same cut lands on the same vertices for
+every phenotype and pose): its dominant body segment (from the skinning weights, the segments of
+:func:`datagen.humans._bone_segment`), the neck/head weight, its template position, and a
+coordinate along its limb: ``arm_s`` 0 at the shoulder, 0.5 at the elbow, 1 at the wrist;
+``leg_s`` 0 at the hip, 0.5 at the knee, 1 at the ankle.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import numpy as np
+
+from datagen.humans import BodyModel, _bone_segment
+
+
+@dataclasses.dataclass
+class BodyRegions:
+    segment: np.ndarray  # (V,) str dominant segment: torso, head, upper_arm.L, foot.R, ...
+    head_weight: np.ndarray  # (V,) skinning weight on neck/head bones
+    upper_arm_weight: np.ndarray  # (V,) skinning weight on shoulder/upper-arm bones
+    pos: np.ndarray  # (V, 3) neutral rest template (x left, y back, z up)
+    arm_s: np.ndarray  # (V,) along the arm (nan off the arms)
+    leg_s: np.ndarray  # (V,) along the leg (nan off the legs)
+    landmarks: dict[str, float]  # template heights/depths: hip_z, waist_z, eye_z, ear_y, ...
+    faces: np.ndarray  # (F, 3)
+
+    def is_(self, *prefixes: str) -> np.ndarray:
+        """(V,) bool: vertices whose segment name starts with one of ``prefixes``."""
+        out = np.zeros(len(self.segment), dtype=bool)
+        for name in np.unique(self.segment):
+            if name.startswith(prefixes):
+                out |= self.segment == name
+        return out
+
+    def faces_within(self, mask: np.ndarray) -> np.ndarray:
+        """Indices of the faces whose three vertices are all in ``mask`` (V,) bool."""
+        return np.flatnonzero(mask[self.faces].all(axis=1))
+
+
+def _polyline_s(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    def seg(u, v):
+        d = v - u
+        t = np.clip(((p - u) @ d) / (d @ d), 0.0, 1.0)
+        return t, np.linalg.norm(p - (u + t[:, None] * d), axis=1)
+
+    t1, d1 = seg(a, b)
+    t2, d2 = seg(b, c)
+    return np.where(d1 <= d2, 0.5 * t1, 0.5 + 0.5 * t2)
+
+
+@functools.lru_cache(maxsize=2)
+def body_regions(body: BodyModel) -> BodyRegions:
+    labels = body.bone_labels
+    seg_names = [_bone_segment(b) for b in labels]
+    segments = sorted(set(seg_names))
+    idx, w = body.vertex_bone_indices, body.vertex_bone_weights
+    n_vert = len(idx)
+    seg_of_bone = np.array([segments.index(s) for s in seg_names])
+    seg_w = np.zeros((n_vert, len(segments)))
+    np.add.at(seg_w, (np.repeat(np.arange(n_vert), idx.shape[1]), seg_of_bone[idx].ravel()),
+              w.ravel())
+    segment = np.array(segments)[seg_w.argmax(axis=1)]
+    upper_arm_bones = np.array([b.startswith(("shoulder", "upperarm")) for b in labels])
+    upper_arm_w = (w * upper_arm_bones[idx]).sum(axis=1)
+    pos = body.template_rest
+    rest = body.rest({k: 0.5 for k in body.phenotype_labels})
+    heads = {b: rest.bone_poses[i, :3, 3] for i, b in enumerate(labels)}
+    arm_s = np.full(n_vert, np.nan)
+    leg_s = np.full(n_vert, np.nan)
+    for side in ("L", "R"):
+        on_arm = np.isin(segment, [f"upper_arm.{side}", f"lower_arm.{side}", f"hand.{side}"])
+        arm_s[on_arm] = _polyline_s(pos[on_arm], heads[f"upperarm01.{side}"],
+                                    heads[f"lowerarm01.{side}"], heads[f"wrist.{side}"])
+        on_leg = np.isin(segment, [f"upper_leg.{side}", f"lower_leg.{side}", f"foot.{side}"])
+        leg_s[on_leg] = _polyline_s(pos[on_leg], heads[f"upperleg01.{side}"],
+                                    heads[f"lowerleg01.{side}"], heads[f"foot.{side}"])
+    joints = dict(zip(body.joint_names, body.template_joints))
+    landmarks = {
+        "hip_z": float(heads["upperleg01.L"][2]),
+        "waist_z": float(heads["spine04"][2]) - 0.01,
+        "shoulder_z": float(joints["left_shoulder"][2]),
+        "eye_z": float(joints["left_eye"][2]),
+        "ear_y": float(joints["left_ear"][1]),
+        "ear_z": float(joints["left_ear"][2]),
+    }
+    head_w = seg_w[:, segments.index("head")]
+    return BodyRegions(segment, head_w, upper_arm_w, pos, arm_s, leg_s, landmarks, body.faces)
+
+
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(V, 3) unit area-weighted vertex normals (faces wound counter-clockwise outward)."""
+    tri = vertices[faces]
+    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    idx = faces.ravel()
+    vn = np.stack([np.bincount(idx, weights=np.repeat(fn[:, c], 3), minlength=len(vertices))
+                   for c in range(3)], axis=1)
+    return vn / np.maximum(np.linalg.norm(vn, axis=1, keepdims=True), 1e-12)

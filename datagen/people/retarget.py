@@ -1,0 +1,134 @@
+"""SMPL-family joint rotations -> world rotations of Anny's 104 bones (no SMPL model file).
+
+A :class:`Motion` is the SMPL-H / SMPL-X pose layout: a root orientation in a Z-up world (the
+AMASS convention), 21 local body joint rotations and optionally 30 hand joint rotations, all
+axis-angle in the SMPL canonical frame. :func:`anny_world_rotations` composes them down the SMPL
+tree (:mod:`datagen.people.skeleton`) and hands each Anny bone the world rotation of the SMPL joint
+it maps to, corrected for the different rest poses:
+
+    G_anny(bone) = R_world(smpl joint) @ SMPL_TO_ANNY^T @ C(bone)
+
+where ``C`` rotates the bone's Anny rest direction (A-pose) onto its SMPL T-pose direction. Bones
+without an SMPL counterpart follow their parent. Anny is then posed with the "world-orient"
+parameterization (bone world orientation = G @ rest orientation, heads following parents).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from datagen.people import skeleton as sk
+
+
+@dataclasses.dataclass
+class Motion:
+    """T frames of an SMPL-family pose. Shapes: root_orient (T, 3), body (T, 21, 3) joints 1..21,
+    hands (T, 30, 3) or None, trans (T, 3) metres (world, Z up)."""
+
+    root_orient: np.ndarray
+    body: np.ndarray
+    trans: np.ndarray
+    fps: float
+    hands: np.ndarray | None = None
+    source: str = ""
+    meta: dict = dataclasses.field(default_factory=dict)
+
+    @property
+    def frames(self) -> int:
+        return len(self.root_orient)
+
+    def frame(self, t: int) -> Motion:
+        sl = slice(t, t + 1)
+        return Motion(self.root_orient[sl], self.body[sl], self.trans[sl], self.fps,
+                      None if self.hands is None else self.hands[sl], self.source,
+                      {**self.meta, "frame": int(t)})
+
+    def smpl_axis_angle(self) -> np.ndarray:
+        """(T, 22 or 52, 3): root, body and (if present) hand rotations, SMPL-H order."""
+        parts = [self.root_orient[:, None], self.body]
+        if self.hands is not None:
+            parts.append(self.hands)
+        return np.concatenate(parts, axis=1)
+
+
+def upright_root(yaw: float = 0.0) -> np.ndarray:
+    """Axis-angle (3,) of an SMPL root standing upright in a Z-up world, facing Anny's forward
+    (-Y) turned by ``yaw`` radians about +Z."""
+    r = Rotation.from_rotvec([0.0, 0.0, yaw]) * Rotation.from_matrix(sk.SMPL_TO_ANNY)
+    return r.as_rotvec()
+
+
+def _rotmats(axis_angle: np.ndarray) -> np.ndarray:
+    shape = axis_angle.shape[:-1]
+    return Rotation.from_rotvec(axis_angle.reshape(-1, 3)).as_matrix().reshape(*shape, 3, 3)
+
+
+def smpl_world_rotations(motion: Motion) -> np.ndarray:
+    """(T, 52, 3, 3) world rotation of every SMPL-H joint (hands identity when absent)."""
+    n_frames = motion.frames
+    local = np.tile(np.eye(3), (n_frames, len(sk.ALL_JOINTS), 1, 1))
+    local[:, 0] = _rotmats(motion.root_orient)
+    local[:, 1:sk.NUM_BODY] = _rotmats(motion.body)
+    if motion.hands is not None:
+        local[:, sk.NUM_BODY:] = _rotmats(motion.hands)
+    world = np.empty_like(local)
+    for j, parent in enumerate(sk.ALL_PARENTS):
+        world[:, j] = local[:, j] if parent < 0 else world[:, parent] @ local[:, j]
+    return world
+
+
+def rest_corrections(bone_labels: list[str], bone_parents: list[int],
+                     rest_bone_poses: np.ndarray) -> np.ndarray:
+    """(B, 3, 3) per Anny bone: the rotation taking its rest (A-pose) direction to its SMPL
+    T-pose direction, in Anny's frame. Bones follow Blender's convention: local +Y along the bone.
+    Every hand bone takes the wrist's correction, so Anny's relaxed rest fingers are kept."""
+    index = {name: i for i, name in enumerate(bone_labels)}
+    rest_dir = rest_bone_poses[:, :3, 1]
+    heads = rest_bone_poses[:, :3, 3]
+    corr = np.tile(np.eye(3), (len(bone_labels), 1, 1))
+    for side in ("L", "R"):
+        for base, (direction, secondary) in sk.T_POSE_DIRECTIONS.items():
+            i = index[f"{base}.{side}"]
+            target = np.array(direction) if side == "L" else sk.mirror_x(direction)
+            if base == "upperarm01":
+                anny_secondary = rest_dir[index[f"lowerarm01.{side}"]]
+            elif base == "lowerarm01":
+                anny_secondary = -rest_dir[index[f"upperarm01.{side}"]]
+            elif base == "wrist":
+                anny_secondary = heads[index[f"finger2-1.{side}"]] - heads[index[f"finger5-1.{side}"]]
+            else:
+                anny_secondary = None
+            f_anny = sk.frame_from(rest_dir[i], anny_secondary)
+            f_tpose = sk.frame_from(target, None if secondary is None else np.array(secondary))
+            if f_anny is not None and f_tpose is not None:
+                corr[i] = f_tpose @ f_anny.T
+            else:
+                corr[i] = sk.minimal_rotation(rest_dir[i], target)
+        wrist = index[f"wrist.{side}"]
+        for i, name in enumerate(bone_labels):
+            if name.endswith(f".{side}") and name.startswith(("finger", "metacarpal")):
+                corr[i] = corr[wrist]
+    del bone_parents
+    return corr
+
+
+def anny_world_rotations(motion: Motion, bone_labels: list[str], bone_parents: list[int],
+                         rest_bone_poses: np.ndarray) -> np.ndarray:
+    """(T, B, 3, 3) world rotation delta of every Anny bone (rest -> posed), see module doc."""
+    world = smpl_world_rotations(motion)
+    corr = rest_corrections(bone_labels, bone_parents, rest_bone_poses)
+    to_anny = sk.SMPL_TO_ANNY.T
+    out = np.empty((motion.frames, len(bone_labels), 3, 3))
+    for b, name in enumerate(bone_labels):
+        j = sk.ANNY_FROM_SMPL.get(name)
+        if j is not None:
+            out[:, b] = world[:, j] @ to_anny @ corr[b]
+        else:
+            parent = bone_parents[b]
+            if parent < 0 or parent >= b:
+                raise RuntimeError(f"Anny bone {name}: parent {parent} not before it")
+            out[:, b] = out[:, parent]
+    return out
