@@ -1,0 +1,142 @@
+"""Cost and quality of each render preset on one fixed scene with 5 people.
+
+For each preset: seconds per view of the RGB render and of the exact data passes, PSNR of the RGB
+against a 256-spp reference of the same views (denoised, so the reference's own noise does not
+cap the PSNR), and the peak RSS of the process that rendered it (each preset renders in its own
+process).
+
+    .venv/bin/python bench/render.py                       # draft, default, high at 518x392
+    .venv/bin/python bench/render.py --presets default --set samples=6 --set adaptive_threshold=0.08
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from datagen.codecs import decode_png
+
+WIDTH, HEIGHT = 518, 392
+
+
+def bench_recipe(views: int):
+    from datagen.recipe import recipe_from_dict
+
+    return recipe_from_dict({
+        "name": "bench-render", "seed": 5, "scenes": 1, "scenes_per_shard": 1,
+        "persons": {"count": [5, 5]},
+        "cameras": {"views": views, "width": WIDTH, "height": HEIGHT},
+    })
+
+
+def render_one(preset_name: str, overrides: dict[str, float], views: int, out: Path,
+               panel: Path | None = None) -> dict:
+    """Render the bench scene with one preset in this process; write PNGs, return timings."""
+    from datagen.blender.renderer import BlenderRenderer, RenderSettings
+    from datagen.render_presets import preset
+    from datagen.scene import build_scene
+
+    spec = build_scene(bench_recipe(views), 0)
+    renderer = BlenderRenderer(RenderSettings(preset=preset(preset_name, **overrides),
+                                              device="cpu"))
+    t0 = time.perf_counter()
+    result = renderer.render(spec)
+    total = time.perf_counter() - t0
+    out.mkdir(parents=True, exist_ok=True)
+    from PIL import Image
+
+    for view in result:
+        Image.fromarray(view.rgb).save(out / f"{view.name}.png")
+    if panel is not None:
+        from datagen.preview import view_row
+
+        panel.parent.mkdir(parents=True, exist_ok=True)
+        Image.fromarray(view_row(result[0])).save(panel)
+    t = renderer.timings
+    return {"views": len(result), "persons": len(spec.persons), "total_s": total,
+            "build_s": t.build_s, "rgb_s_per_view": t.rgb_s / len(result),
+            "data_s_per_view": t.data_s / len(result), "read_s_per_view": t.read_s / len(result),
+            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
+
+
+def psnr(a: np.ndarray, b: np.ndarray) -> float:
+    mse = np.mean((a.astype(np.float64) - b.astype(np.float64)) ** 2)
+    return float("inf") if mse == 0 else float(10.0 * np.log10(255.0**2 / mse))
+
+
+def run_child(name: str, overrides: list[str], views: int, out: Path,
+              panel: Path | None = None) -> dict:
+    cmd = [sys.executable, __file__, "--child", name, "--views", str(views), "--out", str(out)]
+    if panel is not None:
+        cmd += ["--panel", str(panel)]
+    for o in overrides:
+        cmd += ["--set", o]
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise SystemExit(f"render of {name} failed:\n{proc.stderr[-3000:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def parse_overrides(items: list[str]) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for item in items:
+        key, _, value = item.partition("=")
+        out[key] = int(value) if value.isdigit() else (
+            value == "true" if value in ("true", "false") else
+            value if not value.replace(".", "", 1).isdigit() else float(value))
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--presets", nargs="+", default=["draft", "default", "high"])
+    ap.add_argument("--views", type=int, default=2)
+    ap.add_argument("--reference-samples", type=int, default=256)
+    ap.add_argument("--set", action="append", default=[], help="override a preset field")
+    ap.add_argument("--out", type=Path, default=Path("/tmp/hamgen-bench-render"))
+    ap.add_argument("--panel", type=Path, help="write view 0 of the default preset as an "
+                    "annotation panel (RGB, depth, instances, body mask, template, parts)")
+    ap.add_argument("--child", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+
+    if args.child:
+        print(json.dumps(render_one(args.child, parse_overrides(args.set), args.views,
+                                    args.out / args.child, args.panel)))
+        return
+
+    ref_dir = args.out / f"reference-{args.reference_samples}spp-{args.views}v"
+    if not (ref_dir / "done.json").exists():
+        # The reference: many samples, no early stop, the high preset's bounces, denoised.
+        info = run_child("high", [f"samples={args.reference_samples}", "adaptive_threshold=0.001"],
+                         args.views, args.out)
+        (args.out / "high").rename(ref_dir) if not ref_dir.exists() else None
+        (ref_dir / "done.json").write_text(json.dumps(info))
+    ref_info = json.loads((ref_dir / "done.json").read_text())
+    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at start; "
+          f"{WIDTH}x{HEIGHT}, {ref_info['persons']} persons, {args.views} views, reference "
+          f"{args.reference_samples} spp: {ref_info['rgb_s_per_view']:.1f} s/view")
+    print(f"{'preset':<10} {'RGB s/view':>10} {'data s/view':>11} {'data/RGB':>8} "
+          f"{'PSNR dB':>8} {'min PSNR':>8} {'peak RSS MB':>11}  overrides")
+    for name in args.presets:
+        info = run_child(name, args.set, args.views, args.out,
+                         args.panel if name == "default" else None)
+        scores = [psnr(decode_png((args.out / name / f"v{v:02d}.png").read_bytes()),
+                       decode_png((ref_dir / f"v{v:02d}.png").read_bytes()))
+                  for v in range(args.views)]
+        print(f"{name:<10} {info['rgb_s_per_view']:>10.2f} {info['data_s_per_view']:>11.3f} "
+              f"{info['data_s_per_view'] / info['rgb_s_per_view']:>8.1%} {np.mean(scores):>8.2f} "
+              f"{min(scores):>8.2f} {info['peak_rss_mb']:>11.0f}  {' '.join(args.set)}",
+              flush=True)
+    print(f"load average at end: {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
