@@ -1,0 +1,141 @@
+"""Model tests: the output contract, frozen encoder, RoPE2D, and loading state dicts with the
+published parameter names and shapes of DINOv2 ViT-B/14 (4 registers) and MASt3R's decoder."""
+
+from __future__ import annotations
+
+import torch
+
+from training.model import ModelConfig, build_model, count_parameters
+from training.model.decoder import RoPE2D, token_positions
+from training.model.encoder import DinoViT
+from training.model.weights import dinov2_to_ours, load_encoder_weights, load_mast3r_weights
+
+
+def test_output_contract_tiny():
+    model = build_model("tiny", freeze_encoder=False)
+    b, h, w = 2, 84, 112
+    g = torch.Generator().manual_seed(0)
+    views = [{"img": torch.rand(b, 3, h, w, generator=g) * 2 - 1} for _ in range(2)]
+    with torch.no_grad():
+        p1, p2 = model(*views)
+    q = model.config.inst_queries
+    assert p1["pts3d"].shape == p2["pts3d_in_other_view"].shape == (b, h, w, 3)
+    for p in (p1, p2):
+        assert p["conf"].shape == p["desc_conf"].shape == p["body_logit"].shape == (b, h, w)
+        assert bool((p["conf"] >= 1).all()) and bool((p["desc_conf"] >= 1).all())
+        assert p["desc"].shape == (b, h, w, 24)
+        assert torch.allclose(p["desc"].norm(dim=-1), torch.ones(b, h, w), atol=1e-5)
+        assert p["densepose"].shape == (b, h, w, 3)
+        assert float(p["densepose"].min()) >= 0 and float(p["densepose"].max()) <= 1
+    assert p1["inst_logits"].shape == (b, q, 2) and p1["inst_masks"].shape == (b, q, 2, h, w)
+    assert len(p1["aux"]) == model.config.inst_layers
+    assert all(a["inst_masks"].shape == (b, q, 2, h, w) for a in p1["aux"])
+    assert "inst_logits" not in p2
+    # the same weights from the same seed; a different seed differs
+    again = build_model("tiny", freeze_encoder=False)
+    assert all(torch.equal(x, y) for x, y in zip(model.state_dict().values(), again.state_dict().values()))
+
+
+def test_frozen_encoder_gets_no_gradients():
+    model = build_model("tiny")  # frozen by default, as the paper's DUNE encoder
+    assert model.encoder_frozen and count_parameters(model, trainable_only=True) < count_parameters(model)
+    model.train()
+    assert not model.encoder.training
+    img = torch.rand(1, 3, 42, 56) * 2 - 1
+    p1, p2 = model(img, img)
+    (p1["pts3d"].sum() + p1["inst_masks"].sum()).backward()
+    assert all(p.grad is None for p in model.encoder.parameters())
+    assert model.dec_blocks[0].attn.qkv.weight.grad is not None
+
+
+def test_rope2d_depends_on_relative_position_only():
+    rope = RoPE2D(100.0)
+    g = torch.Generator().manual_seed(0)
+    q = torch.randn(1, 1, 1, 16, generator=g)
+    k = torch.randn(1, 1, 1, 16, generator=g)
+    pos = token_positions(5, 6)
+
+    def score(pq, pk):
+        return float((rope(q, pq[None]) * rope(k, pk[None])).sum())
+
+    a = score(pos[3], pos[10])
+    shifted = score(pos[3] + torch.tensor([2, 1]), pos[10] + torch.tensor([2, 1]))
+    assert abs(a - shifted) < 1e-4 and abs(a - score(pos[3], pos[11])) > 1e-4
+
+
+def dinov2_vitb14_reg4_state_dict() -> dict[str, torch.Tensor]:
+    """Published names and shapes of ``dinov2_vitb14_reg4_pretrain.pth`` (random values)."""
+    d, g = 768, torch.Generator().manual_seed(0)
+    sd = {"cls_token": (1, 1, d), "pos_embed": (1, 1 + 37 * 37, d), "register_tokens": (1, 4, d),
+          "mask_token": (1, d), "patch_embed.proj.weight": (d, 3, 14, 14), "patch_embed.proj.bias": (d,),
+          "norm.weight": (d,), "norm.bias": (d,)}
+    for i in range(12):
+        p = f"blocks.{i}."
+        sd.update({p + "norm1.weight": (d,), p + "norm1.bias": (d,), p + "attn.qkv.weight": (3 * d, d),
+                   p + "attn.qkv.bias": (3 * d,), p + "attn.proj.weight": (d, d), p + "attn.proj.bias": (d,),
+                   p + "ls1.gamma": (d,), p + "norm2.weight": (d,), p + "norm2.bias": (d,),
+                   p + "mlp.fc1.weight": (4 * d, d), p + "mlp.fc1.bias": (4 * d,), p + "mlp.fc2.weight": (d, 4 * d),
+                   p + "mlp.fc2.bias": (d,), p + "ls2.gamma": (d,)})
+    return {k: torch.randn(s, generator=g) * 0.02 for k, s in sd.items()}
+
+
+def test_dinov2_vitb14_reg4_loads_strictly_into_the_base_encoder():
+    sd = dinov2_vitb14_reg4_state_dict()
+    enc = DinoViT(patch=14, dim=768, depth=12, heads=12, registers=4, pos_grid=37)
+    enc.load_state_dict(sd, strict=True)  # names and shapes are DINOv2's
+    assert torch.equal(enc.blocks[11].ls2.gamma, sd["blocks.11.ls2.gamma"])
+    # a DUNE-style wrapped file with chunked blocks maps to the same names
+    wrapped = {f"module.backbone.blocks.0.{k[len('blocks.'):]}" if k.startswith("blocks.") else f"module.backbone.{k}": v
+               for k, v in sd.items()}
+    assert set(dinov2_to_ours(wrapped)) == set(sd)
+
+
+def test_encoder_loader_resamples_pos_embed_and_reports():
+    sd = dinov2_vitb14_reg4_state_dict()
+    sd = {k: v for k, v in sd.items() if not k.startswith("blocks.") or int(k.split(".")[1]) < 1}
+    model = build_model(ModelConfig(enc_depth=1, enc_pos_grid=16, dec_dim=96, dec_depth=1, dec_heads=4,
+                                    desc_hidden_factor=0.25, inst_queries=2, inst_dim=32, inst_layers=1,
+                                    inst_heads=2, inst_mask_dim=8))
+    report = load_encoder_weights(model, {"teacher." + k: v for k, v in sd.items()})
+    assert not report.skipped and not report.missing
+    assert model.encoder.pos_embed.shape == (1, 1 + 16 * 16, 768)
+    assert torch.allclose(model.encoder.pos_embed[0, 0], sd["pos_embed"][0, 0])
+
+
+def mast3r_state_dict() -> dict[str, torch.Tensor]:
+    """Published names and shapes of MASt3R ViT-L/16 + ViT-B decoder (a subset: two decoder
+    blocks per side, the local-feature MLP, one encoder and one DPT tensor)."""
+    e, d, g = 1024, 768, torch.Generator().manual_seed(1)
+    sd = {"decoder_embed.weight": (d, e), "decoder_embed.bias": (d,), "dec_norm.weight": (d,), "dec_norm.bias": (d,),
+          "enc_norm.weight": (e,), "downstream_head1.dpt.head.0.weight": (128, 256, 3, 3),
+          "downstream_head1.head_local_features.fc1.weight": (4 * (e + d), e + d),
+          "downstream_head1.head_local_features.fc1.bias": (4 * (e + d),),
+          "downstream_head1.head_local_features.fc2.weight": (25 * 16 * 16, 4 * (e + d)),
+          "downstream_head1.head_local_features.fc2.bias": (25 * 16 * 16,)}
+    for side in ("dec_blocks", "dec_blocks2"):
+        for i in range(2):
+            p = f"{side}.{i}."
+            for n in ("norm1", "norm2", "norm3", "norm_y"):
+                sd[p + n + ".weight"] = (d,)
+                sd[p + n + ".bias"] = (d,)
+            sd.update({p + "attn.qkv.weight": (3 * d, d), p + "attn.qkv.bias": (3 * d,), p + "attn.proj.weight": (d, d),
+                       p + "attn.proj.bias": (d,), p + "mlp.fc1.weight": (4 * d, d), p + "mlp.fc1.bias": (4 * d,),
+                       p + "mlp.fc2.weight": (d, 4 * d), p + "mlp.fc2.bias": (d,)})
+            for n in ("projq", "projk", "projv", "proj"):
+                sd[p + f"cross_attn.{n}.weight"] = (d, d)
+                sd[p + f"cross_attn.{n}.bias"] = (d,)
+    return {k: torch.randn(s, generator=g) * 0.02 for k, s in sd.items()}
+
+
+def test_mast3r_decoder_names_load():
+    sd = mast3r_state_dict()
+    model = build_model(ModelConfig(enc_dim=1024, enc_depth=1, enc_heads=16, enc_pos_grid=4, dec_dim=768,
+                                    dec_depth=2, dec_heads=12, desc_hidden_factor=0.25, inst_queries=2, inst_dim=32,
+                                    inst_layers=1, inst_heads=2, inst_mask_dim=8))
+    report = load_mast3r_weights(model, {"module." + k: v for k, v in sd.items()})
+    decoder = [k for k in sd if k.startswith(("decoder_embed", "dec_blocks", "dec_norm"))]
+    assert sorted(report.loaded) == sorted(decoder) and not [k for k in report.missing if "dec_blocks" in k]
+    assert torch.equal(model.dec_blocks2[1].cross_attn.projk.weight, sd["dec_blocks2.1.cross_attn.projk.weight"])
+    reasons = dict(report.skipped)
+    assert "shape" in reasons["downstream_head1.head_local_features.fc2.weight"]  # patch 16 vs 14
+    assert "no counterpart" in reasons["enc_norm.weight"] and "downstream_head1.dpt.head.0.weight" in reasons
