@@ -1,0 +1,110 @@
+"""``hamtrain infer`` and ``hamtrain eval`` end to end: a tiny untrained checkpoint on a small
+synthetic hamgen dataset written without Blender (the numbers are meaningless; the plumbing,
+outputs and error handling are what is checked)."""
+
+import json
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from datagen.shards import (
+    SceneData,
+    ShardWriter,
+    ViewData,
+    atomic_write_json,
+    dataset_manifest,
+)
+from training.cli import main
+
+W, H = 56, 42
+
+
+def look_at(centre, target):
+    z = target - centre
+    z /= np.linalg.norm(z)
+    x = np.cross(z, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    T = np.eye(4)
+    T[:3, :3] = np.stack([x, np.cross(z, x), z], axis=1)
+    T[:3, 3] = centre
+    return T
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    root = tmp_path_factory.mktemp("heldout")
+    rng = np.random.default_rng(0)
+    K = [[40.0, 0, (W - 1) / 2], [0, 40.0, (H - 1) / 2], [0, 0, 1]]
+    views, metas = [], []
+    for k in range(3):
+        inst = np.zeros((H, W), np.uint16)
+        inst[10:35, 20 + k:32 + k] = 1
+        dp = np.zeros((H, W, 6), np.float32)
+        dp[inst > 0, :3] = rng.uniform(0.2, 0.8, (int((inst > 0).sum()), 3))
+        dp[inst > 0, 5] = 2
+        views.append(ViewData(f"v{k:02d}", rng.integers(0, 255, (H, W, 3)).astype(np.uint8),
+                              rng.uniform(2.0, 4.0, (H, W)).astype(np.float32), inst, inst, dp))
+        c2w = look_at(np.array([3 * np.cos(0.5 * k), 3 * np.sin(0.5 * k), 1.5]), np.array([0, 0, 1.0]))
+        metas.append({"name": f"v{k:02d}", "width": W, "height": H, "K": K, "cam2world": c2w.tolist(), "frame": 0})
+    record = {"scene": 0, "seed": 1, "views": metas,
+              "persons": [{"id": 1, "joints3d": rng.normal(size=(23, 3)).tolist()}]}
+    with ShardWriter(root, 0) as writer:
+        writer.add(SceneData(0, record, views))
+    info = json.loads((root / "shard-000000.json").read_text())
+    atomic_write_json(root / "dataset.json", dataset_manifest(
+        name="synthetic", seed=0, recipe={}, recipe_sha256="0", generator={}, shards=[info]))
+    return root
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory):
+    from training.config import build_config
+    from training.engine.checkpoint import model_config_of, save_checkpoint
+    from training.model.hamst3r import build_model
+
+    config = build_config(None, {"data": {"resolutions": [[W, H]]}})
+    path = tmp_path_factory.mktemp("ckpt") / "checkpoint.pt"
+    save_checkpoint(path, model=build_model(model_config_of(config)), optimizer=None, scheduler=None,
+                    step=0, config=config)
+    return path
+
+
+def test_infer_cli_writes_scene(tmp_path, dataset, checkpoint, capsys):
+    images = []
+    for k in range(3):
+        images.append(tmp_path / f"img{k}.png")
+        Image.fromarray(np.random.default_rng(k).integers(0, 255, (60, 80, 3)).astype(np.uint8)).save(images[-1])
+    out = tmp_path / "scene"
+    rc = main(["infer", *map(str, images), "--ckpt", str(checkpoint), "--out", str(out),
+               "--align-iters", "5", "--no-fit", "--graph", "swin", "--window", "1"])
+    assert rc == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["points"] == 3 * W * H and set(summary["timings_s"]) >= {"pairs", "alignment", "fusion"}
+    for name in ("points.ply", "points.glb", "cameras.json", "views.png", "persons.json"):
+        assert (out / name).is_file(), name
+    cams = json.loads((out / "cameras.json").read_text())
+    assert [v["name"] for v in cams["views"]] == ["img0", "img1", "img2"]
+
+
+def test_eval_cli_writes_json_and_table(tmp_path, dataset, checkpoint, capsys):
+    out = tmp_path / "eval"
+    rc = main(["eval", "--ckpt", str(checkpoint), "--data", str(dataset), "--out", str(out),
+               "--align-iters", "5", "--no-fit", "--untrained"])
+    assert rc == 0
+    result = json.loads((out / "eval.json").read_text())
+    assert set(result) == {"meta", "trained", "untrained"}
+    mean = result["trained"]["mean"]
+    assert 0 <= mean["depth_tau"] <= 1 and mean["depth_rel"] >= 0 and 0 <= mean["RRA@15"] <= 1
+    assert np.isnan(mean["W-MPJPE"])  # no fitting asked
+    table = (out / "eval.md").read_text()
+    assert table.startswith("| metric | trained | untrained |") and "RRA@15" in table
+
+
+def test_cli_errors_are_one_line(tmp_path, dataset, capsys):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    assert main(["eval", "--ckpt", str(bad), "--data", str(dataset)]) == 1
+    err = capsys.readouterr().err
+    assert "hamtrain eval: error:" in err and "bad.pt" in err
+    assert main(["infer", str(tmp_path / "missing.png"), "--ckpt", str(bad), "--out", str(tmp_path / "o")]) == 1
