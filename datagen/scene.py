@@ -73,19 +73,11 @@ def _sample_material(rng: np.random.Generator, value: tuple[float, float],
 
 
 def _sample_room(recipe: Recipe, rng: np.random.Generator) -> RoomSpec:
-    r = recipe.room
-    size = (_uniform(rng, r.size_x), _uniform(rng, r.size_y), _uniform(rng, r.height))
-    # Colour temperature 2700-6500 K approximated by a warm/cool tint.
-    warmth = rng.uniform(0.0, 1.0)
-    light_color = (1.0, float(0.85 + 0.15 * warmth), float(0.7 + 0.3 * warmth))
-    return box_room(
-        size,
-        floor=_sample_material(rng, (0.25, 0.6), (0.05, 0.3)),
-        walls=_sample_material(rng, (0.5, 0.85), (0.1, 0.5)),
-        ceiling=_sample_material(rng, (0.7, 0.9), (0.2, 0.6)),
-        light_power_w=float(rng.uniform(60.0, 140.0) * size[0] * size[1] / 20.0),
-        light_color=light_color,
-    )
+    """A furnished room or small apartment from the rooms engine (``datagen/rooms``); its
+    bounding box is centred on the origin and ``meta["size"]`` is that box's size."""
+    from datagen.rooms import build_room
+
+    return build_room(recipe.room, rng)
 
 
 def box_room(size: tuple[float, float, float], floor: Material, walls: Material,

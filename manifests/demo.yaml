@@ -4,9 +4,17 @@ seed: 20251014
 scenes: 6
 scenes_per_shard: 3
 room:
-  size_x: [4.0, 6.0]
-  size_y: [4.0, 6.0]
+  # Small domestic rooms keep the demo fast; see docs/rooms.md for every key.
+  types: {living: 1.0, bedroom: 1.0, dining: 0.6, office: 0.6, kitchen: 0.5}
+  area_m2:
+    living: [14.0, 24.0]
+    bedroom: [10.0, 16.0]
+    dining: [11.0, 18.0]
+    office: [10.0, 15.0]
+    kitchen: [10.0, 15.0]
   height: [2.5, 3.0]
+  apartment_prob: 0.2
+  clutter: [0.6, 1.2]
 persons:
   count: [1, 3]
   spacing: 0.3

@@ -1,6 +1,22 @@
-"""Procedural shader graphs for :class:`~datagen.spec.Material` specs."""
+"""Procedural shader graphs for :class:`~datagen.spec.Material` specs, one family per kind.
+
+Texture coordinates are object coordinates, which are world metres for the renderer's meshes
+(their vertices are world coordinates and objects have identity transforms), so
+``spec.noise_scale_m`` is a feature size in metres on every surface. Flat patterns (planks,
+tiles, stripes, checks) use a planar projection: (x, y) on horizontal faces, (x + y, z) on
+vertical ones.
+
+Kinds: plaster (paint), wood (pattern "planks", "herringbone" or "grain"), tiles ("square",
+"brick"), carpet, fabric ("plain", "stripes", "checks", "noise", "herringbone", "waves"),
+metal, glass (transparent for shadow rays, so daylight passes windows), marble, plastic, skin,
+emission (lamp shades, lit screens; pattern "noise" for a screen image).
+"""
 
 from __future__ import annotations
+
+import hashlib
+import json
+from typing import Any
 
 import bpy
 
@@ -8,14 +24,383 @@ from datagen.blender import bpy_helpers as bh
 from datagen.spec import Material
 
 
-def build_material(name: str, spec: Material) -> bpy.types.Material:
-    """A Blender material for ``spec``; texture feature size follows ``spec.noise_scale_m``."""
-    mat = bh.principled_material(name, spec.base_color, spec.roughness,
-                                 noise_color=spec.noise_color, noise_scale_m=spec.noise_scale_m)
-    bsdf = mat.node_tree.nodes["Principled BSDF"]
-    bsdf.inputs["Metallic"].default_value = spec.metallic
-    bsdf.inputs["Transmission Weight"].default_value = spec.transmission
-    if spec.emission_strength > 0:
-        bsdf.inputs["Emission Color"].default_value = (*spec.base_color, 1.0)
-        bsdf.inputs["Emission Strength"].default_value = spec.emission_strength
+def build_material(name: str, spec: Material, shared: bool = False) -> bpy.types.Material:
+    """A Blender material for ``spec``. With ``shared``, equal specs reuse one material in the
+    current file (rooms repeat materials across pieces); callers that edit the returned
+    material afterwards (e.g. adding AOV outputs) must leave ``shared`` False."""
+    if shared:
+        key = _content_key(spec)
+        existing = bpy.data.materials.get(key)
+        if existing is not None:
+            return existing
+        name = key
+    mat = bpy.data.materials.new(name)
+    tree = mat.node_tree
+    bsdf = tree.nodes["Principled BSDF"]
+    builder = _BUILDERS.get(spec.kind, _plaster)
+    builder(tree, bsdf, spec)
+    if spec.kind not in ("emission", "glass"):
+        bsdf.inputs["Transmission Weight"].default_value = spec.transmission
+        if spec.emission_strength > 0:
+            bsdf.inputs["Emission Color"].default_value = _rgba(spec.base_color)
+            bsdf.inputs["Emission Strength"].default_value = spec.emission_strength
     return mat
+
+
+def _content_key(spec: Material) -> str:
+    data = json.dumps([spec.kind, spec.pattern, list(spec.base_color), list(spec.noise_color),
+                       spec.noise_scale_m, spec.roughness, spec.metallic, spec.transmission,
+                       spec.emission_strength, sorted(spec.params.items())], default=float)
+    return "hg_" + hashlib.sha1(data.encode()).hexdigest()[:16]
+
+
+# -- node helpers ---------------------------------------------------------------------------
+
+def _n(tree, kind: str, **props: Any):
+    return bh.node(tree, kind, **props)
+
+
+def _link(tree, a, b) -> None:
+    tree.links.new(a, b)
+
+
+def _rgba(c) -> tuple[float, float, float, float]:
+    return (float(c[0]), float(c[1]), float(c[2]), 1.0)
+
+
+def _object_coords(tree):
+    return _n(tree, "ShaderNodeTexCoord").outputs["Object"]
+
+
+def _planar_coords(tree):
+    """(u, v, 0): (x, y) on faces whose normal is mostly vertical, (x + y, z) elsewhere."""
+    xyz = _n(tree, "ShaderNodeSeparateXYZ")
+    _link(tree, _object_coords(tree), xyz.inputs[0])
+    xy_sum = _n(tree, "ShaderNodeMath", operation="ADD")
+    _link(tree, xyz.outputs["X"], xy_sum.inputs[0])
+    _link(tree, xyz.outputs["Y"], xy_sum.inputs[1])
+    wall = _n(tree, "ShaderNodeCombineXYZ")
+    _link(tree, xy_sum.outputs[0], wall.inputs["X"])
+    _link(tree, xyz.outputs["Z"], wall.inputs["Y"])
+    flat = _n(tree, "ShaderNodeCombineXYZ")
+    _link(tree, xyz.outputs["X"], flat.inputs["X"])
+    _link(tree, xyz.outputs["Y"], flat.inputs["Y"])
+    normal = _n(tree, "ShaderNodeSeparateXYZ")
+    _link(tree, _n(tree, "ShaderNodeNewGeometry").outputs["Normal"], normal.inputs[0])
+    absz = _n(tree, "ShaderNodeMath", operation="ABSOLUTE")
+    _link(tree, normal.outputs["Z"], absz.inputs[0])
+    horizontal = _n(tree, "ShaderNodeMath", operation="GREATER_THAN")
+    _link(tree, absz.outputs[0], horizontal.inputs[0])
+    horizontal.inputs[1].default_value = 0.7
+    mix = _n(tree, "ShaderNodeMix", data_type="VECTOR")
+    _link(tree, horizontal.outputs[0], mix.inputs["Factor"])
+    _link(tree, wall.outputs[0], mix.inputs[4])
+    _link(tree, flat.outputs[0], mix.inputs[5])
+    return mix.outputs[1]
+
+
+def _rotated(tree, coords, angle_deg: float):
+    if abs(angle_deg) < 1e-6:
+        return coords
+    mapping = _n(tree, "ShaderNodeMapping")
+    mapping.inputs["Rotation"].default_value = (0.0, 0.0, angle_deg * 3.14159265 / 180.0)
+    _link(tree, coords, mapping.inputs["Vector"])
+    return mapping.outputs["Vector"]
+
+
+def _noise(tree, coords, scale_m: float, detail: float = 4.0, roughness: float = 0.55):
+    tex = _n(tree, "ShaderNodeTexNoise")
+    tex.inputs["Scale"].default_value = 1.0 / max(scale_m, 1e-4)
+    tex.inputs["Detail"].default_value = detail
+    tex.inputs["Roughness"].default_value = roughness
+    _link(tree, coords, tex.inputs["Vector"])
+    return tex
+
+
+def _mix_color(tree, fac, a, b):
+    mix = _n(tree, "ShaderNodeMix", data_type="RGBA")
+    _link(tree, fac, mix.inputs["Factor"])
+    for socket, c in ((mix.inputs["A"], a), (mix.inputs["B"], b)):
+        if isinstance(c, (tuple, list)):
+            socket.default_value = _rgba(c)
+        else:
+            _link(tree, c, socket)
+    return mix.outputs["Result"]
+
+
+def _bump(tree, bsdf, height, strength: float, distance: float = 0.002) -> None:
+    bump = _n(tree, "ShaderNodeBump")
+    bump.inputs["Strength"].default_value = strength
+    bump.inputs["Distance"].default_value = distance
+    _link(tree, height, bump.inputs["Height"])
+    _link(tree, bump.outputs["Normal"], bsdf.inputs["Normal"])
+
+
+def _ramp(tree, fac, stops: list[tuple[float, float]]):
+    """Map ``fac`` through a greyscale ramp given as (position, value) stops."""
+    ramp = _n(tree, "ShaderNodeValToRGB")
+    els = ramp.color_ramp.elements
+    els[0].position, els[0].color = stops[0][0], (stops[0][1],) * 3 + (1.0,)
+    els[1].position, els[1].color = stops[-1][0], (stops[-1][1],) * 3 + (1.0,)
+    for pos, val in stops[1:-1]:
+        e = els.new(pos)
+        e.color = (val,) * 3 + (1.0,)
+    _link(tree, fac, ramp.inputs["Fac"])
+    return ramp.outputs["Color"]
+
+
+def _base(bsdf, spec: Material) -> None:
+    bsdf.inputs["Base Color"].default_value = _rgba(spec.base_color)
+    bsdf.inputs["Roughness"].default_value = spec.roughness
+    bsdf.inputs["Metallic"].default_value = spec.metallic
+
+
+# -- families -------------------------------------------------------------------------------
+
+def _plaster(tree, bsdf, spec: Material) -> None:
+    _base(bsdf, spec)
+    coords = _object_coords(tree)
+    tex = _noise(tree, coords, spec.noise_scale_m, 6.0, 0.6)
+    _link(tree, _mix_color(tree, tex.outputs["Fac"], spec.base_color, spec.noise_color),
+          bsdf.inputs["Base Color"])
+    fine = _noise(tree, coords, 0.004, 2.0)
+    _bump(tree, bsdf, fine.outputs["Fac"], 0.08)
+
+
+def _wood(tree, bsdf, spec: Material) -> None:
+    _base(bsdf, spec)
+    if spec.pattern in ("planks", "herringbone"):
+        coords = _planar_coords(tree)
+        if spec.pattern == "herringbone":
+            coords = _rotated(tree, coords, 45.0)
+        bricks = _n(tree, "ShaderNodeTexBrick", offset=0.5 if spec.pattern == "planks" else 0.0,
+                    offset_frequency=2, squash=1.0, squash_frequency=2)
+        bricks.inputs["Scale"].default_value = 1.0
+        bricks.inputs["Brick Width"].default_value = spec.params.get("plank_length", 1.2)
+        bricks.inputs["Row Height"].default_value = spec.noise_scale_m
+        bricks.inputs["Mortar Size"].default_value = 0.0015
+        bricks.inputs["Mortar Smooth"].default_value = 0.3
+        bricks.inputs["Bias"].default_value = 0.0
+        bricks.inputs["Color1"].default_value = _rgba(spec.base_color)
+        bricks.inputs["Color2"].default_value = _rgba(spec.noise_color)
+        bricks.inputs["Mortar"].default_value = _rgba([c * 0.35 for c in spec.noise_color])
+        _link(tree, coords, bricks.inputs["Vector"])
+        grain_scale = spec.noise_scale_m * 0.25
+        plank_colour = bricks.outputs["Color"]
+        gap = bricks.outputs["Factor"]
+    else:
+        coords = _object_coords(tree)
+        grain_scale = spec.noise_scale_m
+        plank_colour = None
+        gap = None
+    wave = _n(tree, "ShaderNodeTexWave", wave_type="BANDS", bands_direction="X")
+    wave.inputs["Scale"].default_value = 1.0 / max(grain_scale, 1e-3)
+    wave.inputs["Distortion"].default_value = 6.0
+    wave.inputs["Detail"].default_value = 3.0
+    wave.inputs["Detail Scale"].default_value = 1.5
+    _link(tree, coords, wave.inputs["Vector"])
+    grain = _ramp(tree, wave.outputs["Fac"], [(0.0, 0.0), (0.6, 0.25), (1.0, 1.0)])
+    darker = [c * 0.7 for c in spec.base_color]
+    base = plank_colour if plank_colour is not None else spec.base_color
+    colour = _mix_color(tree, grain, base, darker)
+    if plank_colour is None:
+        colour = _mix_color(tree, _noise(tree, coords, spec.noise_scale_m * 4).outputs["Fac"],
+                            colour, spec.noise_color)
+    _link(tree, colour, bsdf.inputs["Base Color"])
+    if gap is not None:
+        _bump(tree, bsdf, gap, 0.3)
+
+
+def _tiles(tree, bsdf, spec: Material) -> None:
+    _base(bsdf, spec)
+    coords = _planar_coords(tree)
+    bricks = _n(tree, "ShaderNodeTexBrick", offset=0.5 if spec.pattern == "brick" else 0.0,
+                offset_frequency=2, squash=1.0, squash_frequency=2)
+    size = spec.noise_scale_m
+    bricks.inputs["Scale"].default_value = 1.0
+    bricks.inputs["Brick Width"].default_value = size * spec.params.get("aspect", 1.0)
+    bricks.inputs["Row Height"].default_value = size
+    bricks.inputs["Mortar Size"].default_value = spec.params.get("grout_width", 0.003)
+    bricks.inputs["Mortar Smooth"].default_value = 0.2
+    bricks.inputs["Bias"].default_value = -0.3
+    bricks.inputs["Color1"].default_value = _rgba(spec.base_color)
+    bricks.inputs["Color2"].default_value = _rgba(spec.noise_color)
+    g = spec.params.get("grout", 0.5)
+    bricks.inputs["Mortar"].default_value = (g, g, g * 0.97, 1.0)
+    _link(tree, coords, bricks.inputs["Vector"])
+    mottle = _noise(tree, coords, size * 0.3, 3.0)
+    colour = _mix_color(tree, mottle.outputs["Fac"], bricks.outputs["Color"],
+                        [c * 0.92 for c in spec.base_color])
+    _link(tree, colour, bsdf.inputs["Base Color"])
+    rough = _n(tree, "ShaderNodeMapRange")
+    _link(tree, bricks.outputs["Factor"], rough.inputs["Value"])
+    rough.inputs["To Min"].default_value = spec.roughness
+    rough.inputs["To Max"].default_value = 0.9
+    _link(tree, rough.outputs["Result"], bsdf.inputs["Roughness"])
+    _bump(tree, bsdf, bricks.outputs["Factor"], 0.4)
+
+
+def _carpet(tree, bsdf, spec: Material) -> None:
+    _base(bsdf, spec)
+    coords = _object_coords(tree)
+    coarse = _noise(tree, coords, spec.noise_scale_m * 8, 4.0)
+    fine = _noise(tree, coords, spec.noise_scale_m * 0.3, 2.0)
+    colour = _mix_color(tree, coarse.outputs["Fac"], spec.base_color, spec.noise_color)
+    colour = _mix_color(tree, fine.outputs["Fac"], colour, [c * 0.8 for c in spec.base_color])
+    _link(tree, colour, bsdf.inputs["Base Color"])
+    bsdf.inputs["Sheen Weight"].default_value = 0.4
+    _bump(tree, bsdf, fine.outputs["Fac"], 0.5)
+
+
+def _stripes(tree, coords, period: float, duty: float, angle_deg: float):
+    """0/1 bands of ``period`` metres with ``duty`` share of 1, along the planar u axis."""
+    coords = _rotated(tree, coords, angle_deg)
+    xyz = _n(tree, "ShaderNodeSeparateXYZ")
+    _link(tree, coords, xyz.inputs[0])
+    div = _n(tree, "ShaderNodeMath", operation="DIVIDE")
+    _link(tree, xyz.outputs["X"], div.inputs[0])
+    div.inputs[1].default_value = max(period, 1e-4)
+    frac = _n(tree, "ShaderNodeMath", operation="FRACT")
+    _link(tree, div.outputs[0], frac.inputs[0])
+    band = _n(tree, "ShaderNodeMath", operation="LESS_THAN")
+    _link(tree, frac.outputs[0], band.inputs[0])
+    band.inputs[1].default_value = duty
+    return band.outputs[0]
+
+
+def _fabric(tree, bsdf, spec: Material) -> None:
+    _base(bsdf, spec)
+    pattern = spec.pattern or "plain"
+    planar = _planar_coords(tree)
+    angle = spec.params.get("angle_deg", 0.0)
+    duty = spec.params.get("duty", 0.5)
+    period = spec.noise_scale_m
+    if pattern == "stripes":
+        colour = _mix_color(tree, _stripes(tree, planar, period, duty, angle),
+                            spec.base_color, spec.noise_color)
+    elif pattern == "checks":
+        checker = _n(tree, "ShaderNodeTexChecker")
+        checker.inputs["Scale"].default_value = 1.0 / max(period, 1e-4)
+        checker.inputs["Color1"].default_value = _rgba(spec.base_color)
+        checker.inputs["Color2"].default_value = _rgba(spec.noise_color)
+        _link(tree, _rotated(tree, planar, angle), checker.inputs["Vector"])
+        # Tartan-like: overlay thin stripes of the second colour.
+        lines = _stripes(tree, planar, period * 0.5, 0.15, angle + 90.0)
+        colour = _mix_color(tree, lines, checker.outputs["Color"], spec.noise_color)
+    elif pattern == "herringbone":
+        a = _stripes(tree, planar, period, 0.5, 45.0)
+        b = _stripes(tree, planar, period * 2.0, 0.5, angle)
+        x = _n(tree, "ShaderNodeMath", operation="COMPARE")
+        _link(tree, a, x.inputs[0])
+        _link(tree, b, x.inputs[1])
+        x.inputs[2].default_value = 0.5
+        colour = _mix_color(tree, x.outputs[0], spec.base_color, spec.noise_color)
+    elif pattern == "waves":
+        wave = _n(tree, "ShaderNodeTexWave", wave_type="RINGS")
+        wave.inputs["Scale"].default_value = 1.0 / max(period, 1e-4)
+        wave.inputs["Distortion"].default_value = 4.0
+        _link(tree, planar, wave.inputs["Vector"])
+        colour = _mix_color(tree, wave.outputs["Fac"], spec.base_color, spec.noise_color)
+    elif pattern == "noise":
+        tex = _noise(tree, _object_coords(tree), period, 5.0, 0.6)
+        colour = _mix_color(tree, _ramp(tree, tex.outputs["Fac"], [(0.35, 0.0), (0.65, 1.0)]),
+                            spec.base_color, spec.noise_color)
+    else:
+        colour = None
+    # The weave: a fine noise everywhere (plain fabric is only that).
+    weave = _noise(tree, _object_coords(tree), min(period, 0.004) if pattern != "plain" else period, 2.0)
+    dark = [c * 0.75 for c in spec.base_color]
+    colour = _mix_color(tree, weave.outputs["Fac"], colour if colour is not None else spec.base_color,
+                        dark if colour is None else [c * 0.85 for c in spec.noise_color])
+    if pattern == "plain":
+        colour = _mix_color(tree, _noise(tree, _object_coords(tree), 0.08).outputs["Fac"], colour,
+                            spec.noise_color)
+    _link(tree, colour, bsdf.inputs["Base Color"])
+    bsdf.inputs["Sheen Weight"].default_value = 0.3
+    _bump(tree, bsdf, weave.outputs["Fac"], 0.2)
+
+
+def _metal(tree, bsdf, spec: Material) -> None:
+    _base(bsdf, spec)
+    bsdf.inputs["Metallic"].default_value = max(spec.metallic, 0.9)
+    coords = _object_coords(tree)
+    tex = _noise(tree, coords, spec.noise_scale_m, 3.0)
+    rough = _n(tree, "ShaderNodeMapRange")
+    _link(tree, tex.outputs["Fac"], rough.inputs["Value"])
+    rough.inputs["To Min"].default_value = max(spec.roughness - 0.08, 0.0)
+    rough.inputs["To Max"].default_value = spec.roughness + 0.08
+    _link(tree, rough.outputs["Result"], bsdf.inputs["Roughness"])
+    _link(tree, _mix_color(tree, tex.outputs["Fac"], spec.base_color, spec.noise_color),
+          bsdf.inputs["Base Color"])
+
+
+def _glass(tree, bsdf, spec: Material) -> None:
+    """A thin pane: mostly a Transparent BSDF (shadow rays pass, so sunlight enters) mixed
+    with a glossy reflection by a Fresnel factor."""
+    out = tree.nodes["Material Output"]
+    transparent = _n(tree, "ShaderNodeBsdfTransparent")
+    transparent.inputs["Color"].default_value = _rgba(spec.base_color)
+    _base(bsdf, spec)
+    bsdf.inputs["Roughness"].default_value = min(spec.roughness, 0.05)
+    fresnel = _n(tree, "ShaderNodeFresnel")
+    fresnel.inputs["IOR"].default_value = 1.5
+    mix = _n(tree, "ShaderNodeMixShader")
+    _link(tree, fresnel.outputs["Fac"], mix.inputs["Fac"])
+    _link(tree, transparent.outputs[0], mix.inputs[1])
+    _link(tree, bsdf.outputs[0], mix.inputs[2])
+    _link(tree, mix.outputs[0], out.inputs["Surface"])
+
+
+def _marble(tree, bsdf, spec: Material) -> None:
+    _base(bsdf, spec)
+    coords = _object_coords(tree)
+    wave = _n(tree, "ShaderNodeTexWave", wave_type="BANDS", bands_direction="DIAGONAL")
+    wave.inputs["Scale"].default_value = 1.0 / max(spec.noise_scale_m, 1e-3)
+    wave.inputs["Distortion"].default_value = 12.0
+    wave.inputs["Detail"].default_value = 6.0
+    wave.inputs["Detail Roughness"].default_value = 0.6
+    _link(tree, coords, wave.inputs["Vector"])
+    veins = _ramp(tree, wave.outputs["Fac"], [(0.0, 1.0), (0.06, 0.0), (0.94, 0.0), (1.0, 1.0)])
+    cloud = _noise(tree, coords, spec.noise_scale_m * 0.5, 5.0)
+    base = _mix_color(tree, cloud.outputs["Fac"], spec.base_color, [c * 0.93 for c in spec.base_color])
+    _link(tree, _mix_color(tree, veins, base, spec.noise_color), bsdf.inputs["Base Color"])
+    bsdf.inputs["Coat Weight"].default_value = 0.3
+
+
+def _plastic(tree, bsdf, spec: Material) -> None:
+    _base(bsdf, spec)
+    coords = _object_coords(tree)
+    tex = _noise(tree, coords, spec.noise_scale_m, 3.0)
+    _link(tree, _mix_color(tree, tex.outputs["Fac"], spec.base_color, spec.noise_color),
+          bsdf.inputs["Base Color"])
+    sss = spec.params.get("subsurface", 0.0)
+    if sss > 0:
+        bsdf.inputs["Subsurface Weight"].default_value = sss
+        bsdf.inputs["Subsurface Radius"].default_value = (0.02, 0.05, 0.01)
+
+
+def _skin(tree, bsdf, spec: Material) -> None:
+    _base(bsdf, spec)
+    bsdf.inputs["Subsurface Weight"].default_value = spec.params.get("subsurface", 0.15)
+    bsdf.inputs["Subsurface Radius"].default_value = (0.01, 0.004, 0.002)
+    tex = _noise(tree, _object_coords(tree), max(spec.noise_scale_m, 0.005), 3.0)
+    _link(tree, _mix_color(tree, tex.outputs["Fac"], spec.base_color, spec.noise_color),
+          bsdf.inputs["Base Color"])
+
+
+def _emission(tree, bsdf, spec: Material) -> None:
+    """A glowing surface: emission added to a diffuse base (a lamp shade lit from inside, a
+    screen); pattern "noise" modulates it like an image."""
+    _base(bsdf, spec)
+    bsdf.inputs["Emission Strength"].default_value = spec.emission_strength
+    if spec.pattern == "noise":
+        tex = _noise(tree, _object_coords(tree), spec.noise_scale_m, 4.0)
+        colour = _mix_color(tree, tex.outputs["Fac"], spec.base_color, spec.noise_color)
+        _link(tree, colour, bsdf.inputs["Emission Color"])
+    else:
+        bsdf.inputs["Emission Color"].default_value = _rgba(spec.base_color)
+
+
+_BUILDERS = {"plaster": _plaster, "wood": _wood, "tiles": _tiles, "carpet": _carpet,
+             "fabric": _fabric, "metal": _metal, "glass": _glass, "marble": _marble,
+             "plastic": _plastic, "skin": _skin, "emission": _emission}

@@ -1,0 +1,109 @@
+"""Render random furnished rooms from an overview camera into a contact sheet (docs/rooms.md).
+
+Each tile is one room (recipe defaults, scene indices 0..N-1 of --seed), rendered at 518x392
+with the default render preset from a camera in a free corner of the first room, looking
+across it. Prints per room: type(s), objects, faces, build and render seconds, clipped share.
+
+    .venv/bin/python bench/rooms_sheet.py --count 12 --out docs/rooms-contact-sheet.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+from PIL import Image, ImageDraw
+
+from datagen.recipe import Recipe, RenderRecipe
+from datagen.rooms.lighting import clipped_share
+from datagen.scene import scene_seed
+from datagen.spec import CameraSpec, RoomSpec, SceneSpec, intrinsics, look_at_cam2world
+
+WIDTH, HEIGHT = 518, 392
+
+
+def overview_camera(room: RoomSpec, rng: np.random.Generator) -> CameraSpec:
+    """A camera at eye height in the free corner of the first room that sees most of it."""
+    rects = room.meta["rooms"][0]["rects"]
+    x0 = min(r[0] for r in rects)
+    y0 = min(r[1] for r in rects)
+    x1 = max(r[2] for r in rects)
+    y1 = max(r[3] for r in rects)
+    boxes = room.obstacles()
+    best = None
+    for cx, cy, tx, ty in ((x0, y0, x1, y1), (x1, y0, x0, y1), (x0, y1, x1, y0), (x1, y1, x0, y0)):
+        for inset in (0.3, 0.6, 0.9, 1.2):
+            eye = np.array([cx + np.sign(tx - cx) * inset, cy + np.sign(ty - cy) * inset,
+                            min(1.65, room.height - 0.3)])
+            if not room.contains(eye[None, :2], 0.2)[0]:
+                continue
+            if any(np.all(eye >= lo - 0.1) and np.all(eye <= hi + 0.1) for _, lo, hi in boxes):
+                continue
+            score = np.hypot(tx - cx, ty - cy) - inset + rng.uniform(0, 0.3)
+            if best is None or score > best[0]:
+                best = (score, eye, np.array([(cx + 2 * tx) / 3, (cy + 2 * ty) / 3, 0.9]))
+            break
+    if best is None:
+        c = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
+        best = (0, np.array([c[0], c[1], room.height * 0.6]), np.array([x1, y1, 0.9]))
+    _, eye, target = best
+    return CameraSpec(name="v00", width=WIDTH, height=HEIGHT, K=intrinsics(WIDTH, HEIGHT, 80.0),
+                      cam2world=look_at_cam2world(eye, target))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--count", type=int, default=12)
+    parser.add_argument("--seed", type=int, default=3)
+    parser.add_argument("--first", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=Path("docs/rooms-contact-sheet.png"))
+    parser.add_argument("--columns", type=int, default=4)
+    args = parser.parse_args()
+
+    from datagen.blender.renderer import BlenderRenderer, render_settings
+    from datagen.rooms import build_room
+
+    recipe = Recipe(seed=args.seed)
+    renderer = BlenderRenderer(render_settings(RenderRecipe()))
+    tiles = []
+    for index in range(args.first, args.first + args.count):
+        rng = np.random.default_rng(scene_seed(recipe.seed, index))
+        t0 = time.perf_counter()
+        room = build_room(recipe.room, rng)
+        t_spec = time.perf_counter() - t0
+        cam = overview_camera(room, rng)
+        spec = SceneSpec(index=index, seed=recipe.seed, room=room, persons=[], cameras=[cam])
+        t0 = time.perf_counter()
+        view = renderer.render(spec)[0]
+        t_render = time.perf_counter() - t0
+        share = clipped_share(view.rgb)
+        types = "+".join(r["type"] for r in room.meta["rooms"])
+        n_obj = sum(1 for m in room.meshes if m.category not in
+                    ("floor", "ceiling", "wall", "skirting", "door_frame", "window", "glass", "door"))
+        print(f"scene {index}: {types:28s} objects {n_obj:3d} faces {room.meta['faces']:6d} "
+              f"spec {t_spec:.3f} s render {t_render:5.1f} s clipped {100 * share:.2f} % "
+              f"{'day' if room.meta['daylight'] else 'night'}", flush=True)
+        img = Image.fromarray(np.asarray(view.rgb[..., :3] if view.rgb.dtype == np.uint8 else
+                                         (np.clip(view.rgb[..., :3], 0, 1) * 255).astype(np.uint8)))
+        draw = ImageDraw.Draw(img)
+        draw.rectangle([0, 0, WIDTH, 14], fill=(0, 0, 0))
+        draw.text((4, 1), f"#{index} {types}  {'day' if room.meta['daylight'] else 'night'}  "
+                          f"clipped {100 * share:.1f}%", fill=(255, 255, 255))
+        tiles.append(img)
+    cols = min(args.columns, len(tiles))
+    rows = -(-len(tiles) // cols)
+    sheet = Image.new("RGB", (cols * WIDTH, rows * HEIGHT), (255, 255, 255))
+    for k, tile in enumerate(tiles):
+        sheet.paste(tile, ((k % cols) * WIDTH, (k // cols) * HEIGHT))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = args.out.with_suffix(".tmp.png")
+    sheet.save(tmp)
+    tmp.replace(args.out)
+    print(f"wrote {args.out} ({len(tiles)} rooms); load average {os.getloadavg()}")
+
+
+if __name__ == "__main__":
+    main()

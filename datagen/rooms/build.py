@@ -1,0 +1,227 @@
+"""(room recipe, rng) -> furnished :class:`~datagen.spec.RoomSpec`: plan, shell, furniture,
+decor, lights, seats and the free floor grid. Pure numpy/shapely, no bpy."""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
+
+from datagen.rooms import furniture as fu
+from datagen.rooms import palettes as pal
+from datagen.rooms.layout import Plan, sample_plan
+from datagen.rooms.lighting import Lighting, fixture_light, sample_lighting
+from datagen.rooms.placement import Placed, Placer, footprint
+from datagen.rooms.programs import MIN_FREE_FRACTION, PROGRAMS
+from datagen.rooms.shell import ShellMaterials, shell_meshes
+from datagen.spec import FloorGrid, LightSpec, RoomSpec, Seat, StaticMesh
+
+GRID_CELL = 0.1
+FREE_WALL_MARGIN = 0.15  # people keep this far from walls in the free-floor grid
+FREE_FURNITURE_MARGIN = 0.05
+WINDOW_ZONE_DEPTH = 0.35
+
+
+def _floor_material(rng: np.random.Generator, room_type: str):
+    r = rng.random()
+    if room_type == "kitchen":
+        return pal.tiles(rng) if r < 0.7 else pal.wood(rng, "floor")
+    if room_type in ("bedroom", "office"):
+        return pal.carpet(rng) if r < 0.3 else pal.wood(rng, "floor")
+    if room_type == "gym":
+        return pal.wood(rng, "floor", ("ash", "oak", "pine")) if r < 0.5 else \
+            pal.plastic(rng, (0.03, 0.03, 0.035), glossy=False)
+    if room_type == "hall":
+        return pal.marble(rng) if r < 0.4 else (pal.tiles(rng) if r < 0.7 else pal.wood(rng, "floor"))
+    return pal.wood(rng, "floor") if r < 0.65 else (pal.tiles(rng) if r < 0.85 else pal.marble(rng))
+
+
+def _shell_materials(rng: np.random.Generator, plan: Plan) -> ShellMaterials:
+    white_trim = rng.random() < 0.7
+    frame = pal.paint(rng) if white_trim else pal.wood(rng)
+    if white_trim:
+        frame.base_color = pal._jitter(rng, (0.8, 0.8, 0.78), 0.03)
+        frame.roughness = 0.4
+    return ShellMaterials(
+        floors=[_floor_material(rng, r.room_type) for r in plan.rooms],
+        walls=[pal.paint(rng, accent=rng.random() < 0.12) for _ in plan.rooms],
+        ceiling=pal.ceiling_paint(rng), frame=frame,
+        door=pal.wood(rng) if rng.random() < 0.6 else frame,
+        glass=pal.glass(rng), handle=pal.metal(rng, ("steel", "chrome", "brass", "black")),
+        skirting=frame)
+
+
+def _window_zones(plan: Plan, room: int) -> list[tuple[Polygon, float]]:
+    return [(op.zone(run, 0, WINDOW_ZONE_DEPTH, 0.1), op.z0) for op, run in plan.windows_of_room(room)]
+
+
+def _curtains(pl: Placer, plan: Plan, room: int, rng: np.random.Generator) -> None:
+    fabric = pal.fabric(rng, str(rng.choice(["plain", "plain", "stripes", "noise"])))
+    for op, run in plan.windows_of_room(room):
+        height = plan.height - 0.12
+        inward = -run.normal
+        facing = float(np.arctan2(inward[1], inward[0]))
+        for side in (-1, 1):
+            width = float(rng.uniform(0.25, 0.45))
+            piece = fu.curtain(rng, width, height, fabric)
+            u = op.u + side * (op.width / 2 + 0.07 + width / 2)
+            c = run.point(u, run.w0) + inward * (piece.size[1] / 2 + 0.01)
+            pl.try_at(piece, c[0], c[1], facing)
+
+
+def _ceiling_lights(pl: Placer, plan: Plan, rng: np.random.Generator, lighting: Lighting,
+                    over: list[Placed]) -> list[Placed]:
+    """Fixtures on a grid over the room (about one per 12 m^2), a pendant over a table."""
+    room = pl.room
+    area = room.area
+    x0, y0, x1, y1 = room.bounds
+    n = max(1, int(round(area / 12.0)))
+    nx = max(1, int(round(np.sqrt(n * (x1 - x0) / max(y1 - y0, 1e-3)))))
+    ny = max(1, int(np.ceil(n / nx)))
+    spots = [np.array([x0 + (x1 - x0) * (i + 0.5) / nx, y0 + (y1 - y0) * (j + 0.5) / ny])
+             for i in range(nx) for j in range(ny)]
+    spots = [s for s in spots if room.contains(shapely.Point(*s))] or \
+        [np.asarray(room.representative_point().coords[0])]
+    if over:
+        spots[0] = np.array([over[0].x, over[0].y])
+    power = lighting.ceiling_w_per_m2 * area / len(spots)
+    out = []
+    pendant_style = rng.random() < 0.5
+    for k, s in enumerate(spots):
+        for pendant in ((True, False) if (pendant_style or (k == 0 and over)) else (False,)):
+            piece = fu.ceiling_light(rng, plan.height, pendant, power)
+            placed = pl.try_at(piece, s[0], s[1], 0.0, z=plan.height - piece.size[2])
+            if placed is not None:
+                out.append(placed)
+                break
+    return out
+
+
+def _placed_mesh(p: Placed) -> StaticMesh:
+    v, f, s = p.piece.mesh.arrays()
+    world = p.to_world(v)
+    mats = p.piece.materials
+    used = int(s.max()) + 1 if len(s) else 1
+    mats = mats[:used] if len(mats) >= used else mats + [mats[-1]] * (used - len(mats))
+    return StaticMesh(name=p.name, category=p.piece.category, vertices=world.astype(np.float32),
+                      faces=f.astype(np.int64), materials=list(mats),
+                      face_material=s.astype(np.int64) if len(mats) > 1 else None,
+                      collides=p.piece.collides)
+
+
+def _free_floor(plan: Plan, placed: list[Placed], door_zones: list[Polygon]) -> FloorGrid:
+    rooms = shapely.union_all([r.polygon for r in plan.rooms])
+    free = rooms.buffer(-FREE_WALL_MARGIN, join_style="mitre")
+    blocked = [p.footprint.buffer(FREE_FURNITURE_MARGIN, join_style="mitre") for p in placed
+               if p.piece.collides and p.z0 < 2.0]
+    if blocked:
+        free = free.difference(shapely.union_all(blocked))
+    if door_zones:
+        free = free.difference(shapely.union_all(door_zones))
+    # A cell is free when the whole cell is: test its centre against the region shrunk by
+    # half a cell diagonal.
+    free = free.buffer(-GRID_CELL * 0.71)
+    xs, ys = plan.outline[:, 0], plan.outline[:, 1]
+    ox, oy = float(np.floor(xs.min() / GRID_CELL) * GRID_CELL), float(np.floor(ys.min() / GRID_CELL) * GRID_CELL)
+    nx = int(np.ceil((xs.max() - ox) / GRID_CELL))
+    ny = int(np.ceil((ys.max() - oy) / GRID_CELL))
+    cx = ox + (np.arange(nx) + 0.5) * GRID_CELL
+    cy = oy + (np.arange(ny) + 0.5) * GRID_CELL
+    gx, gy = np.meshgrid(cx, cy)
+    mask = shapely.contains_xy(free, gx, gy) if not free.is_empty else np.zeros(gx.shape, bool)
+    return FloorGrid(origin=(ox, oy), cell=GRID_CELL, free=np.asarray(mask, dtype=bool))
+
+
+def _seats(placed: list[Placed]) -> list[Seat]:
+    out = []
+    for p in placed:
+        for s in p.piece.seats:
+            pos = p.to_world(np.array([s.x, s.y, s.z]))
+            yaw = float(np.angle(np.exp(1j * (p.facing + s.yaw))))
+            out.append(Seat(object=p.name, category=p.piece.category,
+                            position=(float(pos[0]), float(pos[1]), float(pos[2])),
+                            yaw=yaw, width=float(s.width), depth=float(s.depth)))
+    return out
+
+
+def _opening_json(plan: Plan) -> list[dict]:
+    out = []
+    for op in plan.openings:
+        run = plan.runs[op.run]
+        seg = op.face_segment(run, 0)
+        out.append({"kind": op.kind, "a": seg[0].round(4).tolist(), "b": seg[1].round(4).tolist(),
+                    "z": [round(op.z0, 4), round(op.z1, 4)],
+                    "normal": (-run.normal).round(4).tolist(),
+                    "thickness": round(float(run.w1 - run.w0), 4)})
+    return out
+
+
+def build_room(cfg, rng: np.random.Generator) -> RoomSpec:
+    """A furnished room or apartment drawn from the :class:`~datagen.recipe.RoomRecipe` ``cfg``."""
+    plan = sample_plan(rng, dict(cfg.types), dict(cfg.area_m2), cfg.height, cfg.apartment_prob,
+                       cfg.apartment_rooms, cfg.l_shape_prob)
+    lighting = sample_lighting(rng, cfg.daylight_prob, cfg.light_intensity, cfg.color_temp_k,
+                               cfg.sun_elevation_deg)
+    mats = _shell_materials(rng, plan)
+    meshes = shell_meshes(plan, mats)
+    door_zones = plan.door_zones()
+    placed: list[Placed] = []
+    fixtures: list[Placed] = []
+    for room in plan.rooms:
+        pl = Placer(room.polygon, door_zones, _window_zones(plan, room.index), rng, f"r{room.index}_")
+        clutter = float(rng.uniform(*cfg.clutter))
+        style = fu.Style.sample(rng)
+        if room.room_type not in ("kitchen", "gym") and rng.random() < cfg.curtain_prob:
+            _curtains(pl, plan, room.index, rng)
+        anchors = PROGRAMS[room.room_type](pl, rng, style, clutter, plan.height, lighting.lamp_w,
+                                           cfg.min_free_fraction) or []
+        fixtures += _ceiling_lights(pl, plan, rng, lighting, anchors)
+        placed += pl.placed
+    meshes += [_placed_mesh(p) for p in placed]
+    lights: list[LightSpec] = []
+    for p in placed:
+        for k, lamp in enumerate(p.piece.lights):
+            pos = p.to_world(np.array([lamp.x, lamp.y, lamp.z]))
+            if p.piece.category == "ceiling_light":
+                lights.append(fixture_light(f"{p.name}_light", pos, "POINT" if lamp.radius < 0.1 else "AREA",
+                                            lamp.energy, lighting.ceiling_color, max(lamp.radius, 0.05)))
+            elif lighting.lamps_on:
+                lights.append(fixture_light(f"{p.name}_bulb{k}", pos, "POINT", lamp.energy,
+                                            lighting.lamp_color, lamp.radius))
+    if not lighting.lamps_on:
+        # Lamps off: their shades stop glowing.
+        for m in meshes:
+            if m.category == "lamp":
+                m.materials = [mt if mt.kind != "emission" else pal.fabric(rng, "plain", ("cream", "white"))
+                               for mt in m.materials]
+    sun = lighting.sun()
+    if sun is not None:
+        lights.append(sun)
+    xs, ys = plan.outline[:, 0], plan.outline[:, 1]
+    size = [float(xs.max() - xs.min()), float(ys.max() - ys.min()), float(plan.height)]
+    free = _free_floor(plan, placed, door_zones)
+    sky = lighting.sky()
+    return RoomSpec(
+        room_type=plan.rooms[0].room_type,
+        outline=plan.outline.copy(),
+        height=plan.height,
+        meshes=meshes,
+        lights=lights,
+        free_floor=free,
+        seats=_seats(placed),
+        world_color=(0.35, 0.45, 0.6) if lighting.daylight else (0.01, 0.012, 0.02),
+        world_strength=sky["strength"],
+        sky=sky,
+        meta={
+            "size": size,
+            "rooms": [{"type": r.room_type, "area_m2": round(r.area, 3),
+                       "rects": [[round(c, 4) for c in rect] for rect in r.rects]} for r in plan.rooms],
+            "openings": _opening_json(plan),
+            "daylight": lighting.daylight,
+            "color_temp_k": round(lighting.color_temp_k, 1),
+            "faces": int(sum(len(m.faces) for m in meshes)),
+        },
+    )
+
+
+__all__ = ["build_room", "footprint"]

@@ -1,0 +1,171 @@
+"""Boolean-free triangle-mesh composition: boxes, chamfered boxes, frustums and ellipsoids
+accumulated into one mesh with a material slot per face.
+
+All parts are closed, outward-wound triangle meshes. Arrays: vertices (V, 3) float64, faces
+(F, 3) int64, face material slots (F,) int64.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+from scipy.spatial import ConvexHull
+
+_BOX_FACES = np.array([
+    [0, 2, 1], [0, 3, 2],  # bottom (z-)
+    [4, 5, 6], [4, 6, 7],  # top (z+)
+    [0, 1, 5], [0, 5, 4],  # y-
+    [2, 3, 7], [2, 7, 6],  # y+
+    [1, 2, 6], [1, 6, 5],  # x+
+    [3, 0, 4], [3, 4, 7],  # x-
+])
+
+
+def _outward(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Flip hull faces whose normal points towards the (convex) shape's centre."""
+    centre = vertices.mean(axis=0)
+    tri = vertices[faces]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    inward = (normal * (tri.mean(axis=1) - centre)).sum(axis=1) < 0
+    faces = faces.copy()
+    faces[inward] = faces[inward][:, ::-1]
+    return faces
+
+
+def _chamfer_points(half: np.ndarray, c: float) -> np.ndarray:
+    s = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+    hx, hy, hz = half
+    pts = [s * [hx - c, hy - c, hz], s * [hx, hy - c, hz - c], s * [hx - c, hy, hz - c]]
+    return np.concatenate(pts)
+
+
+@functools.lru_cache(maxsize=None)
+def _chamfer_faces() -> np.ndarray:
+    """Face topology of a chamfered box; the same for any size larger than the chamfer."""
+    pts = _chamfer_points(np.array([1.0, 1.2, 1.4]), 0.3)
+    return _outward(pts, ConvexHull(pts).simplices.astype(np.int64))
+
+
+@functools.lru_cache(maxsize=None)
+def _unit_sphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
+    import trimesh
+
+    s = trimesh.creation.icosphere(subdivisions=subdivisions)
+    return np.asarray(s.vertices, float), np.asarray(s.faces, np.int64)
+
+
+def rotation_z(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rotation_x(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+class MeshBuilder:
+    """Collects closed parts; :meth:`arrays` returns the merged (vertices, faces, slots)."""
+
+    def __init__(self) -> None:
+        self._verts: list[np.ndarray] = []
+        self._faces: list[np.ndarray] = []
+        self._slots: list[np.ndarray] = []
+        self._count = 0
+
+    def add(self, vertices: np.ndarray, faces: np.ndarray, slot: int | np.ndarray) -> None:
+        """Append a part; ``slot`` is its material slot, or (F,) slots per face."""
+        self._verts.append(np.asarray(vertices, float))
+        self._faces.append(np.asarray(faces, np.int64) + self._count)
+        self._slots.append(np.broadcast_to(np.asarray(slot, np.int64), (len(faces),)).copy())
+        self._count += len(vertices)
+
+    def extend(self, other: "MeshBuilder", slot_map: dict[int, int] | None = None) -> None:
+        v, f, s = other.arrays()
+        if slot_map:
+            s = np.array([slot_map.get(int(k), int(k)) for k in s], np.int64)
+        self._verts.append(v)
+        self._faces.append(f + self._count)
+        self._slots.append(s)
+        self._count += len(v)
+
+    def box(self, lo, hi, slot: int = 0) -> None:
+        """Axis-aligned box from corner ``lo`` (3,) to ``hi`` (3,)."""
+        (x0, y0, z0), (x1, y1, z1) = lo, hi
+        v = np.array([[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0],
+                      [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]], float)
+        self.add(v, _BOX_FACES, slot)
+
+    def oriented_box(self, centre, size, rotation: np.ndarray, slot: int = 0) -> None:
+        """Box of ``size`` (3,) about ``centre`` (3,), rotated by ``rotation`` (3, 3)."""
+        h = np.asarray(size, float) / 2
+        v = np.array([[-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1],
+                      [-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]], float) * h
+        self.add(v @ rotation.T + centre, _BOX_FACES, slot)
+
+    def cushion(self, lo, hi, chamfer: float, slot: int = 0) -> None:
+        """Box with chamfered edges (a bevelled cushion or mattress)."""
+        lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+        half = (hi - lo) / 2
+        c = float(min(chamfer, 0.45 * half.min()))
+        self.add(_chamfer_points(half, c) + (lo + hi) / 2, _chamfer_faces(), slot)
+
+    def frustum(self, base, r0: float, r1: float, height: float, slot: int = 0,
+                segments: int = 16, ry0: float | None = None, ry1: float | None = None) -> None:
+        """Capped cone section along +z from ``base`` (3,): radius r0 at the bottom, r1 on top
+        (ry* for elliptic sections)."""
+        a = np.linspace(0, 2 * np.pi, segments, endpoint=False)
+        ry0 = r0 if ry0 is None else ry0
+        ry1 = r1 if ry1 is None else ry1
+        ring0 = np.stack([r0 * np.cos(a), ry0 * np.sin(a), np.zeros_like(a)], 1)
+        ring1 = np.stack([r1 * np.cos(a), ry1 * np.sin(a), np.full_like(a, height)], 1)
+        v = np.concatenate([ring0, ring1, [[0, 0, 0], [0, 0, height]]]) + np.asarray(base, float)
+        i = np.arange(segments)
+        j = (i + 1) % segments
+        n = segments
+        side = np.concatenate([np.stack([i, j, j + n], 1), np.stack([i, j + n, i + n], 1)])
+        bottom = np.stack([np.full(n, 2 * n), j, i], 1)
+        top = np.stack([np.full(n, 2 * n + 1), i + n, j + n], 1)
+        self.add(v, np.concatenate([side, bottom, top]), slot)
+
+    def cylinder(self, base, radius: float, height: float, slot: int = 0,
+                 segments: int = 16) -> None:
+        self.frustum(base, radius, radius, height, slot, segments)
+
+    def rod(self, a, b, radius: float, slot: int = 0, segments: int = 8) -> None:
+        """Cylinder from point ``a`` to point ``b`` (any direction)."""
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        axis = b - a
+        length = float(np.linalg.norm(axis))
+        z = axis / length
+        helper = np.array([1.0, 0, 0]) if abs(z[0]) < 0.9 else np.array([0, 1.0, 0])
+        x = np.cross(helper, z)
+        x /= np.linalg.norm(x)
+        y = np.cross(z, x)
+        tmp = MeshBuilder()
+        tmp.frustum((0, 0, 0), radius, radius, length, 0, segments)
+        v, f, _ = tmp.arrays()
+        self.add(v @ np.stack([x, y, z], 1).T + a, f, slot)
+
+    def ellipsoid(self, centre, radii, slot: int = 0, rotation: np.ndarray | None = None,
+                  subdivisions: int = 1) -> None:
+        v, f = _unit_sphere(subdivisions)
+        v = v * np.asarray(radii, float)
+        if rotation is not None:
+            v = v @ rotation.T
+        self.add(v + np.asarray(centre, float), f, slot)
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if not self._verts:
+            return np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros(0, np.int64)
+        return (np.concatenate(self._verts), np.concatenate(self._faces),
+                np.concatenate(self._slots))
+
+    def translate(self, offset) -> None:
+        off = np.asarray(offset, float)
+        self._verts = [v + off for v in self._verts]
+
+    @property
+    def face_count(self) -> int:
+        return sum(len(f) for f in self._faces)

@@ -1,0 +1,215 @@
+"""The room shell as meshes: floors, ceiling, walls with door and window holes, frames, glass
+panes, the closed entry door and skirting boards."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from datagen.rooms.geometry import MeshBuilder
+from datagen.rooms.layout import Opening, Plan, WallRun
+from datagen.spec import Material, StaticMesh
+
+FRAME_WIDTH = 0.06
+FRAME_PROUD = 0.015  # how far door casings stand out of the wall face
+
+
+@dataclasses.dataclass
+class ShellMaterials:
+    floors: list[Material]  # per plan room
+    walls: list[Material]  # per plan room
+    ceiling: Material
+    frame: Material
+    door: Material
+    glass: Material
+    handle: Material
+    skirting: Material
+
+
+def _run_frame(run: WallRun) -> np.ndarray:
+    """(3, 3) columns: world directions of the run's local (u, w, z) axes."""
+    return np.array([[run.direction[0], run.normal[0], 0.0],
+                     [run.direction[1], run.normal[1], 0.0],
+                     [0.0, 0.0, 1.0]])
+
+
+def _to_world(run: WallRun, v: np.ndarray) -> np.ndarray:
+    return v @ _run_frame(run).T + np.array([run.origin[0], run.origin[1], 0.0])
+
+
+def _mesh(name: str, category: str, builder: MeshBuilder, run: WallRun | None,
+          materials: list[Material], collides: bool = True) -> StaticMesh:
+    v, f, s = builder.arrays()
+    if run is not None:
+        v = _to_world(run, v)
+        # The (u, w) frame may be mirrored: keep faces wound outwards.
+        if np.linalg.det(_run_frame(run)) < 0:
+            f = f[:, ::-1]
+    return StaticMesh(name=name, category=category, vertices=v.astype(np.float32),
+                      faces=f.astype(np.int64), materials=materials,
+                      face_material=s if len(materials) > 1 else None, collides=collides)
+
+
+def _room_at(plan: Plan, run: WallRun, u: float, side: int) -> int:
+    import shapely
+
+    w = (run.w0 - 0.03) if side == 0 else (run.w1 + 0.03)
+    p = shapely.Point(*run.point(u, w))
+    for room in plan.rooms:
+        if room.polygon.contains(p):
+            return room.index
+    return run.rooms[side] if run.rooms[side] >= 0 else run.rooms[0]
+
+
+def _wall_run_mesh(plan: Plan, k: int, run: WallRun, mats: ShellMaterials) -> StaticMesh:
+    """The run split into boxes around its openings; faces coloured by the room they face."""
+    h = plan.height
+    ops = sorted((op for op in plan.openings if op.run == k), key=lambda o: o.u)
+    cuts = {run.u0, run.u1}
+    for op in ops:
+        cuts |= {op.u - op.width / 2, op.u + op.width / 2}
+    # Also split where the room on the w0 side changes, so each piece takes its room's paint.
+    for room in plan.rooms:
+        for r in room.rects:
+            for x in (r[0], r[2]) if abs(run.direction[0]) > 0.5 else (r[1], r[3]):
+                u = float((x - (run.origin[0] if abs(run.direction[0]) > 0.5 else run.origin[1]))
+                          * (run.direction[0] + run.direction[1]))
+                if run.u0 < u < run.u1:
+                    cuts.add(u)
+    cuts = sorted(cuts)
+    builder = MeshBuilder()
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        if b - a < 1e-6:
+            continue
+        mid = (a + b) / 2
+        inside = [op for op in ops if op.u - op.width / 2 - 1e-9 <= mid <= op.u + op.width / 2 + 1e-9]
+        spans = [(0.0, h)] if not inside else [(0.0, inside[0].z0), (inside[0].z1, h)]
+        side0 = _room_at(plan, run, mid, 0)
+        side1 = side0 if run.exterior else _room_at(plan, run, mid, 1)
+        for z0, z1 in spans:
+            if z1 - z0 < 1e-6:
+                continue
+            piece = MeshBuilder()
+            piece.box((a, run.w0, z0), (b, run.w1, z1), 0)
+            v, f, _ = piece.arrays()
+            # Box face order: bottom, top, w0 side (faces 4-5), w1 side (6-7), u ends.
+            slots = np.full(12, side0)
+            slots[6:8] = side1
+            builder.add(v, f, slots)
+    # Materials: one slot per plan room (the wall paints).
+    return _mesh(run.name, "wall", builder, run, mats.walls)
+
+
+def _door_frame(run: WallRun, op: Opening, mats: ShellMaterials, name: str) -> list[StaticMesh]:
+    fw, p = FRAME_WIDTH, FRAME_PROUD
+    a, b = op.u - op.width / 2, op.u + op.width / 2
+    w0, w1 = run.w0 - p, run.w1 + p
+    frame = MeshBuilder()
+    frame.box((a - fw, w0, 0.0), (a + 0.02, w1, op.z1 + 0.02), 0)
+    frame.box((b - 0.02, w0, 0.0), (b + fw, w1, op.z1 + 0.02), 0)
+    frame.box((a - fw, w0, op.z1 - 0.02), (b + fw, w1, op.z1 + fw), 0)
+    meshes = [_mesh(f"{name}_frame", "door_frame", frame, run, [mats.frame])]
+    if op.kind == "entry":
+        # A closed door leaf set into the frame, with a handle on the room side.
+        leaf = MeshBuilder()
+        wm = (run.w0 + run.w1) / 2
+        leaf.box((a + 0.02, wm - 0.02, 0.005), (b - 0.02, wm + 0.02, op.z1 - 0.02), 0)
+        # Raised panels on the room side.
+        for z0, z1 in ((0.15, op.z1 * 0.45), (op.z1 * 0.52, op.z1 - 0.15)):
+            leaf.box((a + 0.12, wm - 0.03, z0), (b - 0.12, wm - 0.02, z1), 0)
+        hu = b - 0.1 if op.u > 0 else a + 0.1
+        leaf.box((hu - 0.07, wm - 0.08, 0.98), (hu + 0.07, wm - 0.06, 1.01), 1)
+        leaf.box((hu - 0.01, wm - 0.065, 0.97), (hu + 0.01, wm - 0.02, 1.02), 1)
+        meshes.append(_mesh(f"{name}_leaf", "door", leaf, run, [mats.door, mats.handle]))
+    return meshes
+
+
+def _window(run: WallRun, op: Opening, mats: ShellMaterials, name: str) -> list[StaticMesh]:
+    a, b = op.u - op.width / 2, op.u + op.width / 2
+    wm = (run.w0 + run.w1) / 2
+    fw, fd = 0.05, 0.035
+    frame = MeshBuilder()
+    frame.box((a, wm - fd, op.z0), (b, wm + fd, op.z0 + fw), 0)
+    frame.box((a, wm - fd, op.z1 - fw), (b, wm + fd, op.z1), 0)
+    frame.box((a, wm - fd, op.z0 + fw), (a + fw, wm + fd, op.z1 - fw), 0)
+    frame.box((b - fw, wm - fd, op.z0 + fw), (b, wm + fd, op.z1 - fw), 0)
+    panes = 2 if op.width > 1.1 else 1
+    if panes == 2:
+        frame.box((op.u - fw / 2, wm - fd, op.z0 + fw), (op.u + fw / 2, wm + fd, op.z1 - fw), 0)
+    # Interior sill board.
+    frame.box((a - 0.05, run.w0 - 0.04, op.z0 - 0.03), (b + 0.05, wm - fd, op.z0), 0)
+    glass = MeshBuilder()
+    glass.box((a + fw, wm - 0.003, op.z0 + fw), (b - fw, wm + 0.003, op.z1 - fw), 0)
+    return [_mesh(f"{name}_frame", "window", frame, run, [mats.frame]),
+            _mesh(f"{name}_glass", "glass", glass, run, [mats.glass])]
+
+
+def _skirting(plan: Plan, mats: ShellMaterials) -> StaticMesh:
+    """Skirting boards along every room's walls, interrupted at doors."""
+    from shapely.geometry import LineString
+
+    builder = MeshBuilder()
+    hgt, dep = 0.07, 0.012
+    door_spans = []
+    for op in plan.openings:
+        if op.kind != "window":
+            run = plan.runs[op.run]
+            door_spans.append(LineString([run.point(op.u - op.width / 2 - FRAME_WIDTH, 0),
+                                          run.point(op.u + op.width / 2 + FRAME_WIDTH, 0)])
+                              .buffer(max(abs(run.w0), abs(run.w1)) + 0.05, cap_style="flat"))
+    blocked = None
+    if door_spans:
+        import shapely
+        blocked = shapely.union_all(door_spans)
+    for room in plan.rooms:
+        ring = room.polygon.exterior
+        lines = ring if blocked is None else ring.difference(blocked)
+        parts = [lines] if lines.geom_type == "LineString" else list(getattr(lines, "geoms", [lines]))
+        for part in parts:
+            coords = np.asarray(part.coords)
+            for p0, p1 in zip(coords[:-1], coords[1:]):
+                d = p1 - p0
+                length = float(np.linalg.norm(d))
+                if length < 0.05:
+                    continue
+                d = d / length
+                inward = np.array([-d[1], d[0]])  # the room is left of its CCW ring
+                if not room.polygon.exterior.is_ccw:
+                    inward = -inward
+                c = (p0 + p1) / 2 + inward * dep / 2
+                frame = np.array([[d[0], inward[0], 0], [d[1], inward[1], 0], [0, 0, 1.0]])
+                builder.oriented_box((c[0], c[1], hgt / 2), (length, dep, hgt), frame, 0)
+    return _mesh("skirting", "skirting", builder, None, [mats.skirting], collides=False)
+
+
+def shell_meshes(plan: Plan, mats: ShellMaterials) -> list[StaticMesh]:
+    meshes = []
+    for room in plan.rooms:
+        b = MeshBuilder()
+        for x0, y0, x1, y1 in room.floor_rects:
+            b.add(np.array([[x0, y0, 0], [x1, y0, 0], [x1, y1, 0], [x0, y1, 0]], float),
+                  np.array([[0, 1, 2], [0, 2, 3]]), 0)
+        meshes.append(_mesh(f"floor{room.index}", "floor", b, None, [mats.floors[room.index]]))
+    # The ceiling is one slab over the whole plan, walls included: its underside at the room
+    # height is the ceiling, and no light can leak in at wall tops. A slab under the floor
+    # closes the floor seams the same way.
+    t = plan.exterior_thickness + 0.02
+    xs, ys = plan.outline[:, 0], plan.outline[:, 1]
+    x0, y0, x1, y1 = xs.min() - t, ys.min() - t, xs.max() + t, ys.max() + t
+    b = MeshBuilder()
+    b.box((x0, y0, plan.height), (x1, y1, plan.height + 0.06), 0)
+    meshes.append(_mesh("ceiling", "ceiling", b, None, [mats.ceiling]))
+    b = MeshBuilder()
+    b.box((x0, y0, -0.06), (x1, y1, -0.002), 0)
+    meshes.append(_mesh("subfloor", "floor", b, None, [mats.floors[0]]))
+    for k, run in enumerate(plan.runs):
+        meshes.append(_wall_run_mesh(plan, k, run, mats))
+    for j, op in enumerate(plan.openings):
+        run = plan.runs[op.run]
+        if op.kind == "window":
+            meshes += _window(run, op, mats, f"window{j}")
+        else:
+            meshes += _door_frame(run, op, mats, f"door{j}")
+    meshes.append(_skirting(plan, mats))
+    return meshes
