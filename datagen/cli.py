@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import traceback
 from pathlib import Path
@@ -88,6 +89,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.command == "generate":
+        if args.scene is not None or args.workers == 0:
+            # Rendering in this process: build scenes with the workers' thread settings, so the
+            # scene JSON is the same bit for bit (effective as numpy and torch are not loaded yet).
+            from datagen.workers import SINGLE_THREAD_ENV
+
+            os.environ.update(SINGLE_THREAD_ENV)
         from datagen.generate import (
             GenerateError,
             SceneFailure,

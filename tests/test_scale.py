@@ -125,14 +125,18 @@ def test_kill_9_mid_shard_then_rerun_matches_an_uninterrupted_run(reference, rec
 def test_a_worker_killed_mid_shard_is_replaced_and_the_shard_rendered_again(
         reference, recipe_path, tmp_path):
     out = tmp_path / "crash"
-    proc = generator(recipe_path, out, "--workers", "1")
+    # The same recipe (the workers section is not part of its hash) without recycling, so that
+    # exactly the killed worker is replaced.
+    unrecycled = tmp_path / "unrecycled.yaml"
+    unrecycled.write_text(yaml.safe_dump({**RECIPE, "workers": {"recycle_after": 10}}))
+    proc = generator(unrecycled, out, "--workers", "1")
     wait_for(lambda: worker_pids(out) and any(out.glob("shard-*.tar.tmp")), proc,
              "a worker writing a shard")
     os.kill(worker_pids(out)[0], signal.SIGKILL)
     assert proc.wait(timeout=WAIT_S) == 0
     err = (tmp_path / "crash.stderr").read_text()
     assert "died (killed by SIGKILL)" in err and "rendering it again" in err
-    assert len(worker_pids(out)) >= 2
+    assert len(worker_pids(out)) == 2
     assert_same_dataset(reference, out)
 
 
@@ -149,3 +153,18 @@ def test_two_local_workers_and_two_ray_workers_match_one_worker(reference, recip
     assert ray_logs, "each Ray worker process logs to the dataset's log folder"
     scenes_log = next(out.glob("logs/*/scenes.jsonl")).read_text()
     assert scenes_log.count('"worker": "ray:') == 3
+
+
+def test_one_scene_rendered_alone_matches_its_shard(reference, recipe_path, tmp_path):
+    """What a failure report suggests: ``--scene N`` rebuilds exactly scene N."""
+    out = tmp_path / "alone"
+    proc = subprocess.run([sys.executable, "-m", "datagen.cli", "generate", str(recipe_path),
+                           "--out", str(out), "--scene", "1"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    alone = dict(iter_tar(out / "scenes" / "scene-0000001.tar"))
+    ref = {k: v for k, v in members(reference).items() if k.startswith("scene-0000001.")}
+    assert sorted(alone) == sorted(ref) and len(ref) == 1 + 2 * 5
+    for name, data in ref.items():
+        if not name.endswith(".rgb.png"):
+            assert alone[name] == data, name
+    assert not (out / "dataset.json").exists() and not list(out.glob("shard-*"))
