@@ -69,10 +69,10 @@ def assert_same_dataset(reference: Path, other: Path) -> None:
 
 
 def generator(recipe_path: Path, out: Path, *args: str) -> subprocess.Popen:
-    log = open(out.parent / f"{out.name}.stderr", "wb")
-    return subprocess.Popen(
-        [sys.executable, "-m", "datagen.cli", "generate", str(recipe_path), "--out", str(out),
-         *args], stdout=subprocess.DEVNULL, stderr=log)
+    with open(out.parent / f"{out.name}.stderr", "wb") as log:  # the child keeps its own fd
+        return subprocess.Popen(
+            [sys.executable, "-m", "datagen.cli", "generate", str(recipe_path), "--out", str(out),
+             *args], stdout=subprocess.DEVNULL, stderr=log)
 
 
 def wait_for(condition, proc: subprocess.Popen, what: str) -> None:
@@ -159,7 +159,8 @@ def test_one_scene_rendered_alone_matches_its_shard(reference, recipe_path, tmp_
     """What a failure report suggests: ``--scene N`` rebuilds exactly scene N."""
     out = tmp_path / "alone"
     proc = subprocess.run([sys.executable, "-m", "datagen.cli", "generate", str(recipe_path),
-                           "--out", str(out), "--scene", "1"], capture_output=True, text=True)
+                           "--out", str(out), "--scene", "1"], capture_output=True, text=True,
+                          check=False)
     assert proc.returncode == 0, proc.stderr
     alone = dict(iter_tar(out / "scenes" / "scene-0000001.tar"))
     ref = {k: v for k, v in members(reference).items() if k.startswith("scene-0000001.")}
