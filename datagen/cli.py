@@ -83,6 +83,16 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--plot", type=Path, default=None, help="write histograms to this PNG")
     st.add_argument("--json", type=Path, default=None, help="write the summary as JSON")
     st.add_argument("--max-scenes", type=int, default=None, help="read at most this many scenes")
+
+    usd = sub.add_parser("export-usd", help="write scenes of a recipe as USD stages",
+                         description="Rebuild scenes of RECIPE (room, furniture, people, "
+                                     "cameras) and write each as OUT/scene-NNNNNNN.usdc, "
+                                     "openable in usdview or Blender.")
+    usd.add_argument("recipe", type=Path)
+    usd.add_argument("--out", type=Path, required=True, help="output folder")
+    usd.add_argument("--scenes", type=_parse_slice, default=None, metavar="A:B",
+                     help="scene indices A..B-1 (default: all)")
+    usd.add_argument("--ascii", action="store_true", help="write text .usda instead of .usdc")
     return parser
 
 
@@ -162,7 +172,14 @@ def main(argv: list[str] | None = None) -> int:
             if path is not None:
                 print(f"wrote {path}")
         return 0
-    return 2
+    if args.command == "export-usd":
+        from datagen.usd_export import export_recipe
+
+        try:
+            paths = export_recipe(load_recipe(args.recipe), args.out, args.scenes, args.ascii)
+        except (RecipeError, ValueError) as exc:
+            print(f"hamgen export-usd: error: {exc}", file=sys.stderr)
+            return 2
 
 
 if __name__ == "__main__":
