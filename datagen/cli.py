@@ -180,6 +180,9 @@ def main(argv: list[str] | None = None) -> int:
         except (RecipeError, ValueError) as exc:
             print(f"hamgen export-usd: error: {exc}", file=sys.stderr)
             return 2
+        print(f"wrote {len(paths)} USD stage(s) to {args.out}")
+        return 0
+    return 2
 
 
 if __name__ == "__main__":
