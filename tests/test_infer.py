@@ -1,15 +1,16 @@
 """The inference pipeline (pairs -> alignment -> fusion -> exports) with a stand-in network that
-returns ground-truth-derived predictions in the model's output contract: this tests the fusion,
+returns ground-truth-derived predictions in the model's output contract
+(:class:`training.fusion.oracle.OracleModel`, queries shuffled per pair): this tests the fusion,
 not the network."""
 
 import json
 
 import numpy as np
-import torch
 from PIL import Image
 
 from training.fusion.export import read_glb, read_ply
-from training.fusion.geometry import invert_rigid, transform, umeyama, unproject
+from training.fusion.geometry import umeyama
+from training.fusion.oracle import OracleModel
 from training.infer import load_images, reconstruct, write_reconstruction
 
 H, W, N, Q = 24, 32, 4, 5
@@ -41,47 +42,13 @@ def synthetic_scene(rng):
     return c2w, K, depth, inst, dp
 
 
-class StandIn(torch.nn.Module):
-    """Answers each pair from the ground truth, in the contract of docs/training.md; instance
-    queries come in a pair-dependent shuffled order, with rejected no-object queries mixed in."""
-
-    def __init__(self, names, c2w, K, depth, inst, dp):
-        super().__init__()
-        self.index = {n: k for k, n in enumerate(names)}
-        self.c2w, self.K, self.depth, self.inst, self.dp = c2w, K, depth, inst, dp
-
-    def forward(self, view1, view2):
-        out1 = {k: [] for k in ("pts3d", "conf", "densepose", "body_logit", "inst_logits", "inst_masks")}
-        out2 = {k: [] for k in ("pts3d_in_other_view", "conf", "densepose", "body_logit")}
-        for a, b in zip(view1["instance"], view2["instance"]):
-            i, j = self.index[a], self.index[b]
-            to_i = invert_rigid(self.c2w[i]) @ self.c2w[j]
-            out1["pts3d"].append(unproject(self.depth[i], self.K))
-            out2["pts3d_in_other_view"].append(transform(to_i, unproject(self.depth[j], self.K)))
-            for out, k in ((out1, i), (out2, j)):
-                out["conf"].append(np.full((H, W), 5.0))
-                out["densepose"].append(self.dp[k])
-                out["body_logit"].append(np.where(self.inst[k] > 0, 6.0, -6.0))
-            pids = [p for p in (1, 2, 3) if (self.inst[i] == p).any() or (self.inst[j] == p).any()]
-            order = np.random.default_rng([i, j]).permutation(Q)  # query slot of each person / empty
-            logits = np.tile([-5.0, 5.0], (Q, 1))
-            masks = np.full((Q, 2, H, W), -8.0)
-            for slot, p in zip(order, pids):
-                logits[slot] = [5.0, -5.0]
-                masks[slot, 0] = np.where(self.inst[i] == p, 8.0, -8.0)
-                masks[slot, 1] = np.where(self.inst[j] == p, 8.0, -8.0)
-            out1["inst_logits"].append(logits)
-            out1["inst_masks"].append(masks)
-        stack = lambda d: {k: torch.tensor(np.stack(v), dtype=torch.float32) for k, v in d.items()}
-        return stack(out1), stack(out2)
-
-
 def test_reconstruct_and_export_with_stand_in_network(tmp_path):
     rng = np.random.default_rng(0)
     c2w, K, depth, inst, dp = synthetic_scene(rng)
     names = [f"cam{k}" for k in range(N)]
     rgb = rng.integers(0, 255, (N, H, W, 3)).astype(np.uint8)
-    rec = reconstruct(StandIn(names, c2w, K, depth, inst, dp), rgb, names, batch_size=5, align_iters=100, fit=False)
+    model = OracleModel(names, depth, np.stack([K] * N), c2w, inst, inst > 0, dp, queries=Q)
+    rec = reconstruct(model, rgb, names, batch_size=5, align_iters=100, fit=False)
     assert set(rec.timings) == {"pairs", "alignment", "fusion", "fitting", "total"}
     # Cameras: exact predictions -> centres within 1 cm after a similarity fit, focal within 1 %.
     s, R, t = umeyama(rec.alignment.cam2world[:, :3, 3], c2w[:, :3, 3])

@@ -90,15 +90,17 @@ def test_infer_cli_writes_scene(tmp_path, dataset, checkpoint, capsys):
 def test_eval_cli_writes_json_and_table(tmp_path, dataset, checkpoint, capsys):
     out = tmp_path / "eval"
     rc = main(["eval", "--ckpt", str(checkpoint), "--data", str(dataset), "--out", str(out),
-               "--align-iters", "5", "--no-fit", "--untrained"])
+               "--align-iters", "5", "--no-fit", "--untrained", "--oracle"])
     assert rc == 0
     result = json.loads((out / "eval.json").read_text())
-    assert set(result) == {"meta", "trained", "untrained"}
+    assert set(result) == {"meta", "trained", "untrained", "oracle (GT pairs)"}
+    oracle = result["oracle (GT pairs)"]["mean"]
+    assert oracle["instance_iou"] == 1.0 and oracle["RRA@15"] == 1.0  # exact pairs: exact IDs, rotations
     mean = result["trained"]["mean"]
     assert 0 <= mean["depth_tau"] <= 1 and mean["depth_rel"] >= 0 and 0 <= mean["RRA@15"] <= 1
     assert np.isnan(mean["W-MPJPE"])  # no fitting asked
     table = (out / "eval.md").read_text()
-    assert table.startswith("| metric | trained | untrained |") and "RRA@15" in table
+    assert table.startswith("| metric | trained | untrained | oracle (GT pairs) |") and "RRA@15" in table
 
 
 def test_cli_errors_are_one_line(tmp_path, dataset, capsys):

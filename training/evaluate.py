@@ -16,6 +16,10 @@ fusion, Anny fitting), and compared with the ground truth:
 - human heads: instance IoU (scene-consistent IDs over all views), body-mask IoU, and DensePose
   error (metres on the template) on the true body pixels.
 
+``--untrained`` adds a column for the same architecture freshly initialised, ``--oracle`` one for
+ground-truth pair predictions (:class:`training.fusion.oracle.OracleModel`): what alignment,
+fusion and fitting lose even when the network is perfect.
+
 Per-scene numbers and the means (NaN-aware: a scene without persons adds no person metric) go to
 ``eval.json``; ``eval.md`` is the Markdown table.
 """
@@ -49,6 +53,7 @@ from training.data.geometry import (
 )
 from training.fitting import AnnyFitter
 from training.fusion.geometry import umeyama
+from training.fusion.oracle import OracleModel
 from training.infer import Reconstruction, model_resolution, reconstruct
 from training.metrics import (
     camera_metrics,
@@ -151,17 +156,26 @@ def scene_metrics(rec: Reconstruction, gt: dict[str, Any]) -> dict[str, float]:
     return m
 
 
-def evaluate_model(model: torch.nn.Module, data_dir: str | Path, resolution: tuple[int, int], *,
+def oracle_for(gt: dict[str, Any]) -> OracleModel:
+    """The ground-truth stand-in network of one scene (:class:`training.fusion.oracle.OracleModel`)."""
+    queries = max(8, len(gt["joints"]), int(gt["inst"].max()))
+    return OracleModel(gt["names"], gt["depth"], gt["K"], gt["cam2world"], gt["inst"], gt["body"], gt["dp"],
+                       queries=queries)
+
+
+def evaluate_model(model: torch.nn.Module | None, data_dir: str | Path, resolution: tuple[int, int], *,
                    max_scenes: int | None = None, fitter: AnnyFitter | None = None, log=None,
                    **kwargs: Any) -> dict[str, Any]:
     """Reconstruct and score every scene (or the first ``max_scenes``); ``kwargs`` go to
-    :func:`training.infer.reconstruct`. Returns ``{"scenes": [...], "mean": {...}}``."""
+    :func:`training.infer.reconstruct`. ``model=None`` uses each scene's :func:`oracle_for` (the
+    pipeline's error floor). Returns ``{"scenes": [...], "mean": {...}}``."""
     fit = kwargs.get("fit", True)
     fitter = fitter or (AnnyFitter() if fit else None)
     scenes = []
     for gt in iter_scenes(data_dir, resolution, max_scenes):
         t0 = time.perf_counter()
-        rec = reconstruct(model, gt["rgb"], gt["names"], fitter=fitter, **kwargs)
+        net = model if model is not None else oracle_for(gt)
+        rec = reconstruct(net, gt["rgb"], gt["names"], fitter=fitter, **kwargs)
         metrics = scene_metrics(rec, gt)
         metrics["seconds"] = time.perf_counter() - t0
         scenes.append({"scene": gt["key"], "views": len(gt["names"]), "persons": len(gt["joints"]),
@@ -208,6 +222,8 @@ def add_eval_parser(sub) -> None:
     e.add_argument("--max-scenes", type=int, default=None, metavar="N", help="evaluate the first N scenes")
     e.add_argument("--untrained", action="store_true",
                    help="also evaluate the same architecture freshly initialised (a second table column)")
+    e.add_argument("--oracle", action="store_true",
+                   help="also evaluate ground-truth pair predictions (the pipeline's error floor, a column)")
     e.add_argument("--align-iters", type=int, default=300, metavar="N", help="global alignment steps (default 300)")
     e.add_argument("--fit-iters", default="150,40", metavar="A,B",
                    help="Anny fitting steps: pose stage, joint stage (default 150,40)")
@@ -240,6 +256,9 @@ def run_eval(args: argparse.Namespace) -> int:
         if args.untrained:
             results["untrained"] = evaluate_model(untrained_like(model, config), args.data, resolution,
                                                   max_scenes=args.max_scenes, fitter=fitter, log=log, **kwargs)
+        if args.oracle:
+            results["oracle (GT pairs)"] = evaluate_model(None, args.data, resolution, max_scenes=args.max_scenes,
+                                                          fitter=fitter, log=log, **kwargs)
     except (CheckpointError, ShardFormatError, ValueError) as exc:
         print(f"hamtrain eval: error: {exc}", file=sys.stderr)
         return 1
