@@ -67,6 +67,10 @@ def scene_record(spec: SceneSpec, views: list[ViewData]) -> dict[str, Any]:
     for person in record["persons"]:
         person["keypoints2d"] = kp[person["id"]]
     record["covisibility"] = covisibility(spec.cameras, [v.depth for v in views]).round(4).tolist()
+    from datagen.rooms.lighting import clipped_share  # exposure check, docs/rooms.md
+
+    for view_record, view in zip(record["views"], views):
+        view_record["clipped_share"] = round(clipped_share(view.rgb), 5)
     return record
 
 
