@@ -30,10 +30,11 @@ def look_at(centre, target):
 
 
 def synthetic_scene(rng):
-    """N cameras on an arc looking at the middle, focal 30 px, smooth depth maps 2-3.5 m."""
+    """N cameras on an arc looking at the middle, focal 30 px, principal point 2 px off the image
+    centre (as in the renders), smooth depth maps 2-3.5 m."""
     c2w = [look_at(np.array([3 * np.cos(a), 3 * np.sin(a), 1.5]), np.array([0, 0, 1.0]) + rng.normal(0, 0.2, 3))
            for a in np.linspace(0.0, 2.0, N)]
-    K = np.array([[30.0, 0, (W - 1) / 2], [0, 30.0, (H - 1) / 2], [0, 0, 1]])
+    K = np.array([[30.0, 0, (W - 1) / 2 + 1.5], [0, 30.0, (H - 1) / 2 - 2.0], [0, 0, 1]])
     yy, xx = np.mgrid[0:H, 0:W]
     depth = [2.5 + 0.5 * np.sin(xx / 5 + k) + 0.3 * np.cos(yy / 4) for k in range(N)]
     return np.stack(c2w), K, depth
@@ -71,6 +72,7 @@ def test_alignment_recovers_cameras(graph):
     assert err.max() < 0.02, err
     # Focal lengths within 1 %, depth maps within 1 % once the scale is applied.
     assert np.abs(al.K[:, 0, 0] / 30.0 - 1).max() < 0.01
+    assert np.abs(al.K[:, :2, 2] - K[:2, 2]).max() < 0.3  # principal point (pixels)
     for n in range(N):
         assert np.median(np.abs(s * al.depth[n] / depth[n] - 1)) < 0.01
     assert al.loss[-1] < al.loss[0]

@@ -11,7 +11,8 @@ world. Loss (DUSt3R eq. 5, confidence-weighted L2 distances):
 with ``X_n = R_n (D_n * rays(K_n)) + t_n`` and the gauge fixed by ``mean_e log s_e = 0`` (so the
 result keeps the scale the network predicted). Initialisation as DUSt3R: a maximum spanning tree
 of pair confidences places pointmaps one by one with Umeyama similarities; each image's focal
-length and pose then come from the pair where it is the first view (its own camera frame).
+length, principal point and pose then come from the pair where it is the first view (its own
+camera frame); the principal point then stays fixed while the focal length is optimised.
 
 The world frame of the result is image 0's camera (``cam2world[0] = I``).
 Notation: N images, H x W pixels, E ordered pairs.
@@ -29,7 +30,7 @@ from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree
 
 from training.fusion.geometry import (
     apply_sim,
-    focal_from_pointmap,
+    intrinsics_from_pointmap,
     invert_rigid,
     pixel_rays,
     sim_to_matrix,
@@ -146,15 +147,18 @@ def initialise(preds: list[PairPrediction], n_images: int,
         if known_K is not None:
             K[n] = np.asarray(known_K[n], dtype=np.float64)
         else:
-            pp = ((w - 1) / 2.0, (h - 1) / 2.0)
+            centre = ((w - 1) / 2.0, (h - 1) / 2.0)
             try:
-                f = focal_from_pointmap(p.pts_i.astype(np.float64), wts, pp)
-            except ValueError:  # (almost) no point in front of the camera
-                f = float("nan")
-            # A poor network can imply a negative or absurd focal: keep it in a sane range
-            # (horizontal field of view between ~3 and ~137 degrees); NaN -> 60 degrees.
+                f, cx, cy = intrinsics_from_pointmap(p.pts_i.astype(np.float64), wts)
+            except (ValueError, np.linalg.LinAlgError):  # (almost) no point in front of the camera
+                f, cx, cy = float("nan"), *centre
+            # A poor network can imply a negative or absurd focal length or a principal point off
+            # the image: keep f in a sane range (horizontal field of view ~3..137 degrees; NaN ->
+            # 60 degrees) and the principal point within the middle half of the image.
             f = float(np.clip(f, 0.2 * w, 20.0 * w)) if np.isfinite(f) else w / (2 * np.tan(np.radians(30)))
-            K[n] = [[f, 0.0, pp[0]], [0.0, f, pp[1]], [0.0, 0.0, 1.0]]
+            if not (np.isfinite(cx) and np.isfinite(cy) and abs(cx - centre[0]) < w / 4 and abs(cy - centre[1]) < h / 4):
+                cx, cy = centre
+            K[n] = [[f, 0.0, cx], [0.0, f, cy], [0.0, 0.0, 1.0]]
         s, R, t = umeyama(p.pts_i.reshape(-1, 3), world[n].reshape(-1, 3), wts.ravel())
         cam2world[n] = sim_to_matrix(1.0, R, t)
         depth[n] = np.maximum(s * p.pts_i[..., 2], 1e-3)

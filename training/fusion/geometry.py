@@ -93,17 +93,22 @@ def unproject(depth: np.ndarray, K: np.ndarray, cam2world: np.ndarray | None = N
     return pts if cam2world is None else transform(cam2world, pts)
 
 
-def focal_from_pointmap(pts: np.ndarray, weights: np.ndarray, pp: tuple[float, float]) -> float:
-    """Focal length (pixels, fx = fy) that best explains a camera-frame pointmap (H, W, 3) given
-    the principal point: weighted least squares of ``(u - cx, v - cy) = f (x/z, y/z)`` over pixels
-    with z > 0. ``weights``: (H, W) >= 0."""
+def intrinsics_from_pointmap(pts: np.ndarray, weights: np.ndarray) -> tuple[float, float, float]:
+    """Focal length (fx = fy) and principal point ``(f, cx, cy)`` in pixels that best explain a
+    camera-frame pointmap (H, W, 3): weighted linear least squares of ``u = f x/z + cx`` and
+    ``v = f y/z + cy`` over the pixels with z > 0. ``weights``: (H, W) >= 0."""
     h, w = pts.shape[:2]
     v, u = np.mgrid[0:h, 0:w].astype(np.float64)
     z = pts[..., 2]
-    ok = (z > 1e-6) & (weights > 0)
+    ok = (z > 1e-6) & (weights > 0) & np.isfinite(pts).all(axis=-1)
     if ok.sum() < 4:
-        raise ValueError("focal_from_pointmap: fewer than 4 points in front of the camera")
-    a = np.concatenate([(pts[..., 0] / np.where(ok, z, 1))[ok], (pts[..., 1] / np.where(ok, z, 1))[ok]])
-    b = np.concatenate([(u - pp[0])[ok], (v - pp[1])[ok]])
-    ww = np.concatenate([weights[ok], weights[ok]])
-    return float((ww * a * b).sum() / max((ww * a * a).sum(), 1e-12))
+        raise ValueError("intrinsics_from_pointmap: fewer than 4 points in front of the camera")
+    a, b, wt = pts[..., 0][ok] / z[ok], pts[..., 1][ok] / z[ok], np.sqrt(weights[ok])
+    n = len(a)
+    # Unknowns (f, cx, cy): rows [a 1 0] -> u and [b 0 1] -> v, each scaled by sqrt(weight).
+    A = np.zeros((2 * n, 3))
+    A[:n, 0], A[:n, 1], A[n:, 0], A[n:, 2] = a, 1.0, b, 1.0
+    rhs = np.concatenate([u[ok], v[ok]])
+    ww = np.concatenate([wt, wt])
+    sol, *_ = np.linalg.lstsq(A * ww[:, None], rhs * ww, rcond=None)
+    return float(sol[0]), float(sol[1]), float(sol[2])
