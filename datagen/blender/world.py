@@ -11,9 +11,9 @@ import bpy
 from datagen.blender import bpy_helpers as bh
 from datagen.spec import RoomSpec
 
-# Blender's sky measures the sun's rotation from +Y towards -X (checked by rendering the disc);
-# RoomSpec.sky gives azimuth from +X towards +Y.
-SKY_ROTATION_OFFSET_DEG = -90.0
+# Blender's sky puts the sun at rotation 0 towards +Y and at 90 deg towards +X (checked by
+# rendering its disc into an equirectangular camera); RoomSpec.sky gives the azimuth from +X
+# towards +Y, so rotation = 90 deg - azimuth.
 
 
 def build_world(scene: bpy.types.Scene, room: RoomSpec) -> bpy.types.World:
@@ -25,7 +25,7 @@ def build_world(scene: bpy.types.Scene, room: RoomSpec) -> bpy.types.World:
         tex = bh.node(tree, "ShaderNodeTexSky", sky_type="SINGLE_SCATTERING")
         tex.sun_disc = False
         tex.sun_elevation = math.radians(sky["sun_elevation_deg"])
-        tex.sun_rotation = math.radians(sky["sun_azimuth_deg"] + SKY_ROTATION_OFFSET_DEG)
+        tex.sun_rotation = math.radians(90.0 - sky["sun_azimuth_deg"])
         tex.air_density = sky.get("air_density", 1.0)
         tex.aerosol_density = sky.get("aerosol_density", 1.0)
         tex.ozone_density = sky.get("ozone_density", 1.0)

@@ -12,7 +12,7 @@ from datagen.rooms import palettes as pal
 from datagen.rooms.layout import Plan, sample_plan
 from datagen.rooms.lighting import Lighting, fixture_light, sample_lighting
 from datagen.rooms.placement import Placed, Placer, footprint
-from datagen.rooms.programs import MIN_FREE_FRACTION, PROGRAMS
+from datagen.rooms.programs import PROGRAMS, scatter_tabletop
 from datagen.rooms.shell import ShellMaterials, shell_meshes
 from datagen.spec import FloorGrid, LightSpec, RoomSpec, Seat, StaticMesh
 
@@ -162,6 +162,12 @@ def build_room(cfg, rng: np.random.Generator) -> RoomSpec:
                        cfg.apartment_rooms, cfg.l_shape_prob)
     lighting = sample_lighting(rng, cfg.daylight_prob, cfg.light_intensity, cfg.color_temp_k,
                                cfg.sun_elevation_deg)
+    windows = [op for op in plan.openings if op.kind == "window"]
+    if windows:
+        # Let the sun stand in front of one of the windows (+-60 deg), so light falls in.
+        normal = plan.runs[windows[int(rng.integers(len(windows)))].run].normal
+        lighting.sun_azimuth_deg = float(np.degrees(np.arctan2(normal[1], normal[0]))
+                                         + rng.uniform(-60.0, 60.0)) % 360.0
     mats = _shell_materials(rng, plan)
     meshes = shell_meshes(plan, mats)
     door_zones = plan.door_zones()
@@ -175,6 +181,7 @@ def build_room(cfg, rng: np.random.Generator) -> RoomSpec:
             _curtains(pl, plan, room.index, rng)
         anchors = PROGRAMS[room.room_type](pl, rng, style, clutter, plan.height, lighting.lamp_w,
                                            cfg.min_free_fraction) or []
+        scatter_tabletop(pl, rng, style, clutter)
         fixtures += _ceiling_lights(pl, plan, rng, lighting, anchors)
         placed += pl.placed
     meshes += [_placed_mesh(p) for p in placed]

@@ -663,3 +663,54 @@ def yoga_mat(rng) -> Piece:
     w, length = _u(rng, 0.6, 0.7), _u(rng, 1.75, 1.9)
     b.cushion((-w / 2, -length / 2, 0), (w / 2, length / 2, 0.006), 0.002, 0)
     return Piece("rug", b, [pal.plastic(rng, glossy=False)], (w, length, 0.006), collides=False)
+
+
+def tabletop_item(rng, style: Style) -> Piece:
+    """Small clutter for tables and cabinets: a vase, bowl, book stack, cup, candle or box."""
+    kind = int(rng.integers(6))
+    b = MeshBuilder()
+    if kind == 0:  # vase, sometimes with flowers
+        r, h = _u(rng, 0.04, 0.09), _u(rng, 0.15, 0.35)
+        b.frustum((0, 0, 0), r * 0.7, r, h * 0.6, 0, 16)
+        b.frustum((0, 0, h * 0.6), r, r * 0.45, h * 0.4, 0, 16)
+        if rng.random() < 0.5:
+            for k in range(int(rng.integers(3, 7))):
+                a = rng.uniform(0, 2 * np.pi)
+                tip = np.array([0.08 * np.cos(a), 0.08 * np.sin(a), h + _u(rng, 0.1, 0.25)])
+                b.rod((0, 0, h * 0.8), tip, 0.003, 2, 5)
+                b.ellipsoid(tip, (0.025, 0.025, 0.02), 1, subdivisions=1)
+        mats = [pal.ceramic(rng), pal.plastic(rng, glossy=False), pal.foliage(rng)]
+    elif kind == 1:  # bowl
+        r = _u(rng, 0.08, 0.16)
+        b.frustum((0, 0, 0), r * 0.45, r, r * 0.5, 0, 20)
+        if rng.random() < 0.6:  # fruit
+            for k in range(int(rng.integers(2, 5))):
+                a = 2 * np.pi * k / 4 + rng.uniform(-0.3, 0.3)
+                b.ellipsoid((r * 0.4 * np.cos(a), r * 0.4 * np.sin(a), r * 0.5 + 0.03), (0.035,) * 3, 1)
+        mats = [pal.ceramic(rng), pal.plastic(rng, rng.choice([(0.5, 0.05, 0.02), (0.6, 0.4, 0.02),
+                                                               (0.1, 0.35, 0.03)]))]
+    elif kind == 2:  # a stack of books
+        z = 0.0
+        for k in range(int(rng.integers(2, 5))):
+            w, d, t = _u(rng, 0.15, 0.24), _u(rng, 0.11, 0.17), _u(rng, 0.02, 0.045)
+            rot = rotation_z(rng.uniform(-0.25, 0.25))
+            b.oriented_box((0, 0, z + t / 2), (w, d, t), rot, k % 3)
+            z += t
+        mats = [pal.fabric(rng, "plain"), pal.plastic(rng, glossy=False), pal.fabric(rng, "plain")]
+    elif kind == 3:  # cup or mug
+        r, h = _u(rng, 0.035, 0.045), _u(rng, 0.08, 0.11)
+        b.frustum((0, 0, 0), r * 0.85, r, h, 0, 16)
+        b.rod((r, 0, h * 0.3), (r + 0.025, 0, h * 0.5), 0.007, 0, 6)
+        b.rod((r + 0.025, 0, h * 0.5), (r, 0, h * 0.75), 0.007, 0, 6)
+        mats = [pal.ceramic(rng)]
+    elif kind == 4:  # candles
+        for k in range(int(rng.integers(1, 4))):
+            x = (k - 1) * 0.06
+            b.cylinder((x, 0, 0), 0.025, _u(rng, 0.06, 0.2), 0, 12)
+        mats = [pal.plastic(rng, (0.8, 0.78, 0.7), glossy=False)]
+    else:  # a lidded box
+        w, d, h = _u(rng, 0.1, 0.25), _u(rng, 0.08, 0.18), _u(rng, 0.05, 0.12)
+        b.box((-w / 2, -d / 2, 0), (w / 2, d / 2, h), 0)
+        b.box((-w / 2 - 0.005, -d / 2 - 0.005, h - 0.015), (w / 2 + 0.005, d / 2 + 0.005, h + 0.005), 1)
+        mats = [style.wood, style.wood2 if rng.random() < 0.5 else pal.metal(rng, ("brass", "black"))]
+    return Piece("decor", b, mats, (0.0, 0.0, 0.0))

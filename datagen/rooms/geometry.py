@@ -40,19 +40,34 @@ def _chamfer_points(half: np.ndarray, c: float) -> np.ndarray:
     return np.concatenate(pts)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _chamfer_faces() -> np.ndarray:
     """Face topology of a chamfered box; the same for any size larger than the chamfer."""
     pts = _chamfer_points(np.array([1.0, 1.2, 1.4]), 0.3)
     return _outward(pts, ConvexHull(pts).simplices.astype(np.int64))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _unit_sphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
-    import trimesh
-
-    s = trimesh.creation.icosphere(subdivisions=subdivisions)
-    return np.asarray(s.vertices, float), np.asarray(s.faces, np.int64)
+    """A closed latitude-longitude unit sphere; ``subdivisions`` 0, 1, 2 = coarse to fine."""
+    seg, rings = (6, 4) if subdivisions <= 0 else ((10, 6) if subdivisions == 1 else (16, 10))
+    theta = np.linspace(0, np.pi, rings + 1)[1:-1]
+    phi = np.linspace(0, 2 * np.pi, seg, endpoint=False)
+    t, p = np.meshgrid(theta, phi, indexing="ij")
+    ring = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1).reshape(-1, 3)
+    v = np.concatenate([[[0, 0, 1.0]], ring, [[0, 0, -1.0]]])
+    faces = []
+    j = np.arange(seg)
+    jn = (j + 1) % seg
+    faces.append(np.stack([np.zeros(seg, int), 1 + j, 1 + jn], 1))
+    for r in range(rings - 2):
+        a, b = 1 + r * seg, 1 + (r + 1) * seg
+        faces.append(np.stack([a + j, b + j, b + jn], 1))
+        faces.append(np.stack([a + j, b + jn, a + jn], 1))
+    last = 1 + (rings - 2) * seg
+    bottom = len(v) - 1
+    faces.append(np.stack([np.full(seg, bottom), last + jn, last + j], 1))
+    return v, _outward(v, np.concatenate(faces).astype(np.int64))
 
 
 def rotation_z(angle: float) -> np.ndarray:
@@ -78,7 +93,10 @@ class MeshBuilder:
         """Append a part; ``slot`` is its material slot, or (F,) slots per face."""
         self._verts.append(np.asarray(vertices, float))
         self._faces.append(np.asarray(faces, np.int64) + self._count)
-        self._slots.append(np.broadcast_to(np.asarray(slot, np.int64), (len(faces),)).copy())
+        if isinstance(slot, (int, np.integer)):
+            self._slots.append(np.full(len(faces), slot, np.int64))
+        else:
+            self._slots.append(np.asarray(slot, np.int64).reshape(len(faces)))
         self._count += len(vertices)
 
     def extend(self, other: "MeshBuilder", slot_map: dict[int, int] | None = None) -> None:

@@ -53,9 +53,12 @@ def _overlap(a: Polygon, b: Polygon, ab: tuple, bb: tuple) -> bool:
 
 
 def footprint(x: float, y: float, facing: float, w: float, d: float) -> Polygon:
-    r = rotation_z(facing - np.pi / 2)[:2, :2]
-    corners = np.array([[-w / 2, -d / 2], [w / 2, -d / 2], [w / 2, d / 2], [-w / 2, d / 2]])
-    return Polygon(corners @ r.T + [x, y])
+    """The oriented w x d rectangle centred on (x, y) whose local +y points along ``facing``."""
+    c, s = np.sin(facing), -np.cos(facing)  # the rotation by facing - 90 deg
+    hw, hd = w / 2, d / 2
+    local = np.array([[-hw, -hd], [hw, -hd], [hw, hd], [-hw, hd]])
+    world = local @ np.array([[c, s], [-s, c]]) + (x, y)
+    return shapely.polygons(world)
 
 
 class Placer:
@@ -153,7 +156,7 @@ class Placer:
         self._edges = out
         return out
 
-    def against_wall(self, piece: Piece, tries: int = 40, access_depth: float = 0.0,
+    def against_wall(self, piece: Piece, tries: int = 25, access_depth: float = 0.0,
                      corner: bool = False, edge_filter=None, z: float = 0.0,
                      gap: float = WALL_GAP) -> Placed | None:
         """Back against a wall face, facing into the room; ``corner`` prefers edge ends."""

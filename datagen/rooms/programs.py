@@ -105,6 +105,16 @@ def decorate(pl: Placer, rng, style: fu.Style, clutter: float, room_height: floa
             pl.on_wall(pic, z)
 
 
+SURFACES = ("coffee_table", "dining_table", "cabinet", "nightstand", "tv_stand")
+
+
+def scatter_tabletop(pl: Placer, rng, style: fu.Style, clutter: float) -> None:
+    """Small items (vases, bowls, books, cups, candles, boxes) on tables and cabinets."""
+    for support in [p for p in pl.placed if p.piece.category in SURFACES]:
+        for _ in range(_n(rng, 1.2, clutter)):
+            pl.on_top(support, fu.tabletop_item(rng, style), tries=6)
+
+
 def _lamp_next_to(pl: Placer, rng, style, anchor: Placed, lamp_power: float) -> None:
     lamp = fu.floor_lamp(rng, style, lamp_power)
     for side in (-1, 1) if rng.random() < 0.5 else (1, -1):
