@@ -5,6 +5,7 @@ import itertools
 import numpy as np
 import pytest
 
+from datagen.spec import look_at_cam2world
 from training.fusion.alignment import PairPrediction, global_align
 from training.fusion.geometry import (
     invert_rigid,
@@ -18,21 +19,10 @@ from training.fusion.pairs import is_connected, pair_graph
 H, W, N = 24, 32, 4
 
 
-def look_at(centre, target):
-    z = target - centre
-    z /= np.linalg.norm(z)
-    x = np.cross(z, [0.0, 0.0, 1.0])
-    x /= np.linalg.norm(x)
-    T = np.eye(4)
-    T[:3, :3] = np.stack([x, np.cross(z, x), z], axis=1)
-    T[:3, 3] = centre
-    return T
-
-
 def synthetic_scene(rng):
     """N cameras on an arc looking at the middle, focal 30 px, principal point 2 px off the image
     centre (as in the renders), smooth depth maps 2-3.5 m."""
-    c2w = [look_at(np.array([3 * np.cos(a), 3 * np.sin(a), 1.5]), np.array([0, 0, 1.0]) + rng.normal(0, 0.2, 3))
+    c2w = [look_at_cam2world(np.array([3 * np.cos(a), 3 * np.sin(a), 1.5]), np.array([0, 0, 1.0]) + rng.normal(0, 0.2, 3))
            for a in np.linspace(0.0, 2.0, N)]
     K = np.array([[30.0, 0, (W - 1) / 2 + 1.5], [0, 30.0, (H - 1) / 2 - 2.0], [0, 0, 1]])
     yy, xx = np.mgrid[0:H, 0:W]

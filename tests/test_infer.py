@@ -8,6 +8,7 @@ import json
 import numpy as np
 from PIL import Image
 
+from datagen.spec import look_at_cam2world
 from training.fusion.export import read_glb, read_ply
 from training.fusion.geometry import umeyama
 from training.fusion.oracle import OracleModel
@@ -16,19 +17,8 @@ from training.infer import load_images, reconstruct, write_reconstruction
 H, W, N, Q = 24, 32, 4, 5
 
 
-def look_at(centre, target):
-    z = target - centre
-    z /= np.linalg.norm(z)
-    x = np.cross(z, [0.0, 0.0, 1.0])
-    x /= np.linalg.norm(x)
-    T = np.eye(4)
-    T[:3, :3] = np.stack([x, np.cross(z, x), z], axis=1)
-    T[:3, 3] = centre
-    return T
-
-
 def synthetic_scene(rng):
-    c2w = np.stack([look_at(np.array([3 * np.cos(a), 3 * np.sin(a), 1.5]), np.array([0, 0, 1.0]))
+    c2w = np.stack([look_at_cam2world(np.array([3 * np.cos(a), 3 * np.sin(a), 1.5]), np.array([0, 0, 1.0]))
                     for a in np.linspace(0.0, 1.8, N)])
     K = np.array([[30.0, 0, (W - 1) / 2], [0, 30.0, (H - 1) / 2], [0, 0, 1]])
     yy, xx = np.mgrid[0:H, 0:W]

@@ -15,20 +15,10 @@ from datagen.shards import (
     atomic_write_json,
     dataset_manifest,
 )
+from datagen.spec import look_at_cam2world
 from training.cli import main
 
 W, H = 56, 42
-
-
-def look_at(centre, target):
-    z = target - centre
-    z /= np.linalg.norm(z)
-    x = np.cross(z, [0.0, 0.0, 1.0])
-    x /= np.linalg.norm(x)
-    T = np.eye(4)
-    T[:3, :3] = np.stack([x, np.cross(z, x), z], axis=1)
-    T[:3, 3] = centre
-    return T
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +35,7 @@ def dataset(tmp_path_factory):
         dp[inst > 0, 5] = 2
         views.append(ViewData(f"v{k:02d}", rng.integers(0, 255, (H, W, 3)).astype(np.uint8),
                               rng.uniform(2.0, 4.0, (H, W)).astype(np.float32), inst, inst, dp))
-        c2w = look_at(np.array([3 * np.cos(0.5 * k), 3 * np.sin(0.5 * k), 1.5]), np.array([0, 0, 1.0]))
+        c2w = look_at_cam2world(np.array([3 * np.cos(0.5 * k), 3 * np.sin(0.5 * k), 1.5]), np.array([0, 0, 1.0]))
         metas.append({"name": f"v{k:02d}", "width": W, "height": H, "K": K, "cam2world": c2w.tolist(), "frame": 0})
     record = {"scene": 0, "seed": 1, "views": metas,
               "persons": [{"id": 1, "joints3d": rng.normal(size=(23, 3)).tolist()}]}
