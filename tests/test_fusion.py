@@ -114,6 +114,8 @@ def test_labelled_points_and_ply_glb_round_trip(tmp_path):
     assert 0 < len(pts) < 2 * H * W and (pts.conf >= 2.0).all()
     assert (pts.template[~pts.body] == 0).all() and (pts.person[pts.body] == 2).all()
     ply = read_ply(ply_bytes(pts))
+    raw = trimesh.load(io.BytesIO(ply_bytes(pts)), file_type="ply").metadata["_ply_raw"]["vertex"]["data"]
+    assert (raw["person_id"] == pts.person).all()  # a third-party reader sees the attributes too
     assert np.allclose(ply["x"], pts.xyz[:, 0], atol=1e-6) and (ply["person_id"] == pts.person).all()
     assert np.allclose(np.stack([ply["tx"], ply["ty"], ply["tz"]], 1), pts.template)
     gltf, attrs = read_glb(glb_bytes(pts))
