@@ -24,7 +24,7 @@ demo: env
 	$(BIN)/hamgen validate $(OUT)/demo
 	$(BIN)/hamgen preview $(OUT)/demo --out $(OUT)/demo-preview.png
 	$(BIN)/hamgen stats $(OUT)/demo --plot $(OUT)/demo-stats.png
-	$(BIN)/hamtrain fit --data $(OUT)/demo --out $(OUT)/train --minutes $(DEMO_MINUTES) --steps 100000
+	$(BIN)/hamtrain fit --config training/configs/demo.yaml --data $(OUT)/demo --out $(OUT)/train --minutes $(DEMO_MINUTES) --steps 100000
 	@echo "demo done: dataset $(OUT)/demo, preview $(OUT)/demo-preview.png, stats $(OUT)/demo-stats.png, model $(OUT)/train (previews in $(OUT)/train/previews)"
 
 test: env
