@@ -120,7 +120,7 @@ def iter_scenes(data_dir: str | Path, resolution: tuple[int, int], max_scenes: i
                 return
 
 
-def _nanmean(values: list[float]) -> float:
+def nanmean(values: list[float]) -> float:
     vals = [v for v in values if v is not None and not math.isnan(v)]
     return float(np.mean(vals)) if vals else float("nan")
 
@@ -130,8 +130,8 @@ def scene_metrics(rec: Reconstruction, gt: dict[str, Any]) -> dict[str, float]:
     al = rec.alignment
     m: dict[str, float] = {}
     depth = [depth_metrics(al.depth[n], gt["depth"][n]) for n in range(len(al.depth))]
-    m["depth_rel"] = _nanmean([d["rel"] for d in depth])
-    m["depth_tau"] = _nanmean([d["tau"] for d in depth])
+    m["depth_rel"] = nanmean([d["rel"] for d in depth])
+    m["depth_tau"] = nanmean([d["tau"] for d in depth])
     m.update({k: v for k, v in relative_pose_metrics(al.cam2world, gt["cam2world"]).items()
               if k in ("RRA@15", "RTA@15", "mAA(30)")})
     m.update(camera_metrics(al.cam2world, gt["cam2world"]))
@@ -185,7 +185,7 @@ def evaluate_model(model: torch.nn.Module | None, data_dir: str | Path, resoluti
     if not scenes:
         raise ShardFormatError(f"{data_dir}: no scenes to evaluate")
     keys = scenes[0]["metrics"].keys()
-    mean = {k: _nanmean([s["metrics"][k] for s in scenes]) for k in keys}
+    mean = {k: nanmean([s["metrics"][k] for s in scenes]) for k in keys}
     return {"scenes": scenes, "mean": mean}
 
 
