@@ -12,9 +12,11 @@ process).
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import resource
+import shutil
 import subprocess
 import sys
 import time
@@ -64,6 +66,10 @@ def render_one(preset_name: str, overrides: dict[str, float], views: int, out: P
     return {"views": len(result), "persons": len(spec.persons), "total_s": total,
             "build_s": t.build_s, "rgb_s_per_view": t.rgb_s / len(result),
             "data_s_per_view": t.data_s / len(result), "read_s_per_view": t.read_s / len(result),
+            "rgb_cpu_s_per_view": t.rgb_cpu_s / len(result),
+            "data_cpu_s_per_view": t.data_cpu_s / len(result),
+            "scene_sha": hashlib.sha256(json.dumps(spec.to_json(), sort_keys=True).encode())
+            .hexdigest()[:12],
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
 
 
@@ -112,29 +118,38 @@ def main() -> None:
                                     args.out / args.child, args.panel)))
         return
 
+    cores = os.cpu_count()
     ref_dir = args.out / f"reference-{args.reference_samples}spp-{args.views}v"
-    if not (ref_dir / "done.json").exists():
+    ref_info = json.loads((ref_dir / "done.json").read_text()) if (ref_dir / "done.json").exists() \
+        else None
+    first = run_child(args.presets[0], args.set, args.views, args.out,
+                      args.panel if args.presets[0] == "default" else None)
+    if ref_info is None or ref_info["scene_sha"] != first["scene_sha"]:
         # The reference: many samples, no early stop, the high preset's bounces, denoised.
-        info = run_child("high", [f"samples={args.reference_samples}", "adaptive_threshold=0.001"],
-                         args.views, args.out)
-        (args.out / "high").rename(ref_dir) if not ref_dir.exists() else None
-        (ref_dir / "done.json").write_text(json.dumps(info))
-    ref_info = json.loads((ref_dir / "done.json").read_text())
-    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at start; "
-          f"{WIDTH}x{HEIGHT}, {ref_info['persons']} persons, {args.views} views, reference "
-          f"{args.reference_samples} spp: {ref_info['rgb_s_per_view']:.1f} s/view")
-    print(f"{'preset':<10} {'RGB s/view':>10} {'data s/view':>11} {'data/RGB':>8} "
-          f"{'PSNR dB':>8} {'min PSNR':>8} {'peak RSS MB':>11}  overrides")
-    for name in args.presets:
-        info = run_child(name, args.set, args.views, args.out,
-                         args.panel if name == "default" else None)
+        ref_info = run_child("high", [f"samples={args.reference_samples}",
+                                      "adaptive_threshold=0.0005"], args.views, args.out)
+        if ref_dir.exists():
+            shutil.rmtree(ref_dir)
+        (args.out / "high").rename(ref_dir)
+        (ref_dir / "done.json").write_text(json.dumps(ref_info))
+    print(f"machine: {cores} cores, load average {os.getloadavg()[0]:.2f}; {WIDTH}x{HEIGHT}, "
+          f"scene {first['scene_sha']} with {ref_info['persons']} persons, {args.views} views; "
+          f"reference {args.reference_samples} spp: {ref_info['rgb_s_per_view']:.1f} s/view")
+    print("wall = seconds on this machine now; cpu/cores = process CPU seconds / cores, what an "
+          "idle machine would take if rendering kept every core busy")
+    print(f"{'preset':<8} {'RGB wall':>8} {'RGB cpu/c':>9} {'data wall':>9} {'data cpu/c':>10} "
+          f"{'data/RGB':>8} {'PSNR dB':>8} {'min PSNR':>8} {'RSS MB':>7}  overrides")
+    for k, name in enumerate(args.presets):
+        info = first if k == 0 else run_child(name, args.set, args.views, args.out,
+                                               args.panel if name == "default" else None)
         scores = [psnr(decode_png((args.out / name / f"v{v:02d}.png").read_bytes()),
                        decode_png((ref_dir / f"v{v:02d}.png").read_bytes()))
                   for v in range(args.views)]
-        print(f"{name:<10} {info['rgb_s_per_view']:>10.2f} {info['data_s_per_view']:>11.3f} "
-              f"{info['data_s_per_view'] / info['rgb_s_per_view']:>8.1%} {np.mean(scores):>8.2f} "
-              f"{min(scores):>8.2f} {info['peak_rss_mb']:>11.0f}  {' '.join(args.set)}",
-              flush=True)
+        print(f"{name:<8} {info['rgb_s_per_view']:>8.2f} {info['rgb_cpu_s_per_view'] / cores:>9.2f} "
+              f"{info['data_s_per_view']:>9.3f} {info['data_cpu_s_per_view'] / cores:>10.3f} "
+              f"{info['data_cpu_s_per_view'] / info['rgb_cpu_s_per_view']:>8.1%} "
+              f"{np.mean(scores):>8.2f} {min(scores):>8.2f} {info['peak_rss_mb']:>7.0f}  "
+              f"{' '.join(args.set)}", flush=True)
     print(f"load average at end: {os.getloadavg()[0]:.2f}")
 
 

@@ -78,10 +78,15 @@ def select_device(choice: str) -> tuple[str, str]:
 
 @dataclasses.dataclass
 class RenderTimings:
+    """Wall seconds per stage, and the process CPU seconds (all threads) of the two renders,
+    which a loaded machine inflates less than wall time."""
+
     build_s: float = 0.0
     rgb_s: float = 0.0
     data_s: float = 0.0
     read_s: float = 0.0
+    rgb_cpu_s: float = 0.0
+    data_cpu_s: float = 0.0
 
 
 @dataclasses.dataclass
@@ -174,13 +179,14 @@ class BlenderRenderer:
         img = scene.render.image_settings
         h, w = scene.render.resolution_y, scene.render.resolution_x
         if s.rgb:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             img.media_type = "IMAGE"
             img.file_format = "PNG"
             img.color_mode = "RGB"
             img.color_depth = "8"
             bh.render_to_file(scene, cam, str(tmp / f"{name}.rgb.png"))
             self.timings.rgb_s += time.perf_counter() - t0
+            self.timings.rgb_cpu_s += time.process_time() - c0
             rgb = decode_png((tmp / f"{name}.rgb.png").read_bytes())
             if s.rgb_format == "exr":
                 # The same render result, saved scene-linear (EXR ignores the view transform).
@@ -197,11 +203,11 @@ class BlenderRenderer:
         if not (s.rgb and s.rgb_format == "exr"):
             rgb_linear = None
 
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         img.media_type = "MULTI_LAYER_IMAGE"
         img.file_format = "OPEN_EXR_MULTILAYER"
         img.color_depth = "32"
-        img.exr_codec = "ZIP"
+        img.exr_codec = "NONE"  # a temporary file read back at once: skip compression
         exact = dict(samples=1, use_adaptive_sampling=False, use_denoising=False,
                      filter_width=DATA_PASS_FILTER_WIDTH, max_bounces=0)
         with bh.overridden(scene.cycles, **exact):
@@ -210,6 +216,7 @@ class BlenderRenderer:
                 with bh.hidden_for_render(hidden):
                     bh.render_to_file(scene, cam, str(tmp / f"{name}.body.exr"))
         self.timings.data_s += time.perf_counter() - t0
+        self.timings.data_cpu_s += time.process_time() - c0
 
         t0 = time.perf_counter()
         data = _read_passes(tmp / f"{name}.data.exr")
