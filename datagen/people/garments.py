@@ -113,21 +113,45 @@ def region_mask(regions: BodyRegions, garment: str, rng: np.random.Generator) ->
     raise ValueError(f"no region for garment {garment!r}")
 
 
+# Normal smoothing iterations: thick or creased garments fold without it.
+SMOOTHING = {"jacket": 6, "shoes": 12}
 THICKNESS = {"tshirt": (0.006, 0.008), "long_sleeve": (0.006, 0.008), "tank": (0.006, 0.007),
              "dress_top": (0.006, 0.008), "jacket": (0.014, 0.022), "trousers": (0.004, 0.005),
              "shorts": (0.004, 0.005), "skirt_fitted": (0.005, 0.006), "shoes": (0.008, 0.014)}
 
 
+def smooth_normals(normals: np.ndarray, faces: np.ndarray, iterations: int) -> np.ndarray:
+    """Average each vertex normal with its mesh neighbours ``iterations`` times: offsets along
+    smoothed normals do not fold in creases (toe gaps, armpits) the way raw normals do."""
+    n = normals.copy()
+    a, b = faces.ravel(), faces[:, [1, 2, 0]].ravel()  # every directed face edge
+    count = np.bincount(np.concatenate([a, b]), minlength=len(n))[:, None] + 1.0
+    for _ in range(iterations):
+        acc = n.copy()
+        for c in range(3):
+            acc[:, c] += np.bincount(a, weights=n[b, c], minlength=len(n))
+            acc[:, c] += np.bincount(b, weights=n[a, c], minlength=len(n))
+        n = acc / count
+        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    return n
+
+
 def shell(name: str, vertices: np.ndarray, normals: np.ndarray, regions: BodyRegions,
-          face_uv: np.ndarray, mask: np.ndarray, thickness: float, material: Material) -> MeshPart:
-    """The region's body faces, offset outward by ``thickness`` along the posed normals."""
+          face_uv: np.ndarray, mask: np.ndarray, thickness: float, material: Material,
+          smoothing: int = 0) -> MeshPart:
+    """The region's body faces, offset outward by ``thickness`` along the posed normals
+    (smoothed ``smoothing`` times over the region)."""
     faces = regions.faces_within(mask)
     used = np.unique(regions.faces[faces])
     remap = np.full(len(vertices), -1, dtype=np.int64)
     remap[used] = np.arange(len(used))
-    return MeshPart(role="garment", vertices=(vertices[used] + thickness * normals[used]).astype(
+    local_faces = remap[regions.faces[faces]]
+    offset = normals[used]
+    if smoothing:
+        offset = smooth_normals(offset, local_faces, smoothing)
+    return MeshPart(role="garment", vertices=(vertices[used] + thickness * offset).astype(
                         np.float32),
-                    faces=remap[regions.faces[faces]].astype(np.int32),
+                    faces=local_faces.astype(np.int32),
                     uv=face_uv[faces], material=material, name=name)
 
 
@@ -200,7 +224,8 @@ def dress_person(rng: np.random.Generator, outfit: Outfit, vertices: np.ndarray,
     def tight(name: str, kind: str, material: Material) -> None:
         lo, hi = THICKNESS[kind]
         parts.append(shell(name, vertices, normals, regions, face_uv,
-                           region_mask(regions, kind, rng), float(rng.uniform(lo, hi)), material))
+                           region_mask(regions, kind, rng), float(rng.uniform(lo, hi)), material,
+                           SMOOTHING.get(kind, 2)))
 
     def skirt(name: str, material: Material) -> None:
         if loose_ok:

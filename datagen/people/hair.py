@@ -47,7 +47,11 @@ def scalp_mask(regions: BodyRegions, hairline: float) -> np.ndarray:
     r, lm = regions, regions.landmarks
     y, z = r.pos[:, 1], r.pos[:, 2]
     head = (r.segment == "head") & (r.head_weight > 0.5)
-    return head & ((z > lm["eye_z"] + hairline) | ((y > lm["ear_y"] - 0.01) & (z > lm["ear_z"] - 0.05)))
+    # The ears stay out: their folds would poke through a shell, and most hair shows them.
+    ears = np.minimum(*(np.linalg.norm(r.pos - [sx * lm["ear_x"], lm["ear_y"], lm["ear_z"]], axis=1)
+                        for sx in (1.0, -1.0))) < 0.035
+    return head & ~ears & ((z > lm["eye_z"] + hairline)
+                           | ((y > lm["ear_y"] - 0.01) & (z > lm["ear_z"] - 0.05)))
 
 
 def _tube(anchor: np.ndarray, direction: np.ndarray, length: float, r0: float, r1: float,

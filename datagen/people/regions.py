@@ -86,6 +86,7 @@ def body_regions(body: BodyModel) -> BodyRegions:
         "eye_z": float(joints["left_eye"][2]),
         "ear_y": float(joints["left_ear"][1]),
         "ear_z": float(joints["left_ear"][2]),
+        "ear_x": float(joints["left_ear"][0]),
     }
     head_w = seg_w[:, segments.index("head")]
     return BodyRegions(segment, head_w, upper_arm_w, pos, arm_s, leg_s, landmarks, body.faces)

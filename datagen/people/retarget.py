@@ -80,38 +80,48 @@ def smpl_world_rotations(motion: Motion) -> np.ndarray:
     return world
 
 
-def rest_corrections(bone_labels: list[str], bone_parents: list[int],
-                     rest_bone_poses: np.ndarray) -> np.ndarray:
+# The head whose direction from a mapped bone's head is the SMPL bone's direction.
+SEGMENT_END = {"clavicle": "upperarm01", "upperarm01": "lowerarm01", "lowerarm01": "wrist",
+               "wrist": "finger3-1", "upperleg01": "lowerleg01", "lowerleg01": "foot"}
+
+
+def rest_corrections(bone_labels: list[str], rest_bone_poses: np.ndarray) -> np.ndarray:
     """(B, 3, 3) per Anny bone: the rotation taking its rest (A-pose) direction to its SMPL
-    T-pose direction, in Anny's frame. Bones follow Blender's convention: local +Y along the bone.
-    Every hand bone takes the wrist's correction, so Anny's relaxed rest fingers are kept."""
+    T-pose direction, in Anny's frame (identity for the torso, neck, head and feet, which rest
+    alike). Every hand bone takes the wrist's correction, so Anny's relaxed fingers are kept."""
     index = {name: i for i, name in enumerate(bone_labels)}
-    rest_dir = rest_bone_poses[:, :3, 1]
     heads = rest_bone_poses[:, :3, 3]
     corr = np.tile(np.eye(3), (len(bone_labels), 1, 1))
+
+    def seg(base: str, side: str) -> np.ndarray:
+        """Rest direction of a limb segment: this bone's head to the next mapped bone's head
+        (spanning Anny's twist bones), as the SMPL bone it stands for."""
+        end = SEGMENT_END[base]
+        return heads[index[f"{end}.{side}"]] - heads[index[f"{base}.{side}"]]
+
     for side in ("L", "R"):
         for base, (direction, secondary) in sk.T_POSE_DIRECTIONS.items():
             i = index[f"{base}.{side}"]
             target = np.array(direction) if side == "L" else sk.mirror_x(direction)
             if base == "upperarm01":
-                anny_secondary = rest_dir[index[f"lowerarm01.{side}"]]
+                anny_secondary = seg("lowerarm01", side)
             elif base == "lowerarm01":
-                anny_secondary = -rest_dir[index[f"upperarm01.{side}"]]
+                anny_secondary = -seg("upperarm01", side)
             elif base == "wrist":
                 anny_secondary = heads[index[f"finger2-1.{side}"]] - heads[index[f"finger5-1.{side}"]]
             else:
                 anny_secondary = None
-            f_anny = sk.frame_from(rest_dir[i], anny_secondary)
+            rest_dir = seg(base, side)
+            f_anny = sk.frame_from(rest_dir, anny_secondary)
             f_tpose = sk.frame_from(target, None if secondary is None else np.array(secondary))
             if f_anny is not None and f_tpose is not None:
                 corr[i] = f_tpose @ f_anny.T
             else:
-                corr[i] = sk.minimal_rotation(rest_dir[i], target)
+                corr[i] = sk.minimal_rotation(rest_dir, target)
         wrist = index[f"wrist.{side}"]
         for i, name in enumerate(bone_labels):
             if name.endswith(f".{side}") and name.startswith(("finger", "metacarpal")):
                 corr[i] = corr[wrist]
-    del bone_parents
     return corr
 
 
@@ -119,7 +129,7 @@ def anny_world_rotations(motion: Motion, bone_labels: list[str], bone_parents: l
                          rest_bone_poses: np.ndarray) -> np.ndarray:
     """(T, B, 3, 3) world rotation delta of every Anny bone (rest -> posed), see module doc."""
     world = smpl_world_rotations(motion)
-    corr = rest_corrections(bone_labels, bone_parents, rest_bone_poses)
+    corr = rest_corrections(bone_labels, rest_bone_poses)
     to_anny = sk.SMPL_TO_ANNY.T
     out = np.empty((motion.frames, len(bone_labels), 3, 3))
     for b, name in enumerate(bone_labels):
