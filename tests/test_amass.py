@@ -15,8 +15,8 @@ def _smplh(tmp_path, name="clip_poses.npz", **over):
     poses = np.zeros((T, 156))
     poses[:, :3] = upright_root(0.3)
     poses[:, 3 + 3 * (sk.BODY_JOINTS.index("left_knee") - 1)] = np.linspace(0, 1.2, T)
-    data = dict(poses=poses, trans=np.tile([0.1, 0.2, 0.9], (T, 1)), betas=np.zeros(16),
-                gender=np.array("female"), mocap_framerate=np.array(120.0))
+    data = {"poses": poses, "trans": np.tile([0.1, 0.2, 0.9], (T, 1)), "betas": np.zeros(16),
+                "gender": np.array("female"), "mocap_framerate": np.array(120.0)}
     data.update(over)
     data = {k: v for k, v in data.items() if v is not None}
     path = tmp_path / name
@@ -27,9 +27,9 @@ def _smplh(tmp_path, name="clip_poses.npz", **over):
 def _smplx(tmp_path, **over):
     src = np.load(_smplh(tmp_path, "src.npz"))
     p = src["poses"]
-    data = dict(root_orient=p[:, :3], pose_body=p[:, 3:66], pose_hand=p[:, 66:156],
-                pose_jaw=np.zeros((T, 3)), trans=src["trans"], betas=np.zeros(16),
-                gender=np.array("female"), mocap_frame_rate=np.array(120.0))
+    data = {"root_orient": p[:, :3], "pose_body": p[:, 3:66], "pose_hand": p[:, 66:156],
+                "pose_jaw": np.zeros((T, 3)), "trans": src["trans"], "betas": np.zeros(16),
+                "gender": np.array("female"), "mocap_frame_rate": np.array(120.0)}
     data.update(over)
     data = {k: v for k, v in data.items() if v is not None}
     path = tmp_path / "clip_stageii.npz"
@@ -70,14 +70,14 @@ def _u(v):
 
 
 @pytest.mark.parametrize("over,key", [
-    (dict(trans=None), "trans"),
-    (dict(poses=np.zeros((T, 100))), "poses"),
-    (dict(trans=np.zeros((T + 1, 3))), "trans"),
-    (dict(mocap_framerate=None), "mocap_framerate"),
-    (dict(mocap_framerate=np.array(-5.0)), "mocap_framerate"),
-    (dict(poses=np.full((T, 156), np.nan)), "poses"),
-    (dict(poses=np.array(["a"] * 156 * T).reshape(T, 156)), "poses"),
-    (dict(gender=np.array([{"x": 1}], dtype=object)), "gender"),
+    ({"trans": None}, "trans"),
+    ({"poses": np.zeros((T, 100))}, "poses"),
+    ({"trans": np.zeros((T + 1, 3))}, "trans"),
+    ({"mocap_framerate": None}, "mocap_framerate"),
+    ({"mocap_framerate": np.array(-5.0)}, "mocap_framerate"),
+    ({"poses": np.full((T, 156), np.nan)}, "poses"),
+    ({"poses": np.array(["a"] * 156 * T).reshape(T, 156)}, "poses"),
+    ({"gender": np.array([{"x": 1}], dtype=object)}, "gender"),
 ])
 def test_malformed_smplh_files_name_the_file_and_key(tmp_path, over, key):
     path = _smplh(tmp_path, **over)

@@ -10,7 +10,13 @@ from datagen.humans import body_model
 from datagen.people import garments as gm
 from datagen.people import hair as hr
 from datagen.people.person import build_local_person, height_table, sample_look
-from datagen.people.phenotypes import AGE_YEARS, age_value, age_years, sample_phenotype, sample_skin
+from datagen.people.phenotypes import (
+    AGE_YEARS,
+    age_value,
+    age_years,
+    sample_phenotype,
+    sample_skin,
+)
 from datagen.people.poses import (
     FAMILIES,
     JOINT_LIMITS,

@@ -31,7 +31,7 @@ def _unit(v):
 
 
 def test_zero_pose_is_a_t_pose_with_horizontal_arms(posed):
-    heads, out = posed()
+    heads, _out = posed()
     for side, sign in (("L", 1.0), ("R", -1.0)):
         upper = _unit(heads[f"lowerarm01.{side}"] - heads[f"upperarm01.{side}"])
         fore = _unit(heads[f"wrist.{side}"] - heads[f"lowerarm01.{side}"])
