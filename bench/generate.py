@@ -25,16 +25,21 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 
+# One furnished single room of moderate size (the rooms engine without apartments).
+ROOM = {"types": {"bedroom": 1.0, "living": 1.0}, "area_m2": {"bedroom": [9.0, 14.0],
+        "living": [15.0, 22.0]}, "apartment_prob": 0.0}
 THROUGHPUT = {
     "name": "bench-throughput", "seed": 3, "scenes": 8, "scenes_per_shard": 1,
+    "room": ROOM,
     "persons": {"count": [1, 3]},
-    "cameras": {"views": 3, "width": 128, "height": 96},
+    "cameras": {"views": 3, "width": 128, "height": 96, "rigs": {"arc": 1.0}},
     "render": {"preset": "draft"},
 }
 MEMORY = {
     "name": "bench-memory", "seed": 4, "scenes": 50, "scenes_per_shard": 1,
+    "room": ROOM,
     "persons": {"count": [1, 3]},
-    "cameras": {"views": 2, "width": 64, "height": 48},
+    "cameras": {"views": 2, "width": 64, "height": 48, "rigs": {"arc": 1.0}},
     "render": {"preset": "draft"},
 }
 
@@ -64,7 +69,6 @@ def run(recipe: dict, out: Path, args: list[str]) -> tuple[float, list[dict]]:
 
 
 def throughput(out: Path) -> None:
-    views_total = THROUGHPUT["scenes"] * THROUGHPUT["cameras"]["views"]
     print(f"throughput: {THROUGHPUT['scenes']} scenes x {THROUGHPUT['cameras']['views']} views "
           f"at {THROUGHPUT['cameras']['width']}x{THROUGHPUT['cameras']['height']}, draft preset; "
           f"{os.cpu_count()} CPUs")
@@ -74,6 +78,7 @@ def throughput(out: Path) -> None:
                         ("ray, 2 workers", ["--executor", "ray", "--workers", "2"])):
         before = load()
         wall, entries = run(THROUGHPUT, out / label.replace(", ", "-").replace(" ", ""), args)
+        views_total = sum(e["views"] for e in entries)
         first, last = entries[0], entries[-1]
         steady_views = sum(e["views"] for e in entries[1:])
         steady = 60 * steady_views / (last["t"] - first["t"]) if len(entries) > 1 else 0.0

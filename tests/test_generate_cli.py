@@ -13,8 +13,11 @@ pytestmark = pytest.mark.blender
 
 TINY = {
     "name": "tiny", "seed": 5, "scenes": 2, "scenes_per_shard": 1,
+    # One small furnished room: the rooms engine at its lightest, to keep renders quick.
+    "room": {"types": {"bedroom": 1.0}, "area_m2": {"bedroom": [9.0, 11.0]},
+             "apartment_prob": 0.0, "clutter": [0.0, 0.3]},
     "persons": {"count": [1, 2]},
-    "cameras": {"views": 2, "width": 64, "height": 48},
+    "cameras": {"views": 2, "width": 64, "height": 48, "rigs": {"arc": 1.0}},
     "render": {"samples": 2, "denoise": False},
 }
 
@@ -115,7 +118,7 @@ def test_preview_writes_a_png(dataset, tmp_path):
 
 def test_views_agree_in_3d_and_the_trainer_loader_reads_them(dataset):
     """Depth + K + cam2world of two rendered views describe the same surfaces."""
-    from training.data.shards import PairDataset
+    from training.data.stream import SourceSpec, first_pairs
 
     _, out = dataset
     scene = next(iter_shard(out / "shard-000000.tar"))
@@ -139,10 +142,16 @@ def test_views_agree_in_3d_and_the_trainer_loader_reads_them(dataset):
     # occlusion between these widely spaced views breaks a minority.
     assert np.median(err) < 5e-3 and (err < 0.01).mean() > 0.5
 
-    ds = PairDataset(out, resolution=(56, 42), pairs_per_scene=1, shuffle_buffer=0)
-    v1, v2 = next(iter(ds))
+    pairs = first_pairs(SourceSpec(str(out)), 2, resolution=(56, 42), pairs_per_scene=1)
+    assert len(pairs) == 2, "one pair from each rendered scene"
+    v1, _ = pairs[0]
     assert v1["img"].shape == (3, 42, 56) and v1["pts3d"].shape == (42, 56, 3)
-    assert ds.skipped == 0
+
+
+def without_rgb_stats(record: dict) -> dict:
+    """The scene record less what is measured on the RGB render (``clipped_share``)."""
+    views = [{k: v for k, v in view.items() if k != "clipped_share"} for view in record["views"]]
+    return {**record, "views": views}
 
 
 def test_no_rgb_rerender_gives_identical_annotations(dataset, tmp_path):
@@ -152,7 +161,7 @@ def test_no_rgb_rerender_gives_identical_annotations(dataset, tmp_path):
     assert main(["generate", str(recipe), "--out", str(again), "--no-rgb"]) == 0
     for shard in ("shard-000000.tar", "shard-000001.tar"):
         first, second = next(iter_shard(out / shard)), next(iter_shard(again / shard))
-        assert first.record == second.record
+        assert without_rgb_stats(first.record) == without_rgb_stats(second.record)
         for a, b in zip(first.views, second.views):
             for field in ("depth", "inst", "body", "dp"):
                 np.testing.assert_array_equal(getattr(a, field), getattr(b, field))

@@ -6,6 +6,7 @@ workers must all give byte-identical scene JSON and annotation members, and RGB 
 sampler's noise.
 """
 
+import json
 import os
 import signal
 import subprocess
@@ -26,8 +27,11 @@ pytestmark = pytest.mark.blender
 
 RECIPE = {
     "name": "scale", "seed": 11, "scenes": 3, "scenes_per_shard": 1,
+    # One small furnished room: the rooms engine at its lightest, to keep renders quick.
+    "room": {"types": {"bedroom": 1.0}, "area_m2": {"bedroom": [9.0, 11.0]},
+             "apartment_prob": 0.0, "clutter": [0.0, 0.3]},
     "persons": {"count": [1, 2]},
-    "cameras": {"views": 2, "width": 64, "height": 48},
+    "cameras": {"views": 2, "width": 64, "height": 48, "rigs": {"arc": 1.0}},
     "render": {"samples": 2, "denoise": False},
     "workers": {"recycle_after": 2},
 }
@@ -55,24 +59,46 @@ def members(out: Path) -> dict[str, bytes]:
 
 def assert_same_dataset(reference: Path, other: Path) -> None:
     ref, got = members(reference), members(other)
-    assert sorted(ref) == sorted(got)
     assert len(ref) == 3 * (1 + 2 * 5)
-    for name, data in ref.items():
-        if name.endswith(".rgb.png"):
-            a, b = decode_png(data).astype(float), decode_png(got[name]).astype(float)
-            assert a.max() > 0 and np.abs(a - b).mean() <= 2.0, name
-        else:  # scene JSON, depth, inst, body, dp: bit for bit
-            assert data == got[name], name
+    assert_same_members(ref, got)
     assert not list(other.rglob("*.tmp")), "no temporary file is left behind"
     report = validate_dataset(other)
     assert report.ok, report.text()
 
 
-def generator(recipe_path: Path, out: Path, *args: str) -> subprocess.Popen:
-    with open(out.parent / f"{out.name}.stderr", "wb") as log:  # the child keeps its own fd
-        return subprocess.Popen(
-            [sys.executable, "-m", "datagen.cli", "generate", str(recipe_path), "--out", str(out),
-             *args], stdout=subprocess.DEVNULL, stderr=log)
+def assert_same_members(ref: dict[str, bytes], got: dict[str, bytes]) -> None:
+    assert sorted(ref) == sorted(got)
+    for name, data in ref.items():
+        if name.endswith(".rgb.png"):
+            a, b = decode_png(data).astype(float), decode_png(got[name]).astype(float)
+            assert a.max() > 0 and np.abs(a - b).mean() <= 2.0, name
+        elif name.endswith(".json") and data != got[name]:
+            # Only what is measured on the RGB render may differ, within the sampler's noise.
+            a, b = json.loads(data), json.loads(got[name])
+            for va, vb in zip(a["views"], b["views"]):
+                assert abs(va.pop("clipped_share", 0) - vb.pop("clipped_share", 0)) < 0.01, name
+            assert a == b, name
+        else:  # depth, inst, body, dp (and the scene JSON when RGB agrees): bit for bit
+            assert data == got[name], name
+
+
+@pytest.fixture
+def generator():
+    """Start ``hamgen generate`` as a subprocess; whatever a test leaves running is killed."""
+    procs = []
+
+    def start(recipe_path: Path, out: Path, *args: str) -> subprocess.Popen:
+        with open(out.parent / f"{out.name}.stderr", "wb") as log:  # the child keeps its own fd
+            procs.append(subprocess.Popen(
+                [sys.executable, "-m", "datagen.cli", "generate", str(recipe_path), "--out",
+                 str(out), *args], stdout=subprocess.DEVNULL, stderr=log))
+        return procs[-1]
+
+    yield start
+    for proc in procs:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
 
 
 def wait_for(condition, proc: subprocess.Popen, what: str) -> None:
@@ -101,7 +127,7 @@ def gone(pid: int) -> bool:
 
 
 def test_kill_9_mid_shard_then_rerun_matches_an_uninterrupted_run(reference, recipe_path,
-                                                                   tmp_path, capsys):
+                                                                   tmp_path, capsys, generator):
     out = tmp_path / "killed"
     proc = generator(recipe_path, out, "--workers", "2")
     # Mid-shard: one shard complete, another one's temporary file open.
@@ -123,7 +149,7 @@ def test_kill_9_mid_shard_then_rerun_matches_an_uninterrupted_run(reference, rec
 
 
 def test_a_worker_killed_mid_shard_is_replaced_and_the_shard_rendered_again(
-        reference, recipe_path, tmp_path):
+        reference, recipe_path, tmp_path, generator):
     out = tmp_path / "crash"
     # The same recipe (the workers section is not part of its hash) without recycling, so that
     # exactly the killed worker is replaced.
@@ -164,8 +190,6 @@ def test_one_scene_rendered_alone_matches_its_shard(reference, recipe_path, tmp_
     assert proc.returncode == 0, proc.stderr
     alone = dict(iter_tar(out / "scenes" / "scene-0000001.tar"))
     ref = {k: v for k, v in members(reference).items() if k.startswith("scene-0000001.")}
-    assert sorted(alone) == sorted(ref) and len(ref) == 1 + 2 * 5
-    for name, data in ref.items():
-        if not name.endswith(".rgb.png"):
-            assert alone[name] == data, name
+    assert len(ref) == 1 + 2 * 5
+    assert_same_members(ref, alone)
     assert not (out / "dataset.json").exists() and not list(out.glob("shard-*"))
