@@ -197,7 +197,7 @@ def markdown_table(results: dict[str, dict[str, Any]]) -> str:
         cells = []
         for n in names:
             v = results[n]["mean"].get(key, float("nan"))
-            cells.append("n/a" if v is None or math.isnan(v) else f"{v:.3f}")
+            cells.append("n/a" if v is None or math.isnan(v) else f"{v:.3g}")
         lines.append(f"| {label} {'↓' if better == 'low' else '↑'} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
