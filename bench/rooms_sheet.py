@@ -22,7 +22,7 @@ from datagen.rooms.lighting import clipped_share
 from datagen.scene import scene_seed
 from datagen.spec import CameraSpec, RoomSpec, SceneSpec, intrinsics, look_at_cam2world
 
-WIDTH, HEIGHT = 518, 392
+WIDTH, HEIGHT = 518, 392  # overridden by --half for quick looks
 
 
 def overview_camera(room: RoomSpec, rng: np.random.Generator) -> CameraSpec:
@@ -35,7 +35,7 @@ def overview_camera(room: RoomSpec, rng: np.random.Generator) -> CameraSpec:
     boxes = room.obstacles()
     best = None
     for cx, cy, tx, ty in ((x0, y0, x1, y1), (x1, y0, x0, y1), (x0, y1, x1, y0), (x1, y1, x0, y0)):
-        for inset in (0.3, 0.6, 0.9, 1.2):
+        for inset in (0.3, 0.6, 0.9, 1.2, 1.5, 1.8, 2.1):
             eye = np.array([cx + np.sign(tx - cx) * inset, cy + np.sign(ty - cy) * inset,
                             min(1.65, room.height - 0.3)])
             if not room.contains(eye[None, :2], 0.2)[0]:
@@ -61,7 +61,11 @@ def main() -> None:
     parser.add_argument("--first", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("docs/rooms-contact-sheet.png"))
     parser.add_argument("--columns", type=int, default=4)
+    parser.add_argument("--half", action="store_true", help="259x196 tiles, for a quick look")
     args = parser.parse_args()
+    global WIDTH, HEIGHT
+    if args.half:
+        WIDTH, HEIGHT = WIDTH // 2, HEIGHT // 2
 
     from datagen.blender.renderer import BlenderRenderer, render_settings
     from datagen.rooms import build_room

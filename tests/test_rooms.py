@@ -201,8 +201,8 @@ def test_windows_and_doors_are_holes_with_frames():
 
 
 def test_recipe_controls_take_effect():
-    cfg = dict(types={"bedroom": 1.0}, apartment_prob=0.0, l_shape_prob=0.0,
-               area_m2={"bedroom": (9.0, 9.5)}, height=(2.5, 2.5), daylight_prob=0.0)
+    cfg = {"types": {"bedroom": 1.0}, "apartment_prob": 0.0, "l_shape_prob": 0.0,
+           "area_m2": {"bedroom": (9.0, 9.5)}, "height": (2.5, 2.5), "daylight_prob": 0.0}
     for seed in range(5):
         spec = build_room(dataclasses.replace(RoomRecipe(), **cfg), np.random.default_rng(seed))
         assert len(spec.outline) == 4 and spec.height == 2.5

@@ -8,7 +8,14 @@ from pxr import Usd, UsdGeom, UsdLux, UsdShade
 
 from datagen.recipe import RoomRecipe, recipe_from_dict
 from datagen.rooms import build_room
-from datagen.spec import CameraSpec, MeshPart, PersonSpec, SceneSpec, intrinsics, look_at_cam2world
+from datagen.spec import (
+    CameraSpec,
+    MeshPart,
+    PersonSpec,
+    SceneSpec,
+    intrinsics,
+    look_at_cam2world,
+)
 from datagen.usd_export import _safe, export_recipe, export_usd
 
 

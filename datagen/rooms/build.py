@@ -10,7 +10,15 @@ from shapely.geometry import Polygon
 from datagen.rooms import furniture as fu
 from datagen.rooms import palettes as pal
 from datagen.rooms.layout import Plan, sample_plan
-from datagen.rooms.lighting import Lighting, fixture_light, sample_lighting
+from datagen.rooms.lighting import (
+    Lighting,
+    exposure_scale,
+    fixture_light,
+    kelvin_to_rgb,
+    luminance,
+    sample_lighting,
+    wall_radiance,
+)
 from datagen.rooms.placement import Placed, Placer, footprint
 from datagen.rooms.programs import PROGRAMS, scatter_tabletop
 from datagen.rooms.shell import ShellMaterials, shell_meshes
@@ -75,8 +83,8 @@ def _ceiling_lights(pl: Placer, plan: Plan, rng: np.random.Generator, lighting: 
     room = pl.room
     area = room.area
     x0, y0, x1, y1 = room.bounds
-    n = max(1, int(round(area / 12.0)))
-    nx = max(1, int(round(np.sqrt(n * (x1 - x0) / max(y1 - y0, 1e-3)))))
+    n = max(1, round(area / 12.0))
+    nx = max(1, round(np.sqrt(n * (x1 - x0) / max(y1 - y0, 1e-3))))
     ny = max(1, int(np.ceil(n / nx)))
     spots = [np.array([x0 + (x1 - x0) * (i + 0.5) / nx, y0 + (y1 - y0) * (j + 0.5) / ny])
              for i in range(nx) for j in range(ny)]
@@ -95,6 +103,56 @@ def _ceiling_lights(pl: Placer, plan: Plan, rng: np.random.Generator, lighting: 
                 out.append(placed)
                 break
     return out
+
+
+def _window_fills(plan: Plan, lighting: Lighting) -> list[LightSpec]:
+    """Skylight through each window as an area light in the window, shining into the room
+    (lights are invisible to camera rays, so the window still shows the sky): the sky texture
+    alone, at a strength that keeps the windows unclipped, lights a room too little. A room's
+    fills share ``window_w_per_m2`` watts per m^2 of its floor, split by window area."""
+    out = []
+    colour = kelvin_to_rgb(7500.0)
+    for room in plan.rooms:
+        windows = plan.windows_of_room(room.index)
+        areas = [(op.width - 0.1) * (op.z1 - op.z0 - 0.1) for op, _ in windows]
+        total = lighting.window_w_per_m2 * room.area
+        for (op, run), area in zip(windows, areas):
+            inward = -run.normal
+            c = run.point(op.u, run.w0) + inward * 0.06
+            out.append(LightSpec(name=f"r{room.index}_window{len(out)}_sky", kind="AREA",
+                                 location=(float(c[0]), float(c[1]), float((op.z0 + op.z1) / 2)),
+                                 direction=(float(inward[0]), float(inward[1]), 0.0),
+                                 energy=float(total * area / sum(areas)), color=colour,
+                                 size=float(op.width - 0.1), size_y=float(op.z1 - op.z0 - 0.1)))
+    return out
+
+
+def _normalise_exposure(plan: Plan, mats: ShellMaterials, lights: list[LightSpec],
+                        rng: np.random.Generator) -> float:
+    """Scale the lamps (not the sun) so the rough wall radiance estimate lands in a band
+    that renders without much clipping; returns the factor applied."""
+    floor = sum(r.area for r in plan.rooms)
+    perimeter = sum(2 * ((x1 - x0) + (y1 - y0)) for r in plan.rooms for x0, y0, x1, y1 in r.rects)
+    walls = perimeter * plan.height
+    area = 2 * floor + walls
+    rho_wall = float(np.mean([luminance(m.base_color) for m in mats.walls]))
+    rho_floor = float(np.mean([luminance(m.base_color) for m in mats.floors]))
+    rho = (walls * rho_wall + floor * rho_floor + floor * luminance(mats.ceiling.base_color)) / area
+    sun_w = 0.0
+    for light in lights:
+        if light.kind != "SUN":
+            continue
+        d = np.asarray(light.direction)
+        for op in plan.openings:
+            if op.kind == "window":
+                inward = -plan.runs[op.run].normal
+                sun_w += light.energy * op.width * (op.z1 - op.z0) * max(0.0, float(d[:2] @ inward))
+    lamp_w = sum(light.energy for light in lights if light.kind != "SUN")
+    scale = exposure_scale(rng, wall_radiance(lamp_w, sun_w, area, rho, rho_wall))
+    for light in lights:
+        if light.kind != "SUN":
+            light.energy *= scale
+    return scale
 
 
 def _placed_mesh(p: Placed) -> StaticMesh:
@@ -204,6 +262,8 @@ def build_room(cfg, rng: np.random.Generator) -> RoomSpec:
     sun = lighting.sun()
     if sun is not None:
         lights.append(sun)
+        lights += _window_fills(plan, lighting)
+    exposure = _normalise_exposure(plan, mats, lights, rng)
     xs, ys = plan.outline[:, 0], plan.outline[:, 1]
     size = [float(xs.max() - xs.min()), float(ys.max() - ys.min()), float(plan.height)]
     free = _free_floor(plan, placed, door_zones)
@@ -227,6 +287,7 @@ def build_room(cfg, rng: np.random.Generator) -> RoomSpec:
             "daylight": lighting.daylight,
             "color_temp_k": round(lighting.color_temp_k, 1),
             "faces": int(sum(len(m.faces) for m in meshes)),
+            "exposure_scale": round(exposure, 4),
         },
     )
 

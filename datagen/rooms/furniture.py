@@ -77,7 +77,7 @@ class Style:
     accent: Material
 
     @staticmethod
-    def sample(rng: np.random.Generator) -> "Style":
+    def sample(rng: np.random.Generator) -> Style:
         return Style(wood=pal.wood(rng), wood2=pal.wood(rng), fabric=pal.fabric(rng),
                      fabric2=pal.fabric(rng), metal=pal.metal(rng, ("steel", "black", "brass",
                                                                     "chrome")),
@@ -324,7 +324,7 @@ def wardrobe(rng, style: Style) -> Piece:
     w, d, h = _u(rng, 0.9, 2.0), _u(rng, 0.55, 0.62), _u(rng, 1.9, 2.25)
     b = MeshBuilder()
     b.box((-w / 2, -d / 2, 0.0), (w / 2, d / 2, h), 0)
-    n = max(2, int(round(w / 0.5)))
+    n = max(2, round(w / 0.5))
     _doors(b, w, d, 0.08, h - 0.02, n, 1, 2)
     doors = style.wood if rng.random() < 0.5 else pal.paint(rng)
     return Piece("wardrobe", b, [style.wood, doors, style.metal], (w, d + 0.035, h))
@@ -370,7 +370,7 @@ def cabinet(rng, style: Style) -> Piece:
     b.box((-w / 2, -d / 2, leg + 0.0), (w / 2, d / 2, h), 0)
     if leg > 0.03:
         _legs(b, w, d, leg, 0.05, 0.015, 2, True)
-    n = max(2, int(round(w / 0.45)))
+    n = max(2, round(w / 0.45))
     _doors(b, w, d, leg, h - 0.02, n, 1, 2, drawers=rng.random() < 0.4)
     return Piece("cabinet", b, [style.wood, style.wood2 if rng.random() < 0.5 else style.wood, style.metal],
                  (w, d + 0.035, h), top=h)
@@ -384,7 +384,7 @@ def kitchen_counter(rng, style: Style, length: float, sink: bool, cooktop: bool,
     b.box((-length / 2, -d / 2, 0), (length / 2, d / 2 - 0.06, plinth), 0)
     b.box((-length / 2, -d / 2, plinth), (length / 2, d / 2 - 0.02, h - 0.04), 0)
     b.box((-length / 2, -d / 2, h - 0.04), (length / 2, d / 2, h), 3)
-    units = max(1, int(round(length / 0.6)))
+    units = max(1, round(length / 0.6))
     uw = length / units
     oven_unit = int(rng.integers(units)) if cooktop else -1
     sink_unit = (oven_unit + 1 + int(rng.integers(max(units - 1, 1)))) % units if sink and units > 1 else -1
@@ -426,13 +426,26 @@ def kitchen_counter(rng, style: Style, length: float, sink: bool, cooktop: bool,
             sub.cylinder((xc, -d / 2 + 0.05, h), 0.02, 0.28, 2, 10)
             sub.rod((xc, -d / 2 + 0.05, h + 0.28), (xc, -d / 2 + 0.25, h + 0.24), 0.012, 2, 8)
         b.extend(sub)
+    # Small appliances on the worktop, on units without sink or hob.
+    free_units = [i for i in range(units) if i not in (oven_unit, sink_unit)]
+    rng.shuffle(free_units)
+    for i in free_units[:int(rng.integers(0, 3))]:
+        x0 = -length / 2 + i * uw + uw / 2
+        if rng.random() < 0.5 and uw >= 0.5:  # microwave
+            mw, md, mh = min(0.48, uw - 0.04), 0.36, 0.28
+            b.box((x0 - mw / 2, -d / 2 + 0.04, h), (x0 + mw / 2, -d / 2 + 0.04 + md, h + mh), 5)
+            b.box((x0 - mw / 2 + 0.03, -d / 2 + 0.04 + md, h + 0.04),
+                  (x0 + mw / 2 - 0.12, -d / 2 + 0.045 + md, h + mh - 0.04), 2)
+        else:  # kettle
+            b.frustum((x0, -d / 2 + 0.2, h), 0.09, 0.065, 0.2, 2, 16)
+            b.rod((x0 + 0.07, -d / 2 + 0.2, h + 0.05), (x0 + 0.11, -d / 2 + 0.2, h + 0.17), 0.012, 5, 6)
     top_h = h
     height = h
     if uppers:
         z0, z1 = h + _u(rng, 0.5, 0.6), min(h + 1.3, 2.3)
         ud = _u(rng, 0.32, 0.36)
         b.box((-length / 2, -d / 2, z0), (length / 2, -d / 2 + ud, z1), 0)
-        n = max(1, int(round(length / 0.5)))
+        n = max(1, round(length / 0.5))
         sub = MeshBuilder()
         _doors(sub, length, ud, z0, z1, n, 1, 2)
         v, f, s_ = sub.arrays()
@@ -465,7 +478,7 @@ def tv_stand(rng, style: Style) -> Piece:
     b = MeshBuilder()
     b.box((-w / 2, -d / 2, 0.06), (w / 2, d / 2, h), 0)
     _legs(b, w, d, 0.06, 0.05, 0.015, 2, True)
-    _doors(b, w, d, 0.06, h - 0.02, max(2, int(round(w / 0.5))), 1, 2, drawers=rng.random() < 0.5)
+    _doors(b, w, d, 0.06, h - 0.02, max(2, round(w / 0.5)), 1, 2, drawers=rng.random() < 0.5)
     return Piece("tv_stand", b, [style.wood, style.wood2, style.metal], (w, d + 0.035, h), top=h)
 
 
@@ -489,7 +502,7 @@ def floor_lamp(rng, style: Style, lamp_power: float) -> Piece:
     b.cylinder((0, 0, 0.025), 0.012, h - sh * 0.6, 0, 8)
     b.frustum((0, 0, h - sh), r0, r1, sh, 1, 20)
     colour = pal.kelvin_to_rgb(2700)
-    return Piece("lamp", b, [style.metal, pal.emission(np.array(colour) * 0.9, _u(rng, 1.0, 3.0))],
+    return Piece("lamp", b, [style.metal, pal.emission(np.array(colour) * 0.9, _u(rng, 0.8, 2.0))],
                  (2 * r0, 2 * r0, h), lights=[LocalLight(0, 0, h - sh * 0.5, lamp_power, 0.05)])
 
 
@@ -505,7 +518,7 @@ def table_lamp(rng, style: Style, lamp_power: float) -> Piece:
     b.frustum((0, 0, h - sh), r0, r1, sh, 1, 20)
     colour = pal.kelvin_to_rgb(2700)
     return Piece("lamp", b, [pal.ceramic(rng) if rng.random() < 0.5 else style.metal,
-                             pal.emission(np.array(colour) * 0.9, _u(rng, 1.0, 3.0))],
+                             pal.emission(np.array(colour) * 0.9, _u(rng, 0.8, 2.0))],
                  (2 * r0, 2 * r0, h), lights=[LocalLight(0, 0, h - sh * 0.5, lamp_power * 0.5, 0.03)])
 
 
@@ -606,7 +619,7 @@ def ceiling_light(rng, room_height: float, pendant: bool, power: float) -> Piece
         light = LocalLight(0, 0, -0.08, power, r * 0.8)
         size = (2 * r, 2 * r, 0.06)
     return Piece("ceiling_light", b, [pal.metal(rng, ("white", "black", "brass")),
-                                      pal.emission(np.array(colour) * 0.95, _u(rng, 2.0, 6.0))],
+                                      pal.emission(np.array(colour) * 0.95, _u(rng, 1.5, 4.0))],
                  size, lights=[light], collides=False)
 
 

@@ -99,7 +99,7 @@ class MeshBuilder:
             self._slots.append(np.asarray(slot, np.int64).reshape(len(faces)))
         self._count += len(vertices)
 
-    def extend(self, other: "MeshBuilder", slot_map: dict[int, int] | None = None) -> None:
+    def extend(self, other: MeshBuilder, slot_map: dict[int, int] | None = None) -> None:
         v, f, s = other.arrays()
         if slot_map:
             s = np.array([slot_map.get(int(k), int(k)) for k in s], np.int64)

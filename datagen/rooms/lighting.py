@@ -26,6 +26,7 @@ class Lighting:
     sun_strength: float  # W/m^2 (Blender sun strength)
     sky_strength: float
     lamps_on: bool
+    window_w_per_m2: float = 0.0  # skylight fill through a room's windows, W per m^2 of floor
 
     @property
     def ceiling_color(self) -> tuple[float, float, float]:
@@ -70,6 +71,7 @@ def sample_lighting(rng: np.random.Generator, daylight_prob: float,
         sun_strength=float(rng.uniform(1.5, 3.5)),
         sky_strength=float(rng.uniform(0.08, 0.2)),
         lamps_on=bool(rng.random() < (0.4 if daylight else 0.95)),
+        window_w_per_m2=float(rng.uniform(2.5, 6.0)) * scale,
     )
 
 
@@ -92,3 +94,24 @@ def clipped_share(rgb: np.ndarray) -> float:
     else:
         full = img >= 1.0
     return float(full.any(axis=-1).mean())
+
+
+def luminance(rgb) -> float:
+    return float(0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2])
+
+
+def wall_radiance(lamp_w: float, sun_w: float, surface_m2: float, mean_albedo: float,
+                  wall_albedo: float) -> float:
+    """Rough wall radiance of a closed room lit with ``lamp_w`` + ``sun_w`` watts: the
+    integrating-sphere irradiance P / (A (1 - rho)) seen on a Lambertian wall."""
+    irradiance = (lamp_w + sun_w) / (surface_m2 * max(1.0 - mean_albedo, 0.05))
+    return wall_albedo * irradiance / np.pi
+
+
+def exposure_scale(rng: np.random.Generator, radiance: float, target: tuple[float, float] = (0.45, 0.9),
+                   limits: tuple[float, float] = (0.25, 3.0)) -> float:
+    """Factor for the room's lamp powers that brings the estimated wall radiance to a random
+    target. Calibrated against renders (Standard view transform, bench/rooms_sheet.py):
+    estimates near 1.9 clipped 10-40 % of pixels, 0.4-1.3 about 1 %."""
+    goal = float(rng.uniform(*target))
+    return float(np.clip(goal / max(radiance, 1e-6), *limits))

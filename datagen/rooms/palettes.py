@@ -150,7 +150,7 @@ def marble(rng: np.random.Generator) -> Material:
     dark = rng.random() < 0.25
     base = _jitter(rng, (0.04, 0.04, 0.045) if dark else (0.78, 0.77, 0.74), 0.04)
     vein = _jitter(rng, (0.6, 0.6, 0.58) if dark else (0.25, 0.25, 0.26), 0.1)
-    return Material(base, vein, float(rng.uniform(0.1, 0.4)), float(rng.uniform(0.05, 0.2)),
+    return Material(base, vein, float(rng.uniform(0.1, 0.4)), float(rng.uniform(0.12, 0.3)),
                     kind="marble")
 
 
@@ -190,7 +190,7 @@ def screen(rng: np.random.Generator, on: bool) -> Material:
     if on:
         base = _jitter(rng, rng.choice([(0.2, 0.3, 0.5), (0.4, 0.3, 0.2), (0.2, 0.4, 0.3)]), 0.2)
         return Material(base, _shade(base, 0.3), float(rng.uniform(0.05, 0.2)), 0.1,
-                        kind="emission", emission_strength=float(rng.uniform(1.0, 3.0)),
+                        kind="emission", emission_strength=float(rng.uniform(0.5, 1.1)),
                         pattern="noise")
     return Material((0.01, 0.01, 0.012), (0.01, 0.01, 0.012), 1.0, 0.08, kind="plastic")
 

@@ -9,6 +9,7 @@ wardrobes, beds, sofas... and, when taller than a window sill, of the strip in f
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import numpy as np
 import shapely
@@ -149,7 +150,7 @@ class Placer:
             return self._edges
         ring = np.asarray(shapely.geometry.polygon.orient(self.room, 1.0).exterior.coords)
         out = []
-        for a, b in zip(ring[:-1], ring[1:]):
+        for a, b in itertools.pairwise(ring):
             length = float(np.linalg.norm(b - a))
             if length > 0.3:
                 out.append((a, (b - a) / length, length))

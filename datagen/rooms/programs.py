@@ -55,7 +55,7 @@ def table_with_chairs(pl: Placer, rng, style: fu.Style, max_len: float, n_min: i
         rng.shuffle(positions)
         for lx, side, end in positions:
             c = fu.office_chair(rng, style) if office else fu.chair(rng, style)
-            cw, cd, _ = c.size
+            _cw, cd, _ = c.size
             if end:
                 local = np.array([lx * (tw / 2 + 0.05 + cd / 2), 0.0, 0.0])
                 chair_facing = spot.facing + (np.pi / 2 if lx < 0 else -np.pi / 2)

@@ -4,6 +4,7 @@ panes, the closed entry door and skirting boards."""
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import numpy as np
 
@@ -79,7 +80,7 @@ def _wall_run_mesh(plan: Plan, k: int, run: WallRun, mats: ShellMaterials) -> St
                     cuts.add(u)
     cuts = sorted(cuts)
     builder = MeshBuilder()
-    for a, b in zip(cuts[:-1], cuts[1:]):
+    for a, b in itertools.pairwise(cuts):
         if b - a < 1e-6:
             continue
         mid = (a + b) / 2
@@ -168,7 +169,7 @@ def _skirting(plan: Plan, mats: ShellMaterials) -> StaticMesh:
         parts = [lines] if lines.geom_type == "LineString" else list(getattr(lines, "geoms", [lines]))
         for part in parts:
             coords = np.asarray(part.coords)
-            for p0, p1 in zip(coords[:-1], coords[1:]):
+            for p0, p1 in itertools.pairwise(coords):
                 d = p1 - p0
                 length = float(np.linalg.norm(d))
                 if length < 0.05:

@@ -1,0 +1,111 @@
+"""Rooms through Blender: every material kind builds, daylight passes the window glass, a
+furnished room renders with sane exposure (64x48, draft preset)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from datagen.recipe import RoomRecipe
+from datagen.rooms import build_room
+from datagen.rooms import palettes as pal
+from datagen.rooms.lighting import clipped_share
+from datagen.spec import (
+    MATERIAL_KINDS,
+    CameraSpec,
+    Material,
+    SceneSpec,
+    intrinsics,
+    look_at_cam2world,
+)
+
+pytestmark = pytest.mark.blender
+W, H = 64, 48
+
+
+def _renderer():
+    from datagen.blender.renderer import BlenderRenderer, RenderSettings
+    from datagen.render_presets import preset
+
+    return BlenderRenderer(RenderSettings(preset=preset("draft"), device="cpu"))
+
+
+def _day_room():
+    cfg = dataclasses.replace(RoomRecipe(), types={"bedroom": 1.0}, apartment_prob=0.0,
+                              l_shape_prob=0.0, daylight_prob=1.0, curtain_prob=0.0,
+                              sun_elevation_deg=(25.0, 35.0))
+    for seed in range(20):
+        room = build_room(cfg, np.random.default_rng(seed))
+        if any(op["kind"] == "window" for op in room.meta["openings"]):
+            return room
+    raise AssertionError("no bedroom with a window in 20 seeds")
+
+
+def _camera_facing_window(room) -> CameraSpec:
+    window = next(op for op in room.meta["openings"] if op["kind"] == "window")
+    a, b, n = np.array(window["a"]), np.array(window["b"]), np.array(window["normal"])
+    centre = (a + b) / 2
+    eye = np.array([*(centre + n * 1.6), 1.5])
+    target = np.array([*(centre + n * 0.2), 0.3])
+    return CameraSpec("v00", W, H, intrinsics(W, H, 80.0), look_at_cam2world(eye, target))
+
+
+def test_every_material_kind_builds_and_equal_specs_share():
+    import bpy
+
+    from datagen.blender import bpy_helpers as bh
+    from datagen.blender.materials import build_material
+
+    bh.reset_scene()
+    rng = np.random.default_rng(0)
+    specs = [pal.wood(rng, "floor"), pal.wood(rng), pal.tiles(rng), pal.paint(rng), pal.carpet(rng),
+             pal.metal(rng), pal.glass(rng), pal.marble(rng), pal.plastic(rng),
+             pal.emission((1.0, 0.9, 0.8), 2.0), pal.screen(rng, True),
+             Material((0.7, 0.5, 0.4), (0.6, 0.4, 0.3), 0.01, 0.5, kind="skin")]
+    specs += [pal.fabric(rng, p) for p in ("plain", "stripes", "checks", "noise", "herringbone")]
+    specs += [dataclasses.replace(pal.artwork(rng), pattern="waves")]
+    assert {s.kind for s in specs} == set(MATERIAL_KINDS)
+    for k, spec in enumerate(specs):
+        mat = build_material(f"m{k}", spec)
+        out = mat.node_tree.nodes["Material Output"]
+        assert out.inputs["Surface"].is_linked, spec.kind
+        if spec.kind not in ("glass", "emission"):
+            assert len(mat.node_tree.nodes) > 3, f"{spec.kind}: no texture nodes"
+    a = build_material("x", specs[0], shared=True)
+    b = build_material("y", dataclasses.replace(specs[0]), shared=True)
+    c = build_material("z", specs[1], shared=True)
+    assert a == b != c
+    assert len(bpy.data.materials) == len(specs) + 2
+
+
+def test_daylight_comes_in_through_the_glass():
+    room = _day_room()
+    cam = _camera_facing_window(room)
+    # Only the sun and the sky: no lamps, window fills or glowing shades and screens.
+    room.lights = [light for light in room.lights if light.kind == "SUN"]
+    wall = pal.paint(np.random.default_rng(1))
+    for m in room.meshes:
+        m.materials = [wall if mat.kind == "emission" else mat for mat in m.materials]
+    renderer = _renderer()
+    lit = renderer.render(SceneSpec(0, 0, room, [], [cam]))[0]
+    for m in room.meshes:
+        if m.category == "glass":
+            m.materials = [wall]
+    shut = renderer.render(SceneSpec(0, 0, room, [], [cam]))[0]
+    assert lit.rgb.mean() > 5 * shut.rgb.mean() + 1, (lit.rgb.mean(), shut.rgb.mean())
+
+
+def test_furnished_room_renders_with_sane_exposure():
+    room = build_room(RoomRecipe(), np.random.default_rng(2))
+    c = np.asarray(room.meta["rooms"][0]["rects"][0])
+    centre = np.array([(c[0] + c[2]) / 2, (c[1] + c[3]) / 2])
+    eye = np.array([*(centre - (centre - c[:2]) * 0.7), 1.6])
+    cam = CameraSpec("v00", W, H, intrinsics(W, H, 80.0),
+                     look_at_cam2world(eye, np.array([*centre, 0.8])))
+    view = _renderer().render(SceneSpec(0, 0, room, [], [cam]))[0]
+    assert 20 < view.rgb.mean() < 235
+    assert clipped_share(view.rgb) < 0.15
+    assert (view.depth > 0).all(), "a closed shell: every ray hits something"
+    assert view.rgb.std() > 10, "texture and shading, not a flat image"
