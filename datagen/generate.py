@@ -16,10 +16,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 import datagen
 from datagen import humans
+from datagen.people.keypoints import keypoints2d as people_keypoints2d
 from datagen.progress import Progress
 from datagen.recipe import Recipe
 from datagen.scene import build_scene, scene_seed
@@ -44,21 +43,8 @@ class GenerateError(RuntimeError):
 
 def keypoints2d(spec: SceneSpec, views: list[ViewData]) -> dict[int, dict[str, list]]:
     """Per person, per view: [u, v, visible] with visible 0 = out of frame, 1 = occluded,
-    2 = the pixel at the keypoint shows this person."""
-    out: dict[int, dict[str, list]] = {p.id: {} for p in spec.persons}
-    for cam, view in zip(spec.cameras, views):
-        for person in spec.persons:
-            uv, z = cam.project(person.joints3d)
-            rows = []
-            for (u, v), depth in zip(uv, z):
-                iu, iv = int(np.rint(u)), int(np.rint(v))
-                if depth <= 0 or not (0 <= iu < cam.width and 0 <= iv < cam.height):
-                    vis = 0
-                else:
-                    vis = 2 if int(view.inst[iv, iu]) == person.id else 1
-                rows.append([round(float(u), 3), round(float(v), 3), vis])
-            out[person.id][cam.name] = rows
-    return out
+    2 = visible (depth-tested against the rendered depth, see datagen/people/keypoints.py)."""
+    return people_keypoints2d(spec.persons, spec.cameras, [v.depth for v in views])
 
 
 def scene_record(spec: SceneSpec, views: list[ViewData]) -> dict[str, Any]:

@@ -23,7 +23,8 @@ from datagen.spec import Material, MeshPart
 TOPS = ("tshirt", "long_sleeve", "tank", "jacket")
 BOTTOMS = ("trousers", "shorts", "skirt")
 GARMENTS = TOPS + BOTTOMS + ("dress", "shoes")
-FABRIC_PATTERNS = ("plain", "stripes", "checks", "dots")
+# Patterns of the fabric shader (datagen/blender/materials.py) used for clothes.
+FABRIC_PATTERNS = ("plain", "stripes", "checks", "noise", "waves")
 
 # Linear-RGB clothing colours: neutrals, denim, muted and saturated hues.
 PALETTE = np.array([
@@ -68,16 +69,19 @@ def sample_outfit(rng: np.random.Generator, gender: float, weights: dict[str, fl
 def fabric(rng: np.random.Generator, denim: bool = False) -> Material:
     base = DENIM[rng.integers(len(DENIM))] if denim else PALETTE[rng.integers(len(PALETTE))]
     base = np.clip(base * rng.uniform(0.8, 1.2, 3), 0.005, 0.95)
-    pattern = "plain" if denim else str(rng.choice(FABRIC_PATTERNS, p=[0.5, 0.22, 0.16, 0.12]))
+    pattern = "plain" if denim else str(rng.choice(FABRIC_PATTERNS,
+                                                    p=[0.5, 0.2, 0.14, 0.1, 0.06]))
     if pattern == "plain":
         second = np.clip(base * rng.uniform(0.7, 0.9), 0.003, 0.95)  # weave shading
     else:
         second = np.clip(PALETTE[rng.integers(len(PALETTE))] * rng.uniform(0.8, 1.2, 3), 0.005, 0.95)
     return Material(base_color=tuple(float(c) for c in base),
                     noise_color=tuple(float(c) for c in second),
-                    noise_scale_m=float(rng.uniform(0.004, 0.03) if pattern != "plain"
+                    noise_scale_m=float(rng.uniform(0.008, 0.05) if pattern != "plain"
                                         else rng.uniform(0.002, 0.006)),
-                    roughness=float(rng.uniform(0.6, 0.95)), kind="fabric", pattern=pattern)
+                    roughness=float(rng.uniform(0.6, 0.95)), kind="fabric", pattern=pattern,
+                    params={"angle_deg": float(rng.choice([0.0, 90.0, 45.0])),
+                            "duty": float(rng.uniform(0.3, 0.6))})
 
 
 def region_mask(regions: BodyRegions, garment: str, rng: np.random.Generator) -> np.ndarray:
@@ -123,15 +127,17 @@ THICKNESS = {"tshirt": (0.006, 0.008), "long_sleeve": (0.006, 0.008), "tank": (0
 def smooth_normals(normals: np.ndarray, faces: np.ndarray, iterations: int) -> np.ndarray:
     """Average each vertex normal with its mesh neighbours ``iterations`` times: offsets along
     smoothed normals do not fold in creases (toe gaps, armpits) the way raw normals do."""
-    n = normals.copy()
+    from scipy.sparse import coo_matrix
+
     a, b = faces.ravel(), faces[:, [1, 2, 0]].ravel()  # every directed face edge
-    count = np.bincount(np.concatenate([a, b]), minlength=len(n))[:, None] + 1.0
+    n_vert = len(normals)
+    rows = np.concatenate([a, b, np.arange(n_vert)])
+    cols = np.concatenate([b, a, np.arange(n_vert)])
+    adj = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n_vert, n_vert)).tocsr()
+    adj = adj.multiply(1.0 / np.asarray(adj.sum(axis=1))).tocsr()
+    n = normals
     for _ in range(iterations):
-        acc = n.copy()
-        for c in range(3):
-            acc[:, c] += np.bincount(a, weights=n[b, c], minlength=len(n))
-            acc[:, c] += np.bincount(b, weights=n[a, c], minlength=len(n))
-        n = acc / count
+        n = adj @ n
         n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
     return n
 

@@ -149,8 +149,10 @@ def _seat_places(room: RoomSpec) -> list[tuple[dict, np.ndarray, float, float]]:
         across = np.array([-np.sin(seat.yaw), np.cos(seat.yaw), 0.0])
         for k in range(n):
             off = (k - (n - 1) / 2) * seat.width / n
-            places.append((seat.to_json(), np.asarray(seat.position, float) + off * across,
-                           float(seat.yaw), float(seat.depth)))
+            centre = np.asarray(seat.position, float) + off * across
+            record = {**seat.to_json(), "place": [round(float(c), 4) for c in centre],
+                      "place_width": round(seat.width / n, 4)}
+            places.append((record, centre, float(seat.yaw), float(seat.depth)))
     return places
 
 

@@ -1,0 +1,149 @@
+"""Placing people: on the floor or on seats, never inside each other, furniture or walls."""
+
+import numpy as np
+import pytest
+import trimesh
+from scipy.spatial import cKDTree
+
+from datagen.humans import body_model
+from datagen.people.placement import PlacementError, _count, place_persons
+from datagen.recipe import Recipe, recipe_from_dict
+from datagen.scene import box_room
+from datagen.spec import FloorGrid, Material, Seat, StaticMesh
+
+MAT = Material((0.5, 0.5, 0.5), (0.4, 0.4, 0.4), 0.1, 0.6)
+TOLERANCE = 0.01  # the 1 cm of the people contract
+
+
+def _points(person):
+    return np.concatenate([m.vertices for m in person.meshes]).astype(float)
+
+
+def _box(name, category, lo, hi):
+    box = trimesh.creation.box(bounds=np.array([lo, hi], dtype=float))
+    return StaticMesh(name, category, box.vertices.astype(np.float32), box.faces.astype(np.int32),
+                      [MAT])
+
+
+def _furnished_room():
+    """A 5 x 4 m room with a sofa (seat + backrest + arms) and a table, and their seats."""
+    room = box_room((5.0, 4.0, 2.6), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
+    sofa = [_box("sofa_seat", "sofa", (-1.0, 1.15, 0.0), (1.0, 1.75, 0.45)),
+            _box("sofa_back", "sofa", (-1.0, 1.75, 0.0), (1.0, 1.95, 0.9)),
+            _box("sofa_arm_l", "sofa", (-1.2, 1.15, 0.0), (-1.0, 1.95, 0.62)),
+            _box("sofa_arm_r", "sofa", (1.0, 1.15, 0.0), (1.2, 1.95, 0.62))]
+    table = _box("table", "table", (-0.6, -0.2, 0.0), (0.6, 0.6, 0.75))
+    chair = [_box("chair_seat", "chair", (1.6, -0.25, 0.0), (2.05, 0.25, 0.46)),
+             _box("chair_back", "chair", (2.05, -0.25, 0.0), (2.15, 0.25, 0.95))]
+    room.meshes += sofa + [table] + chair
+    grid = room.free_floor
+    free = grid.free.copy()
+    ys, xs = np.mgrid[0:free.shape[0], 0:free.shape[1]]
+    centres = np.stack([xs, ys], -1) * grid.cell + np.asarray(grid.origin) + grid.cell / 2
+    for m in room.meshes[6:]:
+        lo, hi = m.bounds()
+        inside = np.all((centres >= lo[:2] - 0.1) & (centres <= hi[:2] + 0.1), axis=-1)
+        free &= ~inside
+    room.free_floor = FloorGrid(grid.origin, grid.cell, free)
+    room.seats = [Seat("sofa_seat", "sofa", (0.0, 1.45, 0.45), -np.pi / 2, 2.0, 0.6),
+                  Seat("chair_seat", "chair", (1.82, 0.0, 0.46), np.pi, 0.45, 0.45)]
+    return room
+
+
+def _inside_furniture(points, mesh: StaticMesh) -> float:
+    """Deepest point inside a closed furniture mesh (trimesh containment + distance)."""
+    tm = trimesh.Trimesh(mesh.vertices.astype(float), mesh.faces, process=False)
+    lo, hi = mesh.bounds()
+    near = points[np.all((points > lo) & (points < hi), axis=1)]
+    if len(near) == 0:
+        return 0.0
+    inside = tm.contains(near)
+    if not inside.any():
+        return 0.0
+    return float(trimesh.proximity.closest_point(tm, near[inside])[1].max())
+
+
+def _check_scene(room, persons, furniture=()):
+    pts = [_points(p) for p in persons]
+    for p, v in zip(persons, pts):
+        assert room.contains(v[:, :2]).all(), f"person {p.id} is in a wall"
+        low = v[:, 2].min()
+        assert low > -TOLERANCE, f"person {p.id} sunk {-low * 100:.1f} cm into the floor"
+        if p.seat is None:
+            assert low < TOLERANCE, f"person {p.id} floats {low * 100:.1f} cm"
+        for m in furniture:
+            depth = _inside_furniture(v, m)
+            assert depth <= TOLERANCE, f"person {p.id} is {depth * 100:.1f} cm inside {m.name}"
+    for i in range(len(pts)):
+        tree = cKDTree(pts[i])
+        for j in range(i + 1, len(pts)):
+            gap, _ = tree.query(pts[j], distance_upper_bound=TOLERANCE)
+            assert not np.isfinite(gap).any(), f"persons {i + 1} and {j + 1} interpenetrate"
+
+
+def test_no_interpenetration_over_100_seeded_scenes_of_six_people():
+    body = body_model()
+    recipe = Recipe()
+    total = 0
+    for seed in range(100):
+        rng = np.random.default_rng(seed)
+        room = box_room((rng.uniform(4.5, 7.0), rng.uniform(4.0, 6.0), 2.6), MAT, MAT, MAT,
+                        100.0, (1.0, 1.0, 1.0))
+        persons = place_persons(recipe, room, rng, body, count=6)
+        assert len(persons) == 6
+        _check_scene(room, persons)
+        total += len(persons)
+    assert total == 600
+
+
+def test_sitters_sit_on_seats_and_nobody_enters_furniture():
+    body = body_model()
+    recipe = recipe_from_dict({"persons": {"sitting_prob": 0.9}})
+    sat = 0
+    for seed in range(4):
+        room = _furnished_room()
+        persons = place_persons(recipe, room, np.random.default_rng(seed), body, count=4)
+        _check_scene(room, persons, room.meshes[6:])
+        for p in persons:
+            if p.seat is None:
+                continue
+            sat += 1
+            assert p.pose["family"] == "sitting"
+            seat_z = p.seat["position"][2]
+            body_v = p.meshes[0].vertices
+            rel = body_v[:, :2] - np.array(p.seat["place"][:2])
+            yaw = p.seat["yaw"]
+            along = rel @ [np.cos(yaw), np.sin(yaw)]
+            across = rel @ [-np.sin(yaw), np.cos(yaw)]
+            # The middle of the seat, where the buttocks and thighs rest.
+            on_seat = (np.abs(along) < p.seat["depth"] / 4) & (np.abs(across) < 0.15)
+            on_seat &= body_v[:, 2] > seat_z - 0.1
+            lowest = body_v[on_seat, 2].min()
+            assert seat_z - TOLERANCE < lowest < seat_z + 0.03, "buttocks on the seat surface"
+            assert np.isclose(p.yaw, p.seat["yaw"])
+            # Faces the way the seat faces: the nose is ahead of the pelvis along the yaw.
+            nose, hips = p.joints3d[0], p.joints3d[11:13].mean(axis=0)
+            facing = np.array([np.cos(p.yaw), np.sin(p.yaw)])
+            assert np.dot(nose[:2] - hips[:2], facing) > 0.0
+    assert sat >= 4
+
+
+def test_standing_people_face_into_the_room_and_spread_out():
+    body = body_model()
+    rng = np.random.default_rng(11)
+    room = box_room((6.0, 5.0, 2.7), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
+    persons = place_persons(Recipe(), room, rng, body, count=6)
+    xy = np.array([p.position for p in persons])
+    assert np.ptp(xy, axis=0).min() > 1.0, "spread over the room"
+    toward = -xy / np.linalg.norm(xy, axis=1, keepdims=True)
+    facing = np.stack([np.cos([p.yaw for p in persons]), np.sin([p.yaw for p in persons])], 1)
+    assert np.mean(np.sum(toward * facing, axis=1)) > 0.3
+
+
+def test_count_prior_and_full_rooms():
+    rng = np.random.default_rng(0)
+    counts = [_count(rng, 1, 8, 5.0) for _ in range(2000)]
+    assert min(counts) >= 1 and max(counts) <= 8 and 4.5 < np.mean(counts) < 5.5
+    tiny = box_room((0.4, 0.4, 2.5), MAT, MAT, MAT, 50.0, (1.0, 1.0, 1.0))
+    with pytest.raises(PlacementError, match="no room for even one person"):
+        place_persons(Recipe(), tiny, np.random.default_rng(0), body_model(), count=2)
