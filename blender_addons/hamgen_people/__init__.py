@@ -1,12 +1,20 @@
-"""Blender add-on: add Anny people carrying the dataset's DensePose attributes, in the GUI.
+"""Blender add-on: Anny people exactly as ``hamgen generate`` makes them, in the GUI.
 
-Install: Edit > Preferences > Add-ons > Install from disk, pick this folder zipped, with the
-``hamgen`` package (``pip install -e .``) importable from Blender's Python. The people are the
-same meshes ``hamgen generate`` renders: template coordinates (``hg_template``, per vertex),
-DensePose part (``hg_part``, per face) and Anny's UVs, wired to the same AOVs.
+Install: zip this folder (``python -m blender_addons.build`` writes ``dist/hamgen_people.zip``),
+then Edit > Preferences > Add-ons > Install from Disk, with the ``hamgen`` package importable
+from Blender's Python (``pip install -e .`` with Blender's interpreter). The sidebar tab
+"hamgen" (View3D > N) then has:
+
+- Person: phenotype sliders (Anny's gender, age, height, weight, muscle, proportions), skin and
+  look seed; outfit (top, bottom, dress, shoes) and hair style; pose: a built-in pose family or an
+  AMASS .npz (SMPL-H or SMPL-X) and its frame; "Add Anny Person" at the 3D cursor and
+  "Rebuild Active Person" (re-dress / re-pose the selected one).
+- Annotation passes: "Set Up Passes" enables Z, Object Index and the DensePose AOVs
+  (``hg_template``, ``hg_uv``, ``hg_part``) the dataset renders.
+
+Everything is built by the pipeline's own code (``datagen.people`` and
+``datagen.blender.person_builder``); this module is only properties, operators and panels.
 """
-
-from __future__ import annotations
 
 import bpy
 import numpy as np
@@ -14,66 +22,269 @@ import numpy as np
 bl_info = {
     "name": "hamgen people",
     "author": "hamgen contributors",
-    "version": (0, 1, 0),
+    "version": (0, 2, 0),
     "blender": (5, 0, 0),
-    "location": "View3D > Add > Mesh > Anny Person",
-    "description": "Add a standing Anny person with DensePose attributes and AOV outputs",
+    "location": "View3D > Sidebar > hamgen; View3D > Add > Mesh > Anny Person",
+    "description": "Anny people with garments, hair, AMASS or library poses and DensePose AOVs",
     "category": "Add Mesh",
 }
 
+_TOPS = [("NONE", "None", ""), ("tshirt", "T-shirt", ""), ("long_sleeve", "Long sleeve", ""),
+         ("tank", "Tank top", ""), ("jacket", "Jacket", "")]
+_BOTTOMS = [("NONE", "None", ""), ("trousers", "Trousers", ""), ("shorts", "Shorts", ""),
+            ("skirt", "Skirt", "")]
+_HAIR = [(s, s.capitalize(), "") for s in ("short", "long", "ponytail", "bun", "bald")]
+_FAMILIES = [(f, f.capitalize(), "") for f in ("standing", "walking", "sitting", "crouching",
+                                                "reaching", "waving", "leaning", "lying")]
 
-def add_person(context: bpy.types.Context, seed: int, arm_down_deg: float,
-               elbow_deg: float) -> bpy.types.Object:
-    """Link a new person mesh at the 3D cursor; phenotype drawn from ``seed``."""
-    from datagen.blender import bpy_helpers as bh
-    from datagen.blender.person_builder import AOV_PART, AOV_TEMPLATE, AOV_UV
-    from datagen.humans import body_model, sample_phenotype
+
+class HamgenPersonSettings(bpy.types.PropertyGroup):
+    gender: bpy.props.FloatProperty(name="Gender (0 male, 1 female)", default=0.5, min=0, max=1)
+    age: bpy.props.FloatProperty(name="Age (0 baby, 2/3 = 25 y, 1 = 90 y)", default=0.7, min=0,
+                                 max=1)
+    height: bpy.props.FloatProperty(name="Height", default=0.4, min=0, max=1)
+    weight: bpy.props.FloatProperty(name="Weight", default=0.5, min=0, max=1)
+    muscle: bpy.props.FloatProperty(name="Muscle", default=0.5, min=0, max=1)
+    proportions: bpy.props.FloatProperty(name="Proportions", default=0.5, min=0, max=1)
+    seed: bpy.props.IntProperty(name="Look seed (skin, colours)", default=0, min=0)
+    top: bpy.props.EnumProperty(name="Top", items=_TOPS, default="tshirt")
+    bottom: bpy.props.EnumProperty(name="Bottom", items=_BOTTOMS, default="trousers")
+    dress: bpy.props.BoolProperty(name="Dress", default=False)
+    shoes: bpy.props.BoolProperty(name="Shoes", default=True)
+    hair: bpy.props.EnumProperty(name="Hair", items=_HAIR, default="short")
+    pose_source: bpy.props.EnumProperty(name="Pose", items=[
+        ("LIBRARY", "Built-in pose", "A pose family of the built-in library"),
+        ("AMASS", "AMASS file", "A frame of an AMASS .npz (SMPL-H or SMPL-X)")])
+    family: bpy.props.EnumProperty(name="Family", items=_FAMILIES, default="standing")
+    amass_path: bpy.props.StringProperty(name="AMASS .npz", subtype="FILE_PATH")
+    amass_frame: bpy.props.IntProperty(name="Frame", default=0, min=0)
+    yaw_deg: bpy.props.FloatProperty(name="Facing (deg, 0 = +X)", default=-90.0)
+
+
+def _settings_dict(s: HamgenPersonSettings) -> dict:
+    return {k: getattr(s, k) for k in s.__annotations__}
+
+
+def build_person(settings: dict, person_id: int = 1, location=(0.0, 0.0, 0.0)):
+    """The :class:`~datagen.spec.PersonSpec` for add-on ``settings`` (a plain dict, so tests and
+    scripts can call it): same look, garments, hair and retargeting as the pipeline."""
+    from datagen.humans import body_model
+    from datagen.people import garments as gm
+    from datagen.people.amass import load_amass
+    from datagen.people.person import Look, build_local_person
+    from datagen.people.phenotypes import Phenotype, age_years, sample_skin
+    from datagen.people.poses import library_pose
 
     body = body_model()
-    phenotype = sample_phenotype(np.random.default_rng(seed), body.phenotype_labels)
-    verts, _joints = body.standing(phenotype, arm_down_deg, elbow_deg)
-    obj = bh.mesh_object(f"anny_{seed}", verts, body.faces, corner_uv=body.face_uv,
-                         point_vectors={AOV_TEMPLATE: body.template},
-                         face_floats={AOV_PART: body.face_part.astype(np.float32)})
-    mat = bh.principled_material(f"anny_{seed}_skin", (0.8, 0.6, 0.5), 0.5)
-    bh.add_aov_outputs(mat, {AOV_TEMPLATE: AOV_TEMPLATE}, {AOV_PART: AOV_PART}, uv_aov=AOV_UV)
-    obj.data.materials.append(mat)
-    obj.location = context.scene.cursor.location
-    for key, value in phenotype.items():
-        obj[f"anny_{key}"] = value
-    context.collection.objects.link(obj)
-    return obj
+    values = {k: float(settings[k]) for k in body.phenotype_labels}
+    years = age_years(values["age"])
+    group = "child" if years < 18 else ("elder" if years >= 70 else "adult")
+    rest_height = float(np.ptp(body.rest(values).vertices[:, 2]))
+    rng = np.random.default_rng(int(settings["seed"]))
+    dress = bool(settings["dress"])
+    outfit = gm.Outfit(top=None if dress or settings["top"] == "NONE" else settings["top"],
+                       bottom=None if dress or settings["bottom"] == "NONE" else settings["bottom"],
+                       dress=dress, shoes=bool(settings["shoes"]))
+    look = Look(Phenotype(values, group, years, rest_height), sample_skin(rng), outfit,
+                settings["hair"], int(rng.integers(2**63)))
+    if settings["pose_source"] == "AMASS":
+        motion = load_amass(bpy.path.abspath(settings["amass_path"]))
+        frame = min(int(settings["amass_frame"]), motion.frames - 1)
+        motion = motion.frame(frame)
+        loose = True
+    else:
+        motion = library_pose(settings["family"], rng)
+        loose = settings["family"] not in ("sitting", "crouching", "lying")
+    local = build_local_person(body, look, motion, loose_ok=loose)
+    return local.placed(person_id, (float(location[0]), float(location[1])),
+                        float(np.deg2rad(settings["yaw_deg"])), z=float(location[2]))
+
+
+def add_person(context: bpy.types.Context, settings: dict) -> bpy.types.Collection:
+    """Link a new person (a collection of body, garment and hair objects) at the 3D cursor."""
+    from datagen.blender.person_builder import person_objects
+
+    existing = [c for c in bpy.data.collections if "hamgen_person_id" in c]
+    pid = 1 + max((int(c["hamgen_person_id"]) for c in existing), default=0)
+    spec = build_person(settings, pid, tuple(context.scene.cursor.location))
+    coll = bpy.data.collections.new(f"Anny Person {pid}")
+    coll["hamgen_person_id"] = pid
+    coll["hamgen_settings"] = {k: v for k, v in settings.items()}
+    coll["hamgen_pose_source"] = spec.pose_source
+    context.scene.collection.children.link(coll)
+    for obj in person_objects(spec):
+        coll.objects.link(obj)
+        if obj["hamgen_role"] == "body":
+            for key, value in spec.phenotype.items():
+                obj[f"anny_{key}"] = value
+    return coll
+
+
+def _person_collection(obj):
+    if obj is None:
+        return None
+    for coll in obj.users_collection:
+        if "hamgen_person_id" in coll:
+            return coll
+    return None
+
+
+def setup_annotation_passes(scene: bpy.types.Scene) -> None:
+    """Cycles with the data passes the dataset renders: Z, Object Index (= person ID) and the
+    DensePose AOVs."""
+    from datagen.blender.person_builder import AOV_PART, AOV_TEMPLATE, AOV_UV
+
+    scene.render.engine = "CYCLES"
+    layer = scene.view_layers[0]
+    layer.use_pass_z = True
+    layer.use_pass_object_index = True
+    have = {a.name for a in layer.aovs}
+    for name, kind in ((AOV_TEMPLATE, "COLOR"), (AOV_UV, "COLOR"), (AOV_PART, "VALUE")):
+        if name not in have:
+            aov = layer.aovs.add()
+            aov.name, aov.type = name, kind
 
 
 class HAMGEN_OT_add_person(bpy.types.Operator):
-    """Add a standing Anny person with the dataset's DensePose attributes"""
+    """Add an Anny person with the panel's phenotype, outfit, hair and pose"""
 
-    bl_idname = "mesh.hamgen_add_person"
-    bl_label = "Anny Person"
-    bl_options = {"REGISTER", "UNDO"}
-
-    seed: bpy.props.IntProperty(name="Seed", default=0, min=0)
-    arm_down_deg: bpy.props.FloatProperty(name="Arms down", default=35.0, min=0.0, max=80.0)
-    elbow_deg: bpy.props.FloatProperty(name="Elbow bend", default=15.0, min=0.0, max=120.0)
+    bl_idname = "hamgen.add_person"
+    bl_label = "Add Anny Person"
+    bl_options = {"REGISTER", "UNDO"}  # noqa: RUF012 (a set, as Blender expects)
 
     def execute(self, context):
-        obj = add_person(context, self.seed, self.arm_down_deg, self.elbow_deg)
-        for other in context.selected_objects:
-            other.select_set(False)
-        obj.select_set(True)
-        context.view_layer.objects.active = obj
+        try:
+            coll = add_person(context, _settings_dict(context.scene.hamgen_person))
+        except (ValueError, OSError) as exc:  # e.g. a bad AMASS file: its message names it
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        for obj in context.selected_objects:
+            obj.select_set(False)
+        body = next(o for o in coll.objects if o["hamgen_role"] == "body")
+        body.select_set(True)
+        context.view_layer.objects.active = body
         return {"FINISHED"}
 
 
+class HAMGEN_OT_rebuild_person(bpy.types.Operator):
+    """Re-dress and re-pose the active person with the panel's current settings"""
+
+    bl_idname = "hamgen.rebuild_person"
+    bl_label = "Rebuild Active Person"
+    bl_options = {"REGISTER", "UNDO"}  # noqa: RUF012 (a set, as Blender expects)
+
+    def execute(self, context):
+        coll = _person_collection(context.view_layer.objects.active)
+        if coll is None:
+            self.report({"ERROR"}, "the active object is not an Anny person")
+            return {"CANCELLED"}
+        pid = int(coll["hamgen_person_id"])
+        from datagen.blender.person_builder import person_objects
+
+        try:
+            spec = build_person(_settings_dict(context.scene.hamgen_person), pid,
+                                tuple(context.scene.cursor.location))
+        except (ValueError, OSError) as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        for obj in list(coll.objects):
+            bpy.data.objects.remove(obj, do_unlink=True)
+        for obj in person_objects(spec):
+            coll.objects.link(obj)
+        coll["hamgen_settings"] = _settings_dict(context.scene.hamgen_person)
+        coll["hamgen_pose_source"] = spec.pose_source
+        return {"FINISHED"}
+
+
+class HAMGEN_OT_setup_passes(bpy.types.Operator):
+    """Enable the dataset's annotation passes (Z, Object Index, DensePose AOVs)"""
+
+    bl_idname = "hamgen.setup_passes"
+    bl_label = "Set Up Passes"
+
+    def execute(self, context):
+        setup_annotation_passes(context.scene)
+        return {"FINISHED"}
+
+
+class HAMGEN_OT_add_person_menu(bpy.types.Operator):
+    """Add a standing Anny person (phenotype drawn from a seed) with DensePose attributes"""
+
+    bl_idname = "mesh.hamgen_add_person"
+    bl_label = "Anny Person"
+    bl_options = {"REGISTER", "UNDO"}  # noqa: RUF012 (a set, as Blender expects)
+
+    seed: bpy.props.IntProperty(name="Seed", default=0, min=0)
+
+    def execute(self, context):
+        from datagen.humans import body_model
+        from datagen.people.person import height_table
+        from datagen.people.phenotypes import sample_phenotype
+
+        rng = np.random.default_rng(self.seed)
+        body = body_model()
+        settings = _settings_dict(context.scene.hamgen_person)
+        settings.update(sample_phenotype(rng, height_table(body)).values, seed=self.seed)
+        coll = add_person(context, settings)
+        body_obj = next(o for o in coll.objects if o["hamgen_role"] == "body")
+        for obj in context.selected_objects:
+            obj.select_set(False)
+        body_obj.select_set(True)
+        context.view_layer.objects.active = body_obj
+        return {"FINISHED"}
+
+
+class HAMGEN_PT_people(bpy.types.Panel):
+    bl_label = "Anny People"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "hamgen"
+
+    def draw(self, context):
+        s = context.scene.hamgen_person
+        col = self.layout.column()
+        col.label(text="Phenotype")
+        for key in ("gender", "age", "height", "weight", "muscle", "proportions", "seed"):
+            col.prop(s, key)
+        col.separator()
+        col.label(text="Outfit")
+        col.prop(s, "dress")
+        if not s.dress:
+            col.prop(s, "top")
+            col.prop(s, "bottom")
+        col.prop(s, "shoes")
+        col.prop(s, "hair")
+        col.separator()
+        col.prop(s, "pose_source")
+        if s.pose_source == "AMASS":
+            col.prop(s, "amass_path")
+            col.prop(s, "amass_frame")
+        else:
+            col.prop(s, "family")
+        col.prop(s, "yaw_deg")
+        col.separator()
+        col.operator(HAMGEN_OT_add_person.bl_idname, icon="OUTLINER_OB_ARMATURE")
+        col.operator(HAMGEN_OT_rebuild_person.bl_idname, icon="FILE_REFRESH")
+        col.operator(HAMGEN_OT_setup_passes.bl_idname, icon="RENDERLAYERS")
+
+
 def _menu(self, context):
-    self.layout.operator(HAMGEN_OT_add_person.bl_idname, icon="OUTLINER_OB_ARMATURE")
+    self.layout.operator(HAMGEN_OT_add_person_menu.bl_idname, icon="OUTLINER_OB_ARMATURE")
+
+
+_CLASSES = (HamgenPersonSettings, HAMGEN_OT_add_person, HAMGEN_OT_rebuild_person,
+            HAMGEN_OT_setup_passes, HAMGEN_OT_add_person_menu, HAMGEN_PT_people)
 
 
 def register() -> None:
-    bpy.utils.register_class(HAMGEN_OT_add_person)
+    for cls in _CLASSES:
+        bpy.utils.register_class(cls)
+    bpy.types.Scene.hamgen_person = bpy.props.PointerProperty(type=HamgenPersonSettings)
     bpy.types.VIEW3D_MT_mesh_add.append(_menu)
 
 
 def unregister() -> None:
     bpy.types.VIEW3D_MT_mesh_add.remove(_menu)
-    bpy.utils.unregister_class(HAMGEN_OT_add_person)
+    del bpy.types.Scene.hamgen_person
+    for cls in reversed(_CLASSES):
+        bpy.utils.unregister_class(cls)
