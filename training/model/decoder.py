@@ -29,28 +29,37 @@ def token_positions(gh: int, gw: int, device=None) -> torch.Tensor:
 
 class RoPE2D(nn.Module):
     """2D rotary position embedding. ``forward(x, pos)``: x B x heads x N x d (d divisible by 4),
-    pos N x 2 (row, col) -> x rotated. The first d/2 channels encode the row, the rest the column;
-    within each half, channel pairs (j, j + d/4) rotate at frequency ``base^(-4j/d)``."""
+    ``pos`` N x 2 (row, col) positions, or the tables :meth:`tables` made from them (computed once
+    per forward and shared by all blocks) -> x rotated. The first d/2 channels encode the row, the
+    rest the column; within each half, channel pairs (j, j + d/4) rotate at ``base^(-4j/d)``."""
 
     def __init__(self, base: float = 100.0) -> None:
         super().__init__()
         self.base = float(base)
 
-    def _rotate(self, x: torch.Tensor, p: torch.Tensor) -> torch.Tensor:
-        d = x.shape[-1]
-        inv = 1.0 / (self.base ** (torch.arange(0, d, 2, device=x.device, dtype=torch.float32) / d))
-        angle = p.to(torch.float32)[:, None] * inv[None, :]  # N x d/2
-        angle = torch.cat([angle, angle], dim=-1)  # N x d
-        cos, sin = angle.cos().to(x.dtype), angle.sin().to(x.dtype)
-        x1, x2 = x[..., : d // 2], x[..., d // 2:]
-        return x * cos + torch.cat([-x2, x1], dim=-1) * sin
-
-    def forward(self, x: torch.Tensor, pos: torch.Tensor) -> torch.Tensor:
-        d = x.shape[-1]
+    def tables(self, pos: torch.Tensor, d: int, dtype=torch.float32) -> tuple[torch.Tensor, ...]:
+        """(cos_row, sin_row, cos_col, sin_col), each N x d/2, for head dim ``d``."""
         if d % 4:
             raise ValueError(f"RoPE2D needs a head dim divisible by 4, got {d}")
-        y, xx = x[..., : d // 2], x[..., d // 2:]
-        return torch.cat([self._rotate(y, pos[:, 0]), self._rotate(xx, pos[:, 1])], dim=-1)
+        half = d // 2
+        inv = 1.0 / (self.base ** (torch.arange(0, half, 2, device=pos.device, dtype=torch.float32) / half))
+        out = []
+        for axis in (0, 1):
+            angle = pos[:, axis].to(torch.float32)[:, None] * inv[None, :]
+            angle = torch.cat([angle, angle], dim=-1)  # N x d/2
+            out += [angle.cos().to(dtype), angle.sin().to(dtype)]
+        return tuple(out)
+
+    @staticmethod
+    def _rotate(x: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor) -> torch.Tensor:
+        h = x.shape[-1] // 2
+        return x * cos + torch.cat([-x[..., h:], x[..., :h]], dim=-1) * sin
+
+    def forward(self, x: torch.Tensor, pos) -> torch.Tensor:
+        d = x.shape[-1]
+        tabs = self.tables(pos, d, x.dtype) if torch.is_tensor(pos) else pos
+        cy, sy, cx, sx = (t.to(x.dtype) for t in tabs)
+        return torch.cat([self._rotate(x[..., : d // 2], cy, sy), self._rotate(x[..., d // 2:], cx, sx)], dim=-1)
 
 
 class CrossAttention(nn.Module):

@@ -149,7 +149,10 @@ class HAMSt3R(nn.Module):
 
     def decode(self, f1: torch.Tensor, f2: torch.Tensor, grid: tuple[int, int]) -> tuple[torch.Tensor, torch.Tensor]:
         """Encoder tokens of both views (B x N x De) -> final decoder tokens (B x N x Dd)."""
+        rope = self.dec_blocks[0].attn.rope if len(self.dec_blocks) else None
         pos = token_positions(*grid, device=f1.device)
+        if rope is not None:  # the rotation tables once for all blocks
+            pos = rope.tables(pos, self.config.dec_dim // self.config.dec_heads)
         x1, x2 = self.decoder_embed(f1), self.decoder_embed(f2)
         for blk1, blk2 in zip(self.dec_blocks, self.dec_blocks2):
             x1, x2 = blk1(x1, x2, pos, pos), blk2(x2, x1, pos, pos)
