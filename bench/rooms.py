@@ -32,15 +32,16 @@ def main() -> None:
     cam = CameraSpec("v00", 64, 48, intrinsics(64, 48, 60.0),
                      look_at_cam2world(np.array([0.0, -1.0, 1.5]), np.array([0.0, 1.0, 1.0])))
     build_room(RoomRecipe(), np.random.default_rng(10_000))  # warm caches (imports, templates)
-    spec_s, spec_cpu_s, blender_s, objects, faces, materials = [], [], [], [], [], []
+    spec_s, spec_cpu_s, blender_s, blender_cpu_s, objects, faces, materials = [], [], [], [], [], [], []
     for seed in range(args.seeds):
         t0, c0 = time.perf_counter(), time.process_time()
         room = build_room(RoomRecipe(), np.random.default_rng(seed))
         spec_s.append(time.perf_counter() - t0)
         spec_cpu_s.append(time.process_time() - c0)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         built = renderer.build(SceneSpec(index=seed, seed=seed, room=room, persons=[], cameras=[cam]))
         blender_s.append(time.perf_counter() - t0)
+        blender_cpu_s.append(time.process_time() - c0)
         import bpy
 
         materials.append(len(bpy.data.materials))
@@ -53,7 +54,8 @@ def main() -> None:
               flush=True)
     print(f"\nmedian over {args.seeds} seeds: spec {np.median(spec_s):.3f} s "
           f"(cpu {np.median(spec_cpu_s):.3f} s), Blender build {np.median(blender_s):.3f} s "
-          f"(max {max(blender_s):.3f} s); objects per room {np.median(objects):.0f} "
+          f"(cpu {np.median(blender_cpu_s):.3f} s, max {max(blender_s):.3f} s); "
+          f"objects per room {np.median(objects):.0f} "
           f"(min {min(objects)}, max {max(objects)}), faces {np.median(faces):.0f} "
           f"(max {max(faces)})")
     print(f"load average {os.getloadavg()}, {os.cpu_count()} CPUs")

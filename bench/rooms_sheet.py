@@ -23,35 +23,49 @@ from datagen.scene import scene_seed
 from datagen.spec import CameraSpec, RoomSpec, SceneSpec, intrinsics, look_at_cam2world
 
 WIDTH, HEIGHT = 518, 392  # overridden by --half for quick looks
+SHELL = {"floor", "ceiling", "wall", "skirting", "door_frame", "door", "window", "glass"}
 
 
 def overview_camera(room: RoomSpec, rng: np.random.Generator) -> CameraSpec:
-    """A camera at eye height in the free corner of the first room that sees most of it."""
+    """A camera at eye height in the first room that sees the most furniture: candidates in
+    from its corners and wall midpoints, each looking across the room; scored by how many
+    pieces' centres project into the image (ties broken by viewing distance)."""
     rects = room.meta["rooms"][0]["rects"]
     x0 = min(r[0] for r in rects)
     y0 = min(r[1] for r in rects)
     x1 = max(r[2] for r in rects)
     y1 = max(r[3] for r in rects)
     boxes = room.obstacles()
+    centres = np.array([m.vertices.mean(axis=0) for m in room.meshes if m.category not in SHELL])
+    z = min(1.65, room.height - 0.3)
+    mid = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
+    anchors = [(x0, y0), (x1, y0), (x0, y1), (x1, y1), (mid[0], y0), (mid[0], y1), (x0, mid[1]),
+               (x1, mid[1])]
     best = None
-    for cx, cy, tx, ty in ((x0, y0, x1, y1), (x1, y0, x0, y1), (x0, y1, x1, y0), (x1, y1, x0, y0)):
-        for inset in (0.3, 0.6, 0.9, 1.2, 1.5, 1.8, 2.1):
-            eye = np.array([cx + np.sign(tx - cx) * inset, cy + np.sign(ty - cy) * inset,
-                            min(1.65, room.height - 0.3)])
-            if not room.contains(eye[None, :2], 0.2)[0]:
+    for ax, ay in anchors:
+        inward = mid - np.array([ax, ay])
+        inward /= max(np.linalg.norm(inward), 1e-9)
+        for inset in (0.35, 0.7, 1.0, 1.4):
+            eye = np.array([ax + inward[0] * inset * 1.2, ay + inward[1] * inset * 1.2, z])
+            if not room.contains(eye[None, :2], 0.25)[0]:
                 continue
-            if any(np.all(eye >= lo - 0.1) and np.all(eye <= hi + 0.1) for _, lo, hi in boxes):
+            if any(np.all(eye >= lo - 0.15) and np.all(eye <= hi + 0.15) for _, lo, hi in boxes):
                 continue
-            score = np.hypot(tx - cx, ty - cy) - inset + rng.uniform(0, 0.3)
-            if best is None or score > best[0]:
-                best = (score, eye, np.array([(cx + 2 * tx) / 3, (cy + 2 * ty) / 3, 0.9]))
-            break
+            far = np.array([ax, ay]) + inward * np.hypot(x1 - x0, y1 - y0) * 0.75
+            for target in (np.array([*mid, 0.8]), np.array([*far, 0.9])):
+                cam = CameraSpec("v00", WIDTH, HEIGHT, intrinsics(WIDTH, HEIGHT, 80.0),
+                                 look_at_cam2world(eye, target))
+                uv, depth = cam.project(centres) if len(centres) else (np.zeros((0, 2)), np.zeros(0))
+                seen = (depth > 0.5) & (uv[:, 0] > 0) & (uv[:, 0] < WIDTH) & (uv[:, 1] > 0) \
+                    & (uv[:, 1] < HEIGHT)
+                score = seen.sum() + 0.1 * np.linalg.norm(target[:2] - eye[:2]) + rng.uniform(0, 0.05)
+                if best is None or score > best[0]:
+                    best = (score, cam)
     if best is None:
-        c = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
-        best = (0, np.array([c[0], c[1], room.height * 0.6]), np.array([x1, y1, 0.9]))
-    _, eye, target = best
-    return CameraSpec(name="v00", width=WIDTH, height=HEIGHT, K=intrinsics(WIDTH, HEIGHT, 80.0),
-                      cam2world=look_at_cam2world(eye, target))
+        return CameraSpec("v00", WIDTH, HEIGHT, intrinsics(WIDTH, HEIGHT, 80.0),
+                          look_at_cam2world(np.array([*mid, room.height * 0.6]),
+                                            np.array([x1, y1, 0.9])))
+    return best[1]
 
 
 def main() -> None:
@@ -62,6 +76,8 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("docs/rooms-contact-sheet.png"))
     parser.add_argument("--columns", type=int, default=4)
     parser.add_argument("--half", action="store_true", help="259x196 tiles, for a quick look")
+    parser.add_argument("--people", action="store_true",
+                        help="whole scenes (people placed by datagen.scene), overview camera")
     args = parser.parse_args()
     global WIDTH, HEIGHT
     if args.half:
@@ -76,17 +92,22 @@ def main() -> None:
     for index in range(args.first, args.first + args.count):
         rng = np.random.default_rng(scene_seed(recipe.seed, index))
         t0 = time.perf_counter()
-        room = build_room(recipe.room, rng)
+        if args.people:
+            from datagen.scene import build_scene
+
+            scene = build_scene(recipe, index)
+            room, persons = scene.room, scene.persons
+        else:
+            room, persons = build_room(recipe.room, rng), []
         t_spec = time.perf_counter() - t0
         cam = overview_camera(room, rng)
-        spec = SceneSpec(index=index, seed=recipe.seed, room=room, persons=[], cameras=[cam])
+        spec = SceneSpec(index=index, seed=recipe.seed, room=room, persons=persons, cameras=[cam])
         t0 = time.perf_counter()
         view = renderer.render(spec)[0]
         t_render = time.perf_counter() - t0
         share = clipped_share(view.rgb)
         types = "+".join(r["type"] for r in room.meta["rooms"])
-        n_obj = sum(1 for m in room.meshes if m.category not in
-                    ("floor", "ceiling", "wall", "skirting", "door_frame", "window", "glass", "door"))
+        n_obj = sum(1 for m in room.meshes if m.category not in SHELL)
         print(f"scene {index}: {types:28s} objects {n_obj:3d} faces {room.meta['faces']:6d} "
               f"spec {t_spec:.3f} s render {t_render:5.1f} s clipped {100 * share:.2f} % "
               f"{'day' if room.meta['daylight'] else 'night'}", flush=True)

@@ -27,6 +27,7 @@ from datagen.shards import ViewData
 from datagen.spec import LightSpec, RoomSpec, SceneSpec, StaticMesh
 NO_HIT_DEPTH = 1e9  # Cycles writes 1e10 where a ray escapes
 DATA_PASS_FILTER_WIDTH = 0.01  # px: the single sample sits on the pixel centre
+SMOOTH_ANGLE_RAD = 0.6  # room meshes: edges sharper than ~34 deg are shaded flat
 
 
 @dataclasses.dataclass
@@ -267,6 +268,9 @@ def _build_room(scene: bpy.types.Scene, room: RoomSpec) -> None:
 
 def _static_object(mesh: StaticMesh) -> bpy.types.Object:
     obj = bh.mesh_object(mesh.name, mesh.vertices, mesh.faces, smooth=False)
+    # Round parts (cylinders, cushions, leaves) shade smooth, box edges stay sharp.
+    obj.data.shade_smooth()
+    obj.data.set_sharp_from_angle(angle=SMOOTH_ANGLE_RAD)
     for k, material in enumerate(mesh.materials):
         # Rooms repeat materials across pieces: equal specs share one Blender material.
         obj.data.materials.append(build_material(f"{mesh.name}_mat{k}", material, shared=True))

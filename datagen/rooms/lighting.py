@@ -69,7 +69,7 @@ def sample_lighting(rng: np.random.Generator, daylight_prob: float,
         sun_elevation_deg=float(rng.uniform(*sun_elevation_deg)),
         sun_azimuth_deg=float(rng.uniform(0.0, 360.0)),
         sun_strength=float(rng.uniform(1.5, 3.5)),
-        sky_strength=float(rng.uniform(0.08, 0.2)),
+        sky_strength=float(rng.uniform(0.04, 0.1)),
         lamps_on=bool(rng.random() < (0.4 if daylight else 0.95)),
         window_w_per_m2=float(rng.uniform(2.5, 6.0)) * scale,
     )
@@ -108,7 +108,7 @@ def wall_radiance(lamp_w: float, sun_w: float, surface_m2: float, mean_albedo: f
     return wall_albedo * irradiance / np.pi
 
 
-def exposure_scale(rng: np.random.Generator, radiance: float, target: tuple[float, float] = (0.45, 0.9),
+def exposure_scale(rng: np.random.Generator, radiance: float, target: tuple[float, float] = (0.4, 0.8),
                    limits: tuple[float, float] = (0.25, 3.0)) -> float:
     """Factor for the room's lamp powers that brings the estimated wall radiance to a random
     target. Calibrated against renders (Standard view transform, bench/rooms_sheet.py):

@@ -18,7 +18,7 @@ WOOD_TONES = {
     "pine": (0.60, 0.40, 0.18),
 }
 PAINT_TONES = {
-    "white": (0.80, 0.79, 0.75), "warm_white": (0.78, 0.72, 0.60), "grey": (0.45, 0.45, 0.45),
+    "white": (0.74, 0.73, 0.70), "warm_white": (0.72, 0.67, 0.56), "grey": (0.45, 0.45, 0.45),
     "greige": (0.55, 0.50, 0.42), "sage": (0.38, 0.46, 0.34), "sky": (0.42, 0.55, 0.68),
     "blush": (0.70, 0.48, 0.42), "ochre": (0.65, 0.45, 0.15), "navy": (0.06, 0.09, 0.18),
     "terracotta": (0.50, 0.18, 0.09), "mint": (0.50, 0.68, 0.58),
@@ -28,10 +28,10 @@ FABRIC_TONES = {
     "cream": (0.75, 0.70, 0.60), "navy": (0.03, 0.05, 0.14), "teal": (0.03, 0.22, 0.24),
     "green": (0.10, 0.22, 0.08), "mustard": (0.60, 0.38, 0.04), "rust": (0.40, 0.10, 0.03),
     "burgundy": (0.22, 0.02, 0.04), "blue": (0.10, 0.20, 0.50), "pink": (0.70, 0.30, 0.35),
-    "black": (0.02, 0.02, 0.02), "white": (0.80, 0.80, 0.78),
+    "black": (0.02, 0.02, 0.02), "white": (0.74, 0.74, 0.72),
 }
 TILE_TONES = {
-    "white": (0.80, 0.80, 0.78), "grey": (0.35, 0.35, 0.36), "black": (0.03, 0.03, 0.03),
+    "white": (0.70, 0.70, 0.68), "grey": (0.35, 0.35, 0.36), "black": (0.03, 0.03, 0.03),
     "beige": (0.60, 0.52, 0.40), "terracotta": (0.45, 0.16, 0.07), "blue": (0.10, 0.25, 0.45),
     "green": (0.15, 0.35, 0.22), "sand": (0.65, 0.55, 0.38),
 }
@@ -148,7 +148,7 @@ def glass(rng: np.random.Generator, tint: float = 0.0) -> Material:
 
 def marble(rng: np.random.Generator) -> Material:
     dark = rng.random() < 0.25
-    base = _jitter(rng, (0.04, 0.04, 0.045) if dark else (0.78, 0.77, 0.74), 0.04)
+    base = _jitter(rng, (0.04, 0.04, 0.045) if dark else (0.68, 0.67, 0.64), 0.04)
     vein = _jitter(rng, (0.6, 0.6, 0.58) if dark else (0.25, 0.25, 0.26), 0.1)
     return Material(base, vein, float(rng.uniform(0.1, 0.4)), float(rng.uniform(0.12, 0.3)),
                     kind="marble")

@@ -71,6 +71,9 @@ class Placer:
         self.room_bounds = tuple(np.asarray(room_polygon.bounds) + [-1e-6, -1e-6, 1e-6, 1e-6])
         self.doors = shapely.union_all(door_zones) if door_zones else Polygon()
         self.door_bounds = self.doors.bounds if door_zones else (0.0, 0.0, 0.0, 0.0)
+        # Prepared geometries answer the many contains / intersects tests much faster.
+        shapely.prepare(self.inside)
+        shapely.prepare(self.doors)
         self.windows = [(z, z.bounds, sill) for z, sill in window_zones]  # (zone, bounds, sill)
         self.rng = rng
         self.prefix = prefix
