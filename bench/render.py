@@ -35,18 +35,18 @@ def bench_recipe(views: int):
     return recipe_from_dict({
         "name": "bench-render", "seed": 5, "scenes": 1, "scenes_per_shard": 1,
         "persons": {"count": [5, 5]},
-        "cameras": {"views": views, "width": WIDTH, "height": HEIGHT},
+        "cameras": {"views": views, "width": WIDTH, "height": HEIGHT, "rigs": {"arc": 1.0}},
     })
 
 
-def render_one(preset_name: str, overrides: dict[str, float], views: int, out: Path,
+def render_one(preset_name: str, overrides: dict[str, float], spec_path: Path, out: Path,
                panel: Path | None = None) -> dict:
-    """Render the bench scene with one preset in this process; write PNGs, return timings."""
+    """Render the snapshot scene with one preset in this process; write PNGs, return timings."""
     from datagen.blender.renderer import BlenderRenderer, RenderSettings
     from datagen.render_presets import preset
-    from datagen.scene import build_scene
+    from datagen.spec_io import load_spec
 
-    spec = build_scene(bench_recipe(views), 0)
+    spec = load_spec(spec_path)
     renderer = BlenderRenderer(RenderSettings(preset=preset(preset_name, **overrides),
                                               device="cpu"))
     t0 = time.perf_counter()
@@ -78,9 +78,9 @@ def psnr(a: np.ndarray, b: np.ndarray) -> float:
     return float("inf") if mse == 0 else float(10.0 * np.log10(255.0**2 / mse))
 
 
-def run_child(name: str, overrides: list[str], views: int, out: Path,
+def run_child(name: str, overrides: list[str], spec_path: Path, out: Path,
               panel: Path | None = None) -> dict:
-    cmd = [sys.executable, __file__, "--child", name, "--views", str(views), "--out", str(out)]
+    cmd = [sys.executable, __file__, "--child", name, "--spec", str(spec_path), "--out", str(out)]
     if panel is not None:
         cmd += ["--panel", str(panel)]
     for o in overrides:
@@ -111,37 +111,44 @@ def main() -> None:
     ap.add_argument("--panel", type=Path, help="write view 0 of the default preset as an "
                     "annotation panel (RGB, depth, instances, body mask, template, parts)")
     ap.add_argument("--child", help=argparse.SUPPRESS)
+    ap.add_argument("--spec", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args()
 
     if args.child:
-        print(json.dumps(render_one(args.child, parse_overrides(args.set), args.views,
+        print(json.dumps(render_one(args.child, parse_overrides(args.set), args.spec,
                                     args.out / args.child, args.panel)))
         return
 
     cores = os.cpu_count()
+    # One scene, snapshot once: every preset and the reference render exactly this spec, even
+    # while the scene generators change. Delete the folder to bench a fresh scene.
+    args.out.mkdir(parents=True, exist_ok=True)
+    spec_path = args.out / f"scene-{args.views}v.npz"
+    if not spec_path.exists():
+        from datagen.scene import build_scene
+        from datagen.spec_io import save_spec
+
+        save_spec(build_scene(bench_recipe(args.views), 0), spec_path)
     ref_dir = args.out / f"reference-{args.reference_samples}spp-{args.views}v"
-    ref_info = json.loads((ref_dir / "done.json").read_text()) if (ref_dir / "done.json").exists() \
-        else None
-    first = run_child(args.presets[0], args.set, args.views, args.out,
-                      args.panel if args.presets[0] == "default" else None)
-    if ref_info is None or ref_info["scene_sha"] != first["scene_sha"]:
+    if not (ref_dir / "done.json").exists():
         # The reference: many samples, no early stop, the high preset's bounces, denoised.
         ref_info = run_child("high", [f"samples={args.reference_samples}",
-                                      "adaptive_threshold=0.0005"], args.views, args.out)
+                                      "adaptive_threshold=0.0005"], spec_path, args.out)
         if ref_dir.exists():
             shutil.rmtree(ref_dir)
         (args.out / "high").rename(ref_dir)
         (ref_dir / "done.json").write_text(json.dumps(ref_info))
+    ref_info = json.loads((ref_dir / "done.json").read_text())
     print(f"machine: {cores} cores, load average {os.getloadavg()[0]:.2f}; {WIDTH}x{HEIGHT}, "
-          f"scene {first['scene_sha']} with {ref_info['persons']} persons, {args.views} views; "
+          f"scene {ref_info['scene_sha']} with {ref_info['persons']} persons, {args.views} views; "
           f"reference {args.reference_samples} spp: {ref_info['rgb_s_per_view']:.1f} s/view")
     print("wall = seconds on this machine now; cpu/cores = process CPU seconds / cores, what an "
           "idle machine would take if rendering kept every core busy")
     print(f"{'preset':<8} {'RGB wall':>8} {'RGB cpu/c':>9} {'data wall':>9} {'data cpu/c':>10} "
           f"{'data/RGB':>8} {'PSNR dB':>8} {'min PSNR':>8} {'RSS MB':>7}  overrides")
-    for k, name in enumerate(args.presets):
-        info = first if k == 0 else run_child(name, args.set, args.views, args.out,
-                                               args.panel if name == "default" else None)
+    for name in args.presets:
+        info = run_child(name, args.set, spec_path, args.out,
+                         args.panel if name == "default" else None)
         scores = [psnr(decode_png((args.out / name / f"v{v:02d}.png").read_bytes()),
                        decode_png((ref_dir / f"v{v:02d}.png").read_bytes()))
                   for v in range(args.views)]
