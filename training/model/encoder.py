@@ -123,7 +123,9 @@ class DinoViT(nn.Module):
         self.patch_embed = PatchEmbed(patch, dim)
         self.cls_token = nn.Parameter(torch.zeros(1, 1, dim))
         self.register_tokens = nn.Parameter(torch.zeros(1, registers, dim)) if registers else None
-        self.mask_token = nn.Parameter(torch.zeros(1, dim))  # unused here; kept so checkpoints load strictly
+        # DINOv2's masked-image-modelling token: unused here, so a buffer (same state-dict key, so
+        # checkpoints load strictly, and no parameter without gradient to stall DDP's reducer)
+        self.register_buffer("mask_token", torch.zeros(1, dim))
         self.pos_embed = nn.Parameter(torch.zeros(1, 1 + pos_grid * pos_grid, dim))
         self.blocks = nn.ModuleList(DinoBlock(dim, heads, mlp_ratio, layerscale) for _ in range(depth))
         self.norm = nn.LayerNorm(dim, eps=1e-6)
