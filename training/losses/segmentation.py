@@ -89,6 +89,8 @@ class HungarianMatcher:
         if tgt.shape[0] == 0:
             return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
         c = self.cost(logits, masks, tgt, generator).cpu().numpy()
+        # a diverged prediction must reach the trainer's non-finite guard, not crash scipy here
+        c = np.nan_to_num(c, nan=1e8, posinf=1e8, neginf=-1e8)
         rows, cols = linear_sum_assignment(c)
         order = np.argsort(cols)
         return rows[order].astype(np.int64), cols[order].astype(np.int64)
