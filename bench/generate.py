@@ -18,6 +18,7 @@ import os
 import shutil
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -37,8 +38,9 @@ THROUGHPUT = {
 }
 MEMORY = {
     "name": "bench-memory", "seed": 4, "scenes": 50, "scenes_per_shard": 1,
-    "room": ROOM,
-    "persons": {"count": [1, 3]},
+    "room": {"types": {"bedroom": 1.0}, "area_m2": {"bedroom": [9.0, 12.0]},
+             "apartment_prob": 0.0},
+    "persons": {"count": [1, 2]},
     "cameras": {"views": 2, "width": 64, "height": 48, "rigs": {"arc": 1.0}},
     "render": {"preset": "draft"},
 }
@@ -58,7 +60,7 @@ def run(recipe: dict, out: Path, args: list[str]) -> tuple[float, list[dict]]:
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, "-m", "datagen.cli", "generate", str(path),
                            "--out", str(out / "data"), *args], cwd=ROOT, capture_output=True,
-                          text=True)
+                          check=False, text=True)
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         sys.stderr.write(proc.stderr)
@@ -86,14 +88,33 @@ def throughput(out: Path) -> None:
               f"{before} -> {load()}", flush=True)
 
 
-def memory(out: Path) -> None:
+def memory(out: Path, concurrent: bool) -> None:
+    """RSS of one worker over the run, never recycled and recycled every 10 scenes (the two
+    runs one after the other, or at the same time with ``concurrent``: RSS does not depend on
+    it, wall time does)."""
     print(f"memory: {MEMORY['scenes']} scenes at {MEMORY['cameras']['width']}x"
-          f"{MEMORY['cameras']['height']}, 1 worker")
-    curves = {}
-    for label, recycle in (("no recycling", 1000), ("recycle every 10", 10)):
-        before = load()
+          f"{MEMORY['cameras']['height']}, 1 worker per run"
+          f"{', both runs at the same time' if concurrent else ''}")
+    configs = (("no recycling", 1000), ("recycle every 10", 10))
+    before = load()
+    results: dict[str, tuple[float, list[dict]]] = {}
+
+    def one(label: str, recycle: int) -> None:
         recipe = {**MEMORY, "workers": {"recycle_after": recycle}}
-        wall, entries = run(recipe, out / f"memory-{recycle}", ["--workers", "1"])
+        results[label] = run(recipe, out / f"memory-{recycle}", ["--workers", "1"])
+
+    if concurrent:
+        threads = [threading.Thread(target=one, args=c) for c in configs]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    else:
+        for c in configs:
+            one(*c)
+    curves = {}
+    for label, _ in configs:
+        wall, entries = results[label]
         curves[label] = entries
         pids = sorted({e["pid"] for e in entries}, key=[e["pid"] for e in entries].index)
         peaks = [e["peak_rss_mb"] for e in entries]
@@ -101,6 +122,9 @@ def memory(out: Path) -> None:
               f"{peaks[0]:.0f} MiB, last {peaks[-1]:.0f} MiB, max {max(peaks):.0f} MiB "
               f"({100 * (max(peaks) / peaks[0] - 1):+.1f} % over the run); {before} -> {load()}",
               flush=True)
+        per_worker = [max(e["peak_rss_mb"] for e in entries if e["pid"] == pid) for pid in pids]
+        print(f"    peak RSS per worker process: {', '.join(f'{p:.0f}' for p in per_worker)} MiB "
+              f"(spread {100 * (max(per_worker) / min(per_worker) - 1):.1f} %)")
     print("  RSS curve (MiB; rss / worker peak so far, per scene in render order):")
     labels = list(curves)
     print(f"  {'scene#':>6}" + "".join(f"{lab:>28}" for lab in labels))
@@ -118,12 +142,16 @@ def main() -> None:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, default=ROOT / "out" / "bench-generate")
     parser.add_argument("--part", choices=("throughput", "memory", "all"), default="all")
+    parser.add_argument("--concurrent", action="store_true",
+                        help="memory: run the two configurations at the same time")
+    parser.add_argument("--memory-scenes", type=int, default=MEMORY["scenes"])
     args = parser.parse_args()
     os.environ.setdefault("ANNY_CACHE_DIR", str(ROOT / ".cache" / "anny"))
     if args.part in ("throughput", "all"):
         throughput(args.out)
     if args.part in ("memory", "all"):
-        memory(args.out)
+        MEMORY["scenes"] = args.memory_scenes
+        memory(args.out, args.concurrent)
 
 
 if __name__ == "__main__":
