@@ -61,7 +61,7 @@ def sample_outfit(rng: np.random.Generator, gender: float, weights: dict[str, fl
     shoes = rng.random() < weights.get("shoes", 1.0) * 0.9
     if rng.random() < 0.25 * feminine * weights.get("dress", 1.0):
         return Outfit(top=None, bottom=None, dress=True, shoes=shoes)
-    top = pick(TOPS, {"tshirt": 1.4, "long_sleeve": 1.2, "tank": 0.5, "jacket": 0.7})
+    top = pick(TOPS, {"tshirt": 1.5, "long_sleeve": 1.2, "tank": 0.5, "jacket": 0.45})
     bottom = pick(BOTTOMS, {"trousers": 2.0, "shorts": 0.7, "skirt": 0.2 + 1.0 * feminine})
     return Outfit(top=top, bottom=bottom, dress=False, shoes=shoes)
 

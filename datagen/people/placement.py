@@ -31,6 +31,7 @@ FURNITURE_TOLERANCE = 0.01  # how deep a vertex may sit in furniture (seat cushi
 WALL_MARGIN = 0.01
 SEAT_SPACING = 0.6  # metres of seat width per sitter
 STANDING_ATTEMPTS = 60
+SEAT_KNEE_EXTENSION = (0.0, 20.0, 35.0, 50.0)  # degrees less knee flexion per sitting retry
 
 
 class PlacementError(RuntimeError):
@@ -235,12 +236,16 @@ def _try_sit(rng, body, look, room, obstacles, placed, places, pid, clearance):
     for _ in range(min(len(places), 4)):
         seat_json, centre, yaw, depth = places.pop()
         facing = np.array([np.cos(yaw), np.sin(yaw), 0.0])
-        for _pose in range(3):
-            local: LocalPerson = build_local_person(body, look, library_pose("sitting", rng),
-                                                    loose_ok=False)
+        for extend in SEAT_KNEE_EXTENSION:
+            # Legs longer than the seat is high would push the feet through the floor: stretch
+            # the knees (and point the toes) until they fit.
+            offsets = {"left_knee": (-extend, 0, 0), "right_knee": (-extend, 0, 0),
+                       "left_ankle": (extend / 3, 0, 0), "right_ankle": (extend / 3, 0, 0)}
+            local: LocalPerson = build_local_person(
+                body, look, library_pose("sitting", rng, offsets=offsets), loose_ok=False)
             contact_z, back_y = local.seat_contact
             lift = centre[2] + 0.005 - contact_z  # buttocks just on the seat surface
-            if lift < -1e-3:  # legs longer than the seat is high: feet would go through the floor
+            if lift < -1e-3:
                 continue
             # Local +Y (the back) maps to -facing; put the buttocks' back near the seat's back.
             for slide in np.arange(0.03, max(depth / 2, 0.05), 0.03):

@@ -166,18 +166,24 @@ def _clip(angles: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
 
 
 def sample_angles(family: str, rng: np.random.Generator, phase: float | None = None,
-                  noise_deg: float = 4.0) -> dict[str, np.ndarray]:
-    """Euler degrees per SMPL body joint: the family's pose plus per-joint Gaussian variation,
-    clipped to :data:`JOINT_LIMITS`."""
+                  noise_deg: float = 4.0, offsets: dict[str, tuple[float, float, float]] | None = None,
+                  ) -> dict[str, np.ndarray]:
+    """Euler degrees per SMPL body joint: the family's pose plus per-joint Gaussian variation
+    and ``offsets`` (degrees added per joint, e.g. a less bent knee to reach the floor), clipped
+    to :data:`JOINT_LIMITS`."""
     angles = family_angles(family, rng, phase)
-    return _clip({j: v + rng.normal(0.0, noise_deg, 3) for j, v in angles.items()})
+    angles = {j: v + rng.normal(0.0, noise_deg, 3) for j, v in angles.items()}
+    for joint, delta in (offsets or {}).items():
+        angles[joint] = angles[joint] + np.asarray(delta, dtype=float)
+    return _clip(angles)
 
 
 def library_pose(family: str, rng: np.random.Generator, yaw: float = 0.0,
-                 phase: float | None = None, noise_deg: float = 4.0) -> Motion:
+                 phase: float | None = None, noise_deg: float = 4.0,
+                 offsets: dict[str, tuple[float, float, float]] | None = None) -> Motion:
     """One frame of ``family`` with per-joint random variation, upright (lying: on the back)
     and turned by ``yaw`` about +Z."""
-    return _motion(family, sample_angles(family, rng, phase, noise_deg), yaw, 1, 30.0)
+    return _motion(family, sample_angles(family, rng, phase, noise_deg, offsets), yaw, 1, 30.0)
 
 
 def library_motion(family: str, rng: np.random.Generator, frames: int, fps: float = 30.0,

@@ -1,0 +1,149 @@
+"""Contact sheets of people (docs/people.md), rendered with the recipe's default preset.
+
+    python bench/people_sheet.py persons --count 24 --out docs/people-contact-sheet.png
+    python bench/people_sheet.py rooms --count 6 --out docs/people-rooms.png
+
+``persons``: each tile one random person (recipe priors; pose families cycled, sitters on a
+stool) alone in a grey studio, framed by a camera in front. ``rooms``: each tile the first view of
+a generated scene (rooms engine + 4-6 people + the camera rig). Prints per tile what it shows and
+its seconds, with the load average.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+from PIL import Image, ImageDraw
+
+FAMILIES = ("standing", "walking", "sitting", "reaching", "waving", "leaning", "crouching",
+            "lying")
+
+
+def _studio(with_stool: bool):
+    import trimesh
+
+    from datagen.scene import box_room
+    from datagen.spec import Material, Seat, StaticMesh
+
+    grey = Material((0.55, 0.55, 0.56), (0.5, 0.5, 0.52), 0.3, 0.8)
+    room = box_room((6.0, 6.0, 3.0), grey, grey, grey, 260.0, (1.0, 0.97, 0.92))
+    if not with_stool:
+        return room
+    stool = trimesh.creation.box(bounds=[[-0.25, -0.2, 0.0], [0.25, 0.25, 0.45]])
+    room.meshes.append(StaticMesh("stool", "bench", stool.vertices.astype(np.float32),
+                                  stool.faces.astype(np.int32),
+                                  [Material((0.3, 0.2, 0.12), (0.2, 0.13, 0.08), 0.05, 0.5,
+                                            kind="wood")]))
+    room.seats = [Seat("stool", "bench", (0.0, 0.0, 0.45), -np.pi / 2, 0.5, 0.45)]
+    return room
+
+
+def _frame_camera(points, width, height):
+    from datagen.spec import CameraSpec, intrinsics, look_at_cam2world
+
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    centre = (lo + hi) / 2
+    size = max(hi[2] - lo[2], (hi[0] - lo[0]) * height / width, 0.6)
+    hfov = 40.0
+    dist = 0.62 * size / np.tan(np.deg2rad(hfov / 2) * height / width) + (hi[1] - lo[1]) / 2
+    eye = centre + np.array([0.0, -dist, 0.15 * size])
+    return CameraSpec("v00", width, height, intrinsics(width, height, hfov),
+                      look_at_cam2world(eye, centre))
+
+
+def persons_sheet(count: int, seed: int, tile: tuple[int, int]):
+    from datagen.humans import body_model
+    from datagen.people.person import build_local_person, sample_look
+    from datagen.people.placement import place_persons
+    from datagen.people.poses import library_pose
+    from datagen.recipe import Recipe
+    from datagen.spec import SceneSpec
+
+    body = body_model()
+    recipe = Recipe()
+    tiles = []
+    for i in range(count):
+        rng = np.random.default_rng([seed, i])
+        family = FAMILIES[i % len(FAMILIES)]
+        room = _studio(family == "sitting")
+        if family == "sitting":
+            sit = dataclasses.replace(recipe, persons=dataclasses.replace(
+                recipe.persons, sitting_prob=1.0))
+            person = place_persons(sit, room, rng, body, count=1)[0]
+        else:
+            look = sample_look(rng, body, recipe.persons)
+            local = build_local_person(body, look, library_pose(family, rng),
+                                       loose_ok=family not in ("crouching", "lying"))
+            person = local.placed(1, (0.0, 0.3), -np.pi / 2 + rng.uniform(-0.5, 0.5))
+        pts = np.concatenate([m.vertices for m in person.meshes])
+        cam = _frame_camera(pts, *tile)
+        spec = SceneSpec(index=i, seed=seed, room=room, persons=[person], cameras=[cam])
+        b = person.body
+        label = (f"{b['group']} {b['age_years']:.0f}y {b['stature_m']:.2f}m {person.pose['family']}"
+                 f"\n{'+'.join(person.clothing) or 'no clothes'}, {person.hair}")
+        tiles.append((spec, label))
+    return tiles
+
+
+def rooms_sheet(count: int, seed: int, tile: tuple[int, int]):
+    from datagen.recipe import recipe_from_dict
+    from datagen.scene import build_scene
+
+    recipe = recipe_from_dict({"name": "sheet", "seed": seed, "scenes": count,
+                               "persons": {"count": [4, 6]},
+                               "cameras": {"views": 1, "width": tile[0], "height": tile[1]}})
+    tiles = []
+    for i in range(count):
+        spec = build_scene(recipe, i)
+        sitting = sum(p.seat is not None for p in spec.persons)
+        tiles.append((spec, (f"{spec.room.room_type}: {len(spec.persons)} people, "
+                            f"{sitting} sitting")))
+    return tiles
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("kind", choices=("persons", "rooms"))
+    ap.add_argument("--count", type=int, default=24)
+    ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--cols", type=int, default=0)
+    ap.add_argument("--out", type=Path, required=True)
+    args = ap.parse_args()
+
+    from datagen.blender.renderer import BlenderRenderer, render_settings
+    from datagen.recipe import RenderRecipe
+
+    tile = (200, 300) if args.kind == "persons" else (480, 360)
+    make = persons_sheet if args.kind == "persons" else rooms_sheet
+    renderer = BlenderRenderer(render_settings(RenderRecipe()))
+    images = []
+    for spec, label in make(args.count, args.seed, tile):
+        t0 = time.perf_counter()
+        view = renderer.render(spec)[0]
+        print(f"{label.replace(chr(10), ' | ')}: {time.perf_counter() - t0:.1f} s "
+              f"(load {os.getloadavg()[0]:.1f})", flush=True)
+        img = Image.fromarray(view.rgb)
+        draw = ImageDraw.Draw(img)
+        for k, line in enumerate(label.split("\n")):
+            draw.text((5, 4 + 12 * k), line, fill=(255, 255, 255), stroke_width=2,
+                      stroke_fill=(0, 0, 0))
+        images.append(img)
+    cols = args.cols or (8 if args.kind == "persons" else 3)
+    rows = -(-len(images) // cols)
+    sheet = Image.new("RGB", (cols * tile[0], rows * tile[1]), (255, 255, 255))
+    for k, img in enumerate(images):
+        sheet.paste(img, ((k % cols) * tile[0], (k // cols) * tile[1]))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = args.out.with_suffix(".tmp.png")
+    sheet.save(tmp)
+    os.replace(tmp, args.out)
+    print(f"wrote {args.out} ({len(images)} tiles)")
+
+
+if __name__ == "__main__":
+    main()
