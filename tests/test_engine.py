@@ -16,11 +16,18 @@ import pytest
 import torch
 import torch.distributed as dist
 import torch.multiprocessing as mp
-
 from test_training_synth import tiny_config, write_dataset
+
 from training.data import PairStream, SourceSpec, StreamConfig
 from training.data.stream import collate_views, first_pairs
-from training.engine import CheckpointError, NonFiniteLoss, fit, forward_backward, load_checkpoint, load_model
+from training.engine import (
+    CheckpointError,
+    NonFiniteLoss,
+    fit,
+    forward_backward,
+    load_checkpoint,
+    load_model,
+)
 from training.engine.optim import build_optimizer, lr_factor, param_groups
 from training.losses import HAMSt3RLoss, LossConfig
 from training.model import build_model
@@ -119,8 +126,8 @@ def test_ddp_two_processes_match_one_process(dataset_dir, tmp_path):
     flat_s = torch.cat([single[k].flatten() for k in single])
     assert float((flat_d - flat_s).norm() / flat_s.norm()) < 1e-4
     scale = float(flat_s.abs().max())
-    for k in single:  # float32 reduction order differs: compare at the scale of the largest gradient
-        assert float((ddp[k] - single[k]).abs().max()) <= 1e-4 * scale, k
+    for k, g in single.items():  # float32 reduction order differs: compare at the largest gradient's scale
+        assert float((ddp[k] - g).abs().max()) <= 1e-4 * scale, k
 
 
 def _run_cli(data: Path, out: Path, steps: int) -> subprocess.Popen:

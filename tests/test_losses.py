@@ -8,9 +8,19 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from training.losses import (HAMSt3RLoss, HungarianMatcher, LossConfig, SetCriterion, body_mask_loss,
-                             conf_regression_loss, densepose_loss, gt_correspondences, infonce_proper,
-                             matching_loss, segmentation_loss)
+from training.losses import (
+    HAMSt3RLoss,
+    HungarianMatcher,
+    LossConfig,
+    SetCriterion,
+    body_mask_loss,
+    conf_regression_loss,
+    densepose_loss,
+    gt_correspondences,
+    infonce_proper,
+    matching_loss,
+    segmentation_loss,
+)
 from training.losses.segmentation import batch_dice, targets_of
 
 H, W = 6, 8
@@ -206,9 +216,9 @@ def test_total_respects_flags_and_is_a_mean_of_samples():
     body = a > 0
     sup = {"pts3d": torch.tensor([True, True]), "match": torch.tensor([True, True]), "seg": torch.tensor([True, False]),
            "densepose": torch.tensor([True, False]), "body": torch.tensor([True, False])}
-    extra = dict(instances=torch.stack([a, a]), body_mask=torch.stack([body, body]),
-                 densepose=torch.rand(2, H, W, 3, generator=torch.Generator().manual_seed(0)),
-                 supervise=sup, rng_seed=torch.tensor([5, 6]))
+    extra = {"instances": torch.stack([a, a]), "body_mask": torch.stack([body, body]),
+             "densepose": torch.rand(2, H, W, 3, generator=torch.Generator().manual_seed(0)),
+             "supervise": sup, "rng_seed": torch.tensor([5, 6])}
     v1 = view(p, torch.eye(4, dtype=torch.float64)[None].expand(2, -1, -1), **extra)
     v2 = view(p, torch.eye(4, dtype=torch.float64)[None].expand(2, -1, -1), **{**extra, "instances": torch.stack([b, b])})
     g = torch.Generator().manual_seed(3)

@@ -8,7 +8,11 @@ import torch
 from training.model import ModelConfig, build_model, count_parameters
 from training.model.decoder import RoPE2D, token_positions
 from training.model.encoder import DinoViT
-from training.model.weights import dinov2_to_ours, load_encoder_weights, load_mast3r_weights
+from training.model.weights import (
+    dinov2_to_ours,
+    load_encoder_weights,
+    load_mast3r_weights,
+)
 
 
 def test_output_contract_tiny():
@@ -42,7 +46,7 @@ def test_frozen_encoder_gets_no_gradients():
     model.train()
     assert not model.encoder.training
     img = torch.rand(1, 3, 42, 56) * 2 - 1
-    p1, p2 = model(img, img)
+    p1, _ = model(img, img)
     (p1["pts3d"].sum() + p1["inst_masks"].sum()).backward()
     assert all(p.grad is None for p in model.encoder.parameters())
     assert model.dec_blocks[0].attn.qkv.weight.grad is not None

@@ -8,8 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from test_training_synth import (
+    NATIVE,
+    make_scene,
+    tiny_config,
+    write_dataset,
+    write_dust3r_dir,
+)
 
-from test_training_synth import NATIVE, make_scene, tiny_config, write_dataset, write_dust3r_dir
 from training.cli import main
 from training.config import ConfigError, build_config, parse_override
 from training.data import PairStream, SourceSpec, StreamConfig, first_pairs
@@ -135,7 +141,7 @@ def test_dust3r_layout_adapter_supervises_geometry_only(tmp_path):
     root = write_dust3r_dir(tmp_path / "mvs")
     s = PairStream([SourceSpec(str(root), kind="dust3r")], batch_size=2,
                    config=StreamConfig(resolutions=((112, 84),), shuffle_buffer=0))
-    v1, v2, _ = batches(s, 1)[0]
+    v1, _, _ = batches(s, 1)[0]
     assert v1["valid_mask"].any() and v1["pts3d"].shape == (2, 84, 112, 3)
     assert bool(v1["supervise"]["pts3d"].all()) and not bool(v1["supervise"]["seg"].any())
     assert int(v1["instances"].max()) == 0

@@ -12,8 +12,15 @@ from pathlib import Path
 
 import numpy as np
 
-from datagen.shards import (SceneData, ShardWriter, ViewData, atomic_write_json, dataset_manifest,
-                            encode_scene, shard_name)
+from datagen.shards import (
+    SceneData,
+    ShardWriter,
+    ViewData,
+    atomic_write_json,
+    dataset_manifest,
+    encode_scene,
+    shard_name,
+)
 
 NATIVE = (168, 112)  # W, H of the synthetic renders
 ROOM = np.array([4.0, 3.0, 2.5])  # box [-sx/2, sx/2] x [-sy/2, sy/2] x [0, sz], no ceiling

@@ -6,6 +6,12 @@
 - :mod:`~training.data.geometry`: crop/resize/intrinsics helpers
 """
 
-from training.data.stream import PairStream, SourceSpec, StreamConfig, collate_views, first_pairs
+from training.data.stream import (
+    PairStream,
+    SourceSpec,
+    StreamConfig,
+    collate_views,
+    first_pairs,
+)
 
 __all__ = ["PairStream", "SourceSpec", "StreamConfig", "collate_views", "first_pairs"]

@@ -21,8 +21,8 @@ def crop_resize_plan(src_wh: tuple[int, int], out_wh: tuple[int, int], *, zoom: 
     (w, h), (ow, oh) = src_wh, out_wh
     s = max(ow / w, oh / h) * max(1.0, float(zoom))
     rw, rh = max(ow, round(w * s)), max(oh, round(h * s))
-    left = int(round((rw - ow) * min(max(shift[0], 0.0), 1.0)))
-    top = int(round((rh - oh) * min(max(shift[1], 0.0), 1.0)))
+    left = round((rw - ow) * min(max(shift[0], 0.0), 1.0))
+    top = round((rh - oh) * min(max(shift[1], 0.0), 1.0))
     return rw / w, rh / h, rw, rh, left, top
 
 

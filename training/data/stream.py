@@ -21,8 +21,9 @@ batches an uninterrupted run would have seen.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 from torch.utils.data import IterableDataset, default_collate, get_worker_info
@@ -126,7 +127,7 @@ class PairStream(IterableDataset):
                 yield buffer.pop(int(rng.integers(len(buffer))))
 
     def _make_pair(self, desc: tuple, resolution: tuple[int, int]) -> tuple[dict, dict]:
-        k, label, record, loader, i, j, pseed = desc
+        k, label, _record, loader, i, j, pseed = desc
         rng = np.random.default_rng(pseed)
         sup = {t: t in self.terms[k] for t in TERMS}
         name = self.sources[k].name

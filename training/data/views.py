@@ -21,8 +21,13 @@ import torch
 
 from datagen import codecs
 from datagen.shards import ShardFormatError
-from training.data.geometry import (adjust_intrinsics, crop_resize_plan, depth_to_world, resample_nearest,
-                                    resample_rgb)
+from training.data.geometry import (
+    adjust_intrinsics,
+    crop_resize_plan,
+    depth_to_world,
+    resample_nearest,
+    resample_rgb,
+)
 
 TERMS = ("pts3d", "match", "seg", "densepose", "body")
 

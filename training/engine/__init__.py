@@ -5,7 +5,12 @@
 :mod:`training.model.hamst3r`).
 """
 
-from training.engine.checkpoint import CheckpointError, load_checkpoint, load_model, save_checkpoint
+from training.engine.checkpoint import (
+           CheckpointError,
+           load_checkpoint,
+           load_model,
+           save_checkpoint,
+)
 from training.engine.loop import NonFiniteLoss, fit, forward_backward
 
 __all__ = ["CheckpointError", "NonFiniteLoss", "fit", "forward_backward", "load_checkpoint", "load_model",

@@ -20,8 +20,9 @@ import json
 import math
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import torch
@@ -30,15 +31,30 @@ from torch.utils.data import DataLoader
 
 from datagen.shards import atomic_write_json
 from training.data.stream import PairStream, SourceSpec, StreamConfig, first_pairs
-from training.engine.checkpoint import (CHECKPOINT_NAME, CheckpointError, load_checkpoint, model_config_of,
-                                        save_checkpoint)
-from training.engine.distributed import DistInfo, all_reduce_max, all_reduce_mean, cleanup, init_distributed
+from training.engine.checkpoint import (
+    CHECKPOINT_NAME,
+    CheckpointError,
+    load_checkpoint,
+    model_config_of,
+    save_checkpoint,
+)
+from training.engine.distributed import (
+    DistInfo,
+    all_reduce_max,
+    all_reduce_mean,
+    cleanup,
+    init_distributed,
+)
 from training.engine.heldout import evaluate_pairs
 from training.engine.optim import build_optimizer
 from training.engine.visuals import panel
 from training.losses.total import HAMSt3RLoss, LossConfig
 from training.model.hamst3r import HAMSt3R, build_model, count_parameters
-from training.model.weights import load_encoder_weights, load_mast3r_weights, read_state_dict
+from training.model.weights import (
+    load_encoder_weights,
+    load_mast3r_weights,
+    read_state_dict,
+)
 
 
 class NonFiniteLoss(FloatingPointError):
@@ -166,7 +182,7 @@ def fit(config: dict[str, Any], out: str | Path, *, log: Callable[[str], None] |
     ``train.resume``; stops at ``train.steps`` (a total, so a resumed run continues up to it)
     or after ``train.minutes`` of this run's wall time, whichever comes first."""
     config = copy.deepcopy(config)
-    t_cfg, o_cfg = config["train"], config["optim"]
+    t_cfg = config["train"]
     device = resolve_device(t_cfg["device"])
     dist_info = init_distributed(device)
     if device.type == "cuda":
@@ -242,14 +258,16 @@ def _fit(config: dict, out: Path, device: torch.device, dist_info: DistInfo, say
 
     writer = None
     if t_cfg["tensorboard"] and dist_info.main:
-        from torch.utils.tensorboard import SummaryWriter  # imported late: tensorboard is slow to import
+        from torch.utils.tensorboard import (
+            SummaryWriter,  # imported late: tensorboard is slow to import
+        )
         writer = SummaryWriter(str(out / "tb"), purge_step=step + 1 if step else None)
     progress = None
     if t_cfg["progress"] and dist_info.main:
         from tqdm import tqdm
         progress = tqdm(total=t_cfg["steps"], initial=step, unit="step", dynamic_ncols=True, mininterval=2.0)
 
-    autocast = lambda: autocast_context(device, t_cfg["amp"])  # noqa: E731
+    autocast = lambda: autocast_context(device, t_cfg["amp"])
     start = time.monotonic()
     deadline = start + 60.0 * t_cfg["minutes"] if t_cfg["minutes"] is not None else math.inf
     first_loss = last_loss = None
@@ -334,7 +352,7 @@ def _fit(config: dict, out: Path, device: torch.device, dist_info: DistInfo, say
         del batches, loader
     if dist_info.main:
         save_checkpoint(ckpt, model=model, optimizer=optimizer, scheduler=scheduler, step=step, config=config)
-    total_skipped = int(round(all_reduce_mean(float(sum(skipped.values())), dist_info) * dist_info.world_size))
+    total_skipped = round(all_reduce_mean(float(sum(skipped.values())), dist_info) * dist_info.world_size)
     if not dist_info.main:
         return {}
 

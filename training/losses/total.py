@@ -22,7 +22,11 @@ from training.losses.common import sample_flags
 from training.losses.densepose import body_mask_loss, densepose_loss
 from training.losses.matching import matching_loss
 from training.losses.regression import conf_regression_loss
-from training.losses.segmentation import HungarianMatcher, SetCriterion, segmentation_loss
+from training.losses.segmentation import (
+    HungarianMatcher,
+    SetCriterion,
+    segmentation_loss,
+)
 
 TERMS = ("pts3d", "match", "seg", "densepose", "body")
 

@@ -36,7 +36,12 @@ from torch import nn
 
 from training.model.decoder import DecoderBlock, RoPE2D, token_positions
 from training.model.encoder import DinoViT
-from training.model.heads import DensePoseHead, InstanceHead, PointDescHead, init_weights
+from training.model.heads import (
+    DensePoseHead,
+    InstanceHead,
+    PointDescHead,
+    init_weights,
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,7 +74,7 @@ class ModelConfig:
         return dataclasses.asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "ModelConfig":
+    def from_dict(cls, d: dict[str, Any]) -> ModelConfig:
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(d) - names)
         if unknown:
@@ -134,7 +139,7 @@ class HAMSt3R(nn.Module):
         if frozen:
             self.encoder.eval()
 
-    def train(self, mode: bool = True) -> "HAMSt3R":
+    def train(self, mode: bool = True) -> HAMSt3R:
         super().train(mode)
         if getattr(self, "encoder_frozen", False):
             self.encoder.eval()

@@ -15,7 +15,6 @@ width, De encoder width, Q instance queries.
 
 from __future__ import annotations
 
-
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -25,7 +24,7 @@ from training.model.encoder import Mlp
 
 def unfold_tokens(feat: torch.Tensor, grid: tuple[int, int], scale: int) -> torch.Tensor:
     """B x N x (C*scale*scale) token features -> B x C x gh*scale x gw*scale (pixel shuffle)."""
-    b, n, _ = feat.shape
+    b = feat.shape[0]
     gh, gw = grid
     return F.pixel_shuffle(feat.transpose(1, 2).reshape(b, -1, gh, gw), scale)
 

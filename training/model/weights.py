@@ -132,7 +132,7 @@ def load_encoder_weights(model: HAMSt3R, state: dict[str, torch.Tensor]) -> Load
     def resample_pos(k: str, v: torch.Tensor, ours: torch.Tensor) -> torch.Tensor:
         if k != "pos_embed" or v.shape == ours.shape or v.ndim != 3 or v.shape[-1] != ours.shape[-1]:
             return v
-        g_in, g_out = int(round((v.shape[1] - 1) ** 0.5)), enc.pos_grid
+        g_in, g_out = round((v.shape[1] - 1) ** 0.5), enc.pos_grid
         grid = v[:, 1:].reshape(1, g_in, g_in, -1).permute(0, 3, 1, 2).float()
         grid = F.interpolate(grid, size=(g_out, g_out), mode="bicubic", align_corners=False)
         return torch.cat([v[:, :1], grid.permute(0, 2, 3, 1).reshape(1, g_out * g_out, -1)], dim=1)
@@ -143,7 +143,7 @@ def load_encoder_weights(model: HAMSt3R, state: dict[str, torch.Tensor]) -> Load
 def load_mast3r_weights(model: HAMSt3R, state: dict[str, torch.Tensor]) -> LoadReport:
     """Load the decoder (and linear-head) part of a MASt3R / DUSt3R state dict (module table);
     everything else in it is skipped with its reason."""
-    state = {k[len("module."):] if k.startswith("module.") else k: v for k, v in state.items()}
+    state = {k.removeprefix("module."): v for k, v in state.items()}
     scoped = {k: v for k, v in state.items() if k.startswith(DECODER_PREFIXES)}
     if not any(k.startswith("dec_blocks.") for k in scoped):
         raise WeightsError("no 'dec_blocks.*' keys: not a MASt3R / DUSt3R state dict")
