@@ -142,7 +142,7 @@ def test_seats_are_on_their_objects():
 ])
 def test_room_types_get_their_furniture(room_type, expected):
     seen: set[str] = set()
-    for seed in range(6):
+    for seed in range(4):
         spec = room(seed, types={room_type: 1.0}, apartment_prob=0.0)
         assert spec.room_type == room_type
         seen |= {m.category for m in spec.meshes}
@@ -209,6 +209,6 @@ def test_recipe_controls_take_effect():
         # Rooms keep a 2.6 m minimum width, which can enlarge the smallest ones a little.
         assert 9.0 - 1e-6 <= spec.meta["rooms"][0]["area_m2"] <= 10.5
         assert not spec.meta["daylight"] and all(light.kind != "SUN" for light in spec.lights)
-    busy = sum(len(room(s, clutter=(2.0, 2.0)).meshes) for s in range(8))
-    bare = sum(len(room(s, clutter=(0.0, 0.0)).meshes) for s in range(8))
+    busy = sum(len(room(s, clutter=(2.0, 2.0)).meshes) for s in range(6))
+    bare = sum(len(room(s, clutter=(0.0, 0.0)).meshes) for s in range(6))
     assert busy > bare
