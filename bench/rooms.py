@@ -17,7 +17,8 @@ from datagen.recipe import RoomRecipe
 from datagen.rooms import build_room
 from datagen.spec import CameraSpec, SceneSpec, intrinsics, look_at_cam2world
 
-SHELL = {"floor", "ceiling", "wall", "skirting", "door_frame", "door", "window", "glass"}
+SHELL = {"floor", "ceiling", "wall", "skirting", "door_frame", "door", "window", "glass",
+         "ground"}
 
 
 def main() -> None:

@@ -23,7 +23,8 @@ from datagen.scene import scene_seed
 from datagen.spec import CameraSpec, RoomSpec, SceneSpec, intrinsics, look_at_cam2world
 
 WIDTH, HEIGHT = 518, 392  # overridden by --half for quick looks
-SHELL = {"floor", "ceiling", "wall", "skirting", "door_frame", "door", "window", "glass"}
+SHELL = {"floor", "ceiling", "wall", "skirting", "door_frame", "door", "window", "glass",
+         "ground"}
 
 
 def overview_camera(room: RoomSpec, rng: np.random.Generator) -> CameraSpec:

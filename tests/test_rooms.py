@@ -14,7 +14,8 @@ from datagen.recipe import RoomRecipe
 from datagen.rooms import build_room
 from datagen.spec import MATERIAL_KINDS
 
-SHELL = {"floor", "ceiling", "wall", "skirting", "door_frame", "door", "window", "glass"}
+SHELL = {"floor", "ceiling", "wall", "skirting", "door_frame", "door", "window", "glass",
+         "ground"}
 SEEDS = range(200)
 
 

@@ -56,7 +56,7 @@ def _shell_materials(rng: np.random.Generator, plan: Plan) -> ShellMaterials:
         ceiling=pal.ceiling_paint(rng), frame=frame,
         door=pal.wood(rng) if rng.random() < 0.6 else frame,
         glass=pal.glass(rng), handle=pal.metal(rng, ("steel", "chrome", "brass", "black")),
-        skirting=frame)
+        skirting=frame, ground=pal.ground(rng))
 
 
 def _window_zones(plan: Plan, room: int) -> list[tuple[Polygon, float]]:

@@ -205,6 +205,16 @@ def artwork(rng: np.random.Generator) -> Material:
                     params={"duty": 0.5, "angle_deg": float(rng.uniform(0, 90))})
 
 
+def ground(rng: np.random.Generator) -> Material:
+    """What lies outside the windows: lawn or paving."""
+    if rng.random() < 0.6:
+        base = _jitter(rng, (0.05, 0.12, 0.03), 0.15)
+        return Material(base, _shade(base, 0.6), float(rng.uniform(0.01, 0.03)), 1.0, kind="carpet")
+    base = _jitter(rng, (0.25, 0.24, 0.22), 0.1)
+    return Material(base, _shade(base, 0.9), float(rng.uniform(0.3, 0.6)), 0.8, kind="tiles",
+                    pattern="square", params={"grout": 0.12, "grout_width": 0.01, "aspect": 1.0})
+
+
 def kelvin_to_rgb(kelvin: float) -> tuple[float, float, float]:
     """Approximate linear RGB of a black body at ``kelvin`` (1000-12000 K), max channel 1."""
     t = kelvin / 100.0

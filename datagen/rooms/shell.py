@@ -14,6 +14,7 @@ from datagen.spec import Material, StaticMesh
 
 FRAME_WIDTH = 0.06
 FRAME_PROUD = 0.015  # how far door casings stand out of the wall face
+GROUND_HALF_SIZE = 80.0
 
 
 @dataclasses.dataclass
@@ -26,6 +27,7 @@ class ShellMaterials:
     glass: Material
     handle: Material
     skirting: Material
+    ground: Material | None = None  # outside, seen through windows
 
 
 def _run_frame(run: WallRun) -> np.ndarray:
@@ -204,6 +206,13 @@ def shell_meshes(plan: Plan, mats: ShellMaterials) -> list[StaticMesh]:
     b = MeshBuilder()
     b.box((x0, y0, -0.06), (x1, y1, -0.002), 0)
     meshes.append(_mesh("subfloor", "floor", b, None, [mats.floors[0]]))
+    if mats.ground is not None:
+        # The ground outside, below the subfloor, for views out of the windows.
+        g = MeshBuilder()
+        r = GROUND_HALF_SIZE
+        g.add(np.array([[-r, -r, -0.07], [r, -r, -0.07], [r, r, -0.07], [-r, r, -0.07]]),
+              np.array([[0, 1, 2], [0, 2, 3]]), 0)
+        meshes.append(_mesh("ground", "ground", g, None, [mats.ground], collides=False))
     for k, run in enumerate(plan.runs):
         meshes.append(_wall_run_mesh(plan, k, run, mats))
     for j, op in enumerate(plan.openings):
