@@ -4,7 +4,9 @@ runtime table: a 4-view, 3-person scene). Prints a Markdown table and the load a
     .venv/bin/python bench/infer_runtime.py --data /work/data/heldout [--ckpt CKPT] [--scene K]
 
 Without ``--ckpt`` the network is a freshly initialised tiny model (its runtime is the same as a
-trained one's; the fitting stage then fits noise, which takes as many steps).
+trained one's). ``--downstream oracle`` times the network as usual but feeds alignment, fusion and
+fitting with ground-truth pair predictions (``training.fusion.oracle``), so that exactly the
+scene's persons are fitted (a weak network finds spurious ones, which changes the fitting time).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import time
 
 import torch
 
-from training.evaluate import iter_scenes
+from training.evaluate import iter_scenes, oracle_for
 from training.fitting import AnnyFitter
 from training.infer import model_resolution, reconstruct
 
@@ -27,6 +29,8 @@ def main() -> None:
     ap.add_argument("--scene", type=int, default=0, help="scene position in the dataset (default 0)")
     ap.add_argument("--threads", type=int, default=2, help="torch threads for the network (default 2)")
     ap.add_argument("--align-iters", type=int, default=300)
+    ap.add_argument("--downstream", choices=("model", "oracle"), default="model",
+                    help="what feeds alignment/fusion/fitting (default: the network's predictions)")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     if args.ckpt:
@@ -44,6 +48,11 @@ def main() -> None:
     t_fitter = time.perf_counter() - t0
     load_before = os.getloadavg()
     rec = reconstruct(model, gt["rgb"], gt["names"], fitter=fitter, align_iters=args.align_iters)
+    if args.downstream == "oracle":
+        net_seconds = rec.timings["pairs"]
+        rec = reconstruct(oracle_for(gt), gt["rgb"], gt["names"], fitter=fitter, align_iters=args.align_iters)
+        rec.timings["total"] += net_seconds - rec.timings["pairs"]
+        rec.timings["pairs"] = net_seconds
     load_after = os.getloadavg()
     n_persons = len(gt["joints"])
     print(f"scene {gt['key']}: {len(gt['names'])} views, {n_persons} true persons, "
@@ -57,7 +66,7 @@ def main() -> None:
         print(f"| {label} | {rec.timings[key]:.1f} |")
     print(f"| (once per process) Anny model + fitter set-up | {t_fitter:.1f} |")
     print(f"load average before {tuple(round(x, 2) for x in load_before)}, after {tuple(round(x, 2) for x in load_after)}; "
-          f"torch threads {args.threads}; checkpoint {args.ckpt or 'untrained tiny'}")
+          f"torch threads {args.threads}; checkpoint {args.ckpt or 'untrained tiny'}; downstream {args.downstream}")
 
 
 if __name__ == "__main__":
