@@ -148,7 +148,9 @@ def shell(name: str, vertices: np.ndarray, normals: np.ndarray, regions: BodyReg
     """The region's body faces, offset outward by ``thickness`` along the posed normals
     (smoothed ``smoothing`` times over the region)."""
     faces = regions.faces_within(mask)
-    used = np.unique(regions.faces[faces])
+    keep = np.zeros(len(vertices), dtype=bool)
+    keep[regions.faces[faces].ravel()] = True
+    used = np.flatnonzero(keep)
     remap = np.full(len(vertices), -1, dtype=np.int64)
     remap[used] = np.arange(len(used))
     local_faces = remap[regions.faces[faces]]

@@ -28,12 +28,16 @@ class BodyRegions:
     landmarks: dict[str, float]  # template heights/depths: hip_z, waist_z, eye_z, ear_y, ...
     faces: np.ndarray  # (F, 3)
 
+    @functools.cached_property
+    def _segment_masks(self) -> dict[str, np.ndarray]:
+        return {name: self.segment == name for name in np.unique(self.segment)}
+
     def is_(self, *prefixes: str) -> np.ndarray:
         """(V,) bool: vertices whose segment name starts with one of ``prefixes``."""
         out = np.zeros(len(self.segment), dtype=bool)
-        for name in np.unique(self.segment):
+        for name, mask in self._segment_masks.items():
             if name.startswith(prefixes):
-                out |= self.segment == name
+                out |= mask
         return out
 
     def faces_within(self, mask: np.ndarray) -> np.ndarray:
