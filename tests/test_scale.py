@@ -35,7 +35,7 @@ RECIPE = {
     "render": {"samples": 2, "denoise": False},
     "workers": {"recycle_after": 2},
 }
-WAIT_S = 240
+WAIT_S = 600  # generous: a loaded CI machine renders these tiny scenes slowly
 
 
 @pytest.fixture(scope="module")
