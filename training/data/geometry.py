@@ -47,7 +47,7 @@ def resample_nearest(arr: np.ndarray, plan: Plan, out_wh: tuple[int, int]) -> np
     sx, sy, _, _, left, top = plan
     rows = nearest_indices(out_wh[1], sy, top, arr.shape[0])
     cols = nearest_indices(out_wh[0], sx, left, arr.shape[1])
-    return arr[rows[:, None], cols[None, :]]
+    return np.take(np.take(arr, rows, axis=0), cols, axis=1)  # two 1-D gathers: cheaper than one 2-D
 
 
 def resample_rgb(rgb: np.ndarray, plan: Plan, out_wh: tuple[int, int]) -> np.ndarray:
@@ -61,18 +61,26 @@ def resample_rgb(rgb: np.ndarray, plan: Plan, out_wh: tuple[int, int]) -> np.nda
     return np.array(img.crop((left, top, left + out_wh[0], top + out_wh[1])), dtype=np.uint8)
 
 
-def depth_to_world(depth: np.ndarray, K: np.ndarray, cam2world: np.ndarray) -> np.ndarray:
-    """Unproject planar depth (H x W, metres) through ``K`` to world points (H x W x 3, float64):
+def depth_to_world(depth: np.ndarray, K: np.ndarray, cam2world: np.ndarray,
+                   dtype=np.float64) -> np.ndarray:
+    """Unproject planar depth (H x W, metres) through ``K`` to world points (H x W x 3, ``dtype``):
     ``X = cam2world * (z K^-1 [u, v, 1])``. Pixels with z = 0 land on the camera centre; mask
-    them with ``depth > 0``."""
+    them with ``depth > 0``. The ray of pixel (u, v) is ``(rx(u) - skew * ry(v), ry(v), 1)``
+    with 1-D ``ry = (v - cy) / fy`` and ``rx = (u - cx) / fx``, so nothing H x W is built twice."""
     h, w = depth.shape
-    v, u = np.mgrid[0:h, 0:w].astype(np.float64)
-    z = depth.astype(np.float64)
-    y = (v - K[1, 2]) / K[1, 1]
-    x = (u - K[0, 2] - K[0, 1] * y) / K[0, 0]
-    cam = np.stack([x * z, y * z, z], axis=-1)
+    K = np.asarray(K, dtype=np.float64)
+    ry = ((np.arange(h) - K[1, 2]) / K[1, 1]).astype(dtype)
+    rx = ((np.arange(w) - K[0, 2]) / K[0, 0]).astype(dtype)
+    skew = K[0, 1] / K[0, 0]
+    z = depth.astype(dtype, copy=False)
+    x = rx[None, :] - (skew * ry)[:, None] if skew else np.broadcast_to(rx[None, :], (h, w))
     T = np.asarray(cam2world, dtype=np.float64)
-    return cam @ T[:3, :3].T + T[:3, 3]
+    R, t = T[:3, :3].astype(dtype), T[:3, 3].astype(dtype)
+    # world = R @ (z * ray) + t, channel by channel
+    out = np.empty((h, w, 3), dtype=dtype)
+    for c in range(3):
+        out[..., c] = z * (R[c, 0] * x + R[c, 1] * ry[:, None] + R[c, 2]) + t[c]
+    return out
 
 
 def validate_resolution(resolution, patch: int, max_side: int = 518) -> tuple[int, int]:

@@ -87,13 +87,16 @@ class Augment:
         """Colour-jittered copy of a uint8 H x W x 3 image."""
         if not (self.brightness or self.contrast or self.saturation):
             return rgb
-        x = rgb.astype(np.float32)
         b, c, s = (float(rng.uniform(1 - a, 1 + a)) for a in (self.brightness, self.contrast, self.saturation))
-        x = x * b
-        x = (x - x.mean()) * c + x.mean()
+        x = rgb.astype(np.float32)
+        mean = float(x.mean()) * b
+        # brightness then contrast: x * b * c + mean * (1 - c), one pass
+        x *= b * c
+        x += mean * (1 - c) + 0.5
         grey = x @ np.array([0.299, 0.587, 0.114], dtype=np.float32)
-        x = (x - grey[..., None]) * s + grey[..., None]
-        return np.clip(x + 0.5, 0, 255).astype(np.uint8)
+        x *= s
+        x += ((1 - s) * grey)[..., None]
+        return np.clip(x, 0, 255).astype(np.uint8)
 
 
 def make_view(raw: RawView, *, resolution: tuple[int, int], dataset: str, label: str,
@@ -108,8 +111,13 @@ def make_view(raw: RawView, *, resolution: tuple[int, int], dataset: str, label:
     depth = resample_nearest(raw.depth, plan, resolution).astype(np.float32)
     valid = np.isfinite(depth) & (depth > 0)
     depth = np.where(valid, depth, 0.0).astype(np.float32)
-    pts = depth_to_world(depth, K, raw.cam2world).astype(np.float32)
-    rgb = augment.jitter(resample_rgb(raw.rgb, plan, resolution), rng)
+    pts = depth_to_world(depth, K, raw.cam2world, dtype=np.float32)
+    # the colour jitter is (up to clipping) linear, so it commutes with the resize: apply it on
+    # the smaller of the source and the output image
+    if raw.rgb.shape[0] * raw.rgb.shape[1] < ow * oh:
+        rgb = resample_rgb(augment.jitter(raw.rgb, rng), plan, resolution)
+    else:
+        rgb = augment.jitter(resample_rgb(raw.rgb, plan, resolution), rng)
     zeros = np.zeros((oh, ow), dtype=np.int64)
     inst = resample_nearest(raw.inst, plan, resolution).astype(np.int64) if raw.inst is not None else zeros
     body = resample_nearest(raw.body, plan, resolution) > 0 if raw.body is not None else zeros.astype(bool)
