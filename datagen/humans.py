@@ -1,4 +1,5 @@
-"""Anny bodies: phenotype sampling, posing, and the per-vertex DensePose attributes.
+"""Anny bodies: the model, rest and posed meshes, and the per-vertex DensePose attributes
+(phenotype priors live in datagen/people/phenotypes.py).
 
 The DensePose template is Anny's rest-pose mesh at the neutral phenotype (every phenotype 0.5):
 vertex i of every person gets the same template coordinate, normalised to [0, 1]^3 by the fixed
@@ -249,16 +250,3 @@ class BodyModel:
 def body_model() -> BodyModel:
     """The process-wide Anny model (building it costs ~0.5 s once the cache exists)."""
     return BodyModel()
-
-
-def sample_phenotype(rng: np.random.Generator, labels: list[str]) -> dict[str, float]:
-    """Mostly adults: age and height kept away from Anny's extremes (issue 4 refines priors)."""
-    pheno = {}
-    for label in labels:
-        if label == "age":
-            pheno[label] = float(rng.uniform(0.5, 0.9))
-        elif label == "gender":
-            pheno[label] = float(rng.uniform(0.0, 1.0))
-        else:
-            pheno[label] = float(np.clip(rng.normal(0.5, 0.15), 0.1, 0.9))
-    return pheno
