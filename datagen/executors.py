@@ -18,7 +18,7 @@ import subprocess
 import sys
 import threading
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 from datagen.progress import Progress
 from datagen.recipe import Recipe, WorkersRecipe
@@ -79,14 +79,11 @@ class _Worker:
         self.name = f"w{slot:02d}"
         log_dir.mkdir(parents=True, exist_ok=True)
         self.log_path = log_dir / f"worker-{slot:02d}.log"
-        log: IO[bytes] = open(self.log_path, "ab")
-        try:
+        with open(self.log_path, "ab") as log:  # the child keeps its own descriptor
             self.proc = subprocess.Popen(
                 [sys.executable, "-m", "datagen.workers", str(os.getpid()), str(recycle_after)],
                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, text=True, bufsize=1,
                 env={**os.environ, **SINGLE_THREAD_ENV})
-        finally:
-            log.close()
         self.pid = self.proc.pid
         self.current_scene: int | None = None
         ready = self._next_event()

@@ -18,6 +18,7 @@ from typing import Any
 
 import datagen
 from datagen import humans
+from datagen.covisibility import covisibility
 from datagen.people.keypoints import keypoints2d as people_keypoints2d
 from datagen.progress import Progress
 from datagen.recipe import Recipe
@@ -33,7 +34,6 @@ from datagen.shards import (
     sha256_file,
     shard_name,
 )
-from datagen.covisibility import covisibility
 from datagen.spec import SceneSpec
 
 

@@ -38,17 +38,14 @@ class Progress:
         self.start = time.perf_counter()
         self.log_dir = Path(log_dir) if log_dir is not None else None
         self._lock = threading.Lock()
-        self._log: IO[str] | None = None
         self._bar_shown = False
 
     def _write_log(self, entry: dict[str, Any]) -> None:
         if self.log_dir is None:
             return
-        if self._log is None:
-            self.log_dir.mkdir(parents=True, exist_ok=True)
-            self._log = open(self.log_dir / "scenes.jsonl", "a")
-        self._log.write(json.dumps(entry, sort_keys=True) + "\n")
-        self._log.flush()
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        with open(self.log_dir / "scenes.jsonl", "a") as log:  # a line per scene: cheap enough
+            log.write(json.dumps(entry, sort_keys=True) + "\n")
 
     def bar(self) -> str:
         elapsed = max(time.perf_counter() - self.start, 1e-9)
@@ -113,6 +110,3 @@ class Progress:
                     f"data passes {t.get('data_s', 0):.1f} s, read {t.get('read_s', 0):.1f} s "
                     "(summed over workers)\n")
             self.stream.flush()
-            if self._log is not None:
-                self._log.close()
-                self._log = None

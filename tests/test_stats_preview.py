@@ -5,11 +5,11 @@ import json
 import numpy as np
 import trimesh
 from PIL import Image
+from test_validate import BOX_MAX, BOX_MIN, H, W, box_scene, write_box_dataset
 
 from datagen.cli import main
 from datagen.shards import ShardWriter, atomic_write_json, dataset_manifest
 from datagen.stats import dataset_stats
-from test_validate import BOX_MAX, BOX_MIN, H, W, box_scene, write_box_dataset
 
 
 def test_stats_count_what_the_shards_hold(tmp_path, capsys):
