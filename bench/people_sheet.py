@@ -118,7 +118,7 @@ def main() -> None:
     from datagen.blender.renderer import BlenderRenderer, render_settings
     from datagen.recipe import RenderRecipe
 
-    tile = (200, 300) if args.kind == "persons" else (480, 360)
+    tile = (200, 300) if args.kind == "persons" else (432, 324)
     make = persons_sheet if args.kind == "persons" else rooms_sheet
     renderer = BlenderRenderer(render_settings(RenderRecipe()))
     images = []
