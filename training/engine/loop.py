@@ -280,7 +280,7 @@ def _fit(config: dict, out: Path, device: torch.device, dist_info: DistInfo, say
     def check(loss: torch.Tensor, details: dict) -> None:
         bad = 0.0 if bool(torch.isfinite(loss)) else 1.0
         if all_reduce_max(bad, dist_info) > 0:
-            raise NonFiniteLoss(f"step {step + 1}: non-finite loss ({float(loss)}; terms "
+            raise NonFiniteLoss(f"step {step + 1}: non-finite loss ({float(loss.detach())}; terms "
                                 f"{ {k: v for k, v in details.items() if k.startswith('loss_')} })")
 
     try:
