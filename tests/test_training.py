@@ -16,6 +16,7 @@ from test_training_synth import (
     write_dust3r_dir,
 )
 
+from datagen.shards import ShardFormatError
 from training.cli import main
 from training.config import ConfigError, build_config, parse_override
 from training.data import PairStream, SourceSpec, StreamConfig, first_pairs
@@ -211,3 +212,11 @@ def test_fit_counts_corrupt_samples(tmp_path):
     cfg["data"]["resolutions"] = [[56, 42]]
     summary = fit(cfg, tmp_path / "o", log=None)
     assert summary["steps"] == 6 and summary["skipped_samples"] >= 1
+
+
+def test_a_source_without_readable_scenes_is_one_clear_error(tmp_path):
+    ds = write_dataset(tmp_path / "allbad", n_shards=1, per_shard=1)
+    (ds / "shard-000000.tar").write_bytes(b"\0" * 2048)  # two empty tar blocks: no members
+    s = PairStream([SourceSpec(str(ds))], batch_size=1, config=StreamConfig(resolutions=((56, 42),)))
+    with pytest.raises(ShardFormatError, match="no readable scene"):
+        next(iter(s))

@@ -83,6 +83,7 @@ class HamgenSource:
 
             data = wds.WebDataset(mine, shardshuffle=False, handler=on_error, nodesplitter=_identity,
                                   workersplitter=_identity, empty_check=False)
+            yielded = 0
             for k, sample in enumerate(data):
                 if k % stride != offset:
                     continue
@@ -92,7 +93,11 @@ class HamgenSource:
                 except (ShardFormatError, KeyError, TypeError, ValueError) as exc:
                     skips.skip(f"{sample.get('__url__', '?')}:{key}: {exc}")
                     continue
+                yielded += 1
                 yield item
+            if not yielded:  # a whole pass without one readable scene: looping again would hang
+                raise ShardFormatError(f"{self.root}: no readable scene for reader {reader} of {readers} "
+                                       f"({skips.count} skipped: {'; '.join(skips.messages[:3])})")
             epoch += 1
 
     def _item(self, key: str, sample: dict[str, Any]) -> SceneItem:
@@ -175,6 +180,7 @@ class Dust3rDirSource:
         epoch = 0
         while epochs is None or epoch < epochs:
             order = np.random.default_rng([seed, epoch, 7]).permutation(len(self.scene_dirs))
+            yielded = 0
             for scene in [self.scene_dirs[i] for i in order][reader::readers]:
                 try:
                     stems = self.frames(scene)
@@ -187,8 +193,11 @@ class Dust3rDirSource:
                 except (OSError, KeyError, ValueError) as exc:
                     skips.skip(f"{scene}: {exc}")
                     continue
+                yielded += 1
                 yield (f"{self.name}/{scene.name}", {"views": views},
                        lambda i, stems=stems: self.read(stems[i]))
+            if not yielded:
+                raise ShardFormatError(f"{self.root}: no usable scene folder for reader {reader} of {readers}")
             epoch += 1
 
 
