@@ -15,6 +15,7 @@ from test_training_synth import (
     write_dataset,
     write_dust3r_dir,
 )
+from torch.utils.data import DataLoader
 
 from datagen.shards import ShardFormatError
 from training.cli import main
@@ -220,3 +221,15 @@ def test_a_source_without_readable_scenes_is_one_clear_error(tmp_path):
     s = PairStream([SourceSpec(str(ds))], batch_size=1, config=StreamConfig(resolutions=((56, 42),)))
     with pytest.raises(ShardFormatError, match="no readable scene"):
         next(iter(s))
+
+
+def test_resume_with_loader_workers_keeps_the_batch_order(dataset_dir):
+    cfg = StreamConfig(resolutions=((56, 42),), shuffle_buffer=2)
+
+    def labels(start: int, n: int) -> list:
+        stream = PairStream([SourceSpec(str(dataset_dir))], batch_size=1, seed=4, config=cfg, start_batch=start)
+        it = iter(DataLoader(stream, batch_size=None, num_workers=2))
+        return [(tuple(b[0]["label"]), tuple(b[0]["instance"]), tuple(b[1]["instance"])) for b in (next(it) for _ in range(n))]
+
+    full = labels(0, 7)
+    assert labels(3, 4) == full[3:]  # resumed at an odd batch: worker 1's turn comes first

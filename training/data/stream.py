@@ -140,17 +140,21 @@ class PairStream(IterableDataset):
 
     # ------------------------------------------------------------------ iteration
     def reader_ids(self) -> tuple[int, int, int, int]:
-        """(reader, readers, worker, workers) of the calling process / worker."""
+        """(reader, readers, slot, workers) of the calling process / worker. The DataLoader asks
+        its workers in turn starting with worker 0, and global batch g is made by worker slot
+        g % workers; a run resumed at batch S starts with slot S % workers, so worker w plays
+        slot (w + S) % workers."""
         info = get_worker_info()
         wid, nw = (info.id, info.num_workers) if info is not None else (0, 1)
-        return self.rank * nw + wid, self.world_size * nw, wid, nw
+        slot = (wid + self.start_batch) % nw
+        return self.rank * nw + slot, self.world_size * nw, slot, nw
 
     def __iter__(self) -> Iterator[tuple[dict, dict, dict]]:
         reader, readers, wid, nw = self.reader_ids()
         skips = SkipCounter()
         descs = self._descriptors(reader, readers, skips)
         brng = np.random.default_rng([self.seed, reader, 3])
-        to_skip = max(0, -(-(self.start_batch - wid) // nw))  # my share of the first start_batch batches
+        to_skip = max(0, -(-(self.start_batch - wid) // nw))  # my slot's share of the first start_batch batches
         for _ in range(to_skip):
             brng.integers(len(self.resolutions))
             for _ in range(self.batch_size):
