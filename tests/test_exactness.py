@@ -202,3 +202,30 @@ def test_linear_exr_output_matches_the_srgb_png():
     members = dict(encode_scene(SceneData(0, {"views": [{"name": view.name}]}, [view])))
     back = decode_scene("scene-0000000", {k.split(".", 1)[1]: v for k, v in members.items()})
     np.testing.assert_array_equal(back.views[0].rgb_linear, lin)
+
+
+def test_glass_is_transparent_to_the_exact_passes():
+    """Cycles picks transparency per sample, so a 1-sample pass would hit a pane on a random
+    subset of pixels; the data passes make glass fully transparent: the wall behind a pane has
+    the same depth as without it, on every pixel."""
+    from datagen.blender.renderer import BlenderRenderer, RenderSettings
+    from datagen.spec import CameraSpec, intrinsics, look_at_cam2world
+
+    def scene(with_glass: bool) -> SceneSpec:
+        room = box_room((4.0, 4.0, 2.6), _mat(0.4), _mat(0.7), _mat(0.8), 120.0, (1, 1, 1))
+        if with_glass:
+            pane = np.array([[-1.5, 0.5, 0.2], [1.5, 0.5, 0.2], [1.5, 0.5, 2.4], [-1.5, 0.5, 2.4]])
+            glass = Material((0.9, 0.95, 0.95), (0.9, 0.95, 0.95), 1.0, 0.02, kind="glass",
+                             transmission=1.0)
+            room.meshes.append(StaticMesh("pane", "window_glass", pane, np.array(
+                [[0, 1, 2], [0, 2, 3]]), [glass]))
+        eye = np.array([0.0, -1.2, 1.3])
+        cam = CameraSpec("v00", 64, 48, intrinsics(64, 48, 60.0),
+                         look_at_cam2world(eye, eye + np.array([0.0, 1.0, 0.0])))
+        return SceneSpec(index=0, seed=0, room=room, persons=[], cameras=[cam])
+
+    renderer = BlenderRenderer(RenderSettings(rgb=False, device="cpu"))
+    bare = renderer.render(scene(False))[0]
+    behind_glass = renderer.render(scene(True))[0]
+    np.testing.assert_array_equal(behind_glass.depth, bare.depth)
+    np.testing.assert_array_equal(behind_glass.inst, bare.inst)

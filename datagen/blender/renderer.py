@@ -7,9 +7,11 @@ garments or hair, a second pass with those hidden for the body mask and DensePos
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import bpy
@@ -17,7 +19,7 @@ import mathutils
 import numpy as np
 
 from datagen.blender import bpy_helpers as bh
-from datagen.blender.materials import build_material
+from datagen.blender.materials import GLASS_OPACITY_NODE, build_material
 from datagen.blender.person_builder import AOV_PART, AOV_TEMPLATE, AOV_UV, person_objects
 from datagen.blender.world import build_world
 from datagen.codecs import decode_png, read_exr_file
@@ -211,7 +213,7 @@ class BlenderRenderer:
         img.exr_codec = "NONE"  # a temporary file read back at once: skip compression
         exact = dict(samples=1, use_adaptive_sampling=False, use_denoising=False,
                      filter_width=DATA_PASS_FILTER_WIDTH, max_bounces=0)
-        with bh.overridden(scene.cycles, **exact):
+        with bh.overridden(scene.cycles, **exact), _glass_transparent():
             bh.render_to_file(scene, cam, str(tmp / f"{name}.data.exr"))
             if hidden:
                 with bh.hidden_for_render(hidden):
@@ -234,6 +236,21 @@ class BlenderRenderer:
         dp = np.where(on_body[..., None], dp, 0.0).astype(np.float32)
         return ViewData(name=name, rgb=rgb, depth=depth, inst=inst, body=body_ids, dp=dp,
                         rgb_linear=rgb_linear)
+
+
+@contextlib.contextmanager
+def _glass_transparent() -> Iterator[None]:
+    """Glass fully transparent for the block (see materials.GLASS_OPACITY_NODE)."""
+    sockets = [m.node_tree.nodes[GLASS_OPACITY_NODE].outputs[0] for m in bpy.data.materials
+               if m.node_tree is not None and GLASS_OPACITY_NODE in m.node_tree.nodes]
+    previous = [s.default_value for s in sockets]
+    try:
+        for socket in sockets:
+            socket.default_value = 0.0
+        yield
+    finally:
+        for socket, value in zip(sockets, previous):
+            socket.default_value = value
 
 
 def _read_passes(path: Path) -> dict[str, np.ndarray]:
