@@ -20,13 +20,19 @@ import numpy as np
 
 from datagen.blender import bpy_helpers as bh
 from datagen.blender.materials import GLASS_OPACITY_NODE, build_material
-from datagen.blender.person_builder import AOV_PART, AOV_TEMPLATE, AOV_UV, person_objects
+from datagen.blender.person_builder import (
+    AOV_PART,
+    AOV_TEMPLATE,
+    AOV_UV,
+    person_objects,
+)
 from datagen.blender.world import build_world
 from datagen.codecs import decode_png, read_exr_file
 from datagen.recipe import RenderRecipe
 from datagen.render_presets import RenderPreset, preset
 from datagen.shards import ViewData
-from datagen.spec import LightSpec, RoomSpec, SceneSpec, StaticMesh
+from datagen.spec import CameraSpec, LightSpec, RoomSpec, SceneSpec, StaticMesh
+
 NO_HIT_DEPTH = 1e9  # Cycles writes 1e10 where a ray escapes
 DATA_PASS_FILTER_WIDTH = 0.01  # px: the single sample sits on the pixel centre
 SMOOTH_ANGLE_RAD = 0.6  # room meshes: edges sharper than ~34 deg are shaded flat
@@ -125,15 +131,45 @@ class BlenderRenderer:
         return BuiltScene(scene, cameras, hidden_in_body_pass)
 
     def render(self, spec: SceneSpec) -> list[ViewData]:
+        """Every view's beauty render, then every view's data pass, then (with garments and
+        hair hidden once) every body pass: switching settings or visibility makes Cycles
+        rebuild its scene, so it happens twice per scene, not per view."""
         built = self.build(spec)
-        views = []
-        with tempfile.TemporaryDirectory(prefix="hamgen-render-") as tmp:
-            for cam_spec, cam in zip(spec.cameras, built.cameras):
-                built.scene.render.resolution_x = cam_spec.width
-                built.scene.render.resolution_y = cam_spec.height
-                views.append(self._render_view(built.scene, cam, cam_spec.name,
-                                               built.hidden_in_body_pass, Path(tmp)))
-        return views
+        scene, hidden = built.scene, built.hidden_in_body_pass
+        with tempfile.TemporaryDirectory(prefix="hamgen-render-") as tmp_name:
+            tmp = Path(tmp_name)
+            rgbs = [self._render_rgb(scene, cam, c, tmp)
+                    for c, cam in zip(spec.cameras, built.cameras)]
+            t0, c0 = time.perf_counter(), time.process_time()
+            exact = dict(samples=1, use_adaptive_sampling=False, use_denoising=False,
+                         filter_width=DATA_PASS_FILTER_WIDTH, max_bounces=0)
+            with bh.overridden(scene.cycles, **exact), _glass_transparent():
+                self._data_format(scene)
+                for c, cam in zip(spec.cameras, built.cameras):
+                    self._set_resolution(scene, c)
+                    bh.render_to_file(scene, cam, str(tmp / f"{c.name}.data.exr"))
+                if hidden:
+                    with bh.hidden_for_render(hidden):
+                        for c, cam in zip(spec.cameras, built.cameras):
+                            self._set_resolution(scene, c)
+                            bh.render_to_file(scene, cam, str(tmp / f"{c.name}.body.exr"))
+            self.timings.data_s += time.perf_counter() - t0
+            self.timings.data_cpu_s += time.process_time() - c0
+            return [self._assemble(c.name, rgb, rgb_linear, tmp, bool(hidden))
+                    for c, (rgb, rgb_linear) in zip(spec.cameras, rgbs)]
+
+    @staticmethod
+    def _set_resolution(scene: bpy.types.Scene, cam: CameraSpec) -> None:
+        scene.render.resolution_x = cam.width
+        scene.render.resolution_y = cam.height
+
+    @staticmethod
+    def _data_format(scene: bpy.types.Scene) -> None:
+        img = scene.render.image_settings
+        img.media_type = "MULTI_LAYER_IMAGE"
+        img.file_format = "OPEN_EXR_MULTILAYER"
+        img.color_depth = "32"
+        img.exr_codec = "NONE"  # a temporary file read back at once: skip compression
 
     def _configure(self, scene: bpy.types.Scene) -> None:
         s, p = self.settings, self.settings.preset
@@ -176,54 +212,39 @@ class BlenderRenderer:
             aov.name = name
             aov.type = kind
 
-    def _render_view(self, scene: bpy.types.Scene, cam: bpy.types.Object, name: str,
-                     hidden: list[bpy.types.Object], tmp: Path) -> ViewData:
+    def _render_rgb(self, scene: bpy.types.Scene, cam: bpy.types.Object, spec: CameraSpec,
+                    tmp: Path) -> tuple[np.ndarray, np.ndarray | None]:
+        """(uint8 sRGB HxWx3, float32 linear HxWx3 or None) of one view's beauty render."""
         s = self.settings
+        self._set_resolution(scene, spec)
+        if not s.rgb:
+            return np.zeros((spec.height, spec.width, 3), dtype=np.uint8), None
         img = scene.render.image_settings
-        h, w = scene.render.resolution_y, scene.render.resolution_x
-        if s.rgb:
-            t0, c0 = time.perf_counter(), time.process_time()
-            img.media_type = "IMAGE"
-            img.file_format = "PNG"
-            img.color_mode = "RGB"
-            img.color_depth = "8"
-            bh.render_to_file(scene, cam, str(tmp / f"{name}.rgb.png"))
-            self.timings.rgb_s += time.perf_counter() - t0
-            self.timings.rgb_cpu_s += time.process_time() - c0
-            rgb = decode_png((tmp / f"{name}.rgb.png").read_bytes())
-            if s.rgb_format == "exr":
-                # The same render result, saved scene-linear (EXR ignores the view transform).
-                img.file_format = "OPEN_EXR"
-                img.color_depth = "32"
-                img.exr_codec = "ZIP"
-                bpy.data.images["Render Result"].save_render(str(tmp / f"{name}.rgb.exr"),
-                                                             scene=scene)
-                by_channel = {k.split(".")[-1]: v
-                              for k, v in read_exr_file(str(tmp / f"{name}.rgb.exr")).items()}
-                rgb_linear = np.stack([by_channel[c] for c in "RGB"], axis=-1)
-        else:
-            rgb = np.zeros((h, w, 3), dtype=np.uint8)
-        if not (s.rgb and s.rgb_format == "exr"):
-            rgb_linear = None
-
         t0, c0 = time.perf_counter(), time.process_time()
-        img.media_type = "MULTI_LAYER_IMAGE"
-        img.file_format = "OPEN_EXR_MULTILAYER"
+        img.media_type = "IMAGE"
+        img.file_format = "PNG"
+        img.color_mode = "RGB"
+        img.color_depth = "8"
+        bh.render_to_file(scene, cam, str(tmp / f"{spec.name}.rgb.png"))
+        self.timings.rgb_s += time.perf_counter() - t0
+        self.timings.rgb_cpu_s += time.process_time() - c0
+        rgb = decode_png((tmp / f"{spec.name}.rgb.png").read_bytes())
+        if s.rgb_format != "exr":
+            return rgb, None
+        # The same render result, saved scene-linear (EXR ignores the view transform).
+        img.file_format = "OPEN_EXR"
         img.color_depth = "32"
-        img.exr_codec = "NONE"  # a temporary file read back at once: skip compression
-        exact = dict(samples=1, use_adaptive_sampling=False, use_denoising=False,
-                     filter_width=DATA_PASS_FILTER_WIDTH, max_bounces=0)
-        with bh.overridden(scene.cycles, **exact), _glass_transparent():
-            bh.render_to_file(scene, cam, str(tmp / f"{name}.data.exr"))
-            if hidden:
-                with bh.hidden_for_render(hidden):
-                    bh.render_to_file(scene, cam, str(tmp / f"{name}.body.exr"))
-        self.timings.data_s += time.perf_counter() - t0
-        self.timings.data_cpu_s += time.process_time() - c0
+        img.exr_codec = "ZIP"
+        path = tmp / f"{spec.name}.rgb.exr"
+        bpy.data.images["Render Result"].save_render(str(path), scene=scene)
+        by_channel = {k.split(".")[-1]: v for k, v in read_exr_file(str(path)).items()}
+        return rgb, np.stack([by_channel[c] for c in "RGB"], axis=-1)
 
+    def _assemble(self, name: str, rgb: np.ndarray, rgb_linear: np.ndarray | None, tmp: Path,
+                  has_body_pass: bool) -> ViewData:
         t0 = time.perf_counter()
         data = _read_passes(tmp / f"{name}.data.exr")
-        body = _read_passes(tmp / f"{name}.body.exr") if hidden else data
+        body = _read_passes(tmp / f"{name}.body.exr") if has_body_pass else data
         self.timings.read_s += time.perf_counter() - t0
         depth = np.where(data["depth"] < NO_HIT_DEPTH, data["depth"], 0.0).astype(np.float32)
         inst = np.rint(data["index"]).astype(np.uint16)
