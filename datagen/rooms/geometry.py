@@ -70,6 +70,19 @@ def _unit_sphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
     return v, _outward(v, np.concatenate(faces).astype(np.int64))
 
 
+@functools.cache
+def _frustum_template(segments: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """cos, sin of the ring angles and the faces of a capped ring-to-ring frustum."""
+    a = np.linspace(0, 2 * np.pi, segments, endpoint=False)
+    n = segments
+    i = np.arange(n)
+    j = (i + 1) % n
+    side = np.concatenate([np.stack([i, j, j + n], 1), np.stack([i, j + n, i + n], 1)])
+    bottom = np.stack([np.full(n, 2 * n), j, i], 1)
+    top = np.stack([np.full(n, 2 * n + 1), i + n, j + n], 1)
+    return np.cos(a), np.sin(a), np.concatenate([side, bottom, top]).astype(np.int64)
+
+
 def rotation_z(angle: float) -> np.ndarray:
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -133,19 +146,16 @@ class MeshBuilder:
                 segments: int = 16, ry0: float | None = None, ry1: float | None = None) -> None:
         """Capped cone section along +z from ``base`` (3,): radius r0 at the bottom, r1 on top
         (ry* for elliptic sections)."""
-        a = np.linspace(0, 2 * np.pi, segments, endpoint=False)
+        cos, sin, faces = _frustum_template(segments)
         ry0 = r0 if ry0 is None else ry0
         ry1 = r1 if ry1 is None else ry1
-        ring0 = np.stack([r0 * np.cos(a), ry0 * np.sin(a), np.zeros_like(a)], 1)
-        ring1 = np.stack([r1 * np.cos(a), ry1 * np.sin(a), np.full_like(a, height)], 1)
-        v = np.concatenate([ring0, ring1, [[0, 0, 0], [0, 0, height]]]) + np.asarray(base, float)
-        i = np.arange(segments)
-        j = (i + 1) % segments
         n = segments
-        side = np.concatenate([np.stack([i, j, j + n], 1), np.stack([i, j + n, i + n], 1)])
-        bottom = np.stack([np.full(n, 2 * n), j, i], 1)
-        top = np.stack([np.full(n, 2 * n + 1), i + n, j + n], 1)
-        self.add(v, np.concatenate([side, bottom, top]), slot)
+        v = np.empty((2 * n + 2, 3))
+        v[:n, 0], v[:n, 1], v[:n, 2] = r0 * cos, ry0 * sin, 0.0
+        v[n:2 * n, 0], v[n:2 * n, 1], v[n:2 * n, 2] = r1 * cos, ry1 * sin, height
+        v[2 * n] = (0.0, 0.0, 0.0)
+        v[2 * n + 1] = (0.0, 0.0, height)
+        self.add(v + np.asarray(base, float), faces, slot)
 
     def cylinder(self, base, radius: float, height: float, slot: int = 0,
                  segments: int = 16) -> None:
