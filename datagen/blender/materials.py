@@ -23,7 +23,6 @@ import bpy
 from datagen.blender import bpy_helpers as bh
 from datagen.spec import Material
 
-
 GLASS_OPACITY_NODE = "hg_glass_opacity"
 
 def build_material(name: str, spec: Material, shared: bool = False) -> bpy.types.Material:
