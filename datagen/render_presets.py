@@ -29,15 +29,19 @@ class RenderPreset:
 
 PRESETS: dict[str, RenderPreset] = {
     "draft": RenderPreset(
-        samples=4, adaptive_threshold=0.1, adaptive_min_samples=0, max_bounces=3,
+        samples=1, adaptive_threshold=0.1, adaptive_min_samples=0, max_bounces=3,
         diffuse_bounces=1, glossy_bounces=1, transmission_bounces=2, transparent_max_bounces=4,
         sample_clamp_indirect=3.0, caustics=False, denoise=True, denoising_prefilter="FAST",
         denoising_quality="FAST"),
+    # Tuned with bench/render.py on a furnished room with 5 dressed people at 518x392 on 2
+    # cores: 2 spp + OIDN (fast prefilter, balanced quality) is 4.5 s/view at 34.7 dB PSNR
+    # against 256 spp (3 spp: 5.6-6.2 s, 35.3 dB); 8 spp with the accurate/high denoiser was
+    # 15.3 s for 37.3 dB, and one diffuse bounce instead of two costs 6 dB.
     "default": RenderPreset(
-        samples=8, adaptive_threshold=0.05, adaptive_min_samples=0, max_bounces=4,
+        samples=2, adaptive_threshold=0.05, adaptive_min_samples=0, max_bounces=4,
         diffuse_bounces=2, glossy_bounces=2, transmission_bounces=4, transparent_max_bounces=8,
         sample_clamp_indirect=5.0, caustics=False, denoise=True,
-        denoising_prefilter="ACCURATE", denoising_quality="HIGH"),
+        denoising_prefilter="FAST", denoising_quality="BALANCED"),
     "high": RenderPreset(
         samples=64, adaptive_threshold=0.01, adaptive_min_samples=0, max_bounces=8,
         diffuse_bounces=4, glossy_bounces=4, transmission_bounces=8, transparent_max_bounces=16,
