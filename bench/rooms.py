@@ -43,9 +43,7 @@ def main() -> None:
         built = renderer.build(SceneSpec(index=seed, seed=seed, room=room, persons=[], cameras=[cam]))
         blender_s.append(time.perf_counter() - t0)
         blender_cpu_s.append(time.process_time() - c0)
-        import bpy
-
-        materials.append(len(bpy.data.materials))
+        materials.append(built.material_count)
         objects.append(sum(m.category not in SHELL for m in room.meshes))
         faces.append(room.meta["faces"])
         del built

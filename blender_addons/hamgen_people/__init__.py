@@ -132,17 +132,10 @@ def _person_collection(obj):
 def setup_annotation_passes(scene: bpy.types.Scene) -> None:
     """Cycles with the data passes the dataset renders: Z, Object Index (= person ID) and the
     DensePose AOVs."""
-    from datagen.blender.person_builder import AOV_PART, AOV_TEMPLATE, AOV_UV
+    from datagen.blender.person_builder import enable_annotation_passes
 
     scene.render.engine = "CYCLES"
-    layer = scene.view_layers[0]
-    layer.use_pass_z = True
-    layer.use_pass_object_index = True
-    have = {a.name for a in layer.aovs}
-    for name, kind in ((AOV_TEMPLATE, "COLOR"), (AOV_UV, "COLOR"), (AOV_PART, "VALUE")):
-        if name not in have:
-            aov = layer.aovs.add()
-            aov.name, aov.type = name, kind
+    enable_annotation_passes(scene.view_layers[0])
 
 
 class HAMGEN_OT_add_person(bpy.types.Operator):

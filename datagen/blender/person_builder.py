@@ -16,6 +16,18 @@ AOV_UV = "hg_uv"
 AOV_PART = "hg_part"
 
 
+def enable_annotation_passes(layer: bpy.types.ViewLayer) -> None:
+    """The passes the dataset reads: Z, Object Index (= person ID) and the DensePose AOVs
+    (added once; safe to call again)."""
+    layer.use_pass_z = True
+    layer.use_pass_object_index = True
+    have = {a.name for a in layer.aovs}
+    for name, kind in ((AOV_TEMPLATE, "COLOR"), (AOV_UV, "COLOR"), (AOV_PART, "VALUE")):
+        if name not in have:
+            aov = layer.aovs.add()
+            aov.name, aov.type = name, kind
+
+
 def person_objects(person: PersonSpec) -> list[bpy.types.Object]:
     """One object per mesh part, each with ``pass_index`` = person ID (unlinked)."""
     return [_part_object(person, k, part) for k, part in enumerate(person.meshes)]

@@ -24,6 +24,7 @@ from datagen.blender.person_builder import (
     AOV_PART,
     AOV_TEMPLATE,
     AOV_UV,
+    enable_annotation_passes,
     person_objects,
 )
 from datagen.blender.world import build_world
@@ -103,6 +104,11 @@ class BuiltScene:
     scene: bpy.types.Scene
     cameras: list[bpy.types.Object]
     hidden_in_body_pass: list[bpy.types.Object]  # garments and hair
+
+    @property
+    def material_count(self) -> int:
+        """Blender materials in the file (identical specs share one)."""
+        return len(bpy.data.materials)
 
 
 class BlenderRenderer:
@@ -204,13 +210,7 @@ class BlenderRenderer:
         scene.view_settings.view_transform = "Standard"
         scene.view_settings.look = "None"
         scene.display_settings.display_device = "sRGB"
-        layer = scene.view_layers[0]
-        layer.use_pass_z = True
-        layer.use_pass_object_index = True
-        for name, kind in ((AOV_TEMPLATE, "COLOR"), (AOV_UV, "COLOR"), (AOV_PART, "VALUE")):
-            aov = layer.aovs.add()
-            aov.name = name
-            aov.type = kind
+        enable_annotation_passes(scene.view_layers[0])
 
     def _render_rgb(self, scene: bpy.types.Scene, cam: bpy.types.Object, spec: CameraSpec,
                     tmp: Path) -> tuple[np.ndarray, np.ndarray | None]:
