@@ -10,15 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from datagen.geometry import backproject
 from datagen.spec import CameraSpec
-
-
-def unproject(cam: CameraSpec, depth: np.ndarray, ys: np.ndarray, xs: np.ndarray) -> np.ndarray:
-    """World points (N, 3) of pixels (ys, xs) (N,) with planar depth (H, W)."""
-    z = depth[ys, xs]
-    rays = np.linalg.inv(cam.K) @ np.stack([xs, ys, np.ones_like(xs)]).astype(float)
-    pts = (rays * z).T
-    return pts @ cam.cam2world[:3, :3].T + cam.cam2world[:3, 3]
 
 
 def reprojection_agreement(cam_i: CameraSpec, depth_i: np.ndarray, cam_j: CameraSpec,
@@ -30,7 +23,7 @@ def reprojection_agreement(cam_i: CameraSpec, depth_i: np.ndarray, cam_j: Camera
     ys, xs = ys.ravel(), xs.ravel()
     keep = depth_i[ys, xs] > 0
     ys, xs = ys[keep], xs[keep]
-    uv, z = cam_j.project(unproject(cam_i, depth_i, ys, xs))
+    uv, z = cam_j.project(backproject(depth_i, cam_i.K, cam_i.cam2world, xs, ys))
     u, v = np.rint(uv[:, 0]).astype(int), np.rint(uv[:, 1]).astype(int)
     h, w = depth_j.shape
     inside = (z > 0) & (u >= 0) & (u < w) & (v >= 0) & (v < h)

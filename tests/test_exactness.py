@@ -14,7 +14,8 @@ import trimesh
 from scipy.ndimage import map_coordinates, maximum_filter, minimum_filter
 
 from datagen.cameras import place_cameras
-from datagen.covisibility import reprojection_agreement, unproject
+from datagen.covisibility import reprojection_agreement
+from datagen.geometry import backproject
 from datagen.humans import body_model
 from datagen.recipe import recipe_from_dict
 from datagen.scene import box_room
@@ -164,7 +165,7 @@ def test_depth_reprojects_across_views_on_covisible_pixels(rendered):
             if i == j:
                 continue
             inside, _, _ = reprojection_agreement(ci, vi.depth, cj, vj.depth)
-            uv, z = cj.project(unproject(ci, vi.depth, ys, xs))
+            uv, z = cj.project(backproject(vi.depth, ci.K, ci.cam2world, xs, ys))
             # j's depth at the exact sub-pixel position (bilinear; smooth surfaces only).
             target = map_coordinates(vj.depth, [uv[:, 1], uv[:, 0]], order=1, mode="nearest")
             rel = np.abs(target - z) / z
