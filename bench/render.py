@@ -1,6 +1,7 @@
 """Cost and quality of each render preset on one fixed scene with 5 people.
 
-For each preset: seconds per view of the RGB render and of the exact data passes, PSNR of the RGB
+For each preset: seconds per view of the RGB render and of the exact data passes (the
+annotation render plus reading its EXR back into the dataset's maps), PSNR of the RGB
 against a 256-spp reference of the same views (denoised, so the reference's own noise does not
 cap the PSNR), and the peak RSS of the process that rendered it (each preset renders in its own
 process).
@@ -68,6 +69,7 @@ def render_one(preset_name: str, overrides: dict[str, float], spec_path: Path, o
             "data_s_per_view": t.data_s / len(result), "read_s_per_view": t.read_s / len(result),
             "rgb_cpu_s_per_view": t.rgb_cpu_s / len(result),
             "data_cpu_s_per_view": t.data_cpu_s / len(result),
+            "read_cpu_s_per_view": t.read_cpu_s / len(result),
             "scene_sha": hashlib.sha256(json.dumps(spec.to_json(), sort_keys=True).encode())
             .hexdigest()[:12],
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
@@ -152,9 +154,12 @@ def main() -> None:
         scores = [psnr(decode_png((args.out / name / f"v{v:02d}.png").read_bytes()),
                        decode_png((ref_dir / f"v{v:02d}.png").read_bytes()))
                   for v in range(args.views)]
+        # The data passes' cost includes reading their EXR back into the dataset's maps.
+        data_wall = info["data_s_per_view"] + info["read_s_per_view"]
+        data_cpu = info["data_cpu_s_per_view"] + info["read_cpu_s_per_view"]
         print(f"{name:<8} {info['rgb_s_per_view']:>8.2f} {info['rgb_cpu_s_per_view'] / cores:>9.2f} "
-              f"{info['data_s_per_view']:>9.3f} {info['data_cpu_s_per_view'] / cores:>10.3f} "
-              f"{info['data_cpu_s_per_view'] / info['rgb_cpu_s_per_view']:>8.1%} "
+              f"{data_wall:>9.3f} {data_cpu / cores:>10.3f} "
+              f"{data_cpu / info['rgb_cpu_s_per_view']:>8.1%} "
               f"{np.mean(scores):>8.2f} {min(scores):>8.2f} {info['peak_rss_mb']:>7.0f}  "
               f"{' '.join(args.set)}", flush=True)
     print(f"load average at end: {os.getloadavg()[0]:.2f}")

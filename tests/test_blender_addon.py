@@ -67,10 +67,16 @@ def test_addon_adds_dresses_poses_and_sets_up_passes(addon, tmp_path):
     tpl = np.zeros(len(mesh.vertices) * 3, dtype=np.float32)
     mesh.attributes["hg_template"].data.foreach_get("vector", tpl)
     np.testing.assert_allclose(tpl.reshape(-1, 3), body.template, atol=1e-6)
-    part = np.zeros(len(mesh.polygons), dtype=np.float32)
-    mesh.attributes["hg_part"].data.foreach_get("value", part)
-    np.testing.assert_array_equal(part, body.face_part)
+    uv_part = np.zeros(len(mesh.loops) * 3, dtype=np.float32)
+    mesh.attributes["hg_uv_part"].data.foreach_get("vector", uv_part)
+    uv_part = uv_part.reshape(len(mesh.polygons), 3, 3)
+    np.testing.assert_array_equal(uv_part[..., 2], np.repeat(body.face_part[:, None], 3, axis=1))
+    uv = np.zeros(len(mesh.loops) * 2, dtype=np.float32)
+    mesh.uv_layers["UVMap"].data.foreach_get("uv", uv)
+    np.testing.assert_array_equal(uv_part[..., :2].reshape(-1, 2), uv.reshape(-1, 2))
     assert all(o.pass_index == 1 for o in objs)
+    assert roles["body"]["hg_body_id"] == 1.0
+    assert all(o["hg_see_through"] == 1.0 for o in objs if o is not roles["body"])
     assert roles["body"]["anny_gender"] == pytest.approx(1.0)
     verts = np.zeros(len(mesh.vertices) * 3, dtype=np.float32)
     mesh.vertices.foreach_get("co", verts)
@@ -98,7 +104,7 @@ def test_addon_adds_dresses_poses_and_sets_up_passes(addon, tmp_path):
     assert roles2["body"].pass_index == 2
 
     assert bpy.ops.hamgen.setup_passes() == {"FINISHED"}
-    layer = bpy.context.scene.view_layers[0]
-    assert layer.use_pass_z and layer.use_pass_object_index
-    assert {a.name for a in layer.aovs} >= {"hg_template", "hg_uv", "hg_part"}
+    layer = bpy.context.scene.view_layers["hamgen_annotations"]
+    assert layer.material_override.name == "hamgen_annotation_override"
+    assert {a.name for a in layer.aovs} == {"hg_first", "hg_template", "hg_uv_part"}
     assert bpy.ops.mesh.hamgen_add_person(seed=3) == {"FINISHED"}

@@ -9,8 +9,9 @@ from Blender's Python (``pip install -e .`` with Blender's interpreter). The sid
   look seed; outfit (top, bottom, dress, shoes) and hair style; pose: a built-in pose family or an
   AMASS .npz (SMPL-H or SMPL-X) and its frame; "Add Anny Person" at the 3D cursor and
   "Rebuild Active Person" (re-dress / re-pose the selected one).
-- Annotation passes: "Set Up Passes" enables Z, Object Index and the DensePose AOVs
-  (``hg_template``, ``hg_uv``, ``hg_part``) the dataset renders.
+- Annotation passes: "Set Up Passes" adds the pipeline's ``hamgen_annotations`` view layer
+  (depth, person IDs, body mask and DensePose from one 1-sample render, see
+  ``datagen.blender.annotations``); render that layer alone to get the dataset's maps.
 
 Everything is built by the pipeline's own code (``datagen.people`` and
 ``datagen.blender.person_builder``); this module is only properties, operators and panels.
@@ -130,12 +131,13 @@ def _person_collection(obj):
 
 
 def setup_annotation_passes(scene: bpy.types.Scene) -> None:
-    """Cycles with the data passes the dataset renders: Z, Object Index (= person ID) and the
-    DensePose AOVs."""
-    from datagen.blender.person_builder import enable_annotation_passes
+    """Cycles with the pipeline's annotation view layer (depth, person IDs, body mask and the
+    DensePose AOVs from one 1-sample render; see datagen.blender.annotations). Render it alone
+    by enabling only that view layer."""
+    from datagen.blender.annotations import annotation_layer
 
     scene.render.engine = "CYCLES"
-    enable_annotation_passes(scene.view_layers[0])
+    annotation_layer(scene)
 
 
 class HAMGEN_OT_add_person(bpy.types.Operator):

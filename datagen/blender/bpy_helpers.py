@@ -4,7 +4,8 @@ temporary scene edits. This package and ``blender_addons/`` are the only places 
 from __future__ import annotations
 
 import contextlib
-from typing import Any, Iterator, Sequence
+from collections.abc import Iterator, Sequence
+from typing import Any
 
 import bpy
 import mathutils
@@ -28,12 +29,12 @@ def link(obj: bpy.types.Object, scene: bpy.types.Scene) -> bpy.types.Object:
 def mesh_object(name: str, vertices: np.ndarray, faces: np.ndarray, *,
                 corner_uv: np.ndarray | None = None,
                 point_vectors: dict[str, np.ndarray] | None = None,
-                face_floats: dict[str, np.ndarray] | None = None,
+                corner_vectors: dict[str, np.ndarray] | None = None,
                 smooth: bool = True) -> bpy.types.Object:
     """A triangle mesh object built with ``foreach_set`` (fast for 10^4-10^5 faces).
 
     vertices (V, 3) float; faces (F, 3) int; corner_uv (F, 3, 2); point_vectors name -> (V, 3);
-    face_floats name -> (F,).
+    corner_vectors name -> (F, 3, 3).
     """
     vertices = np.ascontiguousarray(vertices, dtype=np.float32)
     faces = np.ascontiguousarray(faces, dtype=np.int32)
@@ -52,9 +53,9 @@ def mesh_object(name: str, vertices: np.ndarray, faces: np.ndarray, *,
     for attr_name, values in (point_vectors or {}).items():
         attr = mesh.attributes.new(attr_name, "FLOAT_VECTOR", "POINT")
         attr.data.foreach_set("vector", np.ascontiguousarray(values, dtype=np.float32).ravel())
-    for attr_name, values in (face_floats or {}).items():
-        attr = mesh.attributes.new(attr_name, "FLOAT", "FACE")
-        attr.data.foreach_set("value", np.ascontiguousarray(values, dtype=np.float32).ravel())
+    for attr_name, values in (corner_vectors or {}).items():
+        attr = mesh.attributes.new(attr_name, "FLOAT_VECTOR", "CORNER")
+        attr.data.foreach_set("vector", np.ascontiguousarray(values, dtype=np.float32).ravel())
     mesh.update()
     mesh.validate(clean_customdata=False)
     return bpy.data.objects.new(name, mesh)
@@ -117,36 +118,18 @@ def principled_material(name: str, base_color: Sequence[float], roughness: float
     return mat
 
 
-def add_aov_outputs(mat: bpy.types.Material, color_aovs: dict[str, str],
-                    value_aovs: dict[str, str], uv_aov: str | None = None) -> None:
-    """Route mesh attributes to AOV outputs: color AOV name -> attribute, value AOV name ->
-    attribute, and optionally the UV map to a color AOV (U, V, 0). The material keeps its BSDF
-    (an AOV-only material writes its AOVs twice)."""
-    tree = mat.node_tree
-    for aov_name, attr_name in color_aovs.items():
-        attr = node(tree, "ShaderNodeAttribute", attribute_name=attr_name, attribute_type="GEOMETRY")
-        out = node(tree, "ShaderNodeOutputAOV", aov_name=aov_name)
-        tree.links.new(attr.outputs["Vector"], out.inputs["Color"])
-    for aov_name, attr_name in value_aovs.items():
-        attr = node(tree, "ShaderNodeAttribute", attribute_name=attr_name, attribute_type="GEOMETRY")
-        out = node(tree, "ShaderNodeOutputAOV", aov_name=aov_name)
-        tree.links.new(attr.outputs["Fac"], out.inputs["Value"])
-    if uv_aov is not None:
-        uv = node(tree, "ShaderNodeUVMap", uv_map="UVMap")
-        out = node(tree, "ShaderNodeOutputAOV", aov_name=uv_aov)
-        tree.links.new(uv.outputs["UV"], out.inputs["Color"])
-
-
 @contextlib.contextmanager
-def hidden_for_render(objects: Sequence[bpy.types.Object]) -> Iterator[None]:
-    previous = [o.hide_render for o in objects]
+def only_layer(layer: bpy.types.ViewLayer, others: Sequence[bpy.types.ViewLayer]) -> Iterator[None]:
+    """Render ``layer`` and none of ``others`` for the duration of the block."""
+    previous = [(v, v.use) for v in (layer, *others)]
     try:
-        for o in objects:
-            o.hide_render = True
+        layer.use = True
+        for v in others:
+            v.use = False
         yield
     finally:
-        for o, was in zip(objects, previous):
-            o.hide_render = was
+        for v, was in previous:
+            v.use = was
 
 
 @contextlib.contextmanager

@@ -23,7 +23,6 @@ import bpy
 from datagen.blender import bpy_helpers as bh
 from datagen.spec import Material
 
-GLASS_OPACITY_NODE = "hg_glass_opacity"
 
 def build_material(name: str, spec: Material, shared: bool = False) -> bpy.types.Material:
     """A Blender material for ``spec``. With ``shared``, equal specs reuse one material in the
@@ -346,16 +345,7 @@ def _glass(tree, bsdf, spec: Material) -> None:
     fresnel = _n(tree, "ShaderNodeFresnel")
     fresnel.inputs["IOR"].default_value = 1.5
     mix = _n(tree, "ShaderNodeMixShader")
-    # The exact passes set this to 0: Cycles decides transparency per sample, so a 1-sample
-    # pass would hit the pane on a random ~Fresnel share of pixels; fully transparent glass
-    # gives every pixel what lies behind it.
-    opacity = _n(tree, "ShaderNodeValue")
-    opacity.name = GLASS_OPACITY_NODE
-    opacity.outputs[0].default_value = 1.0
-    scaled = _n(tree, "ShaderNodeMath", operation="MULTIPLY")
-    _link(tree, fresnel.outputs["Fac"], scaled.inputs[0])
-    _link(tree, opacity.outputs[0], scaled.inputs[1])
-    _link(tree, scaled.outputs[0], mix.inputs["Fac"])
+    _link(tree, fresnel.outputs["Fac"], mix.inputs["Fac"])
     _link(tree, transparent.outputs[0], mix.inputs[1])
     _link(tree, bsdf.outputs[0], mix.inputs[2])
     _link(tree, mix.outputs[0], out.inputs["Surface"])

@@ -1,5 +1,5 @@
 """Blender objects for a :class:`~datagen.spec.PersonSpec`: the body carrying the DensePose
-attributes (routed to AOVs) with a skin shader, its garments (fabric shader of
+attributes (the annotation layer routes them to AOVs) with a skin shader, its garments (fabric shader of
 :mod:`datagen.blender.materials`) and hair (a streaked hair shader)."""
 
 from __future__ import annotations
@@ -7,25 +7,10 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
+from datagen.blender import annotations
 from datagen.blender import bpy_helpers as bh
 from datagen.blender.materials import build_material
 from datagen.spec import Material, MeshPart, PersonSpec
-
-AOV_TEMPLATE = "hg_template"
-AOV_UV = "hg_uv"
-AOV_PART = "hg_part"
-
-
-def enable_annotation_passes(layer: bpy.types.ViewLayer) -> None:
-    """The passes the dataset reads: Z, Object Index (= person ID) and the DensePose AOVs
-    (added once; safe to call again)."""
-    layer.use_pass_z = True
-    layer.use_pass_object_index = True
-    have = {a.name for a in layer.aovs}
-    for name, kind in ((AOV_TEMPLATE, "COLOR"), (AOV_UV, "COLOR"), (AOV_PART, "VALUE")):
-        if name not in have:
-            aov = layer.aovs.add()
-            aov.name, aov.type = name, kind
 
 
 def person_objects(person: PersonSpec) -> list[bpy.types.Object]:
@@ -35,15 +20,18 @@ def person_objects(person: PersonSpec) -> list[bpy.types.Object]:
 
 def body_object(name: str, part: MeshPart, skin: Material | None,
                 skin_color: tuple[float, float, float] = (0.6, 0.42, 0.33)) -> bpy.types.Object:
-    """The body mesh with the DensePose attributes wired to their AOVs."""
+    """The body mesh carrying the DensePose attributes (template coordinate per vertex, part
+    per face, UVs per corner)."""
+    # The DensePose UV and part per face corner, so the annotation shader reads one attribute.
+    uv_part = np.concatenate([part.uv, np.broadcast_to(
+        part.part.astype(np.float32)[:, None, None], (*part.uv.shape[:2], 1))], axis=-1)
     obj = bh.mesh_object(name, part.vertices, part.faces, corner_uv=part.uv,
-                         point_vectors={AOV_TEMPLATE: part.template},
-                         face_floats={AOV_PART: part.part.astype(np.float32)})
+                         point_vectors={annotations.ATTR_TEMPLATE: part.template},
+                         corner_vectors={annotations.ATTR_UV_PART: uv_part})
     if skin is not None:
         mat = skin_material(f"{name}_skin", skin)
     else:
         mat = bh.principled_material(f"{name}_skin", skin_color, 0.5)
-    bh.add_aov_outputs(mat, {AOV_TEMPLATE: AOV_TEMPLATE}, {AOV_PART: AOV_PART}, uv_aov=AOV_UV)
     obj.data.materials.append(mat)
     obj["hamgen_role"] = "body"
     return obj
@@ -56,6 +44,10 @@ def _part_object(person: PersonSpec, k: int, part: MeshPart) -> bpy.types.Object
     else:
         obj = accessory_object(name, part)
     obj.pass_index = person.id
+    if part.role == "body":
+        obj[annotations.PROP_BODY_ID] = float(person.id)
+    else:
+        obj[annotations.PROP_SEE_THROUGH] = 1.0
     return obj
 
 

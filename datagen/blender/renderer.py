@@ -1,32 +1,25 @@
 """Translate a :class:`~datagen.spec.SceneSpec` into a Blender scene and render its views.
 
-Per view: one Cycles beauty render (denoised PNG), then exact 1-sample data passes written as
-multilayer EXR: depth + object index (+ AOVs) with everything visible, and, when the scene has
-garments or hair, a second pass with those hidden for the body mask and DensePose maps.
+Per view: one Cycles beauty render (denoised PNG); then, per view, one exact 1-sample render of
+the annotation view layer (:mod:`datagen.blender.annotations`) giving depth, instance IDs, the
+body mask and the DensePose maps at once.
 """
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import tempfile
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import bpy
 import mathutils
 import numpy as np
 
+from datagen.blender import annotations
 from datagen.blender import bpy_helpers as bh
-from datagen.blender.materials import GLASS_OPACITY_NODE, build_material
-from datagen.blender.person_builder import (
-    AOV_PART,
-    AOV_TEMPLATE,
-    AOV_UV,
-    enable_annotation_passes,
-    person_objects,
-)
+from datagen.blender.materials import build_material
+from datagen.blender.person_builder import person_objects
 from datagen.blender.world import build_world
 from datagen.codecs import decode_png, read_exr_file
 from datagen.recipe import RenderRecipe
@@ -34,7 +27,6 @@ from datagen.render_presets import RenderPreset, preset
 from datagen.shards import ViewData
 from datagen.spec import CameraSpec, LightSpec, RoomSpec, SceneSpec, StaticMesh
 
-NO_HIT_DEPTH = 1e9  # Cycles writes 1e10 where a ray escapes
 DATA_PASS_FILTER_WIDTH = 0.01  # px: the single sample sits on the pixel centre
 SMOOTH_ANGLE_RAD = 0.6  # room meshes: edges sharper than ~34 deg are shaded flat
 
@@ -97,13 +89,13 @@ class RenderTimings:
     read_s: float = 0.0
     rgb_cpu_s: float = 0.0
     data_cpu_s: float = 0.0
+    read_cpu_s: float = 0.0
 
 
 @dataclasses.dataclass
 class BuiltScene:
     scene: bpy.types.Scene
     cameras: list[bpy.types.Object]
-    hidden_in_body_pass: list[bpy.types.Object]  # garments and hair
 
     @property
     def material_count(self) -> int:
@@ -125,43 +117,39 @@ class BlenderRenderer:
         scene = bh.reset_scene()
         self._configure(scene)
         _build_room(scene, spec.room)
-        hidden_in_body_pass = []
         for person in spec.persons:
             for obj in person_objects(person):
                 bh.link(obj, scene)
-                if obj["hamgen_role"] != "body":
-                    hidden_in_body_pass.append(obj)
         cameras = [bh.link(bh.camera_object(c.name, c.K, c.cam2world, c.width, c.height), scene)
                    for c in spec.cameras]
         self.timings.build_s += time.perf_counter() - t0
-        return BuiltScene(scene, cameras, hidden_in_body_pass)
+        return BuiltScene(scene, cameras)
 
     def render(self, spec: SceneSpec) -> list[ViewData]:
-        """Every view's beauty render, then every view's data pass, then (with garments and
-        hair hidden once) every body pass: switching settings or visibility makes Cycles
-        rebuild its scene, so it happens twice per scene, not per view."""
+        """Every view's beauty render, then every view's annotation render: switching between
+        the two setups makes Cycles re-sync its scene, so it happens once per scene."""
         built = self.build(spec)
-        scene, hidden = built.scene, built.hidden_in_body_pass
+        scene = built.scene
         with tempfile.TemporaryDirectory(prefix="hamgen-render-") as tmp_name:
             tmp = Path(tmp_name)
             rgbs = [self._render_rgb(scene, cam, c, tmp)
                     for c, cam in zip(spec.cameras, built.cameras)]
             t0, c0 = time.perf_counter(), time.process_time()
-            exact = dict(samples=1, use_adaptive_sampling=False, use_denoising=False,
-                         filter_width=DATA_PASS_FILTER_WIDTH, max_bounces=0)
-            with bh.overridden(scene.cycles, **exact), _glass_transparent():
+            exact = {"samples": 1, "use_adaptive_sampling": False, "use_denoising": False,
+                         "filter_width": DATA_PASS_FILTER_WIDTH, "max_bounces": 0,
+                         "transparent_max_bounces": annotations.MAX_TRANSPARENT_LAYERS}
+            layer = scene.view_layers[annotations.LAYER]
+            beauty = [v for v in scene.view_layers if v != layer]
+            # A black opaque scene needs no sky: without it Cycles skips the world's importance map.
+            with bh.overridden(scene.cycles, **exact), bh.overridden(scene, world=None), \
+                    bh.only_layer(layer, beauty):
                 self._data_format(scene)
                 for c, cam in zip(spec.cameras, built.cameras):
                     self._set_resolution(scene, c)
                     bh.render_to_file(scene, cam, str(tmp / f"{c.name}.data.exr"))
-                if hidden:
-                    with bh.hidden_for_render(hidden):
-                        for c, cam in zip(spec.cameras, built.cameras):
-                            self._set_resolution(scene, c)
-                            bh.render_to_file(scene, cam, str(tmp / f"{c.name}.body.exr"))
             self.timings.data_s += time.perf_counter() - t0
             self.timings.data_cpu_s += time.process_time() - c0
-            return [self._assemble(c.name, rgb, rgb_linear, tmp, bool(hidden))
+            return [self._assemble(c.name, rgb, rgb_linear, tmp)
                     for c, (rgb, rgb_linear) in zip(spec.cameras, rgbs)]
 
     @staticmethod
@@ -210,7 +198,7 @@ class BlenderRenderer:
         scene.view_settings.view_transform = "Standard"
         scene.view_settings.look = "None"
         scene.display_settings.display_device = "sRGB"
-        enable_annotation_passes(scene.view_layers[0])
+        annotations.annotation_layer(scene)
 
     def _render_rgb(self, scene: bpy.types.Scene, cam: bpy.types.Object, spec: CameraSpec,
                     tmp: Path) -> tuple[np.ndarray, np.ndarray | None]:
@@ -240,68 +228,48 @@ class BlenderRenderer:
         by_channel = {k.split(".")[-1]: v for k, v in read_exr_file(str(path)).items()}
         return rgb, np.stack([by_channel[c] for c in "RGB"], axis=-1)
 
-    def _assemble(self, name: str, rgb: np.ndarray, rgb_linear: np.ndarray | None, tmp: Path,
-                  has_body_pass: bool) -> ViewData:
-        t0 = time.perf_counter()
-        data = _read_passes(tmp / f"{name}.data.exr")
-        body = _read_passes(tmp / f"{name}.body.exr") if has_body_pass else data
+    def _assemble(self, name: str, rgb: np.ndarray, rgb_linear: np.ndarray | None,
+                  tmp: Path) -> ViewData:
+        t0, c0 = time.perf_counter(), time.process_time()
+        path = tmp / f"{name}.data.exr"
+        maps = annotations.maps_from_passes(
+            annotations.read_passes(read_exr_file(str(path)), path.name))
         self.timings.read_s += time.perf_counter() - t0
-        depth = np.where(data["depth"] < NO_HIT_DEPTH, data["depth"], 0.0).astype(np.float32)
-        inst = np.rint(data["index"]).astype(np.uint16)
-        body_ids = np.rint(body["index"]).astype(np.uint16)
-        # Only body meshes carry AOVs, so a non-zero part marks a bare-body hit.
-        on_body = (body_ids > 0) & (body["part"] > 0.5)
-        body_ids = np.where(on_body, body_ids, 0).astype(np.uint16)
-        dp = np.concatenate([body["template"], body["uv"][..., :2],
-                             np.rint(body["part"])[..., None]], axis=-1)
-        dp = np.where(on_body[..., None], dp, 0.0).astype(np.float32)
-        return ViewData(name=name, rgb=rgb, depth=depth, inst=inst, body=body_ids, dp=dp,
-                        rgb_linear=rgb_linear)
-
-
-@contextlib.contextmanager
-def _glass_transparent() -> Iterator[None]:
-    """Glass fully transparent for the block (see materials.GLASS_OPACITY_NODE)."""
-    sockets = [m.node_tree.nodes[GLASS_OPACITY_NODE].outputs[0] for m in bpy.data.materials
-               if m.node_tree is not None and GLASS_OPACITY_NODE in m.node_tree.nodes]
-    previous = [s.default_value for s in sockets]
-    try:
-        for socket in sockets:
-            socket.default_value = 0.0
-        yield
-    finally:
-        for socket, value in zip(sockets, previous):
-            socket.default_value = value
-
-
-def _read_passes(path: Path) -> dict[str, np.ndarray]:
-    """The passes of a Blender multilayer EXR, keyed by what they mean."""
-    channels = read_exr_file(str(path))
-
-    def find(pass_name: str, channel: str) -> np.ndarray:
-        for name, arr in channels.items():
-            if name.split(".")[-2:] == [pass_name, channel]:
-                return arr
-        raise KeyError(f"{path.name}: no {pass_name}.{channel} channel (have {sorted(channels)})")
-
-    def rgb(aov: str) -> np.ndarray:
-        return np.stack([find(aov, "R"), find(aov, "G"), find(aov, "B")], axis=-1)
-
-    return {
-        "depth": find("Depth", "Z"),
-        "index": find("Object Index", "X"),
-        "template": rgb(AOV_TEMPLATE),
-        "uv": rgb(AOV_UV),
-        "part": find(AOV_PART, "X"),
-    }
+        self.timings.read_cpu_s += time.process_time() - c0
+        return ViewData(name=name, rgb=rgb, rgb_linear=rgb_linear, **maps)
 
 
 def _build_room(scene: bpy.types.Scene, room: RoomSpec) -> None:
     build_world(scene, room)  # the sky seen through windows, or a flat colour
+    glass = annotations.collection(scene, annotations.GLASS_COLLECTION)
+    lights = annotations.collection(scene, annotations.LIGHTS_COLLECTION)
     for mesh in room.meshes:
-        bh.link(_static_object(mesh), scene)
+        opaque, clear = _split_glass(mesh)
+        if opaque is not None:
+            bh.link(_static_object(opaque), scene)
+        if clear is not None:
+            glass.objects.link(_static_object(clear))
     for light in room.lights:
-        bh.link(_light_object(light), scene)
+        lights.objects.link(_light_object(light))
+
+
+def _split_glass(mesh: StaticMesh) -> tuple[StaticMesh | None, StaticMesh | None]:
+    """(the faces that are not glass, the glass faces) of ``mesh``, either None when empty:
+    glass gets its own object so the annotation layer can leave it out."""
+    glass_slots = [k for k, m in enumerate(mesh.materials) if m.kind == "glass"]
+    if not glass_slots:
+        return mesh, None
+    face_material = (np.zeros(len(mesh.faces), dtype=np.int32) if mesh.face_material is None
+                     else np.asarray(mesh.face_material))
+    is_glass = np.isin(face_material, glass_slots)
+    if is_glass.all():
+        return None, mesh
+
+    def part(keep: np.ndarray, suffix: str) -> StaticMesh:
+        return dataclasses.replace(mesh, name=mesh.name + suffix, faces=mesh.faces[keep],
+                                   face_material=face_material[keep])
+
+    return part(~is_glass, ""), part(is_glass, "_glass")
 
 
 def _static_object(mesh: StaticMesh) -> bpy.types.Object:

@@ -1,0 +1,175 @@
+"""The exact annotation passes: one 1-sample Cycles render per view gives depth, instance IDs
+(garments and hair included) and the body pass (garments and hair removed) at once.
+
+How one render gives both "with garments" and "without garments":
+
+* The ``hamgen_annotations`` view layer overrides every material with one small shader
+  (:func:`annotation_material`): room and body surfaces are black and opaque, garment and hair
+  surfaces (objects with ``hg_see_through``) fully transparent, so a camera ray passes
+  through garments and hair and ends at the first body or room surface.
+* The surface a ray meets first (transparent depth 0, garments included) writes its planar
+  depth and person ID; the opaque surface it ends on writes its person ID if it is a body,
+  and the body's DensePose attributes (template coordinate, UV, part).
+
+The values come from mesh attributes and object properties that only person objects carry
+(absent ones read as 0). Everything goes to three colour AOVs (AOVs add up along a ray, so
+each value is written by the one surface that owns it) and nothing else, because every pass
+costs time per pixel:
+``hg_first`` = (depth, person ID of the first hit, body ID of the last hit), ``hg_template``,
+``hg_uv_part`` = (U, V, part). Cycles writes AOVs from the first sample only when it renders
+one sample, and the pixel filter is shrunk so that sample sits on the pixel centre, so every
+value is exact, never a blend. Glass (the ``hamgen_glass`` collection) and lights
+(``hamgen_lights``) are excluded from this view layer: the passes look through glass, and a black
+scene needs no light.
+"""
+
+from __future__ import annotations
+
+import bpy
+import numpy as np
+
+from datagen.blender import bpy_helpers as bh
+
+LAYER = "hamgen_annotations"
+MATERIAL = "hamgen_annotation_override"
+GLASS_COLLECTION = "hamgen_glass"
+LIGHTS_COLLECTION = "hamgen_lights"
+
+# What the person builder writes on person objects; absent attributes read as 0, so the room
+# needs none. Mesh attributes of body meshes:
+ATTR_TEMPLATE = "hg_template"  # point FLOAT_VECTOR: rest-pose template coordinate in [0,1]^3
+ATTR_UV_PART = "hg_uv_part"  # corner FLOAT_VECTOR: (U, V, DensePose part 1..24 of the face)
+# Object custom properties:
+PROP_BODY_ID = "hg_body_id"  # float person ID, on body objects
+PROP_SEE_THROUGH = "hg_see_through"  # 1.0 on garments and hair
+
+AOV_FIRST = "hg_first"  # (planar depth, person ID of the first hit, body ID of the last hit)
+AOV_TEMPLATE = "hg_template"  # template xyz on bodies
+AOV_UV_PART = "hg_uv_part"  # (U, V, part) on bodies
+AOVS = (AOV_FIRST, AOV_TEMPLATE, AOV_UV_PART)
+# Garments and hair a camera ray may pass before reaching the body (hair, jacket, top, ...).
+MAX_TRANSPARENT_LAYERS = 16
+
+
+def collection(scene: bpy.types.Scene, name: str) -> bpy.types.Collection:
+    """The scene's child collection ``name`` (created on first use)."""
+    coll = bpy.data.collections.get(name)
+    if coll is None:
+        coll = bpy.data.collections.new(name)
+    if coll.name not in scene.collection.children:
+        scene.collection.children.link(coll)
+    return coll
+
+
+def annotation_layer(scene: bpy.types.Scene) -> bpy.types.ViewLayer:
+    """The annotation view layer of ``scene`` (created and configured on first use; safe to call
+    again). It is off for beauty renders: render it alone with
+    :func:`datagen.blender.bpy_helpers.only_layer`."""
+    layer = scene.view_layers.get(LAYER) or scene.view_layers.new(LAYER)
+    layer.use = False
+    layer.material_override = annotation_material()
+    layer.use_pass_combined = True  # Blender requires it; the image itself is black
+    layer.use_pass_z = False
+    layer.use_pass_object_index = False
+    layer.samples = 1
+    have = {a.name for a in layer.aovs}
+    for name in AOVS:
+        if name not in have:
+            aov = layer.aovs.add()
+            aov.name, aov.type = name, "COLOR"
+    for name in (GLASS_COLLECTION, LIGHTS_COLLECTION):
+        collection(scene, name)
+        layer.layer_collection.children[name].exclude = True
+    return layer
+
+
+def annotation_material() -> bpy.types.Material:
+    """The override shader of the annotation layer (one per file)."""
+    mat = bpy.data.materials.get(MATERIAL)
+    if mat is not None:
+        return mat
+    mat = bpy.data.materials.new(MATERIAL)
+    tree = mat.node_tree
+    tree.nodes.clear()
+    n = bh.node
+
+    def math(op: str, a, b=None):
+        node = n(tree, "ShaderNodeMath", operation=op)
+        for k, value in enumerate((a, b)):
+            if value is None:
+                continue
+            if isinstance(value, float):
+                node.inputs[k].default_value = value
+            else:
+                tree.links.new(value, node.inputs[k])
+        return node.outputs[0]
+
+    def aov(name: str, *values) -> None:
+        xyz = n(tree, "ShaderNodeCombineXYZ")
+        for k, value in enumerate(values):
+            tree.links.new(value, xyz.inputs[k])
+        out = n(tree, "ShaderNodeOutputAOV", aov_name=name)
+        tree.links.new(xyz.outputs[0], out.inputs["Color"])
+
+    def attribute(name: str, kind: str, output: str):
+        return n(tree, "ShaderNodeAttribute", attribute_name=name,
+                 attribute_type=kind).outputs[output]
+
+    # Few nodes on purpose: every room pixel runs this whole graph.
+    person_id = n(tree, "ShaderNodeObjectInfo").outputs["Object Index"]
+    see_through = attribute(PROP_SEE_THROUGH, "OBJECT", "Fac")
+    transparent_depth = n(tree, "ShaderNodeLightPath").outputs["Transparent Depth"]
+    planar_depth = n(tree, "ShaderNodeCameraData").outputs["View Z Depth"]
+    # Garments are the only transparent surfaces here, so transparent depth 0 = first hit.
+    first = math("LESS_THAN", transparent_depth, 0.5)
+    aov(AOV_FIRST, math("MULTIPLY", first, planar_depth), math("MULTIPLY", first, person_id),
+        attribute(PROP_BODY_ID, "OBJECT", "Fac"))
+    for aov_name, attr_name in ((AOV_TEMPLATE, ATTR_TEMPLATE), (AOV_UV_PART, ATTR_UV_PART)):
+        out = n(tree, "ShaderNodeOutputAOV", aov_name=aov_name)
+        tree.links.new(attribute(attr_name, "GEOMETRY", "Vector"), out.inputs["Color"])
+
+    # A black Diffuse, not an empty surface: a material without a BSDF writes its AOVs twice.
+    black = n(tree, "ShaderNodeBsdfDiffuse")
+    black.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)
+    clear = n(tree, "ShaderNodeBsdfTransparent")
+    clear.inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
+    mix = n(tree, "ShaderNodeMixShader")
+    tree.links.new(see_through, mix.inputs["Fac"])
+    tree.links.new(black.outputs[0], mix.inputs[1])
+    tree.links.new(clear.outputs[0], mix.inputs[2])
+    out = n(tree, "ShaderNodeOutputMaterial")
+    tree.links.new(mix.outputs[0], out.inputs["Surface"])
+    return mat
+
+
+def maps_from_passes(passes: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Dataset maps from one annotation render: ``passes`` maps each AOV name to its (H, W, 3)
+    float32 image (see :func:`read_passes`).
+
+    Returns depth (H, W) float32 planar z, 0 where nothing was hit; inst (H, W) uint16 person
+    IDs with garments and hair; body (H, W) uint16 person IDs of bare-body pixels; dp (H, W, 6)
+    float32 template xyz, UV, part (0 off the body).
+    """
+    first, template, uv_part = (passes[a] for a in AOVS)
+    body = np.rint(first[..., 2]).astype(np.uint16)
+    on_body = (body > 0) & (uv_part[..., 2] > 0.5)
+    body = np.where(on_body, body, 0).astype(np.uint16)
+    dp = np.concatenate([template, uv_part[..., :2], np.rint(uv_part[..., 2:])], axis=-1)
+    return {"depth": np.ascontiguousarray(first[..., 0], dtype=np.float32),
+            "inst": np.rint(first[..., 1]).astype(np.uint16),
+            "body": body,
+            "dp": np.where(on_body[..., None], dp, 0.0).astype(np.float32)}
+
+
+def read_passes(channels: dict[str, np.ndarray], source: str) -> dict[str, np.ndarray]:
+    """The annotation AOVs of a multilayer EXR (``channels`` as read by
+    :func:`datagen.codecs.read_exr_file`) as (H, W, 3) arrays by AOV name; ``source`` names the
+    file in errors."""
+
+    def find(aov_name: str, channel: str) -> np.ndarray:
+        for name, arr in channels.items():
+            if name.split(".")[-2:] == [aov_name, channel]:
+                return arr
+        raise KeyError(f"{source}: no {aov_name}.{channel} channel (have {sorted(channels)})")
+
+    return {a: np.stack([find(a, c) for c in "RGB"], axis=-1) for a in AOVS}
