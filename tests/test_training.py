@@ -23,6 +23,9 @@ from training.config import ConfigError, build_config, parse_override
 from training.data import PairStream, SourceSpec, StreamConfig, first_pairs
 from training.data.geometry import adjust_intrinsics, crop_resize_plan, depth_to_world
 from training.data.pairs import covisibility, estimate_covisibility, sample_pairs
+from training.data.sources import HamgenSource, SkipCounter
+from training.data.stream import SceneViews
+from training.data.views import PIXEL_KEYS, Augment, make_view, pixel_tensors
 from training.engine import fit
 
 
@@ -153,6 +156,28 @@ def test_first_pairs_is_deterministic(dataset_dir):
     a = first_pairs(SourceSpec(str(dataset_dir)), 3, resolution=(56, 42))
     b = first_pairs(SourceSpec(str(dataset_dir)), 3, resolution=(56, 42))
     assert len(a) == 3 and all(torch.equal(x[0]["img"], y[0]["img"]) for x, y in zip(a, b))
+
+
+def test_scene_views_decode_each_view_once_and_batch_slots_match(dataset_dir):
+    """A view shared by pairs of a scene is decoded once (and let go after its last pair); a
+    view made into a batch slot equals one made on its own."""
+    _, _, load = next(HamgenSource(dataset_dir).scenes(seed=0, reader=0, readers=1, skips=SkipCounter()))
+    calls = []
+
+    def counting(i):
+        calls.append(i)
+        return load(i)
+
+    views = SceneViews(counting, [(0, 1), (1, 2), (2, 1)])
+    raws = [views(v) for pair in [(0, 1), (1, 2), (2, 1)] for v in pair]
+    assert calls == [0, 1, 2] and not views.kept and raws[1] is raws[2] is raws[5]
+    kw = {"resolution": (112, 84), "dataset": "d", "label": "l", "supervise": {},
+          "augment": Augment(1.2, 0.3, 0.3, 0.3)}
+    alone = make_view(raws[1], rng=np.random.default_rng(4), **kw)
+    batch = pixel_tensors((112, 84), 3)
+    slot = make_view(raws[1], rng=np.random.default_rng(4), out={k: t[1] for k, t in batch.items()}, **kw)
+    for key in PIXEL_KEYS:
+        assert slot[key].data_ptr() == batch[key][1].data_ptr() and torch.equal(slot[key], alone[key])
 
 
 # ----------------------------------------------------------------------------------- config + CLI

@@ -42,12 +42,31 @@ def nearest_indices(out_n: int, scale: float, offset: int, src_n: int) -> np.nda
     return np.clip(src, 0, src_n - 1)
 
 
+class NearestPlan:
+    """Nearest-neighbour resize + crop by ``plan`` of H x W (x C) arrays of source size
+    ``src_hw``, the source indices computed once for all the maps of one view."""
+
+    def __init__(self, plan: Plan, out_wh: tuple[int, int], src_hw: tuple[int, int]) -> None:
+        sx, sy, _, _, left, top = plan
+        self.rows = nearest_indices(out_wh[1], sy, top, src_hw[0])
+        self.cols = nearest_indices(out_wh[0], sx, left, src_hw[1])
+        # two 1-D gathers (cheaper than one 2-D): the column gather copies element by element,
+        # the row gather whole rows, so gather columns on the map with fewer rows
+        self.cols_first = src_hw[0] <= out_wh[1]
+
+    def __call__(self, arr: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """The resampled array (written to ``out`` when given, of the same dtype); keeps dtype
+        (labels stay labels)."""
+        # mode="clip" changes nothing (the indices are in range) but lets np.take write to
+        # ``out`` directly instead of through a buffer
+        if self.cols_first:
+            return np.take(np.take(arr, self.cols, axis=1), self.rows, axis=0, out=out, mode="clip")
+        return np.take(np.take(arr, self.rows, axis=0), self.cols, axis=1, out=out, mode="clip")
+
+
 def resample_nearest(arr: np.ndarray, plan: Plan, out_wh: tuple[int, int]) -> np.ndarray:
     """Nearest-neighbour resize + crop of an H x W (x C) array; keeps dtype (labels stay labels)."""
-    sx, sy, _, _, left, top = plan
-    rows = nearest_indices(out_wh[1], sy, top, arr.shape[0])
-    cols = nearest_indices(out_wh[0], sx, left, arr.shape[1])
-    return np.take(np.take(arr, rows, axis=0), cols, axis=1)  # two 1-D gathers: cheaper than one 2-D
+    return NearestPlan(plan, out_wh, arr.shape[:2])(arr)
 
 
 def resample_rgb(rgb: np.ndarray, plan: Plan, out_wh: tuple[int, int]) -> np.ndarray:
@@ -62,8 +81,9 @@ def resample_rgb(rgb: np.ndarray, plan: Plan, out_wh: tuple[int, int]) -> np.nda
 
 
 def depth_to_world(depth: np.ndarray, K: np.ndarray, cam2world: np.ndarray,
-                   dtype=np.float64) -> np.ndarray:
-    """Unproject planar depth (H x W, metres) through ``K`` to world points (H x W x 3, ``dtype``):
+                   dtype=np.float64, out: np.ndarray | None = None) -> np.ndarray:
+    """Unproject planar depth (H x W, metres) through ``K`` to world points (H x W x 3, ``dtype``;
+    written to ``out`` when given):
     ``X = cam2world * (z K^-1 [u, v, 1])``. Pixels with z = 0 land on the camera centre; mask
     them with ``depth > 0``. The ray of pixel (u, v) is ``(rx(u) - skew * ry(v), ry(v), 1)``
     with 1-D ``ry = (v - cy) / fy`` and ``rx = (u - cx) / fx``, so nothing H x W is built twice."""
@@ -73,13 +93,21 @@ def depth_to_world(depth: np.ndarray, K: np.ndarray, cam2world: np.ndarray,
     rx = ((np.arange(w) - K[0, 2]) / K[0, 0]).astype(dtype)
     skew = K[0, 1] / K[0, 0]
     z = depth.astype(dtype, copy=False)
-    x = rx[None, :] - (skew * ry)[:, None] if skew else np.broadcast_to(rx[None, :], (h, w))
+    x = rx[None, :] - (skew * ry)[:, None] if skew else rx[None, :]
     T = np.asarray(cam2world, dtype=np.float64)
     R, t = T[:3, :3].astype(dtype), T[:3, 3].astype(dtype)
-    # world = R @ (z * ray) + t, channel by channel
-    out = np.empty((h, w, 3), dtype=dtype)
+    # world = z * (R[c, 0] x + R[c, 1] ry + R[c, 2]) + t[c], in that order: each channel is built
+    # by in-place passes over one contiguous H x W buffer (strided in-place arithmetic on the
+    # interleaved output is several times slower), then copied into its channel
+    if out is None:
+        out = np.empty((h, w, 3), dtype=dtype)
+    s = np.empty((h, w), dtype=dtype)
     for c in range(3):
-        out[..., c] = z * (R[c, 0] * x + R[c, 1] * ry[:, None] + R[c, 2]) + t[c]
+        np.add(R[c, 0] * x, (R[c, 1] * ry)[:, None], out=s)
+        s += R[c, 2]
+        s *= z
+        s += t[c]
+        out[..., c] = s
     return out
 
 

@@ -10,8 +10,10 @@ source streams its share of scenes endlessly (:mod:`training.data.sources`); for
 ``pairs_per_scene`` view pairs are chosen by co-visibility (:mod:`training.data.pairs`); the
 next pair is taken from a source drawn by the mixing weights; pairs pass a shuffle buffer of
 lightweight descriptors (no pixels decoded yet); a batch takes ``batch_size`` descriptors, one
-resolution (aspect ratio) drawn for the whole batch, and only then decodes its views. A view
-that fails to decode drops its pair, counted in ``info["skipped"]``, and the batch is refilled.
+resolution (aspect ratio) drawn for the whole batch, and only then decodes its views (a view
+used by several pairs of its scene once: :class:`SceneViews`), made straight into the batch
+tensors. A view that fails to decode drops its pair, counted in ``info["skipped"]``, and the
+batch is refilled.
 
 Determinism and resume: all randomness comes from numpy Generators seeded by ``(seed, reader,
 ...)``; with ``start_batch = S`` the stream skips the first S global batches (reader ``w`` of
@@ -21,18 +23,20 @@ batches an uninterrupted run would have seen.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections import Counter
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import torch
 from torch.utils.data import IterableDataset, default_collate, get_worker_info
 
 from datagen.shards import ShardFormatError
 from training.data.geometry import validate_resolution
 from training.data.pairs import covisibility, sample_pairs
 from training.data.sources import SkipCounter, open_source
-from training.data.views import TERMS, Augment, make_view
+from training.data.views import TERMS, Augment, RawView, make_view, pixel_tensors
 
 GENERIC_TERMS = ("pts3d", "match")
 
@@ -74,10 +78,39 @@ class StreamConfig:
     extras: dict[str, Any] = field(default_factory=dict)
 
 
-def collate_views(views: list[dict[str, Any]]) -> dict[str, Any]:
+class SceneViews:
+    """A scene's ``loader`` that decodes each view once for all of the scene's ``pairs``: a view
+    used by several pairs is kept (read-only) until the last of them has been made, then
+    dropped, so what is held is bounded by the views of pairs still waiting in the shuffle
+    buffer. A view that fails to decode is not kept: each of its pairs fails (and is counted)."""
+
+    def __init__(self, loader: Callable[[int], RawView], pairs: list[tuple[int, int]]) -> None:
+        self.loader = loader
+        self.uses = Counter(v for pair in pairs for v in pair)
+        self.kept: dict[int, RawView] = {}
+
+    def __call__(self, i: int) -> RawView:
+        raw = self.kept.pop(i, None)
+        if raw is None:
+            raw = self.loader(i)
+        self.uses[i] -= 1
+        if self.uses[i] > 0:
+            for a in (raw.rgb, raw.depth, raw.K, raw.cam2world, raw.inst, raw.body, raw.dp):
+                if a is not None:
+                    a.flags.writeable = False  # shared by later pairs: make_view must not write
+            self.kept[i] = raw
+        return raw
+
+
+def collate_views(views: list[dict[str, Any]], batched: dict[str, torch.Tensor] | None = None) -> dict[str, Any]:
     """Stack view dicts into one batched dict (default_collate: tensors gain a batch dim,
-    bools/ints become tensors, strings lists, the ``supervise`` dict a dict of B-bool tensors)."""
-    return default_collate(views)
+    bools/ints become tensors, strings lists, the ``supervise`` dict a dict of B-bool tensors).
+    ``batched``: keys whose batch tensors exist already (the views' tensors are their slots, as
+    :meth:`PairStream` makes them), taken as they are instead of stacked."""
+    if not batched:
+        return default_collate(views)
+    rest = default_collate([{k: v for k, v in view.items() if k not in batched} for view in views])
+    return {k: batched[k] if k in batched else rest[k] for k in views[0]}
 
 
 class PairStream(IterableDataset):
@@ -119,24 +152,30 @@ class PairStream(IterableDataset):
                 label, record, loader = next(iters[k])
                 prng = np.random.default_rng([self.seed, reader, 2, counter])
                 counter += 1
-                for i, j in sample_pairs(covisibility(record), self.config.pairs_per_scene, prng,
-                                         self.config.min_covis):
-                    pending[k].append((k, label, record, loader, i, j, int(prng.integers(2**62))))
+                pairs = sample_pairs(covisibility(record), self.config.pairs_per_scene, prng,
+                                     self.config.min_covis)
+                views = SceneViews(loader, pairs)
+                for i, j in pairs:
+                    pending[k].append((k, label, record, views, i, j, int(prng.integers(2**62))))
             buffer.append(pending[k].pop(0))
             if len(buffer) > self.config.shuffle_buffer:
                 yield buffer.pop(int(rng.integers(len(buffer))))
 
-    def _make_pair(self, desc: tuple, resolution: tuple[int, int]) -> tuple[dict, dict]:
+    def _make_pair(self, desc: tuple, resolution: tuple[int, int],
+                   out: tuple[dict, dict] | None = None) -> tuple[dict, dict]:
+        """The two view dicts of ``desc``; ``out``: per view, the tensors to write the per-pixel
+        keys into (see :func:`~training.data.views.make_view`)."""
         k, label, _record, loader, i, j, pseed = desc
         rng = np.random.default_rng(pseed)
         sup = {t: t in self.terms[k] for t in TERMS}
         name = self.sources[k].name
-        out = []
+        views = []
         for n, v in enumerate((i, j)):
             raw = loader(v)
-            out.append(make_view(raw, resolution=resolution, dataset=name, label=label, supervise=sup, rng=rng,
-                                 augment=self.augment, rng_seed=pseed + n, metric=self.specs[k].metric))
-        return out[0], out[1]
+            views.append(make_view(raw, resolution=resolution, dataset=name, label=label, supervise=sup, rng=rng,
+                                   augment=self.augment, rng_seed=pseed + n, metric=self.specs[k].metric,
+                                   out=None if out is None else out[n]))
+        return views[0], views[1]
 
     # ------------------------------------------------------------------ iteration
     def reader_ids(self) -> tuple[int, int, int, int]:
@@ -161,15 +200,22 @@ class PairStream(IterableDataset):
                 next(descs)
         while True:
             resolution = self.resolutions[int(brng.integers(len(self.resolutions)))]
+            # views are made straight into their batch slots (shared memory in a worker, as
+            # default_collate would allocate), so collating copies no pixels; a failed pair's
+            # slot is overwritten by the next one
+            bufs = [pixel_tensors(resolution, self.batch_size, shared=get_worker_info() is not None)
+                    for _ in range(2)]
             pairs: list[tuple[dict, dict]] = []
             while len(pairs) < self.batch_size:
                 desc = next(descs)
+                slot = len(pairs)
                 try:
-                    pairs.append(self._make_pair(desc, resolution))
+                    pairs.append(self._make_pair(desc, resolution,
+                                                 tuple({k: t[slot] for k, t in b.items()} for b in bufs)))
                 except (ShardFormatError, KeyError, TypeError, ValueError, IndexError, OSError) as exc:
                     skips.skip(f"{desc[1]} views {desc[4]},{desc[5]}: {exc}")
-            v1 = collate_views([p[0] for p in pairs])
-            v2 = collate_views([p[1] for p in pairs])
+            v1 = collate_views([p[0] for p in pairs], bufs[0])
+            v2 = collate_views([p[1] for p in pairs], bufs[1])
             yield v1, v2, {"reader": reader, "skipped": skips.count, "errors": list(skips.messages)}
 
 
@@ -185,9 +231,11 @@ def first_pairs(source: SourceSpec, n: int, *, resolution: tuple[int, int], seed
     out = []
     for counter, (label, record, loader) in enumerate(src.scenes(seed=seed, reader=0, readers=1, skips=skips, epochs=1)):
         prng = np.random.default_rng([seed, counter, 5])
-        for i, j in sample_pairs(covisibility(record), pairs_per_scene, prng, stream.config.min_covis):
+        pairs = sample_pairs(covisibility(record), pairs_per_scene, prng, stream.config.min_covis)
+        views = SceneViews(loader, pairs)
+        for i, j in pairs:
             try:
-                out.append(stream._make_pair((0, label, record, loader, i, j, int(prng.integers(2**62))),
+                out.append(stream._make_pair((0, label, record, views, i, j, int(prng.integers(2**62))),
                                              tuple(resolution)))
             except (ShardFormatError, KeyError, TypeError, ValueError, IndexError, OSError) as exc:
                 skips.skip(f"{label}: {exc}")

@@ -22,10 +22,10 @@ import torch
 from datagen import codecs
 from datagen.shards import ShardFormatError
 from training.data.geometry import (
+    NearestPlan,
     adjust_intrinsics,
     crop_resize_plan,
     depth_to_world,
-    resample_nearest,
     resample_rgb,
 )
 
@@ -95,49 +95,116 @@ class Augment:
         x += mean * (1 - c) + 0.5
         grey = x @ np.array([0.299, 0.587, 0.114], dtype=np.float32)
         x *= s
-        x += ((1 - s) * grey)[..., None]
-        return np.clip(x, 0, 255).astype(np.uint8)
+        g = (1 - s) * grey
+        for ch in range(3):  # three strided adds: a broadcast over the length-3 axis is slower
+            x[..., ch] += g
+        return np.clip(x, 0, 255, out=x).astype(np.uint8)
+
+
+def _clean_depth(depth: np.ndarray) -> np.ndarray:
+    """float32 depth with the invalid pixels (not finite or not > 0) set to 0."""
+    depth = depth.astype(np.float32, copy=False)
+    return np.where(np.isfinite(depth) & (depth > 0), depth, np.float32(0.0))
+
+
+# the per-pixel keys: (dtype, shape after the (H, W) of the view; img is 3 x H x W). make_view
+# writes them into given tensors, which can be slots of batch tensors (nothing to copy when
+# collating)
+PIXEL_KEYS: dict[str, tuple[type, tuple[int, ...]]] = {
+    "img": (np.float32, ()),
+    "depthmap": (np.float32, ()),
+    "pts3d": (np.float32, (3,)),
+    "valid_mask": (np.bool_, ()),
+    "instances": (np.int64, ()),
+    "body_mask": (np.bool_, ()),
+    "densepose": (np.float32, (3,)),
+}
+
+
+def pixel_tensors(resolution: tuple[int, int], batch: int | None = None,
+                  shared: bool = False) -> dict[str, torch.Tensor]:
+    """Uninitialised tensors for the :data:`PIXEL_KEYS` of one view (``batch`` None) or of a
+    batch of views (leading dim ``batch``), in shared memory when ``shared`` (as
+    ``default_collate`` allocates batches in DataLoader workers: no copy on the way out)."""
+    ow, oh = resolution
+    lead = () if batch is None else (int(batch),)
+    out = {}
+    for key, (dtype, extra) in PIXEL_KEYS.items():
+        shape = lead + ((3, oh, ow) if key == "img" else (oh, ow) + extra)
+        if shared:
+            t = torch.from_numpy(np.empty(0, dtype=dtype))
+            storage = t._typed_storage()._new_shared(int(np.prod(shape)), device=t.device)
+            out[key] = t.new(storage).resize_(*shape)
+        else:
+            # numpy asks the kernel for huge pages (madvise) for blocks of 4 MB and more: a
+            # batch is fresh memory every time, and this cuts its page faults about 3x
+            out[key] = torch.from_numpy(np.empty(shape, dtype=dtype))
+    return out
 
 
 def make_view(raw: RawView, *, resolution: tuple[int, int], dataset: str, label: str,
               supervise: dict[str, bool], rng: np.random.Generator, augment: Augment = Augment(),
-              rng_seed: int = 0, metric: bool = True) -> dict[str, Any]:
-    """The dust3r view dict (module docstring) of ``raw`` at ``resolution = (W, H)``."""
+              rng_seed: int = 0, metric: bool = True,
+              out: dict[str, torch.Tensor] | None = None) -> dict[str, Any]:
+    """The dust3r view dict (module docstring) of ``raw`` at ``resolution = (W, H)``. Its
+    per-pixel tensors are ``out``'s (contiguous tensors as :func:`pixel_tensors` makes) when
+    given, else new ones."""
     ow, oh = resolution
     h, w = raw.depth.shape
+    if out is None:
+        out = pixel_tensors(resolution)
+    o = {k: out[k].numpy() for k in PIXEL_KEYS if k != "img"}
     zoom, shift = augment.crop(rng)
     plan = crop_resize_plan((w, h), resolution, zoom=zoom, shift=shift)
     K = adjust_intrinsics(raw.K, plan[0], plan[1], plan[4], plan[5])
-    depth = resample_nearest(raw.depth, plan, resolution).astype(np.float32)
-    valid = np.isfinite(depth) & (depth > 0)
-    depth = np.where(valid, depth, 0.0).astype(np.float32)
-    pts = depth_to_world(depth, K, raw.cam2world, dtype=np.float32)
+    pick = NearestPlan(plan, resolution, (h, w))
+    # nearest resampling only moves pixels, so the per-pixel depth clean-up gives the same result
+    # before it as after; do it on the smaller map (usually the source: renders are upsampled)
+    if h * w <= ow * oh:
+        pick(_clean_depth(raw.depth), out=o["depthmap"])
+    else:
+        o["depthmap"][...] = _clean_depth(pick(raw.depth))
+    np.greater(o["depthmap"], 0, out=o["valid_mask"])  # the cleaned depth is > 0 exactly where valid
+    depth_to_world(o["depthmap"], K, raw.cam2world, dtype=np.float32, out=o["pts3d"])
     # the colour jitter is (up to clipping) linear, so it commutes with the resize: apply it on
     # the smaller of the source and the output image
     if raw.rgb.shape[0] * raw.rgb.shape[1] < ow * oh:
         rgb = resample_rgb(augment.jitter(raw.rgb, rng), plan, resolution)
     else:
         rgb = augment.jitter(resample_rgb(raw.rgb, plan, resolution), rng)
-    zeros = np.zeros((oh, ow), dtype=np.int64)
-    inst = resample_nearest(raw.inst, plan, resolution).astype(np.int64) if raw.inst is not None else zeros
-    body = resample_nearest(raw.body, plan, resolution) > 0 if raw.body is not None else zeros.astype(bool)
-    dp = (resample_nearest(raw.dp, plan, resolution).astype(np.float32) if raw.dp is not None
-          else np.zeros((oh, ow, 3), dtype=np.float32))
-    img = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1).float() / 127.5 - 1.0
+    # uint8 HWC -> float32 CHW in one strided copy, then x / 127.5 - 1 in place
+    img = out["img"].numpy()
+    np.copyto(img, rgb.transpose(2, 0, 1), casting="unsafe")
+    np.divide(img, np.float32(127.5), out=img)
+    np.subtract(img, np.float32(1.0), out=img)
+    if raw.inst is not None:
+        np.copyto(o["instances"], pick(raw.inst), casting="unsafe")
+    else:
+        o["instances"].fill(0)
+    if raw.body is not None:
+        np.greater(pick(raw.body), 0, out=o["body_mask"])
+    else:
+        o["body_mask"].fill(False)
+    if raw.dp is None:
+        o["densepose"].fill(0)
+    elif raw.dp.dtype == np.float32:
+        pick(raw.dp, out=o["densepose"])
+    else:
+        np.copyto(o["densepose"], pick(raw.dp), casting="unsafe")
     return {
-        "img": img.contiguous(),
-        "depthmap": torch.from_numpy(depth),
+        "img": out["img"],
+        "depthmap": out["depthmap"],
         "camera_intrinsics": torch.from_numpy(K.astype(np.float32)),
         "camera_pose": torch.from_numpy(raw.cam2world.astype(np.float32)),
-        "pts3d": torch.from_numpy(pts),
-        "valid_mask": torch.from_numpy(valid),
+        "pts3d": out["pts3d"],
+        "valid_mask": out["valid_mask"],
         "true_shape": torch.tensor([oh, ow], dtype=torch.int64),
         "dataset": dataset,
         "label": label,
         "instance": raw.name,
-        "instances": torch.from_numpy(np.ascontiguousarray(inst)),
-        "body_mask": torch.from_numpy(np.ascontiguousarray(body)),
-        "densepose": torch.from_numpy(np.ascontiguousarray(dp)),
+        "instances": out["instances"],
+        "body_mask": out["body_mask"],
+        "densepose": out["densepose"],
         "supervise": {t: bool(supervise.get(t, False)) for t in TERMS},
         "is_metric_scale": bool(metric),
         "rng_seed": torch.tensor(int(rng_seed) % (2**62), dtype=torch.int64),
