@@ -132,9 +132,7 @@ def pixel_tensors(resolution: tuple[int, int], batch: int | None = None,
     for key, (dtype, extra) in PIXEL_KEYS.items():
         shape = lead + ((3, oh, ow) if key == "img" else (oh, ow) + extra)
         if shared:
-            t = torch.from_numpy(np.empty(0, dtype=dtype))
-            storage = t._typed_storage()._new_shared(int(np.prod(shape)), device=t.device)
-            out[key] = t.new(storage).resize_(*shape)
+            out[key] = torch.from_numpy(np.empty(shape, dtype=dtype)).share_memory_()
         else:
             # numpy asks the kernel for huge pages (madvise) for blocks of 4 MB and more: a
             # batch is fresh memory every time, and this cuts its page faults about 3x
