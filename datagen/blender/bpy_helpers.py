@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Iterator, Sequence
+from pathlib import Path
 from typing import Any
 
 import bpy
@@ -150,3 +151,42 @@ def render_to_file(scene: bpy.types.Scene, camera: bpy.types.Object, path: str) 
     scene.camera = camera
     scene.render.filepath = path
     bpy.ops.render.render(write_still=True)
+
+
+def render_views_to_files(scene: bpy.types.Scene, cameras: Sequence[bpy.types.Object],
+                          suffixes: Sequence[str], path: Path) -> list[Path]:
+    """Render several cameras of one resolution in a single render call, with Blender's
+    multi-view: Cycles keeps its scene between views and the per-render setup is paid once.
+
+    Camera ``k``'s object name must be a common base name followed by ``suffixes[k]``. Returns
+    each view's file: ``path`` with the view's suffix before the extension.
+    """
+    bases = {cam.name[: len(cam.name) - len(sfx)] for cam, sfx in zip(cameras, suffixes)}
+    if len(bases) != 1 or not all(c.name.endswith(s) for c, s in zip(cameras, suffixes)):
+        raise ValueError(f"camera names {[c.name for c in cameras]} are not one base name "
+                         f"followed by the view suffixes {list(suffixes)}")
+    rd = scene.render
+    views = rd.views
+    previous_use = [(v, v.use) for v in views]
+    added = []
+    with overridden(rd, use_multiview=True, views_format="MULTIVIEW"), \
+            overridden(rd.image_settings, views_format="INDIVIDUAL"):
+        try:
+            for v in views:
+                v.use = False
+            for sfx in suffixes:
+                view = views.new(f"hamgen{sfx}")
+                view.camera_suffix = sfx
+                view.use = True
+                added.append(view)
+            render_to_file(scene, cameras[0], str(path))
+        finally:
+            for view in added:
+                views.remove(view)
+            for v, was in previous_use:
+                v.use = was
+    files = [path.with_name(path.stem + sfx + path.suffix) for sfx in suffixes]
+    missing = [str(f) for f in files if not f.exists()]
+    if missing:
+        raise RuntimeError(f"multi-view render wrote no {missing}")
+    return files

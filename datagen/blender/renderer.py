@@ -27,6 +27,7 @@ from datagen.render_presets import RenderPreset, preset
 from datagen.shards import ViewData
 from datagen.spec import CameraSpec, LightSpec, RoomSpec, SceneSpec, StaticMesh
 
+CAMERA_BASE = "hamgen_camera"  # camera objects are CAMERA_BASE + _view_suffix(spec)
 DATA_PASS_FILTER_WIDTH = 0.01  # px: the single sample sits on the pixel centre
 SMOOTH_ANGLE_RAD = 0.6  # room meshes: edges sharper than ~34 deg are shaded flat
 
@@ -120,37 +121,51 @@ class BlenderRenderer:
         for person in spec.persons:
             for obj in person_objects(person):
                 bh.link(obj, scene)
-        cameras = [bh.link(bh.camera_object(c.name, c.K, c.cam2world, c.width, c.height), scene)
+        cameras = [bh.link(bh.camera_object(CAMERA_BASE + _view_suffix(c), c.K, c.cam2world,
+                                            c.width, c.height), scene)
                    for c in spec.cameras]
         self.timings.build_s += time.perf_counter() - t0
         return BuiltScene(scene, cameras)
 
     def render(self, spec: SceneSpec) -> list[ViewData]:
-        """Every view's beauty render, then every view's annotation render: switching between
+        """Every view's beauty render, then all views' annotation renders: switching between
         the two setups makes Cycles re-sync its scene, so it happens once per scene."""
         built = self.build(spec)
-        scene = built.scene
         with tempfile.TemporaryDirectory(prefix="hamgen-render-") as tmp_name:
             tmp = Path(tmp_name)
-            rgbs = [self._render_rgb(scene, cam, c, tmp)
+            rgbs = [self._render_rgb(built.scene, cam, c, tmp)
                     for c, cam in zip(spec.cameras, built.cameras)]
             t0, c0 = time.perf_counter(), time.process_time()
-            exact = {"samples": 1, "use_adaptive_sampling": False, "use_denoising": False,
-                         "filter_width": DATA_PASS_FILTER_WIDTH, "max_bounces": 0,
-                         "transparent_max_bounces": annotations.MAX_TRANSPARENT_LAYERS}
-            layer = scene.view_layers[annotations.LAYER]
-            beauty = [v for v in scene.view_layers if v != layer]
-            # A black opaque scene needs no sky: without it Cycles skips the world's importance map.
-            with bh.overridden(scene.cycles, **exact), bh.overridden(scene, world=None), \
-                    bh.only_layer(layer, beauty):
-                self._data_format(scene)
-                for c, cam in zip(spec.cameras, built.cameras):
-                    self._set_resolution(scene, c)
-                    bh.render_to_file(scene, cam, str(tmp / f"{c.name}.data.exr"))
+            data_files = self._render_annotations(built, spec.cameras, tmp)
             self.timings.data_s += time.perf_counter() - t0
             self.timings.data_cpu_s += time.process_time() - c0
-            return [self._assemble(c.name, rgb, rgb_linear, tmp)
+            return [self._assemble(c.name, rgb, rgb_linear, data_files[c.name])
                     for c, (rgb, rgb_linear) in zip(spec.cameras, rgbs)]
+
+    def _render_annotations(self, built: BuiltScene, specs: list[CameraSpec],
+                            tmp: Path) -> dict[str, Path]:
+        """The annotation layer of every view, one multi-view render per image size; returns
+        each view's multilayer EXR by camera name."""
+        scene = built.scene
+        exact = {"samples": 1, "use_adaptive_sampling": False, "use_denoising": False,
+                 "filter_width": DATA_PASS_FILTER_WIDTH, "max_bounces": 0,
+                 "transparent_max_bounces": annotations.MAX_TRANSPARENT_LAYERS}
+        layer = scene.view_layers[annotations.LAYER]
+        beauty = [v for v in scene.view_layers if v != layer]
+        files: dict[str, Path] = {}
+        # A black opaque scene needs no sky: without it Cycles skips the world's importance map.
+        with bh.overridden(scene.cycles, **exact), bh.overridden(scene, world=None), \
+                bh.only_layer(layer, beauty):
+            self._data_format(scene)
+            for size in dict.fromkeys((c.width, c.height) for c in specs):
+                group = [(c, cam) for c, cam in zip(specs, built.cameras)
+                         if (c.width, c.height) == size]
+                self._set_resolution(scene, group[0][0])
+                paths = bh.render_views_to_files(
+                    scene, [cam for _, cam in group], [_view_suffix(c) for c, _ in group],
+                    tmp / "data.exr")
+                files.update((c.name, path) for (c, _), path in zip(group, paths))
+        return files
 
     @staticmethod
     def _set_resolution(scene: bpy.types.Scene, cam: CameraSpec) -> None:
@@ -229,14 +244,17 @@ class BlenderRenderer:
         return rgb, np.stack([by_channel[c] for c in "RGB"], axis=-1)
 
     def _assemble(self, name: str, rgb: np.ndarray, rgb_linear: np.ndarray | None,
-                  tmp: Path) -> ViewData:
+                  path: Path) -> ViewData:
         t0, c0 = time.perf_counter(), time.process_time()
-        path = tmp / f"{name}.data.exr"
         maps = annotations.maps_from_passes(
             annotations.read_passes(read_exr_file(str(path)), path.name))
         self.timings.read_s += time.perf_counter() - t0
         self.timings.read_cpu_s += time.process_time() - c0
         return ViewData(name=name, rgb=rgb, rgb_linear=rgb_linear, **maps)
+
+
+def _view_suffix(cam: CameraSpec) -> str:
+    return f"_{cam.name}"
 
 
 def _build_room(scene: bpy.types.Scene, room: RoomSpec) -> None:
