@@ -70,9 +70,12 @@ def render_one(preset_name: str, overrides: dict[str, float], spec_path: Path, o
             "rgb_cpu_s_per_view": t.rgb_cpu_s / len(result),
             "data_cpu_s_per_view": t.data_cpu_s / len(result),
             "read_cpu_s_per_view": t.read_cpu_s / len(result),
-            "scene_sha": hashlib.sha256(json.dumps(spec.to_json(), sort_keys=True).encode())
-            .hexdigest()[:12],
+            "scene_sha": scene_sha(spec),
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
+
+
+def scene_sha(spec) -> str:
+    return hashlib.sha256(json.dumps(spec.to_json(), sort_keys=True).encode()).hexdigest()[:12]
 
 
 def psnr(a: np.ndarray, b: np.ndarray) -> float:
@@ -108,6 +111,8 @@ def main() -> None:
     ap.add_argument("--presets", nargs="+", default=["draft", "default", "high"])
     ap.add_argument("--views", type=int, default=2)
     ap.add_argument("--reference-samples", type=int, default=256)
+    ap.add_argument("--no-psnr", action="store_true", help="timings only: skip the reference "
+                    "render (minutes per view) and print no PSNR")
     ap.add_argument("--set", action="append", default=[], help="override a preset field")
     ap.add_argument("--out", type=Path, default=Path("/tmp/hamgen-bench-render"))
     ap.add_argument("--panel", type=Path, help="write view 0 of the default preset as an "
@@ -121,6 +126,8 @@ def main() -> None:
                                     args.out / args.child, args.panel)))
         return
 
+    from datagen.spec_io import load_spec
+
     cores = os.cpu_count()
     # One scene, snapshot once: every preset and the reference render exactly this spec, even
     # while the scene generators change. Delete the folder to bench a fresh scene.
@@ -132,7 +139,7 @@ def main() -> None:
 
         save_spec(build_scene(bench_recipe(args.views), 0), spec_path)
     ref_dir = args.out / f"reference-{args.reference_samples}spp-{args.views}v"
-    if not (ref_dir / "done.json").exists():
+    if not args.no_psnr and not (ref_dir / "done.json").exists():
         # The reference: many samples, no early stop, the high preset's bounces, denoised.
         ref_info = run_child("high", [f"samples={args.reference_samples}",
                                       "adaptive_threshold=0.0005"], spec_path, args.out)
@@ -140,10 +147,14 @@ def main() -> None:
             shutil.rmtree(ref_dir)
         (args.out / "high").rename(ref_dir)
         (ref_dir / "done.json").write_text(json.dumps(ref_info))
-    ref_info = json.loads((ref_dir / "done.json").read_text())
+    reference = "no reference (--no-psnr)"
+    if not args.no_psnr:
+        ref_info = json.loads((ref_dir / "done.json").read_text())
+        reference = (f"reference {args.reference_samples} spp: "
+                     f"{ref_info['rgb_s_per_view']:.1f} s/view")
     print(f"machine: {cores} cores, load average {os.getloadavg()[0]:.2f}; {WIDTH}x{HEIGHT}, "
-          f"scene {ref_info['scene_sha']} with {ref_info['persons']} persons, {args.views} views; "
-          f"reference {args.reference_samples} spp: {ref_info['rgb_s_per_view']:.1f} s/view")
+          f"scene {scene_sha(load_spec(spec_path))} with {len(load_spec(spec_path).persons)} "
+          f"persons, {args.views} views; {reference}")
     print("wall = seconds on this machine now; cpu/cores = process CPU seconds / cores, what an "
           "idle machine would take if rendering kept every core busy")
     print(f"{'preset':<8} {'RGB wall':>8} {'RGB cpu/c':>9} {'data wall':>9} {'data cpu/c':>10} "
@@ -151,7 +162,8 @@ def main() -> None:
     for name in args.presets:
         info = run_child(name, args.set, spec_path, args.out,
                          args.panel if name == "default" else None)
-        scores = [psnr(decode_png((args.out / name / f"v{v:02d}.png").read_bytes()),
+        scores = [float("nan") if args.no_psnr else
+                  psnr(decode_png((args.out / name / f"v{v:02d}.png").read_bytes()),
                        decode_png((ref_dir / f"v{v:02d}.png").read_bytes()))
                   for v in range(args.views)]
         # The data passes' cost includes reading their EXR back into the dataset's maps.

@@ -148,7 +148,8 @@ def overridden(target: Any, **values: Any) -> Iterator[None]:
 
 def render_to_file(scene: bpy.types.Scene, camera: bpy.types.Object, path: str) -> None:
     """Render one still; in background mode the result is only reachable through a file."""
-    scene.camera = camera
+    if scene.camera != camera:  # even re-assigning the same camera makes Cycles re-sync
+        scene.camera = camera
     scene.render.filepath = path
     bpy.ops.render.render(write_still=True)
 
