@@ -105,28 +105,38 @@ def _interior(regions, mask):
     return mask & ~bad
 
 
-@pytest.mark.parametrize("family", ["standing", "walking", "sitting", "crouching", "reaching",
-                                    "waving", "leaning"])
+def _where(regions, idx):
+    segments, counts = np.unique(regions.segment[idx], return_counts=True)
+    return ", ".join(f"{s} {c}" for s, c in zip(segments, counts))
+
+
+@pytest.mark.parametrize("family", FAMILIES)
 def test_no_body_vertex_pokes_through_its_garment(body, family):
     regions = body_regions(body)
     v, n = _posed(body, family, seed=len(family))
     rng = np.random.default_rng(len(family))
     kinds = ["tshirt", "long_sleeve", "tank", "jacket", "trousers", "shorts", "skirt_fitted",
              "shoes", "dress_top"]
+    # The thickest offsets fold most in creases (armpits, inner elbows, crotch, toes): every
+    # covered vertex off the cut edge, none may poke out.
     for kind in kinds:
         mask = gm.region_mask(regions, kind, rng)
-        part = gm.shell(kind, v, n, regions, body.face_uv, mask, gm.THICKNESS[kind][0],
+        part = gm.shell(kind, v, n, regions, body.face_uv, mask, gm.THICKNESS[kind][1],
                         gm.fabric(rng), gm.SMOOTHING.get(kind, 2))
-        idx = np.flatnonzero(_interior(regions, mask))[::3]
+        idx = np.flatnonzero(_interior(regions, mask))
         bad = _uncovered(v, n, idx, part)
-        # Known limit: in deep creases (armpits, inner elbows, crotch, between toes, ears) an
-        # offset shell folds onto itself and a few body vertices end up outside the fold.
-        assert len(bad) <= 0.02 * len(idx), f"{family}/{kind}: {len(bad)} body vertices poke out"
+        assert len(bad) == 0, (f"{family}/{kind}: {len(bad)} of {len(idx)} body vertices poke "
+                               f"out ({_where(regions, bad)})")
+    # Hair as hair_parts grows it (no normal smoothing), at its thickest: the scalp shell of the
+    # short styles, and long hair's scalp + nape.
     scalp = hr.scalp_mask(regions, 0.045)
-    hair = gm.shell("hair", v, n, regions, body.face_uv, scalp, 0.01, gm.fabric(rng), 2)
-    idx = np.flatnonzero(_interior(regions, scalp))[::3]
-    bad = _uncovered(v, n, idx, hair)
-    assert len(bad) <= 0.02 * len(idx), f"{family}/hair: {len(bad)} of {len(idx)} poke out"
+    for name, mask, thick in (("hair", scalp, 0.016),
+                              ("hair_long", scalp | hr.nape_mask(regions, rng), 0.024)):
+        part = gm.shell(name, v, n, regions, body.face_uv, mask, thick, gm.fabric(rng))
+        idx = np.flatnonzero(_interior(regions, mask))
+        bad = _uncovered(v, n, idx, part)
+        assert len(bad) == 0, (f"{family}/{name}: {len(bad)} of {len(idx)} body vertices poke "
+                               f"out ({_where(regions, bad)})")
     if family in ("standing", "walking", "leaning"):
         part = gm.drape("skirt", v, regions, hem_s=0.5, thickness=0.006, flare=0.05,
                         material=gm.fabric(rng))

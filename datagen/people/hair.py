@@ -54,6 +54,14 @@ def scalp_mask(regions: BodyRegions, hairline: float) -> np.ndarray:
                            | ((y > lm["ear_y"] - 0.01) & (z > lm["ear_z"] - 0.05)))
 
 
+def nape_mask(regions: BodyRegions, rng: np.random.Generator) -> np.ndarray:
+    """The nape and upper back that long hair covers besides the scalp."""
+    r, lm = regions, regions.landmarks
+    return (r.pos[:, 1] > 0.0) & (r.pos[:, 2] > lm["shoulder_z"] - rng.uniform(0.05, 0.15)) \
+        & (np.abs(r.pos[:, 0]) < rng.uniform(0.09, 0.13)) & ~np.isin(r.segment, ["head"]) \
+        & np.isnan(r.arm_s)
+
+
 def _tube(anchor: np.ndarray, direction: np.ndarray, length: float, r0: float, r1: float,
           rings: int = 8, bins: int = 12) -> tuple[np.ndarray, np.ndarray]:
     d = direction / np.linalg.norm(direction)
@@ -117,12 +125,8 @@ def hair_parts(rng: np.random.Generator, style: str, group: str, vertices: np.nd
     thick = float(rng.uniform(0.008, 0.016))
     parts = []
     if style == "long":
-        r, lm = regions, regions.landmarks
-        nape = (r.pos[:, 1] > 0.0) & (r.pos[:, 2] > lm["shoulder_z"] - rng.uniform(0.05, 0.15)) \
-            & (np.abs(r.pos[:, 0]) < rng.uniform(0.09, 0.13)) & ~np.isin(r.segment, ["head"]) \
-            & np.isnan(r.arm_s)
-        parts.append(shell("hair_long", vertices, normals, regions, face_uv, mask | nape,
-                           thick + 0.008, mat))
+        parts.append(shell("hair_long", vertices, normals, regions, face_uv,
+                           mask | nape_mask(regions, rng), thick + 0.008, mat))
     else:
         parts.append(shell("hair_" + style, vertices, normals, regions, face_uv, mask, thick, mat))
     parts[-1].role = "hair"
