@@ -128,48 +128,52 @@ def annotation_material() -> bpy.types.Material:
         out = n(tree, "ShaderNodeOutputAOV", aov_name=aov_name)
         tree.links.new(attribute(attr_name, "GEOMETRY", "Vector"), out.inputs["Color"])
 
-    # A black Diffuse, not an empty surface: a material without a BSDF writes its AOVs twice.
-    black = n(tree, "ShaderNodeBsdfDiffuse")
-    black.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)
+    # One Transparent BSDF whose colour is 1 on garments and 0 elsewhere: a zero-weight closure
+    # is dropped, so the surface is opaque there. Linked, not an empty surface output, because
+    # a material without a BSDF writes its AOVs twice.
     clear = n(tree, "ShaderNodeBsdfTransparent")
-    clear.inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
-    mix = n(tree, "ShaderNodeMixShader")
-    tree.links.new(see_through, mix.inputs["Fac"])
-    tree.links.new(black.outputs[0], mix.inputs[1])
-    tree.links.new(clear.outputs[0], mix.inputs[2])
+    gray = n(tree, "ShaderNodeCombineColor")
+    for k in range(3):
+        tree.links.new(see_through, gray.inputs[k])
+    tree.links.new(gray.outputs[0], clear.inputs["Color"])
     out = n(tree, "ShaderNodeOutputMaterial")
-    tree.links.new(mix.outputs[0], out.inputs["Surface"])
+    tree.links.new(clear.outputs[0], out.inputs["Surface"])
     return mat
 
 
 def maps_from_passes(passes: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """Dataset maps from one annotation render: ``passes`` maps each AOV name to its (H, W, 3)
-    float32 image (see :func:`read_passes`).
+    """Dataset maps from one annotation render: ``passes`` maps ``"<AOV>.<R|G|B>"`` to its
+    (H, W) float32 channel (see :func:`read_passes`).
 
     Returns depth (H, W) float32 planar z, 0 where nothing was hit; inst (H, W) uint16 person
     IDs with garments and hair; body (H, W) uint16 person IDs of bare-body pixels; dp (H, W, 6)
     float32 template xyz, UV, part (0 off the body).
     """
-    first, template, uv_part = (passes[a] for a in AOVS)
-    body = np.rint(first[..., 2]).astype(np.uint16)
-    on_body = (body > 0) & (uv_part[..., 2] > 0.5)
-    body = np.where(on_body, body, 0).astype(np.uint16)
-    dp = np.concatenate([template, uv_part[..., :2], np.rint(uv_part[..., 2:])], axis=-1)
-    return {"depth": np.ascontiguousarray(first[..., 0], dtype=np.float32),
-            "inst": np.rint(first[..., 1]).astype(np.uint16),
-            "body": body,
-            "dp": np.where(on_body[..., None], dp, 0.0).astype(np.float32)}
+    def ids(channel: np.ndarray) -> np.ndarray:
+        # Sums of exact small integers: rounding only guards the conversion.
+        return np.rint(channel).astype(np.uint16)
+
+    first = f"{AOV_FIRST}."
+    body = ids(passes[first + "B"])
+    part = passes[f"{AOV_UV_PART}.B"]
+    on_body = (body > 0) & (part > 0.5)
+    body[~on_body] = 0
+    sources = [passes[f"{AOV_TEMPLATE}.{c}"] for c in "RGB"]
+    sources += [passes[f"{AOV_UV_PART}.R"], passes[f"{AOV_UV_PART}.G"], np.rint(part)]
+    dp = np.zeros((*body.shape, 6), dtype=np.float32)
+    for k, source in enumerate(sources):
+        dp[..., k][on_body] = source[on_body]
+    return {"depth": np.ascontiguousarray(passes[first + "R"], dtype=np.float32),
+            "inst": ids(passes[first + "G"]), "body": body, "dp": dp}
 
 
 def read_passes(channels: dict[str, np.ndarray], source: str) -> dict[str, np.ndarray]:
-    """The annotation AOVs of a multilayer EXR (``channels`` as read by
-    :func:`datagen.codecs.read_exr_file`) as (H, W, 3) arrays by AOV name; ``source`` names the
+    """The annotation AOVs' channels of a multilayer EXR (``channels`` as read by
+    :func:`datagen.codecs.read_exr_file`), keyed ``"<AOV>.<R|G|B>"``; ``source`` names the
     file in errors."""
-
-    def find(aov_name: str, channel: str) -> np.ndarray:
-        for name, arr in channels.items():
-            if name.split(".")[-2:] == [aov_name, channel]:
-                return arr
-        raise KeyError(f"{source}: no {aov_name}.{channel} channel (have {sorted(channels)})")
-
-    return {a: np.stack([find(a, c) for c in "RGB"], axis=-1) for a in AOVS}
+    by_tail = {".".join(name.split(".")[-2:]): arr for name, arr in channels.items()}
+    wanted = [f"{a}.{c}" for a in AOVS for c in "RGB"]
+    missing = [w for w in wanted if w not in by_tail]
+    if missing:
+        raise KeyError(f"{source}: no {missing} channels (have {sorted(channels)})")
+    return {w: by_tail[w] for w in wanted}
