@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
 import typing
 from pathlib import Path
 from typing import Any
@@ -326,7 +327,7 @@ def _build(cls: type, data: Any, path: str) -> Any:
         values[name] = _coerce(hints[name], value, f"{path}.{name}")
     obj = cls(**values)
     # Nested defaults were not coerced above; they are valid by construction but check anyway.
-    for name, field in fields.items():
+    for name in fields:
         sub = getattr(obj, name)
         if dataclasses.is_dataclass(sub) and name not in values:
             sub.check(f"{path}.{name}")
@@ -366,7 +367,7 @@ def _coerce(hint: Any, value: Any, path: str) -> Any:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise RecipeError(f"{path}: expected a number, got {value!r}")
         value = float(value)
-        if value != value or value in (float("inf"), float("-inf")):
+        if not math.isfinite(value):
             raise RecipeError(f"{path}: must be finite, got {value}")
         return value
     if hint is str:

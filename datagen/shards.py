@@ -184,8 +184,10 @@ class ShardWriter:
         self.index = shard_index
         self.path = self.out_dir / shard_name(shard_index) if path is None else Path(path)
         self.tmp_path = self.path.with_name(self.path.name + TMP_SUFFIX)
-        self._file = open(self.tmp_path, "wb")
-        self._tar = tarfile.open(fileobj=self._file, mode="w", format=tarfile.USTAR_FORMAT)
+        # Held open across add() calls; close() or abort() closes them.
+        self._file = open(self.tmp_path, "wb")  # noqa: SIM115
+        self._tar = tarfile.open(fileobj=self._file, mode="w",  # noqa: SIM115
+                                 format=tarfile.USTAR_FORMAT)
         self.scenes = 0
         self.views = 0
 

@@ -14,7 +14,6 @@ from typing import Any
 
 import numpy as np
 
-
 MATERIAL_KINDS = ("plaster", "wood", "tiles", "carpet", "fabric", "metal", "glass", "marble",
                   "plastic", "skin", "emission")
 

@@ -89,7 +89,7 @@ def test_wall_depth_is_planar_z_at_known_distance(rendered):
 
 
 def test_ids_are_exact_integers_and_masks_nest(rendered):
-    for garment, (spec, view) in rendered.items():
+    for _spec, view in rendered.values():
         assert view.inst.dtype == np.uint16 and view.body.dtype == np.uint16
         assert set(np.unique(view.inst)) == {0, 1}
         assert set(np.unique(view.body)) == {0, 1}
@@ -134,7 +134,7 @@ def test_a_known_point_projects_onto_its_rendered_pixel(rendered):
     top = verts[np.argmax(verts[:, 2])]
     uv, z = cam.project(top[None])
     u, v = uv[0]
-    column = view.inst[:, int(round(u))]
+    column = view.inst[:, int(np.rint(u))]
     first_row = np.argmax(column > 0)
     assert abs(first_row - v) <= 1.0, (first_row, v)
     # The front-torso point nearest the camera faces it: its pixel shows it at its own depth.

@@ -128,7 +128,7 @@ def raycasts(rendered):
 
 
 def test_depth_and_instance_ids_match_an_independent_ray_cast(rendered, raycasts):
-    spec, views = rendered
+    _, views = rendered
     for view, ((depth, ids, _, _), _) in zip(views, raycasts):
         assert (depth > 0).all() and (view.depth > 0).all(), "a closed room"
         same_id = view.inst == ids
@@ -139,7 +139,7 @@ def test_depth_and_instance_ids_match_an_independent_ray_cast(rendered, raycasts
 
 
 def test_body_pass_matches_a_ray_cast_without_garments(rendered, raycasts):
-    spec, views = rendered
+    _, views = rendered
     dressed_px = 0
     for view, ((_, inst_ids, _, _), (_, body_ids, tpl, part)) in zip(views, raycasts):
         assert (view.body == body_ids).mean() >= 0.999, view.name

@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+from datagen.cameras import keypoints_in_frame
 from datagen.humans import PART_NAMES, TEMPLATE_BOX, body_model
 from datagen.recipe import recipe_from_dict
-from datagen.cameras import keypoints_in_frame
 from datagen.scene import build_scene, scene_seed
 from datagen.spec import intrinsics, look_at_cam2world
 

@@ -99,10 +99,9 @@ def test_same_content_gives_identical_bytes(tmp_path):
 
 
 def test_writer_aborts_cleanly(tmp_path):
-    with pytest.raises(RuntimeError):
-        with ShardWriter(tmp_path, 0) as w:
-            w.add(make_scene(0, np.random.default_rng(0)))
-            raise RuntimeError("crash mid-shard")
+    with pytest.raises(RuntimeError), ShardWriter(tmp_path, 0) as w:
+        w.add(make_scene(0, np.random.default_rng(0)))
+        raise RuntimeError("crash mid-shard")
     assert list(tmp_path.iterdir()) == []
 
 
