@@ -153,6 +153,19 @@ def test_body_pass_matches_a_ray_cast_without_garments(rendered, raycasts):
     assert dressed_px > 0, "person 1's skirt hides body pixels in the instance mask"
 
 
+def test_annotation_views_rendered_in_chunks_are_identical(rendered):
+    """Views split over several multi-view render calls give the very same maps."""
+    from datagen.blender.renderer import BlenderRenderer, RenderSettings
+
+    spec, views = rendered
+    chunked = BlenderRenderer(RenderSettings(rgb=False, device="cpu",
+                                             views_per_render=2)).render(spec)
+    assert len(chunked) == len(views) == 3
+    for a, b in zip(views, chunked):
+        for key in ("depth", "inst", "body", "dp"):
+            np.testing.assert_array_equal(getattr(a, key), getattr(b, key), err_msg=key)
+
+
 def test_depth_reprojects_across_views_on_covisible_pixels(rendered):
     """Co-visible = lands inside view j where j's depth is locally smooth (3x3 spread < 2 %: j's
     depth is interpolated between pixel centres, which is only meaningful off depth edges) and

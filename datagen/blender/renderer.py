@@ -38,6 +38,9 @@ class RenderSettings:
     rgb: bool = True  # False: only the exact data passes (geometry-only datasets)
     device: str = "auto"  # "auto", "cpu" or "gpu"
     rgb_format: str = "png8"
+    # Annotation views per multi-view render call: Blender holds them all in memory (~13 MB
+    # per view at 518x392), so long video rigs go in chunks.
+    views_per_render: int = 16
 
 
 def render_settings(render: RenderRecipe, rgb: bool = True) -> RenderSettings:
@@ -158,13 +161,16 @@ class BlenderRenderer:
                 bh.only_layer(layer, beauty):
             self._data_format(scene)
             for size in dict.fromkeys((c.width, c.height) for c in specs):
-                group = [(c, cam) for c, cam in zip(specs, built.cameras)
-                         if (c.width, c.height) == size]
-                self._set_resolution(scene, group[0][0])
-                paths = bh.render_views_to_files(
-                    scene, [cam for _, cam in group], [_view_suffix(c) for c, _ in group],
-                    tmp / "data.exr")
-                files.update((c.name, path) for (c, _), path in zip(group, paths))
+                same_size = [(c, cam) for c, cam in zip(specs, built.cameras)
+                             if (c.width, c.height) == size]
+                self._set_resolution(scene, same_size[0][0])
+                chunk = max(1, self.settings.views_per_render)
+                for start in range(0, len(same_size), chunk):
+                    group = same_size[start:start + chunk]
+                    paths = bh.render_views_to_files(
+                        scene, [cam for _, cam in group], [_view_suffix(c) for c, _ in group],
+                        tmp / "data.exr")
+                    files.update((c.name, path) for (c, _), path in zip(group, paths))
         return files
 
     @staticmethod
