@@ -152,9 +152,10 @@ def main() -> None:
         ref_info = json.loads((ref_dir / "done.json").read_text())
         reference = (f"reference {args.reference_samples} spp: "
                      f"{ref_info['rgb_s_per_view']:.1f} s/view")
+    spec = load_spec(spec_path)
     print(f"machine: {cores} cores, load average {os.getloadavg()[0]:.2f}; {WIDTH}x{HEIGHT}, "
-          f"scene {scene_sha(load_spec(spec_path))} with {len(load_spec(spec_path).persons)} "
-          f"persons, {args.views} views; {reference}")
+          f"scene {scene_sha(spec)} with {len(spec.persons)} persons, {args.views} views; "
+          f"{reference}")
     print("wall = seconds on this machine now; cpu/cores = process CPU seconds / cores, what an "
           "idle machine would take if rendering kept every core busy")
     print(f"{'preset':<8} {'RGB wall':>8} {'RGB cpu/c':>9} {'data wall':>9} {'data cpu/c':>10} "

@@ -51,16 +51,6 @@ AOVS = (AOV_FIRST, AOV_TEMPLATE, AOV_UV_PART)
 MAX_TRANSPARENT_LAYERS = 16
 
 
-def collection(scene: bpy.types.Scene, name: str) -> bpy.types.Collection:
-    """The scene's child collection ``name`` (created on first use)."""
-    coll = bpy.data.collections.get(name)
-    if coll is None:
-        coll = bpy.data.collections.new(name)
-    if coll.name not in scene.collection.children:
-        scene.collection.children.link(coll)
-    return coll
-
-
 def annotation_layer(scene: bpy.types.Scene) -> bpy.types.ViewLayer:
     """The annotation view layer of ``scene`` (created and configured on first use; safe to call
     again). It is off for beauty renders: render it alone with
@@ -78,7 +68,7 @@ def annotation_layer(scene: bpy.types.Scene) -> bpy.types.ViewLayer:
             aov = layer.aovs.add()
             aov.name, aov.type = name, "COLOR"
     for name in (GLASS_COLLECTION, LIGHTS_COLLECTION):
-        collection(scene, name)
+        bh.scene_collection(scene, name)
         layer.layer_collection.children[name].exclude = True
     return layer
 

@@ -27,6 +27,16 @@ def link(obj: bpy.types.Object, scene: bpy.types.Scene) -> bpy.types.Object:
     return obj
 
 
+def scene_collection(scene: bpy.types.Scene, name: str) -> bpy.types.Collection:
+    """The scene's child collection ``name`` (created on first use)."""
+    coll = bpy.data.collections.get(name)
+    if coll is None:
+        coll = bpy.data.collections.new(name)
+    if coll.name not in scene.collection.children:
+        scene.collection.children.link(coll)
+    return coll
+
+
 def mesh_object(name: str, vertices: np.ndarray, faces: np.ndarray, *,
                 corner_uv: np.ndarray | None = None,
                 point_vectors: dict[str, np.ndarray] | None = None,

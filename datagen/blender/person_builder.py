@@ -1,6 +1,6 @@
 """Blender objects for a :class:`~datagen.spec.PersonSpec`: the body carrying the DensePose
-attributes (the annotation layer routes them to AOVs) with a skin shader, its garments (fabric shader of
-:mod:`datagen.blender.materials`) and hair (a streaked hair shader)."""
+attributes (the annotation layer routes them to AOVs) with a skin shader, its garments (fabric
+shader of :mod:`datagen.blender.materials`) and hair (a streaked hair shader)."""
 
 from __future__ import annotations
 
@@ -20,8 +20,8 @@ def person_objects(person: PersonSpec) -> list[bpy.types.Object]:
 
 def body_object(name: str, part: MeshPart, skin: Material | None,
                 skin_color: tuple[float, float, float] = (0.6, 0.42, 0.33)) -> bpy.types.Object:
-    """The body mesh carrying the DensePose attributes (template coordinate per vertex, part
-    per face, UVs per corner)."""
+    """The body mesh carrying the DensePose attributes (template coordinate per vertex; UV and
+    part per face corner)."""
     # The DensePose UV and part per face corner, so the annotation shader reads one attribute.
     uv_part = np.concatenate([part.uv, np.broadcast_to(
         part.part.astype(np.float32)[:, None, None], (*part.uv.shape[:2], 1))], axis=-1)

@@ -1,8 +1,9 @@
 """Translate a :class:`~datagen.spec.SceneSpec` into a Blender scene and render its views.
 
-Per view: one Cycles beauty render (denoised PNG); then, per view, one exact 1-sample render of
-the annotation view layer (:mod:`datagen.blender.annotations`) giving depth, instance IDs, the
-body mask and the DensePose maps at once.
+Per view: one Cycles beauty render (denoised PNG); then, for all views together (multi-view
+render calls), one exact 1-sample render per view of the annotation view layer
+(:mod:`datagen.blender.annotations`) giving depth, instance IDs, the body mask and the DensePose
+maps at once.
 """
 
 from __future__ import annotations
@@ -147,8 +148,9 @@ class BlenderRenderer:
 
     def _render_annotations(self, built: BuiltScene, specs: list[CameraSpec],
                             tmp: Path) -> dict[str, Path]:
-        """The annotation layer of every view, one multi-view render per image size; returns
-        each view's multilayer EXR by camera name."""
+        """The annotation layer of every view, in multi-view renders of up to
+        ``views_per_render`` views of one image size; returns each view's multilayer EXR by
+        camera name."""
         scene = built.scene
         exact = {"samples": 1, "use_adaptive_sampling": False, "use_denoising": False,
                  "filter_width": DATA_PASS_FILTER_WIDTH, "max_bounces": 0,
@@ -246,7 +248,7 @@ class BlenderRenderer:
         # The same render result, saved scene-linear (EXR ignores the view transform).
         img.file_format = "OPEN_EXR"
         img.color_depth = "32"
-        img.exr_codec = "ZIP"
+        img.exr_codec = "NONE"  # a temporary file read back at once: skip compression
         path = tmp / f"{spec.name}.rgb.exr"
         bpy.data.images["Render Result"].save_render(str(path), scene=scene)
         by_channel = {k.split(".")[-1]: v for k, v in read_exr_file(str(path)).items()}
@@ -268,8 +270,8 @@ def _view_suffix(cam: CameraSpec) -> str:
 
 def _build_room(scene: bpy.types.Scene, room: RoomSpec) -> None:
     build_world(scene, room)  # the sky seen through windows, or a flat colour
-    glass = annotations.collection(scene, annotations.GLASS_COLLECTION)
-    lights = annotations.collection(scene, annotations.LIGHTS_COLLECTION)
+    glass = bh.scene_collection(scene, annotations.GLASS_COLLECTION)
+    lights = bh.scene_collection(scene, annotations.LIGHTS_COLLECTION)
     for mesh in room.meshes:
         opaque, clear = _split_glass(mesh)
         if opaque is not None:

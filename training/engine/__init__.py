@@ -6,10 +6,10 @@
 """
 
 from training.engine.checkpoint import (
-           CheckpointError,
-           load_checkpoint,
-           load_model,
-           save_checkpoint,
+    CheckpointError,
+    load_checkpoint,
+    load_model,
+    save_checkpoint,
 )
 from training.engine.loop import NonFiniteLoss, fit, forward_backward
 

@@ -258,9 +258,8 @@ def _fit(config: dict, out: Path, device: torch.device, dist_info: DistInfo, say
 
     writer = None
     if t_cfg["tensorboard"] and dist_info.main:
-        from torch.utils.tensorboard import (
-            SummaryWriter,  # imported late: tensorboard is slow to import
-        )
+        # imported late: tensorboard is slow to import
+        from torch.utils.tensorboard import SummaryWriter
         writer = SummaryWriter(str(out / "tb"), purge_step=step + 1 if step else None)
     progress = None
     if t_cfg["progress"] and dist_info.main:

@@ -11,23 +11,23 @@ from training.losses.densepose import body_mask_loss, densepose_loss
 from training.losses.matching import gt_correspondences, infonce_proper, matching_loss
 from training.losses.regression import conf_regression_loss
 from training.losses.segmentation import (
-           HungarianMatcher,
-           SetCriterion,
-           segmentation_loss,
+    HungarianMatcher,
+    SetCriterion,
+    segmentation_loss,
 )
 from training.losses.total import TERMS, HAMSt3RLoss, LossConfig
 
 __all__ = [
-           "TERMS",
-           "HAMSt3RLoss",
-           "HungarianMatcher",
-           "LossConfig",
-           "SetCriterion",
-           "body_mask_loss",
-           "conf_regression_loss",
-           "densepose_loss",
-           "gt_correspondences",
-           "infonce_proper",
-           "matching_loss",
-           "segmentation_loss",
+    "TERMS",
+    "HAMSt3RLoss",
+    "HungarianMatcher",
+    "LossConfig",
+    "SetCriterion",
+    "body_mask_loss",
+    "conf_regression_loss",
+    "densepose_loss",
+    "gt_correspondences",
+    "infonce_proper",
+    "matching_loss",
+    "segmentation_loss",
 ]
