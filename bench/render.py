@@ -6,6 +6,12 @@ against a 256-spp reference of the same views (denoised, so the reference's own 
 cap the PSNR), and the peak RSS of the process that rendered it (each preset renders in its own
 process).
 
+The data passes are timed once as the pipeline runs them (after the beauty renders) and then
+``--rounds`` more times on the same scene, interleaved with the Cycles floor: a 1-sample render
+of the same views with a plain black material override, the Combined pass only and glass and
+lights excluded, which is the least any 1-sample annotation render of this scene can cost.
+Medians are printed, because a single 1-sample render varies by +-15 % on a shared machine.
+
     .venv/bin/python bench/render.py                       # draft, default, high at 518x392
     .venv/bin/python bench/render.py --presets default --set samples=6 --set adaptive_threshold=0.08
 """
@@ -18,8 +24,10 @@ import json
 import os
 import resource
 import shutil
+import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -40,8 +48,57 @@ def bench_recipe(views: int):
     })
 
 
+FLOOR_LAYER = "bench_floor"
+
+
+def floor_layer(scene) -> str:
+    """A view layer for the Cycles floor: black Diffuse override, Combined only, glass and
+    lights excluded as in the annotation layer. Returns its name."""
+    import bpy
+
+    from datagen.blender import annotations
+
+    layer = scene.view_layers.new(FLOOR_LAYER)
+    layer.use = False
+    layer.samples = 1
+    mat = bpy.data.materials.new(FLOOR_LAYER)
+    tree = mat.node_tree
+    tree.nodes.clear()
+    black = tree.nodes.new("ShaderNodeBsdfDiffuse")
+    black.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)
+    tree.links.new(black.outputs[0], tree.nodes.new("ShaderNodeOutputMaterial").inputs[0])
+    layer.material_override = mat
+    for name in (annotations.GLASS_COLLECTION, annotations.LIGHTS_COLLECTION):
+        layer.layer_collection.children[name].exclude = True
+    return layer.name
+
+
+def data_pass_rounds(renderer, built, spec, rounds: int) -> tuple[list[float], list[float],
+                                                                  list[float]]:
+    """``rounds`` interleaved timings of the annotation passes (render + read back) and of the
+    floor layer on an already rendered scene: (data CPU s, data wall s, floor CPU s) per
+    round, summed over the views."""
+    floor = floor_layer(built.scene)  # its name
+    data_cpu, data_wall, floor_cpu = [], [], []
+    with tempfile.TemporaryDirectory(prefix="hamgen-bench-") as tmp_name:
+        tmp = Path(tmp_name)
+        for k in range(rounds):
+            for kind in (("data", "floor") if k % 2 == 0 else ("floor", "data")):
+                c0, t0 = time.process_time(), time.perf_counter()
+                if kind == "data":
+                    files = renderer.render_annotation_files(built, spec.cameras, tmp)
+                    for path in files.values():
+                        renderer.maps_from_file(path)
+                    data_cpu.append(time.process_time() - c0)
+                    data_wall.append(time.perf_counter() - t0)
+                else:
+                    renderer.render_annotation_files(built, spec.cameras, tmp, floor)
+                    floor_cpu.append(time.process_time() - c0)
+    return data_cpu, data_wall, floor_cpu
+
+
 def render_one(preset_name: str, overrides: dict[str, float], spec_path: Path, out: Path,
-               panel: Path | None = None) -> dict:
+               panel: Path | None = None, rounds: int = 0) -> dict:
     """Render the snapshot scene with one preset in this process; write PNGs, return timings."""
     from datagen.blender.renderer import BlenderRenderer, RenderSettings
     from datagen.render_presets import preset
@@ -51,8 +108,17 @@ def render_one(preset_name: str, overrides: dict[str, float], spec_path: Path, o
     renderer = BlenderRenderer(RenderSettings(preset=preset(preset_name, **overrides),
                                               device="cpu"))
     t0 = time.perf_counter()
-    result = renderer.render(spec)
+    built = renderer.build(spec)
+    result = renderer.render_built(built, spec)
     total = time.perf_counter() - t0
+    t = renderer.timings
+    data_cpu = [t.data_cpu_s + t.read_cpu_s]
+    data_wall = [t.data_s + t.read_s]
+    floor_cpu: list[float] = []
+    if rounds:
+        more_cpu, more_wall, floor_cpu = data_pass_rounds(renderer, built, spec, rounds)
+        data_cpu += more_cpu
+        data_wall += more_wall
     out.mkdir(parents=True, exist_ok=True)
     from PIL import Image
 
@@ -63,13 +129,15 @@ def render_one(preset_name: str, overrides: dict[str, float], spec_path: Path, o
 
         panel.parent.mkdir(parents=True, exist_ok=True)
         Image.fromarray(view_row(result[0])).save(panel)
-    t = renderer.timings
-    return {"views": len(result), "persons": len(spec.persons), "total_s": total,
-            "build_s": t.build_s, "rgb_s_per_view": t.rgb_s / len(result),
-            "data_s_per_view": t.data_s / len(result), "read_s_per_view": t.read_s / len(result),
-            "rgb_cpu_s_per_view": t.rgb_cpu_s / len(result),
-            "data_cpu_s_per_view": t.data_cpu_s / len(result),
-            "read_cpu_s_per_view": t.read_cpu_s / len(result),
+    n = len(result)
+    return {"views": n, "persons": len(spec.persons), "total_s": total,
+            "build_s": t.build_s, "rgb_s_per_view": t.rgb_s / n,
+            "rgb_cpu_s_per_view": t.rgb_cpu_s / n,
+            # The data passes include reading their EXR back into the dataset's maps.
+            "data_s_per_view": statistics.median(data_wall) / n,
+            "data_cpu_s_per_view": statistics.median(data_cpu) / n,
+            "data_cpu_s_per_view_all": [c / n for c in data_cpu],
+            "floor_cpu_s_per_view": statistics.median(floor_cpu) / n if floor_cpu else None,
             "scene_sha": scene_sha(spec),
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
 
@@ -84,8 +152,9 @@ def psnr(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def run_child(name: str, overrides: list[str], spec_path: Path, out: Path,
-              panel: Path | None = None) -> dict:
-    cmd = [sys.executable, __file__, "--child", name, "--spec", str(spec_path), "--out", str(out)]
+              panel: Path | None = None, rounds: int = 0) -> dict:
+    cmd = [sys.executable, __file__, "--child", name, "--spec", str(spec_path), "--out", str(out),
+           "--rounds", str(rounds)]
     if panel is not None:
         cmd += ["--panel", str(panel)]
     for o in overrides:
@@ -114,6 +183,8 @@ def main() -> None:
     ap.add_argument("--no-psnr", action="store_true", help="timings only: skip the reference "
                     "render (minutes per view) and print no PSNR")
     ap.add_argument("--set", action="append", default=[], help="override a preset field")
+    ap.add_argument("--rounds", type=int, default=4, help="extra timings of the data passes, "
+                    "interleaved with the Cycles floor (0: the pipeline's one timing, no floor)")
     ap.add_argument("--out", type=Path, default=Path("/tmp/hamgen-bench-render"))
     ap.add_argument("--panel", type=Path, help="write view 0 of the default preset as an "
                     "annotation panel (RGB, depth, instances, body mask, template, parts)")
@@ -123,7 +194,7 @@ def main() -> None:
 
     if args.child:
         print(json.dumps(render_one(args.child, parse_overrides(args.set), args.spec,
-                                    args.out / args.child, args.panel)))
+                                    args.out / args.child, args.panel, args.rounds)))
         return
 
     from datagen.spec_io import load_spec
@@ -156,25 +227,29 @@ def main() -> None:
     print(f"machine: {cores} cores, load average {os.getloadavg()[0]:.2f}; {WIDTH}x{HEIGHT}, "
           f"scene {scene_sha(spec)} with {len(spec.persons)} persons, {args.views} views; "
           f"{reference}")
-    print("wall = seconds on this machine now; cpu/cores = process CPU seconds / cores, what an "
-          "idle machine would take if rendering kept every core busy")
+    print("wall = seconds on this machine now; cpu/c = process CPU seconds / cores, what an "
+          "idle machine would take if rendering kept every core busy; data = median of "
+          f"{1 + args.rounds} timings; floor = a bare 1-sample render of the same views")
     print(f"{'preset':<8} {'RGB wall':>8} {'RGB cpu/c':>9} {'data wall':>9} {'data cpu/c':>10} "
-          f"{'data/RGB':>8} {'PSNR dB':>8} {'min PSNR':>8} {'RSS MB':>7}  overrides")
+          f"{'data/RGB':>8} {'floor/RGB':>9} {'PSNR dB':>8} {'min PSNR':>8} {'RSS MB':>7}  "
+          "overrides")
     for name in args.presets:
         info = run_child(name, args.set, spec_path, args.out,
-                         args.panel if name == "default" else None)
+                         args.panel if name == "default" else None, args.rounds)
         scores = [float("nan") if args.no_psnr else
                   psnr(decode_png((args.out / name / f"v{v:02d}.png").read_bytes()),
                        decode_png((ref_dir / f"v{v:02d}.png").read_bytes()))
                   for v in range(args.views)]
-        # The data passes' cost includes reading their EXR back into the dataset's maps.
-        data_wall = info["data_s_per_view"] + info["read_s_per_view"]
-        data_cpu = info["data_cpu_s_per_view"] + info["read_cpu_s_per_view"]
-        print(f"{name:<8} {info['rgb_s_per_view']:>8.2f} {info['rgb_cpu_s_per_view'] / cores:>9.2f} "
-              f"{data_wall:>9.3f} {data_cpu / cores:>10.3f} "
-              f"{data_cpu / info['rgb_cpu_s_per_view']:>8.1%} "
+        rgb_cpu = info["rgb_cpu_s_per_view"]
+        floor = info["floor_cpu_s_per_view"]
+        print(f"{name:<8} {info['rgb_s_per_view']:>8.2f} {rgb_cpu / cores:>9.2f} "
+              f"{info['data_s_per_view']:>9.3f} {info['data_cpu_s_per_view'] / cores:>10.3f} "
+              f"{info['data_cpu_s_per_view'] / rgb_cpu:>8.1%} "
+              f"{'-' if floor is None else f'{floor / rgb_cpu:.1%}':>9} "
               f"{np.mean(scores):>8.2f} {min(scores):>8.2f} {info['peak_rss_mb']:>7.0f}  "
               f"{' '.join(args.set)}", flush=True)
+        print(f"{'':<8} data/RGB of each timing: "
+              + " ".join(f"{c / rgb_cpu:.1%}" for c in info["data_cpu_s_per_view_all"]))
     print(f"load average at end: {os.getloadavg()[0]:.2f}")
 
 

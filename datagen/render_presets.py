@@ -34,9 +34,10 @@ PRESETS: dict[str, RenderPreset] = {
         sample_clamp_indirect=3.0, caustics=False, denoise=True, denoising_prefilter="FAST",
         denoising_quality="FAST"),
     # Tuned with bench/render.py on a furnished room with 5 dressed people at 518x392 on 2
-    # cores: 2 spp + OIDN (fast prefilter, balanced quality) is 4.5 s/view at 34.7 dB PSNR
-    # against 256 spp (3 spp: 5.6-6.2 s, 35.3 dB); 8 spp with the accurate/high denoiser was
-    # 15.3 s for 37.3 dB, and one diffuse bounce instead of two costs 6 dB.
+    # cores (the 2026-12-14 machine; a 1.8x slower one takes 8.8 s): 2 spp + OIDN (fast
+    # prefilter, balanced quality) is 4.5 s/view at 34.7 dB PSNR against 256 spp (3 spp:
+    # 5.6-6.2 s, 35.3 dB); 8 spp with the accurate/high denoiser was 15.3 s for 37.3 dB, and
+    # one diffuse bounce instead of two costs 6 dB.
     "default": RenderPreset(
         samples=2, adaptive_threshold=0.05, adaptive_min_samples=0, max_bounces=4,
         diffuse_bounces=2, glossy_bounces=2, transmission_bounces=4, transparent_max_bounces=8,

@@ -134,33 +134,36 @@ class BlenderRenderer:
     def render(self, spec: SceneSpec) -> list[ViewData]:
         """Every view's beauty render, then all views' annotation renders: switching between
         the two setups makes Cycles re-sync its scene, so it happens once per scene."""
-        built = self.build(spec)
+        return self.render_built(self.build(spec), spec)
+
+    def render_built(self, built: BuiltScene, spec: SceneSpec) -> list[ViewData]:
+        """:meth:`render` of a scene that :meth:`build` made from ``spec``."""
         with tempfile.TemporaryDirectory(prefix="hamgen-render-") as tmp_name:
             tmp = Path(tmp_name)
             rgbs = [self._render_rgb(built.scene, cam, c, tmp)
                     for c, cam in zip(spec.cameras, built.cameras)]
             t0, c0 = time.perf_counter(), time.process_time()
-            data_files = self._render_annotations(built, spec.cameras, tmp)
+            data_files = self.render_annotation_files(built, spec.cameras, tmp)
             self.timings.data_s += time.perf_counter() - t0
             self.timings.data_cpu_s += time.process_time() - c0
             return [self._assemble(c.name, rgb, rgb_linear, data_files[c.name])
                     for c, (rgb, rgb_linear) in zip(spec.cameras, rgbs)]
 
-    def _render_annotations(self, built: BuiltScene, specs: list[CameraSpec],
-                            tmp: Path) -> dict[str, Path]:
-        """The annotation layer of every view, in multi-view renders of up to
-        ``views_per_render`` views of one image size; returns each view's multilayer EXR by
-        camera name."""
+    def render_annotation_files(self, built: BuiltScene, specs: list[CameraSpec], tmp: Path,
+                                layer_name: str = annotations.LAYER) -> dict[str, Path]:
+        """The annotation layer (or another 1-sample layer ``layer_name``) of every view into
+        ``tmp``, in multi-view renders of up to ``views_per_render`` views of one image size;
+        returns each view's multilayer EXR by camera name."""
         scene = built.scene
         exact = {"samples": 1, "use_adaptive_sampling": False, "use_denoising": False,
                  "filter_width": DATA_PASS_FILTER_WIDTH, "max_bounces": 0,
                  "transparent_max_bounces": annotations.MAX_TRANSPARENT_LAYERS}
-        layer = scene.view_layers[annotations.LAYER]
-        beauty = [v for v in scene.view_layers if v != layer]
+        layer = scene.view_layers[layer_name]
+        others = [v for v in scene.view_layers if v != layer]
         files: dict[str, Path] = {}
         # A black opaque scene needs no sky: without it Cycles skips the world's importance map.
         with bh.overridden(scene.cycles, **exact), bh.overridden(scene, world=None), \
-                bh.only_layer(layer, beauty):
+                bh.only_layer(layer, others):
             self._data_format(scene)
             for size in dict.fromkeys((c.width, c.height) for c in specs):
                 same_size = [(c, cam) for c, cam in zip(specs, built.cameras)
@@ -254,14 +257,18 @@ class BlenderRenderer:
         by_channel = {k.split(".")[-1]: v for k, v in read_exr_file(str(path)).items()}
         return rgb, np.stack([by_channel[c] for c in "RGB"], axis=-1)
 
-    def _assemble(self, name: str, rgb: np.ndarray, rgb_linear: np.ndarray | None,
-                  path: Path) -> ViewData:
+    def maps_from_file(self, path: Path) -> dict[str, np.ndarray]:
+        """The dataset maps (depth, inst, body, dp) of one view's annotation EXR."""
         t0, c0 = time.perf_counter(), time.process_time()
         maps = annotations.maps_from_passes(
             annotations.read_passes(read_exr_file(str(path)), path.name))
         self.timings.read_s += time.perf_counter() - t0
         self.timings.read_cpu_s += time.process_time() - c0
-        return ViewData(name=name, rgb=rgb, rgb_linear=rgb_linear, **maps)
+        return maps
+
+    def _assemble(self, name: str, rgb: np.ndarray, rgb_linear: np.ndarray | None,
+                  path: Path) -> ViewData:
+        return ViewData(name=name, rgb=rgb, rgb_linear=rgb_linear, **self.maps_from_file(path))
 
 
 def _view_suffix(cam: CameraSpec) -> str:
