@@ -34,7 +34,7 @@ PRESETS: dict[str, RenderPreset] = {
         sample_clamp_indirect=3.0, caustics=False, denoise=True, denoising_prefilter="FAST",
         denoising_quality="FAST"),
     # Tuned with bench/render.py on a furnished room with 5 dressed people at 518x392 on 2
-    # cores (the 2026-12-14 machine; a 1.8x slower one takes 8.8 s): 2 spp + OIDN (fast
+    # cores (the 2026-12-14 machine; a ~2x slower one takes 8.8 s): 2 spp + OIDN (fast
     # prefilter, balanced quality) is 4.5 s/view at 34.7 dB PSNR against 256 spp (3 spp:
     # 5.6-6.2 s, 35.3 dB); 8 spp with the accurate/high denoiser was 15.3 s for 37.3 dB, and
     # one diffuse bounce instead of two costs 6 dB.
