@@ -48,53 +48,31 @@ def bench_recipe(views: int):
     })
 
 
-FLOOR_LAYER = "bench_floor"
-
-
-def floor_layer(scene) -> str:
-    """A view layer for the Cycles floor: black Diffuse override, Combined only, glass and
-    lights excluded as in the annotation layer. Returns its name."""
-    import bpy
-
-    from datagen.blender import annotations
-
-    layer = scene.view_layers.new(FLOOR_LAYER)
-    layer.use = False
-    layer.samples = 1
-    mat = bpy.data.materials.new(FLOOR_LAYER)
-    tree = mat.node_tree
-    tree.nodes.clear()
-    black = tree.nodes.new("ShaderNodeBsdfDiffuse")
-    black.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)
-    tree.links.new(black.outputs[0], tree.nodes.new("ShaderNodeOutputMaterial").inputs[0])
-    layer.material_override = mat
-    for name in (annotations.GLASS_COLLECTION, annotations.LIGHTS_COLLECTION):
-        layer.layer_collection.children[name].exclude = True
-    return layer.name
-
-
 def data_pass_rounds(renderer, built, spec, rounds: int) -> tuple[list[float], list[float],
                                                                   list[float]]:
     """``rounds`` interleaved timings of the annotation passes (render + read back) and of the
     floor layer on an already rendered scene: (data CPU s, data wall s, floor CPU s) per
     round, summed over the views."""
-    floor = floor_layer(built.scene)  # its name
-    data_cpu, data_wall, floor_cpu = [], [], []
+    from datagen.blender.annotations import floor_layer
+
+    floor = floor_layer(built.scene).name
+
+    def annotate(tmp: Path) -> None:
+        for path in renderer.render_annotation_files(built, spec.cameras, tmp).values():
+            renderer.maps_from_file(path)
+
+    def bare(tmp: Path) -> None:
+        renderer.render_annotation_files(built, spec.cameras, tmp, floor)
+
+    times: dict[str, list[tuple[float, float]]] = {"data": [], "floor": []}
     with tempfile.TemporaryDirectory(prefix="hamgen-bench-") as tmp_name:
-        tmp = Path(tmp_name)
         for k in range(rounds):
-            for kind in (("data", "floor") if k % 2 == 0 else ("floor", "data")):
+            for kind, run in ((("data", annotate), ("floor", bare))[:: 1 if k % 2 == 0 else -1]):
                 c0, t0 = time.process_time(), time.perf_counter()
-                if kind == "data":
-                    files = renderer.render_annotation_files(built, spec.cameras, tmp)
-                    for path in files.values():
-                        renderer.maps_from_file(path)
-                    data_cpu.append(time.process_time() - c0)
-                    data_wall.append(time.perf_counter() - t0)
-                else:
-                    renderer.render_annotation_files(built, spec.cameras, tmp, floor)
-                    floor_cpu.append(time.process_time() - c0)
-    return data_cpu, data_wall, floor_cpu
+                run(Path(tmp_name))
+                times[kind].append((time.process_time() - c0, time.perf_counter() - t0))
+    return ([c for c, _ in times["data"]], [w for _, w in times["data"]],
+            [c for c, _ in times["floor"]])
 
 
 def render_one(preset_name: str, overrides: dict[str, float], spec_path: Path, out: Path,

@@ -67,10 +67,39 @@ def annotation_layer(scene: bpy.types.Scene) -> bpy.types.ViewLayer:
         if name not in have:
             aov = layer.aovs.add()
             aov.name, aov.type = name, "COLOR"
+    _exclude_glass_and_lights(scene, layer)
+    return layer
+
+
+FLOOR_LAYER = "hamgen_floor"
+FLOOR_MATERIAL = "hamgen_floor_black"
+
+
+def floor_layer(scene: bpy.types.Scene) -> bpy.types.ViewLayer:
+    """A reference layer for measuring the annotation render (``bench/render.py``): the least
+    any 1-sample render of ``scene`` can cost, with a black Diffuse override, the Combined
+    pass only, and glass and lights excluded as in :func:`annotation_layer`. Off for beauty
+    renders; safe to call again."""
+    layer = scene.view_layers.get(FLOOR_LAYER) or scene.view_layers.new(FLOOR_LAYER)
+    layer.use = False
+    layer.samples = 1
+    mat = bpy.data.materials.get(FLOOR_MATERIAL)
+    if mat is None:
+        mat = bpy.data.materials.new(FLOOR_MATERIAL)
+        tree = mat.node_tree
+        tree.nodes.clear()
+        black = bh.node(tree, "ShaderNodeBsdfDiffuse")
+        black.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)
+        tree.links.new(black.outputs[0], bh.node(tree, "ShaderNodeOutputMaterial").inputs[0])
+    layer.material_override = mat
+    _exclude_glass_and_lights(scene, layer)
+    return layer
+
+
+def _exclude_glass_and_lights(scene: bpy.types.Scene, layer: bpy.types.ViewLayer) -> None:
     for name in (GLASS_COLLECTION, LIGHTS_COLLECTION):
         bh.scene_collection(scene, name)
         layer.layer_collection.children[name].exclude = True
-    return layer
 
 
 def annotation_material() -> bpy.types.Material:
