@@ -1,5 +1,9 @@
 """Placing people: on the floor or on seats, never inside each other, furniture or walls."""
 
+import multiprocessing
+import os
+from concurrent.futures import ProcessPoolExecutor
+
 import numpy as np
 import pytest
 import trimesh
@@ -81,18 +85,30 @@ def _check_scene(room, persons, furniture=()):
             assert not np.isfinite(gap).any(), f"persons {i + 1} and {j + 1} interpenetrate"
 
 
+def _place_six_and_check(seed: int) -> int:
+    """One seeded room with six people, checked; returns how many were placed."""
+    rng = np.random.default_rng(seed)
+    room = box_room((rng.uniform(4.5, 7.0), rng.uniform(4.0, 6.0), 2.6), MAT, MAT, MAT,
+                    100.0, (1.0, 1.0, 1.0))
+    persons = place_persons(Recipe(), room, rng, body_model(), count=6)
+    assert len(persons) == 6
+    _check_scene(room, persons)
+    return len(persons)
+
+
+def _one_torch_thread() -> None:
+    import torch
+
+    torch.set_num_threads(1)
+
+
 def test_no_interpenetration_over_100_seeded_scenes_of_six_people():
-    body = body_model()
-    recipe = Recipe()
-    total = 0
-    for seed in range(100):
-        rng = np.random.default_rng(seed)
-        room = box_room((rng.uniform(4.5, 7.0), rng.uniform(4.0, 6.0), 2.6), MAT, MAT, MAT,
-                        100.0, (1.0, 1.0, 1.0))
-        persons = place_persons(recipe, room, rng, body, count=6)
-        assert len(persons) == 6
-        _check_scene(room, persons)
-        total += len(persons)
+    # Scenes are independent and CPU-bound: one spawned process per core (not forked, since
+    # this process already runs torch threads).
+    workers = min(2, os.cpu_count() or 1)
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                             initializer=_one_torch_thread) as pool:
+        total = sum(pool.map(_place_six_and_check, range(100)))
     assert total == 600
 
 
