@@ -105,6 +105,7 @@ def _one_torch_thread() -> None:
 def test_no_interpenetration_over_100_seeded_scenes_of_six_people():
     # Scenes are independent and CPU-bound: one spawned process per core (not forked, since
     # this process already runs torch threads).
+    body_model()  # builds the Anny cache here if it is missing, not in two workers at once
     workers = min(2, os.cpu_count() or 1)
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
                              initializer=_one_torch_thread) as pool:
