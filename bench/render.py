@@ -48,11 +48,10 @@ def bench_recipe(views: int):
     })
 
 
-def data_pass_rounds(renderer, built, spec, rounds: int) -> tuple[list[float], list[float],
-                                                                  list[float]]:
+def data_pass_rounds(renderer, built, spec, rounds: int) -> dict[str, list[tuple[float, float]]]:
     """``rounds`` interleaved timings of the annotation passes (render + read back) and of the
-    floor layer on an already rendered scene: (data CPU s, data wall s, floor CPU s) per
-    round, summed over the views."""
+    floor layer on an already rendered scene: ``{"data": [...], "floor": [...]}``, each round's
+    (CPU s, wall s) summed over the views."""
     from datagen.blender.annotations import floor_layer
 
     floor = floor_layer(built.scene).name
@@ -71,8 +70,7 @@ def data_pass_rounds(renderer, built, spec, rounds: int) -> tuple[list[float], l
                 c0, t0 = time.process_time(), time.perf_counter()
                 run(Path(tmp_name))
                 times[kind].append((time.process_time() - c0, time.perf_counter() - t0))
-    return ([c for c, _ in times["data"]], [w for _, w in times["data"]],
-            [c for c, _ in times["floor"]])
+    return times
 
 
 def render_one(preset_name: str, overrides: dict[str, float], spec_path: Path, out: Path,
@@ -90,13 +88,13 @@ def render_one(preset_name: str, overrides: dict[str, float], spec_path: Path, o
     result = renderer.render_built(built, spec)
     total = time.perf_counter() - t0
     t = renderer.timings
-    data_cpu = [t.data_cpu_s + t.read_cpu_s]
-    data_wall = [t.data_s + t.read_s]
-    floor_cpu: list[float] = []
+    times = {"data": [(t.data_cpu_s + t.read_cpu_s, t.data_s + t.read_s)], "floor": []}
     if rounds:
-        more_cpu, more_wall, floor_cpu = data_pass_rounds(renderer, built, spec, rounds)
-        data_cpu += more_cpu
-        data_wall += more_wall
+        for kind, more in data_pass_rounds(renderer, built, spec, rounds).items():
+            times[kind] += more
+    data_cpu = [c for c, _ in times["data"]]
+    data_wall = [w for _, w in times["data"]]
+    floor_cpu = [c for c, _ in times["floor"]]
     out.mkdir(parents=True, exist_ok=True)
     from PIL import Image
 

@@ -96,19 +96,12 @@ def _place_six_and_check(seed: int) -> int:
     return len(persons)
 
 
-def _one_torch_thread() -> None:
-    import torch
-
-    torch.set_num_threads(1)
-
-
 def test_no_interpenetration_over_100_seeded_scenes_of_six_people():
-    # Scenes are independent and CPU-bound: one spawned process per core (not forked, since
-    # this process already runs torch threads).
+    # Scenes are independent and CPU-bound: one spawned process per core this process may use
+    # (not forked, since it already runs torch threads; Anny runs single-threaded in each).
     body_model()  # builds the Anny cache here if it is missing, not in two workers at once
-    workers = min(2, os.cpu_count() or 1)
-    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                             initializer=_one_torch_thread) as pool:
+    workers = len(os.sched_getaffinity(0))
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         total = sum(pool.map(_place_six_and_check, range(100)))
     assert total == 600
 

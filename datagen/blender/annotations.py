@@ -55,19 +55,15 @@ def annotation_layer(scene: bpy.types.Scene) -> bpy.types.ViewLayer:
     """The annotation view layer of ``scene`` (created and configured on first use; safe to call
     again). It is off for beauty renders: render it alone with
     :func:`datagen.blender.bpy_helpers.only_layer`."""
-    layer = scene.view_layers.get(LAYER) or scene.view_layers.new(LAYER)
-    layer.use = False
-    layer.material_override = annotation_material()
-    layer.use_pass_combined = True  # Blender requires it; the image itself is black
+    layer = _one_sample_layer(scene, LAYER, annotation_material())
+    layer.use_pass_combined = True  # Blender writes it anyway; the image itself is black
     layer.use_pass_z = False
     layer.use_pass_object_index = False
-    layer.samples = 1
     have = {a.name for a in layer.aovs}
     for name in AOVS:
         if name not in have:
             aov = layer.aovs.add()
             aov.name, aov.type = name, "COLOR"
-    _exclude_glass_and_lights(scene, layer)
     return layer
 
 
@@ -80,9 +76,6 @@ def floor_layer(scene: bpy.types.Scene) -> bpy.types.ViewLayer:
     any 1-sample render of ``scene`` can cost, with a black Diffuse override, the Combined
     pass only, and glass and lights excluded as in :func:`annotation_layer`. Off for beauty
     renders; safe to call again."""
-    layer = scene.view_layers.get(FLOOR_LAYER) or scene.view_layers.new(FLOOR_LAYER)
-    layer.use = False
-    layer.samples = 1
     mat = bpy.data.materials.get(FLOOR_MATERIAL)
     if mat is None:
         mat = bpy.data.materials.new(FLOOR_MATERIAL)
@@ -91,15 +84,21 @@ def floor_layer(scene: bpy.types.Scene) -> bpy.types.ViewLayer:
         black = bh.node(tree, "ShaderNodeBsdfDiffuse")
         black.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)
         tree.links.new(black.outputs[0], bh.node(tree, "ShaderNodeOutputMaterial").inputs[0])
-    layer.material_override = mat
-    _exclude_glass_and_lights(scene, layer)
+    return _one_sample_layer(scene, FLOOR_LAYER, mat)
+
+
+def _one_sample_layer(scene: bpy.types.Scene, name: str,
+                      override: bpy.types.Material) -> bpy.types.ViewLayer:
+    """View layer ``name`` of ``scene`` (made on first use): off for beauty renders, 1 sample,
+    every material overridden by ``override``, glass and lights excluded."""
+    layer = scene.view_layers.get(name) or scene.view_layers.new(name)
+    layer.use = False
+    layer.samples = 1
+    layer.material_override = override
+    for collection in (GLASS_COLLECTION, LIGHTS_COLLECTION):
+        bh.scene_collection(scene, collection)
+        layer.layer_collection.children[collection].exclude = True
     return layer
-
-
-def _exclude_glass_and_lights(scene: bpy.types.Scene, layer: bpy.types.ViewLayer) -> None:
-    for name in (GLASS_COLLECTION, LIGHTS_COLLECTION):
-        bh.scene_collection(scene, name)
-        layer.layer_collection.children[name].exclude = True
 
 
 def annotation_material() -> bpy.types.Material:
