@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from datagen.codecs import decode_png
+from datagen.dataset.codecs import decode_png
 
 WIDTH, HEIGHT = 518, 392
 
@@ -101,7 +101,7 @@ def render_one(preset_name: str, overrides: dict[str, float], spec_path: Path, o
     for view in result:
         Image.fromarray(view.rgb).save(out / f"{view.name}.png")
     if panel is not None:
-        from datagen.preview import view_row
+        from datagen.dataset.preview import view_row
 
         panel.parent.mkdir(parents=True, exist_ok=True)
         Image.fromarray(view_row(result[0])).save(panel)

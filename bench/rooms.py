@@ -15,6 +15,7 @@ import numpy as np
 
 from datagen.recipe import RoomRecipe
 from datagen.rooms import build_room
+from datagen.seeds import Seeds
 from datagen.spec import CameraSpec, SceneSpec, intrinsics, look_at_cam2world
 
 SHELL = {"floor", "ceiling", "wall", "skirting", "door_frame", "door", "window", "glass",
@@ -32,11 +33,11 @@ def main() -> None:
     renderer = BlenderRenderer(render_settings(RenderRecipe()))
     cam = CameraSpec("v00", 64, 48, intrinsics(64, 48, 60.0),
                      look_at_cam2world(np.array([0.0, -1.0, 1.5]), np.array([0.0, 1.0, 1.0])))
-    build_room(RoomRecipe(), np.random.default_rng(10_000))  # warm caches (imports, templates)
+    build_room(RoomRecipe(), Seeds(10_000))  # warm caches (imports, templates)
     spec_s, spec_cpu_s, blender_s, blender_cpu_s, objects, faces, materials = [], [], [], [], [], [], []
     for seed in range(args.seeds):
         t0, c0 = time.perf_counter(), time.process_time()
-        room = build_room(RoomRecipe(), np.random.default_rng(seed))
+        room = build_room(RoomRecipe(), Seeds(seed))
         spec_s.append(time.perf_counter() - t0)
         spec_cpu_s.append(time.process_time() - c0)
         t0, c0 = time.perf_counter(), time.process_time()

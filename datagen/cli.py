@@ -102,10 +102,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.scene is not None or args.workers == 0:
             # Rendering in this process: build scenes with the workers' thread settings, so the
             # scene JSON is the same bit for bit (effective as numpy and torch are not loaded yet).
-            from datagen.workers import SINGLE_THREAD_ENV
+            from datagen.pipeline.workers import SINGLE_THREAD_ENV
 
             os.environ.update(SINGLE_THREAD_ENV)
-        from datagen.generate import (
+        from datagen.pipeline.generate import (
             GenerateError,
             SceneFailure,
             generate,
@@ -136,14 +136,14 @@ def main(argv: list[str] | None = None) -> int:
                   f"{len(manifest['shards'])} shard(s) to {args.out}")
         return 0
     if args.command == "validate":
-        from datagen.validate import validate_dataset
+        from datagen.dataset.validate import validate_dataset
 
         report = validate_dataset(args.dataset)
         print(report.text())
         return 0 if report.ok else 1
     if args.command == "preview":
-        from datagen.preview import write_contact_sheet, write_scene_previews
-        from datagen.shards import ShardFormatError
+        from datagen.dataset.preview import write_contact_sheet, write_scene_previews
+        from datagen.dataset.shards import ShardFormatError
 
         try:
             if args.out.suffix.lower() == ".png":
@@ -159,8 +159,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"wrote {path}")
         return 0
     if args.command == "stats":
-        from datagen.shards import ShardFormatError
-        from datagen.stats import write_stats
+        from datagen.dataset.shards import ShardFormatError
+        from datagen.dataset.stats import write_stats
 
         try:
             stats = write_stats(args.dataset, args.plot, args.json, args.max_scenes)
@@ -173,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"wrote {path}")
         return 0
     if args.command == "export-usd":
-        from datagen.usd_export import export_recipe
+        from datagen.export.usd import export_recipe
 
         try:
             paths = export_recipe(load_recipe(args.recipe), args.out, args.scenes, args.ascii)

@@ -8,6 +8,7 @@ from datagen.cameras import CameraPlacementError, place_cameras
 from datagen.humans import body_model
 from datagen.people.placement import PlacementError, place_persons
 from datagen.recipe import Recipe
+from datagen.seeds import Seeds
 from datagen.spec import (
     FloorGrid,
     LightSpec,
@@ -34,23 +35,25 @@ def scene_seed(recipe_seed: int, index: int) -> int:
 def build_scene(recipe: Recipe, index: int) -> SceneSpec:
     """The scene of global index ``index``: room, then people, then cameras.
 
-    When a draw cannot satisfy its constraints (people do not fit, no camera sees anyone), the
-    scene is drawn again from ``SeedSequence([seed, attempt])``: still a pure function of the
-    recipe and the index.
+    Every stage draws from its own stream of :class:`~datagen.seeds.Seeds` (``room``,
+    ``persons``, ``cameras``, ``render``), so a change to one stage's draws leaves the others
+    bit-identical. When a draw cannot satisfy its constraints (people do not fit, no camera sees
+    anyone), the scene is drawn again below ``attempt/N``: still a pure function of the recipe
+    and the index.
     """
     seed = scene_seed(recipe.seed, index)
     failures = []
     for attempt in range(ATTEMPTS):
-        rng = np.random.default_rng(seed if attempt == 0 else np.random.SeedSequence([seed, attempt]))
+        seeds = Seeds(seed) if attempt == 0 else Seeds(seed).child("attempt", attempt)
         try:
-            room = _sample_room(recipe, rng)
-            persons = _place_persons(recipe, room, rng)
-            rig, cameras = place_cameras(recipe.cameras, room, persons, rng)
+            room = _sample_room(recipe, seeds.child("room"))
+            persons = _place_persons(recipe, room, seeds.child("persons"))
+            rig, cameras = place_cameras(recipe.cameras, room, persons, seeds.rng("cameras"))
         except (SceneError, CameraPlacementError) as exc:
             failures.append(str(exc))
             continue
         return SceneSpec(index=index, seed=seed, room=room, persons=persons, cameras=cameras,
-                         rig=rig, attempt=attempt)
+                         rig=rig, attempt=attempt, render_seed=seeds.integer("render"))
     raise SceneError(f"scene {index} (seed {seed}): no valid draw in {ATTEMPTS} attempts; "
                      f"last: {failures[-1]}")
 
@@ -72,12 +75,12 @@ def _sample_material(rng: np.random.Generator, value: tuple[float, float],
     )
 
 
-def _sample_room(recipe: Recipe, rng: np.random.Generator) -> RoomSpec:
+def _sample_room(recipe: Recipe, seeds: Seeds) -> RoomSpec:
     """A furnished room or small apartment from the rooms engine (``datagen/rooms``); its
     bounding box is centred on the origin and ``meta["size"]`` is that box's size."""
     from datagen.rooms import build_room
 
-    return build_room(recipe.room, rng)
+    return build_room(recipe.room, seeds)
 
 
 def box_room(size: tuple[float, float, float], floor: Material, walls: Material,
@@ -109,9 +112,9 @@ def box_room(size: tuple[float, float, float], floor: Material, walls: Material,
                     free_floor=grid, meta={"size": [float(x) for x in size]})
 
 
-def _place_persons(recipe: Recipe, room: RoomSpec, rng: np.random.Generator) -> list[PersonSpec]:
+def _place_persons(recipe: Recipe, room: RoomSpec, seeds: Seeds) -> list[PersonSpec]:
     """Dressed, posed people on the room's free floor and seats (datagen/people/placement.py)."""
     try:
-        return place_persons(recipe, room, rng, body_model())
+        return place_persons(recipe, room, seeds, body_model())
     except PlacementError as exc:
         raise SceneError(str(exc)) from None

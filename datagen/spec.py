@@ -288,6 +288,7 @@ class SceneSpec:
     cameras: list[CameraSpec]
     rig: str = "arc"  # the camera rig that placed the views (datagen/cameras.py)
     attempt: int = 0  # which redraw of the scene's seed satisfied its constraints
+    render_seed: int = 0  # Cycles' seed for the beauty renders (the "render" stream)
 
     def to_json(self) -> dict[str, Any]:
         """The scene record of ``scene-NNNNNNN.json``, without the render-time keypoints2d."""
@@ -295,6 +296,7 @@ class SceneSpec:
             "scene": self.index,
             "seed": self.seed,
             "attempt": self.attempt,
+            "render_seed": self.render_seed,
             "rig": self.rig,
             "room": self.room.to_json(),
             "views": [c.to_json() for c in self.cameras],

@@ -14,7 +14,7 @@ import trimesh
 from scipy.ndimage import map_coordinates, maximum_filter, minimum_filter
 
 from datagen.cameras import place_cameras
-from datagen.covisibility import reprojection_agreement
+from datagen.dataset.covisibility import reprojection_agreement
 from datagen.geometry import backproject
 from datagen.humans import body_model
 from datagen.recipe import recipe_from_dict
@@ -202,7 +202,7 @@ def test_linear_exr_output_matches_the_srgb_png():
     is the 8-bit PNG (up to dithering and quantisation)."""
     from datagen.blender.renderer import BlenderRenderer, RenderSettings
     from datagen.render_presets import preset
-    from datagen.shards import SceneData, decode_scene, encode_scene
+    from datagen.dataset.shards import SceneData, decode_scene, encode_scene
 
     spec = make_scene()
     spec.cameras = spec.cameras[:1]

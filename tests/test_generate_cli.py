@@ -7,7 +7,7 @@ import pytest
 import yaml
 
 from datagen.cli import main
-from datagen.shards import FORMAT, iter_shard, load_manifest
+from datagen.dataset.shards import FORMAT, iter_shard, load_manifest
 
 pytestmark = pytest.mark.blender
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from datagen.shards import (
+from datagen.dataset.shards import (
     SceneData,
     ShardWriter,
     ViewData,

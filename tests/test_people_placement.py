@@ -112,7 +112,7 @@ def test_sitters_sit_on_seats_and_nobody_enters_furniture():
     sat = 0
     for seed in range(4):
         room = _furnished_room()
-        persons = place_persons(recipe, room, np.random.default_rng(seed), body, count=4)
+        persons = place_persons(recipe, room, Seeds(seed), body, count=4)
         _check_scene(room, persons, room.meshes[6:])
         for p in persons:
             if p.seat is None:
@@ -156,4 +156,4 @@ def test_count_prior_and_full_rooms():
     assert min(counts) >= 1 and max(counts) <= 8 and 4.5 < np.mean(counts) < 5.5
     tiny = box_room((0.4, 0.4, 2.5), MAT, MAT, MAT, 50.0, (1.0, 1.0, 1.0))
     with pytest.raises(PlacementError, match="no room for even one person"):
-        place_persons(Recipe(), tiny, np.random.default_rng(0), body_model(), count=2)
+        place_persons(Recipe(), tiny, Seeds(0), body_model(), count=2)

@@ -12,6 +12,7 @@ from shapely.geometry import LineString, MultiPoint, Polygon
 
 from datagen.recipe import RoomRecipe
 from datagen.rooms import build_room
+from datagen.seeds import Seeds
 from datagen.spec import MATERIAL_KINDS
 
 SHELL = {"floor", "ceiling", "wall", "skirting", "door_frame", "door", "window", "glass",
@@ -21,13 +22,13 @@ SEEDS = range(200)
 
 @functools.cache
 def _default_room(seed: int):
-    return build_room(RoomRecipe(), np.random.default_rng(seed))
+    return build_room(RoomRecipe(), Seeds(seed))
 
 
 def room(seed: int, **overrides):
     if not overrides:
         return _default_room(seed)
-    return build_room(dataclasses.replace(RoomRecipe(), **overrides), np.random.default_rng(seed))
+    return build_room(dataclasses.replace(RoomRecipe(), **overrides), Seeds(seed))
 
 
 def hull(mesh) -> Polygon:
@@ -51,8 +52,8 @@ def door_zones(spec, depth: float = 0.8) -> list[Polygon]:
 
 
 def test_same_seed_same_spec_and_seeds_differ():
-    a = build_room(RoomRecipe(), np.random.default_rng(11))
-    b = build_room(RoomRecipe(), np.random.default_rng(11))
+    a = build_room(RoomRecipe(), Seeds(11))
+    b = build_room(RoomRecipe(), Seeds(11))
     assert a.to_json() == b.to_json()
     assert len(a.meshes) == len(b.meshes)
     for ma, mb in zip(a.meshes, b.meshes):
@@ -60,7 +61,7 @@ def test_same_seed_same_spec_and_seeds_differ():
         np.testing.assert_array_equal(ma.vertices, mb.vertices)
         np.testing.assert_array_equal(ma.faces, mb.faces)
     np.testing.assert_array_equal(a.free_floor.free, b.free_floor.free)
-    c = build_room(RoomRecipe(), np.random.default_rng(12))
+    c = build_room(RoomRecipe(), Seeds(12))
     assert c.to_json() != a.to_json()
 
 
@@ -205,7 +206,7 @@ def test_recipe_controls_take_effect():
     cfg = {"types": {"bedroom": 1.0}, "apartment_prob": 0.0, "l_shape_prob": 0.0,
            "area_m2": {"bedroom": (9.0, 9.5)}, "height": (2.5, 2.5), "daylight_prob": 0.0}
     for seed in range(5):
-        spec = build_room(dataclasses.replace(RoomRecipe(), **cfg), np.random.default_rng(seed))
+        spec = build_room(dataclasses.replace(RoomRecipe(), **cfg), Seeds(seed))
         assert len(spec.outline) == 4 and spec.height == 2.5
         # Rooms keep a 2.6 m minimum width, which can enlarge the smallest ones a little.
         assert 9.0 - 1e-6 <= spec.meta["rooms"][0]["area_m2"] <= 10.5

@@ -12,6 +12,7 @@ from datagen.recipe import RoomRecipe
 from datagen.rooms import build_room
 from datagen.rooms import palettes as pal
 from datagen.rooms.lighting import clipped_share
+from datagen.seeds import Seeds
 from datagen.spec import (
     MATERIAL_KINDS,
     CameraSpec,
@@ -37,7 +38,7 @@ def _day_room():
                               l_shape_prob=0.0, daylight_prob=1.0, curtain_prob=0.0,
                               sun_elevation_deg=(25.0, 35.0))
     for seed in range(20):
-        room = build_room(cfg, np.random.default_rng(seed))
+        room = build_room(cfg, Seeds(seed))
         if any(op["kind"] == "window" for op in room.meta["openings"]):
             return room
     raise AssertionError("no bedroom with a window in 20 seeds")
@@ -98,7 +99,7 @@ def test_daylight_comes_in_through_the_glass():
 
 
 def test_furnished_room_renders_with_sane_exposure():
-    room = build_room(RoomRecipe(), np.random.default_rng(2))
+    room = build_room(RoomRecipe(), Seeds(2))
     c = np.asarray(room.meta["rooms"][0]["rects"][0])
     centre = np.array([(c[0] + c[2]) / 2, (c[1] + c[3]) / 2])
     eye = np.array([*(centre - (centre - c[:2]) * 0.7), 1.6])

@@ -19,9 +19,9 @@ import pytest
 import yaml
 
 from datagen.cli import main
-from datagen.codecs import decode_png
-from datagen.shards import iter_tar, load_manifest
-from datagen.validate import validate_dataset
+from datagen.dataset.codecs import decode_png
+from datagen.dataset.shards import iter_tar, load_manifest
+from datagen.dataset.validate import validate_dataset
 
 pytestmark = pytest.mark.blender
 

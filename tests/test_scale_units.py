@@ -5,8 +5,8 @@ import json
 
 import pytest
 
-from datagen.executors import Failure
-from datagen.progress import Progress, format_seconds
+from datagen.pipeline.executors import Failure
+from datagen.pipeline.progress import Progress, format_seconds
 from datagen.recipe import RecipeError, recipe_from_dict
 
 

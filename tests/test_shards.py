@@ -4,7 +4,7 @@ import tarfile
 import numpy as np
 import pytest
 
-from datagen.shards import (
+from datagen.dataset.shards import (
     FORMAT,
     SceneData,
     ShardWriter,
@@ -16,7 +16,7 @@ from datagen.shards import (
     sha256_file,
 )
 from datagen.spec import intrinsics, look_at_cam2world
-from datagen.validate import validate_dataset
+from datagen.dataset.validate import validate_dataset
 
 H, W = 12, 16
 

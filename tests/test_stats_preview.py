@@ -8,8 +8,8 @@ from PIL import Image
 from test_validate import BOX_MAX, BOX_MIN, H, W, box_scene, write_box_dataset
 
 from datagen.cli import main
-from datagen.shards import ShardWriter, atomic_write_json, dataset_manifest
-from datagen.stats import dataset_stats
+from datagen.dataset.shards import ShardWriter, atomic_write_json, dataset_manifest
+from datagen.dataset.stats import dataset_stats
 
 
 def test_stats_count_what_the_shards_hold(tmp_path, capsys):

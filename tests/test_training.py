@@ -17,7 +17,7 @@ from test_training_synth import (
 )
 from torch.utils.data import DataLoader
 
-from datagen.shards import ShardFormatError
+from datagen.dataset.shards import ShardFormatError
 from training.cli import main
 from training.config import ConfigError, build_config, parse_override
 from training.data import PairStream, SourceSpec, StreamConfig, first_pairs

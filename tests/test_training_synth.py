@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from datagen.shards import (
+from datagen.dataset.shards import (
     SceneData,
     ShardWriter,
     ViewData,

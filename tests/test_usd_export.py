@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 from pxr import Usd, UsdGeom, UsdLux, UsdShade
 
+from datagen.export.usd import _safe, export_recipe, export_usd
 from datagen.recipe import RoomRecipe, recipe_from_dict
 from datagen.rooms import build_room
+from datagen.seeds import Seeds
 from datagen.spec import (
     CameraSpec,
     MeshPart,
@@ -16,11 +18,10 @@ from datagen.spec import (
     intrinsics,
     look_at_cam2world,
 )
-from datagen.usd_export import _safe, export_recipe, export_usd
 
 
 def _scene() -> SceneSpec:
-    room = build_room(RoomRecipe(), np.random.default_rng(5))
+    room = build_room(RoomRecipe(), Seeds(5))
     cam = CameraSpec("v00", 160, 120, intrinsics(160, 120, 65.0, cx=83.2, cy=57.9),
                      look_at_cam2world(np.array([0.3, -0.8, 1.5]), np.array([0.5, 1.0, 0.9])))
     tri = MeshPart(role="body", vertices=np.array([[0, 0, 0], [0.3, 0, 0], [0, 0, 1.7]], np.float32),

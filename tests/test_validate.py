@@ -8,7 +8,7 @@ import numpy as np
 
 from datagen.cli import main
 from datagen.geometry import backproject, project, reprojection_agreement
-from datagen.shards import (
+from datagen.dataset.shards import (
     SceneData,
     ShardWriter,
     ViewData,
@@ -17,7 +17,7 @@ from datagen.shards import (
     iter_tar,
 )
 from datagen.spec import intrinsics, look_at_cam2world
-from datagen.validate import validate_dataset
+from datagen.dataset.validate import validate_dataset
 
 H, W = 48, 64
 BOX_MIN, BOX_MAX = np.array([-2.0, -2.5, 0.0]), np.array([2.5, 2.0, 2.8])

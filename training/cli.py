@@ -13,7 +13,7 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
-from datagen.shards import ShardFormatError
+from datagen.dataset.shards import ShardFormatError
 from training.config import ConfigError, build_config
 from training.evaluate import add_eval_parser, run_eval
 from training.infer import add_infer_parser, run_infer

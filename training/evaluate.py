@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from datagen.shards import (
+from datagen.dataset.shards import (
     ShardFormatError,
     atomic_write_bytes,
     atomic_write_json,

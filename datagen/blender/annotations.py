@@ -187,7 +187,7 @@ def maps_from_passes(passes: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
 
 def read_passes(channels: dict[str, np.ndarray], source: str) -> dict[str, np.ndarray]:
     """The annotation AOVs' channels of a multilayer EXR (``channels`` as read by
-    :func:`datagen.codecs.read_exr_file`), keyed ``"<AOV>.<R|G|B>"``; ``source`` names the
+    :func:`datagen.dataset.codecs.read_exr_file`), keyed ``"<AOV>.<R|G|B>"``; ``source`` names the
     file in errors."""
     by_tail = {".".join(name.split(".")[-2:]): arr for name, arr in channels.items()}
     wanted = [f"{a}.{c}" for a in AOVS for c in "RGB"]

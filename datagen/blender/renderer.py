@@ -22,10 +22,10 @@ from datagen.blender import bpy_helpers as bh
 from datagen.blender.materials import build_material
 from datagen.blender.person_builder import person_objects
 from datagen.blender.world import build_world
-from datagen.codecs import decode_png, read_exr_file
+from datagen.dataset.codecs import decode_png, read_exr_file
 from datagen.recipe import RenderRecipe
 from datagen.render_presets import RenderPreset, preset
-from datagen.shards import ViewData
+from datagen.dataset.shards import ViewData
 from datagen.spec import CameraSpec, LightSpec, RoomSpec, SceneSpec, StaticMesh
 
 CAMERA_BASE = "hamgen_camera"  # camera objects are CAMERA_BASE + _view_suffix(spec)
@@ -121,6 +121,9 @@ class BlenderRenderer:
         t0 = time.perf_counter()
         scene = bh.reset_scene()
         self._configure(scene)
+        # Only the beauty render's noise depends on it: the annotation layer's one sample sits on
+        # the pixel centre whatever the seed.
+        scene.cycles.seed = spec.render_seed
         _build_room(scene, spec.room)
         for person in spec.persons:
             for obj in person_objects(person):
@@ -223,7 +226,6 @@ class BlenderRenderer:
         c.denoising_prefilter = p.denoising_prefilter
         c.denoising_quality = p.denoising_quality
         c.denoising_use_gpu = scene.cycles.device == "GPU"
-        c.seed = 0
         scene.view_settings.view_transform = "Standard"
         scene.view_settings.look = "None"
         scene.display_settings.display_device = "sRGB"

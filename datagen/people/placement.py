@@ -24,6 +24,7 @@ from scipy.spatial import cKDTree
 from datagen.humans import BodyModel
 from datagen.people.person import LocalPerson, build_local_person, sample_look
 from datagen.people.poses import FAMILIES, library_pose
+from datagen.seeds import Seeds
 from datagen.spec import PersonSpec, RoomSpec
 
 PERSON_CLEARANCE = 0.02  # metres between two people's meshes
@@ -171,10 +172,11 @@ def _facing(rng: np.random.Generator, xy: np.ndarray, target: np.ndarray) -> flo
     return float(base + rng.normal(0.0, 0.6))
 
 
-def place_persons(recipe, room: RoomSpec, rng: np.random.Generator, body: BodyModel,
+def place_persons(recipe, room: RoomSpec, seeds: Seeds, body: BodyModel,
                   count: int | None = None) -> list[PersonSpec]:
     """``recipe.persons`` says how many (count range, mode), which pose families, how often
     people sit; raises :class:`PlacementError` when not even one person fits."""
+    rng = seeds.rng()  # TODO(issue 15): one stream per stage
     cfg = recipe.persons
     n = count if count is not None else _count(rng, *cfg.count, cfg.count_mode)
     obstacles = furniture_obstacles(room)

@@ -22,6 +22,7 @@ from datagen.rooms.lighting import (
 from datagen.rooms.placement import Placed, Placer, footprint
 from datagen.rooms.programs import PROGRAMS, scatter_tabletop
 from datagen.rooms.shell import ShellMaterials, shell_meshes
+from datagen.seeds import Seeds
 from datagen.spec import FloorGrid, LightSpec, RoomSpec, Seat, StaticMesh
 
 GRID_CELL = 0.1
@@ -214,8 +215,9 @@ def _opening_json(plan: Plan) -> list[dict]:
     return out
 
 
-def build_room(cfg, rng: np.random.Generator) -> RoomSpec:
+def build_room(cfg, seeds: Seeds) -> RoomSpec:
     """A furnished room or apartment drawn from the :class:`~datagen.recipe.RoomRecipe` ``cfg``."""
+    rng = seeds.rng()  # TODO(issue 15): one stream per stage
     plan = sample_plan(rng, dict(cfg.types), dict(cfg.area_m2), cfg.height, cfg.apartment_prob,
                        cfg.apartment_rooms, cfg.l_shape_prob)
     lighting = sample_lighting(rng, cfg.daylight_prob, cfg.light_intensity, cfg.color_temp_k,

@@ -24,8 +24,8 @@ import numpy as np
 import webdataset as wds
 from PIL import Image
 
-from datagen import codecs
-from datagen.shards import ShardFormatError, load_manifest
+from datagen.dataset import codecs
+from datagen.dataset.shards import ShardFormatError, load_manifest
 from training.data.views import RawView, decode_hamgen_view
 
 SceneItem = tuple[str, dict[str, Any], Callable[[int], RawView]]

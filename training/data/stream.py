@@ -32,7 +32,7 @@ import numpy as np
 import torch
 from torch.utils.data import IterableDataset, default_collate, get_worker_info
 
-from datagen.shards import ShardFormatError
+from datagen.dataset.shards import ShardFormatError
 from training.data.geometry import validate_resolution
 from training.data.pairs import covisibility, sample_pairs
 from training.data.sources import SkipCounter, open_source

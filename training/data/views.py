@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from datagen import codecs
-from datagen.shards import ShardFormatError
+from datagen.dataset import codecs
+from datagen.dataset.shards import ShardFormatError
 from training.data.geometry import (
     NearestPlan,
     adjust_intrinsics,

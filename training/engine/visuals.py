@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from datagen.preview import colorize, colorize_labels
+from datagen.dataset.preview import colorize, colorize_labels
 
 
 def predicted_instances(pred1: dict, b: int, view: int, threshold: float = 0.5) -> np.ndarray:

@@ -11,7 +11,7 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from datagen.geometry import backproject
-from datagen.shards import (
+from datagen.dataset.shards import (
     SceneData,
     ViewData,
     atomic_write_bytes,

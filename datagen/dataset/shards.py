@@ -19,7 +19,7 @@ from typing import Any, Self
 
 import numpy as np
 
-from datagen import codecs
+from datagen.dataset import codecs
 
 FORMAT = "hamgen-shards/1"
 VIEW_MEMBERS = ("rgb.png", "depth.exr", "inst.png", "body.png", "dp.exr")

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from datagen.geometry import reprojection_agreement
-from datagen.shards import atomic_write_bytes, iter_shard, load_manifest
+from datagen.dataset.shards import atomic_write_bytes, iter_shard, load_manifest
 
 
 @dataclasses.dataclass

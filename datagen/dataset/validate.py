@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from datagen.geometry import reprojection_agreement
-from datagen.shards import (
+from datagen.dataset.shards import (
     DP_CHANNELS,
     TMP_SUFFIX,
     ShardFormatError,

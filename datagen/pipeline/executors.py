@@ -1,7 +1,7 @@
 """Where shards are rendered: in this process, a local pool of Blender workers, or Ray tasks.
 
 The unit of work is one shard (a pure function of recipe and shard index), written by whichever
-process renders it with the atomic temp + rename of :class:`datagen.shards.ShardWriter`; so the
+process renders it with the atomic temp + rename of :class:`datagen.dataset.shards.ShardWriter`; so the
 result does not depend on how shards are scheduled, and shards may finish in any order on any
 machine. Each executor returns the :class:`Failure` list; the caller assembles ``dataset.json``.
 """
@@ -20,9 +20,9 @@ import threading
 from pathlib import Path
 from typing import Any
 
-from datagen.progress import Progress
+from datagen.pipeline.progress import Progress
 from datagen.recipe import Recipe, WorkersRecipe
-from datagen.workers import SINGLE_THREAD_ENV
+from datagen.pipeline.workers import SINGLE_THREAD_ENV
 
 
 @dataclasses.dataclass
@@ -47,7 +47,7 @@ def _task(recipe: Recipe, out: Path, shard: int, rgb: bool) -> dict[str, Any]:
 def run_in_process(recipe: Recipe, out: Path, shards: list[int], *, rgb: bool,
                    progress: Progress) -> list[Failure]:
     """``--workers 0``: render here, one shard after another (debugging, profiling)."""
-    from datagen.workers import RenderSession, run_task
+    from datagen.pipeline.workers import RenderSession, run_task
 
     session = RenderSession()
     failures = []
@@ -81,7 +81,7 @@ class _Worker:
         self.log_path = log_dir / f"worker-{slot:02d}.log"
         with open(self.log_path, "ab") as log:  # the child keeps its own descriptor
             self.proc = subprocess.Popen(
-                [sys.executable, "-m", "datagen.workers", str(os.getpid()), str(recycle_after)],
+                [sys.executable, "-m", "datagen.pipeline.workers", str(os.getpid()), str(recycle_after)],
                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, text=True, bufsize=1,
                 env={**os.environ, **SINGLE_THREAD_ENV})
         self.pid = self.proc.pid
@@ -237,7 +237,7 @@ _RAY_SESSION: dict[str, Any] = {}  # per Ray worker process: its render session 
 
 def _ray_render_shard(task: dict[str, Any], log_dir: str) -> dict[str, Any]:
     """Body of the Ray task: render one shard in this (long-lived) Ray worker process."""
-    from datagen.workers import RenderSession, memory_mb, run_task
+    from datagen.pipeline.workers import RenderSession, memory_mb, run_task
 
     if "session" not in _RAY_SESSION:
         Path(log_dir).mkdir(parents=True, exist_ok=True)
@@ -265,7 +265,7 @@ def run_ray(recipe: Recipe, out: Path, shards: list[int], *, rgb: bool, progress
     try:
         import ray
     except ImportError:
-        from datagen.generate import GenerateError
+        from datagen.pipeline.generate import GenerateError
 
         raise GenerateError("--executor ray needs Ray: pip install '.[ray]'") from None
     cfg = recipe.workers

@@ -1,6 +1,6 @@
 """A Blender worker process: loads bpy once, renders whole shards, exits after K scenes.
 
-Started by :class:`datagen.executors.LocalPool` as ``python -m datagen.workers PARENT_PID K``.
+Started by :class:`datagen.pipeline.executors.LocalPool` as ``python -m datagen.pipeline.workers PARENT_PID K``.
 Protocol: one JSON task per line on stdin (``{"op": "shard", "recipe": {...}, "out": DIR,
 "shard": N, "rgb": bool}`` or ``{"op": "quit"}``); one JSON event per line back on the *original*
 stdout: ``ready``, ``start`` (a scene begins), ``scene`` (one done, with memory), ``shard`` (its
@@ -87,7 +87,7 @@ class RenderSession:
 
 def run_task(session: RenderSession, task: dict[str, Any], send) -> dict[str, Any]:
     """Render one shard task, reporting through ``send``; returns the final event."""
-    from datagen.generate import SceneFailure, render_shard
+    from datagen.pipeline.generate import SceneFailure, render_shard
     from datagen.recipe import recipe_from_dict
 
     recipe = recipe_from_dict(task["recipe"])

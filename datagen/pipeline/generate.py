@@ -18,12 +18,12 @@ from typing import Any
 
 import datagen
 from datagen import humans
-from datagen.covisibility import covisibility
+from datagen.dataset.covisibility import covisibility
 from datagen.people.keypoints import keypoints2d as people_keypoints2d
-from datagen.progress import Progress
+from datagen.pipeline.progress import Progress
 from datagen.recipe import Recipe
 from datagen.scene import build_scene, scene_seed
-from datagen.shards import (
+from datagen.dataset.shards import (
     TMP_SUFFIX,
     SceneData,
     ShardWriter,
@@ -183,7 +183,7 @@ def generate(recipe: Recipe, out: str | Path, *, force: bool = False, rgb: bool 
     ``ray_address``. Complete shards are skipped; each failed scene is reported (index and seed)
     after the other shards are done, as one :class:`GenerateError`.
     """
-    from datagen import executors
+    from datagen.pipeline import executors
 
     out = Path(out)
     shards = range(recipe.num_shards) if shards is None else shards

@@ -1,0 +1,1 @@
+"""Exports of scenes and datasets to other tools' formats."""

@@ -1,0 +1,2 @@
+"""The generation pipeline: the driver (``generate``), the executors that run shards, the worker
+processes and the progress display."""

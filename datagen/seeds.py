@@ -1,0 +1,64 @@
+"""One independent random stream per generation stage, derived from the scene seed and a path of
+stage names and indices.
+
+The rule (``docs/architecture.md``): a stage never draws from another stage's generator. Each asks
+its :class:`Seeds` node for ``rng(name)`` or a ``child(name, index)`` of its own, so one extra draw
+anywhere changes that stage's output and nothing else; adding a stage or a draw to one generator
+keeps every other stage of every scene bit-identical. Names are hashed (BLAKE2b), not spawned in
+order, so the order in which stages ask for their streams does not matter either.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+
+import numpy as np
+
+# Recorded in dataset.json. Bump when the derivation of streams from (seed, path) changes.
+SEED_SCHEME = "stage-streams/1"
+
+
+def _words(key: str | int) -> list[int]:
+    """A path element as four uint32 words: strings and integers never collide."""
+    if isinstance(key, bool) or not isinstance(key, (str, int)):
+        raise TypeError(f"a seed path element is a str or int, not {type(key).__name__}: {key!r}")
+    tag = f"s:{key}" if isinstance(key, str) else f"i:{int(key)}"
+    digest = hashlib.blake2b(tag.encode(), digest_size=16).digest()
+    return [int.from_bytes(digest[k:k + 4], "little") for k in range(0, 16, 4)]
+
+
+@dataclass(frozen=True)
+class Seeds:
+    """A node of the seed tree: ``Seeds(scene_seed).child("room").rng("layout")``."""
+
+    seed: int
+    path: tuple[str | int, ...] = ()
+
+    def child(self, *keys: str | int) -> Seeds:
+        """The node below this one at ``keys`` (stage names and indices)."""
+        for key in keys:
+            _words(key)
+        return Seeds(self.seed, self.path + tuple(keys))
+
+    def sequence(self, *keys: str | int) -> np.random.SeedSequence:
+        node = self.child(*keys)
+        entropy = [int(self.seed) & 0xFFFFFFFF, (int(self.seed) >> 32) & 0xFFFFFFFF]
+        for key in node.path:
+            entropy += _words(key)
+        return np.random.SeedSequence(entropy)
+
+    def rng(self, *keys: str | int) -> np.random.Generator:
+        """A fresh generator for the stream at ``keys`` below this node."""
+        return np.random.default_rng(self.sequence(*keys))
+
+    def integer(self, *keys: str | int, bits: int = 31) -> int:
+        """A non-negative integer seed of ``bits`` bits for a tool that takes one (Cycles: 31)."""
+        state = self.sequence(*keys).generate_state(2, np.uint32)
+        return int((int(state[0]) << 32) | int(state[1])) & ((1 << bits) - 1)
+
+    def __str__(self) -> str:
+        return f"{self.seed}/" + "/".join(str(k) for k in self.path)
+
+
+__all__ = ["SEED_SCHEME", "Seeds"]
