@@ -201,8 +201,8 @@ def test_linear_exr_output_matches_the_srgb_png():
     """rgb_format exr: the same render saved scene-linear; the Standard view transform of it
     is the 8-bit PNG (up to dithering and quantisation)."""
     from datagen.blender.renderer import BlenderRenderer, RenderSettings
-    from datagen.render_presets import preset
     from datagen.dataset.shards import SceneData, decode_scene, encode_scene
+    from datagen.render_presets import preset
 
     spec = make_scene()
     spec.cameras = spec.cameras[:1]

@@ -15,8 +15,8 @@ from datagen.dataset.shards import (
     load_manifest,
     sha256_file,
 )
-from datagen.spec import intrinsics, look_at_cam2world
 from datagen.dataset.validate import validate_dataset
+from datagen.spec import intrinsics, look_at_cam2world
 
 H, W = 12, 16
 

@@ -7,7 +7,6 @@ import shutil
 import numpy as np
 
 from datagen.cli import main
-from datagen.geometry import backproject, project, reprojection_agreement
 from datagen.dataset.shards import (
     SceneData,
     ShardWriter,
@@ -16,8 +15,9 @@ from datagen.dataset.shards import (
     dataset_manifest,
     iter_tar,
 )
-from datagen.spec import intrinsics, look_at_cam2world
 from datagen.dataset.validate import validate_dataset
+from datagen.geometry import backproject, project, reprojection_agreement
+from datagen.spec import intrinsics, look_at_cam2world
 
 H, W = 48, 64
 BOX_MIN, BOX_MAX = np.array([-2.0, -2.5, 0.0]), np.array([2.5, 2.0, 2.8])

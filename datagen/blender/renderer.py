@@ -23,9 +23,9 @@ from datagen.blender.materials import build_material
 from datagen.blender.person_builder import person_objects
 from datagen.blender.world import build_world
 from datagen.dataset.codecs import decode_png, read_exr_file
+from datagen.dataset.shards import ViewData
 from datagen.recipe import RenderRecipe
 from datagen.render_presets import RenderPreset, preset
-from datagen.dataset.shards import ViewData
 from datagen.spec import CameraSpec, LightSpec, RoomSpec, SceneSpec, StaticMesh
 
 CAMERA_BASE = "hamgen_camera"  # camera objects are CAMERA_BASE + _view_suffix(spec)

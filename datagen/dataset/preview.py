@@ -10,7 +10,6 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw
 
-from datagen.geometry import backproject
 from datagen.dataset.shards import (
     SceneData,
     ViewData,
@@ -22,6 +21,7 @@ from datagen.dataset.shards import (
     load_manifest,
     scene_key,
 )
+from datagen.geometry import backproject
 
 
 def turbo(x: np.ndarray) -> np.ndarray:

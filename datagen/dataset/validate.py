@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 
-from datagen.geometry import reprojection_agreement
 from datagen.dataset.shards import (
     DP_CHANNELS,
     TMP_SUFFIX,
@@ -21,6 +20,7 @@ from datagen.dataset.shards import (
     scene_key,
     sha256_file,
 )
+from datagen.geometry import reprojection_agreement
 
 MANIFEST_KEYS = ("format", "name", "seed", "recipe", "recipe_sha256", "generator", "scenes",
                  "views", "shards")

@@ -21,8 +21,8 @@ from pathlib import Path
 from typing import Any
 
 from datagen.pipeline.progress import Progress
-from datagen.recipe import Recipe, WorkersRecipe
 from datagen.pipeline.workers import SINGLE_THREAD_ENV
+from datagen.recipe import Recipe, WorkersRecipe
 
 
 @dataclasses.dataclass

@@ -19,10 +19,6 @@ from typing import Any
 import datagen
 from datagen import humans
 from datagen.dataset.covisibility import covisibility
-from datagen.people.keypoints import keypoints2d as people_keypoints2d
-from datagen.pipeline.progress import Progress
-from datagen.recipe import Recipe
-from datagen.scene import build_scene, scene_seed
 from datagen.dataset.shards import (
     TMP_SUFFIX,
     SceneData,
@@ -34,6 +30,10 @@ from datagen.dataset.shards import (
     sha256_file,
     shard_name,
 )
+from datagen.people.keypoints import keypoints2d as people_keypoints2d
+from datagen.pipeline.progress import Progress
+from datagen.recipe import Recipe
+from datagen.scene import build_scene, scene_seed
 from datagen.spec import SceneSpec
 
 
