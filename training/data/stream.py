@@ -36,9 +36,8 @@ from datagen.dataset.shards import ShardFormatError
 from training.data.geometry import validate_resolution
 from training.data.pairs import covisibility, sample_pairs
 from training.data.sources import SkipCounter, open_source
-from training.data.views import TERMS, Augment, RawView, make_view, pixel_tensors
-
-GENERIC_TERMS = ("pts3d", "match")
+from training.data.views import Augment, RawView, make_view, pixel_tensors
+from training.losses.terms import GENERIC_TERMS, TERMS
 
 
 @dataclass(frozen=True)

@@ -28,8 +28,7 @@ from training.data.geometry import (
     depth_to_world,
     resample_rgb,
 )
-
-TERMS = ("pts3d", "match", "seg", "densepose", "body")
+from training.losses.terms import TERMS
 
 
 @dataclass

@@ -15,7 +15,8 @@ from training.losses.segmentation import (
     SetCriterion,
     segmentation_loss,
 )
-from training.losses.total import TERMS, HAMSt3RLoss, LossConfig
+from training.losses.terms import TERMS
+from training.losses.total import HAMSt3RLoss, LossConfig
 
 __all__ = [
     "TERMS",

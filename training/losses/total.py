@@ -28,8 +28,6 @@ from training.losses.segmentation import (
     segmentation_loss,
 )
 
-TERMS = ("pts3d", "match", "seg", "densepose", "body")
-
 
 @dataclasses.dataclass(frozen=True)
 class LossConfig:
