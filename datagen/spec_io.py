@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from datagen import spec as spec_module
-from datagen.dataset.shards import atomic_write_bytes
+from datagen.atomic import atomic_write_bytes
 
 _CLASSES = {cls.__name__: cls for cls in vars(spec_module).values()
             if isinstance(cls, type) and dataclasses.is_dataclass(cls)}

@@ -8,13 +8,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from datagen.dataset.shards import (
-    SceneData,
-    ShardWriter,
-    ViewData,
-    atomic_write_json,
-    dataset_manifest,
-)
+from datagen.atomic import atomic_write_json
+from datagen.dataset.shards import SceneData, ShardWriter, ViewData, dataset_manifest
 from datagen.spec import look_at_cam2world
 from training.cli import main
 

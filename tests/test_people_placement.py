@@ -13,6 +13,7 @@ from datagen.humans import body_model
 from datagen.people.placement import PlacementError, _count, place_persons
 from datagen.recipe import Recipe, recipe_from_dict
 from datagen.scene import box_room
+from datagen.seeds import Seeds
 from datagen.spec import FloorGrid, Material, Seat, StaticMesh
 
 MAT = Material((0.5, 0.5, 0.5), (0.4, 0.4, 0.4), 0.1, 0.6)

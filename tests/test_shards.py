@@ -4,16 +4,15 @@ import tarfile
 import numpy as np
 import pytest
 
+from datagen.atomic import atomic_write_json, sha256_file
 from datagen.dataset.shards import (
     FORMAT,
     SceneData,
     ShardWriter,
     ViewData,
-    atomic_write_json,
     dataset_manifest,
     iter_shard,
     load_manifest,
-    sha256_file,
 )
 from datagen.dataset.validate import validate_dataset
 from datagen.spec import intrinsics, look_at_cam2world

@@ -7,8 +7,9 @@ import trimesh
 from PIL import Image
 from test_validate import BOX_MAX, BOX_MIN, H, W, box_scene, write_box_dataset
 
+from datagen.atomic import atomic_write_json
 from datagen.cli import main
-from datagen.dataset.shards import ShardWriter, atomic_write_json, dataset_manifest
+from datagen.dataset.shards import ShardWriter, dataset_manifest
 from datagen.dataset.stats import dataset_stats
 
 

@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
+from datagen.atomic import atomic_write_json
 from datagen.dataset.shards import (
     SceneData,
     ShardWriter,
     ViewData,
-    atomic_write_json,
     dataset_manifest,
     encode_scene,
     shard_name,

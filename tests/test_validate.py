@@ -6,12 +6,12 @@ import shutil
 
 import numpy as np
 
+from datagen.atomic import atomic_write_json
 from datagen.cli import main
 from datagen.dataset.shards import (
     SceneData,
     ShardWriter,
     ViewData,
-    atomic_write_json,
     dataset_manifest,
     iter_tar,
 )

@@ -38,13 +38,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from datagen.dataset.shards import (
-    ShardFormatError,
-    atomic_write_bytes,
-    atomic_write_json,
-    iter_shard,
-    load_manifest,
-)
+from datagen.atomic import atomic_write_bytes, atomic_write_json
+from datagen.dataset.shards import ShardFormatError, iter_shard, load_manifest
 from training.data.geometry import (
     adjust_intrinsics,
     crop_resize_plan,

@@ -28,7 +28,7 @@ import numpy as np
 import torch
 from PIL import Image
 
-from datagen.dataset.shards import atomic_write_bytes, atomic_write_json
+from datagen.atomic import atomic_write_bytes, atomic_write_json
 from training.data.geometry import adjust_intrinsics, crop_resize_plan, resample_rgb
 from training.fitting import AnnyFitter, FitResult
 from training.fusion.alignment import Alignment, PairPrediction, global_align

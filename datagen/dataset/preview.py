@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw
 
+from datagen.atomic import atomic_write_bytes
 from datagen.dataset.shards import (
     SceneData,
     ViewData,
-    atomic_write_bytes,
     decode_scene,
     group_members,
     iter_shard,

@@ -8,7 +8,6 @@ into place when complete, so a crash never leaves a file that looks finished.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import io
 import json
 import os
@@ -19,12 +18,16 @@ from typing import Any, Self
 
 import numpy as np
 
+from datagen.atomic import (
+    TMP_SUFFIX,
+    atomic_write_json,
+    sha256_file,
+)
 from datagen.dataset import codecs
 
 FORMAT = "hamgen-shards/1"
 VIEW_MEMBERS = ("rgb.png", "depth.exr", "inst.png", "body.png", "dp.exr")
 DP_CHANNELS = ("TX", "TY", "TZ", "U", "V", "I")
-TMP_SUFFIX = ".tmp"
 
 
 class ShardFormatError(ValueError):
@@ -150,28 +153,6 @@ def iter_tar(path: str | Path) -> Iterator[tuple[str, bytes]]:
 def iter_shard(path: str | Path) -> Iterator[SceneData]:
     for key, members in group_members(iter_tar(path)):
         yield decode_scene(key, members)
-
-
-def sha256_file(path: str | Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
-    path = Path(path)
-    tmp = path.with_name(path.name + TMP_SUFFIX)
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def atomic_write_json(path: str | Path, obj: Any) -> None:
-    atomic_write_bytes(path, (json.dumps(obj, indent=2, sort_keys=True) + "\n").encode())
 
 
 class ShardWriter:

@@ -16,7 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from datagen.dataset.shards import atomic_write_bytes, iter_shard, load_manifest
+from datagen.atomic import atomic_write_bytes
+from datagen.dataset.shards import iter_shard, load_manifest
 from datagen.geometry import reprojection_agreement
 
 

@@ -9,16 +9,15 @@ from pathlib import Path
 
 import numpy as np
 
+from datagen.atomic import TMP_SUFFIX, sha256_file
 from datagen.dataset.shards import (
     DP_CHANNELS,
-    TMP_SUFFIX,
     ShardFormatError,
     decode_scene,
     group_members,
     iter_tar,
     load_manifest,
     scene_key,
-    sha256_file,
 )
 from datagen.geometry import reprojection_agreement
 

@@ -18,16 +18,14 @@ from typing import Any
 
 import datagen
 from datagen import humans
+from datagen.atomic import TMP_SUFFIX, atomic_write_json, sha256_file
 from datagen.dataset.covisibility import covisibility
 from datagen.dataset.shards import (
-    TMP_SUFFIX,
     SceneData,
     ShardWriter,
     ViewData,
-    atomic_write_json,
     dataset_manifest,
     scene_key,
-    sha256_file,
     shard_name,
 )
 from datagen.people.keypoints import keypoints2d as people_keypoints2d

@@ -29,7 +29,7 @@ import torch
 from PIL import Image
 from torch.utils.data import DataLoader
 
-from datagen.dataset.shards import atomic_write_json
+from datagen.atomic import atomic_write_json
 from training.data.stream import PairStream, SourceSpec, StreamConfig, first_pairs
 from training.engine.checkpoint import (
     CHECKPOINT_NAME,

@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 from PIL import Image, ImageDraw
 
+from datagen.atomic import atomic_write_bytes, atomic_write_json
 from datagen.dataset.preview import colorize, colorize_labels
-from datagen.dataset.shards import atomic_write_bytes, atomic_write_json
 from training.fusion.semantics import LabelledPoints
 
 PLY_FIELDS = [("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("red", "u1"), ("green", "u1"), ("blue", "u1"),
