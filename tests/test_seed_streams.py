@@ -1,0 +1,76 @@
+"""The seed rule (docs/architecture.md): every stage draws from its own stream, so one extra draw in
+one stage leaves every other stage's output bit-identical."""
+
+from __future__ import annotations
+
+import hashlib
+
+import numpy as np
+import pytest
+
+import datagen.scene
+from datagen.recipe import recipe_from_dict
+from datagen.scene import build_scene
+from datagen.seeds import Seeds
+
+RECIPE = recipe_from_dict({"name": "streams", "seed": 5, "scenes": 4,
+                           "persons": {"count": [2, 3]}, "cameras": {"views": 3}})
+INDEX = 1
+
+
+def test_streams_are_reproducible_and_independent_of_request_order():
+    a = Seeds(123)
+    first = a.rng("layout").random(4)
+    a.rng("cameras").random(100)  # another stage drawing in between changes nothing
+    np.testing.assert_array_equal(Seeds(123).rng("layout").random(4), first)
+    np.testing.assert_array_equal(a.child("room").rng("layout").random(2),
+                                  a.rng("room", "layout").random(2))
+    assert not np.array_equal(a.rng("lighting").random(4), first)
+    assert not np.array_equal(Seeds(124).rng("layout").random(4), first)
+    # "1" and 1 are different path elements; so are ("a", "b") and ("ab",).
+    assert a.rng("person", 1).random() != a.rng("person", "1").random()
+    assert a.rng("a", "b").random() != a.rng("ab").random()
+    assert 0 <= a.integer("render") < 2 ** 31
+    assert a.integer("render") == Seeds(123).integer("render") != a.integer("render2")
+
+
+def test_bad_path_element_is_refused():
+    with pytest.raises(TypeError, match="str or int"):
+        Seeds(1).rng(1.5)
+    with pytest.raises(TypeError, match="str or int"):
+        Seeds(1).child(True)
+
+
+def _fingerprint(part) -> str:
+    """A hash of everything a stage produced: its JSON and every mesh array."""
+    h = hashlib.sha256(repr(part.to_json()).encode())
+    for mesh in getattr(part, "meshes", []):
+        for name in ("vertices", "faces"):
+            h.update(np.ascontiguousarray(getattr(mesh, name)).tobytes())
+    return h.hexdigest()
+
+
+def _stages(spec) -> dict[str, str]:
+    return {"room": _fingerprint(spec.room),
+            "persons": [_fingerprint(p) for p in spec.persons],
+            "cameras": [repr(c.to_json()) for c in spec.cameras],
+            "render": spec.render_seed}
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return _stages(build_scene(RECIPE, INDEX))
+
+
+def test_extra_draw_in_the_cameras_changes_only_the_cameras(monkeypatch, reference):
+    original = datagen.scene.place_cameras
+
+    def drawing_first(cfg, room, persons, rng):
+        rng.random()
+        return original(cfg, room, persons, rng)
+
+    monkeypatch.setattr(datagen.scene, "place_cameras", drawing_first)
+    changed = _stages(build_scene(RECIPE, INDEX))
+    assert changed["cameras"] != reference["cameras"], "the extra draw reached the cameras"
+    for stage in ("room", "persons", "render"):
+        assert changed[stage] == reference[stage], stage
