@@ -2,7 +2,7 @@
 
 A recipe is the whole description of a dataset. Every key is known: an unknown key, a value of the
 wrong type or out of range is one :class:`RecipeError` that names the key path, so a typo never
-silently falls back to a default.
+silently falls back to a default (the coercion: :func:`datagen.schema.build`).
 """
 
 from __future__ import annotations
@@ -10,15 +10,15 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import math
-import typing
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from datagen.schema import SchemaError, build
 
-class RecipeError(ValueError):
+
+class RecipeError(SchemaError):
     """A recipe that cannot be used; the message names the offending key."""
 
 
@@ -308,73 +308,8 @@ def load_recipe(path: str | Path) -> Recipe:
 
 
 def recipe_from_dict(data: Any) -> Recipe:
-    recipe = _build(Recipe, data, "recipe")
-    return recipe
-
-
-def _build(cls: type, data: Any, path: str) -> Any:
-    if not isinstance(data, dict):
-        raise RecipeError(f"{path}: expected a mapping, got {type(data).__name__}")
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - set(fields))
-    if unknown:
-        raise RecipeError(
-            f"{path}.{unknown[0]}: unknown key (allowed: {', '.join(sorted(fields))})"
-        )
-    hints = typing.get_type_hints(cls)
-    values = {}
-    for name, value in data.items():
-        values[name] = _coerce(hints[name], value, f"{path}.{name}")
-    obj = cls(**values)
-    # Nested defaults were not coerced above; they are valid by construction but check anyway.
-    for name in fields:
-        sub = getattr(obj, name)
-        if dataclasses.is_dataclass(sub) and name not in values:
-            sub.check(f"{path}.{name}")
-    obj.check(path)
-    return obj
-
-
-def _coerce(hint: Any, value: Any, path: str) -> Any:
-    if dataclasses.is_dataclass(hint):
-        return _build(hint, value, path)
-    origin = typing.get_origin(hint)
-    if origin is dict:
-        key_hint, value_hint = typing.get_args(hint)
-        if not isinstance(value, dict):
-            raise RecipeError(f"{path}: expected a mapping, got {value!r}")
-        return {_coerce(key_hint, k, f"{path}"): _coerce(value_hint, v, f"{path}.{k}")
-                for k, v in value.items()}
-    if origin is tuple and typing.get_args(hint)[-1] is Ellipsis:
-        item_hint = typing.get_args(hint)[0]
-        if not isinstance(value, (list, tuple)):
-            raise RecipeError(f"{path}: expected a list, got {value!r}")
-        return tuple(_coerce(item_hint, v, f"{path}[{i}]") for i, v in enumerate(value))
-    if origin is tuple:
-        args = typing.get_args(hint)
-        if not isinstance(value, (list, tuple)) or len(value) != len(args):
-            raise RecipeError(f"{path}: expected a list of {len(args)} numbers, got {value!r}")
-        return tuple(_coerce(a, v, f"{path}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
-    if hint is bool:
-        if not isinstance(value, bool):
-            raise RecipeError(f"{path}: expected true or false, got {value!r}")
-        return value
-    if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise RecipeError(f"{path}: expected an integer, got {value!r}")
-        return value
-    if hint is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise RecipeError(f"{path}: expected a number, got {value!r}")
-        value = float(value)
-        if not math.isfinite(value):
-            raise RecipeError(f"{path}: must be finite, got {value}")
-        return value
-    if hint is str:
-        if not isinstance(value, str):
-            raise RecipeError(f"{path}: expected a string, got {value!r}")
-        return value
-    raise RecipeError(f"{path}: unsupported schema type {hint}")
+    """A recipe from plain data (a parsed YAML mapping), validated."""
+    return build(Recipe, data, "recipe", RecipeError)
 
 
 def check_weights(weights: dict[str, float], path: str, allowed: tuple[str, ...]) -> None:
