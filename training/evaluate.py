@@ -27,6 +27,7 @@ Per-scene numbers and the means (NaN-aware: a scene without persons adds no pers
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 import os
 import sys
@@ -39,13 +40,9 @@ import numpy as np
 import torch
 
 from datagen.atomic import atomic_write_bytes, atomic_write_json
-from datagen.dataset.shards import ShardFormatError, iter_shard, load_manifest
-from training.data.geometry import (
-    adjust_intrinsics,
-    crop_resize_plan,
-    resample_nearest,
-    resample_rgb,
-)
+from datagen.dataset.format import TEMPLATE_CHANNELS
+from datagen.dataset.shards import ShardFormatError, iter_dataset
+from training.data.geometry import crop_resize_plan
 from training.fitting import AnnyFitter
 from training.fusion.geometry import umeyama
 from training.fusion.oracle import OracleModel
@@ -82,37 +79,28 @@ def iter_scenes(data_dir: str | Path, resolution: tuple[int, int], max_scenes: i
     """Ground truth of each scene at ``resolution`` (W, H): ``key``, ``names``, ``rgb`` (N,H,W,3)
     uint8, ``depth`` (N,H,W), ``K`` (N,3,3), ``cam2world`` (N,4,4), ``inst`` (N,H,W), ``body``
     (N,H,W) bool, ``dp`` (N,H,W,3), ``joints`` person id -> (23, 3) world."""
-    root = Path(data_dir)
-    manifest = load_manifest(root)
-    count = 0
-    for entry in manifest.get("shards", []):
-        path = root / entry["file"]
-        if not path.is_file():
-            raise ShardFormatError(f"{path}: listed in dataset.json but missing")
-        for scene in iter_shard(path):
-            metas = {v["name"]: v for v in scene.record.get("views", [])}
-            gt: dict[str, list] = {k: [] for k in ("rgb", "depth", "K", "cam2world", "inst", "body", "dp")}
-            for view in scene.views:
-                meta = metas[view.name]
-                h, w = view.depth.shape
-                plan = crop_resize_plan((w, h), resolution)
-                gt["rgb"].append(resample_rgb(view.rgb[..., :3], plan, resolution))
-                gt["depth"].append(resample_nearest(view.depth, plan, resolution).astype(np.float64))
-                gt["K"].append(adjust_intrinsics(np.asarray(meta["K"], np.float64), plan[0], plan[1], plan[4], plan[5]))
-                gt["cam2world"].append(np.asarray(meta["cam2world"], np.float64))
-                gt["inst"].append(resample_nearest(view.inst, plan, resolution).astype(np.int64))
-                gt["body"].append(resample_nearest(view.body, plan, resolution) > 0)
-                gt["dp"].append(resample_nearest(view.dp[..., :3], plan, resolution).astype(np.float64))
-            out = {k: np.stack(v) for k, v in gt.items()}
-            out["depth"] = np.where(np.isfinite(out["depth"]), out["depth"], 0.0)
-            out["key"] = f"scene-{scene.index:07d}"
-            out["names"] = [v.name for v in scene.views]
-            out["joints"] = {int(p["id"]): np.asarray(p["joints3d"], np.float64)
-                             for p in scene.record.get("persons", [])}
-            yield out
-            count += 1
-            if max_scenes is not None and count >= max_scenes:
-                return
+    samples = iter_dataset(data_dir)
+    for sample in samples if max_scenes is None else itertools.islice(samples, max_scenes):
+        metas = sample.view_records
+        views = [sample.view(i, dp_channels=TEMPLATE_CHANNELS, linear=False) for i in range(len(metas))]
+        gt: dict[str, list] = {k: [] for k in ("rgb", "depth", "K", "cam2world", "inst", "body", "dp")}
+        for meta, view in zip(metas, views):
+            h, w = view.depth.shape
+            plan = crop_resize_plan((w, h), resolution)
+            gt["rgb"].append(plan.resample_rgb(view.rgb))
+            gt["depth"].append(plan.resample_nearest(view.depth).astype(np.float64))
+            gt["K"].append(plan.intrinsics(np.asarray(meta["K"], np.float64)))
+            gt["cam2world"].append(np.asarray(meta["cam2world"], np.float64))
+            gt["inst"].append(plan.resample_nearest(view.inst).astype(np.int64))
+            gt["body"].append(plan.resample_nearest(view.body) > 0)
+            gt["dp"].append(plan.resample_nearest(view.template).astype(np.float64))
+        out = {k: np.stack(v) for k, v in gt.items()}
+        out["depth"] = np.where(np.isfinite(out["depth"]), out["depth"], 0.0)
+        out["key"] = sample.key
+        out["names"] = [v.name for v in views]
+        out["joints"] = {int(p["id"]): np.asarray(p["joints3d"], np.float64)
+                         for p in sample.record.get("persons", [])}
+        yield out
 
 
 def nanmean(values: list[float]) -> float:

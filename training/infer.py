@@ -29,7 +29,7 @@ import torch
 from PIL import Image
 
 from datagen.atomic import atomic_write_bytes, atomic_write_json
-from training.data.geometry import adjust_intrinsics, crop_resize_plan, resample_rgb
+from training.data.geometry import crop_resize_plan
 from training.fitting import AnnyFitter, FitResult
 from training.fusion.alignment import Alignment, PairPrediction, global_align
 from training.fusion.export import (
@@ -96,9 +96,9 @@ def load_images(paths: list[str | Path], resolution: tuple[int, int],
         except (OSError, ValueError) as exc:
             raise ValueError(f"{path}: not a readable image ({exc})") from exc
         plan = crop_resize_plan((rgb.shape[1], rgb.shape[0]), resolution)
-        out.append(resample_rgb(rgb, plan, resolution))
+        out.append(plan.resample_rgb(rgb))
         if intrinsics is not None:
-            Ks.append(adjust_intrinsics(np.asarray(intrinsics[n], np.float64), plan[0], plan[1], plan[4], plan[5]))
+            Ks.append(plan.intrinsics(np.asarray(intrinsics[n], np.float64)))
     return np.stack(out), (np.stack(Ks) if intrinsics is not None else None)
 
 

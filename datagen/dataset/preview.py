@@ -14,11 +14,7 @@ from datagen.atomic import atomic_write_bytes
 from datagen.dataset.shards import (
     SceneData,
     ViewData,
-    decode_scene,
-    group_members,
-    iter_shard,
-    iter_tar,
-    load_manifest,
+    iter_dataset,
     scene_key,
 )
 from datagen.geometry import backproject
@@ -59,10 +55,10 @@ def colorize_labels(labels: np.ndarray) -> np.ndarray:
 
 
 def view_row(view: ViewData) -> np.ndarray:
-    template = (np.clip(view.dp[..., :3], 0, 1) * 255).astype(np.uint8)
+    template = (np.clip(view.template, 0, 1) * 255).astype(np.uint8)
     return np.concatenate([
         view.rgb, colorize(view.depth, view.depth > 0), colorize_labels(view.inst),
-        colorize_labels(view.body), template, colorize_labels(np.rint(view.dp[..., 5])),
+        colorize_labels(view.body), template, colorize_labels(np.rint(view.part)),
     ], axis=1)
 
 
@@ -71,16 +67,13 @@ COLUMNS = ("RGB", "depth", "instances", "body mask", "template coords", "parts")
 
 def contact_sheet(out_dir: str | Path, max_scenes: int = 3, max_views: int = 4) -> Image.Image:
     out = Path(out_dir)
-    manifest = load_manifest(out)
     rows: list[np.ndarray] = []
-    for entry in manifest["shards"]:
-        for scene in iter_shard(out / entry["file"]):
-            rows += [view_row(v) for v in scene.views[:max_views]]
-            max_scenes -= 1
-            if max_scenes == 0:
-                break
+    for sample in iter_dataset(out):
         if max_scenes == 0:
             break
+        # only the views shown are decoded
+        rows += [view_row(sample.view(i)) for i in range(min(max_views, len(sample.view_records)))]
+        max_scenes -= 1
     if not rows:
         raise ValueError(f"{out}: no scenes to preview")
     width = max(r.shape[1] for r in rows)
@@ -118,16 +111,16 @@ def find_scenes(out_dir: str | Path, indices: list[int] | None = None, count: in
     out = Path(out_dir)
     wanted = None if indices is None else set(indices)
     found: dict[int, SceneData] = {}
-    for entry in load_manifest(out)["shards"]:
-        for key, members in group_members(iter_tar(out / entry["file"])):
-            if wanted is not None and key not in {scene_key(i) for i in wanted}:
-                continue
-            scene = decode_scene(key, members)
-            found[scene.index] = scene
-            if wanted is None and len(found) == count:
-                return list(found.values())
-            if wanted is not None and wanted <= set(found):
-                return [found[i] for i in indices]
+    wanted_keys = set() if wanted is None else {scene_key(i) for i in wanted}
+    for sample in iter_dataset(out):
+        if wanted is not None and sample.key not in wanted_keys:
+            continue
+        scene = sample.decode()
+        found[scene.index] = scene
+        if wanted is None and len(found) == count:
+            return list(found.values())
+        if wanted is not None and wanted <= set(found):
+            return [found[i] for i in indices]
     if wanted is not None:
         raise ValueError(f"{out}: no scene {sorted(wanted - set(found))} in this dataset")
     if not found:
@@ -166,8 +159,8 @@ def scene_sheet(scene: SceneData, max_views: int = 8) -> Image.Image:
     for row, view in enumerate(views):
         rgb = _as_srgb8(view.rgb)
         tiles = [rgb, colorize(view.depth, view.depth > 0), instance_overlay(rgb, view.inst),
-                 colorize_labels(view.body), (np.clip(view.dp[..., :3], 0, 1) * 255).astype(np.uint8),
-                 colorize_labels(np.rint(view.dp[..., 5])), rgb]
+                 colorize_labels(view.body), (np.clip(view.template, 0, 1) * 255).astype(np.uint8),
+                 colorize_labels(np.rint(view.part)), rgb]
         y0 = header + row * (h * k + gap)
         sheet.paste(Image.fromarray(_enlarge(np.concatenate(tiles, axis=1), k)), (0, y0))
         for person in persons:

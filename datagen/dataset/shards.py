@@ -1,4 +1,5 @@
-"""The shard format v1 (``docs/dataset-format.md``): writing, reading and decoding.
+"""Shards and datasets of the format ``hamgen-shards/1``: scenes in webdataset tars, the shard
+writer, the dataset manifest, and readers (member names and codecs: :mod:`datagen.dataset.format`).
 
 Tar members are written with fixed metadata (mtime 0, uid 0, mode 0644) in a fixed order, so the
 same scenes give byte-identical shards. Every file goes to a temporary name first and is renamed
@@ -7,7 +8,6 @@ into place when complete, so a crash never leaves a file that looks finished.
 
 from __future__ import annotations
 
-import dataclasses
 import io
 import json
 import os
@@ -16,114 +16,28 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, Self
 
-import numpy as np
-
 from datagen.atomic import (
     TMP_SUFFIX,
     atomic_write_json,
     sha256_file,
 )
-from datagen.dataset import codecs
+from datagen.dataset.format import (
+    FORMAT,
+    SceneData,
+    SceneSample,
+    ShardFormatError,
+    ViewData,
+    encode_scene,
+    scene_key,
+    shard_name,
+)
 
-FORMAT = "hamgen-shards/1"
-VIEW_MEMBERS = ("rgb.png", "depth.exr", "inst.png", "body.png", "dp.exr")
-DP_CHANNELS = ("TX", "TY", "TZ", "U", "V", "I")
-
-
-class ShardFormatError(ValueError):
-    """A shard or dataset that does not follow the format; the message names the file."""
-
-
-def scene_key(index: int) -> str:
-    return f"scene-{index:07d}"
-
-
-def shard_name(index: int) -> str:
-    return f"shard-{index:06d}.tar"
-
-
-@dataclasses.dataclass
-class ViewData:
-    """One rendered view, as arrays. ``dp`` is HxWx6 in :data:`DP_CHANNELS` order."""
-
-    name: str
-    rgb: np.ndarray  # uint8 HxWx3, sRGB
-    depth: np.ndarray  # float32 HxW, planar z in metres, 0 = no hit
-    inst: np.ndarray  # uint16 HxW
-    body: np.ndarray  # uint16 HxW
-    dp: np.ndarray  # float32 HxWx6
-    # float32 HxWx3 linear scene-referred RGB (member rgb.exr), when the recipe asks for it.
-    rgb_linear: np.ndarray | None = None
-
-
-@dataclasses.dataclass
-class SceneData:
-    index: int
-    record: dict[str, Any]  # the scene JSON
-    views: list[ViewData]
-
-
-def encode_scene(scene: SceneData) -> list[tuple[str, bytes]]:
-    """Tar members (name, bytes) of one scene, in the order they are written."""
-    key = scene_key(scene.index)
-    members = [(f"{key}.json", json.dumps(scene.record, sort_keys=True, indent=1).encode())]
-    for view in scene.views:
-        prefix = f"{key}.{view.name}"
-        dp = np.where((view.body > 0)[..., None], view.dp, 0.0).astype(np.float32)
-        members += [
-            (f"{prefix}.rgb.png", codecs.encode_rgb_png(view.rgb)),
-            (f"{prefix}.depth.exr", codecs.encode_exr({"Z": view.depth})),
-            (f"{prefix}.inst.png", codecs.encode_u16_png(view.inst)),
-            (f"{prefix}.body.png", codecs.encode_u16_png(view.body)),
-            (f"{prefix}.dp.exr", codecs.encode_exr(
-                {name: dp[..., i] for i, name in enumerate(DP_CHANNELS)})),
-        ]
-        if view.rgb_linear is not None:
-            members.append((f"{prefix}.rgb.exr", codecs.encode_exr(
-                {c: view.rgb_linear[..., i] for i, c in enumerate("RGB")})))
-    return members
-
-
-def decode_scene(key: str, members: dict[str, bytes]) -> SceneData:
-    """Decode the members of one sample (names relative to the key: ``json``,
-    ``v00.rgb.png``, ...), checking that each view has all of its members."""
-    if "json" not in members:
-        raise ShardFormatError(f"{key}: missing {key}.json")
-    try:
-        record = json.loads(members["json"])
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ShardFormatError(f"{key}.json: not valid JSON ({exc})") from exc
-    views = []
-    for view in record.get("views", []):
-        name = view["name"]
-        missing = [m for m in VIEW_MEMBERS if f"{name}.{m}" not in members]
-        if missing:
-            raise ShardFormatError(f"{key}: view {name} lacks {', '.join(missing)}")
-        try:
-            depth = codecs.decode_exr(members[f"{name}.depth.exr"])
-            dp = codecs.decode_exr(members[f"{name}.dp.exr"])
-            rgb = codecs.decode_png(members[f"{name}.rgb.png"])
-            inst = codecs.decode_png(members[f"{name}.inst.png"])
-            body = codecs.decode_png(members[f"{name}.body.png"])
-        except codecs.DecodeError as exc:
-            raise ShardFormatError(f"{key}.{name}: {exc}") from exc
-        if "Z" not in depth:
-            raise ShardFormatError(f"{key}.{name}.depth.exr: no channel Z")
-        lacking = [c for c in DP_CHANNELS if c not in dp]
-        if lacking:
-            raise ShardFormatError(f"{key}.{name}.dp.exr: no channel {', '.join(lacking)}")
-        rgb_linear = None
-        if f"{name}.rgb.exr" in members:
-            try:
-                lin = codecs.decode_exr(members[f"{name}.rgb.exr"])
-                rgb_linear = np.stack([lin[c] for c in "RGB"], axis=-1)
-            except (codecs.DecodeError, KeyError) as exc:
-                raise ShardFormatError(f"{key}.{name}.rgb.exr: {exc}") from exc
-        views.append(ViewData(
-            name=name, rgb=rgb, depth=depth["Z"], inst=inst, body=body,
-            dp=np.stack([dp[c] for c in DP_CHANNELS], axis=-1), rgb_linear=rgb_linear,
-        ))
-    return SceneData(index=int(record.get("scene", -1)), record=record, views=views)
+# The format's types and names are re-exported: writers and readers import them from here.
+__all__ = [
+    "FORMAT", "SceneData", "SceneSample", "ShardFormatError", "ShardWriter", "ViewData",
+    "dataset_manifest", "encode_scene", "group_members", "iter_dataset", "iter_samples",
+    "iter_shard", "iter_tar", "load_manifest", "scene_key", "shard_name", "shard_paths",
+]
 
 
 def group_members(names_and_bytes: Iterator[tuple[str, bytes]]) -> Iterator[tuple[str, dict[str, bytes]]]:
@@ -150,9 +64,16 @@ def iter_tar(path: str | Path) -> Iterator[tuple[str, bytes]]:
             yield info.name, f.read() if f is not None else b""
 
 
-def iter_shard(path: str | Path) -> Iterator[SceneData]:
+def iter_samples(path: str | Path) -> Iterator[SceneSample]:
+    """The scenes of one shard in stored order, undecoded (:class:`SceneSample`)."""
     for key, members in group_members(iter_tar(path)):
-        yield decode_scene(key, members)
+        yield SceneSample(key, members)
+
+
+def iter_shard(path: str | Path) -> Iterator[SceneData]:
+    """The scenes of one shard, fully decoded."""
+    for sample in iter_samples(path):
+        yield sample.decode()
 
 
 class ShardWriter:
@@ -242,3 +163,19 @@ def load_manifest(out_dir: str | Path) -> dict[str, Any]:
     if manifest.get("format") != FORMAT:
         raise ShardFormatError(f"{path}: format is {manifest.get('format')!r}, expected {FORMAT!r}")
     return manifest
+
+
+def shard_paths(out_dir: str | Path) -> list[Path]:
+    """The shard files ``dataset.json`` lists, in its order; a listed file that is missing is an error."""
+    root = Path(out_dir)
+    paths = [root / entry["file"] for entry in load_manifest(root).get("shards", [])]
+    missing = [p.name for p in paths if not p.is_file()]
+    if missing:
+        raise ShardFormatError(f"{root}: shards listed in dataset.json but missing: {', '.join(missing)}")
+    return paths
+
+
+def iter_dataset(out_dir: str | Path) -> Iterator[SceneSample]:
+    """Every scene of a dataset, shard after shard as ``dataset.json`` lists them, undecoded."""
+    for path in shard_paths(out_dir):
+        yield from iter_samples(path)

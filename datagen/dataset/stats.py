@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from datagen.atomic import atomic_write_bytes
-from datagen.dataset.shards import iter_shard, load_manifest
+from datagen.dataset.shards import iter_samples, load_manifest, shard_paths
 from datagen.geometry import reprojection_agreement
 
 
@@ -116,11 +116,12 @@ def _covisibility_from_depth(record: dict[str, Any], views, stride: int = 4) -> 
 def dataset_stats(out_dir: str | Path, max_scenes: int | None = None) -> Stats:
     out = Path(out_dir)
     stats = Stats()
-    for entry in load_manifest(out)["shards"]:
+    for path in shard_paths(out):
         stats.shards += 1
-        for scene in iter_shard(out / entry["file"]):
+        for sample in iter_samples(path):
             if max_scenes is not None and stats.scenes >= max_scenes:
                 return stats
+            scene = sample.decode()
             stats.add_scene(scene.record, scene.views)
     return stats
 

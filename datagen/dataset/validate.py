@@ -11,11 +11,8 @@ import numpy as np
 
 from datagen.atomic import TMP_SUFFIX, sha256_file
 from datagen.dataset.shards import (
-    DP_CHANNELS,
     ShardFormatError,
-    decode_scene,
-    group_members,
-    iter_tar,
+    iter_samples,
     load_manifest,
     scene_key,
 )
@@ -121,10 +118,11 @@ def _validate_shard(out: Path, entry: dict, report: Report, seen: set[int]) -> N
                                              f"{str(entry.get('sha256'))[:12]}…)"))
     scenes = views = 0
     try:
-        for key, members in group_members(iter_tar(path)):
+        for sample in iter_samples(path):
+            key = sample.key
             where = f"{name}:{key}"
             try:
-                scene = decode_scene(key, members)
+                scene = sample.decode()
             except ShardFormatError as exc:
                 report.problems.append(Problem(where, str(exc)))
                 continue
@@ -201,10 +199,10 @@ def check_scene(key: str, scene) -> list[str]:
         if np.abs(view.dp[off_body]).max(initial=0.0) != 0.0:
             problems.append(f"{tag}: dp is not exactly 0 outside the body mask")
         on = ~off_body
-        tpl = view.dp[..., :3][on]
+        tpl = view.template[on]
         if tpl.size and (tpl.min() < 0.0 or tpl.max() > 1.0):
             problems.append(f"{tag}: template coordinates outside [0, 1]")
-        part = view.dp[..., DP_CHANNELS.index("I")][on]
+        part = view.part[on]
         if part.size and (np.any(part != np.rint(part)) or part.min() < 1 or part.max() > NUM_PARTS):
             problems.append(f"{tag}: part index not an integer in 1..{NUM_PARTS} on the body")
     if len(rec["views"]) != len(scene.views):

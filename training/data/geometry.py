@@ -4,26 +4,63 @@ centre at (0, 0), ``cam2world`` 4x4, depth = planar z (0 = none)."""
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from PIL import Image
 
-Plan = tuple[float, float, int, int, int, int]
+
+class CropPlan(NamedTuple):
+    """How an image of some source size is brought to the output size ``(out_w, out_h)``:
+    resized by ``(scale_x, scale_y)`` to ``(resized_w, resized_h)``, then cropped at the offset
+    ``(left, top)``. Made by :func:`crop_resize_plan`; applies itself to ``K`` and to images."""
+
+    scale_x: float
+    scale_y: float
+    resized_w: int
+    resized_h: int
+    left: int
+    top: int
+    out_w: int
+    out_h: int
+
+    def intrinsics(self, K: np.ndarray) -> np.ndarray:
+        """``K`` (3 x 3) of the output image, float64."""
+        return adjust_intrinsics(K, self.scale_x, self.scale_y, self.left, self.top)
+
+    def nearest(self, src_hw: tuple[int, int]) -> NearestPlan:
+        """The nearest-neighbour resampler of this plan for maps of source size ``src_hw`` = (H, W)."""
+        return NearestPlan(self, src_hw)
+
+    def resample_nearest(self, arr: np.ndarray) -> np.ndarray:
+        """Nearest-neighbour resize + crop of an H x W (x C) array to out_h x out_w (x C);
+        keeps dtype (labels stay labels)."""
+        return NearestPlan(self, arr.shape[:2])(arr)
+
+    def resample_rgb(self, rgb: np.ndarray) -> np.ndarray:
+        """Antialiased resize + crop of a uint8 H x W x 3 image to out_h x out_w x 3 (Lanczos
+        when shrinking, bilinear when enlarging, which is as good there and several times cheaper)."""
+        img = Image.fromarray(rgb)
+        if (self.resized_w, self.resized_h) != img.size:
+            shrink = self.resized_w < img.size[0]
+            img = img.resize((self.resized_w, self.resized_h),
+                             Image.Resampling.LANCZOS if shrink else Image.Resampling.BILINEAR)
+        return np.array(img.crop((self.left, self.top, self.left + self.out_w, self.top + self.out_h)),
+                        dtype=np.uint8)
 
 
 def crop_resize_plan(src_wh: tuple[int, int], out_wh: tuple[int, int], *, zoom: float = 1.0,
-                     shift: tuple[float, float] = (0.5, 0.5)) -> Plan:
+                     shift: tuple[float, float] = (0.5, 0.5)) -> CropPlan:
     """How to bring an image of size ``src_wh`` to ``out_wh``: scale uniformly so it covers the
     target (times ``zoom`` >= 1), then crop at relative position ``shift`` in [0,1]^2
-    ((0.5, 0.5) = centre crop).
-
-    Returns ``(sx, sy, rw, rh, left, top)``: the exact per-axis scale factors (``rw / W``,
-    ``rh / H``), the resized size and the crop offset."""
+    ((0.5, 0.5) = centre crop). The scale factors are the exact per-axis ones (``rw / W``,
+    ``rh / H``) of the rounded resized size ``(rw, rh)``."""
     (w, h), (ow, oh) = src_wh, out_wh
     s = max(ow / w, oh / h) * max(1.0, float(zoom))
     rw, rh = max(ow, round(w * s)), max(oh, round(h * s))
     left = round((rw - ow) * min(max(shift[0], 0.0), 1.0))
     top = round((rh - oh) * min(max(shift[1], 0.0), 1.0))
-    return rw / w, rh / h, rw, rh, left, top
+    return CropPlan(rw / w, rh / h, rw, rh, left, top, int(ow), int(oh))
 
 
 def adjust_intrinsics(K: np.ndarray, sx: float, sy: float, left: int, top: int) -> np.ndarray:
@@ -44,15 +81,14 @@ def nearest_indices(out_n: int, scale: float, offset: int, src_n: int) -> np.nda
 
 class NearestPlan:
     """Nearest-neighbour resize + crop by ``plan`` of H x W (x C) arrays of source size
-    ``src_hw``, the source indices computed once for all the maps of one view."""
+    ``src_hw`` = (H, W), the source indices computed once for all the maps of one view."""
 
-    def __init__(self, plan: Plan, out_wh: tuple[int, int], src_hw: tuple[int, int]) -> None:
-        sx, sy, _, _, left, top = plan
-        self.rows = nearest_indices(out_wh[1], sy, top, src_hw[0])
-        self.cols = nearest_indices(out_wh[0], sx, left, src_hw[1])
+    def __init__(self, plan: CropPlan, src_hw: tuple[int, int]) -> None:
+        self.rows = nearest_indices(plan.out_h, plan.scale_y, plan.top, src_hw[0])
+        self.cols = nearest_indices(plan.out_w, plan.scale_x, plan.left, src_hw[1])
         # two 1-D gathers (cheaper than one 2-D): the column gather copies element by element,
         # the row gather whole rows, so gather columns on the map with fewer rows
-        self.cols_first = src_hw[0] <= out_wh[1]
+        self.cols_first = src_hw[0] <= plan.out_h
 
     def __call__(self, arr: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """The resampled array (written to ``out`` when given, of the same dtype); keeps dtype
@@ -62,22 +98,6 @@ class NearestPlan:
         if self.cols_first:
             return np.take(np.take(arr, self.cols, axis=1), self.rows, axis=0, out=out, mode="clip")
         return np.take(np.take(arr, self.rows, axis=0), self.cols, axis=1, out=out, mode="clip")
-
-
-def resample_nearest(arr: np.ndarray, plan: Plan, out_wh: tuple[int, int]) -> np.ndarray:
-    """Nearest-neighbour resize + crop of an H x W (x C) array; keeps dtype (labels stay labels)."""
-    return NearestPlan(plan, out_wh, arr.shape[:2])(arr)
-
-
-def resample_rgb(rgb: np.ndarray, plan: Plan, out_wh: tuple[int, int]) -> np.ndarray:
-    """Antialiased resize + crop of a uint8 H x W x 3 image (Lanczos when shrinking, bilinear
-    when enlarging, which is as good there and several times cheaper)."""
-    _, _, rw, rh, left, top = plan
-    img = Image.fromarray(rgb)
-    if (rw, rh) != img.size:
-        shrink = rw < img.size[0]
-        img = img.resize((rw, rh), Image.Resampling.LANCZOS if shrink else Image.Resampling.BILINEAR)
-    return np.array(img.crop((left, top, left + out_wh[0], top + out_wh[1])), dtype=np.uint8)
 
 
 def depth_to_world(depth: np.ndarray, K: np.ndarray, cam2world: np.ndarray,

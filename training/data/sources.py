@@ -14,7 +14,6 @@ order shuffled by ``(seed, e)``.
 
 from __future__ import annotations
 
-import json
 import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -25,8 +24,8 @@ import webdataset as wds
 from PIL import Image
 
 from datagen.dataset import codecs
-from datagen.dataset.shards import ShardFormatError, load_manifest
-from training.data.views import RawView, decode_hamgen_view
+from datagen.dataset.shards import SceneSample, ShardFormatError, load_manifest
+from training.data.views import RawView, hamgen_raw_view
 
 SceneItem = tuple[str, dict[str, Any], Callable[[int], RawView]]
 
@@ -101,21 +100,14 @@ class HamgenSource:
             epoch += 1
 
     def _item(self, key: str, sample: dict[str, Any]) -> SceneItem:
-        members = {k: v for k, v in sample.items() if not k.startswith("__")}
-        if "json" not in members:
-            raise ShardFormatError(f"{key}: no {key}.json")
-        try:
-            record = json.loads(members["json"])
-        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise ShardFormatError(f"{key}.json: not valid JSON ({exc})") from exc
-        views = record.get("views")
-        if not isinstance(views, list) or not views:
-            raise ShardFormatError(f"{key}.json: no views")
+        scene = SceneSample(key, {k: v for k, v in sample.items() if not k.startswith("__")})
+        if not scene.view_records:
+            raise ShardFormatError(f"{key}: the scene record lists no views")
 
         def load(i: int) -> RawView:
-            return decode_hamgen_view(key, members, views[i])
+            return hamgen_raw_view(scene, i)
 
-        return f"{self.name}/{key}", record, load
+        return f"{self.name}/{key}", scene.record, load
 
 
 class Dust3rDirSource:

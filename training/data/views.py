@@ -19,15 +19,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from datagen.dataset import codecs
-from datagen.dataset.shards import ShardFormatError
-from training.data.geometry import (
-    NearestPlan,
-    adjust_intrinsics,
-    crop_resize_plan,
-    depth_to_world,
-    resample_rgb,
-)
+from datagen.dataset.format import TEMPLATE_CHANNELS, SceneSample
+from training.data.geometry import crop_resize_plan, depth_to_world
 from training.losses.terms import TERMS
 
 
@@ -47,24 +40,14 @@ class RawView:
     dp: np.ndarray | None = None
 
 
-def decode_hamgen_view(key: str, members: dict[str, bytes], meta: dict[str, Any]) -> RawView:
-    """Decode view ``meta["name"]`` of a hamgen sample (members named relative to the key)."""
-    name = meta["name"]
-    try:
-        rgb = codecs.decode_png(members[f"{name}.rgb.png"])
-        depth = codecs.decode_exr(members[f"{name}.depth.exr"])["Z"]
-        inst = codecs.decode_png(members[f"{name}.inst.png"])
-        body = codecs.decode_png(members[f"{name}.body.png"])
-        dp = codecs.decode_exr(members[f"{name}.dp.exr"])
-        dp3 = np.stack([dp["TX"], dp["TY"], dp["TZ"]], axis=-1)
-    except KeyError as exc:
-        raise ShardFormatError(f"{key}.{name}: missing member or channel {exc}") from exc
-    except codecs.DecodeError as exc:
-        raise ShardFormatError(f"{key}.{name}: {exc}") from exc
-    if rgb.ndim != 3 or rgb.shape[:2] != depth.shape or inst.shape != depth.shape:
-        raise ShardFormatError(f"{key}.{name}: member sizes disagree")
-    return RawView(name=name, rgb=rgb[..., :3], depth=depth, K=np.asarray(meta["K"], dtype=np.float64),
-                   cam2world=np.asarray(meta["cam2world"], dtype=np.float64), inst=inst, body=body, dp=dp3)
+def hamgen_raw_view(sample: SceneSample, i: int) -> RawView:
+    """View ``i`` of a hamgen sample with what the loader uses: the maps (DensePose as the
+    template coordinates only, no linear RGB) and the record's cameras."""
+    meta = sample.view_records[i]
+    view = sample.view(i, dp_channels=TEMPLATE_CHANNELS, linear=False)
+    return RawView(name=view.name, rgb=view.rgb, depth=view.depth, K=np.asarray(meta["K"], dtype=np.float64),
+                   cam2world=np.asarray(meta["cam2world"], dtype=np.float64), inst=view.inst, body=view.body,
+                   dp=view.dp)
 
 
 @dataclass(frozen=True)
@@ -153,8 +136,8 @@ def make_view(raw: RawView, *, resolution: tuple[int, int], dataset: str, label:
     o = {k: out[k].numpy() for k in PIXEL_KEYS if k != "img"}
     zoom, shift = augment.crop(rng)
     plan = crop_resize_plan((w, h), resolution, zoom=zoom, shift=shift)
-    K = adjust_intrinsics(raw.K, plan[0], plan[1], plan[4], plan[5])
-    pick = NearestPlan(plan, resolution, (h, w))
+    K = plan.intrinsics(raw.K)
+    pick = plan.nearest((h, w))
     # nearest resampling only moves pixels, so the per-pixel depth clean-up gives the same result
     # before it as after; do it on the smaller map (usually the source: renders are upsampled)
     if h * w <= ow * oh:
@@ -166,9 +149,9 @@ def make_view(raw: RawView, *, resolution: tuple[int, int], dataset: str, label:
     # the colour jitter is (up to clipping) linear, so it commutes with the resize: apply it on
     # the smaller of the source and the output image
     if raw.rgb.shape[0] * raw.rgb.shape[1] < ow * oh:
-        rgb = resample_rgb(augment.jitter(raw.rgb, rng), plan, resolution)
+        rgb = plan.resample_rgb(augment.jitter(raw.rgb, rng))
     else:
-        rgb = augment.jitter(resample_rgb(raw.rgb, plan, resolution), rng)
+        rgb = augment.jitter(plan.resample_rgb(raw.rgb), rng)
     # uint8 HWC -> float32 CHW in one strided copy, then x / 127.5 - 1 in place
     img = out["img"].numpy()
     np.copyto(img, rgb.transpose(2, 0, 1), casting="unsafe")
