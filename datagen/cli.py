@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import traceback
 from pathlib import Path
@@ -102,15 +101,12 @@ def main(argv: list[str] | None = None) -> int:
         if args.scene is not None or args.workers == 0:
             # Rendering in this process: build scenes with the workers' thread settings, so the
             # scene JSON is the same bit for bit (effective as numpy and torch are not loaded yet).
-            from datagen.pipeline.workers import SINGLE_THREAD_ENV
+            from datagen.pipeline.threads import use_single_thread
 
-            os.environ.update(SINGLE_THREAD_ENV)
-        from datagen.pipeline.generate import (
-            GenerateError,
-            SceneFailure,
-            generate,
-            render_one_scene,
-        )
+            use_single_thread()
+        from datagen.pipeline.errors import GenerateError, SceneFailure
+        from datagen.pipeline.generate import generate
+        from datagen.pipeline.work import render_one_scene
 
         try:
             recipe = load_recipe(args.recipe)

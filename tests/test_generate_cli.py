@@ -8,6 +8,7 @@ import yaml
 
 from datagen.cli import main
 from datagen.dataset.shards import FORMAT, iter_shard, load_manifest
+from datagen.seeds import SEED_SCHEME
 
 pytestmark = pytest.mark.blender
 
@@ -45,6 +46,7 @@ def test_layout_and_manifest_follow_the_format(dataset):
     m = load_manifest(out)
     assert m["format"] == FORMAT and m["scenes"] == 2 and m["views"] == 4
     assert m["generator"]["blender"].startswith("5.0") and m["generator"]["anny"] == "0.6.2"
+    assert m["generator"]["seed_scheme"] == SEED_SCHEME
     assert m["recipe"]["cameras"]["width"] == 64 and len(m["recipe_sha256"]) == 64
     assert len(m["joint_names"]) == 23 and len(m["part_names"]) == 25
     for entry in m["shards"]:

@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from datagen.pipeline.executors import Failure
+from datagen.pipeline.events import Failure
 from datagen.pipeline.progress import Progress, format_seconds
 from datagen.recipe import RecipeError, recipe_from_dict
 

@@ -1,71 +1,78 @@
 """Where shards are rendered: in this process, a local pool of Blender workers, or Ray tasks.
 
-The unit of work is one shard (a pure function of recipe and shard index), written by whichever
-process renders it with the atomic temp + rename of :class:`datagen.dataset.shards.ShardWriter`; so the
-result does not depend on how shards are scheduled, and shards may finish in any order on any
-machine. Each executor returns the :class:`Failure` list; the caller assembles ``dataset.json``.
+The unit of work is one shard (a pure function of recipe and shard index,
+:func:`datagen.pipeline.work.run_task`), written by whichever process renders it with the atomic
+temp + rename of :class:`datagen.dataset.shards.ShardWriter`; so the result does not depend on
+how shards are scheduled, and shards may finish in any order on any machine. Workers report
+:mod:`datagen.pipeline.events`; each executor shows them on the :class:`Progress` and returns
+the :class:`Failure` list; the caller assembles ``dataset.json``.
 """
 
 from __future__ import annotations
 
 import collections
-import dataclasses
-import json
 import os
 import signal
 import socket
 import subprocess
 import sys
 import threading
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from datagen.pipeline.errors import GenerateError
+from datagen.pipeline.events import (
+    Event,
+    Failure,
+    ProtocolError,
+    Quit,
+    SceneDone,
+    SceneStarted,
+    ShardDone,
+    ShardEnd,
+    ShardFailed,
+    ShardTask,
+    WorkerReady,
+    from_line,
+    to_line,
+)
 from datagen.pipeline.progress import Progress
-from datagen.pipeline.workers import SINGLE_THREAD_ENV
+from datagen.pipeline.threads import SINGLE_THREAD_ENV
+from datagen.pipeline.work import RenderSession, run_task
 from datagen.recipe import Recipe, WorkersRecipe
 
 
-@dataclasses.dataclass
-class Failure:
-    shard: int
-    scene: int | None  # the scene being rendered, when known
-    seed: int | None  # its scene seed
-    error: str
-
-    def __str__(self) -> str:
-        where = f"shard {self.shard:06d}"
-        if self.scene is not None:
-            where += f", scene {self.scene} (scene seed {self.seed})"
-        return f"{where}: {self.error}"
+def shard_task(recipe: Recipe, out: Path, shard: int, rgb: bool) -> ShardTask:
+    return ShardTask(recipe=recipe.to_dict(), out=str(out.resolve()), shard=shard, rgb=rgb)
 
 
-def _task(recipe: Recipe, out: Path, shard: int, rgb: bool) -> dict[str, Any]:
-    return {"op": "shard", "recipe": recipe.to_dict(), "out": str(out.resolve()),
-            "shard": shard, "rgb": rgb}
+def _show_scene(progress: Progress, event: Event, worker: str, pid: int) -> None:
+    if isinstance(event, SceneDone):
+        progress.scene_done(index=event.scene, views=event.views, seconds=event.seconds,
+                            worker=worker, pid=pid, rss_mb=event.rss_mb,
+                            peak_rss_mb=event.peak_rss_mb)
+
+
+def _show_end(progress: Progress, end: ShardEnd) -> Failure | None:
+    """Show a shard's final event; its failure, if it failed."""
+    if isinstance(end, ShardFailed):
+        return end.failure
+    progress.shard_done(end.shard, end.info, end.timings)
+    return None
 
 
 def run_in_process(recipe: Recipe, out: Path, shards: list[int], *, rgb: bool,
-                   progress: Progress) -> list[Failure]:
+                   progress: Progress, session: RenderSession | None = None) -> list[Failure]:
     """``--workers 0``: render here, one shard after another (debugging, profiling)."""
-    from datagen.pipeline.workers import RenderSession, run_task
-
-    session = RenderSession()
+    session = RenderSession() if session is None else session
     failures = []
     for shard in shards:
-        result = run_task(session, _task(recipe, out, shard, rgb),
-                          lambda event: _report(event, progress, "main", os.getpid()))
-        if result["event"] == "failed":
-            failures.append(Failure(shard, result["scene"], result["seed"], result["error"]))
-        else:
-            progress.shard_done(shard, result["info"], result["timings"])
+        end = run_task(session, shard_task(recipe, out, shard, rgb),
+                       lambda event: _show_scene(progress, event, "main", os.getpid()))
+        if (failure := _show_end(progress, end)) is not None:
+            failures.append(failure)
     return failures
-
-
-def _report(event: dict[str, Any], progress: Progress, worker: str, pid: int) -> None:
-    if event["event"] == "scene":
-        progress.scene_done(index=event["scene"], views=event["views"],
-                            seconds=event["seconds"], worker=worker, pid=pid,
-                            rss_mb=event["rss_mb"], peak_rss_mb=event["peak_rss_mb"])
 
 
 class WorkerDied(RuntimeError):
@@ -81,19 +88,32 @@ class _Worker:
         self.log_path = log_dir / f"worker-{slot:02d}.log"
         with open(self.log_path, "ab") as log:  # the child keeps its own descriptor
             self.proc = subprocess.Popen(
-                [sys.executable, "-m", "datagen.pipeline.workers", str(os.getpid()), str(recycle_after)],
+                [sys.executable, "-m", "datagen.pipeline.workers", str(os.getpid()),
+                 str(recycle_after)],
                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, text=True, bufsize=1,
                 env={**os.environ, **SINGLE_THREAD_ENV})
         self.pid = self.proc.pid
         self.current_scene: int | None = None
-        ready = self._next_event()
-        if ready is None or ready.get("event") != "ready":
+        try:
+            ready = self._next_event()
+        except WorkerDied:
+            ready = None
+        if not isinstance(ready, WorkerReady):
             raise WorkerDied(f"worker {self.name} did not start ({self._exit_status()}); "
                              f"see {self.log_path}")
 
-    def _next_event(self) -> dict[str, Any] | None:
+    def _next_event(self) -> Event | None:
+        """The next event, or None once the worker's end of the pipe is closed."""
         line = self.proc.stdout.readline()
-        return json.loads(line) if line else None
+        if not line:
+            return None
+        try:
+            event = from_line(line)
+        except ProtocolError as exc:
+            self.proc.kill()
+            raise WorkerDied(f"worker {self.name} (pid {self.pid}) broke the protocol ({exc}); "
+                             f"see {self.log_path}") from None
+        return event
 
     def _exit_status(self) -> str:
         rc = self.proc.wait()
@@ -101,11 +121,10 @@ class _Worker:
             return f"killed by {signal.Signals(-rc).name}"
         return f"exit code {rc}"
 
-    def render(self, task: dict[str, Any], progress: Progress) -> dict[str, Any]:
-        """The shard's final event (``shard`` or ``failed``), plus ``recycled``; raises
-        :class:`WorkerDied` if the process dies on the way."""
+    def render(self, task: ShardTask, progress: Progress) -> ShardEnd:
+        """The shard's final event; raises :class:`WorkerDied` if the process dies on the way."""
         try:
-            self.proc.stdin.write(json.dumps(task) + "\n")
+            self.proc.stdin.write(to_line(task))
             self.proc.stdin.flush()
         except BrokenPipeError:
             raise WorkerDied(f"worker {self.name} (pid {self.pid}) had died "
@@ -116,20 +135,17 @@ class _Worker:
             if event is None:
                 raise WorkerDied(f"worker {self.name} (pid {self.pid}) died "
                                  f"({self._exit_status()}); see {self.log_path}")
-            kind = event["event"]
-            if kind == "start":
-                self.current_scene = event["scene"]
-            elif kind == "scene":
-                _report(event, progress, self.name, self.pid)
-            elif kind in ("shard", "failed"):
-                # The worker exits after a failure, or after the shard that reached K scenes.
-                event["recycled"] = kind == "failed" or bool(event.get("recycle"))
+            if isinstance(event, SceneStarted):
+                self.current_scene = event.scene
+            elif isinstance(event, SceneDone):
+                _show_scene(progress, event, self.name, self.pid)
+            elif isinstance(event, ShardDone | ShardFailed):
                 return event
 
     def quit(self) -> None:
         if self.proc.poll() is None:
             try:
-                self.proc.stdin.write(json.dumps({"op": "quit"}) + "\n")
+                self.proc.stdin.write(to_line(Quit()))
                 self.proc.stdin.flush()
             except BrokenPipeError:
                 pass
@@ -173,12 +189,12 @@ class LocalPool:
             worker: _Worker | None = None
             try:
                 while (shard := next_shard()) is not None:
-                    task = _task(recipe, out, shard, rgb)
+                    task = shard_task(recipe, out, shard, rgb)
                     for attempt in range(self.config.retries + 1):
                         try:
                             if worker is None:
                                 worker = _Worker(k, self.log_dir, self.config.recycle_after)
-                            result = worker.render(task, progress)
+                            end = worker.render(task, progress)
                         except WorkerDied as exc:
                             scene = worker.current_scene if worker is not None else None
                             starting = worker is None
@@ -188,26 +204,22 @@ class LocalPool:
                             if starting:  # a worker that cannot even start: stop the pool
                                 with lock:
                                     broken.append(str(exc))
-                                    failures.append(Failure(shard, None, None, str(exc)))
+                                    failures.append(Failure.of(recipe, shard, None, str(exc)))
                                 return
-                            seed = _seed(recipe, scene)
                             if attempt < self.config.retries:
                                 progress.note(f"shard {shard:06d}: {exc}; rendering it again "
                                               f"({attempt + 1}/{self.config.retries})")
                                 continue
                             with lock:
-                                failures.append(Failure(shard, scene, seed, str(exc)))
+                                failures.append(Failure.of(recipe, shard, scene, str(exc)))
                             break
-                        if result["event"] == "failed":
+                        if (failure := _show_end(progress, end)) is not None:
                             with lock:
-                                failures.append(Failure(shard, result["scene"], result["seed"],
-                                                        result["error"]))
-                            progress.note(f"shard {shard:06d}: scene {result['scene']} "
-                                          f"(scene seed {result['seed']}) failed: "
-                                          f"{result['error']}")
-                        else:
-                            progress.shard_done(shard, result["info"], result["timings"])
-                        if result["recycled"]:
+                                failures.append(failure)
+                            progress.note(f"shard {shard:06d}: scene {failure.scene} "
+                                          f"(scene seed {failure.seed}) failed: {failure.error}")
+                        # The worker exits after a failure, or after the shard that reached K scenes.
+                        if failure is not None or end.recycle:
                             worker.close()
                             worker = None
                         break
@@ -224,21 +236,28 @@ class LocalPool:
         return failures
 
 
-def _seed(recipe: Recipe, scene: int | None) -> int | None:
-    from datagen.scene import scene_seed
-
-    return None if scene is None else scene_seed(recipe.seed, scene)
-
-
 # ---------------------------------------------------------------------------------------- Ray
+
+
+@dataclass(frozen=True)
+class RayShardOutcome:
+    """What a Ray task returns: the shard's events and the worker process that rendered it."""
+
+    host: str
+    pid: int
+    scenes: list[SceneDone]
+    end: ShardEnd
+
+    @property
+    def worker(self) -> str:
+        return f"ray:{self.host}:{self.pid}"
+
 
 _RAY_SESSION: dict[str, Any] = {}  # per Ray worker process: its render session and log file
 
 
-def _ray_render_shard(task: dict[str, Any], log_dir: str) -> dict[str, Any]:
+def _ray_render_shard(task: ShardTask, log_dir: str) -> RayShardOutcome:
     """Body of the Ray task: render one shard in this (long-lived) Ray worker process."""
-    from datagen.pipeline.workers import RenderSession, memory_mb, run_task
-
     if "session" not in _RAY_SESSION:
         Path(log_dir).mkdir(parents=True, exist_ok=True)
         log = os.open(Path(log_dir) / f"ray-{socket.gethostname()}-{os.getpid()}.log",
@@ -247,14 +266,10 @@ def _ray_render_shard(task: dict[str, Any], log_dir: str) -> dict[str, Any]:
         os.dup2(log, 2)
         os.close(log)
         _RAY_SESSION["session"] = RenderSession()
-    scenes: list[dict[str, Any]] = []
-    result = run_task(_RAY_SESSION["session"], task,
-                      lambda event: scenes.append(event) if event["event"] == "scene" else None)
-    result["scenes"] = scenes
-    result["pid"] = os.getpid()
-    result["host"] = socket.gethostname()
-    result["rss_mb"] = memory_mb()[0]
-    return result
+    scenes: list[SceneDone] = []
+    end = run_task(_RAY_SESSION["session"], task,
+                   lambda event: scenes.append(event) if isinstance(event, SceneDone) else None)
+    return RayShardOutcome(socket.gethostname(), os.getpid(), scenes, end)
 
 
 def run_ray(recipe: Recipe, out: Path, shards: list[int], *, rgb: bool, progress: Progress,
@@ -265,8 +280,6 @@ def run_ray(recipe: Recipe, out: Path, shards: list[int], *, rgb: bool, progress
     try:
         import ray
     except ImportError:
-        from datagen.pipeline.generate import GenerateError
-
         raise GenerateError("--executor ray needs Ray: pip install '.[ray]'") from None
     cfg = recipe.workers
     started_here = not ray.is_initialized()
@@ -284,28 +297,23 @@ def run_ray(recipe: Recipe, out: Path, shards: list[int], *, rgb: bool, progress
         max_calls=max(1, cfg.recycle_after // recipe.scenes_per_shard))(_ray_render_shard)
     failures: list[Failure] = []
     try:
-        refs = {remote.remote(_task(recipe, out, shard, rgb), str(log_dir.resolve())): shard
+        refs = {remote.remote(shard_task(recipe, out, shard, rgb), str(log_dir.resolve())): shard
                 for shard in shards}
         while refs:
             done, _ = ray.wait(list(refs), num_returns=1)
             for ref in done:
                 shard = refs.pop(ref)
                 try:
-                    result = ray.get(ref)
+                    outcome: RayShardOutcome = ray.get(ref)
                 except ray.exceptions.RayError as exc:  # task error, crashed worker, ...
-                    failures.append(Failure(shard, None, None,
-                                            f"Ray task failed: {type(exc).__name__}: {exc}"))
+                    failures.append(Failure.of(recipe, shard, None,
+                                               f"Ray task failed: {type(exc).__name__}: {exc}"))
                     continue
-                worker = f"ray:{result['host']}:{result['pid']}"
-                for event in result["scenes"]:
-                    _report(event, progress, worker, result["pid"])
-                if result["event"] == "failed":
-                    failures.append(Failure(shard, result["scene"], result["seed"],
-                                            result["error"]))
-                else:
-                    progress.shard_done(shard, result["info"], result["timings"])
+                for event in outcome.scenes:
+                    _show_scene(progress, event, outcome.worker, outcome.pid)
+                if (failure := _show_end(progress, outcome.end)) is not None:
+                    failures.append(failure)
     finally:
         if started_here:
             ray.shutdown()
     return failures
-

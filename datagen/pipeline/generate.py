@@ -1,8 +1,9 @@
 """Recipe -> shards + ``dataset.json``: the generation driver.
 
-A shard is a pure function of (recipe, shard index). Complete shards (sidecar present, checksum
-matching) are skipped on a rerun, so an interrupted run resumes; ``dataset.json`` is assembled
-from the sidecars at the end.
+A shard is a pure function of (recipe, shard index) (:mod:`datagen.pipeline.work`). The driver
+locks the output folder to one recipe, skips complete shards (sidecar present, checksum
+matching) so an interrupted run resumes, hands the rest to an executor
+(:mod:`datagen.pipeline.executors`) and assembles ``dataset.json`` from the sidecars at the end.
 """
 
 from __future__ import annotations
@@ -11,51 +12,22 @@ import json
 import os
 import socket
 import sys
-import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import datagen
 from datagen import humans
 from datagen.atomic import TMP_SUFFIX, atomic_write_json, sha256_file
-from datagen.dataset.covisibility import covisibility
-from datagen.dataset.shards import (
-    SceneData,
-    ShardWriter,
-    ViewData,
-    dataset_manifest,
-    scene_key,
-    shard_name,
-)
-from datagen.people.keypoints import keypoints2d as people_keypoints2d
+from datagen.dataset.shards import dataset_manifest, shard_name
+from datagen.pipeline import executors
+from datagen.pipeline.errors import GenerateError
+from datagen.pipeline.events import Failure
 from datagen.pipeline.progress import Progress
+from datagen.pipeline.work import shard_scenes
 from datagen.recipe import Recipe
-from datagen.scene import build_scene, scene_seed
-from datagen.spec import SceneSpec
+from datagen.seeds import SEED_SCHEME
 
-
-class GenerateError(RuntimeError):
-    pass
-
-
-def keypoints2d(spec: SceneSpec, views: list[ViewData]) -> dict[int, dict[str, list]]:
-    """Per person, per view: [u, v, visible] with visible 0 = out of frame, 1 = occluded,
-    2 = visible (depth-tested against the rendered depth, see datagen/people/keypoints.py)."""
-    return people_keypoints2d(spec.persons, spec.cameras, [v.depth for v in views])
-
-
-def scene_record(spec: SceneSpec, views: list[ViewData]) -> dict[str, Any]:
-    record = spec.to_json()
-    kp = keypoints2d(spec, views)
-    for person in record["persons"]:
-        person["keypoints2d"] = kp[person["id"]]
-    record["covisibility"] = covisibility(spec.cameras, [v.depth for v in views]).round(4).tolist()
-    from datagen.rooms.lighting import clipped_share  # exposure check, docs/rooms.md
-
-    for view_record, view in zip(record["views"], views):
-        view_record["clipped_share"] = round(clipped_share(view.rgb), 5)
-    return record
+EXECUTORS = ("local", "ray")
 
 
 def manifest_extra() -> dict[str, Any]:
@@ -68,15 +40,12 @@ def manifest_extra() -> dict[str, Any]:
 
 
 def generator_info() -> dict[str, str]:
+    """What made the data: hamgen's, Blender's and Anny's versions and the seed-stream scheme
+    (:data:`datagen.seeds.SEED_SCHEME`), any of which changes the scenes of a seed."""
     from datagen.blender.renderer import blender_version
 
     return {"version": datagen.__version__, "blender": blender_version(),
-            "anny": humans.ANNY_VERSION}
-
-
-def shard_scenes(recipe: Recipe, shard: int) -> range:
-    start = shard * recipe.scenes_per_shard
-    return range(start, min(start + recipe.scenes_per_shard, recipe.scenes))
+            "anny": humans.ANNY_VERSION, "seed_scheme": SEED_SCHEME}
 
 
 def shard_is_complete(out: Path, shard: int) -> bool:
@@ -107,69 +76,6 @@ def _check_recipe_lock(out: Path, recipe: Recipe, force: bool) -> None:
     atomic_write_json(lock, {"recipe_sha256": recipe.sha256(), "recipe": recipe.to_dict()})
 
 
-class SceneFailure(GenerateError):
-    """One scene that could not be built or rendered; names its index and seed."""
-
-    def __init__(self, index: int, seed: int, error: str) -> None:
-        super().__init__(f"scene {index} (scene seed {seed}) failed: {error}")
-        self.index, self.seed, self.error = index, seed, error
-
-
-def render_scene(recipe: Recipe, index: int, renderer) -> SceneData:
-    """Build and render scene ``index``: a pure function of (recipe, index)."""
-    try:
-        spec = build_scene(recipe, index)
-        views = renderer.render(spec)
-        return SceneData(index=index, record=scene_record(spec, views), views=views)
-    except Exception as exc:
-        raise SceneFailure(index, scene_seed(recipe.seed, index),
-                           f"{type(exc).__name__}: {exc}") from exc
-
-
-def render_shard(recipe: Recipe, out: Path, shard: int, renderer,
-                 on_scene_start: Callable[[int], None] = lambda index: None,
-                 on_scene: Callable[[int, int, float], None] = lambda index, views, s: None,
-                 ) -> dict[str, Any]:
-    """Render shard ``shard`` into ``out`` (temp name, renamed when complete, then its sidecar);
-    returns the sidecar. ``on_scene(index, views, seconds)`` follows each scene."""
-    writer = ShardWriter(out, shard)
-    try:
-        for index in shard_scenes(recipe, shard):
-            on_scene_start(index)
-            t0 = time.perf_counter()
-            scene = render_scene(recipe, index, renderer)
-            writer.add(scene)
-            on_scene(index, len(scene.views), time.perf_counter() - t0)
-    except BaseException:
-        writer.abort()
-        raise
-    return writer.close()
-
-
-def render_one_scene(recipe: Recipe, out: str | Path, index: int, *, rgb: bool = True) -> Path:
-    """Render scene ``index`` alone, in this process, into ``out/scenes/scene-NNNNNNN.tar``
-    (same members as in a shard): for re-rendering the scene a failure report names."""
-    from datagen.blender.renderer import BlenderRenderer, render_settings
-
-    if not 0 <= index < recipe.scenes:
-        raise GenerateError(f"--scene {index} is outside the recipe's scenes 0..{recipe.scenes - 1}")
-    folder = Path(out) / "scenes"
-    folder.mkdir(parents=True, exist_ok=True)
-    renderer = BlenderRenderer(render_settings(recipe.render, rgb=rgb))
-    path = folder / f"{scene_key(index)}.tar"
-    writer = ShardWriter(folder, index, path=path)
-    try:
-        writer.add(render_scene(recipe, index, renderer))
-    except BaseException:
-        writer.abort()
-        raise
-    writer.close()
-    return path
-
-
-EXECUTORS = ("local", "ray")
-
-
 def generate(recipe: Recipe, out: str | Path, *, force: bool = False, rgb: bool = True,
              shards: range | None = None, workers: int = 1, executor: str = "local",
              ray_address: str | None = None, progress: Progress | None = None,
@@ -181,8 +87,6 @@ def generate(recipe: Recipe, out: str | Path, *, force: bool = False, rgb: bool 
     ``ray_address``. Complete shards are skipped; each failed scene is reported (index and seed)
     after the other shards are done, as one :class:`GenerateError`.
     """
-    from datagen.pipeline import executors
-
     out = Path(out)
     shards = range(recipe.num_shards) if shards is None else shards
     if shards.start < 0 or shards.stop > recipe.num_shards or len(shards) == 0:
@@ -210,7 +114,7 @@ def generate(recipe: Recipe, out: str | Path, *, force: bool = False, rgb: bool 
     if progress is None:
         progress = Progress(sum(len(shard_scenes(recipe, s)) for s in pending),
                             views_per_scene=recipe.cameras.views, log_dir=log_dir)
-    failures: list[executors.Failure] = []
+    failures: list[Failure] = []
     try:
         if not pending:
             pass

@@ -1,0 +1,197 @@
+"""The work itself, the same in every executor: one scene (spec -> render -> :class:`SceneData`)
+and one shard (its scenes -> tar + sidecar), reported as :mod:`datagen.pipeline.events`.
+
+The renderer is anything shaped like :class:`Renderer`: in a worker the Blender one, reused
+across shards by a :class:`RenderSession`; in tests a fake.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import resource
+import time
+import traceback
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, ClassVar, Protocol, runtime_checkable
+
+from datagen.dataset.covisibility import covisibility
+from datagen.dataset.shards import SceneData, ShardWriter, ViewData, scene_key
+from datagen.people.keypoints import keypoints2d as people_keypoints2d
+from datagen.pipeline.errors import GenerateError, SceneFailure
+from datagen.pipeline.events import (
+    Event,
+    Failure,
+    SceneDone,
+    SceneStarted,
+    ShardDone,
+    ShardEnd,
+    ShardFailed,
+    ShardTask,
+)
+from datagen.recipe import Recipe, recipe_from_dict
+from datagen.rooms.lighting import clipped_share
+from datagen.scene import build_scene, scene_seed
+from datagen.spec import SceneSpec
+
+
+class StageTimings(Protocol):
+    """A dataclass of wall/CPU seconds per render stage (``build_s``, ``rgb_s``, ``data_s``,
+    ``read_s``, ...), accumulated until it is replaced by a fresh instance."""
+
+    __dataclass_fields__: ClassVar[dict[str, Any]]
+
+
+@runtime_checkable
+class Renderer(Protocol):
+    """What the work needs of a renderer (:class:`datagen.blender.renderer.BlenderRenderer` is
+    one): the views of a scene, each with (H, W, 3) uint8 ``rgb``, (H, W) float32 planar
+    ``depth`` (0 = no hit), (H, W) uint16 ``inst`` and ``body``, (H, W, 6) float32 ``dp``, in
+    the order of ``spec.cameras``; and its stage timings so far."""
+
+    timings: StageTimings
+
+    def render(self, spec: SceneSpec) -> list[ViewData]: ...
+
+
+RendererFactory = Callable[[Recipe, bool], Renderer]
+
+
+def blender_renderer(recipe: Recipe, rgb: bool) -> Renderer:
+    """The Blender renderer for the recipe's ``render`` section (``rgb=False``: data passes only)."""
+    from datagen.blender.renderer import BlenderRenderer, render_settings
+
+    return BlenderRenderer(render_settings(recipe.render, rgb=rgb))
+
+
+class RenderSession:
+    """One renderer for a worker process, made again only when the render settings change."""
+
+    def __init__(self, make_renderer: RendererFactory = blender_renderer) -> None:
+        self._make_renderer = make_renderer
+        self._key: str | None = None
+        self._renderer: Renderer | None = None
+
+    def renderer(self, recipe: Recipe, rgb: bool) -> Renderer:
+        key = json.dumps([recipe.to_dict()["render"], rgb], sort_keys=True)
+        if key != self._key or self._renderer is None:
+            self._renderer = self._make_renderer(recipe, rgb)
+            self._key = key
+        return self._renderer
+
+    def take_timings(self) -> dict[str, float]:
+        """Render timings since the last call, in seconds by stage."""
+        if self._renderer is None:
+            return {}
+        timings = dataclasses.asdict(self._renderer.timings)
+        self._renderer.timings = type(self._renderer.timings)()
+        return timings
+
+
+def memory_mb() -> tuple[float, float]:
+    """(current resident set, peak resident set) of this process, in MiB."""
+    rss = peak = 0.0
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    rss = int(line.split()[1]) / 1024
+                elif line.startswith("VmHWM:"):
+                    peak = int(line.split()[1]) / 1024
+    except OSError:  # not Linux: ru_maxrss is KiB on Linux, bytes on macOS; peak only
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / (1024 * 1024)
+        rss = peak
+    return rss, peak
+
+
+# ---------------------------------------------------------------------------------- one scene
+
+
+def keypoints2d(spec: SceneSpec, views: list[ViewData]) -> dict[int, dict[str, list]]:
+    """Per person, per view: [u, v, visible] with visible 0 = out of frame, 1 = occluded,
+    2 = visible (depth-tested against the rendered depth, see datagen/people/keypoints.py)."""
+    return people_keypoints2d(spec.persons, spec.cameras, [v.depth for v in views])
+
+
+def scene_record(spec: SceneSpec, views: list[ViewData]) -> dict[str, Any]:
+    """The scene JSON: the spec's record plus what is measured on the render (2D keypoints,
+    the (N, N) view co-visibility, each view's clipped share for the exposure check of
+    docs/rooms.md)."""
+    record = spec.to_json()
+    kp = keypoints2d(spec, views)
+    for person in record["persons"]:
+        person["keypoints2d"] = kp[person["id"]]
+    record["covisibility"] = covisibility(spec.cameras, [v.depth for v in views]).round(4).tolist()
+    for view_record, view in zip(record["views"], views):
+        view_record["clipped_share"] = round(clipped_share(view.rgb), 5)
+    return record
+
+
+def render_scene(recipe: Recipe, index: int, renderer: Renderer) -> SceneData:
+    """Build and render scene ``index``: a pure function of (recipe, index). Any error is
+    raised as :class:`SceneFailure` naming the scene and its seed."""
+    try:
+        spec = build_scene(recipe, index)
+        views = renderer.render(spec)
+        return SceneData(index=index, record=scene_record(spec, views), views=views)
+    except Exception as exc:
+        raise SceneFailure(index, scene_seed(recipe.seed, index),
+                           f"{type(exc).__name__}: {exc}") from exc
+
+
+def render_one_scene(recipe: Recipe, out: str | Path, index: int, *, rgb: bool = True,
+                     renderer: Renderer | None = None) -> Path:
+    """Render scene ``index`` alone, in this process, into ``out/scenes/scene-NNNNNNN.tar``
+    (same members as in a shard): for re-rendering the scene a failure report names."""
+    if not 0 <= index < recipe.scenes:
+        raise GenerateError(f"--scene {index} is outside the recipe's scenes 0..{recipe.scenes - 1}")
+    folder = Path(out) / "scenes"
+    folder.mkdir(parents=True, exist_ok=True)
+    renderer = blender_renderer(recipe, rgb) if renderer is None else renderer
+    path = folder / f"{scene_key(index)}.tar"
+    with ShardWriter(folder, index, path=path) as writer:
+        writer.add(render_scene(recipe, index, renderer))
+    return path
+
+
+# ---------------------------------------------------------------------------------- one shard
+
+
+def shard_scenes(recipe: Recipe, shard: int) -> range:
+    """The global scene indices of shard ``shard``."""
+    start = shard * recipe.scenes_per_shard
+    return range(start, min(start + recipe.scenes_per_shard, recipe.scenes))
+
+
+def render_shard(recipe: Recipe, out: Path, shard: int, renderer: Renderer,
+                 send: Callable[[Event], None] = lambda event: None) -> dict[str, Any]:
+    """Render shard ``shard`` into ``out`` (temp name, renamed when complete, then its sidecar);
+    returns the sidecar. Sends :class:`SceneStarted` and :class:`SceneDone` for each scene; a
+    failing scene raises :class:`SceneFailure` and leaves no file of the shard."""
+    writer = ShardWriter(out, shard)
+    try:
+        for index in shard_scenes(recipe, shard):
+            send(SceneStarted(shard, index))
+            t0 = time.perf_counter()
+            scene = render_scene(recipe, index, renderer)
+            writer.add(scene)
+            rss, peak = memory_mb()
+            send(SceneDone(shard, index, len(scene.views), time.perf_counter() - t0, rss, peak))
+    except BaseException:
+        writer.abort()
+        raise
+    return writer.close()
+
+
+def run_task(session: RenderSession, task: ShardTask, send: Callable[[Event], None]) -> ShardEnd:
+    """Render one shard task with the session's renderer, sending the scenes' events; returns
+    the shard's final event (the caller sends it)."""
+    recipe = recipe_from_dict(task.recipe)
+    try:
+        info = render_shard(recipe, Path(task.out), task.shard,
+                            session.renderer(recipe, task.rgb), send)
+    except SceneFailure as exc:
+        traceback.print_exc()  # into the worker's log: the report names the scene, this says where
+        return ShardFailed(Failure.of(recipe, task.shard, exc.index, exc.error))
+    return ShardDone(task.shard, info, session.take_timings())
