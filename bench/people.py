@@ -12,8 +12,6 @@ import os
 import statistics
 import time
 
-import numpy as np
-
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -24,25 +22,27 @@ def main() -> None:
     from datagen.blender import bpy_helpers as bh
     from datagen.blender.person_builder import person_objects
     from datagen.humans import body_model
-    from datagen.people.person import build_local_person, height_table, sample_look
+    from datagen.people.catalogue import STANDING_FAMILIES
+    from datagen.people.person import height_table, library_person, sample_look
     from datagen.people.placement import place_persons
-    from datagen.people.poses import STANDING_FAMILIES, library_pose
     from datagen.recipe import Recipe
     from datagen.scene import _sample_room
+    from datagen.seeds import Seeds
 
     t0 = time.perf_counter()
     body = body_model()
     height_table(body)
     print(f"load: body model + height table {time.perf_counter() - t0:.2f} s")
     recipe = Recipe()
-    rng = np.random.default_rng(0)
+    people = Seeds(0)
     spec_s, blender_s = [], []
     scene = bh.reset_scene()
     for i in range(args.persons):
         t0 = time.perf_counter()
-        look = sample_look(rng, body, recipe.persons)
+        seeds = people.child("person", i)
+        look = sample_look(seeds, body, recipe.persons)
         family = STANDING_FAMILIES[i % len(STANDING_FAMILIES)]
-        person = build_local_person(body, look, library_pose(family, rng)).placed(1, (0, 0), 0)
+        person = library_person(body, look, family, seeds.rng("pose")).placed(1, (0, 0), 0)
         t1 = time.perf_counter()
         for obj in person_objects(person):
             bh.link(obj, scene)
@@ -57,10 +57,10 @@ def main() -> None:
 
     place_s, build_s = [], []
     for i in range(args.scenes):
-        rng = np.random.default_rng(100 + i)
-        room = _sample_room(recipe, rng)
+        seeds = Seeds(100 + i)
+        room = _sample_room(recipe, seeds.child("room"))
         t0 = time.perf_counter()
-        persons = place_persons(recipe, room, rng, body, count=5)
+        persons = place_persons(recipe, room, seeds.child("persons"), body, count=5)
         t1 = time.perf_counter()
         scene = bh.reset_scene()
         for person in persons:

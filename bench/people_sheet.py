@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw
 
+# The order the tiles cycle through the catalogue's pose families.
 FAMILIES = ("standing", "walking", "sitting", "reaching", "waving", "leaning", "crouching",
             "lying")
 
@@ -58,28 +59,29 @@ def _frame_camera(points, width, height):
 
 def persons_sheet(count: int, seed: int, tile: tuple[int, int]):
     from datagen.humans import body_model
-    from datagen.people.person import build_local_person, sample_look
+    from datagen.people.person import library_person, sample_look
     from datagen.people.placement import place_persons
-    from datagen.people.poses import library_pose
     from datagen.recipe import Recipe
+    from datagen.seeds import Seeds
     from datagen.spec import SceneSpec
 
     body = body_model()
     recipe = Recipe()
     tiles = []
     for i in range(count):
-        rng = np.random.default_rng([seed, i])
+        seeds = Seeds(seed).child("tile", i)
         family = FAMILIES[i % len(FAMILIES)]
         room = _studio(family == "sitting")
         if family == "sitting":
             sit = dataclasses.replace(recipe, persons=dataclasses.replace(
                 recipe.persons, sitting_prob=1.0))
-            person = place_persons(sit, room, rng, body, count=1)[0]
+            person = place_persons(sit, room, seeds, body, count=1)[0]
         else:
-            look = sample_look(rng, body, recipe.persons)
-            local = build_local_person(body, look, library_pose(family, rng),
-                                       loose_ok=family not in ("crouching", "lying"))
-            person = local.placed(1, (0.0, 0.3), -np.pi / 2 + rng.uniform(-0.5, 0.5))
+            person_seeds = seeds.child("person", 1)
+            look = sample_look(person_seeds, body, recipe.persons)
+            local = library_person(body, look, family, person_seeds.rng("pose"))
+            yaw = -np.pi / 2 + person_seeds.rng("placement").uniform(-0.5, 0.5)
+            person = local.placed(1, (0.0, 0.3), yaw)
         pts = np.concatenate([m.vertices for m in person.meshes])
         cam = _frame_camera(pts, *tile)
         spec = SceneSpec(index=i, seed=seed, room=room, persons=[person], cameras=[cam])

@@ -1,6 +1,5 @@
 """People: phenotype priors, skin, garments and hair meshes, the pose library."""
 
-import dataclasses
 
 import numpy as np
 import pytest
@@ -9,7 +8,8 @@ import trimesh
 from datagen.humans import body_model
 from datagen.people import garments as gm
 from datagen.people import hair as hr
-from datagen.people.person import build_local_person, height_table, sample_look
+from datagen.people.catalogue import SHELL_KINDS, hair_style
+from datagen.people.person import build_local_person, height_table, look_of, sample_look
 from datagen.people.phenotypes import (
     AGE_YEARS,
     age_value,
@@ -26,7 +26,9 @@ from datagen.people.poses import (
 )
 from datagen.people.regions import body_regions, vertex_normals
 from datagen.people.retarget import anny_world_rotations
+from datagen.people.shells import drape, shell
 from datagen.recipe import PersonsRecipe
+from datagen.seeds import Seeds
 
 
 @pytest.fixture(scope="module")
@@ -115,31 +117,35 @@ def test_no_body_vertex_pokes_through_its_garment(body, family):
     regions = body_regions(body)
     v, n = _posed(body, family, seed=len(family))
     rng = np.random.default_rng(len(family))
-    kinds = ["tshirt", "long_sleeve", "tank", "jacket", "trousers", "shorts", "skirt_fitted",
-             "shoes", "dress_top"]
-    # The thickest offsets fold most in creases (armpits, inner elbows, crotch, toes): every
-    # covered vertex off the cut edge, none may poke out.
-    for kind in kinds:
-        mask = gm.region_mask(regions, kind, rng)
-        part = gm.shell(kind, v, n, regions, body.face_uv, mask, gm.THICKNESS[kind][1],
-                        gm.fabric(rng), gm.SMOOTHING.get(kind, 2))
+    # Every tight piece of the catalogue (tops, bottoms, shoes, a dress's top, the fitted skirt)
+    # at its thickest: the thickest offsets fold most in creases (armpits, inner elbows, crotch,
+    # toes). Every covered vertex off the cut edge; none may poke out.
+    assert len(SHELL_KINDS) == 9
+    for kind in SHELL_KINDS:
+        cut = gm.sample_cut(rng, kind.coverage)
+        mask = gm.coverage_mask(regions, cut)
+        part = shell(kind.name, v, n, regions, body.face_uv, mask, kind.thickness[1],
+                     gm.fabric(rng), kind.smoothing)
         idx = np.flatnonzero(_interior(regions, mask))
         bad = _uncovered(v, n, idx, part)
-        assert len(bad) == 0, (f"{family}/{kind}: {len(bad)} of {len(idx)} body vertices poke "
-                               f"out ({_where(regions, bad)})")
-    # Hair as hair_parts grows it (no normal smoothing), at its thickest: the scalp shell of the
+        assert len(bad) == 0, (f"{family}/{kind.name}: {len(bad)} of {len(idx)} body vertices "
+                               f"poke out ({_where(regions, bad)})")
+    # Hair as build_hair grows it (no normal smoothing), at its thickest: the scalp shell of the
     # short styles, and long hair's scalp + nape.
     scalp = hr.scalp_mask(regions, 0.045)
-    for name, mask, thick in (("hair", scalp, 0.016),
-                              ("hair_long", scalp | hr.nape_mask(regions, rng), 0.024)):
-        part = gm.shell(name, v, n, regions, body.face_uv, mask, thick, gm.fabric(rng))
+    nape = hr.nape_mask(regions, rng.uniform(*hr.NAPE_DROP), rng.uniform(*hr.NAPE_HALF_WIDTH))
+    thickest = hr.THICKNESS[1]
+    fuller = hair_style("long").extra_thickness
+    for name, mask, thick in (("hair", scalp, thickest),
+                              ("hair_long", scalp | nape, thickest + fuller)):
+        part = shell(name, v, n, regions, body.face_uv, mask, thick, gm.fabric(rng))
         idx = np.flatnonzero(_interior(regions, mask))
         bad = _uncovered(v, n, idx, part)
         assert len(bad) == 0, (f"{family}/{name}: {len(bad)} of {len(idx)} body vertices poke "
                                f"out ({_where(regions, bad)})")
     if family in ("standing", "walking", "leaning"):
-        part = gm.drape("skirt", v, regions, hem_s=0.5, thickness=0.006, flare=0.05,
-                        material=gm.fabric(rng))
+        part = drape("skirt", v, regions, hem_s=0.5, thickness=0.006, flare=0.05,
+                     material=gm.fabric(rng))
         lm = regions.landmarks
         covered = ((regions.segment == "torso") & (regions.pos[:, 2] <= lm["waist_z"])) | (
             ~np.isnan(regions.leg_s) & (regions.leg_s <= 0.5))
@@ -156,15 +162,17 @@ def test_garments_and_hair_are_separate_meshes_with_uv_and_material(body):
     rng = np.random.default_rng(3)
     seen_garments, seen_hair = set(), set()
     cfg = PersonsRecipe()
-    for _ in range(30):
-        look = sample_look(rng, body, cfg)
+    people = Seeds(3)
+    for i in range(30):
+        look = sample_look(people.child("person", i), body, cfg)
         seen_garments |= set(look.outfit.names())
-        seen_hair.add(look.hair)
+        seen_hair.add(look.hair.style)
     assert {"trousers", "shoes"} <= seen_garments and len(seen_garments) >= 7
     assert len(seen_hair) >= 4
-    for style in ("short", "long", "ponytail", "bun", "bald"):
-        look = dataclasses.replace(sample_look(rng, body, cfg), hair=style,
-                                   outfit=gm.Outfit("tshirt", "skirt", False, True))
+    for k, style in enumerate(("short", "long", "ponytail", "bun", "bald")):
+        seeds = people.child("styled", k)
+        look = look_of(seeds, sample_look(seeds, body, cfg).phenotype,
+                       gm.Outfit("tshirt", "skirt", False, True), style)
         person = build_local_person(body, look, library_pose("standing", rng))
         roles = [m.role for m in person.meshes]
         assert roles[0] == "body" and roles.count("body") == 1

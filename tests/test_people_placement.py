@@ -88,10 +88,11 @@ def _check_scene(room, persons, furniture=()):
 
 def _place_six_and_check(seed: int) -> int:
     """One seeded room with six people, checked; returns how many were placed."""
-    rng = np.random.default_rng(seed)
+    seeds = Seeds(seed)
+    rng = seeds.rng("room")
     room = box_room((rng.uniform(4.5, 7.0), rng.uniform(4.0, 6.0), 2.6), MAT, MAT, MAT,
                     100.0, (1.0, 1.0, 1.0))
-    persons = place_persons(Recipe(), room, rng, body_model(), count=6)
+    persons = place_persons(Recipe(), room, seeds.child("persons"), body_model(), count=6)
     assert len(persons) == 6
     _check_scene(room, persons)
     return len(persons)
@@ -141,9 +142,8 @@ def test_sitters_sit_on_seats_and_nobody_enters_furniture():
 
 def test_standing_people_face_into_the_room_and_spread_out():
     body = body_model()
-    rng = np.random.default_rng(11)
     room = box_room((6.0, 5.0, 2.7), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
-    persons = place_persons(Recipe(), room, rng, body, count=6)
+    persons = place_persons(Recipe(), room, Seeds(11), body, count=6)
     xy = np.array([p.position for p in persons])
     assert np.ptp(xy, axis=0).min() > 1.0, "spread over the room"
     toward = -xy / np.linalg.norm(xy, axis=1, keepdims=True)

@@ -1,18 +1,17 @@
 """Dressed people through Blender: body mask inside the instance mask, smaller where clothes
 or hair cover the body; keypoint visibility from the rendered depth."""
 
-import dataclasses
-
 import numpy as np
 import pytest
 
 from datagen.humans import body_model
 from datagen.people import garments as gm
 from datagen.people.keypoints import keypoint_visibility
-from datagen.people.person import build_local_person, sample_look
+from datagen.people.person import build_local_person, look_of, sample_look
 from datagen.people.poses import library_pose
 from datagen.recipe import PersonsRecipe
 from datagen.scene import box_room
+from datagen.seeds import Seeds
 from datagen.spec import CameraSpec, Material, SceneSpec, intrinsics, look_at_cam2world
 
 pytestmark = pytest.mark.blender
@@ -22,12 +21,11 @@ MAT = Material((0.5, 0.5, 0.5), (0.4, 0.4, 0.4), 0.2, 0.6)
 
 def _scene(outfit, hair, xs=(0.0,)):
     body = body_model()
-    rng = np.random.default_rng(5)
     persons = []
     for pid, x in enumerate(xs, start=1):
-        look = dataclasses.replace(sample_look(rng, body, PersonsRecipe()), outfit=outfit,
-                                   hair=hair)
-        local = build_local_person(body, look, library_pose("standing", rng))
+        seeds = Seeds(5).child("person", pid)
+        look = look_of(seeds, sample_look(seeds, body, PersonsRecipe()).phenotype, outfit, hair)
+        local = build_local_person(body, look, library_pose("standing", seeds.rng("pose")))
         persons.append(local.placed(pid, (x, 0.6), -np.pi / 2))  # facing the camera (-Y)
     eye = np.array([0.0, -1.6, 1.0])
     cam = CameraSpec("v00", W, H, intrinsics(W, H, 65.0),

@@ -14,11 +14,18 @@ from Blender's Python (``pip install -e .`` with Blender's interpreter). The sid
   ``datagen.blender.annotations``); render that layer alone to get the dataset's maps.
 
 Everything is built by the pipeline's own code (``datagen.people`` and
-``datagen.blender.person_builder``); this module is only properties, operators and panels.
+``datagen.blender.person_builder``), and the menus list the pipeline's catalogues
+(``datagen.people.catalogue``); this module is only properties, operators and panels.
 """
 
 import bpy
 import numpy as np
+
+try:
+    from datagen.people.catalogue import GARMENT_KINDS, HAIR_STYLE_KINDS, POSE_FAMILIES
+except ImportError as exc:  # the add-on is a front end of the hamgen package, not a copy of it
+    raise ImportError("hamgen people needs the hamgen package importable from Blender's Python "
+                      "(pip install -e . with Blender's interpreter)") from exc
 
 bl_info = {
     "name": "hamgen people",
@@ -30,13 +37,11 @@ bl_info = {
     "category": "Add Mesh",
 }
 
-_TOPS = [("NONE", "None", ""), ("tshirt", "T-shirt", ""), ("long_sleeve", "Long sleeve", ""),
-         ("tank", "Tank top", ""), ("jacket", "Jacket", "")]
-_BOTTOMS = [("NONE", "None", ""), ("trousers", "Trousers", ""), ("shorts", "Shorts", ""),
-            ("skirt", "Skirt", "")]
-_HAIR = [(s, s.capitalize(), "") for s in ("short", "long", "ponytail", "bun", "bald")]
-_FAMILIES = [(f, f.capitalize(), "") for f in ("standing", "walking", "sitting", "crouching",
-                                                "reaching", "waving", "leaning", "lying")]
+_NONE = ("NONE", "None", "")
+_TOPS = [_NONE] + [(g.name, g.label, "") for g in GARMENT_KINDS if g.slot == "top"]
+_BOTTOMS = [_NONE] + [(g.name, g.label, "") for g in GARMENT_KINDS if g.slot == "bottom"]
+_HAIR = [(h.name, h.label, "") for h in HAIR_STYLE_KINDS]
+_FAMILIES = [(f.name, f.label, "") for f in POSE_FAMILIES]
 
 
 class HamgenPersonSettings(bpy.types.PropertyGroup):
@@ -72,31 +77,27 @@ def build_person(settings: dict, person_id: int = 1, location=(0.0, 0.0, 0.0)):
     from datagen.humans import body_model
     from datagen.people import garments as gm
     from datagen.people.amass import load_amass
-    from datagen.people.person import Look, build_local_person
-    from datagen.people.phenotypes import Phenotype, age_years, sample_skin
-    from datagen.people.poses import library_pose
+    from datagen.people.person import build_local_person, library_person, look_of
+    from datagen.people.phenotypes import Phenotype, age_years
+    from datagen.seeds import Seeds
 
     body = body_model()
     values = {k: float(settings[k]) for k in body.phenotype_labels}
     years = age_years(values["age"])
     group = "child" if years < 18 else ("elder" if years >= 70 else "adult")
     rest_height = float(np.ptp(body.rest(values).vertices[:, 2]))
-    rng = np.random.default_rng(int(settings["seed"]))
+    seeds = Seeds(int(settings["seed"]))
     dress = bool(settings["dress"])
     outfit = gm.Outfit(top=None if dress or settings["top"] == "NONE" else settings["top"],
                        bottom=None if dress or settings["bottom"] == "NONE" else settings["bottom"],
                        dress=dress, shoes=bool(settings["shoes"]))
-    look = Look(Phenotype(values, group, years, rest_height), sample_skin(rng), outfit,
-                settings["hair"], int(rng.integers(2**63)))
+    look = look_of(seeds, Phenotype(values, group, years, rest_height), outfit, settings["hair"])
     if settings["pose_source"] == "AMASS":
         motion = load_amass(bpy.path.abspath(settings["amass_path"]))
         frame = min(int(settings["amass_frame"]), motion.frames - 1)
-        motion = motion.frame(frame)
-        loose = True
+        local = build_local_person(body, look, motion.frame(frame), loose_ok=True)
     else:
-        motion = library_pose(settings["family"], rng)
-        loose = settings["family"] not in ("sitting", "crouching", "lying")
-    local = build_local_person(body, look, motion, loose_ok=loose)
+        local = library_person(body, look, settings["family"], seeds.rng("pose"))
     return local.placed(person_id, (float(location[0]), float(location[1])),
                         float(np.deg2rad(settings["yaw_deg"])), z=float(location[2]))
 
@@ -215,11 +216,12 @@ class HAMGEN_OT_add_person_menu(bpy.types.Operator):
         from datagen.humans import body_model
         from datagen.people.person import height_table
         from datagen.people.phenotypes import sample_phenotype
+        from datagen.seeds import Seeds
 
-        rng = np.random.default_rng(self.seed)
         body = body_model()
         settings = _settings_dict(context.scene.hamgen_person)
-        settings.update(sample_phenotype(rng, height_table(body)).values, seed=self.seed)
+        phenotype = sample_phenotype(Seeds(self.seed).rng("phenotype"), height_table(body))
+        settings.update(phenotype.values, seed=self.seed)
         coll = add_person(context, settings)
         body_obj = next(o for o in coll.objects if o["hamgen_role"] == "body")
         for obj in context.selected_objects:

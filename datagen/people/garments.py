@@ -1,13 +1,16 @@
-"""Clothing as separate meshes grown from the posed body.
+"""Clothing as separate meshes grown from the posed body, in two steps.
 
-Tight garments (t-shirt, long sleeve, tank, jacket, trousers, shorts, shoes, the fitted variant of
-skirts) are offset shells: the body faces of a region (:mod:`datagen.people.regions`) copied and
-pushed out along the posed vertex normals by the garment's thickness, so they follow any pose
-and carry Anny's UVs for their fabric pattern. Where that offset would leave a body vertex of
-the region outside the shell (creases: armpits, inner elbows, crotch, toes), :func:`fit_shell`
-refits it locally, so no covered body vertex is outside its shell. Loose skirts and dress
-skirts on people who stand are drapes: rings from the waist to the hem, each the outline of the
-hips/legs at that height (angular max radius) plus thickness, flaring outward below the hips.
+:func:`sample_outfit` picks which garments a person wears (one per slot of the catalogue,
+:mod:`datagen.people.catalogue`). Then per garment :func:`sample_garment` draws everything random
+about it (fabric, cut positions, thickness, a skirt's hem and flare) into a
+:class:`GarmentParams`, and :func:`build_garment` turns those parameters and one posed body into
+meshes, drawing nothing: the same parameters dress every pose of the person the same way.
+
+Tight garments (t-shirt, long sleeve, tank, jacket, trousers, shorts, shoes, a dress's top, the
+fitted variant of skirts) are offset shells of the body region they cover, refitted so that no
+covered body vertex is outside them (:mod:`datagen.people.shells`). Skirts and dress skirts on
+people who stand are drapes hanging from the waist; on people who sit, crouch or lie they are the
+fitted shell (both are drawn, the pose picks).
 
 Layering: tops (6-8 mm) are thicker than bottoms (4-5 mm) where they overlap at the waist, the
 jacket is 14-22 mm; shoes 8-14 mm.
@@ -16,15 +19,32 @@ jacket is 14-22 mm; shoes 8-14 mm.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 
 import numpy as np
 
-from datagen.people.regions import BodyRegions
+from datagen.people.catalogue import (
+    BOTTOMS,
+    GARMENT_CATALOGUE,
+    GARMENTS,
+    SKIRT_DRAPE,
+    SKIRT_FITTED,
+    TOPS,
+    Coverage,
+    ShellKind,
+    garment_kind,
+)
+from datagen.people.regions import BodyRegions, BodySurface
+from datagen.people.shells import drape, shell
 from datagen.spec import Material, MeshPart
 
-TOPS = ("tshirt", "long_sleeve", "tank", "jacket")
-BOTTOMS = ("trousers", "shorts", "skirt")
-GARMENTS = TOPS + BOTTOMS + ("dress", "shoes")
+__all__ = [  # GARMENTS, TOPS, BOTTOMS: the catalogue's names, importable from here too
+    "BOTTOMS", "DENIM", "FABRIC_PATTERNS", "GARMENTS", "PALETTE", "TOPS", "Cut", "DrapeParams",
+    "GarmentParams", "Outfit", "ShellParams", "build_garment", "build_shell", "coverage_mask",
+    "dress_person", "fabric", "sample_cut", "sample_garment", "sample_outfit", "sample_shell",
+    "shoe_material",
+]
+
 # Patterns of the fabric shader (datagen/blender/materials.py) used for clothes.
 FABRIC_PATTERNS = ("plain", "stripes", "checks", "noise", "waves")
 
@@ -40,6 +60,8 @@ DENIM = np.array([[0.04, 0.07, 0.16], [0.08, 0.13, 0.26], [0.15, 0.22, 0.35]])
 
 @dataclasses.dataclass(frozen=True)
 class Outfit:
+    """Which garments a person wears (catalogue names)."""
+
     top: str | None  # one of TOPS; None with a dress
     bottom: str | None  # one of BOTTOMS; None with a dress
     dress: bool
@@ -52,20 +74,21 @@ class Outfit:
 
 def sample_outfit(rng: np.random.Generator, gender: float, weights: dict[str, float],
                   ) -> Outfit:
-    """``weights`` (recipe ``persons.garments``) scales how often each garment is chosen."""
-    def pick(options: tuple[str, ...], bias: dict[str, float]) -> str:
-        w = np.array([weights.get(o, 1.0) * bias.get(o, 1.0) for o in options], dtype=float)
+    """``weights`` (recipe ``persons.garments``) scales each garment's catalogue prior."""
+    def prior(name: str) -> float:
+        kind = GARMENT_CATALOGUE[name]
+        return weights.get(name, 1.0) * (kind.prior + kind.feminine * gender)
+
+    def pick(options: tuple[str, ...]) -> str:
+        w = np.array([prior(o) for o in options], dtype=float)
         if w.sum() <= 0:
             w = np.ones(len(options))
         return options[int(rng.choice(len(options), p=w / w.sum()))]
 
-    feminine = gender
-    shoes = rng.random() < weights.get("shoes", 1.0) * 0.9
-    if rng.random() < 0.25 * feminine * weights.get("dress", 1.0):
+    shoes = bool(rng.random() < prior("shoes"))
+    if rng.random() < prior("dress"):
         return Outfit(top=None, bottom=None, dress=True, shoes=shoes)
-    top = pick(TOPS, {"tshirt": 1.5, "long_sleeve": 1.2, "tank": 0.5, "jacket": 0.45})
-    bottom = pick(BOTTOMS, {"trousers": 2.0, "shorts": 0.7, "skirt": 0.2 + 1.0 * feminine})
-    return Outfit(top=top, bottom=bottom, dress=False, shoes=shoes)
+    return Outfit(top=pick(TOPS), bottom=pick(BOTTOMS), dress=False, shoes=shoes)
 
 
 def fabric(rng: np.random.Generator, denim: bool = False) -> Material:
@@ -86,432 +109,125 @@ def fabric(rng: np.random.Generator, denim: bool = False) -> Material:
                             "duty": float(rng.uniform(0.3, 0.6))})
 
 
-def region_mask(regions: BodyRegions, garment: str, rng: np.random.Generator) -> np.ndarray:
-    """(V,) bool: the body vertices a tight garment covers; cut positions vary with ``rng``."""
-    r, lm = regions, regions.landmarks
+def shoe_material(rng: np.random.Generator) -> Material:
+    """Dark, plain and smoother than cloth: a darkened neutral of the palette."""
+    return Material(base_color=tuple(float(c) for c in PALETTE[rng.integers(5)] * 0.6),
+                    noise_color=(0.02, 0.02, 0.02), noise_scale_m=0.003,
+                    roughness=float(rng.uniform(0.3, 0.7)), kind="fabric", pattern="plain")
+
+
+@dataclasses.dataclass(frozen=True)
+class Cut:
+    """The drawn cut positions of one tight shell (ranges: :class:`Coverage`)."""
+
+    coverage: Coverage
+    hem_below: float = 0.0  # upper: metres below the coverage's hem landmark
+    sleeve: float | None = None  # upper: arm_s where the sleeve ends; None: sleeveless
+    leg: float = 0.0  # lower: leg_s of the hem; feet: leg_s of the shoe's top edge
+
+
+@dataclasses.dataclass(frozen=True)
+class ShellParams:
+    name: str  # the mesh's name
+    cut: Cut
+    thickness: float  # metres
+    smoothing: int  # normal smoothing iterations
+
+
+@dataclasses.dataclass(frozen=True)
+class DrapeParams:
+    name: str  # the mesh's name
+    hem_s: float  # hem along the leg (leg_s)
+    thickness: float  # metres
+    flare: float  # metres wider at the hem than the body outline
+
+
+@dataclasses.dataclass(frozen=True)
+class GarmentParams:
+    """Everything drawn about one garment; :func:`build_garment` makes its meshes."""
+
+    kind: str  # catalogue name
+    material: Material  # shared by all its pieces
+    shell: ShellParams | None  # the tight piece (a dress: its top)
+    drape: DrapeParams | None  # its skirt on people who stand
+    fitted: ShellParams | None  # the same skirt on people who sit, crouch or lie
+
+
+def sample_cut(rng: np.random.Generator, coverage: Coverage) -> Cut:
+    if coverage.region != "upper":
+        return Cut(coverage, leg=float(rng.uniform(*coverage.leg)))
+    below = float(rng.uniform(*coverage.hem_drop) + rng.uniform(*coverage.extra_length))
+    sleeve = None
+    if coverage.sleeve is not None and rng.random() < coverage.sleeve_chance:
+        sleeve = float(rng.uniform(*coverage.sleeve))
+    return Cut(coverage, hem_below=below, sleeve=sleeve)
+
+
+def sample_shell(rng: np.random.Generator, kind: ShellKind, name: str | None = None,
+                 ) -> ShellParams:
+    """Cuts and thickness of a tight piece, named ``name`` (default: the kind's name)."""
+    cut = sample_cut(rng, kind.coverage)
+    return ShellParams(name or kind.name, cut, float(rng.uniform(*kind.thickness)),
+                       kind.smoothing)
+
+
+def sample_garment(rng: np.random.Generator, name: str) -> GarmentParams:
+    """Step one: the fabric, cuts and sizes of one garment of the catalogue."""
+    kind = garment_kind(name)
+    if kind.material == "shoe":
+        material = shoe_material(rng)
+    else:
+        material = fabric(rng, denim=bool(rng.random() < kind.denim))
+    piece = sample_shell(rng, kind.shell) if kind.shell is not None else None
+    hanging = fitted = None
+    if kind.skirt is not None:
+        d = SKIRT_DRAPE
+        hanging = DrapeParams(kind.skirt, float(rng.uniform(*d.hem)),
+                              float(rng.uniform(*d.thickness)), float(rng.uniform(*d.flare)))
+        fitted = sample_shell(rng, SKIRT_FITTED, kind.skirt)
+    return GarmentParams(kind.name, material, piece, hanging, fitted)
+
+
+def coverage_mask(regions: BodyRegions, cut: Cut) -> np.ndarray:
+    """(V,) bool: the body vertices a tight shell with these cuts covers."""
+    r, lm, c = regions, regions.landmarks, cut.coverage
     z = r.pos[:, 2]
     torso = r.segment == "torso"
-    arm = ~np.isnan(r.arm_s)
     leg = ~np.isnan(r.leg_s) & ~r.is_("foot")
-    hem_z = lm["hip_z"] - rng.uniform(0.0, 0.04)
-    if garment in ("tshirt", "long_sleeve", "tank", "jacket", "dress_top"):
-        neck = {"tank": 0.08, "jacket": 0.35}.get(garment, 0.18)
-        body = torso & (r.head_weight < neck)
-        if garment == "jacket":
-            body &= z >= hem_z - rng.uniform(0.05, 0.1)
-        elif garment != "dress_top":
-            body &= z >= hem_z
-        else:
-            body &= z >= lm["waist_z"] - 0.03
-        sleeve = {"tshirt": rng.uniform(0.15, 0.3), "long_sleeve": rng.uniform(0.88, 0.96),
-                  "jacket": rng.uniform(0.92, 0.97), "tank": -1.0,
-                  "dress_top": rng.choice([-1.0, rng.uniform(0.1, 0.25)])}[garment]
-        if sleeve < 0:
-            body &= r.upper_arm_weight < 0.2
-            return body
-        return body | (arm & (r.arm_s <= sleeve) & ~r.is_("hand"))
-    if garment in ("trousers", "shorts", "skirt_fitted"):
-        length = {"trousers": rng.uniform(0.9, 0.97), "shorts": rng.uniform(0.22, 0.42),
-                  "skirt_fitted": rng.uniform(0.3, 0.42)}[garment]
-        return (torso & (z <= lm["waist_z"])) | (leg & (r.leg_s <= length))
-    if garment == "shoes":
-        return r.is_("foot") | (leg & (r.leg_s >= rng.uniform(0.93, 0.96)))
-    raise ValueError(f"no region for garment {garment!r}")
+    if c.region == "upper":
+        covered = torso & (r.head_weight < c.neckline) & (z >= lm[c.hem] - cut.hem_below)
+        if cut.sleeve is None:
+            return covered & (r.upper_arm_weight < 0.2)
+        arm = ~np.isnan(r.arm_s)
+        return covered | (arm & (r.arm_s <= cut.sleeve) & ~r.is_("hand"))
+    if c.region == "lower":
+        return (torso & (z <= lm["waist_z"])) | (leg & (r.leg_s <= cut.leg))
+    return r.is_("foot") | (leg & (r.leg_s >= cut.leg))
 
 
-# Normal smoothing iterations: thick or creased garments fold without it.
-SMOOTHING = {"jacket": 6, "shoes": 12}
-THICKNESS = {"tshirt": (0.006, 0.008), "long_sleeve": (0.006, 0.008), "tank": (0.006, 0.007),
-             "dress_top": (0.006, 0.008), "jacket": (0.014, 0.022), "trousers": (0.004, 0.005),
-             "shorts": (0.004, 0.005), "skirt_fitted": (0.005, 0.006), "shoes": (0.008, 0.014)}
+def build_shell(params: ShellParams, material: Material, surface: BodySurface) -> MeshPart:
+    return shell(params.name, surface.vertices, surface.normals, surface.regions, surface.face_uv,
+                 coverage_mask(surface.regions, params.cut), params.thickness, material,
+                 params.smoothing)
 
 
-def _neighbour_mean(faces: np.ndarray, n_vert: int):
-    """(V, V) sparse row-stochastic matrix: the mean over each vertex and its mesh neighbours."""
-    from scipy.sparse import coo_matrix
-
-    a, b = faces.ravel(), faces[:, [1, 2, 0]].ravel()  # every directed face edge
-    rows = np.concatenate([a, b, np.arange(n_vert)])
-    cols = np.concatenate([b, a, np.arange(n_vert)])
-    adj = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n_vert, n_vert)).tocsr()
-    return adj.multiply(1.0 / np.asarray(adj.sum(axis=1))).tocsr()
-
-
-def smooth_normals(normals: np.ndarray, faces: np.ndarray, iterations: int) -> np.ndarray:
-    """Average each vertex normal with its mesh neighbours ``iterations`` times: offsets along
-    smoothed normals do not fold in creases (toe gaps, armpits) the way raw normals do."""
-    adj = _neighbour_mean(faces, len(normals))
-    n = normals
-    for _ in range(iterations):
-        n = adj @ n
-        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
-    return n
-
-
-# How far out (m) along a covered body vertex's normal the garment must cross that line: from
-# the skin itself (no body point outside the shell at all, 5 mm stricter than the tests'
-# tolerance) to a bit less than the tests' 5 cm reach.
-COVER_DEPTH = (0.0, 0.04)
-# Barycentric margin of a line/face crossing that float32 rounding of the mesh cannot undo.
-_HIT_MARGIN = 1e-3
-# Spacing (m) of the points strung along a body normal line to find far shell faces it
-# crosses, and how many faces (centred nearest) each point tries where the faces round the
-# nearest shell vertices show none.
-_STRING = 0.005
-_STRING_FACES = 6
-# How far the shell vertex of a crumpled fan is nudged back from the fan face its body normal
-# line should cross, as a fraction of the way to the middle of that face's far edge: enough to
-# put the line a rounding-proof margin inside the face, little enough not to show.
-_NUDGE = 0.1
-
-
-class _Corners:
-    """A mesh's face corners grouped by vertex: for the corners of vertex ``v``
-    (``start[v]:start[v + 1]``), the face ``face`` and its edge ``j`` -> ``k`` opposite the
-    corner, in winding order, so the edges of one vertex's corners are its fan's boundary."""
-
-    def __init__(self, faces: np.ndarray, n_vert: int):
-        order = np.argsort(faces.ravel(), kind="stable")
-        self.face = order // 3
-        corner = order % 3
-        self.j = faces[self.face, (corner + 1) % 3]
-        self.k = faces[self.face, (corner + 2) % 3]
-        self.start = np.concatenate([[0], np.cumsum(np.bincount(faces.ravel(),
-                                                                minlength=n_vert))])
-
-    def of(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(position in ``rows``, corner index) of every corner of the vertices ``rows``."""
-        start, count = self.start[rows], self.start[rows + 1] - self.start[rows]
-        owner = np.repeat(np.arange(len(rows)), count)
-        first = np.cumsum(count) - count
-        return owner, np.arange(count.sum()) - first[owner] + start[owner]
-
-
-def _fan_angles(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarray,
-                corners: _Corners, c: np.ndarray, idx: np.ndarray) -> np.ndarray:
-    """The signed angle the shell edge of each corner ``idx`` (of vertex ``c``) spans round
-    that vertex's body normal line."""
-    nc = normals[c]
-    a = shell_vertices[corners.j[idx]] - vertices[c]
-    b = shell_vertices[corners.k[idx]] - vertices[c]
-    an, bn = np.einsum("ij,ij->i", a, nc), np.einsum("ij,ij->i", b, nc)
-    return np.arctan2(np.einsum("ij,ij->i", nc, np.cross(a, b)),
-                      np.einsum("ij,ij->i", a, b) - an * bn)
-
-
-def _line_face(o: np.ndarray, d: np.ndarray, tri: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Lines ``o`` + t ``d`` against triangles ``tri`` (M, 3, 3): barycentric u, w, depth t and
-    whether the line crosses the triangle's plane at all (Moller-Trumbore)."""
-    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-    p = np.cross(d, e2)
-    det = np.einsum("ij,ij->i", e1, p)
-    crosses = np.abs(det) > 1e-14
-    inv = 1.0 / np.where(crosses, det, np.inf)
-    sv = o - tri[:, 0]
-    q = np.cross(sv, e1)
-    return (np.einsum("ij,ij->i", sv, p) * inv, np.einsum("ij,ij->i", d, q) * inv,
-            np.einsum("ij,ij->i", e2, q) * inv, crosses)
-
-
-def uncovered(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarray,
-              faces: np.ndarray, centres: np.ndarray, probe: float,
-              depth: tuple[float, float] = COVER_DEPTH) -> np.ndarray:
-    """(len(centres),) bool: which body vertices ``centres`` the shell leaves uncovered, i.e.
-    whose normal line does not cross the shell at a depth in ``depth`` (m out from the vertex).
-    ``vertices``/``normals`` (N, 3): the body under ``shell_vertices`` (N, 3), same indices,
-    ``faces`` the shell's; ``probe``: about where (m out) the shell should be.
-
-    A line counts as crossing if it passes well inside a shell face (of the vertex's own fan,
-    round the shell vertex nearest the probe point, or centred near the line) at a depth in the
-    range, or if the boundary of the vertex's own shell fan winds once round it (so it, and any
-    line within rounding error of it, crosses the fan) and every fan face it touches is at a
-    depth in the range."""
-    corners = _Corners(faces, len(vertices))
-    return _witness(vertices, normals, shell_vertices, faces, corners, centres, probe,
-                    depth) == _NONE
-
-
-_FAN, _NONE = -1, -2  # witnesses besides a face index: the own fan's winding, nothing
-
-
-def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarray,
-             faces: np.ndarray, corners: _Corners, centres: np.ndarray, probe: float,
-             depth: tuple[float, float]) -> np.ndarray:
-    """What shows each line of :func:`uncovered` crossing the shell: the index of a face it
-    passes well inside, ``_FAN`` (the own fan's winding) or ``_NONE``. A witness stays valid
-    while its shell vertices do not move."""
-    from scipy.spatial import cKDTree
-
-    lo, hi = depth
-    m = _HIT_MARGIN
-    n_c, n_vert = len(centres), len(vertices)
-    out = np.full(n_c, _NONE, dtype=np.int64)
-    if not n_c:
-        return out
-
-    def record(todo: np.ndarray, row: np.ndarray, pf: np.ndarray, u, w, t, crosses) -> None:
-        inside = (u >= m) & (w >= m) & (u + w <= 1 - m) & crosses & (t >= lo) & (t <= hi)
-        out[todo[row[inside]]] = pf[inside]  # any of them will do
-
-    # The own fan: a crossing well inside one of its faces, else the winding test.
-    row, idx = corners.of(centres)
-    pc, pf = centres[row], corners.face[idx]
-    u, w, t, crosses = _line_face(vertices[pc], normals[pc], shell_vertices[faces[pf]])
-    record(np.arange(n_c), row, pf, u, w, t, crosses)
-    rest = out[row] == _NONE
-    row, idx, u, w, t, crosses = row[rest], idx[rest], u[rest], w[rest], t[rest], crosses[rest]
-    deep = crosses & (t >= lo) & (t <= hi)
-    touch = crosses & (u >= -m) & (w >= -m) & (u + w <= 1 + m)
-    touched = np.bincount(row[touch], minlength=n_c) > 0
-    off = np.bincount(row[touch & ~deep], minlength=n_c) > 0
-    ang = _fan_angles(vertices, normals, shell_vertices, corners, centres[row], idx)
-    winding = np.bincount(row, ang, minlength=n_c) / (2 * np.pi)
-    out[(np.abs(winding - 1.0) < 0.5) & touched & ~off & (out == _NONE)] = _FAN
-
-    # Where the shell slid sideways: faces round the shell vertex nearest the probe point.
-    todo = np.flatnonzero(out == _NONE)
-    if not len(todo):
-        return out
-    tree = cKDTree(shell_vertices)
-    cen = centres[todo]
-    _, nearest = tree.query(vertices[cen] + probe * normals[cen])
-    row, idx = corners.of(np.asarray(nearest).ravel())
-    pc, pf = cen[row], corners.face[idx]
-    record(todo, row, pf, *_line_face(vertices[pc], normals[pc], shell_vertices[faces[pf]]))
-
-    # Where the shell bridges a crease (a smooth shoe over the toe gaps), the line may first
-    # meet it further away: faces round the shell vertices nearest to points strung along the
-    # line through the depth range (missing a face there only costs a needless refit).
-    todo = np.flatnonzero(out == _NONE)
-    if len(todo):
-        cen = centres[todo]
-        steps = np.arange(lo + 0.5 * _STRING, hi, _STRING)
-        points = vertices[cen][:, None] + steps[None, :, None] * normals[cen][:, None]
-        _, nearest = tree.query(points.reshape(-1, 3))
-        pair = np.unique(np.repeat(np.arange(len(cen)), len(steps)) * n_vert
-                         + np.asarray(nearest).ravel())
-        line, idx = corners.of(pair % n_vert)
-        row = pair[line] // n_vert
-        pc, pf = cen[row], corners.face[idx]
-        record(todo, row, pf, *_line_face(vertices[pc], normals[pc], shell_vertices[faces[pf]]))
-        # Still nothing: the faces centred nearest to those points (slower, finds more).
-        left = out[todo] == _NONE
-        if left.any():
-            todo, points = todo[left], points[left]
-            cen = centres[todo]
-            tri = shell_vertices[faces]
-            _, near = cKDTree(tri.mean(axis=1)).query(points.reshape(-1, 3),
-                                                      k=min(_STRING_FACES, len(faces)))
-            pf = np.asarray(near).reshape(len(cen), -1)
-            row = np.repeat(np.arange(len(cen)), pf.shape[1])
-            pf = pf.ravel()
-            pc = cen[row]
-            record(todo, row, pf, *_line_face(vertices[pc], normals[pc], tri[pf]))
-    return out
-
-
-def fit_shell(vertices: np.ndarray, normals: np.ndarray, smoothed: np.ndarray, faces: np.ndarray,
-              thickness: float, centres: np.ndarray, max_rounds: int = 12,
-              ) -> tuple[np.ndarray, np.ndarray]:
-    """Shell vertex positions (N, 3): ``vertices`` offset by ``thickness`` along the
-    ``smoothed`` normals, refitted where that leaves body vertices ``centres`` uncovered
-    (:func:`uncovered`). Also returns the centres still uncovered after ``max_rounds``.
-
-    In creases smoothed normals slide the shell sideways off the body's normal lines; there the
-    offset turns back to each vertex's own normal (``normals``), eased over two rings of
-    neighbours so the shell stays smooth. That puts the shell vertex on its body normal line,
-    which then crosses the shell unless the fan round it is crumpled (facing offsets folding into
-    each other, or a body mesh already folded by the pose). A crumpled vertex is nudged away
-    from its fan face spanning the widest angle round the line, which then takes the line
-    inside; where that does not do, or the fan is turned inside out all round (an offset deeper
-    than the crease is wide, as between the toes), the offset thins there by halves. Each round
-    re-checks only the lines whose witness (:func:`_witness`) moved."""
-    n_loc = len(vertices)
-    mean = _neighbour_mean(faces, n_loc)
-    corners = _Corners(faces, n_loc)
-    own = np.zeros(n_loc)  # 1: offset along the vertex's own normal
-    thin = np.zeros(n_loc)  # offset halved this many times
-    nudge = np.zeros((n_loc, 3))
-    nudged = np.zeros(n_loc, dtype=bool)  # since it last thinned
-
-    def place() -> np.ndarray:
-        lam, halve = own, thin
-        for _ in range(2):
-            lam, halve = np.maximum(lam, mean @ lam), np.maximum(halve, mean @ halve)
-        direction = (1.0 - lam)[:, None] * smoothed + lam[:, None] * normals
-        direction /= np.maximum(np.linalg.norm(direction, axis=1, keepdims=True), 1e-12)
-        return vertices + (thickness * 0.5 ** halve)[:, None] * direction + nudge
-
-    def ring(indices: np.ndarray) -> np.ndarray:
-        flag = np.zeros(n_loc)
-        flag[indices] = 1.0
-        return (mean @ flag) > 0
-
-    shell_vertices = place()
-    witness = np.full(len(centres), _NONE, dtype=np.int64)
-    todo = np.arange(len(centres))
-    for _ in range(max_rounds):
-        witness[todo] = _witness(vertices, normals, shell_vertices, faces, corners,
-                                 centres[todo], thickness, COVER_DEPTH)
-        bad = centres[witness == _NONE]
-        if not len(bad):
-            break
-        fresh, stuck = bad[own[bad] == 0], bad[own[bad] > 0]
-        own[ring(fresh)] = 1.0
-        if len(stuck):
-            row, idx = corners.of(stuck)
-            ang = _fan_angles(vertices, normals, shell_vertices, corners, stuck[row], idx)
-            order = np.lexsort((-ang, row))
-            widest = order[np.r_[True, row[order][1:] != row[order][:-1]]]
-            can = (ang[widest] > 0) & ~nudged[stuck[row[widest]]]
-            ci, ei = stuck[row[widest[can]]], idx[widest[can]]
-            towards = 0.5 * (shell_vertices[corners.j[ei]] + shell_vertices[corners.k[ei]]) \
-                - vertices[ci]
-            towards -= np.einsum("ij,ij->i", towards, normals[ci])[:, None] * normals[ci]
-            nudge[ci] = -_NUDGE * towards
-            nudged[ci] = True
-            thinned = ring(stuck[row[widest[~can]]])
-            thin[thinned] += 1.0
-            nudged[thinned] = False
-        moved_to = place()
-        moved = (moved_to != shell_vertices).any(axis=1)
-        shell_vertices = moved_to
-        # A face witness moved with any of its corners, a fan witness with any fan vertex.
-        row, idx = corners.of(centres)
-        fan_moved = moved[centres] | (np.bincount(row, moved[corners.j[idx]],
-                                                  minlength=len(centres)) > 0)
-        face = np.maximum(witness, 0)
-        stale = np.where(witness >= 0, moved[faces[face]].any(axis=1), fan_moved)
-        todo = np.flatnonzero(stale | (witness == _NONE))
-    else:
-        witness[todo] = _witness(vertices, normals, shell_vertices, faces, corners,
-                                 centres[todo], thickness, COVER_DEPTH)
-        bad = centres[witness == _NONE]
-    return shell_vertices, bad
-
-
-def shell(name: str, vertices: np.ndarray, normals: np.ndarray, regions: BodyRegions,
-          face_uv: np.ndarray, mask: np.ndarray, thickness: float, material: Material,
-          smoothing: int = 0) -> MeshPart:
-    """The region's body faces, offset outward by ``thickness`` along the posed normals
-    (smoothed ``smoothing`` times over the region), refitted by :func:`fit_shell` so that no
-    body vertex of the region (off its cut edge) is outside the shell."""
-    faces = regions.faces_within(mask)
-    keep = np.zeros(len(vertices), dtype=bool)
-    keep[regions.faces[faces].ravel()] = True
-    used = np.flatnonzero(keep)
-    remap = np.full(len(vertices), -1, dtype=np.int64)
-    remap[used] = np.arange(len(used))
-    local_faces = remap[regions.faces[faces]]
-    offset = normals[used]
-    if smoothing:
-        offset = smooth_normals(offset, local_faces, smoothing)
-    # Vertices on the cut edge are left out: their normal line may leave through the opening.
-    inside = keep.copy()
-    cut = np.ones(len(regions.faces), dtype=bool)
-    cut[faces] = False
-    inside[regions.faces[cut].ravel()] = False
-    verts, _ = fit_shell(vertices[used], normals[used], offset, local_faces, thickness,
-                         remap[np.flatnonzero(inside)])
-    return MeshPart(role="garment", vertices=verts.astype(np.float32),
-                    faces=local_faces.astype(np.int32),
-                    uv=face_uv[faces], material=material, name=name)
-
-
-def drape(name: str, vertices: np.ndarray, regions: BodyRegions, hem_s: float, thickness: float,
-          flare: float, material: Material, rings: int = 14, bins: int = 40) -> MeshPart:
-    """A skirt hanging from the waist to the hem (fraction ``hem_s`` of the leg) around the
-    posed hips and legs, ``flare`` metres wider at the hem than the body outline."""
-    r, lm = regions, regions.landmarks
-    torso_low = (r.segment == "torso") & (r.pos[:, 2] <= lm["waist_z"])
-    legs = ~np.isnan(r.leg_s) & (r.leg_s <= hem_s + 0.12)
-    region = vertices[torso_low | legs]
-    waist_band = vertices[(r.segment == "torso") & (np.abs(r.pos[:, 2] - lm["waist_z"]) < 0.015)]
-    top = float(waist_band[:, 2].mean())
-    hem_band = vertices[~np.isnan(r.leg_s) & (np.abs(r.leg_s - hem_s) < 0.03)]
-    bottom = float(hem_band[:, 2].mean())
-    centre = waist_band[:, :2].mean(axis=0)
-    zs = np.linspace(top, bottom, rings)
-    dz = abs(top - bottom) / (rings - 1)
-    ang = np.arctan2(region[:, 1] - centre[1], region[:, 0] - centre[0])
-    rad = np.linalg.norm(region[:, :2] - centre, axis=1)
-    bin_of = np.floor((ang + np.pi) / (2 * np.pi) * bins).astype(int) % bins
-    radius = np.zeros((rings, bins))
-    for k, zk in enumerate(zs):
-        near = np.abs(region[:, 2] - zk) <= dz
-        prof = np.zeros(bins)
-        np.maximum.at(prof, bin_of[near], rad[near])
-        if (prof > 0).any():  # fill empty bins from their neighbours, circularly
-            good = np.flatnonzero(prof > 0)
-            prof = np.interp(np.arange(bins), good, prof[good], period=bins)
-        # Max over neighbouring bins: the polygon's chords stay outside the body.
-        prof = np.maximum(prof, np.maximum(np.roll(prof, 1), np.roll(prof, -1)))
-        radius[k] = prof
-    widest = int(np.argmax(radius.mean(axis=1)))
-    for k in range(widest + 1, rings):  # hangs: never narrower below the hips
-        radius[k] = np.maximum(radius[k], radius[k - 1])
-    depth = np.clip((np.arange(rings) - widest) / max(rings - 1 - widest, 1), 0.0, 1.0)
-    radius += thickness + flare * depth[:, None] ** 1.5
-    theta = (np.arange(bins) + 0.5) / bins * 2 * np.pi - np.pi
-    verts = np.zeros((rings, bins, 3))
-    verts[..., 0] = centre[0] + radius * np.cos(theta)
-    verts[..., 1] = centre[1] + radius * np.sin(theta)
-    verts[..., 2] = zs[:, None]
-    vid = np.arange(rings * bins).reshape(rings, bins)
-    a, b = vid[:-1], np.roll(vid[:-1], -1, axis=1)
-    c, d = vid[1:], np.roll(vid[1:], -1, axis=1)
-    # Outward winding: going round counter-clockwise seen from above, downwards.
-    faces = np.concatenate([np.stack([a, c, b], -1).reshape(-1, 3),
-                            np.stack([b, c, d], -1).reshape(-1, 3)])
-    u = np.arange(bins + 1) / bins
-    uv_grid = np.stack(np.meshgrid(u, np.linspace(0, 1, rings)), -1)  # (rings, bins+1, 2)
-    ui, ki = np.meshgrid(np.arange(bins), np.arange(rings - 1))
-    ca, cb, cc, cd = (uv_grid[ki, ui], uv_grid[ki, ui + 1], uv_grid[ki + 1, ui],
-                      uv_grid[ki + 1, ui + 1])
-    uv = np.concatenate([np.stack([ca, cc, cb], -2).reshape(-1, 3, 2),
-                         np.stack([cb, cc, cd], -2).reshape(-1, 3, 2)])
-    # Scale UVs to metres of circumference so the pattern period is physical.
-    uv = uv * np.array([2 * np.pi * radius.mean(), abs(top - bottom)])
-    return MeshPart(role="garment", vertices=verts.reshape(-1, 3).astype(np.float32),
-                    faces=faces.astype(np.int32), uv=uv.astype(np.float32), material=material,
-                    name=name)
-
-
-def dress_person(rng: np.random.Generator, outfit: Outfit, vertices: np.ndarray,
-                 normals: np.ndarray, regions: BodyRegions, face_uv: np.ndarray,
-                 loose_ok: bool) -> list[MeshPart]:
-    """The garment meshes of ``outfit`` on one posed body (V, 3) with normals (V, 3);
-    ``loose_ok``: the pose lets a skirt hang (standing families), else skirts are fitted."""
+def build_garment(params: GarmentParams, surface: BodySurface, loose_ok: bool,
+                  ) -> list[MeshPart]:
+    """Step two: the meshes of one garment on one posed body; ``loose_ok``: the pose lets a
+    skirt hang (upright families), else skirts are fitted."""
     parts = []
-
-    def tight(name: str, kind: str, material: Material) -> None:
-        lo, hi = THICKNESS[kind]
-        parts.append(shell(name, vertices, normals, regions, face_uv,
-                           region_mask(regions, kind, rng), float(rng.uniform(lo, hi)), material,
-                           SMOOTHING.get(kind, 2)))
-
-    def skirt(name: str, material: Material) -> None:
-        if loose_ok:
-            parts.append(drape(name, vertices, regions, hem_s=float(rng.uniform(0.3, 0.7)),
-                               thickness=float(rng.uniform(0.006, 0.01)),
-                               flare=float(rng.uniform(0.02, 0.12)), material=material))
-        else:
-            tight(name, "skirt_fitted", material)
-
-    if outfit.dress:
-        mat = fabric(rng)
-        tight("dress_top", "dress_top", mat)
-        skirt("dress_skirt", mat)
-    if outfit.top:
-        tight(outfit.top, outfit.top, fabric(rng))
-    if outfit.bottom == "skirt":
-        skirt("skirt", fabric(rng))
-    elif outfit.bottom:
-        tight(outfit.bottom, outfit.bottom, fabric(rng, denim=outfit.bottom == "trousers"
-                                                   and rng.random() < 0.5))
-    if outfit.shoes:
-        shoe = Material(base_color=tuple(float(c) for c in PALETTE[rng.integers(5)] * 0.6),
-                        noise_color=(0.02, 0.02, 0.02), noise_scale_m=0.003,
-                        roughness=float(rng.uniform(0.3, 0.7)), kind="fabric", pattern="plain")
-        tight("shoes", "shoes", shoe)
+    if params.shell is not None:
+        parts.append(build_shell(params.shell, params.material, surface))
+    if params.drape is not None and loose_ok:
+        d = params.drape
+        parts.append(drape(d.name, surface.vertices, surface.regions, hem_s=d.hem_s,
+                           thickness=d.thickness, flare=d.flare, material=params.material))
+    elif params.fitted is not None:
+        parts.append(build_shell(params.fitted, params.material, surface))
     return parts
+
+
+def dress_person(garments: Sequence[GarmentParams], surface: BodySurface, loose_ok: bool,
+                 ) -> list[MeshPart]:
+    """The meshes of every garment, in order (see :func:`build_garment`)."""
+    return [part for params in garments for part in build_garment(params, surface, loose_ok)]

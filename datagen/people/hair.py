@@ -1,29 +1,62 @@
-"""Hair as meshes: a scalp shell (offset from the posed head like a garment) plus, by style, a
-shell over the nape and upper back (long), a tapered tube (ponytail) or an ellipsoid (bun) that
-ride rigidly on Anny's posed head bone. ``bald`` has no hair mesh.
+"""Hair as meshes, in two steps like garments: :func:`sample_hair` draws a style's colour and cut
+into :class:`HairParams`, :func:`build_hair` turns them and one posed body into meshes without
+drawing anything.
+
+A scalp shell (offset from the posed head like a garment) plus, by style (the catalogue,
+:mod:`datagen.people.catalogue`), a shell over the nape and upper back (long), a tapered tube
+(ponytail) or an ellipsoid (bun) that ride rigidly on Anny's posed head bone. ``bald`` has no
+hair mesh.
 """
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
-from datagen.people.garments import shell
-from datagen.people.regions import BodyRegions
+from datagen.people.catalogue import HAIR_CATALOGUE, HAIR_STYLES, hair_style
+from datagen.people.regions import BodyRegions, BodySurface
+from datagen.people.shells import shell
 from datagen.spec import Material, MeshPart
 
-HAIR_STYLES = ("short", "long", "ponytail", "bun", "bald")
+__all__ = ["HAIR_COLOURS", "HAIR_STYLES", "HairParams", "build_hair", "hair_material",
+           "nape_mask", "sample_hair", "sample_style", "scalp_mask"]
+
 # Linear-RGB hair colours: black, dark/medium brown, auburn, blonde, light blonde, grey, white.
 HAIR_COLOURS = np.array([[0.01, 0.008, 0.006], [0.03, 0.017, 0.01], [0.08, 0.04, 0.02],
                          [0.18, 0.06, 0.02], [0.35, 0.24, 0.1], [0.55, 0.42, 0.22],
                          [0.35, 0.34, 0.33], [0.7, 0.7, 0.68]])
+HAIRLINE = (0.035, 0.055)  # metres above the eyes where the scalp shell starts at the front
+THICKNESS = (0.008, 0.016)  # metres, the scalp shell
+NAPE_DROP = (0.05, 0.15)  # long hair: metres below the shoulder line it reaches down the back
+NAPE_HALF_WIDTH = (0.09, 0.13)  # long hair: metres either side of the spine
+PONYTAIL_LENGTH = (0.14, 0.3)  # metres
+PONYTAIL_RADIUS = (0.025, 0.035)  # metres at the root, 8 mm at the tip
+BUN_SCALE = (0.85, 1.2)  # times a 9 x 8 x 7.6 cm ellipsoid
+
+
+@dataclasses.dataclass(frozen=True)
+class HairParams:
+    """Everything drawn about one person's hair; :func:`build_hair` makes its meshes."""
+
+    style: str  # catalogue name
+    material: Material | None = None  # None: bald
+    hairline: float = 0.0  # metres above the eyes
+    thickness: float = 0.0  # metres, the scalp (and nape) shell
+    nape: tuple[float, float] | None = None  # long: (drop below the shoulders, half width) m
+    ponytail: tuple[float, float] | None = None  # (length, root radius) m
+    bun_scale: float | None = None
 
 
 def sample_style(rng: np.random.Generator, gender: float, group: str,
                  weights: dict[str, float]) -> str:
-    bias = {"short": 1.0 + 1.2 * (1 - gender), "long": 0.15 + 1.3 * gender,
-            "ponytail": 0.1 + 0.7 * gender, "bun": 0.05 + 0.4 * gender,
-            "bald": (0.05 + 0.5 * (group == "elder")) * (1 - gender) + 0.01}
-    w = np.array([bias[s] * weights.get(s, 1.0) for s in HAIR_STYLES])
+    """``weights`` (recipe ``persons.hair``) scales each style's catalogue prior."""
+    def prior(name: str) -> float:
+        s = HAIR_CATALOGUE[name]
+        return (s.prior + s.feminine * gender
+                + (s.masculine + s.elder_masculine * (group == "elder")) * (1 - gender))
+
+    w = np.array([prior(s) * weights.get(s, 1.0) for s in HAIR_STYLES])
     if w.sum() <= 0:
         w = np.ones(len(HAIR_STYLES))
     return HAIR_STYLES[int(rng.choice(len(HAIR_STYLES), p=w / w.sum()))]
@@ -43,6 +76,24 @@ def hair_material(rng: np.random.Generator, group: str) -> Material:
                     roughness=float(rng.uniform(0.3, 0.5)), kind="fabric", pattern="hair")
 
 
+def sample_hair(rng: np.random.Generator, style: str, group: str) -> HairParams:
+    """Step one: colour (by age ``group``) and cut of one person's hair in ``style``."""
+    kind = hair_style(style)
+    if not kind.scalp:
+        return HairParams(style)
+    material = hair_material(rng, group)
+    hairline = float(rng.uniform(*HAIRLINE))
+    thickness = float(rng.uniform(*THICKNESS)) + kind.extra_thickness
+    nape = ponytail = bun = None
+    if kind.nape:
+        nape = (float(rng.uniform(*NAPE_DROP)), float(rng.uniform(*NAPE_HALF_WIDTH)))
+    if kind.attachment == "tube":
+        ponytail = (float(rng.uniform(*PONYTAIL_LENGTH)), float(rng.uniform(*PONYTAIL_RADIUS)))
+    elif kind.attachment == "ellipsoid":
+        bun = float(rng.uniform(*BUN_SCALE))
+    return HairParams(style, material, hairline, thickness, nape, ponytail, bun)
+
+
 def scalp_mask(regions: BodyRegions, hairline: float) -> np.ndarray:
     r, lm = regions, regions.landmarks
     y, z = r.pos[:, 1], r.pos[:, 2]
@@ -54,11 +105,12 @@ def scalp_mask(regions: BodyRegions, hairline: float) -> np.ndarray:
                            | ((y > lm["ear_y"] - 0.01) & (z > lm["ear_z"] - 0.05)))
 
 
-def nape_mask(regions: BodyRegions, rng: np.random.Generator) -> np.ndarray:
-    """The nape and upper back that long hair covers besides the scalp."""
+def nape_mask(regions: BodyRegions, drop: float, half_width: float) -> np.ndarray:
+    """The nape and upper back that long hair covers besides the scalp: down to ``drop`` m
+    below the shoulder line, ``half_width`` m either side of the spine."""
     r, lm = regions, regions.landmarks
-    return (r.pos[:, 1] > 0.0) & (r.pos[:, 2] > lm["shoulder_z"] - rng.uniform(0.05, 0.15)) \
-        & (np.abs(r.pos[:, 0]) < rng.uniform(0.09, 0.13)) & ~np.isin(r.segment, ["head"]) \
+    return (r.pos[:, 1] > 0.0) & (r.pos[:, 2] > lm["shoulder_z"] - drop) \
+        & (np.abs(r.pos[:, 0]) < half_width) & ~np.isin(r.segment, ["head"]) \
         & np.isnan(r.arm_s)
 
 
@@ -111,35 +163,27 @@ def _rigid_part(name: str, verts_rest: np.ndarray, faces: np.ndarray, head_trans
                     uv=uv, material=material, name=name)
 
 
-def hair_parts(rng: np.random.Generator, style: str, group: str, vertices: np.ndarray,
-               normals: np.ndarray, rest_vertices: np.ndarray, regions: BodyRegions,
-               face_uv: np.ndarray, head_transform: np.ndarray) -> list[MeshPart]:
-    """Hair meshes of ``style`` on a posed body; ``head_transform`` (4, 4) maps the person's
-    rest pose to the posed head (Anny's skinning transform of its head bone)."""
-    if style not in HAIR_STYLES:
-        raise ValueError(f"unknown hair style {style!r} (have {', '.join(HAIR_STYLES)})")
-    if style == "bald":
+def build_hair(params: HairParams, surface: BodySurface) -> list[MeshPart]:
+    """Step two: the hair meshes on one posed body (none when bald)."""
+    kind = hair_style(params.style)
+    if not kind.scalp:
         return []
-    mat = hair_material(rng, group)
-    mask = scalp_mask(regions, hairline=float(rng.uniform(0.035, 0.055)))
-    thick = float(rng.uniform(0.008, 0.016))
-    parts = []
-    if style == "long":
-        parts.append(shell("hair_long", vertices, normals, regions, face_uv,
-                           mask | nape_mask(regions, rng), thick + 0.008, mat))
-    else:
-        parts.append(shell("hair_" + style, vertices, normals, regions, face_uv, mask, thick, mat))
-    parts[-1].role = "hair"
-    scalp = rest_vertices[mask]
+    s, mat = surface, params.material
+    mask = scalp_mask(s.regions, params.hairline)
+    covered = mask if params.nape is None else mask | nape_mask(s.regions, *params.nape)
+    scalp_shell = shell("hair_" + params.style, s.vertices, s.normals, s.regions, s.face_uv,
+                        covered, params.thickness, mat)
+    parts = [dataclasses.replace(scalp_shell, role="hair")]
+    scalp = s.rest_vertices[mask]
     back = scalp[np.argmax(scalp[:, 1])]
     crown = scalp[np.argmax(scalp[:, 2])]
-    if style == "ponytail":
+    if params.ponytail is not None:
+        length, radius = params.ponytail
         anchor = back + np.array([0.0, 0.01, 0.02])
-        v, f = _tube(anchor, np.array([0.0, 0.35, -1.0]), float(rng.uniform(0.14, 0.3)),
-                     float(rng.uniform(0.025, 0.035)), 0.008)
-        parts.append(_rigid_part("ponytail", v, f, head_transform, mat))
-    elif style == "bun":
+        v, f = _tube(anchor, np.array([0.0, 0.35, -1.0]), length, radius, 0.008)
+        parts.append(_rigid_part("ponytail", v, f, s.head_transform, mat))
+    if params.bun_scale is not None:
         centre = 0.5 * (back + crown) + np.array([0.0, 0.03, 0.02])
-        v, f = _ellipsoid(centre, np.array([0.045, 0.04, 0.038]) * rng.uniform(0.85, 1.2))
-        parts.append(_rigid_part("bun", v, f, head_transform, mat))
+        v, f = _ellipsoid(centre, np.array([0.045, 0.04, 0.038]) * params.bun_scale)
+        parts.append(_rigid_part("bun", v, f, s.head_transform, mat))
     return parts

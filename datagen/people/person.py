@@ -1,9 +1,14 @@
 """One dressed, posed person in its own frame, then placed in the world.
 
-:func:`build_local_person` draws a phenotype and skin, poses Anny (library family or an AMASS
-frame), grows garments and hair, and normalises the frame: the pelvis (root bone head) above the
-origin, facing -Y, with the lowest point of any mesh at z = 0. :meth:`LocalPerson.placed` turns it
-into a :class:`~datagen.spec.PersonSpec` at a floor position, yaw and height.
+:func:`sample_look` draws everything about a person but the pose, each stage from its own stream
+of the person's :class:`~datagen.seeds.Seeds` node: "phenotype", "skin", "outfit" (which
+garments), ("garment", name) per garment (fabric, cuts, thickness), "hair_style" and "hair"
+(colour, cut); so an extra draw in one stage changes nothing in the others.
+:func:`build_local_person` draws nothing: it poses Anny (library family or an AMASS frame),
+builds the look's garments and hair on that pose, and normalises the frame: the pelvis (root
+bone head) above the origin, facing -Y, with the lowest point of any mesh at z = 0.
+:meth:`LocalPerson.placed` turns it into a :class:`~datagen.spec.PersonSpec` at a floor
+position, yaw and height.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ import numpy as np
 from datagen.humans import BodyModel
 from datagen.people import garments as gm
 from datagen.people import hair as hr
+from datagen.people.catalogue import pose_family
 from datagen.people.phenotypes import (
     HeightTable,
     Phenotype,
@@ -24,8 +30,9 @@ from datagen.people.phenotypes import (
     sample_skin,
 )
 from datagen.people.poses import library_pose
-from datagen.people.regions import body_regions, vertex_normals
+from datagen.people.regions import BodySurface, body_regions, vertex_normals
 from datagen.people.retarget import Motion, anny_world_rotations
+from datagen.seeds import Seeds
 from datagen.spec import Material, MeshPart, PersonSpec
 
 
@@ -42,8 +49,8 @@ class Look:
     phenotype: Phenotype
     skin: Material
     outfit: gm.Outfit
-    hair: str
-    seed: int  # for the garment/hair cut and colour draws
+    garments: tuple[gm.GarmentParams, ...]  # one per ``outfit.names()``, in that order
+    hair: hr.HairParams
 
 
 @dataclasses.dataclass
@@ -85,42 +92,53 @@ class LocalPerson:
             position=(float(xy[0]), float(xy[1])), yaw=float(yaw),
             joints3d=np.asarray(self.joints, float) @ rot.T + shift, meshes=meshes,
             skin_color=self.look.skin.base_color, footprint_radius=radius,
-            pose=pose, clothing=self.look.outfit.names(), hair=self.look.hair, seat=seat,
+            pose=pose, clothing=self.look.outfit.names(), hair=self.look.hair.style, seat=seat,
             body={**ph.to_json(), "skin": {"tone": round(self.look.skin.params["tone"], 3),
                                             "roughness": round(self.look.skin.roughness, 3),
                                             "subsurface": round(self.look.skin.params["subsurface"], 3)}},
         )
 
 
-def sample_look(rng: np.random.Generator, body: BodyModel, cfg) -> Look:
-    """``cfg``: a :class:`~datagen.recipe.PersonsRecipe` (age_mix, garments, hair weights)."""
-    ph = sample_phenotype(rng, height_table(body), dict(cfg.age_mix))
-    skin = sample_skin(rng)
-    outfit = gm.sample_outfit(rng, ph.values["gender"], dict(cfg.garments))
-    style = hr.sample_style(rng, ph.values["gender"], ph.group, dict(cfg.hair))
-    return Look(ph, skin, outfit, style, int(rng.integers(2**63)))
+def sample_look(seeds: Seeds, body: BodyModel, cfg) -> Look:
+    """A person's look from its node ``seeds``; ``cfg``: a :class:`~datagen.recipe.PersonsRecipe`
+    (age_mix, garments, hair weights)."""
+    ph = sample_phenotype(seeds.rng("phenotype"), height_table(body), dict(cfg.age_mix))
+    gender = ph.values["gender"]
+    outfit = gm.sample_outfit(seeds.rng("outfit"), gender, dict(cfg.garments))
+    style = hr.sample_style(seeds.rng("hair_style"), gender, ph.group, dict(cfg.hair))
+    return look_of(seeds, ph, outfit, style)
+
+
+def look_of(seeds: Seeds, phenotype: Phenotype, outfit: gm.Outfit, hair_style: str) -> Look:
+    """The look of a person whose phenotype, outfit and hair style are given: skin, each
+    garment's fabric and cut, and the hair's colour and cut drawn from ``seeds``' streams (the
+    same draws :func:`sample_look` makes)."""
+    garments = tuple(gm.sample_garment(seeds.rng("garment", name), name)
+                     for name in outfit.names())
+    hair = hr.sample_hair(seeds.rng("hair"), hair_style, phenotype.group)
+    return Look(phenotype, sample_skin(seeds.rng("skin")), outfit, garments, hair)
 
 
 def build_local_person(body: BodyModel, look: Look, motion: Motion,
                        loose_ok: bool = True) -> LocalPerson:
-    """Pose, dress and normalise one person (one frame of ``motion``)."""
+    """Pose, dress and normalise one person (one frame of ``motion``); draws nothing.
+    ``loose_ok``: skirts may hang (upright poses)."""
     rest = body.rest(look.phenotype.values)
     rotations = anny_world_rotations(motion, body.bone_labels, body.bone_parents, rest.bone_poses)
     offset = motion.trans[:1] - motion.trans[:1]  # one frame: the root stays at its rest head
     posed = body.pose(rest, rotations, offset)
     verts = posed.vertices[0]
-    normals = vertex_normals(verts, body.faces)
     regions = body_regions(body)
-    rng = np.random.default_rng(look.seed)
+    head = body.bone_labels.index("head")
+    head_transform = posed.bone_poses[0, head] @ np.linalg.inv(rest.bone_poses[head])
+    surface = BodySurface(verts, vertex_normals(verts, body.faces), regions, body.face_uv,
+                          rest.vertices, head_transform)
     skin_part = MeshPart(role="body", vertices=verts.astype(np.float32), faces=body.faces,
                          template=body.template, uv=body.face_uv, part=body.face_part,
                          material=look.skin, name="body")
     parts = [skin_part]
-    parts += gm.dress_person(rng, look.outfit, verts, normals, regions, body.face_uv, loose_ok)
-    head = body.bone_labels.index("head")
-    head_transform = posed.bone_poses[0, head] @ np.linalg.inv(rest.bone_poses[head])
-    parts += hr.hair_parts(rng, look.hair, look.phenotype.group, verts, normals, rest.vertices,
-                           regions, body.face_uv, head_transform)
+    parts += gm.dress_person(look.garments, surface, loose_ok)
+    parts += hr.build_hair(look.hair, surface)
     pelvis = posed.bone_poses[0, 0, :3, 3]
     lowest = min(float(p.vertices[:, 2].min()) for p in parts)
     shift = np.array([-pelvis[0], -pelvis[1], -lowest])
@@ -133,9 +151,10 @@ def build_local_person(body: BodyModel, look: Look, motion: Motion,
                        (float(sv[:, 2].min()), float(sv[:, 1].max())))
 
 
-def library_person(rng: np.random.Generator, body: BodyModel, look: Look, family: str,
-                   loose_ok: bool | None = None) -> LocalPerson:
-    motion = library_pose(family, rng)
-    if loose_ok is None:
-        loose_ok = family in ("standing", "walking", "reaching", "waving", "leaning")
-    return build_local_person(body, look, motion, loose_ok)
+def library_person(body: BodyModel, look: Look, family: str, rng: np.random.Generator,
+                   offsets: dict[str, tuple[float, float, float]] | None = None) -> LocalPerson:
+    """``look`` in a pose of the library ``family`` drawn from ``rng`` (the pose's own stream),
+    with joint ``offsets`` (degrees, see :func:`~datagen.people.poses.sample_angles`); skirts
+    hang when the family is upright."""
+    motion = library_pose(family, rng, offsets=offsets)
+    return build_local_person(body, look, motion, loose_ok=pose_family(family).upright)

@@ -11,6 +11,13 @@ triangles this rules out interpenetration), against every colliding furniture me
 more than ``FURNITURE_TOLERANCE`` inside it, via the closest triangle and its normal), the walls
 (every vertex inside the outline, ``RoomSpec.contains``) and the ceiling. Cheap bounding-box tests
 run first, so most candidates cost one KD-tree query or none.
+
+Random streams, below the persons stage's :class:`~datagen.seeds.Seeds` node: "count", "seats"
+(the order seat places are offered in) and per person ``child("person", pid)``: its look
+(:func:`~datagen.people.person.sample_look`), "placement" (sit or stand, positions and facings
+tried) and one pose stream per pose tried: ("pose", "floor", k) for the k-th pose on free floor
+(family and angles) and ("pose", "seat", k) for the k-th sitting one. A person's draws thus
+never shift another's, nor one stage's another stage's; only the collision checks couple them.
 """
 
 from __future__ import annotations
@@ -22,8 +29,8 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from datagen.humans import BodyModel
-from datagen.people.person import LocalPerson, build_local_person, sample_look
-from datagen.people.poses import FAMILIES, library_pose
+from datagen.people.catalogue import POSE_FAMILIES
+from datagen.people.person import Look, library_person, sample_look
 from datagen.seeds import Seeds
 from datagen.spec import PersonSpec, RoomSpec
 
@@ -32,6 +39,7 @@ FURNITURE_TOLERANCE = 0.01  # how deep a vertex may sit in furniture (seat cushi
 WALL_MARGIN = 0.01
 SEAT_SPACING = 0.6  # metres of seat width per sitter
 STANDING_ATTEMPTS = 60
+POSE_EVERY = 20  # standing positions tried per pose before a new pose
 SEAT_KNEE_EXTENSION = (0.0, 20.0, 35.0, 50.0)  # degrees less knee flexion per sitting retry
 
 
@@ -159,7 +167,7 @@ def _seat_places(room: RoomSpec) -> list[tuple[dict, np.ndarray, float, float]]:
 
 
 def _pick_family(rng: np.random.Generator, weights: dict[str, float]) -> str:
-    names = [f for f in FAMILIES if f != "sitting" and weights.get(f, 0.0) > 0]
+    names = [f.name for f in POSE_FAMILIES if not f.seated and weights.get(f.name, 0.0) > 0]
     if not names:
         return "standing"
     w = np.array([weights[f] for f in names])
@@ -176,24 +184,26 @@ def place_persons(recipe, room: RoomSpec, seeds: Seeds, body: BodyModel,
                   count: int | None = None) -> list[PersonSpec]:
     """``recipe.persons`` says how many (count range, mode), which pose families, how often
     people sit; raises :class:`PlacementError` when not even one person fits."""
-    rng = seeds.rng()  # TODO(issue 15): one stream per stage
     cfg = recipe.persons
-    n = count if count is not None else _count(rng, *cfg.count, cfg.count_mode)
+    n = count if count is not None else _count(seeds.rng("count"), *cfg.count, cfg.count_mode)
     obstacles = furniture_obstacles(room)
     places = _seat_places(room)
-    rng.shuffle(places)
+    seeds.rng("seats").shuffle(places)
     free_cells = np.argwhere(room.free_floor.free)  # (K, 2) as (j, i)
     centre = np.asarray(room.outline, float).mean(axis=0)
     placed: list[_Placed] = []
     clearance = max(PERSON_CLEARANCE, cfg.spacing)
     for pid in range(1, n + 1):
-        look = sample_look(rng, body, cfg)
+        person_seeds = seeds.child("person", pid)
+        look = sample_look(person_seeds, body, cfg)
+        where = person_seeds.rng("placement")
+        poses = person_seeds.child("pose")
         person = None
-        if places and rng.random() < cfg.sitting_prob:
-            person = _try_sit(rng, body, look, room, obstacles, placed, places, pid, clearance)
+        if places and where.random() < cfg.sitting_prob:
+            person = _try_sit(poses, body, look, room, obstacles, placed, places, pid, clearance)
         if person is None:
-            person = _try_stand(rng, body, look, room, obstacles, placed, free_cells, centre,
-                                pid, cfg, clearance)
+            person = _try_stand(where, poses, body, look, room, obstacles, placed, free_cells,
+                                centre, pid, cfg, clearance)
         if person is None:
             if not placed:
                 raise PlacementError(f"no room for even one person in a {room.room_type} room "
@@ -208,16 +218,19 @@ def _as_placed(spec: PersonSpec) -> _Placed:
     return _Placed(spec, pts, pts.min(axis=0), pts.max(axis=0))
 
 
-def _try_stand(rng, body, look, room, obstacles, placed, free_cells, centre, pid, cfg,
-               clearance):
+def _try_stand(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
+               room: RoomSpec, obstacles: list[_Obstacle], placed: list[_Placed],
+               free_cells: np.ndarray, centre: np.ndarray, pid: int, cfg,
+               clearance: float) -> _Placed | None:
+    """``rng``: the person's placement stream (positions, facings); ``poses``: its pose node."""
     if len(free_cells) == 0:
         return None
     grid = room.free_floor
     for attempt in range(STANDING_ATTEMPTS):
-        if attempt % 20 == 0:  # a new pose every 20 positions
-            family = _pick_family(rng, dict(cfg.pose_families))
-            local = build_local_person(body, look, library_pose(family, rng),
-                                       loose_ok=family != "crouching" and family != "lying")
+        if attempt % POSE_EVERY == 0:
+            pose_rng = poses.rng("floor", attempt // POSE_EVERY)
+            family = _pick_family(pose_rng, dict(cfg.pose_families))
+            local = library_person(body, look, family, pose_rng)
             feet = local.all_vertices()
             feet = feet[feet[:, 2] < 0.12][:, :2]
         j, i = free_cells[rng.integers(len(free_cells))]
@@ -234,7 +247,13 @@ def _try_stand(rng, body, look, room, obstacles, placed, free_cells, centre, pid
     return None
 
 
-def _try_sit(rng, body, look, room, obstacles, placed, places, pid, clearance):
+def _try_sit(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
+            obstacles: list[_Obstacle], placed: list[_Placed],
+            places: list[tuple[dict, np.ndarray, float, float]], pid: int,
+            clearance: float) -> _Placed | None:
+    """Tries up to 4 seat places (taking them from ``places``), each with the knees less and
+    less bent; every try is a new sitting pose from ``poses``."""
+    tries = 0
     for _ in range(min(len(places), 4)):
         seat_json, centre, yaw, depth = places.pop()
         facing = np.array([np.cos(yaw), np.sin(yaw), 0.0])
@@ -243,8 +262,8 @@ def _try_sit(rng, body, look, room, obstacles, placed, places, pid, clearance):
             # the knees (and point the toes) until they fit.
             offsets = {"left_knee": (-extend, 0, 0), "right_knee": (-extend, 0, 0),
                        "left_ankle": (extend / 3, 0, 0), "right_ankle": (extend / 3, 0, 0)}
-            local: LocalPerson = build_local_person(
-                body, look, library_pose("sitting", rng, offsets=offsets), loose_ok=False)
+            local = library_person(body, look, "sitting", poses.rng("seat", tries), offsets)
+            tries += 1
             contact_z, back_y = local.seat_contact
             lift = centre[2] + 0.005 - contact_z  # buttocks just on the seat surface
             if lift < -1e-3:

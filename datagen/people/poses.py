@@ -18,12 +18,13 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from datagen.people import skeleton as sk
+from datagen.people.catalogue import FAMILIES, STANDING_FAMILIES, pose_family
 from datagen.people.retarget import Motion, upright_root
 
-FAMILIES = ("standing", "walking", "sitting", "crouching", "reaching", "waving", "leaning",
-            "lying")
-# Families whose feet carry the weight (placed on the floor); "sitting" goes on seats.
-STANDING_FAMILIES = ("standing", "walking", "reaching", "waving", "leaning")
+# FAMILIES (every family) and STANDING_FAMILIES (upright: the feet carry the weight): the
+# catalogue's names, importable from here too.
+__all__ = ["FAMILIES", "JOINT_LIMITS", "STANDING_FAMILIES", "family_angles", "library_motion",
+           "library_pose", "sample_angles"]
 
 # (min, max) degrees per axis (x, y, z), left side; unspecified joints are kept within +-15.
 JOINT_LIMITS: dict[str, tuple[tuple[float, float], ...]] = {
@@ -67,8 +68,7 @@ def family_angles(family: str, rng: np.random.Generator,
                   phase: float | None = None) -> dict[str, np.ndarray]:
     """Base Euler angles (deg) per SMPL body joint for one pose of ``family`` (no noise yet);
     ``phase`` in [0, 1) sets where in its cycle a walking/waving pose is."""
-    if family not in FAMILIES:
-        raise ValueError(f"unknown pose family {family!r} (have {', '.join(FAMILIES)})")
+    pose_family(family)  # an unknown name is a ValueError naming the families
     a = _empty()
     ph = float(rng.uniform(0, 1) if phase is None else phase)
     if family == "standing":
@@ -192,7 +192,7 @@ def library_motion(family: str, rng: np.random.Generator, frames: int, fps: floa
     or a slow sway, with a fixed per-clip variation so consecutive frames differ smoothly."""
     if frames < 1:
         raise ValueError("frames must be >= 1")
-    rate = {"walking": 0.9, "waving": 1.5}.get(family, 0.25)
+    rate = pose_family(family).cycle_hz
     phase0 = float(rng.uniform(0, 1))
     base_seed = int(rng.integers(2**63))
     offsets = {j: rng.normal(0.0, 3.0, 3) for j in sk.BODY_JOINTS[1:]}

@@ -45,6 +45,18 @@ class BodyRegions:
         return np.flatnonzero(mask[self.faces].all(axis=1))
 
 
+@dataclasses.dataclass(frozen=True)
+class BodySurface:
+    """One posed person as garments and hair are built on it."""
+
+    vertices: np.ndarray  # (V, 3) posed
+    normals: np.ndarray  # (V, 3) unit outward normals of the posed mesh
+    regions: BodyRegions
+    face_uv: np.ndarray  # (F, 3, 2) Anny's UVs per face corner
+    rest_vertices: np.ndarray  # (V, 3) the same person in the rest pose
+    head_transform: np.ndarray  # (4, 4) rest -> posed, Anny's skinning transform of the head bone
+
+
 def _polyline_s(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
     def seg(u, v):
         d = v - u

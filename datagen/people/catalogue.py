@@ -1,0 +1,188 @@
+"""What people can wear and how they can pose: one record per garment kind, hair style and pose
+family.
+
+Plain data with no numpy and no bpy, so the Blender add-on builds its menus from the same lists
+the generator samples from. The samplers and builders that read these records are in
+:mod:`datagen.people.garments`, :mod:`datagen.people.hair` and :mod:`datagen.people.poses`;
+ranges ``(lo, hi)`` are drawn uniformly there.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+SLOTS = ("top", "bottom", "dress", "shoes")  # one garment per slot; a dress replaces top + bottom
+REGIONS = ("upper", "lower", "feet")  # what a tight shell covers, see :class:`Coverage`
+
+
+@dataclasses.dataclass(frozen=True)
+class Coverage:
+    """The body vertices a tight shell covers, and the ranges its cuts are drawn from.
+
+    ``upper``: the torso below the neckline down to the hem line, plus sleeves; ``lower``: the
+    torso below the waist plus both legs down to ``leg``; ``feet``: the feet plus the legs from
+    ``leg`` down (the shoe's top edge)."""
+
+    region: str  # one of REGIONS
+    # upper: torso vertices whose neck/head skinning weight is below this stay inside the neckline.
+    neckline: float = 0.18
+    hem: str = "hip_z"  # upper: the landmark the hem line hangs below
+    hem_drop: tuple[float, float] = (0.0, 0.04)  # upper: metres below ``hem``
+    extra_length: tuple[float, float] = (0.0, 0.0)  # upper: metres more (a jacket's skirt)
+    sleeve: tuple[float, float] | None = None  # upper: sleeve end along the arm (arm_s)
+    sleeve_chance: float = 1.0  # upper: chance of having the sleeve at all
+    leg: tuple[float, float] = (0.0, 0.0)  # lower: hem along the leg (leg_s); feet: top edge
+
+    def __post_init__(self) -> None:
+        if self.region not in REGIONS:
+            raise ValueError(f"unknown coverage region {self.region!r} (have {', '.join(REGIONS)})")
+
+
+@dataclasses.dataclass(frozen=True)
+class ShellKind:
+    """A tight garment piece: a shell offset from the body region it covers."""
+
+    name: str  # the mesh's name
+    coverage: Coverage
+    thickness: tuple[float, float]  # metres; tops are thicker than bottoms where they overlap
+    smoothing: int = 2  # normal smoothing iterations: thick or creased garments fold without it
+
+
+@dataclasses.dataclass(frozen=True)
+class DrapeKind:
+    """A skirt hanging from the waist: rings round the hips and legs, flaring to the hem."""
+
+    hem: tuple[float, float]  # along the leg (leg_s)
+    thickness: tuple[float, float]  # metres outside the body outline
+    flare: tuple[float, float]  # metres wider at the hem
+
+
+@dataclasses.dataclass(frozen=True)
+class GarmentKind:
+    """One garment a person can wear.
+
+    Its prior is ``prior + feminine * gender`` (gender 0 male, 1 female), scaled by the recipe's
+    ``persons.garments`` weight: the relative frequency among the kinds of its slot for tops and
+    bottoms, the chance of wearing one for dresses and shoes."""
+
+    name: str
+    slot: str  # one of SLOTS
+    label: str  # as the add-on shows it
+    prior: float
+    feminine: float = 0.0
+    shell: ShellKind | None = None  # the tight piece (a dress: its top)
+    skirt: str | None = None  # the mesh name of a skirt hanging from the waist, if any
+    denim: float = 0.0  # chance the fabric is denim
+    material: str = "fabric"  # "fabric" (patterned cloth) or "shoe" (dark, plain, smoother)
+
+    def __post_init__(self) -> None:
+        if self.slot not in SLOTS:
+            raise ValueError(f"garment {self.name!r}: unknown slot {self.slot!r}")
+
+
+# A skirt is a drape on people who stand or walk, and this fitted shell on people who sit,
+# crouch or lie (a hanging skirt would cut through the seat or the floor).
+SKIRT_DRAPE = DrapeKind(hem=(0.3, 0.7), thickness=(0.006, 0.01), flare=(0.02, 0.12))
+SKIRT_FITTED = ShellKind("skirt_fitted", Coverage("lower", leg=(0.3, 0.42)), (0.005, 0.006))
+
+GARMENT_KINDS: tuple[GarmentKind, ...] = (
+    GarmentKind("tshirt", "top", "T-shirt", 1.5, shell=ShellKind(
+        "tshirt", Coverage("upper", sleeve=(0.15, 0.3)), (0.006, 0.008))),
+    GarmentKind("long_sleeve", "top", "Long sleeve", 1.2, shell=ShellKind(
+        "long_sleeve", Coverage("upper", sleeve=(0.88, 0.96)), (0.006, 0.008))),
+    GarmentKind("tank", "top", "Tank top", 0.5, shell=ShellKind(
+        "tank", Coverage("upper", neckline=0.08), (0.006, 0.007))),
+    GarmentKind("jacket", "top", "Jacket", 0.45, shell=ShellKind(
+        "jacket", Coverage("upper", neckline=0.35, extra_length=(0.05, 0.1), sleeve=(0.92, 0.97)),
+        (0.014, 0.022), smoothing=6)),
+    GarmentKind("trousers", "bottom", "Trousers", 2.0, denim=0.5, shell=ShellKind(
+        "trousers", Coverage("lower", leg=(0.9, 0.97)), (0.004, 0.005))),
+    GarmentKind("shorts", "bottom", "Shorts", 0.7, shell=ShellKind(
+        "shorts", Coverage("lower", leg=(0.22, 0.42)), (0.004, 0.005))),
+    GarmentKind("skirt", "bottom", "Skirt", 0.2, feminine=1.0, skirt="skirt"),
+    GarmentKind("dress", "dress", "Dress", 0.0, feminine=0.25, skirt="dress_skirt", shell=ShellKind(
+        "dress_top", Coverage("upper", hem="waist_z", hem_drop=(0.03, 0.03), sleeve=(0.1, 0.25),
+                              sleeve_chance=0.5), (0.006, 0.008))),
+    GarmentKind("shoes", "shoes", "Shoes", 0.9, material="shoe", shell=ShellKind(
+        "shoes", Coverage("feet", leg=(0.93, 0.96)), (0.008, 0.014), smoothing=12)),
+)
+GARMENT_CATALOGUE = {g.name: g for g in GARMENT_KINDS}
+GARMENTS = tuple(GARMENT_CATALOGUE)
+TOPS = tuple(g.name for g in GARMENT_KINDS if g.slot == "top")
+BOTTOMS = tuple(g.name for g in GARMENT_KINDS if g.slot == "bottom")
+# Every tight piece a garment can put on the body (the fitted skirt included).
+SHELL_KINDS = tuple(g.shell for g in GARMENT_KINDS if g.shell is not None) + (SKIRT_FITTED,)
+
+
+@dataclasses.dataclass(frozen=True)
+class HairStyle:
+    """One hair style. Its prior is ``prior + feminine * gender + masculine * (1 - gender)``,
+    plus ``elder_masculine * (1 - gender)`` for elders, scaled by the recipe's ``persons.hair``
+    weight."""
+
+    name: str
+    label: str
+    prior: float
+    feminine: float = 0.0
+    masculine: float = 0.0
+    elder_masculine: float = 0.0
+    scalp: bool = True  # a shell over the scalp (bald: no hair mesh at all)
+    nape: bool = False  # the shell goes on over the nape and upper back
+    extra_thickness: float = 0.0  # metres on top of the scalp shell's thickness (fuller hair)
+    attachment: str | None = None  # "tube" (a ponytail) or "ellipsoid" (a bun) on the head
+
+
+HAIR_STYLE_KINDS: tuple[HairStyle, ...] = (
+    HairStyle("short", "Short", 1.0, masculine=1.2),
+    HairStyle("long", "Long", 0.15, feminine=1.3, nape=True, extra_thickness=0.008),
+    HairStyle("ponytail", "Ponytail", 0.1, feminine=0.7, attachment="tube"),
+    HairStyle("bun", "Bun", 0.05, feminine=0.4, attachment="ellipsoid"),
+    HairStyle("bald", "Bald", 0.01, masculine=0.05, elder_masculine=0.5, scalp=False),
+)
+HAIR_CATALOGUE = {h.name: h for h in HAIR_STYLE_KINDS}
+HAIR_STYLES = tuple(HAIR_CATALOGUE)
+
+
+@dataclasses.dataclass(frozen=True)
+class PoseFamily:
+    """One family of the built-in pose library (its angles: :func:`poses.family_angles`)."""
+
+    name: str
+    label: str
+    upright: bool  # the feet carry the weight, so a skirt can hang as a drape
+    seated: bool = False  # goes on a seat; every other family goes on free floor
+    cycle_hz: float = 0.25  # clips: gait or wave cycles per second (else a slow sway)
+
+
+POSE_FAMILIES: tuple[PoseFamily, ...] = (
+    PoseFamily("standing", "Standing", upright=True),
+    PoseFamily("walking", "Walking", upright=True, cycle_hz=0.9),
+    PoseFamily("sitting", "Sitting", upright=False, seated=True),
+    PoseFamily("crouching", "Crouching", upright=False),
+    PoseFamily("reaching", "Reaching", upright=True),
+    PoseFamily("waving", "Waving", upright=True, cycle_hz=1.5),
+    PoseFamily("leaning", "Leaning", upright=True),
+    PoseFamily("lying", "Lying", upright=False),
+)
+POSE_CATALOGUE = {f.name: f for f in POSE_FAMILIES}
+FAMILIES = tuple(POSE_CATALOGUE)
+STANDING_FAMILIES = tuple(f.name for f in POSE_FAMILIES if f.upright)
+
+
+def _lookup(catalogue: dict, name: str, what: str):
+    try:
+        return catalogue[name]
+    except KeyError:
+        raise ValueError(f"unknown {what} {name!r} (have {', '.join(catalogue)})") from None
+
+
+def garment_kind(name: str) -> GarmentKind:
+    return _lookup(GARMENT_CATALOGUE, name, "garment")
+
+
+def hair_style(name: str) -> HairStyle:
+    return _lookup(HAIR_CATALOGUE, name, "hair style")
+
+
+def pose_family(name: str) -> PoseFamily:
+    return _lookup(POSE_CATALOGUE, name, "pose family")

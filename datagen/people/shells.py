@@ -1,0 +1,370 @@
+"""Meshes grown from the posed body surface: fitted offset shells and hanging drapes.
+
+A shell (:func:`shell`) is the body faces of a region (:mod:`datagen.people.regions`) copied and
+pushed out along the posed vertex normals by a thickness, so it follows any pose and carries
+Anny's UVs for its fabric pattern. Where that offset would leave a body vertex of the region
+outside the shell (creases: armpits, inner elbows, crotch, toes), :func:`fit_shell` refits it
+locally, so no covered body vertex is outside its shell. A drape (:func:`drape`) is a skirt:
+rings from the waist to the hem, each the outline of the hips/legs at that height (angular max
+radius) plus thickness, flaring outward below the hips. Garments and hair use both; nothing
+here draws random numbers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from datagen.people.regions import BodyRegions
+from datagen.spec import Material, MeshPart
+
+
+def _neighbour_mean(faces: np.ndarray, n_vert: int):
+    """(V, V) sparse row-stochastic matrix: the mean over each vertex and its mesh neighbours."""
+    from scipy.sparse import coo_matrix
+
+    a, b = faces.ravel(), faces[:, [1, 2, 0]].ravel()  # every directed face edge
+    rows = np.concatenate([a, b, np.arange(n_vert)])
+    cols = np.concatenate([b, a, np.arange(n_vert)])
+    adj = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n_vert, n_vert)).tocsr()
+    return adj.multiply(1.0 / np.asarray(adj.sum(axis=1))).tocsr()
+
+
+def smooth_normals(normals: np.ndarray, faces: np.ndarray, iterations: int) -> np.ndarray:
+    """Average each vertex normal with its mesh neighbours ``iterations`` times: offsets along
+    smoothed normals do not fold in creases (toe gaps, armpits) the way raw normals do."""
+    adj = _neighbour_mean(faces, len(normals))
+    n = normals
+    for _ in range(iterations):
+        n = adj @ n
+        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    return n
+
+
+# How far out (m) along a covered body vertex's normal the garment must cross that line: from
+# the skin itself (no body point outside the shell at all, 5 mm stricter than the tests'
+# tolerance) to a bit less than the tests' 5 cm reach.
+COVER_DEPTH = (0.0, 0.04)
+# Barycentric margin of a line/face crossing that float32 rounding of the mesh cannot undo.
+_HIT_MARGIN = 1e-3
+# Spacing (m) of the points strung along a body normal line to find far shell faces it
+# crosses, and how many faces (centred nearest) each point tries where the faces round the
+# nearest shell vertices show none.
+_STRING = 0.005
+_STRING_FACES = 6
+# How far the shell vertex of a crumpled fan is nudged back from the fan face its body normal
+# line should cross, as a fraction of the way to the middle of that face's far edge: enough to
+# put the line a rounding-proof margin inside the face, little enough not to show.
+_NUDGE = 0.1
+
+
+class _Corners:
+    """A mesh's face corners grouped by vertex: for the corners of vertex ``v``
+    (``start[v]:start[v + 1]``), the face ``face`` and its edge ``j`` -> ``k`` opposite the
+    corner, in winding order, so the edges of one vertex's corners are its fan's boundary."""
+
+    def __init__(self, faces: np.ndarray, n_vert: int):
+        order = np.argsort(faces.ravel(), kind="stable")
+        self.face = order // 3
+        corner = order % 3
+        self.j = faces[self.face, (corner + 1) % 3]
+        self.k = faces[self.face, (corner + 2) % 3]
+        self.start = np.concatenate([[0], np.cumsum(np.bincount(faces.ravel(),
+                                                                minlength=n_vert))])
+
+    def of(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(position in ``rows``, corner index) of every corner of the vertices ``rows``."""
+        start, count = self.start[rows], self.start[rows + 1] - self.start[rows]
+        owner = np.repeat(np.arange(len(rows)), count)
+        first = np.cumsum(count) - count
+        return owner, np.arange(count.sum()) - first[owner] + start[owner]
+
+
+def _fan_angles(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarray,
+                corners: _Corners, c: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """The signed angle the shell edge of each corner ``idx`` (of vertex ``c``) spans round
+    that vertex's body normal line."""
+    nc = normals[c]
+    a = shell_vertices[corners.j[idx]] - vertices[c]
+    b = shell_vertices[corners.k[idx]] - vertices[c]
+    an, bn = np.einsum("ij,ij->i", a, nc), np.einsum("ij,ij->i", b, nc)
+    return np.arctan2(np.einsum("ij,ij->i", nc, np.cross(a, b)),
+                      np.einsum("ij,ij->i", a, b) - an * bn)
+
+
+def _line_face(o: np.ndarray, d: np.ndarray, tri: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Lines ``o`` + t ``d`` against triangles ``tri`` (M, 3, 3): barycentric u, w, depth t and
+    whether the line crosses the triangle's plane at all (Moller-Trumbore)."""
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    p = np.cross(d, e2)
+    det = np.einsum("ij,ij->i", e1, p)
+    crosses = np.abs(det) > 1e-14
+    inv = 1.0 / np.where(crosses, det, np.inf)
+    sv = o - tri[:, 0]
+    q = np.cross(sv, e1)
+    return (np.einsum("ij,ij->i", sv, p) * inv, np.einsum("ij,ij->i", d, q) * inv,
+            np.einsum("ij,ij->i", e2, q) * inv, crosses)
+
+
+def uncovered(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarray,
+              faces: np.ndarray, centres: np.ndarray, probe: float,
+              depth: tuple[float, float] = COVER_DEPTH) -> np.ndarray:
+    """(len(centres),) bool: which body vertices ``centres`` the shell leaves uncovered, i.e.
+    whose normal line does not cross the shell at a depth in ``depth`` (m out from the vertex).
+    ``vertices``/``normals`` (N, 3): the body under ``shell_vertices`` (N, 3), same indices,
+    ``faces`` the shell's; ``probe``: about where (m out) the shell should be.
+
+    A line counts as crossing if it passes well inside a shell face (of the vertex's own fan,
+    round the shell vertex nearest the probe point, or centred near the line) at a depth in the
+    range, or if the boundary of the vertex's own shell fan winds once round it (so it, and any
+    line within rounding error of it, crosses the fan) and every fan face it touches is at a
+    depth in the range."""
+    corners = _Corners(faces, len(vertices))
+    return _witness(vertices, normals, shell_vertices, faces, corners, centres, probe,
+                    depth) == _NONE
+
+
+_FAN, _NONE = -1, -2  # witnesses besides a face index: the own fan's winding, nothing
+
+
+def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarray,
+             faces: np.ndarray, corners: _Corners, centres: np.ndarray, probe: float,
+             depth: tuple[float, float]) -> np.ndarray:
+    """What shows each line of :func:`uncovered` crossing the shell: the index of a face it
+    passes well inside, ``_FAN`` (the own fan's winding) or ``_NONE``. A witness stays valid
+    while its shell vertices do not move."""
+    from scipy.spatial import cKDTree
+
+    lo, hi = depth
+    m = _HIT_MARGIN
+    n_c, n_vert = len(centres), len(vertices)
+    out = np.full(n_c, _NONE, dtype=np.int64)
+    if not n_c:
+        return out
+
+    def record(todo: np.ndarray, row: np.ndarray, pf: np.ndarray, u, w, t, crosses) -> None:
+        inside = (u >= m) & (w >= m) & (u + w <= 1 - m) & crosses & (t >= lo) & (t <= hi)
+        out[todo[row[inside]]] = pf[inside]  # any of them will do
+
+    # The own fan: a crossing well inside one of its faces, else the winding test.
+    row, idx = corners.of(centres)
+    pc, pf = centres[row], corners.face[idx]
+    u, w, t, crosses = _line_face(vertices[pc], normals[pc], shell_vertices[faces[pf]])
+    record(np.arange(n_c), row, pf, u, w, t, crosses)
+    rest = out[row] == _NONE
+    row, idx, u, w, t, crosses = row[rest], idx[rest], u[rest], w[rest], t[rest], crosses[rest]
+    deep = crosses & (t >= lo) & (t <= hi)
+    touch = crosses & (u >= -m) & (w >= -m) & (u + w <= 1 + m)
+    touched = np.bincount(row[touch], minlength=n_c) > 0
+    off = np.bincount(row[touch & ~deep], minlength=n_c) > 0
+    ang = _fan_angles(vertices, normals, shell_vertices, corners, centres[row], idx)
+    winding = np.bincount(row, ang, minlength=n_c) / (2 * np.pi)
+    out[(np.abs(winding - 1.0) < 0.5) & touched & ~off & (out == _NONE)] = _FAN
+
+    # Where the shell slid sideways: faces round the shell vertex nearest the probe point.
+    todo = np.flatnonzero(out == _NONE)
+    if not len(todo):
+        return out
+    tree = cKDTree(shell_vertices)
+    cen = centres[todo]
+    _, nearest = tree.query(vertices[cen] + probe * normals[cen])
+    row, idx = corners.of(np.asarray(nearest).ravel())
+    pc, pf = cen[row], corners.face[idx]
+    record(todo, row, pf, *_line_face(vertices[pc], normals[pc], shell_vertices[faces[pf]]))
+
+    # Where the shell bridges a crease (a smooth shoe over the toe gaps), the line may first
+    # meet it further away: faces round the shell vertices nearest to points strung along the
+    # line through the depth range (missing a face there only costs a needless refit).
+    todo = np.flatnonzero(out == _NONE)
+    if len(todo):
+        cen = centres[todo]
+        steps = np.arange(lo + 0.5 * _STRING, hi, _STRING)
+        points = vertices[cen][:, None] + steps[None, :, None] * normals[cen][:, None]
+        _, nearest = tree.query(points.reshape(-1, 3))
+        pair = np.unique(np.repeat(np.arange(len(cen)), len(steps)) * n_vert
+                         + np.asarray(nearest).ravel())
+        line, idx = corners.of(pair % n_vert)
+        row = pair[line] // n_vert
+        pc, pf = cen[row], corners.face[idx]
+        record(todo, row, pf, *_line_face(vertices[pc], normals[pc], shell_vertices[faces[pf]]))
+        # Still nothing: the faces centred nearest to those points (slower, finds more).
+        left = out[todo] == _NONE
+        if left.any():
+            todo, points = todo[left], points[left]
+            cen = centres[todo]
+            tri = shell_vertices[faces]
+            _, near = cKDTree(tri.mean(axis=1)).query(points.reshape(-1, 3),
+                                                      k=min(_STRING_FACES, len(faces)))
+            pf = np.asarray(near).reshape(len(cen), -1)
+            row = np.repeat(np.arange(len(cen)), pf.shape[1])
+            pf = pf.ravel()
+            pc = cen[row]
+            record(todo, row, pf, *_line_face(vertices[pc], normals[pc], tri[pf]))
+    return out
+
+
+def fit_shell(vertices: np.ndarray, normals: np.ndarray, smoothed: np.ndarray, faces: np.ndarray,
+              thickness: float, centres: np.ndarray, max_rounds: int = 12,
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """Shell vertex positions (N, 3): ``vertices`` offset by ``thickness`` along the
+    ``smoothed`` normals, refitted where that leaves body vertices ``centres`` uncovered
+    (:func:`uncovered`). Also returns the centres still uncovered after ``max_rounds``.
+
+    In creases smoothed normals slide the shell sideways off the body's normal lines; there the
+    offset turns back to each vertex's own normal (``normals``), eased over two rings of
+    neighbours so the shell stays smooth. That puts the shell vertex on its body normal line,
+    which then crosses the shell unless the fan round it is crumpled (facing offsets folding into
+    each other, or a body mesh already folded by the pose). A crumpled vertex is nudged away
+    from its fan face spanning the widest angle round the line, which then takes the line
+    inside; where that does not do, or the fan is turned inside out all round (an offset deeper
+    than the crease is wide, as between the toes), the offset thins there by halves. Each round
+    re-checks only the lines whose witness (:func:`_witness`) moved."""
+    n_loc = len(vertices)
+    mean = _neighbour_mean(faces, n_loc)
+    corners = _Corners(faces, n_loc)
+    own = np.zeros(n_loc)  # 1: offset along the vertex's own normal
+    thin = np.zeros(n_loc)  # offset halved this many times
+    nudge = np.zeros((n_loc, 3))
+    nudged = np.zeros(n_loc, dtype=bool)  # since it last thinned
+
+    def place() -> np.ndarray:
+        lam, halve = own, thin
+        for _ in range(2):
+            lam, halve = np.maximum(lam, mean @ lam), np.maximum(halve, mean @ halve)
+        direction = (1.0 - lam)[:, None] * smoothed + lam[:, None] * normals
+        direction /= np.maximum(np.linalg.norm(direction, axis=1, keepdims=True), 1e-12)
+        return vertices + (thickness * 0.5 ** halve)[:, None] * direction + nudge
+
+    def ring(indices: np.ndarray) -> np.ndarray:
+        flag = np.zeros(n_loc)
+        flag[indices] = 1.0
+        return (mean @ flag) > 0
+
+    shell_vertices = place()
+    witness = np.full(len(centres), _NONE, dtype=np.int64)
+    todo = np.arange(len(centres))
+    for _ in range(max_rounds):
+        witness[todo] = _witness(vertices, normals, shell_vertices, faces, corners,
+                                 centres[todo], thickness, COVER_DEPTH)
+        bad = centres[witness == _NONE]
+        if not len(bad):
+            break
+        fresh, stuck = bad[own[bad] == 0], bad[own[bad] > 0]
+        own[ring(fresh)] = 1.0
+        if len(stuck):
+            row, idx = corners.of(stuck)
+            ang = _fan_angles(vertices, normals, shell_vertices, corners, stuck[row], idx)
+            order = np.lexsort((-ang, row))
+            widest = order[np.r_[True, row[order][1:] != row[order][:-1]]]
+            can = (ang[widest] > 0) & ~nudged[stuck[row[widest]]]
+            ci, ei = stuck[row[widest[can]]], idx[widest[can]]
+            towards = 0.5 * (shell_vertices[corners.j[ei]] + shell_vertices[corners.k[ei]]) \
+                - vertices[ci]
+            towards -= np.einsum("ij,ij->i", towards, normals[ci])[:, None] * normals[ci]
+            nudge[ci] = -_NUDGE * towards
+            nudged[ci] = True
+            thinned = ring(stuck[row[widest[~can]]])
+            thin[thinned] += 1.0
+            nudged[thinned] = False
+        moved_to = place()
+        moved = (moved_to != shell_vertices).any(axis=1)
+        shell_vertices = moved_to
+        # A face witness moved with any of its corners, a fan witness with any fan vertex.
+        row, idx = corners.of(centres)
+        fan_moved = moved[centres] | (np.bincount(row, moved[corners.j[idx]],
+                                                  minlength=len(centres)) > 0)
+        face = np.maximum(witness, 0)
+        stale = np.where(witness >= 0, moved[faces[face]].any(axis=1), fan_moved)
+        todo = np.flatnonzero(stale | (witness == _NONE))
+    else:
+        witness[todo] = _witness(vertices, normals, shell_vertices, faces, corners,
+                                 centres[todo], thickness, COVER_DEPTH)
+        bad = centres[witness == _NONE]
+    return shell_vertices, bad
+
+
+def shell(name: str, vertices: np.ndarray, normals: np.ndarray, regions: BodyRegions,
+          face_uv: np.ndarray, mask: np.ndarray, thickness: float, material: Material,
+          smoothing: int = 0) -> MeshPart:
+    """The region's body faces, offset outward by ``thickness`` along the posed normals
+    (smoothed ``smoothing`` times over the region), refitted by :func:`fit_shell` so that no
+    body vertex of the region (off its cut edge) is outside the shell."""
+    faces = regions.faces_within(mask)
+    keep = np.zeros(len(vertices), dtype=bool)
+    keep[regions.faces[faces].ravel()] = True
+    used = np.flatnonzero(keep)
+    remap = np.full(len(vertices), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    local_faces = remap[regions.faces[faces]]
+    offset = normals[used]
+    if smoothing:
+        offset = smooth_normals(offset, local_faces, smoothing)
+    # Vertices on the cut edge are left out: their normal line may leave through the opening.
+    inside = keep.copy()
+    cut = np.ones(len(regions.faces), dtype=bool)
+    cut[faces] = False
+    inside[regions.faces[cut].ravel()] = False
+    verts, _ = fit_shell(vertices[used], normals[used], offset, local_faces, thickness,
+                         remap[np.flatnonzero(inside)])
+    return MeshPart(role="garment", vertices=verts.astype(np.float32),
+                    faces=local_faces.astype(np.int32),
+                    uv=face_uv[faces], material=material, name=name)
+
+
+def drape(name: str, vertices: np.ndarray, regions: BodyRegions, hem_s: float, thickness: float,
+          flare: float, material: Material, rings: int = 14, bins: int = 40) -> MeshPart:
+    """A skirt hanging from the waist to the hem (fraction ``hem_s`` of the leg) around the
+    posed hips and legs, ``flare`` metres wider at the hem than the body outline."""
+    r, lm = regions, regions.landmarks
+    torso_low = (r.segment == "torso") & (r.pos[:, 2] <= lm["waist_z"])
+    legs = ~np.isnan(r.leg_s) & (r.leg_s <= hem_s + 0.12)
+    region = vertices[torso_low | legs]
+    waist_band = vertices[(r.segment == "torso") & (np.abs(r.pos[:, 2] - lm["waist_z"]) < 0.015)]
+    top = float(waist_band[:, 2].mean())
+    hem_band = vertices[~np.isnan(r.leg_s) & (np.abs(r.leg_s - hem_s) < 0.03)]
+    bottom = float(hem_band[:, 2].mean())
+    centre = waist_band[:, :2].mean(axis=0)
+    zs = np.linspace(top, bottom, rings)
+    dz = abs(top - bottom) / (rings - 1)
+    ang = np.arctan2(region[:, 1] - centre[1], region[:, 0] - centre[0])
+    rad = np.linalg.norm(region[:, :2] - centre, axis=1)
+    bin_of = np.floor((ang + np.pi) / (2 * np.pi) * bins).astype(int) % bins
+    radius = np.zeros((rings, bins))
+    for k, zk in enumerate(zs):
+        near = np.abs(region[:, 2] - zk) <= dz
+        prof = np.zeros(bins)
+        np.maximum.at(prof, bin_of[near], rad[near])
+        if (prof > 0).any():  # fill empty bins from their neighbours, circularly
+            good = np.flatnonzero(prof > 0)
+            prof = np.interp(np.arange(bins), good, prof[good], period=bins)
+        # Max over neighbouring bins: the polygon's chords stay outside the body.
+        prof = np.maximum(prof, np.maximum(np.roll(prof, 1), np.roll(prof, -1)))
+        radius[k] = prof
+    widest = int(np.argmax(radius.mean(axis=1)))
+    for k in range(widest + 1, rings):  # hangs: never narrower below the hips
+        radius[k] = np.maximum(radius[k], radius[k - 1])
+    depth = np.clip((np.arange(rings) - widest) / max(rings - 1 - widest, 1), 0.0, 1.0)
+    radius += thickness + flare * depth[:, None] ** 1.5
+    theta = (np.arange(bins) + 0.5) / bins * 2 * np.pi - np.pi
+    verts = np.zeros((rings, bins, 3))
+    verts[..., 0] = centre[0] + radius * np.cos(theta)
+    verts[..., 1] = centre[1] + radius * np.sin(theta)
+    verts[..., 2] = zs[:, None]
+    vid = np.arange(rings * bins).reshape(rings, bins)
+    a, b = vid[:-1], np.roll(vid[:-1], -1, axis=1)
+    c, d = vid[1:], np.roll(vid[1:], -1, axis=1)
+    # Outward winding: going round counter-clockwise seen from above, downwards.
+    faces = np.concatenate([np.stack([a, c, b], -1).reshape(-1, 3),
+                            np.stack([b, c, d], -1).reshape(-1, 3)])
+    u = np.arange(bins + 1) / bins
+    uv_grid = np.stack(np.meshgrid(u, np.linspace(0, 1, rings)), -1)  # (rings, bins+1, 2)
+    ui, ki = np.meshgrid(np.arange(bins), np.arange(rings - 1))
+    ca, cb, cc, cd = (uv_grid[ki, ui], uv_grid[ki, ui + 1], uv_grid[ki + 1, ui],
+                      uv_grid[ki + 1, ui + 1])
+    uv = np.concatenate([np.stack([ca, cc, cb], -2).reshape(-1, 3, 2),
+                         np.stack([cb, cc, cd], -2).reshape(-1, 3, 2)])
+    # Scale UVs to metres of circumference so the pattern period is physical.
+    uv = uv * np.array([2 * np.pi * radius.mean(), abs(top - bottom)])
+    return MeshPart(role="garment", vertices=verts.reshape(-1, 3).astype(np.float32),
+                    faces=faces.astype(np.int32), uv=uv.astype(np.float32), material=material,
+                    name=name)
+
