@@ -1,5 +1,5 @@
-"""Train-step throughput of the tiny, small and base models on this CPU: forward + all HAMSt3R
-losses + backward + AdamW step on one fixed batch of real pairs.
+"""Train-step throughput of the tiny, small and base models on this CPU: one ``Trainer.step``
+(forward + all HAMSt3R losses + backward + AdamW step) on one fixed batch of real pairs.
 
     .venv/bin/python bench/train_step.py DATASET [--sizes tiny small base] [--resolution 224x168]
                                          [--batch-size 2] [--steps 3] [--threads 2]
@@ -16,9 +16,9 @@ import time
 
 import torch
 
+from training.config import OptimConfig
 from training.data import PairStream, SourceSpec, StreamConfig
-from training.engine.loop import forward_backward
-from training.engine.optim import build_optimizer
+from training.engine import Trainer
 from training.losses import HAMSt3RLoss
 from training.model import build_model, count_parameters
 
@@ -41,14 +41,12 @@ def main() -> None:
     for size in args.sizes:
         frozen = size != "tiny"  # the paper freezes its (pretrained) encoder; tiny trains from scratch
         model = build_model(size, freeze_encoder=frozen)
-        opt, _ = build_optimizer(model, {"lr": 1e-4, "weight_decay": 0.05, "betas": [0.9, 0.95],
-                                         "warmup_steps": 0, "min_lr_ratio": 1.0}, 100)
+        trainer = Trainer(model, crit, OptimConfig(weight_decay=0.05, warmup_steps=0, min_lr_ratio=1.0, grad_clip=0.0),
+                          total_steps=100)
         times, cpus = [], []
         for k in range(args.steps + 1):
             t0, c0 = time.perf_counter(), time.process_time()
-            opt.zero_grad(set_to_none=True)
-            forward_backward(model, crit, v1, v2, batch_total=args.batch_size)
-            opt.step()
+            trainer.step([(v1, v2)])
             if k:  # the first step warms up allocators
                 times.append(time.perf_counter() - t0)
                 cpus.append(time.process_time() - c0)
@@ -56,7 +54,7 @@ def main() -> None:
         print(f"{size}: {count_parameters(model) / 1e6:.1f}M params ({count_parameters(model, True) / 1e6:.1f}M trained), "
               f"{w}x{h}, batch {args.batch_size}: {s:.2f} s/step, {args.batch_size / s:.3f} pairs/s, "
               f"{sum(cpus) / len(cpus):.2f} CPU s/step, {args.threads} threads; loadavg {os.getloadavg()}", flush=True)
-        del model, opt
+        del model, trainer
 
 
 if __name__ == "__main__":

@@ -3,16 +3,16 @@
 A schema is a frozen dataclass whose fields are annotated with the types below; :func:`build`
 coerces a mapping into it and gives one error naming the key path (``persons.count: ...``) for an
 unknown key, a missing required key or a value of the wrong type. A dataclass may define
-``check(self, path)`` for its own range and cross-field rules; :func:`build` calls it with the
-dataclass's key path. Both the dataset recipe (:mod:`datagen.recipe`) and the training config
+``check(self, path)`` for its own range and cross-field rules, raising :class:`SchemaError` (or a
+subclass); :func:`build` calls it with the dataclass's key path. Both the dataset recipe (:mod:`datagen.recipe`) and the training config
 (:mod:`training.config`) are such schemas.
 
 Field types understood: ``bool``, ``int``, ``float`` (an int is accepted and made a float; must
 be finite), ``str``, ``typing.Any`` (taken as given), ``typing.Literal[...]``, ``X | None`` and
 other unions (the first type the value fits), ``tuple[X, Y]`` (a list of exactly that many),
 ``tuple[X, ...]``, ``dict[K, V]``, a nested schema dataclass, and :class:`Subset` ``[D]`` (some of
-dataclass ``D``'s fields, a plain dict). A field made with :func:`inline` has its dataclass's
-keys at the parent's level (``data.resolutions`` for the loader settings held in ``data``).
+dataclass ``D``'s fields, a plain dict). An inline field (metadata :data:`INLINE`) has its
+dataclass's keys at the parent's level (``data.resolutions`` for the loader settings held in ``data``).
 """
 
 from __future__ import annotations
@@ -23,8 +23,11 @@ import types
 import typing
 from typing import Any, Generic, TypeVar
 
-INLINE = "schema_inline"
-"""Field metadata key of :func:`inline` fields."""
+INLINE_KEY = "schema_inline"
+
+INLINE = types.MappingProxyType({INLINE_KEY: True})
+"""Field metadata of an inline field: ``dataclasses.field(default_factory=D, metadata=INLINE)``
+holds a ``D`` whose keys sit beside the parent's own keys."""
 
 T = TypeVar("T")
 
@@ -36,11 +39,6 @@ class SchemaError(ValueError):
 class Subset(Generic[T]):
     """Annotation ``Subset[D]``: a mapping of some of dataclass ``D``'s field names to values of
     those fields' types (e.g. overrides of a model's hyper-parameters); a plain dict at run time."""
-
-
-def inline(cls: type) -> Any:
-    """A field holding a ``cls`` (default ``cls()``) whose keys sit beside the parent's own keys."""
-    return dataclasses.field(default_factory=cls, metadata={INLINE: True})
 
 
 def _join(path: str, name: str) -> str:
@@ -56,7 +54,7 @@ def _keys(cls: type) -> dict[str, tuple[str | None, Any]]:
     hints = typing.get_type_hints(cls)
     out: dict[str, tuple[str | None, Any]] = {}
     for f in dataclasses.fields(cls):
-        if f.metadata.get(INLINE):
+        if f.metadata.get(INLINE_KEY):
             sub = typing.get_type_hints(hints[f.name])
             out.update({g.name: (f.name, sub[g.name]) for g in dataclasses.fields(hints[f.name])})
         else:
@@ -68,10 +66,18 @@ def _has_default(f: dataclasses.Field) -> bool:
     return f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
 
 
-def _check(obj: Any, path: str) -> None:
+def _check(obj: Any, path: str, error: type[Exception]) -> None:
+    """``obj.check(path)`` when it has one; a :class:`SchemaError` it raises comes out as ``error``
+    (so a schema class shared by several configs can raise the generic one)."""
     check = getattr(obj, "check", None)
-    if callable(check):
+    if not callable(check):
+        return
+    try:
         check(path)
+    except SchemaError as exc:
+        if isinstance(exc, error):
+            raise
+        raise error(str(exc)) from None
 
 
 def build(cls: type[T], data: Any, path: str = "", error: type[Exception] = SchemaError) -> T:
@@ -94,7 +100,7 @@ def build(cls: type[T], data: Any, path: str = "", error: type[Exception] = Sche
             inlined.setdefault(holder, {})[name] = value
     hints = typing.get_type_hints(cls)
     for f in dataclasses.fields(cls):
-        if f.metadata.get(INLINE):
+        if f.metadata.get(INLINE_KEY):
             # the inlined keys are named at this level: they carry this path
             values[f.name] = build(hints[f.name], inlined.get(f.name, {}), path, error)
         elif f.name not in values and not _has_default(f):
@@ -103,9 +109,9 @@ def build(cls: type[T], data: Any, path: str = "", error: type[Exception] = Sche
     # Nested defaults were not coerced above; they are valid by construction but check anyway.
     for f in dataclasses.fields(cls):
         sub = getattr(obj, f.name)
-        if dataclasses.is_dataclass(sub) and f.name not in data and not f.metadata.get(INLINE):
-            _check(sub, _join(path, f.name))
-    _check(obj, path)
+        if dataclasses.is_dataclass(sub) and f.name not in data and not f.metadata.get(INLINE_KEY):
+            _check(sub, _join(path, f.name), error)
+    _check(obj, path, error)
     return obj
 
 
@@ -208,7 +214,7 @@ def to_data(obj: Any) -> Any:
         out: dict[str, Any] = {}
         for f in dataclasses.fields(obj):
             value = to_data(getattr(obj, f.name))
-            if f.metadata.get(INLINE):
+            if f.metadata.get(INLINE_KEY):
                 out.update(value)
             else:
                 out[f.name] = value

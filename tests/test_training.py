@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
-from test_training_synth import (
+from synthetic import (
     NATIVE,
     make_scene,
     tiny_config,
@@ -19,7 +20,13 @@ from torch.utils.data import DataLoader
 
 from datagen.dataset.shards import ShardFormatError
 from training.cli import main
-from training.config import ConfigError, build_config, parse_override
+from training.config import (
+    ConfigError,
+    OptimConfig,
+    build_config,
+    config_from_dict,
+    parse_override,
+)
 from training.data import PairStream, SourceSpec, StreamConfig, first_pairs
 from training.data.geometry import adjust_intrinsics, crop_resize_plan, depth_to_world
 from training.data.pairs import covisibility, estimate_covisibility, sample_pairs
@@ -27,6 +34,8 @@ from training.data.sources import HamgenSource, SkipCounter
 from training.data.stream import SceneViews
 from training.data.views import PIXEL_KEYS, Augment, make_view, pixel_tensors
 from training.engine import fit
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -187,7 +196,8 @@ def test_config_overrides_are_typed_and_checked(tmp_path):
     assert parse_override("data.resolutions=[[224, 168]]") == {"data": {"resolutions": [[224, 168]]}}
     assert parse_override("train.minutes=null") == {"train": {"minutes": None}}
     cfg = build_config(None, {"data": {"sources": [{"path": "x"}]}}, ["train.batch_size=4", "model.size=small"])
-    assert cfg["train"]["batch_size"] == 4 and cfg["model"]["size"] == "small"
+    assert cfg.train.batch_size == 4 and cfg.model.size == "small"
+    assert cfg.data.sources == (SourceSpec("x"),) and cfg.data.stream == StreamConfig()
     with pytest.raises(ConfigError, match="optim.lrr"):
         build_config(None, None, ["optim.lrr=1"])
     with pytest.raises(ConfigError, match="train.batch_size"):
@@ -195,11 +205,58 @@ def test_config_overrides_are_typed_and_checked(tmp_path):
     with pytest.raises(ConfigError, match="__import__"):
         build_config(None, None, ["__import__('os')=1"])
     yml = tmp_path / "c.yaml"
-    yml.write_text("train:\n  steps: 7\nmodel:\n  overrides: {inst_queries: 4}\n")
-    assert build_config(yml)["train"]["steps"] == 7
+    yml.write_text("train:\n  steps: 7\nmodel:\n  overrides: {inst_queries: 4}\noptim:\n  lr: 3e-4\n")
+    cfg = build_config(yml)
+    assert cfg.train.steps == 7 and cfg.optim.lr == 3e-4 and cfg.model.model_config().inst_queries == 4
     yml.write_text("model:\n  overrides: {not_a_field: 4}\n")
     with pytest.raises(ConfigError, match="not_a_field"):
         build_config(yml)
+
+
+@pytest.mark.parametrize("override, message", [
+    ("data.sources=[{kind: hamgen}]", "data.sources[0].path: required key missing"),
+    ("data.sources=[{path: a, wieght: 2}]", "data.sources[0].wieght: unknown key"),
+    ("data.sources=[{path: a, supervise: [pts3d, pose]}]", "data.sources[0].supervise: unknown terms pose"),
+    ("data.sources=[{path: a, kind: zip}]", "data.sources[0].kind: must be one of hamgen, dust3r"),
+    ("data.resolutions=[[224]]", "data.resolutions[0]: expected a list of 2"),
+    ("data.zoom_max=0.5", "data.zoom_max: must be >= 1"),
+    ("model.overrides.inst_queries=many", "model.overrides.inst_queries: expected an integer"),
+    ("model.freeze_encoder=maybe", "model.freeze_encoder: expected true or false or 'auto'"),
+    ("model.size=huge", "model.size: must be one of tiny, small, base"),
+    ("loss.match_temperature=0", "loss.match_temperature: must be > 0"),
+    ("loss.lambda_sge=1", "loss.lambda_sge: unknown key"),
+    ("optim.betas=[0.9]", "optim.betas: expected a list of 2"),
+    ("optim.accum_steps=0", "optim.accum_steps: must be >= 1"),
+    ("train.steps=null", "train.steps / train.minutes: give at least one"),
+    ("train.steps=2.5", "train.steps: expected an integer"),
+    ("train.device=tpu", "train.device: must be auto, cpu, cuda"),
+    ("train=3", "train: expected a mapping"),
+])
+def test_a_bad_config_value_is_one_error_naming_its_path(override, message):
+    with pytest.raises(ConfigError) as err:
+        build_config(None, None, [override])
+    assert str(err.value).startswith(message), str(err.value)
+
+
+@pytest.mark.parametrize("name", ["demo.yaml", "cpu_learning_signal.yaml", "hamst3r_base.yaml"])
+def test_shipped_configs_load_and_their_plain_data_round_trips(name):
+    cfg = build_config(ROOT / "training" / "configs" / name)
+    data = cfg.to_dict()
+    assert json.loads(json.dumps(data)) == data  # plain data only
+    assert config_from_dict(data) == cfg
+    assert data["data"]["resolutions"] == [list(r) for r in cfg.data.stream.resolutions]
+    stored = {**data, "model": {**data["model"], "resolved": cfg.model.model_config().to_dict()}}
+    assert config_from_dict(stored) == cfg  # a checkpoint's stored config reads back too
+
+
+def test_config_layers_later_wins():
+    """Defaults <- flags <- overrides: sections merge key by key, a dict-valued field is replaced whole."""
+    cfg = build_config(None, {"train": {"steps": 5, "seed": 3}, "model": {"overrides": {"inst_queries": 4}}},
+                       ["train.steps=9", "model.overrides={inst_layers: 1}", "train.minutes=2", "train.steps=null"])
+    assert (cfg.train.steps, cfg.train.minutes, cfg.train.seed) == (None, 2.0, 3)
+    assert cfg.model.overrides == {"inst_layers": 1}
+    assert cfg.optim == OptimConfig() and cfg.model.frozen_encoder is False
+    assert build_config(None, {"model": {"encoder_weights": "w.pth"}}).model.frozen_encoder is True
 
 
 def test_cli_help_and_errors(capsys, tmp_path):
@@ -234,8 +291,8 @@ def test_fit_cli_writes_outputs_and_learns_signal_keys(dataset_dir, tmp_path):
 def test_fit_counts_corrupt_samples(tmp_path):
     ds = write_dataset(tmp_path / "bad", n_shards=1, per_shard=2, corrupt=1)
     cfg = tiny_config(ds, steps=6)
-    cfg["data"]["pairs_per_scene"] = 6
-    cfg["data"]["resolutions"] = [[56, 42]]
+    cfg = dataclasses.replace(cfg, data=dataclasses.replace(
+        cfg.data, stream=dataclasses.replace(cfg.data.stream, pairs_per_scene=6, resolutions=((56, 42),))))
     summary = fit(cfg, tmp_path / "o", log=None)
     assert summary["steps"] == 6 and summary["skipped_samples"] >= 1
 

@@ -87,8 +87,7 @@ def fit_flags(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def run_fit(args: argparse.Namespace) -> int:
-    from training.engine.checkpoint import CheckpointError
-    from training.engine.loop import NonFiniteLoss, fit
+    from training.engine import CheckpointError, NonFiniteLoss, fit
     from training.model.weights import WeightsError
     try:
         config = build_config(args.config, fit_flags(args), args.overrides)

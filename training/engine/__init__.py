@@ -1,4 +1,5 @@
-"""Training engine: :func:`fit` (loop), checkpoints and :func:`load_model`, optimiser/schedule, DDP.
+"""Training engine: :func:`fit` (the run), :class:`Trainer` (one optimisation step, checkpoint
+save/resume), log sinks, checkpoints and :func:`load_model`, optimiser/schedule, DDP.
 
 ``from training.engine import load_model``: ``(model, config)`` from a checkpoint
 (``torch.load(weights_only=True)``), model in eval mode (output contract in
@@ -11,7 +12,8 @@ from training.engine.checkpoint import (
     load_model,
     save_checkpoint,
 )
-from training.engine.loop import NonFiniteLoss, fit, forward_backward
+from training.engine.loop import fit
+from training.engine.trainer import NonFiniteLoss, StepResult, Trainer, forward_backward
 
-__all__ = ["CheckpointError", "NonFiniteLoss", "fit", "forward_backward", "load_checkpoint", "load_model",
-           "save_checkpoint"]
+__all__ = ["CheckpointError", "NonFiniteLoss", "StepResult", "Trainer", "fit", "forward_backward", "load_checkpoint",
+           "load_model", "save_checkpoint"]

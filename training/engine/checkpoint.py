@@ -10,6 +10,7 @@ from typing import Any
 
 import torch
 
+from training.config import TrainingConfig
 from training.model.hamst3r import HAMSt3R, build_model, get_config
 
 CHECKPOINT_FORMAT = "hamtrain-checkpoint/2"
@@ -21,10 +22,14 @@ class CheckpointError(RuntimeError):
 
 
 def save_checkpoint(path: str | Path, *, model: torch.nn.Module, optimizer: torch.optim.Optimizer | None,
-                    scheduler: Any | None, step: int, config: dict[str, Any],
+                    scheduler: Any | None, step: int, config: TrainingConfig | dict[str, Any],
                     extra: dict[str, Any] | None = None) -> None:
-    """Write a checkpoint atomically: ``<path>.tmp``, fsync, ``os.replace``."""
+    """Write a checkpoint atomically: ``<path>.tmp``, fsync, ``os.replace``. ``config``: a
+    :class:`~training.config.TrainingConfig` (stored as its plain data) or plain data already
+    (e.g. :func:`~training.engine.trainer.checkpoint_config`'s, with ``model.resolved``)."""
     path = Path(path)
+    if isinstance(config, TrainingConfig):
+        config = config.to_dict()
     tmp = path.with_name(path.name + ".tmp")
     state = {"format": CHECKPOINT_FORMAT, "model": model.state_dict(),
              "optimizer": optimizer.state_dict() if optimizer is not None else {},
@@ -56,10 +61,14 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     return state
 
 
-def model_config_of(config: dict[str, Any]) -> dict[str, Any]:
-    """The full :class:`~training.model.ModelConfig` fields a training config resolves to."""
+def model_config_of(config: TrainingConfig | dict[str, Any]) -> dict[str, Any]:
+    """The full :class:`~training.model.ModelConfig` fields a training config resolves to: a
+    checkpoint's stored config (plain data: ``model.resolved`` when present, else the size's
+    fields with ``model.overrides``) or a :class:`~training.config.TrainingConfig`."""
+    if isinstance(config, TrainingConfig):
+        config = config.to_dict()
     m = config["model"]
-    base = get_config(m["size"]).to_dict()
+    base = get_config(m["size"]).to_dict() if "size" in m else {}
     base.update(m.get("overrides") or {})
     if "resolved" in m:
         base.update(m["resolved"])

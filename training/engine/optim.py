@@ -7,6 +7,8 @@ import math
 
 import torch
 
+from training.config import OptimConfig
+
 NO_DECAY_NAMES = ("cls_token", "register_tokens", "mask_token", "pos_embed", "query_feat", "query_pos",
                   "view_embed", "gamma")
 
@@ -35,11 +37,11 @@ def lr_factor(step: int, *, warmup: int, total: int, min_ratio: float) -> float:
     return min_ratio + (1 - min_ratio) * 0.5 * (1 + math.cos(math.pi * t))
 
 
-def build_optimizer(model: torch.nn.Module, optim: dict, total_steps: int):
-    """``(AdamW, LambdaLR)`` from the ``optim`` config section."""
-    opt = torch.optim.AdamW(param_groups(model, optim["weight_decay"]), lr=optim["lr"],
-                            betas=tuple(optim["betas"]))
-    warmup, ratio = int(optim["warmup_steps"]), float(optim["min_lr_ratio"])
+def build_optimizer(model: torch.nn.Module, optim: OptimConfig, total_steps: int):
+    """``(AdamW, LambdaLR)`` of ``model``'s trainable parameters from the ``optim`` config section;
+    the schedule reaches ``min_lr_ratio`` at ``total_steps``."""
+    opt = torch.optim.AdamW(param_groups(model, optim.weight_decay), lr=optim.lr, betas=optim.betas)
+    warmup, ratio = optim.warmup_steps, optim.min_lr_ratio
     sched = torch.optim.lr_scheduler.LambdaLR(
         opt, lambda s: lr_factor(s, warmup=warmup, total=total_steps, min_ratio=ratio))
     return opt, sched

@@ -2,10 +2,17 @@
 
 from __future__ import annotations
 
+import io
+from pathlib import Path
+
 import numpy as np
 import torch
+from PIL import Image
 
+from datagen.atomic import atomic_write_bytes
 from datagen.dataset.preview import colorize, colorize_labels
+from training.data.stream import collate_views
+from training.engine.trainer import to_device
 
 
 def predicted_instances(pred1: dict, b: int, view: int, threshold: float = 0.5) -> np.ndarray:
@@ -45,3 +52,24 @@ def panel_row(view: dict, pred: dict, pred1: dict, b: int, which: int) -> np.nda
 def panel(view1: dict, view2: dict, pred1: dict, pred2: dict, b: int = 0) -> np.ndarray:
     """Both views of sample ``b`` stacked: 2H x 7W x 3 uint8."""
     return np.concatenate([panel_row(view1, pred1, pred1, b, 0), panel_row(view2, pred2, pred1, b, 1)], axis=0)
+
+
+def write_previews(model: torch.nn.Module, pairs: list[tuple[dict, dict]], out_dir: Path,
+                   device: torch.device) -> list[Path]:
+    """``out_dir/pair-NN.png``: the :func:`panel` of each of ``pairs`` (uncollated view dicts),
+    predicted in eval mode; each file written atomically."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    was = model.training
+    model.eval()
+    with torch.no_grad():
+        for k, (a, b) in enumerate(pairs):
+            v1, v2 = to_device(collate_views([a]), device), to_device(collate_views([b]), device)
+            p1, p2 = model(v1, v2)
+            buf = io.BytesIO()
+            Image.fromarray(panel(v1, v2, p1, p2, 0)).save(buf, format="PNG")
+            path = out_dir / f"pair-{k:02d}.png"
+            atomic_write_bytes(path, buf.getvalue())
+            paths.append(path)
+    model.train(was)
+    return paths

@@ -14,10 +14,10 @@ processes (which average gradients) gives the same gradients as one process on t
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
 
 import torch
 
+from datagen.schema import SchemaError
 from training.losses.common import sample_flags
 from training.losses.densepose import body_mask_loss, densepose_loss
 from training.losses.matching import matching_loss
@@ -31,7 +31,7 @@ from training.losses.segmentation import (
 
 @dataclasses.dataclass(frozen=True)
 class LossConfig:
-    """Weights and settings of :class:`HAMSt3RLoss` (plain data; part of the training config)."""
+    """Weights and settings of :class:`HAMSt3RLoss`; the ``loss`` section of the training config."""
 
     alpha: float = 0.2                # ConfLoss
     metric_scale: bool = False        # MASt3R '?avg_dis' for all data (per-sample flag "metric" overrides)
@@ -52,16 +52,31 @@ class LossConfig:
     seg_importance: float = 0.75
     deep_supervision: bool = True
 
+    def check(self, path: str) -> None:
+        """Ranges (called by :func:`datagen.schema.build` with this section's key path)."""
+        for key in ("match_weight", "lambda_seg", "lambda_dp", "lambda_mask", "seg_cost_class", "seg_cost_mask",
+                    "seg_cost_dice", "seg_eos_coef", "match_depth_tol"):
+            if getattr(self, key) < 0:
+                raise SchemaError(f"{path}.{key}: must be >= 0, got {getattr(self, key)}")
+        for key in ("alpha", "match_temperature"):
+            if getattr(self, key) <= 0:
+                raise SchemaError(f"{path}.{key}: must be > 0, got {getattr(self, key)}")
+        for key in ("match_max", "seg_points"):
+            if getattr(self, key) < 1:
+                raise SchemaError(f"{path}.{key}: must be >= 1, got {getattr(self, key)}")
+        if self.seg_oversample < 1:
+            raise SchemaError(f"{path}.seg_oversample: must be >= 1, got {self.seg_oversample}")
+        if not 0.0 <= self.seg_importance <= 1.0:
+            raise SchemaError(f"{path}.seg_importance: must be in [0, 1], got {self.seg_importance}")
+
 
 class HAMSt3RLoss:
     """``loss(view1, view2, pred1, pred2) -> (total scalar, details)``; details are floats:
     each weighted term (``loss_<term>``), unweighted monitors (``regr``, ``conf``, ``matches``,
     ``seg_ce``/``seg_bce``/``seg_dice``) and ``total``."""
 
-    def __init__(self, config: LossConfig | dict[str, Any] | None = None) -> None:
-        if isinstance(config, dict):
-            config = LossConfig(**config)
-        self.config = c = config or LossConfig()
+    def __init__(self, config: LossConfig = LossConfig()) -> None:
+        self.config = c = config
         matcher = HungarianMatcher(c.seg_cost_class, c.seg_cost_mask, c.seg_cost_dice, c.seg_points)
         self.set_criterion = SetCriterion(matcher, weight_ce=c.seg_cost_class, weight_mask=c.seg_cost_mask,
                                           weight_dice=c.seg_cost_dice, eos_coef=c.seg_eos_coef,
