@@ -4,8 +4,8 @@ import itertools
 
 import numpy as np
 import pytest
+from synthetic import arc_scene
 
-from datagen.spec import look_at_cam2world
 from training.fusion.alignment import PairPrediction, global_align
 from training.fusion.geometry import (
     invert_rigid,
@@ -20,14 +20,9 @@ H, W, N = 24, 32, 4
 
 
 def synthetic_scene(rng):
-    """N cameras on an arc looking at the middle, focal 30 px, principal point 2 px off the image
-    centre (as in the renders), smooth depth maps 2-3.5 m."""
-    c2w = [look_at_cam2world(np.array([3 * np.cos(a), 3 * np.sin(a), 1.5]), np.array([0, 0, 1.0]) + rng.normal(0, 0.2, 3))
-           for a in np.linspace(0.0, 2.0, N)]
-    K = np.array([[30.0, 0, (W - 1) / 2 + 1.5], [0, 30.0, (H - 1) / 2 - 2.0], [0, 0, 1]])
-    yy, xx = np.mgrid[0:H, 0:W]
-    depth = [2.5 + 0.5 * np.sin(xx / 5 + k) + 0.3 * np.cos(yy / 4) for k in range(N)]
-    return np.stack(c2w), K, depth
+    """N cameras on an arc looking at the middle (targets jittered), focal 30 px, principal point
+    2 px off the image centre (as in the renders), smooth depth maps."""
+    return arc_scene(rng, N, W, H, span=2.0, principal_offset=(1.5, -2.0), target_jitter_m=0.2)
 
 
 def pair_predictions(rng, c2w, K, depth, pairs, noise_m):

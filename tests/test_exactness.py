@@ -12,56 +12,28 @@ import numpy as np
 import pytest
 import trimesh
 from scipy.ndimage import map_coordinates, maximum_filter, minimum_filter
+from synthetic import grey_material, standing_person
 
 from datagen.cameras import place_cameras
 from datagen.dataset.covisibility import reprojection_agreement
 from datagen.geometry import backproject
-from datagen.humans import body_model
 from datagen.recipe import recipe_from_dict
 from datagen.scene import box_room
-from datagen.spec import Material, MeshPart, PersonSpec, SceneSpec, StaticMesh
+from datagen.spec import Material, SceneSpec, StaticMesh
 
 pytestmark = pytest.mark.blender
 W, H = 128, 96
 
 
-def _mat(c):
-    return Material(base_color=(c, c, c), noise_color=(c / 2, c / 2, c / 2), noise_scale_m=0.2,
-                    roughness=0.6)
-
-
-def _person(pid, xy, yaw, arm, garment):
-    body = body_model()
-    verts, joints = body.standing({k: 0.5 for k in body.phenotype_labels}, arm, 15.0)
-    c, s = np.cos(yaw), np.sin(yaw)
-    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    shift = np.array([xy[0], xy[1], 0.0])
-    verts, joints = verts @ rot.T + shift, joints @ rot.T + shift
-    meshes = [MeshPart("body", verts.astype(np.float32), body.faces, body.template, body.face_uv,
-                       body.face_part)]
-    if garment:
-        hips = verts[(verts[:, 2] > 0.75) & (verts[:, 2] < 1.05)]
-        centre = hips[:, :2].mean(axis=0)
-        radius = np.linalg.norm(hips[:, :2] - centre, axis=1).max() + 0.03
-        skirt = trimesh.creation.cone(radius=radius + 0.12, height=0.9, sections=40)
-        skirt.apply_transform(np.diag([1.0, 1.0, -1.0, 1.0]))  # apex up
-        skirt = skirt.slice_plane([0, 0, -0.45], [0, 0, -1.0])  # cut to a frustum
-        skirt.apply_translation([centre[0], centre[1], 0.5 + 0.9])
-        meshes.append(MeshPart("garment", skirt.vertices.astype(np.float32),
-                               skirt.faces.astype(np.int32)))
-    return PersonSpec(id=pid, phenotype={}, pose_source="test", position=tuple(xy), yaw=yaw,
-                      joints3d=joints, meshes=meshes, skin_color=(0.8, 0.6, 0.5),
-                      footprint_radius=float(np.linalg.norm(verts[:, :2] - shift[:2], axis=1).max()))
-
-
 def make_scene() -> SceneSpec:
-    room = box_room((6.0, 5.0, 2.7), _mat(0.4), _mat(0.7), _mat(0.8), 150.0, (1.0, 0.95, 0.9))
+    room = box_room((6.0, 5.0, 2.7), grey_material(0.4), grey_material(0.7), grey_material(0.8), 150.0,
+                    (1.0, 0.95, 0.9))
     table = trimesh.creation.box(bounds=[[-0.4, 1.2, 0.0], [0.5, 1.9, 0.75]])
     room.meshes.append(StaticMesh("table", "dining_table", table.vertices, table.faces,
-                                  [_mat(0.3)]))
-    persons = [_person(1, (-1.2, 0.2), 0.3, 30.0, garment=True),
-               _person(2, (0.2, -0.4), -0.8, 40.0, garment=False),
-               _person(3, (1.5, 0.6), 2.5, 25.0, garment=False)]
+                                  [grey_material(0.3)]))
+    persons = [standing_person(1, (-1.2, 0.2), 0.3, 30.0, garment=True),
+               standing_person(2, (0.2, -0.4), -0.8, 40.0, garment=False),
+               standing_person(3, (1.5, 0.6), 2.5, 25.0, garment=False)]
     cfg = recipe_from_dict({"cameras": {"views": 3, "width": W, "height": H,
                                         "rigs": {"arc": 1.0}, "arc_deg": 70.0}}).cameras
     _, cams = place_cameras(cfg, room, persons, np.random.default_rng(4))
@@ -201,7 +173,7 @@ def test_linear_exr_output_matches_the_srgb_png():
     """rgb_format exr: the same render saved scene-linear; the Standard view transform of it
     is the 8-bit PNG (up to dithering and quantisation)."""
     from datagen.blender.renderer import BlenderRenderer, RenderSettings
-    from datagen.dataset.shards import SceneData, decode_scene, encode_scene
+    from datagen.dataset.format import SceneData, SceneSample, encode_scene
     from datagen.render_presets import preset
 
     spec = make_scene()
@@ -214,8 +186,8 @@ def test_linear_exr_output_matches_the_srgb_png():
     srgb = np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1 / 2.4) - 0.055) * 255
     assert np.median(np.abs(srgb - view.rgb)) <= 1.0 and np.percentile(np.abs(srgb - view.rgb), 99) <= 3
     members = dict(encode_scene(SceneData(0, {"views": [{"name": view.name}]}, [view])))
-    back = decode_scene("scene-0000000", {k.split(".", 1)[1]: v for k, v in members.items()})
-    np.testing.assert_array_equal(back.views[0].rgb_linear, lin)
+    back = SceneSample("scene-0000000", {k.split(".", 1)[1]: v for k, v in members.items()}).view(0)
+    np.testing.assert_array_equal(back.rgb_linear, lin)
 
 
 def test_glass_is_transparent_to_the_exact_passes():
@@ -226,7 +198,8 @@ def test_glass_is_transparent_to_the_exact_passes():
     from datagen.spec import CameraSpec, intrinsics, look_at_cam2world
 
     def scene(with_glass: bool) -> SceneSpec:
-        room = box_room((4.0, 4.0, 2.6), _mat(0.4), _mat(0.7), _mat(0.8), 120.0, (1, 1, 1))
+        room = box_room((4.0, 4.0, 2.6), grey_material(0.4), grey_material(0.7), grey_material(0.8), 120.0,
+                        (1, 1, 1))
         if with_glass:
             pane = np.array([[-1.5, 0.5, 0.2], [1.5, 0.5, 0.2], [1.5, 0.5, 2.4], [-1.5, 0.5, 2.4]])
             glass = Material((0.9, 0.95, 0.95), (0.9, 0.95, 0.95), 1.0, 0.02, kind="glass",

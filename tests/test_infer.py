@@ -7,8 +7,8 @@ import json
 
 import numpy as np
 from PIL import Image
+from synthetic import arc_scene
 
-from datagen.spec import look_at_cam2world
 from training.fusion.export import read_glb, read_ply
 from training.fusion.geometry import umeyama
 from training.fusion.oracle import OracleModel
@@ -18,11 +18,9 @@ H, W, N, Q = 24, 32, 4, 5
 
 
 def synthetic_scene(rng):
-    c2w = np.stack([look_at_cam2world(np.array([3 * np.cos(a), 3 * np.sin(a), 1.5]), np.array([0, 0, 1.0]))
-                    for a in np.linspace(0.0, 1.8, N)])
-    K = np.array([[30.0, 0, (W - 1) / 2], [0, 30.0, (H - 1) / 2], [0, 0, 1]])
-    yy, xx = np.mgrid[0:H, 0:W]
-    depth = np.stack([2.5 + 0.5 * np.sin(xx / 5 + k) + 0.3 * np.cos(yy / 4) for k in range(N)])
+    """Arc cameras and smooth depth (:func:`synthetic.arc_scene`) with three persons as moving
+    rectangles, person 3 hidden in image 1; DensePose random on the persons."""
+    c2w, K, depth = arc_scene(rng, N, W, H)
     inst = np.zeros((N, H, W), np.int64)
     for n in range(N):
         inst[n, 3:15, 2 + n:9 + n] = 1

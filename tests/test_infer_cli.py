@@ -8,38 +8,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from datagen.atomic import atomic_write_json
-from datagen.dataset.shards import SceneData, ShardWriter, ViewData, dataset_manifest
-from datagen.spec import look_at_cam2world
 from training.cli import main
 
-W, H = 56, 42
-
-
-@pytest.fixture(scope="module")
-def dataset(tmp_path_factory):
-    root = tmp_path_factory.mktemp("heldout")
-    rng = np.random.default_rng(0)
-    K = [[40.0, 0, (W - 1) / 2], [0, 40.0, (H - 1) / 2], [0, 0, 1]]
-    views, metas = [], []
-    for k in range(3):
-        inst = np.zeros((H, W), np.uint16)
-        inst[10:35, 20 + k:32 + k] = 1
-        dp = np.zeros((H, W, 6), np.float32)
-        dp[inst > 0, :3] = rng.uniform(0.2, 0.8, (int((inst > 0).sum()), 3))
-        dp[inst > 0, 5] = 2
-        views.append(ViewData(f"v{k:02d}", rng.integers(0, 255, (H, W, 3)).astype(np.uint8),
-                              rng.uniform(2.0, 4.0, (H, W)).astype(np.float32), inst, inst, dp))
-        c2w = look_at_cam2world(np.array([3 * np.cos(0.5 * k), 3 * np.sin(0.5 * k), 1.5]), np.array([0, 0, 1.0]))
-        metas.append({"name": f"v{k:02d}", "width": W, "height": H, "K": K, "cam2world": c2w.tolist(), "frame": 0})
-    record = {"scene": 0, "seed": 1, "views": metas,
-              "persons": [{"id": 1, "joints3d": rng.normal(size=(23, 3)).tolist()}]}
-    with ShardWriter(root, 0) as writer:
-        writer.add(SceneData(0, record, views))
-    info = json.loads((root / "shard-000000.json").read_text())
-    atomic_write_json(root / "dataset.json", dataset_manifest(
-        name="synthetic", seed=0, recipe={}, recipe_sha256="0", generator={}, shards=[info]))
-    return root
+W, H = 56, 42  # the model resolution (multiples of the patch size); the data is resized to it
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +26,7 @@ def checkpoint(tmp_path_factory):
     return path
 
 
-def test_infer_cli_writes_scene(tmp_path, dataset, checkpoint, capsys):
+def test_infer_cli_writes_scene(tmp_path, closed_box_dataset, checkpoint, capsys):
     images = []
     for k in range(3):
         images.append(tmp_path / f"img{k}.png")
@@ -72,9 +43,9 @@ def test_infer_cli_writes_scene(tmp_path, dataset, checkpoint, capsys):
     assert [v["name"] for v in cams["views"]] == ["img0", "img1", "img2"]
 
 
-def test_eval_cli_writes_json_and_table(tmp_path, dataset, checkpoint, capsys):
+def test_eval_cli_writes_json_and_table(tmp_path, closed_box_dataset, checkpoint, capsys):
     out = tmp_path / "eval"
-    rc = main(["eval", "--ckpt", str(checkpoint), "--data", str(dataset), "--out", str(out),
+    rc = main(["eval", "--ckpt", str(checkpoint), "--data", str(closed_box_dataset), "--out", str(out),
                "--align-iters", "5", "--no-fit", "--untrained", "--oracle"])
     assert rc == 0
     result = json.loads((out / "eval.json").read_text())
@@ -88,10 +59,10 @@ def test_eval_cli_writes_json_and_table(tmp_path, dataset, checkpoint, capsys):
     assert table.startswith("| metric | trained | untrained | oracle (GT pairs) |") and "RRA@15" in table
 
 
-def test_cli_errors_are_one_line(tmp_path, dataset, capsys):
+def test_cli_errors_are_one_line(tmp_path, closed_box_dataset, capsys):
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"not a checkpoint")
-    assert main(["eval", "--ckpt", str(bad), "--data", str(dataset)]) == 1
+    assert main(["eval", "--ckpt", str(bad), "--data", str(closed_box_dataset)]) == 1
     err = capsys.readouterr().err
     assert "hamtrain eval: error:" in err and "bad.pt" in err
     assert main(["infer", str(tmp_path / "missing.png"), "--ckpt", str(bad), "--out", str(tmp_path / "o")]) == 1
