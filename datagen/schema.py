@@ -4,7 +4,8 @@ A schema is a frozen dataclass whose fields are annotated with the types below; 
 coerces a mapping into it and gives one error naming the key path (``persons.count: ...``) for an
 unknown key, a missing required key or a value of the wrong type. A dataclass may define
 ``check(self, path)`` for its own range and cross-field rules, raising :class:`SchemaError` (or a
-subclass); :func:`build` calls it with the dataclass's key path. Both the dataset recipe (:mod:`datagen.recipe`) and the training config
+subclass); :func:`build` calls it with the dataclass's key path (empty at the top level: name keys
+with :func:`key_path`). Both the dataset recipe (:mod:`datagen.recipe`) and the training config
 (:mod:`training.config`) are such schemas.
 
 Field types understood: ``bool``, ``int``, ``float`` (an int is accepted and made a float; must
@@ -41,7 +42,8 @@ class Subset(Generic[T]):
     those fields' types (e.g. overrides of a model's hyper-parameters); a plain dict at run time."""
 
 
-def _join(path: str, name: str) -> str:
+def key_path(path: str, name: str) -> str:
+    """The path of key ``name`` under ``path`` (``""``: the top level), for messages."""
     return f"{path}.{name}" if path else name
 
 
@@ -89,13 +91,13 @@ def build(cls: type[T], data: Any, path: str = "", error: type[Exception] = Sche
     keys = _keys(cls)
     unknown = sorted(set(data) - set(keys), key=str)
     if unknown:
-        raise error(f"{_join(path, str(unknown[0]))}: unknown key (allowed: {', '.join(sorted(keys))})")
+        raise error(f"{key_path(path, str(unknown[0]))}: unknown key (allowed: {', '.join(sorted(keys))})")
     values: dict[str, Any] = {}
     inlined: dict[str, dict[str, Any]] = {}
     for name, value in data.items():
         holder, hint = keys[name]
         if holder is None:
-            values[name] = _coerce(hint, value, _join(path, name), error)
+            values[name] = _coerce(hint, value, key_path(path, name), error)
         else:
             inlined.setdefault(holder, {})[name] = value
     hints = typing.get_type_hints(cls)
@@ -104,13 +106,13 @@ def build(cls: type[T], data: Any, path: str = "", error: type[Exception] = Sche
             # the inlined keys are named at this level: they carry this path
             values[f.name] = build(hints[f.name], inlined.get(f.name, {}), path, error)
         elif f.name not in values and not _has_default(f):
-            raise error(f"{_join(path, f.name)}: required key missing")
+            raise error(f"{key_path(path, f.name)}: required key missing")
     obj = cls(**values)
     # Nested defaults were not coerced above; they are valid by construction but check anyway.
     for f in dataclasses.fields(cls):
         sub = getattr(obj, f.name)
         if dataclasses.is_dataclass(sub) and f.name not in data and not f.metadata.get(INLINE_KEY):
-            _check(sub, _join(path, f.name), error)
+            _check(sub, key_path(path, f.name), error)
     _check(obj, path, error)
     return obj
 
@@ -152,13 +154,13 @@ def _coerce(hint: Any, value: Any, path: str, error: type[Exception]) -> Any:
         fields = typing.get_type_hints(target)
         unknown = sorted(set(value) - set(fields), key=str)
         if unknown:
-            raise error(f"{_join(path, str(unknown[0]))}: unknown key (allowed: {', '.join(sorted(fields))})")
-        return {k: _coerce(fields[k], v, _join(path, k), error) for k, v in value.items()}
+            raise error(f"{key_path(path, str(unknown[0]))}: unknown key (allowed: {', '.join(sorted(fields))})")
+        return {k: _coerce(fields[k], v, key_path(path, k), error) for k, v in value.items()}
     if origin is dict:
         key_hint, value_hint = typing.get_args(hint)
         if not isinstance(value, dict):
             raise error(f"{path}: expected a mapping, got {value!r}")
-        return {_coerce(key_hint, k, f"{path}", error): _coerce(value_hint, v, f"{path}.{k}", error)
+        return {_coerce(key_hint, k, f"{path}", error): _coerce(value_hint, v, key_path(path, str(k)), error)
                 for k, v in value.items()}
     if origin is tuple and typing.get_args(hint)[-1] is Ellipsis:
         item_hint = typing.get_args(hint)[0]

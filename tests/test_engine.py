@@ -96,28 +96,36 @@ STEPS_OVERFIT = 180
 
 
 def test_trainer_resume_continues_bit_exactly(dataset_dir, tmp_path):
-    """Six steps of two micro-batches each, straight through, equal (bit for bit: losses and
-    weights) three steps, a checkpoint, and three more steps of a fresh trainer resumed from it."""
-    batches = [(fixed_batch(dataset_dir, seed=s), fixed_batch(dataset_dir, seed=s + 10)) for s in range(6)]
-    optim = OptimConfig(lr=1e-3, warmup_steps=2)
+    """Four steps of two micro-batches each straight through equal, bit for bit (losses, loss
+    terms, learning rates, weights), two steps, a checkpoint, and two more steps of a fresh
+    trainer resumed from it."""
+    it = iter(PairStream([SourceSpec(str(dataset_dir))], batch_size=1, seed=2,
+                         config=StreamConfig(resolutions=((56, 42),), shuffle_buffer=2)))
+    batches = [[next(it)[:2] for _ in range(2)] for _ in range(4)]
+    optim = OptimConfig(lr=1e-3, warmup_steps=1)
 
     def trainer(seed: int) -> Trainer:
         return Trainer(build_model("tiny", seed=seed, freeze_encoder=False),
-                       HAMSt3RLoss(LossConfig(seg_points=64, match_max=64)), optim, total_steps=6)
+                       HAMSt3RLoss(LossConfig(seg_points=64, match_max=64)), optim, total_steps=4)
 
-    straight = trainer(0)
-    reference = [straight.step(list(b)) for b in batches]
-    first = trainer(0)
-    for b in batches[:3]:
-        first.step(list(b))
-    first.save(tmp_path / "checkpoint.pt")
-    resumed = trainer(7)  # other initial weights: all of them must come from the checkpoint
-    assert resumed.resume(tmp_path / "checkpoint.pt") == 3
-    got = [resumed.step(list(b)) for b in batches[3:]]
-    assert [(r.step, r.loss, r.terms, r.lr) for r in got] == [(r.step, r.loss, r.terms, r.lr) for r in reference[3:]]
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        straight = trainer(0)
+        reference = [straight.step(b) for b in batches]
+        first = trainer(0)
+        for b in batches[:2]:
+            first.step(b)
+        first.save(tmp_path / "checkpoint.pt")
+        resumed = trainer(7)  # other initial weights: all of them must come from the checkpoint
+        assert resumed.resume(tmp_path / "checkpoint.pt") == 2
+        got = [resumed.step(b) for b in batches[2:]]
+    finally:
+        torch.set_num_threads(threads)
+    assert got == reference[2:] and got[0].step == 3
     for (name, a), b in zip(straight.model.state_dict().items(), resumed.model.state_dict().values()):
         assert torch.equal(a, b), name
-    other = Trainer(build_model("tiny", inst_queries=4), HAMSt3RLoss(), optim, total_steps=6)
+    other = Trainer(build_model("tiny", inst_queries=4), HAMSt3RLoss(), optim, total_steps=4)
     with pytest.raises(CheckpointError, match="made for another model"):
         other.resume(tmp_path / "checkpoint.pt")
 
