@@ -295,8 +295,8 @@ def arc_scene(rng: np.random.Generator, n: int, w: int, h: int, *, span: float =
     return c2w, K, depth
 
 
-def tiny_config(data: Path, **train) -> dict:
-    """A fast training config for the tests: tiny model at 112 x 84, no TensorBoard/progress."""
+def tiny_config(data: Path, **train):
+    """A fast training config (:class:`training.config.TrainingConfig`) for the tests: tiny model at 112 x 84, no TensorBoard/progress."""
     from training.config import build_config
     flags = {"data": {"sources": [{"path": str(data)}], "resolutions": [[112, 84]], "shuffle_buffer": 4,
                       "pairs_per_scene": 2},
