@@ -22,6 +22,7 @@ from training.losses import (
     segmentation_loss,
 )
 from training.losses.segmentation import batch_dice, targets_of
+from training.losses.terms import TERMS
 
 H, W = 6, 8
 
@@ -230,6 +231,10 @@ def test_total_respects_flags_and_is_a_mean_of_samples():
     crit = HAMSt3RLoss(LossConfig(seg_points=32, match_max=32))
     total, det = crit(v1, v2, pred1, pred2)
     terms, _ = crit.per_sample(v1, v2, pred1, pred2)
+    assert set(crit.weights) == set(terms) == set(TERMS)  # the criterion weights exactly the named terms
+    assert {k for k in det if k.startswith("loss_")} == {f"loss_{t}" for t in TERMS}
+    no_dp, _ = HAMSt3RLoss(LossConfig(seg_points=32, match_max=32, lambda_dp=0.0)).per_sample(v1, v2, pred1, pred2)
+    assert set(no_dp) == set(TERMS) - {"densepose"}  # a zero weight skips its term
     manual = sum(crit.weights[k] * (sup[k].float() * terms[k]).sum() / 2 for k in terms)
     assert torch.allclose(total, manual, rtol=1e-6)
     assert abs(det["loss_seg"] - crit.weights["seg"] * float(terms["seg"][0]) / 2) < 1e-6
