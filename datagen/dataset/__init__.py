@@ -1,2 +1,3 @@
-"""The dataset format and its tools: shard writer and reader, codecs, validation, previews, stats,
-co-visibility. Nothing here imports bpy."""
+"""The dataset format and its tools: member names and encoding (``format``), shard writer and
+readers (``shards``), byte codecs, validation, previews, stats, co-visibility. Nothing here
+imports bpy."""

@@ -3,7 +3,8 @@
 - :mod:`~training.data.stream`: :class:`PairStream` (batches), :class:`SourceSpec`, :class:`StreamConfig`
 - :mod:`~training.data.views`: the view dict; :mod:`~training.data.pairs`: co-visibility
 - :mod:`~training.data.sources`: webdataset reader and the dust3r-layout adapter
-- :mod:`~training.data.geometry`: crop/resize/intrinsics helpers
+- :mod:`~training.data.geometry`: :class:`~training.data.geometry.CropPlan` (crop/resize with its
+  intrinsics), unprojection
 """
 
 from training.data.stream import (

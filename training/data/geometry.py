@@ -1,5 +1,5 @@
-"""Image geometry of the loader: crop/resize plans, intrinsics after them, nearest-neighbour
-label resampling, depth unprojection. Conventions: OpenCV cameras, ``K`` with the top-left pixel
+"""Image geometry of the loader: crop/resize plans (:class:`CropPlan`: the intrinsics after them,
+antialiased RGB and nearest-neighbour label resampling), depth unprojection. Conventions: OpenCV cameras, ``K`` with the top-left pixel
 centre at (0, 0), ``cam2world`` 4x4, depth = planar z (0 = none)."""
 
 from __future__ import annotations
@@ -13,7 +13,8 @@ from PIL import Image
 class CropPlan(NamedTuple):
     """How an image of some source size is brought to the output size ``(out_w, out_h)``:
     resized by ``(scale_x, scale_y)`` to ``(resized_w, resized_h)``, then cropped at the offset
-    ``(left, top)``. Made by :func:`crop_resize_plan`; applies itself to ``K`` and to images."""
+    ``(left, top)``. Made by :func:`crop_resize_plan`; applies itself to ``K`` and to images.
+    A named tuple, so code that unpacks the former ``(sx, sy, rw, rh, left, top)`` still works."""
 
     scale_x: float
     scale_y: float

@@ -24,7 +24,12 @@ import webdataset as wds
 from PIL import Image
 
 from datagen.dataset import codecs
-from datagen.dataset.shards import SceneSample, ShardFormatError, load_manifest
+from datagen.dataset.shards import (
+    SceneSample,
+    ShardFormatError,
+    load_manifest,
+    shard_paths,
+)
 from training.data.views import RawView, hamgen_raw_view
 
 SceneItem = tuple[str, dict[str, Any], Callable[[int], RawView]]
@@ -62,12 +67,9 @@ class HamgenSource:
         self.root = Path(root)
         self.manifest = load_manifest(self.root)
         self.name = str(self.manifest.get("name", self.root.name))
-        self.shards = [str(self.root / s["file"]) for s in self.manifest.get("shards", [])]
+        self.shards = [str(p) for p in shard_paths(self.root)]
         if not self.shards:
             raise ShardFormatError(f"{self.root / 'dataset.json'}: lists no shards")
-        missing = [p for p in self.shards if not Path(p).is_file()]
-        if missing:
-            raise ShardFormatError(f"{self.root}: missing shard files {', '.join(missing)}")
 
     def scenes(self, *, seed: int, reader: int, readers: int, skips: SkipCounter,
                epochs: int | None = None) -> Iterator[SceneItem]:

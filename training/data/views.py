@@ -1,5 +1,5 @@
-"""One training view: decoding a view's members, augmenting and resizing it, and the dust3r
-view dict. Keys of a view dict (H x W the training resolution):
+"""One training view: a hamgen view read through :class:`datagen.dataset.format.SceneSample`,
+augmenting and resizing it, and the dust3r view dict. Keys of a view dict (H x W the training resolution):
 
 - ``img`` float32 3 x H x W in [-1, 1]; ``depthmap`` float32 H x W (metres, 0 = none)
 - ``camera_intrinsics`` float32 3 x 3 (after crop/resize); ``camera_pose`` float32 4 x 4 cam2world
