@@ -76,7 +76,7 @@ def run_in_process(recipe: Recipe, out: Path, shards: list[int], *, rgb: bool,
 
 
 class WorkerDied(RuntimeError):
-    pass
+    """A worker process that exited, was killed or broke the protocol; its shard is retried."""
 
 
 class _Worker:
