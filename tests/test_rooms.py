@@ -143,11 +143,15 @@ def test_seats_are_on_their_objects():
     ("hall", {"bench", "plant", "picture"}),
 ])
 def test_room_types_get_their_furniture(room_type, expected):
+    # Some pieces are occasional (a kitchen gets its fridge only where one fits beside the
+    # first counter run, about one in four): look at rooms until all have shown up, up to 24.
     seen: set[str] = set()
-    for seed in range(4):
+    for seed in range(24):
         spec = room(seed, types={room_type: 1.0}, apartment_prob=0.0)
         assert spec.room_type == room_type
         seen |= {m.category for m in spec.meshes}
+        if expected <= seen:
+            break
     assert expected <= seen, f"{room_type}: missing {expected - seen}"
 
 

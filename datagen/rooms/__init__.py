@@ -1,11 +1,23 @@
 """Procedural furnished rooms (Infinigen-Indoors style, boolean-free and bpy-free).
 
-``build_room(room_recipe, rng) -> RoomSpec``: a floor plan (``layout``), its shell meshes
+``build_room(room_recipe, seeds) -> RoomSpec``: a floor plan (``layout``), its shell meshes
 (``shell``), furniture generators (``furniture``) placed by constraints (``placement``) following
 per-room-type programs (``programs``), material palettes (``palettes``) and lights
-(``lighting``). See docs/rooms.md.
+(``lighting``); the room types are catalogued in ``catalog``. See docs/rooms.md.
 """
 
-from datagen.rooms.build import build_room
+from __future__ import annotations
+
+from typing import Any
 
 __all__ = ["build_room"]
+
+
+def __getattr__(name: str) -> Any:
+    # Resolved on first use, so that importing the light ``datagen.rooms.catalog`` does not
+    # load the engine (numpy, shapely, scipy).
+    if name == "build_room":
+        from datagen.rooms.build import build_room
+
+        return build_room
+    raise AttributeError(f"module 'datagen.rooms' has no attribute {name!r}")

@@ -1,5 +1,10 @@
-"""(room recipe, rng) -> furnished :class:`~datagen.spec.RoomSpec`: plan, shell, furniture,
-decor, lights, seats and the free floor grid. Pure numpy/shapely, no bpy."""
+"""(room recipe, seeds) -> furnished :class:`~datagen.spec.RoomSpec`: plan, shell, furniture,
+decor, lights, seats and the free floor grid. Pure numpy/shapely, no bpy.
+
+Every stage draws from its own stream of the scene's :class:`~datagen.seeds.Seeds` node, so one
+extra draw in one stage changes nothing in any other (see :func:`build_room`); stages see each
+other's results only as data (the placed furniture, the plan).
+"""
 
 from __future__ import annotations
 
@@ -19,8 +24,8 @@ from datagen.rooms.lighting import (
     sample_lighting,
     wall_radiance,
 )
-from datagen.rooms.placement import Placed, Placer, footprint
-from datagen.rooms.programs import PROGRAMS, scatter_tabletop
+from datagen.rooms.placement import Occupancy, Placed, Placer, footprint
+from datagen.rooms.programs import PROGRAMS, Furnishing, decorate, scatter_tabletop
 from datagen.rooms.shell import ShellMaterials, shell_meshes
 from datagen.seeds import Seeds
 from datagen.spec import FloorGrid, LightSpec, RoomSpec, Seat, StaticMesh
@@ -64,7 +69,8 @@ def _window_zones(plan: Plan, room: int) -> list[tuple[Polygon, float]]:
     return [(op.zone(run, 0, WINDOW_ZONE_DEPTH, 0.1), op.z0) for op, run in plan.windows_of_room(room)]
 
 
-def _curtains(pl: Placer, plan: Plan, room: int, rng: np.random.Generator) -> None:
+def _curtains(pl: Placer, plan: Plan, room: int) -> None:
+    rng = pl.rng
     fabric = pal.fabric(rng, str(rng.choice(["plain", "plain", "stripes", "noise"])))
     for op, run in plan.windows_of_room(room):
         height = plan.height - 0.12
@@ -72,15 +78,15 @@ def _curtains(pl: Placer, plan: Plan, room: int, rng: np.random.Generator) -> No
         facing = float(np.arctan2(inward[1], inward[0]))
         for side in (-1, 1):
             width = float(rng.uniform(0.25, 0.45))
-            piece = fu.curtain(rng, width, height, fabric)
+            piece = fu.sample_curtain(rng, width, height, fabric)
             u = op.u + side * (op.width / 2 + 0.07 + width / 2)
             c = run.point(u, run.w0) + inward * (piece.size[1] / 2 + 0.01)
             pl.try_at(piece, c[0], c[1], facing)
 
 
-def _ceiling_lights(pl: Placer, plan: Plan, rng: np.random.Generator, lighting: Lighting,
-                    over: list[Placed]) -> list[Placed]:
+def _ceiling_lights(pl: Placer, plan: Plan, lighting: Lighting, over: list[Placed]) -> list[Placed]:
     """Fixtures on a grid over the room (about one per 12 m^2), a pendant over a table."""
+    rng = pl.rng
     room = pl.room
     area = room.area
     x0, y0, x1, y1 = room.bounds
@@ -98,7 +104,7 @@ def _ceiling_lights(pl: Placer, plan: Plan, rng: np.random.Generator, lighting: 
     pendant_style = rng.random() < 0.5
     for k, s in enumerate(spots):
         for pendant in ((True, False) if (pendant_style or (k == 0 and over)) else (False,)):
-            piece = fu.ceiling_light(rng, plan.height, pendant, power)
+            piece = fu.sample_ceiling_light(rng, pendant, power)
             placed = pl.try_at(piece, s[0], s[1], 0.0, z=plan.height - piece.size[2])
             if placed is not None:
                 out.append(placed)
@@ -128,8 +134,8 @@ def _window_fills(plan: Plan, lighting: Lighting) -> list[LightSpec]:
     return out
 
 
-def _normalise_exposure(plan: Plan, mats: ShellMaterials, lights: list[LightSpec],
-                        rng: np.random.Generator) -> float:
+def _normalise_exposure(rng: np.random.Generator, plan: Plan, mats: ShellMaterials,
+                        lights: list[LightSpec]) -> float:
     """Scale the lamps (not the sun) so the rough wall radiance estimate lands in a band
     that renders without much clipping; returns the factor applied."""
     floor = sum(r.area for r in plan.rooms)
@@ -162,17 +168,17 @@ def _placed_mesh(p: Placed) -> StaticMesh:
     mats = p.piece.materials
     used = int(s.max()) + 1 if len(s) else 1
     mats = mats[:used] if len(mats) >= used else mats + [mats[-1]] * (used - len(mats))
-    return StaticMesh(name=p.name, category=p.piece.category, vertices=world.astype(np.float32),
+    return StaticMesh(name=p.name, category=p.params.category, vertices=world.astype(np.float32),
                       faces=f.astype(np.int64), materials=list(mats),
                       face_material=s.astype(np.int64) if len(mats) > 1 else None,
-                      collides=p.piece.collides)
+                      collides=p.params.collides)
 
 
 def _free_floor(plan: Plan, placed: list[Placed], door_zones: list[Polygon]) -> FloorGrid:
     rooms = shapely.union_all([r.polygon for r in plan.rooms])
     free = rooms.buffer(-FREE_WALL_MARGIN, join_style="mitre")
     blocked = [p.footprint.buffer(FREE_FURNITURE_MARGIN, join_style="mitre") for p in placed
-               if p.piece.collides and p.z0 < 2.0]
+               if p.params.collides and p.z0 < 2.0]
     if blocked:
         free = free.difference(shapely.union_all(blocked))
     if door_zones:
@@ -215,41 +221,62 @@ def _opening_json(plan: Plan) -> list[dict]:
     return out
 
 
+def _furnish_room(cfg, plan: Plan, room_index: int, door_zones: list[Polygon], lighting: Lighting,
+                  seeds: Seeds) -> list[Placed]:
+    """One room's stages, each on its own stream of ``seeds`` (the room's node): its style and
+    clutter level, curtains, the furniture program, decor, tabletop items, ceiling lights."""
+    room = plan.rooms[room_index]
+    occupancy = Occupancy(room.polygon, door_zones, _window_zones(plan, room_index), f"r{room_index}_")
+    shared = seeds.rng("style")
+    style = fu.Style.sample(shared)
+    clutter = float(shared.uniform(*cfg.clutter))
+    curtains = Placer(occupancy, seeds.rng("curtains"))
+    if room.room_type not in ("kitchen", "gym") and curtains.rng.random() < cfg.curtain_prob:
+        _curtains(curtains, plan, room_index)
+    program = PROGRAMS[room.room_type]
+
+    def stage(name: str) -> Furnishing:
+        return Furnishing(occupancy, seeds.child(name), style, clutter, plan.height, lighting.lamp_w,
+                          cfg.min_free_fraction)
+
+    anchors = program.furnish(stage("furniture")) or []
+    decorate(stage("decor"), program.plants, program.pictures)
+    scatter_tabletop(stage("tabletop"))
+    _ceiling_lights(Placer(occupancy, seeds.rng("ceiling_lights")), plan, lighting, anchors)
+    return occupancy.placed
+
+
 def build_room(cfg, seeds: Seeds) -> RoomSpec:
-    """A furnished room or apartment drawn from the :class:`~datagen.recipe.RoomRecipe` ``cfg``."""
-    rng = seeds.rng()  # TODO(issue 15): one stream per stage
-    plan = sample_plan(rng, dict(cfg.types), dict(cfg.area_m2), cfg.height, cfg.apartment_prob,
-                       cfg.apartment_rooms, cfg.l_shape_prob)
-    lighting = sample_lighting(rng, cfg.daylight_prob, cfg.light_intensity, cfg.color_temp_k,
+    """A furnished room or apartment drawn from the :class:`~datagen.recipe.RoomRecipe` ``cfg``.
+
+    Streams below ``seeds``: ``layout`` (the plan), ``lighting`` (the draw and the sun's
+    azimuth), ``shell`` (floor, wall, ceiling, frame materials), per plan room ``k`` the node
+    ``room/k`` (see :func:`_furnish_room`), ``lamps_off`` (the shades of switched-off lamps)
+    and ``exposure`` (the exposure target).
+    """
+    plan = sample_plan(seeds.rng("layout"), dict(cfg.types), dict(cfg.area_m2), cfg.height,
+                       cfg.apartment_prob, cfg.apartment_rooms, cfg.l_shape_prob)
+    light_rng = seeds.rng("lighting")
+    lighting = sample_lighting(light_rng, cfg.daylight_prob, cfg.light_intensity, cfg.color_temp_k,
                                cfg.sun_elevation_deg)
     windows = [op for op in plan.openings if op.kind == "window"]
     if windows:
         # Let the sun stand in front of one of the windows (+-60 deg), so light falls in.
-        normal = plan.runs[windows[int(rng.integers(len(windows)))].run].normal
+        normal = plan.runs[windows[int(light_rng.integers(len(windows)))].run].normal
         lighting.sun_azimuth_deg = float(np.degrees(np.arctan2(normal[1], normal[0]))
-                                         + rng.uniform(-60.0, 60.0)) % 360.0
-    mats = _shell_materials(rng, plan)
+                                         + light_rng.uniform(-60.0, 60.0)) % 360.0
+    mats = _shell_materials(seeds.rng("shell"), plan)
     meshes = shell_meshes(plan, mats)
     door_zones = plan.door_zones()
     placed: list[Placed] = []
-    fixtures: list[Placed] = []
     for room in plan.rooms:
-        pl = Placer(room.polygon, door_zones, _window_zones(plan, room.index), rng, f"r{room.index}_")
-        clutter = float(rng.uniform(*cfg.clutter))
-        style = fu.Style.sample(rng)
-        if room.room_type not in ("kitchen", "gym") and rng.random() < cfg.curtain_prob:
-            _curtains(pl, plan, room.index, rng)
-        anchors = PROGRAMS[room.room_type](pl, rng, style, clutter, plan.height, lighting.lamp_w,
-                                           cfg.min_free_fraction) or []
-        scatter_tabletop(pl, rng, style, clutter)
-        fixtures += _ceiling_lights(pl, plan, rng, lighting, anchors)
-        placed += pl.placed
+        placed += _furnish_room(cfg, plan, room.index, door_zones, lighting, seeds.child("room", room.index))
     meshes += [_placed_mesh(p) for p in placed]
     lights: list[LightSpec] = []
     for p in placed:
         for k, lamp in enumerate(p.piece.lights):
             pos = p.to_world(np.array([lamp.x, lamp.y, lamp.z]))
-            if p.piece.category == "ceiling_light":
+            if p.params.category == "ceiling_light":
                 lights.append(fixture_light(f"{p.name}_light", pos, "POINT" if lamp.radius < 0.1 else "AREA",
                                             lamp.energy, lighting.ceiling_color, max(lamp.radius, 0.05)))
             elif lighting.lamps_on:
@@ -257,6 +284,7 @@ def build_room(cfg, seeds: Seeds) -> RoomSpec:
                                             lighting.lamp_color, lamp.radius))
     if not lighting.lamps_on:
         # Lamps off: their shades stop glowing.
+        rng = seeds.rng("lamps_off")
         for m in meshes:
             if m.category == "lamp":
                 m.materials = [mt if mt.kind != "emission" else pal.fabric(rng, "plain", ("cream", "white"))
@@ -265,7 +293,7 @@ def build_room(cfg, seeds: Seeds) -> RoomSpec:
     if sun is not None:
         lights.append(sun)
         lights += _window_fills(plan, lighting)
-    exposure = _normalise_exposure(plan, mats, lights, rng)
+    exposure = _normalise_exposure(seeds.rng("exposure"), plan, mats, lights)
     xs, ys = plan.outline[:, 0], plan.outline[:, 1]
     size = [float(xs.max() - xs.min()), float(ys.max() - ys.min()), float(plan.height)]
     free = _free_floor(plan, placed, door_zones)

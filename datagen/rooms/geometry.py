@@ -93,6 +93,105 @@ def rotation_x(angle: float) -> np.ndarray:
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
+def box_vertices(lo, hi) -> np.ndarray:
+    """(8, 3) corners of the axis-aligned box from ``lo`` (3,) to ``hi`` (3,)."""
+    (x0, y0, z0), (x1, y1, z1) = lo, hi
+    return np.array([[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0],
+                     [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]], float)
+
+
+def oriented_box_vertices(centre, size, rotation: np.ndarray) -> np.ndarray:
+    """(8, 3) corners of a box of ``size`` (3,) about ``centre`` (3,) rotated by (3, 3)."""
+    h = np.asarray(size, float) / 2
+    v = np.array([[-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1],
+                  [-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]], float) * h
+    return v @ rotation.T + centre
+
+
+def frustum_vertices(base, r0: float, r1: float, height: float, segments: int = 16,
+                     ry0: float | None = None, ry1: float | None = None) -> np.ndarray:
+    """(2 * segments + 2, 3): the two rings and the two cap centres of a frustum."""
+    cos, sin, _ = _frustum_template(segments)
+    ry0 = r0 if ry0 is None else ry0
+    ry1 = r1 if ry1 is None else ry1
+    n = segments
+    v = np.empty((2 * n + 2, 3))
+    v[:n, 0], v[:n, 1], v[:n, 2] = r0 * cos, ry0 * sin, 0.0
+    v[n:2 * n, 0], v[n:2 * n, 1], v[n:2 * n, 2] = r1 * cos, ry1 * sin, height
+    v[2 * n] = (0.0, 0.0, 0.0)
+    v[2 * n + 1] = (0.0, 0.0, height)
+    return v + np.asarray(base, float)
+
+
+def rod_vertices(a, b, radius: float, segments: int = 8) -> np.ndarray:
+    """Vertices (2 * segments + 2, 3) of a cylinder from point ``a`` (3,) to ``b`` (3,)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    axis = b - a
+    length = float(np.linalg.norm(axis))
+    z = axis / length
+    helper = np.array([1.0, 0, 0]) if abs(z[0]) < 0.9 else np.array([0, 1.0, 0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    v = frustum_vertices((0, 0, 0), radius, radius, length, segments)
+    return v @ np.stack([x, y, z], 1).T + a
+
+
+def ellipsoid_vertices(centre, radii, rotation: np.ndarray | None = None,
+                       subdivisions: int = 1) -> np.ndarray:
+    """(V, 3) vertices of the tessellated ellipsoid of ``radii`` (3,) about ``centre`` (3,)."""
+    v = _unit_sphere(subdivisions)[0] * np.asarray(radii, float)
+    if rotation is not None:
+        v = v @ rotation.T
+    return v + np.asarray(centre, float)
+
+
+class Extent:
+    """The axis-aligned bounds of parts, without building a mesh: a generator's parameters
+    state their piece's box with the primitives its mesh is made of. Same methods and
+    signatures as :class:`MeshBuilder` (the material slot is ignored), and the same vertex
+    functions, so the bounds are exact."""
+
+    def __init__(self) -> None:
+        self.lo = np.full(3, np.inf)
+        self.hi = np.full(3, -np.inf)
+
+    def points(self, v) -> Extent:
+        """Include points (N, 3) or one point (3,)."""
+        v = np.atleast_2d(np.asarray(v, float))
+        self.lo = np.minimum(self.lo, v.min(axis=0))
+        self.hi = np.maximum(self.hi, v.max(axis=0))
+        return self
+
+    def box(self, lo, hi, slot: int = 0) -> Extent:
+        return self.points(np.array([lo, hi], float))
+
+    def cushion(self, lo, hi, chamfer: float, slot: int = 0) -> Extent:
+        return self.box(lo, hi)  # a chamfer stays inside the box
+
+    def oriented_box(self, centre, size, rotation: np.ndarray, slot: int = 0) -> Extent:
+        return self.points(oriented_box_vertices(centre, size, rotation))
+
+    def frustum(self, base, r0: float, r1: float, height: float, slot: int = 0,
+                segments: int = 16) -> Extent:
+        return self.points(frustum_vertices(base, r0, r1, height, segments))
+
+    def cylinder(self, base, radius: float, height: float, slot: int = 0,
+                 segments: int = 16) -> Extent:
+        return self.frustum(base, radius, radius, height, slot, segments)
+
+    def rod(self, a, b, radius: float, slot: int = 0, segments: int = 8) -> Extent:
+        return self.points(rod_vertices(a, b, radius, segments))
+
+    def ellipsoid(self, centre, radii, slot: int = 0, rotation: np.ndarray | None = None,
+                  subdivisions: int = 1) -> Extent:
+        return self.points(ellipsoid_vertices(centre, radii, rotation, subdivisions))
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lo (3,), hi (3,))."""
+        return self.lo.copy(), self.hi.copy()
+
+
 class MeshBuilder:
     """Collects closed parts; :meth:`arrays` returns the merged (vertices, faces, slots)."""
 
@@ -123,17 +222,11 @@ class MeshBuilder:
 
     def box(self, lo, hi, slot: int = 0) -> None:
         """Axis-aligned box from corner ``lo`` (3,) to ``hi`` (3,)."""
-        (x0, y0, z0), (x1, y1, z1) = lo, hi
-        v = np.array([[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0],
-                      [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]], float)
-        self.add(v, _BOX_FACES, slot)
+        self.add(box_vertices(lo, hi), _BOX_FACES, slot)
 
     def oriented_box(self, centre, size, rotation: np.ndarray, slot: int = 0) -> None:
         """Box of ``size`` (3,) about ``centre`` (3,), rotated by ``rotation`` (3, 3)."""
-        h = np.asarray(size, float) / 2
-        v = np.array([[-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1],
-                      [-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]], float) * h
-        self.add(v @ rotation.T + centre, _BOX_FACES, slot)
+        self.add(oriented_box_vertices(centre, size, rotation), _BOX_FACES, slot)
 
     def cushion(self, lo, hi, chamfer: float, slot: int = 0) -> None:
         """Box with chamfered edges (a bevelled cushion or mattress)."""
@@ -146,16 +239,8 @@ class MeshBuilder:
                 segments: int = 16, ry0: float | None = None, ry1: float | None = None) -> None:
         """Capped cone section along +z from ``base`` (3,): radius r0 at the bottom, r1 on top
         (ry* for elliptic sections)."""
-        cos, sin, faces = _frustum_template(segments)
-        ry0 = r0 if ry0 is None else ry0
-        ry1 = r1 if ry1 is None else ry1
-        n = segments
-        v = np.empty((2 * n + 2, 3))
-        v[:n, 0], v[:n, 1], v[:n, 2] = r0 * cos, ry0 * sin, 0.0
-        v[n:2 * n, 0], v[n:2 * n, 1], v[n:2 * n, 2] = r1 * cos, ry1 * sin, height
-        v[2 * n] = (0.0, 0.0, 0.0)
-        v[2 * n + 1] = (0.0, 0.0, height)
-        self.add(v + np.asarray(base, float), faces, slot)
+        self.add(frustum_vertices(base, r0, r1, height, segments, ry0, ry1),
+                 _frustum_template(segments)[2], slot)
 
     def cylinder(self, base, radius: float, height: float, slot: int = 0,
                  segments: int = 16) -> None:
@@ -163,26 +248,12 @@ class MeshBuilder:
 
     def rod(self, a, b, radius: float, slot: int = 0, segments: int = 8) -> None:
         """Cylinder from point ``a`` to point ``b`` (any direction)."""
-        a, b = np.asarray(a, float), np.asarray(b, float)
-        axis = b - a
-        length = float(np.linalg.norm(axis))
-        z = axis / length
-        helper = np.array([1.0, 0, 0]) if abs(z[0]) < 0.9 else np.array([0, 1.0, 0])
-        x = np.cross(helper, z)
-        x /= np.linalg.norm(x)
-        y = np.cross(z, x)
-        tmp = MeshBuilder()
-        tmp.frustum((0, 0, 0), radius, radius, length, 0, segments)
-        v, f, _ = tmp.arrays()
-        self.add(v @ np.stack([x, y, z], 1).T + a, f, slot)
+        self.add(rod_vertices(a, b, radius, segments), _frustum_template(segments)[2], slot)
 
     def ellipsoid(self, centre, radii, slot: int = 0, rotation: np.ndarray | None = None,
                   subdivisions: int = 1) -> None:
-        v, f = _unit_sphere(subdivisions)
-        v = v * np.asarray(radii, float)
-        if rotation is not None:
-            v = v @ rotation.T
-        self.add(v + np.asarray(centre, float), f, slot)
+        self.add(ellipsoid_vertices(centre, radii, rotation, subdivisions),
+                 _unit_sphere(subdivisions)[1], slot)
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if not self._verts:

@@ -15,12 +15,12 @@ import shapely
 from shapely.geometry import LineString, Polygon, box
 from shapely.geometry.polygon import orient
 
+from datagen.rooms.catalog import APARTMENT_TYPES, LARGE_TYPES
+
 Rect = tuple[float, float, float, float]  # x0, y0, x1, y1
 
 DOOR_CLEAR_DEPTH = 0.9  # metres kept free in front of a door on each side
 DOOR_CLEAR_SIDE = 0.12
-LARGE_TYPES = ("gym", "studio", "hall")
-APARTMENT_TYPES = ("living", "bedroom", "kitchen", "dining", "office")
 
 
 @dataclasses.dataclass

@@ -1,21 +1,27 @@
-"""Constraint placement of :class:`~datagen.rooms.furniture.Piece` s in one plan room.
+"""Constraint placement of furniture in one plan room.
 
-Every placed piece has a world footprint (an oriented rectangle, shapely) and a z interval. A
-candidate is accepted when its footprint lies inside the room interior, clear of door keep-clear
-zones, of other pieces whose z interval it shares, of the access zones kept in front of
-wardrobes, beds, sofas... and, when taller than a window sill, of the strip in front of windows.
+Candidates are :class:`~datagen.rooms.furniture.PieceParams`: a fit is tested on their box, and
+a piece's mesh is built only once it is placed and asked for. Every placed piece has a world
+footprint (an oriented rectangle, shapely) and a z interval. A candidate is accepted when its
+footprint lies inside the room interior, clear of door keep-clear zones, of other pieces whose z
+interval it shares, of the access zones kept in front of wardrobes, beds, sofas... and, when
+taller than a window sill, of the strip in front of windows.
+
+:class:`Occupancy` is what stands where in the room (deterministic); a :class:`Placer` is one
+generation stage's view of it, drawing its placement choices from that stage's generator.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 
 import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from datagen.rooms.furniture import Piece
+from datagen.rooms.furniture import Piece, PieceParams, build
 from datagen.rooms.geometry import rotation_z
 
 WALL_GAP = 0.02  # between a piece's back and the wall
@@ -25,7 +31,7 @@ Z_EPS = 1e-4
 @dataclasses.dataclass
 class Placed:
     name: str
-    piece: Piece
+    params: PieceParams
     x: float
     y: float
     facing: float  # radians; the direction the piece's front (+y local) points to
@@ -37,6 +43,11 @@ class Placed:
 
     def __post_init__(self) -> None:
         self.bounds = self.footprint.bounds
+
+    @functools.cached_property
+    def piece(self) -> Piece:
+        """The built piece (built on first use: candidates that are taken back never are)."""
+        return build(self.params)
 
     @property
     def rotation(self) -> np.ndarray:
@@ -62,10 +73,11 @@ def footprint(x: float, y: float, facing: float, w: float, d: float) -> Polygon:
     return shapely.polygons(world)
 
 
-class Placer:
+class Occupancy:
+    """The pieces placed in one room, their access zones and the room's keep-clear zones."""
+
     def __init__(self, room_polygon: Polygon, door_zones: list[Polygon],
-                 window_zones: list[tuple[Polygon, float]], rng: np.random.Generator,
-                 prefix: str) -> None:
+                 window_zones: list[tuple[Polygon, float]], prefix: str) -> None:
         self.room = room_polygon
         self.inside = room_polygon.buffer(1e-6, join_style="mitre")
         self.room_bounds = tuple(np.asarray(room_polygon.bounds) + [-1e-6, -1e-6, 1e-6, 1e-6])
@@ -75,7 +87,6 @@ class Placer:
         shapely.prepare(self.inside)
         shapely.prepare(self.doors)
         self.windows = [(z, z.bounds, sill) for z, sill in window_zones]  # (zone, bounds, sill)
-        self.rng = rng
         self.prefix = prefix
         self.placed: list[Placed] = []
         self.access: list[tuple[Polygon, tuple, str]] = []
@@ -84,7 +95,7 @@ class Placer:
 
     # -- checks ---------------------------------------------------------------------------
     def floor_used(self) -> float:
-        return float(shapely.union_all([p.footprint for p in self.placed if p.piece.collides
+        return float(shapely.union_all([p.footprint for p in self.placed if p.params.collides
                                         and p.z < 0.5]).area) if self.placed else 0.0
 
     def fits(self, poly: Polygon, z0: float, z1: float, *, rug: bool = False,
@@ -98,10 +109,10 @@ class Placer:
         if not self.doors.is_empty and _overlap(poly, self.doors, pb, self.door_bounds):
             return False
         if rug:
-            return all(not (p.piece.category == "rug" and _overlap(p.footprint, poly, p.bounds, pb))
+            return all(not (p.params.category == "rug" and _overlap(p.footprint, poly, p.bounds, pb))
                        for p in self.placed)
         for p in self.placed:
-            if p.piece.category == "rug":
+            if p.params.category == "rug":
                 continue
             if p.z0 < z1 - Z_EPS and z0 < p.z1 - Z_EPS and _overlap(p.footprint, poly, p.bounds, pb):
                 return False
@@ -115,7 +126,7 @@ class Placer:
         return True
 
     # -- committing -----------------------------------------------------------------------
-    def commit(self, piece: Piece, x: float, y: float, facing: float, z: float = 0.0,
+    def commit(self, piece: PieceParams, x: float, y: float, facing: float, z: float = 0.0,
                access_depth: float = 0.0) -> Placed:
         k = self.counts.get(piece.category, 0)
         self.counts[piece.category] = k + 1
@@ -130,7 +141,7 @@ class Placer:
             self.access.append((zone, zone.bounds, p.name))
         return p
 
-    def try_at(self, piece: Piece, x: float, y: float, facing: float, z: float = 0.0,
+    def try_at(self, piece: PieceParams, x: float, y: float, facing: float, z: float = 0.0,
                access_depth: float = 0.0, ignore_access: tuple[str, ...] = ()) -> Placed | None:
         w, d, h = piece.size
         poly = footprint(x, y, facing, w, d)
@@ -141,7 +152,7 @@ class Placer:
             c = np.array([x, y]) + f * (d / 2 + access_depth / 2)
             zone = footprint(c[0], c[1], facing, w, access_depth)
             if not self.inside.contains(zone) or any(
-                    p.z0 < 1.0 and p.piece.category != "rug"
+                    p.z0 < 1.0 and p.params.category != "rug"
                     and _overlap(p.footprint, zone, p.bounds, zone.bounds) for p in self.placed):
                 return None
         return self.commit(piece, x, y, facing, z, access_depth)
@@ -160,7 +171,35 @@ class Placer:
         self._edges = out
         return out
 
-    def against_wall(self, piece: Piece, tries: int = 25, access_depth: float = 0.0,
+
+
+class Placer:
+    """One stage's placement strategies over a room's :class:`Occupancy`: random choices
+    (where along a wall, which free spot) come from the stage's own generator ``rng``."""
+
+    def __init__(self, occupancy: Occupancy, rng: np.random.Generator) -> None:
+        self.occupancy = occupancy
+        self.rng = rng
+
+    @property
+    def room(self) -> Polygon:
+        return self.occupancy.room
+
+    @property
+    def placed(self) -> list[Placed]:
+        return self.occupancy.placed
+
+    def floor_used(self) -> float:
+        return self.occupancy.floor_used()
+
+    def wall_edges(self) -> list[tuple[np.ndarray, np.ndarray, float]]:
+        return self.occupancy.wall_edges()
+
+    def try_at(self, piece: PieceParams, x: float, y: float, facing: float, z: float = 0.0,
+               access_depth: float = 0.0, ignore_access: tuple[str, ...] = ()) -> Placed | None:
+        return self.occupancy.try_at(piece, x, y, facing, z, access_depth, ignore_access)
+
+    def against_wall(self, piece: PieceParams, tries: int = 25, access_depth: float = 0.0,
                      corner: bool = False, edge_filter=None, z: float = 0.0,
                      gap: float = WALL_GAP) -> Placed | None:
         """Back against a wall face, facing into the room; ``corner`` prefers edge ends."""
@@ -184,7 +223,7 @@ class Placer:
                 return placed
         return None
 
-    def free_spot(self, piece: Piece, tries: int = 40, facing: float | None = None,
+    def free_spot(self, piece: PieceParams, tries: int = 40, facing: float | None = None,
                   margin: float = 0.3) -> Placed | None:
         """Anywhere inside the room, ``margin`` from the walls."""
         x0, y0, x1, y1 = self.room.bounds
@@ -200,19 +239,19 @@ class Placer:
                 return placed
         return None
 
-    def beside(self, anchor: Placed, piece: Piece, side: int, gap: float = 0.03,
+    def beside(self, anchor: Placed, piece: PieceParams, side: int, gap: float = 0.03,
                along: float = 0.0) -> Placed | None:
         """Next to ``anchor`` against the same wall: side -1 = its left, +1 = its right."""
-        aw, ad, _ = anchor.piece.size
+        aw, ad, _ = anchor.params.size
         w, d, _ = piece.size
         local = np.array([side * (aw / 2 + gap + w / 2), -ad / 2 + d / 2 + along, 0.0])
         c = anchor.to_world(local)
         return self.try_at(piece, c[0], c[1], anchor.facing)
 
-    def on_top(self, support: Placed, piece: Piece, tries: int = 10) -> Placed | None:
-        if support.piece.top is None:
+    def on_top(self, support: Placed, piece: PieceParams, tries: int = 10) -> Placed | None:
+        if support.params.top is None:
             return None
-        sw, sd, _ = support.piece.size
+        sw, sd, _ = support.params.size
         w, d, _ = piece.size
         for _ in range(tries):
             lx = float(self.rng.uniform(-max(sw / 2 - w / 2 - 0.03, 0), max(sw / 2 - w / 2 - 0.03, 0)))
@@ -221,11 +260,11 @@ class Placer:
             poly = footprint(c[0], c[1], support.facing, w, d)
             if not support.footprint.buffer(1e-6).contains(poly):
                 continue
-            placed = self.try_at(piece, c[0], c[1], support.facing, support.piece.top)
+            placed = self.try_at(piece, c[0], c[1], support.facing, support.params.top)
             if placed is not None:
                 return placed
         return None
 
-    def on_wall(self, piece: Piece, z: float, tries: int = 30, edge_filter=None) -> Placed | None:
+    def on_wall(self, piece: PieceParams, z: float, tries: int = 30, edge_filter=None) -> Placed | None:
         """Flat on a wall face with its bottom at height ``z`` (pictures, mirrors)."""
         return self.against_wall(piece, tries, z=z, edge_filter=edge_filter, gap=0.003)
