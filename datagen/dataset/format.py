@@ -106,21 +106,18 @@ def encode_scene(scene: SceneData) -> list[tuple[str, bytes]]:
     key = scene_key(scene.index)
     members = [(record_member(key), json.dumps(scene.record, sort_keys=True, indent=1).encode())]
     for view in scene.views:
-        def name(member: str, view: ViewData = view) -> str:
-            return f"{key}.{view_member(view.name, member)}"
-
         dp = np.where((view.body > 0)[..., None], view.dp, 0.0).astype(np.float32)
-        members += [
-            (name(RGB_MEMBER), codecs.encode_rgb_png(view.rgb)),
-            (name(DEPTH_MEMBER), codecs.encode_exr({DEPTH_CHANNEL: view.depth})),
-            (name(INST_MEMBER), codecs.encode_u16_png(view.inst)),
-            (name(BODY_MEMBER), codecs.encode_u16_png(view.body)),
-            (name(DENSEPOSE_MEMBER), codecs.encode_exr(
-                {c: dp[..., i] for i, c in enumerate(DP_CHANNELS)})),
+        encoded = [
+            (RGB_MEMBER, codecs.encode_rgb_png(view.rgb)),
+            (DEPTH_MEMBER, codecs.encode_exr({DEPTH_CHANNEL: view.depth})),
+            (INST_MEMBER, codecs.encode_u16_png(view.inst)),
+            (BODY_MEMBER, codecs.encode_u16_png(view.body)),
+            (DENSEPOSE_MEMBER, codecs.encode_exr({c: dp[..., i] for i, c in enumerate(DP_CHANNELS)})),
         ]
         if view.rgb_linear is not None:
-            members.append((name(RGB_LINEAR_MEMBER), codecs.encode_exr(
+            encoded.append((RGB_LINEAR_MEMBER, codecs.encode_exr(
                 {c: view.rgb_linear[..., i] for i, c in enumerate(LINEAR_CHANNELS)})))
+        members += [(f"{key}.{view_member(view.name, member)}", data) for member, data in encoded]
     return members
 
 
