@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+# The shader families a Material can ask for: the one catalogue of material kinds. The Blender
+# backend builds exactly these (datagen/blender/materials.py; tests/test_rooms_catalog.py checks).
 MATERIAL_KINDS = ("plaster", "wood", "tiles", "carpet", "fabric", "metal", "glass", "marble",
                   "plastic", "skin", "emission")
 
@@ -38,6 +40,11 @@ class Material:
     emission_strength: float = 0.0
     pattern: str = ""
     params: dict[str, float] = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.kind not in MATERIAL_KINDS:
+            raise ValueError(f"Material kind {self.kind!r} is unknown; the kinds are "
+                             f"{', '.join(MATERIAL_KINDS)} (datagen.spec.MATERIAL_KINDS)")
 
     def to_json(self) -> dict[str, Any]:
         return {"kind": self.kind, "pattern": self.pattern,

@@ -1,5 +1,5 @@
-"""Rooms through Blender: every material kind builds, daylight passes the window glass, a
-furnished room renders with sane exposure (64x48, draft preset)."""
+"""Rooms through Blender: every material kind builds (an unknown one raises), daylight passes
+the window glass, a furnished room renders with sane exposure (64x48, draft preset)."""
 
 from __future__ import annotations
 
@@ -78,6 +78,13 @@ def test_every_material_kind_builds_and_equal_specs_share():
     b = build_material("y", dataclasses.replace(specs[0]), shared=True)
     c = build_material("z", specs[1], shared=True)
     assert a == b != c
+    assert len(bpy.data.materials) == len(specs) + 2
+    # A kind without a shader family is an error, not a silent plaster (set past Material's
+    # own check), and leaves no half-made material behind.
+    odd = dataclasses.replace(specs[0])
+    odd.kind = "velvet"
+    with pytest.raises(ValueError, match="'velvet'"):
+        build_material("odd", odd)
     assert len(bpy.data.materials) == len(specs) + 2
 
 

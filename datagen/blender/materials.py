@@ -28,6 +28,10 @@ def build_material(name: str, spec: Material, shared: bool = False) -> bpy.types
     """A Blender material for ``spec``. With ``shared``, equal specs reuse one material in the
     current file (rooms repeat materials across pieces); callers that edit the returned
     material afterwards (e.g. adding AOV outputs) must leave ``shared`` False."""
+    builder = _BUILDERS.get(spec.kind)
+    if builder is None:
+        raise ValueError(f"build_material({name!r}): no shader family for material kind {spec.kind!r} "
+                         f"(known: {', '.join(_BUILDERS)})")
     if shared:
         key = _content_key(spec)
         existing = bpy.data.materials.get(key)
@@ -37,7 +41,6 @@ def build_material(name: str, spec: Material, shared: bool = False) -> bpy.types
     mat = bpy.data.materials.new(name)
     tree = mat.node_tree
     bsdf = tree.nodes["Principled BSDF"]
-    builder = _BUILDERS.get(spec.kind, _plaster)
     builder(tree, bsdf, spec)
     if spec.kind not in ("emission", "glass"):
         bsdf.inputs["Transmission Weight"].default_value = spec.transmission
