@@ -151,8 +151,8 @@ class RunConfig:
     loader ``workers``; ``seed`` (init, data order, sampling); a checkpoint every
     ``checkpoint_every`` steps and at the end; TensorBoard scalars every ``log_every`` steps and
     image panels every ``image_every`` (0 = off); held-out evaluation every ``eval_every`` (0 =
-    only at the start and the end); ``previews`` pairs rendered at the end; torch ``threads``;
-    ``amp`` (bf16 autocast on GPU when auto/true, fp32 on CPU); ``device`` (auto | cpu | cuda);
+    only at the start and the end); ``previews`` pairs rendered at the end; torch ``threads`` (None
+    or 0: torch's default); ``amp`` (bf16 autocast on GPU when auto/true, fp32 on CPU); ``device`` (auto | cpu | cuda);
     ``resume`` from OUT/checkpoint.pt when it exists."""
 
     steps: int | None = 1000
@@ -176,14 +176,12 @@ class RunConfig:
         if self.steps is None and self.minutes is None:
             raise ConfigError(f"{path}.steps / {path}.minutes: give at least one")
         for key in ("steps", "minutes", "workers", "seed", "checkpoint_every", "log_every", "image_every",
-                    "eval_every", "previews"):
+                    "eval_every", "previews", "threads"):
             value = getattr(self, key)
             if value is not None and value < 0:
                 raise ConfigError(f"{path}.{key}: must be >= 0, got {value}")
         if self.batch_size < 1:
             raise ConfigError(f"{path}.batch_size: must be >= 1, got {self.batch_size}")
-        if self.threads is not None and self.threads < 1:
-            raise ConfigError(f"{path}.threads: must be >= 1, got {self.threads}")
         if not _DEVICE.match(self.device):
             raise ConfigError(f"{path}.device: must be auto, cpu, cuda or cuda:N, got {self.device!r}")
 
