@@ -74,3 +74,38 @@ def test_extra_draw_in_the_cameras_changes_only_the_cameras(monkeypatch, referen
     assert changed["cameras"] != reference["cameras"], "the extra draw reached the cameras"
     for stage in ("room", "persons", "render"):
         assert changed[stage] == reference[stage], stage
+
+
+def _drawing(original, where: str):
+    """``original`` with one extra draw from its generator argument, before or after its work."""
+    def wrapped(rng, *args, **kwargs):
+        if where == "before":
+            rng.random()
+        out = original(rng, *args, **kwargs)
+        if where == "after":
+            rng.random()
+        return out
+    return wrapped
+
+
+def test_extra_draw_after_a_person_stage_changes_nothing(monkeypatch, reference):
+    import datagen.people.hair as hair
+
+    monkeypatch.setattr(hair, "sample_hair", _drawing(hair.sample_hair, "after"))
+    assert _stages(build_scene(RECIPE, INDEX)) == reference
+
+
+def test_extra_draw_before_the_hair_changes_only_hair(monkeypatch, reference):
+    import datagen.people.hair as hair
+
+    monkeypatch.setattr(hair, "sample_hair", _drawing(hair.sample_hair, "before"))
+    spec = build_scene(RECIPE, INDEX)
+    changed = _stages(spec)
+    assert changed["room"] == reference["room"] and changed["render"] == reference["render"]
+    assert changed["persons"] != reference["persons"], "the extra draw reached the hair"
+    # Where a person stands can follow from their hair (collisions): that is data flow. What
+    # each person is drawn to be, apart from the hair, cannot.
+    base = build_scene(RECIPE, INDEX)
+    for p, q in zip(spec.persons, base.persons):
+        for key in ("phenotype", "clothing"):
+            assert p.to_json()[key] == q.to_json()[key], key
