@@ -89,14 +89,14 @@ def _drawing(original, where: str):
 
 
 def test_extra_draw_after_a_person_stage_changes_nothing(monkeypatch, reference):
-    import datagen.people.hair as hair
+    from datagen.people import hair
 
     monkeypatch.setattr(hair, "sample_hair", _drawing(hair.sample_hair, "after"))
     assert _stages(build_scene(RECIPE, INDEX)) == reference
 
 
 def test_extra_draw_before_the_hair_changes_only_hair(monkeypatch, reference):
-    import datagen.people.hair as hair
+    from datagen.people import hair
 
     monkeypatch.setattr(hair, "sample_hair", _drawing(hair.sample_hair, "before"))
     spec = build_scene(RECIPE, INDEX)
