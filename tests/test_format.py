@@ -30,7 +30,8 @@ KNOWN = {
     "datagen/blender/renderer.py": "its temporary beauty-render files are named like the RGB members",
 }
 MEMBER_NAMES = (*fmt.VIEW_MEMBERS, fmt.RGB_LINEAR_MEMBER)
-CHANNEL_NAMES = fmt.TEMPLATE_CHANNELS  # U, V, I and Z are too common to scan for
+# whole literals: the record member and the template channels (U, V, I and Z are too common to scan for)
+EXACT_NAMES = (fmt.RECORD_MEMBER, *fmt.TEMPLATE_CHANNELS)
 
 
 def _docstrings(tree: ast.AST) -> set[int]:
@@ -52,7 +53,7 @@ def member_literals(path: Path) -> list[str]:
     for node in ast.walk(tree):
         if isinstance(node, ast.Constant) and isinstance(node.value, str) and id(node) not in docs:
             text = node.value
-            if any(m in text for m in MEMBER_NAMES) or text in CHANNEL_NAMES:
+            if any(m in text for m in MEMBER_NAMES) or text in EXACT_NAMES:
                 found.append(f"{node.lineno}: {text!r}")
     return found
 
