@@ -26,9 +26,6 @@ SCANNED = ("datagen", "training", "bench", "blender_addons")
 FORMAT_MODULE = "datagen/dataset/format.py"
 # Modules that still spell a member name, each with why (drop an entry once its module no
 # longer does).
-KNOWN = {
-    "datagen/blender/renderer.py": "its temporary beauty-render files are named like the RGB members",
-}
 MEMBER_NAMES = (*fmt.VIEW_MEMBERS, fmt.RGB_LINEAR_MEMBER)
 # whole literals: the record member and the template channels (U, V, I and Z are too common to scan for)
 EXACT_NAMES = (fmt.RECORD_MEMBER, *fmt.TEMPLATE_CHANNELS)
@@ -63,7 +60,7 @@ def test_only_the_format_module_names_shard_members():
     for package in SCANNED:
         for path in sorted((ROOT / package).rglob("*.py")):
             rel = path.relative_to(ROOT).as_posix()
-            if rel == FORMAT_MODULE or rel in KNOWN:
+            if rel == FORMAT_MODULE:
                 continue
             hits = member_literals(path)
             if hits:

@@ -244,17 +244,17 @@ class BlenderRenderer:
         img.file_format = "PNG"
         img.color_mode = "RGB"
         img.color_depth = "8"
-        bh.render_to_file(scene, cam, str(tmp / f"{spec.name}.rgb.png"))
+        bh.render_to_file(scene, cam, str(tmp / f"{spec.name}-beauty.png"))
         self.timings.rgb_s += time.perf_counter() - t0
         self.timings.rgb_cpu_s += time.process_time() - c0
-        rgb = decode_png((tmp / f"{spec.name}.rgb.png").read_bytes())
+        rgb = decode_png((tmp / f"{spec.name}-beauty.png").read_bytes())
         if s.rgb_format != "exr":
             return rgb, None
         # The same render result, saved scene-linear (EXR ignores the view transform).
         img.file_format = "OPEN_EXR"
         img.color_depth = "32"
         img.exr_codec = "NONE"  # a temporary file read back at once: skip compression
-        path = tmp / f"{spec.name}.rgb.exr"
+        path = tmp / f"{spec.name}-beauty.exr"
         bpy.data.images["Render Result"].save_render(str(path), scene=scene)
         by_channel = {k.split(".")[-1]: v for k, v in read_exr_file(str(path)).items()}
         return rgb, np.stack([by_channel[c] for c in "RGB"], axis=-1)
