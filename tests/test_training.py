@@ -1,4 +1,4 @@
-"""Loader and CLI tests of the trainer on synthetic exact shards (tests/test_training_synth.py)."""
+"""Loader and CLI tests of the trainer on synthetic exact shards (tests/synthetic.py)."""
 
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ from training.config import (
     parse_override,
 )
 from training.data import PairStream, SourceSpec, StreamConfig, first_pairs
-from training.data.geometry import adjust_intrinsics, crop_resize_plan, depth_to_world
+from training.data.geometry import crop_resize_plan, depth_to_world
 from training.data.pairs import covisibility, estimate_covisibility, sample_pairs
 from training.data.sources import HamgenSource, SkipCounter
 from training.data.stream import SceneViews
@@ -79,12 +79,12 @@ def test_labels_are_resized_nearest_and_intrinsics_follow(dataset_dir):
     K = np.asarray(meta["K"])
     T = np.asarray(meta["cam2world"])
     plan = crop_resize_plan(NATIVE, (112, 70), zoom=1.3, shift=(0.2, 0.7))
-    K2 = adjust_intrinsics(K, plan[0], plan[1], plan[4], plan[5])
+    K2 = plan.intrinsics(K)
     world = depth_to_world(scene.views[1].depth, K, T)
     # pixel (u, v) of the crop corresponds to native continuous coordinate ((u+left+0.5)/s - 0.5)
     u, v = 40, 30
-    un = (u + plan[4] + 0.5) / plan[0] - 0.5
-    vn = (v + plan[5] + 0.5) / plan[1] - 0.5
+    un = (u + plan.left + 0.5) / plan.scale_x - 0.5
+    vn = (v + plan.top + 0.5) / plan.scale_y - 0.5
     ray2 = np.linalg.inv(K2) @ np.array([u, v, 1.0])
     ray1 = np.linalg.inv(K) @ np.array([un, vn, 1.0])
     assert np.allclose(ray1, ray2, atol=1e-9)

@@ -27,6 +27,7 @@ from typing import Any, Literal
 import yaml
 
 from datagen.schema import INLINE, SchemaError, Subset, build, overlay, to_data
+from training.data.sources import SOURCE_KINDS
 from training.data.stream import SourceSpec, StreamConfig
 from training.losses.terms import TERMS
 from training.losses.total import LossConfig
@@ -37,7 +38,6 @@ class ConfigError(SchemaError):
     """A bad training config; the message names the key path."""
 
 
-SOURCE_KINDS = ("hamgen", "dust3r")  # the kinds training.data.sources.open_source reads
 
 
 @dataclasses.dataclass(frozen=True)

@@ -4,17 +4,17 @@ centre at (0, 0), ``cam2world`` 4x4, depth = planar z (0 = none)."""
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from dataclasses import dataclass
 
 import numpy as np
 from PIL import Image
 
 
-class CropPlan(NamedTuple):
+@dataclass(frozen=True)
+class CropPlan:
     """How an image of some source size is brought to the output size ``(out_w, out_h)``:
     resized by ``(scale_x, scale_y)`` to ``(resized_w, resized_h)``, then cropped at the offset
-    ``(left, top)``. Made by :func:`crop_resize_plan`; applies itself to ``K`` and to images.
-    A named tuple, so code that unpacks the former ``(sx, sy, rw, rh, left, top)`` still works."""
+    ``(left, top)``. Made by :func:`crop_resize_plan`; applies itself to ``K`` and to images."""
 
     scale_x: float
     scale_y: float

@@ -200,10 +200,13 @@ def _read_jpeg(path: Path) -> np.ndarray:
         return np.asarray(im.convert("RGB"))
 
 
+SOURCE_KINDS = ("hamgen", "dust3r")
+
+
 def open_source(kind: str, path: str | Path):
-    """A source of kind ``hamgen`` or ``dust3r`` at ``path``."""
+    """A source of kind ``hamgen`` or ``dust3r`` (:data:`SOURCE_KINDS`) at ``path``."""
     if kind == "hamgen":
         return HamgenSource(path)
     if kind == "dust3r":
         return Dust3rDirSource(path)
-    raise ValueError(f"unknown data source kind {kind!r} (hamgen, dust3r)")
+    raise ValueError(f"unknown data source kind {kind!r} ({', '.join(SOURCE_KINDS)})")
