@@ -15,6 +15,7 @@ from typing import Any
 
 import yaml
 
+from datagen.rooms.catalog import ROOM_TYPES
 from datagen.schema import SchemaError, build
 
 
@@ -26,7 +27,6 @@ Range = tuple[float, float]
 """An inclusive ``[low, high]`` interval that values are drawn from uniformly."""
 
 
-ROOM_TYPES = ("living", "bedroom", "kitchen", "dining", "office", "gym", "studio", "hall")
 
 
 def _default_room_types() -> dict[str, float]:
