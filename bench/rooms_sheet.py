@@ -1,8 +1,8 @@
 """Render random furnished rooms from an overview camera into a contact sheet (docs/rooms.md).
 
-Each tile is one room (recipe defaults, scene indices 0..N-1 of --seed), rendered at 518x392
-with the default render preset from a camera in a free corner of the first room, looking
-across it. Prints per room: type(s), objects, faces, build and render seconds, clipped share.
+Each tile is one room (recipe defaults, scene indices 0..N-1 of --seed: the room of the scene's
+first attempt, from its "room" seed stream), rendered at 518x392 with the default render preset
+from a camera in a free corner of the first room, looking across it. Prints per room: type(s), objects, faces, build and render seconds, clipped share.
 
     .venv/bin/python bench/rooms_sheet.py --count 12 --out docs/rooms-contact-sheet.png
 """
@@ -20,6 +20,7 @@ from PIL import Image, ImageDraw
 from datagen.recipe import Recipe, RenderRecipe
 from datagen.rooms.lighting import clipped_share
 from datagen.scene import scene_seed
+from datagen.seeds import Seeds
 from datagen.spec import CameraSpec, RoomSpec, SceneSpec, intrinsics, look_at_cam2world
 
 WIDTH, HEIGHT = 518, 392  # overridden by --half for quick looks
@@ -91,7 +92,7 @@ def main() -> None:
     renderer = BlenderRenderer(render_settings(RenderRecipe()))
     tiles = []
     for index in range(args.first, args.first + args.count):
-        rng = np.random.default_rng(scene_seed(recipe.seed, index))
+        seeds = Seeds(scene_seed(recipe.seed, index))
         t0 = time.perf_counter()
         if args.people:
             from datagen.scene import build_scene
@@ -99,9 +100,9 @@ def main() -> None:
             scene = build_scene(recipe, index)
             room, persons = scene.room, scene.persons
         else:
-            room, persons = build_room(recipe.room, rng), []
+            room, persons = build_room(recipe.room, seeds.child("room")), []
         t_spec = time.perf_counter() - t0
-        cam = overview_camera(room, rng)
+        cam = overview_camera(room, seeds.rng("overview_camera"))
         spec = SceneSpec(index=index, seed=recipe.seed, room=room, persons=persons, cameras=[cam])
         t0 = time.perf_counter()
         view = renderer.render(spec)[0]
