@@ -88,11 +88,37 @@ def _drawing(original, where: str):
     return wrapped
 
 
-def test_extra_draw_after_a_person_stage_changes_nothing(monkeypatch, reference):
-    from datagen.people import hair
+# (module, sampler) of stages across the scene, each called with its generator first and by
+# module attribute, so the test can wrap it.
+STAGES = [
+    ("datagen.rooms.build", "sample_plan"),          # the floor plan
+    ("datagen.rooms.build", "_shell_materials"),     # walls, floors, ceilings
+    ("datagen.rooms.furniture", "sample_bed"),       # one furniture piece
+    ("datagen.rooms.furniture", "sample_curtain"),
+    ("datagen.rooms.furniture", "sample_kitchen_counter"),  # in the second room
+    ("datagen.people.person", "sample_skin"),        # one person stage
+    ("datagen.people.garments", "sample_garment"),
+    ("datagen.people.hair", "sample_hair"),
+]
 
-    monkeypatch.setattr(hair, "sample_hair", _drawing(hair.sample_hair, "after"))
+
+@pytest.mark.parametrize(("module", "name"), STAGES)
+def test_extra_draw_after_a_stage_changes_nothing(monkeypatch, reference, module, name):
+    """With one stream shared by all stages, each of these would move every later draw."""
+    import importlib
+
+    target = importlib.import_module(module)
+    calls = []
+
+    def counted(original):
+        def wrapped(rng, *args, **kwargs):
+            calls.append(name)
+            return original(rng, *args, **kwargs)
+        return wrapped
+
+    monkeypatch.setattr(target, name, counted(_drawing(getattr(target, name), "after")))
     assert _stages(build_scene(RECIPE, INDEX)) == reference
+    assert calls, f"{module}.{name} is not on the scene's path: pick a stage that runs"
 
 
 def test_extra_draw_before_the_hair_changes_only_hair(monkeypatch, reference):
