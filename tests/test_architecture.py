@@ -113,3 +113,34 @@ def test_datagen_does_not_import_training():
     offenders = sorted(m for m, deps in _graph().items()
                        if m.startswith("datagen") and any(d.startswith("training") for d in deps))
     assert not offenders, f"datagen must not depend on training: {offenders}"
+
+
+# Folder -> the project modules it may import besides its own (docs/architecture.md's table).
+ALLOWED = {
+    "datagen.rooms": ("datagen.seeds", "datagen.spec", "datagen.geometry"),
+    "datagen.people": ("datagen.seeds", "datagen.spec", "datagen.humans", "datagen.geometry"),
+    "datagen.blender": ("datagen.spec", "datagen.dataset", "datagen.recipe", "datagen.render_presets"),
+    "datagen.dataset": ("datagen.atomic", "datagen.spec", "datagen.geometry"),
+    "datagen.export": ("datagen.scene", "datagen.spec"),
+    "training": ("datagen.atomic", "datagen.schema", "datagen.dataset", "datagen.humans"),
+}
+
+
+def _within(name: str, prefix: str) -> bool:
+    return name == prefix or name.startswith(prefix + ".")
+
+
+@pytest.mark.parametrize("folder", sorted(ALLOWED))
+def test_folders_import_only_what_the_architecture_allows(folder):
+    graph = _graph()
+    offenders = sorted(f"{m} -> {d}" for m, deps in graph.items() if _within(m, folder)
+                       for d in deps
+                       if not _within(d, folder) and not any(_within(d, a) for a in ALLOWED[folder]))
+    assert not offenders, offenders
+
+
+def test_only_the_cli_drives_the_pipeline():
+    offenders = sorted(m for m, deps in _graph().items()
+                       if not (_within(m, "datagen.pipeline") or m == "datagen.cli")
+                       and any(_within(d, "datagen.pipeline") for d in deps))
+    assert not offenders, offenders
