@@ -77,7 +77,7 @@ def test_a_draw_after_a_stage_changes_nothing(stage, monkeypatch):
                             _one_more_draw_after(rooms_build._shell_materials, lambda rng, *_: rng))
     elif stage == "curtains":
         monkeypatch.setattr(rooms_build, "_curtains", _one_more_draw_after(rooms_build._curtains,
-                                                                           lambda placer, *_: placer.rng))
+                                                                           lambda ctx, *_: ctx.rng))
     else:
         monkeypatch.setattr(rooms_build, "scatter_tabletop",
                             _one_more_draw_after(rooms_build.scatter_tabletop, lambda ctx: ctx.rng))

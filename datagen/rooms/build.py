@@ -24,7 +24,7 @@ from datagen.rooms.lighting import (
     sample_lighting,
     wall_radiance,
 )
-from datagen.rooms.placement import Occupancy, Placed, Placer, footprint
+from datagen.rooms.placement import Occupancy, Placed, footprint
 from datagen.rooms.programs import PROGRAMS, Furnishing, decorate, scatter_tabletop
 from datagen.rooms.shell import ShellMaterials, shell_meshes
 from datagen.seeds import Seeds
@@ -69,8 +69,11 @@ def _window_zones(plan: Plan, room: int) -> list[tuple[Polygon, float]]:
     return [(op.zone(run, 0, WINDOW_ZONE_DEPTH, 0.1), op.z0) for op, run in plan.windows_of_room(room)]
 
 
-def _curtains(pl: Placer, plan: Plan, room: int) -> None:
-    rng = pl.rng
+def _curtains(ctx: Furnishing, plan: Plan, room: int, curtain_prob: float) -> None:
+    """With probability ``curtain_prob``, a pair of curtains beside each of the room's windows."""
+    pl, rng = ctx.placer, ctx.rng
+    if rng.random() >= curtain_prob:
+        return
     fabric = pal.fabric(rng, str(rng.choice(["plain", "plain", "stripes", "noise"])))
     for op, run in plan.windows_of_room(room):
         height = plan.height - 0.12
@@ -78,15 +81,15 @@ def _curtains(pl: Placer, plan: Plan, room: int) -> None:
         facing = float(np.arctan2(inward[1], inward[0]))
         for side in (-1, 1):
             width = float(rng.uniform(0.25, 0.45))
-            piece = fu.sample_curtain(rng, width, height, fabric)
+            piece = fu.sample_curtain(ctx.piece_rng(), width, height, fabric)
             u = op.u + side * (op.width / 2 + 0.07 + width / 2)
             c = run.point(u, run.w0) + inward * (piece.size[1] / 2 + 0.01)
             pl.try_at(piece, c[0], c[1], facing)
 
 
-def _ceiling_lights(pl: Placer, plan: Plan, lighting: Lighting, over: list[Placed]) -> list[Placed]:
+def _ceiling_lights(ctx: Furnishing, lighting: Lighting, over: list[Placed]) -> list[Placed]:
     """Fixtures on a grid over the room (about one per 12 m^2), a pendant over a table."""
-    rng = pl.rng
+    pl, rng = ctx.placer, ctx.rng
     room = pl.room
     area = room.area
     x0, y0, x1, y1 = room.bounds
@@ -104,8 +107,8 @@ def _ceiling_lights(pl: Placer, plan: Plan, lighting: Lighting, over: list[Place
     pendant_style = rng.random() < 0.5
     for k, s in enumerate(spots):
         for pendant in ((True, False) if (pendant_style or (k == 0 and over)) else (False,)):
-            piece = fu.sample_ceiling_light(rng, pendant, power)
-            placed = pl.try_at(piece, s[0], s[1], 0.0, z=plan.height - piece.size[2])
+            piece = fu.sample_ceiling_light(ctx.piece_rng(), pendant, power)
+            placed = pl.try_at(piece, s[0], s[1], 0.0, z=ctx.height - piece.size[2])
             if placed is not None:
                 out.append(placed)
                 break
@@ -230,19 +233,18 @@ def _furnish_room(cfg, plan: Plan, room_index: int, door_zones: list[Polygon], l
     shared = seeds.rng("style")
     style = fu.Style.sample(shared)
     clutter = float(shared.uniform(*cfg.clutter))
-    curtains = Placer(occupancy, seeds.rng("curtains"))
-    if room.room_type not in ("kitchen", "gym") and curtains.rng.random() < cfg.curtain_prob:
-        _curtains(curtains, plan, room_index)
-    program = PROGRAMS[room.room_type]
 
     def stage(name: str) -> Furnishing:
         return Furnishing(occupancy, seeds.child(name), style, clutter, plan.height, lighting.lamp_w,
                           cfg.min_free_fraction)
 
+    if room.room_type not in ("kitchen", "gym"):
+        _curtains(stage("curtains"), plan, room_index, cfg.curtain_prob)
+    program = PROGRAMS[room.room_type]
     anchors = program.furnish(stage("furniture")) or []
     decorate(stage("decor"), program.plants, program.pictures)
     scatter_tabletop(stage("tabletop"))
-    _ceiling_lights(Placer(occupancy, seeds.rng("ceiling_lights")), plan, lighting, anchors)
+    _ceiling_lights(stage("ceiling_lights"), lighting, anchors)
     return occupancy.placed
 
 
