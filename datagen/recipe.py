@@ -15,7 +15,7 @@ from typing import Any
 
 import yaml
 
-from datagen.rooms.catalog import ROOM_TYPES
+from datagen.rooms.catalogue import ROOM_TYPES
 from datagen.schema import SchemaError, build
 
 

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 # The shader families a Material can ask for: the one catalogue of material kinds. The Blender
-# backend builds exactly these (datagen/blender/materials.py; tests/test_rooms_catalog.py checks).
+# backend builds exactly these (datagen/blender/materials.py; tests/test_rooms_catalogue.py checks).
 MATERIAL_KINDS = ("plaster", "wood", "tiles", "carpet", "fabric", "metal", "glass", "marble",
                   "plastic", "skin", "emission")
 

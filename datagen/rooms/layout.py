@@ -15,7 +15,7 @@ import shapely
 from shapely.geometry import LineString, Polygon, box
 from shapely.geometry.polygon import orient
 
-from datagen.rooms.catalog import APARTMENT_TYPES, LARGE_TYPES
+from datagen.rooms.catalogue import APARTMENT_TYPES, LARGE_TYPES
 
 Rect = tuple[float, float, float, float]  # x0, y0, x1, y1
 

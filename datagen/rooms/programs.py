@@ -18,7 +18,7 @@ import shapely
 
 from datagen.rooms import furniture as fu
 from datagen.rooms import palettes as pal
-from datagen.rooms.catalog import ROOM_TYPES
+from datagen.rooms.catalogue import ROOM_TYPES
 from datagen.rooms.placement import Occupancy, Placed, Placer
 from datagen.seeds import Seeds
 
@@ -381,4 +381,4 @@ PROGRAMS: dict[str, Program] = {
 }
 if set(PROGRAMS) != set(ROOM_TYPES):
     raise RuntimeError(f"rooms.programs: the programs {sorted(PROGRAMS)} do not match the catalogue's "
-                       f"room types {sorted(ROOM_TYPES)} (datagen/rooms/catalog.py)")
+                       f"room types {sorted(ROOM_TYPES)} (datagen/rooms/catalogue.py)")

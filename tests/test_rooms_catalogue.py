@@ -1,4 +1,4 @@
-"""One catalogue each: room types (datagen/rooms/catalog.py, which the programs furnish exactly)
+"""One catalogue each: room types (datagen/rooms/catalogue.py, which the programs furnish exactly)
 and material kinds (datagen.spec.MATERIAL_KINDS, which the Blender backend builds exactly)."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from datagen.rooms import catalog, layout, programs
+from datagen.rooms import catalogue, layout, programs
 from datagen.spec import MATERIAL_KINDS, Material
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -39,23 +39,23 @@ def test_material_rejects_an_unknown_kind():
 
 
 def test_programs_furnish_exactly_the_catalogued_room_types():
-    assert set(programs.PROGRAMS) == set(catalog.ROOM_TYPES)
-    assert len(set(catalog.ROOM_TYPES)) == len(catalog.ROOM_TYPES)
-    assert set(catalog.LARGE_TYPES) | set(catalog.APARTMENT_TYPES) == set(catalog.ROOM_TYPES)
-    assert not set(catalog.LARGE_TYPES) & set(catalog.APARTMENT_TYPES)
-    assert layout.LARGE_TYPES is catalog.LARGE_TYPES
+    assert set(programs.PROGRAMS) == set(catalogue.ROOM_TYPES)
+    assert len(set(catalogue.ROOM_TYPES)) == len(catalogue.ROOM_TYPES)
+    assert set(catalogue.LARGE_TYPES) | set(catalogue.APARTMENT_TYPES) == set(catalogue.ROOM_TYPES)
+    assert not set(catalogue.LARGE_TYPES) & set(catalogue.APARTMENT_TYPES)
+    assert layout.LARGE_TYPES is catalogue.LARGE_TYPES
 
 
 def test_the_recipe_validates_against_the_catalogue():
     from datagen import recipe
 
-    assert tuple(recipe.ROOM_TYPES) == catalog.ROOM_TYPES
-    assert set(recipe.RoomRecipe().types) <= set(catalog.ROOM_TYPES)
-    assert set(recipe.RoomRecipe().area_m2) == set(catalog.ROOM_TYPES)
+    assert tuple(recipe.ROOM_TYPES) == catalogue.ROOM_TYPES
+    assert set(recipe.RoomRecipe().types) <= set(catalogue.ROOM_TYPES)
+    assert set(recipe.RoomRecipe().area_m2) == set(catalogue.ROOM_TYPES)
 
 
 def test_the_catalogue_imports_without_the_engine():
-    code = ("import sys, datagen.rooms.catalog; "
+    code = ("import sys, datagen.rooms.catalogue; "
             "print(sorted(m for m in ('numpy', 'shapely', 'scipy', 'datagen.rooms.build') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
     assert out.stdout.strip() == "[]"
