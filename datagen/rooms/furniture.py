@@ -561,21 +561,38 @@ def sample_bed(rng, style: Style, double: bool = True) -> BedParams:
 
 
 @dataclasses.dataclass(frozen=True)
-class NightstandParams(PieceParams):
-    category: ClassVar[str] = "nightstand"
+class CaseParams(PieceParams):
+    """A case piece: a ``width`` x ``depth`` x ``height`` carcass from ``bottom()`` up, whose
+    fronts (doors, drawers, handles) stand ``FRONT`` proud of its front face."""
+
+    FRONT: ClassVar[float] = 0.0
     width: float
     depth: float
     height: float
-    drawers: int
-    wood: Material
-    metal: Material
+
+    def bottom(self) -> float:
+        return 0.0
 
     def extent(self):
-        return _box_extent((-self.width / 2, -self.depth / 2, 0.0),
-                           (self.width / 2, self.depth / 2 + 0.03, self.height))
+        return _box_extent((-self.width / 2, -self.depth / 2, self.bottom()),
+                           (self.width / 2, self.depth / 2 + self.FRONT, self.height))
+
+
+@dataclasses.dataclass(frozen=True)
+class TopCaseParams(CaseParams):
+    """A :class:`CaseParams` whose top is a surface things stand on."""
 
     def surface(self) -> float:
         return self.height
+
+
+@dataclasses.dataclass(frozen=True)
+class NightstandParams(TopCaseParams):
+    category: ClassVar[str] = "nightstand"
+    FRONT: ClassVar[float] = 0.03
+    drawers: int
+    wood: Material
+    metal: Material
 
     def draw(self) -> Drawing:
         w, d, h = self.width, self.depth, self.height
@@ -620,18 +637,12 @@ def _doors(b: MeshBuilder, w: float, d: float, z0: float, z1: float, n: int, slo
 
 
 @dataclasses.dataclass(frozen=True)
-class WardrobeParams(PieceParams):
+class WardrobeParams(CaseParams):
     category: ClassVar[str] = "wardrobe"
-    width: float
-    depth: float
-    height: float
+    FRONT: ClassVar[float] = 0.035
     body: Material
     doors: Material
     handles: Material
-
-    def extent(self):
-        return _box_extent((-self.width / 2, -self.depth / 2, 0.0),
-                           (self.width / 2, self.depth / 2 + 0.035, self.height))
 
     def draw(self) -> Drawing:
         w, d, h = self.width, self.depth, self.height
@@ -653,13 +664,10 @@ BOOK_COLOURS = 5
 
 
 @dataclasses.dataclass(frozen=True)
-class BookshelfParams(PieceParams):
+class BookshelfParams(CaseParams):
     """Shelves filled with books: ``books`` rows (shelf, x, width, height, depth, colour)."""
 
     category: ClassVar[str] = "bookshelf"
-    width: float
-    depth: float
-    height: float
     books: tuple[tuple[int, float, float, float, float, int], ...]
     wood: Material
     covers: tuple[Material, ...]  # BOOK_COLOURS of them
@@ -669,10 +677,6 @@ class BookshelfParams(PieceParams):
     @property
     def shelves(self) -> int:
         return max(3, int(self.height / 0.36))
-
-    def extent(self):
-        return _box_extent((-self.width / 2, -self.depth / 2, 0.0),
-                           (self.width / 2, self.depth / 2, self.height))
 
     def draw(self) -> Drawing:
         w, d, h, t = self.width, self.depth, self.height, self.THICKNESS
@@ -716,13 +720,11 @@ def sample_bookshelf(rng, style: Style) -> BookshelfParams:
 
 
 @dataclasses.dataclass(frozen=True)
-class CabinetParams(PieceParams):
+class CabinetParams(TopCaseParams):
     """A cabinet / sideboard with doors or drawers, standing on legs or (almost) on the floor."""
 
     category: ClassVar[str] = "cabinet"
-    width: float
-    depth: float
-    height: float
+    FRONT: ClassVar[float] = 0.035
     leg: float
     drawers: bool
     body: Material
@@ -732,12 +734,8 @@ class CabinetParams(PieceParams):
     def has_legs(self) -> bool:
         return self.leg > 0.03
 
-    def extent(self):
-        return _box_extent((-self.width / 2, -self.depth / 2, 0.0 if self.has_legs() else self.leg),
-                           (self.width / 2, self.depth / 2 + 0.035, self.height))
-
-    def surface(self) -> float:
-        return self.height
+    def bottom(self) -> float:
+        return 0.0 if self.has_legs() else self.leg
 
     def draw(self) -> Drawing:
         w, d, h, leg = self.width, self.depth, self.height, self.leg
@@ -940,22 +938,13 @@ def sample_fridge(rng, style: Style) -> FridgeParams:
 # -- living -----------------------------------------------------------------------------------
 
 @dataclasses.dataclass(frozen=True)
-class TvStandParams(PieceParams):
+class TvStandParams(TopCaseParams):
     category: ClassVar[str] = "tv_stand"
-    width: float
-    depth: float
-    height: float
+    FRONT: ClassVar[float] = 0.035
     drawers: bool
     body: Material
     fronts: Material
     metal: Material
-
-    def extent(self):
-        return _box_extent((-self.width / 2, -self.depth / 2, 0.0),
-                           (self.width / 2, self.depth / 2 + 0.035, self.height))
-
-    def surface(self) -> float:
-        return self.height
 
     def draw(self) -> Drawing:
         w, d, h = self.width, self.depth, self.height
