@@ -203,11 +203,16 @@ def make_scene(index: int, covisibility: bool = False) -> SceneData:
     return box_scene(index, covisibility=covisibility)
 
 
-def write_scenes(root: Path, shards: list[list[SceneData]], name: str = "synthetic") -> Path:
-    """A ``hamgen-shards/1`` dataset at ``root``: shard k holds ``shards[k]``."""
+def write_scenes(root: Path, shards: list[list[SceneData]], name: str = "synthetic",
+                 corrupt: int | None = None) -> Path:
+    """A ``hamgen-shards/1`` dataset at ``root``: shard k holds ``shards[k]``; scene ``corrupt``
+    (if any) gets a truncated v01 RGB member."""
     root.mkdir(parents=True, exist_ok=True)
     infos = []
     for k, scenes in enumerate(shards):
+        if any(sc.index == corrupt for sc in scenes):
+            infos.append(write_corrupt_shard(root / shard_name(k), scenes, corrupt))
+            continue
         with ShardWriter(root, k) as writer:
             for scene in scenes:
                 writer.add(scene)
@@ -243,20 +248,7 @@ def write_dataset(root: Path, n_shards: int = 2, per_shard: int = 2, corrupt: in
     ``scene`` keywords go to it); scene ``corrupt`` (if any) gets a truncated v01 RGB member."""
     shards = [[box_scene(s * per_shard + k, covisibility=covisibility, **scene) for k in range(per_shard)]
               for s in range(n_shards)]
-    if corrupt is None:
-        return write_scenes(root, shards, name)
-    root.mkdir(parents=True, exist_ok=True)
-    infos = []
-    for k, scenes in enumerate(shards):
-        if any(sc.index == corrupt for sc in scenes):
-            infos.append(write_corrupt_shard(root / shard_name(k), scenes, corrupt))
-        else:
-            with ShardWriter(root, k) as writer:
-                for sc in scenes:
-                    writer.add(sc)
-            infos.append(json.loads((root / shard_name(k)).with_suffix(".json").read_text()))
-    write_manifest(root, infos, name)
-    return root
+    return write_scenes(root, shards, name, corrupt)
 
 
 def write_dust3r_dir(root: Path, scenes: int = 2) -> Path:

@@ -21,49 +21,35 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from datagen.pipeline import events
 from datagen.pipeline.errors import GenerateError
-from datagen.pipeline.events import (
-    Event,
-    Failure,
-    ProtocolError,
-    Quit,
-    SceneDone,
-    SceneStarted,
-    ShardDone,
-    ShardEnd,
-    ShardFailed,
-    ShardTask,
-    WorkerReady,
-    from_line,
-    to_line,
-)
 from datagen.pipeline.progress import Progress
 from datagen.pipeline.threads import SINGLE_THREAD_ENV
 from datagen.pipeline.work import RenderSession, run_task
 from datagen.recipe import Recipe, WorkersRecipe
 
 
-def shard_task(recipe: Recipe, out: Path, shard: int, rgb: bool) -> ShardTask:
-    return ShardTask(recipe=recipe.to_dict(), out=str(out.resolve()), shard=shard, rgb=rgb)
+def shard_task(recipe: Recipe, out: Path, shard: int, rgb: bool) -> events.ShardTask:
+    return events.ShardTask(recipe=recipe.to_dict(), out=str(out.resolve()), shard=shard, rgb=rgb)
 
 
-def _show_scene(progress: Progress, event: Event, worker: str, pid: int) -> None:
-    if isinstance(event, SceneDone):
+def _show_scene(progress: Progress, event: events.Event, worker: str, pid: int) -> None:
+    if isinstance(event, events.SceneDone):
         progress.scene_done(index=event.scene, views=event.views, seconds=event.seconds,
                             worker=worker, pid=pid, rss_mb=event.rss_mb,
                             peak_rss_mb=event.peak_rss_mb)
 
 
-def _show_end(progress: Progress, end: ShardEnd) -> Failure | None:
+def _show_end(progress: Progress, end: events.ShardEnd) -> events.Failure | None:
     """Show a shard's final event; its failure, if it failed."""
-    if isinstance(end, ShardFailed):
+    if isinstance(end, events.ShardFailed):
         return end.failure
     progress.shard_done(end.shard, end.info, end.timings)
     return None
 
 
 def run_in_process(recipe: Recipe, out: Path, shards: list[int], *, rgb: bool,
-                   progress: Progress, session: RenderSession | None = None) -> list[Failure]:
+                   progress: Progress, session: RenderSession | None = None) -> list[events.Failure]:
     """``--workers 0``: render here, one shard after another (debugging, profiling)."""
     session = RenderSession() if session is None else session
     failures = []
@@ -98,18 +84,18 @@ class _Worker:
             ready = self._next_event()
         except WorkerDied:
             ready = None
-        if not isinstance(ready, WorkerReady):
+        if not isinstance(ready, events.WorkerReady):
             raise WorkerDied(f"worker {self.name} did not start ({self._exit_status()}); "
                              f"see {self.log_path}")
 
-    def _next_event(self) -> Event | None:
+    def _next_event(self) -> events.Event | None:
         """The next event, or None once the worker's end of the pipe is closed."""
         line = self.proc.stdout.readline()
         if not line:
             return None
         try:
-            event = from_line(line)
-        except ProtocolError as exc:
+            event = events.from_line(line)
+        except events.ProtocolError as exc:
             self.proc.kill()
             raise WorkerDied(f"worker {self.name} (pid {self.pid}) broke the protocol ({exc}); "
                              f"see {self.log_path}") from None
@@ -121,10 +107,10 @@ class _Worker:
             return f"killed by {signal.Signals(-rc).name}"
         return f"exit code {rc}"
 
-    def render(self, task: ShardTask, progress: Progress) -> ShardEnd:
+    def render(self, task: events.ShardTask, progress: Progress) -> events.ShardEnd:
         """The shard's final event; raises :class:`WorkerDied` if the process dies on the way."""
         try:
-            self.proc.stdin.write(to_line(task))
+            self.proc.stdin.write(events.to_line(task))
             self.proc.stdin.flush()
         except BrokenPipeError:
             raise WorkerDied(f"worker {self.name} (pid {self.pid}) had died "
@@ -135,17 +121,17 @@ class _Worker:
             if event is None:
                 raise WorkerDied(f"worker {self.name} (pid {self.pid}) died "
                                  f"({self._exit_status()}); see {self.log_path}")
-            if isinstance(event, SceneStarted):
+            if isinstance(event, events.SceneStarted):
                 self.current_scene = event.scene
-            elif isinstance(event, SceneDone):
+            elif isinstance(event, events.SceneDone):
                 _show_scene(progress, event, self.name, self.pid)
-            elif isinstance(event, ShardDone | ShardFailed):
+            elif isinstance(event, events.ShardDone | events.ShardFailed):
                 return event
 
     def quit(self) -> None:
         if self.proc.poll() is None:
             try:
-                self.proc.stdin.write(to_line(Quit()))
+                self.proc.stdin.write(events.to_line(events.Quit()))
                 self.proc.stdin.flush()
             except BrokenPipeError:
                 pass
@@ -175,10 +161,10 @@ class LocalPool:
         self.config = config
 
     def run(self, recipe: Recipe, out: Path, shards: list[int], *, rgb: bool,
-            progress: Progress) -> list[Failure]:
+            progress: Progress) -> list[events.Failure]:
         queue = collections.deque(shards)
         lock = threading.Lock()
-        failures: list[Failure] = []
+        failures: list[events.Failure] = []
         broken: list[str] = []
 
         def next_shard() -> int | None:
@@ -204,14 +190,14 @@ class LocalPool:
                             if starting:  # a worker that cannot even start: stop the pool
                                 with lock:
                                     broken.append(str(exc))
-                                    failures.append(Failure.of(recipe, shard, None, str(exc)))
+                                    failures.append(events.Failure.of(recipe, shard, None, str(exc)))
                                 return
                             if attempt < self.config.retries:
                                 progress.note(f"shard {shard:06d}: {exc}; rendering it again "
                                               f"({attempt + 1}/{self.config.retries})")
                                 continue
                             with lock:
-                                failures.append(Failure.of(recipe, shard, scene, str(exc)))
+                                failures.append(events.Failure.of(recipe, shard, scene, str(exc)))
                             break
                         if (failure := _show_end(progress, end)) is not None:
                             with lock:
@@ -245,8 +231,8 @@ class RayShardOutcome:
 
     host: str
     pid: int
-    scenes: list[SceneDone]
-    end: ShardEnd
+    scenes: list[events.SceneDone]
+    end: events.ShardEnd
 
     @property
     def worker(self) -> str:
@@ -256,7 +242,7 @@ class RayShardOutcome:
 _RAY_SESSION: dict[str, Any] = {}  # per Ray worker process: its render session and log file
 
 
-def _ray_render_shard(task: ShardTask, log_dir: str) -> RayShardOutcome:
+def _ray_render_shard(task: events.ShardTask, log_dir: str) -> RayShardOutcome:
     """Body of the Ray task: render one shard in this (long-lived) Ray worker process."""
     if "session" not in _RAY_SESSION:
         Path(log_dir).mkdir(parents=True, exist_ok=True)
@@ -266,14 +252,14 @@ def _ray_render_shard(task: ShardTask, log_dir: str) -> RayShardOutcome:
         os.dup2(log, 2)
         os.close(log)
         _RAY_SESSION["session"] = RenderSession()
-    scenes: list[SceneDone] = []
+    scenes: list[events.SceneDone] = []
     end = run_task(_RAY_SESSION["session"], task,
-                   lambda event: scenes.append(event) if isinstance(event, SceneDone) else None)
+                   lambda event: scenes.append(event) if isinstance(event, events.SceneDone) else None)
     return RayShardOutcome(socket.gethostname(), os.getpid(), scenes, end)
 
 
 def run_ray(recipe: Recipe, out: Path, shards: list[int], *, rgb: bool, progress: Progress,
-            address: str | None, workers: int, log_dir: Path) -> list[Failure]:
+            address: str | None, workers: int, log_dir: Path) -> list[events.Failure]:
     """One Ray task per shard; a local Ray instance with ``workers`` CPUs unless ``address``
     names a cluster (``auto`` = the one this machine belongs to). ``out`` must be a folder every
     node sees (shared file system)."""
@@ -295,7 +281,7 @@ def run_ray(recipe: Recipe, out: Path, shards: list[int], *, rgb: bool, progress
         num_cpus=cfg.cpus_per_task, num_gpus=cfg.gpus_per_task, max_retries=cfg.retries,
         # Ray's own recycling: a worker process exits after this many shards.
         max_calls=max(1, cfg.recycle_after // recipe.scenes_per_shard))(_ray_render_shard)
-    failures: list[Failure] = []
+    failures: list[events.Failure] = []
     try:
         refs = {remote.remote(shard_task(recipe, out, shard, rgb), str(log_dir.resolve())): shard
                 for shard in shards}
@@ -306,7 +292,7 @@ def run_ray(recipe: Recipe, out: Path, shards: list[int], *, rgb: bool, progress
                 try:
                     outcome: RayShardOutcome = ray.get(ref)
                 except ray.exceptions.RayError as exc:  # task error, crashed worker, ...
-                    failures.append(Failure.of(recipe, shard, None,
+                    failures.append(events.Failure.of(recipe, shard, None,
                                                f"Ray task failed: {type(exc).__name__}: {exc}"))
                     continue
                 for event in outcome.scenes:
