@@ -1162,57 +1162,53 @@ def sample_yoga_mat(rng) -> YogaMatParams:
 
 
 @dataclasses.dataclass(frozen=True)
-class PictureParams(PieceParams):
-    category: ClassVar[str] = "picture"
+class FramedPanelParams(PieceParams):
+    """A flat wall piece: a ``width`` x ``height`` frame ``BACK`` deep against the wall and a face
+    (artwork, mirror glass) ``frame_w`` inside its edge, standing ``FACE`` proud of it."""
+
     collides: ClassVar[bool] = False
+    BACK: ClassVar[float] = 0.015
+    FACE: ClassVar[float] = 0.002
     width: float
     height: float
     frame_w: float
     frame: Material
-    artwork: Material
+    face: Material
 
     def extent(self):
-        return _box_extent((-self.width / 2, -0.015, 0.0), (self.width / 2, 0.002, self.height))
+        return _box_extent((-self.width / 2, -self.BACK, 0.0), (self.width / 2, self.FACE, self.height))
 
     def draw(self) -> Drawing:
         w, hgt, f = self.width, self.height, self.frame_w
         b = MeshBuilder()
-        b.box((-w / 2, -0.015, 0), (w / 2, 0.0, hgt), 0)
-        b.box((-w / 2 + f, 0.0, f), (w / 2 - f, 0.002, hgt - f), 1)
-        return Drawing(b, [self.frame, self.artwork])
+        b.box((-w / 2, -self.BACK, 0), (w / 2, 0.0, hgt), 0)
+        b.box((-w / 2 + f, 0.0, f), (w / 2 - f, self.FACE, hgt - f), 1)
+        return Drawing(b, [self.frame, self.face])
+
+
+@dataclasses.dataclass(frozen=True)
+class PictureParams(FramedPanelParams):
+    category: ClassVar[str] = "picture"
 
 
 def sample_picture(rng, max_w: float) -> PictureParams:
     w = min(_u(rng, 0.35, 1.1), max_w)
     return PictureParams(width=w, height=w * _u(rng, 0.6, 1.4), frame_w=_u(rng, 0.02, 0.05),
                          frame=pal.wood(rng) if _chance(rng, 0.5) else pal.metal(rng, ("black", "brass", "white")),
-                         artwork=pal.artwork(rng))
+                         face=pal.artwork(rng))
 
 
 @dataclasses.dataclass(frozen=True)
-class MirrorParams(PieceParams):
+class MirrorParams(FramedPanelParams):
     category: ClassVar[str] = "mirror"
-    collides: ClassVar[bool] = False
-    width: float
-    height: float
-    frame: Material
-    glass: Material
-
-    def extent(self):
-        return _box_extent((-self.width / 2, -0.01, 0.0), (self.width / 2, 0.003, self.height))
-
-    def draw(self) -> Drawing:
-        w, hgt = self.width, self.height
-        b = MeshBuilder()
-        b.box((-w / 2, -0.01, 0), (w / 2, 0.0, hgt), 0)
-        b.box((-w / 2 + 0.01, 0.0, 0.01), (w / 2 - 0.01, 0.003, hgt - 0.01), 1)
-        return Drawing(b, [self.frame, self.glass])
+    BACK: ClassVar[float] = 0.01
+    FACE: ClassVar[float] = 0.003
 
 
 def sample_mirror(rng, max_w: float) -> MirrorParams:
-    return MirrorParams(width=min(_u(rng, 0.8, 2.0), max_w), height=_u(rng, 1.4, 1.9),
+    return MirrorParams(width=min(_u(rng, 0.8, 2.0), max_w), height=_u(rng, 1.4, 1.9), frame_w=0.01,
                         frame=pal.metal(rng, ("black", "steel")),
-                        glass=dataclasses.replace(pal.metal(rng, ("chrome",)), roughness=0.02))
+                        face=dataclasses.replace(pal.metal(rng, ("chrome",)), roughness=0.02))
 
 
 @dataclasses.dataclass(frozen=True)
