@@ -577,6 +577,16 @@ class CaseParams(PieceParams):
         return _box_extent((-self.width / 2, -self.depth / 2, self.bottom()),
                            (self.width / 2, self.depth / 2 + self.FRONT, self.height))
 
+    def carcass(self, base: float, leg_inset: float | None = None, leg_slot: int = 0) -> MeshBuilder:
+        """A builder holding the carcass (slot 0) from ``base`` to the top, standing on four
+        legs ``leg_inset`` in from the corners (slot ``leg_slot``), or on nothing if None."""
+        w, d = self.width, self.depth
+        b = MeshBuilder()
+        b.box((-w / 2, -d / 2, base), (w / 2, d / 2, self.height), 0)
+        if leg_inset is not None:
+            _legs(b, w, d, base, leg_inset, 0.015, leg_slot, True)
+        return b
+
 
 @dataclasses.dataclass(frozen=True)
 class TopCaseParams(CaseParams):
@@ -596,9 +606,7 @@ class NightstandParams(TopCaseParams):
 
     def draw(self) -> Drawing:
         w, d, h = self.width, self.depth, self.height
-        b = MeshBuilder()
-        b.box((-w / 2, -d / 2, 0.05), (w / 2, d / 2, h), 0)
-        _legs(b, w, d, 0.05, 0.03, 0.015, 1, True)
+        b = self.carcass(0.05, 0.03, 1)
         for k in range(self.drawers):
             z0 = 0.08 + k * (h - 0.12) / 2
             b.box((-w / 2 + 0.02, d / 2, z0), (w / 2 - 0.02, d / 2 + 0.015, z0 + (h - 0.12) / 2 - 0.03), 0)
@@ -646,8 +654,7 @@ class WardrobeParams(CaseParams):
 
     def draw(self) -> Drawing:
         w, d, h = self.width, self.depth, self.height
-        b = MeshBuilder()
-        b.box((-w / 2, -d / 2, 0.0), (w / 2, d / 2, h), 0)
+        b = self.carcass(0.0)
         _doors(b, w, d, 0.08, h - 0.02, max(2, round(w / 0.5)), 1, 2)
         return Drawing(b, [self.body, self.doors, self.handles])
 
@@ -739,10 +746,7 @@ class CabinetParams(TopCaseParams):
 
     def draw(self) -> Drawing:
         w, d, h, leg = self.width, self.depth, self.height, self.leg
-        b = MeshBuilder()
-        b.box((-w / 2, -d / 2, leg), (w / 2, d / 2, h), 0)
-        if self.has_legs():
-            _legs(b, w, d, leg, 0.05, 0.015, 2, True)
+        b = self.carcass(leg, 0.05 if self.has_legs() else None, 2)
         _doors(b, w, d, leg, h - 0.02, max(2, round(w / 0.45)), 1, 2, drawers=self.drawers)
         return Drawing(b, [self.body, self.fronts, self.handles])
 
@@ -948,9 +952,7 @@ class TvStandParams(TopCaseParams):
 
     def draw(self) -> Drawing:
         w, d, h = self.width, self.depth, self.height
-        b = MeshBuilder()
-        b.box((-w / 2, -d / 2, 0.06), (w / 2, d / 2, h), 0)
-        _legs(b, w, d, 0.06, 0.05, 0.015, 2, True)
+        b = self.carcass(0.06, 0.05, 2)
         _doors(b, w, d, 0.06, h - 0.02, max(2, round(w / 0.5)), 1, 2, drawers=self.drawers)
         return Drawing(b, [self.body, self.fronts, self.metal])
 
