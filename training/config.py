@@ -38,8 +38,6 @@ class ConfigError(SchemaError):
     """A bad training config; the message names the key path."""
 
 
-
-
 @dataclasses.dataclass(frozen=True)
 class DataConfig:
     """What is trained on: ``sources`` (the mixture), ``heldout`` (a hamgen dataset evaluated at
