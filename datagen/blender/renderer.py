@@ -164,8 +164,13 @@ class BlenderRenderer:
         layer = scene.view_layers[layer_name]
         others = [v for v in scene.view_layers if v != layer]
         files: dict[str, Path] = {}
+        # Persistent data off: Cycles builds these renders' scene afresh whatever was rendered
+        # before. Updated from the beauty renders' scene, its BVH is not the one a fresh build
+        # (--no-rgb) makes, and where two surfaces coincide (a window frame in its wall's plane)
+        # the two report different ones, whose hit points differ in the last bit. Costs no more.
         # A black opaque scene needs no sky: without it Cycles skips the world's importance map.
-        with bh.overridden(scene.cycles, **exact), bh.overridden(scene, world=None), \
+        with bh.overridden(scene.render, use_persistent_data=False), \
+                bh.overridden(scene.cycles, **exact), bh.overridden(scene, world=None), \
                 bh.only_layer(layer, others):
             self._data_format(scene)
             for size in dict.fromkeys((c.width, c.height) for c in specs):
