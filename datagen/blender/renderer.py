@@ -205,6 +205,8 @@ class BlenderRenderer:
         scene.cycles.device, self.backend = select_device(s.device)
         scene.render.resolution_percentage = 100
         scene.render.pixel_aspect_x = scene.render.pixel_aspect_y = 1.0
+        # The beauty renders (one render call per view) share Cycles' scene; the data passes
+        # turn it off (render_annotation_files).
         scene.render.use_persistent_data = True
         scene.render.film_transparent = False
         c = scene.cycles
