@@ -161,7 +161,7 @@ def main() -> None:
     ap.add_argument("--set", action="append", default=[], help="override a preset field")
     ap.add_argument("--rounds", type=int, default=4, help="extra timings of the data passes, "
                     "interleaved with the Cycles floor (0: the pipeline's one timing, no floor)")
-    ap.add_argument("--out", type=Path, default=Path("/tmp/hamgen-bench-render"))
+    ap.add_argument("--out", type=Path, default=Path(tempfile.gettempdir()) / "hamgen-bench-render")
     ap.add_argument("--panel", type=Path, help="write view 0 of the default preset as an "
                     "annotation panel (RGB, depth, instances, body mask, template, parts)")
     ap.add_argument("--child", help=argparse.SUPPRESS)
