@@ -107,3 +107,42 @@ def test_unsupported_or_unreadable_files(tmp_path):
     np.save(single, np.zeros(3))
     with pytest.raises(AmassError, match="single array"):
         load_amass(single)
+
+
+def test_empty_and_damaged_archives_are_one_error_naming_the_file(tmp_path):
+    empty = tmp_path / "empty.npz"
+    empty.write_bytes(b"")
+    with pytest.raises(AmassError, match=r"empty\.npz: an empty file"):
+        load_amass(empty)
+    good = _smplh(tmp_path).read_bytes()
+    cut = tmp_path / "cut.npz"
+    cut.write_bytes(good[: len(good) // 2])  # the zip directory at the end is gone
+    with pytest.raises(AmassError, match=r"cut\.npz: not a readable"):
+        load_amass(cut)
+    flipped = bytearray(good)
+    at = good.index(b"poses.npy") + 200  # inside the poses member's data: its CRC no longer holds
+    flipped[at:at + 16] = bytes(b ^ 0xFF for b in flipped[at:at + 16])
+    bad_crc = tmp_path / "crc.npz"
+    bad_crc.write_bytes(bytes(flipped))
+    with pytest.raises(AmassError, match=r"crc\.npz: key 'poses' is not a readable"):
+        load_amass(bad_crc)
+
+
+@pytest.mark.parametrize("over,key", [
+    ({"poses": np.full((T, 156), 1e300)}, "poses"),
+    ({"poses": np.full((T, 156), 70.0)}, "poses"),  # each component sane, the joint angle (121 rad) not
+    ({"trans": np.full((T, 3), 1e300)}, "trans"),
+    ({"mocap_framerate": np.array(1e300)}, "mocap_framerate"),
+])
+def test_finite_absurd_values_are_refused_naming_the_key(tmp_path, over, key):
+    path = _smplh(tmp_path, **over)
+    # errstate: and no overflow on the way to saying so
+    with np.errstate(all="raise"), pytest.raises(AmassError, match="at most") as err:
+        load_amass(path)
+    assert str(path) in str(err.value) and repr(key) in str(err.value)
+
+
+def test_smplx_absurd_root_is_refused(tmp_path):
+    path = _smplx(tmp_path, root_orient=np.full((T, 3), -1e300))
+    with pytest.raises(AmassError, match="'root_orient' has a joint angle"):
+        load_amass(path)

@@ -100,3 +100,15 @@ def test_hand_rotations_move_the_fingers():
     moved = np.linalg.norm(bent.bone_poses[0, tip, :3, 3] - flat.bone_poses[0, tip, :3, 3])
     assert moved > 0.02
     np.testing.assert_allclose(bent.bone_poses[0, other], flat.bone_poses[0, other], atol=1e-9)
+
+
+@pytest.mark.parametrize("part,value", [("body", 1e300), ("body", np.nan), ("root_orient", 1e300),
+                                        ("hands", np.inf)])
+def test_absurd_rotations_are_refused_not_turned_into_nan(part, value):
+    body = body_model()
+    rest = body.rest({k: 0.5 for k in body.phenotype_labels})
+    m = Motion(root_orient=upright_root(0.0)[None], body=np.zeros((1, 21, 3)), trans=np.zeros((1, 3)),
+               fps=30.0, hands=np.zeros((1, 30, 3)), source="clip.npz")
+    getattr(m, part)[0, ..., 0] = value
+    with np.errstate(all="raise"), pytest.raises(ValueError, match=f"clip.npz: {part} has a joint angle"):
+        anny_world_rotations(m, body.bone_labels, body.bone_parents, rest.bone_poses)

@@ -22,6 +22,26 @@ from scipy.spatial.transform import Rotation
 
 from datagen.people import skeleton as sk
 
+MAX_ANGLE_RAD = 100.0
+"""The largest joint rotation accepted (radians): a fitted SMPL joint turns by a few pi at most;
+a larger finite value is corrupt data, and left alone its angle overflows into non-finite
+rotation matrices."""
+
+
+def largest_angle(axis_angle: np.ndarray) -> float:
+    """The largest rotation angle (radians) among axis-angle vectors (..., 3); inf when a value
+    is not finite. Past :data:`MAX_ANGLE_RAD` the largest component is returned (a lower bound:
+    enough to refuse, and its norm could overflow)."""
+    flat = np.asarray(axis_angle, dtype=np.float64).reshape(-1, 3)
+    if flat.size == 0:
+        return 0.0
+    worst = float(np.abs(flat).max())
+    if not np.isfinite(worst):
+        return float("inf")
+    if worst > MAX_ANGLE_RAD:
+        return worst
+    return float(np.linalg.norm(flat, axis=1).max())
+
 
 @dataclasses.dataclass
 class Motion:
@@ -66,8 +86,26 @@ def _rotmats(axis_angle: np.ndarray) -> np.ndarray:
     return Rotation.from_rotvec(axis_angle.reshape(-1, 3)).as_matrix().reshape(*shape, 3, 3)
 
 
+def check_motion(motion: Motion) -> None:
+    """ValueError naming the motion and the part when a rotation is not finite or larger than
+    :data:`MAX_ANGLE_RAD`, or the translation is not finite."""
+    name = motion.source or "motion"
+    parts = {"root_orient": motion.root_orient, "body": motion.body, "hands": motion.hands}
+    for part, values in parts.items():
+        if values is None:
+            continue
+        angle = largest_angle(values)
+        if not angle <= MAX_ANGLE_RAD:
+            raise ValueError(f"{name}: {part} has a joint angle of {angle:.3g} rad (at most "
+                             f"{MAX_ANGLE_RAD:g}): not a plausible pose")
+    if not np.isfinite(motion.trans).all():
+        raise ValueError(f"{name}: trans has non-finite values")
+
+
 def smpl_world_rotations(motion: Motion) -> np.ndarray:
-    """(T, 52, 3, 3) world rotation of every SMPL-H joint (hands identity when absent)."""
+    """(T, 52, 3, 3) world rotation of every SMPL-H joint (hands identity when absent); a
+    motion :func:`check_motion` refuses raises its ValueError."""
+    check_motion(motion)
     n_frames = motion.frames
     local = np.tile(np.eye(3), (n_frames, len(sk.ALL_JOINTS), 1, 1))
     local[:, 0] = _rotmats(motion.root_orient)
