@@ -13,10 +13,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from datagen.rooms.catalogue import ROOM_TYPES
-from datagen.schema import SchemaError, build
+from datagen.schema import SchemaError, build, read_yaml_file
 
 
 class RecipeError(SchemaError):
@@ -291,18 +289,12 @@ class Recipe:
 
 
 def load_recipe(path: str | Path) -> Recipe:
-    """Read and validate a recipe YAML file."""
+    """Read and validate a recipe YAML file (UTF-8, not empty, no key given twice: each problem
+    is one :class:`RecipeError` naming the file)."""
     path = Path(path)
+    data = read_yaml_file(path, RecipeError, "recipe", "recipe")
     try:
-        text = path.read_text()
-    except OSError as exc:
-        raise RecipeError(f"{path}: cannot read recipe ({exc.strerror})") from exc
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise RecipeError(f"{path}: not valid YAML ({exc})") from exc
-    try:
-        return recipe_from_dict(data if data is not None else {})
+        return recipe_from_dict(data)
     except RecipeError as exc:
         raise RecipeError(f"{path}: {exc}") from None
 

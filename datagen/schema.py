@@ -14,6 +14,9 @@ other unions (the first type the value fits), ``tuple[X, Y]`` (a list of exactly
 ``tuple[X, ...]``, ``dict[K, V]``, a nested schema dataclass, and :class:`Subset` ``[D]`` (some of
 dataclass ``D``'s fields, a plain dict). An inline field (metadata :data:`INLINE`) has its
 dataclass's keys at the parent's level (``data.resolutions`` for the loader settings held in ``data``).
+
+YAML text becomes plain data through :func:`parse_yaml` (a safe loader that also refuses a key
+given twice) or :func:`read_yaml_file` (also: UTF-8 only, not empty).
 """
 
 from __future__ import annotations
@@ -22,7 +25,10 @@ import dataclasses
 import math
 import types
 import typing
+from pathlib import Path
 from typing import Any, Generic, TypeVar
+
+import yaml
 
 INLINE_KEY = "schema_inline"
 
@@ -35,6 +41,10 @@ T = TypeVar("T")
 
 class SchemaError(ValueError):
     """Data that does not fit its schema; the message names the key path."""
+
+
+class DuplicateKeyError(yaml.YAMLError):
+    """A YAML mapping that gives one key twice (YAML forbids it; PyYAML would keep the last)."""
 
 
 class Subset(Generic[T]):
@@ -226,3 +236,74 @@ def to_data(obj: Any) -> Any:
     if isinstance(obj, dict):
         return {k: to_data(v) for k, v in obj.items()}
     return obj
+
+
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+
+
+def _refuse_duplicate_keys(node: yaml.Node, path: str, seen: set[int]) -> None:
+    """Walk the composed YAML tree; a mapping that gives a scalar key twice is a
+    :class:`DuplicateKeyError` naming its key path and both lines."""
+    if id(node) in seen:  # an alias: its subtree was walked where it was anchored
+        return
+    seen.add(id(node))
+    if isinstance(node, yaml.MappingNode):
+        first: dict[tuple[str, str], int] = {}
+        for key_node, value_node in node.value:
+            if isinstance(key_node, yaml.ScalarNode) and key_node.tag != _MERGE_TAG:
+                key = (key_node.tag, key_node.value)
+                line = key_node.start_mark.line + 1
+                if key in first:
+                    raise DuplicateKeyError(f"duplicate key {key_path(path, key_node.value)} "
+                                            f"(line {line}; first on line {first[key]})")
+                first[key] = line
+                _refuse_duplicate_keys(value_node, key_path(path, key_node.value), seen)
+            else:
+                _refuse_duplicate_keys(value_node, path, seen)
+    elif isinstance(node, yaml.SequenceNode):
+        for i, item in enumerate(node.value):
+            _refuse_duplicate_keys(item, f"{path}[{i}]", seen)
+
+
+def parse_yaml(text: str, root: str = "", loader: type[yaml.SafeLoader] = yaml.SafeLoader) -> Any:
+    """The plain data of YAML ``text`` (None for an empty document), read by ``loader`` (a
+    :class:`yaml.SafeLoader`: object tags are refused). A key given twice in one mapping is a
+    :class:`DuplicateKeyError` naming its key path below ``root``; bad YAML a
+    :class:`yaml.YAMLError`."""
+    reader = loader(text)
+    try:
+        node = reader.get_single_node()
+        if node is None:
+            return None
+        _refuse_duplicate_keys(node, root, set())
+        return reader.construct_document(node)
+    finally:
+        reader.dispose()
+
+
+def read_yaml_file(path: str | Path, error: type[Exception], what: str = "file", root: str = "",
+                   loader: type[yaml.SafeLoader] = yaml.SafeLoader) -> Any:
+    """The plain data of the YAML file at ``path`` (:func:`parse_yaml`); one ``error`` naming
+    the file for each way it can be unusable: unreadable, not UTF-8, empty (nothing but blanks
+    and comments), not valid YAML, a duplicate key. ``what`` names the file's role in messages."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise error(f"{path}: cannot read {what} ({exc.strerror})") from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); "
+                    f"save the {what} as UTF-8") from None
+    try:
+        data = parse_yaml(text, root, loader)
+    except DuplicateKeyError as exc:
+        raise error(f"{path}: {exc}") from None
+    except yaml.YAMLError as exc:
+        raise error(f"{path}: not valid YAML ({exc})") from None
+    except RecursionError:
+        raise error(f"{path}: not valid YAML (nested too deeply)") from None
+    if data is None:
+        raise error(f"{path}: empty {what} (no keys); write the keys to set, or {{}} for every default")
+    return data

@@ -67,3 +67,32 @@ def test_yaml_cannot_construct_python_objects(tmp_path):
 
 def test_defaults_are_valid():
     Recipe().check()
+
+
+@pytest.mark.parametrize("content, message", [
+    (b"", "empty.yaml: empty recipe"),
+    (b"# nothing but a comment\n\n", "empty.yaml: empty recipe"),
+    ("name: caf\xe9\n".encode("latin-1"), r"empty.yaml: not UTF-8 text \(byte 0xe9 at offset 9\)"),
+    (b"name: a\nscenes: 2\nscenes: 3\n", r"empty.yaml: duplicate key recipe\.scenes \(line 3; first on line 2\)"),
+    (b"cameras:\n  views: 2\n  width: 64\n  views: 3\n",
+     r"duplicate key recipe\.cameras\.views \(line 4; first on line 2\)"),
+])
+def test_unusable_recipe_files_are_one_error_each(tmp_path, content, message):
+    path = tmp_path / "empty.yaml"
+    path.write_bytes(content)
+    with pytest.raises(RecipeError, match=message) as caught:
+        load_recipe(path)
+    assert "\n" not in str(caught.value)
+
+
+def test_an_explicit_empty_mapping_and_a_bom_still_load(tmp_path):
+    path = tmp_path / "r.yaml"
+    path.write_bytes(b"{}\n")
+    assert load_recipe(path) == Recipe()
+    path.write_bytes("\ufeffname: bom\n".encode())
+    assert load_recipe(path).name == "bom"
+    # A key a merge (<<) brings in may be overridden: that is no duplicate (the recipe then
+    # fails only on its unknown key "base").
+    path.write_bytes(b"base: &b {views: 2}\ncameras:\n  <<: *b\n  views: 3\n")
+    with pytest.raises(RecipeError, match=r"recipe\.base: unknown key"):
+        load_recipe(path)
