@@ -92,6 +92,28 @@ def build_parser() -> argparse.ArgumentParser:
     usd.add_argument("--scenes", type=_parse_slice, default=None, metavar="A:B",
                      help="scene indices A..B-1 (default: all)")
     usd.add_argument("--ascii", action="store_true", help="write text .usda instead of .usdc")
+
+    coco = sub.add_parser(
+        "export-coco", help="write datasets as COCO annotations (instances, keypoints, DensePose)",
+        description="Per DATASET (a split, named after its folder): OUT/annotations/SPLIT.json "
+                    "with person instances (RLE of the instance mask), COCO-17 keypoints and "
+                    "DensePose points and masks, and OUT/images/SPLIT/ with the RGB views; "
+                    "see docs/coco.md.")
+    coco.add_argument("datasets", type=Path, nargs="+", metavar="DATASET",
+                      help="folder holding dataset.json (several: one JSON per split)")
+    coco.add_argument("--out", type=Path, required=True, help="output folder")
+    coco.add_argument("--views", nargs="+", default=None, metavar="VIEW",
+                      help="views to export, by name (v00) or index (default: all)")
+    coco.add_argument("--images", choices=("copy", "link"), default="copy",
+                      help="copy: write the PNGs (default); link: write none, each image names "
+                           "its shard and tar member")
+    coco.add_argument("--min-pixels", type=int, default=100, metavar="N",
+                      help="persons with fewer instance pixels are small (default 100)")
+    coco.add_argument("--small", choices=("crowd", "skip"), default="crowd",
+                      help="small persons: iscrowd 1, ignored by COCOeval (default), or left out")
+    coco.add_argument("--dp-points", type=int, default=100, metavar="N",
+                      help="DensePose points per person (default 100; 0: no DensePose)")
+    coco.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
 
@@ -177,6 +199,20 @@ def main(argv: list[str] | None = None) -> int:
             print(f"hamgen export-usd: error: {exc}", file=sys.stderr)
             return 2
         print(f"wrote {len(paths)} USD stage(s) to {args.out}")
+        return 0
+    if args.command == "export-coco":
+        from datagen.dataset.shards import ShardFormatError
+        from datagen.export.coco import CocoExportError, export_coco
+
+        try:
+            summaries = export_coco(args.datasets, args.out, views=args.views, images=args.images,
+                                    min_pixels=args.min_pixels, small=args.small,
+                                    dp_points=args.dp_points, progress=not args.no_progress)
+        except (CocoExportError, ShardFormatError) as exc:
+            print(f"hamgen export-coco: error: {exc}", file=sys.stderr)
+            return 2
+        for summary in summaries:
+            print(summary.text())
         return 0
     return 2
 
