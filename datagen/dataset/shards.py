@@ -2,12 +2,16 @@
 writer, the dataset manifest, and readers (member names and codecs: :mod:`datagen.dataset.format`).
 
 Tar members are written with fixed metadata (mtime 0, uid 0, mode 0644) in a fixed order, so the
-same scenes give byte-identical shards. Every file goes to a temporary name first and is renamed
-into place when complete, so a crash never leaves a file that looks finished.
+same scenes give byte-identical shards. Every file goes to a temporary name of its own first
+(:func:`datagen.atomic.create_temp`) and is renamed into place when complete, so a crash never
+leaves a file that looks finished, and two processes writing the same shard never touch each
+other's file. A tar that cannot be read (truncated, not a tar) is a :class:`ShardFormatError`
+naming the shard.
 """
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import os
@@ -17,8 +21,9 @@ from pathlib import Path
 from typing import Any, Self
 
 from datagen.atomic import (
-    TMP_SUFFIX,
     atomic_write_json,
+    create_temp,
+    naming_full_disk,
     sha256_file,
 )
 from datagen.dataset.format import (
@@ -56,12 +61,18 @@ def group_members(names_and_bytes: Iterator[tuple[str, bytes]]) -> Iterator[tupl
 
 
 def iter_tar(path: str | Path) -> Iterator[tuple[str, bytes]]:
-    with tarfile.open(path, "r") as tar:
-        for info in tar:
-            if not info.isfile():
-                continue
-            f = tar.extractfile(info)
-            yield info.name, f.read() if f is not None else b""
+    """(name, bytes) of each regular member of the tar ``path``, in stored order. A file that is
+    not an uncompressed tar, or ends early, raises :class:`ShardFormatError` naming it."""
+    try:
+        # "r:": shards are never compressed, so no decompressor ever sees a hostile file.
+        with tarfile.open(path, "r:") as tar:
+            for info in tar:
+                if not info.isfile():
+                    continue
+                f = tar.extractfile(info)
+                yield info.name, f.read() if f is not None else b""
+    except (tarfile.TarError, EOFError) as exc:
+        raise ShardFormatError(f"{path}: not a readable shard tar ({exc})") from None
 
 
 def iter_samples(path: str | Path) -> Iterator[SceneSample]:
@@ -77,51 +88,64 @@ def iter_shard(path: str | Path) -> Iterator[SceneData]:
 
 
 class ShardWriter:
-    """Writes one shard to ``shard-NNNNNN.tar.tmp``; :meth:`close` renames it into place and writes
-    its sidecar ``shard-NNNNNN.json`` (``path`` overrides the name, e.g. for a lone scene).
-    Leaving the ``with`` block by an exception deletes it."""
+    """Writes one shard to a temporary file of its own (``shard-NNNNNN.tar.<host>.<pid>.<random>.tmp``);
+    :meth:`close` renames it into place and writes its sidecar ``shard-NNNNNN.json``
+    (``path`` overrides the name, e.g. for a lone scene). Leaving the ``with`` block by an
+    exception, or any failing write, deletes the temporary file; a full disk raises
+    :class:`datagen.atomic.DiskFullError` naming the shard and the device."""
 
     def __init__(self, out_dir: str | Path, shard_index: int, path: str | Path | None = None) -> None:
         self.out_dir = Path(out_dir)
         self.index = shard_index
         self.path = self.out_dir / shard_name(shard_index) if path is None else Path(path)
-        self.tmp_path = self.path.with_name(self.path.name + TMP_SUFFIX)
+        fd, self.tmp_path = create_temp(self.path)
         # Held open across add() calls; close() or abort() closes them.
-        self._file = open(self.tmp_path, "wb")  # noqa: SIM115
+        self._file = os.fdopen(fd, "wb")
         self._tar = tarfile.open(fileobj=self._file, mode="w",  # noqa: SIM115
                                  format=tarfile.USTAR_FORMAT)
         self.scenes = 0
         self.views = 0
 
     def add(self, scene: SceneData) -> None:
-        for name, data in encode_scene(scene):
-            info = tarfile.TarInfo(name)
-            info.size = len(data)
-            info.mtime = 0
-            info.mode = 0o644
-            self._tar.addfile(info, io.BytesIO(data))
+        try:
+            with naming_full_disk(self.path):
+                for name, data in encode_scene(scene):
+                    info = tarfile.TarInfo(name)
+                    info.size = len(data)
+                    info.mtime = 0
+                    info.mode = 0o644
+                    self._tar.addfile(info, io.BytesIO(data))
+        except BaseException:
+            self.abort()
+            raise
         self.scenes += 1
         self.views += len(scene.views)
 
     def close(self) -> dict[str, Any]:
-        self._tar.close()
-        self._file.flush()
-        os.fsync(self._file.fileno())
-        self._file.close()
-        os.replace(self.tmp_path, self.path)
-        info = {
-            "file": self.path.name,
-            "scenes": self.scenes,
-            "views": self.views,
-            "bytes": self.path.stat().st_size,
-            "sha256": sha256_file(self.path),
-        }
+        try:
+            with naming_full_disk(self.path):
+                self._tar.close()
+                self._file.flush()
+                os.fsync(self._file.fileno())
+                size = os.fstat(self._file.fileno()).st_size
+                self._file.close()
+            # Hashed under its own temporary name: exactly the bytes this writer wrote.
+            sha256 = sha256_file(self.tmp_path)
+            os.replace(self.tmp_path, self.path)
+        except BaseException:
+            self.abort()
+            raise
+        info = {"file": self.path.name, "scenes": self.scenes, "views": self.views,
+                "bytes": size, "sha256": sha256}
         atomic_write_json(self.path.with_suffix(".json"), info)
         return info
 
     def abort(self) -> None:
-        self._tar.close()
-        self._file.close()
+        """Close and delete the temporary file; safe to call twice, and on a full disk (where
+        closing the tar, which writes its end blocks, fails again)."""
+        for close in (self._tar.close, self._file.close):
+            with contextlib.suppress(OSError):
+                close()
         self.tmp_path.unlink(missing_ok=True)
 
     def __enter__(self) -> Self:

@@ -13,3 +13,8 @@ class SceneFailure(GenerateError):
     def __init__(self, index: int, seed: int, error: str) -> None:
         super().__init__(f"scene {index} (scene seed {seed}) failed: {error}")
         self.index, self.seed, self.error = index, seed, error
+
+
+class RunStoppedError(GenerateError):
+    """An error that holds for every scene (no render device, a full disk, ...): the run stopped
+    at once, with nothing retried; the message says what to fix."""

@@ -2,8 +2,8 @@
 
 The local pool carries them as one JSON line each (:func:`to_line` / :func:`from_line`) over a
 worker's stdin and stdout; Ray carries the same objects pickled. A shard's work sends
-:class:`SceneStarted` and :class:`SceneDone` per scene and ends with one :class:`ShardDone` or
-:class:`ShardFailed`; a worker process announces itself with :class:`WorkerReady` first.
+:class:`SceneStarted` and :class:`SceneDone` per scene and ends with one :class:`ShardDone`,
+:class:`ShardFailed` or :class:`RunStopped`; a worker process announces itself with :class:`WorkerReady` first.
 """
 
 from __future__ import annotations
@@ -102,12 +102,22 @@ class ShardFailed:
     failure: Failure
 
 
+@dataclass(frozen=True)
+class RunStopped:
+    """An error every shard would meet, found at shard ``shard`` (no render device, a renderer
+    that cannot be made, a full disk): the run stops and nothing is retried. Nothing of the
+    shard was kept; the worker exits next."""
+
+    shard: int
+    error: str
+
+
 Task = ShardTask | Quit
-Event = WorkerReady | SceneStarted | SceneDone | ShardDone | ShardFailed
-ShardEnd = ShardDone | ShardFailed
+Event = WorkerReady | SceneStarted | SceneDone | ShardDone | ShardFailed | RunStopped
+ShardEnd = ShardDone | ShardFailed | RunStopped
 
 _MESSAGES: dict[str, type] = {cls.__name__: cls for cls in (
-    ShardTask, Quit, WorkerReady, SceneStarted, SceneDone, ShardDone, ShardFailed)}
+    ShardTask, Quit, WorkerReady, SceneStarted, SceneDone, ShardDone, ShardFailed, RunStopped)}
 
 
 class ProtocolError(RuntimeError):

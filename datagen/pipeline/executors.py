@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from datagen.pipeline import events
-from datagen.pipeline.errors import GenerateError
+from datagen.pipeline.errors import GenerateError, RunStoppedError
 from datagen.pipeline.progress import Progress
 from datagen.pipeline.threads import SINGLE_THREAD_ENV
 from datagen.pipeline.work import RenderSession, run_task
@@ -41,21 +41,31 @@ def _show_scene(progress: Progress, event: events.Event, worker: str, pid: int) 
 
 
 def _show_end(progress: Progress, end: events.ShardEnd) -> events.Failure | None:
-    """Show a shard's final event; its failure, if it failed."""
+    """Show a shard's final event; its failure, if it failed (a :class:`RunStopped` is the
+    caller's to handle first)."""
     if isinstance(end, events.ShardFailed):
         return end.failure
     progress.shard_done(end.shard, end.info, end.timings)
     return None
 
 
+def stopped(end: events.RunStopped) -> RunStoppedError:
+    """The error that ends a run at a :class:`RunStopped` event."""
+    return RunStoppedError(f"{end.error} (run stopped at shard {end.shard:06d}; "
+                           "nothing was retried)")
+
+
 def run_in_process(recipe: Recipe, out: Path, shards: list[int], *, rgb: bool,
                    progress: Progress, session: RenderSession | None = None) -> list[events.Failure]:
-    """``--workers 0``: render here, one shard after another (debugging, profiling)."""
+    """``--workers 0``: render here, one shard after another (debugging, profiling). Raises
+    :class:`RunStoppedError` at an error every shard would meet."""
     session = RenderSession() if session is None else session
     failures = []
     for shard in shards:
         end = run_task(session, shard_task(recipe, out, shard, rgb),
                        lambda event: _show_scene(progress, event, "main", os.getpid()))
+        if isinstance(end, events.RunStopped):
+            raise stopped(end)
         if (failure := _show_end(progress, end)) is not None:
             failures.append(failure)
     return failures
@@ -125,7 +135,7 @@ class _Worker:
                 self.current_scene = event.scene
             elif isinstance(event, events.SceneDone):
                 _show_scene(progress, event, self.name, self.pid)
-            elif isinstance(event, events.ShardDone | events.ShardFailed):
+            elif isinstance(event, events.ShardDone | events.ShardFailed | events.RunStopped):
                 return event
 
     def quit(self) -> None:
@@ -153,7 +163,9 @@ class _Worker:
 class LocalPool:
     """``workers`` slots, each running one worker process at a time. A worker is replaced after
     the shard in which it reaches ``recycle_after`` scenes, after a failed scene, and when it dies
-    (its shard is then rendered again by a fresh worker, up to ``retries`` times)."""
+    (its shard is then rendered again by a fresh worker, up to ``retries`` times). A
+    :class:`RunStopped` from any worker stops the pool: no slot takes another shard, and
+    :meth:`run` raises :class:`RunStoppedError` once the slots are done."""
 
     def __init__(self, workers: int, log_dir: Path, config: WorkersRecipe) -> None:
         self.workers = workers
@@ -166,6 +178,7 @@ class LocalPool:
         lock = threading.Lock()
         failures: list[events.Failure] = []
         broken: list[str] = []
+        stops: list[events.RunStopped] = []
 
         def next_shard() -> int | None:
             with lock:
@@ -199,6 +212,13 @@ class LocalPool:
                             with lock:
                                 failures.append(events.Failure.of(recipe, shard, scene, str(exc)))
                             break
+                        if isinstance(end, events.RunStopped):
+                            with lock:
+                                stops.append(end)
+                                broken.append(end.error)
+                            worker.close()
+                            worker = None
+                            return
                         if (failure := _show_end(progress, end)) is not None:
                             with lock:
                                 failures.append(failure)
@@ -219,6 +239,8 @@ class LocalPool:
             t.start()
         for t in threads:
             t.join()
+        if stops:
+            raise stopped(min(stops, key=lambda end: end.shard))
         return failures
 
 
@@ -297,6 +319,10 @@ def run_ray(recipe: Recipe, out: Path, shards: list[int], *, rgb: bool, progress
                     continue
                 for event in outcome.scenes:
                     _show_scene(progress, event, outcome.worker, outcome.pid)
+                if isinstance(outcome.end, events.RunStopped):
+                    for other in refs:
+                        ray.cancel(other, force=True)
+                    raise stopped(outcome.end)
                 if (failure := _show_end(progress, outcome.end)) is not None:
                     failures.append(failure)
     finally:

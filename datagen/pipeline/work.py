@@ -16,6 +16,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, ClassVar, Protocol, runtime_checkable
 
+from datagen.atomic import NO_SPACE, DiskFullError, disk_full
 from datagen.dataset.covisibility import covisibility
 from datagen.dataset.shards import SceneData, ShardWriter, ViewData, scene_key
 from datagen.people.keypoints import keypoints2d as people_keypoints2d
@@ -23,6 +24,7 @@ from datagen.pipeline.errors import GenerateError, SceneFailure
 from datagen.pipeline.events import (
     Event,
     Failure,
+    RunStopped,
     SceneDone,
     SceneStarted,
     ShardDone,
@@ -59,10 +61,14 @@ RendererFactory = Callable[[Recipe, bool], Renderer]
 
 
 def blender_renderer(recipe: Recipe, rgb: bool) -> Renderer:
-    """The Blender renderer for the recipe's ``render`` section (``rgb=False``: data passes only)."""
-    from datagen.blender.renderer import BlenderRenderer, render_settings
+    """The Blender renderer for the recipe's ``render`` section (``rgb=False``: data passes only).
+    The render device is chosen here, so that a device the machine lacks fails once, before the
+    first scene (:class:`~datagen.pipeline.events.RunStopped`), not once per scene."""
+    from datagen.blender.renderer import BlenderRenderer, render_settings, select_device
 
-    return BlenderRenderer(render_settings(recipe.render, rgb=rgb))
+    settings = render_settings(recipe.render, rgb=rgb)
+    select_device(settings.device)
+    return BlenderRenderer(settings)
 
 
 class RenderSession:
@@ -184,14 +190,39 @@ def render_shard(recipe: Recipe, out: Path, shard: int, renderer: Renderer,
     return writer.close()
 
 
+def _disk_full(exc: BaseException | None) -> DiskFullError | None:
+    """``exc`` or its cause as a full-disk error, if it is one."""
+    while exc is not None:
+        if isinstance(exc, DiskFullError):
+            return exc
+        if isinstance(exc, OSError) and exc.errno in NO_SPACE:
+            if exc.filename:
+                return disk_full(exc.filename, exc)
+            return DiskFullError(exc.errno, f"no space left on a device ({exc})")
+        exc = exc.__cause__
+    return None
+
+
 def run_task(session: RenderSession, task: ShardTask, send: Callable[[Event], None]) -> ShardEnd:
     """Render one shard task with the session's renderer, sending the scenes' events; returns
-    the shard's final event (the caller sends it)."""
+    the shard's final event (the caller sends it): :class:`RunStopped` for what every shard
+    would meet (a renderer that cannot be made, a full disk), before or instead of its scenes."""
     recipe = recipe_from_dict(task.recipe)
     try:
-        info = render_shard(recipe, Path(task.out), task.shard,
-                            session.renderer(recipe, task.rgb), send)
+        renderer = session.renderer(recipe, task.rgb)
+    except Exception as exc:  # noqa: BLE001 -- made from the render settings alone: any error holds for every scene
+        traceback.print_exc()
+        return RunStopped(task.shard, f"{type(exc).__name__}: {exc}")
+    try:
+        info = render_shard(recipe, Path(task.out), task.shard, renderer, send)
     except SceneFailure as exc:
         traceback.print_exc()  # into the worker's log: the report names the scene, this says where
+        if (full := _disk_full(exc)) is not None:
+            return RunStopped(task.shard, str(full))
         return ShardFailed(Failure.of(recipe, task.shard, exc.index, exc.error))
+    except OSError as exc:
+        if (full := _disk_full(exc)) is None:
+            raise
+        traceback.print_exc()
+        return RunStopped(task.shard, str(full))
     return ShardDone(task.shard, info, session.take_timings())
