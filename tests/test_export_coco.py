@@ -263,4 +263,5 @@ def _peak_bytes(dataset: Path, out: Path) -> int:
 def test_memory_does_not_grow_with_the_dataset(tmp_path):
     small = write_dataset(tmp_path / "small", n_shards=1, per_shard=2, views=2)
     large = write_dataset(tmp_path / "large", n_shards=4, per_shard=6, views=2)
+    coco.export_dataset(small, tmp_path / "out")  # one-time allocations (imports, caches) first
     assert _peak_bytes(large, tmp_path / "out") < 1.3 * _peak_bytes(small, tmp_path / "out")
