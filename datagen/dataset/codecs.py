@@ -2,21 +2,48 @@
 
 Shared by the writer, the validator and the training loader, so the three never disagree.
 OpenEXR's Python API reads and writes named files only, hence the temporary files.
+
+Decoding reads the image header first and refuses, before any pixel is decoded, an image whose
+size is not the one the caller expects or that exceeds :data:`MAX_PIXELS` (a few hundred bytes
+of PNG can claim gigabytes of pixels).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import os
+import struct
 import tempfile
 
 import numpy as np
 import OpenEXR
 from PIL import Image
 
+# Largest map decoded (an 8192 x 8192 view); larger headers are refused before decoding.
+MAX_PIXELS = 8192 * 8192
+# Most float samples (pixels x channels, every part) one EXR may decode to: 1 GiB of float32.
+MAX_EXR_SAMPLES = 1 << 28
+MAX_EXR_CHANNELS = 64
+EXR_MAGIC = b"\x76\x2f\x31\x01"
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+_EXR_MULTIPART = 0x1000
+_EXR_DEEP = 0x800
+
 
 class DecodeError(ValueError):
     """A member whose bytes do not decode to what the format promises."""
+
+
+def check_image_size(height: int, width: int, expected: tuple[int, int] | None) -> None:
+    """Refuse a header size (``height`` x ``width``) that is empty, over :data:`MAX_PIXELS` or
+    not ``expected`` = (H, W) when given."""
+    if height < 1 or width < 1:
+        raise DecodeError(f"header gives an empty image ({width} x {height})")
+    if expected is not None and (height, width) != tuple(expected):
+        raise DecodeError(f"header gives {width} x {height} pixels, the record {expected[1]} x {expected[0]}")
+    if height * width > MAX_PIXELS:
+        raise DecodeError(f"header gives {width} x {height} pixels, more than the {MAX_PIXELS} decoded")
 
 
 def encode_rgb_png(rgb: np.ndarray) -> bytes:
@@ -37,12 +64,28 @@ def encode_u16_png(labels: np.ndarray) -> bytes:
     return buf.getvalue()
 
 
-def decode_png(data: bytes) -> np.ndarray:
-    """uint8 HxWx3 for RGB PNGs, uint16 HxW for 16-bit grey ones."""
+def png_size(data: bytes) -> tuple[int, int]:
+    """(H, W) from a PNG's IHDR chunk, which the format puts first, read without PIL (so an
+    image too large is refused before PIL warns of or decodes anything)."""
+    if len(data) < 24 or data[:8] != PNG_SIGNATURE or data[12:16] != b"IHDR":
+        raise DecodeError("not a readable PNG (no PNG signature and IHDR)")
+    width, height = struct.unpack_from(">II", data, 16)
+    return height, width
+
+
+def decode_png(data: bytes, size: tuple[int, int] | None = None) -> np.ndarray:
+    """uint8 HxWx3 for RGB PNGs, uint16 HxW for 16-bit grey ones. ``size`` = (H, W) the caller
+    expects: the header must give it (and at most :data:`MAX_PIXELS`) before anything is decoded."""
+    check_image_size(*png_size(data), size)
     try:
-        img = Image.open(io.BytesIO(data))
-        img.load()
+        img = Image.open(io.BytesIO(data), formats=["PNG"])  # reads the header only
     except Exception as exc:  # PIL raises many types for bad bytes
+        raise DecodeError(f"not a readable PNG ({exc})") from exc
+    if img.mode not in ("RGB", "I;16", "I;16B", "I"):
+        raise DecodeError(f"unexpected PNG mode {img.mode}")
+    try:
+        img.load()
+    except Exception as exc:
         raise DecodeError(f"not a readable PNG ({exc})") from exc
     if img.mode == "RGB":
         return np.asarray(img, dtype=np.uint8)
@@ -69,8 +112,106 @@ def encode_exr(channels: dict[str, np.ndarray]) -> bytes:
         os.unlink(path)
 
 
-def decode_exr(data: bytes) -> dict[str, np.ndarray]:
-    """Every channel of every part, as float32 HxW arrays keyed by channel name."""
+@dataclasses.dataclass(frozen=True)
+class ExrPart:
+    """What an EXR header says of one part: its data window's size and its channel names."""
+
+    height: int
+    width: int
+    channels: tuple[str, ...]
+
+
+def _c_string(data: bytes, pos: int, limit: int) -> tuple[str, int]:
+    end = data.find(b"\0", pos, pos + limit + 1)
+    if end < 0:
+        raise DecodeError("EXR header: unterminated or over-long name")
+    return data[pos:end].decode("latin-1"), end + 1
+
+
+def _chlist(value: bytes) -> tuple[str, ...]:
+    names, pos = [], 0
+    while pos < len(value) and value[pos] != 0:
+        name, pos = _c_string(value, pos, 255)
+        pos += 16  # pixel type, pLinear + reserved, x and y sampling
+        if pos > len(value):
+            raise DecodeError("EXR header: channel list cut short")
+        names.append(name)
+    return tuple(names)
+
+
+def exr_header(data: bytes) -> list[ExrPart]:
+    """Parse the header(s) of an EXR file (every part of a multi-part one) without decoding any
+    pixel data; deep (non-image) files are refused."""
+    if len(data) < 8 or data[:4] != EXR_MAGIC:
+        raise DecodeError("not a readable EXR (no EXR magic number)")
+    (flags,) = struct.unpack_from("<I", data, 4)
+    if flags & _EXR_DEEP:
+        raise DecodeError("deep EXR data is not an image")
+    limit = 255 if flags & 0x400 else 31
+    parts, pos = [], 8
+    while True:
+        if pos >= len(data):
+            raise DecodeError("EXR header: cut short")
+        if data[pos] == 0:  # the empty header that ends a multi-part file's list
+            break
+        window, channels = None, ()
+        while True:
+            if pos >= len(data):
+                raise DecodeError("EXR header: cut short")
+            if data[pos] == 0:
+                pos += 1
+                break
+            name, pos = _c_string(data, pos, limit)
+            kind, pos = _c_string(data, pos, limit)
+            if pos + 4 > len(data):
+                raise DecodeError("EXR header: cut short")
+            (length,) = struct.unpack_from("<i", data, pos)
+            pos += 4
+            if length < 0:
+                raise DecodeError(f"EXR header: attribute {name} has a negative size")
+            if pos + length > len(data):
+                raise DecodeError(f"EXR header: cut short (in attribute {name})")
+            value = data[pos:pos + length]
+            pos += length
+            if name == "dataWindow":
+                if kind != "box2i" or length != 16:
+                    raise DecodeError("EXR header: dataWindow is not a box2i")
+                window = struct.unpack("<4i", value)
+            elif name == "channels":
+                channels = _chlist(value)
+            elif name == "type" and value.startswith(b"deep"):
+                raise DecodeError("deep EXR data is not an image")
+        if window is None:
+            raise DecodeError("EXR header: no dataWindow")
+        x0, y0, x1, y1 = window
+        parts.append(ExrPart(height=y1 - y0 + 1, width=x1 - x0 + 1, channels=channels))
+        if not flags & _EXR_MULTIPART:
+            break
+    return parts
+
+
+def check_exr_header(data: bytes, size: tuple[int, int] | None = None) -> list[ExrPart]:
+    """The parts of an EXR header, each checked like a PNG's size (:func:`check_image_size`);
+    and at most :data:`MAX_EXR_CHANNELS` channels and :data:`MAX_EXR_SAMPLES` samples in all."""
+    parts = exr_header(data)
+    if not parts:
+        raise DecodeError("EXR header: no part")
+    for part in parts:
+        check_image_size(part.height, part.width, size)
+    channels = sum(len(p.channels) for p in parts)
+    if channels > MAX_EXR_CHANNELS:
+        raise DecodeError(f"EXR header: {channels} channels, more than {MAX_EXR_CHANNELS}")
+    samples = sum(p.height * p.width * len(p.channels) for p in parts)
+    if samples > MAX_EXR_SAMPLES:
+        raise DecodeError(f"EXR header: {samples} samples, more than the {MAX_EXR_SAMPLES} decoded")
+    return parts
+
+
+def decode_exr(data: bytes, size: tuple[int, int] | None = None) -> dict[str, np.ndarray]:
+    """Every channel of every part, as float32 HxW arrays keyed by channel name. ``size`` =
+    (H, W) the caller expects: every part's data window must have it; the header is checked
+    (:func:`check_exr_header`) before any pixel is decoded."""
+    check_exr_header(data, size)
     fd, path = tempfile.mkstemp(suffix=".exr")
     try:
         with os.fdopen(fd, "wb") as f:
@@ -81,6 +222,14 @@ def decode_exr(data: bytes) -> dict[str, np.ndarray]:
 
 
 def read_exr_file(path: str) -> dict[str, np.ndarray]:
+    """Every channel of every part of the EXR file at ``path`` (float32 HxW arrays by name);
+    its header is checked (:func:`check_exr_header`) first."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(1 << 20)
+    except OSError as exc:
+        raise DecodeError(f"cannot read EXR ({exc.strerror})") from exc
+    check_exr_header(head)
     try:
         exr = OpenEXR.File(path, separate_channels=True)
     except Exception as exc:

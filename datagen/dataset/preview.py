@@ -5,19 +5,36 @@ point clouds (PLY) from depth + cameras coloured by RGB or by person."""
 from __future__ import annotations
 
 import io
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 from PIL import Image, ImageDraw
 
 from datagen.atomic import atomic_write_bytes
+from datagen.dataset.format import (
+    MANIFEST_FILE,
+    ShardFormatError,
+    check_manifest,
+    shard_path,
+)
 from datagen.dataset.shards import (
     SceneData,
+    SceneSample,
     ViewData,
-    iter_dataset,
+    iter_samples,
+    load_manifest,
     scene_key,
 )
 from datagen.geometry import backproject
+
+
+def iter_scenes(out_dir: str | Path) -> Iterator[SceneSample]:
+    """The dataset's samples, shard after shard as its checked ``dataset.json`` lists them
+    (:func:`check_manifest`, :func:`shard_path`)."""
+    out = Path(out_dir)
+    for entry in check_manifest(load_manifest(out), out / MANIFEST_FILE)["shards"]:
+        yield from iter_samples(shard_path(out, entry))
 
 
 def turbo(x: np.ndarray) -> np.ndarray:
@@ -68,7 +85,7 @@ COLUMNS = ("RGB", "depth", "instances", "body mask", "template coords", "parts")
 def contact_sheet(out_dir: str | Path, max_scenes: int = 3, max_views: int = 4) -> Image.Image:
     out = Path(out_dir)
     rows: list[np.ndarray] = []
-    for sample in iter_dataset(out):
+    for sample in iter_scenes(out):
         if max_scenes == 0:
             break
         # only the views shown are decoded
@@ -112,7 +129,7 @@ def find_scenes(out_dir: str | Path, indices: list[int] | None = None, count: in
     wanted = None if indices is None else set(indices)
     found: dict[int, SceneData] = {}
     wanted_keys = set() if wanted is None else {scene_key(i) for i in wanted}
-    for sample in iter_dataset(out):
+    for sample in iter_scenes(out):
         if wanted is not None and sample.key not in wanted_keys:
             continue
         scene = sample.decode()
@@ -143,6 +160,8 @@ def scene_sheet(scene: SceneData, max_views: int = 8) -> Image.Image:
     """One scene: a row per view, :data:`SCENE_COLUMNS` as columns; keypoints drawn as dots in
     the person's instance colour (filled: visible, ring: occluded; out of frame: not drawn)."""
     views = scene.views[:max_views]
+    if not views:
+        raise ShardFormatError(f"{scene_key(scene.index)}: no views to preview")
     h, w = views[0].depth.shape
     k = max(1, -(-MIN_TILE_WIDTH // w))
     header, gap = 30, 2  # scene line, then column titles
@@ -194,6 +213,9 @@ def scene_points(scene: SceneData, color: str = "rgb", max_points: int = 300_000
     ``color``: "rgb" (the render) or "person" (instance colour, background grey)."""
     if color not in ("rgb", "person"):
         raise ValueError(f"color must be 'rgb' or 'person', got {color!r}")
+    for rec in scene.record["views"]:
+        if "K" not in rec or "cam2world" not in rec:
+            raise ShardFormatError(f"{scene_key(scene.index)}: view {rec['name']} has no K or cam2world")
     total = sum(int((v.depth > 0).sum()) for v in scene.views)
     stride = max(1, int(np.ceil(np.sqrt(total / max_points))))
     points, colours = [], []

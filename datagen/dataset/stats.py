@@ -17,8 +17,16 @@ from typing import Any
 import numpy as np
 
 from datagen.atomic import atomic_write_bytes
-from datagen.dataset.shards import iter_samples, load_manifest, shard_paths
+from datagen.dataset.format import (
+    MANIFEST_FILE,
+    ShardFormatError,
+    check_manifest,
+    shard_path,
+)
+from datagen.dataset.shards import SceneSample, iter_samples, load_manifest
 from datagen.geometry import reprojection_agreement
+
+CAMERA_KEYS = ("K", "cam2world")
 
 
 @dataclasses.dataclass
@@ -113,15 +121,26 @@ def _covisibility_from_depth(record: dict[str, Any], views, stride: int = 4) -> 
     return out
 
 
+def _decode_with_cameras(sample: SceneSample):
+    """The decoded scene; a view record without a camera is a :class:`ShardFormatError`."""
+    for i, view in enumerate(sample.view_records):
+        lacking = [k for k in CAMERA_KEYS if k not in view]
+        if lacking:
+            raise ShardFormatError(f"{sample.key}: view {i} ({view['name']}) has no {', '.join(lacking)}")
+    return sample.decode()
+
+
 def dataset_stats(out_dir: str | Path, max_scenes: int | None = None) -> Stats:
     out = Path(out_dir)
     stats = Stats()
-    for path in shard_paths(out):
+    manifest = check_manifest(load_manifest(out), out / MANIFEST_FILE)
+    for entry in manifest["shards"]:
+        path = shard_path(out, entry)
         stats.shards += 1
         for sample in iter_samples(path):
             if max_scenes is not None and stats.scenes >= max_scenes:
                 return stats
-            scene = sample.decode()
+            scene = _decode_with_cameras(sample)
             stats.add_scene(scene.record, scene.views)
     return stats
 
@@ -163,7 +182,7 @@ def write_stats(out_dir: str | Path, plot_path: str | Path | None = None,
                 json_path: str | Path | None = None, max_scenes: int | None = None) -> Stats:
     stats = dataset_stats(out_dir, max_scenes)
     if plot_path is not None:
-        name = load_manifest(out_dir).get("name", "")
+        name = check_manifest(load_manifest(out_dir), Path(out_dir) / MANIFEST_FILE).get("name", "")
         Path(plot_path).parent.mkdir(parents=True, exist_ok=True)
         atomic_write_bytes(plot_path, plot(stats, f"{name}: {stats.scenes} scenes, "
                                                   f"{stats.views} views"))

@@ -10,6 +10,12 @@ from pathlib import Path
 import numpy as np
 
 from datagen.atomic import TMP_SUFFIX, sha256_file
+from datagen.dataset.format import (
+    MANIFEST_FILE,
+    check_manifest,
+    regular_file,
+    shard_path,
+)
 from datagen.dataset.shards import (
     ShardFormatError,
     iter_samples,
@@ -21,6 +27,7 @@ from datagen.geometry import reprojection_agreement
 MANIFEST_KEYS = ("format", "name", "seed", "recipe", "recipe_sha256", "generator", "scenes",
                  "views", "shards")
 SCENE_KEYS = ("scene", "seed", "room", "views", "persons")
+VIEW_KEYS = ("name", "width", "height", "K", "cam2world")
 PERSON_KEYS = ("id", "phenotype", "pose_source", "joints3d", "keypoints2d")
 NUM_PARTS = 24
 # Multi-view check: views v0->v1->...->v0, this many sampled pixels each. A pair fails
@@ -70,13 +77,13 @@ def validate_dataset(out_dir: str | Path) -> Report:
     out = Path(out_dir)
     report = Report()
     try:
-        manifest = load_manifest(out)
+        manifest = check_manifest(load_manifest(out), out / MANIFEST_FILE)
     except ShardFormatError as exc:
-        report.problems.append(Problem("dataset.json", str(exc)))
+        report.problems.append(Problem(MANIFEST_FILE, str(exc)))
         return report
     missing = [k for k in MANIFEST_KEYS if k not in manifest]
     if missing:
-        report.problems.append(Problem("dataset.json", f"missing keys {missing}"))
+        report.problems.append(Problem(MANIFEST_FILE, f"missing keys {missing}"))
         return report
     seen_scenes: set[int] = set()
     for entry in manifest["shards"]:
@@ -88,26 +95,30 @@ def validate_dataset(out_dir: str | Path) -> Report:
                             f"{', '.join(stray)}")
     if report.scenes != manifest["scenes"]:
         report.problems.append(Problem(
-            "dataset.json", f"says {manifest['scenes']} scenes, shards hold {report.scenes}"))
+            MANIFEST_FILE, f"says {manifest['scenes']} scenes, shards hold {report.scenes}"))
     if report.views != manifest["views"]:
         report.problems.append(Problem(
-            "dataset.json", f"says {manifest['views']} views, shards hold {report.views}"))
+            MANIFEST_FILE, f"says {manifest['views']} views, shards hold {report.views}"))
     return report
 
 
 def _validate_shard(out: Path, entry: dict, report: Report, seen: set[int]) -> None:
-    name = entry.get("file", "?")
-    path = out / name
-    if not path.exists():
-        report.problems.append(Problem(name, "file missing"))
+    """``entry``: one entry of a checked manifest (:func:`check_manifest`)."""
+    name = entry["file"]
+    try:
+        path = shard_path(out, entry)
+    except ShardFormatError as exc:
+        report.problems.append(Problem(name, str(exc)))
         return
     sidecar = path.with_suffix(".json")
-    if sidecar.exists():
+    if sidecar.exists() or sidecar.is_symlink():
         try:
-            if json.loads(sidecar.read_text()) != entry:
+            if json.loads(regular_file(sidecar, "sidecar").read_bytes()) != entry:
                 report.problems.append(Problem(name, f"sidecar {sidecar.name} disagrees with "
-                                                     "dataset.json"))
-        except json.JSONDecodeError:
+                                                     f"{MANIFEST_FILE}"))
+        except ShardFormatError as exc:
+            report.problems.append(Problem(name, str(exc)))
+        except (ValueError, RecursionError):
             report.problems.append(Problem(name, f"sidecar {sidecar.name} is not valid JSON"))
     size = path.stat().st_size
     if size != entry.get("bytes"):
@@ -137,6 +148,8 @@ def _validate_shard(out: Path, entry: dict, report: Report, seen: set[int]) -> N
             report.reprojected_pairs += pairs
             for problem in problems:
                 report.problems.append(Problem(where, problem))
+    except ShardFormatError as exc:
+        report.problems.append(Problem(name, str(exc)))
     except (tarfile.TarError, OSError, EOFError) as exc:
         report.problems.append(Problem(name, f"unreadable tar ({exc})"))
     report.scenes += scenes
@@ -148,12 +161,17 @@ def _validate_shard(out: Path, entry: dict, report: Report, seen: set[int]) -> N
 
 
 def check_scene(key: str, scene) -> list[str]:
-    """Convention checks of one decoded scene; returns human-readable problems."""
+    """Convention checks of one decoded scene (its record's types checked by
+    :func:`datagen.dataset.format.check_record`); returns human-readable problems."""
     problems = []
     rec = scene.record
     missing = [k for k in SCENE_KEYS if k not in rec]
     if missing:
         return [f"scene JSON lacks {missing}"]
+    lacking = [f"{vrec['name']} lacks {[k for k in VIEW_KEYS if k not in vrec]}"
+               for vrec in rec["views"] if any(k not in vrec for k in VIEW_KEYS)]
+    if lacking:
+        return [f"view records: {'; '.join(lacking)}"]
     if key != scene_key(rec["scene"]):
         problems.append(f"key {key} does not match scene index {rec['scene']}")
     person_ids = set()

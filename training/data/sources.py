@@ -24,15 +24,16 @@ import webdataset as wds
 from PIL import Image
 
 from datagen.dataset import codecs
+from datagen.dataset.format import MANIFEST_FILE, check_manifest, shard_path
 from datagen.dataset.shards import (
     SceneSample,
     ShardFormatError,
     load_manifest,
-    shard_paths,
 )
 from training.data.views import RawView, hamgen_raw_view
 
 SceneItem = tuple[str, dict[str, Any], Callable[[int], RawView]]
+CAMERA_KEYS = ("K", "cam2world")  # what the loader reads of a view record besides its maps
 
 
 class SkipCounter:
@@ -65,11 +66,11 @@ class HamgenSource:
 
     def __init__(self, root: str | Path) -> None:
         self.root = Path(root)
-        self.manifest = load_manifest(self.root)
-        self.name = str(self.manifest.get("name", self.root.name))
-        self.shards = [str(p) for p in shard_paths(self.root)]
+        self.manifest = check_manifest(load_manifest(self.root), self.root / MANIFEST_FILE)
+        self.name = self.manifest.get("name", self.root.name)
+        self.shards = [str(shard_path(self.root, entry)) for entry in self.manifest["shards"]]
         if not self.shards:
-            raise ShardFormatError(f"{self.root / 'dataset.json'}: lists no shards")
+            raise ShardFormatError(f"{self.root / MANIFEST_FILE}: lists no shards")
 
     def scenes(self, *, seed: int, reader: int, readers: int, skips: SkipCounter,
                epochs: int | None = None) -> Iterator[SceneItem]:
@@ -105,6 +106,10 @@ class HamgenSource:
         scene = SceneSample(key, {k: v for k, v in sample.items() if not k.startswith("__")})
         if not scene.view_records:
             raise ShardFormatError(f"{key}: the scene record lists no views")
+        for i, view in enumerate(scene.view_records):
+            lacking = [k for k in CAMERA_KEYS if k not in view]
+            if lacking:
+                raise ShardFormatError(f"{key}: view {i} ({view['name']}) has no {', '.join(lacking)}")
 
         def load(i: int) -> RawView:
             return hamgen_raw_view(scene, i)
