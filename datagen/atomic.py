@@ -117,7 +117,9 @@ def remove_stale_temps(folder: str | Path, name: str, *, any_owner: bool = False
     them with ``any_owner``, for a caller that knows no one else writes that file now: the
     holder of its shard's lock). Returns what was deleted."""
     removed = []
-    for tmp in Path(folder).glob(glob.escape(name) + ".*" + TMP_SUFFIX):
+    folder = Path(folder)
+    found = [*folder.glob(glob.escape(name) + ".*" + TMP_SUFFIX), folder / (name + TMP_SUFFIX)]
+    for tmp in (p for p in found if p.is_file()):
         owner = temp_owner(tmp, name)
         if any_owner or (owner is not None and owner[0] == HOST and not pid_alive(owner[1])):
             tmp.unlink(missing_ok=True)

@@ -71,8 +71,15 @@ def iter_tar(path: str | Path) -> Iterator[tuple[str, bytes]]:
                     continue
                 f = tar.extractfile(info)
                 yield info.name, f.read() if f is not None else b""
+            # tarfile takes a file cut between two members for a shorter archive: a complete
+            # one ends with two zero blocks after its last member.
+            tar.fileobj.seek(tar.offset)
+            end = tar.fileobj.read(2 * tarfile.BLOCKSIZE)
     except (tarfile.TarError, EOFError) as exc:
         raise ShardFormatError(f"{path}: not a readable shard tar ({exc})") from None
+    if len(end) < 2 * tarfile.BLOCKSIZE or end.count(0) != len(end):
+        raise ShardFormatError(f"{path}: not a readable shard tar (it ends before the tar's "
+                               "end-of-archive blocks: truncated?)")
 
 
 def iter_samples(path: str | Path) -> Iterator[SceneSample]:
