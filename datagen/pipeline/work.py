@@ -7,6 +7,7 @@ across shards by a :class:`RenderSession`; in tests a fake.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import resource
@@ -190,6 +191,13 @@ def render_shard(recipe: Recipe, out: Path, shard: int, renderer: Renderer,
     return writer.close()
 
 
+def _log_traceback() -> None:
+    """The current exception's traceback into the worker's log, unless the log cannot be
+    written (it may be on the disk that just filled up): the event says what happened."""
+    with contextlib.suppress(OSError):
+        traceback.print_exc()
+
+
 def _disk_full(exc: BaseException | None) -> DiskFullError | None:
     """``exc`` or its cause as a full-disk error, if it is one."""
     while exc is not None:
@@ -211,18 +219,18 @@ def run_task(session: RenderSession, task: ShardTask, send: Callable[[Event], No
     try:
         renderer = session.renderer(recipe, task.rgb)
     except Exception as exc:  # noqa: BLE001 -- made from the render settings alone: any error holds for every scene
-        traceback.print_exc()
+        _log_traceback()
         return RunStopped(task.shard, f"{type(exc).__name__}: {exc}")
     try:
         info = render_shard(recipe, Path(task.out), task.shard, renderer, send)
     except SceneFailure as exc:
-        traceback.print_exc()  # into the worker's log: the report names the scene, this says where
+        _log_traceback()  # the report names the scene, the log says where
         if (full := _disk_full(exc)) is not None:
             return RunStopped(task.shard, str(full))
         return ShardFailed(Failure.of(recipe, task.shard, exc.index, exc.error))
     except OSError as exc:
         if (full := _disk_full(exc)) is None:
             raise
-        traceback.print_exc()
+        _log_traceback()
         return RunStopped(task.shard, str(full))
     return ShardDone(task.shard, info, session.take_timings())

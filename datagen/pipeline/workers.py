@@ -16,6 +16,7 @@ leaves no orphan still writing a shard that the rerun renders again.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import dataclasses
 import os
@@ -46,6 +47,13 @@ def die_with_parent(parent_pid: int) -> None:
         os._exit(1)
 
 
+def say(message: str) -> None:
+    """One line into the worker's log; a log that cannot be written (a full disk) is no reason
+    to die: the events tell the generator what happened."""
+    with contextlib.suppress(OSError):
+        print(message, flush=True)
+
+
 def serve(tasks: IO[str], events: IO[str], recycle_after: int,
           session: RenderSession | None = None) -> int:
     """Render the shard tasks read from ``tasks`` until :class:`Quit`, end of input, a failed
@@ -73,7 +81,7 @@ def serve(tasks: IO[str], events: IO[str], recycle_after: int,
         end = dataclasses.replace(end, recycle=rendered >= recycle_after)
         send(end)
         if end.recycle:
-            print(f"worker pid {os.getpid()}: {rendered} scenes rendered, recycling", flush=True)
+            say(f"worker pid {os.getpid()}: {rendered} scenes rendered, recycling")
             break
     return rendered
 
@@ -85,9 +93,9 @@ def main(argv: list[str] | None = None) -> int:
     events: IO[str] = os.fdopen(os.dup(1), "w", buffering=1)
     os.dup2(2, 1)  # Blender writes to fd 1 from C; send it to the log with everything else
     sys.stdout = sys.stderr
-    print(f"worker pid {os.getpid()} started (recycle after {recycle_after} scenes)", flush=True)
+    say(f"worker pid {os.getpid()} started (recycle after {recycle_after} scenes)")
     serve(sys.stdin, events, recycle_after)
-    print(f"worker pid {os.getpid()} exits", flush=True)
+    say(f"worker pid {os.getpid()} exits")
     return 0
 
 
