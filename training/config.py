@@ -76,6 +76,8 @@ class DataConfig:
             raise ConfigError(f"{path}.shuffle_buffer: must be >= 0, got {s.shuffle_buffer}")
         if s.zoom_max < 1.0:
             raise ConfigError(f"{path}.zoom_max: must be >= 1, got {s.zoom_max}")
+        if s.max_failures < 1:
+            raise ConfigError(f"{path}.max_failures: must be >= 1, got {s.max_failures}")
 
 
 @dataclasses.dataclass(frozen=True)

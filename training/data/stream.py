@@ -13,7 +13,10 @@ lightweight descriptors (no pixels decoded yet); a batch takes ``batch_size`` de
 resolution (aspect ratio) drawn for the whole batch, and only then decodes its views (a view
 used by several pairs of its scene once: :class:`SceneViews`), made straight into the batch
 tensors. A view that fails to decode drops its pair, counted in ``info["skipped"]``, and the
-batch is refilled.
+batch is refilled. Data that keeps failing stops the stream: after ``max_failures`` failed
+pairs or scenes in a row a reader raises :class:`UnreadableData` (a ``ShardFormatError``) with
+the count and the last error, instead of skipping forever; the skip warnings are rate-limited
+(:class:`BoundedSkips`).
 
 Determinism and resume: all randomness comes from numpy Generators seeded by ``(seed, reader,
 ...)``; with ``start_batch = S`` the stream skips the first S global batches (reader ``w`` of
@@ -23,6 +26,7 @@ batches an uninterrupted run would have seen.
 
 from __future__ import annotations
 
+import warnings
 from collections import Counter
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -34,7 +38,7 @@ from torch.utils.data import IterableDataset, default_collate, get_worker_info
 
 from datagen.dataset.shards import ShardFormatError
 from training.data.geometry import validate_resolution
-from training.data.pairs import covisibility, sample_pairs
+from training.data.pairs import RecordError, covisibility, sample_pairs
 from training.data.sources import SkipCounter, open_source
 from training.data.views import Augment, RawView, make_view, pixel_tensors
 from training.losses.terms import GENERIC_TERMS, TERMS
@@ -74,7 +78,50 @@ class StreamConfig:
     brightness: float = 0.3
     contrast: float = 0.3
     saturation: float = 0.3
+    max_failures: int = 200
     extras: dict[str, Any] = field(default_factory=dict)
+
+
+class UnreadableData(ShardFormatError):
+    """A reader met ``max_failures`` unreadable pairs or scenes in a row; the message names the
+    sources, the count and the last error."""
+
+
+WARN_FIRST = 5  # skip warnings shown one by one; after them only at each doubling of the count
+
+
+class BoundedSkips(SkipCounter):
+    """A reader's :class:`~training.data.sources.SkipCounter` that stops data which keeps
+    failing: :meth:`skip` raises :class:`UnreadableData` at the ``limit``-th failure since the
+    last :meth:`succeeded`. Its warnings are rate-limited: the first :data:`WARN_FIRST` skips,
+    then the 2^k-th ones (so a long run of bad samples costs a few lines, not one per sample)."""
+
+    def __init__(self, limit: int, where: str) -> None:
+        super().__init__()
+        self.limit, self.where = int(limit), where
+        self.in_a_row = 0
+
+    def skip(self, what: str) -> None:
+        self.count += 1
+        self.in_a_row += 1
+        if len(self.messages) < 20:
+            self.messages.append(what)
+        if self.in_a_row >= self.limit:
+            raise UnreadableData(
+                f"{self.where}: {self.in_a_row} samples in a row could not be read ({self.count} skipped in "
+                f"all); the last: {what}. Check the data with `hamgen validate`; data.max_failures sets the bound"
+            ) from None
+        if self.count <= WARN_FIRST or self.count & (self.count - 1) == 0:
+            more = "" if self.count <= WARN_FIRST else f" ({self.count} skipped so far; shown at each doubling)"
+            warnings.warn(f"skipping sample: {what}{more}", RuntimeWarning, stacklevel=2)
+
+    def succeeded(self) -> None:
+        """A pair was made: the run of failures is over."""
+        self.in_a_row = 0
+
+
+# what making a pair from bad data raises (the reader's errors, malformed records, I/O)
+PAIR_ERRORS = (ShardFormatError, KeyError, TypeError, ValueError, IndexError, OSError)
 
 
 class SceneViews:
@@ -151,8 +198,15 @@ class PairStream(IterableDataset):
                 label, record, loader = next(iters[k])
                 prng = np.random.default_rng([self.seed, reader, 2, counter])
                 counter += 1
-                pairs = sample_pairs(covisibility(record), self.config.pairs_per_scene, prng,
-                                     self.config.min_covis)
+                try:
+                    pairs = sample_pairs(covisibility(record), self.config.pairs_per_scene, prng,
+                                         self.config.min_covis)
+                except RecordError as exc:
+                    skips.skip(f"{label}: no view pairs ({exc})")
+                    continue
+                if not pairs:  # one view, or cameras without a usable axis
+                    skips.skip(f"{label}: no view pair to train on")
+                    continue
                 views = SceneViews(loader, pairs)
                 for i, j in pairs:
                     pending[k].append((k, label, record, views, i, j, int(prng.integers(2**62))))
@@ -187,9 +241,13 @@ class PairStream(IterableDataset):
         slot = (wid + self.start_batch) % nw
         return self.rank * nw + slot, self.world_size * nw, slot, nw
 
+    def _skips(self, reader: int, readers: int) -> BoundedSkips:
+        names = ", ".join(s.path for s in self.specs)
+        return BoundedSkips(self.config.max_failures, f"{names} (reader {reader} of {readers})")
+
     def __iter__(self) -> Iterator[tuple[dict, dict, dict]]:
         reader, readers, wid, nw = self.reader_ids()
-        skips = SkipCounter()
+        skips = self._skips(reader, readers)
         descs = self._descriptors(reader, readers, skips)
         brng = np.random.default_rng([self.seed, reader, 3])
         to_skip = max(0, -(-(self.start_batch - wid) // nw))  # my slot's share of the first start_batch batches
@@ -211,8 +269,10 @@ class PairStream(IterableDataset):
                 try:
                     pairs.append(self._make_pair(desc, resolution,
                                                  tuple({k: t[slot] for k, t in b.items()} for b in bufs)))
-                except (ShardFormatError, KeyError, TypeError, ValueError, IndexError, OSError) as exc:
+                except PAIR_ERRORS as exc:
                     skips.skip(f"{desc[1]} views {desc[4]},{desc[5]}: {exc}")
+                else:
+                    skips.succeeded()
             v1 = collate_views([p[0] for p in pairs], bufs[0])
             v2 = collate_views([p[1] for p in pairs], bufs[1])
             yield v1, v2, {"reader": reader, "skipped": skips.count, "errors": list(skips.messages)}
@@ -226,18 +286,24 @@ def first_pairs(source: SourceSpec, n: int, *, resolution: tuple[int, int], seed
     src = open_source(source.kind, source.path)
     stream = PairStream([source], batch_size=1, config=StreamConfig(resolutions=(tuple(resolution),)),
                         patch_size=patch_size, seed=seed, augment=False)
-    skips = SkipCounter()
+    skips = stream._skips(0, 1)
     out = []
     for counter, (label, record, loader) in enumerate(src.scenes(seed=seed, reader=0, readers=1, skips=skips, epochs=1)):
         prng = np.random.default_rng([seed, counter, 5])
-        pairs = sample_pairs(covisibility(record), pairs_per_scene, prng, stream.config.min_covis)
+        try:
+            pairs = sample_pairs(covisibility(record), pairs_per_scene, prng, stream.config.min_covis)
+        except RecordError as exc:
+            skips.skip(f"{label}: no view pairs ({exc})")
+            continue
         views = SceneViews(loader, pairs)
         for i, j in pairs:
             try:
                 out.append(stream._make_pair((0, label, record, views, i, j, int(prng.integers(2**62))),
                                              tuple(resolution)))
-            except (ShardFormatError, KeyError, TypeError, ValueError, IndexError, OSError) as exc:
+            except PAIR_ERRORS as exc:
                 skips.skip(f"{label}: {exc}")
+            else:
+                skips.succeeded()
             if len(out) >= n:
                 return out
     return out

@@ -32,6 +32,7 @@ import torch
 from torch.utils.data import DataLoader
 
 from datagen.atomic import atomic_write_json
+from datagen.dataset.shards import ShardFormatError
 from training.config import ConfigError, TrainingConfig
 from training.data.stream import PairStream, SourceSpec, first_pairs
 from training.engine.checkpoint import CHECKPOINT_NAME
@@ -88,8 +89,20 @@ def _sinks(config: TrainingConfig, out: Path, start_step: int, say: Callable[[st
     if t.tensorboard:
         sinks.append(TensorBoardSink(out / "tb", start_step=start_step, log_every=t.log_every,
                                      image_every=t.image_every))
-    sinks.append(ProgressSink(t.steps, start_step) if t.progress else ConsoleSink(say, t.log_every))
+    sinks.append(ProgressSink(t.steps, start_step, minutes=t.minutes) if t.progress
+                 else ConsoleSink(say, t.log_every))
     return Sinks(sinks)
+
+
+def _previous_heldout_init(summary_path: Path) -> dict[str, float] | None:
+    """The held-out metrics at initialisation an earlier run of this folder recorded; None when
+    its summary is absent or unreadable (then they are measured again, on the resumed model)."""
+    try:
+        previous = json.loads(summary_path.read_text())
+    except (OSError, ValueError):
+        return None
+    found = previous.get("heldout_init") if isinstance(previous, dict) else None
+    return found if isinstance(found, dict) else None
 
 
 def _rounded(metrics: dict[str, float]) -> str:
@@ -123,8 +136,7 @@ def _fit(config: TrainingConfig, out: Path, device: torch.device, dist_info: Dis
         heldout_pairs = first_pairs(SourceSpec(data.heldout), data.heldout_pairs, resolution=resolution,
                                     seed=HELDOUT_SEED, pairs_per_scene=4, patch_size=patch)
     summary_path = out / "summary.json"
-    previous = json.loads(summary_path.read_text()) if start_step > 0 and summary_path.is_file() else {}
-    heldout_init = previous.get("heldout_init")
+    heldout_init = _previous_heldout_init(summary_path) if start_step > 0 else None
     if heldout_pairs and heldout_init is None:
         heldout_init = evaluate_pairs(model, heldout_pairs, device)
         say(f"held-out at init: {_rounded(heldout_init)}")
@@ -210,7 +222,7 @@ def _train(trainer: Trainer, batches, sinks: LogSink, config: TrainingConfig, he
         micro = []
         for _ in range(accum):
             td = time.monotonic()
-            v1, v2, info = next(batches)
+            v1, v2, info = next_batch(batches)
             data_s += time.monotonic() - td
             run.skipped[info["reader"]] = info["skipped"]
             run.errors[:] = (run.errors + [e for e in info["errors"] if e not in run.errors])[:20]
@@ -231,6 +243,23 @@ def _train(trainer: Trainer, batches, sinks: LogSink, config: TrainingConfig, he
         if t.eval_every and heldout_pairs and step % t.eval_every == 0:
             sinks.scalars(step, "heldout", evaluate_pairs(trainer.model, heldout_pairs, device))
     return run
+
+
+def next_batch(batches) -> tuple[dict, dict, dict]:
+    """The next ``(view1, view2, info)`` of the loader. A data error raised in a DataLoader
+    worker comes back as a new exception whose message is the worker's whole traceback; it is
+    raised again with the original one-line message, as it reads without workers."""
+    try:
+        return next(batches)
+    except ShardFormatError as exc:
+        text = str(exc)
+        if not (text.startswith("Caught ") and "\nOriginal Traceback" in text):
+            raise
+        qualified = f"{type(exc).__module__}.{type(exc).__qualname__}: "
+        last = next((line for line in reversed(text.splitlines()) if line.startswith(qualified)), None)
+        if last is None:
+            raise
+        raise type(exc)(last[len(qualified):]) from None
 
 
 def _panel(model: torch.nn.Module, view1: dict, view2: dict, device: torch.device) -> np.ndarray:
