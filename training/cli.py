@@ -1,7 +1,8 @@
 """``hamtrain``: train the HAMSt3R-style network on hamgen shards.
 
 Usage: ``hamtrain fit --data DIR --out DIR [--steps N] [--minutes M] ...`` or
-``hamtrain fit --config training/configs/demo.yaml --out DIR [key.sub=value ...]``
+``hamtrain fit --config training/configs/demo.yaml --out DIR [key.sub=value ...]`` (overrides
+anywhere among the options)
 (or ``python -m training.cli ...``). Subcommands register a parser builder and a runner in
 :data:`COMMANDS`.
 """
@@ -36,8 +37,8 @@ def add_fit_parser(sub) -> None:
         "fit", help="train (resuming from OUT/checkpoint.pt when present)",
         description="Train on hamgen shards; writes OUT/checkpoint.pt, OUT/log.jsonl, OUT/tb/ (TensorBoard), "
                     "OUT/previews/*.png and OUT/summary.json. Settings: defaults <- --config YAML <- flags <- "
-                    "trailing key.sub=value overrides (values parsed as YAML). Stops at --steps (a total) or "
-                    "after --minutes, whichever comes first.")
+                    "key.sub=value overrides, anywhere among the options (values parsed as YAML; a later "
+                    "one wins). Stops at --steps (a total) or after --minutes, whichever comes first.")
     f.add_argument("overrides", nargs="*", metavar="key.sub=value", help="config overrides, e.g. optim.lr=3e-4")
     f.add_argument("--config", metavar="YAML", help="training config (see training/configs/)")
     f.add_argument("--data", action="append", metavar="DIR",
@@ -118,8 +119,23 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    """The parsed command line. ``fit``'s overrides may stand anywhere among its options:
+    argparse takes one run of positionals, so the words of later runs come back unparsed and
+    join ``overrides`` here, in command-line order (a word that is no ``key=value`` is then the
+    config's error); an unknown option is the usual error."""
+    parser = build_parser()
+    args, rest = parser.parse_known_args(argv)
+    unknown = [a for a in rest if args.command != "fit" or a.startswith("-")]
+    if unknown:
+        parser.error(f"unrecognized arguments: {' '.join(unknown)}")
+    if rest:
+        args.overrides = [*args.overrides, *rest]
+    return args
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    args = parse_args(argv)
     return COMMANDS[args.command][1](args)
 
 

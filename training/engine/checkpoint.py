@@ -44,7 +44,7 @@ def save_checkpoint(path: str | Path, *, model: torch.nn.Module, optimizer: torc
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
     """Read and check a checkpoint (``weights_only=True``); :class:`CheckpointError` naming the
-    file when it is missing, unreadable or not ours."""
+    file (and the field) when it is missing, unreadable, not ours or a field has the wrong type."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"{path}: no such checkpoint")
@@ -58,6 +58,15 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     missing = [k for k in ("model", "optimizer", "scheduler", "step", "config") if k not in state]
     if missing:
         raise CheckpointError(f"{path}: checkpoint lacks {', '.join(missing)}")
+    for key in ("model", "optimizer", "scheduler", "config", "extra"):
+        if key in state and not isinstance(state[key], dict):
+            raise CheckpointError(f"{path}: field {key!r} is a {type(state[key]).__name__}, expected a dict")
+    step = state["step"]
+    if isinstance(step, bool) or not isinstance(step, int) or step < 0:
+        raise CheckpointError(f"{path}: field 'step' is {step!r} ({type(step).__name__}), expected a count >= 0")
+    model = state["config"].get("model", {})
+    if not isinstance(model, dict):
+        raise CheckpointError(f"{path}: field 'config.model' is a {type(model).__name__}, expected a dict")
     return state
 
 

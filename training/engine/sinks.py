@@ -8,13 +8,15 @@ only by a sink that shows it at that step) and ``close()``. Each sink keeps its 
 - :class:`JsonlSink`: ``log.jsonl``, one JSON object per optimiser step (``train`` records only).
 - :class:`TensorBoardSink`: ``tb/``: ``train/*`` every ``log_every`` steps (and step 1),
   ``heldout/*``, image panels every ``image_every`` steps.
-- :class:`ProgressSink`: a tqdm bar with the loss and pairs/s.
+- :class:`ProgressSink`: a tqdm bar with the loss and pairs/s; when ``train.minutes`` bounds the
+  run, the bar and its estimate follow whichever limit comes first.
 - :class:`ConsoleSink`: a line every ``log_every`` steps (and step 1), for runs without the bar.
 """
 
 from __future__ import annotations
 
 import json
+import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -66,9 +68,19 @@ def truncate_log(path: Path, step: int) -> None:
     """Keep only the log records up to ``step`` (a resumed run rewrites what came after)."""
     if not path.is_file():
         return
-    keep = [line for line in path.read_text().splitlines()
-            if line.strip() and json.loads(line).get("step", 0) <= step]
+    keep = [line for line in path.read_text(errors="replace").splitlines() if _step_of(line, step + 1) <= step]
     atomic_write_bytes(path, "".join(line + "\n" for line in keep).encode())
+
+
+def _step_of(line: str, unreadable: int) -> int:
+    """The ``step`` of one log record; ``unreadable`` for a line that is not one (such as the
+    half-written last line of a killed run)."""
+    try:
+        record = json.loads(line)
+    except ValueError:
+        return unreadable
+    step = record.get("step") if isinstance(record, dict) else None
+    return step if isinstance(step, int) and not isinstance(step, bool) else unreadable
 
 
 class JsonlSink(LogSink):
@@ -118,17 +130,63 @@ class TensorBoardSink(LogSink):
         self.writer.close()
 
 
-class ProgressSink(LogSink):
-    """A tqdm bar up to ``total`` steps (None: open-ended) from ``start_step``."""
+def run_progress(elapsed_s: float, step: int, start_step: int, steps: int | None,
+                 minutes: float | None) -> tuple[float, float | None]:
+    """``(fraction done, seconds left)`` of a run that stops at ``steps`` (a total) or after
+    ``minutes`` of its own wall time, whichever comes first, ``elapsed_s`` into it and at
+    ``step`` (it started at ``start_step``). The steps' end is extrapolated from this run's mean
+    step time; seconds left is None while nothing bounds the run or no step is done yet to
+    extrapolate from, and the fraction is then 0."""
+    lefts = []
+    if minutes is not None:
+        lefts.append(max(0.0, 60.0 * minutes - elapsed_s))
+    if steps is not None:
+        done = step - start_step
+        if step >= steps:
+            lefts.append(0.0)
+        elif done > 0:
+            lefts.append((steps - step) * elapsed_s / done)
+    if not lefts:
+        return 0.0, None
+    left = min(lefts)
+    total = elapsed_s + left
+    return (elapsed_s / total if total > 0 else 1.0), left
 
-    def __init__(self, total: int | None, start_step: int = 0) -> None:
+
+class ProgressSink(LogSink):
+    """A tqdm bar from ``start_step`` up to ``total`` steps (None: open-ended). When ``minutes``
+    bounds the run too, the bar is the share of the run done and its estimate the time left,
+    whichever limit comes first (:func:`run_progress`): a run of 3 minutes with a 100000-step
+    budget fills in 3 minutes, not in the 100000 steps' hours. ``clock``: seconds (monotonic),
+    the run's start read at construction; ``file``: where the bar goes (tqdm's default: stderr)."""
+
+    def __init__(self, total: int | None, start_step: int = 0, *, minutes: float | None = None,
+                 clock: Callable[[], float] | None = None, file: Any = None) -> None:
         from tqdm import tqdm
-        self.bar = tqdm(total=total, initial=start_step, unit="step", dynamic_ncols=True, mininterval=2.0)
+        self.total, self.start_step, self.minutes = total, start_step, minutes
+        self.clock = clock or time.monotonic
+        self.start = self.clock()
+        self.format_interval = tqdm.format_interval
+        if minutes is None:
+            self.bar = tqdm(total=total, initial=start_step, unit="step", dynamic_ncols=True, mininterval=2.0,
+                            file=file)
+        else:  # tqdm's own rate and estimate would be per step: show the share done and the time left
+            self.bar = tqdm(total=100.0, unit="%", dynamic_ncols=True, mininterval=2.0, file=file,
+                            bar_format="{percentage:3.0f}%|{bar}| {elapsed}{postfix}")
 
     def scalars(self, step: int, group: str, values: Mapping[str, Any]) -> None:
-        if group == "train":
+        if group != "train":
+            return
+        loss, pairs_s = f"{values['loss']:.3f}", f"{values['pairs_s']:.2f}"
+        if self.minutes is None:
             self.bar.update(1)
-            self.bar.set_postfix(loss=f"{values['loss']:.3f}", pairs_s=f"{values['pairs_s']:.2f}", refresh=False)
+            self.bar.set_postfix(loss=loss, pairs_s=pairs_s, refresh=False)
+            return
+        fraction, left = run_progress(self.clock() - self.start, step, self.start_step, self.total, self.minutes)
+        of = f"/{self.total}" if self.total is not None else ""
+        eta = f"{self.format_interval(left)} left" if left is not None else "time left unknown"
+        self.bar.set_postfix_str(f"{eta}, step {step}{of}, loss={loss}, pairs_s={pairs_s}", refresh=False)
+        self.bar.update(100.0 * fraction - self.bar.n)
 
     def close(self) -> None:
         self.bar.close()

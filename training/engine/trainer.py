@@ -36,6 +36,9 @@ Batch = tuple[dict[str, Any], dict[str, Any]]
 CPU = torch.device("cpu")
 ALONE = DistInfo()  # one process, no DDP
 
+AFRESH = "to start afresh (overwriting it), pass --no-resume (train.resume=false)"
+"""The advice a resume error ends with."""
+
 UNBOUNDED_STEPS = 10**6
 """The schedule's length when a run is bounded by minutes only."""
 
@@ -197,17 +200,20 @@ class Trainer:
         """Continue from the checkpoint at ``path``: states and step count restored, so the next
         :meth:`step` does what the interrupted run's next step would have. Returns the step count;
         :class:`~training.engine.CheckpointError` when the checkpoint is for another model."""
-        state = load_checkpoint(path)
+        try:
+            state = load_checkpoint(path)
+        except CheckpointError as exc:
+            raise CheckpointError(f"{exc}; {AFRESH}") from None
         saved = state["config"].get("model", {}).get("resolved")
         mine = self.model.config.to_dict()
         if saved != mine:
             raise CheckpointError(f"{path}: made for another model ({saved}), not {mine}; "
-                                  f"use another --out or train.resume=false")
+                                  f"use another --out, or {AFRESH}")
         try:
             self.model.load_state_dict(state["model"])
             self.optimizer.load_state_dict(state["optimizer"])
             self.scheduler.load_state_dict(state["scheduler"])
-        except (RuntimeError, ValueError, KeyError) as exc:
-            raise CheckpointError(f"{path}: does not fit the model ({exc})") from exc
-        self.global_step = int(state["step"])
+        except (RuntimeError, ValueError, KeyError, TypeError, AttributeError, IndexError) as exc:
+            raise CheckpointError(f"{path}: does not fit the model ({type(exc).__name__}: {exc}); {AFRESH}") from None
+        self.global_step = state["step"]
         return self.global_step
