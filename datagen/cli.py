@@ -208,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
             summaries = export_coco(args.datasets, args.out, views=args.views, images=args.images,
                                     min_pixels=args.min_pixels, small=args.small,
                                     dp_points=args.dp_points, progress=not args.no_progress)
-        except (CocoExportError, ShardFormatError) as exc:
+        except (CocoExportError, ShardFormatError, OSError) as exc:
             print(f"hamgen export-coco: error: {exc}", file=sys.stderr)
             return 2
         for summary in summaries:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import re
 import shutil
 import tarfile
 import tracemalloc
@@ -234,6 +235,40 @@ def test_unknown_view_and_duplicate_split_are_one_clear_error(synthetic_dataset,
     shutil.copytree(synthetic_dataset, twin)
     assert main(["export-coco", str(synthetic_dataset), str(twin), "--out", str(tmp_path)]) == 2
     assert "both be split ds" in capsys.readouterr().err
+
+
+def _rename_view(scene):
+    scene.record["views"][1]["name"] = scene.views[1].name = "../../escape"
+    for person in scene.record["persons"]:
+        person["keypoints2d"]["../../escape"] = person["keypoints2d"].pop("v01")
+
+
+def _nan_densepose(scene):
+    scene.views[0].dp[..., 3] = np.where(scene.views[0].body > 0, np.nan, 0.0)
+
+
+def _no_person_id(scene):
+    del scene.record["persons"][1]["id"]
+
+
+@pytest.mark.parametrize(("spoil", "message"), [
+    (_rename_view, r"scene-0000000.*\.\./\.\./escape"),
+    (_nan_densepose, "shard-000000.tar: scene-0000000: unusable scene record or map .*JSON"),
+    (_no_person_id, "scene-0000000.*id"),
+])
+def test_a_bad_record_is_one_error_naming_the_scene(tmp_path, capsys, spoil, message):
+    scene = box_scene(0)
+    spoil(scene)
+    dataset = write_scenes(tmp_path / "ds", [[scene]])
+    assert main(["export-coco", str(dataset), "--out", str(tmp_path / "out"), "--no-progress"]) == 2
+    assert re.search(message, capsys.readouterr().err)
+    assert not (tmp_path / "escape.png").exists() and not list(tmp_path.rglob("*.json.tmp"))
+
+
+def test_a_scene_twice_is_refused(tmp_path, capsys):
+    dataset = write_scenes(tmp_path / "ds", [[box_scene(0)], [box_scene(0)]])
+    assert main(["export-coco", str(dataset), "--out", str(tmp_path / "out"), "--no-progress"]) == 2
+    assert "shard-000001.tar: scene-0000000 appears twice" in capsys.readouterr().err
 
 
 def test_splits_and_repeatable_output(synthetic_dataset, tmp_path):

@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import re
 import shutil
 import sys
 import tempfile
@@ -33,6 +34,7 @@ from datagen.dataset.format import (
     RGB_MEMBER,
     TEMPLATE_CHANNELS,
     SceneSample,
+    ShardFormatError,
     ViewData,
     view_member,
 )
@@ -70,6 +72,8 @@ SmallMode = Literal["crowd", "skip"]
 _U, _V = DP_CHANNELS.index("U"), DP_CHANNELS.index("V")
 _I = DP_CHANNELS.index(PART_CHANNEL)
 _TEMPLATE = slice(0, len(TEMPLATE_CHANNELS))
+# View names become parts of image file names.
+SAFE_NAME = re.compile(r"[A-Za-z0-9_-]+")
 
 
 class CocoExportError(ValueError):
@@ -222,7 +226,8 @@ class _JsonArrayFile:
         self.count = 0
 
     def add(self, obj: dict[str, Any]) -> None:
-        self.file.write(("," if self.count else "") + json.dumps(obj, separators=(",", ":")))
+        text = json.dumps(obj, separators=(",", ":"), allow_nan=False)  # NaN is not JSON
+        self.file.write(("," if self.count else "") + text)
         self.count += 1
 
     def copy_to(self, out) -> None:
@@ -281,11 +286,28 @@ class _Exporter:
         self.views, self.images_mode = views, images
         self.min_pixels, self.small, self.dp_points = min_pixels, small, dp_points
         folder = summary.annotations_path.parent
+        self.keys: set[str] = set()  # scene keys seen: one image file per scene and view
         self.image_list = _JsonArrayFile(folder)
         self.annotation_list = _JsonArrayFile(folder)
 
     def add_scene(self, sample: SceneSample, shard: str) -> None:
+        if sample.key in self.keys:
+            raise CocoExportError(f"{shard}: {sample.key} appears twice in the dataset")
+        self.keys.add(sample.key)
+        try:
+            self._add_views(sample, shard)
+        except (CocoExportError, ShardFormatError):
+            raise
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
+            raise CocoExportError(f"{shard}: {sample.key}: unusable scene record or map ({exc!r})") from exc
+
+    def _add_views(self, sample: SceneSample, shard: str) -> None:
         record = sample.record
+        names = [v["name"] for v in sample.view_records]
+        bad = [n for n in names if not isinstance(n, str) or not SAFE_NAME.fullmatch(n)]
+        if bad or len(set(names)) != len(names):
+            raise CocoExportError(f"{shard}: {sample.key}: view names must be distinct and of letters, "
+                                  f"digits, - and _ (got {names!r})")
         for i in _view_indices(sample, self.views):
             meta = sample.view_records[i]
             view = sample.view(i, linear=False)
