@@ -211,12 +211,12 @@ def decode_exr(data: bytes, size: tuple[int, int] | None = None) -> dict[str, np
     """Every channel of every part, as float32 HxW arrays keyed by channel name. ``size`` =
     (H, W) the caller expects: every part's data window must have it; the header is checked
     (:func:`check_exr_header`) before any pixel is decoded."""
-    check_exr_header(data, size)
+    parts = check_exr_header(data, size)
     fd, path = tempfile.mkstemp(suffix=".exr")
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
-        return read_exr_file(path)
+        return _read_exr(path, parts)
     finally:
         os.unlink(path)
 
@@ -229,7 +229,13 @@ def read_exr_file(path: str) -> dict[str, np.ndarray]:
             head = f.read(1 << 20)
     except OSError as exc:
         raise DecodeError(f"cannot read EXR ({exc.strerror})") from exc
-    check_exr_header(head)
+    return _read_exr(path, check_exr_header(head))
+
+
+def _read_exr(path: str, parts: list[ExrPart]) -> dict[str, np.ndarray]:
+    """Decode the file whose header gave ``parts``. OpenEXR's Python API only warns on stderr
+    when a part's pixel data cannot be read and hands back that part without (some of) its
+    channels: a channel the header lists but the decoder did not return is an error here."""
     try:
         exr = OpenEXR.File(path, separate_channels=True)
     except Exception as exc:
@@ -238,4 +244,11 @@ def read_exr_file(path: str) -> dict[str, np.ndarray]:
     for part in exr.parts:
         for name, channel in part.channels.items():
             out[name] = np.asarray(channel.pixels, dtype=np.float32)
+    unread = sorted({c for p in parts for c in p.channels} - set(out))
+    if unread:
+        raise DecodeError(f"not a readable EXR (pixel data of channel {', '.join(unread)} unreadable)")
+    shapes = {(p.height, p.width) for p in parts}
+    odd = sorted(name for name, a in out.items() if a.ndim != 2 or a.shape not in shapes)
+    if odd:
+        raise DecodeError(f"not a readable EXR (channel {', '.join(odd)} not of the header's size)")
     return out
