@@ -121,7 +121,7 @@ ALLOWED = {
     "datagen.people": ("datagen.seeds", "datagen.spec", "datagen.humans", "datagen.geometry"),
     "datagen.blender": ("datagen.spec", "datagen.dataset", "datagen.recipe", "datagen.render_presets"),
     "datagen.dataset": ("datagen.atomic", "datagen.spec", "datagen.geometry"),
-    "datagen.export": ("datagen.scene", "datagen.spec", "datagen.dataset"),
+    "datagen.export": ("datagen.scene", "datagen.spec", "datagen.dataset", "datagen.seeds", "datagen.atomic"),
     "training": ("datagen.atomic", "datagen.schema", "datagen.dataset", "datagen.humans"),
 }
 

@@ -27,6 +27,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from datagen.atomic import atomic_write_bytes
 from datagen.dataset.format import (
     DP_CHANNELS,
     FORMAT,
@@ -39,6 +40,7 @@ from datagen.dataset.format import (
     view_member,
 )
 from datagen.dataset.shards import iter_samples, load_manifest, shard_paths
+from datagen.seeds import Seeds
 
 PERSON_CATEGORY_ID = 1
 COCO_KEYPOINT_NAMES = (
@@ -65,8 +67,6 @@ COARSE_OF_PART = np.array([0, 1, 1, 2, 3, 4, 5, 6, 7, 6, 7, 8, 9, 8, 9, 10, 11, 
 DP_MASK_SIZE = 256
 DEFAULT_DP_POINTS = 100
 DEFAULT_MIN_PIXELS = 100
-# Entropy tag of the DensePose point draws (with the scene seed, view and person).
-DP_POINTS_STREAM = 0x434F434F
 ImageMode = Literal["copy", "link"]
 SmallMode = Literal["crowd", "skip"]
 _U, _V = DP_CHANNELS.index("U"), DP_CHANNELS.index("V")
@@ -240,13 +240,6 @@ class _JsonArrayFile:
         self.file.close()
 
 
-def _write_file_atomically(path: Path, data: bytes) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        f.write(data)
-    os.replace(tmp, path)
-
-
 def _view_indices(sample: SceneSample, views: Sequence[str] | None) -> list[int]:
     names = [v["name"] for v in sample.view_records]
     if views is None:
@@ -322,7 +315,7 @@ class _Exporter:
             if self.images_mode == "link":
                 image["hamgen_member"] = f"{sample.key}.{member}"
             else:
-                _write_file_atomically(self.summary.images_dir / file_name, sample.members[member])
+                atomic_write_bytes(self.summary.images_dir / file_name, sample.members[member])
             self.image_list.add(image)
             for person in record.get("persons", []):
                 self._add_person(record, sample, i, view, person, image_id)
@@ -355,7 +348,7 @@ class _Exporter:
                       "hamgen_body_segmentation": encode_rle(body), "hamgen_body_area": int(body.sum()),
                       "hamgen_foot_keypoints": foot}
         seed = int(record.get("seed", sample.index))
-        rng = np.random.default_rng([DP_POINTS_STREAM, seed, view_index, pid])
+        rng = Seeds(seed).rng("export", "coco", "densepose", view_index, pid)
         dp = densepose_fields(body, view.dp, bbox, rng, self.dp_points) if self.dp_points else None
         if dp is not None:
             self.summary.densepose += 1
