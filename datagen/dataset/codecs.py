@@ -20,10 +20,12 @@ import numpy as np
 import OpenEXR
 from PIL import Image
 
-# Largest map decoded (an 8192 x 8192 view); larger headers are refused before decoding.
-MAX_PIXELS = 8192 * 8192
-# Most float samples (pixels x channels, every part) one EXR may decode to: 1 GiB of float32.
-MAX_EXR_SAMPLES = 1 << 28
+# Largest map decoded: the largest view a recipe can ask for (cameras.width and height are at
+# most 4096). Larger headers are refused before decoding.
+MAX_PIXELS = 4096 * 4096
+# Most float samples (pixels x channels, every part) one EXR may decode to: 8 channels of the
+# largest view (DensePose has 6), 512 MiB of float32.
+MAX_EXR_SAMPLES = 8 * MAX_PIXELS
 MAX_EXR_CHANNELS = 64
 EXR_MAGIC = b"\x76\x2f\x31\x01"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
