@@ -26,6 +26,7 @@ from training.data import PairStream, SourceSpec, StreamConfig
 from training.data.pairs import RecordError, covisibility
 from training.data.stream import WARN_FIRST, BoundedSkips, UnreadableData
 from training.engine import CheckpointError, Trainer, load_checkpoint, load_model
+from training.engine.loop import _previous_heldout_init
 from training.engine.sinks import JsonlSink, ProgressSink, run_progress
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -219,6 +220,17 @@ def test_a_half_written_log_line_does_not_stop_a_resume(tmp_path):
     log.write_text('{"step": 1, "loss": 1.0}\n{"step": 2, "loss": 2.0}\n[3]\n{"step": "x"}\n{"step": 3, "lo')
     JsonlSink(log, start_step=2).close()
     assert [json.loads(line)["step"] for line in log.read_text().splitlines()] == [1, 2]
+
+
+@pytest.mark.parametrize("text, found", [
+    ('{"heldout_init": {"regr": 0.5}}', {"regr": 0.5}),
+    ('{"heldout_init": {"regr": 0.', None), ("[1, 2]", None), ('{"heldout_init": "x"}', None), (b"\xff\xfe", None),
+])
+def test_an_unreadable_summary_means_measuring_the_heldout_start_again(tmp_path, text, found):
+    path = tmp_path / "summary.json"
+    path.write_bytes(text if isinstance(text, bytes) else text.encode())
+    assert _previous_heldout_init(path) == found
+    assert _previous_heldout_init(tmp_path / "absent.json") is None
 
 
 # ------------------------------------------------------------------ item 13: overrides anywhere
