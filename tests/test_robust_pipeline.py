@@ -38,13 +38,13 @@ from datagen.dataset.shards import (
     shard_name,
 )
 from datagen.pipeline import generate as generate_module
-from datagen.pipeline.errors import RunStoppedError
+from datagen.pipeline.errors import GenerateError, RunStoppedError
 from datagen.pipeline.events import RunStopped, WorkerReady, from_line, to_line
 from datagen.pipeline.executors import run_in_process, shard_task
 from datagen.pipeline.generate import assemble_manifest, shard_is_complete
 from datagen.pipeline.locks import LockOwner, ShardLocks, lock_path
 from datagen.pipeline.progress import Progress
-from datagen.pipeline.work import RenderSession
+from datagen.pipeline.work import RenderSession, render_one_scene
 from datagen.pipeline.workers import serve
 from datagen.recipe import recipe_from_dict
 
@@ -294,6 +294,8 @@ def test_out_that_is_a_file_is_one_clear_error(tmp_path, recipe_file, capsys):
     assert "is a file, not a folder" in one_error_line(capsys)
     assert main(["generate", str(recipe_file), "--out", str(out / "below")]) == 2
     assert "cannot make the folder" in one_error_line(capsys)
+    with pytest.raises(GenerateError, match="cannot make the folder"):
+        render_one_scene(RECIPE, out, 0, renderer=NoiseRenderer())
 
 
 def write_shards(out: Path, count: int = 2) -> list[dict]:

@@ -1,9 +1,9 @@
 """Shards at scale: the result does not depend on how it was made.
 
 One uninterrupted single-worker run is the reference; a run killed with SIGKILL mid-shard and
-rerun, a two-worker run, a run whose worker was killed, and a Ray run on a local instance with two
-workers must all give byte-identical scene JSON and annotation members, and RGB within the
-sampler's noise.
+rerun, a two-worker run, a run whose worker was killed, a Ray run on a local instance with two
+workers, and a Ray run whose worker process was killed mid-shard must all give byte-identical
+scene JSON and annotation members, and RGB within the sampler's noise.
 """
 
 import json
@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 import yaml
 
+from datagen.atomic import temp_owner
 from datagen.cli import main
 from datagen.dataset.codecs import decode_png
 from datagen.dataset.shards import iter_tar, load_manifest
@@ -62,6 +63,7 @@ def assert_same_dataset(reference: Path, other: Path) -> None:
     assert len(ref) == 3 * (1 + 2 * 5)
     assert_same_members(ref, got)
     assert not list(other.rglob("*.tmp")), "no temporary file is left behind"
+    assert not list(other.glob("*.lock")), "no shard lock is left behind"
     report = validate_dataset(other)
     assert report.ok, report.text()
 
@@ -131,7 +133,7 @@ def test_kill_9_mid_shard_then_rerun_matches_an_uninterrupted_run(reference, rec
     out = tmp_path / "killed"
     proc = generator(recipe_path, out, "--workers", "2")
     # Mid-shard: one shard complete, another one's temporary file open.
-    wait_for(lambda: any(out.glob("shard-*.json")) and any(out.glob("shard-*.tar.tmp")),
+    wait_for(lambda: any(out.glob("shard-*.json")) and any(out.glob("shard-*.tar.*.tmp")),
              proc, "a complete shard and a shard being written")
     proc.send_signal(signal.SIGKILL)
     proc.wait()
@@ -156,7 +158,7 @@ def test_a_worker_killed_mid_shard_is_replaced_and_the_shard_rendered_again(
     unrecycled = tmp_path / "unrecycled.yaml"
     unrecycled.write_text(yaml.safe_dump({**RECIPE, "workers": {"recycle_after": 10}}))
     proc = generator(unrecycled, out, "--workers", "1")
-    wait_for(lambda: worker_pids(out) and any(out.glob("shard-*.tar.tmp")), proc,
+    wait_for(lambda: worker_pids(out) and any(out.glob("shard-*.tar.*.tmp")), proc,
              "a worker writing a shard")
     os.kill(worker_pids(out)[0], signal.SIGKILL)
     assert proc.wait(timeout=WAIT_S) == 0
@@ -179,6 +181,31 @@ def test_two_local_workers_and_two_ray_workers_match_one_worker(reference, recip
     assert ray_logs, "each Ray worker process logs to the dataset's log folder"
     scenes_log = next(out.glob("logs/*/scenes.jsonl")).read_text()
     assert scenes_log.count('"worker": "ray:') == 3
+
+
+def shard_writers(out: Path) -> list[int]:
+    """Pids of the processes writing a shard now (each temporary file's name holds its pid)."""
+    pids = []
+    for tmp in out.glob("shard-*.tar.*.tmp"):
+        owner = temp_owner(tmp, tmp.name.split(".tar.")[0] + ".tar")
+        if owner is not None:
+            pids.append(owner[1])
+    return pids
+
+
+def test_a_ray_worker_killed_mid_shard_is_retried_and_the_run_matches(reference, recipe_path,
+                                                                      tmp_path, generator):
+    pytest.importorskip("ray")
+    out = tmp_path / "ray-killed"
+    proc = generator(recipe_path, out, "--executor", "ray", "--workers", "2")
+    wait_for(lambda: any(out.glob("logs/*/ray-*.log")) and shard_writers(out), proc,
+             "a Ray worker writing a shard")
+    victim = shard_writers(out)[0]
+    assert any(out.glob(f"logs/*/ray-*-{victim}.log")), "the writer is a Ray worker process"
+    os.kill(victim, signal.SIGKILL)
+    assert proc.wait(timeout=WAIT_S) == 0, (tmp_path / "ray-killed.stderr").read_text()
+    assert gone(victim)
+    assert_same_dataset(reference, out)
 
 
 def test_one_scene_rendered_alone_matches_its_shard(reference, recipe_path, tmp_path):

@@ -247,18 +247,16 @@ def _execute(recipe: Recipe, out: Path, shards: list[int], progress: Progress, *
         recipe, out, shards, rgb=rgb, progress=progress)
 
 
-def _listed_entries(out: Path, recipe: Recipe) -> dict[str, dict[str, Any]]:
-    """The shard entries of an existing ``dataset.json`` of this recipe, by file name."""
+def _existing_manifest(out: Path, recipe: Recipe) -> dict[str, Any] | None:
+    """The folder's ``dataset.json`` if it is one of this recipe with a list of shard entries."""
     try:
         manifest = json.loads((out / "dataset.json").read_text())
     except (OSError, ValueError):
-        return {}
-    if not isinstance(manifest, dict) or manifest.get("recipe_sha256") != recipe.sha256():
-        return {}
-    entries = manifest.get("shards")
-    if not isinstance(entries, list):
-        return {}
-    return {e["file"]: e for e in entries if isinstance(e, dict) and isinstance(e.get("file"), str)}
+        return None
+    if (not isinstance(manifest, dict) or manifest.get("recipe_sha256") != recipe.sha256()
+            or not isinstance(manifest.get("shards"), list)):
+        return None
+    return manifest
 
 
 def assemble_manifest(out: Path, recipe: Recipe) -> dict[str, Any] | None:
@@ -266,7 +264,9 @@ def assemble_manifest(out: Path, recipe: Recipe) -> dict[str, Any] | None:
     one is not. Each entry is the shard's sidecar, or the entry an existing ``dataset.json`` of
     the same recipe has for it, whichever matches the tar's size: so a manifest written by one
     of several concurrent runs never drops or zeroes an entry another run wrote."""
-    listed = _listed_entries(out, recipe)
+    existing = _existing_manifest(out, recipe)
+    listed = {e["file"]: e for e in (existing or {}).get("shards", [])
+              if isinstance(e, dict) and isinstance(e.get("file"), str)}
     infos = []
     for shard in range(recipe.num_shards):
         info = _sidecar(out, shard)
@@ -276,6 +276,8 @@ def assemble_manifest(out: Path, recipe: Recipe) -> dict[str, Any] | None:
                 return None
             info = entry
         infos.append(info)
+    if existing is not None and existing["shards"] == sorted(infos, key=lambda s: s["file"]):
+        return existing  # already says all this (a slice of a complete folder): left untouched
     manifest = dataset_manifest(
         name=recipe.name, seed=recipe.seed, recipe=recipe.to_dict(),
         recipe_sha256=recipe.sha256(), generator=generator_info(), shards=infos,

@@ -154,11 +154,17 @@ def render_one_scene(recipe: Recipe, out: str | Path, index: int, *, rgb: bool =
     if not 0 <= index < recipe.scenes:
         raise GenerateError(f"--scene {index} is outside the recipe's scenes 0..{recipe.scenes - 1}")
     folder = Path(out) / "scenes"
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise GenerateError(f"--out {out}: cannot make the folder {folder} ({exc.strerror})") from None
     renderer = blender_renderer(recipe, rgb) if renderer is None else renderer
     path = folder / f"{scene_key(index)}.tar"
-    with ShardWriter(folder, index, path=path) as writer:
-        writer.add(render_scene(recipe, index, renderer))
+    try:
+        with ShardWriter(folder, index, path=path) as writer:
+            writer.add(render_scene(recipe, index, renderer))
+    except DiskFullError as exc:
+        raise GenerateError(str(exc)) from None
     return path
 
 
