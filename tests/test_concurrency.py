@@ -110,7 +110,10 @@ def test_six_concurrent_slices_on_a_complete_folder(reference, recipe_path, tmp_
     out.mkdir()
     for name, data in folder_bytes(reference).items():
         (out / name).write_bytes(data)
-    for _ in range(2):
+    # First with recipe.json and dataset.json gone (all six write both at once), then as is.
+    for missing in (("recipe.json", "dataset.json"), ()):
+        for name in missing:
+            (out / name).unlink()
         started = [runs.start(recipe_path, out, "--no-rgb", "--shards", s)
                    for s in ("0:1", "1:2", "0:2", "0:1", "1:2", "0:2")]
         for k in started:
