@@ -181,6 +181,8 @@ def generate(recipe: Recipe, out: str | Path, *, force: bool = False, rgb: bool 
         manifest = assemble_manifest(out, recipe)
     except DiskFullError as exc:
         raise GenerateError(str(exc)) from None
+    except PermissionError as exc:
+        raise GenerateError(f"{exc.filename or out}: permission denied") from None
     if manifest is None and len(shards) == recipe.num_shards:
         raise GenerateError(f"{out}: every shard was rendered but dataset.json could not be "
                             "assembled (a sidecar changed meanwhile?); run the same command again")

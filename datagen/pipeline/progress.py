@@ -8,6 +8,7 @@ process id, seconds, resident memory), which is what ``bench/generate.py`` reads
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 import threading
@@ -43,9 +44,12 @@ class Progress:
     def _write_log(self, entry: dict[str, Any]) -> None:
         if self.log_dir is None:
             return
-        self.log_dir.mkdir(parents=True, exist_ok=True)
-        with open(self.log_dir / "scenes.jsonl", "a") as log:  # a line per scene: cheap enough
-            log.write(json.dumps(entry, sort_keys=True) + "\n")
+        # A log that cannot be written (a full disk) must not take the run down with it: the
+        # next shard's write meets the same disk and stops the run with the reason.
+        with contextlib.suppress(OSError):
+            self.log_dir.mkdir(parents=True, exist_ok=True)
+            with open(self.log_dir / "scenes.jsonl", "a") as log:  # a line per scene: cheap enough
+                log.write(json.dumps(entry, sort_keys=True) + "\n")
 
     def bar(self) -> str:
         elapsed = max(time.perf_counter() - self.start, 1e-9)
