@@ -422,3 +422,14 @@ def test_a_full_disk_while_writing_the_recipe_lock_is_one_line(tmp_path, recipe_
         line = one_error_line(capsys)
         assert f"no space left on tmpfs at {fs}" in line and f"writing {out / 'recipe.json'}" in line
         assert temps(fs) == [] and list(out.iterdir()) == []
+
+
+def test_a_killed_runs_lock_on_a_finished_shard_is_cleared_by_the_next_run(tmp_path, capsys):
+    infos = write_shards(tmp_path)
+    manifest = {"recipe_sha256": RECIPE.sha256(), "shards": infos, "format": "x"}
+    (tmp_path / "dataset.json").write_text(json.dumps(manifest))
+    atomic_write_json(tmp_path / "recipe.json", {"recipe_sha256": RECIPE.sha256()})
+    lock_path(tmp_path, 0).write_bytes(LockOwner(HOST, dead_pid(), None, "t").to_bytes())
+    assert generate_module.generate(RECIPE, tmp_path) == manifest, "left as it was"
+    assert capsys.readouterr().err.count("complete, skipped") == 2
+    assert not list(tmp_path.glob("*.lock*")) and temps(tmp_path) == []

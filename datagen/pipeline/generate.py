@@ -32,7 +32,7 @@ from datagen.dataset.shards import dataset_manifest, shard_name
 from datagen.pipeline import executors
 from datagen.pipeline.errors import GenerateError
 from datagen.pipeline.events import Failure
-from datagen.pipeline.locks import LockOwner, ShardLocks
+from datagen.pipeline.locks import LockOwner, ShardLocks, lock_path
 from datagen.pipeline.progress import Progress
 from datagen.pipeline.work import shard_scenes
 from datagen.recipe import Recipe
@@ -157,22 +157,25 @@ def generate(recipe: Recipe, out: str | Path, *, force: bool = False, rgb: bool 
     log_dir = out / "logs" / f"{socket.gethostname()}-{os.getpid()}"
     try:
         _check_recipe_lock(out, recipe, force)
-        todo = []
-        for shard in shards:
-            if shard_is_complete(out, shard):
-                _note(progress, f"shard {shard:06d}: complete, skipped")
-            else:
-                todo.append(shard)
-        if progress is None:
-            progress = Progress(sum(len(shard_scenes(recipe, s)) for s in todo),
-                                views_per_scene=recipe.cameras.views, log_dir=log_dir)
-        try:
-            with ShardLocks(out) as locks:
+        with ShardLocks(out) as locks:
+            todo = []
+            for shard in shards:
+                if shard_is_complete(out, shard):
+                    _note(progress, f"shard {shard:06d}: complete, skipped")
+                    # A killed run's lock on a shard it had finished: claiming breaks it.
+                    if lock_path(out, shard).exists() and locks.claim(shard) is None:
+                        locks.release(shard)
+                else:
+                    todo.append(shard)
+            if progress is None:
+                progress = Progress(sum(len(shard_scenes(recipe, s)) for s in todo),
+                                    views_per_scene=recipe.cameras.views, log_dir=log_dir)
+            try:
                 failures = _render(recipe, out, todo, locks, progress, rgb=rgb,
                                    executor=executor, workers=workers, ray_address=ray_address,
                                    log_dir=log_dir)
-        finally:
-            progress.close()
+            finally:
+                progress.close()
         if failures:
             raise GenerateError(
                 f"{len(failures)} shard(s) failed (worker logs in {log_dir}):\n"
