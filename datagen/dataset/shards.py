@@ -28,13 +28,16 @@ from datagen.atomic import (
 )
 from datagen.dataset.format import (
     FORMAT,
+    MANIFEST_FILE,
     SceneData,
     SceneSample,
     ShardFormatError,
     ViewData,
+    check_manifest,
     encode_scene,
     scene_key,
     shard_name,
+    shard_path,
 )
 
 # The format's types and names are re-exported: writers and readers import them from here.
@@ -184,26 +187,28 @@ def dataset_manifest(*, name: str, seed: int, recipe: dict[str, Any], recipe_sha
 
 
 def load_manifest(out_dir: str | Path) -> dict[str, Any]:
-    path = Path(out_dir) / "dataset.json"
+    """The dataset's ``dataset.json``, checked for the layout readers index
+    (:func:`datagen.dataset.format.check_manifest`); any problem is a :class:`ShardFormatError`."""
+    path = Path(out_dir) / MANIFEST_FILE
     try:
         manifest = json.loads(path.read_text())
     except FileNotFoundError:
         raise ShardFormatError(f"{path}: no dataset.json (is this a hamgen dataset?)") from None
+    except UnicodeDecodeError as exc:
+        raise ShardFormatError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     except json.JSONDecodeError as exc:
         raise ShardFormatError(f"{path}: not valid JSON ({exc})") from exc
-    if manifest.get("format") != FORMAT:
-        raise ShardFormatError(f"{path}: format is {manifest.get('format')!r}, expected {FORMAT!r}")
-    return manifest
+    except OSError as exc:
+        raise ShardFormatError(f"{path}: cannot be read ({exc.strerror})") from None
+    return check_manifest(manifest, path)
 
 
 def shard_paths(out_dir: str | Path) -> list[Path]:
-    """The shard files ``dataset.json`` lists, in its order; a listed file that is missing is an error."""
+    """The shard files ``dataset.json`` lists, in its order: each a regular file inside the
+    dataset folder (:func:`datagen.dataset.format.shard_path`); one that is missing, or leads
+    out of the folder, is an error."""
     root = Path(out_dir)
-    paths = [root / entry["file"] for entry in load_manifest(root).get("shards", [])]
-    missing = [p.name for p in paths if not p.is_file()]
-    if missing:
-        raise ShardFormatError(f"{root}: shards listed in dataset.json but missing: {', '.join(missing)}")
-    return paths
+    return [shard_path(root, entry) for entry in load_manifest(root)["shards"]]
 
 
 def iter_dataset(out_dir: str | Path) -> Iterator[SceneSample]:
