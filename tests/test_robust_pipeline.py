@@ -36,6 +36,7 @@ from datagen.dataset.shards import (
     iter_samples,
     iter_tar,
     shard_name,
+    shard_paths,
 )
 from datagen.pipeline import generate as generate_module
 from datagen.pipeline.errors import GenerateError, RunStoppedError
@@ -433,3 +434,14 @@ def test_a_killed_runs_lock_on_a_finished_shard_is_cleared_by_the_next_run(tmp_p
     assert generate_module.generate(RECIPE, tmp_path) == manifest, "left as it was"
     assert capsys.readouterr().err.count("complete, skipped") == 2
     assert not list(tmp_path.glob("*.lock*")) and temps(tmp_path) == []
+
+
+@pytest.mark.parametrize(("content", "says"), [
+    (b"[1, 2]", "the top level is a list"), (b"\xff\xfe{", "not UTF-8 text"),
+    (b"{", "not valid JSON"),
+    (json.dumps({"format": "hamgen-shards/1", "shards": [{"file": "../x.tar"}]}).encode(),
+     "leads out of the dataset folder")])
+def test_load_manifest_and_shard_paths_refuse_a_bad_dataset_json(tmp_path, content, says):
+    (tmp_path / "dataset.json").write_bytes(content)
+    with pytest.raises(ShardFormatError, match=says):
+        shard_paths(tmp_path)
