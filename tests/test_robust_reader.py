@@ -146,6 +146,13 @@ def test_a_sidecar_that_is_a_fifo_does_not_hang_validate(closed_box_dataset, tmp
     assert [str(p) for p in report.problems] == [f"{shard_name(0)}: {sidecar}: sidecar is a FIFO, not a regular file"]
 
 
+def test_a_manifest_that_is_a_fifo_is_refused_without_reading_it(closed_box_dataset, tmp_path, capsys):
+    root = _copy(closed_box_dataset, tmp_path / "ds")
+    (root / MANIFEST_FILE).unlink()
+    os.mkfifo(root / MANIFEST_FILE)
+    _every_reader_refuses(root, "dataset.json is a FIFO, not a regular file", tmp_path, capsys)
+
+
 def _scene_with(index: int, edit):
     scene = closed_box_scene(index)
     edit(scene.record)

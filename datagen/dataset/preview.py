@@ -5,7 +5,6 @@ point clouds (PLY) from depth + cameras coloured by RGB or by person."""
 from __future__ import annotations
 
 import io
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -13,28 +12,15 @@ from PIL import Image, ImageDraw
 
 from datagen.atomic import atomic_write_bytes
 from datagen.dataset.format import (
-    MANIFEST_FILE,
     ShardFormatError,
-    check_manifest,
-    shard_path,
 )
 from datagen.dataset.shards import (
     SceneData,
-    SceneSample,
     ViewData,
-    iter_samples,
-    load_manifest,
+    iter_dataset,
     scene_key,
 )
 from datagen.geometry import backproject
-
-
-def iter_scenes(out_dir: str | Path) -> Iterator[SceneSample]:
-    """The dataset's samples, shard after shard as its checked ``dataset.json`` lists them
-    (:func:`check_manifest`, :func:`shard_path`)."""
-    out = Path(out_dir)
-    for entry in check_manifest(load_manifest(out), out / MANIFEST_FILE)["shards"]:
-        yield from iter_samples(shard_path(out, entry))
 
 
 def turbo(x: np.ndarray) -> np.ndarray:
@@ -85,7 +71,7 @@ COLUMNS = ("RGB", "depth", "instances", "body mask", "template coords", "parts")
 def contact_sheet(out_dir: str | Path, max_scenes: int = 3, max_views: int = 4) -> Image.Image:
     out = Path(out_dir)
     rows: list[np.ndarray] = []
-    for sample in iter_scenes(out):
+    for sample in iter_dataset(out):
         if max_scenes == 0:
             break
         # only the views shown are decoded
@@ -129,7 +115,7 @@ def find_scenes(out_dir: str | Path, indices: list[int] | None = None, count: in
     wanted = None if indices is None else set(indices)
     found: dict[int, SceneData] = {}
     wanted_keys = set() if wanted is None else {scene_key(i) for i in wanted}
-    for sample in iter_scenes(out):
+    for sample in iter_dataset(out):
         if wanted is not None and sample.key not in wanted_keys:
             continue
         scene = sample.decode()

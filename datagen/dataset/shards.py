@@ -35,6 +35,7 @@ from datagen.dataset.format import (
     ViewData,
     check_manifest,
     encode_scene,
+    regular_file,
     scene_key,
     shard_name,
     shard_path,
@@ -190,10 +191,10 @@ def load_manifest(out_dir: str | Path) -> dict[str, Any]:
     """The dataset's ``dataset.json``, checked for the layout readers index
     (:func:`datagen.dataset.format.check_manifest`); any problem is a :class:`ShardFormatError`."""
     path = Path(out_dir) / MANIFEST_FILE
+    if not os.path.lexists(path):
+        raise ShardFormatError(f"{path}: no dataset.json (is this a hamgen dataset?)")
     try:
-        manifest = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise ShardFormatError(f"{path}: no dataset.json (is this a hamgen dataset?)") from None
+        manifest = json.loads(regular_file(path, MANIFEST_FILE).read_text())
     except UnicodeDecodeError as exc:
         raise ShardFormatError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     except json.JSONDecodeError as exc:

@@ -18,12 +18,9 @@ import numpy as np
 
 from datagen.atomic import atomic_write_bytes
 from datagen.dataset.format import (
-    MANIFEST_FILE,
     ShardFormatError,
-    check_manifest,
-    shard_path,
 )
-from datagen.dataset.shards import SceneSample, iter_samples, load_manifest
+from datagen.dataset.shards import SceneSample, iter_samples, load_manifest, shard_paths
 from datagen.geometry import reprojection_agreement
 
 CAMERA_KEYS = ("K", "cam2world")
@@ -133,9 +130,7 @@ def _decode_with_cameras(sample: SceneSample):
 def dataset_stats(out_dir: str | Path, max_scenes: int | None = None) -> Stats:
     out = Path(out_dir)
     stats = Stats()
-    manifest = check_manifest(load_manifest(out), out / MANIFEST_FILE)
-    for entry in manifest["shards"]:
-        path = shard_path(out, entry)
+    for path in shard_paths(out):
         stats.shards += 1
         for sample in iter_samples(path):
             if max_scenes is not None and stats.scenes >= max_scenes:
@@ -182,7 +177,7 @@ def write_stats(out_dir: str | Path, plot_path: str | Path | None = None,
                 json_path: str | Path | None = None, max_scenes: int | None = None) -> Stats:
     stats = dataset_stats(out_dir, max_scenes)
     if plot_path is not None:
-        name = check_manifest(load_manifest(out_dir), Path(out_dir) / MANIFEST_FILE).get("name", "")
+        name = load_manifest(out_dir).get("name", "")
         Path(plot_path).parent.mkdir(parents=True, exist_ok=True)
         atomic_write_bytes(plot_path, plot(stats, f"{name}: {stats.scenes} scenes, "
                                                   f"{stats.views} views"))

@@ -12,7 +12,6 @@ import numpy as np
 from datagen.atomic import TMP_SUFFIX, sha256_file
 from datagen.dataset.format import (
     MANIFEST_FILE,
-    check_manifest,
     regular_file,
     shard_path,
 )
@@ -77,7 +76,7 @@ def validate_dataset(out_dir: str | Path) -> Report:
     out = Path(out_dir)
     report = Report()
     try:
-        manifest = check_manifest(load_manifest(out), out / MANIFEST_FILE)
+        manifest = load_manifest(out)
     except ShardFormatError as exc:
         report.problems.append(Problem(MANIFEST_FILE, str(exc)))
         return report

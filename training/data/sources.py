@@ -24,7 +24,7 @@ import webdataset as wds
 from PIL import Image
 
 from datagen.dataset import codecs
-from datagen.dataset.format import MANIFEST_FILE, check_manifest, shard_path
+from datagen.dataset.format import MANIFEST_FILE, shard_path
 from datagen.dataset.shards import (
     SceneSample,
     ShardFormatError,
@@ -66,7 +66,7 @@ class HamgenSource:
 
     def __init__(self, root: str | Path) -> None:
         self.root = Path(root)
-        self.manifest = check_manifest(load_manifest(self.root), self.root / MANIFEST_FILE)
+        self.manifest = load_manifest(self.root)
         self.name = self.manifest.get("name", self.root.name)
         self.shards = [str(shard_path(self.root, entry)) for entry in self.manifest["shards"]]
         if not self.shards:
