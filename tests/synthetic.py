@@ -12,13 +12,17 @@ shard, a tiny training config, and Blender scene specs of standing Anny people.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import math
+import subprocess
 import tarfile
+import uuid
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from datagen.atomic import atomic_write_json
 from datagen.dataset.format import RGB_MEMBER, scene_key, view_member
@@ -227,19 +231,43 @@ def write_manifest(root: Path, infos: list[dict], name: str = "synthetic") -> No
         generator={"version": "test", "blender": "-", "anny": "-"}, shards=infos))
 
 
+def tar_bytes(members: list[tuple[str, bytes]]) -> bytes:
+    """A USTAR tar of ``(name, data)`` members in order, as bytes: for shards that
+    :class:`ShardWriter` would refuse to write (damaged, reordered, missing members)."""
+    buf = io.BytesIO()
+    with tarfile.open(fileobj=buf, mode="w", format=tarfile.USTAR_FORMAT) as tar:
+        for name, data in members:
+            info = tarfile.TarInfo(name)
+            info.size = len(data)
+            tar.addfile(info, io.BytesIO(data))
+    return buf.getvalue()
+
+
 def write_corrupt_shard(path: Path, scenes: list[SceneData], corrupt: int) -> dict:
-    """A shard written member by member in which scene ``corrupt``'s view v01 RGB member is
-    truncated to a third (ShardWriter only writes good members); returns its manifest entry."""
-    with tarfile.open(path, "w", format=tarfile.USTAR_FORMAT) as tar:
-        for scene in scenes:
-            for name, data in encode_scene(scene):
-                if name == f"{scene_key(corrupt)}.{view_member('v01', RGB_MEMBER)}":
-                    data = data[: len(data) // 3]
-                info = tarfile.TarInfo(name)
-                info.size = len(data)
-                tar.addfile(info, io.BytesIO(data))
+    """A shard in which scene ``corrupt``'s view v01 RGB member is truncated to a third;
+    returns its manifest entry."""
+    bad = f"{scene_key(corrupt)}.{view_member('v01', RGB_MEMBER)}"
+    path.write_bytes(tar_bytes([(name, data[: len(data) // 3] if name == bad else data)
+                                for scene in scenes for name, data in encode_scene(scene)]))
     return {"file": path.name, "scenes": len(scenes), "views": sum(len(s.views) for s in scenes),
             "bytes": path.stat().st_size, "sha256": "-"}
+
+
+@contextlib.contextmanager
+def small_tmpfs(root: Path, size_kib: int):
+    """A tmpfs of ``size_kib`` KiB mounted below ``root`` (needs root and mount rights; the
+    test is skipped with the reason where it cannot mount one)."""
+    mount = root / f"fs-{uuid.uuid4().hex[:6]}"
+    mount.mkdir()
+    proc = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size_kib}k", "tmpfs", str(mount)],
+                          capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here ({proc.stderr.strip() or proc.returncode}): "
+                    "the disk-full tests need root and mount rights")
+    try:
+        yield mount
+    finally:
+        subprocess.run(["umount", "-l", str(mount)], check=False)
 
 
 def write_dataset(root: Path, n_shards: int = 2, per_shard: int = 2, corrupt: int | None = None,

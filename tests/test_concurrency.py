@@ -7,16 +7,15 @@ exact passes only, so the shards themselves are byte-identical). A full disk (a 
 pages) and ``render.device: gpu`` without a GPU each end the run at once with one line.
 """
 
-import contextlib
 import shutil
 import subprocess
 import sys
 import time
-import uuid
 from pathlib import Path
 
 import pytest
 import yaml
+from synthetic import small_tmpfs
 
 from datagen.atomic import TMP_SUFFIX
 from datagen.cli import main
@@ -121,21 +120,6 @@ def test_six_concurrent_slices_on_a_complete_folder(reference, recipe_path, tmp_
             assert rc == 0 and "Traceback" not in err, err
             assert err.count("complete, skipped") in (1, 2)
         assert_like_reference(out, reference)
-
-
-@contextlib.contextmanager
-def small_tmpfs(root: Path, size_kib: int):
-    mount = root / f"fs-{uuid.uuid4().hex[:6]}"
-    mount.mkdir()
-    proc = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size_kib}k", "tmpfs", str(mount)],
-                          capture_output=True, text=True, check=False)
-    if proc.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here ({proc.stderr.strip() or proc.returncode}): "
-                    "the disk-full test needs root and mount rights")
-    try:
-        yield mount
-    finally:
-        subprocess.run(["umount", "-l", str(mount)], check=False)
 
 
 @pytest.mark.skipif(shutil.which("mount") is None, reason="no mount command")

@@ -6,17 +6,15 @@ another exception, never a hang (a SIGALRM guard per case), and the peak RSS sta
 
 from __future__ import annotations
 
-import io
 import json
 import resource
 import signal
-import tarfile
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from synthetic import box_scene, write_manifest
+from synthetic import box_scene, tar_bytes, write_manifest
 
 from datagen.dataset.format import shard_name
 from datagen.dataset.shards import ShardFormatError, ShardWriter, iter_samples, iter_tar
@@ -37,16 +35,6 @@ def _alarm(signum, frame):
     raise CaseTimeout
 
 
-def _tar(members: list[tuple[str, bytes]]) -> bytes:
-    buf = io.BytesIO()
-    with tarfile.open(fileobj=buf, mode="w", format=tarfile.USTAR_FORMAT) as tar:
-        for name, data in members:
-            info = tarfile.TarInfo(name)
-            info.size = len(data)
-            tar.addfile(info, io.BytesIO(data))
-    return buf.getvalue()
-
-
 def mutate(shard: bytes, members: list[tuple[str, bytes]], rng: np.random.Generator) -> tuple[str, bytes]:
     """One random mutation of ``shard`` (whose members are ``members``): (what was done, bytes)."""
     kind = rng.choice(["flip", "flip", "truncate", "delete", "delete+flip", "flip-member"])
@@ -65,9 +53,9 @@ def mutate(shard: bytes, members: list[tuple[str, bytes]], rng: np.random.Genera
         changed = bytearray(payload)
         at = int(rng.integers(0, len(changed)))
         changed[at] ^= int(rng.integers(1, 256))
-        return f"flip {name} byte {at}", _tar(members[:k] + [(name, bytes(changed))] + members[k + 1:])
+        return f"flip {name} byte {at}", tar_bytes(members[:k] + [(name, bytes(changed))] + members[k + 1:])
     k = int(rng.integers(0, len(members)))
-    data = _tar(members[:k] + members[k + 1:])
+    data = tar_bytes(members[:k] + members[k + 1:])
     what = f"delete {members[k][0]}"
     if kind == "delete+flip":
         data = bytearray(data)

@@ -2,7 +2,6 @@
 Blender: temporary names, shard locks, the merged manifest, a truncated tar, errors every scene
 would meet, and ENOSPC on a real (tiny) tmpfs."""
 
-import contextlib
 import io
 import json
 import os
@@ -11,13 +10,12 @@ import subprocess
 import sys
 import tarfile
 import time
-import uuid
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from synthetic import box_scene
+from synthetic import box_scene, small_tmpfs
 
 from datagen.atomic import (
     HOST,
@@ -354,22 +352,6 @@ def test_a_truncated_or_foreign_tar_is_the_readers_error_naming_the_shard(tmp_pa
 
 
 # -------------------------------------------------------------- a full disk (item 2), tmpfs
-
-
-@contextlib.contextmanager
-def small_tmpfs(root: Path, size_kib: int):
-    """A tmpfs of ``size_kib`` KiB mounted at ``root/fs`` (needs root and mount rights)."""
-    mount = root / f"fs-{uuid.uuid4().hex[:6]}"
-    mount.mkdir()
-    proc = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size_kib}k", "tmpfs", str(mount)],
-                          capture_output=True, text=True, check=False)
-    if proc.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here ({proc.stderr.strip() or proc.returncode}): "
-                    "the disk-full tests need root and mount rights")
-    try:
-        yield mount
-    finally:
-        subprocess.run(["umount", "-l", str(mount)], check=False)
 
 
 def fill(mount: Path, leave_kib: int) -> None:

@@ -7,7 +7,6 @@ view and the key; nothing hangs (a SIGALRM guard) and nothing decodes a huge ima
 from __future__ import annotations
 
 import contextlib
-import io
 import json
 import os
 import re
@@ -15,12 +14,11 @@ import resource
 import shutil
 import signal
 import struct
-import tarfile
 import zlib
 from pathlib import Path
 
 import pytest
-from synthetic import closed_box_scene, write_scenes
+from synthetic import closed_box_scene, tar_bytes, write_scenes
 
 from datagen.cli import main
 from datagen.dataset.format import (
@@ -228,14 +226,7 @@ def _png_claiming(width: int, height: int) -> bytes:
 
 
 def _replace_member(shard: Path, name: str, data: bytes) -> None:
-    members = [(n, data if n == name else d) for n, d in iter_tar(shard)]
-    buf = io.BytesIO()
-    with tarfile.open(fileobj=buf, mode="w", format=tarfile.USTAR_FORMAT) as tar:
-        for n, d in members:
-            info = tarfile.TarInfo(n)
-            info.size = len(d)
-            tar.addfile(info, io.BytesIO(d))
-    shard.write_bytes(buf.getvalue())
+    shard.write_bytes(tar_bytes([(n, data if n == name else d) for n, d in iter_tar(shard)]))
 
 
 def test_an_image_larger_than_its_record_is_refused_before_decoding(closed_box_dataset, tmp_path, capsys):
