@@ -211,6 +211,12 @@ def test_config_overrides_are_typed_and_checked(tmp_path):
     yml.write_text("model:\n  overrides: {not_a_field: 4}\n")
     with pytest.raises(ConfigError, match="not_a_field"):
         build_config(yml)
+    yml.write_text("optim:\n  lr: 3e-4\n  lr: 1e-3\n")  # YAML forbids it; PyYAML keeps the last
+    with pytest.raises(ConfigError, match=r"duplicate key optim\.lr \(line 3; first on line 2\)"):
+        build_config(yml)
+    yml.write_text("# nothing but a comment\n")
+    with pytest.raises(ConfigError, match="empty training config"):
+        build_config(yml)
 
 
 @pytest.mark.parametrize("override, message", [

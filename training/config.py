@@ -26,7 +26,16 @@ from typing import Any, Literal
 
 import yaml
 
-from datagen.schema import INLINE, SchemaError, Subset, build, overlay, to_data
+from datagen.schema import (
+    INLINE,
+    SchemaError,
+    Subset,
+    build,
+    overlay,
+    parse_yaml,
+    read_yaml_file,
+    to_data,
+)
 from training.data.sources import SOURCE_KINDS
 from training.data.stream import SourceSpec, StreamConfig
 from training.losses.terms import TERMS
@@ -211,7 +220,7 @@ _SafeLoader.add_implicit_resolver(
 
 
 def _yaml_value(text: str) -> Any:
-    return yaml.load(text, Loader=_SafeLoader)  # a SafeLoader: constructs plain data only
+    return parse_yaml(text, loader=_SafeLoader)
 
 
 def parse_override(text: str) -> dict[str, Any]:
@@ -233,15 +242,9 @@ def parse_override(text: str) -> dict[str, Any]:
 
 
 def load_yaml(path: str | Path) -> dict[str, Any]:
-    """A training config file's plain data (not yet checked)."""
-    try:
-        data = _yaml_value(Path(path).read_text())
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read ({exc})") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({exc})") from None
-    if data is None:
-        return {}
+    """A training config file's plain data (not yet checked): unreadable, not UTF-8, empty,
+    not YAML or with a key given twice is one :class:`ConfigError` naming the file."""
+    data = read_yaml_file(path, ConfigError, "training config", loader=_SafeLoader)
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: top level must be a mapping")
     return data
