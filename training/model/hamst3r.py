@@ -16,7 +16,7 @@ read; both views one size, sides multiples of the patch) returns ``(pred1, pred2
   ``pred2["pts3d_in_other_view"]`` B x H x W x 3: view 2's points, also in view 1's frame
   (DUSt3R depth mode 'exp'). Scale: normalised ('avg_dis') unless trained metric.
 - each pred: ``conf`` B x H x W (>= 1, ``1 + exp``), ``desc`` B x H x W x 24 (unit L2 norm),
-  ``desc_conf`` B x H x W (>= 1), ``densepose`` B x H x W x 3 in [0, 1] (template coordinates),
+  ``desc_conf`` B x H x W (``1 + exp``, >= 1; ``exp``, > 0, under ``desc_conf_mode: exp``), ``densepose`` B x H x W x 3 in [0, 1] (template coordinates),
   ``body_logit`` B x H x W.
 - pred1 only: ``inst_logits`` B x Q x 2 (index 0 = human, 1 = no-object), ``inst_masks``
   B x Q x 2 x H x W (mask logits for view 1 at ``[:, :, 0]``, view 2 at ``[:, :, 1]``; a person is
@@ -29,7 +29,7 @@ Tensors come out float32 (also under bf16 autocast). Notation: B batch, Q querie
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import Any, Literal
 
 import torch
 from torch import nn
@@ -40,6 +40,7 @@ from training.model.heads import (
     DensePoseHead,
     InstanceHead,
     PointDescHead,
+    check_desc_conf_mode,
     init_weights,
 )
 
@@ -62,6 +63,9 @@ class ModelConfig:
     rope_base: float = 100.0
     desc_dim: int = 24
     desc_hidden_factor: float = 4.0
+    # descriptor-confidence activation (heads.DESC_CONF_MODES); "auto": the decoder weights file's
+    # (MASt3R's desc_conf_mode, recorded here once loaded), "1+exp" when none says
+    desc_conf_mode: Literal["auto", "exp", "1+exp"] = "auto"
     inst_queries: int = 20
     inst_dim: int = 256
     inst_layers: int = 6
@@ -119,8 +123,11 @@ class HAMSt3R(nn.Module):
         self.dec_blocks = nn.ModuleList(DecoderBlock(c.dec_dim, c.dec_heads, c.mlp_ratio, rope) for _ in range(c.dec_depth))
         self.dec_blocks2 = nn.ModuleList(DecoderBlock(c.dec_dim, c.dec_heads, c.mlp_ratio, rope) for _ in range(c.dec_depth))
         self.dec_norm = nn.LayerNorm(c.dec_dim, eps=1e-6)
-        self.downstream_head1 = PointDescHead(c.enc_dim, c.dec_dim, c.patch_size, c.desc_dim, c.desc_hidden_factor)
-        self.downstream_head2 = PointDescHead(c.enc_dim, c.dec_dim, c.patch_size, c.desc_dim, c.desc_hidden_factor)
+        desc_conf_mode = "1+exp" if c.desc_conf_mode == "auto" else check_desc_conf_mode(c.desc_conf_mode)
+        self.downstream_head1 = PointDescHead(c.enc_dim, c.dec_dim, c.patch_size, c.desc_dim, c.desc_hidden_factor,
+                                              desc_conf_mode)
+        self.downstream_head2 = PointDescHead(c.enc_dim, c.dec_dim, c.patch_size, c.desc_dim, c.desc_hidden_factor,
+                                              desc_conf_mode)
         self.densepose_head1 = DensePoseHead(c.dec_dim, c.patch_size)
         self.densepose_head2 = DensePoseHead(c.dec_dim, c.patch_size)
         self.instance_head = InstanceHead(c.dec_dim, c.patch_size, queries=c.inst_queries, dim=c.inst_dim,
@@ -131,6 +138,13 @@ class HAMSt3R(nn.Module):
                 module.apply(init_weights)
         self.encoder.patch_embed.apply(init_weights)
         self.set_encoder_frozen(c.freeze_encoder)
+
+    def set_desc_conf_mode(self, mode: str) -> None:
+        """Use descriptor-confidence activation ``mode`` (``exp`` / ``1+exp``) in both heads and
+        record it in ``config`` (so checkpoints rebuild the same model)."""
+        check_desc_conf_mode(mode)
+        self.downstream_head1.desc_conf_mode = self.downstream_head2.desc_conf_mode = mode
+        self.config = dataclasses.replace(self.config, desc_conf_mode=mode)
 
     def set_encoder_frozen(self, frozen: bool) -> None:
         """Freeze (no gradients, eval mode) or unfreeze the encoder."""

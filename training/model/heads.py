@@ -35,18 +35,34 @@ def reg_dense_depth(xyz: torch.Tensor) -> torch.Tensor:
     return xyz / d * torch.expm1(d)
 
 
-def reg_dense_conf(x: torch.Tensor) -> torch.Tensor:
-    """DUSt3R conf_mode 'exp': ``1 + exp(x)`` (>= 1)."""
-    return 1.0 + x.exp()
+DESC_CONF_MODES: dict[str, float] = {"1+exp": 1.0, "exp": 0.0}
+"""Descriptor-confidence activations by name -> ``vmin`` of DUSt3R's ``('exp', vmin, inf)``:
+``1+exp`` is MASt3R's default (its ``conf_mode``), ``exp`` what its metric checkpoint was
+trained with (``desc_conf_mode=('exp', 0, inf)``)."""
+
+
+def reg_dense_conf(x: torch.Tensor, vmin: float = 1.0) -> torch.Tensor:
+    """DUSt3R conf_mode ``('exp', vmin, inf)``: ``vmin + exp(x)`` (> vmin); same shape as ``x``."""
+    return vmin + x.exp()
+
+
+def check_desc_conf_mode(mode: str) -> str:
+    """``mode`` if it names a :data:`DESC_CONF_MODES` entry, else a ValueError naming it."""
+    if mode not in DESC_CONF_MODES:
+        raise ValueError(f"unknown descriptor-confidence mode {mode!r}; choose one of {', '.join(DESC_CONF_MODES)}")
+    return mode
 
 
 class PointDescHead(nn.Module):
     """Decoder tokens (B x N x Dd) and encoder tokens (B x N x De) -> ``pts3d`` B x H x W x 3,
-    ``conf`` B x H x W, ``desc`` B x H x W x desc_dim (unit norm), ``desc_conf`` B x H x W."""
+    ``conf`` B x H x W (``1 + exp``), ``desc`` B x H x W x desc_dim (unit norm), ``desc_conf``
+    B x H x W (activation ``desc_conf_mode``, a :data:`DESC_CONF_MODES` name)."""
 
-    def __init__(self, enc_dim: int, dec_dim: int, patch: int, desc_dim: int, hidden_factor: float) -> None:
+    def __init__(self, enc_dim: int, dec_dim: int, patch: int, desc_dim: int, hidden_factor: float,
+                 desc_conf_mode: str = "1+exp") -> None:
         super().__init__()
         self.patch, self.desc_dim = patch, desc_dim
+        self.desc_conf_mode = check_desc_conf_mode(desc_conf_mode)
         self.proj = nn.Linear(dec_dim, 4 * patch * patch)
         idim = enc_dim + dec_dim
         self.head_local_features = Mlp(idim, int(hidden_factor * idim), (desc_dim + 1) * patch * patch)
@@ -58,7 +74,7 @@ class PointDescHead(nn.Module):
         pts, local = pts.float(), local.float()
         desc = F.normalize(local[..., : self.desc_dim], dim=-1)
         return {"pts3d": reg_dense_depth(pts[..., :3]), "conf": reg_dense_conf(pts[..., 3]),
-                "desc": desc, "desc_conf": reg_dense_conf(local[..., self.desc_dim])}
+                "desc": desc, "desc_conf": reg_dense_conf(local[..., self.desc_dim], DESC_CONF_MODES[self.desc_conf_mode])}
 
 
 class DensePoseHead(nn.Module):
@@ -180,4 +196,4 @@ def init_weights(m: nn.Module) -> None:
             nn.init.zeros_(m.bias)
 
 
-__all__ = ["DensePoseHead", "InstanceHead", "PointDescHead", "init_weights"]
+__all__ = ["DESC_CONF_MODES", "DensePoseHead", "InstanceHead", "PointDescHead", "init_weights"]

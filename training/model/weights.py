@@ -28,25 +28,43 @@ ours                                      published
 
 MASt3R's DPT head (``downstream_head*.dpt.*``), its ViT-L encoder (``enc_blocks``,
 ``patch_embed``, ``enc_norm``) and our DensePose / instance heads have no counterpart and stay
-as initialised. Every tensor whose shape differs is skipped and reported, never silently reshaped
-(except ``pos_embed``, resampled to our grid as DINOv2 does at run time).
+as initialised. A layer (the tensors of one leaf module: a Linear's ``weight`` and ``bias``)
+loads whole or not at all: one tensor absent from the file or of another shape skips the whole
+layer, and the report names it and why; nothing is silently reshaped (except ``pos_embed``,
+resampled to our grid as DINOv2 does at run time).
+
+Files (:func:`read_weights_file`): a bare state dict, or the references' ``torch.save({'model':
+state_dict, 'args': argparse.Namespace(...), ...})`` (MASt3R, DUNE), or DUNE+MASt3R's ``{'model',
+'dune_backbone_name', 'mast3r_model_str'}``. They are read with ``torch.load(weights_only=True)``
+allowing exactly one global beyond tensors and plain containers, ``argparse.Namespace``; anything
+else in a file (a reducer that would call a function) refuses the whole file. Of ``args`` only the
+MASt3R model text (``args.model`` / ``mast3r_model_str``) is used, parsed as text for its
+descriptor-confidence mode, never run. Wrapper prefixes before the names above (``module.``,
+``_orig_mod.``, ``model.``, DUNE's ``encoder.``, DUNE+MASt3R's ``mast3r.`` ...) are stripped;
+tensors outside the wrapper (DUNE's projectors, DUNE+MASt3R's pre-decoder ``norm``) are reported.
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
+import pickle
 import re
 from pathlib import Path
+from typing import Any
 
 import torch
 import torch.nn.functional as F
 
 from training.model.hamst3r import HAMSt3R
+from training.model.heads import DESC_CONF_MODES
 
-ENCODER_PREFIXES = ("module.", "model.", "teacher.", "student.", "backbone.", "encoder.", "image_encoder.")
+ENCODER_WRAPPERS = ("module", "_orig_mod", "model", "teacher", "student", "backbone", "encoder", "image_encoder")
+DECODER_WRAPPERS = ("module", "_orig_mod", "model", "mast3r")
 DECODER_PREFIXES = ("decoder_embed.", "dec_blocks.", "dec_blocks2.", "dec_norm.",
                     "downstream_head1.proj.", "downstream_head2.proj.",
                     "downstream_head1.head_local_features.", "downstream_head2.head_local_features.")
+STATE_KEYS = ("model", "state_dict", "teacher", "student")  # entries a checkpoint keeps its state dict in
 
 
 class WeightsError(ValueError):
@@ -55,49 +73,144 @@ class WeightsError(ValueError):
 
 @dataclasses.dataclass
 class LoadReport:
-    """What a load did: ``loaded`` our parameter names, ``skipped`` ``(published name, reason)``,
-    ``missing`` our names in scope that got nothing."""
+    """What a load did: ``loaded`` our parameter names, ``skipped`` ``(published name, reason)``
+    per tensor, ``skipped_modules`` ``(our layer, reason)`` per layer not loaded although the file
+    has tensors for it, ``missing`` our names in scope that got nothing, ``desc_conf_mode`` the
+    descriptor-confidence mode the model uses after the load (decoder loads only)."""
 
     loaded: list[str]
     skipped: list[tuple[str, str]]
     missing: list[str]
+    skipped_modules: list[tuple[str, str]] = dataclasses.field(default_factory=list)
+    desc_conf_mode: str | None = None
+
+    def summary(self) -> str:
+        """One line for logs: counts, then each skipped layer and its reason."""
+        text = f"{len(self.loaded)} tensors loaded, {len(self.skipped)} skipped, {len(self.missing)} missing"
+        if self.skipped_modules:
+            text += "; layers not loaded: " + "; ".join(f"{m} ({why})" for m, why in self.skipped_modules)
+        if self.desc_conf_mode is not None:
+            text += f"; desc_conf_mode {self.desc_conf_mode}"
+        return text
+
+
+@dataclasses.dataclass(frozen=True)
+class WeightsFile:
+    """A weights file's contents: ``state`` (name -> tensor), ``args`` (the fields of the file's
+    ``args`` Namespace as plain data, ``{}`` without one), ``model_text`` (the reference's model
+    constructor text, MASt3R's ``args.model`` or DUNE+MASt3R's ``mast3r_model_str``; text only)."""
+
+    path: Path
+    state: dict[str, torch.Tensor]
+    args: dict[str, Any]
+    model_text: str | None
+
+    @property
+    def desc_conf_mode(self) -> str | None:
+        """The descriptor-confidence mode the file was trained with (:func:`mast3r_desc_conf_mode`)."""
+        try:
+            return mast3r_desc_conf_mode(self.model_text)
+        except WeightsError as exc:
+            raise WeightsError(f"{self.path}: {exc}") from None
+
+
+def _refused_global(exc: Exception) -> str | None:
+    """The Python global a weights-only unpickler refused, from its message."""
+    m = re.search(r"GLOBAL ([\w.]+)", str(exc))
+    return m.group(1) if m else None
+
+
+def read_weights_file(path: str | Path) -> WeightsFile:
+    """Read a checkpoint with ``torch.load(weights_only=True)``, allowing ``argparse.Namespace``
+    (the references' ``args``) and nothing else; unwrap its ``model`` / ``state_dict`` / ``teacher``
+    / ``student`` entry when it holds one."""
+    path = Path(path)
+    try:
+        with torch.serialization.safe_globals([argparse.Namespace]):
+            data = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:
+        name = _refused_global(exc)
+        if name is not None:
+            raise WeightsError(f"{path}: refused: loading it would call the Python global {name}; only tensors, "
+                               "plain containers and argparse.Namespace are allowed") from None
+        raise WeightsError(f"{path}: not a readable weights file (UnpicklingError: {exc})") from exc
+    except Exception as exc:  # torch raises many types for bad bytes
+        raise WeightsError(f"{path}: not a readable weights file ({type(exc).__name__}: {exc})") from exc
+    state, args, model_text = data, {}, None
+    if isinstance(data, dict):
+        for key in STATE_KEYS:
+            if isinstance(data.get(key), dict):
+                state = data[key]
+                break
+        if isinstance(data.get("args"), argparse.Namespace):
+            args = vars(data["args"])
+        for text in (args.get("model"), data.get("mast3r_model_str")):
+            if isinstance(text, str):
+                model_text = text
+                break
+    if not isinstance(state, dict) or not state or not all(isinstance(v, torch.Tensor) for v in state.values()):
+        raise WeightsError(f"{path}: holds no state dict of tensors")
+    return WeightsFile(path, state, args, model_text)
 
 
 def read_state_dict(path: str | Path) -> dict[str, torch.Tensor]:
-    """A checkpoint file's tensors (``torch.load(weights_only=True)``), unwrapping a ``model`` /
-    ``state_dict`` / ``teacher`` entry when the file holds one."""
+    """A checkpoint file's tensors (:func:`read_weights_file`'s ``state``)."""
+    return read_weights_file(path).state
+
+
+def _conf_mode_in(text: str, name: str) -> tuple[str, float, float] | None:
+    m = re.search(name + r"""\s*=\s*\(\s*['"](\w+)['"]\s*,\s*([-+\w.]+)\s*,\s*([-+\w.]+)\s*\)""", text)
+    if m is None:
+        return None
     try:
-        state = torch.load(Path(path), map_location="cpu", weights_only=True)
-    except Exception as exc:  # torch raises many types for bad bytes / unsafe pickles
-        raise WeightsError(f"{path}: not a readable weights file ({type(exc).__name__}: {exc})") from exc
-    for key in ("model", "state_dict", "teacher", "student"):
-        if isinstance(state, dict) and isinstance(state.get(key), dict):
-            state = state[key]
-            break
-    if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
-        raise WeightsError(f"{path}: holds no state dict of tensors")
-    return state
+        return m.group(1), float(m.group(2)), float(m.group(3))
+    except ValueError:
+        raise WeightsError(f"{name}={m.group(0).split('=', 1)[1]} in the model text is not (mode, number, number)") from None
 
 
-def _strip_prefix(state: dict[str, torch.Tensor], anchor: str) -> dict[str, torch.Tensor]:
-    """Remove repeated wrapper prefixes until ``anchor`` is a key."""
-    for _ in range(4):
-        if anchor in state:
-            return state
-        for p in ENCODER_PREFIXES:
-            if any(k.startswith(p) for k in state):
-                state = {k[len(p):]: v for k, v in state.items() if k.startswith(p)}
-                break
-        else:
-            break
-    if anchor not in state:
-        raise WeightsError(f"no {anchor!r} (after stripping wrapper prefixes): not a DINOv2/DUNE ViT state dict")
-    return state
+def mast3r_desc_conf_mode(model_text: str | None) -> str | None:
+    """The :data:`~training.model.heads.DESC_CONF_MODES` name of a MASt3R model text's
+    descriptor confidence: its ``desc_conf_mode``, else its ``conf_mode`` (MASt3R's rule), else
+    DUSt3R's default ``('exp', 1, inf)``; None without a text. Read with a pattern, never run."""
+    if model_text is None:
+        return None
+    found = _conf_mode_in(model_text, "desc_conf_mode") or _conf_mode_in(model_text, r"(?<!desc_)conf_mode")
+    kind, vmin, vmax = found or ("exp", 1.0, float("inf"))
+    for name, ours in DESC_CONF_MODES.items():
+        if kind == "exp" and vmin == ours and vmax == float("inf"):
+            return name
+    raise WeightsError(f"descriptor confidence ({kind!r}, {vmin}, {vmax}) has no counterpart here "
+                       f"(ours: {', '.join(DESC_CONF_MODES)})")
+
+
+def _unwrap(state: dict[str, torch.Tensor], anchor: str, wrappers: tuple[str, ...],
+            what: str) -> tuple[dict[str, torch.Tensor], str]:
+    """``state``'s tensors under the wrapper prefix of the shortest key holding ``anchor`` (a
+    name that starts at a key or after a dot), that prefix removed; the prefix (``""``: none)."""
+    prefixes = sorted({k[: k.index(anchor)] for k in state if k.startswith(anchor) or f".{anchor}" in k}, key=len)
+    if not prefixes:
+        raise WeightsError(f"no {anchor!r} key: not a {what} state dict")
+    prefix = prefixes[0]
+    if any(part not in wrappers for part in prefix.split(".")[:-1]):
+        raise WeightsError(f"{anchor!r} sits under an unknown prefix {prefix!r}: not a {what} state dict "
+                           f"(wrapper prefixes understood: {', '.join(w + '.' for w in wrappers)})")
+    return {k[len(prefix):]: v for k, v in state.items() if k.startswith(prefix)}, prefix
+
+
+def _outside(state: dict[str, torch.Tensor], prefix: str, why: str) -> list[tuple[str, str]]:
+    return [(k, f"outside the {prefix!r} wrapper: {why}") for k in state if not k.startswith(prefix)]
+
+
+def _why_outside_decoder(key: str, prefix: str) -> str:
+    if prefix.endswith("mast3r.") and key.startswith(prefix.removesuffix("mast3r.") + "norm."):
+        return ("outside the 'mast3r.' wrapper: DUNE+MASt3R's LayerNorm between the DUNE encoder and the "
+                "decoder has no counterpart here (our encoder's own final norm stays)")
+    return f"outside the {prefix!r} wrapper: no counterpart"
 
 
 def dinov2_to_ours(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
     """A DINOv2 / DUNE encoder state dict -> names of :class:`~training.model.encoder.DinoViT`."""
-    state = _strip_prefix(dict(state), "patch_embed.proj.weight")
+    state, _ = _unwrap(dict(state), "patch_embed.proj.weight", ENCODER_WRAPPERS, "DINOv2/DUNE ViT")
     out = {}
     for k, v in state.items():
         m = re.match(r"blocks\.(\d+)\.(\d+)\.(.*)", k)  # chunked blocks: blocks.{chunk}.{i}.*
@@ -105,24 +218,40 @@ def dinov2_to_ours(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
     return out
 
 
+def _load_units(module: torch.nn.Module) -> dict[str, list[str]]:
+    """``module``'s state-dict names grouped into what loads together: the tensors of one leaf
+    module (a Linear's weight and bias); a tensor held by a module with children (the ViT's
+    ``cls_token``, ``pos_embed``) is a unit of its own."""
+    leaves = {name for name, m in module.named_modules() if next(m.children(), None) is None}
+    units: dict[str, list[str]] = {}
+    for k in module.state_dict():
+        owner = k.rpartition(".")[0]
+        units.setdefault(owner if owner in leaves else k, []).append(k)
+    return units
+
+
 def _load_matching(module: torch.nn.Module, state: dict[str, torch.Tensor], prefix: str,
                    special=None) -> LoadReport:
     own = module.state_dict()
-    loaded, skipped, take = [], [], {}
-    for k, v in state.items():
-        if k not in own:
-            skipped.append((k, "no such parameter here"))
+    skipped = [(k, "no such parameter here") for k in state if k not in own]
+    skipped_modules, take = [], {}
+    for unit, names in _load_units(module).items():
+        given = [k for k in names if k in state]
+        if not given:
             continue
-        if special is not None:
-            v = special(k, v, own[k])
-        if tuple(v.shape) != tuple(own[k].shape):
-            skipped.append((k, f"shape {tuple(v.shape)} != ours {tuple(own[k].shape)}"))
+        values = {k: special(k, state[k], own[k]) if special is not None else state[k] for k in given}
+        absent = [k.rpartition(".")[2] for k in names if k not in state]
+        wrong = [f"{k.rpartition('.')[2]} shape {tuple(v.shape)} != ours {tuple(own[k].shape)}"
+                 for k, v in values.items() if tuple(v.shape) != tuple(own[k].shape)]
+        if absent or wrong:
+            why = "; ".join(wrong + ([f"{', '.join(absent)} not in the file"] if absent else []))
+            skipped_modules.append((prefix + unit, why))
+            skipped += [(k, f"layer {prefix + unit} not loaded: {why}") for k in given]
             continue
-        take[k] = v.to(own[k].dtype)
-        loaded.append(prefix + k)
+        take.update({k: v.to(own[k].dtype) for k, v in values.items()})
     module.load_state_dict(take, strict=False)
-    missing = [prefix + k for k in own if k not in take]
-    return LoadReport(loaded, skipped, missing)
+    return LoadReport([prefix + k for k in take], skipped, [prefix + k for k in own if k not in take],
+                      skipped_modules)
 
 
 def load_encoder_weights(model: HAMSt3R, state: dict[str, torch.Tensor]) -> LoadReport:
@@ -137,17 +266,45 @@ def load_encoder_weights(model: HAMSt3R, state: dict[str, torch.Tensor]) -> Load
         grid = F.interpolate(grid, size=(g_out, g_out), mode="bicubic", align_corners=False)
         return torch.cat([v[:, :1], grid.permute(0, 2, 3, 1).reshape(1, g_out * g_out, -1)], dim=1)
 
-    return _load_matching(enc, dinov2_to_ours(state), "encoder.", resample_pos)
-
-
-def load_mast3r_weights(model: HAMSt3R, state: dict[str, torch.Tensor]) -> LoadReport:
-    """Load the decoder (and linear-head) part of a MASt3R / DUSt3R state dict (module table);
-    everything else in it is skipped with its reason."""
-    state = {k.removeprefix("module."): v for k, v in state.items()}
-    scoped = {k: v for k, v in state.items() if k.startswith(DECODER_PREFIXES)}
-    if not any(k.startswith("dec_blocks.") for k in scoped):
-        raise WeightsError("no 'dec_blocks.*' keys: not a MASt3R / DUSt3R state dict")
-    report = _load_matching(model, scoped, "")
-    report.skipped += [(k, "no counterpart (encoder, DPT head, ...)") for k in state if k not in scoped]
-    report.missing = [k for k in report.missing if k.startswith(DECODER_PREFIXES)]
+    inner, prefix = _unwrap(dict(state), "patch_embed.proj.weight", ENCODER_WRAPPERS, "DINOv2/DUNE ViT")
+    report = _load_matching(enc, dinov2_to_ours(inner), "encoder.", resample_pos)
+    report.skipped += _outside(state, prefix, "not part of the ViT (DUNE's projectors, teacher norms, ...)")
     return report
+
+
+def load_mast3r_weights(model: HAMSt3R, state: dict[str, torch.Tensor], *,
+                        desc_conf_mode: str | None = None) -> LoadReport:
+    """Load the decoder (and linear-head) part of a MASt3R / DUSt3R / DUNE+MASt3R state dict
+    (module table); everything else in it is skipped with its reason. ``desc_conf_mode``: the
+    file's (:attr:`WeightsFile.desc_conf_mode`); it becomes the model's when the model's config
+    says ``auto``, and an explicitly configured mode is kept."""
+    inner, prefix = _unwrap(state, "dec_blocks.", DECODER_WRAPPERS, "MASt3R / DUSt3R")
+    scoped = {k: v for k, v in inner.items() if k.startswith(DECODER_PREFIXES)}
+    report = _load_matching(model, scoped, "")
+    report.skipped += [(k, "no counterpart (encoder, DPT head, ...)") for k in inner if k not in scoped]
+    report.skipped += [(k, _why_outside_decoder(k, prefix)) for k in state if not k.startswith(prefix)]
+    report.missing = [k for k in report.missing if k.startswith(DECODER_PREFIXES)]
+    report.skipped_modules = [(m, why) for m, why in report.skipped_modules if m.startswith(DECODER_PREFIXES)]
+    if desc_conf_mode is not None and model.config.desc_conf_mode == "auto":
+        model.set_desc_conf_mode(desc_conf_mode)
+    report.desc_conf_mode = model.downstream_head1.desc_conf_mode
+    return report
+
+
+def load_encoder_file(model: HAMSt3R, path: str | Path) -> LoadReport:
+    """:func:`load_encoder_weights` from a weights file; errors name the file."""
+    file = read_weights_file(path)
+    try:
+        return load_encoder_weights(model, file.state)
+    except WeightsError as exc:
+        raise WeightsError(f"{file.path}: {exc}") from None
+
+
+def load_decoder_file(model: HAMSt3R, path: str | Path) -> LoadReport:
+    """:func:`load_mast3r_weights` from a weights file, with the file's descriptor-confidence
+    mode; errors name the file."""
+    file = read_weights_file(path)
+    try:
+        return load_mast3r_weights(model, file.state, desc_conf_mode=file.desc_conf_mode)
+    except WeightsError as exc:
+        raise WeightsError(f"{file.path}: {exc}") from None
