@@ -1,13 +1,17 @@
-"""Model tests: the output contract, frozen encoder, RoPE2D, and loading state dicts with the
-published parameter names and shapes of DINOv2 ViT-B/14 (4 registers) and MASt3R's decoder."""
+"""Model tests: the output contract, frozen encoder, RoPE2D, the descriptor-confidence modes,
+and loading state dicts with the published parameter names and shapes of DINOv2 ViT-B/14 (4
+registers) and MASt3R's decoder (layers load whole or not at all). Files in the published
+layouts: tests/test_weights_published.py."""
 
 from __future__ import annotations
 
+import pytest
 import torch
 
 from training.model import ModelConfig, build_model, count_parameters
 from training.model.decoder import RoPE2D, token_positions
 from training.model.encoder import DinoViT
+from training.model.heads import PointDescHead
 from training.model.weights import (
     dinov2_to_ours,
     load_encoder_weights,
@@ -143,3 +147,47 @@ def test_mast3r_decoder_names_load():
     reasons = dict(report.skipped)
     assert "shape" in reasons["downstream_head1.head_local_features.fc2.weight"]  # patch 16 vs 14
     assert "no counterpart" in reasons["enc_norm.weight"] and "downstream_head1.dpt.head.0.weight" in reasons
+    assert [m for m, _ in report.skipped_modules] == ["downstream_head1.head_local_features.fc1",  # hidden width
+                                                      "downstream_head1.head_local_features.fc2"]
+
+
+def test_desc_conf_modes():
+    g = torch.Generator().manual_seed(0)
+    enc, dec = torch.randn(2, 6, 16, generator=g), torch.randn(2, 6, 8, generator=g)
+    head = PointDescHead(16, 8, 2, 3, 1.0)
+    assert head.desc_conf_mode == "1+exp"  # our own checkpoints' activation
+    with torch.no_grad():
+        raw = head.head_local_features(torch.cat([enc, dec], dim=-1))  # B x N x (desc + 1) * p * p
+        raw = torch.nn.functional.pixel_shuffle(raw.transpose(1, 2).reshape(2, -1, 2, 3), 2)[:, 3]
+        one_plus = head(enc, dec, (2, 3))["desc_conf"]
+        head.desc_conf_mode = "exp"  # MASt3R metric: desc_conf_mode=('exp', 0, inf)
+        plain = head(enc, dec, (2, 3))["desc_conf"]
+    assert torch.allclose(one_plus, 1 + raw.exp()) and torch.allclose(plain, raw.exp())
+    assert bool((plain < 1).any()) and bool((one_plus > 1).all())
+    model = build_model("tiny", desc_conf_mode="exp")
+    assert model.downstream_head1.desc_conf_mode == model.downstream_head2.desc_conf_mode == "exp"
+    assert build_model("tiny").downstream_head2.desc_conf_mode == "1+exp"  # "auto" without a file
+    with pytest.raises(ValueError, match="'softplus'"):
+        build_model("tiny", desc_conf_mode="softplus")
+
+
+def test_a_layer_loads_whole_or_not_at_all():
+    model = build_model("tiny")
+    g = torch.Generator().manual_seed(3)
+    sd = {k: torch.randn(v.shape, generator=g) for k, v in model.state_dict().items()
+          if k.startswith(("decoder_embed.", "dec_blocks.", "dec_blocks2.", "dec_norm."))}
+    sd["decoder_embed.weight"] = torch.randn(96, 1024, generator=g)  # a ViT-L encoder's width; bias fits
+    del sd["dec_norm.bias"]
+    before = {k: v.clone() for k, v in model.state_dict().items()}
+    report = load_mast3r_weights(model, sd)
+    after = model.state_dict()
+    for k in ("decoder_embed.weight", "decoder_embed.bias", "dec_norm.weight", "dec_norm.bias"):
+        assert torch.equal(after[k], before[k]) and k not in report.loaded and k in report.missing
+    assert torch.equal(after["dec_blocks.1.mlp.fc2.bias"], sd["dec_blocks.1.mlp.fc2.bias"])
+    layers = dict(report.skipped_modules)
+    assert set(layers) == {"decoder_embed", "dec_norm"}
+    assert layers["decoder_embed"] == "weight shape (96, 1024) != ours (96, 128)"
+    assert layers["dec_norm"] == "bias not in the file"
+    reasons = dict(report.skipped)
+    assert reasons["decoder_embed.bias"] == "layer decoder_embed not loaded: weight shape (96, 1024) != ours (96, 128)"
+    assert "decoder_embed" in report.summary() and "dec_norm (bias not in the file)" in report.summary()

@@ -284,7 +284,6 @@ def load_mast3r_weights(model: HAMSt3R, state: dict[str, torch.Tensor], *,
     report.skipped += [(k, "no counterpart (encoder, DPT head, ...)") for k in inner if k not in scoped]
     report.skipped += [(k, _why_outside_decoder(k, prefix)) for k in state if not k.startswith(prefix)]
     report.missing = [k for k in report.missing if k.startswith(DECODER_PREFIXES)]
-    report.skipped_modules = [(m, why) for m, why in report.skipped_modules if m.startswith(DECODER_PREFIXES)]
     if desc_conf_mode is not None and model.config.desc_conf_mode == "auto":
         model.set_desc_conf_mode(desc_conf_mode)
     report.desc_conf_mode = model.downstream_head1.desc_conf_mode

@@ -1,0 +1,223 @@
+"""Weights files in the published layouts, built here with tiny random tensors: MASt3R's and
+DUNE's ``torch.save({'model': state_dict, 'args': argparse.Namespace(...)})``, DUNE+MASt3R's
+``{'model', 'dune_backbone_name', 'mast3r_model_str'}`` with its ``mast3r.`` prefix, the wrapper
+prefixes of other trainers; and files carrying anything beyond tensors, plain containers and
+``argparse.Namespace`` (a reducer that would run a command), which stay refused."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import pickle
+
+import pytest
+import torch
+
+from training.model import build_model
+from training.model.weights import (
+    DECODER_PREFIXES,
+    WeightsError,
+    load_decoder_file,
+    load_encoder_file,
+    mast3r_desc_conf_mode,
+    read_state_dict,
+    read_weights_file,
+)
+
+# MASt3R's published training commands (README): the final metric stage sets desc_conf_mode
+MASTER_TEXT = ("AsymmetricMASt3R(pos_embed='RoPE100', patch_embed_cls='ManyAR_PatchEmbed', img_size=(512, 512), "
+               "head_type='catmlp+dpt', output_mode='pts3d+desc24', depth_mode=('exp', -inf, inf), "
+               "conf_mode=('exp', 1, inf), enc_embed_dim=1024, enc_depth=24, enc_num_heads=16, dec_embed_dim=768, "
+               "dec_depth=12, dec_num_heads=12, two_confs=True)")
+METRIC_TEXT = MASTER_TEXT[:-1] + ", desc_conf_mode=('exp', 0, inf))"
+
+
+def random_like(state: dict[str, torch.Tensor], seed: int) -> dict[str, torch.Tensor]:
+    g = torch.Generator().manual_seed(seed)
+    return {k: torch.randn(v.shape, generator=g) for k, v in state.items()}
+
+
+def decoder_state(model) -> dict[str, torch.Tensor]:
+    """Our decoder + linear-head tensors (MASt3R's names) with random values, plus tensors of
+    MASt3R's that have no counterpart here (its encoder, a DPT layer)."""
+    sd = random_like({k: v for k, v in model.state_dict().items() if k.startswith(DECODER_PREFIXES)}, 1)
+    sd.update({"enc_norm.weight": torch.ones(1024), "patch_embed.proj.weight": torch.zeros(1024, 3, 16, 16),
+               "downstream_head1.dpt.head.0.weight": torch.zeros(8, 4, 3, 3)})
+    return sd
+
+
+def encoder_state(model) -> dict[str, torch.Tensor]:
+    """Our encoder's tensors (DINOv2's names) with random values, blocks chunked as DUNE saves them."""
+    sd = random_like(model.encoder.state_dict(), 2)
+    return {("blocks.0." + k[len("blocks."):] if k.startswith("blocks.") else k): v for k, v in sd.items()}
+
+
+def test_mast3r_file_with_args_loads_and_takes_its_desc_conf_mode(tmp_path):
+    model = build_model("tiny")
+    sd = decoder_state(model)
+    path = tmp_path / "MASt3R_metric.pth"
+    torch.save({"model": sd, "args": argparse.Namespace(model=METRIC_TEXT, lr=1e-4, epochs=[1, 2],
+                                                        train_criterion="ConfLoss(Regr3D(L21, norm_mode='?avg_dis'))"),
+                "epoch": 3}, path)
+    file = read_weights_file(path)
+    assert file.args["lr"] == 1e-4 and file.model_text == METRIC_TEXT and file.desc_conf_mode == "exp"
+    report = load_decoder_file(model, path)
+    ours = [k for k in sd if k.startswith(DECODER_PREFIXES)]
+    assert sorted(report.loaded) == sorted(ours) and not report.missing and not report.skipped_modules
+    assert torch.equal(model.state_dict()["dec_blocks2.1.cross_attn.projv.weight"], sd["dec_blocks2.1.cross_attn.projv.weight"])
+    assert {k for k, _ in report.skipped} == {"enc_norm.weight", "patch_embed.proj.weight",
+                                              "downstream_head1.dpt.head.0.weight"}
+    assert report.desc_conf_mode == "exp" and model.config.desc_conf_mode == "exp"
+    # a checkpoint records the resolved mode, so the rebuilt model computes the same
+    again = build_model(model.config.to_dict())
+    again.load_state_dict(model.state_dict())
+    img = torch.rand(1, 3, 28, 42) * 2 - 1
+    with torch.no_grad():
+        p, q = model(img, img)[0], again(img, img)[0]
+        model.set_desc_conf_mode("1+exp")
+        r = model(img, img)[0]
+    assert torch.equal(p["desc_conf"], q["desc_conf"])
+    assert torch.allclose(p["desc_conf"] + 1, r["desc_conf"])
+
+
+@pytest.mark.parametrize(("text", "mode"), [(METRIC_TEXT, "exp"), (MASTER_TEXT, "1+exp"),
+                                            ("AsymmetricMASt3R(two_confs=True)", "1+exp"), (None, None)])
+def test_desc_conf_mode_of_the_model_text(text, mode):
+    assert mast3r_desc_conf_mode(text) == mode
+
+
+def test_a_desc_conf_mode_without_counterpart_is_an_error(tmp_path):
+    path = tmp_path / "odd.pth"
+    torch.save({"model": decoder_state(build_model("tiny")),
+                "args": argparse.Namespace(model=MASTER_TEXT[:-1] + ", desc_conf_mode=('exp', 2, inf))")}, path)
+    with pytest.raises(WeightsError, match=r"odd\.pth.*\('exp', 2\.0, inf\)"):
+        load_decoder_file(build_model("tiny"), path)
+
+
+def test_a_configured_desc_conf_mode_is_kept(tmp_path):
+    path = tmp_path / "metric.pth"
+    model = build_model("tiny", desc_conf_mode="1+exp")
+    torch.save({"model": decoder_state(model), "args": argparse.Namespace(model=METRIC_TEXT)}, path)
+    assert load_decoder_file(model, path).desc_conf_mode == "1+exp"
+    assert model.config.desc_conf_mode == "1+exp"
+
+
+def test_dune_file_with_args_loads_the_encoder(tmp_path):
+    model = build_model("tiny")
+    enc = encoder_state(model)
+    sd = {"module._orig_mod.encoder." + k: v for k, v in enc.items()}
+    sd["module._orig_mod.projectors.dino2reg_vitlarge_14.blocks.0.norm1.weight"] = torch.ones(128)
+    sd["module._orig_mod.teacher_norms.mast3r_vitlarge_16.patch.mean"] = torch.zeros(1024)
+    path = tmp_path / "dune_vitbase14_448.pth"
+    torch.save({"model": sd, "iter": 10, "args": argparse.Namespace(
+        image_size=448, enc_args={"arch": "vit_base", "patch_size": 14, "num_register_tokens": 4},
+        proj_args={"num_blocks": 1}, teachers=["dino2reg_vitlarge_14", "mast3r_vitlarge_16"])}, path)
+    assert read_weights_file(path).args["image_size"] == 448
+    report = load_encoder_file(model, path)
+    assert not report.missing and not report.skipped_modules
+    assert len(report.loaded) == len(model.encoder.state_dict())
+    assert torch.equal(model.encoder.blocks[2].ls2.gamma, enc["blocks.0.2.ls2.gamma"])
+    assert all("outside the 'module._orig_mod.encoder.' wrapper" in why for _, why in report.skipped)
+    assert len(report.skipped) == 2
+
+
+def test_dune_mast3r_file_loads_the_decoder_under_its_prefix(tmp_path):
+    model = build_model("tiny")
+    sd = {"mast3r." + k: v for k, v in decoder_state(model).items()}
+    sd.update({"norm.weight": torch.ones(128), "norm.bias": torch.zeros(128)})
+    path = tmp_path / "dunemast3r_cvpr25_vitbase.pth"
+    torch.save({"model": sd, "dune_backbone_name": "dune_vitbase_14_448_paper_encoder",
+                "mast3r_model_str": METRIC_TEXT}, path)
+    report = load_decoder_file(model, path)
+    assert not report.missing and not report.skipped_modules and report.desc_conf_mode == "exp"
+    assert torch.equal(model.dec_norm.weight, sd["mast3r.dec_norm.weight"])
+    reasons = dict(report.skipped)
+    assert "LayerNorm between the DUNE encoder and the decoder" in reasons["norm.weight"]
+    assert "no counterpart" in reasons["enc_norm.weight"]
+    # the file has no DUNE encoder (theirs comes from torch.hub by name): one clear error
+    with pytest.raises(WeightsError, match=r"dunemast3r_cvpr25_vitbase\.pth.*unknown prefix 'mast3r\.'"):
+        load_encoder_file(model, path)
+
+
+@pytest.mark.parametrize("prefix", ["", "module.", "model.", "_orig_mod.", "mast3r.", "module.mast3r."])
+def test_decoder_wrapper_prefixes(tmp_path, prefix):
+    model = build_model("tiny")
+    sd = decoder_state(model)
+    path = tmp_path / "decoder.pth"
+    torch.save({"model": {prefix + k: v for k, v in sd.items()}}, path)
+    report = load_decoder_file(model, path)
+    assert not report.missing and torch.equal(model.decoder_embed.weight, sd["decoder_embed.weight"])
+
+
+@pytest.mark.parametrize("prefix", ["", "module.", "model.", "encoder.", "module._orig_mod.encoder.",
+                                    "teacher.backbone.", "student.backbone."])
+def test_encoder_wrapper_prefixes(tmp_path, prefix):
+    model = build_model("tiny")
+    sd = encoder_state(model)
+    path = tmp_path / "encoder.pth"
+    torch.save({prefix + k: v for k, v in sd.items()}, path)  # a bare state dict, as the DINOv2 hub files
+    report = load_encoder_file(model, path)
+    assert not report.missing and torch.equal(model.encoder.cls_token, sd["cls_token"])
+
+
+def test_an_unknown_prefix_is_one_error(tmp_path):
+    model = build_model("tiny")
+    path = tmp_path / "wrapped.pth"
+    torch.save({"model": {"net." + k: v for k, v in decoder_state(model).items()}}, path)
+    with pytest.raises(WeightsError, match=r"wrapped\.pth: 'dec_blocks\.' sits under an unknown prefix 'net\.'"):
+        load_decoder_file(model, path)
+    torch.save({"model": {"net." + k: v for k, v in encoder_state(model).items()}}, path)
+    with pytest.raises(WeightsError, match=r"wrapped\.pth: .*unknown prefix 'net\.'"):
+        load_encoder_file(model, path)
+
+
+class RunsACommand:
+    """Pickles as a call of ``os.system``: what a malicious checkpoint carries."""
+
+    def __init__(self, marker: pathlib.Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (os.system, (f"touch {self.marker}",))
+
+
+def test_a_payload_next_to_the_model_is_refused(tmp_path):
+    sd = decoder_state(build_model("tiny"))
+    marker = tmp_path / "ran"
+    path = tmp_path / "MASt3R_evil.pth"
+    torch.save({"model": sd, "args": argparse.Namespace(model=METRIC_TEXT), "payload": RunsACommand(marker)}, path)
+    with pytest.raises(WeightsError, match=r"MASt3R_evil\.pth: refused: .*global \w+\.system") as err:
+        read_weights_file(path)
+    assert "weights_only=False" not in str(err.value)  # no advice to unpickle it anyway
+    with pytest.raises(WeightsError, match="MASt3R_evil.pth"):
+        load_decoder_file(build_model("tiny"), path)
+    assert not marker.exists()
+    # inside args, too
+    torch.save({"model": sd, "args": argparse.Namespace(hook=RunsACommand(marker))}, path)
+    with pytest.raises(WeightsError, match=r"refused"):
+        read_weights_file(path)
+    assert not marker.exists()
+
+
+def test_any_other_global_is_refused(tmp_path):
+    path = tmp_path / "with_path.pth"
+    torch.save({"model": {"a": torch.zeros(2)}, "args": argparse.Namespace(output_dir=pathlib.PurePosixPath("/x"))}, path)
+    with pytest.raises(WeightsError, match=r"with_path\.pth: refused: .*pathlib\.PurePosixPath"):
+        read_weights_file(path)
+
+
+def test_namespace_is_allowed_only_while_reading(tmp_path):
+    path = tmp_path / "ok.pth"
+    torch.save({"model": {"a": torch.zeros(2)}, "args": argparse.Namespace(model="X()")}, path)
+    assert set(read_state_dict(path)) == {"a"}
+    with pytest.raises(pickle.UnpicklingError):
+        torch.load(path, weights_only=True)
+
+
+@pytest.mark.parametrize("content", [{"model": {}}, {"args": argparse.Namespace()}, [torch.zeros(1)]])
+def test_no_tensors_is_one_error(tmp_path, content):
+    path = tmp_path / "empty.pth"
+    torch.save(content, path)
+    with pytest.raises(WeightsError, match=r"empty\.pth: holds no state dict of tensors"):
+        read_weights_file(path)
