@@ -11,8 +11,9 @@ ours                                      published
                                           ``patch_embed.proj.*``, ``blocks.{i}.{norm1,attn.qkv,attn.proj,
                                           ls1.gamma,norm2,mlp.fc1,mlp.fc2,ls2.gamma}.*``, ``norm.*``);
                                           a DUNE encoder is the same ViT: its keys after the wrapper
-                                          prefix (``module.``, ``encoder.``, ``backbone.``, ``teacher.``,
-                                          ``student.`` ... stripped); chunked ``blocks.{c}.{i}.`` keys
+                                          prefix (``module.``, ``_orig_mod.``, ``model.``, ``encoder.``,
+                                          ``backbone.``, ``teacher.``, ``student.``, ``image_encoder.``
+                                          stripped); chunked ``blocks.{c}.{i}.`` keys
                                           (``block_chunks > 0``) are flattened to ``blocks.{i}.``
 ``decoder_embed.*``                       MASt3R ``decoder_embed.*`` (loads only when the encoder
                                           widths agree: MASt3R's ViT-L gives 768 x 1024, our ViT-B 768 x 768)
@@ -21,6 +22,8 @@ ours                                      published
                                           ``cross_attn.proj{q,k,v}``, ``cross_attn.proj``, ``norm2``,
                                           ``norm3``, ``norm_y``, ``mlp.fc1``, ``mlp.fc2``)
 ``dec_norm.*``                            MASt3R ``dec_norm.*``
+(the decoder rows)                        the same names under ``module.``, ``_orig_mod.``, ``model.``
+                                          or ``mast3r.`` (DUNE+MASt3R's ``AsymmetricMASt3RWithDUNEBackbone``)
 ``downstream_head{1,2}.head_local_features.*``  MASt3R ``downstream_head{1,2}.head_local_features.*``
                                           (shapes agree only for the same encoder width and patch)
 ``downstream_head{1,2}.proj.*``           DUSt3R linear head ``downstream_head{1,2}.proj.*``
