@@ -134,9 +134,12 @@ def read_weights_file(path: str | Path) -> WeightsFile:
     except pickle.UnpicklingError as exc:
         name = _refused_global(exc)
         if name is not None:
-            raise WeightsError(f"{path}: refused: loading it would call the Python global {name}; only tensors, "
+            raise WeightsError(f"{path}: refused: loading it needs the Python global {name}; only tensors, "
                                "plain containers and argparse.Namespace are allowed") from None
-        raise WeightsError(f"{path}: not a readable weights file (UnpicklingError: {exc})") from exc
+        # torch's text advises weights_only=False: keep only the lines that say what is wrong
+        lines = [t.strip() for t in str(exc).splitlines() if t.strip() and "weights_only" not in t
+                 and "documentation" not in t and "trust" not in t]
+        raise WeightsError(f"{path}: refused, not a plain weights file ({' '.join(lines) or 'UnpicklingError'})") from None
     except Exception as exc:  # torch raises many types for bad bytes
         raise WeightsError(f"{path}: not a readable weights file ({type(exc).__name__}: {exc})") from exc
     state, args, model_text = data, {}, None
