@@ -221,3 +221,17 @@ def test_no_tensors_is_one_error(tmp_path, content):
     torch.save(content, path)
     with pytest.raises(WeightsError, match=r"empty\.pth: holds no state dict of tensors"):
         read_weights_file(path)
+
+
+def test_the_training_setup_loads_a_published_decoder_file_with_its_mode(tmp_path):
+    """What `hamtrain fit` runs with `model.decoder_weights`: the file's args reach the model."""
+    from training.config import build_config
+    from training.engine.trainer import build_training_model
+
+    path = tmp_path / "MASt3R_metric.pth"
+    torch.save({"model": decoder_state(build_model("tiny")), "args": argparse.Namespace(model=METRIC_TEXT)}, path)
+    said = []
+    setup = build_config(None, {"model": {"decoder_weights": str(path)}}).model
+    model = build_training_model(setup, seed=0, say=said.append)
+    assert model.config.desc_conf_mode == "exp"
+    assert any(line.startswith("MASt3R weights:") for line in said)

@@ -24,11 +24,7 @@ from training.engine.distributed import DistInfo, all_reduce_max, all_reduce_mea
 from training.engine.optim import build_optimizer
 from training.losses.total import HAMSt3RLoss
 from training.model.hamst3r import HAMSt3R, build_model
-from training.model.weights import (
-    load_encoder_weights,
-    load_mast3r_weights,
-    read_state_dict,
-)
+from training.model.weights import load_decoder_file, load_encoder_file
 
 Batch = tuple[dict[str, Any], dict[str, Any]]
 """``(view1, view2)``: two collated view dicts (``img`` B x 3 x H x W, ...; :mod:`training.data.views`)."""
@@ -109,11 +105,11 @@ def build_training_model(setup: ModelSetup, *, seed: int, say: Callable[[str], N
     """The model ``setup`` describes, initialised from ``seed``, pretrained weights loaded."""
     model = build_model(setup.model_config(), seed=seed)
     if setup.encoder_weights:
-        rep = load_encoder_weights(model, read_state_dict(setup.encoder_weights))
-        say(f"encoder weights: {len(rep.loaded)} tensors loaded, {len(rep.skipped)} skipped, {len(rep.missing)} missing")
+        rep = load_encoder_file(model, setup.encoder_weights)
+        say(f"encoder weights: {rep.summary()}")
     if setup.decoder_weights:
-        rep = load_mast3r_weights(model, read_state_dict(setup.decoder_weights))
-        say(f"MASt3R weights: {len(rep.loaded)} tensors loaded, {len(rep.skipped)} skipped")
+        rep = load_decoder_file(model, setup.decoder_weights)
+        say(f"MASt3R weights: {rep.summary()}")
     return model
 
 
