@@ -24,7 +24,8 @@ from datagen.dataset.shards import encode_scene, shard_name
 from training.cli import main, parse_args
 from training.data import PairStream, SourceSpec, StreamConfig
 from training.data.pairs import RecordError, covisibility
-from training.data.stream import WARN_FIRST, BoundedSkips, UnreadableData
+from training.data.sources import WARN_FIRST
+from training.data.stream import BoundedSkips, UnreadableData
 from training.engine import CheckpointError, Trainer, load_checkpoint, load_model
 from training.engine.loop import _previous_heldout_init
 from training.engine.sinks import JsonlSink, ProgressSink, run_progress

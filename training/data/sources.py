@@ -36,18 +36,31 @@ SceneItem = tuple[str, dict[str, Any], Callable[[int], RawView]]
 CAMERA_KEYS = ("K", "cam2world")  # what the loader reads of a view record besides its maps
 
 
+WARN_FIRST = 5  # skip warnings shown one by one; after them only at each doubling of the count
+
+
 class SkipCounter:
-    """Counts skipped (corrupt) samples of one reader; keeps the first 20 messages."""
+    """Counts skipped (corrupt) samples of one reader; keeps the first 20 messages. Its
+    warnings are rate-limited: the first :data:`WARN_FIRST` skips, then the 2^k-th ones (so a
+    long run of bad samples costs a few lines, not one per sample)."""
 
     def __init__(self) -> None:
         self.count = 0
         self.messages: list[str] = []
 
     def skip(self, what: str) -> None:
+        self.record(what)
+        self.warn(what)
+
+    def record(self, what: str) -> None:
         self.count += 1
         if len(self.messages) < 20:
             self.messages.append(what)
-        warnings.warn(f"skipping sample: {what}", RuntimeWarning, stacklevel=2)
+
+    def warn(self, what: str) -> None:
+        if self.count <= WARN_FIRST or self.count & (self.count - 1) == 0:
+            more = "" if self.count <= WARN_FIRST else f" ({self.count} skipped so far; shown at each doubling)"
+            warnings.warn(f"skipping sample: {what}{more}", RuntimeWarning, stacklevel=3)
 
 
 def _split(items: list, reader: int, readers: int) -> tuple[list, int, int]:

@@ -26,7 +26,6 @@ batches an uninterrupted run would have seen.
 
 from __future__ import annotations
 
-import warnings
 from collections import Counter
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -87,14 +86,12 @@ class UnreadableData(ShardFormatError):
     sources, the count and the last error."""
 
 
-WARN_FIRST = 5  # skip warnings shown one by one; after them only at each doubling of the count
 
 
 class BoundedSkips(SkipCounter):
     """A reader's :class:`~training.data.sources.SkipCounter` that stops data which keeps
     failing: :meth:`skip` raises :class:`UnreadableData` at the ``limit``-th failure since the
-    last :meth:`succeeded`. Its warnings are rate-limited: the first :data:`WARN_FIRST` skips,
-    then the 2^k-th ones (so a long run of bad samples costs a few lines, not one per sample)."""
+    last :meth:`succeeded`; its warnings are rate-limited as the counter's."""
 
     def __init__(self, limit: int, where: str) -> None:
         super().__init__()
@@ -102,18 +99,14 @@ class BoundedSkips(SkipCounter):
         self.in_a_row = 0
 
     def skip(self, what: str) -> None:
-        self.count += 1
+        self.record(what)
         self.in_a_row += 1
-        if len(self.messages) < 20:
-            self.messages.append(what)
         if self.in_a_row >= self.limit:
             raise UnreadableData(
                 f"{self.where}: {self.in_a_row} samples in a row could not be read ({self.count} skipped in "
                 f"all); the last: {what}. Check the data with `hamgen validate`; data.max_failures sets the bound"
             ) from None
-        if self.count <= WARN_FIRST or self.count & (self.count - 1) == 0:
-            more = "" if self.count <= WARN_FIRST else f" ({self.count} skipped so far; shown at each doubling)"
-            warnings.warn(f"skipping sample: {what}{more}", RuntimeWarning, stacklevel=2)
+        self.warn(what)
 
     def succeeded(self) -> None:
         """A pair was made: the run of failures is over."""
