@@ -135,18 +135,29 @@ def sha256_file(path: str | Path) -> str:
     return h.hexdigest()
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+@contextlib.contextmanager
+def atomic_open(path: str | Path, mode: str = "wb", **kwargs: Any) -> Iterator[Any]:
+    """A file to write ``path`` through: a unique temporary file in its folder, synced and
+    renamed into place when the block ends, removed if it raises (a full disk is a
+    :class:`DiskFullError` naming ``path``). ``mode`` ``"wb"`` or ``"w"`` (``kwargs`` go to
+    :func:`os.fdopen`, e.g. ``encoding``)."""
     path = Path(path)
     fd, tmp = create_temp(path)
     try:
-        with naming_full_disk(path), os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
+        with naming_full_disk(path):
+            with os.fdopen(fd, mode, **kwargs) as f:
+                yield f
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+    with atomic_open(path) as f:
+        f.write(data)
 
 
 def atomic_write_json(path: str | Path, obj: Any) -> None:

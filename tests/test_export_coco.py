@@ -262,7 +262,7 @@ def test_a_bad_record_is_one_error_naming_the_scene(tmp_path, capsys, spoil, mes
     dataset = write_scenes(tmp_path / "ds", [[scene]])
     assert main(["export-coco", str(dataset), "--out", str(tmp_path / "out"), "--no-progress"]) == 2
     assert re.search(message, capsys.readouterr().err)
-    assert not (tmp_path / "escape.png").exists() and not list(tmp_path.rglob("*.json.tmp"))
+    assert not (tmp_path / "escape.png").exists() and not list(tmp_path.rglob("*.json*.tmp"))
 
 
 def test_a_scene_twice_is_refused(tmp_path, capsys):

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 import re
 import shutil
 import sys
@@ -27,7 +26,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from datagen.atomic import atomic_write_bytes
+from datagen.atomic import atomic_open, atomic_write_bytes
 from datagen.dataset.format import (
     DP_CHANNELS,
     FORMAT,
@@ -356,16 +355,13 @@ class _Exporter:
         self.annotation_list.add(annotation)
 
     def finish(self, header: dict[str, Any]) -> None:
-        path = self.summary.annotations_path
-        tmp = path.with_name(path.name + ".tmp")
         head = json.dumps(header, separators=(",", ":"))
-        with open(tmp, "w", encoding="utf-8") as out:
+        with atomic_open(self.summary.annotations_path, "w", encoding="utf-8") as out:
             out.write(head[:-1] + ',"images":')
             self.image_list.copy_to(out)
             out.write(',"annotations":')
             self.annotation_list.copy_to(out)
             out.write("}\n")
-        os.replace(tmp, path)
 
     def close(self) -> None:
         self.image_list.close()
