@@ -67,6 +67,11 @@ class StaticMesh:
     materials: list[Material]
     face_material: np.ndarray | None = None
     collides: bool = True
+    # Repeated objects (clutter): meshes with the same non-empty ``prototype`` have the same
+    # local geometry, and ``vertices`` = local @ local_to_world[:3, :3].T + local_to_world[:3, 3];
+    # the Blender backend builds one mesh datablock per prototype and links it (instances).
+    prototype: str = ""
+    local_to_world: np.ndarray | None = None  # (4, 4), set with ``prototype``
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         v = np.asarray(self.vertices, dtype=float)
@@ -159,6 +164,10 @@ class RoomSpec:
     world_strength: float = 1.0
     sky: dict[str, float] | None = None  # sun/sky parameters seen through windows, if any
     meta: dict[str, Any] = dataclasses.field(default_factory=dict)
+    # One record per placed object (furniture, decor, clutter; not the shell):
+    # {"category": str, "support": "floor" | "wall" | "ceiling" | <index into instances>,
+    #  "size_m": [x, y, z]}
+    instances: list[dict[str, Any]] = dataclasses.field(default_factory=list)
 
     def contains(self, xy: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """(N,) bool: points (N, 2) inside the outline and at least ``margin`` from its edges."""
@@ -182,6 +191,7 @@ class RoomSpec:
             "lights": [light.to_json() for light in self.lights],
             "seats": [seat.to_json() for seat in self.seats],
             "free_floor": self.free_floor.to_json(),
+            "instances": list(self.instances),
             **self.meta,
         }
 
@@ -241,6 +251,12 @@ class PersonSpec:
     hair: str = ""  # hair style ("short", "long", "ponytail", "bun", "bald")
     seat: dict[str, Any] | None = None  # the Seat.to_json() a sitting person sits on
     body: dict[str, Any] = dataclasses.field(default_factory=dict)  # age group, years, stature, skin
+    accessories: list[str] = dataclasses.field(default_factory=list)  # "glasses", "hat", ...
+    hand_pose: str = ""  # finger pose of both hands ("relaxed", "fist", ...), "" = Anny's rest
+    expression: dict[str, Any] = dataclasses.field(default_factory=dict)  # face-unit weights
+    activity: str = ""  # "standing", "walking", "sitting", "lying", "leaning", ...
+    # Touches: {"with": person id (int) or object name (str), "part": body part}
+    contacts: list[dict[str, Any]] = dataclasses.field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
         out = {
@@ -253,7 +269,9 @@ class PersonSpec:
         }
         if self.pose:
             out.update(pose=self.pose, clothing=list(self.clothing), hair=self.hair,
-                       seat=self.seat, body=self.body)
+                       seat=self.seat, body=self.body, accessories=list(self.accessories),
+                       hand_pose=self.hand_pose, expression=dict(self.expression),
+                       activity=self.activity, contacts=list(self.contacts))
         return out
 
 
