@@ -17,7 +17,7 @@ import numpy as np
 # The shader families a Material can ask for: the one catalogue of material kinds. The Blender
 # backend builds exactly these (datagen/blender/materials.py; tests/test_rooms_catalogue.py checks).
 MATERIAL_KINDS = ("plaster", "wood", "tiles", "carpet", "fabric", "metal", "glass", "marble",
-                  "plastic", "skin", "emission")
+                  "plastic", "skin", "emission", "leather", "ceramic", "paper", "foliage")
 
 
 @dataclasses.dataclass

@@ -122,7 +122,10 @@ def _noise(tree, coords, scale_m: float, detail: float = 4.0, roughness: float =
 
 def _mix_color(tree, fac, a, b):
     mix = _n(tree, "ShaderNodeMix", data_type="RGBA")
-    _link(tree, fac, mix.inputs["Factor"])
+    if isinstance(fac, (int, float)):
+        mix.inputs["Factor"].default_value = float(fac)
+    else:
+        _link(tree, fac, mix.inputs["Factor"])
     for socket, c in ((mix.inputs["A"], a), (mix.inputs["B"], b)):
         if isinstance(c, (tuple, list)):
             socket.default_value = _rgba(c)
@@ -404,6 +407,134 @@ def _emission(tree, bsdf, spec: Material) -> None:
         bsdf.inputs["Emission Color"].default_value = _rgba(spec.base_color)
 
 
+def _leather(tree, bsdf, spec: Material) -> None:
+    """Pebbled hide: Voronoi cells of ``noise_scale_m`` as a bump, darker creases, a faint coat."""
+    _base(bsdf, spec)
+    coords = _object_coords(tree)
+    cells = _n(tree, "ShaderNodeTexVoronoi", feature="DISTANCE_TO_EDGE")
+    cells.inputs["Scale"].default_value = 1.0 / max(spec.noise_scale_m, 1e-4)
+    _link(tree, coords, cells.inputs["Vector"])
+    crease = _ramp(tree, cells.outputs["Distance"], [(0.0, 1.0), (0.12, 0.0), (1.0, 0.0)])
+    wear = _noise(tree, coords, spec.noise_scale_m * 40, 3.0)
+    colour = _mix_color(tree, wear.outputs["Fac"], spec.base_color, spec.noise_color)
+    colour = _mix_color(tree, crease, colour, [c * 0.6 for c in spec.base_color])
+    _link(tree, colour, bsdf.inputs["Base Color"])
+    bsdf.inputs["Coat Weight"].default_value = 0.15
+    _bump(tree, bsdf, cells.outputs["Distance"], 0.35, 0.001)
+
+
+def _ceramic(tree, bsdf, spec: Material) -> None:
+    """Glazed earthenware: a clear coat over a faintly mottled glaze."""
+    _base(bsdf, spec)
+    tex = _noise(tree, _object_coords(tree), spec.noise_scale_m, 3.0)
+    _link(tree, _mix_color(tree, tex.outputs["Fac"], spec.base_color, spec.noise_color),
+          bsdf.inputs["Base Color"])
+    bsdf.inputs["Coat Weight"].default_value = spec.params.get("glaze", 0.7)
+    bsdf.inputs["Coat Roughness"].default_value = 0.05
+
+
+def _band_index(tree, coord, width: float):
+    """floor(coord / width): an integer per band, for per-band random colours."""
+    div = _n(tree, "ShaderNodeMath", operation="DIVIDE")
+    _link(tree, coord, div.inputs[0])
+    div.inputs[1].default_value = max(width, 1e-4)
+    floor = _n(tree, "ShaderNodeMath", operation="FLOOR")
+    _link(tree, div.outputs[0], floor.inputs[0])
+    return floor.outputs[0]
+
+
+def _random_colour(tree, index, seed: float):
+    """A random colour per integer ``index`` (a White Noise texture of (index, seed))."""
+    vec = _n(tree, "ShaderNodeCombineXYZ")
+    _link(tree, index, vec.inputs["X"])
+    vec.inputs["Y"].default_value = seed
+    white = _n(tree, "ShaderNodeTexWhiteNoise", noise_dimensions="3D")
+    _link(tree, vec.outputs[0], white.inputs["Vector"])
+    return white.outputs["Color"], white.outputs["Value"]
+
+
+def _band(tree, coord, lo: float, hi: float, period: float):
+    """1 where frac(coord / period) is in [lo, hi), else 0."""
+    div = _n(tree, "ShaderNodeMath", operation="DIVIDE")
+    _link(tree, coord, div.inputs[0])
+    div.inputs[1].default_value = max(period, 1e-4)
+    frac = _n(tree, "ShaderNodeMath", operation="FRACT")
+    _link(tree, div.outputs[0], frac.inputs[0])
+    above = _n(tree, "ShaderNodeMath", operation="GREATER_THAN")
+    _link(tree, frac.outputs[0], above.inputs[0])
+    above.inputs[1].default_value = lo
+    below = _n(tree, "ShaderNodeMath", operation="LESS_THAN")
+    _link(tree, frac.outputs[0], below.inputs[0])
+    below.inputs[1].default_value = hi
+    both = _n(tree, "ShaderNodeMath", operation="MULTIPLY")
+    _link(tree, above.outputs[0], both.inputs[0])
+    _link(tree, below.outputs[0], both.inputs[1])
+    return both.outputs[0]
+
+
+def _paper(tree, bsdf, spec: Material) -> None:
+    """Paper and card. Pattern "spines": a row of book spines ``noise_scale_m`` wide along the
+    planar u axis, each a random colour pulled toward ``base_color``, with a light label band
+    (``noise_color``) across each at ``params["label_height_m"]``; "print": a printed label
+    (a coloured block and lines of text-like marks on ``base_color`` paper); else plain paper."""
+    _base(bsdf, spec)
+    planar = _planar_coords(tree)
+    uv = _n(tree, "ShaderNodeSeparateXYZ")
+    _link(tree, planar, uv.inputs[0])
+    fibre = _noise(tree, _object_coords(tree), 0.002, 2.0)
+    if spec.pattern == "spines":
+        index = _band_index(tree, uv.outputs["X"], spec.noise_scale_m)
+        random_rgb, _ = _random_colour(tree, index, spec.params.get("seed", 0.0))
+        colour = _mix_color(tree, spec.params.get("uniformity", 0.45), random_rgb, spec.base_color)
+        label_h = spec.params.get("label_height_m", 0.04)
+        label = _band(tree, uv.outputs["Y"], 0.0, label_h / 0.3, 0.3)
+        colour = _mix_color(tree, label, colour, spec.noise_color)
+        gap = _band(tree, uv.outputs["X"], 0.0, 0.06, spec.noise_scale_m)
+        colour = _mix_color(tree, gap, colour, [c * 0.3 for c in spec.base_color])
+        _bump(tree, bsdf, gap, 0.3)
+    elif spec.pattern == "print":
+        size = spec.noise_scale_m
+        text = _band(tree, uv.outputs["Y"], 0.0, 0.45, size * 0.08)
+        words = _noise(tree, planar, size * 0.05, 1.0)
+        marks = _n(tree, "ShaderNodeMath", operation="MULTIPLY")
+        _link(tree, text, marks.inputs[0])
+        gt = _n(tree, "ShaderNodeMath", operation="GREATER_THAN")
+        _link(tree, words.outputs["Fac"], gt.inputs[0])
+        gt.inputs[1].default_value = 0.48
+        _link(tree, gt.outputs[0], marks.inputs[1])
+        block = _band(tree, uv.outputs["Y"], 0.0, 0.4, size)
+        colour = _mix_color(tree, block, spec.base_color, spec.noise_color)
+        colour = _mix_color(tree, marks.outputs[0], colour, [c * 0.15 for c in spec.base_color])
+    else:
+        colour = _mix_color(tree, fibre.outputs["Fac"], spec.base_color, spec.noise_color)
+    _link(tree, colour, bsdf.inputs["Base Color"])
+
+
+def _foliage(tree, bsdf, spec: Material) -> None:
+    """Leaves: green with lighter veins every ``noise_scale_m``, a little waxy sheen, and part
+    Translucent BSDF so back-lit leaves glow."""
+    _base(bsdf, spec)
+    coords = _object_coords(tree)
+    veins = _n(tree, "ShaderNodeTexWave", wave_type="BANDS", bands_direction="DIAGONAL")
+    veins.inputs["Scale"].default_value = 1.0 / max(spec.noise_scale_m, 1e-3)
+    veins.inputs["Distortion"].default_value = 2.0
+    _link(tree, coords, veins.inputs["Vector"])
+    vein = _ramp(tree, veins.outputs["Fac"], [(0.0, 1.0), (0.08, 0.0), (1.0, 0.0)])
+    mottle = _noise(tree, coords, spec.noise_scale_m * 2, 3.0)
+    colour = _mix_color(tree, mottle.outputs["Fac"], spec.base_color, [c * 0.75 for c in spec.base_color])
+    colour = _mix_color(tree, vein, colour, spec.noise_color)
+    _link(tree, colour, bsdf.inputs["Base Color"])
+    bsdf.inputs["Coat Weight"].default_value = 0.2
+    translucent = _n(tree, "ShaderNodeBsdfTranslucent")
+    _link(tree, colour, translucent.inputs["Color"])
+    mix = _n(tree, "ShaderNodeMixShader")
+    mix.inputs["Fac"].default_value = spec.params.get("translucency", 0.3)
+    _link(tree, bsdf.outputs[0], mix.inputs[1])
+    _link(tree, translucent.outputs[0], mix.inputs[2])
+    _link(tree, mix.outputs[0], tree.nodes["Material Output"].inputs["Surface"])
+
+
 _BUILDERS = {"plaster": _plaster, "wood": _wood, "tiles": _tiles, "carpet": _carpet,
              "fabric": _fabric, "metal": _metal, "glass": _glass, "marble": _marble,
-             "plastic": _plastic, "skin": _skin, "emission": _emission}
+             "plastic": _plastic, "skin": _skin, "emission": _emission, "leather": _leather,
+             "ceramic": _ceramic, "paper": _paper, "foliage": _foliage}
