@@ -31,6 +31,36 @@ def masked_mean_per_sample(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     return s / m.sum(1).clamp(min=1)
 
 
+def view_sums(x: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per-sample sum of ``x`` (B x ...) over ``mask`` (same shape) and the count of masked
+    elements: ``(sum B, count B)``, the two halves of a mean that can be taken per sample or
+    pooled over the batch (:func:`reduce_parts`)."""
+    m = mask.flatten(1)
+    s = torch.where(m, x.flatten(1), torch.zeros_like(x.flatten(1))).sum(1)
+    return s, m.sum(1).to(s.dtype)
+
+
+REDUCTIONS = ("per_sample", "pooled")
+
+
+def reduce_parts(sums: torch.Tensor, counts: torch.Tensor, mode: str,
+                 flags: torch.Tensor | None = None) -> torch.Tensor:
+    """Means of a term made of ``G`` groups (e.g. the two views), from per-sample ``sums`` and
+    ``counts`` (G x B each).
+
+    - ``per_sample``: B, the sum over the groups of each sample's own mean (0 where a sample has
+      no element in a group);
+    - ``pooled``: a scalar, the sum over the groups of the mean over every element of the
+      samples with ``flags`` (B, default all): the references' ``mean()`` over all valid pixels
+      or matches of the batch."""
+    if mode == "per_sample":
+        return (sums / counts.clamp(min=1)).sum(0)
+    if mode != "pooled":
+        raise ValueError(f"unknown reduction {mode!r} ({', '.join(REDUCTIONS)})")
+    f = torch.ones(sums.shape[1], device=sums.device) if flags is None else flags.to(sums.device, sums.dtype)
+    return ((sums * f).sum(1) / (counts * f).sum(1).clamp(min=1)).sum()
+
+
 def sample_flags(view: dict, key: str, batch: int, device) -> torch.Tensor:
     """The per-sample supervision flag ``view["supervise"][key]`` as a B float tensor (all ones
     when the batch carries no flags)."""
