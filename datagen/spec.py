@@ -223,7 +223,9 @@ class MeshPart:
     ``uv`` (F, 3, 2) per face corner, ``part`` (F,) DensePose part index 1..24.
     """
 
-    role: str  # "body", "garment" or "hair"; only "body" is seen by the body pass
+    # "body", "garment", "hair", "facial_hair" (brows) or "accessory" (hats, glasses); only
+    # "body" is seen by the body pass.
+    role: str
     vertices: np.ndarray
     faces: np.ndarray
     template: np.ndarray | None = None
@@ -231,6 +233,22 @@ class MeshPart:
     part: np.ndarray | None = None
     material: Material | None = None  # None: the person's skin (body) or a plain fabric
     name: str = ""  # e.g. "tshirt", "ponytail"
+    # Hair strands: the last ``strand_count * curve_points`` vertices are ``strand_count``
+    # strands of ``curve_points`` points each, root first, that no face uses; rendered as curves
+    # whose radius runs along ``curve_radius`` (curve_points,) metres from root to tip.
+    strand_count: int = 0
+    curve_points: int = 0
+    curve_radius: np.ndarray | None = None
+
+    def strands(self) -> np.ndarray:
+        """(strand_count, curve_points, 3) strand points, root first."""
+        n = self.strand_count * self.curve_points
+        return self.vertices[len(self.vertices) - n:].reshape(self.strand_count,
+                                                              self.curve_points, 3)
+
+    def surface_vertex_count(self) -> int:
+        """How many vertices (the first ones) belong to the faces, not to strands."""
+        return len(self.vertices) - self.strand_count * self.curve_points
 
 
 @dataclasses.dataclass
@@ -248,7 +266,9 @@ class PersonSpec:
     # SMPL-layout local joint rotations it was retargeted from (axis-angle, (22 or 52, 3)).
     pose: dict[str, Any] = dataclasses.field(default_factory=dict)
     clothing: list[str] = dataclasses.field(default_factory=list)  # garment names
-    hair: str = ""  # hair style ("short", "long", "ponytail", "bun", "bald")
+    hair: str = ""  # hair style (datagen.people.hair.HAIR_STYLES)
+    # The scene JSON's hair record besides the style: colour, length_m, volume_m, ...
+    hair_look: dict[str, Any] = dataclasses.field(default_factory=dict)
     seat: dict[str, Any] | None = None  # the Seat.to_json() a sitting person sits on
     body: dict[str, Any] = dataclasses.field(default_factory=dict)  # age group, years, stature, skin
     accessories: list[str] = dataclasses.field(default_factory=list)  # "glasses", "hat", ...
@@ -268,7 +288,8 @@ class PersonSpec:
             "joints3d": np.asarray(self.joints3d, dtype=float).round(6).tolist(),
         }
         if self.pose:
-            out.update(pose=self.pose, clothing=list(self.clothing), hair=self.hair,
+            out.update(pose=self.pose, clothing=list(self.clothing),
+                       hair={"style": self.hair, **self.hair_look},
                        seat=self.seat, body=self.body, accessories=list(self.accessories),
                        hand_pose=self.hand_pose, expression=dict(self.expression),
                        activity=self.activity, contacts=list(self.contacts))
