@@ -10,10 +10,12 @@ building, a ``key()`` shared by identical parameters (one prototype, linked dupl
 
 from __future__ import annotations
 
-from datagen.rooms.clutter import books, tableware
+from datagen.rooms.clutter import books, decor, electronics, kitchen, misc, plants, tableware, textiles
 from datagen.rooms.clutter.base import SUPPORTS, ClutterKind, ClutterParams, kind
 
 _KITCHEN_DINING = "kitchen dining studio living"
+_HOME = "living bedroom office studio hall dining"
+_TOPS = "table desk shelf nightstand storage_top"
 
 _KINDS = (
     # tableware
@@ -32,6 +34,54 @@ _KINDS = (
     kind("book_stack", "table desk nightstand shelf storage_top floor", None, books.sample_book_stack),
     kind("magazines", "table nightstand shelf storage_top sofa", "living bedroom office studio hall",
          books.sample_magazines),
+    # electronics
+    kind("laptop", "desk table sofa bed", "living bedroom office studio dining", electronics.sample_laptop),
+    kind("monitor", "desk", "office bedroom studio", electronics.sample_monitor),
+    kind("speakers", "shelf storage_top desk", "living office bedroom studio", electronics.sample_speakers),
+    kind("phone", "table desk nightstand counter sofa bed storage_top", None, electronics.sample_phone),
+    kind("remote", "table sofa storage_top nightstand", "living bedroom studio", electronics.sample_remote),
+    kind("desk_lamp", "desk nightstand", "office bedroom studio living", electronics.sample_desk_lamp),
+    # kitchen
+    kind("kettle", "counter", "kitchen studio", kitchen.sample_kettle),
+    kind("toaster", "counter", "kitchen studio", kitchen.sample_toaster),
+    kind("jars", "counter shelf", "kitchen studio dining", kitchen.sample_jars),
+    kind("fruit_bowl", "table counter storage_top", "kitchen dining studio living", kitchen.sample_fruit_bowl),
+    kind("cutting_board", "counter", "kitchen studio", kitchen.sample_cutting_board),
+    kind("oil_bottles", "counter shelf", "kitchen studio", kitchen.sample_oil_bottles),
+    # bedroom and bathroom textiles
+    kind("pillow", "bed sofa chair", "living bedroom studio hall", textiles.sample_pillow),
+    kind("folded_blanket", "bed sofa storage_top shelf", "living bedroom studio", textiles.sample_folded_blanket),
+    kind("throw", "sofa bed", "living bedroom studio", textiles.sample_throw),
+    kind("towels_folded", "shelf storage_top bed", "bedroom gym", textiles.sample_towels_folded),
+    kind("towel_hanging", "wall", "kitchen bedroom gym", textiles.sample_towel_hanging),
+    kind("clothes_draped", "chair", "bedroom office living studio", textiles.sample_clothes_draped),
+    kind("toiletries", "storage_top shelf nightstand", "bedroom gym", textiles.sample_toiletries),
+    # decor
+    kind("vase", _TOPS + " counter", None, decor.sample_vase),
+    kind("candles", "table shelf storage_top nightstand", "living bedroom dining studio hall", decor.sample_candles),
+    kind("picture_frame", "shelf storage_top nightstand desk", _HOME, decor.sample_picture_frame),
+    kind("table_clock", "shelf storage_top nightstand desk", _HOME, decor.sample_table_clock),
+    kind("wall_clock", "wall", None, decor.sample_wall_clock),
+    kind("sculpture", "shelf storage_top table", "living hall office studio dining", decor.sample_sculpture),
+    kind("figurine", "shelf storage_top nightstand desk", _HOME, decor.sample_figurine),
+    kind("tray", "table storage_top counter bed", "living dining kitchen bedroom studio", decor.sample_tray),
+    # plants
+    kind("succulent", _TOPS + " counter", None, plants.sample_succulent),
+    kind("potted_plant", "table shelf storage_top counter desk", None, plants.sample_potted_plant),
+    kind("snake_plant", "floor storage_top", None, plants.sample_snake_plant),
+    kind("floor_plant", "floor", None, plants.sample_floor_plant),
+    # boxes and bins
+    kind("storage_box", "shelf storage_top floor", _HOME + " gym", misc.sample_storage_box),
+    kind("basket", "shelf storage_top floor", "living bedroom kitchen studio hall", misc.sample_basket),
+    kind("waste_bin", "floor", None, misc.sample_waste_bin),
+    # toys
+    kind("toy_blocks", "floor table shelf", "living bedroom studio", misc.sample_toy_blocks),
+    kind("ball", "floor", "living bedroom studio gym hall", misc.sample_ball),
+    kind("teddy_bear", "bed shelf sofa floor chair", "bedroom living studio", misc.sample_teddy_bear),
+    # shoes and bags
+    kind("shoes", "floor", "hall living bedroom studio", misc.sample_shoes),
+    kind("backpack", "floor chair", "hall bedroom office living studio gym", misc.sample_backpack),
+    kind("handbag", "floor table chair storage_top sofa", "hall bedroom living studio dining", misc.sample_handbag),
 )
 
 CLUTTER: dict[str, ClutterKind] = {k.name: k for k in _KINDS}
