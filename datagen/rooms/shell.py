@@ -15,6 +15,13 @@ from datagen.spec import Material, StaticMesh
 FRAME_WIDTH = 0.06
 FRAME_PROUD = 0.015  # how far door casings stand out of the wall face
 GROUND_HALF_SIZE = 80.0
+# No two surfaces of the shell may be coplanar where they overlap: a ray would hit either, so
+# they flicker in the beauty render and a depth or ID pass can report either. Parts that meet
+# therefore reach into each other: walls into the ceiling and subfloor slabs, window frames
+# into their reveals, panes into their frames (tests/test_shell_geometry.py checks).
+EMBED = 0.01
+CEILING_SLAB = 0.06
+SUBFLOOR_TOP = -0.002
 
 
 @dataclasses.dataclass
@@ -87,7 +94,13 @@ def _wall_run_mesh(plan: Plan, k: int, run: WallRun, mats: ShellMaterials) -> St
             continue
         mid = (a + b) / 2
         inside = [op for op in ops if op.u - op.width / 2 - 1e-9 <= mid <= op.u + op.width / 2 + 1e-9]
-        spans = [(0.0, h)] if not inside else [(0.0, inside[0].z0), (inside[0].z1, h)]
+        bottom, top = -CEILING_SLAB / 2, h + CEILING_SLAB / 2
+        if not inside:
+            spans = [(bottom, top)]
+        else:
+            # A doorway (z0 = 0) gets no piece below it: the subfloor slab is there.
+            spans = [(bottom, inside[0].z0)] if inside[0].z0 > 0 else []
+            spans.append((inside[0].z1, top))
         side0 = _room_at(plan, run, mid, 0)
         side1 = side0 if run.exterior else _room_at(plan, run, mid, 1)
         for z0, z1 in spans:
@@ -109,9 +122,10 @@ def _door_frame(run: WallRun, op: Opening, mats: ShellMaterials, name: str) -> l
     a, b = op.u - op.width / 2, op.u + op.width / 2
     w0, w1 = run.w0 - p, run.w1 + p
     frame = MeshBuilder()
-    frame.box((a - fw, w0, 0.0), (a + 0.02, w1, op.z1 + 0.02), 0)
-    frame.box((b - 0.02, w0, 0.0), (b + fw, w1, op.z1 + 0.02), 0)
-    frame.box((a - fw, w0, op.z1 - 0.02), (b + fw, w1, op.z1 + fw), 0)
+    # Two jambs and the head between them: boxes that touch, none overlapping another.
+    frame.box((a - fw, w0, 0.0), (a + 0.02, w1, op.z1 + fw), 0)
+    frame.box((b - 0.02, w0, 0.0), (b + fw, w1, op.z1 + fw), 0)
+    frame.box((a + 0.02, w0, op.z1 - 0.02), (b - 0.02, w1, op.z1 + fw), 0)
     meshes = [_mesh(f"{name}_frame", "door_frame", frame, run, [mats.frame])]
     if op.kind == "entry":
         # A closed door leaf set into the frame, with a handle on the room side.
@@ -131,25 +145,28 @@ def _door_frame(run: WallRun, op: Opening, mats: ShellMaterials, name: str) -> l
 def _window(run: WallRun, op: Opening, mats: ShellMaterials, name: str) -> list[StaticMesh]:
     a, b = op.u - op.width / 2, op.u + op.width / 2
     wm = (run.w0 + run.w1) / 2
-    fw, fd = 0.05, 0.035
+    fw, fd, e = 0.05, 0.035, EMBED
     frame = MeshBuilder()
-    frame.box((a, wm - fd, op.z0), (b, wm + fd, op.z0 + fw), 0)
-    frame.box((a, wm - fd, op.z1 - fw), (b, wm + fd, op.z1), 0)
-    frame.box((a, wm - fd, op.z0 + fw), (a + fw, wm + fd, op.z1 - fw), 0)
-    frame.box((b - fw, wm - fd, op.z0 + fw), (b, wm + fd, op.z1 - fw), 0)
+    # Rails and stiles reach ``e`` into the reveal; the stiles stand between the rails.
+    frame.box((a - e, wm - fd, op.z0 - e), (b + e, wm + fd, op.z0 + fw), 0)
+    frame.box((a - e, wm - fd, op.z1 - fw), (b + e, wm + fd, op.z1 + e), 0)
+    frame.box((a - e, wm - fd, op.z0 + fw), (a + fw, wm + fd, op.z1 - fw), 0)
+    frame.box((b - fw, wm - fd, op.z0 + fw), (b + e, wm + fd, op.z1 - fw), 0)
     panes = 2 if op.width > 1.1 else 1
     if panes == 2:
         frame.box((op.u - fw / 2, wm - fd, op.z0 + fw), (op.u + fw / 2, wm + fd, op.z1 - fw), 0)
-    # Interior sill board.
-    frame.box((a - 0.05, run.w0 - 0.04, op.z0 - 0.03), (b + 0.05, wm - fd, op.z0), 0)
+    # Interior sill board: over the reveal's floor (its top above the wall's) and into the frame.
+    frame.box((a - 0.05, run.w0 - 0.04, op.z0 - 0.03), (b + 0.05, wm, op.z0 + e), 0)
     glass = MeshBuilder()
-    glass.box((a + fw, wm - 0.003, op.z0 + fw), (b - fw, wm + 0.003, op.z1 - fw), 0)
+    # The pane's edges sit in the frame's grooves (and through the mullion).
+    glass.box((a + fw - e, wm - 0.003, op.z0 + fw - e), (b - fw + e, wm + 0.003, op.z1 - fw + e), 0)
     return [_mesh(f"{name}_frame", "window", frame, run, [mats.frame]),
             _mesh(f"{name}_glass", "glass", glass, run, [mats.glass])]
 
 
 def _skirting(plan: Plan, mats: ShellMaterials) -> StaticMesh:
     """Skirting boards along every room's walls, interrupted at doors."""
+    import shapely
     from shapely.geometry import LineString
 
     builder = MeshBuilder()
@@ -161,29 +178,43 @@ def _skirting(plan: Plan, mats: ShellMaterials) -> StaticMesh:
             door_spans.append(LineString([run.point(op.u - op.width / 2 - FRAME_WIDTH, 0),
                                           run.point(op.u + op.width / 2 + FRAME_WIDTH, 0)])
                               .buffer(max(abs(run.w0), abs(run.w1)) + 0.05, cap_style="flat"))
-    blocked = None
-    if door_spans:
-        import shapely
-        blocked = shapely.union_all(door_spans)
+    blocked = shapely.union_all(door_spans) if door_spans else None
     for room in plan.rooms:
-        ring = room.polygon.exterior
+        # Counter-clockwise, so the room lies left of every segment.
+        ring = shapely.geometry.polygon.orient(room.polygon, 1.0).exterior
         lines = ring if blocked is None else ring.difference(blocked)
         parts = [lines] if lines.geom_type == "LineString" else list(getattr(lines, "geoms", [lines]))
-        for part in parts:
-            coords = np.asarray(part.coords)
-            for p0, p1 in itertools.pairwise(coords):
-                d = p1 - p0
-                length = float(np.linalg.norm(d))
-                if length < 0.05:
-                    continue
-                d = d / length
-                inward = np.array([-d[1], d[0]])  # the room is left of its CCW ring
-                if not room.polygon.exterior.is_ccw:
-                    inward = -inward
-                c = (p0 + p1) / 2 + inward * dep / 2
-                frame = np.array([[d[0], inward[0], 0], [d[1], inward[1], 0], [0, 0, 1.0]])
-                builder.oriented_box((c[0], c[1], hgt / 2), (length, dep, hgt), frame, 0)
+        segments = [(p0, p1) for part in parts for p0, p1 in itertools.pairwise(np.asarray(part.coords))
+                    if np.linalg.norm(p1 - p0) >= 0.05]
+        for p0, p1 in _mitred(segments, dep):
+            d = p1 - p0
+            length = float(np.linalg.norm(d))
+            d = d / length
+            inward = np.array([-d[1], d[0]])
+            c = (p0 + p1) / 2 + inward * dep / 2
+            frame = np.array([[d[0], inward[0], 0], [d[1], inward[1], 0], [0, 0, 1.0]])
+            builder.oriented_box((c[0], c[1], hgt / 2), (length, dep, hgt), frame, 0)
     return _mesh("skirting", "skirting", builder, None, [mats.skirting], collides=False)
+
+
+def _mitred(segments: list[tuple[np.ndarray, np.ndarray]], depth: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Boards of ``depth`` along counter-clockwise wall segments ((2,), (2,)) that meet at
+    corners without overlapping: at an inner corner the next board starts ``depth`` later (it
+    butts against the previous one), at an outer corner the previous one runs ``depth`` on
+    (it covers the next one's end)."""
+    out = [[np.asarray(a, float), np.asarray(b, float)] for a, b in segments]
+    for prev in out:
+        for nxt in out:
+            if nxt is prev or np.linalg.norm(nxt[0] - prev[1]) > 1e-6:
+                continue
+            d0 = (prev[1] - prev[0]) / np.linalg.norm(prev[1] - prev[0])
+            d1 = (nxt[1] - nxt[0]) / np.linalg.norm(nxt[1] - nxt[0])
+            turn = d0[0] * d1[1] - d0[1] * d1[0]
+            if turn > 1e-6:
+                nxt[0] = nxt[0] + d1 * depth
+            elif turn < -1e-6:
+                prev[1] = prev[1] + d0 * depth
+    return [(a, b) for a, b in out]
 
 
 def shell_meshes(plan: Plan, mats: ShellMaterials) -> list[StaticMesh]:
@@ -214,7 +245,10 @@ def shell_meshes(plan: Plan, mats: ShellMaterials) -> list[StaticMesh]:
               np.array([[0, 1, 2], [0, 2, 3]]), 0)
         meshes.append(_mesh("ground", "ground", g, None, [mats.ground], collides=False))
     for k, run in enumerate(plan.runs):
-        meshes.append(_wall_run_mesh(plan, k, run, mats))
+        # A notch in the outline narrower than the wall leaves an exterior run with u1 <= u0:
+        # an empty box by WallRun's definition, its corner covered by the neighbouring runs.
+        if run.u1 > run.u0:
+            meshes.append(_wall_run_mesh(plan, k, run, mats))
     for j, op in enumerate(plan.openings):
         run = plan.runs[op.run]
         if op.kind == "window":
