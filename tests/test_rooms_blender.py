@@ -1,5 +1,6 @@
 """Rooms through Blender: every material kind builds (an unknown one raises), daylight passes
-the window glass, a furnished room renders with sane exposure (64x48, draft preset)."""
+the window glass, a furnished room renders with sane exposure, repeated prototype meshes render
+as linked duplicates with the same depth and IDs as separate meshes (64x48, draft preset)."""
 
 from __future__ import annotations
 
@@ -117,3 +118,68 @@ def test_furnished_room_renders_with_sane_exposure():
     assert clipped_share(view.rgb) < 0.15
     assert (view.depth > 0).all(), "a closed shell: every ray hits something"
     assert view.rgb.std() > 10, "texture and shading, not a flat image"
+
+
+def _repeated_cups(room, linked: bool) -> list:
+    """Seven copies of one two-material cup with a glass lid (a prototype split in two by the
+    renderer), each turned and placed on the floor in front of the camera used below; the last
+    one in other colours. ``linked``: as prototype meshes, else as separate meshes."""
+    from datagen.rooms.geometry import MeshBuilder
+    from datagen.spec import StaticMesh
+
+    cup = MeshBuilder()
+    cup.frustum((0.0, 0.0, 0.0), 0.12, 0.16, 0.3, 0, segments=12)
+    cup.box((0.16, -0.03, 0.1), (0.22, 0.03, 0.22), 1)
+    cup.box((-0.1, -0.1, 0.3), (0.1, 0.1, 0.32), 2)
+    v, f, s = cup.arrays()
+    rng = np.random.default_rng(3)
+    mats = [pal.plastic(rng), pal.metal(rng), pal.glass(rng)]
+    c = np.asarray(room.meta["rooms"][0]["rects"][0])
+    centre = np.array([(c[0] + c[2]) / 2, (c[1] + c[3]) / 2])
+    meshes = []
+    for k in range(7):
+        yaw = 0.9 * k
+        rot = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1.0]])
+        m = np.eye(4)
+        m[:3, :3] = rot
+        m[:3, 3] = (centre[0] - 0.9 + 0.3 * k, centre[1] + 0.1 * (k % 3), 0.0)
+        world = (v @ rot.T + m[:3, 3]).astype(np.float32)
+        colours = mats if k < 6 else [pal.plastic(rng), mats[1], mats[2]]
+        meshes.append(StaticMesh(f"testmug{k}", "cup", world, f, list(colours), s.copy(),
+                                 prototype="hg_test_mug" if linked else "", local_to_world=m if linked else None))
+    return meshes
+
+
+def test_linked_duplicates_render_like_separate_meshes():
+    import bpy
+
+    from datagen.blender.renderer import BlenderRenderer, RenderSettings
+    from datagen.render_presets import preset
+
+    room = build_room(dataclasses.replace(RoomRecipe(), types={"bedroom": 1.0}, apartment_prob=0.0), Seeds(4))
+    c = np.asarray(room.meta["rooms"][0]["rects"][0])
+    centre = np.array([(c[0] + c[2]) / 2, (c[1] + c[3]) / 2])
+    eye = np.array([centre[0], centre[1] - 1.4, 1.0])
+    cam = CameraSpec("v00", W, H, intrinsics(W, H, 80.0), look_at_cam2world(eye, np.array([*centre, 0.1])))
+    shell = list(room.meshes)
+    views = {}
+    renderer = BlenderRenderer(RenderSettings(preset=preset("draft"), device="cpu", rgb=False))
+    for linked in (False, True):
+        room.meshes = shell + _repeated_cups(room, linked)
+        views[linked] = renderer.render(SceneSpec(0, 0, room, [], [cam]))[0]
+        users = {m.name: m.users for m in bpy.data.meshes if m.name.startswith("proto_hg_test_mug")}
+        if linked:
+            # The opaque part and the glass lid: one datablock each, linked by all seven cups.
+            assert sorted(users.values()) == [7, 7], users
+            cups = [o for o in bpy.data.objects if o.name.startswith("testmug")]
+            assert len(cups) == 14 and all(o.data.name.startswith("proto_hg_test_mug") for o in cups)
+            odd = bpy.data.objects["testmug6"]
+            assert odd.material_slots[0].link == "OBJECT"
+            assert odd.material_slots[0].material != bpy.data.objects["testmug5"].material_slots[0].material
+        else:
+            assert users == {}
+    separate, linked = views[False], views[True]
+    cup_pixels = (separate.depth > 0) & (separate.depth < 1.6)
+    assert cup_pixels.sum() > 50, "the cups should fill part of the view"
+    np.testing.assert_allclose(linked.depth, separate.depth, rtol=0, atol=2e-5)
+    np.testing.assert_array_equal(linked.inst, separate.inst)

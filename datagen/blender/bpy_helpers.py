@@ -47,6 +47,17 @@ def mesh_object(name: str, vertices: np.ndarray, faces: np.ndarray, *,
     vertices (V, 3) float; faces (F, 3) int; corner_uv (F, 3, 2); point_vectors name -> (V, 3);
     corner_vectors name -> (F, 3, 3).
     """
+    mesh = mesh_data(name, vertices, faces, corner_uv=corner_uv, point_vectors=point_vectors,
+                     corner_vectors=corner_vectors, smooth=smooth)
+    return bpy.data.objects.new(name, mesh)
+
+
+def mesh_data(name: str, vertices: np.ndarray, faces: np.ndarray, *,
+              corner_uv: np.ndarray | None = None,
+              point_vectors: dict[str, np.ndarray] | None = None,
+              corner_vectors: dict[str, np.ndarray] | None = None,
+              smooth: bool = True) -> bpy.types.Mesh:
+    """The mesh datablock of :func:`mesh_object` alone (several objects may link one)."""
     vertices = np.ascontiguousarray(vertices, dtype=np.float32)
     faces = np.ascontiguousarray(faces, dtype=np.int32)
     n_faces = len(faces)
@@ -69,7 +80,7 @@ def mesh_object(name: str, vertices: np.ndarray, faces: np.ndarray, *,
         attr.data.foreach_set("vector", np.ascontiguousarray(values, dtype=np.float32).ravel())
     mesh.update()
     mesh.validate(clean_customdata=False)
-    return bpy.data.objects.new(name, mesh)
+    return mesh
 
 
 def camera_object(name: str, K: np.ndarray, cam2world: np.ndarray, width: int,

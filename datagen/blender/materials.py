@@ -1,8 +1,8 @@
 """Procedural shader graphs for :class:`~datagen.spec.Material` specs, one family per kind.
 
-Texture coordinates are object coordinates, which are world metres for the renderer's meshes
-(their vertices are world coordinates and objects have identity transforms), so
-``spec.noise_scale_m`` is a feature size in metres on every surface. Flat patterns (planks,
+Texture coordinates are object coordinates, which are metres for the renderer's meshes (world
+coordinates, or a linked duplicate's own frame, which is rigid: the pattern moves with the
+object), so ``spec.noise_scale_m`` is a feature size in metres on every surface. Flat patterns (planks,
 tiles, stripes, checks) use a planar projection: (x, y) on horizontal faces, (x + y, z) on
 vertical ones.
 

@@ -288,12 +288,13 @@ def _build_room(scene: bpy.types.Scene, room: RoomSpec) -> None:
     build_world(scene, room)  # the sky seen through windows, or a flat colour
     glass = bh.scene_collection(scene, annotations.GLASS_COLLECTION)
     lights = bh.scene_collection(scene, annotations.LIGHTS_COLLECTION)
+    prototypes: dict[str, bpy.types.Mesh] = {}
     for mesh in room.meshes:
         opaque, clear = _split_glass(mesh)
         if opaque is not None:
-            bh.link(_static_object(opaque), scene)
+            bh.link(_static_object(opaque, prototypes), scene)
         if clear is not None:
-            glass.objects.link(_static_object(clear))
+            glass.objects.link(_static_object(clear, prototypes))
     for light in room.lights:
         lights.objects.link(_light_object(light))
 
@@ -311,23 +312,56 @@ def _split_glass(mesh: StaticMesh) -> tuple[StaticMesh | None, StaticMesh | None
         return None, mesh
 
     def part(keep: np.ndarray, suffix: str) -> StaticMesh:
+        # Each part of a prototype is a prototype of its own (the same split of the same faces).
         return dataclasses.replace(mesh, name=mesh.name + suffix, faces=mesh.faces[keep],
-                                   face_material=face_material[keep])
+                                   face_material=face_material[keep],
+                                   prototype=mesh.prototype + suffix if mesh.prototype else "")
 
     return part(~is_glass, ""), part(is_glass, "_glass")
 
 
-def _static_object(mesh: StaticMesh) -> bpy.types.Object:
-    obj = bh.mesh_object(mesh.name, mesh.vertices, mesh.faces, smooth=False)
+def _local_vertices(mesh: StaticMesh) -> np.ndarray:
+    """(V, 3) the vertices in the mesh's own frame: (vertices - t) @ R for local_to_world [R t]."""
+    if mesh.local_to_world is None:
+        raise ValueError(f"room mesh {mesh.name!r} has prototype {mesh.prototype!r} but no "
+                         "local_to_world (StaticMesh needs both for a linked duplicate)")
+    m = np.asarray(mesh.local_to_world, dtype=float)
+    return (np.asarray(mesh.vertices, dtype=float) - m[:3, 3]) @ m[:3, :3]
+
+
+def _mesh_data(name: str, vertices: np.ndarray, mesh: StaticMesh) -> bpy.types.Mesh:
+    data = bh.mesh_data(name, vertices, mesh.faces, smooth=False)
     # Round parts (cylinders, cushions, leaves) shade smooth, box edges stay sharp.
-    obj.data.shade_smooth()
-    obj.data.set_sharp_from_angle(angle=SMOOTH_ANGLE_RAD)
+    data.shade_smooth()
+    data.set_sharp_from_angle(angle=SMOOTH_ANGLE_RAD)
     for k, material in enumerate(mesh.materials):
         # Rooms repeat materials across pieces: equal specs share one Blender material.
-        obj.data.materials.append(build_material(f"{mesh.name}_mat{k}", material, shared=True))
+        data.materials.append(build_material(f"{mesh.name}_mat{k}", material, shared=True))
     if mesh.face_material is not None:
-        obj.data.polygons.foreach_set("material_index",
-                                      np.ascontiguousarray(mesh.face_material, dtype=np.int32))
+        data.polygons.foreach_set("material_index",
+                                  np.ascontiguousarray(mesh.face_material, dtype=np.int32))
+    return data
+
+
+def _static_object(mesh: StaticMesh, prototypes: dict[str, bpy.types.Mesh]) -> bpy.types.Object:
+    """The object of one room mesh. Meshes that name a ``prototype`` share one mesh datablock
+    (built from the first one's local geometry) and place it by ``local_to_world``: linked
+    duplicates, so Blender and Cycles hold each repeated object's geometry once."""
+    if not mesh.prototype:
+        obj = bpy.data.objects.new(mesh.name, _mesh_data(mesh.name, mesh.vertices, mesh))
+    else:
+        data = prototypes.get(mesh.prototype)
+        if data is None:
+            data = prototypes[mesh.prototype] = _mesh_data(f"proto_{mesh.prototype}",
+                                                           _local_vertices(mesh), mesh)
+        obj = bpy.data.objects.new(mesh.name, data)
+        obj.matrix_world = mathutils.Matrix(np.asarray(mesh.local_to_world, dtype=float).tolist())
+        own = [build_material(f"{mesh.name}_mat{k}", m, shared=True) for k, m in enumerate(mesh.materials)]
+        if own != list(data.materials):
+            # Same shape, other colours: the object's own material slots over the shared mesh.
+            for slot, material in zip(obj.material_slots, own):
+                slot.link = "OBJECT"
+                slot.material = material
     obj.pass_index = 0
     return obj
 
