@@ -52,7 +52,10 @@ class RoomRecipe:
     l_shape_prob: float = 0.3  # single rooms of >= 14 m^2 that are L-shaped
     clutter: Range = (0.6, 1.4)  # scales how many optional pieces (decor, extra shelves) are tried
     min_free_fraction: float = 0.3  # optional pieces stop before free floor drops below this
-    curtain_prob: float = 0.6
+    curtain_prob: float = 0.7
+    # Clutter on the furniture's surfaces, the floor and the walls (datagen/rooms/dressing.py);
+    # false gives the undressed rooms (the baseline of the render-cost comparison).
+    dressing: bool = True
     daylight_prob: float = 0.7  # sun + sky through the windows, else night (lamps on)
     light_intensity: Range = (0.7, 1.4)  # scales ceiling-fixture and lamp power
     color_temp_k: Range = (2700.0, 5500.0)  # ceiling fixtures' colour temperature
@@ -98,6 +101,50 @@ def _default_pose_families() -> dict[str, float]:
 
 
 @dataclasses.dataclass(frozen=True)
+class AmassMotions:
+    """AMASS clips a recipe poses people with (datagen/people/motions.py); the files are the
+    user's own copy: AMASS may not be redistributed."""
+
+    path: str  # a folder (searched recursively for *.npz), one file, or a glob
+    weight: float = 1.0
+    fps: float = 30.0  # clips are resampled to this rate ...
+    stride: int = 1  # ... and every stride-th of those frames is offered
+
+    def check(self, path: str) -> None:
+        from datagen.people.motions import MotionSourceError, amass_files
+
+        if not 0.0 <= self.weight <= 1000.0:
+            raise RecipeError(f"{path}.weight: must be in [0, 1000], got {self.weight}")
+        if not 0.1 <= self.fps <= 1000.0:
+            raise RecipeError(f"{path}.fps: must be in [0.1, 1000], got {self.fps}")
+        if not 1 <= self.stride <= 100000:
+            raise RecipeError(f"{path}.stride: must be in [1, 100000], got {self.stride}")
+        try:
+            amass_files(self.path)
+        except MotionSourceError as exc:
+            raise RecipeError(str(exc).replace("persons.motion.amass.path", f"{path}.path")) from None
+
+
+@dataclasses.dataclass(frozen=True)
+class MotionRecipe:
+    """Where standing people's poses come from, as relative weights (datagen/people/motions.py):
+    the library families, the parametric prior, and AMASS clips (off unless ``amass`` is set)."""
+
+    library: float = 1.0
+    prior: float = 1.0
+    amass: AmassMotions | None = None
+
+    def check(self, path: str) -> None:
+        for key in ("library", "prior"):
+            value = getattr(self, key)
+            if not 0.0 <= value <= 1000.0:
+                raise RecipeError(f"{path}.{key}: must be in [0, 1000], got {value}")
+        total = self.library + self.prior + (self.amass.weight if self.amass else 0.0)
+        if total <= 0:
+            raise RecipeError(f"{path}: give at least one source a weight above 0")
+
+
+@dataclasses.dataclass(frozen=True)
 class PersonsRecipe:
     """People (datagen/people, docs/people.md): how many, who, what they wear, how they pose."""
 
@@ -113,6 +160,11 @@ class PersonsRecipe:
     # Pose families of the people who do not sit (built-in pose library).
     pose_families: dict[str, float] = dataclasses.field(default_factory=_default_pose_families)
     sitting_prob: float = 0.3  # chance a person sits, when the room has a free seat
+    # Sources of standing poses: library families, the parametric prior, AMASS clips.
+    motion: MotionRecipe = dataclasses.field(default_factory=MotionRecipe)
+    # The baseline look (bench/people.py compares against it): tight shell garments, skirts that
+    # hang only on people who stand, no layers, soles or bags (docs/people.md).
+    simple_look: bool = False
 
     def check(self, path: str) -> None:
         from datagen.people.garments import GARMENTS

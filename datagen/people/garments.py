@@ -14,6 +14,13 @@ fitted shell (both are drawn, the pose picks).
 
 Layering: tops (6-8 mm) are thicker than bottoms (4-5 mm) where they overlap at the waist, the
 jacket is 14-22 mm; shoes 8-14 mm.
+
+Loose garments (:mod:`datagen.people.wardrobe`: coats, open jackets, hoodies, wide trousers, and
+the catalogue's skirt and dress skirt) hang as cloth (:mod:`datagen.people.drape`) in every pose;
+an "outer" garment goes over a thin top, and each loose piece collides with the loose pieces
+built before it. Shoes stand on soles. With ``simple`` (recipe ``persons.simple_look``) outfits
+and garments are the catalogue's tight shells and standing-only drapes, without soles or layers:
+the baseline the bench compares against.
 """
 
 from __future__ import annotations
@@ -26,7 +33,6 @@ import numpy as np
 from datagen.people.catalogue import (
     BOTTOMS,
     GARMENT_CATALOGUE,
-    GARMENTS,
     SKIRT_DRAPE,
     SKIRT_FITTED,
     TOPS,
@@ -34,16 +40,44 @@ from datagen.people.catalogue import (
     ShellKind,
     garment_kind,
 )
-from datagen.people.regions import BodyRegions, BodySurface
+from datagen.people.catalogue import GARMENTS as TIGHT_GARMENTS
+from datagen.people.drape import (
+    BodyFrames,
+    Obstacle,
+    Pattern,
+    Support,
+    drape_pattern,
+    region_pattern,
+    ring_pattern,
+)
+from datagen.people.regions import BodyRegions, BodySurface, vertex_normals
 from datagen.people.shells import drape, shell
+from datagen.people.wardrobe import (
+    LOOSE_CATALOGUE,
+    LOOSE_KINDS,
+    OUTER_CHANCE,
+    OUTERS,
+    SOLE_HEEL,
+    SOLE_TOE,
+    UNDER_OUTER,
+    LooseKind,
+)
 from datagen.spec import Material, MeshPart
 
-__all__ = [  # GARMENTS, TOPS, BOTTOMS: the catalogue's names, importable from here too
-    "BOTTOMS", "DENIM", "FABRIC_PATTERNS", "GARMENTS", "PALETTE", "TOPS", "Cut", "DrapeParams",
-    "GarmentParams", "Outfit", "ShellParams", "build_garment", "build_shell", "coverage_mask",
+__all__ = [  # TOPS, BOTTOMS: the catalogue's tight names, importable from here too
+    "ALL_BOTTOMS", "ALL_TOPS", "BOTTOMS", "DENIM", "FABRIC_PATTERNS", "GARMENTS", "OUTERS",
+    "PALETTE", "TOPS", "ClothParams", "Cut", "DrapeParams", "GarmentParams", "Outfit",
+    "ShellParams", "Support", "build_garment", "build_shell", "clothing_entry",
+    "coverage_mask", "dress",
     "dress_person", "fabric", "sample_cut", "sample_garment", "sample_outfit", "sample_shell",
     "shoe_material",
 ]
+
+# Every garment name a recipe may weight: the catalogue's and the loose ones.
+GARMENTS = tuple(dict.fromkeys(TIGHT_GARMENTS + tuple(k.name for k in LOOSE_KINDS)))
+ALL_TOPS = TOPS + tuple(k.name for k in LOOSE_KINDS if k.slot == "top")
+ALL_BOTTOMS = tuple(dict.fromkeys(BOTTOMS + tuple(k.name for k in LOOSE_KINDS
+                                                  if k.slot == "bottom")))
 
 # Patterns of the fabric shader (datagen/blender/materials.py) used for clothes.
 FABRIC_PATTERNS = ("plain", "stripes", "checks", "noise", "waves")
@@ -62,21 +96,25 @@ DENIM = np.array([[0.04, 0.07, 0.16], [0.08, 0.13, 0.26], [0.15, 0.22, 0.35]])
 class Outfit:
     """Which garments a person wears (catalogue names)."""
 
-    top: str | None  # one of TOPS; None with a dress
-    bottom: str | None  # one of BOTTOMS; None with a dress
+    top: str | None  # one of ALL_TOPS; None with a dress
+    bottom: str | None  # one of ALL_BOTTOMS; None with a dress
     dress: bool
     shoes: bool
+    outer: str | None = None  # one of OUTERS, worn over the top or dress
 
     def names(self) -> list[str]:
         out = [n for n in (self.top, self.bottom) if n]
-        return out + (["dress"] if self.dress else []) + (["shoes"] if self.shoes else [])
+        out += (["dress"] if self.dress else []) + ([self.outer] if self.outer else [])
+        return out + (["shoes"] if self.shoes else [])
 
 
 def sample_outfit(rng: np.random.Generator, gender: float, weights: dict[str, float],
-                  ) -> Outfit:
-    """``weights`` (recipe ``persons.garments``) scales each garment's catalogue prior."""
+                  group: str = "adult", simple: bool = False) -> Outfit:
+    """``weights`` (recipe ``persons.garments``) scales each garment's prior; ``group``: the age
+    group (how often an outer layer is worn); ``simple``: the catalogue's tight garments only,
+    no layers."""
     def prior(name: str) -> float:
-        kind = GARMENT_CATALOGUE[name]
+        kind = GARMENT_CATALOGUE.get(name) or LOOSE_CATALOGUE[name]
         return weights.get(name, 1.0) * (kind.prior + kind.feminine * gender)
 
     def pick(options: tuple[str, ...]) -> str:
@@ -86,9 +124,18 @@ def sample_outfit(rng: np.random.Generator, gender: float, weights: dict[str, fl
         return options[int(rng.choice(len(options), p=w / w.sum()))]
 
     shoes = bool(rng.random() < prior("shoes"))
-    if rng.random() < prior("dress"):
-        return Outfit(top=None, bottom=None, dress=True, shoes=shoes)
-    return Outfit(top=pick(TOPS), bottom=pick(BOTTOMS), dress=False, shoes=shoes)
+    if simple:
+        if rng.random() < prior("dress"):
+            return Outfit(top=None, bottom=None, dress=True, shoes=shoes)
+        return Outfit(top=pick(TOPS), bottom=pick(BOTTOMS), dress=False, shoes=shoes)
+    dressed = bool(rng.random() < prior("dress"))
+    top = None if dressed else pick(ALL_TOPS)
+    bottom = None if dressed else pick(ALL_BOTTOMS)
+    outer = None
+    layered = rng.random() < OUTER_CHANCE.get(group, 0.3)
+    if layered and (dressed or top in UNDER_OUTER):
+        outer = pick(OUTERS)
+    return Outfit(top=top, bottom=bottom, dress=dressed, shoes=shoes, outer=outer)
 
 
 def fabric(rng: np.random.Generator, denim: bool = False) -> Material:
@@ -143,14 +190,47 @@ class DrapeParams:
 
 
 @dataclasses.dataclass(frozen=True)
+class ClothParams:
+    """The drawn cut of a loose garment (ranges: :class:`~datagen.people.wardrobe.LooseKind`)."""
+
+    name: str  # the body piece's mesh name; the tail is ``name + "_skirt"`` ("skirt" alone)
+    body: str | None  # "top", "trousers" or None
+    tail: bool
+    hem_s: float  # tail hem along the leg
+    ease: float  # metres (trousers: at the hem)
+    flare: float  # tail: metres wider at the hem
+    folds: int  # tail: flutes round the hem
+    fold_depth: float  # metres
+    fold_phase: float  # radians
+    sleeve: float | None  # top: arm_s of the sleeve end
+    hem_below: float  # top without a tail: metres below the hips
+    leg: float  # trousers: leg_s of the hem
+    open_half_width: float  # metres either side of the front middle left open (0: closed)
+    hood: bool
+    gap: float  # metres kept outside the body
+
+
+@dataclasses.dataclass(frozen=True)
 class GarmentParams:
     """Everything drawn about one garment; :func:`build_garment` makes its meshes."""
 
-    kind: str  # catalogue name
+    kind: str  # catalogue or wardrobe name
     material: Material  # shared by all its pieces
     shell: ShellParams | None  # the tight piece (a dress: its top)
-    drape: DrapeParams | None  # its skirt on people who stand
-    fitted: ShellParams | None  # the same skirt on people who sit, crouch or lie
+    drape: DrapeParams | None  # simple look: its skirt on people who stand
+    fitted: ShellParams | None  # simple look: the same skirt on people who sit, crouch or lie
+    cloth: ClothParams | None = None  # the loose piece(s) that hang in every pose
+    sole: tuple[float, float] | None = None  # shoes: sole thickness at the toes and heel, m
+    layer: str = "base"  # "base" or "outer"
+    simple: bool = False  # the baseline look: cut edges left as the mesh has them
+
+    @property
+    def fit(self) -> str:
+        if self.kind in LOOSE_CATALOGUE and self.cloth is not None:
+            return LOOSE_CATALOGUE[self.kind].fit
+        if self.drape is not None:
+            return "loose"
+        return "regular" if self.shell is not None and self.shell.thickness >= 0.01 else "tight"
 
 
 def sample_cut(rng: np.random.Generator, coverage: Coverage) -> Cut:
@@ -171,8 +251,31 @@ def sample_shell(rng: np.random.Generator, kind: ShellKind, name: str | None = N
                        kind.smoothing)
 
 
-def sample_garment(rng: np.random.Generator, name: str) -> GarmentParams:
-    """Step one: the fabric, cuts and sizes of one garment of the catalogue."""
+def sample_cloth(rng: np.random.Generator, kind: LooseKind) -> ClothParams:
+    sleeve = float(rng.uniform(*kind.sleeve)) if kind.sleeve is not None else None
+    opened = bool(rng.random() < kind.open_chance)
+    return ClothParams(
+        name=kind.name, body=kind.body, tail=kind.tail, hem_s=float(rng.uniform(*kind.hem)),
+        ease=float(rng.uniform(*kind.ease)), flare=float(rng.uniform(*kind.flare)),
+        folds=int(rng.integers(5, 11)), fold_depth=float(rng.uniform(0.01, 0.035)),
+        fold_phase=float(rng.uniform(0, 2 * np.pi)), sleeve=sleeve,
+        hem_below=float(rng.uniform(*kind.top_hem)), leg=float(rng.uniform(*kind.leg)),
+        open_half_width=float(rng.uniform(0.03, 0.07)) if opened else 0.0, hood=kind.hood,
+        gap=kind.gap)
+
+
+def sample_garment(rng: np.random.Generator, name: str, simple: bool = False) -> GarmentParams:
+    """Step one: the fabric, cuts and sizes of one garment; ``simple``: the catalogue's
+    tight-shell and standing-drape version (no cloth, no sole)."""
+    if not simple and name in LOOSE_CATALOGUE:
+        loose = LOOSE_CATALOGUE[name]
+        material = fabric(rng, denim=bool(rng.random() < loose.denim))
+        cloth = sample_cloth(rng, loose)
+        piece = None
+        if name in GARMENT_CATALOGUE and garment_kind(name).shell is not None:
+            piece = sample_shell(rng, garment_kind(name).shell)  # a dress's fitted top
+        return GarmentParams(name, material, piece, None, None, cloth=cloth,
+                             layer="outer" if loose.slot == "outer" else "base")
     kind = garment_kind(name)
     if kind.material == "shoe":
         material = shoe_material(rng)
@@ -185,7 +288,10 @@ def sample_garment(rng: np.random.Generator, name: str) -> GarmentParams:
         hanging = DrapeParams(kind.skirt, float(rng.uniform(*d.hem)),
                               float(rng.uniform(*d.thickness)), float(rng.uniform(*d.flare)))
         fitted = sample_shell(rng, SKIRT_FITTED, kind.skirt)
-    return GarmentParams(kind.name, material, piece, hanging, fitted)
+    sole = None
+    if kind.material == "shoe" and not simple:
+        sole = (float(rng.uniform(*SOLE_TOE)), float(rng.uniform(*SOLE_HEEL)))
+    return GarmentParams(kind.name, material, piece, hanging, fitted, sole=sole, simple=simple)
 
 
 def coverage_mask(regions: BodyRegions, cut: Cut) -> np.ndarray:
@@ -205,29 +311,206 @@ def coverage_mask(regions: BodyRegions, cut: Cut) -> np.ndarray:
     return r.is_("foot") | (leg & (r.leg_s >= cut.leg))
 
 
-def build_shell(params: ShellParams, material: Material, surface: BodySurface) -> MeshPart:
+def build_shell(params: ShellParams, material: Material, surface: BodySurface,
+                clean_edges: bool = True) -> MeshPart:
     return shell(params.name, surface.vertices, surface.normals, surface.regions, surface.face_uv,
                  coverage_mask(surface.regions, params.cut), params.thickness, material,
-                 params.smoothing)
+                 params.smoothing, clean_edges=clean_edges)
 
 
 def build_garment(params: GarmentParams, surface: BodySurface, loose_ok: bool,
-                  ) -> list[MeshPart]:
+                  frames: BodyFrames | None = None, support: Support | None = None,
+                  under: tuple[Obstacle, ...] = ()) -> list[MeshPart]:
     """Step two: the meshes of one garment on one posed body; ``loose_ok``: the pose lets a
-    skirt hang (upright families), else skirts are fitted."""
+    simple skirt hang (upright families), else simple skirts are fitted (cloth garments hang
+    in every pose). ``frames``: the body's :class:`~datagen.people.drape.BodyFrames` (made
+    here if not given); ``support``: the floor or seat (default: the floor under the lowest
+    body point); ``under``: loose meshes already worn, which the cloth stays outside."""
     parts = []
     if params.shell is not None:
-        parts.append(build_shell(params.shell, params.material, surface))
+        parts.append(build_shell(params.shell, params.material, surface,
+                                 clean_edges=not params.simple))
+    if params.cloth is not None:
+        frames = frames or BodyFrames(surface)
+        support = support or Support(float(surface.vertices[:, 2].min()))
+        parts += build_cloth(params.cloth, params.material, surface, frames, support,
+                             under)
+        return parts
+    if params.sole is not None and parts:
+        parts[-1] = _with_soles(parts[-1], params.sole, surface, frames or BodyFrames(surface))
     if params.drape is not None and loose_ok:
         d = params.drape
         parts.append(drape(d.name, surface.vertices, surface.regions, hem_s=d.hem_s,
                            thickness=d.thickness, flare=d.flare, material=params.material))
     elif params.fitted is not None:
-        parts.append(build_shell(params.fitted, params.material, surface))
+        parts.append(build_shell(params.fitted, params.material, surface,
+                                 clean_edges=not params.simple))
     return parts
 
 
 def dress_person(garments: Sequence[GarmentParams], surface: BodySurface, loose_ok: bool,
-                 ) -> list[MeshPart]:
+                 support: Support | None = None) -> list[MeshPart]:
     """The meshes of every garment, in order (see :func:`build_garment`)."""
-    return [part for params in garments for part in build_garment(params, surface, loose_ok)]
+    return dress(garments, surface, loose_ok, support)[0]
+
+
+def dress(garments: Sequence[GarmentParams], surface: BodySurface, loose_ok: bool,
+          support: Support | None = None) -> tuple[list[MeshPart], list[dict]]:
+    """The meshes of every garment, in order, each loose one outside the loose ones before it,
+    and one scene-JSON clothing entry per garment (:func:`clothing_entry`)."""
+    frames = BodyFrames(surface)
+    support = support or Support(float(surface.vertices[:, 2].min()))
+    parts: list[MeshPart] = []
+    entries: list[dict] = []
+    under: list[Obstacle] = []
+    for params in garments:
+        mine = build_garment(params, surface, loose_ok, frames, support, tuple(under))
+        parts += mine
+        if params.cloth is not None:
+            for m in mine:
+                n = vertex_normals(m.vertices.astype(float), m.faces)
+                under.append(Obstacle(m.vertices.astype(float), n, 0.004))
+        entries.append(clothing_entry(params))
+    return parts, entries
+
+
+def clothing_entry(params: GarmentParams) -> dict:
+    """The scene JSON's record of one garment: ``type``, ``fit``, ``layer`` and, for coats and
+    jackets, ``open``."""
+    entry = {"type": params.kind, "fit": params.fit, "layer": params.layer}
+    if params.cloth is not None and params.cloth.body == "top":
+        entry["open"] = params.cloth.open_half_width > 0
+    return entry
+
+
+def _front_open(regions: BodyRegions, half_width: float) -> np.ndarray:
+    """(V,) bool: torso vertices at the front within ``half_width`` of the middle."""
+    torso = regions.segment == "torso"
+    mid_y = float(np.median(regions.pos[torso, 1]))
+    return torso & (np.abs(regions.pos[:, 0]) < half_width) & (regions.pos[:, 1] < mid_y)
+
+
+def _tail_top(surface: BodySurface) -> float:
+    r = surface.regions
+    band = (r.segment == "torso") & (np.abs(r.pos[:, 2] - r.landmarks["waist_z"]) < 0.015)
+    return float(surface.rest_vertices[band, 2].mean())
+
+
+def build_cloth(c: ClothParams, material: Material, surface: BodySurface, frames: BodyFrames,
+                support: Support, under: tuple[Obstacle, ...]) -> list[MeshPart]:
+    """The hanging pieces of one loose garment: its tail (rings from the waist) first, then its
+    body piece, which stays outside the tail."""
+    r, lm = surface.regions, surface.regions.landmarks
+    parts: list[MeshPart] = []
+    obstacles = list(under)
+    if c.tail:
+        top_z = _tail_top(surface) + (0.0 if c.body is None else 0.04)
+        half = 0.0
+        if c.open_half_width > 0:
+            half = float(np.arctan2(c.open_half_width, 0.15))
+        pattern = ring_pattern(surface.rest_vertices, r, top_z, c.hem_s, c.ease, c.flare,
+                               c.folds, c.fold_depth, c.fold_phase, open_half_angle=half)
+        name = "skirt" if c.name == "skirt" else ("dress_skirt" if c.name == "dress"
+                                                    else f"{c.name}_skirt")
+        x = drape_pattern(pattern, frames, c.gap if c.body is None else c.gap * 0.6, support,
+                          tuple(obstacles))
+        part = _part(name, x, pattern, material)
+        parts.append(part)
+        obstacles.append(Obstacle(x, vertex_normals(x, pattern.faces), 0.004))
+    if c.body == "top":
+        torso = r.segment == "torso"
+        hem_z = lm["hip_z"] - (0.03 if c.tail else c.hem_below)
+        neck = 0.5 if c.hood else 0.3
+        mask = torso & (r.head_weight < neck) & (r.pos[:, 2] >= hem_z)
+        arm = ~np.isnan(r.arm_s) & (r.arm_s <= (c.sleeve or 0.0)) & ~r.is_("hand")
+        mask |= arm
+        if c.open_half_width > 0:
+            mask &= ~_front_open(r, c.open_half_width)
+        ease = np.full(len(mask), c.ease)
+        if c.hood:  # a lowered hood: a bulge on the upper back, behind the neck
+            back = r.pos[:, 1] - float(np.median(r.pos[torso, 1]))
+            around = np.clip(1 - np.abs(r.pos[:, 0]) / 0.13, 0, 1) * np.clip(
+                1 - np.abs(r.pos[:, 2] - (lm["shoulder_z"] + 0.02)) / 0.12, 0, 1)
+            ease += 0.045 * around * (back > 0)
+        pinned = torso & (r.pos[:, 2] > lm["shoulder_z"] - 0.06)
+        follows = (torso | ~np.isnan(r.arm_s)) & ~r.is_("hand")
+        pattern = region_pattern(surface, mask, ease, pinned, follows)
+        x = drape_pattern(pattern, frames, c.gap, support, tuple(obstacles))
+        parts.append(_part(c.name, x, pattern, material))
+    elif c.body == "trousers":
+        legs = ~np.isnan(r.leg_s) & ~r.is_("foot")
+        mask = ((r.segment == "torso") & (r.pos[:, 2] <= lm["waist_z"])) | (
+            legs & (r.leg_s <= c.leg))
+        s = np.nan_to_num(r.leg_s, nan=0.0)
+        ease = 0.0045 + (c.ease - 0.0045) * np.clip((s - 0.12) / 0.8, 0.0, 1.0) ** 1.2
+        pinned = (r.segment == "torso") & (r.pos[:, 2] > lm["hip_z"])
+        follows = (r.segment == "torso") | legs
+        pattern = region_pattern(surface, mask, ease, pinned, follows)
+        x = drape_pattern(pattern, frames, c.gap, support, tuple(obstacles))
+        parts.append(_part(c.name, x, pattern, material))
+    return parts
+
+
+def _part(name: str, x: np.ndarray, pattern: Pattern, material: Material) -> MeshPart:
+    return MeshPart(role="garment", vertices=x.astype(np.float32),
+                    faces=pattern.faces.astype(np.int32), uv=pattern.uv.astype(np.float32),
+                    material=material, name=name)
+
+
+def _with_soles(shoes: MeshPart, sole: tuple[float, float], surface: BodySurface,
+                frames: BodyFrames) -> MeshPart:
+    """The shoe shell with a sole under each foot: the outline of the rest foot's underside
+    (its convex hull from below, a few mm wider than the shoe), from inside the shoe down to
+    ``sole`` (toe, heel) metres under the foot, carried onto the pose with the foot."""
+    from scipy.spatial import ConvexHull
+
+    r = surface.regions
+    rest = np.asarray(surface.rest_vertices, dtype=float)
+    verts, faces = [shoes.vertices.astype(float)], [shoes.faces]
+    offset = len(verts[0])
+    toe, heel = sole
+    for side in ("L", "R"):
+        foot = r.is_(f"foot.{side}") | r.is_(f"toes.{side}")
+        foot &= ~np.isnan(r.leg_s) | r.is_("foot")
+        pts = rest[foot]
+        if len(pts) < 10:
+            continue
+        low = float(pts[:, 2].min())
+        under = pts[pts[:, 2] < low + 0.035]
+        hull = ConvexHull(under[:, :2])
+        ring = under[hull.vertices, :2]
+        centre = ring.mean(axis=0)
+        out = ring - centre
+        ring = centre + out * (1 + 0.012 / np.maximum(np.linalg.norm(out, axis=1), 1e-6))[:, None]
+        # Denser outline (a smooth rim) by resampling the hull at 40 points.
+        ring = _resample_loop(ring, 40)
+        y = ring[:, 1]
+        along = np.clip((y - y.min()) / max(np.ptp(y), 1e-6), 0, 1)  # 0 toes (-Y), 1 heel
+        bottom = low - (toe + (heel - toe) * along ** 2)
+        top = np.full(len(ring), low + 0.004)
+        m = len(ring)
+        v = np.concatenate([np.c_[ring, top], np.c_[ring, bottom],
+                            [[*centre, low + 0.004]], [[*centre, float(bottom.mean())]]])
+        k = np.arange(m)
+        k1 = (k + 1) % m
+        f = np.concatenate([np.stack([k, k1, m + k1], 1), np.stack([k, m + k1, m + k], 1),
+                            np.stack([np.full(m, 2 * m), k1, k], 1),
+                            np.stack([np.full(m, 2 * m + 1), m + k, m + k1], 1)])
+        if np.cross(ring[1] - ring[0], ring[2] - ring[1]) < 0:  # clockwise hull: flip
+            f = f[:, ::-1]
+        posed = frames.carry(v, r.is_(f"foot.{side}") | r.is_(f"toes.{side}"))
+        verts.append(posed)
+        faces.append(f + offset)
+        offset += len(v)
+    n_sole = sum(len(f) for f in faces[1:])
+    uv = np.concatenate([shoes.uv, np.zeros((n_sole, 3, 2), dtype=np.float32)])
+    return dataclasses.replace(shoes, vertices=np.concatenate(verts).astype(np.float32),
+                               faces=np.concatenate(faces).astype(np.int32), uv=uv)
+
+
+def _resample_loop(ring: np.ndarray, count: int) -> np.ndarray:
+    closed = np.vstack([ring, ring[:1]])
+    seg = np.linalg.norm(np.diff(closed, axis=0), axis=1)
+    s = np.concatenate([[0], np.cumsum(seg)])
+    t = np.linspace(0, s[-1], count, endpoint=False)
+    return np.stack([np.interp(t, s, closed[:, 0]), np.interp(t, s, closed[:, 1])], 1)

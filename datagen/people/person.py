@@ -20,8 +20,11 @@ from typing import Any
 import numpy as np
 
 from datagen.humans import BodyModel
+from datagen.people import bags as bg
+from datagen.people import face as fc
 from datagen.people import garments as gm
 from datagen.people import hair as hr
+from datagen.people import hands as hd
 from datagen.people.catalogue import pose_family
 from datagen.people.phenotypes import (
     HeightTable,
@@ -51,6 +54,12 @@ class Look:
     outfit: gm.Outfit
     garments: tuple[gm.GarmentParams, ...]  # one per ``outfit.names()``, in that order
     hair: hr.HairParams
+    expression: fc.Expression = fc.NEUTRAL
+    hands: hd.HandPose | None = None  # None: Anny's rest fingers
+    watch: hd.WatchParams | None = None
+    eyes: tuple[str, tuple[float, float, float]] = ("brown", fc.IRIS_COLOURS["brown"])
+    bag: bg.BagParams | None = None
+    simple: bool = False  # recipe persons.simple_look: the baseline garments (and hair)
 
 
 @dataclasses.dataclass
@@ -61,6 +70,10 @@ class LocalPerson:
     joints: np.ndarray  # (23, 3) local
     pelvis: np.ndarray  # (3,) root bone head, local
     seat_contact: tuple[float, float]  # (z of the lowest buttock/thigh point, y of the backmost)
+    # The finger pose: the look's hand pose name, "motion" (the clip's own hands) or "" (rest).
+    hand_pose: str = ""
+    # Scene-JSON clothing entries, one per garment (garments.dress: type, fit, layer, ...).
+    clothing: list[dict] = dataclasses.field(default_factory=list)
 
     def all_vertices(self) -> np.ndarray:
         return np.concatenate([m.vertices for m in self.meshes])
@@ -92,10 +105,16 @@ class LocalPerson:
             position=(float(xy[0]), float(xy[1])), yaw=float(yaw),
             joints3d=np.asarray(self.joints, float) @ rot.T + shift, meshes=meshes,
             skin_color=self.look.skin.base_color, footprint_radius=radius,
-            pose=pose, clothing=self.look.outfit.names(), hair=self.look.hair.style, seat=seat,
+            pose=pose, clothing=[dict(c) for c in self.clothing], hair=self.look.hair.style,
+            hair_look=self.look.hair.to_json(), seat=seat,
             body={**ph.to_json(), "skin": {"tone": round(self.look.skin.params["tone"], 3),
                                             "roughness": round(self.look.skin.roughness, 3),
-                                            "subsurface": round(self.look.skin.params["subsurface"], 3)}},
+                                            "subsurface": round(self.look.skin.params["subsurface"], 3)},
+                  "eyes": self.look.eyes[0]},
+            hand_pose=self.hand_pose, expression=self.look.expression.to_json(),
+            # Accessory meshes are named "<accessory>" or "<accessory>_<piece>" (watch_band).
+            accessories=sorted({m.name.split("_")[0] for m in self.meshes
+                                if m.role == "accessory"}),
         )
 
 
@@ -104,26 +123,41 @@ def sample_look(seeds: Seeds, body: BodyModel, cfg) -> Look:
     (age_mix, garments, hair weights)."""
     ph = sample_phenotype(seeds.rng("phenotype"), height_table(body), dict(cfg.age_mix))
     gender = ph.values["gender"]
-    outfit = gm.sample_outfit(seeds.rng("outfit"), gender, dict(cfg.garments))
+    simple = bool(getattr(cfg, "simple_look", False))
+    outfit = gm.sample_outfit(seeds.rng("outfit"), gender, dict(cfg.garments), ph.group, simple)
     style = hr.sample_style(seeds.rng("hair_style"), gender, ph.group, dict(cfg.hair))
-    return look_of(seeds, ph, outfit, style)
+    return look_of(seeds, ph, outfit, style, simple)
 
 
-def look_of(seeds: Seeds, phenotype: Phenotype, outfit: gm.Outfit, hair_style: str) -> Look:
+def look_of(seeds: Seeds, phenotype: Phenotype, outfit: gm.Outfit, hair_style: str,
+            simple: bool = False) -> Look:
     """The look of a person whose phenotype, outfit and hair style are given: skin, each
     garment's fabric and cut, and the hair's colour and cut drawn from ``seeds``' streams (the
     same draws :func:`sample_look` makes)."""
-    garments = tuple(gm.sample_garment(seeds.rng("garment", name), name)
+    garments = tuple(gm.sample_garment(seeds.rng("garment", name), name, simple)
                      for name in outfit.names())
     hair = hr.sample_hair(seeds.rng("hair"), hair_style, phenotype.group)
-    return Look(phenotype, sample_skin(seeds.rng("skin")), outfit, garments, hair)
+    skin = sample_skin(seeds.rng("skin"))
+    return Look(phenotype, skin, outfit, garments, hair,
+                expression=fc.sample_expression(seeds.rng("expression")),
+                hands=hd.sample_hand_pose(seeds.rng("hand_pose")),
+                watch=hd.sample_watch(seeds.rng("watch"), phenotype.group),
+                eyes=fc.sample_eyes(seeds.rng("eyes"), skin.params["tone"]),
+                bag=None if simple else bg.sample_bag(seeds.rng("bag"),
+                                                      phenotype.values["gender"], phenotype.group),
+                simple=simple)
 
 
 def build_local_person(body: BodyModel, look: Look, motion: Motion,
                        loose_ok: bool = True) -> LocalPerson:
     """Pose, dress and normalise one person (one frame of ``motion``); draws nothing.
     ``loose_ok``: skirts may hang (upright poses)."""
-    rest = body.rest(look.phenotype.values)
+    rest = body.with_expression(body.rest(look.phenotype.values), look.expression.weights)
+    hand_pose = "" if motion.hands is None else "motion"
+    if motion.hands is None and look.hands is not None:
+        hand_pose = look.hands.name
+        motion = dataclasses.replace(motion, hands=np.broadcast_to(
+            look.hands.axis_angle, (motion.frames, *look.hands.axis_angle.shape)).copy())
     rotations = anny_world_rotations(motion, body.bone_labels, body.bone_parents, rest.bone_poses)
     offset = motion.trans[:1] - motion.trans[:1]  # one frame: the root stays at its rest head
     posed = body.pose(rest, rotations, offset)
@@ -135,10 +169,19 @@ def build_local_person(body: BodyModel, look: Look, motion: Motion,
                           rest.vertices, head_transform)
     skin_part = MeshPart(role="body", vertices=verts.astype(np.float32), faces=body.faces,
                          template=body.template, uv=body.face_uv, part=body.face_part,
-                         material=look.skin, name="body")
+                         material=skin_with_eyes(look), name="body",
+                         eye=body.eye_coordinates)
     parts = [skin_part]
-    parts += gm.dress_person(look.garments, surface, loose_ok)
-    parts += hr.build_hair(look.hair, surface)
+    clothes, clothing = gm.dress(look.garments, surface, loose_ok, garment_support(
+        surface, motion.meta.get("family") == "sitting"))
+    parts += clothes
+    parts += hr.build_hair(look.hair, surface, simple=look.simple)
+    if not look.simple:
+        parts += hr.build_brows(look.hair, surface)
+    if look.watch is not None:
+        parts += hd.build_watch(look.watch, surface)
+    if look.bag is not None:
+        parts += bg.build_bag(look.bag, surface)
     pelvis = posed.bone_poses[0, 0, :3, 3]
     lowest = min(float(p.vertices[:, 2].min()) for p in parts)
     shift = np.array([-pelvis[0], -pelvis[1], -lowest])
@@ -148,7 +191,28 @@ def build_local_person(body: BodyModel, look: Look, motion: Motion,
     seat_region |= ~np.isnan(regions.leg_s) & (regions.leg_s < 0.3)
     sv = parts[0].vertices[seat_region]
     return LocalPerson(look, motion, parts, posed.joints[0] + shift, pelvis + shift,
-                       (float(sv[:, 2].min()), float(sv[:, 1].max())))
+                       (float(sv[:, 2].min()), float(sv[:, 1].max())), hand_pose, clothing)
+
+
+def garment_support(surface: BodySurface, sitting: bool) -> gm.Support:
+    """What hanging garments rest on, in the posed body's frame: the floor under the lowest body
+    point, and for a sitter the seat (5 mm under the lowest buttock/thigh point, as placement
+    puts it) under everything behind the knees (the seat's front edge is about there)."""
+    v, r = surface.vertices, surface.regions
+    floor = float(v[:, 2].min())
+    if not sitting:
+        return gm.Support(floor)
+    seat = ((r.segment == "torso") & (r.pos[:, 2] < r.landmarks["hip_z"])) | (
+        ~np.isnan(r.leg_s) & (r.leg_s < 0.3))
+    knees = ~np.isnan(r.leg_s) & (np.abs(r.leg_s - 0.5) < 0.05)
+    return gm.Support(floor, float(v[seat, 2].min()) - 0.005, float(v[knees, 1].min()) + 0.06)
+
+
+def skin_with_eyes(look: Look) -> Material:
+    """The body's material: the look's skin with its iris colour (params iris_r/g/b) added."""
+    iris = look.eyes[1]
+    return dataclasses.replace(look.skin, params={
+        **look.skin.params, "iris_r": iris[0], "iris_g": iris[1], "iris_b": iris[2]})
 
 
 def library_person(body: BodyModel, look: Look, family: str, rng: np.random.Generator,

@@ -282,12 +282,48 @@ def fit_shell(vertices: np.ndarray, normals: np.ndarray, smoothed: np.ndarray, f
     return shell_vertices, bad
 
 
+def boundary_neighbours(faces: np.ndarray, n_vert: int) -> tuple[np.ndarray, np.ndarray]:
+    """The open edges of a mesh: vertex indices (B,) on the boundary with exactly two boundary
+    neighbours, and those neighbours (B, 2)."""
+    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    key = np.sort(e, axis=1)
+    uniq, count = np.unique(key, axis=0, return_counts=True)
+    open_edges = uniq[count == 1]
+    ends = open_edges.ravel()
+    other = open_edges[:, ::-1].ravel()
+    order = np.argsort(ends, kind="stable")
+    ends, other = ends[order], other[order]
+    n_open = np.bincount(ends, minlength=n_vert)
+    two = np.flatnonzero(n_open == 2)
+    start = np.searchsorted(ends, two)
+    return two, np.stack([other[start], other[start + 1]], axis=1)
+
+
+def smooth_boundary(vertices: np.ndarray, normals: np.ndarray, faces: np.ndarray,
+                    iterations: int = 8) -> np.ndarray:
+    """(N, 3) ``vertices`` with the mesh's cut edges smoothed along themselves: a cut that
+    follows mesh edges zig-zags by a triangle row (a staircase at close range); each boundary
+    vertex moves towards the mean of its two boundary neighbours, in its tangent plane only
+    (``normals`` (N, 3)), so the edge becomes a smooth curve on the surface."""
+    out = np.array(vertices, dtype=float)
+    idx, nb = boundary_neighbours(faces, len(out))
+    if not len(idx):
+        return out
+    n = normals[idx]
+    for _ in range(iterations):
+        step = 0.5 * (0.5 * (out[nb[:, 0]] + out[nb[:, 1]]) - out[idx])
+        step -= np.einsum("ij,ij->i", step, n)[:, None] * n
+        out[idx] += step
+    return out
+
+
 def shell(name: str, vertices: np.ndarray, normals: np.ndarray, regions: BodyRegions,
           face_uv: np.ndarray, mask: np.ndarray, thickness: float, material: Material,
-          smoothing: int = 0) -> MeshPart:
+          smoothing: int = 0, clean_edges: bool = False) -> MeshPart:
     """The region's body faces, offset outward by ``thickness`` along the posed normals
     (smoothed ``smoothing`` times over the region), refitted by :func:`fit_shell` so that no
-    body vertex of the region (off its cut edge) is outside the shell."""
+    body vertex of the region (off its cut edge) is outside the shell. ``clean_edges``: the cut
+    edge is smoothed into a curve first (:func:`smooth_boundary`)."""
     faces = regions.faces_within(mask)
     keep = np.zeros(len(vertices), dtype=bool)
     keep[regions.faces[faces].ravel()] = True
@@ -303,7 +339,11 @@ def shell(name: str, vertices: np.ndarray, normals: np.ndarray, regions: BodyReg
     cut = np.ones(len(regions.faces), dtype=bool)
     cut[faces] = False
     inside[regions.faces[cut].ravel()] = False
-    verts, _ = fit_shell(vertices[used], normals[used], offset, local_faces, thickness,
+    base = vertices[used]
+    if clean_edges:
+        # Only the cut edge moves (it is never a covered vertex); the refit sees the new edge.
+        base = smooth_boundary(base, normals[used], local_faces)
+    verts, _ = fit_shell(base, normals[used], offset, local_faces, thickness,
                          remap[np.flatnonzero(inside)])
     return MeshPart(role="garment", vertices=verts.astype(np.float32),
                     faces=local_faces.astype(np.int32),

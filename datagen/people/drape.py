@@ -1,0 +1,340 @@
+"""Loose garments that hang: a rest-pose pattern carried onto the posed body, then settled under
+gravity against the body (and the seat or floor) by position-based dynamics.
+
+Three steps, none of which draws random numbers:
+
+1. A rest pattern (:class:`Pattern`) is built on the person's rest body: rings from the waist to
+   the hem (skirts, a dress's skirt, a coat's tails; see :func:`ring_pattern`) or a body region
+   offset outward by an ease (a coat's body and sleeves, a hoodie, wide trousers; see
+   :func:`region_pattern`).
+2. :class:`BodyFrames` carries each pattern point from the rest body to the posed one through the
+   rotation of the frames (normal + tangent) of its nearest rest body vertices, blended by
+   distance: the garment follows the pose the way the skin under it does (a sitter's skirt goes
+   forward with the thighs).
+3. :func:`settle` lets it fall: a few dozen quasi-static iterations of a gravity step, edge-length
+   constraints (stretch resisted, compression allowed so the cloth buckles where the body bends),
+   long-range tethers to the pinned band (waist, shoulders) so nothing falls off, collision
+   against the posed body (signed distance to the nearest body vertex along its normal, from a
+   KD-tree, kept at least ``gap`` outside) and against the meshes already worn under it, and the
+   support plane (the seat for sitters, the floor otherwise).
+
+Cost: about 10-40 ms per garment of 1-3k vertices on one core (see docs/people.md, Speed).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from datagen.people.regions import BodyRegions, BodySurface, vertex_normals
+from datagen.people.shells import smooth_boundary, smooth_normals
+
+GRAVITY_STEP = 0.004  # metres each free vertex falls per iteration before the constraints
+ITERATIONS = 36
+STRETCH = 1.03  # an edge may stretch 3 % before it is pulled back
+COMPRESS_STIFFNESS = 0.15  # fraction of a compression undone per iteration: the cloth buckles
+
+
+@dataclasses.dataclass(frozen=True)
+class Pattern:
+    """A garment in the rest pose of its wearer.
+
+    ``vertices`` (N, 3) rest-pose positions, ``faces`` (F, 3), ``uv`` (F, 3, 2) (metres of
+    cloth for rings, Anny's UVs for region pieces), ``pinned`` (N,) bool: the band held to the
+    body (waistband, shoulders); ``follows`` (V,) bool: the body vertices the points may follow
+    (see :class:`BodyFrames`); ``body_index`` (N,) int: the body vertex each point was grown
+    from (-1 for rings)."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    uv: np.ndarray
+    pinned: np.ndarray
+    follows: np.ndarray  # (V,) bool: body vertices the points may follow
+    body_index: np.ndarray
+
+
+def _frames(vertices: np.ndarray, normals: np.ndarray, neighbour: np.ndarray) -> np.ndarray:
+    """(V, 3, 3) orthonormal frames, columns tangent, bitangent, normal."""
+    t = vertices[neighbour] - vertices
+    t -= np.einsum("ij,ij->i", t, normals)[:, None] * normals
+    t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-12)
+    return np.stack([t, np.cross(normals, t), normals], axis=2)
+
+
+class BodyFrames:
+    """Rest and posed frames of one person's body vertices, for carrying rest-pose points onto
+    the pose (:meth:`carry`), and a KD-tree of the posed body for collisions."""
+
+    def __init__(self, surface: BodySurface, neighbours: int = 8):
+        faces = surface.regions.faces
+        neighbour = np.zeros(len(surface.vertices), dtype=np.int64)
+        neighbour[faces[:, 0]] = faces[:, 1]
+        neighbour[faces[:, 1]] = faces[:, 2]
+        neighbour[faces[:, 2]] = faces[:, 0]
+        self.surface = surface
+        self.rest = np.asarray(surface.rest_vertices, dtype=float)
+        self.rest_normals = vertex_normals(self.rest, faces)
+        self.posed = np.asarray(surface.vertices, dtype=float)
+        self.posed_normals = np.asarray(surface.normals, dtype=float)
+        rest_f = _frames(self.rest, self.rest_normals, neighbour)
+        posed_f = _frames(self.posed, self.posed_normals, neighbour)
+        self.rotation = posed_f @ np.transpose(rest_f, (0, 2, 1))  # (V, 3, 3) rest -> posed
+        self.neighbours = neighbours
+        self.tree = cKDTree(self.posed)
+        self._rest_trees: dict[bytes, tuple[np.ndarray, cKDTree]] = {}
+
+    def carry(self, points: np.ndarray, follows: np.ndarray) -> np.ndarray:
+        """(N, 3) posed positions of rest-pose ``points`` (N, 3), each following its nearest
+        rest body vertices among ``follows`` (V,) bool, blended by inverse squared distance."""
+        key = np.packbits(follows).tobytes()
+        if key not in self._rest_trees:
+            idx = np.flatnonzero(follows)
+            self._rest_trees[key] = (idx, cKDTree(self.rest[idx]))
+        idx, tree = self._rest_trees[key]
+        dist, near = tree.query(points, k=self.neighbours)
+        near = idx[near]  # (N, k)
+        w = 1.0 / np.maximum(dist, 1e-3) ** 2
+        w /= w.sum(axis=1, keepdims=True)
+        local = points[:, None, :] - self.rest[near]  # (N, k, 3)
+        moved = self.posed[near] + np.einsum("nkij,nkj->nki", self.rotation[near], local)
+        return np.einsum("nk,nki->ni", w, moved)
+
+    def signed_distance(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N,) signed distance of ``points`` to the posed body (outside > 0) along the normal of
+        the nearest body vertex, and that normal (N, 3)."""
+        _, near = self.tree.query(points)
+        n = self.posed_normals[near]
+        return np.einsum("ij,ij->i", points - self.posed[near], n), n
+
+
+@dataclasses.dataclass(frozen=True)
+class Support:
+    """What a hanging garment rests on, in the body's frame: the floor at ``floor_z``, and for a
+    sitter the seat at ``seat_z`` under every point behind ``seat_front_y`` (the body faces
+    -Y, so the seat is where y is larger)."""
+
+    floor_z: float
+    seat_z: float | None = None
+    seat_front_y: float = 0.0
+
+    def heights(self, points: np.ndarray) -> np.ndarray:
+        """(N,) the lowest z each of ``points`` (N, 3) may have."""
+        out = np.full(len(points), self.floor_z)
+        if self.seat_z is not None:
+            out[points[:, 1] >= self.seat_front_y] = self.seat_z
+        return out
+
+
+@dataclasses.dataclass
+class Obstacle:
+    """A mesh already worn under the garment: its vertices (M, 3) and outward normals (M, 3)."""
+
+    vertices: np.ndarray
+    normals: np.ndarray
+    gap: float  # metres the garment keeps outside it
+
+    def __post_init__(self) -> None:
+        self.tree = cKDTree(self.vertices)
+
+
+def _edges(faces: np.ndarray) -> np.ndarray:
+    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    return np.unique(np.sort(e, axis=1), axis=0)
+
+
+def settle(start: np.ndarray, pattern: Pattern, frames: BodyFrames, gap: float,
+           support: Support, obstacles: tuple[Obstacle, ...] = (),
+           iterations: int = ITERATIONS) -> np.ndarray:
+    """(N, 3) positions of the garment hanging on the posed body, from ``start`` (N, 3), the
+    pattern carried onto the pose. ``gap``: metres it stays outside the body; ``support``: the
+    seat or floor nothing goes below."""
+    x = np.array(start, dtype=float)
+    rest = pattern.vertices
+    edges = _edges(pattern.faces)
+    i, j = edges[:, 0], edges[:, 1]
+    length = np.linalg.norm(rest[j] - rest[i], axis=1)
+    n = len(x)
+    degree = np.maximum(np.bincount(edges.ravel(), minlength=n), 1).astype(float)[:, None]
+    pinned = pattern.pinned
+    free = ~pinned
+    pins = np.flatnonzero(pinned)
+    # Long-range tethers: no point gets further from its nearest pinned point than in the rest
+    # pattern (a little slack), so a hem cannot fall off however the pose stretches it.
+    if len(pins):
+        d_pin, which = cKDTree(rest[pins]).query(rest)
+        anchor, reach = pins[which], d_pin * 1.05 + 0.005
+    target = x[pinned].copy()
+    for _ in range(iterations):
+        x[free, 2] -= GRAVITY_STEP
+        for _ in range(2):
+            d = x[j] - x[i]
+            cur = np.maximum(np.linalg.norm(d, axis=1), 1e-9)
+            excess = np.where(cur > length * STRETCH, cur - length * STRETCH,
+                              np.minimum(cur - length, 0.0) * COMPRESS_STIFFNESS)
+            corr = (0.5 * excess / cur)[:, None] * d
+            move = np.stack([np.bincount(i, corr[:, c], n) - np.bincount(j, corr[:, c], n)
+                             for c in range(3)], axis=1)
+            x += 1.6 * move / degree
+        if len(pins):
+            x[pinned] = target
+            d = x - x[anchor]
+            cur = np.linalg.norm(d, axis=1)
+            over = cur > reach
+            x[over] = x[anchor[over]] + d[over] * (reach[over] / cur[over])[:, None]
+        _collide(x, frames, gap, obstacles)
+        np.maximum(x[:, 2], support.heights(x), out=x[:, 2])
+    return x
+
+
+def _collide(x: np.ndarray, frames: BodyFrames, gap: float,
+             obstacles: tuple[Obstacle, ...]) -> None:
+    sd, n = frames.signed_distance(x)
+    push = gap - sd
+    inside = push > 0
+    x[inside] += push[inside, None] * n[inside]
+    for ob in obstacles:
+        _, near = ob.tree.query(x)
+        sd = np.einsum("ij,ij->i", x - ob.vertices[near], ob.normals[near])
+        push = ob.gap - sd
+        # Only what is just inside the layer below: points far behind it are on the other side
+        # of the body, not under that layer.
+        inside = (push > 0) & (sd > -0.03)
+        x[inside] += push[inside, None] * ob.normals[near[inside]]
+
+
+def smooth_offsets(x: np.ndarray, start: np.ndarray, faces: np.ndarray, iterations: int,
+                   ) -> np.ndarray:
+    """Average the settled displacement from ``start`` over mesh neighbours: PBD's per-vertex
+    jitter goes, the folds (tens of vertices wide) stay."""
+    from datagen.people.shells import _neighbour_mean
+
+    mean = _neighbour_mean(faces, len(x))
+    disp = x - start
+    for _ in range(iterations):
+        disp = mean @ disp
+    return start + disp
+
+
+def ring_pattern(rest: np.ndarray, regions: BodyRegions, top_z: float, hem_s: float,
+                 ease: float, flare: float, folds: int, fold_depth: float, fold_phase: float,
+                 open_half_angle: float = 0.0, rings: int = 20, bins: int = 64) -> Pattern:
+    """A tube hanging from height ``top_z`` to the hem (``hem_s`` along the leg) round the rest
+    hips and legs: each ring the angular-max outline of the body at its height plus ``ease``,
+    never narrower below the hips, ``flare`` metres wider at the hem, with ``folds`` flutes of
+    ``fold_depth`` metres growing towards the hem. ``open_half_angle`` (radians) leaves the front
+    (-Y) open, for an open coat."""
+    r, lm = regions, regions.landmarks
+    torso_low = (r.segment == "torso") & (r.pos[:, 2] <= lm["waist_z"] + 0.1)
+    legs = ~np.isnan(r.leg_s) & (r.leg_s <= min(hem_s + 0.15, 1.0))
+    region = rest[torso_low | legs]
+    waist_band = rest[(r.segment == "torso") & (np.abs(r.pos[:, 2] - lm["waist_z"]) < 0.015)]
+    top = float(top_z)
+    hem_band = rest[~np.isnan(r.leg_s) & (np.abs(r.leg_s - hem_s) < 0.03)]
+    bottom = float(hem_band[:, 2].mean())
+    centre = waist_band[:, :2].mean(axis=0)
+    zs = np.linspace(top, bottom, rings)
+    dz = abs(top - bottom) / (rings - 1)
+    ang = np.arctan2(region[:, 1] - centre[1], region[:, 0] - centre[0])
+    rad = np.linalg.norm(region[:, :2] - centre, axis=1)
+    bin_of = np.floor((ang + np.pi) / (2 * np.pi) * bins).astype(int) % bins
+    radius = np.zeros((rings, bins))
+    for k, zk in enumerate(zs):
+        near = np.abs(region[:, 2] - zk) <= max(dz, 0.02)
+        prof = np.zeros(bins)
+        np.maximum.at(prof, bin_of[near], rad[near])
+        if (prof > 0).any():
+            good = np.flatnonzero(prof > 0)
+            prof = np.interp(np.arange(bins), good, prof[good], period=bins)
+        prof = np.maximum(prof, np.maximum(np.roll(prof, 1), np.roll(prof, -1)))
+        radius[k] = prof
+    # Smooth round: the outline of two legs is lumpy, cloth spans it.
+    for _ in range(3):
+        radius = np.maximum(radius, 0.25 * np.roll(radius, 1, 1) + 0.5 * radius
+                            + 0.25 * np.roll(radius, -1, 1))
+    widest = int(np.argmax(radius.mean(axis=1)))
+    for k in range(widest + 1, rings):
+        radius[k] = np.maximum(radius[k], radius[k - 1])
+    depth = np.clip((np.arange(rings) - widest) / max(rings - 1 - widest, 1), 0.0, 1.0)
+    theta = (np.arange(bins) + 0.5) / bins * 2 * np.pi - np.pi
+    flute = 0.5 + 0.5 * np.cos(folds * theta + fold_phase)
+    radius += ease + flare * depth[:, None] ** 1.3 + fold_depth * depth[:, None] * flute[None]
+    verts = np.zeros((rings, bins, 3))
+    verts[..., 0] = centre[0] + radius * np.cos(theta)
+    verts[..., 1] = centre[1] + radius * np.sin(theta)
+    verts[..., 2] = zs[:, None]
+    vid = np.arange(rings * bins).reshape(rings, bins)
+    a, b = vid[:-1], np.roll(vid[:-1], -1, axis=1)
+    c, d = vid[1:], np.roll(vid[1:], -1, axis=1)
+    quad_open = np.zeros(bins, dtype=bool)
+    if open_half_angle > 0:
+        mid = 0.5 * (theta + np.roll(theta, -1))
+        mid[-1] = np.pi
+        quad_open = np.abs(np.angle(np.exp(1j * (mid + np.pi / 2)))) < open_half_angle
+    keep = np.broadcast_to(~quad_open, a.shape)
+    faces = np.concatenate([np.stack([a, c, b], -1)[keep], np.stack([b, c, d], -1)[keep]])
+    # UV in metres: round the circumference and down the length.
+    circ = 2 * np.pi * radius.mean()
+    uv_v = np.stack([(np.arange(bins) / bins)[None].repeat(rings, 0) * circ,
+                     np.linspace(0, abs(top - bottom), rings)[:, None].repeat(bins, 1)], -1)
+    uv_v = uv_v.reshape(-1, 2)
+    uv = uv_v[faces]
+    # The seam at theta = pi wraps: its last column gets the full circumference.
+    wrap = (faces % bins == 0) & (faces.max(axis=1, keepdims=True) % bins == bins - 1)
+    uv[..., 0] = np.where(wrap, circ, uv[..., 0])
+    pinned = np.zeros(rings * bins, dtype=bool)
+    pinned[vid[0]] = True
+    used = np.zeros(rings * bins, dtype=bool)
+    used[faces.ravel()] = True
+    follows = (torso_low | (~np.isnan(r.leg_s) & ~r.is_("foot")))
+    return _compact(Pattern(verts.reshape(-1, 3), faces, uv.astype(np.float32), pinned, follows,
+                            np.full(rings * bins, -1)), used)
+
+
+def _compact(p: Pattern, used: np.ndarray) -> Pattern:
+    remap = np.full(len(used), -1, dtype=np.int64)
+    remap[used] = np.arange(used.sum())
+    return Pattern(p.vertices[used], remap[p.faces], p.uv, p.pinned[used], p.follows,
+                   p.body_index[used])
+
+
+def region_pattern(surface: BodySurface, mask: np.ndarray, ease: np.ndarray,
+                   pinned: np.ndarray, follows: np.ndarray, smoothing: int = 6) -> Pattern:
+    """The body faces of ``mask`` (V,) bool in the rest pose, pushed out along smoothed rest
+    normals by ``ease`` (V,) metres; the cut edge smoothed into a curve. ``pinned`` (V,) bool
+    marks the held band."""
+    regions = surface.regions
+    faces = regions.faces_within(mask)
+    keep = np.zeros(len(mask), dtype=bool)
+    keep[regions.faces[faces].ravel()] = True
+    used = np.flatnonzero(keep)
+    remap = np.full(len(mask), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    local = remap[regions.faces[faces]]
+    rest = np.asarray(surface.rest_vertices, dtype=float)
+    normals = vertex_normals(rest, regions.faces)[used]
+    normals = smooth_normals(normals, local, smoothing)
+    base = smooth_boundary(rest[used], normals, local)
+    verts = base + ease[used, None] * normals
+    uv = surface.face_uv[faces]
+    return Pattern(verts, local, uv, pinned[used], follows, used)
+
+
+def mean_gap(points: np.ndarray, frames: BodyFrames) -> float:
+    """Mean distance (m) from the garment's points (N, 3) to the nearest posed body vertex."""
+    dist, _ = frames.tree.query(points)
+    return float(dist.mean())
+
+
+def drape_pattern(pattern: Pattern, frames: BodyFrames, gap: float, support: Support,
+                  obstacles: tuple[Obstacle, ...] = ()) -> np.ndarray:
+    """(N, 3) the pattern carried onto the pose and settled (see the module doc)."""
+    start = frames.carry(pattern.vertices, pattern.follows)
+    # Start outside the body: the carried pattern can cut a crease (a sitter's hip).
+    _collide(start, frames, gap, ())
+    x = settle(start, pattern, frames, gap, support, obstacles)
+    x = smooth_offsets(x, start, pattern.faces, 3)
+    _collide(x, frames, gap, obstacles)
+    np.maximum(x[:, 2], support.heights(x), out=x[:, 2])
+    return x
