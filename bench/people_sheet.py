@@ -87,7 +87,8 @@ def persons_sheet(count: int, seed: int, tile: tuple[int, int]):
         spec = SceneSpec(index=i, seed=seed, room=room, persons=[person], cameras=[cam])
         b = person.body
         label = (f"{b['group']} {b['age_years']:.0f}y {b['stature_m']:.2f}m {person.pose['family']}"
-                 f"\n{'+'.join(person.clothing) or 'no clothes'}, {person.hair}")
+                 f"\n{'+'.join(c['type'] for c in person.clothing) or 'no clothes'}, "
+                 f"{person.hair}")
         tiles.append((spec, label))
     return tiles
 

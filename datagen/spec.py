@@ -233,6 +233,9 @@ class MeshPart:
     part: np.ndarray | None = None
     material: Material | None = None  # None: the person's skin (body) or a plain fabric
     name: str = ""  # e.g. "tshirt", "ponytail"
+    # Body only: (V, 3) eye-shader coordinates, (x, y) across each eyeball's gaze in units of
+    # its radius and z = 1 on the eyeballs, 0 elsewhere (datagen.humans.BodyModel.eye_coordinates).
+    eye: np.ndarray | None = None
     # Hair strands: the last ``strand_count * curve_points`` vertices are ``strand_count``
     # strands of ``curve_points`` points each, root first, that no face uses; rendered as curves
     # whose radius runs along ``curve_radius`` (curve_points,) metres from root to tip.
@@ -265,7 +268,9 @@ class PersonSpec:
     # The pose record: source ("library:<family>" / "amass:<file>"), family, frame, and the
     # SMPL-layout local joint rotations it was retargeted from (axis-angle, (22 or 52, 3)).
     pose: dict[str, Any] = dataclasses.field(default_factory=dict)
-    clothing: list[str] = dataclasses.field(default_factory=list)  # garment names
+    # One entry per garment: {"type": name, "fit": "tight"|"regular"|"loose", "layer":
+    # "base"|"outer", "open": bool (coats and jackets only)}.
+    clothing: list[dict[str, Any]] = dataclasses.field(default_factory=list)
     hair: str = ""  # hair style (datagen.people.hair.HAIR_STYLES)
     # The scene JSON's hair record besides the style: colour, length_m, volume_m, ...
     hair_look: dict[str, Any] = dataclasses.field(default_factory=dict)
