@@ -10,7 +10,16 @@ building, a ``key()`` shared by identical parameters (one prototype, linked dupl
 
 from __future__ import annotations
 
-from datagen.rooms.clutter import books, decor, electronics, kitchen, misc, plants, tableware, textiles
+from datagen.rooms.clutter import (
+    books,
+    decor,
+    electronics,
+    kitchen,
+    misc,
+    plants,
+    tableware,
+    textiles,
+)
 from datagen.rooms.clutter.base import SUPPORTS, ClutterKind, ClutterParams, kind
 
 _KITCHEN_DINING = "kitchen dining studio living"

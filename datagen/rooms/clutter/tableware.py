@@ -53,12 +53,12 @@ class PlatesParams(ClutterParams):
 
     def profile(self):
         r, h = self.radius, self.rim_h
-        return [(0.0, 0.0), (0.5 * r, 0.0), (0.56 * r, 0.004), (0.66 * r, 0.006), (r, h),
-                (r, h + 0.003), (0.97 * r, h + 0.003), (0.64 * r, 0.009), (0.0, 0.009)]
+        return [(0.0, 0.0), (0.5 * r, 0.0), (0.62 * r, 0.006), (r, h), (0.97 * r, h + 0.003),
+                (0.64 * r, 0.009), (0.0, 0.009)]
 
     def parts(self, s) -> None:
         for k in range(self.count):
-            s.lathe(self.profile(), 0, 40, offset=(0, 0, k * self.PITCH))
+            s.lathe(self.profile(), 0, 32, offset=(0, 0, k * self.PITCH))
 
     def materials(self):
         return [self.glaze]
@@ -83,14 +83,14 @@ class BowlParams(ClutterParams):
 
     def profile(self):
         r, h = self.radius, self.height
-        a = np.linspace(0.0, np.pi / 2, 7)
+        a = np.linspace(0.0, np.pi / 2, 5)
         outer = [(0.42 * r, 0.0), (0.42 * r, 0.006)] + [
             (0.42 * r + 0.58 * r * np.sin(t), 0.006 + (h - 0.006) * (1 - np.cos(t))) for t in a[1:]]
         return vessel(outer, 0.004, 0.01)
 
     def parts(self, s) -> None:
         for k in range(self.count):
-            s.lathe(self.profile(), 0, 32, offset=(0, 0, k * self.height * 0.45))
+            s.lathe(self.profile(), 0, 28, offset=(0, 0, k * self.height * 0.45))
 
     def materials(self):
         return [self.glaze]

@@ -3,7 +3,8 @@ on a wall rail), clothes draped over a chair back, and a set of toiletries.
 
 Cloth is a thick sheet swept along its fold path (a profile in y-z, the width along x), so
 folds and draped edges read. A draped item states ``hang_height``: the height above its own
-z = 0 where it rests on the rail or chair back (the inside of the fold's apex)."""
+z = 0 where it rests on the rail or chair back (the inside of the fold's apex) and
+``hang_y``, the local y of that rail's centre line."""
 
 from __future__ import annotations
 
@@ -204,8 +205,15 @@ class DrapedClothesParams(ClutterParams):
 
     @property
     def hang_height(self) -> float:
-        """Height above the item's z = 0 of the inside of the fold, where it rests on the back."""
-        return max(self.front, self.back) + 0.004
+        """Height above the item's z = 0 of the inside of the fold's apex, where the top of the
+        chair back (``rail`` thick) goes."""
+        return max(self.front, self.back) + self.rail / 2 - 0.001 + float(self.offset[2])
+
+    @property
+    def hang_y(self) -> float:
+        """Local y of the chair back's centre line under the fold (the item is not symmetric:
+        the sleeves hang in front)."""
+        return float(self.offset[1])
 
     def parts(self, s) -> None:
         w = self.width
@@ -213,10 +221,10 @@ class DrapedClothesParams(ClutterParams):
         path = drape_path(self.front, self.back, self.rail)
         s.sweep(np.c_[np.zeros(len(path)), path[:, 0], path[:, 1] + top], rectangle(w / 2, 0.005), 0, side=(1, 0, 0))
         if self.sleeves:
-            y = self.rail / 2 + 0.035
+            y = self.rail / 2 + 0.042  # in front of the draped body
             for sx in (-1, 1):
                 x = sx * (w / 2 + 0.02)
-                s.tube([(x - sx * 0.05, y - 0.02, top + 0.01), (x, y, top - 0.08), (x + sx * 0.01, y + 0.005, top - self.front * 1.1),
+                s.tube([(x - sx * 0.05, y, top - 0.01), (x, y, top - 0.08), (x + sx * 0.01, y + 0.005, top - self.front * 1.1),
                         (x + sx * 0.012, y + 0.008, top - self.front * 1.2)], 0.035, 0, 10)
 
     def materials(self):
