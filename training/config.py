@@ -69,6 +69,8 @@ class DataConfig:
             bad = sorted(set(source.supervise or ()) - set(TERMS))
             if bad:
                 raise ConfigError(f"{where}.supervise: unknown terms {', '.join(bad)} (known: {', '.join(TERMS)})")
+            if source.mask_sky and source.kind == "hamgen":
+                raise ConfigError(f"{where}.mask_sky: only for dust3r sources (hamgen data marks its sky: depth 0)")
         if self.sources and sum(s.weight for s in self.sources) <= 0:
             raise ConfigError(f"{path}.sources: at least one weight must be > 0")
         if self.heldout_pairs < 0:

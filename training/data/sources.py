@@ -139,14 +139,21 @@ class Dust3rDirSource:
                      (or <frame>.npy, H x W float)
         ROOT/<scene>/<frame>.npz             camera_intrinsics (or intrinsics) 3 x 3,
                                              camera_pose (or cam2world) 4 x 4, OpenCV
+        ROOT/<scene>/<frame>.sky.png         optional, with ``mask_sky``: non-zero = sky
 
     A scene is a folder with at least two complete frames. Such data carries no people: it
     supervises only pointmaps and matching. The record gets no covisibility, so pairs are
     chosen by the optical-axis estimate.
+
+    ``mask_sky`` is the equivalent of MASt3R's dataset option of that name: the frames mark their
+    sky, by a ``<frame>.sky.png`` mask where there is one, else by negative depth (MASt3R's
+    datasets' ``sky_mask = depthmap < 0``); sky pixels are never valid depth. Without it no
+    pixel is sky.
     """
 
-    def __init__(self, root: str | Path) -> None:
+    def __init__(self, root: str | Path, mask_sky: bool = False) -> None:
         self.root = Path(root)
+        self.mask_sky = bool(mask_sky)
         if not self.root.is_dir():
             raise ShardFormatError(f"{self.root}: not a directory")
         self.name = self.root.name
@@ -173,8 +180,7 @@ class Dust3rDirSource:
             T = z["camera_pose"] if "camera_pose" in z else z["cam2world"]
         return np.asarray(K, dtype=np.float64).reshape(3, 3), np.asarray(T, dtype=np.float64).reshape(4, 4)
 
-    @staticmethod
-    def read(stem: Path) -> RawView:
+    def read(self, stem: Path) -> RawView:
         img_path = stem.with_suffix(".jpg") if stem.with_suffix(".jpg").is_file() else stem.with_suffix(".png")
         rgb = codecs.decode_png(img_path.read_bytes()) if img_path.suffix == ".png" else _read_jpeg(img_path)
         if stem.with_suffix(".exr").is_file():
@@ -185,7 +191,18 @@ class Dust3rDirSource:
         K, T = Dust3rDirSource.camera(stem)
         if depth.shape != rgb.shape[:2]:
             raise ShardFormatError(f"{stem}: depth {depth.shape} and image {rgb.shape[:2]} sizes differ")
-        return RawView(name=stem.name, rgb=rgb[..., :3], depth=depth, K=K, cam2world=T)
+        sky = None
+        if self.mask_sky:
+            sky_path = stem.with_suffix(".sky.png")
+            if sky_path.is_file():
+                sky = codecs.decode_png(sky_path.read_bytes())
+                sky = (sky.max(axis=-1) if sky.ndim == 3 else sky) > 0
+                if sky.shape != depth.shape:
+                    raise ShardFormatError(f"{sky_path}: sky mask {sky.shape} and depth {depth.shape} sizes differ")
+            else:
+                sky = depth < 0
+            depth = np.where(sky, np.float32(0.0), depth)
+        return RawView(name=stem.name, rgb=rgb[..., :3], depth=depth, K=K, cam2world=T, sky=sky)
 
     def scenes(self, *, seed: int, reader: int, readers: int, skips: SkipCounter,
                epochs: int | None = None) -> Iterator[SceneItem]:
@@ -221,10 +238,11 @@ def _read_jpeg(path: Path) -> np.ndarray:
 SOURCE_KINDS = ("hamgen", "dust3r")
 
 
-def open_source(kind: str, path: str | Path):
-    """A source of kind ``hamgen`` or ``dust3r`` (:data:`SOURCE_KINDS`) at ``path``."""
+def open_source(kind: str, path: str | Path, *, mask_sky: bool = False):
+    """A source of kind ``hamgen`` or ``dust3r`` (:data:`SOURCE_KINDS`) at ``path``;
+    ``mask_sky`` applies to ``dust3r`` sources (hamgen data marks its sky by the format)."""
     if kind == "hamgen":
         return HamgenSource(path)
     if kind == "dust3r":
-        return Dust3rDirSource(path)
+        return Dust3rDirSource(path, mask_sky=mask_sky)
     raise ValueError(f"unknown data source kind {kind!r} ({', '.join(SOURCE_KINDS)})")

@@ -47,7 +47,9 @@ from training.losses.terms import GENERIC_TERMS, TERMS
 class SourceSpec:
     """One entry of the mixture: ``path``, ``kind`` (hamgen | dust3r), ``weight``, ``supervise``
     (terms this data supervises; default all for hamgen data, pointmaps + matching for
-    dust3r-layout data or when ``generic``), ``metric`` (depths in metres)."""
+    dust3r-layout data or when ``generic``), ``metric`` (depths in metres), ``mask_sky``
+    (dust3r-layout data marks its sky, see :class:`~training.data.sources.Dust3rDirSource`;
+    hamgen data always does)."""
 
     path: str
     kind: str = "hamgen"
@@ -55,6 +57,7 @@ class SourceSpec:
     generic: bool = False
     supervise: tuple[str, ...] | None = None
     metric: bool = True
+    mask_sky: bool = False
 
     def terms(self) -> tuple[str, ...]:
         if self.supervise is not None:
@@ -134,7 +137,7 @@ class SceneViews:
             raw = self.loader(i)
         self.uses[i] -= 1
         if self.uses[i] > 0:
-            for a in (raw.rgb, raw.depth, raw.K, raw.cam2world, raw.inst, raw.body, raw.dp):
+            for a in (raw.rgb, raw.depth, raw.K, raw.cam2world, raw.inst, raw.body, raw.dp, raw.sky):
                 if a is not None:
                     a.flags.writeable = False  # shared by later pairs: make_view must not write
             self.kept[i] = raw
@@ -166,7 +169,7 @@ class PairStream(IterableDataset):
             raise ValueError(f"source weights must be >= 0 with a positive sum, got {weights.tolist()}")
         self.specs = list(sources)
         self.weights = weights / weights.sum()
-        self.sources = [open_source(s.kind, s.path) for s in sources]
+        self.sources = [open_source(s.kind, s.path, mask_sky=s.mask_sky) for s in sources]
         self.terms = [s.terms() for s in sources]
         self.batch_size = int(batch_size)
         self.config = config
@@ -276,7 +279,7 @@ def first_pairs(source: SourceSpec, n: int, *, resolution: tuple[int, int], seed
     """The first ``n`` pairs of one pass over ``source`` without augmentation or shuffling (for
     previews and held-out evaluation): per scene, ``pairs_per_scene`` pairs by co-visibility."""
     validate_resolution(resolution, patch_size)
-    src = open_source(source.kind, source.path)
+    src = open_source(source.kind, source.path, mask_sky=source.mask_sky)
     stream = PairStream([source], batch_size=1, config=StreamConfig(resolutions=(tuple(resolution),)),
                         patch_size=patch_size, seed=seed, augment=False)
     skips = stream._skips(0, 1)

@@ -4,6 +4,8 @@ augmenting and resizing it, and the dust3r view dict. Keys of a view dict (H x W
 - ``img`` float32 3 x H x W in [-1, 1]; ``depthmap`` float32 H x W (metres, 0 = none)
 - ``camera_intrinsics`` float32 3 x 3 (after crop/resize); ``camera_pose`` float32 4 x 4 cam2world
 - ``pts3d`` float32 H x W x 3 world points; ``valid_mask`` bool H x W (depth > 0 and finite)
+- ``sky_mask`` bool H x W: rays that hit nothing (hamgen data: depth exactly 0, the sky beyond the
+  windows, see docs/dataset-format.md; dust3r-layout data: only with the source's ``mask_sky``)
 - ``true_shape`` int64 (2,) = (H, W); ``dataset`` str; ``label`` str (scene); ``instance`` str (view)
 - ``instances`` int64 H x W person ids (0 = none); ``body_mask`` bool H x W;
   ``densepose`` float32 H x W x 3 (template coordinates, 0 off-body)
@@ -28,7 +30,8 @@ from training.losses.terms import TERMS
 class RawView:
     """A decoded view at its native size: ``rgb`` uint8 H x W x 3, ``depth`` float32 H x W,
     ``inst`` and ``body`` integer H x W (or None for data without them), ``dp`` float32
-    H x W x 3 or None, ``K`` 3 x 3, ``cam2world`` 4 x 4, ``name``."""
+    H x W x 3 or None, ``sky`` bool H x W or None (no sky marked), ``K`` 3 x 3, ``cam2world``
+    4 x 4, ``name``."""
 
     name: str
     rgb: np.ndarray
@@ -38,16 +41,18 @@ class RawView:
     inst: np.ndarray | None = None
     body: np.ndarray | None = None
     dp: np.ndarray | None = None
+    sky: np.ndarray | None = None
 
 
 def hamgen_raw_view(sample: SceneSample, i: int) -> RawView:
     """View ``i`` of a hamgen sample with what the loader uses: the maps (DensePose as the
-    template coordinates only, no linear RGB) and the record's cameras."""
+    template coordinates only, no linear RGB) and the record's cameras. Sky is depth exactly
+    0: the format's rays that hit nothing, which in a closed room leave through a window."""
     meta = sample.view_records[i]
     view = sample.view(i, dp_channels=TEMPLATE_CHANNELS, linear=False)
     return RawView(name=view.name, rgb=view.rgb, depth=view.depth, K=np.asarray(meta["K"], dtype=np.float64),
                    cam2world=np.asarray(meta["cam2world"], dtype=np.float64), inst=view.inst, body=view.body,
-                   dp=view.dp)
+                   dp=view.dp, sky=view.depth == 0)
 
 
 @dataclass(frozen=True)
@@ -97,6 +102,7 @@ PIXEL_KEYS: dict[str, tuple[type, tuple[int, ...]]] = {
     "depthmap": (np.float32, ()),
     "pts3d": (np.float32, (3,)),
     "valid_mask": (np.bool_, ()),
+    "sky_mask": (np.bool_, ()),
     "instances": (np.int64, ()),
     "body_mask": (np.bool_, ()),
     "densepose": (np.float32, (3,)),
@@ -157,6 +163,10 @@ def make_view(raw: RawView, *, resolution: tuple[int, int], dataset: str, label:
     np.copyto(img, rgb.transpose(2, 0, 1), casting="unsafe")
     np.divide(img, np.float32(127.5), out=img)
     np.subtract(img, np.float32(1.0), out=img)
+    if raw.sky is not None:
+        pick(raw.sky, out=o["sky_mask"])
+    else:
+        o["sky_mask"].fill(False)
     if raw.inst is not None:
         np.copyto(o["instances"], pick(raw.inst), casting="unsafe")
     else:
@@ -178,6 +188,7 @@ def make_view(raw: RawView, *, resolution: tuple[int, int], dataset: str, label:
         "camera_pose": torch.from_numpy(raw.cam2world.astype(np.float32)),
         "pts3d": out["pts3d"],
         "valid_mask": out["valid_mask"],
+        "sky_mask": out["sky_mask"],
         "true_shape": torch.tensor([oh, ow], dtype=torch.int64),
         "dataset": dataset,
         "label": label,
