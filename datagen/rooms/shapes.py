@@ -128,6 +128,33 @@ def sweep_vertices(path, section, scale=1.0, side=None, offset=(0.0, 0.0, 0.0),
     return _place(v, offset, rotation)
 
 
+def sweep_many_vertices(paths, section, scales, sides) -> np.ndarray:
+    """Vertices of K sweeps at once (many leaves, stems): ``paths`` (K, N, 3), ``scales``
+    (K, N, 2), ``sides`` (K, 3), each sweep laid out as :func:`sweep_vertices` does, one after
+    the other."""
+    paths = np.asarray(paths, float)
+    sec = np.asarray(section, float)
+    k, n = paths.shape[:2]
+    t = np.gradient(paths, axis=1)
+    t /= np.linalg.norm(t, axis=2, keepdims=True)
+    side = np.broadcast_to(np.asarray(sides, float)[:, None, :], t.shape)
+    nrm = side - (side * t).sum(axis=2, keepdims=True) * t
+    nrm /= np.linalg.norm(nrm, axis=2, keepdims=True)
+    b = np.cross(t, nrm)
+    sc = np.broadcast_to(np.asarray(scales, float), (k, n, 2))
+    u = sec[None, None, :, 0] * sc[..., :1]
+    w = sec[None, None, :, 1] * sc[..., 1:]
+    ring = paths[:, :, None, :] + u[..., None] * nrm[:, :, None, :] + w[..., None] * b[:, :, None, :]
+    return np.concatenate([ring.reshape(k, -1, 3), paths[:, :1], paths[:, -1:]], axis=1).reshape(-1, 3)
+
+
+@functools.cache
+def sweep_many_faces(count: int, stations: int, section_points: int) -> np.ndarray:
+    one = ring_faces(stations, section_points, True, True)
+    per = stations * section_points + 2
+    return (one[None] + per * np.arange(count)[:, None, None]).reshape(-1, 3)
+
+
 def sweep_faces(stations: int, section_points: int) -> np.ndarray:
     # Ring order runs along the path; the caps close the ends.
     f = ring_faces(stations, section_points, True, True)
@@ -211,6 +238,14 @@ class Shapes(MeshBuilder):
         self.add(sweep_vertices(path, section, scale, side, offset, rotation),
                  sweep_faces(len(path), len(section)), slot)
 
+    def sweep_many(self, paths, section, slot: int = 0, scales=1.0, sides=(0.0, 0.0, 1.0)) -> None:
+        """K sweeps of one ``section`` (M, 2) in one part: ``paths`` (K, N, 3), ``scales``
+        (K, N, 2), ``sides`` (K, 3) (see :func:`sweep_many_vertices`)."""
+        paths = np.asarray(paths, float)
+        if len(paths):
+            self.add(sweep_many_vertices(paths, section, scales, np.broadcast_to(sides, (len(paths), 3))),
+                     sweep_many_faces(len(paths), paths.shape[1], len(section)), slot)
+
     def tube(self, path, radius, slot: int = 0, segments: int = 8) -> None:
         """A round rod along ``path`` (N, 3) of ``radius`` (scalar or (N,))."""
         self.sweep(path, circle(segments), slot, radius)
@@ -241,6 +276,11 @@ class ShapesExtent(Extent):
               rotation: np.ndarray | None = None) -> None:
         self.points(sweep_vertices(path, section, scale, side, offset, rotation))
 
+    def sweep_many(self, paths, section, slot: int = 0, scales=1.0, sides=(0.0, 0.0, 1.0)) -> None:
+        paths = np.asarray(paths, float)
+        if len(paths):
+            self.points(sweep_many_vertices(paths, section, scales, np.broadcast_to(sides, (len(paths), 3))))
+
     def tube(self, path, radius, slot: int = 0, segments: int = 8) -> None:
         self.sweep(path, circle(segments), slot, radius)
 
@@ -260,4 +300,5 @@ def rotation_y(angle: float) -> np.ndarray:
 
 
 __all__ = ["Shapes", "ShapesExtent", "circle", "lathe_vertices", "prism_vertices", "rectangle",
-           "ring_faces", "rotation_y", "rounded_rectangle", "superellipsoid_vertices", "sweep_vertices"]
+           "ring_faces", "rotation_y", "rounded_rectangle", "superellipsoid_vertices", "sweep_many_vertices",
+           "sweep_vertices"]

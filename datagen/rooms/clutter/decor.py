@@ -210,7 +210,7 @@ class SculptureParams(ClutterParams):
     column."""
 
     category: ClassVar[str] = "sculpture"
-    style_kind: str
+    form: str
     scale: float  # overall size in metres (``size`` is the box)
     stone: Material
     plinth: Material
@@ -219,12 +219,12 @@ class SculptureParams(ClutterParams):
         a = self.scale
         s.cushion((-a * 0.4, -a * 0.4, 0.0), (a * 0.4, a * 0.4, a * 0.12), 0.004, 1)
         z = a * 0.12
-        if self.style_kind == "pebbles":
+        if self.form == "pebbles":
             for k, f in enumerate((0.38, 0.3, 0.22, 0.15)):
                 s.superellipsoid((0.01 * (k % 2), 0.0, z + f * a * 0.35), (f * a, f * a * 0.8, f * a * 0.35), 0, 0.8,
                                  0.9, 6, 16)
                 z += f * a * 0.66
-        elif self.style_kind == "ring":
+        elif self.form == "ring":
             s.rod((0, 0, z), (0, 0, z + a * 0.2), 0.008, 1, 8)
             ring = np.c_[a * 0.3 + a * 0.05 * np.cos(t := np.linspace(0, 2 * np.pi, 10, endpoint=False)), a * 0.05 * np.sin(t)]
             s.lathe(ring, 0, 32, offset=(0, 0, z + a * 0.55), rotation=rotation_x(np.pi / 2), wrap=True)
@@ -240,7 +240,7 @@ class SculptureParams(ClutterParams):
 
 
 def sample_sculpture(rng: np.random.Generator, style: Style) -> SculptureParams:
-    return SculptureParams(style_kind=choose(rng, ("pebbles", "ring", "twist")), scale=choose(rng, (0.2, 0.26, 0.32)),
+    return SculptureParams(form=choose(rng, ("pebbles", "ring", "twist")), scale=choose(rng, (0.2, 0.26, 0.32)),
                            stone=mat.ceramic(rng) if chance(rng, 0.5) else mat.metal(rng),
                            plinth=style.wood if chance(rng, 0.5) else mat.matte((0.05, 0.05, 0.05)))
 

@@ -1,8 +1,8 @@
 """Discrete material palettes for clutter: a fixed list of tones per use (no jitter), so that
 items drawn apart can still share parameters, prototypes and Blender materials.
 
-Kinds follow ``datagen.spec.MATERIAL_KINDS``; ceramic, paper, leather and foliage fall back to
-the nearest older kind where a checkout predates them.
+Kinds are ``datagen.spec.MATERIAL_KINDS``: ceramic glazes, paper (pages, card, printed labels),
+leather, foliage, glass, metal, fabric, plastic.
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from datagen.rooms.clutter.base import choose
-from datagen.spec import MATERIAL_KINDS, Material
+from datagen.spec import Material
 
 GLAZES = ((0.78, 0.77, 0.74), (0.70, 0.68, 0.62), (0.08, 0.09, 0.10), (0.12, 0.22, 0.40),
           (0.45, 0.16, 0.08), (0.30, 0.42, 0.33), (0.62, 0.50, 0.30), (0.55, 0.55, 0.56),
@@ -29,17 +29,13 @@ FRUIT = ((0.50, 0.05, 0.02), (0.62, 0.42, 0.02), (0.12, 0.35, 0.03), (0.70, 0.28
          (0.65, 0.55, 0.08))
 
 
-def _kind(preferred: str, fallback: str) -> str:
-    return preferred if preferred in MATERIAL_KINDS else fallback
-
-
 def _shade(rgb, factor: float) -> tuple[float, float, float]:
     return tuple(float(c) for c in np.clip(np.asarray(rgb) * factor, 0.003, 0.95))
 
 
 def ceramic(rng: np.random.Generator, tones=GLAZES) -> Material:
     rgb = choose(rng, tones)
-    return Material(rgb, _shade(rgb, 0.92), 0.02, 0.15, kind=_kind("ceramic", "plastic"),
+    return Material(rgb, _shade(rgb, 0.92), 0.02, 0.15, kind="ceramic",
                     params={"glaze": 0.7})
 
 
@@ -73,17 +69,12 @@ def glass(tint=(0.9, 0.93, 0.92)) -> Material:
 
 def paper(rgb=(0.78, 0.75, 0.66)) -> Material:
     """Plain paper or card (pages, cardboard)."""
-    return Material(tuple(rgb), _shade(rgb, 0.9), 0.002, 0.85, kind=_kind("paper", "fabric"),
-                    pattern="" if "paper" in MATERIAL_KINDS else "plain")
+    return Material(tuple(rgb), _shade(rgb, 0.9), 0.002, 0.85, kind="paper")
 
 
 def printed(rng: np.random.Generator, tones=BRIGHT) -> Material:
     """Printed card or label: a coloured block and text-like marks (the paper kind's "print")."""
-    rgb = choose(rng, tones)
-    if "paper" in MATERIAL_KINDS:
-        return Material((0.78, 0.76, 0.70), rgb, 0.08, 0.6, kind="paper", pattern="print")
-    return Material(rgb, (0.78, 0.76, 0.70), 0.03, 0.6, kind="fabric", pattern="stripes",
-                    params={"duty": 0.5, "angle_deg": 0.0})
+    return Material((0.78, 0.76, 0.70), choose(rng, tones), 0.08, 0.6, kind="paper", pattern="print")
 
 
 def cover(rng: np.random.Generator) -> Material:
@@ -91,14 +82,11 @@ def cover(rng: np.random.Generator) -> Material:
     rgb = choose(rng, COVERS)
     if rng.random() < 0.15:
         return leather_of(rgb)
-    return Material(rgb, _shade(rgb, 0.8), 0.004, 0.7, kind=_kind("paper", "fabric"),
-                    pattern="" if "paper" in MATERIAL_KINDS else "plain")
+    return Material(rgb, _shade(rgb, 0.8), 0.004, 0.7, kind="paper")
 
 
 def leather_of(rgb) -> Material:
-    if "leather" in MATERIAL_KINDS:
-        return Material(tuple(rgb), _shade(rgb, 0.7), 0.006, 0.45, kind="leather")
-    return Material(tuple(rgb), _shade(rgb, 0.7), 0.006, 0.45, kind="fabric", pattern="noise")
+    return Material(tuple(rgb), _shade(rgb, 0.7), 0.006, 0.45, kind="leather")
 
 
 def leather(rng: np.random.Generator) -> Material:
@@ -125,7 +113,7 @@ def wood_of(rng: np.random.Generator) -> Material:
 
 def foliage(rng: np.random.Generator) -> Material:
     rgb = choose(rng, LEAVES)
-    return Material(rgb, _shade(rgb, 1.6), 0.02, 0.5, kind=_kind("foliage", "plastic"),
+    return Material(rgb, _shade(rgb, 1.6), 0.02, 0.5, kind="foliage",
                     params={"translucency": 0.3, "subsurface": 0.1})
 
 

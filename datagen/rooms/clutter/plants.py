@@ -13,21 +13,10 @@ from datagen.rooms.clutter import materials as mat
 from datagen.rooms.clutter.base import ClutterParams, choose
 from datagen.rooms.clutter.tableware import vessel
 from datagen.rooms.furniture import Style
-from datagen.rooms.shapes import rectangle
+from datagen.rooms.shapes import circle, rectangle
 from datagen.spec import Material
 
 LEAF_STATIONS = 7
-
-
-def leaf_frame(base, yaw: float, pitch: float, length: float, droop: float,
-               stations: int = LEAF_STATIONS) -> tuple[np.ndarray, np.ndarray]:
-    """A leaf's spine (stations, 3) from ``base`` (3,) heading ``yaw`` about z and ``pitch``
-    above horizontal, bending down by ``droop`` metres at the tip, and its side direction (3,)."""
-    t = np.linspace(0.0, 1.0, stations)
-    horiz = np.array([np.cos(yaw), np.sin(yaw), 0.0])
-    spine = (np.asarray(base, float)[None] + length * t[:, None] * (np.cos(pitch) * horiz)[None]
-             + np.c_[np.zeros((stations, 2)), length * t * np.sin(pitch) - droop * t ** 2])
-    return spine, np.array([-np.sin(yaw), np.cos(yaw), 0.0])
 
 
 def leaf_widths(width: float, stations: int = LEAF_STATIONS, blunt: float = 0.12) -> np.ndarray:
@@ -36,11 +25,6 @@ def leaf_widths(width: float, stations: int = LEAF_STATIONS, blunt: float = 0.12
     t = np.linspace(0.0, 1.0, stations)
     w = width * np.maximum(np.sin(np.pi * (0.08 + 0.88 * t)) ** 0.8, blunt)
     return np.stack([w / 2, np.full(stations, 0.0012)], 1)
-
-
-def add_leaf(s, base, yaw, pitch, length, width, droop, slot) -> None:
-    spine, side = leaf_frame(base, yaw, pitch, length, droop)
-    s.sweep(spine, rectangle(1.0, 1.0), slot, scale=leaf_widths(width), side=side)
 
 
 def pot_parts(s, radius: float, height: float, pot_slot: int, soil_slot: int) -> None:
@@ -69,11 +53,23 @@ class PlantParams(ClutterParams):
         soil = self.pot_h * 0.9
         if self.stem_h > 0:
             s.rod((0, 0, soil - 0.01), (0, 0, soil + self.stem_h), 0.008, 3, 6)
-        for yaw, pitch, length, width, droop, z in self.leaves:
-            base = np.array([0.02 * np.cos(yaw), 0.02 * np.sin(yaw), soil + z])
-            if z > 0.02:
-                s.rod((0, 0, soil + z - 0.01), base, 0.003, 3, 4)
-            add_leaf(s, base, yaw, pitch, length, width, droop, 1)
+        leaves = np.asarray(self.leaves, float).reshape(-1, 6)
+        yaw, pitch, length, width, droop, z = leaves.T
+        bases = np.stack([0.02 * np.cos(yaw), 0.02 * np.sin(yaw), soil + z], 1)
+        # All leaves in one batched sweep (one call per plant, not per leaf).
+        t = np.linspace(0.0, 1.0, LEAF_STATIONS)
+        horiz = np.stack([np.cos(yaw) * np.cos(pitch), np.sin(yaw) * np.cos(pitch)], 1)
+        spines = np.empty((len(leaves), LEAF_STATIONS, 3))
+        spines[..., :2] = bases[:, None, :2] + (length[:, None, None] * t[None, :, None]) * horiz[:, None, :]
+        spines[..., 2] = bases[:, None, 2] + length[:, None] * t * np.sin(pitch)[:, None] - droop[:, None] * t ** 2
+        scales = np.stack([np.outer(width, leaf_widths(1.0)[:, 0]),
+                           np.broadcast_to(leaf_widths(1.0)[:, 1], (len(leaves), LEAF_STATIONS))], -1)
+        sides = np.stack([-np.sin(yaw), np.cos(yaw), np.zeros(len(yaw))], 1)
+        s.sweep_many(spines, rectangle(1.0, 1.0), 1, scales, sides)
+        raised = z > 0.02
+        if raised.any():
+            stalks = np.stack([np.c_[np.zeros((raised.sum(), 2)), soil + z[raised] - 0.01], bases[raised]], 1)
+            s.sweep_many(stalks, circle(4), 3, 0.003, sides[raised])
 
     def materials(self):
         return [self.pot, self.foliage, mat.soil(), mat.matte((0.12, 0.18, 0.05))]

@@ -285,7 +285,7 @@ class CutleryParams(ClutterParams):
         handle = 0.55 * L
         y0 = -L / 2
         for k, piece in enumerate(("fork", "knife", "spoon")):
-            x = (k - 1) * self.gap
+            x = (1 - k) * self.gap  # the fork on the diner's left (+x seen from the front)
             s.prism(rounded_rectangle(0.0055, handle / 2, 0.004), 0.0, t, 0, offset=(x, y0 + handle / 2, 0))
             head0 = y0 + handle
             if piece == "fork":
