@@ -228,3 +228,39 @@ def test_their_loss_of_one_batch_trains_on_it(pairs, monkeypatch):
                                      lambda_dp=0.0, lambda_mask=0.0))(out["view1"], out["view2"], out["pred1"],
                                                                       out["pred2"])
     assert float(ours) == pytest.approx(float(theirs), rel=1e-5)
+
+
+# ----------------------------------------------------------------------------------- the training loader's sky
+
+def test_the_training_stream_marks_sky(synthetic_dataset):
+    from training.data import SourceSpec, first_pairs
+
+    found = 0
+    for pair in first_pairs(SourceSpec(str(synthetic_dataset)), 8, resolution=NATIVE, pairs_per_scene=2):
+        for view in pair:
+            assert view["sky_mask"].dtype == torch.bool and view["sky_mask"].shape == view["valid_mask"].shape
+            assert torch.equal(view["sky_mask"], view["depthmap"] == 0)
+            found += int(view["sky_mask"].sum())
+    assert found > 0
+
+
+def test_dust3r_layout_mask_sky(tmp_path):
+    """mask_sky: a <frame>.sky.png where there is one, else negative depth; without it no sky."""
+    from PIL import Image
+    from synthetic import write_dust3r_dir
+
+    from training.data.sources import Dust3rDirSource
+
+    root = write_dust3r_dir(tmp_path / "d3", scenes=1)
+    frame = root / "scene00" / "v00"
+    depth = np.load(frame.with_suffix(".npy"))
+    depth[:5] = -1.0  # MASt3R's datasets' sky
+    np.save(frame.with_suffix(".npy"), depth)
+    sky = Dust3rDirSource(root, mask_sky=True).read(frame).sky
+    assert np.array_equal(sky, depth < 0) and sky[:5].all()
+    assert Dust3rDirSource(root).read(frame).sky is None
+    mask = np.zeros(depth.shape, dtype=np.uint8)
+    mask[-3:] = 255
+    Image.fromarray(mask).save(frame.with_suffix(".sky.png"))
+    raw = Dust3rDirSource(root, mask_sky=True).read(frame)
+    assert np.array_equal(raw.sky, mask > 0) and np.all(raw.depth[-3:] == 0)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 import torch
 import torch.nn.functional as F
 
@@ -245,3 +246,138 @@ def test_total_respects_flags_and_is_a_mean_of_samples():
     halves = [crit(sub(v1, i), sub(v2, i), sub(pred1, i), sub(pred2, i), batch_total=2)[0] for i in range(2)]
     assert torch.allclose(total, halves[0] + halves[1], rtol=1e-5)
     assert np.isfinite(det["total"])
+
+
+# ----------------------------------------------------------------------------------- sky, pooling, negatives
+
+def test_sky_loss_supervises_only_the_confidence_of_sky_pixels():
+    """MASt3R's Regr3D sky loss: sky pixels (no valid depth) count with the error fixed at
+    sky_loss_value, so their confidence is pushed down and their points get no gradient."""
+    p = grid_points()
+    valid = torch.ones(1, H, W, dtype=torch.bool)
+    valid[0, :2] = False
+    sky = ~valid
+    v1, v2 = view(p, valid=valid, sky_mask=sky), view(p, valid=valid, sky_mask=sky)
+    pts = (p.float() * 1.1).requires_grad_()
+    conf = torch.full((1, H, W), 2.0, requires_grad=True)
+    pred1, pred2 = {"pts3d": pts, "conf": conf}, {"pts3d_in_other_view": p.float(), "conf": conf}
+    base, _ = conf_regression_loss(v1, v2, pred1, pred2)
+    loss, _ = conf_regression_loss(v1, v2, pred1, pred2, sky_loss_value=2.0)
+    n_valid, n_sky = int(valid.sum()), int(sky.sum())
+    sky_term = 2.0 * 2.0 - 0.2 * math.log(2.0)
+    # each view's mean now runs over valid + sky pixels, the sky ones at the fixed value
+    err1 = float(conf_regression_loss(v1, v2, pred1, {"pts3d_in_other_view": p.float(), "conf": conf})[0].detach())
+    expected = ((err1 - (-0.2 * math.log(2.0))) * n_valid + sky_term * n_sky) / (n_valid + n_sky) \
+        + (-0.2 * math.log(2.0) * n_valid + sky_term * n_sky) / (n_valid + n_sky)
+    assert float(loss) == pytest.approx(expected, rel=1e-5) and float(loss) > float(base)
+    loss.sum().backward()
+    assert torch.all(pts.grad[0, :2] == 0) and torch.any(pts.grad[0, 2:] != 0)
+    assert torch.all(conf.grad[0, :2] > 0)  # lower confidence there lowers the loss
+    # sky_mask on valid pixels is ignored, and views without sky_mask have none
+    everywhere = view(p, valid=valid, sky_mask=torch.ones_like(valid))
+    assert float(conf_regression_loss(v1, everywhere, pred1, pred2, sky_loss_value=2.0)[0]) == pytest.approx(
+        float(loss), rel=1e-6)
+    assert float(conf_regression_loss(view(p, valid=valid), view(p, valid=valid), pred1, pred2,
+                                      sky_loss_value=2.0)[0]) == pytest.approx(float(base), rel=1e-6)
+
+
+def two_samples_with_different_counts():
+    p = grid_points().expand(2, -1, -1, -1).contiguous()
+    valid = torch.ones(2, H, W, dtype=torch.bool)
+    valid[1, : H - 1] = False  # sample 1 keeps one row of valid pixels
+    eye = torch.eye(4, dtype=torch.float64)[None].expand(2, -1, -1)
+    g = torch.Generator().manual_seed(4)
+    v1, v2 = view(p, eye, valid), view(p, eye, valid)
+    pred1 = {"pts3d": p.float() + 0.1 * torch.randn(2, H, W, 3, generator=g), "conf": 1 + torch.rand(2, H, W, generator=g)}
+    pred2 = {"pts3d_in_other_view": p.float() + 0.1 * torch.randn(2, H, W, 3, generator=g),
+             "conf": 1 + torch.rand(2, H, W, generator=g)}
+    return v1, v2, pred1, pred2
+
+
+def test_pooled_reduction_is_the_mean_over_all_valid_pixels():
+    from training.losses.common import reduce_parts
+    from training.losses.regression import conf_regression_parts
+
+    v1, v2, pred1, pred2 = two_samples_with_different_counts()
+    sums, counts, _ = conf_regression_parts(v1, v2, pred1, pred2)
+    assert counts.tolist() == [[H * W, W], [H * W, W]]
+    per = reduce_parts(sums, counts, "per_sample")
+    pooled = reduce_parts(sums, counts, "pooled")
+    assert torch.allclose(per, sums[0] / counts[0] + sums[1] / counts[1])
+    assert float(pooled) == pytest.approx(float(sums[0].sum() / counts[0].sum() + sums[1].sum() / counts[1].sum()))
+    assert abs(float(pooled) - float(per.mean())) > 1e-3  # the samples weigh by their pixel counts
+    # through the criterion: raw_pts3d is the pooled mean, a flagged-off sample leaves it
+    cfg = LossConfig(reduction="pooled", match_weight=0.0, lambda_seg=0.0, lambda_dp=0.0, lambda_mask=0.0)
+    total, det = HAMSt3RLoss(cfg)(v1, v2, pred1, pred2)
+    assert float(total) == pytest.approx(float(pooled), rel=1e-6) == det["raw_pts3d"]
+    only0 = {**v1, "supervise": {"pts3d": torch.tensor([True, False])}}
+    _, det0 = HAMSt3RLoss(cfg)(only0, v2, pred1, pred2)
+    assert det0["raw_pts3d"] == pytest.approx(float(sums[0, 0] / counts[0, 0] + sums[1, 0] / counts[1, 0]), rel=1e-6)
+    # a micro-batch of a larger batch contributes its share, as with per-sample averaging
+    half, _ = HAMSt3RLoss(cfg)(v1, v2, pred1, pred2, batch_total=4)
+    assert float(half) == pytest.approx(float(total) / 2, rel=1e-6)
+    with pytest.raises(ValueError, match="unknown reduction"):
+        reduce_parts(sums, counts, "median")
+
+
+def test_padded_negatives_follow_mast3rs_counts_and_enlarge_the_denominators():
+    from training.losses.matching import padded_correspondences
+
+    p = grid_points()
+    v1, v2 = view(p), view(p)
+    valid = torch.ones(1, H, W, dtype=torch.bool)
+    valid[0, :, : W // 2] = False  # half of each view without depth: 24 matches, 24 free pixels
+    w1, w2 = view(p, valid=valid), view(p, valid=valid)
+    idx1, idx2, ok = padded_correspondences(w1, w2, 0, n_corres=32, nneg=0.5, depth_tol=0.03,
+                                            generator=torch.Generator().manual_seed(0))
+    assert len(idx1) == 32 and int(ok.sum()) == 16  # int(32 * (1 - 0.5)) matches, 16 negatives
+    assert set(idx1[~ok].tolist()).isdisjoint(set(gt_correspondences(w1, w2, 0)[0].tolist()))
+    assert len(set(idx2[~ok].tolist())) == 16
+    # too few matches: the negatives fill the rest; too few free pixels: more matches
+    few = padded_correspondences(w1, w2, 0, n_corres=40, nneg=0.2, depth_tol=0.03,
+                                 generator=torch.Generator().manual_seed(0))
+    assert len(few[0]) == 40 and int(few[2].sum()) == 24
+    full = padded_correspondences(v1, v2, 0, n_corres=40, nneg=0.5, depth_tol=0.03,
+                                  generator=torch.Generator().manual_seed(0))
+    assert len(full[0]) == 40 and int(full[2].sum()) == 40  # every pixel matches: no negatives exist
+    # the same positives score worse with negatives in the softmax, and only positives count
+    good = F.normalize(torch.randn(1, H, W, 24, generator=torch.Generator().manual_seed(0)), dim=-1)
+    conf = torch.ones(1, H, W)
+    pred = {"desc": good, "desc_conf": conf}
+    plain, d_plain = matching_loss(w1, w2, pred, pred, with_conf=False, max_matches=16)
+    padded, d_pad = matching_loss(w1, w2, pred, pred, with_conf=False, max_matches=32, nneg=0.5)
+    assert float(d_plain["matches"][0]) == float(d_pad["matches"][0]) == 16
+    assert float(padded) > float(plain)
+    d = torch.eye(4)
+    assert torch.allclose(infonce_proper(d, d, 0.5, torch.tensor([True, True, False, False])),
+                          infonce_proper(d, d, 0.5)[:2])
+
+
+def test_matching_uses_the_views_correspondences_when_they_carry_them():
+    p = grid_points()
+    good = F.normalize(torch.randn(1, H, W, 24, generator=torch.Generator().manual_seed(0)), dim=-1)
+    pred = {"desc": good, "desc_conf": torch.ones(1, H, W)}
+    corres = torch.tensor([[[0, 0], [3, 2], [7, 5], [1, 4]]])  # (x, y)
+    shuffled = corres[:, [1, 0, 2, 3]]  # view 2's rows 0 and 1 swapped: two wrong pairs
+    v1 = view(p, corres=corres, valid_corres=torch.tensor([[True, True, True, False]]))
+    right, det = matching_loss(v1, view(p, corres=corres), pred, pred, with_conf=False)
+    wrong, _ = matching_loss(v1, view(p, corres=shuffled), pred, pred, with_conf=False)
+    assert float(det["matches"][0]) == 3 and float(wrong) > float(right)
+    flat = corres[0, :, 1] * W + corres[0, :, 0]
+    expected = infonce_proper(good[0].reshape(-1, 24)[flat], good[0].reshape(-1, 24)[flat], 0.05,
+                              torch.tensor([True, True, True, False])).mean()
+    assert float(right) == pytest.approx(float(expected), rel=1e-6)
+    # mast3r's placeholder (0 rows, NaN) means: none given, use the ground truth
+    none = view(p, corres=torch.full((1, 0, 2), float("nan")))
+    _, d_gt = matching_loss(none, view(p, corres=torch.full((1, 0, 2), float("nan"))), pred, pred, max_matches=8)
+    assert float(d_gt["matches"][0]) == 8
+
+
+def test_loss_config_checks_the_new_keys():
+    from datagen.schema import SchemaError
+
+    with pytest.raises(SchemaError, match="match_nneg"):
+        LossConfig(match_nneg=1.0).check("loss")
+    with pytest.raises(SchemaError, match="sky_loss_value"):
+        LossConfig(sky_loss_value=-1.0).check("loss")
+    LossConfig(match_nneg=0.5, reduction="pooled", sky_loss_value=2.0).check("loss")

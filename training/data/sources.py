@@ -195,8 +195,8 @@ class Dust3rDirSource:
         if self.mask_sky:
             sky_path = stem.with_suffix(".sky.png")
             if sky_path.is_file():
-                sky = codecs.decode_png(sky_path.read_bytes())
-                sky = (sky.max(axis=-1) if sky.ndim == 3 else sky) > 0
+                with Image.open(sky_path) as im:
+                    sky = np.asarray(im.convert("L")) > 0
                 if sky.shape != depth.shape:
                     raise ShardFormatError(f"{sky_path}: sky mask {sky.shape} and depth {depth.shape} sizes differ")
             else:
