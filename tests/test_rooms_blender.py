@@ -66,8 +66,10 @@ def test_every_material_kind_builds_and_equal_specs_share():
              pal.metal(rng), pal.glass(rng), pal.marble(rng), pal.plastic(rng),
              pal.emission((1.0, 0.9, 0.8), 2.0), pal.screen(rng, True),
              Material((0.7, 0.5, 0.4), (0.6, 0.4, 0.3), 0.01, 0.5, kind="skin")]
-    specs += [pal.fabric(rng, p) for p in ("plain", "stripes", "checks", "noise", "herringbone")]
+    specs += [pal.fabric(rng, p) for p in pal.FABRIC_PATTERNS[1:]]
     specs += [dataclasses.replace(pal.artwork(rng), pattern="waves")]
+    specs += [pal.leather(rng), pal.ceramic(rng), pal.paper(rng), pal.paper(rng, "print"),
+              pal.book_spines(rng), pal.foliage(rng)]
     assert {s.kind for s in specs} == set(MATERIAL_KINDS)
     for k, spec in enumerate(specs):
         mat = build_material(f"m{k}", spec)

@@ -134,12 +134,44 @@ def _mix_color(tree, fac, a, b):
     return mix.outputs["Result"]
 
 
-def _bump(tree, bsdf, height, strength: float, distance: float = 0.002) -> None:
-    bump = _n(tree, "ShaderNodeBump")
+def _bump(tree, bsdf, height, strength: float, distance: float = 0.002, invert: bool = False) -> None:
+    """A bump map of ``height`` on ``bsdf``; ``invert`` makes high values recesses (grout,
+    seams)."""
+    bump = _n(tree, "ShaderNodeBump", invert=invert)
     bump.inputs["Strength"].default_value = strength
     bump.inputs["Distance"].default_value = distance
     _link(tree, height, bump.inputs["Height"])
     _link(tree, bump.outputs["Normal"], bsdf.inputs["Normal"])
+
+
+def _math(tree, operation: str, *values):
+    """A Math node of ``values`` (sockets or numbers, in input order); returns its output."""
+    node = _n(tree, "ShaderNodeMath", operation=operation)
+    for socket, value in zip(node.inputs, values):
+        if isinstance(value, (int, float)):
+            socket.default_value = float(value)
+        else:
+            _link(tree, value, socket)
+    return node.outputs[0]
+
+
+def _scaled(tree, coords, scale_m: float):
+    """``coords`` / ``scale_m``: feature units for textures driven at Scale 1."""
+    node = _n(tree, "ShaderNodeVectorMath", operation="SCALE")
+    _link(tree, coords, node.inputs[0])
+    node.inputs["Scale"].default_value = 1.0 / max(scale_m, 1e-5)
+    return node.outputs["Vector"]
+
+
+def _weave(tree, coords, period: float):
+    """Height (0..1) of a plain weave of ``period`` metres: warp and weft bands crossing."""
+    warp = _n(tree, "ShaderNodeTexWave", wave_type="BANDS", bands_direction="X", wave_profile="SIN")
+    weft = _n(tree, "ShaderNodeTexWave", wave_type="BANDS", bands_direction="Y", wave_profile="SIN")
+    for wave in (warp, weft):
+        wave.inputs["Scale"].default_value = 1.0 / max(period, 1e-5)
+        wave.inputs["Distortion"].default_value = 0.0
+        _link(tree, coords, wave.inputs["Vector"])
+    return _math(tree, "MULTIPLY", warp.outputs["Fac"], weft.outputs["Fac"])
 
 
 def _ramp(tree, fac, stops: list[tuple[float, float]]):
@@ -164,13 +196,20 @@ def _base(bsdf, spec: Material) -> None:
 # -- families -------------------------------------------------------------------------------
 
 def _plaster(tree, bsdf, spec: Material) -> None:
+    """Painted plaster: mottling of ``noise_scale_m``, a roller's orange-peel bump and a sheen
+    that varies with it (roughness +-0.1)."""
     _base(bsdf, spec)
     coords = _object_coords(tree)
     tex = _noise(tree, coords, spec.noise_scale_m, 6.0, 0.6)
     _link(tree, _mix_color(tree, tex.outputs["Fac"], spec.base_color, spec.noise_color),
           bsdf.inputs["Base Color"])
     fine = _noise(tree, coords, 0.004, 2.0)
-    _bump(tree, bsdf, fine.outputs["Fac"], 0.08)
+    rough = _n(tree, "ShaderNodeMapRange")
+    _link(tree, fine.outputs["Fac"], rough.inputs["Value"])
+    rough.inputs["To Min"].default_value = max(spec.roughness - 0.1, 0.0)
+    rough.inputs["To Max"].default_value = min(spec.roughness + 0.1, 1.0)
+    _link(tree, rough.outputs["Result"], bsdf.inputs["Roughness"])
+    _bump(tree, bsdf, fine.outputs["Fac"], 0.12)
 
 
 def _wood(tree, bsdf, spec: Material) -> None:
@@ -213,8 +252,11 @@ def _wood(tree, bsdf, spec: Material) -> None:
         colour = _mix_color(tree, _noise(tree, coords, spec.noise_scale_m * 4).outputs["Fac"],
                             colour, spec.noise_color)
     _link(tree, colour, bsdf.inputs["Base Color"])
+    # Grain ridges everywhere; plank seams as grooves (the brick texture's mortar is 1).
+    height = _math(tree, "MULTIPLY", wave.outputs["Fac"], 0.15)
     if gap is not None:
-        _bump(tree, bsdf, gap, 0.3)
+        height = _math(tree, "SUBTRACT", height, gap)
+    _bump(tree, bsdf, height, 0.35, 0.001)
 
 
 def _tiles(tree, bsdf, spec: Material) -> None:
@@ -243,7 +285,7 @@ def _tiles(tree, bsdf, spec: Material) -> None:
     rough.inputs["To Min"].default_value = spec.roughness
     rough.inputs["To Max"].default_value = 0.9
     _link(tree, rough.outputs["Result"], bsdf.inputs["Roughness"])
-    _bump(tree, bsdf, bricks.outputs["Factor"], 0.4)
+    _bump(tree, bsdf, bricks.outputs["Factor"], 0.6, 0.002, invert=True)  # grout sits lower
 
 
 def _carpet(tree, bsdf, spec: Material) -> None:
@@ -274,7 +316,56 @@ def _stripes(tree, coords, period: float, duty: float, angle_deg: float):
     return band.outputs[0]
 
 
+def _floral(tree, planar, spec: Material):
+    """A printed floral: one flower per Voronoi cell of ``noise_scale_m`` (five petals of
+    ``noise_color``, turned at random, a centre of the third colour) on ``base_color``."""
+    cells = _n(tree, "ShaderNodeTexVoronoi", feature="F1")
+    cells.inputs["Scale"].default_value = 1.0
+    cells.inputs["Randomness"].default_value = 0.8
+    seed = _n(tree, "ShaderNodeVectorMath", operation="ADD")
+    _link(tree, _scaled(tree, planar, spec.noise_scale_m), seed.inputs[0])
+    seed.inputs[1].default_value = (spec.params.get("seed", 0.0) * 7.31, 0.0, 0.0)
+    _link(tree, seed.outputs["Vector"], cells.inputs["Vector"])
+    offset = _n(tree, "ShaderNodeVectorMath", operation="SUBTRACT")
+    _link(tree, seed.outputs["Vector"], offset.inputs[0])
+    _link(tree, cells.outputs["Position"], offset.inputs[1])
+    xy = _n(tree, "ShaderNodeSeparateXYZ")
+    _link(tree, offset.outputs["Vector"], xy.inputs[0])
+    turn = _n(tree, "ShaderNodeSeparateColor")
+    _link(tree, cells.outputs["Color"], turn.inputs["Color"])
+    angle = _math(tree, "ADD", _math(tree, "ARCTAN2", xy.outputs["Y"], xy.outputs["X"]),
+                  _math(tree, "MULTIPLY", turn.outputs["Red"], 6.2832))
+    # Petal outline r(angle) = R (0.55 + 0.45 |cos(2.5 angle)|), R 0.3..0.45 cells per flower.
+    size = _math(tree, "MULTIPLY_ADD", turn.outputs["Green"], 0.15, 0.3)
+    lobe = _math(tree, "ABSOLUTE", _math(tree, "COSINE", _math(tree, "MULTIPLY", angle, 2.5)))
+    edge = _math(tree, "MULTIPLY", size, _math(tree, "MULTIPLY_ADD", lobe, 0.45, 0.55))
+    r = cells.outputs["Distance"]
+    petals = _math(tree, "LESS_THAN", r, edge)
+    centre = _math(tree, "LESS_THAN", r, _math(tree, "MULTIPLY", size, 0.25))
+    third = (spec.params.get("third_r", 0.8), spec.params.get("third_g", 0.7), spec.params.get("third_b", 0.2))
+    colour = _mix_color(tree, petals, spec.base_color, spec.noise_color)
+    return _mix_color(tree, centre, colour, third)
+
+
+def _geometric(tree, planar, spec: Material):
+    """A printed geometric: diamonds of ``base_color`` and ``noise_color`` (a checker turned
+    45 degrees, ``noise_scale_m`` across) outlined in the third colour."""
+    turned = _rotated(tree, planar, 45.0)
+    checker = _n(tree, "ShaderNodeTexChecker")
+    checker.inputs["Scale"].default_value = 1.0 / max(spec.noise_scale_m, 1e-4)
+    checker.inputs["Color1"].default_value = _rgba(spec.base_color)
+    checker.inputs["Color2"].default_value = _rgba(spec.noise_color)
+    _link(tree, turned, checker.inputs["Vector"])
+    period = spec.noise_scale_m / 2.0  # the checker's squares are half its scale's period
+    lines = _math(tree, "MAXIMUM", _stripes(tree, turned, period, 0.12, 0.0),
+                  _stripes(tree, turned, period, 0.12, 90.0))
+    third = (spec.params.get("third_r", 0.8), spec.params.get("third_g", 0.7), spec.params.get("third_b", 0.2))
+    return _mix_color(tree, lines, checker.outputs["Color"], third)
+
+
 def _fabric(tree, bsdf, spec: Material) -> None:
+    """Woven cloth: the pattern's colours over a plain weave (``params["weave_m"]`` thread
+    period) that darkens the crevices and bumps the surface; plain cloth adds slow mottling."""
     _base(bsdf, spec)
     pattern = spec.pattern or "plain"
     planar = _planar_coords(tree)
@@ -311,19 +402,20 @@ def _fabric(tree, bsdf, spec: Material) -> None:
         tex = _noise(tree, _object_coords(tree), period, 5.0, 0.6)
         colour = _mix_color(tree, _ramp(tree, tex.outputs["Fac"], [(0.35, 0.0), (0.65, 1.0)]),
                             spec.base_color, spec.noise_color)
+    elif pattern == "floral":
+        colour = _floral(tree, planar, spec)
+    elif pattern == "geometric":
+        colour = _geometric(tree, planar, spec)
     else:
-        colour = None
-    # The weave: a fine noise everywhere (plain fabric is only that).
-    weave = _noise(tree, _object_coords(tree), min(period, 0.004) if pattern != "plain" else period, 2.0)
-    dark = [c * 0.75 for c in spec.base_color]
-    colour = _mix_color(tree, weave.outputs["Fac"], colour if colour is not None else spec.base_color,
-                        dark if colour is None else [c * 0.85 for c in spec.noise_color])
-    if pattern == "plain":
-        colour = _mix_color(tree, _noise(tree, _object_coords(tree), 0.08).outputs["Fac"], colour,
-                            spec.noise_color)
+        # Plain: slow mottling between the two tones.
+        colour = _mix_color(tree, _noise(tree, _object_coords(tree), 0.08).outputs["Fac"],
+                            spec.base_color, spec.noise_color)
+    weave = _weave(tree, planar, spec.params.get("weave_m", min(period, 0.003) if pattern != "plain" else period))
+    crevice = _math(tree, "MULTIPLY", _math(tree, "SUBTRACT", 1.0, weave), 0.35)
+    colour = _mix_color(tree, crevice, colour, (0.0, 0.0, 0.0))
     _link(tree, colour, bsdf.inputs["Base Color"])
     bsdf.inputs["Sheen Weight"].default_value = 0.3
-    _bump(tree, bsdf, weave.outputs["Fac"], 0.2)
+    _bump(tree, bsdf, weave, 0.25, 0.0008)
 
 
 def _metal(tree, bsdf, spec: Material) -> None:
@@ -420,7 +512,7 @@ def _leather(tree, bsdf, spec: Material) -> None:
     colour = _mix_color(tree, crease, colour, [c * 0.6 for c in spec.base_color])
     _link(tree, colour, bsdf.inputs["Base Color"])
     bsdf.inputs["Coat Weight"].default_value = 0.15
-    _bump(tree, bsdf, cells.outputs["Distance"], 0.35, 0.001)
+    _bump(tree, bsdf, cells.outputs["Distance"], 0.6, 0.001)
 
 
 def _ceramic(tree, bsdf, spec: Material) -> None:
@@ -431,26 +523,6 @@ def _ceramic(tree, bsdf, spec: Material) -> None:
           bsdf.inputs["Base Color"])
     bsdf.inputs["Coat Weight"].default_value = spec.params.get("glaze", 0.7)
     bsdf.inputs["Coat Roughness"].default_value = 0.05
-
-
-def _band_index(tree, coord, width: float):
-    """floor(coord / width): an integer per band, for per-band random colours."""
-    div = _n(tree, "ShaderNodeMath", operation="DIVIDE")
-    _link(tree, coord, div.inputs[0])
-    div.inputs[1].default_value = max(width, 1e-4)
-    floor = _n(tree, "ShaderNodeMath", operation="FLOOR")
-    _link(tree, div.outputs[0], floor.inputs[0])
-    return floor.outputs[0]
-
-
-def _random_colour(tree, index, seed: float):
-    """A random colour per integer ``index`` (a White Noise texture of (index, seed))."""
-    vec = _n(tree, "ShaderNodeCombineXYZ")
-    _link(tree, index, vec.inputs["X"])
-    vec.inputs["Y"].default_value = seed
-    white = _n(tree, "ShaderNodeTexWhiteNoise", noise_dimensions="3D")
-    _link(tree, vec.outputs[0], white.inputs["Vector"])
-    return white.outputs["Color"], white.outputs["Value"]
 
 
 def _band(tree, coord, lo: float, hi: float, period: float):
@@ -472,6 +544,37 @@ def _band(tree, coord, lo: float, hi: float, period: float):
     return both.outputs[0]
 
 
+def _spines(tree, uv, spec: Material):
+    """(colour, gap) of a row of book spines along the planar u axis: spines of random widths
+    (1D Voronoi cells, ``noise_scale_m`` on average), each a muted colour of random hue pulled
+    toward ``base_color`` by ``params["uniformity"]``, with a label band of ``noise_color``
+    ``params["label_height_m"]`` high at a random height; ``gap`` is 1 between spines."""
+    along = _math(tree, "ADD", _math(tree, "DIVIDE", uv.outputs["X"], max(spec.noise_scale_m, 1e-4)),
+                  spec.params.get("seed", 0.0) * 3.7)
+    cells = _n(tree, "ShaderNodeTexVoronoi", voronoi_dimensions="1D", feature="F1")
+    edges = _n(tree, "ShaderNodeTexVoronoi", voronoi_dimensions="1D", feature="DISTANCE_TO_EDGE")
+    for node in (cells, edges):
+        node.inputs["Scale"].default_value = 1.0
+        _link(tree, along, node.inputs["W"])
+    rnd = _n(tree, "ShaderNodeSeparateColor")
+    _link(tree, cells.outputs["Color"], rnd.inputs["Color"])
+    hsv = _n(tree, "ShaderNodeCombineColor", mode="HSV")
+    _link(tree, rnd.outputs["Red"], hsv.inputs[0])
+    _link(tree, _math(tree, "MULTIPLY_ADD", rnd.outputs["Green"], 0.45, 0.3), hsv.inputs[1])
+    _link(tree, _math(tree, "MULTIPLY_ADD", rnd.outputs["Blue"], 0.45, 0.08), hsv.inputs[2])
+    colour = _mix_color(tree, spec.params.get("uniformity", 0.3), hsv.outputs["Color"], spec.base_color)
+    # One label every 0.4 m up the spine at a random height: a book shows one or none.
+    period = 0.4
+    label_h = spec.params.get("label_height_m", 0.04)
+    height = _math(tree, "MULTIPLY_ADD", rnd.outputs["Green"], period, uv.outputs["Y"])
+    label = _band(tree, height, 0.0, min(label_h / period, 0.9), period)
+    label = _math(tree, "MULTIPLY", label, _math(tree, "GREATER_THAN", rnd.outputs["Blue"], 0.3))
+    colour = _mix_color(tree, label, colour, spec.noise_color)
+    gap = _math(tree, "LESS_THAN", edges.outputs["Distance"], 0.04)
+    colour = _mix_color(tree, gap, colour, [c * 0.2 for c in spec.base_color])
+    return colour, gap
+
+
 def _paper(tree, bsdf, spec: Material) -> None:
     """Paper and card. Pattern "spines": a row of book spines ``noise_scale_m`` wide along the
     planar u axis, each a random colour pulled toward ``base_color``, with a light label band
@@ -483,15 +586,8 @@ def _paper(tree, bsdf, spec: Material) -> None:
     _link(tree, planar, uv.inputs[0])
     fibre = _noise(tree, _object_coords(tree), 0.002, 2.0)
     if spec.pattern == "spines":
-        index = _band_index(tree, uv.outputs["X"], spec.noise_scale_m)
-        random_rgb, _ = _random_colour(tree, index, spec.params.get("seed", 0.0))
-        colour = _mix_color(tree, spec.params.get("uniformity", 0.45), random_rgb, spec.base_color)
-        label_h = spec.params.get("label_height_m", 0.04)
-        label = _band(tree, uv.outputs["Y"], 0.0, label_h / 0.3, 0.3)
-        colour = _mix_color(tree, label, colour, spec.noise_color)
-        gap = _band(tree, uv.outputs["X"], 0.0, 0.06, spec.noise_scale_m)
-        colour = _mix_color(tree, gap, colour, [c * 0.3 for c in spec.base_color])
-        _bump(tree, bsdf, gap, 0.3)
+        colour, gap = _spines(tree, uv, spec)
+        _bump(tree, bsdf, gap, 0.4, 0.002, invert=True)
     elif spec.pattern == "print":
         size = spec.noise_scale_m
         text = _band(tree, uv.outputs["Y"], 0.0, 0.45, size * 0.08)
@@ -519,7 +615,7 @@ def _foliage(tree, bsdf, spec: Material) -> None:
     veins.inputs["Scale"].default_value = 1.0 / max(spec.noise_scale_m, 1e-3)
     veins.inputs["Distortion"].default_value = 2.0
     _link(tree, coords, veins.inputs["Vector"])
-    vein = _ramp(tree, veins.outputs["Fac"], [(0.0, 1.0), (0.08, 0.0), (1.0, 0.0)])
+    vein = _ramp(tree, veins.outputs["Fac"], [(0.0, 1.0), (0.18, 0.0), (1.0, 0.0)])
     mottle = _noise(tree, coords, spec.noise_scale_m * 2, 3.0)
     colour = _mix_color(tree, mottle.outputs["Fac"], spec.base_color, [c * 0.75 for c in spec.base_color])
     colour = _mix_color(tree, vein, colour, spec.noise_color)

@@ -39,7 +39,14 @@ METAL_TONES = {
     "steel": (0.60, 0.60, 0.62), "black": (0.03, 0.03, 0.03), "brass": (0.70, 0.50, 0.20),
     "copper": (0.70, 0.35, 0.20), "chrome": (0.85, 0.85, 0.86), "white": (0.80, 0.80, 0.80),
 }
-FABRIC_PATTERNS = ("plain", "plain", "stripes", "checks", "noise", "herringbone")
+FABRIC_PATTERNS = ("plain", "plain", "stripes", "checks", "noise", "herringbone", "floral", "geometric")
+# Book cloth and card colours: a shelf of spines mixes these.
+BOOK_TONES = {
+    "red": (0.35, 0.04, 0.03), "navy": (0.03, 0.06, 0.18), "green": (0.05, 0.16, 0.07),
+    "cream": (0.68, 0.62, 0.48), "black": (0.02, 0.02, 0.02), "ochre": (0.55, 0.35, 0.06),
+    "teal": (0.03, 0.20, 0.22), "grey": (0.30, 0.30, 0.30), "white": (0.72, 0.72, 0.70),
+    "orange": (0.70, 0.22, 0.03), "brown": (0.16, 0.08, 0.04),
+}
 
 
 def _jitter(rng: np.random.Generator, rgb, amount: float = 0.08) -> tuple[float, float, float]:
@@ -110,28 +117,37 @@ def carpet(rng: np.random.Generator) -> Material:
 
 
 def fabric(rng: np.random.Generator, pattern: str | None = None, tones=None) -> Material:
-    """Upholstery / garment fabric: ``pattern`` plain, stripes, checks, noise or herringbone;
-    ``noise_scale_m`` the pattern period (weave size for plain)."""
+    """Upholstery / garment fabric: ``pattern`` plain, stripes, checks, noise, herringbone, or
+    the prints floral (flowers of ``noise_color`` with a third-colour centre on ``base_color``)
+    and geometric (diamonds with outlines); ``noise_scale_m`` the pattern period (the weave
+    size for plain). Every pattern carries a woven bump."""
     _, tone = _pick(rng, FABRIC_TONES, tones)
     base = _jitter(rng, tone, 0.08)
     pattern = FABRIC_PATTERNS[int(rng.integers(len(FABRIC_PATTERNS)))] if pattern is None else pattern
-    if pattern in ("stripes", "checks"):
+    if pattern in ("stripes", "checks", "floral", "geometric"):
         _, tone2 = _pick(rng, FABRIC_TONES)
         second = _jitter(rng, tone2, 0.08)
         period = float(rng.uniform(0.01, 0.12))
     else:
         second = _shade(base, rng.uniform(0.55, 0.8))
         period = float(rng.uniform(0.002, 0.01) if pattern == "plain" else rng.uniform(0.02, 0.1))
+    params = {"duty": float(rng.uniform(0.3, 0.6)), "angle_deg": float(rng.choice([0.0, 90.0])),
+              "weave_m": float(rng.uniform(0.0015, 0.004))}
+    if pattern in ("floral", "geometric"):
+        period = float(rng.uniform(0.04, 0.12))
+        third = _jitter(rng, _pick(rng, FABRIC_TONES)[1], 0.1)
+        params.update(third_r=third[0], third_g=third[1], third_b=third[2],
+                      seed=float(rng.integers(1000)))
     return Material(base, second, period, float(rng.uniform(0.75, 1.0)), kind="fabric",
-                    pattern=pattern, params={"duty": float(rng.uniform(0.3, 0.6)),
-                                             "angle_deg": float(rng.choice([0.0, 90.0]))})
+                    pattern=pattern, params=params)
 
 
 def leather(rng: np.random.Generator) -> Material:
+    """Hide: ``noise_scale_m`` the pebble-grain cell size, ``noise_color`` the worn tone."""
     _, tone = _pick(rng, FABRIC_TONES, ("black", "charcoal", "rust", "beige", "burgundy"))
     base = _jitter(rng, tone, 0.08)
-    return Material(base, _shade(base, 0.7), float(rng.uniform(0.004, 0.01)),
-                    float(rng.uniform(0.35, 0.55)), kind="fabric", pattern="noise")
+    return Material(base, _shade(base, 1.25), float(rng.uniform(0.003, 0.007)),
+                    float(rng.uniform(0.35, 0.55)), kind="leather")
 
 
 def metal(rng: np.random.Generator, names=None) -> Material:
@@ -164,10 +180,11 @@ def plastic(rng: np.random.Generator, rgb=None, glossy: bool = True) -> Material
 
 
 def foliage(rng: np.random.Generator) -> Material:
+    """Leaves: ``noise_color`` the lighter veins, ``noise_scale_m`` their spacing."""
     base = _jitter(rng, (0.04, 0.16, 0.03) if rng.random() < 0.7 else (0.10, 0.20, 0.05), 0.15)
-    return Material(base, _shade(base, 0.6), float(rng.uniform(0.01, 0.04)),
-                    float(rng.uniform(0.4, 0.7)), kind="plastic",
-                    params={"subsurface": 0.1})
+    return Material(base, _shade(base, 1.8), float(rng.uniform(0.01, 0.03)),
+                    float(rng.uniform(0.4, 0.7)), kind="foliage",
+                    params={"translucency": float(rng.uniform(0.2, 0.4))})
 
 
 def soil(rng: np.random.Generator) -> Material:
@@ -175,9 +192,40 @@ def soil(rng: np.random.Generator) -> Material:
     return Material(base, _shade(base, 0.6), 0.01, 1.0, kind="plaster")
 
 
-def ceramic(rng: np.random.Generator) -> Material:
-    _, tone = _pick(rng, TILE_TONES)
-    return plastic(rng, tone)
+def ceramic(rng: np.random.Generator, tones=None) -> Material:
+    """Glazed ceramic (cups, plates, vases): a glossy clear coat over a faintly mottled glaze."""
+    _, tone = _pick(rng, TILE_TONES, tones)
+    base = _jitter(rng, tone, 0.05)
+    return Material(base, _shade(base, 0.92), float(rng.uniform(0.02, 0.08)),
+                    float(rng.uniform(0.2, 0.4)), kind="ceramic",
+                    params={"glaze": float(rng.uniform(0.5, 0.9))})
+
+
+def book_spines(rng: np.random.Generator, tones=None) -> Material:
+    """A row of book spines (one mesh for the row): ``noise_scale_m`` the mean spine width,
+    each spine a colour of its own pulled toward ``base_color`` by ``params["uniformity"]``,
+    with a light label band (``noise_color``) ``params["label_height_m"]`` high."""
+    _, tone = _pick(rng, BOOK_TONES, tones)
+    base = _jitter(rng, tone, 0.1)
+    label = _jitter(rng, (0.75, 0.72, 0.62) if rng.random() < 0.7 else (0.60, 0.48, 0.18), 0.06)
+    return Material(base, label, float(rng.uniform(0.018, 0.04)), float(rng.uniform(0.45, 0.75)),
+                    kind="paper", pattern="spines",
+                    params={"uniformity": float(rng.uniform(0.0, 0.5)),
+                            "label_height_m": float(rng.uniform(0.02, 0.05)),
+                            "seed": float(rng.integers(1000))})
+
+
+def paper(rng: np.random.Generator, pattern: str = "") -> Material:
+    """Paper and card: plain (``pattern`` "") or "print" (a label or cover: a coloured block
+    of ``noise_color`` and lines of text-like marks on ``base_color``; ``noise_scale_m`` the
+    printed area's size)."""
+    if pattern == "print":
+        base = _jitter(rng, (0.75, 0.74, 0.70), 0.05)
+        _, accent = _pick(rng, {**BOOK_TONES, **FABRIC_TONES})
+        return Material(base, _jitter(rng, accent, 0.1), float(rng.uniform(0.06, 0.2)),
+                        float(rng.uniform(0.4, 0.8)), kind="paper", pattern="print")
+    base = _jitter(rng, (0.72, 0.70, 0.64), 0.06)
+    return Material(base, _shade(base, 0.94), 0.002, float(rng.uniform(0.6, 0.9)), kind="paper")
 
 
 def emission(rgb, strength: float) -> Material:
