@@ -29,6 +29,9 @@ NUM_JOINTS = 23
 # (x: body left, y: body back, z: up). Written to dataset.json; never change it within a format.
 TEMPLATE_BOX = {"min": [-0.60, -0.40, -0.95], "max": [0.60, 0.20, 0.85]}
 
+# MakeHuman target offsets (decimetres, y up) -> Anny's frame (metres, z up), as Anny loads them.
+_MAKEHUMAN_TO_ANNY = 0.1 * np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
 # DensePose part indices (0 = background).
 PART_NAMES = [
     "background", "torso_back", "torso_front", "right_hand", "left_hand", "left_foot",
@@ -156,6 +159,76 @@ class BodyModel:
         # Per-vertex skinning, for garments that follow the body: (V, K) bone indices / weights.
         self.vertex_bone_indices = self.model.vertex_bone_indices.cpu().numpy()
         self.vertex_bone_weights = self.model.vertex_bone_weights.cpu().numpy()
+
+    @functools.cached_property
+    def face_units(self) -> tuple[list[str], np.ndarray]:
+        """Anny's 52 face units (ARKit-named MakeHuman targets, ``anny/data/faceunits01``) on this
+        topology: their labels and (52, V, 3) float32 rest-vertex offsets in metres, Anny's frame
+        (read from the package's target files once, ~0.05 s)."""
+        from anny.models.facial_actions import FACIAL_ACTION_LABELS
+        from anny.paths import get_anny_root_dir
+
+        folder = Path(get_anny_root_dir()) / "data" / "faceunits01" / "targets" / "faceunits"
+        base_index = self.model.base_mesh_vertex_indices.cpu().numpy()
+        ours = np.full(int(base_index.max()) + 1, -1)
+        ours[base_index] = np.arange(len(base_index))
+        offsets = np.zeros((len(FACIAL_ACTION_LABELS), len(base_index), 3), dtype=np.float32)
+        for k, label in enumerate(FACIAL_ACTION_LABELS):
+            rows = np.loadtxt(folder / f"{label}.target", ndmin=2)
+            index = rows[:, 0].astype(np.int64)
+            keep = index < len(ours)
+            index, delta = ours[index[keep]], rows[keep, 1:] @ _MAKEHUMAN_TO_ANNY.T
+            # Rows on MakeHuman helper geometry (lashes, teeth) have no vertex in Anny's mesh.
+            offsets[k, index[index >= 0]] = delta[index >= 0]
+        # The targets carry sub-millimetre noise far from the face (shoulders, chest): only the
+        # head and neck may move.
+        head_bones = np.array([_bone_segment(b) == "head" for b in self.bone_labels])
+        head_weight = (self.vertex_bone_weights * head_bones[self.vertex_bone_indices]).sum(1)
+        offsets[:, head_weight < 0.5] = 0.0
+        return list(FACIAL_ACTION_LABELS), offsets
+
+    def with_expression(self, rest: RestBody, weights: dict[str, float]) -> RestBody:
+        """``rest`` with face-unit ``weights`` (label -> weight, usually in [0, 1]) added to its
+        vertices; the bones are unchanged, so posing moves the expression with the head."""
+        if not weights:
+            return rest
+        labels, offsets = self.face_units
+        unknown = sorted(set(weights) - set(labels))
+        if unknown:
+            raise ValueError(f"unknown face units {unknown}; Anny's are {', '.join(labels)}")
+        delta = np.zeros(offsets.shape[1:], dtype=np.float64)
+        for label, weight in weights.items():
+            delta += float(weight) * offsets[labels.index(label)]
+        torch_rest = dict(rest.torch_rest)
+        torch_rest["rest_vertices"] = rest.torch_rest["rest_vertices"] + self._torch.as_tensor(
+            delta, dtype=rest.torch_rest["rest_vertices"].dtype)[None]
+        return RestBody(dict(rest.phenotype), torch_rest,
+                        torch_rest["rest_vertices"][0].cpu().numpy(), rest.bone_poses)
+
+    @functools.cached_property
+    def eye_coordinates(self) -> np.ndarray:
+        """(V, 3) float32 eye-shader coordinates from the neutral template: on each eyeball
+        (vertices skinned to ``eye.L`` / ``eye.R``) the vertex's direction from the eyeball's
+        centre projected on the plane across its gaze, (x to the person's left, y up) in units
+        of the radius, and z = 1; (2, 2, 1) on the back half; 0 off the eyes. The gaze is the
+        mean direction of the eyeball's front-most vertices."""
+        out = np.zeros((len(self.template_rest), 3), dtype=np.float32)
+        for side in ("L", "R"):
+            bone = self.bone_labels.index(f"eye.{side}")
+            on_eye = ((self.vertex_bone_indices == bone) * self.vertex_bone_weights).sum(1) > 0.5
+            points = self.template_rest[on_eye]
+            centre = points.mean(axis=0)
+            unit = points - centre
+            unit /= np.linalg.norm(unit, axis=1, keepdims=True)
+            front = unit[np.argsort(unit[:, 1])[:8]]  # the body looks along -Y
+            gaze = front.mean(axis=0) / np.linalg.norm(front.mean(axis=0))
+            across = np.cross([0.0, 0.0, 1.0], gaze)  # +X for a gaze along -Y
+            across /= np.linalg.norm(across)
+            up = np.cross(gaze, across)
+            coords = np.stack([unit @ across, unit @ up, np.ones(len(unit))], axis=1)
+            coords[unit @ gaze <= 0.0, :2] = 2.0
+            out[on_eye] = coords
+        return out
 
     def rest(self, phenotype: dict[str, float]) -> RestBody:
         """The rest-pose mesh and bone frames of one phenotype."""

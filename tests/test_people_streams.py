@@ -7,8 +7,10 @@ import numpy as np
 import pytest
 
 from datagen.humans import body_model
+from datagen.people import face as fc
 from datagen.people import garments as gm
 from datagen.people import hair as hr
+from datagen.people import hands as hd
 from datagen.people import person as person_module
 from datagen.people.catalogue import GARMENTS, HAIR_STYLES
 from datagen.people.person import build_local_person, look_of, sample_look
@@ -44,12 +46,14 @@ def _with_extra_draw(sampler, calls=None):
 
 def _parts(look):
     return {"phenotype": look.phenotype, "skin": look.skin, "outfit": look.outfit,
-            "garments": look.garments, "hair": look.hair}
+            "garments": look.garments, "hair": look.hair, "expression": look.expression,
+            "hands": look.hands, "watch": look.watch, "eyes": look.eyes}
 
 
 # (stage, module, sampler name): the samplers sample_look calls, each on its own stream.
 SAMPLERS = [("skin", person_module, "sample_skin"), ("garments", gm, "sample_garment"),
-            ("hair", hr, "sample_hair")]
+            ("hair", hr, "sample_hair"), ("expression", fc, "sample_expression"),
+            ("hands", hd, "sample_hand_pose"), ("eyes", fc, "sample_eyes")]
 
 
 @pytest.mark.parametrize("stage,module,name", SAMPLERS, ids=[s[0] for s in SAMPLERS])

@@ -27,6 +27,9 @@ class BodyRegions:
     leg_s: np.ndarray  # (V,) along the leg (nan off the legs)
     landmarks: dict[str, float]  # template heights/depths: hip_z, waist_z, eye_z, ear_y, ...
     faces: np.ndarray  # (F, 3)
+    # Vertex indices near rest bone heads, for frames on the posed hands: "wrist.L",
+    # "index.L" (finger2-1), "pinky.L" (finger5-1) and the same for R.
+    hand_points: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
 
     @functools.cached_property
     def _segment_masks(self) -> dict[str, np.ndarray]:
@@ -105,7 +108,13 @@ def body_regions(body: BodyModel) -> BodyRegions:
         "ear_x": float(joints["left_ear"][0]),
     }
     head_w = seg_w[:, segments.index("head")]
-    return BodyRegions(segment, head_w, upper_arm_w, pos, arm_s, leg_s, landmarks, body.faces)
+    hand_points = {}
+    for side in ("L", "R"):
+        for name, bone in (("wrist", "wrist"), ("index", "finger2-1"), ("pinky", "finger5-1")):
+            distance = np.linalg.norm(pos - heads[f"{bone}.{side}"], axis=1)
+            hand_points[f"{name}.{side}"] = np.argsort(distance)[:12]
+    return BodyRegions(segment, head_w, upper_arm_w, pos, arm_s, leg_s, landmarks, body.faces,
+                       hand_points)
 
 
 def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
