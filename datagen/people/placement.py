@@ -29,8 +29,15 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from datagen.humans import BodyModel
+from datagen.people import motions
 from datagen.people.catalogue import POSE_FAMILIES
-from datagen.people.person import Look, library_person, sample_look
+from datagen.people.person import (
+    LocalPerson,
+    Look,
+    build_local_person,
+    library_person,
+    sample_look,
+)
 from datagen.seeds import Seeds
 from datagen.spec import PersonSpec, RoomSpec
 
@@ -228,9 +235,7 @@ def _try_stand(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Lo
     grid = room.free_floor
     for attempt in range(STANDING_ATTEMPTS):
         if attempt % POSE_EVERY == 0:
-            pose_rng = poses.rng("floor", attempt // POSE_EVERY)
-            family = _pick_family(pose_rng, dict(cfg.pose_families))
-            local = library_person(body, look, family, pose_rng)
+            local = standing_person(poses.rng("floor", attempt // POSE_EVERY), body, look, cfg)
             feet = local.all_vertices()
             feet = feet[feet[:, 2] < 0.12][:, :2]
         j, i = free_cells[rng.integers(len(free_cells))]
@@ -241,10 +246,34 @@ def _try_stand(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Lo
         if not grid.free_at(feet[::5] @ rot.T + xy).all():
             continue
         spec = local.placed(pid, (float(xy[0]), float(xy[1])), yaw)
+        spec.activity = ACTIVITY.get(local.motion.meta.get("family", ""), "standing")
         cand = _as_placed(spec)
         if collision(cand.points, room, obstacles, placed, clearance) is None:
             return cand
     return None
+
+
+# What a person on free floor is doing, by the family of its pose; AMASS and prior: standing.
+ACTIVITY = {"walking": "walking", "leaning": "leaning", "crouching": "crouching",
+            "lying": "lying", "reaching": "reaching", "waving": "waving"}
+
+
+def standing_person(rng: np.random.Generator, body: BodyModel, look: Look, cfg) -> LocalPerson:
+    """``look`` in a pose for the free floor from ``rng`` (one pose stream): the source by
+    ``cfg.motion``'s weights (:func:`~datagen.people.motions.pick_source`), a library family by
+    ``cfg.pose_families``; a prior or AMASS draw that never balances falls back to the library."""
+    source = motions.pick_source(rng, cfg.motion)
+    motion = None
+    if source != "library":
+        poser = motions.BodyPoser(body, look.phenotype.values)
+        if source == "prior":
+            motion = motions.prior_motion(rng, poser)
+        else:
+            motion = motions.amass_motion(rng, cfg.motion.amass, poser)
+    if motion is not None:
+        return build_local_person(body, look, motion, loose_ok=True)
+    family = _pick_family(rng, dict(cfg.pose_families))
+    return library_person(body, look, family, rng)
 
 
 def _try_sit(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
@@ -274,6 +303,7 @@ def _try_sit(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
                 xy = back_edge[:2] + facing[:2] * back_y
                 spec = local.placed(pid, (float(xy[0]), float(xy[1])), yaw, z=float(lift),
                                     seat=seat_json)
+                spec.activity = "sitting"
                 cand = _as_placed(spec)
                 why = collision(cand.points, room, obstacles, placed, clearance)
                 if why is None:

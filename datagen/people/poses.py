@@ -23,8 +23,9 @@ from datagen.people.retarget import Motion, upright_root
 
 # FAMILIES (every family) and STANDING_FAMILIES (upright: the feet carry the weight): the
 # catalogue's names, importable from here too.
-__all__ = ["FAMILIES", "JOINT_LIMITS", "STANDING_FAMILIES", "family_angles", "library_motion",
-           "library_pose", "sample_angles"]
+__all__ = ["FAMILIES", "JOINT_LIMITS", "STANDING_FAMILIES", "angles_motion", "clip_angles",
+           "empty_angles", "family_angles", "library_motion", "library_pose", "sample_angles",
+           "to_axis_angle"]
 
 # (min, max) degrees per axis (x, y, z), left side; unspecified joints are kept within +-15.
 JOINT_LIMITS: dict[str, tuple[tuple[float, float], ...]] = {
@@ -48,7 +49,7 @@ def _limit_key(joint: str) -> str:
     return joint.split("_", 1)[1] if joint.startswith(("left_", "right_")) else joint
 
 
-def _empty() -> dict[str, np.ndarray]:
+def empty_angles() -> dict[str, np.ndarray]:
     return {j: np.zeros(3) for j in sk.BODY_JOINTS[1:]}
 
 
@@ -69,7 +70,7 @@ def family_angles(family: str, rng: np.random.Generator,
     """Base Euler angles (deg) per SMPL body joint for one pose of ``family`` (no noise yet);
     ``phase`` in [0, 1) sets where in its cycle a walking/waving pose is."""
     pose_family(family)  # an unknown name is a ValueError naming the families
-    a = _empty()
+    a = empty_angles()
     ph = float(rng.uniform(0, 1) if phase is None else phase)
     if family == "standing":
         _arms_down(a, rng)
@@ -145,7 +146,7 @@ def family_angles(family: str, rng: np.random.Generator,
     return a
 
 
-def _to_axis_angle(angles: dict[str, np.ndarray]) -> np.ndarray:
+def to_axis_angle(angles: dict[str, np.ndarray]) -> np.ndarray:
     """(21, 3) axis-angle of joints 1..21 from per-joint Euler degrees (left-side conventions
     already mirrored for the right joints)."""
     out = np.zeros((sk.NUM_BODY - 1, 3))
@@ -154,7 +155,7 @@ def _to_axis_angle(angles: dict[str, np.ndarray]) -> np.ndarray:
     return out
 
 
-def _clip(angles: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+def clip_angles(angles: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     out = {}
     for joint, xyz in angles.items():
         lim = JOINT_LIMITS.get(_limit_key(joint), ((-15.0, 15.0),) * 3)
@@ -175,7 +176,7 @@ def sample_angles(family: str, rng: np.random.Generator, phase: float | None = N
     angles = {j: v + rng.normal(0.0, noise_deg, 3) for j, v in angles.items()}
     for joint, delta in (offsets or {}).items():
         angles[joint] = angles[joint] + np.asarray(delta, dtype=float)
-    return _clip(angles)
+    return clip_angles(angles)
 
 
 def library_pose(family: str, rng: np.random.Generator, yaw: float = 0.0,
@@ -183,7 +184,7 @@ def library_pose(family: str, rng: np.random.Generator, yaw: float = 0.0,
                  offsets: dict[str, tuple[float, float, float]] | None = None) -> Motion:
     """One frame of ``family`` with per-joint random variation, upright (lying: on the back)
     and turned by ``yaw`` about +Z."""
-    return _motion(family, sample_angles(family, rng, phase, noise_deg, offsets), yaw, 1, 30.0)
+    return angles_motion(family, sample_angles(family, rng, phase, noise_deg, offsets), yaw, 1, 30.0)
 
 
 def library_motion(family: str, rng: np.random.Generator, frames: int, fps: float = 30.0,
@@ -204,20 +205,20 @@ def library_motion(family: str, rng: np.random.Generator, frames: int, fps: floa
         angles = family_angles(family, np.random.default_rng(base_seed), phase)
         wobble = np.sin(2 * np.pi * (phase0 + 0.25 * t / fps))
         angles = {j: v + offsets[j] + wobble * sway[j] for j, v in angles.items()}
-        body.append(_to_axis_angle(_clip(angles)))
-    motion = _motion(family, None, yaw, frames, fps)
+        body.append(to_axis_angle(clip_angles(angles)))
+    motion = angles_motion(family, None, yaw, frames, fps)
     motion.body = np.stack(body)
     return motion
 
 
-def _motion(family: str, angles: dict[str, np.ndarray] | None, yaw: float, frames: int,
+def angles_motion(family: str, angles: dict[str, np.ndarray] | None, yaw: float, frames: int,
             fps: float) -> Motion:
     if family == "lying":
         # SMPL canonical with identity root lies on its back, head towards world +Y.
         root = Rotation.from_rotvec([0.0, 0.0, yaw]).as_rotvec()
     else:
         root = upright_root(yaw)
-    body = _to_axis_angle(angles)[None] if angles is not None else np.zeros((frames, 21, 3))
+    body = to_axis_angle(angles)[None] if angles is not None else np.zeros((frames, 21, 3))
     return Motion(root_orient=np.tile(root, (frames, 1)), body=np.repeat(body, 1, axis=0),
                   trans=np.zeros((frames, 3)), fps=fps, source=f"library:{family}",
                   meta={"family": family})

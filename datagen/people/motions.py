@@ -1,0 +1,135 @@
+"""Where a standing person's pose comes from: the library families, the prior, or AMASS clips.
+
+A recipe's ``persons.motion`` (:class:`~datagen.recipe.MotionRecipe`) weighs three sources; each
+pose draw picks one from its own stream:
+
+- ``library``: a pose family of :mod:`datagen.people.poses` (weights ``persons.pose_families``);
+- ``prior``: the parametric prior of :mod:`datagen.people.prior`, levelled and leaned until it
+  balances (redrawn up to :data:`PRIOR_TRIES` times);
+- ``amass``: a frame of a clip from the AMASS files under ``motion.amass.path`` (a folder searched
+  recursively for ``*.npz``, or a glob), resampled to ``fps`` and taken every ``stride``-th
+  frame, turned to face the person's local forward; frames that do not balance are redrawn.
+
+The clip list is sorted, so the same files give the same poses on every machine. AMASS data is
+never shipped: its licence forbids redistribution; users point a recipe at their own copy.
+"""
+
+from __future__ import annotations
+
+import functools
+import glob
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from datagen.humans import BodyModel
+from datagen.people.amass import load_amass
+from datagen.people.prior import balanced, lean_to_balance, prior_pose
+from datagen.people.retarget import Motion, anny_world_rotations, upright_root
+
+PRIOR_TRIES = 6
+AMASS_TRIES = 6
+SOURCES = ("library", "prior", "amass")
+
+
+class MotionSourceError(ValueError):
+    """A motion source a recipe names that cannot be used (no files, unreadable files)."""
+
+
+@functools.lru_cache(maxsize=16)
+def amass_files(pattern: str) -> tuple[Path, ...]:
+    """The AMASS ``.npz`` files of ``pattern`` (a folder, searched recursively, or a glob),
+    sorted; a missing folder or one without files is a :class:`MotionSourceError`."""
+    path = Path(pattern).expanduser()
+    if path.is_dir():
+        files = sorted(p for p in path.rglob("*.npz") if p.is_file())
+    elif any(ch in pattern for ch in "*?["):
+        files = sorted(Path(p) for p in glob.glob(str(path), recursive=True)
+                       if Path(p).is_file())
+    elif path.is_file():
+        files = [path]
+    else:
+        raise MotionSourceError(f"persons.motion.amass.path: {pattern!r} is neither a folder, "
+                                "a file nor a glob that matches anything")
+    if not files:
+        raise MotionSourceError(f"persons.motion.amass.path: no .npz motion files under "
+                                f"{pattern!r}")
+    return tuple(files)
+
+
+@functools.lru_cache(maxsize=64)
+def _clip(path: Path) -> Motion:
+    return load_amass(path)
+
+
+def clip_frames(motion: Motion, fps: float, stride: int) -> np.ndarray:
+    """Indices of the frames a clip offers: resampled from its own rate to ``fps`` (nearest
+    frame), then every ``stride``-th."""
+    step = max(motion.fps / fps, 1.0)
+    idx = np.unique(np.round(np.arange(0.0, motion.frames, step)).astype(int))
+    idx = idx[idx < motion.frames]
+    return idx[::max(stride, 1)]
+
+
+def facing_forward(motion: Motion) -> Motion:
+    """One frame with its root turned about +Z so the body faces the local forward of
+    :func:`~datagen.people.retarget.upright_root` (a clip's own heading is where its subject
+    walked in the capture volume; placement sets the heading in the room)."""
+    forward = Rotation.from_rotvec(motion.root_orient[0]).apply([0.0, 0.0, 1.0])
+    want = Rotation.from_rotvec(upright_root(0.0)).apply([0.0, 0.0, 1.0])
+    turn = np.arctan2(want[1], want[0]) - np.arctan2(forward[1], forward[0])
+    root = (Rotation.from_rotvec([0.0, 0.0, turn])
+            * Rotation.from_rotvec(motion.root_orient[0])).as_rotvec()[None]
+    return Motion(root, motion.body, np.zeros_like(motion.trans), motion.fps, motion.hands,
+                  motion.source, dict(motion.meta))
+
+
+class BodyPoser:
+    """Poses one phenotype's bare body (no garments) in the local frame, for balance tests."""
+
+    def __init__(self, body: BodyModel, phenotype: dict[str, float]) -> None:
+        self.body = body
+        self.rest = body.rest(phenotype)
+
+    def __call__(self, motion: Motion) -> tuple[np.ndarray, np.ndarray]:
+        """(joints (23, 3), vertices (V, 3)) of the first frame."""
+        rotations = anny_world_rotations(motion, self.body.bone_labels, self.body.bone_parents,
+                                         self.rest.bone_poses)
+        posed = self.body.pose(self.rest, rotations)
+        return posed.joints[0], posed.vertices[0]
+
+
+def pick_source(rng: np.random.Generator, cfg) -> str:
+    """``"library"``, ``"prior"`` or ``"amass"`` by the weights of ``cfg`` (a
+    :class:`~datagen.recipe.MotionRecipe`)."""
+    weights = {"library": cfg.library, "prior": cfg.prior,
+               "amass": cfg.amass.weight if cfg.amass is not None else 0.0}
+    names = [n for n in SOURCES if weights[n] > 0]
+    if not names:
+        return "library"
+    w = np.array([weights[n] for n in names])
+    return names[int(rng.choice(len(names), p=w / w.sum()))]
+
+
+def prior_motion(rng: np.random.Generator, poser: BodyPoser) -> Motion | None:
+    """A balanced prior pose, or None when :data:`PRIOR_TRIES` draws all topple."""
+    for _ in range(PRIOR_TRIES):
+        motion, ok = lean_to_balance(prior_pose(rng), poser, poser.body.faces)
+        if ok:
+            return motion
+    return None
+
+
+def amass_motion(rng: np.random.Generator, cfg, poser: BodyPoser) -> Motion | None:
+    """A balanced frame of a random clip of ``cfg`` (a :class:`~datagen.recipe.AmassMotions`),
+    or None when :data:`AMASS_TRIES` frames all topple."""
+    files = amass_files(cfg.path)
+    for _ in range(AMASS_TRIES):
+        clip = _clip(files[int(rng.integers(len(files)))])
+        frames = clip_frames(clip, cfg.fps, cfg.stride)
+        frame = facing_forward(clip.frame(int(frames[rng.integers(len(frames))])))
+        joints, verts = poser(frame)
+        if balanced(joints, verts, poser.body.faces):
+            return frame
+    return None

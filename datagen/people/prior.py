@@ -1,0 +1,317 @@
+"""A parametric pose prior that needs no licence: upright poses drawn over the joint limits.
+
+The library families (:mod:`datagen.people.poses`) are eight poses with jitter; real people in
+rooms stand in far more ways. The prior composes independent choices, each a range of SMPL
+joint angles (degrees, the conventions of :mod:`datagen.people.poses`: left side, the right side
+mirrored):
+
+- a **stance** of the legs (neutral, weight on one leg, mid-step, wide, a forward bend, a half
+  squat), which keeps both feet on the floor;
+- a **torso** bend and twist and a **head** turn;
+- a **gesture** per arm, drawn independently for the two arms (down, forward, raised, out to the
+  side, folded, hand at the face, hand on the hip, behind the back, reaching low).
+
+Everything is clipped to :data:`~datagen.people.poses.JOINT_LIMITS`. Balance is a property of the
+posed body, not of the angles, so it is tested after posing (:func:`balanced`): the centre of
+mass over the support polygon of the feet, both feet on the floor; a caller redraws an
+unbalanced pose (:mod:`datagen.people.motions`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from scipy.spatial import Delaunay, QhullError
+from scipy.spatial.transform import Rotation
+
+from datagen.people import skeleton as sk
+from datagen.people.poses import clip_angles, empty_angles, to_axis_angle
+from datagen.people.retarget import Motion, upright_root
+
+STANCES = {"neutral": 2.0, "weight_shift": 2.0, "step": 2.0, "wide": 1.0, "bend": 1.0,
+           "half_squat": 0.8, "lunge": 0.8, "crossed": 0.6}
+GESTURES = {"down": 2.0, "forward": 1.5, "raised": 0.8, "overhead": 0.5, "side": 1.0,
+            "pointing": 0.7, "folded": 1.0, "face": 1.0, "hip": 1.0, "pocket": 0.7,
+            "behind": 0.5, "reach_low": 0.7}
+
+# Anny's COCO-23 keypoints: the six foot points follow the COCO-17.
+LEFT_FOOT = (17, 19, 21)  # big toe, small toe, heel
+RIGHT_FOOT = (18, 20, 22)
+FEET_ON_FLOOR_M = 0.03  # both feet's lowest keypoints within this of the floor
+BALANCE_MARGIN_M = 0.01  # the centre of mass may lie this far outside the support polygon
+
+
+def _pick(rng: np.random.Generator, weights: dict[str, float]) -> str:
+    names = list(weights)
+    w = np.array([weights[n] for n in names])
+    return names[int(rng.choice(len(names), p=w / w.sum()))]
+
+
+def _legs(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator) -> None:
+    u = rng.uniform
+    lead = "left" if rng.random() < 0.5 else "right"
+    other = "right" if lead == "left" else "left"
+    # Written as left-side angles for either leg; the caller mirrors the right side.
+    if stance == "neutral":
+        for side in ("left", "right"):
+            a[f"{side}_hip"] = np.array([u(-6, 4), u(-8, 8), u(0, 8)])
+            a[f"{side}_knee"] = np.array([u(0, 10), 0.0, 0.0])
+    elif stance == "weight_shift":
+        a[f"{lead}_hip"] = np.array([u(-4, 4), u(-10, 10), u(2, 8)])
+        a[f"{other}_hip"] = np.array([u(-25, -8), u(-20, 20), u(0, 10)])
+        a[f"{other}_knee"] = np.array([u(15, 35), 0.0, 0.0])
+        a[f"{other}_ankle"] = np.array([u(0, 15), 0.0, 0.0])
+    elif stance == "step":
+        stride = u(14, 38)
+        a[f"{lead}_hip"] = np.array([-stride, u(-8, 8), u(0, 6)])
+        a[f"{lead}_knee"] = np.array([u(2, 20), 0.0, 0.0])
+        a[f"{lead}_ankle"] = np.array([u(-10, 5), 0.0, 0.0])
+        a[f"{other}_hip"] = np.array([stride * u(0.6, 1.0), u(-8, 8), u(0, 6)])
+        a[f"{other}_knee"] = np.array([u(5, 30), 0.0, 0.0])
+        a[f"{other}_ankle"] = np.array([u(5, 25), 0.0, 0.0])
+    elif stance == "wide":
+        for side in ("left", "right"):
+            a[f"{side}_hip"] = np.array([u(-10, 2), u(-15, 15), u(12, 24)])
+            a[f"{side}_knee"] = np.array([u(0, 25), 0.0, 0.0])
+            a[f"{side}_ankle"] = np.array([0.0, 0.0, -u(8, 16)])
+    elif stance == "bend":
+        for side in ("left", "right"):
+            a[f"{side}_hip"] = np.array([-u(35, 70), u(-5, 5), u(2, 12)])
+            a[f"{side}_knee"] = np.array([u(0, 25), 0.0, 0.0])
+            a[f"{side}_ankle"] = np.array([u(5, 15), 0.0, 0.0])
+        a["spine1"] = np.array([u(10, 30), 0.0, 0.0])
+    elif stance == "half_squat":
+        for side in ("left", "right"):
+            a[f"{side}_hip"] = np.array([-u(45, 80), u(-10, 10), u(8, 22)])
+            a[f"{side}_knee"] = np.array([u(55, 95), 0.0, 0.0])
+            a[f"{side}_ankle"] = np.array([-u(12, 28), 0.0, 0.0])
+        a["spine1"] = np.array([u(15, 35), 0.0, 0.0])
+    elif stance == "lunge":
+        a[f"{lead}_hip"] = np.array([-u(45, 80), u(-10, 10), u(0, 12)])
+        a[f"{lead}_knee"] = np.array([u(45, 90), 0.0, 0.0])
+        a[f"{lead}_ankle"] = np.array([-u(5, 20), 0.0, 0.0])
+        a[f"{other}_hip"] = np.array([u(5, 25), u(-10, 10), u(0, 10)])
+        a[f"{other}_knee"] = np.array([u(0, 35), 0.0, 0.0])
+        a[f"{other}_ankle"] = np.array([u(10, 35), 0.0, 0.0])
+    elif stance == "crossed":
+        a[f"{lead}_hip"] = np.array([u(-4, 4), u(-10, 10), u(0, 5)])
+        a[f"{other}_hip"] = np.array([u(-15, -3), u(-20, 5), -u(8, 16)])
+        a[f"{other}_knee"] = np.array([u(5, 25), 0.0, 0.0])
+        a[f"{other}_ankle"] = np.array([u(5, 25), 0.0, 0.0])
+    else:
+        raise ValueError(f"unknown stance {stance!r} (known: {', '.join(STANCES)})")
+
+
+def _torso_and_head(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
+    u = rng.uniform
+    a["spine1"] = a["spine1"] + np.array([u(-8, 22), u(-30, 30), u(-15, 15)])
+    a["spine2"] = np.array([u(-6, 12), u(-15, 15), u(-8, 8)])
+    a["spine3"] = np.array([u(-6, 10), u(-12, 12), u(-6, 6)])
+    a["neck"] = np.array([u(-15, 25), u(-35, 35), u(-12, 12)])
+    a["head"] = np.array([u(-20, 20), u(-30, 30), u(-15, 15)])
+
+
+def _arm(a: dict[str, np.ndarray], side: str, gesture: str, rng: np.random.Generator) -> None:
+    """One arm's shoulder, elbow and wrist for ``gesture`` (left-side angles)."""
+    u = rng.uniform
+    if gesture == "down":
+        shoulder, elbow = (u(-20, 20), u(-20, 12), -u(62, 85)), -u(5, 40)
+    elif gesture == "forward":
+        shoulder, elbow = (u(-40, 40), -u(45, 100), u(-45, 10)), -u(0, 80)
+    elif gesture == "raised":
+        shoulder, elbow = (u(-30, 30), u(-40, 10), u(35, 90)), -u(0, 70)
+    elif gesture == "overhead":
+        shoulder, elbow = (u(-40, 40), u(-60, -10), u(70, 95)), -u(0, 110)
+    elif gesture == "pointing":
+        shoulder, elbow = (u(-20, 20), -u(30, 95), u(-40, 25)), -u(0, 15)
+    elif gesture == "pocket":
+        shoulder, elbow = (u(-10, 25), u(5, 25), -u(70, 82)), -u(25, 50)
+    elif gesture == "side":
+        shoulder, elbow = (u(-30, 30), u(-15, 15), u(-35, 15)), -u(0, 60)
+    elif gesture == "folded":
+        shoulder, elbow = (u(-20, 20), -u(20, 45), -u(55, 72)), -u(100, 135)
+    elif gesture == "face":
+        shoulder, elbow = (u(-30, 10), -u(25, 60), -u(20, 50)), -u(120, 145)
+    elif gesture == "hip":
+        shoulder, elbow = (u(-25, 5), u(-15, 10), -u(40, 58)), -u(75, 110)
+    elif gesture == "behind":
+        shoulder, elbow = (u(-20, 20), u(15, 45), -u(62, 80)), -u(40, 95)
+    elif gesture == "reach_low":
+        shoulder, elbow = (u(-20, 20), -u(40, 75), -u(50, 75)), -u(0, 25)
+    else:
+        raise ValueError(f"unknown gesture {gesture!r} (known: {', '.join(GESTURES)})")
+    a[f"{side}_shoulder"] = np.array(shoulder, dtype=float)
+    a[f"{side}_elbow"] = np.array([0.0, elbow, 0.0])
+    a[f"{side}_wrist"] = np.array([u(-30, 30), u(-20, 20), u(-40, 40)])
+
+
+def sample_prior_angles(rng: np.random.Generator) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """Euler degrees per SMPL body joint (right joints mirrored) and the choices made:
+    ``{"stance", "left_arm", "right_arm"}``."""
+    a = empty_angles()
+    stance = _pick(rng, STANCES)
+    _legs(a, stance, rng)
+    _torso_and_head(a, rng)
+    choices = {"stance": stance}
+    for side in ("left", "right"):
+        gesture = _pick(rng, GESTURES)
+        _arm(a, side, gesture, rng)
+        choices[f"{side}_arm"] = gesture
+    for joint in list(a):
+        if joint.startswith("right_"):
+            a[joint] = a[joint] * np.array([1.0, -1.0, -1.0])
+    return clip_angles(a), choices
+
+
+def prior_pose(rng: np.random.Generator, yaw: float = 0.0) -> Motion:
+    """One upright frame of the prior (not yet tested for balance: see :func:`balanced`)."""
+    angles, choices = sample_prior_angles(rng)
+    return Motion(root_orient=upright_root(yaw)[None], body=to_axis_angle(angles)[None],
+                  trans=np.zeros((1, 3)), fps=30.0, source="prior",
+                  meta={"family": "prior", **choices})
+
+
+def centre_of_mass(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(3,) the centroid of the volume a closed triangle mesh encloses (signed tetrahedra
+    against the origin); Anny's vertices crowd the face and hands, so their plain mean is not
+    the body's mass centre. ``vertices`` (V, 3), ``faces`` (F, 3)."""
+    a, b, c = (vertices[faces[:, k]].astype(float) for k in range(3))
+    vol = np.einsum("ij,ij->i", a, np.cross(b, c)) / 6.0
+    total = vol.sum()
+    if abs(total) < 1e-9:
+        return vertices.mean(axis=0)
+    return ((a + b + c) / 4.0 * vol[:, None]).sum(axis=0) / total
+
+
+def support_polygon(joints: np.ndarray) -> np.ndarray:
+    """(K, 2) the floor points carrying the weight: the foot keypoints within a few cm of
+    the lowest one. ``joints`` (23, 3)."""
+    feet = joints[list(LEFT_FOOT + RIGHT_FOOT)]
+    return feet[feet[:, 2] - feet[:, 2].min() < FEET_ON_FLOOR_M + 0.02][:, :2]
+
+
+def feet_on_floor(joints: np.ndarray) -> bool:
+    """Both feet's lowest keypoints within :data:`FEET_ON_FLOOR_M` of each other."""
+    left, right = joints[list(LEFT_FOOT)][:, 2].min(), joints[list(RIGHT_FOOT)][:, 2].min()
+    return abs(float(left - right)) <= FEET_ON_FLOOR_M
+
+
+def balanced(joints: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> bool:
+    """Whether a posed body stands: both feet on the floor (:func:`feet_on_floor`) and the
+    centre of mass over the support polygon of the feet (:func:`support_polygon`), within
+    :data:`BALANCE_MARGIN_M`. ``joints`` (23, 3), ``vertices`` (V, 3), Z up."""
+    if not feet_on_floor(joints):
+        return False
+    com = centre_of_mass(vertices, faces)
+    return _inside_hull(support_polygon(joints), com[:2], BALANCE_MARGIN_M)
+
+
+def _inside_hull(points: np.ndarray, p: np.ndarray, margin: float) -> bool:
+    """Whether ``p`` (2,) lies within ``margin`` of the convex hull of ``points`` (N, 2)."""
+    if len(points) >= 3:
+        try:
+            if Delaunay(points).find_simplex(p[None])[0] >= 0:
+                return True
+        except QhullError:  # degenerate (collinear) support: the distance test below
+            pass
+    # Distance to the hull's edges (or to the segment / point of a degenerate support).
+    best = np.inf
+    n = len(points)
+    for i in range(n):
+        for j in range(i, n):
+            a, b = points[i], points[j]
+            ab = b - a
+            t = 0.0 if not ab.any() else float(np.clip((p - a) @ ab / (ab @ ab), 0.0, 1.0))
+            best = min(best, float(np.linalg.norm(a + t * ab - p)))
+    return best <= margin
+
+
+MAX_LEAN_DEG = 25.0
+FOOT_LEVEL_M = 0.012  # the two feet's lowest keypoints end this close in height
+
+
+def _with_body(motion: Motion, body: np.ndarray, root: np.ndarray | None = None,
+               **meta: float) -> Motion:
+    return Motion(motion.root_orient if root is None else root, body, motion.trans, motion.fps,
+                  motion.hands, motion.source, {**motion.meta, **meta})
+
+
+def _flex(body: np.ndarray, joint: str, degrees_x: float) -> None:
+    """Add ``degrees_x`` about a joint's x axis (flexion), in place; ``body`` (1, 21, 3)."""
+    k = sk.BODY_JOINTS.index(joint) - 1
+    euler = Rotation.from_rotvec(body[0, k]).as_euler("xyz", degrees=True)
+    euler[0] += degrees_x
+    body[0, k] = Rotation.from_euler("xyz", euler, degrees=True).as_rotvec()
+
+
+def _foot_gap(joints: np.ndarray) -> float:
+    """Height of the left foot's lowest keypoint above the right's."""
+    return float(joints[list(LEFT_FOOT)][:, 2].min() - joints[list(RIGHT_FOOT)][:, 2].min())
+
+
+def level_feet(motion: Motion, pose: Callable[[Motion], tuple[np.ndarray, np.ndarray]],
+               iterations: int = 3) -> Motion:
+    """Bend the knee of the leg that reaches lower (with the hip flexing half as much, so the
+    shin keeps its slope) until both feet reach the floor together, by secant steps on the
+    knee angle; ``pose`` as in :func:`lean_to_balance`."""
+    joints, _ = pose(motion)
+    gap = _foot_gap(joints)
+    if abs(gap) <= FOOT_LEVEL_M:
+        return motion
+    side = "right" if gap > 0 else "left"  # the longer leg is the lower foot's
+    base = motion.body.copy()
+
+    def bent(knee_deg: float) -> Motion:
+        body = base.copy()
+        _flex(body, f"{side}_knee", knee_deg)
+        _flex(body, f"{side}_hip", -knee_deg / 2)
+        return _with_body(motion, body)
+
+    sign = 1.0 if side == "right" else -1.0  # bending that leg lowers sign * gap
+    k0, g0, k1 = 0.0, sign * gap, 10.0
+    best, best_gap = motion, abs(gap)
+    for _ in range(iterations):
+        cand = bent(k1)
+        g1 = sign * _foot_gap(pose(cand)[0])
+        if abs(g1) < best_gap:
+            best, best_gap = cand, abs(g1)
+        if abs(g1) <= FOOT_LEVEL_M or g1 == g0:
+            break
+        k0, g0, k1 = k1, g1, float(np.clip(k1 - g1 * (k1 - k0) / (g1 - g0), 0.0, 80.0))
+    return best
+
+
+def lean_to_balance(motion: Motion, pose: Callable[[Motion], tuple[np.ndarray, np.ndarray]],
+                    faces: np.ndarray, iterations: int = 2) -> tuple[Motion, bool]:
+    """``motion`` (one upright frame) with its feet levelled (:func:`level_feet`) and leaned
+    forward or back about the feet until its centre of mass is over the support polygon's
+    centre, the ankles flexing by the same angle so the feet stay flat (a squat pushes the hips
+    back and the chest forward). ``pose(motion) -> (joints (23, 3), vertices (V, 3))`` poses the
+    body in the local frame (facing -Y, Z up). Returns the result and whether it is
+    :func:`balanced`; the lean is at most :data:`MAX_LEAN_DEG`."""
+    total = 0.0
+    for _ in range(iterations):
+        motion = level_feet(motion, pose)
+        joints, verts = pose(motion)
+        com = centre_of_mass(verts, faces)
+        target = support_polygon(joints).mean(axis=0)
+        height = float(com[2] - verts[:, 2].min())
+        if height < 0.2:
+            break
+        # A forward lean (a positive turn about +X: the person faces -Y) moves the mass
+        # centre by -height * sin(angle) along Y.
+        alpha = float(np.arcsin(np.clip((com[1] - target[1]) / height, -0.5, 0.5)))
+        limit = np.radians(MAX_LEAN_DEG)
+        alpha = float(np.clip(total + alpha, -limit, limit)) - total
+        if abs(alpha) < np.radians(0.5):
+            break
+        total += alpha
+        body = motion.body.copy()
+        for ankle in ("left_ankle", "right_ankle"):
+            _flex(body, ankle, -np.degrees(alpha))  # the feet turn with the body: back to flat
+        root = (Rotation.from_rotvec([alpha, 0.0, 0.0])
+                * Rotation.from_rotvec(motion.root_orient[0])).as_rotvec()[None]
+        motion = _with_body(motion, body, root, lean_deg=round(float(np.degrees(total)), 2))
+    joints, verts = pose(motion)
+    return motion, balanced(joints, verts, faces)
