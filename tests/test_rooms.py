@@ -86,13 +86,19 @@ def test_objects_do_not_overlap_cross_walls_or_block_doors(chunk):
             if z0 < 2.0:
                 for zone in zones:
                     assert h.intersection(zone).area < 1e-5, f"seed {seed}: {m.name} blocks a door"
-        # Rugs lie under furniture by design; everything else keeps its own volume.
+        # Rugs lie under furniture by design, and an item stands on its support (inside the
+        # support's box where that rises above the surface: a shelf, a desk under its monitor);
+        # everything else keeps its own volume.
+        assert len(spec.instances) == len(objects)
+        support = [i["support"] for i in spec.instances]
         solid = [i for i, m in enumerate(objects) if m.category != "rug"]
         tree = shapely.STRtree([hulls[i] for i in solid])
         for a_pos, i in enumerate(solid):
             for b_pos in tree.query(hulls[i]):
                 j = solid[b_pos]
                 if j <= i or zr[i][1] <= zr[j][0] + 1e-4 or zr[j][1] <= zr[i][0] + 1e-4:
+                    continue
+                if support[i] == j or support[j] == i:
                     continue
                 area = hulls[i].intersection(hulls[j]).area
                 assert area < 1e-4, (f"seed {seed}: {objects[i].name} and {objects[j].name} "

@@ -14,6 +14,8 @@ from shapely.geometry import Polygon
 
 from datagen.rooms import furniture as fu
 from datagen.rooms import palettes as pal
+from datagen.rooms.dressing import dress_room
+from datagen.rooms.furniture import Piece
 from datagen.rooms.layout import Plan, sample_plan
 from datagen.rooms.lighting import (
     Lighting,
@@ -34,6 +36,7 @@ GRID_CELL = 0.1
 FREE_WALL_MARGIN = 0.15  # people keep this far from walls in the free-floor grid
 FREE_FURNITURE_MARGIN = 0.05
 WINDOW_ZONE_DEPTH = 0.35
+SHELF_FILL_DRESSED = 0.3  # share of bookshelf shelves holding their own books when clutter dresses the rest
 
 
 def _floor_material(rng: np.random.Generator, room_type: str):
@@ -69,8 +72,16 @@ def _window_zones(plan: Plan, room: int) -> list[tuple[Polygon, float]]:
     return [(op.zone(run, 0, WINDOW_ZONE_DEPTH, 0.1), op.z0) for op, run in plan.windows_of_room(room)]
 
 
+CURTAIN_WALL_GAP = 0.06  # curtains hang this far off the wall: in front of the window sill board
+CURTAIN_WIDTHS = (1.0, 0.7, 0.5)  # a panel that does not fit beside a window is tried narrower
+
+
 def _curtains(ctx: Furnishing, plan: Plan, room: int, curtain_prob: float) -> None:
-    """With probability ``curtain_prob``, a pair of curtains beside each of the room's windows."""
+    """With probability ``curtain_prob``, a pair of curtains beside each of the room's windows,
+    each reaching at most 0.12 m over the window's edge (so the window stays mostly open).
+    Curtains hang from the wall, collide with nothing people or cameras care about, and are
+    exempt from the strip kept clear in front of windows (which keeps furniture out of the
+    view)."""
     pl, rng = ctx.placer, ctx.rng
     if rng.random() >= curtain_prob:
         return
@@ -81,10 +92,13 @@ def _curtains(ctx: Furnishing, plan: Plan, room: int, curtain_prob: float) -> No
         facing = float(np.arctan2(inward[1], inward[0]))
         for side in (-1, 1):
             width = float(rng.uniform(0.25, 0.45))
-            piece = fu.sample_curtain(ctx.piece_rng(), width, height, fabric)
-            u = op.u + side * (op.width / 2 + 0.07 + width / 2)
-            c = run.point(u, run.w0) + inward * (piece.size[1] / 2 + 0.01)
-            pl.try_at(piece, c[0], c[1], facing)
+            overlap = float(rng.uniform(-0.03, 0.12))  # how far it reaches over the window
+            for shrink in CURTAIN_WIDTHS:
+                piece = fu.sample_curtain(ctx.piece_rng(), width * shrink, height, fabric)
+                u = op.u + side * (op.width / 2 - overlap + piece.size[0] / 2)
+                c = run.point(u, run.w0) + inward * (piece.size[1] / 2 + CURTAIN_WALL_GAP)
+                if pl.try_at(piece, c[0], c[1], facing, support="wall", keep_windows_clear=False):
+                    break
 
 
 def _ceiling_lights(ctx: Furnishing, lighting: Lighting, over: list[Placed]) -> list[Placed]:
@@ -108,7 +122,7 @@ def _ceiling_lights(ctx: Furnishing, lighting: Lighting, over: list[Placed]) -> 
     for k, s in enumerate(spots):
         for pendant in ((True, False) if (pendant_style or (k == 0 and over)) else (False,)):
             piece = fu.sample_ceiling_light(ctx.piece_rng(), pendant, power)
-            placed = pl.try_at(piece, s[0], s[1], 0.0, z=ctx.height - piece.size[2])
+            placed = pl.try_at(piece, s[0], s[1], 0.0, z=ctx.height - piece.size[2], support="ceiling")
             if placed is not None:
                 out.append(placed)
                 break
@@ -171,17 +185,31 @@ def _placed_mesh(p: Placed) -> StaticMesh:
     mats = p.piece.materials
     used = int(s.max()) + 1 if len(s) else 1
     mats = mats[:used] if len(mats) >= used else mats + [mats[-1]] * (used - len(mats))
+    local_to_world = None
+    if p.prototype:
+        local_to_world = np.eye(4)
+        local_to_world[:3, :3] = p.rotation
+        local_to_world[:3, 3] = (p.x, p.y, p.z)
     return StaticMesh(name=p.name, category=p.params.category, vertices=world.astype(np.float32),
                       faces=f.astype(np.int64), materials=list(mats),
                       face_material=s.astype(np.int64) if len(mats) > 1 else None,
-                      collides=p.params.collides)
+                      collides=p.collides, prototype=p.prototype, local_to_world=local_to_world)
+
+
+def _instances(placed: list[Placed]) -> list[dict]:
+    """One record per placed object, in the order of their meshes: category, what holds it up
+    ("floor", "wall", "ceiling" or the index of the supporting record) and its box size."""
+    index = {id(p): k for k, p in enumerate(placed)}
+    return [{"category": p.params.category,
+             "support": p.support if isinstance(p.support, str) else index[id(p.support)],
+             "size_m": [round(float(x), 4) for x in p.params.size]} for p in placed]
 
 
 def _free_floor(plan: Plan, placed: list[Placed], door_zones: list[Polygon]) -> FloorGrid:
     rooms = shapely.union_all([r.polygon for r in plan.rooms])
     free = rooms.buffer(-FREE_WALL_MARGIN, join_style="mitre")
     blocked = [p.footprint.buffer(FREE_FURNITURE_MARGIN, join_style="mitre") for p in placed
-               if p.params.collides and p.z0 < 2.0]
+               if p.collides and p.z0 < 2.0]
     if blocked:
         free = free.difference(shapely.union_all(blocked))
     if door_zones:
@@ -224,10 +252,24 @@ def _opening_json(plan: Plan) -> list[dict]:
     return out
 
 
+def _entry(plan: Plan, room: int) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """The room's entry door as (centre on the wall's room face (2,), inward normal (2,),
+    width), if it has it."""
+    for op in plan.openings:
+        if op.kind == "entry" and op.room == room:
+            run = plan.runs[op.run]
+            return run.point(op.u, run.w0), -run.normal, op.width
+    return None
+
+
 def _furnish_room(cfg, plan: Plan, room_index: int, door_zones: list[Polygon], lighting: Lighting,
-                  seeds: Seeds) -> list[Placed]:
+                  seeds: Seeds, prototypes: dict[str, Piece],
+                  coverage: dict[str, list[float]]) -> list[Placed]:
     """One room's stages, each on its own stream of ``seeds`` (the room's node): its style and
-    clutter level, curtains, the furniture program, decor, tabletop items, ceiling lights."""
+    clutter level, curtains, the furniture program, decor, tabletop items (without the
+    dressing) and ceiling lights, then the dressing (clutter on surfaces, floor and walls; last,
+    so it changes nothing placed before it), adding to ``coverage`` (support kind -> [usable
+    area, covered area])."""
     room = plan.rooms[room_index]
     occupancy = Occupancy(room.polygon, door_zones, _window_zones(plan, room_index), f"r{room_index}_")
     shared = seeds.rng("style")
@@ -236,15 +278,24 @@ def _furnish_room(cfg, plan: Plan, room_index: int, door_zones: list[Polygon], l
 
     def stage(name: str) -> Furnishing:
         return Furnishing(occupancy, seeds.child(name), style, clutter, plan.height, lighting.lamp_w,
-                          cfg.min_free_fraction)
+                          cfg.min_free_fraction, SHELF_FILL_DRESSED if cfg.dressing else 1.0)
 
     if room.room_type not in ("kitchen", "gym"):
         _curtains(stage("curtains"), plan, room_index, cfg.curtain_prob)
     program = PROGRAMS[room.room_type]
     anchors = program.furnish(stage("furniture")) or []
     decorate(stage("decor"), program.plants, program.pictures)
-    scatter_tabletop(stage("tabletop"))
+    if not cfg.dressing:
+        scatter_tabletop(stage("tabletop"))
     _ceiling_lights(stage("ceiling_lights"), lighting, anchors)
+    if cfg.dressing:
+        ctx = stage("dressing")
+        dressed = dress_room(ctx.placer, ctx.seeds, room.room_type, style, plan.height, cfg.min_free_fraction,
+                             _entry(plan, room_index), prototypes)
+        for kind, (area, covered) in dressed.items():
+            tally = coverage.setdefault(kind, [0.0, 0.0])
+            tally[0] += area
+            tally[1] += covered
     return occupancy.placed
 
 
@@ -271,8 +322,11 @@ def build_room(cfg, seeds: Seeds) -> RoomSpec:
     meshes = shell_meshes(plan, mats)
     door_zones = plan.door_zones()
     placed: list[Placed] = []
+    prototypes: dict[str, Piece] = {}  # clutter built once per distinct parameters
+    coverage: dict[str, list[float]] = {}
     for room in plan.rooms:
-        placed += _furnish_room(cfg, plan, room.index, door_zones, lighting, seeds.child("room", room.index))
+        placed += _furnish_room(cfg, plan, room.index, door_zones, lighting, seeds.child("room", room.index),
+                                prototypes, coverage)
     meshes += [_placed_mesh(p) for p in placed]
     lights: list[LightSpec] = []
     for p in placed:
@@ -311,6 +365,7 @@ def build_room(cfg, seeds: Seeds) -> RoomSpec:
         world_color=(0.35, 0.45, 0.6) if lighting.daylight else (0.01, 0.012, 0.02),
         world_strength=sky["strength"],
         sky=sky,
+        instances=_instances(placed),
         meta={
             "size": size,
             "rooms": [{"type": r.room_type, "area_m2": round(r.area, 3),
@@ -320,6 +375,8 @@ def build_room(cfg, seeds: Seeds) -> RoomSpec:
             "color_temp_k": round(lighting.color_temp_k, 1),
             "faces": int(sum(len(m.faces) for m in meshes)),
             "exposure_scale": round(exposure, 4),
+            "surfaces": {kind: {"area_m2": round(area, 4), "covered_m2": round(covered, 4)}
+                         for kind, (area, covered) in sorted(coverage.items())},
         },
     )
 

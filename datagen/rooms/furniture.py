@@ -71,6 +71,36 @@ class Drawing(NamedTuple):
 
 
 @dataclasses.dataclass(frozen=True)
+class Surface:
+    """A flat rectangle things can rest on, in a piece's frame: x in [x0, x1], y in [y0, y1] at
+    height ``z``, with ``clear`` metres of free space above it. ``kind`` names it for the
+    clutter (a :data:`datagen.rooms.clutter.SUPPORTS` name: "table", "shelf", "counter"...);
+    ``keepout`` lists rectangles (x0, y0, x1, y1) of the area that hold the piece's own parts
+    (a desk's monitor, a worktop's sink and hob). A ``hang`` surface is a rail (a chair's
+    back): draped things hang over it rather than stand inside it."""
+
+    kind: str
+    x0: float
+    y0: float
+    x1: float
+    y1: float
+    z: float
+    clear: float
+    keepout: tuple[tuple[float, float, float, float], ...] = ()
+    hang: bool = False
+
+    @property
+    def area(self) -> float:
+        return (self.x1 - self.x0) * (self.y1 - self.y0)
+
+    def shifted(self, offset: np.ndarray) -> Surface:
+        dx, dy, dz = (float(c) for c in offset)
+        return dataclasses.replace(
+            self, x0=self.x0 + dx, y0=self.y0 + dy, x1=self.x1 + dx, y1=self.y1 + dy, z=self.z + dz,
+            keepout=tuple((a + dx, b + dy, c + dx, d + dy) for a, b, c, d in self.keepout))
+
+
+@dataclasses.dataclass(frozen=True)
 class PieceParams:
     """Every random choice of one piece. Subclasses give :meth:`extent` (the box of their parts
     as drawn) and :meth:`draw` (the parts themselves); both are pure functions of the fields."""
@@ -88,6 +118,15 @@ class PieceParams:
     def surface(self) -> float | None:
         """Drawing-frame height of a surface things can stand on, if any."""
         return None
+
+    def support_areas(self) -> tuple[Surface, ...]:
+        """The surfaces clutter may rest on, in the drawing frame (tops, shelves, seats)."""
+        return ()
+
+    @functools.cached_property
+    def supports(self) -> tuple[Surface, ...]:
+        """:meth:`support_areas` in the local frame (the built piece's)."""
+        return tuple(s.shifted(self.offset) for s in self.support_areas())
 
     @functools.cached_property
     def offset(self) -> np.ndarray:
@@ -136,6 +175,15 @@ class Style:
                      fabric2=pal.fabric(rng), metal=pal.metal(rng, ("steel", "black", "brass",
                                                                     "chrome")),
                      accent=pal.plastic(rng))
+
+
+CLEAR_TOP = 0.7  # free height above an open top (tables, cabinets): what the clutter may be
+
+
+def _top(kind: str, w: float, d: float, z: float, rim: float = 0.02,
+         keepout: tuple[tuple[float, float, float, float], ...] = ()) -> Surface:
+    """The w x d top at height z centred on the origin, ``rim`` in from its edges."""
+    return Surface(kind, -w / 2 + rim, -d / 2 + rim, w / 2 - rim, d / 2 - rim, z, CLEAR_TOP, keepout)
 
 
 def _u(rng, lo, hi) -> float:
@@ -219,10 +267,20 @@ class SofaParams(PieceParams):
                           (x + 0.2, -d / 2 + back_t + 0.22, seat_h + 0.38), 0.05, 3)
         return Drawing(b, [self.fabric, self.fabric, self.legs, self.pillow_fabric], seats)
 
+    def support_areas(self) -> tuple[Surface, ...]:
+        # The seat cushions in front of the back cushions (and of the throw pillows), clear of
+        # the cushions' rounded front edge: pillows and blankets lie there.
+        x = self.width / 2 - self.arm - 0.02
+        y0 = -self.depth / 2 + self.back_t + (0.23 if self.pillows else 0.17)
+        return (Surface("sofa", -x, y0, x, self.depth / 2 - 0.06, self.seat_h, 0.5),)
+
 
 @dataclasses.dataclass(frozen=True)
 class ArmchairParams(SofaParams):
     category: ClassVar[str] = "armchair"
+
+    def support_areas(self) -> tuple[Surface, ...]:
+        return ()  # its one seat stays free for a sitter
 
 
 def sample_sofa(rng, style: Style, seats: int | None = None,
@@ -283,6 +341,15 @@ class ChairParams(PieceParams):
                 z = sh + back * (0.3 + 0.65 * k / 4)
                 b.box((-sw / 2 + 0.03, -sd / 2 + 0.01, z), (sw / 2 - 0.03, -sd / 2 + 0.03, z + 0.04), 0)
         return Drawing(b, [self.frame, self.fabric], [LocalSeat(0.0, 0.02, sh, 0.0, sw, sd - 0.05)])
+
+    def support_areas(self) -> tuple[Surface, ...]:
+        # The seat in front of the back posts (a bag, a cushion), and the top of the back posts
+        # (clothes hang over it).
+        x = self.seat_w / 2 - 0.02
+        back = -self.seat_d / 2 + 0.01
+        seat = Surface("chair", -x, back + 2 * self.post_r + 0.01, x, self.seat_d / 2 - 0.02, self.seat_h, self.back)
+        rail = Surface("chair", -x, back, x, back + 2 * self.post_r, self.seat_h + self.back, 0.3, hang=True)
+        return seat, rail
 
 
 def sample_chair(rng, style: Style) -> ChairParams:
@@ -380,6 +447,12 @@ class DiningTableParams(PieceParams):
     def surface(self) -> float:
         return self.height
 
+    def support_areas(self) -> tuple[Surface, ...]:
+        if self.round_top:  # the square inside the round top (0.707 r), less a rim
+            side = self.length * 0.68
+            return (_top("table", side, side, self.height, 0.0),)
+        return (_top("table", self.length, self.width, self.height, 0.03),)
+
     def draw(self) -> Drawing:
         length, width, h, t = self.length, self.width, self.height, self.thickness
         b = MeshBuilder()
@@ -424,6 +497,17 @@ class CoffeeTableParams(PieceParams):
 
     def surface(self) -> float:
         return self.height
+
+    def support_areas(self) -> tuple[Surface, ...]:
+        if self.shape == "round":
+            side = self.depth * 0.68
+            return (_top("table", side, side, self.height, 0.0),)
+        out = [_top("table", self.width, self.depth, self.height, 0.03)]
+        if self.shelf:  # the lower shelf board (0.1-0.12 m), inside the legs
+            w, d = self.width, self.depth
+            out.append(Surface("shelf", -w / 2 + 0.07, -d / 2 + 0.07, w / 2 - 0.07, d / 2 - 0.07, 0.12,
+                               self.height - 0.03 - 0.12))
+        return tuple(out)
 
     def draw(self) -> Drawing:
         w, d, h = self.width, self.depth, self.height
@@ -472,6 +556,12 @@ class DeskParams(PieceParams):
 
     def surface(self) -> float:
         return self.height
+
+    def support_areas(self) -> tuple[Surface, ...]:
+        d, mw = self.depth, self.monitor_w
+        monitor = (-mw / 2 - 0.02, -d / 2, mw / 2 + 0.02, -d / 2 + 0.27)
+        keyboard = (-0.24, -0.02, 0.24, 0.16)
+        return (_top("desk", self.width, d, self.height, 0.03, (monitor, keyboard)),)
 
     def draw(self) -> Drawing:
         w, d, h, mw = self.width, self.depth, self.height, self.monitor_w
@@ -550,6 +640,13 @@ class BedParams(PieceParams):
                  for sx in (-1, 1)]
         return Drawing(b, [self.frame, self.sheet, self.duvet, self.headboard], seats)
 
+    def support_areas(self) -> tuple[Surface, ...]:
+        # The flat top of the duvet at the foot end, clear of the sitters on the edges near
+        # the pillows: folded blankets and cushions lie there.
+        half, x = self.length / 2, self.width / 2 - 0.08
+        return (Surface("bed", -x, max(half - 0.6, -half + 0.65), x, half - 0.08,
+                        self.frame_h + self.mattress_h + 0.07, 0.5),)
+
 
 def sample_bed(rng, style: Style, double: bool = True) -> BedParams:
     return BedParams(
@@ -592,13 +689,19 @@ class CaseParams(PieceParams):
 class TopCaseParams(CaseParams):
     """A :class:`CaseParams` whose top is a surface things stand on."""
 
+    SUPPORT: ClassVar[str] = "storage_top"
+
     def surface(self) -> float:
         return self.height
+
+    def support_areas(self) -> tuple[Surface, ...]:
+        return (_top(self.SUPPORT, self.width, self.depth, self.height),)
 
 
 @dataclasses.dataclass(frozen=True)
 class NightstandParams(TopCaseParams):
     category: ClassVar[str] = "nightstand"
+    SUPPORT: ClassVar[str] = "nightstand"
     FRONT: ClassVar[float] = 0.03
     drawers: int
     wood: Material
@@ -685,6 +788,19 @@ class BookshelfParams(CaseParams):
     def shelves(self) -> int:
         return max(3, int(self.height / 0.36))
 
+    def support_areas(self) -> tuple[Surface, ...]:
+        # Every shelf without its own books, with the height up to the next board; the top of
+        # a low bookshelf.
+        w, d, h, t = self.width, self.depth, self.height, self.THICKNESS
+        gap = h / self.shelves
+        full = {b[0] for b in self.books}
+        out = [Surface("shelf", -w / 2 + t + 0.005, -d / 2 + 0.012, w / 2 - t - 0.005, d / 2 - 0.005,
+                       k * gap + t, min((k + 1) * gap, h - t) - (k * gap + t))
+               for k in range(self.shelves) if k not in full]
+        if h <= 1.5:
+            out.append(_top("storage_top", w, d, h))
+        return tuple(out)
+
     def draw(self) -> Drawing:
         w, d, h, t = self.width, self.depth, self.height, self.THICKNESS
         b = MeshBuilder()
@@ -701,13 +817,17 @@ class BookshelfParams(CaseParams):
         return Drawing(b, [self.wood, *self.covers])
 
 
-def sample_bookshelf(rng, style: Style) -> BookshelfParams:
+def sample_bookshelf(rng, style: Style, fill: float = 1.0) -> BookshelfParams:
+    """A bookshelf whose shelves are each filled with books of its own with probability
+    ``fill``; the others are left empty for the clutter (its :meth:`~BookshelfParams.supports`)."""
     w, d, h = _u(rng, 0.6, 1.6), _u(rng, 0.28, 0.38), _u(rng, 1.2, 2.1)
     t = BookshelfParams.THICKNESS
     shelves = max(3, int(h / 0.36))
     gap = h / shelves
     books = []
     for k in range(shelves):
+        if fill < 1.0 and rng.random() >= fill:
+            continue
         x = -w / 2 + t + 0.01
         end = w / 2 - t - 0.01
         while x < end - 0.03:
@@ -795,6 +915,18 @@ class KitchenCounterParams(PieceParams):
 
     def surface(self) -> float:
         return self.height
+
+    def support_areas(self) -> tuple[Surface, ...]:
+        # The worktop less the hob, the sink (with its tap) and the small appliances' units;
+        # under wall cabinets, up to them.
+        length, d = self.length, self.depth
+        uw = length / self.units
+        busy = {self.oven_unit, self.sink_unit} | {unit for unit, _ in self.appliances}
+        keepout = tuple((-length / 2 + i * uw, -d / 2, -length / 2 + (i + 1) * uw, d / 2)
+                        for i in sorted(busy) if i >= 0)
+        clear = self.upper_z0 - self.height - 0.03 if self.uppers else CLEAR_TOP
+        return (Surface("counter", -length / 2 + 0.02, -d / 2 + 0.02, length / 2 - 0.02, d / 2 - 0.03,
+                        self.height, clear, keepout),)
 
     def _tap(self, b: MeshBuilder | Extent, x0: float, uw: float) -> None:
         d, h = self.depth, self.height

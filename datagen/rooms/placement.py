@@ -30,6 +30,11 @@ Z_EPS = 1e-4
 
 @dataclasses.dataclass
 class Placed:
+    """A placed piece: its parameters, pose (centre x, y, bottom z, ``facing``), world footprint
+    and z interval, what holds it up (``support``: "floor", "wall", "ceiling" or the placed
+    piece it stands on) and whether people and cameras must keep out of it (``collides``,
+    by default the parameters')."""
+
     name: str
     params: PieceParams
     x: float
@@ -40,14 +45,20 @@ class Placed:
     z0: float
     z1: float
     bounds: tuple = ()
+    support: Placed | str = "floor"
+    collides: bool | None = None
+    prebuilt: Piece | None = None  # a piece already built from equal parameters (a duplicate)
+    prototype: str = ""  # the parameters' key where equal pieces share one mesh (clutter)
 
     def __post_init__(self) -> None:
         self.bounds = self.footprint.bounds
+        if self.collides is None:
+            self.collides = self.params.collides
 
     @functools.cached_property
     def piece(self) -> Piece:
         """The built piece (built on first use: candidates that are taken back never are)."""
-        return build(self.params)
+        return self.prebuilt if self.prebuilt is not None else build(self.params)
 
     @property
     def rotation(self) -> np.ndarray:
@@ -95,11 +106,14 @@ class Occupancy:
 
     # -- checks ---------------------------------------------------------------------------
     def floor_used(self) -> float:
-        return float(shapely.union_all([p.footprint for p in self.placed if p.params.collides
+        return float(shapely.union_all([p.footprint for p in self.placed if p.collides
                                         and p.z < 0.5]).area) if self.placed else 0.0
 
     def fits(self, poly: Polygon, z0: float, z1: float, *, rug: bool = False,
-             owner: str | None = None, ignore_access: tuple[str, ...] = ()) -> bool:
+             owner: str | None = None, ignore_access: tuple[str, ...] = (),
+             keep_windows_clear: bool = True) -> bool:
+        """Whether a footprint ``poly`` over z in [z0, z1] may be placed; ``keep_windows_clear``
+        False lets it stand in front of windows (curtains, which hang beside them)."""
         pb = poly.bounds
         rb = self.room_bounds
         if pb[0] < rb[0] or pb[1] < rb[1] or pb[2] > rb[2] or pb[3] > rb[3]:
@@ -120,19 +134,22 @@ class Occupancy:
             for zone, zb, name in self.access:
                 if name != owner and name not in ignore_access and _overlap(zone, poly, zb, pb):
                     return False
-        for zone, zb, sill in self.windows:
-            if z1 > sill - 0.02 and _overlap(zone, poly, zb, pb):
-                return False
+        if keep_windows_clear:
+            for zone, zb, sill in self.windows:
+                if z1 > sill - 0.02 and _overlap(zone, poly, zb, pb):
+                    return False
         return True
 
     # -- committing -----------------------------------------------------------------------
     def commit(self, piece: PieceParams, x: float, y: float, facing: float, z: float = 0.0,
-               access_depth: float = 0.0) -> Placed:
+               access_depth: float = 0.0, support: Placed | str = "floor", collides: bool | None = None,
+               prebuilt: Piece | None = None) -> Placed:
         k = self.counts.get(piece.category, 0)
         self.counts[piece.category] = k + 1
         w, d, h = piece.size
         p = Placed(f"{self.prefix}{piece.category}{k}", piece, x, y, facing, z,
-                   footprint(x, y, facing, w, d), z, z + h)
+                   footprint(x, y, facing, w, d), z, z + h, support=support, collides=collides,
+                   prebuilt=prebuilt)
         self.placed.append(p)
         if access_depth > 0:
             f = np.array([np.cos(facing), np.sin(facing)])
@@ -142,10 +159,12 @@ class Occupancy:
         return p
 
     def try_at(self, piece: PieceParams, x: float, y: float, facing: float, z: float = 0.0,
-               access_depth: float = 0.0, ignore_access: tuple[str, ...] = ()) -> Placed | None:
+               access_depth: float = 0.0, ignore_access: tuple[str, ...] = (),
+               support: Placed | str = "floor", keep_windows_clear: bool = True) -> Placed | None:
         w, d, h = piece.size
         poly = footprint(x, y, facing, w, d)
-        if not self.fits(poly, z, z + h, rug=piece.category == "rug", ignore_access=ignore_access):
+        if not self.fits(poly, z, z + h, rug=piece.category == "rug", ignore_access=ignore_access,
+                         keep_windows_clear=keep_windows_clear):
             return None
         if access_depth > 0:
             f = np.array([np.cos(facing), np.sin(facing)])
@@ -155,7 +174,7 @@ class Occupancy:
                     p.z0 < 1.0 and p.params.category != "rug"
                     and _overlap(p.footprint, zone, p.bounds, zone.bounds) for p in self.placed):
                 return None
-        return self.commit(piece, x, y, facing, z, access_depth)
+        return self.commit(piece, x, y, facing, z, access_depth, support)
 
     # -- strategies -----------------------------------------------------------------------
     def wall_edges(self) -> list[tuple[np.ndarray, np.ndarray, float]]:
@@ -196,12 +215,14 @@ class Placer:
         return self.occupancy.wall_edges()
 
     def try_at(self, piece: PieceParams, x: float, y: float, facing: float, z: float = 0.0,
-               access_depth: float = 0.0, ignore_access: tuple[str, ...] = ()) -> Placed | None:
-        return self.occupancy.try_at(piece, x, y, facing, z, access_depth, ignore_access)
+               access_depth: float = 0.0, ignore_access: tuple[str, ...] = (),
+               support: Placed | str = "floor", keep_windows_clear: bool = True) -> Placed | None:
+        return self.occupancy.try_at(piece, x, y, facing, z, access_depth, ignore_access, support,
+                                     keep_windows_clear)
 
     def against_wall(self, piece: PieceParams, tries: int = 25, access_depth: float = 0.0,
                      corner: bool = False, edge_filter=None, z: float = 0.0,
-                     gap: float = WALL_GAP) -> Placed | None:
+                     gap: float = WALL_GAP, support: Placed | str = "floor") -> Placed | None:
         """Back against a wall face, facing into the room; ``corner`` prefers edge ends."""
         w, d, _ = piece.size
         edges = [e for e in self.wall_edges() if e[2] >= w + 0.02 and (edge_filter is None or edge_filter(e))]
@@ -218,7 +239,7 @@ class Placer:
                 u = float(self.rng.uniform(w / 2 + 0.01, length - w / 2 - 0.01))
             c = a + direction * u + inward * (d / 2 + gap)
             facing = float(np.arctan2(inward[1], inward[0]))
-            placed = self.try_at(piece, c[0], c[1], facing, z, access_depth)
+            placed = self.try_at(piece, c[0], c[1], facing, z, access_depth, support=support)
             if placed is not None:
                 return placed
         return None
@@ -260,11 +281,11 @@ class Placer:
             poly = footprint(c[0], c[1], support.facing, w, d)
             if not support.footprint.buffer(1e-6).contains(poly):
                 continue
-            placed = self.try_at(piece, c[0], c[1], support.facing, support.params.top)
+            placed = self.try_at(piece, c[0], c[1], support.facing, support.params.top, support=support)
             if placed is not None:
                 return placed
         return None
 
     def on_wall(self, piece: PieceParams, z: float, tries: int = 30, edge_filter=None) -> Placed | None:
         """Flat on a wall face with its bottom at height ``z`` (pictures, mirrors)."""
-        return self.against_wall(piece, tries, z=z, edge_filter=edge_filter, gap=0.003)
+        return self.against_wall(piece, tries, z=z, edge_filter=edge_filter, gap=0.003, support="wall")

@@ -37,6 +37,7 @@ class Furnishing:
     height: float  # the room's wall height, m
     lamp_power: float  # watts of one lamp bulb
     min_free: float = MIN_FREE_FRACTION
+    shelf_fill: float = 1.0  # share of bookshelf shelves filled with the shelf's own books
     rng: np.random.Generator = dataclasses.field(init=False)
     placer: Placer = dataclasses.field(init=False)
     _pieces: int = dataclasses.field(init=False, default=0)
@@ -207,7 +208,7 @@ def living(ctx: Furnishing, clutter: float | None = None) -> None:
     else:
         pl.against_wall(fu.sample_armchair(ctx.piece_rng(), style), access_depth=0.6)
     for _ in range(_n(rng, 0.8, clutter)):
-        pl.against_wall(fu.sample_bookshelf(ctx.piece_rng(), style), corner=rng.random() < 0.5)
+        pl.against_wall(fu.sample_bookshelf(ctx.piece_rng(), style, ctx.shelf_fill), corner=rng.random() < 0.5)
     if rng.random() < 0.5 * clutter:
         cab = pl.against_wall(fu.sample_cabinet(ctx.piece_rng(), style))
         if cab is not None and rng.random() < 0.6:
@@ -286,7 +287,7 @@ def dining(ctx: Furnishing) -> list[Placed]:
         if cab is not None and rng.random() < 0.5:
             pl.on_top(cab, _table_lamp(ctx))
     if rng.random() < 0.4 * clutter:
-        pl.against_wall(fu.sample_bookshelf(ctx.piece_rng(), style))
+        pl.against_wall(fu.sample_bookshelf(ctx.piece_rng(), style, ctx.shelf_fill))
     return group[:1]
 
 
@@ -306,7 +307,7 @@ def office(ctx: Furnishing) -> None:
     if clutter <= 0:
         return
     for _ in range(1 + _n(rng, 0.8, clutter)):
-        pl.against_wall(fu.sample_bookshelf(ctx.piece_rng(), style), corner=rng.random() < 0.5)
+        pl.against_wall(fu.sample_bookshelf(ctx.piece_rng(), style, ctx.shelf_fill), corner=rng.random() < 0.5)
     if rng.random() < 0.6 * clutter:
         pl.against_wall(fu.sample_cabinet(ctx.piece_rng(), style), access_depth=0.4)
     if rng.random() < 0.3 * clutter:

@@ -1,0 +1,417 @@
+"""Dressing: clutter from the registry (:mod:`datagen.rooms.clutter`) on the furniture's support
+surfaces, on the floor along the walls and by the entry door, and on the walls.
+
+A room's furniture exposes its surfaces (:attr:`~datagen.rooms.furniture.PieceParams.supports`:
+table, desk and counter tops, every empty shelf with its clear height, cabinet and nightstand
+tops, bed and sofa seats, chair seats). Each surface draws a target share of its area to cover
+(Infinigen's densities: storage tops and shelves 50-100 %, other tops 20-100 %, scaled per room
+type) and is filled until it reaches it or stops finding room: in rows along the back for
+shelves, counters and cabinets (books stand in rows), scattered elsewhere.
+
+An item rests on its surface (its local z = 0 on the surface's height), stays inside the
+surface rectangle and out of its keep-out areas (a desk's monitor, a worktop's sink and hob),
+overlaps no other item on the surface (rectangles in the surface's frame) and no other placed
+piece in 3D (boxes in world, footprints where they meet), and keeps out of the strip in front
+of windows when it rises above the sill. An item wholly inside its support's box collides with
+nothing people or cameras would not already hit, so it is marked non-colliding; any item that
+rises above its support collides. Floor items stand against walls, out of door zones and
+access zones, and only while the free floor keeps its share; wall items hang above furniture.
+
+Every random draw comes from the stage's own streams (``room/k/dressing``: ``choices`` and one
+``piece/i`` per sampled item), so the clutter never shifts the furniture. Equal parameters are
+built once and share a prototype key (linked duplicates in Blender).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from datagen.rooms import clutter
+from datagen.rooms.furniture import Piece, Surface, build
+from datagen.rooms.placement import Occupancy, Placed, Placer, footprint
+
+# Target share of a surface's free area to cover, (low, high), by support kind (Infinigen
+# Indoors: 50-100 % of storage tops, 20-100 % of other tops).
+FILL: dict[str, tuple[float, float]] = {
+    "shelf": (0.5, 1.0), "storage_top": (0.5, 1.0), "nightstand": (0.5, 1.0),
+    "table": (0.2, 1.0), "desk": (0.2, 1.0), "counter": (0.2, 1.0),
+}
+STORAGE = frozenset({"shelf", "storage_top", "nightstand"})
+ROWS = frozenset({"shelf", "storage_top", "counter"})  # filled in rows from the back edge
+# Seats hold a few soft things at most (count range), and a chair holds clothes now and then.
+SEAT_ITEMS: dict[str, tuple[int, int]] = {"bed": (0, 3), "sofa": (0, 2)}
+CHAIR_PROB = 0.15
+# How full the room type is kept, times the fill drawn above.
+DENSITY: dict[str, float] = {"living": 1.0, "bedroom": 1.0, "kitchen": 1.0, "dining": 1.0,
+                             "office": 1.0, "studio": 0.9, "gym": 0.4, "hall": 0.6}
+# Mean number of floor and wall items per room.
+FLOOR_ITEMS: dict[str, float] = {"living": 3.0, "bedroom": 3.0, "kitchen": 1.5, "dining": 1.5,
+                                 "office": 2.5, "studio": 3.0, "gym": 2.0, "hall": 3.0}
+WALL_ITEMS: dict[str, float] = {"living": 1.2, "bedroom": 1.0, "kitchen": 1.2, "dining": 1.0,
+                                "office": 1.2, "studio": 1.2, "gym": 0.6, "hall": 1.5}
+# Kinds placed by the entry door when the room has one.
+BY_THE_DOOR = frozenset({"shoes", "backpack", "handbag"})
+# Relative weights of kinds on a support (default 1): books mostly stand in rows on shelves.
+WEIGHTS: dict[tuple[str, str], float] = {("shelf", "book_row"): 8.0, ("storage_top", "book_row"): 1.5,
+                                         ("shelf", "book_stack"): 2.0}
+GAP = (0.005, 0.04)  # between neighbours in a row, m
+EDGE = 0.01  # rows start this far in from the surface's back edge, m
+MAX_FAILS = 10  # a surface stops after this many candidates in a row that found no room
+MAX_TRIES = 90  # candidates per surface at most
+SCATTER_TRIES = 6  # positions tried per scattered candidate
+MIN_FREE_FRACTION_FLOOR = 0.02  # floor items leave this much more than the room's free share
+
+
+@dataclasses.dataclass
+class _Row:
+    """Filling a surface in rows: the current row's back edge and depth so far, and where along
+    it the next item goes (surface frame)."""
+
+    y0: float
+    depth: float
+    cursor: float
+
+
+@dataclasses.dataclass
+class _Spot:
+    """One surface of one placed support, with the items on it so far: rectangles (x0, y0, x1,
+    y1) in the surface's frame (the support's local frame)."""
+
+    support: Placed
+    surface: Surface
+    boxes: list[tuple[float, float, float, float]]
+    covered: float = 0.0
+
+    def free(self, r: tuple[float, float, float, float]) -> bool:
+        s = self.surface
+        if r[0] < s.x0 - 1e-9 or r[1] < s.y0 - 1e-9 or r[2] > s.x1 + 1e-9 or r[3] > s.y1 + 1e-9:
+            return False
+        return not any(r[0] < b[2] and b[0] < r[2] and r[1] < b[3] and b[1] < r[3]
+                       for b in self.boxes)
+
+
+def usable_area(surface: Surface) -> float:
+    """The surface's area less its keep-out rectangles (clipped to it), m^2."""
+    lost = 0.0
+    for x0, y0, x1, y1 in surface.keepout:
+        w = min(x1, surface.x1) - max(x0, surface.x0)
+        d = min(y1, surface.y1) - max(y0, surface.y0)
+        lost += max(w, 0.0) * max(d, 0.0)
+    return max(surface.area - lost, 0.0)
+
+
+class Dresser:
+    """Places clutter in one room: the stage's placer and streams, the room type, and the
+    built prototypes shared by equal parameters."""
+
+    def __init__(self, placer: Placer, seeds, room_type: str, style, prototypes: dict[str, Piece]) -> None:
+        self.placer = placer
+        self.occupancy: Occupancy = placer.occupancy
+        self.rng = placer.rng
+        self.seeds = seeds
+        self.room_type = room_type
+        self.style = style
+        self.prototypes = prototypes
+        self._items = 0
+        self.coverage: dict[str, list[float]] = {}  # support kind -> [usable area, covered area], m^2
+        self._kinds: dict[str, tuple[list, np.ndarray]] = {}
+
+    # -- sampling -------------------------------------------------------------------------
+    def _choices(self, support: str) -> tuple[list, np.ndarray]:
+        if support not in self._kinds:
+            kinds = clutter.kinds_for(support, self.room_type)
+            w = np.array([WEIGHTS.get((support, k.name), 1.0) for k in kinds])
+            self._kinds[support] = (kinds, w / w.sum() if len(kinds) else w)
+        return self._kinds[support]
+
+    def sample(self, support: str, names: frozenset[str] | None = None):
+        """Parameters of one item for ``support`` (one of ``names`` if given), each from a fresh
+        stream; None when no kind suits."""
+        kinds, p = self._choices(support)
+        if names is not None:
+            keep = [i for i, k in enumerate(kinds) if k.name in names]
+            if not keep:
+                return None
+            kinds, p = [kinds[i] for i in keep], p[keep] / p[keep].sum()
+        if not kinds:
+            return None
+        k = kinds[int(self.rng.choice(len(kinds), p=p))]
+        self._items += 1
+        return k.sample(self.seeds.rng("piece", self._items - 1), self.style)
+
+    def _prebuilt(self, params) -> tuple[str, Piece]:
+        key = params.key()
+        piece = self.prototypes.get(key)
+        if piece is None:
+            piece = self.prototypes[key] = build(params)
+        return key, piece
+
+    # -- checks ---------------------------------------------------------------------------
+    def clear_in_3d(self, poly, z0: float, z1: float, support: Placed | None) -> bool:
+        """No placed piece but the support (and rugs) shares the footprint over [z0, z1]; out
+        of the window strips above their sills."""
+        pb = poly.bounds
+        for p in self.occupancy.placed:
+            if p is support or p.params.category == "rug":
+                continue
+            b = p.bounds
+            if pb[0] >= b[2] or b[0] >= pb[2] or pb[1] >= b[3] or b[1] >= pb[3]:
+                continue
+            if p.z0 < z1 - 1e-4 and z0 < p.z1 - 1e-4 and poly.intersection(p.footprint).area > 1e-6:
+                return False
+        for zone, zb, sill in self.occupancy.windows:
+            if z1 > sill - 0.02 and not (pb[0] >= zb[2] or zb[0] >= pb[2] or pb[1] >= zb[3] or zb[1] >= pb[3]) \
+                    and poly.intersection(zone).area > 1e-6:
+                return False
+        return True
+
+    # -- surfaces -------------------------------------------------------------------------
+    def place_on(self, spot: _Spot, params, lx: float, ly: float, yaw: float) -> Placed | None:
+        """``params`` at (lx, ly) of the spot's surface turned ``yaw`` from the support's
+        facing, if it fits; committed to the occupancy."""
+        w, d, h = params.size
+        c, s = abs(np.cos(yaw)), abs(np.sin(yaw))
+        hx, hy = (c * w + s * d) / 2, (s * w + c * d) / 2
+        rect = (lx - hx, ly - hy, lx + hx, ly + hy)
+        surface, support = spot.surface, spot.support
+        if h > surface.clear or not spot.free(rect):
+            return None
+        if any(rect[0] < k[2] and k[0] < rect[2] and rect[1] < k[3] and k[1] < rect[3] for k in surface.keepout):
+            return None
+        centre = support.to_world(np.array([lx, ly, surface.z]))
+        facing = float(support.facing + yaw)
+        poly = footprint(centre[0], centre[1], facing, w, d)
+        z0 = float(centre[2])
+        if not self.clear_in_3d(poly, z0, z0 + h, support):
+            return None
+        key, piece = self._prebuilt(params)
+        placed = self.occupancy.commit(params, float(centre[0]), float(centre[1]), facing, z0, support=support,
+                                       collides=not _inside_box(poly, z0 + h, support), prebuilt=piece)
+        placed.prototype = key
+        spot.boxes.append(rect)
+        spot.covered += w * d
+        return placed
+
+    def fill(self, spot: _Spot, target: float) -> None:
+        """Items on one surface until they cover ``target`` m^2 or no more fit."""
+        s = spot.surface
+        row = _Row(s.y0 + EDGE, 0.0, s.x0 + float(self.rng.uniform(0.0, 0.06))) if s.kind in ROWS else None
+        fails = tries = 0
+        while spot.covered < target and fails < MAX_FAILS and tries < MAX_TRIES:
+            tries += 1
+            params = self.sample(s.kind)
+            if params is None:
+                return
+            if params.size[2] > s.clear:
+                placed = None
+            elif row is not None:
+                placed = self._next_in_row(spot, row, params)
+                if row.y0 >= s.y1:
+                    return
+            else:
+                placed = self._scattered(spot, params)
+            fails = 0 if placed is not None else fails + 1
+
+    def _next_in_row(self, spot: _Spot, row: _Row, params) -> Placed | None:
+        """``params`` next along the current row from the back edge (past anything in the way);
+        a new row in front of it when it is full."""
+        s = spot.surface
+        w, d, _ = params.size
+        if w > s.x1 - s.x0:
+            return None
+        for _ in range(6):
+            if row.y0 + d > s.y1:
+                return None  # too deep for what is left in front of the rows
+            x = row.cursor + float(self.rng.uniform(*GAP)) + w / 2
+            if x + w / 2 > s.x1:
+                if row.depth == 0.0 and row.cursor <= s.x0 + 0.06:
+                    return None  # too wide for the surface
+                row.y0 += row.depth + float(self.rng.uniform(*GAP))
+                row.depth = 0.0
+                row.cursor = s.x0 + float(self.rng.uniform(0.0, 0.04))
+                continue
+            row.cursor = x + w / 2
+            placed = self.place_on(spot, params, x, row.y0 + d / 2, 0.0)
+            if placed is not None:
+                row.depth = max(row.depth, d)
+                return placed
+        return None
+
+    def _scattered(self, spot: _Spot, params, turns=(0.0, np.pi / 2, np.pi, -np.pi / 2),
+                   jitter: float = 0.25) -> Placed | None:
+        """``params`` at random spots of the surface, turned by one of ``turns`` +- ``jitter``."""
+        s = spot.surface
+        w, d, _ = params.size
+        for _ in range(SCATTER_TRIES):
+            yaw = float(turns[int(self.rng.integers(len(turns)))] + self.rng.uniform(-jitter, jitter))
+            c, si = abs(np.cos(yaw)), abs(np.sin(yaw))
+            hx, hy = (c * w + si * d) / 2, (si * w + c * d) / 2
+            if s.x1 - s.x0 < 2 * hx or s.y1 - s.y0 < 2 * hy:
+                continue
+            placed = self.place_on(spot, params, float(self.rng.uniform(s.x0 + hx, s.x1 - hx)),
+                                   float(self.rng.uniform(s.y0 + hy, s.y1 - hy)), yaw)
+            if placed is not None:
+                return placed
+        return None
+
+    def dress_surfaces(self, pieces: list[Placed]) -> None:
+        density = DENSITY.get(self.room_type, 1.0)
+        for support in pieces:
+            surfaces = support.params.supports
+            if any(s.kind == "chair" for s in surfaces):
+                self.dress_chair(support, surfaces)
+                continue
+            for surface in surfaces:
+                spot = _Spot(support, surface, [])
+                self._count_standing(spot)
+                tally = self.coverage.setdefault(surface.kind, [0.0, 0.0])
+                if surface.kind in FILL:
+                    lo, hi = FILL[surface.kind]
+                    share = min(1.0, float(self.rng.uniform(lo, hi)) * density)
+                    self.fill(spot, share * usable_area(surface))
+                elif surface.kind in SEAT_ITEMS:
+                    lo, hi = SEAT_ITEMS[surface.kind]
+                    turns = (0.0,) if surface.kind == "sofa" else (0.0, np.pi / 2, np.pi, -np.pi / 2)
+                    for _ in range(int(self.rng.integers(lo, hi + 1))):
+                        params = self.sample(surface.kind)
+                        if params is None:
+                            break
+                        self._scattered(spot, params, turns, 0.2)
+                tally[0] += usable_area(surface)
+                tally[1] += spot.covered
+
+    def _count_standing(self, spot: _Spot) -> None:
+        """Pieces already standing on the spot's surface (a lamp, a TV) take their room on it
+        and count as covering it."""
+        s, support = spot.surface, spot.support
+        for p in self.occupancy.placed:
+            if p.support is not support or abs(p.z - (support.z + s.z)) > 1e-3:
+                continue
+            local = (np.array([p.x - support.x, p.y - support.y]) @ support.rotation[:2, :2])
+            yaw = p.facing - support.facing
+            w, d, _ = p.params.size
+            c, si = abs(np.cos(yaw)), abs(np.sin(yaw))
+            hx, hy = (c * w + si * d) / 2, (si * w + c * d) / 2
+            rect = (local[0] - hx, local[1] - hy, local[0] + hx, local[1] + hy)
+            spot.boxes.append(rect)
+            spot.covered += max(min(rect[2], s.x1) - max(rect[0], s.x0), 0.0) * \
+                max(min(rect[3], s.y1) - max(rect[1], s.y0), 0.0)
+
+    def dress_chair(self, chair: Placed, surfaces: tuple[Surface, ...]) -> None:
+        """Now and then one thing on a chair: a bag or a cushion on the seat, or clothes hung
+        over the back."""
+        if self.rng.random() >= CHAIR_PROB:
+            return
+        params = self.sample("chair")
+        if params is None:
+            return
+        hang = hasattr(params, "hang_height")
+        surface = next((s for s in surfaces if s.hang == hang), None)
+        if surface is None:
+            return
+        spot = _Spot(chair, surface, [])
+        if hang:
+            self.hang_on(spot, params)
+        else:
+            self._scattered(spot, params, (0.0,), 0.2)
+
+    def hang_on(self, spot: _Spot, params) -> Placed | None:
+        """Draped over the spot's rail: the inside of the fold (``params.hang_height`` above the
+        item's z = 0, at its local y ``params.hang_y``) on the rail's top and centre line."""
+        s, support = spot.surface, spot.support
+        w, d, h = params.size
+        local = np.array([0.5 * (s.x0 + s.x1), 0.5 * (s.y0 + s.y1) - params.hang_y, s.z - params.hang_height])
+        centre = support.to_world(local)
+        poly = footprint(centre[0], centre[1], support.facing, w, d)
+        z0 = float(centre[2])
+        occ = self.occupancy
+        if z0 < 0.0 or not occ.inside.contains(poly) or (not occ.doors.is_empty and occ.doors.intersects(poly)) \
+                or not self.clear_in_3d(poly, z0, z0 + h, support):
+            return None
+        key, piece = self._prebuilt(params)
+        placed = self.occupancy.commit(params, float(centre[0]), float(centre[1]), support.facing, z0,
+                                       support=support, collides=True, prebuilt=piece)
+        placed.prototype = key
+        return placed
+
+    # -- floor and walls ------------------------------------------------------------------
+    def _floor_ok(self, params, min_free: float) -> bool:
+        w, d, _ = params.size
+        return self.placer.floor_used() + w * d <= (1 - min_free - MIN_FREE_FRACTION_FLOOR) * self.placer.room.area
+
+    def dress_floor(self, count: int, min_free: float, entry: tuple[np.ndarray, np.ndarray, float] | None) -> None:
+        """``count`` floor items against the walls (mostly in corners); things for the door by
+        the entry door when there is one (``entry``: its centre on the wall face (2,), the
+        inward normal (2,), its width)."""
+        if entry is not None:
+            params = self.sample("floor", BY_THE_DOOR)
+            if params is not None and self._floor_ok(params, min_free):
+                self.by_the_door(params, *entry)
+        for _ in range(count):
+            params = self.sample("floor")
+            if params is None:
+                return
+            if self._floor_ok(params, min_free):
+                self._commit_prototype(self.placer.against_wall(params, tries=12, corner=self.rng.random() < 0.6,
+                                                                gap=0.03))
+
+    def by_the_door(self, params, centre: np.ndarray, inward: np.ndarray, width: float) -> Placed | None:
+        """Against the wall just beside the door's keep-clear zone, on either side."""
+        w, d, _ = params.size
+        along = np.array([inward[1], -inward[0]])
+        facing = float(np.arctan2(inward[1], inward[0]))
+        for side in (-1, 1) if self.rng.random() < 0.5 else (1, -1):
+            for extra in (0.02, 0.15, 0.3):
+                c = centre + along * side * (width / 2 + 0.13 + extra + w / 2) + inward * (d / 2 + 0.03)
+                placed = self.placer.try_at(params, float(c[0]), float(c[1]), facing)
+                if placed is not None:
+                    return self._commit_prototype(placed)
+        return None
+
+    def dress_walls(self, count: int, height: float) -> None:
+        """``count`` wall items, their bottoms 1.0-1.8 m up (below the ceiling)."""
+        for _ in range(count):
+            params = self.sample("wall")
+            if params is None:
+                return
+            z = float(self.rng.uniform(1.0, 1.8))
+            if z + params.size[2] < height - 0.15:
+                self._commit_prototype(self.placer.on_wall(params, z, tries=12))
+
+    def _commit_prototype(self, placed: Placed | None) -> Placed | None:
+        if placed is not None:
+            key, piece = self._prebuilt(placed.params)
+            placed.prebuilt = piece
+            placed.prototype = key
+        return placed
+
+
+def _inside_box(poly, z1: float, support: Placed) -> bool:
+    """Whether the item's footprint and top lie inside the support's axis-aligned box (the box
+    people and cameras already avoid): only for supports turned by a multiple of 90 degrees,
+    whose box is their mesh's box exactly."""
+    quarter = support.facing / (np.pi / 2)
+    if abs(quarter - round(quarter)) > 1e-6:
+        return False
+    b, s = poly.bounds, support.bounds
+    return b[0] >= s[0] - 1e-6 and b[1] >= s[1] - 1e-6 and b[2] <= s[2] + 1e-6 and b[3] <= s[3] + 1e-6 \
+        and z1 <= support.z1 + 1e-6
+
+
+def dress_room(placer: Placer, seeds, room_type: str, style, height: float, min_free: float,
+               entry: tuple[np.ndarray, np.ndarray, float] | None,
+               prototypes: dict[str, Piece]) -> dict[str, list[float]]:
+    """Clutter on the surfaces of every piece placed so far, on the floor and on the walls.
+    Returns per support kind [usable area, area covered by clutter] in m^2."""
+    dresser = Dresser(placer, seeds, room_type, style, prototypes)
+    pieces = [p for p in placer.placed if p.params.supports]
+    dresser.dress_surfaces(pieces)
+    rng = placer.rng
+    dresser.dress_floor(int(rng.poisson(FLOOR_ITEMS.get(room_type, 1.0))), min_free, entry)
+    dresser.dress_walls(int(rng.poisson(WALL_ITEMS.get(room_type, 1.0))), height)
+    return dresser.coverage
+
+
+__all__ = ["DENSITY", "FILL", "STORAGE", "Dresser", "dress_room", "usable_area"]
