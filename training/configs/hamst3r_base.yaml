@@ -7,7 +7,8 @@ data:
   sources:
     - {path: /data/hamgen/train, kind: hamgen, weight: 0.5}
     - {path: /data/hamgen/rooms-no-people, kind: hamgen, weight: 0.25, generic: true}
-    - {path: /data/dust3r/megadepth, kind: dust3r, weight: 0.25}
+    # mask_sky: MASt3R trains MegaDepth with mask_sky (frames mark sky by <frame>.sky.png or depth < 0)
+    - {path: /data/dust3r/megadepth, kind: dust3r, weight: 0.25, mask_sky: true}
   heldout: /data/hamgen/heldout
   resolutions: [[518, 392], [518, 336], [518, 294], [392, 518], [518, 518]]
   pairs_per_scene: 8
@@ -19,7 +20,11 @@ model:
   freeze_encoder: true
 loss:
   metric_scale: true
-  match_max: 4096
+  sky_loss_value: 2.0   # MASt3R's Regr3D: sky pixels teach low confidence
+  # MASt3R's published n_corres 8192, nneg 0.5: up to 4096 matches per pair, the rest of the
+  # 8192 rows non-matching pixels that only enlarge InfoNCE's denominators
+  match_max: 8192
+  match_nneg: 0.5
   seg_points: 12544
 optim:
   lr: 1.0e-4
