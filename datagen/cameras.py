@@ -9,6 +9,15 @@ Rigs (``recipe.cameras.rigs`` picks one per scene by weight):
 - ``video``: a smooth trajectory of ``video_frames`` closely spaced frames (30 fps at a walking
   or panning speed), one set of intrinsics.
 
+In the ``free`` rig a view is a *close view* with chance ``close_prob``: 0.8-1.5 m
+(``close_distance``) from one person, aimed at their face, a hand or the torso (``close_aims``
+weights), from the front half of the person for the face, as photos of people are taken. A close
+view must see its target (the face keypoints, the wrist, the torso) in the image and unoccluded,
+and a face-aimed or torso-aimed view keeps the whole head in frame unless it is the rare view
+that tolerates a cut (chance ``face_cut_prob``); a hand-aimed view shows the head whole or not
+at all, with the same exception. Each view records what it aims at
+(``CameraSpec.aim``: "group", "person:<id>", "face:<id>", "hand:<id>", "torso:<id>").
+
 Every camera is inside the room (at least ``clearance_m`` from the outline, floor and ceiling),
 outside every furniture box and wall, not closer than 0.5 m to a person, and sees at least one
 person with ``min_keypoints_in_frame`` of their keypoints inside the image and unoccluded by
@@ -24,6 +33,9 @@ from datagen.spec import CameraSpec, PersonSpec, RoomSpec, intrinsics, look_at_c
 
 FPS = 30.0
 PERSON_CLEARANCE_M = 0.5
+CLOSE_PERSON_CLEARANCE_M = 0.3  # a close view keeps this far from every vertex of a person
+FACE = [0, 1, 2, 3, 4]  # COCO nose, eyes, ears
+HEAD_RADIUS_M = 0.13  # the head (and hair) around the face keypoints' centre
 
 
 class CameraPlacementError(RuntimeError):
@@ -77,6 +89,7 @@ class FreeSpace:
                      if not any(w.name == name for w in self.walls)]
         self.f_lo, self.f_hi = self.lo[furniture], self.hi[furniture]
         self._wall_mesh = None
+        self._trees: dict[int, object] = {}
         if self.walls:
             import trimesh
 
@@ -84,7 +97,9 @@ class FreeSpace:
                 trimesh.Trimesh(np.asarray(w.vertices, float), np.asarray(w.faces), process=False)
                 for w in self.walls])
 
-    def camera_ok(self, eye: np.ndarray) -> bool:
+    def camera_ok(self, eye: np.ndarray, close: bool = False) -> bool:
+        """Whether a camera may stand at ``eye``; ``close``: people need only keep
+        :data:`CLOSE_PERSON_CLEARANCE_M` from their actual surface, not their footprint."""
         c = self.clearance
         if not (c <= eye[2] <= self.room.height - c):
             return False
@@ -94,7 +109,10 @@ class FreeSpace:
                                             axis=1)):
             return False
         for p in self.persons:
-            if np.linalg.norm(eye[:2] - np.asarray(p.position)) < p.footprint_radius + \
+            if close:
+                if self._person_tree(p).query(eye)[0] < CLOSE_PERSON_CLEARANCE_M:
+                    return False
+            elif np.linalg.norm(eye[:2] - np.asarray(p.position)) < p.footprint_radius + \
                     PERSON_CLEARANCE_M:
                 return False
         if self._wall_mesh is not None:
@@ -104,6 +122,21 @@ class FreeSpace:
             if dist[0] < c:
                 return False
         return True
+
+    def _person_tree(self, p: PersonSpec):
+        from scipy.spatial import cKDTree
+
+        tree = self._trees.get(p.id)
+        if tree is None:
+            # A person without meshes (a keypoint-only spec) keeps clear of its joints.
+            points = [m.vertices for m in p.meshes] or [np.asarray(p.joints3d, dtype=float)]
+            tree = self._trees[p.id] = cKDTree(np.concatenate(points))
+        return tree
+
+    def sees_points(self, cam: CameraSpec, points: np.ndarray) -> bool:
+        """Whether every point (N, 3) is in the image and unoccluded by furniture and walls."""
+        return bool(keypoints_in_frame(cam, points).all()
+                    and self.unoccluded(cam.cam2world[:3, 3], points).all())
 
     def unoccluded(self, eye: np.ndarray, points: np.ndarray) -> np.ndarray:
         """(N,) bool: the segment eye -> point crosses no furniture box and no wall."""
@@ -168,11 +201,68 @@ def place_cameras(cfg: CamerasRecipe, room: RoomSpec, persons: list[PersonSpec],
 
 
 def _camera(cfg: CamerasRecipe, name: str, K: np.ndarray, eye: np.ndarray,
-            target: np.ndarray, frame: int = 0) -> CameraSpec | None:
+            target: np.ndarray, frame: int = 0, aim: str = "") -> CameraSpec | None:
     if np.linalg.norm((target - eye)[:2]) < 1e-3:
         return None
     return CameraSpec(name=name, width=cfg.width, height=cfg.height, K=K,
-                      cam2world=look_at_cam2world(eye, target), frame=frame)
+                      cam2world=look_at_cam2world(eye, target), frame=frame, aim=aim)
+
+
+def head_framing(cam: CameraSpec, joints: np.ndarray) -> str:
+    """Where the head (a :data:`HEAD_RADIUS_M` sphere around the face keypoints' centre of
+    ``joints`` (23, 3)) projects: "in" (wholly inside the image), "out" (wholly outside or
+    behind the camera) or "cut" (across the image edge: a face cut)."""
+    centre = joints[FACE].mean(axis=0)
+    uv, z = cam.project(centre[None])
+    if z[0] <= HEAD_RADIUS_M:
+        return "out" if z[0] <= -HEAD_RADIUS_M else "cut"
+    r = cam.K[0, 0] * HEAD_RADIUS_M / z[0]
+    u, v = uv[0]
+    lo_u, hi_u, lo_v, hi_v = -0.5, cam.width - 0.5, -0.5, cam.height - 0.5
+    if u - r >= lo_u and u + r <= hi_u and v - r >= lo_v and v + r <= hi_v:
+        return "in"
+    if u + r < lo_u or u - r > hi_u or v + r < lo_v or v - r > hi_v:
+        return "out"
+    return "cut"
+
+
+def _close_view(cfg: CamerasRecipe, space: FreeSpace, rng: np.random.Generator, name: str,
+                person: PersonSpec) -> CameraSpec | None:
+    """A view 0.8-1.5 m from ``person`` aimed at their face, a hand or torso (module doc)."""
+    aims = sorted(cfg.close_aims)
+    w = np.array([cfg.close_aims[a] for a in aims])
+    aim = aims[int(rng.choice(len(aims), p=w / w.sum()))]
+    j = np.asarray(person.joints3d, dtype=float)
+    if aim == "face":
+        target, must_see = j[FACE].mean(axis=0), j[FACE]
+    elif aim == "hand":
+        wrist = j[9] if rng.random() < 0.5 else j[10]  # COCO left / right wrist
+        elbow = j[7] if wrist is j[9] else j[8]
+        target = wrist + 0.4 * (wrist - elbow)  # the hand beyond the wrist
+        must_see = np.stack([wrist, target])
+    else:
+        target, must_see = _torso_target(person), j[[5, 6, 11, 12]]
+    facing = np.array([np.cos(person.yaw), np.sin(person.yaw)])
+    tolerate_cut = rng.random() < cfg.face_cut_prob
+    for _ in range(40):
+        az = np.arctan2(facing[1], facing[0]) + rng.uniform(-1.3, 1.3)
+        dist = _uniform(rng, cfg.close_distance)
+        elevation = rng.uniform(-0.35, 0.5)
+        offset = dist * np.array([np.cos(az) * np.cos(elevation), np.sin(az) * np.cos(elevation),
+                                  np.sin(elevation)])
+        eye = target + offset
+        eye[2] = min(eye[2], space.room.height - cfg.clearance_m - 1e-3)
+        if not space.camera_ok(eye, close=True):
+            continue
+        cam = _camera(cfg, name, sample_intrinsics(cfg, rng), eye,
+                      target + rng.normal(0.0, 0.02, 3), aim=f"{aim}:{person.id}")
+        if cam is None or not space.sees_points(cam, must_see):
+            continue
+        framing = head_framing(cam, j)
+        if not tolerate_cut and (framing == "cut" or (aim != "hand" and framing != "in")):
+            continue
+        return cam
+    return None
 
 
 def _arc_rig(cfg: CamerasRecipe, space: FreeSpace, rng: np.random.Generator,
@@ -199,7 +289,8 @@ def _arc_rig(cfg: CamerasRecipe, space: FreeSpace, rng: np.random.Generator,
                 if not space.camera_ok(eye):
                     continue
                 target = np.array([centre[0], centre[1], target_z]) + rng.normal(0.0, 0.1, 3)
-                cam = _camera(cfg, f"v{v:02d}", sample_intrinsics(cfg, rng), eye, target)
+                cam = _camera(cfg, f"v{v:02d}", sample_intrinsics(cfg, rng), eye, target,
+                              aim="group")
                 if cam is not None and space.sees_a_person(cam, cfg.min_keypoints_in_frame):
                     cameras.append(cam)
                     break
@@ -230,13 +321,20 @@ def _random_eye(cfg: CamerasRecipe, space: FreeSpace, rng: np.random.Generator,
 def _free_rig(cfg: CamerasRecipe, space: FreeSpace, rng: np.random.Generator) -> list[CameraSpec]:
     cameras: list[CameraSpec] = []
     for v in range(cfg.views):
+        if rng.random() < cfg.close_prob:
+            person = space.persons[int(rng.integers(len(space.persons)))]
+            cam = _close_view(cfg, space, rng, f"v{v:02d}", person)
+            if cam is not None:
+                cameras.append(cam)
+                continue
         for _attempt in range(150):
             eye = _random_eye(cfg, space, rng, tries=20)
             if eye is None:
                 continue
             person = space.persons[int(rng.integers(len(space.persons)))]
             target = _torso_target(person) + rng.normal(0.0, 0.15, 3)
-            cam = _camera(cfg, f"v{v:02d}", sample_intrinsics(cfg, rng), eye, target)
+            cam = _camera(cfg, f"v{v:02d}", sample_intrinsics(cfg, rng), eye, target,
+                          aim=f"person:{person.id}")
             if cam is not None and space.sees_a_person(cam, cfg.min_keypoints_in_frame):
                 cameras.append(cam)
                 break
@@ -270,7 +368,8 @@ def _video_rig(cfg: CamerasRecipe, space: FreeSpace, rng: np.random.Generator) -
                 eye[2] = start[2] + bob * np.sin(0.5 * f)
             if not space.camera_ok(eye):
                 break
-            cam = _camera(cfg, f"v{f:02d}", K, eye, look + f * drift, frame=f)
+            cam = _camera(cfg, f"v{f:02d}", K, eye, look + f * drift, frame=f,
+                          aim=f"person:{person.id}")
             if cam is None or not space.sees_a_person(cam, cfg.min_keypoints_in_frame):
                 break
             frames.append(cam)

@@ -215,6 +215,14 @@ class CamerasRecipe:
     # Cameras keep this far from walls, furniture boxes, floor and ceiling (metres).
     clearance_m: float = 0.25
     min_keypoints_in_frame: float = 0.6
+    # Close views of the free rig (datagen/cameras.py): their share, distance to the person and
+    # what they aim at; a face- or torso-aimed close view keeps the head in frame unless it is
+    # one of the face_cut_prob share that tolerates a cut.
+    close_prob: float = 0.35
+    close_distance: Range = (0.8, 1.5)
+    close_aims: dict[str, float] = dataclasses.field(
+        default_factory=lambda: {"face": 0.45, "hand": 0.2, "torso": 0.35})
+    face_cut_prob: float = 0.1
 
     def check(self, path: str) -> None:
         if not 1 <= self.views <= 64:
@@ -244,6 +252,14 @@ class CamerasRecipe:
         if not 0.0 < self.min_keypoints_in_frame <= 1.0:
             raise RecipeError(f"{path}.min_keypoints_in_frame: must be in (0, 1], "
                               f"got {self.min_keypoints_in_frame}")
+        for key in ("close_prob", "face_cut_prob"):
+            value = getattr(self, key)
+            if not 0.0 <= value <= 1.0:
+                raise RecipeError(f"{path}.{key}: must be in [0, 1], got {value}")
+        check_range(self.close_distance, f"{path}.close_distance", 0.3, 5.0)
+        check_weights(self.close_aims, f"{path}.close_aims", ("face", "hand", "torso"))
+        if not any(w > 0 for w in self.close_aims.values()):
+            raise RecipeError(f"{path}.close_aims: give at least one aim a weight above 0")
 
 
 @dataclasses.dataclass(frozen=True)

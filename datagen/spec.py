@@ -309,6 +309,7 @@ class CameraSpec:
     K: np.ndarray  # (3, 3)
     cam2world: np.ndarray  # (4, 4), OpenCV axes
     frame: int = 0
+    aim: str = ""  # what the view is aimed at: "group", "person:3", "face:3", "hand:3", ...
 
     def project(self, points_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pixel coordinates (N, 2) and camera depth z (N,) of world points (N, 3)."""
@@ -327,6 +328,7 @@ class CameraSpec:
             "K": np.asarray(self.K, dtype=float).tolist(),
             "cam2world": np.asarray(self.cam2world, dtype=float).tolist(),
             "frame": self.frame,
+            "aim": self.aim,
         }
 
 

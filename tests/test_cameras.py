@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from datagen.cameras import (
+    CLOSE_PERSON_CLEARANCE_M,
     CameraPlacementError,
     FreeSpace,
     keypoints_in_frame,
@@ -55,13 +56,26 @@ def check_constraints(cfg, room, persons, cams):
         for _, lo, hi in room.obstacles():
             if (hi - lo).min() > 0.05:  # furniture, not a flat wall quad
                 assert not np.all((eye >= lo) & (eye <= hi)), "camera inside an object"
+        aim, _, pid = cam.aim.partition(":")
+        close = aim in ("face", "hand", "torso")
         for p in persons:
-            assert np.linalg.norm(eye[:2] - np.asarray(p.position)) > p.footprint_radius
+            if close:  # a close view keeps clear of the person's points, not its footprint
+                assert np.linalg.norm(p.joints3d - eye, axis=1).min() >= CLOSE_PERSON_CLEARANCE_M
+            else:
+                assert np.linalg.norm(eye[:2] - np.asarray(p.position)) > p.footprint_radius
         R = cam.cam2world[:3, :3]
         np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-9)
         hfov = np.rad2deg(2 * np.arctan(cam.width / 2 / cam.K[0, 0]))
         assert cfg.hfov_deg[0] - 1e-6 <= hfov <= cfg.hfov_deg[1] + 1e-6
         assert abs(cam.K[0, 2] - (cam.width - 1) / 2) <= 3 * cfg.principal_jitter * cam.width
+        if close:
+            target = next(p for p in persons if p.id == int(pid))
+            distance = np.linalg.norm(target.joints3d - eye, axis=1).min()
+            assert distance <= cfg.close_distance[1] + 0.3
+            seen = {"face": [0, 1, 2, 3, 4], "hand": [9, 10], "torso": [5, 6, 11, 12]}[aim]
+            in_frame = keypoints_in_frame(cam, target.joints3d[seen])
+            assert in_frame.all() if aim != "hand" else in_frame.any()
+            continue
         assert space.sees_a_person(cam, cfg.min_keypoints_in_frame)
         best = max(keypoints_in_frame(cam, p.joints3d).mean() for p in persons)
         assert best >= cfg.min_keypoints_in_frame
@@ -151,3 +165,20 @@ def test_unknown_rig_and_bad_ranges_are_recipe_errors():
         cameras_cfg(video_frames=[30, 5])
     with pytest.raises(RecipeError, match=r"recipe.cameras.rigs: at least one weight"):
         cameras_cfg(rigs={"arc": 0.0})
+
+
+def test_close_views_aim_at_faces_and_hands_and_rarely_cut_the_face():
+    from datagen.cameras import head_framing
+
+    cfg = cameras_cfg(rigs={"free": 1.0}, views=8, close_prob=1.0, face_cut_prob=0.0)
+    persons = [stick_person(1, 0.8, 0.8), stick_person(2, -1.5, 1.2)]
+    aims, cuts = [], 0
+    for seed in range(6):
+        _, cams = place_cameras(cfg, room_with(), persons, np.random.default_rng(seed))
+        for cam in cams:
+            aim, _, pid = cam.aim.partition(":")
+            aims.append(aim)
+            target = next(p for p in persons if p.id == int(pid))
+            cuts += head_framing(cam, target.joints3d) == "cut"
+    assert {"face", "hand", "torso"} <= set(aims)
+    assert cuts == 0  # face_cut_prob 0: no close view cuts its person's head
