@@ -1,0 +1,92 @@
+"""Blender build time, peak memory and RGB cost per view of default-recipe rooms, with their
+clutter and without (the same room layout: the baseline drops the meshes of clutter categories).
+
+For each scene index, each variant renders in a fresh process (so its peak RSS is its own),
+the two variants interleaved scene by scene: the scene's room and cameras from
+``datagen.scene.build_scene`` (people left out), ``--views`` of its views at the recipe's size,
+the default render preset. Prints per scene and variant: objects, mesh datablocks, Blender build
+seconds, RGB seconds per view (wall and CPU), peak RSS; then the medians and the ratio of the
+cluttered rooms' RGB per view to the baseline's.
+
+    .venv/bin/python bench/rooms_render.py --scenes 6 --views 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import time
+
+VARIANTS = ("no-clutter", "clutter")
+
+
+def worker(seed: int, index: int, variant: str, views: int) -> dict:
+    import bpy
+
+    from datagen.blender.renderer import BlenderRenderer, render_settings
+    from datagen.recipe import Recipe
+    from datagen.rooms.clutter import CLUTTER
+    from datagen.scene import build_scene
+
+    recipe = Recipe(seed=seed)
+    spec = build_scene(recipe, index)
+    spec.persons = []
+    spec.cameras = spec.cameras[:views]
+    if variant == "no-clutter":
+        spec.room.meshes = [m for m in spec.room.meshes if m.category not in CLUTTER]
+    renderer = BlenderRenderer(render_settings(recipe.render))
+    t0 = time.perf_counter()
+    built = renderer.build(spec)
+    build_s = time.perf_counter() - t0
+    meshes = len(bpy.data.meshes)
+    renderer.render_built(built, spec)
+    t = renderer.timings
+    return {"index": index, "variant": variant, "objects": len(spec.room.meshes), "datablocks": meshes,
+            "faces": int(sum(len(m.faces) for m in spec.room.meshes)), "build_s": build_s,
+            "rgb_s": t.rgb_s / len(spec.cameras), "rgb_cpu_s": t.rgb_cpu_s / len(spec.cameras),
+            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenes", type=int, default=6)
+    parser.add_argument("--first", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=3)
+    parser.add_argument("--views", type=int, default=2)
+    parser.add_argument("--worker", nargs=2, metavar=("INDEX", "VARIANT"), help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.worker:
+        print("RESULT " + json.dumps(worker(args.seed, int(args.worker[0]), args.worker[1], args.views)))
+        return
+    rows: dict[str, list[dict]] = {v: [] for v in VARIANTS}
+    for index in range(args.first, args.first + args.scenes):
+        for variant in VARIANTS:
+            out = subprocess.run([sys.executable, __file__, "--seed", str(args.seed), "--views", str(args.views),
+                                  "--worker", str(index), variant], check=False, capture_output=True, text=True)
+            lines = [line for line in out.stdout.splitlines() if line.startswith("RESULT ")]
+            if out.returncode != 0 or not lines:
+                raise SystemExit(f"scene {index} {variant} failed:\n{out.stderr[-3000:]}")
+            row = json.loads(lines[-1][len("RESULT "):])
+            rows[variant].append(row)
+            print(f"scene {index:3d} {variant:10s} meshes {row['objects']:4d} datablocks {row['datablocks']:4d} "
+                  f"faces {row['faces']:7d} build {row['build_s']:5.2f} s  RGB/view {row['rgb_s']:5.2f} s "
+                  f"(CPU {row['rgb_cpu_s']:5.2f} s)  peak RSS {row['peak_rss_mb']:6.0f} MB", flush=True)
+    med = {v: {k: statistics.median(r[k] for r in rows[v]) for k in ("build_s", "rgb_s", "rgb_cpu_s", "peak_rss_mb")}
+           for v in VARIANTS}
+    for v in VARIANTS:
+        m = med[v]
+        print(f"median {v:10s} build {m['build_s']:5.2f} s  RGB/view {m['rgb_s']:5.2f} s (CPU {m['rgb_cpu_s']:5.2f} s)"
+              f"  peak RSS {m['peak_rss_mb']:6.0f} MB")
+    ratios = [c["rgb_s"] / b["rgb_s"] for b, c in zip(rows["no-clutter"], rows["clutter"])]
+    cpu_ratios = [c["rgb_cpu_s"] / b["rgb_cpu_s"] for b, c in zip(rows["no-clutter"], rows["clutter"])]
+    print(f"RGB per view, clutter / no clutter: median {statistics.median(ratios):.2f}x wall, "
+          f"{statistics.median(cpu_ratios):.2f}x CPU (goal <= 1.5x); load average {os.getloadavg()}")
+
+
+if __name__ == "__main__":
+    main()
