@@ -1,11 +1,19 @@
-"""Hair as meshes, in two steps like garments: :func:`sample_hair` draws a style's colour and cut
-into :class:`HairParams`, :func:`build_hair` turns them and one posed body into meshes without
-drawing anything.
+"""Hair as strands, in two steps like garments: :func:`sample_hair` draws a style's colour and cut
+into :class:`HairParams`, :func:`build_hair` turns them and one posed body into meshes and
+strands without drawing anything (its own generator is seeded by ``HairParams.strand_seed``,
+which the "hair" stream drew).
 
-A scalp shell (offset from the posed head like a garment) plus, by style (the catalogue,
-:mod:`datagen.people.catalogue`), a shell over the nape and upper back (long), a tapered tube
-(ponytail) or an ellipsoid (bun) that ride rigidly on Anny's posed head bone. ``bald`` has no
-hair mesh.
+Every style but ``bald`` is a thin cap over the scalp (a shell like a garment's, in the hair
+colour, its edge a centimetre behind the hairline so the strands hide it) plus strands: roots
+sampled uniformly on the head's faces inside a smooth hairline (a level set of the template
+position, so the hairline is a curve, not the mesh's staircase, feathered over a few mm), grown
+step by step (comb direction, gravity, curl), each point kept the style's volume off the posed
+body (along the nearest vertex's normal) and above the floor. Gathered styles run
+their scalp strands to a tie point and add a tail (ponytail), a wound bun or braids as a part
+of its own. :func:`build_brows` adds brows (role ``facial_hair``), for bald people too.
+
+Shapes: a strand part's ``vertices`` are its cap's or core's (V, 3) followed by
+(strand_count * curve_points, 3) strand points, see :class:`~datagen.spec.MeshPart`.
 """
 
 from __future__ import annotations
@@ -13,39 +21,120 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from scipy.spatial import cKDTree
 
-from datagen.people.catalogue import HAIR_CATALOGUE, HAIR_STYLES, hair_style
 from datagen.people.regions import BodyRegions, BodySurface
 from datagen.people.shells import shell
 from datagen.spec import Material, MeshPart
 
-__all__ = ["HAIR_COLOURS", "HAIR_STYLES", "HairParams", "build_hair", "hair_material",
-           "nape_mask", "sample_hair", "sample_style", "scalp_mask"]
+__all__ = ["HAIR_CATALOGUE", "HAIR_COLOURS", "HAIR_STYLES", "HAIR_STYLE_KINDS", "HairCut",
+           "HairParams", "HeadFrame", "build_brows", "build_hair", "build_shell_hair", "hair_cut",
+           "hair_material", "head_frame", "nape_mask", "sample_hair", "sample_style",
+           "scalp_mask"]
+
+
+@dataclasses.dataclass(frozen=True)
+class HairCut:
+    """One hair style. Its prior is ``prior + feminine * gender + masculine * (1 - gender)``,
+    plus ``elder_masculine * (1 - gender)`` for elders, scaled by the recipe's ``persons.hair``
+    weight. Plain data (the add-on lists these)."""
+
+    name: str
+    label: str
+    prior: float
+    feminine: float = 0.0
+    masculine: float = 0.0
+    elder_masculine: float = 0.0
+    strands: int = 0  # scalp strands (0: bald, no hair at all)
+    points: int = 8  # per scalp strand
+    length: tuple[float, float] = (0.0, 0.0)  # metres, root to tip along the strand
+    volume: tuple[float, float] = (0.0, 0.0)  # metres the hair stands off the head's ellipsoid
+    radius: float = 0.0004  # metres at the root (a strand is a lock of hair: real ones are 0.04)
+    flow: str = "back"  # comb direction: "back", "part" (away from a parting), "radial", "out"
+    gravity: float = 0.0  # per metre of strand: 0 stiff, ~30 hangs at once
+    curl: tuple[float, float] | None = None  # curl radius range, metres
+    curl_period: tuple[float, float] = (0.02, 0.03)  # metres of strand per turn
+    frizz: float = 0.0  # metres of random displacement per metre of strand
+    gather: str | None = None  # "ponytail", "bun" or "braids": the tail's part
+    cap: float = 0.003  # metres, the cap under the strands
+    hat: bool = True  # a hat can go on it
+
+
+HAIR_STYLE_KINDS: tuple[HairCut, ...] = (
+    HairCut("short", "Short", 1.0, masculine=1.2, strands=3500, points=6, length=(0.03, 0.07),
+            volume=(0.006, 0.012), flow="back", gravity=4.0, frizz=0.05),
+    HairCut("buzz", "Buzz cut", 0.05, masculine=0.35, strands=3000, points=3,
+            length=(0.004, 0.008), radius=0.00025, flow="out", cap=0.0015),
+    HairCut("bald", "Bald", 0.01, masculine=0.05, elder_masculine=0.5, hat=True),
+    HairCut("long", "Long loose", 0.1, feminine=1.0, strands=4000, points=16,
+            length=(0.25, 0.5), volume=(0.012, 0.022), flow="part", gravity=30.0, frizz=0.02),
+    HairCut("bob", "Bob", 0.03, feminine=0.35, strands=3500, points=10, length=(0.13, 0.2),
+            volume=(0.015, 0.022), flow="part", gravity=25.0, frizz=0.02),
+    HairCut("curly", "Curly", 0.06, feminine=0.3, masculine=0.03, strands=3000, points=28,
+            length=(0.12, 0.24), volume=(0.02, 0.03), flow="part", gravity=12.0,
+            curl=(0.004, 0.008), curl_period=(0.018, 0.03), frizz=0.01, hat=False),
+    HairCut("afro", "Afro", 0.04, feminine=0.08, masculine=0.06, strands=5000, points=8,
+            length=(0.07, 0.12), radius=0.0005, flow="radial", gravity=1.0, frizz=0.15,
+            hat=False),
+    HairCut("ponytail", "Ponytail", 0.05, feminine=0.6, strands=2500, points=10,
+            length=(0.15, 0.32), volume=(0.003, 0.005), gravity=30.0, frizz=0.02,
+            gather="ponytail", cap=0.002),
+    HairCut("bun", "Bun", 0.03, feminine=0.35, strands=2500, points=10, length=(0.85, 1.2),
+            volume=(0.003, 0.005), gather="bun", cap=0.002, hat=False),
+    HairCut("braids", "Braids", 0.02, feminine=0.25, strands=2500, points=10,
+            length=(0.2, 0.35), volume=(0.003, 0.005), gravity=30.0, gather="braids",
+            cap=0.002),
+)
+HAIR_CATALOGUE = {h.name: h for h in HAIR_STYLE_KINDS}
+HAIR_STYLES = tuple(HAIR_CATALOGUE)
+
+
+def hair_cut(name: str) -> HairCut:
+    try:
+        return HAIR_CATALOGUE[name]
+    except KeyError:
+        raise ValueError(f"unknown hair style {name!r} (have {', '.join(HAIR_STYLES)})") from None
+
 
 # Linear-RGB hair colours: black, dark/medium brown, auburn, blonde, light blonde, grey, white.
 HAIR_COLOURS = np.array([[0.01, 0.008, 0.006], [0.03, 0.017, 0.01], [0.08, 0.04, 0.02],
                          [0.18, 0.06, 0.02], [0.35, 0.24, 0.1], [0.55, 0.42, 0.22],
                          [0.35, 0.34, 0.33], [0.7, 0.7, 0.68]])
-HAIRLINE = (0.035, 0.055)  # metres above the eyes where the scalp shell starts at the front
-THICKNESS = (0.008, 0.016)  # metres, the scalp shell
-NAPE_DROP = (0.05, 0.15)  # long hair: metres below the shoulder line it reaches down the back
-NAPE_HALF_WIDTH = (0.09, 0.13)  # long hair: metres either side of the spine
-PONYTAIL_LENGTH = (0.14, 0.3)  # metres
-PONYTAIL_RADIUS = (0.025, 0.035)  # metres at the root, 8 mm at the tip
-BUN_SCALE = (0.85, 1.2)  # times a 9 x 8 x 7.6 cm ellipsoid
+HAIRLINE = (0.035, 0.055)  # metres above the eyes where the scalp starts at the front
+THICKNESS = (0.008, 0.016)  # metres, a scalp shell as thick as a cut without strands
+NAPE_DROP = (0.05, 0.15)  # metres below the shoulder line long hair reaches down the back
+NAPE_HALF_WIDTH = (0.09, 0.13)  # metres either side of the spine
+PONYTAIL_RADIUS = (0.012, 0.018)  # metres, the tie
+BUN_RADIUS = 0.035  # metres, times the style's ``length`` draw
+CAP_INSET = 0.012  # metres the cap's edge stays behind the strands' hairline
+FEATHER = 0.006  # metres over which root density fades out at the hairline
+STRAND_CLEARANCE = 0.003  # metres strand points keep off the body's surface
+TAPER = 0.4  # tip radius / root radius
 
 
 @dataclasses.dataclass(frozen=True)
 class HairParams:
-    """Everything drawn about one person's hair; :func:`build_hair` makes its meshes."""
+    """Everything drawn about one person's hair; :func:`build_hair` makes its meshes. Plain
+    numbers only, so two draws compare with ``==``."""
 
     style: str  # catalogue name
-    material: Material | None = None  # None: bald
+    material: Material | None = None  # None: bald (brows get a default brown)
     hairline: float = 0.0  # metres above the eyes
-    thickness: float = 0.0  # metres, the scalp (and nape) shell
-    nape: tuple[float, float] | None = None  # long: (drop below the shoulders, half width) m
-    ponytail: tuple[float, float] | None = None  # (length, root radius) m
-    bun_scale: float | None = None
+    length: float = 0.0  # metres (bun: scale of the bun)
+    volume: float = 0.0  # metres
+    curl: tuple[float, float] | None = None  # (radius, period) metres
+    parting: float = 0.0  # metres left (+) or right (-) of the midline
+    tie: tuple[float, float] = (0.0, 0.0)  # gathered styles: (tie radius m, height -1..1)
+    strand_seed: int = 0  # seeds build_hair's own generator (roots, jitter)
+
+    def to_json(self) -> dict:
+        """The scene JSON's record besides the style: colour (linear RGB), length_m, volume_m,
+        curl_radius_m (0 straight)."""
+        if self.material is None:
+            return {}
+        return {"colour": [round(c, 4) for c in self.material.base_color],
+                "length_m": round(self.length, 3), "volume_m": round(self.volume, 3),
+                "curl_radius_m": round(self.curl[0], 4) if self.curl else 0.0}
 
 
 def sample_style(rng: np.random.Generator, gender: float, group: str,
@@ -62,9 +151,12 @@ def sample_style(rng: np.random.Generator, gender: float, group: str,
     return HAIR_STYLES[int(rng.choice(len(HAIR_STYLES), p=w / w.sum()))]
 
 
-def hair_material(rng: np.random.Generator, group: str) -> Material:
+def hair_material(rng: np.random.Generator, group: str, dark: bool = False) -> Material:
+    """Colour by age ``group`` (greys for most elders); ``dark``: black to auburn only."""
     if group == "elder" and rng.random() < 0.7:
         base = HAIR_COLOURS[6 + rng.integers(2)]
+    elif dark:
+        base = HAIR_COLOURS[rng.choice(4, p=[0.6, 0.25, 0.1, 0.05])]
     elif group == "child":
         base = HAIR_COLOURS[rng.integers(6)]
     else:
@@ -78,71 +170,259 @@ def hair_material(rng: np.random.Generator, group: str) -> Material:
 
 def sample_hair(rng: np.random.Generator, style: str, group: str) -> HairParams:
     """Step one: colour (by age ``group``) and cut of one person's hair in ``style``."""
-    kind = hair_style(style)
-    if not kind.scalp:
-        return HairParams(style)
-    material = hair_material(rng, group)
-    hairline = float(rng.uniform(*HAIRLINE))
-    thickness = float(rng.uniform(*THICKNESS)) + kind.extra_thickness
-    nape = ponytail = bun = None
-    if kind.nape:
-        nape = (float(rng.uniform(*NAPE_DROP)), float(rng.uniform(*NAPE_HALF_WIDTH)))
-    if kind.attachment == "tube":
-        ponytail = (float(rng.uniform(*PONYTAIL_LENGTH)), float(rng.uniform(*PONYTAIL_RADIUS)))
-    elif kind.attachment == "ellipsoid":
-        bun = float(rng.uniform(*BUN_SCALE))
-    return HairParams(style, material, hairline, thickness, nape, ponytail, bun)
+    kind = hair_cut(style)
+    material = hair_material(rng, group, dark=style == "afro")
+    strand_seed = int(rng.integers(2**31))
+    if not kind.strands:
+        return HairParams(style, material, strand_seed=strand_seed)
+    curl = None
+    if kind.curl is not None:
+        curl = (float(rng.uniform(*kind.curl)), float(rng.uniform(*kind.curl_period)))
+    parting = float(rng.choice([0.0, 0.025, -0.025]) + rng.normal(0.0, 0.005))
+    tie = (float(rng.uniform(*PONYTAIL_RADIUS)), float(rng.uniform(-0.4, 0.6)))
+    return HairParams(style, material, float(rng.uniform(*HAIRLINE)),
+                      float(rng.uniform(*kind.length)), float(rng.uniform(*kind.volume)),
+                      curl, parting, tie, strand_seed)
 
 
 def scalp_mask(regions: BodyRegions, hairline: float) -> np.ndarray:
-    r, lm = regions, regions.landmarks
-    y, z = r.pos[:, 1], r.pos[:, 2]
-    head = (r.segment == "head") & (r.head_weight > 0.5)
-    # The ears stay out: their folds would poke through a shell, and most hair shows them.
-    ears = np.minimum(*(np.linalg.norm(r.pos - [sx * lm["ear_x"], lm["ear_y"], lm["ear_z"]], axis=1)
-                        for sx in (1.0, -1.0))) < 0.035
-    return head & ~ears & ((z > lm["eye_z"] + hairline)
-                           | ((y > lm["ear_y"] - 0.01) & (z > lm["ear_z"] - 0.05)))
+    """(V,) bool: the head vertices of the scalp, ``hairline`` m above the eyes at the front."""
+    return _scalp_margin(regions.pos, regions.landmarks, hairline) > 0.0
+
+
+def _scalp_margin(pos: np.ndarray, lm: dict[str, float], hairline: float) -> np.ndarray:
+    """(N,) signed distance-like margin (metres, > 0 inside) of template points ``pos`` (N, 3)
+    from the scalp's edge: above the hairline (rising 1.5 cm towards the temples) or behind the
+    ears down to the nape, never on the ears. Continuous in the position, so its zero level is
+    a smooth hairline wherever the roots are sampled."""
+    x, y, z = pos[:, 0], pos[:, 1], pos[:, 2]
+    front = z - (lm["eye_z"] + hairline + 0.015 * np.minimum((x / 0.05) ** 2, 1.5))
+    back = np.minimum(y - (lm["ear_y"] - 0.01), z - (lm["ear_z"] - 0.05))
+    # The ears stay out: their folds would poke through a cap, and most hair shows them.
+    ears = np.minimum(*(np.linalg.norm(pos - [sx * lm["ear_x"], lm["ear_y"], lm["ear_z"]], axis=1)
+                        for sx in (1.0, -1.0))) - 0.035
+    return np.minimum(np.maximum(front, back), ears)
 
 
 def nape_mask(regions: BodyRegions, drop: float, half_width: float) -> np.ndarray:
-    """The nape and upper back that long hair covers besides the scalp: down to ``drop`` m
-    below the shoulder line, ``half_width`` m either side of the spine."""
+    """The nape and upper back that a long-hair shell covers besides the scalp: down to ``drop``
+    m below the shoulder line, ``half_width`` m either side of the spine."""
     r, lm = regions, regions.landmarks
     return (r.pos[:, 1] > 0.0) & (r.pos[:, 2] > lm["shoulder_z"] - drop) \
         & (np.abs(r.pos[:, 0]) < half_width) & ~np.isin(r.segment, ["head"]) \
         & np.isnan(r.arm_s)
 
 
-def _tube(anchor: np.ndarray, direction: np.ndarray, length: float, r0: float, r1: float,
-          rings: int = 8, bins: int = 12) -> tuple[np.ndarray, np.ndarray]:
-    d = direction / np.linalg.norm(direction)
-    side = np.cross(d, [1.0, 0.0, 0.0])
-    side /= np.linalg.norm(side)
-    up = np.cross(side, d)
-    t = np.linspace(0.0, 1.0, rings)
-    theta = np.arange(bins) / bins * 2 * np.pi
-    rad = r0 + (r1 - r0) * t
-    verts = (anchor + length * t[:, None, None] * d
-             + rad[:, None, None] * (np.cos(theta)[None, :, None] * side
-                                     + np.sin(theta)[None, :, None] * up))
-    vid = np.arange(rings * bins).reshape(rings, bins)
-    a, b = vid[:-1], np.roll(vid[:-1], -1, axis=1)
-    c, e = vid[1:], np.roll(vid[1:], -1, axis=1)
-    faces = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3),
-                            np.stack([b, e, c], -1).reshape(-1, 3)])
-    tip = len(verts.reshape(-1, 3))
-    cap = np.stack([vid[-1], np.roll(vid[-1], -1), np.full(bins, tip)], -1)
-    verts = np.concatenate([verts.reshape(-1, 3), [anchor + length * 1.05 * d]])
-    return verts, np.concatenate([faces, cap])
+@dataclasses.dataclass(frozen=True)
+class HeadFrame:
+    """The posed head as the strands see it: an ellipsoid enclosing the scalp (centre (3,),
+    axes (3, 3) world columns x left, y back, z up, radii (3,)), the body's points and normals
+    (V, 3) in a KD-tree, the floor height."""
+
+    centre: np.ndarray
+    axes: np.ndarray
+    radii: np.ndarray
+    tree: cKDTree
+    points: np.ndarray
+    normals: np.ndarray
+    floor: float
+
+    def local(self, p: np.ndarray) -> np.ndarray:
+        return (p - self.centre) @ self.axes
+
+    def world(self, q: np.ndarray) -> np.ndarray:
+        return q @ self.axes.T + self.centre
+
+    def off_body(self, p: np.ndarray, clearance: np.ndarray | float = STRAND_CLEARANCE,
+                 snap: bool = False) -> np.ndarray:
+        """``p`` (N, 3) pushed out along the nearest body vertex's normal to ``clearance`` (N, 1)
+        or scalar metres where it is closer or inside (``snap``: moved onto that offset surface
+        either way); and above the floor."""
+        d, idx = self.tree.query(p, distance_upper_bound=0.06)
+        near = np.isfinite(d)
+        out = p.copy()
+        if near.any():
+            k = idx[near]
+            h = np.einsum("ij,ij->i", p[near] - self.points[k], self.normals[k])
+            want = np.broadcast_to(np.asarray(clearance, float).reshape(-1), (len(p),))[near] \
+                if np.ndim(clearance) else np.full(len(k), float(clearance))
+            shift = want - h if snap else np.maximum(want - h, 0.0)
+            out[near] += shift[:, None] * self.normals[k]
+        out[:, 2] = np.maximum(out[:, 2], self.floor + STRAND_CLEARANCE)
+        return out
 
 
-def _ellipsoid(centre: np.ndarray, radii: np.ndarray, n: int = 10) -> tuple[np.ndarray, np.ndarray]:
+    def clear_of_face(self, p: np.ndarray) -> np.ndarray:
+        """``p`` (N, 3) moved sideways out of the box in front of the face (from the brows to
+        below the chin, 80 % of the head's half width), so loose hair frames the face."""
+        q = self.local(p)
+        r = self.radii
+        inside = (q[:, 1] < -0.2 * r[1]) & (np.abs(q[:, 0]) < 0.8 * r[0]) & (
+            q[:, 2] < 0.15 * r[2]) & (q[:, 2] > -1.6 * r[2])
+        if inside.any():
+            q[inside, 0] = np.where(q[inside, 0] >= 0, 1.0, -1.0) * 0.8 * r[0]
+            p = p.copy()
+            p[inside] = self.world(q[inside])
+        return p
+
+
+def head_frame(surface: BodySurface) -> HeadFrame:
+    """The posed head as hair and headwear are built round it (see :class:`HeadFrame`)."""
+    r, lm = surface.regions, surface.regions.landmarks
+    rest = surface.rest_vertices
+    skull = (r.segment == "head") & (r.pos[:, 2] > lm["ear_z"] - 0.03) & (
+        _scalp_margin(r.pos, lm, 0.0) > -0.03)
+    pts = rest[skull]
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2] + 0.3 * (hi[2] - lo[2])])
+    radii = np.array([(hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2, 0.7 * (hi[2] - lo[2])])
+    radii *= np.linalg.norm((pts - centre) / radii, axis=1).max()  # enclose every scalp vertex
+    h = surface.head_transform
+    axes = h[:3, :3] / np.linalg.norm(h[:3, :3], axis=0)
+    verts = np.asarray(surface.vertices, float)
+    return HeadFrame(h[:3, :3] @ centre + h[:3, 3], axes, radii + 0.002, _body_tree(verts), verts,
+                 np.asarray(surface.normals, float), float(verts[:, 2].min()))
+
+
+def _body_tree(verts: np.ndarray) -> cKDTree:
+    return cKDTree(verts)
+
+
+def _sample_on_faces(rng: np.random.Generator, surface: BodySurface, faces: np.ndarray,
+                     count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``count`` points uniform by area on ``faces`` (F, 3) of the posed body: posed positions,
+    posed unit normals and template positions, each (count, 3)."""
+    tri = surface.vertices[faces].astype(float)
+    area = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    pick = rng.choice(len(faces), size=count, p=area / area.sum())
+    a, b = rng.random((2, count))
+    flip = a + b > 1.0
+    a[flip], b[flip] = 1.0 - a[flip], 1.0 - b[flip]
+    w = np.stack([1.0 - a - b, a, b], axis=1)[:, :, None]
+    f = faces[pick]
+    pos = (surface.vertices[f] * w).sum(axis=1)
+    nrm = (surface.normals[f] * w).sum(axis=1)
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    return pos, nrm, (surface.regions.pos[f] * w).sum(axis=1)
+
+
+def _head_faces(regions: BodyRegions) -> np.ndarray:
+    head = (regions.segment == "head") & (regions.head_weight > 0.5)
+    return regions.faces[regions.faces_within(head)]
+
+
+def _roots(rng: np.random.Generator, surface: BodySurface, hairline: float,
+           count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``count`` strand roots inside the feathered hairline: posed positions, normals and
+    template positions (count, 3)."""
+    faces = _head_faces(surface.regions)
+    pos, nrm, tpl = _sample_on_faces(rng, surface, faces, 4 * count)
+    margin = _scalp_margin(tpl, surface.regions.landmarks, hairline)
+    keep = np.flatnonzero(margin > FEATHER * (rng.random(len(margin)) - 0.25))[:count]
+    return pos[keep], nrm[keep], tpl[keep]
+
+
+def _tangent(d: np.ndarray, n: np.ndarray) -> np.ndarray:
+    t = d - np.einsum("ij,ij->i", d, n)[:, None] * n
+    return t / np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-9)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
+
+
+def _grow(head: HeadFrame, roots: np.ndarray, start: np.ndarray, length: np.ndarray, points: int,
+          gravity: float, volume: float, lift: float = 0.4) -> np.ndarray:
+    """Strands (N, points, 3) from ``roots`` (N, 3), first heading along ``start`` (N, 3) unit,
+    ``length`` (N,) metres: each step bends towards -Z by ``gravity`` per metre and stays
+    ``volume`` m off the body (reached over the first 3 cm of strand) and above the floor."""
+    n = len(roots)
+    out = np.empty((n, points, 3))
+    out[:, 0] = roots
+    step = (length / (points - 1))[:, None]
+    d = _unit(start + lift * _unit(roots - head.centre))
+    down = np.array([0.0, 0.0, -1.0])
+    for k in range(1, points):
+        s = step * k
+        d = _unit(d + gravity * step * down)
+        p = head.clear_of_face(out[:, k - 1] + step * d)
+        p = head.off_body(p, np.maximum(STRAND_CLEARANCE, volume * np.minimum(1.0, s / 0.03)))
+        d = _unit(p - out[:, k - 1])
+        out[:, k] = p
+    return out
+
+
+def _frames(strands: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit normals (N, P, 3) per point, parallel-transported along each strand."""
+    t = np.gradient(strands, axis=1)
+    t = _unit(t)
+    ref = np.where(np.abs(t[:, :1, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
+    e1 = np.empty_like(strands)
+    e1[:, 0] = _unit(np.cross(t[:, 0], ref[:, 0]))
+    for k in range(1, strands.shape[1]):
+        prev = e1[:, k - 1]
+        e1[:, k] = _unit(prev - np.einsum("ij,ij->i", prev, t[:, k])[:, None] * t[:, k])
+    return e1, np.cross(t, e1)
+
+
+def _curl(rng: np.random.Generator, strands: np.ndarray, radius: float, period: float
+          ) -> np.ndarray:
+    """Strands wound round their centreline: ``radius`` m (from nothing over the first 2 cm),
+    a turn every ``period`` m of strand, random phase and handedness per strand."""
+    e1, e2 = _frames(strands)
+    seg = np.linalg.norm(np.diff(strands, axis=1), axis=-1)
+    s = np.concatenate([np.zeros((len(strands), 1)), np.cumsum(seg, axis=1)], axis=1)
+    hand = rng.choice([-1.0, 1.0], size=(len(strands), 1))
+    theta = hand * 2 * np.pi * s / (period * rng.uniform(0.85, 1.15, (len(strands), 1))) \
+        + rng.uniform(0, 2 * np.pi, (len(strands), 1))
+    r = radius * rng.uniform(0.7, 1.2, (len(strands), 1)) * np.minimum(1.0, s / 0.02)
+    return strands + r[..., None] * (np.cos(theta)[..., None] * e1 + np.sin(theta)[..., None] * e2)
+
+
+def _frizz(rng: np.random.Generator, strands: np.ndarray, amount: float) -> np.ndarray:
+    seg = np.linalg.norm(np.diff(strands, axis=1), axis=-1)
+    s = np.concatenate([np.zeros((len(strands), 1)), np.cumsum(seg, axis=1)], axis=1)
+    return strands + rng.normal(0.0, 1.0, strands.shape) * (amount * s)[..., None] * 0.3
+
+
+def _radius(root: float, points: int) -> np.ndarray:
+    return (root * (1.0 - (1.0 - TAPER) * np.linspace(0.0, 1.0, points) ** 2)).astype(np.float32)
+
+
+def _with_strands(part: MeshPart, strands: np.ndarray, radius: float) -> MeshPart:
+    n, p = strands.shape[:2]
+    return dataclasses.replace(
+        part, role="hair", vertices=np.concatenate([part.vertices, strands.reshape(-1, 3)]).astype(
+            np.float32), strand_count=n, curve_points=p, curve_radius=_radius(radius, p))
+
+
+def _torus(centre: np.ndarray, axis: np.ndarray, major: float, minor: float,
+           rings: int = 16, sides: int = 6) -> tuple[np.ndarray, np.ndarray]:
+    """A torus mesh (V, 3), (F, 3) round ``axis`` (the hair tie)."""
+    axis = _unit(axis)
+    e1 = _unit(np.cross(axis, [0.0, 0.0, 1.0] if abs(axis[2]) < 0.9 else [1.0, 0.0, 0.0]))
+    e2 = np.cross(axis, e1)
+    u = np.arange(rings) / rings * 2 * np.pi
+    v = np.arange(sides) / sides * 2 * np.pi
+    ring = np.cos(u)[:, None] * e1 + np.sin(u)[:, None] * e2  # (R, 3)
+    verts = (centre + (major + minor * np.cos(v))[None, :, None] * ring[:, None, :]
+             + minor * np.sin(v)[None, :, None] * axis)
+    vid = np.arange(rings * sides).reshape(rings, sides)
+    a, b = vid, np.roll(vid, -1, axis=0)
+    c, d = np.roll(vid, -1, axis=1), np.roll(np.roll(vid, -1, axis=0), -1, axis=1)
+    faces = np.concatenate([np.stack([a, b, d], -1).reshape(-1, 3),
+                            np.stack([a, d, c], -1).reshape(-1, 3)])
+    return verts.reshape(-1, 3), faces
+
+
+def _ellipsoid(centre: np.ndarray, radii: np.ndarray, axes: np.ndarray, n: int = 10
+               ) -> tuple[np.ndarray, np.ndarray]:
     phi = np.linspace(0, np.pi, n)[1:-1]
     theta = np.arange(2 * n) / (2 * n) * 2 * np.pi
     ring = np.stack([np.sin(phi)[:, None] * np.cos(theta), np.sin(phi)[:, None] * np.sin(theta),
                      np.cos(phi)[:, None] * np.ones_like(theta)], -1).reshape(-1, 3)
-    verts = np.concatenate([[[0, 0, 1.0]], ring, [[0, 0, -1.0]]]) * radii + centre
+    unit = np.concatenate([[[0, 0, 1.0]], ring, [[0, 0, -1.0]]])
+    verts = (unit * radii) @ axes.T + centre
     m = 2 * n
     vid = 1 + np.arange(len(phi) * m).reshape(len(phi), m)
     a, b = vid[:-1], np.roll(vid[:-1], -1, axis=1)
@@ -153,37 +433,291 @@ def _ellipsoid(centre: np.ndarray, radii: np.ndarray, n: int = 10) -> tuple[np.n
     return verts, np.concatenate(faces)
 
 
-def _rigid_part(name: str, verts_rest: np.ndarray, faces: np.ndarray, head_transform: np.ndarray,
-                material: Material) -> MeshPart:
-    v = verts_rest @ head_transform[:3, :3].T + head_transform[:3, 3]
+def _mesh(name: str, verts: np.ndarray, faces: np.ndarray, material: Material) -> MeshPart:
     uv = np.zeros((len(faces), 3, 2), dtype=np.float32)
-    uv[..., 0] = (v[faces][..., 0] - v[:, 0].min()) * 1.0
-    uv[..., 1] = (v[faces][..., 2] - v[:, 2].min()) * 1.0
-    return MeshPart(role="hair", vertices=v.astype(np.float32), faces=faces.astype(np.int32),
+    uv[..., 0] = verts[faces][..., 0] - verts[:, 0].min()
+    uv[..., 1] = verts[faces][..., 2] - verts[:, 2].min()
+    return MeshPart(role="hair", vertices=verts.astype(np.float32), faces=faces.astype(np.int32),
                     uv=uv, material=material, name=name)
 
 
-def build_hair(params: HairParams, surface: BodySurface) -> list[MeshPart]:
-    """Step two: the hair meshes on one posed body (none when bald)."""
-    kind = hair_style(params.style)
-    if not kind.scalp:
+def _to_tie(head: HeadFrame, roots: np.ndarray, ties: np.ndarray, points: int,
+            volume: float) -> np.ndarray:
+    """Scalp strands combed tight from ``roots`` (N, 3) to their tie points ``ties`` (N, 3):
+    great-circle paths on the head's ellipsoid inflated by ``volume``."""
+    q0 = _unit(head.local(roots) / head.radii)
+    q1 = _unit(head.local(ties) / head.radii)
+    cos = np.clip(np.einsum("ij,ij->i", q0, q1), -0.999, 0.999)
+    omega = np.arccos(cos)[:, None]
+    t = np.linspace(0.0, 1.0, points)[None, :, None]
+    q = (np.sin((1 - t) * omega[:, None]) * q0[:, None] + np.sin(t * omega[:, None]) * q1[:, None]
+         ) / np.sin(omega[:, None])
+    on_shell = head.world(_unit(q) * (head.radii + volume)).reshape(-1, 3)
+    snapped = head.off_body(on_shell, volume, snap=True)
+    w = np.clip((t - 0.7) / 0.3, 0.0, 1.0).reshape(1, -1, 1)
+    out = (1 - w) * snapped.reshape(len(roots), points, 3) + w * on_shell.reshape(
+        len(roots), points, 3)
+    out[:, 0] = roots
+    return out
+
+
+def _tie_point(head: HeadFrame, direction: np.ndarray) -> np.ndarray:
+    return head.world(_unit(direction) * head.radii)
+
+
+def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
+               ) -> list[MeshPart]:
+    """Step two: the hair on one posed body (none when bald): the cap with its scalp strands,
+    then the gathered style's tail, bun or braids. ``simple`` (recipe ``persons.simple_look``,
+    the cost baseline): :func:`build_shell_hair` instead."""
+    kind = hair_cut(params.style)
+    if not kind.strands:
         return []
+    if simple:
+        return build_shell_hair(params, surface)
+    rng = np.random.default_rng(params.strand_seed)
+    s, mat = surface, params.material
+    head = head_frame(s)
+    cap_mask = scalp_mask(s.regions, params.hairline + (
+        CAP_INSET if kind.gather is None else 0.5 * CAP_INSET))
+    cap = shell("hair_" + params.style, s.vertices, s.normals, s.regions, s.face_uv, cap_mask,
+                kind.cap, mat)
+    roots, normals, tpl = _roots(rng, s, params.hairline, kind.strands)
+    side = np.where(tpl[:, 0] > params.parting, 1.0, -1.0)[:, None]
+    x, y, z = head.axes.T
+    if kind.gather is not None:
+        return _gathered(rng, kind, params, head, cap, roots, normals, tpl)
+    length = params.length * rng.uniform(0.75, 1.0, len(roots))
+    jitter = rng.normal(0.0, 0.15, (len(roots), 3))
+    if kind.flow == "back":
+        start = _tangent(0.9 * y - 0.6 * z + jitter, normals)
+    elif kind.flow == "part":
+        start = _tangent(side * x + 0.3 * y - 0.1 * z + jitter, normals)
+    elif kind.flow == "radial":
+        start = _unit(roots - head.centre + 0.03 * z)
+        # A round afro: strands end near one sphere round the head, whatever their root.
+        reach = np.linalg.norm(head.local(roots) / head.radii, axis=1)
+        length = np.maximum(params.length + head.radii.mean() * (1.0 - reach), 0.02) * \
+            rng.uniform(0.9, 1.0, len(roots))
+    else:
+        start = normals
+    strands = _grow(head, roots, start, length, kind.points, kind.gravity, params.volume,
+                    lift=0.0 if kind.flow in ("radial", "out") else 0.4)
+    if params.curl is not None:
+        strands = _curl(rng, strands, *params.curl)
+        strands = head.off_body(strands.reshape(-1, 3)).reshape(strands.shape)
+    if kind.frizz:
+        strands = _frizz(rng, strands, kind.frizz)
+    strands[:, 0] = roots
+    return [_with_strands(cap, strands, kind.radius)]
+
+
+def _gathered(rng: np.random.Generator, kind: HairCut, params: HairParams, head: HeadFrame,
+              cap: MeshPart, roots: np.ndarray, normals: np.ndarray, tpl: np.ndarray
+              ) -> list[MeshPart]:
+    tie_r, height = params.tie
+    mat = params.material
+    if kind.gather == "braids":
+        ties = np.stack([_tie_point(head, [sx * 0.75, 0.65, -0.45]) for sx in (1.0, -1.0)])
+        owner = (tpl[:, 0] < 0).astype(int)
+    elif kind.gather == "bun":
+        ties = _tie_point(head, [0.0, 0.55, 0.8])[None]
+        owner = np.zeros(len(roots), int)
+    else:
+        ties = _tie_point(head, [0.0, 1.0, height])[None]
+        owner = np.zeros(len(roots), int)
+    # Each strand ends in the tie's disc (radius ``tie_r``) round the direction out of the head.
+    outward = _unit(ties - head.centre)
+    e1 = _unit(np.cross(outward, head.axes[:, 2]))
+    e2 = np.cross(outward, e1)
+    ang = rng.uniform(0, 2 * np.pi, len(roots))
+    rad = tie_r * np.sqrt(rng.random(len(roots)))
+    ends = ties[owner] + rad[:, None] * (np.cos(ang)[:, None] * e1[owner]
+                                        + np.sin(ang)[:, None] * e2[owner])
+    scalp = _to_tie(head, roots, ends, kind.points, params.volume)
+    main = _with_strands(cap, scalp, kind.radius)
+    if kind.gather == "bun":
+        return [main, _bun(rng, head, ties[0], outward[0], params, mat, kind.radius)]
+    if kind.gather == "ponytail":
+        return [main, _tail(rng, head, ties[0], outward[0], tie_r, params, mat, kind)]
+    return [main, _braids(rng, head, ties, outward, tie_r, params, mat, kind)]
+
+
+def _tail(rng: np.random.Generator, head: HeadFrame, tie: np.ndarray, outward: np.ndarray,
+          tie_r: float, params: HairParams, mat: Material, kind: HairCut) -> MeshPart:
+    n, points = 900, 14
+    e1 = _unit(np.cross(outward, head.axes[:, 2]))
+    e2 = np.cross(outward, e1)
+    ang = rng.uniform(0, 2 * np.pi, n)
+    rad = tie_r * 0.8 * np.sqrt(rng.random(n))
+    disc = np.cos(ang)[:, None] * e1 + np.sin(ang)[:, None] * e2
+    roots = tie + outward * 0.012 + rad[:, None] * disc
+    start = _unit(outward + 0.35 * disc * (rad / tie_r)[:, None] + 0.3 * head.axes[:, 2])
+    length = params.length * rng.uniform(0.8, 1.0, n)
+    strands = _grow(head, roots, start, length, points, kind.gravity, 0.01, lift=0.0)
+    strands = _frizz(rng, strands, kind.frizz)
+    strands[:, 0] = roots
+    verts, faces = _torus(tie + outward * 0.008, outward, tie_r + 0.002, 0.004)
+    tie_mesh = _mesh("ponytail", verts, faces, mat)
+    return _with_strands(tie_mesh, strands, kind.radius)
+
+
+def _bun(rng: np.random.Generator, head: HeadFrame, tie: np.ndarray, outward: np.ndarray,
+         params: HairParams, mat: Material, root_radius: float) -> MeshPart:
+    """A core ellipsoid with strands wound round it from its base."""
+    r = BUN_RADIUS * params.length
+    centre = tie + outward * r * 0.85
+    core_v, core_f = _ellipsoid(centre, np.array([r, r, 0.85 * r]) * 0.92, head.axes)
+    n, points = 700, 14
+    # Each strand: a great-circle arc round the bun from its base, through a random azimuth.
+    axis = _unit(rng.normal(size=(n, 3)))
+    axis -= np.einsum("ij,j->i", axis, outward)[:, None] * outward
+    axis = _unit(axis)
+    t = np.linspace(0.0, 1.0, points)[None, :] * rng.uniform(1.2, 1.9, (n, 1)) * np.pi
+    base = -outward[None, :]
+    perp = np.cross(axis, base)
+    rad = r * rng.uniform(0.95, 1.08, n)[:, None, None]
+    strands = centre + rad * (np.cos(t)[..., None] * base[:, None] + np.sin(t)[..., None]
+                              * perp[:, None])
+    strands = _frizz(rng, strands, 0.01)
+    return _with_strands(_mesh("bun", core_v, core_f, mat), strands, root_radius)
+
+
+def _braids(rng: np.random.Generator, head: HeadFrame, ties: np.ndarray, outward: np.ndarray,
+            tie_r: float, params: HairParams, mat: Material, kind: HairCut) -> MeshPart:
+    """Three-strand braids hanging from ``ties`` (B, 3): each braid's centreline grows like one
+    strand; its hair follows three interleaved sub-bundles round it, tied near the end."""
+    per, points, period = 450, 44, 0.045
+    width = 0.75 * tie_r
+    spine = _grow(head, ties + outward * 0.01, _unit(outward + 0.2 * head.axes[:, 2]),
+                  np.full(len(ties), params.length), points, kind.gravity, 0.012, lift=0.0)
+    spine = head.off_body(spine.reshape(-1, 3), 0.012).reshape(spine.shape)
+    e1, e2 = _frames(spine)
+    seg = np.linalg.norm(np.diff(spine, axis=1), axis=-1)
+    s = np.concatenate([np.zeros((len(spine), 1)), np.cumsum(seg, axis=1)], axis=1)
+    taper = np.clip(1.0 - 0.55 * s / params.length, 0.35, 1.0)
+    taper[s > 0.88 * params.length] *= 1.6  # the loose end below the tie
+    strands, tie_verts, tie_faces = [], [], []
+    for b in range(len(ties)):
+        j = np.arange(per) % 3
+        phase = 2 * np.pi * j / 3
+        theta = 2 * np.pi * s[b][None, :] / period + phase[:, None]  # (per, P)
+        jitter = rng.normal(0.0, 0.35 * width, (per, 2))
+        a = (width * np.sin(theta) + jitter[:, :1]) * taper[b]
+        c = (0.5 * width * np.sin(2 * theta) + jitter[:, 1:]) * taper[b]
+        strands.append(spine[b] + a[..., None] * e1[b] + c[..., None] * e2[b])
+        k = int(np.searchsorted(s[b], 0.88 * params.length))
+        tv, tf = _torus(spine[b, k], spine[b, min(k + 1, points - 1)] - spine[b, k],
+                        0.45 * width + 0.002, 0.003, 12, 5)
+        tie_faces.append(tf + sum(len(v) for v in tie_verts))
+        tie_verts.append(tv)
+    ties_mesh = _mesh("braids", np.concatenate(tie_verts), np.concatenate(tie_faces),
+                      mat)
+    return _with_strands(ties_mesh, np.concatenate(strands), kind.radius)
+
+
+BROW_STRANDS = 220  # per brow
+BROW_COLOUR = (0.02, 0.012, 0.008)  # linear RGB, the brows of a bald person without a colour
+
+
+def brow_material(hair: Material | None) -> Material:
+    """Brows: the hair colour, darker for light hair (brows are darker than the scalp's)."""
+    base = np.asarray(hair.base_color if hair is not None else BROW_COLOUR)
+    base = np.minimum(base, 0.6 * base + 0.01)
+    return Material(tuple(float(c) for c in base), tuple(float(c) for c in base * 1.3), 0.003,
+                    0.45, kind="fabric", pattern="hair")
+
+
+def build_brows(params: HairParams, surface: BodySurface) -> list[MeshPart]:
+    """Two brows (role ``facial_hair``): short strands lying on the brow ridge, combed outwards
+    and a little up, over a thin patch of the brow's core (the part's faces)."""
+    rng = np.random.default_rng(params.strand_seed + 1)
+    r, lm = surface.regions, surface.regions.landmarks
+    eye_x = 0.45 * lm["ear_x"]
+    faces = _head_faces(r)
+    pos, nrm, tpl = _sample_on_faces(rng, surface, faces, 40 * BROW_STRANDS)
+
+    def arch(t: np.ndarray) -> np.ndarray:  # brow centre height over |x| (template metres)
+        u = (np.abs(t[:, 0]) - eye_x) / (0.55 * eye_x)
+        return lm["eye_z"] + 0.017 + 0.004 * (1.0 - u ** 2) - 0.004 * (u > 0) * u
+
+    def inside(t: np.ndarray, half: float) -> np.ndarray:
+        ax = np.abs(t[:, 0])
+        return (ax > 0.3 * eye_x) & (ax < 1.65 * eye_x) & (np.abs(t[:, 2] - arch(t)) < half) & (
+            t[:, 1] < lm["ear_y"] - 0.05)
+
+    half = 0.0045 * (1.0 - np.clip((np.abs(tpl[:, 0]) - eye_x) / eye_x, 0, 1) * 0.5)
+    keep = np.flatnonzero(inside(tpl, half))[:2 * BROW_STRANDS]
+    if len(keep) < 20:
+        return []
+    roots, normals = pos[keep], nrm[keep]
+    head = head_frame(surface)
+    side = np.where(tpl[keep, 0] > 0, 1.0, -1.0)[:, None]
+    x, z = head.axes[:, 0], head.axes[:, 2]
+    start = _tangent(side * x + 0.35 * z + rng.normal(0, 0.2, (len(keep), 3)), normals)
+    length = rng.uniform(0.006, 0.01, len(keep))
+    t = np.linspace(0.0, 1.0, 4)[None, :, None]
+    strands = roots[:, None] + start[:, None] * length[:, None, None] * t + normals[:, None] * (
+        0.0006 + 0.0008 * t)
+    mat = brow_material(params.material)
+    core = inside(r.pos, 0.0025)
+    if not len(r.faces_within(core)):
+        return []
+    patch = shell("brows", surface.vertices, surface.normals, r, surface.face_uv, core, 0.0004,
+                  mat)
+    part = _with_strands(patch, strands, 0.00012)
+    return [dataclasses.replace(part, role="facial_hair")]
+
+
+SIMPLE_THICKNESS = 0.012  # metres, the baseline's scalp shell (8-16 mm before strands)
+
+
+def build_shell_hair(params: HairParams, surface: BodySurface) -> list[MeshPart]:
+    """The baseline hair without strands: a scalp shell 12 mm thick (long styles: with the nape
+    and upper back), a ponytail's tapered tube or a bun's ellipsoid riding on the head."""
+    kind = hair_cut(params.style)
     s, mat = surface, params.material
     mask = scalp_mask(s.regions, params.hairline)
-    covered = mask if params.nape is None else mask | nape_mask(s.regions, *params.nape)
-    scalp_shell = shell("hair_" + params.style, s.vertices, s.normals, s.regions, s.face_uv,
-                        covered, params.thickness, mat)
-    parts = [dataclasses.replace(scalp_shell, role="hair")]
-    scalp = s.rest_vertices[mask]
-    back = scalp[np.argmax(scalp[:, 1])]
-    crown = scalp[np.argmax(scalp[:, 2])]
-    if params.ponytail is not None:
-        length, radius = params.ponytail
-        anchor = back + np.array([0.0, 0.01, 0.02])
-        v, f = _tube(anchor, np.array([0.0, 0.35, -1.0]), length, radius, 0.008)
-        parts.append(_rigid_part("ponytail", v, f, s.head_transform, mat))
-    if params.bun_scale is not None:
-        centre = 0.5 * (back + crown) + np.array([0.0, 0.03, 0.02])
-        v, f = _ellipsoid(centre, np.array([0.045, 0.04, 0.038]) * params.bun_scale)
-        parts.append(_rigid_part("bun", v, f, s.head_transform, mat))
-    return parts
+    covered = mask
+    if params.length > 0.2 and kind.gather is None:
+        covered = mask | nape_mask(s.regions, float(np.mean(NAPE_DROP)),
+                                   float(np.mean(NAPE_HALF_WIDTH)))
+    thickness = SIMPLE_THICKNESS + (0.008 if kind.volume[1] > 0.02 or kind.flow == "radial" else 0.0)
+    parts = [dataclasses.replace(shell("hair_" + params.style, s.vertices, s.normals, s.regions,
+                                       s.face_uv, covered, thickness, mat), role="hair")]
+    if kind.gather is None:
+        return parts
+    head = head_frame(s)
+    if kind.gather == "bun":
+        tie = _tie_point(head, [0.0, 0.55, 0.8])
+        out = _unit(tie - head.centre)
+        r = BUN_RADIUS * params.length
+        v, f = _ellipsoid(tie + out * r * 0.85, np.array([r, r, 0.85 * r]), head.axes)
+        return parts + [_mesh("bun", v, f, mat)]
+    tie = _tie_point(head, [0.0, 1.0, params.tie[1]])
+    out = _unit(tie - head.centre)
+    v, f = _tube(tie, _unit(out * 0.35 - head.axes[:, 2]), params.length, params.tie[0] * 1.8,
+                 0.008)
+    return parts + [_mesh("ponytail" if kind.gather == "ponytail" else "braids", v, f, mat)]
+
+
+def _tube(anchor: np.ndarray, direction: np.ndarray, length: float, r0: float, r1: float,
+          rings: int = 8, bins: int = 12) -> tuple[np.ndarray, np.ndarray]:
+    """A tapered closed tube (V, 3), (F, 3) from ``anchor`` along unit ``direction``."""
+    side = _unit(np.cross(direction, [1.0, 0.0, 0.0]))
+    up = np.cross(side, direction)
+    t = np.linspace(0.0, 1.0, rings)
+    theta = np.arange(bins) / bins * 2 * np.pi
+    rad = r0 + (r1 - r0) * t
+    verts = (anchor + length * t[:, None, None] * direction
+             + rad[:, None, None] * (np.cos(theta)[None, :, None] * side
+                                     + np.sin(theta)[None, :, None] * up))
+    vid = np.arange(rings * bins).reshape(rings, bins)
+    a, b = vid[:-1], np.roll(vid[:-1], -1, axis=1)
+    c, e = vid[1:], np.roll(vid[1:], -1, axis=1)
+    faces = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3),
+                            np.stack([b, e, c], -1).reshape(-1, 3)])
+    tip = rings * bins
+    cap = np.stack([vid[-1], np.roll(vid[-1], -1), np.full(bins, tip)], -1)
+    verts = np.concatenate([verts.reshape(-1, 3), [anchor + length * 1.05 * direction]])
+    return verts, np.concatenate([faces, cap])

@@ -25,6 +25,7 @@ from datagen.people import face as fc
 from datagen.people import garments as gm
 from datagen.people import hair as hr
 from datagen.people import hands as hd
+from datagen.people import headwear as hw
 from datagen.people.catalogue import pose_family
 from datagen.people.phenotypes import (
     HeightTable,
@@ -59,6 +60,7 @@ class Look:
     watch: hd.WatchParams | None = None
     eyes: tuple[str, tuple[float, float, float]] = ("brown", fc.IRIS_COLOURS["brown"])
     bag: bg.BagParams | None = None
+    headwear: hw.HeadwearParams = dataclasses.field(default_factory=hw.HeadwearParams)
     simple: bool = False  # recipe persons.simple_look: the baseline garments (and hair)
 
 
@@ -139,12 +141,15 @@ def look_of(seeds: Seeds, phenotype: Phenotype, outfit: gm.Outfit, hair_style: s
     hair = hr.sample_hair(seeds.rng("hair"), hair_style, phenotype.group)
     skin = sample_skin(seeds.rng("skin"))
     return Look(phenotype, skin, outfit, garments, hair,
-                expression=fc.sample_expression(seeds.rng("expression")),
-                hands=hd.sample_hand_pose(seeds.rng("hand_pose")),
-                watch=hd.sample_watch(seeds.rng("watch"), phenotype.group),
+                # The baseline (simple) look: a still face, rest fingers, no watch, plain skin.
+                expression=fc.NEUTRAL if simple else fc.sample_expression(seeds.rng("expression")),
+                hands=None if simple else hd.sample_hand_pose(seeds.rng("hand_pose")),
+                watch=None if simple else hd.sample_watch(seeds.rng("watch"), phenotype.group),
                 eyes=fc.sample_eyes(seeds.rng("eyes"), skin.params["tone"]),
                 bag=None if simple else bg.sample_bag(seeds.rng("bag"),
                                                       phenotype.values["gender"], phenotype.group),
+                headwear=hw.HeadwearParams() if simple else hw.sample_headwear(
+                    seeds.rng("headwear"), phenotype.group, hair_style),
                 simple=simple)
 
 
@@ -169,15 +174,18 @@ def build_local_person(body: BodyModel, look: Look, motion: Motion,
                           rest.vertices, head_transform)
     skin_part = MeshPart(role="body", vertices=verts.astype(np.float32), faces=body.faces,
                          template=body.template, uv=body.face_uv, part=body.face_part,
-                         material=skin_with_eyes(look), name="body",
-                         eye=body.eye_coordinates)
+                         material=look.skin if look.simple else skin_with_eyes(look),
+                         name="body", eye=None if look.simple else body.eye_coordinates)
     parts = [skin_part]
     clothes, clothing = gm.dress(look.garments, surface, loose_ok, garment_support(
         surface, motion.meta.get("family") == "sitting"))
     parts += clothes
-    parts += hr.build_hair(look.hair, surface, simple=look.simple)
+    hair, headwear = hw.build_headwear(look.headwear, surface,
+                                       hr.build_hair(look.hair, surface, simple=look.simple))
+    parts += hair
     if not look.simple:
         parts += hr.build_brows(look.hair, surface)
+    parts += headwear
     if look.watch is not None:
         parts += hd.build_watch(look.watch, surface)
     if look.bag is not None:
@@ -205,7 +213,11 @@ def garment_support(surface: BodySurface, sitting: bool) -> gm.Support:
     seat = ((r.segment == "torso") & (r.pos[:, 2] < r.landmarks["hip_z"])) | (
         ~np.isnan(r.leg_s) & (r.leg_s < 0.3))
     knees = ~np.isnan(r.leg_s) & (np.abs(r.leg_s - 0.5) < 0.05)
-    return gm.Support(floor, float(v[seat, 2].min()) - 0.005, float(v[knees, 1].min()) + 0.06)
+    front = float(v[knees, 1].min()) + 0.06
+    # Thighs sloping down to the knees may reach below the buttocks: the seat is under both.
+    thighs = ~np.isnan(r.leg_s) & (r.leg_s < 0.5) & (v[:, 1] >= front)
+    low = min(float(v[seat, 2].min()), float(v[thighs, 2].min()))
+    return gm.Support(floor, low - 0.005, front)
 
 
 def skin_with_eyes(look: Look) -> Material:

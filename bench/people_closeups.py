@@ -1,0 +1,145 @@
+"""Close-ups of people (docs/people.md), rendered at 518x392 with the recipe's default preset.
+
+    python bench/people_closeups.py --what hair --out docs/people-hair.png
+
+``hair``: one tile per hair style (``--styles``, default six of them), a person alone in a grey
+studio, the camera 1 m from the head and aimed at it, from the front-left, the side or the back
+in turn. ``headwear``: the same with each hat and glasses (datagen.people.headwear). Prints per tile what it shows, its build and render seconds and the load average.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+from PIL import Image, ImageDraw
+
+TILE = (518, 392)
+DISTANCE_M = 1.0
+HAIR_STYLES = ("long", "curly", "afro", "ponytail", "bun", "braids")
+# Camera azimuths round the head, degrees from the face's direction, cycled over the tiles.
+AZIMUTHS = (-35.0, 60.0, 20.0, 150.0, 120.0, 180.0)
+
+
+def _studio():
+    from datagen.scene import box_room
+    from datagen.spec import Material
+
+    grey = Material((0.55, 0.55, 0.56), (0.5, 0.5, 0.52), 0.3, 0.8)
+    return box_room((6.0, 6.0, 3.0), grey, grey, grey, 260.0, (1.0, 0.97, 0.92))
+
+
+def head_camera(head: np.ndarray, facing: float, azimuth_deg: float, width: int, height: int):
+    """A camera ``DISTANCE_M`` from ``head`` (3,), ``azimuth_deg`` round it from the direction
+    the person faces (``facing``, radians about +Z), 5 cm above it, aimed at it."""
+    from datagen.spec import CameraSpec, intrinsics, look_at_cam2world
+
+    a = facing + np.deg2rad(azimuth_deg)
+    eye = head + np.array([DISTANCE_M * np.cos(a), DISTANCE_M * np.sin(a), 0.05])
+    return CameraSpec("v00", width, height, intrinsics(width, height, 40.0),
+                      look_at_cam2world(eye, head))
+
+
+HEADWEAR = (("cap", None, "short"), ("beanie", "glasses", "long"), ("sunhat", None, "bob"),
+            (None, "glasses", "short"), (None, "sunglasses", "ponytail"), ("cap", "glasses", "braids"))
+
+
+def hair_tiles(styles: tuple[str, ...], seed: int, tile: tuple[int, int] = TILE,
+               headwear: tuple | None = None):
+    from datagen.humans import body_model
+    from datagen.people import garments as gm
+    from datagen.people.person import build_local_person, look_of, sample_look
+    from datagen.people.poses import library_pose
+    from datagen.recipe import PersonsRecipe
+    from datagen.seeds import Seeds
+    from datagen.spec import SceneSpec
+
+    body = body_model()
+    names = body.joint_names
+    for k, style in enumerate(styles):
+        seeds = Seeds(seed).child("closeup", k)
+        phenotype = sample_look(seeds, body, PersonsRecipe()).phenotype
+        look = look_of(seeds, phenotype, gm.Outfit("tshirt", "trousers", False, True), style)
+        if headwear is not None:
+            look = dataclasses.replace(look, headwear=_forced_headwear(seeds, *headwear[k][:2]))
+        t0 = time.process_time()
+        local = build_local_person(body, look, library_pose("standing", seeds.rng("pose")))
+        build_s = time.process_time() - t0
+        facing = -np.pi / 2
+        person = local.placed(1, (0.0, 0.3), facing)
+        joints = np.asarray(person.joints3d)
+        head = 0.5 * (joints[names.index("left_ear")] + joints[names.index("right_ear")])
+        head = head + np.array([0.0, 0.0, 0.03])
+        cam = head_camera(head, facing, AZIMUTHS[k % len(AZIMUTHS)], *tile)
+        strands = sum(m.strand_count for m in person.meshes)
+        label = (f"{'+'.join(person.accessories) + ', ' if person.accessories else ''}"
+                 f"{style}: {strands} strands, {person.hair_look.get('length_m', 0):.2f} m, "
+                 f"{phenotype.group} {phenotype.years:.0f}y")
+        yield SceneSpec(index=k, seed=seed, room=_studio(), persons=[person], cameras=[cam]), \
+            label, build_s
+
+
+def _forced_headwear(seeds, hat: str | None, glasses: str | None):
+    """Headwear params with this ``hat`` and ``glasses``, colours drawn as the sampler would."""
+    from datagen.people import headwear as hw
+
+    rng = seeds.rng("closeup_headwear")
+    drawn = [hw.sample_headwear(np.random.default_rng(rng.integers(2**31)), "elder", "short")
+             for _ in range(60)]
+    with_hat = next(d for d in drawn if d.hat is not None)
+    with_glasses = next(d for d in drawn if d.glasses is not None)
+    lens = with_glasses.lens_material
+    if glasses == "sunglasses":
+        lens = dataclasses.replace(lens, base_color=(0.04, 0.035, 0.03), noise_color=(0.04, 0.035, 0.03))
+    return dataclasses.replace(
+        with_glasses, hat=hat, hat_material=with_hat.hat_material,
+        brim=0.07 if hat == "cap" else 0.075, glasses=glasses, lens_material=lens)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--what", choices=("hair", "headwear"), default="hair")
+    ap.add_argument("--styles", nargs="+", default=list(HAIR_STYLES))
+    ap.add_argument("--seed", type=int, default=3)
+    ap.add_argument("--cols", type=int, default=3)
+    ap.add_argument("--size", type=int, nargs=2, default=list(TILE), help="tile width height")
+    ap.add_argument("--out", type=Path, required=True)
+    args = ap.parse_args()
+
+    from datagen.blender.renderer import BlenderRenderer, render_settings
+    from datagen.recipe import RenderRecipe
+
+    renderer = BlenderRenderer(render_settings(RenderRecipe()))
+    images = []
+    if args.what == "headwear":
+        tiles = hair_tiles(tuple(h[2] for h in HEADWEAR), args.seed, tuple(args.size), HEADWEAR)
+    else:
+        tiles = hair_tiles(tuple(args.styles), args.seed, tuple(args.size))
+    for spec, label, build_s in tiles:
+        t0 = time.perf_counter()
+        view = renderer.render(spec)[0]
+        print(f"{label}: build {build_s:.2f} CPU-s, render {time.perf_counter() - t0:.1f} s "
+              f"(load {os.getloadavg()[0]:.1f})", flush=True)
+        img = Image.fromarray(view.rgb)
+        ImageDraw.Draw(img).text((6, 5), label, fill=(255, 255, 255), stroke_width=2,
+                                 stroke_fill=(0, 0, 0))
+        images.append(img)
+    cols = min(args.cols, len(images))
+    rows = -(-len(images) // cols)
+    w, h = args.size
+    sheet = Image.new("RGB", (cols * w, rows * h), (255, 255, 255))
+    for k, img in enumerate(images):
+        sheet.paste(img, ((k % cols) * w, (k // cols) * h))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = args.out.with_suffix(".tmp.png")
+    sheet.save(tmp)
+    os.replace(tmp, args.out)
+    print(f"wrote {args.out} ({len(images)} tiles)")
+
+
+if __name__ == "__main__":
+    main()
