@@ -114,10 +114,10 @@ def infonce_proper(d1: torch.Tensor, d2: torch.Tensor, temperature: float, valid
     and columns (the invalid ones are negatives: denominators only). ``eps`` is MASt3R's
     clip."""
     sim = (d1 @ d2.T) / temperature
-    diag = torch.arange(sim.shape[0], device=sim.device)
+    pos = sim.diagonal()
     floor = math.log(eps) if eps > 0 else -math.inf
-    per = -(torch.log_softmax(sim, dim=1)[diag, diag].clamp(min=floor)
-            + torch.log_softmax(sim, dim=0)[diag, diag].clamp(min=floor))
+    # log-softmax at the diagonal only: no N x N log-probability matrix is kept
+    per = -((pos - torch.logsumexp(sim, dim=1)).clamp(min=floor) + (pos - torch.logsumexp(sim, dim=0)).clamp(min=floor))
     return per if valid is None else per[valid]
 
 
