@@ -26,6 +26,8 @@ furniture boxes and walls.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from datagen.recipe import CamerasRecipe
@@ -184,20 +186,55 @@ def _torso_target(p: PersonSpec) -> np.ndarray:
 
 def place_cameras(cfg: CamerasRecipe, room: RoomSpec, persons: list[PersonSpec],
                   rng: np.random.Generator) -> tuple[str, list[CameraSpec]]:
-    """(rig name, cameras) for one scene; raises :class:`CameraPlacementError`."""
+    """(rig name, cameras) for one scene; raises :class:`CameraPlacementError`. With
+    ``cfg.mix_rigs`` the scene's ``views`` are split over every rig by weight
+    (:func:`rig_shares`; a video share is that many consecutive frames) and the rig name is
+    ``"mixed"``; each view's ``rig`` says which placed it."""
     if not persons:
         raise CameraPlacementError("a scene needs at least one person to aim cameras at")
+    space = FreeSpace(room, persons, cfg.clearance_m)
+    if cfg.mix_rigs:
+        cams: list[CameraSpec] = []
+        for rig, count in rig_shares(cfg.rigs, cfg.views).items():
+            part = dataclasses.replace(cfg, views=count, video_frames=(count, count))
+            cams += _rig(rig, part, space, rng)
+        for k, cam in enumerate(cams):
+            cam.name = f"v{k:02d}"
+        return "mixed", cams
     names = sorted(cfg.rigs)
     weights = np.array([cfg.rigs[n] for n in names], dtype=float)
     rig = names[int(rng.choice(len(names), p=weights / weights.sum()))]
-    space = FreeSpace(room, persons, cfg.clearance_m)
+    return rig, _rig(rig, cfg, space, rng)
+
+
+def rig_shares(weights: dict[str, float], views: int) -> dict[str, int]:
+    """Views per rig in proportion to ``weights`` (largest remainders; rigs sorted by name,
+    those with no view left out). A video share is at least 2 frames or none."""
+    names = sorted(n for n, w in weights.items() if w > 0)
+    w = np.array([weights[n] for n in names], dtype=float)
+    exact = views * w / w.sum()
+    counts = np.floor(exact).astype(int)
+    for k in np.argsort(-(exact - counts), kind="stable")[:views - counts.sum()]:
+        counts[k] += 1
+    shares = dict(zip(names, counts.tolist()))
+    if shares.get("video", 0) == 1:  # one frame is not a video: give it to the largest rig
+        del shares["video"]
+        largest = max(shares, key=lambda n: (shares[n], n))
+        shares[largest] += 1
+    return {n: c for n, c in shares.items() if c > 0}
+
+
+def _rig(rig: str, cfg: CamerasRecipe, space: FreeSpace,
+         rng: np.random.Generator) -> list[CameraSpec]:
     if rig in ("arc", "ring"):
         cams = _arc_rig(cfg, space, rng, 360.0 if rig == "ring" else cfg.arc_deg)
     elif rig == "free":
         cams = _free_rig(cfg, space, rng)
     else:
         cams = _video_rig(cfg, space, rng)
-    return rig, cams
+    for cam in cams:
+        cam.rig = rig
+    return cams
 
 
 def _camera(cfg: CamerasRecipe, name: str, K: np.ndarray, eye: np.ndarray,

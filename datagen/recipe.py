@@ -223,6 +223,9 @@ class CamerasRecipe:
     close_aims: dict[str, float] = dataclasses.field(
         default_factory=lambda: {"face": 0.45, "hand": 0.2, "torso": 0.35})
     face_cut_prob: float = 0.1
+    # Split each scene's views over every rig by weight (the paper's ~52 images per scene mix
+    # orbits, free views and video) instead of drawing one rig per scene.
+    mix_rigs: bool = False
 
     def check(self, path: str) -> None:
         if not 1 <= self.views <= 64:

@@ -310,6 +310,7 @@ class CameraSpec:
     cam2world: np.ndarray  # (4, 4), OpenCV axes
     frame: int = 0
     aim: str = ""  # what the view is aimed at: "group", "person:3", "face:3", "hand:3", ...
+    rig: str = ""  # the rig that placed it ("arc", "ring", "free", "video")
 
     def project(self, points_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pixel coordinates (N, 2) and camera depth z (N,) of world points (N, 3)."""
@@ -329,6 +330,7 @@ class CameraSpec:
             "cam2world": np.asarray(self.cam2world, dtype=float).tolist(),
             "frame": self.frame,
             "aim": self.aim,
+            "rig": self.rig,
         }
 
 

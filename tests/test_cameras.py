@@ -182,3 +182,32 @@ def test_close_views_aim_at_faces_and_hands_and_rarely_cut_the_face():
             cuts += head_framing(cam, target.joints3d) == "cut"
     assert {"face", "hand", "torso"} <= set(aims)
     assert cuts == 0  # face_cut_prob 0: no close view cuts its person's head
+
+
+def test_mixed_rigs_split_the_views_by_weight():
+    from datagen.cameras import rig_shares
+
+    assert rig_shares({"arc": 0.3, "ring": 0.2, "free": 0.35, "video": 0.15}, 52) == \
+        {"arc": 16, "free": 18, "ring": 10, "video": 8}
+    assert sum(rig_shares({"arc": 1.0, "video": 0.01}, 7).values()) == 7
+    assert "video" not in rig_shares({"arc": 1.0, "video": 0.1}, 10)  # 1 frame is no video
+    cfg = cameras_cfg(views=12, mix_rigs=True, rigs={"arc": 1.0, "free": 1.0, "video": 1.0},
+                      video_frames=[2, 2])
+    room = room_with(box_mesh("table", (-1.0, -0.6, 0.0), (-0.2, 0.2, 0.75)))
+    persons = [stick_person(1, 0.8, 0.8), stick_person(2, -1.5, 1.2)]
+    name, cams = place_cameras(cfg, room, persons, np.random.default_rng(0))
+    assert name == "mixed"
+    assert [c.name for c in cams] == [f"v{k:02d}" for k in range(12)]
+    assert [c.rig for c in cams].count("video") == 4
+    assert [c.frame for c in cams if c.rig == "video"] == [0, 1, 2, 3]
+    check_constraints(cfg, room, persons, cams)
+
+
+def test_the_paper_recipe_loads():
+    from pathlib import Path
+
+    from datagen.recipe import load_recipe
+
+    recipe = load_recipe(Path(__file__).parents[1] / "manifests" / "hamst3r.yaml")
+    assert (recipe.cameras.width, recipe.cameras.height, recipe.cameras.views) == (518, 392, 52)
+    assert recipe.cameras.mix_rigs and recipe.persons.count_mode == 5.0
