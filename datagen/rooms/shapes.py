@@ -48,12 +48,20 @@ def ring_faces(rings: int, segments: int, start_pole: bool, end_pole: bool,
 def _place(v: np.ndarray, offset, rotation: np.ndarray | None) -> np.ndarray:
     if rotation is not None:
         v = v @ np.asarray(rotation, float).T
-    return v + np.asarray(offset, float)
+    if any(offset):
+        v += np.asarray(offset, float)
+    return v
 
 
 def _lathe_parts(profile) -> tuple[np.ndarray, bool, bool]:
     p = np.asarray(profile, float)
     return p, bool(p[0, 0] <= _AXIS_EPS), bool(p[-1, 0] <= _AXIS_EPS)
+
+
+@functools.cache
+def _ring_trig(segments: int) -> tuple[np.ndarray, np.ndarray]:
+    a = np.linspace(0.0, 2 * np.pi, segments, endpoint=False)
+    return np.cos(a), np.sin(a)
 
 
 def lathe_vertices(profile, segments: int = 24, offset=(0.0, 0.0, 0.0),
@@ -68,12 +76,12 @@ def lathe_vertices(profile, segments: int = 24, offset=(0.0, 0.0, 0.0),
     if wrap:
         start = end = False
     rings = p[int(start):len(p) - int(end)]
-    a = np.linspace(0.0, 2 * np.pi, segments, endpoint=False)
+    cos, sin = _ring_trig(segments)
     sx, sy = scale_xy
     v = np.empty((len(rings) * segments + start + end, 3))
     n = len(rings) * segments
-    v[:n, 0] = (rings[:, :1] * np.cos(a) * sx).ravel()
-    v[:n, 1] = (rings[:, :1] * np.sin(a) * sy).ravel()
+    v[:n, 0] = (rings[:, :1] * (cos * sx)).ravel()
+    v[:n, 1] = (rings[:, :1] * (sin * sy)).ravel()
     v[:n, 2] = np.repeat(rings[:, 1], segments)
     k = n
     if start:
@@ -266,7 +274,24 @@ class Shapes(MeshBuilder):
 
 
 class ShapesExtent(Extent):
-    """The box of :class:`Shapes` parts (same signatures), from their vertices only."""
+    """The box of :class:`Shapes` parts (same signatures), from their vertices only; the
+    vertices are reduced once, in :meth:`bounds`, rather than per part."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._pending: list[np.ndarray] = []
+
+    def points(self, v) -> ShapesExtent:
+        self._pending.append(np.asarray(v, float).reshape(-1, 3))
+        return self
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._pending:
+            v = np.concatenate(self._pending)
+            self._pending = []
+            self.lo = np.minimum(self.lo, v.min(axis=0))
+            self.hi = np.maximum(self.hi, v.max(axis=0))
+        return self.lo.copy(), self.hi.copy()
 
     def lathe(self, profile, slot: int = 0, segments: int = 24, offset=(0.0, 0.0, 0.0),
               rotation: np.ndarray | None = None, scale_xy=(1.0, 1.0), wrap: bool = False) -> None:

@@ -139,7 +139,7 @@ def sample_picture_frame(rng: np.random.Generator, style: Style) -> PictureFrame
     w, h = choose(rng, ((0.13, 0.18), (0.18, 0.13), (0.15, 0.2), (0.2, 0.25), (0.25, 0.2)))
     return PictureFrameParams(width=w, height=h, border=choose(rng, (0.015, 0.025)),
                               frame=style.wood if chance(rng, 0.5) else mat.metal(rng),
-                              photo=mat.printed(rng, mat.COVERS))
+                              photo=mat.picture(rng))
 
 
 @dataclasses.dataclass(frozen=True)

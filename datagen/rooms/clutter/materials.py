@@ -77,6 +77,13 @@ def printed(rng: np.random.Generator, tones=BRIGHT) -> Material:
     return Material((0.78, 0.76, 0.70), choose(rng, tones), 0.08, 0.6, kind="paper", pattern="print")
 
 
+def picture(rng: np.random.Generator) -> Material:
+    """A photo or print in a frame: two tones in broad mottled or wavy shapes."""
+    a, b = choose(rng, COVERS + TEXTILES), choose(rng, LEAVES + GLAZES + BRIGHT)
+    return Material(a, b, choose(rng, (0.03, 0.05, 0.08)), 0.5, kind="fabric", pattern=choose(rng, ("noise", "waves")),
+                    params={"duty": 0.5, "angle_deg": 30.0})
+
+
 def cover(rng: np.random.Generator) -> Material:
     """A book cover: cloth, card or (rarely) leather, in a discrete tone."""
     rgb = choose(rng, COVERS)

@@ -54,7 +54,7 @@ class PillowParams(ClutterParams):
 
     def parts(self, s) -> None:
         w, h, t = self.width, self.height, self.thickness
-        rot = rotation_x(1.25) if self.upright else None
+        rot = rotation_x(-1.25) if self.upright else None  # the top end up and back
         s.superellipsoid((0, 0, 0), (w / 2, h / 2, t / 2), 0, 0.55, 0.35, 8, 24, rotation=rot)
 
     def materials(self):
