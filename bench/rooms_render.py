@@ -1,5 +1,7 @@
 """Blender build time, peak memory and RGB cost per view of default-recipe rooms, with their
-clutter and without (the same room layout: the baseline drops the meshes of clutter categories).
+clutter and without (the same room layout: the baseline drops the meshes of clutter categories);
+with ``--flat`` also the cluttered rooms with every textured material replaced by a plain one of
+its colour (what the shaders' detail costs).
 
 For each scene index, each variant renders in a fresh process (so its peak RSS is its own),
 the two variants interleaved scene by scene: the scene's room and cameras from
@@ -23,6 +25,7 @@ import sys
 import time
 
 VARIANTS = ("no-clutter", "clutter")
+FLAT = "flat-shaders"
 
 
 def worker(seed: int, index: int, variant: str, views: int) -> dict:
@@ -32,6 +35,7 @@ def worker(seed: int, index: int, variant: str, views: int) -> dict:
     from datagen.recipe import Recipe
     from datagen.rooms.clutter import CLUTTER
     from datagen.scene import build_scene
+    from datagen.spec import Material
 
     recipe = Recipe(seed=seed)
     spec = build_scene(recipe, index)
@@ -39,6 +43,11 @@ def worker(seed: int, index: int, variant: str, views: int) -> dict:
     spec.cameras = spec.cameras[:views]
     if variant == "no-clutter":
         spec.room.meshes = [m for m in spec.room.meshes if m.category not in CLUTTER]
+    elif variant == FLAT:
+        for m in spec.room.meshes:
+            m.materials = [mat if mat.kind in ("glass", "emission") else
+                           Material(mat.base_color, mat.base_color, 1.0, mat.roughness, kind="plastic",
+                                    metallic=mat.metallic) for mat in m.materials]
     renderer = BlenderRenderer(render_settings(recipe.render))
     t0 = time.perf_counter()
     built = renderer.build(spec)
@@ -58,14 +67,16 @@ def main() -> None:
     parser.add_argument("--first", type=int, default=0)
     parser.add_argument("--seed", type=int, default=3)
     parser.add_argument("--views", type=int, default=2)
+    parser.add_argument("--flat", action="store_true", help="also the flat-shader variant")
     parser.add_argument("--worker", nargs=2, metavar=("INDEX", "VARIANT"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
         print("RESULT " + json.dumps(worker(args.seed, int(args.worker[0]), args.worker[1], args.views)))
         return
-    rows: dict[str, list[dict]] = {v: [] for v in VARIANTS}
+    variants = VARIANTS + ((FLAT,) if args.flat else ())
+    rows: dict[str, list[dict]] = {v: [] for v in variants}
     for index in range(args.first, args.first + args.scenes):
-        for variant in VARIANTS:
+        for variant in variants:
             out = subprocess.run([sys.executable, __file__, "--seed", str(args.seed), "--views", str(args.views),
                                   "--worker", str(index), variant], check=False, capture_output=True, text=True)
             lines = [line for line in out.stdout.splitlines() if line.startswith("RESULT ")]
@@ -73,19 +84,22 @@ def main() -> None:
                 raise SystemExit(f"scene {index} {variant} failed:\n{out.stderr[-3000:]}")
             row = json.loads(lines[-1][len("RESULT "):])
             rows[variant].append(row)
-            print(f"scene {index:3d} {variant:10s} meshes {row['objects']:4d} datablocks {row['datablocks']:4d} "
+            print(f"scene {index:3d} {variant:12s} meshes {row['objects']:4d} datablocks {row['datablocks']:4d} "
                   f"faces {row['faces']:7d} build {row['build_s']:5.2f} s  RGB/view {row['rgb_s']:5.2f} s "
                   f"(CPU {row['rgb_cpu_s']:5.2f} s)  peak RSS {row['peak_rss_mb']:6.0f} MB", flush=True)
     med = {v: {k: statistics.median(r[k] for r in rows[v]) for k in ("build_s", "rgb_s", "rgb_cpu_s", "peak_rss_mb")}
-           for v in VARIANTS}
-    for v in VARIANTS:
+           for v in variants}
+    for v in variants:
         m = med[v]
-        print(f"median {v:10s} build {m['build_s']:5.2f} s  RGB/view {m['rgb_s']:5.2f} s (CPU {m['rgb_cpu_s']:5.2f} s)"
+        print(f"median {v:12s} build {m['build_s']:5.2f} s  RGB/view {m['rgb_s']:5.2f} s (CPU {m['rgb_cpu_s']:5.2f} s)"
               f"  peak RSS {m['peak_rss_mb']:6.0f} MB")
     ratios = [c["rgb_s"] / b["rgb_s"] for b, c in zip(rows["no-clutter"], rows["clutter"])]
     cpu_ratios = [c["rgb_cpu_s"] / b["rgb_cpu_s"] for b, c in zip(rows["no-clutter"], rows["clutter"])]
     print(f"RGB per view, clutter / no clutter: median {statistics.median(ratios):.2f}x wall, "
           f"{statistics.median(cpu_ratios):.2f}x CPU (goal <= 1.5x); load average {os.getloadavg()}")
+    if args.flat:
+        flat = [c["rgb_s"] / f["rgb_s"] for f, c in zip(rows[FLAT], rows["clutter"])]
+        print(f"RGB per view, textured / flat shaders: median {statistics.median(flat):.2f}x wall")
 
 
 if __name__ == "__main__":
