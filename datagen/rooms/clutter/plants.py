@@ -41,6 +41,7 @@ class PlantParams(ClutterParams):
     base above the soil) around the stem(s)."""
 
     category: ClassVar[str] = "potted_plant"
+    LEAF_THICKNESS: ClassVar[float] = 0.0012  # half thickness of a leaf card
     pot_r: float
     pot_h: float
     leaves: tuple[tuple[float, float, float, float, float, float], ...]
@@ -62,8 +63,10 @@ class PlantParams(ClutterParams):
         spines = np.empty((len(leaves), LEAF_STATIONS, 3))
         spines[..., :2] = bases[:, None, :2] + (length[:, None, None] * t[None, :, None]) * horiz[:, None, :]
         spines[..., 2] = bases[:, None, 2] + length[:, None] * t * np.sin(pitch)[:, None] - droop[:, None] * t ** 2
-        scales = np.stack([np.outer(width, leaf_widths(1.0)[:, 0]),
-                           np.broadcast_to(leaf_widths(1.0)[:, 1], (len(leaves), LEAF_STATIONS))], -1)
+        outline = leaf_widths(1.0)
+        scales = np.stack([np.outer(width, outline[:, 0]),
+                           np.broadcast_to(outline[:, 1] * self.LEAF_THICKNESS / outline[0, 1],
+                                           (len(leaves), LEAF_STATIONS))], -1)
         sides = np.stack([-np.sin(yaw), np.cos(yaw), np.zeros(len(yaw))], 1)
         s.sweep_many(spines, rectangle(1.0, 1.0), 1, scales, sides)
         raised = z > 0.02
@@ -99,6 +102,7 @@ def sample_potted_plant(rng: np.random.Generator, style: Style) -> PlantParams:
 @dataclasses.dataclass(frozen=True)
 class SucculentParams(PlantParams):
     category: ClassVar[str] = "succulent"
+    LEAF_THICKNESS: ClassVar[float] = 0.004  # fleshy leaves
 
 
 def sample_succulent(rng: np.random.Generator, style: Style) -> SucculentParams:

@@ -30,7 +30,7 @@ def _yz_path(points) -> np.ndarray:
 def drape_path(front: float, back: float, rail: float) -> np.ndarray:
     """(N, 2) (y, z) centre line of a cloth hanging over a rail of thickness ``rail`` at z = 0:
     down ``front`` metres on the +y side and ``back`` on the -y side."""
-    r = rail / 2 + 0.004
+    r = rail / 2 + 0.006  # centre line: a 1 cm sheet's inside clears the rail by 1 mm
     a = np.linspace(0.0, np.pi, 9)
     top = np.stack([r * np.cos(a), r * np.sin(a)], 1)
     fy = np.linspace(r, r + 0.02, 5)[1:]
@@ -207,7 +207,7 @@ class DrapedClothesParams(ClutterParams):
     def hang_height(self) -> float:
         """Height above the item's z = 0 of the inside of the fold's apex, where the top of the
         chair back (``rail`` thick) goes."""
-        return max(self.front, self.back) + self.rail / 2 - 0.001 + float(self.offset[2])
+        return max(self.front, self.back) + self.rail / 2 + 0.001 + float(self.offset[2])
 
     @property
     def hang_y(self) -> float:
@@ -219,7 +219,11 @@ class DrapedClothesParams(ClutterParams):
         w = self.width
         top = max(self.front, self.back)
         path = drape_path(self.front, self.back, self.rail)
-        s.sweep(np.c_[np.zeros(len(path)), path[:, 0], path[:, 1] + top], rectangle(w / 2, 0.005), 0, side=(1, 0, 0))
+        # Full width over the back, the hems a little narrower (the cloth gathers as it hangs).
+        ends = np.abs(path[:, 1]) / max(self.front, self.back)
+        scale = np.stack([1.0 - 0.1 * ends, np.ones(len(path))], 1)
+        s.sweep(np.c_[np.zeros(len(path)), path[:, 0], path[:, 1] + top], rectangle(w / 2, 0.005), 0, scale=scale,
+                side=(1, 0, 0))
         if self.sleeves:
             y = self.rail / 2 + 0.042  # in front of the draped body
             for sx in (-1, 1):
@@ -234,7 +238,7 @@ class DrapedClothesParams(ClutterParams):
 def sample_clothes_draped(rng: np.random.Generator, style: Style) -> DrapedClothesParams:
     front = choose(rng, (0.25, 0.32, 0.4))
     return DrapedClothesParams(width=choose(rng, (0.38, 0.44)), front=front, back=front * choose(rng, (0.7, 1.0)),
-                               rail=0.04, sleeves=chance(rng, 0.6), fabric=mat.textile(rng, 0.35))
+                               rail=0.04, sleeves=chance(rng, 0.8), fabric=mat.textile(rng, 0.35))
 
 
 @dataclasses.dataclass(frozen=True)
