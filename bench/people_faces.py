@@ -54,8 +54,11 @@ def _person(i: int, seed: int, family: str, plain: bool = False):
         look = dataclasses.replace(look, expression=dataclasses.replace(
             look.expression, name="neutral", weights={}), hands=None, watch=None)
     local = library_person(body, look, family, seeds.rng("pose"))
-    yaw = -np.pi / 2
-    return local.placed(1, (0.0, 0.3), yaw), look
+    person = local.placed(1, (0.0, 0.3), -np.pi / 2)
+    if plain:  # and the plain skin shader: no iris colour, no eye coordinates
+        person.meshes = [dataclasses.replace(m, material=look.skin, eye=None)
+                         if m.role == "body" else m for m in person.meshes]
+    return person, look
 
 
 def tiles(what: str, count: int, seed: int):

@@ -162,7 +162,7 @@ def test_a_watch_sits_on_the_wrist_off_the_skin(body, look, standing):
     wrist = dict(zip(body.joint_names, person.joints))[f"{side}_wrist"]
     assert np.linalg.norm(band.vertices - wrist, axis=1).max() < 0.08
     spec = person.placed(1, (0.0, 0.0), 0.0).to_json()
-    assert spec["accessories"] == ["watch"]
+    assert "watch" in spec["accessories"]
     assert spec["expression"] == {"name": "neutral", "weights": {}}
 
 

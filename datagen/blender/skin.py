@@ -5,8 +5,8 @@ the eyes (iris, pupil, sclera, a wet cornea) painted on Anny's eyeballs from the
 
 The masks ship with the ``anny`` package (``anny/data/mpfb2/textures``, 2048 x 2048 greyscale in
 Anny's UV layout); they are packed once per process into one 1024 x 1024 RGBA image, so the
-shader makes one texture lookup: R lips, G nails, B flush (ears, eyelids, a little of the face),
-A inside of the mouth.
+shader makes one texture lookup: R lips, G nails, B flush (ears, eyelids, a little of the face,
+and where MakeHuman's SSS map marks thin skin), A inside of the mouth.
 """
 
 from __future__ import annotations
@@ -57,7 +57,14 @@ def region_pixels() -> np.ndarray:
         return np.asarray(small, dtype=np.float32)[::-1] / 255.0
 
     nails = np.maximum(mask("fingernails"), mask("toenails"))
-    flush = np.clip(0.6 * mask("ears") + 0.8 * mask("eyelids") + 0.25 * mask("face"), 0.0, 1.0)
+    # MakeHuman's SSS map is ~0.3 on most skin and up to ~0.5 where skin is thin and redder
+    # (nose, lips, ears, eyelids, finger tips): its excess is the flush, with the region masks.
+    with Image.open(folder / "sss.png") as img:
+        thin = np.asarray(img.convert("L").resize((REGION_SIZE, REGION_SIZE),
+                                                  Image.Resampling.BOX), dtype=np.float32)
+    thin = np.clip((thin[::-1] - 80.0) / 40.0, 0.0, 1.0)
+    flush = np.clip(0.5 * mask("ears") + 0.7 * mask("eyelids") + 0.15 * mask("face") + thin,
+                    0.0, 1.0)
     return np.ascontiguousarray(np.stack([mask("lips"), nails, flush, mask("inside-mouth")],
                                          axis=-1))
 
@@ -78,7 +85,10 @@ def skin_material(name: str, spec: Material) -> bpy.types.Material:
     """Skin and eyes of one body (see module doc). ``spec``: the skin's base tone blotched with
     ``noise_color`` by a noise on Anny's UV map (features of ``noise_scale_m``), roughness;
     ``params``: subsurface weight and scale (m), lip strength ``lips`` (0..1), iris colour
-    ``iris_r/g/b``. Red-first scattering radii as in real skin."""
+    ``iris_r/g/b``. Red-first scattering radii as in real skin. Without an iris colour (the
+    baseline look, ``persons.simple_look``) it is the plain skin: blotches and subsurface only."""
+    if "iris_r" not in spec.params:
+        return plain_skin_material(name, spec)
     mat = bpy.data.materials.new(name)
     tree = mat.node_tree
     n, link = bh.node, tree.links.new
@@ -100,9 +110,9 @@ def skin_material(name: str, spec: Material) -> bpy.types.Material:
             link(fac, node.inputs["Factor"])
         return node.outputs["Result"]
 
-    def math(op: str, a, b=None):
+    def math(op: str, a, b=None, c=None):
         node = n(tree, "ShaderNodeMath", operation=op)
-        for k, value in enumerate((a, b)):
+        for k, value in enumerate((a, b, c)):
             if value is None:
                 continue
             if isinstance(value, float):
@@ -172,9 +182,40 @@ def skin_material(name: str, spec: Material) -> bpy.types.Material:
     link(mix(roughness, 0.04, on_eye, "FLOAT"), bsdf.inputs["Roughness"])
     link(math("MULTIPLY", on_eye, 1.0), bsdf.inputs["Coat Weight"])
     bsdf.inputs["Coat Roughness"].default_value = 0.02
-    link(math("MULTIPLY", math("SUBTRACT", 1.0, on_eye), params.get("subsurface", 0.15)),
+    # More scattering where the skin is thin (the flush), none in the eyes.
+    scatter = math("MULTIPLY", math("MULTIPLY_ADD", flush, 0.8, 1.0),
+                   params.get("subsurface", 0.15))
+    link(math("MULTIPLY", math("SUBTRACT", 1.0, on_eye), scatter),
          bsdf.inputs["Subsurface Weight"])
     bsdf.inputs["Subsurface Radius"].default_value = (1.0, 0.35, 0.2)
     bsdf.inputs["Subsurface Scale"].default_value = params.get("subsurface_scale", 0.006)
+    bsdf.inputs["Specular IOR Level"].default_value = 0.45
+    return mat
+
+
+def plain_skin_material(name: str, spec: Material) -> bpy.types.Material:
+    """The baseline skin: the base tone blotched with ``noise_color`` by a noise on Anny's UV
+    map, subsurface weight and scale from ``spec.params``; no regions, eyes painted as skin."""
+    mat = bpy.data.materials.new(name)
+    tree = mat.node_tree
+    bsdf = tree.nodes["Principled BSDF"]
+    bsdf.inputs["Roughness"].default_value = spec.roughness
+    bsdf.inputs["Subsurface Weight"].default_value = spec.params.get("subsurface", 0.15)
+    bsdf.inputs["Subsurface Radius"].default_value = (1.0, 0.35, 0.2)
+    bsdf.inputs["Subsurface Scale"].default_value = spec.params.get("subsurface_scale", 0.006)
+    uv = bh.node(tree, "ShaderNodeUVMap", uv_map="UVMap")
+    noise = bh.node(tree, "ShaderNodeTexNoise")
+    noise.inputs["Scale"].default_value = 1.7 / max(spec.noise_scale_m, 1e-3)
+    noise.inputs["Detail"].default_value = 4.0
+    ramp = bh.node(tree, "ShaderNodeMapRange")
+    ramp.inputs["From Min"].default_value = 0.35
+    ramp.inputs["From Max"].default_value = 0.75
+    mix = bh.node(tree, "ShaderNodeMix", data_type="RGBA")
+    mix.inputs["A"].default_value = (*spec.base_color, 1.0)
+    mix.inputs["B"].default_value = (*spec.noise_color, 1.0)
+    tree.links.new(uv.outputs["UV"], noise.inputs["Vector"])
+    tree.links.new(noise.outputs["Fac"], ramp.inputs["Value"])
+    tree.links.new(ramp.outputs["Result"], mix.inputs["Factor"])
+    tree.links.new(mix.outputs["Result"], bsdf.inputs["Base Color"])
     bsdf.inputs["Specular IOR Level"].default_value = 0.45
     return mat

@@ -5,7 +5,8 @@ they go through the same retargeting as any pose (zero = Anny's rest fingers). A
 degrees in the SMPL joint frames, composed extrinsically x, y, z like
 :mod:`datagen.people.poses`, for the LEFT hand; the right hand mirrors (y and z negated). For
 the index .. pinky joints z < 0 flexes the finger towards the palm and y > 0 spreads it towards
-the pinky side; for the thumb x > 0 swings it across the palm and z < 0 bends it down into it.
+the pinky side; for the thumb x > 0 bends it across and into the palm, and z > 0 (first
+segment) swings it towards the finger tips.
 
 A watch is a band (the angular-max outline of the posed forearm a little above the wrist, 1.5 mm
 off the skin) and a case on the back of the wrist; two ``MeshPart`` s of role "accessory".
@@ -34,29 +35,31 @@ FINGER_LIMITS: dict[str, tuple[tuple[float, float], ...]] = {
     "finger1": ((-5.0, 5.0), (-20.0, 20.0), (-95.0, 15.0)),
     "finger2": ((-5.0, 5.0), (-5.0, 5.0), (-115.0, 5.0)),
     "finger3": ((-5.0, 5.0), (-5.0, 5.0), (-85.0, 5.0)),
-    "thumb1": ((-20.0, 70.0), (-25.0, 30.0), (-50.0, 25.0)),
-    "thumb2": ((-10.0, 50.0), (-10.0, 10.0), (-60.0, 10.0)),
-    "thumb3": ((-10.0, 35.0), (-5.0, 5.0), (-85.0, 10.0)),
+    "thumb1": ((-25.0, 70.0), (-25.0, 30.0), (-30.0, 40.0)),
+    "thumb2": ((-10.0, 55.0), (-10.0, 10.0), (-30.0, 15.0)),
+    "thumb3": ((-10.0, 60.0), (-5.0, 5.0), (-20.0, 15.0)),
 }
 
 # Flexion (MCP, PIP, DIP) per finger index..pinky and spread per finger, then the thumb's three
-# segments as (x, y, z); degrees, left hand.
+# segments as (x, y, z); degrees, left hand, on top of Anny's rest hand (fingers fanned, nearly
+# straight). For the thumb x > 0 bends it across and into the palm, thumb1 z > 0 swings it
+# towards the finger tips.
 _POSES: dict[str, dict] = {
-    "relaxed": {"flex": ((18, 28, 14), (24, 34, 17), (30, 40, 19), (36, 46, 22)),
-                "spread": (-4, 0, 3, 6),
-                "thumb": ((14, 0, -8), (8, 0, -10), (0, 0, -15))},
+    "relaxed": {"flex": ((8, 12, 6), (11, 16, 8), (14, 20, 10), (17, 24, 12)),
+                "spread": (4, 1, -2, -5),
+                "thumb": ((10, 0, 5), (8, 0, 0), (8, 0, 0))},
     "fist": {"flex": ((82, 100, 60), (86, 102, 60), (88, 102, 58), (90, 100, 56)),
-             "spread": (0, 0, 0, 0),
-             "thumb": ((48, 0, -25), (30, 0, -38), (10, 0, -50))},
-    "pointing": {"flex": ((4, 6, 3), (86, 102, 60), (88, 102, 58), (90, 100, 56)),
-                 "spread": (-2, 0, 0, 0),
-                 "thumb": ((45, 0, -20), (25, 0, -30), (5, 0, -40))},
-    "holding": {"flex": ((44, 58, 30), (48, 60, 30), (52, 62, 30), (56, 62, 30)),
-                "spread": (-3, 0, 2, 4),
-                "thumb": ((36, 0, -18), (16, 0, -16), (0, 0, -18))},
-    "open": {"flex": ((-4, 3, 2), (-3, 3, 2), (-2, 3, 2), (-2, 3, 2)),
-             "spread": (-12, -3, 6, 14),
-             "thumb": ((-8, 0, 12), (0, 0, 0), (0, 0, -4))},
+             "spread": (4, 1, -2, -5),
+             "thumb": ((40, 0, 22), (30, 0, -5), (25, 0, 0))},
+    "pointing": {"flex": ((3, 4, 2), (86, 102, 60), (88, 102, 58), (90, 100, 56)),
+                 "spread": (2, 1, -2, -5),
+                 "thumb": ((38, 0, 20), (28, 0, -5), (20, 0, 0))},
+    "holding": {"flex": ((40, 48, 24), (44, 50, 24), (48, 52, 24), (52, 52, 24)),
+                "spread": (3, 0, -2, -4),
+                "thumb": ((30, 0, 18), (15, 0, 0), (10, 0, 0))},
+    "open": {"flex": ((-4, 2, 1), (-3, 2, 1), (-2, 2, 1), (-2, 2, 1)),
+             "spread": (-8, -2, 4, 10),
+             "thumb": ((-12, 0, -10), (0, 0, 0), (0, 0, 0))},
 }
 # Per-joint random variation (sd, degrees) around a pose, then clipped to FINGER_LIMITS.
 JITTER_DEG = 4.0
