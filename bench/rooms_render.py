@@ -7,7 +7,7 @@ For each scene index, each variant renders in a fresh process (so its peak RSS i
 the two variants interleaved scene by scene: the scene's room and cameras from
 ``datagen.scene.build_scene`` (people left out), ``--views`` of its views at the recipe's size,
 the default render preset. Prints per scene and variant: objects, mesh datablocks, Blender build
-seconds, RGB seconds per view (wall and CPU), peak RSS; then the medians and the ratio of the
+seconds (wall and CPU), RGB seconds per view (wall and CPU), peak RSS; then the medians and the ratio of the
 cluttered rooms' RGB per view to the baseline's.
 
     .venv/bin/python bench/rooms_render.py --scenes 6 --views 2
@@ -49,14 +49,14 @@ def worker(seed: int, index: int, variant: str, views: int) -> dict:
                            Material(mat.base_color, mat.base_color, 1.0, mat.roughness, kind="plastic",
                                     metallic=mat.metallic) for mat in m.materials]
     renderer = BlenderRenderer(render_settings(recipe.render))
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     built = renderer.build(spec)
-    build_s = time.perf_counter() - t0
+    build_s, build_cpu_s = time.perf_counter() - t0, time.process_time() - c0
     meshes = len(bpy.data.meshes)
     renderer.render_built(built, spec)
     t = renderer.timings
     return {"index": index, "variant": variant, "objects": len(spec.room.meshes), "datablocks": meshes,
-            "faces": int(sum(len(m.faces) for m in spec.room.meshes)), "build_s": build_s,
+            "faces": int(sum(len(m.faces) for m in spec.room.meshes)), "build_s": build_s, "build_cpu_s": build_cpu_s,
             "rgb_s": t.rgb_s / len(spec.cameras), "rgb_cpu_s": t.rgb_cpu_s / len(spec.cameras),
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
 
@@ -85,13 +85,13 @@ def main() -> None:
             row = json.loads(lines[-1][len("RESULT "):])
             rows[variant].append(row)
             print(f"scene {index:3d} {variant:12s} meshes {row['objects']:4d} datablocks {row['datablocks']:4d} "
-                  f"faces {row['faces']:7d} build {row['build_s']:5.2f} s  RGB/view {row['rgb_s']:5.2f} s "
+                  f"faces {row['faces']:7d} build {row['build_s']:5.2f} s (CPU {row['build_cpu_s']:4.2f} s)  RGB/view {row['rgb_s']:5.2f} s "
                   f"(CPU {row['rgb_cpu_s']:5.2f} s)  peak RSS {row['peak_rss_mb']:6.0f} MB", flush=True)
-    med = {v: {k: statistics.median(r[k] for r in rows[v]) for k in ("build_s", "rgb_s", "rgb_cpu_s", "peak_rss_mb")}
+    med = {v: {k: statistics.median(r[k] for r in rows[v]) for k in ("build_s", "build_cpu_s", "rgb_s", "rgb_cpu_s", "peak_rss_mb")}
            for v in variants}
     for v in variants:
         m = med[v]
-        print(f"median {v:12s} build {m['build_s']:5.2f} s  RGB/view {m['rgb_s']:5.2f} s (CPU {m['rgb_cpu_s']:5.2f} s)"
+        print(f"median {v:12s} build {m['build_s']:5.2f} s (CPU {m['build_cpu_s']:4.2f} s)  RGB/view {m['rgb_s']:5.2f} s (CPU {m['rgb_cpu_s']:5.2f} s)"
               f"  peak RSS {m['peak_rss_mb']:6.0f} MB")
     ratios = [c["rgb_s"] / b["rgb_s"] for b, c in zip(rows["no-clutter"], rows["clutter"])]
     cpu_ratios = [c["rgb_cpu_s"] / b["rgb_cpu_s"] for b, c in zip(rows["no-clutter"], rows["clutter"])]

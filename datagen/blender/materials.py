@@ -75,31 +75,49 @@ def _object_coords(tree):
     return _n(tree, "ShaderNodeTexCoord").outputs["Object"]
 
 
+PLANAR_GROUP = "hg_planar_coords"
+
+
 def _planar_coords(tree):
-    """(u, v, 0): (x, y) on faces whose normal is mostly vertical, (x + y, z) elsewhere."""
-    xyz = _n(tree, "ShaderNodeSeparateXYZ")
-    _link(tree, _object_coords(tree), xyz.inputs[0])
-    xy_sum = _n(tree, "ShaderNodeMath", operation="ADD")
-    _link(tree, xyz.outputs["X"], xy_sum.inputs[0])
-    _link(tree, xyz.outputs["Y"], xy_sum.inputs[1])
-    wall = _n(tree, "ShaderNodeCombineXYZ")
-    _link(tree, xy_sum.outputs[0], wall.inputs["X"])
-    _link(tree, xyz.outputs["Z"], wall.inputs["Y"])
-    flat = _n(tree, "ShaderNodeCombineXYZ")
-    _link(tree, xyz.outputs["X"], flat.inputs["X"])
-    _link(tree, xyz.outputs["Y"], flat.inputs["Y"])
-    normal = _n(tree, "ShaderNodeSeparateXYZ")
-    _link(tree, _n(tree, "ShaderNodeNewGeometry").outputs["Normal"], normal.inputs[0])
-    absz = _n(tree, "ShaderNodeMath", operation="ABSOLUTE")
-    _link(tree, normal.outputs["Z"], absz.inputs[0])
-    horizontal = _n(tree, "ShaderNodeMath", operation="GREATER_THAN")
-    _link(tree, absz.outputs[0], horizontal.inputs[0])
+    """(u, v, 0): (x, y) on faces whose normal is mostly vertical, (x + y, z) elsewhere. One
+    node group per file that every material links: ten nodes built once, not per material
+    (building nodes is most of a room's Blender build time)."""
+    group = bpy.data.node_groups.get(PLANAR_GROUP)
+    if group is None:
+        group = _planar_group()
+    node = _n(tree, "ShaderNodeGroup")
+    node.node_tree = group
+    return node.outputs["Vector"]
+
+
+def _planar_group() -> bpy.types.NodeTree:
+    group = bpy.data.node_groups.new(PLANAR_GROUP, "ShaderNodeTree")
+    group.interface.new_socket(name="Vector", in_out="OUTPUT", socket_type="NodeSocketVector")
+    xyz = _n(group, "ShaderNodeSeparateXYZ")
+    _link(group, _object_coords(group), xyz.inputs[0])
+    xy_sum = _n(group, "ShaderNodeMath", operation="ADD")
+    _link(group, xyz.outputs["X"], xy_sum.inputs[0])
+    _link(group, xyz.outputs["Y"], xy_sum.inputs[1])
+    wall = _n(group, "ShaderNodeCombineXYZ")
+    _link(group, xy_sum.outputs[0], wall.inputs["X"])
+    _link(group, xyz.outputs["Z"], wall.inputs["Y"])
+    flat = _n(group, "ShaderNodeCombineXYZ")
+    _link(group, xyz.outputs["X"], flat.inputs["X"])
+    _link(group, xyz.outputs["Y"], flat.inputs["Y"])
+    normal = _n(group, "ShaderNodeSeparateXYZ")
+    _link(group, _n(group, "ShaderNodeNewGeometry").outputs["Normal"], normal.inputs[0])
+    absz = _n(group, "ShaderNodeMath", operation="ABSOLUTE")
+    _link(group, normal.outputs["Z"], absz.inputs[0])
+    horizontal = _n(group, "ShaderNodeMath", operation="GREATER_THAN")
+    _link(group, absz.outputs[0], horizontal.inputs[0])
     horizontal.inputs[1].default_value = 0.7
-    mix = _n(tree, "ShaderNodeMix", data_type="VECTOR")
-    _link(tree, horizontal.outputs[0], mix.inputs["Factor"])
-    _link(tree, wall.outputs[0], mix.inputs[4])
-    _link(tree, flat.outputs[0], mix.inputs[5])
-    return mix.outputs[1]
+    mix = _n(group, "ShaderNodeMix", data_type="VECTOR")
+    _link(group, horizontal.outputs[0], mix.inputs["Factor"])
+    _link(group, wall.outputs[0], mix.inputs[4])
+    _link(group, flat.outputs[0], mix.inputs[5])
+    out = _n(group, "NodeGroupOutput")
+    _link(group, mix.outputs[1], out.inputs["Vector"])
+    return group
 
 
 def _rotated(tree, coords, angle_deg: float):
