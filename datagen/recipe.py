@@ -159,7 +159,8 @@ class PersonsRecipe:
     hair: dict[str, float] = dataclasses.field(default_factory=dict)
     # Pose families of the people who do not sit (built-in pose library).
     pose_families: dict[str, float] = dataclasses.field(default_factory=_default_pose_families)
-    sitting_prob: float = 0.3  # chance a person sits, when the room has a free seat
+    sitting_prob: float = 0.45  # chance a person sits, when the room has a free seat
+    lying_prob: float = 0.08  # chance a person lies on a bed or long sofa, when there is one
     # Sources of standing poses: library families, the parametric prior, AMASS clips.
     motion: MotionRecipe = dataclasses.field(default_factory=MotionRecipe)
     # The baseline look (bench/people.py compares against it): tight shell garments, skirts that
@@ -188,6 +189,8 @@ class PersonsRecipe:
             raise RecipeError(f"{path}.pose_families/age_mix: need at least one entry")
         if not 0.0 <= self.sitting_prob <= 1.0:
             raise RecipeError(f"{path}.sitting_prob: must be in [0, 1], got {self.sitting_prob}")
+        if not 0.0 <= self.lying_prob <= 1.0:
+            raise RecipeError(f"{path}.lying_prob: must be in [0, 1], got {self.lying_prob}")
 
 
 CAMERA_RIGS = ("arc", "ring", "free", "video")

@@ -196,6 +196,8 @@ def place_persons(recipe, room: RoomSpec, seeds: Seeds, body: BodyModel,
     obstacles = furniture_obstacles(room)
     places = _seat_places(room)
     seeds.rng("seats").shuffle(places)
+    beds = lying_places(room)
+    seeds.rng("beds").shuffle(beds)
     free_cells = np.argwhere(room.free_floor.free)  # (K, 2) as (j, i)
     centre = np.asarray(room.outline, float).mean(axis=0)
     placed: list[_Placed] = []
@@ -206,7 +208,10 @@ def place_persons(recipe, room: RoomSpec, seeds: Seeds, body: BodyModel,
         where = person_seeds.rng("placement")
         poses = person_seeds.child("pose")
         person = None
-        if places and where.random() < cfg.sitting_prob:
+        draw = where.random()
+        if beds and draw < cfg.lying_prob:
+            person = _try_lie(poses, body, look, room, obstacles, placed, beds, pid, clearance)
+        elif places and draw < cfg.lying_prob + cfg.sitting_prob:
             person = _try_sit(poses, body, look, room, obstacles, placed, places, pid, clearance)
         if person is None:
             person = _try_stand(where, poses, body, look, room, obstacles, placed, free_cells,
@@ -218,6 +223,119 @@ def place_persons(recipe, room: RoomSpec, seeds: Seeds, body: BodyModel,
             break  # the room is full: fewer people than drawn
         placed.append(person)
     return [p.spec for p in placed]
+
+
+@dataclasses.dataclass(frozen=True)
+class LyingPlace:
+    """Where a person may lie: a bed's mattress or a long sofa's seat. ``centre`` (3,) on the
+    surface, ``head`` (2,) unit vector from the centre towards the head end, ``length`` of the
+    surface along it, ``front`` (2,) the way its sitters face (away from a sofa's back)."""
+
+    object: str
+    category: str
+    centre: np.ndarray
+    head: np.ndarray
+    length: float
+    front: np.ndarray
+    seat: dict
+
+
+LIE_MIN_SOFA_M = 1.6  # sofas shorter than this are not lain on
+
+
+def lying_places(room: RoomSpec) -> list[LyingPlace]:
+    """One place per bed (from its two edge seats: the mattress centre between them, the long
+    axis across their facing, the head end where the bed is tallest: headboard and pillows) and
+    per sofa seat at least :data:`LIE_MIN_SOFA_M` wide (head at either arm)."""
+    meshes = {m.name: m for m in room.meshes}
+    by_object: dict[str, list] = {}
+    for seat in room.seats:
+        by_object.setdefault(seat.object, []).append(seat)
+    out = []
+    for name, seats in sorted(by_object.items()):
+        first = seats[0]
+        across = np.array([np.cos(first.yaw), np.sin(first.yaw)])
+        axis = np.array([-across[1], across[0]])
+        if first.category == "bed" and len(seats) >= 2 and name in meshes:
+            centre = np.mean([s.position for s in seats], axis=0)
+            v = np.asarray(meshes[name].vertices, float)
+            t = (v[:, :2] - centre[:2]) @ axis
+            hi_end = v[t > 0.3][:, 2].max(initial=0.0)
+            lo_end = v[t < -0.3][:, 2].max(initial=0.0)
+            head = axis if hi_end >= lo_end else -axis
+            length = float(np.ptp(t))
+            # The centre between the edge seats lies towards the foot: the mattress centre is
+            # the middle of the bed's extent along its axis.
+            centre = centre.copy()
+            centre[:2] += axis * float((t.max() + t.min()) / 2)
+        elif first.category == "sofa" and first.width >= LIE_MIN_SOFA_M:
+            centre, head, length = np.asarray(first.position, float), axis, float(first.width)
+        else:
+            continue
+        out.append(LyingPlace(name, first.category, centre, head, length, across,
+                              first.to_json()))
+    return out
+
+
+def _try_lie(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
+             obstacles: list[_Obstacle], placed: list[_Placed], beds: list[LyingPlace],
+             pid: int, clearance: float) -> _Placed | None:
+    """On the back along a bed or long sofa (taking the place from ``beds``), the head towards
+    its head end, the neck flexed so the head rests higher (on pillows or an arm); lowered
+    until the body rests on the surface (the lowest height with no collision, found to 4 mm)."""
+    for tries in range(min(len(beds), 2)):
+        place = beds.pop()
+        rng = poses.rng("lie", tries)
+        # Arms along the body and legs together: a sofa seat is ~0.6 m deep.
+        offsets = {"neck": (float(rng.uniform(10, 30)), 0.0, 0.0),
+                   "head": (float(rng.uniform(5, 20)), 0.0, 0.0),
+                   "left_shoulder": (0.0, 0.0, -10.0), "right_shoulder": (0.0, 0.0, 10.0),
+                   "left_hip": (0.0, 0.0, -6.0), "right_hip": (0.0, 0.0, 6.0)}
+        local = library_person(body, look, "lying", rng, offsets)
+        pts = local.all_vertices()
+        head_local = local.joints[0, :2] - local.pelvis[:2]  # nose
+        theta = np.arctan2(place.head[1], place.head[0]) - np.arctan2(head_local[1], head_local[0])
+        rot = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+        along = (pts[:, :2] - local.pelvis[:2]) @ rot.T @ place.head
+        if np.ptp(along) > place.length + 0.25:
+            continue  # a person much longer than the bed or sofa
+        # Centre the body's extent on the surface, shifted a little towards the head end.
+        shift = -(along.max() + along.min()) / 2 + min(0.05, (place.length - np.ptp(along)) / 2)
+        across = np.array([place.head[1], -place.head[0]])
+        across *= np.sign(np.dot(across, place.front)) or 1.0
+        yaw = theta - np.pi / 2
+        seat = {**place.seat, "lying": True}
+        for forward in (0.0, 0.06, 0.12):  # away from a sofa's back
+            xy = place.centre[:2] + place.head * shift + across * forward
+            z = float(place.centre[2])
+            cand = _lowest_free(local, pid, xy, float(yaw), seat, (z - 0.03, z + 0.2), room,
+                                obstacles, placed, clearance)
+            if cand is not None:
+                cand.spec.activity = "lying"
+                cand.spec.contacts = [{"with": place.object, "part": "back"}]
+                return cand
+    return None
+
+
+def _lowest_free(local: LocalPerson, pid: int, xy: np.ndarray, yaw: float, seat: dict | None,
+                 z_range: tuple[float, float], room: RoomSpec, obstacles: list[_Obstacle],
+                 placed: list[_Placed], clearance: float) -> _Placed | None:
+    """``local`` at ``xy``, ``yaw`` and the lowest height in ``z_range`` (to 4 mm) at which it
+    collides with nothing: resting on what is below it. None when even the top is taken."""
+
+    def at(z: float) -> _Placed:
+        return _as_placed(local.placed(pid, (float(xy[0]), float(xy[1])), yaw, z=z, seat=seat))
+
+    lo, hi = z_range
+    if collision(at(hi).points, room, obstacles, placed, clearance) is not None:
+        return None
+    while hi - lo > 0.004:
+        mid = (lo + hi) / 2
+        if collision(at(mid).points, room, obstacles, placed, clearance) is None:
+            hi = mid
+        else:
+            lo = mid
+    return at(hi)
 
 
 def _as_placed(spec: PersonSpec) -> _Placed:

@@ -1,0 +1,89 @@
+"""People doing things with furniture: lying on beds and sofas, resting on the surface (a touch,
+not a float) and never inside it (mesh-level)."""
+
+from __future__ import annotations
+
+import numpy as np
+import trimesh
+
+from datagen.humans import body_model
+from datagen.people.placement import lying_places, place_persons
+from datagen.recipe import recipe_from_dict
+from datagen.scene import box_room
+from datagen.seeds import Seeds
+from datagen.spec import FloorGrid, Material, Seat, StaticMesh
+
+MAT = Material((0.5, 0.5, 0.5), (0.4, 0.4, 0.4), 0.1, 0.5)
+TOLERANCE = 0.011  # the placement's furniture tolerance (1 cm) plus float slack
+
+
+def _box(name, category, lo, hi):
+    box = trimesh.creation.box(bounds=np.array([lo, hi], dtype=float))
+    return StaticMesh(name, category, box.vertices.astype(np.float32), box.faces.astype(np.int32),
+                      [MAT])
+
+
+def _bedroom():
+    """A 5 x 4 m room with a double bed (frame + mattress + headboard at +y) and its two edge
+    seats, and free floor around it."""
+    room = box_room((5.0, 4.0, 2.6), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
+    bed = _box("bed", "bed", (-0.8, -0.4, 0.0), (0.8, 1.7, 0.55))
+    headboard = _box("bed_head", "bed", (-0.8, 1.7, 0.0), (0.8, 1.8, 1.1))
+    room.meshes += [bed, headboard]
+    # One mesh per bed in the rooms engine: merge so the seat names one object.
+    merged = trimesh.util.concatenate([trimesh.Trimesh(m.vertices, m.faces) for m in (bed, headboard)])
+    room.meshes[-2:] = [StaticMesh("bed", "bed", merged.vertices.astype(np.float32),
+                                   merged.faces.astype(np.int32), [MAT])]
+    grid = room.free_floor
+    ys, xs = np.mgrid[0:grid.free.shape[0], 0:grid.free.shape[1]]
+    centres = np.stack([xs, ys], -1) * grid.cell + np.asarray(grid.origin) + grid.cell / 2
+    inside = np.all((centres >= np.array([-0.9, -0.5])) & (centres <= np.array([0.9, 1.9])), axis=-1)
+    room.free_floor = FloorGrid(grid.origin, grid.cell, grid.free & ~inside)
+    room.seats = [Seat("bed", "bed", (sx * 0.575, 0.2, 0.55), 0.0 if sx > 0 else np.pi,
+                       0.8, 0.45) for sx in (1, -1)]
+    return room
+
+
+def _deepest_inside(points: np.ndarray, mesh: StaticMesh) -> float:
+    tm = trimesh.Trimesh(np.asarray(mesh.vertices, float), mesh.faces, process=False)
+    lo, hi = mesh.bounds()
+    near = points[np.all((points > lo) & (points < hi), axis=1)]
+    if len(near) == 0:
+        return 0.0
+    inside = tm.contains(near)
+    return float(trimesh.proximity.closest_point(tm, near[inside])[1].max()) if inside.any() else 0.0
+
+
+def test_bed_lying_place_finds_the_head_end_and_the_mattress_centre():
+    (place,) = lying_places(_bedroom())
+    assert place.category == "bed"
+    np.testing.assert_allclose(place.head, [0.0, 1.0], atol=1e-9)  # the headboard is at +y
+    assert abs(place.centre[1] - 0.7) < 0.06 and abs(place.centre[0]) < 1e-6
+    assert abs(place.length - 2.2) < 1e-3
+
+
+def test_people_lie_on_the_bed_resting_on_it():
+    room = _bedroom()
+    recipe = recipe_from_dict({"persons": {"lying_prob": 1.0, "sitting_prob": 0.0}})
+    (person,) = place_persons(recipe, room, Seeds(5).child("persons"), body_model(), count=1)
+    assert person.activity == "lying"
+    assert person.contacts == [{"with": "bed", "part": "back"}]
+    assert person.seat["object"] == "bed" and person.seat["lying"]
+    body = person.meshes[0].vertices.astype(float)
+    everything = np.concatenate([m.vertices for m in person.meshes]).astype(float)
+    # On the mattress (top at 0.55), within its outline, resting: the lowest point within 1 cm
+    # of the top, nothing inside the bed beyond the tolerance.
+    assert abs(everything[:, 2].min() - 0.55) <= TOLERANCE
+    assert np.all(np.abs(body[:, 0]) < 0.8 + 0.05)
+    assert _deepest_inside(everything, room.meshes[-1]) <= TOLERANCE
+    # Lying: the body's long axis is horizontal, along the bed, the head towards the headboard.
+    extent = np.ptp(body, axis=0)
+    assert extent[1] > 2.5 * extent[2]
+    assert person.joints3d[0, 1] > person.joints3d[15:17, 1].mean()  # nose beyond the ankles
+
+
+def test_no_lying_place_means_nobody_lies():
+    room = box_room((5.0, 4.0, 2.6), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
+    recipe = recipe_from_dict({"persons": {"lying_prob": 1.0, "sitting_prob": 0.0}})
+    persons = place_persons(recipe, room, Seeds(6).child("persons"), body_model(), count=2)
+    assert all(p.activity != "lying" or not p.seat for p in persons)
