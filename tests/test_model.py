@@ -98,7 +98,7 @@ def test_dinov2_vitb14_reg4_loads_strictly_into_the_base_encoder():
     assert set(dinov2_to_ours(wrapped)) == set(sd)
 
 
-def test_encoder_loader_resamples_pos_embed_and_reports():
+def test_encoder_loader_keeps_the_files_pos_embed_grid_and_reports():
     sd = dinov2_vitb14_reg4_state_dict()
     sd = {k: v for k, v in sd.items() if not k.startswith("blocks.") or int(k.split(".")[1]) < 1}
     model = build_model(ModelConfig(enc_depth=1, enc_pos_grid=16, dec_dim=96, dec_depth=1, dec_heads=4,
@@ -106,8 +106,11 @@ def test_encoder_loader_resamples_pos_embed_and_reports():
                                     inst_heads=2, inst_mask_dim=8))
     report = load_encoder_weights(model, {"teacher." + k: v for k, v in sd.items()})
     assert not report.skipped and not report.missing
-    assert model.encoder.pos_embed.shape == (1, 1 + 16 * 16, 768)
-    assert torch.allclose(model.encoder.pos_embed[0, 0], sd["pos_embed"][0, 0])
+    # the file's 37 x 37 grid, unresampled; the rule of a register model; both in the config
+    assert torch.equal(model.encoder.pos_embed, sd["pos_embed"])
+    assert (report.pos_grid, report.pos_interp) == (37, "dinov2_reg")
+    assert (model.config.enc_pos_grid, model.config.enc_pos_interp) == (37, "dinov2_reg")
+    assert "pos_embed grid 37x37" in report.summary()
 
 
 def mast3r_state_dict() -> dict[str, torch.Tensor]:

@@ -122,22 +122,55 @@ def test_dune_file_with_args_loads_the_encoder(tmp_path):
     assert len(report.skipped) == 2
 
 
-def test_dune_mast3r_file_loads_the_decoder_under_its_prefix(tmp_path):
-    model = build_model("tiny")
+def dune_mast3r_file(tmp_path, model) -> tuple[pathlib.Path, dict[str, torch.Tensor]]:
+    """DUNE+MASt3R's published layout: the decoder under ``mast3r.``, its pre-decoder ``norm.*``."""
     sd = {"mast3r." + k: v for k, v in decoder_state(model).items()}
-    sd.update({"norm.weight": torch.ones(128), "norm.bias": torch.zeros(128)})
+    g = torch.Generator().manual_seed(3)
+    sd.update({"norm.weight": 1 + torch.randn(128, generator=g), "norm.bias": torch.randn(128, generator=g)})
     path = tmp_path / "dunemast3r_cvpr25_vitbase.pth"
     torch.save({"model": sd, "dune_backbone_name": "dune_vitbase_14_448_paper_encoder",
                 "mast3r_model_str": METRIC_TEXT}, path)
+    return path, sd
+
+
+def test_dune_mast3r_file_loads_the_decoder_and_its_pre_decoder_norm(tmp_path):
+    model = build_model("tiny")
+    path, sd = dune_mast3r_file(tmp_path, model)
     report = load_decoder_file(model, path)
     assert not report.missing and not report.skipped_modules and report.desc_conf_mode == "exp"
+    assert report.enc_norm == "pre_decoder" and model.config.enc_norm == "pre_decoder"
     assert torch.equal(model.dec_norm.weight, sd["mast3r.dec_norm.weight"])
-    reasons = dict(report.skipped)
-    assert "LayerNorm between the DUNE encoder and the decoder" in reasons["norm.weight"]
-    assert "no counterpart" in reasons["enc_norm.weight"]
+    assert torch.equal(model.pre_decoder_norm.weight, sd["norm.weight"])
+    assert {"pre_decoder_norm.weight", "pre_decoder_norm.bias"} <= set(report.loaded)
+    assert model.pre_decoder_norm.eps == 1e-5  # torch's default, as DUNE+MASt3R's
+    assert "no counterpart" in dict(report.skipped)["enc_norm.weight"]
+    # the ViT's own final norm stays in the state dict, unused and never trained
+    img = torch.rand(1, 3, 28, 42) * 2 - 1
+    with torch.no_grad():
+        raw = model.encode(img)[0]
+        model.encoder.final_norm = True
+        normed = model.encode(img)[0]
+        model.encoder.final_norm = False
+    assert not torch.allclose(raw, normed)
+    model.set_encoder_frozen(False)
+    assert not any(p.requires_grad for p in model.encoder.norm.parameters())
+    assert all(p.requires_grad for p in model.encoder.blocks.parameters())
+    # a checkpoint's config rebuilds the layout
+    again = build_model(model.config.to_dict())
+    again.load_state_dict(model.state_dict())
+    with torch.no_grad():
+        assert torch.equal(model(img, img)[0]["desc"], again(img, img)[0]["desc"])
     # the file has no DUNE encoder (theirs comes from torch.hub by name): one clear error
     with pytest.raises(WeightsError, match=r"dunemast3r_cvpr25_vitbase\.pth.*unknown prefix 'mast3r\.'"):
         load_encoder_file(model, path)
+
+
+def test_a_configured_final_enc_norm_skips_the_pre_decoder_norm(tmp_path):
+    model = build_model("tiny", enc_norm="final")
+    path, _ = dune_mast3r_file(tmp_path, model)
+    report = load_decoder_file(model, path)
+    assert model.pre_decoder_norm is None and report.enc_norm == "final"
+    assert "enc_norm is 'final' (configured)" in dict(report.skipped)["norm.weight"]
 
 
 @pytest.mark.parametrize("prefix", ["", "module.", "model.", "_orig_mod.", "mast3r.", "module.mast3r."])

@@ -1,7 +1,9 @@
 """HAMSt3R-style two-view network: DINOv2/DUNE ViT/14 encoder, MASt3R decoders, human heads.
 
 Both images go through one shared (siamese) :class:`~training.model.encoder.DinoViT` (frozen by
-default, as the paper freezes DUNE); ``decoder_embed`` maps its tokens to the decoder width; two
+default, as the paper freezes DUNE); under ``enc_norm: pre_decoder`` (DUNE+MASt3R's layout) its
+un-normalised tokens go through a trainable ``pre_decoder_norm`` instead of the ViT's own final
+``norm``; ``decoder_embed`` maps its tokens to the decoder width; two
 CroCo decoders ``dec_blocks`` (view 1) and ``dec_blocks2`` (view 2) run in lockstep, each block
 cross-attending to the other view's previous-layer tokens (RoPE2D positions); ``dec_norm``
 normalises the last layer. Heads per view (``downstream_head1/2``: pointmap, confidence,
@@ -35,7 +37,7 @@ import torch
 from torch import nn
 
 from training.model.decoder import DecoderBlock, RoPE2D, token_positions
-from training.model.encoder import DinoViT
+from training.model.encoder import DinoViT, check_pos_interp
 from training.model.heads import (
     DensePoseHead,
     InstanceHead,
@@ -54,8 +56,15 @@ class ModelConfig:
     enc_depth: int = 12
     enc_heads: int = 12
     enc_registers: int = 4
-    enc_pos_grid: int = 37  # DINOv2 pretraining grid: 518 px / 14
+    enc_pos_grid: int = 37  # DINOv2 pretraining grid: 518 px / 14; an encoder file sets its own
     enc_layerscale: float = 1e-5
+    # position-embedding resampling rule (encoder.POS_INTERP); "auto": the encoder weights file's
+    # (recorded here once loaded), "plain" when none says
+    enc_pos_interp: Literal["auto", "plain", "dinov2_reg", "dinov2", "dune"] = "auto"
+    # which LayerNorm ends the encoder: "final" the ViT's own ``norm`` (DINOv2, DUNE), "pre_decoder"
+    # a trainable ``pre_decoder_norm`` after the ViT's un-normalised blocks (DUNE+MASt3R's
+    # ``norm``); "auto": "pre_decoder" once a DUNE+MASt3R decoder file is loaded, else "final"
+    enc_norm: Literal["auto", "final", "pre_decoder"] = "auto"
     dec_dim: int = 768
     dec_depth: int = 12
     dec_heads: int = 12
@@ -115,9 +124,13 @@ class HAMSt3R(nn.Module):
     def __init__(self, config: ModelConfig) -> None:
         super().__init__()
         c = self.config = config
+        pos_interp = "plain" if c.enc_pos_interp == "auto" else check_pos_interp(c.enc_pos_interp)
+        if c.enc_norm not in ("auto", "final", "pre_decoder"):
+            raise ValueError(f"unknown enc_norm {c.enc_norm!r}; choose one of auto, final, pre_decoder")
         self.encoder = DinoViT(patch=c.patch_size, dim=c.enc_dim, depth=c.enc_depth, heads=c.enc_heads,
                                registers=c.enc_registers, pos_grid=c.enc_pos_grid, mlp_ratio=c.mlp_ratio,
-                               layerscale=c.enc_layerscale)
+                               layerscale=c.enc_layerscale, pos_interp=pos_interp)
+        self.pre_decoder_norm: nn.LayerNorm | None = None
         rope = RoPE2D(c.rope_base)
         self.decoder_embed = nn.Linear(c.enc_dim, c.dec_dim)
         self.dec_blocks = nn.ModuleList(DecoderBlock(c.dec_dim, c.dec_heads, c.mlp_ratio, rope) for _ in range(c.dec_depth))
@@ -137,7 +150,36 @@ class HAMSt3R(nn.Module):
             if name != "encoder":
                 module.apply(init_weights)
         self.encoder.patch_embed.apply(init_weights)
+        if c.enc_norm == "pre_decoder":
+            self._add_pre_decoder_norm()
         self.set_encoder_frozen(c.freeze_encoder)
+
+    def _add_pre_decoder_norm(self) -> None:
+        # DUNE+MASt3R's ``norm``: torch's default LayerNorm (eps 1e-5), trained with the decoder
+        self.pre_decoder_norm = nn.LayerNorm(self.config.enc_dim)
+        self.encoder.final_norm = False
+
+    def set_encoder_norm(self, mode: str) -> None:
+        """End the encoder with ``mode`` (``final`` / ``pre_decoder``, :class:`ModelConfig`
+        ``enc_norm``) and record it in ``config``. ``pre_decoder`` adds a fresh trainable
+        ``pre_decoder_norm`` (call before the optimiser is built) and leaves the ViT's ``norm``
+        in the state dict, unused and frozen, as the reference's DUNE backbone keeps it."""
+        if mode not in ("final", "pre_decoder"):
+            raise ValueError(f"unknown encoder norm {mode!r}; choose final or pre_decoder")
+        if mode == "pre_decoder" and self.pre_decoder_norm is None:
+            self._add_pre_decoder_norm()
+        elif mode == "final" and self.pre_decoder_norm is not None:
+            self.pre_decoder_norm, self.encoder.final_norm = None, True
+        self.config = dataclasses.replace(self.config, enc_norm=mode)
+        self.set_encoder_frozen(self.encoder_frozen)
+
+    def set_encoder_positions(self, grid: int, rule: str) -> None:
+        """Give the encoder a ``grid x grid`` ``pos_embed`` (a weights file's own grid, loaded
+        unresampled) resampled at run time by ``rule`` (:data:`~training.model.encoder.POS_INTERP`);
+        both recorded in ``config``. Call before the optimiser is built."""
+        self.encoder.pos_interp = check_pos_interp(rule)
+        self.encoder.set_pos_grid(grid)
+        self.config = dataclasses.replace(self.config, enc_pos_grid=grid, enc_pos_interp=rule)
 
     def set_desc_conf_mode(self, mode: str) -> None:
         """Use descriptor-confidence activation ``mode`` (``exp`` / ``1+exp``) in both heads and
@@ -150,6 +192,8 @@ class HAMSt3R(nn.Module):
         """Freeze (no gradients, eval mode) or unfreeze the encoder."""
         self.encoder_frozen = bool(frozen)
         self.encoder.requires_grad_(not frozen)
+        if not self.encoder.final_norm:  # unused (pre_decoder_norm replaces it): never trained
+            self.encoder.norm.requires_grad_(False)
         if frozen:
             self.encoder.eval()
 
@@ -160,7 +204,8 @@ class HAMSt3R(nn.Module):
         return self
 
     def encode(self, img: torch.Tensor) -> tuple[torch.Tensor, tuple[int, int]]:
-        """B x 3 x H x W -> encoder patch tokens B x N x De and the grid (gh, gw)."""
+        """B x 3 x H x W -> encoder patch tokens B x N x De and the grid (gh, gw); under
+        ``enc_norm: pre_decoder`` not yet normalised (:meth:`forward` applies ``pre_decoder_norm``)."""
         if self.encoder_frozen:
             with torch.no_grad():
                 return self.encoder(img)
@@ -184,6 +229,8 @@ class HAMSt3R(nn.Module):
             raise ValueError(f"both views must have one shape, got {tuple(img1.shape)} and {tuple(img2.shape)}")
         b = img1.shape[0]
         feats, grid = self.encode(torch.cat([img1, img2], dim=0))  # siamese: one pass for both
+        if self.pre_decoder_norm is not None:
+            feats = self.pre_decoder_norm(feats)
         e1, e2 = feats[:b], feats[b:]
         d1, d2 = self.decode(e1, e2, grid)
         pred1 = {**self.downstream_head1(e1, d1, grid), **self.densepose_head1(d1, grid)}

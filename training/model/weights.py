@@ -22,6 +22,8 @@ ours                                      published
                                           ``cross_attn.proj{q,k,v}``, ``cross_attn.proj``, ``norm2``,
                                           ``norm3``, ``norm_y``, ``mlp.fc1``, ``mlp.fc2``)
 ``dec_norm.*``                            MASt3R ``dec_norm.*``
+``pre_decoder_norm.*``                    DUNE+MASt3R's top-level ``norm.*`` (its LayerNorm between
+                                          the DUNE encoder and ``mast3r.decoder_embed``)
 (the decoder rows)                        the same names under ``module.``, ``_orig_mod.``, ``model.``
                                           or ``mast3r.`` (DUNE+MASt3R's ``AsymmetricMASt3RWithDUNEBackbone``)
 ``downstream_head{1,2}.head_local_features.*``  MASt3R ``downstream_head{1,2}.head_local_features.*``
@@ -33,8 +35,20 @@ MASt3R's DPT head (``downstream_head*.dpt.*``), its ViT-L encoder (``enc_blocks`
 ``patch_embed``, ``enc_norm``) and our DensePose / instance heads have no counterpart and stay
 as initialised. A layer (the tensors of one leaf module: a Linear's ``weight`` and ``bias``)
 loads whole or not at all: one tensor absent from the file or of another shape skips the whole
-layer, and the report names it and why; nothing is silently reshaped (except ``pos_embed``,
-resampled to our grid as DINOv2 does at run time).
+layer, and the report names it and why; nothing is reshaped.
+
+Position embeddings (:func:`load_encoder_weights`): the encoder takes the file's own
+``pos_embed`` grid (DUNE-448: 32 x 32, DINOv2: 37 x 37) unresampled and resamples it once per
+input at run time by the rule of the code that trained it (``ModelConfig.enc_pos_interp``, the
+file's by default: :func:`encoder_pos_interp`); both are recorded in the model's config, so a
+checkpoint rebuilds the same encoder.
+
+DUNE+MASt3R (``AsymmetricMASt3RWithDUNEBackbone``): its decoder saw the DUNE ViT's tokens *before*
+the ViT's final norm, through a LayerNorm of its own (top-level ``norm.*``, torch's default eps
+1e-5). Loading such a decoder file (:func:`load_mast3r_weights`) switches the model to
+``enc_norm: pre_decoder`` and loads ``norm.*`` into ``pre_decoder_norm`` (unless the config says
+``enc_norm: final``); the DUNE encoder itself comes from the DUNE file its ``dune_backbone_name``
+names, loaded as encoder weights.
 
 Files (:func:`read_weights_file`): a bare state dict, or the references' ``torch.save({'model':
 state_dict, 'args': argparse.Namespace(...), ...})`` (MASt3R, DUNE), or DUNE+MASt3R's ``{'model',
@@ -44,7 +58,7 @@ else in a file (a reducer that would call a function) refuses the whole file. Of
 MASt3R model text (``args.model`` / ``mast3r_model_str``) is used, parsed as text for its
 descriptor-confidence mode, never run. Wrapper prefixes before the names above (``module.``,
 ``_orig_mod.``, ``model.``, DUNE's ``encoder.``, DUNE+MASt3R's ``mast3r.`` ...) are stripped;
-tensors outside the wrapper (DUNE's projectors, DUNE+MASt3R's pre-decoder ``norm``) are reported.
+tensors outside the wrapper (DUNE's projectors) are reported.
 """
 
 from __future__ import annotations
@@ -57,8 +71,8 @@ from pathlib import Path
 from typing import Any
 
 import torch
-import torch.nn.functional as F
 
+from training.model.encoder import POS_INTERP
 from training.model.hamst3r import HAMSt3R
 from training.model.heads import DESC_CONF_MODES
 
@@ -68,6 +82,8 @@ DECODER_PREFIXES = ("decoder_embed.", "dec_blocks.", "dec_blocks2.", "dec_norm."
                     "downstream_head1.proj.", "downstream_head2.proj.",
                     "downstream_head1.head_local_features.", "downstream_head2.head_local_features.")
 STATE_KEYS = ("model", "state_dict", "teacher", "student")  # entries a checkpoint keeps its state dict in
+DUNE_MARKS = ("projectors.", "teacher_norms.")  # DUNE's distillation heads beside its encoder
+DUNE_ARGS = ("enc_args", "teachers")  # fields of DUNE's training args
 
 
 class WeightsError(ValueError):
@@ -79,21 +95,32 @@ class LoadReport:
     """What a load did: ``loaded`` our parameter names, ``skipped`` ``(published name, reason)``
     per tensor, ``skipped_modules`` ``(our layer, reason)`` per layer not loaded although the file
     has tensors for it, ``missing`` our names in scope that got nothing, ``desc_conf_mode`` the
-    descriptor-confidence mode the model uses after the load (decoder loads only)."""
+    descriptor-confidence mode the model uses after the load (decoder loads only),
+    ``pos_grid`` / ``pos_interp`` the encoder's position-embedding grid side and resampling rule
+    after the load (encoder loads only), ``enc_norm`` the encoder's end after the load (decoder
+    loads only)."""
 
     loaded: list[str]
     skipped: list[tuple[str, str]]
     missing: list[str]
     skipped_modules: list[tuple[str, str]] = dataclasses.field(default_factory=list)
     desc_conf_mode: str | None = None
+    pos_grid: int | None = None
+    pos_interp: str | None = None
+    enc_norm: str | None = None
 
     def summary(self) -> str:
-        """One line for logs: counts, then each skipped layer and its reason."""
+        """One line for logs: counts, then each skipped layer and its reason, then the settings
+        the load chose."""
         text = f"{len(self.loaded)} tensors loaded, {len(self.skipped)} skipped, {len(self.missing)} missing"
         if self.skipped_modules:
             text += "; layers not loaded: " + "; ".join(f"{m} ({why})" for m, why in self.skipped_modules)
+        if self.pos_grid is not None:
+            text += f"; pos_embed grid {self.pos_grid}x{self.pos_grid}, resampled by the {self.pos_interp!r} rule"
         if self.desc_conf_mode is not None:
             text += f"; desc_conf_mode {self.desc_conf_mode}"
+        if self.enc_norm is not None:
+            text += f"; enc_norm {self.enc_norm}"
         return text
 
 
@@ -207,11 +234,39 @@ def _outside(state: dict[str, torch.Tensor], prefix: str, why: str) -> list[tupl
     return [(k, f"outside the {prefix!r} wrapper: {why}") for k in state if not k.startswith(prefix)]
 
 
-def _why_outside_decoder(key: str, prefix: str) -> str:
-    if prefix.endswith("mast3r.") and key.startswith(prefix.removesuffix("mast3r.") + "norm."):
-        return ("outside the 'mast3r.' wrapper: DUNE+MASt3R's LayerNorm between the DUNE encoder and the "
-                "decoder has no counterpart here (our encoder's own final norm stays)")
-    return f"outside the {prefix!r} wrapper: no counterpart"
+def encoder_pos_interp(state: dict[str, torch.Tensor], args: dict[str, Any] | None = None) -> str:
+    """The :data:`~training.model.encoder.POS_INTERP` rule an encoder file was trained with:
+    DUNE's (its training ``args`` carry ``enc_args`` / ``teachers``, or its state dict DUNE's
+    ``projectors.`` / ``teacher_norms.``; ``enc_args`` may name ``interpolate_antialias`` /
+    ``interpolate_offset`` itself), else DINOv2's register models' with ``register_tokens``,
+    else DINOv2's constructor default (the hub's models without registers)."""
+    args = args or {}
+    if any(k in args for k in DUNE_ARGS) or any(m in k for k in state for m in DUNE_MARKS):
+        enc_args = args.get("enc_args") if isinstance(args.get("enc_args"), dict) else {}
+        pair = (bool(enc_args.get("interpolate_antialias", False)), float(enc_args.get("interpolate_offset", 0.1)))
+        for name in ("dune", "dinov2_reg", "plain"):
+            if POS_INTERP[name] == pair:
+                return name
+        raise WeightsError(f"DUNE enc_args interpolate_antialias={pair[0]}, interpolate_offset={pair[1]} "
+                           "has no counterpart here")
+    if any(k.endswith("register_tokens") for k in state):
+        return "dinov2_reg"
+    return "dinov2"
+
+
+def _pos_grid_of(pos_embed: torch.Tensor, dim: int) -> int:
+    """The side G of a DINOv2 ``pos_embed`` 1 x (1 + G*G) x D; a WeightsError when it is not one."""
+    if pos_embed.ndim != 3 or pos_embed.shape[0] != 1 or pos_embed.shape[-1] != dim:
+        raise WeightsError(f"pos_embed shape {tuple(pos_embed.shape)} is not 1 x (1 + G*G) x {dim}")
+    grid = round((pos_embed.shape[1] - 1) ** 0.5)
+    if grid < 1 or grid * grid + 1 != pos_embed.shape[1]:
+        raise WeightsError(f"pos_embed has {pos_embed.shape[1] - 1} patch positions: not a square grid")
+    return grid
+
+
+def _is_pre_decoder_norm(key: str, prefix: str) -> bool:
+    """DUNE+MASt3R's ``norm.*`` beside its ``mast3r.`` wrapper."""
+    return prefix.endswith("mast3r.") and key.startswith(prefix.removesuffix("mast3r.") + "norm.")
 
 
 def dinov2_to_ours(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
@@ -260,21 +315,22 @@ def _load_matching(module: torch.nn.Module, state: dict[str, torch.Tensor], pref
                       skipped_modules)
 
 
-def load_encoder_weights(model: HAMSt3R, state: dict[str, torch.Tensor]) -> LoadReport:
-    """Load a DINOv2 / DUNE ViT/14 state dict into ``model.encoder`` (see the module table)."""
+def load_encoder_weights(model: HAMSt3R, state: dict[str, torch.Tensor], *,
+                         pos_interp: str | None = None) -> LoadReport:
+    """Load a DINOv2 / DUNE ViT/14 state dict into ``model.encoder`` (see the module table).
+    ``pos_embed`` keeps the file's grid (the model's encoder takes it: :meth:`HAMSt3R.set_encoder_positions`);
+    its run-time rule is the model's ``enc_pos_interp`` when set, else ``pos_interp`` (the
+    file's), else :func:`encoder_pos_interp` of ``state``."""
     enc = model.encoder
-
-    def resample_pos(k: str, v: torch.Tensor, ours: torch.Tensor) -> torch.Tensor:
-        if k != "pos_embed" or v.shape == ours.shape or v.ndim != 3 or v.shape[-1] != ours.shape[-1]:
-            return v
-        g_in, g_out = round((v.shape[1] - 1) ** 0.5), enc.pos_grid
-        grid = v[:, 1:].reshape(1, g_in, g_in, -1).permute(0, 3, 1, 2).float()
-        grid = F.interpolate(grid, size=(g_out, g_out), mode="bicubic", align_corners=False)
-        return torch.cat([v[:, :1], grid.permute(0, 2, 3, 1).reshape(1, g_out * g_out, -1)], dim=1)
-
     inner, prefix = _unwrap(dict(state), "patch_embed.proj.weight", ENCODER_WRAPPERS, "DINOv2/DUNE ViT")
-    report = _load_matching(enc, dinov2_to_ours(inner), "encoder.", resample_pos)
+    ours = dinov2_to_ours(inner)
+    configured = model.config.enc_pos_interp
+    rule = configured if configured != "auto" else (pos_interp or encoder_pos_interp(state))
+    grid = _pos_grid_of(ours["pos_embed"], enc.dim) if "pos_embed" in ours else enc.pos_grid
+    model.set_encoder_positions(grid, rule)
+    report = _load_matching(enc, ours, "encoder.")
     report.skipped += _outside(state, prefix, "not part of the ViT (DUNE's projectors, teacher norms, ...)")
+    report.pos_grid, report.pos_interp = enc.pos_grid, enc.pos_interp
     return report
 
 
@@ -286,10 +342,24 @@ def load_mast3r_weights(model: HAMSt3R, state: dict[str, torch.Tensor], *,
     says ``auto``, and an explicitly configured mode is kept."""
     inner, prefix = _unwrap(state, "dec_blocks.", DECODER_WRAPPERS, "MASt3R / DUSt3R")
     scoped = {k: v for k, v in inner.items() if k.startswith(DECODER_PREFIXES)}
+    norm = {k[len(prefix.removesuffix("mast3r.")):]: v for k, v in state.items() if _is_pre_decoder_norm(k, prefix)}
+    if norm and model.config.enc_norm != "final":
+        model.set_encoder_norm("pre_decoder")
+        scoped.update({"pre_decoder_norm." + k.removeprefix("norm."): v for k, v in norm.items()})
+    scope = DECODER_PREFIXES + (("pre_decoder_norm.",) if model.pre_decoder_norm is not None else ())
     report = _load_matching(model, scoped, "")
     report.skipped += [(k, "no counterpart (encoder, DPT head, ...)") for k in inner if k not in scoped]
-    report.skipped += [(k, _why_outside_decoder(k, prefix)) for k in state if not k.startswith(prefix)]
-    report.missing = [k for k in report.missing if k.startswith(DECODER_PREFIXES)]
+    for k in state:
+        if k.startswith(prefix):
+            continue
+        if _is_pre_decoder_norm(k, prefix) and model.pre_decoder_norm is None:
+            why = ("DUNE+MASt3R's LayerNorm between the DUNE encoder and the decoder: not loaded, "
+                   "the model's enc_norm is 'final' (configured)")
+            report.skipped.append((k, why))
+        elif not _is_pre_decoder_norm(k, prefix):
+            report.skipped.append((k, f"outside the {prefix!r} wrapper: no counterpart"))
+    report.missing = [k for k in report.missing if k.startswith(scope)]
+    report.enc_norm = model.config.enc_norm
     if desc_conf_mode is not None and model.config.desc_conf_mode == "auto":
         model.set_desc_conf_mode(desc_conf_mode)
     report.desc_conf_mode = model.downstream_head1.desc_conf_mode
@@ -297,10 +367,11 @@ def load_mast3r_weights(model: HAMSt3R, state: dict[str, torch.Tensor], *,
 
 
 def load_encoder_file(model: HAMSt3R, path: str | Path) -> LoadReport:
-    """:func:`load_encoder_weights` from a weights file; errors name the file."""
+    """:func:`load_encoder_weights` from a weights file, with the file's position-embedding rule
+    (:func:`encoder_pos_interp` of its tensors and ``args``); errors name the file."""
     file = read_weights_file(path)
     try:
-        return load_encoder_weights(model, file.state)
+        return load_encoder_weights(model, file.state, pos_interp=encoder_pos_interp(file.state, file.args))
     except WeightsError as exc:
         raise WeightsError(f"{file.path}: {exc}") from None
 
