@@ -13,7 +13,7 @@ from datagen.rooms.clutter.base import ClutterParams, chance, choose
 from datagen.rooms.clutter.tableware import arc_path, vessel
 from datagen.rooms.furniture import Style
 from datagen.rooms.geometry import rotation_x, rotation_z
-from datagen.rooms.shapes import rectangle, rotation_y, rounded_rectangle
+from datagen.rooms.shapes import circle, rectangle, rotation_y, rounded_rectangle
 from datagen.spec import Material
 
 # Outer silhouettes (radius, height) fractions of a vase's radius and height, foot to rim.
@@ -226,7 +226,7 @@ class SculptureParams(ClutterParams):
                 z += f * a * 0.66
         elif self.form == "ring":
             s.rod((0, 0, z), (0, 0, z + a * 0.2), 0.008, 1, 8)
-            ring = np.c_[a * 0.3 + a * 0.05 * np.cos(t := np.linspace(0, 2 * np.pi, 10, endpoint=False)), a * 0.05 * np.sin(t)]
+            ring = np.array([a * 0.3, 0.0]) + a * 0.05 * circle(10)
             s.lathe(ring, 0, 32, offset=(0, 0, z + a * 0.55), rotation=rotation_x(np.pi / 2), wrap=True)
         else:
             n = 8

@@ -13,7 +13,7 @@ from datagen.rooms.clutter.base import ClutterParams, chance, choose
 from datagen.rooms.clutter.tableware import arc_path, bottle_profile, vessel
 from datagen.rooms.furniture import Style
 from datagen.rooms.geometry import rotation_x
-from datagen.rooms.shapes import rounded_rectangle
+from datagen.rooms.shapes import circle, rounded_rectangle
 from datagen.spec import Material
 
 
@@ -46,7 +46,7 @@ class KettleParams(ClutterParams):
                  (0.0, top + 0.042)], 1, 20)
         spout = np.array([[r * 0.7, 0.0, z0 + h * 0.25], [r + 0.03, 0.0, z0 + h * 0.45],
                           [r + 0.06, 0.0, z0 + h * 0.72]])
-        s.sweep(spout, np.stack([np.cos(a := np.linspace(0, 2 * np.pi, 10, endpoint=False)), np.sin(a)], 1), 0,
+        s.sweep(spout, circle(10), 0,
                 scale=np.array([0.018, 0.013, 0.009]))
         if self.electric:
             s.tube(arc_path((-r * 0.9, 0.0, z0 + h * 0.5), 0.05, h * 0.4, np.pi / 2, 3 * np.pi / 2, 9), 0.011, 1, 8)
@@ -154,7 +154,7 @@ class FruitBowlParams(ClutterParams):
             slot = 1 + k % len(self.skins)
             if kind == 2:
                 path = arc_path((x, y, z + fr * 2.2), fr * 3.2, fr * 2.2, -np.pi * 0.85, -np.pi * 0.15, 7)
-                s.sweep(path, np.stack([np.cos(t := np.linspace(0, 2 * np.pi, 8, endpoint=False)), np.sin(t)], 1),
+                s.sweep(path, circle(8),
                         len(self.skins) + 1, scale=fr * np.array([0.35, 0.7, 0.9, 1.0, 0.9, 0.7, 0.35]))
             elif kind == 1:
                 s.lathe([(0.0, 0.0), (fr * 0.8, fr * 0.25), (fr, fr * 0.8), (fr * 0.6, fr * 1.5), (fr * 0.35, fr * 1.9),

@@ -13,7 +13,7 @@ from datagen.rooms.clutter.base import ClutterParams, chance, choose
 from datagen.rooms.clutter.tableware import arc_path, vessel
 from datagen.rooms.furniture import Style
 from datagen.rooms.geometry import rotation_x, rotation_z
-from datagen.rooms.shapes import rounded_rectangle
+from datagen.rooms.shapes import circle, rounded_rectangle
 from datagen.spec import Material
 
 
@@ -60,7 +60,7 @@ class BasketParams(ClutterParams):
         a, h = self.length / 2, self.height
         ratio = self.width / self.length
         s.lathe(vessel([(a * 0.85, 0.0), (a * 0.88, 0.01), (a, h)], 0.008, 0.012), 0, 28, scale_xy=(1.0, ratio))
-        rim = np.c_[a - 0.004 + 0.008 * np.cos(t := np.linspace(0, 2 * np.pi, 6, endpoint=False)), h + 0.008 * np.sin(t)]
+        rim = np.array([a - 0.004, h]) + 0.008 * circle(6)
         s.lathe(rim, 0, 28, scale_xy=(1.0, ratio), wrap=True)
         for sx in (-1, 1):
             path = arc_path((0.0, 0.0, h), a * 0.35, 0.05, 0.0, np.pi, 7) @ rotation_z(np.pi / 2).T
@@ -145,7 +145,7 @@ class BallParams(ClutterParams):
     def parts(self, s) -> None:
         r = self.radius
         s.superellipsoid((0, 0, r), (r, r, r), 0, 1.0, 1.0, 10, 20)
-        s.lathe(np.c_[r * 1.002 + 0.002 * np.cos(t := np.linspace(0, 2 * np.pi, 4, endpoint=False)), 0.01 * np.sin(t)],
+        s.lathe(np.array([r * 1.002, 0.0]) + np.array([0.002, 0.01]) * circle(4),
                 1, 20, offset=(0, 0, r), wrap=True)
 
     def materials(self):
