@@ -52,6 +52,7 @@ def hair_tiles(styles: tuple[str, ...], seed: int, tile: tuple[int, int] = TILE,
                headwear: tuple | None = None):
     from datagen.humans import body_model
     from datagen.people import garments as gm
+    from datagen.people.headwear import headwear_of
     from datagen.people.person import build_local_person, look_of, sample_look
     from datagen.people.poses import library_pose
     from datagen.recipe import PersonsRecipe
@@ -65,7 +66,8 @@ def hair_tiles(styles: tuple[str, ...], seed: int, tile: tuple[int, int] = TILE,
         phenotype = sample_look(seeds, body, PersonsRecipe()).phenotype
         look = look_of(seeds, phenotype, gm.Outfit("tshirt", "trousers", False, True), style)
         if headwear is not None:
-            look = dataclasses.replace(look, headwear=_forced_headwear(seeds, *headwear[k][:2]))
+            look = dataclasses.replace(look, headwear=headwear_of(
+                seeds.rng("headwear"), phenotype.group, *headwear[k][:2]))
         t0 = time.process_time()
         local = build_local_person(body, look, library_pose("standing", seeds.rng("pose")))
         build_s = time.process_time() - t0
@@ -81,23 +83,6 @@ def hair_tiles(styles: tuple[str, ...], seed: int, tile: tuple[int, int] = TILE,
                  f"{phenotype.group} {phenotype.years:.0f}y")
         yield SceneSpec(index=k, seed=seed, room=_studio(), persons=[person], cameras=[cam]), \
             label, build_s
-
-
-def _forced_headwear(seeds, hat: str | None, glasses: str | None):
-    """Headwear params with this ``hat`` and ``glasses``, colours drawn as the sampler would."""
-    from datagen.people import headwear as hw
-
-    rng = seeds.rng("closeup_headwear")
-    drawn = [hw.sample_headwear(np.random.default_rng(rng.integers(2**31)), "elder", "short")
-             for _ in range(60)]
-    with_hat = next(d for d in drawn if d.hat is not None)
-    with_glasses = next(d for d in drawn if d.glasses is not None)
-    lens = with_glasses.lens_material
-    if glasses == "sunglasses":
-        lens = dataclasses.replace(lens, base_color=(0.04, 0.035, 0.03), noise_color=(0.04, 0.035, 0.03))
-    return dataclasses.replace(
-        with_glasses, hat=hat, hat_material=with_hat.hat_material,
-        brim=0.07 if hat == "cap" else 0.075, glasses=glasses, lens_material=lens)
 
 
 def main() -> None:

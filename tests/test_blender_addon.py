@@ -43,6 +43,12 @@ def _amass_file(path, knee=1.2):
     return path
 
 
+def addon_module():
+    import sys
+
+    return sys.modules["hamgen_people"]
+
+
 def _person(bpy, pid):
     coll = next(c for c in bpy.data.collections if c.get("hamgen_person_id") == pid)
     return coll, {o["hamgen_role"]: o for o in coll.objects}, list(coll.objects)
@@ -56,12 +62,23 @@ def test_addon_adds_dresses_poses_and_sets_up_passes(addon, tmp_path):
     s = bpy.context.scene.hamgen_person
     s.gender, s.age, s.height, s.seed = 1.0, 0.7, 0.3, 4
     s.top, s.bottom, s.shoes, s.hair = "jacket", "skirt", True, "ponytail"
+    s.hat, s.glasses, s.expression, s.hand_pose = "NONE", "NONE", "smile", "fist"
     s.pose_source, s.family = "LIBRARY", "walking"
     bpy.context.scene.cursor.location = (1.0, 2.0, 0.0)
     assert bpy.ops.hamgen.add_person() == {"FINISHED"}
     coll, roles, objs = _person(bpy, 1)
     names = sorted(o.name for o in objs)
-    assert len(objs) == 6, names  # body, jacket, skirt, shoes, hair shell, ponytail
+    # The pipeline's parts, one object each, two for a hair part with a mesh and strands.
+    spec = addon_module().build_person(dict(coll["hamgen_settings"]), 1, (1.0, 2.0, 0.0))
+    assert len(objs) == sum(1 + (m.strand_count > 0 and len(m.faces) > 0) for m in spec.meshes)
+    assert {"jacket", "skirt", "shoes"} <= {m.name for m in spec.meshes}, names
+    assert spec.hair == "ponytail" and spec.hand_pose == "fist"
+    assert spec.expression["name"] == "smile"
+    curves = [o for o in objs if o.type == "CURVES"]
+    hair = [m for m in spec.meshes if m.role == "hair"]
+    assert [len(o.data.curves) for o in curves if o["hamgen_role"] == "hair"] == [
+        m.strand_count for m in hair] and all(m.strand_count > 1000 for m in hair[:1])
+    assert "facial_hair" in roles, "brows"
     mesh = roles["body"].data
     assert len(mesh.vertices) == len(body.template)
     tpl = np.zeros(len(mesh.vertices) * 3, dtype=np.float32)
@@ -85,11 +102,15 @@ def test_addon_adds_dresses_poses_and_sets_up_passes(addon, tmp_path):
 
     # Apply an AMASS clip and re-dress the same person: same collection, new objects.
     s.pose_source, s.amass_path, s.amass_frame = "AMASS", str(_amass_file(tmp_path / "c.npz")), 1
-    s.dress, s.hair = True, "bald"
+    s.dress, s.hair, s.hat, s.glasses = True, "bald", "cap", "glasses"
     bpy.context.view_layer.objects.active = roles["body"]
     assert bpy.ops.hamgen.rebuild_person() == {"FINISHED"}
     coll, roles, objs = _person(bpy, 1)
-    assert "hair" not in roles and len(objs) == 4  # body, dress top + skirt, shoes
+    assert "hair" not in roles
+    assert sum(o["hamgen_role"] == "accessory" for o in objs) >= 3  # cap, frames, lenses
+    spec = addon_module().build_person(dict(coll["hamgen_settings"]), 1)
+    assert {"cap", "glasses"} <= set(spec.accessories)
+    assert len(objs) == sum(1 + (m.strand_count > 0 and len(m.faces) > 0) for m in spec.meshes)
     assert coll["hamgen_pose_source"] == "amass:c.npz#1"
 
     # A second person gets the next ID; a malformed AMASS file is refused with its name.

@@ -68,13 +68,14 @@ def raycast(spec: SceneSpec, cam, with_garments: bool):
 
     eye = cam.cam2world[:3, 3]
     forward = cam.cam2world[:3, 2]
-    depth = np.zeros((H, W))
-    ids = np.zeros((H, W), dtype=np.uint16)
-    tpl = np.zeros((H, W, 3))
-    part_idx = np.zeros((H, W))
+    h, w = cam.height, cam.width
+    depth = np.zeros((h, w))
+    ids = np.zeros((h, w), dtype=np.uint16)
+    tpl = np.zeros((h, w, 3))
+    part_idx = np.zeros((h, w))
     kinv = np.linalg.inv(cam.K)
-    for v in range(H):
-        for u in range(W):
+    for v in range(h):
+        for u in range(w):
             d = cam.cam2world[:3, :3] @ (kinv @ np.array([u, v, 1.0]))
             loc, _, f, _ = tree.ray_cast(Vector(eye), Vector(d / np.linalg.norm(d)))
             if loc is None:
@@ -216,3 +217,100 @@ def test_glass_is_transparent_to_the_exact_passes():
     behind_glass = renderer.render(scene(True))[0]
     np.testing.assert_array_equal(behind_glass.depth, bare.depth)
     np.testing.assert_array_equal(behind_glass.inst, bare.inst)
+
+
+def _strand_curtain(person, layers: int, radius: float):
+    """Vertical straight strands (5 collinear points each, so Cycles' Catmull-Rom curve is the
+    segment itself) in ``layers`` planes 6 mm apart in front of the person's chest, 3.5 radii
+    apart within a plane and staggered between planes: (N, 5, 3)."""
+    body = person.meshes[0].vertices
+    chest = body[(body[:, 2] > 1.15) & (body[:, 2] < 1.35)]
+    front = float(chest[:, 1].min())
+    x0, x1, z0, z1 = -0.12, 0.12, 1.05, 1.4
+    strands = []
+    for k in range(layers):
+        y = front - 0.05 - 0.006 * k
+        xs = np.arange(x0, x1, 3.5 * radius) + (k % 3) * 3.5 * radius / 3
+        for x in xs:
+            strands.append(np.stack([np.full(5, x), np.full(5, y), np.linspace(z0, z1, 5)], 1))
+    return np.array(strands)
+
+
+def _ray_strand_distance(eye, dirs, strands):
+    """Per ray (N, 3) unit from ``eye``: the distance to the nearest strand axis (segment
+    from point 0 to point -1 of each strand (S, P, 3)) and the ray parameter there."""
+    a, b = strands[:, 0].astype(float), strands[:, -1].astype(float)
+    u = b - a
+    best = np.full(len(dirs), np.inf)
+    depth_t = np.zeros(len(dirs))
+    for k in range(len(a)):
+        w0 = eye - a[k]
+        bb, cc = dirs @ u[k], u[k] @ u[k]
+        d, e = dirs @ w0, u[k] @ w0
+        denom = cc - bb ** 2
+        t_ray = (bb * e - cc * d) / denom
+        s_seg = np.clip((e + t_ray * bb) / cc, 0.0, 1.0)
+        t_ray = (s_seg * bb - d)  # the ray point closest to the clipped segment point
+        dist = np.linalg.norm(eye + t_ray[:, None] * dirs - (a[k] + s_seg[:, None] * u[k]), axis=1)
+        nearer = dist < best
+        best[nearer], depth_t[nearer] = dist[nearer], t_ray[nearer]
+    return best, depth_t
+
+
+@pytest.mark.parametrize("layers", [1, 24])
+def test_hair_strands_are_exact_in_the_instance_and_absent_from_the_body_pass(layers):
+    """Strands are curves (real geometry): a pixel is hair where its ray's first hit is a strand.
+    Where the ray passes within half a radius of a strand axis the instance mask is the person
+    and the depth is the strand's; where it passes more than 1.5 radii (plus a pixel) from every
+    strand the passes equal a ray cast without hair. The body pass ignores the strands however
+    many a ray crosses (24 layers: more than the old 16 transparent layers)."""
+    from datagen.blender.renderer import BlenderRenderer, RenderSettings
+    from datagen.spec import CameraSpec, MeshPart, intrinsics, look_at_cam2world
+
+    w, h = 96, 72
+    person = standing_person(1, (0.0, 0.5), 0.0, 30.0, garment=False)
+    radius = 0.002
+    strands = _strand_curtain(person, layers, radius)
+    person.meshes.append(MeshPart(
+        "hair", strands.reshape(-1, 3).astype(np.float32), np.zeros((0, 3), np.int32),
+        uv=np.zeros((0, 3, 2), np.float32), material=Material((0.05, 0.03, 0.02),
+                                                              (0.05, 0.03, 0.02), 0.004, 0.4),
+        name="curtain", strand_count=len(strands), curve_points=5,
+        curve_radius=np.full(5, radius, np.float32)))
+    room = box_room((5.0, 5.0, 2.7), grey_material(0.4), grey_material(0.7), grey_material(0.8),
+                    120.0, (1.0, 1.0, 1.0))
+    eye = np.array([0.05, -0.6, 1.25])
+    cam = CameraSpec("v00", w, h, intrinsics(w, h, 50.0),
+                     look_at_cam2world(eye, np.array([0.0, 0.5, 1.2])))
+    spec = SceneSpec(index=0, seed=0, room=room, persons=[person], cameras=[cam])
+    view = BlenderRenderer(RenderSettings(rgb=False, device="cpu")).render(spec)[0]
+
+    bare_depth, bare_ids, _, _ = raycast(spec, cam, True)  # the hair part has no faces
+    _, body_ids, _, _ = raycast(spec, cam, False)
+    assert (view.body == body_ids).mean() >= 0.999, "strands are see-through for the body pass"
+    assert not ((view.body > 0) & (view.inst != view.body)).any()
+
+    v, u = np.mgrid[0:h, 0:w]
+    rays = np.stack([u.ravel(), v.ravel(), np.ones(u.size)], 1) @ np.linalg.inv(cam.K).T
+    dirs = rays @ cam.cam2world[:3, :3].T
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    dist, t = _ray_strand_distance(eye, dirs, strands)
+    dist, t = dist.reshape(h, w), t.reshape(h, w)
+    strand_depth = t * (dirs @ cam.cam2world[:3, 2]).reshape(h, w)
+    pixel_m = strand_depth / cam.K[0, 0]
+    on = (dist < 0.5 * radius) & ((strand_depth < bare_depth) | (bare_depth == 0))
+    off = dist > 1.5 * radius + pixel_m
+    assert on.sum() > 50, "the view sees strands"
+    assert (view.inst[on] == 1).all(), "a ray through a strand's axis is hair"
+    # The first hit is this strand or one in front of it (layers), never anything behind.
+    err = view.depth[on] - strand_depth[on]
+    assert err.max() < 3 * radius + 1e-3
+    if layers == 1:
+        assert np.abs(err).max() < 3 * radius + 1e-3
+    assert (view.inst[off] == bare_ids[off]).mean() >= 0.999
+    rel = np.abs(view.depth - bare_depth) / np.maximum(bare_depth, 1e-6)
+    assert np.percentile(rel[off & (view.inst == bare_ids)], 99.9) < 1e-4
+    if layers > 1:  # the staggered curtain is opaque to the instance mask across its window
+        assert (view.inst[on | ~off] == 1).all()
+        added = (view.inst == 1) & (bare_ids != 1)
+        assert added.sum() > 200, "the hair adds to the instance mask"

@@ -22,7 +22,12 @@ import bpy
 import numpy as np
 
 try:
-    from datagen.people.catalogue import GARMENT_KINDS, HAIR_STYLE_KINDS, POSE_FAMILIES
+    from datagen.people.catalogue import GARMENT_KINDS, POSE_FAMILIES
+    from datagen.people.face import EXPRESSIONS
+    from datagen.people.hair import HAIR_STYLE_KINDS
+    from datagen.people.hands import HAND_POSES
+    from datagen.people.headwear import GLASSES, HATS
+    from datagen.people.wardrobe import LOOSE_KINDS
 except ImportError as exc:  # the add-on is a front end of the hamgen package, not a copy of it
     raise ImportError("hamgen people needs the hamgen package importable from Blender's Python "
                       "(pip install -e . with Blender's interpreter)") from exc
@@ -38,9 +43,17 @@ bl_info = {
 }
 
 _NONE = ("NONE", "None", "")
-_TOPS = [_NONE] + [(g.name, g.label, "") for g in GARMENT_KINDS if g.slot == "top"]
-_BOTTOMS = [_NONE] + [(g.name, g.label, "") for g in GARMENT_KINDS if g.slot == "bottom"]
+_AUTO = ("AUTO", "From the look seed", "Drawn as the pipeline draws it")
+_KINDS = list(GARMENT_KINDS) + [k for k in LOOSE_KINDS if k.name not in
+                                {g.name for g in GARMENT_KINDS}]
+_TOPS = [_NONE] + [(g.name, g.label, "") for g in _KINDS if g.slot == "top"]
+_BOTTOMS = [_NONE] + [(g.name, g.label, "") for g in _KINDS if g.slot == "bottom"]
+_OUTERS = [_NONE] + [(g.name, g.label, "") for g in _KINDS if g.slot == "outer"]
 _HAIR = [(h.name, h.label, "") for h in HAIR_STYLE_KINDS]
+_HATS = [_AUTO, _NONE] + [(h, h.capitalize(), "") for h in HATS]
+_GLASSES = [_AUTO, _NONE] + [(g, g.capitalize(), "") for g in GLASSES]
+_EXPRESSIONS = [_AUTO] + [(e, e.replace("_", " ").capitalize(), "") for e in EXPRESSIONS]
+_HANDS = [_AUTO, ("REST", "Rest (Anny's)", "")] + [(h, h.capitalize(), "") for h in HAND_POSES]
 _FAMILIES = [(f.name, f.label, "") for f in POSE_FAMILIES]
 
 
@@ -57,7 +70,12 @@ class HamgenPersonSettings(bpy.types.PropertyGroup):
     bottom: bpy.props.EnumProperty(name="Bottom", items=_BOTTOMS, default="trousers")
     dress: bpy.props.BoolProperty(name="Dress", default=False)
     shoes: bpy.props.BoolProperty(name="Shoes", default=True)
+    outer: bpy.props.EnumProperty(name="Outer layer", items=_OUTERS, default="NONE")
     hair: bpy.props.EnumProperty(name="Hair", items=_HAIR, default="short")
+    hat: bpy.props.EnumProperty(name="Hat", items=_HATS, default="AUTO")
+    glasses: bpy.props.EnumProperty(name="Glasses", items=_GLASSES, default="AUTO")
+    expression: bpy.props.EnumProperty(name="Expression", items=_EXPRESSIONS, default="AUTO")
+    hand_pose: bpy.props.EnumProperty(name="Fingers", items=_HANDS, default="AUTO")
     pose_source: bpy.props.EnumProperty(name="Pose", items=[
         ("LIBRARY", "Built-in pose", "A pose family of the built-in library"),
         ("AMASS", "AMASS file", "A frame of an AMASS .npz (SMPL-H or SMPL-X)")])
@@ -88,10 +106,13 @@ def build_person(settings: dict, person_id: int = 1, location=(0.0, 0.0, 0.0)):
     rest_height = float(np.ptp(body.rest(values).vertices[:, 2]))
     seeds = Seeds(int(settings["seed"]))
     dress = bool(settings["dress"])
+    outer = settings.get("outer", "NONE")
     outfit = gm.Outfit(top=None if dress or settings["top"] == "NONE" else settings["top"],
                        bottom=None if dress or settings["bottom"] == "NONE" else settings["bottom"],
-                       dress=dress, shoes=bool(settings["shoes"]))
+                       dress=dress, shoes=bool(settings["shoes"]),
+                       outer=None if outer == "NONE" else outer)
     look = look_of(seeds, Phenotype(values, group, years, rest_height), outfit, settings["hair"])
+    look = _chosen(look, settings, seeds, group)
     if settings["pose_source"] == "AMASS":
         motion = load_amass(bpy.path.abspath(settings["amass_path"]))
         frame = min(int(settings["amass_frame"]), motion.frames - 1)
@@ -100,6 +121,38 @@ def build_person(settings: dict, person_id: int = 1, location=(0.0, 0.0, 0.0)):
         local = library_person(body, look, settings["family"], seeds.rng("pose"))
     return local.placed(person_id, (float(location[0]), float(location[1])),
                         float(np.deg2rad(settings["yaw_deg"])), z=float(location[2]))
+
+
+def _chosen(look, settings: dict, seeds, group: str):
+    """``look`` with the headwear, expression and finger pose the settings pick ("AUTO": as the
+    look seed drew them, the pipeline's draws)."""
+    import dataclasses
+
+    from datagen.people import face as fc
+    from datagen.people import hands as hd
+    from datagen.people import headwear as hw
+
+    hat, glasses = settings.get("hat", "AUTO"), settings.get("glasses", "AUTO")
+    if "AUTO" not in (hat, glasses):
+        look = dataclasses.replace(look, headwear=hw.headwear_of(
+            seeds.rng("headwear"), group, None if hat == "NONE" else hat,
+            None if glasses == "NONE" else glasses))
+    elif hat != "AUTO" or glasses != "AUTO":
+        drawn = look.headwear
+        pick_hat = drawn.hat if hat == "AUTO" else (None if hat == "NONE" else hat)
+        pick_glasses = drawn.glasses if glasses == "AUTO" else (
+            None if glasses == "NONE" else glasses)
+        look = dataclasses.replace(look, headwear=hw.headwear_of(
+            seeds.rng("headwear"), group, pick_hat, pick_glasses))
+    if settings.get("expression", "AUTO") != "AUTO":
+        look = dataclasses.replace(look, expression=fc.sample_expression(
+            seeds.rng("expression"), settings["expression"]))
+    hands = settings.get("hand_pose", "AUTO")
+    if hands == "REST":
+        look = dataclasses.replace(look, hands=None)
+    elif hands != "AUTO":
+        look = dataclasses.replace(look, hands=hd.sample_hand_pose(seeds.rng("hand_pose"), hands))
+    return look
 
 
 def add_person(context: bpy.types.Context, settings: dict) -> bpy.types.Collection:
@@ -249,8 +302,13 @@ class HAMGEN_PT_people(bpy.types.Panel):
         if not s.dress:
             col.prop(s, "top")
             col.prop(s, "bottom")
+        col.prop(s, "outer")
         col.prop(s, "shoes")
         col.prop(s, "hair")
+        col.prop(s, "hat")
+        col.prop(s, "glasses")
+        col.prop(s, "expression")
+        col.prop(s, "hand_pose")
         col.separator()
         col.prop(s, "pose_source")
         if s.pose_source == "AMASS":

@@ -4,12 +4,15 @@
 How one render gives both "with garments" and "without garments":
 
 * The ``hamgen_annotations`` view layer overrides every material with one small shader
-  (:func:`annotation_material`): room and body surfaces are black and opaque, garment and hair
-  surfaces (objects with ``hg_see_through``) fully transparent, so a camera ray passes
-  through garments and hair and ends at the first body or room surface.
+  (:func:`annotation_material`): room and body surfaces are black and opaque, garment,
+  accessory and hair surfaces (objects with ``hg_see_through``: meshes, and hair strands,
+  which are curves objects) fully transparent, so a camera ray passes through garments and
+  hair and ends at the first body or room surface.
 * The surface a ray meets first (transparent depth 0, garments included) writes its planar
   depth and person ID; the opaque surface it ends on writes its person ID if it is a body,
-  and the body's DensePose attributes (template coordinate, UV, part).
+  and the body's DensePose attributes (template coordinate, UV, part). Hair strands are
+  geometry, not alpha-cut cards: a pixel is hair exactly when its ray's first hit is a strand
+  (Cycles intersects the curve itself), so there is no alpha to threshold.
 
 The values come from mesh attributes and object properties that only person objects carry
 (absent ones read as 0). Everything goes to three colour AOVs (AOVs add up along a ray, so
@@ -47,8 +50,9 @@ AOV_FIRST = "hg_first"  # (planar depth, person ID of the first hit, body ID of 
 AOV_TEMPLATE = "hg_template"  # template xyz on bodies
 AOV_UV_PART = "hg_uv_part"  # (U, V, part) on bodies
 AOVS = (AOV_FIRST, AOV_TEMPLATE, AOV_UV_PART)
-# Garments and hair a camera ray may pass before reaching the body (hair, jacket, top, ...).
-MAX_TRANSPARENT_LAYERS = 16
+# Garments, accessories and hair strands a camera ray may pass before reaching the body: a ray
+# through an afro or long hair crosses dozens of strands (each a transparent hit here).
+MAX_TRANSPARENT_LAYERS = 64
 
 
 def annotation_layer(scene: bpy.types.Scene) -> bpy.types.ViewLayer:

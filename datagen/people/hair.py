@@ -505,9 +505,9 @@ def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
                     lift=0.0 if kind.flow in ("radial", "out") else 0.4)
     if params.curl is not None:
         strands = _curl(rng, strands, *params.curl)
-        strands = head.off_body(strands.reshape(-1, 3)).reshape(strands.shape)
     if kind.frizz:
         strands = _frizz(rng, strands, kind.frizz)
+    strands = head.off_body(strands.reshape(-1, 3)).reshape(strands.shape)
     strands[:, 0] = roots
     return [_with_strands(cap, strands, kind.radius)]
 
@@ -555,7 +555,8 @@ def _tail(rng: np.random.Generator, head: HeadFrame, tie: np.ndarray, outward: n
     start = _unit(outward + 0.35 * disc * (rad / tie_r)[:, None] + 0.3 * head.axes[:, 2])
     length = params.length * rng.uniform(0.8, 1.0, n)
     strands = _grow(head, roots, start, length, points, kind.gravity, 0.01, lift=0.0)
-    strands = _frizz(rng, strands, kind.frizz)
+    strands = head.off_body(_frizz(rng, strands, kind.frizz).reshape(-1, 3)).reshape(
+        strands.shape)
     strands[:, 0] = roots
     verts, faces = _torus(tie + outward * 0.008, outward, tie_r + 0.002, 0.004)
     tie_mesh = _mesh("ponytail", verts, faces, mat)
@@ -579,7 +580,7 @@ def _bun(rng: np.random.Generator, head: HeadFrame, tie: np.ndarray, outward: np
     rad = r * rng.uniform(0.95, 1.08, n)[:, None, None]
     strands = centre + rad * (np.cos(t)[..., None] * base[:, None] + np.sin(t)[..., None]
                               * perp[:, None])
-    strands = _frizz(rng, strands, 0.01)
+    strands = head.off_body(_frizz(rng, strands, 0.01).reshape(-1, 3)).reshape(strands.shape)
     return _with_strands(_mesh("bun", core_v, core_f, mat), strands, root_radius)
 
 
@@ -611,9 +612,10 @@ def _braids(rng: np.random.Generator, head: HeadFrame, ties: np.ndarray, outward
                         0.45 * width + 0.002, 0.003, 12, 5)
         tie_faces.append(tf + sum(len(v) for v in tie_verts))
         tie_verts.append(tv)
-    ties_mesh = _mesh("braids", np.concatenate(tie_verts), np.concatenate(tie_faces),
-                      mat)
-    return _with_strands(ties_mesh, np.concatenate(strands), kind.radius)
+    ties_mesh = _mesh("braids", np.concatenate(tie_verts), np.concatenate(tie_faces), mat)
+    strands = np.concatenate(strands)
+    strands = head.off_body(strands.reshape(-1, 3)).reshape(strands.shape)
+    return _with_strands(ties_mesh, strands, kind.radius)
 
 
 BROW_STRANDS = 220  # per brow
@@ -635,7 +637,10 @@ def build_brows(params: HairParams, surface: BodySurface) -> list[MeshPart]:
     r, lm = surface.regions, surface.regions.landmarks
     eye_x = 0.45 * lm["ear_x"]
     faces = _head_faces(r)
-    pos, nrm, tpl = _sample_on_faces(rng, surface, faces, 40 * BROW_STRANDS)
+    centre = r.pos[faces].mean(axis=1)
+    near = (np.abs(centre[:, 2] - lm["eye_z"] - 0.018) < 0.015) & (
+        np.abs(centre[:, 0]) < 1.9 * eye_x) & (centre[:, 1] < lm["ear_y"] - 0.04)
+    pos, nrm, tpl = _sample_on_faces(rng, surface, faces[near], 12 * BROW_STRANDS)
 
     def arch(t: np.ndarray) -> np.ndarray:  # brow centre height over |x| (template metres)
         u = (np.abs(t[:, 0]) - eye_x) / (0.55 * eye_x)

@@ -58,11 +58,25 @@ class HeadwearParams:
 
 def sample_headwear(rng: np.random.Generator, group: str, hair_style: str) -> HeadwearParams:
     """A hat for some people (by age ``group``; never on styles whose catalogue record says no
-    hat, e.g. an afro or a bun), glasses for more with age."""
-    hat = hat_material = None
-    brim = 0.0
+    hat, e.g. an afro or a bun), glasses for more with age; then :func:`headwear_of`."""
+    hat = glasses = None
     if hair_cut(hair_style).hat and rng.random() < HAT_SHARE.get(group, 0.1):
         hat = HATS[int(rng.choice(len(HATS), p=HAT_WEIGHTS))]
+    if rng.random() < GLASSES_SHARE.get(group, 0.2):
+        glasses = GLASSES[int(rng.random() < SUNGLASSES_SHARE)]
+    return headwear_of(rng, group, hat, glasses)
+
+
+def headwear_of(rng: np.random.Generator, group: str, hat: str | None,
+                glasses: str | None) -> HeadwearParams:
+    """This ``hat`` (one of HATS or None) and these ``glasses`` (one of GLASSES or None), their
+    colours, brim and lens shape drawn from ``rng``."""
+    if hat is not None and hat not in HATS or glasses is not None and glasses not in GLASSES:
+        raise ValueError(f"unknown headwear {hat!r}/{glasses!r} (hats {', '.join(HATS)}; "
+                         f"glasses {', '.join(GLASSES)})")
+    hat_material = frame = lens = None
+    brim, size, square = 0.0, 1.0, 0.5
+    if hat is not None:
         colour = np.clip(HAT_COLOURS[rng.integers(len(HAT_COLOURS))] * rng.uniform(0.8, 1.2, 3),
                          0.005, 0.9)
         hat_material = Material(tuple(float(c) for c in colour),
@@ -70,10 +84,7 @@ def sample_headwear(rng: np.random.Generator, group: str, hair_style: str) -> He
                                 float(rng.uniform(0.002, 0.005)), float(rng.uniform(0.6, 0.9)),
                                 kind="fabric", pattern="plain" if hat != "beanie" else "noise")
         brim = float(rng.uniform(0.06, 0.08) if hat == "cap" else rng.uniform(0.05, 0.09))
-    glasses = frame = lens = None
-    size, square = 1.0, 0.5
-    if rng.random() < GLASSES_SHARE.get(group, 0.2):
-        glasses = GLASSES[int(rng.random() < SUNGLASSES_SHARE)]
+    if glasses is not None:
         metal = rng.random() < 0.3
         colour = FRAME_COLOURS[3 if metal else rng.integers(3)] * rng.uniform(0.8, 1.2, 3)
         frame = Material(tuple(float(c) for c in colour), tuple(float(c) for c in colour), 0.01,

@@ -1,0 +1,177 @@
+"""Hair strands, brows and headwear without Blender: styles, volume, hairline, clearance from the
+body, hats pressing the hair, glasses clear of the face, the scene JSON record."""
+
+import dataclasses
+import itertools
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from datagen.humans import body_model
+from datagen.people import garments as gm
+from datagen.people import hair as hr
+from datagen.people import headwear as hw
+from datagen.people.person import build_local_person, look_of, sample_look
+from datagen.people.poses import library_pose
+from datagen.recipe import PersonsRecipe
+from datagen.seeds import Seeds
+
+OUTFIT = gm.Outfit("tshirt", "trousers", False, True)
+
+
+@pytest.fixture(scope="module")
+def body():
+    return body_model()
+
+
+def _person(body, style, k=0, headwear=None, family="standing"):
+    seeds = Seeds(21).child("person", k)
+    look = look_of(seeds, sample_look(seeds, body, PersonsRecipe()).phenotype, OUTFIT, style)
+    look = dataclasses.replace(look, headwear=headwear or hw.HeadwearParams())
+    return build_local_person(body, look, library_pose(family, np.random.default_rng(k)))
+
+
+def _off_body(person, points):
+    """Signed distance (N,) of ``points`` (N, 3) from the body: along the nearest body vertex's
+    normal (negative inside)."""
+    from datagen.people.regions import vertex_normals
+
+    b = person.meshes[0]
+    normals = vertex_normals(b.vertices.astype(float), b.faces)
+    _, idx = cKDTree(b.vertices).query(points)
+    return np.einsum("ij,ij->i", points - b.vertices[idx], normals[idx])
+
+
+def test_the_catalogue_has_the_issue_styles():
+    assert {"long", "curly", "afro", "ponytail", "bun", "braids", "buzz", "bald"} <= set(
+        hr.HAIR_STYLES)
+    assert len(hr.HAIR_STYLES) >= 8
+    with pytest.raises(ValueError, match="unknown hair style 'mohawk'"):
+        hr.hair_cut("mohawk")
+
+
+@pytest.mark.parametrize("style", [s for s in hr.HAIR_STYLES if s != "bald"])
+def test_strands_stay_off_the_body_and_have_a_reasonable_count(body, style):
+    person = _person(body, style)
+    hair = [m for m in person.meshes if m.role == "hair"]
+    assert hair and all(m.strand_count > 0 for m in hair)
+    total = sum(m.strand_count for m in hair)
+    assert 1000 <= total <= 20000, total
+    for m in hair:
+        st = m.strands()
+        assert st.shape == (m.strand_count, m.curve_points, 3) and np.isfinite(st).all()
+        assert m.curve_radius.shape == (m.curve_points,) and (m.curve_radius > 0).all()
+        assert len(m.faces) and m.faces.max() < m.surface_vertex_count()
+        # Roots on the skin; every other point outside it (1 mm of slack for the nearest-vertex
+        # normal this measures with).
+        off = _off_body(person, st[:, 1:].reshape(-1, 3).astype(float))
+        assert (off > -0.001).mean() >= 0.999, f"{m.name}: {np.percentile(off, 0.05)}"
+
+
+@pytest.mark.parametrize("style", ["afro", "curly"])
+def test_voluminous_styles_stand_at_least_2_cm_off_the_scalp(body, style):
+    person = _person(body, style)
+    st = person.meshes[[m.role for m in person.meshes].index("hair")].strands()
+    off = _off_body(person, st.reshape(-1, 3).astype(float))
+    assert np.percentile(off, 90) >= 0.02, np.percentile(off, [50, 90])
+
+
+def test_the_hairline_is_a_smooth_feathered_curve_not_the_mesh_edges(body):
+    """Roots are sampled inside the faces up to a continuous hairline: practically none sits on
+    a vertex, and across the forehead the hairline's height (the low 5 % of the roots in 8 mm
+    wide bins) follows a smooth curve within 4 mm, not the staircase of whole faces."""
+    person = _person(body, "short")
+    st = person.meshes[[m.role for m in person.meshes].index("hair")].strands()
+    roots = st[:, 0].astype(float)
+    d, _ = cKDTree(person.meshes[0].vertices).query(roots)
+    assert (d < 1e-5).mean() < 0.01
+    joints = dict(zip(body.joint_names, person.joints))
+    front = roots[roots[:, 1] < joints["nose"][1] + 0.04]
+    x = front[:, 0] - joints["nose"][0]
+    edges = np.arange(-0.04, 0.0401, 0.008)
+    heights = [np.percentile(front[(x >= lo) & (x < hi), 2], 5)
+               for lo, hi in itertools.pairwise(edges)]
+    mids = 0.5 * (edges[:-1] + edges[1:])
+    residual = heights - np.polyval(np.polyfit(mids, heights, 2), mids)
+    assert np.abs(residual).max() < 0.004, np.round(heights, 4)
+
+
+def test_building_hair_is_deterministic_and_leaves_the_global_rng_alone(body):
+    state = np.random.get_state()[1].copy()
+    a, b = _person(body, "braids", 3), _person(body, "braids", 3)
+    for x, y in zip(a.meshes, b.meshes, strict=True):
+        np.testing.assert_array_equal(x.vertices, y.vertices)
+    assert np.array_equal(np.random.get_state()[1], state)
+
+
+def test_brows_for_everyone_and_the_scene_json_hair_record(body):
+    for style in ("bald", "long"):
+        person = _person(body, style)
+        brows = [m for m in person.meshes if m.role == "facial_hair"]
+        assert len(brows) == 1 and brows[0].strand_count >= 100
+        record = person.placed(1, (0.0, 0.0), 0.0).to_json()["hair"]
+        assert record["style"] == style
+        assert len(record["colour"]) == 3
+        if style == "long":
+            assert 0.25 <= record["length_m"] <= 0.5 and record["volume_m"] > 0
+
+
+def test_a_hat_presses_the_hair_under_it_and_glasses_clear_the_face(body):
+    rng = np.random.default_rng(0)
+    for k, (hat, style) in enumerate((("beanie", "long"), ("cap", "short"), ("sunhat", "bob"))):
+        params = hw.headwear_of(rng, "adult", hat, "glasses")
+        person = _person(body, style, k, params)
+        spec = person.placed(1, (0.0, 0.0), 0.0)
+        assert {hat, "glasses"} <= set(spec.accessories)
+        names = {m.name: m for m in person.meshes if m.role == "accessory"}
+        assert {hat, "glasses", "glasses_lenses"} <= set(names)
+        # Every hair point inside the dome where the dome is above it (a ray straight up
+        # from a hair point under the hat meets the hat before leaving it).
+        import trimesh
+
+        dome = trimesh.Trimesh(names[hat].vertices, names[hat].faces, process=False)
+        hair = np.concatenate([m.vertices for m in person.meshes if m.role == "hair"])
+        head = hr.head_frame(_surface(body, person))
+        up = np.tile(head.axes[:, 2], (len(hair), 1))
+        q = head.local(hair.astype(float))
+        crown = q[:, 2] > 0.6 * head.radii[2]
+        hits = dome.ray.intersects_any(hair[crown], up[crown])
+        assert hits.mean() >= 0.99, f"{hat}: {(~hits).sum()} crown hair points above the hat"
+        # Glasses: 1 mm or more from the skin everywhere.
+        for part in ("glasses", "glasses_lenses"):
+            off = _off_body(person, names[part].vertices.astype(float))
+            assert off.min() > 0.001, (part, off.min())
+
+
+def _surface(body, person):
+    """The posed body surface of ``person`` (local frame), as the builders saw it."""
+    from datagen.people.regions import BodySurface, body_regions, vertex_normals
+
+    rest = body.rest(person.look.phenotype.values)
+    b = person.meshes[0]
+    v = b.vertices.astype(float)
+    # The head moved rigidly from rest to here: recover its transform from the head vertices.
+    head = body_regions(body).segment == "head"
+    src, dst = rest.vertices[head], v[head]
+    sc, dc = src.mean(0), dst.mean(0)
+    u, _, vt = np.linalg.svd((src - sc).T @ (dst - dc))
+    rot = (u @ vt).T
+    if np.linalg.det(rot) < 0:
+        vt[-1] *= -1
+        rot = (u @ vt).T
+    transform = np.eye(4)
+    transform[:3, :3], transform[:3, 3] = rot, dc - rot @ sc
+    return BodySurface(v, vertex_normals(v, b.faces), body_regions(body), body.face_uv,
+                       rest.vertices, transform)
+
+
+def test_sampled_headwear_respects_the_hair_and_records_names():
+    rng = np.random.default_rng(1)
+    drawn = [hw.sample_headwear(rng, "elder", "afro") for _ in range(300)]
+    assert all(d.hat is None for d in drawn), "no hat on an afro"
+    assert 0.35 < np.mean([d.glasses is not None for d in drawn]) < 0.75
+    drawn = [hw.sample_headwear(rng, "adult", "short") for _ in range(400)]
+    assert {d.hat for d in drawn} >= {None, *hw.HATS}
+    with pytest.raises(ValueError, match="unknown headwear"):
+        hw.headwear_of(rng, "adult", "crown", None)
