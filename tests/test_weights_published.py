@@ -268,3 +268,82 @@ def test_the_training_setup_loads_a_published_decoder_file_with_its_mode(tmp_pat
     model = build_training_model(setup, seed=0, say=said.append)
     assert model.config.desc_conf_mode == "exp"
     assert any(line.startswith("MASt3R weights:") for line in said)
+
+
+def write_dinov2_file(path, model, *, registers: bool) -> dict[str, torch.Tensor]:
+    sd = {k.replace("blocks.0.", "blocks.", 1): v for k, v in encoder_state(model).items()}
+    assert ("register_tokens" in sd) == registers
+    torch.save(sd, path)
+    return sd
+
+
+@pytest.mark.parametrize(("registers", "rule"), [(True, "dinov2_reg"), (False, "dinov2")])
+def test_a_dinov2_file_brings_its_rule(tmp_path, registers, rule):
+    model = build_model("tiny", enc_registers=4 if registers else 0)
+    write_dinov2_file(tmp_path / "dinov2.pth", model, registers=registers)
+    report = load_encoder_file(model, tmp_path / "dinov2.pth")
+    assert report.pos_interp == rule == model.config.enc_pos_interp == model.encoder.pos_interp
+
+
+@pytest.mark.parametrize(("enc_args", "rule"), [({}, "dune"),
+                                                ({"interpolate_antialias": True, "interpolate_offset": 0.0}, "dinov2_reg")])
+def test_a_dune_file_brings_its_rule_and_grid(tmp_path, enc_args, rule):
+    """DUNE's args say it is DUNE (its encoder options may name the rule); the file's 24 x 24
+    grid (DUNE-336) is kept, not resampled to the model's 16 x 16."""
+    model = build_model("tiny")
+    g = torch.Generator().manual_seed(4)
+    sd = {"module.encoder." + k: v for k, v in encoder_state(model).items()}
+    sd["module.encoder.pos_embed"] = torch.randn(1, 1 + 24 * 24, 128, generator=g)
+    path = tmp_path / "dune_vitsmall14_336.pth"
+    torch.save({"model": sd, "args": argparse.Namespace(image_size=336, enc_args={"arch": "vit_small", **enc_args})}, path)
+    report = load_encoder_file(model, path)
+    assert (report.pos_grid, report.pos_interp) == (24, rule)
+    assert torch.equal(model.encoder.pos_embed, sd["module.encoder.pos_embed"])
+    assert model.config.enc_pos_grid == 24
+    odd = {"interpolate_antialias": True, "interpolate_offset": 0.5}
+    torch.save({"model": sd, "args": argparse.Namespace(enc_args=odd)}, path)
+    with pytest.raises(WeightsError, match=r"dune_vitsmall14_336\.pth: .*interpolate_offset=0\.5 has no counterpart"):
+        load_encoder_file(build_model("tiny"), path)
+
+
+def test_a_configured_rule_is_kept_and_a_bad_grid_is_one_error(tmp_path):
+    model = build_model("tiny", enc_pos_interp="plain")
+    write_dinov2_file(tmp_path / "dinov2.pth", model, registers=True)
+    assert load_encoder_file(model, tmp_path / "dinov2.pth").pos_interp == "plain"
+    sd = write_dinov2_file(tmp_path / "odd.pth", model, registers=True)
+    sd["pos_embed"] = torch.zeros(1, 1 + 15, 128)
+    torch.save(sd, tmp_path / "odd.pth")
+    with pytest.raises(WeightsError, match=r"odd\.pth: pos_embed has 15 patch positions: not a square grid"):
+        load_encoder_file(build_model("tiny"), tmp_path / "odd.pth")
+
+
+def test_the_trainer_records_the_files_settings_in_its_checkpoint(tmp_path):
+    """DUNE encoder + DUNE+MASt3R decoder through `hamtrain fit`'s setup: the grid, the rule, the
+    pre-decoder norm and the descriptor-confidence mode reach the checkpoint, and the model
+    rebuilt from it computes the same."""
+    from training.config import build_config
+    from training.engine import load_model
+    from training.engine.trainer import Trainer
+
+    model = build_model("tiny")
+    enc = {"module.encoder." + k: v for k, v in encoder_state(model).items()}
+    enc["module.encoder.pos_embed"] = torch.randn(1, 1 + 32 * 32, 128, generator=torch.Generator().manual_seed(5))
+    torch.save({"model": enc, "args": argparse.Namespace(image_size=448, enc_args={"arch": "vit_small"})},
+               tmp_path / "dune.pth")
+    path, _ = dune_mast3r_file(tmp_path, model)
+    config = build_config(None, {"model": {"encoder_weights": str(tmp_path / "dune.pth"), "decoder_weights": str(path)},
+                                 "train": {"steps": 1}})
+    said = []
+    trainer = Trainer.from_config(config, say=said.append)
+    trainer.save(tmp_path / "checkpoint.pt")
+    rebuilt, saved = load_model(tmp_path / "checkpoint.pt")
+    resolved = saved["model"]["resolved"]
+    assert (resolved["enc_pos_grid"], resolved["enc_pos_interp"], resolved["enc_norm"], resolved["desc_conf_mode"]) \
+        == (32, "dune", "pre_decoder", "exp")
+    assert any("pos_embed grid 32x32, resampled by the 'dune' rule" in line for line in said)
+    assert any("enc_norm pre_decoder" in line for line in said)
+    img = torch.rand(1, 3, 28, 42) * 2 - 1
+    with torch.no_grad():
+        a, b = trainer.model.eval()(img, img)[0], rebuilt(img, img)[0]
+    assert torch.equal(a["desc"], b["desc"]) and torch.equal(a["pts3d"], b["pts3d"])
+    assert trainer.resume(tmp_path / "checkpoint.pt") == 0  # the same files give the same model
