@@ -97,7 +97,12 @@ class ModelSetup:
     name), ``overrides`` (some :class:`~training.model.ModelConfig` fields, e.g.
     ``{inst_queries: 16}``), pretrained weights (a DINOv2 / DUNE ViT/14 state dict for the
     encoder, a MASt3R checkpoint for the decoder and linear heads), ``freeze_encoder``
-    (``auto``: frozen iff encoder weights are given)."""
+    (``auto``: frozen iff encoder weights are given). What the files decide unless an override
+    says otherwise: the encoder's position-embedding grid and resampling rule
+    (``overrides.enc_pos_interp``: ``auto`` = the encoder file's), the encoder's end
+    (``overrides.enc_norm``: ``auto`` = ``pre_decoder`` with a DUNE+MASt3R decoder file) and
+    the descriptor confidence (``overrides.desc_conf_mode``); checkpoints record what was used
+    (``model.resolved``)."""
 
     size: str = "tiny"
     overrides: Subset[ModelConfig] = dataclasses.field(default_factory=dict)
