@@ -107,6 +107,10 @@ def test_seeded_items_repeat(pairs):
         assert va["rng"] == vb["rng"]
         assert np.array_equal(va["corres"], vb["corres"]) and torch.equal(va["img"], vb["img"])
     assert pairs[3, 0][0]["rng"] != a[0]["rng"]
+    again = HamgenPairs(pairs.index.root, resolution=pairs._resolutions, n_corres=256, nneg=0.5, seed=5)
+    assert np.array_equal(again[2, 0][0]["corres"], a[0]["corres"])  # another instance (a worker) agrees
+    again.set_epoch(1)
+    assert not np.array_equal(again[2, 0][0]["corres"], a[0]["corres"])  # a new epoch draws anew
 
 
 def test_without_corres_mast3rs_placeholder(synthetic_dataset):

@@ -22,9 +22,12 @@ stored transposed as dust3r does, ``true_shape`` giving their real shape):
 
 Pairs: per scene, ``pairs_per_scene`` ordered view pairs by co-visibility
 (:func:`~training.data.pairs.sample_pairs`), fixed at construction from ``pair_seed``. Random
-choices per item: with ``seed`` the generator of item ``idx`` is ``default_rng(seed + idx)``
-(reproducible), without it one generator per process seeded by ``torch.initial_seed()`` (what
-dust3r does).
+choices of an item (correspondence draws, augmentation, portrait-or-landscape of square views)
+come from ``default_rng([seed, epoch, idx])``: the same item gives the same views within an
+epoch, in any worker and any order, and new draws after :meth:`HamgenPairs.set_epoch` (which
+dust3r's ``train_one_epoch`` calls; with ``persistent_workers`` the workers keep the epoch they
+started with). dust3r's unseeded mode (a generator per process from ``torch.initial_seed()``) is
+not offered: nothing here draws from a process-wide seed.
 """
 
 from __future__ import annotations
@@ -35,7 +38,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 from torch.utils.data import Dataset, Sampler
 
 from datagen.dataset.format import (
@@ -115,7 +117,7 @@ class HamgenPairs(Dataset):
     none by default); ``people``: add the HAMSt3R keys."""
 
     def __init__(self, root: str | Path, *, resolution=(224, 168), pairs_per_scene: int = 4,
-                 min_covis: float = 0.1, pair_seed: int = 0, seed: int | None = None, n_corres: int = 0,
+                 min_covis: float = 0.1, pair_seed: int = 0, seed: int = 0, n_corres: int = 0,
                  nneg: float = 0.0, augment: Augment | None = None, people: bool = True,
                  is_metric_scale: bool = True) -> None:
         if n_corres < 0 or not 0.0 <= nneg < 1.0:
@@ -123,7 +125,7 @@ class HamgenPairs(Dataset):
         self.index = SceneIndex(root)
         self.name = self.index.manifest.get("name", Path(root).name)
         self._resolutions = _resolutions(resolution)
-        self.seed, self.n_corres, self.nneg = seed, int(n_corres), float(nneg)
+        self.seed, self.epoch, self.n_corres, self.nneg = int(seed), 0, int(n_corres), float(nneg)
         self.augment = augment or Augment()
         self.people, self.is_metric_scale = bool(people), bool(is_metric_scale)
         self.pairs: list[tuple[int, int, int]] = []
@@ -144,7 +146,8 @@ class HamgenPairs(Dataset):
         return f"HamgenPairs({len(self)} pairs of {self.name}, resolutions=[{res}], n_corres={self.n_corres})"
 
     def set_epoch(self, epoch: int) -> None:
-        """dust3r's hook; pairs do not change between epochs."""
+        """dust3r's hook: the items' random draws of ``epoch`` (the pairs stay)."""
+        self.epoch = int(epoch)
 
     def make_sampler(self, batch_size: int, shuffle: bool = True, world_size: int = 1, rank: int = 0,
                      drop_last: bool = True, seed: int = 0) -> BatchedPairSampler:
@@ -154,19 +157,12 @@ class HamgenPairs(Dataset):
         return BatchedPairSampler(len(self), batch_size, len(self._resolutions), world_size=world_size, rank=rank,
                                   drop_last=drop_last, seed=seed)
 
-    def _rng(self, idx: int) -> np.random.Generator:
-        if self.seed:
-            return np.random.default_rng(self.seed + idx)
-        if not hasattr(self, "_process_rng"):
-            self._process_rng = np.random.default_rng(torch.initial_seed())
-        return self._process_rng
-
     def __getitem__(self, item) -> list[dict[str, Any]]:
         idx, ar_idx = item if isinstance(item, tuple) else (item, 0)
         if not isinstance(item, tuple) and len(self._resolutions) > 1:
             raise IndexError("several resolutions: index with (idx, ar_idx), as the batched sampler does")
         idx, ar_idx = int(idx), int(ar_idx)
-        rng = self._rng(idx)
+        rng = np.random.default_rng([self.seed, self.epoch, idx])
         k, i, j = self.pairs[idx]
         names = self.view_names[k]
         sample = self.index.sample(k, views=(names[i], names[j]))
