@@ -4,8 +4,10 @@
 Correspondences come from the ground truth: a valid pixel of view 1 whose world point projects
 into view 2 onto a pixel whose depth agrees (relative tolerance, i.e. not occluded) matches that
 pixel. Inputs: view dicts (``pts3d`` B x H x W x 3 world, ``camera_pose`` B x 4 x 4 cam2world,
-``camera_intrinsics`` B x 3 x 3, ``depthmap`` B x H x W, ``valid_mask`` B x H x W) and predictions
-(``desc`` B x H x W x D unit norm, ``desc_conf`` B x H x W >= 1).
+``camera_intrinsics`` B x 3 x 3, ``depthmap`` B x H x W, ``valid_mask`` B x H x W; optional
+mast3r ``corres`` B x N x 2 and ``valid_corres`` B x N, used instead when present) and predictions
+(``desc`` B x H x W x D unit norm, ``desc_conf`` B x H x W > 0). MASt3R's ``nneg`` padding: see
+:func:`padded_correspondences`.
 """
 
 from __future__ import annotations
