@@ -1,8 +1,17 @@
-"""Seconds to build one dressed, posed person (spec + Blender objects), and per scene of 5.
+"""Seconds to build one dressed, posed person (spec + Blender objects), and per scene of 5;
+and, with ``look``, how people render against the baseline look.
 
     python bench/people.py [--persons 10] [--scenes 5]
+    python bench/people.py look [--scenes 6] [--views 3] [--builds 40]
 
-Prints the CPU load average next to the numbers (the machine may be shared).
+``look`` renders the same scenes of the default recipe (518 x 392, default preset) twice, side by
+side, with the default look and with ``persons.simple_look: true`` (tight shells and shell hair:
+the baseline), and prints per look: per-person body px / instance px (mean and distribution over
+every person with a visible body), the share of people wearing a garment whose hanging pieces lie
+a mean >= 3 cm from the body, hair styles, the shares with a finger pose and with an expression,
+the median CPU seconds to build one person (pose, garments with their drape, hair, face: one
+``build_local_person``) over ``--builds`` people, and RGB CPU seconds per view. Prints the CPU
+load average next to the numbers (the machine may be shared).
 """
 
 from __future__ import annotations
@@ -12,12 +21,134 @@ import os
 import statistics
 import time
 
+HANGING_GAP = 0.03  # metres: a garment this far from the body (mean) hangs
+
+
+def garment_gaps(person) -> dict[str, float]:
+    """Mean distance (m) to the nearest body vertex of each garment's hanging pieces: its meshes
+    grouped by name (a "coat" and its "coat_skirt"; a dress's fitted "dress_top" left out)."""
+    import numpy as np
+    from scipy.spatial import cKDTree
+
+    body = next(m for m in person.meshes if m.role == "body")
+    tree = cKDTree(body.vertices)
+    points: dict[str, list] = {}
+    for m in person.meshes:
+        if m.role != "garment" or m.name.endswith("_top"):
+            continue
+        points.setdefault(m.name.removesuffix("_skirt") or m.name, []).append(m.vertices)
+    return {name: float(tree.query(np.concatenate(v))[0].mean()) for name, v in points.items()}
+
+
+def _look_recipes(scenes: int, views: int):
+    from datagen.recipe import recipe_from_dict
+
+    base = {"name": "people-look", "seed": 11, "scenes": scenes,
+            "cameras": {"views": views, "width": 518, "height": 392}}
+    return (recipe_from_dict(base),
+            recipe_from_dict({**base, "persons": {"simple_look": True}}))
+
+
+def _build_seconds(recipe, count: int) -> list[float]:
+    """CPU seconds of one ``build_local_person`` (posing, garments and drape, hair, face) for
+    ``count`` people of ``recipe``'s priors, sitting in its share, else its pose families."""
+    import numpy as np
+
+    from datagen.humans import body_model
+    from datagen.people.person import library_person, sample_look
+    from datagen.seeds import Seeds
+
+    body = body_model()
+    cfg = recipe.persons
+    families = list(cfg.pose_families)
+    weights = np.array([cfg.pose_families[f] for f in families], dtype=float)
+    out = []
+    for i in range(count):
+        seeds = Seeds(500).child("person", i)
+        look = sample_look(seeds, body, cfg)
+        rng = seeds.rng("pose")
+        family = "sitting" if rng.random() < cfg.sitting_prob else families[
+            int(rng.choice(len(families), p=weights / weights.sum()))]
+        c0 = time.process_time()
+        library_person(body, look, family, rng)
+        out.append(time.process_time() - c0)
+    return out
+
+
+def look_bench(scenes: int, views: int, builds: int) -> None:
+    import numpy as np
+
+    from datagen.blender.renderer import BlenderRenderer, render_settings
+    from datagen.scene import build_scene
+
+    recipes = _look_recipes(scenes, views)
+    names = ("default", "simple_look")
+    stats = {n: {"ratio": [], "hanging": [], "people": 0, "hair": {}, "hands": 0, "faces": 0,
+                 "rgb_cpu": [], "rgb_wall": []} for n in names}
+    renderers = {n: BlenderRenderer(render_settings(r.render)) for n, r in zip(names, recipes)}
+    for i in range(scenes):
+        for name, recipe in zip(names, recipes):
+            st, renderer = stats[name], renderers[name]
+            spec = build_scene(recipe, i)
+            cpu0, wall0 = renderer.timings.rgb_cpu_s, renderer.timings.rgb_s
+            rendered = renderer.render(spec)
+            st["rgb_cpu"].append((renderer.timings.rgb_cpu_s - cpu0) / len(rendered))
+            st["rgb_wall"].append((renderer.timings.rgb_s - wall0) / len(rendered))
+            for person in spec.persons:
+                st["people"] += 1
+                st["hair"][person.hair] = st["hair"].get(person.hair, 0) + 1
+                st["hands"] += bool(person.hand_pose)
+                st["faces"] += (person.expression or {}).get("name", "neutral") != "neutral"
+                gaps = garment_gaps(person)
+                st["hanging"].append(max(gaps.values(), default=0.0) >= HANGING_GAP)
+                for view in rendered:
+                    body_px = int((view.body == person.id).sum())
+                    inst_px = int((view.inst == person.id).sum())
+                    if body_px >= 50 and inst_px > 0:
+                        st["ratio"].append(body_px / inst_px)
+            print(f"  scene {i} {name}: {len(spec.persons)} people, "
+                  f"RGB {st['rgb_cpu'][-1]:.1f} CPU-s per view (load {os.getloadavg()[0]:.1f})",
+                  flush=True)
+    for name, recipe in zip(names, recipes):
+        st = stats[name]
+        st["build"] = _build_seconds(recipe, builds)
+    load = os.getloadavg()
+    print(f"\nlook bench: {scenes} scenes x {views} views at 518x392, default preset "
+          f"(load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f})")
+    for name in names:
+        st = stats[name]
+        r = np.array(st["ratio"])
+        pct = np.percentile(r, [10, 25, 50, 75, 90]) if len(r) else [np.nan] * 5
+        hist = np.histogram(r, bins=[0, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0001])[0]
+        print(f"[{name}] body px / instance px over {len(r)} rendered people (person-views): "
+              f"mean {r.mean():.3f}; p10/25/50/75/90 "
+              + "/".join(f"{v:.2f}" for v in pct)
+              + "; counts in <0.5,0.5-0.6,0.6-0.7,0.7-0.8,0.8-0.9,>=0.9: "
+              + ",".join(str(int(h)) for h in hist))
+        n = max(st["people"], 1)
+        print(f"[{name}] {st['people']} people: {100 * np.mean(st['hanging']):.0f} % wear a "
+              f"garment hanging >= {HANGING_GAP * 100:.0f} cm from the body; finger pose "
+              f"{100 * st['hands'] / n:.0f} %, expression {100 * st['faces'] / n:.0f} %; hair "
+              + ", ".join(f"{k} {v}" for k, v in sorted(st["hair"].items())))
+        b = np.array(st["build"])
+        print(f"[{name}] build one person: median {np.median(b):.2f} CPU-s, p90 "
+              f"{np.percentile(b, 90):.2f} (over {len(b)}); RGB per view: median "
+              f"{np.median(st['rgb_cpu']):.1f} CPU-s ({np.median(st['rgb_wall']):.1f} s wall)")
+    ratio = np.median(stats["default"]["rgb_cpu"]) / np.median(stats["simple_look"]["rgb_cpu"])
+    print(f"RGB per view, default / simple_look: {ratio:.2f}x")
+
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("mode", nargs="?", choices=("speed", "look"), default="speed")
     ap.add_argument("--persons", type=int, default=10)
     ap.add_argument("--scenes", type=int, default=5)
+    ap.add_argument("--views", type=int, default=3)
+    ap.add_argument("--builds", type=int, default=40)
     args = ap.parse_args()
+    if args.mode == "look":
+        look_bench(args.scenes, args.views, args.builds)
+        return
 
     from datagen.blender import bpy_helpers as bh
     from datagen.blender.person_builder import person_objects

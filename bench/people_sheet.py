@@ -2,11 +2,13 @@
 
     python bench/people_sheet.py persons --count 24 --out docs/people-contact-sheet.png
     python bench/people_sheet.py rooms --count 6 --out docs/people-rooms.png
+    python bench/people_sheet.py sitting --count 1 --out docs/people-sitting.png
 
 ``persons``: each tile one random person (recipe priors; pose families cycled, sitters on a
 stool) alone in a grey studio, framed by a camera in front. ``rooms``: each tile the first view of
 a generated scene (rooms engine + 4-6 people + the camera rig). Prints per tile what it shows and
-its seconds, with the load average.
+its seconds, with the load average. ``sitting``: three people on a bench in a grey studio at
+518 x 392, in skirts, dresses and coats (the first seeds whose sitters wear them).
 """
 
 from __future__ import annotations
@@ -93,6 +95,55 @@ def persons_sheet(count: int, seed: int, tile: tuple[int, int]):
     return tiles
 
 
+def _bench_studio(length: float):
+    """The grey studio with a bench ``length`` metres long (seat 45 cm high) facing -Y."""
+    import trimesh
+
+    from datagen.spec import Material, Seat, StaticMesh
+
+    room = _studio(False)
+    wood = [Material((0.3, 0.2, 0.12), (0.2, 0.13, 0.08), 0.05, 0.5, kind="wood")]
+    seat = trimesh.creation.box(bounds=[[-length / 2, 0.0, 0.0], [length / 2, 0.5, 0.45]])
+    back = trimesh.creation.box(bounds=[[-length / 2, 0.5, 0.0], [length / 2, 0.6, 0.9]])
+    for name, box in (("bench", seat), ("bench_back", back)):
+        room.meshes.append(StaticMesh(name, "sofa", box.vertices.astype(np.float32),
+                                      box.faces.astype(np.int32), wood))
+    room.seats = [Seat("bench", "sofa", (0.0, 0.25, 0.45), -np.pi / 2, length, 0.5)]
+    return room
+
+
+def sitting_sheet(count: int, seed: int, tile: tuple[int, int]):
+    """``count`` tiles, each ``3`` people on a bench in skirts, dresses and coats: the first
+    seeds from ``seed`` on whose sitters wear at least one skirt or dress and one coat."""
+    from datagen.humans import body_model
+    from datagen.people.placement import place_persons
+    from datagen.recipe import recipe_from_dict
+    from datagen.seeds import Seeds
+    from datagen.spec import CameraSpec, SceneSpec, intrinsics, look_at_cam2world
+
+    body = body_model()
+    recipe = recipe_from_dict({"name": "sitting", "seed": seed, "scenes": 1, "persons": {
+        "sitting_prob": 1.0, "spacing": 0.08,
+        "garments": {"skirt": 6.0, "dress": 3.0, "coat": 3.0, "wide_trousers": 2.0}}})
+    tiles = []
+    for k in range(200):
+        room = _bench_studio(2.2)
+        persons = place_persons(recipe, room, Seeds(seed + k).child("persons"), body, count=3)
+        worn = {c["type"] for p in persons for c in p.clothing}
+        if len(persons) < 3 or not ({"skirt", "dress"} & worn and "coat" in worn):
+            continue
+        eye = np.array([0.0, -2.6, 1.1])
+        cam = CameraSpec("v00", *tile, intrinsics(*tile, 55.0),
+                         look_at_cam2world(eye, np.array([0.0, 0.2, 0.7])))
+        spec = SceneSpec(index=k, seed=seed, room=room, persons=persons, cameras=[cam])
+        label = " | ".join("+".join(c["type"] for c in p.clothing if c["type"] != "shoes")
+                           for p in persons)
+        tiles.append((spec, label))
+        if len(tiles) == count:
+            break
+    return tiles
+
+
 def rooms_sheet(count: int, seed: int, tile: tuple[int, int]):
     from datagen.recipe import recipe_from_dict
     from datagen.scene import build_scene
@@ -111,7 +162,7 @@ def rooms_sheet(count: int, seed: int, tile: tuple[int, int]):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("kind", choices=("persons", "rooms"))
+    ap.add_argument("kind", choices=("persons", "rooms", "sitting"))
     ap.add_argument("--count", type=int, default=24)
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--cols", type=int, default=0)
@@ -121,8 +172,8 @@ def main() -> None:
     from datagen.blender.renderer import BlenderRenderer, render_settings
     from datagen.recipe import RenderRecipe
 
-    tile = (200, 300) if args.kind == "persons" else (432, 324)
-    make = persons_sheet if args.kind == "persons" else rooms_sheet
+    tile = {"persons": (200, 300), "rooms": (432, 324), "sitting": (518, 392)}[args.kind]
+    make = {"persons": persons_sheet, "rooms": rooms_sheet, "sitting": sitting_sheet}[args.kind]
     renderer = BlenderRenderer(render_settings(RenderRecipe()))
     images = []
     for spec, label in make(args.count, args.seed, tile):
@@ -136,7 +187,7 @@ def main() -> None:
             draw.text((5, 4 + 12 * k), line, fill=(255, 255, 255), stroke_width=2,
                       stroke_fill=(0, 0, 0))
         images.append(img)
-    cols = args.cols or (8 if args.kind == "persons" else 3)
+    cols = args.cols or {"persons": 8, "rooms": 3, "sitting": 1}[args.kind]
     rows = -(-len(images) // cols)
     sheet = Image.new("RGB", (cols * tile[0], rows * tile[1]), (255, 255, 255))
     for k, img in enumerate(images):

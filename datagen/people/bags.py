@@ -118,9 +118,9 @@ def _planar_uv(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     return np.stack([v[f][..., 0] + v[f][..., 1], v[f][..., 2]], -1).astype(np.float32)
 
 
-def _push_out(v: np.ndarray, frames: BodyFrames, clearance: float = 0.006) -> np.ndarray:
+def _push_out(v: np.ndarray, frames: BodyFrames, clearance: float = 0.008) -> np.ndarray:
     """Moves the rigid ``v`` (N, 3) out of the body along the normal at its deepest point."""
-    for _ in range(4):
+    for _ in range(12):
         sd, n = frames.signed_distance(v)
         worst = int(np.argmin(sd))
         if sd[worst] >= clearance:
@@ -151,8 +151,11 @@ def build_bag(params: BagParams, surface: BodySurface) -> list[MeshPart]:
         s = params.side
         hips = torso & (np.abs(r.pos[:, 2] - lm["hip_z"]) < 0.05)
         half = float(np.abs(rest[hips, 0]).max()) if hips.any() else 0.17
-        centre = np.array([s * (half + d / 2 + 0.015), 0.0, lm["hip_z"] + 0.02])
-        v, f = _rounded_box(centre, np.array([d, w, h]))
+        # Slid round to the back of the hip, clear of the hanging hand.
+        behind = hips & (r.pos[:, 0] * s > 0.3 * half)
+        back = float(rest[behind, 1].max()) if behind.any() else 0.1
+        centre = np.array([s * 0.55 * half, back + d / 2 + 0.012, lm["hip_z"] + 0.02])
+        v, f = _rounded_box(centre, np.array([w, d, h]))
         follows = torso & (r.pos[:, 2] < lm["waist_z"] + 0.05) & (r.pos[:, 0] * s > 0)
         # A band from the other shoulder across the chest and back down to the bag's hip.
         a = np.array([-s * 0.1, lm["shoulder_z"] + 0.03])

@@ -35,6 +35,7 @@ GRAVITY_STEP = 0.004  # metres each free vertex falls per iteration before the c
 ITERATIONS = 36
 STRETCH = 1.03  # an edge may stretch 3 % before it is pulled back
 COMPRESS_STIFFNESS = 0.15  # fraction of a compression undone per iteration: the cloth buckles
+NEAREST = 8  # body vertices a point's signed distance is taken over
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,12 +102,24 @@ class BodyFrames:
         moved = self.posed[near] + np.einsum("nkij,nkj->nki", self.rotation[near], local)
         return np.einsum("nk,nki->ni", w, moved)
 
-    def signed_distance(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(N,) signed distance of ``points`` to the posed body (outside > 0) along the normal of
-        the nearest body vertex, and that normal (N, 3)."""
-        _, near = self.tree.query(points)
-        n = self.posed_normals[near]
-        return np.einsum("ij,ij->i", points - self.posed[near], n), n
+    def nearest(self, points: np.ndarray) -> np.ndarray:
+        """(N, K) the K nearest posed body vertices of each point."""
+        return self.tree.query(points, k=NEAREST)[1]
+
+    def signed_distance(self, points: np.ndarray, near: np.ndarray | None = None,
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """(N,) signed distance of ``points`` (N, 3) to the posed body (outside > 0), and the
+        normal (N, 3) to push along: the least of the distances along the normals of the
+        ``NEAREST`` nearest body vertices (``near``, (N, K), looked up if not given). The least
+        of a few errs outside at convex edges, which only adds a little gap, and sees a point
+        sunk into one side of a crease that a single nearest vertex on the other side misses."""
+        if near is None:
+            near = self.nearest(points)
+        n = self.posed_normals[near]  # (N, K, 3)
+        sd = np.einsum("nkj,nkj->nk", points[:, None] - self.posed[near], n)
+        pick = np.argmin(sd, axis=1)
+        rows = np.arange(len(points))
+        return sd[rows, pick], n[rows, pick]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -166,6 +179,7 @@ def settle(start: np.ndarray, pattern: Pattern, frames: BodyFrames, gap: float,
         d_pin, which = cKDTree(rest[pins]).query(rest)
         anchor, reach = pins[which], d_pin * 1.05 + 0.005
     target = x[pinned].copy()
+    collide = _Collider(frames, gap, obstacles)
     for _ in range(iterations):
         x[free, 2] -= GRAVITY_STEP
         for _ in range(2):
@@ -183,25 +197,62 @@ def settle(start: np.ndarray, pattern: Pattern, frames: BodyFrames, gap: float,
             cur = np.linalg.norm(d, axis=1)
             over = cur > reach
             x[over] = x[anchor[over]] + d[over] * (reach[over] / cur[over])[:, None]
-        _collide(x, frames, gap, obstacles)
+        collide(x)
         np.maximum(x[:, 2], support.heights(x), out=x[:, 2])
     return x
 
 
+class _Collider:
+    """Keeps points outside the body and the layers under them. The nearest body (and layer)
+    vertex of each point is looked up every ``requery`` calls and reused in between: the cloth
+    moves a few millimetres per iteration, the nearest vertex rarely changes."""
+
+    def __init__(self, frames: BodyFrames, gap: float, obstacles: tuple[Obstacle, ...],
+                 requery: int = 6):
+        self.frames, self.gap, self.obstacles, self.requery = frames, gap, obstacles, requery
+        self.calls = 0
+        self.near: list[np.ndarray] = []
+
+    def __call__(self, x: np.ndarray) -> None:
+        if self.calls % self.requery == 0:
+            self.near = [self.frames.nearest(x)] + [ob.tree.query(x)[1]
+                                                    for ob in self.obstacles]
+        self.calls += 1
+        sd, n = self.frames.signed_distance(x, self.near[0])
+        push = self.gap - sd
+        inside = push > 0
+        x[inside] += push[inside, None] * n[inside]
+        for ob, near in zip(self.obstacles, self.near[1:]):
+            sd = np.einsum("ij,ij->i", x - ob.vertices[near], ob.normals[near])
+            push = ob.gap - sd
+            # Only what is just inside the layer below: points far behind it are on the other
+            # side of the body, not under that layer.
+            inside = (push > 0) & (sd > -0.03)
+            x[inside] += push[inside, None] * ob.normals[near[inside]]
+
+
 def _collide(x: np.ndarray, frames: BodyFrames, gap: float,
              obstacles: tuple[Obstacle, ...]) -> None:
-    sd, n = frames.signed_distance(x)
-    push = gap - sd
-    inside = push > 0
-    x[inside] += push[inside, None] * n[inside]
-    for ob in obstacles:
-        _, near = ob.tree.query(x)
-        sd = np.einsum("ij,ij->i", x - ob.vertices[near], ob.normals[near])
-        push = ob.gap - sd
-        # Only what is just inside the layer below: points far behind it are on the other side
-        # of the body, not under that layer.
-        inside = (push > 0) & (sd > -0.03)
-        x[inside] += push[inside, None] * ob.normals[near[inside]]
+    """Pushes ``x`` (N, 3) outside the body and ``obstacles`` in place (fresh look-ups)."""
+    _Collider(frames, gap, obstacles)(x)
+
+
+def _out_of_creases(x: np.ndarray, frames: BodyFrames, gap: float, passes: int = 12) -> None:
+    """In a crease (a sitter's lap, an armpit) a push out of one side sinks a point into the
+    other: points still inside walk out along the mean normal of their nearest body vertices,
+    which points out of the crease, until they are outside all of them."""
+    gap = np.broadcast_to(np.asarray(gap, dtype=float), (len(x),))
+    todo = np.arange(len(x))
+    for _ in range(passes):
+        near = frames.nearest(x[todo])
+        sd, _ = frames.signed_distance(x[todo], near)
+        inside = sd < 0.5 * gap[todo]
+        if not inside.any():
+            return
+        todo, near, sd = todo[inside], near[inside], sd[inside]
+        n = frames.posed_normals[near].mean(axis=1)
+        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-9)
+        x[todo] += (gap[todo] - sd)[:, None] * n
 
 
 def smooth_offsets(x: np.ndarray, start: np.ndarray, faces: np.ndarray, iterations: int,
@@ -321,6 +372,26 @@ def region_pattern(surface: BodySurface, mask: np.ndarray, ease: np.ndarray,
     return Pattern(verts, local, uv, pinned[used], follows, used)
 
 
+def clearance_gap(pattern: Pattern, frames: BodyFrames, gap: float) -> np.ndarray:
+    """(N,) the gap each point keeps: ``gap``, or less where the posed body leaves less room
+    along the normal of the body vertex the point was grown from (an inner sleeve between the
+    arm and the torso, trousers between the thighs): 0.4 of the distance at which the normal
+    line comes nearer another part of the body than its own vertex."""
+    out = np.full(len(pattern.vertices), float(gap))
+    grown = np.flatnonzero(pattern.body_index >= 0)
+    if not len(grown):
+        return out
+    b = pattern.body_index[grown]
+    p, n = frames.posed[b], frames.posed_normals[b]
+    room = np.full(len(b), np.inf)
+    for t in (0.01, 0.02, 0.035, 0.05):
+        dist, _ = frames.tree.query(p + t * n)
+        closer = (dist < 0.6 * t) & np.isinf(room)
+        room[closer] = t
+    out[grown] = np.minimum(gap, 0.4 * room)
+    return out
+
+
 def mean_gap(points: np.ndarray, frames: BodyFrames) -> float:
     """Mean distance (m) from the garment's points (N, 3) to the nearest posed body vertex."""
     dist, _ = frames.tree.query(points)
@@ -329,12 +400,16 @@ def mean_gap(points: np.ndarray, frames: BodyFrames) -> float:
 
 def drape_pattern(pattern: Pattern, frames: BodyFrames, gap: float, support: Support,
                   obstacles: tuple[Obstacle, ...] = ()) -> np.ndarray:
-    """(N, 3) the pattern carried onto the pose and settled (see the module doc)."""
+    """(N, 3) the pattern carried onto the pose and settled (see the module doc), at least
+    ``gap`` metres outside the body where the body leaves room (:func:`clearance_gap`)."""
+    gap = clearance_gap(pattern, frames, gap)
     start = frames.carry(pattern.vertices, pattern.follows)
     # Start outside the body: the carried pattern can cut a crease (a sitter's hip).
     _collide(start, frames, gap, ())
     x = settle(start, pattern, frames, gap, support, obstacles)
     x = smooth_offsets(x, start, pattern.faces, 3)
     _collide(x, frames, gap, obstacles)
+    np.maximum(x[:, 2], support.heights(x), out=x[:, 2])
+    _out_of_creases(x, frames, gap)
     np.maximum(x[:, 2], support.heights(x), out=x[:, 2])
     return x

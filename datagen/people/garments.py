@@ -67,7 +67,7 @@ from datagen.spec import Material, MeshPart
 __all__ = [  # TOPS, BOTTOMS: the catalogue's tight names, importable from here too
     "ALL_BOTTOMS", "ALL_TOPS", "BOTTOMS", "DENIM", "FABRIC_PATTERNS", "GARMENTS", "OUTERS",
     "PALETTE", "TOPS", "ClothParams", "Cut", "DrapeParams", "GarmentParams", "Outfit",
-    "ShellParams", "Support", "build_garment", "build_shell", "clothing_entry",
+    "ShellParams", "Support", "build_garment", "build_shell", "cloth_region", "clothing_entry",
     "coverage_mask", "dress",
     "dress_person", "fabric", "sample_cut", "sample_garment", "sample_outfit", "sample_shell",
     "shoe_material",
@@ -383,6 +383,25 @@ def clothing_entry(params: GarmentParams) -> dict:
     return entry
 
 
+def cloth_region(c: ClothParams, regions: BodyRegions) -> np.ndarray:
+    """(V,) bool: the body vertices a loose garment's body piece is grown from (none for a
+    tail-only garment)."""
+    r, lm = regions, regions.landmarks
+    if c.body == "top":
+        hem_z = lm["hip_z"] - (0.08 if c.tail else c.hem_below)  # a tail: overlap it well
+        neck = 0.5 if c.hood else 0.3
+        mask = (r.segment == "torso") & (r.head_weight < neck) & (r.pos[:, 2] >= hem_z)
+        mask |= ~np.isnan(r.arm_s) & (r.arm_s <= (c.sleeve or 0.0)) & ~r.is_("hand")
+        if c.open_half_width > 0:
+            mask &= ~_front_open(r, c.open_half_width)
+        return mask
+    if c.body == "trousers":
+        legs = ~np.isnan(r.leg_s) & ~r.is_("foot")
+        return ((r.segment == "torso") & (r.pos[:, 2] <= lm["waist_z"])) | (
+            legs & (r.leg_s <= c.leg))
+    return np.zeros(len(r.segment), dtype=bool)
+
+
 def _front_open(regions: BodyRegions, half_width: float) -> np.ndarray:
     """(V,) bool: torso vertices at the front within ``half_width`` of the middle."""
     torso = regions.segment == "torso"
@@ -419,13 +438,7 @@ def build_cloth(c: ClothParams, material: Material, surface: BodySurface, frames
         obstacles.append(Obstacle(x, vertex_normals(x, pattern.faces), 0.004))
     if c.body == "top":
         torso = r.segment == "torso"
-        hem_z = lm["hip_z"] - (0.03 if c.tail else c.hem_below)
-        neck = 0.5 if c.hood else 0.3
-        mask = torso & (r.head_weight < neck) & (r.pos[:, 2] >= hem_z)
-        arm = ~np.isnan(r.arm_s) & (r.arm_s <= (c.sleeve or 0.0)) & ~r.is_("hand")
-        mask |= arm
-        if c.open_half_width > 0:
-            mask &= ~_front_open(r, c.open_half_width)
+        mask = cloth_region(c, r)
         ease = np.full(len(mask), c.ease)
         if c.hood:  # a lowered hood: a bulge on the upper back, behind the neck
             back = r.pos[:, 1] - float(np.median(r.pos[torso, 1]))
@@ -439,10 +452,9 @@ def build_cloth(c: ClothParams, material: Material, surface: BodySurface, frames
         parts.append(_part(c.name, x, pattern, material))
     elif c.body == "trousers":
         legs = ~np.isnan(r.leg_s) & ~r.is_("foot")
-        mask = ((r.segment == "torso") & (r.pos[:, 2] <= lm["waist_z"])) | (
-            legs & (r.leg_s <= c.leg))
+        mask = cloth_region(c, r)
         s = np.nan_to_num(r.leg_s, nan=0.0)
-        ease = 0.0045 + (c.ease - 0.0045) * np.clip((s - 0.12) / 0.8, 0.0, 1.0) ** 1.2
+        ease = 0.0045 + (c.ease - 0.0045) * np.clip((s - 0.05) / 0.9, 0.0, 1.0) ** 0.8
         pinned = (r.segment == "torso") & (r.pos[:, 2] > lm["hip_z"])
         follows = (r.segment == "torso") | legs
         pattern = region_pattern(surface, mask, ease, pinned, follows)

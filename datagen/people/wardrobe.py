@@ -56,7 +56,7 @@ LOOSE_KINDS: tuple[LooseKind, ...] = (
     LooseKind("hoodie", "top", "Hoodie", 0.7, fit="regular", body="top", ease=(0.015, 0.025),
               sleeve=(0.9, 0.98), top_hem=(0.02, 0.08), hood=True, gap=0.012),
     LooseKind("wide_trousers", "bottom", "Wide trousers", 0.7, feminine=0.4, body="trousers",
-              ease=(0.04, 0.07), leg=(0.95, 1.0), gap=0.006, denim=0.25),
+              ease=(0.07, 0.11), leg=(0.95, 1.0), gap=0.006, denim=0.25),
     # The catalogue's skirt and dress hang as cloth too (the dress keeps its fitted top).
     LooseKind("skirt", "bottom", "Skirt", 0.0, tail=True, hem=(0.3, 0.9), ease=(0.004, 0.006),
               flare=(0.03, 0.16), gap=0.005),

@@ -1,0 +1,309 @@
+"""Loose garments that hang, layers, soles, bags and clean cut edges (datagen/people/drape.py,
+garments.py, bags.py), checked against the posed body mesh itself."""
+
+import json
+
+import numpy as np
+import pytest
+import trimesh
+
+from datagen.humans import body_model
+from datagen.people import bags as bg
+from datagen.people import garments as gm
+from datagen.people.person import garment_support
+from datagen.people.poses import library_pose
+from datagen.people.regions import BodySurface, body_regions, vertex_normals
+from datagen.people.retarget import anny_world_rotations
+from datagen.people.shells import boundary_neighbours, shell, smooth_boundary
+from datagen.people.wardrobe import FITS, LOOSE_KINDS
+
+FAMILIES = ("standing", "walking", "sitting")
+HANGING = ("coat", "dress", "wide_trousers")  # mean gap to the body >= 3 cm
+
+
+@pytest.fixture(scope="module")
+def body():
+    return body_model()
+
+
+def _surface(body, family, seed):
+    rng = np.random.default_rng(seed)
+    ph = {k: float(rng.uniform(0.35, 0.65)) for k in body.phenotype_labels}
+    rest = body.rest(ph)
+    rot = anny_world_rotations(library_pose(family, rng), body.bone_labels, body.bone_parents,
+                               rest.bone_poses)
+    v = body.pose(rest, rot).vertices[0]
+    return BodySurface(v, vertex_normals(v, body.faces), body_regions(body), body.face_uv,
+                       rest.vertices, np.eye(4))
+
+
+@pytest.fixture(scope="module")
+def surfaces(body):
+    return {family: _surface(body, family, k) for k, family in enumerate(FAMILIES)}
+
+
+@pytest.fixture(scope="module")
+def dressed(surfaces):
+    """Every loose kind (two draws each) on every pose family, with its support."""
+    out = {}
+    for family, surface in surfaces.items():
+        support = garment_support(surface, family == "sitting")
+        for kind in LOOSE_KINDS:
+            for seed in range(2):
+                params = gm.sample_garment(np.random.default_rng(seed), kind.name)
+                parts, _ = gm.dress([params], surface, family != "sitting", support)
+                out[family, kind.name, seed] = (params, parts)
+    return out
+
+
+def _hanging(params, parts):
+    tight = params.shell.name if params.shell is not None else None
+    return [p for p in parts if p.name != tight]
+
+
+def _garment_mesh(params, parts):
+    """All hanging pieces of one garment as one mesh (a coat's body piece overlaps its skirt)."""
+    return trimesh.util.concatenate([
+        trimesh.Trimesh(p.vertices.astype(float), p.faces, process=False)
+        for p in _hanging(params, parts)])
+
+
+def _body_mesh(surface):
+    return trimesh.Trimesh(surface.vertices.astype(float), surface.regions.faces, process=False)
+
+
+def _signed_distance(mesh, points):
+    """(N,) distance of ``points`` to the mesh surface, negative inside (the closest face's
+    normal side); independent of the KD-tree the drape uses."""
+    closest, dist, tri = trimesh.proximity.closest_point(mesh, points)
+    side = np.einsum("ij,ij->i", points - closest, mesh.face_normals[tri])
+    return np.where(side < 0, -dist, dist)
+
+
+def _interior(regions, mask, rings=2):
+    """Mask vertices ``rings`` rings away from the mask's cut edge."""
+    inner = mask.copy()
+    for _ in range(rings):
+        edge = np.zeros(len(mask), bool)
+        edge[regions.faces[~inner[regions.faces].all(axis=1)].ravel()] = True
+        inner &= ~edge
+    return inner
+
+
+def _missed(surface, idx, mesh, reach):
+    """Body vertices ``idx`` whose outward normal ray (from 5 mm inside) crosses no garment
+    face within ``reach`` metres: the body pokes through there."""
+    v, n = surface.vertices.astype(float), surface.normals.astype(float)
+    origins = v[idx] - 0.005 * n[idx]
+    loc, ray, _ = mesh.ray.intersects_location(origins, n[idx], multiple_hits=True)
+    d = np.einsum("ij,ij->i", loc - origins[ray], n[idx][ray])
+    hit = np.zeros(len(idx), bool)
+    hit[ray[(d > 0) & (d < reach)]] = True
+    return idx[~hit]
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_no_garment_vertex_lies_inside_the_body(surfaces, dressed, family):
+    mesh = _body_mesh(surfaces[family])
+    for (fam, name, seed), (params, parts) in dressed.items():
+        if fam != family:
+            continue
+        # The hanging pieces (a dress's fitted top is a tight shell: tests/test_people.py).
+        for part in _hanging(params, parts):
+            sd = _signed_distance(mesh, part.vertices.astype(float))
+            assert sd.min() > -0.002, (f"{family}/{name}#{seed}/{part.name}: a vertex "
+                                       f"{-sd.min() * 1000:.1f} mm inside the body")
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_no_body_vertex_pokes_through_a_covered_region(surfaces, dressed, family):
+    surface = surfaces[family]
+    r = surface.regions
+    rng = np.random.default_rng(0)
+    for (fam, name, seed), (params, parts) in dressed.items():
+        if fam != family:
+            continue
+        c = params.cloth
+        if c.body is not None:  # the region the body piece was grown from, under all pieces
+            mask = _interior(r, gm.cloth_region(c, r))
+            if c.body == "top":  # armpits: the sleeve and the side seam meet in a crease
+                mask &= ~((r.upper_arm_weight > 0.2) & (r.upper_arm_weight < 0.8))
+                mask &= ~(np.nan_to_num(r.arm_s, nan=1.0) < 0.3)
+            if c.body == "trousers":  # the crotch looks down the open leg tubes
+                mask &= surface.normals[:, 2] > -0.6
+            idx = np.flatnonzero(mask)
+            idx = rng.choice(idx, min(400, len(idx)), replace=False)
+            # Wide legs: a ray from the inner thigh runs inside the leg tube to its far wall.
+            bad = _missed(surface, idx, _garment_mesh(params, parts),
+                          reach=0.3 if c.body == "trousers" else 0.15)
+            assert len(bad) == 0, f"{family}/{name}#{seed}: {len(bad)} of {len(idx)} poke out"
+        if c.tail and family != "sitting":  # a hanging tail round the hips and thighs
+            tail = _hanging(params, parts)[0]
+            z = surface.vertices[:, 2]
+            lm = r.landmarks
+            covered = ((r.segment == "torso") & (r.pos[:, 2] <= lm["waist_z"] - 0.03)) | (
+                ~np.isnan(r.leg_s) & (r.leg_s <= c.hem_s - 0.1))
+            covered &= (z < tail.vertices[:, 2].max() - 0.08) & (
+                z > tail.vertices[:, 2].min() + 0.1)
+            covered &= np.abs(surface.normals[:, 2]) < 0.5
+            if c.open_half_width > 0:  # an open coat shows the front
+                covered &= surface.normals[:, 1] > -0.3
+            idx = np.flatnonzero(covered)
+            idx = rng.choice(idx, min(300, len(idx)), replace=False)
+            bad = _missed(surface, idx, _garment_mesh(params, parts), reach=0.5)
+            assert len(bad) == 0, f"{family}/{name}#{seed}: {len(bad)} outside the tail"
+
+
+def test_loose_garments_hang_away_from_the_body(surfaces, dressed):
+    for family in ("standing", "walking"):
+        mesh = _body_mesh(surfaces[family])
+        for name in HANGING:
+            for seed in range(2):
+                params, parts = dressed[family, name, seed]
+                pts = np.concatenate([p.vertices for p in _hanging(params, parts)]).astype(float)
+                gap = _signed_distance(mesh, pts).mean()
+                assert gap >= 0.03, f"{family}/{name}#{seed}: mean gap {gap * 100:.1f} cm"
+
+
+def test_sitting_skirts_rest_on_the_seat(surfaces, dressed):
+    surface = surfaces["sitting"]
+    support = garment_support(surface, True)
+    for name in ("skirt", "dress", "coat"):
+        for seed in range(2):
+            params, parts = dressed["sitting", name, seed]
+            tail = _hanging(params, parts)[0]
+            v = tail.vertices.astype(float)
+            on_seat = v[:, 1] >= support.seat_front_y
+            assert (v[on_seat, 2] >= support.seat_z - 1e-6).all(), f"{name}: through the seat"
+            lying = on_seat & (v[:, 2] < support.seat_z + 0.015)
+            assert lying.sum() >= 20, f"{name}#{seed}: only {lying.sum()} vertices on the seat"
+            # In front of the seat the hem falls below the seat, over the knees.
+            front = ~on_seat
+            if params.cloth.hem_s > 0.6:
+                assert v[front, 2].min() < support.seat_z - 0.03, f"{name}#{seed}: hem in the air"
+
+
+def test_layers_stay_outside_the_layers_under_them(surfaces):
+    surface = surfaces["walking"]
+    rng = np.random.default_rng(5)
+    under = gm.sample_garment(rng, "dress")
+    over = gm.sample_garment(rng, "coat")
+    parts, entries = gm.dress([under, over], surface, True)
+    skirt = next(p for p in parts if p.name == "dress_skirt")
+    coat_tail = next(p for p in parts if p.name == "coat_skirt")
+    assert [e["layer"] for e in entries] == ["base", "outer"]
+    # Every coat-tail vertex is at least as far from the body as the dress skirt under it.
+    skirt_tree = trimesh.Trimesh(skirt.vertices.astype(float), skirt.faces, process=False)
+    sd = _signed_distance(skirt_tree, coat_tail.vertices.astype(float))
+    near = np.abs(sd) < 0.05
+    assert (sd[near] > -0.004).mean() > 0.97
+
+
+def test_building_is_deterministic_and_draws_nothing(surfaces):
+    state = np.random.get_state()[1].copy()
+    surface = surfaces["sitting"]
+    support = garment_support(surface, True)
+    for kind in LOOSE_KINDS:
+        params = gm.sample_garment(np.random.default_rng(11), kind.name)
+        again = gm.sample_garment(np.random.default_rng(11), kind.name)
+        assert params == again
+        a, _ = gm.dress([params], surface, False, support)
+        b, _ = gm.dress([again], surface, False, support)
+        for x, y in zip(a, b, strict=True):
+            np.testing.assert_array_equal(x.vertices, y.vertices)
+            np.testing.assert_array_equal(x.faces, y.faces)
+    bag = bg.sample_bag(np.random.default_rng(3), 0.5, "adult", {"handbag": 0.0})
+    assert bag is None or bag == bg.sample_bag(np.random.default_rng(3), 0.5, "adult",
+                                               {"handbag": 0.0})
+    assert np.array_equal(np.random.get_state()[1], state), "the global RNG was used"
+
+
+def test_sampling_a_garment_draws_only_from_its_own_stream():
+    """One garment's generator decides it alone: drawing another garment before it from a
+    different generator changes nothing."""
+    for kind in LOOSE_KINDS:
+        alone = gm.sample_garment(np.random.default_rng(2), kind.name)
+        np.random.default_rng(9).random(100)
+        other = gm.sample_garment(np.random.default_rng(4), "coat")
+        assert gm.sample_garment(np.random.default_rng(2), kind.name) == alone
+        assert other != alone
+
+
+def test_outfits_layer_and_record_type_and_fit():
+    rng = np.random.default_rng(0)
+    outfits = [gm.sample_outfit(rng, float(rng.random()), {}, "adult") for _ in range(400)]
+    outer = [o for o in outfits if o.outer]
+    assert 0.15 < len(outer) / len(outfits) < 0.5
+    assert all(o.dress or o.top in ("tshirt", "long_sleeve", "tank") for o in outer)
+    names = {n for o in outfits for n in o.names()}
+    assert {"coat", "open_jacket", "hoodie", "wide_trousers", "skirt", "dress"} <= names
+    simple = [gm.sample_outfit(rng, 0.5, {}, "adult", simple=True) for _ in range(200)]
+    assert not any(o.outer for o in simple)
+    assert not {"hoodie", "wide_trousers"} & {n for o in simple for n in o.names()}
+    for name in gm.GARMENTS:
+        params = gm.sample_garment(np.random.default_rng(1), name)
+        entry = gm.clothing_entry(params)
+        assert entry["type"] == name and entry["fit"] in FITS
+        json.dumps(entry)
+    assert gm.clothing_entry(gm.sample_garment(rng, "coat"))["fit"] == "loose"
+    assert gm.clothing_entry(gm.sample_garment(rng, "trousers"))["fit"] == "tight"
+
+
+def test_shoes_stand_on_soles(surfaces):
+    surface = surfaces["standing"]
+    params = gm.sample_garment(np.random.default_rng(0), "shoes")
+    simple = gm.sample_garment(np.random.default_rng(0), "shoes", simple=True)
+    shoe = gm.build_garment(params, surface, True)[0]
+    bare = gm.build_garment(simple, surface, True)[0]
+    assert simple.sole is None and params.sole is not None
+    toe, heel = params.sole
+    foot_low = surface.vertices[:, 2].min()
+    # The sole is the lowest point, at least the toe thickness below the foot plus the shell.
+    assert shoe.vertices[:, 2].min() <= bare.vertices[:, 2].min() - toe + 1e-3
+    assert shoe.vertices[:, 2].min() >= foot_low - params.shell.thickness - heel - 0.01
+    assert len(shoe.faces) > len(bare.faces) and shoe.uv.shape == (len(shoe.faces), 3, 2)
+
+
+def test_bags_are_carried_outside_the_body(surfaces):
+    rng = np.random.default_rng(1)
+    draws = [bg.sample_bag(rng, 0.5, "adult") for _ in range(400)]
+    share = np.mean([d is not None for d in draws])
+    assert 0.15 < share < 0.35
+    assert {d.kind for d in draws if d} == {"shoulder_bag", "backpack", "handbag"}
+    for family in FAMILIES:
+        surface = surfaces[family]
+        mesh = _body_mesh(surface)
+        for kind in ("shoulder_bag", "backpack", "handbag"):
+            params = next(d for d in draws if d and d.kind == kind)
+            parts = bg.build_bag(params, surface)
+            assert all(p.role == "accessory" for p in parts)
+            assert parts[0].name == bg.MESH_NAME[kind]
+            sd = _signed_distance(mesh, parts[0].vertices.astype(float))
+            assert sd.min() > 0.0, f"{family}/{kind}: the bag is {-sd.min() * 1000:.0f} mm in"
+
+
+def test_cut_edges_are_smooth_curves(surfaces):
+    """A cut along mesh edges zig-zags by a triangle row; smoothed, each edge vertex lies within
+    a millimetre or two of the middle of its neighbours along the edge."""
+    surface = surfaces["standing"]
+    r = surface.regions
+    for name in ("tshirt", "tank", "trousers"):
+        params = gm.sample_garment(np.random.default_rng(3), name)
+        mask = gm.coverage_mask(r, params.shell.cut)
+        rough = shell(name, surface.vertices, surface.normals, r, surface.face_uv, mask,
+                      params.shell.thickness, params.material)
+        clean = gm.build_shell(params.shell, params.material, surface)
+
+        def wiggle(part):
+            idx, nb = boundary_neighbours(part.faces, len(part.vertices))
+            v = part.vertices.astype(float)
+            return np.linalg.norm(v[idx] - 0.5 * (v[nb[:, 0]] + v[nb[:, 1]]), axis=1)
+
+        # Rough: 14-17 mm (a triangle row); clean: 4 mm (the offset along varying normals).
+        assert np.percentile(wiggle(clean), 95) < 0.35 * np.percentile(wiggle(rough), 95)
+        assert np.percentile(wiggle(clean), 95) < 0.005, name
+    # Smoothing moves edge vertices in their tangent plane only.
+    v = np.array([[0, 0, 0], [1, 0.3, 0], [2, 0, 0], [1, -1, 0.0]])
+    f = np.array([[0, 3, 1], [1, 3, 2]])
+    out = smooth_boundary(v, np.tile([0, 0, 1.0], (4, 1)), f, iterations=1)
+    assert np.allclose(out[:, 2], 0) and out[1, 1] < 0.3
