@@ -161,6 +161,9 @@ class PersonsRecipe:
     pose_families: dict[str, float] = dataclasses.field(default_factory=_default_pose_families)
     sitting_prob: float = 0.45  # chance a person sits, when the room has a free seat
     lying_prob: float = 0.08  # chance a person lies on a bed or long sofa, when there is one
+    # Chance a standing person stands at furniture (a counter, desk, table, shelf) facing it, or
+    # leans back against a wall (datagen/people/placement.py).
+    near_furniture_prob: float = 0.35
     # Sources of standing poses: library families, the parametric prior, AMASS clips.
     motion: MotionRecipe = dataclasses.field(default_factory=MotionRecipe)
     # The baseline look (bench/people.py compares against it): tight shell garments, skirts that
@@ -189,6 +192,9 @@ class PersonsRecipe:
             raise RecipeError(f"{path}.pose_families/age_mix: need at least one entry")
         if not 0.0 <= self.sitting_prob <= 1.0:
             raise RecipeError(f"{path}.sitting_prob: must be in [0, 1], got {self.sitting_prob}")
+        if not 0.0 <= self.near_furniture_prob <= 1.0:
+            raise RecipeError(f"{path}.near_furniture_prob: must be in [0, 1], "
+                              f"got {self.near_furniture_prob}")
         if not 0.0 <= self.lying_prob <= 1.0:
             raise RecipeError(f"{path}.lying_prob: must be in [0, 1], got {self.lying_prob}")
 

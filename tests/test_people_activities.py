@@ -87,3 +87,40 @@ def test_no_lying_place_means_nobody_lies():
     recipe = recipe_from_dict({"persons": {"lying_prob": 1.0, "sitting_prob": 0.0}})
     persons = place_persons(recipe, room, Seeds(6).child("persons"), body_model(), count=2)
     assert all(p.activity != "lying" or not p.seat for p in persons)
+
+
+def _kitchen():
+    """A 5 x 4 m room with a counter along the +y wall and free floor in front of it."""
+    room = box_room((5.0, 4.0, 2.6), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
+    room.meshes.append(_box("counter", "kitchen_counter", (-1.5, 1.4, 0.0), (1.5, 2.0, 0.9)))
+    grid = room.free_floor
+    ys, xs = np.mgrid[0:grid.free.shape[0], 0:grid.free.shape[1]]
+    centres = np.stack([xs, ys], -1) * grid.cell + np.asarray(grid.origin) + grid.cell / 2
+    room.free_floor = FloorGrid(grid.origin, grid.cell, grid.free & (centres[..., 1] < 1.3))
+    return room
+
+
+def test_people_stand_at_counters_and_lean_on_walls():
+    room = _kitchen()
+    recipe = recipe_from_dict({"persons": {"sitting_prob": 0.0, "lying_prob": 0.0,
+                                           "near_furniture_prob": 1.0}})
+    persons = place_persons(recipe, room, Seeds(8).child("persons"), body_model(), count=4)
+    assert len(persons) == 4
+    counter = room.meshes[-1]
+    kinds = set()
+    for p in persons:
+        pts = np.concatenate([m.vertices for m in p.meshes]).astype(float)
+        assert _deepest_inside(pts, counter) <= TOLERANCE
+        assert abs(pts[:, 2].min()) <= TOLERANCE  # on the floor
+        assert room.contains(pts[:, :2]).all()
+        lo, hi = counter.bounds()
+        d = np.maximum(np.maximum(lo - pts, pts - hi), 0.0)
+        counter_gap = float(np.linalg.norm(d, axis=1).min())
+        if p.activity == "leaning":
+            kinds.add("wall")
+            assert p.contacts and p.contacts[0]["with"] == "wall"
+        elif counter_gap <= 0.10:
+            kinds.add("counter")
+            if p.contacts:
+                assert p.contacts[0]["with"] == "counter" and counter_gap <= 0.012
+    assert kinds == {"wall", "counter"}

@@ -133,3 +133,21 @@ def amass_motion(rng: np.random.Generator, cfg, poser: BodyPoser) -> Motion | No
         if balanced(joints, verts, poser.body.faces):
             return frame
     return None
+
+
+def lean_back(motion: Motion, degrees: float) -> Motion:
+    """One frame tilted back by ``degrees`` about the feet (a turn about +X: the person faces
+    -Y), the ankles flexing so the soles stay flat: leaning against a wall behind."""
+    from datagen.people import skeleton as sk
+
+    alpha = -np.radians(degrees)
+    body = motion.body.copy()
+    for ankle in ("left_ankle", "right_ankle"):
+        k = sk.BODY_JOINTS.index(ankle) - 1
+        euler = Rotation.from_rotvec(body[0, k]).as_euler("xyz")
+        euler[0] -= alpha
+        body[0, k] = Rotation.from_euler("xyz", euler).as_rotvec()
+    root = (Rotation.from_rotvec([alpha, 0.0, 0.0])
+            * Rotation.from_rotvec(motion.root_orient[0])).as_rotvec()[None]
+    return Motion(root, body, motion.trans, motion.fps, motion.hands, motion.source,
+                  {**motion.meta, "lean_back_deg": round(float(degrees), 2)})

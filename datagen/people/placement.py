@@ -39,11 +39,11 @@ from datagen.people.person import (
     sample_look,
 )
 from datagen.seeds import Seeds
-from datagen.spec import PersonSpec, RoomSpec
+from datagen.spec import FloorGrid, PersonSpec, RoomSpec
 
 PERSON_CLEARANCE = 0.02  # metres between two people's meshes
 FURNITURE_TOLERANCE = 0.01  # how deep a vertex may sit in furniture (seat cushions)
-WALL_MARGIN = 0.01
+WALL_MARGIN = 0.005  # how close a vertex may come to a wall (a leaning back touches it)
 SEAT_SPACING = 0.6  # metres of seat width per sitter
 STANDING_ATTEMPTS = 60
 POSE_EVERY = 20  # standing positions tried per pose before a new pose
@@ -213,6 +213,9 @@ def place_persons(recipe, room: RoomSpec, seeds: Seeds, body: BodyModel,
             person = _try_lie(poses, body, look, room, obstacles, placed, beds, pid, clearance)
         elif places and draw < cfg.lying_prob + cfg.sitting_prob:
             person = _try_sit(poses, body, look, room, obstacles, placed, places, pid, clearance)
+        if person is None and where.random() < cfg.near_furniture_prob:
+            person = _try_near(where, poses, body, look, room, obstacles, placed, pid, cfg,
+                               clearance)
         if person is None:
             person = _try_stand(where, poses, body, look, room, obstacles, placed, free_cells,
                                 centre, pid, cfg, clearance)
@@ -317,6 +320,128 @@ def _try_lie(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
     return None
 
 
+NEAR_KINDS = frozenset({"kitchen_counter", "desk", "dining_table", "coffee_table", "side_table",
+                        "bookshelf", "cabinet", "tv_stand", "wardrobe", "nightstand", "fridge",
+                        "dumbbell_rack", "treadmill"})
+NEAR_TRIES = 6
+LEAN_BACK_DEG = (4.0, 10.0)
+LEAN_SHARE = 0.3  # of people placed at something, those who lean on a wall
+
+
+def _near_targets(room: RoomSpec, obstacles: list[_Obstacle]) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """(name, lo, hi) of the furniture people stand at (counters, desks, tables, shelves...) and
+    of every wall segment, as ("wall", a, b) with its two floor corners in lo/hi."""
+    cats = {m.name: m.category for m in room.meshes}
+    out = [(ob.name, ob.lo, ob.hi) for ob in obstacles if cats.get(ob.name) in NEAR_KINDS]
+    outline = np.asarray(room.outline, dtype=float)
+    for a, b in zip(outline, np.roll(outline, -1, axis=0)):
+        if np.linalg.norm(b - a) > 1.0:
+            out.append(("wall", np.array([*a, 0.0]), np.array([*b, 0.0])))
+    return out
+
+
+def _try_near(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
+              room: RoomSpec, obstacles: list[_Obstacle], placed: list[_Placed], pid: int, cfg,
+              clearance: float) -> _Placed | None:
+    """Standing at a piece of furniture, facing it (at a counter, a desk, a shelf), or leaning
+    back against a wall: a random side and point of the target, the person moved towards it
+    along that side's normal until the closest position that collides with nothing (to 5 mm).
+    The feet stay within one cell of the free floor (so doors stay clear)."""
+    targets = _near_targets(room, obstacles)
+    if not targets:
+        return None
+    grid = room.free_floor
+    # Feet may leave the free floor by a cell at furniture and two at walls (its wall margin is
+    # 0.15 m), never more: doors' keep-clear zones stay clear.
+    reach_furniture = FloorGrid(grid.origin, grid.cell, _dilate(grid.free))
+    reach_wall = FloorGrid(grid.origin, grid.cell, _dilate(reach_furniture.free))
+    for attempt in range(NEAR_TRIES):
+        walls = [t for t in targets if t[0] == "wall"]
+        furniture = [t for t in targets if t[0] != "wall"]
+        pool = walls if not furniture or (walls and rng.random() < LEAN_SHARE) else furniture
+        name, lo, hi = pool[int(rng.integers(len(pool)))]
+        if name == "wall":
+            a, b = lo[:2], hi[:2]
+            point = a + rng.uniform(0.2, 0.8) * (b - a)
+            edge = (b - a) / np.linalg.norm(b - a)
+            normal = np.array([-edge[1], edge[0]])  # inwards: the outline is counter-clockwise
+            facing = float(np.arctan2(normal[1], normal[0]))  # back to the wall
+            local = standing_person(poses.rng("near", attempt), body, look, cfg,
+                                    lean_back_deg=float(rng.uniform(*LEAN_BACK_DEG)))
+        else:
+            side = int(rng.integers(4))
+            axis, sign = side // 2, 1.0 if side % 2 else -1.0
+            normal = np.zeros(2)
+            normal[axis] = sign
+            point = np.where(np.arange(2) == axis, hi[:2] if sign > 0 else lo[:2],
+                             rng.uniform(lo[:2] + 0.1, np.maximum(hi[:2] - 0.1, lo[:2] + 0.1)))
+            facing = float(np.arctan2(-normal[1], -normal[0]))  # towards the furniture
+            local = standing_person(poses.rng("near", attempt), body, look, cfg)
+        yaw = facing + float(rng.normal(0.0, 0.15))
+        reach = reach_wall if name == "wall" else reach_furniture
+        near_far = (0.0, 0.9)
+        best = None
+        lo_d, hi_d = near_far
+        for _ in range(9):  # bisect the distance from the target's side to the pelvis
+            mid = (lo_d + hi_d) / 2
+            xy = point + normal * mid
+            spec = local.placed(pid, (float(xy[0]), float(xy[1])), yaw)
+            cand = _as_placed(spec)
+            ok = reach.free_at(cand.points[cand.points[:, 2] < 0.12][::5, :2]).all() and \
+                collision(cand.points, room, obstacles, placed, clearance) is None
+            if ok:
+                best, hi_d = cand, mid
+            else:
+                lo_d = mid
+        if best is None:
+            continue
+        gap = _gap(best.points, name, lo, hi, obstacles, room)
+        if name == "wall" and gap > CONTACT_M:
+            continue  # the feet could not get close enough for the back to touch
+        best.spec.activity = "leaning" if name == "wall" else "standing"
+        if gap <= CONTACT_M:
+            best.spec.contacts = [{"with": name, "part": "back" if name == "wall" else "front"}]
+        return best
+    return None
+
+
+CONTACT_M = 0.01
+
+
+def _gap(points: np.ndarray, name: str, lo: np.ndarray, hi: np.ndarray,
+         obstacles: list[_Obstacle], room: RoomSpec) -> float:
+    """Distance (m) from a person's vertices to the target: a furniture mesh (its surface
+    samples) or a wall segment (the floor line a-b, in 2D)."""
+    if name == "wall":
+        a, b = lo[:2], hi[:2]
+        ab = b - a
+        t = np.clip((points[:, :2] - a) @ ab / (ab @ ab), 0.0, 1.0)
+        return float(np.linalg.norm(points[:, :2] - (a + t[:, None] * ab), axis=1).min())
+    ob = next(o for o in obstacles if o.name == name)
+    dist, idx = ob.tree.query(points, distance_upper_bound=0.5)
+    found = np.isfinite(dist)
+    if not found.any():
+        return 0.5
+    # Near a face the distance along its normal is exact; the nearest sample (2 cm apart)
+    # would overstate it by up to half the spacing.
+    close = found & (dist < 0.05)
+    if close.any():
+        i = idx[close]
+        along = np.einsum("ij,ij->i", points[close] - ob.samples[i], ob.normals[i])
+        return float(max(along.min(), 0.0))
+    return float(dist[found].min())
+
+
+def _dilate(mask: np.ndarray) -> np.ndarray:
+    """A boolean grid grown by one cell in the four directions."""
+    out = mask.copy()
+    out[1:] |= mask[:-1]
+    out[:-1] |= mask[1:]
+    out[:, 1:] |= mask[:, :-1]
+    out[:, :-1] |= mask[:, 1:]
+    return out
+
+
 def _lowest_free(local: LocalPerson, pid: int, xy: np.ndarray, yaw: float, seat: dict | None,
                  z_range: tuple[float, float], room: RoomSpec, obstacles: list[_Obstacle],
                  placed: list[_Placed], clearance: float) -> _Placed | None:
@@ -341,6 +466,17 @@ def _lowest_free(local: LocalPerson, pid: int, xy: np.ndarray, yaw: float, seat:
 def _as_placed(spec: PersonSpec) -> _Placed:
     pts = np.concatenate([m.vertices for m in spec.meshes]).astype(float)
     return _Placed(spec, pts, pts.min(axis=0), pts.max(axis=0))
+
+
+def prior_or_standing(rng: np.random.Generator, body: BodyModel, look: Look, cfg):
+    """An upright motion frame: the prior (when the recipe weighs it) or the standing family."""
+    if cfg.motion.prior > 0:
+        motion = motions.prior_motion(rng, motions.BodyPoser(body, look.phenotype.values))
+        if motion is not None:
+            return motion
+    from datagen.people.poses import library_pose
+
+    return library_pose("standing", rng)
 
 
 def _try_stand(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
@@ -376,10 +512,16 @@ ACTIVITY = {"walking": "walking", "leaning": "leaning", "crouching": "crouching"
             "lying": "lying", "reaching": "reaching", "waving": "waving"}
 
 
-def standing_person(rng: np.random.Generator, body: BodyModel, look: Look, cfg) -> LocalPerson:
+def standing_person(rng: np.random.Generator, body: BodyModel, look: Look, cfg,
+                    lean_back_deg: float = 0.0) -> LocalPerson:
     """``look`` in a pose for the free floor from ``rng`` (one pose stream): the source by
     ``cfg.motion``'s weights (:func:`~datagen.people.motions.pick_source`), a library family by
-    ``cfg.pose_families``; a prior or AMASS draw that never balances falls back to the library."""
+    ``cfg.pose_families``; a prior or AMASS draw that never balances falls back to the library.
+    ``lean_back_deg``: an upright pose (standing family or prior) tilted back by that much, for
+    someone leaning against a wall (their back carries the rest of the weight)."""
+    if lean_back_deg:
+        motion = motions.lean_back(prior_or_standing(rng, body, look, cfg), lean_back_deg)
+        return build_local_person(body, look, motion, loose_ok=True)
     source = motions.pick_source(rng, cfg.motion)
     motion = None
     if source != "library":
