@@ -66,7 +66,7 @@ def test_the_reference_scene_is_an_apartment_with_windows():
     assert any(op["kind"] == "window" for op in spec.meta["openings"])
 
 
-@pytest.mark.parametrize("stage", ["layout", "shell", "curtains", "tabletop"])
+@pytest.mark.parametrize("stage", ["layout", "shell", "curtains", "dressing"])
 def test_a_draw_after_a_stage_changes_nothing(stage, monkeypatch):
     reference = _build()
     if stage == "layout":
@@ -79,9 +79,32 @@ def test_a_draw_after_a_stage_changes_nothing(stage, monkeypatch):
         monkeypatch.setattr(rooms_build, "_curtains", _one_more_draw_after(rooms_build._curtains,
                                                                            lambda ctx, *_: ctx.rng))
     else:
-        monkeypatch.setattr(rooms_build, "scatter_tabletop",
-                            _one_more_draw_after(rooms_build.scatter_tabletop, lambda ctx: ctx.rng))
+        monkeypatch.setattr(rooms_build, "dress_room",
+                            _one_more_draw_after(rooms_build.dress_room, lambda placer, *_: placer.rng))
     _assert_identical(_build(), reference)
+
+
+def test_a_draw_before_the_dressing_changes_only_the_clutter(monkeypatch):
+    """The clutter has its own streams per room (``room/k/dressing``): drawing there moves the
+    clutter and nothing placed before it (furniture, decor, curtains, lights)."""
+    reference = _build()
+    dress_room = rooms_build.dress_room
+
+    def draws_first(placer, *args):
+        placer.rng.random()
+        return dress_room(placer, *args)
+
+    monkeypatch.setattr(rooms_build, "dress_room", draws_first)
+    changed = _build()
+    dressed = {r["category"] for r in reference.instances} - {r["category"] for r in _build_bare().instances}
+    before = {k: v for k, v in _meshes(reference).items() if v[0] not in dressed}
+    assert before and {k: v for k, v in _meshes(changed).items() if v[0] not in dressed} == before
+    assert _meshes(changed) != _meshes(reference), "the extra draw moved no clutter"
+    assert changed.lights == reference.lights and changed.seats == reference.seats
+
+
+def _build_bare(seed: int = APARTMENT_SEED):
+    return build_room(dataclasses.replace(RoomRecipe(), dressing=False), Seeds(seed))
 
 
 def test_a_draw_before_one_rooms_furniture_changes_only_that_room(monkeypatch):

@@ -29,6 +29,7 @@ import dataclasses
 import numpy as np
 
 from datagen.rooms import clutter
+from datagen.rooms import furniture as fu
 from datagen.rooms.furniture import Piece, Surface, build
 from datagen.rooms.placement import Occupancy, Placed, Placer, footprint
 
@@ -41,16 +42,30 @@ FILL: dict[str, tuple[float, float]] = {
 STORAGE = frozenset({"shelf", "storage_top", "nightstand"})
 ROWS = frozenset({"shelf", "storage_top", "counter"})  # filled in rows from the back edge
 # Seats hold a few soft things at most (count range), and a chair holds clothes now and then.
-SEAT_ITEMS: dict[str, tuple[int, int]] = {"bed": (0, 3), "sofa": (0, 2)}
+SEAT_ITEMS: dict[str, tuple[int, int]] = {"bed": (1, 4), "sofa": (0, 3)}
 CHAIR_PROB = 0.15
 # How full the room type is kept, times the fill drawn above.
 DENSITY: dict[str, float] = {"living": 1.0, "bedroom": 1.0, "kitchen": 1.0, "dining": 1.0,
                              "office": 1.0, "studio": 0.9, "gym": 0.4, "hall": 0.6}
 # Mean number of floor and wall items per room.
-FLOOR_ITEMS: dict[str, float] = {"living": 3.0, "bedroom": 3.0, "kitchen": 1.5, "dining": 1.5,
-                                 "office": 2.5, "studio": 3.0, "gym": 2.0, "hall": 3.0}
+FLOOR_ITEMS: dict[str, float] = {"living": 4.0, "bedroom": 5.0, "kitchen": 3.0, "dining": 2.0,
+                                 "office": 3.0, "studio": 4.0, "gym": 6.0, "hall": 5.0}
 WALL_ITEMS: dict[str, float] = {"living": 1.2, "bedroom": 1.0, "kitchen": 1.2, "dining": 1.0,
                                 "office": 1.2, "studio": 1.2, "gym": 0.6, "hall": 1.5}
+# Mean number of wall shelves per room, and the chance of a side table beside each sofa,
+# armchair and bed side without a nightstand.
+WALL_SHELVES: dict[str, float] = {"living": 2.0, "bedroom": 2.0, "kitchen": 2.0, "dining": 1.5,
+                                  "office": 2.0, "studio": 2.0, "gym": 1.0, "hall": 1.5}
+SIDE_TABLE_PROB = 0.7
+SIDE_TABLE_BY = frozenset({"sofa", "armchair"})
+# Dining tables laid for a meal, and the chance each chair at a laid table gets a setting.
+LAID_TABLE_PROB = 0.5
+SETTING_PROB = 0.85
+SETTING_CHAIR_REACH = 0.75  # a chair this close to the table's edge sits at it, m
+# Tops above this height (a wardrobe's) hold only things people keep up there.
+HIGH_TOP = 1.7
+HIGH_KINDS = frozenset({"storage_box", "basket", "folded_blanket", "book_stack", "towels_folded"})
+CEILING_GAP = 0.05  # clutter stays this far below the ceiling, m
 # Kinds placed by the entry door when the room has one.
 BY_THE_DOOR = frozenset({"shoes", "backpack", "handbag"})
 # Relative weights of kinds on a support (default 1): books mostly stand in rows on shelves.
@@ -58,8 +73,8 @@ WEIGHTS: dict[tuple[str, str], float] = {("shelf", "book_row"): 8.0, ("storage_t
                                          ("shelf", "book_stack"): 2.0}
 GAP = (0.005, 0.04)  # between neighbours in a row, m
 EDGE = 0.01  # rows start this far in from the surface's back edge, m
-MAX_FAILS = 10  # a surface stops after this many candidates in a row that found no room
-MAX_TRIES = 90  # candidates per surface at most
+MAX_FAILS = 18  # a surface stops after this many candidates in a row that found no room
+MAX_TRIES = 120  # candidates per surface at most
 SCATTER_TRIES = 6  # positions tried per scattered candidate
 MIN_FREE_FRACTION_FLOOR = 0.02  # floor items leave this much more than the room's free share
 
@@ -106,8 +121,10 @@ class Dresser:
     """Places clutter in one room: the stage's placer and streams, the room type, and the
     built prototypes shared by equal parameters."""
 
-    def __init__(self, placer: Placer, seeds, room_type: str, style, prototypes: dict[str, Piece]) -> None:
+    def __init__(self, placer: Placer, seeds, room_type: str, style, prototypes: dict[str, Piece],
+                 height: float) -> None:
         self.placer = placer
+        self.height = height
         self.occupancy: Occupancy = placer.occupancy
         self.rng = placer.rng
         self.seeds = seeds
@@ -138,8 +155,7 @@ class Dresser:
         if not kinds:
             return None
         k = kinds[int(self.rng.choice(len(kinds), p=p))]
-        self._items += 1
-        return k.sample(self.seeds.rng("piece", self._items - 1), self.style)
+        return k.sample(self._piece_rng(), self.style)
 
     def _prebuilt(self, params) -> tuple[str, Piece]:
         key = params.key()
@@ -168,15 +184,17 @@ class Dresser:
         return True
 
     # -- surfaces -------------------------------------------------------------------------
-    def place_on(self, spot: _Spot, params, lx: float, ly: float, yaw: float) -> Placed | None:
+    def place_on(self, spot: _Spot, params, lx: float, ly: float, yaw: float,
+                 tally: _Spot | None = None) -> Placed | None:
         """``params`` at (lx, ly) of the spot's surface turned ``yaw`` from the support's
-        facing, if it fits; committed to the occupancy."""
+        facing, if it fits; committed to the occupancy (and its area to ``tally``, by default
+        the spot)."""
         w, d, h = params.size
         c, s = abs(np.cos(yaw)), abs(np.sin(yaw))
         hx, hy = (c * w + s * d) / 2, (s * w + c * d) / 2
         rect = (lx - hx, ly - hy, lx + hx, ly + hy)
         surface, support = spot.surface, spot.support
-        if h > surface.clear or not spot.free(rect):
+        if h > min(surface.clear, self.height - CEILING_GAP - support.z - surface.z) or not spot.free(rect):
             return None
         if any(rect[0] < k[2] and k[0] < rect[2] and rect[1] < k[3] and k[1] < rect[3] for k in surface.keepout):
             return None
@@ -191,7 +209,7 @@ class Dresser:
                                        collides=not _inside_box(poly, z0 + h, support), prebuilt=piece)
         placed.prototype = key
         spot.boxes.append(rect)
-        spot.covered += w * d
+        (tally or spot).covered += w * d
         return placed
 
     def fill(self, spot: _Spot, target: float) -> None:
@@ -199,9 +217,10 @@ class Dresser:
         s = spot.surface
         row = _Row(s.y0 + EDGE, 0.0, s.x0 + float(self.rng.uniform(0.0, 0.06))) if s.kind in ROWS else None
         fails = tries = 0
+        names = HIGH_KINDS if spot.support.z + s.z > HIGH_TOP else None
         while spot.covered < target and fails < MAX_FAILS and tries < MAX_TRIES:
             tries += 1
-            params = self.sample(s.kind)
+            params = self.sample(s.kind, names)
             if params is None:
                 return
             if params.size[2] > s.clear:
@@ -256,6 +275,92 @@ class Dresser:
                 return placed
         return None
 
+    # -- furniture that comes with the dressing -----------------------------------------
+    def add_furniture(self, height: float, min_free: float) -> None:
+        """Wall shelves and side tables (they hold clutter; without the dressing they are not
+        there either)."""
+        pl, rng = self.placer, self.rng
+        for _ in range(int(rng.poisson(WALL_SHELVES.get(self.room_type, 0.5)))):
+            z = float(rng.uniform(1.1, 1.6))
+            shelf = fu.sample_wall_shelf(self._piece_rng(), self.style, height - 0.2 - z)
+            if z + shelf.size[2] < height - 0.2:
+                pl.on_wall(shelf, z, tries=15)
+        for anchor in [p for p in pl.placed if p.params.category in SIDE_TABLE_BY]:
+            if rng.random() >= SIDE_TABLE_PROB:
+                continue
+            table = fu.sample_side_table(self._piece_rng(), self.style)
+            if not self._floor_ok(table, min_free):
+                continue
+            for side in (-1, 1) if rng.random() < 0.5 else (1, -1):
+                if pl.beside(anchor, table, side, gap=0.05, along=0.03) is not None:
+                    break
+
+    def _piece_rng(self) -> np.random.Generator:
+        self._items += 1
+        return self.seeds.rng("piece", self._items - 1)
+
+    def lay_table(self, spot: _Spot) -> None:
+        """A place setting (a plate, cutlery on the diner's right, a glass above it) at the
+        table's edge in front of each chair drawn up to it."""
+        table = spot.support
+        tw, td, _ = table.params.size
+        round_top = bool(getattr(table.params, "round_top", False))
+        radius = tw / 2
+        inv = table.rotation[:2, :2]
+        for chair in [p for p in self.occupancy.placed if p.params.category == "chair" and p.support == "floor"]:
+            local = (np.array([chair.x - table.x, chair.y - table.y]) @ inv)
+            if round_top:
+                dist = float(np.linalg.norm(local))
+                if dist > radius + SETTING_CHAIR_REACH or dist < 1e-6:
+                    continue
+                inward = -local / dist
+                edge = -inward * radius
+            elif abs(local[1]) > td / 2 and abs(local[0]) < tw / 2:
+                if abs(local[1]) - td / 2 > SETTING_CHAIR_REACH:
+                    continue
+                inward = np.array([0.0, -np.sign(local[1])])
+                edge = np.array([local[0], np.sign(local[1]) * td / 2])
+            elif abs(local[0]) > tw / 2 and abs(local[1]) < td / 2:
+                if abs(local[0]) - tw / 2 > SETTING_CHAIR_REACH:
+                    continue
+                inward = np.array([-np.sign(local[0]), 0.0])
+                edge = np.array([np.sign(local[0]) * tw / 2, local[1]])
+            else:
+                continue
+            if self.rng.random() >= SETTING_PROB:
+                continue
+            right = np.array([-inward[1], inward[0]]) * -1.0  # the diner's right, facing inward
+            yaw = float(np.arctan2(inward[1], inward[0]) - np.pi / 2)
+            plate = self.sample("table", frozenset({"plates"}))
+            if plate is None:
+                return
+            if getattr(plate, "count", 1) != 1:
+                plate = dataclasses.replace(plate, count=1)
+            r = plate.size[0] / 2
+            centre = edge + inward * (r + 0.04)
+            if self._place_setting_item(spot, plate, centre, yaw, round_top, radius) is None:
+                continue
+            cutlery = self.sample("table", frozenset({"cutlery"}))
+            if cutlery is not None:
+                self._place_setting_item(spot, cutlery, centre + right * (r + 0.02 + cutlery.size[0] / 2), yaw,
+                                         round_top, radius)
+            glass = self.sample("table", frozenset({"wine_glass", "water_glass"}))
+            if glass is not None:
+                self._place_setting_item(spot, glass, centre + inward * (r + 0.02) + right * r * 0.8, yaw,
+                                         round_top, radius)
+
+    def _place_setting_item(self, spot: _Spot, params, centre: np.ndarray, yaw: float, round_top: bool,
+                            radius: float) -> Placed | None:
+        if round_top:
+            # The round top's edge bounds it, not the square the scatter uses.
+            w, d, _ = params.size
+            if np.linalg.norm(centre) + np.hypot(w, d) / 2 > radius - 0.01:
+                return None
+            wide = dataclasses.replace(spot.surface, x0=-radius, y0=-radius, x1=radius, y1=radius)
+            return self.place_on(_Spot(spot.support, wide, spot.boxes), params, float(centre[0]), float(centre[1]),
+                                 yaw, spot)
+        return self.place_on(spot, params, float(centre[0]), float(centre[1]), yaw)
+
     def dress_surfaces(self, pieces: list[Placed]) -> None:
         density = DENSITY.get(self.room_type, 1.0)
         for support in pieces:
@@ -267,6 +372,9 @@ class Dresser:
                 spot = _Spot(support, surface, [])
                 self._count_standing(spot)
                 tally = self.coverage.setdefault(surface.kind, [0.0, 0.0])
+                if surface.kind == "table" and support.params.category == "dining_table" \
+                        and self.rng.random() < LAID_TABLE_PROB:
+                    self.lay_table(spot)
                 if surface.kind in FILL:
                     lo, hi = FILL[surface.kind]
                     share = min(1.0, float(self.rng.uniform(lo, hi)) * density)
@@ -346,9 +454,10 @@ class Dresser:
         the entry door when there is one (``entry``: its centre on the wall face (2,), the
         inward normal (2,), its width)."""
         if entry is not None:
-            params = self.sample("floor", BY_THE_DOOR)
-            if params is not None and self._floor_ok(params, min_free):
-                self.by_the_door(params, *entry)
+            for _ in range(int(self.rng.integers(1, 4))):
+                params = self.sample("floor", BY_THE_DOOR)
+                if params is not None and self._floor_ok(params, min_free):
+                    self.by_the_door(params, *entry)
         for _ in range(count):
             params = self.sample("floor")
             if params is None:
@@ -405,7 +514,8 @@ def dress_room(placer: Placer, seeds, room_type: str, style, height: float, min_
                prototypes: dict[str, Piece]) -> dict[str, list[float]]:
     """Clutter on the surfaces of every piece placed so far, on the floor and on the walls.
     Returns per support kind [usable area, area covered by clutter] in m^2."""
-    dresser = Dresser(placer, seeds, room_type, style, prototypes)
+    dresser = Dresser(placer, seeds, room_type, style, prototypes, height)
+    dresser.add_furniture(height, min_free)
     pieces = [p for p in placer.placed if p.params.supports]
     dresser.dress_surfaces(pieces)
     rng = placer.rng

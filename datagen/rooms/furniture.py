@@ -132,13 +132,18 @@ class PieceParams:
     def offset(self) -> np.ndarray:
         """(3,) shift from the drawing frame to the local frame: centred in x and y, and
         pieces drawn below z = 0 (hanging from the ceiling) lifted to start at 0."""
-        lo, hi = self.extent()
+        lo, hi = self.box
         return np.array([-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -min(lo[2], 0.0)])
+
+    @functools.cached_property
+    def box(self) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`extent`, computed once (it may draw every part into a box-only sink)."""
+        return self.extent()
 
     @functools.cached_property
     def size(self) -> tuple[float, float, float]:
         """Width, depth and height (top above the local z = 0) of the built piece's box."""
-        lo, hi = self.extent()
+        lo, hi = self.box
         return float(hi[0] - lo[0]), float(hi[1] - lo[1]), float(hi[2] + self.offset[2])
 
     @property
@@ -761,6 +766,9 @@ class WardrobeParams(CaseParams):
         _doors(b, w, d, 0.08, h - 0.02, max(2, round(w / 0.5)), 1, 2)
         return Drawing(b, [self.body, self.doors, self.handles])
 
+    def support_areas(self) -> tuple[Surface, ...]:
+        return (_top("storage_top", self.width, self.depth, self.height),)  # boxes up on top
+
 
 def sample_wardrobe(rng, style: Style) -> WardrobeParams:
     return WardrobeParams(width=_u(rng, 0.9, 2.0), depth=_u(rng, 0.55, 0.62), height=_u(rng, 1.9, 2.25),
@@ -917,13 +925,20 @@ class KitchenCounterParams(PieceParams):
         return self.height
 
     def support_areas(self) -> tuple[Surface, ...]:
-        # The worktop less the hob, the sink (with its tap) and the small appliances' units;
-        # under wall cabinets, up to them.
+        # The worktop less the hob's and the sink's units (with the tap) and the small
+        # appliances' footprints; under wall cabinets, up to them.
         length, d = self.length, self.depth
         uw = length / self.units
-        busy = {self.oven_unit, self.sink_unit} | {unit for unit, _ in self.appliances}
-        keepout = tuple((-length / 2 + i * uw, -d / 2, -length / 2 + (i + 1) * uw, d / 2)
-                        for i in sorted(busy) if i >= 0)
+        keepout = [(-length / 2 + i * uw, -d / 2, -length / 2 + (i + 1) * uw, d / 2)
+                   for i in sorted({self.oven_unit, self.sink_unit}) if i >= 0]
+        for unit, microwave in self.appliances:
+            x0 = -length / 2 + unit * uw + uw / 2
+            if microwave:
+                mw = min(0.48, uw - 0.04)
+                keepout.append((x0 - mw / 2 - 0.01, -d / 2, x0 + mw / 2 + 0.01, -d / 2 + 0.41))
+            else:
+                keepout.append((x0 - 0.1, -d / 2 + 0.1, x0 + 0.13, -d / 2 + 0.3))
+        keepout = tuple(keepout)
         clear = self.upper_z0 - self.height - 0.03 if self.uppers else CLEAR_TOP
         return (Surface("counter", -length / 2 + 0.02, -d / 2 + 0.02, length / 2 - 0.02, d / 2 - 0.03,
                         self.height, clear, keepout),)
@@ -1196,6 +1211,113 @@ def sample_table_lamp(rng, style: Style, lamp_power: float) -> TableLampParams:
     return TableLampParams(height=_u(rng, 0.35, 0.55), shade_r0=_u(rng, 0.1, 0.16), shade_r1=_u(rng, 0.07, 0.12),
                            shade_h=_u(rng, 0.14, 0.2), round_foot=_chance(rng, 0.5), glow=_u(rng, 0.8, 2.0),
                            power=lamp_power, base=pal.ceramic(rng) if _chance(rng, 0.5) else style.metal)
+
+
+# -- dressing furniture (placed with the clutter) ---------------------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class SideTableParams(PieceParams):
+    """A small table beside a sofa, armchair or bed: a round or square top on legs or on a
+    central stem, sometimes with a lower shelf."""
+
+    category: ClassVar[str] = "side_table"
+    width: float
+    height: float
+    round_top: bool
+    shelf: bool
+    top_material: Material
+    base: Material
+
+    def extent(self):
+        w = self.width
+        return _box_extent((-w / 2, -w / 2, 0.0), (w / 2, w / 2, self.height))
+
+    def surface(self) -> float:
+        return self.height
+
+    def support_areas(self) -> tuple[Surface, ...]:
+        side = self.width * (0.68 if self.round_top else 1.0)
+        out = [_top("table", side, side, self.height, 0.0 if self.round_top else 0.02)]
+        if self.shelf and not self.round_top:
+            w = self.width
+            out.append(Surface("shelf", -w / 2 + 0.06, -w / 2 + 0.06, w / 2 - 0.06, w / 2 - 0.06, 0.14,
+                               self.height - 0.03 - 0.14))
+        return tuple(out)
+
+    def draw(self) -> Drawing:
+        w, h = self.width, self.height
+        b = MeshBuilder()
+        if self.round_top:
+            b.cylinder((0, 0, h - 0.025), w / 2, 0.025, 0, 24)
+            b.cylinder((0, 0, 0.02), 0.02, h - 0.045, 1, 10)
+            b.cylinder((0, 0, 0), w * 0.3, 0.02, 1, 20)
+        else:
+            b.box((-w / 2, -w / 2, h - 0.025), (w / 2, w / 2, h), 0)
+            _legs(b, w, w, h - 0.025, 0.03, 0.014, 1, True)
+            if self.shelf:
+                b.box((-w / 2 + 0.04, -w / 2 + 0.04, 0.12), (w / 2 - 0.04, w / 2 - 0.04, 0.14), 0)
+        return Drawing(b, [self.top_material, self.base])
+
+
+def sample_side_table(rng, style: Style) -> SideTableParams:
+    round_top = _chance(rng, 0.45)
+    return SideTableParams(width=_u(rng, 0.4, 0.55), height=_u(rng, 0.45, 0.62), round_top=round_top,
+                           shelf=_chance(rng, 0.5), top_material=style.wood if _chance(rng, 0.6) else pal.marble(rng),
+                           base=style.metal if _chance(rng, 0.5) else style.wood)
+
+
+@dataclasses.dataclass(frozen=True)
+class WallShelfParams(PieceParams):
+    """Open shelves on a wall: ``tiers`` boards ``spacing`` apart between two side boards (or a
+    single floating board), back at local -y against the wall."""
+
+    category: ClassVar[str] = "wall_shelf"
+    width: float
+    depth: float
+    tiers: int
+    spacing: float
+    wood: Material
+
+    THICKNESS: ClassVar[float] = 0.022
+    SIDE: ClassVar[float] = 0.016
+
+    @property
+    def height(self) -> float:
+        return (self.tiers - 1) * self.spacing + self.THICKNESS
+
+    def extent(self):
+        w, d = self.width, self.depth
+        return _box_extent((-w / 2, -d / 2, 0.0), (w / 2, d / 2, self.height))
+
+    def support_areas(self) -> tuple[Surface, ...]:
+        w, d, t = self.width, self.depth, self.THICKNESS
+        x = w / 2 - (self.SIDE if self.tiers > 1 else 0.0) - 0.005
+        out = []
+        for k in range(self.tiers):
+            top = k == self.tiers - 1
+            clear = 0.3 if top else self.spacing - t
+            out.append(Surface("shelf", -x, -d / 2 + 0.005, x, d / 2 - 0.005, k * self.spacing + t, clear))
+        return tuple(out)
+
+    def draw(self) -> Drawing:
+        w, d, t, side = self.width, self.depth, self.THICKNESS, self.SIDE
+        b = MeshBuilder()
+        inner = w / 2 - (side if self.tiers > 1 else 0.0)
+        for k in range(self.tiers):
+            z = k * self.spacing
+            b.box((-inner, -d / 2, z), (inner, d / 2, z + t), 0)
+        if self.tiers > 1:
+            for sx in (-1, 1):
+                b.box((sx * w / 2 - (side if sx > 0 else 0.0), -d / 2, 0.0),
+                      (sx * w / 2 + (side if sx < 0 else 0.0), d / 2, self.height), 0)
+        return Drawing(b, [self.wood])
+
+
+def sample_wall_shelf(rng, style: Style, max_height: float) -> WallShelfParams:
+    spacing = _u(rng, 0.28, 0.38)
+    tiers = int(np.clip(rng.integers(1, 4), 1, max(1, int((max_height - 0.022) / spacing) + 1)))
+    return WallShelfParams(width=_u(rng, 0.6, 1.3), depth=_u(rng, 0.2, 0.26), tiers=tiers, spacing=spacing,
+                           wood=style.wood if _chance(rng, 0.6) else style.wood2)
 
 
 # -- decor ------------------------------------------------------------------------------------

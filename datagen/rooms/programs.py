@@ -236,7 +236,7 @@ def bedroom(ctx: Furnishing) -> None:
             rug = fu.sample_rug(ctx.piece_rng(), bw + float(rng.uniform(0.3, 0.8)), float(rng.uniform(0.7, 1.2)))
             pl.try_at(rug, c[0], c[1], bed.facing)
     pl.against_wall(fu.sample_wardrobe(ctx.piece_rng(), style), access_depth=0.6, corner=rng.random() < 0.6)
-    if rng.random() < 0.5 * clutter:
+    if rng.random() < 0.8 * clutter:  # a dresser
         cab = pl.against_wall(fu.sample_cabinet(ctx.piece_rng(), style), access_depth=0.4)
         if cab is not None and rng.random() < 0.4:
             pl.on_top(cab, _table_lamp(ctx))
@@ -275,6 +275,8 @@ def kitchen(ctx: Furnishing) -> None:
                         access_depth=0.8)
     if pl.room.area > 11 and rng.random() < 0.7:
         table_with_chairs(ctx, max_len=1.4, n_min=2)
+    if rng.random() < 0.5 * ctx.clutter:  # a sideboard or pantry cabinet
+        pl.against_wall(fu.sample_cabinet(ctx.piece_rng(), style), access_depth=0.5)
 
 
 def dining(ctx: Furnishing) -> list[Placed]:
