@@ -5,8 +5,8 @@
     python bench/people_faces.py cost
 
 ``faces`` / ``hands``: each tile one random person (recipe priors, standing or waving) alone in a
-grey studio, 518 x 392, the camera 0.6-1 m away aimed at the face or at one hand, labelled with
-the expression / hand pose. ``cost``: one person built and rendered (RGB, default preset) with
+grey studio, 518 x 392, the camera 0.7 m from the face or 0.6 m from one hand, showing each
+expression family / hand pose in turn (every other hand with a watch), labelled with them. ``cost``: one person built and rendered (RGB, default preset) with
 and without the faces-and-hands features (expression, finger pose, watch, eye and region
 shading), side by side in one run.
 """
@@ -41,7 +41,7 @@ def _camera(target: np.ndarray, facing: np.ndarray, distance: float, hfov: float
                       look_at_cam2world(eye, target))
 
 
-def _person(i: int, seed: int, family: str, plain: bool = False):
+def _person(i: int, seed: int, family: str, plain: bool = False, edit=None):
     from datagen.humans import body_model
     from datagen.people.person import library_person, sample_look
     from datagen.recipe import Recipe
@@ -53,6 +53,8 @@ def _person(i: int, seed: int, family: str, plain: bool = False):
     if plain:  # the person as before faces and hands: no expression, rest fingers, no watch
         look = dataclasses.replace(look, expression=dataclasses.replace(
             look.expression, name="neutral", weights={}), hands=None, watch=None)
+    if edit is not None:
+        look = edit(look)
     local = library_person(body, look, family, seeds.rng("pose"))
     person = local.placed(1, (0.0, 0.3), -np.pi / 2)
     if plain:  # and the plain skin shader: no iris colour, no eye coordinates
@@ -61,13 +63,34 @@ def _person(i: int, seed: int, family: str, plain: bool = False):
     return person, look
 
 
+# The sheets show every expression family / hand pose in turn (the people are random).
+FACE_SHOWN = ("smile", "talking", "neutral", "surprised", "grin", "frown", "sad", "blink")
+HAND_SHOWN = ("relaxed", "fist", "holding", "pointing", "open", "relaxed")
+
+
+def _showing(what: str, i: int):
+    from datagen.people import face as fc
+    from datagen.people import hands as hd
+
+    rng = np.random.default_rng(i)
+    if what == "faces":
+        expression = fc.sample_expression(rng, FACE_SHOWN[i % len(FACE_SHOWN)])
+        return lambda look: dataclasses.replace(look, expression=expression)
+    name = HAND_SHOWN[i % len(HAND_SHOWN)]
+    hands = hd.HandPose(name, name, name, hd.hands_axis_angle(name, name, rng))
+    watch = None
+    while i % 2 == 0 and watch is None:  # every other tile wears a watch
+        watch = hd.sample_watch(rng, "elder")
+    return lambda look: dataclasses.replace(look, hands=hands, watch=watch)
+
+
 def tiles(what: str, count: int, seed: int):
     from datagen.spec import SceneSpec
 
     out = []
     for i in range(count):
         family = "waving" if what == "hands" and i % 3 == 2 else "standing"
-        person, look = _person(i, seed, family)
+        person, look = _person(i, seed, family, edit=_showing(what, i))
         joints = dict(zip(_joint_names(), person.joints3d))
         facing = np.array([0.0, -1.0, 0.0])  # the person faces -Y (yaw -pi/2)
         if what == "faces":
@@ -76,8 +99,9 @@ def tiles(what: str, count: int, seed: int):
             cam = _camera(target, facing, 0.7, 28.0)
             label = f"{look.expression.name}, eyes {look.eyes[0]}"
         else:
-            side = "left" if (look.watch is not None and look.watch.side == "L") or i % 2 \
-                else "right"
+            side = "left" if look.watch is not None and look.watch.side == "L" else "right"
+            if family == "waving":  # the waving arm
+                side = "left" if person.joints3d[9][2] > person.joints3d[10][2] else "right"
             wrist, elbow = joints[f"{side}_wrist"], joints[f"{side}_elbow"]
             target = wrist + 0.07 * (wrist - elbow) / np.linalg.norm(wrist - elbow)
             sideways = np.array([1.0 if side == "left" else -1.0, 0.0, 0.0])

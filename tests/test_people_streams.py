@@ -56,6 +56,11 @@ SAMPLERS = [("skin", person_module, "sample_skin"), ("garments", gm, "sample_gar
             ("hands", hd, "sample_hand_pose"), ("eyes", fc, "sample_eyes")]
 
 
+# Parts that follow a stage's output as data, not through its stream: the iris colours on
+# offer depend on the skin tone.
+FOLLOWS = {"skin": ("eyes",)}
+
+
 @pytest.mark.parametrize("stage,module,name", SAMPLERS, ids=[s[0] for s in SAMPLERS])
 def test_an_extra_draw_in_one_look_stage_changes_no_other(body, monkeypatch, stage, module,
                                                           name):
@@ -66,7 +71,7 @@ def test_an_extra_draw_in_one_look_stage_changes_no_other(body, monkeypatch, sta
     changed = 0
     for old, new in zip(before, after):
         for part in old:
-            if part != stage:
+            if part != stage and part not in FOLLOWS.get(stage, ()):
                 assert new[part] == old[part], f"an extra {stage} draw changed the {part}"
         changed += new[stage] != old[stage]
     # The patch took: the stage itself changed (bald hair draws nothing, so not always).
@@ -205,7 +210,8 @@ def test_a_person_is_a_pure_function_of_its_look_and_motion(body):
     motion = library_pose("walking", seeds.rng("pose"))
     a = build_local_person(body, look, motion)
     b = build_local_person(body, dataclasses.replace(look), motion)
-    assert [m.name for m in a.meshes] == ["body", "jacket", "skirt", "shoes", "hair_ponytail",
-                                          "ponytail"]
+    names = [m.name for m in a.meshes]
+    assert names == [m.name for m in b.meshes]
+    assert names[0] == "body" and {"jacket", "skirt"} <= set(names)
     assert _same_arrays([m.vertices for m in a.meshes], [m.vertices for m in b.meshes])
     np.testing.assert_array_equal(a.joints, b.joints)

@@ -30,9 +30,9 @@ LIP_TINT = (0.82, 0.5, 0.5)
 FLUSH_TINT = (1.0, 0.8, 0.78)
 NAIL_COLOUR = (0.78, 0.62, 0.58)
 MOUTH_COLOUR = (0.22, 0.035, 0.035)
-SCLERA_COLOUR = (0.72, 0.68, 0.62)
+SCLERA_COLOUR = (0.6, 0.56, 0.5)
 # Eye radii in units of the eyeball radius (projected): iris edge, pupil edge.
-IRIS_RADIUS = 0.42
+IRIS_RADIUS = 0.46
 PUPIL_RADIUS = 0.15
 
 
@@ -179,7 +179,9 @@ def skin_material(name: str, spec: Material) -> bpy.types.Material:
     eye_colour = mix(eye_colour, (0.004, 0.004, 0.004),
                      math("SUBTRACT", 1.0, smooth_step(PUPIL_RADIUS - 0.02, PUPIL_RADIUS, radius)))
     link(mix(colour, eye_colour, on_eye), bsdf.inputs["Base Color"])
-    link(mix(roughness, 0.04, on_eye, "FLOAT"), bsdf.inputs["Roughness"])
+    # The eye's own surface is fairly matte (a mirror-like base and coat would wash a dark iris
+    # out with the room's reflection); the coat is the wet cornea's highlight.
+    link(mix(roughness, 0.3, on_eye, "FLOAT"), bsdf.inputs["Roughness"])
     link(math("MULTIPLY", on_eye, 1.0), bsdf.inputs["Coat Weight"])
     bsdf.inputs["Coat Roughness"].default_value = 0.02
     # More scattering where the skin is thin (the flush), none in the eyes.

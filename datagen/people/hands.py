@@ -26,7 +26,7 @@ from datagen.spec import Material, MeshPart
 HAND_POSES = ("relaxed", "fist", "pointing", "holding", "open")
 # How often a person's hands take each pose; "" keeps Anny's rest fingers.
 HAND_POSE_PRIOR: dict[str, float] = {
-    "": 0.15, "relaxed": 0.42, "holding": 0.15, "fist": 0.08, "pointing": 0.06, "open": 0.14,
+    "": 0.05, "relaxed": 0.5, "holding": 0.16, "fist": 0.08, "pointing": 0.07, "open": 0.14,
 }
 FINGERS = ("index", "middle", "ring", "pinky")
 
