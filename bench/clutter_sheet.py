@@ -70,10 +70,11 @@ def category_row(name: str, variants: int, style: Style, origin: np.ndarray):
         z = origin[2]
         if "wall" in kind.supports and kind.supports <= {"wall"}:
             z = origin[2] + 0.6
-        elif hang[k] is not None:
+        elif hang[k] is not None:  # a chair-back stand-in, its top where the fold rests
             z = origin[2] + 0.9 - hang[k]
-            meshes.append(box_mesh(f"{name}_rail{k}", (x - 0.02, origin[1] - 0.02, origin[2]),
-                                   (x + w + 0.02, origin[1] + 0.02, origin[2] + 0.9 - 0.004), RAIL))
+            rail_y = origin[1] + p.hang_y
+            meshes.append(box_mesh(f"{name}_rail{k}", (x - 0.02, rail_y - p.rail / 2, origin[2]),
+                                   (x + w + 0.02, rail_y + p.rail / 2, origin[2] + 0.9), RAIL))
         world = v + np.array([x + w / 2, origin[1] + (d / 2 if kind.supports <= {"wall"} else 0.0), z])
         lift = max(lift, z - origin[2])
         used = int(s.max()) + 1

@@ -228,7 +228,7 @@ class DrapedClothesParams(ClutterParams):
             y = self.rail / 2 + 0.042  # in front of the draped body
             for sx in (-1, 1):
                 x = sx * (w / 2 + 0.02)
-                s.tube([(x - sx * 0.05, y, top - 0.01), (x, y, top - 0.08), (x + sx * 0.01, y + 0.005, top - self.front * 1.1),
+                s.tube([(x - sx * 0.05, y, top - 0.035), (x, y, top - 0.09), (x + sx * 0.01, y + 0.005, top - self.front * 1.1),
                         (x + sx * 0.012, y + 0.008, top - self.front * 1.2)], 0.035, 0, 10)
 
     def materials(self):
