@@ -281,5 +281,11 @@ def _cylinder(base: np.ndarray, up: np.ndarray, axis: np.ndarray, radius: float,
 
 
 def _part(name: str, verts: np.ndarray, faces: np.ndarray, material: Material) -> MeshPart:
-    return MeshPart(role="accessory", vertices=np.asarray(verts, dtype=np.float32), faces=faces,
-                    material=material, name=name)
+    """An accessory mesh with UVs from its two principal axes (metres / 5 cm), for the
+    material's grain."""
+    verts = np.asarray(verts, dtype=np.float32)
+    centred = verts - verts.mean(axis=0)
+    axes = np.linalg.svd(centred, full_matrices=False)[2][:2]
+    uv = (centred @ axes.T / 0.05)[faces].astype(np.float32)
+    return MeshPart(role="accessory", vertices=verts, faces=faces, uv=uv, material=material,
+                    name=name)
