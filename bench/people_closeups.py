@@ -65,9 +65,9 @@ def hair_tiles(styles: tuple[str, ...], seed: int, tile: tuple[int, int] = TILE,
         seeds = Seeds(seed).child("closeup", k)
         phenotype = sample_look(seeds, body, PersonsRecipe()).phenotype
         look = look_of(seeds, phenotype, gm.Outfit("tshirt", "trousers", False, True), style)
-        if headwear is not None:
-            look = dataclasses.replace(look, headwear=headwear_of(
-                seeds.rng("headwear"), phenotype.group, *headwear[k][:2]))
+        hat, glasses = headwear[k][:2] if headwear is not None else (None, None)
+        look = dataclasses.replace(look, headwear=headwear_of(seeds.rng("headwear"),
+                                                              phenotype.group, hat, glasses))
         t0 = time.process_time()
         local = build_local_person(body, look, library_pose("standing", seeds.rng("pose")))
         build_s = time.process_time() - t0

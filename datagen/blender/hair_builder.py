@@ -83,7 +83,7 @@ def strand_material(name: str, spec: Material) -> bpy.types.Material:
 def hair_mesh_material(name: str, spec: Material) -> bpy.types.Material:
     """Hair on a mesh (the cap under the strands, a bun's core): strands suggested by thin bands
     (a stretched wave texture in object space) mixing the base colour with its lighter
-    ``noise_color``, fairly glossy, with a sheen."""
+    ``noise_color``."""
     mat = bpy.data.materials.new(name)
     tree = mat.node_tree
     bsdf = tree.nodes["Principled BSDF"]
@@ -94,14 +94,16 @@ def hair_mesh_material(name: str, spec: Material) -> bpy.types.Material:
     wave.inputs["Distortion"].default_value = 6.0
     wave.inputs["Detail"].default_value = 4.0
     mix = bh.node(tree, "ShaderNodeMix", data_type="RGBA")
-    mix.inputs["A"].default_value = (*spec.base_color, 1.0)
-    mix.inputs["B"].default_value = (*spec.noise_color, 1.0)
+    # As dark as the strands over it (see strand_material), and little sheen: a parting or a
+    # thin patch should not shine through as a light line.
+    mix.inputs["A"].default_value = (*(0.75 * c for c in spec.base_color), 1.0)
+    mix.inputs["B"].default_value = (*(0.75 * c for c in spec.noise_color), 1.0)
     power = bh.node(tree, "ShaderNodeMath", operation="POWER")
     power.inputs[1].default_value = 3.0
     tree.links.new(coords.outputs["Object"], wave.inputs["Vector"])
     tree.links.new(wave.outputs["Fac"], power.inputs[0])
     tree.links.new(power.outputs[0], mix.inputs["Factor"])
     tree.links.new(mix.outputs["Result"], bsdf.inputs["Base Color"])
-    bsdf.inputs["Sheen Weight"].default_value = 0.4
-    bsdf.inputs["Coat Weight"].default_value = 0.15
+    bsdf.inputs["Sheen Weight"].default_value = 0.1
+    bsdf.inputs["Coat Weight"].default_value = 0.05
     return mat

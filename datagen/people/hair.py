@@ -507,7 +507,10 @@ def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
         strands = _curl(rng, strands, *params.curl)
     if kind.frizz:
         strands = _frizz(rng, strands, kind.frizz)
-    strands = head.off_body(strands.reshape(-1, 3)).reshape(strands.shape)
+    flat = strands.reshape(-1, 3)
+    if params.length > 0.1:
+        flat = head.clear_of_face(flat)
+    strands = head.off_body(flat).reshape(strands.shape)
     strands[:, 0] = roots
     return [_with_strands(cap, strands, kind.radius)]
 

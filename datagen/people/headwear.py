@@ -3,7 +3,7 @@ their colours into :class:`HeadwearParams`, :func:`build_headwear` makes their m
 posed body without drawing anything.
 
 Both ride on the posed head (:func:`datagen.people.hair.head_frame`: the ellipsoid enclosing
-the scalp). A hat's dome sits on that ellipsoid inflated by 11 mm, and presses the hair under
+the scalp). A hat's dome sits on that ellipsoid inflated by 8 mm, and presses the hair under
 it: every hair point above the hat's rim is pulled inside, so hair never pokes through; its rim
 is a tilted ring, lower at the back. Glasses are measured from the person's own face: lens centres
 in front of the eyes clear of brows, cheeks and nose, temples clear of the head's sides back to
@@ -33,7 +33,7 @@ HAT_COLOURS = np.array([[0.02, 0.02, 0.025], [0.05, 0.07, 0.15], [0.25, 0.03, 0.
                         [0.6, 0.45, 0.15]])
 FRAME_COLOURS = np.array([[0.01, 0.01, 0.01], [0.08, 0.04, 0.02], [0.2, 0.1, 0.04],
                           [0.5, 0.45, 0.4]])
-HAT_HAIR_ROOM = 0.008  # metres of hair under a hat, outside the scalp's ellipsoid
+HAT_HAIR_ROOM = 0.005  # metres of hair under a hat, outside the scalp's ellipsoid
 HAT_THICKNESS = 0.003  # metres between the pressed hair and the hat's surface
 LENS_GAP = 0.01  # metres in front of the face the lenses keep
 FRAME_RADIUS = 0.0016  # metres, the frame's rim tube
@@ -154,10 +154,10 @@ def _hat(params: HeadwearParams, head: HeadFrame, radii: np.ndarray) -> MeshPart
     dirs = np.stack([np.cos(elev) * np.cos(az), np.cos(elev) * np.sin(az), np.sin(elev)], -1)
     bulge = np.ones_like(elev)
     if kind == "beanie":
-        bulge = 1.0 + 0.06 * np.sin(np.pi * t) + 0.04 * (t < 0.25)  # slouch and a folded cuff
+        bulge = 1.0 + 0.03 * (t < 0.2)  # a folded cuff
     dome = head.world((dirs * bulge[..., None] * radii).reshape(-1, 3))
     verts, faces = _grid(dome.reshape(rings, 48, 3), closed=True)
-    apex = head.world(np.array([[0.0, 0.0, radii[2] * (1.06 if kind == "beanie" else 1.0)]]))
+    apex = head.world(np.array([[0.0, 0.0, radii[2]]]))
     top = np.arange(48) + (rings - 1) * 48
     cap_faces = np.stack([top, np.roll(top, -1), np.full(48, len(verts))], axis=1)
     verts = np.concatenate([verts, apex])
