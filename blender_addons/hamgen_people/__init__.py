@@ -6,7 +6,9 @@ from Blender's Python (``pip install -e .`` with Blender's interpreter). The sid
 "hamgen" (View3D > N) then has:
 
 - Person: phenotype sliders (Anny's gender, age, height, weight, muscle, proportions), skin and
-  look seed; outfit (top, bottom, dress, shoes) and hair style; pose: a built-in pose family or an
+  look seed; outfit (top, bottom, dress, outer layer, shoes), hair style, hat, glasses,
+  expression and finger pose ("From the look seed": as the pipeline draws them); pose: a
+  built-in pose family or an
   AMASS .npz (SMPL-H or SMPL-X) and its frame; "Add Anny Person" at the 3D cursor and
   "Rebuild Active Person" (re-dress / re-pose the selected one).
 - Annotation passes: "Set Up Passes" adds the pipeline's ``hamgen_annotations`` view layer
@@ -15,7 +17,8 @@ from Blender's Python (``pip install -e .`` with Blender's interpreter). The sid
 
 Everything is built by the pipeline's own code (``datagen.people`` and
 ``datagen.blender.person_builder``), and the menus list the pipeline's catalogues
-(``datagen.people.catalogue``); this module is only properties, operators and panels.
+(``datagen.people.catalogue``, ``wardrobe``, ``hair``, ``headwear``, ``face``, ``hands``); this
+module is only properties, operators and panels.
 """
 
 import bpy
