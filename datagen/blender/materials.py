@@ -7,9 +7,12 @@ tiles, stripes, checks) use a planar projection: (x, y) on horizontal faces, (x 
 vertical ones.
 
 Kinds: plaster (paint), wood (pattern "planks", "herringbone" or "grain"), tiles ("square",
-"brick"), carpet, fabric ("plain", "stripes", "checks", "noise", "herringbone", "waves"),
-metal, glass (transparent for shadow rays, so daylight passes windows), marble, plastic, skin,
-emission (lamp shades, lit screens; pattern "noise" for a screen image).
+"brick"), carpet, fabric ("plain", "stripes", "checks", "noise", "herringbone", "waves", and
+the prints "floral" and "geometric"), metal, glass (transparent for shadow rays, so daylight
+passes windows), marble, plastic, skin, emission (lamp shades, lit screens; pattern "noise" for
+a screen image), leather, ceramic, paper ("" plain, "print" a label or cover, "spines" a row of
+books) and foliage (part translucent leaves). Surface relief is bump mapping (grain, seams,
+weave, grout, hide), never geometry.
 """
 
 from __future__ import annotations
