@@ -103,10 +103,10 @@ def tiles(what: str, count: int, seed: int):
             if family == "waving":  # the waving arm
                 side = "left" if person.joints3d[9][2] > person.joints3d[10][2] else "right"
             wrist, elbow = joints[f"{side}_wrist"], joints[f"{side}_elbow"]
-            target = wrist + 0.07 * (wrist - elbow) / np.linalg.norm(wrist - elbow)
+            target = wrist + 0.04 * (wrist - elbow) / np.linalg.norm(wrist - elbow)
             sideways = np.array([1.0 if side == "left" else -1.0, 0.0, 0.0])
             view = facing * 0.8 + sideways * 0.6
-            cam = _camera(target, view / np.linalg.norm(view), 0.6, 24.0)
+            cam = _camera(target, view / np.linalg.norm(view), 0.6, 28.0)
             label = f"{side} hand: {person.hand_pose or 'rest'}" + \
                 (", watch" if "watch" in person.accessories else "")
         out.append((SceneSpec(index=i, seed=seed, room=_studio(), persons=[person],
@@ -122,11 +122,12 @@ def _joint_names():
 
 def cost(seed: int) -> None:
     """Build and RGB seconds of one person with and without the faces-and-hands features."""
-    from datagen.blender.renderer import BlenderRenderer, render_settings
+    from datagen.blender.renderer import BlenderRenderer, RenderTimings, render_settings
     from datagen.recipe import RenderRecipe
     from datagen.spec import SceneSpec
 
     renderer = BlenderRenderer(render_settings(RenderRecipe()))
+    _person(0, seed, "standing")  # Anny and its caches loaded outside the timings
     for rep in range(2):
         for plain in (True, False):
             t0 = time.process_time()
@@ -136,12 +137,13 @@ def cost(seed: int) -> None:
             cam = _camera(joints["nose"] + np.array([0.0, 0.0, -0.45]),
                           np.array([0.0, -1.0, 0.0]), 2.2, 50.0)
             spec = SceneSpec(index=0, seed=seed, room=_studio(), persons=[person], cameras=[cam])
-            t1 = time.perf_counter()
+            renderer.timings = RenderTimings()
             renderer.render(spec)
-            rgb = time.perf_counter() - t1
-            print(f"{'before' if plain else 'with faces+hands'} (run {rep}): build "
-                  f"{build:.3f} CPU-s, render (RGB + annotations) {rgb:.2f} s "
-                  f"(load {os.getloadavg()[0]:.1f})", flush=True)
+            t = renderer.timings
+            print(f"{'before' if plain else 'with faces+hands'} (run {rep}): person build "
+                  f"{build:.3f} CPU-s, Blender build {t.build_s:.2f} s, RGB {t.rgb_s:.2f} s "
+                  f"({t.rgb_cpu_s:.2f} CPU-s) per view (load {os.getloadavg()[0]:.1f})",
+                  flush=True)
 
 
 def main() -> None:

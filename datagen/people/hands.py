@@ -184,7 +184,7 @@ def sample_watch(rng: np.random.Generator, group: str) -> WatchParams | None:
                     kind=kind, metallic=metallic)
     case_colour = colour if metallic else (0.62, 0.62, 0.64)
     case = Material(case_colour, (0.02, 0.02, 0.03), 0.01, 0.2, kind="metal", metallic=1.0)
-    return WatchParams(side, float(rng.uniform(0.9, 0.94)), float(rng.uniform(0.016, 0.022)),
+    return WatchParams(side, float(rng.uniform(0.93, 0.96)), float(rng.uniform(0.016, 0.022)),
                        float(rng.uniform(0.0025, 0.0035)), float(rng.uniform(0.015, 0.021)),
                        float(rng.uniform(0.007, 0.011)), band, case)
 
