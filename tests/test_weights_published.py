@@ -69,6 +69,7 @@ def test_mast3r_file_with_args_loads_and_takes_its_desc_conf_mode(tmp_path):
     assert {k for k, _ in report.skipped} == {"enc_norm.weight", "patch_embed.proj.weight",
                                               "downstream_head1.dpt.head.0.weight"}
     assert report.desc_conf_mode == "exp" and model.config.desc_conf_mode == "exp"
+    assert report.enc_norm is None and model.pre_decoder_norm is None  # MASt3R's own layout
     # a checkpoint records the resolved mode, so the rebuilt model computes the same
     again = build_model(model.config.to_dict())
     again.load_state_dict(model.state_dict())

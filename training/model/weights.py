@@ -97,8 +97,8 @@ class LoadReport:
     has tensors for it, ``missing`` our names in scope that got nothing, ``desc_conf_mode`` the
     descriptor-confidence mode the model uses after the load (decoder loads only),
     ``pos_grid`` / ``pos_interp`` the encoder's position-embedding grid side and resampling rule
-    after the load (encoder loads only), ``enc_norm`` the encoder's end after the load (decoder
-    loads only)."""
+    after the load (encoder loads only), ``enc_norm`` the encoder's end after loading a
+    DUNE+MASt3R decoder file."""
 
     loaded: list[str]
     skipped: list[tuple[str, str]]
@@ -359,7 +359,7 @@ def load_mast3r_weights(model: HAMSt3R, state: dict[str, torch.Tensor], *,
         elif not _is_pre_decoder_norm(k, prefix):
             report.skipped.append((k, f"outside the {prefix!r} wrapper: no counterpart"))
     report.missing = [k for k in report.missing if k.startswith(scope)]
-    report.enc_norm = model.config.enc_norm
+    report.enc_norm = model.config.enc_norm if norm else None
     if desc_conf_mode is not None and model.config.desc_conf_mode == "auto":
         model.set_desc_conf_mode(desc_conf_mode)
     report.desc_conf_mode = model.downstream_head1.desc_conf_mode
