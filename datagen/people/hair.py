@@ -58,6 +58,7 @@ class HairCut:
     gather: str | None = None  # "ponytail", "bun" or "braids": the tail's part
     cap: float = 0.003  # metres, the cap under the strands
     hat: bool = True  # a hat can go on it
+    hairline: tuple[float, float] = (0.035, 0.055)  # metres above the eyes at the front
 
 
 HAIR_STYLE_KINDS: tuple[HairCut, ...] = (
@@ -75,7 +76,7 @@ HAIR_STYLE_KINDS: tuple[HairCut, ...] = (
             curl=(0.004, 0.008), curl_period=(0.018, 0.03), frizz=0.01, hat=False),
     HairCut("afro", "Afro", 0.04, feminine=0.08, masculine=0.06, strands=5000, points=8,
             length=(0.07, 0.12), radius=0.0005, flow="radial", gravity=1.0, frizz=0.15,
-            hat=False),
+            hat=False, hairline=(0.02, 0.035)),
     HairCut("ponytail", "Ponytail", 0.05, feminine=0.6, strands=2500, points=10,
             length=(0.15, 0.32), volume=(0.003, 0.005), gravity=30.0, frizz=0.02,
             gather="ponytail", cap=0.002),
@@ -100,7 +101,6 @@ def hair_cut(name: str) -> HairCut:
 HAIR_COLOURS = np.array([[0.01, 0.008, 0.006], [0.03, 0.017, 0.01], [0.08, 0.04, 0.02],
                          [0.18, 0.06, 0.02], [0.35, 0.24, 0.1], [0.55, 0.42, 0.22],
                          [0.35, 0.34, 0.33], [0.7, 0.7, 0.68]])
-HAIRLINE = (0.035, 0.055)  # metres above the eyes where the scalp starts at the front
 THICKNESS = (0.008, 0.016)  # metres, a scalp shell as thick as a cut without strands
 NAPE_DROP = (0.05, 0.15)  # metres below the shoulder line long hair reaches down the back
 NAPE_HALF_WIDTH = (0.09, 0.13)  # metres either side of the spine
@@ -180,7 +180,7 @@ def sample_hair(rng: np.random.Generator, style: str, group: str) -> HairParams:
         curl = (float(rng.uniform(*kind.curl)), float(rng.uniform(*kind.curl_period)))
     parting = float(rng.choice([0.0, 0.025, -0.025]) + rng.normal(0.0, 0.005))
     tie = (float(rng.uniform(*PONYTAIL_RADIUS)), float(rng.uniform(-0.4, 0.6)))
-    return HairParams(style, material, float(rng.uniform(*HAIRLINE)),
+    return HairParams(style, material, float(rng.uniform(*kind.hairline)),
                       float(rng.uniform(*kind.length)), float(rng.uniform(*kind.volume)),
                       curl, parting, tie, strand_seed)
 
@@ -494,7 +494,8 @@ def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
     elif kind.flow == "part":
         start = _tangent(side * x + 0.3 * y - 0.1 * z + jitter, normals)
     elif kind.flow == "radial":
-        start = _unit(roots - head.centre + 0.03 * z)
+        # From below the head's centre, so the sides stand out as well as the top.
+        start = _unit(roots - head.centre + 0.3 * head.radii[2] * z)
         # A round afro: strands end near one sphere round the head, whatever their root.
         reach = np.linalg.norm(head.local(roots) / head.radii, axis=1)
         length = np.maximum(params.length + head.radii.mean() * (1.0 - reach), 0.02) * \
@@ -555,10 +556,11 @@ def _tail(rng: np.random.Generator, head: HeadFrame, tie: np.ndarray, outward: n
     rad = tie_r * 0.8 * np.sqrt(rng.random(n))
     disc = np.cos(ang)[:, None] * e1 + np.sin(ang)[:, None] * e2
     roots = tie + outward * 0.012 + rad[:, None] * disc
-    start = _unit(outward + 0.35 * disc * (rad / tie_r)[:, None] + 0.3 * head.axes[:, 2])
+    start = _unit(outward + 0.6 * disc * (rad / tie_r)[:, None] + 0.3 * head.axes[:, 2]
+                  + rng.normal(0.0, 0.12, (n, 3)))
     length = params.length * rng.uniform(0.8, 1.0, n)
     strands = _grow(head, roots, start, length, points, kind.gravity, 0.01, lift=0.0)
-    strands = head.off_body(_frizz(rng, strands, kind.frizz).reshape(-1, 3)).reshape(
+    strands = head.off_body(_frizz(rng, strands, 2 * kind.frizz).reshape(-1, 3)).reshape(
         strands.shape)
     strands[:, 0] = roots
     verts, faces = _torus(tie + outward * 0.008, outward, tie_r + 0.002, 0.004)
