@@ -8,7 +8,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from training.model import ModelConfig, build_model, count_parameters
+from training.model import ModelConfig, build_model, count_parameters, get_config
 from training.model.decoder import RoPE2D, token_positions
 from training.model.encoder import DinoViT
 from training.model.heads import PointDescHead
@@ -194,3 +194,20 @@ def test_a_layer_loads_whole_or_not_at_all():
     reasons = dict(report.skipped)
     assert reasons["decoder_embed.bias"] == "layer decoder_embed not loaded: weight shape (96, 1024) != ours (96, 128)"
     assert "decoder_embed" in report.summary() and "dec_norm (bias not in the file)" in report.summary()
+
+
+def test_a_config_without_the_encoder_settings_builds_the_earlier_encoder():
+    """Checkpoints made before ``enc_pos_interp`` / ``enc_norm`` existed record neither: they
+    rebuild with the rule they were trained with (``plain``: bicubic to the size) and the ViT's
+    final norm."""
+    old = {k: v for k, v in get_config("tiny").to_dict().items() if k not in ("enc_pos_interp", "enc_norm")}
+    model = build_model(old)
+    assert model.encoder.pos_interp == "plain" and model.encoder.final_norm and model.pre_decoder_norm is None
+    img = torch.rand(1, 3, 28, 42) * 2 - 1  # a 2 x 3 grid from the 16 x 16 table
+    g = model.encoder.pos_grid
+    table = model.encoder.pos_embed[:, 1:].reshape(1, g, g, -1).permute(0, 3, 1, 2)
+    expected = torch.nn.functional.interpolate(table, size=(2, 3), mode="bicubic", align_corners=False)
+    assert torch.equal(model.encoder.patch_pos_embed(2, 3, torch.float32),
+                       expected.permute(0, 2, 3, 1).reshape(1, 6, -1))
+    with torch.no_grad():
+        assert model(img, img)[0]["pts3d"].shape == (1, 28, 42, 3)
