@@ -2,9 +2,13 @@
 
 Each tile is one room (recipe defaults, scene indices 0..N-1 of --seed: the room of the scene's
 first attempt, from its "room" seed stream), rendered at 518x392 with the default render preset
-from a camera in a free corner of the first room, looking across it. Prints per room: type(s), objects, faces, build and render seconds, clipped share.
+from a camera in a free corner of the first room, looking across it. Prints per room: type(s),
+objects, faces, build and render seconds, clipped share. ``--closeups`` renders instead close
+views of dressed surfaces (shelves, tables, counters, cabinets in turn), one per tile, the camera
+in front of the piece looking down at it.
 
     .venv/bin/python bench/rooms_sheet.py --count 12 --out docs/rooms-contact-sheet.png
+    .venv/bin/python bench/rooms_sheet.py --closeups --count 8 --out docs/rooms-closeups.png
 """
 
 from __future__ import annotations
@@ -70,6 +74,54 @@ def overview_camera(room: RoomSpec, rng: np.random.Generator) -> CameraSpec:
     return best[1]
 
 
+# The close-up sheet cycles through these groups of supports.
+CLOSEUP_GROUPS = (("bookshelf", "wall_shelf"), ("dining_table", "coffee_table", "side_table", "desk"),
+                  ("kitchen_counter",), ("cabinet", "tv_stand", "nightstand", "wardrobe"))
+
+
+def closeup_camera(room: RoomSpec, support: int, rng: np.random.Generator) -> CameraSpec | None:
+    """A camera in front of the support (instance index ``support``), above its top surface,
+    framing the items on it: of 16 directions around it, the free spot that sees most of them."""
+    objects = [m for m in room.meshes if m.category not in SHELL]
+    items = np.array([objects[k].vertices.mean(axis=0) for k, r in enumerate(room.instances)
+                      if r["support"] == support])
+    if not len(items):
+        return None
+    target = items.mean(axis=0)
+    size = float(max(np.ptp(items[:, 0]), np.ptp(items[:, 1]), np.ptp(items[:, 2]), 0.5))
+    dist = float(np.clip(0.8 * size / np.tan(np.radians(30.0)), 0.9, 2.4))
+    boxes = room.obstacles()
+    best = None
+    for k in range(16):
+        a = 2 * np.pi * k / 16
+        for scale in (1.0, 0.8, 0.65):
+            eye = np.array([target[0] + np.cos(a) * dist * scale, target[1] + np.sin(a) * dist * scale,
+                            min(target[2] + 0.45 * dist * scale, room.height - 0.2)])
+            if not room.contains(eye[None, :2], 0.2)[0]:
+                continue
+            if any(np.all(eye >= b_lo - 0.1) and np.all(eye <= b_hi + 0.1) for _, b_lo, b_hi in boxes):
+                continue
+            cam = CameraSpec("v00", WIDTH, HEIGHT, intrinsics(WIDTH, HEIGHT, 60.0), look_at_cam2world(eye, target))
+            uv, depth = cam.project(items)
+            seen = (depth > 0.2) & (uv[:, 0] > 0) & (uv[:, 0] < WIDTH) & (uv[:, 1] > 0) & (uv[:, 1] < HEIGHT)
+            # Ties go to the farther (more of the piece in view) and a random one.
+            score = seen.mean() + 0.05 * scale + 0.01 * rng.uniform()
+            if best is None or score > best[0]:
+                best = (score, cam)
+            break
+    return None if best is None or best[0] < 0.6 else best[1]
+
+
+def pick_closeup(room: RoomSpec, group: tuple[str, ...]) -> int | None:
+    """The instance of ``group`` holding the most items, if one holds at least three."""
+    counts: dict[int, int] = {}
+    for r in room.instances:
+        if isinstance(r["support"], int):
+            counts[r["support"]] = counts.get(r["support"], 0) + 1
+    cands = [(n, k) for k, n in counts.items() if room.instances[k]["category"] in group and n >= 3]
+    return max(cands)[1] if cands else None
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--count", type=int, default=12)
@@ -80,6 +132,8 @@ def main() -> None:
     parser.add_argument("--half", action="store_true", help="259x196 tiles, for a quick look")
     parser.add_argument("--people", action="store_true",
                         help="whole scenes (people placed by datagen.scene), overview camera")
+    parser.add_argument("--closeups", action="store_true",
+                        help="close views of dressed shelves, tables, counters and cabinets")
     args = parser.parse_args()
     global WIDTH, HEIGHT
     if args.half:
@@ -91,7 +145,9 @@ def main() -> None:
     recipe = Recipe(seed=args.seed)
     renderer = BlenderRenderer(render_settings(RenderRecipe()))
     tiles = []
-    for index in range(args.first, args.first + args.count):
+    index = args.first - 1
+    while len(tiles) < args.count and index < args.first + 20 * args.count:
+        index += 1
         seeds = Seeds(scene_seed(recipe.seed, index))
         t0 = time.perf_counter()
         if args.people:
@@ -102,7 +158,15 @@ def main() -> None:
         else:
             room, persons = build_room(recipe.room, seeds.child("room")), []
         t_spec = time.perf_counter() - t0
-        cam = overview_camera(room, seeds.rng("overview_camera"))
+        label = ""
+        if args.closeups:
+            support = pick_closeup(room, CLOSEUP_GROUPS[len(tiles) % len(CLOSEUP_GROUPS)])
+            cam = None if support is None else closeup_camera(room, support, seeds.rng("closeup_camera"))
+            if cam is None:
+                continue
+            label = room.instances[support]["category"]
+        else:
+            cam = overview_camera(room, seeds.rng("overview_camera"))
         spec = SceneSpec(index=index, seed=recipe.seed, room=room, persons=persons, cameras=[cam])
         t0 = time.perf_counter()
         view = renderer.render(spec)[0]
@@ -117,7 +181,7 @@ def main() -> None:
                                          (np.clip(view.rgb[..., :3], 0, 1) * 255).astype(np.uint8)))
         draw = ImageDraw.Draw(img)
         draw.rectangle([0, 0, WIDTH, 14], fill=(0, 0, 0))
-        draw.text((4, 1), f"#{index} {types}  {'day' if room.meta['daylight'] else 'night'}  "
+        draw.text((4, 1), f"#{index} {label or types}  {'day' if room.meta['daylight'] else 'night'}  "
                           f"clipped {100 * share:.1f}%", fill=(255, 255, 255))
         tiles.append(img)
     cols = min(args.columns, len(tiles))

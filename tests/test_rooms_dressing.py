@@ -124,6 +124,7 @@ def test_non_colliding_clutter_is_inside_what_already_blocks():
 
 
 def test_clutter_meshes_are_prototypes():
+    keys = clutter_meshes = 0
     for seed in SEEDS[:10]:
         spec = _room(seed)
         by_key = {}
@@ -144,7 +145,9 @@ def test_clutter_meshes_are_prototypes():
                 assert mesh.materials == other.materials
             else:
                 by_key[mesh.prototype] = (mesh, local)
-        assert len(by_key) < sum(m.category in CLUTTER for m in spec.meshes) or not by_key
+        keys += len(by_key)
+        clutter_meshes += sum(m.category in CLUTTER for m in spec.meshes)
+    assert keys < 0.9 * clutter_meshes, "equal items share a prototype"
 
 
 def test_clutter_keeps_the_free_floor():

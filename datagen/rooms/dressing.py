@@ -34,11 +34,14 @@ from datagen.rooms.furniture import Piece, Surface, build
 from datagen.rooms.placement import Occupancy, Placed, Placer, footprint
 
 # Target share of a surface's free area to cover, (low, high), by support kind (Infinigen
-# Indoors: 50-100 % of storage tops, 20-100 % of other tops).
+# Indoors: 50-100 % of storage tops, 20-100 % of other tops; storage aims a little higher,
+# as packing falls short of the target by about a tenth).
 FILL: dict[str, tuple[float, float]] = {
-    "shelf": (0.5, 1.0), "storage_top": (0.5, 1.0), "nightstand": (0.5, 1.0),
+    "shelf": (0.6, 1.0), "storage_top": (0.6, 1.0), "nightstand": (0.6, 1.0),
     "table": (0.2, 1.0), "desk": (0.2, 1.0), "counter": (0.2, 1.0),
 }
+# ...and where a piece's tops see less use than its kind's (a coffee table holds a few things).
+FILL_BY_PIECE: dict[str, tuple[float, float]] = {"coffee_table": (0.15, 0.6), "side_table": (0.2, 0.8)}
 STORAGE = frozenset({"shelf", "storage_top", "nightstand"})
 ROWS = frozenset({"shelf", "storage_top", "counter"})  # filled in rows from the back edge
 # Seats hold a few soft things at most (count range), and a chair holds clothes now and then.
@@ -62,6 +65,7 @@ SIDE_TABLE_BY = frozenset({"sofa", "armchair"})
 LAID_TABLE_PROB = 0.5
 SETTING_PROB = 0.85
 SETTING_CHAIR_REACH = 0.75  # a chair this close to the table's edge sits at it, m
+REPEAT_PROB = 0.25  # the next item on a surface is the same as the last (pairs, sets; one prototype)
 # Tops above this height (a wardrobe's) hold only things people keep up there.
 HIGH_TOP = 1.7
 HIGH_KINDS = frozenset({"storage_box", "basket", "folded_blanket", "book_stack", "towels_folded"})
@@ -218,9 +222,10 @@ class Dresser:
         row = _Row(s.y0 + EDGE, 0.0, s.x0 + float(self.rng.uniform(0.0, 0.06))) if s.kind in ROWS else None
         fails = tries = 0
         names = HIGH_KINDS if spot.support.z + s.z > HIGH_TOP else None
+        last = None
         while spot.covered < target and fails < MAX_FAILS and tries < MAX_TRIES:
             tries += 1
-            params = self.sample(s.kind, names)
+            params = last if last is not None and self.rng.random() < REPEAT_PROB else self.sample(s.kind, names)
             if params is None:
                 return
             if params.size[2] > s.clear:
@@ -231,6 +236,7 @@ class Dresser:
                     return
             else:
                 placed = self._scattered(spot, params)
+            last = params if placed is not None else None
             fails = 0 if placed is not None else fails + 1
 
     def _next_in_row(self, spot: _Spot, row: _Row, params) -> Placed | None:
@@ -307,6 +313,7 @@ class Dresser:
         round_top = bool(getattr(table.params, "round_top", False))
         radius = tw / 2
         inv = table.rotation[:2, :2]
+        settings = None
         for chair in [p for p in self.occupancy.placed if p.params.category == "chair" and p.support == "floor"]:
             local = (np.array([chair.x - table.x, chair.y - table.y]) @ inv)
             if round_top:
@@ -331,20 +338,22 @@ class Dresser:
                 continue
             right = np.array([-inward[1], inward[0]]) * -1.0  # the diner's right, facing inward
             yaw = float(np.arctan2(inward[1], inward[0]) - np.pi / 2)
-            plate = self.sample("table", frozenset({"plates"}))
-            if plate is None:
-                return
-            if getattr(plate, "count", 1) != 1:
-                plate = dataclasses.replace(plate, count=1)
+            if settings is None:  # one matching set for the table
+                plate = self.sample("table", frozenset({"plates"}))
+                if plate is None:
+                    return
+                if getattr(plate, "count", 1) != 1:
+                    plate = dataclasses.replace(plate, count=1)
+                settings = (plate, self.sample("table", frozenset({"cutlery"})),
+                            self.sample("table", frozenset({"wine_glass", "water_glass"})))
+            plate, cutlery, glass = settings
             r = plate.size[0] / 2
             centre = edge + inward * (r + 0.04)
             if self._place_setting_item(spot, plate, centre, yaw, round_top, radius) is None:
                 continue
-            cutlery = self.sample("table", frozenset({"cutlery"}))
             if cutlery is not None:
                 self._place_setting_item(spot, cutlery, centre + right * (r + 0.02 + cutlery.size[0] / 2), yaw,
                                          round_top, radius)
-            glass = self.sample("table", frozenset({"wine_glass", "water_glass"}))
             if glass is not None:
                 self._place_setting_item(spot, glass, centre + inward * (r + 0.02) + right * r * 0.8, yaw,
                                          round_top, radius)
@@ -376,7 +385,7 @@ class Dresser:
                         and self.rng.random() < LAID_TABLE_PROB:
                     self.lay_table(spot)
                 if surface.kind in FILL:
-                    lo, hi = FILL[surface.kind]
+                    lo, hi = FILL_BY_PIECE.get(support.params.category, FILL[surface.kind])
                     share = min(1.0, float(self.rng.uniform(lo, hi)) * density)
                     self.fill(spot, share * usable_area(surface))
                 elif surface.kind in SEAT_ITEMS:
