@@ -76,8 +76,9 @@ def region_image() -> bpy.types.Image:
         image = bpy.data.images.new(REGION_IMAGE, REGION_SIZE, REGION_SIZE, alpha=True,
                                     float_buffer=False, is_data=True)
         image.alpha_mode = "CHANNEL_PACKED"
+        # Held in memory for the session (packing it into the file would cost ~0.4 s a scene).
         image.pixels.foreach_set(region_pixels().ravel())
-        image.pack()
+        image.update()
     return image
 
 
