@@ -332,10 +332,11 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 
 def _grow(head: HeadFrame, roots: np.ndarray, start: np.ndarray, length: np.ndarray, points: int,
-          gravity: float, volume: float, lift: float = 0.4) -> np.ndarray:
+          gravity: float, volume: float, lift: float = 0.4, frame_face: bool = True) -> np.ndarray:
     """Strands (N, points, 3) from ``roots`` (N, 3), first heading along ``start`` (N, 3) unit,
     ``length`` (N,) metres: each step bends towards -Z by ``gravity`` per metre and stays
-    ``volume`` m off the body (reached over the first 3 cm of strand) and above the floor."""
+    ``volume`` m off the body (reached over the first 3 cm of strand) and above the floor;
+    ``frame_face``: moved sideways out of the box in front of the face."""
     n = len(roots)
     out = np.empty((n, points, 3))
     out[:, 0] = roots
@@ -345,7 +346,9 @@ def _grow(head: HeadFrame, roots: np.ndarray, start: np.ndarray, length: np.ndar
     for k in range(1, points):
         s = step * k
         d = _unit(d + gravity * step * down)
-        p = head.clear_of_face(out[:, k - 1] + step * d)
+        p = out[:, k - 1] + step * d
+        if frame_face:
+            p = head.clear_of_face(p)
         p = head.off_body(p, np.maximum(STRAND_CLEARANCE, volume * np.minimum(1.0, s / 0.03)))
         d = _unit(p - out[:, k - 1])
         out[:, k] = p
@@ -494,8 +497,8 @@ def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
     elif kind.flow == "part":
         start = _tangent(side * x + 0.3 * y - 0.1 * z + jitter, normals)
     elif kind.flow == "radial":
-        # From below the head's centre, so the sides stand out as well as the top.
-        start = _unit(roots - head.centre + 0.3 * head.radii[2] * z)
+        # Out of the scalp and away from below the head's centre: the sides stand out too.
+        start = _unit(_unit(roots - head.centre + 0.3 * head.radii[2] * z) + normals)
         # A round afro: strands end near one sphere round the head, whatever their root.
         reach = np.linalg.norm(head.local(roots) / head.radii, axis=1)
         length = np.maximum(params.length + head.radii.mean() * (1.0 - reach), 0.02) * \
@@ -503,7 +506,8 @@ def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
     else:
         start = normals
     strands = _grow(head, roots, start, length, kind.points, kind.gravity, params.volume,
-                    lift=0.0 if kind.flow in ("radial", "out") else 0.4)
+                    lift=0.0 if kind.flow in ("radial", "out") else 0.4,
+                    frame_face=kind.flow != "radial")
     if params.curl is not None:
         strands = _curl(rng, strands, *params.curl)
     if kind.frizz:
