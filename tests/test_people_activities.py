@@ -124,3 +124,47 @@ def test_people_stand_at_counters_and_lean_on_walls():
             if p.contacts:
                 assert p.contacts[0]["with"] == "counter" and counter_gap <= 0.012
     assert kinds == {"wall", "counter"}
+
+
+def _dining():
+    """A table with one chair facing it (from +x), free floor elsewhere."""
+    room = box_room((5.0, 4.0, 2.6), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
+    legs = [_box(f"table_leg{k}", "dining_table", (x - 0.03, y - 0.03, 0.0), (x + 0.03, y + 0.03, 0.72))
+            for k, (x, y) in enumerate([(-0.45, -0.35), (-0.45, 0.35), (0.4, -0.35), (0.4, 0.35)])]
+    room.meshes += legs + [
+                    _box("table", "dining_table", (-0.5, -0.4, 0.72), (0.45, 0.4, 0.75)),
+                    _box("chair_seat", "chair", (0.62, -0.22, 0.0), (1.07, 0.22, 0.46)),
+                    _box("chair_back", "chair", (1.07, -0.22, 0.0), (1.13, 0.22, 0.95))]
+    grid = room.free_floor
+    ys, xs = np.mgrid[0:grid.free.shape[0], 0:grid.free.shape[1]]
+    centres = np.stack([xs, ys], -1) * grid.cell + np.asarray(grid.origin) + grid.cell / 2
+    inside = np.all((centres >= np.array([-0.6, -0.5])) & (centres <= np.array([1.25, 0.5])), -1)
+    room.free_floor = FloorGrid(grid.origin, grid.cell, grid.free & ~inside)
+    room.seats = [Seat("chair_seat", "chair", (0.845, 0.0, 0.46), np.pi, 0.45, 0.45)]
+    return room
+
+
+def test_sitters_at_a_table_rest_their_hands_on_it():
+    room = _dining()
+    recipe = recipe_from_dict({"persons": {"sitting_prob": 1.0, "lying_prob": 0.0,
+                                           "pair_prob": 0.0}})
+    found = None
+    for seed in range(4):
+        (person,) = place_persons(recipe, room, Seeds(seed).child("persons"), body_model(),
+                                  count=1)
+        if person.activity == "sitting" and person.contacts:
+            found = person
+            break
+    assert found is not None, "no sitter rested their hands on the table in 4 seeds"
+    assert {c["part"] for c in found.contacts} == {"left_hand", "right_hand"}
+    assert all(c["with"] == "table" for c in found.contacts)
+    table = next(m for m in room.meshes if m.name == "table")
+    everything = np.concatenate([m.vertices for m in found.meshes]).astype(float)
+    assert _deepest_inside(everything, table) <= TOLERANCE
+    body = np.asarray(found.meshes[0].vertices, float)
+    over_top = body[np.all((body[:, :2] >= [-0.5, -0.4]) & (body[:, :2] <= [0.45, 0.4]), axis=1)]
+    assert over_top[:, 2].min() - 0.75 <= 0.012  # something of the body touches the top
+    top = 0.75
+    for wrist in (9, 10):  # the hands are just above the top (the fingers touch), over it
+        assert 0.0 < found.joints3d[wrist, 2] - top < 0.10
+        assert found.joints3d[wrist, 0] <= 0.45 + 0.02

@@ -700,7 +700,83 @@ def _try_sit(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
                 cand = _as_placed(spec)
                 why = collision(cand.points, room, obstacles, placed, clearance)
                 if why is None:
+                    table = _table_in_front(cand.spec, room, obstacles)
+                    if table is not None:
+                        cand = _hands_on_table(cand, local, table, body, look, room, obstacles,
+                                               placed, clearance, pid, (xy, yaw, float(lift)),
+                                               seat_json)
                     return cand
                 if not why.startswith("furniture"):
                     break
     return None
+
+
+TABLE_KINDS = ("dining_table", "desk")
+
+
+class _ObstacleSurface:
+    """A furniture obstacle seen as a surface to touch (the interface of
+    :class:`~datagen.people.interactions.Surface`)."""
+
+    def __init__(self, ob: _Obstacle) -> None:
+        self.ob = ob
+
+    def depth(self, points: np.ndarray) -> np.ndarray:
+        return self.ob.inside_depth(points)
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        return self.ob.tree.query(points, distance_upper_bound=0.5)[0]
+
+
+def _table_in_front(spec: PersonSpec, room: RoomSpec, obstacles: list[_Obstacle]):
+    """The table or desk a sitter faces (its box 35-65 cm in front of the hips, its top 10-45 cm
+    above them), or None."""
+    cats = {m.name: m.category for m in room.meshes}
+    hips = spec.joints3d[[11, 12]].mean(axis=0)
+    facing = np.array([np.cos(spec.yaw), np.sin(spec.yaw)])
+    for ob in obstacles:
+        if cats.get(ob.name) not in TABLE_KINDS or not 0.1 <= ob.hi[2] - hips[2] <= 0.45:
+            continue
+        for reach_m in (0.35, 0.5, 0.65):
+            ahead = hips[:2] + reach_m * facing
+            if np.all(ahead >= ob.lo[:2]) and np.all(ahead <= ob.hi[:2]):
+                return ob
+    return None
+
+
+def _hands_on_table(cand: _Placed, local: LocalPerson, table: _Obstacle, body: BodyModel,
+                    look: Look, room: RoomSpec, obstacles: list[_Obstacle],
+                    placed: list[_Placed], clearance: float, pid: int, where: tuple,
+                    seat: dict) -> _Placed:
+    """A sitter at a table with both hands (and so the forearms) resting on its top: each arm
+    bent to a point 30 cm ahead of its shoulder, approached from above until the hand touches
+    (:func:`_reach_to_touch`). Keeps ``cand`` as it is when an arm cannot touch or the result
+    collides."""
+    xy, yaw, lift = where
+    theta = yaw + np.pi / 2
+    rot = np.array([[np.cos(theta), -np.sin(theta), 0.0], [np.sin(theta), np.cos(theta), 0.0],
+                    [0.0, 0.0, 1.0]])
+    shift = np.array([xy[0], xy[1], lift])
+    facing = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    poser = motions.BodyPoser(body, look.phenotype.values)
+    offset = local.joints[11] - poser(local.motion)[0][11]
+    surface = _ObstacleSurface(table)
+    motion = local.motion
+    for side, shoulder in (("left", 5), ("right", 6)):
+        target = cand.spec.joints3d[shoulder] + 0.3 * facing
+        target[:2] = np.clip(target[:2], table.lo[:2] + 0.05, table.hi[:2] - 0.05)
+        target[2] = table.hi[2] + 0.02
+        motion = _reach_to_touch(motion, side, rot.T @ (target - shift),
+                                 rot.T @ np.array([0.0, 0.0, 1.0]), poser, offset, rot, shift,
+                                 surface)
+        if motion is None:
+            return cand
+    seated = build_local_person(body, look, motion, loose_ok=False)
+    spec = seated.placed(pid, (float(xy[0]), float(xy[1])), yaw, z=lift, seat=seat)
+    out = _as_placed(spec)
+    if collision(out.points, room, obstacles, placed, clearance) is not None:
+        return cand
+    spec.activity = "sitting"
+    spec.contacts = [{"with": table.name, "part": "left_hand"},
+                     {"with": table.name, "part": "right_hand"}]
+    return out
