@@ -4,6 +4,7 @@ furniture, people in contact, pose diversity (median nearest-neighbour MPJPE, CO
 root- and yaw-aligned, scaled to 1.7 m: datagen/people/pose_stats.py), the scene build time and
 the framing of close views (aim face:/hand:/torso:): the share whose target person's head is cut
 by the image edge (datagen.cameras.head_framing; goal <= 20 %). bpy-free: scene specs only.
+Ctrl-C ends the scan early and prints the summary of the scenes built so far.
 ``--list`` also prints per scene what each person does (activity, seat, contacts).
 
     .venv/bin/python bench/poses.py [--scenes 40] [--recipe manifests/demo.yaml] [--list]
@@ -55,7 +56,11 @@ def main() -> None:
     n_views = 0
     for index in range(args.scenes):
         t0 = time.perf_counter()
-        scene = build_scene(recipe, index)
+        try:
+            scene = build_scene(recipe, index)
+        except KeyboardInterrupt:  # Ctrl-C: the summary of the scenes built so far
+            print(f"interrupted: {index} of {args.scenes} scenes built", flush=True)
+            break
         times.append(time.perf_counter() - t0)
         for p in scene.persons:
             people += 1
@@ -86,7 +91,7 @@ def main() -> None:
             multi += 1
             with_contact += any(p.contacts for p in scene.persons)
     nn = nearest_neighbour_mpjpe(np.stack(poses))
-    print(f"scenes {args.scenes}, people {people}")
+    print(f"scenes {len(times)}, people {people}")
     print("pose sources:", dict(sources))
     print("activities:", dict(activities))
     print(f"seated {seated / people:.1%} (goal >= 30 %)  lying on a bed or sofa "
