@@ -72,12 +72,13 @@ def focus_people(scene: SceneSpec) -> list[PersonSpec]:
                             if isinstance(c["with"], int) and c["with"] in by_id]
     else:
         chosen = [min(interacting, key=lambda p: min(rank[k] for k in person_kinds(p)))]
+    ids = list(dict.fromkeys(p.id for p in chosen))
     centre = np.asarray(chosen[0].position)
     for p in interacting:
-        if len(chosen) < 3 and p not in chosen and \
+        if len(ids) < 3 and p.id not in ids and \
                 np.linalg.norm(np.asarray(p.position) - centre) < 2.5:
-            chosen.append(p)
-    return list(dict.fromkeys(chosen))
+            ids.append(p.id)
+    return [by_id[i] for i in ids]
 
 
 def framing_camera(scene: SceneSpec, people: list[PersonSpec], clearance: float) -> CameraSpec | None:
