@@ -165,6 +165,9 @@ def test_sitters_at_a_table_rest_their_hands_on_it():
     over_top = body[np.all((body[:, :2] >= [-0.5, -0.4]) & (body[:, :2] <= [0.45, 0.4]), axis=1)]
     assert over_top[:, 2].min() - 0.75 <= 0.012  # something of the body touches the top
     top = 0.75
-    for wrist in (9, 10):  # the hands are just above the top (the fingers touch), over it
-        assert 0.0 < found.joints3d[wrist, 2] - top < 0.10
-        assert found.joints3d[wrist, 0] <= 0.45 + 0.02
+    from datagen.people.interactions import palm_centre
+
+    for side in ("left", "right"):  # the palms are just above the top, over it
+        palm = palm_centre(found.joints3d, side)
+        assert 0.0 < palm[2] - top < 0.10
+        assert palm[0] <= 0.45
