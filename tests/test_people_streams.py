@@ -18,7 +18,7 @@ from datagen.people.placement import place_persons
 from datagen.people.poses import library_pose
 from datagen.people.regions import BodySurface, body_regions, vertex_normals
 from datagen.people.retarget import anny_world_rotations
-from datagen.recipe import PersonsRecipe, Recipe
+from datagen.recipe import MotionRecipe, PersonsRecipe, Recipe
 from datagen.scene import box_room
 from datagen.seeds import Seeds
 from datagen.spec import Material
@@ -100,8 +100,8 @@ def _room():
     return box_room((6.0, 5.0, 2.7), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
 
 
-def _people(seed):
-    return place_persons(Recipe(), _room(), Seeds(seed), body_model(), count=3)
+def _people(seed, recipe=None):
+    return place_persons(recipe or Recipe(), _room(), Seeds(seed), body_model(), count=3)
 
 
 def _look_fields(p):
@@ -140,13 +140,18 @@ def test_an_extra_hair_draw_for_person_2_changes_only_person_2s_hair(monkeypatch
 
 def test_an_extra_pose_draw_changes_poses_but_no_look(monkeypatch):
     seed = 6
-    before = _people(seed)
+
     def library_pose_drawing_more(family, rng, **kwargs):
         rng.random()
         return library_pose(family, rng, **kwargs)
 
+    # Library poses only (no parametric prior), so every pose goes through library_pose.
+    recipe = Recipe()
+    recipe = dataclasses.replace(recipe, persons=dataclasses.replace(
+        recipe.persons, motion=MotionRecipe(prior=0.0)))
+    before = _people(seed, recipe)
     monkeypatch.setattr(person_module, "library_pose", library_pose_drawing_more)
-    after = _people(seed)
+    after = _people(seed, recipe)
     assert len(after) == len(before) == 3
     for old, new in zip(before, after):
         assert _look_fields(new) == _look_fields(old)
