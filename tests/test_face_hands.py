@@ -131,6 +131,11 @@ def test_the_eyes_sit_inside_the_head(body, look):
     part = _body_part(person)
     on_eye = part.eye[:, 2] > 0.5
     assert on_eye.sum() == 144  # Anny's two eyeballs
+    # They are body: in the body mask, with DensePose head parts and template coordinates.
+    assert part.role == "body"
+    eye_faces = on_eye[part.faces].all(axis=1)
+    assert eye_faces.sum() == 280 and set(np.unique(part.part[eye_faces])) == {23, 24}
+    assert ((part.template[on_eye] > 0.0) & (part.template[on_eye] < 1.0)).all()
     head = (body_regions(body).segment == "head") & ~on_eye
     hull = Delaunay(part.vertices[head])
     assert (hull.find_simplex(part.vertices[on_eye]) >= 0).all()

@@ -144,5 +144,7 @@ def sample_skin(rng: np.random.Generator) -> Material:
         kind="skin",
         params={"subsurface": float(rng.uniform(0.05, 0.25)),
                 "subsurface_scale": float(rng.uniform(0.003, 0.012)),
-                "tone": float(t)},
+                "tone": float(t),
+                # How strongly the lips take their darker, redder tint (datagen/blender/skin.py).
+                "lips": float(rng.uniform(0.5, 1.0))},
     )
