@@ -12,9 +12,11 @@ import pytest
 from datagen.recipe import RoomRecipe
 from datagen.rooms import build as rooms_build
 from datagen.rooms import build_room, programs
+from datagen.rooms.clutter import CLUTTER
 from datagen.seeds import Seeds
 
 APARTMENT_SEED = 0  # a three-room apartment of the default recipe (checked below)
+DRESSING_FURNITURE = {"wall_shelf", "side_table"}  # placed by the dressing stage with the clutter
 
 
 def _build(seed: int = APARTMENT_SEED):
@@ -96,7 +98,8 @@ def test_a_draw_before_the_dressing_changes_only_the_clutter(monkeypatch):
 
     monkeypatch.setattr(rooms_build, "dress_room", draws_first)
     changed = _build()
-    dressed = {r["category"] for r in reference.instances} - {r["category"] for r in _build_bare().instances}
+    dressed = set(CLUTTER) | DRESSING_FURNITURE
+    assert not dressed & {r["category"] for r in _build_bare().instances}
     before = {k: v for k, v in _meshes(reference).items() if v[0] not in dressed}
     assert before and {k: v for k, v in _meshes(changed).items() if v[0] not in dressed} == before
     assert _meshes(changed) != _meshes(reference), "the extra draw moved no clutter"

@@ -65,7 +65,10 @@ SIDE_TABLE_BY = frozenset({"sofa", "armchair"})
 LAID_TABLE_PROB = 0.5
 SETTING_PROB = 0.85
 SETTING_CHAIR_REACH = 0.75  # a chair this close to the table's edge sits at it, m
-REPEAT_PROB = 0.25  # the next item on a surface is the same as the last (pairs, sets; one prototype)
+REPEAT_PROB = 0.3  # the next item on a surface is the same as the last (pairs, sets; one prototype)...
+REPEATABLE = frozenset({"mug", "water_glass", "wine_glass", "teacup", "bowl", "plates", "bottle", "candles",
+                        "jars", "storage_box", "basket", "book_row", "succulent", "potted_plant",
+                        "towels_folded", "oil_bottles"})  # ...for the kinds that come in sets
 # Tops above this height (a wardrobe's) hold only things people keep up there.
 HIGH_TOP = 1.7
 HIGH_KINDS = frozenset({"storage_box", "basket", "folded_blanket", "book_stack", "towels_folded"})
@@ -75,6 +78,7 @@ BY_THE_DOOR = frozenset({"shoes", "backpack", "handbag"})
 # Relative weights of kinds on a support (default 1): books mostly stand in rows on shelves.
 WEIGHTS: dict[tuple[str, str], float] = {("shelf", "book_row"): 8.0, ("storage_top", "book_row"): 1.5,
                                          ("shelf", "book_stack"): 2.0}
+KIND_WEIGHTS: dict[str, float] = {"table_clock": 0.3, "figurine": 0.6, "picture_frame": 0.7}  # everywhere
 GAP = (0.005, 0.04)  # between neighbours in a row, m
 EDGE = 0.01  # rows start this far in from the surface's back edge, m
 MAX_FAILS = 18  # a surface stops after this many candidates in a row that found no room
@@ -143,7 +147,7 @@ class Dresser:
     def _choices(self, support: str) -> tuple[list, np.ndarray]:
         if support not in self._kinds:
             kinds = clutter.kinds_for(support, self.room_type)
-            w = np.array([WEIGHTS.get((support, k.name), 1.0) for k in kinds])
+            w = np.array([WEIGHTS.get((support, k.name), KIND_WEIGHTS.get(k.name, 1.0)) for k in kinds])
             self._kinds[support] = (kinds, w / w.sum() if len(kinds) else w)
         return self._kinds[support]
 
@@ -236,7 +240,7 @@ class Dresser:
                     return
             else:
                 placed = self._scattered(spot, params)
-            last = params if placed is not None else None
+            last = params if placed is not None and params.category in REPEATABLE else None
             fails = 0 if placed is not None else fails + 1
 
     def _next_in_row(self, spot: _Spot, row: _Row, params) -> Placed | None:
