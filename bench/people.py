@@ -44,7 +44,9 @@ def _look_recipes(scenes: int, views: int):
     from datagen.recipe import recipe_from_dict
 
     base = {"name": "people-look", "seed": 11, "scenes": scenes,
-            "cameras": {"views": views, "width": 518, "height": 392}}
+            # No video rig: its 8-16 frames would swamp the per-view counts.
+            "cameras": {"views": views, "width": 518, "height": 392,
+                        "rigs": {"arc": 0.4, "ring": 0.2, "free": 0.4}}}
     return (recipe_from_dict(base),
             recipe_from_dict({**base, "persons": {"simple_look": True}}))
 

@@ -7,7 +7,7 @@
 ``persons``: each tile one random person (recipe priors; pose families cycled, sitters on a
 stool) alone in a grey studio, framed by a camera in front. ``rooms``: each tile the first view of
 a generated scene (rooms engine + 4-6 people + the camera rig). Prints per tile what it shows and
-its seconds, with the load average. ``sitting``: three people on a bench in a grey studio at
+its seconds, with the load average. ``sitting``: two people on a bench in a grey studio at
 518 x 392, in skirts, dresses and coats (the first seeds whose sitters wear them).
 """
 
@@ -113,7 +113,7 @@ def _bench_studio(length: float):
 
 
 def sitting_sheet(count: int, seed: int, tile: tuple[int, int]):
-    """``count`` tiles, each ``3`` people on a bench in skirts, dresses and coats: the first
+    """``count`` tiles, each two people on a bench in skirts, dresses and coats: the first
     seeds from ``seed`` on whose sitters wear at least one skirt or dress and one coat."""
     from datagen.humans import body_model
     from datagen.people.placement import place_persons
@@ -128,12 +128,12 @@ def sitting_sheet(count: int, seed: int, tile: tuple[int, int]):
     tiles = []
     for k in range(200):
         room = _bench_studio(2.2)
-        persons = place_persons(recipe, room, Seeds(seed + k).child("persons"), body, count=3)
+        persons = place_persons(recipe, room, Seeds(seed + k).child("persons"), body, count=2)
         worn = {c["type"] for p in persons for c in p.clothing}
-        if len(persons) < 3 or not ({"skirt", "dress"} & worn and "coat" in worn):
+        if len(persons) < 2 or not ({"skirt", "dress"} & worn and "coat" in worn):
             continue
-        eye = np.array([0.0, -2.6, 1.1])
-        cam = CameraSpec("v00", *tile, intrinsics(*tile, 55.0),
+        eye = np.array([0.0, -2.85, 1.1])
+        cam = CameraSpec("v00", *tile, intrinsics(*tile, 64.0),
                          look_at_cam2world(eye, np.array([0.0, 0.2, 0.7])))
         spec = SceneSpec(index=k, seed=seed, room=room, persons=persons, cameras=[cam])
         label = " | ".join("+".join(c["type"] for c in p.clothing if c["type"] != "shoes")

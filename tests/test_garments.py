@@ -131,6 +131,9 @@ def test_no_body_vertex_pokes_through_a_covered_region(surfaces, dressed, family
                 mask &= ~(np.nan_to_num(r.arm_s, nan=1.0) < 0.3)
             if c.body == "trousers":  # the crotch looks down the open leg tubes
                 mask &= surface.normals[:, 2] > -0.6
+            if family == "sitting":  # the lap looks along the thighs out past the knees
+                mask &= ~((r.segment == "torso") & (r.pos[:, 2] < r.landmarks["waist_z"])
+                          & (surface.normals[:, 2] < -0.2))
             idx = np.flatnonzero(mask)
             idx = rng.choice(idx, min(400, len(idx)), replace=False)
             # Wide legs: a ray from the inner thigh runs inside the leg tube to its far wall.
@@ -146,6 +149,8 @@ def test_no_body_vertex_pokes_through_a_covered_region(surfaces, dressed, family
             covered &= (z < tail.vertices[:, 2].max() - 0.08) & (
                 z > tail.vertices[:, 2].min() + 0.1)
             covered &= np.abs(surface.normals[:, 2]) < 0.5
+            # Not the inner thighs: their rays run between the legs and out of the hem.
+            covered &= surface.normals[:, 0] * np.sign(r.pos[:, 0]) > -0.3
             if c.open_half_width > 0:  # an open coat shows the front
                 covered &= surface.normals[:, 1] > -0.3
             idx = np.flatnonzero(covered)

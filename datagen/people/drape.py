@@ -18,7 +18,7 @@ Three steps, none of which draws random numbers:
    KD-tree, kept at least ``gap`` outside) and against the meshes already worn under it, and the
    support plane (the seat for sitters, the floor otherwise).
 
-Cost: about 10-40 ms per garment of 1-3k vertices on one core (see docs/people.md, Speed).
+Cost: see docs/people.md (Speed) and ``python bench/people.py look``.
 """
 
 from __future__ import annotations
@@ -157,12 +157,12 @@ def _edges(faces: np.ndarray) -> np.ndarray:
     return np.unique(np.sort(e, axis=1), axis=0)
 
 
-def settle(start: np.ndarray, pattern: Pattern, frames: BodyFrames, gap: float,
+def settle(start: np.ndarray, pattern: Pattern, frames: BodyFrames, gap: float | np.ndarray,
            support: Support, obstacles: tuple[Obstacle, ...] = (),
            iterations: int = ITERATIONS) -> np.ndarray:
     """(N, 3) positions of the garment hanging on the posed body, from ``start`` (N, 3), the
-    pattern carried onto the pose. ``gap``: metres it stays outside the body; ``support``: the
-    seat or floor nothing goes below."""
+    pattern carried onto the pose. ``gap``: metres it stays outside the body (one, or (N,) per
+    point); ``support``: the seat or floor nothing goes below."""
     x = np.array(start, dtype=float)
     rest = pattern.vertices
     edges = _edges(pattern.faces)
@@ -207,7 +207,8 @@ class _Collider:
     vertex of each point is looked up every ``requery`` calls and reused in between: the cloth
     moves a few millimetres per iteration, the nearest vertex rarely changes."""
 
-    def __init__(self, frames: BodyFrames, gap: float, obstacles: tuple[Obstacle, ...],
+    def __init__(self, frames: BodyFrames, gap: float | np.ndarray,
+                 obstacles: tuple[Obstacle, ...],
                  requery: int = 6):
         self.frames, self.gap, self.obstacles, self.requery = frames, gap, obstacles, requery
         self.calls = 0
@@ -231,13 +232,14 @@ class _Collider:
             x[inside] += push[inside, None] * ob.normals[near[inside]]
 
 
-def _collide(x: np.ndarray, frames: BodyFrames, gap: float,
+def _collide(x: np.ndarray, frames: BodyFrames, gap: float | np.ndarray,
              obstacles: tuple[Obstacle, ...]) -> None:
     """Pushes ``x`` (N, 3) outside the body and ``obstacles`` in place (fresh look-ups)."""
     _Collider(frames, gap, obstacles)(x)
 
 
-def _out_of_creases(x: np.ndarray, frames: BodyFrames, gap: float, passes: int = 12) -> None:
+def _out_of_creases(x: np.ndarray, frames: BodyFrames, gap: float | np.ndarray,
+                    passes: int = 12) -> None:
     """In a crease (a sitter's lap, an armpit) a push out of one side sinks a point into the
     other: points still inside walk out along the mean normal of their nearest body vertices,
     which points out of the crease, until they are outside all of them."""

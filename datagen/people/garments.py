@@ -65,11 +65,35 @@ from datagen.people.wardrobe import (
 from datagen.spec import Material, MeshPart
 
 __all__ = [  # TOPS, BOTTOMS: the catalogue's tight names, importable from here too
-    "ALL_BOTTOMS", "ALL_TOPS", "BOTTOMS", "DENIM", "FABRIC_PATTERNS", "GARMENTS", "OUTERS",
-    "PALETTE", "TOPS", "ClothParams", "Cut", "DrapeParams", "GarmentParams", "Outfit",
-    "ShellParams", "Support", "build_garment", "build_shell", "cloth_region", "clothing_entry",
-    "coverage_mask", "dress",
-    "dress_person", "fabric", "sample_cut", "sample_garment", "sample_outfit", "sample_shell",
+    "ALL_BOTTOMS",
+    "ALL_TOPS",
+    "BOTTOMS",
+    "DENIM",
+    "FABRIC_PATTERNS",
+    "GARMENTS",
+    "OUTERS",
+    "PALETTE",
+    "TOPS",
+    "ClothParams",
+    "Cut",
+    "DrapeParams",
+    "GarmentParams",
+    "Outfit",
+    "ShellParams",
+    "Support",
+    "build_garment",
+    "build_shell",
+    "cloth_region",
+    "clothing_entry",
+    "coat_fabric",
+    "coverage_mask",
+    "dress",
+    "dress_person",
+    "fabric",
+    "sample_cut",
+    "sample_garment",
+    "sample_outfit",
+    "sample_shell",
     "shoe_material",
 ]
 
@@ -154,6 +178,24 @@ def fabric(rng: np.random.Generator, denim: bool = False) -> Material:
                     roughness=float(rng.uniform(0.6, 0.95)), kind="fabric", pattern=pattern,
                     params={"angle_deg": float(rng.choice([0.0, 90.0, 45.0])),
                             "duty": float(rng.uniform(0.3, 0.6))})
+
+
+# Coats and jackets: dark and muted cloth (palette rows: neutrals, navy, olive, brown, camel).
+COAT_COLOURS = (0, 2, 3, 4, 5, 7, 8, 15, 16)
+
+
+def coat_fabric(rng: np.random.Generator) -> Material:
+    """Wool or cotton of a coat: a muted palette colour, plain (weave shading) or a fine noise
+    (tweed), never the loud patterns of shirts."""
+    base = PALETTE[COAT_COLOURS[int(rng.integers(len(COAT_COLOURS)))]]
+    base = np.clip(base * rng.uniform(0.75, 1.1, 3), 0.01, 0.8)
+    tweed = bool(rng.random() < 0.3)
+    second = np.clip(base * rng.uniform(0.6, 0.85), 0.005, 0.8)
+    return Material(base_color=tuple(float(c) for c in base),
+                    noise_color=tuple(float(c) for c in second),
+                    noise_scale_m=float(rng.uniform(0.002, 0.005)),
+                    roughness=float(rng.uniform(0.75, 0.95)), kind="fabric",
+                    pattern="noise" if tweed else "plain")
 
 
 def shoe_material(rng: np.random.Generator) -> Material:
@@ -269,7 +311,10 @@ def sample_garment(rng: np.random.Generator, name: str, simple: bool = False) ->
     tight-shell and standing-drape version (no cloth, no sole)."""
     if not simple and name in LOOSE_CATALOGUE:
         loose = LOOSE_CATALOGUE[name]
-        material = fabric(rng, denim=bool(rng.random() < loose.denim))
+        if loose.slot == "outer":
+            material = coat_fabric(rng)
+        else:
+            material = fabric(rng, denim=bool(rng.random() < loose.denim))
         cloth = sample_cloth(rng, loose)
         piece = None
         if name in GARMENT_CATALOGUE and garment_kind(name).shell is not None:
@@ -440,6 +485,11 @@ def build_cloth(c: ClothParams, material: Material, surface: BodySurface, frames
         torso = r.segment == "torso"
         mask = cloth_region(c, r)
         ease = np.full(len(mask), c.ease)
+        # Sleeves hang looser than skin but far closer than the body of a coat: half the ease
+        # at the shoulder, a third at the cuff (wider reads as a gown's bell sleeves).
+        arm_s = np.nan_to_num(r.arm_s, nan=0.0)
+        on_arm = ~np.isnan(r.arm_s)
+        ease[on_arm] = c.ease * (0.5 - 0.17 * arm_s[on_arm])
         if c.hood:  # a lowered hood: a bulge on the upper back, behind the neck
             back = r.pos[:, 1] - float(np.median(r.pos[torso, 1]))
             around = np.clip(1 - np.abs(r.pos[:, 0]) / 0.13, 0, 1) * np.clip(

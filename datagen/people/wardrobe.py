@@ -58,9 +58,10 @@ LOOSE_KINDS: tuple[LooseKind, ...] = (
     LooseKind("wide_trousers", "bottom", "Wide trousers", 0.7, feminine=0.4, body="trousers",
               ease=(0.07, 0.11), leg=(0.95, 1.0), gap=0.006, denim=0.25),
     # The catalogue's skirt and dress hang as cloth too (the dress keeps its fitted top).
-    LooseKind("skirt", "bottom", "Skirt", 0.0, tail=True, hem=(0.3, 0.9), ease=(0.004, 0.006),
+    # Hems stop above the ankle (leg_s 1): a longer one would pool on the floor like a plinth.
+    LooseKind("skirt", "bottom", "Skirt", 0.0, tail=True, hem=(0.3, 0.86), ease=(0.004, 0.006),
               flare=(0.03, 0.16), gap=0.005),
-    LooseKind("dress", "dress", "Dress", 0.0, tail=True, hem=(0.35, 0.95), ease=(0.006, 0.008),
+    LooseKind("dress", "dress", "Dress", 0.0, tail=True, hem=(0.35, 0.86), ease=(0.006, 0.008),
               flare=(0.04, 0.18), gap=0.006),
 )
 LOOSE_CATALOGUE = {k.name: k for k in LOOSE_KINDS}
