@@ -17,7 +17,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, ImageDraw
+from PIL import Image
+from sheets import label, to_image, write_sheet
 
 from datagen.recipe import RenderRecipe
 from datagen.rooms.clutter import CLUTTER
@@ -136,21 +137,9 @@ def main() -> None:
     views = renderer.render(SceneSpec(index=0, seed=0, room=room, persons=[], cameras=cameras))
     print(f"rendered {len(views)} views in {time.perf_counter() - t0:.1f} s", flush=True)
     tw, th = int(WIDTH * args.scale), int(HEIGHT * args.scale)
-    cols = min(args.columns, len(views))
-    rows = -(-len(views) // cols)
-    sheet = Image.new("RGB", (cols * tw, rows * th), (255, 255, 255))
-    for k, (view, label) in enumerate(zip(views, labels, strict=True)):
-        rgb = view.rgb[..., :3]
-        img = Image.fromarray(rgb if rgb.dtype == np.uint8 else (np.clip(rgb, 0, 1) * 255).astype(np.uint8))
-        img = img.resize((tw, th), Image.LANCZOS)
-        draw = ImageDraw.Draw(img)
-        draw.rectangle([0, 0, tw, 12], fill=(0, 0, 0))
-        draw.text((3, 0), label, fill=(255, 255, 255))
-        sheet.paste(img, ((k % cols) * tw, (k // cols) * th))
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.out.with_suffix(".tmp.png")
-    sheet.save(tmp, optimize=True)
-    tmp.replace(args.out)
+    tiles = [label(to_image(view.rgb).resize((tw, th), Image.LANCZOS), text, height=12)
+             for view, text in zip(views, labels, strict=True)]
+    write_sheet(tiles, args.columns, args.out)
     print(f"wrote {args.out} ({len(views)} categories); load average {os.getloadavg()}")
 
 

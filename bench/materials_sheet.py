@@ -17,7 +17,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, ImageDraw
+from sheets import label as label_band
+from sheets import to_image, write_sheet
 
 from datagen.recipe import RenderRecipe
 from datagen.rooms import palettes as pal
@@ -119,20 +120,8 @@ def main() -> None:
         view = renderer.render_built(built, spec)[0]
         seconds = time.perf_counter() - t0
         print(f"{label:26s} nodes {nodes:3d} render {seconds:5.2f} s", flush=True)
-        img = Image.fromarray(np.asarray(view.rgb[..., :3]))
-        draw = ImageDraw.Draw(img)
-        draw.rectangle([0, 0, WIDTH, 14], fill=(0, 0, 0))
-        draw.text((4, 1), label, fill=(255, 255, 255))
-        tiles.append(img)
-    cols = min(args.columns, len(tiles))
-    rows = -(-len(tiles) // cols)
-    sheet = Image.new("RGB", (cols * WIDTH, rows * HEIGHT), (255, 255, 255))
-    for k, tile in enumerate(tiles):
-        sheet.paste(tile, ((k % cols) * WIDTH, (k // cols) * HEIGHT))
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.out.with_suffix(".tmp.png")
-    sheet.save(tmp)
-    tmp.replace(args.out)
+        tiles.append(label_band(to_image(view.rgb), label))
+    write_sheet(tiles, args.columns, args.out)
     print(f"wrote {args.out} ({len(tiles)} materials); load average {os.getloadavg()}")
 
 

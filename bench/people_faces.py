@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image, ImageDraw
+from sheets import write_sheet
 
 WIDTH, HEIGHT = 518, 392
 
@@ -171,14 +172,7 @@ def main() -> None:
         ImageDraw.Draw(img).text((6, 4), label, fill=(255, 255, 255), stroke_width=2,
                                  stroke_fill=(0, 0, 0))
         images.append(img)
-    rows = -(-len(images) // args.cols)
-    sheet = Image.new("RGB", (args.cols * WIDTH, rows * HEIGHT), (255, 255, 255))
-    for k, img in enumerate(images):
-        sheet.paste(img, ((k % args.cols) * WIDTH, (k // args.cols) * HEIGHT))
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.out.with_suffix(".tmp.png")
-    sheet.save(tmp)
-    os.replace(tmp, args.out)
+    write_sheet(images, args.cols, args.out)
     print(f"wrote {args.out} ({len(images)} tiles)")
 
 
