@@ -124,14 +124,21 @@ def describe(p: PersonSpec) -> str:
     return text
 
 
-def pick_scenes(recipe: Recipe, count: int, scan: int) -> list[SceneSpec]:
-    """``count`` scenes of the first ``scan`` that between them show every kind of interaction:
-    each scene is kept while some kind has fewer than ``count / len(KINDS)`` scenes showing it."""
+def pick_scenes(recipe: Recipe, count: int, first: int, scan: int,
+                seconds: float) -> list[SceneSpec]:
+    """``count`` scenes of the ``scan`` from index ``first`` (or those built within ``seconds``)
+    that between them show every kind of interaction: each scene is kept while some kind has
+    fewer than ``count / len(KINDS)`` scenes showing it. Ordered to show the most kinds first
+    (the rarest first on ties), so that a sheet cut short still shows the most."""
+    start = time.perf_counter()
     want = -(-count // len(KINDS))
     shown = {k: 0 for k in KINDS}
     picked: list[SceneSpec] = []
     spare: list[tuple[int, SceneSpec]] = []
-    for index in range(scan):
+    for index in range(first, first + scan):
+        if time.perf_counter() - start > seconds:
+            print(f"scan stopped after {seconds:.0f} s at scene {index}", flush=True)
+            break
         scene = build_scene(recipe, index)
         kinds = set().union(*(person_kinds(p) for p in scene.persons))
         print(f"scene {index} {scene.room.room_type}: " + (", ".join(sorted(kinds)) or "-"),
@@ -146,13 +153,21 @@ def pick_scenes(recipe: Recipe, count: int, scan: int) -> list[SceneSpec]:
             break
     spare.sort(key=lambda t: -t[0])
     picked += [s for _, s in spare[:count - len(picked)]]
-    return sorted(picked, key=lambda s: s.index)
+
+    def order(scene: SceneSpec) -> tuple[int, int]:
+        kinds = set().union(*(person_kinds(p) for p in scene.persons))
+        return -len(kinds), min((KINDS.index(k) for k in kinds), default=len(KINDS))
+
+    return sorted(picked, key=order)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--count", type=int, default=12)
+    parser.add_argument("--first", type=int, default=0, help="the first scene index to scan")
     parser.add_argument("--scan", type=int, default=60, help="scenes to scan for interactions")
+    parser.add_argument("--scan-seconds", type=float, default=float("inf"),
+                        help="stop scanning after this long and render what was picked")
     parser.add_argument("--indices", default="", help="comma-separated scene indices instead")
     parser.add_argument("--columns", type=int, default=4)
     parser.add_argument("--out", type=Path, default=Path("docs/people-activities.png"))
@@ -164,7 +179,7 @@ def main() -> None:
     if args.indices:
         scenes = [build_scene(recipe, int(i)) for i in args.indices.split(",")]
     else:
-        scenes = pick_scenes(recipe, args.count, args.scan)
+        scenes = pick_scenes(recipe, args.count, args.first, args.scan, args.scan_seconds)
     print("scenes:", ",".join(str(s.index) for s in scenes), flush=True)
     renderer = BlenderRenderer(render_settings(RenderRecipe()))
     cols = min(args.columns, len(scenes))
