@@ -8,7 +8,7 @@ import trimesh
 from datagen.humans import body_model
 from datagen.people import garments as gm
 from datagen.people import hair as hr
-from datagen.people.catalogue import SHELL_KINDS, hair_style
+from datagen.people.catalogue import SHELL_KINDS
 from datagen.people.person import build_local_person, height_table, look_of, sample_look
 from datagen.people.phenotypes import (
     AGE_YEARS,
@@ -135,7 +135,7 @@ def test_no_body_vertex_pokes_through_its_garment(body, family):
     scalp = hr.scalp_mask(regions, 0.045)
     nape = hr.nape_mask(regions, rng.uniform(*hr.NAPE_DROP), rng.uniform(*hr.NAPE_HALF_WIDTH))
     thickest = hr.THICKNESS[1]
-    fuller = hair_style("long").extra_thickness
+    fuller = 0.008  # what the shell baseline adds for voluminous cuts (hr.build_shell_hair)
     for name, mask, thick in (("hair", scalp, thickest),
                               ("hair_long", scalp | nape, thickest + fuller)):
         part = shell(name, v, n, regions, body.face_uv, mask, thick, gm.fabric(rng))

@@ -200,8 +200,8 @@ def test_building_garments_and_hair_is_deterministic_and_draws_nothing(body):
             assert len(skirt.vertices) != len(fitted.vertices)
     for params in hairs:
         once, again = hr.build_hair(params, standing), hr.build_hair(params, standing)
-        assert len(once) == len(again) == {"bald": 0, "ponytail": 2, "bun": 2}.get(
-            params.style, 1)
+        assert len(once) == len(again) == {"bald": 0, "ponytail": 2, "bun": 2,
+                                                "braids": 2}.get(params.style, 1)
         for a, b in zip(once, again):
             assert a.role == "hair"
             np.testing.assert_array_equal(a.vertices, b.vertices)

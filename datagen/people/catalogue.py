@@ -115,10 +115,10 @@ SHELL_KINDS = tuple(g.shell for g in GARMENT_KINDS if g.shell is not None) + (SK
 
 
 @dataclasses.dataclass(frozen=True)
-class HairStyle:
+class HairCut:
     """One hair style. Its prior is ``prior + feminine * gender + masculine * (1 - gender)``,
     plus ``elder_masculine * (1 - gender)`` for elders, scaled by the recipe's ``persons.hair``
-    weight."""
+    weight. Plain data (the add-on lists these)."""
 
     name: str
     label: str
@@ -126,18 +126,46 @@ class HairStyle:
     feminine: float = 0.0
     masculine: float = 0.0
     elder_masculine: float = 0.0
-    scalp: bool = True  # a shell over the scalp (bald: no hair mesh at all)
-    nape: bool = False  # the shell goes on over the nape and upper back
-    extra_thickness: float = 0.0  # metres on top of the scalp shell's thickness (fuller hair)
-    attachment: str | None = None  # "tube" (a ponytail) or "ellipsoid" (a bun) on the head
+    strands: int = 0  # scalp strands (0: bald, no hair at all)
+    points: int = 8  # per scalp strand
+    length: tuple[float, float] = (0.0, 0.0)  # metres, root to tip along the strand
+    volume: tuple[float, float] = (0.0, 0.0)  # metres the hair stands off the head's ellipsoid
+    radius: float = 0.0004  # metres at the root (a strand is a lock of hair: real ones are 0.04)
+    flow: str = "back"  # comb direction: "back", "part" (away from a parting), "radial", "out"
+    gravity: float = 0.0  # per metre of strand: 0 stiff, ~30 hangs at once
+    curl: tuple[float, float] | None = None  # curl radius range, metres
+    curl_period: tuple[float, float] = (0.02, 0.03)  # metres of strand per turn
+    frizz: float = 0.0  # metres of random displacement per metre of strand
+    gather: str | None = None  # "ponytail", "bun" or "braids": the tail's part
+    cap: float = 0.003  # metres, the cap under the strands
+    hat: bool = True  # a hat can go on it
+    hairline: tuple[float, float] = (0.035, 0.055)  # metres above the eyes at the front
 
 
-HAIR_STYLE_KINDS: tuple[HairStyle, ...] = (
-    HairStyle("short", "Short", 1.0, masculine=1.2),
-    HairStyle("long", "Long", 0.15, feminine=1.3, nape=True, extra_thickness=0.008),
-    HairStyle("ponytail", "Ponytail", 0.1, feminine=0.7, attachment="tube"),
-    HairStyle("bun", "Bun", 0.05, feminine=0.4, attachment="ellipsoid"),
-    HairStyle("bald", "Bald", 0.01, masculine=0.05, elder_masculine=0.5, scalp=False),
+HAIR_STYLE_KINDS: tuple[HairCut, ...] = (
+    HairCut("short", "Short", 1.0, masculine=1.2, strands=3500, points=6, length=(0.03, 0.07),
+            volume=(0.006, 0.012), flow="back", gravity=4.0, frizz=0.05),
+    HairCut("buzz", "Buzz cut", 0.05, masculine=0.35, strands=3000, points=3,
+            length=(0.004, 0.008), radius=0.00025, flow="out", cap=0.0015),
+    HairCut("bald", "Bald", 0.01, masculine=0.05, elder_masculine=0.5, hat=True),
+    HairCut("long", "Long loose", 0.1, feminine=1.0, strands=4000, points=16,
+            length=(0.25, 0.5), volume=(0.012, 0.022), flow="part", gravity=30.0, frizz=0.02),
+    HairCut("bob", "Bob", 0.03, feminine=0.35, strands=3500, points=10, length=(0.13, 0.2),
+            volume=(0.015, 0.022), flow="part", gravity=25.0, frizz=0.02),
+    HairCut("curly", "Curly", 0.06, feminine=0.3, masculine=0.03, strands=3000, points=28,
+            length=(0.12, 0.24), volume=(0.02, 0.03), flow="part", gravity=12.0,
+            curl=(0.004, 0.008), curl_period=(0.018, 0.03), frizz=0.01, hat=False),
+    HairCut("afro", "Afro", 0.04, feminine=0.08, masculine=0.06, strands=5000, points=8,
+            length=(0.07, 0.12), radius=0.0005, flow="radial", gravity=1.0, frizz=0.15,
+            hat=False, hairline=(0.02, 0.035)),
+    HairCut("ponytail", "Ponytail", 0.05, feminine=0.6, strands=2500, points=10,
+            length=(0.15, 0.32), volume=(0.003, 0.005), gravity=30.0, frizz=0.02,
+            gather="ponytail", cap=0.002),
+    HairCut("bun", "Bun", 0.03, feminine=0.35, strands=2500, points=10, length=(0.85, 1.2),
+            volume=(0.003, 0.005), gather="bun", cap=0.002, hat=False),
+    HairCut("braids", "Braids", 0.02, feminine=0.25, strands=2500, points=10,
+            length=(0.2, 0.35), volume=(0.003, 0.005), gravity=30.0, gather="braids",
+            cap=0.002),
 )
 HAIR_CATALOGUE = {h.name: h for h in HAIR_STYLE_KINDS}
 HAIR_STYLES = tuple(HAIR_CATALOGUE)
@@ -180,7 +208,7 @@ def garment_kind(name: str) -> GarmentKind:
     return _lookup(GARMENT_CATALOGUE, name, "garment")
 
 
-def hair_style(name: str) -> HairStyle:
+def hair_cut(name: str) -> HairCut:
     return _lookup(HAIR_CATALOGUE, name, "hair style")
 
 
