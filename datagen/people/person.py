@@ -185,6 +185,7 @@ def build_local_person(body: BodyModel, look: Look, motion: Motion,
     parts += hair
     if not look.simple:
         parts += hr.build_brows(look.hair, surface)
+        parts += hr.build_lashes(look.hair, surface, body.eye_coordinates)
     parts += headwear
     if look.watch is not None:
         parts += hd.build_watch(look.watch, surface)
@@ -205,15 +206,16 @@ def build_local_person(body: BodyModel, look: Look, motion: Motion,
 def garment_support(surface: BodySurface, sitting: bool) -> gm.Support:
     """What hanging garments rest on, in the posed body's frame: the floor under the lowest body
     point, and for a sitter the seat (5 mm under the lowest buttock/thigh point, as placement
-    puts it) under everything behind the knees (the seat's front edge is about there)."""
+    puts it) under everything behind the calves."""
     v, r = surface.vertices, surface.regions
     floor = float(v[:, 2].min())
     if not sitting:
         return gm.Support(floor)
     seat = ((r.segment == "torso") & (r.pos[:, 2] < r.landmarks["hip_z"])) | (
         ~np.isnan(r.leg_s) & (r.leg_s < 0.3))
-    knees = ~np.isnan(r.leg_s) & (np.abs(r.leg_s - 0.5) < 0.05)
-    front = float(v[knees, 1].min()) + 0.06
+    # The seat's front edge is behind the calves hanging in front of it.
+    shins = ~np.isnan(r.leg_s) & (r.leg_s > 0.6) & (r.leg_s < 0.95)
+    front = float(v[shins, 1].max()) + 0.01
     # Thighs sloping down to the knees may reach below the buttocks: the seat is under both.
     thighs = ~np.isnan(r.leg_s) & (r.leg_s < 0.5) & (v[:, 1] >= front)
     low = min(float(v[seat, 2].min()), float(v[thighs, 2].min()))
