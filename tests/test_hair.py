@@ -108,13 +108,84 @@ def test_building_hair_is_deterministic_and_leaves_the_global_rng_alone(body):
 def test_brows_for_everyone_and_the_scene_json_hair_record(body):
     for style in ("bald", "long"):
         person = _person(body, style)
-        brows = [m for m in person.meshes if m.role == "facial_hair"]
+        brows = [m for m in person.meshes if m.role == "facial_hair" and m.name == "brows"]
         assert len(brows) == 1 and brows[0].strand_count >= 100
         record = person.placed(1, (0.0, 0.0), 0.0).to_json()["hair"]
         assert record["style"] == style
         assert len(record["colour"]) == 3
         if style == "long":
             assert 0.25 <= record["length_m"] <= 0.5 and record["volume_m"] > 0
+
+
+def _lashes_and_eyes(body, person):
+    """The lash part and, per eye (left, right), the eyeball's posed centre (3,) and radius."""
+    lashes = [m for m in person.meshes if m.name == "lashes"]
+    assert len(lashes) == 1 and lashes[0].role == "facial_hair" and not len(lashes[0].faces)
+    skin = person.meshes[0].vertices.astype(float)
+    eye = body.eye_coordinates[:, 2] > 0
+    balls = []
+    for side in (1.0, -1.0):
+        ball = skin[eye & (np.sign(body.template_rest[:, 0]) == side)]
+        centre = ball.mean(axis=0)
+        balls.append((centre, np.linalg.norm(ball - centre, axis=1).mean()))
+    return lashes[0], balls
+
+
+@pytest.mark.parametrize("expression", ["neutral", "blink"])
+def test_lashes_grow_from_both_lid_margins_and_stay_off_the_eyeballs(body, expression):
+    from datagen.people.face import sample_expression
+
+    seeds = Seeds(21).child("person", 1)
+    look = look_of(seeds, sample_look(seeds, body, PersonsRecipe()).phenotype, OUTFIT, "long")
+    look = dataclasses.replace(look, expression=sample_expression(np.random.default_rng(1),
+                                                                  expression))
+    person = build_local_person(body, look, library_pose("standing", np.random.default_rng(1)))
+    lashes, balls = _lashes_and_eyes(body, person)
+    st = lashes.strands().astype(float)
+    assert 160 <= lashes.strand_count <= 240 and st.shape[1] >= 4
+    # Roots within 3 mm of the posed lid margin (the chains of margin vertices, densely
+    # resampled so the distance is to the margin line, not its vertices).
+    skin = person.meshes[0].vertices.astype(float)
+    line = []
+    for upper, lower in hr.lid_margins(body.template_rest.astype(float), body.eye_coordinates):
+        for chain in (upper, lower):
+            p = skin[chain]
+            t = np.linspace(0, 1, 20)[:, None, None]
+            line.append((p[:-1] * (1 - t) + p[1:] * t).reshape(-1, 3))
+    d, _ = cKDTree(np.concatenate(line)).query(st[:, 0])
+    assert d.max() < 0.003, d.max()
+    # Both eyes get lashes; every point past the root is outside its eyeball.
+    for centre, radius in balls:
+        mine = np.linalg.norm(st[:, 0] - centre, axis=1) < 0.03
+        assert mine.sum() >= 80
+        assert (np.linalg.norm(st[mine, 1:] - centre, axis=-1) > radius).all()
+    # Length 4-10 mm, upper lashes (above the eye centre) longer than the lower ones.
+    length = np.linalg.norm(np.diff(st, axis=1), axis=-1).sum(axis=1)
+    assert length.min() > 0.0025 and length.max() < 0.011, (length.min(), length.max())
+    if expression == "neutral":
+        # Upper lashes (on the brow's side of the eyeball's centre) outnumber and outgrow the
+        # lower ones on each eye.
+        brow = next(m for m in person.meshes if m.name == "brows").strands()[:, 0].astype(float)
+        for centre, _ in balls:
+            mine = np.linalg.norm(st[:, 0] - centre, axis=1) < 0.03
+            up = brow[np.linalg.norm(brow - centre, axis=1) < 0.04].mean(axis=0) - centre
+            ahead = st[mine, 0].mean(axis=0) - centre
+            ahead /= np.linalg.norm(ahead)
+            up -= (up @ ahead) * ahead
+            above = (st[mine, 0] - centre) @ up > 0
+            assert 0.6 < above.mean() < 0.8, above.mean()
+            assert length[mine][above].mean() > length[mine][~above].mean() + 0.002
+
+
+def test_simple_people_have_no_lashes_and_lashes_are_deterministic(body):
+    a, b = _person(body, "short", 4), _person(body, "short", 4)
+    la, lb = (_lashes_and_eyes(body, p)[0] for p in (a, b))
+    np.testing.assert_array_equal(la.vertices, lb.vertices)
+    seeds = Seeds(21).child("person", 4)
+    look = look_of(seeds, sample_look(seeds, body, PersonsRecipe()).phenotype, OUTFIT, "short",
+                   simple=True)
+    person = build_local_person(body, look, library_pose("standing", np.random.default_rng(4)))
+    assert not [m for m in person.meshes if m.role == "facial_hair"]
 
 
 def test_a_hat_presses_the_hair_under_it_and_glasses_clear_the_face(body):

@@ -10,7 +10,8 @@ position, so the hairline is a curve, not the mesh's staircase, feathered over a
 step by step (comb direction, gravity, curl), each point kept the style's volume off the posed
 body (along the nearest vertex's normal) and above the floor. Gathered styles run
 their scalp strands to a tie point and add a tail (ponytail), a wound bun or braids as a part
-of its own. :func:`build_brows` adds brows (role ``facial_hair``), for bald people too.
+of its own. :func:`build_brows` adds brows (role ``facial_hair``), for bald people too, and
+:func:`build_lashes` eyelashes rooted on the lid margins (:func:`lid_margins`).
 
 Shapes: a strand part's ``vertices`` are its cap's or core's (V, 3) followed by
 (strand_count * curve_points, 3) strand points, see :class:`~datagen.spec.MeshPart`.
@@ -35,9 +36,9 @@ from datagen.people.shells import shell
 from datagen.spec import Material, MeshPart
 
 __all__ = ["HAIR_CATALOGUE", "HAIR_COLOURS", "HAIR_STYLES", "HAIR_STYLE_KINDS", "HairCut",
-           "HairParams", "HeadFrame", "build_brows", "build_hair", "build_shell_hair", "hair_cut",
-           "hair_material", "head_frame", "nape_mask", "sample_hair", "sample_style",
-           "scalp_mask"]
+           "HairParams", "HeadFrame", "build_brows", "build_hair", "build_lashes", "build_shell_hair",
+           "hair_cut", "hair_material", "head_frame", "lash_material", "lid_margins", "nape_mask",
+           "sample_hair", "sample_style", "scalp_mask"]
 
 
 # Linear-RGB hair colours: black, dark/medium brown, auburn, blonde, light blonde, grey, white.
@@ -624,6 +625,107 @@ def build_brows(params: HairParams, surface: BodySurface) -> list[MeshPart]:
                   mat)
     part = _with_strands(patch, strands, 0.00012)
     return [dataclasses.replace(part, role="facial_hair")]
+
+
+LASH_STRANDS = (70, 30)  # per eye: upper lid, lower lid
+LASH_LENGTH = ((0.007, 0.010), (0.004, 0.006))  # metres: upper, lower
+LASH_SPAN = ((0.08, 0.97), (0.3, 0.95))  # the lid's stretch with lashes, nasal 0 -> temporal 1
+LASH_POINTS = 5
+LASH_RADIUS = 0.00007  # metres at the root
+LASH_CLEARANCE = 0.0005  # metres the lash points past the root keep off the eyeball
+
+
+def lid_margins(pos: np.ndarray, eye: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per eye (person's left, then right): the upper and the lower lid margin as vertex index
+    chains (K,), nasal corner first. ``pos`` (V, 3) is the neutral template, ``eye`` (V, 3)
+    :attr:`~datagen.humans.BodyModel.eye_coordinates`. Anny's lids fold back over the eyeball,
+    so the margin is the front lip of the opening: seen along the gaze, the skin vertices just
+    in front of the eyeball's surface nearest the gaze axis at each angle round it."""
+    on_eye = eye[:, 2] > 0
+    out = []
+    for side in (1.0, -1.0):
+        ball = on_eye & (np.sign(pos[:, 0]) == side)
+        centre = pos[ball].mean(axis=0)
+        radius = float(np.linalg.norm(pos[ball] - centre, axis=1).mean())
+        unit = _unit(pos[ball] - centre)
+        gaze = _unit(unit[np.argsort(unit[:, 1])[:8]].mean(axis=0))
+        across = _unit(np.cross([0.0, 0.0, 1.0], gaze))  # the person's left
+        up = np.cross(gaze, across)
+        q = pos - centre
+        lip = np.linalg.norm(q, axis=1) - radius
+        near = np.flatnonzero(~on_eye & (q @ gaze > 0) & (lip > 0.0003) & (lip < 0.0012))
+        a, w = q[near] @ across, q[near] @ up
+        ang, rad = np.arctan2(w, a), np.hypot(a, w)
+        gap = np.abs((ang[:, None] - ang[None, :] + np.pi) % (2 * np.pi) - np.pi)
+        aperture = np.where(gap < np.radians(10), rad[None, :], np.inf).min(axis=1)
+        ring = rad <= aperture + 0.0008
+        idx, a, w, ang = near[ring], a[ring], w[ring], ang[ring]
+        corners = [int(np.argmin(a * side)), int(np.argmax(a * side))]  # nasal, temporal
+        lids = []
+        for sign in (1.0, -1.0):
+            member = np.flatnonzero(w * sign > 0)
+            member = np.union1d(member, corners)
+            along = (a[member] - a[corners[0]]) * side  # nasal -> temporal
+            lids.append(idx[member[np.argsort(along)]])
+        out.append((lids[0], lids[1]))
+    return out
+
+
+def lash_material(hair: Material | None) -> Material:
+    """Lashes: the brows' colour, darker still (lashes look near black on most people)."""
+    brow = brow_material(hair)
+    base = np.asarray(brow.base_color) * 0.35
+    return dataclasses.replace(brow, base_color=tuple(float(c) for c in base),
+                               noise_color=tuple(float(c) for c in base * 1.3))
+
+
+def build_lashes(params: HairParams, surface: BodySurface, eye: np.ndarray) -> list[MeshPart]:
+    """Eyelashes of both eyes as one strand part (role ``facial_hair``, no faces): upper lashes
+    along each upper lid margin curving out and up, shorter sparse lower ones curving down.
+    Roots sit on the posed lid margins (:func:`lid_margins`), so they follow the head and the
+    expression (a blink closes them with the lid); every point past the root stays off the
+    eyeball. ``eye`` (V, 3) are the body's eye coordinates."""
+    rng = np.random.default_rng(params.strand_seed + 2)
+    verts = np.asarray(surface.vertices, float)
+    on_eye = eye[:, 2] > 0
+    h = surface.head_transform[:3, :3]
+    axes = h / np.linalg.norm(h, axis=0)  # the posed head's x left, y back, z up
+    forward, up_axis = -axes[:, 1], axes[:, 2]
+    strands = []
+    for side, lids in zip((1.0, -1.0), lid_margins(surface.regions.pos, eye)):
+        ball = verts[on_eye & (np.sign(surface.regions.pos[:, 0]) == side)]
+        centre = ball.mean(axis=0)
+        radius = float(np.linalg.norm(ball - centre, axis=1).mean())
+        for lid, chain, count, (short, long), (s0, s1) in zip(
+                (0, 1), lids, LASH_STRANDS, LASH_LENGTH, LASH_SPAN):
+            line = verts[chain]
+            arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
+            s = s0 + (s1 - s0) * (np.arange(count) + rng.random(count)) / count
+            roots = np.stack([np.interp(s * arc[-1], arc, line[:, k]) for k in range(3)], axis=1)
+            radial = _unit(roots - centre)
+            curl = radial - (radial @ forward)[:, None] * forward  # up (upper) / down (lower)
+            bend = up_axis if lid == 0 else -up_axis
+            curl = _unit(curl + 0.5 * bend)
+            temporal = side * axes[:, 0] * ((s - 0.5) * 0.8)[:, None]
+            start = _unit(radial + 0.6 * forward + temporal + rng.normal(0, 0.08, roots.shape))
+            # Longest a little past the middle of the lid, shorter towards both corners.
+            length = short + (long - short) * (1 - ((s - 0.6) / 0.6) ** 2).clip(0, 1) \
+                * rng.uniform(0.75, 1.0, count)
+            t = np.linspace(0.0, 1.0, LASH_POINTS)[None, :, None]
+            lash = roots[:, None] + length[:, None, None] * (
+                start[:, None] * t * (1 - 0.35 * t) + curl[:, None] * 0.55 * t ** 2)
+            off = lash - centre
+            dist = np.linalg.norm(off, axis=-1, keepdims=True)
+            inside = dist < radius + LASH_CLEARANCE
+            inside[:, 0] = False
+            lash = np.where(inside, centre + off / dist * (radius + LASH_CLEARANCE), lash)
+            strands.append(lash)
+    lashes = np.concatenate(strands)
+    n, p = lashes.shape[:2]
+    return [MeshPart(role="facial_hair", vertices=lashes.reshape(-1, 3).astype(np.float32),
+                     faces=np.zeros((0, 3), np.int32), material=lash_material(params.material),
+                     name="lashes", strand_count=n, curve_points=p,
+                     curve_radius=_radius(LASH_RADIUS, p))]
 
 
 SIMPLE_THICKNESS = 0.012  # metres, the baseline's scalp shell (8-16 mm before strands)
