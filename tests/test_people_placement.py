@@ -117,10 +117,10 @@ def test_sitters_sit_on_seats_and_nobody_enters_furniture():
         persons = place_persons(recipe, room, Seeds(seed), body, count=4)
         _check_scene(room, persons, room.meshes[6:])
         for p in persons:
-            if p.seat is None:
+            if p.seat is None or p.activity == "lying":  # lying people name their bed/sofa too
                 continue
             sat += 1
-            assert p.pose["family"] == "sitting"
+            assert p.pose["family"] == "sitting" and p.activity == "sitting"
             seat_z = p.seat["position"][2]
             body_v = p.meshes[0].vertices
             rel = body_v[:, :2] - np.array(p.seat["place"][:2])
@@ -133,10 +133,11 @@ def test_sitters_sit_on_seats_and_nobody_enters_furniture():
             lowest = body_v[on_seat, 2].min()
             assert seat_z - TOLERANCE < lowest < seat_z + 0.03, "buttocks on the seat surface"
             assert np.isclose(p.yaw, p.seat["yaw"])
-            # Faces the way the seat faces: the nose is ahead of the pelvis along the yaw.
-            nose, hips = p.joints3d[0], p.joints3d[11:13].mean(axis=0)
+            # Faces the way the seat faces: the knees are well ahead of the hips along the yaw
+            # (the nose may be a little behind them when someone leans back into a sofa).
+            knees, hips = p.joints3d[13:15].mean(axis=0), p.joints3d[11:13].mean(axis=0)
             facing = np.array([np.cos(p.yaw), np.sin(p.yaw)])
-            assert np.dot(nose[:2] - hips[:2], facing) > 0.0
+            assert np.dot(knees[:2] - hips[:2], facing) > 0.2
     assert sat >= 4
 
 
