@@ -69,7 +69,7 @@ class ClutterParams(PieceParams):
     def offset(self) -> np.ndarray:
         """(3,) shift to the local frame: centred in x and y, the lowest point on z = 0 (so the
         item rests on its support)."""
-        lo, hi = self.extent()
+        lo, hi = self.box
         return np.array([-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]])
 
     def key(self) -> str:
