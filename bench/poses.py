@@ -89,7 +89,8 @@ def main() -> None:
                 for p in scene.persons), flush=True)
         if len(scene.persons) >= 2:
             multi += 1
-            with_contact += any(p.contacts for p in scene.persons)
+            with_contact += any(isinstance(c["with"], int) for p in scene.persons
+                                for c in p.contacts)  # people, not furniture or walls
     nn = nearest_neighbour_mpjpe(np.stack(poses))
     print(f"scenes {len(times)}, people {people}")
     print("pose sources:", dict(sources))
