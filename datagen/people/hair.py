@@ -707,13 +707,13 @@ def build_lashes(params: HairParams, surface: BodySurface, eye: np.ndarray) -> l
             bend = up_axis if lid == 0 else -up_axis
             curl = _unit(curl + 0.5 * bend)
             temporal = side * axes[:, 0] * ((s - 0.5) * 0.8)[:, None]
-            start = _unit(radial + 0.6 * forward + temporal + rng.normal(0, 0.08, roots.shape))
+            start = _unit(0.6 * radial + forward + temporal + rng.normal(0, 0.08, roots.shape))
             # Longest a little past the middle of the lid, shorter towards both corners.
             length = short + (long - short) * (1 - ((s - 0.6) / 0.6) ** 2).clip(0, 1) \
                 * rng.uniform(0.75, 1.0, count)
             t = np.linspace(0.0, 1.0, LASH_POINTS)[None, :, None]
             lash = roots[:, None] + length[:, None, None] * (
-                start[:, None] * t * (1 - 0.35 * t) + curl[:, None] * 0.55 * t ** 2)
+                start[:, None] * t * (1 - 0.3 * t) + curl[:, None] * 0.45 * t ** 2)
             off = lash - centre
             dist = np.linalg.norm(off, axis=-1, keepdims=True)
             inside = dist < radius + LASH_CLEARANCE
