@@ -155,7 +155,8 @@ def test_clutter_keeps_the_free_floor():
     against the walls; side tables take a little)."""
     for seed in SEEDS[:20]:
         dressed, bare = _room(seed), _room(seed, False)
-        assert dressed.free_floor.free_area_m2() >= 0.8 * bare.free_floor.free_area_m2(), f"seed {seed}"
+        assert dressed.free_floor.free_area_m2() >= 0.8 * bare.free_floor.free_area_m2() - 1e-9, \
+            f"seed {seed}"
         assert dressed.free_floor.free_area_m2() > 1.0
 
 

@@ -79,7 +79,7 @@ BY_THE_DOOR = frozenset({"shoes", "backpack", "handbag"})
 WEIGHTS: dict[tuple[str, str], float] = {("shelf", "book_row"): 8.0, ("storage_top", "book_row"): 1.5,
                                          ("shelf", "book_stack"): 2.0}
 KIND_WEIGHTS: dict[str, float] = {"table_clock": 0.3, "figurine": 0.6, "picture_frame": 0.7}  # everywhere
-GAP = (0.005, 0.04)  # between neighbours in a row, m
+GAP = (0.003, 0.025)  # between neighbours in a row, m
 EDGE = 0.01  # rows start this far in from the surface's back edge, m
 MAX_FAILS = 18  # a surface stops after this many candidates in a row that found no room
 MAX_TRIES = 120  # candidates per surface at most
