@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image, ImageDraw
+from sheets import write_sheet
 
 TILE = (518, 392)
 DISTANCE_M = 1.0
@@ -113,16 +114,7 @@ def main() -> None:
         ImageDraw.Draw(img).text((6, 5), label, fill=(255, 255, 255), stroke_width=2,
                                  stroke_fill=(0, 0, 0))
         images.append(img)
-    cols = min(args.cols, len(images))
-    rows = -(-len(images) // cols)
-    w, h = args.size
-    sheet = Image.new("RGB", (cols * w, rows * h), (255, 255, 255))
-    for k, img in enumerate(images):
-        sheet.paste(img, ((k % cols) * w, (k // cols) * h))
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.out.with_suffix(".tmp.png")
-    sheet.save(tmp)
-    os.replace(tmp, args.out)
+    write_sheet(images, args.cols, args.out)
     print(f"wrote {args.out} ({len(images)} tiles)")
 
 

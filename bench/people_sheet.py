@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image, ImageDraw
+from sheets import write_sheet
 
 # The order the tiles cycle through the catalogue's pose families.
 FAMILIES = ("standing", "walking", "sitting", "reaching", "waving", "leaning", "crouching",
@@ -188,14 +189,7 @@ def main() -> None:
                       stroke_fill=(0, 0, 0))
         images.append(img)
     cols = args.cols or {"persons": 8, "rooms": 3, "sitting": 1}[args.kind]
-    rows = -(-len(images) // cols)
-    sheet = Image.new("RGB", (cols * tile[0], rows * tile[1]), (255, 255, 255))
-    for k, img in enumerate(images):
-        sheet.paste(img, ((k % cols) * tile[0], (k // cols) * tile[1]))
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.out.with_suffix(".tmp.png")
-    sheet.save(tmp)
-    os.replace(tmp, args.out)
+    write_sheet(images, cols, args.out)
     print(f"wrote {args.out} ({len(images)} tiles)")
 
 

@@ -19,7 +19,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, ImageDraw
+from sheets import label as label_band
+from sheets import to_image, write_sheet
 
 from datagen.recipe import Recipe, RenderRecipe
 from datagen.rooms.lighting import clipped_share
@@ -177,22 +178,10 @@ def main() -> None:
         print(f"scene {index}: {types:28s} objects {n_obj:3d} faces {room.meta['faces']:6d} "
               f"spec {t_spec:.3f} s render {t_render:5.1f} s clipped {100 * share:.2f} % "
               f"{'day' if room.meta['daylight'] else 'night'}", flush=True)
-        img = Image.fromarray(np.asarray(view.rgb[..., :3] if view.rgb.dtype == np.uint8 else
-                                         (np.clip(view.rgb[..., :3], 0, 1) * 255).astype(np.uint8)))
-        draw = ImageDraw.Draw(img)
-        draw.rectangle([0, 0, WIDTH, 14], fill=(0, 0, 0))
-        draw.text((4, 1), f"#{index} {label or types}  {'day' if room.meta['daylight'] else 'night'}  "
-                          f"clipped {100 * share:.1f}%", fill=(255, 255, 255))
-        tiles.append(img)
-    cols = min(args.columns, len(tiles))
-    rows = -(-len(tiles) // cols)
-    sheet = Image.new("RGB", (cols * WIDTH, rows * HEIGHT), (255, 255, 255))
-    for k, tile in enumerate(tiles):
-        sheet.paste(tile, ((k % cols) * WIDTH, (k // cols) * HEIGHT))
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.out.with_suffix(".tmp.png")
-    sheet.save(tmp)
-    tmp.replace(args.out)
+        tiles.append(label_band(to_image(view.rgb), f"#{index} {label or types}  "
+                                f"{'day' if room.meta['daylight'] else 'night'}  "
+                                f"clipped {100 * share:.1f}%"))
+    write_sheet(tiles, args.columns, args.out)
     print(f"wrote {args.out} ({len(tiles)} rooms); load average {os.getloadavg()}")
 
 
