@@ -29,7 +29,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from datagen.people.regions import BodyRegions, BodySurface, vertex_normals
-from datagen.people.shells import smooth_boundary, smooth_normals
+from datagen.people.shells import radial_profile, smooth_boundary, smooth_normals
 
 GRAVITY_STEP = 0.004  # metres each free vertex falls per iteration before the constraints
 ITERATIONS = 36
@@ -288,20 +288,7 @@ def ring_pattern(rest: np.ndarray, regions: BodyRegions, top_z: float, hem_s: fl
     bottom = float(hem_band[:, 2].mean())
     centre = waist_band[:, :2].mean(axis=0)
     zs = np.linspace(top, bottom, rings)
-    dz = abs(top - bottom) / (rings - 1)
-    ang = np.arctan2(region[:, 1] - centre[1], region[:, 0] - centre[0])
-    rad = np.linalg.norm(region[:, :2] - centre, axis=1)
-    bin_of = np.floor((ang + np.pi) / (2 * np.pi) * bins).astype(int) % bins
-    radius = np.zeros((rings, bins))
-    for k, zk in enumerate(zs):
-        near = np.abs(region[:, 2] - zk) <= max(dz, 0.02)
-        prof = np.zeros(bins)
-        np.maximum.at(prof, bin_of[near], rad[near])
-        if (prof > 0).any():
-            good = np.flatnonzero(prof > 0)
-            prof = np.interp(np.arange(bins), good, prof[good], period=bins)
-        prof = np.maximum(prof, np.maximum(np.roll(prof, 1), np.roll(prof, -1)))
-        radius[k] = prof
+    radius = radial_profile(region, centre, zs, bins, max(abs(top - bottom) / (rings - 1), 0.02))
     # Smooth round: the outline of two legs is lumpy, cloth spans it.
     for _ in range(3):
         radius = np.maximum(radius, 0.25 * np.roll(radius, 1, 1) + 0.5 * radius

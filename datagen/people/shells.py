@@ -350,6 +350,28 @@ def shell(name: str, vertices: np.ndarray, normals: np.ndarray, regions: BodyReg
                     uv=face_uv[faces], material=material, name=name)
 
 
+def radial_profile(points: np.ndarray, centre: np.ndarray, zs: np.ndarray, bins: int,
+                   band: float) -> np.ndarray:
+    """(rings, bins) the outline of ``points`` (N, 3) around the vertical axis through
+    ``centre`` (2,): per height ``zs`` (rings,) and angle bin, the largest radius of the points
+    within ``band`` metres of that height; empty bins take their neighbours' (circularly), and
+    each bin the largest of itself and its two neighbours, so the polygon's chords stay outside
+    the body."""
+    ang = np.arctan2(points[:, 1] - centre[1], points[:, 0] - centre[0])
+    rad = np.linalg.norm(points[:, :2] - centre, axis=1)
+    bin_of = np.floor((ang + np.pi) / (2 * np.pi) * bins).astype(int) % bins
+    radius = np.zeros((len(zs), bins))
+    for k, zk in enumerate(zs):
+        near = np.abs(points[:, 2] - zk) <= band
+        prof = np.zeros(bins)
+        np.maximum.at(prof, bin_of[near], rad[near])
+        if (prof > 0).any():
+            good = np.flatnonzero(prof > 0)
+            prof = np.interp(np.arange(bins), good, prof[good], period=bins)
+        radius[k] = np.maximum(prof, np.maximum(np.roll(prof, 1), np.roll(prof, -1)))
+    return radius
+
+
 def drape(name: str, vertices: np.ndarray, regions: BodyRegions, hem_s: float, thickness: float,
           flare: float, material: Material, rings: int = 14, bins: int = 40) -> MeshPart:
     """A skirt hanging from the waist to the hem (fraction ``hem_s`` of the leg) around the
@@ -364,21 +386,7 @@ def drape(name: str, vertices: np.ndarray, regions: BodyRegions, hem_s: float, t
     bottom = float(hem_band[:, 2].mean())
     centre = waist_band[:, :2].mean(axis=0)
     zs = np.linspace(top, bottom, rings)
-    dz = abs(top - bottom) / (rings - 1)
-    ang = np.arctan2(region[:, 1] - centre[1], region[:, 0] - centre[0])
-    rad = np.linalg.norm(region[:, :2] - centre, axis=1)
-    bin_of = np.floor((ang + np.pi) / (2 * np.pi) * bins).astype(int) % bins
-    radius = np.zeros((rings, bins))
-    for k, zk in enumerate(zs):
-        near = np.abs(region[:, 2] - zk) <= dz
-        prof = np.zeros(bins)
-        np.maximum.at(prof, bin_of[near], rad[near])
-        if (prof > 0).any():  # fill empty bins from their neighbours, circularly
-            good = np.flatnonzero(prof > 0)
-            prof = np.interp(np.arange(bins), good, prof[good], period=bins)
-        # Max over neighbouring bins: the polygon's chords stay outside the body.
-        prof = np.maximum(prof, np.maximum(np.roll(prof, 1), np.roll(prof, -1)))
-        radius[k] = prof
+    radius = radial_profile(region, centre, zs, bins, abs(top - bottom) / (rings - 1))
     widest = int(np.argmax(radius.mean(axis=1)))
     for k in range(widest + 1, rings):  # hangs: never narrower below the hips
         radius[k] = np.maximum(radius[k], radius[k - 1])
