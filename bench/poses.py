@@ -70,7 +70,7 @@ def main() -> None:
             seated += p.activity == "sitting"
             lying_on += p.activity == "lying" and bool(p.seat) and \
                 p.seat.get("category") in ("bed", "sofa")
-            if p.activity in ("standing", "walking", "reaching", "waving", "leaning"):
+            if p.activity in ("standing", "walking", "reaching", "waving", "leaning", "bending"):
                 standing += 1
                 pts = np.concatenate([m.vertices for m in p.meshes])
                 near += _gap_to_furniture(pts, scene.room) <= NEAR_FURNITURE_M

@@ -52,6 +52,10 @@ def test_a_touch_is_a_mesh_level_contact_without_interpenetration(kind, part, fi
     assert cKDTree(everything_a).query(hand)[0].min() <= ia.CONTACT_M
     gap, deepest = ia.contact(b, a, side)
     assert gap <= ia.CONTACT_M and deepest <= ia.MAX_DEPTH_M
+    if kind == "hand_on_shoulder":  # on the shoulder: not the neck or the head
+        palm = ia.palm_centre(b.joints3d, side)
+        shoulder = min((a.joints3d[5], a.joints3d[6]), key=lambda j: np.linalg.norm(j - palm))
+        assert np.linalg.norm(palm - shoulder) < 0.15 and palm[2] < a.joints3d[3:5, 2].min()
     # Everything else keeps apart: beyond the touching hand and arm, the two stay > 2 cm apart.
     body_b = np.asarray(b.meshes[0].vertices, float)
     wrist = b.joints3d[ia.WRIST[side]]

@@ -503,7 +503,10 @@ def _try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: 
         if kind == "hand_on_shoulder":
             sh = b.joints3d[5 if b_side == "left" else 6]
             surf = ia.Surface(b)
-            near = surf.points[np.linalg.norm(surf.points[:, :2] - sh[:2], axis=1) < 0.05]
+            # The top of the shoulder: within 5 cm of the joint across and at most 12 cm above
+            # it (so not the head, nor hair hanging over the shoulder from above).
+            near = surf.points[(np.linalg.norm(surf.points[:, :2] - sh[:2], axis=1) < 0.05)
+                               & (surf.points[:, 2] < sh[2] + 0.12)]
             if len(near) == 0:
                 continue
             target_world = near[np.argmax(near[:, 2])] + np.array([0.0, 0.0, 0.025])
@@ -641,7 +644,9 @@ def _try_stand(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Lo
 
 
 # What a person on free floor is doing, by the family of its pose; AMASS and prior: standing.
-ACTIVITY = {"walking": "walking", "leaning": "leaning", "crouching": "crouching",
+# The library's "leaning" family bends the torso over free floor: "bending" (a person who
+# leans on a wall is "leaning").
+ACTIVITY = {"walking": "walking", "leaning": "bending", "crouching": "crouching",
             "lying": "lying", "reaching": "reaching", "waving": "waving"}
 
 
