@@ -1,4 +1,4 @@
-# The HAMSt3R paper's data recipe, as far as this engine goes (arXiv 2508.16433, section 3.3):
+# The HAMSt3R paper's data recipe (ICCV 2025), as far as this engine goes:
 # ~10k indoor scenes with ~5 people each, ~52 images per scene at up to 518 px, views from
 # orbits around the people, free views and short camera moves. Measured cost per scene and the
 # extrapolation to 10k scenes: docs/scale.md ("The paper's recipe"), from per-view costs.
