@@ -104,8 +104,7 @@ def main() -> None:
                                                    "label contains one of these")
     args = parser.parse_args()
 
-    import bpy
-
+    from datagen.blender.bpy_helpers import material_node_count
     from datagen.blender.renderer import BlenderRenderer, render_settings
 
     renderer = BlenderRenderer(render_settings(RenderRecipe()))
@@ -116,7 +115,7 @@ def main() -> None:
         spec = swatch_scene(material, k)
         t0 = time.perf_counter()
         built = renderer.build(spec)
-        nodes = len(bpy.data.objects["box"].active_material.node_tree.nodes)
+        nodes = material_node_count("box")
         view = renderer.render_built(built, spec)[0]
         seconds = time.perf_counter() - t0
         print(f"{label:26s} nodes {nodes:3d} render {seconds:5.2f} s", flush=True)

@@ -29,8 +29,7 @@ FLAT = "flat-shaders"
 
 
 def worker(seed: int, index: int, variant: str, views: int) -> dict:
-    import bpy
-
+    from datagen.blender.bpy_helpers import mesh_datablock_count
     from datagen.blender.renderer import BlenderRenderer, render_settings
     from datagen.recipe import Recipe
     from datagen.rooms.clutter import CLUTTER
@@ -52,7 +51,7 @@ def worker(seed: int, index: int, variant: str, views: int) -> dict:
     t0, c0 = time.perf_counter(), time.process_time()
     built = renderer.build(spec)
     build_s, build_cpu_s = time.perf_counter() - t0, time.process_time() - c0
-    meshes = len(bpy.data.meshes)
+    meshes = mesh_datablock_count()
     renderer.render_built(built, spec)
     t = renderer.timings
     return {"index": index, "variant": variant, "objects": len(spec.room.meshes), "datablocks": meshes,

@@ -212,3 +212,14 @@ def render_views_to_files(scene: bpy.types.Scene, cameras: Sequence[bpy.types.Ob
     if missing:
         raise RuntimeError(f"multi-view render wrote no {missing}")
     return files
+
+
+def mesh_datablock_count() -> int:
+    """How many mesh datablocks the current file holds (linked duplicates share one)."""
+    return len(bpy.data.meshes)
+
+
+def material_node_count(object_name: str) -> int:
+    """Nodes in the shader graph of an object's active material (0 without one)."""
+    material = bpy.data.objects[object_name].active_material
+    return len(material.node_tree.nodes) if material is not None and material.node_tree else 0
