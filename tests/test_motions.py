@@ -71,7 +71,7 @@ def test_amass_clips_from_a_recipe_pose_standing_people(tmp_path):
         name, frame = p.pose_source.split("#")
         assert name in ("amass:01_01_poses.npz", "amass:01_02_stageii.npz")
         assert int(frame) % 2 == 0 or name.endswith("stageii.npz")
-        assert p.activity == "standing"
+        assert p.activity in ("standing", "leaning")  # on free floor, at furniture, on a wall
     # Two people get different frames or clips: the draws come from each person's own stream.
     assert len({p.pose_source for p in persons}) >= 2
 

@@ -178,7 +178,11 @@ def test_garments_and_hair_are_separate_meshes_with_uv_and_material(body):
         assert roles[0] == "body" and roles.count("body") == 1
         assert ("hair" in roles) == (style != "bald")
         for m in person.meshes[1:]:
-            assert m.material is not None and m.uv.shape == (len(m.faces), 3, 2)
+            assert m.material is not None
+            if len(m.faces) == 0:  # strands only (lashes): curves, no surface to map
+                assert m.strand_count > 0 and m.uv is None
+                continue
+            assert m.uv.shape == (len(m.faces), 3, 2)
             assert m.faces.max() < len(m.vertices)
         low = min(float(m.vertices[:, 2].min()) for m in person.meshes)
         assert abs(low) < 1e-6, "the lowest point (a shoe sole) is on z = 0"

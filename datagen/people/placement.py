@@ -605,11 +605,17 @@ def _as_placed(spec: PersonSpec) -> _Placed:
 
 
 def prior_or_standing(rng: np.random.Generator, body: BodyModel, look: Look, cfg):
-    """An upright motion frame: the prior (when the recipe weighs it) or the standing family."""
-    if cfg.motion.prior > 0:
+    """An upright motion frame from the recipe's motion sources (``cfg.motion``): a prior or
+    AMASS frame that balances, or the library's standing family."""
+    source = motions.pick_source(rng, cfg.motion)
+    motion = None
+    if source == "prior":
         motion = motions.prior_motion(rng, motions.BodyPoser(body, look.phenotype.values))
-        if motion is not None:
-            return motion
+    elif source == "amass":
+        motion = motions.amass_motion(rng, cfg.motion.amass,
+                                      motions.BodyPoser(body, look.phenotype.values))
+    if motion is not None:
+        return motion
     from datagen.people.poses import library_pose
 
     return library_pose("standing", rng)
