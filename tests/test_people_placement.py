@@ -10,6 +10,7 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from datagen.humans import body_model
+from datagen.people import interactions as ia
 from datagen.people.placement import PlacementError, _count, place_persons
 from datagen.recipe import Recipe, recipe_from_dict
 from datagen.scene import box_room
@@ -82,6 +83,17 @@ def _check_scene(room, persons, furniture=()):
     for i in range(len(pts)):
         tree = cKDTree(pts[i])
         for j in range(i + 1, len(pts)):
+            a, b = persons[i], persons[j]
+            if any(c["with"] == b.id for c in a.contacts):
+                # A declared touch: closer than 1 cm on purpose, but never deeper than 1 cm
+                # inside the other (interactions.contact measures both ways).
+                toucher, touched = (b, a) if any(c["with"] == a.id for c in b.contacts
+                                                 if c["part"].endswith("_hand")) else (a, b)
+                side = next(c["part"] for c in toucher.contacts
+                            if c["with"] == touched.id).split("_")[0]
+                assert ia.contact(toucher, touched, side)[1] <= ia.MAX_DEPTH_M + 1e-3, \
+                    f"persons {a.id} and {b.id} touch too deep"
+                continue
             gap, _ = tree.query(pts[j], distance_upper_bound=TOLERANCE)
             assert not np.isfinite(gap).any(), f"persons {i + 1} and {j + 1} interpenetrate"
 

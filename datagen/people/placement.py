@@ -133,7 +133,7 @@ def _collision(points: np.ndarray, room: RoomSpec, obstacles: list[_Obstacle],
         return "ceiling"
     if lo[2] < -1e-4:
         return "floor"
-    if not room.contains(points[::3, :2], WALL_MARGIN).all():
+    if not room.contains(points[:, :2], WALL_MARGIN).all():
         return "wall"
     for ob in obstacles:
         if (lo > ob.hi + FURNITURE_TOLERANCE).any() or (hi < ob.lo - FURNITURE_TOLERANCE).any():
