@@ -375,7 +375,7 @@ def build_room(cfg, seeds: Seeds) -> RoomSpec:
             "color_temp_k": round(lighting.color_temp_k, 1),
             "faces": int(sum(len(m.faces) for m in meshes)),
             "exposure_scale": round(exposure, 4),
-            "surfaces": {kind: {"area_m2": round(area, 4), "covered_m2": round(covered, 4)}
+            "surfaces": {kind: {"area_m2": round(float(area), 4), "covered_m2": round(float(covered), 4)}
                          for kind, (area, covered) in sorted(coverage.items())},
         },
     )
