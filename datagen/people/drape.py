@@ -29,7 +29,15 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from datagen.people.regions import BodyRegions, BodySurface, vertex_normals
-from datagen.people.shells import radial_profile, smooth_boundary, smooth_normals
+from datagen.people.shells import (
+    hang_below_widest,
+    radial_profile,
+    ring_quads,
+    ring_theta,
+    ring_vertices,
+    smooth_boundary,
+    smooth_normals,
+)
 
 GRAVITY_STEP = 0.004  # metres each free vertex falls per iteration before the constraints
 ITERATIONS = 36
@@ -293,20 +301,12 @@ def ring_pattern(rest: np.ndarray, regions: BodyRegions, top_z: float, hem_s: fl
     for _ in range(3):
         radius = np.maximum(radius, 0.25 * np.roll(radius, 1, 1) + 0.5 * radius
                             + 0.25 * np.roll(radius, -1, 1))
-    widest = int(np.argmax(radius.mean(axis=1)))
-    for k in range(widest + 1, rings):
-        radius[k] = np.maximum(radius[k], radius[k - 1])
-    depth = np.clip((np.arange(rings) - widest) / max(rings - 1 - widest, 1), 0.0, 1.0)
-    theta = (np.arange(bins) + 0.5) / bins * 2 * np.pi - np.pi
+    depth = hang_below_widest(radius)
+    theta = ring_theta(bins)
     flute = 0.5 + 0.5 * np.cos(folds * theta + fold_phase)
     radius += ease + flare * depth[:, None] ** 1.3 + fold_depth * depth[:, None] * flute[None]
-    verts = np.zeros((rings, bins, 3))
-    verts[..., 0] = centre[0] + radius * np.cos(theta)
-    verts[..., 1] = centre[1] + radius * np.sin(theta)
-    verts[..., 2] = zs[:, None]
-    vid = np.arange(rings * bins).reshape(rings, bins)
-    a, b = vid[:-1], np.roll(vid[:-1], -1, axis=1)
-    c, d = vid[1:], np.roll(vid[1:], -1, axis=1)
+    verts = ring_vertices(centre, radius, zs)
+    a, b, c, d = ring_quads(rings, bins)
     quad_open = np.zeros(bins, dtype=bool)
     if open_half_angle > 0:
         mid = 0.5 * (theta + np.roll(theta, -1))
@@ -324,7 +324,7 @@ def ring_pattern(rest: np.ndarray, regions: BodyRegions, top_z: float, hem_s: fl
     wrap = (faces % bins == 0) & (faces.max(axis=1, keepdims=True) % bins == bins - 1)
     uv[..., 0] = np.where(wrap, circ, uv[..., 0])
     pinned = np.zeros(rings * bins, dtype=bool)
-    pinned[vid[0]] = True
+    pinned[:bins] = True  # the top ring
     used = np.zeros(rings * bins, dtype=bool)
     used[faces.ravel()] = True
     follows = (torso_low | (~np.isnan(r.leg_s) & ~r.is_("foot")))

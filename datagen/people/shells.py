@@ -372,6 +372,40 @@ def radial_profile(points: np.ndarray, centre: np.ndarray, zs: np.ndarray, bins:
     return radius
 
 
+def hang_below_widest(radius: np.ndarray) -> np.ndarray:
+    """Cloth hangs: every ring of ``radius`` (rings, bins) below the widest is made at least as
+    wide as the ring above it, in place. Returns (rings,) how far down each ring is from the
+    widest to the hem, 0 at and above the widest, 1 at the hem."""
+    rings = len(radius)
+    widest = int(np.argmax(radius.mean(axis=1)))
+    for k in range(widest + 1, rings):
+        radius[k] = np.maximum(radius[k], radius[k - 1])
+    return np.clip((np.arange(rings) - widest) / max(rings - 1 - widest, 1), 0.0, 1.0)
+
+
+def ring_theta(bins: int) -> np.ndarray:
+    """(bins,) the angle of each bin's centre, from -pi."""
+    return (np.arange(bins) + 0.5) / bins * 2 * np.pi - np.pi
+
+
+def ring_vertices(centre: np.ndarray, radius: np.ndarray, zs: np.ndarray) -> np.ndarray:
+    """(rings, bins, 3) the points of a tube of ``radius`` (rings, bins) round the vertical axis
+    through ``centre`` (2,), ring k at height ``zs[k]``."""
+    theta = ring_theta(radius.shape[1])
+    verts = np.zeros((*radius.shape, 3))
+    verts[..., 0] = centre[0] + radius * np.cos(theta)
+    verts[..., 1] = centre[1] + radius * np.sin(theta)
+    verts[..., 2] = zs[:, None]
+    return verts
+
+
+def ring_quads(rings: int, bins: int) -> tuple[np.ndarray, ...]:
+    """(a, b, c, d), each (rings - 1, bins): the vertex ids of every quad of a ring tube (a, b
+    on a ring, c, d below them), the last bin wrapping to the first."""
+    vid = np.arange(rings * bins).reshape(rings, bins)
+    return vid[:-1], np.roll(vid[:-1], -1, axis=1), vid[1:], np.roll(vid[1:], -1, axis=1)
+
+
 def drape(name: str, vertices: np.ndarray, regions: BodyRegions, hem_s: float, thickness: float,
           flare: float, material: Material, rings: int = 14, bins: int = 40) -> MeshPart:
     """A skirt hanging from the waist to the hem (fraction ``hem_s`` of the leg) around the
@@ -387,19 +421,10 @@ def drape(name: str, vertices: np.ndarray, regions: BodyRegions, hem_s: float, t
     centre = waist_band[:, :2].mean(axis=0)
     zs = np.linspace(top, bottom, rings)
     radius = radial_profile(region, centre, zs, bins, abs(top - bottom) / (rings - 1))
-    widest = int(np.argmax(radius.mean(axis=1)))
-    for k in range(widest + 1, rings):  # hangs: never narrower below the hips
-        radius[k] = np.maximum(radius[k], radius[k - 1])
-    depth = np.clip((np.arange(rings) - widest) / max(rings - 1 - widest, 1), 0.0, 1.0)
+    depth = hang_below_widest(radius)
     radius += thickness + flare * depth[:, None] ** 1.5
-    theta = (np.arange(bins) + 0.5) / bins * 2 * np.pi - np.pi
-    verts = np.zeros((rings, bins, 3))
-    verts[..., 0] = centre[0] + radius * np.cos(theta)
-    verts[..., 1] = centre[1] + radius * np.sin(theta)
-    verts[..., 2] = zs[:, None]
-    vid = np.arange(rings * bins).reshape(rings, bins)
-    a, b = vid[:-1], np.roll(vid[:-1], -1, axis=1)
-    c, d = vid[1:], np.roll(vid[1:], -1, axis=1)
+    verts = ring_vertices(centre, radius, zs)
+    a, b, c, d = ring_quads(rings, bins)
     # Outward winding: going round counter-clockwise seen from above, downwards.
     faces = np.concatenate([np.stack([a, c, b], -1).reshape(-1, 3),
                             np.stack([b, c, d], -1).reshape(-1, 3)])
