@@ -16,8 +16,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, ImageDraw
-from sheets import write_sheet
+from sheets import caption, to_image, write_sheet
 
 TILE = (518, 392)
 DISTANCE_M = 1.0
@@ -110,10 +109,7 @@ def main() -> None:
         view = renderer.render(spec)[0]
         print(f"{label}: build {build_s:.2f} CPU-s, render {time.perf_counter() - t0:.1f} s "
               f"(load {os.getloadavg()[0]:.1f})", flush=True)
-        img = Image.fromarray(view.rgb)
-        ImageDraw.Draw(img).text((6, 5), label, fill=(255, 255, 255), stroke_width=2,
-                                 stroke_fill=(0, 0, 0))
-        images.append(img)
+        images.append(caption(to_image(view.rgb), label, at=(6, 5)))
     write_sheet(images, args.cols, args.out)
     print(f"wrote {args.out} ({len(images)} tiles)")
 

@@ -20,8 +20,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, ImageDraw
-from sheets import write_sheet
+from sheets import caption, to_image, write_sheet
 
 WIDTH, HEIGHT = 518, 392
 
@@ -168,10 +167,7 @@ def main() -> None:
         t0 = time.perf_counter()
         view = renderer.render(spec)[0]
         print(f"{label}: {time.perf_counter() - t0:.1f} s", flush=True)
-        img = Image.fromarray(view.rgb)
-        ImageDraw.Draw(img).text((6, 4), label, fill=(255, 255, 255), stroke_width=2,
-                                 stroke_fill=(0, 0, 0))
-        images.append(img)
+        images.append(caption(to_image(view.rgb), label, at=(6, 4)))
     write_sheet(images, args.cols, args.out)
     print(f"wrote {args.out} ({len(images)} tiles)")
 

@@ -45,3 +45,14 @@ def write_sheet(tiles: list[Image.Image], cols: int, out: Path,
     sheet.save(tmp, optimize=True)
     tmp.replace(out)
     return out
+
+
+def caption(img: Image.Image, text: str, at: tuple[int, int] = (6, 5),
+            line_height: int = 12) -> Image.Image:
+    """``img`` with ``text`` (lines split at newlines) in white outlined in black, readable on
+    any render (drawn in place)."""
+    draw = ImageDraw.Draw(img)
+    for k, line in enumerate(text.split("\n")):
+        draw.text((at[0], at[1] + line_height * k), line, fill=(255, 255, 255), stroke_width=2,
+                  stroke_fill=(0, 0, 0))
+    return img
