@@ -604,16 +604,23 @@ def _as_placed(spec: PersonSpec) -> _Placed:
     return _Placed(spec, pts, pts.min(axis=0), pts.max(axis=0))
 
 
+def _sourced_motion(rng: np.random.Generator, body: BodyModel, look: Look, cfg):
+    """A balanced prior or AMASS frame when ``cfg.motion``'s weights pick one of those
+    (:func:`~datagen.people.motions.pick_source`), else None (the library's turn, or every
+    draw toppled)."""
+    source = motions.pick_source(rng, cfg.motion)
+    if source == "library":
+        return None
+    poser = motions.BodyPoser(body, look.phenotype.values)
+    if source == "prior":
+        return motions.prior_motion(rng, poser)
+    return motions.amass_motion(rng, cfg.motion.amass, poser)
+
+
 def prior_or_standing(rng: np.random.Generator, body: BodyModel, look: Look, cfg):
     """An upright motion frame from the recipe's motion sources (``cfg.motion``): a prior or
     AMASS frame that balances, or the library's standing family."""
-    source = motions.pick_source(rng, cfg.motion)
-    motion = None
-    if source == "prior":
-        motion = motions.prior_motion(rng, motions.BodyPoser(body, look.phenotype.values))
-    elif source == "amass":
-        motion = motions.amass_motion(rng, cfg.motion.amass,
-                                      motions.BodyPoser(body, look.phenotype.values))
+    motion = _sourced_motion(rng, body, look, cfg)
     if motion is not None:
         return motion
     from datagen.people.poses import library_pose
@@ -666,14 +673,7 @@ def standing_person(rng: np.random.Generator, body: BodyModel, look: Look, cfg,
     if lean_back_deg:
         motion = motions.lean_back(prior_or_standing(rng, body, look, cfg), lean_back_deg)
         return build_local_person(body, look, motion, loose_ok=True)
-    source = motions.pick_source(rng, cfg.motion)
-    motion = None
-    if source != "library":
-        poser = motions.BodyPoser(body, look.phenotype.values)
-        if source == "prior":
-            motion = motions.prior_motion(rng, poser)
-        else:
-            motion = motions.amass_motion(rng, cfg.motion.amass, poser)
+    motion = _sourced_motion(rng, body, look, cfg)
     if motion is not None:
         return build_local_person(body, look, motion, loose_ok=True)
     family = _pick_family(rng, dict(cfg.pose_families))
