@@ -44,7 +44,15 @@ def test_people_stand_in_the_room_apart_and_cameras_see_them(index):
         R = cam.cam2world[:3, :3]
         np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-9)
         assert np.isclose(np.linalg.det(R), 1.0)
-        assert max(keypoints_in_frame(cam, p.joints3d).mean() for p in spec.persons) >= 0.6
+        kind, _, pid = cam.aim.partition(":")
+        if kind in ("face", "hand", "torso"):
+            # A close view frames a part of one person, not the whole body.
+            target = next(p for p in spec.persons if str(p.id) == pid)
+            part = {"face": [0, 1, 2], "hand": [9, 10], "torso": [5, 6, 11, 12]}[kind]
+            seen = keypoints_in_frame(cam, target.joints3d)[part]
+            assert seen.any() if kind == "hand" else seen.mean() >= 0.5, cam.aim
+        else:
+            assert max(keypoints_in_frame(cam, p.joints3d).mean() for p in spec.persons) >= 0.6
 
 
 def test_look_at_and_intrinsics_follow_opencv():
