@@ -1,0 +1,176 @@
+"""The collision core of people placement: furniture as obstacles, placed people, and the
+mesh-level test of one candidate person against the room, its furniture and the people already
+there.
+
+A candidate is checked at mesh level (:func:`collision`) against the people already placed (no
+vertex of one closer than ``PERSON_CLEARANCE`` to a vertex of another: with Anny's ~1-2 cm
+triangles this rules out interpenetration), against every colliding furniture mesh (no vertex
+more than ``FURNITURE_TOLERANCE`` inside it, via the closest surface sample and its normal), the
+walls (every vertex inside the outline, ``RoomSpec.contains``) and the ceiling. Cheap bounding-box
+tests run first, so most candidates cost one KD-tree query or none.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import trimesh
+from scipy.spatial import cKDTree
+
+from datagen.people.person import LocalPerson
+from datagen.spec import PersonSpec, RoomSpec
+
+PERSON_CLEARANCE = 0.02  # metres between two people's meshes
+FURNITURE_TOLERANCE = 0.01  # how deep a vertex may sit in furniture (seat cushions)
+WALL_MARGIN = 0.005  # how close a vertex may come to a wall (a leaning back touches it)
+FURNITURE_SAMPLE_SPACING = 0.02  # metres between surface samples of furniture
+SEARCH_RADIUS = 0.25
+
+
+@dataclasses.dataclass
+class Obstacle:
+    """A colliding furniture mesh as dense surface samples with their face normals: a point's
+    depth inside is -(p - q) . n for its nearest sample q, exact under flat faces whatever the
+    sample spacing, conservative at edges."""
+
+    name: str
+    lo: np.ndarray
+    hi: np.ndarray
+    samples: np.ndarray  # (S, 3)
+    normals: np.ndarray  # (S, 3) outward
+    tree: cKDTree
+
+    def inside_depth(self, points: np.ndarray) -> np.ndarray:
+        """(N,) how far each point is inside the mesh (<= 0: outside). Points farther than
+        ``SEARCH_RADIUS`` from every sample count as outside: a connected mesh that goes deeper
+        crosses the surface, and its points there are caught (the search is also ~100x faster
+        with the bound)."""
+        dist, idx = self.tree.query(points, distance_upper_bound=SEARCH_RADIUS)
+        found = np.isfinite(dist)
+        depth = np.zeros(len(points))
+        i = idx[found]
+        depth[found] = -np.einsum("ij,ij->i", points[found] - self.samples[i], self.normals[i])
+        return depth
+
+
+def furniture_obstacles(room: RoomSpec) -> list[Obstacle]:
+    out = []
+    for m in room.meshes:
+        if not m.collides or m.category in ("floor", "ceiling", "wall"):
+            continue
+        mesh = trimesh.Trimesh(np.asarray(m.vertices, float), np.asarray(m.faces), process=False)
+        keep = mesh.area_faces > 1e-10
+        if not keep.any():
+            continue
+        count = int(np.clip(mesh.area / FURNITURE_SAMPLE_SPACING**2, 64, 200_000))
+        samples, face = trimesh.sample.sample_surface(mesh, count, seed=0)
+        # Face corners too, so thin parts (legs, edges) are never missed between samples.
+        samples = np.concatenate([samples, mesh.triangles_center, mesh.vertices])
+        normals = np.concatenate([mesh.face_normals[face], mesh.face_normals,
+                                  mesh.vertex_normals])
+        lo, hi = m.bounds()
+        out.append(Obstacle(m.name, lo, hi, samples, normals, cKDTree(samples)))
+    return out
+
+
+@dataclasses.dataclass
+class PlacedPerson:
+    spec: PersonSpec
+    points: np.ndarray  # all vertices (N, 3)
+    lo: np.ndarray
+    hi: np.ndarray
+    tree: cKDTree | None = None
+
+    def kdtree(self) -> cKDTree:
+        if self.tree is None:
+            self.tree = cKDTree(self.points)
+        return self.tree
+
+
+def collision(points: np.ndarray, room: RoomSpec, obstacles: list[Obstacle],
+              others: list[PlacedPerson], clearance: float = PERSON_CLEARANCE) -> str | None:
+    """Why ``points`` (N, 3) world vertices of one person cannot be there, or None. A quick
+    pass on every 7th vertex rejects most bad candidates before the full check."""
+    why = _collision(points[::7], room, obstacles, others, clearance)
+    return why if why is not None else _collision(points, room, obstacles, others, clearance)
+
+
+def _collision(points: np.ndarray, room: RoomSpec, obstacles: list[Obstacle],
+               others: list[PlacedPerson], clearance: float) -> str | None:
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    if hi[2] > room.height - 0.03:
+        return "ceiling"
+    if lo[2] < -1e-4:
+        return "floor"
+    if not room.contains(points[:, :2], WALL_MARGIN).all():
+        return "wall"
+    for ob in obstacles:
+        if (lo > ob.hi + FURNITURE_TOLERANCE).any() or (hi < ob.lo - FURNITURE_TOLERANCE).any():
+            continue
+        near = np.all((points >= ob.lo - 0.02) & (points <= ob.hi + 0.02), axis=1)
+        if near.any() and (ob.inside_depth(points[near]) > FURNITURE_TOLERANCE).any():
+            return f"furniture:{ob.name}"
+    for other in others:
+        if (lo > other.hi + clearance).any() or (hi < other.lo - clearance).any():
+            continue
+        near = np.all((points >= other.lo - clearance) & (points <= other.hi + clearance), axis=1)
+        if near.any():
+            dist, _ = other.kdtree().query(points[near], distance_upper_bound=clearance)
+            if np.isfinite(dist).any():
+                return f"person:{other.spec.id}"
+    return None
+
+
+
+def lowest_free(local: LocalPerson, pid: int, xy: np.ndarray, yaw: float, seat: dict | None,
+                 z_range: tuple[float, float], room: RoomSpec, obstacles: list[Obstacle],
+                 placed: list[PlacedPerson], clearance: float) -> PlacedPerson | None:
+    """``local`` at ``xy``, ``yaw`` and the lowest height in ``z_range`` (to 4 mm) at which it
+    collides with nothing: resting on what is below it. None when even the top is taken."""
+
+    def at(z: float) -> PlacedPerson:
+        return as_placed(local.placed(pid, (float(xy[0]), float(xy[1])), yaw, z=z, seat=seat))
+
+    lo, hi = z_range
+    if collision(at(hi).points, room, obstacles, placed, clearance) is not None:
+        return None
+    while hi - lo > 0.004:
+        mid = (lo + hi) / 2
+        if collision(at(mid).points, room, obstacles, placed, clearance) is None:
+            hi = mid
+        else:
+            lo = mid
+    return at(hi)
+
+
+def as_placed(spec: PersonSpec) -> PlacedPerson:
+    pts = np.concatenate([m.vertices for m in spec.meshes]).astype(float)
+    return PlacedPerson(spec, pts, pts.min(axis=0), pts.max(axis=0))
+
+
+
+class ObstacleSurface:
+    """A furniture obstacle seen as a surface to touch (the interface of
+    :class:`~datagen.people.interactions.Surface`)."""
+
+    def __init__(self, ob: Obstacle) -> None:
+        self.ob = ob
+
+    def depth(self, points: np.ndarray) -> np.ndarray:
+        return self.ob.inside_depth(points)
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        return self.ob.tree.query(points, distance_upper_bound=0.5)[0]
+
+
+
+def dilate(mask: np.ndarray) -> np.ndarray:
+    """A boolean grid grown by one cell in the four directions."""
+    out = mask.copy()
+    out[1:] |= mask[:-1]
+    out[:-1] |= mask[1:]
+    out[:, 1:] |= mask[:, :-1]
+    out[:, :-1] |= mask[:, 1:]
+    return out
+

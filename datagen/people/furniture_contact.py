@@ -1,0 +1,125 @@
+"""People at furniture: standing at a counter, desk, table or shelf, facing it, or leaning back
+against a wall; moved towards the target until the closest spot that collides with nothing."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from datagen.humans import BodyModel
+from datagen.people.collide import Obstacle, PlacedPerson, as_placed, collision, dilate
+from datagen.people.person import Look
+from datagen.people.standing import standing_person
+from datagen.seeds import Seeds
+from datagen.spec import FloorGrid, RoomSpec
+
+NEAR_KINDS = frozenset({"kitchen_counter", "desk", "dining_table", "coffee_table", "side_table",
+                        "bookshelf", "cabinet", "tv_stand", "wardrobe", "nightstand", "fridge",
+                        "dumbbell_rack", "treadmill"})
+NEAR_TRIES = 6
+LEAN_BACK_DEG = (4.0, 10.0)
+LEAN_SHARE = 0.3  # of people placed at something, those who lean on a wall
+
+
+def near_targets(room: RoomSpec, obstacles: list[Obstacle]) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """(name, lo, hi) of the furniture people stand at (counters, desks, tables, shelves...) and
+    of every wall segment, as ("wall", a, b) with its two floor corners in lo/hi."""
+    cats = {m.name: m.category for m in room.meshes}
+    out = [(ob.name, ob.lo, ob.hi) for ob in obstacles if cats.get(ob.name) in NEAR_KINDS]
+    outline = np.asarray(room.outline, dtype=float)
+    for a, b in zip(outline, np.roll(outline, -1, axis=0)):
+        if np.linalg.norm(b - a) > 1.0:
+            out.append(("wall", np.array([*a, 0.0]), np.array([*b, 0.0])))
+    return out
+
+
+def try_near(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
+              room: RoomSpec, obstacles: list[Obstacle], placed: list[PlacedPerson], pid: int, cfg,
+              clearance: float) -> PlacedPerson | None:
+    """Standing at a piece of furniture, facing it (at a counter, a desk, a shelf), or leaning
+    back against a wall: a random side and point of the target, the person moved towards it
+    along that side's normal until the closest position that collides with nothing (to 5 mm).
+    The feet stay within one cell of the free floor (so doors stay clear)."""
+    targets = near_targets(room, obstacles)
+    if not targets:
+        return None
+    grid = room.free_floor
+    # Feet may leave the free floor by a cell at furniture and two at walls (its wall margin is
+    # 0.15 m), never more: doors' keep-clear zones stay clear.
+    reach_furniture = FloorGrid(grid.origin, grid.cell, dilate(grid.free))
+    reach_wall = FloorGrid(grid.origin, grid.cell, dilate(reach_furniture.free))
+    for attempt in range(NEAR_TRIES):
+        walls = [t for t in targets if t[0] == "wall"]
+        furniture = [t for t in targets if t[0] != "wall"]
+        pool = walls if not furniture or (walls and rng.random() < LEAN_SHARE) else furniture
+        name, lo, hi = pool[int(rng.integers(len(pool)))]
+        if name == "wall":
+            a, b = lo[:2], hi[:2]
+            point = a + rng.uniform(0.2, 0.8) * (b - a)
+            edge = (b - a) / np.linalg.norm(b - a)
+            normal = np.array([-edge[1], edge[0]])  # inwards: the outline is counter-clockwise
+            facing = float(np.arctan2(normal[1], normal[0]))  # back to the wall
+            local = standing_person(poses.rng("near", attempt), body, look, cfg,
+                                    lean_back_deg=float(rng.uniform(*LEAN_BACK_DEG)))
+        else:
+            side = int(rng.integers(4))
+            axis, sign = side // 2, 1.0 if side % 2 else -1.0
+            normal = np.zeros(2)
+            normal[axis] = sign
+            point = np.where(np.arange(2) == axis, hi[:2] if sign > 0 else lo[:2],
+                             rng.uniform(lo[:2] + 0.1, np.maximum(hi[:2] - 0.1, lo[:2] + 0.1)))
+            facing = float(np.arctan2(-normal[1], -normal[0]))  # towards the furniture
+            local = standing_person(poses.rng("near", attempt), body, look, cfg)
+        yaw = facing + float(rng.normal(0.0, 0.15))
+        reach = reach_wall if name == "wall" else reach_furniture
+        near_far = (0.0, 0.9)
+        best = None
+        lo_d, hi_d = near_far
+        for _ in range(9):  # bisect the distance from the target's side to the pelvis
+            mid = (lo_d + hi_d) / 2
+            xy = point + normal * mid
+            spec = local.placed(pid, (float(xy[0]), float(xy[1])), yaw)
+            cand = as_placed(spec)
+            ok = reach.free_at(cand.points[cand.points[:, 2] < 0.12][::5, :2]).all() and \
+                collision(cand.points, room, obstacles, placed, clearance) is None
+            if ok:
+                best, hi_d = cand, mid
+            else:
+                lo_d = mid
+        if best is None:
+            continue
+        gap = gap_to(best.points, name, lo, hi, obstacles, room)
+        if name == "wall" and gap > CONTACT_M:
+            continue  # the feet could not get close enough for the back to touch
+        best.spec.activity = "leaning" if name == "wall" else "standing"
+        if gap <= CONTACT_M:
+            best.spec.contacts = [{"with": name, "part": "back" if name == "wall" else "front"}]
+        return best
+    return None
+
+
+CONTACT_M = 0.01
+
+
+def gap_to(points: np.ndarray, name: str, lo: np.ndarray, hi: np.ndarray,
+         obstacles: list[Obstacle], room: RoomSpec) -> float:
+    """Distance (m) from a person's vertices to the target: a furniture mesh (its surface
+    samples) or a wall segment (the floor line a-b, in 2D)."""
+    if name == "wall":
+        a, b = lo[:2], hi[:2]
+        ab = b - a
+        t = np.clip((points[:, :2] - a) @ ab / (ab @ ab), 0.0, 1.0)
+        return float(np.linalg.norm(points[:, :2] - (a + t[:, None] * ab), axis=1).min())
+    ob = next(o for o in obstacles if o.name == name)
+    dist, idx = ob.tree.query(points, distance_upper_bound=0.5)
+    found = np.isfinite(dist)
+    if not found.any():
+        return 0.5
+    # Near a face the distance along its normal is exact; the nearest sample (2 cm apart)
+    # would overstate it by up to half the spacing.
+    close = found & (dist < 0.05)
+    if close.any():
+        i = idx[close]
+        along = np.einsum("ij,ij->i", points[close] - ob.samples[i], ob.normals[i])
+        return float(max(along.min(), 0.0))
+    return float(dist[found].min())
+

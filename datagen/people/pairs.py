@@ -1,0 +1,143 @@
+"""People with people: a partner who joins someone already standing, with a hand on their
+shoulder, holding their hand, in conversation or side by side; and the arm bent until a hand
+touches a surface (also used for hands on a table)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from datagen.humans import BodyModel
+from datagen.people import interactions as ia
+from datagen.people import motions
+from datagen.people.collide import Obstacle, PlacedPerson, as_placed, collision
+from datagen.people.person import Look, build_local_person
+from datagen.people.standing import standing_person
+from datagen.seeds import Seeds
+from datagen.spec import RoomSpec
+
+PAIR_TRIES = 3
+
+
+def try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
+                 room: RoomSpec, obstacles: list[Obstacle], placed: list[PlacedPerson], pid: int,
+                 cfg, clearance: float) -> PlacedPerson | None:
+    """A person who joins one already standing: beside them with a hand on their shoulder or
+    holding their hand (the arm bent by :func:`~datagen.people.interactions.reach`, then moved
+    in 5 mm steps until the hand touches: a gap under 1 cm and nothing deeper than 1 cm inside
+    the other, mesh-level), facing them in conversation (0.8-1.3 m), or side by side."""
+    anchors = [p for p in placed if p.spec.activity in ("standing", "walking")
+               and not p.spec.contacts and not p.spec.seat]
+    if not anchors:
+        return None
+    anchor = anchors[int(rng.integers(len(anchors)))]
+    b = anchor.spec
+    names = sorted(k for k, v in cfg.pair_kinds.items() if v > 0)
+    if not names:
+        return None
+    w = np.array([cfg.pair_kinds[k] for k in names])
+    kind = names[int(rng.choice(len(names), p=w / w.sum()))]
+    others = [p for p in placed if p is not anchor]
+    facing_b = np.array([np.cos(b.yaw), np.sin(b.yaw)])
+    left_of_b = np.array([-facing_b[1], facing_b[0]])
+    grid = room.free_floor
+    for attempt in range(PAIR_TRIES):
+        local = standing_person(poses.rng("pair", attempt), body, look, cfg)
+        if kind == "conversation":
+            dist = float(rng.uniform(0.8, 1.3))
+            ang = float(rng.uniform(-0.5, 0.5))
+            direction = facing_b * np.cos(ang) + left_of_b * np.sin(ang)
+            xy = np.asarray(b.position) + dist * direction
+            yaw = float(np.arctan2(-direction[1], -direction[0]) + rng.normal(0.0, 0.15))
+        else:
+            side_sign = 1.0 if rng.random() < 0.5 else -1.0  # partner on b's left or right
+            gap = float(rng.uniform(0.55, 0.7)) if kind != "side_by_side" else \
+                float(rng.uniform(0.65, 0.9))
+            xy = np.asarray(b.position) + side_sign * gap * left_of_b
+            yaw = float(b.yaw + rng.normal(0.0, 0.1))
+        spec = local.placed(pid, (float(xy[0]), float(xy[1])), yaw)
+        cand = as_placed(spec)
+        if not grid.free_at(cand.points[cand.points[:, 2] < 0.12][::5, :2]).all():
+            continue
+        if kind in ("conversation", "side_by_side"):
+            if collision(cand.points, room, obstacles, placed, clearance) is None:
+                cand.spec.activity = "standing"
+                return cand
+            continue
+        # The arm nearer b reaches b's near shoulder top or b's near hand.
+        side_a = "right" if side_sign > 0 else "left"  # b is to the partner's right when left of b
+        b_side = "left" if side_sign > 0 else "right"
+        if kind == "hand_on_shoulder":
+            sh = b.joints3d[5 if b_side == "left" else 6]
+            surf = ia.Surface(b)
+            # The top of the shoulder: within 5 cm of the joint across and at most 12 cm above
+            # it (so not the head, nor hair hanging over the shoulder from above).
+            near = surf.points[(np.linalg.norm(surf.points[:, :2] - sh[:2], axis=1) < 0.05)
+                               & (surf.points[:, 2] < sh[2] + 0.12)]
+            if len(near) == 0:
+                continue
+            target_world = near[np.argmax(near[:, 2])] + np.array([0.0, 0.0, 0.025])
+            approach_world = np.array([0.0, 0.0, 1.0])  # the palm comes down on the shoulder
+        else:
+            towards = np.r_[np.asarray(xy) - np.asarray(b.position), 0.0]
+            approach_world = towards / np.linalg.norm(towards)  # palm to palm, from the side
+            target_world = ia.palm_centre(b.joints3d, b_side) + 0.03 * approach_world
+        theta = yaw + np.pi / 2
+        rot = np.array([[np.cos(theta), -np.sin(theta), 0.0], [np.sin(theta), np.cos(theta), 0.0],
+                        [0.0, 0.0, 1.0]])
+        target_local = rot.T @ (target_world - np.array([xy[0], xy[1], 0.0]))
+        poser = motions.BodyPoser(body, look.phenotype.values)
+        offset = local.joints[11] - poser(local.motion)[0][11]
+        motion = reach_to_touch(local.motion, side_a, target_local, rot.T @ approach_world,
+                                 poser, offset, rot, np.array([xy[0], xy[1], 0.0]),
+                                 ia.Surface(b))
+        if motion is None:
+            continue
+        reached = build_local_person(body, look, motion, loose_ok=True)
+        toward = np.r_[np.asarray(b.position) - np.asarray(xy), 0.0]
+        toward = toward[:2] / np.linalg.norm(toward[:2])
+        for step in np.arange(0.0, 0.025, 0.005):  # the touch, then up to 2 cm closer
+            pxy = np.asarray(xy) + step * toward
+            cand = as_placed(reached.placed(pid, (float(pxy[0]), float(pxy[1])), yaw))
+            gap, deepest = ia.contact(cand.spec, b, side_a)
+            if deepest > ia.MAX_DEPTH_M:
+                break
+            if gap > ia.CONTACT_M:
+                continue
+            if not grid.free_at(cand.points[cand.points[:, 2] < 0.12][::5, :2]).all():
+                break
+            if collision(cand.points, room, obstacles, others, clearance) is not None:
+                break
+            cand.spec.activity = "standing"
+            part = "shoulder" if kind == "hand_on_shoulder" else f"{b_side}_hand"
+            cand.spec.contacts = [{"with": b.id, "part": f"{side_a}_hand", "kind": kind}]
+            b.contacts = [*b.contacts, {"with": pid, "part": part, "kind": kind}]
+            return cand
+    return None
+
+
+def reach_to_touch(motion, side: str, target_local: np.ndarray, approach: np.ndarray, poser,
+                    offset: np.ndarray, rot: np.ndarray, shift: np.ndarray,
+                    other) -> object | None:
+    """The arm bent to the target from the ``approach`` side (a unit vector, local frame): the
+    palm aimed 6 cm out along it, then closer in 1 cm steps while the bare hand stays out of
+    ``other`` (an interactions.Surface), until it touches (gap under 1 cm); None when it
+    never does."""
+    current = motion
+    for out in np.arange(0.06, -0.021, -0.01):
+        current, miss = ia.reach(current, side, target_local + out * approach,
+                                 poser, offset, max_evals=30)
+        if miss > 0.04:
+            return None
+        joints, verts = poser(current)
+        world = (verts + offset) @ rot.T + shift
+        wj = (joints + offset) @ rot.T + shift
+        axis = wj[ia.WRIST[side]] - wj[ia.ELBOW[side]]
+        rel = world - wj[ia.WRIST[side]]
+        hand = world[(rel @ axis > -0.01 * np.linalg.norm(axis))
+                     & (np.linalg.norm(rel, axis=1) < 0.15)]
+        if other.depth(world).max(initial=0.0) > ia.MAX_DEPTH_M:
+            return None
+        if other.distance(hand).min() <= ia.CONTACT_M:
+            return current
+    return None
+

@@ -1,0 +1,234 @@
+"""People on furniture: sitting on seat places (chairs, sofas, beds, benches, stools), hands on
+the table a sitter faces, and lying on beds and long sofas."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from datagen.humans import BodyModel
+from datagen.people import motions
+from datagen.people.collide import (
+    Obstacle,
+    ObstacleSurface,
+    PlacedPerson,
+    as_placed,
+    collision,
+    lowest_free,
+)
+from datagen.people.pairs import reach_to_touch
+from datagen.people.person import LocalPerson, Look, build_local_person, library_person
+from datagen.seeds import Seeds
+from datagen.spec import PersonSpec, RoomSpec
+
+SEAT_SPACING = 0.6  # metres of seat width per sitter
+SEAT_KNEE_EXTENSION = (0.0, 20.0, 35.0, 50.0)  # degrees less knee flexion per sitting retry
+
+
+def seat_places(room: RoomSpec) -> list[tuple[dict, np.ndarray, float, float]]:
+    """(seat json, centre (3,), yaw, depth) per sitting place; a wide seat holds several."""
+    places = []
+    for seat in room.seats:
+        n = max(1, int(seat.width // SEAT_SPACING))
+        across = np.array([-np.sin(seat.yaw), np.cos(seat.yaw), 0.0])
+        for k in range(n):
+            off = (k - (n - 1) / 2) * seat.width / n
+            centre = np.asarray(seat.position, float) + off * across
+            record = {**seat.to_json(), "place": [round(float(c), 4) for c in centre],
+                      "place_width": round(seat.width / n, 4)}
+            places.append((record, centre, float(seat.yaw), float(seat.depth)))
+    return places
+
+
+
+@dataclasses.dataclass(frozen=True)
+class LyingPlace:
+    """Where a person may lie: a bed's mattress or a long sofa's seat. ``centre`` (3,) on the
+    surface, ``head`` (2,) unit vector from the centre towards the head end, ``length`` of the
+    surface along it, ``front`` (2,) the way its sitters face (away from a sofa's back)."""
+
+    object: str
+    category: str
+    centre: np.ndarray
+    head: np.ndarray
+    length: float
+    front: np.ndarray
+    seat: dict
+
+
+LIE_MIN_SOFA_M = 1.6  # sofas shorter than this are not lain on
+
+
+def lying_places(room: RoomSpec) -> list[LyingPlace]:
+    """One place per bed (from its two edge seats: the mattress centre between them, the long
+    axis across their facing, the head end where the bed is tallest: headboard and pillows) and
+    per sofa seat at least :data:`LIE_MIN_SOFA_M` wide (head at either arm)."""
+    meshes = {m.name: m for m in room.meshes}
+    by_object: dict[str, list] = {}
+    for seat in room.seats:
+        by_object.setdefault(seat.object, []).append(seat)
+    out = []
+    for name, seats in sorted(by_object.items()):
+        first = seats[0]
+        across = np.array([np.cos(first.yaw), np.sin(first.yaw)])
+        axis = np.array([-across[1], across[0]])
+        if first.category == "bed" and len(seats) >= 2 and name in meshes:
+            centre = np.mean([s.position for s in seats], axis=0)
+            v = np.asarray(meshes[name].vertices, float)
+            t = (v[:, :2] - centre[:2]) @ axis
+            hi_end = v[t > 0.3][:, 2].max(initial=0.0)
+            lo_end = v[t < -0.3][:, 2].max(initial=0.0)
+            head = axis if hi_end >= lo_end else -axis
+            length = float(np.ptp(t))
+            # The centre between the edge seats lies towards the foot: the mattress centre is
+            # the middle of the bed's extent along its axis.
+            centre = centre.copy()
+            centre[:2] += axis * float((t.max() + t.min()) / 2)
+        elif first.category == "sofa" and first.width >= LIE_MIN_SOFA_M:
+            centre, head, length = np.asarray(first.position, float), axis, float(first.width)
+        else:
+            continue
+        out.append(LyingPlace(name, first.category, centre, head, length, across,
+                              first.to_json()))
+    return out
+
+
+def try_lie(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
+             obstacles: list[Obstacle], placed: list[PlacedPerson], beds: list[LyingPlace],
+             pid: int, clearance: float) -> PlacedPerson | None:
+    """On the back along a bed or long sofa (taking the place from ``beds``), the head towards
+    its head end, the neck flexed so the head rests higher (on pillows or an arm); lowered
+    until the body rests on the surface (the lowest height with no collision, found to 4 mm)."""
+    for tries in range(min(len(beds), 2)):
+        place = beds.pop()
+        rng = poses.rng("lie", tries)
+        # Arms along the body and legs together: a sofa seat is ~0.6 m deep.
+        offsets = {"neck": (float(rng.uniform(10, 30)), 0.0, 0.0),
+                   "head": (float(rng.uniform(5, 20)), 0.0, 0.0),
+                   "left_shoulder": (0.0, 0.0, -10.0), "right_shoulder": (0.0, 0.0, 10.0),
+                   "left_hip": (0.0, 0.0, -6.0), "right_hip": (0.0, 0.0, 6.0)}
+        local = library_person(body, look, "lying", rng, offsets)
+        pts = local.all_vertices()
+        head_local = local.joints[0, :2] - local.pelvis[:2]  # nose
+        theta = np.arctan2(place.head[1], place.head[0]) - np.arctan2(head_local[1], head_local[0])
+        rot = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+        along = (pts[:, :2] - local.pelvis[:2]) @ rot.T @ place.head
+        if np.ptp(along) > place.length + 0.25:
+            continue  # a person much longer than the bed or sofa
+        # Centre the body's extent on the surface, shifted a little towards the head end.
+        shift = -(along.max() + along.min()) / 2 + min(0.05, (place.length - np.ptp(along)) / 2)
+        across = np.array([place.head[1], -place.head[0]])
+        across *= np.sign(np.dot(across, place.front)) or 1.0
+        yaw = theta - np.pi / 2
+        seat = {**place.seat, "lying": True}
+        for forward in (0.0, 0.06, 0.12):  # away from a sofa's back
+            xy = place.centre[:2] + place.head * shift + across * forward
+            z = float(place.centre[2])
+            cand = lowest_free(local, pid, xy, float(yaw), seat, (z - 0.03, z + 0.2), room,
+                                obstacles, placed, clearance)
+            if cand is not None:
+                cand.spec.activity = "lying"
+                cand.spec.contacts = [{"with": place.object, "part": "back"}]
+                return cand
+    return None
+
+
+
+def try_sit(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
+            obstacles: list[Obstacle], placed: list[PlacedPerson],
+            places: list[tuple[dict, np.ndarray, float, float]], pid: int,
+            clearance: float) -> PlacedPerson | None:
+    """Tries up to 4 seat places (taking them from ``places``), each with the knees less and
+    less bent; every try is a new sitting pose from ``poses``."""
+    tries = 0
+    for _ in range(min(len(places), 4)):
+        seat_json, centre, yaw, depth = places.pop()
+        facing = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        for extend in SEAT_KNEE_EXTENSION:
+            # Legs longer than the seat is high would push the feet through the floor: stretch
+            # the knees (and point the toes) until they fit.
+            offsets = {"left_knee": (-extend, 0, 0), "right_knee": (-extend, 0, 0),
+                       "left_ankle": (extend / 3, 0, 0), "right_ankle": (extend / 3, 0, 0)}
+            local = library_person(body, look, "sitting", poses.rng("seat", tries), offsets)
+            tries += 1
+            contact_z, back_y = local.seat_contact
+            lift = centre[2] + 0.005 - contact_z  # buttocks just on the seat surface
+            if lift < -1e-3:
+                continue
+            # Local +Y (the back) maps to -facing; put the buttocks' back near the seat's back.
+            for slide in np.arange(0.03, max(depth / 2, 0.05), 0.03):
+                back_edge = centre - facing * (depth / 2 - slide)
+                xy = back_edge[:2] + facing[:2] * back_y
+                spec = local.placed(pid, (float(xy[0]), float(xy[1])), yaw, z=float(lift),
+                                    seat=seat_json)
+                spec.activity = "sitting"
+                cand = as_placed(spec)
+                why = collision(cand.points, room, obstacles, placed, clearance)
+                if why is None:
+                    table = table_in_front(cand.spec, room, obstacles)
+                    if table is not None:
+                        cand = hands_on_table(cand, local, table, body, look, room, obstacles,
+                                               placed, clearance, pid, (xy, yaw, float(lift)),
+                                               seat_json)
+                    return cand
+                if not why.startswith("furniture"):
+                    break
+    return None
+
+
+TABLE_KINDS = ("dining_table", "desk")
+
+
+def table_in_front(spec: PersonSpec, room: RoomSpec, obstacles: list[Obstacle]):
+    """The table or desk a sitter faces (its box 35-65 cm in front of the hips, its top 10-45 cm
+    above them), or None."""
+    cats = {m.name: m.category for m in room.meshes}
+    hips = spec.joints3d[[11, 12]].mean(axis=0)
+    facing = np.array([np.cos(spec.yaw), np.sin(spec.yaw)])
+    for ob in obstacles:
+        if cats.get(ob.name) not in TABLE_KINDS or not 0.1 <= ob.hi[2] - hips[2] <= 0.45:
+            continue
+        for reach_m in (0.35, 0.5, 0.65):
+            ahead = hips[:2] + reach_m * facing
+            if np.all(ahead >= ob.lo[:2]) and np.all(ahead <= ob.hi[:2]):
+                return ob
+    return None
+
+
+def hands_on_table(cand: PlacedPerson, local: LocalPerson, table: Obstacle, body: BodyModel,
+                    look: Look, room: RoomSpec, obstacles: list[Obstacle],
+                    placed: list[PlacedPerson], clearance: float, pid: int, where: tuple,
+                    seat: dict) -> PlacedPerson:
+    """A sitter at a table with both hands (and so the forearms) resting on its top: each arm
+    bent to a point 30 cm ahead of its shoulder, approached from above until the hand touches
+    (:func:`reach_to_touch`). Keeps ``cand`` as it is when an arm cannot touch or the result
+    collides."""
+    xy, yaw, lift = where
+    theta = yaw + np.pi / 2
+    rot = np.array([[np.cos(theta), -np.sin(theta), 0.0], [np.sin(theta), np.cos(theta), 0.0],
+                    [0.0, 0.0, 1.0]])
+    shift = np.array([xy[0], xy[1], lift])
+    facing = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    poser = motions.BodyPoser(body, look.phenotype.values)
+    offset = local.joints[11] - poser(local.motion)[0][11]
+    surface = ObstacleSurface(table)
+    motion = local.motion
+    for side, shoulder in (("left", 5), ("right", 6)):
+        target = cand.spec.joints3d[shoulder] + 0.3 * facing
+        target[:2] = np.clip(target[:2], table.lo[:2] + 0.05, table.hi[:2] - 0.05)
+        target[2] = table.hi[2] + 0.02
+        motion = reach_to_touch(motion, side, rot.T @ (target - shift),
+                                 rot.T @ np.array([0.0, 0.0, 1.0]), poser, offset, rot, shift,
+                                 surface)
+        if motion is None:
+            return cand
+    seated = build_local_person(body, look, motion, loose_ok=False)
+    spec = seated.placed(pid, (float(xy[0]), float(xy[1])), yaw, z=lift, seat=seat)
+    out = as_placed(spec)
+    if collision(out.points, room, obstacles, placed, clearance) is not None:
+        return cand
+    spec.activity = "sitting"
+    spec.contacts = [{"with": table.name, "part": "left_hand"},
+                     {"with": table.name, "part": "right_hand"}]
+    return out

@@ -1,0 +1,109 @@
+"""People on free floor: the pose drawn for someone standing (walking, bending, crouching...) and
+the search for a free spot, feet on the free floor, facing roughly the room's centre."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from datagen.humans import BodyModel
+from datagen.people import motions
+from datagen.people.catalogue import POSE_FAMILIES
+from datagen.people.collide import Obstacle, PlacedPerson, as_placed, collision
+from datagen.people.person import LocalPerson, Look, build_local_person, library_person
+from datagen.seeds import Seeds
+from datagen.spec import RoomSpec
+
+STANDING_ATTEMPTS = 60
+POSE_EVERY = 20  # standing positions tried per pose before a new pose
+
+
+def pick_family(rng: np.random.Generator, weights: dict[str, float]) -> str:
+    names = [f.name for f in POSE_FAMILIES if not f.seated and weights.get(f.name, 0.0) > 0]
+    if not names:
+        return "standing"
+    w = np.array([weights[f] for f in names])
+    return names[int(rng.choice(len(names), p=w / w.sum()))]
+
+
+def facing_towards(rng: np.random.Generator, xy: np.ndarray, target: np.ndarray) -> float:
+    to = target - xy
+    base = np.arctan2(to[1], to[0]) if np.linalg.norm(to) > 0.3 else rng.uniform(-np.pi, np.pi)
+    return float(base + rng.normal(0.0, 0.6))
+
+
+
+def sourced_motion(rng: np.random.Generator, body: BodyModel, look: Look, cfg):
+    """A balanced prior or AMASS frame when ``cfg.motion``'s weights pick one of those
+    (:func:`~datagen.people.motions.pick_source`), else None (the library's turn, or every
+    draw toppled)."""
+    source = motions.pick_source(rng, cfg.motion)
+    if source == "library":
+        return None
+    poser = motions.BodyPoser(body, look.phenotype.values)
+    if source == "prior":
+        return motions.prior_motion(rng, poser)
+    return motions.amass_motion(rng, cfg.motion.amass, poser)
+
+
+def prior_or_standing(rng: np.random.Generator, body: BodyModel, look: Look, cfg):
+    """An upright motion frame from the recipe's motion sources (``cfg.motion``): a prior or
+    AMASS frame that balances, or the library's standing family."""
+    motion = sourced_motion(rng, body, look, cfg)
+    if motion is not None:
+        return motion
+    from datagen.people.poses import library_pose
+
+    return library_pose("standing", rng)
+
+
+def try_stand(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
+               room: RoomSpec, obstacles: list[Obstacle], placed: list[PlacedPerson],
+               free_cells: np.ndarray, centre: np.ndarray, pid: int, cfg,
+               clearance: float) -> PlacedPerson | None:
+    """``rng``: the person's placement stream (positions, facings); ``poses``: its pose node."""
+    if len(free_cells) == 0:
+        return None
+    grid = room.free_floor
+    for attempt in range(STANDING_ATTEMPTS):
+        if attempt % POSE_EVERY == 0:
+            local = standing_person(poses.rng("floor", attempt // POSE_EVERY), body, look, cfg)
+            feet = local.all_vertices()
+            feet = feet[feet[:, 2] < 0.12][:, :2]
+        j, i = free_cells[rng.integers(len(free_cells))]
+        xy = np.asarray(grid.origin) + (np.array([i, j]) + rng.uniform(0.1, 0.9, 2)) * grid.cell
+        yaw = facing_towards(rng, xy, centre)
+        theta = yaw + np.pi / 2
+        rot = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+        if not grid.free_at(feet[::5] @ rot.T + xy).all():
+            continue
+        spec = local.placed(pid, (float(xy[0]), float(xy[1])), yaw)
+        spec.activity = ACTIVITY.get(local.motion.meta.get("family", ""), "standing")
+        cand = as_placed(spec)
+        if collision(cand.points, room, obstacles, placed, clearance) is None:
+            return cand
+    return None
+
+
+# What a person on free floor is doing, by the family of its pose; AMASS and prior: standing.
+# The library's "leaning" family bends the torso over free floor: "bending" (a person who
+# leans on a wall is "leaning").
+ACTIVITY = {"walking": "walking", "leaning": "bending", "crouching": "crouching",
+            "lying": "lying", "reaching": "reaching", "waving": "waving"}
+
+
+def standing_person(rng: np.random.Generator, body: BodyModel, look: Look, cfg,
+                    lean_back_deg: float = 0.0) -> LocalPerson:
+    """``look`` in a pose for the free floor from ``rng`` (one pose stream): the source by
+    ``cfg.motion``'s weights (:func:`~datagen.people.motions.pick_source`), a library family by
+    ``cfg.pose_families``; a prior or AMASS draw that never balances falls back to the library.
+    ``lean_back_deg``: an upright pose (standing family or prior) tilted back by that much, for
+    someone leaning against a wall (their back carries the rest of the weight)."""
+    if lean_back_deg:
+        motion = motions.lean_back(prior_or_standing(rng, body, look, cfg), lean_back_deg)
+        return build_local_person(body, look, motion, loose_ok=True)
+    motion = sourced_motion(rng, body, look, cfg)
+    if motion is not None:
+        return build_local_person(body, look, motion, loose_ok=True)
+    family = pick_family(rng, dict(cfg.pose_families))
+    return library_person(body, look, family, rng)
+
