@@ -74,7 +74,9 @@ class SceneStarted:
 
 @dataclass(frozen=True)
 class SceneDone:
-    """A scene written into its shard, with the worker's resident memory after it (MiB)."""
+    """A scene written into its shard: its wall seconds, the worker's resident memory after it
+    (MiB), and its CPU seconds per stage (``spec``, ``blender``, ``rgb``, ``data``, ``read``,
+    ``record``, ``write``; see :func:`datagen.pipeline.work.render_scene`)."""
 
     shard: int
     scene: int
@@ -82,6 +84,7 @@ class SceneDone:
     seconds: float
     rss_mb: float
     peak_rss_mb: float
+    cpu_s: dict[str, float] = dataclasses.field(default_factory=dict)
 
 
 @dataclass(frozen=True)

@@ -37,7 +37,7 @@ def _show_scene(progress: Progress, event: events.Event, worker: str, pid: int) 
     if isinstance(event, events.SceneDone):
         progress.scene_done(index=event.scene, views=event.views, seconds=event.seconds,
                             worker=worker, pid=pid, rss_mb=event.rss_mb,
-                            peak_rss_mb=event.peak_rss_mb)
+                            peak_rss_mb=event.peak_rss_mb, cpu_s=event.cpu_s)
 
 
 def _show_end(progress: Progress, end: events.ShardEnd) -> events.Failure | None:

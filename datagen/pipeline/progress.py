@@ -3,7 +3,8 @@
 Executors call :meth:`Progress.scene_done` from several threads; one lock keeps the counters and
 the output consistent. On a terminal the bar redraws in place; otherwise (CI, logs) it prints one
 line per scene. Every scene is also appended to ``scenes.jsonl`` in the run's log folder (worker,
-process id, seconds, resident memory), which is what ``bench/generate.py`` reads.
+process id, seconds, resident memory, CPU seconds per stage), which is what ``bench/generate.py``
+reads.
 """
 
 from __future__ import annotations
@@ -72,13 +73,14 @@ class Progress:
         self.stream.flush()
 
     def scene_done(self, *, index: int, views: int, seconds: float, worker: str = "main",
-                   pid: int = 0, rss_mb: float = 0.0, peak_rss_mb: float = 0.0) -> None:
+                   pid: int = 0, rss_mb: float = 0.0, peak_rss_mb: float = 0.0,
+                   cpu_s: dict[str, float] | None = None) -> None:
         with self._lock:
             self.scenes += 1
             self.views += views
             self._write_log({"scene": index, "views": views, "seconds": round(seconds, 3),
                              "worker": worker, "pid": pid, "rss_mb": round(rss_mb, 1),
-                             "peak_rss_mb": round(peak_rss_mb, 1),
+                             "peak_rss_mb": round(peak_rss_mb, 1), "cpu_s": cpu_s or {},
                              "t": round(time.perf_counter() - self.start, 3)})
             if self.tty:
                 self._emit(self.bar(), transient=True)

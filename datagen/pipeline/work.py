@@ -135,16 +135,43 @@ def scene_record(spec: SceneSpec, views: list[ViewData]) -> dict[str, Any]:
     return record
 
 
-def render_scene(recipe: Recipe, index: int, renderer: Renderer) -> SceneData:
+# The renderer's CPU-second timings that a scene's cost is split by; the rest of its render
+# call is the Blender scene build (reset, room, people, cameras) and the render setup.
+RENDER_CPU_STAGES = {"rgb": "rgb_cpu_s", "data": "data_cpu_s", "read": "read_cpu_s"}
+
+
+def _cpu_timings(renderer: Renderer) -> dict[str, float]:
+    timings = dataclasses.asdict(renderer.timings)
+    return {stage: float(timings.get(key, 0.0)) for stage, key in RENDER_CPU_STAGES.items()}
+
+
+def render_scene(recipe: Recipe, index: int, renderer: Renderer,
+                 cpu_s: dict[str, float] | None = None) -> SceneData:
     """Build and render scene ``index``: a pure function of (recipe, index). Any error is
-    raised as :class:`SceneFailure` naming the scene and its seed."""
+    raised as :class:`SceneFailure` naming the scene and its seed.
+
+    ``cpu_s``, when given, receives this process's CPU seconds (all threads) per stage:
+    ``spec`` (:func:`build_scene`), ``blender`` (the renderer's scene build and setup),
+    ``rgb``, ``data`` (the annotation renders), ``read`` (decoding them), ``record`` (2D
+    keypoints, co-visibility, clipped shares)."""
     try:
+        c0 = time.process_time()
         spec = build_scene(recipe, index)
+        c1 = time.process_time()
+        before = _cpu_timings(renderer)
         views = renderer.render(spec)
-        return SceneData(index=index, record=scene_record(spec, views), views=views)
+        c2 = time.process_time()
+        after = _cpu_timings(renderer)
+        record = scene_record(spec, views)
+        c3 = time.process_time()
     except Exception as exc:
         raise SceneFailure(index, scene_seed(recipe.seed, index),
                            f"{type(exc).__name__}: {exc}") from exc
+    if cpu_s is not None:
+        passes = {stage: after[stage] - before[stage] for stage in RENDER_CPU_STAGES}
+        cpu_s.update(spec=c1 - c0, blender=max(c2 - c1 - sum(passes.values()), 0.0), **passes,
+                     record=c3 - c2)
+    return SceneData(index=index, record=record, views=views)
 
 
 def render_one_scene(recipe: Recipe, out: str | Path, index: int, *, rgb: bool = True,
@@ -187,10 +214,14 @@ def render_shard(recipe: Recipe, out: Path, shard: int, renderer: Renderer,
         for index in shard_scenes(recipe, shard):
             send(SceneStarted(shard, index))
             t0 = time.perf_counter()
-            scene = render_scene(recipe, index, renderer)
+            cpu_s: dict[str, float] = {}
+            scene = render_scene(recipe, index, renderer, cpu_s)
+            c0 = time.process_time()
             writer.add(scene)
+            cpu_s["write"] = time.process_time() - c0
             rss, peak = memory_mb()
-            send(SceneDone(shard, index, len(scene.views), time.perf_counter() - t0, rss, peak))
+            send(SceneDone(shard, index, len(scene.views), time.perf_counter() - t0, rss, peak,
+                           {stage: round(s, 3) for stage, s in cpu_s.items()}))
     except BaseException:
         writer.abort()
         raise
