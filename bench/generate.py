@@ -1,12 +1,22 @@
 """Generation throughput per executor, and worker memory over a long run.
 
-Usage: ``.venv/bin/python bench/generate.py [--out DIR] [--part throughput|memory|all]``
+Usage: ``.venv/bin/python bench/generate.py [--out DIR] [--part throughput|memory|all]``,
+``.venv/bin/python bench/generate.py --part recipe [--recipe YAML] [--recipe-scenes N]`` and
+``.venv/bin/python bench/generate.py --costs DIR [DIR ...]``.
 
 throughput: one small recipe rendered with 1 and 2 local workers and with Ray (local instance,
 2 workers); prints views/min over the whole command (process start-up included) and over the
 steady part (first to last finished scene, from the run's ``scenes.jsonl``).
 memory: 50 tiny scenes with one worker, never recycled and recycled every 10 scenes; prints each
 scene's resident memory (RSS) and the worker's peak, and the growth of the peak over the run.
+recipe: the first N scenes of a full recipe (``manifests/hamst3r.yaml`` by default) rendered end
+to end with ``hamgen generate --workers 1`` (one scene per shard, so each is written and
+checked on its own: the scenes are those of the full recipe, a scene being a pure function of
+the recipe seed and its index), then ``hamgen validate``; prints what ``--costs`` prints.
+costs: per scene of finished runs (their ``logs/*/scenes.jsonl``): views, people, wall seconds,
+CPU seconds per stage (scene spec, Blender scene build, RGB, data passes, reading them back,
+scene record, shard writing) and the worker's peak RSS; then the mean and its extrapolation to
+the full recipe's scene count.
 Every number is printed next to the load average, since the machine may be shared.
 """
 
@@ -15,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -25,6 +36,9 @@ from pathlib import Path
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
+# The stages of a scene's CPU seconds in scenes.jsonl (datagen.pipeline.work.render_scene).
+STAGES = {"spec": "scene spec", "blender": "Blender build", "rgb": "RGB", "data": "data passes",
+          "read": "read passes", "record": "scene record", "write": "shard write"}
 
 # One furnished single room of moderate size (the rooms engine without apartments).
 ROOM = {"types": {"bedroom": 1.0, "living": 1.0}, "area_m2": {"bedroom": [9.0, 14.0],
@@ -137,16 +151,91 @@ def memory(out: Path, concurrent: bool) -> None:
         print(f"  {k:>6}" + "".join(f"{c:>28}" for c in cells))
 
 
+def scene_entries(data: Path) -> list[dict]:
+    """Every scene a run wrote into ``data/logs/*/scenes.jsonl``, with its people count (from
+    the scene record in its shard)."""
+    from datagen.dataset.shards import iter_samples, shard_paths
+
+    people = {s.index: len(s.record["persons"]) for path in shard_paths(data)
+              for s in iter_samples(path)}
+    entries = [json.loads(line) for log in data.glob("logs/*/scenes.jsonl")
+               for line in log.read_text().splitlines()]
+    return [{**e, "persons": people.get(e["scene"])} for e in sorted(entries, key=lambda e: e["scene"])]
+
+
+def print_costs(entries: list[dict], scenes: int) -> None:
+    """Per scene: views, people, wall s, CPU s per stage, peak RSS; the mean, and the mean
+    times ``scenes`` in CPU-hours."""
+    head = "".join(f"{label:>15}" for label in STAGES.values())
+    print(f"  {'scene':>6}{'views':>6}{'people':>7}{'wall s':>9}{head}{'CPU s':>9}{'peak MiB':>10}")
+    totals = []
+    for e in entries:
+        cpu = e.get("cpu_s", {})
+        total = sum(cpu.values())
+        totals.append(total)
+        cells = "".join(f"{cpu.get(stage, 0.0):>15.1f}" for stage in STAGES)
+        print(f"  {e['scene']:>6}{e['views']:>6}{e['persons'] or '?':>7}{e['seconds']:>9.0f}{cells}"
+              f"{total:>9.0f}{e['peak_rss_mb']:>10.0f}")
+    if not entries:
+        print("  no scene finished")
+        return
+    n = len(entries)
+    mean = {stage: sum(e.get("cpu_s", {}).get(stage, 0.0) for e in entries) / n for stage in STAGES}
+    per_scene = sum(totals) / n
+    print(f"  {'mean':>6}{sum(e['views'] for e in entries) / n:>6.0f}{'':>7}"
+          f"{sum(e['seconds'] for e in entries) / n:>9.0f}"
+          + "".join(f"{mean[stage]:>15.1f}" for stage in STAGES) + f"{per_scene:>9.0f}")
+    print("  share of the CPU: " + ", ".join(f"{label} {100 * mean[stage] / per_scene:.1f} %"
+                                              for stage, label in STAGES.items()))
+    hours = per_scene * scenes / 3600
+    print(f"  {scenes} scenes: {hours:,.0f} CPU-hours (worker CPU; {per_scene / 60:.1f} CPU-min "
+          f"per scene); " + ", ".join(f"{nodes} x 16 cores {hours / (16 * nodes):,.1f} h"
+                                       for nodes in (1, 10, 100)))
+
+
+def recipe_cost(out: Path, recipe_path: Path, scenes: int) -> None:
+    """The first ``scenes`` scenes of ``recipe_path`` end to end, one per shard, then validated."""
+    recipe = yaml.safe_load(recipe_path.read_text())
+    full = recipe["scenes"]
+    small = {**recipe, "scenes": scenes, "scenes_per_shard": 1}
+    print(f"recipe: the first {scenes} of {full} scenes of {recipe_path.name}, 1 worker; "
+          f"{os.cpu_count()} CPUs; {load()}", flush=True)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    wall, _ = run(small, out / "recipe", ["--workers", "1"])
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    print(f"  hamgen generate: {wall:.0f} s wall, {cpu:.0f} CPU-s (the command, its worker "
+          f"and its start-up), peak RSS of a process {after.ru_maxrss / 1024:.0f} MiB; {load()}")
+    proc = subprocess.run([sys.executable, "-m", "datagen.cli", "validate", str(out / "recipe" / "data")],
+                          cwd=ROOT, capture_output=True, text=True, check=False)
+    print(f"  hamgen validate: rc {proc.returncode}: {(proc.stdout + proc.stderr).strip()[-300:]}")
+    print_costs(scene_entries(out / "recipe" / "data"), full)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, default=ROOT / "out" / "bench-generate")
-    parser.add_argument("--part", choices=("throughput", "memory", "all"), default="all")
+    parser.add_argument("--part", choices=("throughput", "memory", "recipe", "all"), default="all",
+                        help="all = throughput and memory")
+    parser.add_argument("--recipe", type=Path, default=ROOT / "manifests" / "hamst3r.yaml")
+    parser.add_argument("--recipe-scenes", type=int, default=2)
+    parser.add_argument("--costs", type=Path, nargs="+", default=[],
+                        help="print the per-scene costs of these finished runs' output folders")
     parser.add_argument("--concurrent", action="store_true",
                         help="memory: run the two configurations at the same time")
     parser.add_argument("--memory-scenes", type=int, default=MEMORY["scenes"])
     args = parser.parse_args()
     os.environ.setdefault("ANNY_CACHE_DIR", str(ROOT / ".cache" / "anny"))
+    if args.costs:
+        scenes = yaml.safe_load(args.recipe.read_text())["scenes"]
+        print(f"costs of {', '.join(map(str, args.costs))}; extrapolated to {scenes} scenes "
+              f"({args.recipe.name})")
+        print_costs([e for data in args.costs for e in scene_entries(data)], scenes)
+        return
+    if args.part == "recipe":
+        recipe_cost(args.out, args.recipe, args.recipe_scenes)
+        return
     if args.part in ("throughput", "all"):
         throughput(args.out)
     if args.part in ("memory", "all"):

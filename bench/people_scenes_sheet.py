@@ -1,16 +1,18 @@
 """A contact sheet of the default recipe's scenes showing people with furniture and with each
-other (docs/people.md "Poses and activities"): lying on beds and sofas, sitting, leaning,
-standing at furniture, touching pairs.
+other (docs/people.md "Poses and activities"): sitting at a table, lying on a bed or sofa,
+leaning on a wall, standing at a counter, and every pair kind (a hand on a shoulder, holding
+hands, in conversation, side by side).
 
 Scans the default recipe's scene specs (bpy-free, ``datagen.scene.build_scene``) and picks
-``--count`` scenes that between them show every kind of interaction, or takes ``--indices``.
+``--count`` scenes that between them show every kind of :data:`KINDS`, or takes ``--indices``.
 Each tile is one 518 x 392 view at the default render preset from a camera of its own: in the
-free space (``FreeSpace.camera_ok``), in front of the interacting people, framing their
-keypoints. The tile's label says per person in view what they do (activity, seat, contacts);
-each person's id is written over their head.
+free space (``FreeSpace.camera_ok``), in front of the people showing the tile's kind, framing
+their keypoints. The tile's label names the kind, then says per person in view what they do
+(activity, seat, contacts); each person's id is written over their head.
 
     .venv/bin/python bench/people_scenes_sheet.py --out docs/people-activities.png
-    .venv/bin/python bench/people_scenes_sheet.py --indices 3,7,12 --out /tmp/sheet.png
+    .venv/bin/python bench/people_scenes_sheet.py --scan 40 --scan-only
+    .venv/bin/python bench/people_scenes_sheet.py --indices 3,7=lying,12 --out /tmp/sheet.png
 """
 
 from __future__ import annotations
@@ -37,47 +39,90 @@ from datagen.spec import (
 
 WIDTH, HEIGHT = 518, 392
 HFOV_DEG = 62.0
-KINDS = ("lying", "sitting", "leaning", "at furniture", "touching")
+# What the sheet must show, each at least once (docs/people.md "Poses and activities"): the
+# activities with furniture and walls, then every pair kind of the default recipe.
+KINDS = ("sitting at a table", "lying", "leaning on a wall", "at a counter",
+         "hand_on_shoulder", "holding_hands", "conversation", "side_by_side")
+# Shown when a picked scene has them, never sought.
+EXTRA_KINDS = ("sitting", "at furniture")
 STANDING = ("standing", "walking", "reaching", "waving")
+TABLES = ("dining_table", "desk", "coffee_table", "side_table")
+COUNTERS = ("kitchen_counter",)
+# Conversation and side-by-side partners touch no one, so the spec records no contact for them:
+# they are recognised by where they stand (datagen/people/pairs.py: facing one another
+# 0.8-1.3 m apart; side by side 0.65-0.9 m apart facing the same way).
+CONVERSATION_M = (0.75, 1.35)
+SIDE_BY_SIDE_M = (0.6, 0.95)
 
 
-def person_kinds(p: PersonSpec) -> set[str]:
-    """The interactions ``p`` shows, of :data:`KINDS`."""
-    kinds = set()
-    if p.activity == "lying" and p.seat and p.seat.get("category") in ("bed", "sofa"):
-        kinds.add("lying")
-    if p.activity == "sitting":
-        kinds.add("sitting")
-    if p.activity == "leaning":
-        kinds.add("leaning")
-    if any(isinstance(c["with"], int) for c in p.contacts):
-        kinds.add("touching")
-    elif p.activity in STANDING and any(isinstance(c["with"], str) for c in p.contacts):
-        kinds.add("at furniture")
+def _facing(p: PersonSpec) -> np.ndarray:
+    return np.array([np.cos(p.yaw), np.sin(p.yaw)])
+
+
+def _free_standing(p: PersonSpec) -> bool:
+    return p.activity in STANDING and not p.seat and not p.contacts
+
+
+def scene_kinds(scene: SceneSpec) -> dict[str, list[int]]:
+    """The interactions of :data:`KINDS` and :data:`EXTRA_KINDS` the scene shows, each with the
+    ids of the people showing it (the first pair found of a pair kind)."""
+    category = {m.name: m.category for m in scene.room.meshes}
+    kinds: dict[str, list[int]] = {}
+
+    def add(kind: str, *ids: int) -> None:
+        if kind not in kinds:
+            kinds[kind] = list(ids)
+
+    for p in scene.persons:
+        touched = {category.get(c["with"], c["with"]) for c in p.contacts
+                   if isinstance(c["with"], str)}
+        if p.activity == "lying" and p.seat and p.seat.get("category") in ("bed", "sofa"):
+            add("lying", p.id)
+        elif p.activity == "sitting":
+            add("sitting at a table" if touched & set(TABLES) else "sitting", p.id)
+        elif p.activity == "leaning" and "wall" in touched:
+            add("leaning on a wall", p.id)
+        elif p.activity in STANDING and touched:
+            add("at a counter" if touched & set(COUNTERS) else "at furniture", p.id)
+        for c in p.contacts:
+            if isinstance(c["with"], int) and c.get("kind"):
+                add(c["kind"], p.id, c["with"])
+    free = [p for p in scene.persons if _free_standing(p)]
+    for a in free:
+        for b in free:
+            if a.id >= b.id:
+                continue
+            ab = np.asarray(b.position, dtype=float) - np.asarray(a.position, dtype=float)
+            dist = float(np.linalg.norm(ab))
+            if dist < 1e-6:
+                continue
+            towards = ab / dist
+            if CONVERSATION_M[0] <= dist <= CONVERSATION_M[1] and \
+                    max(_facing(a) @ towards, -_facing(b) @ towards) > np.cos(0.6):
+                add("conversation", a.id, b.id)
+            elif SIDE_BY_SIDE_M[0] <= dist <= SIDE_BY_SIDE_M[1] and \
+                    _facing(a) @ _facing(b) > np.cos(0.45) and abs(_facing(a) @ towards) < 0.3:
+                add("side_by_side", a.id, b.id)
     return kinds
 
 
-def focus_people(scene: SceneSpec) -> list[PersonSpec]:
-    """The people a tile frames: a touching pair first, else the rarest interaction's person,
-    plus whoever interacts within 2.5 m of them (at most 3 in all)."""
-    rank = {k: n for n, k in enumerate(KINDS)}
-    interacting = [p for p in scene.persons if person_kinds(p)]
-    if not interacting:
-        return scene.persons[:1]
+def focus_people(scene: SceneSpec, kind: str | None) -> list[PersonSpec]:
+    """The people a tile frames: those showing ``kind`` (else the scene's first interaction of
+    :data:`KINDS` order, else its first person), plus whoever interacts within 2.5 m of them
+    (at most 3 in all)."""
     by_id = {p.id: p for p in scene.persons}
-    touching = [p for p in interacting if "touching" in person_kinds(p)]
-    if touching:
-        first = touching[0]
-        chosen = [first] + [by_id[c["with"]] for c in first.contacts
-                            if isinstance(c["with"], int) and c["with"] in by_id]
-    else:
-        chosen = [min(interacting, key=lambda p: min(rank[k] for k in person_kinds(p)))]
-    ids = list(dict.fromkeys(p.id for p in chosen))
-    centre = np.asarray(chosen[0].position)
-    for p in interacting:
-        if len(ids) < 3 and p.id not in ids and \
-                np.linalg.norm(np.asarray(p.position) - centre) < 2.5:
-            ids.append(p.id)
+    kinds = scene_kinds(scene)
+    if kind not in kinds:
+        kind = next((k for k in KINDS + EXTRA_KINDS if k in kinds), None)
+    if kind is None:
+        return scene.persons[:1]
+    ids = [i for i in kinds[kind] if i in by_id]
+    centre = np.asarray(by_id[ids[0]].position, dtype=float)
+    for k in KINDS + EXTRA_KINDS:
+        for i in kinds.get(k, []):
+            if len(ids) < 3 and i not in ids and \
+                    np.linalg.norm(np.asarray(by_id[i].position) - centre) < 2.5:
+                ids.append(i)
     return [by_id[i] for i in ids]
 
 
@@ -125,40 +170,41 @@ def describe(p: PersonSpec) -> str:
 
 
 def pick_scenes(recipe: Recipe, count: int, first: int, scan: int,
-                seconds: float) -> list[SceneSpec]:
+                seconds: float) -> list[tuple[SceneSpec, str | None]]:
     """``count`` scenes of the ``scan`` from index ``first`` (or those built within ``seconds``)
-    that between them show every kind of interaction: each scene is kept while some kind has
-    fewer than ``count / len(KINDS)`` scenes showing it. Ordered to show the most kinds first
-    (the rarest first on ties), so that a sheet cut short still shows the most."""
+    that between them show every kind of :data:`KINDS`, each with the kind its tile frames. A
+    scene is kept when it shows a kind no kept scene shows, or (while enough tiles are left for
+    the kinds still missing) a kind fewer than ``count / len(KINDS)`` kept scenes show; its tile
+    frames the least shown of its kinds. Ordered as :data:`KINDS`."""
     start = time.perf_counter()
     want = -(-count // len(KINDS))
     shown = {k: 0 for k in KINDS}
-    picked: list[SceneSpec] = []
-    spare: list[tuple[int, SceneSpec]] = []
+    picked: list[tuple[SceneSpec, str | None]] = []
+    spare: list[tuple[SceneSpec, str | None]] = []
     for index in range(first, first + scan):
         if time.perf_counter() - start > seconds:
             print(f"scan stopped after {seconds:.0f} s at scene {index}", flush=True)
             break
         scene = build_scene(recipe, index)
-        kinds = set().union(*(person_kinds(p) for p in scene.persons))
-        print(f"scene {index} {scene.room.room_type}: " + (", ".join(sorted(kinds)) or "-"),
-              flush=True)
-        if any(shown[k] < want for k in kinds):
-            picked.append(scene)
+        found = scene_kinds(scene)
+        kinds = [k for k in KINDS if k in found]
+        print(f"scene {index} {scene.room.room_type}: "
+              + (", ".join(f"{k} {found[k]}" for k in found) or "-"), flush=True)
+        missing = sum(shown[k] == 0 for k in KINDS)
+        new = [k for k in kinds if shown[k] == 0]
+        more = [k for k in kinds if shown[k] < want and len(picked) < count - missing]
+        if new or more:
+            kind = min(new or more, key=lambda k: (shown[k], KINDS.index(k)))
+            picked.append((scene, kind))
             for k in kinds:
                 shown[k] += 1
-        elif kinds:
-            spare.append((len(kinds), scene))
-        if len(picked) == count:
+        elif found:
+            spare.append((scene, kinds[0] if kinds else None))
+        if len(picked) == count or (all(shown.values()) and len(picked) + len(spare) >= count):
             break
-    spare.sort(key=lambda t: -t[0])
-    picked += [s for _, s in spare[:count - len(picked)]]
-
-    def order(scene: SceneSpec) -> tuple[int, int]:
-        kinds = set().union(*(person_kinds(p) for p in scene.persons))
-        return -len(kinds), min((KINDS.index(k) for k in kinds), default=len(KINDS))
-
-    return sorted(picked, key=order)
+    picked += spare[:count - len(picked)]
+    print("shown: " + ", ".join(f"{k} {n}" for k, n in shown.items()), flush=True)
+    return sorted(picked, key=lambda t: KINDS.index(t[1]) if t[1] in KINDS else len(KINDS))
 
 
 def main() -> None:
@@ -168,26 +214,39 @@ def main() -> None:
     parser.add_argument("--scan", type=int, default=60, help="scenes to scan for interactions")
     parser.add_argument("--scan-seconds", type=float, default=float("inf"),
                         help="stop scanning after this long and render what was picked")
-    parser.add_argument("--indices", default="", help="comma-separated scene indices instead")
+    parser.add_argument("--indices", default="",
+                        help="comma-separated scene indices instead, each optionally with the "
+                             "kind its tile frames (e.g. 3,7=lying,12=holding_hands)")
     parser.add_argument("--columns", type=int, default=4)
+    parser.add_argument("--scan-only", action="store_true",
+                        help="print each scanned scene's interactions and the pick; render nothing")
     parser.add_argument("--out", type=Path, default=Path("docs/people-activities.png"))
     args = parser.parse_args()
 
-    from datagen.blender.renderer import BlenderRenderer, render_settings
-
     recipe = Recipe()
     if args.indices:
-        scenes = [build_scene(recipe, int(i)) for i in args.indices.split(",")]
+        scenes = []
+        for item in args.indices.split(","):
+            index, _, kind = item.partition("=")
+            if kind and kind not in KINDS + EXTRA_KINDS:
+                parser.error(f"--indices: unknown kind {kind!r} (one of {', '.join(KINDS + EXTRA_KINDS)})")
+            scenes.append((build_scene(recipe, int(index)), kind or None))
     else:
         scenes = pick_scenes(recipe, args.count, args.first, args.scan, args.scan_seconds)
-    print("scenes:", ",".join(str(s.index) for s in scenes), flush=True)
+    print("scenes: " + ",".join(f"{s.index}={k}" if k else str(s.index) for s, k in scenes),
+          flush=True)
+    if args.scan_only:
+        return
+
+    from datagen.blender.renderer import BlenderRenderer, render_settings
+
     renderer = BlenderRenderer(render_settings(RenderRecipe()))
     cols = min(args.columns, len(scenes))
     rows = -(-len(scenes) // cols)
     sheet = Image.new("RGB", (cols * WIDTH, rows * HEIGHT), (255, 255, 255))
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    for k, scene in enumerate(scenes):
-        people = focus_people(scene)
+    for k, (scene, kind) in enumerate(scenes):
+        people = focus_people(scene, kind)
         cam = framing_camera(scene, people, recipe.cameras.clearance_m)
         if cam is None:
             print(f"scene {scene.index}: no free camera position, skipped")
@@ -196,7 +255,8 @@ def main() -> None:
         view = renderer.render(dataclasses.replace(scene, cameras=[cam]))[0]
         in_view = [p for p in scene.persons
                    if keypoints_in_frame(cam, np.asarray(p.joints3d)).mean() > 0.3]
-        lines = [f"#{scene.index} {scene.room.room_type}"] + [describe(p) for p in in_view]
+        lines = [f"#{scene.index} {scene.room.room_type}: {kind or 'scene'}"] + \
+            [describe(p) for p in in_view]
         print(" | ".join(lines) + f"  ({time.perf_counter() - t0:.0f} s, load "
               f"{os.getloadavg()[0]:.1f})", flush=True)
         img = Image.fromarray(np.asarray(view.rgb[..., :3]))
