@@ -27,8 +27,11 @@ demo: env
 	$(BIN)/hamtrain fit --config training/configs/demo.yaml --data $(OUT)/demo --out $(OUT)/train --minutes $(DEMO_MINUTES) --steps 100000
 	@echo "demo done: dataset $(OUT)/demo, preview $(OUT)/demo-preview.png, stats $(OUT)/demo-stats.png, model $(OUT)/train (previews in $(OUT)/train/previews)"
 
+# Two pytest workers (CI has 2 cores). The Anny cache is built first, once, so that the workers
+# never race to write it; the slowest tests are listed so that suite time stays visible.
 test: env
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -c 'from datagen.humans import body_model; body_model()'
+	$(BIN)/python -m pytest -q -n 2 --durations=25
 
 clean:
 	rm -rf $(OUT)
