@@ -6,6 +6,7 @@ import numpy as np
 
 from datagen.cameras import CameraPlacementError, place_cameras
 from datagen.humans import body_model
+from datagen.people.animation import animate_persons
 from datagen.people.placement import PlacementError, place_persons
 from datagen.recipe import Recipe
 from datagen.seeds import Seeds
@@ -49,6 +50,9 @@ def build_scene(recipe: Recipe, index: int) -> SceneSpec:
             room = _sample_room(recipe, seeds.child("room"))
             persons = _place_persons(recipe, room, seeds.child("persons"))
             rig, cameras = place_cameras(recipe.cameras, room, persons, seeds.rng("cameras"))
+            # Video views: each person plays a clip over the frames (datagen/people/animation.py).
+            persons = animate_persons(recipe, room, persons, cameras, seeds.child("persons"),
+                                      body_model())
         except (SceneError, CameraPlacementError) as exc:
             failures.append(str(exc))
             continue

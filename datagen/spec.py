@@ -255,6 +255,17 @@ class MeshPart:
 
 
 @dataclasses.dataclass
+class PersonFrame:
+    """A moving person at one video frame (:attr:`CameraSpec.frame`): ``vertices`` one (V_k, 3)
+    float32 world array per mesh of :attr:`PersonSpec.meshes` (same order, topology and strand
+    layout), ``joints3d`` (23, 3) world COCO-23 keypoints, ``position`` the pelvis's floor XY."""
+
+    vertices: list[np.ndarray]
+    joints3d: np.ndarray
+    position: tuple[float, float]
+
+
+@dataclasses.dataclass
 class PersonSpec:
     id: int  # >= 1, the value written to inst.png and body.png
     phenotype: dict[str, float]
@@ -282,6 +293,21 @@ class PersonSpec:
     activity: str = ""  # "standing", "walking", "sitting", "lying", "leaning", ...
     # Touches: {"with": person id (int) or object name (str), "part": body part}
     contacts: list[dict[str, Any]] = dataclasses.field(default_factory=list)
+    # Video rigs (datagen/people/animation.py): the person at frames 0..n-1, frames[0] being the
+    # meshes and joints above; empty = the same in every frame. ``clip`` says what they do
+    # ("kind": walk / gesture / head / amass / still, "moving_frames", "fps", "source", "held").
+    frames: list[PersonFrame] = dataclasses.field(default_factory=list)
+    clip: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+    def at_frame(self, frame: int) -> PersonSpec:
+        """The person as video frame ``frame`` shows them (``self`` when they keep still;
+        frames past the clip show its last one)."""
+        if not self.frames:
+            return self
+        f = self.frames[min(max(int(frame), 0), len(self.frames) - 1)]
+        meshes = [dataclasses.replace(m, vertices=v) for m, v in zip(self.meshes, f.vertices)]
+        return dataclasses.replace(self, meshes=meshes, joints3d=f.joints3d, position=f.position,
+                                   frames=[])
 
     def to_json(self) -> dict[str, Any]:
         out = {
@@ -298,6 +324,12 @@ class PersonSpec:
                        seat=self.seat, body=self.body, accessories=list(self.accessories),
                        hand_pose=self.hand_pose, expression=dict(self.expression),
                        activity=self.activity, contacts=list(self.contacts))
+        if self.clip:
+            out["clip"] = dict(self.clip)
+        if self.frames:
+            out["frames"] = [{"frame": k, "position": [float(f.position[0]), float(f.position[1])],
+                              "joints3d": np.asarray(f.joints3d, dtype=float).round(6).tolist()}
+                             for k, f in enumerate(self.frames)]
         return out
 
 
@@ -344,6 +376,10 @@ class SceneSpec:
     rig: str = "arc"  # the camera rig that placed the views (datagen/cameras.py)
     attempt: int = 0  # which redraw of the scene's seed satisfied its constraints
     render_seed: int = 0  # Cycles' seed for the beauty renders (the "render" stream)
+
+    def persons_at(self, frame: int) -> list[PersonSpec]:
+        """The people as the views of video frame ``frame`` see them (:meth:`PersonSpec.at_frame`)."""
+        return [p.at_frame(frame) for p in self.persons]
 
     def to_json(self) -> dict[str, Any]:
         """The scene record of ``scene-NNNNNNN.json``, without the render-time keypoints2d."""

@@ -15,11 +15,30 @@ from datagen.blender.materials import build_material
 from datagen.blender.skin import ATTR_EYE, skin_material
 from datagen.spec import Material, MeshPart, PersonSpec
 
+PROP_PART = "hamgen_part"  # object property: the index of the MeshPart it was built from
+
 
 def person_objects(person: PersonSpec) -> list[bpy.types.Object]:
     """One object per mesh part (two for a hair part with a cap and strands), each with
     ``pass_index`` = person ID (unlinked)."""
     return [obj for k, part in enumerate(person.meshes) for obj in _part_objects(person, k, part)]
+
+
+def pose_person_objects(objects: list[bpy.types.Object], person: PersonSpec) -> None:
+    """Move ``objects`` (:func:`person_objects` of this person) to the vertices of ``person``
+    (the same person at another video frame, :meth:`~datagen.spec.PersonSpec.at_frame`): mesh
+    vertices and strand points change in place, topology, attributes and materials stay."""
+    for obj in objects:
+        part = person.meshes[int(obj[PROP_PART])]
+        if obj.type == "CURVES":
+            points = np.ascontiguousarray(part.strands(), dtype=np.float32)
+            obj.data.position_data.foreach_set("vector", points.ravel())
+            obj.data.update_tag()
+        else:
+            points = np.ascontiguousarray(part.vertices[:part.surface_vertex_count()],
+                                          dtype=np.float32)
+            obj.data.vertices.foreach_set("co", points.ravel())
+            obj.data.update()
 
 
 def body_object(name: str, part: MeshPart, skin: Material | None,
@@ -52,6 +71,7 @@ def _part_objects(person: PersonSpec, k: int, part: MeshPart) -> list[bpy.types.
         objects = [accessory_object(name, part)]
     for obj in objects:
         obj.pass_index = person.id
+        obj[PROP_PART] = k  # which of person.meshes it shows (pose_person_objects)
         if part.role == "body":
             obj[annotations.PROP_BODY_ID] = float(person.id)
         else:

@@ -20,13 +20,20 @@ import numpy as np
 from datagen.blender import annotations
 from datagen.blender import bpy_helpers as bh
 from datagen.blender.materials import build_material
-from datagen.blender.person_builder import person_objects
+from datagen.blender.person_builder import person_objects, pose_person_objects
 from datagen.blender.world import build_world
 from datagen.dataset.codecs import decode_png, read_exr_file
 from datagen.dataset.shards import ViewData
 from datagen.recipe import RenderRecipe
 from datagen.render_presets import RenderPreset, preset
-from datagen.spec import CameraSpec, LightSpec, RoomSpec, SceneSpec, StaticMesh
+from datagen.spec import (
+    CameraSpec,
+    LightSpec,
+    PersonSpec,
+    RoomSpec,
+    SceneSpec,
+    StaticMesh,
+)
 
 CAMERA_BASE = "hamgen_camera"  # camera objects are CAMERA_BASE + _view_suffix(spec)
 DATA_PASS_FILTER_WIDTH = 0.01  # px: the single sample sits on the pixel centre
@@ -101,6 +108,19 @@ class RenderTimings:
 class BuiltScene:
     scene: bpy.types.Scene
     cameras: list[bpy.types.Object]
+    # People who move over video frames, with their objects, and the frame they now show.
+    moving: list[tuple[PersonSpec, list[bpy.types.Object]]] = dataclasses.field(
+        default_factory=list)
+    frame: int = 0
+
+    def show_frame(self, frame: int) -> None:
+        """Put every moving person where video frame ``frame`` has them (their mesh vertices
+        and strand points change in place; nothing else is rebuilt)."""
+        if frame == self.frame:
+            return
+        for person, objects in self.moving:
+            pose_person_objects(objects, person.at_frame(frame))
+        self.frame = frame
 
     @property
     def material_count(self) -> int:
@@ -125,14 +145,16 @@ class BlenderRenderer:
         # the pixel centre whatever the seed.
         scene.cycles.seed = spec.render_seed
         _build_room(scene, spec.room)
+        moving = []
         for person in spec.persons:
-            for obj in person_objects(person):
-                bh.link(obj, scene)
+            objects = [bh.link(obj, scene) for obj in person_objects(person)]
+            if person.frames:
+                moving.append((person, objects))
         cameras = [bh.link(bh.camera_object(CAMERA_BASE + _view_suffix(c), c.K, c.cam2world,
                                             c.width, c.height), scene)
                    for c in spec.cameras]
         self.timings.build_s += time.perf_counter() - t0
-        return BuiltScene(scene, cameras)
+        return BuiltScene(scene, cameras, moving)
 
     def render(self, spec: SceneSpec) -> list[ViewData]:
         """Every view's beauty render, then all views' annotation renders: switching between
@@ -143,8 +165,10 @@ class BlenderRenderer:
         """:meth:`render` of a scene that :meth:`build` made from ``spec``."""
         with tempfile.TemporaryDirectory(prefix="hamgen-render-") as tmp_name:
             tmp = Path(tmp_name)
-            rgbs = [self._render_rgb(built.scene, cam, c, tmp)
-                    for c, cam in zip(spec.cameras, built.cameras)]
+            rgbs = []
+            for c, cam in zip(spec.cameras, built.cameras):
+                built.show_frame(c.frame)
+                rgbs.append(self._render_rgb(built.scene, cam, c, tmp))
             t0, c0 = time.perf_counter(), time.process_time()
             data_files = self.render_annotation_files(built, spec.cameras, tmp)
             self.timings.data_s += time.perf_counter() - t0
@@ -156,7 +180,8 @@ class BlenderRenderer:
                                 layer_name: str = annotations.LAYER) -> dict[str, Path]:
         """The annotation layer (or another 1-sample layer ``layer_name``) of every view into
         ``tmp``, in multi-view renders of up to ``views_per_render`` views of one image size;
-        returns each view's multilayer EXR by camera name."""
+        returns each view's multilayer EXR by camera name. Views of different video frames go in
+        different render calls, each with the people of its frame."""
         scene = built.scene
         exact = {"samples": 1, "use_adaptive_sampling": False, "use_denoising": False,
                  "filter_width": DATA_PASS_FILTER_WIDTH, "max_bounces": 0,
@@ -173,10 +198,14 @@ class BlenderRenderer:
                 bh.overridden(scene.cycles, **exact), bh.overridden(scene, world=None), \
                 bh.only_layer(layer, others):
             self._data_format(scene)
-            for size in dict.fromkeys((c.width, c.height) for c in specs):
-                same_size = [(c, cam) for c, cam in zip(specs, built.cameras)
-                             if (c.width, c.height) == size]
+
+            def batch(c: CameraSpec) -> tuple[int, int, int]:
+                return c.width, c.height, c.frame if built.moving else built.frame
+
+            for key in dict.fromkeys(batch(c) for c in specs):
+                same_size = [(c, cam) for c, cam in zip(specs, built.cameras) if batch(c) == key]
                 self._set_resolution(scene, same_size[0][0])
+                built.show_frame(key[2])
                 chunk = max(1, self.settings.views_per_render)
                 for start in range(0, len(same_size), chunk):
                     group = same_size[start:start + chunk]
