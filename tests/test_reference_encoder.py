@@ -206,21 +206,16 @@ def dune_mast3r_files(tmp_path: Path) -> tuple[Path, Path]:
 PAIR_SIZES = ((518, 392), (392, 518), (224, 224))
 
 
-@pytest.mark.parametrize("size", PAIR_SIZES, ids=[f"{w}x{h}" for w, h in PAIR_SIZES])
-def test_dune_mast3r_through_the_trainer_matches_the_reference(tmp_path, size):
+def test_dune_mast3r_through_the_trainer_matches_the_reference(tmp_path):
     """The published DUNE encoder + DUNE+MASt3R decoder files, loaded by the trainer's setup,
-    compute what ``AsymmetricMASt3RWithDUNEBackbone`` computes: the normalised encoder tokens
-    (the ViT's blocks, then DUNE+MASt3R's own ``norm``), the decoder tokens, descriptors and
-    their confidences (``exp``, the file's mode); DUSt3R's linear head gives the same points and
-    confidences. With the ViT's final norm instead the tokens miss."""
+    compute what ``AsymmetricMASt3RWithDUNEBackbone`` computes at every size of ``PAIR_SIZES``:
+    the normalised encoder tokens (the ViT's blocks, then DUNE+MASt3R's own ``norm``), the
+    decoder tokens, descriptors and their confidences (``exp``, the file's mode); DUSt3R's linear
+    head gives the same points and confidences. With the ViT's final norm instead the tokens
+    miss. One model serves every size (building it dominates the cost)."""
     from training.config import build_config
     from training.engine.trainer import build_training_model
 
-    w, h = size
-    ref, ref_heads = fixture(f"decoder_dune_mast3r_{w}x{h}"), fixture(f"heads_linear_pts3d_{w}x{h}")
-    img1, img2 = image(w, h, seed=7), image(w, h, seed=8)
-    check_image(img1, ref["image_sums"][0])
-    check_image(img2, ref["image_sums"][1])
     encoder, decoder = dune_mast3r_files(tmp_path)
     said: list[str] = []
     setup = build_config(None, {"model": {"overrides": {**ENCODER, **MAST3R_DECODER}, "encoder_weights": str(encoder),
@@ -233,23 +228,32 @@ def test_dune_mast3r_through_the_trainer_matches_the_reference(tmp_path, size):
     seen: dict[str, list[torch.Tensor]] = {"enc": [], "dec": []}  # what the decoder and heads get
     model.pre_decoder_norm.register_forward_hook(lambda _m, _i, out: seen["enc"].append(out))
     model.dec_norm.register_forward_hook(lambda _m, _i, out: seen["dec"].append(out))
-    with torch.no_grad():
-        pred1, pred2 = model(img1, img2)
-    (feats,), (dec1, dec2) = seen["enc"], seen["dec"]
-    ours = {}
-    for view, enc, dec in (("view1", feats[:1], dec1), ("view2", feats[1:], dec2)):
-        ours.update({f"{view}_enc_{k}": v for k, v in reduce_tokens(enc[0].numpy()).items()})
-        ours.update({f"{view}_dec_{k}": v for k, v in reduce_tokens(dec[0].numpy()).items()})
-    heads = {}
-    for view, pred, pts in (("view1", pred1, "pts3d"), ("view2", pred2, "pts3d_in_other_view")):
-        ours.update(pixels(pred["desc"], f"{view}_desc"))
-        ours.update(pixels(pred["desc_conf"], f"{view}_desc_conf"))
-        heads.update(pixels(pred[pts], f"{view}_pts3d"))
-        heads.update(pixels(pred["conf"], f"{view}_conf"))
-    errors = {**relative_errors(ours, ref), **relative_errors(heads, ref_heads)}
-    assert max(errors.values()) <= 1e-5, {k: v for k, v in errors.items() if v > 1e-5}
+    for w, h in PAIR_SIZES:
+        ref, ref_heads = fixture(f"decoder_dune_mast3r_{w}x{h}"), fixture(f"heads_linear_pts3d_{w}x{h}")
+        img1, img2 = image(w, h, seed=7), image(w, h, seed=8)
+        check_image(img1, ref["image_sums"][0])
+        check_image(img2, ref["image_sums"][1])
+        seen["enc"].clear()
+        seen["dec"].clear()
+        with torch.no_grad():
+            pred1, pred2 = model(img1, img2)
+        (feats,), (dec1, dec2) = seen["enc"], seen["dec"]
+        ours = {}
+        for view, enc, dec in (("view1", feats[:1], dec1), ("view2", feats[1:], dec2)):
+            ours.update({f"{view}_enc_{k}": v for k, v in reduce_tokens(enc[0].numpy()).items()})
+            ours.update({f"{view}_dec_{k}": v for k, v in reduce_tokens(dec[0].numpy()).items()})
+        heads = {}
+        for view, pred, pts in (("view1", pred1, "pts3d"), ("view2", pred2, "pts3d_in_other_view")):
+            ours.update(pixels(pred["desc"], f"{view}_desc"))
+            ours.update(pixels(pred["desc_conf"], f"{view}_desc_conf"))
+            heads.update(pixels(pred[pts], f"{view}_pts3d"))
+            heads.update(pixels(pred["conf"], f"{view}_conf"))
+        errors = {**relative_errors(ours, ref), **relative_errors(heads, ref_heads)}
+        assert max(errors.values()) <= 1e-5, (w, h, {k: v for k, v in errors.items() if v > 1e-5})
 
     model.set_encoder_norm("final")  # the ViT's own norm, as before this layout was supported
-    with torch.no_grad():
-        wrong = model.encode(img1)[0][0].numpy()
-    assert relative_errors({"view1_enc_picked": reduce_tokens(wrong)["picked"]}, ref)["view1_enc_picked"] > 1e-3
+    for w, h in PAIR_SIZES:
+        ref = fixture(f"decoder_dune_mast3r_{w}x{h}")
+        with torch.no_grad():
+            wrong = model.encode(image(w, h, seed=7))[0][0].numpy()
+        assert relative_errors({"view1_enc_picked": reduce_tokens(wrong)["picked"]}, ref)["view1_enc_picked"] > 1e-3
