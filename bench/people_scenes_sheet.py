@@ -4,7 +4,8 @@ leaning on a wall, standing at a counter, and every pair kind (a hand on a shoul
 hands, in conversation, side by side).
 
 Scans the default recipe's scene specs (bpy-free, ``datagen.scene.build_scene``) and picks
-``--count`` scenes that between them show every kind of :data:`KINDS`, or takes ``--indices``.
+``--count`` tiles that between them show every kind of :data:`KINDS` (a scene may give a tile
+to each of up to three of its kinds), or takes ``--indices``.
 Each tile is one 518 x 392 view at the default render preset from a camera of its own: in the
 free space (``FreeSpace.camera_ok``), in front of the people showing the tile's kind, framing
 their keypoints. The tile's label names the kind, then says per person in view what they do
@@ -169,17 +170,21 @@ def describe(p: PersonSpec) -> str:
     return text
 
 
-def pick_scenes(recipe: Recipe, count: int, first: int, scan: int,
-                seconds: float) -> list[tuple[SceneSpec, str | None]]:
-    """``count`` scenes of the ``scan`` from index ``first`` (or those built within ``seconds``)
-    that between them show every kind of :data:`KINDS`, each with the kind its tile frames. A
-    scene is kept when it shows a kind no kept scene shows, or (while enough tiles are left for
-    the kinds still missing) a kind fewer than ``count / len(KINDS)`` kept scenes show; its tile
-    frames the least shown of its kinds. Ordered as :data:`KINDS`."""
+MAX_TILES_PER_SCENE = 3
+
+
+def pick_tiles(recipe: Recipe, count: int, first: int, scan: int,
+               seconds: float) -> list[tuple[SceneSpec, str | None]]:
+    """``count`` tiles, each a scene of the ``scan`` from index ``first`` (or of those built
+    within ``seconds``) and the kind of :data:`KINDS` it frames, between them every kind. A
+    scene gives a tile to each of its kinds that no tile frames yet and, while enough tiles are
+    left for the kinds still missing, to each framed by fewer than ``count / len(KINDS)`` tiles
+    (at most :data:`MAX_TILES_PER_SCENE`: a scene build costs far more than a tile's render).
+    Ordered as :data:`KINDS`."""
     start = time.perf_counter()
     want = -(-count // len(KINDS))
-    shown = {k: 0 for k in KINDS}
-    picked: list[tuple[SceneSpec, str | None]] = []
+    framed = {k: 0 for k in KINDS}
+    tiles: list[tuple[SceneSpec, str | None]] = []
     spare: list[tuple[SceneSpec, str | None]] = []
     for index in range(first, first + scan):
         if time.perf_counter() - start > seconds:
@@ -187,24 +192,25 @@ def pick_scenes(recipe: Recipe, count: int, first: int, scan: int,
             break
         scene = build_scene(recipe, index)
         found = scene_kinds(scene)
-        kinds = [k for k in KINDS if k in found]
         print(f"scene {index} {scene.room.room_type}: "
               + (", ".join(f"{k} {found[k]}" for k in found) or "-"), flush=True)
-        missing = sum(shown[k] == 0 for k in KINDS)
-        new = [k for k in kinds if shown[k] == 0]
-        more = [k for k in kinds if shown[k] < want and len(picked) < count - missing]
-        if new or more:
-            kind = min(new or more, key=lambda k: (shown[k], KINDS.index(k)))
-            picked.append((scene, kind))
-            for k in kinds:
-                shown[k] += 1
-        elif found:
-            spare.append((scene, kinds[0] if kinds else None))
-        if len(picked) == count or (all(shown.values()) and len(picked) + len(spare) >= count):
+        kinds = sorted((k for k in KINDS if k in found), key=lambda k: (framed[k], KINDS.index(k)))
+        taken = 0
+        for kind in kinds:
+            missing = sum(framed[k] == 0 for k in KINDS if k != kind)
+            if taken < MAX_TILES_PER_SCENE and len(tiles) < count and (
+                    framed[kind] == 0 or (framed[kind] < want and len(tiles) < count - missing)):
+                tiles.append((scene, kind))
+                framed[kind] += 1
+                taken += 1
+        if not taken and found:
+            spare.append((scene, kinds[0] if kinds else next(iter(found))))
+        if len(tiles) == count or (all(framed.values()) and len(tiles) + len(spare) >= count):
             break
-    picked += spare[:count - len(picked)]
-    print("shown: " + ", ".join(f"{k} {n}" for k, n in shown.items()), flush=True)
-    return sorted(picked, key=lambda t: KINDS.index(t[1]) if t[1] in KINDS else len(KINDS))
+    tiles += spare[:count - len(tiles)]
+    print("tiles per kind: " + ", ".join(f"{k} {n}" for k, n in framed.items()), flush=True)
+    order = KINDS + EXTRA_KINDS
+    return sorted(tiles, key=lambda t: order.index(t[1]) if t[1] in order else len(order))
 
 
 def main() -> None:
@@ -225,15 +231,22 @@ def main() -> None:
 
     recipe = Recipe()
     if args.indices:
-        scenes = []
+        built: dict[int, SceneSpec] = {}
+        tiles = []
         for item in args.indices.split(","):
             index, _, kind = item.partition("=")
             if kind and kind not in KINDS + EXTRA_KINDS:
-                parser.error(f"--indices: unknown kind {kind!r} (one of {', '.join(KINDS + EXTRA_KINDS)})")
-            scenes.append((build_scene(recipe, int(index)), kind or None))
+                parser.error(f"--indices: unknown kind {kind!r} (one of "
+                             f"{', '.join(KINDS + EXTRA_KINDS)})")
+            if int(index) not in built:
+                built[int(index)] = build_scene(recipe, int(index))
+                found = scene_kinds(built[int(index)])
+                print(f"scene {index}: " + (", ".join(f"{k} {found[k]}" for k in found) or "-"),
+                      flush=True)
+            tiles.append((built[int(index)], kind or None))
     else:
-        scenes = pick_scenes(recipe, args.count, args.first, args.scan, args.scan_seconds)
-    print("scenes: " + ",".join(f"{s.index}={k}" if k else str(s.index) for s, k in scenes),
+        tiles = pick_tiles(recipe, args.count, args.first, args.scan, args.scan_seconds)
+    print("tiles: " + ",".join(f"{s.index}={k}" if k else str(s.index) for s, k in tiles),
           flush=True)
     if args.scan_only:
         return
@@ -241,40 +254,52 @@ def main() -> None:
     from datagen.blender.renderer import BlenderRenderer, render_settings
 
     renderer = BlenderRenderer(render_settings(RenderRecipe()))
-    cols = min(args.columns, len(scenes))
-    rows = -(-len(scenes) // cols)
+    cols = min(args.columns, len(tiles))
+    rows = -(-len(tiles) // cols)
     sheet = Image.new("RGB", (cols * WIDTH, rows * HEIGHT), (255, 255, 255))
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    for k, (scene, kind) in enumerate(scenes):
-        people = focus_people(scene, kind)
-        cam = framing_camera(scene, people, recipe.cameras.clearance_m)
-        if cam is None:
-            print(f"scene {scene.index}: no free camera position, skipped")
+    # A scene's tiles are views of one render (one Blender build per scene), placed in tile order.
+    by_scene: dict[int, list[int]] = {}
+    for k, (scene, _) in enumerate(tiles):
+        by_scene.setdefault(scene.index, []).append(k)
+    for slots in by_scene.values():
+        scene = tiles[slots[0]][0]
+        cams = {}
+        for k in slots:
+            cam = framing_camera(scene, focus_people(scene, tiles[k][1]),
+                                 recipe.cameras.clearance_m)
+            if cam is None:
+                print(f"scene {scene.index} ({tiles[k][1]}): no free camera position, skipped")
+                continue
+            cams[k] = dataclasses.replace(cam, name=f"v{len(cams):02d}")
+        if not cams:
             continue
         t0 = time.perf_counter()
-        view = renderer.render(dataclasses.replace(scene, cameras=[cam]))[0]
-        in_view = [p for p in scene.persons
-                   if keypoints_in_frame(cam, np.asarray(p.joints3d)).mean() > 0.3]
-        lines = [f"#{scene.index} {scene.room.room_type}: {kind or 'scene'}"] + \
-            [describe(p) for p in in_view]
-        print(" | ".join(lines) + f"  ({time.perf_counter() - t0:.0f} s, load "
-              f"{os.getloadavg()[0]:.1f})", flush=True)
-        img = Image.fromarray(np.asarray(view.rgb[..., :3]))
-        draw = ImageDraw.Draw(img)
-        for n, line in enumerate(lines):
-            draw.text((4, 3 + 11 * n), line, fill=(255, 255, 255), stroke_width=2,
-                      stroke_fill=(0, 0, 0))
-        for p in in_view:
-            uv, z = cam.project(np.asarray(p.joints3d, dtype=float)[:1] + [0.0, 0.0, 0.25])
-            if z[0] > 0:
-                draw.text((float(uv[0, 0]) - 3, float(uv[0, 1])), str(p.id), fill=(255, 255, 0),
-                          stroke_width=2, stroke_fill=(0, 0, 0))
-        sheet.paste(img, ((k % cols) * WIDTH, (k // cols) * HEIGHT))
-        # Written after every tile, so a long run leaves a partial sheet to look at.
+        views = renderer.render(dataclasses.replace(scene, cameras=list(cams.values())))
+        for (k, cam), view in zip(cams.items(), views):
+            kind = tiles[k][1]
+            in_view = [p for p in scene.persons
+                       if keypoints_in_frame(cam, np.asarray(p.joints3d)).mean() > 0.3]
+            lines = [f"#{scene.index} {scene.room.room_type}: {kind or 'scene'}"] + \
+                [describe(p) for p in in_view]
+            print(" | ".join(lines) + f"  ({time.perf_counter() - t0:.0f} s for the scene's "
+                  f"{len(cams)} tile(s), load {os.getloadavg()[0]:.1f})", flush=True)
+            img = Image.fromarray(np.asarray(view.rgb[..., :3]))
+            draw = ImageDraw.Draw(img)
+            for n, line in enumerate(lines):
+                draw.text((4, 3 + 11 * n), line, fill=(255, 255, 255), stroke_width=2,
+                          stroke_fill=(0, 0, 0))
+            for p in in_view:
+                uv, z = cam.project(np.asarray(p.joints3d, dtype=float)[:1] + [0.0, 0.0, 0.25])
+                if z[0] > 0:
+                    draw.text((float(uv[0, 0]) - 3, float(uv[0, 1])), str(p.id),
+                              fill=(255, 255, 0), stroke_width=2, stroke_fill=(0, 0, 0))
+            sheet.paste(img, ((k % cols) * WIDTH, (k // cols) * HEIGHT))
+        # Written after every scene, so a long run leaves a partial sheet to look at.
         tmp = args.out.with_suffix(".tmp.png")
         sheet.save(tmp)
         os.replace(tmp, args.out)
-    print(f"wrote {args.out} ({len(scenes)} scenes)")
+    print(f"wrote {args.out} ({len(tiles)} tiles of {len(by_scene)} scenes)")
 
 
 if __name__ == "__main__":
