@@ -130,7 +130,8 @@ class MotionRecipe:
     """Where standing people's poses come from, as relative weights (datagen/people/motions.py):
     the library families, the parametric prior, and AMASS clips (off unless ``amass`` is set)."""
 
-    library: float = 1.0
+    # The prior is the more varied source (bench/pose_diversity.py): it poses most people.
+    library: float = 0.25
     prior: float = 1.0
     amass: AmassMotions | None = None
 
@@ -164,11 +165,13 @@ class PersonsRecipe:
     # Chance a standing person stands at furniture (a counter, desk, table, shelf) facing it, or
     # leans back against a wall (datagen/people/placement.py).
     near_furniture_prob: float = 0.35
-    # Chance a person joins one already standing: a hand on their shoulder, holding hands, in
-    # conversation or side by side (datagen/people/placement.py).
-    pair_prob: float = 0.3
+    # Chance a person joins one already standing: a hand on their shoulder, holding hands, a
+    # child holding an adult's hand, a handshake, in conversation or side by side
+    # (datagen/people/pairs.py).
+    pair_prob: float = 0.35
     pair_kinds: dict[str, float] = dataclasses.field(default_factory=lambda: {
-        "hand_on_shoulder": 1.0, "holding_hands": 1.0, "conversation": 1.0, "side_by_side": 0.5})
+        "hand_on_shoulder": 1.0, "holding_hands": 1.0, "holding_child_hand": 0.5,
+        "handshake": 1.0, "conversation": 1.0, "side_by_side": 0.5})
     # Sources of standing poses: library families, the parametric prior, AMASS clips.
     motion: MotionRecipe = dataclasses.field(default_factory=MotionRecipe)
     # The baseline look (bench/people.py compares against it): tight shell garments, skirts that
@@ -200,7 +203,8 @@ class PersonsRecipe:
         if not 0.0 <= self.pair_prob <= 1.0:
             raise RecipeError(f"{path}.pair_prob: must be in [0, 1], got {self.pair_prob}")
         check_weights(self.pair_kinds, f"{path}.pair_kinds",
-                      ("hand_on_shoulder", "holding_hands", "conversation", "side_by_side"))
+                      ("hand_on_shoulder", "holding_hands", "holding_child_hand", "handshake",
+                       "conversation", "side_by_side"))
         if not 0.0 <= self.near_furniture_prob <= 1.0:
             raise RecipeError(f"{path}.near_furniture_prob: must be in [0, 1], "
                               f"got {self.near_furniture_prob}")

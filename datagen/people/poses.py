@@ -23,9 +23,9 @@ from datagen.people.retarget import Motion, upright_root
 
 # FAMILIES (every family) and STANDING_FAMILIES (upright: the feet carry the weight): the
 # catalogue's names, importable from here too.
-__all__ = ["FAMILIES", "JOINT_LIMITS", "STANDING_FAMILIES", "angles_motion", "clip_angles",
-           "empty_angles", "family_angles", "library_motion", "library_pose", "sample_angles",
-           "to_axis_angle"]
+__all__ = ["ARM_GESTURES", "FAMILIES", "JOINT_LIMITS", "STANDING_FAMILIES", "angles_motion",
+           "arm_gesture", "clip_angles", "empty_angles", "family_angles", "library_motion",
+           "library_pose", "pick", "sample_angles", "to_axis_angle"]
 
 # (min, max) degrees per axis (x, y, z), left side; unspecified joints are kept within +-15.
 JOINT_LIMITS: dict[str, tuple[tuple[float, float], ...]] = {
@@ -65,80 +65,202 @@ def _arms_down(a: dict[str, np.ndarray], rng: np.random.Generator, spread: float
         a[f"{side}_elbow"] = np.array([0.0, -rng.uniform(5, 35), 0.0])
 
 
+Span = tuple[float, float]
+
+# One arm's gestures, left-side degrees: the shoulder's (x twist, y swing, z raise) ranges and the
+# elbow's flexion range; the right arm mirrors. Hand positions checked on the posed body: "face"
+# puts the wrist at the chin, "phone" beside the ear, "head" behind the head, "cup" 30 cm in front
+# of the chest.
+ARM_GESTURES: dict[str, tuple[Span, Span, Span, Span]] = {
+    "down": ((-20, 20), (-20, 12), (-85, -62), (-40, -5)),
+    "forward": ((-40, 40), (-100, -45), (-45, 10), (-80, 0)),
+    "raised": ((-30, 30), (-40, 10), (35, 90), (-70, 0)),
+    "overhead": ((-40, 40), (-60, -10), (70, 95), (-110, 0)),
+    "side": ((-30, 30), (-15, 15), (-35, 15), (-60, 0)),
+    "pointing": ((-20, 20), (-95, -30), (-40, 25), (-15, 0)),
+    "folded": ((-20, 20), (-45, -20), (-72, -55), (-135, -100)),
+    "face": ((-30, 10), (-60, -25), (-50, -20), (-145, -120)),
+    "phone": ((-95, -70), (-40, -15), (-15, 10), (-150, -138)),
+    "head": ((-100, -80), (5, 30), (30, 50), (-150, -125)),
+    "cup": ((-15, 10), (-30, -5), (-78, -62), (-115, -80)),
+    "wave": ((-105, -75), (-20, 0), (5, 30), (-100, -75)),
+    "hip": ((-25, 5), (-15, 10), (-58, -40), (-110, -75)),
+    "pocket": ((-10, 25), (5, 25), (-82, -70), (-50, -25)),
+    "behind": ((-20, 20), (15, 45), (-80, -62), (-95, -40)),
+    "reach_low": ((-20, 20), (-75, -40), (-75, -50), (-25, 0)),
+    "lap": ((-10, 10), (-35, -10), (-75, -60), (-75, -35)),
+}
+# Calm gestures for the library's families (the prior draws from all of them).
+CALM_ARMS = {"down": 3.0, "hip": 0.8, "pocket": 0.8, "folded": 0.8, "behind": 0.4, "cup": 0.6,
+             "face": 0.4, "phone": 0.3}
+SITTING_ARMS = {"lap": 3.0, "folded": 0.8, "face": 0.8, "cup": 0.8, "phone": 0.4, "forward": 0.8,
+                "head": 0.3, "hip": 0.4, "pointing": 0.3}
+
+
+def pick(rng: np.random.Generator, weights: dict[str, float]) -> str:
+    """One name of ``weights`` (relative weights, not all zero)."""
+    names = list(weights)
+    w = np.array([weights[n] for n in names], dtype=float)
+    return names[int(rng.choice(len(names), p=w / w.sum()))]
+
+
+def arm_gesture(a: dict[str, np.ndarray], side: str, gesture: str,
+                rng: np.random.Generator) -> None:
+    """Set ``side``'s shoulder, elbow and wrist (left-side angles: the caller mirrors the right
+    side) to a random pose of ``gesture`` (:data:`ARM_GESTURES`), in place."""
+    if gesture not in ARM_GESTURES:
+        raise ValueError(f"unknown gesture {gesture!r} (known: {', '.join(ARM_GESTURES)})")
+    sx, sy, sz, elbow = ARM_GESTURES[gesture]
+    u = rng.uniform
+    a[f"{side}_shoulder"] = np.array([u(*sx), u(*sy), u(*sz)])
+    a[f"{side}_elbow"] = np.array([0.0, u(*elbow), 0.0])
+    a[f"{side}_wrist"] = np.array([u(-30, 30), u(-20, 20), u(-40, 40)])
+
+
+def _calm_arms(a: dict[str, np.ndarray], rng: np.random.Generator,
+               sides: tuple[str, ...] = ("left", "right")) -> None:
+    for side in sides:
+        arm_gesture(a, side, pick(rng, CALM_ARMS), rng)
+
+
+def _look_around(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
+    """A head turn and a little torso twist on top of a family's pose."""
+    u = rng.uniform
+    a["spine2"] = a["spine2"] + np.array([0.0, u(-12, 12), u(-6, 6)])
+    a["neck"] = a["neck"] + np.array([u(-10, 20), u(-35, 35), u(-10, 10)])
+    a["head"] = a["head"] + np.array([u(-15, 15), u(-25, 25), u(-12, 12)])
+
+
+# How a sitter's legs rest: left-side ranges of the hip (x, y, z) and knee flexion and ankle x
+# per leg; "one_forward" stretches one leg (the other "flat"), "independent" draws each leg's.
+SITTING_LEGS = {"flat": 2.0, "apart": 1.0, "forward": 1.0, "one_forward": 1.0, "tucked": 1.0,
+                "independent": 2.0}
+_SIT_LEG: dict[str, tuple[Span, Span, Span, Span, Span]] = {
+    "flat": ((-95, -80), (-8, 8), (2, 14), (75, 105), (-10, 10)),
+    "apart": ((-95, -80), (-15, 5), (15, 28), (70, 100), (-10, 10)),
+    "forward": ((-85, -70), (-8, 8), (2, 12), (25, 60), (5, 25)),
+    "tucked": ((-90, -75), (-8, 8), (2, 12), (105, 125), (15, 35)),
+}
+
+
+def _sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
+    """Legs (:data:`SITTING_LEGS`), a torso upright or leaning forward (elbows towards the
+    knees), a head turn and a gesture per arm (:data:`SITTING_ARMS`), hands above the seat."""
+    u = rng.uniform
+    legs = pick(rng, SITTING_LEGS)
+    lead = "left" if rng.random() < 0.5 else "right"
+    own = pick(rng, {k: 1.0 for k in _SIT_LEG})  # legs apart: each leg its own way
+    for side in ("left", "right"):
+        if legs == "independent":
+            kind = own if side == lead else pick(rng, {k: 1.0 for k in _SIT_LEG})
+        else:
+            kind = legs if legs != "one_forward" else ("forward" if side == lead else "flat")
+        hx, hy, hz, knee, ankle = _SIT_LEG[kind]
+        a[f"{side}_hip"] = np.array([u(*hx), u(*hy), u(*hz)])
+        a[f"{side}_knee"] = np.array([u(*knee), 0.0, 0.0])
+        a[f"{side}_ankle"] = np.array([u(*ankle), 0.0, 0.0])
+    forward_rest = rng.random() < 0.2
+    a["spine1"] = np.array([u(25, 40) if forward_rest else u(-5, 25), u(-25, 25), u(-15, 15)])
+    a["spine2"] = np.array([u(8, 18) if forward_rest else u(-5, 12), u(-15, 15), u(-8, 8)])
+    a["neck"] = np.array([u(-25, -5) if forward_rest else u(-15, 25), u(-40, 40), u(-12, 12)])
+    a["head"] = np.array([u(-15, 20), u(-30, 30), u(-15, 15)])
+    for side in ("left", "right"):
+        arm_gesture(a, side, pick(rng, SITTING_ARMS), rng)
+        if forward_rest:  # forearms towards the knees
+            a[f"{side}_shoulder"] = np.array([u(-10, 10), u(-60, -35), u(-72, -55)])
+            a[f"{side}_elbow"] = np.array([0.0, u(-100, -70), 0.0])
+
+
 def family_angles(family: str, rng: np.random.Generator,
                   phase: float | None = None) -> dict[str, np.ndarray]:
     """Base Euler angles (deg) per SMPL body joint for one pose of ``family`` (no noise yet);
-    ``phase`` in [0, 1) sets where in its cycle a walking/waving pose is."""
+    ``phase`` in [0, 1) sets where in its cycle a walking/waving pose is. The number of draws
+    does not depend on ``phase`` (a clip redraws the same pose at each phase)."""
     pose_family(family)  # an unknown name is a ValueError naming the families
     a = empty_angles()
     ph = float(rng.uniform(0, 1) if phase is None else phase)
+    u = rng.uniform
     if family == "standing":
-        _arms_down(a, rng)
-        stance = rng.uniform(0, 6)
-        a["left_hip"] = np.array([rng.uniform(-5, 3), 0.0, stance])
-        a["right_hip"] = np.array([rng.uniform(-5, 3), 0.0, stance])
-        if rng.random() < 0.3:  # hands on hips / folded forearms
-            for side in ("left", "right"):
-                a[f"{side}_shoulder"] = np.array([0.0, rng.uniform(-25, 10), -rng.uniform(45, 60)])
-                a[f"{side}_elbow"] = np.array([0.0, -rng.uniform(70, 110), 0.0])
+        _calm_arms(a, rng)
+        # Straight legs, both soles on the floor (the library does not level the feet: the
+        # prior's stances bend a knee).
+        stance = u(0, 8)
+        a["left_hip"] = np.array([u(-5, 3), u(-10, 10), stance])
+        a["right_hip"] = np.array([u(-5, 3), u(-10, 10), stance])
+        _look_around(a, rng)
     elif family == "walking":
         s = np.sin(2 * np.pi * ph)
         swing_l, swing_r = max(0.0, np.sin(2 * np.pi * ph - 0.6)), max(0.0, -np.sin(2 * np.pi * ph - 0.6))
-        stride = rng.uniform(18, 28)
+        stride = u(16, 32)
         a["left_hip"] = np.array([-stride * s - 5, 0.0, 2.0])
         a["right_hip"] = np.array([stride * s - 5, 0.0, 2.0])
         a["left_knee"] = np.array([8 + 45 * swing_l, 0.0, 0.0])
         a["right_knee"] = np.array([8 + 45 * swing_r, 0.0, 0.0])
         a["left_ankle"] = np.array([8 * s, 0.0, 0.0])
         a["right_ankle"] = np.array([-8 * s, 0.0, 0.0])
-        arm = rng.uniform(12, 25)
-        a["left_shoulder"] = np.array([0.0, arm * s, -rng.uniform(68, 78)])
-        a["right_shoulder"] = np.array([0.0, arm * s, -rng.uniform(68, 78)])
+        arm = u(12, 25)
+        a["left_shoulder"] = np.array([0.0, arm * s, -u(68, 78)])
+        a["right_shoulder"] = np.array([0.0, arm * s, -u(68, 78)])
         a["left_elbow"] = np.array([0.0, -15 - 10 * max(0.0, -s), 0.0])
         a["right_elbow"] = np.array([0.0, -15 - 10 * max(0.0, s), 0.0])
         a["spine1"] = np.array([3.0, 4 * s, 0.0])
+        if rng.random() < 0.35:  # one hand busy: a phone, a cup, a pocket
+            side = "left" if rng.random() < 0.5 else "right"
+            arm_gesture(a, side, pick(rng, {"cup": 1.0, "phone": 0.6, "pocket": 1.0,
+                                            "face": 0.4}), rng)
+        _look_around(a, rng)
     elif family == "sitting":
-        _both(a, "hip", (-rng.uniform(80, 95), 0.0, rng.uniform(2, 12)))
-        a["left_knee"] = np.array([rng.uniform(75, 105), 0.0, 0.0])
-        a["right_knee"] = np.array([rng.uniform(75, 105), 0.0, 0.0])
-        a["spine1"] = np.array([rng.uniform(-8, 8), 0.0, 0.0])
-        for side in ("left", "right"):
-            a[f"{side}_shoulder"] = np.array([0.0, -rng.uniform(10, 35), -rng.uniform(60, 75)])
-            a[f"{side}_elbow"] = np.array([0.0, -rng.uniform(35, 75), 0.0])
+        _sitting(a, rng)
     elif family == "crouching":
-        _both(a, "hip", (-rng.uniform(100, 120), 0.0, rng.uniform(10, 25)))
-        _both(a, "knee", (rng.uniform(115, 140), 0.0, 0.0))
-        _both(a, "ankle", (-rng.uniform(15, 28), 0.0, 0.0))
-        a["spine1"] = np.array([rng.uniform(15, 35), 0.0, 0.0])
-        a["spine2"] = np.array([rng.uniform(5, 15), 0.0, 0.0])
-        a["neck"] = np.array([-rng.uniform(10, 25), 0.0, 0.0])
+        _both(a, "hip", (-u(100, 120), 0.0, u(10, 25)))
+        _both(a, "knee", (u(115, 140), 0.0, 0.0))
+        _both(a, "ankle", (-u(15, 28), 0.0, 0.0))
+        a["spine1"] = np.array([u(15, 35), 0.0, 0.0])
+        a["spine2"] = np.array([u(5, 15), 0.0, 0.0])
+        a["neck"] = np.array([-u(10, 25), 0.0, 0.0])
         for side in ("left", "right"):
-            a[f"{side}_shoulder"] = np.array([0.0, -rng.uniform(30, 60), -rng.uniform(50, 70)])
-            a[f"{side}_elbow"] = np.array([0.0, -rng.uniform(20, 60), 0.0])
+            arm_gesture(a, side, pick(rng, {"reach_low": 2.0, "forward": 1.0, "lap": 1.0,
+                                            "down": 0.5}), rng)
+        _look_around(a, rng)
     elif family == "reaching":
-        _arms_down(a, rng)
         side = "left" if rng.random() < 0.5 else "right"
-        a[f"{side}_shoulder"] = np.array([0.0, -rng.uniform(50, 100), rng.uniform(-20, 25)])
-        a[f"{side}_elbow"] = np.array([0.0, -rng.uniform(0, 25), 0.0])
-        a["spine1"] = np.array([rng.uniform(0, 12), 0.0, 0.0])
+        other = "right" if side == "left" else "left"
+        _calm_arms(a, rng, (other,))
+        a[f"{side}_shoulder"] = np.array([0.0, -u(40, 100), u(-25, 60)])
+        a[f"{side}_elbow"] = np.array([0.0, -u(0, 25), 0.0])
+        a["spine1"] = np.array([u(0, 15), u(-15, 15), u(-10, 10)])
+        _look_around(a, rng)
     elif family == "waving":
-        _arms_down(a, rng)
         side = "left" if rng.random() < 0.5 else "right"
+        other = "right" if side == "left" else "left"
+        _calm_arms(a, rng, (other,))
         # Upper arm out to the side, twisted so the elbow flexes upwards; the forearm sways.
-        a[f"{side}_shoulder"] = np.array([-90.0, rng.uniform(-20, 0), rng.uniform(5, 30)])
-        a[f"{side}_elbow"] = np.array([0.0, -rng.uniform(75, 100), 0.0])
+        a[f"{side}_shoulder"] = np.array([-90.0, u(-20, 0), u(5, 30)])
+        a[f"{side}_elbow"] = np.array([0.0, -u(75, 100), 0.0])
         a[f"{side}_wrist"] = np.array([0.0, 0.0, 25 * np.sin(2 * np.pi * ph)])
         a[f"{side}_shoulder"][0] += 20 * np.sin(2 * np.pi * ph)
+        _look_around(a, rng)
     elif family == "leaning":
-        _arms_down(a, rng)
-        a["spine1"] = np.array([rng.uniform(5, 25), rng.uniform(-15, 15), rng.uniform(-15, 15)])
-        a["spine2"] = np.array([rng.uniform(0, 12), 0.0, rng.uniform(-8, 8)])
-        a["left_hip"] = np.array([rng.uniform(-10, 0), 0.0, rng.uniform(0, 8)])
-        a["right_hip"] = np.array([rng.uniform(-10, 0), 0.0, rng.uniform(0, 8)])
+        for side in ("left", "right"):
+            arm_gesture(a, side, pick(rng, {"down": 2.0, "reach_low": 1.0, "forward": 1.0,
+                                            "behind": 0.5, "hip": 0.5}), rng)
+        a["spine1"] = np.array([u(5, 35), u(-15, 15), u(-15, 15)])
+        a["spine2"] = np.array([u(0, 15), 0.0, u(-8, 8)])
+        a["left_hip"] = np.array([u(-20, 0), 0.0, u(0, 10)])
+        a["right_hip"] = np.array([u(-20, 0), 0.0, u(0, 10)])
+        _look_around(a, rng)
     elif family == "lying":
-        _arms_down(a, rng, spread=rng.uniform(0, 15))
-        _both(a, "hip", (-rng.uniform(0, 10), 0.0, rng.uniform(0, 10)))
-        a["left_knee"] = np.array([rng.uniform(0, 40), 0.0, 0.0])
+        _arms_down(a, rng, spread=u(0, 15))
+        if rng.random() < 0.35:  # hands on the belly
+            for side in ("left", "right"):
+                a[f"{side}_shoulder"] = np.array([0.0, -u(10, 30), -u(60, 75)])
+                a[f"{side}_elbow"] = np.array([0.0, -u(60, 95), 0.0])
+        _both(a, "hip", (-u(0, 10), 0.0, u(0, 10)))
+        up = "left" if rng.random() < 0.5 else "right"  # a knee drawn up, the foot on the bed
+        knee = u(0, 70)
+        a[f"{up}_knee"] = np.array([knee, 0.0, 0.0])
+        a[f"{up}_hip"] = a[f"{up}_hip"] + np.array([-knee / 2, 0.0, 0.0])
+        a["neck"] = np.array([0.0, u(-30, 30), 0.0])
     # Right joints were written as left-side angles above; mirror them.
     for joint in list(a):
         if joint.startswith("right_"):

@@ -6,10 +6,13 @@ joint angles (degrees, the conventions of :mod:`datagen.people.poses`: left side
 mirrored):
 
 - a **stance** of the legs (neutral, weight on one leg, mid-step, wide, a forward bend, a half
-  squat), which keeps both feet on the floor;
-- a **torso** bend and twist and a **head** turn;
-- a **gesture** per arm, drawn independently for the two arms (down, forward, raised, out to the
-  side, folded, hand at the face, hand on the hip, behind the back, reaching low).
+  squat, a lunge, crossed ankles, on tiptoe, one foot's toes touching ahead, a deep squat,
+  kneeling on one knee), which keeps both feet on the floor;
+- a **torso** bend, side bend and twist and a **head** turn;
+- a **gesture** per arm, drawn independently for the two arms from
+  :data:`~datagen.people.poses.ARM_GESTURES` by :data:`GESTURES` (down, forward, raised,
+  overhead, out to the side, pointing, folded, hand at the face, phone at the ear, hand behind
+  the head, holding a cup, waving, hand on the hip, in the pocket, behind the back, reaching low).
 
 Everything is clipped to :data:`~datagen.people.poses.JOINT_LIMITS`. Balance is a property of the
 posed body, not of the angles, so it is tested after posing (:func:`balanced`): the centre of
@@ -26,26 +29,31 @@ from scipy.spatial import Delaunay, QhullError
 from scipy.spatial.transform import Rotation
 
 from datagen.people import skeleton as sk
-from datagen.people.poses import clip_angles, empty_angles, to_axis_angle
+from datagen.people.poses import (
+    arm_gesture,
+    clip_angles,
+    empty_angles,
+    pick,
+    to_axis_angle,
+)
 from datagen.people.retarget import Motion, upright_root
 
-STANCES = {"neutral": 2.0, "weight_shift": 2.0, "step": 2.0, "wide": 1.0, "bend": 1.0,
-           "half_squat": 0.8, "lunge": 0.8, "crossed": 0.6}
+# Stances that topple more often (a lunge, kneeling) are redrawn more often: their weights are
+# higher so the poses that stand stay varied (bench/pose_diversity.py).
+STANCES = {"neutral": 0.6, "weight_shift": 1.0, "step": 1.5, "wide": 1.0, "bend": 1.0,
+           "half_squat": 1.0, "lunge": 1.2, "crossed": 0.7, "tiptoe": 0.5, "toe_point": 0.8,
+           "squat": 0.8, "kneel": 1.0}
+NOISE_DEG = 4.0  # Gaussian variation per joint and axis on top of the choices
+# Relative weights of the arm gestures (:data:`~datagen.people.poses.ARM_GESTURES`), per arm.
 GESTURES = {"down": 2.0, "forward": 1.5, "raised": 0.8, "overhead": 0.5, "side": 1.0,
-            "pointing": 0.7, "folded": 1.0, "face": 1.0, "hip": 1.0, "pocket": 0.7,
-            "behind": 0.5, "reach_low": 0.7}
+            "pointing": 0.7, "folded": 1.0, "face": 1.0, "phone": 0.6, "head": 0.5, "cup": 0.8,
+            "wave": 0.4, "hip": 1.0, "pocket": 0.7, "behind": 0.5, "reach_low": 0.7}
 
 # Anny's COCO-23 keypoints: the six foot points follow the COCO-17.
 LEFT_FOOT = (17, 19, 21)  # big toe, small toe, heel
 RIGHT_FOOT = (18, 20, 22)
 FEET_ON_FLOOR_M = 0.03  # both feet's lowest keypoints within this of the floor
 BALANCE_MARGIN_M = 0.01  # the centre of mass may lie this far outside the support polygon
-
-
-def _pick(rng: np.random.Generator, weights: dict[str, float]) -> str:
-    names = list(weights)
-    w = np.array([weights[n] for n in names])
-    return names[int(rng.choice(len(names), p=w / w.sum()))]
 
 
 def _legs(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator) -> None:
@@ -87,80 +95,70 @@ def _legs(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator) -> No
             a[f"{side}_knee"] = np.array([u(55, 95), 0.0, 0.0])
             a[f"{side}_ankle"] = np.array([-u(12, 28), 0.0, 0.0])
         a["spine1"] = np.array([u(15, 35), 0.0, 0.0])
-    elif stance == "lunge":
-        a[f"{lead}_hip"] = np.array([-u(45, 80), u(-10, 10), u(0, 12)])
-        a[f"{lead}_knee"] = np.array([u(45, 90), 0.0, 0.0])
-        a[f"{lead}_ankle"] = np.array([-u(5, 20), 0.0, 0.0])
-        a[f"{other}_hip"] = np.array([u(5, 25), u(-10, 10), u(0, 10)])
-        a[f"{other}_knee"] = np.array([u(0, 35), 0.0, 0.0])
-        a[f"{other}_ankle"] = np.array([u(10, 35), 0.0, 0.0])
+    elif stance == "lunge":  # the front knee bent, the back leg long behind on its toes
+        a[f"{lead}_hip"] = np.array([-u(38, 56), u(-10, 10), u(0, 12)])
+        a[f"{lead}_knee"] = np.array([u(55, 72), 0.0, 0.0])
+        a[f"{lead}_ankle"] = np.array([-u(8, 16), 0.0, 0.0])
+        a[f"{other}_hip"] = np.array([u(24, 30), u(-10, 10), u(0, 10)])
+        a[f"{other}_knee"] = np.array([u(25, 40), 0.0, 0.0])
+        a[f"{other}_ankle"] = np.array([u(25, 35), 0.0, 0.0])
     elif stance == "crossed":
         a[f"{lead}_hip"] = np.array([u(-4, 4), u(-10, 10), u(0, 5)])
         a[f"{other}_hip"] = np.array([u(-15, -3), u(-20, 5), -u(8, 16)])
         a[f"{other}_knee"] = np.array([u(5, 25), 0.0, 0.0])
         a[f"{other}_ankle"] = np.array([u(5, 25), 0.0, 0.0])
+    elif stance == "tiptoe":  # on the balls of both feet, reaching up or peering over
+        for side in ("left", "right"):
+            a[f"{side}_hip"] = np.array([u(-6, 4), u(-8, 8), u(0, 8)])
+            a[f"{side}_knee"] = np.array([u(0, 10), 0.0, 0.0])
+            a[f"{side}_ankle"] = np.array([u(20, 35), 0.0, 0.0])
+    elif stance == "toe_point":  # one leg straight, the other's toes touching ahead or aside
+        a[f"{lead}_hip"] = np.array([u(-4, 4), u(-10, 10), u(0, 6)])
+        a[f"{other}_hip"] = np.array([-u(10, 30), u(-15, 15), u(0, 18)])
+        a[f"{other}_knee"] = np.array([u(0, 12), 0.0, 0.0])
+        a[f"{other}_ankle"] = np.array([u(25, 42), 0.0, 0.0])
+    elif stance == "squat":  # a deep squat, heels down
+        for side in ("left", "right"):
+            a[f"{side}_hip"] = np.array([-u(95, 120), u(-12, 12), u(10, 28)])
+            a[f"{side}_knee"] = np.array([u(110, 135), 0.0, 0.0])
+            a[f"{side}_ankle"] = np.array([-u(15, 28), 0.0, 0.0])
+        a["spine1"] = np.array([u(15, 35), 0.0, 0.0])
+    elif stance == "kneel":  # on one knee: the front foot flat, the back leg's toes tucked
+        a[f"{lead}_hip"] = np.array([-u(84, 94), u(-10, 10), u(2, 12)])
+        a[f"{lead}_knee"] = np.array([u(85, 96), 0.0, 0.0])
+        a[f"{lead}_ankle"] = np.array([u(-5, 5), 0.0, 0.0])
+        a[f"{other}_hip"] = np.array([u(0, 8), u(-8, 8), u(2, 8)])
+        a[f"{other}_knee"] = np.array([u(95, 105), 0.0, 0.0])
+        a[f"{other}_ankle"] = np.array([-u(15, 22), 0.0, 0.0])
     else:
         raise ValueError(f"unknown stance {stance!r} (known: {', '.join(STANCES)})")
 
 
 def _torso_and_head(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
     u = rng.uniform
-    a["spine1"] = a["spine1"] + np.array([u(-8, 22), u(-30, 30), u(-15, 15)])
-    a["spine2"] = np.array([u(-6, 12), u(-15, 15), u(-8, 8)])
-    a["spine3"] = np.array([u(-6, 10), u(-12, 12), u(-6, 6)])
+    a["spine1"] = a["spine1"] + np.array([u(-10, 30), u(-30, 30), u(-22, 22)])
+    a["spine2"] = np.array([u(-6, 15), u(-20, 20), u(-12, 12)])
+    a["spine3"] = np.array([u(-6, 12), u(-15, 15), u(-8, 8)])
     a["neck"] = np.array([u(-15, 25), u(-35, 35), u(-12, 12)])
     a["head"] = np.array([u(-20, 20), u(-30, 30), u(-15, 15)])
-
-
-def _arm(a: dict[str, np.ndarray], side: str, gesture: str, rng: np.random.Generator) -> None:
-    """One arm's shoulder, elbow and wrist for ``gesture`` (left-side angles)."""
-    u = rng.uniform
-    if gesture == "down":
-        shoulder, elbow = (u(-20, 20), u(-20, 12), -u(62, 85)), -u(5, 40)
-    elif gesture == "forward":
-        shoulder, elbow = (u(-40, 40), -u(45, 100), u(-45, 10)), -u(0, 80)
-    elif gesture == "raised":
-        shoulder, elbow = (u(-30, 30), u(-40, 10), u(35, 90)), -u(0, 70)
-    elif gesture == "overhead":
-        shoulder, elbow = (u(-40, 40), u(-60, -10), u(70, 95)), -u(0, 110)
-    elif gesture == "pointing":
-        shoulder, elbow = (u(-20, 20), -u(30, 95), u(-40, 25)), -u(0, 15)
-    elif gesture == "pocket":
-        shoulder, elbow = (u(-10, 25), u(5, 25), -u(70, 82)), -u(25, 50)
-    elif gesture == "side":
-        shoulder, elbow = (u(-30, 30), u(-15, 15), u(-35, 15)), -u(0, 60)
-    elif gesture == "folded":
-        shoulder, elbow = (u(-20, 20), -u(20, 45), -u(55, 72)), -u(100, 135)
-    elif gesture == "face":
-        shoulder, elbow = (u(-30, 10), -u(25, 60), -u(20, 50)), -u(120, 145)
-    elif gesture == "hip":
-        shoulder, elbow = (u(-25, 5), u(-15, 10), -u(40, 58)), -u(75, 110)
-    elif gesture == "behind":
-        shoulder, elbow = (u(-20, 20), u(15, 45), -u(62, 80)), -u(40, 95)
-    elif gesture == "reach_low":
-        shoulder, elbow = (u(-20, 20), -u(40, 75), -u(50, 75)), -u(0, 25)
-    else:
-        raise ValueError(f"unknown gesture {gesture!r} (known: {', '.join(GESTURES)})")
-    a[f"{side}_shoulder"] = np.array(shoulder, dtype=float)
-    a[f"{side}_elbow"] = np.array([0.0, elbow, 0.0])
-    a[f"{side}_wrist"] = np.array([u(-30, 30), u(-20, 20), u(-40, 40)])
 
 
 def sample_prior_angles(rng: np.random.Generator) -> tuple[dict[str, np.ndarray], dict[str, str]]:
     """Euler degrees per SMPL body joint (right joints mirrored) and the choices made:
     ``{"stance", "left_arm", "right_arm"}``."""
     a = empty_angles()
-    stance = _pick(rng, STANCES)
+    stance = pick(rng, STANCES)
     _legs(a, stance, rng)
     _torso_and_head(a, rng)
     choices = {"stance": stance}
     for side in ("left", "right"):
-        gesture = _pick(rng, GESTURES)
-        _arm(a, side, gesture, rng)
+        gesture = pick(rng, GESTURES)
+        arm_gesture(a, side, gesture, rng)
         choices[f"{side}_arm"] = gesture
     for joint in list(a):
         if joint.startswith("right_"):
             a[joint] = a[joint] * np.array([1.0, -1.0, -1.0])
+        a[joint] = a[joint] + rng.normal(0.0, NOISE_DEG, 3)
     return clip_angles(a), choices
 
 
@@ -229,6 +227,7 @@ def _inside_hull(points: np.ndarray, p: np.ndarray, margin: float) -> bool:
 
 MAX_LEAN_DEG = 25.0
 FOOT_LEVEL_M = 0.012  # the two feet's lowest keypoints end this close in height
+MAX_LEVEL_KNEE_DEG = 110.0  # the most a knee bends to level the feet (a lunge's back leg)
 
 
 def _with_body(motion: Motion, body: np.ndarray, root: np.ndarray | None = None,
@@ -251,7 +250,7 @@ def _foot_gap(joints: np.ndarray) -> float:
 
 
 def level_feet(motion: Motion, pose: Callable[[Motion], tuple[np.ndarray, np.ndarray]],
-               iterations: int = 3) -> Motion:
+               iterations: int = 5) -> Motion:
     """Bend the knee of the leg that reaches lower (with the hip flexing half as much, so the
     shin keeps its slope) until both feet reach the floor together, by secant steps on the
     knee angle; ``pose`` as in :func:`lean_to_balance`."""
@@ -278,7 +277,7 @@ def level_feet(motion: Motion, pose: Callable[[Motion], tuple[np.ndarray, np.nda
             best, best_gap = cand, abs(g1)
         if abs(g1) <= FOOT_LEVEL_M or g1 == g0:
             break
-        k0, g0, k1 = k1, g1, float(np.clip(k1 - g1 * (k1 - k0) / (g1 - g0), 0.0, 80.0))
+        k0, g0, k1 = k1, g1, float(np.clip(k1 - g1 * (k1 - k0) / (g1 - g0), 0.0, MAX_LEVEL_KNEE_DEG))
     return best
 
 

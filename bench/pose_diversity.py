@@ -1,0 +1,119 @@
+"""Pose diversity of the default recipe's people, pose only (issue 17 item 2: >= 15 cm).
+
+Draws people the way placement poses them (datagen/people/placement.py) without building scenes,
+garments or rooms: a phenotype from the recipe's age mix, then what the person does by the shares
+below (measured from bench/poses.py on the default recipe: sitters on seats, people lying on a bed
+or sofa, wall leaners, and everyone else on free floor, at furniture or with a partner, whose pose
+comes from ``persons.motion`` and ``persons.pose_families``), posed as a bare body
+(``motions.BodyPoser``). Prints the median nearest-neighbour MPJPE (COCO-23 joints, root- and
+yaw-aligned, scaled to 1.7 m: datagen/people/pose_stats.py) over all draws, per activity and per
+pose source, and the seconds per pose.
+
+    .venv/bin/python bench/pose_diversity.py [--draws 200] [--seed 0] [--recipe manifests/demo.yaml]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections import Counter
+
+import numpy as np
+
+from datagen.humans import body_model
+from datagen.people import motions
+from datagen.people.person import height_table
+from datagen.people.phenotypes import sample_phenotype
+from datagen.people.pose_stats import canonical_joints, nearest_neighbour_mpjpe
+from datagen.people.poses import library_pose
+from datagen.recipe import Recipe, load_recipe
+
+# What people do in the default recipe's scenes (bench/poses.py, 40 scenes): the seats and beds a
+# room offers cap sitting and lying below their recipe probabilities.
+SHARES = {"sitting": 0.30, "lying": 0.05, "wall": 0.05, "floor": 0.60}
+LEAN_BACK_DEG = (4.0, 10.0)  # placement's wall lean
+# placement._try_lie: arms along the body, legs together, the head raised on a pillow.
+LYING_OFFSETS = {"left_shoulder": (0.0, 0.0, -10.0), "right_shoulder": (0.0, 0.0, 10.0),
+                 "left_hip": (0.0, 0.0, -6.0), "right_hip": (0.0, 0.0, 6.0)}
+
+
+def _library_family(rng: np.random.Generator, weights: dict[str, float]) -> str:
+    from datagen.people.catalogue import POSE_FAMILIES
+
+    names = [f.name for f in POSE_FAMILIES if not f.seated and weights.get(f.name, 0.0) > 0]
+    w = np.array([weights[n] for n in names])
+    return names[int(rng.choice(len(names), p=w / w.sum()))]
+
+
+def _floor_motion(rng: np.random.Generator, poser: motions.BodyPoser, cfg):
+    """placement.standing_person's choice: a balanced prior/AMASS frame or a library family."""
+    source = motions.pick_source(rng, cfg.motion)
+    motion = None
+    if source == "prior":
+        motion = motions.prior_motion(rng, poser)
+    elif source == "amass":
+        motion = motions.amass_motion(rng, cfg.motion.amass, poser)
+    if motion is None:
+        motion = library_pose(_library_family(rng, dict(cfg.pose_families)), rng)
+    return motion
+
+
+def draw(rng: np.random.Generator, body, cfg) -> tuple[str, str, np.ndarray]:
+    """(activity, pose source, canonical joints (23, 3)) of one person."""
+    ph = sample_phenotype(rng, height_table(body), dict(cfg.age_mix))
+    poser = motions.BodyPoser(body, ph.values)
+    names = list(SHARES)
+    activity = names[int(rng.choice(len(names), p=np.array([SHARES[n] for n in names])))]
+    if activity == "sitting":
+        motion = library_pose("sitting", rng)
+    elif activity == "lying":
+        offsets = {"neck": (float(rng.uniform(10, 30)), 0.0, 0.0),
+                   "head": (float(rng.uniform(5, 20)), 0.0, 0.0), **LYING_OFFSETS}
+        motion = library_pose("lying", rng, offsets=offsets)
+    elif activity == "wall":
+        source = motions.pick_source(rng, cfg.motion)
+        motion = motions.prior_motion(rng, poser) if source == "prior" else None
+        motion = motions.lean_back(motion or library_pose("standing", rng),
+                                   float(rng.uniform(*LEAN_BACK_DEG)))
+    else:
+        motion = _floor_motion(rng, poser, cfg)
+    joints, _ = poser(motion)
+    return activity, motion.source.split(":")[0], canonical_joints(joints, ph.stature_m)
+
+
+def _summary(label: str, poses: list[np.ndarray]) -> str:
+    if len(poses) < 2:
+        return f"{label}: {len(poses)} draw(s)"
+    nn = nearest_neighbour_mpjpe(np.stack(poses)) * 100
+    return (f"{label}: median NN-MPJPE {np.median(nn):.1f} cm over {len(nn)} (p10 "
+            f"{np.percentile(nn, 10):.1f}, p90 {np.percentile(nn, 90):.1f})")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--draws", type=int, default=200)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--recipe", default=None, help="a recipe YAML (default: built-in)")
+    args = parser.parse_args()
+    cfg = (load_recipe(args.recipe) if args.recipe else Recipe()).persons
+    body = body_model()
+    rng = np.random.default_rng(args.seed)
+    draw(rng, body, cfg)  # warm: Anny's model, the height table
+    t0 = time.perf_counter()
+    people = [draw(rng, body, cfg) for _ in range(args.draws)]
+    seconds = (time.perf_counter() - t0) / args.draws
+    poses = [p for _, _, p in people]
+    nn = nearest_neighbour_mpjpe(np.stack(poses))
+    print(f"{args.draws} draws, {seconds * 1000:.0f} ms per pose; activities "
+          f"{dict(Counter(a for a, _, _ in people))}, sources {dict(Counter(s for _, s, _ in people))}")
+    print(_summary("all", poses) + " (goal >= 15 cm)")
+    # Per group: each person's nearest neighbour among the whole set, grouped by what they do.
+    for key, index in (("activity", 0), ("source", 1)):
+        for name in sorted({p[index] for p in people}):
+            mine = np.array([p[index] == name for p in people])
+            print(f"  {key} {name}: median NN-MPJPE (to anyone) {np.median(nn[mine]) * 100:.1f} "
+                  f"cm over {mine.sum()}")
+
+
+if __name__ == "__main__":
+    main()
