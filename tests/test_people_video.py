@@ -11,6 +11,7 @@ from datagen.humans import body_model
 from datagen.people.animation import CAMERA_CLEARANCE_M, animate_persons
 from datagen.people.collide import collision, furniture_obstacles
 from datagen.people.placement import place_persons
+from datagen.people.poses import library_motion
 from datagen.recipe import recipe_from_dict
 from datagen.scene import box_room
 from datagen.seeds import Seeds
@@ -19,25 +20,27 @@ from datagen.spec_io import load_spec, save_spec
 
 MAT = Material((0.5, 0.5, 0.5), (0.4, 0.4, 0.4), 0.1, 0.6)
 FRAMES = 3
+CAMERAS = {"rigs": {"video": 1.0}, "video_frames": [FRAMES, FRAMES], "width": 64, "height": 48}
 RECIPE = recipe_from_dict({
     "persons": {"count": [1, 1], "pose_families": {"walking": 1.0},
                 "motion": {"library": 1.0, "prior": 0.0}, "sitting_prob": 0.0, "lying_prob": 0.0,
                 "near_furniture_prob": 0.0, "pair_prob": 0.0},
-    "cameras": {"rigs": {"video": 1.0}, "video_frames": [FRAMES, FRAMES], "width": 64,
-                "height": 48}})
+    "cameras": CAMERAS})
 
 
-def _build(seed: int = 3):
+@pytest.fixture(scope="module")
+def placed():
+    """One walker placed in a box room and a 3-frame video rig: (room, persons, cameras, seeds)."""
     room = box_room((5.0, 4.0, 2.6), MAT, MAT, MAT, 120.0, (1.0, 1.0, 1.0))
-    seeds = Seeds(seed)
+    seeds = Seeds(3)
     persons = place_persons(RECIPE, room, seeds.child("persons"), body_model())
     _, cams = place_cameras(RECIPE.cameras, room, persons, seeds.rng("cameras"))
     return room, persons, cams, seeds
 
 
 @pytest.fixture(scope="module")
-def video():
-    room, persons, cams, seeds = _build()
+def video(placed):
+    room, persons, cams, seeds = placed
     moving = animate_persons(RECIPE, room, persons, cams, seeds.child("persons"), body_model())
     return SceneSpec(index=0, seed=3, room=room, persons=moving, cameras=cams, rig="video")
 
@@ -69,8 +72,8 @@ def test_every_frame_keeps_the_placement_rules(video):
         assert abs(min(v[:, 2].min() for v in frame.vertices)) < 5e-3, "and on it"
 
 
-def test_animation_is_deterministic_and_round_trips(video, tmp_path):
-    room, persons, cams, seeds = _build()
+def test_animation_is_deterministic_and_round_trips(video, placed, tmp_path):
+    room, persons, cams, seeds = placed
     again = animate_persons(RECIPE, room, persons, cams, seeds.child("persons"), body_model())
     for a, b in zip(video.persons[0].frames, again[0].frames):
         assert all(np.array_equal(x, y) for x, y in zip(a.vertices, b.vertices))
@@ -86,8 +89,8 @@ def test_animation_is_deterministic_and_round_trips(video, tmp_path):
     assert record["clip"]["kind"] == "walk"
 
 
-def test_a_clip_that_runs_into_a_camera_keeps_still(video):
-    room, persons, cams, seeds = _build()
+def test_a_clip_that_runs_into_a_camera_keeps_still(video, placed):
+    room, persons, cams, seeds = placed
     head = video.persons[0].frames[1].joints3d[0]
     eye = head + np.array([0.0, 0.0, 0.5 * CAMERA_CLEARANCE_M])
     blocked = [dataclasses.replace(c, cam2world=look_at_cam2world(eye, head + [0.3, 0.0, -1.0]))
@@ -96,6 +99,33 @@ def test_a_clip_that_runs_into_a_camera_keeps_still(video):
     assert still[0].frames == [] and still[0].clip["kind"] == "still"
     assert "camera" in still[0].clip["reason"]
     assert still[0].at_frame(2) is still[0]
+
+
+def test_an_amass_posed_person_plays_its_clip_on(tmp_path):
+    from scipy.spatial.transform import Rotation
+
+    # A walking cycle in AMASS SMPL-H layout at 60 fps (AMASS itself may not be shipped).
+    walk = library_motion("walking", np.random.default_rng(3), frames=60, fps=60.0)
+    poses = np.zeros((60, 156))
+    poses[:, :3] = (Rotation.from_rotvec([0.0, 0.0, 0.7])
+                    * Rotation.from_rotvec(walk.root_orient)).as_rotvec()
+    poses[:, 3:66] = walk.body.reshape(60, 63)
+    np.savez(tmp_path / "walk_poses.npz", poses=poses, trans=np.zeros((60, 3)),
+             mocap_framerate=np.array(60.0))
+    recipe = recipe_from_dict({
+        "persons": {"count": [1, 1], "sitting_prob": 0.0, "near_furniture_prob": 0.0,
+                    "pair_prob": 0.0, "motion": {"library": 0.0, "prior": 0.0, "amass": {
+                        "path": str(tmp_path), "fps": 30.0, "stride": 1}}},
+        "cameras": CAMERAS})
+    room = box_room((5.0, 4.0, 2.6), MAT, MAT, MAT, 120.0, (1.0, 1.0, 1.0))
+    seeds = Seeds(5)
+    persons = place_persons(recipe, room, seeds.child("persons"), body_model())
+    _, cams = place_cameras(recipe.cameras, room, persons, seeds.rng("cameras"))
+    person = animate_persons(recipe, room, persons, cams, seeds.child("persons"), body_model())[0]
+    assert person.pose_source.startswith("amass:walk_poses.npz#")
+    assert person.clip["kind"] == "amass" and person.clip["source"] == "amass:walk_poses.npz"
+    change = np.linalg.norm(person.frames[-1].joints3d - person.joints3d, axis=1)
+    assert change.max() > 0.02, "the clip's next frames change the pose"
 
 
 @pytest.mark.blender
