@@ -15,11 +15,14 @@ under locally flat skin and cloth (Anny's triangles are 1-2 cm).
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from scipy.optimize import least_squares
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
+from datagen.people import hands as hd
 from datagen.people import skeleton as sk
 from datagen.people.poses import JOINT_LIMITS
 from datagen.people.regions import vertex_normals
@@ -49,10 +52,11 @@ def _limits(joint: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def reach(motion: Motion, side: str, target: np.ndarray, pose, offset: np.ndarray,
-          max_evals: int = 60) -> tuple[Motion, float]:
+          max_evals: int = 60, tolerance: float = 1e-8) -> tuple[Motion, float]:
     """``motion`` (one frame) with its ``side`` arm bent so the palm centre reaches ``target``
-    (3,), given in the frame where ``pose(motion)`` joints plus ``offset`` (3,) lie. Returns the
-    new motion and the remaining distance (m)."""
+    (3,), given in the frame where ``pose(motion)`` joints plus ``offset`` (3,) lie; the fit
+    stops when a step changes the squared miss by less than the relative ``tolerance``. Returns
+    the new motion and the remaining distance (m)."""
     shoulder = sk.BODY_JOINTS.index(f"{side}_shoulder") - 1
     elbow = sk.BODY_JOINTS.index(f"{side}_elbow") - 1
     s_lo, s_hi = _limits(f"{side}_shoulder")
@@ -77,27 +81,85 @@ def reach(motion: Motion, side: str, target: np.ndarray, pose, offset: np.ndarra
         return np.r_[palm_centre(joints + offset, side) - target, 1e-4 * (x - x0)]
 
     fit = least_squares(residual, x0, bounds=(lo, hi), diff_step=1e-3, max_nfev=max_evals,
-                        x_scale=30.0)
+                        x_scale=30.0, ftol=tolerance, xtol=tolerance)
     out = with_angles(fit.x)
     joints, _ = pose(out)
     return out, float(np.linalg.norm(palm_centre(joints + offset, side) - target))
 
 
+def hand_mask(vertices: np.ndarray, joints: np.ndarray, side: str) -> np.ndarray:
+    """(V,) which of the body ``vertices`` (V, 3) belong to one hand (see :func:`hand_of`)."""
+    wrist, elbow = joints[WRIST[side]], joints[ELBOW[side]]
+    axis = (wrist - elbow) / max(np.linalg.norm(wrist - elbow), 1e-6)
+    rel = vertices - wrist
+    return (rel @ axis > -0.01) & (np.linalg.norm(rel, axis=1) < 0.15)
+
+
+def palm_normal(hand: np.ndarray) -> np.ndarray:
+    """(3,) unit normal of a hand's vertices (N, 3): the direction they spread least in (the
+    sign is arbitrary)."""
+    centred = hand - hand.mean(axis=0)
+    return np.linalg.svd(centred, full_matrices=False)[2][2]
+
+
+def turn_palm(motion: Motion, side: str, normal: np.ndarray, pose,
+              max_evals: int = 16) -> tuple[Motion, float]:
+    """``motion`` (one frame) with its ``side`` wrist turned (x, y, z within
+    :data:`~datagen.people.poses.JOINT_LIMITS`) so the hand's plane is normal to ``normal`` (3,),
+    in the frame of ``pose(motion)`` (rotation only matters); the palm centre stays, as it
+    hangs on the wrist and elbow alone. Returns the new motion and the remaining angle (deg)."""
+    wrist = sk.BODY_JOINTS.index(f"{side}_wrist") - 1
+    lo, hi = _limits(f"{side}_wrist")
+    start = Rotation.from_rotvec(motion.body[0, wrist]).as_euler("xyz", degrees=True)
+    x0 = np.clip(start, lo + 1e-6, hi - 1e-6)
+    joints, verts = pose(motion)
+    mask = hand_mask(verts, joints, side)
+    normal = np.asarray(normal, float) / np.linalg.norm(normal)
+
+    def with_angles(x: np.ndarray) -> Motion:
+        body = motion.body.copy()
+        body[0, wrist] = Rotation.from_euler("xyz", x, degrees=True).as_rotvec()
+        return Motion(motion.root_orient, body, motion.trans, motion.fps, motion.hands,
+                      motion.source, motion.meta)
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        n = palm_normal(pose(with_angles(x))[1][mask])
+        return np.r_[(n if n @ normal >= 0 else -n) - normal, 1e-3 * (x - x0)]
+
+    fit = least_squares(residual, x0, bounds=(lo, hi), diff_step=1e-3, max_nfev=max_evals,
+                        x_scale=30.0, ftol=1e-3, xtol=1e-3)
+    out = with_angles(fit.x)
+    n = palm_normal(pose(out)[1][mask])
+    return out, float(np.degrees(np.arccos(min(abs(n @ normal), 1.0))))
+
+
 class Surface:
     """A placed person's outer surface (every mesh) as points with vertex normals."""
 
-    def __init__(self, person: PersonSpec) -> None:
+    def __init__(self, person: PersonSpec | None = None) -> None:
         pts, normals = [], []
-        for m in person.meshes:
+        for m in person.meshes if person is not None else ():
             if m.faces is None or len(m.faces) == 0:
                 continue
             v = np.asarray(m.vertices, dtype=float)
             n = int(m.faces.max()) + 1
             pts.append(v[:n])
             normals.append(vertex_normals(v[:n], np.asarray(m.faces)))
-        self.points = np.concatenate(pts)
-        self.normals = np.concatenate(normals)
-        self.tree = cKDTree(self.points)
+        if pts:
+            self._set(np.concatenate(pts), np.concatenate(normals))
+
+    @classmethod
+    def of_mesh(cls, vertices: np.ndarray, faces: np.ndarray) -> Surface:
+        """The surface of one mesh: ``vertices`` (V, 3), ``faces`` (F, 3)."""
+        out = cls()
+        v = np.asarray(vertices, dtype=float)
+        out._set(v, vertex_normals(v, np.asarray(faces)))
+        return out
+
+    def _set(self, points: np.ndarray, normals: np.ndarray) -> None:
+        self.points = points
+        self.normals = normals
+        self.tree = cKDTree(points)
 
     def distance(self, points: np.ndarray) -> np.ndarray:
         """(N,) distance of each point to the nearest surface vertex."""
@@ -116,12 +178,13 @@ class Surface:
 
 def hand_vertices(person: PersonSpec, side: str) -> np.ndarray:
     """(N, 3) body vertices of one hand: beyond the wrist along the forearm, within 15 cm."""
-    body = np.asarray(person.meshes[0].vertices, dtype=float)
-    wrist, elbow = person.joints3d[WRIST[side]], person.joints3d[ELBOW[side]]
-    axis = (wrist - elbow) / max(np.linalg.norm(wrist - elbow), 1e-6)
-    rel = body - wrist
-    keep = (rel @ axis > -0.01) & (np.linalg.norm(rel, axis=1) < 0.15)
-    return body[keep]
+    return hand_of(np.asarray(person.meshes[0].vertices, dtype=float), person.joints3d, side)
+
+
+def hand_of(vertices: np.ndarray, joints: np.ndarray, side: str) -> np.ndarray:
+    """(N, 3) the rows of body ``vertices`` (V, 3) that belong to one hand, by the COCO-23
+    ``joints`` (23, 3) in the same frame."""
+    return vertices[hand_mask(vertices, joints, side)]
 
 
 def contact(a: PersonSpec, b: PersonSpec, side: str) -> tuple[float, float]:
@@ -132,3 +195,141 @@ def contact(a: PersonSpec, b: PersonSpec, side: str) -> tuple[float, float]:
     deepest = max(float(sb.depth(sa.points).max(initial=0.0)),
                   float(sa.depth(sb.points).max(initial=0.0)))
     return gap, deepest
+
+
+REACH_TOLERANCE = 1e-3  # relative: the fits stop at ~1 mm from a reachable target
+
+
+class Posing:
+    """One person's arms being bent in the world frame: its :class:`~datagen.people.person.Look`
+    (whose hand pose the fingers take), a one-frame ``motion`` whose normalised local joints
+    are ``joints`` (23, 3) (:class:`~datagen.people.person.LocalPerson`), standing at ``xy``
+    (2,) facing ``yaw`` as :meth:`~datagen.people.person.LocalPerson.placed` puts it.
+    :meth:`world` poses the bare body (~10-40 ms); :meth:`reach` bends one arm to a world point,
+    :meth:`turn_palm` turns one wrist."""
+
+    def __init__(self, body, look, motion: Motion, joints: np.ndarray, xy, yaw: float) -> None:
+        from datagen.people import motions
+
+        self.look = look
+        self.motion = motion
+        self.poser = motions.BodyPoser(body, look.phenotype.values)
+        theta = yaw + np.pi / 2
+        self.rot = np.array([[np.cos(theta), -np.sin(theta), 0.0],
+                             [np.sin(theta), np.cos(theta), 0.0], [0.0, 0.0, 1.0]])
+        self.shift = np.array([float(xy[0]), float(xy[1]), 0.0])
+        # The poser's frame is the local one before normalisation (pelvis above the origin,
+        # lowest point at z = 0): a constant offset while the legs keep their pose.
+        self.offset = np.asarray(joints)[11] - self._local_pose(motion)[0][11]
+        self.faces = self.poser.body.faces
+
+    @classmethod
+    def of_local(cls, body, local, xy, yaw: float) -> Posing:
+        """A :class:`~datagen.people.person.LocalPerson` about to be placed at ``xy``, ``yaw``."""
+        motion = local.motion
+        if local.hand_pose != "motion":  # the look's fingers, not the clip's: they stay the look's
+            motion = dataclasses.replace(motion, hands=None)
+        return cls(body, local.look, motion, local.joints, xy, yaw)
+
+    @classmethod
+    def of_placed(cls, body, look, motion: Motion, spec: PersonSpec) -> Posing:
+        """A placed person (``spec``) whose look and motion are given."""
+        theta = spec.yaw + np.pi / 2
+        rot = np.array([[np.cos(theta), -np.sin(theta), 0.0],
+                        [np.sin(theta), np.cos(theta), 0.0], [0.0, 0.0, 1.0]])
+        local = (np.asarray(spec.joints3d, float) - np.r_[spec.position, 0.0]) @ rot
+        return cls(body, look, motion, local, spec.position, spec.yaw)
+
+    def _with_fingers(self, motion: Motion) -> Motion:
+        if motion.hands is not None or self.look.hands is None:
+            return motion
+        return Motion(motion.root_orient, motion.body, motion.trans, motion.fps,
+                      self.look.hands.axis_angle[None], motion.source, motion.meta)
+
+    def _local_pose(self, motion: Motion) -> tuple[np.ndarray, np.ndarray]:
+        return self.poser(self._with_fingers(motion))
+
+    def world(self) -> tuple[np.ndarray, np.ndarray]:
+        """(joints (23, 3), bare-body vertices (V, 3)) of the current motion, world frame."""
+        joints, verts = self._local_pose(self.motion)
+        return ((joints + self.offset) @ self.rot.T + self.shift,
+                (verts + self.offset) @ self.rot.T + self.shift)
+
+    def reach(self, side: str, target: np.ndarray, max_evals: int = 30) -> float:
+        """Bend the ``side`` arm so the palm centre reaches world ``target`` (3,); returns the
+        remaining distance (m)."""
+        local_target = self.rot.T @ (np.asarray(target, float) - self.shift)
+        self.motion, miss = reach(self.motion, side, local_target, self._local_pose,
+                                  self.offset, max_evals=max_evals, tolerance=REACH_TOLERANCE)
+        return miss
+
+    def turn_palm(self, side: str, normal: np.ndarray) -> float:
+        """Turn the ``side`` wrist so the hand's plane is normal to world ``normal`` (3,);
+        returns the remaining angle (degrees)."""
+        self.motion, angle = turn_palm(self.motion, side, self.rot.T @ normal, self._local_pose)
+        return angle
+
+
+def approach(mover: Posing, side: str, target: np.ndarray, out: np.ndarray,
+             other: Surface, start: float = 0.06, stop: float = -0.03) -> bool:
+    """Bend ``mover``'s ``side`` arm towards world ``target`` (3,) from the direction ``out``
+    (3,) unit: the palm centre aimed ``start`` metres out along it, then 1 cm closer at a time
+    (at most ``stop`` past the target) while no bare-body vertex of ``mover`` goes deeper than
+    :data:`MAX_DEPTH_M` into ``other``, until some hand vertex is within :data:`CONTACT_M` of
+    ``other``: True then, False when the arm cannot get there."""
+    for step in np.arange(start, stop - 1e-9, -0.01):
+        if mover.reach(side, target + step * out) > 0.04:
+            return False
+        joints, verts = mover.world()
+        if other.depth(verts).max(initial=0.0) > MAX_DEPTH_M:
+            return False
+        if other.distance(hand_of(verts, joints, side)).min() <= CONTACT_M:
+            return True
+    return False
+
+
+GRIP_POSE = "holding"  # the fingers of a hand that shakes another
+
+
+def gripping(look):
+    """``look`` (a :class:`~datagen.people.person.Look`) with its right hand's fingers in
+    :data:`GRIP_POSE` (the left keeps its pose); a look with Anny's rest fingers (the simple
+    look) stays as it is."""
+    hands = look.hands
+    if hands is None:
+        return look
+    axis_angle = hands.axis_angle.copy()
+    for joint, rotvec in hd.hand_pose_rotations(GRIP_POSE, None, "right").items():
+        axis_angle[sk.HAND_JOINTS.index(joint)] = rotvec
+    return dataclasses.replace(look, hands=hd.HandPose(GRIP_POSE, hands.left, GRIP_POSE,
+                                                       axis_angle))
+
+
+HANDSHAKE_RAISE_M = 0.03  # the clasped hands above the mean height of the two elbows
+
+
+def shake_hands(a: Posing, b: Posing) -> bool:
+    """Both right hands meet, palm to palm, thumbs up, midway between the two right shoulders a
+    little above elbow height: ``b``'s palm goes to the meeting point, its wrist turns the palm
+    to face across the line between the two elbows, then ``a``'s hand turns the other way and
+    comes in along that normal (:func:`approach`) until the hands touch. Both motions are
+    updated; False when an arm cannot get there without going deeper than 1 cm into the other.
+    """
+    ja, _ = a.world()
+    jb, _ = b.world()
+    meet = (ja[6] + jb[6]) / 2
+    meet[2] = (ja[ELBOW["right"], 2] + jb[ELBOW["right"], 2]) / 2 + HANDSHAKE_RAISE_M
+    if b.reach("right", meet) > 0.03:
+        return False
+    jb, _ = b.world()
+    across = (ja[ELBOW["right"]] - jb[ELBOW["right"]])[:2]
+    # A right palm faces its owner's left, so b's palm faces b's left of the elbow line.
+    normal = np.array([-across[1], across[0], 0.0]) / max(np.linalg.norm(across), 1e-6)
+    if b.turn_palm("right", normal) > 25.0:
+        return False
+    jb, vb = b.world()
+    a.reach("right", palm_centre(jb, "right") + 0.06 * normal)
+    if a.turn_palm("right", normal) > 25.0:
+        return False
+    return approach(a, "right", palm_centre(jb, "right") + 0.025 * normal, normal,
+                    Surface.of_mesh(vb, b.faces), start=0.04, stop=-0.02)

@@ -1,8 +1,16 @@
 """People with people: a partner who joins someone already standing, with a hand on their
-shoulder, holding their hand, in conversation or side by side; and the arm bent until a hand
-touches a surface (also used for hands on a table)."""
+shoulder, holding their hand, an adult's hand held by a child, a handshake, in conversation or
+side by side; and the arm bent until a hand touches a surface (also used for hands on a table).
+
+A handshake bends the arm of the person already placed too: its look is drawn again from its
+own node (the sibling of the partner's: :func:`~datagen.people.person.sample_look` draws from
+named streams only, so it comes out as it was placed) and its motion rebuilt from its pose
+record; a person whose joints do not come out again to 5 mm is not re-posed.
+"""
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 
@@ -10,12 +18,20 @@ from datagen.humans import BodyModel
 from datagen.people import interactions as ia
 from datagen.people import motions
 from datagen.people.collide import Obstacle, PlacedPerson, as_placed, collision
-from datagen.people.person import Look, build_local_person
-from datagen.people.standing import standing_person
+from datagen.people.person import Look, build_local_person, sample_look
+from datagen.people.retarget import Motion
+from datagen.people.standing import prior_or_standing, standing_person
 from datagen.seeds import Seeds
-from datagen.spec import RoomSpec
+from datagen.spec import PersonSpec, RoomSpec
 
 PAIR_TRIES = 3
+# Every kind a recipe's persons.pair_kinds may weight; those with a touch record it in both
+# people's contacts.
+PAIR_KINDS = ("hand_on_shoulder", "holding_hands", "holding_child_hand", "handshake",
+              "conversation", "side_by_side")
+HANDSHAKE_DISTANCE_M = (0.75, 0.9)  # between the two pelvises
+CHILD_GAP_M = (0.5, 0.62)  # a child beside the adult whose hand it holds
+REPOSE_TOLERANCE_M = 0.005  # a rebuilt pose's joints off the placed ones by at most this
 
 
 def try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
@@ -24,7 +40,9 @@ def try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: L
     """A person who joins one already standing: beside them with a hand on their shoulder or
     holding their hand (the arm bent by :func:`~datagen.people.interactions.reach`, then moved
     in 5 mm steps until the hand touches: a gap under 1 cm and nothing deeper than 1 cm inside
-    the other, mesh-level), facing them in conversation (0.8-1.3 m), or side by side."""
+    the other, mesh-level); a child holding an adult's hand (the partner's look is a child's:
+    its own if it is one, else drawn from its "child" node); shaking hands (:func:`handshake`);
+    facing them in conversation (0.8-1.3 m), or side by side."""
     anchors = [p for p in placed if p.spec.activity in ("standing", "walking")
                and not p.spec.contacts and not p.spec.seat]
     if not anchors:
@@ -37,6 +55,15 @@ def try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: L
     w = np.array([cfg.pair_kinds[k] for k in names])
     kind = names[int(rng.choice(len(names), p=w / w.sum()))]
     others = [p for p in placed if p is not anchor]
+    if kind == "handshake":
+        return handshake(rng, poses, body, look, room, obstacles, anchor, others, pid, cfg,
+                         clearance)
+    if kind == "holding_child_hand":
+        if b.body.get("group") == "child":
+            return None  # an adult's hand hangs above a child's: the child reaches up
+        if look.phenotype.group != "child":
+            look = sample_look(poses.child("child"), body,
+                               dataclasses.replace(cfg, age_mix={"child": 1.0}))
     facing_b = np.array([np.cos(b.yaw), np.sin(b.yaw)])
     left_of_b = np.array([-facing_b[1], facing_b[0]])
     grid = room.free_floor
@@ -50,8 +77,8 @@ def try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: L
             yaw = float(np.arctan2(-direction[1], -direction[0]) + rng.normal(0.0, 0.15))
         else:
             side_sign = 1.0 if rng.random() < 0.5 else -1.0  # partner on b's left or right
-            gap = float(rng.uniform(0.55, 0.7)) if kind != "side_by_side" else \
-                float(rng.uniform(0.65, 0.9))
+            gap = float(rng.uniform(*{"side_by_side": (0.65, 0.9),
+                                      "holding_child_hand": CHILD_GAP_M}.get(kind, (0.55, 0.7))))
             xy = np.asarray(b.position) + side_sign * gap * left_of_b
             yaw = float(b.yaw + rng.normal(0.0, 0.1))
         spec = local.placed(pid, (float(xy[0]), float(xy[1])), yaw)
@@ -92,6 +119,8 @@ def try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: L
                                  ia.Surface(b))
         if motion is None:
             continue
+        if local.hand_pose != "motion":  # the look's fingers (recorded by name), not a clip's
+            motion = dataclasses.replace(motion, hands=None)
         reached = build_local_person(body, look, motion, loose_ok=True)
         toward = np.r_[np.asarray(b.position) - np.asarray(xy), 0.0]
         toward = toward[:2] / np.linalg.norm(toward[:2])
@@ -141,3 +170,101 @@ def reach_to_touch(motion, side: str, target_local: np.ndarray, approach: np.nda
             return current
     return None
 
+
+
+def handshake(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
+              room: RoomSpec, obstacles: list[Obstacle], anchor: PlacedPerson,
+              others: list[PlacedPerson], pid: int, cfg, clearance: float) -> PlacedPerson | None:
+    """The partner stands in front of ``anchor`` (0.75-0.9 m, within 20 degrees of its facing),
+    facing it, and both right hands meet palm to palm (:func:`~datagen.people.interactions.
+    shake_hands`), the right hands gripping ("holding" fingers). ``anchor`` is rebuilt with
+    its arm bent (its record in ``placed`` replaced); both must stay clear of the room, its
+    furniture and ``others``, and touch each other (< 1 cm, nothing deeper than 1 cm)."""
+    b = anchor.spec
+    if b.activity != "standing":
+        return None
+    anchor_look = _placed_look(poses, pid, b, body, cfg)
+    if anchor_look is None:
+        return None
+    anchor_look, look = ia.gripping(anchor_look), ia.gripping(look)
+    facing_b = np.array([np.cos(b.yaw), np.sin(b.yaw)])
+    grid = room.free_floor
+    for attempt in range(PAIR_TRIES):
+        local = build_local_person(body, look, prior_or_standing(poses.rng("pair", attempt),
+                                                                 body, look, cfg))
+        ang = float(rng.uniform(-0.35, 0.35))
+        direction = np.array([facing_b[0] * np.cos(ang) - facing_b[1] * np.sin(ang),
+                              facing_b[0] * np.sin(ang) + facing_b[1] * np.cos(ang)])
+        xy = np.asarray(b.position) + float(rng.uniform(*HANDSHAKE_DISTANCE_M)) * direction
+        yaw = float(np.arctan2(-direction[1], -direction[0]) + rng.normal(0.0, 0.1))
+        cand = as_placed(local.placed(pid, (float(xy[0]), float(xy[1])), yaw))
+        if not grid.free_at(cand.points[cand.points[:, 2] < 0.12][::5, :2]).all():
+            continue
+        if collision(cand.points, room, obstacles, others, clearance) is not None:
+            continue
+        mover = ia.Posing.of_local(body, local, xy, yaw)
+        held = _posing_of(body, anchor_look, b)
+        if held is None:
+            return None
+        if not ia.shake_hands(mover, held):
+            continue
+        partner = as_placed(build_local_person(body, look, mover.motion).placed(
+            pid, (float(xy[0]), float(xy[1])), yaw))
+        rebuilt = as_placed(_rebuilt(body, anchor_look, held.motion, b))
+        gap, deepest = ia.contact(partner.spec, rebuilt.spec, "right")
+        if gap > ia.CONTACT_M or deepest > ia.MAX_DEPTH_M:
+            continue
+        if any(collision(p.points, room, obstacles, others, clearance) is not None
+               for p in (partner, rebuilt)):
+            continue
+        partner.spec.activity = "standing"
+        partner.spec.contacts = [{"with": b.id, "part": "right_hand", "kind": "handshake"}]
+        rebuilt.spec.contacts = [{"with": pid, "part": "right_hand", "kind": "handshake"}]
+        _replace(anchor, rebuilt)
+        return partner
+    return None
+
+
+def _placed_look(poses: Seeds, pid: int, spec: PersonSpec, body: BodyModel, cfg) -> Look | None:
+    """The look of the placed person ``spec``, drawn again from its own node: the sibling of
+    person ``pid``'s, whose "pose" node is ``poses``. None when it does not come out the same
+    (a look drawn from another node, such as a child partner's)."""
+    if poses.path[-3:] != ("person", pid, "pose"):
+        return None
+    look = sample_look(Seeds(poses.seed, poses.path[:-3]).child("person", spec.id), body, cfg)
+    same = all(abs(look.phenotype.values[k] - v) < 1e-9 for k, v in spec.phenotype.items())
+    return look if same else None
+
+
+def _motion_of(spec: PersonSpec) -> Motion:
+    """The one-frame motion a placed person was built from, out of its pose record."""
+    aa = np.asarray(spec.pose["smpl_axis_angle"], dtype=float)
+    hands = aa[None, 22:52] if spec.hand_pose == "motion" and len(aa) == 52 else None
+    meta = {"frame": spec.pose["frame"]}
+    if spec.pose.get("family") != "amass":
+        meta["family"] = spec.pose["family"]
+    return Motion(aa[None, :1].reshape(1, 3), aa[None, 1:22], np.zeros((1, 3)), 30.0, hands,
+                  spec.pose["source"], meta)
+
+
+def _posing_of(body: BodyModel, look: Look, spec: PersonSpec) -> ia.Posing | None:
+    """A placed person ready to bend an arm; None when its pose record does not rebuild its
+    joints (to :data:`REPOSE_TOLERANCE_M`)."""
+    posing = ia.Posing.of_placed(body, look, _motion_of(spec), spec)
+    joints, _ = posing.world()
+    if np.abs(joints - spec.joints3d).max() > REPOSE_TOLERANCE_M:
+        return None
+    return posing
+
+
+def _rebuilt(body: BodyModel, look: Look, motion: Motion, spec: PersonSpec) -> PersonSpec:
+    """``spec`` built again in ``motion`` where it stands (standing people rest at z = 0)."""
+    out = build_local_person(body, look, motion).placed(spec.id, spec.position, spec.yaw)
+    out.activity = spec.activity
+    out.contacts = list(spec.contacts)
+    return out
+
+
+def _replace(placed: PlacedPerson, new: PlacedPerson) -> None:
+    placed.spec, placed.points, placed.lo, placed.hi = new.spec, new.points, new.lo, new.hi
+    placed.tree = None
