@@ -7,8 +7,8 @@ adds to the placed pose the motion of a clip, so the clip starts exactly where p
 the person:
 
 - ``walk`` (people placed walking): the library's walking cycle
-  (:func:`~datagen.people.poses.library_motion`, ~0.9 strides/s) with the body moving forward at
-  :data:`WALK_SPEED_MPS` (scaled by stature);
+  (:func:`~datagen.people.poses.family_angles`, ~0.9 strides/s) from the phase that best matches
+  the placed legs, with the body moving forward at :data:`WALK_SPEED_MPS` (scaled by stature);
 - ``amass`` (people posed from an AMASS frame): the clip's next frames, resampled to 30 fps, with
   its root turn and horizontal travel in the person's own heading;
 - ``gesture``: smooth sinusoidal joint offsets of the head, neck, spine and arms (0.3-0.9 Hz);
@@ -47,6 +47,7 @@ from datagen.humans import BodyModel
 from datagen.people import motions
 from datagen.people import skeleton as sk
 from datagen.people.amass import load_amass
+from datagen.people.catalogue import pose_family
 from datagen.people.collide import (
     PERSON_CLEARANCE,
     PlacedPerson,
@@ -55,7 +56,7 @@ from datagen.people.collide import (
     furniture_obstacles,
 )
 from datagen.people.person import sample_look
-from datagen.people.poses import library_motion
+from datagen.people.poses import clip_angles, family_angles, to_axis_angle
 from datagen.people.retarget import Motion, anny_world_rotations
 from datagen.seeds import Seeds
 from datagen.spec import CameraSpec, PersonFrame, PersonSpec, RoomSpec
@@ -65,6 +66,7 @@ WALK_SPEED_MPS = 1.1  # forward speed of a 1.7 m walker; scales with stature
 CAMERA_CLEARANCE_M = 0.3  # a frame's cameras keep this far from every vertex of a person
 POSE_TOLERANCE_M = 1e-3  # the reproduced frame 0 may differ this much from the placed person
 BIND_NEIGHBOURS = 4
+WALK_PHASES = 32  # phases tried to match a walker's placed stride
 MOVED_M = 1e-4  # a vertex closer than this to its frame-0 place is not tested again
 FLOOR_TOUCH_M = 0.005  # a person whose lowest point is this close to z = 0 stands on the floor
 
@@ -220,8 +222,7 @@ def _clip(kind: str, base: Motion, n: int, rng: np.random.Generator, person: Per
     travel = np.zeros((n, 3))
     root = np.repeat(base.root_orient, n, axis=0)
     if kind == "walk":
-        gen = library_motion("walking", rng, n, FPS)
-        delta = _deltas(gen.body)
+        delta = _deltas(_walk_cycle(base, n, rng))
         height = max(float(np.asarray(m.vertices)[:, 2].max()) for m in person.meshes
                      if m.role == "body")
         speed = WALK_SPEED_MPS * height / 1.7
@@ -246,6 +247,28 @@ def _clip(kind: str, base: Motion, n: int, rng: np.random.Generator, person: Per
     hands = None if base.hands is None else np.repeat(base.hands, n, axis=0)
     motion = Motion(root, body.reshape(n, 21, 3), np.zeros((n, 3)), FPS, hands, base.source, {})
     return motion, travel
+
+
+def _walk_cycle(base: Motion, n: int, rng: np.random.Generator) -> np.ndarray:
+    """(n, 21, 3) body rotations of the library's walking cycle from the phase that best matches
+    ``base``'s legs (hips and knees), so the cycle's deltas carry the placed stride on instead of
+    adding a second one out of phase."""
+    seed = int(rng.integers(2**63))
+    rate = pose_family("walking").cycle_hz
+
+    def at(phase: float) -> np.ndarray:
+        # The same draws at every phase (one seed): only the phase moves.
+        return to_axis_angle(clip_angles(family_angles("walking", np.random.default_rng(seed),
+                                                       phase % 1.0)))
+
+    legs = [sk.BODY_JOINTS.index(j) - 1 for j in ("left_hip", "right_hip", "left_knee",
+                                                   "right_knee")]
+    placed = Rotation.from_rotvec(base.body[0, legs])
+    phases = np.arange(WALK_PHASES) / WALK_PHASES
+    misfit = [np.sum((Rotation.from_rotvec(at(ph)[legs]) * placed.inv()).magnitude() ** 2)
+              for ph in phases]
+    start = phases[int(np.argmin(misfit))]
+    return np.stack([at(start + rate * t / FPS) for t in range(n)])
 
 
 def _deltas(body: np.ndarray) -> np.ndarray:
