@@ -3,28 +3,39 @@ pose sources and activities, the share seated / lying on a bed or sofa, standing
 furniture, people in contact, pose diversity (median nearest-neighbour MPJPE, COCO-23 joints,
 root- and yaw-aligned, scaled to 1.7 m: datagen/people/pose_stats.py), the scene build time and
 the framing of close views (aim face:/hand:/torso:): the share whose target person's head is cut
-by the image edge (datagen.cameras.head_framing; goal <= 20 %). bpy-free: scene specs only.
-Ctrl-C ends the scan early and prints the summary of the scenes built so far.
+by the image edge (datagen.cameras.head_framing; goal <= 20 %), the seats and lying places the
+rooms offer, and interpenetrations deeper than 1 cm (people-people outside declared touches,
+people-furniture by trimesh containment, people-walls), checked independently of placement's
+own test. bpy-free: scene specs only; ``--workers`` builds scenes in that many processes (the
+build time is each scene's CPU seconds, ``time.process_time``, so it means the same with any
+number of workers). Ctrl-C ends the scan early and prints the summary of the scenes built so far.
 ``--list`` also prints per scene what each person does (activity, seat, contacts).
 
-    .venv/bin/python bench/poses.py [--scenes 40] [--recipe manifests/demo.yaml] [--list]
+    .venv/bin/python bench/poses.py [--scenes 200] [--workers 2] [--recipe manifests/demo.yaml] [--list]
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import time
 from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
+import trimesh
+from scipy.spatial import cKDTree
 
 from datagen.cameras import head_framing
+from datagen.people import interactions as ia
 from datagen.people.pose_stats import canonical_joints, nearest_neighbour_mpjpe
+from datagen.people.seating import lying_places, seat_places
 from datagen.recipe import Recipe, load_recipe
 from datagen.scene import build_scene
 
 NEAR_FURNITURE_M = 0.10
 CONTACT_M = 0.01
+PENETRATION_M = 0.01  # the people contract: nothing deeper than 1 cm inside anything
 CLOSE_AIMS = ("face", "hand", "torso")
 
 
@@ -39,58 +50,141 @@ def _gap_to_furniture(points: np.ndarray, room) -> float:
     return best
 
 
+def _interpenetrations(scene) -> list[str]:
+    """What in ``scene`` goes deeper than :data:`PENETRATION_M` into what: people into each
+    other (vertices closer than that, or for a declared touch, deeper by
+    ``interactions.contact``), into colliding furniture (trimesh containment and distance) and
+    through the walls (``RoomSpec.contains``)."""
+    out = []
+    room = scene.room
+    pts = [np.concatenate([m.vertices for m in p.meshes]).astype(float) for p in scene.persons]
+    furniture = [m for m in room.meshes
+                 if m.collides and m.category not in ("floor", "ceiling", "wall")]
+    for p, v in zip(scene.persons, pts, strict=True):
+        if not room.contains(v[:, :2]).all():
+            out.append(f"{p.id}>wall")
+        for m in furniture:
+            lo, hi = m.bounds()
+            near = v[np.all((v > lo) & (v < hi), axis=1)]
+            if len(near) == 0:
+                continue
+            tm = trimesh.Trimesh(np.asarray(m.vertices, float), m.faces, process=False)
+            inside = tm.contains(near) if tm.is_watertight else np.zeros(len(near), bool)
+            if inside.any() and trimesh.proximity.closest_point(
+                    tm, near[inside])[1].max() > PENETRATION_M + 1e-3:
+                out.append(f"{p.id}>{m.name}")
+    for i, a in enumerate(scene.persons):
+        tree = cKDTree(pts[i])
+        for j in range(i + 1, len(pts)):
+            b = scene.persons[j]
+            touch = [c for c in a.contacts + b.contacts if c["with"] in (a.id, b.id)]
+            if touch:
+                toucher, touched = (a, b) if any(c["with"] == b.id for c in a.contacts) else (b, a)
+                side = next((c["part"] for c in toucher.contacts if c["with"] == touched.id),
+                            "right_hand").split("_")[0]
+                if side in ("left", "right") and \
+                        ia.contact(toucher, touched, side)[1] > ia.MAX_DEPTH_M + 1e-3:
+                    out.append(f"{a.id}>{b.id}")
+                continue
+            gap, _ = tree.query(pts[j], distance_upper_bound=PENETRATION_M)
+            if np.isfinite(gap).any():
+                out.append(f"{a.id}>{b.id}")
+    return out
+
+
+def _measure(job: tuple[Recipe, int, bool]) -> dict:
+    """One scene built and summed up: what its people do and how it was built (picklable, so
+    a worker process sends it back)."""
+    recipe, index, check = job
+    t0 = time.process_time()
+    scene = build_scene(recipe, index)
+    cpu = time.process_time() - t0
+    people = []
+    for p in scene.persons:
+        pts = np.concatenate([m.vertices for m in p.meshes])
+        people.append({
+            "id": p.id, "activity": p.activity or "?", "seat": p.seat, "contacts": p.contacts,
+            "source": p.pose_source.split("#")[0].split(":")[0],
+            "joints": canonical_joints(p.joints3d, p.body.get("stature_m", 1.7)),
+            "gap": _gap_to_furniture(pts, scene.room)})
+    joints = {p.id: np.asarray(p.joints3d, dtype=float) for p in scene.persons}
+    cams = []
+    for cam in scene.cameras:
+        aim, _, target = cam.aim.partition(":")
+        cams.append((aim, aim in CLOSE_AIMS and head_framing(cam, joints[int(target)]) == "cut"))
+    return {"index": index, "cpu": cpu, "room": scene.room.room_type, "people": people,
+            "cams": cams, "seats": len(seat_places(scene.room)),
+            "lying_places": len(lying_places(scene.room)),
+            "penetrations": _interpenetrations(scene) if check else []}
+
+
+def _warm() -> None:
+    build_scene(Recipe(), 10_000)  # Anny's model, templates
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenes", type=int, default=40)
+    parser.add_argument("--scenes", type=int, default=200)
     parser.add_argument("--recipe", default=None, help="a recipe YAML (default: built-in)")
     parser.add_argument("--list", action="store_true", help="print each scene's people")
+    parser.add_argument("--workers", type=int, default=1, help="processes building scenes")
+    parser.add_argument("--no-check", action="store_true",
+                        help="skip the interpenetration check (trimesh containment per person)")
     args = parser.parse_args()
     recipe = load_recipe(args.recipe) if args.recipe else Recipe()
 
-    build_scene(recipe, 10_000)  # warm: Anny's model, templates
+    jobs = [(recipe, index, not args.no_check) for index in range(args.scenes)]
+    results = []
+    try:
+        if args.workers > 1:
+            ctx = multiprocessing.get_context("spawn")  # torch threads: no fork
+            with ProcessPoolExecutor(args.workers, mp_context=ctx, initializer=_warm) as pool:
+                results.extend(pool.map(_measure, jobs))  # kept as they come in
+        else:
+            _warm()
+            for job in jobs:
+                results.append(_measure(job))
+    except KeyboardInterrupt:  # Ctrl-C: the summary of the scenes built so far
+        print(f"interrupted: {len(results)} of {args.scenes} scenes built", flush=True)
     times, poses, sources, activities = [], [], Counter(), Counter()
     seated = lying_on = near = standing = 0
     multi = with_contact = 0
     people = 0
     close_views, head_cut = Counter(), Counter()
     n_views = 0
-    for index in range(args.scenes):
-        t0 = time.perf_counter()
-        try:
-            scene = build_scene(recipe, index)
-        except KeyboardInterrupt:  # Ctrl-C: the summary of the scenes built so far
-            print(f"interrupted: {index} of {args.scenes} scenes built", flush=True)
-            break
-        times.append(time.perf_counter() - t0)
-        for p in scene.persons:
+    seats, beds, penetrations = [], [], []
+    for res in results:
+        times.append(res["cpu"])
+        seats.append(res["seats"])
+        beds.append(res["lying_places"])
+        penetrations += [f"scene {res['index']}: {w}" for w in res["penetrations"]]
+        for p in res["people"]:
             people += 1
-            poses.append(canonical_joints(p.joints3d, p.body.get("stature_m", 1.7)))
-            sources[p.pose_source.split("#")[0].split(":")[0]] += 1
-            activities[p.activity or "?"] += 1
-            seated += p.activity == "sitting"
-            lying_on += p.activity == "lying" and bool(p.seat) and \
-                p.seat.get("category") in ("bed", "sofa")
-            if p.activity in ("standing", "walking", "reaching", "waving", "leaning", "bending"):
+            poses.append(p["joints"])
+            sources[p["source"]] += 1
+            activities[p["activity"]] += 1
+            seated += p["activity"] == "sitting"
+            lying_on += p["activity"] == "lying" and bool(p["seat"]) and \
+                p["seat"].get("category") in ("bed", "sofa")
+            if p["activity"] in ("standing", "walking", "reaching", "waving", "leaning",
+                                 "bending"):
                 standing += 1
-                pts = np.concatenate([m.vertices for m in p.meshes])
-                near += _gap_to_furniture(pts, scene.room) <= NEAR_FURNITURE_M
-        joints = {p.id: np.asarray(p.joints3d, dtype=float) for p in scene.persons}
-        n_views += len(scene.cameras)
-        for cam in scene.cameras:
-            aim, _, target = cam.aim.partition(":")
+                near += p["gap"] <= NEAR_FURNITURE_M
+        n_views += len(res["cams"])
+        for aim, cut in res["cams"]:
             if aim in CLOSE_AIMS:
                 close_views[aim] += 1
-                head_cut[aim] += head_framing(cam, joints[int(target)]) == "cut"
+                head_cut[aim] += cut
         if args.list:
-            print(f"scene {index} {scene.room.room_type}: " + "; ".join(
-                f"{p.id} {p.activity}"
-                + (f" on {p.seat.get('category')}" if p.seat else "")
-                + "".join(f" {c['part']}>{c['with']}" for c in p.contacts)
-                for p in scene.persons), flush=True)
-        if len(scene.persons) >= 2:
+            print(f"scene {res['index']} {res['room']}: " + "; ".join(
+                f"{p['id']} {p['activity']}"
+                + (f" on {p['seat'].get('category')}" if p["seat"] else "")
+                + "".join(f" {c['part']}>{c['with']}" for c in p["contacts"])
+                for p in res["people"]), flush=True)
+        if len(res["people"]) >= 2:
             multi += 1
-            with_contact += any(isinstance(c["with"], int) for p in scene.persons
-                                for c in p.contacts)  # people, not furniture or walls
+            with_contact += any(isinstance(c["with"], int) for p in res["people"]
+                                for c in p["contacts"])  # people, not furniture or walls
     nn = nearest_neighbour_mpjpe(np.stack(poses))
     print(f"scenes {len(times)}, people {people}")
     print("pose sources:", dict(sources))
@@ -109,8 +203,16 @@ def main() -> None:
           f"target's head cut by the image edge {sum(head_cut.values()) / max(n_close, 1):.1%} "
           "(goal <= 20 %); per aim: " + ", ".join(
               f"{a} {head_cut[a]}/{close_views[a]}" for a in CLOSE_AIMS))
-    print(f"scene build with people: median {np.median(times):.2f} s, p90 "
-          f"{np.percentile(times, 90):.2f} s (goal <= 2 s)")
+    print(f"seat places per scene: mean {np.mean(seats):.1f} (none in "
+          f"{np.mean(np.asarray(seats) == 0):.0%} of scenes); lying places per scene: mean "
+          f"{np.mean(beds):.2f} (none in {np.mean(np.asarray(beds) == 0):.0%})")
+    if args.no_check:
+        print("interpenetrations: not checked (--no-check)")
+    else:
+        print(f"interpenetrations deeper than {PENETRATION_M * 100:.0f} cm: {len(penetrations)} "
+              "(goal 0)" + "".join(f"\n  {w}" for w in penetrations))
+    print(f"scene build with people: median {np.median(times):.2f} CPU-s, p90 "
+          f"{np.percentile(times, 90):.2f} CPU-s (goal <= 2 s)")
 
 
 if __name__ == "__main__":

@@ -8,6 +8,11 @@ triangles this rules out interpenetration), against every colliding furniture me
 more than ``FURNITURE_TOLERANCE`` inside it, via the closest surface sample and its normal), the
 walls (every vertex inside the outline, ``RoomSpec.contains``) and the ceiling. Cheap bounding-box
 tests run first, so most candidates cost one KD-tree query or none.
+
+Dressing a person costs ~40x posing the bare body, and most candidates are rejected, so the
+searches probe with the bare body and dress once (:class:`DressOnFit`): the dressed person's
+vertices include the bare body's, so a spot where the bare body collides is no spot for the
+dressed one either.
 """
 
 from __future__ import annotations
@@ -18,7 +23,8 @@ import numpy as np
 import trimesh
 from scipy.spatial import cKDTree
 
-from datagen.people.person import LocalPerson
+from datagen.humans import BodyModel
+from datagen.people.person import BareBody, LocalPerson, dress_body
 from datagen.spec import PersonSpec, RoomSpec
 
 PERSON_CLEARANCE = 0.02  # metres between two people's meshes
@@ -174,3 +180,38 @@ def dilate(mask: np.ndarray) -> np.ndarray:
     out[:, :-1] |= mask[:, 1:]
     return out
 
+
+
+class DressOnFit:
+    """One posed person tried at candidate spots: as the bare body (``bare.local``) until a spot
+    fits it, then dressed once (:func:`~datagen.people.person.dress_body`) and, from that spot
+    on, as the dressed person. ``dress_count`` says whether dressing happened (0 or 1)."""
+
+    def __init__(self, body: BodyModel, bare: BareBody) -> None:
+        self.body = body
+        self.bare = bare
+        self.dressed: LocalPerson | None = None
+
+    @property
+    def local(self) -> LocalPerson:
+        """The person as tried now: dressed once a spot fitted the bare body, else bare."""
+        return self.dressed if self.dressed is not None else self.bare.local
+
+    @property
+    def dress_count(self) -> int:
+        return int(self.dressed is not None)
+
+    def dress(self) -> LocalPerson:
+        if self.dressed is None:
+            self.dressed = dress_body(self.body, self.bare)
+        return self.dressed
+
+    def fit(self, try_at, *args):
+        """``try_at(local, *args)``: the person ``local`` at one candidate spot as a
+        :class:`PlacedPerson`, or what it returns where it does not fit (None, or why). The
+        dressed person at that spot when it fits (dressing it first if the bare body fits
+        there), else that answer."""
+        cand = try_at(self.local, *args)
+        if not isinstance(cand, PlacedPerson) or self.dressed is not None:
+            return cand
+        return try_at(self.dress(), *args)

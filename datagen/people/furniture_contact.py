@@ -7,8 +7,8 @@ import numpy as np
 
 from datagen.humans import BodyModel
 from datagen.people.collide import Obstacle, PlacedPerson, as_placed, collision, dilate
-from datagen.people.person import Look
-from datagen.people.standing import standing_person
+from datagen.people.person import LocalPerson, Look, dress_body
+from datagen.people.standing import standing_body
 from datagen.seeds import Seeds
 from datagen.spec import FloorGrid, RoomSpec
 
@@ -58,8 +58,8 @@ def try_near(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look
             edge = (b - a) / np.linalg.norm(b - a)
             normal = np.array([-edge[1], edge[0]])  # inwards: the outline is counter-clockwise
             facing = float(np.arctan2(normal[1], normal[0]))  # back to the wall
-            local = standing_person(poses.rng("near", attempt), body, look, cfg,
-                                    lean_back_deg=float(rng.uniform(*LEAN_BACK_DEG)))
+            bare = standing_body(poses.rng("near", attempt), body, look, cfg,
+                                 lean_back_deg=float(rng.uniform(*LEAN_BACK_DEG)))
         else:
             side = int(rng.integers(4))
             axis, sign = side // 2, 1.0 if side % 2 else -1.0
@@ -68,23 +68,15 @@ def try_near(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look
             point = np.where(np.arange(2) == axis, hi[:2] if sign > 0 else lo[:2],
                              rng.uniform(lo[:2] + 0.1, np.maximum(hi[:2] - 0.1, lo[:2] + 0.1)))
             facing = float(np.arctan2(-normal[1], -normal[0]))  # towards the furniture
-            local = standing_person(poses.rng("near", attempt), body, look, cfg)
+            bare = standing_body(poses.rng("near", attempt), body, look, cfg)
         yaw = facing + float(rng.normal(0.0, 0.15))
         reach = reach_wall if name == "wall" else reach_furniture
-        near_far = (0.0, 0.9)
-        best = None
-        lo_d, hi_d = near_far
-        for _ in range(9):  # bisect the distance from the target's side to the pelvis
-            mid = (lo_d + hi_d) / 2
-            xy = point + normal * mid
-            spec = local.placed(pid, (float(xy[0]), float(xy[1])), yaw)
-            cand = as_placed(spec)
-            ok = reach.free_at(cand.points[cand.points[:, 2] < 0.12][::5, :2]).all() and \
-                collision(cand.points, room, obstacles, placed, clearance) is None
-            if ok:
-                best, hi_d = cand, mid
-            else:
-                lo_d = mid
+        # The bare body first: where it cannot stand, the dressed person cannot either.
+        if _closest(bare.local, pid, point, normal, yaw, reach, room, obstacles, placed,
+                    clearance) is None:
+            continue
+        best = _closest(dress_body(body, bare), pid, point, normal, yaw, reach, room, obstacles,
+                        placed, clearance)
         if best is None:
             continue
         gap = gap_to(best.points, name, lo, hi, obstacles, room)
@@ -95,6 +87,27 @@ def try_near(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look
             best.spec.contacts = [{"with": name, "part": "back" if name == "wall" else "front"}]
         return best
     return None
+
+
+def _closest(local: LocalPerson, pid: int, point: np.ndarray, normal: np.ndarray, yaw: float,
+             reach: FloorGrid, room: RoomSpec, obstacles: list[Obstacle],
+             placed: list[PlacedPerson], clearance: float) -> PlacedPerson | None:
+    """``local`` facing ``yaw`` at the closest distance (bisected over 0-0.9 m, 9 steps) from
+    ``point`` along ``normal`` at which it collides with nothing and its low vertices stay on
+    ``reach``'s free cells; None when no distance tried fits."""
+    best = None
+    lo_d, hi_d = 0.0, 0.9
+    for _ in range(9):
+        mid = (lo_d + hi_d) / 2
+        xy = point + normal * mid
+        cand = as_placed(local.placed(pid, (float(xy[0]), float(xy[1])), yaw))
+        ok = reach.free_at(cand.points[cand.points[:, 2] < 0.12][::5, :2]).all() and \
+            collision(cand.points, room, obstacles, placed, clearance) is None
+        if ok:
+            best, hi_d = cand, mid
+        else:
+            lo_d = mid
+    return best
 
 
 CONTACT_M = 0.01

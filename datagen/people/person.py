@@ -6,7 +6,9 @@ garments), ("garment", name) per garment (fabric, cuts, thickness), "hair_style"
 (colour, cut); so an extra draw in one stage changes nothing in the others.
 :func:`build_local_person` draws nothing: it poses Anny (library family or an AMASS frame),
 builds the look's garments and hair on that pose, and normalises the frame: the pelvis (root
-bone head) above the origin, facing -Y, with the lowest point of any mesh at z = 0.
+bone head) above the origin, facing -Y, with the lowest point of any mesh at z = 0. It is two
+steps, :func:`pose_body` (the bare posed body, cheap) then :func:`dress_body` (garments, hair:
+most of the cost), so placement can try spots with the bare body and dress only one that fits.
 :meth:`LocalPerson.placed` turns it into a :class:`~datagen.spec.PersonSpec` at a floor
 position, yaw and height.
 """
@@ -19,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from datagen.humans import BodyModel
+from datagen.humans import BodyModel, PosedBody, RestBody
 from datagen.people import bags as bg
 from datagen.people import face as fc
 from datagen.people import garments as gm
@@ -153,10 +155,26 @@ def look_of(seeds: Seeds, phenotype: Phenotype, outfit: gm.Outfit, hair_style: s
                 simple=simple)
 
 
-def build_local_person(body: BodyModel, look: Look, motion: Motion,
-                       loose_ok: bool = True) -> LocalPerson:
-    """Pose, dress and normalise one person (one frame of ``motion``); draws nothing.
-    ``loose_ok``: skirts may hang (upright poses)."""
+@dataclasses.dataclass
+class BareBody:
+    """One look's bare body posed in one motion frame, before garments and hair: what placement
+    probes candidate spots with (posing costs ~15 ms, dressing ~0.6 s). ``local`` is that body
+    alone as a :class:`LocalPerson` (its lowest vertex at z = 0, no clothing): its body
+    vertices are the dressed person's up to a z shift (the shoe soles), and its
+    ``seat_contact`` and ``pelvis`` are measured on the body, so a sitter's lift and place
+    computed from either agree."""
+
+    look: Look
+    motion: Motion  # the look's finger pose filled in
+    loose_ok: bool
+    rest: RestBody  # with the look's expression
+    posed: PosedBody  # one frame
+    local: LocalPerson
+
+
+def pose_body(body: BodyModel, look: Look, motion: Motion, loose_ok: bool = True) -> BareBody:
+    """Pose the bare body of ``look`` (one frame of ``motion``) and normalise it like
+    :func:`build_local_person` does with only the body mesh; draws nothing."""
     rest = body.with_expression(body.rest(look.phenotype.values), look.expression.weights)
     hand_pose = "" if motion.hands is None else "motion"
     if motion.hands is None and look.hands is not None:
@@ -166,18 +184,24 @@ def build_local_person(body: BodyModel, look: Look, motion: Motion,
     rotations = anny_world_rotations(motion, body.bone_labels, body.bone_parents, rest.bone_poses)
     offset = motion.trans[:1] - motion.trans[:1]  # one frame: the root stays at its rest head
     posed = body.pose(rest, rotations, offset)
+    parts = [_body_part(body, look, posed.vertices[0])]
+    return BareBody(look, motion, loose_ok, rest, posed,
+                     _normalised(body, look, motion, posed, parts, hand_pose, []))
+
+
+def dress_body(body: BodyModel, bare: BareBody) -> LocalPerson:
+    """The posed body ``bare`` dressed: garments (draped), hair, headwear, face details, watch
+    and bag built on it, and the whole normalised (lowest point of any mesh at z = 0); draws
+    nothing."""
+    look, motion, rest, posed = bare.look, bare.motion, bare.rest, bare.posed
     verts = posed.vertices[0]
     regions = body_regions(body)
     head = body.bone_labels.index("head")
     head_transform = posed.bone_poses[0, head] @ np.linalg.inv(rest.bone_poses[head])
     surface = BodySurface(verts, vertex_normals(verts, body.faces), regions, body.face_uv,
                           rest.vertices, head_transform)
-    skin_part = MeshPart(role="body", vertices=verts.astype(np.float32), faces=body.faces,
-                         template=body.template, uv=body.face_uv, part=body.face_part,
-                         material=look.skin if look.simple else skin_with_eyes(look),
-                         name="body", eye=None if look.simple else body.eye_coordinates)
-    parts = [skin_part]
-    clothes, clothing = gm.dress(look.garments, surface, loose_ok, garment_support(
+    parts = [_body_part(body, look, verts)]
+    clothes, clothing = gm.dress(look.garments, surface, bare.loose_ok, garment_support(
         surface, motion.meta.get("family") == "sitting"))
     parts += clothes
     hair, headwear = hw.build_headwear(look.headwear, surface,
@@ -191,6 +215,28 @@ def build_local_person(body: BodyModel, look: Look, motion: Motion,
         parts += hd.build_watch(look.watch, surface)
     if look.bag is not None:
         parts += bg.build_bag(look.bag, surface)
+    return _normalised(body, look, motion, posed, parts, bare.local.hand_pose, clothing)
+
+
+def build_local_person(body: BodyModel, look: Look, motion: Motion,
+                       loose_ok: bool = True) -> LocalPerson:
+    """Pose, dress and normalise one person (one frame of ``motion``); draws nothing.
+    ``loose_ok``: skirts may hang (upright poses)."""
+    return dress_body(body, pose_body(body, look, motion, loose_ok))
+
+
+def _body_part(body: BodyModel, look: Look, verts: np.ndarray) -> MeshPart:
+    return MeshPart(role="body", vertices=verts.astype(np.float32), faces=body.faces,
+                    template=body.template, uv=body.face_uv, part=body.face_part,
+                    material=look.skin if look.simple else skin_with_eyes(look),
+                    name="body", eye=None if look.simple else body.eye_coordinates)
+
+
+def _normalised(body: BodyModel, look: Look, motion: Motion, posed, parts: list[MeshPart],
+                hand_pose: str, clothing: list[dict]) -> LocalPerson:
+    """``parts`` (the body first) moved so the pelvis is above the origin and the lowest point
+    of any part at z = 0, as a :class:`LocalPerson`."""
+    regions = body_regions(body)
     pelvis = posed.bone_poses[0, 0, :3, 3]
     lowest = min(float(p.vertices[:, 2].min()) for p in parts)
     shift = np.array([-pelvis[0], -pelvis[1], -lowest])
@@ -234,5 +280,12 @@ def library_person(body: BodyModel, look: Look, family: str, rng: np.random.Gene
     """``look`` in a pose of the library ``family`` drawn from ``rng`` (the pose's own stream),
     with joint ``offsets`` (degrees, see :func:`~datagen.people.poses.sample_angles`); skirts
     hang when the family is upright."""
+    return dress_body(body, library_body(body, look, family, rng, offsets))
+
+
+def library_body(body: BodyModel, look: Look, family: str, rng: np.random.Generator,
+                 offsets: dict[str, tuple[float, float, float]] | None = None) -> BareBody:
+    """The bare body of :func:`library_person` (the same draws from ``rng``), to dress with
+    :func:`dress_body`."""
     motion = library_pose(family, rng, offsets=offsets)
-    return build_local_person(body, look, motion, loose_ok=pose_family(family).upright)
+    return pose_body(body, look, motion, loose_ok=pose_family(family).upright)

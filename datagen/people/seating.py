@@ -8,8 +8,10 @@ import dataclasses
 import numpy as np
 
 from datagen.humans import BodyModel
+from datagen.people import interactions as ia
 from datagen.people import motions
 from datagen.people.collide import (
+    DressOnFit,
     Obstacle,
     ObstacleSurface,
     PlacedPerson,
@@ -18,7 +20,12 @@ from datagen.people.collide import (
     lowest_free,
 )
 from datagen.people.pairs import reach_to_touch
-from datagen.people.person import LocalPerson, Look, build_local_person, library_person
+from datagen.people.person import (
+    LocalPerson,
+    Look,
+    library_body,
+    pose_body,
+)
 from datagen.seeds import Seeds
 from datagen.spec import PersonSpec, RoomSpec
 
@@ -108,7 +115,8 @@ def try_lie(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
                    "head": (float(rng.uniform(5, 20)), 0.0, 0.0),
                    "left_shoulder": (0.0, 0.0, -10.0), "right_shoulder": (0.0, 0.0, 10.0),
                    "left_hip": (0.0, 0.0, -6.0), "right_hip": (0.0, 0.0, 6.0)}
-        local = library_person(body, look, "lying", rng, offsets)
+        person = DressOnFit(body, library_body(body, look, "lying", rng, offsets))
+        local = person.local  # the bare body: the extent on the surface and the facing
         pts = local.all_vertices()
         head_local = local.joints[0, :2] - local.pelvis[:2]  # nose
         theta = np.arctan2(place.head[1], place.head[0]) - np.arctan2(head_local[1], head_local[0])
@@ -125,8 +133,8 @@ def try_lie(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
         for forward in (0.0, 0.06, 0.12):  # away from a sofa's back
             xy = place.centre[:2] + place.head * shift + across * forward
             z = float(place.centre[2])
-            cand = lowest_free(local, pid, xy, float(yaw), seat, (z - 0.03, z + 0.2), room,
-                                obstacles, placed, clearance)
+            cand = person.fit(lowest_free, pid, xy, float(yaw), seat, (z - 0.03, z + 0.2),
+                              room, obstacles, placed, clearance)
             if cand is not None:
                 cand.spec.activity = "lying"
                 cand.spec.contacts = [{"with": place.object, "part": "back"}]
@@ -140,44 +148,84 @@ def try_sit(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
             places: list[tuple[dict, np.ndarray, float, float]], pid: int,
             clearance: float) -> PlacedPerson | None:
     """Tries up to 4 seat places (taking them from ``places``), each with the knees less and
-    less bent; every try is a new sitting pose from ``poses``."""
+    less bent; every try is a new sitting pose from ``poses``, probed with the bare body and
+    dressed at the first spot it fits (:class:`~datagen.people.collide.DressOnFit`)."""
     tries = 0
     for _ in range(min(len(places), 4)):
         seat_json, centre, yaw, depth = places.pop()
-        facing = np.array([np.cos(yaw), np.sin(yaw), 0.0])
         for extend in SEAT_KNEE_EXTENSION:
             # Legs longer than the seat is high would push the feet through the floor: stretch
             # the knees (and point the toes) until they fit.
             offsets = {"left_knee": (-extend, 0, 0), "right_knee": (-extend, 0, 0),
                        "left_ankle": (extend / 3, 0, 0), "right_ankle": (extend / 3, 0, 0)}
-            local = library_person(body, look, "sitting", poses.rng("seat", tries), offsets)
+            person = DressOnFit(body, library_body(body, look, "sitting",
+                                                   poses.rng("seat", tries), offsets))
             tries += 1
-            contact_z, back_y = local.seat_contact
-            lift = centre[2] + 0.005 - contact_z  # buttocks just on the seat surface
-            if lift < -1e-3:
+            if _lift(person.local, centre) < -1e-3:
                 continue
-            # Local +Y (the back) maps to -facing; put the buttocks' back near the seat's back.
+            first_fit = None  # the first spot the bare body fits, while a table is tried
             for slide in np.arange(0.03, max(depth / 2, 0.05), 0.03):
-                back_edge = centre - facing * (depth / 2 - slide)
-                xy = back_edge[:2] + facing[:2] * back_y
-                spec = local.placed(pid, (float(xy[0]), float(xy[1])), yaw, z=float(lift),
-                                    seat=seat_json)
-                spec.activity = "sitting"
-                cand = as_placed(spec)
-                why = collision(cand.points, room, obstacles, placed, clearance)
-                if why is None:
+                spot = (seat_json, centre, yaw, depth, float(slide))
+                bare = person.dressed is None
+                cand = _sit_at(person.local, pid, spot, room, obstacles, placed, clearance)
+                if isinstance(cand, PlacedPerson) and bare:
                     table = table_in_front(cand.spec, room, obstacles)
                     if table is not None:
-                        cand = hands_on_table(cand, local, table, body, look, room, obstacles,
-                                               placed, clearance, pid, (xy, yaw, float(lift)),
-                                               seat_json)
+                        at_table = hands_on_table(person, table, body, room, obstacles, placed,
+                                                  clearance, pid, spot)
+                        if at_table is not None:
+                            return at_table
+                        # Further forward the hands may reach the top: slide on, and sit at
+                        # the first spot if they never do.
+                        first_fit = first_fit or spot
+                        continue
+                    cand = _sit_at(person.dress(), pid, spot, room, obstacles, placed,
+                                   clearance)
+                if isinstance(cand, PlacedPerson):
                     return cand
-                if not why.startswith("furniture"):
+                if not cand.startswith("furniture"):
                     break
+            if first_fit is not None:
+                cand = _sit_at(person.dress(), pid, first_fit, room, obstacles, placed, clearance)
+                if isinstance(cand, PlacedPerson):
+                    return cand
     return None
 
 
+def _lift(local: LocalPerson, centre: np.ndarray) -> float:
+    """How high ``local``'s frame goes for its buttocks to rest just on a seat at ``centre``."""
+    return float(centre[2] + 0.005 - local.seat_contact[0])
+
+
+def _sit_at(local: LocalPerson, pid: int, spot: tuple, room: RoomSpec,
+            obstacles: list[Obstacle], placed: list[PlacedPerson],
+            clearance: float) -> PlacedPerson | str:
+    """``local`` sitting at ``spot`` (seat record, centre (3,), yaw, depth, slide: how far the
+    buttocks' back is from the seat's back edge), or why it cannot (``collision``'s reason,
+    "floor" when the feet would go through it)."""
+    seat_json, centre, yaw, depth, slide = spot
+    facing = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    lift = _lift(local, centre)
+    if lift < -1e-3:
+        return "floor"
+    # Local +Y (the back) maps to -facing; put the buttocks' back near the seat's back.
+    back_edge = centre - facing * (depth / 2 - slide)
+    xy = back_edge[:2] + facing[:2] * local.seat_contact[1]
+    spec = local.placed(pid, (float(xy[0]), float(xy[1])), yaw, z=lift, seat=seat_json)
+    spec.activity = "sitting"
+    cand = as_placed(spec)
+    why = collision(cand.points, room, obstacles, placed, clearance)
+    return cand if why is None else why
+
+
 TABLE_KINDS = ("dining_table", "desk")
+
+
+def _arm_length(joints: np.ndarray, side: str) -> float:
+    """Shoulder to palm centre of a straight arm (m), from COCO ``joints`` (23, 3)."""
+    shoulder, elbow, wrist = (joints[{"left": k, "right": k + 1}[side]] for k in (5, 7, 9))
+    forearm = np.linalg.norm(wrist - elbow)
+    return float(np.linalg.norm(elbow - shoulder) + forearm * (1 + ia.PALM_FRACTION))
 
 
 def table_in_front(spec: PersonSpec, room: RoomSpec, obstacles: list[Obstacle]):
@@ -196,39 +244,46 @@ def table_in_front(spec: PersonSpec, room: RoomSpec, obstacles: list[Obstacle]):
     return None
 
 
-def hands_on_table(cand: PlacedPerson, local: LocalPerson, table: Obstacle, body: BodyModel,
-                    look: Look, room: RoomSpec, obstacles: list[Obstacle],
-                    placed: list[PlacedPerson], clearance: float, pid: int, where: tuple,
-                    seat: dict) -> PlacedPerson:
-    """A sitter at a table with both hands (and so the forearms) resting on its top: each arm
-    bent to a point 30 cm ahead of its shoulder, approached from above until the hand touches
-    (:func:`reach_to_touch`). Keeps ``cand`` as it is when an arm cannot touch or the result
-    collides."""
-    xy, yaw, lift = where
+def hands_on_table(person: DressOnFit, table: Obstacle, body: BodyModel, room: RoomSpec,
+                   obstacles: list[Obstacle], placed: list[PlacedPerson], clearance: float,
+                   pid: int, spot: tuple) -> PlacedPerson | None:
+    """A sitter at a table with both hands (and so the forearms) resting on its top: each arm of
+    the bare sitter ``person`` (which fits at ``spot``, see :func:`_sit_at`) bent to a point
+    30 cm ahead of its shoulder, approached from above until the hand touches
+    (:func:`~datagen.people.pairs.reach_to_touch`); then posed, checked bare, dressed and
+    checked again. None when an arm cannot touch or the result collides."""
+    local = person.bare.local
+    centre, yaw = spot[1], spot[2]
+    plain = _sit_at(local, pid, spot, room, obstacles, placed, clearance)
+    if not isinstance(plain, PlacedPerson):
+        return None
+    xy, lift = np.asarray(plain.spec.position), _lift(local, centre)
     theta = yaw + np.pi / 2
     rot = np.array([[np.cos(theta), -np.sin(theta), 0.0], [np.sin(theta), np.cos(theta), 0.0],
                     [0.0, 0.0, 1.0]])
     shift = np.array([xy[0], xy[1], lift])
     facing = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    look = local.look
     poser = motions.BodyPoser(body, look.phenotype.values)
     offset = local.joints[11] - poser(local.motion)[0][11]
     surface = ObstacleSurface(table)
     motion = local.motion
     for side, shoulder in (("left", 5), ("right", 6)):
-        target = cand.spec.joints3d[shoulder] + 0.3 * facing
+        target = plain.spec.joints3d[shoulder] + 0.3 * facing
         target[:2] = np.clip(target[:2], table.lo[:2] + 0.05, table.hi[:2] - 0.05)
         target[2] = table.hi[2] + 0.02
+        if np.linalg.norm(target - plain.spec.joints3d[shoulder]) > _arm_length(
+                plain.spec.joints3d, side):
+            return None  # out of reach: no arm bending needed to tell
         motion = reach_to_touch(motion, side, rot.T @ (target - shift),
-                                 rot.T @ np.array([0.0, 0.0, 1.0]), poser, offset, rot, shift,
-                                 surface)
+                                rot.T @ np.array([0.0, 0.0, 1.0]), poser, offset, rot, shift,
+                                surface)
         if motion is None:
-            return cand
-    seated = build_local_person(body, look, motion, loose_ok=False)
-    spec = seated.placed(pid, (float(xy[0]), float(xy[1])), yaw, z=lift, seat=seat)
-    out = as_placed(spec)
-    if collision(out.points, room, obstacles, placed, clearance) is not None:
-        return cand
-    spec.activity = "sitting"
-    spec.contacts = [{"with": table.name, "part": "left_hand"},
-                     {"with": table.name, "part": "right_hand"}]
+            return None
+    reached = DressOnFit(body, pose_body(body, look, motion, loose_ok=False))
+    out = reached.fit(_sit_at, pid, spot, room, obstacles, placed, clearance)
+    if not isinstance(out, PlacedPerson):
+        return None
+    out.spec.contacts = [{"with": table.name, "part": "left_hand"},
+                         {"with": table.name, "part": "right_hand"}]
     return out

@@ -8,8 +8,21 @@ import numpy as np
 from datagen.humans import BodyModel
 from datagen.people import motions
 from datagen.people.catalogue import POSE_FAMILIES
-from datagen.people.collide import Obstacle, PlacedPerson, as_placed, collision
-from datagen.people.person import LocalPerson, Look, build_local_person, library_person
+from datagen.people.collide import (
+    DressOnFit,
+    Obstacle,
+    PlacedPerson,
+    as_placed,
+    collision,
+)
+from datagen.people.person import (
+    BareBody,
+    LocalPerson,
+    Look,
+    dress_body,
+    library_body,
+    pose_body,
+)
 from datagen.seeds import Seeds
 from datagen.spec import RoomSpec
 
@@ -66,22 +79,30 @@ def try_stand(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Loo
     grid = room.free_floor
     for attempt in range(STANDING_ATTEMPTS):
         if attempt % POSE_EVERY == 0:
-            local = standing_person(poses.rng("floor", attempt // POSE_EVERY), body, look, cfg)
-            feet = local.all_vertices()
-            feet = feet[feet[:, 2] < 0.12][:, :2]
+            person = DressOnFit(body, standing_body(poses.rng("floor", attempt // POSE_EVERY),
+                                                    body, look, cfg))
         j, i = free_cells[rng.integers(len(free_cells))]
         xy = np.asarray(grid.origin) + (np.array([i, j]) + rng.uniform(0.1, 0.9, 2)) * grid.cell
         yaw = facing_towards(rng, xy, centre)
-        theta = yaw + np.pi / 2
-        rot = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
-        if not grid.free_at(feet[::5] @ rot.T + xy).all():
-            continue
-        spec = local.placed(pid, (float(xy[0]), float(xy[1])), yaw)
-        spec.activity = ACTIVITY.get(local.motion.meta.get("family", ""), "standing")
-        cand = as_placed(spec)
-        if collision(cand.points, room, obstacles, placed, clearance) is None:
+        cand = person.fit(_stand_at, pid, xy, yaw, room, obstacles, placed, clearance)
+        if cand is not None:
             return cand
     return None
+
+
+def _stand_at(local: LocalPerson, pid: int, xy: np.ndarray, yaw: float, room: RoomSpec,
+              obstacles: list[Obstacle], placed: list[PlacedPerson],
+              clearance: float) -> PlacedPerson | None:
+    """``local`` standing at ``xy`` facing ``yaw`` when its low vertices (< 12 cm) are on free
+    floor and it collides with nothing, else None."""
+    spec = local.placed(pid, (float(xy[0]), float(xy[1])), yaw)
+    spec.activity = ACTIVITY.get(local.motion.meta.get("family", ""), "standing")
+    cand = as_placed(spec)
+    if not room.free_floor.free_at(cand.points[cand.points[:, 2] < 0.12][::5, :2]).all():
+        return None
+    if collision(cand.points, room, obstacles, placed, clearance) is not None:
+        return None
+    return cand
 
 
 # What a person on free floor is doing, by the family of its pose; AMASS and prior: standing.
@@ -93,17 +114,23 @@ ACTIVITY = {"walking": "walking", "leaning": "bending", "crouching": "crouching"
 
 def standing_person(rng: np.random.Generator, body: BodyModel, look: Look, cfg,
                     lean_back_deg: float = 0.0) -> LocalPerson:
-    """``look`` in a pose for the free floor from ``rng`` (one pose stream): the source by
-    ``cfg.motion``'s weights (:func:`~datagen.people.motions.pick_source`), a library family by
-    ``cfg.pose_families``; a prior or AMASS draw that never balances falls back to the library.
-    ``lean_back_deg``: an upright pose (standing family or prior) tilted back by that much, for
-    someone leaning against a wall (their back carries the rest of the weight)."""
+    """``look`` dressed in a pose for the free floor from ``rng``: :func:`standing_body`,
+    dressed."""
+    return dress_body(body, standing_body(rng, body, look, cfg, lean_back_deg))
+
+
+def standing_body(rng: np.random.Generator, body: BodyModel, look: Look, cfg,
+                  lean_back_deg: float = 0.0) -> BareBody:
+    """``look``'s bare body in a pose for the free floor from ``rng`` (one pose stream): the
+    source by ``cfg.motion``'s weights (:func:`~datagen.people.motions.pick_source`), a library
+    family by ``cfg.pose_families``; a prior or AMASS draw that never balances falls back to the
+    library. ``lean_back_deg``: an upright pose (standing family or prior) tilted back by that
+    much, for someone leaning against a wall (their back carries the rest of the weight)."""
     if lean_back_deg:
         motion = motions.lean_back(prior_or_standing(rng, body, look, cfg), lean_back_deg)
-        return build_local_person(body, look, motion, loose_ok=True)
+        return pose_body(body, look, motion, loose_ok=True)
     motion = sourced_motion(rng, body, look, cfg)
     if motion is not None:
-        return build_local_person(body, look, motion, loose_ok=True)
+        return pose_body(body, look, motion, loose_ok=True)
     family = pick_family(rng, dict(cfg.pose_families))
-    return library_person(body, look, family, rng)
-
+    return library_body(body, look, family, rng)
