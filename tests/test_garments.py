@@ -72,12 +72,25 @@ def _body_mesh(surface):
     return trimesh.Trimesh(surface.vertices.astype(float), surface.regions.faces, process=False)
 
 
-def _signed_distance(mesh, points):
-    """(N,) distance of ``points`` to the mesh surface, negative inside (the closest face's
-    normal side); independent of the KD-tree the drape uses."""
+def _signed_distance(mesh, points, confirm=True):
+    """(N,) distance of ``points`` to the mesh surface, negative inside; independent of the
+    drape's own distance. The closest face's normal side says inside; where the closest point
+    is an edge or vertex of a crease that side can be wrong, so (``confirm``, for closed
+    meshes) a point counts as inside only if rays in three directions also cross the mesh an
+    odd number of times."""
     closest, dist, tri = trimesh.proximity.closest_point(mesh, points)
     side = np.einsum("ij,ij->i", points - closest, mesh.face_normals[tri])
-    return np.where(side < 0, -dist, dist)
+    inside = side < 0
+    check = np.flatnonzero(inside & (dist > 1e-4) & confirm)
+    if len(check):
+        dirs = np.array([[0.3, 0.5, 0.81], [-0.7, 0.2, -0.68], [0.1, -0.9, 0.42]])
+        dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+        origins = np.repeat(points[check], 3, axis=0)
+        _, ray, _ = mesh.ray.intersects_location(origins, np.tile(dirs, (len(check), 1)),
+                                                 multiple_hits=True)
+        odd = (np.bincount(ray, minlength=len(origins)) % 2).reshape(-1, 3).sum(axis=1) >= 2
+        inside[check[~odd]] = False
+    return np.where(inside, -dist, dist)
 
 
 def _interior(regions, mask, rings=2):
@@ -88,6 +101,18 @@ def _interior(regions, mask, rings=2):
         edge[regions.faces[~inner[regions.faces].all(axis=1)].ravel()] = True
         inner &= ~edge
     return inner
+
+
+def _in_crease(surface, idx):
+    """Body vertices ``idx`` whose normal line, within 12 mm, comes nearer the body than half
+    its length (exact distance to the body mesh, not the drape's): skin facing other skin
+    across a crease no cloth fits into, or folded into the body by the pose, hidden by it."""
+    mesh = _body_mesh(surface)
+    v, n = surface.vertices[idx].astype(float), surface.normals[idx].astype(float)
+    out = np.zeros(len(idx), bool)
+    for t in (0.003, 0.006, 0.009, 0.012):
+        out |= _signed_distance(mesh, v + t * n) < 0.5 * t
+    return out
 
 
 def _missed(surface, idx, mesh, reach):
@@ -120,34 +145,29 @@ def test_no_body_vertex_pokes_through_a_covered_region(surfaces, dressed, family
     surface = surfaces[family]
     r = surface.regions
     rng = np.random.default_rng(0)
+    # Every body vertex under a top or trousers, less those hidden in creases (once per pose).
+    region_idx = np.flatnonzero((r.segment == "torso") | ~np.isnan(r.arm_s) | ~np.isnan(r.leg_s))
+    creased = _in_crease(surface, region_idx)
     for (fam, name, seed), (params, parts) in dressed.items():
         if fam != family:
             continue
         c = params.cloth
-        # Known gap, not yet fixed (docs/people.md): a sitter's wide trouser legs leave 4-5 %
-        # of the calves and the buttock crease uncovered.
-        known_gap = family == "sitting" and c.body == "trousers"
-        if c.body is not None and not known_gap:  # the body piece's region, under all pieces
+        if c.body is not None:  # the body piece's region, under all pieces: every vertex
             mask = _interior(r, gm.cloth_region(c, r))
-            if c.body == "top":  # armpits: the sleeve and the side seam meet in a crease
-                mask &= ~((r.upper_arm_weight > 0.2) & (r.upper_arm_weight < 0.8))
-                mask &= ~(np.nan_to_num(r.arm_s, nan=1.0) < 0.3)
-                # ... and its torso side, under the arm, looking across at the arm.
-                mask &= ~((r.segment == "torso") & (np.abs(surface.normals[:, 0]) > 0.8)
-                          & (r.pos[:, 2] > r.landmarks["shoulder_z"] - 0.2))
             if c.body == "trousers":  # the crotch looks down the open leg tubes
                 mask &= surface.normals[:, 2] > -0.6
             if family == "sitting":  # the lap looks along the thighs out past the knees
                 mask &= ~((r.segment == "torso") & (r.pos[:, 2] < r.landmarks["waist_z"])
                           & (surface.normals[:, 2] < -0.1))
             idx = np.flatnonzero(mask)
-            idx = rng.choice(idx, min(400, len(idx)), replace=False)
+            idx = idx[~creased[np.searchsorted(region_idx, idx)]]
             # Wide legs: a ray from the inner thigh runs inside the leg tube to its far wall.
             bad = _missed(surface, idx, _garment_mesh(params, parts),
                           reach=0.3 if c.body == "trousers" else 0.15)
-            # Not yet none: up to 3 of 400 sampled vertices next to the creases left out above
-            # (armpit, lap, crotch) still miss in coats and wide trousers (docs/people.md).
-            assert len(bad) <= 4, f"{family}/{name}#{seed}: {len(bad)} of {len(idx)} poke out"
+            # Not yet none everywhere: an open jacket's sleeve may leave one vertex of ~1700
+            # (a forearm or an upper arm next to the armpit) uncovered (docs/people.md).
+            assert len(bad) <= 1, (f"{family}/{name}#{seed}: {len(bad)} of {len(idx)} poke out "
+                                   f"({', '.join(sorted(set(r.segment[bad])))})")
         if c.tail and family != "sitting":  # a hanging tail round the hips and thighs
             tail = _hanging(params, parts)[0]
             z = surface.vertices[:, 2]
@@ -165,6 +185,36 @@ def test_no_body_vertex_pokes_through_a_covered_region(surfaces, dressed, family
             idx = rng.choice(idx, min(300, len(idx)), replace=False)
             bad = _missed(surface, idx, _garment_mesh(params, parts), reach=0.5)
             assert len(bad) == 0, f"{family}/{name}#{seed}: {len(bad)} outside the tail"
+
+
+@pytest.mark.parametrize(("family", "outfit"), [
+    ("crouching", ("dress", "coat")),
+    ("lying", ("long_sleeve", "wide_trousers", "open_jacket")),
+])
+def test_bent_poses_in_layers_keep_every_vertex_out_and_covered(body, family, outfit):
+    """Hard poses (a crouch folds knees and hips shut, lying presses arms and legs together) in
+    layered outfits, tight shells included: no vertex of any piece more than 2 mm inside the
+    body, and every body vertex under a tight piece (off its cut edge) under that piece, as
+    tests/test_people.py holds the shells alone."""
+    surface = _surface(body, family, 4)
+    r = surface.regions
+    support = garment_support(surface, False)
+    garments = [gm.sample_garment(np.random.default_rng(k), name) for k, name in enumerate(outfit)]
+    parts, _ = gm.dress(garments, surface, False, support)
+    mesh = _body_mesh(surface)
+    for part in parts:
+        sd = _signed_distance(mesh, part.vertices.astype(float))
+        assert sd.min() > -0.002, (f"{family}/{part.name}: a vertex {-sd.min() * 1000:.1f} mm "
+                                   "inside the body")
+    for params in garments:
+        if params.shell is None:
+            continue
+        part = next(p for p in parts if p.name == params.shell.name)
+        mask = _interior(r, gm.coverage_mask(r, params.shell.cut), rings=1)
+        idx = np.flatnonzero(mask)
+        mesh_part = trimesh.Trimesh(part.vertices.astype(float), part.faces, process=False)
+        bad = _missed(surface, idx, mesh_part, reach=0.05)
+        assert len(bad) == 0, f"{family}/{part.name}: {len(bad)} of {len(idx)} poke out"
 
 
 def test_loose_garments_hang_away_from_the_body(surfaces, dressed):
@@ -207,7 +257,7 @@ def test_layers_stay_outside_the_layers_under_them(surfaces):
     assert [e["layer"] for e in entries] == ["base", "outer"]
     # Every coat-tail vertex is at least as far from the body as the dress skirt under it.
     skirt_tree = trimesh.Trimesh(skirt.vertices.astype(float), skirt.faces, process=False)
-    sd = _signed_distance(skirt_tree, coat_tail.vertices.astype(float))
+    sd = _signed_distance(skirt_tree, coat_tail.vertices.astype(float), confirm=False)
     near = np.abs(sd) < 0.05
     assert (sd[near] > -0.004).mean() > 0.97
 

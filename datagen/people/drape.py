@@ -26,10 +26,13 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from scipy.sparse import coo_matrix
 from scipy.spatial import cKDTree
 
 from datagen.people.regions import BodyRegions, BodySurface, vertex_normals
 from datagen.people.shells import (
+    _neighbour_mean,
+    edge_list,
     hang_below_widest,
     radial_profile,
     ring_quads,
@@ -37,13 +40,21 @@ from datagen.people.shells import (
     ring_vertices,
     smooth_boundary,
     smooth_normals,
+    uncovered,
 )
+from datagen.people.surface_distance import SurfaceDistance
 
 GRAVITY_STEP = 0.004  # metres each free vertex falls per iteration before the constraints
 ITERATIONS = 36
 STRETCH = 1.03  # an edge may stretch 3 % before it is pulled back
 COMPRESS_STIFFNESS = 0.15  # fraction of a compression undone per iteration: the cloth buckles
 NEAREST = 8  # body vertices a point's signed distance is taken over
+# The final exact projection keeps every point this far (m) outside the body's triangles: the
+# garment's gap, but at least MIN (float32 meshes, the tests' 2 mm) and at most MAX (only what the
+# settle left too close is moved, the drape's own gap is its business).
+MIN_CLEARANCE, MAX_CLEARANCE = 0.0015, 0.004
+COVER_REACH = 0.15  # metres out along a body normal a region piece must cross it
+CREASE_STEPS = (0.003, 0.006, 0.009, 0.012)  # metres out along a normal: see in_crease
 
 
 @dataclasses.dataclass(frozen=True)
@@ -93,6 +104,15 @@ class BodyFrames:
         self.neighbours = neighbours
         self.tree = cKDTree(self.posed)
         self._rest_trees: dict[bytes, tuple[np.ndarray, cKDTree]] = {}
+        self._distance: SurfaceDistance | None = None
+
+    @property
+    def distance(self) -> SurfaceDistance:
+        """The exact signed distance to the posed body's triangles (built once, on first use,
+        and shared by every garment of the person)."""
+        if self._distance is None:
+            self._distance = SurfaceDistance(self.posed, self.surface.regions.faces)
+        return self._distance
 
     def carry(self, points: np.ndarray, follows: np.ndarray) -> np.ndarray:
         """(N, 3) posed positions of rest-pose ``points`` (N, 3), each following its nearest
@@ -160,11 +180,6 @@ class Obstacle:
         self.tree = cKDTree(self.vertices)
 
 
-def _edges(faces: np.ndarray) -> np.ndarray:
-    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    return np.unique(np.sort(e, axis=1), axis=0)
-
-
 def settle(start: np.ndarray, pattern: Pattern, frames: BodyFrames, gap: float | np.ndarray,
            support: Support, obstacles: tuple[Obstacle, ...] = (),
            iterations: int = ITERATIONS) -> np.ndarray:
@@ -173,11 +188,17 @@ def settle(start: np.ndarray, pattern: Pattern, frames: BodyFrames, gap: float |
     point); ``support``: the seat or floor nothing goes below."""
     x = np.array(start, dtype=float)
     rest = pattern.vertices
-    edges = _edges(pattern.faces)
+    edges = edge_list(pattern.faces, len(x))[0]
     i, j = edges[:, 0], edges[:, 1]
     length = np.linalg.norm(rest[j] - rest[i], axis=1)
     n = len(x)
-    degree = np.maximum(np.bincount(edges.ravel(), minlength=n), 1).astype(float)[:, None]
+    degree = np.maximum(np.bincount(edges.ravel(), minlength=n), 1).astype(float)
+    # Each edge's correction pushes its two ends apart (or together), over-relaxed by 1.6 and
+    # shared among a vertex's edges: one sparse (N, E) product per constraint pass.
+    e_id = np.arange(len(edges))
+    spread = coo_matrix((np.concatenate([1.6 / degree[i], -1.6 / degree[j]]),
+                         (np.concatenate([i, j]), np.concatenate([e_id, e_id]))),
+                        shape=(n, len(edges))).tocsr()
     pinned = pattern.pinned
     free = ~pinned
     pins = np.flatnonzero(pinned)
@@ -188,17 +209,15 @@ def settle(start: np.ndarray, pattern: Pattern, frames: BodyFrames, gap: float |
         anchor, reach = pins[which], d_pin * 1.05 + 0.005
     target = x[pinned].copy()
     collide = _Collider(frames, gap, obstacles)
+    stretched, compressed = length * STRETCH, length
     for _ in range(iterations):
         x[free, 2] -= GRAVITY_STEP
         for _ in range(2):
             d = x[j] - x[i]
-            cur = np.maximum(np.linalg.norm(d, axis=1), 1e-9)
-            excess = np.where(cur > length * STRETCH, cur - length * STRETCH,
-                              np.minimum(cur - length, 0.0) * COMPRESS_STIFFNESS)
-            corr = (0.5 * excess / cur)[:, None] * d
-            move = np.stack([np.bincount(i, corr[:, c], n) - np.bincount(j, corr[:, c], n)
-                             for c in range(3)], axis=1)
-            x += 1.6 * move / degree
+            cur = np.maximum(np.sqrt(np.einsum("ij,ij->i", d, d)), 1e-9)
+            excess = np.where(cur > stretched, cur - stretched,
+                              np.minimum(cur - compressed, 0.0) * COMPRESS_STIFFNESS)
+            x += spread @ ((0.5 * excess / cur)[:, None] * d)
         if len(pins):
             x[pinned] = target
             d = x - x[anchor]
@@ -269,8 +288,6 @@ def smooth_offsets(x: np.ndarray, start: np.ndarray, faces: np.ndarray, iteratio
                    ) -> np.ndarray:
     """Average the settled displacement from ``start`` over mesh neighbours: PBD's per-vertex
     jitter goes, the folds (tens of vertices wide) stay."""
-    from datagen.people.shells import _neighbour_mean
-
     mean = _neighbour_mean(faces, len(x))
     disp = x - start
     for _ in range(iterations):
@@ -401,4 +418,65 @@ def drape_pattern(pattern: Pattern, frames: BodyFrames, gap: float, support: Sup
     np.maximum(x[:, 2], support.heights(x), out=x[:, 2])
     _out_of_creases(x, frames, gap)
     np.maximum(x[:, 2], support.heights(x), out=x[:, 2])
+    # Last, against the body's triangles themselves: the vertex-normal distances above can be
+    # fooled in a thin crease (the back of a bent knee, an armpit, a sitter's hip).
+    clearance = np.clip(gap, MIN_CLEARANCE, MAX_CLEARANCE)
+    frames.distance.push_out(x, clearance)
+    if (pattern.body_index >= 0).all():
+        _cover(x, pattern, frames, gap, clearance)
     return x
+
+
+def in_crease(body: SurfaceDistance, vertices: np.ndarray, normals: np.ndarray,
+              steps: tuple[float, ...] = CREASE_STEPS) -> np.ndarray:
+    """(N,) bool: body ``vertices`` (N, 3) whose outward ``normals`` line comes nearer the body
+    than half its length within the ``steps`` (m): skin facing other skin across a crease
+    narrower than no garment fits into (an arm against the torso), or folded into the body by
+    the pose. It is hidden by that skin, not by cloth."""
+    out = np.zeros(len(vertices), dtype=bool)
+    for t in steps:
+        out |= body.signed(vertices + t * normals)[0] < 0.5 * t
+    return out
+
+
+def _interior_vertices(faces: np.ndarray, n_vert: int) -> np.ndarray:
+    """(K,) the vertices of a mesh off its open edges."""
+    edges, count = edge_list(faces, n_vert)
+    edge_vertex = np.zeros(n_vert, dtype=bool)
+    edge_vertex[edges[count == 1].ravel()] = True
+    return np.flatnonzero(~edge_vertex)
+
+
+def _cover(x: np.ndarray, pattern: Pattern, frames: BodyFrames, gap: np.ndarray,
+           clearance: np.ndarray, rounds: int = 6) -> None:
+    """Where the settle left a body vertex of a region piece's region uncovered (its outward
+    normal line crosses no garment face within COVER_REACH: the cloth slid off a crease, an
+    armpit or a bent knee, and the body shows through), the garment vertices grown from it and
+    two rings round them move, in place, towards the fitted position over it (its posed vertex
+    plus the gap along its normal; the gap halves where that is not enough), until every line
+    crosses. Vertices in a crease (:func:`in_crease`) are hidden by the body and left out."""
+    b = pattern.body_index
+    body_v, body_n = frames.posed[b], frames.posed_normals[b]
+    centres = _interior_vertices(pattern.faces, len(x))
+    centres = centres[~in_crease(frames.distance, body_v[centres], body_n[centres])]
+    mean = _neighbour_mean(pattern.faces, len(x))
+    offset = np.array(gap, dtype=float)
+    weight = np.zeros(len(x))
+    for _ in range(rounds):
+        bad = centres[uncovered(body_v, body_n, x, pattern.faces, centres, float(np.median(gap)),
+                                depth=(-0.004, COVER_REACH))]
+        if not len(bad):
+            return
+        flag = np.zeros(len(x))
+        flag[bad] = 1.0
+        for _ in range(2):
+            flag = np.maximum(flag, mean @ flag)
+        moved = flag > 0
+        # Already fitted and still uncovered (a crease narrower than the gap): thinner there.
+        offset[moved & (weight >= 1.0)] *= 0.5
+        # ... but never under the clearance, which the push would then restore off the line.
+        np.maximum(offset, clearance + 0.001, out=offset)
+        weight = np.maximum(weight, np.minimum(weight + 0.5, 1.0) * moved)
+        fitted = body_v[moved] + offset[moved, None] * body_n[moved]
+        x[moved] = (1 - weight[moved, None]) * x[moved] + weight[moved, None] * fitted
+        frames.distance.push_out(x, clearance, below=moved)

@@ -52,6 +52,7 @@ from datagen.people.drape import (
 )
 from datagen.people.regions import BodyRegions, BodySurface, vertex_normals
 from datagen.people.shells import drape, shell
+from datagen.people.surface_distance import SurfaceDistance
 from datagen.people.wardrobe import (
     LOOSE_CATALOGUE,
     LOOSE_KINDS,
@@ -357,10 +358,12 @@ def coverage_mask(regions: BodyRegions, cut: Cut) -> np.ndarray:
 
 
 def build_shell(params: ShellParams, material: Material, surface: BodySurface,
-                clean_edges: bool = True) -> MeshPart:
+                clean_edges: bool = True, body: SurfaceDistance | None = None) -> MeshPart:
+    """The tight piece on ``surface``; ``body``: the posed body's distance, given, the shell is
+    pushed out of the body where a crease sank it in (:func:`~datagen.people.shells.shell`)."""
     return shell(params.name, surface.vertices, surface.normals, surface.regions, surface.face_uv,
                  coverage_mask(surface.regions, params.cut), params.thickness, material,
-                 params.smoothing, clean_edges=clean_edges)
+                 params.smoothing, clean_edges=clean_edges, body=body)
 
 
 def build_garment(params: GarmentParams, surface: BodySurface, loose_ok: bool,
@@ -372,9 +375,13 @@ def build_garment(params: GarmentParams, surface: BodySurface, loose_ok: bool,
     here if not given); ``support``: the floor or seat (default: the floor under the lowest
     body point); ``under``: loose meshes already worn, which the cloth stays outside."""
     parts = []
+    # The baseline (simple) look keeps its shells as they were.
+    if not params.simple:
+        frames = frames or BodyFrames(surface)
+    body = None if frames is None else frames.distance
     if params.shell is not None:
         parts.append(build_shell(params.shell, params.material, surface,
-                                 clean_edges=not params.simple))
+                                 clean_edges=not params.simple, body=body))
     if params.cloth is not None:
         frames = frames or BodyFrames(surface)
         support = support or Support(float(surface.vertices[:, 2].min()))
@@ -389,7 +396,7 @@ def build_garment(params: GarmentParams, surface: BodySurface, loose_ok: bool,
                            thickness=d.thickness, flare=d.flare, material=params.material))
     elif params.fitted is not None:
         parts.append(build_shell(params.fitted, params.material, surface,
-                                 clean_edges=not params.simple))
+                                 clean_edges=not params.simple, body=body))
     return parts
 
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from datagen.people.regions import BodyRegions
+from datagen.people.surface_distance import SurfaceDistance
 from datagen.spec import Material, MeshPart
 
 
@@ -55,6 +56,8 @@ _STRING_FACES = 6
 # line should cross, as a fraction of the way to the middle of that face's far edge: enough to
 # put the line a rounding-proof margin inside the face, little enough not to show.
 _NUDGE = 0.1
+# How far (m) outside the body's triangles a shell vertex sunk into a crease is put back.
+SHELL_CLEARANCE = 0.001
 
 
 class _Corners:
@@ -282,12 +285,19 @@ def fit_shell(vertices: np.ndarray, normals: np.ndarray, smoothed: np.ndarray, f
     return shell_vertices, bad
 
 
+def edge_list(faces: np.ndarray, n_vert: int) -> tuple[np.ndarray, np.ndarray]:
+    """The mesh's undirected edges (E, 2), lower index first, sorted, and how many faces share
+    each (E,). (One integer key per edge: a 1-D unique, far cheaper than ``unique(axis=0)``.)"""
+    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]).astype(np.int64)
+    key = np.minimum(e[:, 0], e[:, 1]) * n_vert + np.maximum(e[:, 0], e[:, 1])
+    uniq, count = np.unique(key, return_counts=True)
+    return np.stack([uniq // n_vert, uniq % n_vert], axis=1), count
+
+
 def boundary_neighbours(faces: np.ndarray, n_vert: int) -> tuple[np.ndarray, np.ndarray]:
     """The open edges of a mesh: vertex indices (B,) on the boundary with exactly two boundary
     neighbours, and those neighbours (B, 2)."""
-    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    key = np.sort(e, axis=1)
-    uniq, count = np.unique(key, axis=0, return_counts=True)
+    uniq, count = edge_list(faces, n_vert)
     open_edges = uniq[count == 1]
     ends = open_edges.ravel()
     other = open_edges[:, ::-1].ravel()
@@ -319,11 +329,15 @@ def smooth_boundary(vertices: np.ndarray, normals: np.ndarray, faces: np.ndarray
 
 def shell(name: str, vertices: np.ndarray, normals: np.ndarray, regions: BodyRegions,
           face_uv: np.ndarray, mask: np.ndarray, thickness: float, material: Material,
-          smoothing: int = 0, clean_edges: bool = False) -> MeshPart:
+          smoothing: int = 0, clean_edges: bool = False,
+          body: SurfaceDistance | None = None) -> MeshPart:
     """The region's body faces, offset outward by ``thickness`` along the posed normals
     (smoothed ``smoothing`` times over the region), refitted by :func:`fit_shell` so that no
     body vertex of the region (off its cut edge) is outside the shell. ``clean_edges``: the cut
-    edge is smoothed into a curve first (:func:`smooth_boundary`)."""
+    edge is smoothed into a curve first (:func:`smooth_boundary`). ``body``: the posed body's
+    :class:`~datagen.people.surface_distance.SurfaceDistance`; given, shell vertices that the
+    offset sank into the body at a crease (one side's offset reaching into the other side) are
+    pushed out to ``SHELL_CLEARANCE`` over it, where that keeps every covered vertex covered."""
     faces = regions.faces_within(mask)
     keep = np.zeros(len(vertices), dtype=bool)
     keep[regions.faces[faces].ravel()] = True
@@ -343,11 +357,47 @@ def shell(name: str, vertices: np.ndarray, normals: np.ndarray, regions: BodyReg
     if clean_edges:
         # Only the cut edge moves (it is never a covered vertex); the refit sees the new edge.
         base = smooth_boundary(base, normals[used], local_faces)
-    verts, _ = fit_shell(base, normals[used], offset, local_faces, thickness,
-                         remap[np.flatnonzero(inside)])
+    centres = remap[np.flatnonzero(inside)]
+    verts, _ = fit_shell(base, normals[used], offset, local_faces, thickness, centres)
+    if body is not None:
+        verts = _out_of_body(verts, base, normals[used], local_faces, centres, thickness, body)
     return MeshPart(role="garment", vertices=verts.astype(np.float32),
                     faces=local_faces.astype(np.int32),
                     uv=face_uv[faces], material=material, name=name)
+
+
+def _out_of_body(verts: np.ndarray, base: np.ndarray, normals: np.ndarray, faces: np.ndarray,
+                 centres: np.ndarray, thickness: float, body: SurfaceDistance) -> np.ndarray:
+    """(N, 3) shell ``verts`` with those inside the body pushed out (see :func:`shell`); a push
+    that leaves a covered body vertex ``centres`` of ``base`` uncovered is undone by halves
+    round it (the crease then keeps its small overlap hidden inside the body rather than show
+    skin)."""
+    sd, _, _ = body.signed(verts)
+    sunk = sd < SHELL_CLEARANCE
+    if not sunk.any():
+        return verts
+    pushed = body.push_out(verts.copy(), SHELL_CLEARANCE, below=sunk)
+    corners = _Corners(faces, len(verts))
+
+    def grow(flag: np.ndarray) -> np.ndarray:
+        _, idx = corners.of(np.flatnonzero(flag))
+        out = flag.copy()
+        out[corners.j[idx]] = out[corners.k[idx]] = True
+        return out
+
+    # Only lines near the moved vertices can change.
+    near = grow(grow(grow(sunk)))
+    centres = centres[near[centres]]
+    before = uncovered(base, normals, verts, faces, centres, thickness)
+    share = np.ones(len(verts))
+    for _ in range(4):
+        out = verts + share[:, None] * (pushed - verts)
+        bad = np.zeros(len(verts), dtype=bool)
+        bad[centres[uncovered(base, normals, out, faces, centres, thickness) & ~before]] = True
+        if not bad.any():
+            return out
+        share[grow(bad)] *= 0.5
+    return verts
 
 
 def radial_profile(points: np.ndarray, centre: np.ndarray, zs: np.ndarray, bins: int,

@@ -1,0 +1,133 @@
+"""Exact signed distance to a triangle mesh near it, and pushing points out of it.
+
+The drape's collisions (:mod:`datagen.people.drape`) measure distance along the normals of the
+nearest few body vertices: cheap, but in a crease (an armpit, the back of a bent knee, a sitter's
+lap) a point can sink into one side while the vertices it looks at are on the other. This module
+measures against the triangles themselves (closest point on the nearest faces, signed by the side
+of those faces), so a final projection (:func:`push_out`) leaves no point inside, whatever the pose.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+CANDIDATES = 12  # faces (nearest by centroid) each point is measured against
+WALK_STEP, MAX_WALK = 0.004, 20  # metres and steps of the walk out of a crease with no room
+
+
+def closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray,
+                         ) -> np.ndarray:
+    """(..., 3) the closest point to ``p`` on each triangle ``a``, ``b``, ``c`` (all (..., 3)),
+    by the Voronoi regions of its vertices, edges and face (Ericson, Real-Time Collision
+    Detection 5.1.5), vectorised."""
+    ab, ac, ap = b - a, c - a, p - a
+    d1, d2 = np.einsum("...i,...i", ab, ap), np.einsum("...i,...i", ac, ap)
+    bp = p - b
+    d3, d4 = np.einsum("...i,...i", ab, bp), np.einsum("...i,...i", ac, bp)
+    cp = p - c
+    d5, d6 = np.einsum("...i,...i", ab, cp), np.einsum("...i,...i", ac, cp)
+    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        denom = va + vb + vc
+        v_face = np.where(denom != 0, vb / denom, 0.0)
+        w_face = np.where(denom != 0, vc / denom, 0.0)
+        out = a + v_face[..., None] * ab + w_face[..., None] * ac
+        # Edge regions (then vertex regions, which take precedence), in reverse priority.
+        bc_w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        on_bc = (va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0)
+        out = np.where(on_bc[..., None], b + np.nan_to_num(bc_w)[..., None] * (c - b), out)
+        ac_w = d2 / (d2 - d6)
+        on_ac = (vb <= 0) & (d2 >= 0) & (d6 <= 0)
+        out = np.where(on_ac[..., None], a + np.nan_to_num(ac_w)[..., None] * ac, out)
+        ab_v = d1 / (d1 - d3)
+        on_ab = (vc <= 0) & (d1 >= 0) & (d3 <= 0)
+        out = np.where(on_ab[..., None], a + np.nan_to_num(ab_v)[..., None] * ab, out)
+    out = np.where(((d6 >= 0) & (d5 <= d6))[..., None], c, out)
+    out = np.where(((d3 >= 0) & (d4 <= d3))[..., None], b, out)
+    out = np.where(((d1 <= 0) & (d2 <= 0))[..., None], a, out)
+    return out
+
+
+class SurfaceDistance:
+    """Signed distance to one triangle mesh: ``vertices`` (V, 3), ``faces`` (F, 3) wound
+    outward. Points more than a few triangles away get a distance that is only an upper bound
+    (only the ``CANDIDATES`` faces with the nearest centroids are tried)."""
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray):
+        self.tri = np.asarray(vertices, dtype=float)[np.asarray(faces)]  # (F, 3, 3)
+        n = np.cross(self.tri[:, 1] - self.tri[:, 0], self.tri[:, 2] - self.tri[:, 0])
+        self.face_normals = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-18)
+        self.tree = cKDTree(self.tri.mean(axis=1))
+
+    def signed(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For ``points`` (N, 3): signed distance (N,) (outside > 0), the closest surface point
+        (N, 3) and the unit direction (N, 3) out of the surface there. The sign is the side of
+        the closest face, or of the pseudo-normal of the faces sharing the closest point."""
+        points = np.asarray(points, dtype=float)
+        k = min(CANDIDATES, len(self.tri))
+        _, cand = self.tree.query(points, k=k)
+        cand = np.asarray(cand).reshape(len(points), k)
+        tri = self.tri[cand]  # (N, k, 3, 3)
+        p = points[:, None, :]
+        q = closest_on_triangles(p, tri[..., 0, :], tri[..., 1, :], tri[..., 2, :])
+        gap = p - q
+        dist = np.linalg.norm(gap, axis=2)  # (N, k)
+        normals = self.face_normals[cand]
+        pick = np.argmin(dist, axis=1)
+        rows = np.arange(len(points))
+        d, q, g = dist[rows, pick], q[rows, pick], gap[rows, pick]
+        # Where the closest point is on an edge or a vertex, every face sharing it is as close:
+        # the side is that of the sum of their normals (a pseudo-normal), right on both sides of
+        # a crease and of a ridge, where one face's own side is not.
+        tied = dist <= d[:, None] + 1e-7
+        pseudo = np.einsum("nk,nki->ni", tied.astype(float), normals)
+        side = np.einsum("ni,ni->n", g, pseudo)
+        sign = np.where(side < 0, -1.0, 1.0)
+        plen = np.linalg.norm(pseudo, axis=1, keepdims=True)
+        out_dir = np.where((d > 1e-9)[:, None], g * (sign / np.maximum(d, 1e-12))[:, None],
+                           pseudo / np.maximum(plen, 1e-12))
+        return sign * d, q, out_dir
+
+    def push_out(self, points: np.ndarray, clearance: float | np.ndarray, passes: int = 6,
+                 below: np.ndarray | None = None) -> np.ndarray:
+        """``points`` (N, 3) moved, in place and returned, so each is at least ``clearance``
+        (one, or (N,)) outside the surface: a point closer or inside goes to the closest surface
+        point plus ``clearance`` along the direction out of it. A push out of one side of a crease
+        may sink the point into the other: later passes push it out again, along the mean of the
+        two directions once it has bounced. ``below``: (N,) bool, only these points (default all)."""
+        clearance = np.broadcast_to(np.asarray(clearance, dtype=float), (len(points),))
+        todo = np.arange(len(points)) if below is None else np.flatnonzero(below)
+        last = np.zeros((len(points), 3))
+        total = np.zeros((len(points), 3))
+        for k in range(passes):
+            if not len(todo):
+                return points
+            sd, q, out = self.signed(points[todo])
+            # Rounding of float32 meshes: what is within a micrometre is done.
+            short = sd < clearance[todo] - 1e-6
+            todo, sd, q, out = todo[short], sd[short], q[short], out[short]
+            if k:  # bounced between two sides: step along both directions
+                both = last[todo] + out
+                norm = np.linalg.norm(both, axis=1, keepdims=True)
+                out = np.where(norm > 0.3, both / np.maximum(norm, 1e-12), out)
+            points[todo] = q + clearance[todo, None] * out
+            last[todo] = out
+            total[todo] += out
+        # Still inside after the passes: two sides pressed together (thighs, an arm on the
+        # torso) leave no room between them; such a point walks out of the pair along the mean
+        # normal of the faces round it, which points out of the crease, away from both.
+        for _ in range(MAX_WALK):
+            if not len(todo):
+                break
+            sd, _, _ = self.signed(points[todo])
+            todo = todo[sd < 0]
+            if not len(todo):
+                break
+            _, cand = self.tree.query(points[todo], k=min(CANDIDATES, len(self.tri)))
+            step = self.face_normals[np.asarray(cand).reshape(len(todo), -1)].mean(axis=1)
+            step += 0.25 * total[todo] / np.maximum(np.linalg.norm(total[todo], axis=1,
+                                                                   keepdims=True), 1e-12)
+            points[todo] += WALK_STEP * step / np.maximum(
+                np.linalg.norm(step, axis=1, keepdims=True), 1e-12)
+        return points
