@@ -2,7 +2,9 @@
 and, with ``look``, how people render against the baseline look.
 
     python bench/people.py [--persons 10] [--scenes 5]
-    python bench/people.py look [--scenes 6] [--views 3] [--builds 40]
+    python bench/people.py look [--scenes 6] [--views 3] [--builds 40] [--per-person]
+                                [--rgb-scenes N]
+    python bench/people.py ratio [--scenes 8] [--views 3] [--simple]
 
 ``look`` renders the same scenes of the default recipe (518 x 392, default preset) twice, side by
 side, with the default look and with ``persons.simple_look: true`` (tight shells and shell hair:
@@ -11,7 +13,17 @@ every person with a visible body), the share of people wearing a garment whose h
 a mean >= 3 cm from the body, hair styles, the shares with a finger pose and with an expression,
 the median CPU seconds to build one person (pose, garments with their drape, hair, face: one
 ``build_local_person``) over ``--builds`` people, and RGB CPU seconds per view. Prints the CPU
-load average next to the numbers (the machine may be shared).
+load average next to the numbers (the machine may be shared). The ratio is printed twice: body
+px / instance px as the masks count them, and counting only the body px inside the person's own
+instance (the body mask ignores everyone's garments and hair, so a body hidden behind another
+person's coat still counts in the first, which then exceeds 1). ``--per-person`` adds one row
+per person (see ``ratio``); ``--rgb-scenes N`` renders RGB in the first N scenes only (the
+ratios need the exact passes alone; RGB of a loaded 2-core machine is minutes per view).
+
+``ratio`` renders only the exact passes (no RGB: seconds, not minutes) of the same scenes with one
+look (the default, or the baseline with ``--simple``) and prints one row per person: pose family,
+hair style, garments with their fit and layer, and body px / instance px per view; then the mean.
+It finds the people whose silhouette is nearly all body.
 """
 
 from __future__ import annotations
@@ -38,6 +50,67 @@ def garment_gaps(person) -> dict[str, float]:
             continue
         points.setdefault(m.name.removesuffix("_skirt") or m.name, []).append(m.vertices)
     return {name: float(tree.query(np.concatenate(v))[0].mean()) for name, v in points.items()}
+
+
+def person_row(person, views) -> tuple[str, list[float], list[float]]:
+    """One person's row (pose family, hair, garments as type/fit[/outer][/open]) and, in each of
+    ``views`` where its body shows (>= 50 px), body px / instance px, and the same counting only
+    the body px inside its own instance. The body mask ignores every person's garments and hair,
+    so behind someone else's coat a body shows that its instance does not: the first ratio can
+    exceed 1 for a person half hidden by another; the second is the share of what is seen of the
+    person that is bare body."""
+    wear = " ".join(c["type"] + "/" + c["fit"] + ("/outer" if c.get("layer") == "outer" else "")
+                    + ("/open" if c.get("open") else "") for c in person.clothing)
+    ratios, own = [], []
+    for view in views:
+        body = view.body == person.id
+        inst = view.inst == person.id
+        body_px, inst_px = int(body.sum()), int(inst.sum())
+        if body_px >= 50 and inst_px > 0:
+            ratios.append(body_px / inst_px)
+            own.append(int((body & inst).sum()) / inst_px)
+    family = person.pose.get("family", "?") if person.pose else "?"
+    return f"{family:9s} {person.hair:8s} {wear}", ratios, own
+
+
+def _row_text(ratios: list[float], own: list[float]) -> str:
+    return " ".join(f"{r:.2f}({o:.2f})" for r, o in zip(ratios, own)) or "-"
+
+
+def _ratio_summary(label: str, r) -> str:
+    import numpy as np
+
+    pct = np.percentile(r, [10, 25, 50, 75, 90]) if len(r) else [np.nan] * 5
+    hist = np.histogram(r, bins=[0, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0001, np.inf])[0]
+    return (f"{label} over {len(r)} rendered people (person-views): mean "
+            f"{np.mean(r) if len(r) else np.nan:.3f}; p10/25/50/75/90 "
+            + "/".join(f"{v:.2f}" for v in pct)
+            + "; counts in <0.5,0.5-0.6,0.6-0.7,0.7-0.8,0.8-0.9,0.9-1,>1: "
+            + ",".join(str(int(h)) for h in hist))
+
+
+def ratio_bench(scenes: int, views: int, simple: bool) -> None:
+    import numpy as np
+
+    from datagen.blender.renderer import BlenderRenderer, render_settings
+    from datagen.scene import build_scene
+
+    recipe = _look_recipes(scenes, views)[1 if simple else 0]
+    renderer = BlenderRenderer(render_settings(recipe.render, rgb=False))
+    all_ratios, all_own = [], []
+    for i in range(scenes):
+        spec = build_scene(recipe, i)
+        rendered = renderer.render(spec)
+        for person in spec.persons:
+            row, ratios, own = person_row(person, rendered)
+            all_ratios += ratios
+            all_own += own
+            print(f"  scene {i} person {person.id}: {_row_text(ratios, own)} | {row}",
+                  flush=True)
+    name = "simple_look" if simple else "default"
+    print(_ratio_summary(f"[{name}] body px / instance px", np.array(all_ratios)))
+    print(_ratio_summary(f"[{name}] body px in its own instance / instance px",
+                         np.array(all_own)))
 
 
 def _look_recipes(scenes: int, views: int):
@@ -77,7 +150,10 @@ def _build_seconds(recipe, count: int) -> list[float]:
     return out
 
 
-def look_bench(scenes: int, views: int, builds: int) -> None:
+def look_bench(scenes: int, views: int, builds: int, per_person: bool = False,
+               rgb_scenes: int | None = None) -> None:
+    """``rgb_scenes``: render RGB (and time it) in only the first that many scenes; the others
+    get the exact passes alone (the ratios need no RGB). None: every scene."""
     import numpy as np
 
     from datagen.blender.renderer import BlenderRenderer, render_settings
@@ -85,17 +161,20 @@ def look_bench(scenes: int, views: int, builds: int) -> None:
 
     recipes = _look_recipes(scenes, views)
     names = ("default", "simple_look")
-    stats = {n: {"ratio": [], "hanging": [], "people": 0, "hair": {}, "hands": 0, "faces": 0,
-                 "rgb_cpu": [], "rgb_wall": []} for n in names}
-    renderers = {n: BlenderRenderer(render_settings(r.render)) for n, r in zip(names, recipes)}
+    stats = {n: {"ratio": [], "own": [], "hanging": [], "people": 0, "hair": {}, "hands": 0,
+                 "faces": 0, "rgb_cpu": [], "rgb_wall": []} for n in names}
+    renderers = {(n, rgb): BlenderRenderer(render_settings(r.render, rgb=rgb))
+                 for n, r in zip(names, recipes) for rgb in (True, False)}
+    rgb_scenes = scenes if rgb_scenes is None else rgb_scenes
     for i in range(scenes):
         for name, recipe in zip(names, recipes):
-            st, renderer = stats[name], renderers[name]
+            st, renderer = stats[name], renderers[name, i < rgb_scenes]
             spec = build_scene(recipe, i)
             cpu0, wall0 = renderer.timings.rgb_cpu_s, renderer.timings.rgb_s
             rendered = renderer.render(spec)
-            st["rgb_cpu"].append((renderer.timings.rgb_cpu_s - cpu0) / len(rendered))
-            st["rgb_wall"].append((renderer.timings.rgb_s - wall0) / len(rendered))
+            if i < rgb_scenes:
+                st["rgb_cpu"].append((renderer.timings.rgb_cpu_s - cpu0) / len(rendered))
+                st["rgb_wall"].append((renderer.timings.rgb_s - wall0) / len(rendered))
             for person in spec.persons:
                 st["people"] += 1
                 st["hair"][person.hair] = st["hair"].get(person.hair, 0) + 1
@@ -103,14 +182,14 @@ def look_bench(scenes: int, views: int, builds: int) -> None:
                 st["faces"] += (person.expression or {}).get("name", "neutral") != "neutral"
                 gaps = garment_gaps(person)
                 st["hanging"].append(max(gaps.values(), default=0.0) >= HANGING_GAP)
-                for view in rendered:
-                    body_px = int((view.body == person.id).sum())
-                    inst_px = int((view.inst == person.id).sum())
-                    if body_px >= 50 and inst_px > 0:
-                        st["ratio"].append(body_px / inst_px)
-            print(f"  scene {i} {name}: {len(spec.persons)} people, "
-                  f"RGB {st['rgb_cpu'][-1]:.1f} CPU-s per view (load {os.getloadavg()[0]:.1f})",
-                  flush=True)
+                row, ratios, own = person_row(person, rendered)
+                st["ratio"] += ratios
+                st["own"] += own
+                if per_person:
+                    print(f"    {name} person {person.id}: {_row_text(ratios, own)} | {row}")
+            rgb = f"RGB {st['rgb_cpu'][-1]:.1f} CPU-s per view" if i < rgb_scenes else "no RGB"
+            print(f"  scene {i} {name}: {len(spec.persons)} people, {rgb} "
+                  f"(load {os.getloadavg()[0]:.1f})", flush=True)
     for name, recipe in zip(names, recipes):
         st = stats[name]
         st["build"] = _build_seconds(recipe, builds)
@@ -119,14 +198,9 @@ def look_bench(scenes: int, views: int, builds: int) -> None:
           f"(load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f})")
     for name in names:
         st = stats[name]
-        r = np.array(st["ratio"])
-        pct = np.percentile(r, [10, 25, 50, 75, 90]) if len(r) else [np.nan] * 5
-        hist = np.histogram(r, bins=[0, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0001])[0]
-        print(f"[{name}] body px / instance px over {len(r)} rendered people (person-views): "
-              f"mean {r.mean():.3f}; p10/25/50/75/90 "
-              + "/".join(f"{v:.2f}" for v in pct)
-              + "; counts in <0.5,0.5-0.6,0.6-0.7,0.7-0.8,0.8-0.9,>=0.9: "
-              + ",".join(str(int(h)) for h in hist))
+        print(_ratio_summary(f"[{name}] body px / instance px", np.array(st["ratio"])))
+        print(_ratio_summary(f"[{name}] body px in its own instance / instance px",
+                             np.array(st["own"])))
         n = max(st["people"], 1)
         print(f"[{name}] {st['people']} people: {100 * np.mean(st['hanging']):.0f} % wear a "
               f"garment hanging >= {HANGING_GAP * 100:.0f} cm from the body; finger pose "
@@ -135,21 +209,29 @@ def look_bench(scenes: int, views: int, builds: int) -> None:
         b = np.array(st["build"])
         print(f"[{name}] build one person: median {np.median(b):.2f} CPU-s, p90 "
               f"{np.percentile(b, 90):.2f} (over {len(b)}); RGB per view: median "
-              f"{np.median(st['rgb_cpu']):.1f} CPU-s ({np.median(st['rgb_wall']):.1f} s wall)")
+              f"{np.median(st['rgb_cpu']):.1f} CPU-s ({np.median(st['rgb_wall']):.1f} s wall; "
+              f"{len(st['rgb_cpu'])} scenes)")
     ratio = np.median(stats["default"]["rgb_cpu"]) / np.median(stats["simple_look"]["rgb_cpu"])
     print(f"RGB per view, default / simple_look: {ratio:.2f}x")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("mode", nargs="?", choices=("speed", "look"), default="speed")
+    ap.add_argument("mode", nargs="?", choices=("speed", "look", "ratio"), default="speed")
     ap.add_argument("--persons", type=int, default=10)
     ap.add_argument("--scenes", type=int, default=5)
     ap.add_argument("--views", type=int, default=3)
     ap.add_argument("--builds", type=int, default=40)
+    ap.add_argument("--per-person", action="store_true", help="look: one row per person")
+    ap.add_argument("--rgb-scenes", type=int, default=None,
+                    help="look: RGB in only the first N scenes (default: all)")
+    ap.add_argument("--simple", action="store_true", help="ratio: the baseline look")
     args = ap.parse_args()
     if args.mode == "look":
-        look_bench(args.scenes, args.views, args.builds)
+        look_bench(args.scenes, args.views, args.builds, args.per_person, args.rgb_scenes)
+        return
+    if args.mode == "ratio":
+        ratio_bench(args.scenes, args.views, args.simple)
         return
 
     from datagen.blender import bpy_helpers as bh

@@ -143,17 +143,18 @@ class HairCut:
 
 
 HAIR_STYLE_KINDS: tuple[HairCut, ...] = (
-    HairCut("short", "Short", 1.0, masculine=1.2, strands=3500, points=6, length=(0.03, 0.07),
-            volume=(0.006, 0.012), flow="back", gravity=4.0, frizz=0.05),
+    # Short hair stands 1-2 cm off the scalp on top (a cropped cut is ``buzz``).
+    HairCut("short", "Short", 0.7, masculine=1.5, strands=3500, points=6, length=(0.03, 0.07),
+            volume=(0.01, 0.02), flow="back", gravity=4.0, frizz=0.05),
     HairCut("buzz", "Buzz cut", 0.05, masculine=0.35, strands=3000, points=3,
             length=(0.004, 0.008), radius=0.00025, flow="out", cap=0.0015),
     HairCut("bald", "Bald", 0.01, masculine=0.05, elder_masculine=0.5, hat=True),
-    HairCut("long", "Long loose", 0.1, feminine=1.0, strands=4000, points=16,
-            length=(0.25, 0.5), volume=(0.012, 0.022), flow="part", gravity=30.0, frizz=0.02),
+    HairCut("long", "Long loose", 0.1, feminine=1.3, strands=4000, points=16,
+            length=(0.25, 0.5), volume=(0.016, 0.03), flow="part", gravity=30.0, frizz=0.02),
     HairCut("bob", "Bob", 0.03, feminine=0.35, strands=3500, points=10, length=(0.13, 0.2),
-            volume=(0.015, 0.022), flow="part", gravity=25.0, frizz=0.02),
-    HairCut("curly", "Curly", 0.06, feminine=0.3, masculine=0.03, strands=3000, points=28,
-            length=(0.12, 0.24), volume=(0.02, 0.03), flow="part", gravity=12.0,
+            volume=(0.018, 0.03), flow="part", gravity=25.0, frizz=0.02),
+    HairCut("curly", "Curly", 0.06, feminine=0.4, masculine=0.03, strands=3000, points=28,
+            length=(0.12, 0.24), volume=(0.025, 0.04), flow="part", gravity=12.0,
             curl=(0.004, 0.008), curl_period=(0.018, 0.03), frizz=0.01, hat=False),
     HairCut("afro", "Afro", 0.04, feminine=0.08, masculine=0.06, strands=5000, points=8,
             length=(0.07, 0.12), radius=0.0005, flow="radial", gravity=1.0, frizz=0.15,

@@ -48,13 +48,26 @@ class LooseKind:
 
 
 LOOSE_KINDS: tuple[LooseKind, ...] = (
-    LooseKind("coat", "outer", "Coat", 1.0, body="top", tail=True, hem=(0.3, 0.75),
+    # Outer layers, as worn indoors: a cardigan or an open jacket far more often than a coat.
+    LooseKind("coat", "outer", "Coat", 0.35, body="top", tail=True, hem=(0.3, 0.75),
               ease=(0.022, 0.035), flare=(0.04, 0.12), sleeve=(0.9, 0.98), open_chance=0.45,
               gap=0.02),
     LooseKind("open_jacket", "outer", "Open jacket", 0.8, body="top", ease=(0.018, 0.03),
               sleeve=(0.9, 0.97), top_hem=(0.04, 0.12), open_chance=1.0, gap=0.018),
+    LooseKind("cardigan", "outer", "Cardigan", 0.8, feminine=0.5, fit="regular", body="top",
+              ease=(0.015, 0.025), sleeve=(0.9, 0.97), top_hem=(0.04, 0.14), open_chance=1.0,
+              gap=0.016),
     LooseKind("hoodie", "top", "Hoodie", 0.7, fit="regular", body="top", ease=(0.015, 0.025),
               sleeve=(0.9, 0.98), top_hem=(0.02, 0.08), hood=True, gap=0.012),
+    # A woven shirt or blouse, untucked, hangs 1-3 cm off the chest and back; its sleeves run
+    # from rolled to the elbow to the wrist.
+    LooseKind("shirt", "top", "Shirt", 1.3, fit="regular", body="top", ease=(0.014, 0.028),
+              sleeve=(0.45, 0.97), top_hem=(0.03, 0.1), gap=0.01),
+    LooseKind("jumper", "top", "Jumper", 1.0, fit="regular", body="top", ease=(0.018, 0.03),
+              sleeve=(0.9, 0.97), top_hem=(0.0, 0.06), gap=0.012),
+    # Kept 1.6 cm off the body: closer, a sitter's lap crease traps cloth inside the thighs.
+    LooseKind("straight_trousers", "bottom", "Straight trousers", 1.8, fit="regular",
+              body="trousers", ease=(0.045, 0.06), leg=(0.94, 0.99), gap=0.016, denim=0.35),
     LooseKind("wide_trousers", "bottom", "Wide trousers", 0.7, feminine=0.4, body="trousers",
               ease=(0.07, 0.11), leg=(0.95, 1.0), gap=0.006, denim=0.25),
     # The catalogue's skirt and dress hang as cloth too (the dress keeps its fitted top).
@@ -67,7 +80,7 @@ LOOSE_KINDS: tuple[LooseKind, ...] = (
 LOOSE_CATALOGUE = {k.name: k for k in LOOSE_KINDS}
 OUTERS = tuple(k.name for k in LOOSE_KINDS if k.slot == "outer")
 # Chance of a layer over the top, by age group; only over the thin tops.
-OUTER_CHANCE = {"child": 0.2, "adult": 0.35, "elder": 0.45}
+OUTER_CHANCE = {"child": 0.25, "adult": 0.5, "elder": 0.6}
 UNDER_OUTER = ("tshirt", "long_sleeve", "tank")
 
 # Soles: metres under the foot at the toes and at the heel.
