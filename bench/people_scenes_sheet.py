@@ -11,7 +11,7 @@ free space (``FreeSpace.camera_ok``), in front of the people showing the tile's 
 their keypoints. The tile's label names the kind, then says per person in view what they do
 (activity, seat, contacts); each person's id is written over their head.
 
-    .venv/bin/python bench/people_scenes_sheet.py --out docs/people-activities.png
+    .venv/bin/python bench/people_scenes_sheet.py --showcase --out docs/people-activities.png
     .venv/bin/python bench/people_scenes_sheet.py --scan 40 --scan-only
     .venv/bin/python bench/people_scenes_sheet.py --indices 3,7=lying,12 --out /tmp/sheet.png
 """
@@ -28,7 +28,7 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from datagen.cameras import FreeSpace, keypoints_in_frame
-from datagen.recipe import Recipe, RenderRecipe
+from datagen.recipe import Recipe, RenderRecipe, recipe_from_dict
 from datagen.scene import build_scene
 from datagen.spec import (
     CameraSpec,
@@ -41,9 +41,9 @@ from datagen.spec import (
 WIDTH, HEIGHT = 518, 392
 HFOV_DEG = 62.0
 # What the sheet must show, each at least once (docs/people.md "Poses and activities"): the
-# activities with furniture and walls, then every pair kind of the default recipe.
-KINDS = ("sitting at a table", "lying", "leaning on a wall", "at a counter",
-         "hand_on_shoulder", "holding_hands", "conversation", "side_by_side")
+# activities with furniture and walls, then every pair kind the recipe draws (pair_kinds).
+ACTIVITY_KINDS = ("sitting at a table", "lying", "leaning on a wall", "at a counter")
+KINDS = ACTIVITY_KINDS + tuple(k for k, w in Recipe().persons.pair_kinds.items() if w > 0)
 # Shown when a picked scene has them, never sought.
 EXTRA_KINDS = ("sitting", "at furniture")
 STANDING = ("standing", "walking", "reaching", "waving")
@@ -171,6 +171,10 @@ def describe(p: PersonSpec) -> str:
 
 
 MAX_TILES_PER_SCENE = 3
+# --showcase: the default recipe with every interaction likelier and 3-5 people, so that a
+# handful of scenes (each build costs minutes on a loaded machine) show every kind.
+SHOWCASE = {"persons": {"count": [3, 5], "count_mode": 4.0, "sitting_prob": 0.5,
+                        "lying_prob": 0.5, "near_furniture_prob": 0.6, "pair_prob": 0.7}}
 
 
 def pick_tiles(recipe: Recipe, count: int, first: int, scan: int,
@@ -226,10 +230,13 @@ def main() -> None:
     parser.add_argument("--columns", type=int, default=4)
     parser.add_argument("--scan-only", action="store_true",
                         help="print each scanned scene's interactions and the pick; render nothing")
+    parser.add_argument("--showcase", action="store_true",
+                        help="scenes of the default recipe with interactions made likelier "
+                             "(SHOWCASE), instead of the default recipe's own")
     parser.add_argument("--out", type=Path, default=Path("docs/people-activities.png"))
     args = parser.parse_args()
 
-    recipe = Recipe()
+    recipe = recipe_from_dict(SHOWCASE) if args.showcase else Recipe()
     if args.indices:
         built: dict[int, SceneSpec] = {}
         tiles = []
