@@ -131,7 +131,7 @@ class MotionRecipe:
     the library families, the parametric prior, and AMASS clips (off unless ``amass`` is set)."""
 
     # The prior is the more varied source (bench/pose_diversity.py): it poses most people.
-    library: float = 0.25
+    library: float = 0.15
     prior: float = 1.0
     amass: AmassMotions | None = None
 

@@ -93,7 +93,7 @@ ARM_GESTURES: dict[str, tuple[Span, Span, Span, Span]] = {
 # Calm gestures for the library's families (the prior draws from all of them).
 CALM_ARMS = {"down": 3.0, "hip": 0.8, "pocket": 0.8, "folded": 0.8, "behind": 0.4, "cup": 0.6,
              "face": 0.4, "phone": 0.3}
-SITTING_ARMS = {"lap": 3.0, "folded": 0.8, "face": 0.8, "cup": 0.8, "phone": 0.4, "forward": 0.8,
+SITTING_ARMS = {"lap": 1.5, "folded": 0.8, "face": 0.8, "cup": 0.8, "phone": 0.4, "forward": 0.8,
                 "head": 0.3, "hip": 0.4, "pointing": 0.3}
 
 
@@ -156,11 +156,11 @@ def _sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
         else:
             kind = legs if legs != "one_forward" else ("forward" if side == lead else "flat")
         hx, hy, hz, knee, ankle = _SIT_LEG[kind]
-        a[f"{side}_hip"] = np.array([u(*hx), u(*hy), u(*hz)])
+        a[f"{side}_hip"] = np.array([u(*hx), u(*hy) + u(-12, 12), u(*hz)])
         a[f"{side}_knee"] = np.array([u(*knee), 0.0, 0.0])
-        a[f"{side}_ankle"] = np.array([u(*ankle), 0.0, 0.0])
+        a[f"{side}_ankle"] = np.array([u(*ankle), u(-10, 10), u(-10, 10)])
     forward_rest = rng.random() < 0.2
-    a["spine1"] = np.array([u(25, 40) if forward_rest else u(-5, 25), u(-25, 25), u(-15, 15)])
+    a["spine1"] = np.array([u(25, 40) if forward_rest else u(-5, 30), u(-25, 25), u(-18, 18)])
     a["spine2"] = np.array([u(8, 18) if forward_rest else u(-5, 12), u(-15, 15), u(-8, 8)])
     a["neck"] = np.array([u(-25, -5) if forward_rest else u(-15, 25), u(-40, 40), u(-12, 12)])
     a["head"] = np.array([u(-15, 20), u(-30, 30), u(-15, 15)])

@@ -43,9 +43,10 @@ from datagen.people.retarget import Motion, upright_root
 STANCES = {"neutral": 0.6, "weight_shift": 1.0, "step": 1.5, "wide": 1.0, "bend": 1.0,
            "half_squat": 1.0, "lunge": 1.2, "crossed": 0.7, "tiptoe": 0.5, "toe_point": 0.8,
            "squat": 0.8, "kneel": 1.0}
-NOISE_DEG = 4.0  # Gaussian variation per joint and axis on top of the choices
+NOISE_DEG = 6.0  # Gaussian variation per upper-body joint and axis on top of the choices
+LEG_JOINTS = ("hip", "knee", "ankle", "foot")
 # Relative weights of the arm gestures (:data:`~datagen.people.poses.ARM_GESTURES`), per arm.
-GESTURES = {"down": 2.0, "forward": 1.5, "raised": 0.8, "overhead": 0.5, "side": 1.0,
+GESTURES = {"down": 1.2, "forward": 1.5, "raised": 0.8, "overhead": 0.5, "side": 1.0,
             "pointing": 0.7, "folded": 1.0, "face": 1.0, "phone": 0.6, "head": 0.5, "cup": 0.8,
             "wave": 0.4, "hip": 1.0, "pocket": 0.7, "behind": 0.5, "reach_low": 0.7}
 
@@ -132,13 +133,15 @@ def _legs(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator) -> No
         a[f"{other}_ankle"] = np.array([-u(15, 22), 0.0, 0.0])
     else:
         raise ValueError(f"unknown stance {stance!r} (known: {', '.join(STANCES)})")
+    for side in ("left", "right"):  # feet turned in or out, legs a little apart or together
+        a[f"{side}_hip"] = a[f"{side}_hip"] + np.array([0.0, u(-18, 18), u(-4, 8)])
 
 
 def _torso_and_head(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
     u = rng.uniform
-    a["spine1"] = a["spine1"] + np.array([u(-10, 30), u(-30, 30), u(-22, 22)])
-    a["spine2"] = np.array([u(-6, 15), u(-20, 20), u(-12, 12)])
-    a["spine3"] = np.array([u(-6, 12), u(-15, 15), u(-8, 8)])
+    a["spine1"] = a["spine1"] + np.array([u(-10, 35), u(-30, 30), u(-25, 25)])
+    a["spine2"] = np.array([u(-8, 20), u(-20, 20), u(-15, 15)])
+    a["spine3"] = np.array([u(-8, 15), u(-15, 15), u(-10, 10)])
     a["neck"] = np.array([u(-15, 25), u(-35, 35), u(-12, 12)])
     a["head"] = np.array([u(-20, 20), u(-30, 30), u(-15, 15)])
 
@@ -158,7 +161,9 @@ def sample_prior_angles(rng: np.random.Generator) -> tuple[dict[str, np.ndarray]
     for joint in list(a):
         if joint.startswith("right_"):
             a[joint] = a[joint] * np.array([1.0, -1.0, -1.0])
-        a[joint] = a[joint] + rng.normal(0.0, NOISE_DEG, 3)
+        noise = rng.normal(0.0, NOISE_DEG, 3)
+        if not joint.endswith(LEG_JOINTS):  # the legs' angles are the stance's: feet level
+            a[joint] = a[joint] + noise
     return clip_angles(a), choices
 
 
