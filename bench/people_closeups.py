@@ -4,7 +4,11 @@
 
 ``hair``: one tile per hair style (``--styles``, default six of them), a person alone in a grey
 studio, the camera 1 m from the head and aimed at it, from the front-left, the side or the back
-in turn. ``headwear``: the same with each hat and glasses (datagen.people.headwear). Prints per tile what it shows, its build and render seconds and the load average.
+in turn. ``headwear``: the same with each hat and glasses (datagen.people.headwear).
+``garments``: sitters in wide trousers and dresses, people in coats and jackets bending
+(``GARMENT_TILES``), the camera 1.9 m away aimed at the hips, from the front-left (a sitter sits
+on nothing: the studio has no chair). Prints per tile what it shows, its build and render
+seconds and the load average.
 """
 
 from __future__ import annotations
@@ -85,9 +89,58 @@ def hair_tiles(styles: tuple[str, ...], seed: int, tile: tuple[int, int] = TILE,
             label, build_s
 
 
+# (pose family, outfit, camera azimuth in degrees): creases that garments must cover.
+GARMENT_TILES = (
+    ("sitting", ("tshirt", "wide_trousers"), -30.0),
+    ("sitting", ("dress",), -30.0),
+    ("sitting", ("dress", "coat"), 40.0),
+    ("crouching", ("tshirt", "trousers", "coat"), -30.0),
+    ("reaching", ("long_sleeve", "wide_trousers", "open_jacket"), 30.0),
+    ("walking", ("tshirt", "skirt", "coat"), -40.0),
+)
+GARMENT_DISTANCE_M = 1.9
+
+
+def garment_tiles(seed: int, tile: tuple[int, int] = TILE):
+    from datagen.humans import body_model
+    from datagen.people import garments as gm
+    from datagen.people.catalogue import pose_family
+    from datagen.people.person import build_local_person, look_of, sample_look
+    from datagen.people.poses import library_pose
+    from datagen.recipe import PersonsRecipe
+    from datagen.seeds import Seeds
+    from datagen.spec import CameraSpec, SceneSpec, intrinsics, look_at_cam2world
+
+    body = body_model()
+    names = body.joint_names
+    for k, (family, names_worn, azimuth) in enumerate(GARMENT_TILES):
+        seeds = Seeds(seed).child("closeup", k)
+        phenotype = sample_look(seeds, body, PersonsRecipe()).phenotype
+        top = next((n for n in names_worn if n in gm.ALL_TOPS), None)
+        bottom = next((n for n in names_worn if n in gm.ALL_BOTTOMS), None)
+        outer = next((n for n in names_worn if n in gm.OUTERS), None)
+        outfit = gm.Outfit(top, bottom, "dress" in names_worn, True, outer)
+        look = look_of(seeds, phenotype, outfit, "short")
+        t0 = time.process_time()
+        local = build_local_person(body, look, library_pose(family, seeds.rng("pose")),
+                                   loose_ok=pose_family(family).upright)
+        build_s = time.process_time() - t0
+        facing = -np.pi / 2
+        person = local.placed(1, (0.0, 0.3), facing)
+        joints = np.asarray(person.joints3d)
+        hips = 0.5 * (joints[names.index("left_hip")] + joints[names.index("right_hip")])
+        a = facing + np.deg2rad(azimuth)
+        eye = hips + np.array([GARMENT_DISTANCE_M * np.cos(a), GARMENT_DISTANCE_M * np.sin(a),
+                               0.25])
+        cam = CameraSpec("v00", *tile, intrinsics(*tile, 40.0), look_at_cam2world(eye, hips))
+        label = f"{family}: {'+'.join(outfit.names())}"
+        yield SceneSpec(index=k, seed=seed, room=_studio(), persons=[person], cameras=[cam]), \
+            label, build_s
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--what", choices=("hair", "headwear"), default="hair")
+    ap.add_argument("--what", choices=("hair", "headwear", "garments"), default="hair")
     ap.add_argument("--styles", nargs="+", default=list(HAIR_STYLES))
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--cols", type=int, default=3)
@@ -100,7 +153,9 @@ def main() -> None:
 
     renderer = BlenderRenderer(render_settings(RenderRecipe()))
     images = []
-    if args.what == "headwear":
+    if args.what == "garments":
+        tiles = garment_tiles(args.seed, tuple(args.size))
+    elif args.what == "headwear":
         tiles = hair_tiles(tuple(h[2] for h in HEADWEAR), args.seed, tuple(args.size), HEADWEAR)
     else:
         tiles = hair_tiles(tuple(args.styles), args.seed, tuple(args.size))

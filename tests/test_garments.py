@@ -194,8 +194,8 @@ def test_no_body_vertex_pokes_through_a_covered_region(surfaces, dressed, family
 def test_bent_poses_in_layers_keep_every_vertex_out_and_covered(body, family, outfit):
     """Hard poses (a crouch folds knees and hips shut, lying presses arms and legs together) in
     layered outfits, tight shells included: no vertex of any piece more than 2 mm inside the
-    body, and every body vertex under a tight piece (off its cut edge) under that piece, as
-    tests/test_people.py holds the shells alone."""
+    body, and every body vertex under a tight piece (off its cut edge, not in a crease) under
+    that piece."""
     surface = _surface(body, family, 4)
     r = surface.regions
     support = garment_support(surface, False)
@@ -212,6 +212,7 @@ def test_bent_poses_in_layers_keep_every_vertex_out_and_covered(body, family, ou
         part = next(p for p in parts if p.name == params.shell.name)
         mask = _interior(r, gm.coverage_mask(r, params.shell.cut), rings=1)
         idx = np.flatnonzero(mask)
+        idx = idx[~_in_crease(surface, idx)]
         mesh_part = trimesh.Trimesh(part.vertices.astype(float), part.faces, process=False)
         bad = _missed(surface, idx, mesh_part, reach=0.05)
         assert len(bad) == 0, f"{family}/{part.name}: {len(bad)} of {len(idx)} poke out"

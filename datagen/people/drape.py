@@ -42,7 +42,7 @@ from datagen.people.shells import (
     smooth_normals,
     uncovered,
 )
-from datagen.people.surface_distance import SurfaceDistance
+from datagen.people.surface_distance import SurfaceDistance, in_crease
 
 GRAVITY_STEP = 0.004  # metres each free vertex falls per iteration before the constraints
 ITERATIONS = 36
@@ -54,7 +54,6 @@ NEAREST = 8  # body vertices a point's signed distance is taken over
 # settle left too close is moved, the drape's own gap is its business).
 MIN_CLEARANCE, MAX_CLEARANCE = 0.0015, 0.004
 COVER_REACH = 0.15  # metres out along a body normal a region piece must cross it
-CREASE_STEPS = (0.003, 0.006, 0.009, 0.012)  # metres out along a normal: see in_crease
 
 
 @dataclasses.dataclass(frozen=True)
@@ -425,18 +424,6 @@ def drape_pattern(pattern: Pattern, frames: BodyFrames, gap: float, support: Sup
     if (pattern.body_index >= 0).all():
         _cover(x, pattern, frames, gap, clearance)
     return x
-
-
-def in_crease(body: SurfaceDistance, vertices: np.ndarray, normals: np.ndarray,
-              steps: tuple[float, ...] = CREASE_STEPS) -> np.ndarray:
-    """(N,) bool: body ``vertices`` (N, 3) whose outward ``normals`` line comes nearer the body
-    than half its length within the ``steps`` (m): skin facing other skin across a crease
-    narrower than no garment fits into (an arm against the torso), or folded into the body by
-    the pose. It is hidden by that skin, not by cloth."""
-    out = np.zeros(len(vertices), dtype=bool)
-    for t in steps:
-        out |= body.signed(vertices + t * normals)[0] < 0.5 * t
-    return out
 
 
 def _interior_vertices(faces: np.ndarray, n_vert: int) -> np.ndarray:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from datagen.people.regions import BodyRegions
-from datagen.people.surface_distance import SurfaceDistance
+from datagen.people.surface_distance import SurfaceDistance, in_crease
 from datagen.spec import Material, MeshPart
 
 
@@ -370,8 +370,8 @@ def _out_of_body(verts: np.ndarray, base: np.ndarray, normals: np.ndarray, faces
                  centres: np.ndarray, thickness: float, body: SurfaceDistance) -> np.ndarray:
     """(N, 3) shell ``verts`` with those inside the body pushed out (see :func:`shell`); a push
     that leaves a covered body vertex ``centres`` of ``base`` uncovered is undone by halves
-    round it (the crease then keeps its small overlap hidden inside the body rather than show
-    skin)."""
+    round it, and at last wholly there (the crease then keeps its small overlap hidden inside
+    the body rather than show skin)."""
     sd, _, _ = body.signed(verts)
     sunk = sd < SHELL_CLEARANCE
     if not sunk.any():
@@ -388,15 +388,18 @@ def _out_of_body(verts: np.ndarray, base: np.ndarray, normals: np.ndarray, faces
     # Only lines near the moved vertices can change.
     near = grow(grow(grow(sunk)))
     centres = centres[near[centres]]
+    # Skin in a crease is hidden by the skin it faces, not by the shell (see in_crease).
+    centres = centres[~in_crease(body, base[centres], normals[centres])]
     before = uncovered(base, normals, verts, faces, centres, thickness)
     share = np.ones(len(verts))
-    for _ in range(4):
+    for k in range(6):
         out = verts + share[:, None] * (pushed - verts)
         bad = np.zeros(len(verts), dtype=bool)
         bad[centres[uncovered(base, normals, out, faces, centres, thickness) & ~before]] = True
         if not bad.any():
             return out
-        share[grow(bad)] *= 0.5
+        # Halved twice, then given up round what still shows (only there).
+        share[grow(bad)] *= 0.5 if k < 4 else 0.0
     return verts
 
 

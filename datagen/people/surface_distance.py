@@ -13,6 +13,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 CANDIDATES = 12  # faces (nearest by centroid) each point is measured against
+CREASE_STEPS = (0.003, 0.006, 0.009, 0.012)  # metres out along a normal: see in_crease
 WALK_STEP, MAX_WALK = 0.004, 20  # metres and steps of the walk out of a crease with no room
 
 
@@ -131,3 +132,15 @@ class SurfaceDistance:
             points[todo] += WALK_STEP * step / np.maximum(
                 np.linalg.norm(step, axis=1, keepdims=True), 1e-12)
         return points
+
+
+def in_crease(body: SurfaceDistance, vertices: np.ndarray, normals: np.ndarray,
+              steps: tuple[float, ...] = CREASE_STEPS) -> np.ndarray:
+    """(N,) bool: body ``vertices`` (N, 3) whose outward ``normals`` line comes nearer the body
+    than half its length within the ``steps`` (m): skin facing other skin across a crease
+    narrower than no garment fits into (an arm against the torso), or folded into the body by
+    the pose. It is hidden by that skin, not by cloth."""
+    out = np.zeros(len(vertices), dtype=bool)
+    for t in steps:
+        out |= body.signed(vertices + t * normals)[0] < 0.5 * t
+    return out
