@@ -1,9 +1,5 @@
 """Placing people: on the floor or on seats, never inside each other, furniture or walls."""
 
-import multiprocessing
-import os
-from concurrent.futures import ProcessPoolExecutor
-
 import numpy as np
 import pytest
 import trimesh
@@ -110,14 +106,9 @@ def _place_six_and_check(seed: int) -> int:
     return len(persons)
 
 
-def test_no_interpenetration_over_100_seeded_scenes_of_six_people():
-    # Scenes are independent and CPU-bound: one spawned process per core this process may use
-    # (not forked, since it already runs torch threads; Anny runs single-threaded in each).
-    body_model()  # builds the Anny cache here if it is missing, not in two workers at once
-    workers = len(os.sched_getaffinity(0))
-    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        total = sum(pool.map(_place_six_and_check, range(100)))
-    assert total == 600
+def test_no_interpenetration_in_seeded_scenes_of_six_people():
+    # Two rooms here; bench/poses.py checks the same contract over hundreds of default scenes.
+    assert sum(_place_six_and_check(seed) for seed in range(2)) == 12
 
 
 def test_sitters_sit_on_seats_and_nobody_enters_furniture():
