@@ -1,7 +1,8 @@
 # The HAMSt3R paper's data recipe (ICCV 2025), as far as this engine goes:
 # ~10k indoor scenes with ~5 people each, ~52 images per scene at up to 518 px, views from
-# orbits around the people, free views and short camera moves. Measured cost per scene and the
-# extrapolation to 10k scenes: docs/scale.md ("The paper's recipe"), from per-view costs.
+# orbits around the people, free views and short camera moves. Cost measured end to end (~8 CPU-min
+# and 93 MB per scene on CPU, 87 % of it RGB) and extrapolated to 10k scenes: docs/scale.md
+# ("The paper's recipe"); reproduce with bench/generate.py --part recipe.
 name: hamst3r
 seed: 20250822
 scenes: 10000
