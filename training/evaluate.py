@@ -10,7 +10,8 @@ fusion, Anny fitting), and compared with the ground truth:
 - cameras: TE / s-TE (metres), AE (degrees), CCA@10 / s-CCA@10 (HSfM protocol,
   :mod:`training.metrics.cameras`);
 - persons: predicted persons matched to true ones by the Hungarian algorithm on instance-mask IoU
-  pooled over the views; fitted COCO-23 joints against the scene record's ``joints3d``:
+  pooled over the views; fitted COCO-23 joints against the scene record's ``joints3d`` (in a
+  video scene, where people move, those of the frame the first view shows):
   W-MPJPE (after the Sim(3) that aligns the predicted camera centres to the true ones: our
   reconstructions are up to scale), GA-MPJPE, PA-MPJPE (:mod:`training.metrics.persons`);
 - human heads: instance IoU (scene-consistent IDs over all views), body-mask IoU, and DensePose
@@ -98,9 +99,20 @@ def iter_scenes(data_dir: str | Path, resolution: tuple[int, int], max_scenes: i
         out["depth"] = np.where(np.isfinite(out["depth"]), out["depth"], 0.0)
         out["key"] = sample.key
         out["names"] = [v.name for v in views]
-        out["joints"] = {int(p["id"]): np.asarray(p["joints3d"], np.float64)
-                         for p in sample.record.get("persons", [])}
+        frame = int(metas[0].get("frame", 0)) if metas else 0
+        out["joints"] = {int(p["id"]): joints_at_frame(p, frame) for p in sample.record.get("persons", [])}
         yield out
+
+
+def joints_at_frame(person: dict[str, Any], frame: int) -> np.ndarray:
+    """(23, 3) world joints of a scene record's person as video frame ``frame`` shows them: its
+    ``frames`` entry of that frame when it moves (the last one past its clip), else ``joints3d``."""
+    frames = person.get("frames") or []
+    if not frames:
+        return np.asarray(person["joints3d"], np.float64)
+    by_frame = {int(f["frame"]): f for f in frames}
+    chosen = by_frame.get(frame, frames[min(frame, len(frames) - 1)])
+    return np.asarray(chosen["joints3d"], np.float64)
 
 
 def nanmean(values: list[float]) -> float:
