@@ -31,6 +31,7 @@ from datagen.spec import PersonSpec, RoomSpec
 
 SEAT_SPACING = 0.6  # metres of seat width per sitter
 SEAT_KNEE_EXTENSION = (0.0, 20.0, 35.0, 50.0)  # degrees less knee flexion per sitting retry
+SEAT_SLIDE_SHARE = 0.7  # of the seat depth the buttocks' back may slide forward
 
 
 def seat_places(room: RoomSpec) -> list[tuple[dict, np.ndarray, float, float]]:
@@ -64,13 +65,17 @@ class LyingPlace:
     seat: dict
 
 
-LIE_MIN_SOFA_M = 1.6  # sofas shorter than this are not lain on
+LIE_MIN_SOFA_M = 1.6  # sofas shorter than this (all cushions together) are not lain on
+# How much longer than the surface a lying person may be: feet over a bed's open end, but not
+# onto a sofa's arms (the body would rest on them, floating over the cushions).
+LIE_OVERHANG_M = {"bed": 0.25, "sofa": 0.05}
 
 
 def lying_places(room: RoomSpec) -> list[LyingPlace]:
     """One place per bed (from its two edge seats: the mattress centre between them, the long
     axis across their facing, the head end where the bed is tallest: headboard and pillows) and
-    per sofa seat at least :data:`LIE_MIN_SOFA_M` wide (head at either arm)."""
+    per sofa whose seats (cushions) together are at least :data:`LIE_MIN_SOFA_M` wide (along
+    them, the head at either arm)."""
     meshes = {m.name: m for m in room.meshes}
     by_object: dict[str, list] = {}
     for seat in room.seats:
@@ -92,8 +97,10 @@ def lying_places(room: RoomSpec) -> list[LyingPlace]:
             # the middle of the bed's extent along its axis.
             centre = centre.copy()
             centre[:2] += axis * float((t.max() + t.min()) / 2)
-        elif first.category == "sofa" and first.width >= LIE_MIN_SOFA_M:
-            centre, head, length = np.asarray(first.position, float), axis, float(first.width)
+        elif first.category == "sofa" and sum(s.width for s in seats) >= LIE_MIN_SOFA_M:
+            # A sofa's seats are its cushions side by side: lie along all of them.
+            centre = np.mean([s.position for s in seats], axis=0)
+            head, length = axis, float(sum(s.width for s in seats))
         else:
             continue
         out.append(LyingPlace(name, first.category, centre, head, length, across,
@@ -122,8 +129,8 @@ def try_lie(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
         theta = np.arctan2(place.head[1], place.head[0]) - np.arctan2(head_local[1], head_local[0])
         rot = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
         along = (pts[:, :2] - local.pelvis[:2]) @ rot.T @ place.head
-        if np.ptp(along) > place.length + 0.25:
-            continue  # a person much longer than the bed or sofa
+        if np.ptp(along) > place.length + LIE_OVERHANG_M[place.category]:
+            continue  # a person longer than the bed or sofa
         # Centre the body's extent on the surface, shifted a little towards the head end.
         shift = -(along.max() + along.min()) / 2 + min(0.05, (place.length - np.ptp(along)) / 2)
         across = np.array([place.head[1], -place.head[0]])
@@ -164,7 +171,9 @@ def try_sit(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
             if _lift(person.local, centre) < -1e-3:
                 continue
             first_fit = None  # the first spot the bare body fits, while a table is tried
-            for slide in np.arange(0.03, max(depth / 2, 0.05), 0.03):
+            # Forward from the back edge to the front third: thighs shorter than a deep seat
+            # put the calves into its front when the back is against the backrest.
+            for slide in np.arange(0.03, max(depth * SEAT_SLIDE_SHARE, 0.05), 0.03):
                 spot = (seat_json, centre, yaw, depth, float(slide))
                 bare = person.dressed is None
                 cand = _sit_at(person.local, pid, spot, room, obstacles, placed, clearance)
