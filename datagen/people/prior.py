@@ -69,10 +69,10 @@ def _legs(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator) -> No
     elif stance == "weight_shift":
         a[f"{lead}_hip"] = np.array([u(-4, 4), u(-10, 10), u(2, 8)])
         a[f"{other}_hip"] = np.array([u(-25, -8), u(-20, 20), u(0, 10)])
-        a[f"{other}_knee"] = np.array([u(15, 35), 0.0, 0.0])
-        a[f"{other}_ankle"] = np.array([u(0, 15), 0.0, 0.0])
+        a[f"{other}_knee"] = np.array([u(10, 45), 0.0, 0.0])
+        a[f"{other}_ankle"] = np.array([u(0, 20), 0.0, 0.0])
     elif stance == "step":
-        stride = u(14, 38)
+        stride = u(14, 45)
         a[f"{lead}_hip"] = np.array([-stride, u(-8, 8), u(0, 6)])
         a[f"{lead}_knee"] = np.array([u(2, 20), 0.0, 0.0])
         a[f"{lead}_ankle"] = np.array([u(-10, 5), 0.0, 0.0])
@@ -81,7 +81,7 @@ def _legs(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator) -> No
         a[f"{other}_ankle"] = np.array([u(5, 25), 0.0, 0.0])
     elif stance == "wide":
         for side in ("left", "right"):
-            a[f"{side}_hip"] = np.array([u(-10, 2), u(-15, 15), u(12, 24)])
+            a[f"{side}_hip"] = np.array([u(-10, 2), u(-15, 15), u(12, 30)])
             a[f"{side}_knee"] = np.array([u(0, 25), 0.0, 0.0])
             a[f"{side}_ankle"] = np.array([0.0, 0.0, -u(8, 16)])
     elif stance == "bend":
@@ -134,7 +134,7 @@ def _legs(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator) -> No
     else:
         raise ValueError(f"unknown stance {stance!r} (known: {', '.join(STANCES)})")
     for side in ("left", "right"):  # feet turned in or out, legs a little apart or together
-        a[f"{side}_hip"] = a[f"{side}_hip"] + np.array([0.0, u(-18, 18), u(-4, 8)])
+        a[f"{side}_hip"] = a[f"{side}_hip"] + np.array([0.0, u(-22, 22), u(-4, 8)])
 
 
 def _torso_and_head(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
