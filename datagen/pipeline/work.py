@@ -141,8 +141,9 @@ RENDER_CPU_STAGES = {"rgb": "rgb_cpu_s", "data": "data_cpu_s", "read": "read_cpu
 
 
 def _cpu_timings(renderer: Renderer) -> dict[str, float]:
-    timings = dataclasses.asdict(renderer.timings)
-    return {stage: float(timings.get(key, 0.0)) for stage, key in RENDER_CPU_STAGES.items()}
+    # getattr: a renderer that does not time a stage (a test's fake) spent nothing on it.
+    return {stage: float(getattr(renderer.timings, key, 0.0))
+            for stage, key in RENDER_CPU_STAGES.items()}
 
 
 def render_scene(recipe: Recipe, index: int, renderer: Renderer,
