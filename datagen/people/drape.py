@@ -445,13 +445,17 @@ def _cover(x: np.ndarray, pattern: Pattern, frames: BodyFrames, gap: np.ndarray,
     b = pattern.body_index
     body_v, body_n = frames.posed[b], frames.posed_normals[b]
     centres = _interior_vertices(pattern.faces, len(x))
-    centres = centres[~in_crease(frames.distance, body_v[centres], body_n[centres])]
     mean = _neighbour_mean(pattern.faces, len(x))
     offset = np.array(gap, dtype=float)
     weight = np.zeros(len(x))
+    creased = np.zeros(len(x), dtype=bool)
     for _ in range(rounds):
-        bad = centres[uncovered(body_v, body_n, x, pattern.faces, centres, float(np.median(gap)),
-                                depth=(-0.004, COVER_REACH))]
+        bad = centres[uncovered(body_v, body_n, x, pattern.faces, centres,
+                                float(np.median(gap)), depth=(-0.004, COVER_REACH))]
+        # Only what fails is tested for a crease (the test is dearer than the cover check).
+        fresh = bad[~creased[bad]]
+        creased[fresh[in_crease(frames.distance, body_v[fresh], body_n[fresh])]] = True
+        bad = bad[~creased[bad]]
         if not len(bad):
             return
         flag = np.zeros(len(x))

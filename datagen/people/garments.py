@@ -8,7 +8,8 @@ meshes, drawing nothing: the same parameters dress every pose of the person the 
 
 Tight garments (t-shirt, long sleeve, tank, jacket, trousers, shorts, shoes, a dress's top, the
 fitted variant of skirts) are offset shells of the body region they cover, refitted so that no
-covered body vertex is outside them (:mod:`datagen.people.shells`). Skirts and dress skirts on
+covered body vertex is outside them (:mod:`datagen.people.shells`), and pushed out of the body
+where a crease sank them (:mod:`datagen.people.surface_distance`). Skirts and dress skirts on
 people who stand are drapes hanging from the waist; on people who sit, crouch or lie they are the
 fitted shell (both are drawn, the pose picks).
 
@@ -378,7 +379,7 @@ def build_garment(params: GarmentParams, surface: BodySurface, loose_ok: bool,
     # The baseline (simple) look keeps its shells as they were.
     if not params.simple:
         frames = frames or BodyFrames(surface)
-    body = None if frames is None else frames.distance
+    body = None if params.simple or frames is None else frames.distance
     if params.shell is not None:
         parts.append(build_shell(params.shell, params.material, surface,
                                  clean_edges=not params.simple, body=body))

@@ -388,14 +388,20 @@ def _out_of_body(verts: np.ndarray, base: np.ndarray, normals: np.ndarray, faces
     # Only lines near the moved vertices can change.
     near = grow(grow(grow(sunk)))
     centres = centres[near[centres]]
-    # Skin in a crease is hidden by the skin it faces, not by the shell (see in_crease).
-    centres = centres[~in_crease(body, base[centres], normals[centres])]
     before = uncovered(base, normals, verts, faces, centres, thickness)
     share = np.ones(len(verts))
+    creased = np.zeros(len(verts), dtype=bool)
+    tested = np.zeros(len(verts), dtype=bool)
     for k in range(6):
         out = verts + share[:, None] * (pushed - verts)
+        lost = centres[uncovered(base, normals, out, faces, centres, thickness) & ~before]
+        # Skin in a crease is hidden by the skin it faces, not by the shell (see in_crease);
+        # tested only where the shell would leave it (the test is dearer than the cover check).
+        fresh = lost[~tested[lost]]
+        tested[fresh] = True
+        creased[fresh[in_crease(body, base[fresh], normals[fresh])]] = True
         bad = np.zeros(len(verts), dtype=bool)
-        bad[centres[uncovered(base, normals, out, faces, centres, thickness) & ~before]] = True
+        bad[lost[~creased[lost]]] = True
         if not bad.any():
             return out
         # Halved twice, then given up round what still shows (only there).

@@ -60,6 +60,8 @@ class SurfaceDistance:
         n = np.cross(self.tri[:, 1] - self.tri[:, 0], self.tri[:, 2] - self.tri[:, 0])
         self.face_normals = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-18)
         self.tree = cKDTree(self.tri.mean(axis=1))
+        self.longest_edge = float(np.linalg.norm(
+            self.tri - np.roll(self.tri, 1, axis=1), axis=2).max())
 
     def signed(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """For ``points`` (N, 3): signed distance (N,) (outside > 0), the closest surface point
@@ -99,6 +101,10 @@ class SurfaceDistance:
         two directions once it has bounced. ``below``: (N,) bool, only these points (default all)."""
         clearance = np.broadcast_to(np.asarray(clearance, dtype=float), (len(points),))
         todo = np.arange(len(points)) if below is None else np.flatnonzero(below)
+        # A point further from every face centroid than its clearance plus the longest edge
+        # is outside that clearance: only the rest are measured.
+        far, _ = self.tree.query(points[todo])
+        todo = todo[far < clearance[todo] + self.longest_edge]
         last = np.zeros((len(points), 3))
         total = np.zeros((len(points), 3))
         for k in range(passes):
