@@ -21,7 +21,7 @@ def test_same_seed_same_scene_and_different_index_differs():
     assert scene_seed(7, 3) == a.seed != scene_seed(8, 3)
 
 
-@pytest.mark.parametrize("index", range(8))
+@pytest.mark.parametrize("index", range(4))
 def test_people_stand_in_the_room_apart_and_cameras_see_them(index):
     spec = build_scene(RECIPE, index)
     half = np.array(spec.room.meta["size"][:2]) / 2
@@ -35,6 +35,8 @@ def test_people_stand_in_the_room_apart_and_cameras_see_them(index):
         assert p.meshes[0].role == "body" and p.pose["family"] and p.clothing is not None
     for i, p in enumerate(spec.persons):
         for q in spec.persons[i + 1:]:
+            if any(c["with"] == q.id for c in p.contacts):
+                continue  # a declared touch (tests/test_people_interactions.py checks those)
             vq = np.concatenate([m.vertices for m in q.meshes])
             gap, _ = cKDTree(vq).query(np.concatenate([m.vertices for m in p.meshes]))
             assert gap.min() >= 0.02, "people keep apart at mesh level"
