@@ -238,6 +238,7 @@ def check_reprojection(scene, pixels: int = REPROJECT_PIXELS) -> tuple[int, list
     # A ring: every view is the source once, so a wrong camera anywhere shows up.
     ring = [(a, (a + 1) % len(views)) for a in range(len(views))]
     checked, problems = 0, []
+    moving = any(p.get("frames") for p in rec.get("persons", []) if isinstance(p, dict))
     for a, b in ring:
         (ra, va), (rb, vb) = views[a], views[b]
         try:
@@ -246,7 +247,10 @@ def check_reprojection(scene, pixels: int = REPROJECT_PIXELS) -> tuple[int, list
             if Ka.shape != (3, 3) or Kb.shape != (3, 3) or Ta.shape != (4, 4) or Tb.shape != (4, 4):
                 continue  # reported by check_scene
             w = va.depth.shape[1]
-            valid = np.flatnonzero((va.depth > 0) & np.isfinite(va.depth))
+            static = va.depth > 0
+            if moving and ra.get("frame", 0) != rb.get("frame", 0) and va.inst is not None:
+                static &= va.inst == 0  # people moved between these two video frames
+            valid = np.flatnonzero(static & np.isfinite(va.depth))
             if len(valid) == 0:
                 continue
             pick = rng.choice(valid, size=min(pixels, len(valid)), replace=False)

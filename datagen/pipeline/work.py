@@ -117,8 +117,13 @@ def memory_mb() -> tuple[float, float]:
 
 def keypoints2d(spec: SceneSpec, views: list[ViewData]) -> dict[int, dict[str, list]]:
     """Per person, per view: [u, v, visible] with visible 0 = out of frame, 1 = occluded,
-    2 = visible (depth-tested against the rendered depth, see datagen/people/keypoints.py)."""
-    return people_keypoints2d(spec.persons, spec.cameras, [v.depth for v in views])
+    2 = visible (depth-tested against the rendered depth, see datagen/people/keypoints.py).
+    Each view projects the people as its own video frame shows them."""
+    out: dict[int, dict[str, list]] = {p.id: {} for p in spec.persons}
+    for cam, view in zip(spec.cameras, views):
+        for pid, per_view in people_keypoints2d(spec.persons_at(cam.frame), [cam], [view.depth]).items():
+            out[pid].update(per_view)
+    return out
 
 
 def scene_record(spec: SceneSpec, views: list[ViewData]) -> dict[str, Any]:
