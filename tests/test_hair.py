@@ -13,7 +13,7 @@ from datagen.people import garments as gm
 from datagen.people import hair as hr
 from datagen.people import headwear as hw
 from datagen.people.person import build_local_person, look_of, sample_look
-from datagen.people.poses import library_pose
+from datagen.people.poses import angles_motion, empty_angles, library_pose
 from datagen.recipe import PersonsRecipe
 from datagen.seeds import Seeds
 
@@ -25,11 +25,11 @@ def body():
     return body_model()
 
 
-def _person(body, style, k=0, headwear=None, family="standing"):
+def _person(body, style, k=0, headwear=None, family="standing", motion=None):
     seeds = Seeds(21).child("person", k)
     look = look_of(seeds, sample_look(seeds, body, PersonsRecipe()).phenotype, OUTFIT, style)
     look = dataclasses.replace(look, headwear=headwear or hw.HeadwearParams())
-    return build_local_person(body, look, library_pose(family, np.random.default_rng(k)))
+    return build_local_person(body, look, motion or library_pose(family, np.random.default_rng(k)))
 
 
 def _off_body(person, points):
@@ -81,14 +81,21 @@ def test_the_hairline_is_a_smooth_feathered_curve_not_the_mesh_edges(body):
     """Roots are sampled inside the faces up to a continuous hairline: practically none sits on
     a vertex, and across the forehead the hairline's height (the low 5 % of the roots in 8 mm
     wide bins) follows a smooth curve within 4 mm, not the staircase of whole faces."""
-    person = _person(body, "short")
+    # Upright, head straight (library poses turn and tilt the head): heights compare across it.
+    person = _person(body, "short", motion=angles_motion("standing", empty_angles(), 0.0, 1, 30.0))
     st = person.meshes[[m.role for m in person.meshes].index("hair")].strands()
     roots = st[:, 0].astype(float)
     d, _ = cKDTree(person.meshes[0].vertices).query(roots)
     assert (d < 1e-5).mean() < 0.01
     joints = dict(zip(body.joint_names, person.joints))
-    front = roots[roots[:, 1] < joints["nose"][1] + 0.04]
-    x = front[:, 0] - joints["nose"][0]
+    # The head's own frame: poses may turn the head, so "forward" is from the ears to the nose.
+    forward = joints["nose"] - 0.5 * (joints["left_ear"] + joints["right_ear"])
+    forward[2] = 0.0
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    rel = roots - joints["nose"]
+    front = roots[rel @ forward > -0.04]
+    x = (front - joints["nose"]) @ right
     edges = np.arange(-0.04, 0.0401, 0.008)
     heights = [np.percentile(front[(x >= lo) & (x < hi), 2], 5)
                for lo, hi in itertools.pairwise(edges)]
