@@ -145,10 +145,12 @@ def test_an_extra_pose_draw_changes_poses_but_no_look(monkeypatch):
         rng.random()
         return library_pose(family, rng, **kwargs)
 
-    # Library poses only (no parametric prior), so every pose goes through library_pose.
+    # Library poses only (no parametric prior), so every pose goes through library_pose. No
+    # pairs: a partner who holds an adult's hand is redrawn as a child (its own "child" stream),
+    # so whether that kind happens, which poses decide, changes that partner's look by design.
     recipe = Recipe()
     recipe = dataclasses.replace(recipe, persons=dataclasses.replace(
-        recipe.persons, motion=MotionRecipe(prior=0.0)))
+        recipe.persons, motion=MotionRecipe(prior=0.0), pair_prob=0.0))
     before = _people(seed, recipe)
     monkeypatch.setattr(person_module, "library_pose", library_pose_drawing_more)
     after = _people(seed, recipe)
