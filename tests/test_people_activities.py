@@ -149,13 +149,13 @@ def test_sitters_at_a_table_rest_their_hands_on_it():
     recipe = recipe_from_dict({"persons": {"sitting_prob": 1.0, "lying_prob": 0.0,
                                            "pair_prob": 0.0}})
     found = None
-    for seed in range(4):
+    for seed in range(8):  # many composed sitting poses do not fit a dining chair at all
         (person,) = place_persons(recipe, room, Seeds(seed).child("persons"), body_model(),
                                   count=1)
         if person.activity == "sitting" and person.contacts:
             found = person
             break
-    assert found is not None, "no sitter rested their hands on the table in 4 seeds"
+    assert found is not None, "no sitter rested their hands on the table in 8 seeds"
     assert {c["part"] for c in found.contacts} == {"left_hand", "right_hand"}
     assert all(c["with"] == "table" for c in found.contacts)
     table = next(m for m in room.meshes if m.name == "table")
