@@ -70,8 +70,10 @@ __all__ = [  # TOPS, BOTTOMS: the catalogue's tight names, importable from here 
     "ALL_BOTTOMS",
     "ALL_TOPS",
     "BOTTOMS",
+    "BOTTOM_COLOURS",
     "DENIM",
     "FABRIC_PATTERNS",
+    "FABRIC_USES",
     "GARMENTS",
     "OUTERS",
     "PALETTE",
@@ -92,6 +94,7 @@ __all__ = [  # TOPS, BOTTOMS: the catalogue's tight names, importable from here 
     "dress",
     "dress_person",
     "fabric",
+    "fabric_use",
     "sample_cut",
     "sample_garment",
     "sample_outfit",
@@ -105,8 +108,10 @@ ALL_TOPS = TOPS + tuple(k.name for k in LOOSE_KINDS if k.slot == "top")
 ALL_BOTTOMS = tuple(dict.fromkeys(BOTTOMS + tuple(k.name for k in LOOSE_KINDS
                                                   if k.slot == "bottom")))
 
-# Patterns of the fabric shader (datagen/blender/materials.py) used for clothes.
-FABRIC_PATTERNS = ("plain", "stripes", "checks", "noise", "waves")
+# Patterns of the fabric shader (datagen/blender/materials.py) used for clothes. "stripes" at
+# 45 degrees and a few millimetres is a twill's diagonal rib; "noise" in two close tones is a
+# heathered knit; "floral" and "geometric" are prints. No "waves": its blotches read as camouflage.
+FABRIC_PATTERNS = ("plain", "stripes", "checks", "noise", "floral", "geometric")
 
 # Linear-RGB clothing colours: neutrals, denim, muted and saturated hues.
 PALETTE = np.array([
@@ -116,6 +121,23 @@ PALETTE = np.array([
     [0.15, 0.08, 0.04], [0.9, 0.6, 0.35],
 ])
 DENIM = np.array([[0.04, 0.07, 0.16], [0.08, 0.13, 0.26], [0.15, 0.22, 0.35]])
+# Trousers, shorts and skirts indoors: black, charcoal, grey, navy, khaki, stone, brown, olive.
+BOTTOM_COLOURS = np.array([
+    [0.02, 0.02, 0.02], [0.06, 0.06, 0.065], [0.2, 0.2, 0.2], [0.03, 0.04, 0.1],
+    [0.4, 0.32, 0.2], [0.55, 0.5, 0.42], [0.12, 0.07, 0.04], [0.1, 0.12, 0.06],
+])
+# What a garment's cloth can be, by use: (pattern, weight) pairs. Bottoms are plain, twill
+# or a tonal check; knit tops plain, striped or heathered; shirts, dresses and skirts
+# also carry checks and the prints.
+FABRIC_USES = {
+    "bottom": (("plain", 0.72), ("twill", 0.18), ("checks", 0.1)),
+    "top": (("plain", 0.6), ("stripes", 0.22), ("noise", 0.12), ("checks", 0.06)),
+    "print": (("plain", 0.38), ("stripes", 0.16), ("checks", 0.18), ("floral", 0.16),
+              ("geometric", 0.06), ("twill", 0.06)),
+}
+# Garment kinds by use (the rest are knit tops).
+BOTTOM_USE = ("trousers", "shorts", "straight_trousers", "wide_trousers")
+PRINT_USE = ("shirt", "dress", "skirt")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -164,22 +186,50 @@ def sample_outfit(rng: np.random.Generator, gender: float, weights: dict[str, fl
     return Outfit(top=top, bottom=bottom, dress=dressed, shoes=shoes, outer=outer)
 
 
-def fabric(rng: np.random.Generator, denim: bool = False) -> Material:
-    base = DENIM[rng.integers(len(DENIM))] if denim else PALETTE[rng.integers(len(PALETTE))]
-    base = np.clip(base * rng.uniform(0.8, 1.2, 3), 0.005, 0.95)
-    pattern = "plain" if denim else str(rng.choice(FABRIC_PATTERNS,
-                                                    p=[0.5, 0.2, 0.14, 0.1, 0.06]))
-    if pattern == "plain":
-        second = np.clip(base * rng.uniform(0.7, 0.9), 0.003, 0.95)  # weave shading
+def fabric_use(kind: str) -> str:
+    """Which of :data:`FABRIC_USES` the cloth of garment ``kind`` is drawn from."""
+    return "bottom" if kind in BOTTOM_USE else "print" if kind in PRINT_USE else "top"
+
+
+def _colour(rng: np.random.Generator, rows: np.ndarray, spread: float = 0.2) -> np.ndarray:
+    return np.clip(rows[rng.integers(len(rows))] * rng.uniform(1 - spread, 1 + spread, 3),
+                   0.005, 0.95)
+
+
+def fabric(rng: np.random.Generator, denim: bool = False, use: str = "top") -> Material:
+    """Cloth of one garment: denim, or a pattern of ``FABRIC_USES[use]`` in colours of its
+    palette (bottoms: :data:`BOTTOM_COLOURS`; tops: :data:`PALETTE`). Twills and checks on
+    bottoms are tonal (the second colour a shade of the first); stripes, checks and prints on
+    tops take a second palette colour."""
+    if use not in FABRIC_USES:
+        raise ValueError(f"unknown fabric use {use!r} (have {', '.join(FABRIC_USES)})")
+    names, weights = zip(*FABRIC_USES[use], strict=True)
+    pattern = "plain" if denim else str(rng.choice(names, p=np.array(weights) / sum(weights)))
+    base = _colour(rng, DENIM if denim else BOTTOM_COLOURS if use == "bottom" else PALETTE)
+    params = {"angle_deg": float(rng.choice([0.0, 90.0])), "duty": float(rng.uniform(0.3, 0.6))}
+    if pattern in ("plain", "twill", "noise") or use == "bottom":
+        second = np.clip(base * rng.uniform(0.6, 0.85), 0.003, 0.95)  # a shade: weave, heather
     else:
-        second = np.clip(PALETTE[rng.integers(len(PALETTE))] * rng.uniform(0.8, 1.2, 3), 0.005, 0.95)
+        second = _colour(rng, PALETTE)
+    if pattern == "plain":
+        scale = rng.uniform(0.002, 0.006)
+    elif pattern == "twill":
+        pattern, scale = "stripes", rng.uniform(0.0015, 0.003)
+        params.update(angle_deg=45.0, duty=0.5)
+    elif pattern == "noise":
+        scale = rng.uniform(0.004, 0.01)
+        second = np.clip(base * rng.uniform(0.8, 0.92), 0.003, 0.95)  # heathered: close tones
+    elif pattern in ("floral", "geometric"):
+        scale = rng.uniform(0.04, 0.1)
+        third = _colour(rng, PALETTE)
+        params.update(third_r=float(third[0]), third_g=float(third[1]), third_b=float(third[2]),
+                      seed=float(rng.integers(1000)))
+    else:  # stripes, checks
+        scale = rng.uniform(0.008, 0.04)
     return Material(base_color=tuple(float(c) for c in base),
-                    noise_color=tuple(float(c) for c in second),
-                    noise_scale_m=float(rng.uniform(0.008, 0.05) if pattern != "plain"
-                                        else rng.uniform(0.002, 0.006)),
+                    noise_color=tuple(float(c) for c in second), noise_scale_m=float(scale),
                     roughness=float(rng.uniform(0.6, 0.95)), kind="fabric", pattern=pattern,
-                    params={"angle_deg": float(rng.choice([0.0, 90.0, 45.0])),
-                            "duty": float(rng.uniform(0.3, 0.6))})
+                    params=params)
 
 
 # Coats and jackets: dark and muted cloth (palette rows: neutrals, navy, olive, brown, camel).
@@ -316,7 +366,7 @@ def sample_garment(rng: np.random.Generator, name: str, simple: bool = False) ->
         if loose.slot == "outer":
             material = coat_fabric(rng)
         else:
-            material = fabric(rng, denim=bool(rng.random() < loose.denim))
+            material = fabric(rng, denim=bool(rng.random() < loose.denim), use=fabric_use(name))
         cloth = sample_cloth(rng, loose)
         piece = None
         if name in GARMENT_CATALOGUE and garment_kind(name).shell is not None:
@@ -327,7 +377,7 @@ def sample_garment(rng: np.random.Generator, name: str, simple: bool = False) ->
     if kind.material == "shoe":
         material = shoe_material(rng)
     else:
-        material = fabric(rng, denim=bool(rng.random() < kind.denim))
+        material = fabric(rng, denim=bool(rng.random() < kind.denim), use=fabric_use(name))
     piece = sample_shell(rng, kind.shell) if kind.shell is not None else None
     hanging = fitted = None
     if kind.skirt is not None:
