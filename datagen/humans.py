@@ -21,6 +21,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
+import scipy.sparse
 
 ANNY_VERSION = "0.6.2"
 NUM_JOINTS = 23
@@ -109,6 +110,8 @@ class RestBody:
     torch_rest: dict
     vertices: np.ndarray
     bone_poses: np.ndarray
+    # What posing derives from the rest mesh alone (the keypoints' skinning basis), built once.
+    derived: dict = dataclasses.field(default_factory=dict, repr=False, compare=False)
 
 
 @dataclasses.dataclass
@@ -159,6 +162,16 @@ class BodyModel:
         # Per-vertex skinning, for garments that follow the body: (V, K) bone indices / weights.
         self.vertex_bone_indices = self.model.vertex_bone_indices.cpu().numpy()
         self.vertex_bone_weights = self.model.vertex_bone_weights.cpu().numpy()
+        n_vert, n_bones = len(self.vertex_bone_indices), len(self.bone_labels)
+        # The same skinning weights as a sparse (V, B) matrix: posing is then one sparse product
+        # per frame (each vertex reads its <= 9 bones) instead of Anny's dense (V, B) one.
+        self._skin_weights = scipy.sparse.csr_matrix(
+            (self.vertex_bone_weights.ravel(),
+             (np.repeat(np.arange(n_vert), self.vertex_bone_indices.shape[1]),
+              self.vertex_bone_indices.ravel())), shape=(n_vert, n_bones))
+        # (23, V) the keypoint regressor's weights (linear in the posed vertices).
+        self._keypoint_weights = self.keypoints.regression_weights.cpu().numpy().astype(np.float64)
+        self._bone_levels = _depth_levels(self.bone_parents)
 
     @functools.cached_property
     def face_units(self) -> tuple[list[str], np.ndarray]:
@@ -240,27 +253,67 @@ class BodyModel:
         return RestBody(dict(phenotype), out, out["rest_vertices"][0].cpu().numpy(),
                         out["rest_bone_poses"][0].cpu().numpy())
 
+    def bone_transforms(self, rest: RestBody, world_rotations: np.ndarray,
+                        root_offset: np.ndarray | None = None) -> np.ndarray:
+        """(T, B, 3, 4) skinning transforms (rest -> posed) of world rotation deltas
+        (T, B, 3, 3): Anny's "world-orient" forward kinematics, each bone turned by its delta
+        about its head and its head carried by its parent's transform; the root head moves by
+        ``root_offset`` (T, 3)."""
+        rotations = np.asarray(world_rotations, dtype=np.float64)
+        rest_rot = rest.bone_poses[:, :3, :3]
+        heads = rest.bone_poses[:, :3, 3]
+        # G = (delta @ rest orientation) @ rest orientation^T, as Anny computes it.
+        turn = (rotations @ rest_rot) @ np.swapaxes(rest_rot, -1, -2)
+        shift = np.empty(turn.shape[:-1])  # (T, B, 3) the transforms' translations
+        root = heads[0] if root_offset is None else heads[0] + np.asarray(root_offset, float)
+        shift[:, 0] = root - turn[:, 0] @ heads[0]
+        parents = np.asarray(self.bone_parents)
+        for level in self._bone_levels:
+            p = parents[level]
+            # t_c = T_p h_c - G_c h_c: the head rides on the parent, the bone turns about it.
+            shift[:, level] = (np.einsum("tbij,bj->tbi", turn[:, p], heads[level]) + shift[:, p]
+                               - np.einsum("tbij,bj->tbi", turn[:, level], heads[level]))
+        return np.concatenate([turn, shift[..., None]], axis=-1)
+
     def pose(self, rest: RestBody, world_rotations: np.ndarray,
              root_offset: np.ndarray | None = None) -> PosedBody:
         """Pose ``rest`` with per-bone world rotation deltas (T, B, 3, 3) (rest -> posed, see
-        :mod:`datagen.people.retarget`); the root head moves by ``root_offset`` (T, 3)."""
-        torch = self._torch
-        n_frames = len(world_rotations)
-        rest_poses = torch.as_tensor(rest.bone_poses)[None]
-        delta = torch.zeros((n_frames, len(self.bone_labels), 4, 4), dtype=rest_poses.dtype)
-        delta[..., :3, :3] = torch.as_tensor(world_rotations) @ rest_poses[..., :3, :3]
-        delta[..., 3, 3] = 1.0
-        delta[:, 0, :3, 3] = rest_poses[:, 0, :3, 3]
-        if root_offset is not None:
-            delta[:, 0, :3, 3] += torch.as_tensor(np.asarray(root_offset, dtype=float))
-        with torch.no_grad(), single_thread():
-            out = rest.torch_rest
-            transforms, poses = self.model.get_bone_transforms(
-                delta, out["rest_bone_poses"], pose_parameterization="world-orient")
-            verts = self.model.get_skinned_vertices(
-                out["rest_vertices"].expand(n_frames, -1, -1), transforms)
-            joints = self.keypoints({"vertices": verts})
-        return PosedBody(verts.cpu().numpy(), joints.cpu().numpy(), poses.cpu().numpy())
+        :mod:`datagen.people.retarget`); the root head moves by ``root_offset`` (T, 3). Linear
+        blend skinning in float64, equal to Anny's own to float rounding."""
+        transforms = self.bone_transforms(rest, world_rotations, root_offset)
+        n_frames, n_bones = transforms.shape[:2]
+        # (V, T * 12): every vertex's blended 3x4 transform, all frames in one sparse product.
+        blend = self._skin_weights @ transforms.transpose(1, 0, 2, 3).reshape(n_bones, -1)
+        blend = blend.reshape(-1, n_frames, 3, 4).transpose(1, 0, 2, 3)
+        rest_v = rest.vertices.astype(np.float64, copy=False)
+        verts = np.einsum("tvij,vj->tvi", blend[..., :3], rest_v) + blend[..., 3]
+        joints = np.einsum("kbc,tbic->tki", self._joint_basis(rest), transforms)
+        poses = np.empty((n_frames, n_bones, 4, 4))
+        poses[..., :3, :] = transforms[..., :3] @ rest.bone_poses[:, :3, :]  # T @ rest pose
+        poses[..., :3, 3] += transforms[..., 3]
+        poses[..., 3, :] = (0.0, 0.0, 0.0, 1.0)
+        return PosedBody(verts, joints, poses)
+
+    def pose_joints(self, rest: RestBody, world_rotations: np.ndarray,
+                    root_offset: np.ndarray | None = None) -> np.ndarray:
+        """(T, 23, 3) the COCO-23 keypoints of :meth:`pose` without skinning the mesh: the
+        regressor and the skinning are both linear, so per rest body the keypoints' share of
+        every bone's rest vertices is summed once (a (23, B, 4) basis) and each pose costs a
+        (23, B) x (B, 3, 4) product. Equal to :meth:`pose`'s joints to float rounding."""
+        transforms = self.bone_transforms(rest, world_rotations, root_offset)
+        return np.einsum("kbc,tbic->tki", self._joint_basis(rest), transforms)
+
+    def _joint_basis(self, rest: RestBody) -> np.ndarray:
+        """(23, B, 4): basis[k, b, c] = sum_v regressor[k, v] weight[v, b] rest_h[v, c], the
+        rest vertices homogeneous (V, 4); a keypoint is then sum_b transform_b @ basis[k, b]."""
+        basis = rest.derived.get("joint_basis")
+        if basis is None:
+            rest_h = np.c_[rest.vertices.astype(np.float64), np.ones(len(rest.vertices))]
+            basis = np.stack([(self._skin_weights.T @ (self._keypoint_weights.T
+                                                       * rest_h[:, c:c + 1])).T
+                              for c in range(4)], axis=-1)
+            rest.derived["joint_basis"] = basis
+        return basis
 
     @property
     def phenotype_labels(self) -> list[str]:
@@ -317,6 +370,18 @@ class BodyModel:
         verts = out["vertices"][0].cpu().numpy()
         offset = np.array([0.0, 0.0, -verts[:, 2].min()])
         return verts + offset, joints + offset
+
+
+def _depth_levels(parents: list[int]) -> list[np.ndarray]:
+    """The non-root bones grouped by depth in the tree (parents come before children), so the
+    kinematic chain takes one vectorised step per level."""
+    depth = np.zeros(len(parents), dtype=int)
+    for b, p in enumerate(parents):
+        if b > 0:
+            if not 0 <= p < b:
+                raise RuntimeError(f"Anny bone {b}: parent {p} not before it")
+            depth[b] = depth[p] + 1
+    return [np.flatnonzero(depth == d) for d in range(1, int(depth.max()) + 1)]
 
 
 @functools.lru_cache(maxsize=1)

@@ -94,10 +94,19 @@ class BodyPoser:
 
     def __call__(self, motion: Motion) -> tuple[np.ndarray, np.ndarray]:
         """(joints (23, 3), vertices (V, 3)) of the first frame."""
-        rotations = anny_world_rotations(motion, self.body.bone_labels, self.body.bone_parents,
-                                         self.rest.bone_poses)
-        posed = self.body.pose(self.rest, rotations)
+        posed = self.body.pose(self.rest, self._rotations(motion))
         return posed.joints[0], posed.vertices[0]
+
+    def joints(self, motion: Motion) -> np.ndarray:
+        """(23, 3) the COCO-23 joints of the first frame, as :meth:`__call__` gives them (to
+        float rounding) without skinning the mesh: ~10x cheaper, for fits that read joints
+        only."""
+        return self.body.pose_joints(self.rest, self._rotations(motion))[0]
+
+    def _rotations(self, motion: Motion) -> np.ndarray:
+        return anny_world_rotations(motion.frame(0) if motion.frames > 1 else motion,
+                                    self.body.bone_labels, self.body.bone_parents,
+                                    self.rest.bone_poses)
 
 
 def pick_source(rng: np.random.Generator, cfg) -> str:

@@ -40,15 +40,24 @@ from datagen.people.retarget import Motion, upright_root
 
 # Stances that topple more often (a lunge, kneeling) are redrawn more often: their weights are
 # higher so the poses that stand stay varied (bench/pose_diversity.py).
-STANCES = {"neutral": 0.6, "weight_shift": 1.0, "step": 1.5, "wide": 1.0, "bend": 1.0,
-           "half_squat": 1.0, "lunge": 1.2, "crossed": 0.7, "tiptoe": 0.5, "toe_point": 0.8,
-           "squat": 0.8, "kneel": 1.0}
-NOISE_DEG = 6.0  # Gaussian variation per upper-body joint and axis on top of the choices
+STANCES = {"neutral": 0.5, "weight_shift": 1.0, "step": 1.5, "wide": 0.8, "bend": 1.0,
+           "half_squat": 1.0, "lunge": 1.2, "crossed": 0.7, "tiptoe": 0.4, "toe_point": 0.8,
+           "squat": 0.8, "kneel": 1.0, "side_step": 1.0, "back_step": 1.0, "knee_in": 0.8}
+NOISE_DEG = 6.0  # Gaussian variation per arm joint and axis on top of the choices
+AXIAL_NOISE_DEG = 3.0  # the same for the spine, neck and head (their totals are capped)
 LEG_JOINTS = ("hip", "knee", "ankle", "foot")
 # Relative weights of the arm gestures (:data:`~datagen.people.poses.ARM_GESTURES`), per arm.
-GESTURES = {"down": 1.2, "forward": 1.5, "raised": 0.8, "overhead": 0.5, "side": 1.0,
-            "pointing": 0.7, "folded": 1.0, "face": 1.0, "phone": 0.6, "head": 0.5, "cup": 0.8,
-            "wave": 0.4, "hip": 1.0, "pocket": 0.7, "behind": 0.5, "reach_low": 0.7}
+GESTURES = {"down": 0.8, "forward": 1.5, "raised": 0.8, "overhead": 0.4, "side": 1.2,
+            "pointing": 0.8, "folded": 0.8, "face": 0.9, "phone": 0.6, "head": 0.5, "cup": 0.8,
+            "wave": 0.4, "hip": 1.0, "pocket": 0.7, "behind": 0.6, "reach_low": 0.8, "talk": 1.2,
+            "clasp": 0.6}
+# Gestures that lift a hand above the shoulder: never combined with a deep bend.
+RAISED_GESTURES = ("raised", "overhead", "wave", "head")
+# At most one part of the axial body takes an extreme value per pose (no-one holds a deep bend
+# with a twisted trunk and the head turned over the shoulder): the torso's forward bend, its
+# twist, the head's turn, or none.
+ACCENTS = {"none": 1.0, "bend": 1.0, "twist": 1.0, "head": 1.0}
+MAX_BACK_BEND_DEG = 12.0  # the torso's backward bend in total (spine joints)
 
 # Anny's COCO-23 keypoints: the six foot points follow the COCO-17.
 LEFT_FOOT = (17, 19, 21)  # big toe, small toe, heel
@@ -131,37 +140,75 @@ def _legs(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator) -> No
         a[f"{other}_hip"] = np.array([u(0, 8), u(-8, 8), u(2, 8)])
         a[f"{other}_knee"] = np.array([u(95, 105), 0.0, 0.0])
         a[f"{other}_ankle"] = np.array([-u(15, 22), 0.0, 0.0])
+    elif stance == "side_step":  # one foot stepped out to the side
+        a[f"{lead}_hip"] = np.array([u(-8, 4), u(-10, 10), u(14, 28)])
+        a[f"{lead}_knee"] = np.array([u(0, 15), 0.0, 0.0])
+        a[f"{lead}_ankle"] = np.array([0.0, 0.0, -u(6, 14)])
+        a[f"{other}_hip"] = np.array([u(-6, 4), u(-10, 10), u(0, 8)])
+        a[f"{other}_knee"] = np.array([u(0, 12), 0.0, 0.0])
+    elif stance == "back_step":  # one foot behind on its ball
+        a[f"{lead}_hip"] = np.array([u(8, 25), u(-12, 12), u(0, 8)])
+        a[f"{lead}_knee"] = np.array([u(5, 30), 0.0, 0.0])
+        a[f"{lead}_ankle"] = np.array([u(15, 35), 0.0, 0.0])
+        a[f"{other}_hip"] = np.array([u(-8, 2), u(-10, 10), u(0, 6)])
+        a[f"{other}_knee"] = np.array([u(0, 12), 0.0, 0.0])
+    elif stance == "knee_in":  # the weight on one leg, the other knee bent forward and in
+        a[f"{lead}_hip"] = np.array([u(-4, 4), u(-8, 8), u(2, 8)])
+        a[f"{other}_hip"] = np.array([-u(15, 35), u(-25, 5), -u(0, 12)])
+        a[f"{other}_knee"] = np.array([u(25, 55), 0.0, 0.0])
+        a[f"{other}_ankle"] = np.array([u(20, 40), 0.0, 0.0])
     else:
         raise ValueError(f"unknown stance {stance!r} (known: {', '.join(STANCES)})")
     for side in ("left", "right"):  # feet turned in or out, legs a little apart or together
         a[f"{side}_hip"] = a[f"{side}_hip"] + np.array([0.0, u(-22, 22), u(-4, 8)])
 
 
-def _torso_and_head(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
+def _torso_and_head(a: dict[str, np.ndarray], rng: np.random.Generator, stance_bend: bool,
+                    raised_hand: bool) -> str:
+    """Bend, side bend and twist of the torso spread over the three spine joints, the head's
+    turn and tilt over neck and head; one of them may be extreme (:data:`ACCENTS`): never a deep
+    bend on top of a stance that bends already or with a hand raised. The torso bends back by at
+    most :data:`MAX_BACK_BEND_DEG`. Returns the accent."""
     u = rng.uniform
-    a["spine1"] = a["spine1"] + np.array([u(-10, 35), u(-30, 30), u(-25, 25)])
-    a["spine2"] = np.array([u(-8, 20), u(-20, 20), u(-15, 15)])
-    a["spine3"] = np.array([u(-8, 15), u(-15, 15), u(-10, 10)])
-    a["neck"] = np.array([u(-15, 25), u(-35, 35), u(-12, 12)])
-    a["head"] = np.array([u(-20, 20), u(-30, 30), u(-15, 15)])
+    accent = pick(rng, ACCENTS)
+    if accent == "bend" and (stance_bend or raised_hand):
+        accent = "none"
+    if accent == "bend":
+        flex = u(15, 45)
+    else:
+        flex = u(-MAX_BACK_BEND_DEG, 15) if not stance_bend else u(-5, 10)
+    twist = (u(25, 45) * (1 if rng.random() < 0.5 else -1)) if accent == "twist" else u(-15, 15)
+    side = u(-12, 12)
+    turn = (u(35, 70) * (1 if rng.random() < 0.5 else -1)) if accent == "head" else u(-25, 25)
+    # A forward-bent torso lifts the head to look ahead.
+    tilt = u(-15, 25) - 0.4 * max(flex, 0.0)
+    for joint, share_flex, share_twist, share_side in (("spine1", 0.5, 0.3, 0.5),
+                                                       ("spine2", 0.3, 0.35, 0.3),
+                                                       ("spine3", 0.2, 0.35, 0.2)):
+        a[joint] = a[joint] + np.array([flex * share_flex, twist * share_twist, side * share_side])
+    a["neck"] = np.array([tilt * 0.6, turn * 0.55, u(-10, 10)])
+    a["head"] = np.array([tilt * 0.4, turn * 0.45, u(-12, 12)])
+    return accent
 
 
 def sample_prior_angles(rng: np.random.Generator) -> tuple[dict[str, np.ndarray], dict[str, str]]:
     """Euler degrees per SMPL body joint (right joints mirrored) and the choices made:
-    ``{"stance", "left_arm", "right_arm"}``."""
+    ``{"stance", "left_arm", "right_arm", "accent"}``."""
     a = empty_angles()
     stance = pick(rng, STANCES)
     _legs(a, stance, rng)
-    _torso_and_head(a, rng)
     choices = {"stance": stance}
     for side in ("left", "right"):
         gesture = pick(rng, GESTURES)
         arm_gesture(a, side, gesture, rng)
         choices[f"{side}_arm"] = gesture
+    raised = any(choices[f"{side}_arm"] in RAISED_GESTURES for side in ("left", "right"))
+    choices["accent"] = _torso_and_head(a, rng, a["spine1"][0] > 5.0, raised)
     for joint in list(a):
         if joint.startswith("right_"):
             a[joint] = a[joint] * np.array([1.0, -1.0, -1.0])
-        noise = rng.normal(0.0, NOISE_DEG, 3)
+        axial = joint.startswith(("spine", "neck", "head"))
+        noise = rng.normal(0.0, AXIAL_NOISE_DEG if axial else NOISE_DEG, 3)
         if not joint.endswith(LEG_JOINTS):  # the legs' angles are the stance's: feet level
             a[joint] = a[joint] + noise
     return clip_angles(a), choices
@@ -259,8 +306,9 @@ def level_feet(motion: Motion, pose: Callable[[Motion], tuple[np.ndarray, np.nda
     """Bend the knee of the leg that reaches lower (with the hip flexing half as much, so the
     shin keeps its slope) until both feet reach the floor together, by secant steps on the
     knee angle; ``pose`` as in :func:`lean_to_balance`."""
-    joints, _ = pose(motion)
-    gap = _foot_gap(joints)
+    # A poser with a joints-only path (motions.BodyPoser.joints) skips skinning the mesh.
+    joints_of = getattr(pose, "joints", None) or (lambda m: pose(m)[0])
+    gap = _foot_gap(joints_of(motion))
     if abs(gap) <= FOOT_LEVEL_M:
         return motion
     side = "right" if gap > 0 else "left"  # the longer leg is the lower foot's
@@ -277,7 +325,7 @@ def level_feet(motion: Motion, pose: Callable[[Motion], tuple[np.ndarray, np.nda
     best, best_gap = motion, abs(gap)
     for _ in range(iterations):
         cand = bent(k1)
-        g1 = sign * _foot_gap(pose(cand)[0])
+        g1 = sign * _foot_gap(joints_of(cand))
         if abs(g1) < best_gap:
             best, best_gap = cand, abs(g1)
         if abs(g1) <= FOOT_LEVEL_M or g1 == g0:

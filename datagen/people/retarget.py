@@ -16,6 +16,7 @@ parameterization (bone world orientation = G @ rest orientation, heads following
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -167,16 +168,31 @@ def anny_world_rotations(motion: Motion, bone_labels: list[str], bone_parents: l
                          rest_bone_poses: np.ndarray) -> np.ndarray:
     """(T, B, 3, 3) world rotation delta of every Anny bone (rest -> posed), see module doc."""
     world = smpl_world_rotations(motion)
-    corr = rest_corrections(bone_labels, rest_bone_poses)
+    joint, right = _bone_map(tuple(bone_labels), tuple(bone_parents),
+                             np.ascontiguousarray(rest_bone_poses, dtype=np.float64).tobytes())
+    return world[:, joint] @ right
+
+
+@functools.lru_cache(maxsize=64)
+def _bone_map(bone_labels: tuple[str, ...], bone_parents: tuple[int, ...],
+              rest_bytes: bytes) -> tuple[np.ndarray, np.ndarray]:
+    """Per Anny bone the SMPL joint whose world rotation it takes (its own, or its nearest
+    mapped ancestor's) (B,) and the factor ``SMPL_TO_ANNY^T @ C`` (B, 3, 3) applied after it;
+    cached per rest skeleton (one per phenotype), as posing calls this hundreds of times."""
+    rest_bone_poses = np.frombuffer(rest_bytes).reshape(len(bone_labels), 4, 4)
+    corr = rest_corrections(list(bone_labels), rest_bone_poses)
     to_anny = sk.SMPL_TO_ANNY.T
-    out = np.empty((motion.frames, len(bone_labels), 3, 3))
+    joint = np.empty(len(bone_labels), dtype=int)
+    right = np.empty((len(bone_labels), 3, 3))
     for b, name in enumerate(bone_labels):
         j = sk.ANNY_FROM_SMPL.get(name)
         if j is not None:
-            out[:, b] = world[:, j] @ to_anny @ corr[b]
+            joint[b], right[b] = j, to_anny @ corr[b]
         else:
             parent = bone_parents[b]
             if parent < 0 or parent >= b:
                 raise RuntimeError(f"Anny bone {name}: parent {parent} not before it")
-            out[:, b] = out[:, parent]
-    return out
+            joint[b], right[b] = joint[parent], right[parent]
+    joint.flags.writeable = False
+    right.flags.writeable = False
+    return joint, right
