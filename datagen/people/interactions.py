@@ -75,15 +75,18 @@ def reach(motion: Motion, side: str, target: np.ndarray, pose, offset: np.ndarra
         return Motion(motion.root_orient, body, motion.trans, motion.fps, motion.hands,
                       motion.source, {**motion.meta, "reach": side})
 
+    # A poser with a joints-only path (motions.BodyPoser.joints) skips skinning the mesh.
+    joints_of = getattr(pose, "joints", None) or (lambda m: pose(m)[0])
+
     def residual(x: np.ndarray) -> np.ndarray:
-        joints, _ = pose(with_angles(x))
+        joints = joints_of(with_angles(x))
         # A faint pull towards the start keeps the solution near the pose it came from.
         return np.r_[palm_centre(joints + offset, side) - target, 1e-4 * (x - x0)]
 
     fit = least_squares(residual, x0, bounds=(lo, hi), diff_step=1e-3, max_nfev=max_evals,
                         x_scale=30.0, ftol=tolerance, xtol=tolerance)
     out = with_angles(fit.x)
-    joints, _ = pose(out)
+    joints = joints_of(out)
     return out, float(np.linalg.norm(palm_centre(joints + offset, side) - target))
 
 
