@@ -1,33 +1,41 @@
-"""A contact sheet of the default recipe's scenes showing people with furniture and with each
-other (docs/people.md "Poses and activities"): sitting at a table, lying on a bed or sofa,
-leaning on a wall, standing at a counter, and every pair kind (a hand on a shoulder, holding
-hands, in conversation, side by side).
+"""A contact sheet of people with furniture and with each other (docs/people.md "Poses and
+activities"): sitting at a table, lying on a bed or sofa, leaning on a wall, standing at a
+counter, and every pair kind the recipe draws (a hand on a shoulder, holding hands, a
+handshake, a child holding an adult's hand, in conversation, side by side...).
 
-Scans the default recipe's scene specs (bpy-free, ``datagen.scene.build_scene``) and picks
-``--count`` tiles that between them show every kind of :data:`KINDS` (a scene may give a tile
-to each of up to three of its kinds), or takes ``--indices``.
-Each tile is one 518 x 392 view at the default render preset from a camera of its own: in the
-free space (``FreeSpace.camera_ok``), in front of the people showing the tile's kind, framing
-their keypoints. The tile's label names the kind, then says per person in view what they do
-(activity, seat, contacts); each person's id is written over their head.
+Each kind is sought in the scene specs (bpy-free, ``datagen.scene.build_scene``) of its own
+showcase recipe (:func:`kind_recipe`: the default recipe with that kind made likely and few
+people, so a spec costs seconds, not minutes), scene index by index from ``--first``, in
+``--workers`` processes; the scan stops as soon as every kind has a scene, and a scene that
+shows several sought kinds serves them all. Only the chosen tiles are rendered: one
+518 x 392 view at the default render preset per kind, from a camera of its own in the free
+space (``FreeSpace.camera_ok``), beside the pair's axis or in front of the person, scored by how
+many of their keypoints it sees unoccluded and how squarely it faces their faces. The label
+names the kind, then says per person in view what they do (activity, seat, contacts); each
+person's id is written over their head.
 
-    .venv/bin/python bench/people_scenes_sheet.py --showcase --out docs/people-activities.png
-    .venv/bin/python bench/people_scenes_sheet.py --scan 40 --scan-only
-    .venv/bin/python bench/people_scenes_sheet.py --indices 3,7=lying,12 --out /tmp/sheet.png
+    .venv/bin/python bench/people_scenes_sheet.py --workers 2 --out docs/people-activities.png
+    .venv/bin/python bench/people_scenes_sheet.py --workers 2 --scan-only
+    .venv/bin/python bench/people_scenes_sheet.py --tiles lying=3,handshake=0 --out /tmp/s.png
+
+``--scan-only`` prints each scanned spec's interactions and the pick as a ``--tiles`` argument,
+which renders those tiles later without scanning again (while the code builds the same specs).
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import multiprocessing
 import os
 import time
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 
 import numpy as np
 from PIL import Image, ImageDraw
 
-from datagen.cameras import FreeSpace, keypoints_in_frame
+from datagen.cameras import FACE, FreeSpace, keypoints_in_frame
 from datagen.recipe import Recipe, RenderRecipe, recipe_from_dict
 from datagen.scene import build_scene
 from datagen.spec import (
@@ -43,8 +51,9 @@ HFOV_DEG = 62.0
 # What the sheet must show, each at least once (docs/people.md "Poses and activities"): the
 # activities with furniture and walls, then every pair kind the recipe draws (pair_kinds).
 ACTIVITY_KINDS = ("sitting at a table", "lying", "leaning on a wall", "at a counter")
-KINDS = ACTIVITY_KINDS + tuple(k for k, w in Recipe().persons.pair_kinds.items() if w > 0)
-# Shown when a picked scene has them, never sought.
+PAIR_KINDS = tuple(k for k, w in Recipe().persons.pair_kinds.items() if w > 0)
+KINDS = ACTIVITY_KINDS + PAIR_KINDS
+# Sought only to fill a sheet of more tiles than KINDS, in this order.
 EXTRA_KINDS = ("sitting", "at furniture")
 STANDING = ("standing", "walking", "reaching", "waving")
 TABLES = ("dining_table", "desk", "coffee_table", "side_table")
@@ -54,6 +63,8 @@ COUNTERS = ("kitchen_counter",)
 # 0.8-1.3 m apart; side by side 0.65-0.9 m apart facing the same way).
 CONVERSATION_M = (0.75, 1.35)
 SIDE_BY_SIDE_M = (0.6, 0.95)
+# A person's joints block a line of sight within this of them (a coarse body for occlusion).
+JOINT_RADIUS_M = 0.1
 
 
 def _facing(p: PersonSpec) -> np.ndarray:
@@ -107,44 +118,182 @@ def scene_kinds(scene: SceneSpec) -> dict[str, list[int]]:
     return kinds
 
 
-def focus_people(scene: SceneSpec, kind: str | None) -> list[PersonSpec]:
-    """The people a tile frames: those showing ``kind`` (else the scene's first interaction of
-    :data:`KINDS` order, else its first person), plus whoever interacts within 2.5 m of them
-    (at most 3 in all)."""
-    by_id = {p.id: p for p in scene.persons}
-    kinds = scene_kinds(scene)
-    if kind not in kinds:
-        kind = next((k for k in KINDS + EXTRA_KINDS if k in kinds), None)
-    if kind is None:
-        return scene.persons[:1]
-    ids = [i for i in kinds[kind] if i in by_id]
-    centre = np.asarray(by_id[ids[0]].position, dtype=float)
-    for k in KINDS + EXTRA_KINDS:
-        for i in kinds.get(k, []):
-            if len(ids) < 3 and i not in ids and \
-                    np.linalg.norm(np.asarray(by_id[i].position) - centre) < 2.5:
-                ids.append(i)
-    return [by_id[i] for i in ids]
+def sought_kinds(count: int) -> tuple[str, ...]:
+    """The kinds a sheet of ``count`` tiles shows: :data:`KINDS`, then :data:`EXTRA_KINDS` to
+    fill it."""
+    return (KINDS + EXTRA_KINDS)[:max(count, len(KINDS))]
 
 
-def framing_camera(scene: SceneSpec, people: list[PersonSpec], clearance: float) -> CameraSpec | None:
-    """A camera in the free space seeing the keypoints (N, 3) of ``people``: candidates around
-    them (24 azimuths, 4 distances, 2 heights), scored by the share of keypoints in the image
-    and unoccluded, then by how frontal the view is to the people's mean facing."""
+def kind_recipe(kind: str, seed: int) -> Recipe:
+    """The showcase recipe ``kind`` is sought in: the default recipe in single rooms of the
+    types that offer it, with few people and ``kind`` made likely (a pair kind: two people, the
+    second joining the first in that kind)."""
+    never = {"sitting_prob": 0.0, "lying_prob": 0.0, "near_furniture_prob": 0.0,
+             "pair_prob": 0.0}
+    one_or_two = {"count": [1, 2], "count_mode": 1.5}
+    if kind in PAIR_KINDS:
+        types = {"living": 1.0, "office": 0.5, "gym": 0.5, "hall": 0.5, "studio": 0.5}
+        persons = {**never, "count": [2, 2], "pair_prob": 1.0,
+                   "pair_kinds": {k: float(k == kind) for k in Recipe().persons.pair_kinds}}
+    elif kind in ("sitting at a table", "sitting"):
+        types = ({"dining": 1.0, "kitchen": 1.0, "office": 0.5} if kind == "sitting at a table"
+                 else {"living": 1.0})
+        persons = {**never, **one_or_two, "sitting_prob": 1.0}
+    elif kind == "lying":
+        types = {"bedroom": 1.0, "living": 0.5}
+        persons = {**never, **one_or_two, "lying_prob": 1.0}
+    elif kind in ("leaning on a wall", "at a counter", "at furniture"):
+        types = {"kitchen": 1.0} if kind == "at a counter" else \
+            {"living": 1.0, "bedroom": 1.0, "office": 1.0}
+        persons = {**never, **one_or_two, "near_furniture_prob": 1.0}
+    else:
+        raise ValueError(f"kind_recipe: unknown kind {kind!r} (one of "
+                         f"{', '.join(KINDS + EXTRA_KINDS)})")
+    return recipe_from_dict({"name": "showcase-" + kind.replace(" ", "_"), "seed": seed,
+                             "room": {"types": types, "apartment_prob": 0.0},
+                             "persons": persons})
+
+
+def _scan_one(kind: str, seed: int, index: int) -> tuple[str, int, SceneSpec, float]:
+    """The scene spec ``index`` of ``kind``'s recipe, with its build's CPU seconds."""
+    t0 = time.process_time()
+    scene = build_scene(kind_recipe(kind, seed), index)
+    return kind, index, scene, time.process_time() - t0
+
+
+def _warm() -> None:
+    from datagen.humans import body_model
+
+    body_model()
+
+
+def scan(kinds: tuple[str, ...], seed: int, first: int, scan_per_kind: int,
+         workers: int) -> dict[str, tuple[str, SceneSpec]]:
+    """Per kind of ``kinds``, the first scene (of ``scan_per_kind`` indices from ``first`` of
+    its :func:`kind_recipe`) showing it, with the kind whose recipe built it. Specs are built
+    round-robin over the kinds still missing, ``workers`` at a time, until every kind has one;
+    a scene showing several missing kinds serves them all."""
+    found: dict[str, tuple[str, SceneSpec]] = {}
+    next_index = {k: first for k in kinds}
+    in_flight_kinds: list[str] = []
+
+    def next_job() -> tuple[str, int] | None:
+        # The missing kind with the fewest specs in flight, then the fewest built.
+        left = [k for k in kinds if k not in found and next_index[k] < first + scan_per_kind]
+        if not left:
+            return None
+        kind = min(left, key=lambda k: (in_flight_kinds.count(k), next_index[k]))
+        next_index[kind] += 1
+        return kind, next_index[kind] - 1
+
+    start = time.perf_counter()
+    in_flight: dict[Future, str] = {}
+    ctx = multiprocessing.get_context("spawn")  # torch threads: no fork
+    pool = ProcessPoolExecutor(max(1, workers), mp_context=ctx, initializer=_warm)
+    try:
+        while True:
+            while len(in_flight) < max(1, workers):
+                job = next_job()
+                if job is None:
+                    break
+                in_flight[pool.submit(_scan_one, job[0], seed, job[1])] = job[0]
+                in_flight_kinds.append(job[0])
+            if not in_flight:
+                break
+            done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+            for future in done:
+                in_flight_kinds.remove(in_flight.pop(future))
+                recipe_kind, index, scene, cpu = future.result()
+                shown = scene_kinds(scene)
+                took = [k for k in kinds if k in shown and k not in found]
+                for k in took:
+                    found[k] = (recipe_kind, scene)
+                print(f"{recipe_kind} #{index} {scene.room.room_type} ({cpu:.0f} CPU-s): "
+                      + (", ".join(f"{k} {shown[k]}" for k in shown) or "-")
+                      + (f"  -> tile for {', '.join(took)}" if took else ""), flush=True)
+            if all(k in found for k in kinds):
+                break
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+    lost = [k for k in kinds if k not in found]
+    print(f"scan: {len(found)} of {len(kinds)} kinds in {time.perf_counter() - start:.0f} s"
+          + (f"; not found: {', '.join(lost)}" if lost else ""), flush=True)
+    return found
+
+
+def _face_direction(p: PersonSpec) -> np.ndarray:
+    """(3,) unit vector the face points along: from between the ears through the nose."""
+    j = np.asarray(p.joints3d, dtype=float)
+    d = j[0] - (j[3] + j[4]) / 2
+    return d / max(float(np.linalg.norm(d)), 1e-6)
+
+
+def people_occluded(eye: np.ndarray, points: np.ndarray, owners: np.ndarray,
+                    persons: list[PersonSpec]) -> np.ndarray:
+    """(N,) bool: the segment eye -> point (N, 3) passes within :data:`JOINT_RADIUS_M` of a
+    joint of a person other than the point's owner (``owners`` (N,), person ids)."""
+    hit = np.zeros(len(points), dtype=bool)
+    d = points - eye
+    dd = np.maximum((d * d).sum(axis=1), 1e-9)
+    for p in persons:
+        q = np.asarray(p.joints3d, dtype=float)  # (M, 3)
+        t = np.clip(((q[None] - eye) * d[:, None]).sum(axis=2) / dd[:, None], 0.0, 0.9)
+        closest = eye + t[..., None] * d[:, None]  # (N, M, 3)
+        near = (np.linalg.norm(closest - q[None], axis=2) < JOINT_RADIUS_M).any(axis=1)
+        hit |= near & (owners != p.id)
+    return hit
+
+
+def preferred_azimuths(people: list[PersonSpec], kind: str | None) -> list[float]:
+    """World azimuths (radians, from the people towards the camera) a tile of ``kind`` is best
+    seen from: beside a pair's axis on the side both face (either side when they face each
+    other), across a lying person's body, from the front of one person, or from the front
+    side of one facing a counter or a table."""
+    if len(people) >= 2:
+        a, b = (np.asarray(p.position, dtype=float) for p in people[:2])
+        axis = (b - a) / max(float(np.linalg.norm(b - a)), 1e-6)
+        normal = np.array([-axis[1], axis[0]])
+        facing = _facing(people[0]) + _facing(people[1])
+        sides = [float(np.sign(normal @ facing))] if np.linalg.norm(facing) > 0.6 else [1.0, -1.0]
+        return [float(np.arctan2(s * normal[1], s * normal[0])) for s in sides]
+    p = people[0]
+    if kind == "lying":
+        j = np.asarray(p.joints3d, dtype=float)
+        along = j[0, :2] - (j[15, :2] + j[16, :2]) / 2  # ankles to nose
+        across = np.arctan2(along[1], along[0]) + np.pi / 2
+        return [float(across), float(across + np.pi)]
+    if kind in ("at a counter", "at furniture"):
+        return [p.yaw + 1.1, p.yaw - 1.1]
+    if kind in ("sitting at a table", "sitting"):
+        return [p.yaw + 0.6, p.yaw - 0.6, p.yaw]
+    return [p.yaw]
+
+
+def framing_camera(scene: SceneSpec, people: list[PersonSpec], kind: str | None,
+                   clearance: float) -> CameraSpec | None:
+    """A camera in the free space framing the keypoints (N, 3) of ``people``: candidates around
+    them (every 15 degrees, 4 distances, 2-3 heights), scored by the share of keypoints in the
+    image and seen past furniture, walls and other people, by how squarely it faces their faces,
+    and by how close it is to a :func:`preferred_azimuths` azimuth."""
     joints = np.concatenate([np.asarray(p.joints3d, dtype=float) for p in people])
+    owners = np.concatenate([np.full(len(p.joints3d), p.id) for p in people])
+    heads = np.array([np.asarray(p.joints3d, dtype=float)[FACE].mean(axis=0) for p in people])
+    faces = np.array([_face_direction(p) for p in people])
     lo, hi = joints.min(axis=0), joints.max(axis=0)
+    hi[2] += 0.15  # the head above the eyes
     target = (lo + hi) / 2
     size = max(float(np.linalg.norm((hi - lo)[:2])), (hi - lo)[2] * WIDTH / HEIGHT, 0.8) + 0.5
     fit = 0.5 * size / np.tan(np.deg2rad(HFOV_DEG) / 2)
-    facing = np.mean([[np.cos(p.yaw), np.sin(p.yaw)] for p in people], axis=0)
-    front = np.arctan2(facing[1], facing[0]) if np.linalg.norm(facing) > 0.2 else 0.0
+    prefs = preferred_azimuths(people, kind)
+    lifts = (0.55, 0.15, 0.9) if kind == "lying" else (0.55, 0.15)
     space = FreeSpace(scene.room, scene.persons, clearance)
     K = intrinsics(WIDTH, HEIGHT, HFOV_DEG)
     best = None
     for k in range(24):
-        az = front + np.pi * (k // 2) / 12 * (1 if k % 2 == 0 else -1)
+        az = prefs[0] + np.deg2rad(15.0) * k
+        off = min(abs(np.angle(np.exp(1j * (az - p)))) for p in prefs)
         for scale in (1.0, 1.25, 0.8, 1.6):
-            for lift in (0.55, 0.15):
+            for lift in lifts:
                 eye = np.array([target[0] + np.cos(az) * fit * scale,
                                 target[1] + np.sin(az) * fit * scale,
                                 min(max(target[2] + lift, 0.9), scene.room.height - 0.35)])
@@ -153,7 +302,11 @@ def framing_camera(scene: SceneSpec, people: list[PersonSpec], clearance: float)
                 cam = CameraSpec("v00", WIDTH, HEIGHT, K, look_at_cam2world(eye, target))
                 seen = keypoints_in_frame(cam, joints)
                 seen[seen] = space.unoccluded(eye, joints[seen])
-                score = seen.mean() + 0.1 * np.cos(az - front) - 0.02 * scale
+                seen[seen] = ~people_occluded(eye, joints[seen], owners[seen], scene.persons)
+                to_eye = eye - heads
+                to_eye /= np.linalg.norm(to_eye, axis=1, keepdims=True)
+                facing = np.clip((faces * to_eye).sum(axis=1), 0.0, 1.0).mean()
+                score = seen.mean() + 0.3 * facing + 0.15 * np.cos(off) - 0.02 * scale
                 if best is None or score > best[0]:
                     best = (score, cam)
     return None if best is None else best[1]
@@ -170,113 +323,78 @@ def describe(p: PersonSpec) -> str:
     return text
 
 
-MAX_TILES_PER_SCENE = 3
-# --showcase: the default recipe with every interaction likelier and 3-5 people, so that a
-# handful of scenes (each build costs minutes on a loaded machine) show every kind.
-SHOWCASE = {"persons": {"count": [3, 5], "count_mode": 4.0, "sitting_prob": 0.5,
-                        "lying_prob": 0.5, "near_furniture_prob": 0.6, "pair_prob": 0.7}}
+def _tiles_argument(found: dict[str, tuple[str, SceneSpec]]) -> str:
+    return ",".join(f"{k}={s.index}" if r == k else f"{k}={r}:{s.index}"
+                    for k, (r, s) in found.items())
 
 
-def pick_tiles(recipe: Recipe, count: int, first: int, scan: int,
-               seconds: float) -> list[tuple[SceneSpec, str | None]]:
-    """``count`` tiles, each a scene of the ``scan`` from index ``first`` (or of those built
-    within ``seconds``) and the kind of :data:`KINDS` it frames, between them every kind. A
-    scene gives a tile to each of its kinds that no tile frames yet and, while enough tiles are
-    left for the kinds still missing, to each framed by fewer than ``count / len(KINDS)`` tiles
-    (at most :data:`MAX_TILES_PER_SCENE`: a scene build costs far more than a tile's render).
-    Ordered as :data:`KINDS`."""
-    start = time.perf_counter()
-    want = -(-count // len(KINDS))
-    framed = {k: 0 for k in KINDS}
-    tiles: list[tuple[SceneSpec, str | None]] = []
-    spare: list[tuple[SceneSpec, str | None]] = []
-    for index in range(first, first + scan):
-        if time.perf_counter() - start > seconds:
-            print(f"scan stopped after {seconds:.0f} s at scene {index}", flush=True)
-            break
-        scene = build_scene(recipe, index)
-        found = scene_kinds(scene)
-        print(f"scene {index} {scene.room.room_type}: "
-              + (", ".join(f"{k} {found[k]}" for k in found) or "-"), flush=True)
-        kinds = sorted((k for k in KINDS if k in found), key=lambda k: (framed[k], KINDS.index(k)))
-        taken = 0
-        for kind in kinds:
-            missing = sum(framed[k] == 0 for k in KINDS if k != kind)
-            if taken < MAX_TILES_PER_SCENE and len(tiles) < count and (
-                    framed[kind] == 0 or (framed[kind] < want and len(tiles) < count - missing)):
-                tiles.append((scene, kind))
-                framed[kind] += 1
-                taken += 1
-        if not taken and found:
-            spare.append((scene, kinds[0] if kinds else next(iter(found))))
-        if len(tiles) == count or (all(framed.values()) and len(tiles) + len(spare) >= count):
-            break
-    tiles += spare[:count - len(tiles)]
-    print("tiles per kind: " + ", ".join(f"{k} {n}" for k, n in framed.items()), flush=True)
-    order = KINDS + EXTRA_KINDS
-    return sorted(tiles, key=lambda t: order.index(t[1]) if t[1] in order else len(order))
+def _parse_tiles(text: str, seed: int) -> dict[str, tuple[str, SceneSpec]]:
+    """``kind=index`` (an index of the kind's own recipe) or ``kind=recipe_kind:index`` items,
+    comma-separated, built here."""
+    found = {}
+    for item in text.split(","):
+        kind, _, where = item.partition("=")
+        recipe_kind, _, index = where.rpartition(":")
+        recipe_kind = recipe_kind or kind
+        if kind not in KINDS + EXTRA_KINDS or recipe_kind not in KINDS + EXTRA_KINDS \
+                or not index.isdigit():
+            raise ValueError(f"--tiles: {item!r} is not KIND=INDEX or KIND=RECIPE_KIND:INDEX "
+                             f"(kinds: {', '.join(KINDS + EXTRA_KINDS)})")
+        scene = build_scene(kind_recipe(recipe_kind, seed), int(index))
+        if kind not in scene_kinds(scene):
+            raise ValueError(f"--tiles: {item}: that scene shows no {kind} (the specs changed? "
+                             f"scan again)")
+        found[kind] = (recipe_kind, scene)
+    return found
 
 
 def main() -> None:
+    from sheets import write_sheet
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--count", type=int, default=12)
+    parser.add_argument("--count", type=int, default=12,
+                        help="tiles: one per kind of KINDS, then EXTRA_KINDS to fill")
+    parser.add_argument("--seed", type=int, default=7, help="the showcase recipes' seed")
     parser.add_argument("--first", type=int, default=0, help="the first scene index to scan")
-    parser.add_argument("--scan", type=int, default=60, help="scenes to scan for interactions")
-    parser.add_argument("--scan-seconds", type=float, default=float("inf"),
-                        help="stop scanning after this long and render what was picked")
-    parser.add_argument("--indices", default="",
-                        help="comma-separated scene indices instead, each optionally with the "
-                             "kind its tile frames (e.g. 3,7=lying,12=holding_hands)")
+    parser.add_argument("--scan", type=int, default=16,
+                        help="scene indices to scan at most per kind")
+    parser.add_argument("--workers", type=int, default=1, help="processes building scene specs")
+    parser.add_argument("--tiles", default="",
+                        help="render these instead of scanning: KIND=INDEX items, as a scan "
+                             "prints them")
     parser.add_argument("--columns", type=int, default=4)
     parser.add_argument("--scan-only", action="store_true",
-                        help="print each scanned scene's interactions and the pick; render nothing")
-    parser.add_argument("--showcase", action="store_true",
-                        help="scenes of the default recipe with interactions made likelier "
-                             "(SHOWCASE), instead of the default recipe's own")
+                        help="print each scanned spec's interactions and the pick; render nothing")
     parser.add_argument("--out", type=Path, default=Path("docs/people-activities.png"))
     args = parser.parse_args()
 
-    recipe = recipe_from_dict(SHOWCASE) if args.showcase else Recipe()
-    if args.indices:
-        built: dict[int, SceneSpec] = {}
-        tiles = []
-        for item in args.indices.split(","):
-            index, _, kind = item.partition("=")
-            if kind and kind not in KINDS + EXTRA_KINDS:
-                parser.error(f"--indices: unknown kind {kind!r} (one of "
-                             f"{', '.join(KINDS + EXTRA_KINDS)})")
-            if int(index) not in built:
-                built[int(index)] = build_scene(recipe, int(index))
-                found = scene_kinds(built[int(index)])
-                print(f"scene {index}: " + (", ".join(f"{k} {found[k]}" for k in found) or "-"),
-                      flush=True)
-            tiles.append((built[int(index)], kind or None))
-    else:
-        tiles = pick_tiles(recipe, args.count, args.first, args.scan, args.scan_seconds)
-    print("tiles: " + ",".join(f"{s.index}={k}" if k else str(s.index) for s, k in tiles),
-          flush=True)
-    if args.scan_only:
+    kinds = sought_kinds(args.count)
+    found = _parse_tiles(args.tiles, args.seed) if args.tiles else \
+        scan(kinds, args.seed, args.first, args.scan, args.workers)
+    tiles = [(k, *found[k]) for k in kinds if k in found]
+    print(f"tiles: --tiles {_tiles_argument(found)}", flush=True)
+    if args.scan_only or not tiles:
         return
 
     from datagen.blender.renderer import BlenderRenderer, render_settings
 
     renderer = BlenderRenderer(render_settings(RenderRecipe()))
-    cols = min(args.columns, len(tiles))
-    rows = -(-len(tiles) // cols)
-    sheet = Image.new("RGB", (cols * WIDTH, rows * HEIGHT), (255, 255, 255))
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    # A scene's tiles are views of one render (one Blender build per scene), placed in tile order.
+    clearance = Recipe().cameras.clearance_m
+    images = [Image.new("RGB", (WIDTH, HEIGHT), (128, 128, 128)) for _ in tiles]
+    # A scene's tiles are views of one render (one Blender build per scene).
     by_scene: dict[int, list[int]] = {}
-    for k, (scene, _) in enumerate(tiles):
-        by_scene.setdefault(scene.index, []).append(k)
+    for k, (_, _, scene) in enumerate(tiles):
+        by_scene.setdefault(id(scene), []).append(k)
     for slots in by_scene.values():
-        scene = tiles[slots[0]][0]
+        scene = tiles[slots[0]][2]
+        by_id = {p.id: p for p in scene.persons}
         cams = {}
         for k in slots:
-            cam = framing_camera(scene, focus_people(scene, tiles[k][1]),
-                                 recipe.cameras.clearance_m)
+            kind = tiles[k][0]
+            people = [by_id[i] for i in scene_kinds(scene)[kind]]
+            cam = framing_camera(scene, people, kind, clearance)
             if cam is None:
-                print(f"scene {scene.index} ({tiles[k][1]}): no free camera position, skipped")
+                print(f"{kind}: no free camera position in its scene, skipped", flush=True)
                 continue
             cams[k] = dataclasses.replace(cam, name=f"v{len(cams):02d}")
         if not cams:
@@ -284,10 +402,10 @@ def main() -> None:
         t0 = time.perf_counter()
         views = renderer.render(dataclasses.replace(scene, cameras=list(cams.values())))
         for (k, cam), view in zip(cams.items(), views):
-            kind = tiles[k][1]
+            kind, recipe_kind, _ = tiles[k]
             in_view = [p for p in scene.persons
                        if keypoints_in_frame(cam, np.asarray(p.joints3d)).mean() > 0.3]
-            lines = [f"#{scene.index} {scene.room.room_type}: {kind or 'scene'}"] + \
+            lines = [f"{kind}: {scene.room.room_type}, {recipe_kind} recipe #{scene.index}"] + \
                 [describe(p) for p in in_view]
             print(" | ".join(lines) + f"  ({time.perf_counter() - t0:.0f} s for the scene's "
                   f"{len(cams)} tile(s), load {os.getloadavg()[0]:.1f})", flush=True)
@@ -301,11 +419,9 @@ def main() -> None:
                 if z[0] > 0:
                     draw.text((float(uv[0, 0]) - 3, float(uv[0, 1])), str(p.id),
                               fill=(255, 255, 0), stroke_width=2, stroke_fill=(0, 0, 0))
-            sheet.paste(img, ((k % cols) * WIDTH, (k // cols) * HEIGHT))
+            images[k] = img
         # Written after every scene, so a long run leaves a partial sheet to look at.
-        tmp = args.out.with_suffix(".tmp.png")
-        sheet.save(tmp)
-        os.replace(tmp, args.out)
+        write_sheet(images, args.columns, args.out)
     print(f"wrote {args.out} ({len(tiles)} tiles of {len(by_scene)} scenes)")
 
 

@@ -47,7 +47,9 @@ def _studio(with_stool: bool):
     return room
 
 
-def _frame_camera(points, width, height):
+def _frame_camera(points, width, height, room):
+    """A camera on the -Y side of ``points`` (N, 3) framing them; raises ``ValueError`` when it
+    would stand outside ``room`` (it would see the back of a wall: a dark tile)."""
     from datagen.spec import CameraSpec, intrinsics, look_at_cam2world
 
     lo, hi = points.min(axis=0), points.max(axis=0)
@@ -56,14 +58,34 @@ def _frame_camera(points, width, height):
     hfov = 40.0
     dist = 0.62 * size / np.tan(np.deg2rad(hfov / 2) * height / width) + (hi[1] - lo[1]) / 2
     eye = centre + np.array([0.0, -dist, 0.15 * size])
+    if not room.contains(eye[None, :2], margin=0.05)[0]:
+        raise ValueError(f"people_sheet: the camera at {np.round(eye, 2).tolist()} framing "
+                         f"points around {np.round(centre, 2).tolist()} is outside the studio")
     return CameraSpec("v00", width, height, intrinsics(width, height, hfov),
                       look_at_cam2world(eye, centre))
+
+
+SIT_TRIES = 8
+
+
+def _sitter(recipe, body, seeds):
+    """One person seated on the studio's stool: the first of :data:`SIT_TRIES` draws whose sit
+    fits (a failed sit stands the person elsewhere in the studio, away from the camera)."""
+    from datagen.people.placement import place_persons
+
+    sit = dataclasses.replace(recipe, persons=dataclasses.replace(recipe.persons,
+                                                                  sitting_prob=1.0,
+                                                                  lying_prob=0.0))
+    for attempt in range(SIT_TRIES):
+        person = place_persons(sit, _studio(True), seeds.child("sit", attempt), body, count=1)[0]
+        if person.seat is not None:
+            return person
+    raise RuntimeError(f"people_sheet: no sitter fits the stool in {SIT_TRIES} draws")
 
 
 def persons_sheet(count: int, seed: int, tile: tuple[int, int]):
     from datagen.humans import body_model
     from datagen.people.person import library_person, sample_look
-    from datagen.people.placement import place_persons
     from datagen.recipe import Recipe
     from datagen.seeds import Seeds
     from datagen.spec import SceneSpec
@@ -76,9 +98,7 @@ def persons_sheet(count: int, seed: int, tile: tuple[int, int]):
         family = FAMILIES[i % len(FAMILIES)]
         room = _studio(family == "sitting")
         if family == "sitting":
-            sit = dataclasses.replace(recipe, persons=dataclasses.replace(
-                recipe.persons, sitting_prob=1.0))
-            person = place_persons(sit, room, seeds, body, count=1)[0]
+            person = _sitter(recipe, body, seeds)
         else:
             person_seeds = seeds.child("person", 1)
             look = sample_look(person_seeds, body, recipe.persons)
@@ -86,7 +106,7 @@ def persons_sheet(count: int, seed: int, tile: tuple[int, int]):
             yaw = -np.pi / 2 + person_seeds.rng("placement").uniform(-0.5, 0.5)
             person = local.placed(1, (0.0, 0.3), yaw)
         pts = np.concatenate([m.vertices for m in person.meshes])
-        cam = _frame_camera(pts, *tile)
+        cam = _frame_camera(pts, *tile, room)
         spec = SceneSpec(index=i, seed=seed, room=room, persons=[person], cameras=[cam])
         b = person.body
         label = (f"{b['group']} {b['age_years']:.0f}y {b['stature_m']:.2f}m {person.pose['family']}"
