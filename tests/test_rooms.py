@@ -139,9 +139,9 @@ def test_seats_are_on_their_objects():
 
 
 @pytest.mark.parametrize("room_type, expected", [
-    ("living", {"sofa", "coffee_table", "tv_stand"}),
-    ("bedroom", {"bed", "wardrobe", "nightstand"}),
-    ("kitchen", {"kitchen_counter", "fridge"}),
+    ("living", {"sofa", "coffee_table", "tv_stand", "armchair"}),
+    ("bedroom", {"bed", "wardrobe", "nightstand", "bench"}),
+    ("kitchen", {"kitchen_counter", "fridge", "stool"}),
     ("dining", {"dining_table", "chair"}),
     ("office", {"desk", "chair", "bookshelf"}),
     ("gym", {"treadmill", "dumbbell_rack", "bench"}),

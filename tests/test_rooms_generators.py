@@ -43,6 +43,8 @@ SAMPLERS = {
     "curtain": lambda rng: fu.sample_curtain(rng, float(rng.uniform(0.25, 0.45)), 2.5, STYLE.fabric),
     "ceiling_light": lambda rng: fu.sample_ceiling_light(rng, rng.random() < 0.5, 40.0),
     "weight_bench": lambda rng: fu.sample_weight_bench(rng, STYLE),
+    "seat_bench": lambda rng: fu.sample_seat_bench(rng, STYLE),
+    "stool": lambda rng: fu.sample_stool(rng, STYLE),
     "dumbbell_rack": fu.sample_dumbbell_rack,
     "treadmill": fu.sample_treadmill,
     "tabletop_item": lambda rng: fu.sample_tabletop_item(rng, STYLE),
@@ -53,7 +55,7 @@ SAMPLERS = {
 CATEGORIES = {"sofa", "armchair", "chair", "dining_table", "coffee_table", "desk", "bed", "nightstand",
               "wardrobe", "bookshelf", "cabinet", "kitchen_counter", "fridge", "tv_stand", "tv", "lamp",
               "plant", "rug", "picture", "mirror", "curtain", "ceiling_light", "bench", "dumbbell_rack",
-              "treadmill", "decor", "side_table", "wall_shelf"}
+              "treadmill", "decor", "side_table", "wall_shelf", "stool"}
 DRAWS = 40
 
 
@@ -61,7 +63,7 @@ def _params(name: str, seed: int) -> fu.PieceParams:
     return SAMPLERS[name](np.random.default_rng([seed, sum(map(ord, name))]))
 
 
-def test_the_samplers_cover_the_28_categories():
+def test_the_samplers_cover_the_29_categories():
     seen = {_params(name, seed).category for name in SAMPLERS for seed in range(DRAWS)}
     assert seen == CATEGORIES
 

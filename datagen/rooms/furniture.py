@@ -602,6 +602,9 @@ def sample_desk(rng, style: Style) -> DeskParams:
 
 # -- bedroom ----------------------------------------------------------------------------------
 
+DUVET_RISE = 0.07  # the duvet's top over the mattress's
+
+
 @dataclasses.dataclass(frozen=True)
 class BedParams(PieceParams):
     category: ClassVar[str] = "bed"
@@ -632,7 +635,7 @@ class BedParams(PieceParams):
         b.cushion((-w / 2 + 0.03, -length / 2 + 0.06, frame_h), (w / 2 - 0.03, length / 2 - 0.03, top), 0.04, 1)
         # Duvet over most of the mattress, hanging over the sides.
         b.cushion((-w / 2 - 0.01, -length / 2 + 0.55, frame_h + mat_h * 0.5),
-                  (w / 2 + 0.01, length / 2 - 0.02, top + 0.07), 0.035, 2)
+                  (w / 2 + 0.01, length / 2 - 0.02, top + DUVET_RISE), 0.035, 2)
         n_pillows = 2 if self.double else 1
         pw = (w - 0.15) / n_pillows
         for i in range(n_pillows):
@@ -640,9 +643,10 @@ class BedParams(PieceParams):
             b.cushion((x0 + 0.02, -length / 2 + 0.1, top), (x0 + pw - 0.02, -length / 2 + 0.45, top + 0.15),
                       0.06, 1)
         seat_depth = 0.45
-        # A sitter on the bed's edge faces outwards: local yaw +-90 deg from the bed's front.
-        seats = [LocalSeat(sx * (w / 2 - seat_depth / 2), 0.25, top, -sx * np.pi / 2, 0.8, seat_depth)
-                 for sx in (-1, 1)]
+        # A sitter on the bed's edge faces outwards: local yaw +-90 deg from the bed's front; it
+        # sits on the duvet (over the mattress there), not in it.
+        seats = [LocalSeat(sx * (w / 2 - seat_depth / 2), 0.25, top + DUVET_RISE, -sx * np.pi / 2, 0.8,
+                           seat_depth) for sx in (-1, 1)]
         return Drawing(b, [self.frame, self.sheet, self.duvet, self.headboard], seats)
 
     def support_areas(self) -> tuple[Surface, ...]:
@@ -1594,12 +1598,99 @@ class BenchParams(PieceParams):
             y = sy * (length / 2 - 0.12)
             b.box((-self.FOOT, y - 0.03, 0), (self.FOOT, y + 0.03, 0.05), 0)
             b.box((-0.03, y - 0.03, 0.05), (0.03, y + 0.03, h - 0.07), 0)
-        return Drawing(b, [self.frame, self.cushion], [LocalSeat(0.0, 0.0, h, 0.0, 2 * self.FOOT, w)])
+        # Sitters sit across the pad, legs down one long side or the other (not astride: the
+        # end frames are in the way of the feet).
+        seats = [LocalSeat(0.0, 0.0, h, yaw, length - 0.35, w) for yaw in (-np.pi / 2, np.pi / 2)]
+        return Drawing(b, [self.frame, self.cushion], seats)
 
 
 def sample_weight_bench(rng, style: Style) -> BenchParams:
     return BenchParams(width=_u(rng, 0.28, 0.34), length=_u(rng, 1.1, 1.3), height=_u(rng, 0.42, 0.48),
                        frame=pal.metal(rng, ("black", "steel")), cushion=pal.leather(rng))
+
+
+SEAT_PLACE_M = 0.55  # bench length per sitter
+
+
+@dataclasses.dataclass(frozen=True)
+class SeatBenchParams(PieceParams):
+    """A bench to sit on side by side (along a hall's walls, at a bed's foot): a padded top
+    along x on two end panels, sitters facing its front (+y), one place per
+    :data:`SEAT_PLACE_M` of length."""
+
+    category: ClassVar[str] = "bench"
+    length: float
+    depth: float
+    height: float
+    frame: Material
+    cushion: Material
+
+    def extent(self):
+        return _box_extent((-self.length / 2, -self.depth / 2, 0.0),
+                           (self.length / 2, self.depth / 2, self.height))
+
+    def draw(self) -> Drawing:
+        half, d, h = self.length / 2, self.depth, self.height
+        b = MeshBuilder()
+        b.cushion((-half, -d / 2, h - 0.06), (half, d / 2, h), 0.02, 1)
+        for sx in (-1, 1):
+            x = sx * (half - 0.05)
+            b.box((x - 0.025, -d / 2 + 0.02, 0.0), (x + 0.025, d / 2 - 0.02, h - 0.06), 0)
+        b.box((-half + 0.05, -0.02, 0.08), (half - 0.05, 0.02, 0.12), 0)  # the stretcher
+        n = max(1, int(self.length // SEAT_PLACE_M))
+        seats = [LocalSeat(-half + self.length * (k + 0.5) / n, 0.0, h, 0.0, self.length / n, d)
+                 for k in range(n)]
+        return Drawing(b, [self.frame, self.cushion], seats)
+
+
+def sample_seat_bench(rng, style: Style, length: float | None = None) -> SeatBenchParams:
+    return SeatBenchParams(length=_u(rng, 1.1, 1.7) if length is None else length,
+                           depth=_u(rng, 0.36, 0.45), height=_u(rng, 0.43, 0.48), frame=style.wood,
+                           cushion=style.fabric)
+
+
+@dataclasses.dataclass(frozen=True)
+class StoolParams(PieceParams):
+    """A counter stool: a round padded seat on four splayed legs with a footrest ring; its
+    sitter faces its front (+y), towards the counter it stands at."""
+
+    category: ClassVar[str] = "stool"
+    radius: float
+    height: float
+    frame: Material
+    cushion: Material
+
+    def extent(self):
+        e = Extent()
+        self._parts(e)
+        return e.bounds()
+
+    def _parts(self, b: MeshBuilder | Extent) -> None:
+        r, h = self.radius, self.height
+        b.cylinder((0.0, 0.0, h - 0.06), r, 0.06, 1, 20)
+        foot = r + 0.03
+        for k in range(4):
+            a = np.pi / 4 + k * np.pi / 2
+            b.rod((0.7 * r * np.cos(a), 0.7 * r * np.sin(a), h - 0.06),
+                  (foot * np.cos(a), foot * np.sin(a), 0.0), 0.014, 0, 6)
+        ring = 0.3
+        rr = 0.7 * r + (foot - 0.7 * r) * (1 - ring / (h - 0.06))  # the legs' radius at the ring
+        for k in range(4):
+            a0, a1 = np.pi / 4 + k * np.pi / 2, np.pi / 4 + (k + 1) * np.pi / 2
+            b.rod((rr * np.cos(a0), rr * np.sin(a0), ring), (rr * np.cos(a1), rr * np.sin(a1), ring),
+                  0.01, 0, 6)
+
+    def draw(self) -> Drawing:
+        r, h = self.radius, self.height
+        b = MeshBuilder()
+        self._parts(b)
+        return Drawing(b, [self.frame, self.cushion], [LocalSeat(0.0, 0.0, h, 0.0, 2 * r, 2 * r)])
+
+
+def sample_stool(rng, style: Style) -> StoolParams:
+    return StoolParams(radius=_u(rng, 0.17, 0.2), height=_u(rng, 0.6, 0.68),
+                       frame=style.metal if _chance(rng, 0.6) else style.wood,
+                       cushion=style.fabric2 if _chance(rng, 0.5) else pal.leather(rng))
 
 
 @dataclasses.dataclass(frozen=True)

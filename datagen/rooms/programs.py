@@ -66,6 +66,11 @@ def _front_of(anchor: Placed, distance: float) -> np.ndarray:
     return np.array([anchor.x, anchor.y]) + f * distance
 
 
+# From a table's edge to its chairs' fronts (m): pulled out, so a sitter's knees clear the
+# table's apron.
+CHAIR_PULLED_OUT = (0.12, 0.26)
+
+
 def table_with_chairs(ctx: Furnishing, max_len: float, n_min: int = 2, office: bool = False) -> list[Placed]:
     """A dining table somewhere in the room with chairs around it, facing it."""
     pl, rng, style = ctx.placer, ctx.rng, ctx.style
@@ -95,11 +100,12 @@ def table_with_chairs(ctx: Furnishing, max_len: float, n_min: int = 2, office: b
         for lx, side, end in positions:
             c = fu.sample_office_chair(ctx.piece_rng(), style) if office else fu.sample_chair(ctx.piece_rng(), style)
             _cw, cd, _ = c.size
+            gap = float(rng.uniform(*CHAIR_PULLED_OUT))
             if end:
-                local = np.array([lx * (tw / 2 + 0.05 + cd / 2), 0.0, 0.0])
+                local = np.array([lx * (tw / 2 + gap + cd / 2), 0.0, 0.0])
                 chair_facing = spot.facing + (np.pi / 2 if lx < 0 else -np.pi / 2)
             else:
-                local = np.array([lx, side * (td / 2 + 0.05 + cd / 2), 0.0])
+                local = np.array([lx, side * (td / 2 + gap + cd / 2), 0.0])
                 chair_facing = spot.facing + (np.pi if side > 0 else 0.0)
             w = spot.to_world(local)
             placed = pl.try_at(c, w[0], w[1], chair_facing)
@@ -166,20 +172,28 @@ def _table_lamp(ctx: Furnishing) -> fu.TableLampParams:
     return fu.sample_table_lamp(ctx.piece_rng(), ctx.style, ctx.lamp_power)
 
 
+# A living room's armchairs beside the coffee table: at least one, a second now and then (the
+# seats people sit on, besides the sofa).
+COFFEE_TABLE_GAP = (0.42, 0.55)  # from the sofa's front: a sitter's feet fit between
+ARMCHAIRS_MIN = 1
+ARMCHAIRS_MEAN = 0.5
+
+
 def living(ctx: Furnishing, clutter: float | None = None) -> None:
     pl, rng, style = ctx.placer, ctx.rng, ctx.style
     clutter = ctx.clutter if clutter is None else clutter
     sofa = pl.against_wall(fu.sample_sofa(ctx.piece_rng(), style), access_depth=0.8)
     if sofa is not None:
         table = fu.sample_coffee_table(ctx.piece_rng(), style)
-        dist = sofa.params.size[1] / 2 + float(rng.uniform(0.35, 0.5)) + table.size[1] / 2
+        dist = sofa.params.size[1] / 2 + float(rng.uniform(*COFFEE_TABLE_GAP)) + table.size[1] / 2
         c = _front_of(sofa, dist)
         ct = pl.try_at(table, c[0], c[1], sofa.facing + np.pi, ignore_access=(sofa.name,))
-        for _ in range(_n(rng, 0.8, clutter)):
+        first_side = 1 if rng.random() < 0.5 else -1
+        for k in range(min(2, ARMCHAIRS_MIN + _n(rng, ARMCHAIRS_MEAN, clutter))):
             arm = fu.sample_armchair(ctx.piece_rng(), style)
             if ct is None:
                 break
-            side = 1 if rng.random() < 0.5 else -1
+            side = first_side if k == 0 else -first_side
             local = np.array([side * (ct.params.size[0] / 2 + 0.35 + arm.size[1] / 2), 0.0, 0.0])
             w = ct.to_world(local)
             pl.try_at(arm, w[0], w[1], ct.facing + side * np.pi / 2 + np.pi, ignore_access=(sofa.name,))
@@ -230,6 +244,8 @@ def bedroom(ctx: Furnishing) -> None:
                 ns = pl.beside(bed, fu.sample_nightstand(ctx.piece_rng(), style), side, gap=0.04)
                 if ns is not None and rng.random() < 0.8:
                     pl.on_top(ns, _table_lamp(ctx))
+        if rng.random() < FOOT_BENCH_PROB:
+            _bench_at_foot(ctx, bed)
         if rng.random() < 0.5 * clutter:
             bw, bl, _ = bed.params.size
             c = bed.to_world(np.array([0.0, bl / 2 + 0.1, 0.0]))
@@ -242,8 +258,35 @@ def bedroom(ctx: Furnishing) -> None:
             pl.on_top(cab, _table_lamp(ctx))
     if rng.random() < 0.35 * clutter:
         _desk_corner(ctx)
-    if rng.random() < 0.3 * clutter:
+    if rng.random() < 0.5 * clutter:
         pl.against_wall(fu.sample_armchair(ctx.piece_rng(), style), access_depth=0.4)
+
+
+FOOT_BENCH_PROB = 0.4  # a bench at the bed's foot
+
+
+def _bench_at_foot(ctx: Furnishing, bed: Placed) -> None:
+    """A bench across the bed's foot, facing away from the bed (a sitter's back to it)."""
+    bw, bl, _ = bed.params.size
+    bench = fu.sample_seat_bench(ctx.piece_rng(), ctx.style, float(np.clip(bw * 0.8, 0.9, 1.5)))
+    c = bed.to_world(np.array([0.0, bl / 2 + 0.06 + bench.size[1] / 2, 0.0]))
+    ctx.placer.try_at(bench, c[0], c[1], bed.facing)
+
+
+STOOLS = (1, 3)  # counter stools at the first counter run (range), when there are any
+STOOL_PROB = 0.6
+STOOL_GAP = 0.42  # from the counter's front to a stool's centre: the sitter's knees fit
+
+
+def _stools_at(ctx: Furnishing, counter: Placed) -> None:
+    """Counter stools in front of a counter run, facing it, spread along it."""
+    cw, cd, _ = counter.params.size
+    n = int(ctx.rng.integers(STOOLS[0], STOOLS[1] + 1))
+    for k in range(n):
+        stool = fu.sample_stool(ctx.piece_rng(), ctx.style)
+        lx = (k + 0.5) / n * cw - cw / 2 + float(ctx.rng.uniform(-0.1, 0.1))
+        c = counter.to_world(np.array([lx, cd / 2 + STOOL_GAP, 0.0]))
+        ctx.placer.try_at(stool, c[0], c[1], counter.facing + np.pi, ignore_access=(counter.name,))
 
 
 def kitchen(ctx: Furnishing) -> None:
@@ -264,6 +307,8 @@ def kitchen(ctx: Furnishing) -> None:
                                      edge_filter=lambda e, a=a: np.allclose(e[0], a))
             if placed is not None:
                 runs += 1
+                if runs == 1 and rng.random() < STOOL_PROB:
+                    _stools_at(ctx, placed)
                 if runs == 1:
                     fr = fu.sample_fridge(ctx.piece_rng(), style)
                     for side in (-1, 1):
@@ -273,7 +318,7 @@ def kitchen(ctx: Furnishing) -> None:
     if runs == 0:
         pl.against_wall(fu.sample_kitchen_counter(ctx.piece_rng(), style, 1.2, True, True, False, counter),
                         access_depth=0.8)
-    if pl.room.area > 11 and rng.random() < 0.7:
+    if pl.room.area > 9 and rng.random() < 0.85:
         table_with_chairs(ctx, max_len=1.4, n_min=2)
     if rng.random() < 0.5 * ctx.clutter:  # a sideboard or pantry cabinet
         pl.against_wall(fu.sample_cabinet(ctx.piece_rng(), style), access_depth=0.5)
@@ -299,7 +344,7 @@ def _desk_corner(ctx: Furnishing) -> None:
     desk = pl.against_wall(fu.sample_desk(ctx.piece_rng(), ctx.style), access_depth=0.0)
     if desk is not None:
         ch = fu.sample_office_chair(ctx.piece_rng(), ctx.style)
-        c = _front_of(desk, desk.params.size[1] / 2 + 0.12 + ch.size[1] / 2)
+        c = _front_of(desk, desk.params.size[1] / 2 + float(ctx.rng.uniform(*CHAIR_PULLED_OUT)) + ch.size[1] / 2)
         pl.try_at(ch, c[0], c[1], desk.facing + np.pi)
 
 
@@ -312,7 +357,7 @@ def office(ctx: Furnishing) -> None:
         pl.against_wall(fu.sample_bookshelf(ctx.piece_rng(), style, ctx.shelf_fill), corner=rng.random() < 0.5)
     if rng.random() < 0.6 * clutter:
         pl.against_wall(fu.sample_cabinet(ctx.piece_rng(), style), access_depth=0.4)
-    if rng.random() < 0.3 * clutter:
+    if rng.random() < 0.5 * clutter:
         pl.against_wall(fu.sample_armchair(ctx.piece_rng(), style), access_depth=0.5)
     if rng.random() < 0.5 * clutter:
         pl.free_spot(fu.sample_rug(ctx.piece_rng(), float(rng.uniform(1.2, 2.0)), float(rng.uniform(0.8, 1.5))),
@@ -351,8 +396,7 @@ def hall(ctx: Furnishing) -> None:
     """A large, mostly open room (hall / event space): benches, plants and art along the walls."""
     pl, rng, style = ctx.placer, ctx.rng, ctx.style
     for _ in range(2 + int(rng.integers(0, 3))):
-        bench = dataclasses.replace(fu.sample_weight_bench(ctx.piece_rng(), style), cushion=style.fabric)
-        pl.against_wall(bench, tries=10, gap=0.2)
+        pl.against_wall(fu.sample_seat_bench(ctx.piece_rng(), style), tries=10, gap=0.1)
     for _ in range(1 + _n(rng, 1.0, ctx.clutter)):
         pl.against_wall(fu.sample_cabinet(ctx.piece_rng(), style), tries=10)
     if rng.random() < 0.5:
