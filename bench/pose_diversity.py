@@ -6,8 +6,9 @@ below (measured from bench/poses.py on the default recipe: sitters on seats, peo
 or sofa, wall leaners, and everyone else on free floor, at furniture or with a partner, whose pose
 comes from ``persons.motion`` and ``persons.pose_families``), posed as a bare body
 (``motions.BodyPoser``). Prints the median nearest-neighbour MPJPE (COCO-23 joints, root- and
-yaw-aligned, scaled to 1.7 m: datagen/people/pose_stats.py) over all draws, per activity and per
-pose source, and the seconds per pose.
+yaw-aligned, scaled to 1.7 m: datagen/people/pose_stats.py) over all draws, per activity, per
+pose source and per kind (the prior's stance, a lying pose's side, a library family), and the
+seconds per pose.
 
     .venv/bin/python bench/pose_diversity.py [--draws 200] [--seed 0] [--recipe manifests/demo.yaml]
 """
@@ -58,8 +59,14 @@ def _floor_motion(rng: np.random.Generator, poser: motions.BodyPoser, cfg):
     return motion
 
 
-def draw(rng: np.random.Generator, body, cfg) -> tuple[str, str, np.ndarray]:
-    """(activity, pose source, canonical joints (23, 3)) of one person."""
+def _kind(motion) -> str:
+    """What the pose is within its source: the prior's stance, a lying side, a library family."""
+    meta = motion.meta
+    return meta.get("stance") or meta.get("lying") or meta.get("family", "amass")
+
+
+def draw(rng: np.random.Generator, body, cfg) -> tuple[str, str, np.ndarray, str]:
+    """(activity, pose source, canonical joints (23, 3), kind: :func:`_kind`) of one person."""
     ph = sample_phenotype(rng, height_table(body), dict(cfg.age_mix))
     poser = motions.BodyPoser(body, ph.values)
     names = list(SHARES)
@@ -78,7 +85,8 @@ def draw(rng: np.random.Generator, body, cfg) -> tuple[str, str, np.ndarray]:
     else:
         motion = _floor_motion(rng, poser, cfg)
     joints, _ = poser(motion)
-    return activity, motion.source.split(":")[0], canonical_joints(joints, ph.stature_m)
+    return (activity, motion.source.split(":")[0], canonical_joints(joints, ph.stature_m),
+            _kind(motion))
 
 
 def _summary(label: str, poses: list[np.ndarray]) -> str:
@@ -102,13 +110,13 @@ def main() -> None:
     t0 = time.perf_counter()
     people = [draw(rng, body, cfg) for _ in range(args.draws)]
     seconds = (time.perf_counter() - t0) / args.draws
-    poses = [p for _, _, p in people]
+    poses = [p[2] for p in people]
     nn = nearest_neighbour_mpjpe(np.stack(poses))
     print(f"{args.draws} draws, {seconds * 1000:.0f} ms per pose; activities "
-          f"{dict(Counter(a for a, _, _ in people))}, sources {dict(Counter(s for _, s, _ in people))}")
+          f"{dict(Counter(p[0] for p in people))}, sources {dict(Counter(p[1] for p in people))}")
     print(_summary("all", poses) + " (goal >= 15 cm)")
     # Per group: each person's nearest neighbour among the whole set, grouped by what they do.
-    for key, index in (("activity", 0), ("source", 1)):
+    for key, index in (("activity", 0), ("source", 1), ("kind", 3)):
         for name in sorted({p[index] for p in people}):
             mine = np.array([p[index] == name for p in people])
             print(f"  {key} {name}: median NN-MPJPE (to anyone) {np.median(nn[mine]) * 100:.1f} "

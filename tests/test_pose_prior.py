@@ -43,7 +43,8 @@ def test_sitting_family_keeps_the_thighs_on_the_seat():
     for _ in range(200):
         a = family_angles("sitting", rng)
         for side in ("left", "right"):
-            assert -100.0 <= a[f"{side}_hip"][0] <= -70.0  # thighs about level: on the seat
+            # Thighs about level, on the seat (a crossed leg's raised by the other thigh).
+            assert -112.0 <= a[f"{side}_hip"][0] <= -70.0
             knees.append(a[f"{side}_knee"][0])
         assert _within_limits(a)
     # The legs rest in different ways: stretched forward and tucked under the seat.

@@ -70,13 +70,14 @@ Span = tuple[float, float]
 # One arm's gestures, left-side degrees: the shoulder's (x twist, y swing, z raise) ranges and the
 # elbow's flexion range; the right arm mirrors. Hand positions checked on the posed body: "face"
 # puts the wrist at the chin, "phone" beside the ear, "head" behind the head, "cup" 30 cm in front
-# of the chest.
+# of the chest, "talk" forearm forward at the waist, "clasp" the hand in front of the belly at the
+# body's midline (both arms: hands together).
 ARM_GESTURES: dict[str, tuple[Span, Span, Span, Span]] = {
     "down": ((-20, 20), (-20, 12), (-85, -62), (-40, -5)),
     "forward": ((-40, 40), (-100, -45), (-45, 10), (-80, 0)),
     "raised": ((-30, 30), (-40, 10), (35, 90), (-70, 0)),
     "overhead": ((-40, 40), (-60, -10), (70, 95), (-110, 0)),
-    "side": ((-30, 30), (-15, 15), (-35, 15), (-60, 0)),
+    "side": ((-30, 30), (-20, 15), (-45, 20), (-60, 0)),
     "pointing": ((-20, 20), (-95, -30), (-40, 25), (-15, 0)),
     "folded": ((-20, 20), (-45, -20), (-72, -55), (-135, -100)),
     "face": ((-30, 10), (-60, -25), (-50, -20), (-145, -120)),
@@ -89,12 +90,15 @@ ARM_GESTURES: dict[str, tuple[Span, Span, Span, Span]] = {
     "behind": ((-20, 20), (15, 45), (-80, -62), (-95, -40)),
     "reach_low": ((-20, 20), (-75, -40), (-75, -50), (-25, 0)),
     "lap": ((-10, 10), (-35, -10), (-75, -60), (-75, -35)),
+    "talk": ((-30, 30), (-35, -5), (-78, -55), (-115, -70)),
+    "clasp": ((45, 75), (-30, -15), (-72, -60), (-100, -70)),
 }
 # Calm gestures for the library's families (the prior draws from all of them).
 CALM_ARMS = {"down": 3.0, "hip": 0.8, "pocket": 0.8, "folded": 0.8, "behind": 0.4, "cup": 0.6,
              "face": 0.4, "phone": 0.3}
-SITTING_ARMS = {"lap": 1.5, "folded": 0.8, "face": 0.8, "cup": 0.8, "phone": 0.4, "forward": 0.8,
-                "head": 0.3, "hip": 0.4, "pointing": 0.3}
+SITTING_ARMS = {"lap": 1.0, "folded": 0.8, "face": 0.8, "cup": 0.8, "phone": 0.5, "forward": 1.2,
+                "head": 0.4, "hip": 0.4, "pointing": 0.4, "talk": 1.0, "clasp": 0.6, "side": 0.3,
+                "raised": 0.15, "wave": 0.15}
 
 
 def pick(rng: np.random.Generator, weights: dict[str, float]) -> str:
@@ -132,20 +136,27 @@ def _look_around(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
 
 
 # How a sitter's legs rest: left-side ranges of the hip (x, y, z) and knee flexion and ankle x
-# per leg; "one_forward" stretches one leg (the other "flat"), "independent" draws each leg's.
+# per leg; "one_forward" stretches one leg (the other "flat"), "independent" draws each leg's,
+# "crossed" puts one thigh over the other (the other "flat"), "ankles_crossed" stretches both
+# legs forward with the feet crossed.
 SITTING_LEGS = {"flat": 2.0, "apart": 1.0, "forward": 1.0, "one_forward": 1.0, "tucked": 1.0,
-                "independent": 2.0}
+                "independent": 2.0, "crossed": 1.5, "ankles_crossed": 1.0}
 _SIT_LEG: dict[str, tuple[Span, Span, Span, Span, Span]] = {
-    "flat": ((-95, -80), (-8, 8), (2, 14), (75, 105), (-10, 10)),
-    "apart": ((-95, -80), (-15, 5), (15, 28), (70, 100), (-10, 10)),
-    "forward": ((-85, -70), (-8, 8), (2, 12), (25, 60), (5, 25)),
-    "tucked": ((-90, -75), (-8, 8), (2, 12), (105, 125), (15, 35)),
+    "flat": ((-95, -80), (-10, 10), (0, 16), (70, 105), (-10, 15)),
+    "apart": ((-95, -80), (-20, 5), (15, 32), (65, 100), (-10, 15)),
+    "forward": ((-85, -70), (-10, 10), (0, 14), (20, 60), (5, 30)),
+    "tucked": ((-90, -75), (-10, 10), (0, 14), (105, 130), (15, 40)),
 }
+# The leg on top: the thigh raised by the other's thickness and across it, the shin hanging.
+_CROSSING_LEG = ((-112, -100), (-10, 5), (-28, -18), (75, 100), (5, 25))
+_ANKLES_CROSSED = ((-82, -72), (-5, 5), (-10, -5), (30, 55), (5, 25))
+# How a sitter holds the torso: upright, forearms towards the knees, or reclined (slouching back).
+SITTING_TORSO = {"upright": 3.0, "forward_rest": 1.0, "reclined": 1.0}
 
 
 def _sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
-    """Legs (:data:`SITTING_LEGS`), a torso upright or leaning forward (elbows towards the
-    knees), a head turn and a gesture per arm (:data:`SITTING_ARMS`), hands above the seat."""
+    """Legs (:data:`SITTING_LEGS`), a torso (:data:`SITTING_TORSO`), a head turn and a gesture
+    per arm (:data:`SITTING_ARMS`), hands above the seat."""
     u = rng.uniform
     legs = pick(rng, SITTING_LEGS)
     lead = "left" if rng.random() < 0.5 else "right"
@@ -153,22 +164,102 @@ def _sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
     for side in ("left", "right"):
         if legs == "independent":
             kind = own if side == lead else pick(rng, {k: 1.0 for k in _SIT_LEG})
+        elif legs == "one_forward":
+            kind = "forward" if side == lead else "flat"
+        elif legs == "crossed":
+            kind = "crossing" if side == lead else "flat"
         else:
-            kind = legs if legs != "one_forward" else ("forward" if side == lead else "flat")
-        hx, hy, hz, knee, ankle = _SIT_LEG[kind]
-        a[f"{side}_hip"] = np.array([u(*hx), u(*hy) + u(-12, 12), u(*hz)])
+            kind = legs
+        hx, hy, hz, knee, ankle = {"crossing": _CROSSING_LEG,
+                                   "ankles_crossed": _ANKLES_CROSSED}.get(kind) or _SIT_LEG[kind]
+        twist = u(-20, 20) if kind not in ("crossing", "ankles_crossed") else 0.0
+        a[f"{side}_hip"] = np.array([u(*hx), u(*hy) + twist, u(*hz)])
         a[f"{side}_knee"] = np.array([u(*knee), 0.0, 0.0])
         a[f"{side}_ankle"] = np.array([u(*ankle), u(-10, 10), u(-10, 10)])
-    forward_rest = rng.random() < 0.2
-    a["spine1"] = np.array([u(25, 40) if forward_rest else u(-5, 30), u(-25, 25), u(-18, 18)])
-    a["spine2"] = np.array([u(8, 18) if forward_rest else u(-5, 12), u(-15, 15), u(-8, 8)])
-    a["neck"] = np.array([u(-25, -5) if forward_rest else u(-15, 25), u(-40, 40), u(-12, 12)])
+    torso = pick(rng, SITTING_TORSO)
+    if torso == "forward_rest":
+        a["spine1"] = np.array([u(25, 40), u(-25, 25), u(-18, 18)])
+        a["spine2"] = np.array([u(8, 18), u(-15, 15), u(-8, 8)])
+        a["neck"] = np.array([u(-25, -5), u(-40, 40), u(-12, 12)])
+    elif torso == "reclined":  # the head comes forward again to look ahead
+        a["spine1"] = np.array([u(-14, -4), u(-20, 20), u(-15, 15)])
+        a["spine2"] = np.array([u(-8, 0), u(-12, 12), u(-8, 8)])
+        a["neck"] = np.array([u(5, 25), u(-40, 40), u(-12, 12)])
+    else:
+        a["spine1"] = np.array([u(-2, 30), u(-30, 30), u(-18, 18)])
+        a["spine2"] = np.array([u(-5, 12), u(-15, 15), u(-8, 8)])
+        a["neck"] = np.array([u(-15, 25), u(-40, 40), u(-12, 12)])
     a["head"] = np.array([u(-15, 20), u(-30, 30), u(-15, 15)])
     for side in ("left", "right"):
         arm_gesture(a, side, pick(rng, SITTING_ARMS), rng)
-        if forward_rest:  # forearms towards the knees
+        if torso == "forward_rest":  # forearms towards the knees
             a[f"{side}_shoulder"] = np.array([u(-10, 10), u(-60, -35), u(-72, -55)])
             a[f"{side}_elbow"] = np.array([0.0, u(-100, -70), 0.0])
+
+
+# Lying on the back or a side; per leg on the back and per arm (left-side angles).
+LYING_SIDE_PROB = 0.3
+LYING_LEGS = {"straight": 2.0, "knee_up": 1.2, "both_up": 0.6, "ankles_crossed": 0.6}
+LYING_ARMS = {"along": 2.0, "belly": 1.0, "head": 0.5}
+LEG_NOISE_LYING_DEG = 1.0  # the legs' flexion varies little: the feet rest on the surface
+
+
+def _lying_leg(a: dict[str, np.ndarray], side: str, knee: float, rng: np.random.Generator,
+               adduct: float = 0.0) -> None:
+    """A leg of a body on its back whose foot rests on the surface: the hip flexes half the
+    knee (thigh and shin about equally long) and the ankle points the sole flat."""
+    a[f"{side}_hip"] = np.array([-knee / 2, rng.uniform(-8, 8), rng.uniform(0, 8) - adduct])
+    a[f"{side}_knee"] = np.array([knee, 0.0, 0.0])
+    a[f"{side}_ankle"] = np.array([min(knee / 2, 40.0) if knee > 45.0 else 0.0, 0.0, 0.0])
+
+
+def _lying_arm(a: dict[str, np.ndarray], side: str, rng: np.random.Generator) -> None:
+    u = rng.uniform
+    kind = pick(rng, LYING_ARMS)
+    if kind == "along":  # on the surface beside the body
+        a[f"{side}_shoulder"] = np.array([u(-10, 10), u(-8, 2), -u(65, 84)])
+        a[f"{side}_elbow"] = np.array([0.0, -u(5, 25), 0.0])
+    elif kind == "belly":  # the upper arm turned in so the forearm lies across the belly
+        a[f"{side}_shoulder"] = np.array([u(65, 90), u(-20, -10), u(-70, -60)])
+        a[f"{side}_elbow"] = np.array([0.0, -u(80, 95), 0.0])
+    else:  # the hand under the head, the elbow out on the surface
+        a[f"{side}_shoulder"] = np.array([u(-100, -80), u(-10, 5), u(30, 50)])
+        a[f"{side}_elbow"] = np.array([0.0, -u(125, 150), 0.0])
+
+
+def _lying(a: dict[str, np.ndarray], rng: np.random.Generator) -> float:
+    """A lying pose (angles in place); returns its roll: 0 on the back, +90 on the left side,
+    -90 on the right side."""
+    u = rng.uniform
+    if rng.random() < LYING_SIDE_PROB:
+        down = "left" if rng.random() < 0.5 else "right"
+        up = "right" if down == "left" else "left"
+        # Curled a little: both legs drawn forward, the top one further, resting on the other.
+        a[f"{down}_hip"] = np.array([-u(15, 45), u(-8, 8), u(0, 8)])
+        a[f"{down}_knee"] = np.array([u(20, 70), 0.0, 0.0])
+        a[f"{up}_hip"] = np.array([-u(30, 75), u(-8, 8), -u(5, 15)])
+        a[f"{up}_knee"] = np.array([u(40, 95), 0.0, 0.0])
+        a["spine1"] = np.array([u(5, 25), u(-10, 10), 0.0])
+        a["spine2"] = np.array([u(0, 10), 0.0, 0.0])
+        # The lower arm forward under the pillow or the face, the upper on the hip or in front.
+        a[f"{down}_shoulder"] = np.array([u(-10, 10), -u(60, 95), u(-30, -10)])
+        a[f"{down}_elbow"] = np.array([0.0, -u(10, 45), 0.0])
+        arm_gesture(a, up, pick(rng, {"down": 1.0, "hip": 0.5}), rng)
+        a["neck"] = np.array([u(0, 20), u(-15, 15), 0.0])
+        return 90.0 if down == "left" else -90.0
+    legs = pick(rng, LYING_LEGS)
+    bent = "left" if rng.random() < 0.5 else "right"
+    for side in ("left", "right"):
+        if legs == "both_up" or (legs == "knee_up" and side == bent):
+            _lying_leg(a, side, u(60, 110), rng)
+        else:
+            # Relaxed: the knee a little bent, the heel on the surface.
+            _lying_leg(a, side, u(8, 25), rng, adduct=u(8, 14) if legs == "ankles_crossed" else 0.0)
+    for side in ("left", "right"):
+        _lying_arm(a, side, rng)
+    a["neck"] = np.array([u(5, 15), u(-30, 30), 0.0])  # the head raised, on a pillow
+    a["head"] = np.array([u(0, 10), u(-20, 20), u(-10, 10)])
+    return 0.0
 
 
 def family_angles(family: str, rng: np.random.Generator,
@@ -176,8 +267,16 @@ def family_angles(family: str, rng: np.random.Generator,
     """Base Euler angles (deg) per SMPL body joint for one pose of ``family`` (no noise yet);
     ``phase`` in [0, 1) sets where in its cycle a walking/waving pose is. The number of draws
     does not depend on ``phase`` (a clip redraws the same pose at each phase)."""
+    return _family_pose(family, rng, phase)[0]
+
+
+def _family_pose(family: str, rng: np.random.Generator,
+                 phase: float | None = None) -> tuple[dict[str, np.ndarray], float]:
+    """:func:`family_angles` and the roll (degrees about the body's long axis) of a lying pose:
+    0 on the back, +-90 on a side."""
     pose_family(family)  # an unknown name is a ValueError naming the families
     a = empty_angles()
+    roll = 0.0
     ph = float(rng.uniform(0, 1) if phase is None else phase)
     u = rng.uniform
     if family == "standing":
@@ -250,22 +349,12 @@ def family_angles(family: str, rng: np.random.Generator,
         a["right_hip"] = np.array([u(-20, 0), 0.0, u(0, 10)])
         _look_around(a, rng)
     elif family == "lying":
-        _arms_down(a, rng, spread=u(0, 15))
-        if rng.random() < 0.35:  # hands on the belly
-            for side in ("left", "right"):
-                a[f"{side}_shoulder"] = np.array([0.0, -u(10, 30), -u(60, 75)])
-                a[f"{side}_elbow"] = np.array([0.0, -u(60, 95), 0.0])
-        _both(a, "hip", (-u(0, 10), 0.0, u(0, 10)))
-        up = "left" if rng.random() < 0.5 else "right"  # a knee drawn up, the foot on the bed
-        knee = u(0, 70)
-        a[f"{up}_knee"] = np.array([knee, 0.0, 0.0])
-        a[f"{up}_hip"] = a[f"{up}_hip"] + np.array([-knee / 2, 0.0, 0.0])
-        a["neck"] = np.array([0.0, u(-30, 30), 0.0])
+        roll = _lying(a, rng)
     # Right joints were written as left-side angles above; mirror them.
     for joint in list(a):
         if joint.startswith("right_"):
             a[joint] = a[joint] * np.array([1.0, -1.0, -1.0])
-    return a
+    return a, roll
 
 
 def to_axis_angle(angles: dict[str, np.ndarray]) -> np.ndarray:
@@ -294,19 +383,32 @@ def sample_angles(family: str, rng: np.random.Generator, phase: float | None = N
     """Euler degrees per SMPL body joint: the family's pose plus per-joint Gaussian variation
     and ``offsets`` (degrees added per joint, e.g. a less bent knee to reach the floor), clipped
     to :data:`JOINT_LIMITS`."""
-    angles = family_angles(family, rng, phase)
-    angles = {j: v + rng.normal(0.0, noise_deg, 3) for j, v in angles.items()}
+    return _sample_pose(family, rng, phase, noise_deg, offsets)[0]
+
+
+def _sample_pose(family: str, rng: np.random.Generator, phase: float | None, noise_deg: float,
+                 offsets: dict[str, tuple[float, float, float]] | None,
+                 ) -> tuple[dict[str, np.ndarray], float]:
+    """:func:`sample_angles` and the pose's roll (:func:`_family_pose`)."""
+    angles, roll = _family_pose(family, rng, phase)
+    noisy = {}
+    for joint, v in angles.items():
+        noise = rng.normal(0.0, noise_deg, 3)
+        if family == "lying" and joint.endswith(("hip", "knee", "ankle")):
+            noise[0] *= LEG_NOISE_LYING_DEG / max(noise_deg, 1e-6)
+        noisy[joint] = v + noise
     for joint, delta in (offsets or {}).items():
-        angles[joint] = angles[joint] + np.asarray(delta, dtype=float)
-    return clip_angles(angles)
+        noisy[joint] = noisy[joint] + np.asarray(delta, dtype=float)
+    return clip_angles(noisy), roll
 
 
 def library_pose(family: str, rng: np.random.Generator, yaw: float = 0.0,
                  phase: float | None = None, noise_deg: float = 4.0,
                  offsets: dict[str, tuple[float, float, float]] | None = None) -> Motion:
-    """One frame of ``family`` with per-joint random variation, upright (lying: on the back)
-    and turned by ``yaw`` about +Z."""
-    return angles_motion(family, sample_angles(family, rng, phase, noise_deg, offsets), yaw, 1, 30.0)
+    """One frame of ``family`` with per-joint random variation, upright (lying: on the back or
+    a side) and turned by ``yaw`` about +Z."""
+    angles, roll = _sample_pose(family, rng, phase, noise_deg, offsets)
+    return angles_motion(family, angles, yaw, 1, 30.0, roll=roll)
 
 
 def library_motion(family: str, rng: np.random.Generator, frames: int, fps: float = 30.0,
@@ -321,26 +423,32 @@ def library_motion(family: str, rng: np.random.Generator, frames: int, fps: floa
     offsets = {j: rng.normal(0.0, 3.0, 3) for j in sk.BODY_JOINTS[1:]}
     sway = {j: rng.normal(0.0, 1.5, 3) for j in sk.BODY_JOINTS[1:]}
     body = []
+    roll = 0.0
     for t in range(frames):
         phase = (phase0 + rate * t / fps) % 1.0
         # The same base draws every frame (same child seed): only the phase moves.
-        angles = family_angles(family, np.random.default_rng(base_seed), phase)
+        angles, roll = _family_pose(family, np.random.default_rng(base_seed), phase)
         wobble = np.sin(2 * np.pi * (phase0 + 0.25 * t / fps))
         angles = {j: v + offsets[j] + wobble * sway[j] for j, v in angles.items()}
         body.append(to_axis_angle(clip_angles(angles)))
-    motion = angles_motion(family, None, yaw, frames, fps)
+    motion = angles_motion(family, None, yaw, frames, fps, roll=roll)
     motion.body = np.stack(body)
     return motion
 
 
 def angles_motion(family: str, angles: dict[str, np.ndarray] | None, yaw: float, frames: int,
-            fps: float) -> Motion:
+                  fps: float, roll: float = 0.0) -> Motion:
+    """``frames`` frames of ``angles`` (or zeros) as a :class:`Motion`; a lying pose is turned
+    by ``roll`` degrees about its long axis (+90: on the left side) before ``yaw``."""
+    meta = {"family": family}
     if family == "lying":
         # SMPL canonical with identity root lies on its back, head towards world +Y.
-        root = Rotation.from_rotvec([0.0, 0.0, yaw]).as_rotvec()
+        root = (Rotation.from_rotvec([0.0, 0.0, yaw])
+                * Rotation.from_euler("y", roll, degrees=True)).as_rotvec()
+        meta["lying"] = "back" if roll == 0.0 else ("left_side" if roll > 0 else "right_side")
     else:
         root = upright_root(yaw)
     body = to_axis_angle(angles)[None] if angles is not None else np.zeros((frames, 21, 3))
     return Motion(root_orient=np.tile(root, (frames, 1)), body=np.repeat(body, 1, axis=0),
                   trans=np.zeros((frames, 3)), fps=fps, source=f"library:{family}",
-                  meta={"family": family})
+                  meta=meta)

@@ -41,10 +41,10 @@ from datagen.people.retarget import Motion, upright_root
 # Stances that topple more often (a lunge, kneeling) are redrawn more often: their weights are
 # higher so the poses that stand stay varied (bench/pose_diversity.py).
 STANCES = {"neutral": 0.5, "weight_shift": 1.0, "step": 1.5, "wide": 0.8, "bend": 1.0,
-           "half_squat": 1.0, "lunge": 1.2, "crossed": 0.7, "tiptoe": 0.4, "toe_point": 0.8,
+           "half_squat": 1.0, "lunge": 1.2, "crossed": 0.7, "tiptoe": 0.4, "toe_point": 0.3,
            "squat": 0.8, "kneel": 1.0, "side_step": 1.0, "back_step": 1.0, "knee_in": 0.8}
-NOISE_DEG = 6.0  # Gaussian variation per arm joint and axis on top of the choices
-AXIAL_NOISE_DEG = 3.0  # the same for the spine, neck and head (their totals are capped)
+NOISE_DEG = 7.0  # Gaussian variation per arm joint and axis on top of the choices
+AXIAL_NOISE_DEG = 4.0  # the same for the spine, neck and head (their totals are capped)
 LEG_JOINTS = ("hip", "knee", "ankle", "foot")
 # Relative weights of the arm gestures (:data:`~datagen.people.poses.ARM_GESTURES`), per arm.
 GESTURES = {"down": 0.8, "forward": 1.5, "raised": 0.8, "overhead": 0.4, "side": 1.2,
@@ -95,7 +95,7 @@ def _legs(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator) -> No
             a[f"{side}_ankle"] = np.array([0.0, 0.0, -u(8, 16)])
     elif stance == "bend":
         for side in ("left", "right"):
-            a[f"{side}_hip"] = np.array([-u(35, 70), u(-5, 5), u(2, 12)])
+            a[f"{side}_hip"] = np.array([-u(35, 60), u(-5, 5), u(2, 12)])
             a[f"{side}_knee"] = np.array([u(0, 25), 0.0, 0.0])
             a[f"{side}_ankle"] = np.array([u(5, 15), 0.0, 0.0])
         a["spine1"] = np.array([u(10, 30), 0.0, 0.0])
@@ -160,7 +160,7 @@ def _legs(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator) -> No
     else:
         raise ValueError(f"unknown stance {stance!r} (known: {', '.join(STANCES)})")
     for side in ("left", "right"):  # feet turned in or out, legs a little apart or together
-        a[f"{side}_hip"] = a[f"{side}_hip"] + np.array([0.0, u(-22, 22), u(-4, 8)])
+        a[f"{side}_hip"] = a[f"{side}_hip"] + np.array([0.0, u(-25, 25), u(-4, 8)])
 
 
 def _torso_and_head(a: dict[str, np.ndarray], rng: np.random.Generator, stance_bend: bool,
@@ -174,12 +174,12 @@ def _torso_and_head(a: dict[str, np.ndarray], rng: np.random.Generator, stance_b
     if accent == "bend" and (stance_bend or raised_hand):
         accent = "none"
     if accent == "bend":
-        flex = u(15, 45)
+        flex = u(25, 55)
     else:
-        flex = u(-MAX_BACK_BEND_DEG, 15) if not stance_bend else u(-5, 10)
-    twist = (u(25, 45) * (1 if rng.random() < 0.5 else -1)) if accent == "twist" else u(-15, 15)
-    side = u(-12, 12)
-    turn = (u(35, 70) * (1 if rng.random() < 0.5 else -1)) if accent == "head" else u(-25, 25)
+        flex = u(-MAX_BACK_BEND_DEG, 25) if not stance_bend else u(-5, 15)
+    twist = (u(30, 55) * (1 if rng.random() < 0.5 else -1)) if accent == "twist" else u(-28, 28)
+    side = u(-18, 18)
+    turn = (u(45, 80) * (1 if rng.random() < 0.5 else -1)) if accent == "head" else u(-35, 35)
     # A forward-bent torso lifts the head to look ahead.
     tilt = u(-15, 25) - 0.4 * max(flex, 0.0)
     for joint, share_flex, share_twist, share_side in (("spine1", 0.5, 0.3, 0.5),
@@ -278,6 +278,7 @@ def _inside_hull(points: np.ndarray, p: np.ndarray, margin: float) -> bool:
 
 
 MAX_LEAN_DEG = 25.0
+MAX_SIDE_LEAN_DEG = 8.0  # the most the whole body tilts sideways about the feet
 FOOT_LEVEL_M = 0.012  # the two feet's lowest keypoints end this close in height
 MAX_LEVEL_KNEE_DEG = 110.0  # the most a knee bends to level the feet (a lunge's back leg)
 
@@ -342,7 +343,7 @@ def lean_to_balance(motion: Motion, pose: Callable[[Motion], tuple[np.ndarray, n
     back and the chest forward). ``pose(motion) -> (joints (23, 3), vertices (V, 3))`` poses the
     body in the local frame (facing -Y, Z up). Returns the result and whether it is
     :func:`balanced`; the lean is at most :data:`MAX_LEAN_DEG`."""
-    total = 0.0
+    total, side_total = 0.0, 0.0
     for _ in range(iterations):
         motion = level_feet(motion, pose)
         joints, verts = pose(motion)
@@ -352,18 +353,25 @@ def lean_to_balance(motion: Motion, pose: Callable[[Motion], tuple[np.ndarray, n
         if height < 0.2:
             break
         # A forward lean (a positive turn about +X: the person faces -Y) moves the mass
-        # centre by -height * sin(angle) along Y.
+        # centre by -height * sin(angle) along Y; a turn by gamma about +Y moves it by
+        # height * sin(gamma) along X (a sideways tilt, levelled again by the knees).
         alpha = float(np.arcsin(np.clip((com[1] - target[1]) / height, -0.5, 0.5)))
         limit = np.radians(MAX_LEAN_DEG)
         alpha = float(np.clip(total + alpha, -limit, limit)) - total
-        if abs(alpha) < np.radians(0.5):
+        gamma = -float(np.arcsin(np.clip((com[0] - target[0]) / height, -0.3, 0.3)))
+        side_limit = np.radians(MAX_SIDE_LEAN_DEG)
+        gamma = float(np.clip(side_total + gamma, -side_limit, side_limit)) - side_total
+        if abs(alpha) < np.radians(0.5) and abs(gamma) < np.radians(0.5):
             break
         total += alpha
+        side_total += gamma
         body = motion.body.copy()
         for ankle in ("left_ankle", "right_ankle"):
             _flex(body, ankle, -np.degrees(alpha))  # the feet turn with the body: back to flat
-        root = (Rotation.from_rotvec([alpha, 0.0, 0.0])
+        root = (Rotation.from_rotvec([alpha, 0.0, 0.0]) * Rotation.from_rotvec([0.0, gamma, 0.0])
                 * Rotation.from_rotvec(motion.root_orient[0])).as_rotvec()[None]
-        motion = _with_body(motion, body, root, lean_deg=round(float(np.degrees(total)), 2))
+        motion = _with_body(motion, body, root, lean_deg=round(float(np.degrees(total)), 2),
+                            side_lean_deg=round(float(np.degrees(side_total)), 2))
+    motion = level_feet(motion, pose)  # the last lean may have lifted a foot
     joints, verts = pose(motion)
     return motion, balanced(joints, verts, faces)
