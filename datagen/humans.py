@@ -25,6 +25,7 @@ import scipy.sparse
 
 ANNY_VERSION = "0.6.2"
 NUM_JOINTS = 23
+REST_CACHE_SIZE = 32  # rest bodies kept by BodyModel.rest (a scene has a handful of people)
 
 # Fixed normalisation box of the template coordinates, metres in Anny's rest frame
 # (x: body left, y: body back, z: up). Written to dataset.json; never change it within a format.
@@ -172,6 +173,7 @@ class BodyModel:
         # (23, V) the keypoint regressor's weights (linear in the posed vertices).
         self._keypoint_weights = self.keypoints.regression_weights.cpu().numpy().astype(np.float64)
         self._bone_levels = _depth_levels(self.bone_parents)
+        self._rest_cache: dict[tuple, RestBody] = {}
 
     @functools.cached_property
     def face_units(self) -> tuple[list[str], np.ndarray]:
@@ -205,6 +207,9 @@ class BodyModel:
         vertices; the bones are unchanged, so posing moves the expression with the head."""
         if not weights:
             return rest
+        key = ("expression", tuple(sorted((k, float(w)) for k, w in weights.items())))
+        if key in rest.derived:
+            return rest.derived[key]
         labels, offsets = self.face_units
         unknown = sorted(set(weights) - set(labels))
         if unknown:
@@ -215,8 +220,10 @@ class BodyModel:
         torch_rest = dict(rest.torch_rest)
         torch_rest["rest_vertices"] = rest.torch_rest["rest_vertices"] + self._torch.as_tensor(
             delta, dtype=rest.torch_rest["rest_vertices"].dtype)[None]
-        return RestBody(dict(rest.phenotype), torch_rest,
-                        torch_rest["rest_vertices"][0].cpu().numpy(), rest.bone_poses)
+        out = _read_only(RestBody(dict(rest.phenotype), torch_rest,
+                                  torch_rest["rest_vertices"][0].cpu().numpy(), rest.bone_poses))
+        rest.derived[key] = out
+        return out
 
     @functools.cached_property
     def eye_coordinates(self) -> np.ndarray:
@@ -244,14 +251,24 @@ class BodyModel:
         return out
 
     def rest(self, phenotype: dict[str, float]) -> RestBody:
-        """The rest-pose mesh and bone frames of one phenotype."""
-        torch = self._torch
-        with torch.no_grad(), single_thread():
-            coeffs = self.model.get_phenotype_blendshape_coefficients(
-                **{k: float(v) for k, v in phenotype.items()})
-            out = self.model.get_rest_model(coeffs)
-        return RestBody(dict(phenotype), out, out["rest_vertices"][0].cpu().numpy(),
-                        out["rest_bone_poses"][0].cpu().numpy())
+        """The rest-pose mesh and bone frames of one phenotype. The last
+        :data:`REST_CACHE_SIZE` are kept (placement poses one person hundreds of times): the
+        same object comes back, its arrays read-only."""
+        key = tuple(sorted((k, float(v)) for k, v in phenotype.items()))
+        cached = self._rest_cache.pop(key, None)
+        if cached is None:
+            torch = self._torch
+            with torch.no_grad(), single_thread():
+                coeffs = self.model.get_phenotype_blendshape_coefficients(
+                    **{k: float(v) for k, v in phenotype.items()})
+                out = self.model.get_rest_model(coeffs)
+            cached = _read_only(RestBody(dict(phenotype), out,
+                                         out["rest_vertices"][0].cpu().numpy(),
+                                         out["rest_bone_poses"][0].cpu().numpy()))
+            while len(self._rest_cache) >= REST_CACHE_SIZE:
+                self._rest_cache.pop(next(iter(self._rest_cache)))
+        self._rest_cache[key] = cached  # most recent last
+        return cached
 
     def bone_transforms(self, rest: RestBody, world_rotations: np.ndarray,
                         root_offset: np.ndarray | None = None) -> np.ndarray:
@@ -309,9 +326,9 @@ class BodyModel:
         basis = rest.derived.get("joint_basis")
         if basis is None:
             rest_h = np.c_[rest.vertices.astype(np.float64), np.ones(len(rest.vertices))]
-            basis = np.stack([(self._skin_weights.T @ (self._keypoint_weights.T
-                                                       * rest_h[:, c:c + 1])).T
-                              for c in range(4)], axis=-1)
+            weighted = self._keypoint_weights.T[:, :, None] * rest_h[:, None, :]  # (V, 23, 4)
+            basis = (self._skin_weights.T @ weighted.reshape(len(rest_h), -1)).reshape(
+                -1, len(self._keypoint_weights), 4).transpose(1, 0, 2)
             rest.derived["joint_basis"] = basis
         return basis
 
@@ -370,6 +387,13 @@ class BodyModel:
         verts = out["vertices"][0].cpu().numpy()
         offset = np.array([0.0, 0.0, -verts[:, 2].min()])
         return verts + offset, joints + offset
+
+
+def _read_only(rest: RestBody) -> RestBody:
+    """``rest`` with its arrays read-only: a cached rest body is shared by every caller."""
+    rest.vertices.flags.writeable = False
+    rest.bone_poses.flags.writeable = False
+    return rest
 
 
 def _depth_levels(parents: list[int]) -> list[np.ndarray]:

@@ -18,14 +18,15 @@ dressed one either.
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 import trimesh
 from scipy.spatial import cKDTree
 
 from datagen.humans import BodyModel
-from datagen.people.person import BareBody, LocalPerson, dress_body
-from datagen.spec import PersonSpec, RoomSpec
+from datagen.people.person import BareBody, LocalPerson, Look, dress_body
+from datagen.spec import PersonSpec, RoomSpec, polygon_contains
 
 PERSON_CLEARANCE = 0.02  # metres between two people's meshes
 FURNITURE_TOLERANCE = 0.01  # how deep a vertex may sit in furniture (seat cushions)
@@ -87,6 +88,7 @@ class PlacedPerson:
     lo: np.ndarray
     hi: np.ndarray
     tree: cKDTree | None = None
+    look: Look | None = None  # what the person was built from (re-posing it needs it)
 
     def kdtree(self) -> cKDTree:
         if self.tree is None:
@@ -109,7 +111,7 @@ def _collision(points: np.ndarray, room: RoomSpec, obstacles: list[Obstacle],
         return "ceiling"
     if lo[2] < -1e-4:
         return "floor"
-    if not room.contains(points[:, :2], WALL_MARGIN).all():
+    if not _inside_outline(room, points[:, :2], WALL_MARGIN):
         return "wall"
     for ob in obstacles:
         if (lo > ob.hi + FURNITURE_TOLERANCE).any() or (hi < ob.lo - FURNITURE_TOLERANCE).any():
@@ -127,6 +129,41 @@ def _collision(points: np.ndarray, room: RoomSpec, obstacles: list[Obstacle],
                 return f"person:{other.spec.id}"
     return None
 
+
+
+OUTLINE_CELL = 0.1  # metres: the grid of cells known to lie inside a room's outline
+
+
+def _inside_outline(room: RoomSpec, xy: np.ndarray, margin: float) -> bool:
+    """Whether all ``xy`` (N, 2) lie inside the room's outline and ``margin`` from its edges,
+    as :meth:`~datagen.spec.RoomSpec.contains` says; only the points outside the grid cells
+    wholly inside (:func:`_interior_cells`) take that exact test."""
+    origin, cells = _interior_cells(np.ascontiguousarray(room.outline, dtype=float).tobytes(),
+                                    margin)
+    ij = np.floor((xy - origin) / OUTLINE_CELL).astype(np.int64)
+    ok = (ij >= 0).all(axis=1) & (ij[:, 0] < cells.shape[0]) & (ij[:, 1] < cells.shape[1])
+    known = np.zeros(len(xy), dtype=bool)
+    known[ok] = cells[ij[ok, 0], ij[ok, 1]]
+    return bool(room.contains(xy[~known], margin).all())
+
+
+@functools.lru_cache(maxsize=16)
+def _interior_cells(outline_bytes: bytes, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """The grid origin (2,) and (I, J) bool per :data:`OUTLINE_CELL` cell over an outline's
+    bounding box: True where the cell's centre is inside and further from every edge than the
+    margin plus half the cell's diagonal, so every point of the cell passes the exact test."""
+    outline = np.frombuffer(outline_bytes).reshape(-1, 2)
+    origin = outline.min(axis=0)
+    shape = np.ceil((outline.max(axis=0) - origin) / OUTLINE_CELL).astype(int) + 1
+    gi, gj = np.meshgrid(np.arange(shape[0]), np.arange(shape[1]), indexing="ij")
+    centres = origin + (np.stack([gi.ravel(), gj.ravel()], axis=1) + 0.5) * OUTLINE_CELL
+    inside = polygon_contains(outline, centres)
+    a, b = outline, np.roll(outline, -1, axis=0)
+    ab = b - a
+    t = np.clip(((centres[:, None] - a) * ab).sum(-1) / np.maximum((ab**2).sum(-1), 1e-12), 0, 1)
+    dist = np.linalg.norm(centres[:, None] - (a + t[..., None] * ab), axis=-1).min(axis=1)
+    inside &= dist > margin + OUTLINE_CELL * np.sqrt(0.5) + 1e-6
+    return origin, inside.reshape(shape)
 
 
 def lowest_free(local: LocalPerson, pid: int, xy: np.ndarray, yaw: float, seat: dict | None,
