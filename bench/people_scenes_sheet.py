@@ -60,11 +60,13 @@ TABLES = ("dining_table", "desk", "coffee_table", "side_table")
 COUNTERS = ("kitchen_counter",)
 # Conversation and side-by-side partners touch no one, so the spec records no contact for them:
 # they are recognised by where they stand (datagen/people/pairs.py: facing one another
-# 0.8-1.3 m apart; side by side 0.65-0.9 m apart facing the same way).
+# 0.8-1.3 m apart, each within 0.6 rad of facing the other; side by side 0.65-0.9 m apart
+# facing the same way).
 CONVERSATION_M = (0.75, 1.35)
 SIDE_BY_SIDE_M = (0.6, 0.95)
 # A person's joints block a line of sight within this of them (a coarse body for occlusion).
 JOINT_RADIUS_M = 0.1
+HEAD_TOP_M = 0.14  # the top of the head above the centre of the face keypoints
 
 
 def _facing(p: PersonSpec) -> np.ndarray:
@@ -110,7 +112,7 @@ def scene_kinds(scene: SceneSpec) -> dict[str, list[int]]:
                 continue
             towards = ab / dist
             if CONVERSATION_M[0] <= dist <= CONVERSATION_M[1] and \
-                    max(_facing(a) @ towards, -_facing(b) @ towards) > np.cos(0.6):
+                    min(_facing(a) @ towards, -_facing(b) @ towards) > np.cos(0.6):
                 add("conversation", a.id, b.id)
             elif SIDE_BY_SIDE_M[0] <= dist <= SIDE_BY_SIDE_M[1] and \
                     _facing(a) @ _facing(b) > np.cos(0.45) and abs(_facing(a) @ towards) < 0.3:
@@ -126,26 +128,27 @@ def sought_kinds(count: int) -> tuple[str, ...]:
 
 def kind_recipe(kind: str, seed: int) -> Recipe:
     """The showcase recipe ``kind`` is sought in: the default recipe in single rooms of the
-    types that offer it, with few people and ``kind`` made likely (a pair kind: two people, the
-    second joining the first in that kind)."""
+    types that offer it, with 2-3 people and ``kind`` made likely (a pair kind: three people,
+    the second and third each joining one standing in that kind)."""
     never = {"sitting_prob": 0.0, "lying_prob": 0.0, "near_furniture_prob": 0.0,
              "pair_prob": 0.0}
-    one_or_two = {"count": [1, 2], "count_mode": 1.5}
+    two_or_three = {"count": [2, 3], "count_mode": 2.0}
     if kind in PAIR_KINDS:
+        # The second and the third person each try to join one standing.
         types = {"living": 1.0, "office": 0.5, "gym": 0.5, "hall": 0.5, "studio": 0.5}
-        persons = {**never, "count": [2, 2], "pair_prob": 1.0,
+        persons = {**never, "count": [3, 3], "pair_prob": 1.0,
                    "pair_kinds": {k: float(k == kind) for k in Recipe().persons.pair_kinds}}
     elif kind in ("sitting at a table", "sitting"):
         types = ({"dining": 1.0, "kitchen": 1.0, "office": 0.5} if kind == "sitting at a table"
                  else {"living": 1.0})
-        persons = {**never, **one_or_two, "sitting_prob": 1.0}
+        persons = {**never, **two_or_three, "sitting_prob": 1.0}
     elif kind == "lying":
         types = {"bedroom": 1.0, "living": 0.5}
-        persons = {**never, **one_or_two, "lying_prob": 1.0}
+        persons = {**never, **two_or_three, "lying_prob": 1.0}
     elif kind in ("leaning on a wall", "at a counter", "at furniture"):
         types = {"kitchen": 1.0} if kind == "at a counter" else \
             {"living": 1.0, "bedroom": 1.0, "office": 1.0}
-        persons = {**never, **one_or_two, "near_furniture_prob": 1.0}
+        persons = {**never, **two_or_three, "near_furniture_prob": 1.0}
     else:
         raise ValueError(f"kind_recipe: unknown kind {kind!r} (one of "
                          f"{', '.join(KINDS + EXTRA_KINDS)})")
@@ -167,24 +170,31 @@ def _warm() -> None:
     body_model()
 
 
-def scan(kinds: tuple[str, ...], seed: int, first: int, scan_per_kind: int,
-         workers: int) -> dict[str, tuple[str, SceneSpec]]:
+def scan(kinds: tuple[str, ...], seed: int, first: int, scan_per_kind: int, workers: int,
+         pinned: dict[str, tuple[str, int]] | None = None) -> dict[str, tuple[str, SceneSpec]]:
     """Per kind of ``kinds``, the first scene (of ``scan_per_kind`` indices from ``first`` of
-    its :func:`kind_recipe`) showing it, with the kind whose recipe built it. Specs are built
-    round-robin over the kinds still missing, ``workers`` at a time, until every kind has one;
-    a scene showing several missing kinds serves them all."""
+    its :func:`kind_recipe`) showing it, with the kind whose recipe built it. A ``pinned`` kind
+    tries its (recipe kind, index) first and is scanned for from the next index when that scene
+    does not show it. Specs are built round-robin over the kinds still missing, ``workers`` at
+    a time, until every kind has one; a scene showing several missing kinds serves them all."""
     found: dict[str, tuple[str, SceneSpec]] = {}
-    next_index = {k: first for k in kinds}
+    pinned = pinned or {}
+    queue = [(kind, *pinned[kind]) for kind in kinds if kind in pinned]
+    next_index = {k: pinned[k][1] + 1 if k in pinned else first for k in kinds}
+    last_index = {k: next_index[k] + scan_per_kind for k in kinds}
     in_flight_kinds: list[str] = []
 
-    def next_job() -> tuple[str, int] | None:
-        # The missing kind with the fewest specs in flight, then the fewest built.
-        left = [k for k in kinds if k not in found and next_index[k] < first + scan_per_kind]
+    def next_job() -> tuple[str, str, int] | None:
+        # Pinned scenes first; then the missing kind with the fewest specs in flight, then the
+        # fewest built.
+        if queue:
+            return queue.pop(0)
+        left = [k for k in kinds if k not in found and next_index[k] < last_index[k]]
         if not left:
             return None
         kind = min(left, key=lambda k: (in_flight_kinds.count(k), next_index[k]))
         next_index[kind] += 1
-        return kind, next_index[kind] - 1
+        return kind, kind, next_index[kind] - 1
 
     start = time.perf_counter()
     in_flight: dict[Future, str] = {}
@@ -196,7 +206,7 @@ def scan(kinds: tuple[str, ...], seed: int, first: int, scan_per_kind: int,
                 job = next_job()
                 if job is None:
                     break
-                in_flight[pool.submit(_scan_one, job[0], seed, job[1])] = job[0]
+                in_flight[pool.submit(_scan_one, job[1], seed, job[2])] = job[0]
                 in_flight_kinds.append(job[0])
             if not in_flight:
                 break
@@ -275,12 +285,14 @@ def framing_camera(scene: SceneSpec, people: list[PersonSpec], kind: str | None,
     them (every 15 degrees, 4 distances, 2-3 heights), scored by the share of keypoints in the
     image and seen past furniture, walls and other people, by how squarely it faces their faces,
     and by how close it is to a :func:`preferred_azimuths` azimuth."""
-    joints = np.concatenate([np.asarray(p.joints3d, dtype=float) for p in people])
-    owners = np.concatenate([np.full(len(p.joints3d), p.id) for p in people])
     heads = np.array([np.asarray(p.joints3d, dtype=float)[FACE].mean(axis=0) for p in people])
+    # The keypoints and the tops of the heads (above the eyes: a frame must not cut them).
+    joints = np.concatenate([np.asarray(p.joints3d, dtype=float) for p in people]
+                            + [heads + [0.0, 0.0, HEAD_TOP_M]])
+    owners = np.concatenate([np.full(len(p.joints3d), p.id) for p in people]
+                            + [np.array([p.id for p in people])])
     faces = np.array([_face_direction(p) for p in people])
     lo, hi = joints.min(axis=0), joints.max(axis=0)
-    hi[2] += 0.15  # the head above the eyes
     target = (lo + hi) / 2
     size = max(float(np.linalg.norm((hi - lo)[:2])), (hi - lo)[2] * WIDTH / HEIGHT, 0.8) + 0.5
     fit = 0.5 * size / np.tan(np.deg2rad(HFOV_DEG) / 2)
@@ -328,10 +340,10 @@ def _tiles_argument(found: dict[str, tuple[str, SceneSpec]]) -> str:
                     for k, (r, s) in found.items())
 
 
-def _parse_tiles(text: str, seed: int) -> dict[str, tuple[str, SceneSpec]]:
+def parse_tiles(text: str) -> dict[str, tuple[str, int]]:
     """``kind=index`` (an index of the kind's own recipe) or ``kind=recipe_kind:index`` items,
-    comma-separated, built here."""
-    found = {}
+    comma-separated, as (recipe kind, index) per kind."""
+    pinned = {}
     for item in text.split(","):
         kind, _, where = item.partition("=")
         recipe_kind, _, index = where.rpartition(":")
@@ -340,12 +352,8 @@ def _parse_tiles(text: str, seed: int) -> dict[str, tuple[str, SceneSpec]]:
                 or not index.isdigit():
             raise ValueError(f"--tiles: {item!r} is not KIND=INDEX or KIND=RECIPE_KIND:INDEX "
                              f"(kinds: {', '.join(KINDS + EXTRA_KINDS)})")
-        scene = build_scene(kind_recipe(recipe_kind, seed), int(index))
-        if kind not in scene_kinds(scene):
-            raise ValueError(f"--tiles: {item}: that scene shows no {kind} (the specs changed? "
-                             f"scan again)")
-        found[kind] = (recipe_kind, scene)
-    return found
+        pinned[kind] = (recipe_kind, int(index))
+    return pinned
 
 
 def main() -> None:
@@ -360,8 +368,9 @@ def main() -> None:
                         help="scene indices to scan at most per kind")
     parser.add_argument("--workers", type=int, default=1, help="processes building scene specs")
     parser.add_argument("--tiles", default="",
-                        help="render these instead of scanning: KIND=INDEX items, as a scan "
-                             "prints them")
+                        help="these tiles (KIND=INDEX items, as a scan prints them) instead "
+                             "of --count: each kind its scene no longer shows is scanned for "
+                             "from the next index")
     parser.add_argument("--columns", type=int, default=4)
     parser.add_argument("--scan-only", action="store_true",
                         help="print each scanned spec's interactions and the pick; render nothing")
@@ -369,8 +378,13 @@ def main() -> None:
     args = parser.parse_args()
 
     kinds = sought_kinds(args.count)
-    found = _parse_tiles(args.tiles, args.seed) if args.tiles else \
-        scan(kinds, args.seed, args.first, args.scan, args.workers)
+    try:
+        pinned = parse_tiles(args.tiles) if args.tiles else {}
+    except ValueError as exc:
+        parser.error(str(exc))
+    if pinned:
+        kinds = tuple(k for k in KINDS + EXTRA_KINDS if k in pinned)
+    found = scan(kinds, args.seed, args.first, args.scan, args.workers, pinned)
     tiles = [(k, *found[k]) for k in kinds if k in found]
     print(f"tiles: --tiles {_tiles_argument(found)}", flush=True)
     if args.scan_only or not tiles:

@@ -70,7 +70,8 @@ SIT_TRIES = 8
 
 def _sitter(recipe, body, seeds):
     """One person seated on the studio's stool: the first of :data:`SIT_TRIES` draws whose sit
-    fits (a failed sit stands the person elsewhere in the studio, away from the camera)."""
+    fits (a failed sit stands the person elsewhere in the studio, away from the camera), else
+    None."""
     from datagen.people.placement import place_persons
 
     sit = dataclasses.replace(recipe, persons=dataclasses.replace(recipe.persons,
@@ -80,7 +81,7 @@ def _sitter(recipe, body, seeds):
         person = place_persons(sit, _studio(True), seeds.child("sit", attempt), body, count=1)[0]
         if person.seat is not None:
             return person
-    raise RuntimeError(f"people_sheet: no sitter fits the stool in {SIT_TRIES} draws")
+    return None
 
 
 def persons_sheet(count: int, seed: int, tile: tuple[int, int]):
@@ -96,10 +97,13 @@ def persons_sheet(count: int, seed: int, tile: tuple[int, int]):
     for i in range(count):
         seeds = Seeds(seed).child("tile", i)
         family = FAMILIES[i % len(FAMILIES)]
-        room = _studio(family == "sitting")
-        if family == "sitting":
-            person = _sitter(recipe, body, seeds)
-        else:
+        person = _sitter(recipe, body, seeds) if family == "sitting" else None
+        if family == "sitting" and person is None:
+            print(f"tile {i}: no sitter fits the stool in {SIT_TRIES} draws: it stands",
+                  flush=True)
+            family = "standing"
+        room = _studio(person is not None)
+        if person is None:
             person_seeds = seeds.child("person", 1)
             look = sample_look(person_seeds, body, recipe.persons)
             local = library_person(body, look, family, person_seeds.rng("pose"))
