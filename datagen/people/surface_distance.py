@@ -50,6 +50,38 @@ def closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndar
     return out
 
 
+def _closest_params(ap: np.ndarray, ab: np.ndarray, ac: np.ndarray, ab2: np.ndarray,
+                    ac2: np.ndarray, abac: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(v, w), each (...,): the closest point on triangles to ``p`` as ``a + v ab + w ac``, by
+    the Voronoi regions of :func:`closest_on_triangles`, from ``ap = p - a`` (..., 3), the edges
+    ``ab``, ``ac`` (..., 3) and their dot products ``ab.ab``, ``ac.ac``, ``ab.ac`` (...,): only
+    two dot products per pair, the rest scalar."""
+    d1, d2 = np.einsum("...i,...i", ab, ap), np.einsum("...i,...i", ac, ap)
+    d3, d4 = d1 - ab2, d2 - abac  # ab.(p - b), ac.(p - b)
+    d5, d6 = d1 - abac, d2 - ac2  # ab.(p - c), ac.(p - c)
+    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        denom = va + vb + vc
+        v = np.where(denom != 0, vb / denom, 0.0)
+        w = np.where(denom != 0, vc / denom, 0.0)
+        # Edge regions (then vertex regions, which take precedence), in reverse priority.
+        bc_w = np.nan_to_num((d4 - d3) / ((d4 - d3) + (d5 - d6)))
+        on = (va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0)
+        v, w = np.where(on, 1.0 - bc_w, v), np.where(on, bc_w, w)
+        ac_w = np.nan_to_num(d2 / (d2 - d6))
+        on = (vb <= 0) & (d2 >= 0) & (d6 <= 0)
+        v, w = np.where(on, 0.0, v), np.where(on, ac_w, w)
+        ab_v = np.nan_to_num(d1 / (d1 - d3))
+        on = (vc <= 0) & (d1 >= 0) & (d3 <= 0)
+        v, w = np.where(on, ab_v, v), np.where(on, 0.0, w)
+    on = (d6 >= 0) & (d5 <= d6)
+    v, w = np.where(on, 0.0, v), np.where(on, 1.0, w)
+    on = (d3 >= 0) & (d4 <= d3)
+    v, w = np.where(on, 1.0, v), np.where(on, 0.0, w)
+    on = (d1 <= 0) & (d2 <= 0)
+    return np.where(on, 0.0, v), np.where(on, 0.0, w)
+
+
 class SurfaceDistance:
     """Signed distance to one triangle mesh: ``vertices`` (V, 3), ``faces`` (F, 3) wound
     outward. Points more than a few triangles away get a distance that is only an upper bound
@@ -60,6 +92,12 @@ class SurfaceDistance:
         n = np.cross(self.tri[:, 1] - self.tri[:, 0], self.tri[:, 2] - self.tri[:, 0])
         self.face_normals = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-18)
         self.tree = cKDTree(self.tri.mean(axis=1))
+        # Per face: a corner, its two edges and their dot products (the closest-point test).
+        self._a = self.tri[:, 0]
+        self._ab, self._ac = self.tri[:, 1] - self._a, self.tri[:, 2] - self._a
+        self._ab2 = np.einsum("ij,ij->i", self._ab, self._ab)
+        self._ac2 = np.einsum("ij,ij->i", self._ac, self._ac)
+        self._abac = np.einsum("ij,ij->i", self._ab, self._ac)
         self.longest_edge = float(np.linalg.norm(
             self.tri - np.roll(self.tri, 1, axis=1), axis=2).max())
 
@@ -71,10 +109,11 @@ class SurfaceDistance:
         k = min(CANDIDATES, len(self.tri))
         _, cand = self.tree.query(points, k=k)
         cand = np.asarray(cand).reshape(len(points), k)
-        tri = self.tri[cand]  # (N, k, 3, 3)
-        p = points[:, None, :]
-        q = closest_on_triangles(p, tri[..., 0, :], tri[..., 1, :], tri[..., 2, :])
-        gap = p - q
+        ab, ac = self._ab[cand], self._ac[cand]  # (N, k, 3)
+        ap = points[:, None, :] - self._a[cand]
+        v, w = _closest_params(ap, ab, ac, self._ab2[cand], self._ac2[cand], self._abac[cand])
+        gap = ap - v[..., None] * ab - w[..., None] * ac  # p - q
+        q = points[:, None, :] - gap
         dist = np.linalg.norm(gap, axis=2)  # (N, k)
         normals = self.face_normals[cand]
         pick = np.argmin(dist, axis=1)
