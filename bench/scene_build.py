@@ -4,13 +4,18 @@ issue-17 goal being a median of at most 2 s, and where the time goes.
     .venv/bin/python bench/scene_build.py [--scenes 20] [--start 0] [--seed 7] [--profile 25]
 
 Builds scenes ``start .. start + scenes - 1`` of ``{"name": "p", "seed": SEED}`` one after the
-other in this process (the Anny model is loaded first and not counted) and prints per scene the
-CPU seconds (``time.process_time()``) and people, then median / p90 / max, and the split by stage:
-room, people placement (with the share spent posing bodies, dressing them and building hair) and cameras with
-animation. ``--profile N`` adds cProfile's top N functions by cumulative time over all scenes.
+other in this process, with one BLAS thread as generation workers build them (the Anny model is
+loaded first and not counted), and prints per scene the CPU seconds (``time.process_time()``) and
+people, then median / p90 / max, and the split by stage: room, people placement (with the share
+spent posing bodies, dressing them and building hair) and cameras with animation. ``--profile N``
+adds cProfile's top N functions by cumulative time over all scenes.
 """
 
 from __future__ import annotations
+
+from datagen.pipeline.threads import use_single_thread
+
+use_single_thread()  # as every generation worker builds scenes: before numpy loads
 
 import argparse
 import cProfile
