@@ -171,3 +171,22 @@ def test_sitters_at_a_table_rest_their_hands_on_it():
         palm = palm_centre(found.joints3d, side)
         assert 0.0 < palm[2] - top < 0.10
         assert palm[0] <= 0.45
+
+
+def test_a_sitter_on_a_low_seat_opens_the_knees_to_keep_the_feet_on_the_floor():
+    """A 34 cm bench near the +x wall, its sitter facing -x: buttocks on the seat, the feet
+    at the floor (not through it), the knees opened from the drawn pose to get there."""
+    room = box_room((5.0, 4.0, 2.6), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
+    room.meshes.append(_box("bench", "bench", (1.5, -0.5, 0.0), (1.9, 0.5, 0.34)))
+    room.seats = [Seat("bench", "bench", (1.7, 0.0, 0.34), np.pi, 0.9, 0.4)]
+    recipe = recipe_from_dict({"persons": {"sitting_prob": 1.0, "lying_prob": 0.0,
+                                           "pair_prob": 0.0, "age_mix": {"adult": 1.0}}})
+    # A look in shoes (their soles lift the feet), trousers and a jacket.
+    (person,) = place_persons(recipe, room, Seeds(5).child("persons"), body_model(), count=1)
+    assert person.activity == "sitting" and person.seat["object"] == "bench"
+    everything = np.concatenate([m.vertices for m in person.meshes]).astype(float)
+    body = np.asarray(person.meshes[0].vertices, float)
+    assert -TOLERANCE < everything[:, 2].min() < 0.03  # the feet (soles) at the floor
+    over = body[body[:, 0] > 1.5]
+    assert 0.34 - TOLERANCE < over[:, 2].min() < 0.34 + 0.03  # resting on the seat
+    assert _deepest_inside(everything, room.meshes[-1]) <= TOLERANCE

@@ -4,7 +4,8 @@ Standing people (and crouching ones) stand on a free cell of ``RoomSpec.free_flo
 their lowest point at z = 0, facing roughly the room's centre (:mod:`~datagen.people.standing`).
 Sitters go on an unused ``RoomSpec.seats`` place (sofas hold several), buttocks on the seat
 surface, back against the seat's back edge, facing the seat's yaw; their feet must not go through
-the floor; lying people lie on a bed or a long sofa (:mod:`~datagen.people.seating`). Others stand
+the floor; lying people lie on a bed or a long sofa (:mod:`~datagen.people.seating`), and sit
+where none takes them. Others stand
 at furniture or lean on a wall (:mod:`~datagen.people.furniture_contact`), or join someone already
 placed (:mod:`~datagen.people.pairs`). Every candidate passes the mesh-level check of
 :mod:`~datagen.people.collide`.
@@ -81,6 +82,9 @@ def place_persons(recipe, room: RoomSpec, seeds: Seeds, body: BodyModel,
             pass
         elif beds and draw < cfg.lying_prob:
             person = try_lie(poses, body, look, room, obstacles, placed, beds, pid, clearance)
+            if person is None and places:  # no bed or sofa took them: they sit instead
+                person = try_sit(poses, body, look, room, obstacles, placed, places, pid,
+                                 clearance)
         elif places and draw < cfg.lying_prob + cfg.sitting_prob:
             person = try_sit(poses, body, look, room, obstacles, placed, places, pid, clearance)
         if person is None and where.random() < cfg.near_furniture_prob:

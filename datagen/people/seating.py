@@ -4,12 +4,14 @@ the table a sitter faces, and lying on beds and long sofas."""
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import numpy as np
 
 from datagen.humans import BodyModel
 from datagen.people import interactions as ia
 from datagen.people import motions
+from datagen.people.catalogue import pose_family
 from datagen.people.collide import (
     DressOnFit,
     Obstacle,
@@ -21,16 +23,17 @@ from datagen.people.collide import (
 )
 from datagen.people.pairs import reach_to_touch
 from datagen.people.person import (
+    BareBody,
     LocalPerson,
     Look,
     library_body,
     pose_body,
 )
+from datagen.people.poses import angles_motion, arm_gesture, clip_angles, sample_angles
 from datagen.seeds import Seeds
 from datagen.spec import PersonSpec, RoomSpec
 
 SEAT_SPACING = 0.6  # metres of seat width per sitter
-SEAT_KNEE_EXTENSION = (0.0, 20.0, 35.0, 50.0)  # degrees less knee flexion per sitting retry
 SEAT_SLIDE_SHARE = 0.7  # of the seat depth the buttocks' back may slide forward
 
 
@@ -65,6 +68,7 @@ class LyingPlace:
     seat: dict
 
 
+LIE_BACK_OFF_M = 0.08  # towards the foot end, when the head end caught the hair
 LIE_MIN_SOFA_M = 1.6  # sofas shorter than this (all cushions together) are not lain on
 # How much longer than the surface a lying person may be: feet over a bed's open end, but not
 # onto a sofa's arms (the body would rest on them, floating over the cushions).
@@ -137,8 +141,9 @@ def try_lie(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
         across *= np.sign(np.dot(across, place.front)) or 1.0
         yaw = theta - np.pi / 2
         seat = {**place.seat, "lying": True}
-        for forward in (0.0, 0.06, 0.12):  # away from a sofa's back
-            xy = place.centre[:2] + place.head * shift + across * forward
+        # Away from a sofa's back; then off the headboard or arm, where the hair hit it.
+        for back, forward in itertools.product((0.0, LIE_BACK_OFF_M), (0.0, 0.06, 0.12, 0.18)):
+            xy = place.centre[:2] + place.head * (shift - back) + across * forward
             z = float(place.centre[2])
             cand = person.fit(lowest_free, pid, xy, float(yaw), seat, (z - 0.03, z + 0.2),
                               room, obstacles, placed, clearance)
@@ -150,60 +155,218 @@ def try_lie(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
 
 
 
+SIT_PLACES = 3  # seat places tried per sitter
+SIT_POSES = 3  # sitting poses drawn per place
+KNEE_EXTENSION_MAX = 55.0  # degrees the knees may open for the feet to reach the floor
+SLIDE_STEP = 0.03
+# The bare buttocks' height over the seat: the trousers' or skirt's cloth under them (a few mm,
+# more where it creases) stays within the 1 cm furniture tolerance.
+SEAT_GAP_M = 0.012
+SHOE_SHELL_M = 0.012  # a shoe's upper under the foot and over the sole
+
+
 def try_sit(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
             obstacles: list[Obstacle], placed: list[PlacedPerson],
             places: list[tuple[dict, np.ndarray, float, float]], pid: int,
             clearance: float) -> PlacedPerson | None:
-    """Tries up to 4 seat places (taking them from ``places``), each with the knees less and
-    less bent; every try is a new sitting pose from ``poses``, probed with the bare body and
-    dressed at the first spot it fits (:class:`~datagen.people.collide.DressOnFit`)."""
-    tries = 0
-    for _ in range(min(len(places), 4)):
+    """Tries up to :data:`SIT_PLACES` seat places (taking them from ``places``), each with up to
+    :data:`SIT_POSES` sitting poses from ``poses`` fitted to the seat (:func:`_seated_pose`):
+    the knees opened until the feet reach the floor, the buttocks slid forward from the
+    backrest until the bare body fits; where the seat's own backrest, arms or front still
+    catch the body, the pose is refitted once (:func:`_refit`). At a table the sitter's hands
+    rest on its top where they reach (:func:`hands_on_table`, tried once); dressed once, at the
+    spot the bare body fits (:class:`~datagen.people.collide.DressOnFit`)."""
+    k = 0
+    for _ in range(min(len(places), SIT_PLACES)):
         seat_json, centre, yaw, depth = places.pop()
-        for extend in SEAT_KNEE_EXTENSION:
-            # Legs longer than the seat is high would push the feet through the floor: stretch
-            # the knees (and point the toes) until they fit.
-            offsets = {"left_knee": (-extend, 0, 0), "right_knee": (-extend, 0, 0),
-                       "left_ankle": (extend / 3, 0, 0), "right_ankle": (extend / 3, 0, 0)}
-            person = DressOnFit(body, library_body(body, look, "sitting",
-                                                   poses.rng("seat", tries), offsets))
-            tries += 1
-            if _lift(person.local, centre) < -1e-3:
+        for _ in range(SIT_POSES):
+            rng = poses.rng("seat", k)
+            k += 1
+            angles = sample_angles("sitting", rng)
+            bare = _seated_pose(body, look, angles, centre)
+            if bare is None:
                 continue
-            first_fit = None  # the first spot the bare body fits, while a table is tried
-            # Forward from the back edge to the front third: thighs shorter than a deep seat
-            # put the calves into its front when the back is against the backrest.
-            for slide in np.arange(0.03, max(depth * SEAT_SLIDE_SHARE, 0.05), 0.03):
-                spot = (seat_json, centre, yaw, depth, float(slide))
-                bare = person.dressed is None
-                cand = _sit_at(person.local, pid, spot, room, obstacles, placed, clearance)
-                if isinstance(cand, PlacedPerson) and bare:
-                    table = table_in_front(cand.spec, room, obstacles)
-                    if table is not None:
-                        at_table = hands_on_table(person, table, body, room, obstacles, placed,
-                                                  clearance, pid, spot)
-                        if at_table is not None:
-                            return at_table
-                        # Further forward the hands may reach the top: slide on, and sit at
-                        # the first spot if they never do.
-                        first_fit = first_fit or spot
-                        continue
-                    cand = _sit_at(person.dress(), pid, spot, room, obstacles, placed,
-                                   clearance)
-                if isinstance(cand, PlacedPerson):
-                    return cand
-                if not cand.startswith("furniture"):
-                    break
-            if first_fit is not None:
-                cand = _sit_at(person.dress(), pid, first_fit, room, obstacles, placed, clearance)
-                if isinstance(cand, PlacedPerson):
-                    return cand
+            spot, why = _first_spot(bare.local, pid, seat_json, centre, yaw, depth, room,
+                                    obstacles, placed, clearance)
+            if spot is None and why is not None and why[1]:
+                angles = _refit(angles, why, rng)
+                bare = _seated_pose(body, look, angles, centre)
+                if bare is None:
+                    continue
+                spot, why = _first_spot(bare.local, pid, seat_json, centre, yaw, depth, room,
+                                        obstacles, placed, clearance)
+            if spot is None:
+                if why is not None and why[0] in ("person", "wall"):
+                    break  # the place itself is blocked: the next place
+                continue
+            person = DressOnFit(body, bare)
+            table = table_in_front(spot[0].spec, room, obstacles)
+            if table is not None:
+                at_table = _at_table(body, look, angles, table, seat_json, centre, yaw, depth,
+                                     room, obstacles, placed, clearance, pid)
+                if at_table is not None:
+                    return at_table
+            # The clothes (a skirt over the seat's front, a coat behind) may collide where the
+            # bare body did not: slide on with the dressed sitter.
+            dressed, _ = _first_spot(person.dress(), pid, seat_json, centre, yaw, depth, room,
+                                     obstacles, placed, clearance, start=spot[1][4])
+            if dressed is not None:
+                return dressed[0]
     return None
+
+
+TABLE_LEAN_DEG = (14.0, 7.0)  # spine1, spine2 forward flexion of a sitter reaching a table top
+
+
+def _at_table(body: BodyModel, look: Look, angles: dict[str, np.ndarray], table: Obstacle,
+              seat_json: dict, centre: np.ndarray, yaw: float, depth: float, room: RoomSpec,
+              obstacles: list[Obstacle], placed: list[PlacedPerson], clearance: float,
+              pid: int) -> PlacedPerson | None:
+    """The sitter of ``angles`` leaning in towards ``table`` (:data:`TABLE_LEAN_DEG`, the head
+    kept level) at the front-most slide that fits, its hands resting on the top
+    (:func:`hands_on_table`); None where it does not fit or the hands do not reach."""
+    a = dict(angles)
+    a["spine1"] = a["spine1"] + np.array([TABLE_LEAN_DEG[0], 0.0, 0.0])
+    a["spine2"] = a["spine2"] + np.array([TABLE_LEAN_DEG[1], 0.0, 0.0])
+    a["neck"] = a["neck"] - np.array([sum(TABLE_LEAN_DEG) / 2, 0.0, 0.0])
+    bare = _seated_pose(body, look, clip_angles(a), centre)
+    if bare is None:
+        return None
+    found, _ = _first_spot(bare.local, pid, seat_json, centre, yaw, depth, room, obstacles,
+                           placed, clearance)
+    if found is None:
+        return None
+    # Forward to the front-most slide that fits: the shoulders nearest the top, where the
+    # hands reach it most often (one reach per sitter, at that spot).
+    spot = found[1]
+    for slide in np.arange(spot[4] + SLIDE_STEP, max(depth * SEAT_SLIDE_SHARE, 0.05), SLIDE_STEP):
+        ahead = (*spot[:4], float(slide))
+        if not isinstance(_sit_at(bare.local, pid, ahead, room, obstacles, placed, clearance),
+                          PlacedPerson):
+            break
+        spot = ahead
+    return hands_on_table(DressOnFit(body, bare), table, body, room, obstacles, placed,
+                          clearance, pid, spot)
+
+
+def _seated_pose(body: BodyModel, look: Look, angles: dict[str, np.ndarray],
+                 centre: np.ndarray) -> BareBody | None:
+    """The bare sitter of ``angles`` (Euler degrees per joint) with its knees opened (and its
+    toes pointed a third as much) by the least angle, to 2 degrees, that keeps the feet out of
+    the floor when the buttocks rest on the seat at ``centre`` (3,); None when even
+    :data:`KNEE_EXTENSION_MAX` does not."""
+
+    def posed(extend: float) -> BareBody:
+        a = dict(angles)
+        for side in ("left", "right"):
+            a[f"{side}_knee"] = angles[f"{side}_knee"] - np.array([extend, 0.0, 0.0])
+            a[f"{side}_ankle"] = angles[f"{side}_ankle"] + np.array([extend / 3, 0.0, 0.0])
+        motion = angles_motion("sitting", clip_angles(a), 0.0, 1, 30.0)
+        return pose_body(body, look, motion, loose_ok=pose_family("sitting").upright)
+
+    # The bare feet stay the shoes' soles (and the shoe's shell) above the floor: the dressed
+    # sitter, lifted alike, stands its soles on it.
+    soles = max((max(g.sole) for g in look.garments if g.sole is not None), default=0.0)
+    floor = soles + SHOE_SHELL_M if soles > 0 else -1e-3
+    bare = posed(0.0)
+    if _lift(bare.local, centre) >= floor:
+        return bare
+    lo, hi = 0.0, KNEE_EXTENSION_MAX
+    best = posed(hi)
+    if _lift(best.local, centre) < floor:
+        return None
+    while hi - lo > 2.0:
+        mid = (lo + hi) / 2
+        cand = posed(mid)
+        if _lift(cand.local, centre) >= floor:
+            hi, best = mid, cand
+        else:
+            lo = mid
+    return best
+
+
+def _first_spot(local: LocalPerson, pid: int, seat_json: dict, centre: np.ndarray, yaw: float,
+                depth: float, room: RoomSpec, obstacles: list[Obstacle],
+                placed: list[PlacedPerson], clearance: float, start: float = SLIDE_STEP):
+    """((placed sitter, spot), None) at the first slide (from ``start`` metres off the backrest
+    forward in :data:`SLIDE_STEP` steps, over :data:`SEAT_SLIDE_SHARE` of the seat depth) where
+    ``local`` fits, else (None, why): what the body hit last, as (kind, body part) with kind "own"
+    (the seat's own object), "furniture", "person", "wall", "floor" or "ceiling" and the part
+    (:func:`_body_part_hit`)."""
+    why = None
+    for slide in np.arange(start, max(depth * SEAT_SLIDE_SHARE, 0.05), SLIDE_STEP):
+        spot = (seat_json, centre, yaw, depth, float(slide))
+        cand = _sit_at(local, pid, spot, room, obstacles, placed, clearance)
+        if isinstance(cand, PlacedPerson):
+            return (cand, spot), None
+        kind, _, name = cand.partition(":")
+        if kind == "furniture":
+            ob = next(o for o in obstacles if o.name == name)
+            at = _placed_at(local, pid, spot)
+            why = ("own" if name == seat_json["object"] else "furniture",
+                   _body_part_hit(at.points, at.spec.joints3d, ob))
+            if why == ("furniture", "legs") and slide > 2 * SLIDE_STEP:
+                break  # sliding on pushes the feet further into what is in front
+            continue
+        return None, (kind, "")
+    return None, why
+
+
+def _placed_at(local: LocalPerson, pid: int, spot: tuple) -> PlacedPerson:
+    seat_json, centre, yaw, depth, slide = spot
+    facing = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    back_edge = centre - facing * (depth / 2 - slide)
+    xy = back_edge[:2] + facing[:2] * local.seat_contact[1]
+    return as_placed(local.placed(pid, (float(xy[0]), float(xy[1])), yaw, z=_lift(local, centre),
+                                  seat=seat_json))
+
+
+# COCO-23 joints by the body part they stand for, to name what a furniture collision caught.
+_PART_JOINTS = {"head": (0, 1, 2, 3, 4), "arms": (5, 6, 7, 8, 9, 10), "torso": (11, 12),
+                "legs": tuple(range(13, 23))}
+
+
+def _body_part_hit(points: np.ndarray, joints: np.ndarray, ob: Obstacle) -> str:
+    """The part ("head", "arms", "torso", "legs") whose joint is nearest to the body's
+    deepest vertex inside ``ob``; ``points`` (N, 3) world vertices, ``joints`` (23, 3) COCO."""
+    near = np.all((points >= ob.lo - 0.02) & (points <= ob.hi + 0.02), axis=1)
+    idx = np.flatnonzero(near)
+    if len(idx) == 0:
+        return ""
+    depth = ob.inside_depth(points[idx])
+    deepest = points[idx[int(np.argmax(depth))]]
+    joint = int(np.argmin(np.linalg.norm(joints - deepest, axis=1)))
+    return next(part for part, js in _PART_JOINTS.items() if joint in js)
+
+
+def _refit(angles: dict[str, np.ndarray], why: tuple[str, str],
+           rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """``angles`` changed where the body hit its seat or what is in front: arms on an armrest or
+    a backrest go to the lap, a torso or head in the backrest leans forward, legs in the
+    seat's front or a table's (coffee table's) fold the knees in."""
+    _, part = why
+    a = dict(angles)
+    if part == "arms":
+        for side in ("left", "right"):
+            lap: dict[str, np.ndarray] = {}
+            arm_gesture(lap, side, "lap", rng)
+            mirror = np.array([1.0, -1.0, -1.0]) if side == "right" else np.ones(3)
+            for joint, value in lap.items():
+                a[joint] = value * mirror
+    elif part in ("torso", "head"):
+        a["spine1"] = a["spine1"] + np.array([12.0, 0.0, 0.0])
+        a["spine2"] = a["spine2"] + np.array([6.0, 0.0, 0.0])
+        a["neck"] = a["neck"] - np.array([6.0, 0.0, 0.0])
+    elif part == "legs":
+        for side in ("left", "right"):
+            a[f"{side}_knee"] = np.maximum(a[f"{side}_knee"], np.array([95.0, 0.0, 0.0]))
+            a[f"{side}_hip"] = a[f"{side}_hip"] * np.array([1.0, 0.5, 0.5])
+    return clip_angles(a)
 
 
 def _lift(local: LocalPerson, centre: np.ndarray) -> float:
     """How high ``local``'s frame goes for its buttocks to rest just on a seat at ``centre``."""
-    return float(centre[2] + 0.005 - local.seat_contact[0])
+    return float(centre[2] + SEAT_GAP_M - local.seat_contact[0])
 
 
 def _sit_at(local: LocalPerson, pid: int, spot: tuple, room: RoomSpec,
@@ -227,7 +390,7 @@ def _sit_at(local: LocalPerson, pid: int, spot: tuple, room: RoomSpec,
     return cand if why is None else why
 
 
-TABLE_KINDS = ("dining_table", "desk")
+TABLE_KINDS = ("dining_table", "desk", "kitchen_counter")
 
 
 def _arm_length(joints: np.ndarray, side: str) -> float:
@@ -253,12 +416,44 @@ def table_in_front(spec: PersonSpec, room: RoomSpec, obstacles: list[Obstacle]):
     return None
 
 
+HAND_INTO_TOP_M = 0.08  # how far past the top's near edge a resting hand lies
+# The bare hand and forearm reach a top this much higher than it is: the sleeve over the forearm
+# then lies on it within the 1 cm tolerance rather than through it.
+SLEEVE_ROOM_M = 0.006
+
+
+class _RaisedSurface:
+    """``surface`` (an interactions.Surface) lifted by ``dz`` metres."""
+
+    def __init__(self, surface, dz: float) -> None:
+        self.surface, self.shift = surface, np.array([0.0, 0.0, dz])
+
+    def depth(self, points: np.ndarray) -> np.ndarray:
+        return self.surface.depth(points - self.shift)
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        return self.surface.distance(points - self.shift)
+
+
+def _ahead_to_box(xy: np.ndarray, direction: np.ndarray, ob: Obstacle) -> float:
+    """How far (m, >= 0) from ``xy`` (2,) along the unit ``direction`` (2,) the obstacle's box
+    begins in plan (0 when ``xy`` is over it already or the ray misses it)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t0 = (ob.lo[:2] - xy) / direction
+        t1 = (ob.hi[:2] - xy) / direction
+    near = np.where(np.isnan(t0), -np.inf, np.minimum(t0, t1))
+    far = np.where(np.isnan(t1), np.inf, np.maximum(t0, t1))
+    enter, leave = float(near.max()), float(far.min())
+    return max(enter, 0.0) if enter <= leave and np.isfinite(enter) else 0.0
+
+
 def hands_on_table(person: DressOnFit, table: Obstacle, body: BodyModel, room: RoomSpec,
                    obstacles: list[Obstacle], placed: list[PlacedPerson], clearance: float,
                    pid: int, spot: tuple) -> PlacedPerson | None:
     """A sitter at a table with both hands (and so the forearms) resting on its top: each arm of
     the bare sitter ``person`` (which fits at ``spot``, see :func:`_sit_at`) bent to a point
-    30 cm ahead of its shoulder, approached from above until the hand touches
+    straight ahead of its shoulder, :data:`HAND_INTO_TOP_M` past the top's near edge, approached
+    from above until the hand touches
     (:func:`~datagen.people.pairs.reach_to_touch`); then posed, checked bare, dressed and
     checked again. None when an arm cannot touch or the result collides."""
     local = person.bare.local
@@ -275,10 +470,11 @@ def hands_on_table(person: DressOnFit, table: Obstacle, body: BodyModel, room: R
     look = local.look
     poser = motions.BodyPoser(body, look.phenotype.values)
     offset = local.joints[11] - poser(local.motion)[0][11]
-    surface = ObstacleSurface(table)
+    surface = _RaisedSurface(ObstacleSurface(table), SLEEVE_ROOM_M)
     motion = local.motion
     for side, shoulder in (("left", 5), ("right", 6)):
-        target = plain.spec.joints3d[shoulder] + 0.3 * facing
+        start = plain.spec.joints3d[shoulder]
+        target = start + (_ahead_to_box(start[:2], facing[:2], table) + HAND_INTO_TOP_M) * facing
         target[:2] = np.clip(target[:2], table.lo[:2] + 0.05, table.hi[:2] - 0.05)
         target[2] = table.hi[2] + 0.02
         if np.linalg.norm(target - plain.spec.joints3d[shoulder]) > _arm_length(
