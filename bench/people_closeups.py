@@ -7,7 +7,9 @@ studio, the camera 1 m from the head and aimed at it, from the front-left, the s
 in turn. ``headwear``: the same with each hat and glasses (datagen.people.headwear).
 ``garments``: sitters in wide trousers and dresses, people in coats and jackets bending
 (``GARMENT_TILES``), the camera 1.9 m away aimed at the hips, from the front-left (a sitter sits
-on nothing: the studio has no chair). Prints per tile what it shows, its build and render
+on nothing: the studio has no chair). ``torso``: close-ups of a dress, a coat, a jacket and a
+t-shirt at 1.2 m aimed at the chest, a crouching coat and a sitter in a dress
+(``TORSO_TILES``). ``--only K ...`` renders those tiles alone. Prints per tile what it shows, its build and render
 seconds and the load average.
 """
 
@@ -99,9 +101,19 @@ GARMENT_TILES = (
     ("walking", ("tshirt", "skirt", "coat"), -40.0),
 )
 GARMENT_DISTANCE_M = 1.9
+# Torso close-ups (``--what torso``): (pose family, outfit, azimuth, aimed at "chest" or
+# "hips", metres away): bodices and tops with their ease, collars and lapels, elbows.
+TORSO_TILES = (
+    ("standing", ("dress",), -25.0, "chest", 1.2),
+    ("standing", ("tshirt", "trousers", "coat"), -30.0, "chest", 1.2),
+    ("standing", ("long_sleeve", "trousers", "open_jacket"), 30.0, "chest", 1.2),
+    ("standing", ("tshirt", "trousers"), -20.0, "chest", 1.2),
+    ("crouching", ("tshirt", "trousers", "coat"), -30.0, "hips", 1.9),
+    ("sitting", ("dress",), -30.0, "hips", 1.9),
+)
 
 
-def garment_tiles(seed: int, tile: tuple[int, int] = TILE):
+def garment_tiles(seed: int, tile: tuple[int, int] = TILE, tiles: tuple = GARMENT_TILES):
     from datagen.humans import body_model
     from datagen.people import garments as gm
     from datagen.people.catalogue import pose_family
@@ -113,7 +125,8 @@ def garment_tiles(seed: int, tile: tuple[int, int] = TILE):
 
     body = body_model()
     names = body.joint_names
-    for k, (family, names_worn, azimuth) in enumerate(GARMENT_TILES):
+    for k, (family, names_worn, azimuth, *aim) in enumerate(tiles):
+        target, distance = aim or ("hips", GARMENT_DISTANCE_M)
         seeds = Seeds(seed).child("closeup", k)
         phenotype = sample_look(seeds, body, PersonsRecipe()).phenotype
         top = next((n for n in names_worn if n in gm.ALL_TOPS), None)
@@ -128,11 +141,14 @@ def garment_tiles(seed: int, tile: tuple[int, int] = TILE):
         facing = -np.pi / 2
         person = local.placed(1, (0.0, 0.3), facing)
         joints = np.asarray(person.joints3d)
-        hips = 0.5 * (joints[names.index("left_hip")] + joints[names.index("right_hip")])
+        aim_at = 0.5 * (joints[names.index("left_hip")] + joints[names.index("right_hip")])
+        if target == "chest":
+            shoulders = 0.5 * (joints[names.index("left_shoulder")]
+                               + joints[names.index("right_shoulder")])
+            aim_at = 0.4 * aim_at + 0.6 * shoulders
         a = facing + np.deg2rad(azimuth)
-        eye = hips + np.array([GARMENT_DISTANCE_M * np.cos(a), GARMENT_DISTANCE_M * np.sin(a),
-                               0.25])
-        cam = CameraSpec("v00", *tile, intrinsics(*tile, 40.0), look_at_cam2world(eye, hips))
+        eye = aim_at + np.array([distance * np.cos(a), distance * np.sin(a), 0.25])
+        cam = CameraSpec("v00", *tile, intrinsics(*tile, 40.0), look_at_cam2world(eye, aim_at))
         label = f"{family}: {'+'.join(outfit.names())}"
         yield SceneSpec(index=k, seed=seed, room=_studio(), persons=[person], cameras=[cam]), \
             label, build_s
@@ -140,7 +156,8 @@ def garment_tiles(seed: int, tile: tuple[int, int] = TILE):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--what", choices=("hair", "headwear", "garments"), default="hair")
+    ap.add_argument("--what", choices=("hair", "headwear", "garments", "torso"), default="hair")
+    ap.add_argument("--only", type=int, nargs="+", help="render these tiles only (indices)")
     ap.add_argument("--styles", nargs="+", default=list(HAIR_STYLES))
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--cols", type=int, default=3)
@@ -153,13 +170,16 @@ def main() -> None:
 
     renderer = BlenderRenderer(render_settings(RenderRecipe()))
     images = []
-    if args.what == "garments":
-        tiles = garment_tiles(args.seed, tuple(args.size))
+    if args.what in ("garments", "torso"):
+        tiles = garment_tiles(args.seed, tuple(args.size),
+                              TORSO_TILES if args.what == "torso" else GARMENT_TILES)
     elif args.what == "headwear":
         tiles = hair_tiles(tuple(h[2] for h in HEADWEAR), args.seed, tuple(args.size), HEADWEAR)
     else:
         tiles = hair_tiles(tuple(args.styles), args.seed, tuple(args.size))
-    for spec, label, build_s in tiles:
+    for k, (spec, label, build_s) in enumerate(tiles):
+        if args.only and k not in args.only:
+            continue
         t0 = time.perf_counter()
         view = renderer.render(spec)[0]
         print(f"{label}: build {build_s:.2f} CPU-s, render {time.perf_counter() - t0:.1f} s "

@@ -371,3 +371,18 @@ def test_cut_edges_are_smooth_curves(surfaces):
     f = np.array([[0, 3, 1], [1, 3, 2]])
     out = smooth_boundary(v, np.tile([0, 0, 1.0], (4, 1)), f, iterations=1)
     assert np.allclose(out[:, 2], 0) and out[1, 1] < 0.3
+
+
+def test_a_reaching_person_is_covered_by_a_hanging_top(body):
+    """The reaching pose (an arm up, the torso turned) in a jumper: every body vertex of its
+    region (two rings off the cut edge, not in a crease) has its normal ray cross the jumper
+    (this pose and draw used to leave 2 of ~2,000 torso vertices uncovered)."""
+    surface = _surface(body, "reaching", 3)
+    r = surface.regions
+    params = gm.sample_garment(np.random.default_rng(1), "jumper")
+    parts, _ = gm.dress([params], surface, True, garment_support(surface, False))
+    idx = np.flatnonzero(_interior(r, gm.cloth_region(params.cloth, r)))
+    idx = idx[~_in_crease(surface, idx)]
+    bad = _missed(surface, idx, _garment_mesh(params, parts), reach=0.15)
+    assert len(bad) == 0, (f"reaching/jumper: {len(bad)} of {len(idx)} poke out "
+                           f"({', '.join(sorted(set(r.segment[bad])))})")

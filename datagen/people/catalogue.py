@@ -46,6 +46,10 @@ class ShellKind:
     coverage: Coverage
     thickness: tuple[float, float]  # metres; tops are thicker than bottoms where they overlap
     smoothing: int = 2  # normal smoothing iterations: thick or creased garments fold without it
+    # A regular fit (drawn with ``regular_chance``) stands this much further off the chest and
+    # back (tops; a dress's bodice, fitted again at the waist) or the legs (bottoms), metres.
+    ease: tuple[float, float] = (0.0, 0.0)
+    regular_chance: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,22 +91,28 @@ SKIRT_FITTED = ShellKind("skirt_fitted", Coverage("lower", leg=(0.3, 0.42)), (0.
 
 GARMENT_KINDS: tuple[GarmentKind, ...] = (
     GarmentKind("tshirt", "top", "T-shirt", 1.5, shell=ShellKind(
-        "tshirt", Coverage("upper", sleeve=(0.15, 0.3)), (0.006, 0.008))),
+        "tshirt", Coverage("upper", sleeve=(0.15, 0.3)), (0.006, 0.008),
+        ease=(0.008, 0.02), regular_chance=0.7)),
     GarmentKind("long_sleeve", "top", "Long sleeve", 1.2, shell=ShellKind(
-        "long_sleeve", Coverage("upper", sleeve=(0.88, 0.96)), (0.006, 0.008))),
+        "long_sleeve", Coverage("upper", sleeve=(0.88, 0.96)), (0.006, 0.008),
+        ease=(0.008, 0.018), regular_chance=0.6)),
     GarmentKind("tank", "top", "Tank top", 0.5, shell=ShellKind(
-        "tank", Coverage("upper", neckline=0.08), (0.006, 0.007))),
+        "tank", Coverage("upper", neckline=0.08), (0.006, 0.007),
+        ease=(0.005, 0.012), regular_chance=0.4)),
     GarmentKind("jacket", "top", "Jacket", 0.45, shell=ShellKind(
         "jacket", Coverage("upper", neckline=0.35, extra_length=(0.05, 0.1), sleeve=(0.92, 0.97)),
         (0.014, 0.022), smoothing=6)),
     GarmentKind("trousers", "bottom", "Trousers", 2.0, denim=0.5, shell=ShellKind(
-        "trousers", Coverage("lower", leg=(0.9, 0.97)), (0.004, 0.005))),
+        "trousers", Coverage("lower", leg=(0.9, 0.97)), (0.004, 0.005),
+        ease=(0.006, 0.014), regular_chance=0.75)),
     GarmentKind("shorts", "bottom", "Shorts", 0.7, shell=ShellKind(
-        "shorts", Coverage("lower", leg=(0.22, 0.42)), (0.004, 0.005))),
+        "shorts", Coverage("lower", leg=(0.22, 0.42)), (0.004, 0.005),
+        ease=(0.008, 0.016), regular_chance=0.8)),
     GarmentKind("skirt", "bottom", "Skirt", 0.2, feminine=1.0, skirt="skirt"),
     GarmentKind("dress", "dress", "Dress", 0.0, feminine=0.25, skirt="dress_skirt", shell=ShellKind(
         "dress_top", Coverage("upper", hem="waist_z", hem_drop=(0.03, 0.03), sleeve=(0.1, 0.25),
-                              sleeve_chance=0.5), (0.006, 0.008))),
+                              sleeve_chance=0.5), (0.006, 0.008),
+        ease=(0.008, 0.016), regular_chance=1.0)),
     GarmentKind("shoes", "shoes", "Shoes", 0.9, material="shoe", shell=ShellKind(
         "shoes", Coverage("feet", leg=(0.93, 0.96)), (0.008, 0.014), smoothing=12)),
 )

@@ -43,6 +43,8 @@ from datagen.people.catalogue import (
 )
 from datagen.people.catalogue import GARMENTS as TIGHT_GARMENTS
 from datagen.people.drape import (
+    COVER_REACH,
+    MIN_CLEARANCE,
     BodyFrames,
     Obstacle,
     Pattern,
@@ -52,8 +54,17 @@ from datagen.people.drape import (
     ring_pattern,
 )
 from datagen.people.regions import BodyRegions, BodySurface, vertex_normals
-from datagen.people.shells import drape, shell
-from datagen.people.surface_distance import SurfaceDistance
+from datagen.people.shells import (
+    COVER_DEPTH,
+    SHELL_CLEARANCE,
+    boundary_neighbours,
+    drape,
+    edge_list,
+    shell,
+    smooth_normals,
+    uncovered,
+)
+from datagen.people.surface_distance import SurfaceDistance, in_crease
 from datagen.people.wardrobe import (
     LOOSE_CATALOGUE,
     LOOSE_KINDS,
@@ -85,14 +96,17 @@ __all__ = [  # TOPS, BOTTOMS: the catalogue's tight names, importable from here 
     "Outfit",
     "ShellParams",
     "Support",
+    "add_collar",
     "build_garment",
     "build_shell",
     "cloth_region",
     "clothing_entry",
     "coat_fabric",
+    "cover_torso",
     "coverage_mask",
     "dress",
     "dress_person",
+    "ease_shell",
     "fabric",
     "fabric_use",
     "sample_cut",
@@ -100,6 +114,7 @@ __all__ = [  # TOPS, BOTTOMS: the catalogue's tight names, importable from here 
     "sample_outfit",
     "sample_shell",
     "shoe_material",
+    "smooth_sleeves",
 ]
 
 # Every garment name a recipe may weight: the catalogue's and the loose ones.
@@ -273,6 +288,7 @@ class ShellParams:
     cut: Cut
     thickness: float  # metres
     smoothing: int  # normal smoothing iterations
+    ease: float = 0.0  # metres more off the chest and back (tops) or legs (bottoms): regular fit
 
 
 @dataclasses.dataclass(frozen=True)
@@ -302,6 +318,9 @@ class ClothParams:
     open_half_width: float  # metres either side of the front middle left open (0: closed)
     hood: bool
     gap: float  # metres kept outside the body
+    collar: str | None = None  # top: "stand" or "fold" (turned down), None: collarless
+    collar_height: float = 0.0  # metres, up the neck (a fold: stand plus fall)
+    lapel: float = 0.0  # metres, an open front's lapels at their widest (0: none)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -324,7 +343,9 @@ class GarmentParams:
             return LOOSE_CATALOGUE[self.kind].fit
         if self.drape is not None:
             return "loose"
-        return "regular" if self.shell is not None and self.shell.thickness >= 0.01 else "tight"
+        if self.shell is not None and (self.shell.thickness >= 0.01 or self.shell.ease >= 0.008):
+            return "regular"
+        return "tight"
 
 
 def sample_cut(rng: np.random.Generator, coverage: Coverage) -> Cut:
@@ -341,8 +362,11 @@ def sample_shell(rng: np.random.Generator, kind: ShellKind, name: str | None = N
                  ) -> ShellParams:
     """Cuts and thickness of a tight piece, named ``name`` (default: the kind's name)."""
     cut = sample_cut(rng, kind.coverage)
-    return ShellParams(name or kind.name, cut, float(rng.uniform(*kind.thickness)),
-                       kind.smoothing)
+    thickness = float(rng.uniform(*kind.thickness))
+    ease = 0.0
+    if kind.regular_chance > 0 and rng.random() < kind.regular_chance:
+        ease = float(rng.uniform(*kind.ease))
+    return ShellParams(name or kind.name, cut, thickness, kind.smoothing, ease)
 
 
 def sample_cloth(rng: np.random.Generator, kind: LooseKind) -> ClothParams:
@@ -355,7 +379,17 @@ def sample_cloth(rng: np.random.Generator, kind: LooseKind) -> ClothParams:
         fold_phase=float(rng.uniform(0, 2 * np.pi)), sleeve=sleeve,
         hem_below=float(rng.uniform(*kind.top_hem)), leg=float(rng.uniform(*kind.leg)),
         open_half_width=float(rng.uniform(0.03, 0.07)) if opened else 0.0, hood=kind.hood,
-        gap=kind.gap)
+        gap=kind.gap, **_sample_collar(rng, kind.collar, opened))
+
+
+def _sample_collar(rng: np.random.Generator, chance: float, opened: bool) -> dict:
+    """A collar's style and height, and lapels for an open front (none drawn at chance 0)."""
+    if chance <= 0 or rng.random() >= chance:
+        return {}
+    style = "fold" if rng.random() < 0.7 else "stand"
+    height = float(rng.uniform(0.06, 0.09) if style == "fold" else rng.uniform(0.03, 0.045))
+    lapel = float(rng.uniform(0.05, 0.085)) if opened and style == "fold" else 0.0
+    return {"collar": style, "collar_height": height, "lapel": lapel}
 
 
 def sample_garment(rng: np.random.Generator, name: str, simple: bool = False) -> GarmentParams:
@@ -409,12 +443,175 @@ def coverage_mask(regions: BodyRegions, cut: Cut) -> np.ndarray:
 
 
 def build_shell(params: ShellParams, material: Material, surface: BodySurface,
-                clean_edges: bool = True, body: SurfaceDistance | None = None) -> MeshPart:
+                clean_edges: bool = True, body: SurfaceDistance | None = None,
+                frames: BodyFrames | None = None) -> MeshPart:
     """The tight piece on ``surface``; ``body``: the posed body's distance, given, the shell is
-    pushed out of the body where a crease sank it in (:func:`~datagen.people.shells.shell`)."""
-    return shell(params.name, surface.vertices, surface.normals, surface.regions, surface.face_uv,
-                 coverage_mask(surface.regions, params.cut), params.thickness, material,
-                 params.smoothing, clean_edges=clean_edges, body=body)
+    pushed out of the body where a crease sank it in (:func:`~datagen.people.shells.shell`);
+    ``frames``: given, tops and bottoms take their ease, bridge the body's hollows and stand
+    off it at their hems (:func:`ease_shell`)."""
+    mask = coverage_mask(surface.regions, params.cut)
+    part = shell(params.name, surface.vertices, surface.normals, surface.regions, surface.face_uv,
+                 mask, params.thickness, material, params.smoothing, clean_edges=clean_edges,
+                 body=body)
+    if frames is None or params.cut.coverage.region == "feet":
+        return part
+    return ease_shell(part, params, mask, surface, frames)
+
+
+# Ease of a regular-fit top or bottom: how far out (m) the normal line of a shell vertex is
+# probed for skin of another body segment (an arm against the torso, the other thigh, a bent
+# elbow's forearm), and how much of that room, less the first step, the ease may take.
+_ROOM_STEPS = (0.01, 0.02, 0.03, 0.045)
+_ROOM_SHARE = 0.3
+# Hems and necklines stand off the body: metres more on the cut edge and the next two rings.
+_HEM_STANDOFF = (0.004, 0.0025, 0.001)
+# One-sided smoothing rounds that bridge hollows (between the breasts, the spine's groove, the
+# small of the back) instead of following every dip, and the most any shell vertex may end up
+# off its body vertex (the cover check looks 4 cm out).
+_BRIDGE_ROUNDS = 12
+# The most ease (m) of a top worn under an outer layer.
+UNDER_EASE = 0.006
+_MAX_OFFSET = 0.036
+
+
+def _mesh_mean(faces: np.ndarray, n_vert: int):
+    """(V, V) sparse row-stochastic matrix: the mean over each vertex and its mesh neighbours."""
+    from scipy.sparse import coo_matrix
+
+    a, b = faces.ravel(), faces[:, [1, 2, 0]].ravel()
+    rows = np.concatenate([a, b, np.arange(n_vert)])
+    cols = np.concatenate([b, a, np.arange(n_vert)])
+    adj = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n_vert, n_vert)).tocsr()
+    return adj.multiply(1.0 / np.asarray(adj.sum(axis=1))).tocsr()
+
+
+def _room(points: np.ndarray, normals: np.ndarray, segment: np.ndarray,
+          frames: BodyFrames) -> np.ndarray:
+    """(N,) how far (m) the normal lines of body ``points`` (N, 3) run before skin of another
+    segment than ``segment`` (N,) comes nearer than 0.8 of that distance (inf: not within
+    4.5 cm)."""
+    body_segment = frames.surface.regions.segment
+    same = np.isin(segment, ("torso", "head"))
+    room = np.full(len(points), np.inf)
+    for t in _ROOM_STEPS:
+        dist, near = frames.tree.query(points + t * normals)
+        other = body_segment[near]
+        differs = (other != segment) & ~(same & np.isin(other, ("torso", "head")))
+        room[(dist < 0.8 * t) & differs & np.isinf(room)] = t
+    return room
+
+
+def ease_shell(part: MeshPart, params: ShellParams, mask: np.ndarray, surface: BodySurface,
+               frames: BodyFrames) -> MeshPart:
+    """A top's or bottom's shell ``part`` with the ease of a regular fit (``params.ease`` off
+    the chest and back, less on the sleeves; a dress's bodice fitted again at the waist;
+    trousers from the hips growing down the legs), its hems and necklines standing off the
+    body, and the body's hollows bridged (one-sided smoothing: a shell vertex only moves out,
+    towards the mean of its neighbours, so the cloth spans a dip rather than follows it). All
+    moves are outward along the smoothed posed normals and stop short of skin of another body
+    segment (an arm by the torso, the other thigh), so nothing it covered comes out.
+    ``mask`` (V,): the body vertices the shell covers (its vertices are theirs, in order)."""
+    r = surface.regions
+    used = np.unique(r.faces[r.faces_within(mask)])  # the shell's vertices (shells.shell)
+    if len(used) != len(part.vertices):
+        raise ValueError(f"{part.name}: the shell does not match its region")
+    faces = part.faces.astype(np.int64)
+    mean = _mesh_mean(faces, len(used))
+    normals = smooth_normals(np.asarray(surface.normals, dtype=float)[used], faces, 4)
+    room = _room(np.asarray(surface.vertices, dtype=float)[used], normals, r.segment[used],
+                 frames)
+    upper = params.cut.coverage.region == "upper"
+    fitted_waist = upper and params.cut.coverage.hem == "waist_z"
+    z = r.pos[used, 2]
+    waist = r.landmarks["waist_z"]
+    ease = np.zeros(len(used))
+    if upper:
+        arm_s = r.arm_s[used]
+        on_arm = ~np.isnan(arm_s)
+        ease[:] = params.ease
+        ease[on_arm] = params.ease * (0.7 - 0.3 * arm_s[on_arm])
+        if fitted_waist:
+            ease *= np.clip((z - waist) / 0.12, 0.0, 1.0)
+    else:
+        leg_s = r.leg_s[used]
+        on_leg = ~np.isnan(leg_s)
+        ease[on_leg] = params.ease * np.clip(leg_s[on_leg] / 0.35, 0.0, 1.0)
+    edges, count = edge_list(faces, len(used))
+    ring = np.zeros(len(used), dtype=bool)
+    ring[edges[count == 1].ravel()] = True
+    if not upper:  # the waistband stays under the top; the leg hems stand off
+        ring &= ~np.isnan(r.leg_s[used])
+    elif fitted_waist:  # the bodice's hem stays under the dress's skirt
+        ring &= z > waist + 0.05
+    bridge = np.clip((room - 0.02) / 0.025, 0.0, 1.0)
+    bridge[ring] = 0.0
+    seen = ring.copy()
+    for standoff in _HEM_STANDOFF:
+        ease[ring] += standoff
+        ring = (mean @ ring.astype(float) > 0) & ~seen
+        seen |= ring
+    for _ in range(3):
+        ease = mean @ ease
+    ease = np.minimum(ease, _ROOM_SHARE * (room - _ROOM_STEPS[0]))
+    start = part.vertices.astype(float)
+    x = start + ease[:, None] * normals
+    base = np.asarray(surface.vertices, dtype=float)[used]
+    for _ in range(_BRIDGE_ROUNDS):
+        out = np.einsum("ij,ij->i", mean @ x - x, normals)
+        x += (bridge * np.maximum(out, 0.0))[:, None] * normals
+    over = np.einsum("ij,ij->i", x - base, normals) - _MAX_OFFSET
+    x -= np.maximum(over, 0.0)[:, None] * normals
+    return dataclasses.replace(part, vertices=_keep_covered(
+        start, x, base, np.asarray(surface.normals, dtype=float)[used], faces, edges, count,
+        mean, frames).astype(np.float32))
+
+
+def _keep_covered(start: np.ndarray, moved: np.ndarray, base: np.ndarray,
+                  body_normals: np.ndarray, faces: np.ndarray, edges: np.ndarray,
+                  count: np.ndarray, mean, frames: BodyFrames,
+                  depth: tuple[float, float] = COVER_DEPTH,
+                  clearance: float = SHELL_CLEARANCE) -> np.ndarray:
+    """(N, 3) the shell moved from ``start`` towards ``moved`` (both (N, 3)) as far as it stays
+    outside the body (``SHELL_CLEARANCE``: a move that sinks a vertex is undone round it) and
+    keeps every body vertex ``base`` off the cut edge (and not in a crease) under it: a move
+    that uncovers one is halved round it twice, then undone there. ``edges``/``count``: the shell's edges and how many faces share each;
+    ``mean``: its neighbour-mean matrix; ``depth``: how far out (m) a line must cross it
+    (:func:`~datagen.people.shells.uncovered`); ``clearance``: metres outside the body."""
+    on_edge = np.zeros(len(start), dtype=bool)
+    on_edge[edges[count == 1].ravel()] = True
+    centres = np.flatnonzero(~on_edge)
+    probe = float(np.median(np.linalg.norm(start - base, axis=1)))
+    before = uncovered(base, body_normals, start, faces, centres, probe, depth)
+    # Sunk into the body (on the way out: in a crease a move can cross into the skin it faces,
+    # whose far side then reads as outside), or round a line the shell's own fit left in doubt:
+    # not moved.
+    far = np.flatnonzero(np.linalg.norm(moved - start, axis=1) > 0.001)
+    path = np.concatenate([start[far] + f * (moved[far] - start[far]) for f in (1 / 3, 2 / 3, 1)])
+    sunk = np.zeros(len(start))
+    sunk[far] = (frames.distance.signed(path)[0] < clearance).reshape(3, -1).any(axis=0)
+    doubt = np.zeros(len(start))
+    doubt[centres[before]] = 1.0
+    for _ in range(3):  # its line may cross the shell a few rings off
+        doubt = mean @ doubt
+    share = np.where((mean @ sunk > 0) | (doubt > 0), 0.0, 1.0)
+    share = np.minimum(share, np.where(mean @ (1.0 - share) > 0, 0.5, 1.0))
+    creased = np.zeros(len(start), dtype=bool)
+    tested = np.zeros(len(start), dtype=bool)
+    for k in range(4):
+        out = start + share[:, None] * (moved - start)
+        lost = centres[uncovered(base, body_normals, out, faces, centres, probe, depth)
+                       & ~before]
+        fresh = lost[~tested[lost]]
+        tested[fresh] = True
+        creased[fresh[in_crease(frames.distance, base[fresh], body_normals[fresh])]] = True
+        bad = np.zeros(len(start))
+        bad[lost[~creased[lost]]] = 1.0
+        if not bad.any():
+            return out
+        for _ in range(2 + 2 * k):  # a slanted line crosses the shell rings away
+            bad = mean @ bad
+        share[bad > 0] *= 0.5 if k < 2 else 0.0
+    return start + share[:, None] * (moved - start)
 
 
 def build_garment(params: GarmentParams, surface: BodySurface, loose_ok: bool,
@@ -432,7 +629,8 @@ def build_garment(params: GarmentParams, surface: BodySurface, loose_ok: bool,
     body = None if params.simple or frames is None else frames.distance
     if params.shell is not None:
         parts.append(build_shell(params.shell, params.material, surface,
-                                 clean_edges=not params.simple, body=body))
+                                 clean_edges=not params.simple, body=body,
+                                 frames=None if params.simple else frames))
     if params.cloth is not None:
         frames = frames or BodyFrames(surface)
         support = support or Support(float(surface.vertices[:, 2].min()))
@@ -466,10 +664,17 @@ def dress(garments: Sequence[GarmentParams], surface: BodySurface, loose_ok: boo
     parts: list[MeshPart] = []
     entries: list[dict] = []
     under: list[Obstacle] = []
+    layered = any(p.layer == "outer" for p in garments)
     for params in garments:
+        eased_top = (params.shell is not None and params.shell.cut.coverage.region == "upper"
+                     and not params.simple)
+        if layered and eased_top and params.layer == "base" and params.shell.ease > UNDER_EASE:
+            # Under a coat or jacket a top is worn closer (the coat hangs from the shoulders).
+            params = dataclasses.replace(params, shell=dataclasses.replace(params.shell,
+                                                                          ease=UNDER_EASE))
         mine = build_garment(params, surface, loose_ok, frames, support, tuple(under))
         parts += mine
-        if params.cloth is not None:
+        if params.cloth is not None or (layered and eased_top):
             for m in mine:
                 n = vertex_normals(m.vertices.astype(float), m.faces)
                 under.append(Obstacle(m.vertices.astype(float), n, 0.004))
@@ -557,7 +762,13 @@ def build_cloth(c: ClothParams, material: Material, surface: BodySurface, frames
         follows = (torso | ~np.isnan(r.arm_s)) & ~r.is_("hand")
         pattern = region_pattern(surface, mask, ease, pinned, follows)
         x = drape_pattern(pattern, frames, c.gap, support, tuple(obstacles))
-        parts.append(_part(c.name, x, pattern, material))
+        x = smooth_sleeves(x, pattern, r, frames)
+        cover_torso(x, pattern, r, frames, c.gap)
+        part = _part(c.name, x, pattern, material)
+        if c.collar is not None:
+            neck, lapel = _collar_vertices(c, r, pattern.body_index)
+            part = add_collar(part, neck, lapel, c.collar, c.collar_height, frames)
+        parts.append(part)
     elif c.body == "trousers":
         legs = ~np.isnan(r.leg_s) & ~r.is_("foot")
         mask = cloth_region(c, r)
@@ -569,6 +780,218 @@ def build_cloth(c: ClothParams, material: Material, surface: BodySurface, frames
         x = drape_pattern(pattern, frames, c.gap, support, tuple(obstacles))
         parts.append(_part(c.name, x, pattern, material))
     return parts
+
+
+# Sleeves smoothed across the elbow: the band along the arm (arm_s either side of the elbow at
+# 0.5) and the Taubin rounds (a shrinking step, then an inflating one, so the sleeve keeps its
+# girth while its flaps and jags go).
+_ELBOW_BAND = 0.3
+_SLEEVE_ROUNDS = 8
+_TAUBIN = (0.5, -0.53)
+
+
+def smooth_sleeves(x: np.ndarray, pattern: Pattern, regions: BodyRegions,
+                   frames: BodyFrames) -> np.ndarray:
+    """(N, 3) a draped top ``x`` with its sleeves smoothed across the elbow, where the bent arm
+    buckles the cloth into flaps: Taubin smoothing weighted by the distance along the arm from
+    the elbow, then pushed out of the body, and kept only as far as every body vertex stays
+    covered (:func:`_keep_covered`, the drape's cover depth)."""
+    b = pattern.body_index
+    s = regions.arm_s[b] if (b >= 0).all() else np.full(len(x), np.nan)
+    weight = np.clip(1.0 - np.abs(np.nan_to_num(s, nan=9.0) - 0.5) / _ELBOW_BAND, 0.0, 1.0)
+    if not weight.any():
+        return x
+    faces = pattern.faces.astype(np.int64)
+    mean = _mesh_mean(faces, len(x))
+    edges, count = edge_list(faces, len(x))
+    on_edge = np.zeros(len(x), dtype=bool)
+    on_edge[edges[count == 1].ravel()] = True
+    weight[on_edge] = 0.0  # the cuff stays where the drape hung it
+    moved = x.copy()
+    for _ in range(_SLEEVE_ROUNDS):
+        for step in _TAUBIN:
+            moved += (step * weight)[:, None] * (mean @ moved - moved)
+    frames.distance.push_out(moved, 2 * MIN_CLEARANCE, below=weight > 0)
+    return _keep_covered(x, moved, frames.posed[b], frames.posed_normals[b], faces, edges,
+                         count, mean, frames, depth=(-0.004, COVER_REACH),
+                         clearance=MIN_CLEARANCE)
+
+
+# A hanging top's cloth over the torso lies within this (m) of it: a torso line that crosses
+# the top only further out meets the far side (through an armpit left open by a raised arm).
+TORSO_REACH = 0.08
+
+
+def cover_torso(x: np.ndarray, pattern: Pattern, regions: BodyRegions, frames: BodyFrames,
+                gap: float, rounds: int = 3) -> None:
+    """Where a torso vertex of a top's region (off the cut edge, not in a crease) has its
+    normal line cross the top only beyond ``TORSO_REACH``, the garment vertices grown from it
+    and two rings round them move, in place, onto the fitted position over it (its posed
+    vertex plus ``gap``, at most 1.5 cm, along its normal), then out of the body."""
+    b = pattern.body_index
+    if not (b >= 0).all():
+        return
+    faces = pattern.faces.astype(np.int64)
+    edges, count = edge_list(faces, len(x))
+    on_edge = np.zeros(len(x), dtype=bool)
+    on_edge[edges[count == 1].ravel()] = True
+    centres = np.flatnonzero(~on_edge & (regions.segment[b] == "torso"))
+    body_v, body_n = frames.posed[b], frames.posed_normals[b]
+    mean = _mesh_mean(faces, len(x))
+    offset = min(gap, 0.015)
+    creased = np.zeros(len(x), dtype=bool)
+    for _ in range(rounds):
+        bad = centres[uncovered(body_v, body_n, x, faces, centres, offset,
+                                depth=(-0.004, TORSO_REACH))]
+        bad = bad[~creased[bad]]
+        creased[bad[in_crease(frames.distance, body_v[bad], body_n[bad])]] = True
+        bad = bad[~creased[bad]]
+        if not len(bad):
+            return
+        flag = np.zeros(len(x))
+        flag[bad] = 1.0
+        for _ in range(2):
+            flag = mean @ flag
+        moved = flag > 0
+        x[moved] = body_v[moved] + offset * body_n[moved]
+        frames.distance.push_out(x, MIN_CLEARANCE, below=moved)
+
+
+# Collars and lapels: metres the cloth keeps outside the garment it folds over, and outside
+# the body.
+_FOLD_GAP = 0.005
+_COLLAR_CLEARANCE = 0.003
+_ROW_SMOOTHING = 12  # rounds along the edge
+
+
+def _edge_frames(x: np.ndarray, faces: np.ndarray, outward: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """For a garment mesh ``x`` (N, 3): its vertex normals turned to face ``outward`` (N, 3)
+    on the whole, and at its cut edge the unit direction out over the edge (in the surface,
+    across the edge, away from the cloth: up the neck at a neckline, towards the opening at a
+    front edge), both smoothed along the edge; and the edge vertices with two edge neighbours
+    (B,) and those neighbours (B, 2)."""
+    n = vertex_normals(x, faces)
+    if np.einsum("ij,ij->", n, outward) < 0:
+        n = -n
+    idx, nb = boundary_neighbours(faces, len(x))
+    away = x - _mesh_mean(faces, len(x)) @ x  # off the cloth, roughly
+    out = np.zeros_like(x)
+    ni = n[idx]
+    for _ in range(8):
+        ni = 0.5 * ni + 0.25 * (n[nb[:, 0]] + n[nb[:, 1]])
+        n[idx] = ni / np.maximum(np.linalg.norm(ni, axis=1, keepdims=True), 1e-12)
+    tangent = x[nb[:, 1]] - x[nb[:, 0]]
+    across = np.cross(tangent, n[idx])
+    across *= np.sign(np.einsum("ij,ij->i", across, away[idx]))[:, None]
+    out[idx] = across
+    for _ in range(8):
+        out[idx] = 0.5 * out[idx] + 0.25 * (out[nb[:, 0]] + out[nb[:, 1]])
+    out -= np.einsum("ij,ij->i", out, n)[:, None] * n
+    out /= np.maximum(np.linalg.norm(out, axis=1, keepdims=True), 1e-12)
+    return n, out, idx, nb
+
+
+def add_collar(part: MeshPart, collar: np.ndarray, lapel: np.ndarray, style: str,
+               height: float, frames: BodyFrames) -> MeshPart:
+    """``part`` (a coat's or jacket's top piece) with a collar grown from its cut edge at the
+    vertices ``collar`` (N,) bool (the neckline) and lapels folded back from it at ``lapel``
+    (N,) metres wide (0: none; an open front's edges, widest at the top), all one mesh with
+    the garment. ``style``: "stand" (a band rising ``height`` up the neck, leaning out) or
+    "fold" (a stand of a third of ``height`` turned down over the garment for the rest); a
+    lapel rolls over the edge and lies back on the cloth. Collar and lapel points are kept
+    outside the body (``_COLLAR_CLEARANCE``)."""
+    x = part.vertices.astype(float)
+    faces = part.faces.astype(np.int64)
+    _, body_near = frames.tree.query(x)
+    n, out, edge_idx, nb = _edge_frames(x, faces, x - frames.posed[body_near])
+    on_edge = np.zeros(len(x), dtype=bool)
+    on_edge[edge_idx] = True
+    collar = collar & on_edge
+    lapel = np.where(on_edge & ~collar, lapel, 0.0)
+    # Lapel widths smoothed along the edge, so the lapel's outline is a curve.
+    for _ in range(6):
+        lapel[edge_idx] = np.where(lapel[edge_idx] > 0, 0.5 * lapel[edge_idx] + 0.25 * (
+            lapel[nb[:, 0]] + lapel[nb[:, 1]]), 0.0)
+    idx = np.flatnonzero(collar | (lapel > 0))
+    if not len(idx) or height <= 0:
+        return part
+    xi, ni, oi = x[idx], n[idx], out[idx]
+    is_collar = collar[idx]
+    w = np.where(is_collar, height, lapel[idx])[:, None]
+    stand = np.where(is_collar, 1.0 if style == "stand" else 1.0 / 3.0, 0.0)[:, None]
+    up, fall = stand * w, (1 - stand) * w
+    lean = 0.15 * up + (1 - stand) * _FOLD_GAP  # a lapel rolls straight over its edge
+    rows = [xi + 0.5 * up * oi + 0.5 * lean * ni + (1 - stand) * 0.004 * oi,
+            xi + up * oi + lean * ni]
+    # The fall, turned back over the cloth and lying a few millimetres off it.
+    for f in (0.35, 0.7, 1.0):
+        rows.append(xi + (up - f * fall) * oi + (lean + 0.002 * (1 - f)) * ni)
+    # Each row smoothed along the edge (ends held): the draped edge waves in and out with the
+    # cloth's folds, and a lapel or collar grown from it as it is would be pleated.
+    where = np.full(len(x), -1)
+    where[idx] = np.arange(len(idx))
+    own = np.full((len(idx), 2), -1)
+    for k in range(2):
+        side = np.full(len(x), -1)
+        side[edge_idx] = where[nb[:, k]]
+        own[:, k] = side[idx]
+    same = (own >= 0) & (is_collar[np.maximum(own, 0)] == is_collar[:, None])
+    inner = same.all(axis=1)
+    # The lapels' front edge itself too (an edge, never a covered vertex), or the roll over
+    # it would be pleated at once.
+    edge_rows = [xi.copy()] + rows
+    for row in edge_rows:
+        for _ in range(_ROW_SMOOTHING):
+            row[inner] = 0.5 * row[inner] + 0.25 * (row[own[inner, 0]] + row[own[inner, 1]])
+    lapel_edge = idx[inner & ~is_collar]
+    x[lapel_edge] = frames.distance.push_out(edge_rows[0][inner & ~is_collar],
+                                             _COLLAR_CLEARANCE)
+    grown = np.concatenate(rows)
+    frames.distance.push_out(grown, _COLLAR_CLEARANCE)
+    index = np.full((len(rows) + 1, len(x)), -1, dtype=np.int64)
+    index[0] = np.arange(len(x))
+    for j in range(len(rows)):
+        index[j + 1, idx] = len(x) + j * len(idx) + np.arange(len(idx))
+    # A strip over every edge segment whose both ends grow the same piece (the notch between
+    # a collar and a lapel stays open).
+    edges, count = edge_list(faces, len(x))
+    a, b = edges[count == 1, 0], edges[count == 1, 1]
+    keep = (collar[a] & collar[b]) | ((lapel[a] > 0) & (lapel[b] > 0))
+    a, b = a[keep], b[keep]
+    new_faces = []
+    for j in range(len(rows)):
+        p, q, r_, t = index[j, a], index[j, b], index[j + 1, b], index[j + 1, a]
+        new_faces += [np.stack([p, q, r_], 1), np.stack([p, r_, t], 1)]
+    new_faces = np.concatenate(new_faces)
+    if not len(new_faces):
+        return part
+    uv = np.zeros((len(new_faces), 3, 2), dtype=np.float32)
+    return dataclasses.replace(
+        part, vertices=np.concatenate([x, grown]).astype(np.float32),
+        faces=np.concatenate([faces, new_faces]).astype(np.int32),
+        uv=np.concatenate([part.uv, uv]).astype(np.float32))
+
+
+def _collar_vertices(c: ClothParams, regions: BodyRegions, body_index: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """The neckline (N,) bool and the lapel widths (N,) metres of a top piece's vertices
+    grown from body vertices ``body_index`` (N,): lapels along an open front from the neckline
+    down to the chest, widest at the top."""
+    r, lm = regions, regions.landmarks
+    pos = r.pos[body_index]
+    torso = r.segment[body_index] == "torso"
+    neck = torso & (r.head_weight[body_index] > 0.08) & (pos[:, 2] > lm["shoulder_z"] - 0.1)
+    lapel = np.zeros(len(body_index))
+    if c.open_half_width > 0 and c.lapel > 0:
+        mid_y = float(np.median(r.pos[r.segment == "torso", 1]))
+        front = torso & ~neck & (pos[:, 1] < mid_y) & (np.abs(pos[:, 0]) < c.open_half_width
+                                                       + 0.04)
+        top = lm["shoulder_z"] - 0.03
+        bottom = lm["shoulder_z"] - 0.3
+        share = np.clip((pos[:, 2] - bottom) / (top - bottom), 0.0, 1.0) ** 0.8
+        lapel = np.where(front, c.lapel * share, 0.0)
+    return neck, lapel
 
 
 def _part(name: str, x: np.ndarray, pattern: Pattern, material: Material) -> MeshPart:

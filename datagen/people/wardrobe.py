@@ -39,6 +39,7 @@ class LooseKind:
     hood: bool = False  # a lowered hood on the upper back
     gap: float = 0.01  # metres the collision keeps it outside the body
     denim: float = 0.0
+    collar: float = 0.0  # top: chance of a collar (stand or turned down; lapels if open)
 
     def __post_init__(self) -> None:
         if self.slot not in LOOSE_SLOTS:
@@ -51,9 +52,10 @@ LOOSE_KINDS: tuple[LooseKind, ...] = (
     # Outer layers, as worn indoors: a cardigan or an open jacket far more often than a coat.
     LooseKind("coat", "outer", "Coat", 0.35, body="top", tail=True, hem=(0.3, 0.75),
               ease=(0.022, 0.035), flare=(0.04, 0.12), sleeve=(0.9, 0.98), open_chance=0.45,
-              gap=0.02),
+              gap=0.02, collar=1.0),
     LooseKind("open_jacket", "outer", "Open jacket", 0.8, body="top", ease=(0.018, 0.03),
-              sleeve=(0.9, 0.97), top_hem=(0.04, 0.12), open_chance=1.0, gap=0.018),
+              sleeve=(0.9, 0.97), top_hem=(0.04, 0.12), open_chance=1.0, gap=0.018,
+              collar=0.9),
     LooseKind("cardigan", "outer", "Cardigan", 0.8, feminine=0.5, fit="regular", body="top",
               ease=(0.015, 0.025), sleeve=(0.9, 0.97), top_hem=(0.04, 0.14), open_chance=1.0,
               gap=0.016),
@@ -74,7 +76,7 @@ LOOSE_KINDS: tuple[LooseKind, ...] = (
     # Hems stop above the ankle (leg_s 1): a longer one would pool on the floor like a plinth.
     LooseKind("skirt", "bottom", "Skirt", 0.0, tail=True, hem=(0.3, 0.86), ease=(0.004, 0.006),
               flare=(0.03, 0.16), gap=0.005),
-    LooseKind("dress", "dress", "Dress", 0.0, tail=True, hem=(0.35, 0.86), ease=(0.006, 0.008),
+    LooseKind("dress", "dress", "Dress", 0.0, tail=True, hem=(0.45, 0.86), ease=(0.006, 0.008),
               flare=(0.04, 0.18), gap=0.006),
 )
 LOOSE_CATALOGUE = {k.name: k for k in LOOSE_KINDS}
