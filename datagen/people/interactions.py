@@ -261,8 +261,12 @@ class Posing:
     def reach(self, side: str, target: np.ndarray, max_evals: int = 30) -> float:
         """Bend the ``side`` arm so the palm centre reaches world ``target`` (3,); returns the
         remaining distance (m)."""
+        from datagen.people import motions
+
         local_target = self.rot.T @ (np.asarray(target, float) - self.shift)
-        self.motion, miss = reach(self.motion, side, local_target, self._local_pose,
+        pose = motions.PoseWithJoints(  # the fit reads joints only: no mesh skinned
+            self._local_pose, lambda m: self.poser.joints(self._with_fingers(m)))
+        self.motion, miss = reach(self.motion, side, local_target, pose,
                                   self.offset, max_evals=max_evals, tolerance=REACH_TOLERANCE)
         return miss
 

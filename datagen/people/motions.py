@@ -109,6 +109,18 @@ class BodyPoser:
                                     self.rest.bone_poses)
 
 
+class PoseWithJoints:
+    """A pose callable (``motion -> (joints (23, 3), vertices (V, 3))``) with its joints-only
+    path ``joints(motion) -> (23, 3)``, which fits such as
+    :func:`~datagen.people.interactions.reach` read when they need no mesh."""
+
+    def __init__(self, pose, joints) -> None:
+        self._pose, self.joints = pose, joints
+
+    def __call__(self, motion: Motion) -> tuple[np.ndarray, np.ndarray]:
+        return self._pose(motion)
+
+
 def pick_source(rng: np.random.Generator, cfg) -> str:
     """``"library"``, ``"prior"`` or ``"amass"`` by the weights of ``cfg`` (a
     :class:`~datagen.recipe.MotionRecipe`)."""
