@@ -82,6 +82,16 @@ class _Corners:
         return owner, np.arange(count.sum()) - first[owner] + start[owner]
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(N, 3) row-wise cross products of (N, 3) arrays: ``np.cross``'s arithmetic (the same
+    bits) without its axis shuffling, which costs more than the products on these sizes."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
 def _fan_angles(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarray,
                 corners: _Corners, c: np.ndarray, idx: np.ndarray) -> np.ndarray:
     """The signed angle the shell edge of each corner ``idx`` (of vertex ``c``) spans round
@@ -90,7 +100,7 @@ def _fan_angles(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.nd
     a = shell_vertices[corners.j[idx]] - vertices[c]
     b = shell_vertices[corners.k[idx]] - vertices[c]
     an, bn = np.einsum("ij,ij->i", a, nc), np.einsum("ij,ij->i", b, nc)
-    return np.arctan2(np.einsum("ij,ij->i", nc, np.cross(a, b)),
+    return np.arctan2(np.einsum("ij,ij->i", nc, _cross(a, b)),
                       np.einsum("ij,ij->i", a, b) - an * bn)
 
 
@@ -98,12 +108,12 @@ def _line_face(o: np.ndarray, d: np.ndarray, tri: np.ndarray) -> tuple[np.ndarra
     """Lines ``o`` + t ``d`` against triangles ``tri`` (M, 3, 3): barycentric u, w, depth t and
     whether the line crosses the triangle's plane at all (Moller-Trumbore)."""
     e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-    p = np.cross(d, e2)
+    p = _cross(d, e2)
     det = np.einsum("ij,ij->i", e1, p)
     crosses = np.abs(det) > 1e-14
     inv = 1.0 / np.where(crosses, det, np.inf)
     sv = o - tri[:, 0]
-    q = np.cross(sv, e1)
+    q = _cross(sv, e1)
     return (np.einsum("ij,ij->i", sv, p) * inv, np.einsum("ij,ij->i", d, q) * inv,
             np.einsum("ij,ij->i", e2, q) * inv, crosses)
 
