@@ -142,11 +142,17 @@ class BodyFrames:
         sunk into one side of a crease that a single nearest vertex on the other side misses."""
         if near is None:
             near = self.nearest(points)
-        n = self.posed_normals[near]  # (N, K, 3)
-        sd = np.einsum("nkj,nkj->nk", points[:, None] - self.posed[near], n)
-        pick = np.argmin(sd, axis=1)
-        rows = np.arange(len(points))
-        return sd[rows, pick], n[rows, pick]
+        return _least_offset(points, self.posed[near], self.posed_normals[near])
+
+
+def _least_offset(points: np.ndarray, at: np.ndarray, normals: np.ndarray,
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """(N,) the least signed offset of ``points`` (N, 3) along the normals (N, K, 3) of the
+    vertices ``at`` (N, K, 3), and that normal (N, 3): :meth:`BodyFrames.signed_distance`."""
+    sd = np.einsum("nkj,nkj->nk", points[:, None] - at, normals)
+    pick = np.argmin(sd, axis=1)
+    rows = np.arange(len(points))
+    return sd[rows, pick], normals[rows, pick]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -239,13 +245,17 @@ class _Collider:
         self.frames, self.gap, self.obstacles, self.requery = frames, gap, obstacles, requery
         self.calls = 0
         self.near: list[np.ndarray] = []
+        self.body_near: tuple[np.ndarray, ...] = ()
 
     def __call__(self, x: np.ndarray) -> None:
         if self.calls % self.requery == 0:
             self.near = [self.frames.nearest(x)] + [ob.tree.query(x)[1]
                                                     for ob in self.obstacles]
+            # The nearest body vertices and their normals, gathered once per look-up.
+            self.body_near = (self.frames.posed[self.near[0]],
+                              self.frames.posed_normals[self.near[0]])
         self.calls += 1
-        sd, n = self.frames.signed_distance(x, self.near[0])
+        sd, n = _least_offset(x, *self.body_near)
         push = self.gap - sd
         inside = push > 0
         x[inside] += push[inside, None] * n[inside]
