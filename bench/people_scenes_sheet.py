@@ -19,7 +19,8 @@ person's id is written over their head.
     .venv/bin/python bench/people_scenes_sheet.py --tiles lying=3,handshake=0 --out /tmp/s.png
 
 ``--scan-only`` prints each scanned spec's interactions and the pick as a ``--tiles`` argument,
-which renders those tiles later without scanning again (while the code builds the same specs).
+which renders those tiles later without scanning again (while the code builds the same specs;
+with ``--count 12`` too, the kinds it lacks are sought from ``--first``).
 """
 
 from __future__ import annotations
@@ -171,12 +172,14 @@ def _warm() -> None:
 
 
 def scan(kinds: tuple[str, ...], seed: int, first: int, scan_per_kind: int, workers: int,
-         pinned: dict[str, tuple[str, int]] | None = None) -> dict[str, tuple[str, SceneSpec]]:
+         pinned: dict[str, tuple[str, int]] | None = None,
+         seconds: float = float("inf")) -> dict[str, tuple[str, SceneSpec]]:
     """Per kind of ``kinds``, the first scene (of ``scan_per_kind`` indices from ``first`` of
     its :func:`kind_recipe`) showing it, with the kind whose recipe built it. A ``pinned`` kind
     tries its (recipe kind, index) first and is scanned for from the next index when that scene
     does not show it. Specs are built round-robin over the kinds still missing, ``workers`` at
-    a time, until every kind has one; a scene showing several missing kinds serves them all."""
+    a time, until every kind has one (or, after ``seconds``, the specs in flight are built);
+    a scene showing several missing kinds serves them all."""
     found: dict[str, tuple[str, SceneSpec]] = {}
     pinned = pinned or {}
     queue = [(kind, *pinned[kind]) for kind in kinds if kind in pinned]
@@ -189,6 +192,8 @@ def scan(kinds: tuple[str, ...], seed: int, first: int, scan_per_kind: int, work
         # fewest built.
         if queue:
             return queue.pop(0)
+        if time.perf_counter() - start > seconds:
+            return None
         left = [k for k in kinds if k not in found and next_index[k] < last_index[k]]
         if not left:
             return None
@@ -360,31 +365,37 @@ def main() -> None:
     from sheets import write_sheet
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--count", type=int, default=12,
-                        help="tiles: one per kind of KINDS, then EXTRA_KINDS to fill")
+    parser.add_argument("--count", type=int, default=None,
+                        help="tiles: one per kind of KINDS, then EXTRA_KINDS to fill (default "
+                             "12; with --tiles, only those)")
     parser.add_argument("--seed", type=int, default=7, help="the showcase recipes' seed")
-    parser.add_argument("--first", type=int, default=0, help="the first scene index to scan")
+    parser.add_argument("--first", type=int, default=0,
+                        help="the first scene index to scan (of kinds not in --tiles)")
     parser.add_argument("--scan", type=int, default=16,
                         help="scene indices to scan at most per kind")
+    parser.add_argument("--scan-seconds", type=float, default=float("inf"),
+                        help="start no new spec after this long; render what was found")
     parser.add_argument("--workers", type=int, default=1, help="processes building scene specs")
     parser.add_argument("--tiles", default="",
-                        help="these tiles (KIND=INDEX items, as a scan prints them) instead "
-                             "of --count: each kind its scene no longer shows is scanned for "
-                             "from the next index")
+                        help="scenes to try first (KIND=INDEX items, as a scan prints them): "
+                             "a kind its scene no longer shows is scanned for from the next "
+                             "index; the other kinds of --count from --first")
     parser.add_argument("--columns", type=int, default=4)
     parser.add_argument("--scan-only", action="store_true",
                         help="print each scanned spec's interactions and the pick; render nothing")
     parser.add_argument("--out", type=Path, default=Path("docs/people-activities.png"))
     args = parser.parse_args()
 
-    kinds = sought_kinds(args.count)
+    if args.count is None and not args.tiles:
+        args.count = 12
     try:
         pinned = parse_tiles(args.tiles) if args.tiles else {}
     except ValueError as exc:
         parser.error(str(exc))
-    if pinned:
-        kinds = tuple(k for k in KINDS + EXTRA_KINDS if k in pinned)
-    found = scan(kinds, args.seed, args.first, args.scan, args.workers, pinned)
+    sought = sought_kinds(args.count) if args.count is not None else ()
+    kinds = tuple(k for k in KINDS + EXTRA_KINDS if k in sought or k in pinned)
+    found = scan(kinds, args.seed, args.first, args.scan, args.workers, pinned,
+                 args.scan_seconds)
     tiles = [(k, *found[k]) for k in kinds if k in found]
     print(f"tiles: --tiles {_tiles_argument(found)}", flush=True)
     if args.scan_only or not tiles:
