@@ -1,6 +1,7 @@
 """The pose prior's choices and the library's composed families: every stance and gesture is
-drawn and stays within the joint limits, sitters keep their thighs on the seat, gestures put the
-hand where their name says (posed bare body)."""
+drawn and stays within the joint limits, the prior never combines the extremes no-one holds,
+sitters keep their thighs on the seat, liers on the back rest their legs on the surface, gestures
+put the hand where their name says (posed bare body)."""
 
 from __future__ import annotations
 
@@ -15,9 +16,17 @@ from datagen.people.poses import (
     clip_angles,
     empty_angles,
     family_angles,
+    library_pose,
     to_axis_angle,
 )
-from datagen.people.prior import GESTURES, STANCES, sample_prior_angles
+from datagen.people.prior import (
+    AXIAL_NOISE_DEG,
+    GESTURES,
+    MAX_BACK_BEND_DEG,
+    RAISED_GESTURES,
+    STANCES,
+    sample_prior_angles,
+)
 from datagen.people.retarget import Motion, upright_root
 
 
@@ -51,6 +60,11 @@ def test_sitting_family_keeps_the_thighs_on_the_seat():
     assert min(knees) < 40.0 and max(knees) > 110.0
 
 
+def _poser():
+    body = body_model()
+    return motions.BodyPoser(body, {k: 0.5 for k in body.phenotype_labels})
+
+
 def _wrist_and_head(gesture: str, poser) -> tuple[np.ndarray, np.ndarray]:
     a = empty_angles()
     arm_gesture(a, "left", gesture, np.random.default_rng(2))
@@ -72,3 +86,30 @@ def test_gestures_put_the_hand_where_they_say():
     assert wrist[1] < shoulder[1] - 0.15 and shoulder[2] - 0.35 < wrist[2] < shoulder[2]
     with pytest.raises(ValueError, match="unknown gesture 'juggling'"):
         arm_gesture(empty_angles(), "left", "juggling", np.random.default_rng(0))
+
+
+def test_prior_caps_the_extremes_no_one_holds():
+    rng = np.random.default_rng(3)
+    noise = 4 * AXIAL_NOISE_DEG * np.sqrt(3)  # the spine joints' summed variation, 4 sd
+    for _ in range(300):
+        angles, choices = sample_prior_angles(rng)
+        back = sum(angles[j][0] for j in ("spine1", "spine2", "spine3"))
+        assert back >= -MAX_BACK_BEND_DEG - noise  # never bent far back
+        if {choices["left_arm"], choices["right_arm"]} & set(RAISED_GESTURES):
+            assert choices["accent"] != "bend"  # a raised hand is no deep bend's
+
+
+def test_lying_on_the_back_rests_the_legs_on_the_surface():
+    poser = _poser()
+    rng = np.random.default_rng(4)
+    backs = 0
+    while backs < 6:
+        motion = library_pose("lying", rng)
+        if motion.meta["lying"] != "back":
+            continue
+        backs += 1
+        joints, verts = poser(motion)
+        floor = verts[:, 2].min()
+        # Both heels on the surface (knees may be drawn up), no hand held up in the air.
+        assert np.all(joints[[21, 22], 2] - floor < 0.10)
+        assert np.all(joints[[9, 10], 2] - floor < 0.35)

@@ -201,7 +201,14 @@ def _sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
 LYING_SIDE_PROB = 0.3
 LYING_LEGS = {"straight": 2.0, "knee_up": 1.2, "both_up": 0.6, "ankles_crossed": 0.6}
 LYING_ARMS = {"along": 2.0, "belly": 1.0, "head": 0.5}
-LEG_NOISE_LYING_DEG = 1.0  # the legs' flexion varies little: the feet rest on the surface
+LEG_NOISE_LYING_DEG = 1.0  # a lier's bends towards the surface vary little (see below)
+UPPER_NOISE_SCALE = 1.75  # the upper body's variation against the legs' (``noise_deg``)
+_LEG_JOINTS = ("hip", "knee", "ankle", "foot")
+# The Euler axes per joint (left/right alike) that turn a lier's limbs or back into the surface
+# (a shoulder's twist turns the elbow's flexion towards it).
+_LYING_SURFACE_AXES = {"hip": (0,), "knee": (0,), "ankle": (0,), "spine1": (0,), "spine2": (0,),
+                       "spine3": (0,), "neck": (0,), "head": (0,), "collar": (0, 1),
+                       "shoulder": (0, 1), "elbow": (0,)}
 
 
 def _lying_leg(a: dict[str, np.ndarray], side: str, knee: float, rng: np.random.Generator,
@@ -217,13 +224,13 @@ def _lying_arm(a: dict[str, np.ndarray], side: str, rng: np.random.Generator) ->
     u = rng.uniform
     kind = pick(rng, LYING_ARMS)
     if kind == "along":  # on the surface beside the body
-        a[f"{side}_shoulder"] = np.array([u(-10, 10), u(-8, 2), -u(65, 84)])
-        a[f"{side}_elbow"] = np.array([0.0, -u(5, 25), 0.0])
+        a[f"{side}_shoulder"] = np.array([u(-5, 5), u(-8, 0), -u(65, 84)])
+        a[f"{side}_elbow"] = np.array([0.0, -u(0, 20), 0.0])
     elif kind == "belly":  # the upper arm turned in so the forearm lies across the belly
         a[f"{side}_shoulder"] = np.array([u(65, 90), u(-20, -10), u(-70, -60)])
         a[f"{side}_elbow"] = np.array([0.0, -u(80, 95), 0.0])
     else:  # the hand under the head, the elbow out on the surface
-        a[f"{side}_shoulder"] = np.array([u(-100, -80), u(-10, 5), u(30, 50)])
+        a[f"{side}_shoulder"] = np.array([u(-100, -80), u(-20, -5), u(30, 50)])
         a[f"{side}_elbow"] = np.array([0.0, -u(125, 150), 0.0])
 
 
@@ -394,8 +401,14 @@ def _sample_pose(family: str, rng: np.random.Generator, phase: float | None, noi
     noisy = {}
     for joint, v in angles.items():
         noise = rng.normal(0.0, noise_deg, 3)
-        if family == "lying" and joint.endswith(("hip", "knee", "ankle")):
-            noise[0] *= LEG_NOISE_LYING_DEG / max(noise_deg, 1e-6)
+        if not joint.endswith(_LEG_JOINTS):
+            # The upper body varies more: the legs carry the weight or rest on something.
+            noise *= UPPER_NOISE_SCALE
+        if family == "lying":
+            # The bends that would push a lier's back, legs or arms into the surface (and so
+            # lift the rest off it) vary little.
+            for axis in _LYING_SURFACE_AXES.get(joint.split("_", 1)[-1], ()):
+                noise[axis] = rng.normal(0.0, LEG_NOISE_LYING_DEG)
         noisy[joint] = v + noise
     for joint, delta in (offsets or {}).items():
         noisy[joint] = noisy[joint] + np.asarray(delta, dtype=float)

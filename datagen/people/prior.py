@@ -40,16 +40,17 @@ from datagen.people.retarget import Motion, upright_root
 
 # Stances that topple more often (a lunge, kneeling) are redrawn more often: their weights are
 # higher so the poses that stand stay varied (bench/pose_diversity.py).
-STANCES = {"neutral": 0.5, "weight_shift": 1.0, "step": 1.5, "wide": 0.8, "bend": 1.0,
-           "half_squat": 1.0, "lunge": 1.2, "crossed": 0.7, "tiptoe": 0.4, "toe_point": 0.3,
-           "squat": 0.8, "kneel": 1.0, "side_step": 1.0, "back_step": 1.0, "knee_in": 0.8}
-NOISE_DEG = 7.0  # Gaussian variation per arm joint and axis on top of the choices
-AXIAL_NOISE_DEG = 4.0  # the same for the spine, neck and head (their totals are capped)
+STANCES = {"neutral": 0.3, "weight_shift": 1.0, "step": 1.5, "wide": 0.6, "bend": 1.2,
+           "half_squat": 1.3, "lunge": 1.4, "crossed": 0.7, "tiptoe": 0.3, "toe_point": 0.3,
+           "squat": 1.0, "kneel": 1.3, "side_step": 0.6, "back_step": 1.0, "knee_in": 0.8}
+NOISE_DEG = 9.0  # Gaussian variation per arm joint and axis on top of the choices
+AXIAL_NOISE_DEG = 5.0
+LEG_NOISE_DEG = 4.0  # the same for the hips and the knees' flexion  # the same for the spine, neck and head (their totals are capped)
 LEG_JOINTS = ("hip", "knee", "ankle", "foot")
 # Relative weights of the arm gestures (:data:`~datagen.people.poses.ARM_GESTURES`), per arm.
-GESTURES = {"down": 0.8, "forward": 1.5, "raised": 0.8, "overhead": 0.4, "side": 1.2,
-            "pointing": 0.8, "folded": 0.8, "face": 0.9, "phone": 0.6, "head": 0.5, "cup": 0.8,
-            "wave": 0.4, "hip": 1.0, "pocket": 0.7, "behind": 0.6, "reach_low": 0.8, "talk": 1.2,
+GESTURES = {"down": 0.6, "forward": 1.8, "raised": 1.0, "overhead": 0.4, "side": 1.5,
+            "pointing": 1.0, "folded": 0.8, "face": 0.9, "phone": 0.6, "head": 0.5, "cup": 0.8,
+            "wave": 0.4, "hip": 0.8, "pocket": 0.5, "behind": 0.6, "reach_low": 1.0, "talk": 1.2,
             "clasp": 0.6}
 # Gestures that lift a hand above the shoulder: never combined with a deep bend.
 RAISED_GESTURES = ("raised", "overhead", "wave", "head")
@@ -176,10 +177,10 @@ def _torso_and_head(a: dict[str, np.ndarray], rng: np.random.Generator, stance_b
     if accent == "bend":
         flex = u(25, 55)
     else:
-        flex = u(-MAX_BACK_BEND_DEG, 25) if not stance_bend else u(-5, 15)
-    twist = (u(30, 55) * (1 if rng.random() < 0.5 else -1)) if accent == "twist" else u(-28, 28)
+        flex = u(-MAX_BACK_BEND_DEG, 30) if not stance_bend else u(-5, 15)
+    twist = (u(30, 55) * (1 if rng.random() < 0.5 else -1)) if accent == "twist" else u(-35, 35)
     side = u(-18, 18)
-    turn = (u(45, 80) * (1 if rng.random() < 0.5 else -1)) if accent == "head" else u(-35, 35)
+    turn = (u(45, 80) * (1 if rng.random() < 0.5 else -1)) if accent == "head" else u(-40, 40)
     # A forward-bent torso lifts the head to look ahead.
     tilt = u(-15, 25) - 0.4 * max(flex, 0.0)
     for joint, share_flex, share_twist, share_side in (("spine1", 0.5, 0.3, 0.5),
@@ -209,7 +210,10 @@ def sample_prior_angles(rng: np.random.Generator) -> tuple[dict[str, np.ndarray]
             a[joint] = a[joint] * np.array([1.0, -1.0, -1.0])
         axial = joint.startswith(("spine", "neck", "head"))
         noise = rng.normal(0.0, AXIAL_NOISE_DEG if axial else NOISE_DEG, 3)
-        if not joint.endswith(LEG_JOINTS):  # the legs' angles are the stance's: feet level
+        if joint.endswith(("hip", "knee")):  # a knee bends to level the feet again
+            a[joint] = a[joint] + noise * LEG_NOISE_DEG / NOISE_DEG * (
+                1.0 if joint.endswith("hip") else np.array([1.0, 0.0, 0.0]))
+        elif not joint.endswith(LEG_JOINTS):  # the ankles keep the stance's: soles flat
             a[joint] = a[joint] + noise
     return clip_angles(a), choices
 
