@@ -39,10 +39,8 @@ def _pair(kind: str, seed: int):
 
 # Seeds from which a touch comes soon (measured); fewer tries keep the test short.
 @pytest.mark.parametrize("kind, part, first", [
-    pytest.param("hand_on_shoulder", "shoulder", 0, marks=pytest.mark.xfail(
-        reason="known bug (issue 17): when the anchor's head tilts towards that shoulder, the "
-               "palm lands above the lower ear", strict=False)),
-    ("holding_hands", "_hand", 4)])
+    ("hand_on_shoulder", "shoulder", 0),
+    ("holding_hands", "_hand", 5)])
 def test_a_touch_is_a_mesh_level_contact_without_interpenetration(kind, part, first):
     a, b = _touching_pair(kind, range(first, first + 4))
     assert b.contacts and b.contacts[0]["with"] == a.id and b.contacts[0]["kind"] == kind
@@ -57,8 +55,10 @@ def test_a_touch_is_a_mesh_level_contact_without_interpenetration(kind, part, fi
     assert gap <= ia.CONTACT_M and deepest <= ia.MAX_DEPTH_M
     if kind == "hand_on_shoulder":  # on the shoulder: not the neck or the head
         palm = ia.palm_centre(b.joints3d, side)
-        shoulder = min((a.joints3d[5], a.joints3d[6]), key=lambda j: np.linalg.norm(j - palm))
-        assert np.linalg.norm(palm - shoulder) < 0.15 and palm[2] < a.joints3d[3:5, 2].min()
+        near = min((5, 6), key=lambda j: np.linalg.norm(a.joints3d[j] - palm))
+        # Below the ear on that side, however the head tilts (COCO: ears 3, 4; shoulders 5, 6).
+        assert np.linalg.norm(palm - a.joints3d[near]) < 0.15
+        assert palm[2] < a.joints3d[near - 2, 2]
     # Everything else keeps apart: beyond the touching hand and arm, the two stay > 2 cm apart.
     body_b = np.asarray(b.meshes[0].vertices, float)
     wrist = b.joints3d[ia.WRIST[side]]

@@ -4,6 +4,7 @@ every mesh (clothes, hair and accessories included), both ways."""
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import numpy as np
@@ -11,6 +12,8 @@ from scipy.spatial import cKDTree
 
 from datagen.humans import body_model
 from datagen.people import interactions as ia
+from datagen.people import pairs
+from datagen.people.person import sample_look
 from datagen.people.placement import place_persons
 from datagen.recipe import recipe_from_dict
 from datagen.scene import box_room
@@ -93,3 +96,18 @@ def test_a_child_holds_an_adults_hand():
     side = child.contacts[0]["part"].split("_")[0]
     assert adult.contacts[0]["part"].endswith("_hand")
     _assert_touch(child, adult, side)
+
+
+def test_a_child_partners_look_is_drawn_with_the_kind_before_any_pose():
+    """Which look a partner gets depends on the kind drawn, never on whether the pair then
+    comes about: a child holding an adult's hand is a child from its own "child" stream."""
+    body = body_model()
+    seeds = Seeds(3).child("persons").child("person", 2)
+    cfg = _recipe("holding_child_hand").persons
+    adult = sample_look(seeds, body, dataclasses.replace(cfg, age_mix={"adult": 1.0}))
+    child = pairs.partner_look("holding_child_hand", adult, seeds.child("pose"), body, cfg)
+    again = pairs.partner_look("holding_child_hand", adult, seeds.child("pose"), body, cfg)
+    assert adult.phenotype.group != "child" and child.phenotype.group == "child"
+    assert again.phenotype.values == child.phenotype.values
+    assert pairs.partner_look("handshake", adult, seeds.child("pose"), body, cfg) is adult
+    assert pairs.partner_look("holding_child_hand", child, seeds.child("pose"), body, cfg) is child

@@ -32,7 +32,9 @@ AMASS-posed people ``amass``, ``head``; people lying ``head``; everyone else ``g
 ``head``; the longest prefix wins (the first on ties).
 
 Random stream: ``persons/person/<id>/clip`` (one per person, all candidates drawn from it in
-order). The person's look is drawn again from its own streams (the same values placement drew).
+order). The person's look is the one placement built it from (``looks``); one not given is
+drawn again from its own streams (the same values placement drew, but for a look placement
+changed, such as a handshake's gripping fingers).
 """
 
 from __future__ import annotations
@@ -55,7 +57,7 @@ from datagen.people.collide import (
     collision,
     furniture_obstacles,
 )
-from datagen.people.person import sample_look
+from datagen.people.person import Look, sample_look
 from datagen.people.poses import clip_angles, family_angles, to_axis_angle
 from datagen.people.retarget import Motion, anny_world_rotations
 from datagen.seeds import Seeds
@@ -98,9 +100,12 @@ class _Pose:
 
 
 def animate_persons(recipe, room: RoomSpec, persons: list[PersonSpec],
-                    cameras: list[CameraSpec], seeds: Seeds, body: BodyModel) -> list[PersonSpec]:
+                    cameras: list[CameraSpec], seeds: Seeds, body: BodyModel,
+                    looks: dict[int, Look] | None = None) -> list[PersonSpec]:
     """``persons`` with per-frame meshes and joints for the frames ``cameras`` span (module
-    doc); unchanged when every camera is at frame 0. ``seeds``: the scene's persons node."""
+    doc); unchanged when every camera is at frame 0. ``seeds``: the scene's persons node;
+    ``looks``: person id -> the look placement built it from (``PlacedPerson.look``); a person
+    not in it has its look drawn again from its own streams."""
     n = video_frame_count(cameras)
     if n < 2:
         return persons
@@ -121,8 +126,12 @@ def animate_persons(recipe, room: RoomSpec, persons: list[PersonSpec],
         return bodies
 
     for k, person in enumerate(persons):
-        out[k] = _animate(recipe, room, person, n, cameras, seeds.child("person", person.id),
-                          body, lambda f, pid=person.id: others_at(f, pid), obstacles, clearance)
+        look = (looks or {}).get(person.id)
+        if look is None and not person.contacts:  # people in contact keep still
+            look = sample_look(seeds.child("person", person.id), body, recipe.persons)
+        out[k] = _animate(recipe, room, person, look, n, cameras,
+                          seeds.child("person", person.id), body,
+                          lambda f, pid=person.id: others_at(f, pid), obstacles, clearance)
     return out
 
 
@@ -130,13 +139,13 @@ def _still(person: PersonSpec, reason: str) -> PersonSpec:
     return dataclasses.replace(person, frames=[], clip={"kind": "still", "reason": reason})
 
 
-def _animate(recipe, room, person: PersonSpec, n: int, cameras, seeds: Seeds, body: BodyModel,
-             others_at, obstacles, clearance: float) -> PersonSpec:
+def _animate(recipe, room, person: PersonSpec, look: Look | None, n: int, cameras, seeds: Seeds,
+             body: BodyModel, others_at, obstacles, clearance: float) -> PersonSpec:
     if person.contacts:
         return _still(person, "contact")
     if "smpl_axis_angle" not in person.pose:
         return _still(person, "no pose record")
-    pose = _reproduce(person, seeds, recipe, body)
+    pose = _reproduce(person, look, body)
     if pose is None:
         return _still(person, "pose not reproduced")
     rng = seeds.rng("clip")
@@ -173,11 +182,10 @@ def _animate(recipe, room, person: PersonSpec, n: int, cameras, seeds: Seeds, bo
     return dataclasses.replace(person, frames=frames, clip=clip_record)
 
 
-def _reproduce(person: PersonSpec, seeds: Seeds, recipe, body: BodyModel) -> _Pose | None:
+def _reproduce(person: PersonSpec, look: Look, body: BodyModel) -> _Pose | None:
     """The placed person's pose as a one-frame motion on its rest body, with the rigid map from
     Anny's posed frame to the world and the skinning binding of every non-body mesh; None
     when posing the record does not give back the placed body (within POSE_TOLERANCE_M)."""
-    look = sample_look(seeds, body, recipe.persons)
     rest = body.with_expression(body.rest(person.phenotype), look.expression.weights)
     aa = np.asarray(person.pose["smpl_axis_angle"], dtype=float)
     hands = aa[None, 22:52] if len(aa) >= 52 else (

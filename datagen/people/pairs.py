@@ -2,10 +2,12 @@
 shoulder, holding their hand, an adult's hand held by a child, a handshake, in conversation or
 side by side; and the arm bent until a hand touches a surface (also used for hands on a table).
 
-A handshake bends the arm of the person already placed too: its look is drawn again from its
-own node (the sibling of the partner's: :func:`~datagen.people.person.sample_look` draws from
-named streams only, so it comes out as it was placed) and its motion rebuilt from its pose
-record; a person whose joints do not come out again to 5 mm is not re-posed.
+A handshake bends the arm of the person already placed too: its look is the one it was built
+from (``PlacedPerson.look``; where placement did not record it, drawn again from its own node,
+the sibling of the partner's: :func:`~datagen.people.person.sample_look` draws from named
+streams only, so it comes out as it was placed) and its motion rebuilt from its pose record; a
+person whose joints do not come out again to 5 mm is not re-posed. Every partner returned
+carries its look.
 """
 
 from __future__ import annotations
@@ -17,7 +19,13 @@ import numpy as np
 from datagen.humans import BodyModel
 from datagen.people import interactions as ia
 from datagen.people import motions
-from datagen.people.collide import Obstacle, PlacedPerson, as_placed, collision
+from datagen.people.collide import (
+    PERSON_CLEARANCE,
+    Obstacle,
+    PlacedPerson,
+    as_placed,
+    collision,
+)
 from datagen.people.person import Look, build_local_person, sample_look
 from datagen.people.retarget import Motion
 from datagen.people.standing import prior_or_standing, standing_person
@@ -31,39 +39,118 @@ PAIR_KINDS = ("hand_on_shoulder", "holding_hands", "holding_child_hand", "handsh
               "conversation", "side_by_side")
 HANDSHAKE_DISTANCE_M = (0.75, 0.9)  # between the two pelvises
 CHILD_GAP_M = (0.5, 0.62)  # a child beside the adult whose hand it holds
+SEATED_BEHIND_M = 0.35  # a partner's hand on a seated person's shoulder: up to this far back
 REPOSE_TOLERANCE_M = 0.005  # a rebuilt pose's joints off the placed ones by at most this
 
 
 def try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
                  room: RoomSpec, obstacles: list[Obstacle], placed: list[PlacedPerson], pid: int,
-                 cfg, clearance: float) -> PlacedPerson | None:
+                 cfg, clearance: float, kind: str | None = None) -> PlacedPerson | None:
     """A person who joins one already standing: beside them with a hand on their shoulder or
     holding their hand (the arm bent by :func:`~datagen.people.interactions.reach`, then moved
     in 5 mm steps until the hand touches: a gap under 1 cm and nothing deeper than 1 cm inside
     the other, mesh-level); a child holding an adult's hand (the partner's look is a child's:
     its own if it is one, else drawn from its "child" node); shaking hands (:func:`handshake`);
-    facing them in conversation (0.8-1.3 m), or side by side."""
-    anchors = [p for p in placed if p.spec.activity in ("standing", "walking")
-               and not p.spec.contacts and not p.spec.seat]
+    facing them in conversation (0.8-1.3 m), or side by side. ``kind`` and ``look``: as
+    :func:`pair_kind` and :func:`partner_look` gave them; when ``kind`` is None both are drawn
+    here (from ``rng`` and ``poses``). The partner returned carries the look it was built from
+    (``PlacedPerson.look``)."""
+    if kind is None:
+        kind = pair_kind(rng, cfg)
+        look = partner_look(kind, look, poses, body, cfg)
+    if kind is None:
+        return None
+    anchors = [p for p in placed if can_anchor(kind, p.spec)]
     if not anchors:
         return None
     anchor = anchors[int(rng.integers(len(anchors)))]
     b = anchor.spec
+    others = [p for p in placed if p is not anchor]
+    if kind == "handshake":
+        return _with_look(handshake(rng, poses, body, look, room, obstacles, anchor, others,
+                                    pid, cfg, clearance), look)
+    if kind == "holding_child_hand" and b.body.get("group") == "child":
+        return None  # an adult's hand hangs above a child's: the child reaches up
+    return _with_look(_beside(rng, poses, body, look, kind, room, obstacles, placed, anchor,
+                              others, pid, cfg, clearance), look)
+
+
+# Who a partner may join, per kind: people whose hands hang for the hand kinds, anyone upright
+# or seated for a hand on the shoulder (from beside or behind the seat), anyone standing to talk.
+ANCHOR_ACTIVITIES = {
+    "hand_on_shoulder": ("standing", "walking", "sitting", "leaning", "reaching", "waving"),
+    "holding_hands": ("standing", "walking"), "holding_child_hand": ("standing", "walking"),
+    "handshake": ("standing",), "conversation": ("standing", "walking", "leaning"),
+    "side_by_side": ("standing", "walking")}
+
+
+def can_anchor(kind: str, person: PersonSpec) -> bool:
+    """Whether a partner may join ``person`` in a pair of ``kind``: an activity of
+    :data:`ANCHOR_ACTIVITIES`, no touch with another person yet, and for all but a hand on a
+    seated person's shoulder no seat; a person who is shaken hands with (re-posed where it
+    stands) touches nothing at all yet."""
+    if person.activity not in ANCHOR_ACTIVITIES.get(kind, ()):
+        return False
+    if any("kind" in c for c in person.contacts):
+        return False
+    if kind == "handshake" and person.contacts:
+        return False
+    return not person.seat or (kind == "hand_on_shoulder" and person.activity == "sitting")
+
+
+HANGING_M = (0.15, 0.3)  # a hanging hand: the wrist at most this above and across from its hip
+
+
+def hand_hangs(person: PersonSpec, side: str) -> bool:
+    """Whether ``person``'s ``side`` hand hangs by its hip (:data:`HANGING_M`), where a
+    partner beside it can take it."""
+    joints = np.asarray(person.joints3d, float)
+    wrist, hip = joints[ia.WRIST[side]], joints[11 if side == "left" else 12]
+    return bool(wrist[2] < hip[2] + HANGING_M[0]
+                and np.linalg.norm((wrist - hip)[:2]) < HANGING_M[1])
+
+
+def side_free(kind: str, person: PersonSpec, side: str) -> bool:
+    """Whether a partner beside ``person`` on its ``side`` can touch it there: a hand that
+    hangs (:func:`hand_hangs`) for the hand kinds, a shoulder top (:func:`shoulder_top`) for
+    a hand on the shoulder."""
+    if kind == "hand_on_shoulder":
+        return shoulder_top(person, side) is not None
+    return hand_hangs(person, side)
+
+
+def pair_kind(rng: np.random.Generator, cfg) -> str | None:
+    """The pair kind a partner tries, drawn by ``cfg.pair_kinds``; None when none is weighted."""
     names = sorted(k for k, v in cfg.pair_kinds.items() if v > 0)
     if not names:
         return None
     w = np.array([cfg.pair_kinds[k] for k in names])
-    kind = names[int(rng.choice(len(names), p=w / w.sum()))]
-    others = [p for p in placed if p is not anchor]
-    if kind == "handshake":
-        return handshake(rng, poses, body, look, room, obstacles, anchor, others, pid, cfg,
-                         clearance)
-    if kind == "holding_child_hand":
-        if b.body.get("group") == "child":
-            return None  # an adult's hand hangs above a child's: the child reaches up
-        if look.phenotype.group != "child":
-            look = sample_look(poses.child("child"), body,
-                               dataclasses.replace(cfg, age_mix={"child": 1.0}))
+    return names[int(rng.choice(len(names), p=w / w.sum()))]
+
+
+def partner_look(kind: str | None, look: Look, poses: Seeds, body: BodyModel, cfg) -> Look:
+    """The look of a person who tries a pair of ``kind``: its own ``look``, or for a child
+    holding an adult's hand a child's (its own when it is one, else drawn from its pose node's
+    "child" stream). Drawn before any pose is tried, so whether the pair comes about (which
+    poses decide) does not change the look."""
+    if kind != "holding_child_hand" or look.phenotype.group == "child":
+        return look
+    return sample_look(poses.child("child"), body, dataclasses.replace(cfg, age_mix={"child": 1.0}))
+
+
+def _with_look(person: PlacedPerson | None, look: Look) -> PlacedPerson | None:
+    if person is not None and person.look is None:
+        person.look = look
+    return person
+
+
+def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look, kind: str,
+            room: RoomSpec, obstacles: list[Obstacle], placed: list[PlacedPerson],
+            anchor: PlacedPerson, others: list[PlacedPerson], pid: int, cfg,
+            clearance: float) -> PlacedPerson | None:
+    """The partner beside or facing ``anchor`` for every kind but the handshake (see
+    :func:`try_partner`)."""
+    b = anchor.spec
     facing_b = np.array([np.cos(b.yaw), np.sin(b.yaw)])
     left_of_b = np.array([-facing_b[1], facing_b[0]])
     grid = room.free_floor
@@ -77,9 +164,16 @@ def try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: L
             yaw = float(np.arctan2(-direction[1], -direction[0]) + rng.normal(0.0, 0.15))
         else:
             side_sign = 1.0 if rng.random() < 0.5 else -1.0  # partner on b's left or right
+            if kind != "side_by_side":  # a side whose hand hangs or whose shoulder is free
+                free = [s for s in (1.0, -1.0) if side_free(kind, b, "left" if s > 0 else "right")]
+                if not free:
+                    return None
+                side_sign = side_sign if side_sign in free else free[0]
             gap = float(rng.uniform(*{"side_by_side": (0.65, 0.9),
                                       "holding_child_hand": CHILD_GAP_M}.get(kind, (0.55, 0.7))))
             xy = np.asarray(b.position) + side_sign * gap * left_of_b
+            if b.activity == "sitting":  # beside the seat or behind its side
+                xy = xy - float(rng.uniform(0.0, SEATED_BEHIND_M)) * facing_b
             yaw = float(b.yaw + rng.normal(0.0, 0.1))
         spec = local.placed(pid, (float(xy[0]), float(xy[1])), yaw)
         cand = as_placed(spec)
@@ -94,15 +188,10 @@ def try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: L
         side_a = "right" if side_sign > 0 else "left"  # b is to the partner's right when left of b
         b_side = "left" if side_sign > 0 else "right"
         if kind == "hand_on_shoulder":
-            sh = b.joints3d[5 if b_side == "left" else 6]
-            surf = ia.Surface(b)
-            # The top of the shoulder: within 5 cm of the joint across and at most 12 cm above
-            # it (so not the head, nor hair hanging over the shoulder from above).
-            near = surf.points[(np.linalg.norm(surf.points[:, :2] - sh[:2], axis=1) < 0.05)
-                               & (surf.points[:, 2] < sh[2] + 0.12)]
-            if len(near) == 0:
+            top = shoulder_top(b, b_side)
+            if top is None:
                 continue
-            target_world = near[np.argmax(near[:, 2])] + np.array([0.0, 0.0, 0.025])
+            target_world = top + np.array([0.0, 0.0, 0.025])
             approach_world = np.array([0.0, 0.0, 1.0])  # the palm comes down on the shoulder
         else:
             towards = np.r_[np.asarray(xy) - np.asarray(b.position), 0.0]
@@ -114,28 +203,23 @@ def try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: L
         target_local = rot.T @ (target_world - np.array([xy[0], xy[1], 0.0]))
         poser = motions.BodyPoser(body, look.phenotype.values)
         offset = local.joints[11] - poser(local.motion)[0][11]
-        motion = reach_to_touch(local.motion, side_a, target_local, rot.T @ approach_world,
-                                 poser, offset, rot, np.array([xy[0], xy[1], 0.0]),
-                                 ia.Surface(b))
-        if motion is None:
-            continue
-        if local.hand_pose != "motion":  # the look's fingers (recorded by name), not a clip's
-            motion = dataclasses.replace(motion, hands=None)
-        reached = build_local_person(body, look, motion, loose_ok=True)
-        toward = np.r_[np.asarray(b.position) - np.asarray(xy), 0.0]
-        toward = toward[:2] / np.linalg.norm(toward[:2])
-        for step in np.arange(0.0, 0.025, 0.005):  # the touch, then up to 2 cm closer
-            pxy = np.asarray(xy) + step * toward
-            cand = as_placed(reached.placed(pid, (float(pxy[0]), float(pxy[1])), yaw))
-            gap, deepest = ia.contact(cand.spec, b, side_a)
-            if deepest > ia.MAX_DEPTH_M:
+        # Where the dressed hand goes deeper than the bare one did (the other's hair or collar
+        # under it), the reach again ends 2 cm farther out along the approach.
+        for lift in (0.0, 0.02):
+            motion = reach_to_touch(local.motion, side_a,
+                                    target_local + lift * (rot.T @ approach_world),
+                                    rot.T @ approach_world, poser, offset, rot,
+                                    np.array([xy[0], xy[1], 0.0]), ia.Surface(b),
+                                    flat=kind == "hand_on_shoulder")
+            if motion is None:
                 break
-            if gap > ia.CONTACT_M:
+            if local.hand_pose != "motion":  # the look's fingers (recorded by name), not a clip's
+                motion = dataclasses.replace(motion, hands=None)
+            reached = build_local_person(body, look, motion, loose_ok=True)
+            cand = _dressed_touch(reached, pid, xy, yaw, anchor, side_a, room, obstacles, others,
+                                  clearance)
+            if cand is None:
                 continue
-            if not grid.free_at(cand.points[cand.points[:, 2] < 0.12][::5, :2]).all():
-                break
-            if collision(cand.points, room, obstacles, others, clearance) is not None:
-                break
             cand.spec.activity = "standing"
             part = "shoulder" if kind == "hand_on_shoulder" else f"{b_side}_hand"
             cand.spec.contacts = [{"with": b.id, "part": f"{side_a}_hand", "kind": kind}]
@@ -144,19 +228,91 @@ def try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: L
     return None
 
 
+FAR_FROM_WRIST_M = 0.45  # beyond this from the touching wrist, a partner keeps the clearance
+
+
+def _dressed_touch(reached, pid: int, xy: np.ndarray, yaw: float, anchor: PlacedPerson,
+                   side: str, room: RoomSpec, obstacles: list[Obstacle],
+                   others: list[PlacedPerson], clearance: float) -> PlacedPerson | None:
+    """The dressed partner ``reached`` at ``xy``, then up to 2 cm closer to ``anchor`` in 5 mm
+    steps, or where its clothes go deeper than 1 cm up to 1.5 cm farther, at the first spot its
+    ``side`` hand touches ``anchor`` (a gap under 1 cm, nothing of either deeper than 1 cm in
+    the other), everything farther than :data:`FAR_FROM_WRIST_M` from that wrist keeps
+    :data:`~datagen.people.collide.PERSON_CLEARANCE` from it, and it stands ``clearance`` clear
+    of ``others`` and clear of the room and its furniture."""
+    b = anchor.spec
+    grid = room.free_floor
+    toward = np.asarray(b.position) - np.asarray(xy)
+    toward = toward / np.linalg.norm(toward)
+    deeper = False
+    for step in (0.0, 0.005, 0.01, 0.015, 0.02, -0.005, -0.01, -0.015):
+        if step > 0.0 and deeper:
+            continue
+        pxy = np.asarray(xy) + step * toward
+        cand = as_placed(reached.placed(pid, (float(pxy[0]), float(pxy[1])), yaw))
+        gap, deepest = ia.contact(cand.spec, b, side)
+        if deepest > ia.MAX_DEPTH_M:
+            deeper = deeper or step >= 0.0
+            continue
+        if gap > ia.CONTACT_M:
+            if step < 0.0:
+                return None
+            continue
+        wrist = np.asarray(cand.spec.joints3d[ia.WRIST[side]], float)
+        far = cand.points[np.linalg.norm(cand.points - wrist, axis=1) > FAR_FROM_WRIST_M]
+        if np.isfinite(anchor.kdtree().query(far, distance_upper_bound=PERSON_CLEARANCE)[0]).any():
+            continue
+        if not grid.free_at(cand.points[cand.points[:, 2] < 0.12][::5, :2]).all():
+            return None
+        if collision(cand.points, room, obstacles, others, clearance) is not None:
+            return None
+        return cand
+    return None
+
+
+SHOULDER_COLUMN_M = 0.05  # the shoulder top: surface within this of the joint, across
+SHOULDER_TOP_MAX_M = 0.12  # ... at most this above the joint
+EAR_CLEARANCE_M = 0.06  # ... and this far below the lower ear, so a head tilted towards that
+# shoulder (an ear dropped into the column) is not taken for it
+HEAD_CLEARANCE_M = 0.1  # ... and this far from the ear on that side
+EAR_ABOVE_SHOULDER_M = 0.1  # a head tilted so far that an ear comes closer above its shoulder
+# joint than this leaves no room for a hand on that shoulder
+
+
+def shoulder_top(person: PersonSpec, side: str) -> np.ndarray | None:
+    """(3,) the highest surface point (any mesh) of ``person``'s ``side`` shoulder: within
+    :data:`SHOULDER_COLUMN_M` of the shoulder joint across, below the joint plus
+    :data:`SHOULDER_TOP_MAX_M` and the lower ear minus :data:`EAR_CLEARANCE_M`, and
+    :data:`HEAD_CLEARANCE_M` from that side's ear; None when no point qualifies or the head
+    leans on that shoulder (its ear less than :data:`EAR_ABOVE_SHOULDER_M` above the joint)."""
+    joints = np.asarray(person.joints3d, float)
+    sh = joints[5 if side == "left" else 6]
+    ear = joints[3 if side == "left" else 4]
+    if ear[2] < sh[2] + EAR_ABOVE_SHOULDER_M:
+        return None  # the head leans on that shoulder
+    points = ia.Surface(person).points
+    near = points[(np.linalg.norm(points[:, :2] - sh[:2], axis=1) < SHOULDER_COLUMN_M)
+                  & (points[:, 2] < min(sh[2] + SHOULDER_TOP_MAX_M,
+                                        joints[3:5, 2].min() - EAR_CLEARANCE_M))
+                  & (np.linalg.norm(points - ear, axis=1) > HEAD_CLEARANCE_M)]
+    return near[np.argmax(near[:, 2])] if len(near) else None
+
+
 def reach_to_touch(motion, side: str, target_local: np.ndarray, approach: np.ndarray, poser,
                     offset: np.ndarray, rot: np.ndarray, shift: np.ndarray,
-                    other) -> object | None:
+                    other, flat: bool = False) -> object | None:
     """The arm bent to the target from the ``approach`` side (a unit vector, local frame): the
-    palm aimed 6 cm out along it, then closer in 1 cm steps while the bare hand stays out of
-    ``other`` (an interactions.Surface), until it touches (gap under 1 cm); None when it
-    never does."""
+    palm aimed 6 cm out along it (and, when ``flat``, turned to face the target), then closer
+    in 1 cm steps while the bare hand stays out of ``other`` (an interactions.Surface), until
+    it touches (gap under 1 cm); None when it never does."""
     current = motion
     for out in np.arange(0.06, -0.021, -0.01):
         current, miss = ia.reach(current, side, target_local + out * approach,
                                  poser, offset, max_evals=30)
         if miss > 0.04:
             return None
+        if flat and out == 0.06:  # a flat hand on the target, not its edge
+            current, _ = ia.turn_palm(current, side, -approach, poser)
         joints, verts = poser(current)
         world = (verts + offset) @ rot.T + shift
         wj = (joints + offset) @ rot.T + shift
@@ -183,7 +339,10 @@ def handshake(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Loo
     b = anchor.spec
     if b.activity != "standing":
         return None
-    anchor_look = _placed_look(poses, pid, b, body, cfg)
+    # The look ``anchor`` was built from; drawn again from its own node where placement did not
+    # record it.
+    anchor_look = anchor.look if anchor.look is not None else _placed_look(poses, pid, b, body,
+                                                                          cfg)
     if anchor_look is None:
         return None
     anchor_look, look = ia.gripping(anchor_look), ia.gripping(look)
@@ -221,6 +380,7 @@ def handshake(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Loo
         partner.spec.contacts = [{"with": b.id, "part": "right_hand", "kind": "handshake"}]
         rebuilt.spec.contacts = [{"with": pid, "part": "right_hand", "kind": "handshake"}]
         _replace(anchor, rebuilt)
+        anchor.look, partner.look = anchor_look, look  # both gripping now
         return partner
     return None
 
