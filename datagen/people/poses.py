@@ -202,7 +202,7 @@ LYING_SIDE_PROB = 0.3
 LYING_LEGS = {"straight": 2.0, "knee_up": 1.2, "both_up": 0.6, "ankles_crossed": 0.6}
 LYING_ARMS = {"along": 2.0, "belly": 1.0, "head": 0.5}
 LEG_NOISE_LYING_DEG = 1.0  # a lier's bends towards the surface vary little (see below)
-UPPER_NOISE_SCALE = 1.75  # the upper body's variation against the legs' (``noise_deg``)
+UPPER_NOISE_SCALE = 2.0  # the upper body's variation against the legs' (``noise_deg``)
 _LEG_JOINTS = ("hip", "knee", "ankle", "foot")
 # The Euler axes per joint (left/right alike) that turn a lier's limbs or back into the surface
 # (a shoulder's twist turns the elbow's flexion towards it).
