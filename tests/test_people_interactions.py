@@ -39,7 +39,7 @@ def _pair(kind: str, seed: int):
 
 # Seeds from which a touch comes soon (measured); fewer tries keep the test short.
 @pytest.mark.parametrize("kind, part, first", [
-    ("hand_on_shoulder", "shoulder", 0),
+    ("hand_on_shoulder", "shoulder", 6),
     ("holding_hands", "_hand", 5)])
 def test_a_touch_is_a_mesh_level_contact_without_interpenetration(kind, part, first):
     a, b = _touching_pair(kind, range(first, first + 4))
