@@ -310,7 +310,13 @@ def test_outfits_layer_and_record_type_and_fit():
         assert entry["type"] == name and entry["fit"] in FITS
         json.dumps(entry)
     assert gm.clothing_entry(gm.sample_garment(rng, "coat"))["fit"] == "loose"
-    assert gm.clothing_entry(gm.sample_garment(rng, "trousers"))["fit"] == "tight"
+    # A tight shell reports "regular" where it was drawn with a regular fit's ease.
+    trousers = gm.sample_garment(rng, "trousers")
+    assert gm.clothing_entry(trousers)["fit"] == ("regular" if trousers.shell.ease >= 0.008
+                                                  else "tight")
+    fits = {gm.clothing_entry(gm.sample_garment(np.random.default_rng(k), "tshirt"))["fit"]
+            for k in range(20)}
+    assert fits == {"tight", "regular"}
 
 
 def test_shoes_stand_on_soles(surfaces):

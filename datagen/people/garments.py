@@ -461,7 +461,7 @@ def build_shell(params: ShellParams, material: Material, surface: BodySurface,
 # Ease of a regular-fit top or bottom: how far out (m) the normal line of a shell vertex is
 # probed for skin of another body segment (an arm against the torso, the other thigh, a bent
 # elbow's forearm), and how much of that room, less the first step, the ease may take.
-_ROOM_STEPS = (0.01, 0.02, 0.03, 0.045)
+_ROOM_STEPS = (0.01, 0.025, 0.045)
 _ROOM_SHARE = 0.3
 # Hems and necklines stand off the body: metres more on the cut edge and the next two rings.
 _HEM_STANDOFF = (0.004, 0.0025, 0.001)
@@ -586,9 +586,9 @@ def _keep_covered(start: np.ndarray, moved: np.ndarray, base: np.ndarray,
     # whose far side then reads as outside), or round a line the shell's own fit left in doubt:
     # not moved.
     far = np.flatnonzero(np.linalg.norm(moved - start, axis=1) > 0.001)
-    path = np.concatenate([start[far] + f * (moved[far] - start[far]) for f in (1 / 3, 2 / 3, 1)])
+    path = np.concatenate([start[far] + f * (moved[far] - start[far]) for f in (0.5, 1.0)])
     sunk = np.zeros(len(start))
-    sunk[far] = (frames.distance.signed(path)[0] < clearance).reshape(3, -1).any(axis=0)
+    sunk[far] = (frames.distance.signed(path)[0] < clearance).reshape(2, -1).any(axis=0)
     doubt = np.zeros(len(start))
     doubt[centres[before]] = 1.0
     for _ in range(3):  # its line may cross the shell a few rings off
@@ -788,6 +788,22 @@ def build_cloth(c: ClothParams, material: Material, surface: BodySurface, frames
 _ELBOW_BAND = 0.3
 _SLEEVE_ROUNDS = 8
 _TAUBIN = (0.5, -0.53)
+_MIN_BEND = np.deg2rad(25.0)
+
+
+def _elbow_bend(regions: BodyRegions, frames: BodyFrames, side: str) -> float:
+    """Radians the posed arm ``side`` bends at the elbow (0: straight): between the upper arm
+    (its middle to the elbow) and the forearm (the elbow to its middle)."""
+    s = regions.arm_s
+    on = regions.is_(f"upper_arm.{side}", f"lower_arm.{side}")
+
+    def centre(lo: float, hi: float) -> np.ndarray:
+        return frames.posed[on & (s >= lo) & (s <= hi)].mean(axis=0)
+
+    upper = centre(0.46, 0.54) - centre(0.2, 0.3)
+    fore = centre(0.7, 0.8) - centre(0.46, 0.54)
+    cos = np.dot(upper, fore) / max(np.linalg.norm(upper) * np.linalg.norm(fore), 1e-12)
+    return float(np.arccos(np.clip(cos, -1.0, 1.0)))
 
 
 def smooth_sleeves(x: np.ndarray, pattern: Pattern, regions: BodyRegions,
@@ -799,6 +815,9 @@ def smooth_sleeves(x: np.ndarray, pattern: Pattern, regions: BodyRegions,
     b = pattern.body_index
     s = regions.arm_s[b] if (b >= 0).all() else np.full(len(x), np.nan)
     weight = np.clip(1.0 - np.abs(np.nan_to_num(s, nan=9.0) - 0.5) / _ELBOW_BAND, 0.0, 1.0)
+    for side in ("L", "R"):  # a straight arm does not buckle its sleeve: left as it hangs
+        if _elbow_bend(regions, frames, side) < _MIN_BEND:
+            weight[regions.is_(f"upper_arm.{side}", f"lower_arm.{side}")[b]] = 0.0
     if not weight.any():
         return x
     faces = pattern.faces.astype(np.int64)
