@@ -9,10 +9,10 @@ more than ``FURNITURE_TOLERANCE`` inside it, via the closest surface sample and 
 walls (every vertex inside the outline, ``RoomSpec.contains``) and the ceiling. Cheap bounding-box
 tests run first, so most candidates cost one KD-tree query or none.
 
-Dressing a person costs ~40x posing the bare body, and most candidates are rejected, so the
-searches probe with the bare body and dress once (:class:`DressOnFit`): the dressed person's
-vertices include the bare body's, so a spot where the bare body collides is no spot for the
-dressed one either.
+Dressing a person costs ~300x posing the bare body (~0.8 s against ~3 ms), and most candidates
+are rejected, so the searches probe with the bare body and dress once (:class:`DressOnFit`): the
+dressed person's vertices include the bare body's, so a spot where the bare body collides is no
+spot for the dressed one either.
 """
 
 from __future__ import annotations
