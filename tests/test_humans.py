@@ -29,7 +29,7 @@ def posing():
 
 def _anny_pose(body, rest, world_rotations, root_offset):
     """Anny's own torch world-orient kinematics and dense skinning, as posing once did."""
-    rest_poses = torch.as_tensor(rest.bone_poses)[None]
+    rest_poses = torch.as_tensor(np.array(rest.bone_poses))[None]  # a copy: cached rests are read-only
     delta = torch.zeros((len(world_rotations), len(body.bone_labels), 4, 4), dtype=torch.float64)
     delta[..., :3, :3] = torch.as_tensor(world_rotations) @ rest_poses[..., :3, :3]
     delta[..., 3, 3] = 1.0
