@@ -140,7 +140,7 @@ def _look_around(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
 # "crossed" puts one thigh over the other (the other "flat"), "ankles_crossed" stretches both
 # legs forward with the feet crossed.
 SITTING_LEGS = {"flat": 2.0, "apart": 1.0, "forward": 1.0, "one_forward": 1.0, "tucked": 1.0,
-                "independent": 2.0, "crossed": 1.5, "ankles_crossed": 1.0}
+                "independent": 2.0, "crossed": 0.5, "ankles_crossed": 1.0}
 _SIT_LEG: dict[str, tuple[Span, Span, Span, Span, Span]] = {
     "flat": ((-95, -80), (-10, 10), (0, 16), (70, 105), (-10, 15)),
     "apart": ((-95, -80), (-20, 5), (15, 32), (65, 100), (-10, 15)),
