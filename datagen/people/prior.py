@@ -41,8 +41,8 @@ from datagen.people.retarget import Motion, upright_root
 # Stances that topple more often (a lunge, kneeling) are redrawn more often: their weights are
 # higher so the poses that stand stay varied (bench/pose_diversity.py).
 STANCES = {"neutral": 0.3, "weight_shift": 1.0, "step": 1.5, "wide": 0.9, "bend": 1.2,
-           "half_squat": 1.3, "lunge": 1.4, "crossed": 0.7, "tiptoe": 0.3, "toe_point": 0.3,
-           "squat": 1.0, "kneel": 1.3, "side_step": 0.6, "back_step": 1.0, "knee_in": 0.8}
+           "half_squat": 0.8, "lunge": 1.4, "crossed": 0.7, "tiptoe": 0.3, "toe_point": 0.3,
+           "squat": 0.7, "kneel": 1.3, "side_step": 0.6, "back_step": 1.0, "knee_in": 0.5}
 NOISE_DEG = 9.0  # Gaussian variation per arm joint and axis on top of the choices
 AXIAL_NOISE_DEG = 5.0  # the same for the spine, neck and head (their totals are capped)
 LEG_NOISE_DEG = 6.0  # the same for the hips and the knees' flexion
