@@ -43,7 +43,6 @@ from datagen.people.catalogue import (
 )
 from datagen.people.catalogue import GARMENTS as TIGHT_GARMENTS
 from datagen.people.drape import (
-    COVER_REACH,
     MIN_CLEARANCE,
     BodyFrames,
     Obstacle,
@@ -789,6 +788,10 @@ _ELBOW_BAND = 0.3
 _SLEEVE_ROUNDS = 8
 _TAUBIN = (0.5, -0.53)
 _MIN_BEND = np.deg2rad(25.0)
+# How far out (m) a sleeve's cloth must cross an arm's normal line to count as over it while
+# smoothing: nearer than the drape's reach, so a line that meets only the far side of the
+# sleeve (or the torso's cloth) is not taken for covered.
+SLEEVE_REACH = 0.08
 
 
 def _elbow_bend(regions: BodyRegions, frames: BodyFrames, side: str) -> float:
@@ -832,7 +835,7 @@ def smooth_sleeves(x: np.ndarray, pattern: Pattern, regions: BodyRegions,
             moved += (step * weight)[:, None] * (mean @ moved - moved)
     frames.distance.push_out(moved, 2 * MIN_CLEARANCE, below=weight > 0)
     return _keep_covered(x, moved, frames.posed[b], frames.posed_normals[b], faces, edges,
-                         count, mean, frames, depth=(-0.004, COVER_REACH),
+                         count, mean, frames, depth=(0.0, SLEEVE_REACH),
                          clearance=MIN_CLEARANCE)
 
 
