@@ -26,3 +26,19 @@ def test_signed_distance_is_the_closest_of_all_faces_near_a_bumpy_sphere():
     clear = np.abs(sd) > 0.02  # well off the bumps: inside the sphere is inside the mesh
     assert (np.sign(sd[clear]) == np.sign(radius[clear] - np.linalg.norm(q[clear], axis=1))).all()
     assert np.allclose(np.linalg.norm(out, axis=1), 1.0)
+
+
+def test_push_out_moves_points_deep_inside_out_as_well_as_shallow_ones():
+    rng = np.random.default_rng(1)
+    sphere = trimesh.creation.icosphere(3)  # radius 1, edges ~0.15
+    surface = SurfaceDistance(sphere.vertices, sphere.faces)
+    dirs = rng.normal(size=(200, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    # Deep inside (far from every face: skipped by a bound that assumes far means outside),
+    # just inside, and far outside (left where they are).
+    depth = np.r_[rng.uniform(0.3, 0.7, 100), rng.uniform(0.95, 0.999, 50), np.full(50, 1.5)]
+    points = dirs * depth[:, None]
+    pushed = surface.push_out(points.copy(), 0.01)
+    sd, _, _ = surface.signed(pushed)
+    assert sd.min() > 0.01 - 1e-6
+    assert np.allclose(pushed[150:], points[150:])

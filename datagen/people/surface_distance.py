@@ -142,8 +142,12 @@ class SurfaceDistance:
         todo = np.arange(len(points)) if below is None else np.flatnonzero(below)
         # A point further from every face centroid than its clearance plus the longest edge
         # is outside that clearance: only the rest are measured.
-        far, _ = self.tree.query(points[todo])
-        todo = todo[far < clearance[todo] + self.longest_edge]
+        # A point that far *inside* (deep in the pelvis between adducted thighs) is not: the
+        # nearest centroid's face turns its back on it, and it is measured too.
+        far, near = self.tree.query(points[todo])
+        behind = np.einsum("ij,ij->i", points[todo] - self.tri[near].mean(axis=1),
+                           self.face_normals[near]) < 0
+        todo = todo[(far < clearance[todo] + self.longest_edge) | behind]
         last = np.zeros((len(points), 3))
         total = np.zeros((len(points), 3))
         for k in range(passes):
