@@ -21,6 +21,7 @@ from datagen.seeds import Seeds
 from datagen.spec import Material
 
 MAT = Material((0.5, 0.5, 0.5), (0.4, 0.4, 0.4), 0.1, 0.5)
+RIGHT_SHOULDER = 6  # COCO
 
 
 def _recipe(kind: str):
@@ -80,7 +81,10 @@ def test_the_shaken_person_keeps_its_look_and_all_but_the_right_arm():
     shaken = _placed("handshake", 0)[0]
     assert shaken.phenotype == alone.phenotype and shaken.clothing == alone.clothing
     assert shaken.hair_look == alone.hair_look
-    keep = [j for j in range(23) if j not in (ia.ELBOW["right"], ia.WRIST["right"])]
+    # The reach turns the right shoulder too: its keypoint, regressed from the skin round the
+    # joint, moves with it (~1 mm); every other joint stays.
+    right_arm = (RIGHT_SHOULDER, ia.ELBOW["right"], ia.WRIST["right"])
+    keep = [j for j in range(23) if j not in right_arm]
     assert np.abs(shaken.joints3d[keep] - alone.joints3d[keep]).max() < 5e-4
     moved = np.linalg.norm(shaken.joints3d[ia.WRIST["right"]] - alone.joints3d[ia.WRIST["right"]])
     assert moved > 0.1
