@@ -182,7 +182,7 @@ def test_a_sitter_on_a_low_seat_opens_the_knees_to_keep_the_feet_on_the_floor():
     recipe = recipe_from_dict({"persons": {"sitting_prob": 1.0, "lying_prob": 0.0,
                                            "pair_prob": 0.0, "age_mix": {"adult": 1.0}}})
     # A look in shoes (their soles lift the feet), trousers and a jacket.
-    (person,) = place_persons(recipe, room, Seeds(5).child("persons"), body_model(), count=1)
+    (person,) = place_persons(recipe, room, Seeds(9).child("persons"), body_model(), count=1)
     assert person.activity == "sitting" and person.seat["object"] == "bench"
     everything = np.concatenate([m.vertices for m in person.meshes]).astype(float)
     body = np.asarray(person.meshes[0].vertices, float)

@@ -5,7 +5,8 @@ there.
 A candidate is checked at mesh level (:func:`collision`) against the people already placed (no
 vertex of one closer than ``PERSON_CLEARANCE`` to a vertex of another: with Anny's ~1-2 cm
 triangles this rules out interpenetration), against every colliding furniture mesh (no vertex
-more than ``FURNITURE_TOLERANCE`` inside it, via the closest surface sample and its normal), the
+more than ``FURNITURE_TOLERANCE`` inside it, via the closest surface sample of each of its
+separate parts and its normal), the
 walls (every vertex inside the outline, ``RoomSpec.contains``) and the ceiling. Cheap bounding-box
 tests run first, so most candidates cost one KD-tree query or none.
 
@@ -22,6 +23,8 @@ import functools
 
 import numpy as np
 import trimesh
+from scipy.sparse import bmat, coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from datagen.humans import BodyModel
@@ -36,12 +39,11 @@ SEARCH_RADIUS = 0.25
 
 
 @dataclasses.dataclass
-class Obstacle:
-    """A colliding furniture mesh as dense surface samples with their face normals: a point's
-    depth inside is -(p - q) . n for its nearest sample q, exact under flat faces whatever the
-    sample spacing, conservative at edges."""
+class SampledPart:
+    """One separate part of a furniture mesh (a closed box, a cylinder) as dense surface samples
+    with their face normals: a point's depth inside is -(p - q) . n for its nearest sample q,
+    exact under flat faces whatever the sample spacing, conservative at edges."""
 
-    name: str
     lo: np.ndarray
     hi: np.ndarray
     samples: np.ndarray  # (S, 3)
@@ -49,10 +51,10 @@ class Obstacle:
     tree: cKDTree
 
     def inside_depth(self, points: np.ndarray) -> np.ndarray:
-        """(N,) how far each point is inside the mesh (<= 0: outside). Points farther than
-        ``SEARCH_RADIUS`` from every sample count as outside: a connected mesh that goes deeper
-        crosses the surface, and its points there are caught (the search is also ~100x faster
-        with the bound)."""
+        """(N,) how far each point is inside the part (<= 0: outside). Points farther than
+        ``SEARCH_RADIUS`` from every sample count as outside: a part that goes deeper crosses
+        the surface, and its points there are caught (the search is also ~100x faster with the
+        bound)."""
         dist, idx = self.tree.query(points, distance_upper_bound=SEARCH_RADIUS)
         found = np.isfinite(dist)
         depth = np.zeros(len(points))
@@ -61,23 +63,75 @@ class Obstacle:
         return depth
 
 
+@dataclasses.dataclass
+class Obstacle:
+    """A colliding furniture mesh, ``lo``/``hi`` its bounds, measured part by part: furniture
+    is drawn as closed pieces that may overlap (an armchair's arm standing on its seat
+    cushion), and a point inside one piece whose nearest surface belongs to another (in the
+    arm, just over the cushion's top) is inside by that piece's own surface."""
+
+    name: str
+    lo: np.ndarray
+    hi: np.ndarray
+    parts: list[SampledPart]
+    # Every part's samples and normals together, for distances to the mesh.
+    samples: np.ndarray  # (S, 3)
+    normals: np.ndarray  # (S, 3) outward
+    tree: cKDTree
+
+    def inside_depth(self, points: np.ndarray) -> np.ndarray:
+        """(N,) how far each point is inside the mesh (<= 0: outside): the deepest over the
+        parts whose bounds hold it."""
+        depth = np.zeros(len(points))
+        for part in self.parts:
+            within = np.flatnonzero(np.all((points >= part.lo) & (points <= part.hi), axis=1))
+            if len(within):
+                depth[within] = np.maximum(depth[within], part.inside_depth(points[within]))
+        return depth
+
+
+MAX_PARTS = 64  # a mesh of more separate parts than this is sampled whole
+
+
+def _parts(vertices: np.ndarray, faces: np.ndarray) -> list[np.ndarray]:
+    """The face indices of each separate part of a mesh (parts share no vertex)."""
+    n_faces = len(faces)
+    graph = coo_matrix((np.ones(3 * n_faces), (np.repeat(np.arange(n_faces), 3), faces.ravel())),
+                       shape=(n_faces, len(vertices)))
+    _, label = connected_components(bmat([[None, graph], [graph.T, None]]), directed=False)
+    face_label = label[:n_faces]
+    parts = [np.flatnonzero(face_label == k) for k in np.unique(face_label)]
+    return parts if len(parts) <= MAX_PARTS else [np.arange(n_faces)]
+
+
+def _sampled(vertices: np.ndarray, faces: np.ndarray) -> SampledPart | None:
+    mesh = trimesh.Trimesh(vertices, faces, process=False)
+    mesh.remove_unreferenced_vertices()
+    if not (mesh.area_faces > 1e-10).any():
+        return None
+    count = int(np.clip(mesh.area / FURNITURE_SAMPLE_SPACING**2, 64, 200_000))
+    samples, face = trimesh.sample.sample_surface(mesh, count, seed=0)
+    # Face corners too, so thin parts (legs, edges) are never missed between samples.
+    samples = np.concatenate([samples, mesh.triangles_center, mesh.vertices])
+    normals = np.concatenate([mesh.face_normals[face], mesh.face_normals, mesh.vertex_normals])
+    return SampledPart(mesh.vertices.min(axis=0), mesh.vertices.max(axis=0), samples, normals,
+                       cKDTree(samples))
+
+
 def furniture_obstacles(room: RoomSpec) -> list[Obstacle]:
     out = []
     for m in room.meshes:
         if not m.collides or m.category in ("floor", "ceiling", "wall"):
             continue
-        mesh = trimesh.Trimesh(np.asarray(m.vertices, float), np.asarray(m.faces), process=False)
-        keep = mesh.area_faces > 1e-10
-        if not keep.any():
-            continue
-        count = int(np.clip(mesh.area / FURNITURE_SAMPLE_SPACING**2, 64, 200_000))
-        samples, face = trimesh.sample.sample_surface(mesh, count, seed=0)
-        # Face corners too, so thin parts (legs, edges) are never missed between samples.
-        samples = np.concatenate([samples, mesh.triangles_center, mesh.vertices])
-        normals = np.concatenate([mesh.face_normals[face], mesh.face_normals,
-                                  mesh.vertex_normals])
-        lo, hi = m.bounds()
-        out.append(Obstacle(m.name, lo, hi, samples, normals, cKDTree(samples)))
+        verts, faces = np.asarray(m.vertices, float), np.asarray(m.faces)
+        parts = [p for p in (_sampled(verts, faces[k]) for k in _parts(verts, faces))
+                 if p is not None]
+        if parts:
+            lo, hi = m.bounds()
+            samples = np.concatenate([p.samples for p in parts])
+            out.append(Obstacle(m.name, lo, hi, parts, samples,
+                                np.concatenate([p.normals for p in parts]),
+                                parts[0].tree if len(parts) == 1 else cKDTree(samples)))
     return out
 
 
