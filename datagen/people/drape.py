@@ -444,6 +444,21 @@ def _interior_vertices(faces: np.ndarray, n_vert: int) -> np.ndarray:
     return np.flatnonzero(~edge_vertex)
 
 
+def showing_through(body_v: np.ndarray, body_n: np.ndarray, x: np.ndarray, faces: np.ndarray,
+                    centres: np.ndarray, offset: float, reach: float, creased: np.ndarray,
+                    distance: SurfaceDistance) -> np.ndarray:
+    """The ``centres`` (K,) whose body vertex (``body_v``, ``body_n`` (N, 3), one per garment
+    vertex) shows through the garment ``x`` (N, 3) with ``faces``: its normal line, from
+    ``offset`` out, crosses no face within ``reach`` (:func:`~datagen.people.shells.uncovered`),
+    less those hidden in a crease of the body (:func:`in_crease`). ``creased`` (N,) bool marks
+    what was found in a crease and is updated in place: only what fails is tested for a crease
+    (the test is dearer than the cover check), each vertex once."""
+    bad = centres[uncovered(body_v, body_n, x, faces, centres, offset, depth=(-0.004, reach))]
+    fresh = bad[~creased[bad]]
+    creased[fresh[in_crease(distance, body_v[fresh], body_n[fresh])]] = True
+    return bad[~creased[bad]]
+
+
 def _cover(x: np.ndarray, pattern: Pattern, frames: BodyFrames, gap: np.ndarray,
            clearance: np.ndarray, rounds: int = 6) -> None:
     """Where the settle left a body vertex of a region piece's region uncovered (its outward
@@ -460,12 +475,8 @@ def _cover(x: np.ndarray, pattern: Pattern, frames: BodyFrames, gap: np.ndarray,
     weight = np.zeros(len(x))
     creased = np.zeros(len(x), dtype=bool)
     for _ in range(rounds):
-        bad = centres[uncovered(body_v, body_n, x, pattern.faces, centres,
-                                float(np.median(gap)), depth=(-0.004, COVER_REACH))]
-        # Only what fails is tested for a crease (the test is dearer than the cover check).
-        fresh = bad[~creased[bad]]
-        creased[fresh[in_crease(frames.distance, body_v[fresh], body_n[fresh])]] = True
-        bad = bad[~creased[bad]]
+        bad = showing_through(body_v, body_n, x, pattern.faces, centres, float(np.median(gap)),
+                              COVER_REACH, creased, frames.distance)
         if not len(bad):
             return
         flag = np.zeros(len(x))

@@ -51,6 +51,7 @@ from datagen.people.drape import (
     drape_pattern,
     region_pattern,
     ring_pattern,
+    showing_through,
 )
 from datagen.people.regions import BodyRegions, BodySurface, vertex_normals
 from datagen.people.shells import (
@@ -863,11 +864,8 @@ def cover_torso(x: np.ndarray, pattern: Pattern, regions: BodyRegions, frames: B
     offset = min(gap, 0.015)
     creased = np.zeros(len(x), dtype=bool)
     for _ in range(rounds):
-        bad = centres[uncovered(body_v, body_n, x, faces, centres, offset,
-                                depth=(-0.004, TORSO_REACH))]
-        bad = bad[~creased[bad]]
-        creased[bad[in_crease(frames.distance, body_v[bad], body_n[bad])]] = True
-        bad = bad[~creased[bad]]
+        bad = showing_through(body_v, body_n, x, faces, centres, offset, TORSO_REACH, creased,
+                              frames.distance)
         if not len(bad):
             return
         flag = np.zeros(len(x))
