@@ -20,10 +20,10 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import weakref
 
 import numpy as np
-import trimesh
-from scipy.sparse import bmat, coo_matrix
+from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
@@ -42,13 +42,34 @@ SEARCH_RADIUS = 0.25
 class SampledPart:
     """One separate part of a furniture mesh (a closed box, a cylinder) as dense surface samples
     with their face normals: a point's depth inside is -(p - q) . n for its nearest sample q,
-    exact under flat faces whatever the sample spacing, conservative at edges."""
+    exact under flat faces whatever the sample spacing, conservative at edges. The samples are
+    drawn on first use (most parts of a room are never near a person), from the part's own
+    stream (``seed``), so what a part holds does not depend on which part was asked first."""
 
-    lo: np.ndarray
-    hi: np.ndarray
-    samples: np.ndarray  # (S, 3)
-    normals: np.ndarray  # (S, 3) outward
-    tree: cKDTree
+    lo: np.ndarray  # (3,)
+    hi: np.ndarray  # (3,)
+    vertices: np.ndarray  # (V, 3) the part's own
+    faces: np.ndarray  # (F, 3) into ``vertices``
+    seed: int
+
+    @functools.cached_property
+    def _sampled(self) -> tuple[np.ndarray, np.ndarray, cKDTree]:
+        samples, normals = _surface_samples(self.vertices, self.faces, self.seed)
+        return samples, normals, cKDTree(samples)
+
+    @property
+    def samples(self) -> np.ndarray:
+        """(S, 3) surface samples, face centres and corners."""
+        return self._sampled[0]
+
+    @property
+    def normals(self) -> np.ndarray:
+        """(S, 3) outward unit normals of :attr:`samples` (zero on a face with no area)."""
+        return self._sampled[1]
+
+    @property
+    def tree(self) -> cKDTree:
+        return self._sampled[2]
 
     def inside_depth(self, points: np.ndarray) -> np.ndarray:
         """(N,) how far each point is inside the part (<= 0: outside). Points farther than
@@ -74,10 +95,27 @@ class Obstacle:
     lo: np.ndarray
     hi: np.ndarray
     parts: list[SampledPart]
-    # Every part's samples and normals together, for distances to the mesh.
-    samples: np.ndarray  # (S, 3)
-    normals: np.ndarray  # (S, 3) outward
-    tree: cKDTree
+
+    @functools.cached_property
+    def _sampled(self) -> tuple[np.ndarray, np.ndarray, cKDTree]:
+        if len(self.parts) == 1:
+            return self.parts[0]._sampled
+        samples = np.concatenate([p.samples for p in self.parts])
+        return samples, np.concatenate([p.normals for p in self.parts]), cKDTree(samples)
+
+    @property
+    def samples(self) -> np.ndarray:
+        """(S, 3) every part's samples together, for distances to the mesh."""
+        return self._sampled[0]
+
+    @property
+    def normals(self) -> np.ndarray:
+        """(S, 3) outward unit normals of :attr:`samples`."""
+        return self._sampled[1]
+
+    @property
+    def tree(self) -> cKDTree:
+        return self._sampled[2]
 
     def inside_depth(self, points: np.ndarray) -> np.ndarray:
         """(N,) how far each point is inside the mesh (<= 0: outside): the deepest over the
@@ -93,46 +131,108 @@ class Obstacle:
 MAX_PARTS = 64  # a mesh of more separate parts than this is sampled whole
 
 
-def _parts(vertices: np.ndarray, faces: np.ndarray) -> list[np.ndarray]:
-    """The face indices of each separate part of a mesh (parts share no vertex)."""
-    n_faces = len(faces)
-    graph = coo_matrix((np.ones(3 * n_faces), (np.repeat(np.arange(n_faces), 3), faces.ravel())),
-                       shape=(n_faces, len(vertices)))
-    _, label = connected_components(bmat([[None, graph], [graph.T, None]]), directed=False)
-    face_label = label[:n_faces]
-    parts = [np.flatnonzero(face_label == k) for k in np.unique(face_label)]
-    return parts if len(parts) <= MAX_PARTS else [np.arange(n_faces)]
+def _parts(vertices: np.ndarray, faces: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, float]]:
+    """Each separate part of a mesh (parts share no vertex) as its own vertices (V, 3), faces
+    (F, 3) into them (unreferenced vertices dropped) and its largest face area; the whole mesh
+    as one part when it has more than :data:`MAX_PARTS`."""
+    n = len(vertices)
+    graph = coo_matrix((np.ones(2 * len(faces)), (faces[:, [0, 1]].ravel(),
+                                                   faces[:, [1, 2]].ravel())), shape=(n, n))
+    _, label = connected_components(graph, directed=False)
+    face_label = label[faces[:, 0]]
+    if len(np.unique(face_label)) > MAX_PARTS:
+        face_label = np.zeros(len(faces), dtype=np.int64)
+    order = np.argsort(face_label, kind="stable")
+    bounds = np.flatnonzero(np.diff(face_label[order])) + 1
+    area = _face_geometry(vertices, faces)[0][order]
+    out = []
+    for part_faces, part_area in zip(np.split(faces[order], bounds), np.split(area, bounds)):
+        used, local = np.unique(part_faces, return_inverse=True)
+        out.append((vertices[used], local.reshape(-1, 3), float(part_area.max())))
+    return out
 
 
-def _sampled(vertices: np.ndarray, faces: np.ndarray) -> SampledPart | None:
-    mesh = trimesh.Trimesh(vertices, faces, process=False)
-    mesh.remove_unreferenced_vertices()
-    if not (mesh.area_faces > 1e-10).any():
-        return None
-    count = int(np.clip(mesh.area / FURNITURE_SAMPLE_SPACING**2, 64, 200_000))
-    samples, face = trimesh.sample.sample_surface(mesh, count, seed=0)
-    # Face corners too, so thin parts (legs, edges) are never missed between samples.
-    samples = np.concatenate([samples, mesh.triangles_center, mesh.vertices])
-    normals = np.concatenate([mesh.face_normals[face], mesh.face_normals, mesh.vertex_normals])
-    return SampledPart(mesh.vertices.min(axis=0), mesh.vertices.max(axis=0), samples, normals,
-                       cKDTree(samples))
+def _vertex_normals(vertices: np.ndarray, faces: np.ndarray,
+                    face_normals: np.ndarray) -> np.ndarray:
+    """(V, 3) unit vertex normals: the face normals (F, 3) around each vertex weighted by the
+    face's angle at it (as trimesh weighs them); zero where no face with area meets."""
+    tri = vertices[faces]  # (F, 3, 3)
+    angles = np.zeros((len(faces), 3))
+    for k in range(3):
+        a, b = tri[:, (k + 1) % 3] - tri[:, k], tri[:, (k + 2) % 3] - tri[:, k]
+        norm = np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
+        cos = np.divide(np.einsum("ij,ij->i", a, b), norm, out=np.ones(len(faces)),
+                        where=norm > 0)
+        angles[:, k] = np.arccos(np.clip(cos, -1.0, 1.0))
+    summed = np.zeros_like(vertices)
+    for k in range(3):
+        np.add.at(summed, faces[:, k], face_normals * angles[:, k:k + 1])
+    length = np.linalg.norm(summed, axis=1, keepdims=True)
+    return np.divide(summed, length, out=np.zeros_like(summed), where=length > 0)
+
+
+def _face_geometry(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(F,) face areas and (F, 3) unit face normals (zero on a face with no area)."""
+    tri = vertices[faces]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    double_area = np.linalg.norm(cross, axis=1)
+    normals = np.divide(cross, double_area[:, None], out=np.zeros_like(cross),
+                        where=double_area[:, None] > 1e-12)
+    return double_area / 2, normals
+
+
+def _surface_samples(vertices: np.ndarray, faces: np.ndarray,
+                     seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """(S, 3) points and (S, 3) normals of one part: one uniform surface sample per
+    ``FURNITURE_SAMPLE_SPACING`` squared of its area (64 to 200,000), then its face centres and
+    its vertices, so thin parts (legs, edges) are never missed between samples."""
+    area, face_normals = _face_geometry(vertices, faces)
+    tri = vertices[faces]
+    count = int(np.clip(area.sum() / FURNITURE_SAMPLE_SPACING**2, 64, 200_000))
+    rng = np.random.default_rng(seed)
+    cumulative = np.cumsum(area)
+    face = np.minimum(np.searchsorted(cumulative, rng.random(count) * cumulative[-1],
+                                      side="right"), len(faces) - 1)
+    # Uniform in each triangle: (a, b) in the unit square, folded into its lower half.
+    ab = rng.random((count, 2))
+    fold = ab.sum(axis=1) > 1.0
+    ab[fold] = 1.0 - ab[fold]
+    t = tri[face]
+    points = t[:, 0] + ab[:, :1] * (t[:, 1] - t[:, 0]) + ab[:, 1:] * (t[:, 2] - t[:, 0])
+    samples = np.concatenate([points, tri.mean(axis=1), vertices])
+    normals = np.concatenate([face_normals[face], face_normals,
+                              _vertex_normals(vertices, faces, face_normals)])
+    return samples, normals
 
 
 def furniture_obstacles(room: RoomSpec) -> list[Obstacle]:
+    """The room's colliding furniture as obstacles (parts with no area left out), built once
+    per room: a second call with the same room (placement, then animation) returns the same
+    list, whose parts keep the samples drawn so far."""
+    cached = _OBSTACLES.get(id(room))
+    if cached is not None and cached[0]() is room:
+        return cached[1]
     out = []
     for m in room.meshes:
         if not m.collides or m.category in ("floor", "ceiling", "wall"):
             continue
         verts, faces = np.asarray(m.vertices, float), np.asarray(m.faces)
-        parts = [p for p in (_sampled(verts, faces[k]) for k in _parts(verts, faces))
-                 if p is not None]
+        parts = []
+        for pv, pf, largest_face in _parts(verts, faces):
+            if largest_face > 1e-10:
+                parts.append(SampledPart(pv.min(axis=0), pv.max(axis=0), pv, pf, len(parts)))
         if parts:
             lo, hi = m.bounds()
-            samples = np.concatenate([p.samples for p in parts])
-            out.append(Obstacle(m.name, lo, hi, parts, samples,
-                                np.concatenate([p.normals for p in parts]),
-                                parts[0].tree if len(parts) == 1 else cKDTree(samples)))
+            out.append(Obstacle(m.name, lo, hi, parts))
+    for key in [k for k, (ref, _) in _OBSTACLES.items() if ref() is None]:
+        del _OBSTACLES[key]
+    _OBSTACLES[id(room)] = (weakref.ref(room), out)
     return out
+
+
+# id(room) -> (a weak reference to the room, its obstacles): rooms are mutable dataclasses (not
+# hashable), and an id is trusted only while its room is alive.
+_OBSTACLES: dict[int, tuple[weakref.ref, list[Obstacle]]] = {}
 
 
 @dataclasses.dataclass
