@@ -169,6 +169,9 @@ class PersonsRecipe:
     # child holding an adult's hand, a handshake, in conversation or side by side
     # (datagen/people/pairs.py).
     pair_prob: float = 0.35
+    # Chance a scene seeks a touching pair: until two people touch, whoever would stand first
+    # tries to join someone with a touch kind of pair_kinds (datagen/people/placement.py).
+    touch_pair_prob: float = 0.5
     pair_kinds: dict[str, float] = dataclasses.field(default_factory=lambda: {
         "hand_on_shoulder": 1.0, "holding_hands": 1.0, "holding_child_hand": 0.5,
         "handshake": 1.0, "conversation": 1.0, "side_by_side": 0.5})
@@ -202,6 +205,9 @@ class PersonsRecipe:
             raise RecipeError(f"{path}.sitting_prob: must be in [0, 1], got {self.sitting_prob}")
         if not 0.0 <= self.pair_prob <= 1.0:
             raise RecipeError(f"{path}.pair_prob: must be in [0, 1], got {self.pair_prob}")
+        if not 0.0 <= self.touch_pair_prob <= 1.0:
+            raise RecipeError(f"{path}.touch_pair_prob: must be in [0, 1], "
+                              f"got {self.touch_pair_prob}")
         check_weights(self.pair_kinds, f"{path}.pair_kinds",
                       ("hand_on_shoulder", "holding_hands", "holding_child_hand", "handshake",
                        "conversation", "side_by_side"))

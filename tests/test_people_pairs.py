@@ -13,8 +13,9 @@ from scipy.spatial import cKDTree
 from datagen.humans import body_model
 from datagen.people import interactions as ia
 from datagen.people import pairs
-from datagen.people.person import sample_look
+from datagen.people.person import pose_body, sample_look
 from datagen.people.placement import place_persons
+from datagen.people.poses import library_pose
 from datagen.recipe import recipe_from_dict
 from datagen.scene import box_room
 from datagen.seeds import Seeds
@@ -116,3 +117,53 @@ def test_a_child_partners_look_is_drawn_with_the_kind_before_any_pose():
     assert again.phenotype.values == child.phenotype.values
     assert pairs.partner_look("handshake", adult, seeds.child("pose"), body, cfg) is adult
     assert pairs.partner_look("holding_child_hand", child, seeds.child("pose"), body, cfg) is child
+
+
+def test_a_waving_arm_let_hang_hangs_by_the_hip_and_nothing_else_moves():
+    """The arm a partner reaches with (and a held person's arm that does not hang) starts
+    from :func:`pairs.hang_arm`: the raised hand comes down by the hip, the other arm, the
+    legs and the head stay."""
+    body = body_model()
+    look = sample_look(Seeds(1).child("persons").child("person", 1), body, _recipe("holding_hands").persons)
+    waving = library_pose("waving", np.random.default_rng(0))
+    raised = pose_body(body, look, waving).local.placed(1, (0.0, 0.0), 0.0)
+    side = max(("left", "right"), key=lambda s: raised.joints3d[ia.WRIST[s], 2])
+    assert not pairs.hand_hangs(raised, side)
+    hung = pose_body(body, look, pairs.hang_arm(waving, side, np.random.default_rng(1))
+                     ).local.placed(1, (0.0, 0.0), 0.0)
+    assert pairs.hand_hangs(hung, side)
+    arm = {5, 7, 9} if side == "left" else {6, 8, 10}  # COCO shoulder, elbow, wrist
+    keep = [j for j in range(23) if j not in arm]
+    assert np.abs(hung.joints3d[keep] - raised.joints3d[keep]).max() < 0.01
+
+
+def _seeking(kinds: dict[str, float], touch_pair_prob: float):
+    return recipe_from_dict({"persons": {
+        "sitting_prob": 0.0, "lying_prob": 0.0, "near_furniture_prob": 0.0, "pair_prob": 0.0,
+        "touch_pair_prob": touch_pair_prob, "pair_kinds": kinds,
+        "motion": {"library": 1.0, "prior": 0.0}, "pose_families": {"standing": 1.0}}})
+
+
+def test_a_scene_that_seeks_a_touch_makes_one_and_one_that_does_not_makes_none():
+    """With no partner drawn by ``pair_prob``, a scene drawn to seek a touching pair
+    (``touch_pair_prob``) has its second person join the first with a touch kind, mesh-level
+    both ways; a scene that does not seek one has none."""
+    room = box_room((6.0, 5.0, 2.6), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
+    kinds = {"hand_on_shoulder": 1.0, "holding_hands": 1.0, "conversation": 1.0}
+    # Seed 5 holds hands at the first try in today's tree (measured; 0 too, 1-4 miss).
+    a, b = place_persons(_seeking(kinds, 1.0), room, Seeds(5).child("persons"), body_model(),
+                         count=2)
+    assert b.contacts and b.contacts[0]["with"] == a.id
+    assert b.contacts[0]["kind"] in pairs.TOUCH_KINDS
+    assert a.contacts[0]["kind"] == b.contacts[0]["kind"]
+    _assert_touch(b, a, b.contacts[0]["part"].split("_")[0])
+    alone = place_persons(_seeking(kinds, 0.0), room, Seeds(5).child("persons"), body_model(),
+                          count=2)
+    assert not any(p.contacts for p in alone)
+
+
+def test_a_touch_kind_is_drawn_among_the_weighted_touch_kinds_only():
+    cfg = _seeking({"holding_hands": 1.0, "conversation": 5.0, "handshake": 0.0}, 1.0).persons
+    rng = np.random.default_rng(0)
+    assert {pairs.touch_kind(rng, cfg) for _ in range(20)} == {"holding_hands"}
+    assert pairs.touch_kind(rng, _seeking({"conversation": 1.0}, 1.0).persons) is None

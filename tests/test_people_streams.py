@@ -150,7 +150,7 @@ def test_an_extra_pose_draw_changes_poses_but_no_look(monkeypatch):
     # so whether that kind happens, which poses decide, changes that partner's look by design.
     recipe = Recipe()
     recipe = dataclasses.replace(recipe, persons=dataclasses.replace(
-        recipe.persons, motion=MotionRecipe(prior=0.0), pair_prob=0.0))
+        recipe.persons, motion=MotionRecipe(prior=0.0), pair_prob=0.0, touch_pair_prob=0.0))
     before = _people(seed, recipe)
     monkeypatch.setattr(person_module, "library_pose", library_pose_drawing_more)
     after = _people(seed, recipe)

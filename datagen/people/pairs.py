@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from datagen.humans import BodyModel
 from datagen.people import interactions as ia
@@ -28,6 +29,7 @@ from datagen.people.collide import (
 )
 from datagen.people.person import Look, build_local_person, sample_look
 from datagen.people.retarget import Motion
+from datagen.people.skeleton import BODY_JOINTS
 from datagen.people.standing import prior_or_standing, standing_person
 from datagen.seeds import Seeds
 from datagen.spec import PersonSpec, RoomSpec
@@ -46,33 +48,50 @@ REPOSE_TOLERANCE_M = 0.005  # a rebuilt pose's joints off the placed ones by at 
 def try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
                  room: RoomSpec, obstacles: list[Obstacle], placed: list[PlacedPerson], pid: int,
                  cfg, clearance: float, kind: str | None = None) -> PlacedPerson | None:
-    """A person who joins one already standing: beside them with a hand on their shoulder or
-    holding their hand (the arm bent by :func:`~datagen.people.interactions.reach`, then moved
-    in 5 mm steps until the hand touches: a gap under 1 cm and nothing deeper than 1 cm inside
-    the other, mesh-level); a child holding an adult's hand (the partner's look is a child's:
-    its own if it is one, else drawn from its "child" node); shaking hands (:func:`handshake`);
-    facing them in conversation (0.8-1.3 m), or side by side. ``kind`` and ``look``: as
-    :func:`pair_kind` and :func:`partner_look` gave them; when ``kind`` is None both are drawn
-    here (from ``rng`` and ``poses``). The partner returned carries the look it was built from
+    """A person who joins one already placed: beside them with a hand on their shoulder or
+    holding their hand (the near arm let hang, then bent by
+    :func:`~datagen.people.interactions.reach`, then moved in 5 mm steps until the hand
+    touches: a gap under 1 cm and nothing deeper than 1 cm inside the other, mesh-level; a
+    standing person's hand that does not hang is let hang first); a child holding an adult's
+    hand (the partner's look is a child's: its own if it is one, else drawn from its "child"
+    node); shaking hands (:func:`handshake`); facing them in conversation (0.8-1.3 m), or side
+    by side. For the touch kinds up to :data:`ANCHOR_TRIES` people the kind allows are
+    tried, in an order drawn from ``rng`` (one for the others); where a touch kind finds none, an adult partner tries the other touch kinds
+    of :data:`FALLBACK_KINDS` the recipe weights. ``kind`` and ``look``: as :func:`pair_kind`
+    and :func:`partner_look` gave them; when ``kind`` is None both are drawn here (from ``rng``
+    and ``poses``). The partner returned carries the look it was built from
     (``PlacedPerson.look``)."""
     if kind is None:
         kind = pair_kind(rng, cfg)
         look = partner_look(kind, look, poses, body, cfg)
     if kind is None:
         return None
-    anchors = [p for p in placed if can_anchor(kind, p.spec)]
-    if not anchors:
-        return None
-    anchor = anchors[int(rng.integers(len(anchors)))]
-    b = anchor.spec
-    others = [p for p in placed if p is not anchor]
-    if kind == "handshake":
-        return _with_look(handshake(rng, poses, body, look, room, obstacles, anchor, others,
-                                    pid, cfg, clearance), look)
-    if kind == "holding_child_hand" and b.body.get("group") == "child":
-        return None  # an adult's hand hangs above a child's: the child reaches up
-    return _with_look(_beside(rng, poses, body, look, kind, room, obstacles, placed, anchor,
-                              others, pid, cfg, clearance), look)
+    kinds = [kind]
+    if kind in TOUCH_KINDS and look.phenotype.group != "child":
+        kinds += [k for k in FALLBACK_KINDS if k != kind and cfg.pair_kinds.get(k, 0.0) > 0]
+    for k in kinds:
+        anchors = [p for p in placed if can_anchor(k, p.spec)]
+        if k == "holding_child_hand":  # an adult's hand hangs above a child's: the child reaches up
+            anchors = [p for p in anchors if p.spec.body.get("group") != "child"]
+        tries = ANCHOR_TRIES if k in TOUCH_KINDS else 1  # talking and walking: as drawn
+        for i in rng.permutation(len(anchors))[:tries]:
+            anchor = anchors[int(i)]
+            others = [p for p in placed if p is not anchor]
+            if k == "handshake":
+                found = handshake(rng, poses, body, look, room, obstacles, anchor, others, pid,
+                                  cfg, clearance)
+            else:
+                found = _beside(rng, poses, body, look, k, room, obstacles, placed, anchor,
+                                others, pid, cfg, clearance)
+            if found is not None:
+                return _with_look(found, look)
+    return None
+
+
+ANCHOR_TRIES = 3  # people a partner tries to join, per kind
+# Pair kinds with a touch; an adult partner whose kind finds no one tries these too.
+TOUCH_KINDS = ("hand_on_shoulder", "holding_hands", "holding_child_hand", "handshake")
+FALLBACK_KINDS = ("hand_on_shoulder", "holding_hands")
 
 
 # Who a partner may join, per kind: people whose hands hang for the hand kinds, anyone upright
@@ -128,6 +147,16 @@ def pair_kind(rng: np.random.Generator, cfg) -> str | None:
     return names[int(rng.choice(len(names), p=w / w.sum()))]
 
 
+def touch_kind(rng: np.random.Generator, cfg) -> str | None:
+    """A pair kind with a touch (:data:`TOUCH_KINDS`), drawn by ``cfg.pair_kinds``; None when
+    the recipe weights none."""
+    names = [k for k in TOUCH_KINDS if cfg.pair_kinds.get(k, 0.0) > 0]
+    if not names:
+        return None
+    w = np.array([cfg.pair_kinds[k] for k in names])
+    return names[int(rng.choice(len(names), p=w / w.sum()))]
+
+
 def partner_look(kind: str | None, look: Look, poses: Seeds, body: BodyModel, cfg) -> Look:
     """The look of a person who tries a pair of ``kind``: its own ``look``, or for a child
     holding an adult's hand a child's (its own when it is one, else drawn from its pose node's
@@ -149,11 +178,21 @@ def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
             anchor: PlacedPerson, others: list[PlacedPerson], pid: int, cfg,
             clearance: float) -> PlacedPerson | None:
     """The partner beside or facing ``anchor`` for every kind but the handshake (see
-    :func:`try_partner`)."""
+    :func:`try_partner`). For the hand kinds a standing ``anchor`` whose hand on the side
+    tried does not hang is rebuilt with that arm hanging (:func:`hang_arm`; its record in
+    ``placed`` replaced only when the touch comes about)."""
     b = anchor.spec
     facing_b = np.array([np.cos(b.yaw), np.sin(b.yaw)])
     left_of_b = np.array([-facing_b[1], facing_b[0]])
     grid = room.free_floor
+    touch = kind not in ("conversation", "side_by_side")
+    sides = [1.0, -1.0] if rng.random() < 0.5 else [-1.0, 1.0]  # partner on b's left or right
+    if touch:  # a side whose hand hangs (or can be let hang) or whose shoulder is free
+        sides = [s for s in sides if side_free(kind, b, "left" if s > 0 else "right")
+                 or _can_hang(kind, b)]
+        if not sides:
+            return None
+    hung: dict[str, tuple[PlacedPerson, Look] | None] = {}
     for attempt in range(PAIR_TRIES):
         local = standing_person(poses.rng("pair", attempt), body, look, cfg)
         if kind == "conversation":
@@ -163,12 +202,7 @@ def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
             xy = np.asarray(b.position) + dist * direction
             yaw = float(np.arctan2(-direction[1], -direction[0]) + rng.normal(0.0, 0.15))
         else:
-            side_sign = 1.0 if rng.random() < 0.5 else -1.0  # partner on b's left or right
-            if kind != "side_by_side":  # a side whose hand hangs or whose shoulder is free
-                free = [s for s in (1.0, -1.0) if side_free(kind, b, "left" if s > 0 else "right")]
-                if not free:
-                    return None
-                side_sign = side_sign if side_sign in free else free[0]
+            side_sign = sides[attempt % len(sides)]
             gap = float(rng.uniform(*{"side_by_side": (0.65, 0.9),
                                       "holding_child_hand": CHILD_GAP_M}.get(kind, (0.55, 0.7))))
             xy = np.asarray(b.position) + side_sign * gap * left_of_b
@@ -179,7 +213,7 @@ def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
         cand = as_placed(spec)
         if not grid.free_at(cand.points[cand.points[:, 2] < 0.12][::5, :2]).all():
             continue
-        if kind in ("conversation", "side_by_side"):
+        if not touch:
             if collision(cand.points, room, obstacles, placed, clearance) is None:
                 cand.spec.activity = "standing"
                 return cand
@@ -187,45 +221,126 @@ def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
         # The arm nearer b reaches b's near shoulder top or b's near hand.
         side_a = "right" if side_sign > 0 else "left"  # b is to the partner's right when left of b
         b_side = "left" if side_sign > 0 else "right"
-        if kind == "hand_on_shoulder":
-            top = shoulder_top(b, b_side)
-            if top is None:
+        held, held_look = anchor, None
+        if not side_free(kind, b, b_side):
+            if b_side not in hung:
+                hung[b_side] = _hung(body, poses, pid, anchor, b_side, rng, room, obstacles,
+                                     others, cfg, clearance)
+            if hung[b_side] is None:
                 continue
-            target_world = top + np.array([0.0, 0.0, 0.025])
-            approach_world = np.array([0.0, 0.0, 1.0])  # the palm comes down on the shoulder
-        else:
-            towards = np.r_[np.asarray(xy) - np.asarray(b.position), 0.0]
-            approach_world = towards / np.linalg.norm(towards)  # palm to palm, from the side
-            target_world = ia.palm_centre(b.joints3d, b_side) + 0.03 * approach_world
-        theta = yaw + np.pi / 2
-        rot = np.array([[np.cos(theta), -np.sin(theta), 0.0], [np.sin(theta), np.cos(theta), 0.0],
-                        [0.0, 0.0, 1.0]])
-        target_local = rot.T @ (target_world - np.array([xy[0], xy[1], 0.0]))
-        poser = motions.BodyPoser(body, look.phenotype.values)
-        offset = local.joints[11] - poser(local.motion)[0][11]
-        # Where the dressed hand goes deeper than the bare one did (the other's hair or collar
-        # under it), the reach again ends 2 cm farther out along the approach.
-        for lift in (0.0, 0.02):
-            motion = reach_to_touch(local.motion, side_a,
-                                    target_local + lift * (rot.T @ approach_world),
-                                    rot.T @ approach_world, poser, offset, rot,
-                                    np.array([xy[0], xy[1], 0.0]), ia.Surface(b),
-                                    flat=kind == "hand_on_shoulder")
-            if motion is None:
-                break
-            if local.hand_pose != "motion":  # the look's fingers (recorded by name), not a clip's
-                motion = dataclasses.replace(motion, hands=None)
-            reached = build_local_person(body, look, motion, loose_ok=True)
-            cand = _dressed_touch(reached, pid, xy, yaw, anchor, side_a, room, obstacles, others,
-                                  clearance)
-            if cand is None:
-                continue
+            held, held_look = hung[b_side]
+        cand = _reach_beside(body, look, local, kind, xy, yaw, side_a, b_side, held, pid, rng,
+                             room, obstacles, others, clearance)
+        if cand is None:
+            continue
+        hb = held.spec
+        part = "shoulder" if kind == "hand_on_shoulder" else f"{b_side}_hand"
+        cand.spec.contacts = [{"with": hb.id, "part": f"{side_a}_hand", "kind": kind}]
+        hb.contacts = [*hb.contacts, {"with": pid, "part": part, "kind": kind}]
+        if held is not anchor:
+            _replace(anchor, held)
+            anchor.look = held_look
+        return cand
+    return None
+
+
+def _reach_beside(body: BodyModel, look: Look, local, kind: str, xy: np.ndarray, yaw: float,
+                  side_a: str, b_side: str, held: PlacedPerson, pid: int,
+                  rng: np.random.Generator, room: RoomSpec, obstacles: list[Obstacle],
+                  others: list[PlacedPerson], clearance: float) -> PlacedPerson | None:
+    """The partner ``local`` at ``xy``, ``yaw`` with its ``side_a`` arm let hang, then bent
+    until its hand touches ``held``'s ``b_side`` shoulder top or hand, dressed
+    (:func:`_dressed_touch`); None when it does not come about."""
+    b = held.spec
+    if kind == "hand_on_shoulder":
+        top = shoulder_top(b, b_side)
+        if top is None:
+            return None
+        target_world = top + np.array([0.0, 0.0, 0.025])
+        approach_world = np.array([0.0, 0.0, 1.0])  # the palm comes down on the shoulder
+    else:
+        towards = np.r_[np.asarray(xy) - np.asarray(b.position), 0.0]
+        approach_world = towards / np.linalg.norm(towards)  # palm to palm, from the side
+        target_world = ia.palm_centre(b.joints3d, b_side) + 0.03 * approach_world
+    theta = yaw + np.pi / 2
+    rot = np.array([[np.cos(theta), -np.sin(theta), 0.0], [np.sin(theta), np.cos(theta), 0.0],
+                    [0.0, 0.0, 1.0]])
+    target_local = rot.T @ (target_world - np.array([xy[0], xy[1], 0.0]))
+    poser = motions.BodyPoser(body, look.phenotype.values)
+    offset = local.joints[11] - poser(local.motion)[0][11]
+    # The reach starts from a hanging arm: a gesture's arm (raised, behind the back) sends the
+    # least squares into a far corner of the joint limits.
+    start = hang_arm(local.motion, side_a, rng)
+    # Where the dressed hand goes deeper than the bare one did (the other's hair or collar
+    # under it), the reach again ends 2 cm farther out along the approach.
+    for lift in (0.0, 0.02):
+        motion = reach_to_touch(start, side_a, target_local + lift * (rot.T @ approach_world),
+                                rot.T @ approach_world, poser, offset, rot,
+                                np.array([xy[0], xy[1], 0.0]), ia.Surface(b),
+                                flat=kind == "hand_on_shoulder")
+        if motion is None:
+            return None
+        if local.hand_pose != "motion":  # the look's fingers (recorded by name), not a clip's
+            motion = dataclasses.replace(motion, hands=None)
+        reached = build_local_person(body, look, motion, loose_ok=True)
+        cand = _dressed_touch(reached, pid, xy, yaw, held, side_a, room, obstacles, others,
+                              clearance)
+        if cand is not None:
             cand.spec.activity = "standing"
-            part = "shoulder" if kind == "hand_on_shoulder" else f"{b_side}_hand"
-            cand.spec.contacts = [{"with": b.id, "part": f"{side_a}_hand", "kind": kind}]
-            b.contacts = [*b.contacts, {"with": pid, "part": part, "kind": kind}]
             return cand
     return None
+
+
+# A hanging arm, left-side degrees (the right mirrors y and z): the shoulder's (x, y, z) and the
+# elbow's flexion, as the library's arms-down pose draws them.
+HANG_SHOULDER_DEG = ((-5.0, 5.0), (-8.0, 4.0), (-82.0, -74.0))
+HANG_ELBOW_DEG = (-25.0, -8.0)
+
+
+def hang_arm(motion: Motion, side: str, rng: np.random.Generator) -> Motion:
+    """``motion`` (one frame) with its ``side`` arm hanging by the hip: shoulder and elbow from
+    :data:`HANG_SHOULDER_DEG` and :data:`HANG_ELBOW_DEG` (drawn from ``rng``), the wrist
+    straight."""
+    mirror = np.array([1.0, -1.0, -1.0]) if side == "right" else np.ones(3)
+    shoulder = np.array([rng.uniform(*r) for r in HANG_SHOULDER_DEG]) * mirror
+    elbow = np.array([0.0, rng.uniform(*HANG_ELBOW_DEG), 0.0]) * mirror
+    body = np.array(motion.body, dtype=float, copy=True)
+    for joint, xyz in ((f"{side}_shoulder", shoulder), (f"{side}_elbow", elbow),
+                       (f"{side}_wrist", np.zeros(3))):
+        body[0, BODY_JOINTS.index(joint) - 1] = Rotation.from_euler(
+            "xyz", xyz, degrees=True).as_rotvec()
+    return dataclasses.replace(motion, body=body)
+
+
+def _can_hang(kind: str, person: PersonSpec) -> bool:
+    """Whether ``person``'s arm may be let hang for a pair of ``kind``: the hand kinds, a
+    person standing where it is (walking or standing, no seat)."""
+    return (kind in ("holding_hands", "holding_child_hand")
+            and person.activity in ("standing", "walking") and not person.seat)
+
+
+def _hung(body: BodyModel, poses: Seeds, pid: int, anchor: PlacedPerson, side: str,
+          rng: np.random.Generator, room: RoomSpec, obstacles: list[Obstacle],
+          others: list[PlacedPerson], cfg, clearance: float) -> tuple[PlacedPerson, Look] | None:
+    """``anchor`` rebuilt where it stands with its ``side`` arm hanging (:func:`hang_arm`) and
+    the look it was built from, clear of the room, its furniture and ``others``; None when its
+    pose record does not rebuild it or the hanging arm collides."""
+    b = anchor.spec
+    anchor_look = anchor.look if anchor.look is not None else _placed_look(poses, pid, b, body,
+                                                                          cfg)
+    if anchor_look is None:
+        return None
+    posing = _posing_of(body, anchor_look, b)
+    if posing is None:
+        return None
+    motion = hang_arm(posing.motion, side, rng)
+    rebuilt = as_placed(_rebuilt(body, anchor_look, motion, b))
+    if not hand_hangs(rebuilt.spec, side):
+        return None
+    if collision(rebuilt.points, room, obstacles, others, clearance) is not None:
+        return None
+    rebuilt.look = anchor_look
+    return rebuilt, anchor_look
 
 
 FAR_FROM_WRIST_M = 0.45  # beyond this from the touching wrist, a partner keeps the clearance

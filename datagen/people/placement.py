@@ -7,13 +7,17 @@ surface, back against the seat's back edge, facing the seat's yaw; their feet mu
 the floor; lying people lie on a bed or a long sofa (:mod:`~datagen.people.seating`), and sit
 where none takes them. Others stand
 at furniture or lean on a wall (:mod:`~datagen.people.furniture_contact`), or join someone already
-placed (:mod:`~datagen.people.pairs`). Every candidate passes the mesh-level check of
+placed (:mod:`~datagen.people.pairs`): by ``persons.pair_prob``, and in a scene drawn to have a
+touching pair (``persons.touch_pair_prob``) whoever would stand, until two people touch. Every
+candidate passes the mesh-level check of
 :mod:`~datagen.people.collide`.
 
 Random streams, below the persons stage's :class:`~datagen.seeds.Seeds` node: "count", "seats"
-(the order seat places are offered in), "beds" (the order lying places are offered in) and per
+(the order seat places are offered in), "beds" (the order lying places are offered in),
+"touch" (whether the scene seeks a touching pair, ``persons.touch_pair_prob``) and per
 person ``child("person", pid)``: its look (:func:`~datagen.people.person.sample_look`),
-"placement" (sit or stand, positions and facings tried) and one pose stream per pose tried:
+"placement" (sit or stand, positions and facings tried), "touch" (the touch kind it tries
+when the scene seeks one) and one pose stream per pose tried:
 ("pose", "floor", k) for the k-th pose on free floor (family and angles), ("pose", "seat", k)
 for the k-th sitting one, ("pose", "lie", k), ("pose", "near", k) and ("pose", "pair", k). A
 person's draws thus never shift another's, nor one stage's another stage's; only the collision
@@ -32,7 +36,7 @@ from datagen.people.collide import (
     furniture_obstacles,
 )
 from datagen.people.furniture_contact import try_near
-from datagen.people.pairs import try_partner
+from datagen.people.pairs import partner_look, touch_kind, try_partner
 from datagen.people.person import sample_look
 from datagen.people.seating import lying_places, seat_places, try_lie, try_sit
 from datagen.people.standing import try_stand
@@ -53,6 +57,11 @@ def _count(rng: np.random.Generator, lo: int, hi: int, mode: float) -> int:
 
 
 
+def _touching(placed: list[PlacedPerson]) -> bool:
+    """Whether two of the ``placed`` people touch (a contact with a pair kind)."""
+    return any("kind" in c for p in placed for c in p.spec.contacts)
+
+
 def place_persons(recipe, room: RoomSpec, seeds: Seeds, body: BodyModel,
                   count: int | None = None) -> list[PersonSpec]:
     """``recipe.persons`` says how many (count range, mode), which pose families, how often
@@ -68,6 +77,7 @@ def place_persons(recipe, room: RoomSpec, seeds: Seeds, body: BodyModel,
     centre = np.asarray(room.outline, float).mean(axis=0)
     placed: list[PlacedPerson] = []
     clearance = max(PERSON_CLEARANCE, cfg.spacing)
+    wants_touch = seeds.rng("touch").random() < cfg.touch_pair_prob
     for pid in range(1, n + 1):
         person_seeds = seeds.child("person", pid)
         look = sample_look(person_seeds, body, cfg)
@@ -87,6 +97,14 @@ def place_persons(recipe, room: RoomSpec, seeds: Seeds, body: BodyModel,
                                  clearance)
         elif places and draw < cfg.lying_prob + cfg.sitting_prob:
             person = try_sit(poses, body, look, room, obstacles, placed, places, pid, clearance)
+        if person is None and wants_touch and placed and not _touching(placed):
+            # A scene drawn to have a touching pair: until two touch, whoever would stand
+            # first tries to join someone with a touch.
+            kind = touch_kind(person_seeds.rng("touch"), cfg)
+            if kind is not None:
+                person = try_partner(where, poses, body,
+                                     partner_look(kind, look, poses, body, cfg), room,
+                                     obstacles, placed, pid, cfg, clearance, kind=kind)
         if person is None and where.random() < cfg.near_furniture_prob:
             person = try_near(where, poses, body, look, room, obstacles, placed, pid, cfg,
                                clearance)
