@@ -229,6 +229,9 @@ def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
             if hung[b_side] is None:
                 continue
             held, held_look = hung[b_side]
+        xy = _legs_clear(local, pid, xy, yaw, side_sign * left_of_b, held, grid)
+        if xy is None:
+            continue
         cand = _reach_beside(body, look, local, kind, xy, yaw, side_a, b_side, held, pid, rng,
                              room, obstacles, others, clearance)
         if cand is None:
@@ -241,6 +244,28 @@ def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
             _replace(anchor, held)
             anchor.look = held_look
         return cand
+    return None
+
+
+STEP_OUT_M = (0.0, 0.06, 0.12)  # a partner whose legs come too near steps out this far
+
+
+def _legs_clear(local, pid: int, xy: np.ndarray, yaw: float, out: np.ndarray,
+                held: PlacedPerson, grid) -> np.ndarray | None:
+    """Where the partner ``local`` beside ``held`` stands so that below its hips it keeps
+    :data:`~datagen.people.collide.PERSON_CLEARANCE` from ``held`` (a wide stance or a step
+    can put a foot by the other's): ``xy`` (2,) moved along ``out`` (2,) unit, away from
+    ``held``, by the first of :data:`STEP_OUT_M` that does, on free floor; None when none does."""
+    for step in STEP_OUT_M:
+        pxy = np.asarray(xy) + step * out
+        spec = local.placed(pid, (float(pxy[0]), float(pxy[1])), yaw)
+        points = np.concatenate([m.vertices for m in spec.meshes]).astype(float)
+        legs = points[points[:, 2] < np.asarray(spec.joints3d)[11:13, 2].min()]
+        if np.isfinite(held.kdtree().query(legs, distance_upper_bound=PERSON_CLEARANCE)[0]).any():
+            continue
+        if not grid.free_at(points[points[:, 2] < 0.12][::5, :2]).all():
+            return None
+        return pxy
     return None
 
 
