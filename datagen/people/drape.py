@@ -278,19 +278,29 @@ def _out_of_creases(x: np.ndarray, frames: BodyFrames, gap: float | np.ndarray,
                     passes: int = 12) -> None:
     """In a crease (a sitter's lap, an armpit) a push out of one side sinks a point into the
     other: points still inside walk out along the mean normal of their nearest body vertices,
-    which points out of the crease, until they are outside all of them."""
+    which points out of the crease, until they are outside all of them. A step after which a
+    point is deeper than before is undone and ends its walk: in a deep fold (a crouch's thighs
+    against the belly) the mean normal can lead further in, and such walks ran on for metres
+    (hem points 0.5-3.7 m off a crouching coat); the exact push-out that follows takes what is
+    left inside out."""
     gap = np.broadcast_to(np.asarray(gap, dtype=float), (len(x),))
     todo = np.arange(len(x))
+    before = np.full(len(x), -np.inf)  # each point's offset before its last step
+    step = np.zeros_like(x)
     for _ in range(passes):
         near = frames.nearest(x[todo])
         sd, _ = frames.signed_distance(x[todo], near)
-        inside = sd < 0.5 * gap[todo]
+        deeper = sd < before[todo] - 1e-4
+        x[todo[deeper]] -= step[todo[deeper]]
+        inside = (sd < 0.5 * gap[todo]) & ~deeper
         if not inside.any():
             return
         todo, near, sd = todo[inside], near[inside], sd[inside]
         n = frames.posed_normals[near].mean(axis=1)
         n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-9)
-        x[todo] += (gap[todo] - sd)[:, None] * n
+        before[todo] = sd
+        step[todo] = (gap[todo] - sd)[:, None] * n
+        x[todo] += step[todo]
 
 
 def smooth_offsets(x: np.ndarray, start: np.ndarray, faces: np.ndarray, iterations: int,
