@@ -34,7 +34,19 @@ from datagen.people.standing import prior_or_standing, standing_person
 from datagen.seeds import Seeds
 from datagen.spec import PersonSpec, RoomSpec
 
-PAIR_TRIES = 3
+PAIR_TRIES = 3  # partner poses tried per person joined
+POSES_PER_PARTNER = 6  # partner poses tried in all, over every person and kind: failures cost
+
+
+@dataclasses.dataclass
+class _Budget:
+    """How many more partner poses one partner may try (each is dressed, ~0.6 s)."""
+
+    left: int = POSES_PER_PARTNER
+
+    def take(self) -> bool:
+        self.left -= 1
+        return self.left >= 0
 # Every kind a recipe's persons.pair_kinds may weight; those with a touch record it in both
 # people's contacts.
 PAIR_KINDS = ("hand_on_shoulder", "holding_hands", "holding_child_hand", "handshake",
@@ -56,7 +68,8 @@ def try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: L
     hand (the partner's look is a child's: its own if it is one, else drawn from its "child"
     node); shaking hands (:func:`handshake`); facing them in conversation (0.8-1.3 m), or side
     by side. For the touch kinds up to :data:`ANCHOR_TRIES` people the kind allows are
-    tried, in an order drawn from ``rng`` (one for the others); where a touch kind finds none, an adult partner tries the other touch kinds
+    tried, in an order drawn from ``rng`` (one for the others), and at most
+    :data:`POSES_PER_PARTNER` partner poses in all; where a touch kind finds none, an adult partner tries the other touch kinds
     of :data:`FALLBACK_KINDS` the recipe weights. ``kind`` and ``look``: as :func:`pair_kind`
     and :func:`partner_look` gave them; when ``kind`` is None both are drawn here (from ``rng``
     and ``poses``). The partner returned carries the look it was built from
@@ -69,6 +82,7 @@ def try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: L
     kinds = [kind]
     if kind in TOUCH_KINDS and look.phenotype.group != "child":
         kinds += [k for k in FALLBACK_KINDS if k != kind and cfg.pair_kinds.get(k, 0.0) > 0]
+    budget = _Budget()
     for k in kinds:
         anchors = [p for p in placed if can_anchor(k, p.spec)]
         if k == "holding_child_hand":  # an adult's hand hangs above a child's: the child reaches up
@@ -79,10 +93,10 @@ def try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: L
             others = [p for p in placed if p is not anchor]
             if k == "handshake":
                 found = handshake(rng, poses, body, look, room, obstacles, anchor, others, pid,
-                                  cfg, clearance)
+                                  cfg, clearance, budget)
             else:
                 found = _beside(rng, poses, body, look, k, room, obstacles, placed, anchor,
-                                others, pid, cfg, clearance)
+                                others, pid, cfg, clearance, budget)
             if found is not None:
                 return _with_look(found, look)
     return None
@@ -176,9 +190,9 @@ def _with_look(person: PlacedPerson | None, look: Look) -> PlacedPerson | None:
 def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look, kind: str,
             room: RoomSpec, obstacles: list[Obstacle], placed: list[PlacedPerson],
             anchor: PlacedPerson, others: list[PlacedPerson], pid: int, cfg,
-            clearance: float) -> PlacedPerson | None:
+            clearance: float, budget: _Budget | None = None) -> PlacedPerson | None:
     """The partner beside or facing ``anchor`` for every kind but the handshake (see
-    :func:`try_partner`). For the hand kinds a standing ``anchor`` whose hand on the side
+    :func:`try_partner`), trying poses while ``budget`` lasts. For the hand kinds a standing ``anchor`` whose hand on the side
     tried does not hang is rebuilt with that arm hanging (:func:`hang_arm`; its record in
     ``placed`` replaced only when the touch comes about)."""
     b = anchor.spec
@@ -193,7 +207,10 @@ def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
         if not sides:
             return None
     hung: dict[str, tuple[PlacedPerson, Look] | None] = {}
+    budget = budget or _Budget()
     for attempt in range(PAIR_TRIES):
+        if not budget.take():
+            return None
         local = standing_person(poses.rng("pair", attempt), body, look, cfg)
         if kind == "conversation":
             dist = float(rng.uniform(0.8, 1.3))
@@ -470,12 +487,14 @@ def reach_to_touch(motion, side: str, target_local: np.ndarray, approach: np.nda
 
 def handshake(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
               room: RoomSpec, obstacles: list[Obstacle], anchor: PlacedPerson,
-              others: list[PlacedPerson], pid: int, cfg, clearance: float) -> PlacedPerson | None:
+              others: list[PlacedPerson], pid: int, cfg, clearance: float,
+              budget: _Budget | None = None) -> PlacedPerson | None:
     """The partner stands in front of ``anchor`` (0.75-0.9 m, within 20 degrees of its facing),
     facing it, and both right hands meet palm to palm (:func:`~datagen.people.interactions.
     shake_hands`), the right hands gripping ("holding" fingers). ``anchor`` is rebuilt with
     its arm bent (its record in ``placed`` replaced); both must stay clear of the room, its
-    furniture and ``others``, and touch each other (< 1 cm, nothing deeper than 1 cm)."""
+    furniture and ``others``, and touch each other (< 1 cm, nothing deeper than 1 cm). Poses
+    are tried while ``budget`` lasts."""
     b = anchor.spec
     if b.activity != "standing":
         return None
@@ -488,7 +507,10 @@ def handshake(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Loo
     anchor_look, look = ia.gripping(anchor_look), ia.gripping(look)
     facing_b = np.array([np.cos(b.yaw), np.sin(b.yaw)])
     grid = room.free_floor
+    budget = budget or _Budget()
     for attempt in range(PAIR_TRIES):
+        if not budget.take():
+            return None
         local = build_local_person(body, look, prior_or_standing(poses.rng("pair", attempt),
                                                                  body, look, cfg))
         ang = float(rng.uniform(-0.35, 0.35))
