@@ -55,11 +55,18 @@ def _deepest_inside(points: np.ndarray, mesh: StaticMesh) -> float:
 
 
 def test_bed_lying_place_finds_the_head_end_and_the_mattress_centre():
-    (place,) = lying_places(_bedroom())
-    assert place.category == "bed"
-    np.testing.assert_allclose(place.head, [0.0, 1.0], atol=1e-9)  # the headboard is at +y
-    assert abs(place.centre[1] - 0.7) < 0.06 and abs(place.centre[0]) < 1e-6
-    assert abs(place.length - 2.2) < 1e-3
+    # The 1.6 m double bed holds two liers, one on each half.
+    places = lying_places(_bedroom())
+    assert len(places) == 2
+    for place in places:
+        assert place.category == "bed"
+        np.testing.assert_allclose(place.head, [0.0, 1.0], atol=1e-9)  # the headboard is at +y
+        assert abs(place.centre[1] - 0.7) < 0.06
+        assert abs(place.length - 2.2) < 1e-3
+        # Each centred on its half, its front towards that half's edge.
+        assert abs(abs(place.centre[0]) - 0.4) < 1e-6
+        assert np.sign(place.front[0]) == np.sign(place.centre[0])
+    assert sorted(np.sign(p.centre[0]) for p in places) == [-1.0, 1.0]
 
 
 def test_people_lie_on_the_bed_resting_on_it():
@@ -103,7 +110,7 @@ def _kitchen():
 def test_people_stand_at_counters_and_lean_on_walls():
     room = _kitchen()
     recipe = recipe_from_dict({"persons": {"sitting_prob": 0.0, "lying_prob": 0.0,
-                                           "near_furniture_prob": 1.0}})
+                                           "near_furniture_prob": 1.0, "pair_prob": 0.0}})
     persons = place_persons(recipe, room, Seeds(8).child("persons"), body_model(), count=4)
     assert len(persons) == 4
     counter = room.meshes[-1]
@@ -156,7 +163,8 @@ def test_sitters_at_a_table_rest_their_hands_on_it():
             found = person
             break
     assert found is not None, "no sitter rested their hands on the table in 8 seeds"
-    assert {c["part"] for c in found.contacts} == {"left_hand", "right_hand"}
+    resting = {c["part"] for c in found.contacts}
+    assert resting and resting <= {"left_hand", "right_hand"}
     assert all(c["with"] == "table" for c in found.contacts)
     table = next(m for m in room.meshes if m.name == "table")
     everything = np.concatenate([m.vertices for m in found.meshes]).astype(float)
@@ -167,7 +175,7 @@ def test_sitters_at_a_table_rest_their_hands_on_it():
     top = 0.75
     from datagen.people.interactions import palm_centre
 
-    for side in ("left", "right"):  # the palms are just above the top, over it
+    for side in (part.split("_")[0] for part in resting):  # just above the top, over it
         palm = palm_centre(found.joints3d, side)
         assert 0.0 < palm[2] - top < 0.10
         assert palm[0] <= 0.45

@@ -249,10 +249,16 @@ def _normalised(body: BodyModel, look: Look, motion: Motion, posed, parts: list[
                        (float(sv[:, 2].min()), float(sv[:, 1].max())), hand_pose, clothing)
 
 
+# A sitter's bare buttocks rest this far over the seat (placement lifts them so): the trousers'
+# or skirt's cloth under them (a few mm, more where it creases) stays within the 1 cm
+# furniture tolerance, and hanging garments rest on the seat there.
+SEAT_GAP_M = 0.012
+
+
 def garment_support(surface: BodySurface, sitting: bool) -> gm.Support:
     """What hanging garments rest on, in the posed body's frame: the floor under the lowest body
-    point, and for a sitter the seat (5 mm under the lowest buttock/thigh point, as placement
-    puts it) under everything behind the calves."""
+    point, and for a sitter the seat (:data:`SEAT_GAP_M` under the lowest buttock/thigh point,
+    where placement puts it) under everything behind the calves."""
     v, r = surface.vertices, surface.regions
     floor = float(v[:, 2].min())
     if not sitting:
@@ -265,7 +271,7 @@ def garment_support(surface: BodySurface, sitting: bool) -> gm.Support:
     # Thighs sloping down to the knees may reach below the buttocks: the seat is under both.
     thighs = ~np.isnan(r.leg_s) & (r.leg_s < 0.5) & (v[:, 1] >= front)
     low = min(float(v[seat, 2].min()), float(v[thighs, 2].min()))
-    return gm.Support(floor, low - 0.005, front)
+    return gm.Support(floor, low - SEAT_GAP_M, front)
 
 
 def skin_with_eyes(look: Look) -> Material:

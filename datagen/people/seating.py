@@ -23,6 +23,7 @@ from datagen.people.collide import (
 )
 from datagen.people.pairs import reach_to_touch
 from datagen.people.person import (
+    SEAT_GAP_M,
     BareBody,
     LocalPerson,
     Look,
@@ -57,7 +58,8 @@ def seat_places(room: RoomSpec) -> list[tuple[dict, np.ndarray, float, float]]:
 class LyingPlace:
     """Where a person may lie: a bed's mattress or a long sofa's seat. ``centre`` (3,) on the
     surface, ``head`` (2,) unit vector from the centre towards the head end, ``length`` of the
-    surface along it, ``front`` (2,) the way its sitters face (away from a sofa's back)."""
+    surface along it, ``front`` (2,) the way its sitters face (away from a sofa's back; on a
+    double bed's half, towards that half's edge)."""
 
     object: str
     category: str
@@ -75,11 +77,15 @@ LIE_MIN_SOFA_M = 1.6  # sofas shorter than this (all cushions together) are not 
 LIE_OVERHANG_M = {"bed": 0.25, "sofa": 0.05}
 
 
+LIE_DOUBLE_BED_M = 1.3  # a bed at least this wide holds two liers side by side
+
+
 def lying_places(room: RoomSpec) -> list[LyingPlace]:
     """One place per bed (from its two edge seats: the mattress centre between them, the long
-    axis across their facing, the head end where the bed is tallest: headboard and pillows) and
-    per sofa whose seats (cushions) together are at least :data:`LIE_MIN_SOFA_M` wide (along
-    them, the head at either arm)."""
+    axis across their facing, the head end where the bed is tallest: headboard and pillows),
+    two side by side on a bed at least :data:`LIE_DOUBLE_BED_M` wide (each centred on its half),
+    and one per sofa whose seats (cushions) together are at least :data:`LIE_MIN_SOFA_M` wide
+    (along them, the head at either arm)."""
     meshes = {m.name: m for m in room.meshes}
     by_object: dict[str, list] = {}
     for seat in room.seats:
@@ -101,6 +107,14 @@ def lying_places(room: RoomSpec) -> list[LyingPlace]:
             # the middle of the bed's extent along its axis.
             centre = centre.copy()
             centre[:2] += axis * float((t.max() + t.min()) / 2)
+            width = float(np.ptp((v[:, :2] - centre[:2]) @ across))
+            if width >= LIE_DOUBLE_BED_M:
+                for side in (-1.0, 1.0):
+                    half = centre.copy()
+                    half[:2] += across * side * width / 4
+                    out.append(LyingPlace(name, first.category, half, head, length,
+                                          across * side, first.to_json()))
+                continue
         elif first.category == "sofa" and sum(s.width for s in seats) >= LIE_MIN_SOFA_M:
             # A sofa's seats are its cushions side by side: lie along all of them.
             centre = np.mean([s.position for s in seats], axis=0)
@@ -159,9 +173,6 @@ SIT_PLACES = 3  # seat places tried per sitter
 SIT_POSES = 3  # sitting poses drawn per place
 KNEE_EXTENSION_MAX = 55.0  # degrees the knees may open for the feet to reach the floor
 SLIDE_STEP = 0.03
-# The bare buttocks' height over the seat: the trousers' or skirt's cloth under them (a few mm,
-# more where it creases) stays within the 1 cm furniture tolerance.
-SEAT_GAP_M = 0.012
 SHOE_SHELL_M = 0.012  # a shoe's upper under the foot and over the sole
 
 
@@ -187,14 +198,14 @@ def try_sit(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
             if bare is None:
                 continue
             spot, why = _first_spot(bare.local, pid, seat_json, centre, yaw, depth, room,
-                                    obstacles, placed, clearance)
+                                    obstacles, placed, clearance, margin=BARE_MARGIN_M)
             if spot is None and why is not None and why[1]:
                 angles = _refit(angles, why, rng)
                 bare = _seated_pose(body, look, angles, centre)
                 if bare is None:
                     continue
                 spot, why = _first_spot(bare.local, pid, seat_json, centre, yaw, depth, room,
-                                        obstacles, placed, clearance)
+                                        obstacles, placed, clearance, margin=BARE_MARGIN_M)
             if spot is None:
                 if why is not None and why[0] in ("person", "wall"):
                     break  # the place itself is blocked: the next place
@@ -233,7 +244,7 @@ def _at_table(body: BodyModel, look: Look, angles: dict[str, np.ndarray], table:
     if bare is None:
         return None
     found, _ = _first_spot(bare.local, pid, seat_json, centre, yaw, depth, room, obstacles,
-                           placed, clearance)
+                           placed, clearance, margin=BARE_MARGIN_M)
     if found is None:
         return None
     # Forward to the front-most slide that fits: the shoulders nearest the top, where the
@@ -241,8 +252,8 @@ def _at_table(body: BodyModel, look: Look, angles: dict[str, np.ndarray], table:
     spot = found[1]
     for slide in np.arange(spot[4] + SLIDE_STEP, max(depth * SEAT_SLIDE_SHARE, 0.05), SLIDE_STEP):
         ahead = (*spot[:4], float(slide))
-        if not isinstance(_sit_at(bare.local, pid, ahead, room, obstacles, placed, clearance),
-                          PlacedPerson):
+        if not isinstance(_sit_at(bare.local, pid, ahead, room, obstacles, placed, clearance,
+                                  BARE_MARGIN_M), PlacedPerson):
             break
         spot = ahead
     return hands_on_table(DressOnFit(body, bare), table, body, room, obstacles, placed,
@@ -287,7 +298,8 @@ def _seated_pose(body: BodyModel, look: Look, angles: dict[str, np.ndarray],
 
 def _first_spot(local: LocalPerson, pid: int, seat_json: dict, centre: np.ndarray, yaw: float,
                 depth: float, room: RoomSpec, obstacles: list[Obstacle],
-                placed: list[PlacedPerson], clearance: float, start: float = SLIDE_STEP):
+                placed: list[PlacedPerson], clearance: float, start: float = SLIDE_STEP,
+                margin: float = 0.0):
     """((placed sitter, spot), None) at the first slide (from ``start`` metres off the backrest
     forward in :data:`SLIDE_STEP` steps, over :data:`SEAT_SLIDE_SHARE` of the seat depth) where
     ``local`` fits, else (None, why): what the body hit last, as (kind, body part) with kind "own"
@@ -296,7 +308,7 @@ def _first_spot(local: LocalPerson, pid: int, seat_json: dict, centre: np.ndarra
     why = None
     for slide in np.arange(start, max(depth * SEAT_SLIDE_SHARE, 0.05), SLIDE_STEP):
         spot = (seat_json, centre, yaw, depth, float(slide))
-        cand = _sit_at(local, pid, spot, room, obstacles, placed, clearance)
+        cand = _sit_at(local, pid, spot, room, obstacles, placed, clearance, margin)
         if isinstance(cand, PlacedPerson):
             return (cand, spot), None
         kind, _, name = cand.partition(":")
@@ -369,12 +381,20 @@ def _lift(local: LocalPerson, centre: np.ndarray) -> float:
     return float(centre[2] + SEAT_GAP_M - local.seat_contact[0])
 
 
+# The bare sitter is tried moved this far each way but down (and must fit each time) before it
+# is dressed: clothes stand 1-3 cm off the body, and a bare body that touches the backrest, an
+# armrest or the table's apron would be dressed only to be turned away.
+BARE_MARGIN_M = 0.01
+_MARGIN_STEPS = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, -1.0, 0], [0, 0, 1.0]])
+
+
 def _sit_at(local: LocalPerson, pid: int, spot: tuple, room: RoomSpec,
             obstacles: list[Obstacle], placed: list[PlacedPerson],
-            clearance: float) -> PlacedPerson | str:
+            clearance: float, margin: float = 0.0) -> PlacedPerson | str:
     """``local`` sitting at ``spot`` (seat record, centre (3,), yaw, depth, slide: how far the
     buttocks' back is from the seat's back edge), or why it cannot (``collision``'s reason,
-    "floor" when the feet would go through it)."""
+    "floor" when the feet would go through it); with a ``margin`` (m), it must also fit moved
+    that far along each of x, -x, y, -y and z."""
     seat_json, centre, yaw, depth, slide = spot
     facing = np.array([np.cos(yaw), np.sin(yaw), 0.0])
     lift = _lift(local, centre)
@@ -387,6 +407,10 @@ def _sit_at(local: LocalPerson, pid: int, spot: tuple, room: RoomSpec,
     spec.activity = "sitting"
     cand = as_placed(spec)
     why = collision(cand.points, room, obstacles, placed, clearance)
+    for step in _MARGIN_STEPS if margin and why is None else ():
+        why = collision(cand.points + margin * step, room, obstacles, placed, clearance)
+        if why is not None:
+            break
     return cand if why is None else why
 
 
@@ -416,10 +440,12 @@ def table_in_front(spec: PersonSpec, room: RoomSpec, obstacles: list[Obstacle]):
     return None
 
 
-HAND_INTO_TOP_M = 0.08  # how far past the top's near edge a resting hand lies
+HAND_INTO_TOP_M = 0.08  # how far past the top's near edge a resting hand lies at least
+PRE_REACH_M = np.array([0.0, 0.0, 0.15])  # over the resting hand, reached first
+ARM_SPAN_SHARE = 0.85  # of the straight arm's length from shoulder to palm, for a resting hand
 # The bare hand and forearm reach a top this much higher than it is: the sleeve over the forearm
 # then lies on it within the 1 cm tolerance rather than through it.
-SLEEVE_ROOM_M = 0.006
+SLEEVE_ROOM_M = 0.012
 
 
 class _RaisedSurface:
@@ -447,15 +473,42 @@ def _ahead_to_box(xy: np.ndarray, direction: np.ndarray, ob: Obstacle) -> float:
     return max(enter, 0.0) if enter <= leave and np.isfinite(enter) else 0.0
 
 
+HAND_CLEAR_OF_M = 0.04  # in plan, between a resting palm and the things standing on the top
+HAND_ASIDE_M = (0.0, 0.12, -0.08)  # beside a plate in front: outwards first, then inwards
+
+
+def _resting_point(shoulder: np.ndarray, facing: np.ndarray, outwards: float, ahead: float,
+                   table: Obstacle, on_top: list[Obstacle]) -> np.ndarray | None:
+    """(3,) where a hand rests on ``table``'s top ahead of ``shoulder`` (3,) along ``facing``
+    (3,), straight or moved aside (:data:`HAND_ASIDE_M`, ``outwards`` +1 for the left hand's
+    side, -1 for the right's): the farthest point up to ``ahead`` metres (in plan) over the top
+    itself (a round top leaves its box's corners empty), :data:`HAND_CLEAR_OF_M` clear of the
+    boxes of ``on_top`` (plates, glasses) and at least :data:`HAND_INTO_TOP_M` past its near
+    edge, 2 cm over the top; None when there is none."""
+    nearest = _ahead_to_box(shoulder[:2], facing[:2], table) + HAND_INTO_TOP_M
+    aside = np.array([-facing[1], facing[0], 0.0])
+    for dist, across in itertools.product(np.arange(ahead, nearest - 1e-9, -0.03), HAND_ASIDE_M):
+        point = shoulder + dist * facing + across * outwards * aside
+        point[:2] = np.clip(point[:2], table.lo[:2] + 0.05, table.hi[:2] - 0.05)
+        point[2] = table.hi[2]
+        if any(np.all(point[:2] > ob.lo[:2] - HAND_CLEAR_OF_M)
+               and np.all(point[:2] < ob.hi[:2] + HAND_CLEAR_OF_M) for ob in on_top):
+            continue
+        if np.isfinite(table.tree.query(point, distance_upper_bound=0.025)[0]):
+            return point + np.array([0.0, 0.0, 0.02])
+    return None
+
+
 def hands_on_table(person: DressOnFit, table: Obstacle, body: BodyModel, room: RoomSpec,
                    obstacles: list[Obstacle], placed: list[PlacedPerson], clearance: float,
                    pid: int, spot: tuple) -> PlacedPerson | None:
-    """A sitter at a table with both hands (and so the forearms) resting on its top: each arm of
-    the bare sitter ``person`` (which fits at ``spot``, see :func:`_sit_at`) bent to a point
-    straight ahead of its shoulder, :data:`HAND_INTO_TOP_M` past the top's near edge, approached
-    from above until the hand touches
-    (:func:`~datagen.people.pairs.reach_to_touch`); then posed, checked bare, dressed and
-    checked again. None when an arm cannot touch or the result collides."""
+    """A sitter at a table with its hands (and so the forearms) resting on its top: each arm of
+    the bare sitter ``person`` (which fits at ``spot``, see :func:`_sit_at`) bent, the palm
+    flat, to the point straight ahead of its shoulder where the arm a little bent comes down to
+    the top (:func:`_resting_point`), reached first from over it and then approached from above
+    until the hand touches (:func:`~datagen.people.pairs.reach_to_touch`); an arm that cannot
+    keeps the pose's own. Then posed, checked bare, dressed and checked again. None when
+    neither arm touches or the result collides."""
     local = person.bare.local
     centre, yaw = spot[1], spot[2]
     plain = _sit_at(local, pid, spot, room, obstacles, placed, clearance)
@@ -472,23 +525,38 @@ def hands_on_table(person: DressOnFit, table: Obstacle, body: BodyModel, room: R
     offset = local.joints[11] - poser(local.motion)[0][11]
     surface = _RaisedSurface(ObstacleSurface(table), SLEEVE_ROOM_M)
     motion = local.motion
-    for side, shoulder in (("left", 5), ("right", 6)):
+    resting = []
+    on_top = [ob for ob in obstacles if ob is not table and ob.lo[2] >= table.hi[2] - 0.02
+              and np.all(ob.lo[:2] < table.hi[:2]) and np.all(ob.hi[:2] > table.lo[:2])]
+    for side, shoulder, outwards in (("left", 5, 1.0), ("right", 6, -1.0)):
         start = plain.spec.joints3d[shoulder]
-        target = start + (_ahead_to_box(start[:2], facing[:2], table) + HAND_INTO_TOP_M) * facing
-        target[:2] = np.clip(target[:2], table.lo[:2] + 0.05, table.hi[:2] - 0.05)
-        target[2] = table.hi[2] + 0.02
-        if np.linalg.norm(target - plain.spec.joints3d[shoulder]) > _arm_length(
-                plain.spec.joints3d, side):
-            return None  # out of reach: no arm bending needed to tell
-        motion = reach_to_touch(motion, side, rot.T @ (target - shift),
-                                rot.T @ np.array([0.0, 0.0, 1.0]), poser, offset, rot, shift,
-                                surface)
-        if motion is None:
-            return None
-    reached = DressOnFit(body, pose_body(body, look, motion, loose_ok=False))
-    out = reached.fit(_sit_at, pid, spot, room, obstacles, placed, clearance)
+        # The palm where the arm, a little bent, comes down to the top: the forearm then slopes
+        # down onto it over the edge rather than up from under it (a palm just past the edge
+        # left the elbow below the top, the forearm through its edge).
+        drop = start[2] - (table.hi[2] + 0.02)
+        span = ARM_SPAN_SHARE * _arm_length(plain.spec.joints3d, side)
+        target = None if drop >= span else _resting_point(
+            start, facing, outwards, float(np.sqrt(span ** 2 - drop ** 2)), table, on_top)
+        if target is None:
+            continue  # out of reach, or no top there: no arm bending needed to tell
+        # Reached from high over the top first: the fit keeps the elbow it starts from, so the
+        # elbow stays up and behind the hand instead of under the top's edge.
+        over, _ = ia.reach(motion, side, rot.T @ (target + PRE_REACH_M - shift), poser, offset,
+                           max_evals=30)
+        reached = reach_to_touch(over, side, rot.T @ (target - shift),
+                                 rot.T @ np.array([0.0, 0.0, 1.0]), poser, offset, rot, shift,
+                                 surface, flat=True)
+        if reached is not None:
+            motion = reached
+            resting.append(f"{side}_hand")
+    if not resting:
+        return None
+    posed = DressOnFit(body, pose_body(body, look, motion, loose_ok=False))
+    if not isinstance(_sit_at(posed.local, pid, spot, room, obstacles, placed, clearance,
+                              BARE_MARGIN_M), PlacedPerson):
+        return None
+    out = posed.fit(_sit_at, pid, spot, room, obstacles, placed, clearance)
     if not isinstance(out, PlacedPerson):
         return None
-    out.spec.contacts = [{"with": table.name, "part": "left_hand"},
-                         {"with": table.name, "part": "right_hand"}]
+    out.spec.contacts = [{"with": table.name, "part": part} for part in resting]
     return out

@@ -275,9 +275,12 @@ class SofaParams(PieceParams):
     def support_areas(self) -> tuple[Surface, ...]:
         # The seat cushions in front of the back cushions (and of the throw pillows), clear of
         # the cushions' rounded front edge: pillows and blankets lie there.
+        # Nothing over the seams between cushions, where their rounded edges dip below the top.
         x = self.width / 2 - self.arm - 0.02
-        y0 = -self.depth / 2 + self.back_t + (0.23 if self.pillows else 0.17)
-        return (Surface("sofa", -x, y0, x, self.depth / 2 - 0.06, self.seat_h, 0.5),)
+        y0, y1 = -self.depth / 2 + self.back_t + (0.23 if self.pillows else 0.17), self.depth / 2 - 0.06
+        seams = (-self.width / 2 + self.arm + i * self.cushion_w for i in range(1, self.seats))
+        keepout = tuple((s - 0.05, y0, s + 0.05, y1) for s in seams)
+        return (Surface("sofa", -x, y0, x, y1, self.seat_h, 0.5, keepout),)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -288,10 +291,15 @@ class ArmchairParams(SofaParams):
         return ()  # its one seat stays free for a sitter
 
 
+# Two- or three-seaters: three cushions (1.65-2.1 m) are long enough to lie on
+# (people.seating.LIE_MIN_SOFA_M), two are not.
+SOFA_SEATS_P = (0.3, 0.7)
+
+
 def sample_sofa(rng, style: Style, seats: int | None = None,
                 kind: type[SofaParams] = SofaParams) -> SofaParams:
     return kind(
-        seats=int(rng.integers(2, 4)) if seats is None else seats,
+        seats=int(rng.choice((2, 3), p=SOFA_SEATS_P)) if seats is None else seats,
         cushion_w=_u(rng, 0.55, 0.7), arm=_u(rng, 0.1, 0.25), depth=_u(rng, 0.82, 1.0),
         seat_h=_u(rng, 0.4, 0.47), back_h=_u(rng, 0.72, 0.92), arm_h=_u(rng, 0.52, 0.68),
         leg_h=_u(rng, 0.05, 0.16), back_t=_u(rng, 0.15, 0.25), chamfer=_u(rng, 0.02, 0.05),
