@@ -38,3 +38,19 @@ def test_a_point_in_an_arm_just_over_the_cushion_is_inside_the_armchair():
     assert abs(depth[0] - 0.052) < 1e-6  # to the arm's own bottom face
     assert depth[1] <= 0.0 and depth[3] <= 0.0
     assert abs(depth[2] - 0.15) < 1e-6
+
+
+def test_a_room_is_sampled_once_and_again_when_its_meshes_change():
+    room = _Room([_armchair()])
+    first = furniture_obstacles(room)
+    assert furniture_obstacles(room) is first
+    room.meshes.append(dataclasses.replace(_armchair(), name="armchair1"))
+    assert [ob.name for ob in furniture_obstacles(room)] == ["armchair0", "armchair1"]
+
+
+def test_a_part_holds_the_same_samples_whichever_part_is_asked_first():
+    a, b = furniture_obstacles(_Room([_armchair()]))[0], furniture_obstacles(_Room([_armchair()]))[0]
+    arm_first = a.parts[1].samples.copy()
+    b.parts[0].inside_depth(np.zeros((1, 3)))
+    assert np.array_equal(b.parts[1].samples, arm_first)
+    assert len(arm_first) >= 64 + 12 + 8  # surface samples, face centres, corners

@@ -8,7 +8,9 @@ triangles this rules out interpenetration), against every colliding furniture me
 more than ``FURNITURE_TOLERANCE`` inside it, via the closest surface sample of each of its
 separate parts and its normal), the
 walls (every vertex inside the outline, ``RoomSpec.contains``) and the ceiling. Cheap bounding-box
-tests run first, so most candidates cost one KD-tree query or none.
+tests run first, so most candidates cost one KD-tree query or none. The obstacles are built once
+per room (:func:`furniture_obstacles`), and a part is sampled only when a person first comes
+near it: a room has hundreds of parts (~400k samples at 2 cm), people reach a few.
 
 Dressing a person costs ~300x posing the bare body (~0.8 s against ~3 ms), and most candidates
 are rejected, so the searches probe with the bare body and dress once (:class:`DressOnFit`): the
@@ -207,11 +209,12 @@ def _surface_samples(vertices: np.ndarray, faces: np.ndarray,
 
 def furniture_obstacles(room: RoomSpec) -> list[Obstacle]:
     """The room's colliding furniture as obstacles (parts with no area left out), built once
-    per room: a second call with the same room (placement, then animation) returns the same
-    list, whose parts keep the samples drawn so far."""
+    per room: a second call with the same room and meshes (placement, then animation) returns
+    the same list, whose parts keep the samples drawn so far."""
+    meshes = tuple((id(m), id(m.vertices), id(m.faces), m.collides) for m in room.meshes)
     cached = _OBSTACLES.get(id(room))
-    if cached is not None and cached[0]() is room:
-        return cached[1]
+    if cached is not None and cached[0]() is room and cached[1] == meshes:
+        return cached[2]
     out = []
     for m in room.meshes:
         if not m.collides or m.category in ("floor", "ceiling", "wall"):
@@ -224,15 +227,17 @@ def furniture_obstacles(room: RoomSpec) -> list[Obstacle]:
         if parts:
             lo, hi = m.bounds()
             out.append(Obstacle(m.name, lo, hi, parts))
-    for key in [k for k, (ref, _) in _OBSTACLES.items() if ref() is None]:
-        del _OBSTACLES[key]
-    _OBSTACLES[id(room)] = (weakref.ref(room), out)
+    for key, (ref, _, _) in list(_OBSTACLES.items()):
+        if ref() is None:
+            _OBSTACLES.pop(key, None)
+    _OBSTACLES[id(room)] = (weakref.ref(room), meshes, out)
     return out
 
 
-# id(room) -> (a weak reference to the room, its obstacles): rooms are mutable dataclasses (not
-# hashable), and an id is trusted only while its room is alive.
-_OBSTACLES: dict[int, tuple[weakref.ref, list[Obstacle]]] = {}
+# id(room) -> (a weak reference to the room, which meshes it had, its obstacles): rooms are
+# mutable dataclasses (not hashable), so an id is trusted only while its room is alive and
+# holds the same meshes (a test may add furniture to a room between placements).
+_OBSTACLES: dict[int, tuple[weakref.ref, tuple, list[Obstacle]]] = {}
 
 
 @dataclasses.dataclass
