@@ -6,7 +6,8 @@ below (measured from bench/poses.py on the default recipe: sitters on seats, peo
 or sofa, wall leaners, and everyone else on free floor, at furniture or with a partner, whose pose
 comes from ``persons.motion`` and ``persons.pose_families``), posed as a bare body
 (``motions.BodyPoser``). Prints the median nearest-neighbour MPJPE (COCO-23 joints, root- and
-yaw-aligned, scaled to 1.7 m: datagen/people/pose_stats.py) over all draws, per activity, per
+yaw-aligned, scaled to 1.7 m: datagen/people/pose_stats.py) over all draws, per activity (a
+free-floor person's as ``floor:<the prior's activity or the library family>``), per
 pose source and per kind (the prior's stance, a lying pose's side, a library family), and the
 seconds per pose.
 
@@ -85,6 +86,8 @@ def draw(rng: np.random.Generator, body, cfg) -> tuple[str, str, np.ndarray, str
     else:
         motion = _floor_motion(rng, poser, cfg)
     joints, _ = poser(motion)
+    if activity == "floor":  # what the person does there: the prior's activity, a family's
+        activity = f"floor:{motion.meta.get('activity') or motion.meta.get('family', 'amass')}"
     return (activity, motion.source.split(":")[0], canonical_joints(joints, ph.stature_m),
             _kind(motion))
 

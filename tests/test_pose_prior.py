@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from datagen.humans import body_model
-from datagen.people import motions
+from datagen.people import motions, prior
 from datagen.people.poses import (
     ARM_GESTURES,
     arm_gesture,
@@ -20,12 +20,17 @@ from datagen.people.poses import (
     to_axis_angle,
 )
 from datagen.people.prior import (
+    ACTIVITIES,
+    ARM_PAIRS,
     AXIAL_NOISE_DEG,
-    GESTURES,
     MAX_BACK_BEND_DEG,
     RAISED_GESTURES,
     STANCES,
+    STANDING_ARMS,
+    lean_to_balance,
+    prior_pose,
     sample_prior_angles,
+    suits,
 )
 from datagen.people.retarget import Motion, upright_root
 
@@ -34,16 +39,56 @@ def _within_limits(angles: dict[str, np.ndarray]) -> bool:
     return all(np.allclose(clip_angles({j: v})[j], v) for j, v in angles.items())
 
 
-def test_every_stance_and_gesture_is_drawn_within_joint_limits():
+def test_every_activity_stance_and_gesture_is_drawn_within_joint_limits():
     rng = np.random.default_rng(0)
-    stances, gestures = set(), set()
+    activities, stances, gestures, holds = set(), set(), set(), set()
     for _ in range(400):
         angles, choices = sample_prior_angles(rng)
         assert _within_limits(angles)
-        stances.add(choices["stance"])
-        gestures |= {choices["left_arm"], choices["right_arm"]}
-    assert stances == set(STANCES) and gestures == set(GESTURES)
-    assert set(GESTURES) <= set(ARM_GESTURES)
+        activities.add(choices["activity"])
+        if choices["activity"] == "standing":
+            stances.add(choices["stance"])
+            holds.add(choices["arms"])
+            gestures |= {choices["left_arm"], choices["right_arm"]}
+    assert activities == set(ACTIVITIES) and stances == set(STANCES) and holds == set(ARM_PAIRS)
+    assert set(STANDING_ARMS) <= gestures <= set(ARM_GESTURES)
+    with pytest.raises(ValueError, match="unknown activity 'juggling'"):
+        sample_prior_angles(rng, "juggling")
+
+
+def test_a_standing_pose_has_at_most_one_striking_element(monkeypatch):
+    """Standing people stand: the legs of a stance (no squat or kneel: those are labelled
+    crouching and kneeling), calm arms, and at most one of a raised hand, a deep twist or a head
+    turned over the shoulder."""
+    # Without the Gaussian variation the choices show in the angles.
+    monkeypatch.setattr(prior, "NOISE_DEG", 1e-9)
+    monkeypatch.setattr(prior, "AXIAL_NOISE_DEG", 0.0)
+    monkeypatch.setattr(prior, "LEG_NOISE_DEG", 0.0)
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        angles, choices = sample_prior_angles(rng, "standing")
+        raised = sum(g in RAISED_GESTURES + ("pointing",)
+                     for g in (choices["left_arm"], choices["right_arm"]))
+        twist = abs(sum(angles[j][1] for j in ("spine1", "spine2", "spine3"))) > 26.0
+        turn = abs(angles["neck"][1] + angles["head"][1]) > 47.5
+        assert raised + twist + turn <= 1, choices
+        for side in ("left", "right"):
+            assert angles[f"{side}_hip"][0] > -45.0 and angles[f"{side}_knee"][0] < 60.0
+    # Squatting and kneeling are their own activities, and a minority.
+    crouch = ACTIVITIES["crouching"] + ACTIVITIES["kneeling"]
+    assert crouch / sum(ACTIVITIES.values()) < 0.1
+
+
+def test_a_child_does_not_kneel():
+    body = body_model()
+    child = {**{k: 0.5 for k in body.phenotype_labels}, "age": 0.25}  # ~8 years
+    poser = motions.BodyPoser(body, child)
+    rng = np.random.default_rng(6)
+    kneel = prior_pose(rng)
+    while kneel.meta["activity"] != "kneeling":
+        kneel = prior_pose(rng)
+    assert not suits(kneel, child) and suits(kneel, {**child, "age": 0.6})
+    assert not lean_to_balance(kneel, poser, body.faces)[1]
 
 
 def test_sitting_family_keeps_the_thighs_on_the_seat():
@@ -53,7 +98,7 @@ def test_sitting_family_keeps_the_thighs_on_the_seat():
         a = family_angles("sitting", rng)
         for side in ("left", "right"):
             # Thighs about level, on the seat (a crossed leg's raised by the other thigh).
-            assert -112.0 <= a[f"{side}_hip"][0] <= -70.0
+            assert -120.0 <= a[f"{side}_hip"][0] <= -70.0
             knees.append(a[f"{side}_knee"][0])
         assert _within_limits(a)
     # The legs rest in different ways: stretched forward and tucked under the seat.
@@ -84,6 +129,10 @@ def test_gestures_put_the_hand_where_they_say():
     shoulder = joints[5]
     # In front of the chest (the person faces -Y), below the shoulder.
     assert wrist[1] < shoulder[1] - 0.15 and shoulder[2] - 0.35 < wrist[2] < shoulder[2]
+    wrist, joints = _wrist_and_head("hip", poser)
+    # On the hip: beside the waist, the elbow out to the side.
+    assert abs(wrist[0] - joints[11][0]) < 0.12 and 0.0 < wrist[2] - joints[11][2] < 0.25
+    assert joints[7][0] > joints[5][0] + 0.05
     with pytest.raises(ValueError, match="unknown gesture 'juggling'"):
         arm_gesture(empty_angles(), "left", "juggling", np.random.default_rng(0))
 

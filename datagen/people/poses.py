@@ -71,7 +71,8 @@ Span = tuple[float, float]
 # elbow's flexion range; the right arm mirrors. Hand positions checked on the posed body: "face"
 # puts the wrist at the chin, "phone" beside the ear, "head" behind the head, "cup" 30 cm in front
 # of the chest, "talk" forearm forward at the waist, "clasp" the hand in front of the belly at the
-# body's midline (both arms: hands together).
+# body's midline (both arms: hands together), "reach_high" the hand above the head and a little
+# ahead (a high shelf), "knee" the hand towards the knee of someone bent or crouching.
 ARM_GESTURES: dict[str, tuple[Span, Span, Span, Span]] = {
     "down": ((-20, 20), (-20, 12), (-85, -62), (-40, -5)),
     "forward": ((-40, 40), (-100, -45), (-45, 10), (-80, 0)),
@@ -79,19 +80,21 @@ ARM_GESTURES: dict[str, tuple[Span, Span, Span, Span]] = {
     "overhead": ((-40, 40), (-60, -10), (70, 95), (-110, 0)),
     "side": ((-30, 30), (-20, 15), (-45, 20), (-60, 0)),
     "pointing": ((-20, 20), (-95, -30), (-40, 25), (-15, 0)),
-    "folded": ((-20, 20), (-45, -20), (-72, -55), (-135, -100)),
+    "folded": ((55, 80), (-35, -15), (-72, -58), (-125, -100)),
     "face": ((-30, 10), (-60, -25), (-50, -20), (-145, -120)),
-    "phone": ((-95, -70), (-40, -15), (-15, 10), (-150, -138)),
+    "phone": ((-5, 20), (-85, -70), (-85, -75), (-150, -138)),
     "head": ((-100, -80), (5, 30), (30, 50), (-150, -125)),
     "cup": ((-15, 10), (-30, -5), (-78, -62), (-115, -80)),
     "wave": ((-100, -75), (-20, 0), (5, 30), (-100, -75)),
-    "hip": ((-25, 5), (-15, 10), (-58, -40), (-110, -75)),
+    "hip": ((75, 100), (-5, 20), (-58, -42), (-110, -80)),
     "pocket": ((-10, 25), (5, 25), (-82, -70), (-50, -25)),
     "behind": ((-20, 20), (15, 45), (-80, -62), (-95, -40)),
     "reach_low": ((-20, 20), (-75, -40), (-75, -50), (-25, 0)),
     "lap": ((-10, 10), (-35, -10), (-75, -60), (-75, -35)),
     "talk": ((-30, 30), (-35, -5), (-78, -55), (-115, -70)),
     "clasp": ((45, 75), (-30, -15), (-72, -60), (-100, -70)),
+    "reach_high": ((-20, 20), (-35, -10), (60, 90), (-30, 0)),
+    "knee": ((-15, 15), (-60, -30), (-75, -55), (-50, -20)),
 }
 # Calm gestures for the library's families (the prior draws from all of them).
 CALM_ARMS = {"down": 3.0, "hip": 0.8, "pocket": 0.8, "folded": 0.8, "behind": 0.4, "cup": 0.6,
@@ -147,8 +150,10 @@ _SIT_LEG: dict[str, tuple[Span, Span, Span, Span, Span]] = {
     "forward": ((-85, -70), (-10, 10), (0, 14), (20, 60), (5, 30)),
     "tucked": ((-90, -75), (-10, 10), (0, 14), (105, 130), (15, 40)),
 }
-# The leg on top: the thigh raised by the other's thickness and across it, the shin hanging.
-_CROSSING_LEG = ((-112, -100), (-10, 5), (-28, -18), (75, 100), (5, 25))
+# The leg on top: the thigh raised by the other's thickness and swung across it (hip y), turned
+# out (hip z) so the shin hangs down beside the other shin's outer side rather than swinging back
+# out under its own thigh (the knee over the other knee, the ankle ~5 cm beyond it; posed).
+_CROSSING_LEG = ((-120, -110), (-35, -28), (10, 25), (70, 85), (5, 25))
 _ANKLES_CROSSED = ((-82, -72), (-5, 5), (-10, -5), (30, 55), (5, 25))
 # How a sitter holds the torso: upright, forearms towards the knees, or reclined (slouching back).
 SITTING_TORSO = {"upright": 3.0, "forward_rest": 1.0, "reclined": 1.0}
