@@ -8,7 +8,8 @@ other in this process, with one BLAS thread as generation workers build them (th
 loaded first and not counted), and prints per scene the CPU seconds (``time.process_time()``) and
 people, then median / p90 / max. ``--profile N`` runs the scenes under cProfile and adds the split
 by stage (room, people placement, and within it posing bodies, dressing and hair) and cProfile's
-top N functions by cumulative time over all scenes.
+top N functions by cumulative time over all scenes, and how many dressings
+(``person.dress_body``) each placed person cost.
 """
 
 from __future__ import annotations
@@ -36,7 +37,17 @@ STAGES = {
     "  posing bodies": ("datagen/humans.py", "pose"),
     "  dressing": ("datagen/people/garments.py", "dress"),
     "  hair": ("datagen/people/hair.py", "build_hair"),
+    "  obstacles": ("datagen/people/collide.py", "furniture_obstacles"),
 }
+# Dressing is most of a person's cost: how often it runs per placed person says how much of it
+# the placement searches throw away.
+DRESSING = ("datagen/people/person.py", "dress_body")
+
+
+def call_count(stats: pstats.Stats, tail: str, name: str) -> int:
+    """How many times the function ``name`` of the file ending ``tail`` was called."""
+    return sum(ncalls for (path, _, func), (_, ncalls, _, _, _) in stats.stats.items()
+               if func == name and path.endswith(tail))
 
 
 def stage_seconds(stats: pstats.Stats) -> dict[str, float]:
@@ -59,7 +70,9 @@ def main() -> None:
 
     body_model()
     recipe = recipe_from_dict({"name": "p", "seed": args.seed})
-    profiler = cProfile.Profile() if args.profile else None
+    # CPU time, not cProfile's default wall clock: on a loaded machine the wall clock charges
+    # every function for the others' work.
+    profiler = cProfile.Profile(time.process_time) if args.profile else None
     totals, people = [], []
     for index in range(args.start, args.start + args.scenes):
         start = time.process_time()
@@ -79,9 +92,12 @@ def main() -> None:
     if profiler is not None:
         out = io.StringIO()
         stats = pstats.Stats(profiler, stream=out)
-        print("split (under cProfile, whose overhead inflates these):")
+        print("split (CPU-s under cProfile, whose overhead inflates these):")
         for stage, seconds in stage_seconds(stats).items():
             print(f"  {stage:18s} {seconds / len(t):7.2f} CPU-s per scene")
+        dressings = call_count(stats, *DRESSING)
+        print(f"  dressings: {dressings} for {sum(people)} people "
+              f"({dressings / max(sum(people), 1):.2f} per placed person)")
         stats.sort_stats("cumulative").print_stats(args.profile)
         print(out.getvalue())
 
