@@ -74,7 +74,7 @@ Span = tuple[float, float]
 # body's midline (both arms: hands together), "reach_high" the hand above the head and a little
 # ahead (a high shelf), "knee" the hand towards the knee of someone bent or crouching.
 ARM_GESTURES: dict[str, tuple[Span, Span, Span, Span]] = {
-    "down": ((-20, 20), (-20, 12), (-85, -62), (-40, -5)),
+    "down": ((-20, 20), (-20, 12), (-85, -70), (-35, -5)),
     "forward": ((-40, 40), (-100, -45), (-45, 10), (-80, 0)),
     "raised": ((-30, 30), (-40, 10), (35, 90), (-70, 0)),
     "overhead": ((-40, 40), (-60, -10), (70, 95), (-110, 0)),
@@ -91,7 +91,7 @@ ARM_GESTURES: dict[str, tuple[Span, Span, Span, Span]] = {
     "behind": ((-20, 20), (15, 45), (-80, -62), (-95, -40)),
     "reach_low": ((-20, 20), (-75, -40), (-75, -50), (-25, 0)),
     "lap": ((-10, 10), (-35, -10), (-75, -60), (-75, -35)),
-    "talk": ((-30, 30), (-35, -5), (-78, -55), (-115, -70)),
+    "talk": ((-30, 30), (-35, -5), (-80, -62), (-95, -60)),
     "clasp": ((45, 75), (-30, -15), (-72, -60), (-100, -70)),
     "reach_high": ((-20, 20), (-35, -10), (60, 90), (-30, 0)),
     "knee": ((-15, 15), (-60, -30), (-75, -55), (-50, -20)),

@@ -96,8 +96,8 @@ def _stance(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator) -> 
     lead, other = _sides(rng)
     if stance == "relaxed":  # each foot anywhere within a comfortable reach of the other
         for side in ("left", "right"):
-            a[f"{side}_hip"] = np.array([u(-12, 8), u(-10, 15), u(0, 10)])
-            a[f"{side}_knee"] = np.array([u(0, 10), 0.0, 0.0])
+            a[f"{side}_hip"] = np.array([u(-10, 6), u(-10, 15), u(0, 7)])
+            a[f"{side}_knee"] = np.array([u(0, 8), 0.0, 0.0])
     elif stance == "neutral":
         width = u(0, 8)
         for side in ("left", "right"):
@@ -276,13 +276,13 @@ def _bending(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, st
     bent, one or both hands low, or one on a knee."""
     u = rng.uniform
     lead, other = _sides(rng)
-    depth = u(35, 70)  # how far the hips fold
-    knees = u(5, 20)
+    depth = u(30, 55)  # how far the hips fold; the back rounds over them
+    knees = u(0, 10)
     for side in ("left", "right"):
-        a[f"{side}_hip"] = np.array([-depth, u(-8, 8), u(3, 12)])
+        a[f"{side}_hip"] = np.array([-depth, u(-8, 8), u(0, 6)])
         a[f"{side}_knee"] = np.array([knees, 0.0, 0.0])
-        a[f"{side}_ankle"] = np.array([u(0, 10), 0.0, 0.0])
-    _spine(a, u(15, 35), u(-15, 15), u(-8, 8))
+        a[f"{side}_ankle"] = np.array([u(0, 8), 0.0, 0.0])
+    _spine(a, u(25, 45), u(-12, 12), u(-6, 6))
     _head(a, -u(5, 20), u(-20, 20), rng)  # looking at what the hands do
     hands = pick(rng, {"one": 1.5, "both": 1.0, "knee": 0.8})
     arm_gesture(a, lead, "reach_low", rng)
