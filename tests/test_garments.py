@@ -392,3 +392,21 @@ def test_a_reaching_person_is_covered_by_a_hanging_top(body):
     bad = _missed(surface, idx, _garment_mesh(params, parts), reach=0.15)
     assert len(bad) == 0, (f"reaching/jumper: {len(bad)} of {len(idx)} poke out "
                            f"({', '.join(sorted(set(r.segment[bad])))})")
+
+
+def test_collars_and_lapels_are_wound_like_their_garment(dressed):
+    """No two faces of a coat or an open jacket run an edge the same way (the mesh has one
+    outward side): collar and lapel strips were wound by vertex index, flipped every few
+    segments along the edge, and rendered as dark pleats."""
+    for family in FAMILIES:
+        for name in ("coat", "open_jacket"):
+            for seed in range(2):
+                params, parts = dressed[family, name, seed]
+                if params.cloth.collar is None:
+                    continue
+                part = next(p for p in parts if p.name == name)
+                f = part.faces.astype(np.int64)
+                runs = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+                key = runs[:, 0] * len(part.vertices) + runs[:, 1]
+                twice = len(key) - len(np.unique(key))
+                assert twice == 0, f"{family}/{name}#{seed}: {twice} edges run the same way twice"

@@ -979,6 +979,13 @@ def add_collar(part: MeshPart, collar: np.ndarray, lapel: np.ndarray, style: str
     a, b = edges[count == 1, 0], edges[count == 1, 1]
     keep = (collar[a] & collar[b]) | ((lapel[a] > 0) & (lapel[b] > 0))
     a, b = a[keep], b[keep]
+    # Wound as the garment is: its face along an open edge runs it one way, the strip the
+    # other (edge_list gives the lower index first, and strips wound by that flipped every few
+    # segments along the edge, which shaded the collar and lapels as dark pleats).
+    n_vert = len(x)
+    along = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    runs = np.isin(a * n_vert + b, along[:, 0] * n_vert + along[:, 1])
+    a, b = np.where(runs, b, a), np.where(runs, a, b)
     new_faces = []
     for j in range(len(rows)):
         p, q, r_, t = index[j, a], index[j, b], index[j + 1, b], index[j + 1, a]
