@@ -22,6 +22,7 @@ from datagen.people import interactions as ia
 from datagen.people import motions
 from datagen.people.collide import (
     PERSON_CLEARANCE,
+    DressOnFit,
     Obstacle,
     PlacedPerson,
     as_placed,
@@ -30,7 +31,7 @@ from datagen.people.collide import (
 from datagen.people.person import Look, build_local_person, sample_look
 from datagen.people.retarget import Motion
 from datagen.people.skeleton import BODY_JOINTS
-from datagen.people.standing import prior_or_standing, standing_person
+from datagen.people.standing import prior_or_standing, standing_body
 from datagen.seeds import Seeds
 from datagen.spec import PersonSpec, RoomSpec
 
@@ -211,7 +212,8 @@ def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
     for attempt in range(PAIR_TRIES):
         if not budget.take():
             return None
-        local = standing_person(poses.rng("pair", attempt), body, look, cfg)
+        # The bare body first: where it cannot stand, the dressed partner cannot either.
+        person = DressOnFit(body, standing_body(poses.rng("pair", attempt), body, look, cfg))
         if kind == "conversation":
             dist = float(rng.uniform(0.8, 1.3))
             ang = float(rng.uniform(-0.5, 0.5))
@@ -226,15 +228,14 @@ def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
             if b.activity == "sitting":  # beside the seat or behind its side
                 xy = xy - float(rng.uniform(0.0, SEATED_BEHIND_M)) * facing_b
             yaw = float(b.yaw + rng.normal(0.0, 0.1))
-        spec = local.placed(pid, (float(xy[0]), float(xy[1])), yaw)
-        cand = as_placed(spec)
-        if not grid.free_at(cand.points[cand.points[:, 2] < 0.12][::5, :2]).all():
+        cand = person.fit(_partner_at, pid, xy, yaw, grid, room, obstacles, placed, clearance,
+                          not touch)
+        if cand is None:
             continue
         if not touch:
-            if collision(cand.points, room, obstacles, placed, clearance) is None:
-                cand.spec.activity = "standing"
-                return cand
-            continue
+            cand.spec.activity = "standing"
+            return cand
+        local = person.dress()
         # The arm nearer b reaches b's near shoulder top or b's near hand.
         side_a = "right" if side_sign > 0 else "left"  # b is to the partner's right when left of b
         b_side = "left" if side_sign > 0 else "right"
@@ -262,6 +263,19 @@ def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
             anchor.look = held_look
         return cand
     return None
+
+
+def _partner_at(local, pid: int, xy: np.ndarray, yaw: float, grid, room: RoomSpec,
+                obstacles: list[Obstacle], placed: list[PlacedPerson], clearance: float,
+                collides: bool) -> PlacedPerson | None:
+    """``local`` standing at ``xy`` facing ``yaw`` when its low vertices (< 12 cm) are on free
+    floor and, if ``collides``, it collides with nothing; else None."""
+    cand = as_placed(local.placed(pid, (float(xy[0]), float(xy[1])), yaw))
+    if not grid.free_at(cand.points[cand.points[:, 2] < 0.12][::5, :2]).all():
+        return None
+    if collides and collision(cand.points, room, obstacles, placed, clearance) is not None:
+        return None
+    return cand
 
 
 STEP_OUT_M = (0.0, 0.06, 0.12)  # a partner whose legs come too near steps out this far
