@@ -455,18 +455,19 @@ def _interior_vertices(faces: np.ndarray, n_vert: int) -> np.ndarray:
 
 
 def showing_through(body_v: np.ndarray, body_n: np.ndarray, x: np.ndarray, faces: np.ndarray,
-                    centres: np.ndarray, offset: float, reach: float, creased: np.ndarray,
-                    distance: SurfaceDistance) -> np.ndarray:
+                    centres: np.ndarray, offset: float, depth: tuple[float, float],
+                    crease: np.ndarray, distance: SurfaceDistance) -> np.ndarray:
     """The ``centres`` (K,) whose body vertex (``body_v``, ``body_n`` (N, 3), one per garment
     vertex) shows through the garment ``x`` (N, 3) with ``faces``: its normal line, from
-    ``offset`` out, crosses no face within ``reach`` (:func:`~datagen.people.shells.uncovered`),
-    less those hidden in a crease of the body (:func:`in_crease`). ``creased`` (N,) bool marks
-    what was found in a crease and is updated in place: only what fails is tested for a crease
-    (the test is dearer than the cover check), each vertex once."""
-    bad = centres[uncovered(body_v, body_n, x, faces, centres, offset, depth=(-0.004, reach))]
-    fresh = bad[~creased[bad]]
-    creased[fresh[in_crease(distance, body_v[fresh], body_n[fresh])]] = True
-    return bad[~creased[bad]]
+    ``offset`` out, crosses no face at a depth in ``depth`` (m out;
+    :func:`~datagen.people.shells.uncovered`), less those hidden in a crease of the body
+    (:func:`in_crease`). ``crease`` (N,) int8, updated in place: 0 not tested yet, 1 in a
+    crease, 2 not. Only what fails is tested for a crease (the test is dearer than the cover
+    check), each vertex once."""
+    bad = centres[uncovered(body_v, body_n, x, faces, centres, offset, depth)]
+    fresh = bad[crease[bad] == 0]
+    crease[fresh] = np.where(in_crease(distance, body_v[fresh], body_n[fresh]), 1, 2)
+    return bad[crease[bad] != 1]
 
 
 def _cover(x: np.ndarray, pattern: Pattern, frames: BodyFrames, gap: np.ndarray,
@@ -483,10 +484,10 @@ def _cover(x: np.ndarray, pattern: Pattern, frames: BodyFrames, gap: np.ndarray,
     mean = _neighbour_mean(pattern.faces, len(x))
     offset = np.array(gap, dtype=float)
     weight = np.zeros(len(x))
-    creased = np.zeros(len(x), dtype=bool)
+    crease = np.zeros(len(x), dtype=np.int8)
     for _ in range(rounds):
         bad = showing_through(body_v, body_n, x, pattern.faces, centres, float(np.median(gap)),
-                              COVER_REACH, creased, frames.distance)
+                              (-0.004, COVER_REACH), crease, frames.distance)
         if not len(bad):
             return
         flag = np.zeros(len(x))

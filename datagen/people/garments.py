@@ -64,7 +64,7 @@ from datagen.people.shells import (
     smooth_normals,
     uncovered,
 )
-from datagen.people.surface_distance import SurfaceDistance, in_crease
+from datagen.people.surface_distance import SurfaceDistance
 from datagen.people.wardrobe import (
     LOOSE_CATALOGUE,
     LOOSE_KINDS,
@@ -595,17 +595,13 @@ def _keep_covered(start: np.ndarray, moved: np.ndarray, base: np.ndarray,
         doubt = mean @ doubt
     share = np.where((mean @ sunk > 0) | (doubt > 0), 0.0, 1.0)
     share = np.minimum(share, np.where(mean @ (1.0 - share) > 0, 0.5, 1.0))
-    creased = np.zeros(len(start), dtype=bool)
-    tested = np.zeros(len(start), dtype=bool)
+    crease = np.zeros(len(start), dtype=np.int8)
+    still = centres[~before]  # lines the shell's own fit left open are not its moves' doing
     for k in range(4):
         out = start + share[:, None] * (moved - start)
-        lost = centres[uncovered(base, body_normals, out, faces, centres, probe, depth)
-                       & ~before]
-        fresh = lost[~tested[lost]]
-        tested[fresh] = True
-        creased[fresh[in_crease(frames.distance, base[fresh], body_normals[fresh])]] = True
         bad = np.zeros(len(start))
-        bad[lost[~creased[lost]]] = 1.0
+        bad[showing_through(base, body_normals, out, faces, still, probe, depth, crease,
+                            frames.distance)] = 1.0
         if not bad.any():
             return out
         for _ in range(2 + 2 * k):  # a slanted line crosses the shell rings away
@@ -862,10 +858,10 @@ def cover_torso(x: np.ndarray, pattern: Pattern, regions: BodyRegions, frames: B
     body_v, body_n = frames.posed[b], frames.posed_normals[b]
     mean = _mesh_mean(faces, len(x))
     offset = min(gap, 0.015)
-    creased = np.zeros(len(x), dtype=bool)
+    crease = np.zeros(len(x), dtype=np.int8)
     for _ in range(rounds):
-        bad = showing_through(body_v, body_n, x, faces, centres, offset, TORSO_REACH, creased,
-                              frames.distance)
+        bad = showing_through(body_v, body_n, x, faces, centres, offset, (-0.004, TORSO_REACH),
+                              crease, frames.distance)
         if not len(bad):
             return
         flag = np.zeros(len(x))
