@@ -4,8 +4,8 @@
     python bench/people_sheet.py rooms --count 6 --out docs/people-rooms.png
     python bench/people_sheet.py sitting --count 1 --out docs/people-sitting.png
 
-``persons``: each tile one random person (recipe priors; pose families cycled, sitters on a
-stool) alone in a grey studio, framed by a camera in front. ``rooms``: each tile the first view of
+``persons``: each tile one random person (recipe priors; posed as the recipe poses a standing
+person, one tile in 8 seated on a stool) alone in a grey studio, framed by a camera in front. ``rooms``: each tile the first view of
 a generated scene (rooms engine + 4-6 people + the camera rig). Prints per tile what it shows and
 its seconds, with the load average. ``sitting``: two people on a bench in a grey studio at
 518 x 392, in skirts, dresses and coats (the first seeds whose sitters wear them).
@@ -23,9 +23,10 @@ import numpy as np
 from PIL import Image, ImageDraw
 from sheets import write_sheet
 
-# The order the tiles cycle through the catalogue's pose families.
-FAMILIES = ("standing", "walking", "sitting", "reaching", "waving", "leaning", "crouching",
-            "lying")
+# One tile in SIT_EVERY sits on a stool; the others stand in a pose drawn as the recipe draws a
+# standing person's (its motion sources: the prior, the library families, AMASS if set).
+SIT_EVERY = 8
+LABEL_CHARS = 34  # what fits a 200 px tile's line
 
 
 def _studio(with_stool: bool):
@@ -84,9 +85,24 @@ def _sitter(recipe, body, seeds):
     return None
 
 
+def _wrapped(words: list[str], sep: str, width: int = LABEL_CHARS) -> list[str]:
+    """``words`` joined by ``sep`` into lines of at most ``width`` characters (a word longer
+    than that gets a line of its own)."""
+    lines = [""]
+    for word in words:
+        joined = lines[-1] + sep + word if lines[-1] else word
+        if len(joined) <= width or not lines[-1]:
+            lines[-1] = joined
+        else:
+            lines[-1] += sep
+            lines.append(word)
+    return lines
+
+
 def persons_sheet(count: int, seed: int, tile: tuple[int, int]):
     from datagen.humans import body_model
-    from datagen.people.person import library_person, sample_look
+    from datagen.people.person import dress_body, sample_look
+    from datagen.people.standing import standing_body
     from datagen.recipe import Recipe
     from datagen.seeds import Seeds
     from datagen.spec import SceneSpec
@@ -96,26 +112,31 @@ def persons_sheet(count: int, seed: int, tile: tuple[int, int]):
     tiles = []
     for i in range(count):
         seeds = Seeds(seed).child("tile", i)
-        family = FAMILIES[i % len(FAMILIES)]
-        person = _sitter(recipe, body, seeds) if family == "sitting" else None
-        if family == "sitting" and person is None:
+        sits = i % SIT_EVERY == 2
+        person = _sitter(recipe, body, seeds) if sits else None
+        if sits and person is None:
             print(f"tile {i}: no sitter fits the stool in {SIT_TRIES} draws: it stands",
                   flush=True)
-            family = "standing"
         room = _studio(person is not None)
         if person is None:
             person_seeds = seeds.child("person", 1)
             look = sample_look(person_seeds, body, recipe.persons)
-            local = library_person(body, look, family, person_seeds.rng("pose"))
+            local = dress_body(body, standing_body(person_seeds.rng("pose"), body, look,
+                                                   recipe.persons))
             yaw = -np.pi / 2 + person_seeds.rng("placement").uniform(-0.5, 0.5)
             person = local.placed(1, (0.0, 0.3), yaw)
+            doing = local.motion.meta.get("activity") or local.motion.meta.get("family", "?")
+            source = local.motion.source
+        else:
+            doing, source = "sitting", "library"
         pts = np.concatenate([m.vertices for m in person.meshes])
         cam = _frame_camera(pts, *tile, room)
         spec = SceneSpec(index=i, seed=seed, room=room, persons=[person], cameras=[cam])
         b = person.body
-        label = (f"{b['group']} {b['age_years']:.0f}y {b['stature_m']:.2f}m {person.pose['family']}"
-                 f"\n{'+'.join(c['type'] for c in person.clothing) or 'no clothes'}, "
-                 f"{person.hair}")
+        worn = [c["type"] for c in person.clothing] or ["no clothes"]
+        head = f"{b['group']} {b['age_years']:.0f}y {b['stature_m']:.2f}m {doing} ({source})"
+        label = "\n".join([head,
+                            *_wrapped([*worn[:-1], f"{worn[-1]}, {person.hair}"], "+")])
         tiles.append((spec, label))
     return tiles
 
