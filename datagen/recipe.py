@@ -161,7 +161,7 @@ class PersonsRecipe:
     # Pose families of the people who do not sit (built-in pose library).
     pose_families: dict[str, float] = dataclasses.field(default_factory=_default_pose_families)
     sitting_prob: float = 0.55  # chance a person sits, when the room has a free seat
-    lying_prob: float = 0.3  # chance a person lies on a bed or long sofa, when there is one
+    lying_prob: float = 0.35  # chance a person lies on a bed or long sofa, when there is one
     # Chance a standing person stands at furniture (a counter, desk, table, shelf) facing it, or
     # leans back against a wall (datagen/people/furniture_contact.py).
     near_furniture_prob: float = 0.35
