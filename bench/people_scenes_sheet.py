@@ -68,6 +68,11 @@ SIDE_BY_SIDE_M = (0.6, 0.95)
 # A person's joints block a line of sight within this of them (a coarse body for occlusion).
 JOINT_RADIUS_M = 0.1
 HEAD_TOP_M = 0.14  # the top of the head above the centre of the face keypoints
+# Another person this little behind the nearest framed keypoint still stands in front of them.
+INTRUDER_MARGIN_M = 0.3
+# A tile's camera scoring less than this (framing_camera) makes the scan look on for a scene
+# that shows the kind better: seen from behind, or with a third person in the way.
+WELL_FRAMED = 1.0
 
 
 def _facing(p: PersonSpec) -> np.ndarray:
@@ -171,16 +176,30 @@ def _warm() -> None:
     body_model()
 
 
+@dataclasses.dataclass
+class Tile:
+    """A kind's tile: the scene showing it (built by ``recipe_kind``'s recipe), the people
+    showing it, and the camera framing them with its :func:`framing_camera` score."""
+
+    recipe_kind: str
+    scene: SceneSpec
+    people: list[PersonSpec]
+    camera: CameraSpec
+    score: float
+
+
 def scan(kinds: tuple[str, ...], seed: int, first: int, scan_per_kind: int, workers: int,
-         pinned: dict[str, tuple[str, int]] | None = None,
-         seconds: float = float("inf")) -> dict[str, tuple[str, SceneSpec]]:
+         clearance: float, pinned: dict[str, tuple[str, int]] | None = None,
+         seconds: float = float("inf")) -> dict[str, Tile]:
     """Per kind of ``kinds``, the first scene (of ``scan_per_kind`` indices from ``first`` of
-    its :func:`kind_recipe`) showing it, with the kind whose recipe built it. A ``pinned`` kind
-    tries its (recipe kind, index) first and is scanned for from the next index when that scene
-    does not show it. Specs are built round-robin over the kinds still missing, ``workers`` at
-    a time, until every kind has one (or, after ``seconds``, the specs in flight are built);
-    a scene showing several missing kinds serves them all."""
-    found: dict[str, tuple[str, SceneSpec]] = {}
+    its :func:`kind_recipe`) showing it from a camera scoring :data:`WELL_FRAMED` or more
+    (cameras keep ``clearance`` from everything), else the best framed of those showing it. A
+    ``pinned`` kind tries its (recipe kind, index) first and is scanned for from the next index
+    when that scene does not show it well. Specs are built round-robin over the kinds still
+    missing, ``workers`` at a time, until every kind has one (or, after ``seconds``, the specs
+    in flight are built); a scene showing several missing kinds serves them all."""
+    found: dict[str, Tile] = {}
+    poor: dict[str, Tile] = {}  # the best framed so far of a kind not yet found
     pinned = pinned or {}
     queue = [(kind, *pinned[kind]) for kind in kinds if kind in pinned]
     next_index = {k: pinned[k][1] + 1 if k in pinned else first for k in kinds}
@@ -220,20 +239,39 @@ def scan(kinds: tuple[str, ...], seed: int, first: int, scan_per_kind: int, work
                 in_flight_kinds.remove(in_flight.pop(future))
                 recipe_kind, index, scene, cpu = future.result()
                 shown = scene_kinds(scene)
-                took = [k for k in kinds if k in shown and k not in found]
-                for k in took:
-                    found[k] = (recipe_kind, scene)
+                by_id = {p.id: p for p in scene.persons}
+                took, scores = [], {}
+                for k in kinds:
+                    if k not in shown or k in found:
+                        continue
+                    people = [by_id[i] for i in shown[k]]
+                    framed = framing_camera(scene, people, k, clearance)
+                    if framed is None:
+                        scores[k] = "no camera"
+                        continue
+                    tile = Tile(recipe_kind, scene, people, framed[1], framed[0])
+                    scores[k] = f"{tile.score:.2f}"
+                    if tile.score >= WELL_FRAMED:
+                        found[k] = tile
+                        poor.pop(k, None)
+                        took.append(k)
+                    elif k not in poor or tile.score > poor[k].score:
+                        poor[k] = tile
                 print(f"{recipe_kind} #{index} {scene.room.room_type} ({cpu:.0f} CPU-s): "
-                      + (", ".join(f"{k} {shown[k]}" for k in shown) or "-")
+                      + (", ".join(f"{k} {shown[k]}" + (f" ({scores[k]})" if k in scores else "")
+                                   for k in shown) or "-")
                       + (f"  -> tile for {', '.join(took)}" if took else ""), flush=True)
             if all(k in found for k in kinds):
                 break
     finally:
         pool.shutdown(wait=False, cancel_futures=True)
-    lost = [k for k in kinds if k not in found]
-    print(f"scan: {len(found)} of {len(kinds)} kinds in {time.perf_counter() - start:.0f} s"
+    lost = [k for k in kinds if k not in found and k not in poor]
+    print(f"scan: {len(found)} of {len(kinds)} kinds well framed in "
+          f"{time.perf_counter() - start:.0f} s"
+          + (f"; poorly framed: {', '.join(f'{k} ({t.score:.2f})' for k, t in poor.items())}"
+             if poor else "")
           + (f"; not found: {', '.join(lost)}" if lost else ""), flush=True)
-    return found
+    return {k: found.get(k) or poor[k] for k in kinds if k in found or k in poor}
 
 
 def _face_direction(p: PersonSpec) -> np.ndarray:
@@ -259,6 +297,30 @@ def people_occluded(eye: np.ndarray, points: np.ndarray, owners: np.ndarray,
     return hit
 
 
+def intruding(cam: CameraSpec, joints: np.ndarray, others: list[np.ndarray]) -> float:
+    """How much other people get in the way of the people framed (keypoints ``joints`` (N, 3)):
+    per other person (keypoints (M, 3) each), the share of its keypoints in the image inside
+    the framed people's image box, those behind the nearest framed keypoint (plus
+    :data:`INTRUDER_MARGIN_M`) counting half, summed. A third person in front of a pair hides
+    it though the pair's keypoints may stay in sight; one just behind muddles who is who."""
+    if not others:
+        return 0.0
+    uv, z = cam.project(joints)
+    inside = keypoints_in_frame(cam, joints)
+    if not inside.any():
+        return 0.0
+    lo, hi = uv[inside].min(axis=0), uv[inside].max(axis=0)
+    pad = 0.1 * (hi - lo)
+    lo, hi = lo - pad, hi + pad
+    near = float(z.min()) + INTRUDER_MARGIN_M
+    share = 0.0
+    for q in others:
+        uvq, zq = cam.project(q)
+        boxed = keypoints_in_frame(cam, q) & np.all((uvq >= lo) & (uvq <= hi), axis=1)
+        share += float((boxed * np.where(zq < near, 1.0, 0.5)).mean())
+    return share
+
+
 def preferred_azimuths(people: list[PersonSpec], kind: str | None) -> list[float]:
     """World azimuths (radians, from the people towards the camera) a tile of ``kind`` is best
     seen from: beside a pair's axis on the side both face (either side when they face each
@@ -278,18 +340,22 @@ def preferred_azimuths(people: list[PersonSpec], kind: str | None) -> list[float
         across = np.arctan2(along[1], along[0]) + np.pi / 2
         return [float(across), float(across + np.pi)]
     if kind in ("at a counter", "at furniture"):
-        return [p.yaw + 1.1, p.yaw - 1.1]
+        # Nearly side-on: a counter stands against a wall, so a camera further round stands
+        # in the counter or the wall.
+        return [p.yaw + 1.3, p.yaw - 1.3]
     if kind in ("sitting at a table", "sitting"):
         return [p.yaw + 0.6, p.yaw - 0.6, p.yaw]
     return [p.yaw]
 
 
 def framing_camera(scene: SceneSpec, people: list[PersonSpec], kind: str | None,
-                   clearance: float) -> CameraSpec | None:
-    """A camera in the free space framing the keypoints (N, 3) of ``people``: candidates around
-    them (every 15 degrees, 4 distances, 2-3 heights), scored by the share of keypoints in the
-    image and seen past furniture, walls and other people, by how squarely it faces their faces,
-    and by how close it is to a :func:`preferred_azimuths` azimuth."""
+                   clearance: float) -> tuple[float, CameraSpec] | None:
+    """The best camera in the free space framing the keypoints (N, 3) of ``people``, with its
+    score (at most 1.5; :data:`WELL_FRAMED` and more is a good tile): candidates around them
+    (every 15 degrees, 4 distances, 2-3 heights), scored by the share of keypoints in the image
+    and seen past furniture, walls and other people, by how squarely it faces their faces (a
+    back view costs), by how close it is to a :func:`preferred_azimuths` azimuth, and by how
+    little other people get in the way (:func:`intruding`); None when no candidate is free."""
     heads = np.array([np.asarray(p.joints3d, dtype=float)[FACE].mean(axis=0) for p in people])
     # The keypoints and the tops of the heads (above the eyes: a frame must not cut them).
     joints = np.concatenate([np.asarray(p.joints3d, dtype=float) for p in people]
@@ -305,6 +371,8 @@ def framing_camera(scene: SceneSpec, people: list[PersonSpec], kind: str | None,
     lifts = (0.55, 0.15, 0.9) if kind == "lying" else (0.55, 0.15)
     space = FreeSpace(scene.room, scene.persons, clearance)
     K = intrinsics(WIDTH, HEIGHT, HFOV_DEG)
+    ids = {p.id for p in people}
+    others = [np.asarray(p.joints3d, dtype=float) for p in scene.persons if p.id not in ids]
     best = None
     for k in range(24):
         az = prefs[0] + np.deg2rad(15.0) * k
@@ -322,11 +390,14 @@ def framing_camera(scene: SceneSpec, people: list[PersonSpec], kind: str | None,
                 seen[seen] = ~people_occluded(eye, joints[seen], owners[seen], scene.persons)
                 to_eye = eye - heads
                 to_eye /= np.linalg.norm(to_eye, axis=1, keepdims=True)
-                facing = np.clip((faces * to_eye).sum(axis=1), 0.0, 1.0).mean()
-                score = seen.mean() + 0.3 * facing + 0.15 * np.cos(off) - 0.02 * scale
+                # Signed: a view of the back of a head costs what a view of a face earns
+                # (the keypoint test cannot tell a back from a front).
+                facing = (faces * to_eye).sum(axis=1).mean()
+                score = seen.mean() + 0.35 * facing + 0.15 * np.cos(off) - 0.02 * scale \
+                    - 0.8 * intruding(cam, joints, others)
                 if best is None or score > best[0]:
                     best = (score, cam)
-    return None if best is None else best[1]
+    return best
 
 
 def describe(p: PersonSpec) -> str:
@@ -340,9 +411,9 @@ def describe(p: PersonSpec) -> str:
     return text
 
 
-def _tiles_argument(found: dict[str, tuple[str, SceneSpec]]) -> str:
-    return ",".join(f"{k}={s.index}" if r == k else f"{k}={r}:{s.index}"
-                    for k, (r, s) in found.items())
+def _tiles_argument(found: dict[str, Tile]) -> str:
+    return ",".join(f"{k}={t.scene.index}" if t.recipe_kind == k
+                    else f"{k}={t.recipe_kind}:{t.scene.index}" for k, t in found.items())
 
 
 def parse_tiles(text: str) -> dict[str, tuple[str, int]]:
@@ -394,9 +465,9 @@ def main() -> None:
         parser.error(str(exc))
     sought = sought_kinds(args.count) if args.count is not None else ()
     kinds = tuple(k for k in KINDS + EXTRA_KINDS if k in sought or k in pinned)
-    found = scan(kinds, args.seed, args.first, args.scan, args.workers, pinned,
-                 args.scan_seconds)
-    tiles = [(k, *found[k]) for k in kinds if k in found]
+    found = scan(kinds, args.seed, args.first, args.scan, args.workers,
+                 Recipe().cameras.clearance_m, pinned, args.scan_seconds)
+    tiles = [(k, found[k]) for k in kinds if k in found]
     print(f"tiles: --tiles {_tiles_argument(found)}", flush=True)
     if args.scan_only or not tiles:
         return
@@ -404,37 +475,28 @@ def main() -> None:
     from datagen.blender.renderer import BlenderRenderer, render_settings
 
     renderer = BlenderRenderer(render_settings(RenderRecipe()))
-    clearance = Recipe().cameras.clearance_m
     images = [Image.new("RGB", (WIDTH, HEIGHT), (128, 128, 128)) for _ in tiles]
     # A scene's tiles are views of one render (one Blender build per scene).
     by_scene: dict[int, list[int]] = {}
-    for k, (_, _, scene) in enumerate(tiles):
-        by_scene.setdefault(id(scene), []).append(k)
+    for k, (_, tile) in enumerate(tiles):
+        by_scene.setdefault(id(tile.scene), []).append(k)
     for slots in by_scene.values():
-        scene = tiles[slots[0]][2]
-        by_id = {p.id: p for p in scene.persons}
-        cams = {}
-        for k in slots:
-            kind = tiles[k][0]
-            people = [by_id[i] for i in scene_kinds(scene)[kind]]
-            cam = framing_camera(scene, people, kind, clearance)
-            if cam is None:
-                print(f"{kind}: no free camera position in its scene, skipped", flush=True)
-                continue
-            cams[k] = dataclasses.replace(cam, name=f"v{len(cams):02d}")
-        if not cams:
-            continue
+        scene = tiles[slots[0]][1].scene
+        cams = {k: dataclasses.replace(tiles[k][1].camera, name=f"v{n:02d}")
+                for n, k in enumerate(slots)}
         t0 = time.perf_counter()
         views = renderer.render(dataclasses.replace(scene, cameras=list(cams.values())))
         for (k, cam), view in zip(cams.items(), views):
-            kind, recipe_kind, _ = tiles[k]
+            kind, tile = tiles[k]
             in_view = [p for p in scene.persons
                        if keypoints_in_frame(cam, np.asarray(p.joints3d)).mean() > 0.3]
-            lines = [f"{kind}: {scene.room.room_type}, {recipe_kind} recipe #{scene.index}"] + \
-                [describe(p) for p in in_view]
-            print(" | ".join(lines) + f"  ({time.perf_counter() - t0:.0f} s for the scene's "
+            title = f"{kind}: {scene.room.room_type}, {tile.recipe_kind} recipe #{scene.index}"
+            lines = [title] + [describe(p) for p in in_view]
+            rgb = np.asarray(view.rgb[..., :3])
+            print(" | ".join(lines) + f"  (framing {tile.score:.2f}, mean RGB "
+                  f"{rgb.mean():.0f}; {time.perf_counter() - t0:.0f} s for the scene's "
                   f"{len(cams)} tile(s), load {os.getloadavg()[0]:.1f})", flush=True)
-            img = Image.fromarray(np.asarray(view.rgb[..., :3]))
+            img = Image.fromarray(rgb)
             draw = ImageDraw.Draw(img)
             for n, line in enumerate(lines):
                 draw.text((4, 3 + 11 * n), line, fill=(255, 255, 255), stroke_width=2,
