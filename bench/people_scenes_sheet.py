@@ -55,8 +55,10 @@ HFOV_DEG = 62.0
 ACTIVITY_KINDS = ("sitting at a table", "lying", "leaning on a wall", "at a counter")
 PAIR_KINDS = tuple(k for k, w in Recipe().persons.pair_kinds.items() if w > 0)
 KINDS = ACTIVITY_KINDS + PAIR_KINDS
-# Sought only to fill a sheet of more tiles than KINDS, in this order.
-EXTRA_KINDS = ("sitting", "at furniture")
+# Sought only to fill a sheet of more tiles than KINDS, in this order, with one more as a spare
+# for a kind of KINDS no scanned scene shows ("seated at a table": facing a table, the hands
+# not on it).
+EXTRA_KINDS = ("sitting", "at furniture", "seated at a table")
 STANDING = ("standing", "walking", "reaching", "waving")
 TABLES = ("dining_table", "desk", "coffee_table", "side_table")
 COUNTERS = ("kitchen_counter",)
@@ -85,6 +87,21 @@ def _free_standing(p: PersonSpec) -> bool:
     return p.activity in STANDING and not p.seat and not p.contacts
 
 
+def _faces_a_table(p: PersonSpec, scene: SceneSpec) -> bool:
+    """Whether a table's box lies 35-65 cm in front of the sitter's hips, its top 10-45 cm above
+    them (where ``datagen.people.seating`` looks for a table to rest the hands on)."""
+    category = {m.name: m.category for m in scene.room.meshes}
+    hips = np.asarray(p.joints3d, dtype=float)[[11, 12]].mean(axis=0)
+    for name, lo, hi in scene.room.obstacles():
+        if category.get(name) not in TABLES or not 0.1 <= hi[2] - hips[2] <= 0.45:
+            continue
+        for reach_m in (0.35, 0.5, 0.65):
+            ahead = hips[:2] + reach_m * _facing(p)
+            if np.all(ahead >= lo[:2]) and np.all(ahead <= hi[:2]):
+                return True
+    return False
+
+
 def scene_kinds(scene: SceneSpec) -> dict[str, list[int]]:
     """The interactions of :data:`KINDS` and :data:`EXTRA_KINDS` the scene shows, each with the
     ids of the people showing it (the first pair found of a pair kind)."""
@@ -101,7 +118,8 @@ def scene_kinds(scene: SceneSpec) -> dict[str, list[int]]:
         if p.activity == "lying" and p.seat and p.seat.get("category") in ("bed", "sofa"):
             add("lying", p.id)
         elif p.activity == "sitting":
-            add("sitting at a table" if touched & set(TABLES) else "sitting", p.id)
+            add("sitting at a table" if touched & set(TABLES) else
+                "seated at a table" if _faces_a_table(p, scene) else "sitting", p.id)
         elif p.activity == "leaning" and "wall" in touched:
             add("leaning on a wall", p.id)
         elif p.activity in STANDING and touched:
@@ -129,9 +147,9 @@ def scene_kinds(scene: SceneSpec) -> dict[str, list[int]]:
 
 
 def sought_kinds(count: int) -> tuple[str, ...]:
-    """The kinds a sheet of ``count`` tiles shows: :data:`KINDS`, then :data:`EXTRA_KINDS` to
-    fill it."""
-    return (KINDS + EXTRA_KINDS)[:max(count, len(KINDS))]
+    """The kinds a sheet of ``count`` tiles seeks: :data:`KINDS`, then :data:`EXTRA_KINDS` to
+    fill it, and one more as a spare."""
+    return (KINDS + EXTRA_KINDS)[:max(count, len(KINDS)) + 1]
 
 
 def kind_recipe(kind: str, seed: int) -> Recipe:
@@ -146,8 +164,8 @@ def kind_recipe(kind: str, seed: int) -> Recipe:
         types = {"living": 1.0, "office": 0.5, "gym": 0.5, "hall": 0.5, "studio": 0.5}
         persons = {**never, "count": [3, 3], "pair_prob": 1.0,
                    "pair_kinds": {k: float(k == kind) for k in Recipe().persons.pair_kinds}}
-    elif kind in ("sitting at a table", "sitting"):
-        types = ({"dining": 1.0, "kitchen": 1.0, "office": 0.5} if kind == "sitting at a table"
+    elif kind in ("sitting at a table", "seated at a table", "sitting"):
+        types = ({"dining": 1.0, "kitchen": 1.0, "office": 0.5} if kind != "sitting"
                  else {"living": 1.0})
         persons = {**never, **two_or_three, "sitting_prob": 1.0}
     elif kind == "lying":
@@ -192,14 +210,15 @@ class Tile:
 
 def scan(kinds: tuple[str, ...], seed: int, first: int, scan_per_kind: int, workers: int,
          clearance: float, pinned: dict[str, tuple[str, int]] | None = None,
-         seconds: float = float("inf")) -> dict[str, Tile]:
+         seconds: float = float("inf"), spare: tuple[str, ...] = ()) -> dict[str, Tile]:
     """Per kind of ``kinds``, the first scene (of ``scan_per_kind`` indices from ``first`` of
     its :func:`kind_recipe`) showing it from a camera scoring :data:`WELL_FRAMED` or more
     (cameras keep ``clearance`` from everything), else the best framed of those showing it. A
     ``pinned`` kind tries its (recipe kind, index) first and is scanned for from the next index
     when that scene does not show it well. Specs are built round-robin over the kinds still
     missing, ``workers`` at a time, until every kind has one (or, after ``seconds``, the specs
-    in flight are built); a scene showing several missing kinds serves them all."""
+    in flight are built); a scene showing several missing kinds serves them all. The scan
+    stops when every kind but those of ``spare`` has a well framed scene."""
     found: dict[str, Tile] = {}
     poor: dict[str, Tile] = {}  # the best framed so far of a kind not yet found
     pinned = pinned or {}
@@ -263,7 +282,7 @@ def scan(kinds: tuple[str, ...], seed: int, first: int, scan_per_kind: int, work
                       + (", ".join(f"{k} {shown[k]}" + (f" ({scores[k]})" if k in scores else "")
                                    for k in shown) or "-")
                       + (f"  -> tile for {', '.join(took)}" if took else ""), flush=True)
-            if all(k in found for k in kinds):
+            if all(k in found for k in kinds if k not in spare):
                 break
     finally:
         pool.shutdown(wait=False, cancel_futures=True)
@@ -371,7 +390,7 @@ def preferred_azimuths(people: list[PersonSpec], kind: str | None) -> list[float
         # Nearly side-on: a counter stands against a wall, so a camera further round stands
         # in the counter or the wall.
         return [p.yaw + 1.3, p.yaw - 1.3]
-    if kind in ("sitting at a table", "sitting"):
+    if kind in ("sitting at a table", "seated at a table", "sitting"):
         return [p.yaw + 0.6, p.yaw - 0.6, p.yaw]
     return [p.yaw]
 
@@ -493,9 +512,12 @@ def main() -> None:
         parser.error(str(exc))
     sought = sought_kinds(args.count) if args.count is not None else ()
     kinds = tuple(k for k in KINDS + EXTRA_KINDS if k in sought or k in pinned)
+    spare = sought[-1:] if args.count is not None and len(sought) > args.count else ()
     found = scan(kinds, args.seed, args.first, args.scan, args.workers,
-                 Recipe().cameras.clearance_m, pinned, args.scan_seconds)
+                 Recipe().cameras.clearance_m, pinned, args.scan_seconds, spare)
     tiles = [(k, found[k]) for k in kinds if k in found]
+    if args.count is not None:
+        tiles = tiles[:max(args.count, len(pinned))]
     print(f"tiles: --tiles {_tiles_argument(found)}", flush=True)
     if args.scan_only or not tiles:
         return
