@@ -59,7 +59,9 @@ KINDS = ACTIVITY_KINDS + PAIR_KINDS
 # for a kind of KINDS no scanned scene shows ("seated at a table": facing a table, the hands
 # not on it).
 EXTRA_KINDS = ("sitting", "at furniture", "seated at a table")
-STANDING = ("standing", "walking", "reaching", "waving")
+# People on the floor do what the pose prior drew (standing, walking, reaching, bending,
+# crouching, kneeling, waving): any of those may stand at a counter or talk.
+OFF_FOOT = ("sitting", "lying", "leaning")
 TABLES = ("dining_table", "desk", "coffee_table", "side_table")
 COUNTERS = ("kitchen_counter",)
 # Conversation and side-by-side partners touch no one, so the spec records no contact for them:
@@ -83,8 +85,13 @@ def _facing(p: PersonSpec) -> np.ndarray:
     return np.array([np.cos(p.yaw), np.sin(p.yaw)])
 
 
+def _on_foot(p: PersonSpec) -> bool:
+    """Whether ``p`` is on its feet (or knees) on the floor: not seated, lying or leaning."""
+    return p.activity not in OFF_FOOT and not p.seat
+
+
 def _free_standing(p: PersonSpec) -> bool:
-    return p.activity in STANDING and not p.seat and not p.contacts
+    return _on_foot(p) and not p.contacts
 
 
 def _faces_a_table(p: PersonSpec, scene: SceneSpec) -> bool:
@@ -122,7 +129,7 @@ def scene_kinds(scene: SceneSpec) -> dict[str, list[int]]:
                 "seated at a table" if _faces_a_table(p, scene) else "sitting", p.id)
         elif p.activity == "leaning" and "wall" in touched:
             add("leaning on a wall", p.id)
-        elif p.activity in STANDING and touched:
+        elif _on_foot(p) and touched:
             add("at a counter" if touched & set(COUNTERS) else "at furniture", p.id)
         for c in p.contacts:
             if isinstance(c["with"], int) and c.get("kind"):
