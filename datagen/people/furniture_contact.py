@@ -8,7 +8,7 @@ import numpy as np
 from datagen.humans import BodyModel
 from datagen.people.collide import Obstacle, PlacedPerson, as_placed, collision, dilate
 from datagen.people.person import LocalPerson, Look, dress_body
-from datagen.people.standing import standing_body
+from datagen.people.standing import activity_of, standing_body
 from datagen.seeds import Seeds
 from datagen.spec import FloorGrid, RoomSpec
 
@@ -82,7 +82,7 @@ def try_near(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look
         gap = gap_to(best.points, name, lo, hi, obstacles, room)
         if name == "wall" and gap > CONTACT_M:
             continue  # the feet could not get close enough for the back to touch
-        best.spec.activity = "leaning" if name == "wall" else "standing"
+        best.spec.activity = "leaning" if name == "wall" else activity_of(bare.local.motion)
         if gap <= CONTACT_M:
             best.spec.contacts = [{"with": name, "part": "back" if name == "wall" else "front"}]
         return best

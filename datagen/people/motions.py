@@ -133,10 +133,13 @@ def pick_source(rng: np.random.Generator, cfg) -> str:
     return names[int(rng.choice(len(names), p=w / w.sum()))]
 
 
-def prior_motion(rng: np.random.Generator, poser: BodyPoser) -> Motion | None:
-    """A balanced prior pose, or None when :data:`PRIOR_TRIES` draws all topple."""
+def prior_motion(rng: np.random.Generator, poser: BodyPoser,
+                 activity: str | None = None) -> Motion | None:
+    """A balanced prior pose (of ``activity`` when given, e.g. ``"standing"`` for a wall
+    leaner; drawn otherwise), or None when :data:`PRIOR_TRIES` draws all topple."""
     for _ in range(PRIOR_TRIES):
-        motion, ok = lean_to_balance(prior_pose(rng), poser, poser.body.faces)
+        motion, ok = lean_to_balance(prior_pose(rng, activity=activity), poser,
+                                     poser.body.faces)
         if ok:
             return motion
     return None

@@ -45,23 +45,26 @@ def facing_towards(rng: np.random.Generator, xy: np.ndarray, target: np.ndarray)
 
 
 
-def sourced_motion(rng: np.random.Generator, body: BodyModel, look: Look, cfg):
+def sourced_motion(rng: np.random.Generator, body: BodyModel, look: Look, cfg,
+                   activity: str | None = None):
     """A balanced prior or AMASS frame when ``cfg.motion``'s weights pick one of those
     (:func:`~datagen.people.motions.pick_source`), else None (the library's turn, or every
-    draw toppled)."""
+    draw toppled). ``activity``: the prior's activity when given (drawn otherwise)."""
     source = motions.pick_source(rng, cfg.motion)
     if source == "library":
         return None
     poser = motions.BodyPoser(body, look.phenotype.values)
     if source == "prior":
-        return motions.prior_motion(rng, poser)
+        return motions.prior_motion(rng, poser, activity)
     return motions.amass_motion(rng, cfg.motion.amass, poser)
 
 
-def prior_or_standing(rng: np.random.Generator, body: BodyModel, look: Look, cfg):
+def prior_or_standing(rng: np.random.Generator, body: BodyModel, look: Look, cfg,
+                      activity: str | None = None):
     """An upright motion frame from the recipe's motion sources (``cfg.motion``): a prior or
-    AMASS frame that balances, or the library's standing family."""
-    motion = sourced_motion(rng, body, look, cfg)
+    AMASS frame that balances (a prior one of ``activity`` when given), or the library's
+    standing family."""
+    motion = sourced_motion(rng, body, look, cfg, activity)
     if motion is not None:
         return motion
     from datagen.people.poses import library_pose
@@ -96,7 +99,7 @@ def _stand_at(local: LocalPerson, pid: int, xy: np.ndarray, yaw: float, room: Ro
     """``local`` standing at ``xy`` facing ``yaw`` when its low vertices (< 12 cm) are on free
     floor and it collides with nothing, else None."""
     spec = local.placed(pid, (float(xy[0]), float(xy[1])), yaw)
-    spec.activity = ACTIVITY.get(local.motion.meta.get("family", ""), "standing")
+    spec.activity = activity_of(local.motion)
     cand = as_placed(spec)
     if not room.free_floor.free_at(cand.points[cand.points[:, 2] < 0.12][::5, :2]).all():
         return None
@@ -110,6 +113,12 @@ def _stand_at(local: LocalPerson, pid: int, xy: np.ndarray, yaw: float, room: Ro
 # leans on a wall is "leaning").
 ACTIVITY = {"walking": "walking", "leaning": "bending", "crouching": "crouching",
             "lying": "lying", "reaching": "reaching", "waving": "waving"}
+
+
+def activity_of(motion) -> str:
+    """What a person in ``motion`` on the free floor does: the prior's drawn activity
+    (``meta["activity"]``), else its library family's (:data:`ACTIVITY`), else standing."""
+    return motion.meta.get("activity") or ACTIVITY.get(motion.meta.get("family", ""), "standing")
 
 
 def standing_person(rng: np.random.Generator, body: BodyModel, look: Look, cfg,
@@ -127,7 +136,8 @@ def standing_body(rng: np.random.Generator, body: BodyModel, look: Look, cfg,
     library. ``lean_back_deg``: an upright pose (standing family or prior) tilted back by that
     much, for someone leaning against a wall (their back carries the rest of the weight)."""
     if lean_back_deg:
-        motion = motions.lean_back(prior_or_standing(rng, body, look, cfg), lean_back_deg)
+        motion = motions.lean_back(prior_or_standing(rng, body, look, cfg, "standing"),
+                                   lean_back_deg)
         return pose_body(body, look, motion, loose_ok=True)
     motion = sourced_motion(rng, body, look, cfg)
     if motion is not None:
