@@ -75,6 +75,8 @@ JOINT_RADIUS_M = 0.1
 HEAD_TOP_M = 0.14  # the top of the head above the centre of the face keypoints
 # Another person this little behind the nearest framed keypoint still stands in front of them.
 INTRUDER_MARGIN_M = 0.3
+# Another person nearer the camera than this share of the framed people's depth blocks them.
+NEAR_CAMERA_SHARE = 0.6
 AT_FURNITURE_M = 0.05  # a keypoint this near a furniture box is at that furniture
 # A tile's camera scoring less than this (framing_camera) makes the scan look on for a scene
 # that shows the kind better: seen from behind, or with a third person in the way.
@@ -162,7 +164,8 @@ def sought_kinds(count: int) -> tuple[str, ...]:
 def kind_recipe(kind: str, seed: int) -> Recipe:
     """The showcase recipe ``kind`` is sought in: the default recipe in single rooms of the
     types that offer it, with 2-3 people and ``kind`` made likely (a pair kind: three people,
-    the second and third each joining one standing in that kind)."""
+    the second and third each joining one standing in that kind, each pair kind with a seed of
+    its own)."""
     never = {"sitting_prob": 0.0, "lying_prob": 0.0, "near_furniture_prob": 0.0,
              "pair_prob": 0.0}
     two_or_three = {"count": [2, 3], "count_mode": 2.0}
@@ -185,6 +188,10 @@ def kind_recipe(kind: str, seed: int) -> Recipe:
     else:
         raise ValueError(f"kind_recipe: unknown kind {kind!r} (one of "
                          f"{', '.join(KINDS + EXTRA_KINDS)})")
+    if kind in PAIR_KINDS:
+        # The pair kinds' recipes differ in nothing else, so each has its own seed (with one
+        # seed every pair tile showed the same room and the same two people).
+        seed += 1 + PAIR_KINDS.index(kind)
     return recipe_from_dict({"name": "showcase-" + kind.replace(" ", "_"), "seed": seed,
                              "room": {"types": types, "apartment_prob": 0.0},
                              "persons": persons})
@@ -367,11 +374,16 @@ def intruding(cam: CameraSpec, joints: np.ndarray, others: list[np.ndarray]) -> 
     pad = 0.1 * (hi - lo)
     lo, hi = lo - pad, hi + pad
     near = float(z.min()) + INTRUDER_MARGIN_M
+    size = np.array([cam.width, cam.height], dtype=float)
     share = 0.0
     for q in others:
         uvq, zq = cam.project(q)
         boxed = keypoints_in_frame(cam, q) & np.all((uvq >= lo) & (uvq <= hi), axis=1)
         share += float((boxed * np.where(zq < near, 1.0, 0.5)).mean())
+        # Someone right by the camera fills the image though its keypoints lie outside it.
+        by_camera = (zq > 0) & (zq < NEAR_CAMERA_SHARE * float(z.min())) & \
+            np.all((uvq > -0.5 * size) & (uvq < 1.5 * size), axis=1)
+        share += float(by_camera.any())
     return share
 
 
