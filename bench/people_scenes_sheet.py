@@ -6,11 +6,13 @@ handshake, a child holding an adult's hand, in conversation, side by side...).
 Each kind is sought in the scene specs (bpy-free, ``datagen.scene.build_scene``) of its own
 showcase recipe (:func:`kind_recipe`: the default recipe with that kind made likely and few
 people, so a spec costs seconds, not minutes), scene index by index from ``--first``, in
-``--workers`` processes; the scan stops as soon as every kind has a scene, and a scene that
-shows several sought kinds serves them all. Only the chosen tiles are rendered: one
-518 x 392 view at the default render preset per kind, from a camera of its own in the free
-space (``FreeSpace.camera_ok``), beside the pair's axis or in front of the person, scored by how
-many of their keypoints it sees unoccluded and how squarely it faces their faces. The label
+``--workers`` processes; the scan stops as soon as every kind has a well framed scene (its best
+camera scores :data:`WELL_FRAMED` or more), and a scene that shows several sought kinds serves
+them all. Only the chosen tiles are rendered: one 518 x 392 view at the default render preset
+per kind, from a camera of its own in the free space (``FreeSpace.camera_ok``), beside the
+pair's axis or in front of the person, scored by how many of their keypoints it sees
+unoccluded, how squarely it faces their faces (a back view costs) and how little other people
+get in the way (:func:`framing_camera`). The label
 names the kind, then says per person in view what they do (activity, seat, contacts); each
 person's id is written over their head.
 
