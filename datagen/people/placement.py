@@ -85,10 +85,15 @@ def place_persons(recipe, room: RoomSpec, seeds: Seeds, body: BodyModel,
         where = person_seeds.rng("placement")
         poses = person_seeds.child("pose")
         person = None
-        if placed and where.random() < cfg.pair_prob:
+        wants_pair = bool(placed) and where.random() < cfg.pair_prob
+        draw = where.random()
+        # Partners come from people who would stand: a pair must not take a would-be sitter
+        # or lier (they keep their share of the scene).
+        sits = bool(beds and draw < cfg.lying_prob) or bool(
+            places and draw < cfg.lying_prob + cfg.sitting_prob)
+        if wants_pair and not sits:
             person = try_partner(where, poses, body, look, room, obstacles, placed, pid, cfg,
                                   clearance)
-        draw = where.random()
         if person is not None:
             pass
         elif beds and draw < cfg.lying_prob:
