@@ -21,6 +21,7 @@ import multiprocessing
 import time
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import TimeoutError as FuturesTimeout
 
 import numpy as np
 import trimesh
@@ -130,22 +131,41 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=1, help="processes building scenes")
     parser.add_argument("--no-check", action="store_true",
                         help="skip the interpenetration check (trimesh containment per person)")
+    parser.add_argument("--seconds", type=float, default=None,
+                        help="wall-clock bound: no scene is started after it, and the summary "
+                             "covers the scenes built by then")
     args = parser.parse_args()
     recipe = load_recipe(args.recipe) if args.recipe else Recipe()
 
     jobs = [(recipe, index, not args.no_check) for index in range(args.scenes)]
+    deadline = None if args.seconds is None else time.monotonic() + args.seconds
     results = []
     try:
         if args.workers > 1:
             ctx = multiprocessing.get_context("spawn")  # torch threads: no fork
             with ProcessPoolExecutor(args.workers, mp_context=ctx, initializer=_warm) as pool:
-                results.extend(pool.map(_measure, jobs))  # kept as they come in
+                pending = [pool.submit(_measure, job) for job in jobs]
+                for future in pending:  # in scene order, kept as they come in
+                    remaining = None if deadline is None else deadline - time.monotonic()
+                    if remaining is not None and remaining <= 0:
+                        break
+                    try:
+                        results.append(future.result(timeout=remaining))
+                    except FuturesTimeout:
+                        break
+                pool.shutdown(wait=False, cancel_futures=True)
         else:
             _warm()
             for job in jobs:
+                if deadline is not None and time.monotonic() > deadline:
+                    break
                 results.append(_measure(job))
     except KeyboardInterrupt:  # Ctrl-C: the summary of the scenes built so far
         print(f"interrupted: {len(results)} of {args.scenes} scenes built", flush=True)
+    if len(results) < args.scenes:
+        print(f"summary over {len(results)} of {args.scenes} scenes", flush=True)
+    if not results:
+        raise SystemExit("no scene was built")
     times, poses, sources, activities = [], [], Counter(), Counter()
     seated = lying_on = near = standing = 0
     multi = with_contact = 0

@@ -16,6 +16,10 @@ from datagen.seeds import Seeds
 RECIPE = recipe_from_dict({"name": "streams", "seed": 5, "scenes": 4,
                            "persons": {"count": [2, 3]}, "cameras": {"views": 3}})
 INDEX = 1
+# The camera test's scene: its first draw holds with and without the extra camera draw (a
+# camera stage that fails redraws the whole scene, ``attempt``, room included; scene 1's first
+# draw fails at the cameras, and the extra draw makes it hold).
+CAMERA_INDEX = 2
 
 
 def test_streams_are_reproducible_and_independent_of_request_order():
@@ -62,7 +66,8 @@ def reference():
     return _stages(build_scene(RECIPE, INDEX))
 
 
-def test_extra_draw_in_the_cameras_changes_only_the_cameras(monkeypatch, reference):
+def test_extra_draw_in_the_cameras_changes_only_the_cameras(monkeypatch):
+    reference = _stages(build_scene(RECIPE, CAMERA_INDEX))
     original = datagen.scene.place_cameras
 
     def drawing_first(cfg, room, persons, rng):
@@ -70,7 +75,7 @@ def test_extra_draw_in_the_cameras_changes_only_the_cameras(monkeypatch, referen
         return original(cfg, room, persons, rng)
 
     monkeypatch.setattr(datagen.scene, "place_cameras", drawing_first)
-    changed = _stages(build_scene(RECIPE, INDEX))
+    changed = _stages(build_scene(RECIPE, CAMERA_INDEX))
     assert changed["cameras"] != reference["cameras"], "the extra draw reached the cameras"
     for stage in ("room", "persons", "render"):
         assert changed[stage] == reference[stage], stage

@@ -40,8 +40,29 @@ FURNITURE_SAMPLE_SPACING = 0.02  # metres between surface samples of furniture
 SEARCH_RADIUS = 0.25
 
 
+class _SurfaceSamples:
+    """What a sampled surface exposes; ``_sampled`` is (samples, normals, KD-tree of samples)."""
+
+    _sampled: tuple[np.ndarray, np.ndarray, cKDTree]
+
+    @property
+    def samples(self) -> np.ndarray:
+        """(S, 3) surface samples, face centres and corners (an obstacle's: every part's
+        together, for distances to the mesh)."""
+        return self._sampled[0]
+
+    @property
+    def normals(self) -> np.ndarray:
+        """(S, 3) outward unit normals of :attr:`samples` (zero on a face with no area)."""
+        return self._sampled[1]
+
+    @property
+    def tree(self) -> cKDTree:
+        return self._sampled[2]
+
+
 @dataclasses.dataclass
-class SampledPart:
+class SampledPart(_SurfaceSamples):
     """One separate part of a furniture mesh (a closed box, a cylinder) as dense surface samples
     with their face normals: a point's depth inside is -(p - q) . n for its nearest sample q,
     exact under flat faces whatever the sample spacing, conservative at edges. The samples are
@@ -59,20 +80,6 @@ class SampledPart:
         samples, normals = _surface_samples(self.vertices, self.faces, self.seed)
         return samples, normals, cKDTree(samples)
 
-    @property
-    def samples(self) -> np.ndarray:
-        """(S, 3) surface samples, face centres and corners."""
-        return self._sampled[0]
-
-    @property
-    def normals(self) -> np.ndarray:
-        """(S, 3) outward unit normals of :attr:`samples` (zero on a face with no area)."""
-        return self._sampled[1]
-
-    @property
-    def tree(self) -> cKDTree:
-        return self._sampled[2]
-
     def inside_depth(self, points: np.ndarray) -> np.ndarray:
         """(N,) how far each point is inside the part (<= 0: outside). Points farther than
         ``SEARCH_RADIUS`` from every sample count as outside: a part that goes deeper crosses
@@ -87,7 +94,7 @@ class SampledPart:
 
 
 @dataclasses.dataclass
-class Obstacle:
+class Obstacle(_SurfaceSamples):
     """A colliding furniture mesh, ``lo``/``hi`` its bounds, measured part by part: furniture
     is drawn as closed pieces that may overlap (an armchair's arm standing on its seat
     cushion), and a point inside one piece whose nearest surface belongs to another (in the
@@ -104,20 +111,6 @@ class Obstacle:
             return self.parts[0]._sampled
         samples = np.concatenate([p.samples for p in self.parts])
         return samples, np.concatenate([p.normals for p in self.parts]), cKDTree(samples)
-
-    @property
-    def samples(self) -> np.ndarray:
-        """(S, 3) every part's samples together, for distances to the mesh."""
-        return self._sampled[0]
-
-    @property
-    def normals(self) -> np.ndarray:
-        """(S, 3) outward unit normals of :attr:`samples`."""
-        return self._sampled[1]
-
-    @property
-    def tree(self) -> cKDTree:
-        return self._sampled[2]
 
     def inside_depth(self, points: np.ndarray) -> np.ndarray:
         """(N,) how far each point is inside the mesh (<= 0: outside): the deepest over the
