@@ -89,19 +89,17 @@ def place_persons(recipe, room: RoomSpec, seeds: Seeds, body: BodyModel,
         draw = where.random()
         # Partners come from people who would stand: a pair must not take a would-be sitter
         # or lier (they keep their share of the scene).
-        sits = bool(beds and draw < cfg.lying_prob) or bool(
-            places and draw < cfg.lying_prob + cfg.sitting_prob)
-        if wants_pair and not sits:
+        lies = bool(beds) and draw < cfg.lying_prob
+        sits = bool(places) and draw < cfg.lying_prob + cfg.sitting_prob
+        if wants_pair and not (lies or sits):
             person = try_partner(where, poses, body, look, room, obstacles, placed, pid, cfg,
                                   clearance)
-        if person is not None:
-            pass
-        elif beds and draw < cfg.lying_prob:
+        elif lies:
             person = try_lie(poses, body, look, room, obstacles, placed, beds, pid, clearance)
             if person is None and places:  # no bed or sofa took them: they sit instead
                 person = try_sit(poses, body, look, room, obstacles, placed, places, pid,
                                  clearance)
-        elif places and draw < cfg.lying_prob + cfg.sitting_prob:
+        elif sits:
             person = try_sit(poses, body, look, room, obstacles, placed, places, pid, clearance)
         if person is None and where.random() < cfg.near_furniture_prob:
             person = try_near(where, poses, body, look, room, obstacles, placed, pid, cfg,
