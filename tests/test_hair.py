@@ -255,3 +255,39 @@ def test_sampled_headwear_respects_the_hair_and_records_names():
     assert {d.hat for d in drawn} >= {None, *hw.HATS}
     with pytest.raises(ValueError, match="unknown headwear"):
         hw.headwear_of(rng, "adult", "crown", None)
+
+
+@pytest.mark.parametrize("group", ["child", "adult"])
+def test_no_hair_lies_in_front_of_the_face_of_an_upright_person(body, group):
+    """Seen from the front, head straight: no hair point of any style (strands, caps, buns,
+    braids, ties) lies in front of the ears (1.5 cm ahead of the ear joint: sideburns may reach
+    there) within the face from the brows' height down to the chin and between the brows'
+    outer ends, on a young child's head and on an adult's."""
+    from datagen.people.regions import body_regions
+
+    recipe = PersonsRecipe(age_mix={group: 1.0})
+    k = next(k for k in range(50) if group != "child" or sample_look(
+        Seeds(21).child("person", k), body, recipe).phenotype.years < 8)
+    seeds = Seeds(21).child("person", k)
+    phenotype = sample_look(seeds, body, recipe).phenotype
+    look = look_of(seeds, phenotype, OUTFIT, "bald")
+    person = build_local_person(body, look, angles_motion("standing", empty_angles(), 0.0, 1,
+                                                          30.0))
+    surface = _surface(body, person)
+    joints = dict(zip(body.joint_names, person.joints))
+    assert joints["nose"][1] < joints["left_ear"][1] - 0.05  # facing -y, upright
+    brows = next(m for m in person.meshes if m.name == "brows").strands()[:, 0].astype(float)
+    top, half_width = brows[:, 2].mean(), np.abs(brows[:, 0] - joints["nose"][0]).max()
+    regions = body_regions(body)
+    midline = (regions.segment == "head") & (np.abs(regions.pos[:, 0]) < 0.015) & (
+        regions.pos[:, 1] < regions.landmarks["ear_y"] - 0.04)
+    chin = person.meshes[0].vertices[midline, 2].min()
+    assert 0.08 < top - chin < 0.16, (top, chin)
+    rng = np.random.default_rng(0)
+    for style in (s for s in hr.HAIR_STYLES if s != "bald"):
+        params = hr.sample_hair(rng, style, group, phenotype.years)
+        points = np.concatenate([m.vertices for m in hr.build_hair(params, surface)]).astype(float)
+        ahead = (points[:, 2] < top) & (points[:, 2] > chin) & (
+            np.abs(points[:, 0] - joints["nose"][0]) < half_width) & (
+            points[:, 1] < joints["left_ear"][1] - 0.015)
+        assert not ahead.any(), f"{style}: {ahead.sum()} hair points over the face"

@@ -146,6 +146,7 @@ class HairCut:
     curl: tuple[float, float] | None = None  # curl radius range, metres
     curl_period: tuple[float, float] = (0.02, 0.03)  # metres of strand per turn
     frizz: float = 0.0  # metres of random displacement per metre of strand
+    clump: int = 0  # strands per lock following one curled guide (0: every strand alone)
     gather: str | None = None  # "ponytail", "bun" or "braids": the tail's part
     cap: float = 0.003  # metres, the cap under the strands
     hat: bool = True  # a hat can go on it
@@ -163,12 +164,15 @@ HAIR_STYLE_KINDS: tuple[HairCut, ...] = (
             length=(0.25, 0.5), volume=(0.016, 0.03), flow="part", gravity=30.0, frizz=0.02),
     HairCut("bob", "Bob", 0.03, feminine=0.35, strands=3500, points=10, length=(0.13, 0.2),
             volume=(0.018, 0.03), flow="part", gravity=25.0, frizz=0.02),
-    HairCut("curly", "Curly", 0.06, feminine=0.4, masculine=0.03, strands=3000, points=28,
+    # Curly and afro hair grows in locks (ringlets, coils) that keep their shape at a pixel's
+    # size; curves need about five points per turn.
+    HairCut("curly", "Curly", 0.06, feminine=0.4, masculine=0.03, strands=2400, points=40,
             length=(0.12, 0.24), volume=(0.025, 0.04), flow="part", gravity=12.0,
-            curl=(0.004, 0.008), curl_period=(0.018, 0.03), frizz=0.01, hat=False),
-    HairCut("afro", "Afro", 0.04, feminine=0.08, masculine=0.06, strands=5000, points=8,
-            length=(0.07, 0.12), radius=0.0005, flow="radial", gravity=1.0, frizz=0.15,
-            hat=False, hairline=(0.02, 0.035)),
+            curl=(0.005, 0.008), curl_period=(0.026, 0.036), frizz=0.004, clump=12, hat=False),
+    HairCut("afro", "Afro", 0.04, feminine=0.08, masculine=0.06, strands=3600, points=24,
+            length=(0.07, 0.12), radius=0.0005, flow="radial", gravity=1.0,
+            curl=(0.0025, 0.004), curl_period=(0.012, 0.018), frizz=0.03, clump=14, hat=False,
+            hairline=(0.02, 0.035)),
     HairCut("ponytail", "Ponytail", 0.05, feminine=0.6, strands=2500, points=10,
             length=(0.15, 0.32), volume=(0.003, 0.005), gravity=30.0, frizz=0.02,
             gather="ponytail", cap=0.002),

@@ -36,9 +36,10 @@ from datagen.people.shells import shell
 from datagen.spec import Material, MeshPart
 
 __all__ = ["HAIR_CATALOGUE", "HAIR_COLOURS", "HAIR_STYLES", "HAIR_STYLE_KINDS", "HairCut",
-           "HairParams", "HeadFrame", "build_brows", "build_hair", "build_lashes", "build_shell_hair",
-           "hair_cut", "hair_material", "head_frame", "lash_material", "lid_margins", "nape_mask",
-           "sample_hair", "sample_style", "scalp_mask"]
+           "HairParams", "HeadFrame", "build_brows", "build_hair", "build_lashes",
+           "build_shell_hair", "child_scale", "hair_cut", "hair_material", "head_frame",
+           "lash_material", "lid_margins", "nape_mask", "sample_hair", "sample_style",
+           "scalp_mask"]
 
 
 # Linear-RGB hair colours: black, dark/medium brown, auburn, blonde, light blonde, grey, white.
@@ -54,6 +55,9 @@ CAP_INSET = 0.012  # metres the cap's edge stays behind the strands' hairline
 FEATHER = 0.006  # metres over which root density fades out at the hairline
 STRAND_CLEARANCE = 0.003  # metres strand points keep off the body's surface
 TAPER = 0.4  # tip radius / root radius
+LOCK_RADIUS = 0.0025  # metres, a lock's strands round its guide (styles with ``clump``)
+FACE_POWER = 8  # the face's clearance zone: a superellipse this flat-sided (a rounded box)
+FACE_MARGIN = 1.08  # the zone's size over the face's (brow to chin, cheekbone to cheekbone)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -112,9 +116,22 @@ def hair_material(rng: np.random.Generator, group: str, dark: bool = False) -> M
                     roughness=float(rng.uniform(0.3, 0.5)), kind="fabric", pattern="hair")
 
 
-def sample_hair(rng: np.random.Generator, style: str, group: str) -> HairParams:
-    """Step one: colour (by age ``group``) and cut of one person's hair in ``style``."""
+def child_scale(group: str, years: float | None = None) -> float:
+    """What a child's hair length and volume are of an adult's: 0.55 at 3 years to 1 at 15
+    (a small head under adult volume is all hair); 1 for adults and elders. ``years`` None:
+    a 10-year-old's."""
+    if group != "child":
+        return 1.0
+    return float(np.clip(0.55 + 0.45 * ((10.0 if years is None else years) - 3.0) / 12.0,
+                         0.55, 1.0))
+
+
+def sample_hair(rng: np.random.Generator, style: str, group: str,
+                years: float | None = None) -> HairParams:
+    """Step one: colour (by age ``group``) and cut of one person's hair in ``style``; a child's
+    length and volume scaled by :func:`child_scale` of ``years``."""
     kind = hair_cut(style)
+    scale = child_scale(group, years)
     material = hair_material(rng, group, dark=style == "afro")
     strand_seed = int(rng.integers(2**31))
     if not kind.strands:
@@ -125,8 +142,8 @@ def sample_hair(rng: np.random.Generator, style: str, group: str) -> HairParams:
     parting = float(rng.choice([0.0, 0.025, -0.025]) + rng.normal(0.0, 0.005))
     tie = (float(rng.uniform(*PONYTAIL_RADIUS)), float(rng.uniform(-0.4, 0.6)))
     return HairParams(style, material, float(rng.uniform(*kind.hairline)),
-                      float(rng.uniform(*kind.length)), float(rng.uniform(*kind.volume)),
-                      curl, parting, tie, strand_seed)
+                      scale * float(rng.uniform(*kind.length)),
+                      scale * float(rng.uniform(*kind.volume)), curl, parting, tie, strand_seed)
 
 
 def scalp_mask(regions: BodyRegions, hairline: float) -> np.ndarray:
@@ -137,11 +154,13 @@ def scalp_mask(regions: BodyRegions, hairline: float) -> np.ndarray:
 def _scalp_margin(pos: np.ndarray, lm: dict[str, float], hairline: float) -> np.ndarray:
     """(N,) signed distance-like margin (metres, > 0 inside) of template points ``pos`` (N, 3)
     from the scalp's edge: above the hairline (rising 1.5 cm towards the temples) or behind the
-    ears down to the nape, never on the ears. Continuous in the position, so its zero level is
+    ears down to the nape, never on the ears or inside the mouth. Continuous in the position, so its zero level is
     a smooth hairline wherever the roots are sampled."""
     x, y, z = pos[:, 0], pos[:, 1], pos[:, 2]
     front = z - (lm["eye_z"] + hairline + 0.015 * np.minimum((x / 0.05) ** 2, 1.5))
-    back = np.minimum(y - (lm["ear_y"] - 0.01), z - (lm["ear_z"] - 0.05))
+    # Behind the ears, out at the sides or well back: the mouth's inside is at this depth too.
+    outer = np.maximum(np.abs(x) - 0.045, y - (lm["ear_y"] + 0.03))
+    back = np.minimum(np.minimum(y - (lm["ear_y"] - 0.01), z - (lm["ear_z"] - 0.05)), outer)
     # The ears stay out: their folds would poke through a cap, and most hair shows them.
     ears = np.minimum(*(np.linalg.norm(pos - [sx * lm["ear_x"], lm["ear_y"], lm["ear_z"]], axis=1)
                         for sx in (1.0, -1.0))) - 0.035
@@ -161,7 +180,8 @@ def nape_mask(regions: BodyRegions, drop: float, half_width: float) -> np.ndarra
 class HeadFrame:
     """The posed head as the strands see it: an ellipsoid enclosing the scalp (centre (3,),
     axes (3, 3) world columns x left, y back, z up, radii (3,)), the body's points and normals
-    (V, 3) in a KD-tree, the floor height."""
+    (V, 3) in a KD-tree, the floor height, and the face that hair keeps clear of
+    (:meth:`clear_of_face`)."""
 
     centre: np.ndarray
     axes: np.ndarray
@@ -170,6 +190,7 @@ class HeadFrame:
     points: np.ndarray
     normals: np.ndarray
     floor: float
+    face: np.ndarray  # (4,) head coordinates: cheekbone half width, chin z, brow top z, ear y
 
     def local(self, p: np.ndarray) -> np.ndarray:
         return (p - self.centre) @ self.axes
@@ -197,17 +218,46 @@ class HeadFrame:
 
 
     def clear_of_face(self, p: np.ndarray) -> np.ndarray:
-        """``p`` (N, 3) moved sideways out of the box in front of the face (from the brows to
-        below the chin, 80 % of the head's half width), so loose hair frames the face."""
+        """``p`` (N, 3) moved out of the face's clearance zone, so hair frames the face and never
+        lies on it: in head coordinates the points in front of the ears whose (x, z) falls in
+        a rounded box (a superellipse of power :data:`FACE_POWER`) over the face, from just
+        above the brows to below the chin and out to the cheekbones (:attr:`face`, inflated by
+        :data:`FACE_MARGIN`), pushed radially in (x, z) from the box's centre onto its edge: a
+        fringe ends above the brows, side hair passes beside the cheekbones."""
         q = self.local(p)
-        r = self.radii
-        inside = (q[:, 1] < -0.2 * r[1]) & (np.abs(q[:, 0]) < 0.8 * r[0]) & (
-            q[:, 2] < 0.15 * r[2]) & (q[:, 2] > -1.6 * r[2])
-        if inside.any():
-            q[inside, 0] = np.where(q[inside, 0] >= 0, 1.0, -1.0) * 0.8 * r[0]
-            p = p.copy()
-            p[inside] = self.world(q[inside])
+        half_w, low, high, ear_y = self.face
+        mid, half_h = 0.5 * (low + high), 0.5 * (high - low) * FACE_MARGIN
+        u = q[:, 0] / (half_w * FACE_MARGIN)
+        v = (q[:, 2] - mid) / half_h
+        level = u ** FACE_POWER + v ** FACE_POWER
+        inside = (q[:, 1] < ear_y) & (level < 1.0)
+        if not inside.any():
+            return p
+        scale = np.maximum(level[inside], 1e-12) ** (-1.0 / FACE_POWER)
+        q[inside, 0] *= scale
+        q[inside, 2] = mid + (q[inside, 2] - mid) * scale
+        p = p.copy()
+        p[inside] = self.world(q[inside])
         return p
+
+
+def _face_box(regions: BodyRegions, rest: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """The face in the rest head's coordinates about ``centre`` (3,) (posed head coordinates,
+    the head moving rigidly): (cheekbone half width, chin height, brow top height, ear depth),
+    each measured on this person's rest vertices ``rest`` (V, 3) picked by template position,
+    so a child's face gets a child's box."""
+    pos, lm = regions.pos, regions.landmarks
+    eye_x = 0.45 * lm["ear_x"]
+    head = regions.segment == "head"
+    front = head & (pos[:, 1] < lm["ear_y"] - 0.06)
+    cheek = front & (np.abs(pos[:, 2] - lm["eye_z"]) < 0.01)
+    chin = front & (np.abs(pos[:, 0]) < 0.015) & (pos[:, 2] < lm["eye_z"] - 0.05)
+    brow = front & (np.abs(pos[:, 0]) < 1.65 * eye_x) & (np.abs(pos[:, 0]) > 0.3 * eye_x) & (
+        np.abs(pos[:, 2] - lm["eye_z"] - 0.021) < 0.006)
+    ear = head & (np.linalg.norm(pos - [lm["ear_x"], lm["ear_y"], lm["ear_z"]], axis=1) < 0.02)
+    q = rest - centre
+    return np.array([np.abs(q[cheek, 0]).max(), q[chin, 2].min(), q[brow, 2].max(),
+                     q[ear, 1].mean()])
 
 
 def head_frame(surface: BodySurface) -> HeadFrame:
@@ -225,7 +275,8 @@ def head_frame(surface: BodySurface) -> HeadFrame:
     axes = h[:3, :3] / np.linalg.norm(h[:3, :3], axis=0)
     verts = np.asarray(surface.vertices, float)
     return HeadFrame(h[:3, :3] @ centre + h[:3, 3], axes, radii + 0.002, _body_tree(verts), verts,
-                 np.asarray(surface.normals, float), float(verts[:, 2].min()))
+                     np.asarray(surface.normals, float), float(verts[:, 2].min()),
+                     _face_box(r, rest, centre))
 
 
 def _body_tree(verts: np.ndarray) -> cKDTree:
@@ -276,11 +327,11 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 
 def _grow(head: HeadFrame, roots: np.ndarray, start: np.ndarray, length: np.ndarray, points: int,
-          gravity: float, volume: float, lift: float = 0.4, frame_face: bool = True) -> np.ndarray:
+          gravity: float, volume: float, lift: float = 0.4) -> np.ndarray:
     """Strands (N, points, 3) from ``roots`` (N, 3), first heading along ``start`` (N, 3) unit,
-    ``length`` (N,) metres: each step bends towards -Z by ``gravity`` per metre and stays
-    ``volume`` m off the body (reached over the first 3 cm of strand) and above the floor;
-    ``frame_face``: moved sideways out of the box in front of the face."""
+    ``length`` (N,) metres: each step bends towards -Z by ``gravity`` per metre, keeps clear
+    of the face (:meth:`HeadFrame.clear_of_face`) and ``volume`` m off the body (reached over
+    the first 3 cm of strand) and above the floor."""
     n = len(roots)
     out = np.empty((n, points, 3))
     out[:, 0] = roots
@@ -290,9 +341,7 @@ def _grow(head: HeadFrame, roots: np.ndarray, start: np.ndarray, length: np.ndar
     for k in range(1, points):
         s = step * k
         d = _unit(d + gravity * step * down)
-        p = out[:, k - 1] + step * d
-        if frame_face:
-            p = head.clear_of_face(p)
+        p = head.clear_of_face(out[:, k - 1] + step * d)
         p = head.off_body(p, np.maximum(STRAND_CLEARANCE, volume * np.minimum(1.0, s / 0.03)))
         d = _unit(p - out[:, k - 1])
         out[:, k] = p
@@ -449,19 +498,58 @@ def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
             rng.uniform(0.9, 1.0, len(roots))
     else:
         start = normals
-    strands = _grow(head, roots, start, length, kind.points, kind.gravity, params.volume,
-                    lift=0.0 if kind.flow in ("radial", "out") else 0.4,
-                    frame_face=kind.flow != "radial")
-    if params.curl is not None:
-        strands = _curl(rng, strands, *params.curl)
+    lift = 0.0 if kind.flow in ("radial", "out") else 0.4
+    if kind.clump:
+        # Locks: one guide strand per lock is grown and curled, the lock's strands follow it.
+        guides, owner = _locks(rng, roots, kind.clump)
+        lead = _grow(head, roots[guides], start[guides], length[guides], kind.points,
+                     kind.gravity, params.volume, lift)
+        if params.curl is not None:
+            lead = _curl(rng, lead, *params.curl)
+        strands = _lock_strands(rng, lead, owner, roots, roots[guides], LOCK_RADIUS)
+    else:
+        strands = _grow(head, roots, start, length, kind.points, kind.gravity, params.volume,
+                        lift)
+        if params.curl is not None:
+            strands = _curl(rng, strands, *params.curl)
     if kind.frizz:
         strands = _frizz(rng, strands, kind.frizz)
-    flat = strands.reshape(-1, 3)
-    if params.length > 0.1:
-        flat = head.clear_of_face(flat)
+    flat = head.clear_of_face(strands.reshape(-1, 3))
     strands = head.off_body(flat).reshape(strands.shape)
     strands[:, 0] = roots
     return [_with_strands(cap, strands, kind.radius)]
+
+
+def _locks(rng: np.random.Generator, roots: np.ndarray, per_lock: int
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Roots (N, 3) gathered into locks of about ``per_lock``: the guide roots' indices (G,)
+    and each root's lock (N,) in 0..G-1 (its nearest guide root)."""
+    guides = rng.choice(len(roots), size=max(1, len(roots) // per_lock), replace=False)
+    _, owner = cKDTree(roots[guides]).query(roots)
+    return guides, owner
+
+
+def _lock_strands(rng: np.random.Generator, lead: np.ndarray, owner: np.ndarray,
+                  roots: np.ndarray, lead_roots: np.ndarray, radius: float) -> np.ndarray:
+    """Strands (N, P, 3) of locks: strand ``i`` leaves its own root (N, 3) and closes in over
+    the first 3 cm on its guide ``lead[owner[i]]`` (G, P, 3, rooted at ``lead_roots``),
+    staying within ``radius`` of it (half that at the tip) and ending 0-18 % short of its
+    tip, so a lock is one coherent curl or twist that reads at a pixel's size."""
+    n, p = len(roots), lead.shape[1]
+    e1, e2 = _frames(lead)
+    t = np.arange(p)[None, :] * rng.uniform(0.82, 1.0, (n, 1))
+    lo = np.minimum(t.astype(int), p - 2)
+    frac = (t - lo)[..., None]
+    rows = owner[:, None]
+    path = lead[rows, lo] * (1.0 - frac) + lead[rows, lo + 1] * frac
+    seg = np.linalg.norm(np.diff(path, axis=1), axis=-1)
+    s = np.concatenate([np.zeros((n, 1)), np.cumsum(seg, axis=1)], axis=1)
+    near = np.minimum(1.0, s / 0.03)[..., None]
+    ang = rng.uniform(0.0, 2 * np.pi, (n, 1))
+    rad = radius * np.sqrt(rng.random((n, 1))) * (1.0 - 0.5 * t / (p - 1))
+    lateral = (rad * np.cos(ang))[..., None] * e1[rows, lo] + (rad * np.sin(ang))[..., None] \
+        * e2[rows, lo]
+    return path + (1.0 - near) * (roots - lead_roots[owner])[:, None] + near * lateral
 
 
 def _gathered(rng: np.random.Generator, kind: HairCut, params: HairParams, head: HeadFrame,

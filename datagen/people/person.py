@@ -140,7 +140,7 @@ def look_of(seeds: Seeds, phenotype: Phenotype, outfit: gm.Outfit, hair_style: s
     same draws :func:`sample_look` makes)."""
     garments = tuple(gm.sample_garment(seeds.rng("garment", name), name, simple)
                      for name in outfit.names())
-    hair = hr.sample_hair(seeds.rng("hair"), hair_style, phenotype.group)
+    hair = hr.sample_hair(seeds.rng("hair"), hair_style, phenotype.group, phenotype.years)
     skin = sample_skin(seeds.rng("skin"))
     return Look(phenotype, skin, outfit, garments, hair,
                 # The baseline (simple) look: a still face, rest fingers, no watch, plain skin.
