@@ -28,7 +28,6 @@ with ``--count 12`` too, the kinds it lacks are sought from ``--first``).
 from __future__ import annotations
 
 import argparse
-import copy
 import dataclasses
 import multiprocessing
 import os
@@ -79,7 +78,6 @@ HEAD_TOP_M = 0.14  # the top of the head above the centre of the face keypoints
 INTRUDER_MARGIN_M = 0.3
 # Another person nearer the camera than this share of the framed people's depth blocks them.
 NEAR_CAMERA_SHARE = 0.6
-AT_FURNITURE_M = 0.05  # a keypoint this near a furniture box is at that furniture
 # A tile's camera scoring less than this (framing_camera) makes the scan look on for a scene
 # that shows the kind better: seen from behind, or with a third person in the way.
 WELL_FRAMED = 1.0
@@ -318,32 +316,6 @@ def _face_direction(p: PersonSpec) -> np.ndarray:
     return d / max(float(np.linalg.norm(d)), 1e-6)
 
 
-def furniture_unoccluded(space: FreeSpace, eye: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """(N,) bool: the segment eye -> point (N, 3) crosses no wall and no furniture box but those
-    holding the point (within :data:`AT_FURNITURE_M`): a keypoint of someone lying on a bed,
-    sitting on a sofa or with a hand on a table lies inside that piece's box, which
-    ``FreeSpace.unoccluded`` counts as blocking every view of it."""
-    if len(points) == 0:
-        return np.zeros(0, dtype=bool)
-    lo, hi = space.f_lo, space.f_hi  # (K, 3)
-    d = points - eye  # (N, 3)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = 1.0 / d[:, None, :]
-        t0 = (lo[None] - eye) * inv
-        t1 = (hi[None] - eye) * inv
-    tmin = np.nanmax(np.minimum(t0, t1), axis=-1)  # (N, K)
-    tmax = np.nanmin(np.maximum(t0, t1), axis=-1)
-    hit = (tmin < tmax) & (tmax > 1e-3) & (tmin < 1.0 - 1e-3)
-    holding = np.all((points[:, None] >= lo[None] - AT_FURNITURE_M)
-                     & (points[:, None] <= hi[None] + AT_FURNITURE_M), axis=-1)
-    free = ~(hit & ~holding).any(axis=1)
-    walls_only = copy.copy(space)
-    walls_only.f_lo = walls_only.f_hi = np.zeros((0, 3))
-    if free.any():
-        free[free] = walls_only.unoccluded(eye, points[free])
-    return free
-
-
 def people_occluded(eye: np.ndarray, points: np.ndarray, owners: np.ndarray,
                     persons: list[PersonSpec]) -> np.ndarray:
     """(N,) bool: the segment eye -> point (N, 3) passes within :data:`JOINT_RADIUS_M` of a
@@ -454,7 +426,7 @@ def framing_camera(scene: SceneSpec, people: list[PersonSpec], kind: str | None,
                     continue
                 cam = CameraSpec("v00", WIDTH, HEIGHT, K, look_at_cam2world(eye, target))
                 seen = keypoints_in_frame(cam, joints)
-                seen[seen] = furniture_unoccluded(space, eye, joints[seen])
+                seen[seen] = space.unoccluded(eye, joints[seen])
                 seen[seen] = ~people_occluded(eye, joints[seen], owners[seen], scene.persons)
                 to_eye = eye - heads
                 to_eye /= np.linalg.norm(to_eye, axis=1, keepdims=True)

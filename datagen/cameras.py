@@ -37,6 +37,9 @@ FPS = 30.0
 PERSON_CLEARANCE_M = 0.5
 CLOSE_PERSON_CLEARANCE_M = 0.3  # a close view keeps this far from every vertex of a person
 FACE = [0, 1, 2, 3, 4]  # COCO nose, eyes, ears
+# A keypoint this near a furniture box is at that furniture (on a bed, in a sofa, a hand on a
+# table): the box hides it only with its part below the keypoint.
+AT_FURNITURE_M = 0.05
 HEAD_RADIUS_M = 0.13  # the head (and hair) around the face keypoints' centre
 
 
@@ -52,25 +55,36 @@ def keypoints_in_frame(cam: CameraSpec, joints: np.ndarray) -> np.ndarray:
 
 
 def segments_hit_boxes(start: np.ndarray, ends: np.ndarray, lo: np.ndarray,
-                       hi: np.ndarray) -> np.ndarray:
+                       hi: np.ndarray, holding_margin: float | None = None) -> np.ndarray:
     """(N,) bool: whether the segment start -> ends[n] passes through any box [lo[k], hi[k]].
 
     start (3,), ends (N, 3), lo/hi (K, 3). Slab test on the open segment (0, 1), so a segment
-    that ends on a box face (a keypoint on a seat) is not blocked by it.
+    that ends on a box face (a keypoint on a seat) is not blocked by it. ``holding_margin``:
+    a box holding the end point (within that margin: a lier on a bed, a sitter in a sofa's
+    box, a hand on a table) blocks it only with its part below the point -- the bed's body
+    hides a lier from a camera under the mattress, not from one above it.
     """
     if len(lo) == 0:
         return np.zeros(len(ends), dtype=bool)
     d = ends - start  # (N, 3)
+    lo_nk = np.broadcast_to(lo[None], (len(ends), *lo.shape))  # (N, K, 3)
+    hi_nk = np.broadcast_to(hi[None], (len(ends), *hi.shape)).copy()
+    if holding_margin is not None:
+        holding = np.all((ends[:, None] >= lo[None] - holding_margin)
+                         & (ends[:, None] <= hi[None] + holding_margin), axis=-1)  # (N, K)
+        below = np.minimum(hi_nk[..., 2], ends[:, None, 2] - holding_margin)
+        hi_nk[..., 2] = np.where(holding, below, hi_nk[..., 2])
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = 1.0 / d[:, None, :]  # (N, 1, 3)
-        t0 = (lo[None] - start) * inv
-        t1 = (hi[None] - start) * inv
+        t0 = (lo_nk - start) * inv
+        t1 = (hi_nk - start) * inv
     tmin = np.nanmax(np.minimum(t0, t1), axis=-1)  # (N, K)
     tmax = np.nanmin(np.maximum(t0, t1), axis=-1)
     # A zero direction component: inside the slab iff start is within it.
-    inside_slab = (start >= lo) & (start <= hi)  # (K, 3)
-    parallel = (d[:, None, :] == 0) & ~inside_slab[None]
-    hit = (tmin < tmax) & (tmax > 1e-3) & (tmin < 1.0 - 1e-3) & ~parallel.any(-1)
+    inside_slab = (start >= lo_nk) & (start <= hi_nk)  # (N, K, 3)
+    parallel = (d[:, None, :] == 0) & ~inside_slab
+    empty = lo_nk[..., 2] >= hi_nk[..., 2]  # a holding box with nothing under the point
+    hit = (tmin < tmax) & (tmax > 1e-3) & (tmin < 1.0 - 1e-3) & ~parallel.any(-1) & ~empty
     return hit.any(axis=1)
 
 
@@ -141,8 +155,9 @@ class FreeSpace:
                     and self.unoccluded(cam.cam2world[:3, 3], points).all())
 
     def unoccluded(self, eye: np.ndarray, points: np.ndarray) -> np.ndarray:
-        """(N,) bool: the segment eye -> point crosses no furniture box and no wall."""
-        free = ~segments_hit_boxes(eye, points, self.f_lo, self.f_hi)
+        """(N,) bool: the segment eye -> point crosses no wall and no furniture box (a box
+        holding the point counts only below it: :data:`AT_FURNITURE_M`)."""
+        free = ~segments_hit_boxes(eye, points, self.f_lo, self.f_hi, AT_FURNITURE_M)
         if self._wall_mesh is not None and free.any():
             d = points - eye
             length = np.linalg.norm(d, axis=1)

@@ -140,6 +140,23 @@ def test_segment_box_occlusion_known_cases():
                                   [True, False, False, False, False, True])
 
 
+def test_a_box_holding_the_point_hides_it_only_from_below():
+    # A bed 0.5 m high with a lier's keypoint 0.2 m above the mattress but inside the bed's box
+    # (its headboard makes the box 1.0 m high).
+    lo, hi = np.array([[0.0, 0.0, 0.0]]), np.array([[2.0, 1.6, 1.0]])
+    point = np.array([[1.0, 0.8, 0.7]])
+    above = np.array([3.0, 0.8, 2.0])  # a camera looking down onto the bed
+    under = np.array([3.0, 0.8, 0.3])  # one looking in through the mattress's side
+    assert segments_hit_boxes(above, point, lo, hi)[0]  # the whole box counts
+    assert not segments_hit_boxes(above, point, lo, hi, holding_margin=0.05)[0]
+    # Seen from the side at mattress height, the box under the point still hides it.
+    low_point = np.array([[1.0, 0.8, 0.52]])
+    assert segments_hit_boxes(under, low_point, lo, hi, holding_margin=0.05)[0]
+    # A box that does not hold the point blocks it whole.
+    far = np.array([[5.0, 0.8, 0.7]])
+    assert segments_hit_boxes(np.array([-1.0, 0.8, 0.7]), far, lo, hi, holding_margin=0.05)[0]
+
+
 def test_a_person_hidden_behind_a_wardrobe_is_not_seen():
     persons = [stick_person(1, 2.0, 0.0)]
     wall = box_mesh("wardrobe", (1.0, -2.5, 0.0), (1.5, 2.5, 2.5))  # spans the room's width
