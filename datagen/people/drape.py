@@ -31,6 +31,7 @@ from scipy.spatial import cKDTree
 
 from datagen.people.regions import BodyRegions, BodySurface, vertex_normals
 from datagen.people.shells import (
+    Witnesses,
     _neighbour_mean,
     edge_list,
     hang_below_widest,
@@ -456,15 +457,22 @@ def _interior_vertices(faces: np.ndarray, n_vert: int) -> np.ndarray:
 
 def showing_through(body_v: np.ndarray, body_n: np.ndarray, x: np.ndarray, faces: np.ndarray,
                     centres: np.ndarray, offset: float, depth: tuple[float, float],
-                    crease: np.ndarray, distance: SurfaceDistance) -> np.ndarray:
+                    crease: np.ndarray, distance: SurfaceDistance,
+                    witnesses: Witnesses | None = None) -> np.ndarray:
     """The ``centres`` (K,) whose body vertex (``body_v``, ``body_n`` (N, 3), one per garment
     vertex) shows through the garment ``x`` (N, 3) with ``faces``: its normal line, from
     ``offset`` out, crosses no face at a depth in ``depth`` (m out;
     :func:`~datagen.people.shells.uncovered`), less those hidden in a crease of the body
     (:func:`in_crease`). ``crease`` (N,) int8, updated in place: 0 not tested yet, 1 in a
     crease, 2 not. Only what fails is tested for a crease (the test is dearer than the cover
-    check), each vertex once."""
-    bad = centres[uncovered(body_v, body_n, x, faces, centres, offset, depth)]
+    check), each vertex once; lines known to be in a crease are not cast again.
+    ``witnesses``: given (one per garment mesh, lines and ``depth``), the lines whose
+    witness did not move since its last call are not cast again."""
+    centres = centres[crease[centres] != 1]
+    if witnesses is None:
+        bad = centres[uncovered(body_v, body_n, x, faces, centres, offset, depth)]
+    else:
+        bad = centres[witnesses.uncovered(body_v, body_n, x, centres, offset, depth)]
     fresh = bad[crease[bad] == 0]
     crease[fresh] = np.where(in_crease(distance, body_v[fresh], body_n[fresh]), 1, 2)
     return bad[crease[bad] != 1]
@@ -485,9 +493,10 @@ def _cover(x: np.ndarray, pattern: Pattern, frames: BodyFrames, gap: np.ndarray,
     offset = np.array(gap, dtype=float)
     weight = np.zeros(len(x))
     crease = np.zeros(len(x), dtype=np.int8)
+    witnesses = Witnesses(pattern.faces, len(x))
     for _ in range(rounds):
         bad = showing_through(body_v, body_n, x, pattern.faces, centres, float(np.median(gap)),
-                              (-0.004, COVER_REACH), crease, frames.distance)
+                              (-0.004, COVER_REACH), crease, frames.distance, witnesses)
         if not len(bad):
             return
         flag = np.zeros(len(x))

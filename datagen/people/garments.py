@@ -57,12 +57,12 @@ from datagen.people.regions import BodyRegions, BodySurface, vertex_normals
 from datagen.people.shells import (
     COVER_DEPTH,
     SHELL_CLEARANCE,
+    Witnesses,
     boundary_neighbours,
     drape,
     edge_list,
     shell,
     smooth_normals,
-    uncovered,
 )
 from datagen.people.surface_distance import SurfaceDistance
 from datagen.people.wardrobe import (
@@ -581,7 +581,8 @@ def _keep_covered(start: np.ndarray, moved: np.ndarray, base: np.ndarray,
     on_edge[edges[count == 1].ravel()] = True
     centres = np.flatnonzero(~on_edge)
     probe = float(np.median(np.linalg.norm(start - base, axis=1)))
-    before = uncovered(base, body_normals, start, faces, centres, probe, depth)
+    witnesses = Witnesses(faces, len(start))
+    before = witnesses.uncovered(base, body_normals, start, centres, probe, depth)
     # Sunk into the body (on the way out: in a crease a move can cross into the skin it faces,
     # whose far side then reads as outside), or round a line the shell's own fit left in doubt:
     # not moved.
@@ -601,7 +602,7 @@ def _keep_covered(start: np.ndarray, moved: np.ndarray, base: np.ndarray,
         out = start + share[:, None] * (moved - start)
         bad = np.zeros(len(start))
         bad[showing_through(base, body_normals, out, faces, still, probe, depth, crease,
-                            frames.distance)] = 1.0
+                            frames.distance, witnesses)] = 1.0
         if not bad.any():
             return out
         for _ in range(2 + 2 * k):  # a slanted line crosses the shell rings away
@@ -859,9 +860,10 @@ def cover_torso(x: np.ndarray, pattern: Pattern, regions: BodyRegions, frames: B
     mean = _mesh_mean(faces, len(x))
     offset = min(gap, 0.015)
     crease = np.zeros(len(x), dtype=np.int8)
+    witnesses = Witnesses(faces, len(x))
     for _ in range(rounds):
         bad = showing_through(body_v, body_n, x, faces, centres, offset, (-0.004, TORSO_REACH),
-                              crease, frames.distance)
+                              crease, frames.distance, witnesses)
         if not len(bad):
             return
         flag = np.zeros(len(x))

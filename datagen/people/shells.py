@@ -137,6 +137,40 @@ def uncovered(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndar
 
 
 _FAN, _NONE = -1, -2  # witnesses besides a face index: the own fan's winding, nothing
+_STALE = -3  # a witness whose shell vertices moved: to be looked for again
+
+
+class Witnesses:
+    """:func:`uncovered` for one shell (``faces`` (F, 3) over ``n_vert`` vertices) moved
+    step by step, the lines and depth range the same at every call: each line's witness
+    (:func:`_witness`) is kept, and a line is cast again only where no vertex of its witness
+    face (or of its own fan) moved since (a face that did not move is crossed as before)."""
+
+    def __init__(self, faces: np.ndarray, n_vert: int):
+        self.faces = np.asarray(faces)
+        self.corners = _Corners(self.faces, n_vert)
+        self.witness = np.full(n_vert, _STALE, dtype=np.int64)  # per body line (vertex)
+        self.shell: np.ndarray | None = None
+        self._fan_row, self._fan_idx = self.corners.of(np.arange(n_vert))
+
+    def uncovered(self, vertices: np.ndarray, normals: np.ndarray,
+                  shell_vertices: np.ndarray, centres: np.ndarray, probe: float,
+                  depth: tuple[float, float] = COVER_DEPTH) -> np.ndarray:
+        """(len(centres),) bool: :func:`uncovered` of ``centres`` on ``shell_vertices``."""
+        if self.shell is not None:
+            moved = (shell_vertices != self.shell).any(axis=1)
+            if moved.any():
+                w = self.witness
+                fan_moved = moved | (np.bincount(self._fan_row, moved[self.corners.j[
+                    self._fan_idx]], minlength=len(w)) > 0)
+                stale = np.where(w >= 0, moved[self.faces[np.maximum(w, 0)]].any(axis=1),
+                                 (w == _FAN) & fan_moved)
+                w[stale] = _STALE
+        cast = centres[self.witness[centres] <= _NONE]
+        self.witness[cast] = _witness(vertices, normals, shell_vertices, self.faces,
+                                      self.corners, cast, probe, depth)
+        self.shell = np.array(shell_vertices, copy=True)
+        return self.witness[centres] == _NONE
 
 
 def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarray,
@@ -186,32 +220,64 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
 
     # Where the shell bridges a crease (a smooth shoe over the toe gaps), the line may first
     # meet it further away: faces round the shell vertices nearest to points strung along the
-    # line through the depth range (missing a face there only costs a needless refit).
+    # line through the depth range (missing a face there only costs a needless refit); still
+    # nothing, the faces centred nearest to those points (slower, finds more). The points go
+    # in chunks, nearest the probe first, and a line leaves once it has a witness: which lines
+    # end with none is the same as testing every point (a witness is never taken back).
     todo = np.flatnonzero(out == _NONE)
-    if len(todo):
+    if not len(todo):
+        return out
+    steps = np.arange(lo + 0.5 * _STRING, hi, _STRING)
+    steps = steps[np.argsort(np.abs(steps - probe), kind="stable")]
+    tri = shell_vertices[faces]
+    centroid = tri.mean(axis=1)
+    # A line that passes further from a face's centroid than its farthest corner cannot
+    # cross the face, nor one whose corners all lie outside the depth range along it.
+    reach = np.sqrt(((tri - centroid[:, None]) ** 2).sum(axis=2).max(axis=1)) * (1 + 1e-6) + 1e-9
+
+    def cross_faces(rows: np.ndarray, pf: np.ndarray) -> None:
+        """Record witnesses of the lines ``todo[rows]`` among the faces ``pf`` (one each)."""
+        pc = centres[todo[rows]]
+        o, d = vertices[pc], normals[pc]
+        rel = centroid[pf] - o
+        dn = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+        along = np.einsum("ij,ij->i", rel, d) / np.sqrt(dn)
+        off2 = np.einsum("ij,ij->i", rel, rel) - along ** 2
+        r = reach[pf]
+        t_scale = 1.0 / np.sqrt(dn)
+        maybe = (off2 <= r * r) & (along + r >= lo / t_scale - 1e-9) \
+            & (along - r <= hi / t_scale + 1e-9)
+        rows, pf, pc = rows[maybe], pf[maybe], pc[maybe]
+        if len(rows):
+            record(todo, rows, pf, *_line_face(vertices[pc], normals[pc], tri[pf]))
+
+    for chunk in (steps[:4], steps[4:12], steps[12:]):
+        todo = todo[out[todo] == _NONE]
+        if not len(todo) or not len(chunk):
+            continue
         cen = centres[todo]
-        steps = np.arange(lo + 0.5 * _STRING, hi, _STRING)
-        points = vertices[cen][:, None] + steps[None, :, None] * normals[cen][:, None]
+        points = vertices[cen][:, None] + chunk[None, :, None] * normals[cen][:, None]
         _, nearest = tree.query(points.reshape(-1, 3))
-        pair = np.unique(np.repeat(np.arange(len(cen)), len(steps)) * n_vert
+        pair = np.unique(np.repeat(np.arange(len(cen)), len(chunk)) * n_vert
                          + np.asarray(nearest).ravel())
         line, idx = corners.of(pair % n_vert)
-        row = pair[line] // n_vert
-        pc, pf = cen[row], corners.face[idx]
-        record(todo, row, pf, *_line_face(vertices[pc], normals[pc], shell_vertices[faces[pf]]))
-        # Still nothing: the faces centred nearest to those points (slower, finds more).
-        left = out[todo] == _NONE
-        if left.any():
-            todo, points = todo[left], points[left]
-            cen = centres[todo]
-            tri = shell_vertices[faces]
-            _, near = cKDTree(tri.mean(axis=1)).query(points.reshape(-1, 3),
-                                                      k=min(_STRING_FACES, len(faces)))
-            pf = np.asarray(near).reshape(len(cen), -1)
-            row = np.repeat(np.arange(len(cen)), pf.shape[1])
-            pf = pf.ravel()
-            pc = cen[row]
-            record(todo, row, pf, *_line_face(vertices[pc], normals[pc], tri[pf]))
+        cross_faces(pair[line] // n_vert, corners.face[idx])
+    todo = todo[out[todo] == _NONE]
+    if not len(todo):
+        return out
+    centre_tree = cKDTree(centroid)
+    n_faces = len(faces)
+    for chunk in (steps[:6], steps[6:]):
+        todo = todo[out[todo] == _NONE]
+        if not len(todo) or not len(chunk):
+            continue
+        cen = centres[todo]
+        points = vertices[cen][:, None] + chunk[None, :, None] * normals[cen][:, None]
+        _, near = centre_tree.query(points.reshape(-1, 3), k=min(_STRING_FACES, n_faces))
+        near = np.asarray(near).reshape(len(cen), -1)
+        pair = np.unique(np.repeat(np.arange(len(cen)), near.shape[1]) * n_faces
+                         + near.ravel())
+        cross_faces(pair // n_faces, pair % n_faces)
     return out
 
 
@@ -398,13 +464,16 @@ def _out_of_body(verts: np.ndarray, base: np.ndarray, normals: np.ndarray, faces
     # Only lines near the moved vertices can change.
     near = grow(grow(grow(sunk)))
     centres = centres[near[centres]]
-    before = uncovered(base, normals, verts, faces, centres, thickness)
+    witnesses = Witnesses(faces, len(verts))
+    before = witnesses.uncovered(base, normals, verts, centres, thickness)
     share = np.ones(len(verts))
     creased = np.zeros(len(verts), dtype=bool)
     tested = np.zeros(len(verts), dtype=bool)
     for k in range(6):
         out = verts + share[:, None] * (pushed - verts)
-        lost = centres[uncovered(base, normals, out, faces, centres, thickness) & ~before]
+        # Lines uncovered before the push, or in a crease, never count: not cast again.
+        cast = centres[~before & ~creased[centres]]
+        lost = cast[witnesses.uncovered(base, normals, out, cast, thickness)]
         # Skin in a crease is hidden by the skin it faces, not by the shell (see in_crease);
         # tested only where the shell would leave it (the test is dearer than the cover check).
         fresh = lost[~tested[lost]]
