@@ -38,6 +38,12 @@ SEAT_SPACING = 0.6  # metres of seat width per sitter
 SEAT_SLIDE_SHARE = 0.7  # of the seat depth the buttocks' back may slide forward
 
 
+def bag_put_down(look: Look) -> Look:
+    """``look`` without its bag: people who sit or lie put their bag down (a shoulder bag at
+    the hip goes through the seat, a backpack through the backrest)."""
+    return look if look.bag is None else dataclasses.replace(look, bag=None)
+
+
 def seat_places(room: RoomSpec) -> list[tuple[dict, np.ndarray, float, float]]:
     """(seat json, centre (3,), yaw, depth) per sitting place; a wide seat holds several."""
     places = []
@@ -132,6 +138,7 @@ def try_lie(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
     """On the back along a bed or long sofa (taking the place from ``beds``), the head towards
     its head end, the neck flexed so the head rests higher (on pillows or an arm); lowered
     until the body rests on the surface (the lowest height with no collision, found to 4 mm)."""
+    look = bag_put_down(look)
     for tries in range(min(len(beds), 2)):
         place = beds.pop()
         rng = poses.rng("lie", tries)
@@ -187,6 +194,7 @@ def try_sit(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
     catch the body, the pose is refitted once (:func:`_refit`). At a table the sitter's hands
     rest on its top where they reach (:func:`hands_on_table`, tried once); dressed once, at the
     spot the bare body fits (:class:`~datagen.people.collide.DressOnFit`)."""
+    look = bag_put_down(look)
     k = 0
     for _ in range(min(len(places), SIT_PLACES)):
         seat_json, centre, yaw, depth = places.pop()
@@ -390,11 +398,14 @@ _MARGIN_STEPS = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, -1.0, 0], 
 
 def _sit_at(local: LocalPerson, pid: int, spot: tuple, room: RoomSpec,
             obstacles: list[Obstacle], placed: list[PlacedPerson],
-            clearance: float, margin: float = 0.0) -> PlacedPerson | str:
+            clearance: float, margin: float = 0.0,
+            arms_on: tuple[Obstacle, list[str]] | None = None) -> PlacedPerson | str:
     """``local`` sitting at ``spot`` (seat record, centre (3,), yaw, depth, slide: how far the
     buttocks' back is from the seat's back edge), or why it cannot (``collision``'s reason,
     "floor" when the feet would go through it); with a ``margin`` (m), it must also fit moved
-    that far along each of x, -x, y, -y and z."""
+    that far along each of x, -x, y, -y and z. Cloth pressed onto the seat (and, with
+    ``arms_on`` (table, sides), under the resting arms onto the table) is lifted onto it first
+    (:func:`cloth_onto`)."""
     seat_json, centre, yaw, depth, slide = spot
     facing = np.array([np.cos(yaw), np.sin(yaw), 0.0])
     lift = _lift(local, centre)
@@ -405,6 +416,13 @@ def _sit_at(local: LocalPerson, pid: int, spot: tuple, room: RoomSpec,
     xy = back_edge[:2] + facing[:2] * local.seat_contact[1]
     spec = local.placed(pid, (float(xy[0]), float(xy[1])), yaw, z=lift, seat=seat_json)
     spec.activity = "sitting"
+    own = next((ob for ob in obstacles if ob.name == seat_json.get("object")), None)
+    if own is not None:
+        cloth_onto(spec, own, float(centre[2]), CLOTH_PRESS_M)
+    if arms_on is not None:
+        table, sides = arms_on
+        cloth_onto(spec, table, float(table.hi[2]), SLEEVE_PRESS_M,
+                   resting_arms(spec.joints3d, sides))
     cand = as_placed(spec)
     why = collision(cand.points, room, obstacles, placed, clearance)
     for step in _MARGIN_STEPS if margin and why is None else ():
@@ -412,6 +430,64 @@ def _sit_at(local: LocalPerson, pid: int, spot: tuple, room: RoomSpec,
         if why is not None:
             break
     return cand if why is None else why
+
+
+# Cloth a sitter presses onto what it rests on: garment vertices inside the seat's own mesh no
+# deeper than this under its top are lifted onto it (fitted trousers and a skirt's cover step
+# leave cloth 1-4 cm under the top in front of the pelvis, where the body holds it on the seat),
+# and so are those of the sleeves under forearms resting on a table.
+CLOTH_PRESS_M = 0.05
+CLOTH_ON_TOP_M = 0.002  # over the top, where pressed cloth lies
+SLEEVE_PRESS_M = 0.03  # a sleeve under an arm on a table top, at most this deep under it
+ARM_CLOTH_M = 0.2  # garment vertices this close to a resting arm's bones are its sleeve
+
+
+def cloth_onto(spec: PersonSpec, ob: Obstacle, top: float, depth: float,
+               near: np.ndarray | None = None) -> int:
+    """Lift the garment vertices of the placed person ``spec`` (world meshes, changed in place)
+    that lie inside ``ob`` at most ``depth`` metres under the height ``top`` onto it
+    (:data:`CLOTH_ON_TOP_M` over it): cloth squeezed between a body and what it rests on is a
+    contact, not a collision. ``near``: (K, 2, 3) bone segments; only garment vertices within
+    :data:`ARM_CLOTH_M` of one are lifted (all when None). Accessories, hair and the body are
+    left as they are (a bag in the seat is a collision). Returns how many vertices moved."""
+    moved = 0
+    for mesh in spec.meshes:
+        if mesh.role != "garment":
+            continue
+        v = mesh.vertices
+        band = (v[:, 2] < top + 0.01) & (v[:, 2] > top - depth)
+        band &= np.all((v[:, :2] >= ob.lo[:2]) & (v[:, :2] <= ob.hi[:2]), axis=1)
+        idx = np.flatnonzero(band)
+        if len(idx) and near is not None:
+            idx = idx[_segment_distance(v[idx].astype(float), near) < ARM_CLOTH_M]
+        if len(idx) == 0:
+            continue
+        inside = idx[ob.inside_depth(v[idx].astype(float)) > 0.0]
+        if len(inside):
+            v[inside, 2] = np.maximum(v[inside, 2], top + CLOTH_ON_TOP_M)
+            moved += len(inside)
+    return moved
+
+
+def _segment_distance(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
+    """(N,) distance from each of ``points`` (N, 3) to the nearest of ``segments`` (K, 2, 3)."""
+    out = np.full(len(points), np.inf)
+    for a, b in segments:
+        ab = b - a
+        t = np.clip((points - a) @ ab / max(float(ab @ ab), 1e-12), 0.0, 1.0)
+        out = np.minimum(out, np.linalg.norm(points - (a + t[:, None] * ab), axis=1))
+    return out
+
+
+def resting_arms(joints: np.ndarray, sides: list[str]) -> np.ndarray:
+    """(2K, 2, 3) the upper-arm and forearm-to-palm segments of the ``sides`` arms, from COCO
+    ``joints`` (23, 3)."""
+    segs = []
+    for side in sides:
+        k = {"left": 0, "right": 1}[side]
+        shoulder, elbow = joints[5 + k], joints[7 + k]
+        segs += [(shoulder, elbow), (elbow, ia.palm_centre(joints, side))]
+    return np.asarray(segs, float)
 
 
 TABLE_KINDS = ("dining_table", "desk", "kitchen_counter")
@@ -440,6 +516,7 @@ def table_in_front(spec: PersonSpec, room: RoomSpec, obstacles: list[Obstacle]):
     return None
 
 
+DRESSED_BACK_OFF_M = 0.045  # how far a dressed table sitter may go back from the bare one's slide
 HAND_INTO_TOP_M = 0.08  # how far past the top's near edge a resting hand lies at least
 PRE_REACH_M = np.array([0.0, 0.0, 0.15])  # over the resting hand, reached first
 ARM_SPAN_SHARE = 0.85  # of the straight arm's length from shoulder to palm, for a resting hand
@@ -555,7 +632,17 @@ def hands_on_table(person: DressOnFit, table: Obstacle, body: BodyModel, room: R
     if not isinstance(_sit_at(posed.local, pid, spot, room, obstacles, placed, clearance,
                               BARE_MARGIN_M), PlacedPerson):
         return None
-    out = posed.fit(_sit_at, pid, spot, room, obstacles, placed, clearance)
+    # The bare sitter was slid as far forward as it fits; its clothes stand off the body, so
+    # the dressed one may go back a little (its hands move with it, over the top).
+    dressed = posed.dress()
+    out = None
+    for back in np.arange(0.0, DRESSED_BACK_OFF_M + 1e-9, SLIDE_STEP / 2):
+        if spot[4] - back < 0.0:
+            break
+        out = _sit_at(dressed, pid, (*spot[:4], float(spot[4] - back)), room, obstacles, placed,
+                      clearance, arms_on=(table, [p.split("_")[0] for p in resting]))
+        if isinstance(out, PlacedPerson):
+            break
     if not isinstance(out, PlacedPerson):
         return None
     out.spec.contacts = [{"with": table.name, "part": part} for part in resting]
