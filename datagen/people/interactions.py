@@ -26,7 +26,7 @@ from datagen.people import hands as hd
 from datagen.people import skeleton as sk
 from datagen.people.poses import JOINT_LIMITS
 from datagen.people.regions import vertex_normals
-from datagen.people.retarget import Motion
+from datagen.people.retarget import Motion, smpl_world_rotations
 from datagen.spec import PersonSpec
 
 CONTACT_M = 0.01
@@ -34,6 +34,7 @@ MAX_DEPTH_M = 0.01
 WRIST = {"left": 9, "right": 10}  # COCO
 ELBOW = {"left": 7, "right": 8}
 PALM_FRACTION = 0.33  # palm centre beyond the wrist, in forearm lengths
+_TO_JOINTS = np.eye(3)  # SMPL world axes -> the posed joints' frame
 
 
 def palm_centre(joints: np.ndarray, side: str) -> np.ndarray:
@@ -56,7 +57,10 @@ def reach(motion: Motion, side: str, target: np.ndarray, pose, offset: np.ndarra
     """``motion`` (one frame) with its ``side`` arm bent so the palm centre reaches ``target``
     (3,), given in the frame where ``pose(motion)`` joints plus ``offset`` (3,) lie; the fit
     stops when a step changes the squared miss by less than the relative ``tolerance``. Returns
-    the new motion and the remaining distance (m)."""
+    the new motion and the remaining distance (m).
+
+    The Jacobian is the arm's rigid-chain one (:func:`_arm_jacobian`): one pose per step
+    instead of five for finite differences; the residual is the posed body's own palm."""
     shoulder = sk.BODY_JOINTS.index(f"{side}_shoulder") - 1
     elbow = sk.BODY_JOINTS.index(f"{side}_elbow") - 1
     s_lo, s_hi = _limits(f"{side}_shoulder")
@@ -66,6 +70,9 @@ def reach(motion: Motion, side: str, target: np.ndarray, pose, offset: np.ndarra
     lo = np.r_[s_lo, e_lo[1]]
     hi = np.r_[s_hi, e_hi[1]]
     x0 = np.clip(np.r_[start_s, start_e[1]], lo + 1e-6, hi - 1e-6)
+    # The collar's world rotation: the shoulder's parent, the same for every x.
+    collar = smpl_world_rotations(motion.frame(0) if motion.frames > 1 else motion)[
+        0, sk.ALL_PARENTS[shoulder + 1]]
 
     def with_angles(x: np.ndarray) -> Motion:
         body = motion.body.copy()
@@ -77,17 +84,58 @@ def reach(motion: Motion, side: str, target: np.ndarray, pose, offset: np.ndarra
 
     # A poser with a joints-only path (motions.BodyPoser.joints) skips skinning the mesh.
     joints_of = getattr(pose, "joints", None) or (lambda m: pose(m)[0])
+    posed: dict[bytes, np.ndarray] = {}  # least_squares asks for the Jacobian at the x it posed
+
+    def joints_at(x: np.ndarray) -> np.ndarray:
+        key = x.tobytes()
+        if key not in posed:
+            posed.clear()
+            posed[key] = joints_of(with_angles(x)) + offset
+        return posed[key]
 
     def residual(x: np.ndarray) -> np.ndarray:
-        joints = joints_of(with_angles(x))
         # A faint pull towards the start keeps the solution near the pose it came from.
-        return np.r_[palm_centre(joints + offset, side) - target, 1e-4 * (x - x0)]
+        return np.r_[palm_centre(joints_at(x), side) - target, 1e-4 * (x - x0)]
 
-    fit = least_squares(residual, x0, bounds=(lo, hi), diff_step=1e-3, max_nfev=max_evals,
+    def jacobian(x: np.ndarray) -> np.ndarray:
+        arm = _arm_jacobian(joints_at(x), side, collar, x[:3], start_e[2])
+        return np.r_[arm, 1e-4 * np.eye(4)]
+
+    fit = least_squares(residual, x0, jac=jacobian, bounds=(lo, hi), max_nfev=max_evals,
                         x_scale=30.0, ftol=tolerance, xtol=tolerance)
-    out = with_angles(fit.x)
-    joints = joints_of(out)
-    return out, float(np.linalg.norm(palm_centre(joints + offset, side) - target))
+    return with_angles(fit.x), float(np.linalg.norm(palm_centre(joints_at(fit.x), side) - target))
+
+
+def _arm_jacobian(joints: np.ndarray, side: str, collar: np.ndarray, shoulder_deg: np.ndarray,
+                  elbow_z_deg: float) -> np.ndarray:
+    """(3, 4) d(palm centre)/d(shoulder x, y, z, elbow y), per degree, of the posed COCO
+    ``joints`` (23, 3): each angle turns the arm beyond its joint rigidly about a world axis
+    through that joint, (axis) x (palm - joint). The shoulder's extrinsic "xyz" Euler angles
+    turn about the collar's (``collar`` (3, 3), its SMPL world rotation) x after y after z,
+    the elbow's y about the upper arm's y after the elbow's own z (``elbow_z_deg``); SMPL's
+    world axes are mapped into the joints' frame (:data:`~datagen.people.skeleton.SMPL_TO_ANNY`
+    is how Anny's posing takes them)."""
+    k = {"left": 0, "right": 1}[side]
+    shoulder, elbow = joints[5 + k], joints[7 + k]
+    palm = palm_centre(joints, side)
+    a, b, c = np.radians(shoulder_deg)
+    rx, ry, rz = _axis_rotation(0, a), _axis_rotation(1, b), _axis_rotation(2, c)
+    ex, ey, ez = np.eye(3)
+    axes_local = [rz @ ry @ ex, rz @ ey, ez]
+    upper = collar @ rz @ ry @ rx  # scipy's extrinsic "xyz": x first, then y, then z
+    elbow_axis = upper @ _axis_rotation(2, np.radians(elbow_z_deg)) @ ey
+    cols = [np.cross(_TO_JOINTS @ (collar @ ax), palm - shoulder) for ax in axes_local]
+    cols.append(np.cross(_TO_JOINTS @ elbow_axis, palm - elbow))
+    return np.radians(np.stack(cols, axis=1))
+
+
+def _axis_rotation(axis: int, angle: float) -> np.ndarray:
+    """(3, 3) rotation by ``angle`` radians about the ``axis``-th coordinate axis."""
+    c, s = np.cos(angle), np.sin(angle)
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    out = np.eye(3)
+    out[i, i], out[i, j], out[j, i], out[j, j] = c, -s, s, c
+    return out
 
 
 def hand_mask(vertices: np.ndarray, joints: np.ndarray, side: str) -> np.ndarray:
