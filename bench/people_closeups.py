@@ -55,12 +55,13 @@ HEADWEAR = (("cap", None, "short"), ("beanie", "glasses", "long"), ("sunhat", No
 
 
 def hair_tiles(styles: tuple[str, ...], seed: int, tile: tuple[int, int] = TILE,
-               headwear: tuple | None = None):
+               headwear: tuple | None = None, group: str | None = None,
+               azimuths: tuple[float, ...] = AZIMUTHS, straight: bool = False):
     from datagen.humans import body_model
     from datagen.people import garments as gm
     from datagen.people.headwear import headwear_of
     from datagen.people.person import build_local_person, look_of, sample_look
-    from datagen.people.poses import library_pose
+    from datagen.people.poses import angles_motion, empty_angles, library_pose
     from datagen.recipe import PersonsRecipe
     from datagen.seeds import Seeds
     from datagen.spec import SceneSpec
@@ -69,20 +70,23 @@ def hair_tiles(styles: tuple[str, ...], seed: int, tile: tuple[int, int] = TILE,
     names = body.joint_names
     for k, style in enumerate(styles):
         seeds = Seeds(seed).child("closeup", k)
-        phenotype = sample_look(seeds, body, PersonsRecipe()).phenotype
+        recipe = PersonsRecipe(age_mix={group: 1.0}) if group else PersonsRecipe()
+        phenotype = sample_look(seeds, body, recipe).phenotype
         look = look_of(seeds, phenotype, gm.Outfit("tshirt", "trousers", False, True), style)
         hat, glasses = headwear[k][:2] if headwear is not None else (None, None)
         look = dataclasses.replace(look, headwear=headwear_of(seeds.rng("headwear"),
                                                               phenotype.group, hat, glasses))
         t0 = time.process_time()
-        local = build_local_person(body, look, library_pose("standing", seeds.rng("pose")))
+        motion = angles_motion("standing", empty_angles(), 0.0, 1, 30.0) if straight else \
+            library_pose("standing", seeds.rng("pose"))
+        local = build_local_person(body, look, motion)
         build_s = time.process_time() - t0
         facing = -np.pi / 2
         person = local.placed(1, (0.0, 0.3), facing)
         joints = np.asarray(person.joints3d)
         head = 0.5 * (joints[names.index("left_ear")] + joints[names.index("right_ear")])
         head = head + np.array([0.0, 0.0, 0.03])
-        cam = head_camera(head, facing, AZIMUTHS[k % len(AZIMUTHS)], *tile)
+        cam = head_camera(head, facing, azimuths[k % len(azimuths)], *tile)
         strands = sum(m.strand_count for m in person.meshes)
         label = (f"{'+'.join(person.accessories) + ', ' if person.accessories else ''}"
                  f"{style}: {strands} strands, {person.hair_look.get('length_m', 0):.2f} m, "
@@ -160,6 +164,10 @@ def main() -> None:
     ap.add_argument("--only", type=int, nargs="+", help="render these tiles only (indices)")
     ap.add_argument("--styles", nargs="+", default=list(HAIR_STYLES))
     ap.add_argument("--seed", type=int, default=3)
+    ap.add_argument("--group", choices=("child", "adult", "elder"),
+                    help="hair: people of this age group only")
+    ap.add_argument("--front", action="store_true",
+                    help="hair: standing straight, the camera in front (-20 and 20 degrees)")
     ap.add_argument("--cols", type=int, default=3)
     ap.add_argument("--size", type=int, nargs=2, default=list(TILE), help="tile width height")
     ap.add_argument("--out", type=Path, required=True)
@@ -176,7 +184,9 @@ def main() -> None:
     elif args.what == "headwear":
         tiles = hair_tiles(tuple(h[2] for h in HEADWEAR), args.seed, tuple(args.size), HEADWEAR)
     else:
-        tiles = hair_tiles(tuple(args.styles), args.seed, tuple(args.size))
+        tiles = hair_tiles(tuple(args.styles), args.seed, tuple(args.size), group=args.group,
+                           azimuths=(-20.0, 20.0) if args.front else AZIMUTHS,
+                           straight=args.front)
     for k, (spec, label, build_s) in enumerate(tiles):
         if args.only and k not in args.only:
             continue

@@ -53,9 +53,9 @@ def test_the_catalogue_has_the_issue_styles():
 
 @pytest.mark.parametrize("style", [s for s in hr.HAIR_STYLES if s != "bald"])
 def test_strands_stay_off_the_body_and_have_a_reasonable_count(body, style):
-    # A standing pose whose head turns little: where the head turns towards a shoulder, braids
-    # dip ~1.5 mm into it at ~0.1 % of their points (a known fault).
-    person = _person(body, style, motion=library_pose("standing", np.random.default_rng(2)))
+    # A standing pose whose head turns towards a shoulder (the braids' scalp strands, combed to
+    # ties low behind the ears, once dipped 1.9 mm into it).
+    person = _person(body, style, motion=library_pose("standing", np.random.default_rng(0)))
     hair = [m for m in person.meshes if m.role == "hair"]
     assert hair and all(m.strand_count > 0 for m in hair)
     total = sum(m.strand_count for m in hair)
@@ -68,7 +68,7 @@ def test_strands_stay_off_the_body_and_have_a_reasonable_count(body, style):
         # Roots on the skin; every other point outside it (1 mm of slack for the nearest-vertex
         # normal this measures with).
         off = _off_body(person, st[:, 1:].reshape(-1, 3).astype(float))
-        assert (off > -0.001).mean() >= 0.999, f"{m.name}: {np.percentile(off, 0.05)}"
+        assert off.min() > -0.001, f"{m.name}: {(off <= -0.001).sum()} points, {off.min()}"
 
 
 @pytest.mark.parametrize("style", ["afro", "curly"])

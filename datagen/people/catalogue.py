@@ -166,12 +166,12 @@ HAIR_STYLE_KINDS: tuple[HairCut, ...] = (
             volume=(0.018, 0.03), flow="part", gravity=25.0, frizz=0.02),
     # Curly and afro hair grows in locks (ringlets, coils) that keep their shape at a pixel's
     # size; curves need about five points per turn.
-    HairCut("curly", "Curly", 0.06, feminine=0.4, masculine=0.03, strands=2400, points=40,
+    HairCut("curly", "Curly", 0.06, feminine=0.4, masculine=0.03, strands=3000, points=40,
             length=(0.12, 0.24), volume=(0.025, 0.04), flow="part", gravity=12.0,
-            curl=(0.005, 0.008), curl_period=(0.026, 0.036), frizz=0.004, clump=12, hat=False),
-    HairCut("afro", "Afro", 0.04, feminine=0.08, masculine=0.06, strands=3600, points=24,
+            curl=(0.005, 0.009), curl_period=(0.026, 0.036), frizz=0.004, clump=6, hat=False),
+    HairCut("afro", "Afro", 0.04, feminine=0.08, masculine=0.06, strands=4500, points=20,
             length=(0.07, 0.12), radius=0.0005, flow="radial", gravity=1.0,
-            curl=(0.0025, 0.004), curl_period=(0.012, 0.018), frizz=0.03, clump=14, hat=False,
+            curl=(0.003, 0.005), curl_period=(0.012, 0.02), frizz=0.03, clump=5, hat=False,
             hairline=(0.02, 0.035)),
     HairCut("ponytail", "Ponytail", 0.05, feminine=0.6, strands=2500, points=10,
             length=(0.15, 0.32), volume=(0.003, 0.005), gravity=30.0, frizz=0.02,

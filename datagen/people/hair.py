@@ -55,9 +55,11 @@ CAP_INSET = 0.012  # metres the cap's edge stays behind the strands' hairline
 FEATHER = 0.006  # metres over which root density fades out at the hairline
 STRAND_CLEARANCE = 0.003  # metres strand points keep off the body's surface
 TAPER = 0.4  # tip radius / root radius
-LOCK_RADIUS = 0.0025  # metres, a lock's strands round its guide (styles with ``clump``)
+LOCK_RADIUS = 0.003  # metres, a lock's strands round its guide (styles with ``clump``)
+LOCK_WANDER = 0.12  # metres a lock's guide bends off its path per metre of it
 FACE_POWER = 8  # the face's clearance zone: a superellipse this flat-sided (a rounded box)
 FACE_MARGIN = 1.08  # the zone's size over the face's (brow to chin, cheekbone to cheekbone)
+FACE_DEPTH = 0.12  # metres in front of the nose tip the zone reaches
 
 
 @dataclasses.dataclass(frozen=True)
@@ -190,7 +192,8 @@ class HeadFrame:
     points: np.ndarray
     normals: np.ndarray
     floor: float
-    face: np.ndarray  # (4,) head coordinates: cheekbone half width, chin z, brow top z, ear y
+    face: np.ndarray  # (5,) head coordinates: cheekbone half width, chin z, brow top z, ear y,
+    # nose tip y
 
     def local(self, p: np.ndarray) -> np.ndarray:
         return (p - self.centre) @ self.axes
@@ -219,18 +222,19 @@ class HeadFrame:
 
     def clear_of_face(self, p: np.ndarray) -> np.ndarray:
         """``p`` (N, 3) moved out of the face's clearance zone, so hair frames the face and never
-        lies on it: in head coordinates the points in front of the ears whose (x, z) falls in
+        lies on it: in head coordinates the points between the ears and :data:`FACE_DEPTH` in
+        front of the nose (hair hanging further out, from a bowed head, hangs) whose (x, z) is in
         a rounded box (a superellipse of power :data:`FACE_POWER`) over the face, from just
         above the brows to below the chin and out to the cheekbones (:attr:`face`, inflated by
         :data:`FACE_MARGIN`), pushed radially in (x, z) from the box's centre onto its edge: a
         fringe ends above the brows, side hair passes beside the cheekbones."""
         q = self.local(p)
-        half_w, low, high, ear_y = self.face
+        half_w, low, high, ear_y, nose_y = self.face
         mid, half_h = 0.5 * (low + high), 0.5 * (high - low) * FACE_MARGIN
         u = q[:, 0] / (half_w * FACE_MARGIN)
         v = (q[:, 2] - mid) / half_h
         level = u ** FACE_POWER + v ** FACE_POWER
-        inside = (q[:, 1] < ear_y) & (level < 1.0)
+        inside = (q[:, 1] < ear_y) & (q[:, 1] > nose_y - FACE_DEPTH) & (level < 1.0)
         if not inside.any():
             return p
         scale = np.maximum(level[inside], 1e-12) ** (-1.0 / FACE_POWER)
@@ -243,8 +247,8 @@ class HeadFrame:
 
 def _face_box(regions: BodyRegions, rest: np.ndarray, centre: np.ndarray) -> np.ndarray:
     """The face in the rest head's coordinates about ``centre`` (3,) (posed head coordinates,
-    the head moving rigidly): (cheekbone half width, chin height, brow top height, ear depth),
-    each measured on this person's rest vertices ``rest`` (V, 3) picked by template position,
+    the head moving rigidly): (cheekbone half width, chin height, brow top height, ear depth,
+    nose tip depth), each measured on this person's rest vertices ``rest`` (V, 3) picked by template position,
     so a child's face gets a child's box."""
     pos, lm = regions.pos, regions.landmarks
     eye_x = 0.45 * lm["ear_x"]
@@ -257,7 +261,7 @@ def _face_box(regions: BodyRegions, rest: np.ndarray, centre: np.ndarray) -> np.
     ear = head & (np.linalg.norm(pos - [lm["ear_x"], lm["ear_y"], lm["ear_z"]], axis=1) < 0.02)
     q = rest - centre
     return np.array([np.abs(q[cheek, 0]).max(), q[chin, 2].min(), q[brow, 2].max(),
-                     q[ear, 1].mean()])
+                     q[ear, 1].mean(), q[front, 1].min()])
 
 
 def head_frame(surface: BodySurface) -> HeadFrame:
@@ -375,6 +379,21 @@ def _curl(rng: np.random.Generator, strands: np.ndarray, radius: float, period: 
     return strands + r[..., None] * (np.cos(theta)[..., None] * e1 + np.sin(theta)[..., None] * e2)
 
 
+def _wander(rng: np.random.Generator, strands: np.ndarray, amount: float) -> np.ndarray:
+    """Strands (N, P, 3) bent smoothly off their path: a random offset at three points along
+    each, ``amount`` m per metre of strand there, interpolated between (locks that kink and
+    lean on each other instead of standing straight out)."""
+    n, p = strands.shape[:2]
+    seg = np.linalg.norm(np.diff(strands, axis=1), axis=-1)
+    s = np.concatenate([np.zeros((n, 1)), np.cumsum(seg, axis=1)], axis=1)
+    knots = np.concatenate([np.zeros((n, 1, 3)), rng.normal(0.0, 1.0, (n, 3, 3))], axis=1)
+    at = np.linspace(0.0, 3.0, p)
+    lo = np.minimum(at.astype(int), 2)
+    frac = (at - lo)[None, :, None]
+    smooth = knots[:, lo] * (1.0 - frac) + knots[:, lo + 1] * frac
+    return strands + smooth * (amount * s)[..., None]
+
+
 def _frizz(rng: np.random.Generator, strands: np.ndarray, amount: float) -> np.ndarray:
     seg = np.linalg.norm(np.diff(strands, axis=1), axis=-1)
     s = np.concatenate([np.zeros((len(strands), 1)), np.cumsum(seg, axis=1)], axis=1)
@@ -453,6 +472,9 @@ def _to_tie(head: HeadFrame, roots: np.ndarray, ties: np.ndarray, points: int,
     w = np.clip((t - 0.7) / 0.3, 0.0, 1.0).reshape(1, -1, 1)
     out = (1 - w) * snapped.reshape(len(roots), points, 3) + w * on_shell.reshape(
         len(roots), points, 3)
+    # Near a tie low behind the ear the ellipsoid passes inside the neck or, with the head
+    # turned, a shoulder: the strands stay outside.
+    out = head.off_body(out.reshape(-1, 3)).reshape(out.shape)
     out[:, 0] = roots
     return out
 
@@ -504,6 +526,7 @@ def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
         guides, owner = _locks(rng, roots, kind.clump)
         lead = _grow(head, roots[guides], start[guides], length[guides], kind.points,
                      kind.gravity, params.volume, lift)
+        lead = _wander(rng, lead, LOCK_WANDER)
         if params.curl is not None:
             lead = _curl(rng, lead, *params.curl)
         strands = _lock_strands(rng, lead, owner, roots, roots[guides], LOCK_RADIUS)
@@ -515,7 +538,9 @@ def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
     if kind.frizz:
         strands = _frizz(rng, strands, kind.frizz)
     flat = head.clear_of_face(strands.reshape(-1, 3))
-    strands = head.off_body(flat).reshape(strands.shape)
+    # Twice: a point pushed out along one vertex's normal can land nearer another (the ear's
+    # folds, a shoulder), whose normal puts it inside again.
+    strands = head.off_body(head.off_body(flat)).reshape(strands.shape)
     strands[:, 0] = roots
     return [_with_strands(cap, strands, kind.radius)]
 
