@@ -410,3 +410,52 @@ def test_collars_and_lapels_are_wound_like_their_garment(dressed):
                 key = runs[:, 0] * len(part.vertices) + runs[:, 1]
                 twice = len(key) - len(np.unique(key))
                 assert twice == 0, f"{family}/{name}#{seed}: {twice} edges run the same way twice"
+
+
+def test_cached_topology_builds_what_a_fresh_build_does(surfaces):
+    """The faces-keyed caches of datagen/people/shells.py (neighbour means, corners, edges)
+    give the meshes a fresh build gives, whatever was built before."""
+    from datagen.people import shells
+
+    surface = surfaces["walking"]
+    support = garment_support(surface, False)
+    outfit = [gm.sample_garment(np.random.default_rng(4), name)
+              for name in ("tshirt", "shoes", "coat")]
+    shells._BY_FACES.clear()
+    fresh, _ = gm.dress(outfit, surface, True, support)
+    gm.dress(outfit[::-1], surface, True, support)  # other garments first: a warm cache
+    cached, _ = gm.dress(outfit, surface, True, support)
+    assert len(shells._BY_FACES) > 0
+    for x, y in zip(fresh, cached, strict=True):
+        np.testing.assert_array_equal(x.vertices, y.vertices)
+        np.testing.assert_array_equal(x.faces, y.faces)
+
+
+def test_kept_witnesses_only_keep_lines_that_still_cross(surfaces):
+    """shells.Witnesses casts again only the lines whose witness face moved: it finds what a
+    fresh :func:`uncovered` finds on an unmoved shell, and after a move it reports no line
+    covered that the fresh check reports uncovered, only (at most) fewer uncovered."""
+    from datagen.people.shells import Witnesses, uncovered
+
+    surface = surfaces["standing"]
+    params = gm.sample_garment(np.random.default_rng(2), "tshirt")
+    part = gm.build_shell(params.shell, params.material, surface)
+    r = surface.regions
+    used = np.unique(r.faces[r.faces_within(gm.coverage_mask(r, params.shell.cut))])
+    base = np.asarray(surface.vertices, dtype=float)[used]
+    normals = np.asarray(surface.normals, dtype=float)[used]
+    shell_v = part.vertices.astype(float)
+    faces = part.faces.astype(np.int64)
+    centres = np.arange(len(base))
+    witnesses = Witnesses(faces, len(base))
+    first = witnesses.uncovered(base, normals, shell_v, centres, 0.01)
+    np.testing.assert_array_equal(first, uncovered(base, normals, shell_v, faces, centres, 0.01))
+    # Sink a patch of the shell onto the skin: its lines lose their witnesses.
+    sunk = shell_v.copy()
+    patch = np.linalg.norm(base - base[len(base) // 2], axis=1) < 0.05
+    sunk[patch] = base[patch] - 0.002 * normals[patch]
+    kept = witnesses.uncovered(base, normals, sunk, centres, 0.01)
+    fresh = uncovered(base, normals, sunk, faces, centres, 0.01)
+    assert fresh[patch].any() and kept[patch].any()
+    assert not (kept & ~fresh).any()
+    np.testing.assert_array_equal(kept[patch], fresh[patch])

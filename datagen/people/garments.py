@@ -58,6 +58,7 @@ from datagen.people.shells import (
     COVER_DEPTH,
     SHELL_CLEARANCE,
     Witnesses,
+    _neighbour_mean,
     boundary_neighbours,
     drape,
     edge_list,
@@ -474,15 +475,6 @@ UNDER_EASE = 0.006
 _MAX_OFFSET = 0.036
 
 
-def _mesh_mean(faces: np.ndarray, n_vert: int):
-    """(V, V) sparse row-stochastic matrix: the mean over each vertex and its mesh neighbours."""
-    from scipy.sparse import coo_matrix
-
-    a, b = faces.ravel(), faces[:, [1, 2, 0]].ravel()
-    rows = np.concatenate([a, b, np.arange(n_vert)])
-    cols = np.concatenate([b, a, np.arange(n_vert)])
-    adj = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n_vert, n_vert)).tocsr()
-    return adj.multiply(1.0 / np.asarray(adj.sum(axis=1))).tocsr()
 
 
 def _room(points: np.ndarray, normals: np.ndarray, segment: np.ndarray,
@@ -516,7 +508,7 @@ def ease_shell(part: MeshPart, params: ShellParams, mask: np.ndarray, surface: B
     if len(used) != len(part.vertices):
         raise ValueError(f"{part.name}: the shell does not match its region")
     faces = part.faces.astype(np.int64)
-    mean = _mesh_mean(faces, len(used))
+    mean = _neighbour_mean(faces, len(used))
     normals = smooth_normals(np.asarray(surface.normals, dtype=float)[used], faces, 4)
     room = _room(np.asarray(surface.vertices, dtype=float)[used], normals, r.segment[used],
                  frames)
@@ -822,7 +814,7 @@ def smooth_sleeves(x: np.ndarray, pattern: Pattern, regions: BodyRegions,
     if not weight.any():
         return x
     faces = pattern.faces.astype(np.int64)
-    mean = _mesh_mean(faces, len(x))
+    mean = _neighbour_mean(faces, len(x))
     edges, count = edge_list(faces, len(x))
     on_edge = np.zeros(len(x), dtype=bool)
     on_edge[edges[count == 1].ravel()] = True
@@ -857,7 +849,7 @@ def cover_torso(x: np.ndarray, pattern: Pattern, regions: BodyRegions, frames: B
     on_edge[edges[count == 1].ravel()] = True
     centres = np.flatnonzero(~on_edge & (regions.segment[b] == "torso"))
     body_v, body_n = frames.posed[b], frames.posed_normals[b]
-    mean = _mesh_mean(faces, len(x))
+    mean = _neighbour_mean(faces, len(x))
     offset = min(gap, 0.015)
     crease = np.zeros(len(x), dtype=np.int8)
     witnesses = Witnesses(faces, len(x))
@@ -893,7 +885,7 @@ def _edge_frames(x: np.ndarray, faces: np.ndarray, outward: np.ndarray
     if np.einsum("ij,ij->", n, outward) < 0:
         n = -n
     idx, nb = boundary_neighbours(faces, len(x))
-    away = x - _mesh_mean(faces, len(x)) @ x  # off the cloth, roughly
+    away = x - _neighbour_mean(faces, len(x)) @ x  # off the cloth, roughly
     out = np.zeros_like(x)
     ni = n[idx]
     for _ in range(8):

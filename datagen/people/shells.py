@@ -12,13 +12,52 @@ here draws random numbers.
 
 from __future__ import annotations
 
+import functools
+import threading
+from collections import OrderedDict
+
 import numpy as np
 
 from datagen.people.regions import BodyRegions
 from datagen.people.surface_distance import SurfaceDistance, in_crease
 from datagen.spec import Material, MeshPart
 
+# What depends only on a mesh's faces (neighbour means, corners, edges), kept for the last few
+# meshes: a person's garments ask for the same faces several times per dressing (the fit, the
+# push out of the body, the ease, the cover checks) and again at every dressing with the same
+# cuts. Keyed by the exact faces, so a cached answer is the one a fresh build gives.
+_BY_FACES: OrderedDict[tuple, object] = OrderedDict()
+_BY_FACES_SIZE = 48
+_BY_FACES_LOCK = threading.Lock()
 
+
+def _by_faces(build):
+    """``build(faces, n_vert)`` remembered for its exact arguments (see ``_BY_FACES``); what it
+    returns is shared, so its arrays are made read-only."""
+
+    @functools.wraps(build)
+    def cached(faces: np.ndarray, n_vert: int):
+        faces = np.asarray(faces)
+        key = (build.__name__, int(n_vert), faces.dtype.str, faces.shape, faces.tobytes())
+        with _BY_FACES_LOCK:
+            hit = _BY_FACES.get(key)
+            if hit is not None:
+                _BY_FACES.move_to_end(key)
+                return hit
+        hit = build(faces, n_vert)
+        for a in hit if isinstance(hit, tuple) else vars(hit).values() if isinstance(
+                hit, _Corners) else ():
+            a.flags.writeable = False
+        with _BY_FACES_LOCK:
+            _BY_FACES[key] = hit
+            while len(_BY_FACES) > _BY_FACES_SIZE:
+                _BY_FACES.popitem(last=False)
+        return hit
+
+    return cached
+
+
+@_by_faces
 def _neighbour_mean(faces: np.ndarray, n_vert: int):
     """(V, V) sparse row-stochastic matrix: the mean over each vertex and its mesh neighbours."""
     from scipy.sparse import coo_matrix
@@ -104,15 +143,30 @@ def _fan_angles(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.nd
                       np.einsum("ij,ij->i", a, b) - an * bn)
 
 
-def _line_face(o: np.ndarray, d: np.ndarray, tri: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Lines ``o`` + t ``d`` against triangles ``tri`` (M, 3, 3): barycentric u, w, depth t and
-    whether the line crosses the triangle's plane at all (Moller-Trumbore)."""
-    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+class _FaceEdges:
+    """Per face of a shell ``shell_vertices`` (N, 3) with ``faces`` (F, 3): its first corner
+    and two edges from it (each (F, 3)), for :func:`_line_edges` on any of its faces."""
+
+    def __init__(self, shell_vertices: np.ndarray, faces: np.ndarray):
+        self.a = shell_vertices[faces[:, 0]]
+        self.e1 = shell_vertices[faces[:, 1]] - self.a
+        self.e2 = shell_vertices[faces[:, 2]] - self.a
+
+    def cast(self, o: np.ndarray, d: np.ndarray, pf: np.ndarray) -> tuple[np.ndarray, ...]:
+        """:func:`_line_edges` of lines ``o`` + t ``d`` (M, 3) against the faces ``pf`` (M,)."""
+        return _line_edges(o, d, self.a[pf], self.e1[pf], self.e2[pf])
+
+
+def _line_edges(o: np.ndarray, d: np.ndarray, a: np.ndarray, e1: np.ndarray, e2: np.ndarray,
+                ) -> tuple[np.ndarray, ...]:
+    """Lines ``o`` + t ``d`` against triangles given by a corner ``a`` and its edges ``e1``,
+    ``e2`` (all (M, 3)): barycentric u, w, depth t and whether the line crosses the triangle's
+    plane at all (Moller-Trumbore)."""
     p = _cross(d, e2)
     det = np.einsum("ij,ij->i", e1, p)
     crosses = np.abs(det) > 1e-14
     inv = 1.0 / np.where(crosses, det, np.inf)
-    sv = o - tri[:, 0]
+    sv = o - a
     q = _cross(sv, e1)
     return (np.einsum("ij,ij->i", sv, p) * inv, np.einsum("ij,ij->i", d, q) * inv,
             np.einsum("ij,ij->i", e2, q) * inv, crosses)
@@ -131,7 +185,7 @@ def uncovered(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndar
     range, or if the boundary of the vertex's own shell fan winds once round it (so it, and any
     line within rounding error of it, crosses the fan) and every fan face it touches is at a
     depth in the range."""
-    corners = _Corners(faces, len(vertices))
+    corners = corners_of(faces, len(vertices))
     return _witness(vertices, normals, shell_vertices, faces, corners, centres, probe,
                     depth) == _NONE
 
@@ -148,7 +202,7 @@ class Witnesses:
 
     def __init__(self, faces: np.ndarray, n_vert: int):
         self.faces = np.asarray(faces)
-        self.corners = _Corners(self.faces, n_vert)
+        self.corners = corners_of(self.faces, n_vert)
         self.witness = np.full(n_vert, _STALE, dtype=np.int64)  # per body line (vertex)
         self.shell: np.ndarray | None = None
         self._fan_row, self._fan_idx = self.corners.of(np.arange(n_vert))
@@ -193,9 +247,10 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
         out[todo[row[inside]]] = pf[inside]  # any of them will do
 
     # The own fan: a crossing well inside one of its faces, else the winding test.
+    edges = _FaceEdges(shell_vertices, faces)
     row, idx = corners.of(centres)
     pc, pf = centres[row], corners.face[idx]
-    u, w, t, crosses = _line_face(vertices[pc], normals[pc], shell_vertices[faces[pf]])
+    u, w, t, crosses = edges.cast(vertices[pc], normals[pc], pf)
     record(np.arange(n_c), row, pf, u, w, t, crosses)
     rest = out[row] == _NONE
     row, idx, u, w, t, crosses = row[rest], idx[rest], u[rest], w[rest], t[rest], crosses[rest]
@@ -216,7 +271,7 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
     _, nearest = tree.query(vertices[cen] + probe * normals[cen])
     row, idx = corners.of(np.asarray(nearest).ravel())
     pc, pf = cen[row], corners.face[idx]
-    record(todo, row, pf, *_line_face(vertices[pc], normals[pc], shell_vertices[faces[pf]]))
+    record(todo, row, pf, *edges.cast(vertices[pc], normals[pc], pf))
 
     # Where the shell bridges a crease (a smooth shoe over the toe gaps), the line may first
     # meet it further away: faces round the shell vertices nearest to points strung along the
@@ -249,7 +304,7 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
             & (along - r <= hi / t_scale + 1e-9)
         rows, pf, pc = rows[maybe], pf[maybe], pc[maybe]
         if len(rows):
-            record(todo, rows, pf, *_line_face(vertices[pc], normals[pc], tri[pf]))
+            record(todo, rows, pf, *edges.cast(vertices[pc], normals[pc], pf))
 
     for chunk in (steps[:4], steps[4:12], steps[12:]):
         todo = todo[out[todo] == _NONE]
@@ -281,6 +336,12 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
     return out
 
 
+@_by_faces
+def corners_of(faces: np.ndarray, n_vert: int) -> _Corners:
+    """The :class:`_Corners` of a mesh (shared: read-only)."""
+    return _Corners(faces, n_vert)
+
+
 def fit_shell(vertices: np.ndarray, normals: np.ndarray, smoothed: np.ndarray, faces: np.ndarray,
               thickness: float, centres: np.ndarray, max_rounds: int = 12,
               ) -> tuple[np.ndarray, np.ndarray]:
@@ -299,7 +360,7 @@ def fit_shell(vertices: np.ndarray, normals: np.ndarray, smoothed: np.ndarray, f
     re-checks only the lines whose witness (:func:`_witness`) moved."""
     n_loc = len(vertices)
     mean = _neighbour_mean(faces, n_loc)
-    corners = _Corners(faces, n_loc)
+    corners = corners_of(faces, n_loc)
     own = np.zeros(n_loc)  # 1: offset along the vertex's own normal
     thin = np.zeros(n_loc)  # offset halved this many times
     nudge = np.zeros((n_loc, 3))
@@ -361,6 +422,7 @@ def fit_shell(vertices: np.ndarray, normals: np.ndarray, smoothed: np.ndarray, f
     return shell_vertices, bad
 
 
+@_by_faces
 def edge_list(faces: np.ndarray, n_vert: int) -> tuple[np.ndarray, np.ndarray]:
     """The mesh's undirected edges (E, 2), lower index first, sorted, and how many faces share
     each (E,). (One integer key per edge: a 1-D unique, far cheaper than ``unique(axis=0)``.)"""
@@ -370,6 +432,7 @@ def edge_list(faces: np.ndarray, n_vert: int) -> tuple[np.ndarray, np.ndarray]:
     return np.stack([uniq // n_vert, uniq % n_vert], axis=1), count
 
 
+@_by_faces
 def boundary_neighbours(faces: np.ndarray, n_vert: int) -> tuple[np.ndarray, np.ndarray]:
     """The open edges of a mesh: vertex indices (B,) on the boundary with exactly two boundary
     neighbours, and those neighbours (B, 2)."""
@@ -453,7 +516,7 @@ def _out_of_body(verts: np.ndarray, base: np.ndarray, normals: np.ndarray, faces
     if not sunk.any():
         return verts
     pushed = body.push_out(verts.copy(), SHELL_CLEARANCE, below=sunk)
-    corners = _Corners(faces, len(verts))
+    corners = corners_of(faces, len(verts))
 
     def grow(flag: np.ndarray) -> np.ndarray:
         _, idx = corners.of(np.flatnonzero(flag))

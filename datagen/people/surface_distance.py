@@ -191,5 +191,8 @@ def in_crease(body: SurfaceDistance, vertices: np.ndarray, normals: np.ndarray,
     the pose. It is hidden by that skin, not by cloth."""
     out = np.zeros(len(vertices), dtype=bool)
     for t in steps:
-        out |= body.signed(vertices + t * normals)[0] < 0.5 * t
+        todo = np.flatnonzero(~out)  # a vertex found in a crease stays in it
+        if not len(todo):
+            break
+        out[todo] = body.signed(vertices[todo] + t * normals[todo])[0] < 0.5 * t
     return out
