@@ -57,9 +57,10 @@ STRAND_CLEARANCE = 0.003  # metres strand points keep off the body's surface
 TAPER = 0.4  # tip radius / root radius
 LOCK_RADIUS = 0.003  # metres, a lock's strands round its guide (styles with ``clump``)
 LOCK_WANDER = 0.12  # metres a lock's guide bends off its path per metre of it
-FACE_POWER = 8  # the face's clearance zone: a superellipse this flat-sided (a rounded box)
+FACE_POWER = 6  # the face's clearance zone: a superellipse this flat-sided (a rounded box)
 FACE_MARGIN = 1.08  # the zone's size over the face's (brow to chin, cheekbone to cheekbone)
 FACE_DEPTH = 0.12  # metres in front of the nose tip the zone reaches
+SWERVE_HEIGHT = 0.03  # metres above the zone over which falling strands turn aside
 
 
 @dataclasses.dataclass(frozen=True)
@@ -245,6 +246,23 @@ class HeadFrame:
         return p
 
 
+    def swerve(self, p: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """Unit directions ``d`` (N, 3) of strands at ``p`` (N, 3) turned sideways (away from the
+        midline) over the last :data:`SWERVE_HEIGHT` above the face's clearance zone, so hair
+        falling towards the brows is combed aside before it reaches them instead of running
+        along the zone's top."""
+        q = self.local(p)
+        half_w, low, high, ear_y, nose_y = self.face
+        top = 0.5 * (low + high) + 0.5 * (high - low) * FACE_MARGIN
+        near = np.clip(1.0 - (q[:, 2] - top) / SWERVE_HEIGHT, 0.0, 1.0) * (q[:, 2] > top - 0.01) \
+            * (np.abs(q[:, 0]) < half_w * FACE_MARGIN) * (q[:, 1] < ear_y) \
+            * (q[:, 1] > nose_y - FACE_DEPTH)
+        if not near.any():
+            return d
+        side = np.where(q[:, 0] >= 0.0, 1.0, -1.0)
+        return _unit(d + (2.0 * near * side)[:, None] * self.axes[:, 0])
+
+
 def _face_box(regions: BodyRegions, rest: np.ndarray, centre: np.ndarray) -> np.ndarray:
     """The face in the rest head's coordinates about ``centre`` (3,) (posed head coordinates,
     the head moving rigidly): (cheekbone half width, chin height, brow top height, ear depth,
@@ -344,7 +362,7 @@ def _grow(head: HeadFrame, roots: np.ndarray, start: np.ndarray, length: np.ndar
     down = np.array([0.0, 0.0, -1.0])
     for k in range(1, points):
         s = step * k
-        d = _unit(d + gravity * step * down)
+        d = head.swerve(out[:, k - 1], _unit(d + gravity * step * down))
         p = head.clear_of_face(out[:, k - 1] + step * d)
         p = head.off_body(p, np.maximum(STRAND_CLEARANCE, volume * np.minimum(1.0, s / 0.03)))
         d = _unit(p - out[:, k - 1])
@@ -684,14 +702,17 @@ def _braids(rng: np.random.Generator, head: HeadFrame, ties: np.ndarray, outward
     return _with_strands(ties_mesh, strands, kind.radius)
 
 
-BROW_STRANDS = 220  # per brow
+BROW_STRANDS = 300  # per brow
+BROW_RADIUS = 0.0002  # metres at the root
 BROW_COLOUR = (0.02, 0.012, 0.008)  # linear RGB, the brows of a bald person without a colour
 
 
 def brow_material(hair: Material | None) -> Material:
     """Brows: the hair colour, darker for light hair (brows are darker than the scalp's)."""
     base = np.asarray(hair.base_color if hair is not None else BROW_COLOUR)
-    base = np.minimum(base, 0.6 * base + 0.01)
+    # Much darker for light hair: blonde people's brows are light brown, and brows are what
+    # a face reads by at a few metres.
+    base = np.minimum(base, 0.35 * base + 0.012)
     return Material(tuple(float(c) for c in base), tuple(float(c) for c in base * 1.3), 0.003,
                     0.45, kind="fabric", pattern="hair")
 
@@ -717,7 +738,7 @@ def build_brows(params: HairParams, surface: BodySurface) -> list[MeshPart]:
         return (ax > 0.3 * eye_x) & (ax < 1.65 * eye_x) & (np.abs(t[:, 2] - arch(t)) < half) & (
             t[:, 1] < lm["ear_y"] - 0.05)
 
-    half = 0.0045 * (1.0 - np.clip((np.abs(tpl[:, 0]) - eye_x) / eye_x, 0, 1) * 0.5)
+    half = 0.005 * (1.0 - np.clip((np.abs(tpl[:, 0]) - eye_x) / eye_x, 0, 1) * 0.5)
     keep = np.flatnonzero(inside(tpl, half))[:2 * BROW_STRANDS]
     if len(keep) < 20:
         return []
@@ -731,12 +752,13 @@ def build_brows(params: HairParams, surface: BodySurface) -> list[MeshPart]:
     strands = roots[:, None] + start[:, None] * length[:, None, None] * t + normals[:, None] * (
         0.0006 + 0.0008 * t)
     mat = brow_material(params.material)
-    core = inside(r.pos, 0.0025)
+    core = inside(r.pos, 0.003)
     if not len(r.faces_within(core)):
         return []
     patch = shell("brows", surface.vertices, surface.normals, r, surface.face_uv, core, 0.0004,
                   mat)
-    part = _with_strands(patch, strands, 0.00012)
+    # A strand stands for a few hairs (0.4 mm wide): brows read as brows at a pixel per mm.
+    part = _with_strands(patch, strands, BROW_RADIUS)
     return [dataclasses.replace(part, role="facial_hair")]
 
 
@@ -744,7 +766,7 @@ LASH_STRANDS = (70, 30)  # per eye: upper lid, lower lid
 LASH_LENGTH = ((0.007, 0.010), (0.004, 0.006))  # metres: upper, lower
 LASH_SPAN = ((0.08, 0.97), (0.3, 0.95))  # the lid's stretch with lashes, nasal 0 -> temporal 1
 LASH_POINTS = 5
-LASH_RADIUS = 0.00007  # metres at the root
+LASH_RADIUS = 0.0001  # metres at the root
 LASH_CLEARANCE = 0.0005  # metres the lash points past the root keep off the eyeball
 
 
