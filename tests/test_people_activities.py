@@ -198,3 +198,29 @@ def test_a_sitter_on_a_low_seat_opens_the_knees_to_keep_the_feet_on_the_floor():
     over = body[body[:, 0] > 1.5]
     assert 0.34 - TOLERANCE < over[:, 2].min() < 0.34 + 0.03  # resting on the seat
     assert _deepest_inside(everything, room.meshes[-1]) <= TOLERANCE
+
+
+def test_every_chair_round_a_dining_table_faces_it():
+    """Chairs at the table's ends as well as along its sides face the table (a sitter faces
+    the way its chair does): an end chair once faced away."""
+    import shapely
+
+    from datagen.rooms import furniture as fu
+    from datagen.rooms.placement import Occupancy
+    from datagen.rooms.programs import Furnishing, table_with_chairs
+
+    ends = 0
+    for seed in range(4):
+        occupancy = Occupancy(shapely.box(-3.0, -2.5, 3.0, 2.5), [], [], "r0_")
+        ctx = Furnishing(occupancy, Seeds(seed).child("furniture"),
+                         fu.Style.sample(np.random.default_rng(seed)), 0.5, 2.6, 60.0)
+        table, *chairs = table_with_chairs(ctx, max_len=2.4, n_min=2)
+        along = np.array([np.cos(table.facing - np.pi / 2), np.sin(table.facing - np.pi / 2)])
+        for chair in chairs:
+            facing = np.array([np.cos(chair.facing), np.sin(chair.facing)])
+            ahead = [shapely.Point(np.array([chair.x, chair.y]) + t * facing)
+                     for t in np.arange(0.3, 0.95, 0.05)]
+            assert any(table.footprint.contains(p) for p in ahead), chair.facing
+            to_table = np.array([table.x - chair.x, table.y - chair.y])
+            ends += abs(to_table @ along) > 0.8 * np.linalg.norm(to_table)
+    assert ends > 0  # some table had a chair at an end

@@ -103,7 +103,8 @@ def table_with_chairs(ctx: Furnishing, max_len: float, n_min: int = 2, office: b
             gap = float(rng.uniform(*CHAIR_PULLED_OUT))
             if end:
                 local = np.array([lx * (tw / 2 + gap + cd / 2), 0.0, 0.0])
-                chair_facing = spot.facing + (np.pi / 2 if lx < 0 else -np.pi / 2)
+                # Local +x points to facing - pi/2: the chair at the -x end faces +x, the table.
+                chair_facing = spot.facing + (-np.pi / 2 if lx < 0 else np.pi / 2)
             else:
                 local = np.array([lx, side * (td / 2 + gap + cd / 2), 0.0])
                 chair_facing = spot.facing + (np.pi if side > 0 else 0.0)
