@@ -210,7 +210,7 @@ class PersonsRecipe:
                               f"got {self.touch_pair_prob}")
         check_weights(self.pair_kinds, f"{path}.pair_kinds",
                       ("hand_on_shoulder", "holding_hands", "holding_child_hand", "handshake",
-                       "conversation", "side_by_side"))
+                       "side_hug", "conversation", "side_by_side"))
         if not 0.0 <= self.near_furniture_prob <= 1.0:
             raise RecipeError(f"{path}.near_furniture_prob: must be in [0, 1], "
                               f"got {self.near_furniture_prob}")

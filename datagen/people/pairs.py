@@ -1,6 +1,6 @@
 """People with people: a partner who joins someone already standing, with a hand on their
-shoulder, holding their hand, an adult's hand held by a child, a handshake, in conversation or
-side by side; and the arm bent until a hand touches a surface (also used for hands on a table).
+shoulder, holding their hand, an adult's hand held by a child, a handshake, an arm round their
+shoulders (a side hug, :mod:`~datagen.people.hugs`), in conversation or side by side; and the arm bent until a hand touches a surface (also used for hands on a table).
 
 A handshake bends the arm of the person already placed too: its look is the one it was built
 from (``PlacedPerson.look``; where placement did not record it, drawn again from its own node,
@@ -51,7 +51,7 @@ class _Budget:
 # Every kind a recipe's persons.pair_kinds may weight; those with a touch record it in both
 # people's contacts.
 PAIR_KINDS = ("hand_on_shoulder", "holding_hands", "holding_child_hand", "handshake",
-              "conversation", "side_by_side")
+              "side_hug", "conversation", "side_by_side")
 HANDSHAKE_DISTANCE_M = (0.75, 0.9)  # between the two pelvises
 CHILD_GAP_M = (0.5, 0.62)  # a child beside the adult whose hand it holds
 SEATED_BEHIND_M = 0.35  # a partner's hand on a seated person's shoulder: up to this far back
@@ -67,7 +67,8 @@ def try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: L
     touches: a gap under 1 cm and nothing deeper than 1 cm inside the other, mesh-level; a
     standing person's hand that does not hang is let hang first); a child holding an adult's
     hand (the partner's look is a child's: its own if it is one, else drawn from its "child"
-    node); shaking hands (:func:`handshake`); facing them in conversation (0.8-1.3 m), or side
+    node); shaking hands (:func:`handshake`); an arm round their shoulders
+    (:func:`~datagen.people.hugs.side_hug`); facing them in conversation (0.8-1.3 m), or side
     by side. For the touch kinds up to :data:`ANCHOR_TRIES` people the kind allows are
     tried, in an order drawn from ``rng`` (one for the others), and at most
     :data:`POSES_PER_PARTNER` partner poses in all; where a touch kind finds none, an adult partner tries the other touch kinds
@@ -95,6 +96,11 @@ def try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: L
             if k == "handshake":
                 found = handshake(rng, poses, body, look, room, obstacles, anchor, others, pid,
                                   cfg, clearance, budget)
+            elif k == "side_hug":
+                from datagen.people.hugs import side_hug  # hugs builds on this module
+
+                found = side_hug(rng, poses, body, look, room, obstacles, anchor, others, pid,
+                                 cfg, clearance, budget)
             else:
                 found = _beside(rng, poses, body, look, k, room, obstacles, placed, anchor,
                                 others, pid, cfg, clearance, budget)
@@ -105,7 +111,8 @@ def try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: L
 
 ANCHOR_TRIES = 3  # people a partner tries to join, per kind
 # Pair kinds with a touch; an adult partner whose kind finds no one tries these too.
-TOUCH_KINDS = ("hand_on_shoulder", "holding_hands", "holding_child_hand", "handshake")
+TOUCH_KINDS = ("hand_on_shoulder", "holding_hands", "holding_child_hand", "handshake",
+               "side_hug")
 FALLBACK_KINDS = ("hand_on_shoulder", "holding_hands")
 
 
@@ -114,7 +121,8 @@ FALLBACK_KINDS = ("hand_on_shoulder", "holding_hands")
 ANCHOR_ACTIVITIES = {
     "hand_on_shoulder": ("standing", "walking", "sitting", "leaning", "reaching", "waving"),
     "holding_hands": ("standing", "walking"), "holding_child_hand": ("standing", "walking"),
-    "handshake": ("standing",), "conversation": ("standing", "walking", "leaning"),
+    "handshake": ("standing",), "side_hug": ("standing", "walking"),
+    "conversation": ("standing", "walking", "leaning"),
     "side_by_side": ("standing", "walking")}
 
 

@@ -1,0 +1,385 @@
+"""A side hug: a partner stands beside someone already standing, both facing about the same
+way, and puts the near arm round the other's shoulders -- the upper arm behind the other's near
+shoulder, the forearm across the upper back at cloth distance, the palm resting on the far
+shoulder.
+
+The arm is fitted by bounded least squares over the shoulder (x, y, z) and the elbow flexion
+(within :data:`~datagen.people.poses.JOINT_LIMITS`), like
+:func:`~datagen.people.interactions.reach`, with two more terms: the elbow pulled towards a
+point behind the other's upper back, and every sample of the arm's axis kept
+:data:`UPPER_ARM_CLEAR_M` / :data:`FOREARM_CLEAR_M` outside the other's surface (clothes and hair
+included). The palm then comes down on the far shoulder in 1 cm steps until it touches. The bare
+body is checked first (a bare body that goes deeper than 1 cm into the other cannot do better
+dressed); only a bare hug that holds is dressed, and the dressed pair is checked mesh-level both
+ways: a touch under 1 cm, nothing of either deeper than 1 cm inside the other.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.spatial.transform import Rotation
+
+from datagen.humans import BodyModel
+from datagen.people import interactions as ia
+from datagen.people import motions
+from datagen.people import skeleton as sk
+from datagen.people.collide import Obstacle, PlacedPerson, as_placed, collision
+from datagen.people.person import Look, dress_body, pose_body
+from datagen.people.retarget import Motion
+from datagen.people.standing import prior_or_standing
+from datagen.seeds import Seeds
+from datagen.spec import PersonSpec, RoomSpec
+
+SHOULDER = {"left": 5, "right": 6}  # COCO
+HUG_GAP_M = np.arange(0.36, 0.62, 0.03)  # pelvis to pelvis across: the first that clears
+GAPS_FITTED = 2  # ... and the next one: the arm is fitted at most at these many
+BEHIND_M = (0.02, 0.1)  # the partner stands this far behind the other
+STANCES_DRAWN = 4  # standing poses drawn per pose tried: the narrowest stance is taken
+TURN_IN_RAD = 0.25  # ... turned up to this far towards the other
+UPPER_ARM_CLEAR_M = 0.065  # the upper arm's axis at least this outside the other's surface
+FOREARM_CLEAR_M = 0.055  # ... the forearm's (the bare arm's radius plus a sleeve)
+ELBOW_BEHIND_M = (0.07, 0.1)  # the elbow aimed this far behind the other's back, then farther
+ELBOW_DROP_M = 0.1  # ... and this far below the other's shoulder line
+GARMENT_M = 0.035  # the bare partner's body away from its hugging arm clears the other by this
+SHOE_M = 0.08  # ... and its bare feet (below FEET_Z_M) by this: both pairs of shoes go between
+FEET_Z_M = 0.15
+SHOULDER_OUT_M = 0.05  # the palm rests this far out from the shoulder joint, clear of the neck
+PALM_ABOVE_M = 0.025  # the palm centre above the shoulder top it rests on
+ARM_SAMPLES = 6  # points per arm segment in the clearance term
+# Who may be hugged from the side, and by whom: a partner whose shoulders are at most this
+# much lower than the other's (a shorter partner's arm cannot go round higher shoulders), and
+# at most this much higher (a tall partner's arm would come down onto a short one's shoulders).
+SHOULDER_BELOW_MAX_M = 0.06
+SHOULDER_ABOVE_MAX_M = 0.3
+UPRIGHT = 0.78  # a person hugged stands upright: shoulders at least this share of the stature
+LEAN_MAX_M = 0.15  # ... over the pelvis within this across
+
+
+@dataclasses.dataclass
+class _Frame:
+    """A partner's local pose frame placed in the world: local joints plus ``offset`` (3,),
+    rotated by ``rot`` (3, 3), moved by ``shift`` (3,)."""
+
+    poser: motions.BodyPoser
+    offset: np.ndarray
+    rot: np.ndarray
+    shift: np.ndarray
+
+    def world(self, points: np.ndarray) -> np.ndarray:
+        return (points + self.offset) @ self.rot.T + self.shift
+
+    def local(self, points: np.ndarray) -> np.ndarray:
+        return (np.asarray(points, float) - self.shift) @ self.rot - self.offset
+
+
+FAR_M = 0.2  # a signed distance is measured up to this (farther reads as this, outside)
+
+
+class _SignedSurface:
+    """Signed distance to a person: positive outside, the distance to the nearest vertex of any
+    mesh (clothes and hair included); negative inside the body, whose closed skin gives the
+    side (the nearest body vertex and its normal: hair cards and cloth layers face any way)."""
+
+    def __init__(self, person: PersonSpec) -> None:
+        self.s = ia.Surface(person)
+        self.skin = ia.Surface.of_mesh(person.meshes[0].vertices, person.meshes[0].faces)
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        """(N,) signed distance of each point (N, 3)."""
+        points = np.asarray(points, float)
+        out = np.minimum(self.s.tree.query(points, distance_upper_bound=FAR_M)[0], FAR_M)
+        dist, idx = self.skin.tree.query(points, distance_upper_bound=FAR_M)
+        near = np.isfinite(dist)
+        i = idx[near]
+        side = np.einsum("ij,ij->i", points[near] - self.skin.points[i], self.skin.normals[i])
+        out[np.flatnonzero(near)[side < 0.0]] = -dist[near][side < 0.0]
+        return out
+
+
+def _yaw_rot(yaw: float) -> np.ndarray:
+    theta = yaw + np.pi / 2
+    return np.array([[np.cos(theta), -np.sin(theta), 0.0], [np.sin(theta), np.cos(theta), 0.0],
+                     [0.0, 0.0, 1.0]])
+
+
+def fit_arm(motion: Motion, side: str, frame: _Frame, palm: np.ndarray, elbow: np.ndarray,
+            outside: _SignedSurface, elbow_weight: float = 0.4,
+            max_evals: int = 80) -> tuple[Motion, float, float]:
+    """``motion`` (one frame) with its ``side`` arm bent so the palm centre reaches world
+    ``palm`` (3,), the elbow goes towards world ``elbow`` (3,) (weighted ``elbow_weight``), and
+    the arm's axis keeps :data:`UPPER_ARM_CLEAR_M` / :data:`FOREARM_CLEAR_M` outside the
+    surface ``outside``. Returns the motion, the palm's miss (m) and the deepest the axis comes
+    within its clearance (m, 0 when clear)."""
+    shoulder = sk.BODY_JOINTS.index(f"{side}_shoulder") - 1
+    elbow_j = sk.BODY_JOINTS.index(f"{side}_elbow") - 1
+    s_lo, s_hi = ia._limits(f"{side}_shoulder")
+    e_lo, e_hi = ia._limits(f"{side}_elbow")
+    start_s = Rotation.from_rotvec(motion.body[0, shoulder]).as_euler("xyz", degrees=True)
+    start_e = Rotation.from_rotvec(motion.body[0, elbow_j]).as_euler("xyz", degrees=True)
+    lo, hi = np.r_[s_lo, e_lo[1]], np.r_[s_hi, e_hi[1]]
+    x0 = np.clip(np.r_[start_s, start_e[1]], lo + 1e-6, hi - 1e-6)
+    t = np.linspace(0.0, 1.0, ARM_SAMPLES)[:, None]
+    clear = np.r_[np.full(ARM_SAMPLES - 2, UPPER_ARM_CLEAR_M), np.full(ARM_SAMPLES, FOREARM_CLEAR_M)]
+
+    def with_angles(x: np.ndarray) -> Motion:
+        body = motion.body.copy()
+        body[0, shoulder] = Rotation.from_euler("xyz", x[:3], degrees=True).as_rotvec()
+        body[0, elbow_j] = Rotation.from_euler(
+            "xyz", [start_e[0], x[3], start_e[2]], degrees=True).as_rotvec()
+        return dataclasses.replace(motion, body=body, meta={**motion.meta, "reach": side})
+
+    def terms(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        j = frame.world(frame.poser.joints(with_angles(x)))
+        s, e, w = j[SHOULDER[side]], j[ia.ELBOW[side]], j[ia.WRIST[side]]
+        axis = np.r_[(s + t * (e - s))[2:], e + t * (w - e)]  # the upper arm from a third on
+        short = np.maximum(clear - outside(axis), 0.0)
+        return ia.palm_centre(j, side) - palm, e - elbow, short
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        miss, off, short = terms(x)
+        return np.r_[miss, elbow_weight * off, 3.0 * short, 1e-4 * (x - x0)]
+
+    fit = least_squares(residual, x0, bounds=(lo, hi), diff_step=1e-3, max_nfev=max_evals,
+                        x_scale=30.0, ftol=1e-4, xtol=1e-4)
+    miss, _, short = terms(fit.x)
+    return with_angles(fit.x), float(np.linalg.norm(miss)), float(short.max(initial=0.0))
+
+
+def behind_back(person: PersonSpec, toward: np.ndarray, drop: float) -> np.ndarray:
+    """(3,) the back surface point of ``person`` between its shoulder blades, ``drop`` below the
+    shoulder line and moved 6 cm along ``toward`` (2,) unit (the hugging partner's side): the
+    backmost surface point (every mesh) within 4 cm of that vertical line's height and across."""
+    joints = np.asarray(person.joints3d, float)
+    facing = np.array([np.cos(person.yaw), np.sin(person.yaw), 0.0])
+    mid = joints[5:7].mean(axis=0) + 0.06 * np.r_[toward, 0.0]
+    mid[2] -= drop
+    pts = ia.Surface(person).points
+    rel = pts - mid
+    across = np.r_[-facing[1], facing[0], 0.0]
+    near = pts[(np.abs(rel[:, 2]) < 0.04) & (np.abs(rel @ across) < 0.04)]
+    if not len(near):
+        return mid - 0.12 * facing
+    return near[np.argmin(near @ facing)]
+
+
+def side_hug(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
+             room: RoomSpec, obstacles: list[Obstacle], anchor: PlacedPerson,
+             others: list[PlacedPerson], pid: int, cfg, clearance: float,
+             budget) -> PlacedPerson | None:
+    """The partner (``look``) beside ``anchor`` (who stands, facing about the same way) with
+    its near arm round ``anchor``'s shoulders, the palm on the far shoulder top (see the module
+    doc); its record carries the contact (its hand on ``anchor``'s shoulder, kind
+    ``side_hug``), ``anchor``'s is added. Poses are tried while ``budget`` (a
+    :class:`~datagen.people.pairs._Budget`) lasts; None when none holds."""
+    b = anchor.spec
+    if b.activity not in ("standing", "walking") or b.seat or b.contacts:
+        return None
+    joints_b = np.asarray(b.joints3d, float)
+    shoulders_b = float(joints_b[5:7, 2].mean())
+    lean = np.linalg.norm(joints_b[5:7, :2].mean(axis=0) - joints_b[11:13, :2].mean(axis=0))
+    if shoulders_b < UPRIGHT * float(b.body["stature_m"]) or lean > LEAN_MAX_M:
+        return None
+    facing_b = np.array([np.cos(b.yaw), np.sin(b.yaw)])
+    left_of_b = np.array([-facing_b[1], facing_b[0]])
+    outside = _SignedSurface(b)
+    grid = room.free_floor
+    sides = [1.0, -1.0] if rng.random() < 0.5 else [-1.0, 1.0]
+    attempt = 0
+    while budget.take():
+        side_sign = sides[attempt % 2]
+        far = "right" if side_sign > 0 else "left"  # the partner on b's left holds b's right
+        side_a = "right" if side_sign > 0 else "left"  # ... with its right arm
+        top = far_shoulder_top(b, far)
+        pose_rng = poses.rng("pair", attempt)
+        attempt += 1
+        if top is None:
+            continue
+        poser = motions.BodyPoser(body, look.phenotype.values)
+        bare = _narrowest(body, look, cfg, pose_rng, side_a, rng)
+        behind = float(rng.uniform(*BEHIND_M))
+        turn = -side_sign * float(rng.uniform(0.0, TURN_IN_RAD))
+        yaw = float(b.yaw + turn)
+        offset = bare.local.joints[11] - poser(bare.motion)[0][11]
+        rise = float(bare.local.joints[5:7, 2].mean()) - shoulders_b
+        if not -SHOULDER_BELOW_MAX_M <= rise <= SHOULDER_ABOVE_MAX_M:
+            return None  # the statures do not suit: another pose would not change that
+        found = None
+        fits = 0
+        lift = sole_lift(look)  # the bare body stands where the dressed one's soles put it
+        for gap in HUG_GAP_M:
+            if fits == GAPS_FITTED:
+                break
+            xy = np.asarray(b.position) + side_sign * gap * left_of_b - behind * facing_b
+            frame = _Frame(poser, offset, _yaw_rot(yaw), np.array([xy[0], xy[1], lift]))
+            cand = as_placed(bare.local.placed(pid, (float(xy[0]), float(xy[1])), yaw, z=lift))
+            if not grid.free_at(cand.points[cand.points[:, 2] < 0.12][::5, :2]).all():
+                break
+            # Apart from the arm that will hug, the bare body clears the other by a garment,
+            # and neither is inside the other (as the contact test measures it).
+            arm = _near_segments(cand.points, cand.spec.joints3d, side_a, 0.1)
+            if not _apart(cand, arm, b, outside):
+                continue
+            fits += 1
+            found = _hug_arm(bare.motion, side_a, frame, top, b, side_sign * left_of_b,
+                             outside)
+            if found is not None:
+                found = (found, xy)
+                break
+        if found is None:
+            continue
+        motion, xy = found
+        if bare.local.hand_pose != "motion":  # the look's fingers (recorded by name)
+            motion = dataclasses.replace(motion, hands=None)
+        person = _placed_hug(body, look, motion, pid, xy, yaw, b, side_a, room, obstacles,
+                             others, clearance)
+        if person is None:
+            continue
+        person.spec.activity = "standing"
+        person.spec.contacts = [{"with": b.id, "part": f"{side_a}_hand", "kind": "side_hug"}]
+        b.contacts = [*b.contacts, {"with": pid, "part": "shoulder", "kind": "side_hug"}]
+        return person
+    return None
+
+
+def sole_lift(look: Look) -> float:
+    """How much higher a standing person stands dressed than bare (m): its shoes' thicker
+    sole (toe or heel), 0 without soles."""
+    return max((max(g.sole) for g in look.garments if g.sole is not None), default=0.0)
+
+
+def far_shoulder_top(person: PersonSpec, side: str) -> np.ndarray | None:
+    """(3,) where a palm rests on ``person``'s ``side`` shoulder from behind: the highest
+    surface point (every mesh) within 4 cm across of the shoulder joint moved
+    :data:`SHOULDER_OUT_M` outwards, at most 12 cm above the joint; None when none is there or
+    the head leans on that shoulder (:func:`~datagen.people.pairs.shoulder_top` finds none)."""
+    from datagen.people.pairs import shoulder_top
+
+    if shoulder_top(person, side) is None:
+        return None
+    joints = np.asarray(person.joints3d, float)
+    sh = joints[SHOULDER[side]]
+    out = sh - joints[SHOULDER["right" if side == "left" else "left"]]
+    out[2] = 0.0
+    column = sh + SHOULDER_OUT_M * out / max(np.linalg.norm(out), 1e-6)
+    points = ia.Surface(person).points
+    near = points[(np.linalg.norm(points[:, :2] - column[:2], axis=1) < 0.04)
+                  & (points[:, 2] < sh[2] + 0.12)]
+    return near[np.argmax(near[:, 2])] if len(near) else None
+
+
+def _narrowest(body: BodyModel, look: Look, cfg, pose_rng: np.random.Generator, side: str,
+               rng: np.random.Generator):
+    """Of :data:`STANCES_DRAWN` standing poses from ``pose_rng`` (their ``side`` arm let hang),
+    the bare body whose ankles stand closest together: people in a side hug stand hip to hip,
+    and a wide stance puts a foot by the other's."""
+    from datagen.people.pairs import hang_arm
+
+    best, width = None, np.inf
+    for _ in range(STANCES_DRAWN):
+        motion = hang_arm(prior_or_standing(pose_rng, body, look, cfg, "standing"), side, rng)
+        bare = pose_body(body, look, motion, loose_ok=True)
+        apart = float(np.linalg.norm(np.subtract(*bare.local.joints[15:17])))
+        if apart < width:
+            best, width = bare, apart
+    return best
+
+
+def _apart(cand: PlacedPerson, arm: np.ndarray, b: PersonSpec, outside: _SignedSurface) -> bool:
+    """Whether the bare partner ``cand`` but its ``arm`` points (a mask) keeps
+    :data:`GARMENT_M` from ``b`` (its feet :data:`SHOE_M`) and nothing of either is deeper than half of
+    :data:`~datagen.people.interactions.MAX_DEPTH_M` inside the other."""
+    rest = cand.points[~arm]
+    if (outside(rest) < np.where(rest[:, 2] < FEET_Z_M, SHOE_M, GARMENT_M)).any():
+        return False
+    if outside.s.depth(rest).max(initial=0.0) > ia.MAX_DEPTH_M / 2:
+        return False
+    mine = ia.Surface.of_mesh(cand.spec.meshes[0].vertices, cand.spec.meshes[0].faces)
+    return mine.depth(outside.s.points).max(initial=0.0) <= ia.MAX_DEPTH_M / 2
+
+
+def _near_segments(points: np.ndarray, joints: np.ndarray, side: str, radius: float) -> np.ndarray:
+    """(N,) which ``points`` (N, 3) lie within ``radius`` of the ``side`` arm's bones (shoulder
+    to elbow to palm centre) or beyond the wrist."""
+    s, e = joints[SHOULDER[side]], joints[ia.ELBOW[side]]
+    out = ia.hand_mask(points, joints, side)
+    for a, c in ((s, e), (e, ia.palm_centre(joints, side))):
+        d = c - a
+        u = np.clip((points - a) @ d / max(d @ d, 1e-9), 0.0, 1.0)
+        out |= np.linalg.norm(points - (a + u[:, None] * d), axis=1) < radius
+    return out
+
+
+def _hug_arm(motion: Motion, side: str, frame: _Frame, top: np.ndarray, b: PersonSpec,
+             toward_a: np.ndarray, outside: _SignedSurface) -> Motion | None:
+    """The ``side`` arm of ``motion`` round ``b``'s shoulders, its palm down on ``b``'s far
+    shoulder ``top`` (3,), the bare hand touching (< 1 cm) and the bare body nowhere deeper
+    than 1 cm in ``b``; None when the fit cannot get there."""
+    up = np.array([0.0, 0.0, 1.0])
+    # Start from the arm raised sideways and swung back, elbow bent: the fit from a hanging
+    # arm would swing it up through the other's near shoulder.
+    current = _raised(motion, side)
+    surface = outside.s
+    for behind in ELBOW_BEHIND_M:
+        back = behind_back(b, toward_a, ELBOW_DROP_M)
+        facing_b = np.array([np.cos(b.yaw), np.sin(b.yaw), 0.0])
+        elbow = back - behind * facing_b
+        ok = False
+        for out in np.arange(0.05, -0.021, -0.01):
+            palm = top + (PALM_ABOVE_M + out) * up
+            fitted, miss, short = fit_arm(current, side, frame, palm, elbow, outside)
+            if miss > 0.02:  # the elbow's pull holds the palm off: let the palm lead
+                fitted, miss, short = fit_arm(current, side, frame, palm, elbow, outside,
+                                              elbow_weight=0.1)
+            current = fitted
+            if miss > 0.04 or short > 0.02:
+                break
+            if out > 0.045:  # a flat hand on the shoulder, not its edge
+                current, _ = ia.turn_palm(current, side, frame.rot.T @ -up, frame.poser)
+            joints, verts = frame.poser(current)
+            wj, wv = frame.world(joints), frame.world(verts)
+            if surface.depth(wv).max(initial=0.0) > ia.MAX_DEPTH_M:
+                break
+            if surface.distance(ia.hand_of(wv, wj, side)).min() <= ia.CONTACT_M:
+                ok = True
+                break
+        if ok:
+            return current
+    return None
+
+
+def _raised(motion: Motion, side: str) -> Motion:
+    """``motion`` with its ``side`` arm raised to the side, a little above level, swung back,
+    the elbow half bent: where the fit of :func:`_hug_arm` starts."""
+    mirror = np.array([1.0, -1.0, -1.0]) if side == "right" else np.ones(3)
+    body = np.array(motion.body, dtype=float, copy=True)
+    for joint, xyz in ((f"{side}_shoulder", np.array([0.0, 30.0, -10.0])),
+                       (f"{side}_elbow", np.array([0.0, -80.0, 0.0]))):
+        body[0, sk.BODY_JOINTS.index(joint) - 1] = Rotation.from_euler(
+            "xyz", xyz * mirror, degrees=True).as_rotvec()
+    return dataclasses.replace(motion, body=body)
+
+
+def _placed_hug(body: BodyModel, look: Look, motion: Motion, pid: int, xy: np.ndarray,
+                yaw: float, b: PersonSpec, side: str, room: RoomSpec,
+                obstacles: list[Obstacle], others: list[PlacedPerson],
+                clearance: float) -> PlacedPerson | None:
+    """The partner in ``motion`` at ``xy``, ``yaw``: bare first, then dressed, kept where its
+    ``side`` hand touches ``b`` (< 1 cm), nothing of either is deeper than 1 cm in the other,
+    its low vertices stand on free floor and it is clear of the room, its furniture and
+    ``others``; None otherwise."""
+    bare = pose_body(body, look, motion, loose_ok=True)
+    for local in (bare.local, None):
+        z = sole_lift(look) if local is not None else 0.0
+        local = local if local is not None else dress_body(body, bare)
+        cand = as_placed(local.placed(pid, (float(xy[0]), float(xy[1])), yaw, z=z))
+        gap, deepest = ia.contact(cand.spec, b, side)
+        if gap > ia.CONTACT_M or deepest > ia.MAX_DEPTH_M:
+            return None
+        if not room.free_floor.free_at(cand.points[cand.points[:, 2] < 0.12][::5, :2]).all():
+            return None
+        if collision(cand.points, room, obstacles, others, clearance) is not None:
+            return None
+    return cand
