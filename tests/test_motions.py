@@ -14,6 +14,7 @@ from datagen.people.poses import JOINT_LIMITS, library_motion, library_pose
 from datagen.people.prior import (
     balanced,
     balanced_in_stride,
+    holds_up,
     lean_to_balance,
     prior_pose,
     sample_prior_angles,
@@ -131,9 +132,13 @@ def test_prior_poses_balance_after_levelling_and_leaning():
         if good:
             ok += 1
             j, v = poser(leaned)
-            # Standing, both feet on the floor; a walker may lift one, its mass over the other.
-            holds = balanced_in_stride if leaned.meta["activity"] == "walking" else balanced
-            assert holds(j, v, faces)
+            # Standing, both feet on the floor; a walker may lift one, its mass over the other;
+            # a floor sitter on its buttocks.
+            assert holds_up(leaned, j, v, faces)
+            if leaned.meta["activity"] == "walking":
+                assert balanced_in_stride(j, v, faces)
+            elif leaned.meta["activity"] != "floor_sitting":
+                assert balanced(j, v, faces)
     # The correction is what makes half the draws stand (lunges and kneeling topple more).
     assert ok >= 12 and ok > raw_ok
 

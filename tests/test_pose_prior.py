@@ -30,6 +30,7 @@ from datagen.people.prior import (
     lean_to_balance,
     prior_pose,
     sample_prior_angles,
+    seated_on_floor,
     suits,
 )
 from datagen.people.retarget import Motion, upright_root
@@ -162,3 +163,28 @@ def test_lying_on_the_back_rests_the_legs_on_the_surface():
         # Both heels on the surface (knees may be drawn up), no hand held up in the air.
         assert np.all(joints[[21, 22], 2] - floor < 0.10)
         assert np.all(joints[[9, 10], 2] - floor < 0.35)
+
+
+def test_a_floor_sitter_sits_on_its_buttocks_with_the_feet_on_the_floor():
+    """A floor sitter's legs are settled until each sole is as low as the buttocks, which are
+    the lowest point; the same pose stood up (the buttocks off the floor) is no floor sit."""
+    poser = _poser()
+    faces = poser.body.faces
+    rng = np.random.default_rng(8)
+    sat = 0
+    for _ in range(4):
+        motion, ok = lean_to_balance(prior_pose(rng, activity="floor_sitting"), poser, faces)
+        if not ok:
+            continue
+        sat += 1
+        joints, verts = poser(motion)
+        floor = verts[:, 2].min()
+        hips = joints[[11, 12]].mean(axis=0)
+        under = np.linalg.norm(verts - hips, axis=1) < 0.2
+        assert verts[under & (verts[:, 2] < hips[2]), 2].min() - floor < 0.021
+        for ankle in (15, 16):  # each sole on the floor too
+            sole = verts[np.linalg.norm(verts - joints[ankle], axis=1) < 0.16, 2].min()
+            assert sole - floor < 0.04
+    assert sat >= 2
+    standing = library_pose("standing", rng)
+    assert not seated_on_floor(*poser(standing), faces)

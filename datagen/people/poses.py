@@ -72,7 +72,12 @@ Span = tuple[float, float]
 # puts the wrist at the chin, "phone" beside the ear, "head" behind the head, "cup" 30 cm in front
 # of the chest, "talk" forearm forward at the waist, "clasp" the hand in front of the belly at the
 # body's midline (both arms: hands together), "reach_high" the hand above the head and a little
-# ahead (a high shelf), "knee" the hand towards the knee of someone bent or crouching.
+# ahead (a high shelf), "knee" the hand towards the knee of someone bent or crouching, "open" the
+# forearm forward and out with the palm open (explaining), "chest" the hand on the chest, "belly"
+# the forearm across the belly, "high" the hand in front of the shoulder (a point made), "aside"
+# the arm ahead and out at the waist (a door handle, a light switch), "hug" the forearm in front at knee height of
+# someone sitting on the floor (arms round the knees), "gesture" a hand anywhere in front of the body
+# between the waist and the chin (talking with the hands: the span of "talk", "open" and "high").
 ARM_GESTURES: dict[str, tuple[Span, Span, Span, Span]] = {
     "down": ((-20, 20), (-20, 12), (-85, -70), (-35, -5)),
     "forward": ((-40, 40), (-100, -45), (-45, 10), (-80, 0)),
@@ -95,6 +100,13 @@ ARM_GESTURES: dict[str, tuple[Span, Span, Span, Span]] = {
     "clasp": ((45, 75), (-30, -15), (-72, -60), (-100, -70)),
     "reach_high": ((-20, 20), (-35, -10), (60, 90), (-30, 0)),
     "knee": ((-15, 15), (-60, -30), (-75, -55), (-50, -20)),
+    "open": ((-30, -5), (-35, -10), (-78, -62), (-90, -55)),
+    "chest": ((20, 45), (-45, -20), (-65, -50), (-140, -120)),
+    "belly": ((60, 85), (-30, -10), (-78, -65), (-105, -80)),
+    "high": ((-25, 5), (-60, -30), (-70, -50), (-135, -105)),
+    "aside": ((-20, 20), (-60, -20), (-50, -20), (-30, 0)),
+    "hug": ((10, 40), (-75, -45), (-65, -45), (-70, -35)),
+    "gesture": ((-40, 30), (-50, 5), (-82, -50), (-130, -30)),
 }
 # Calm gestures for the library's families (the prior draws from all of them).
 CALM_ARMS = {"down": 3.0, "hip": 0.8, "pocket": 0.8, "folded": 0.8, "behind": 0.4, "cup": 0.6,

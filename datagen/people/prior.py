@@ -10,22 +10,30 @@ plausible parts, each a range of SMPL joint angles (degrees, the conventions of
 :mod:`datagen.people.poses`: left side, the right side mirrored):
 
 - **standing**: a stance of the legs (:data:`STANCES`: feet together or apart, the weight on one
-  leg with the other knee relaxed, a foot ahead, behind, to the side or crossed over, a knee
-  turned in, toes touching ahead), arms (:data:`ARM_PAIRS`: a two-arm hold such as arms crossed
-  or both hands in the pockets, or one calm gesture per arm from :data:`STANDING_ARMS`), a small
-  torso bend, side bend and twist, a head turn, and at most one striking element
-  (:data:`ACCENTS`: a twist, a head turned over the shoulder, a pointing or raised hand, a hand
-  behind the head);
-- **walking**: a stride between heel strike and toe-off (both feet on the floor), the arms
-  swinging against the legs or one hand busy (a phone, a cup, a pocket);
-- **reaching** up to a shelf or ahead to a counter (sometimes on tiptoe), **bending** to pick
-  something up, **crouching** (a deep squat, hands low), **kneeling** on one knee (never a
-  child: :func:`suits`), **waving**: each that activity's one striking element.
+  leg with the pelvis over it, a foot ahead, behind, to the side or crossed over, a knee turned
+  in, toes touching ahead, both knees soft, heels close with the feet turned out), arms
+  (:data:`ARM_PAIRS`: a two-arm hold such as arms crossed, both hands in the pockets, a hand at
+  the chin over a forearm across the belly, explaining with both hands, or one calm gesture per
+  arm from :data:`STANDING_ARMS`), a torso bend, side bend and twist, a head turn that follows
+  the chest a little, and at most one striking element (:data:`ACCENTS`: a twist, a head turned
+  over the shoulder, a pointing or raised hand, a hand behind the head, looking up, leaning in);
+- **walking**: a moment of a stride (often one foot off the floor), a stroll to a brisk walk,
+  sometimes turning mid-stride (the swinging foot, chest and head lead), the arms swinging
+  against the legs or the hands busy (:data:`WALKING_HANDS`);
+- **reaching** up to a shelf (sometimes on tiptoe), ahead to a counter or out to the side (a
+  door handle), **bending** to pick something up or with both hands on the knees,
+  **crouching** (a deep squat, or tying a shoe), **kneeling** on one knee (never a child:
+  :func:`suits`), **waving**, **stretching** (arms up, hands behind the head, a side stretch):
+  each that activity's one striking element;
+- **floor_sitting** (:data:`FLOOR_SITS`): on the floor with the knees up, the legs out or one
+  knee up, the legs settled until the soles rest on the floor (:func:`settle_on_floor`).
 
 Everything is clipped to :data:`~datagen.people.poses.JOINT_LIMITS`. Balance is a property of the
-posed body, not of the angles, so it is tested after posing (:func:`balanced`): the centre of
-mass over the support polygon of the feet, both feet on the floor; a caller redraws an
-unbalanced pose (:mod:`datagen.people.motions`).
+posed body, not of the angles, so it is tested after posing (:func:`holds_up`): the centre of
+mass over the support polygon of the feet, both feet on the floor (:func:`balanced`; a walker:
+:func:`balanced_in_stride`), or for a floor sitter over the buttocks' contact, the buttocks the
+lowest point (:func:`seated_on_floor`); a caller redraws a pose that does not hold up
+(:mod:`datagen.people.motions`).
 """
 
 from __future__ import annotations
@@ -33,7 +41,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from scipy.spatial import Delaunay, QhullError
+from scipy.spatial import ConvexHull, Delaunay, QhullError
 from scipy.spatial.transform import Rotation
 
 from datagen.people import skeleton as sk
@@ -50,24 +58,36 @@ from datagen.people.retarget import Motion, upright_root
 # What a person does, relative weights; every activity but standing is its pose's one striking
 # element. Crouching and kneeling topple more often, so their share among balanced poses is
 # lower still (bench/pose_diversity.py prints it): a minority, as in real rooms.
-ACTIVITIES = {"standing": 4.6, "walking": 1.8, "reaching": 0.9, "bending": 1.0,
-              "crouching": 0.5, "kneeling": 0.25, "waving": 0.25}
+ACTIVITIES = {"standing": 4.2, "walking": 1.8, "reaching": 1.0, "bending": 1.0,
+              "crouching": 0.55, "kneeling": 0.3, "waving": 0.25, "stretching": 0.2,
+              "floor_sitting": 0.6}
 # How a standing person's legs carry the weight (both feet on the floor).
-STANCES = {"relaxed": 3.0, "neutral": 1.0, "weight_shift": 2.2, "foot_forward": 1.3, "back_step": 0.8,
-           "wide": 0.7, "crossed": 0.45, "side_step": 0.6, "knee_in": 0.45, "toe_point": 0.4}
+STANCES = {"relaxed": 2.6, "neutral": 0.8, "weight_shift": 2.2, "foot_forward": 1.3,
+           "back_step": 0.8, "wide": 0.7, "crossed": 0.45, "side_step": 0.6, "knee_in": 0.45,
+           "toe_point": 0.4, "soft_knees": 0.5, "turned_out": 0.5}
 # Calm gestures of one arm (:data:`~datagen.people.poses.ARM_GESTURES`) for someone standing.
-STANDING_ARMS = {"down": 1.6, "pocket": 1.0, "hip": 0.9, "behind": 0.5, "cup": 0.9, "talk": 1.6,
-                 "phone": 0.35, "face": 0.45, "clasp": 0.3}
-# Two-arm holds of a standing person (both arms at once), or "own": a gesture per arm.
-ARM_PAIRS = {"own": 6.0, "crossed": 1.1, "pockets": 0.6, "hips": 0.3, "behind": 0.5,
-             "clasped": 0.6, "texting": 0.8, "talking": 0.6}
+STANDING_ARMS = {"down": 1.6, "pocket": 1.0, "hip": 0.9, "behind": 0.5, "cup": 0.9, "talk": 1.4,
+                 "phone": 0.35, "face": 0.45, "clasp": 0.3, "open": 0.6, "chest": 0.25,
+                 "belly": 0.35, "high": 0.35, "gesture": 1.5}
+# Two-arm holds of a standing person (both arms at once), or "own": a gesture per arm. The
+# gestures per hold: the same for both arms, or (one arm, the other).
+ARM_PAIRS = {"own": 6.0, "crossed": 1.0, "pockets": 0.6, "hips": 0.3, "behind": 0.5,
+             "clasped": 0.5, "texting": 0.7, "talking": 0.6, "thinking": 0.5,
+             "explaining": 0.6}
 _PAIR_GESTURE = {"crossed": "folded", "pockets": "pocket", "hips": "hip", "behind": "behind",
-                 "clasped": "clasp", "texting": "cup", "talking": "talk"}
-# A standing pose's one striking element, if any.
-ACCENTS = {"none": 4.0, "twist": 0.7, "head": 0.9, "point": 0.5, "raised": 0.25,
-           "hand_on_head": 0.25}
+                 "clasped": "clasp", "texting": "cup", "talking": "talk",
+                 "thinking": ("face", "belly"), "explaining": ("open", "high")}
+# A standing pose's one striking element, if any: a deep twist, the head turned over the
+# shoulder, a pointing or raised hand, a hand behind the head, looking up (at a shelf, a
+# picture), leaning in (to a table, to listen).
+ACCENTS = {"none": 3.6, "twist": 0.7, "head": 0.9, "point": 0.5, "raised": 0.25,
+           "hand_on_head": 0.25, "look_up": 0.3, "lean_in": 0.5}
 # Gestures that lift a hand above the shoulder (never with a bend).
 RAISED_GESTURES = ("raised", "overhead", "wave", "head", "reach_high")
+# How someone sits on the floor: knees drawn up (feet flat), legs stretched out, one knee up and
+# the other leg flat. (Legs crossed or folded to one side need more turn of the thigh about its
+# own axis than JOINT_LIMITS allow.)
+FLOOR_SITS = {"knees_up": 1.0, "legs_out": 0.8, "one_knee_up": 0.8}
 NOISE_DEG = 6.0  # Gaussian variation per arm joint and axis on top of the choices
 AXIAL_NOISE_DEG = 4.0  # the same for the spine, neck and head (their totals are capped)
 LEG_NOISE_DEG = 4.0  # the same for the hips and the knees' flexion
@@ -82,6 +102,13 @@ FEET_ON_FLOOR_M = 0.03  # both feet's lowest keypoints within this of the floor
 BALANCE_MARGIN_M = 0.01  # the centre of mass may lie this far outside the support polygon
 STRIDE_MARGIN_M = 0.05  # the same for a walker (:func:`balanced_in_stride`)
 SWING_FOOT_M = 0.25  # a walker's lifted foot at most this high (its lowest keypoint)
+# A floor sitter's buttocks (the body below the hip joints and within SEAT_RADIUS_M of their midpoint)
+# at most FLOOR_SEAT_M above the lowest point: they carry the weight, not a foot or a hand
+# (:func:`seated_on_floor`); the soles (within FOOT_RADIUS_M of the ankles) rest as low.
+SEAT_RADIUS_M = 0.2
+FLOOR_SEAT_M = 0.02
+FOOT_RADIUS_M = 0.16
+FLOOR_CONTACT_M = 0.03  # vertices this close to the lowest one touch the floor
 
 
 def _sides(rng: np.random.Generator) -> tuple[str, str]:
@@ -89,41 +116,44 @@ def _sides(rng: np.random.Generator) -> tuple[str, str]:
     return ("left", "right") if rng.random() < 0.5 else ("right", "left")
 
 
-def _stance(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator) -> None:
+def _stance(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator) -> float:
     """A standing person's legs (left-side angles for either leg; the caller mirrors the right
-    side)."""
+    side). Returns the side bend (degrees, > 0 to the right) that goes with it: a weight shift
+    drops the free hip and the shoulders tilt back over the standing leg."""
     u = rng.uniform
     lead, other = _sides(rng)
+    sway = 0.0
     if stance == "relaxed":  # each foot anywhere within a comfortable reach of the other
         for side in ("left", "right"):
-            a[f"{side}_hip"] = np.array([u(-10, 6), u(-10, 15), u(0, 7)])
-            a[f"{side}_knee"] = np.array([u(0, 8), 0.0, 0.0])
+            a[f"{side}_hip"] = np.array([u(-14, 8), u(-10, 15), u(0, 9)])
+            a[f"{side}_knee"] = np.array([u(0, 10), 0.0, 0.0])
     elif stance == "neutral":
         width = u(0, 8)
         for side in ("left", "right"):
             a[f"{side}_hip"] = np.array([u(-5, 3), u(-8, 8), width + u(-2, 2)])
             a[f"{side}_knee"] = np.array([u(0, 8), 0.0, 0.0])
-    elif stance == "weight_shift":  # the weight on the lead leg, the other knee relaxed
-        a[f"{lead}_hip"] = np.array([u(-4, 3), u(-8, 8), u(0, 5)])
-        a[f"{other}_hip"] = np.array([-u(4, 18), u(-15, 20), u(3, 12)])
-        a[f"{other}_knee"] = np.array([u(8, 30), 0.0, 0.0])
-        a[f"{other}_ankle"] = np.array([u(0, 15), 0.0, 0.0])
+    elif stance == "weight_shift":  # the weight on the lead leg, the pelvis over it
+        a[f"{lead}_hip"] = np.array([u(-4, 3), u(-8, 8), -u(0, 6)])
+        a[f"{other}_hip"] = np.array([-u(4, 20), u(-15, 25), u(5, 15)])
+        a[f"{other}_knee"] = np.array([u(8, 32), 0.0, 0.0])
+        a[f"{other}_ankle"] = np.array([u(0, 18), 0.0, 0.0])
+        sway = u(3, 9) * (-1.0 if lead == "left" else 1.0)
     elif stance == "foot_forward":  # one foot ahead, often turned out
-        a[f"{lead}_hip"] = np.array([-u(12, 28), u(0, 25), u(0, 10)])
+        a[f"{lead}_hip"] = np.array([-u(12, 30), u(0, 28), u(0, 12)])
         a[f"{lead}_knee"] = np.array([u(0, 12), 0.0, 0.0])
         a[f"{lead}_ankle"] = np.array([-u(0, 8), 0.0, 0.0])
-        a[f"{other}_hip"] = np.array([u(0, 10), u(-8, 12), u(0, 6)])
-        a[f"{other}_knee"] = np.array([u(0, 12), 0.0, 0.0])
+        a[f"{other}_hip"] = np.array([u(0, 12), u(-8, 14), u(0, 7)])
+        a[f"{other}_knee"] = np.array([u(0, 14), 0.0, 0.0])
     elif stance == "back_step":  # one foot behind on its ball
-        a[f"{lead}_hip"] = np.array([u(8, 22), u(-10, 12), u(0, 8)])
-        a[f"{lead}_knee"] = np.array([u(10, 30), 0.0, 0.0])
+        a[f"{lead}_hip"] = np.array([u(8, 24), u(-10, 14), u(0, 9)])
+        a[f"{lead}_knee"] = np.array([u(10, 32), 0.0, 0.0])
         a[f"{lead}_ankle"] = np.array([u(15, 32), 0.0, 0.0])
         a[f"{other}_hip"] = np.array([u(-8, 2), u(-8, 10), u(0, 6)])
         a[f"{other}_knee"] = np.array([u(0, 12), 0.0, 0.0])
     elif stance == "wide":  # feet well apart, weight even
         for side in ("left", "right"):
-            a[f"{side}_hip"] = np.array([u(-6, 2), u(-5, 15), u(8, 14)])
-            a[f"{side}_knee"] = np.array([u(0, 6), 0.0, 0.0])
+            a[f"{side}_hip"] = np.array([u(-6, 2), u(-5, 18), u(8, 16)])
+            a[f"{side}_knee"] = np.array([u(0, 8), 0.0, 0.0])
             a[f"{side}_ankle"] = np.array([0.0, 0.0, -u(6, 12)])
     elif stance == "crossed":  # the free foot crossed over in front, on its toes
         a[f"{lead}_hip"] = np.array([u(-4, 4), u(-8, 8), u(0, 5)])
@@ -131,11 +161,12 @@ def _stance(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator) -> 
         a[f"{other}_knee"] = np.array([u(8, 22), 0.0, 0.0])
         a[f"{other}_ankle"] = np.array([u(10, 25), 0.0, 0.0])
     elif stance == "side_step":  # one foot stepped out to the side
-        a[f"{lead}_hip"] = np.array([u(-8, 4), u(-5, 15), u(12, 20)])
+        a[f"{lead}_hip"] = np.array([u(-8, 4), u(-5, 15), u(12, 22)])
         a[f"{lead}_knee"] = np.array([u(0, 6), 0.0, 0.0])
         a[f"{lead}_ankle"] = np.array([0.0, 0.0, -u(6, 12)])
         a[f"{other}_hip"] = np.array([u(-6, 4), u(-8, 8), u(0, 6)])
         a[f"{other}_knee"] = np.array([u(0, 10), 0.0, 0.0])
+        sway = u(0, 5) * (1.0 if lead == "left" else -1.0)
     elif stance == "knee_in":  # the weight on one leg, the other knee bent forward and in
         a[f"{lead}_hip"] = np.array([u(-4, 4), u(-8, 8), u(2, 8)])
         a[f"{other}_hip"] = np.array([-u(10, 25), u(-20, 0), -u(0, 8)])
@@ -143,13 +174,23 @@ def _stance(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator) -> 
         a[f"{other}_ankle"] = np.array([u(15, 30), 0.0, 0.0])
     elif stance == "toe_point":  # the free leg's toes touching the floor ahead or aside
         a[f"{lead}_hip"] = np.array([u(-4, 4), u(-8, 8), u(0, 6)])
-        a[f"{other}_hip"] = np.array([-u(8, 20), u(-5, 20), u(2, 14)])
+        a[f"{other}_hip"] = np.array([-u(8, 22), u(-5, 22), u(2, 15)])
         a[f"{other}_knee"] = np.array([u(0, 10), 0.0, 0.0])
         a[f"{other}_ankle"] = np.array([u(20, 35), 0.0, 0.0])
+    elif stance == "soft_knees":  # both knees soft, the hips back a little (at a counter)
+        for side in ("left", "right"):
+            knee = u(12, 28)
+            a[f"{side}_hip"] = np.array([-knee * u(0.5, 0.8), u(-8, 12), u(2, 10)])
+            a[f"{side}_knee"] = np.array([knee, 0.0, 0.0])
+    elif stance == "turned_out":  # heels close, both feet turned out (a resting stance)
+        for side in ("left", "right"):
+            a[f"{side}_hip"] = np.array([u(-6, 3), u(18, 35), u(0, 6)])
+            a[f"{side}_knee"] = np.array([u(0, 8), 0.0, 0.0])
     else:
         raise ValueError(f"unknown stance {stance!r} (known: {', '.join(STANCES)})")
     for side in ("left", "right"):  # each foot turned in or out a little
         a[f"{side}_hip"] = a[f"{side}_hip"] + np.array([0.0, u(-8, 15), 0.0])
+    return sway
 
 
 def _bump(phase: float, centre: float, width: float) -> float:
@@ -170,43 +211,58 @@ def _gait_leg(a: dict[str, np.ndarray], side: str, phase: float, stride: float,
     a[f"{side}_ankle"] = np.array([ankle, 0.0, 0.0])
 
 
-def _walk(a: dict[str, np.ndarray], rng: np.random.Generator) -> str:
+# What a walker's hands do: swing, or one or both busy.
+WALKING_HANDS = {"none": 2.0, "phone": 0.6, "cup": 0.5, "pocket": 0.6, "texting": 0.5,
+                 "talk": 0.5, "pockets": 0.3, "behind": 0.2, "face": 0.2}
+
+
+def _walk(a: dict[str, np.ndarray], rng: np.random.Generator) -> tuple[str, float]:
     """A moment of a walking cycle at a random phase (most of a cycle one foot is off the
-    floor); the arms swing against the legs, or one hand is busy (a phone, a cup, a pocket).
-    Returns what the hands do."""
+    floor); the arms swing against the legs, or the hands are busy (:data:`WALKING_HANDS`).
+    A walker turning mid-stride turns the swinging foot the way it goes. Returns what the
+    hands do and the turn (degrees, > 0 to the left, 0 when walking straight on)."""
     u = rng.uniform
     phase = u(0, 1)
-    stride = u(15, 26)  # the thighs' swing either way of their mean
-    swing_knee = u(40, 60)
+    stride = u(12, 28)  # the thighs' swing either way of their mean: a stroll to a brisk walk
+    swing_knee = u(35, 62)
+    turn = _sign(rng) * u(12, 28) if rng.random() < 0.25 else 0.0
     for side, offset in (("left", 0.0), ("right", 0.5)):
         a[f"{side}_hip"] = np.array([0.0, u(-6, 6), u(0, 5)])
         _gait_leg(a, side, (phase + offset) % 1.0, stride, swing_knee)
-    swing = stride * u(0.6, 1.1)
+    if turn:  # the leg that swings (bent knee) turns out to where the walker goes
+        side = "left" if a["left_knee"][0] > a["right_knee"][0] else "right"
+        a[f"{side}_hip"] = a[f"{side}_hip"] + np.array([0.0, turn if side == "left" else -turn,
+                                                        0.0])
+    swing = stride * u(0.5, 1.2)
     for side, offset in (("left", 0.0), ("right", 0.5)):
         # An arm swings back while its own leg is ahead (shoulder y > 0: back).
         back = np.cos(2 * np.pi * (phase + offset))
-        a[f"{side}_shoulder"] = np.array([u(-8, 8), swing * back, -u(78, 86)])
-        a[f"{side}_elbow"] = np.array([0.0, -u(10, 20) - 20.0 * max(-back, 0.0), 0.0])
+        a[f"{side}_shoulder"] = np.array([u(-8, 8), swing * back, -u(74, 86)])
+        a[f"{side}_elbow"] = np.array([0.0, -u(8, 25) - 25.0 * max(-back, 0.0), 0.0])
         a[f"{side}_wrist"] = np.array([u(-10, 10), u(-10, 10), u(-15, 15)])
     a["spine2"] = np.array([0.0, 5.0 * np.cos(2 * np.pi * phase), 0.0])
-    busy = pick(rng, {"none": 2.0, "phone": 0.6, "cup": 0.5, "pocket": 0.6, "texting": 0.5})
-    if busy == "texting":
+    busy = pick(rng, WALKING_HANDS)
+    if busy in ("texting", "pockets", "behind"):
         for side in ("left", "right"):
-            arm_gesture(a, side, "cup", rng)
+            arm_gesture(a, side, {"texting": "cup", "pockets": "pocket"}.get(busy, busy), rng)
     elif busy != "none":
         arm_gesture(a, _sides(rng)[0], busy, rng)
-    return busy
+    return busy, turn
 
 
 def _arms(a: dict[str, np.ndarray], rng: np.random.Generator) -> tuple[str, str, str]:
     """A standing person's arms: a two-arm hold of :data:`ARM_PAIRS` or a gesture per arm of
     :data:`STANDING_ARMS`. Returns (the hold or "own", left gesture, right gesture)."""
     hold = pick(rng, ARM_PAIRS)
-    gestures = []
-    for side in ("left", "right"):
-        gesture = pick(rng, STANDING_ARMS) if hold == "own" else _PAIR_GESTURE[hold]
+    if hold == "own":
+        gestures = [pick(rng, STANDING_ARMS), pick(rng, STANDING_ARMS)]
+    else:
+        both = _PAIR_GESTURE[hold]
+        gestures = list(both) if isinstance(both, tuple) else [both, both]
+        if rng.random() < 0.5:
+            gestures.reverse()
+    for side, gesture in zip(("left", "right"), gestures, strict=True):
         arm_gesture(a, side, gesture, rng)
-        gestures.append(gesture)
     return hold, gestures[0], gestures[1]
 
 
@@ -232,120 +288,227 @@ def _sign(rng: np.random.Generator) -> float:
 def _standing(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
     u = rng.uniform
     stance = pick(rng, STANCES)
-    _stance(a, stance, rng)
+    sway = _stance(a, stance, rng)
     hold, left, right = _arms(a, rng)
     accent = pick(rng, ACCENTS)
-    twist = _sign(rng) * u(32, 45) if accent == "twist" else u(-20, 20)
-    turn = _sign(rng) * u(50, 75) if accent == "head" else u(-45, 45)
-    tilt = u(20, 35) if hold == "texting" else u(-15, 22)  # a phone held low is looked at
+    twist = _sign(rng) * u(32, 45) if accent == "twist" else u(-22, 22)
+    # The head turns with the chest a little, then on its own.
+    turn = _sign(rng) * u(50, 75) if accent == "head" else float(
+        np.clip(0.3 * twist + u(-40, 40), -45.0, 45.0))
+    if accent == "look_up":
+        tilt = -u(25, 40)
+    elif hold == "texting":  # a phone held low is looked at
+        tilt = u(20, 35)
+    else:
+        tilt = u(-12, 24)
     if accent in ("point", "raised", "hand_on_head"):
         side = "left" if rng.random() < 0.5 else "right"
         gesture = {"point": "pointing", "raised": "raised", "hand_on_head": "head"}[accent]
         arm_gesture(a, side, gesture, rng)
         left, right = (gesture, right) if side == "left" else (left, gesture)
-    _spine(a, u(-8, 16), twist, u(-10, 10))
-    _head(a, tilt, turn, rng)
+    flex = u(22, 35) if accent == "lean_in" else u(-6, 20)
+    _spine(a, flex, twist, sway + u(-8, 8))
+    _head(a, tilt - (0.5 * flex if accent == "lean_in" else 0.0), turn, rng)
     return {"stance": stance, "arms": hold, "left_arm": left, "right_arm": right,
             "accent": accent}
 
 
 def _reaching(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
-    """One hand up to a shelf (sometimes on tiptoe) or ahead to a counter; the other calm or
-    steadying the body on the furniture."""
+    """One hand up to a shelf (sometimes on tiptoe), ahead to a counter or out to the side (a
+    door handle, a switch: the chest turned to it); the other calm or steadying the body."""
     u = rng.uniform
-    _stance(a, pick(rng, {"neutral": 1.0, "foot_forward": 1.0, "weight_shift": 0.6}), rng)
+    sway = _stance(a, pick(rng, {"neutral": 1.0, "foot_forward": 1.0, "weight_shift": 0.6,
+                                 "side_step": 0.4}), rng)
     side, other = _sides(rng)
-    high = rng.random() < 0.6
-    if high:
+    kind = pick(rng, {"reach_high": 1.2, "reach_ahead": 0.8, "reach_side": 0.6})
+    twist = u(-15, 15)
+    if kind == "reach_high":
         arm_gesture(a, side, "reach_high", rng)
         if rng.random() < 0.4:  # on the balls of both feet
             for leg in ("left", "right"):
                 a[f"{leg}_ankle"] = a[f"{leg}_ankle"] + np.array([u(15, 30), 0.0, 0.0])
-        _head(a, -u(10, 25), u(-15, 15), rng)
-    else:
+        _head(a, -u(10, 30), u(-15, 15), rng)
+    elif kind == "reach_ahead":
         arm_gesture(a, side, "forward", rng)
-        _head(a, u(0, 15), u(-20, 20), rng)
-    arm_gesture(a, other, pick(rng, {"down": 2.0, "hip": 0.5, "forward": 0.7, "cup": 0.5}), rng)
-    _spine(a, u(-4, 10) if high else u(0, 20), u(-15, 15), u(-10, 10))
-    return {"stance": "reach_high" if high else "reach_ahead", "left_arm": "", "right_arm": "",
-            "accent": "reach"}
+        _head(a, u(0, 20), u(-20, 20), rng)
+    else:  # the chest turns towards the reaching hand (twist > 0 turns to the left)
+        arm_gesture(a, side, "aside", rng)
+        twist = u(10, 25) * (1.0 if side == "left" else -1.0)
+        _head(a, u(-5, 15), twist * u(0.8, 1.5), rng)
+    arm_gesture(a, other, pick(rng, {"down": 2.0, "hip": 0.5, "forward": 0.7, "cup": 0.5,
+                                     "pocket": 0.4}), rng)
+    _spine(a, u(-4, 10) if kind == "reach_high" else u(0, 22), twist, sway + u(-10, 10))
+    return {"stance": kind, "left_arm": "", "right_arm": "", "accent": "reach"}
 
 
 def _bending(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
-    """Bent at the hips to pick something up or look into a low drawer: the knees a little
-    bent, one or both hands low, or one on a knee."""
+    """Bent at the hips to pick something up or look into a low drawer, or leaning forward with
+    both hands on the knees: the knees a little bent, the feet apart or one ahead."""
     u = rng.uniform
     lead, other = _sides(rng)
-    depth = u(30, 55)  # how far the hips fold; the back rounds over them
-    knees = u(0, 10)
+    hands = pick(rng, {"one": 1.5, "both": 1.0, "knee": 0.8, "hands_on_knees": 0.7})
+    on_knees = hands == "hands_on_knees"
+    depth = u(20, 35) if on_knees else u(30, 55)  # how far the hips fold
+    knees = u(12, 28) if on_knees else u(0, 12)
+    width = u(0, 14)
+    ahead = u(0, 18) if rng.random() < 0.4 else 0.0
     for side in ("left", "right"):
-        a[f"{side}_hip"] = np.array([-depth, u(-8, 8), u(0, 6)])
+        a[f"{side}_hip"] = np.array([-depth - (ahead if side == lead else 0.0), u(-8, 14),
+                                     width + u(-2, 2)])
         a[f"{side}_knee"] = np.array([knees, 0.0, 0.0])
         a[f"{side}_ankle"] = np.array([u(0, 8), 0.0, 0.0])
-    _spine(a, u(25, 45), u(-12, 12), u(-6, 6))
-    _head(a, -u(5, 20), u(-20, 20), rng)  # looking at what the hands do
-    hands = pick(rng, {"one": 1.5, "both": 1.0, "knee": 0.8})
-    arm_gesture(a, lead, "reach_low", rng)
-    arm_gesture(a, other, {"one": "down", "both": "reach_low", "knee": "knee"}[hands], rng)
+    _spine(a, u(15, 30) if on_knees else u(25, 45), u(-15, 15), u(-8, 8))
+    # Looking at what the hands do, or ahead (hands on the knees: at someone talking).
+    _head(a, -u(15, 35) if on_knees else -u(5, 20), u(-25, 25), rng)
+    if on_knees:
+        for side in ("left", "right"):
+            arm_gesture(a, side, "knee", rng)
+    else:
+        arm_gesture(a, lead, "reach_low", rng)
+        arm_gesture(a, other, {"one": "down", "both": "reach_low", "knee": "knee"}[hands], rng)
     return {"stance": "bend", "left_arm": "", "right_arm": "", "accent": hands}
 
 
 def _crouching(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
-    """A deep squat with the heels down (tying a shoe, picking something up), hands low."""
+    """A deep squat (picking something up, looking at something low), or tying a shoe: one foot
+    ahead, both hands at it."""
     u = rng.uniform
     lead, _ = _sides(rng)
     heels_up = rng.random() < 0.4  # on the balls of the feet, or heels down
+    shoe = rng.random() < 0.35
     for side in ("left", "right"):
-        ahead = u(0, 20) if side == lead else 0.0
+        ahead = (u(15, 30) if shoe else u(0, 20)) if side == lead else 0.0
         a[f"{side}_hip"] = np.array([-u(90, 115) - ahead, u(-15, 15), u(8, 30)])
         a[f"{side}_knee"] = np.array([u(110, 140), 0.0, 0.0])
         a[f"{side}_ankle"] = np.array([u(10, 30) if heels_up else -u(15, 28), 0.0, 0.0])
-    _spine(a, u(15, 35), u(-10, 10), u(-6, 6))
-    _head(a, -u(5, 25), u(-25, 25), rng)
-    for side in ("left", "right"):
-        arm_gesture(a, side, pick(rng, {"reach_low": 2.0, "knee": 1.0}), rng)
-    return {"stance": "squat", "left_arm": "", "right_arm": "", "accent": "crouch"}
+    _spine(a, u(20, 38) if shoe else u(15, 35), u(-10, 10), u(-6, 6))
+    _head(a, -u(0, 15) if shoe else -u(5, 25), u(-25, 25), rng)
+    if shoe:
+        for side in ("left", "right"):
+            arm_gesture(a, side, "reach_low", rng)
+    else:
+        for side in ("left", "right"):
+            arm_gesture(a, side, pick(rng, {"reach_low": 2.0, "knee": 1.0, "lap": 0.6}), rng)
+    return {"stance": "squat", "left_arm": "", "right_arm": "",
+            "accent": "shoe" if shoe else "crouch"}
 
 
 def _kneeling(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
-    """On one knee: the front foot flat, the back leg's toes tucked; hands low or on the knee."""
+    """On one knee: the front foot flat, the back leg's toes tucked; a hand on the front knee,
+    or both hands low (at the front shoe, at something on the floor)."""
     u = rng.uniform
     lead, other = _sides(rng)
-    a[f"{lead}_hip"] = np.array([-u(84, 94), u(-10, 10), u(2, 12)])
-    a[f"{lead}_knee"] = np.array([u(85, 96), 0.0, 0.0])
+    a[f"{lead}_hip"] = np.array([-u(80, 96), u(-10, 12), u(2, 14)])
+    a[f"{lead}_knee"] = np.array([u(85, 100), 0.0, 0.0])
     a[f"{lead}_ankle"] = np.array([u(-5, 5), 0.0, 0.0])
-    a[f"{other}_hip"] = np.array([u(0, 8), u(-8, 8), u(2, 8)])
-    a[f"{other}_knee"] = np.array([u(95, 105), 0.0, 0.0])
+    a[f"{other}_hip"] = np.array([u(0, 10), u(-8, 10), u(2, 10)])
+    a[f"{other}_knee"] = np.array([u(95, 108), 0.0, 0.0])
     a[f"{other}_ankle"] = np.array([-u(15, 22), 0.0, 0.0])
-    _spine(a, u(5, 25), u(-10, 10), u(-6, 6))
-    _head(a, -u(0, 20), u(-25, 25), rng)
-    arm_gesture(a, lead, "knee", rng)  # a hand on the front knee
-    arm_gesture(a, other, pick(rng, {"reach_low": 1.0, "down": 1.0}), rng)
-    return {"stance": "kneel", "left_arm": "", "right_arm": "", "accent": "kneel"}
+    low = rng.random() < 0.4
+    _spine(a, u(20, 35) if low else u(5, 25), u(-12, 12), u(-6, 6))
+    _head(a, -u(0, 15) if low else -u(0, 20), u(-25, 25), rng)
+    if low:
+        for side in ("left", "right"):
+            arm_gesture(a, side, "reach_low", rng)
+    else:
+        arm_gesture(a, lead, "knee", rng)  # a hand on the front knee
+        arm_gesture(a, other, pick(rng, {"reach_low": 1.0, "down": 1.0, "knee": 0.4}), rng)
+    return {"stance": "kneel", "left_arm": "", "right_arm": "",
+            "accent": "low" if low else "kneel"}
 
 
 def _waving(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
     u = rng.uniform
-    _stance(a, pick(rng, {"neutral": 1.0, "weight_shift": 1.0, "foot_forward": 0.6}), rng)
+    sway = _stance(a, pick(rng, {"neutral": 1.0, "weight_shift": 1.0, "foot_forward": 0.6,
+                                 "relaxed": 0.6}), rng)
     side, other = _sides(rng)
     arm_gesture(a, side, "wave", rng)
     arm_gesture(a, other, pick(rng, {"down": 2.0, "cup": 0.6, "pocket": 0.6, "hip": 0.4}), rng)
-    _spine(a, u(-5, 8), u(-12, 12), u(-6, 6))
-    _head(a, u(-10, 10), u(-20, 20), rng)
+    _spine(a, u(-5, 8), u(-15, 15), sway + u(-6, 6))
+    _head(a, u(-10, 10), u(-25, 25), rng)
     return {"stance": "wave", "left_arm": "", "right_arm": "", "accent": "wave"}
+
+
+def _stretching(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
+    """A stretch after sitting long: both arms up overhead, both hands behind the head with the
+    elbows out, or one arm over the head with the body bending away from it."""
+    u = rng.uniform
+    sway = _stance(a, pick(rng, {"neutral": 1.0, "wide": 0.8, "relaxed": 0.6}), rng)
+    kind = pick(rng, {"arms_up": 1.0, "hands_behind_head": 1.0, "side_stretch": 0.6})
+    side, other = _sides(rng)
+    if kind == "arms_up":
+        for arm in ("left", "right"):
+            arm_gesture(a, arm, "reach_high", rng)
+        _spine(a, u(-8, 2), u(-8, 8), sway + u(-5, 5))
+        _head(a, -u(5, 20), u(-15, 15), rng)
+    elif kind == "hands_behind_head":
+        for arm in ("left", "right"):
+            arm_gesture(a, arm, "head", rng)
+        _spine(a, u(-8, 8), u(-20, 20), sway + u(-8, 8))
+        _head(a, -u(0, 15), u(-25, 25), rng)
+    else:  # the side bend goes away from the raised arm (z > 0: to the right)
+        arm_gesture(a, side, "reach_high", rng)
+        arm_gesture(a, other, pick(rng, {"hip": 1.0, "down": 1.0}), rng)
+        away = 1.0 if side == "left" else -1.0
+        _spine(a, u(-4, 6), u(-8, 8), away * u(12, 22))
+        _head(a, u(-5, 10), u(-15, 15), rng)
+    return {"stance": kind, "left_arm": "", "right_arm": "", "accent": "stretch"}
+
+
+def _floor_sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
+    """Sitting on the floor (:data:`FLOOR_SITS`): the buttocks carry the weight, the legs rest
+    on the floor (:func:`settle_on_floor`), the hands on the knees, in the lap or round the knees
+    (:func:`seated_on_floor` tests it on the posed body)."""
+    u = rng.uniform
+    legs = pick(rng, FLOOR_SITS)
+    lead, other = _sides(rng)
+    lean = u(-2, 15)  # the torso's forward bend over the pelvis
+    if legs == "knees_up":  # feet flat on the floor in front, knees up
+        for side in ("left", "right"):
+            a[f"{side}_hip"] = np.array([-u(112, 124), u(-10, 10), u(5, 20)])
+            a[f"{side}_knee"] = np.array([u(65, 90), 0.0, 0.0])
+            a[f"{side}_ankle"] = np.array([-u(5, 20), 0.0, 0.0])
+        arms = pick(rng, {"hug": 1.2, "knee": 0.8, "lap": 0.4})
+        lean = u(10, 25) if arms == "hug" else u(-2, 12)
+    elif legs == "legs_out":  # legs stretched out, the ankles crossed or apart
+        for side in ("left", "right"):
+            a[f"{side}_hip"] = np.array([-u(80, 92), u(-10, 15), u(0, 12)])
+            a[f"{side}_knee"] = np.array([u(0, 20), 0.0, 0.0])
+            a[f"{side}_ankle"] = np.array([u(10, 30), 0.0, 0.0])
+        arms = pick(rng, {"lap": 1.0, "knee": 0.6})
+        lean = u(5, 20)
+    else:  # one_knee_up: one foot flat with the knee up, the other leg flat on the floor
+        a[f"{lead}_hip"] = np.array([-u(112, 124), u(-10, 10), u(5, 20)])
+        a[f"{lead}_knee"] = np.array([u(65, 90), 0.0, 0.0])
+        a[f"{lead}_ankle"] = np.array([-u(5, 20), 0.0, 0.0])
+        a[f"{other}_hip"] = np.array([-u(80, 92), u(10, 35), u(5, 20)])
+        a[f"{other}_knee"] = np.array([u(10, 70), 0.0, 0.0])
+        a[f"{other}_ankle"] = np.array([u(10, 30), 0.0, 0.0])
+        arms = pick(rng, {"knee": 1.0, "hug": 0.6, "lap": 0.6})
+    for side in ("left", "right"):
+        gesture = arms
+        if arms == "knee" and side != lead and rng.random() < 0.5:
+            gesture = "lap"
+        arm_gesture(a, side, gesture, rng)
+    _spine(a, lean, u(-15, 15), u(-6, 6))
+    _head(a, u(-10, 20), u(-35, 35), rng)
+    return {"stance": legs, "left_arm": "", "right_arm": "", "accent": "floor"}
 
 
 def _walking(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
     u = rng.uniform
-    busy = _walk(a, rng)
-    _spine(a, u(0, 8), u(-8, 8), u(-4, 4))
-    _head(a, u(20, 35) if busy == "texting" else u(-8, 12), u(-30, 30), rng)
-    return {"stance": "stride", "left_arm": "", "right_arm": "", "accent": busy}
+    busy, turn = _walk(a, rng)
+    # A turning walker's chest and head lead into the turn.
+    _spine(a, u(0, 10), turn * 0.5 + u(-10, 10), u(-5, 5))
+    tilt = u(20, 35) if busy == "texting" else u(-8, 15)
+    _head(a, tilt, float(np.clip(turn * 0.8 + u(-35, 35), -45.0, 45.0)), rng)
+    return {"stance": "turning" if turn else "stride", "left_arm": "", "right_arm": "",
+            "accent": busy}
 
 
 _COMPOSE = {"standing": _standing, "walking": _walking, "reaching": _reaching,
             "bending": _bending, "crouching": _crouching, "kneeling": _kneeling,
-            "waving": _waving}
+            "waving": _waving, "stretching": _stretching, "floor_sitting": _floor_sitting}
 
 
 def sample_prior_angles(rng: np.random.Generator,
@@ -440,6 +603,47 @@ def balanced_in_stride(joints: np.ndarray, vertices: np.ndarray, faces: np.ndarr
     return _inside_hull(support_polygon(joints), com[:2], STRIDE_MARGIN_M)
 
 
+def _seat_bottom(joints: np.ndarray, vertices: np.ndarray) -> float:
+    """Height of the lowest point of the buttocks: the vertices below the hip joints within
+    :data:`SEAT_RADIUS_M` of their midpoint. ``joints`` (23, 3), ``vertices`` (V, 3), Z up."""
+    hips = joints[[11, 12]].mean(axis=0)
+    near = (np.linalg.norm(vertices - hips, axis=1) < SEAT_RADIUS_M) & (vertices[:, 2] < hips[2])
+    return float(vertices[near, 2].min()) if near.any() else float(hips[2])
+
+
+def seated_on_floor(joints: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> bool:
+    """Whether a posed body sits on the floor: its buttocks at most :data:`FLOOR_SEAT_M` above
+    the lowest point (they carry the weight, not a foot or a hand) and its centre of mass over
+    the floor contact (the vertices within :data:`FLOOR_CONTACT_M` of the lowest one), within
+    :data:`BALANCE_MARGIN_M`. Arguments as :func:`balanced`."""
+    floor = float(vertices[:, 2].min())
+    if _seat_bottom(joints, vertices) - floor > FLOOR_SEAT_M:
+        return False
+    contact = vertices[vertices[:, 2] - floor < FLOOR_CONTACT_M][::7, :2]
+    com = centre_of_mass(vertices, faces)
+    return _inside_hull(_hull_points(contact), com[:2], BALANCE_MARGIN_M)
+
+
+def holds_up(motion: Motion, joints: np.ndarray, vertices: np.ndarray,
+             faces: np.ndarray) -> bool:
+    """The balance test of ``motion``'s activity: :func:`balanced_in_stride` for a walker,
+    :func:`seated_on_floor` for a floor sitter, :func:`balanced` for everyone else."""
+    activity = motion.meta.get("activity")
+    test = {"walking": balanced_in_stride, "floor_sitting": seated_on_floor}.get(activity,
+                                                                                 balanced)
+    return test(joints, vertices, faces)
+
+
+def _hull_points(points: np.ndarray) -> np.ndarray:
+    """The corners of the convex hull of ``points`` (N, 2) (all of them when degenerate)."""
+    if len(points) < 4:
+        return points
+    try:
+        return points[ConvexHull(points).vertices]
+    except QhullError:
+        return points
+
+
 def _inside_hull(points: np.ndarray, p: np.ndarray, margin: float) -> bool:
     """Whether ``p`` (2,) lies within ``margin`` of the convex hull of ``points`` (N, 2)."""
     if len(points) >= 3:
@@ -518,23 +722,58 @@ def level_feet(motion: Motion, pose: Callable[[Motion], tuple[np.ndarray, np.nda
     return best
 
 
+def settle_on_floor(motion: Motion, pose: Callable[[Motion], tuple[np.ndarray, np.ndarray]],
+                    iterations: int = 5) -> Motion:
+    """A floor sitter's legs resting on the floor: each hip flexes more or less (secant steps,
+    the knee as drawn) until the leg's sole (the vertices within :data:`FOOT_RADIUS_M` of the
+    ankle) reaches as low as the buttocks (:func:`_seat_bottom`); ``pose`` as in :func:`lean_to_balance`."""
+    joints_of = getattr(pose, "joints", None) or (lambda m: pose(m)[0])
+    joints, verts = pose(motion)
+    seat = _seat_bottom(joints, verts)
+    for side, foot, ankle in (("left", list(LEFT_FOOT), 15), ("right", list(RIGHT_FOOT), 16)):
+        # The sole's lowest point under the lowest keypoint (the foot turns little with the hip).
+        sole = float(joints[foot, 2].min() - verts[np.linalg.norm(
+            verts - joints[ankle], axis=1) < FOOT_RADIUS_M, 2].min())
+        base = motion.body.copy()
+        d0, g0, d1 = 0.0, float(joints_of(motion)[foot, 2].min() - sole - seat), -8.0
+        best, best_gap = motion, abs(g0)
+        for _ in range(iterations):
+            if best_gap <= FOOT_LEVEL_M:
+                break
+            body = base.copy()
+            _flex(body, f"{side}_hip", d1)
+            cand = _with_body(motion, body)
+            g1 = float(joints_of(cand)[foot, 2].min() - sole - seat)
+            if abs(g1) < best_gap:
+                best, best_gap = cand, abs(g1)
+            if g1 == g0:
+                break
+            d0, g0, d1 = d1, g1, float(np.clip(d1 - g1 * (d1 - d0) / (g1 - g0), -40.0, 40.0))
+        motion = best
+    return motion
+
+
 def lean_to_balance(motion: Motion, pose: Callable[[Motion], tuple[np.ndarray, np.ndarray]],
                     faces: np.ndarray, iterations: int = 2) -> tuple[Motion, bool]:
     """``motion`` (one upright frame) with its feet levelled (:func:`level_feet`) and leaned
     forward or back about the feet until its centre of mass is over the support polygon's
     centre, the ankles flexing by the same angle so the feet stay flat (a squat pushes the hips
     back and the chest forward). ``pose(motion) -> (joints (23, 3), vertices (V, 3))`` poses the
-    body in the local frame (facing -Y, Z up). Returns the result and whether it is
-    :func:`balanced` (False too for a pose that does not :func:`suits` the body of ``pose``, when
-    that has a ``rest`` body: a kneeling child); the lean is at most :data:`MAX_LEAN_DEG`."""
+    body in the local frame (facing -Y, Z up). Returns the result and whether it holds up
+    (:func:`holds_up`; False too for a pose that does not :func:`suits` the body of ``pose``, when
+    that has a ``rest`` body: a kneeling child); the lean is at most :data:`MAX_LEAN_DEG`. A
+    floor sitter is not leaned: its legs are settled on the floor (:func:`settle_on_floor`)."""
     rest = getattr(pose, "rest", None)
     if rest is not None and not suits(motion, rest.phenotype):
         return motion, False
+    if motion.meta.get("activity") == "floor_sitting":  # the buttocks carry it: nothing to lean
+        motion = settle_on_floor(motion, pose)
+        joints, verts = pose(motion)
+        return motion, seated_on_floor(joints, verts, faces)
     # A walker keeps one foot off the floor in most of the cycle: its feet are not levelled,
     # and it holds up by :func:`balanced_in_stride`.
     walking = motion.meta.get("activity") == "walking"
     level = (lambda m, _pose: m) if walking else level_feet
-    holds = balanced_in_stride if walking else balanced
     total, side_total = 0.0, 0.0
     for _ in range(iterations):
         motion = level(motion, pose)
@@ -566,4 +805,4 @@ def lean_to_balance(motion: Motion, pose: Callable[[Motion], tuple[np.ndarray, n
                             side_lean_deg=round(float(np.degrees(side_total)), 2))
     motion = level(motion, pose)  # the last lean may have lifted a foot
     joints, verts = pose(motion)
-    return motion, holds(joints, verts, faces)
+    return motion, holds_up(motion, joints, verts, faces)
