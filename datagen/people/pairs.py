@@ -28,7 +28,14 @@ from datagen.people.collide import (
     as_placed,
     collision,
 )
-from datagen.people.person import Look, build_local_person, sample_look
+from datagen.people.hugs import side_hug, sole_lift
+from datagen.people.person import (
+    Look,
+    build_local_person,
+    dress_body,
+    pose_body,
+    sample_look,
+)
 from datagen.people.retarget import Motion
 from datagen.people.skeleton import BODY_JOINTS
 from datagen.people.standing import prior_or_standing, standing_body
@@ -97,8 +104,6 @@ def try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: L
                 found = handshake(rng, poses, body, look, room, obstacles, anchor, others, pid,
                                   cfg, clearance, budget)
             elif k == "side_hug":
-                from datagen.people.hugs import side_hug  # hugs builds on this module
-
                 found = side_hug(rng, poses, body, look, room, obstacles, anchor, others, pid,
                                  cfg, clearance, budget)
             else:
@@ -236,14 +241,18 @@ def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
             if b.activity == "sitting":  # beside the seat or behind its side
                 xy = xy - float(rng.uniform(0.0, SEATED_BEHIND_M)) * facing_b
             yaw = float(b.yaw + rng.normal(0.0, 0.1))
-        cand = person.fit(_partner_at, pid, xy, yaw, grid, room, obstacles, placed, clearance,
-                          not touch)
-        if cand is None:
-            continue
         if not touch:
+            cand = person.fit(_partner_at, pid, xy, yaw, grid, room, obstacles, placed,
+                              clearance, True)
+            if cand is None:
+                continue
             cand.spec.activity = "standing"
             return cand
-        local = person.dress()
+        # A touch kind goes on with the bare body: only a reach that touches is dressed.
+        local = person.bare.local
+        if _partner_at(local, pid, xy, yaw, grid, room, obstacles, placed, clearance,
+                       False) is None:
+            continue
         # The arm nearer b reaches b's near shoulder top or b's near hand.
         side_a = "right" if side_sign > 0 else "left"  # b is to the partner's right when left of b
         b_side = "left" if side_sign > 0 else "right"
@@ -255,7 +264,8 @@ def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
             if hung[b_side] is None:
                 continue
             held, held_look = hung[b_side]
-        xy = _legs_clear(local, pid, xy, yaw, side_sign * left_of_b, held, grid)
+        xy = _legs_clear(local, pid, xy, yaw, side_sign * left_of_b, held, grid,
+                         BARE_LEGS_MARGIN_M)
         if xy is None:
             continue
         cand = _reach_beside(body, look, local, kind, xy, yaw, side_a, b_side, held, pid, rng,
@@ -287,20 +297,23 @@ def _partner_at(local, pid: int, xy: np.ndarray, yaw: float, grid, room: RoomSpe
 
 
 STEP_OUT_M = (0.0, 0.06, 0.12)  # a partner whose legs come too near steps out this far
+BARE_LEGS_MARGIN_M = 0.015  # a bare partner's legs keep this more: its trousers or skirt go on
+BARE_SLACK_M = 0.005  # a bare reach is kept for dressing where it touches to within this
 
 
 def _legs_clear(local, pid: int, xy: np.ndarray, yaw: float, out: np.ndarray,
-                held: PlacedPerson, grid) -> np.ndarray | None:
+                held: PlacedPerson, grid, margin: float = 0.0) -> np.ndarray | None:
     """Where the partner ``local`` beside ``held`` stands so that below its hips it keeps
-    :data:`~datagen.people.collide.PERSON_CLEARANCE` from ``held`` (a wide stance or a step
-    can put a foot by the other's): ``xy`` (2,) moved along ``out`` (2,) unit, away from
+    :data:`~datagen.people.collide.PERSON_CLEARANCE` plus ``margin`` from ``held`` (a wide
+    stance or a step can put a foot by the other's): ``xy`` (2,) moved along ``out`` (2,) unit, away from
     ``held``, by the first of :data:`STEP_OUT_M` that does, on free floor; None when none does."""
     for step in STEP_OUT_M:
         pxy = np.asarray(xy) + step * out
         spec = local.placed(pid, (float(pxy[0]), float(pxy[1])), yaw)
         points = np.concatenate([m.vertices for m in spec.meshes]).astype(float)
         legs = points[points[:, 2] < np.asarray(spec.joints3d)[11:13, 2].min()]
-        if np.isfinite(held.kdtree().query(legs, distance_upper_bound=PERSON_CLEARANCE)[0]).any():
+        if np.isfinite(held.kdtree().query(
+                legs, distance_upper_bound=PERSON_CLEARANCE + margin)[0]).any():
             continue
         if not grid.free_at(points[points[:, 2] < 0.12][::5, :2]).all():
             return None
@@ -312,8 +325,10 @@ def _reach_beside(body: BodyModel, look: Look, local, kind: str, xy: np.ndarray,
                   side_a: str, b_side: str, held: PlacedPerson, pid: int,
                   rng: np.random.Generator, room: RoomSpec, obstacles: list[Obstacle],
                   others: list[PlacedPerson], clearance: float) -> PlacedPerson | None:
-    """The partner ``local`` at ``xy``, ``yaw`` with its ``side_a`` arm let hang, then bent
-    until its hand touches ``held``'s ``b_side`` shoulder top or hand, dressed
+    """The partner ``local`` (bare) at ``xy``, ``yaw`` with its ``side_a`` arm let hang, then
+    bent until its hand touches ``held``'s ``b_side`` shoulder top or hand; the bare body in
+    that pose is tried first (standing as high as its soles will put it,
+    :func:`~datagen.people.hugs.sole_lift`) and dressed only where it touches
     (:func:`_dressed_touch`); None when it does not come about."""
     b = held.spec
     if kind == "hand_on_shoulder":
@@ -331,7 +346,8 @@ def _reach_beside(body: BodyModel, look: Look, local, kind: str, xy: np.ndarray,
                     [0.0, 0.0, 1.0]])
     target_local = rot.T @ (target_world - np.array([xy[0], xy[1], 0.0]))
     poser = motions.BodyPoser(body, look.phenotype.values)
-    offset = local.joints[11] - poser(local.motion)[0][11]
+    sole = sole_lift(look)  # the dressed partner stands this much higher than the bare one
+    offset = local.joints[11] - poser(local.motion)[0][11] + np.array([0.0, 0.0, sole])
     # The reach starts from a hanging arm: a gesture's arm (raised, behind the back) sends the
     # least squares into a far corner of the joint limits.
     start = hang_arm(local.motion, side_a, rng)
@@ -346,9 +362,12 @@ def _reach_beside(body: BodyModel, look: Look, local, kind: str, xy: np.ndarray,
             return None
         if local.hand_pose != "motion":  # the look's fingers (recorded by name), not a clip's
             motion = dataclasses.replace(motion, hands=None)
-        reached = build_local_person(body, look, motion, loose_ok=True)
-        cand = _dressed_touch(reached, pid, xy, yaw, held, side_a, room, obstacles, others,
-                              clearance)
+        reached = pose_body(body, look, motion, loose_ok=True)
+        if _dressed_touch(reached.local, pid, xy, yaw, held, side_a, room, obstacles, others,
+                          clearance, sole, BARE_SLACK_M) is None:
+            continue
+        cand = _dressed_touch(dress_body(body, reached), pid, xy, yaw, held, side_a, room,
+                              obstacles, others, clearance)
         if cand is not None:
             cand.spec.activity = "standing"
             return cand
@@ -412,13 +431,16 @@ FAR_FROM_WRIST_M = 0.45  # beyond this from the touching wrist, a partner keeps 
 
 def _dressed_touch(reached, pid: int, xy: np.ndarray, yaw: float, anchor: PlacedPerson,
                    side: str, room: RoomSpec, obstacles: list[Obstacle],
-                   others: list[PlacedPerson], clearance: float) -> PlacedPerson | None:
+                   others: list[PlacedPerson], clearance: float, z: float = 0.0,
+                   slack: float = 0.0) -> PlacedPerson | None:
     """The dressed partner ``reached`` at ``xy``, then up to 2 cm closer to ``anchor`` in 5 mm
     steps, or where its clothes go deeper than 1 cm up to 1.5 cm farther, at the first spot its
     ``side`` hand touches ``anchor`` (a gap under 1 cm, nothing of either deeper than 1 cm in
     the other), everything farther than :data:`FAR_FROM_WRIST_M` from that wrist keeps
     :data:`~datagen.people.collide.PERSON_CLEARANCE` from it, and it stands ``clearance`` clear
-    of ``others`` and clear of the room and its furniture."""
+    of ``others`` and clear of the room and its furniture. ``z``: how high it stands (a bare
+    body: as high as its soles will put it); ``slack``: the touch and depth tests are that much
+    looser (a bare body kept for dressing)."""
     b = anchor.spec
     grid = room.free_floor
     toward = np.asarray(b.position) - np.asarray(xy)
@@ -428,12 +450,12 @@ def _dressed_touch(reached, pid: int, xy: np.ndarray, yaw: float, anchor: Placed
         if step > 0.0 and deeper:
             continue
         pxy = np.asarray(xy) + step * toward
-        cand = as_placed(reached.placed(pid, (float(pxy[0]), float(pxy[1])), yaw))
+        cand = as_placed(reached.placed(pid, (float(pxy[0]), float(pxy[1])), yaw, z=z))
         gap, deepest = ia.contact(cand.spec, b, side)
-        if deepest > ia.MAX_DEPTH_M:
+        if deepest > ia.MAX_DEPTH_M + slack:
             deeper = deeper or step >= 0.0
             continue
-        if gap > ia.CONTACT_M:
+        if gap > ia.CONTACT_M + slack:
             if step < 0.0:
                 return None
             continue
@@ -533,19 +555,22 @@ def handshake(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Loo
     for attempt in range(PAIR_TRIES):
         if not budget.take():
             return None
-        local = build_local_person(body, look, prior_or_standing(poses.rng("pair", attempt),
-                                                                 body, look, cfg))
+        # The bare body first, as high as its soles will put it: dressed only once it shakes.
+        local = pose_body(body, look, prior_or_standing(poses.rng("pair", attempt), body, look,
+                                                        cfg)).local
+        sole = sole_lift(look)
         ang = float(rng.uniform(-0.35, 0.35))
         direction = np.array([facing_b[0] * np.cos(ang) - facing_b[1] * np.sin(ang),
                               facing_b[0] * np.sin(ang) + facing_b[1] * np.cos(ang)])
         xy = np.asarray(b.position) + float(rng.uniform(*HANDSHAKE_DISTANCE_M)) * direction
         yaw = float(np.arctan2(-direction[1], -direction[0]) + rng.normal(0.0, 0.1))
-        cand = as_placed(local.placed(pid, (float(xy[0]), float(xy[1])), yaw))
-        if not grid.free_at(cand.points[cand.points[:, 2] < 0.12][::5, :2]).all():
+        cand = as_placed(local.placed(pid, (float(xy[0]), float(xy[1])), yaw, z=sole))
+        if not grid.free_at(cand.points[cand.points[:, 2] < 0.12 + sole][::5, :2]).all():
             continue
         if collision(cand.points, room, obstacles, others, clearance) is not None:
             continue
         mover = ia.Posing.of_local(body, local, xy, yaw)
+        mover.shift = mover.shift + np.array([0.0, 0.0, sole])
         held = _posing_of(body, anchor_look, b)
         if held is None:
             return None
