@@ -79,12 +79,15 @@ def main() -> None:
     ap.add_argument("--people", type=int, default=12)
     ap.add_argument("--scene", type=int, default=0)
     ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--build-only", action="store_true", help="measure the build, render nothing")
     args = ap.parse_args()
 
     print(f"build (load {os.getloadavg()[0]:.1f}):")
     strands_s, shell_s = build_costs(args.people)
     print(f"build per person, median: strands + brows + headwear {np.median(strands_s):.3f} "
           f"CPU-s, shell hair {np.median(shell_s):.3f} CPU-s")
+    if args.build_only:
+        return
 
     from datagen.blender.renderer import BlenderRenderer, render_settings
     from datagen.recipe import Recipe

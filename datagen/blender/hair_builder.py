@@ -87,7 +87,8 @@ def hair_mesh_material(name: str, spec: Material) -> bpy.types.Material:
     mat = bpy.data.materials.new(name)
     tree = mat.node_tree
     bsdf = tree.nodes["Principled BSDF"]
-    bsdf.inputs["Roughness"].default_value = spec.roughness
+    # Rougher than the strands: a glossy cap shows through a parting as a bright bald patch.
+    bsdf.inputs["Roughness"].default_value = max(0.7, spec.roughness)
     coords = bh.node(tree, "ShaderNodeTexCoord")
     wave = bh.node(tree, "ShaderNodeTexWave", wave_type="BANDS", bands_direction="X")
     wave.inputs["Scale"].default_value = 1.0 / max(spec.noise_scale_m, 1e-3) / 6.0

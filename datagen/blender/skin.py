@@ -30,7 +30,8 @@ LIP_TINT = (0.82, 0.5, 0.5)
 FLUSH_TINT = (1.0, 0.8, 0.78)
 NAIL_COLOUR = (0.78, 0.62, 0.58)
 MOUTH_COLOUR = (0.22, 0.035, 0.035)
-SCLERA_COLOUR = (0.6, 0.56, 0.5)
+# Sclera darker than paper white: a brighter one reads as blank white eyes at tile size.
+SCLERA_COLOUR = (0.42, 0.39, 0.35)
 # Eye radii in units of the eyeball radius (projected): iris edge, pupil edge.
 IRIS_RADIUS = 0.46
 PUPIL_RADIUS = 0.15

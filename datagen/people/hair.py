@@ -556,9 +556,12 @@ def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
     if kind.frizz:
         strands = _frizz(rng, strands, kind.frizz)
     flat = head.clear_of_face(strands.reshape(-1, 3))
-    # Twice: a point pushed out along one vertex's normal can land nearer another (the ear's
-    # folds, a shoulder), whose normal puts it inside again.
-    strands = head.off_body(head.off_body(flat)).reshape(strands.shape)
+    # The moved points once more: a point pushed out along one vertex's normal can land nearer
+    # another (the ear's folds, a shoulder), whose normal puts it inside again.
+    out = head.off_body(flat)
+    moved = np.flatnonzero((out != flat).any(axis=1))
+    out[moved] = head.off_body(out[moved])
+    strands = out.reshape(strands.shape)
     strands[:, 0] = roots
     return [_with_strands(cap, strands, kind.radius)]
 
