@@ -4,7 +4,8 @@
 
 ``hair``: one tile per hair style (``--styles``, default six of them), a person alone in a grey
 studio, the camera 1 m from the head and aimed at it, from the front-left, the side or the back
-in turn. ``headwear``: the same with each hat and glasses (datagen.people.headwear).
+in turn (``--front``: standing straight, without a bag, seen from 20 degrees either side of the
+front; ``--group``: people of one age group). ``headwear``: the same with each hat and glasses (datagen.people.headwear).
 ``garments``: sitters in wide trousers and dresses, people in coats and jackets bending
 (``GARMENT_TILES``), the camera 1.9 m away aimed at the hips, from the front-left (a sitter sits
 on nothing: the studio has no chair). ``torso``: close-ups of a dress, a coat, a jacket and a
@@ -79,6 +80,8 @@ def hair_tiles(styles: tuple[str, ...], seed: int, tile: tuple[int, int] = TILE,
         t0 = time.process_time()
         motion = angles_motion("standing", empty_angles(), 0.0, 1, 30.0) if straight else \
             library_pose("standing", seeds.rng("pose"))
+        if straight:  # bags are placed for a pose's arms, not the rest pose's
+            look = dataclasses.replace(look, bag=None)
         local = build_local_person(body, look, motion)
         build_s = time.process_time() - t0
         facing = -np.pi / 2

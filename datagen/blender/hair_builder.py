@@ -95,10 +95,11 @@ def hair_mesh_material(name: str, spec: Material) -> bpy.types.Material:
     wave.inputs["Distortion"].default_value = 6.0
     wave.inputs["Detail"].default_value = 4.0
     mix = bh.node(tree, "ShaderNodeMix", data_type="RGBA")
-    # As dark as the strands over it (see strand_material), and little sheen: a parting or a
-    # thin patch should not shine through as a light line.
-    mix.inputs["A"].default_value = (*(0.75 * c for c in spec.base_color), 1.0)
-    mix.inputs["B"].default_value = (*(0.75 * c for c in spec.noise_color), 1.0)
+    # A little darker than the strands over it (see strand_material; a lit cap read lighter
+    # than them), and little sheen: a parting or a thin patch should not shine through as a
+    # light line.
+    mix.inputs["A"].default_value = (*(0.55 * c for c in spec.base_color), 1.0)
+    mix.inputs["B"].default_value = (*(0.55 * c for c in spec.noise_color), 1.0)
     power = bh.node(tree, "ShaderNodeMath", operation="POWER")
     power.inputs[1].default_value = 3.0
     tree.links.new(coords.outputs["Object"], wave.inputs["Vector"])
