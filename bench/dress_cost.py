@@ -84,6 +84,7 @@ def main() -> None:
     reference = dict(np.load(args.compare, allow_pickle=False)) if args.compare else {}
     saved: dict[str, np.ndarray] = {}
     seconds, worst_move, worst_gap, new_depth = [], 0.0, 0.0, 0.0
+    same = compared = 0
     for label, bare in people:
         start = time.process_time()
         person = dress_body(body, bare)
@@ -101,6 +102,8 @@ def main() -> None:
                     worst_move = np.inf
                 else:
                     move = float(np.linalg.norm(v - ref, axis=1).max())
+                    compared += 1
+                    same += int(np.array_equal(v.astype(np.float32), reference[key]))
                     ref_sd = SurfaceDistance(bare.posed.vertices[0], body.faces).signed(ref)[0]
                     d_gap = gap - float(ref_sd.mean())
                     worst_move, worst_gap = max(worst_move, move), max(worst_gap, abs(d_gap))
@@ -116,7 +119,8 @@ def main() -> None:
         missing = sorted(set(reference) - set(saved))
         print(f"against {args.compare}: largest vertex move {1000 * worst_move:.2f} mm, largest "
               f"mean-gap change {1000 * worst_gap:.2f} mm, new depth inside "
-              f"{1000 * max(new_depth, 0.0):.2f} mm, garments missing {len(missing)}")
+              f"{1000 * max(new_depth, 0.0):.2f} mm, garments missing {len(missing)}, "
+              f"bit-identical {same} of {compared}")
     if args.save:
         np.savez_compressed(args.save, **saved)
 

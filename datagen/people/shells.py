@@ -284,17 +284,21 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
         return out
     steps = np.arange(lo + 0.5 * _STRING, hi, _STRING)
     steps = steps[np.argsort(np.abs(steps - probe), kind="stable")]
-    tri = shell_vertices[faces]
-    centroid = tri.mean(axis=1)
-    # A line that passes further from a face's centroid than its farthest corner cannot
-    # cross the face, nor one whose corners all lie outside the depth range along it.
-    reach = np.sqrt(((tri - centroid[:, None]) ** 2).sum(axis=2).max(axis=1)) * (1 + 1e-6) + 1e-9
+    # A line that passes further from a face's middle than its farthest corner cannot cross
+    # the face, nor one whose corners all lie outside the depth range along it.
+    middle = edges.a + (edges.e1 + edges.e2) / 3.0
+    far2 = np.maximum(np.maximum(np.einsum("ij,ij->i", edges.a - middle, edges.a - middle),
+                                 np.einsum("ij,ij->i", edges.e1 + edges.a - middle,
+                                           edges.e1 + edges.a - middle)),
+                      np.einsum("ij,ij->i", edges.e2 + edges.a - middle,
+                                edges.e2 + edges.a - middle))
+    reach = np.sqrt(far2) * (1 + 1e-6) + 1e-9
 
     def cross_faces(rows: np.ndarray, pf: np.ndarray) -> None:
         """Record witnesses of the lines ``todo[rows]`` among the faces ``pf`` (one each)."""
         pc = centres[todo[rows]]
         o, d = vertices[pc], normals[pc]
-        rel = centroid[pf] - o
+        rel = middle[pf] - o
         dn = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
         along = np.einsum("ij,ij->i", rel, d) / np.sqrt(dn)
         off2 = np.einsum("ij,ij->i", rel, rel) - along ** 2
@@ -320,7 +324,7 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
     todo = todo[out[todo] == _NONE]
     if not len(todo):
         return out
-    centre_tree = cKDTree(centroid)
+    centre_tree = cKDTree(shell_vertices[faces].mean(axis=1))
     n_faces = len(faces)
     for chunk in (steps[:6], steps[6:]):
         todo = todo[out[todo] == _NONE]
