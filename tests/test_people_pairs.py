@@ -1,5 +1,5 @@
-"""Pairs that touch: a handshake (both right hands, palm to palm) and a child holding an adult's
-hand. A contact is a touch (< 1 cm) with nothing deeper than 1 cm inside the other, measured on
+"""Pairs that touch: a handshake (both right hands, palm to palm), a child holding an adult's
+hand, a side hug (an arm round the other's shoulders). A contact is a touch (< 1 cm) with nothing deeper than 1 cm inside the other, measured on
 every mesh (clothes, hair and accessories included), both ways."""
 
 from __future__ import annotations

@@ -37,15 +37,15 @@ SHOULDER = {"left": 5, "right": 6}  # COCO
 HUG_GAP_M = np.arange(0.36, 0.62, 0.03)  # pelvis to pelvis across: the first that clears
 GAPS_FITTED = 2  # ... and the next one: the arm is fitted at most at these many
 BEHIND_M = (0.02, 0.1)  # the partner stands this far behind the other
-STANCES_DRAWN = 4  # standing poses drawn per pose tried: the narrowest stance is taken
 TURN_IN_RAD = 0.25  # ... turned up to this far towards the other
+STANCES_DRAWN = 4  # standing poses drawn per pose tried: the narrowest stance is taken
 UPPER_ARM_CLEAR_M = 0.065  # the upper arm's axis at least this outside the other's surface
 FOREARM_CLEAR_M = 0.055  # ... the forearm's (the bare arm's radius plus a sleeve)
 ELBOW_BEHIND_M = (0.07, 0.1)  # the elbow aimed this far behind the other's back, then farther
 ELBOW_DROP_M = 0.1  # ... and this far below the other's shoulder line
 GARMENT_M = 0.035  # the bare partner's body away from its hugging arm clears the other by this
 SHOE_M = 0.08  # ... and its bare feet (below FEET_Z_M) by this: both pairs of shoes go between
-FEET_Z_M = 0.15
+FEET_Z_M = 0.15  # (m above the floor)
 SHOULDER_OUT_M = 0.05  # the palm rests this far out from the shoulder joint, clear of the neck
 PALM_ABOVE_M = 0.025  # the palm centre above the shoulder top it rests on
 ARM_SAMPLES = 6  # points per arm segment in the clearance term
@@ -69,10 +69,8 @@ class _Frame:
     shift: np.ndarray
 
     def world(self, points: np.ndarray) -> np.ndarray:
+        """(N, 3) local pose ``points`` (N, 3) in the world."""
         return (points + self.offset) @ self.rot.T + self.shift
-
-    def local(self, points: np.ndarray) -> np.ndarray:
-        return (np.asarray(points, float) - self.shift) @ self.rot - self.offset
 
 
 FAR_M = 0.2  # a signed distance is measured up to this (farther reads as this, outside)
