@@ -222,7 +222,7 @@ def try_sit(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
             table = table_in_front(spot[0].spec, room, obstacles)
             if table is not None:
                 at_table = _at_table(body, look, angles, table, seat_json, centre, yaw, depth,
-                                     room, obstacles, placed, clearance, pid)
+                                     room, obstacles, placed, clearance, pid, rng)
                 if at_table is not None:
                     return at_table
             # The clothes (a skirt over the seat's front, a coat behind) may collide where the
@@ -240,19 +240,32 @@ TABLE_LEAN_DEG = (14.0, 7.0)  # spine1, spine2 forward flexion of a sitter reach
 def _at_table(body: BodyModel, look: Look, angles: dict[str, np.ndarray], table: Obstacle,
               seat_json: dict, centre: np.ndarray, yaw: float, depth: float, room: RoomSpec,
               obstacles: list[Obstacle], placed: list[PlacedPerson], clearance: float,
-              pid: int) -> PlacedPerson | None:
+              pid: int, rng: np.random.Generator) -> PlacedPerson | None:
     """The sitter of ``angles`` leaning in towards ``table`` (:data:`TABLE_LEAN_DEG`, the head
     kept level) at the front-most slide that fits, its hands resting on the top
-    (:func:`hands_on_table`); None where it does not fit or the hands do not reach."""
+    (:func:`hands_on_table`); where the leaning pose's own arms or hands catch the table, they
+    go to the lap first (``rng`` draws how, :func:`_refit`): the reach re-poses them anyway.
+    None where it does not fit or the hands do not reach."""
     a = dict(angles)
     a["spine1"] = a["spine1"] + np.array([TABLE_LEAN_DEG[0], 0.0, 0.0])
     a["spine2"] = a["spine2"] + np.array([TABLE_LEAN_DEG[1], 0.0, 0.0])
     a["neck"] = a["neck"] - np.array([sum(TABLE_LEAN_DEG) / 2, 0.0, 0.0])
-    bare = _seated_pose(body, look, clip_angles(a), centre)
-    if bare is None:
-        return None
-    found, _ = _first_spot(bare.local, pid, seat_json, centre, yaw, depth, room, obstacles,
-                           placed, clearance, margin=BARE_MARGIN_M)
+    a = clip_angles(a)
+    found = None
+    # Leaning in; with the arms on the lap where the pose's own catch the table; upright as
+    # the pose was drawn (it fits: the hands reach from farther back).
+    for tried in range(3):
+        bare = _seated_pose(body, look, a, centre)
+        if bare is not None:
+            found, why = _first_spot(bare.local, pid, seat_json, centre, yaw, depth, room,
+                                     obstacles, placed, clearance, margin=BARE_MARGIN_M)
+        if found is not None or tried == 2:
+            break
+        if tried == 0 and bare is not None and why is not None and why[1] in ("arms", "legs"):
+            # Hands on the lap are nearest the knees: a "legs" catch may be the hands too.
+            a = _refit(a, (why[0], "arms"), rng)
+        else:
+            a = angles
     if found is None:
         return None
     # Forward to the front-most slide that fits: the shoulders nearest the top, where the
@@ -438,7 +451,7 @@ def _sit_at(local: LocalPerson, pid: int, spot: tuple, room: RoomSpec,
 # and so are those of the sleeves under forearms resting on a table.
 CLOTH_PRESS_M = 0.05
 CLOTH_ON_TOP_M = 0.002  # over the top, where pressed cloth lies
-SLEEVE_PRESS_M = 0.03  # a sleeve under an arm on a table top, at most this deep under it
+SLEEVE_PRESS_M = 0.10  # a sleeve hanging under an arm on a table top, at most this deep under it
 ARM_CLOTH_M = 0.2  # garment vertices this close to a resting arm's bones are its sleeve
 
 
@@ -619,7 +632,7 @@ def hands_on_table(person: DressOnFit, table: Obstacle, body: BodyModel, room: R
         # Reached from high over the top first: the fit keeps the elbow it starts from, so the
         # elbow stays up and behind the hand instead of under the top's edge.
         over, _ = ia.reach(motion, side, rot.T @ (target + PRE_REACH_M - shift), poser, offset,
-                           max_evals=30)
+                           max_evals=30, tolerance=ia.REACH_TOLERANCE)
         reached = reach_to_touch(over, side, rot.T @ (target - shift),
                                  rot.T @ np.array([0.0, 0.0, 1.0]), poser, offset, rot, shift,
                                  surface, flat=True)
