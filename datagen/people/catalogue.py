@@ -147,6 +147,7 @@ class HairCut:
     curl_period: tuple[float, float] = (0.02, 0.03)  # metres of strand per turn
     frizz: float = 0.0  # metres of random displacement per metre of strand
     clump: int = 0  # strands per lock following one curled guide (0: every strand alone)
+    wander: float = 0.0  # metres a lock's guide bends smoothly off its path per metre of it
     gather: str | None = None  # "ponytail", "bun" or "braids": the tail's part
     cap: float = 0.003  # metres, the cap under the strands
     hat: bool = True  # a hat can go on it
@@ -168,11 +169,12 @@ HAIR_STYLE_KINDS: tuple[HairCut, ...] = (
     # size; curves need about five points per turn.
     HairCut("curly", "Curly", 0.06, feminine=0.4, masculine=0.03, strands=3000, points=40,
             length=(0.12, 0.24), volume=(0.025, 0.04), flow="part", gravity=12.0,
-            curl=(0.005, 0.009), curl_period=(0.026, 0.036), frizz=0.004, clump=6, hat=False),
-    HairCut("afro", "Afro", 0.04, feminine=0.08, masculine=0.06, strands=4500, points=20,
+            curl=(0.005, 0.009), curl_period=(0.026, 0.036), frizz=0.004, clump=6, wander=0.12,
+            hat=False),
+    HairCut("afro", "Afro", 0.04, feminine=0.08, masculine=0.06, strands=5400, points=20,
             length=(0.07, 0.12), radius=0.0005, flow="radial", gravity=1.0,
-            curl=(0.003, 0.005), curl_period=(0.012, 0.02), frizz=0.03, clump=5, hat=False,
-            hairline=(0.02, 0.035)),
+            curl=(0.003, 0.005), curl_period=(0.012, 0.02), frizz=0.02, clump=8, wander=0.04,
+            hat=False, hairline=(0.02, 0.035)),
     HairCut("ponytail", "Ponytail", 0.05, feminine=0.6, strands=2500, points=10,
             length=(0.15, 0.32), volume=(0.003, 0.005), gravity=30.0, frizz=0.02,
             gather="ponytail", cap=0.002),

@@ -56,7 +56,6 @@ FEATHER = 0.006  # metres over which root density fades out at the hairline
 STRAND_CLEARANCE = 0.003  # metres strand points keep off the body's surface
 TAPER = 0.4  # tip radius / root radius
 LOCK_RADIUS = 0.003  # metres, a lock's strands round its guide (styles with ``clump``)
-LOCK_WANDER = 0.12  # metres a lock's guide bends off its path per metre of it
 FACE_POWER = 6  # the face's clearance zone: a superellipse this flat-sided (a rounded box)
 FACE_MARGIN = 1.08  # the zone's size over the face's (brow to chin, cheekbone to cheekbone)
 FACE_DEPTH = 0.12  # metres in front of the nose tip the zone reaches
@@ -544,7 +543,7 @@ def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
         guides, owner = _locks(rng, roots, kind.clump)
         lead = _grow(head, roots[guides], start[guides], length[guides], kind.points,
                      kind.gravity, params.volume, lift)
-        lead = _wander(rng, lead, LOCK_WANDER)
+        lead = _wander(rng, lead, kind.wander)
         if params.curl is not None:
             lead = _curl(rng, lead, *params.curl)
         strands = _lock_strands(rng, lead, owner, roots, roots[guides], LOCK_RADIUS)
