@@ -224,3 +224,33 @@ def test_every_chair_round_a_dining_table_faces_it():
             to_table = np.array([table.x - chair.x, table.y - chair.y])
             ends += abs(to_table @ along) > 0.8 * np.linalg.norm(to_table)
     assert ends > 0  # some table had a chair at an end
+
+
+def test_cloth_pressed_onto_a_seat_is_lifted_onto_it_and_a_bag_is_put_down():
+    """A garment's vertices up to 5 cm under a seat's top inside it go onto the top; deeper
+    ones, an accessory's and those beside the seat stay (they are collisions); a sitter's bag
+    is put down."""
+    import dataclasses
+    from types import SimpleNamespace
+
+    from datagen.people.collide import furniture_obstacles
+    from datagen.people.person import sample_look
+    from datagen.people.seating import CLOTH_ON_TOP_M, bag_put_down, cloth_onto
+    from datagen.spec import MeshPart
+
+    room = box_room((5.0, 4.0, 2.6), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
+    room.meshes.append(_box("bench", "bench", (-0.5, -0.2, 0.0), (0.5, 0.2, 0.45)))
+    (seat,) = furniture_obstacles(room)
+    points = np.array([[0.0, 0.0, 0.43], [0.1, 0.05, 0.41], [0.0, 0.0, 0.30], [0.0, 0.5, 0.43]])
+    faces = np.zeros((1, 3), np.int32)
+    cloth = MeshPart("garment", points.astype(np.float32), faces, name="trousers")
+    bag = MeshPart("accessory", points.astype(np.float32), faces, name="shoulderbag")
+    spec = SimpleNamespace(meshes=[cloth, bag])
+    assert cloth_onto(spec, seat, 0.45, 0.05) == 2
+    np.testing.assert_allclose(cloth.vertices[:2, 2], 0.45 + CLOTH_ON_TOP_M, atol=1e-6)
+    np.testing.assert_allclose(cloth.vertices[2:], points[2:], atol=1e-6)
+    np.testing.assert_allclose(bag.vertices, points, atol=1e-6)
+    recipe = recipe_from_dict({})
+    look = sample_look(Seeds(0).child("p"), body_model(), recipe.persons)
+    look = dataclasses.replace(look, bag=look.bag or object())
+    assert bag_put_down(look).bag is None

@@ -74,3 +74,45 @@ def test_conversation_partners_face_each_other():
     assert facing_b @ (d / np.linalg.norm(d)) > 0.6  # b faces a ...
     assert np.array([np.cos(a.yaw), np.sin(a.yaw)]) @ facing_b < -0.5  # ... and a faces b
     assert not a.contacts and not b.contacts
+
+
+def test_the_arms_rigid_chain_jacobian_matches_the_posed_palm_and_reach_gets_there():
+    """``interactions.reach`` steps with the arm's rigid-chain Jacobian: within 20 % of the
+    posed body's own finite differences (the keypoints blend bones), and a reachable target
+    (a point the arm's palm was posed at) is reached to 2 mm from another pose."""
+    from scipy.spatial.transform import Rotation
+
+    from datagen.people import motions
+    from datagen.people import skeleton as sk
+    from datagen.people.poses import library_pose
+    from datagen.people.retarget import Motion, smpl_world_rotations
+
+    body = body_model()
+    poser = motions.BodyPoser(body, {k: 0.5 for k in body.phenotype_labels})
+    motion = library_pose("sitting", np.random.default_rng(3))
+    side = "left"
+    shoulder = sk.BODY_JOINTS.index("left_shoulder") - 1
+    elbow_z = Rotation.from_rotvec(motion.body[0, shoulder + 2]).as_euler("xyz", degrees=True)
+
+    def palm(x):
+        b = motion.body.copy()
+        b[0, shoulder] = Rotation.from_euler("xyz", x[:3], degrees=True).as_rotvec()
+        b[0, shoulder + 2] = Rotation.from_euler(
+            "xyz", [elbow_z[0], x[3], elbow_z[2]], degrees=True).as_rotvec()
+        m = Motion(motion.root_orient, b, motion.trans, motion.fps, motion.hands, motion.source,
+                   motion.meta)
+        return poser.joints(m), m
+
+    x = np.r_[Rotation.from_rotvec(motion.body[0, shoulder]).as_euler("xyz", degrees=True),
+              elbow_z[1]]
+    numeric = np.stack([(ia.palm_centre(palm(x + 0.01 * e)[0], side)
+                         - ia.palm_centre(palm(x - 0.01 * e)[0], side)) / 0.02
+                        for e in np.eye(4)], axis=1)
+    collar = smpl_world_rotations(motion)[0, sk.ALL_PARENTS[shoulder + 1]]
+    chain = ia._arm_jacobian(palm(x)[0], side, collar, x[:3], elbow_z[2])
+    assert np.linalg.norm(chain - numeric) < 0.2 * np.linalg.norm(numeric)
+    joints = palm(x + np.array([-10.0, 8.0, 6.0, -15.0]))[0]
+    target = ia.palm_centre(joints, side)
+    pose = motions.PoseWithJoints(poser, poser.joints)
+    _, miss = ia.reach(motion, side, target, pose, np.zeros(3), max_evals=30)
+    assert miss < 0.002
