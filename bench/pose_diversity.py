@@ -6,9 +6,9 @@ below (measured from bench/poses.py on the default recipe: sitters on seats, peo
 or sofa, wall leaners, and everyone else on free floor, at furniture or with a partner, whose pose
 comes from ``persons.motion`` and ``persons.pose_families``), posed as a bare body
 (``motions.BodyPoser``). Prints the median nearest-neighbour MPJPE (COCO-23 joints, root- and
-yaw-aligned, scaled to 1.7 m: datagen/people/pose_stats.py) over all draws, per activity (a
-free-floor person's as ``floor:<the prior's activity or the library family>``), per
-pose source and per kind (the prior's stance, a lying pose's side, a library family), and the
+yaw-aligned, scaled to 1.7 m: datagen/people/pose_stats.py) over all draws, the median distance
+between two poses (all, and the prior's), per activity (a free-floor person's as
+``floor:<the prior's activity or the library family>``), per pose source and per kind (the prior's stance, a lying pose's side, a library family), and the
 seconds per pose.
 
     .venv/bin/python bench/pose_diversity.py [--draws 200] [--seed 0] [--recipe manifests/demo.yaml]
@@ -118,6 +118,14 @@ def main() -> None:
     print(f"{args.draws} draws, {seconds * 1000:.0f} ms per pose; activities "
           f"{dict(Counter(p[0] for p in people))}, sources {dict(Counter(p[1] for p in people))}")
     print(_summary("all", poses) + " (goal >= 15 cm)")
+    # How far apart two poses typically are: the spread the nearest neighbours come from.
+    for label, group in (("all", poses), ("prior", [p[2] for p in people if p[1] == "prior"])):
+        if len(group) >= 2:
+            g = np.stack(group)
+            dist = np.linalg.norm(g[:, None] - g[None], axis=-1).mean(axis=-1)
+            pairs = dist[np.triu_indices(len(g), 1)]
+            print(f"  typical distance between two poses ({label}): median "
+                  f"{np.median(pairs) * 100:.1f} cm over {len(g)}")
     # Per group: each person's nearest neighbour among the whole set, grouped by what they do.
     for key, index in (("activity", 0), ("source", 1), ("kind", 3)):
         for name in sorted({p[index] for p in people}):

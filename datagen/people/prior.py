@@ -21,7 +21,7 @@ plausible parts, each a range of SMPL joint angles (degrees, the conventions of
   sometimes turning mid-stride (the swinging foot, chest and head lead), the arms swinging
   against the legs or the hands busy (:data:`WALKING_HANDS`);
 - **reaching** up to a shelf (sometimes on tiptoe), ahead to a counter or out to the side (a
-  door handle), **bending** to pick something up or with both hands on the knees,
+  door handle), **bending** to pick something up or look into a low drawer,
   **crouching** (a deep squat, or tying a shoe), **kneeling** on one knee (never a child:
   :func:`suits`), **waving**, **stretching** (arms up, hands behind the head, a side stretch):
   each that activity's one striking element;
@@ -133,13 +133,13 @@ def _stance(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator) -> 
             a[f"{side}_hip"] = np.array([u(-5, 3), u(-8, 8), width + u(-2, 2)])
             a[f"{side}_knee"] = np.array([u(0, 8), 0.0, 0.0])
     elif stance == "weight_shift":  # the weight on the lead leg, the pelvis over it
-        a[f"{lead}_hip"] = np.array([u(-4, 3), u(-8, 8), -u(0, 6)])
-        a[f"{other}_hip"] = np.array([-u(4, 20), u(-15, 25), u(5, 15)])
-        a[f"{other}_knee"] = np.array([u(8, 32), 0.0, 0.0])
-        a[f"{other}_ankle"] = np.array([u(0, 18), 0.0, 0.0])
+        a[f"{lead}_hip"] = np.array([u(-4, 3), u(-8, 8), -u(0, 4)])
+        a[f"{other}_hip"] = np.array([-u(4, 18), u(-15, 25), u(3, 12)])
+        a[f"{other}_knee"] = np.array([u(5, 22), 0.0, 0.0])
+        a[f"{other}_ankle"] = np.array([u(5, 20), 0.0, 0.0])
         sway = u(3, 9) * (-1.0 if lead == "left" else 1.0)
     elif stance == "foot_forward":  # one foot ahead, often turned out
-        a[f"{lead}_hip"] = np.array([-u(12, 30), u(0, 28), u(0, 12)])
+        a[f"{lead}_hip"] = np.array([-u(10, 25), u(0, 28), u(0, 12)])
         a[f"{lead}_knee"] = np.array([u(0, 12), 0.0, 0.0])
         a[f"{lead}_ankle"] = np.array([-u(0, 8), 0.0, 0.0])
         a[f"{other}_hip"] = np.array([u(0, 12), u(-8, 14), u(0, 7)])
@@ -237,8 +237,8 @@ def _walk(a: dict[str, np.ndarray], rng: np.random.Generator) -> tuple[str, floa
     for side, offset in (("left", 0.0), ("right", 0.5)):
         # An arm swings back while its own leg is ahead (shoulder y > 0: back).
         back = np.cos(2 * np.pi * (phase + offset))
-        a[f"{side}_shoulder"] = np.array([u(-8, 8), swing * back, -u(74, 86)])
-        a[f"{side}_elbow"] = np.array([0.0, -u(8, 25) - 25.0 * max(-back, 0.0), 0.0])
+        a[f"{side}_shoulder"] = np.array([u(-8, 8), swing * back, -u(78, 86)])
+        a[f"{side}_elbow"] = np.array([0.0, -u(10, 20) - 20.0 * max(-back, 0.0), 0.0])
         a[f"{side}_wrist"] = np.array([u(-10, 10), u(-10, 10), u(-15, 15)])
     a["spine2"] = np.array([0.0, 5.0 * np.cos(2 * np.pi * phase), 0.0])
     busy = pick(rng, WALKING_HANDS)
@@ -335,21 +335,22 @@ def _reaching(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, s
         arm_gesture(a, side, "aside", rng)
         twist = u(10, 25) * (1.0 if side == "left" else -1.0)
         _head(a, u(-5, 15), twist * u(0.8, 1.5), rng)
-    arm_gesture(a, other, pick(rng, {"down": 2.0, "hip": 0.5, "forward": 0.7, "cup": 0.5,
-                                     "pocket": 0.4}), rng)
+    steady = {"down": 2.0, "hip": 0.5, "cup": 0.5, "pocket": 0.4}
+    if kind != "reach_side":  # steadying the body on the counter or shelf
+        steady["forward"] = 0.7
+    arm_gesture(a, other, pick(rng, steady), rng)
     _spine(a, u(-4, 10) if kind == "reach_high" else u(0, 22), twist, sway + u(-10, 10))
     return {"stance": kind, "left_arm": "", "right_arm": "", "accent": "reach"}
 
 
 def _bending(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
-    """Bent at the hips to pick something up or look into a low drawer, or leaning forward with
-    both hands on the knees: the knees a little bent, the feet apart or one ahead."""
+    """Bent at the hips to pick something up or look into a low drawer: the knees a little bent,
+    the feet apart or one ahead, one or both hands low or one on a knee."""
     u = rng.uniform
     lead, other = _sides(rng)
-    hands = pick(rng, {"one": 1.5, "both": 1.0, "knee": 0.8, "hands_on_knees": 0.7})
-    on_knees = hands == "hands_on_knees"
-    depth = u(20, 35) if on_knees else u(30, 55)  # how far the hips fold
-    knees = u(12, 28) if on_knees else u(0, 12)
+    hands = pick(rng, {"one": 1.5, "both": 1.0, "knee": 0.8})
+    depth = u(30, 55)  # how far the hips fold
+    knees = u(0, 10)
     width = u(0, 14)
     ahead = u(0, 18) if rng.random() < 0.4 else 0.0
     for side in ("left", "right"):
@@ -357,15 +358,10 @@ def _bending(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, st
                                      width + u(-2, 2)])
         a[f"{side}_knee"] = np.array([knees, 0.0, 0.0])
         a[f"{side}_ankle"] = np.array([u(0, 8), 0.0, 0.0])
-    _spine(a, u(15, 30) if on_knees else u(25, 45), u(-15, 15), u(-8, 8))
-    # Looking at what the hands do, or ahead (hands on the knees: at someone talking).
-    _head(a, -u(15, 35) if on_knees else -u(5, 20), u(-25, 25), rng)
-    if on_knees:
-        for side in ("left", "right"):
-            arm_gesture(a, side, "knee", rng)
-    else:
-        arm_gesture(a, lead, "reach_low", rng)
-        arm_gesture(a, other, {"one": "down", "both": "reach_low", "knee": "knee"}[hands], rng)
+    _spine(a, u(25, 45), u(-15, 15), u(-8, 8))
+    _head(a, -u(5, 20), u(-25, 25), rng)  # looking at what the hands do
+    arm_gesture(a, lead, "reach_low", rng)
+    arm_gesture(a, other, {"one": "down", "both": "reach_low", "knee": "knee"}[hands], rng)
     return {"stance": "bend", "left_arm": "", "right_arm": "", "accent": hands}
 
 
