@@ -135,15 +135,18 @@ def _stance(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator) -> 
     elif stance == "weight_shift":  # the weight on the lead leg, the pelvis over it
         a[f"{lead}_hip"] = np.array([u(-4, 3), u(-8, 8), -u(0, 4)])
         a[f"{other}_hip"] = np.array([-u(4, 18), u(-15, 25), u(3, 12)])
-        a[f"{other}_knee"] = np.array([u(5, 22), 0.0, 0.0])
-        a[f"{other}_ankle"] = np.array([u(5, 20), 0.0, 0.0])
+        a[f"{other}_knee"] = np.array([u(5, 20), 0.0, 0.0])
+        a[f"{other}_ankle"] = np.array([u(0, 8), 0.0, 0.0])
         sway = u(3, 9) * (-1.0 if lead == "left" else 1.0)
-    elif stance == "foot_forward":  # one foot ahead, often turned out
-        a[f"{lead}_hip"] = np.array([-u(10, 25), u(0, 28), u(0, 12)])
-        a[f"{lead}_knee"] = np.array([u(0, 12), 0.0, 0.0])
+    elif stance == "foot_forward":  # one foot ahead, often turned out, the other leg behind
+        # Both legs slope (the pelvis between the feet), so neither knee bends much to level
+        # the feet: a back leg straight under the pelvis would fold into a half squat.
+        ahead = u(10, 22)
+        a[f"{lead}_hip"] = np.array([-ahead, u(0, 28), u(0, 12)])
+        a[f"{lead}_knee"] = np.array([u(0, 8), 0.0, 0.0])
         a[f"{lead}_ankle"] = np.array([-u(0, 8), 0.0, 0.0])
-        a[f"{other}_hip"] = np.array([u(0, 12), u(-8, 14), u(0, 7)])
-        a[f"{other}_knee"] = np.array([u(0, 14), 0.0, 0.0])
+        a[f"{other}_hip"] = np.array([ahead * u(0.4, 0.8), u(-8, 14), u(0, 7)])
+        a[f"{other}_knee"] = np.array([u(0, 8), 0.0, 0.0])
     elif stance == "back_step":  # one foot behind on its ball
         a[f"{lead}_hip"] = np.array([u(8, 24), u(-10, 14), u(0, 9)])
         a[f"{lead}_knee"] = np.array([u(10, 32), 0.0, 0.0])
@@ -295,10 +298,10 @@ def _standing(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, s
     # The head turns with the chest a little, then on its own.
     turn = _sign(rng) * u(50, 75) if accent == "head" else float(
         np.clip(0.3 * twist + u(-40, 40), -45.0, 45.0))
-    if accent == "look_up":
-        tilt = -u(25, 40)
-    elif hold == "texting":  # a phone held low is looked at
+    if hold == "texting":  # a phone held low is looked at
         tilt = u(20, 35)
+    elif accent == "look_up":
+        tilt = -u(25, 40)
     else:
         tilt = u(-12, 24)
     if accent in ("point", "raised", "hand_on_head"):
