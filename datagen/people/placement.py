@@ -8,8 +8,8 @@ the floor; lying people lie on a bed or a long sofa (:mod:`~datagen.people.seati
 where none takes them. Others stand
 at furniture or lean on a wall (:mod:`~datagen.people.furniture_contact`), or join someone already
 placed (:mod:`~datagen.people.pairs`): by ``persons.pair_prob``, and in a scene drawn to have a
-touching pair (``persons.touch_pair_prob``) whoever would stand on free floor, until two
-people touch. Every
+touching pair (``persons.touch_pair_prob``) whoever would stand (on free floor or at
+furniture: the touch is tried first), until two people touch. Every
 candidate passes the mesh-level check of
 :mod:`~datagen.people.collide`.
 
@@ -101,17 +101,18 @@ def place_persons(recipe, room: RoomSpec, seeds: Seeds, body: BodyModel,
                                  clearance)
         elif sits:
             person = try_sit(poses, body, look, room, obstacles, placed, places, pid, clearance)
-        if person is None and where.random() < cfg.near_furniture_prob:
-            person = try_near(where, poses, body, look, room, obstacles, placed, pid, cfg,
-                               clearance)
+        near = person is None and where.random() < cfg.near_furniture_prob
         if person is None and wants_touch and placed and not _touching(placed):
-            # A scene drawn to have a touching pair: until two touch, whoever would stand on
-            # free floor first tries to join someone with a touch.
+            # A scene drawn to have a touching pair: until two touch, whoever would stand
+            # (on free floor or at furniture) first tries to join someone with a touch.
             kind = touch_kind(person_seeds.rng("touch"), cfg)
             if kind is not None:
                 person = try_partner(where, poses, body,
                                      partner_look(kind, look, poses, body, cfg), room,
                                      obstacles, placed, pid, cfg, clearance, kind=kind)
+        if person is None and near:
+            person = try_near(where, poses, body, look, room, obstacles, placed, pid, cfg,
+                               clearance)
         if person is None:
             person = try_stand(where, poses, body, look, room, obstacles, placed, free_cells,
                                 centre, pid, cfg, clearance)
