@@ -70,10 +70,16 @@ def _interpenetrations(scene) -> list[str]:
             if len(near) == 0:
                 continue
             tm = trimesh.Trimesh(np.asarray(m.vertices, float), m.faces, process=False)
-            inside = tm.contains(near) if tm.is_watertight else np.zeros(len(near), bool)
-            if inside.any() and trimesh.proximity.closest_point(
-                    tm, near[inside])[1].max() > PENETRATION_M + 1e-3:
-                out.append(f"{p.id}>{m.name}")
+            # One piece at a time: the union of overlapping closed pieces (an armchair's
+            # cushions in its frame) confuses a ray-parity inside test.
+            for piece in tm.split(only_watertight=False):
+                if not piece.is_watertight:
+                    continue
+                inside = piece.contains(near)
+                if inside.any() and trimesh.proximity.closest_point(
+                        piece, near[inside])[1].max() > PENETRATION_M + 1e-3:
+                    out.append(f"{p.id}>{m.name}")
+                    break
     for i, a in enumerate(scene.persons):
         tree = cKDTree(pts[i])
         for j in range(i + 1, len(pts)):
