@@ -113,8 +113,8 @@ def fit_arm(motion: Motion, side: str, frame: _Frame, palm: np.ndarray, elbow: n
     within its clearance (m, 0 when clear)."""
     shoulder = sk.BODY_JOINTS.index(f"{side}_shoulder") - 1
     elbow_j = sk.BODY_JOINTS.index(f"{side}_elbow") - 1
-    s_lo, s_hi = ia._limits(f"{side}_shoulder")
-    e_lo, e_hi = ia._limits(f"{side}_elbow")
+    s_lo, s_hi = ia.joint_limits(f"{side}_shoulder")
+    e_lo, e_hi = ia.joint_limits(f"{side}_elbow")
     start_s = Rotation.from_rotvec(motion.body[0, shoulder]).as_euler("xyz", degrees=True)
     start_e = Rotation.from_rotvec(motion.body[0, elbow_j]).as_euler("xyz", degrees=True)
     lo, hi = np.r_[s_lo, e_lo[1]], np.r_[s_hi, e_hi[1]]

@@ -43,7 +43,9 @@ def palm_centre(joints: np.ndarray, side: str) -> np.ndarray:
     return wrist + PALM_FRACTION * (wrist - elbow)
 
 
-def _limits(joint: str) -> tuple[np.ndarray, np.ndarray]:
+def joint_limits(joint: str) -> tuple[np.ndarray, np.ndarray]:
+    """(3,) lower and upper Euler-angle limits (degrees) of ``joint`` ("left_elbow", ...),
+    the left side's :data:`JOINT_LIMITS` mirrored for the right."""
     key = joint.split("_", 1)[1]
     lim = JOINT_LIMITS[key]
     lo, hi = np.array([a for a, _ in lim]), np.array([b for _, b in lim])
@@ -63,8 +65,8 @@ def reach(motion: Motion, side: str, target: np.ndarray, pose, offset: np.ndarra
     instead of five for finite differences; the residual is the posed body's own palm."""
     shoulder = sk.BODY_JOINTS.index(f"{side}_shoulder") - 1
     elbow = sk.BODY_JOINTS.index(f"{side}_elbow") - 1
-    s_lo, s_hi = _limits(f"{side}_shoulder")
-    e_lo, e_hi = _limits(f"{side}_elbow")
+    s_lo, s_hi = joint_limits(f"{side}_shoulder")
+    e_lo, e_hi = joint_limits(f"{side}_elbow")
     start_s = Rotation.from_rotvec(motion.body[0, shoulder]).as_euler("xyz", degrees=True)
     start_e = Rotation.from_rotvec(motion.body[0, elbow]).as_euler("xyz", degrees=True)
     lo = np.r_[s_lo, e_lo[1]]
@@ -160,7 +162,7 @@ def turn_palm(motion: Motion, side: str, normal: np.ndarray, pose,
     in the frame of ``pose(motion)`` (rotation only matters); the palm centre stays, as it
     hangs on the wrist and elbow alone. Returns the new motion and the remaining angle (deg)."""
     wrist = sk.BODY_JOINTS.index(f"{side}_wrist") - 1
-    lo, hi = _limits(f"{side}_wrist")
+    lo, hi = joint_limits(f"{side}_wrist")
     start = Rotation.from_rotvec(motion.body[0, wrist]).as_euler("xyz", degrees=True)
     x0 = np.clip(start, lo + 1e-6, hi - 1e-6)
     joints, verts = pose(motion)

@@ -368,6 +368,12 @@ def _bending(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, st
     return {"stance": "bend", "left_arm": "", "right_arm": "", "accent": hands}
 
 
+def _both_hands_low(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
+    """Both hands down at something low (a shoe, a thing on the floor)."""
+    for side in ("left", "right"):
+        arm_gesture(a, side, "reach_low", rng)
+
+
 def _crouching(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
     """A deep squat (picking something up, looking at something low), or tying a shoe: one foot
     ahead, both hands at it."""
@@ -383,8 +389,7 @@ def _crouching(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, 
     _spine(a, u(20, 38) if shoe else u(15, 35), u(-10, 10), u(-6, 6))
     _head(a, -u(0, 15) if shoe else -u(5, 25), u(-25, 25), rng)
     if shoe:
-        for side in ("left", "right"):
-            arm_gesture(a, side, "reach_low", rng)
+        _both_hands_low(a, rng)
     else:
         for side in ("left", "right"):
             arm_gesture(a, side, pick(rng, {"reach_low": 2.0, "knee": 1.0, "lap": 0.6}), rng)
@@ -407,8 +412,7 @@ def _kneeling(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, s
     _spine(a, u(20, 35) if low else u(5, 25), u(-12, 12), u(-6, 6))
     _head(a, -u(0, 15) if low else -u(0, 20), u(-25, 25), rng)
     if low:
-        for side in ("left", "right"):
-            arm_gesture(a, side, "reach_low", rng)
+        _both_hands_low(a, rng)
     else:
         arm_gesture(a, lead, "knee", rng)  # a hand on the front knee
         arm_gesture(a, other, pick(rng, {"reach_low": 1.0, "down": 1.0, "knee": 0.4}), rng)
