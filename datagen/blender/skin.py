@@ -26,7 +26,7 @@ REGION_IMAGE = "hamgen_skin_regions"
 REGION_SIZE = 1024
 
 # Region tints relative to the skin colour (linear RGB multipliers) and fixed colours.
-LIP_TINT = (0.82, 0.5, 0.5)
+LIP_TINT = (0.7, 0.4, 0.42)
 FLUSH_TINT = (1.0, 0.8, 0.78)
 NAIL_COLOUR = (0.78, 0.62, 0.58)
 MOUTH_COLOUR = (0.22, 0.035, 0.035)
