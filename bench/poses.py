@@ -34,6 +34,7 @@ from datagen.people.seating import lying_places, seat_places
 from datagen.recipe import Recipe, load_recipe
 from datagen.scene import build_scene
 
+DIVERSITY_GROUP = 200  # the issue measures pose diversity among this many people
 NEAR_FURNITURE_M = 0.10
 CONTACT_M = 0.01
 PENETRATION_M = 0.01  # the people contract: nothing deeper than 1 cm inside anything
@@ -224,6 +225,14 @@ def main() -> None:
     print(f"pose diversity: median NN-MPJPE {np.median(nn) * 100:.1f} cm over {len(nn)} people "
           f"(p10 {np.percentile(nn, 10) * 100:.1f}, p90 {np.percentile(nn, 90) * 100:.1f}; "
           "goal >= 15 cm)")
+    if len(poses) >= 2 * DIVERSITY_GROUP:
+        # The goal is stated among 200 people, and a nearest neighbour comes closer the more
+        # people there are: the median per group of 200 people of consecutive scenes too.
+        groups = [np.median(nearest_neighbour_mpjpe(np.stack(poses[k:k + DIVERSITY_GROUP])))
+                  for k in range(0, len(poses) - DIVERSITY_GROUP + 1, DIVERSITY_GROUP)]
+        print(f"  per {DIVERSITY_GROUP} people ({len(groups)} groups of consecutive scenes): "
+              f"median NN-MPJPE mean {np.mean(groups) * 100:.1f} cm "
+              f"(min {min(groups) * 100:.1f}, max {max(groups) * 100:.1f})")
     n_close = sum(close_views.values())
     print(f"close views (aim face/hand/torso) {n_close} of {n_views} views; "
           f"target's head cut by the image edge {sum(head_cut.values()) / max(n_close, 1):.1%} "
