@@ -121,7 +121,7 @@ def test_a_child_partners_look_is_drawn_with_the_kind_before_any_pose():
 
 def test_a_waving_arm_let_hang_hangs_by_the_hip_and_nothing_else_moves():
     """The arm a partner reaches with (and a held person's arm that does not hang) starts
-    from :func:`pairs.hang_arm`: the raised hand comes down by the hip, the other arm, the
+    from :func:`interactions.hang_arm`: the raised hand comes down by the hip, the other arm, the
     legs and the head stay."""
     body = body_model()
     look = sample_look(Seeds(1).child("persons").child("person", 1), body, _recipe("holding_hands").persons)
@@ -129,7 +129,7 @@ def test_a_waving_arm_let_hang_hangs_by_the_hip_and_nothing_else_moves():
     raised = pose_body(body, look, waving).local.placed(1, (0.0, 0.0), 0.0)
     side = max(("left", "right"), key=lambda s: raised.joints3d[ia.WRIST[s], 2])
     assert not pairs.hand_hangs(raised, side)
-    hung = pose_body(body, look, pairs.hang_arm(waving, side, np.random.default_rng(1))
+    hung = pose_body(body, look, ia.hang_arm(waving, side, np.random.default_rng(1))
                      ).local.placed(1, (0.0, 0.0), 0.0)
     assert pairs.hand_hangs(hung, side)
     arm = {5, 7, 9} if side == "left" else {6, 8, 10}  # COCO shoulder, elbow, wrist

@@ -252,10 +252,9 @@ def far_shoulder_top(person: PersonSpec, side: str) -> np.ndarray | None:
     """(3,) where a palm rests on ``person``'s ``side`` shoulder from behind: the highest
     surface point (every mesh) within 4 cm across of the shoulder joint moved
     :data:`SHOULDER_OUT_M` outwards, at most 12 cm above the joint; None when none is there or
-    the head leans on that shoulder (:func:`~datagen.people.pairs.shoulder_top` finds none)."""
-    from datagen.people.pairs import shoulder_top
+    the head leans on that shoulder (:func:`~datagen.people.interactions.shoulder_top` finds none)."""
 
-    if shoulder_top(person, side) is None:
+    if ia.shoulder_top(person, side) is None:
         return None
     joints = np.asarray(person.joints3d, float)
     sh = joints[SHOULDER[side]]
@@ -273,11 +272,10 @@ def _narrowest(body: BodyModel, look: Look, cfg, pose_rng: np.random.Generator, 
     """Of :data:`STANCES_DRAWN` standing poses from ``pose_rng`` (their ``side`` arm let hang),
     the bare body whose ankles stand closest together: people in a side hug stand hip to hip,
     and a wide stance puts a foot by the other's."""
-    from datagen.people.pairs import hang_arm
 
     best, width = None, np.inf
     for _ in range(STANCES_DRAWN):
-        motion = hang_arm(prior_or_standing(pose_rng, body, look, cfg, "standing"), side, rng)
+        motion = ia.hang_arm(prior_or_standing(pose_rng, body, look, cfg, "standing"), side, rng)
         bare = pose_body(body, look, motion, loose_ok=True)
         apart = float(np.linalg.norm(np.subtract(*bare.local.joints[15:17])))
         if apart < width:

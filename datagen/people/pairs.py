@@ -15,7 +15,6 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from datagen.humans import BodyModel
 from datagen.people import interactions as ia
@@ -29,6 +28,7 @@ from datagen.people.collide import (
     collision,
 )
 from datagen.people.hugs import side_hug, sole_lift
+from datagen.people.interactions import hang_arm, shoulder_top
 from datagen.people.person import (
     Look,
     build_local_person,
@@ -37,7 +37,6 @@ from datagen.people.person import (
     sample_look,
 )
 from datagen.people.retarget import Motion
-from datagen.people.skeleton import BODY_JOINTS
 from datagen.people.standing import prior_or_standing, standing_body
 from datagen.seeds import Seeds
 from datagen.spec import PersonSpec, RoomSpec
@@ -374,27 +373,6 @@ def _reach_beside(body: BodyModel, look: Look, local, kind: str, xy: np.ndarray,
     return None
 
 
-# A hanging arm, left-side degrees (the right mirrors y and z): the shoulder's (x, y, z) and the
-# elbow's flexion, as the library's arms-down pose draws them.
-HANG_SHOULDER_DEG = ((-5.0, 5.0), (-8.0, 4.0), (-82.0, -74.0))
-HANG_ELBOW_DEG = (-25.0, -8.0)
-
-
-def hang_arm(motion: Motion, side: str, rng: np.random.Generator) -> Motion:
-    """``motion`` (one frame) with its ``side`` arm hanging by the hip: shoulder and elbow from
-    :data:`HANG_SHOULDER_DEG` and :data:`HANG_ELBOW_DEG` (drawn from ``rng``), the wrist
-    straight."""
-    mirror = np.array([1.0, -1.0, -1.0]) if side == "right" else np.ones(3)
-    shoulder = np.array([rng.uniform(*r) for r in HANG_SHOULDER_DEG]) * mirror
-    elbow = np.array([0.0, rng.uniform(*HANG_ELBOW_DEG), 0.0]) * mirror
-    body = np.array(motion.body, dtype=float, copy=True)
-    for joint, xyz in ((f"{side}_shoulder", shoulder), (f"{side}_elbow", elbow),
-                       (f"{side}_wrist", np.zeros(3))):
-        body[0, BODY_JOINTS.index(joint) - 1] = Rotation.from_euler(
-            "xyz", xyz, degrees=True).as_rotvec()
-    return dataclasses.replace(motion, body=body)
-
-
 def _can_hang(kind: str, person: PersonSpec) -> bool:
     """Whether ``person``'s arm may be let hang for a pair of ``kind``: the hand kinds, a
     person standing where it is (walking or standing, no seat)."""
@@ -469,34 +447,6 @@ def _dressed_touch(reached, pid: int, xy: np.ndarray, yaw: float, anchor: Placed
             return None
         return cand
     return None
-
-
-SHOULDER_COLUMN_M = 0.05  # the shoulder top: surface within this of the joint, across
-SHOULDER_TOP_MAX_M = 0.12  # ... at most this above the joint
-EAR_CLEARANCE_M = 0.06  # ... and this far below the lower ear, so a head tilted towards that
-# shoulder (an ear dropped into the column) is not taken for it
-HEAD_CLEARANCE_M = 0.1  # ... and this far from the ear on that side
-EAR_ABOVE_SHOULDER_M = 0.1  # a head tilted so far that an ear comes closer above its shoulder
-# joint than this leaves no room for a hand on that shoulder
-
-
-def shoulder_top(person: PersonSpec, side: str) -> np.ndarray | None:
-    """(3,) the highest surface point (any mesh) of ``person``'s ``side`` shoulder: within
-    :data:`SHOULDER_COLUMN_M` of the shoulder joint across, below the joint plus
-    :data:`SHOULDER_TOP_MAX_M` and the lower ear minus :data:`EAR_CLEARANCE_M`, and
-    :data:`HEAD_CLEARANCE_M` from that side's ear; None when no point qualifies or the head
-    leans on that shoulder (its ear less than :data:`EAR_ABOVE_SHOULDER_M` above the joint)."""
-    joints = np.asarray(person.joints3d, float)
-    sh = joints[5 if side == "left" else 6]
-    ear = joints[3 if side == "left" else 4]
-    if ear[2] < sh[2] + EAR_ABOVE_SHOULDER_M:
-        return None  # the head leans on that shoulder
-    points = ia.Surface(person).points
-    near = points[(np.linalg.norm(points[:, :2] - sh[:2], axis=1) < SHOULDER_COLUMN_M)
-                  & (points[:, 2] < min(sh[2] + SHOULDER_TOP_MAX_M,
-                                        joints[3:5, 2].min() - EAR_CLEARANCE_M))
-                  & (np.linalg.norm(points - ear, axis=1) > HEAD_CLEARANCE_M)]
-    return near[np.argmax(near[:, 2])] if len(near) else None
 
 
 def reach_to_touch(motion, side: str, target_local: np.ndarray, approach: np.ndarray, poser,
