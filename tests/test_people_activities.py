@@ -228,8 +228,9 @@ def test_every_chair_round_a_dining_table_faces_it():
 
 def test_cloth_pressed_onto_a_seat_is_lifted_onto_it_and_a_bag_is_put_down():
     """A garment's vertices up to 5 cm under a seat's top inside it go onto the top; deeper
-    ones, an accessory's and those beside the seat stay (they are collisions); a sitter's bag
-    is put down."""
+    ones, an accessory's, those beside the seat and those the lift would put inside the
+    wearer (a thigh lower than the top at the seat's front) stay (they are collisions); a
+    sitter's bag is put down."""
     import dataclasses
     from types import SimpleNamespace
 
@@ -245,10 +246,15 @@ def test_cloth_pressed_onto_a_seat_is_lifted_onto_it_and_a_bag_is_put_down():
     faces = np.zeros((1, 3), np.int32)
     cloth = MeshPart("garment", points.astype(np.float32), faces, name="trousers")
     bag = MeshPart("accessory", points.astype(np.float32), faces, name="shoulderbag")
-    spec = SimpleNamespace(meshes=[cloth, bag])
-    assert cloth_onto(spec, seat, 0.45, 0.05) == 2
-    np.testing.assert_allclose(cloth.vertices[:2, 2], 0.45 + CLOTH_ON_TOP_M, atol=1e-6)
-    np.testing.assert_allclose(cloth.vertices[2:], points[2:], atol=1e-6)
+    # The wearer's thigh over the second point only, its underside 1 mm under the top.
+    import trimesh
+    thigh = trimesh.creation.box(bounds=[(0.05, -0.3, 0.449), (0.3, 0.3, 0.7)])
+    body = MeshPart("body", np.asarray(thigh.vertices, np.float32),
+                    np.asarray(thigh.faces, np.int32), name="body")
+    spec = SimpleNamespace(meshes=[body, cloth, bag])
+    assert cloth_onto(spec, seat, 0.45, 0.05) == 1
+    np.testing.assert_allclose(cloth.vertices[0, 2], 0.45 + CLOTH_ON_TOP_M, atol=1e-6)
+    np.testing.assert_allclose(cloth.vertices[1:], points[1:], atol=1e-6)
     np.testing.assert_allclose(bag.vertices, points, atol=1e-6)
     recipe = recipe_from_dict({})
     look = sample_look(Seeds(0).child("p"), body_model(), recipe.persons)

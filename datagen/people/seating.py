@@ -31,6 +31,7 @@ from datagen.people.person import (
     pose_body,
 )
 from datagen.people.poses import angles_motion, arm_gesture, clip_angles, sample_angles
+from datagen.people.surface_distance import SurfaceDistance
 from datagen.seeds import Seeds
 from datagen.spec import PersonSpec, RoomSpec
 
@@ -451,6 +452,7 @@ def _sit_at(local: LocalPerson, pid: int, spot: tuple, room: RoomSpec,
 # and so are those of the sleeves under forearms resting on a table.
 CLOTH_PRESS_M = 0.05
 CLOTH_ON_TOP_M = 0.002  # over the top, where pressed cloth lies
+CLOTH_IN_BODY_M = 0.001  # lifted cloth may come at most this far inside its wearer
 SLEEVE_PRESS_M = 0.10  # a sleeve hanging under an arm on a table top, at most this deep under it
 ARM_CLOTH_M = 0.2  # garment vertices this close to a resting arm's bones are its sleeve
 
@@ -464,6 +466,7 @@ def cloth_onto(spec: PersonSpec, ob: Obstacle, top: float, depth: float,
     :data:`ARM_CLOTH_M` of one are lifted (all when None). Accessories, hair and the body are
     left as they are (a bag in the seat is a collision). Returns how many vertices moved."""
     moved = 0
+    body = None
     for mesh in spec.meshes:
         if mesh.role != "garment":
             continue
@@ -476,9 +479,18 @@ def cloth_onto(spec: PersonSpec, ob: Obstacle, top: float, depth: float,
         if len(idx) == 0:
             continue
         inside = idx[ob.inside_depth(v[idx].astype(float)) > 0.0]
-        if len(inside):
-            v[inside, 2] = np.maximum(v[inside, 2], top + CLOTH_ON_TOP_M)
-            moved += len(inside)
+        if len(inside) == 0:
+            continue
+        lifted = v[inside].astype(float)
+        lifted[:, 2] = np.maximum(lifted[:, 2], top + CLOTH_ON_TOP_M)
+        if body is None:
+            skin = next(m for m in spec.meshes if m.role == "body")
+            body = SurfaceDistance(np.asarray(skin.vertices, float), np.asarray(skin.faces))
+        # Cloth lifted into the wearer (a thigh lower than the top at the seat's front edge)
+        # stays where it was: that is a collision, not cloth resting on the top.
+        keep = body.signed(lifted)[0] >= -CLOTH_IN_BODY_M
+        v[inside[keep], 2] = lifted[keep, 2]
+        moved += int(keep.sum())
     return moved
 
 
