@@ -88,6 +88,95 @@ def segments_hit_boxes(start: np.ndarray, ends: np.ndarray, lo: np.ndarray,
     return hit.any(axis=1)
 
 
+class WallTriangles:
+    """The triangles of a room's wall meshes, for the two questions cameras ask of walls: how
+    near a camera is to one (:meth:`within`) and whether one lies on a line of sight
+    (:meth:`blocks`). Exact point-triangle distances and ray-triangle hits in numpy, each
+    triangle's box tested first: a room's walls are a few hundred triangles, most far away."""
+
+    def __init__(self, walls: list) -> None:
+        tris = np.concatenate([np.asarray(w.vertices, float)[np.asarray(w.faces)] for w in walls])
+        cross = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+        norm = np.linalg.norm(cross, axis=1)
+        self.tris = tris  # (T, 3, 3)
+        self.normals = np.divide(cross, norm[:, None], out=np.zeros_like(cross),
+                                 where=norm[:, None] > 1e-12)  # (T, 3), zero where no area
+        self.lo, self.hi = tris.min(axis=1), tris.max(axis=1)  # (T, 3)
+
+    def within(self, point: np.ndarray, distance: float) -> bool:
+        """Whether ``point`` (3,) is nearer than ``distance`` to a wall triangle."""
+        gap = np.maximum(np.maximum(self.lo - point, point - self.hi), 0.0)
+        near = np.flatnonzero(np.einsum("ij,ij->i", gap, gap) < distance ** 2)
+        return bool(len(near)) and bool(
+            (_point_triangle_distance(point, self.tris[near], self.normals[near])
+             < distance).any())
+
+    def blocks(self, eye: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """(N,) bool: whether a wall triangle crosses the segment from ``eye`` (3,) to each of
+        ``points`` (N, 3) short of 1 mm before the point (a keypoint on a wall is seen)."""
+        out = np.zeros(len(points), dtype=bool)
+        seg_lo = np.minimum(points, eye)
+        seg_hi = np.maximum(points, eye)
+        # (N, T): triangle boxes that meet the segment's box.
+        meet = np.all((self.lo[None] <= seg_hi[:, None] + 1e-9)
+                      & (self.hi[None] >= seg_lo[:, None] - 1e-9), axis=-1)
+        rays, tri = np.nonzero(meet)
+        if len(rays) == 0:
+            return out
+        d = points[rays] - eye
+        length = np.linalg.norm(d, axis=1)
+        d = d / np.maximum(length, 1e-12)[:, None]
+        n, t0 = self.normals[tri], self.tris[tri]
+        denom = np.einsum("ij,ij->i", n, d)
+        ok = np.abs(denom) > 1e-12
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.einsum("ij,ij->i", n, t0[:, 0] - eye) / denom
+        hit_point = eye + t[:, None] * d
+        ok &= (t > -1e-6) & (t < length - 1e-3)
+        ok &= _inside_triangle(hit_point, t0, n)
+        out[rays[ok]] = True
+        return out
+
+
+def _inside_triangle(points: np.ndarray, tris: np.ndarray, normals: np.ndarray,
+                     tolerance: float = 1e-12) -> np.ndarray:
+    """(M,) bool: whether each of ``points`` (M, 3), on the plane of its triangle ``tris``
+    (M, 3, 3) with unit normal ``normals`` (M, 3), lies inside it (barycentric coordinates
+    all within ``tolerance`` of [0, 1])."""
+    a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
+    v0, v1, v2 = b - a, c - a, points - a
+    d00 = np.einsum("ij,ij->i", v0, v0)
+    d01 = np.einsum("ij,ij->i", v0, v1)
+    d11 = np.einsum("ij,ij->i", v1, v1)
+    d20 = np.einsum("ij,ij->i", v2, v0)
+    d21 = np.einsum("ij,ij->i", v2, v1)
+    det = d00 * d11 - d01 * d01
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v = (d11 * d20 - d01 * d21) / det
+        w = (d00 * d21 - d01 * d20) / det
+    u = 1.0 - v - w
+    bary = np.stack([u, v, w], axis=1)
+    good = np.abs(det) > 1e-18
+    return good & (bary > -tolerance).all(axis=1) & (bary < 1 + tolerance).all(axis=1)
+
+
+def _point_triangle_distance(point: np.ndarray, tris: np.ndarray,
+                             normals: np.ndarray) -> np.ndarray:
+    """(T,) distance from ``point`` (3,) to each triangle ``tris`` (T, 3, 3) with unit normal
+    ``normals`` (T, 3) (zero for a triangle with no area): to its plane where the point's
+    projection falls inside it, else to the nearest of its edges."""
+    edges = np.inf
+    for i, j in ((0, 1), (1, 2), (2, 0)):
+        a, ab = tris[:, i], tris[:, j] - tris[:, i]
+        s = np.clip(np.einsum("ij,ij->i", point - a, ab)
+                    / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-24), 0.0, 1.0)
+        edges = np.minimum(edges, np.linalg.norm(point - (a + s[:, None] * ab), axis=1))
+    height = np.einsum("ij,ij->i", point - tris[:, 0], normals)
+    foot = point - height[:, None] * normals
+    flat = _inside_triangle(foot, tris, normals, 0.0) & (np.abs(normals).sum(axis=1) > 0)
+    return np.where(flat, np.abs(height), edges)
+
+
 class FreeSpace:
     """The room as cameras see it: where a camera may be, and what blocks its lines of sight."""
 
@@ -104,14 +193,8 @@ class FreeSpace:
         furniture = [i for i, (name, _, _) in enumerate(room.obstacles())
                      if not any(w.name == name for w in self.walls)]
         self.f_lo, self.f_hi = self.lo[furniture], self.hi[furniture]
-        self._wall_mesh = None
+        self._wall_tris = WallTriangles(self.walls) if self.walls else None
         self._trees: dict[int, object] = {}
-        if self.walls:
-            import trimesh
-
-            self._wall_mesh = trimesh.util.concatenate([
-                trimesh.Trimesh(np.asarray(w.vertices, float), np.asarray(w.faces), process=False)
-                for w in self.walls])
 
     def camera_ok(self, eye: np.ndarray, close: bool = False) -> bool:
         """Whether a camera may stand at ``eye``; ``close``: people need only keep
@@ -131,13 +214,7 @@ class FreeSpace:
             elif np.linalg.norm(eye[:2] - np.asarray(p.position)) < p.footprint_radius + \
                     PERSON_CLEARANCE_M:
                 return False
-        if self._wall_mesh is not None:
-            import trimesh
-
-            _, dist, _ = trimesh.proximity.closest_point(self._wall_mesh, eye[None])
-            if dist[0] < c:
-                return False
-        return True
+        return self._wall_tris is None or not self._wall_tris.within(eye, c)
 
     def _person_tree(self, p: PersonSpec):
         from scipy.spatial import cKDTree
@@ -158,15 +235,8 @@ class FreeSpace:
         """(N,) bool: the segment eye -> point crosses no wall and no furniture box (a box
         holding the point counts only below it: :data:`AT_FURNITURE_M`)."""
         free = ~segments_hit_boxes(eye, points, self.f_lo, self.f_hi, AT_FURNITURE_M)
-        if self._wall_mesh is not None and free.any():
-            d = points - eye
-            length = np.linalg.norm(d, axis=1)
-            locs, ray_idx, _ = self._wall_mesh.ray.intersects_location(
-                np.repeat(eye[None], len(points), 0), d / length[:, None], multiple_hits=False)
-            if len(ray_idx):
-                hit_dist = np.linalg.norm(locs - eye, axis=1)
-                blocked = ray_idx[hit_dist < length[ray_idx] - 1e-3]
-                free[blocked] = False
+        if self._wall_tris is not None and free.any():
+            free[free] = ~self._wall_tris.blocks(eye, points[free])
         return free
 
     def sees_a_person(self, cam: CameraSpec, min_fraction: float) -> bool:

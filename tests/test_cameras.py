@@ -7,6 +7,7 @@ from datagen.cameras import (
     CLOSE_PERSON_CLEARANCE_M,
     CameraPlacementError,
     FreeSpace,
+    WallTriangles,
     keypoints_in_frame,
     place_cameras,
     segments_hit_boxes,
@@ -171,6 +172,24 @@ def test_a_person_hidden_behind_a_wardrobe_is_not_seen():
     with pytest.raises(CameraPlacementError, match="sees a person"):
         place_cameras(cameras_cfg(rigs={"free": 1.0}), cut, [stick_person(1, 0.0, 1.9)],
                       np.random.default_rng(0))
+
+
+def test_wall_triangles_distance_and_sight_lines():
+    # One wall quad in the plane x = 1 over y in [-1, 1], z in [0, 2].
+    quad = StaticMesh(name="w", category="wall", materials=[GREY], faces=np.array([[0, 1, 2],
+                      [0, 2, 3]]), vertices=np.array([[1.0, -1, 0], [1, 1, 0], [1, 1, 2],
+                                                      [1, -1, 2]]))
+    walls = WallTriangles([quad])
+    assert walls.within(np.array([0.8, 0.0, 1.0]), 0.25)  # 0.2 m in front of its face
+    assert not walls.within(np.array([0.7, 0.0, 1.0]), 0.25)
+    assert walls.within(np.array([0.9, 1.1, 1.0]), 0.2)  # beside its edge: sqrt(0.02)
+    assert not walls.within(np.array([0.8, 1.2, 1.0]), 0.25)  # off its corner edge: 0.283
+    eye = np.array([0.0, 0.0, 1.0])
+    ends = np.array([[2.0, 0.0, 1.0],  # through the wall
+                     [2.0, 0.0, 3.5],  # over its top
+                     [1.0, 0.5, 1.0],  # a point on its face is seen
+                     [0.5, 0.0, 1.0]])  # short of it
+    assert walls.blocks(eye, ends).tolist() == [True, False, False, False]
 
 
 def test_unknown_rig_and_bad_ranges_are_recipe_errors():

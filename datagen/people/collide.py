@@ -265,15 +265,15 @@ def _collision(points: np.ndarray, room: RoomSpec, obstacles: list[Obstacle],
         return "floor"
     if not _inside_outline(room, points[:, :2], WALL_MARGIN):
         return "wall"
-    for ob in obstacles:
-        if (lo > ob.hi + FURNITURE_TOLERANCE).any() or (hi < ob.lo - FURNITURE_TOLERANCE).any():
-            continue
+    # The box tests of all obstacles (and people) at once: a room holds a hundred or more, and
+    # a candidate's box meets a few.
+    for k in _overlapping(lo, hi, obstacles, FURNITURE_TOLERANCE):
+        ob = obstacles[k]
         near = np.all((points >= ob.lo - 0.02) & (points <= ob.hi + 0.02), axis=1)
         if near.any() and (ob.inside_depth(points[near]) > FURNITURE_TOLERANCE).any():
             return f"furniture:{ob.name}"
-    for other in others:
-        if (lo > other.hi + clearance).any() or (hi < other.lo - clearance).any():
-            continue
+    for k in _overlapping(lo, hi, others, clearance):
+        other = others[k]
         near = np.all((points >= other.lo - clearance) & (points <= other.hi + clearance), axis=1)
         if near.any():
             dist, _ = other.kdtree().query(points[near], distance_upper_bound=clearance)
@@ -281,6 +281,17 @@ def _collision(points: np.ndarray, room: RoomSpec, obstacles: list[Obstacle],
                 return f"person:{other.spec.id}"
     return None
 
+
+
+def _overlapping(lo: np.ndarray, hi: np.ndarray, boxes: list, margin: float) -> np.ndarray:
+    """Indices, in order, of the ``boxes`` (things with ``lo``/``hi`` (3,) bounds) whose box
+    grown by ``margin`` meets the box ``lo``..``hi`` (3,)."""
+    if not boxes:
+        return np.zeros(0, dtype=np.int64)
+    b_lo = np.array([b.lo for b in boxes])
+    b_hi = np.array([b.hi for b in boxes])
+    apart = (lo > b_hi + margin).any(axis=1) | (hi < b_lo - margin).any(axis=1)
+    return np.flatnonzero(~apart)
 
 
 OUTLINE_CELL = 0.1  # metres: the grid of cells known to lie inside a room's outline
