@@ -4,7 +4,8 @@ the baseline's shell hair, side by side on the same people and the same scene.
     python bench/hair_cost.py --people 12 --scene 0 --repeats 2
 
 Build: per person (default recipe looks, standing), ``build_hair`` + ``build_brows`` +
-``build_headwear`` against ``build_shell_hair`` on the same posed body. Render: scene ``--scene``
+``build_headwear`` against ``build_shell_hair`` on the same posed body, the fastest of
+``--build-repeats`` runs. Render: scene ``--scene``
 of the default recipe rendered with the default preset, once as built (strands) and once with
 every hair part cut to its mesh (cap, bun core, ties: the shell-like baseline), alternating
 ``--repeats`` times so machine load hits both alike. Prints medians and the load average.
@@ -20,7 +21,7 @@ import time
 import numpy as np
 
 
-def build_costs(people: int) -> tuple[list[float], list[float]]:
+def build_costs(people: int, repeats: int = 3) -> tuple[list[float], list[float]]:
     from datagen.humans import body_model
     from datagen.people import hair as hr
     from datagen.people import headwear as hw
@@ -45,16 +46,19 @@ def build_costs(people: int) -> tuple[list[float], list[float]]:
         surface = BodySurface(v, vertex_normals(v, body.faces), body_regions(body), body.face_uv,
                               rest.vertices, posed.bone_poses[0, head] @ np.linalg.inv(
                                   rest.bone_poses[head]))
-        t0 = time.process_time()
-        hw.build_headwear(look.headwear, surface, hr.build_hair(look.hair, surface))
-        hr.build_brows(look.hair, surface)
-        t1 = time.process_time()
-        hr.build_hair(look.hair, surface, simple=True)
-        t2 = time.process_time()
-        strands_s.append(t1 - t0)
-        shell_s.append(t2 - t1)
-        print(f"  person {k}: {look.hair.style:9s} strands {t1 - t0:.3f} CPU-s, "
-              f"shell {t2 - t1:.3f} CPU-s", flush=True)
+        best = [np.inf, np.inf]
+        for _ in range(repeats):  # the fastest of a few runs: machine load only adds time
+            t0 = time.process_time()
+            hw.build_headwear(look.headwear, surface, hr.build_hair(look.hair, surface))
+            hr.build_brows(look.hair, surface)
+            t1 = time.process_time()
+            hr.build_hair(look.hair, surface, simple=True)
+            t2 = time.process_time()
+            best = [min(best[0], t1 - t0), min(best[1], t2 - t1)]
+        strands_s.append(best[0])
+        shell_s.append(best[1])
+        print(f"  person {k}: {look.hair.style:9s} strands {best[0]:.3f} CPU-s, "
+              f"shell {best[1]:.3f} CPU-s", flush=True)
     return strands_s, shell_s
 
 
@@ -79,13 +83,16 @@ def main() -> None:
     ap.add_argument("--people", type=int, default=12)
     ap.add_argument("--scene", type=int, default=0)
     ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--build-repeats", type=int, default=3,
+                    help="builds per person, the fastest counted")
     ap.add_argument("--build-only", action="store_true", help="measure the build, render nothing")
     args = ap.parse_args()
 
     print(f"build (load {os.getloadavg()[0]:.1f}):")
-    strands_s, shell_s = build_costs(args.people)
+    strands_s, shell_s = build_costs(args.people, args.build_repeats)
     print(f"build per person, median: strands + brows + headwear {np.median(strands_s):.3f} "
-          f"CPU-s, shell hair {np.median(shell_s):.3f} CPU-s")
+          f"CPU-s, shell hair {np.median(shell_s):.3f} CPU-s; total {np.sum(strands_s):.3f} "
+          f"CPU-s for {len(strands_s)} people")
     if args.build_only:
         return
 

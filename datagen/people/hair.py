@@ -20,6 +20,7 @@ Shapes: a strand part's ``vertices`` are its cap's or core's (V, 3) followed by
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -60,6 +61,8 @@ FACE_POWER = 6  # the face's clearance zone: a superellipse this flat-sided (a r
 FACE_MARGIN = 1.08  # the zone's size over the face's (brow to chin, cheekbone to cheekbone)
 FACE_DEPTH = 0.12  # metres in front of the nose tip the zone reaches
 SWERVE_HEIGHT = 0.03  # metres above the zone over which falling strands turn aside
+BODY_SEARCH = 0.06  # metres: body vertices further from a strand point do not push it
+NEAR_HEAD = 0.35  # metres round the head's centre: the body vertices most strand points meet
 
 
 @dataclasses.dataclass(frozen=True)
@@ -182,13 +185,13 @@ def nape_mask(regions: BodyRegions, drop: float, half_width: float) -> np.ndarra
 class HeadFrame:
     """The posed head as the strands see it: an ellipsoid enclosing the scalp (centre (3,),
     axes (3, 3) world columns x left, y back, z up, radii (3,)), the body's points and normals
-    (V, 3) in a KD-tree, the floor height, and the face that hair keeps clear of
-    (:meth:`clear_of_face`)."""
+    (V, 3), the floor height, and the face that hair keeps clear of (:meth:`clear_of_face`).
+    The KD trees :meth:`nearest` searches are built on its first call (headwear never needs
+    them)."""
 
     centre: np.ndarray
     axes: np.ndarray
     radii: np.ndarray
-    tree: cKDTree
     points: np.ndarray
     normals: np.ndarray
     floor: float
@@ -201,12 +204,41 @@ class HeadFrame:
     def world(self, q: np.ndarray) -> np.ndarray:
         return q @ self.axes.T + self.centre
 
+    @functools.cached_property
+    def _near_tree(self) -> tuple[cKDTree, np.ndarray]:
+        """The KD tree of the body vertices within :data:`NEAR_HEAD` of the head's centre and
+        their indices (K,) into :attr:`points`."""
+        near = np.flatnonzero(np.linalg.norm(self.points - self.centre, axis=1) < NEAR_HEAD)
+        return _body_tree(self.points[near]), near
+
+    @functools.cached_property
+    def _whole_tree(self) -> cKDTree:
+        return _body_tree(self.points)
+
+    def nearest(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The body vertex nearest each point of ``p`` (N, 3) within :data:`BODY_SEARCH`:
+        distances (N,) (inf beyond) and vertex indices (N,) (``len(points)`` beyond), exactly
+        as one tree over the whole body answers. Most hair lies near the head, so the tree of
+        the vertices round it answers most points; only points whose answer a vertex outside
+        that ball could beat ask the whole body's tree."""
+        tree, near = self._near_tree
+        d, k = tree.query(p, distance_upper_bound=BODY_SEARCH)
+        idx = np.full(len(p), len(self.points))
+        found = np.isfinite(d)
+        idx[found] = near[k[found]]
+        reach = np.linalg.norm(p - self.centre, axis=1) + np.minimum(d, BODY_SEARCH)
+        unsure = np.flatnonzero(reach > NEAR_HEAD)
+        if len(unsure):
+            d[unsure], idx[unsure] = self._whole_tree.query(p[unsure],
+                                                            distance_upper_bound=BODY_SEARCH)
+        return d, idx
+
     def off_body(self, p: np.ndarray, clearance: np.ndarray | float = STRAND_CLEARANCE,
                  snap: bool = False) -> np.ndarray:
         """``p`` (N, 3) pushed out along the nearest body vertex's normal to ``clearance`` (N, 1)
         or scalar metres where it is closer or inside (``snap``: moved onto that offset surface
         either way); and above the floor."""
-        d, idx = self.tree.query(p, distance_upper_bound=0.06)
+        d, idx = self.nearest(p)
         near = np.isfinite(d)
         out = p.copy()
         if near.any():
@@ -295,13 +327,14 @@ def head_frame(surface: BodySurface) -> HeadFrame:
     h = surface.head_transform
     axes = h[:3, :3] / np.linalg.norm(h[:3, :3], axis=0)
     verts = np.asarray(surface.vertices, float)
-    return HeadFrame(h[:3, :3] @ centre + h[:3, 3], axes, radii + 0.002, _body_tree(verts), verts,
+    return HeadFrame(h[:3, :3] @ centre + h[:3, 3], axes, radii + 0.002, verts,
                      np.asarray(surface.normals, float), float(verts[:, 2].min()),
                      _face_box(r, rest, centre))
 
 
 def _body_tree(verts: np.ndarray) -> cKDTree:
-    return cKDTree(verts)
+    # Larger, unbalanced leaves: faster to build and to query on a surface's points.
+    return cKDTree(verts, leafsize=32, balanced_tree=False)
 
 
 def _sample_on_faces(rng: np.random.Generator, surface: BodySurface, faces: np.ndarray,
@@ -745,9 +778,10 @@ def build_brows(params: HairParams, surface: BodySurface) -> list[MeshPart]:
     if len(keep) < 20:
         return []
     roots, normals = pos[keep], nrm[keep]
-    head = head_frame(surface)
+    h = surface.head_transform[:3, :3]
+    axes = h / np.linalg.norm(h, axis=0)  # the posed head's x left, y back, z up
     side = np.where(tpl[keep, 0] > 0, 1.0, -1.0)[:, None]
-    x, z = head.axes[:, 0], head.axes[:, 2]
+    x, z = axes[:, 0], axes[:, 2]
     start = _tangent(side * x + 0.35 * z + rng.normal(0, 0.2, (len(keep), 3)), normals)
     length = rng.uniform(0.006, 0.01, len(keep))
     t = np.linspace(0.0, 1.0, 4)[None, :, None]
