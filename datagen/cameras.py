@@ -18,6 +18,11 @@ that tolerates a cut (chance ``face_cut_prob``); a hand-aimed view shows the hea
 at all, with the same exception. Each view records what it aims at
 (``CameraSpec.aim``: "group", "person:<id>", "face:<id>", "hand:<id>", "torso:<id>").
 
+A scene draws one rig by weight; where that rig finds no cameras (an arc round people in a
+tight room), the recipe's other rigs are tried, heaviest first, on the same stream, before
+:class:`CameraPlacementError` makes the scene be drawn again (a scene whose first rig is placed
+draws exactly as before).
+
 Every camera is inside the room (at least ``clearance_m`` from the outline, floor and ceiling),
 outside every furniture box and wall, not closer than 0.5 m to a person, and sees at least one
 person with ``min_keypoints_in_frame`` of their keypoints inside the image and unoccluded by
@@ -289,7 +294,20 @@ def place_cameras(cfg: CamerasRecipe, room: RoomSpec, persons: list[PersonSpec],
     names = sorted(cfg.rigs)
     weights = np.array([cfg.rigs[n] for n in names], dtype=float)
     rig = names[int(rng.choice(len(names), p=weights / weights.sum()))]
-    return rig, _rig(rig, cfg, space, rng)
+    try:
+        return rig, _rig(rig, cfg, space, rng)
+    except CameraPlacementError:
+        # A rig that cannot be placed here (an arc round people in a tight room) gives way to
+        # the recipe's other rigs, heaviest first, before the scene is drawn again: its room
+        # and people cost a hundred times its cameras.
+        others = sorted((n for n in names if n != rig and cfg.rigs[n] > 0),
+                        key=lambda n: (-cfg.rigs[n], n))
+        for other in others:
+            try:
+                return other, _rig(other, cfg, space, rng)
+            except CameraPlacementError:
+                continue
+        raise
 
 
 def rig_shares(weights: dict[str, float], views: int) -> dict[str, int]:

@@ -192,6 +192,19 @@ def test_wall_triangles_distance_and_sight_lines():
     assert walls.blocks(eye, ends).tolist() == [True, False, False, False]
 
 
+def test_a_rig_that_cannot_be_placed_gives_way_to_the_recipes_other_rigs():
+    # A 2.5 m square room holds no camera 1.5 m or more from its centre: no arc at 3-4 m.
+    room = room_with(size=(2.5, 2.5, 2.8))
+    persons = [stick_person(1, 0.0, 0.0)]
+    with pytest.raises(CameraPlacementError, match="arc rig"):
+        place_cameras(cameras_cfg(rigs={"arc": 1.0}, distance=[3.0, 4.0]), room, persons,
+                      np.random.default_rng(0))
+    cfg = cameras_cfg(rigs={"arc": 0.999, "free": 0.001}, distance=[3.0, 4.0])
+    rig, cams = place_cameras(cfg, room, persons, np.random.default_rng(0))
+    assert rig == "free" and len(cams) == cfg.views
+    check_constraints(cfg, room, persons, cams)
+
+
 def test_unknown_rig_and_bad_ranges_are_recipe_errors():
     from datagen.recipe import RecipeError
 
