@@ -78,6 +78,10 @@ Span = tuple[float, float]
 # the arm ahead and out at the waist (a door handle, a light switch), "hug" the forearm in front at knee height of
 # someone sitting on the floor (arms round the knees), "gesture" a hand anywhere in front of the body
 # between the waist and the chin (talking with the hands: the span of "talk", "open" and "high").
+# Both arms alike hold something (no prop is built): "carry" a box at the chest in both arms (the
+# hands 20-50 cm apart, 26-35 cm ahead), "book" a book open in both hands in front of the lower
+# chest, "photo" a phone held out in both hands at face height (36-45 cm ahead, the hands
+# together) to take a photo or read.
 ARM_GESTURES: dict[str, tuple[Span, Span, Span, Span]] = {
     "down": ((-20, 20), (-20, 12), (-85, -70), (-35, -5)),
     "forward": ((-40, 40), (-100, -45), (-45, 10), (-80, 0)),
@@ -107,6 +111,9 @@ ARM_GESTURES: dict[str, tuple[Span, Span, Span, Span]] = {
     "aside": ((-20, 20), (-60, -20), (-50, -20), (-30, 0)),
     "hug": ((10, 40), (-75, -45), (-65, -45), (-70, -35)),
     "gesture": ((-40, 30), (-50, 5), (-82, -50), (-130, -30)),
+    "carry": ((0, 25), (-35, -20), (-70, -60), (-100, -80)),
+    "book": ((20, 45), (-45, -25), (-70, -55), (-125, -100)),
+    "photo": ((-5, 10), (-90, -80), (-45, -35), (-60, -35)),
 }
 # Calm gestures for the library's families (the prior draws from all of them).
 CALM_ARMS = {"down": 3.0, "hip": 0.8, "pocket": 0.8, "folded": 0.8, "behind": 0.4, "cup": 0.6,

@@ -64,7 +64,11 @@ ACTIVITIES = {"standing": 4.2, "walking": 1.8, "reaching": 1.0, "bending": 1.0,
 # How a standing person's legs carry the weight (both feet on the floor).
 STANCES = {"relaxed": 2.6, "neutral": 0.8, "weight_shift": 2.2, "foot_forward": 1.3,
            "back_step": 0.8, "wide": 0.7, "crossed": 0.45, "side_step": 0.6, "knee_in": 0.45,
-           "toe_point": 0.4, "soft_knees": 0.5, "turned_out": 0.5}
+           "toe_point": 0.4, "soft_knees": 0.5, "turned_out": 0.5, "hip_out": 0.9}
+# Stances with a free leg (the one not carrying most of the weight) that may rest with its knee
+# bent forward and its heel up, the toes on the floor (:func:`_heel_up`), this often.
+FREE_LEG_STANCES = ("relaxed", "neutral", "weight_shift", "foot_forward", "side_step", "hip_out")
+HEEL_UP_PROB = 0.3
 # Calm gestures of one arm (:data:`~datagen.people.poses.ARM_GESTURES`) for someone standing.
 STANDING_ARMS = {"down": 1.6, "pocket": 1.0, "hip": 0.9, "behind": 0.5, "cup": 0.9, "talk": 1.4,
                  "phone": 0.35, "face": 0.45, "clasp": 0.3, "open": 0.6, "chest": 0.25,
@@ -73,10 +77,15 @@ STANDING_ARMS = {"down": 1.6, "pocket": 1.0, "hip": 0.9, "behind": 0.5, "cup": 0
 # gestures per hold: the same for both arms, or (one arm, the other).
 ARM_PAIRS = {"own": 6.0, "crossed": 1.0, "pockets": 0.6, "hips": 0.3, "behind": 0.5,
              "clasped": 0.5, "texting": 0.7, "talking": 0.6, "thinking": 0.5,
-             "explaining": 0.6}
+             "explaining": 0.6, "box": 0.5, "book": 0.45, "photo": 0.4}
 _PAIR_GESTURE = {"crossed": "folded", "pockets": "pocket", "hips": "hip", "behind": "behind",
                  "clasped": "clasp", "texting": "cup", "talking": "talk",
-                 "thinking": ("face", "belly"), "explaining": ("open", "high")}
+                 "thinking": ("face", "belly"), "explaining": ("open", "high"), "box": "carry",
+                 "book": "book", "photo": "photo"}
+# Where someone holding a thing looks (head tilt, degrees, forward > 0): down at a phone held low
+# or a book, at a phone held out, over a carried box.
+_HOLD_TILT = {"texting": (20.0, 35.0), "book": (20.0, 38.0), "photo": (-5.0, 12.0),
+              "box": (-8.0, 12.0)}
 # A standing pose's one striking element, if any: a deep twist, the head turned over the
 # shoulder, a pointing or raised hand, a hand behind the head, looking up (at a shelf, a
 # picture), leaning in (to a table, to listen).
@@ -88,6 +97,9 @@ RAISED_GESTURES = ("raised", "overhead", "wave", "head", "reach_high")
 # the other leg flat. (Legs crossed or folded to one side need more turn of the thigh about its
 # own axis than JOINT_LIMITS allow.)
 FLOOR_SITS = {"knees_up": 1.0, "legs_out": 0.8, "one_knee_up": 0.8}
+# How someone is down low: a squat (half to full depth), staggered (one foot ahead flat, the back
+# heel up and that knee lower), or tying a shoe.
+CROUCHES = {"squat": 1.6, "staggered": 1.0, "shoe": 0.6}
 NOISE_DEG = 6.0  # Gaussian variation per arm joint and axis on top of the choices
 AXIAL_NOISE_DEG = 4.0  # the same for the spine, neck and head (their totals are capped)
 LEG_NOISE_DEG = 4.0  # the same for the hips and the knees' flexion
@@ -116,10 +128,12 @@ def _sides(rng: np.random.Generator) -> tuple[str, str]:
     return ("left", "right") if rng.random() < 0.5 else ("right", "left")
 
 
-def _stance(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator) -> float:
+def _stance(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator,
+            ) -> tuple[float, str]:
     """A standing person's legs (left-side angles for either leg; the caller mirrors the right
-    side). Returns the side bend (degrees, > 0 to the right) that goes with it: a weight shift
-    drops the free hip and the shoulders tilt back over the standing leg."""
+    side). Returns the side bend (degrees, > 0 to the right) that goes with it (a weight shift
+    drops the free hip and the shoulders tilt back over the standing leg) and the free leg's
+    side (the leg carrying less of the weight; either for an even stance)."""
     u = rng.uniform
     lead, other = _sides(rng)
     sway = 0.0
@@ -189,11 +203,25 @@ def _stance(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator) -> 
         for side in ("left", "right"):
             a[f"{side}_hip"] = np.array([u(-6, 3), u(18, 35), u(0, 6)])
             a[f"{side}_knee"] = np.array([u(0, 8), 0.0, 0.0])
+    elif stance == "hip_out":  # the pelvis pushed out over the standing leg, the other loose
+        a[f"{lead}_hip"] = np.array([u(-4, 2), u(-8, 10), -u(5, 10)])
+        a[f"{other}_hip"] = np.array([-u(0, 12), u(-10, 25), u(8, 18)])
+        a[f"{other}_knee"] = np.array([u(8, 25), 0.0, 0.0])
+        sway = u(4, 10) * (-1.0 if lead == "left" else 1.0)
     else:
         raise ValueError(f"unknown stance {stance!r} (known: {', '.join(STANCES)})")
     for side in ("left", "right"):  # each foot turned in or out a little
         a[f"{side}_hip"] = a[f"{side}_hip"] + np.array([0.0, u(-8, 15), 0.0])
-    return sway
+    return sway, other
+
+
+def _heel_up(a: dict[str, np.ndarray], side: str, rng: np.random.Generator) -> None:
+    """The free leg resting: its knee bent forward, its heel up and the toes on the floor (the
+    feet are levelled after posing: :func:`level_feet`)."""
+    u = rng.uniform
+    a[f"{side}_hip"] = a[f"{side}_hip"] + np.array([-u(3, 12), 0.0, 0.0])
+    a[f"{side}_knee"] = a[f"{side}_knee"] + np.array([u(15, 35), 0.0, 0.0])
+    a[f"{side}_ankle"] = np.array([u(20, 38), 0.0, 0.0])
 
 
 def _bump(phase: float, centre: float, width: float) -> float:
@@ -216,7 +244,7 @@ def _gait_leg(a: dict[str, np.ndarray], side: str, phase: float, stride: float,
 
 # What a walker's hands do: swing, or one or both busy.
 WALKING_HANDS = {"none": 2.0, "phone": 0.6, "cup": 0.5, "pocket": 0.6, "texting": 0.5,
-                 "talk": 0.5, "pockets": 0.3, "behind": 0.2, "face": 0.2}
+                 "talk": 0.5, "pockets": 0.3, "behind": 0.2, "face": 0.2, "box": 0.35}
 
 
 def _walk(a: dict[str, np.ndarray], rng: np.random.Generator) -> tuple[str, float]:
@@ -245,9 +273,10 @@ def _walk(a: dict[str, np.ndarray], rng: np.random.Generator) -> tuple[str, floa
         a[f"{side}_wrist"] = np.array([u(-10, 10), u(-10, 10), u(-15, 15)])
     a["spine2"] = np.array([0.0, 5.0 * np.cos(2 * np.pi * phase), 0.0])
     busy = pick(rng, WALKING_HANDS)
-    if busy in ("texting", "pockets", "behind"):
+    if busy in ("texting", "pockets", "behind", "box"):
         for side in ("left", "right"):
-            arm_gesture(a, side, {"texting": "cup", "pockets": "pocket"}.get(busy, busy), rng)
+            arm_gesture(a, side, {"texting": "cup", "pockets": "pocket", "box": "carry"}.get(
+                busy, busy), rng)
     elif busy != "none":
         arm_gesture(a, _sides(rng)[0], busy, rng)
     return busy, turn
@@ -284,6 +313,20 @@ def _head(a: dict[str, np.ndarray], tilt: float, turn: float, rng: np.random.Gen
     a["head"] = a["head"] + np.array([tilt * 0.4, turn * 0.45, u(-8, 8)])
 
 
+def _posture(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
+    """How a person carries the head and shoulders whatever they do: the head pushed forward or
+    held back (the neck bends, the head bends back to keep the gaze), the shoulders shrugged or
+    dropped and rounded forward or pulled back, each side a little its own."""
+    u = rng.uniform
+    forward = u(-8, 22)
+    a["neck"] = a["neck"] + np.array([forward, 0.0, 0.0])
+    a["head"] = a["head"] + np.array([-0.8 * forward, 0.0, 0.0])
+    shrug, rounded = u(-6, 14), u(-12, 8)
+    for side in ("left", "right"):
+        a[f"{side}_collar"] = a[f"{side}_collar"] + np.array([0.0, rounded + u(-4, 4),
+                                                              shrug + u(-4, 4)])
+
+
 def _sign(rng: np.random.Generator) -> float:
     return 1.0 if rng.random() < 0.5 else -1.0
 
@@ -291,15 +334,18 @@ def _sign(rng: np.random.Generator) -> float:
 def _standing(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
     u = rng.uniform
     stance = pick(rng, STANCES)
-    sway = _stance(a, stance, rng)
+    sway, free = _stance(a, stance, rng)
+    heel = stance in FREE_LEG_STANCES and rng.random() < HEEL_UP_PROB
+    if heel:
+        _heel_up(a, free, rng)
     hold, left, right = _arms(a, rng)
     accent = pick(rng, ACCENTS)
     twist = _sign(rng) * u(32, 45) if accent == "twist" else u(-22, 22)
     # The head turns with the chest a little, then on its own.
     turn = _sign(rng) * u(50, 75) if accent == "head" else float(
         np.clip(0.3 * twist + u(-40, 40), -45.0, 45.0))
-    if hold == "texting":  # a phone held low is looked at
-        tilt = u(20, 35)
+    if hold in _HOLD_TILT:  # a phone held low or a book is looked at
+        tilt = u(*_HOLD_TILT[hold])
     elif accent == "look_up":
         tilt = -u(25, 40)
     else:
@@ -309,19 +355,19 @@ def _standing(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, s
         gesture = {"point": "pointing", "raised": "raised", "hand_on_head": "head"}[accent]
         arm_gesture(a, side, gesture, rng)
         left, right = (gesture, right) if side == "left" else (left, gesture)
-    flex = u(22, 35) if accent == "lean_in" else u(-6, 20)
-    _spine(a, flex, twist, sway + u(-8, 8))
+    flex = u(22, 35) if accent == "lean_in" else u(-8, 24)
+    _spine(a, flex, twist, sway + u(-10, 10))
     _head(a, tilt - (0.5 * flex if accent == "lean_in" else 0.0), turn, rng)
     return {"stance": stance, "arms": hold, "left_arm": left, "right_arm": right,
-            "accent": accent}
+            "accent": accent, "free_foot": "heel_up" if heel else "flat"}
 
 
 def _reaching(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
     """One hand up to a shelf (sometimes on tiptoe), ahead to a counter or out to the side (a
     door handle, a switch: the chest turned to it); the other calm or steadying the body."""
     u = rng.uniform
-    sway = _stance(a, pick(rng, {"neutral": 1.0, "foot_forward": 1.0, "weight_shift": 0.6,
-                                 "side_step": 0.4}), rng)
+    sway, _ = _stance(a, pick(rng, {"neutral": 1.0, "foot_forward": 1.0, "weight_shift": 0.6,
+                                    "side_step": 0.4}), rng)
     side, other = _sides(rng)
     kind = pick(rng, {"reach_high": 1.2, "reach_ahead": 0.8, "reach_side": 0.6})
     twist = u(-15, 15)
@@ -375,26 +421,41 @@ def _both_hands_low(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
 
 
 def _crouching(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
-    """A deep squat (picking something up, looking at something low), or tying a shoe: one foot
-    ahead, both hands at it."""
+    """Down low (:data:`CROUCHES`): a squat from half to full depth, the knees together or
+    apart, heels down or on the balls of the feet; staggered (one foot flat ahead, the back
+    heel up and that knee lower); or tying a shoe (one foot ahead, both hands at it). A
+    squatter's hands are low, on the knees, in the lap or round the knees, each its own."""
     u = rng.uniform
-    lead, _ = _sides(rng)
+    lead, other = _sides(rng)
+    kind = pick(rng, CROUCHES)
+    depth = u(0, 1)  # half (0) to full (1) squat
+    spread = u(0, 38)  # the knees together or well apart
     heels_up = rng.random() < 0.4  # on the balls of the feet, or heels down
-    shoe = rng.random() < 0.35
     for side in ("left", "right"):
-        ahead = (u(15, 30) if shoe else u(0, 20)) if side == lead else 0.0
-        a[f"{side}_hip"] = np.array([-u(90, 115) - ahead, u(-15, 15), u(8, 30)])
-        a[f"{side}_knee"] = np.array([u(110, 140), 0.0, 0.0])
-        a[f"{side}_ankle"] = np.array([u(10, 30) if heels_up else -u(15, 28), 0.0, 0.0])
-    _spine(a, u(20, 38) if shoe else u(15, 35), u(-10, 10), u(-6, 6))
-    _head(a, -u(0, 15) if shoe else -u(5, 25), u(-25, 25), rng)
-    if shoe:
+        ahead = 0.0
+        if side == lead:
+            ahead = u(15, 30) if kind == "shoe" else u(0, 20)
+        a[f"{side}_hip"] = np.array([-(70 + 40 * depth) - ahead, u(-15, 15),
+                                     spread + u(-6, 6)])
+        a[f"{side}_knee"] = np.array([85 + 50 * depth + u(-8, 8), 0.0, 0.0])
+        a[f"{side}_ankle"] = np.array([u(10, 30) if heels_up else -u(10, 25), 0.0, 0.0])
+    if kind == "staggered":  # the lead foot flat ahead, the back knee low with its heel up
+        a[f"{lead}_hip"] = np.array([-u(85, 110), u(-10, 15), u(5, 25)])
+        a[f"{lead}_knee"] = np.array([u(85, 115), 0.0, 0.0])
+        a[f"{lead}_ankle"] = np.array([-u(5, 22), 0.0, 0.0])
+        a[f"{other}_hip"] = np.array([-u(35, 65), u(-10, 15), u(5, 20)])
+        a[f"{other}_knee"] = np.array([u(115, 145), 0.0, 0.0])
+        a[f"{other}_ankle"] = np.array([u(25, 42), 0.0, 0.0])
+    _spine(a, u(20, 38) if kind == "shoe" else u(5, 40) - 10 * depth, u(-18, 18), u(-10, 10))
+    _head(a, -u(0, 15) if kind == "shoe" else u(-30, 10), u(-40, 40), rng)
+    if kind == "shoe":
         _both_hands_low(a, rng)
     else:
         for side in ("left", "right"):
-            arm_gesture(a, side, pick(rng, {"reach_low": 2.0, "knee": 1.0, "lap": 0.6}), rng)
-    return {"stance": "squat", "left_arm": "", "right_arm": "",
-            "accent": "shoe" if shoe else "crouch"}
+            arm_gesture(a, side, pick(rng, {"reach_low": 2.0, "knee": 1.0, "lap": 0.6,
+                                            "hug": 0.4}), rng)
+    return {"stance": kind, "left_arm": "", "right_arm": "",
+            "accent": "shoe" if kind == "shoe" else "crouch"}
 
 
 def _kneeling(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
@@ -422,8 +483,8 @@ def _kneeling(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, s
 
 def _waving(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
     u = rng.uniform
-    sway = _stance(a, pick(rng, {"neutral": 1.0, "weight_shift": 1.0, "foot_forward": 0.6,
-                                 "relaxed": 0.6}), rng)
+    sway, _ = _stance(a, pick(rng, {"neutral": 1.0, "weight_shift": 1.0, "foot_forward": 0.6,
+                                    "relaxed": 0.6}), rng)
     side, other = _sides(rng)
     arm_gesture(a, side, "wave", rng)
     arm_gesture(a, other, pick(rng, {"down": 2.0, "cup": 0.6, "pocket": 0.6, "hip": 0.4}), rng)
@@ -436,7 +497,7 @@ def _stretching(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str,
     """A stretch after sitting long: both arms up overhead, both hands behind the head with the
     elbows out, or one arm over the head with the body bending away from it."""
     u = rng.uniform
-    sway = _stance(a, pick(rng, {"neutral": 1.0, "wide": 0.8, "relaxed": 0.6}), rng)
+    sway, _ = _stance(a, pick(rng, {"neutral": 1.0, "wide": 0.8, "relaxed": 0.6}), rng)
     kind = pick(rng, {"arms_up": 1.0, "hands_behind_head": 1.0, "side_stretch": 0.6})
     side, other = _sides(rng)
     if kind == "arms_up":
@@ -524,6 +585,7 @@ def sample_prior_angles(rng: np.random.Generator,
     a = empty_angles()
     activity = activity or pick(rng, ACTIVITIES)
     choices = {"activity": activity, **_COMPOSE[activity](a, rng)}
+    _posture(a, rng)
     for joint in list(a):
         if joint.startswith("right_"):
             a[joint] = a[joint] * np.array([1.0, -1.0, -1.0])
