@@ -5,8 +5,10 @@ issue-17 goal being a median of at most 2 s, and where the time goes.
 
 Builds scenes ``start .. start + scenes - 1`` of ``{"name": "p", "seed": SEED}`` one after the
 other in this process, with one BLAS thread as generation workers build them (the Anny model is
-loaded first and not counted), and prints per scene the CPU seconds (``time.process_time()``) and
-people, then median / p90 / max. ``--profile N`` runs the scenes under cProfile and adds the split
+loaded first and not counted), and prints per scene the CPU seconds (``time.process_time()``),
+people, the redraw that met the constraints and the split by stage (room, people, cameras,
+video animation, each timed round the scene module's call of it), then median / p90 / max and
+each stage's median. ``--profile N`` runs the scenes under cProfile and adds the split
 by stage (room, people placement, and within it posing bodies, dressing and hair) and cProfile's
 top N functions by cumulative time over all scenes, and how many dressings
 (``person.dress_body``) each placed person cost.
@@ -19,10 +21,12 @@ from datagen.pipeline.threads import use_single_thread
 use_single_thread()  # as every generation worker builds scenes: before numpy loads
 
 import argparse
+import collections
 import cProfile
 import io
 import pstats
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -42,6 +46,30 @@ STAGES = {
 # Dressing is most of a person's cost: how often it runs per placed person says how much of it
 # the placement searches throw away.
 DRESSING = ("datagen/people/person.py", "dress_body")
+
+
+# The scene module's stages, timed without cProfile (its overhead falls unevenly on them).
+TIMED = {"room": "_sample_room", "people": "_place_persons", "cameras": "place_cameras",
+         "video": "animate_persons"}
+
+
+def timed_stages() -> dict[str, float]:
+    """CPU seconds per :data:`TIMED` stage since the last clear of the returned dict: each
+    stage of :mod:`datagen.scene` is wrapped (in this bench process only) to add to it."""
+    seconds: dict[str, float] = collections.defaultdict(float)
+
+    def wrapped(stage: str, fn: Callable) -> Callable:
+        def run(*args, **kwargs):
+            start = time.process_time()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                seconds[stage] += time.process_time() - start
+        return run
+
+    for stage, name in TIMED.items():
+        setattr(scene_module, name, wrapped(stage, getattr(scene_module, name)))
+    return seconds
 
 
 def call_count(stats: pstats.Stats, tail: str, name: str) -> int:
@@ -74,7 +102,10 @@ def main() -> None:
     # every function for the others' work.
     profiler = cProfile.Profile(time.process_time) if args.profile else None
     totals, people = [], []
+    seconds = timed_stages()
+    split: dict[str, list[float]] = {stage: [] for stage in TIMED}
     for index in range(args.start, args.start + args.scenes):
+        seconds.clear()
         start = time.process_time()
         if profiler is not None:
             profiler.enable()
@@ -83,12 +114,17 @@ def main() -> None:
             profiler.disable()
         totals.append(time.process_time() - start)
         people.append(len(spec.persons))
+        for stage in TIMED:
+            split[stage].append(seconds.get(stage, 0.0))
+        stages = "  ".join(f"{stage} {seconds.get(stage, 0.0):.2f}" for stage in TIMED)
         print(f"scene {index:4d}: {totals[-1]:7.2f} CPU-s  {people[-1]} people  "
-              f"attempt {spec.attempt}", flush=True)
+              f"attempt {spec.attempt}  rig {spec.rig:5s}  ({stages})", flush=True)
 
     t = np.array(totals)
     print(f"\n{len(t)} scenes, {sum(people)} people: CPU-s per scene median {np.median(t):.2f}  "
           f"p90 {np.percentile(t, 90):.2f}  max {t.max():.2f}  (goal: median <= 2.0)")
+    print("  stage medians: " + "  ".join(f"{stage} {np.median(v):.2f}"
+                                          for stage, v in split.items()))
     if profiler is not None:
         out = io.StringIO()
         stats = pstats.Stats(profiler, stream=out)

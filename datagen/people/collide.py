@@ -103,7 +103,18 @@ class Obstacle(_SurfaceSamples):
     name: str
     lo: np.ndarray
     hi: np.ndarray
-    parts: list[SampledPart]
+    vertices: np.ndarray  # (V, 3) the whole mesh's
+    faces: np.ndarray  # (F, 3)
+
+    @functools.cached_property
+    def parts(self) -> list[SampledPart]:
+        """The mesh's separate parts with area (:func:`_parts`), found on first use: a room's
+        hundred-odd meshes take ~4 ms each to split, and people come near a few."""
+        out: list[SampledPart] = []
+        for pv, pf, largest_face in _parts(self.vertices, self.faces):
+            if largest_face > 1e-10:
+                out.append(SampledPart(pv.min(axis=0), pv.max(axis=0), pv, pf, len(out)))
+        return out
 
     @functools.cached_property
     def _sampled(self) -> tuple[np.ndarray, np.ndarray, cKDTree]:
@@ -213,13 +224,10 @@ def furniture_obstacles(room: RoomSpec) -> list[Obstacle]:
         if not m.collides or m.category in ("floor", "ceiling", "wall"):
             continue
         verts, faces = np.asarray(m.vertices, float), np.asarray(m.faces)
-        parts = []
-        for pv, pf, largest_face in _parts(verts, faces):
-            if largest_face > 1e-10:
-                parts.append(SampledPart(pv.min(axis=0), pv.max(axis=0), pv, pf, len(parts)))
-        if parts:
+        # A mesh has a part with area where it has a face with area.
+        if len(faces) and _face_geometry(verts, faces)[0].max() > 1e-10:
             lo, hi = m.bounds()
-            out.append(Obstacle(m.name, lo, hi, parts))
+            out.append(Obstacle(m.name, lo, hi, verts, faces))
     for key, (ref, _, _) in list(_OBSTACLES.items()):
         if ref() is None:
             _OBSTACLES.pop(key, None)
