@@ -62,6 +62,7 @@ from datagen.people.shells import (
     boundary_neighbours,
     drape,
     edge_list,
+    out_of_body,
     shell,
     smooth_normals,
 )
@@ -568,7 +569,9 @@ def _keep_covered(start: np.ndarray, moved: np.ndarray, base: np.ndarray,
     keeps every body vertex ``base`` off the cut edge (and not in a crease) under it: a move
     that uncovers one is halved round it twice, then undone there. ``edges``/``count``: the shell's edges and how many faces share each;
     ``mean``: its neighbour-mean matrix; ``depth``: how far out (m) a line must cross it
-    (:func:`~datagen.people.shells.uncovered`); ``clearance``: metres outside the body."""
+    (:func:`~datagen.people.shells.uncovered`); ``clearance``: metres outside the body. A moved
+    vertex the sink test did not see in its last place and more than ``shells.DEPTH_LIMIT``
+    inside the body goes just outside it (:func:`~datagen.people.shells.out_of_body`)."""
     on_edge = np.zeros(len(start), dtype=bool)
     on_edge[edges[count == 1].ravel()] = True
     centres = np.flatnonzero(~on_edge)
@@ -590,17 +593,26 @@ def _keep_covered(start: np.ndarray, moved: np.ndarray, base: np.ndarray,
     share = np.minimum(share, np.where(mean @ (1.0 - share) > 0, 0.5, 1.0))
     crease = np.zeros(len(start), dtype=np.int8)
     still = centres[~before]  # lines the shell's own fit left open are not its moves' doing
+    checked = np.zeros(len(start), dtype=bool)
+    checked[far] = True
     for k in range(4):
         out = start + share[:, None] * (moved - start)
         bad = np.zeros(len(start))
         bad[showing_through(base, body_normals, out, faces, still, probe, depth, crease,
                             frames.distance, witnesses)] = 1.0
         if not bad.any():
-            return out
+            break
         for _ in range(2 + 2 * k):  # a slanted line crosses the shell rings away
             bad = mean @ bad
         share[bad > 0] *= 0.5 if k < 2 else 0.0
-    return start + share[:, None] * (moved - start)
+    out = start + share[:, None] * (moved - start)
+    # Where the sink test above did not look (a move under a millimetre, a share between its
+    # two probes), a move can still cross into the facing skin of a crease, whose closest side
+    # flips with it (a sitter's hip): those go out of the body now (issue 16's 2 mm rule).
+    unseen = (share > 0) & (~checked | ((share != 0.5) & (share != 1.0)))
+    unseen &= np.any(out != start, axis=1)
+    out[unseen] = out_of_body(out[unseen], frames.distance)[0]
+    return out
 
 
 def build_garment(params: GarmentParams, surface: BodySurface, loose_ok: bool,
@@ -1021,7 +1033,8 @@ def _with_soles(shoes: MeshPart, sole: tuple[float, float], surface: BodySurface
                 frames: BodyFrames) -> MeshPart:
     """The shoe shell with a sole under each foot: the outline of the rest foot's underside
     (its convex hull from below, a few mm wider than the shoe), from inside the shoe down to
-    ``sole`` (toe, heel) metres under the foot, carried onto the pose with the foot."""
+    ``sole`` (toe, heel) metres under the foot, carried onto the pose with the foot; what of it
+    lies more than ``shells.DEPTH_LIMIT`` inside the body (the other foot) goes just outside."""
     from scipy.spatial import ConvexHull
 
     r = surface.regions
@@ -1059,7 +1072,8 @@ def _with_soles(shoes: MeshPart, sole: tuple[float, float], surface: BodySurface
         if np.cross(ring[1] - ring[0], ring[2] - ring[1]) < 0:  # clockwise hull: flip
             f = f[:, ::-1]
         posed = frames.carry(v, r.is_(f"foot.{side}") | r.is_(f"toes.{side}"))
-        verts.append(posed)
+        # A sitter's feet may touch: the rim, wider than the foot, then cuts into the other one.
+        verts.append(out_of_body(posed, frames.distance)[0])
         faces.append(f + offset)
         offset += len(v)
     n_sole = sum(len(f) for f in faces[1:])

@@ -97,6 +97,9 @@ _STRING_FACES = 6
 _NUDGE = 0.1
 # How far (m) outside the body's triangles a shell vertex sunk into a crease is put back.
 SHELL_CLEARANCE = 0.001
+# The most (m) any garment vertex may lie inside its wearer's body (issue 16's rule), whatever
+# the pose: what :func:`out_of_body` guarantees after every other step of the dressing.
+DEPTH_LIMIT = 0.002
 
 
 class _Corners:
@@ -514,7 +517,8 @@ def _out_of_body(verts: np.ndarray, base: np.ndarray, normals: np.ndarray, faces
     """(N, 3) shell ``verts`` with those inside the body pushed out (see :func:`shell`); a push
     that leaves a covered body vertex ``centres`` of ``base`` uncovered is undone by halves
     round it, and at last wholly there (the crease then keeps its small overlap hidden inside
-    the body rather than show skin)."""
+    the body rather than show skin), but never short of ``DEPTH_LIMIT`` inside the body
+    (:func:`out_of_body`)."""
     sd, _, _ = body.signed(verts)
     sunk = sd < SHELL_CLEARANCE
     if not sunk.any():
@@ -549,10 +553,49 @@ def _out_of_body(verts: np.ndarray, base: np.ndarray, normals: np.ndarray, faces
         bad = np.zeros(len(verts), dtype=bool)
         bad[lost[~creased[lost]]] = True
         if not bad.any():
-            return out
+            break
         # Halved twice, then given up round what still shows (only there).
         share[grow(bad)] *= 0.5 if k < 4 else 0.0
-    return verts
+    else:
+        out = verts.copy()
+        share[:] = 0.0
+    # A push held back for the cover leaves its vertex short of the clearance, maybe deeper than
+    # the 2 mm rule allows (a shoulder crease): that rule wins, the vertex goes out regardless.
+    short = sunk & (share < 1.0)
+    out[short] = out_of_body(out[short], body)[0]
+    return out
+
+
+def deep_inside(body: SurfaceDistance, points: np.ndarray, limit: float = DEPTH_LIMIT
+                ) -> np.ndarray:
+    """(N,) bool: ``points`` (N, 3) more than ``limit`` metres inside ``body``. Only points
+    that could be are measured exactly: those nearer a face centroid than ``limit`` plus the
+    longest edge (as :meth:`SurfaceDistance.push_out` picks them), and those behind the face
+    of their nearest centroid (deep in a thick part)."""
+    points = np.asarray(points, dtype=float)
+    far, near = body.tree.query(points)
+    behind = np.einsum("ij,ij->i", points - body.tri[near].mean(axis=1),
+                       body.face_normals[near]) < 0
+    todo = np.flatnonzero((far < limit + body.longest_edge) | behind)
+    out = np.zeros(len(points), dtype=bool)
+    if len(todo):
+        out[todo] = body.signed(points[todo])[0] < -limit
+    return out
+
+
+def out_of_body(vertices: np.ndarray, body: SurfaceDistance, limit: float = DEPTH_LIMIT,
+                clearance: float = SHELL_CLEARANCE) -> tuple[np.ndarray, int]:
+    """The last step of every garment: ``vertices`` (N, 3) with those still more than ``limit``
+    metres inside ``body`` (the posed body's distance) put ``clearance`` outside it, along the
+    body's surface normal at their closest point (:meth:`SurfaceDistance.push_out`), and how
+    many moved. What the drape, ease and crease pushes leave that deep: a sole's rim in the
+    other foot of a sitter whose feet touch, a shell vertex the closest face's side misread in
+    a self-intersecting crease (a sitter's hip), one a cover repair gave back."""
+    deep = deep_inside(body, vertices, limit)
+    if not deep.any():
+        return vertices, 0
+    moved = body.push_out(np.array(vertices, dtype=float), clearance, below=deep)
+    return moved.astype(np.asarray(vertices).dtype), int(deep.sum())
 
 
 def radial_profile(points: np.ndarray, centre: np.ndarray, zs: np.ndarray, bins: int,
