@@ -327,7 +327,7 @@ def _first_spot(local: LocalPerson, pid: int, seat_json: dict, centre: np.ndarra
     ``local`` fits, else (None, why): what the body hit last, as (kind, body part) with kind "own"
     (the seat's own object), "furniture", "person", "wall", "floor" or "ceiling" and the part
     (:func:`_body_part_hit`)."""
-    why = None
+    hit = None  # the last furniture hit: (kind, the obstacle, the spot)
     for slide in np.arange(start, max(depth * SEAT_SLIDE_SHARE, 0.05), SLIDE_STEP):
         spot = (seat_json, centre, yaw, depth, float(slide))
         cand = _sit_at(local, pid, spot, room, obstacles, placed, clearance, margin)
@@ -336,14 +336,23 @@ def _first_spot(local: LocalPerson, pid: int, seat_json: dict, centre: np.ndarra
         kind, _, name = cand.partition(":")
         if kind == "furniture":
             ob = next(o for o in obstacles if o.name == name)
-            at = _placed_at(local, pid, spot)
-            why = ("own" if name == seat_json["object"] else "furniture",
-                   _body_part_hit(at.points, at.spec.joints3d, ob))
-            if why == ("furniture", "legs") and slide > 2 * SLIDE_STEP:
-                break  # sliding on pushes the feet further into what is in front
+            hit = ("own" if name == seat_json["object"] else "furniture", ob, spot)
+            # The part hit is named only where it decides (the seat's own backrest is hit at
+            # most slides but the last).
+            if hit[0] == "furniture" and slide > 2 * SLIDE_STEP:
+                part = _part_hit(local, pid, hit)
+                if part == "legs":
+                    return None, (hit[0], part)  # sliding on pushes the feet further in
             continue
         return None, (kind, "")
-    return None, why
+    return None, None if hit is None else (hit[0], _part_hit(local, pid, hit))
+
+
+def _part_hit(local: LocalPerson, pid: int, hit: tuple) -> str:
+    """The body part (:func:`_body_part_hit`) of ``local`` that a furniture ``hit`` (kind,
+    obstacle, spot) caught."""
+    at = _placed_at(local, pid, hit[2])
+    return _body_part_hit(at.points, at.spec.joints3d, hit[1])
 
 
 def _placed_at(local: LocalPerson, pid: int, spot: tuple) -> PlacedPerson:
