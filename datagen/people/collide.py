@@ -123,11 +123,24 @@ class Obstacle(_SurfaceSamples):
         samples = np.concatenate([p.samples for p in self.parts])
         return samples, np.concatenate([p.normals for p in self.parts]), cKDTree(samples)
 
+    @functools.cached_property
+    def _part_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(P, 3) lower and upper bounds of :attr:`parts`."""
+        return (np.array([p.lo for p in self.parts]).reshape(-1, 3),
+                np.array([p.hi for p in self.parts]).reshape(-1, 3))
+
     def inside_depth(self, points: np.ndarray) -> np.ndarray:
         """(N,) how far each point is inside the mesh (<= 0: outside): the deepest over the
         parts whose bounds hold it."""
         depth = np.zeros(len(points))
-        for part in self.parts:
+        if len(points) == 0:
+            return depth
+        # Only the parts whose box meets the points' box can hold one (a chair's legs and
+        # rails are a dozen parts, a sitter's thighs meet its seat).
+        p_lo, p_hi = self._part_bounds
+        meets = ~((points.min(axis=0) > p_hi).any(axis=1) | (points.max(axis=0) < p_lo).any(axis=1))
+        for k in np.flatnonzero(meets):
+            part = self.parts[k]
             within = np.flatnonzero(np.all((points >= part.lo) & (points <= part.hi), axis=1))
             if len(within):
                 depth[within] = np.maximum(depth[within], part.inside_depth(points[within]))
@@ -311,6 +324,12 @@ def _inside_outline(room: RoomSpec, xy: np.ndarray, margin: float) -> bool:
     wholly inside (:func:`_interior_cells`) take that exact test."""
     origin, cells = _interior_cells(np.ascontiguousarray(room.outline, dtype=float).tobytes(),
                                     margin)
+    # Most people stand clear of the walls: all the cells under their box are inside.
+    (i0, j0), (i1, j1) = np.floor((np.array([xy.min(axis=0), xy.max(axis=0)]) - origin)
+                                  / OUTLINE_CELL).astype(np.int64)
+    if i0 >= 0 and j0 >= 0 and i1 < cells.shape[0] and j1 < cells.shape[1] \
+            and cells[i0:i1 + 1, j0:j1 + 1].all():
+        return True
     ij = np.floor((xy - origin) / OUTLINE_CELL).astype(np.int64)
     ok = (ij >= 0).all(axis=1) & (ij[:, 0] < cells.shape[0]) & (ij[:, 1] < cells.shape[1])
     known = np.zeros(len(xy), dtype=bool)
