@@ -17,12 +17,12 @@ import numpy as np
 
 from datagen.people.drape import BodyFrames
 from datagen.people.garments import PALETTE, fabric
-from datagen.people.regions import BodySurface
+from datagen.people.regions import BodyRegions, BodySurface
 from datagen.people.shells import shell
 from datagen.people.wardrobe import BAG_CHANCE, BAG_FEMININE, BAG_PRIOR, BAGS
 from datagen.spec import Material, MeshPart
 
-__all__ = ["BagParams", "build_bag", "sample_bag"]
+__all__ = ["BagParams", "build_bag", "sample_bag", "torso_scale"]
 
 # Mesh names of the kinds (one word: the scene JSON's accessories are the names' first words).
 MESH_NAME = {"shoulder_bag": "shoulderbag", "backpack": "backpack", "handbag": "handbag"}
@@ -129,20 +129,35 @@ def _push_out(v: np.ndarray, frames: BodyFrames, clearance: float = 0.008) -> np
     return v
 
 
+def torso_scale(regions: BodyRegions, rest: np.ndarray) -> tuple[float, float]:
+    """(scale, offset): this person's rest torso heights (m) over the template's, a least-squares
+    line through the torso vertices (rest z ~ scale * template z + offset; a 3-year-old's
+    scale is ~0.6), so heights named in template coordinates land on this body. ``rest``:
+    (V, 3) rest vertices."""
+    torso = regions.segment == "torso"
+    a = np.c_[regions.pos[torso, 2], np.ones(int(torso.sum()))]
+    (scale, offset), *_ = np.linalg.lstsq(a, rest[torso, 2], rcond=None)
+    return float(scale), float(offset)
+
+
 def build_bag(params: BagParams, surface: BodySurface) -> list[MeshPart]:
-    """Step two: the bag's meshes on one posed body."""
+    """Step two: the bag's meshes on one posed body. A backpack on a small child shrinks with
+    its torso (below 0.8 of the template's)."""
     r, lm = surface.regions, surface.regions.landmarks
     rest = np.asarray(surface.rest_vertices, dtype=float)
     frames = BodyFrames(surface)
     torso = r.segment == "torso"
+    scale, offset = torso_scale(r, rest)
     w, h, d = params.size
     name = MESH_NAME[params.kind]
     parts = []
     if params.kind == "backpack":
-        top = lm["shoulder_z"] - 0.06
-        band = torso & (r.pos[:, 2] < top) & (r.pos[:, 2] > top - h) & (np.abs(r.pos[:, 0]) < w / 2)
+        w, h, d = (c * float(np.clip(scale / 0.8, 0.6, 1.0)) for c in (w, h, d))
+        top = lm["shoulder_z"] - 0.06  # template z of the bag's top
+        band = torso & (r.pos[:, 2] < top) & (r.pos[:, 2] > top - h / scale) & (
+            np.abs(r.pos[:, 0]) < w / 2 / scale)
         back = float(rest[band, 1].max()) if band.any() else 0.1
-        centre = np.array([0.0, back + d / 2 + 0.012, top - h / 2])
+        centre = np.array([0.0, back + d / 2 + 0.012, scale * top + offset - h / 2])
         v, f = _rounded_box(centre, np.array([w, d, h]))
         follows = torso & (r.pos[:, 2] > lm["waist_z"])
         strap = torso & (r.head_weight < 0.3) & (r.pos[:, 2] > lm["shoulder_z"] - 0.24) & (
@@ -154,7 +169,8 @@ def build_bag(params: BagParams, surface: BodySurface) -> list[MeshPart]:
         # Slid round to the back of the hip, clear of the hanging hand.
         behind = hips & (r.pos[:, 0] * s > 0.3 * half)
         back = float(rest[behind, 1].max()) if behind.any() else 0.1
-        centre = np.array([s * 0.55 * half, back + d / 2 + 0.012, lm["hip_z"] + 0.02])
+        centre = np.array([s * 0.55 * half, back + d / 2 + 0.012,
+                           scale * lm["hip_z"] + offset + 0.02])
         v, f = _rounded_box(centre, np.array([w, d, h]))
         follows = torso & (r.pos[:, 2] < lm["waist_z"] + 0.05) & (r.pos[:, 0] * s > 0)
         # A band from the other shoulder across the chest and back down to the bag's hip.
