@@ -60,6 +60,7 @@ from datagen.people.shells import (
     Witnesses,
     _neighbour_mean,
     boundary_neighbours,
+    deep_inside,
     drape,
     edge_list,
     out_of_body,
@@ -1034,7 +1035,8 @@ def _with_soles(shoes: MeshPart, sole: tuple[float, float], surface: BodySurface
     """The shoe shell with a sole under each foot: the outline of the rest foot's underside
     (its convex hull from below, a few mm wider than the shoe), from inside the shoe down to
     ``sole`` (toe, heel) metres under the foot, carried onto the pose with the foot; what of it
-    lies more than ``shells.DEPTH_LIMIT`` inside the body (the other foot) goes just outside."""
+    lies more than ``shells.DEPTH_LIMIT`` inside the body (the other foot) goes just outside
+    (:func:`_sole_out_of_body`)."""
     from scipy.spatial import ConvexHull
 
     r = surface.regions
@@ -1072,14 +1074,55 @@ def _with_soles(shoes: MeshPart, sole: tuple[float, float], surface: BodySurface
         if np.cross(ring[1] - ring[0], ring[2] - ring[1]) < 0:  # clockwise hull: flip
             f = f[:, ::-1]
         posed = frames.carry(v, r.is_(f"foot.{side}") | r.is_(f"toes.{side}"))
-        # A sitter's feet may touch: the rim, wider than the foot, then cuts into the other one.
-        verts.append(out_of_body(posed, frames.distance)[0])
+        verts.append(_sole_out_of_body(posed, m, frames))
         faces.append(f + offset)
         offset += len(v)
     n_sole = sum(len(f) for f in faces[1:])
     uv = np.concatenate([shoes.uv, np.zeros((n_sole, 3, 2), dtype=np.float32)])
     return dataclasses.replace(shoes, vertices=np.concatenate(verts).astype(np.float32),
                                faces=np.concatenate(faces).astype(np.int32), uv=uv)
+
+
+# How far (m) a sole's rim point may draw in towards the sole's centre, in steps, to leave the
+# other foot of a sitter whose feet touch (the rim stands 12 mm out of its own foot; feet that
+# touch may overlap by more).
+_SOLE_DRAW = (0.004, 0.008, 0.012, 0.018, 0.024, 0.03)
+
+
+def _sole_out_of_body(sole: np.ndarray, m: int, frames: BodyFrames) -> np.ndarray:
+    """(2m + 2, 3) a posed ``sole`` (its top rim, bottom rim, top and bottom centre) with what
+    lies more than ``shells.DEPTH_LIMIT`` inside the body taken out: a sitter's feet may touch,
+    and the rim, wider than the foot, then cuts into the other one. Such a rim point and the
+    one above or below it draw in together towards their centre (``_SOLE_DRAW``, until both
+    are outside; the next two rim points either side half and a quarter as far, at most half
+    way to the centre), so the sole's side stays upright and
+    its outline smooth; what that cannot free goes just outside
+    (:func:`~datagen.people.shells.out_of_body`)."""
+    deep = deep_inside(frames.distance, sole)
+    if not deep.any():
+        return sole
+    ring = np.arange(m)
+    columns = np.r_[ring, m + ring]
+    centres = np.r_[np.full(m, 2 * m), np.full(m, 2 * m + 1)]
+    inward = sole[centres] - sole[columns]
+    room = np.linalg.norm(inward, axis=1).reshape(2, m).min(axis=0)
+    inward /= np.maximum(np.linalg.norm(inward, axis=1), 1e-12)[:, None]
+    draw = np.zeros(m)
+    todo = deep[:m] | deep[m:2 * m]
+    for step in _SOLE_DRAW:
+        if not todo.any():
+            break
+        trial = np.where(todo, np.minimum(step, 0.5 * room), 0.0)
+        moved = sole[columns] + np.r_[trial, trial][:, None] * inward
+        still = deep_inside(frames.distance, moved, 0.0).reshape(2, m).any(axis=0)
+        draw[todo] = trial[todo]
+        todo &= still
+    draw = np.max([draw, 0.5 * np.roll(draw, 1), 0.5 * np.roll(draw, -1),
+                   0.25 * np.roll(draw, 2), 0.25 * np.roll(draw, -2)], axis=0)
+    draw = np.minimum(draw, 0.5 * room)
+    out = sole.copy()
+    out[columns] += np.r_[draw, draw][:, None] * inward
+    return out_of_body(out, frames.distance)[0]
 
 
 def _resample_loop(ring: np.ndarray, count: int) -> np.ndarray:
