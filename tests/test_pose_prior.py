@@ -23,6 +23,7 @@ from datagen.people.prior import (
     ACTIVITIES,
     ARM_PAIRS,
     AXIAL_NOISE_DEG,
+    CROUCHES,
     MAX_BACK_BEND_DEG,
     RAISED_GESTURES,
     STANCES,
@@ -42,7 +43,7 @@ def _within_limits(angles: dict[str, np.ndarray]) -> bool:
 
 def test_every_activity_stance_and_gesture_is_drawn_within_joint_limits():
     rng = np.random.default_rng(0)
-    activities, stances, gestures, holds = set(), set(), set(), set()
+    activities, stances, gestures, holds, crouches = set(), set(), set(), set(), set()
     for _ in range(400):
         angles, choices = sample_prior_angles(rng)
         assert _within_limits(angles)
@@ -51,7 +52,10 @@ def test_every_activity_stance_and_gesture_is_drawn_within_joint_limits():
             stances.add(choices["stance"])
             holds.add(choices["arms"])
             gestures |= {choices["left_arm"], choices["right_arm"]}
+        elif choices["activity"] == "crouching":
+            crouches.add(choices["stance"])
     assert activities == set(ACTIVITIES) and stances == set(STANCES) and holds == set(ARM_PAIRS)
+    assert crouches == set(CROUCHES)
     assert set(STANDING_ARMS) <= gestures <= set(ARM_GESTURES)
     with pytest.raises(ValueError, match="unknown activity 'juggling'"):
         sample_prior_angles(rng, "juggling")
@@ -136,6 +140,52 @@ def test_gestures_put_the_hand_where_they_say():
     assert joints[7][0] > joints[5][0] + 0.05
     with pytest.raises(ValueError, match="unknown gesture 'juggling'"):
         arm_gesture(empty_angles(), "left", "juggling", np.random.default_rng(0))
+
+
+def _both_wrists(gesture: str, poser) -> np.ndarray:
+    """(23, 3) joints of a body holding ``gesture`` with both arms (mirrored)."""
+    a = empty_angles()
+    for side in ("left", "right"):
+        arm_gesture(a, side, gesture, np.random.default_rng(3))
+    a["right_shoulder"] *= np.array([1.0, -1.0, -1.0])
+    a["right_elbow"] *= np.array([1.0, -1.0, -1.0])
+    a["right_wrist"] *= np.array([1.0, -1.0, -1.0])
+    motion = Motion(upright_root(0.0)[None], to_axis_angle(clip_angles(a))[None],
+                    np.zeros((1, 3)), 30.0, source="test")
+    return poser(motion)[0]
+
+
+def test_holding_gestures_put_both_hands_round_the_thing_held():
+    """A box in both arms at the chest, a book in both hands, a phone held out for a photo at
+    face height with the hands together (the person faces -Y)."""
+    poser = _poser()
+    j = _both_wrists("carry", poser)
+    chest, apart = j[[5, 6]].mean(axis=0), np.linalg.norm(j[9] - j[10])
+    assert 0.18 < apart < 0.6 and np.all(j[[9, 10], 1] < chest[1] - 0.2)
+    assert np.all(j[[9, 10], 2] < chest[2]) and np.all(j[[9, 10], 2] > j[11, 2] + 0.15)
+    j = _both_wrists("book", poser)
+    assert np.linalg.norm(j[9] - j[10]) < 0.35 and np.all(j[[9, 10], 1] < j[5, 1] - 0.1)
+    j = _both_wrists("photo", poser)
+    assert np.linalg.norm(j[9] - j[10]) < 0.3 and np.all(j[[9, 10], 1] < j[5, 1] - 0.3)
+    assert np.all(np.abs(j[[9, 10], 2] - j[0, 2]) < 0.2)  # about as high as the nose
+
+
+def test_a_resting_free_leg_keeps_its_toes_on_the_floor_with_the_heel_up():
+    poser = _poser()
+    rng = np.random.default_rng(11)
+    ok = False
+    while not ok:  # a resting leg's pose that stands
+        motion = prior_pose(rng, activity="standing")
+        if motion.meta["free_foot"] == "heel_up":
+            motion, ok = lean_to_balance(motion, poser, poser.body.faces)
+    joints = poser.joints(motion)
+    left, right = joints[[17, 19, 21]], joints[[18, 20, 22]]  # toes and heel per foot
+    # Both feet reach the floor.
+    assert abs(left[:, 2].min() - right[:, 2].min()) <= prior.FEET_ON_FLOOR_M
+    # One heel lifted off the floor, higher than the other's.
+    floor = min(left[:, 2].min(), right[:, 2].min())
+    heels = sorted([left[2, 2] - floor, right[2, 2] - floor])
+    assert heels[1] > heels[0] + 0.02 and heels[1] > 0.06
 
 
 def test_prior_caps_the_extremes_no_one_holds():

@@ -219,9 +219,10 @@ def _heel_up(a: dict[str, np.ndarray], side: str, rng: np.random.Generator) -> N
     """The free leg resting: its knee bent forward, its heel up and the toes on the floor (the
     feet are levelled after posing: :func:`level_feet`)."""
     u = rng.uniform
-    a[f"{side}_hip"] = a[f"{side}_hip"] + np.array([-u(3, 12), 0.0, 0.0])
-    a[f"{side}_knee"] = a[f"{side}_knee"] + np.array([u(15, 35), 0.0, 0.0])
-    a[f"{side}_ankle"] = np.array([u(20, 38), 0.0, 0.0])
+    knee = u(15, 32)  # the thigh forward about as much: the shin about upright, on the ball
+    a[f"{side}_hip"] = a[f"{side}_hip"] + np.array([-knee * u(0.75, 0.95), 0.0, 0.0])
+    a[f"{side}_knee"] = a[f"{side}_knee"] + np.array([knee, 0.0, 0.0])
+    a[f"{side}_ankle"] = np.array([u(4, 14), 0.0, 0.0])
 
 
 def _bump(phase: float, centre: float, width: float) -> float:
