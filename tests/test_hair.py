@@ -308,3 +308,29 @@ def test_the_head_s_nearest_body_vertex_is_the_whole_body_s(body):
     assert (np.linalg.norm(points - head.centre, axis=1) > hr.NEAR_HEAD).sum() > 100
     np.testing.assert_array_equal(idx, want_idx)
     np.testing.assert_array_equal(d, want_d)
+
+
+def test_glasses_on_a_bowed_head_rest_on_the_nose_bridge_in_front_of_the_eyes(body):
+    """A head bowed 40 degrees: the frame's bridge lies on the nose's bridge (within 5 mm of its
+    skin) and the lenses stand 8-20 mm in front of the eyeballs, not out past the nose tip."""
+    angles = empty_angles()
+    angles["neck"], angles["head"] = np.array([25.0, 0.0, 0.0]), np.array([15.0, 0.0, 0.0])
+    motion = angles_motion("standing", angles, 0.0, 1, 30.0)
+    params = hw.headwear_of(np.random.default_rng(2), "adult", None, "glasses")
+    person = _person(body, "short", 3, params, motion=motion)
+    joints = dict(zip(body.joint_names, person.joints))
+    ears = 0.5 * (joints["left_ear"] + joints["right_ear"])
+    assert joints["nose"][2] < ears[2] - 0.03  # bowed
+    head = hr.head_frame(_surface(body, person))
+    names = {m.name: m for m in person.meshes}
+    skin = head.local(names["body"].vertices.astype(float))
+    frame = head.local(names["glasses"].vertices.astype(float))
+    lenses = head.local(names["glasses_lenses"].vertices.astype(float))
+    cornea = skin[body.eye_coordinates[:, 2] > 0, 1].min()
+    ahead = cornea - lenses[:, 1].max()
+    assert 0.008 < ahead < 0.02, ahead
+    bridge = frame[np.abs(frame[:, 0]) < 0.003]
+    nose = skin[(np.abs(skin[:, 0]) < 0.003) & (np.abs(skin[:, 2] - bridge[:, 2].mean()) < 0.004)]
+    assert len(bridge) and len(nose)
+    gap = nose[:, 1].min() - bridge[:, 1].max()
+    assert 0.0 < gap < 0.005, gap

@@ -35,7 +35,7 @@ FRAME_COLOURS = np.array([[0.01, 0.01, 0.01], [0.08, 0.04, 0.02], [0.2, 0.1, 0.0
                           [0.5, 0.45, 0.4]])
 HAT_HAIR_ROOM = 0.005  # metres of hair under a hat, outside the scalp's ellipsoid
 HAT_THICKNESS = 0.003  # metres between the pressed hair and the hat's surface
-LENS_GAP = 0.01  # metres in front of the face the lenses keep
+LENS_GAP = 0.006  # metres in front of the face (the brow ridge) the lenses keep
 FRAME_RADIUS = 0.0016  # metres, the frame's rim tube
 
 
@@ -216,14 +216,19 @@ def _glasses(params: HeadwearParams, surface: BodySurface, head: HeadFrame) -> l
         centres.append(local[sel].mean(axis=0))
     centres = np.array(centres)
     half = np.array([0.026, 0.018]) * params.lens_size * (head.radii[0] / 0.085)
-    # The lens plane: in front of everything of the face within the lenses' footprint.
-    foot = headv & (local[:, 2] > centres[:, 2].mean() - half[1] * 1.6) & (
-        local[:, 2] < centres[:, 2].mean() + half[1] * 1.6) & (
-        np.abs(local[:, 0]) < np.abs(centres[:, 0]).mean() + half[0] * 1.1) & (local[:, 1] < 0)
+    p = 2.0 + 6.0 * params.squareness  # superellipse exponent
+    # The lens plane: in front of everything of the face behind the lenses' outlines (brows,
+    # eyes, cheeks, the nose's sides), not of the nose tip between and below them: the frame
+    # rests on the nose's bridge, lenses a centimetre in front of the eyes.
+    foot = np.zeros(len(local), bool)
+    for c in centres:
+        u = (local[:, 0] - c[0]) / (half[0] + FRAME_RADIUS)
+        w = (local[:, 2] - c[2]) / (half[1] + FRAME_RADIUS)
+        foot |= np.abs(u) ** p + np.abs(w) ** p < 1.0
+    foot &= headv & (local[:, 1] < 0)
     plane_y = float(local[foot, 1].min()) - LENS_GAP
     n = 28
     th = np.arange(n) / n * 2 * np.pi
-    p = 2.0 + 6.0 * params.squareness  # superellipse exponent
     cx, sx_ = np.cos(th), np.sin(th)
     outline = np.stack([np.sign(cx) * np.abs(cx) ** (2 / p) * half[0],
                         np.sign(sx_) * np.abs(sx_) ** (2 / p) * half[1]], axis=1)
@@ -239,6 +244,10 @@ def _glasses(params: HeadwearParams, surface: BodySurface, head: HeadFrame) -> l
     # Bridge: between the lenses' inner top points, arched a little.
     inner = [rim[np.argmin(np.abs(rim[:, 0]) - 0.3 * rim[:, 2])] for rim in rims]
     mid = 0.5 * (inner[0] + inner[1]) + [0.0, 0.0, 0.004]
+    # Over the nose's bridge, clear of it where it stands out past the lenses.
+    bridge = headv & (np.abs(local[:, 0] - mid[0]) < 0.008) & (np.abs(local[:, 2] - mid[2]) < 0.006)
+    if bridge.any():
+        mid[1] = min(mid[1], float(local[bridge, 1].min()) - FRAME_RADIUS - 0.001)
     _add(frame_v, frame_f, *_tube(np.array([inner[0], mid, inner[1]]), FRAME_RADIUS))
     # Temples: from each lens's outer top corner straight back to above the ear, clear of the
     # head's side along the way.
