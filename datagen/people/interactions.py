@@ -80,9 +80,9 @@ def reach(motion: Motion, side: str, target: np.ndarray, pose, offset: np.ndarra
 
     def with_angles(x: np.ndarray) -> Motion:
         body = motion.body.copy()
-        body[0, shoulder] = Rotation.from_euler("xyz", x[:3], degrees=True).as_rotvec()
-        body[0, elbow] = Rotation.from_euler(
-            "xyz", [start_e[0], x[3], start_e[2]], degrees=True).as_rotvec()
+        # Both joints in one conversion: scipy's per-call overhead is most of its cost.
+        body[0, [shoulder, elbow]] = Rotation.from_euler(
+            "xyz", [x[:3], [start_e[0], x[3], start_e[2]]], degrees=True).as_rotvec()
         return Motion(motion.root_orient, body, motion.trans, motion.fps, motion.hands,
                       motion.source, {**motion.meta, "reach": side})
 
@@ -99,15 +99,18 @@ def reach(motion: Motion, side: str, target: np.ndarray, pose, offset: np.ndarra
 
     def residual(x: np.ndarray) -> np.ndarray:
         # A faint pull towards the start keeps the solution near the pose it came from.
-        return np.r_[palm_centre(joints_at(x), side) - target, 1e-4 * (x - x0)]
+        return np.concatenate([palm_centre(joints_at(x), side) - target, 1e-4 * (x - x0)])
 
     def jacobian(x: np.ndarray) -> np.ndarray:
         arm = _arm_jacobian(joints_at(x), side, collar, x[:3], start_e[2])
-        return np.r_[arm, 1e-4 * np.eye(4)]
+        return np.concatenate([arm, _PULL_JACOBIAN])
 
     fit = least_squares(residual, x0, jac=jacobian, bounds=(lo, hi), max_nfev=max_evals,
                         x_scale=30.0, ftol=tolerance, xtol=tolerance)
     return with_angles(fit.x), float(np.linalg.norm(palm_centre(joints_at(fit.x), side) - target))
+
+
+_PULL_JACOBIAN = 1e-4 * np.eye(4)  # d(the pull towards the start)/dx in reach's residual
 
 
 def _arm_jacobian(joints: np.ndarray, side: str, collar: np.ndarray, shoulder_deg: np.ndarray,
@@ -128,9 +131,16 @@ def _arm_jacobian(joints: np.ndarray, side: str, collar: np.ndarray, shoulder_de
     axes_local = [rz @ ry @ ex, rz @ ey, ez]
     upper = collar @ rz @ ry @ rx  # scipy's extrinsic "xyz": x first, then y, then z
     elbow_axis = upper @ _axis_rotation(2, np.radians(elbow_z_deg)) @ ey
-    cols = [np.cross(_TO_JOINTS @ (collar @ ax), palm - shoulder) for ax in axes_local]
-    cols.append(np.cross(_TO_JOINTS @ elbow_axis, palm - elbow))
+    cols = [_cross(_TO_JOINTS @ (collar @ ax), palm - shoulder) for ax in axes_local]
+    cols.append(_cross(_TO_JOINTS @ elbow_axis, palm - elbow))
     return np.radians(np.stack(cols, axis=1))
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(3,) ``a`` x ``b`` of two (3,) vectors, as ``np.cross`` computes it (the same products
+    and differences) without its ~0.1 ms of axis handling: the fits call this per step."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
 
 
 def _axis_rotation(axis: int, angle: float) -> np.ndarray:
@@ -179,7 +189,7 @@ def turn_palm(motion: Motion, side: str, normal: np.ndarray, pose,
 
     def residual(x: np.ndarray) -> np.ndarray:
         n = palm_normal(pose(with_angles(x))[1][mask])
-        return np.r_[(n if n @ normal >= 0 else -n) - normal, 1e-3 * (x - x0)]
+        return np.concatenate([(n if n @ normal >= 0 else -n) - normal, 1e-3 * (x - x0)])
 
     fit = least_squares(residual, x0, bounds=(lo, hi), diff_step=1e-3, max_nfev=max_evals,
                         x_scale=30.0, ftol=1e-3, xtol=1e-3)
