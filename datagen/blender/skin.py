@@ -26,12 +26,17 @@ REGION_IMAGE = "hamgen_skin_regions"
 REGION_SIZE = 1024
 
 # Region tints relative to the skin colour (linear RGB multipliers) and fixed colours.
-LIP_TINT = (0.7, 0.4, 0.42)
+LIP_TINT = (0.68, 0.36, 0.38)
+# The look's lip strength (0..1) spans this much of the tint: lips are always clearly redder
+# and darker than the skin round them (a half-strength tint read as pale lips).
+LIP_STRENGTH = (0.7, 1.0)
 FLUSH_TINT = (1.0, 0.8, 0.78)
 NAIL_COLOUR = (0.78, 0.62, 0.58)
 MOUTH_COLOUR = (0.22, 0.035, 0.035)
 # Sclera darker than paper white: a brighter one reads as blank white eyes at tile size.
 SCLERA_COLOUR = (0.42, 0.39, 0.35)
+CORNEA_COAT = 0.35  # coat weight on the eyes
+CORNEA_IOR = 1.376
 # Eye radii in units of the eyeball radius (projected): iris edge, pupil edge.
 IRIS_RADIUS = 0.46
 PUPIL_RADIUS = 0.15
@@ -151,7 +156,8 @@ def skin_material(name: str, spec: Material) -> bpy.types.Material:
     link(regions.outputs["Color"], masks.inputs["Color"])
     lips, nails, flush = masks.outputs[0], masks.outputs[1], masks.outputs[2]
     colour = mix(colour, tint(colour, FLUSH_TINT), math("MULTIPLY", flush, 0.6))
-    colour = mix(colour, tint(colour, LIP_TINT), math("MULTIPLY", lips, params.get("lips", 0.8)))
+    strength = LIP_STRENGTH[0] + (LIP_STRENGTH[1] - LIP_STRENGTH[0]) * params.get("lips", 0.8)
+    colour = mix(colour, tint(colour, LIP_TINT), math("MULTIPLY", lips, strength))
     colour = mix(colour, mix(colour, NAIL_COLOUR, 0.6), nails)
     colour = mix(colour, MOUTH_COLOUR, regions.outputs["Alpha"])
     roughness = mix(spec.roughness, 0.3, math("MAXIMUM", lips, nails), "FLOAT")
@@ -182,10 +188,13 @@ def skin_material(name: str, spec: Material) -> bpy.types.Material:
                      math("SUBTRACT", 1.0, smooth_step(PUPIL_RADIUS - 0.02, PUPIL_RADIUS, radius)))
     link(mix(colour, eye_colour, on_eye), bsdf.inputs["Base Color"])
     # The eye's own surface is fairly matte (a mirror-like base and coat would wash a dark iris
-    # out with the room's reflection); the coat is the wet cornea's highlight.
+    # out with the room's reflection); the coat is the wet cornea's highlight, at the cornea's
+    # index and a third of the weight: a full coat's Fresnel grew towards the edge of an eye looking
+    # aside or down (seen obliquely), and its reflection of a bright room read as grey eyes.
     link(mix(roughness, 0.3, on_eye, "FLOAT"), bsdf.inputs["Roughness"])
-    link(math("MULTIPLY", on_eye, 1.0), bsdf.inputs["Coat Weight"])
+    link(math("MULTIPLY", on_eye, CORNEA_COAT), bsdf.inputs["Coat Weight"])
     bsdf.inputs["Coat Roughness"].default_value = 0.02
+    bsdf.inputs["Coat IOR"].default_value = CORNEA_IOR
     # More scattering where the skin is thin (the flush), none in the eyes.
     scatter = math("MULTIPLY", math("MULTIPLY_ADD", flush, 0.8, 1.0),
                    params.get("subsurface", 0.15))
