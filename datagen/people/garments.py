@@ -56,6 +56,7 @@ from datagen.people.drape import (
 from datagen.people.regions import BodyRegions, BodySurface, vertex_normals
 from datagen.people.shells import (
     COVER_DEPTH,
+    DEPTH_LIMIT,
     SHELL_CLEARANCE,
     Witnesses,
     _neighbour_mean,
@@ -612,7 +613,8 @@ def _keep_covered(start: np.ndarray, moved: np.ndarray, base: np.ndarray,
     # flips with it (a sitter's hip): those go out of the body now (issue 16's 2 mm rule).
     unseen = (share > 0) & (~checked | ((share != 0.5) & (share != 1.0)))
     unseen &= np.any(out != start, axis=1)
-    out[unseen] = out_of_body(out[unseen], frames.distance)[0]
+    if unseen.any():
+        out = out_of_body(out, frames.distance, faces=faces, among=unseen)[0]
     return out
 
 
@@ -1094,9 +1096,9 @@ def _sole_out_of_body(sole: np.ndarray, m: int, frames: BodyFrames) -> np.ndarra
     lies more than ``shells.DEPTH_LIMIT`` inside the body taken out: a sitter's feet may touch,
     and the rim, wider than the foot, then cuts into the other one. Such a rim point and the
     one above or below it draw in together towards their centre (``_SOLE_DRAW``, until both
-    are outside; the next two rim points either side half and a quarter as far, at most half
-    way to the centre), so the sole's side stays upright and
-    its outline smooth; what that cannot free goes just outside
+    are less than half the limit inside; the next two rim points either side half and a
+    quarter as far, at most half way to the centre), so the sole's side stays upright and its
+    outline smooth; what no draw frees (a toe bent into its own sole) goes just outside
     (:func:`~datagen.people.shells.out_of_body`)."""
     deep = deep_inside(frames.distance, sole)
     if not deep.any():
@@ -1114,9 +1116,10 @@ def _sole_out_of_body(sole: np.ndarray, m: int, frames: BodyFrames) -> np.ndarra
             break
         trial = np.where(todo, np.minimum(step, 0.5 * room), 0.0)
         moved = sole[columns] + np.r_[trial, trial][:, None] * inward
-        still = deep_inside(frames.distance, moved, 0.0).reshape(2, m).any(axis=0)
-        draw[todo] = trial[todo]
-        todo &= still
+        freed = todo & ~deep_inside(frames.distance, moved, 0.5 * DEPTH_LIMIT).reshape(
+            2, m).any(axis=0)
+        draw[freed] = trial[freed]
+        todo &= ~freed
     draw = np.max([draw, 0.5 * np.roll(draw, 1), 0.5 * np.roll(draw, -1),
                    0.25 * np.roll(draw, 2), 0.25 * np.roll(draw, -2)], axis=0)
     draw = np.minimum(draw, 0.5 * room)

@@ -562,7 +562,8 @@ def _out_of_body(verts: np.ndarray, base: np.ndarray, normals: np.ndarray, faces
     # A push held back for the cover leaves its vertex short of the clearance, maybe deeper than
     # the 2 mm rule allows (a shoulder crease): that rule wins, the vertex goes out regardless.
     short = sunk & (share < 1.0)
-    out[short] = out_of_body(out[short], body)[0]
+    if short.any():
+        out = out_of_body(out, body, faces=faces, among=short)[0]
     return out
 
 
@@ -584,17 +585,39 @@ def deep_inside(body: SurfaceDistance, points: np.ndarray, limit: float = DEPTH_
 
 
 def out_of_body(vertices: np.ndarray, body: SurfaceDistance, limit: float = DEPTH_LIMIT,
-                clearance: float = SHELL_CLEARANCE) -> tuple[np.ndarray, int]:
+                clearance: float = SHELL_CLEARANCE, faces: np.ndarray | None = None,
+                among: np.ndarray | None = None) -> tuple[np.ndarray, int]:
     """The last step of every garment: ``vertices`` (N, 3) with those still more than ``limit``
     metres inside ``body`` (the posed body's distance) put ``clearance`` outside it, along the
     body's surface normal at their closest point (:meth:`SurfaceDistance.push_out`), and how
-    many moved. What the drape, ease and crease pushes leave that deep: a sole's rim in the
-    other foot of a sitter whose feet touch, a shell vertex the closest face's side misread in
-    a self-intersecting crease (a sitter's hip), one a cover repair gave back."""
-    deep = deep_inside(body, vertices, limit)
+    many were that deep. ``faces`` (F, 3): given, the two rings of vertices round each pushed
+    one follow part of its push (mesh neighbour means), so the cloth bulges out there rather
+    than spike, and its faces keep their side. What the drape, ease and crease pushes leave
+    that deep: a shell vertex the closest face's side misread in a self-intersecting crease (a
+    sitter's hip), one a cover repair gave back (a shoulder, a child's toes). ``among`` (N,)
+    bool: only these can be that deep (the others are known not to be)."""
+    if among is None:
+        deep = deep_inside(body, vertices, limit)
+    else:
+        deep = np.zeros(len(vertices), dtype=bool)
+        deep[among] = deep_inside(body, np.asarray(vertices)[among], limit)
     if not deep.any():
         return vertices, 0
-    moved = body.push_out(np.array(vertices, dtype=float), clearance, below=deep)
+    start = np.array(vertices, dtype=float)
+    moved = body.push_out(start.copy(), clearance, below=deep)
+    if faces is not None:
+        mean = _neighbour_mean(np.asarray(faces, dtype=np.int64), len(start))
+        push = moved - start
+        for _ in range(2):
+            push = np.where(deep[:, None], push, mean @ push)
+        moved = start + push
+        # A neighbour's share of a push is outward there too, but where the body turns
+        # sharply (between the toes) it can still end up inside.
+        follows = np.flatnonzero(np.any(push != 0, axis=1) & ~deep)
+        again = np.zeros(len(start), dtype=bool)
+        again[follows] = deep_inside(body, moved[follows], limit)
+        if again.any():
+            body.push_out(moved, clearance, below=again)
     return moved.astype(np.asarray(vertices).dtype), int(deep.sum())
 
 
