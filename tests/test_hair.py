@@ -334,3 +334,29 @@ def test_glasses_on_a_bowed_head_rest_on_the_nose_bridge_in_front_of_the_eyes(bo
     assert len(bridge) and len(nose)
     gap = nose[:, 1].min() - bridge[:, 1].max()
     assert 0.0 < gap < 0.005, gap
+
+
+def test_an_afro_covers_the_temples_beside_the_brows(body):
+    """A 13-year-old's afro: strand roots on both temples (beside the brows' outer ends, in
+    front of the ears, from just above the eyes), where other styles' hairline has risen."""
+    from datagen.people.regions import body_regions
+
+    regions = body_regions(body)
+    lm, pos = regions.landmarks, regions.pos
+    temples = (regions.segment == "head") & (np.abs(pos[:, 0]) > 0.062) & (
+        pos[:, 1] < lm["ear_y"] - 0.015) & (pos[:, 2] > lm["eye_z"] + 0.018) & (
+        pos[:, 2] < lm["eye_z"] + 0.03)
+    assert temples.sum() > 4
+    assert not (hr.scalp_mask(regions, 0.03) & temples).any()
+    recipe = PersonsRecipe(age_mix={"child": 1.0})
+    seeds = next(s for s in (Seeds(21).child("person", k) for k in range(60))
+                 if sample_look(s, body, recipe).phenotype.years > 11)
+    look = look_of(seeds, sample_look(seeds, body, recipe).phenotype, OUTFIT, "afro")
+    person = build_local_person(body, look, angles_motion("standing", empty_angles(), 0.0, 1,
+                                                          30.0))
+    hair = next(m for m in person.meshes if m.role == "hair")
+    roots = hair.strands()[:, 0].astype(float)
+    skin = person.meshes[0].vertices.astype(float)
+    for side in (1.0, -1.0):
+        near = cKDTree(skin[temples & (np.sign(pos[:, 0]) == side)]).query(roots)[0] < 0.006
+        assert near.sum() >= 5, (side, near.sum())

@@ -106,6 +106,9 @@ def hair_mesh_material(name: str, spec: Material) -> bpy.types.Material:
     tree.links.new(wave.outputs["Fac"], power.inputs[0])
     tree.links.new(power.outputs[0], mix.inputs["Factor"])
     tree.links.new(mix.outputs["Result"], bsdf.inputs["Base Color"])
-    bsdf.inputs["Sheen Weight"].default_value = 0.1
-    bsdf.inputs["Coat Weight"].default_value = 0.05
+    # Almost no specular: on dark hair a dielectric's 4 % reflection of a bright room outshone
+    # the base colour, and the cap seen through a parting read as a grey patch.
+    bsdf.inputs["Specular IOR Level"].default_value = 0.1
+    bsdf.inputs["Sheen Weight"].default_value = 0.0
+    bsdf.inputs["Coat Weight"].default_value = 0.0
     return mat

@@ -155,9 +155,10 @@ class HairCut:
 
 
 HAIR_STYLE_KINDS: tuple[HairCut, ...] = (
-    # Short hair stands 1-2 cm off the scalp on top (a cropped cut is ``buzz``).
+    # Short hair lies on the scalp under 6-12 mm of its own volume, combed back (standing 1-2 cm
+    # off it, stiff strands read as spiky straw; a cropped cut is ``buzz``).
     HairCut("short", "Short", 0.7, masculine=1.5, strands=3500, points=6, length=(0.03, 0.07),
-            volume=(0.01, 0.02), flow="back", gravity=4.0, frizz=0.05),
+            volume=(0.006, 0.012), radius=0.00045, flow="back", gravity=8.0, frizz=0.03),
     HairCut("buzz", "Buzz cut", 0.05, masculine=0.35, strands=3000, points=3,
             length=(0.004, 0.008), radius=0.00025, flow="out", cap=0.0015),
     HairCut("bald", "Bald", 0.01, masculine=0.05, elder_masculine=0.5, hat=True),

@@ -54,6 +54,12 @@ PONYTAIL_RADIUS = (0.012, 0.018)  # metres, the tie
 BUN_RADIUS = 0.035  # metres, times the style's ``length`` draw
 CAP_INSET = 0.012  # metres the cap's edge stays behind the strands' hairline
 FEATHER = 0.006  # metres over which root density fades out at the hairline
+# An afro's hairline comes this far down (metres) at the temples, beside the brows' outer ends
+# (framing the face, no bare temples).
+AFRO_TEMPLE_DROP = 0.03
+# How far below the head's centre (in head heights) the point an afro's strands leave is: its
+# front rises off the forehead instead of lying flat on the face zone's top edge.
+AFRO_RISE = 0.7
 STRAND_CLEARANCE = 0.003  # metres strand points keep off the body's surface
 TAPER = 0.4  # tip radius / root radius
 LOCK_RADIUS = 0.003  # metres, a lock's strands round its guide (styles with ``clump``)
@@ -151,18 +157,22 @@ def sample_hair(rng: np.random.Generator, style: str, group: str,
                       scale * float(rng.uniform(*kind.volume)), curl, parting, tie, strand_seed)
 
 
-def scalp_mask(regions: BodyRegions, hairline: float) -> np.ndarray:
-    """(V,) bool: the head vertices of the scalp, ``hairline`` m above the eyes at the front."""
-    return _scalp_margin(regions.pos, regions.landmarks, hairline) > 0.0
+def scalp_mask(regions: BodyRegions, hairline: float, temple_drop: float = 0.0) -> np.ndarray:
+    """(V,) bool: the head vertices of the scalp, ``hairline`` m above the eyes at the front
+    (``temple_drop``: see :func:`_scalp_margin`)."""
+    return _scalp_margin(regions.pos, regions.landmarks, hairline, temple_drop) > 0.0
 
 
-def _scalp_margin(pos: np.ndarray, lm: dict[str, float], hairline: float) -> np.ndarray:
+def _scalp_margin(pos: np.ndarray, lm: dict[str, float], hairline: float,
+                  temple_drop: float = 0.0) -> np.ndarray:
     """(N,) signed distance-like margin (metres, > 0 inside) of template points ``pos`` (N, 3)
-    from the scalp's edge: above the hairline (rising 1.5 cm towards the temples) or behind the
-    ears down to the nape, never on the ears or inside the mouth. Continuous in the position, so its zero level is
-    a smooth hairline wherever the roots are sampled."""
+    from the scalp's edge: above the hairline (rising 1.5 cm towards the temples, then coming
+    ``temple_drop`` m down beside the brows' outer ends) or behind the ears down to the nape,
+    never on the ears or inside the mouth. Continuous in the position, so its zero level is a
+    smooth hairline wherever the roots are sampled."""
     x, y, z = pos[:, 0], pos[:, 1], pos[:, 2]
-    front = z - (lm["eye_z"] + hairline + 0.015 * np.minimum((x / 0.05) ** 2, 1.5))
+    front = z - (lm["eye_z"] + hairline + 0.015 * np.minimum((x / 0.05) ** 2, 1.5)
+                 - temple_drop * np.clip((np.abs(x) - 0.055) / 0.012, 0.0, 1.0))
     # Behind the ears, out at the sides or well back: the mouth's inside is at this depth too.
     outer = np.maximum(np.abs(x) - 0.045, y - (lm["ear_y"] + 0.03))
     back = np.minimum(np.minimum(y - (lm["ear_y"] - 0.01), z - (lm["ear_z"] - 0.05)), outer)
@@ -361,12 +371,13 @@ def _head_faces(regions: BodyRegions) -> np.ndarray:
 
 
 def _roots(rng: np.random.Generator, surface: BodySurface, hairline: float,
-           count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+           count: int, temple_drop: float = 0.0
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``count`` strand roots inside the feathered hairline: posed positions, normals and
     template positions (count, 3)."""
     faces = _head_faces(surface.regions)
     pos, nrm, tpl = _sample_on_faces(rng, surface, faces, 4 * count)
-    margin = _scalp_margin(tpl, surface.regions.landmarks, hairline)
+    margin = _scalp_margin(tpl, surface.regions.landmarks, hairline, temple_drop)
     keep = np.flatnonzero(margin > FEATHER * (rng.random(len(margin)) - 0.25))[:count]
     return pos[keep], nrm[keep], tpl[keep]
 
@@ -546,11 +557,12 @@ def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
     rng = np.random.default_rng(params.strand_seed)
     s, mat = surface, params.material
     head = head_frame(s)
+    drop = AFRO_TEMPLE_DROP if kind.flow == "radial" else 0.0
     cap_mask = scalp_mask(s.regions, params.hairline + (
-        CAP_INSET if kind.gather is None else 0.5 * CAP_INSET))
+        CAP_INSET if kind.gather is None else 0.5 * CAP_INSET), drop)
     cap = shell("hair_" + params.style, s.vertices, s.normals, s.regions, s.face_uv, cap_mask,
                 kind.cap, mat)
-    roots, normals, tpl = _roots(rng, s, params.hairline, kind.strands)
+    roots, normals, tpl = _roots(rng, s, params.hairline, kind.strands, drop)
     side = np.where(tpl[:, 0] > params.parting, 1.0, -1.0)[:, None]
     x, y, z = head.axes.T
     if kind.gather is not None:
@@ -562,8 +574,8 @@ def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
     elif kind.flow == "part":
         start = _tangent(side * x + 0.3 * y - 0.1 * z + jitter, normals)
     elif kind.flow == "radial":
-        # Out of the scalp and away from below the head's centre: the sides stand out too.
-        start = _unit(_unit(roots - head.centre + 0.3 * head.radii[2] * z) + normals)
+        # Out of the scalp and away from a point below the head's centre: the sides stand out too.
+        start = _unit(_unit(roots - head.centre + AFRO_RISE * head.radii[2] * z) + normals)
         # A round afro: strands end near one sphere round the head, whatever their root.
         reach = np.linalg.norm(head.local(roots) / head.radii, axis=1)
         length = np.maximum(params.length + head.radii.mean() * (1.0 - reach), 0.02) * \
