@@ -270,16 +270,22 @@ class PlacedPerson:
 
 
 def collision(points: np.ndarray, room: RoomSpec, obstacles: list[Obstacle],
-              others: list[PlacedPerson], clearance: float = PERSON_CLEARANCE) -> str | None:
+              others: list[PlacedPerson], clearance: float = PERSON_CLEARANCE,
+              bounds: tuple[np.ndarray, np.ndarray] | None = None) -> str | None:
     """Why ``points`` (N, 3) world vertices of one person cannot be there, or None. A quick
-    pass on every 7th vertex rejects most bad candidates before the full check."""
+    pass on every 7th vertex rejects most bad candidates before the full check. ``bounds``:
+    the points' (lo (3,), hi (3,)) where the caller has them (a :class:`PlacedPerson`'s),
+    saving the full pass their reduction."""
     why = _collision(points[::7], room, obstacles, others, clearance)
-    return why if why is not None else _collision(points, room, obstacles, others, clearance)
+    if why is not None:
+        return why
+    return _collision(points, room, obstacles, others, clearance, bounds)
 
 
 def _collision(points: np.ndarray, room: RoomSpec, obstacles: list[Obstacle],
-               others: list[PlacedPerson], clearance: float) -> str | None:
-    lo, hi = points.min(axis=0), points.max(axis=0)
+               others: list[PlacedPerson], clearance: float,
+               bounds: tuple[np.ndarray, np.ndarray] | None = None) -> str | None:
+    lo, hi = bounds if bounds is not None else (points.min(axis=0), points.max(axis=0))
     if hi[2] > room.height - 0.03:
         return "ceiling"
     if lo[2] < -1e-4:
@@ -365,12 +371,16 @@ def lowest_free(local: LocalPerson, pid: int, xy: np.ndarray, yaw: float, seat: 
     def at(z: float) -> PlacedPerson:
         return as_placed(local.placed(pid, (float(xy[0]), float(xy[1])), yaw, z=z, seat=seat))
 
+    def free(cand: PlacedPerson) -> bool:
+        return collision(cand.points, room, obstacles, placed, clearance,
+                         (cand.lo, cand.hi)) is None
+
     lo, hi = z_range
-    if collision(at(hi).points, room, obstacles, placed, clearance) is not None:
+    if not free(at(hi)):
         return None
     while hi - lo > 0.004:
         mid = (lo + hi) / 2
-        if collision(at(mid).points, room, obstacles, placed, clearance) is None:
+        if free(at(mid)):
             hi = mid
         else:
             lo = mid

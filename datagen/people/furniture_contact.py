@@ -102,7 +102,7 @@ def _closest(local: LocalPerson, pid: int, point: np.ndarray, normal: np.ndarray
         xy = point + normal * mid
         cand = as_placed(local.placed(pid, (float(xy[0]), float(xy[1])), yaw))
         ok = reach.free_at(cand.points[cand.points[:, 2] < 0.12][::5, :2]).all() and \
-            collision(cand.points, room, obstacles, placed, clearance) is None
+            collision(cand.points, room, obstacles, placed, clearance, (cand.lo, cand.hi)) is None
         if ok:
             best, hi_d = cand, mid
         else:

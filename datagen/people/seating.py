@@ -447,9 +447,12 @@ def _sit_at(local: LocalPerson, pid: int, spot: tuple, room: RoomSpec,
         cloth_onto(spec, table, float(table.hi[2]), SLEEVE_PRESS_M,
                    resting_arms(spec.joints3d, sides))
     cand = as_placed(spec)
-    why = collision(cand.points, room, obstacles, placed, clearance)
+    why = collision(cand.points, room, obstacles, placed, clearance, (cand.lo, cand.hi))
     for step in _MARGIN_STEPS if margin and why is None else ():
-        why = collision(cand.points + margin * step, room, obstacles, placed, clearance)
+        # Moving every point moves their box alike (rounding is monotonic: the same bounds).
+        shift = margin * step
+        why = collision(cand.points + shift, room, obstacles, placed, clearance,
+                        (cand.lo + shift, cand.hi + shift))
         if why is not None:
             break
     return cand if why is None else why
