@@ -98,7 +98,7 @@ _NUDGE = 0.1
 # How far (m) outside the body's triangles a shell vertex sunk into a crease is put back.
 SHELL_CLEARANCE = 0.001
 # The most (m) any garment vertex may lie inside its wearer's body (issue 16's rule), whatever
-# the pose: what :func:`out_of_body` guarantees after every other step of the dressing.
+# the pose: what :func:`out_of_body` restores where a step of the dressing may have broken it.
 DEPTH_LIMIT = 0.002
 
 
@@ -587,8 +587,9 @@ def deep_inside(body: SurfaceDistance, points: np.ndarray, limit: float = DEPTH_
 def out_of_body(vertices: np.ndarray, body: SurfaceDistance, limit: float = DEPTH_LIMIT,
                 clearance: float = SHELL_CLEARANCE, faces: np.ndarray | None = None,
                 among: np.ndarray | None = None) -> tuple[np.ndarray, int]:
-    """The last step of every garment: ``vertices`` (N, 3) with those still more than ``limit``
-    metres inside ``body`` (the posed body's distance) put ``clearance`` outside it, along the
+    """Issue 16's 2 mm rule, run where a step of the dressing leaves vertices it did not measure
+    or pushes it gave back: ``vertices`` (N, 3) with those more than ``limit`` metres inside
+    ``body`` (the posed body's distance) put ``clearance`` outside it, along the
     body's surface normal at their closest point (:meth:`SurfaceDistance.push_out`), and how
     many were that deep. ``faces`` (F, 3): given, the two rings of vertices round each pushed
     one follow part of its push (mesh neighbour means), so the cloth bulges out there rather
