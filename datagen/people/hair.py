@@ -61,6 +61,7 @@ AFRO_TEMPLE_DROP = 0.03
 # front rises off the forehead instead of lying flat on the face zone's top edge.
 AFRO_RISE = 0.7
 STRAND_CLEARANCE = 0.003  # metres strand points keep off the body's surface
+SHORT_LENGTH = 0.1  # metres: hair up to this long leaves the scalp lying nearly flat
 TAPER = 0.4  # tip radius / root radius
 LOCK_RADIUS = 0.003  # metres, a lock's strands round its guide (styles with ``clump``)
 FACE_POWER = 6  # the face's clearance zone: a superellipse this flat-sided (a rounded box)
@@ -582,7 +583,8 @@ def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
             rng.uniform(0.9, 1.0, len(roots))
     else:
         start = normals
-    lift = 0.0 if kind.flow in ("radial", "out") else 0.4
+    # Out of the scalp at the root, less for short hair (its lift stood the crown up in spikes).
+    lift = 0.0 if kind.flow in ("radial", "out") else 0.4 if params.length > SHORT_LENGTH else 0.15
     if kind.clump:
         # Locks: one guide strand per lock is grown and curled, the lock's strands follow it.
         guides, owner = _locks(rng, roots, kind.clump)
