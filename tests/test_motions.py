@@ -14,10 +14,12 @@ from datagen.people.poses import JOINT_LIMITS, library_motion, library_pose
 from datagen.people.prior import (
     balanced,
     balanced_in_stride,
+    centre_of_mass,
     holds_up,
     lean_to_balance,
     prior_pose,
     sample_prior_angles,
+    support_polygon,
 )
 from datagen.recipe import RecipeError, recipe_from_dict
 from datagen.scene import box_room
@@ -141,6 +143,22 @@ def test_prior_poses_balance_after_levelling_and_leaning():
                 assert balanced(j, v, faces)
     # The correction is what makes half the draws stand (lunges and kneeling topple more).
     assert ok >= 12 and ok > raw_ok
+
+
+def test_the_weight_rests_where_the_pose_puts_it_over_the_feet():
+    """The same pose leaned with the weight forward on the balls of the feet stands with its
+    mass centre further ahead (-Y) than with the weight back on the heels; both stand."""
+    poser = _poser()
+    faces = poser.body.faces
+    motion = prior_pose(np.random.default_rng(4), activity="standing")
+    ys = []
+    for ahead in (-0.03, 0.04):
+        motion.meta["weight_ahead_m"] = ahead
+        leaned, ok = lean_to_balance(motion, poser, faces)
+        assert ok
+        joints, verts = poser(leaned)
+        ys.append(centre_of_mass(verts, faces)[1] - support_polygon(joints)[:, 1].mean())
+    assert ys[1] < ys[0] - 0.04
 
 
 def test_balance_rejects_a_toppling_pose():

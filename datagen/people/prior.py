@@ -112,6 +112,9 @@ LEFT_FOOT = (17, 19, 21)  # big toe, small toe, heel
 RIGHT_FOOT = (18, 20, 22)
 FEET_ON_FLOOR_M = 0.03  # both feet's lowest keypoints within this of the floor
 BALANCE_MARGIN_M = 0.01  # the centre of mass may lie this far outside the support polygon
+# How far ahead of the support polygon's centre a standing body's centre of mass rests (the
+# weight back on the heels < 0 or forward on the balls of the feet > 0): drawn per pose.
+WEIGHT_AHEAD_M = (-0.03, 0.045)
 STRIDE_MARGIN_M = 0.05  # the same for a walker (:func:`balanced_in_stride`)
 SWING_FOOT_M = 0.25  # a walker's lifted foot at most this high (its lowest keypoint)
 # A floor sitter's buttocks (the body below the hip joints and within SEAT_RADIUS_M of their midpoint)
@@ -609,9 +612,11 @@ def prior_pose(rng: np.random.Generator, yaw: float = 0.0, activity: str | None 
     ``meta["activity"]`` is what the person does (:data:`ACTIVITIES`; drawn unless given, e.g.
     ``"standing"`` for someone leaning on a wall)."""
     angles, choices = sample_prior_angles(rng, activity)
+    # Where over the feet the weight rests (:func:`lean_to_balance` leans the body to it).
+    ahead = round(float(rng.uniform(*WEIGHT_AHEAD_M)), 3)
     return Motion(root_orient=upright_root(yaw)[None], body=to_axis_angle(angles)[None],
                   trans=np.zeros((1, 3)), fps=30.0, source="prior",
-                  meta={"family": "prior", **choices})
+                  meta={"family": "prior", **choices, "weight_ahead_m": ahead})
 
 
 def suits(motion: Motion, phenotype: dict[str, float]) -> bool:
@@ -823,7 +828,8 @@ def lean_to_balance(motion: Motion, pose: Callable[[Motion], tuple[np.ndarray, n
                     faces: np.ndarray, iterations: int = 2) -> tuple[Motion, bool]:
     """``motion`` (one upright frame) with its feet levelled (:func:`level_feet`) and leaned
     forward or back about the feet until its centre of mass is over the support polygon's
-    centre, the ankles flexing by the same angle so the feet stay flat (a squat pushes the hips
+    centre, or the motion's ``weight_ahead_m`` ahead of it (:data:`WEIGHT_AHEAD_M`; not a
+    walker's), the ankles flexing by the same angle so the feet stay flat (a squat pushes the hips
     back and the chest forward). ``pose(motion) -> (joints (23, 3), vertices (V, 3))`` poses the
     body in the local frame (facing -Y, Z up). Returns the result and whether it holds up
     (:func:`holds_up`; False too for a pose that does not :func:`suits` the body of ``pose``, when
@@ -840,12 +846,14 @@ def lean_to_balance(motion: Motion, pose: Callable[[Motion], tuple[np.ndarray, n
     # and it holds up by :func:`balanced_in_stride`.
     walking = motion.meta.get("activity") == "walking"
     level = (lambda m, _pose: m) if walking else level_feet
+    ahead = 0.0 if walking else float(motion.meta.get("weight_ahead_m", 0.0))
     total, side_total = 0.0, 0.0
     for _ in range(iterations):
         motion = level(motion, pose)
         joints, verts = pose(motion)
         com = centre_of_mass(verts, faces)
-        target = support_polygon(joints).mean(axis=0)
+        # The person faces -Y: weight ahead is a target further along -Y.
+        target = support_polygon(joints).mean(axis=0) - np.array([0.0, ahead])
         height = float(com[2] - verts[:, 2].min())
         if height < 0.2:
             break
