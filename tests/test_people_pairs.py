@@ -174,7 +174,7 @@ def test_a_side_hug_puts_an_arm_round_the_others_shoulders():
     other's back and the palm on the far shoulder: a touch under 1 cm, nothing of either
     deeper than 1 cm inside the other (every mesh, both ways)."""
     # The hug fails on most seeds (legs or a hanging hand in the way, the statures), not on
-    # all: seeds 9 and 10 hold in today's tree (measured; 1-8, 11 and 12 miss).
+    # all: seeds 7, 9 and 10 hold in today's tree (bench/hugs.py; 1-6, 8, 11 and 12 miss).
     pairs_found = (_placed("side_hug", seed) for seed in (10, 9))
     a, b = next(p for p in pairs_found if len(p) == 2 and p[1].contacts)
     side = b.contacts[0]["part"].split("_")[0]
