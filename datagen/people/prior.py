@@ -91,6 +91,9 @@ _HOLD_TILT = {"texting": (20.0, 35.0), "book": (20.0, 38.0), "photo": (-5.0, 12.
 # picture), leaning in (to a table, to listen).
 ACCENTS = {"none": 3.6, "twist": 0.7, "head": 0.9, "point": 0.5, "raised": 0.25,
            "hand_on_head": 0.25, "look_up": 0.3, "lean_in": 0.5}
+# Accents that take one arm (the gesture they give it), never while both hands hold something.
+ARM_ACCENTS = {"point": "pointing", "raised": "raised", "hand_on_head": "head"}
+BOTH_HANDS_HOLDS = ("texting", "box", "book", "photo")
 # Gestures that lift a hand above the shoulder (never with a bend).
 RAISED_GESTURES = ("raised", "overhead", "wave", "head", "reach_high")
 # How someone sits on the floor: knees drawn up (feet flat), legs stretched out, one knee up and
@@ -344,6 +347,8 @@ def _standing(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, s
         _heel_up(a, free, rng)
     hold, left, right = _arms(a, rng)
     accent = pick(rng, ACCENTS)
+    if hold in BOTH_HANDS_HOLDS and accent in ARM_ACCENTS:  # both hands hold the thing
+        accent = "none"
     twist = _sign(rng) * u(32, 45) if accent == "twist" else u(-22, 22)
     # The head turns with the chest a little, then on its own.
     turn = _sign(rng) * u(50, 75) if accent == "head" else float(
@@ -354,9 +359,9 @@ def _standing(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, s
         tilt = -u(25, 40)
     else:
         tilt = u(-12, 24)
-    if accent in ("point", "raised", "hand_on_head"):
+    if accent in ARM_ACCENTS:
         side = "left" if rng.random() < 0.5 else "right"
-        gesture = {"point": "pointing", "raised": "raised", "hand_on_head": "head"}[accent]
+        gesture = ARM_ACCENTS[accent]
         arm_gesture(a, side, gesture, rng)
         left, right = (gesture, right) if side == "left" else (left, gesture)
     flex = u(22, 35) if accent == "lean_in" else u(-8, 24)
@@ -447,10 +452,11 @@ def _crouching(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, 
         a[f"{lead}_hip"] = np.array([-u(85, 110), u(-10, 15), u(5, 25)])
         a[f"{lead}_knee"] = np.array([u(85, 115), 0.0, 0.0])
         a[f"{lead}_ankle"] = np.array([-u(5, 22), 0.0, 0.0])
-        a[f"{other}_hip"] = np.array([-u(35, 65), u(-10, 15), u(5, 20)])
-        a[f"{other}_knee"] = np.array([u(115, 145), 0.0, 0.0])
+        a[f"{other}_hip"] = np.array([-u(55, 80), u(-10, 15), u(5, 20)])
+        a[f"{other}_knee"] = np.array([u(120, 145), 0.0, 0.0])
         a[f"{other}_ankle"] = np.array([u(25, 42), 0.0, 0.0])
-    _spine(a, u(20, 38) if kind == "shoe" else u(5, 40) - 10 * depth, u(-18, 18), u(-10, 10))
+    flex = {"shoe": u(20, 38), "staggered": u(15, 35)}.get(kind, u(5, 40) - 10 * depth)
+    _spine(a, flex, u(-18, 18), u(-10, 10))
     _head(a, -u(0, 15) if kind == "shoe" else u(-30, 10), u(-40, 40), rng)
     if kind == "shoe":
         _both_hands_low(a, rng)
