@@ -44,7 +44,7 @@ def _within_limits(angles: dict[str, np.ndarray]) -> bool:
 def test_every_activity_stance_and_gesture_is_drawn_within_joint_limits():
     rng = np.random.default_rng(0)
     activities, stances, gestures, holds, crouches = set(), set(), set(), set(), set()
-    for _ in range(400):
+    for _ in range(600):
         angles, choices = sample_prior_angles(rng)
         assert _within_limits(angles)
         activities.add(choices["activity"])
