@@ -91,7 +91,8 @@ _HOLD_TILT = {"texting": (20.0, 35.0), "book": (20.0, 38.0), "photo": (-5.0, 12.
 # picture), leaning in (to a table, to listen).
 ACCENTS = {"none": 3.6, "twist": 0.7, "head": 0.9, "point": 0.5, "raised": 0.25,
            "hand_on_head": 0.25, "look_up": 0.3, "lean_in": 0.5}
-# Accents that take one arm (the gesture they give it), never while both hands hold something.
+# Accents that take one arm (the gesture they give it): never while both hands hold something
+# (:data:`BOTH_HANDS_HOLDS`), nor a head turned away or looking up.
 ARM_ACCENTS = {"point": "pointing", "raised": "raised", "hand_on_head": "head"}
 BOTH_HANDS_HOLDS = ("texting", "box", "book", "photo")
 # Gestures that lift a hand above the shoulder (never with a bend).
@@ -347,8 +348,8 @@ def _standing(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, s
         _heel_up(a, free, rng)
     hold, left, right = _arms(a, rng)
     accent = pick(rng, ACCENTS)
-    if hold in BOTH_HANDS_HOLDS and accent in ARM_ACCENTS:  # both hands hold the thing
-        accent = "none"
+    if hold in BOTH_HANDS_HOLDS and (accent in ARM_ACCENTS or accent in ("head", "look_up")):
+        accent = "none"  # both hands hold the thing, the eyes on it
     twist = _sign(rng) * u(32, 45) if accent == "twist" else u(-22, 22)
     # The head turns with the chest a little, then on its own.
     turn = _sign(rng) * u(50, 75) if accent == "head" else float(
