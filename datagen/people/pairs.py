@@ -459,7 +459,7 @@ def reach_to_touch(motion, side: str, target_local: np.ndarray, approach: np.nda
     current = motion
     for out in np.arange(0.06, -0.021, -0.01):
         current, miss = ia.reach(current, side, target_local + out * approach,
-                                 poser, offset, max_evals=30)
+                                 poser, offset, max_evals=30, tolerance=ia.REACH_TOLERANCE)
         if miss > 0.04:
             return None
         if flat and out == 0.06:  # a flat hand on the target, not its edge
