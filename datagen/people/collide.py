@@ -31,6 +31,7 @@ from scipy.spatial import cKDTree
 
 from datagen.humans import BodyModel
 from datagen.people.person import BareBody, LocalPerson, Look, dress_body
+from datagen.people.surface_distance import surface_tree
 from datagen.spec import PersonSpec, RoomSpec, polygon_contains
 
 PERSON_CLEARANCE = 0.02  # metres between two people's meshes
@@ -265,7 +266,7 @@ class PlacedPerson:
 
     def kdtree(self) -> cKDTree:
         if self.tree is None:
-            self.tree = cKDTree(self.points)
+            self.tree = surface_tree(self.points)
         return self.tree
 
 

@@ -43,7 +43,7 @@ from datagen.people.shells import (
     smooth_normals,
     uncovered,
 )
-from datagen.people.surface_distance import SurfaceDistance, in_crease
+from datagen.people.surface_distance import SurfaceDistance, in_crease, surface_tree
 
 GRAVITY_STEP = 0.004  # metres each free vertex falls per iteration before the constraints
 ITERATIONS = 36
@@ -102,7 +102,7 @@ class BodyFrames:
         posed_f = _frames(self.posed, self.posed_normals, neighbour)
         self.rotation = posed_f @ np.transpose(rest_f, (0, 2, 1))  # (V, 3, 3) rest -> posed
         self.neighbours = neighbours
-        self.tree = cKDTree(self.posed)
+        self.tree = surface_tree(self.posed)
         self._rest_trees: dict[bytes, tuple[np.ndarray, cKDTree]] = {}
         self._distance: SurfaceDistance | None = None
 

@@ -19,7 +19,7 @@ from collections import OrderedDict
 import numpy as np
 
 from datagen.people.regions import BodyRegions
-from datagen.people.surface_distance import SurfaceDistance, in_crease
+from datagen.people.surface_distance import SurfaceDistance, in_crease, surface_tree
 from datagen.spec import Material, MeshPart
 
 # What depends only on a mesh's faces (neighbour means, corners, edges), kept for the last few
@@ -236,8 +236,6 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
     """What shows each line of :func:`uncovered` crossing the shell: the index of a face it
     passes well inside, ``_FAN`` (the own fan's winding) or ``_NONE``. A witness stays valid
     while its shell vertices do not move."""
-    from scipy.spatial import cKDTree
-
     lo, hi = depth
     m = _HIT_MARGIN
     n_c, n_vert = len(centres), len(vertices)
@@ -269,7 +267,7 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
     todo = np.flatnonzero(out == _NONE)
     if not len(todo):
         return out
-    tree = cKDTree(shell_vertices)
+    tree = surface_tree(shell_vertices)
     cen = centres[todo]
     _, nearest = tree.query(vertices[cen] + probe * normals[cen])
     row, idx = corners.of(np.asarray(nearest).ravel())
@@ -327,7 +325,7 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
     todo = todo[out[todo] == _NONE]
     if not len(todo):
         return out
-    centre_tree = cKDTree(shell_vertices[faces].mean(axis=1))
+    centre_tree = surface_tree(shell_vertices[faces].mean(axis=1))
     n_faces = len(faces)
     for chunk in (steps[:6], steps[6:]):
         todo = todo[out[todo] == _NONE]

@@ -17,6 +17,14 @@ CREASE_STEPS = (0.003, 0.006, 0.009, 0.012)  # metres out along a normal: see in
 WALK_STEP, MAX_WALK = 0.004, 20  # metres and steps of the walk out of a crease with no room
 
 
+def surface_tree(points: np.ndarray) -> cKDTree:
+    """A KD-tree of ``points`` (N, 3) on or near a surface (mesh vertices, face centroids,
+    surface samples). Larger, unbalanced leaves (sliding-midpoint splits) build 2-3x and
+    answer nearest-neighbour queries ~1.4x faster than cKDTree's defaults on such points, and
+    a nearest-neighbour query's answer does not depend on the tree's shape."""
+    return cKDTree(points, leafsize=32, balanced_tree=False)
+
+
 def closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray,
                          ) -> np.ndarray:
     """(..., 3) the closest point to ``p`` on each triangle ``a``, ``b``, ``c`` (all (..., 3)),
@@ -91,7 +99,7 @@ class SurfaceDistance:
         self.tri = np.asarray(vertices, dtype=float)[np.asarray(faces)]  # (F, 3, 3)
         n = np.cross(self.tri[:, 1] - self.tri[:, 0], self.tri[:, 2] - self.tri[:, 0])
         self.face_normals = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-18)
-        self.tree = cKDTree(self.tri.mean(axis=1))
+        self.tree = surface_tree(self.tri.mean(axis=1))
         # Per face: a corner, its two edges and their dot products (the closest-point test).
         self._a = self.tri[:, 0]
         self._ab, self._ac = self.tri[:, 1] - self._a, self.tri[:, 2] - self._a
@@ -113,12 +121,14 @@ class SurfaceDistance:
         ap = points[:, None, :] - self._a[cand]
         v, w = _closest_params(ap, ab, ac, self._ab2[cand], self._ac2[cand], self._abac[cand])
         gap = ap - v[..., None] * ab - w[..., None] * ac  # p - q
-        q = points[:, None, :] - gap
-        dist = np.linalg.norm(gap, axis=2)  # (N, k)
+        # np.linalg.norm's sum of squares, in its order, without its generic reduction.
+        g2 = gap * gap
+        dist = np.sqrt(g2[..., 0] + g2[..., 1] + g2[..., 2])  # (N, k)
         normals = self.face_normals[cand]
         pick = np.argmin(dist, axis=1)
         rows = np.arange(len(points))
-        d, q, g = dist[rows, pick], q[rows, pick], gap[rows, pick]
+        d, g = dist[rows, pick], gap[rows, pick]
+        q = points - g
         # Where the closest point is on an edge or a vertex, every face sharing it is as close:
         # the side is that of the sum of their normals (a pseudo-normal), right on both sides of
         # a crease and of a ridge, where one face's own side is not.
