@@ -10,8 +10,13 @@ own test. bpy-free: scene specs only; ``--workers`` builds scenes in that many p
 build time is each scene's CPU seconds, ``time.process_time``, so it means the same with any
 number of workers). Ctrl-C ends the scan early and prints the summary of the scenes built so far.
 ``--list`` also prints per scene what each person does (activity, seat, contacts).
+Per activity, where the diversity median is lost: its people's median NN-MPJPE inside their
+group of 200 (the nearest neighbour among the whole group) and how many fall below 15 cm
+(:func:`activity_breakdown`); ``--save NPZ`` keeps the canonical joints and activities for
+comparing runs.
 
     .venv/bin/python bench/poses.py [--scenes 200] [--workers 2] [--recipe manifests/demo.yaml] [--list]
+        [--save poses.npz]
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ from datagen.recipe import Recipe, load_recipe
 from datagen.scene import build_scene
 
 DIVERSITY_GROUP = 200  # the issue measures pose diversity among this many people
+DIVERSITY_GOAL_M = 0.15
 NEAR_FURNITURE_M = 0.10
 CONTACT_M = 0.01
 PENETRATION_M = 0.01  # the people contract: nothing deeper than 1 cm inside anything
@@ -126,6 +132,30 @@ def _measure(job: tuple[Recipe, int, bool]) -> dict:
             "penetrations": _interpenetrations(scene) if check else []}
 
 
+def diversity_groups(count: int, size: int = DIVERSITY_GROUP) -> list[slice]:
+    """Consecutive groups of ``size`` of ``count`` people (one group of all when fewer)."""
+    if count < size:
+        return [slice(0, count)]
+    return [slice(k, k + size) for k in range(0, count - size + 1, size)]
+
+
+def activity_breakdown(poses: np.ndarray, activities: list[str],
+                       size: int = DIVERSITY_GROUP) -> dict[str, tuple[int, float, int]]:
+    """Per activity (count, median NN-MPJPE in metres, how many below
+    :data:`DIVERSITY_GOAL_M`), each person's nearest neighbour taken among its whole group
+    (:func:`diversity_groups`); ``poses`` (N, 23, 3) canonical joints, ``activities`` (N,)."""
+    nn = np.full(len(poses), np.nan)
+    for group in diversity_groups(len(poses), size):
+        nn[group] = nearest_neighbour_mpjpe(poses[group])
+    acts = np.asarray(activities)
+    keep = np.isfinite(nn)
+    out = {}
+    for name in sorted(set(acts[keep]), key=lambda n: -np.sum(acts[keep] == n)):
+        mine = nn[keep & (acts == name)]
+        out[str(name)] = (len(mine), float(np.median(mine)), int((mine < DIVERSITY_GOAL_M).sum()))
+    return out
+
+
 def _warm() -> None:
     build_scene(Recipe(), 10_000)  # Anny's model, templates
 
@@ -138,6 +168,8 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=1, help="processes building scenes")
     parser.add_argument("--no-check", action="store_true",
                         help="skip the interpenetration check (trimesh containment per person)")
+    parser.add_argument("--save", default=None,
+                        help="write the canonical joints and activities to this .npz")
     parser.add_argument("--seconds", type=float, default=None,
                         help="wall-clock bound: no scene is started after it, and the summary "
                              "covers the scenes built by then")
@@ -174,6 +206,7 @@ def main() -> None:
     if not results:
         raise SystemExit("no scene was built")
     times, poses, sources, activities = [], [], Counter(), Counter()
+    person_activities = []
     seated = lying_on = near = standing = 0
     multi = with_contact = 0
     people = 0
@@ -190,6 +223,7 @@ def main() -> None:
             poses.append(p["joints"])
             sources[p["source"]] += 1
             activities[p["activity"]] += 1
+            person_activities.append(p["activity"])
             seated += p["activity"] == "sitting"
             lying_on += p["activity"] == "lying" and bool(p["seat"]) and \
                 p["seat"].get("category") in ("bed", "sofa")
@@ -233,6 +267,18 @@ def main() -> None:
         print(f"  per {DIVERSITY_GROUP} people ({len(groups)} groups of consecutive scenes): "
               f"median NN-MPJPE mean {np.mean(groups) * 100:.1f} cm "
               f"(min {min(groups) * 100:.1f}, max {max(groups) * 100:.1f})")
+    groups = diversity_groups(len(poses))
+    covered = groups[-1].stop
+    print(f"  per activity (nearest neighbour within {len(groups)} group(s) of "
+          f"{covered // len(groups)}, {covered} people): people, median NN-MPJPE, "
+          f"below {DIVERSITY_GOAL_M * 100:.0f} cm")
+    for name, (count, median, below) in activity_breakdown(
+            np.stack(poses), person_activities).items():
+        print(f"    {name:14s} {count:4d}  {median * 100:5.1f} cm  {below:4d} "
+              f"({below / count:.0%})")
+    if args.save:
+        np.savez(args.save, joints=np.stack(poses), activities=np.array(person_activities),
+                 scenes=np.array([r["index"] for r in results for _ in r["people"]]))
     n_close = sum(close_views.values())
     print(f"close views (aim face/hand/torso) {n_close} of {n_views} views; "
           f"target's head cut by the image edge {sum(head_cut.values()) / max(n_close, 1):.1%} "
