@@ -223,8 +223,9 @@ class MeshPart:
     ``uv`` (F, 3, 2) per face corner, ``part`` (F,) DensePose part index 1..24.
     """
 
-    # "body", "garment", "hair", "facial_hair" (brows) or "accessory" (hats, glasses); only
-    # "body" is seen by the body pass.
+    # "body", "garment", "hair", "facial_hair" (brows), "accessory" (hats, glasses) or "prop"
+    # (a thing held in the hands: not in the person's instance mask); only "body" is seen by
+    # the body pass.
     role: str
     vertices: np.ndarray
     faces: np.ndarray
@@ -288,6 +289,10 @@ class PersonSpec:
     seat: dict[str, Any] | None = None  # the Seat.to_json() a sitting person sits on
     body: dict[str, Any] = dataclasses.field(default_factory=dict)  # age group, years, stature, skin
     accessories: list[str] = dataclasses.field(default_factory=list)  # "glasses", "hat", ...
+    # Things held in the hands (meshes of role "prop"): {"kind": "phone" | "cup" | "book" |
+    # "box", "hand": "left" | "right" | "both", "how", "grip", "size_m", "open" (books),
+    # "centre": world [x, y, z]}.
+    props: list[dict[str, Any]] = dataclasses.field(default_factory=list)
     hand_pose: str = ""  # finger pose of both hands ("relaxed", "fist", ...), "" = Anny's rest
     expression: dict[str, Any] = dataclasses.field(default_factory=dict)  # face-unit weights
     activity: str = ""  # "standing", "walking", "sitting", "lying", "leaning", ...
@@ -322,6 +327,7 @@ class PersonSpec:
             out.update(pose=self.pose, clothing=list(self.clothing),
                        hair={"style": self.hair, **self.hair_look},
                        seat=self.seat, body=self.body, accessories=list(self.accessories),
+                       props=[dict(p) for p in self.props],
                        hand_pose=self.hand_pose, expression=dict(self.expression),
                        activity=self.activity, contacts=list(self.contacts))
         if self.clip:

@@ -1,7 +1,8 @@
 """Blender objects for a :class:`~datagen.spec.PersonSpec`: the body carrying the DensePose
 attributes (the annotation layer routes them to AOVs) with a skin shader, its garments (fabric
-shader of :mod:`datagen.blender.materials`), accessories (hats, glasses: the same shaders) and
-hair (:mod:`datagen.blender.hair_builder`: caps and strands)."""
+shader of :mod:`datagen.blender.materials`), accessories (hats, glasses: the same shaders), held
+things (role "prop": phone, cup, book, box; the same shaders, instance ID 0) and hair
+(:mod:`datagen.blender.hair_builder`: caps and strands)."""
 
 from __future__ import annotations
 
@@ -70,11 +71,14 @@ def _part_objects(person: PersonSpec, k: int, part: MeshPart) -> list[bpy.types.
     else:
         objects = [accessory_object(name, part)]
     for obj in objects:
-        obj.pass_index = person.id
+        # A held thing is not the person (instance 0, as COCO masks leave it out) and is opaque
+        # in the annotation pass like the room: depth is its own, and the body it hides is out
+        # of the body mask and DensePose.
+        obj.pass_index = 0 if part.role == "prop" else person.id
         obj[PROP_PART] = k  # which of person.meshes it shows (pose_person_objects)
         if part.role == "body":
             obj[annotations.PROP_BODY_ID] = float(person.id)
-        else:
+        elif part.role != "prop":
             obj[annotations.PROP_SEE_THROUGH] = 1.0
         obj["hamgen_role"] = part.role
     return objects

@@ -28,6 +28,7 @@ from datagen.people import garments as gm
 from datagen.people import hair as hr
 from datagen.people import hands as hd
 from datagen.people import headwear as hw
+from datagen.people import props as pr
 from datagen.people.catalogue import pose_family
 from datagen.people.phenotypes import (
     HeightTable,
@@ -63,6 +64,8 @@ class Look:
     eyes: tuple[str, tuple[float, float, float]] = ("brown", fc.IRIS_COLOURS["brown"])
     bag: bg.BagParams | None = None
     headwear: hw.HeadwearParams = dataclasses.field(default_factory=hw.HeadwearParams)
+    # One thing of each kind a pose may hold (props.sample_props); None: hands stay empty.
+    props: dict[str, pr.PropParams] | None = None
     simple: bool = False  # recipe persons.simple_look: the baseline garments (and hair)
 
 
@@ -78,6 +81,8 @@ class LocalPerson:
     hand_pose: str = ""
     # Scene-JSON clothing entries, one per garment (garments.dress: type, fit, layer, ...).
     clothing: list[dict] = dataclasses.field(default_factory=list)
+    # Scene-JSON records of the held things (props.prop_record), their meshes role "prop".
+    props: list[dict] = dataclasses.field(default_factory=list)
 
     def all_vertices(self) -> np.ndarray:
         return np.concatenate([m.vertices for m in self.meshes])
@@ -119,6 +124,7 @@ class LocalPerson:
             # Accessory meshes are named "<accessory>" or "<accessory>_<piece>" (watch_band).
             accessories=sorted({m.name.split("_")[0] for m in self.meshes
                                 if m.role == "accessory"}),
+            props=[_placed_prop(record, meshes) for record in self.props],
         )
 
 
@@ -152,6 +158,7 @@ def look_of(seeds: Seeds, phenotype: Phenotype, outfit: gm.Outfit, hair_style: s
                                                       phenotype.values["gender"], phenotype.group),
                 headwear=hw.HeadwearParams() if simple else hw.sample_headwear(
                     seeds.rng("headwear"), phenotype.group, hair_style),
+                props=None if simple else pr.sample_props(seeds.rng("props")),
                 simple=simple)
 
 
@@ -181,6 +188,11 @@ def pose_body(body: BodyModel, look: Look, motion: Motion, loose_ok: bool = True
         hand_pose = look.hands.name
         motion = dataclasses.replace(motion, hands=np.broadcast_to(
             look.hands.axis_angle, (motion.frames, *look.hands.axis_angle.shape)).copy())
+    holds = held_props(look, motion) if hand_pose != "motion" else []
+    if holds:  # the holding hands close on the thing
+        grip = pr.grip_hands(None if motion.hands is None else motion.hands[0], holds)
+        motion = dataclasses.replace(motion, hands=np.broadcast_to(
+            grip, (motion.frames, *grip.shape)).copy())
     rotations = anny_world_rotations(motion, body.bone_labels, body.bone_parents, rest.bone_poses)
     offset = motion.trans[:1] - motion.trans[:1]  # one frame: the root stays at its rest head
     posed = body.pose(rest, rotations, offset)
@@ -215,7 +227,32 @@ def dress_body(body: BodyModel, bare: BareBody) -> LocalPerson:
         parts += hd.build_watch(look.watch, surface)
     if look.bag is not None:
         parts += bg.build_bag(look.bag, surface)
-    return _normalised(body, look, motion, posed, parts, bare.local.hand_pose, clothing)
+    props: list[dict] = []
+    holds = held_props(look, motion) if bare.local.hand_pose != "motion" else []
+    if holds:
+        held, props = pr.build_props(
+            look.props, holds, dict(zip(body.bone_labels, posed.bone_poses[0, :, :3, 3])), verts,
+            {"left": regions.is_("hand.L"), "right": regions.is_("hand.R")},
+            np.concatenate([p.vertices[:p.surface_vertex_count()] for p in parts]),
+            posed.joints[0, 1:3].mean(axis=0), posed.joints[0, 5:7].mean(axis=0))
+        parts += held
+    return _normalised(body, look, motion, posed, parts, bare.local.hand_pose, clothing, props)
+
+
+def held_props(look: Look, motion: Motion) -> list[pr.Hold]:
+    """What the pose ``motion`` holds in its hands (:func:`~datagen.people.props.held`), none
+    for a look without things (the simple look)."""
+    if look.props is None:
+        return []
+    return pr.held(motion.meta, motion.body[0], look.props["phone"].hand)
+
+
+def _placed_prop(record: dict, meshes: list[MeshPart]) -> dict:
+    """A held thing's record with its world centre (the middle of its meshes' bounds)."""
+    v = np.concatenate([m.vertices for m in meshes if m.role == "prop"
+                        and m.name.split("_")[0] == record["kind"]])
+    centre = 0.5 * (v.min(axis=0) + v.max(axis=0))
+    return {**record, "centre": [round(float(c), 4) for c in centre]}
 
 
 def build_local_person(body: BodyModel, look: Look, motion: Motion,
@@ -233,7 +270,8 @@ def _body_part(body: BodyModel, look: Look, verts: np.ndarray) -> MeshPart:
 
 
 def _normalised(body: BodyModel, look: Look, motion: Motion, posed, parts: list[MeshPart],
-                hand_pose: str, clothing: list[dict]) -> LocalPerson:
+                hand_pose: str, clothing: list[dict], props: list[dict] | None = None
+                ) -> LocalPerson:
     """``parts`` (the body first) moved so the pelvis is above the origin and the lowest point
     of any part at z = 0, as a :class:`LocalPerson`."""
     regions = body_regions(body)
@@ -246,7 +284,8 @@ def _normalised(body: BodyModel, look: Look, motion: Motion, posed, parts: list[
     seat_region |= ~np.isnan(regions.leg_s) & (regions.leg_s < 0.3)
     sv = parts[0].vertices[seat_region]
     return LocalPerson(look, motion, parts, posed.joints[0] + shift, pelvis + shift,
-                       (float(sv[:, 2].min()), float(sv[:, 1].max())), hand_pose, clothing)
+                       (float(sv[:, 2].min()), float(sv[:, 1].max())), hand_pose, clothing,
+                       props or [])
 
 
 # A sitter's bare buttocks rest this far over the seat (placement lifts them so): the trousers'
