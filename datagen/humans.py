@@ -284,12 +284,15 @@ class BodyModel:
         shift = np.empty(turn.shape[:-1])  # (T, B, 3) the transforms' translations
         root = heads[0] if root_offset is None else heads[0] + np.asarray(root_offset, float)
         shift[:, 0] = root - turn[:, 0] @ heads[0]
+        # t_c = T_p h_c - G_c h_c: the head rides on the parent, the bone turns about it. Both
+        # products of every bone at once; only the sum down the chain goes level by level.
         parents = np.asarray(self.bone_parents)
+        # (Contiguous heads: einsum's sums over a strided operand round differently.)
+        contiguous = np.ascontiguousarray(heads)
+        on_parent = np.einsum("tbij,bj->tbi", turn[:, parents], contiguous)
+        own = np.einsum("tbij,bj->tbi", turn, contiguous)
         for level in self._bone_levels:
-            p = parents[level]
-            # t_c = T_p h_c - G_c h_c: the head rides on the parent, the bone turns about it.
-            shift[:, level] = (np.einsum("tbij,bj->tbi", turn[:, p], heads[level]) + shift[:, p]
-                               - np.einsum("tbij,bj->tbi", turn[:, level], heads[level]))
+            shift[:, level] = on_parent[:, level] + shift[:, parents[level]] - own[:, level]
         return np.concatenate([turn, shift[..., None]], axis=-1)
 
     def pose(self, rest: RestBody, world_rotations: np.ndarray,

@@ -206,7 +206,8 @@ def settle(start: np.ndarray, pattern: Pattern, frames: BodyFrames, gap: float |
                          (np.concatenate([i, j]), np.concatenate([e_id, e_id]))),
                         shape=(n, len(edges))).tocsr()
     pinned = pattern.pinned
-    free = ~pinned
+    # Gravity as one subtraction per iteration: x - 0.0 is x, so the pins stay where they are.
+    fall = np.where(pinned, 0.0, GRAVITY_STEP)
     pins = np.flatnonzero(pinned)
     # Long-range tethers: no point gets further from its nearest pinned point than in the rest
     # pattern (a little slack), so a hem cannot fall off however the pose stretches it.
@@ -217,7 +218,7 @@ def settle(start: np.ndarray, pattern: Pattern, frames: BodyFrames, gap: float |
     collide = _Collider(frames, gap, obstacles)
     stretched, compressed = length * STRETCH, length
     for _ in range(iterations):
-        x[free, 2] -= GRAVITY_STEP
+        x[:, 2] -= fall
         for _ in range(2):
             d = x[j] - x[i]
             cur = np.maximum(np.sqrt(np.einsum("ij,ij->i", d, d)), 1e-9)
@@ -227,7 +228,8 @@ def settle(start: np.ndarray, pattern: Pattern, frames: BodyFrames, gap: float |
         if len(pins):
             x[pinned] = target
             d = x - x[anchor]
-            cur = np.linalg.norm(d, axis=1)
+            d2 = d * d
+            cur = np.sqrt(d2[:, 0] + d2[:, 1] + d2[:, 2])  # np.linalg.norm's sum, in its order
             over = cur > reach
             x[over] = x[anchor[over]] + d[over] * (reach[over] / cur[over])[:, None]
         collide(x)

@@ -21,7 +21,9 @@ def surface_tree(points: np.ndarray) -> cKDTree:
     """A KD-tree of ``points`` (N, 3) on or near a surface (mesh vertices, face centroids,
     surface samples). Larger, unbalanced leaves (sliding-midpoint splits) build 2-3x and
     answer nearest-neighbour queries ~1.4x faster than cKDTree's defaults on such points, and
-    a nearest-neighbour query's answer does not depend on the tree's shape."""
+    a nearest-neighbour query's answer does not depend on the tree's shape, but for the order of
+    equally near points: point sets with exact ties (regular ring patterns, mirrored rest
+    bodies, shared face corners) keep cKDTree's default tree, whose order the scenes have."""
     return cKDTree(points, leafsize=32, balanced_tree=False)
 
 
