@@ -38,6 +38,10 @@ def test_holds_follow_the_prior_s_choices():
     assert pr.held({"family": "prior", "activity": "walking", "accent": "phone"}, bent) == [
         pr.Hold("phone", "right", "palm")]
     assert pr.held({"family": "standing"}, STILL) == []  # library poses hold nothing
+    # A hand bent to touch someone puts nothing in it.
+    assert kinds({"arms": "own", "left_arm": "phone", "right_arm": "cup", "reach": "left"}) == [
+        ("cup", "right")]
+    assert kinds({"arms": "box", "reach": "right"}) == []
 
 
 def test_the_props_stream_draws_every_kind_the_same_whatever_the_pose():

@@ -129,7 +129,15 @@ def held(meta: dict, body_axis_angle: np.ndarray, phone_hand: str = "right") -> 
     """The things a prior pose holds, from its ``meta`` (the prior's "arms" hold, "left_arm" and
     "right_arm" gestures; a walker's "accent"): at most one of each kind. ``body_axis_angle``
     (21, 3) the pose's body joints 1..21: a walker's busy arm is the one with the more bent
-    elbow. ``phone_hand``: the hand a phone looked at in both hands is in."""
+    elbow. ``phone_hand``: the hand a phone looked at in both hands is in. A hand bent to reach
+    someone (meta "reach", :mod:`datagen.people.interactions`) holds nothing, nor do both
+    hands' holds then."""
+    holds = _held(meta, body_axis_angle, phone_hand)
+    reach = meta.get("reach")
+    return [h for h in holds if not reach or h.hand not in (reach, "both")]
+
+
+def _held(meta: dict, body_axis_angle: np.ndarray, phone_hand: str) -> list[Hold]:
     if meta.get("family") != "prior":
         return []
     hold = meta.get("arms", "")
