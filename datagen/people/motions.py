@@ -24,8 +24,10 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from datagen.humans import BodyModel
+from datagen.people import skeleton as sk
 from datagen.people.amass import load_amass
-from datagen.people.prior import balanced, lean_to_balance, prior_pose
+from datagen.people.poses import ARM_GESTURES
+from datagen.people.prior import RAISED_GESTURES, balanced, lean_to_balance, prior_pose
 from datagen.people.retarget import Motion, anny_world_rotations, upright_root
 
 PRIOR_TRIES = 6
@@ -159,13 +161,33 @@ def amass_motion(rng: np.random.Generator, cfg, poser: BodyPoser) -> Motion | No
     return None
 
 
+def _calm_raised_arms(motion: Motion, body: np.ndarray) -> dict[str, str]:
+    """A prior pose's arm raised to or over the head (:data:`~datagen.people.prior.RAISED_GESTURES`)
+    brought down behind the back, in place on ``body`` (1, 21, 3): someone leaning back on a wall
+    with a hand up reads as falling. Deterministic (the middle of the "behind" gesture's ranges):
+    a leaner's pose was drawn before it was leaned. Returns the meta of the arms changed."""
+    changed = {}
+    sx, sy, sz, elbow = ARM_GESTURES["behind"]
+    for side in ("left", "right"):
+        if motion.meta.get(f"{side}_arm") not in RAISED_GESTURES + ("pointing",):
+            continue
+        mirror = np.array([1.0, -1.0, -1.0]) if side == "right" else np.ones(3)
+        for joint, euler in ((f"{side}_shoulder", [np.mean(sx), np.mean(sy), np.mean(sz)]),
+                             (f"{side}_elbow", [0.0, np.mean(elbow), 0.0]),
+                             (f"{side}_wrist", [0.0, 0.0, 0.0])):
+            body[0, sk.BODY_JOINTS.index(joint) - 1] = Rotation.from_euler(
+                "xyz", np.asarray(euler) * mirror, degrees=True).as_rotvec()
+        changed[f"{side}_arm"] = "behind"
+    return changed
+
+
 def lean_back(motion: Motion, degrees: float) -> Motion:
     """One frame tilted back by ``degrees`` about the feet (a turn about +X: the person faces
-    -Y), the ankles flexing so the soles stay flat: leaning against a wall behind."""
-    from datagen.people import skeleton as sk
-
+    -Y), the ankles flexing so the soles stay flat: leaning against a wall behind. A prior
+    pose's raised or pointing hand goes behind the back (:func:`_calm_raised_arms`)."""
     alpha = -np.radians(degrees)
     body = motion.body.copy()
+    calmed = _calm_raised_arms(motion, body) if motion.source == "prior" else {}
     for ankle in ("left_ankle", "right_ankle"):
         k = sk.BODY_JOINTS.index(ankle) - 1
         euler = Rotation.from_rotvec(body[0, k]).as_euler("xyz")
@@ -174,4 +196,4 @@ def lean_back(motion: Motion, degrees: float) -> Motion:
     root = (Rotation.from_rotvec([alpha, 0.0, 0.0])
             * Rotation.from_rotvec(motion.root_orient[0])).as_rotvec()[None]
     return Motion(root, body, motion.trans, motion.fps, motion.hands, motion.source,
-                  {**motion.meta, "lean_back_deg": round(float(degrees), 2)})
+                  {**motion.meta, **calmed, "lean_back_deg": round(float(degrees), 2)})

@@ -118,9 +118,18 @@ ARM_GESTURES: dict[str, tuple[Span, Span, Span, Span]] = {
 # Calm gestures for the library's families (the prior draws from all of them).
 CALM_ARMS = {"down": 3.0, "hip": 0.8, "pocket": 0.8, "folded": 0.8, "behind": 0.4, "cup": 0.6,
              "face": 0.4, "phone": 0.3}
-SITTING_ARMS = {"lap": 1.0, "folded": 0.8, "face": 0.8, "cup": 0.8, "phone": 0.5, "forward": 1.2,
-                "head": 0.4, "hip": 0.4, "pointing": 0.4, "talk": 1.0, "clasp": 0.6, "side": 0.3,
-                "raised": 0.15, "wave": 0.15}
+# A sitter's arms, each its own (no hand raised above the head, no wave: with the torso back that
+# reads as falling); "head" (a hand behind the head) only on an upright or turned torso.
+SITTING_ARMS = {"lap": 1.0, "folded": 0.5, "face": 0.8, "cup": 0.8, "phone": 0.5, "forward": 1.0,
+                "head": 0.3, "hip": 0.4, "pointing": 0.3, "talk": 1.0, "clasp": 0.4, "side": 0.3,
+                "gesture": 1.0, "belly": 0.4, "open": 0.4, "knee": 0.5}
+# Both of a sitter's arms at once, or "own" (a gesture per arm of SITTING_ARMS): arms crossed, a
+# phone in both hands low (the head bent to it), a book, hands clasped in the lap or behind the
+# head (leaning back in the chair).
+SITTING_HOLDS = {"own": 4.0, "crossed": 0.7, "texting": 1.0, "book": 0.4, "clasped": 0.5,
+                 "hands_behind_head": 0.25}
+_SITTING_HOLD = {"crossed": "folded", "texting": "cup", "book": "book", "clasped": "clasp",
+                 "hands_behind_head": "head"}
 
 
 def pick(rng: np.random.Generator, weights: dict[str, float]) -> str:
@@ -160,31 +169,39 @@ def _look_around(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
 # How a sitter's legs rest: left-side ranges of the hip (x, y, z) and knee flexion and ankle x
 # per leg; "one_forward" stretches one leg (the other "flat"), "independent" draws each leg's,
 # "crossed" puts one thigh over the other (the other "flat"), "ankles_crossed" stretches both
-# legs forward with the feet crossed.
-SITTING_LEGS = {"flat": 2.0, "apart": 1.0, "forward": 1.0, "one_forward": 1.0, "tucked": 1.0,
-                "independent": 2.0, "crossed": 0.5, "ankles_crossed": 1.0}
+# legs forward with the feet crossed, "sideways" swings both knees to one side (sitting turned
+# on the seat, the chest still to the front), "stretched" puts both legs far out (lounging).
+# (One ankle on the other knee needs more turn of the thigh about its own axis than
+# JOINT_LIMITS allow.)
+SITTING_LEGS = {"flat": 1.4, "apart": 1.0, "forward": 1.0, "one_forward": 1.0, "tucked": 1.0,
+                "independent": 2.4, "crossed": 0.6, "ankles_crossed": 1.0, "sideways": 1.0,
+                "stretched": 0.5}
 _SIT_LEG: dict[str, tuple[Span, Span, Span, Span, Span]] = {
     "flat": ((-95, -80), (-10, 10), (0, 16), (70, 105), (-10, 15)),
     "apart": ((-95, -80), (-20, 5), (15, 32), (65, 100), (-10, 15)),
     "forward": ((-85, -70), (-10, 10), (0, 14), (20, 60), (5, 30)),
     "tucked": ((-90, -75), (-10, 10), (0, 14), (105, 130), (15, 40)),
 }
+_STRETCHED_LEG = ((-82, -70), (-8, 12), (0, 12), (5, 35), (10, 35))
 # The leg on top: the thigh raised by the other's thickness and swung across it (hip y), turned
 # out (hip z) so the shin hangs down beside the other shin's outer side rather than swinging back
 # out under its own thigh (the knee over the other knee, the ankle ~5 cm beyond it; posed).
 _CROSSING_LEG = ((-120, -110), (-35, -28), (10, 25), (70, 85), (5, 25))
 _ANKLES_CROSSED = ((-82, -72), (-5, 5), (-10, -5), (30, 55), (5, 25))
-# How a sitter holds the torso: upright, forearms towards the knees, or reclined (slouching back).
-SITTING_TORSO = {"upright": 3.0, "forward_rest": 1.0, "reclined": 1.0}
+# How a sitter holds the torso: upright, elbows on the knees, reclined (slouching back), turned
+# to a neighbour (the chest and head twisted towards one side), leaning on one elbow (bent to
+# the side), lounging (slid down: reclined further, the legs stretched out).
+SITTING_TORSO = {"upright": 1.8, "forward_rest": 1.0, "reclined": 0.9, "turned": 1.6,
+                 "side_lean": 0.6, "lounging": 0.6}
 
 
-def _sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
-    """Legs (:data:`SITTING_LEGS`), a torso (:data:`SITTING_TORSO`), a head turn and a gesture
-    per arm (:data:`SITTING_ARMS`), hands above the seat."""
+def _sitting_legs(a: dict[str, np.ndarray], legs: str, rng: np.random.Generator) -> None:
+    """A sitter's legs (:data:`SITTING_LEGS`), in place (left-side angles for either leg)."""
     u = rng.uniform
-    legs = pick(rng, SITTING_LEGS)
     lead = "left" if rng.random() < 0.5 else "right"
     own = pick(rng, {k: 1.0 for k in _SIT_LEG})  # legs apart: each leg its own way
+    # Sideways: both thighs swing the same way (for the leg on that side outwards, hip y > 0).
+    swing = u(15, 32)
     for side in ("left", "right"):
         if legs == "independent":
             kind = own if side == lead else pick(rng, {k: 1.0 for k in _SIT_LEG})
@@ -192,33 +209,86 @@ def _sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
             kind = "forward" if side == lead else "flat"
         elif legs == "crossed":
             kind = "crossing" if side == lead else "flat"
+        elif legs == "sideways":
+            kind = "flat"
         else:
             kind = legs
-        hx, hy, hz, knee, ankle = {"crossing": _CROSSING_LEG,
+        hx, hy, hz, knee, ankle = {"crossing": _CROSSING_LEG, "stretched": _STRETCHED_LEG,
                                    "ankles_crossed": _ANKLES_CROSSED}.get(kind) or _SIT_LEG[kind]
         twist = u(-20, 20) if kind not in ("crossing", "ankles_crossed") else 0.0
-        a[f"{side}_hip"] = np.array([u(*hx), u(*hy) + twist, u(*hz)])
+        hip_y = u(*hy) + twist
+        if legs == "sideways":
+            hip_y = swing * (1.0 if side == lead else -1.0) + u(-6, 6)
+        a[f"{side}_hip"] = np.array([u(*hx), hip_y, u(*hz)])
         a[f"{side}_knee"] = np.array([u(*knee), 0.0, 0.0])
         a[f"{side}_ankle"] = np.array([u(*ankle), u(-10, 10), u(-10, 10)])
+    if legs == "sideways":
+        # The pelvis stays square to the seat here: a chest that faces the front turns against
+        # the knees (spine y > 0 turns it to the left).
+        back = -swing * u(0.4, 0.9) * (1.0 if lead == "left" else -1.0)
+        for joint, share in (("spine1", 0.4), ("spine2", 0.3), ("spine3", 0.3)):
+            a[joint] = a[joint] + np.array([0.0, back * share, 0.0])
+
+
+def _sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
+    """Legs (:data:`SITTING_LEGS`), a torso (:data:`SITTING_TORSO`), a head that keeps the gaze
+    about level whatever the torso does, and arms (:data:`SITTING_HOLDS`,
+    :data:`SITTING_ARMS`), hands above the seat."""
+    u = rng.uniform
     torso = pick(rng, SITTING_TORSO)
-    if torso == "forward_rest":
-        a["spine1"] = np.array([u(25, 40), u(-25, 25), u(-18, 18)])
-        a["spine2"] = np.array([u(8, 18), u(-15, 15), u(-8, 8)])
-        a["neck"] = np.array([u(-25, -5), u(-40, 40), u(-12, 12)])
-    elif torso == "reclined":  # the head comes forward again to look ahead
-        a["spine1"] = np.array([u(-14, -4), u(-20, 20), u(-15, 15)])
-        a["spine2"] = np.array([u(-8, 0), u(-12, 12), u(-8, 8)])
-        a["neck"] = np.array([u(5, 25), u(-40, 40), u(-12, 12)])
+    _sitting_legs(a, "stretched" if torso == "lounging" else pick(rng, SITTING_LEGS), rng)
+    turn = 1.0 if rng.random() < 0.5 else -1.0  # which way a turned or leaning sitter goes
+    head_turn = u(-40, 40)
+    if torso == "forward_rest":  # elbows on the knees
+        bend = [u(25, 40), u(8, 18), u(0, 8)]
+        twist, side_bend = u(-20, 20), u(-12, 12)
+    elif torso == "reclined":
+        bend = [u(-14, -4), u(-8, 0), u(-4, 0)]
+        twist, side_bend = u(-20, 20), u(-12, 12)
+    elif torso == "lounging":  # slid down the seat: further back, the legs out
+        bend = [u(-20, -12), u(-12, -5), u(-8, 0)]
+        twist, side_bend = u(-12, 12), u(-8, 8)
+    elif torso == "turned":  # towards a neighbour: the chest well round, the head further
+        bend = [u(0, 20), u(-4, 10), u(-4, 6)]
+        twist, side_bend = turn * u(25, 55), u(-10, 10)
+        head_turn = turn * u(15, 45)
+    elif torso == "side_lean":  # on one elbow (an armrest, the sofa's back)
+        bend = [u(-4, 14), u(-4, 8), u(-4, 6)]
+        twist, side_bend = u(-15, 15), turn * u(12, 24)
     else:
-        a["spine1"] = np.array([u(-2, 30), u(-30, 30), u(-18, 18)])
-        a["spine2"] = np.array([u(-5, 12), u(-15, 15), u(-8, 8)])
-        a["neck"] = np.array([u(-15, 25), u(-40, 40), u(-12, 12)])
-    a["head"] = np.array([u(-15, 20), u(-30, 30), u(-15, 15)])
+        bend = [u(-2, 30), u(-5, 12), u(-4, 6)]
+        twist, side_bend = u(-30, 30), u(-18, 18)
+    for joint, flex, share_twist, share_side in (("spine1", bend[0], 0.4, 0.5),
+                                                 ("spine2", bend[1], 0.3, 0.3),
+                                                 ("spine3", bend[2], 0.3, 0.2)):
+        a[joint] = a[joint] + np.array([flex, twist * share_twist, side_bend * share_side])
+    # The eyes stay about level: the head bends forward about as much as the back leans back
+    # (a reclined sitter with the head back too reads as falling), and up over a forward lean.
+    gaze = -sum(bend) * u(0.6, 1.0) + u(-8, 18)
+    a["neck"] = np.array([gaze * 0.6, head_turn * 0.55, u(-12, 12)])
+    a["head"] = np.array([gaze * 0.4, head_turn * 0.45, u(-12, 12)])
+    hold = pick(rng, SITTING_HOLDS)
+    if hold == "hands_behind_head" and torso not in ("upright", "reclined", "turned"):
+        hold = "own"
     for side in ("left", "right"):
-        arm_gesture(a, side, pick(rng, SITTING_ARMS), rng)
-        if torso == "forward_rest":  # forearms towards the knees
+        gesture = _SITTING_HOLD.get(hold) or pick(rng, SITTING_ARMS)
+        if gesture == "head" and hold == "own" and torso not in ("upright", "turned"):
+            gesture = "lap"
+        arm_gesture(a, side, gesture, rng)
+    if hold in ("texting", "book"):  # looking down at it
+        a["neck"] = a["neck"] + np.array([u(12, 25), -head_turn * 0.4, 0.0])
+    if torso == "forward_rest":  # forearms on the knees, or a chin on a hand
+        chin = "left" if rng.random() < 0.5 else "right"
+        for side in ("left", "right"):
+            if hold != "texting" and side == chin and rng.random() < 0.3:
+                arm_gesture(a, side, "face", rng)
+                continue
             a[f"{side}_shoulder"] = np.array([u(-10, 10), u(-60, -35), u(-72, -55)])
             a[f"{side}_elbow"] = np.array([0.0, u(-100, -70), 0.0])
+    elif torso == "side_lean":  # the elbow down on the side it leans to
+        side = "right" if turn > 0 else "left"
+        a[f"{side}_shoulder"] = np.array([u(-15, 15), u(-30, 0), u(-65, -45)])
+        a[f"{side}_elbow"] = np.array([0.0, u(-110, -70), 0.0])
 
 
 # Lying on the back or a side; per leg on the back and per arm (left-side angles).

@@ -58,7 +58,7 @@ from datagen.people.retarget import Motion, upright_root
 # What a person does, relative weights; every activity but standing is its pose's one striking
 # element. Crouching and kneeling topple more often, so their share among balanced poses is
 # lower still (bench/pose_diversity.py prints it): a minority, as in real rooms.
-ACTIVITIES = {"standing": 4.2, "walking": 1.8, "reaching": 1.0, "bending": 1.0,
+ACTIVITIES = {"standing": 4.0, "walking": 1.8, "reaching": 1.0, "bending": 1.3,
               "crouching": 0.55, "kneeling": 0.3, "waving": 0.25, "stretching": 0.2,
               "floor_sitting": 0.6}
 # How a standing person's legs carry the weight (both feet on the floor).
@@ -101,6 +101,9 @@ RAISED_GESTURES = ("raised", "overhead", "wave", "head", "reach_high")
 # the other leg flat. (Legs crossed or folded to one side need more turn of the thigh about its
 # own axis than JOINT_LIMITS allow.)
 FLOOR_SITS = {"knees_up": 1.0, "legs_out": 0.8, "one_knee_up": 0.8}
+# How someone bends: to pick something up with one or both hands, a hand on a knee, or over a
+# table or a counter (hips folded 15-45 degrees, the hands on the top ahead).
+BENDS = {"one": 1.5, "both": 1.0, "knee": 0.8, "table": 1.6}
 # How someone is down low: a squat (half to full depth), staggered (one foot ahead flat, the back
 # heel up and that knee lower), or tying a shoe.
 CROUCHES = {"squat": 1.6, "staggered": 1.0, "shoe": 0.6}
@@ -350,7 +353,7 @@ def _standing(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, s
     accent = pick(rng, ACCENTS)
     if hold in BOTH_HANDS_HOLDS and (accent in ARM_ACCENTS or accent in ("head", "look_up")):
         accent = "none"  # both hands hold the thing, the eyes on it
-    twist = _sign(rng) * u(32, 45) if accent == "twist" else u(-22, 22)
+    twist = _sign(rng) * u(32, 45) if accent == "twist" else u(-26, 26)
     # The head turns with the chest a little, then on its own.
     turn = _sign(rng) * u(50, 75) if accent == "head" else float(
         np.clip(0.3 * twist + u(-40, 40), -45.0, 45.0))
@@ -403,12 +406,14 @@ def _reaching(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, s
 
 
 def _bending(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
-    """Bent at the hips to pick something up or look into a low drawer: the knees a little bent,
-    the feet apart or one ahead, one or both hands low or one on a knee."""
+    """Bent at the hips (:data:`BENDS`) to pick something up or look into a low drawer (one or
+    both hands low or one on a knee), or over a table or a counter (the hands on its top):
+    the knees a little bent, the feet apart or one ahead."""
     u = rng.uniform
     lead, other = _sides(rng)
-    hands = pick(rng, {"one": 1.5, "both": 1.0, "knee": 0.8})
-    depth = u(30, 55)  # how far the hips fold
+    hands = pick(rng, BENDS)
+    # How far the hips fold: over a table or a counter less than down to the floor.
+    depth = u(15, 45) if hands == "table" else u(30, 55)
     knees = u(0, 10)
     width = u(0, 14)
     ahead = u(0, 18) if rng.random() < 0.4 else 0.0
@@ -417,6 +422,17 @@ def _bending(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, st
                                      width + u(-2, 2)])
         a[f"{side}_knee"] = np.array([knees, 0.0, 0.0])
         a[f"{side}_ankle"] = np.array([u(0, 8), 0.0, 0.0])
+    if hands == "table":  # both hands on the top ahead, or one (the other arm on it too, or not)
+        _spine(a, u(5, 30), u(-20, 20), u(-8, 8))
+        _head(a, u(-10, 20), u(-30, 30), rng)
+        for side in (lead, other):
+            gesture = "forward" if side == lead or rng.random() < 0.6 else pick(
+                rng, {"down": 1.0, "hip": 0.5, "cup": 0.5})
+            arm_gesture(a, side, gesture, rng)
+            if gesture == "forward":  # down on the top, the arm about straight
+                a[f"{side}_shoulder"] = np.array([u(-15, 15), -u(35, 70), -u(45, 70)])
+                a[f"{side}_elbow"] = np.array([0.0, -u(0, 35), 0.0])
+        return {"stance": "bend_over", "left_arm": "", "right_arm": "", "accent": hands}
     _spine(a, u(25, 45), u(-15, 15), u(-8, 8))
     _head(a, -u(5, 20), u(-25, 25), rng)  # looking at what the hands do
     arm_gesture(a, lead, "reach_low", rng)
@@ -449,13 +465,15 @@ def _crouching(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, 
                                      spread + u(-6, 6)])
         a[f"{side}_knee"] = np.array([85 + 50 * depth + u(-8, 8), 0.0, 0.0])
         a[f"{side}_ankle"] = np.array([u(10, 30) if heels_up else -u(10, 25), 0.0, 0.0])
-    if kind == "staggered":  # the lead foot flat ahead, the back knee low with its heel up
+    if kind == "staggered":
+        # The lead foot flat ahead, the back one a half step behind on its ball, that knee
+        # about as high as the front one (a back knee near the floor reads as half-kneeling).
         a[f"{lead}_hip"] = np.array([-u(85, 110), u(-10, 15), u(5, 25)])
         a[f"{lead}_knee"] = np.array([u(85, 115), 0.0, 0.0])
         a[f"{lead}_ankle"] = np.array([-u(5, 22), 0.0, 0.0])
-        a[f"{other}_hip"] = np.array([-u(55, 80), u(-10, 15), u(5, 20)])
-        a[f"{other}_knee"] = np.array([u(120, 145), 0.0, 0.0])
-        a[f"{other}_ankle"] = np.array([u(25, 42), 0.0, 0.0])
+        a[f"{other}_hip"] = np.array([-u(80, 100), u(-10, 15), u(5, 20)])
+        a[f"{other}_knee"] = np.array([u(100, 125), 0.0, 0.0])
+        a[f"{other}_ankle"] = np.array([u(20, 35), 0.0, 0.0])
     flex = {"shoe": u(20, 38), "staggered": u(15, 35)}.get(kind, u(5, 40) - 10 * depth)
     _spine(a, flex, u(-18, 18), u(-10, 10))
     _head(a, -u(0, 15) if kind == "shoe" else u(-30, 10), u(-40, 40), rng)
