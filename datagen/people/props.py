@@ -115,12 +115,11 @@ def sample_props(rng: np.random.Generator) -> dict[str, PropParams]:
                           pattern="print" if rng.random() < 0.5 else ""),
         "pages": Material((0.88, 0.86, 0.8), (0.8, 0.78, 0.72), 0.003, 0.8, kind="paper")},
         open=bool(rng.random() < 0.75), angle=float(u(0.08, 0.3)))
-    card = (float(u(0.5, 0.62)), float(u(0.36, 0.43)), float(u(0.2, 0.26)))
+    card = (float(u(0.3, 0.42)), float(u(0.19, 0.26)), float(u(0.09, 0.13)))
     size = [(0.3, 0.22, 0.2), (0.35, 0.3, 0.25), (0.4, 0.3, 0.3), (0.3, 0.25, 0.12)][
         int(rng.integers(4))]
     box = PropParams("box", tuple(float(s * u(0.9, 1.1)) for s in size), {
-        "card": Material(card, tuple(c * 0.95 for c in card), 0.03, 0.85, kind="paper",
-                         pattern="print" if rng.random() < 0.3 else ""),
+        "card": Material(card, tuple(c * 0.95 for c in card), 0.03, 0.85, kind="paper"),
         "tape": Material((0.55, 0.42, 0.25), (0.5, 0.38, 0.22), 0.01, 0.3, kind="plastic")})
     return {"phone": phone, "cup": cup, "book": book, "box": box}
 
@@ -499,7 +498,9 @@ def _two_hands(hold: Hold, p: PropParams, left: PalmFrame, right: PalmFrame,
     if hold.kind == "box":
         if not 0.15 < gap < 0.6:
             return None
-        lift = _unit(up - across * (up @ across))
+        # Carried level: its sides upright, whatever the hands' heights.
+        across = _unit(across - up * (across @ up))
+        lift = up
         forward = np.cross(lift, across)
         if forward @ (mid - torso) < 0:  # away from the chest (the box is symmetric)
             lift, forward = -lift, -forward
