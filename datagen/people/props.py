@@ -125,7 +125,7 @@ def sample_props(rng: np.random.Generator) -> dict[str, PropParams]:
 
 
 def held(meta: dict, body_axis_angle: np.ndarray, phone_hand: str = "right") -> list[Hold]:
-    """The things a prior pose holds, from its ``meta`` (the prior's "arms" hold, "left_arm" and
+    """The things a pose holds, from its ``meta`` (the prior's "arms" hold, "left_arm" and
     "right_arm" gestures; a walker's "accent"): at most one of each kind. ``body_axis_angle``
     (21, 3) the pose's body joints 1..21: a walker's busy arm is the one with the more bent
     elbow. ``phone_hand``: the hand a phone looked at in both hands is in. A hand bent to reach
@@ -137,8 +137,8 @@ def held(meta: dict, body_axis_angle: np.ndarray, phone_hand: str = "right") -> 
 
 
 def _held(meta: dict, body_axis_angle: np.ndarray, phone_hand: str) -> list[Hold]:
-    if meta.get("family") != "prior":
-        return []
+    # Read from the meta's choices alone, so a family that records its arms' gestures (the
+    # sitting library's do not yet) holds its cups and phones too.
     hold = meta.get("arms", "")
     if meta.get("activity") == "walking":
         busy = meta.get("accent", "")
