@@ -573,7 +573,7 @@ def deep_inside(body: SurfaceDistance, points: np.ndarray, limit: float = DEPTH_
     of their nearest centroid (deep in a thick part)."""
     points = np.asarray(points, dtype=float)
     far, near = body.tree.query(points)
-    behind = np.einsum("ij,ij->i", points - body.tri[near].mean(axis=1),
+    behind = np.einsum("ij,ij->i", points - body.centroids[near],
                        body.face_normals[near]) < 0
     todo = np.flatnonzero((far < limit + body.longest_edge) | behind)
     out = np.zeros(len(points), dtype=bool)

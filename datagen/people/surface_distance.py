@@ -74,14 +74,19 @@ def _closest_params(ap: np.ndarray, ab: np.ndarray, ac: np.ndarray, ab2: np.ndar
         denom = va + vb + vc
         v = np.where(denom != 0, vb / denom, 0.0)
         w = np.where(denom != 0, vc / denom, 0.0)
-        # Edge regions (then vertex regions, which take precedence), in reverse priority.
-        bc_w = np.nan_to_num((d4 - d3) / ((d4 - d3) + (d5 - d6)))
+        # Edge regions (then vertex regions, which take precedence), in reverse priority. In
+        # its region an edge's parameter is finite or 0/0 (a point on a degenerate edge): NaN
+        # goes to 0 there: nan_to_num's answer where it counts, at a third of its cost.
+        bc_w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
         on = (va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0)
+        bc_w = np.where(np.isnan(bc_w), 0.0, bc_w)
         v, w = np.where(on, 1.0 - bc_w, v), np.where(on, bc_w, w)
-        ac_w = np.nan_to_num(d2 / (d2 - d6))
+        ac_w = d2 / (d2 - d6)
+        ac_w = np.where(np.isnan(ac_w), 0.0, ac_w)
         on = (vb <= 0) & (d2 >= 0) & (d6 <= 0)
         v, w = np.where(on, 0.0, v), np.where(on, ac_w, w)
-        ab_v = np.nan_to_num(d1 / (d1 - d3))
+        ab_v = d1 / (d1 - d3)
+        ab_v = np.where(np.isnan(ab_v), 0.0, ab_v)
         on = (vc <= 0) & (d1 >= 0) & (d3 <= 0)
         v, w = np.where(on, ab_v, v), np.where(on, 0.0, w)
     on = (d6 >= 0) & (d5 <= d6)
@@ -99,17 +104,20 @@ class SurfaceDistance:
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray):
         self.tri = np.asarray(vertices, dtype=float)[np.asarray(faces)]  # (F, 3, 3)
-        n = np.cross(self.tri[:, 1] - self.tri[:, 0], self.tri[:, 2] - self.tri[:, 0])
-        self.face_normals = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-18)
-        self.tree = surface_tree(self.tri.mean(axis=1))
         # Per face: a corner, its two edges and their dot products (the closest-point test).
         self._a = self.tri[:, 0]
         self._ab, self._ac = self.tri[:, 1] - self._a, self.tri[:, 2] - self._a
+        n = np.cross(self._ab, self._ac)
+        self.face_normals = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-18)
+        # (F, 3) face centroids (tri.mean(axis=1)'s sum and division, without its reduction).
+        self.centroids = (self.tri[:, 0] + self.tri[:, 1] + self.tri[:, 2]) / 3
+        self.tree = surface_tree(self.centroids)
         self._ab2 = np.einsum("ij,ij->i", self._ab, self._ab)
         self._ac2 = np.einsum("ij,ij->i", self._ac, self._ac)
         self._abac = np.einsum("ij,ij->i", self._ab, self._ac)
-        self.longest_edge = float(np.linalg.norm(
-            self.tri - np.roll(self.tri, 1, axis=1), axis=2).max())
+        bc = self.tri[:, 2] - self.tri[:, 1]
+        self.longest_edge = float(np.sqrt(max(self._ab2.max(), self._ac2.max(),
+                                               np.einsum("ij,ij->i", bc, bc).max())))
 
     def signed(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """For ``points`` (N, 3): signed distance (N,) (outside > 0), the closest surface point
@@ -157,7 +165,7 @@ class SurfaceDistance:
         # A point that far *inside* (deep in the pelvis between adducted thighs) is not: the
         # nearest centroid's face turns its back on it, and it is measured too.
         far, near = self.tree.query(points[todo])
-        behind = np.einsum("ij,ij->i", points[todo] - self.tri[near].mean(axis=1),
+        behind = np.einsum("ij,ij->i", points[todo] - self.centroids[near],
                            self.face_normals[near]) < 0
         todo = todo[(far < clearance[todo] + self.longest_edge) | behind]
         last = np.zeros((len(points), 3))
