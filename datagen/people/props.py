@@ -50,6 +50,7 @@ __all__ = [
 PROP_KINDS = ("phone", "cup", "book", "box")
 HOLDER_DEPTH_M = 0.01  # the deepest any holder point may be inside the thing it holds
 MAX_GAP_M = 0.02  # the farthest a one-hand thing may be from the palm's skin
+MIN_BOX_M = 0.1  # the narrowest box held between the palms
 MAX_CUP_TILT_DEG = 30.0  # a held mug leans at most this far from upright
 # The finger pose each thing is held with (hands.HAND_POSES) and how far its curl goes (1 = the
 # pose's): round a phone's sides and a mug (a fuller curl would close inside them), flat against
@@ -401,10 +402,12 @@ def _book(p: PropParams, centre: np.ndarray, axes: np.ndarray, width: float) -> 
     return _Thing(pieces, _Solid(boxes=boxes))
 
 
-def _box(p: PropParams, centre: np.ndarray, axes: np.ndarray, width: float) -> _Thing:
+def _box(p: PropParams, centre: np.ndarray, axes: np.ndarray, width: float,
+         scale: float = 1.0) -> _Thing:
     """A cardboard box ``width`` across ``axes[0]``, its depth along ``axes[1]``, its height
-    along ``axes[2]``, with a strip of tape over the top's seam."""
-    _, depth, height = p.size
+    along ``axes[2]`` (both ``scale`` times the drawn ones), with a strip of tape over the
+    top's seam."""
+    depth, height = p.size[1] * scale, p.size[2] * scale
     half = np.array([width / 2, depth / 2, height / 2])
     card = _box_mesh(centre, axes, half, bevel=0.05)
     tape = _box_mesh(centre + axes[2] * (height / 2 + 0.0004), axes,
@@ -481,8 +484,13 @@ def _one_hand(hold: Hold, p: PropParams, palm: PalmFrame, holder: _Holder) -> _T
             centre = palm.centre + n * (r + 0.001) - axis * 0.01
             handle = n  # across the mug from the palm, where the fingers do not reach
         handle = Rotation.from_rotvec(axis * p.angle).apply(_unit(handle - axis * (handle @ axis)))
-        thing = _cup(p, centre, np.stack([handle, np.cross(axis, handle), axis]))
-        reach = 0.15
+        frame = np.stack([handle, np.cross(axis, handle), axis])
+        # Higher or lower in the hand, the first height where the fingers and thumb clear it.
+        for drop in ((0.0, -0.015, 0.01, -0.03) if abs(facing) <= 0.6 else (0.0,)):
+            found = _slide(_cup(p, centre + axis * drop, frame), holder, n, 0.15, MAX_GAP_M)
+            if found is not None:
+                return found[0]
+        return None
     found = _slide(thing, holder, n, reach, MAX_GAP_M)
     return None if found is None else found[0]
 
@@ -505,23 +513,28 @@ def _two_hands(hold: Hold, p: PropParams, left: PalmFrame, right: PalmFrame,
         if forward @ (mid - torso) < 0:  # away from the chest (the box is symmetric)
             lift, forward = -lift, -forward
         axes = np.stack([across, forward, lift])
-        _, depth, height = p.size
         # Slid ahead of the chest as far as the palms stay on its sides; as wide as the hands'
-        # innermost points beside it are apart (each may press HOLDER_DEPTH_M / 2 into it).
-        for ahead in np.arange(0.0, depth / 2 - 0.03 + 1e-9, 0.01):
-            centre = mid + forward * ahead
-            sides = []
-            for points, sign in ((hands["left"], 1.0), (hands["right"], -1.0)):
-                rel = points - centre
-                beside = (np.abs(rel @ forward) < depth / 2) & (np.abs(rel @ lift) < height / 2)
-                x = rel[beside] @ across
-                sides.append(sign * gap / 2 if not len(x) else (x.min() if sign > 0 else x.max()))
-            width = sides[0] - sides[1] + HOLDER_DEPTH_M
-            if width < 0.15:
-                continue
-            thing = _box(p, centre + across * (0.5 * (sides[0] + sides[1])), axes, width)
-            if holder.depth(thing.solid, 0.6) <= HOLDER_DEPTH_M:
-                return thing
+        # innermost points beside it are apart (each may press HOLDER_DEPTH_M / 2 into it); a
+        # smaller box (its depth and height) where fingers turned in leave less room.
+        for scale in (1.0, 0.75, 0.55):
+            depth, height = p.size[1] * scale, p.size[2] * scale
+            for ahead in np.arange(0.0, depth / 2 - 0.03 + 1e-9, 0.01):
+                centre = mid + forward * ahead
+                sides = []
+                for points, sign in ((hands["left"], 1.0), (hands["right"], -1.0)):
+                    rel = points - centre
+                    beside = (np.abs(rel @ forward) < depth / 2) & (
+                        np.abs(rel @ lift) < height / 2)
+                    x = rel[beside] @ across
+                    sides.append(sign * gap / 2 if not len(x) else (
+                        x.min() if sign > 0 else x.max()))
+                width = sides[0] - sides[1] + HOLDER_DEPTH_M
+                if width < max(MIN_BOX_M, 0.5 * depth):  # a box, not a slab
+                    continue
+                thing = _box(p, centre + across * (0.5 * (sides[0] + sides[1])), axes, width,
+                             scale)
+                if holder.depth(thing.solid, 0.6) <= HOLDER_DEPTH_M:
+                    return thing
         return None
     look = _unit(eyes - mid)
     if hold.kind == "book":
