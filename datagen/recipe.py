@@ -166,16 +166,15 @@ class PersonsRecipe:
     # leans back against a wall (datagen/people/furniture_contact.py).
     near_furniture_prob: float = 0.35
     # Chance a person joins one already standing: a hand on their shoulder, holding hands, a
-    # child holding an adult's hand, a handshake, an arm round their shoulders (side_hug: not
-    # weighted by default, datagen/people/hugs.py), in conversation or side by side
-    # (datagen/people/pairs.py).
+    # child holding an adult's hand, a handshake, an arm round their shoulders (side_hug,
+    # datagen/people/hugs.py), in conversation or side by side (datagen/people/pairs.py).
     pair_prob: float = 0.35
-    # Chance a scene seeks a touching pair: until two people touch, whoever would stand first
-    # tries to join someone with a touch kind of pair_kinds (datagen/people/placement.py).
+    # Chance a scene seeks a touching pair: until two people touch, whoever would stand or sit
+    # first tries to join someone with a touch kind of pair_kinds (datagen/people/placement.py).
     touch_pair_prob: float = 0.7
     pair_kinds: dict[str, float] = dataclasses.field(default_factory=lambda: {
         "hand_on_shoulder": 1.0, "holding_hands": 1.0, "holding_child_hand": 0.5,
-        "handshake": 1.0, "conversation": 1.0, "side_by_side": 0.5})
+        "handshake": 1.0, "side_hug": 0.5, "conversation": 1.0, "side_by_side": 0.5})
     # Sources of standing poses: library families, the parametric prior, AMASS clips.
     motion: MotionRecipe = dataclasses.field(default_factory=MotionRecipe)
     # The baseline look (bench/people.py compares against it): tight shell garments, skirts that

@@ -8,8 +8,9 @@ the floor; lying people lie on a bed or a long sofa (:mod:`~datagen.people.seati
 where none takes them. Others stand
 at furniture or lean on a wall (:mod:`~datagen.people.furniture_contact`), or join someone already
 placed (:mod:`~datagen.people.pairs`): by ``persons.pair_prob``, and in a scene drawn to have a
-touching pair (``persons.touch_pair_prob``) whoever would stand (on free floor or at
-furniture: the touch is tried first), until two people touch. Every
+touching pair (``persons.touch_pair_prob``) whoever would stand or sit (on free floor, at
+furniture or on a seat: the touch is tried first; a would-be lier keeps its bed), until two
+people touch. Every
 candidate passes the mesh-level check of
 :mod:`~datagen.people.collide`.
 
@@ -63,6 +64,18 @@ def _touching(placed: list[PlacedPerson]) -> bool:
     return any("kind" in c for p in placed for c in p.spec.contacts)
 
 
+def _touch_partner(person_seeds: Seeds, where: np.random.Generator, poses: Seeds,
+                   body: BodyModel, look, room: RoomSpec, obstacles, placed: list[PlacedPerson],
+                   pid: int, cfg, clearance: float) -> PlacedPerson | None:
+    """Person ``pid`` joining someone with a touch kind drawn from its "touch" stream
+    (:func:`~datagen.people.pairs.touch_kind`); None when none is weighted or it fails."""
+    kind = touch_kind(person_seeds.rng("touch"), cfg)
+    if kind is None:
+        return None
+    return try_partner(where, poses, body, partner_look(kind, look, poses, body, cfg), room,
+                       obstacles, placed, pid, cfg, clearance, kind=kind)
+
+
 def place_persons(recipe, room: RoomSpec, seeds: Seeds, body: BodyModel,
                   count: int | None = None) -> list[PersonSpec]:
     """``recipe.persons`` says how many (count range, mode), which pose families, how often
@@ -91,9 +104,18 @@ def place_persons(recipe, room: RoomSpec, seeds: Seeds, body: BodyModel,
         # or lier (they keep their share of the scene).
         lies = bool(beds) and draw < cfg.lying_prob
         sits = bool(places) and draw < cfg.lying_prob + cfg.sitting_prob
+        seeks_touch = wants_touch and bool(placed) and not _touching(placed)
         if wants_pair and not (lies or sits):
             person = try_partner(where, poses, body, look, room, obstacles, placed, pid, cfg,
                                   clearance)
+        elif sits and not lies and seeks_touch:
+            # Until two touch, a would-be sitter too first tries to join someone with a touch
+            # (the seated share, ~45 %, is well over its goal; a lier keeps its bed).
+            person = _touch_partner(person_seeds, where, poses, body, look, room, obstacles,
+                                    placed, pid, cfg, clearance)
+            if person is None:
+                person = try_sit(poses, body, look, room, obstacles, placed, places, pid,
+                                 clearance)
         elif lies:
             person = try_lie(poses, body, look, room, obstacles, placed, beds, pid, clearance)
             if person is None and places:  # no bed or sofa took them: they sit instead
@@ -102,14 +124,11 @@ def place_persons(recipe, room: RoomSpec, seeds: Seeds, body: BodyModel,
         elif sits:
             person = try_sit(poses, body, look, room, obstacles, placed, places, pid, clearance)
         near = person is None and where.random() < cfg.near_furniture_prob
-        if person is None and wants_touch and placed and not _touching(placed):
+        if person is None and seeks_touch and not (sits and not lies):
             # A scene drawn to have a touching pair: until two touch, whoever would stand
             # (on free floor or at furniture) first tries to join someone with a touch.
-            kind = touch_kind(person_seeds.rng("touch"), cfg)
-            if kind is not None:
-                person = try_partner(where, poses, body,
-                                     partner_look(kind, look, poses, body, cfg), room,
-                                     obstacles, placed, pid, cfg, clearance, kind=kind)
+            person = _touch_partner(person_seeds, where, poses, body, look, room, obstacles,
+                                    placed, pid, cfg, clearance)
         if person is None and near:
             person = try_near(where, poses, body, look, room, obstacles, placed, pid, cfg,
                                clearance)
