@@ -12,6 +12,7 @@ from datagen.humans import body_model
 from datagen.people import motions, prior
 from datagen.people.poses import (
     ARM_GESTURES,
+    angles_motion,
     arm_gesture,
     clip_angles,
     empty_angles,
@@ -23,6 +24,7 @@ from datagen.people.prior import (
     ACTIVITIES,
     ARM_PAIRS,
     AXIAL_NOISE_DEG,
+    BENDS,
     CROUCHES,
     MAX_BACK_BEND_DEG,
     RAISED_GESTURES,
@@ -44,6 +46,7 @@ def _within_limits(angles: dict[str, np.ndarray]) -> bool:
 def test_every_activity_stance_and_gesture_is_drawn_within_joint_limits():
     rng = np.random.default_rng(0)
     activities, stances, gestures, holds, crouches = set(), set(), set(), set(), set()
+    bends = set()
     for _ in range(600):
         angles, choices = sample_prior_angles(rng)
         assert _within_limits(angles)
@@ -54,8 +57,12 @@ def test_every_activity_stance_and_gesture_is_drawn_within_joint_limits():
             gestures |= {choices["left_arm"], choices["right_arm"]}
         elif choices["activity"] == "crouching":
             crouches.add(choices["stance"])
+        elif choices["activity"] == "bending":
+            bends.add(choices["accent"])
+            if choices["accent"] == "table":  # over a table: the hips fold less than to the floor
+                assert max(angles["left_hip"][0], angles["right_hip"][0]) > -60.0
     assert activities == set(ACTIVITIES) and stances == set(STANCES) and holds == set(ARM_PAIRS)
-    assert crouches == set(CROUCHES)
+    assert crouches == set(CROUCHES) and bends == set(BENDS)
     assert set(STANDING_ARMS) <= gestures <= set(ARM_GESTURES)
     with pytest.raises(ValueError, match="unknown activity 'juggling'"):
         sample_prior_angles(rng, "juggling")
@@ -108,6 +115,24 @@ def test_sitting_family_keeps_the_thighs_on_the_seat():
         assert _within_limits(a)
     # The legs rest in different ways: stretched forward and tucked under the seat.
     assert min(knees) < 40.0 and max(knees) > 110.0
+
+
+def test_sitters_turn_swing_their_knees_aside_and_never_raise_a_hand_over_the_head():
+    """Sitters turn the chest to a neighbour and swing their knees to one side, and no hand
+    goes over the head (a hand up with the torso back reads as falling): a wrist at most 5 cm
+    above the eyes (a hand behind the head)."""
+    poser = _poser()
+    rng = np.random.default_rng(3)
+    turned = aside = 0
+    for _ in range(150):
+        joints = poser.joints(angles_motion("sitting", clip_angles(family_angles("sitting", rng)),
+                                            0.0, 1, 30.0))
+        assert joints[[9, 10], 2].max() < joints[[1, 2], 2].mean() + 0.05
+        shoulders, hips = joints[5] - joints[6], joints[11] - joints[12]
+        turn = np.degrees(np.arctan2(shoulders[1], shoulders[0]) - np.arctan2(hips[1], hips[0]))
+        turned += abs(turn) > 35.0
+        aside += abs(joints[[13, 14], 0].mean() - joints[[11, 12], 0].mean()) > 0.12
+    assert turned >= 8 and aside >= 6  # about 16 and 12 of 150
 
 
 def _poser():
@@ -213,6 +238,34 @@ def test_lying_on_the_back_rests_the_legs_on_the_surface():
         # Both heels on the surface (knees may be drawn up), no hand held up in the air.
         assert np.all(joints[[21, 22], 2] - floor < 0.10)
         assert np.all(joints[[9, 10], 2] - floor < 0.35)
+
+
+def test_a_staggered_crouch_keeps_both_knees_about_as_high():
+    """A staggered crouch's back knee stays about as high as the front one (a back knee near the
+    floor reads as half-kneeling): the median difference under 10 cm."""
+    poser = _poser()
+    rng = np.random.default_rng(3)
+    gaps = []
+    while len(gaps) < 20:
+        angles, choices = sample_prior_angles(rng, "crouching")
+        if choices["stance"] == "staggered":
+            joints = poser.joints(Motion(upright_root(0.0)[None], to_axis_angle(angles)[None],
+                                         np.zeros((1, 3)), 30.0, source="test"))
+            gaps.append(abs(joints[13, 2] - joints[14, 2]))
+    assert np.median(gaps) < 0.10  # 6 cm (it was 18)
+
+
+def test_a_wall_leaners_raised_hand_goes_behind_the_back():
+    poser = _poser()
+    rng = np.random.default_rng(2)
+    motion = prior_pose(rng, activity="standing")
+    while {motion.meta["left_arm"], motion.meta["right_arm"]}.isdisjoint(RAISED_GESTURES):
+        motion = prior_pose(rng, activity="standing")
+    leaning = motions.lean_back(motion, 8.0)
+    assert {leaning.meta["left_arm"], leaning.meta["right_arm"]}.isdisjoint(RAISED_GESTURES)
+    joints = poser.joints(leaning)
+    assert np.all(joints[[9, 10], 2] < joints[[5, 6], 2].min())  # both hands below the shoulders
+    assert leaning.meta["lean_back_deg"] == 8.0
 
 
 def test_a_floor_sitter_sits_on_its_buttocks_with_the_feet_on_the_floor():

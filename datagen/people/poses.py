@@ -170,19 +170,18 @@ def _look_around(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
 # per leg; "one_forward" stretches one leg (the other "flat"), "independent" draws each leg's,
 # "crossed" puts one thigh over the other (the other "flat"), "ankles_crossed" stretches both
 # legs forward with the feet crossed, "sideways" swings both knees to one side (sitting turned
-# on the seat, the chest still to the front), "stretched" puts both legs far out (lounging).
+# on the seat, the chest still to the front). (Legs stretched far out float: the pelvis does not
+# slide down and tilt back here.)
 # (One ankle on the other knee needs more turn of the thigh about its own axis than
 # JOINT_LIMITS allow.)
 SITTING_LEGS = {"flat": 1.4, "apart": 1.0, "forward": 1.0, "one_forward": 1.0, "tucked": 1.0,
-                "independent": 2.4, "crossed": 0.6, "ankles_crossed": 1.0, "sideways": 1.0,
-                "stretched": 0.5}
+                "independent": 2.4, "crossed": 0.6, "ankles_crossed": 1.0, "sideways": 1.0}
 _SIT_LEG: dict[str, tuple[Span, Span, Span, Span, Span]] = {
     "flat": ((-95, -80), (-10, 10), (0, 16), (70, 105), (-10, 15)),
     "apart": ((-95, -80), (-20, 5), (15, 32), (65, 100), (-10, 15)),
     "forward": ((-85, -70), (-10, 10), (0, 14), (20, 60), (5, 30)),
     "tucked": ((-90, -75), (-10, 10), (0, 14), (105, 130), (15, 40)),
 }
-_STRETCHED_LEG = ((-82, -70), (-8, 12), (0, 12), (5, 35), (10, 35))
 # The leg on top: the thigh raised by the other's thickness and swung across it (hip y), turned
 # out (hip z) so the shin hangs down beside the other shin's outer side rather than swinging back
 # out under its own thigh (the knee over the other knee, the ankle ~5 cm beyond it; posed).
@@ -190,7 +189,7 @@ _CROSSING_LEG = ((-120, -110), (-35, -28), (10, 25), (70, 85), (5, 25))
 _ANKLES_CROSSED = ((-82, -72), (-5, 5), (-10, -5), (30, 55), (5, 25))
 # How a sitter holds the torso: upright, elbows on the knees, reclined (slouching back), turned
 # to a neighbour (the chest and head twisted towards one side), leaning on one elbow (bent to
-# the side), lounging (slid down: reclined further, the legs stretched out).
+# the side), lounging (reclined further, the legs forward with the ankles crossed or not).
 SITTING_TORSO = {"upright": 1.8, "forward_rest": 1.0, "reclined": 0.9, "turned": 1.6,
                  "side_lean": 0.6, "lounging": 0.6}
 
@@ -213,7 +212,7 @@ def _sitting_legs(a: dict[str, np.ndarray], legs: str, rng: np.random.Generator)
             kind = "flat"
         else:
             kind = legs
-        hx, hy, hz, knee, ankle = {"crossing": _CROSSING_LEG, "stretched": _STRETCHED_LEG,
+        hx, hy, hz, knee, ankle = {"crossing": _CROSSING_LEG,
                                    "ankles_crossed": _ANKLES_CROSSED}.get(kind) or _SIT_LEG[kind]
         twist = u(-20, 20) if kind not in ("crossing", "ankles_crossed") else 0.0
         hip_y = u(*hy) + twist
@@ -236,7 +235,9 @@ def _sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
     :data:`SITTING_ARMS`), hands above the seat."""
     u = rng.uniform
     torso = pick(rng, SITTING_TORSO)
-    _sitting_legs(a, "stretched" if torso == "lounging" else pick(rng, SITTING_LEGS), rng)
+    legs = pick(rng, {"forward": 1.0, "ankles_crossed": 1.0} if torso == "lounging"
+                else SITTING_LEGS)
+    _sitting_legs(a, legs, rng)
     turn = 1.0 if rng.random() < 0.5 else -1.0  # which way a turned or leaning sitter goes
     head_turn = u(-40, 40)
     if torso == "forward_rest":  # elbows on the knees
@@ -245,7 +246,7 @@ def _sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
     elif torso == "reclined":
         bend = [u(-14, -4), u(-8, 0), u(-4, 0)]
         twist, side_bend = u(-20, 20), u(-12, 12)
-    elif torso == "lounging":  # slid down the seat: further back, the legs out
+    elif torso == "lounging":  # further back, the legs out
         bend = [u(-20, -12), u(-12, -5), u(-8, 0)]
         twist, side_bend = u(-12, 12), u(-8, 8)
     elif torso == "turned":  # towards a neighbour: the chest well round, the head further
@@ -289,6 +290,9 @@ def _sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
         side = "right" if turn > 0 else "left"
         a[f"{side}_shoulder"] = np.array([u(-15, 15), u(-30, 0), u(-65, -45)])
         a[f"{side}_elbow"] = np.array([0.0, u(-110, -70), 0.0])
+    # A turn on top of the knees' counter-turn can pass the spine's limits (the sided joints
+    # are still left-side angles here: they are clipped once mirrored).
+    a.update(clip_angles({j: a[j] for j in ("spine1", "spine2", "spine3", "neck", "head")}))
 
 
 # Lying on the back or a side; per leg on the back and per arm (left-side angles).

@@ -362,14 +362,14 @@ def _standing(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, s
     elif accent == "look_up":
         tilt = -u(25, 40)
     else:
-        tilt = u(-12, 24)
+        tilt = u(-15, 28)
     if accent in ARM_ACCENTS:
         side = "left" if rng.random() < 0.5 else "right"
         gesture = ARM_ACCENTS[accent]
         arm_gesture(a, side, gesture, rng)
         left, right = (gesture, right) if side == "left" else (left, gesture)
-    flex = u(22, 35) if accent == "lean_in" else u(-8, 24)
-    _spine(a, flex, twist, sway + u(-10, 10))
+    flex = u(22, 35) if accent == "lean_in" else u(-8, 26)
+    _spine(a, flex, twist, sway + u(-12, 12))
     _head(a, tilt - (0.5 * flex if accent == "lean_in" else 0.0), turn, rng)
     return {"stance": stance, "arms": hold, "left_arm": left, "right_arm": right,
             "accent": accent, "free_foot": "heel_up" if heel else "flat"}
