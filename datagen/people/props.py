@@ -116,7 +116,7 @@ def sample_props(rng: np.random.Generator) -> dict[str, PropParams]:
                           pattern="print" if rng.random() < 0.5 else ""),
         "pages": Material((0.88, 0.86, 0.8), (0.8, 0.78, 0.72), 0.003, 0.8, kind="paper")},
         open=bool(rng.random() < 0.75), angle=float(u(0.08, 0.3)))
-    card = (float(u(0.3, 0.42)), float(u(0.19, 0.26)), float(u(0.09, 0.13)))
+    card = (float(u(0.3, 0.42)), float(u(0.17, 0.23)), float(u(0.08, 0.11)))
     size = [(0.3, 0.22, 0.2), (0.35, 0.3, 0.25), (0.4, 0.3, 0.3), (0.3, 0.25, 0.12)][
         int(rng.integers(4))]
     box = PropParams("box", tuple(float(s * u(0.9, 1.1)) for s in size), {
