@@ -51,6 +51,7 @@ PROP_KINDS = ("phone", "cup", "book", "box")
 HOLDER_DEPTH_M = 0.01  # the deepest any holder point may be inside the thing it holds
 MAX_GAP_M = 0.02  # the farthest a one-hand thing may be from the palm's skin
 MIN_BOX_M = 0.1  # the narrowest box held between the palms
+MIN_HAND_POINTS = 30  # a hand beside a box has at least this many vertices beside its sides
 MAX_CUP_TILT_DEG = 30.0  # a held mug leans at most this far from upright
 # The finger pose each thing is held with (hands.HAND_POSES) and how far its curl goes (1 = the
 # pose's): round a phone's sides and a mug (a fuller curl would close inside them), flat against
@@ -526,8 +527,11 @@ def _two_hands(hold: Hold, p: PropParams, left: PalmFrame, right: PalmFrame,
                     beside = (np.abs(rel @ forward) < depth / 2) & (
                         np.abs(rel @ lift) < height / 2)
                     x = rel[beside] @ across
-                    sides.append(sign * gap / 2 if not len(x) else (
-                        x.min() if sign > 0 else x.max()))
+                    if len(x) < MIN_HAND_POINTS:  # that hand is not at the box's side
+                        break
+                    sides.append(x.min() if sign > 0 else x.max())
+                if len(sides) < 2:
+                    continue
                 width = sides[0] - sides[1] + HOLDER_DEPTH_M
                 if width < max(MIN_BOX_M, 0.5 * depth):  # a box, not a slab
                     continue
