@@ -103,7 +103,7 @@ RAISED_GESTURES = ("raised", "overhead", "wave", "head", "reach_high")
 FLOOR_SITS = {"knees_up": 1.0, "legs_out": 0.8, "one_knee_up": 0.8}
 # How someone bends: to pick something up with one or both hands, a hand on a knee, or over a
 # table or a counter (hips folded 15-45 degrees, the hands on the top ahead).
-BENDS = {"one": 1.5, "both": 1.0, "knee": 0.8, "table": 1.6}
+BENDS = {"one": 1.5, "both": 1.0, "knee": 0.8, "table": 0.8}
 # How someone is down low: a squat (half to full depth), staggered (one foot ahead flat, the back
 # heel up and that knee lower), or tying a shoe.
 CROUCHES = {"squat": 1.6, "staggered": 1.0, "shoe": 0.6}
@@ -429,8 +429,8 @@ def _bending(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, st
             gesture = "forward" if side == lead or rng.random() < 0.6 else pick(
                 rng, {"down": 1.0, "hip": 0.5, "cup": 0.5})
             arm_gesture(a, side, gesture, rng)
-            if gesture == "forward":  # down on the top, the arm about straight
-                a[f"{side}_shoulder"] = np.array([u(-15, 15), -u(35, 70), -u(45, 70)])
+            if gesture == "forward":  # down on the top ahead, the arm about straight
+                a[f"{side}_shoulder"] = np.array([u(-15, 15), -u(55, 85), -u(50, 72)])
                 a[f"{side}_elbow"] = np.array([0.0, -u(0, 35), 0.0])
         return {"stance": "bend_over", "left_arm": "", "right_arm": "", "accent": hands}
     _spine(a, u(25, 45), u(-15, 15), u(-8, 8))
