@@ -172,6 +172,7 @@ class BodyModel:
               self.vertex_bone_indices.ravel())), shape=(n_vert, n_bones))
         # (23, V) the keypoint regressor's weights (linear in the posed vertices).
         self._keypoint_weights = self.keypoints.regression_weights.cpu().numpy().astype(np.float64)
+        self._keypoint_weights_t = np.ascontiguousarray(self._keypoint_weights.T)  # (V, 23)
         self._bone_levels = _depth_levels(self.bone_parents)
         self._rest_cache: dict[tuple, RestBody] = {}
 
@@ -328,10 +329,15 @@ class BodyModel:
         rest vertices homogeneous (V, 4); a keypoint is then sum_b transform_b @ basis[k, b]."""
         basis = rest.derived.get("joint_basis")
         if basis is None:
-            rest_h = np.c_[rest.vertices.astype(np.float64), np.ones(len(rest.vertices))]
-            weighted = self._keypoint_weights.T[:, :, None] * rest_h[:, None, :]  # (V, 23, 4)
-            basis = (self._skin_weights.T @ weighted.reshape(len(rest_h), -1)).reshape(
-                -1, len(self._keypoint_weights), 4).transpose(1, 0, 2)
+            # One homogeneous coordinate c at a time: (B, V) @ (V, 23) products of the same
+            # terms, summed in the same vertex order, as one over the whole (V, 23, 4) array,
+            # which costs 5x more to build than the products themselves.
+            rest_v = rest.vertices.astype(np.float64)
+            weights_t, skin_t = self._keypoint_weights_t, self._skin_weights.T
+            basis = np.empty((weights_t.shape[1], skin_t.shape[0], 4))
+            for c in range(3):
+                basis[:, :, c] = (skin_t @ (weights_t * rest_v[:, c:c + 1])).T
+            basis[:, :, 3] = (skin_t @ weights_t).T  # the homogeneous 1
             rest.derived["joint_basis"] = basis
         return basis
 
