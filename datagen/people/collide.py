@@ -142,7 +142,7 @@ class Obstacle(_SurfaceSamples):
         meets = ~((points.min(axis=0) > p_hi).any(axis=1) | (points.max(axis=0) < p_lo).any(axis=1))
         for k in np.flatnonzero(meets):
             part = self.parts[k]
-            within = np.flatnonzero(np.all((points >= part.lo) & (points <= part.hi), axis=1))
+            within = _in_box(points, part.lo, part.hi)
             if len(within):
                 depth[within] = np.maximum(depth[within], part.inside_depth(points[within]))
         return depth
@@ -291,24 +291,38 @@ def _collision(points: np.ndarray, room: RoomSpec, obstacles: list[Obstacle],
         return "ceiling"
     if lo[2] < -1e-4:
         return "floor"
-    if not _inside_outline(room, points[:, :2], WALL_MARGIN):
+    if not _inside_outline(room, points[:, :2], WALL_MARGIN, (lo[:2], hi[:2])):
         return "wall"
     # The box tests of all obstacles (and people) at once: a room holds a hundred or more, and
     # a candidate's box meets a few.
     for k in _overlapping(lo, hi, obstacles, FURNITURE_TOLERANCE):
         ob = obstacles[k]
-        near = np.all((points >= ob.lo - 0.02) & (points <= ob.hi + 0.02), axis=1)
-        if near.any() and (ob.inside_depth(points[near]) > FURNITURE_TOLERANCE).any():
+        near = _in_box(points, ob.lo - 0.02, ob.hi + 0.02)
+        if len(near) and (ob.inside_depth(points[near]) > FURNITURE_TOLERANCE).any():
             return f"furniture:{ob.name}"
     for k in _overlapping(lo, hi, others, clearance):
         other = others[k]
-        near = np.all((points >= other.lo - clearance) & (points <= other.hi + clearance), axis=1)
-        if near.any():
+        near = _in_box(points, other.lo - clearance, other.hi + clearance)
+        if len(near):
             dist, _ = other.kdtree().query(points[near], distance_upper_bound=clearance)
             if np.isfinite(dist).any():
                 return f"person:{other.spec.id}"
     return None
 
+
+
+def _in_box(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Indices, in order, of the ``points`` (N, 3) inside the box ``lo``..``hi`` (3,), bounds
+    included: one axis at a time, each on the points the axes before it kept (a person's
+    tens of thousands of vertices, a piece of furniture's box holding a few of them)."""
+    # (1,) bounds, not scalars: compared as arrays, float32 points meet float64 bounds as the
+    # whole-array test does (NumPy 1's value-based casting would round a scalar bound first).
+    lo, hi = np.asarray(lo, dtype=float).reshape(3, 1), np.asarray(hi, dtype=float).reshape(3, 1)
+    idx = np.flatnonzero((points[:, 0] >= lo[0]) & (points[:, 0] <= hi[0]))
+    for axis in (1, 2):
+        col = points[idx, axis]
+        idx = idx[(col >= lo[axis]) & (col <= hi[axis])]
+    return idx
 
 
 def _overlapping(lo: np.ndarray, hi: np.ndarray, boxes: list, margin: float) -> np.ndarray:
@@ -325,14 +339,17 @@ def _overlapping(lo: np.ndarray, hi: np.ndarray, boxes: list, margin: float) -> 
 OUTLINE_CELL = 0.1  # metres: the grid of cells known to lie inside a room's outline
 
 
-def _inside_outline(room: RoomSpec, xy: np.ndarray, margin: float) -> bool:
+def _inside_outline(room: RoomSpec, xy: np.ndarray, margin: float,
+                    bounds: tuple[np.ndarray, np.ndarray] | None = None) -> bool:
     """Whether all ``xy`` (N, 2) lie inside the room's outline and ``margin`` from its edges,
     as :meth:`~datagen.spec.RoomSpec.contains` says; only the points outside the grid cells
-    wholly inside (:func:`_interior_cells`) take that exact test."""
+    wholly inside (:func:`_interior_cells`) take that exact test. ``bounds``: the points'
+    (lo (2,), hi (2,)) where the caller has them."""
     origin, cells = _interior_cells(np.ascontiguousarray(room.outline, dtype=float).tobytes(),
                                     margin)
     # Most people stand clear of the walls: all the cells under their box are inside.
-    (i0, j0), (i1, j1) = np.floor((np.array([xy.min(axis=0), xy.max(axis=0)]) - origin)
+    lo, hi = bounds if bounds is not None else (xy.min(axis=0), xy.max(axis=0))
+    (i0, j0), (i1, j1) = np.floor((np.array([lo, hi], dtype=float) - origin)
                                   / OUTLINE_CELL).astype(np.int64)
     if i0 >= 0 and j0 >= 0 and i1 < cells.shape[0] and j1 < cells.shape[1] \
             and cells[i0:i1 + 1, j0:j1 + 1].all():
@@ -389,7 +406,7 @@ def lowest_free(local: LocalPerson, pid: int, xy: np.ndarray, yaw: float, seat: 
 
 
 def as_placed(spec: PersonSpec) -> PlacedPerson:
-    pts = np.concatenate([m.vertices for m in spec.meshes]).astype(float)
+    pts = np.concatenate([m.vertices for m in spec.meshes], dtype=float)
     return PlacedPerson(spec, pts, pts.min(axis=0), pts.max(axis=0))
 
 
