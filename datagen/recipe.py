@@ -171,7 +171,7 @@ class PersonsRecipe:
     pair_prob: float = 0.35
     # Chance a scene seeks a touching pair: until two people touch, whoever would stand or sit
     # first tries to join someone with a touch kind of pair_kinds (datagen/people/placement.py).
-    touch_pair_prob: float = 0.7
+    touch_pair_prob: float = 0.9
     pair_kinds: dict[str, float] = dataclasses.field(default_factory=lambda: {
         "hand_on_shoulder": 1.0, "holding_hands": 1.0, "holding_child_hand": 0.5,
         "handshake": 1.0, "side_hug": 0.5, "conversation": 1.0, "side_by_side": 0.5})

@@ -39,15 +39,15 @@ def test_a_close_stance_puts_both_feet_under_the_hips_and_leaves_the_arms():
     assert np.array_equal(closed.body[0, arms], widest.body[0, arms])
 
 
-# Seed 8 of bench/hugs.py --motion library holds at the first pose (measured), the palm on the
-# far shoulder blade.
+# Seed 7 of bench/hugs.py --motion library holds (measured; 4 of its 12 first seeds do), the palm on
+# the far shoulder blade.
 def test_a_side_hug_holds_with_the_arm_behind_the_others_back():
     recipe = recipe_from_dict({"persons": {
         "sitting_prob": 0.0, "lying_prob": 0.0, "near_furniture_prob": 0.0, "pair_prob": 1.0,
         "pair_kinds": {"side_hug": 1.0}, "motion": {"library": 1.0, "prior": 0.0},
         "pose_families": {"standing": 1.0}}})
     room = box_room((6.0, 5.0, 2.6), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
-    a, b = place_persons(recipe, room, Seeds(8).child("persons"), body_model(), count=2)
+    a, b = place_persons(recipe, room, Seeds(7).child("persons"), body_model(), count=2)
     side = b.contacts[0]["part"].split("_")[0]
     assert b.contacts == [{"with": a.id, "part": f"{side}_hand", "kind": "side_hug"}]
     assert a.contacts[0]["with"] == b.id and a.contacts[0]["part"] in ("shoulder", "back")

@@ -42,7 +42,8 @@ HUG_GAP_M = np.arange(0.30, 0.62, 0.03)  # pelvis to pelvis across: the first th
 GAPS_FITTED = 2  # ... and the next one: the arm is fitted at most at these many
 BEHIND_M = (0.12, 0.22)  # the partner stands this far behind the other
 TURN_IN_RAD = 0.25  # ... turned up to this far towards the other
-STANCES_DRAWN = 4  # standing poses drawn per pose tried: the narrowest stance is taken
+HUG_POSES = 3  # partner poses a hug tries at most (of the pair's budget): misses repeat
+HUG_DRESSINGS = 2  # ... and bare hugs that hold dressed at most (a dressing is ~1-2 CPU-s)
 UPPER_ARM_CLEAR_M = 0.065  # the upper arm's axis at least this outside the other's surface
 FOREARM_CLEAR_M = 0.055  # ... the forearm's (the bare arm's radius plus a sleeve)
 ELBOW_BEHIND_M = (0.07, 0.1)  # the elbow aimed this far behind the other's back, then farther
@@ -242,8 +243,8 @@ def side_hug(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look
     spread = {sign: abs((joints_b[15 if sign > 0 else 16, :2] - np.asarray(b.position)) @ left_of_b)
               for sign in sides}
     sides.sort(key=spread.get)
-    attempt = 0
-    while budget.take():
+    attempt = dressings = 0
+    while attempt < HUG_POSES and budget.take():
         side_sign = sides[attempt % 2]
         far = "right" if side_sign > 0 else "left"  # the partner on b's left holds b's right
         side_a = "right" if side_sign > 0 else "left"  # ... with its right arm
@@ -253,7 +254,7 @@ def side_hug(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look
         if top is None:
             continue
         poser = motions.BodyPoser(body, look.phenotype.values)
-        bare = _narrowest(body, look, cfg, pose_rng, side_a, rng)
+        bare = _close_body(body, look, cfg, pose_rng, side_a, rng)
         behind = float(rng.uniform(*BEHIND_M))
         turn = -side_sign * float(rng.uniform(0.0, TURN_IN_RAD))
         yaw = float(b.yaw + turn)
@@ -291,9 +292,12 @@ def side_hug(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look
         motion, part, xy = found
         if bare.local.hand_pose != "motion":  # the look's fingers (recorded by name)
             motion = dataclasses.replace(motion, hands=None)
-        person = _placed_hug(body, look, motion, pid, xy, yaw, b, side_a, room, obstacles,
-                             others, clearance)
+        person, dressed = _placed_hug(body, look, motion, pid, xy, yaw, b, side_a, room,
+                                      obstacles, others, clearance)
+        dressings += dressed
         if person is None:
+            if dressings >= HUG_DRESSINGS:
+                return None
             continue
         person.spec.activity = "standing"
         person.spec.contacts = [{"with": b.id, "part": f"{side_a}_hand", "kind": "side_hug"}]
@@ -339,21 +343,12 @@ def far_shoulder_top(person: PersonSpec, side: str) -> np.ndarray | None:
     return near[np.argmax(near[:, 2])] if len(near) else None
 
 
-def _narrowest(body: BodyModel, look: Look, cfg, pose_rng: np.random.Generator, side: str,
-               rng: np.random.Generator):
-    """Of :data:`STANCES_DRAWN` standing poses from ``pose_rng`` (their ``side`` arm let hang),
-    the bare body whose ankles stand closest together: people in a side hug stand hip to hip,
-    and a wide stance puts a foot by the other's."""
-
-    best, width = None, np.inf
-    for _ in range(STANCES_DRAWN):
-        motion = ia.hang_arm(prior_or_standing(pose_rng, body, look, cfg, "standing"), side, rng)
-        motion = _close_stance(motion, rng)
-        bare = pose_body(body, look, motion, loose_ok=True)
-        apart = float(np.linalg.norm(np.subtract(*bare.local.joints[15:17])))
-        if apart < width:
-            best, width = bare, apart
-    return best
+def _close_body(body: BodyModel, look: Look, cfg, pose_rng: np.random.Generator, side: str,
+                rng: np.random.Generator):
+    """The bare body in a standing pose from ``pose_rng``, its ``side`` arm let hang and its
+    legs straight under the hips (:func:`_close_stance`)."""
+    motion = ia.hang_arm(prior_or_standing(pose_rng, body, look, cfg, "standing"), side, rng)
+    return pose_body(body, look, _close_stance(motion, rng), loose_ok=True)
 
 
 LEG_JOINTS = ("left_hip", "right_hip", "left_knee", "right_knee", "left_ankle", "right_ankle",
@@ -460,24 +455,38 @@ def _raised(motion: Motion, side: str) -> Motion:
     return dataclasses.replace(motion, body=body)
 
 
+DRESSED_OUT_M = (0.0, 0.005, 0.01, 0.015)  # a dressed partner too deep steps this far out
+
+
 def _placed_hug(body: BodyModel, look: Look, motion: Motion, pid: int, xy: np.ndarray,
                 yaw: float, b: PersonSpec, side: str, room: RoomSpec,
                 obstacles: list[Obstacle], others: list[PlacedPerson],
-                clearance: float) -> PlacedPerson | None:
-    """The partner in ``motion`` at ``xy``, ``yaw``: bare first, then dressed, kept where its
-    ``side`` hand touches ``b`` (< 1 cm), nothing of either is deeper than 1 cm in the other,
-    its low vertices stand on free floor and it is clear of the room, its furniture and
-    ``others``; None otherwise."""
+                clearance: float) -> tuple[PlacedPerson | None, bool]:
+    """The partner in ``motion`` at ``xy``, ``yaw``: bare first, then dressed (where its
+    clothes go deeper than 1 cm, up to :data:`DRESSED_OUT_M` farther from ``b``), kept where
+    its ``side`` hand touches ``b`` (< 1 cm), nothing of either is deeper than 1 cm in the
+    other, its low vertices stand on free floor and it is clear of the room, its furniture and
+    ``others`` (None otherwise), and whether it was dressed."""
     bare = pose_body(body, look, motion, loose_ok=True)
+    away = np.asarray(xy, float) - np.asarray(b.position, float)
+    away /= max(float(np.linalg.norm(away)), 1e-9)
     for local in (bare.local, None):
-        z = sole_lift(look) if local is not None else 0.0
-        local = local if local is not None else dress_body(body, bare)
-        cand = as_placed(local.placed(pid, (float(xy[0]), float(xy[1])), yaw, z=z))
-        gap, deepest = ia.contact(cand.spec, b, side)
-        if gap > ia.CONTACT_M or deepest > ia.MAX_DEPTH_M:
-            return None
+        dressed = local is None
+        z = 0.0 if dressed else sole_lift(look)
+        steps = DRESSED_OUT_M if dressed else (0.0,)
+        local = dress_body(body, bare) if dressed else local
+        for out in steps:
+            at = np.asarray(xy, float) + out * away
+            cand = as_placed(local.placed(pid, (float(at[0]), float(at[1])), yaw, z=z))
+            gap, deepest = ia.contact(cand.spec, b, side)
+            if gap <= ia.CONTACT_M and deepest <= ia.MAX_DEPTH_M:
+                break
+            if gap > ia.CONTACT_M:
+                return None, dressed  # farther out the hand is farther off
+        else:
+            return None, dressed
         if not room.free_floor.free_at(cand.points[cand.points[:, 2] < 0.12][::5, :2]).all():
-            return None
+            return None, dressed
         if collision(cand.points, room, obstacles, others, clearance) is not None:
-            return None
-    return cand
+            return None, dressed
+    return cand, True
