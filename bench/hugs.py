@@ -102,7 +102,7 @@ def main() -> None:
 
 
 def render_sheet(room, pairs_held, out: Path, size: tuple[int, int] = (518, 392)) -> None:
-    """Each held pair from the front and from behind (3/4 views, 2.4 m away), rendered with
+    """Each held pair from the front and from behind (3/4 views, up to 2.4 m away), rendered with
     the default preset, captioned by seed, side by side in ``out``."""
     from PIL import Image
     from sheets import caption, write_sheet
@@ -116,9 +116,13 @@ def render_sheet(room, pairs_held, out: Path, size: tuple[int, int] = (518, 392)
     for seed, people in pairs_held:
         centre = np.mean([p.position for p in people], axis=0)
         yaw = people[0].yaw
+        lo, hi = np.min(room.outline, axis=0) + 0.2, np.max(room.outline, axis=0) - 0.2
         for name, turn in (("front", 0.5), ("back", np.pi - 0.5)):
             d = np.array([np.cos(yaw + turn), np.sin(yaw + turn)])
-            eye = np.r_[centre + 2.4 * d, 1.5]
+            # 2.4 m away, nearer where a wall is closer: the camera stays inside the room
+            far = next((r for r in (2.4, 2.0, 1.7, 1.4)
+                        if np.all((centre + r * d > lo) & (centre + r * d < hi))), 1.2)
+            eye = np.r_[centre + far * d, 1.5]
             cam = CameraSpec("v00", *size, intrinsics(*size, 60.0),
                              look_at_cam2world(eye, np.r_[centre, 1.1]))
             spec = SceneSpec(index=seed, seed=seed, room=room, persons=people, cameras=[cam])
