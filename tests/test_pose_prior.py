@@ -59,13 +59,22 @@ def test_every_activity_stance_and_gesture_is_drawn_within_joint_limits():
             crouches.add(choices["stance"])
         elif choices["activity"] == "bending":
             bends.add(choices["accent"])
-            if choices["accent"] == "table":  # over a table: the hips fold less than to the floor
-                assert max(angles["left_hip"][0], angles["right_hip"][0]) > -60.0
     assert activities == set(ACTIVITIES) and stances == set(STANCES) and holds == set(ARM_PAIRS)
-    assert crouches == set(CROUCHES) and bends == set(BENDS)
+    assert crouches == set(CROUCHES) and bends == {k for k, w in BENDS.items() if w > 0}
     assert set(STANDING_ARMS) <= gestures <= set(ARM_GESTURES)
     with pytest.raises(ValueError, match="unknown activity 'juggling'"):
         sample_prior_angles(rng, "juggling")
+
+
+def test_a_bend_over_a_table_folds_the_hips_less_than_to_the_floor(monkeypatch):
+    """The "table" bend (weight 0 in the default draws until placement puts it at a table)
+    folds the hips 15-45 degrees and puts the hands ahead."""
+    monkeypatch.setattr(prior, "BENDS", {"table": 1.0})
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        angles, choices = sample_prior_angles(rng, "bending")
+        assert choices["accent"] == "table"
+        assert max(angles["left_hip"][0], angles["right_hip"][0]) > -60.0
 
 
 def test_a_standing_pose_has_at_most_one_striking_element(monkeypatch):

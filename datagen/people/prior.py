@@ -102,8 +102,10 @@ RAISED_GESTURES = ("raised", "overhead", "wave", "head", "reach_high")
 # own axis than JOINT_LIMITS allow.)
 FLOOR_SITS = {"knees_up": 1.0, "legs_out": 0.8, "one_knee_up": 0.8}
 # How someone bends: to pick something up with one or both hands, a hand on a knee, or over a
-# table or a counter (hips folded 15-45 degrees, the hands on the top ahead).
-BENDS = {"one": 1.5, "both": 1.0, "knee": 0.8, "table": 0.8}
+# table or a counter (hips folded 15-45 degrees, the hands on the top ahead). "table" is drawn
+# with weight 0: placement does not yet put the person at a table, and over free floor the pose
+# reads as bending over nothing.
+BENDS = {"one": 1.5, "both": 1.0, "knee": 0.8, "table": 0.0}
 # How someone is down low: a squat (half to full depth), staggered (one foot ahead flat, the back
 # heel up and that knee lower), or tying a shoe.
 CROUCHES = {"squat": 1.6, "staggered": 1.0, "shoe": 0.6}
