@@ -465,10 +465,10 @@ def _family_pose(family: str, rng: np.random.Generator,
 def to_axis_angle(angles: dict[str, np.ndarray]) -> np.ndarray:
     """(21, 3) axis-angle of joints 1..21 from per-joint Euler degrees (left-side conventions
     already mirrored for the right joints)."""
-    out = np.zeros((sk.NUM_BODY - 1, 3))
-    for i, joint in enumerate(sk.BODY_JOINTS[1:]):
-        out[i] = Rotation.from_euler("xyz", angles[joint], degrees=True).as_rotvec()
-    return out
+    # One batched conversion: scipy's per-call overhead, not the arithmetic, was the cost of
+    # 21 single ones (the same numbers either way).
+    euler = np.stack([np.asarray(angles[joint], dtype=float) for joint in sk.BODY_JOINTS[1:]])
+    return Rotation.from_euler("xyz", euler, degrees=True).as_rotvec()
 
 
 def clip_angles(angles: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
