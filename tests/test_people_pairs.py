@@ -1,6 +1,6 @@
 """Pairs that touch: a handshake (both right hands, palm to palm), a child holding an adult's
-hand, a side hug (an arm round the other's shoulders). A contact is a touch (< 1 cm) with nothing deeper than 1 cm inside the other, measured on
-every mesh (clothes, hair and accessories included), both ways."""
+hand (the side hug: tests/test_hugs.py). A contact is a touch (< 1 cm) with nothing deeper than
+1 cm inside the other, measured on every mesh (clothes, hair and accessories included), both ways."""
 
 from __future__ import annotations
 
@@ -167,30 +167,3 @@ def test_a_touch_kind_is_drawn_among_the_weighted_touch_kinds_only():
     rng = np.random.default_rng(0)
     assert {pairs.touch_kind(rng, cfg) for _ in range(20)} == {"holding_hands"}
     assert pairs.touch_kind(rng, _seeking({"conversation": 1.0}, 1.0).persons) is None
-
-
-def test_a_side_hug_puts_an_arm_round_the_others_shoulders():
-    """The partner stands beside the other, facing about the same way, its near arm behind the
-    other's back and the palm on the far shoulder: a touch under 1 cm, nothing of either
-    deeper than 1 cm inside the other (every mesh, both ways)."""
-    # The hug fails on most seeds (legs or a hanging hand in the way, the statures), not on
-    # all: seeds 7, 9 and 10 hold in today's tree (bench/hugs.py; 1-6, 8, 11 and 12 miss).
-    pairs_found = (_placed("side_hug", seed) for seed in (10, 9))
-    a, b = next(p for p in pairs_found if len(p) == 2 and p[1].contacts)
-    side = b.contacts[0]["part"].split("_")[0]
-    assert b.contacts == [{"with": a.id, "part": f"{side}_hand", "kind": "side_hug"}]
-    assert a.contacts == [{"with": b.id, "part": "shoulder", "kind": "side_hug"}]
-    gap, deepest = ia.contact(b, a, side)
-    assert gap <= ia.CONTACT_M and deepest <= ia.MAX_DEPTH_M
-    hand = ia.hand_vertices(b, side)
-    assert cKDTree(_everything(a)).query(hand)[0].min() <= ia.CONTACT_M
-    facing = np.array([np.cos(a.yaw), np.sin(a.yaw), 0.0])
-    assert np.array([np.cos(b.yaw), np.sin(b.yaw), 0.0]) @ facing > 0.9  # side by side
-    # The palm on the far shoulder (the one away from the partner), above it ...
-    far = max((5, 6), key=lambda j: np.linalg.norm((a.joints3d[j] - b.joints3d[11])[:2]))
-    palm = ia.palm_centre(b.joints3d, side)
-    assert np.linalg.norm((palm - a.joints3d[far])[:2]) < 0.1
-    assert palm[2] > a.joints3d[far, 2]
-    # ... and the elbow behind the other's back.
-    back = _everything(a)[:, :2] @ facing[:2]
-    assert b.joints3d[ia.ELBOW[side], :2] @ facing[:2] < back.min() + 0.05
