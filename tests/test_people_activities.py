@@ -260,3 +260,26 @@ def test_cloth_pressed_onto_a_seat_is_lifted_onto_it_and_a_bag_is_put_down():
     look = sample_look(Seeds(0).child("p"), body_model(), recipe.persons)
     look = dataclasses.replace(look, bag=look.bag or object())
     assert bag_put_down(look).bag is None
+
+
+def test_a_sitters_feet_come_down_to_the_floor_where_the_shins_can_reach_it():
+    """On a 47 cm bench the drawn legs (reaching forward, tucked back) often leave the feet in
+    the air; the knees turn the shins towards upright until the soles are at the floor, unless
+    a shin is upright already (a foot then hangs)."""
+    from datagen.people.seating import FEET_FLOAT_M
+
+    room = box_room((5.0, 4.0, 2.6), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
+    room.meshes.append(_box("bench", "bench", (1.5, -0.5, 0.0), (1.9, 0.5, 0.47)))
+    room.seats = [Seat("bench", "bench", (1.7, 0.0, 0.47), np.pi, 0.9, 0.4)]
+    recipe = recipe_from_dict({"persons": {"sitting_prob": 1.0, "lying_prob": 0.0,
+                                           "pair_prob": 0.0, "age_mix": {"adult": 1.0}}})
+    for seed in (1, 2, 4, 6):
+        (person,) = place_persons(recipe, room, Seeds(seed).child("persons"), body_model(),
+                                  count=1)
+        assert person.activity == "sitting"
+        lowest = min(float(np.asarray(m.vertices)[:, 2].min()) for m in person.meshes)
+        j = np.asarray(person.joints3d, float)
+        knee, ankle = (13, 15) if j[15, 2] <= j[16, 2] else (14, 16)
+        upright = np.degrees(np.arccos((j[knee, 2] - j[ankle, 2])
+                                       / np.linalg.norm(j[knee] - j[ankle]))) < 3.0
+        assert lowest < FEET_FLOAT_M + TOLERANCE or upright, (seed, lowest)

@@ -182,6 +182,11 @@ SIT_POSES = 3  # sitting poses drawn per place
 KNEE_EXTENSION_MAX = 55.0  # degrees the knees may open for the feet to reach the floor
 SLIDE_STEP = 0.03
 SHOE_SHELL_M = 0.012  # a shoe's upper under the foot and over the sole
+# A sitter's feet may stand this far over the floor before the knees turn the shins towards the
+# vertical to bring them down (by up to KNEE_LOWER_MAX degrees), to KNEE_LOWER_STEP_DEG.
+FEET_FLOAT_M = 0.015
+KNEE_LOWER_MAX = 40.0
+KNEE_LOWER_STEP_DEG = 2.5
 
 
 def try_sit(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
@@ -287,7 +292,8 @@ def _seated_pose(body: BodyModel, look: Look, angles: dict[str, np.ndarray],
     """The bare sitter of ``angles`` (Euler degrees per joint) with its knees opened (and its
     toes pointed a third as much) by the least angle, to 2 degrees, that keeps the feet out of
     the floor when the buttocks rest on the seat at ``centre`` (3,); None when even
-    :data:`KNEE_EXTENSION_MAX` does not."""
+    :data:`KNEE_EXTENSION_MAX` does not. Feet that would float more than :data:`FEET_FLOAT_M`
+    over the floor are brought down (:func:`_feet_down`)."""
 
     def posed(extend: float) -> BareBody:
         a = dict(angles)
@@ -303,7 +309,7 @@ def _seated_pose(body: BodyModel, look: Look, angles: dict[str, np.ndarray],
     floor = soles + SHOE_SHELL_M if soles > 0 else -1e-3
     bare = posed(0.0)
     if _lift(bare.local, centre) >= floor:
-        return bare
+        return _feet_down(posed, bare, centre, floor)
     lo, hi = 0.0, KNEE_EXTENSION_MAX
     best = posed(hi)
     if _lift(best.local, centre) < floor:
@@ -316,6 +322,43 @@ def _seated_pose(body: BodyModel, look: Look, angles: dict[str, np.ndarray],
         else:
             lo = mid
     return best
+
+
+def _feet_down(posed, bare: BareBody, centre: np.ndarray, floor: float) -> BareBody:
+    """``bare`` (``posed(0.0)``) with its knees turned by the least angle, to
+    :data:`KNEE_LOWER_STEP_DEG`, that brings the lower foot within :data:`FEET_FLOAT_M` of
+    ``floor`` (both knees alike: bent further where the shins reach forward, opened where they
+    are tucked back under the seat); ``bare`` itself when its feet are that low already, or as
+    low as :data:`KNEE_LOWER_MAX` gets them when they cannot reach. ``posed(extend)``: the sitter
+    with the knees opened by ``extend`` degrees (bent further for a negative one)."""
+    lift = _lift(bare.local, centre)
+    if lift <= floor + FEET_FLOAT_M:
+        return bare
+    # The lower foot's shin, from the vertical (the sitter faces -Y): reaching forward it comes
+    # down as the knee bends, tucked back as it opens, lowest when upright. A shin upright
+    # already leaves the feet where they are (a child's feet hang off a high seat).
+    j = bare.local.joints
+    knee, ankle = (13, 15) if j[15, 2] <= j[16, 2] else (14, 16)
+    shin = float(np.degrees(np.arctan2(j[knee, 1] - j[ankle, 1], j[knee, 2] - j[ankle, 2])))
+    if abs(shin) < KNEE_LOWER_STEP_DEG:
+        return bare
+    way = -1.0 if shin > 0 else 1.0
+    lo, hi = 0.0, min(KNEE_LOWER_MAX, abs(shin))
+    best = posed(way * hi)
+    if _lift(best.local, centre) < floor:  # past the floor: the least turn that does not go in
+        best = bare
+        while hi - lo > KNEE_LOWER_STEP_DEG:
+            mid = (lo + hi) / 2
+            cand = posed(way * mid)
+            cand_lift = _lift(cand.local, centre)
+            if cand_lift < floor:
+                hi = mid
+            else:
+                lo, best = mid, cand
+                if cand_lift <= floor + FEET_FLOAT_M:
+                    break
+        return best
+    return best if _lift(best.local, centre) < lift else bare
 
 
 def _first_spot(local: LocalPerson, pid: int, seat_json: dict, centre: np.ndarray, yaw: float,
