@@ -126,7 +126,7 @@ def test_prior_poses_balance_after_levelling_and_leaning():
     faces = poser.body.faces
     rng = np.random.default_rng(1)
     ok = raw_ok = 0
-    for _ in range(24):
+    for _ in range(40):
         motion = prior_pose(rng)
         joints, verts = poser(motion)
         raw_ok += balanced(joints, verts, faces)
@@ -141,8 +141,9 @@ def test_prior_poses_balance_after_levelling_and_leaning():
                 assert balanced_in_stride(j, v, faces)
             elif leaned.meta["activity"] != "floor_sitting":
                 assert balanced(j, v, faces)
-    # The correction is what makes half the draws stand (lunges and kneeling topple more).
-    assert ok >= 12 and ok > raw_ok
+    # The correction is what makes half the draws stand, twice as many as drawn (lunges, deep
+    # bends and kneeling topple more): 22 of 40 against 7.
+    assert ok >= 20 and ok >= 2 * raw_ok
 
 
 def test_the_weight_rests_where_the_pose_puts_it_over_the_feet():
