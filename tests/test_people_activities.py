@@ -181,14 +181,21 @@ def test_sitters_at_a_table_rest_their_hands_on_it():
         assert palm[0] <= 0.45
 
 
+def _bench_room(height: float):
+    """A room with one bench ``height`` m high near the +x wall, its seat facing -x, and a
+    recipe in which one adult sits."""
+    room = box_room((5.0, 4.0, 2.6), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
+    room.meshes.append(_box("bench", "bench", (1.5, -0.5, 0.0), (1.9, 0.5, height)))
+    room.seats = [Seat("bench", "bench", (1.7, 0.0, height), np.pi, 0.9, 0.4)]
+    recipe = recipe_from_dict({"persons": {"sitting_prob": 1.0, "lying_prob": 0.0,
+                                           "pair_prob": 0.0, "age_mix": {"adult": 1.0}}})
+    return room, recipe
+
+
 def test_a_sitter_on_a_low_seat_opens_the_knees_to_keep_the_feet_on_the_floor():
     """A 34 cm bench near the +x wall, its sitter facing -x: buttocks on the seat, the feet
     at the floor (not through it), the knees opened from the drawn pose to get there."""
-    room = box_room((5.0, 4.0, 2.6), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
-    room.meshes.append(_box("bench", "bench", (1.5, -0.5, 0.0), (1.9, 0.5, 0.34)))
-    room.seats = [Seat("bench", "bench", (1.7, 0.0, 0.34), np.pi, 0.9, 0.4)]
-    recipe = recipe_from_dict({"persons": {"sitting_prob": 1.0, "lying_prob": 0.0,
-                                           "pair_prob": 0.0, "age_mix": {"adult": 1.0}}})
+    room, recipe = _bench_room(0.34)
     # A look in shoes (their soles lift the feet), trousers and a jacket.
     (person,) = place_persons(recipe, room, Seeds(9).child("persons"), body_model(), count=1)
     assert person.activity == "sitting" and person.seat["object"] == "bench"
@@ -268,11 +275,7 @@ def test_a_sitters_feet_come_down_to_the_floor_where_the_shins_can_reach_it():
     a shin is upright already (a foot then hangs)."""
     from datagen.people.seating import FEET_FLOAT_M
 
-    room = box_room((5.0, 4.0, 2.6), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
-    room.meshes.append(_box("bench", "bench", (1.5, -0.5, 0.0), (1.9, 0.5, 0.47)))
-    room.seats = [Seat("bench", "bench", (1.7, 0.0, 0.47), np.pi, 0.9, 0.4)]
-    recipe = recipe_from_dict({"persons": {"sitting_prob": 1.0, "lying_prob": 0.0,
-                                           "pair_prob": 0.0, "age_mix": {"adult": 1.0}}})
+    room, recipe = _bench_room(0.47)
     for seed in (1, 2, 4, 6):
         (person,) = place_persons(recipe, room, Seeds(seed).child("persons"), body_model(),
                                   count=1)
