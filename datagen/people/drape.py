@@ -26,9 +26,9 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from scipy.sparse import coo_matrix
 from scipy.spatial import cKDTree
 
+from datagen.people.kernels import cloth_step, push_off_vertices
 from datagen.people.regions import BodyRegions, BodySurface, vertex_normals
 from datagen.people.shells import (
     Witnesses,
@@ -200,38 +200,25 @@ def settle(start: np.ndarray, pattern: Pattern, frames: BodyFrames, gap: float |
     n = len(x)
     degree = np.maximum(np.bincount(edges.ravel(), minlength=n), 1).astype(float)
     # Each edge's correction pushes its two ends apart (or together), over-relaxed by 1.6 and
-    # shared among a vertex's edges: one sparse (N, E) product per constraint pass.
-    e_id = np.arange(len(edges))
-    spread = coo_matrix((np.concatenate([1.6 / degree[i], -1.6 / degree[j]]),
-                         (np.concatenate([i, j]), np.concatenate([e_id, e_id]))),
-                        shape=(n, len(edges))).tocsr()
+    # shared among a vertex's edges.
+    share = 1.6 / degree
     pinned = pattern.pinned
     # Gravity as one subtraction per iteration: x - 0.0 is x, so the pins stay where they are.
     fall = np.where(pinned, 0.0, GRAVITY_STEP)
     pins = np.flatnonzero(pinned)
     # Long-range tethers: no point gets further from its nearest pinned point than in the rest
     # pattern (a little slack), so a hem cannot fall off however the pose stretches it.
+    anchor, reach = np.zeros(n, dtype=np.int64), np.zeros(n)
     if len(pins):
         d_pin, which = cKDTree(rest[pins]).query(rest)
         anchor, reach = pins[which], d_pin * 1.05 + 0.005
     target = x[pinned].copy()
     collide = _Collider(frames, gap, obstacles)
     stretched, compressed = length * STRETCH, length
+    edges = np.ascontiguousarray(edges, dtype=np.int64)
     for _ in range(iterations):
-        x[:, 2] -= fall
-        for _ in range(2):
-            d = x[j] - x[i]
-            cur = np.maximum(np.sqrt(np.einsum("ij,ij->i", d, d)), 1e-9)
-            excess = np.where(cur > stretched, cur - stretched,
-                              np.minimum(cur - compressed, 0.0) * COMPRESS_STIFFNESS)
-            x += spread @ ((0.5 * excess / cur)[:, None] * d)
-        if len(pins):
-            x[pinned] = target
-            d = x - x[anchor]
-            d2 = d * d
-            cur = np.sqrt(d2[:, 0] + d2[:, 1] + d2[:, 2])  # np.linalg.norm's sum, in its order
-            over = cur > reach
-            x[over] = x[anchor[over]] + d[over] * (reach[over] / cur[over])[:, None]
+        cloth_step(x, fall, edges, stretched, compressed, share, COMPRESS_STIFFNESS, 2, pins,
+                   target, anchor, reach)
         collide(x)
         np.maximum(x[:, 2], support.heights(x), out=x[:, 2])
     return x
@@ -245,30 +232,23 @@ class _Collider:
     def __init__(self, frames: BodyFrames, gap: float | np.ndarray,
                  obstacles: tuple[Obstacle, ...],
                  requery: int = 6):
-        self.frames, self.gap, self.obstacles, self.requery = frames, gap, obstacles, requery
+        self.frames, self.obstacles, self.requery = frames, obstacles, requery
+        self.gap = gap  # m, one or (N,) per point
         self.calls = 0
-        self.near: list[np.ndarray] = []
-        self.body_near: tuple[np.ndarray, ...] = ()
+        self.near: list[np.ndarray] = []  # (N, K) body, then (N, 1) per obstacle
 
     def __call__(self, x: np.ndarray) -> None:
         if self.calls % self.requery == 0:
-            self.near = [self.frames.nearest(x)] + [ob.tree.query(x)[1]
+            self.near = [self.frames.nearest(x)] + [ob.tree.query(x)[1].reshape(-1, 1)
                                                     for ob in self.obstacles]
-            # The nearest body vertices and their normals, gathered once per look-up.
-            self.body_near = (self.frames.posed[self.near[0]],
-                              self.frames.posed_normals[self.near[0]])
         self.calls += 1
-        sd, n = _least_offset(x, *self.body_near)
-        push = self.gap - sd
-        inside = push > 0
-        x[inside] += push[inside, None] * n[inside]
+        gap = np.ascontiguousarray(np.broadcast_to(np.asarray(self.gap, dtype=float), len(x)))
+        push_off_vertices(x, self.near[0], self.frames.posed, self.frames.posed_normals, gap,
+                          -np.inf)
         for ob, near in zip(self.obstacles, self.near[1:]):
-            sd = np.einsum("ij,ij->i", x - ob.vertices[near], ob.normals[near])
-            push = ob.gap - sd
             # Only what is just inside the layer below: points far behind it are on the other
             # side of the body, not under that layer.
-            inside = (push > 0) & (sd > -0.03)
-            x[inside] += push[inside, None] * ob.normals[near[inside]]
+            push_off_vertices(x, near, ob.vertices, ob.normals, np.full(len(x), ob.gap), -0.03)
 
 
 def _collide(x: np.ndarray, frames: BodyFrames, gap: float | np.ndarray,

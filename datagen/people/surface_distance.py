@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from datagen.people.kernels import closest_on_candidates
+
 CANDIDATES = 12  # faces (nearest by centroid) each point is measured against
 CREASE_STEPS = (0.003, 0.006, 0.009, 0.012)  # metres out along a normal: see in_crease
 WALK_STEP, MAX_WALK = 0.004, 20  # metres and steps of the walk out of a crease with no room
@@ -60,43 +62,6 @@ def closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndar
     return out
 
 
-def _closest_params(ap: np.ndarray, ab: np.ndarray, ac: np.ndarray, ab2: np.ndarray,
-                    ac2: np.ndarray, abac: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(v, w), each (...,): the closest point on triangles to ``p`` as ``a + v ab + w ac``, by
-    the Voronoi regions of :func:`closest_on_triangles`, from ``ap = p - a`` (..., 3), the edges
-    ``ab``, ``ac`` (..., 3) and their dot products ``ab.ab``, ``ac.ac``, ``ab.ac`` (...,): only
-    two dot products per pair, the rest scalar."""
-    d1, d2 = np.einsum("...i,...i", ab, ap), np.einsum("...i,...i", ac, ap)
-    d3, d4 = d1 - ab2, d2 - abac  # ab.(p - b), ac.(p - b)
-    d5, d6 = d1 - abac, d2 - ac2  # ab.(p - c), ac.(p - c)
-    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        denom = va + vb + vc
-        v = np.where(denom != 0, vb / denom, 0.0)
-        w = np.where(denom != 0, vc / denom, 0.0)
-        # Edge regions (then vertex regions, which take precedence), in reverse priority. In
-        # its region an edge's parameter is finite or 0/0 (a point on a degenerate edge): NaN
-        # goes to 0 there: nan_to_num's answer where it counts, at a third of its cost.
-        bc_w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
-        on = (va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0)
-        bc_w = np.where(np.isnan(bc_w), 0.0, bc_w)
-        v, w = np.where(on, 1.0 - bc_w, v), np.where(on, bc_w, w)
-        ac_w = d2 / (d2 - d6)
-        ac_w = np.where(np.isnan(ac_w), 0.0, ac_w)
-        on = (vb <= 0) & (d2 >= 0) & (d6 <= 0)
-        v, w = np.where(on, 0.0, v), np.where(on, ac_w, w)
-        ab_v = d1 / (d1 - d3)
-        ab_v = np.where(np.isnan(ab_v), 0.0, ab_v)
-        on = (vc <= 0) & (d1 >= 0) & (d3 <= 0)
-        v, w = np.where(on, ab_v, v), np.where(on, 0.0, w)
-    on = (d6 >= 0) & (d5 <= d6)
-    v, w = np.where(on, 0.0, v), np.where(on, 1.0, w)
-    on = (d3 >= 0) & (d4 <= d3)
-    v, w = np.where(on, 1.0, v), np.where(on, 0.0, w)
-    on = (d1 <= 0) & (d2 <= 0)
-    return np.where(on, 0.0, v), np.where(on, 0.0, w)
-
-
 class SurfaceDistance:
     """Signed distance to one triangle mesh: ``vertices`` (V, 3), ``faces`` (F, 3) wound
     outward. Points more than a few triangles away get a distance that is only an upper bound
@@ -105,7 +70,7 @@ class SurfaceDistance:
     def __init__(self, vertices: np.ndarray, faces: np.ndarray):
         self.tri = np.asarray(vertices, dtype=float)[np.asarray(faces)]  # (F, 3, 3)
         # Per face: a corner, its two edges and their dot products (the closest-point test).
-        self._a = self.tri[:, 0]
+        self._a = np.ascontiguousarray(self.tri[:, 0])
         self._ab, self._ac = self.tri[:, 1] - self._a, self.tri[:, 2] - self._a
         n = np.cross(self._ab, self._ac)
         self.face_normals = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-18)
@@ -123,33 +88,12 @@ class SurfaceDistance:
         """For ``points`` (N, 3): signed distance (N,) (outside > 0), the closest surface point
         (N, 3) and the unit direction (N, 3) out of the surface there. The sign is the side of
         the closest face, or of the pseudo-normal of the faces sharing the closest point."""
-        points = np.asarray(points, dtype=float)
+        points = np.ascontiguousarray(points, dtype=float)
         k = min(CANDIDATES, len(self.tri))
         _, cand = self.tree.query(points, k=k)
         cand = np.asarray(cand).reshape(len(points), k)
-        ab, ac = self._ab[cand], self._ac[cand]  # (N, k, 3)
-        ap = points[:, None, :] - self._a[cand]
-        v, w = _closest_params(ap, ab, ac, self._ab2[cand], self._ac2[cand], self._abac[cand])
-        gap = ap - v[..., None] * ab - w[..., None] * ac  # p - q
-        # np.linalg.norm's sum of squares, in its order, without its generic reduction.
-        g2 = gap * gap
-        dist = np.sqrt(g2[..., 0] + g2[..., 1] + g2[..., 2])  # (N, k)
-        normals = self.face_normals[cand]
-        pick = np.argmin(dist, axis=1)
-        rows = np.arange(len(points))
-        d, g = dist[rows, pick], gap[rows, pick]
-        q = points - g
-        # Where the closest point is on an edge or a vertex, every face sharing it is as close:
-        # the side is that of the sum of their normals (a pseudo-normal), right on both sides of
-        # a crease and of a ridge, where one face's own side is not.
-        tied = dist <= d[:, None] + 1e-7
-        pseudo = np.einsum("nk,nki->ni", tied.astype(float), normals)
-        side = np.einsum("ni,ni->n", g, pseudo)
-        sign = np.where(side < 0, -1.0, 1.0)
-        plen = np.linalg.norm(pseudo, axis=1, keepdims=True)
-        out_dir = np.where((d > 1e-9)[:, None], g * (sign / np.maximum(d, 1e-12))[:, None],
-                           pseudo / np.maximum(plen, 1e-12))
-        return sign * d, q, out_dir
+        return closest_on_candidates(points, cand, self._a, self._ab, self._ac, self._ab2,
+                                     self._ac2, self._abac, self.face_normals)
 
     def push_out(self, points: np.ndarray, clearance: float | np.ndarray, passes: int = 6,
                  below: np.ndarray | None = None) -> np.ndarray:

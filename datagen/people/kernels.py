@@ -1,0 +1,182 @@
+"""Compiled loops of the dressing: closest points on a body mesh's candidate faces, the drape's
+constraint and collision passes, and nearest-vertex look-ups by a uniform grid.
+
+The numpy versions of these made one small array per step of a loop over a few hundred points
+(a settle runs 36 iterations of four passes each), so their cost was Python's and numpy's
+per-call overhead, not arithmetic. Here each is one pass over its points. The KD-tree queries
+that pick candidates stay in scipy (:mod:`datagen.people.surface_distance`); nothing here keeps
+state between calls.
+
+Compiled with ``numba.njit(cache=True)``: the machine code is cached next to this file, or,
+where that directory is read-only, in numba's user cache (``NUMBA_CACHE_DIR`` if set). The
+first call in a fresh process with an empty cache compiles (``python bench/kernels.py``
+measures it); every later process loads the cache.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+_TIE = 1e-7  # metres: faces this much farther than the closest one count as tied with it
+
+
+@numba.njit(cache=True, nogil=True)
+def closest_on_candidates(points: np.ndarray, cand: np.ndarray, a: np.ndarray, ab: np.ndarray,
+                          ac: np.ndarray, ab2: np.ndarray, ac2: np.ndarray, abac: np.ndarray,
+                          face_normals: np.ndarray,
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Signed distance of ``points`` (N, 3) to the triangles ``cand`` (N, K) int, each given by
+    a corner ``a``, its edges ``ab``, ``ac`` (F, 3), their dot products ``ab2``, ``ac2``,
+    ``abac`` (F,) and its unit normal ``face_normals`` (F, 3).
+
+    Returns the signed distance (N,) (outside > 0), the closest point (N, 3) and the unit
+    direction out of the surface there (N, 3). The closest point on each triangle is found by
+    the Voronoi regions of its vertices, edges and face (Ericson, Real-Time Collision Detection
+    5.1.5); the sign is the side of the sum of the normals of the candidates within ``_TIE``
+    of the closest (a pseudo-normal where the closest point is an edge or a corner)."""
+    n, k = cand.shape
+    sd = np.empty(n)
+    q = np.empty((n, 3))
+    out_dir = np.empty((n, 3))
+    dist = np.empty(k)
+    gaps = np.empty((k, 3))
+    for p in range(n):
+        px, py, pz = points[p, 0], points[p, 1], points[p, 2]
+        best = 0
+        for c in range(k):
+            f = cand[p, c]
+            apx, apy, apz = px - a[f, 0], py - a[f, 1], pz - a[f, 2]
+            abx, aby, abz = ab[f, 0], ab[f, 1], ab[f, 2]
+            acx, acy, acz = ac[f, 0], ac[f, 1], ac[f, 2]
+            d1 = abx * apx + aby * apy + abz * apz
+            d2 = acx * apx + acy * apy + acz * apz
+            d3, d4 = d1 - ab2[f], d2 - abac[f]
+            d5, d6 = d1 - abac[f], d2 - ac2[f]
+            if d1 <= 0.0 and d2 <= 0.0:
+                v, w = 0.0, 0.0
+            elif d3 >= 0.0 and d4 <= d3:
+                v, w = 1.0, 0.0
+            elif d6 >= 0.0 and d5 <= d6:
+                v, w = 0.0, 1.0
+            else:
+                va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
+                if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
+                    den = d1 - d3
+                    v, w = (d1 / den if den != 0.0 else 0.0), 0.0
+                elif vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
+                    den = d2 - d6
+                    v, w = 0.0, (d2 / den if den != 0.0 else 0.0)
+                elif va <= 0.0 and d4 - d3 >= 0.0 and d5 - d6 >= 0.0:
+                    den = (d4 - d3) + (d5 - d6)
+                    w = (d4 - d3) / den if den != 0.0 else 0.0
+                    v = 1.0 - w
+                else:
+                    den = va + vb + vc
+                    if den != 0.0:
+                        v, w = vb / den, vc / den
+                    else:
+                        v, w = 0.0, 0.0
+            gx = apx - v * abx - w * acx
+            gy = apy - v * aby - w * acy
+            gz = apz - v * abz - w * acz
+            gaps[c, 0], gaps[c, 1], gaps[c, 2] = gx, gy, gz
+            dist[c] = np.sqrt(gx * gx + gy * gy + gz * gz)
+            if dist[c] < dist[best]:
+                best = c
+        d = dist[best]
+        gx, gy, gz = gaps[best, 0], gaps[best, 1], gaps[best, 2]
+        nx = ny = nz = 0.0
+        for c in range(k):
+            if dist[c] <= d + _TIE:
+                f = cand[p, c]
+                nx += face_normals[f, 0]
+                ny += face_normals[f, 1]
+                nz += face_normals[f, 2]
+        sign = -1.0 if gx * nx + gy * ny + gz * nz < 0.0 else 1.0
+        sd[p] = sign * d
+        q[p, 0], q[p, 1], q[p, 2] = px - gx, py - gy, pz - gz
+        if d > 1e-9:
+            s = sign / max(d, 1e-12)
+            out_dir[p, 0], out_dir[p, 1], out_dir[p, 2] = gx * s, gy * s, gz * s
+        else:
+            s = 1.0 / max(np.sqrt(nx * nx + ny * ny + nz * nz), 1e-12)
+            out_dir[p, 0], out_dir[p, 1], out_dir[p, 2] = nx * s, ny * s, nz * s
+    return sd, q, out_dir
+
+
+@numba.njit(cache=True, nogil=True)
+def cloth_step(x: np.ndarray, fall: np.ndarray, edges: np.ndarray, stretched: np.ndarray,
+               compressed: np.ndarray, share: np.ndarray, compress_stiffness: float,
+               passes: int, pins: np.ndarray, target: np.ndarray, anchor: np.ndarray,
+               reach: np.ndarray) -> None:
+    """One settle iteration of a cloth ``x`` (N, 3), in place, before its collisions: each
+    point falls by ``fall`` (N,) m, then ``passes`` edge-length passes over ``edges`` (E, 2)
+    (an edge longer than ``stretched`` (E,) is pulled back to it, one shorter than
+    ``compressed`` (E,) pushed ``compress_stiffness`` of the way back; each end moves by half
+    the correction times its ``share`` (N,), the over-relaxation over its degree, all edges of
+    a pass from the same positions), then the ``pins`` (P,) go back to ``target`` (P, 3) and
+    every point further than ``reach`` (N,) from its ``anchor`` (N,) pinned point is pulled
+    back onto that sphere (no tether when P is 0)."""
+    n = x.shape[0]
+    for p in range(n):
+        x[p, 2] -= fall[p]
+    move = np.empty((n, 3))
+    for _ in range(passes):
+        move[:] = 0.0
+        for e in range(edges.shape[0]):
+            i, j = edges[e, 0], edges[e, 1]
+            dx, dy, dz = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
+            cur = max(np.sqrt(dx * dx + dy * dy + dz * dz), 1e-9)
+            if cur > stretched[e]:
+                excess = cur - stretched[e]
+            else:
+                excess = min(cur - compressed[e], 0.0) * compress_stiffness
+            s = 0.5 * excess / cur
+            si, sj = s * share[i], s * share[j]
+            move[i, 0] += si * dx
+            move[i, 1] += si * dy
+            move[i, 2] += si * dz
+            move[j, 0] -= sj * dx
+            move[j, 1] -= sj * dy
+            move[j, 2] -= sj * dz
+        for p in range(n):
+            x[p, 0] += move[p, 0]
+            x[p, 1] += move[p, 1]
+            x[p, 2] += move[p, 2]
+    if pins.shape[0] == 0:
+        return
+    for k in range(pins.shape[0]):
+        x[pins[k], 0], x[pins[k], 1], x[pins[k], 2] = target[k, 0], target[k, 1], target[k, 2]
+    for p in range(n):
+        a = anchor[p]
+        dx, dy, dz = x[p, 0] - x[a, 0], x[p, 1] - x[a, 1], x[p, 2] - x[a, 2]
+        cur = np.sqrt(dx * dx + dy * dy + dz * dz)
+        if cur > reach[p]:
+            s = reach[p] / cur
+            x[p, 0], x[p, 1], x[p, 2] = x[a, 0] + dx * s, x[a, 1] + dy * s, x[a, 2] + dz * s
+
+
+@numba.njit(cache=True, nogil=True)
+def push_off_vertices(x: np.ndarray, near: np.ndarray, vertices: np.ndarray,
+                      normals: np.ndarray, gap: np.ndarray, behind: float) -> None:
+    """Pushes each point of ``x`` (N, 3), in place, out along the normal of one of its
+    ``near`` (N, K) vertices (of ``vertices``, ``normals`` (V, 3)) until its offset along it is
+    ``gap`` (N,): the vertex with the least offset, the one the point is deepest behind. A point
+    more than ``behind`` m behind it (-inf: none) is left where it is (it is on the far side
+    of the body, not under that layer)."""
+    n, k = near.shape
+    for p in range(n):
+        best, best_sd = 0, np.inf
+        for c in range(k):
+            v = near[p, c]
+            sd = ((x[p, 0] - vertices[v, 0]) * normals[v, 0]
+                  + (x[p, 1] - vertices[v, 1]) * normals[v, 1]
+                  + (x[p, 2] - vertices[v, 2]) * normals[v, 2])
+            if sd < best_sd:
+                best, best_sd = v, sd
+        push = gap[p] - best_sd
+        if push > 0.0 and best_sd > behind:
+            x[p, 0] += push * normals[best, 0]
+            x[p, 1] += push * normals[best, 1]
+            x[p, 2] += push * normals[best, 2]
