@@ -15,7 +15,7 @@ Three steps, none of which draws random numbers:
    constraints (stretch resisted, compression allowed so the cloth buckles where the body bends),
    long-range tethers to the pinned band (waist, shoulders) so nothing falls off, collision
    against the posed body (signed distance to the nearest body vertex along its normal, from a
-   KD-tree, kept at least ``gap`` outside) and against the meshes already worn under it, and the
+   nearest-vertex grid, kept at least ``gap`` outside) and against the meshes already worn under it, and the
    support plane (the seat for sitters, the floor otherwise).
 
 Cost: see docs/people.md (Speed) and ``python bench/people.py look``.
@@ -28,7 +28,7 @@ import dataclasses
 import numpy as np
 from scipy.spatial import cKDTree
 
-from datagen.people.kernels import cloth_step, push_off_vertices
+from datagen.people.kernels import NearestGrid, cloth_step, push_off_vertices
 from datagen.people.regions import BodyRegions, BodySurface, vertex_normals
 from datagen.people.shells import (
     Witnesses,
@@ -43,7 +43,7 @@ from datagen.people.shells import (
     smooth_normals,
     uncovered,
 )
-from datagen.people.surface_distance import SurfaceDistance, in_crease, surface_tree
+from datagen.people.surface_distance import SurfaceDistance, in_crease
 
 GRAVITY_STEP = 0.004  # metres each free vertex falls per iteration before the constraints
 ITERATIONS = 36
@@ -85,7 +85,7 @@ def _frames(vertices: np.ndarray, normals: np.ndarray, neighbour: np.ndarray) ->
 
 class BodyFrames:
     """Rest and posed frames of one person's body vertices, for carrying rest-pose points onto
-    the pose (:meth:`carry`), and a KD-tree of the posed body for collisions."""
+    the pose (:meth:`carry`), and a nearest-vertex grid of the posed body for collisions."""
 
     def __init__(self, surface: BodySurface, neighbours: int = 8):
         faces = surface.regions.faces
@@ -102,7 +102,7 @@ class BodyFrames:
         posed_f = _frames(self.posed, self.posed_normals, neighbour)
         self.rotation = posed_f @ np.transpose(rest_f, (0, 2, 1))  # (V, 3, 3) rest -> posed
         self.neighbours = neighbours
-        self.tree = surface_tree(self.posed)
+        self.tree = NearestGrid(self.posed)
         self._rest_trees: dict[bytes, tuple[np.ndarray, cKDTree]] = {}
         self._distance: SurfaceDistance | None = None
 

@@ -32,6 +32,7 @@ from datagen.people.catalogue import (
     HairCut,
     hair_cut,
 )
+from datagen.people.kernels import NearestGrid
 from datagen.people.regions import BodyRegions, BodySurface
 from datagen.people.shells import shell
 from datagen.spec import Material, MeshPart
@@ -197,7 +198,7 @@ class HeadFrame:
     """The posed head as the strands see it: an ellipsoid enclosing the scalp (centre (3,),
     axes (3, 3) world columns x left, y back, z up, radii (3,)), the body's points and normals
     (V, 3), the floor height, and the face that hair keeps clear of (:meth:`clear_of_face`).
-    The KD trees :meth:`nearest` searches are built on its first call (headwear never needs
+    The nearest-vertex grids :meth:`nearest` searches are built on its first call (headwear never needs
     them)."""
 
     centre: np.ndarray
@@ -216,14 +217,14 @@ class HeadFrame:
         return q @ self.axes.T + self.centre
 
     @functools.cached_property
-    def _near_tree(self) -> tuple[cKDTree, np.ndarray]:
-        """The KD tree of the body vertices within :data:`NEAR_HEAD` of the head's centre and
+    def _near_tree(self) -> tuple[NearestGrid, np.ndarray]:
+        """The nearest-vertex grid of the body vertices within :data:`NEAR_HEAD` of the head's centre and
         their indices (K,) into :attr:`points`."""
         near = np.flatnonzero(np.linalg.norm(self.points - self.centre, axis=1) < NEAR_HEAD)
         return _body_tree(self.points[near]), near
 
     @functools.cached_property
-    def _whole_tree(self) -> cKDTree:
+    def _whole_tree(self) -> NearestGrid:
         return _body_tree(self.points)
 
     def nearest(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -343,9 +344,8 @@ def head_frame(surface: BodySurface) -> HeadFrame:
                      _face_box(r, rest, centre))
 
 
-def _body_tree(verts: np.ndarray) -> cKDTree:
-    # Larger, unbalanced leaves: faster to build and to query on a surface's points.
-    return cKDTree(verts, leafsize=32, balanced_tree=False)
+def _body_tree(verts: np.ndarray) -> NearestGrid:
+    return NearestGrid(verts)
 
 
 def _sample_on_faces(rng: np.random.Generator, surface: BodySurface, faces: np.ndarray,

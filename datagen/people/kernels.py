@@ -180,3 +180,137 @@ def push_off_vertices(x: np.ndarray, near: np.ndarray, vertices: np.ndarray,
             x[p, 0] += push * normals[best, 0]
             x[p, 1] += push * normals[best, 1]
             x[p, 2] += push * normals[best, 2]
+
+
+class NearestGrid:
+    """The nearest of a fixed point set ``points`` (N, 3) to query points, by a uniform grid of
+    cubic cells searched ring by ring outward: the same answers as ``scipy.spatial.cKDTree``
+    (but for the order of exactly equidistant points) at a fraction of the cost on points on
+    or near a surface, where a query needs only the few cells round it."""
+
+    def __init__(self, points: np.ndarray, per_cell: float = 2.0):
+        """``per_cell``: the grid has about N / ``per_cell`` cells over the points' bounds."""
+        points = np.ascontiguousarray(points, dtype=float).reshape(-1, 3)
+        self.n = len(points)
+        lo = points.min(axis=0) if self.n else np.zeros(3)
+        span = np.maximum((points.max(axis=0) if self.n else np.zeros(3)) - lo, 1e-9)
+        self.cell = _cell_size(span, max(self.n / per_cell, 1.0))
+        self.lo = lo
+        self.dims = np.minimum(np.floor(span / self.cell).astype(np.int64) + 1, 1 << 20)
+        cell_of = _cell_ids(points, lo, self.cell, self.dims)
+        self.order = np.argsort(cell_of, kind="stable")
+        self.sorted_points = points[self.order]
+        self.start = np.concatenate([[0], np.cumsum(np.bincount(
+            cell_of, minlength=int(np.prod(self.dims))))]).astype(np.int64)
+
+    def query(self, points: np.ndarray, k: int = 1,
+              distance_upper_bound: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
+        """As ``cKDTree.query`` for Euclidean distance: the distances and indices of the ``k``
+        nearest points of each of ``points`` (Q, 3) (or (3,)), nearest first, (Q, k), or (Q,)
+        for ``k`` 1; only those nearer than ``distance_upper_bound`` (the rest: inf and N)."""
+        q = np.ascontiguousarray(points, dtype=float)
+        single = q.ndim == 1
+        dist, idx = grid_nearest(q.reshape(-1, 3), int(k), float(distance_upper_bound),
+                                 self.lo, self.cell, self.dims, self.start, self.order,
+                                 self.sorted_points)
+        if k == 1:
+            dist, idx = dist[:, 0], idx[:, 0]
+        if single:
+            return dist[0], idx[0]
+        return dist, idx
+
+
+def _cell_size(span: np.ndarray, cells: float) -> float:
+    """The edge (m) of cubic cells of which about ``cells`` cover a box of ``span`` (3,) (at
+    least one cell along each axis, so flat and thin point sets get cells of their own
+    size)."""
+    lo, hi = 1e-9, float(span.max()) * 2 + 1e-9
+    for _ in range(60):  # bisection: the count falls as the edge grows
+        mid = 0.5 * (lo + hi)
+        if np.prod(np.floor(span / mid) + 1) > cells:
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
+def _cell_ids(points: np.ndarray, lo: np.ndarray, cell: float, dims: np.ndarray) -> np.ndarray:
+    """(N,) the flat grid cell of each of ``points`` (N, 3) (x fastest)."""
+    c = np.clip(np.floor((points - lo) / cell).astype(np.int64), 0, dims - 1)
+    return c[:, 0] + dims[0] * (c[:, 1] + dims[1] * c[:, 2])
+
+
+@numba.njit(cache=True, nogil=True)
+def grid_nearest(queries: np.ndarray, k: int, upper: float, lo: np.ndarray, cell: float,
+                 dims: np.ndarray, start: np.ndarray, order: np.ndarray,
+                 sorted_points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The ``k`` nearest grid points of each of ``queries`` (Q, 3) nearer than ``upper``:
+    distances and point indices, (Q, k) each, nearest first (inf and N where there are fewer).
+    The grid: corner ``lo`` (3,), cubic cells of edge ``cell`` (m), ``dims`` (3,) cells per
+    axis; the points of flat cell ``c`` (x fastest) are ``sorted_points[start[c]:start[c+1]]``
+    (P, 3), originally ``order[start[c]:start[c+1]]``. Cells are searched in rings (cubes'
+    shells) round the query's cell until no unsearched ring can hold a nearer point."""
+    n_q = queries.shape[0]
+    n = sorted_points.shape[0]
+    dist = np.full((n_q, k), np.inf)
+    idx = np.full((n_q, k), n, dtype=np.int64)
+    best2 = np.empty(k)
+    best = np.empty(k, dtype=np.int64)
+    upper2 = upper * upper
+    qc = np.empty(3, dtype=np.int64)
+    for p in range(n_q):
+        margin = np.inf  # the least distance from the query to its own cell's faces
+        r0 = 0
+        r_max = 0
+        for a in range(3):
+            rel = (queries[p, a] - lo[a]) / cell
+            c = np.int64(np.floor(rel))
+            qc[a] = c
+            margin = min(margin, min(rel - c, c + 1 - rel) * cell)
+            r0 = max(r0, -c, c - (dims[a] - 1))
+            r_max = max(r_max, c, dims[a] - 1 - c)
+        found = 0
+        for c in range(k):
+            best2[c] = np.inf
+            best[c] = n
+        for r in range(r0, r_max + 1):
+            if r > 0:
+                bound = (r - 1) * cell + margin
+                if bound * bound > upper2:
+                    break
+                if found == k and bound * bound >= best2[k - 1]:
+                    break
+            x0, x1 = max(qc[0] - r, 0), min(qc[0] + r, dims[0] - 1)
+            y0, y1 = max(qc[1] - r, 0), min(qc[1] + r, dims[1] - 1)
+            z0, z1 = max(qc[2] - r, 0), min(qc[2] + r, dims[2] - 1)
+            for iz in range(z0, z1 + 1):
+                on_z = abs(iz - qc[2]) == r
+                for iy in range(y0, y1 + 1):
+                    on_yz = on_z or abs(iy - qc[1]) == r
+                    ix = x0
+                    while ix <= x1:
+                        if not on_yz and abs(ix - qc[0]) != r:
+                            # Inside the ring's shell: only its two x faces are on it.
+                            ix = qc[0] + r
+                            continue
+                        flat = ix + dims[0] * (iy + dims[1] * iz)
+                        for s in range(start[flat], start[flat + 1]):
+                            dx = sorted_points[s, 0] - queries[p, 0]
+                            dy = sorted_points[s, 1] - queries[p, 1]
+                            dz = sorted_points[s, 2] - queries[p, 2]
+                            d2 = dx * dx + dy * dy + dz * dz
+                            if d2 < best2[k - 1] and d2 < upper2:
+                                c = k - 1
+                                while c > 0 and best2[c - 1] > d2:
+                                    best2[c] = best2[c - 1]
+                                    best[c] = best[c - 1]
+                                    c -= 1
+                                best2[c] = d2
+                                best[c] = s
+                                if found < k:
+                                    found += 1
+                        ix += 1
+        for c in range(found):
+            dist[p, c] = np.sqrt(best2[c])
+            idx[p, c] = order[best[c]]
+    return dist, idx

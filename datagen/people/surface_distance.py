@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from datagen.people.kernels import closest_on_candidates
+from datagen.people.kernels import NearestGrid, closest_on_candidates
 
 CANDIDATES = 12  # faces (nearest by centroid) each point is measured against
 CREASE_STEPS = (0.003, 0.006, 0.009, 0.012)  # metres out along a normal: see in_crease
@@ -76,7 +76,7 @@ class SurfaceDistance:
         self.face_normals = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-18)
         # (F, 3) face centroids (tri.mean(axis=1)'s sum and division, without its reduction).
         self.centroids = (self.tri[:, 0] + self.tri[:, 1] + self.tri[:, 2]) / 3
-        self.tree = surface_tree(self.centroids)
+        self.tree = NearestGrid(self.centroids)
         self._ab2 = np.einsum("ij,ij->i", self._ab, self._ab)
         self._ac2 = np.einsum("ij,ij->i", self._ac, self._ac)
         self._abac = np.einsum("ij,ij->i", self._ab, self._ac)
