@@ -6,11 +6,12 @@ set of posed bodies: a speed change to the garments must keep the fingerprint.
 Poses ``--people`` default-recipe looks (one BLAS thread, as generation workers run), cycling
 through the library families standing, walking, sitting, crouching, reaching, lying, leaning
 and waving; every fifth person a child. Each body is posed once (not counted), then dressed once
-under ``time.process_time()``. Prints per person the CPU-s and per garment mesh its fingerprint:
+under ``time.process_time()``. Prints per person the CPU-s and per garment and hair mesh (strands,
+brows, lashes) its fingerprint:
 vertex count, mean gap to the body (mean signed distance of its vertices to the posed body's
 triangles, mm) and the deepest vertex inside the body (mm, 0 when none is inside); then median
-and p90 CPU-s. ``--save`` writes every garment's vertices to an npz; ``--compare`` reads one and
-prints, per garment, the largest vertex move (mm) against it and the change of the mean gap.
+and p90 CPU-s. ``--save`` writes every such mesh's vertices to an npz; ``--compare`` reads one and
+prints, per mesh, the largest vertex move (mm) against it and the change of the mean gap.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from datagen.people.surface_distance import SurfaceDistance
 from datagen.recipe import PersonsRecipe
 from datagen.seeds import Seeds
 
+DRESSED = ("garment", "hair", "facial_hair")  # the meshes fingerprinted (the dressing's output)
 FAMILIES = ("standing", "walking", "sitting", "crouching", "reaching", "lying", "leaning",
             "waving")
 
@@ -56,14 +58,14 @@ def bodies(count: int, seed: int):
 
 
 def fingerprint(person, posed_vertices: np.ndarray, faces: np.ndarray) -> list[tuple]:
-    """Per garment mesh of ``person`` (a LocalPerson, body first): (name, vertex count, mean
+    """Per garment or hair mesh of ``person`` (a LocalPerson, body first): (name, vertex count, mean
     signed gap m, deepest inside m, vertices (N, 3) in the posed body's frame)."""
     body_mesh = person.meshes[0]
     shift = body_mesh.vertices.astype(float)[0] - posed_vertices[0]
     distance = SurfaceDistance(posed_vertices, faces)
     out = []
     for m in person.meshes:
-        if m.role != "garment":
+        if m.role not in DRESSED:
             continue
         v = m.vertices.astype(float) - shift
         sd = distance.signed(v)[0]
@@ -75,7 +77,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--people", type=int, default=30)
     parser.add_argument("--seed", type=int, default=11)
-    parser.add_argument("--save", help="write every garment's vertices to this npz")
+    parser.add_argument("--save", help="write every garment and hair mesh's vertices to this npz")
     parser.add_argument("--compare", help="an npz of --save to compare against")
     args = parser.parse_args()
 
@@ -119,7 +121,7 @@ def main() -> None:
         missing = sorted(set(reference) - set(saved))
         print(f"against {args.compare}: largest vertex move {1000 * worst_move:.2f} mm, largest "
               f"mean-gap change {1000 * worst_gap:.2f} mm, new depth inside "
-              f"{1000 * max(new_depth, 0.0):.2f} mm, garments missing {len(missing)}, "
+              f"{1000 * max(new_depth, 0.0):.2f} mm, meshes missing {len(missing)}, "
               f"bit-identical {same} of {compared}")
     if args.save:
         np.savez_compressed(args.save, **saved)

@@ -242,7 +242,8 @@ class _Collider:
             self.near = [self.frames.nearest(x)] + [ob.tree.query(x)[1].reshape(-1, 1)
                                                     for ob in self.obstacles]
         self.calls += 1
-        gap = np.ascontiguousarray(np.broadcast_to(np.asarray(self.gap, dtype=float), len(x)))
+        gap = np.empty(len(x))  # writable, as the kernel's one compiled signature has it
+        gap[:] = self.gap
         push_off_vertices(x, self.near[0], self.frames.posed, self.frames.posed_normals, gap,
                           -np.inf)
         for ob, near in zip(self.obstacles, self.near[1:]):

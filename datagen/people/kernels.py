@@ -294,6 +294,21 @@ def grid_nearest(queries: np.ndarray, k: int, upper: float, lo: np.ndarray, cell
                             ix = qc[0] + r
                             continue
                         flat = ix + dims[0] * (iy + dims[1] * iz)
+                        if start[flat] == start[flat + 1]:
+                            ix += 1
+                            continue
+                        # The cell's box no nearer than the k-th best: none of its points is.
+                        box2 = 0.0
+                        for a, ia in ((0, ix), (1, iy), (2, iz)):
+                            below = lo[a] + ia * cell - queries[p, a]
+                            above = queries[p, a] - (lo[a] + (ia + 1) * cell)
+                            if below > 0.0:
+                                box2 += below * below
+                            elif above > 0.0:
+                                box2 += above * above
+                        if box2 >= best2[k - 1] or box2 >= upper2:
+                            ix += 1
+                            continue
                         for s in range(start[flat], start[flat + 1]):
                             dx = sorted_points[s, 0] - queries[p, 0]
                             dy = sorted_points[s, 1] - queries[p, 1]
@@ -314,3 +329,116 @@ def grid_nearest(queries: np.ndarray, k: int, upper: float, lo: np.ndarray, cell
             dist[p, c] = np.sqrt(best2[c])
             idx[p, c] = order[best[c]]
     return dist, idx
+
+
+def frozen(a: np.ndarray, dtype=np.float64) -> np.ndarray:
+    """``a`` as a C-contiguous read-only array of ``dtype`` (a view where it already is one): a
+    kernel compiles once per distinct argument type, read-only flag included, so its inputs
+    are passed one way."""
+    out = np.ascontiguousarray(a, dtype=dtype).view()
+    out.flags.writeable = False
+    return out
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _line_face(ox: float, oy: float, oz: float, dx: float, dy: float, dz: float,
+               a: np.ndarray, e1: np.ndarray, e2: np.ndarray, f: int,
+               ) -> tuple[float, float, float, bool]:
+    """Barycentric u, w, depth t of line ``o`` + t ``d`` through triangle ``f`` (corner
+    ``a[f]``, edges ``e1[f]``, ``e2[f]``) and whether it crosses the triangle's plane at all
+    (Moller-Trumbore; numpy's order of operations)."""
+    px = dy * e2[f, 2] - dz * e2[f, 1]
+    py = dz * e2[f, 0] - dx * e2[f, 2]
+    pz = dx * e2[f, 1] - dy * e2[f, 0]
+    det = e1[f, 0] * px + e1[f, 1] * py + e1[f, 2] * pz
+    crosses = abs(det) > 1e-14
+    inv = 1.0 / det if crosses else 0.0
+    sx, sy, sz = ox - a[f, 0], oy - a[f, 1], oz - a[f, 2]
+    qx = sy * e1[f, 2] - sz * e1[f, 1]
+    qy = sz * e1[f, 0] - sx * e1[f, 2]
+    qz = sx * e1[f, 1] - sy * e1[f, 0]
+    u = (sx * px + sy * py + sz * pz) * inv
+    w = (dx * qx + dy * qy + dz * qz) * inv
+    t = (e2[f, 0] * qx + e2[f, 1] * qy + e2[f, 2] * qz) * inv
+    return u, w, t, crosses
+
+
+FAN_WITNESS, NO_WITNESS = -1, -2  # a line's witness besides a face: its own fan's winding, none
+
+
+@numba.njit(cache=True, nogil=True)
+def fan_witnesses(vertices: np.ndarray, normals: np.ndarray, shell: np.ndarray,
+                  a: np.ndarray, e1: np.ndarray, e2: np.ndarray, corner_start: np.ndarray,
+                  corner_face: np.ndarray, corner_j: np.ndarray, corner_k: np.ndarray,
+                  centres: np.ndarray, lo: float, hi: float, margin: float) -> np.ndarray:
+    """(C,) what shows the normal line of each body vertex ``centres`` (C,) (``vertices``,
+    ``normals`` (N, 3)) crossing its own fan of the shell ``shell`` (N, 3), whose faces are
+    given by a corner ``a`` and edges ``e1``, ``e2`` (F, 3): the last fan face it passes
+    ``margin`` (barycentric) inside at a depth in [``lo``, ``hi``] m, else ``FAN_WITNESS`` where
+    the fan's boundary (the edges ``corner_j`` -> ``corner_k`` of the vertex's corners
+    ``corner_start[v]:corner_start[v + 1]``, faces ``corner_face``) winds once round the line,
+    the line touches a fan face and every face it touches is at a depth in range, else
+    ``NO_WITNESS``."""
+    out = np.full(centres.shape[0], NO_WITNESS, dtype=np.int64)
+    m = margin
+    for r in range(centres.shape[0]):
+        c = centres[r]
+        ox, oy, oz = vertices[c, 0], vertices[c, 1], vertices[c, 2]
+        dx, dy, dz = normals[c, 0], normals[c, 1], normals[c, 2]
+        touched = False
+        off = False
+        winding = 0.0
+        for s in range(corner_start[c], corner_start[c + 1]):
+            f = corner_face[s]
+            u, w, t, crosses = _line_face(ox, oy, oz, dx, dy, dz, a, e1, e2, f)
+            deep = crosses and t >= lo and t <= hi
+            if deep and u >= m and w >= m and u + w <= 1 - m:
+                out[r] = f
+            if crosses and u >= -m and w >= -m and u + w <= 1 + m:
+                touched = True
+                if not deep:
+                    off = True
+            j, k = corner_j[s], corner_k[s]
+            ax, ay, az = shell[j, 0] - ox, shell[j, 1] - oy, shell[j, 2] - oz
+            bx, by, bz = shell[k, 0] - ox, shell[k, 1] - oy, shell[k, 2] - oz
+            an = ax * dx + ay * dy + az * dz
+            bn = bx * dx + by * dy + bz * dz
+            cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+            winding += np.arctan2(dx * cx + dy * cy + dz * cz,
+                                  (ax * bx + ay * by + az * bz) - an * bn)
+        if out[r] == NO_WITNESS and touched and not off \
+                and abs(winding / (2 * np.pi) - 1.0) < 0.5:
+            out[r] = FAN_WITNESS
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def cross_pairs(vertices: np.ndarray, normals: np.ndarray, a: np.ndarray, e1: np.ndarray,
+                e2: np.ndarray, middle: np.ndarray, reach: np.ndarray, line_vertex: np.ndarray,
+                line_out: np.ndarray, pair_line: np.ndarray, pair_face: np.ndarray, lo: float,
+                hi: float, margin: float, out: np.ndarray) -> None:
+    """Records, in place, ``out[line_out[l]] = f`` for each pair (``pair_line`` l,
+    ``pair_face`` f) (P,) whose line, the normal line of body vertex ``line_vertex[l]``
+    (``vertices``, ``normals`` (N, 3)), passes ``margin`` (barycentric) inside face f (corner
+    ``a``, edges ``e1``, ``e2`` (F, 3)) at a depth in [``lo``, ``hi``] m; the last such pair of
+    a line wins. A face whose ``middle`` (F, 3) is further from the line than its ``reach``
+    (F,) (its farthest corner), or whose reach along the line misses the depth range, is not
+    cast."""
+    m = margin
+    for s in range(pair_line.shape[0]):
+        ln, f = pair_line[s], pair_face[s]
+        c = line_vertex[ln]
+        ox, oy, oz = vertices[c, 0], vertices[c, 1], vertices[c, 2]
+        dx, dy, dz = normals[c, 0], normals[c, 1], normals[c, 2]
+        rx, ry, rz = middle[f, 0] - ox, middle[f, 1] - oy, middle[f, 2] - oz
+        dn = max(dx * dx + dy * dy + dz * dz, 1e-300)
+        along = (rx * dx + ry * dy + rz * dz) / np.sqrt(dn)
+        off2 = rx * rx + ry * ry + rz * rz - along * along
+        r = reach[f]
+        t_scale = 1.0 / np.sqrt(dn)
+        if not (off2 <= r * r and along + r >= lo / t_scale - 1e-9
+                and along - r <= hi / t_scale + 1e-9):
+            continue
+        u, w, t, crosses = _line_face(ox, oy, oz, dx, dy, dz, a, e1, e2, f)
+        if crosses and t >= lo and t <= hi and u >= m and w >= m and u + w <= 1 - m:
+            out[line_out[ln]] = f

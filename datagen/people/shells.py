@@ -18,6 +18,13 @@ from collections import OrderedDict
 
 import numpy as np
 
+from datagen.people.kernels import (
+    FAN_WITNESS,
+    NO_WITNESS,
+    cross_pairs,
+    fan_witnesses,
+    frozen,
+)
 from datagen.people.regions import BodyRegions
 from datagen.people.surface_distance import SurfaceDistance, in_crease, surface_tree
 from datagen.spec import Material, MeshPart
@@ -193,7 +200,7 @@ def uncovered(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndar
                     depth) == _NONE
 
 
-_FAN, _NONE = -1, -2  # witnesses besides a face index: the own fan's winding, nothing
+_FAN, _NONE = FAN_WITNESS, NO_WITNESS  # witnesses besides a face: the own fan's winding, none
 _STALE = -3  # a witness whose shell vertices moved: to be looked for again
 
 
@@ -236,32 +243,34 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
     """What shows each line of :func:`uncovered` crossing the shell: the index of a face it
     passes well inside, ``_FAN`` (the own fan's winding) or ``_NONE``. A witness stays valid
     while its shell vertices do not move."""
-    lo, hi = depth
-    m = _HIT_MARGIN
+    lo, hi = float(depth[0]), float(depth[1])
     n_c, n_vert = len(centres), len(vertices)
-    out = np.full(n_c, _NONE, dtype=np.int64)
     if not n_c:
-        return out
-
-    def record(todo: np.ndarray, row: np.ndarray, pf: np.ndarray, u, w, t, crosses) -> None:
-        inside = (u >= m) & (w >= m) & (u + w <= 1 - m) & crosses & (t >= lo) & (t <= hi)
-        out[todo[row[inside]]] = pf[inside]  # any of them will do
-
-    # The own fan: a crossing well inside one of its faces, else the winding test.
+        return np.full(0, _NONE, dtype=np.int64)
+    vertices, normals = frozen(vertices), frozen(normals)
+    centres = frozen(centres, np.int64)
     edges = _FaceEdges(shell_vertices, faces)
-    row, idx = corners.of(centres)
-    pc, pf = centres[row], corners.face[idx]
-    u, w, t, crosses = edges.cast(vertices[pc], normals[pc], pf)
-    record(np.arange(n_c), row, pf, u, w, t, crosses)
-    rest = out[row] == _NONE
-    row, idx, u, w, t, crosses = row[rest], idx[rest], u[rest], w[rest], t[rest], crosses[rest]
-    deep = crosses & (t >= lo) & (t <= hi)
-    touch = crosses & (u >= -m) & (w >= -m) & (u + w <= 1 + m)
-    touched = np.bincount(row[touch], minlength=n_c) > 0
-    off = np.bincount(row[touch & ~deep], minlength=n_c) > 0
-    ang = _fan_angles(vertices, normals, shell_vertices, corners, centres[row], idx)
-    winding = np.bincount(row, ang, minlength=n_c) / (2 * np.pi)
-    out[(np.abs(winding - 1.0) < 0.5) & touched & ~off & (out == _NONE)] = _FAN
+    a, e1, e2 = frozen(edges.a), frozen(edges.e1), frozen(edges.e2)
+    # The own fan: a crossing well inside one of its faces, else the winding test.
+    out = fan_witnesses(vertices, normals, frozen(shell_vertices), a, e1, e2,
+                        frozen(corners.start, np.int64), frozen(corners.face, np.int64),
+                        frozen(corners.j, np.int64), frozen(corners.k, np.int64), centres, lo,
+                        hi, _HIT_MARGIN)
+    # A line that passes further from a face's middle than its farthest corner cannot cross
+    # the face, nor one whose corners all lie outside the depth range along it.
+    middle = edges.a + (edges.e1 + edges.e2) / 3.0
+    far2 = np.maximum(np.maximum(np.einsum("ij,ij->i", edges.a - middle, edges.a - middle),
+                                 np.einsum("ij,ij->i", edges.e1 + edges.a - middle,
+                                           edges.e1 + edges.a - middle)),
+                      np.einsum("ij,ij->i", edges.e2 + edges.a - middle,
+                                edges.e2 + edges.a - middle))
+    middle, reach = frozen(middle), frozen(np.sqrt(far2) * (1 + 1e-6) + 1e-9)
+
+    def cross_faces(todo: np.ndarray, rows: np.ndarray, pf: np.ndarray) -> None:
+        """Record witnesses of the lines ``todo[rows]`` among the faces ``pf`` (one each)."""
+        cross_pairs(vertices, normals, a, e1, e2, middle, reach, frozen(centres[todo], np.int64),
+                    frozen(todo, np.int64), frozen(rows, np.int64), frozen(pf, np.int64), lo,
+                    hi, _HIT_MARGIN, out)
 
     # Where the shell slid sideways: faces round the shell vertex nearest the probe point.
     todo = np.flatnonzero(out == _NONE)
@@ -271,8 +280,7 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
     cen = centres[todo]
     _, nearest = tree.query(vertices[cen] + probe * normals[cen])
     row, idx = corners.of(np.asarray(nearest).ravel())
-    pc, pf = cen[row], corners.face[idx]
-    record(todo, row, pf, *edges.cast(vertices[pc], normals[pc], pf))
+    cross_faces(todo, row, corners.face[idx])
 
     # Where the shell bridges a crease (a smooth shoe over the toe gaps), the line may first
     # meet it further away: faces round the shell vertices nearest to points strung along the
@@ -285,32 +293,6 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
         return out
     steps = np.arange(lo + 0.5 * _STRING, hi, _STRING)
     steps = steps[np.argsort(np.abs(steps - probe), kind="stable")]
-    # A line that passes further from a face's middle than its farthest corner cannot cross
-    # the face, nor one whose corners all lie outside the depth range along it.
-    middle = edges.a + (edges.e1 + edges.e2) / 3.0
-    far2 = np.maximum(np.maximum(np.einsum("ij,ij->i", edges.a - middle, edges.a - middle),
-                                 np.einsum("ij,ij->i", edges.e1 + edges.a - middle,
-                                           edges.e1 + edges.a - middle)),
-                      np.einsum("ij,ij->i", edges.e2 + edges.a - middle,
-                                edges.e2 + edges.a - middle))
-    reach = np.sqrt(far2) * (1 + 1e-6) + 1e-9
-
-    def cross_faces(rows: np.ndarray, pf: np.ndarray) -> None:
-        """Record witnesses of the lines ``todo[rows]`` among the faces ``pf`` (one each)."""
-        pc = centres[todo[rows]]
-        o, d = vertices[pc], normals[pc]
-        rel = middle[pf] - o
-        dn = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
-        along = np.einsum("ij,ij->i", rel, d) / np.sqrt(dn)
-        off2 = np.einsum("ij,ij->i", rel, rel) - along ** 2
-        r = reach[pf]
-        t_scale = 1.0 / np.sqrt(dn)
-        maybe = (off2 <= r * r) & (along + r >= lo / t_scale - 1e-9) \
-            & (along - r <= hi / t_scale + 1e-9)
-        rows, pf, pc = rows[maybe], pf[maybe], pc[maybe]
-        if len(rows):
-            record(todo, rows, pf, *edges.cast(vertices[pc], normals[pc], pf))
-
     for chunk in (steps[:4], steps[4:12], steps[12:]):
         todo = todo[out[todo] == _NONE]
         if not len(todo) or not len(chunk):
@@ -321,7 +303,7 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
         pair = np.unique(np.repeat(np.arange(len(cen)), len(chunk)) * n_vert
                          + np.asarray(nearest).ravel())
         line, idx = corners.of(pair % n_vert)
-        cross_faces(pair[line] // n_vert, corners.face[idx])
+        cross_faces(todo, pair[line] // n_vert, corners.face[idx])
     todo = todo[out[todo] == _NONE]
     if not len(todo):
         return out
@@ -337,7 +319,7 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
         near = np.asarray(near).reshape(len(cen), -1)
         pair = np.unique(np.repeat(np.arange(len(cen)), near.shape[1]) * n_faces
                          + near.ravel())
-        cross_faces(pair // n_faces, pair % n_faces)
+        cross_faces(todo, pair // n_faces, pair % n_faces)
     return out
 
 
