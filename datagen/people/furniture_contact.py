@@ -71,9 +71,13 @@ def try_near(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look
             bare = standing_body(poses.rng("near", attempt), body, look, cfg)
         yaw = facing + float(rng.normal(0.0, 0.15))
         reach = reach_wall if name == "wall" else reach_furniture
-        # The bare body first: where it cannot stand, the dressed person cannot either.
-        if _closest(bare.local, pid, point, normal, yaw, reach, room, obstacles, placed,
-                    clearance) is None:
+        # The bare body first: where it cannot stand, the dressed person cannot either; nor
+        # can it lean on a wall its bare back stays far from (clothes and a backpack stand
+        # out less than :data:`BARE_WALL_SLACK_M`).
+        bare_best = _closest(bare.local, pid, point, normal, yaw, reach, room, obstacles,
+                             placed, clearance)
+        if bare_best is None or (name == "wall" and gap_to(
+                bare_best.points, name, lo, hi, obstacles, room) > CONTACT_M + BARE_WALL_SLACK_M):
             continue
         best = _closest(dress_body(body, bare), pid, point, normal, yaw, reach, room, obstacles,
                         placed, clearance)
@@ -111,6 +115,10 @@ def _closest(local: LocalPerson, pid: int, point: np.ndarray, normal: np.ndarray
 
 
 CONTACT_M = 0.01
+# How much closer to a wall than the bare body a dressed person's nearest point may come (a
+# backpack is at most 17 cm deep, clothes a few cm): a bare leaner farther off than this plus
+# CONTACT_M is not dressed (~0.5 s) only to be turned away.
+BARE_WALL_SLACK_M = 0.25
 
 
 def gap_to(points: np.ndarray, name: str, lo: np.ndarray, hi: np.ndarray,
