@@ -9,9 +9,11 @@ comes from ``persons.motion`` and ``persons.pose_families``), posed as a bare bo
 yaw-aligned, scaled to 1.7 m: datagen/people/pose_stats.py) over all draws, the median distance
 between two poses (all, and the prior's), per activity (a free-floor person's as
 ``floor:<the prior's activity or the library family>``), per pose source and per kind (the prior's stance, a lying pose's side, a library family), and the
-seconds per pose.
+seconds per pose. ``--joints`` adds, per activity, what each joint group adds to the distance to
+the nearest neighbour (its share of the MPJPE, cm): which parts of the body make poses differ.
 
     .venv/bin/python bench/pose_diversity.py [--draws 200] [--seed 0] [--recipe manifests/demo.yaml]
+        [--joints]
 """
 
 from __future__ import annotations
@@ -35,6 +37,10 @@ from datagen.recipe import Recipe, load_recipe
 SHARES = {"sitting": 0.30, "lying": 0.05, "wall": 0.05, "floor": 0.60}
 LEAN_BACK_DEG = (4.0, 10.0)  # placement's wall lean
 # placement._try_lie: arms along the body, legs together, the head raised on a pillow.
+# COCO-23 joint groups for --joints: the face points, the arms, the hips, the legs, the feet.
+JOINT_GROUPS = {"face": (0, 1, 2, 3, 4), "shoulders": (5, 6), "elbows": (7, 8),
+                "wrists": (9, 10), "hips": (11, 12), "knees": (13, 14), "ankles": (15, 16),
+                "feet": (17, 18, 19, 20, 21, 22)}
 LYING_OFFSETS = {"left_shoulder": (0.0, 0.0, -10.0), "right_shoulder": (0.0, 0.0, 10.0),
                  "left_hip": (0.0, 0.0, -6.0), "right_hip": (0.0, 0.0, 6.0)}
 
@@ -100,11 +106,24 @@ def _summary(label: str, poses: list[np.ndarray]) -> str:
             f"{np.percentile(nn, 10):.1f}, p90 {np.percentile(nn, 90):.1f})")
 
 
+def joint_shares(poses: np.ndarray) -> np.ndarray:
+    """(N, len(JOINT_GROUPS)) each pose's distance to its nearest other pose split by joint group
+    (metres; a row sums to the pose's NN-MPJPE); ``poses`` (N, 23, 3)."""
+    per_joint = np.linalg.norm(poses[:, None] - poses[None], axis=-1)  # (N, N, 23)
+    dist = per_joint.mean(axis=-1)
+    np.fill_diagonal(dist, np.inf)
+    nearest = per_joint[np.arange(len(poses)), dist.argmin(axis=1)]  # (N, 23)
+    return np.stack([nearest[:, list(idx)].sum(axis=1) / poses.shape[1]
+                     for idx in JOINT_GROUPS.values()], axis=1)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--draws", type=int, default=200)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--recipe", default=None, help="a recipe YAML (default: built-in)")
+    parser.add_argument("--joints", action="store_true",
+                        help="per activity, each joint group's share of the NN distance")
     args = parser.parse_args()
     cfg = (load_recipe(args.recipe) if args.recipe else Recipe()).persons
     body = body_model()
@@ -132,6 +151,15 @@ def main() -> None:
             mine = np.array([p[index] == name for p in people])
             print(f"  {key} {name}: median NN-MPJPE (to anyone) {np.median(nn[mine]) * 100:.1f} "
                   f"cm over {mine.sum()}")
+
+    if args.joints:
+        shares = joint_shares(np.stack(poses)) * 100
+        print("  share of the NN-MPJPE per joint group (cm, mean over the activity): "
+              + ", ".join(JOINT_GROUPS))
+        for name in sorted({p[0] for p in people}):
+            mine = np.array([p[0] == name for p in people])
+            cells = " ".join(f"{v:5.1f}" for v in shares[mine].mean(axis=0))
+            print(f"  joints {name:22s} {cells}  (over {mine.sum()})")
 
 
 if __name__ == "__main__":

@@ -58,9 +58,9 @@ from datagen.people.retarget import Motion, upright_root
 # What a person does, relative weights; every activity but standing is its pose's one striking
 # element. Crouching and kneeling topple more often, so their share among balanced poses is
 # lower still (bench/pose_diversity.py prints it): a minority, as in real rooms.
-ACTIVITIES = {"standing": 4.0, "walking": 1.8, "reaching": 1.0, "bending": 1.3,
-              "crouching": 0.55, "kneeling": 0.3, "waving": 0.25, "stretching": 0.2,
-              "floor_sitting": 0.6}
+ACTIVITIES = {"standing": 3.0, "walking": 1.6, "reaching": 1.2, "bending": 1.4,
+              "crouching": 0.55, "kneeling": 0.3, "waving": 0.35, "stretching": 0.3,
+              "floor_sitting": 0.7}
 # How a standing person's legs carry the weight (both feet on the floor).
 STANCES = {"relaxed": 2.6, "neutral": 0.8, "weight_shift": 2.2, "foot_forward": 1.3,
            "back_step": 0.8, "wide": 0.7, "crossed": 0.45, "side_step": 0.6, "knee_in": 0.45,
@@ -68,7 +68,8 @@ STANCES = {"relaxed": 2.6, "neutral": 0.8, "weight_shift": 2.2, "foot_forward": 
 # Stances with a free leg (the one not carrying most of the weight) that may rest with its knee
 # bent forward and its heel up, the toes on the floor (:func:`_heel_up`), this often.
 FREE_LEG_STANCES = ("relaxed", "neutral", "weight_shift", "foot_forward", "side_step", "hip_out")
-HEEL_UP_PROB = 0.3
+HEEL_UP_PROB = 0.4
+MAX_STAND_HIP_DEG = 44.0  # a standing thigh forward at most this (more reads as a raised knee)
 # Calm gestures of one arm (:data:`~datagen.people.poses.ARM_GESTURES`) for someone standing.
 STANDING_ARMS = {"down": 1.6, "pocket": 1.0, "hip": 0.9, "behind": 0.5, "cup": 0.9, "talk": 1.4,
                  "phone": 0.35, "face": 0.45, "clasp": 0.3, "open": 0.6, "chest": 0.25,
@@ -110,7 +111,7 @@ BENDS = {"one": 1.5, "both": 1.0, "knee": 0.8, "table": 0.0}
 # heel up and that knee lower), or tying a shoe.
 CROUCHES = {"squat": 1.6, "staggered": 1.0, "shoe": 0.6}
 NOISE_DEG = 6.0  # Gaussian variation per arm joint and axis on top of the choices
-AXIAL_NOISE_DEG = 4.0  # the same for the spine, neck and head (their totals are capped)
+AXIAL_NOISE_DEG = 5.5  # the same for the spine, neck and head (their totals are capped)
 LEG_NOISE_DEG = 4.0  # the same for the hips and the knees' flexion
 LEG_JOINTS = ("hip", "knee", "ankle", "foot")
 MAX_BACK_BEND_DEG = 12.0  # the torso's backward bend in total (spine joints)
@@ -151,8 +152,8 @@ def _stance(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator,
     sway = 0.0
     if stance == "relaxed":  # each foot anywhere within a comfortable reach of the other
         for side in ("left", "right"):
-            a[f"{side}_hip"] = np.array([u(-14, 8), u(-10, 15), u(0, 9)])
-            a[f"{side}_knee"] = np.array([u(0, 10), 0.0, 0.0])
+            a[f"{side}_hip"] = np.array([u(-18, 12), u(-10, 15), u(-2, 12)])
+            a[f"{side}_knee"] = np.array([u(0, 14), 0.0, 0.0])
     elif stance == "neutral":
         width = u(0, 8)
         for side in ("left", "right"):
@@ -167,7 +168,7 @@ def _stance(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator,
     elif stance == "foot_forward":  # one foot ahead, often turned out, the other leg behind
         # Both legs slope (the pelvis between the feet), so neither knee bends much to level
         # the feet: a back leg straight under the pelvis would fold into a half squat.
-        ahead = u(10, 22)
+        ahead = u(6, 28)
         a[f"{lead}_hip"] = np.array([-ahead, u(0, 28), u(0, 12)])
         a[f"{lead}_knee"] = np.array([u(0, 8), 0.0, 0.0])
         a[f"{lead}_ankle"] = np.array([-u(0, 8), 0.0, 0.0])
@@ -222,8 +223,15 @@ def _stance(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator,
         sway = u(4, 10) * (-1.0 if lead == "left" else 1.0)
     else:
         raise ValueError(f"unknown stance {stance!r} (known: {', '.join(STANCES)})")
-    for side in ("left", "right"):  # each foot turned in or out a little
-        a[f"{side}_hip"] = a[f"{side}_hip"] + np.array([0.0, u(-8, 15), 0.0])
+    # Where each foot stands within the stance's shape: a little ahead or behind, closer in or
+    # further out, turned in or out; and the pelvis turned over the planted feet (to someone or
+    # something aside: both thighs turn the same way, so their left-side angles oppose).
+    pelvis = u(-15, 15)
+    for side, way in (("left", 1.0), ("right", -1.0)):
+        a[f"{side}_hip"] = a[f"{side}_hip"] + np.array([u(-16, 16), u(-8, 20) + way * pelvis,
+                                                        u(-2, 8)])
+        a[f"{side}_hip"][0] = max(a[f"{side}_hip"][0], -MAX_STAND_HIP_DEG)
+        a[f"{side}_knee"] = a[f"{side}_knee"] + np.array([u(0, 8), 0.0, 0.0])
     return sway, other
 
 
@@ -233,6 +241,8 @@ def _heel_up(a: dict[str, np.ndarray], side: str, rng: np.random.Generator) -> N
     u = rng.uniform
     knee = u(15, 32)  # the thigh forward about as much: the shin about upright, on the ball
     a[f"{side}_hip"] = a[f"{side}_hip"] + np.array([-knee * u(0.75, 0.95), 0.0, 0.0])
+    # A foot already placed ahead keeps the thigh below a raised knee's (MAX_STAND_HIP_DEG).
+    a[f"{side}_hip"][0] = max(a[f"{side}_hip"][0], -MAX_STAND_HIP_DEG)
     a[f"{side}_knee"] = a[f"{side}_knee"] + np.array([knee, 0.0, 0.0])
     a[f"{side}_ankle"] = np.array([u(4, 14), 0.0, 0.0])
 
@@ -267,9 +277,9 @@ def _walk(a: dict[str, np.ndarray], rng: np.random.Generator) -> tuple[str, floa
     hands do and the turn (degrees, > 0 to the left, 0 when walking straight on)."""
     u = rng.uniform
     phase = u(0, 1)
-    stride = u(12, 28)  # the thighs' swing either way of their mean: a stroll to a brisk walk
-    swing_knee = u(35, 62)
-    turn = _sign(rng) * u(12, 28) if rng.random() < 0.25 else 0.0
+    stride = u(8, 32)  # the thighs' swing either way of their mean: a stroll to a brisk walk
+    swing_knee = u(30, 65)
+    turn = _sign(rng) * u(10, 35) if rng.random() < 0.4 else 0.0
     for side, offset in (("left", 0.0), ("right", 0.5)):
         a[f"{side}_hip"] = np.array([0.0, u(-6, 6), u(0, 5)])
         _gait_leg(a, side, (phase + offset) % 1.0, stride, swing_knee)
@@ -277,7 +287,7 @@ def _walk(a: dict[str, np.ndarray], rng: np.random.Generator) -> tuple[str, floa
         side = "left" if a["left_knee"][0] > a["right_knee"][0] else "right"
         a[f"{side}_hip"] = a[f"{side}_hip"] + np.array([0.0, turn if side == "left" else -turn,
                                                         0.0])
-    swing = stride * u(0.5, 1.2)
+    swing = stride * u(0.2, 1.4)  # arms hardly swinging to swinging well past the legs
     for side, offset in (("left", 0.0), ("right", 0.5)):
         # An arm swings back while its own leg is ahead (shoulder y > 0: back).
         back = np.cos(2 * np.pi * (phase + offset))
@@ -322,8 +332,9 @@ def _spine(a: dict[str, np.ndarray], flex: float, twist: float, side: float) -> 
 def _head(a: dict[str, np.ndarray], tilt: float, turn: float, rng: np.random.Generator) -> None:
     """The head's tilt (forward > 0) and turn (degrees in total) over neck and head."""
     u = rng.uniform
-    a["neck"] = a["neck"] + np.array([tilt * 0.6, turn * 0.55, u(-6, 6)])
-    a["head"] = a["head"] + np.array([tilt * 0.4, turn * 0.45, u(-8, 8)])
+    roll = u(-16, 16)  # the head tipped to one side (listening, reading something aslant)
+    a["neck"] = a["neck"] + np.array([tilt * 0.6, turn * 0.55, roll * 0.5 + u(-3, 3)])
+    a["head"] = a["head"] + np.array([tilt * 0.4, turn * 0.45, roll * 0.5 + u(-4, 4)])
 
 
 def _posture(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
@@ -363,15 +374,15 @@ def _standing(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, s
         tilt = u(*_HOLD_TILT[hold])
     elif accent == "look_up":
         tilt = -u(25, 40)
-    else:
-        tilt = u(-15, 28)
+    else:  # from looking up at a face or a shelf to down at the floor ahead
+        tilt = u(-22, 34)
     if accent in ARM_ACCENTS:
         side = "left" if rng.random() < 0.5 else "right"
         gesture = ARM_ACCENTS[accent]
         arm_gesture(a, side, gesture, rng)
         left, right = (gesture, right) if side == "left" else (left, gesture)
     flex = u(22, 35) if accent == "lean_in" else u(-8, 26)
-    _spine(a, flex, twist, sway + u(-12, 12))
+    _spine(a, flex, twist, sway + u(-14, 14))
     _head(a, tilt - (0.5 * flex if accent == "lean_in" else 0.0), turn, rng)
     return {"stance": stance, "arms": hold, "left_arm": left, "right_arm": right,
             "accent": accent, "free_foot": "heel_up" if heel else "flat"}
