@@ -281,7 +281,7 @@ def _walk(a: dict[str, np.ndarray], rng: np.random.Generator) -> tuple[str, floa
     swing_knee = u(30, 65)
     turn = _sign(rng) * u(10, 35) if rng.random() < 0.4 else 0.0
     for side, offset in (("left", 0.0), ("right", 0.5)):
-        a[f"{side}_hip"] = np.array([0.0, u(-6, 6), u(0, 5)])
+        a[f"{side}_hip"] = np.array([0.0, u(-6, 10), u(-1, 7)])
         _gait_leg(a, side, (phase + offset) % 1.0, stride, swing_knee)
     if turn:  # the leg that swings (bent knee) turns out to where the walker goes
         side = "left" if a["left_knee"][0] > a["right_knee"][0] else "right"
@@ -332,7 +332,7 @@ def _spine(a: dict[str, np.ndarray], flex: float, twist: float, side: float) -> 
 def _head(a: dict[str, np.ndarray], tilt: float, turn: float, rng: np.random.Generator) -> None:
     """The head's tilt (forward > 0) and turn (degrees in total) over neck and head."""
     u = rng.uniform
-    roll = u(-16, 16)  # the head tipped to one side (listening, reading something aslant)
+    roll = u(-12, 12)  # the head tipped to one side (listening, reading something aslant)
     a["neck"] = a["neck"] + np.array([tilt * 0.6, turn * 0.55, roll * 0.5 + u(-3, 3)])
     a["head"] = a["head"] + np.array([tilt * 0.4, turn * 0.45, roll * 0.5 + u(-4, 4)])
 
@@ -569,17 +569,17 @@ def _floor_sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[s
     legs = pick(rng, FLOOR_SITS)
     lead, other = _sides(rng)
     lean = u(-2, 15)  # the torso's forward bend over the pelvis
-    if legs == "knees_up":  # feet flat on the floor in front, knees up
+    if legs == "knees_up":  # feet flat on the floor in front, knees up, each its own
         for side in ("left", "right"):
-            a[f"{side}_hip"] = np.array([-u(112, 124), u(-10, 10), u(5, 20)])
-            a[f"{side}_knee"] = np.array([u(65, 90), 0.0, 0.0])
+            a[f"{side}_hip"] = np.array([-u(108, 124), u(-10, 10), u(0, 25)])
+            a[f"{side}_knee"] = np.array([u(55, 100), 0.0, 0.0])
             a[f"{side}_ankle"] = np.array([-u(5, 20), 0.0, 0.0])
         arms = pick(rng, {"hug": 1.2, "knee": 0.8, "lap": 0.4})
         lean = u(10, 25) if arms == "hug" else u(-2, 12)
     elif legs == "legs_out":  # legs stretched out, the ankles crossed or apart
         for side in ("left", "right"):
-            a[f"{side}_hip"] = np.array([-u(80, 92), u(-10, 15), u(0, 12)])
-            a[f"{side}_knee"] = np.array([u(0, 20), 0.0, 0.0])
+            a[f"{side}_hip"] = np.array([-u(80, 92), u(-10, 15), u(0, 18)])
+            a[f"{side}_knee"] = np.array([u(0, 30), 0.0, 0.0])
             a[f"{side}_ankle"] = np.array([u(10, 30), 0.0, 0.0])
         arms = pick(rng, {"lap": 1.0, "knee": 0.6})
         lean = u(5, 20)
@@ -596,8 +596,8 @@ def _floor_sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[s
         if arms == "knee" and side != lead and rng.random() < 0.5:
             gesture = "lap"
         arm_gesture(a, side, gesture, rng)
-    _spine(a, lean, u(-15, 15), u(-6, 6))
-    _head(a, u(-10, 20), u(-35, 35), rng)
+    _spine(a, lean, u(-22, 22), u(-8, 8))
+    _head(a, u(-12, 22), u(-45, 45), rng)
     return {"stance": legs, "left_arm": "", "right_arm": "", "accent": "floor"}
 
 
@@ -689,17 +689,20 @@ def feet_on_floor(joints: np.ndarray) -> bool:
     return abs(float(left - right)) <= FEET_ON_FLOOR_M
 
 
-def balanced(joints: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> bool:
+def balanced(joints: np.ndarray, vertices: np.ndarray, faces: np.ndarray,
+             com: np.ndarray | None = None) -> bool:
     """Whether a posed body stands: both feet on the floor (:func:`feet_on_floor`) and the
     centre of mass over the support polygon of the feet (:func:`support_polygon`), within
-    :data:`BALANCE_MARGIN_M`. ``joints`` (23, 3), ``vertices`` (V, 3), Z up."""
+    :data:`BALANCE_MARGIN_M`. ``joints`` (23, 3), ``vertices`` (V, 3), Z up; ``com`` (3,): the
+    vertices' :func:`centre_of_mass` when the caller has it."""
     if not feet_on_floor(joints):
         return False
-    com = centre_of_mass(vertices, faces)
+    com = centre_of_mass(vertices, faces) if com is None else com
     return _inside_hull(support_polygon(joints), com[:2], BALANCE_MARGIN_M)
 
 
-def balanced_in_stride(joints: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> bool:
+def balanced_in_stride(joints: np.ndarray, vertices: np.ndarray, faces: np.ndarray,
+                       com: np.ndarray | None = None) -> bool:
     """Whether a walker's posed body holds up in mid-stride: the centre of mass over the foot (or
     feet) on the floor (:func:`support_polygon`), within :data:`STRIDE_MARGIN_M` (walking is
     falling forward and catching it: the mass centre runs a little ahead of the support), and
@@ -708,7 +711,7 @@ def balanced_in_stride(joints: np.ndarray, vertices: np.ndarray, faces: np.ndarr
     left, right = joints[list(LEFT_FOOT)][:, 2].min(), joints[list(RIGHT_FOOT)][:, 2].min()
     if abs(float(left - right)) > SWING_FOOT_M:
         return False
-    com = centre_of_mass(vertices, faces)
+    com = centre_of_mass(vertices, faces) if com is None else com
     return _inside_hull(support_polygon(joints), com[:2], STRIDE_MARGIN_M)
 
 
@@ -734,13 +737,15 @@ def seated_on_floor(joints: np.ndarray, vertices: np.ndarray, faces: np.ndarray)
 
 
 def holds_up(motion: Motion, joints: np.ndarray, vertices: np.ndarray,
-             faces: np.ndarray) -> bool:
+             faces: np.ndarray, com: np.ndarray | None = None) -> bool:
     """The balance test of ``motion``'s activity: :func:`balanced_in_stride` for a walker,
-    :func:`seated_on_floor` for a floor sitter, :func:`balanced` for everyone else."""
+    :func:`seated_on_floor` for a floor sitter, :func:`balanced` for everyone else; ``com``
+    as :func:`balanced` takes it."""
     activity = motion.meta.get("activity")
-    test = {"walking": balanced_in_stride, "floor_sitting": seated_on_floor}.get(activity,
-                                                                                 balanced)
-    return test(joints, vertices, faces)
+    if activity == "floor_sitting":
+        return seated_on_floor(joints, vertices, faces)
+    test = balanced_in_stride if activity == "walking" else balanced
+    return test(joints, vertices, faces, com)
 
 
 def _hull_points(points: np.ndarray) -> np.ndarray:
@@ -886,10 +891,12 @@ def lean_to_balance(motion: Motion, pose: Callable[[Motion], tuple[np.ndarray, n
     level = (lambda m, _pose: m) if walking else level_feet
     ahead = 0.0 if walking else float(motion.meta.get("weight_ahead_m", 0.0))
     total, side_total = 0.0, 0.0
+    last = None  # (motion, joints, vertices, centre of mass) as last posed
     for _ in range(iterations):
         motion = level(motion, pose)
         joints, verts = pose(motion)
         com = centre_of_mass(verts, faces)
+        last = (motion, joints, verts, com)
         # The person faces -Y: weight ahead is a target further along -Y.
         target = support_polygon(joints).mean(axis=0) - np.array([0.0, ahead])
         height = float(com[2] - verts[:, 2].min())
@@ -916,5 +923,7 @@ def lean_to_balance(motion: Motion, pose: Callable[[Motion], tuple[np.ndarray, n
         motion = _with_body(motion, body, root, lean_deg=round(float(np.degrees(total)), 2),
                             side_lean_deg=round(float(np.degrees(side_total)), 2))
     motion = level(motion, pose)  # the last lean may have lifted a foot
+    if last is not None and last[0] is motion:  # unchanged since it was posed: the same body
+        return motion, holds_up(*last[:3], faces, last[3])
     joints, verts = pose(motion)
     return motion, holds_up(motion, joints, verts, faces)
