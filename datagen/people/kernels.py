@@ -15,6 +15,8 @@ measures it); every later process loads the cache.
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -224,10 +226,12 @@ def _cell_size(span: np.ndarray, cells: float) -> float:
     """The edge (m) of cubic cells of which about ``cells`` cover a box of ``span`` (3,) (at
     least one cell along each axis, so flat and thin point sets get cells of their own
     size)."""
-    lo, hi = 1e-9, float(span.max()) * 2 + 1e-9
-    for _ in range(60):  # bisection: the count falls as the edge grows
+    sx, sy, sz = (float(v) for v in span)
+    lo, hi = 1e-9, max(sx, sy, sz) * 2 + 1e-9
+    for _ in range(24):  # bisection (to 1e-7 of the span): the count falls as the edge grows
         mid = 0.5 * (lo + hi)
-        if np.prod(np.floor(span / mid) + 1) > cells:
+        if (math.floor(sx / mid) + 1) * (math.floor(sy / mid) + 1) * (math.floor(sz / mid) + 1) \
+                > cells:
             lo = mid
         else:
             hi = mid

@@ -76,7 +76,7 @@ class SurfaceDistance:
         self.face_normals = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-18)
         # (F, 3) face centroids (tri.mean(axis=1)'s sum and division, without its reduction).
         self.centroids = (self.tri[:, 0] + self.tri[:, 1] + self.tri[:, 2]) / 3
-        self.tree = NearestGrid(self.centroids)
+        self.tree = NearestGrid(self.centroids, per_cell=1.0)
         self._ab2 = np.einsum("ij,ij->i", self._ab, self._ab)
         self._ac2 = np.einsum("ij,ij->i", self._ac, self._ac)
         self._abac = np.einsum("ij,ij->i", self._ab, self._ac)
