@@ -289,10 +289,11 @@ def _walk(a: dict[str, np.ndarray], rng: np.random.Generator) -> tuple[str, floa
                                                         0.0])
     swing = stride * u(0.2, 1.4)  # arms hardly swinging to swinging well past the legs
     for side, offset in (("left", 0.0), ("right", 0.5)):
-        # An arm swings back while its own leg is ahead (shoulder y > 0: back).
+        # An arm swings back while its own leg is ahead (shoulder y > 0: back); each arm a
+        # little its own (one swings more, one elbow more bent).
         back = np.cos(2 * np.pi * (phase + offset))
-        a[f"{side}_shoulder"] = np.array([u(-8, 8), swing * back, -u(78, 86)])
-        a[f"{side}_elbow"] = np.array([0.0, -u(10, 20) - 20.0 * max(-back, 0.0), 0.0])
+        a[f"{side}_shoulder"] = np.array([u(-8, 8), swing * back * u(0.7, 1.3), -u(74, 86)])
+        a[f"{side}_elbow"] = np.array([0.0, -u(5, 35) - 20.0 * max(-back, 0.0), 0.0])
         a[f"{side}_wrist"] = np.array([u(-10, 10), u(-10, 10), u(-15, 15)])
     a["spine2"] = np.array([0.0, 5.0 * np.cos(2 * np.pi * phase), 0.0])
     busy = pick(rng, WALKING_HANDS)
@@ -605,8 +606,8 @@ def _walking(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, st
     u = rng.uniform
     busy, turn = _walk(a, rng)
     # A turning walker's chest and head lead into the turn.
-    _spine(a, u(0, 10), turn * 0.5 + u(-10, 10), u(-5, 5))
-    tilt = u(20, 35) if busy == "texting" else u(-8, 15)
+    _spine(a, u(-3, 14), turn * 0.5 + u(-14, 14), u(-6, 6))
+    tilt = u(20, 35) if busy == "texting" else u(-12, 20)
     _head(a, tilt, float(np.clip(turn * 0.8 + u(-35, 35), -45.0, 45.0)), rng)
     return {"stance": "turning" if turn else "stride", "left_arm": "", "right_arm": "",
             "accent": busy}
