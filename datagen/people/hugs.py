@@ -211,7 +211,7 @@ def behind_back(person: PersonSpec, toward: np.ndarray, drop: float) -> np.ndarr
     facing = np.array([np.cos(person.yaw), np.sin(person.yaw), 0.0])
     mid = joints[5:7].mean(axis=0) + 0.06 * np.r_[toward, 0.0]
     mid[2] -= drop
-    pts = ia.Surface(person).points
+    pts = ia.surface_points(person)
     rel = pts - mid
     across = np.r_[-facing[1], facing[0], 0.0]
     near = pts[(np.abs(rel[:, 2]) < 0.04) & (np.abs(rel @ across) < 0.04)]
@@ -337,7 +337,7 @@ def far_shoulder_top(person: PersonSpec, side: str) -> np.ndarray | None:
     out = sh - joints[SHOULDER["right" if side == "left" else "left"]]
     out[2] = 0.0
     column = sh + SHOULDER_OUT_M * out / max(np.linalg.norm(out), 1e-6)
-    points = ia.Surface(person).points
+    points = ia.surface_points(person)
     near = points[(np.linalg.norm(points[:, :2] - column[:2], axis=1) < 0.04)
                   & (points[:, 2] < sh[2] + 0.12)]
     return near[np.argmax(near[:, 2])] if len(near) else None
@@ -470,6 +470,7 @@ def _placed_hug(body: BodyModel, look: Look, motion: Motion, pid: int, xy: np.nd
     bare = pose_body(body, look, motion, loose_ok=True)
     away = np.asarray(xy, float) - np.asarray(b.position, float)
     away /= max(float(np.linalg.norm(away)), 1e-9)
+    b_surface = ia.Surface(b)
     for local in (bare.local, None):
         dressed = local is None
         z = 0.0 if dressed else sole_lift(look)
@@ -478,7 +479,7 @@ def _placed_hug(body: BodyModel, look: Look, motion: Motion, pid: int, xy: np.nd
         for out in steps:
             at = np.asarray(xy, float) + out * away
             cand = as_placed(local.placed(pid, (float(at[0]), float(at[1])), yaw, z=z))
-            gap, deepest = ia.contact(cand.spec, b, side)
+            gap, deepest = ia.contact(cand.spec, b, side, b_surface)
             if gap <= ia.CONTACT_M and deepest <= ia.MAX_DEPTH_M:
                 break
             if gap > ia.CONTACT_M:

@@ -198,6 +198,14 @@ def turn_palm(motion: Motion, side: str, normal: np.ndarray, pose,
     return out, float(np.degrees(np.arccos(min(abs(n @ normal), 1.0))))
 
 
+def surface_points(person: PersonSpec) -> np.ndarray:
+    """(N, 3) float64: the points of ``person``'s :class:`Surface` (every mesh's vertices that
+    its faces use), without the normals and the KD tree a surface builds (most of its cost)."""
+    pts = [np.asarray(m.vertices, dtype=float)[:int(m.faces.max()) + 1] for m in person.meshes
+           if m.faces is not None and len(m.faces) > 0]
+    return np.concatenate(pts) if pts else np.empty((0, 3))
+
+
 class Surface:
     """A placed person's outer surface (every mesh) as points with vertex normals."""
 
@@ -252,10 +260,12 @@ def hand_of(vertices: np.ndarray, joints: np.ndarray, side: str) -> np.ndarray:
     return vertices[hand_mask(vertices, joints, side)]
 
 
-def contact(a: PersonSpec, b: PersonSpec, side: str) -> tuple[float, float]:
+def contact(a: PersonSpec, b: PersonSpec, side: str,
+            b_surface: Surface | None = None) -> tuple[float, float]:
     """(gap, deepest): the smallest distance from ``a``'s ``side`` hand to ``b``'s surface and
-    the deepest any vertex of either lies inside the other (metres)."""
-    sa, sb = Surface(a), Surface(b)
+    the deepest any vertex of either lies inside the other (metres). ``b_surface``: ``b``'s
+    :class:`Surface` when the caller has it (one partner tried at several spots by one ``b``)."""
+    sa, sb = Surface(a), b_surface if b_surface is not None else Surface(b)
     gap = float(sb.distance(hand_vertices(a, side)).min())
     deepest = max(float(sb.depth(sa.points).max(initial=0.0)),
                   float(sa.depth(sb.points).max(initial=0.0)))
@@ -445,7 +455,7 @@ def shoulder_top(person: PersonSpec, side: str) -> np.ndarray | None:
     ear = joints[3 if side == "left" else 4]
     if ear[2] < sh[2] + EAR_ABOVE_SHOULDER_M:
         return None  # the head leans on that shoulder
-    points = Surface(person).points
+    points = surface_points(person)
     near = points[(np.linalg.norm(points[:, :2] - sh[:2], axis=1) < SHOULDER_COLUMN_M)
                   & (points[:, 2] < min(sh[2] + SHOULDER_TOP_MAX_M,
                                         joints[3:5, 2].min() - EAR_CLEARANCE_M))

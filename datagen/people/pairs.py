@@ -350,12 +350,13 @@ def _reach_beside(body: BodyModel, look: Look, local, kind: str, xy: np.ndarray,
     # The reach starts from a hanging arm: a gesture's arm (raised, behind the back) sends the
     # least squares into a far corner of the joint limits.
     start = hang_arm(local.motion, side_a, rng)
+    b_surface = ia.Surface(b)  # one for every reach and spot tried by this anchor
     # Where the dressed hand goes deeper than the bare one did (the other's hair or collar
     # under it), the reach again ends 2 cm farther out along the approach.
     for lift in (0.0, 0.02):
         motion = reach_to_touch(start, side_a, target_local + lift * (rot.T @ approach_world),
                                 rot.T @ approach_world, poser, offset, rot,
-                                np.array([xy[0], xy[1], 0.0]), ia.Surface(b),
+                                np.array([xy[0], xy[1], 0.0]), b_surface,
                                 flat=kind == "hand_on_shoulder")
         if motion is None:
             return None
@@ -363,10 +364,10 @@ def _reach_beside(body: BodyModel, look: Look, local, kind: str, xy: np.ndarray,
             motion = dataclasses.replace(motion, hands=None)
         reached = pose_body(body, look, motion, loose_ok=True)
         if _dressed_touch(reached.local, pid, xy, yaw, held, side_a, room, obstacles, others,
-                          clearance, sole, BARE_SLACK_M) is None:
+                          clearance, sole, BARE_SLACK_M, b_surface) is None:
             continue
         cand = _dressed_touch(dress_body(body, reached), pid, xy, yaw, held, side_a, room,
-                              obstacles, others, clearance)
+                              obstacles, others, clearance, b_surface=b_surface)
         if cand is not None:
             cand.spec.activity = "standing"
             return cand
@@ -410,7 +411,8 @@ FAR_FROM_WRIST_M = 0.45  # beyond this from the touching wrist, a partner keeps 
 def _dressed_touch(reached, pid: int, xy: np.ndarray, yaw: float, anchor: PlacedPerson,
                    side: str, room: RoomSpec, obstacles: list[Obstacle],
                    others: list[PlacedPerson], clearance: float, z: float = 0.0,
-                   slack: float = 0.0) -> PlacedPerson | None:
+                   slack: float = 0.0, b_surface: ia.Surface | None = None
+                   ) -> PlacedPerson | None:
     """The dressed partner ``reached`` at ``xy``, then up to 2 cm closer to ``anchor`` in 5 mm
     steps, or where its clothes go deeper than 1 cm up to 1.5 cm farther, at the first spot its
     ``side`` hand touches ``anchor`` (a gap under 1 cm, nothing of either deeper than 1 cm in
@@ -418,7 +420,8 @@ def _dressed_touch(reached, pid: int, xy: np.ndarray, yaw: float, anchor: Placed
     :data:`~datagen.people.collide.PERSON_CLEARANCE` from it, and it stands ``clearance`` clear
     of ``others`` and clear of the room and its furniture. ``z``: how high it stands (a bare
     body: as high as its soles will put it); ``slack``: the touch and depth tests are that much
-    looser (a bare body kept for dressing)."""
+    looser (a bare body kept for dressing); ``b_surface``: ``anchor``'s surface
+    (:class:`~datagen.people.interactions.Surface`) when the caller has it."""
     b = anchor.spec
     grid = room.free_floor
     toward = np.asarray(b.position) - np.asarray(xy)
@@ -429,7 +432,7 @@ def _dressed_touch(reached, pid: int, xy: np.ndarray, yaw: float, anchor: Placed
             continue
         pxy = np.asarray(xy) + step * toward
         cand = as_placed(reached.placed(pid, (float(pxy[0]), float(pxy[1])), yaw, z=z))
-        gap, deepest = ia.contact(cand.spec, b, side)
+        gap, deepest = ia.contact(cand.spec, b, side, b_surface)
         if deepest > ia.MAX_DEPTH_M + slack:
             deeper = deeper or step >= 0.0
             continue
