@@ -529,6 +529,9 @@ def handshake(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Loo
             return None
         if not ia.shake_hands(mover, held):
             continue
+        if not _bare_shake(body, look, anchor_look, mover.motion, held.motion, pid, xy, yaw,
+                           b, room, obstacles, others, clearance):
+            continue  # the dressed pair would not shake either: neither is dressed (~1 s)
         partner = as_placed(build_local_person(body, look, mover.motion).placed(
             pid, (float(xy[0]), float(xy[1])), yaw))
         rebuilt = as_placed(_rebuilt(body, anchor_look, held.motion, b))
@@ -545,6 +548,26 @@ def handshake(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Loo
         anchor.look, partner.look = anchor_look, look  # both gripping now
         return partner
     return None
+
+
+def _bare_shake(body: BodyModel, look: Look, anchor_look: Look, motion: Motion,
+                anchor_motion: Motion, pid: int, xy: np.ndarray, yaw: float, b: PersonSpec,
+                room: RoomSpec, obstacles: list[Obstacle], others: list[PlacedPerson],
+                clearance: float) -> bool:
+    """Whether the bare partner in ``motion`` at ``xy``, ``yaw`` and the bare anchor ``b`` in
+    ``anchor_motion``, each as high as its soles will put it, shake hands to within
+    :data:`BARE_SLACK_M` (:func:`~datagen.people.interactions.contact`) and stand clear of the
+    room, its furniture and ``others``: bare skin lies inside the clothes, so a pair that fails
+    bare fails dressed too."""
+    partner = as_placed(pose_body(body, look, motion).local.placed(
+        pid, (float(xy[0]), float(xy[1])), yaw, z=sole_lift(look)))
+    anchor = as_placed(pose_body(body, anchor_look, anchor_motion).local.placed(
+        b.id, b.position, b.yaw, z=sole_lift(anchor_look)))
+    gap, deepest = ia.contact(partner.spec, anchor.spec, "right")
+    if gap > ia.CONTACT_M + BARE_SLACK_M or deepest > ia.MAX_DEPTH_M + BARE_SLACK_M:
+        return False
+    return all(collision(p.points, room, obstacles, others, clearance) is None
+               for p in (partner, anchor))
 
 
 def _placed_look(poses: Seeds, pid: int, spec: PersonSpec, body: BodyModel, cfg) -> Look | None:
