@@ -23,7 +23,7 @@ import numpy as np
 _TIE = 1e-7  # metres: faces this much farther than the closest one count as tied with it
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def closest_on_candidates(points: np.ndarray, cand: np.ndarray, a: np.ndarray, ab: np.ndarray,
                           ac: np.ndarray, ab2: np.ndarray, ac2: np.ndarray, abac: np.ndarray,
                           face_normals: np.ndarray,
@@ -107,7 +107,7 @@ def closest_on_candidates(points: np.ndarray, cand: np.ndarray, a: np.ndarray, a
     return sd, q, out_dir
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def cloth_step(x: np.ndarray, fall: np.ndarray, edges: np.ndarray, stretched: np.ndarray,
                compressed: np.ndarray, share: np.ndarray, compress_stiffness: float,
                passes: int, pins: np.ndarray, target: np.ndarray, anchor: np.ndarray,
@@ -159,7 +159,7 @@ def cloth_step(x: np.ndarray, fall: np.ndarray, edges: np.ndarray, stretched: np
             x[p, 0], x[p, 1], x[p, 2] = x[a, 0] + dx * s, x[a, 1] + dy * s, x[a, 2] + dz * s
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def push_off_vertices(x: np.ndarray, near: np.ndarray, vertices: np.ndarray,
                       normals: np.ndarray, gap: np.ndarray, behind: float) -> None:
     """Pushes each point of ``x`` (N, 3), in place, out along the normal of one of its
@@ -244,7 +244,17 @@ def _cell_ids(points: np.ndarray, lo: np.ndarray, cell: float, dims: np.ndarray)
     return c[:, 0] + dims[0] * (c[:, 1] + dims[1] * c[:, 2])
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _gap2(q: float, lo: float, i: int, cell: float) -> float:
+    """The squared distance along one axis from coordinate ``q`` to grid cell ``i`` (0 in it)."""
+    below = lo + i * cell - q
+    if below > 0.0:
+        return below * below
+    above = q - (lo + (i + 1) * cell)
+    return above * above if above > 0.0 else 0.0
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def grid_nearest(queries: np.ndarray, k: int, upper: float, lo: np.ndarray, cell: float,
                  dims: np.ndarray, start: np.ndarray, order: np.ndarray,
                  sorted_points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -302,14 +312,9 @@ def grid_nearest(queries: np.ndarray, k: int, upper: float, lo: np.ndarray, cell
                             ix += 1
                             continue
                         # The cell's box no nearer than the k-th best: none of its points is.
-                        box2 = 0.0
-                        for a, ia in ((0, ix), (1, iy), (2, iz)):
-                            below = lo[a] + ia * cell - queries[p, a]
-                            above = queries[p, a] - (lo[a] + (ia + 1) * cell)
-                            if below > 0.0:
-                                box2 += below * below
-                            elif above > 0.0:
-                                box2 += above * above
+                        box2 = (_gap2(queries[p, 0], lo[0], ix, cell)
+                                + _gap2(queries[p, 1], lo[1], iy, cell)
+                                + _gap2(queries[p, 2], lo[2], iz, cell))
                         if box2 >= best2[k - 1] or box2 >= upper2:
                             ix += 1
                             continue
@@ -344,7 +349,7 @@ def frozen(a: np.ndarray, dtype=np.float64) -> np.ndarray:
     return out
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _line_face(ox: float, oy: float, oz: float, dx: float, dy: float, dz: float,
                a: np.ndarray, e1: np.ndarray, e2: np.ndarray, f: int,
                ) -> tuple[float, float, float, bool]:
@@ -370,7 +375,7 @@ def _line_face(ox: float, oy: float, oz: float, dx: float, dy: float, dz: float,
 FAN_WITNESS, NO_WITNESS = -1, -2  # a line's witness besides a face: its own fan's winding, none
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def fan_witnesses(vertices: np.ndarray, normals: np.ndarray, shell: np.ndarray,
                   a: np.ndarray, e1: np.ndarray, e2: np.ndarray, corner_start: np.ndarray,
                   corner_face: np.ndarray, corner_j: np.ndarray, corner_k: np.ndarray,
@@ -416,7 +421,7 @@ def fan_witnesses(vertices: np.ndarray, normals: np.ndarray, shell: np.ndarray,
     return out
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def cross_pairs(vertices: np.ndarray, normals: np.ndarray, a: np.ndarray, e1: np.ndarray,
                 e2: np.ndarray, middle: np.ndarray, reach: np.ndarray, line_vertex: np.ndarray,
                 line_out: np.ndarray, pair_line: np.ndarray, pair_face: np.ndarray, lo: float,

@@ -1,0 +1,181 @@
+"""The compiled dressing kernels against brute-force numpy answers on small meshes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.sparse import coo_matrix
+
+from datagen.people import kernels as k
+from datagen.people.shells import _NONE, corners_of, uncovered
+from datagen.people.surface_distance import SurfaceDistance, closest_on_triangles
+
+
+def _sphere(n: int = 12, radius: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+    """A UV sphere (V, 3) with faces (F, 3) wound outward."""
+    theta = np.linspace(0, np.pi, n + 1)[1:-1]
+    phi = np.linspace(0, 2 * np.pi, 2 * n, endpoint=False)
+    t, p = np.meshgrid(theta, phi, indexing="ij")
+    ring = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1).reshape(-1, 3)
+    v = radius * np.vstack([[0, 0, 1], ring, [0, 0, -1]])
+    m = 2 * n
+    faces = [[0, 1 + (j + 1) % m, 1 + j] for j in range(m)]
+    for i in range(n - 2):
+        for j in range(m):
+            a, b = 1 + i * m + j, 1 + i * m + (j + 1) % m
+            faces += [[a, b, b + m], [a, b + m, a + m]]
+    last = len(v) - 1
+    faces += [[last, 1 + (n - 2) * m + j, 1 + (n - 2) * m + (j + 1) % m] for j in range(m)]
+    return v, np.array(faces)[:, [0, 2, 1]]  # built wound inward
+
+
+def test_closest_on_candidates_is_the_brute_force_closest_point():
+    v, f = _sphere()
+    rng = np.random.default_rng(0)
+    points = rng.normal(size=(300, 3)) * 0.06  # inside and outside, some far out
+    points[:50] = v[rng.integers(0, len(v), 50)]  # on vertices: ties between faces
+    body = SurfaceDistance(v, f)
+    cand = np.tile(np.arange(len(f)), (len(points), 1))  # every face a candidate
+    sd, q, out = k.closest_on_candidates(points, cand, body._a, body._ab, body._ac, body._ab2,
+                                         body._ac2, body._abac, body.face_normals)
+    tri = v[f]
+    every = closest_on_triangles(points[:, None], tri[None, :, 0], tri[None, :, 1],
+                                 tri[None, :, 2])  # (N, F, 3)
+    dist = np.linalg.norm(points[:, None] - every, axis=2)
+    assert np.allclose(np.abs(sd), dist.min(axis=1), atol=1e-12)
+    assert np.allclose(q, every[np.arange(len(points)), dist.argmin(axis=1)], atol=1e-12)
+    radius = np.linalg.norm(points, axis=1)
+    # A convex polyhedron inside the sphere of its vertices: inside it is inside the sphere,
+    # outside the sphere is outside it.
+    assert (radius[sd < 0] < 0.1).all()
+    assert (sd[radius > 0.1 + 1e-9] > 0).all() and (sd < 0).any()
+    assert np.allclose(np.linalg.norm(out, axis=1), 1.0)
+    moved = q + 0.01 * out  # 1 cm out along the direction out of the surface is outside
+    assert (body.signed(moved)[0] > 0.0099).all()
+
+
+@pytest.mark.parametrize("k_near,upper", [(1, np.inf), (8, np.inf), (3, 0.05), (1, 0.02)])
+def test_nearest_grid_answers_as_brute_force(k_near, upper):
+    rng = np.random.default_rng(1)
+    v, _ = _sphere(16)
+    grid_points = np.vstack([v, v[:5] * 1.5])  # a surface and a few outliers
+    queries = np.vstack([grid_points[::3] + rng.normal(0, 0.01, (len(grid_points[::3]), 3)),
+                         rng.normal(0, 1.0, (40, 3))])  # near it and far from the grid
+    dist, idx = k.NearestGrid(grid_points).query(queries, k=k_near, distance_upper_bound=upper)
+    dist, idx = dist.reshape(len(queries), -1), idx.reshape(len(queries), -1)
+    d_all = np.linalg.norm(queries[:, None] - grid_points[None], axis=2)
+    order = np.argsort(d_all, axis=1, kind="stable")[:, :k_near]
+    want = np.take_along_axis(d_all, order, axis=1)
+    found = want < upper
+    assert np.array_equal(np.isfinite(dist), found)
+    assert np.allclose(dist[found], want[found], rtol=0, atol=1e-15)
+    assert np.array_equal(idx[found], order[found])
+    assert (idx[~found] == len(grid_points)).all()
+
+
+def test_nearest_grid_single_point_and_flat_sets():
+    flat = np.c_[np.random.default_rng(2).random((50, 2)), np.zeros(50)]  # no extent in z
+    grid = k.NearestGrid(flat)
+    d, i = grid.query(np.array([0.5, 0.5, 0.3]))
+    brute = np.linalg.norm(flat - [0.5, 0.5, 0.3], axis=1)
+    assert np.ndim(d) == 0 and i == brute.argmin() and d == pytest.approx(brute.min())
+
+
+def _cloth_step_numpy(x, fall, edges, stretched, compressed, share, stiffness, passes, pins,
+                      target, anchor, reach):
+    """The settle iteration as drape.settle ran it in numpy (a sparse product per pass)."""
+    n, i, j = len(x), edges[:, 0], edges[:, 1]
+    e_id = np.arange(len(edges))
+    spread = coo_matrix((np.concatenate([share[i], -share[j]]),
+                         (np.concatenate([i, j]), np.concatenate([e_id, e_id]))),
+                        shape=(n, len(edges))).tocsr()
+    x[:, 2] -= fall
+    for _ in range(passes):
+        d = x[j] - x[i]
+        cur = np.maximum(np.linalg.norm(d, axis=1), 1e-9)
+        excess = np.where(cur > stretched, cur - stretched,
+                          np.minimum(cur - compressed, 0.0) * stiffness)
+        x += spread @ ((0.5 * excess / cur)[:, None] * d)
+    x[pins] = target
+    d = x - x[anchor]
+    cur = np.linalg.norm(d, axis=1)
+    over = cur > reach
+    x[over] = x[anchor[over]] + d[over] * (reach[over] / cur[over])[:, None]
+
+
+def test_cloth_step_matches_the_sparse_numpy_iteration():
+    rng = np.random.default_rng(3)
+    grid = np.stack(np.meshgrid(np.arange(6), np.arange(5), indexing="ij"), -1).reshape(-1, 2)
+    x0 = np.c_[grid * 0.02, np.zeros(len(grid))] + rng.normal(0, 0.003, (len(grid), 3))
+    ids = np.arange(len(grid)).reshape(6, 5)
+    edges = np.concatenate([np.c_[ids[:-1].ravel(), ids[1:].ravel()],
+                            np.c_[ids[:, :-1].ravel(), ids[:, 1:].ravel()]]).astype(np.int64)
+    length = np.full(len(edges), 0.02)
+    degree = np.bincount(edges.ravel(), minlength=len(grid)).astype(float)
+    share = 1.6 / degree
+    pins = ids[:, 0].astype(np.int64)
+    fall = np.full(len(grid), 0.004)
+    fall[pins] = 0.0
+    anchor = pins[np.abs(grid[:, 0][:, None] - grid[pins, 0][None]).argmin(axis=1)]
+    reach = np.linalg.norm(x0 - x0[anchor], axis=1) * 1.05 + 0.001
+    target = x0[pins].copy()
+    args = (fall, edges, length * 1.03, length, share, 0.15, 2, pins, target, anchor, reach)
+    x_kernel, x_numpy = x0.copy(), x0.copy()
+    for _ in range(5):
+        k.cloth_step(x_kernel, *args)
+        _cloth_step_numpy(x_numpy, *args)
+    assert np.abs(x_kernel - x_numpy).max() < 1e-12
+    assert np.abs(x_kernel - x0).max() > 1e-3  # it did move
+
+
+def test_push_off_vertices_takes_the_least_offset():
+    rng = np.random.default_rng(4)
+    verts = rng.normal(size=(30, 3))
+    normals = rng.normal(size=(30, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    x = rng.normal(size=(40, 3))
+    near = rng.integers(0, 30, (40, 4)).astype(np.int64)
+    gap = np.full(40, 0.01)
+    sd = np.einsum("nkj,nkj->nk", x[:, None] - verts[near], normals[near])
+    pick = sd.argmin(axis=1)
+    least, n = sd[np.arange(40), pick], normals[near[np.arange(40), pick]]
+    for behind in (-np.inf, -0.5):
+        want = x.copy()
+        push = gap - least
+        move = (push > 0) & (least > behind)
+        want[move] += push[move, None] * n[move]
+        got = x.copy()
+        k.push_off_vertices(got, near, verts, normals, gap, behind)
+        assert np.allclose(got, want, atol=1e-15)
+        assert move.any() and (~move).any()
+
+
+def test_fan_witnesses_on_a_square_fan():
+    """A flat square of four faces round vertex 0 at z = 0 and its shell lifted 1 cm: the
+    normal line of the centre crosses the shell inside a face only when the shell is off
+    centre, and is wound round by the fan either way; a tilted-away shell is not crossed."""
+    body = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0]], float) * 0.02
+    faces = np.array([[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 1]])
+    normals = np.tile([0.0, 0.0, 1.0], (5, 1))
+    shell = body + [0, 0, 0.01]
+    centres = np.array([0])
+    assert not uncovered(body, normals, shell, faces, centres, 0.01)[0]
+    corners = corners_of(faces, len(body))
+    edges = (shell[faces[:, 0]], shell[faces[:, 1]] - shell[faces[:, 0]],
+             shell[faces[:, 2]] - shell[faces[:, 0]])
+    fz = [k.frozen(a) for a in edges]
+    ints = [k.frozen(a, np.int64) for a in (corners.start, corners.face, corners.j, corners.k)]
+    on_vertex = k.fan_witnesses(k.frozen(body), k.frozen(normals), k.frozen(shell), *fz, *ints,
+                                k.frozen(centres, np.int64), 0.0, 0.04, 1e-3)
+    assert on_vertex[0] == k.FAN_WITNESS  # through the shared corner: the winding shows it
+    slid = shell + [0.005, 0.003, 0.0]
+    edges = (slid[faces[:, 0]], slid[faces[:, 1]] - slid[faces[:, 0]],
+             slid[faces[:, 2]] - slid[faces[:, 0]])
+    got = k.fan_witnesses(k.frozen(body), k.frozen(normals), k.frozen(slid),
+                          *[k.frozen(a) for a in edges], *ints, k.frozen(centres, np.int64), 0.0,
+                          0.04, 1e-3)
+    assert got[0] == 2  # well inside the face between -x and -y of the slid shell
+    shallow = k.fan_witnesses(k.frozen(body), k.frozen(normals), k.frozen(slid),
+                              *[k.frozen(a) for a in edges], *ints, k.frozen(centres, np.int64),
+                              0.0, 0.005, 1e-3)
+    assert shallow[0] == _NONE  # crossed at 1 cm: outside a 5 mm depth range
