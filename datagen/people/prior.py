@@ -68,7 +68,7 @@ STANCES = {"relaxed": 2.6, "neutral": 0.8, "weight_shift": 2.2, "foot_forward": 
 # Stances with a free leg (the one not carrying most of the weight) that may rest with its knee
 # bent forward and its heel up, the toes on the floor (:func:`_heel_up`), this often.
 FREE_LEG_STANCES = ("relaxed", "neutral", "weight_shift", "foot_forward", "side_step", "hip_out")
-HEEL_UP_PROB = 0.4
+HEEL_UP_PROB = 0.3
 MAX_STAND_HIP_DEG = 44.0  # a standing thigh forward at most this (more reads as a raised knee)
 # Calm gestures of one arm (:data:`~datagen.people.poses.ARM_GESTURES`) for someone standing.
 STANDING_ARMS = {"down": 1.6, "pocket": 1.0, "hip": 0.9, "behind": 0.5, "cup": 0.9, "talk": 1.4,
@@ -111,7 +111,7 @@ BENDS = {"one": 1.5, "both": 1.0, "knee": 0.8, "table": 0.0}
 # heel up and that knee lower), or tying a shoe.
 CROUCHES = {"squat": 1.6, "staggered": 1.0, "shoe": 0.6}
 NOISE_DEG = 6.0  # Gaussian variation per arm joint and axis on top of the choices
-AXIAL_NOISE_DEG = 5.5  # the same for the spine, neck and head (their totals are capped)
+AXIAL_NOISE_DEG = 5.0  # the same for the spine, neck and head (their totals are capped)
 LEG_NOISE_DEG = 4.0  # the same for the hips and the knees' flexion
 LEG_JOINTS = ("hip", "knee", "ankle", "foot")
 MAX_BACK_BEND_DEG = 12.0  # the torso's backward bend in total (spine joints)
@@ -223,13 +223,14 @@ def _stance(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator,
         sway = u(4, 10) * (-1.0 if lead == "left" else 1.0)
     else:
         raise ValueError(f"unknown stance {stance!r} (known: {', '.join(STANCES)})")
-    # Where each foot stands within the stance's shape: a little ahead or behind, closer in or
-    # further out, turned in or out; and the pelvis turned over the planted feet (to someone or
+    # Where the feet stand within the stance's shape: one a little ahead and the other behind
+    # (the legs slope either way, the pelvis stays between the feet), closer in or further out,
+    # each turned in or out; and the pelvis turned over the planted feet (to someone or
     # something aside: both thighs turn the same way, so their left-side angles oppose).
-    pelvis = u(-15, 15)
+    step, pelvis = u(-14, 14), u(-12, 12)
     for side, way in (("left", 1.0), ("right", -1.0)):
-        a[f"{side}_hip"] = a[f"{side}_hip"] + np.array([u(-16, 16), u(-8, 20) + way * pelvis,
-                                                        u(-2, 8)])
+        a[f"{side}_hip"] = a[f"{side}_hip"] + np.array([way * step + u(-4, 4),
+                                                        u(-8, 18) + way * pelvis, u(-2, 6)])
         a[f"{side}_hip"][0] = max(a[f"{side}_hip"][0], -MAX_STAND_HIP_DEG)
         a[f"{side}_knee"] = a[f"{side}_knee"] + np.array([u(0, 8), 0.0, 0.0])
     return sway, other
@@ -383,7 +384,7 @@ def _standing(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, s
         arm_gesture(a, side, gesture, rng)
         left, right = (gesture, right) if side == "left" else (left, gesture)
     flex = u(22, 35) if accent == "lean_in" else u(-8, 26)
-    _spine(a, flex, twist, sway + u(-14, 14))
+    _spine(a, flex, twist, sway + u(-12, 12))
     _head(a, tilt - (0.5 * flex if accent == "lean_in" else 0.0), turn, rng)
     return {"stance": stance, "arms": hold, "left_arm": left, "right_arm": right,
             "accent": accent, "free_foot": "heel_up" if heel else "flat"}
