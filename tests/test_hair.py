@@ -294,10 +294,9 @@ def test_no_hair_lies_in_front_of_the_face_of_an_upright_person(body, group):
 
 
 def test_the_head_s_nearest_body_vertex_is_the_whole_body_s(body):
-    """Strands are pushed off the body by the nearest vertex within 6 cm; the head frame asks a
-    tree of the vertices round the head first and the whole body only where a vertex outside
-    that ball could be nearer: the same answer as one tree over the body, near the scalp, down
-    long hair's reach and far from the head alike."""
+    """Strands are pushed off the body by the nearest vertex within 6 cm; the head frame's
+    grid gives the same answer as a KD tree over the whole body, near the scalp, down long
+    hair's reach and far from the head (over 35 cm from its centre) alike."""
     person = _person(body, "long")
     head = hr.head_frame(_surface(body, person))
     rng = np.random.default_rng(0)
@@ -305,7 +304,7 @@ def test_the_head_s_nearest_body_vertex_is_the_whole_body_s(body):
     d, idx = head.nearest(points)
     want_d, want_idx = cKDTree(head.points).query(points, distance_upper_bound=hr.BODY_SEARCH)
     assert np.isfinite(d).sum() > 1000 and (~np.isfinite(d)).sum() > 100
-    assert (np.linalg.norm(points - head.centre, axis=1) > hr.NEAR_HEAD).sum() > 100
+    assert (np.linalg.norm(points - head.centre, axis=1) > 0.35).sum() > 100
     np.testing.assert_array_equal(idx, want_idx)
     np.testing.assert_array_equal(d, want_d)
 

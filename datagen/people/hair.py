@@ -70,7 +70,6 @@ FACE_MARGIN = 1.08  # the zone's size over the face's (brow to chin, cheekbone t
 FACE_DEPTH = 0.12  # metres in front of the nose tip the zone reaches
 SWERVE_HEIGHT = 0.03  # metres above the zone over which falling strands turn aside
 BODY_SEARCH = 0.06  # metres: body vertices further from a strand point do not push it
-NEAR_HEAD = 0.35  # metres round the head's centre: the body vertices most strand points meet
 
 
 @dataclasses.dataclass(frozen=True)
@@ -198,8 +197,8 @@ class HeadFrame:
     """The posed head as the strands see it: an ellipsoid enclosing the scalp (centre (3,),
     axes (3, 3) world columns x left, y back, z up, radii (3,)), the body's points and normals
     (V, 3), the floor height, and the face that hair keeps clear of (:meth:`clear_of_face`).
-    The nearest-vertex grids :meth:`nearest` searches are built on its first call (headwear never needs
-    them)."""
+    The nearest-vertex grid :meth:`nearest` searches is built on its first call (headwear never
+    needs it)."""
 
     centre: np.ndarray
     axes: np.ndarray
@@ -217,33 +216,16 @@ class HeadFrame:
         return q @ self.axes.T + self.centre
 
     @functools.cached_property
-    def _near_tree(self) -> tuple[NearestGrid, np.ndarray]:
-        """The nearest-vertex grid of the body vertices within :data:`NEAR_HEAD` of the head's centre and
-        their indices (K,) into :attr:`points`."""
-        near = np.flatnonzero(np.linalg.norm(self.points - self.centre, axis=1) < NEAR_HEAD)
-        return _body_tree(self.points[near]), near
-
-    @functools.cached_property
-    def _whole_tree(self) -> NearestGrid:
-        return _body_tree(self.points)
+    def _grid(self) -> NearestGrid:
+        """The nearest-vertex grid of the whole body (:attr:`points`)."""
+        return NearestGrid(self.points, per_cell=1.0)
 
     def nearest(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The body vertex nearest each point of ``p`` (N, 3) within :data:`BODY_SEARCH`:
-        distances (N,) (inf beyond) and vertex indices (N,) (``len(points)`` beyond), exactly
-        as one tree over the whole body answers. Most hair lies near the head, so the tree of
-        the vertices round it answers most points; only points whose answer a vertex outside
-        that ball could beat ask the whole body's tree."""
-        tree, near = self._near_tree
-        d, k = tree.query(p, distance_upper_bound=BODY_SEARCH)
-        idx = np.full(len(p), len(self.points))
-        found = np.isfinite(d)
-        idx[found] = near[k[found]]
-        reach = np.linalg.norm(p - self.centre, axis=1) + np.minimum(d, BODY_SEARCH)
-        unsure = np.flatnonzero(reach > NEAR_HEAD)
-        if len(unsure):
-            d[unsure], idx[unsure] = self._whole_tree.query(p[unsure],
-                                                            distance_upper_bound=BODY_SEARCH)
-        return d, idx
+        distances (N,) (inf beyond) and vertex indices (N,) (``len(points)`` beyond). The grid
+        searches only the cells within reach of each point, so one over the whole body is as
+        quick as one over the head's surroundings."""
+        return self._grid.query(p, distance_upper_bound=BODY_SEARCH)
 
     def off_body(self, p: np.ndarray, clearance: np.ndarray | float = STRAND_CLEARANCE,
                  snap: bool = False) -> np.ndarray:
@@ -342,10 +324,6 @@ def head_frame(surface: BodySurface) -> HeadFrame:
     return HeadFrame(h[:3, :3] @ centre + h[:3, 3], axes, radii + 0.002, verts,
                      np.asarray(surface.normals, float), float(verts[:, 2].min()),
                      _face_box(r, rest, centre))
-
-
-def _body_tree(verts: np.ndarray) -> NearestGrid:
-    return NearestGrid(verts)
 
 
 def _sample_on_faces(rng: np.random.Generator, surface: BodySurface, faces: np.ndarray,
