@@ -298,6 +298,8 @@ def _partner_at(local, pid: int, xy: np.ndarray, yaw: float, grid, room: RoomSpe
 STEP_OUT_M = (0.0, 0.06, 0.12)  # a partner whose legs come too near steps out this far
 BARE_LEGS_MARGIN_M = 0.015  # a bare partner's legs keep this more: its trousers or skirt go on
 BARE_SLACK_M = 0.005  # a bare reach is kept for dressing where it touches to within this
+RELIFT_M = 0.02  # a dressed reach too deep is redone ending this much farther out ...
+RELIFT_SLACK_M = 0.005  # ... unless it went deeper than that plus this (and 1 cm) at every spot
 
 
 def _legs_clear(local, pid: int, xy: np.ndarray, yaw: float, out: np.ndarray,
@@ -352,8 +354,8 @@ def _reach_beside(body: BodyModel, look: Look, local, kind: str, xy: np.ndarray,
     start = hang_arm(local.motion, side_a, rng)
     b_surface = ia.Surface(b)  # one for every reach and spot tried by this anchor
     # Where the dressed hand goes deeper than the bare one did (the other's hair or collar
-    # under it), the reach again ends 2 cm farther out along the approach.
-    for lift in (0.0, 0.02):
+    # under it), the reach again ends RELIFT_M farther out along the approach.
+    for lift in (0.0, RELIFT_M):
         motion = reach_to_touch(start, side_a, target_local + lift * (rot.T @ approach_world),
                                 rot.T @ approach_world, poser, offset, rot,
                                 np.array([xy[0], xy[1], 0.0]), b_surface,
@@ -366,11 +368,14 @@ def _reach_beside(body: BodyModel, look: Look, local, kind: str, xy: np.ndarray,
         if _dressed_touch(reached.local, pid, xy, yaw, held, side_a, room, obstacles, others,
                           clearance, sole, BARE_SLACK_M, b_surface) is None:
             continue
+        depths: list[float] = []
         cand = _dressed_touch(dress_body(body, reached), pid, xy, yaw, held, side_a, room,
-                              obstacles, others, clearance, b_surface=b_surface)
+                              obstacles, others, clearance, b_surface=b_surface, depths=depths)
         if cand is not None:
             cand.spec.activity = "standing"
             return cand
+        if depths and min(depths) > ia.MAX_DEPTH_M + RELIFT_M + RELIFT_SLACK_M:
+            return None  # clothes this deep in each other: a reach RELIFT_M out stays too deep
     return None
 
 
@@ -411,8 +416,8 @@ FAR_FROM_WRIST_M = 0.45  # beyond this from the touching wrist, a partner keeps 
 def _dressed_touch(reached, pid: int, xy: np.ndarray, yaw: float, anchor: PlacedPerson,
                    side: str, room: RoomSpec, obstacles: list[Obstacle],
                    others: list[PlacedPerson], clearance: float, z: float = 0.0,
-                   slack: float = 0.0, b_surface: ia.Surface | None = None
-                   ) -> PlacedPerson | None:
+                   slack: float = 0.0, b_surface: ia.Surface | None = None,
+                   depths: list[float] | None = None) -> PlacedPerson | None:
     """The dressed partner ``reached`` at ``xy``, then up to 2 cm closer to ``anchor`` in 5 mm
     steps, or where its clothes go deeper than 1 cm up to 1.5 cm farther, at the first spot its
     ``side`` hand touches ``anchor`` (a gap under 1 cm, nothing of either deeper than 1 cm in
@@ -421,7 +426,8 @@ def _dressed_touch(reached, pid: int, xy: np.ndarray, yaw: float, anchor: Placed
     of ``others`` and clear of the room and its furniture. ``z``: how high it stands (a bare
     body: as high as its soles will put it); ``slack``: the touch and depth tests are that much
     looser (a bare body kept for dressing); ``b_surface``: ``anchor``'s surface
-    (:class:`~datagen.people.interactions.Surface`) when the caller has it."""
+    (:class:`~datagen.people.interactions.Surface`) when the caller has it; ``depths``: a list
+    that gets the deepest penetration found at every spot tried."""
     b = anchor.spec
     grid = room.free_floor
     toward = np.asarray(b.position) - np.asarray(xy)
@@ -433,6 +439,8 @@ def _dressed_touch(reached, pid: int, xy: np.ndarray, yaw: float, anchor: Placed
         pxy = np.asarray(xy) + step * toward
         cand = as_placed(reached.placed(pid, (float(pxy[0]), float(pxy[1])), yaw, z=z))
         gap, deepest = ia.contact(cand.spec, b, side, b_surface)
+        if depths is not None:
+            depths.append(deepest)
         if deepest > ia.MAX_DEPTH_M + slack:
             deeper = deeper or step >= 0.0
             continue
