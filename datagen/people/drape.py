@@ -183,7 +183,7 @@ class Obstacle:
     gap: float  # metres the garment keeps outside it
 
     def __post_init__(self) -> None:
-        self.tree = cKDTree(self.vertices)
+        self.tree = NearestGrid(self.vertices)
 
 
 def settle(start: np.ndarray, pattern: Pattern, frames: BodyFrames, gap: float | np.ndarray,
