@@ -33,6 +33,7 @@ def strand_object(name: str, part: MeshPart, material: bpy.types.Material) -> bp
 # ponytail and braids parts.
 TIE_PARTS = ("ponytail", "braids")
 TIE_COLOUR = (0.02, 0.02, 0.025)
+ROOT_SHADE = 0.6  # a strand's colour at its root over its tip's
 
 
 def hair_objects(name: str, part: MeshPart) -> list[bpy.types.Object]:
@@ -56,7 +57,8 @@ def hair_objects(name: str, part: MeshPart) -> list[bpy.types.Object]:
 
 def strand_material(name: str, spec: Material) -> bpy.types.Material:
     """Principled Hair BSDF (Chiang model) coloured directly by ``spec.base_color``, with a
-    random per-strand shift between it and ``noise_color`` so locks differ a little."""
+    random per-strand shift between it and ``noise_color`` so locks differ a little, darkening
+    to :data:`ROOT_SHADE` of it at the root."""
     mat = bpy.data.materials.new(name)
     tree = mat.node_tree
     tree.nodes.clear()
@@ -74,7 +76,17 @@ def strand_material(name: str, spec: Material) -> bpy.types.Material:
     shrink.inputs[1].default_value = 0.35
     tree.links.new(info.outputs["Random"], shrink.inputs[0])
     tree.links.new(shrink.outputs[0], mix.inputs["Factor"])
-    tree.links.new(mix.outputs["Result"], hair.inputs["Color"])
+    # Darker towards the root (the light inside a head of hair is less than on its surface and
+    # the path tracer's few bounces miss some): a lock's tip stands out against the hair under
+    # it, so curls show their texture and volume instead of one flat blob of colour.
+    depth = bh.node(tree, "ShaderNodeMath", operation="MULTIPLY_ADD")
+    depth.inputs[1].default_value = 1.0 - ROOT_SHADE
+    depth.inputs[2].default_value = ROOT_SHADE
+    tree.links.new(info.outputs["Intercept"], depth.inputs[0])
+    shade = bh.node(tree, "ShaderNodeVectorMath", operation="SCALE")
+    tree.links.new(mix.outputs["Result"], shade.inputs["Vector"])
+    tree.links.new(depth.outputs[0], shade.inputs["Scale"])
+    tree.links.new(shade.outputs["Vector"], hair.inputs["Color"])
     out = bh.node(tree, "ShaderNodeOutputMaterial")
     tree.links.new(hair.outputs[0], out.inputs["Surface"])
     return mat

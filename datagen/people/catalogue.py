@@ -141,7 +141,8 @@ class HairCut:
     length: tuple[float, float] = (0.0, 0.0)  # metres, root to tip along the strand
     volume: tuple[float, float] = (0.0, 0.0)  # metres the hair stands off the head's ellipsoid
     radius: float = 0.0004  # metres at the root (a strand is a lock of hair: real ones are 0.04)
-    flow: str = "back"  # comb direction: "back", "part" (away from a parting), "radial", "out"
+    flow: str = "back"  # comb direction: "back", "part" (away from a parting), "radial", "out",
+    # "whorl" (away from the crown's whorl, the front swept aside)
     gravity: float = 0.0  # per metre of strand: 0 stiff, ~30 hangs at once
     curl: tuple[float, float] | None = None  # curl radius range, metres
     curl_period: tuple[float, float] = (0.02, 0.03)  # metres of strand per turn
@@ -155,10 +156,10 @@ class HairCut:
 
 
 HAIR_STYLE_KINDS: tuple[HairCut, ...] = (
-    # Short hair lies on the scalp under 6-12 mm of its own volume, combed back (standing 1-2 cm
-    # off it, stiff strands read as spiky straw; a cropped cut is ``buzz``).
+    # Short hair lies on the scalp under 4-9 mm of its own volume, combed from the crown's whorl
+    # (combed straight back, the crown's strands stood up in a brush; a cropped cut is ``buzz``).
     HairCut("short", "Short", 0.7, masculine=1.5, strands=3500, points=6, length=(0.03, 0.07),
-            volume=(0.006, 0.012), radius=0.00045, flow="back", gravity=8.0, frizz=0.03),
+            volume=(0.004, 0.009), radius=0.00045, flow="whorl", gravity=8.0, frizz=0.015),
     HairCut("buzz", "Buzz cut", 0.05, masculine=0.35, strands=3000, points=3,
             length=(0.004, 0.008), radius=0.00025, flow="out", cap=0.0015),
     HairCut("bald", "Bald", 0.01, masculine=0.05, elder_masculine=0.5, hat=True),
@@ -168,9 +169,11 @@ HAIR_STYLE_KINDS: tuple[HairCut, ...] = (
             volume=(0.018, 0.03), flow="part", gravity=25.0, frizz=0.02),
     # Curly and afro hair grows in locks (ringlets, coils) that keep their shape at a pixel's
     # size; curves need about five points per turn.
+    # Curly locks hang round the head (gravity 25, little wander): stiffer, wandering 12 cm per
+    # metre and 2.5-4 cm off the scalp, they stood out in a ball that hid the head's shape.
     HairCut("curly", "Curly", 0.06, feminine=0.4, masculine=0.03, strands=3000, points=40,
-            length=(0.12, 0.24), volume=(0.025, 0.04), flow="part", gravity=12.0,
-            curl=(0.005, 0.009), curl_period=(0.026, 0.036), frizz=0.004, clump=6, wander=0.12,
+            length=(0.1, 0.2), volume=(0.016, 0.026), flow="part", gravity=25.0,
+            curl=(0.005, 0.008), curl_period=(0.024, 0.034), frizz=0.003, clump=6, wander=0.04,
             hat=False),
     HairCut("afro", "Afro", 0.04, feminine=0.08, masculine=0.06, strands=5400, points=20,
             length=(0.07, 0.12), radius=0.0005, flow="radial", gravity=1.0,

@@ -44,10 +44,15 @@ __all__ = ["HAIR_CATALOGUE", "HAIR_COLOURS", "HAIR_STYLES", "HAIR_STYLE_KINDS", 
            "scalp_mask"]
 
 
-# Linear-RGB hair colours: black, dark/medium brown, auburn, blonde, light blonde, grey, white.
-HAIR_COLOURS = np.array([[0.01, 0.008, 0.006], [0.03, 0.017, 0.01], [0.08, 0.04, 0.02],
-                         [0.18, 0.06, 0.02], [0.35, 0.24, 0.1], [0.55, 0.42, 0.22],
+# Linear-RGB hair colours: black, dark/medium brown, natural red (copper-brown: 0.18, 0.06,
+# 0.02 read as saturated orange), blonde, light blonde, grey, white.
+HAIR_COLOURS = np.array([[0.01, 0.008, 0.006], [0.03, 0.017, 0.01], [0.07, 0.038, 0.02],
+                         [0.11, 0.048, 0.024], [0.3, 0.21, 0.11], [0.46, 0.37, 0.22],
                          [0.35, 0.34, 0.33], [0.7, 0.7, 0.68]])
+# A drawn colour's brightness varies this much (one factor), its hue far less (red and blue
+# against green): 15 % per channel turned blondes green or orange and browns red.
+HAIR_BRIGHTNESS = (0.8, 1.2)
+HAIR_HUE_JITTER = 0.04
 THICKNESS = (0.008, 0.016)  # metres, a scalp shell as thick as a cut without strands
 NAPE_DROP = (0.05, 0.15)  # metres below the shoulder line long hair reaches down the back
 NAPE_HALF_WIDTH = (0.09, 0.13)  # metres either side of the spine
@@ -70,6 +75,13 @@ FACE_MARGIN = 1.08  # the zone's size over the face's (brow to chin, cheekbone t
 FACE_DEPTH = 0.12  # metres in front of the nose tip the zone reaches
 SWERVE_HEIGHT = 0.03  # metres above the zone over which falling strands turn aside
 BODY_SEARCH = 0.06  # metres: body vertices further from a strand point do not push it
+# Short hair's crown whorl in head coordinates (x left, y back, z up, over the head's radii):
+# behind and above the centre, a little off the midline, where real hair turns round a point.
+WHORL = np.array([0.08, 0.55, 0.82])
+WHORL_SWIRL_M = 0.03  # metres round the whorl over which strands turn round it, not away
+# A short cut's length over its drawn length at a root's height z over the head's z radius:
+# clip((z + a) / b, c, 1) (a nape tapered to a third, not a fringe down the neck).
+NAPE_TAPER = (0.6, 0.8, 0.35)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -121,7 +133,11 @@ def hair_material(rng: np.random.Generator, group: str, dark: bool = False) -> M
         base = HAIR_COLOURS[rng.integers(6)]
     else:
         base = HAIR_COLOURS[rng.choice(6, p=[0.3, 0.25, 0.2, 0.07, 0.1, 0.08])]
-    base = np.clip(base * rng.uniform(0.85, 1.15, 3), 0.004, 0.9)
+    # Three draws, as many as the old per-channel jitter took: the streams after it stay put.
+    u = rng.random(3)
+    lo, hi = HAIR_BRIGHTNESS
+    hue = 1.0 + HAIR_HUE_JITTER * (2.0 * np.array([u[1], 0.5, u[2]]) - 1.0)
+    base = np.clip(base * (lo + (hi - lo) * u[0]) * hue, 0.004, 0.9)
     return Material(base_color=tuple(float(c) for c in base),
                     noise_color=tuple(float(c) for c in np.clip(base * 1.6, 0.005, 0.95)),
                     noise_scale_m=float(rng.uniform(0.002, 0.006)),
@@ -371,11 +387,13 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 
 def _grow(head: HeadFrame, roots: np.ndarray, start: np.ndarray, length: np.ndarray, points: int,
-          gravity: float, volume: float, lift: float = 0.4) -> np.ndarray:
+          gravity: float, volume: float, lift: float = 0.4, hug: bool = False) -> np.ndarray:
     """Strands (N, points, 3) from ``roots`` (N, 3), first heading along ``start`` (N, 3) unit,
     ``length`` (N,) metres: each step bends towards -Z by ``gravity`` per metre, keeps clear
     of the face (:meth:`HeadFrame.clear_of_face`) and ``volume`` m off the body (reached over
-    the first 3 cm of strand) and above the floor."""
+    the first 3 cm of strand) and above the floor; ``hug``: exactly that far off (a short cut
+    following the scalp's curve; a straight strand leaving it along a tangent stood off the
+    crown like a bristle)."""
     n = len(roots)
     out = np.empty((n, points, 3))
     out[:, 0] = roots
@@ -386,7 +404,8 @@ def _grow(head: HeadFrame, roots: np.ndarray, start: np.ndarray, length: np.ndar
         s = step * k
         d = head.swerve(out[:, k - 1], _unit(d + gravity * step * down))
         p = head.clear_of_face(out[:, k - 1] + step * d)
-        p = head.off_body(p, np.maximum(STRAND_CLEARANCE, volume * np.minimum(1.0, s / 0.03)))
+        p = head.off_body(p, np.maximum(STRAND_CLEARANCE, volume * np.minimum(1.0, s / 0.03)),
+                          snap=hug)
         d = _unit(p - out[:, k - 1])
         out[:, k] = p
     return out
@@ -552,6 +571,11 @@ def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
         start = _tangent(0.9 * y - 0.6 * z + jitter, normals)
     elif kind.flow == "part":
         start = _tangent(side * x + 0.3 * y - 0.1 * z + jitter, normals)
+    elif kind.flow == "whorl":
+        start = _whorl_comb(head, roots, normals, tpl, params.parting, jitter)
+        # Tapered towards the nape and over the ears: full length down to the temples only.
+        low = head.local(roots)[:, 2] / head.radii[2]
+        length = length * np.clip((low + NAPE_TAPER[0]) / NAPE_TAPER[1], NAPE_TAPER[2], 1.0)
     elif kind.flow == "radial":
         # Out of the scalp and away from a point below the head's centre: the sides stand out too.
         start = _unit(_unit(roots - head.centre + AFRO_RISE * head.radii[2] * z) + normals)
@@ -562,7 +586,8 @@ def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
     else:
         start = normals
     # Out of the scalp at the root, less for short hair (its lift stood the crown up in spikes).
-    lift = 0.0 if kind.flow in ("radial", "out") else 0.4 if params.length > SHORT_LENGTH else 0.15
+    lift = 0.0 if kind.flow in ("radial", "out", "whorl") else \
+        0.4 if params.length > SHORT_LENGTH else 0.15
     if kind.clump:
         # Locks: one guide strand per lock is grown and curled, the lock's strands follow it.
         guides, owner = _locks(rng, roots, kind.clump)
@@ -574,7 +599,7 @@ def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
         strands = _lock_strands(rng, lead, owner, roots, roots[guides], LOCK_RADIUS)
     else:
         strands = _grow(head, roots, start, length, kind.points, kind.gravity, params.volume,
-                        lift)
+                        lift, hug=kind.flow == "whorl")
         if params.curl is not None:
             strands = _curl(rng, strands, *params.curl)
     if kind.frizz:
@@ -588,6 +613,24 @@ def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
     strands = out.reshape(strands.shape)
     strands[:, 0] = roots
     return [_with_strands(cap, strands, kind.radius)]
+
+
+def _whorl_comb(head: HeadFrame, roots: np.ndarray, normals: np.ndarray, tpl: np.ndarray,
+                parting: float, jitter: np.ndarray) -> np.ndarray:
+    """Unit root directions (N, 3) of a short cut, tangent to the scalp: away from the crown's
+    whorl (:data:`WHORL`, turning round it within :data:`WHORL_SWIRL_M`), so the top is combed
+    forward, the sides and back down; the front swept aside towards the side away from the
+    parting (``parting`` metres, template x), a fringe lying across the forehead instead of
+    down onto the face."""
+    sweep = -1.0 if parting > 0 else 1.0
+    x = head.axes[:, 0]
+    away = roots - head.world(WHORL * head.radii)
+    dist = np.linalg.norm(away, axis=1, keepdims=True)
+    swirl = np.cross(normals, away / np.maximum(dist, 1e-9))
+    q = head.local(roots) / head.radii
+    front = np.clip(-q[:, 1:2] - 0.1, 0.0, 1.0) * (q[:, 2:3] > -0.2)
+    d = _unit(away) + np.exp(-dist / WHORL_SWIRL_M) * swirl + front * (1.2 * sweep) * x
+    return _tangent(d + 0.5 * jitter, normals)
 
 
 def _locks(rng: np.random.Generator, roots: np.ndarray, per_lock: int
