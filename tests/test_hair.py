@@ -359,3 +359,25 @@ def test_an_afro_covers_the_temples_beside_the_brows(body):
     for side in (1.0, -1.0):
         near = cKDTree(skin[temples & (np.sign(pos[:, 0]) == side)]).query(roots)[0] < 0.006
         assert near.sum() >= 5, (side, near.sum())
+
+
+def test_short_hair_lies_on_the_scalp_combed_from_the_crown(body):
+    """Short hair follows the scalp within about a centimetre (a straight strand leaving it along
+    a tangent stood off the crown like a bristle) and is combed from the crown's whorl: forward
+    on top in front of the ears, down at the back."""
+    person = _person(body, "short", motion=angles_motion("standing", empty_angles(), 0.0, 1,
+                                                         30.0))
+    st = next(m for m in person.meshes if m.role == "hair").strands().astype(float)
+    off = _off_body(person, st[:, 1:].reshape(-1, 3))
+    assert np.percentile(off, 99) < 0.01, np.percentile(off, [50, 90, 99])
+    joints = dict(zip(body.joint_names, person.joints))
+    ears = 0.5 * (joints["left_ear"] + joints["right_ear"])
+    forward = joints["nose"] - ears
+    forward[2] = 0.0
+    forward /= np.linalg.norm(forward)
+    rel, chord = st[:, 0] - ears, st[:, -1] - st[:, 0]
+    top = (rel[:, 2] > 0.07) & (rel @ forward > 0.0)
+    back = (rel @ forward < -0.06) & (rel[:, 2] < 0.05)
+    assert top.sum() > 100 and back.sum() > 100
+    assert (chord[top] @ forward > 0).mean() > 0.8
+    assert (chord[back][:, 2] < 0).mean() > 0.9
