@@ -75,6 +75,9 @@ FACE_MARGIN = 1.08  # the zone's size over the face's (brow to chin, cheekbone t
 FACE_DEPTH = 0.12  # metres in front of the nose tip the zone reaches
 SWERVE_HEIGHT = 0.03  # metres above the zone over which falling strands turn aside
 BODY_SEARCH = 0.06  # metres: body vertices further from a strand point do not push it
+# A parting runs back to this far behind the head's centre (over its y radius); hair behind
+# it falls straight down.
+PARTING_END = 0.35
 # Short hair's crown whorl in head coordinates (x left, y back, z up, over the head's radii):
 # behind and above the centre, a little off the midline, where real hair turns round a point.
 WHORL = np.array([0.08, 0.55, 0.82])
@@ -556,8 +559,10 @@ def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
     s, mat = surface, params.material
     head = head_frame(s)
     drop = AFRO_TEMPLE_DROP if kind.flow == "radial" else 0.0
-    cap_mask = scalp_mask(s.regions, params.hairline + (
-        CAP_INSET if kind.gather is None else 0.5 * CAP_INSET), drop)
+    # Short hair swept aside and gathered styles cover the hairline's first centimetre only
+    # thinly: their cap comes closer.
+    close = kind.gather is not None or kind.flow == "whorl"
+    cap_mask = scalp_mask(s.regions, params.hairline + (0.5 if close else 1.0) * CAP_INSET, drop)
     cap = shell("hair_" + params.style, s.vertices, s.normals, s.regions, s.face_uv, cap_mask,
                 kind.cap, mat)
     roots, normals, tpl = _roots(rng, s, params.hairline, kind.strands, drop)
@@ -570,7 +575,11 @@ def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
     if kind.flow == "back":
         start = _tangent(0.9 * y - 0.6 * z + jitter, normals)
     elif kind.flow == "part":
-        start = _tangent(side * x + 0.3 * y - 0.1 * z + jitter, normals)
+        # Away from the parting in front of the crown; behind it down, not split left and
+        # right (the parting showed down the back of the head to the nape).
+        ahead = np.clip((PARTING_END - head.local(roots)[:, 1:2] / head.radii[1]) / 0.7, 0.0, 1.0)
+        start = _tangent(ahead * side * x + 0.3 * y - (0.1 + 0.9 * (1.0 - ahead)) * z + jitter,
+                         normals)
     elif kind.flow == "whorl":
         start = _whorl_comb(head, roots, normals, tpl, params.parting, jitter)
         # Tapered towards the nape and over the ears: full length down to the temples only.
