@@ -97,12 +97,29 @@ class _SignedSurface:
         """(N,) signed distance of each point (N, 3)."""
         points = np.asarray(points, float)
         out = np.minimum(self.s.tree.query(points, distance_upper_bound=FAR_M)[0], FAR_M)
+        inside, depth = self._inside(points)
+        out[inside] = -depth
+        return out
+
+    def closer_than(self, points: np.ndarray, limit: np.ndarray) -> bool:
+        """Whether any of ``points`` (N, 3) has a signed distance below its ``limit`` (N,)
+        (each at most :data:`FAR_M`), as :meth:`__call__` measures it: the surface searched
+        only out to the largest limit, which costs a fraction of the full search."""
+        points = np.asarray(points, float)
+        reach = float(np.max(limit, initial=0.0))
+        dist = self.s.tree.query(points, distance_upper_bound=np.nextafter(reach, np.inf))[0]
+        if (dist < limit).any():
+            return True
+        return bool(self._inside(points)[0].any())  # inside reads negative: below any limit
+
+    def _inside(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Which ``points`` (N, 3) lie inside the skin within :data:`FAR_M` of it (indices (K,))
+        and their distance to its nearest vertex (K,)."""
         dist, idx = self.skin.tree.query(points, distance_upper_bound=FAR_M)
         near = np.isfinite(dist)
         i = idx[near]
         side = np.einsum("ij,ij->i", points[near] - self.skin.points[i], self.skin.normals[i])
-        out[np.flatnonzero(near)[side < 0.0]] = -dist[near][side < 0.0]
-        return out
+        return np.flatnonzero(near)[side < 0.0], dist[near][side < 0.0]
 
 
 def _yaw_rot(yaw: float) -> np.ndarray:
@@ -372,7 +389,7 @@ def _apart(cand: PlacedPerson, arm: np.ndarray, b: PersonSpec, outside: _SignedS
     :data:`GARMENT_M` from ``b`` (its feet :data:`SHOE_M`) and nothing of either is deeper than half of
     :data:`~datagen.people.interactions.MAX_DEPTH_M` inside the other."""
     rest = cand.points[~arm][::3]
-    if (outside(rest) < np.where(rest[:, 2] < FEET_Z_M, SHOE_M, GARMENT_M)).any():
+    if outside.closer_than(rest, np.where(rest[:, 2] < FEET_Z_M, SHOE_M, GARMENT_M)):
         return False
     if outside.s.depth(rest).max(initial=0.0) > ia.MAX_DEPTH_M / 2:
         return False

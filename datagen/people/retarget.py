@@ -90,8 +90,15 @@ def _rotmats(axis_angle: np.ndarray) -> np.ndarray:
 def check_motion(motion: Motion) -> None:
     """ValueError naming the motion and the part when a rotation is not finite or larger than
     :data:`MAX_ANGLE_RAD`, or the translation is not finite."""
-    name = motion.source or "motion"
     parts = {"root_orient": motion.root_orient, "body": motion.body, "hands": motion.hands}
+    # Posing checks every motion it is given (hundreds of times per person): no component
+    # past MAX_ANGLE_RAD / sqrt(3) bounds every vector's norm below MAX_ANGLE_RAD, and only
+    # a motion that fails that bound pays for the norms and the part-by-part message.
+    bound = MAX_ANGLE_RAD / np.sqrt(3.0)
+    if (all(float(np.abs(v).max(initial=0.0)) <= bound for v in parts.values() if v is not None)
+            and np.isfinite(motion.trans).all()):  # a NaN compares False: the full check
+        return
+    name = motion.source or "motion"
     for part, values in parts.items():
         if values is None:
             continue
@@ -108,11 +115,14 @@ def smpl_world_rotations(motion: Motion) -> np.ndarray:
     motion :func:`check_motion` refuses raises its ValueError."""
     check_motion(motion)
     n_frames = motion.frames
-    local = np.tile(np.eye(3), (n_frames, len(sk.ALL_JOINTS), 1, 1))
-    local[:, 0] = _rotmats(motion.root_orient)
-    local[:, 1:sk.NUM_BODY] = _rotmats(motion.body)
-    if motion.hands is not None:
-        local[:, sk.NUM_BODY:] = _rotmats(motion.hands)
+    local = np.empty((n_frames, len(sk.ALL_JOINTS), 3, 3))
+    # One conversion of every given rotation (each row's matrix as alone: the same numbers).
+    given = motion.smpl_axis_angle()
+    if given.shape[1:] not in ((sk.NUM_BODY, 3), (len(sk.ALL_JOINTS), 3)):
+        raise ValueError(f"{motion.source or 'motion'}: {given.shape[1]} rotations per frame "
+                         f"(root, body and hands: {sk.NUM_BODY} or {len(sk.ALL_JOINTS)})")
+    local[:, :given.shape[1]] = _rotmats(given)
+    local[:, given.shape[1]:] = np.eye(3)
     world = np.empty_like(local)
     world[:, 0] = local[:, 0]
     # One stacked product per depth in the tree: each 3x3 product as the joint-by-joint loop
