@@ -315,6 +315,19 @@ class BodyModel:
         poses[..., 3, :] = (0.0, 0.0, 0.0, 1.0)
         return PosedBody(verts, joints, poses)
 
+    def pose_vertices(self, rest: RestBody, world_rotations: np.ndarray,
+                      index: np.ndarray) -> np.ndarray:
+        """(T, K, 3) the vertices ``index`` (K,) of :meth:`pose` (the same numbers: each
+        vertex's blend reads its own row of the skinning weights alone), for fits that follow
+        a few vertices (a hand) and would otherwise skin the whole mesh at every step."""
+        transforms = self.bone_transforms(rest, world_rotations)
+        n_frames, n_bones = transforms.shape[:2]
+        weights = self._skin_weights[np.asarray(index)]
+        blend = weights @ transforms.transpose(1, 0, 2, 3).reshape(n_bones, -1)
+        blend = blend.reshape(-1, n_frames, 3, 4).transpose(1, 0, 2, 3)
+        rest_v = rest.vertices.astype(np.float64, copy=False)[index]
+        return np.einsum("tvij,vj->tvi", blend[..., :3], rest_v) + blend[..., 3]
+
     def pose_joints(self, rest: RestBody, world_rotations: np.ndarray,
                     root_offset: np.ndarray | None = None) -> np.ndarray:
         """(T, 23, 3) the COCO-23 keypoints of :meth:`pose` without skinning the mesh: the

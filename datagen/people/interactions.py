@@ -26,9 +26,10 @@ from scipy.spatial.transform import Rotation
 
 from datagen.people import hands as hd
 from datagen.people import skeleton as sk
+from datagen.people.motions import BodyPoser
 from datagen.people.poses import JOINT_LIMITS
 from datagen.people.regions import vertex_normals
-from datagen.people.retarget import Motion, smpl_world_rotations
+from datagen.people.retarget import Motion, anny_world_rotations, smpl_world_rotations
 from datagen.spec import PersonSpec
 
 CONTACT_M = 0.01
@@ -180,6 +181,7 @@ def turn_palm(motion: Motion, side: str, normal: np.ndarray, pose,
     joints, verts = pose(motion)
     mask = hand_mask(verts, joints, side)
     normal = np.asarray(normal, float) / np.linalg.norm(normal)
+    hand_of_pose = _vertex_pose(pose, np.flatnonzero(mask))
 
     def with_angles(x: np.ndarray) -> Motion:
         body = motion.body.copy()
@@ -188,14 +190,30 @@ def turn_palm(motion: Motion, side: str, normal: np.ndarray, pose,
                       motion.source, motion.meta)
 
     def residual(x: np.ndarray) -> np.ndarray:
-        n = palm_normal(pose(with_angles(x))[1][mask])
+        n = palm_normal(hand_of_pose(with_angles(x)))
         return np.concatenate([(n if n @ normal >= 0 else -n) - normal, 1e-3 * (x - x0)])
 
     fit = least_squares(residual, x0, bounds=(lo, hi), diff_step=1e-3, max_nfev=max_evals,
                         x_scale=30.0, ftol=1e-3, xtol=1e-3)
     out = with_angles(fit.x)
-    n = palm_normal(pose(out)[1][mask])
+    n = palm_normal(hand_of_pose(out))
     return out, float(np.degrees(np.arccos(min(abs(n @ normal), 1.0))))
+
+
+def _vertex_pose(pose, index: np.ndarray):
+    """``motion -> (K, 3)`` the vertices ``index`` (K,) of ``pose(motion)[1]``: a plain
+    :class:`~datagen.people.motions.BodyPoser` skins those alone (the same numbers, a tenth of
+    the cost for a hand), any other pose callable poses the whole body."""
+    if type(pose) is not BodyPoser:
+        return lambda motion: pose(motion)[1][index]
+    body, rest = pose.body, pose.rest
+
+    def vertices(motion: Motion) -> np.ndarray:
+        first = motion.frame(0) if motion.frames > 1 else motion  # as BodyPoser poses it
+        rotations = anny_world_rotations(first, body.bone_labels, body.bone_parents,
+                                         rest.bone_poses)
+        return body.pose_vertices(rest, rotations, index)[0]
+    return vertices
 
 
 def surface_points(person: PersonSpec) -> np.ndarray:
