@@ -363,7 +363,11 @@ class Posing:
     def turn_palm(self, side: str, normal: np.ndarray) -> float:
         """Turn the ``side`` wrist so the hand's plane is normal to world ``normal`` (3,);
         returns the remaining angle (degrees)."""
-        self.motion, angle = turn_palm(self.motion, side, self.rot.T @ normal, self._local_pose)
+        # The look's fingers given to the plain poser (whose hand alone is skinned per step),
+        # not added by a wrapper around it, then taken off again as they came.
+        turned, angle = turn_palm(self._with_fingers(self.motion), side, self.rot.T @ normal,
+                                  self.poser)
+        self.motion = dataclasses.replace(turned, hands=self.motion.hands)
         return angle
 
 
