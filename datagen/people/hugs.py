@@ -57,6 +57,10 @@ PALM_OFF_BACK_M = 0.025  # ... or off the far shoulder blade it rests on, where 
 BLADE_ACROSS_M = 0.12  # that shoulder blade: this far across from the spine, to the far side
 BLADE_DROP_M = 0.1  # ... and this far below the shoulder line
 ARM_SAMPLES = 6  # points per arm segment in the clearance term
+# The keypoints are regressed from the skin, so the arm's length from shoulder to palm centre
+# varies with the pose (measured: up to 3.3 cm between the fit's start and its end, the
+# shoulder keypoint moving up to 9 mm); a target is out of reach only past this slack.
+OUT_OF_REACH_SLACK_M = 0.06
 # Who may be hugged from the side, and by whom: a partner whose shoulders are at most this
 # much lower than the other's (a shorter partner's arm cannot go round higher shoulders), and
 # at most this much higher (a tall partner's arm would come down onto a short one's shoulders).
@@ -431,11 +435,20 @@ def _hug_arm(motion: Motion, side: str, frame: _Frame, top: np.ndarray, b: Perso
     # The palm on the far shoulder's top, from above; where the arm falls short of it, flat
     # on the far shoulder blade, from behind.
     blade = behind_back(b, -toward_a * BLADE_ACROSS_M / 0.06, BLADE_DROP_M)
+    # The arm's reach from the shoulder (upper arm plus forearm to the palm centre): a palm
+    # target farther than it by more than the fit's allowed miss and OUT_OF_REACH_SLACK_M
+    # is missed whatever the fit does, so it is not fitted.
+    j0 = frame.world(frame.poser.joints(start))
+    shoulder, elbow0 = j0[SHOULDER[side]], j0[ia.ELBOW[side]]
+    arm_reach = float(np.linalg.norm(elbow0 - shoulder)
+                      + np.linalg.norm(ia.palm_centre(j0, side) - elbow0))
     for part, target, approach, palm_off in (("shoulder", top, up, PALM_ABOVE_M),
                                              ("back", blade, -facing_b, PALM_OFF_BACK_M)):
         for behind in ELBOW_BEHIND_M:
             elbow = back - behind * facing_b
             palm = target + (palm_off + 0.05) * approach
+            if np.linalg.norm(palm - shoulder) > arm_reach + 0.04 + OUT_OF_REACH_SLACK_M:
+                continue
             current, miss, short = fit_arm(start, side, frame, palm, elbow, outside)
             if miss > 0.02:  # the elbow's pull holds the palm off: let the palm lead
                 current, miss, short = fit_arm(current, side, frame, palm, elbow, outside,
