@@ -30,6 +30,7 @@ from datagen.people.collide import (
 from datagen.people.hugs import side_hug, sole_lift
 from datagen.people.interactions import hang_arm, shoulder_top
 from datagen.people.person import (
+    BareBody,
     Look,
     build_local_person,
     dress_body,
@@ -91,6 +92,10 @@ def try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: L
     if kind in TOUCH_KINDS and look.phenotype.group != "child":
         kinds += [k for k in FALLBACK_KINDS if k != kind and cfg.pair_kinds.get(k, 0.0) > 0]
     budget = _Budget()
+    # Every anchor and kind that _beside tries draws the partner's attempt-th pose from the
+    # same stream: the bare bodies are built once (the same bodies, a prior pose's balancing
+    # and a skinning each saved).
+    bare_bodies: dict[int, BareBody] = {}
     for k in kinds:
         anchors = [p for p in placed if can_anchor(k, p.spec)]
         if k == "holding_child_hand":  # an adult's hand hangs above a child's: the child reaches up
@@ -107,7 +112,7 @@ def try_partner(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: L
                                  cfg, clearance, budget)
             else:
                 found = _beside(rng, poses, body, look, k, room, obstacles, placed, anchor,
-                                others, pid, cfg, clearance, budget)
+                                others, pid, cfg, clearance, budget, bare_bodies)
             if found is not None:
                 return _with_look(found, look)
     return None
@@ -203,9 +208,11 @@ def _with_look(person: PlacedPerson | None, look: Look) -> PlacedPerson | None:
 def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look, kind: str,
             room: RoomSpec, obstacles: list[Obstacle], placed: list[PlacedPerson],
             anchor: PlacedPerson, others: list[PlacedPerson], pid: int, cfg,
-            clearance: float, budget: _Budget | None = None) -> PlacedPerson | None:
+            clearance: float, budget: _Budget | None = None,
+            bare_bodies: dict[int, BareBody] | None = None) -> PlacedPerson | None:
     """The partner beside or facing ``anchor`` for every kind but the handshake (see
-    :func:`try_partner`), trying poses while ``budget`` lasts. For the hand kinds a standing ``anchor`` whose hand on the side
+    :func:`try_partner`), trying poses while ``budget`` lasts (the bare body of each attempt
+    kept in ``bare_bodies`` by attempt, read-only, for the next anchor or kind). For the hand kinds a standing ``anchor`` whose hand on the side
     tried does not hang is rebuilt with that arm hanging (:func:`hang_arm`; its record in
     ``placed`` replaced only when the touch comes about)."""
     b = anchor.spec
@@ -225,7 +232,12 @@ def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
         if not budget.take():
             return None
         # The bare body first: where it cannot stand, the dressed partner cannot either.
-        person = DressOnFit(body, standing_body(poses.rng("pair", attempt), body, look, cfg))
+        bare = bare_bodies.get(attempt) if bare_bodies is not None else None
+        if bare is None:
+            bare = standing_body(poses.rng("pair", attempt), body, look, cfg)
+            if bare_bodies is not None:
+                bare_bodies[attempt] = bare
+        person = DressOnFit(body, bare)
         if kind == "conversation":
             dist = float(rng.uniform(0.8, 1.3))
             ang = float(rng.uniform(-0.5, 0.5))
