@@ -167,3 +167,22 @@ def test_a_touch_kind_is_drawn_among_the_weighted_touch_kinds_only():
     rng = np.random.default_rng(0)
     assert {pairs.touch_kind(rng, cfg) for _ in range(20)} == {"holding_hands"}
     assert pairs.touch_kind(rng, _seeking({"conversation": 1.0}, 1.0).persons) is None
+
+
+def test_partners_are_drawn_standing(monkeypatch):
+    """Every partner pose is asked of the motion sources as a standing one (a partner is recorded
+    as standing: no bending or crouching prior draw beside a conversation or in a handshake)."""
+    asked: list[str | None] = []
+    drawn = pairs.prior_or_standing
+
+    def recording(rng, body, look, cfg, activity=None):
+        asked.append(activity)
+        return drawn(rng, body, look, cfg, activity)
+
+    monkeypatch.setattr(pairs, "prior_or_standing", recording)
+    for kind in ("conversation", "handshake"):
+        room = box_room((6.0, 5.0, 2.6), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
+        placed = place_persons(_recipe(kind), room, Seeds(0).child("persons"), body_model(),
+                               count=2)
+        assert placed[1].activity == "standing"
+    assert asked and set(asked) == {"standing"}

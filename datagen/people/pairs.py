@@ -38,7 +38,7 @@ from datagen.people.person import (
     sample_look,
 )
 from datagen.people.retarget import Motion
-from datagen.people.standing import prior_or_standing, standing_body
+from datagen.people.standing import prior_or_standing
 from datagen.seeds import Seeds
 from datagen.spec import PersonSpec, RoomSpec
 
@@ -231,10 +231,12 @@ def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
     for attempt in range(PAIR_TRIES):
         if not budget.take():
             return None
-        # The bare body first: where it cannot stand, the dressed partner cannot either.
+        # The bare body first: where it cannot stand, the dressed partner cannot either. A
+        # partner stands (recorded so below): not a bending or crouching prior draw.
         bare = bare_bodies.get(attempt) if bare_bodies is not None else None
         if bare is None:
-            bare = standing_body(poses.rng("pair", attempt), body, look, cfg)
+            bare = pose_body(body, look, prior_or_standing(poses.rng("pair", attempt), body,
+                                                           look, cfg, "standing"), loose_ok=True)
             if bare_bodies is not None:
                 bare_bodies[attempt] = bare
         person = DressOnFit(body, bare)
@@ -530,7 +532,7 @@ def handshake(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Loo
             return None
         # The bare body first, as high as its soles will put it: dressed only once it shakes.
         local = pose_body(body, look, prior_or_standing(poses.rng("pair", attempt), body, look,
-                                                        cfg)).local
+                                                        cfg, "standing")).local
         sole = sole_lift(look)
         ang = float(rng.uniform(-0.35, 0.35))
         direction = np.array([facing_b[0] * np.cos(ang) - facing_b[1] * np.sin(ang),
