@@ -64,8 +64,10 @@ def _poser():
 
 def test_amass_clips_from_a_recipe_pose_standing_people(tmp_path):
     folder = _amass_dir(tmp_path)
+    # No pairs: a partner whose AMASS draws all topple (these synthetic clips often do) falls
+    # back to the library's standing family, as documented; this test is about the clips.
     recipe = recipe_from_dict({"persons": {
-        "sitting_prob": 0.0,
+        "sitting_prob": 0.0, "pair_prob": 0.0, "touch_pair_prob": 0.0,
         "motion": {"library": 0.0, "prior": 0.0,
                    "amass": {"path": str(folder), "fps": 30.0, "stride": 2}}}})
     room = box_room((6.0, 5.0, 2.6), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
