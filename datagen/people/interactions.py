@@ -26,10 +26,9 @@ from scipy.spatial.transform import Rotation
 
 from datagen.people import hands as hd
 from datagen.people import skeleton as sk
-from datagen.people.motions import BodyPoser
 from datagen.people.poses import JOINT_LIMITS
 from datagen.people.regions import vertex_normals
-from datagen.people.retarget import Motion, anny_world_rotations, smpl_world_rotations
+from datagen.people.retarget import Motion, smpl_world_rotations
 from datagen.spec import PersonSpec
 
 CONTACT_M = 0.01
@@ -201,19 +200,12 @@ def turn_palm(motion: Motion, side: str, normal: np.ndarray, pose,
 
 
 def _vertex_pose(pose, index: np.ndarray):
-    """``motion -> (K, 3)`` the vertices ``index`` (K,) of ``pose(motion)[1]``: a plain
-    :class:`~datagen.people.motions.BodyPoser` skins those alone (the same numbers, a tenth of
-    the cost for a hand), any other pose callable poses the whole body."""
-    if type(pose) is not BodyPoser:
-        return lambda motion: pose(motion)[1][index]
-    body, rest = pose.body, pose.rest
-
-    def vertices(motion: Motion) -> np.ndarray:
-        first = motion.frame(0) if motion.frames > 1 else motion  # as BodyPoser poses it
-        rotations = anny_world_rotations(first, body.bone_labels, body.bone_parents,
-                                         rest.bone_poses)
-        return body.pose_vertices(rest, rotations, index)[0]
-    return vertices
+    """``motion -> (K, 3)`` the vertices ``index`` (K,) of ``pose(motion)[1]``: a pose with a
+    vertices path (:meth:`~datagen.people.motions.BodyPoser.vertices`) skins those alone (the
+    same numbers, a tenth of the cost for a hand), any other pose callable the whole body."""
+    if hasattr(pose, "vertices"):
+        return lambda motion: pose.vertices(motion, index)
+    return lambda motion: pose(motion)[1][index]
 
 
 def surface_points(person: PersonSpec) -> np.ndarray:

@@ -105,6 +105,11 @@ class BodyPoser:
         only."""
         return self.body.pose_joints(self.rest, self._rotations(motion))[0]
 
+    def vertices(self, motion: Motion, index: np.ndarray) -> np.ndarray:
+        """(K, 3) the vertices ``index`` (K,) of :meth:`__call__`'s first frame, the same
+        numbers, skinning those alone: for fits that follow a few vertices (a hand)."""
+        return self.body.pose_vertices(self.rest, self._rotations(motion), index)[0]
+
     def _rotations(self, motion: Motion) -> np.ndarray:
         return anny_world_rotations(motion.frame(0) if motion.frames > 1 else motion,
                                     self.body.bone_labels, self.body.bone_parents,
