@@ -155,31 +155,13 @@ def _fan_angles(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.nd
 
 class _FaceEdges:
     """Per face of a shell ``shell_vertices`` (N, 3) with ``faces`` (F, 3): its first corner
-    and two edges from it (each (F, 3)), for :func:`_line_edges` on any of its faces."""
+    and two edges from it (each (F, 3)), for the line casts of
+    :func:`~datagen.people.kernels.fan_witnesses` and :func:`~datagen.people.kernels.cross_pairs`."""
 
     def __init__(self, shell_vertices: np.ndarray, faces: np.ndarray):
         self.a = shell_vertices[faces[:, 0]]
         self.e1 = shell_vertices[faces[:, 1]] - self.a
         self.e2 = shell_vertices[faces[:, 2]] - self.a
-
-    def cast(self, o: np.ndarray, d: np.ndarray, pf: np.ndarray) -> tuple[np.ndarray, ...]:
-        """:func:`_line_edges` of lines ``o`` + t ``d`` (M, 3) against the faces ``pf`` (M,)."""
-        return _line_edges(o, d, self.a[pf], self.e1[pf], self.e2[pf])
-
-
-def _line_edges(o: np.ndarray, d: np.ndarray, a: np.ndarray, e1: np.ndarray, e2: np.ndarray,
-                ) -> tuple[np.ndarray, ...]:
-    """Lines ``o`` + t ``d`` against triangles given by a corner ``a`` and its edges ``e1``,
-    ``e2`` (all (M, 3)): barycentric u, w, depth t and whether the line crosses the triangle's
-    plane at all (Moller-Trumbore)."""
-    p = _cross(d, e2)
-    det = np.einsum("ij,ij->i", e1, p)
-    crosses = np.abs(det) > 1e-14
-    inv = 1.0 / np.where(crosses, det, np.inf)
-    sv = o - a
-    q = _cross(sv, e1)
-    return (np.einsum("ij,ij->i", sv, p) * inv, np.einsum("ij,ij->i", d, q) * inv,
-            np.einsum("ij,ij->i", e2, q) * inv, crosses)
 
 
 def uncovered(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarray,
