@@ -26,9 +26,14 @@ from scipy.spatial.transform import Rotation
 from datagen.humans import BodyModel
 from datagen.people import skeleton as sk
 from datagen.people.amass import load_amass
-from datagen.people.poses import ARM_GESTURES
+from datagen.people.poses import ARM_GESTURES, JOINT_LIMITS
 from datagen.people.prior import RAISED_GESTURES, balanced, lean_to_balance, prior_pose
-from datagen.people.retarget import Motion, anny_world_rotations, upright_root
+from datagen.people.retarget import (
+    Motion,
+    anny_world_rotations,
+    smpl_world_rotations,
+    upright_root,
+)
 
 PRIOR_TRIES = 6
 AMASS_TRIES = 6
@@ -189,7 +194,10 @@ def _calm_raised_arms(motion: Motion, body: np.ndarray) -> dict[str, str]:
 def lean_back(motion: Motion, degrees: float) -> Motion:
     """One frame tilted back by ``degrees`` about the feet (a turn about +X: the person faces
     -Y), the ankles flexing so the soles stay flat: leaning against a wall behind. A prior
-    pose's raised or pointing hand goes behind the back (:func:`_calm_raised_arms`)."""
+    pose's raised or pointing hand goes behind the back (:func:`_calm_raised_arms`), and the
+    head of any pose comes forward until the gaze is within :data:`LEANER_GAZE_DEG`
+    (:func:`level_gaze`): a head turned up, tilted back with the whole body, looked at the
+    ceiling."""
     alpha = -np.radians(degrees)
     body = motion.body.copy()
     calmed = _calm_raised_arms(motion, body) if motion.source == "prior" else {}
@@ -200,5 +208,49 @@ def lean_back(motion: Motion, degrees: float) -> Motion:
         body[0, k] = Rotation.from_euler("xyz", euler).as_rotvec()
     root = (Rotation.from_rotvec([alpha, 0.0, 0.0])
             * Rotation.from_rotvec(motion.root_orient[0])).as_rotvec()[None]
-    return Motion(root, body, motion.trans, motion.fps, motion.hands, motion.source,
-                  {**motion.meta, **calmed, "lean_back_deg": round(float(degrees), 2)})
+    return level_gaze(Motion(root, body, motion.trans, motion.fps, motion.hands, motion.source,
+                             {**motion.meta, **calmed, "lean_back_deg": round(float(degrees), 2)}),
+                      *LEANER_GAZE_DEG)
+
+
+# How far a wall leaner's gaze may point up or down (degrees, up > 0): about level, or down at
+# something in the hands.
+LEANER_GAZE_DEG = (-30.0, 8.0)
+# The neck's and the head's shares of a gaze correction (as the prior splits a head tilt).
+_GAZE_SHARES = (("neck", 0.6), ("head", 0.4))
+_HEAD = sk.BODY_JOINTS.index("head")
+
+
+def gaze_elevation(motion: Motion) -> float:
+    """Degrees (up > 0) above the horizontal of the way the face of ``motion``'s first frame
+    points: the head joint's forward axis (SMPL's +Z) in the world."""
+    forward = smpl_world_rotations(motion.frame(0) if motion.frames > 1 else motion)[
+        0, _HEAD] @ np.array([0.0, 0.0, 1.0])
+    return float(np.degrees(np.arcsin(np.clip(forward[2], -1.0, 1.0))))
+
+
+def level_gaze(motion: Motion, lowest_deg: float, highest_deg: float) -> Motion:
+    """One frame with the neck and head bent forward or back (about their own x, within the
+    joint limits) until :func:`gaze_elevation` is between ``lowest_deg`` and ``highest_deg``;
+    the motion itself when it already is. Records the correction as ``meta["gaze_deg"]``."""
+    body = motion.body.copy()
+    total = 0.0
+    current = motion
+    for _ in range(4):  # the head's pitch is not quite additive over a turned or rolled neck
+        elevation = gaze_elevation(current)
+        excess = max(elevation - highest_deg, 0.0) + min(elevation - lowest_deg, 0.0)
+        if abs(excess) < 0.5:
+            break
+        for joint, share in _GAZE_SHARES:
+            k = sk.BODY_JOINTS.index(joint) - 1
+            euler = Rotation.from_rotvec(body[0, k]).as_euler("xyz", degrees=True)
+            lo, hi = JOINT_LIMITS[joint][0]
+            euler[0] = float(np.clip(euler[0] + share * excess, lo, hi))
+            body[0, k] = Rotation.from_euler("xyz", euler, degrees=True).as_rotvec()
+        total += excess
+        current = Motion(motion.root_orient, body.copy(), motion.trans, motion.fps,
+                         motion.hands, motion.source, motion.meta)
+    if current is motion:
+        return motion
+    return Motion(motion.root_orient, current.body, motion.trans, motion.fps, motion.hands,
+                  motion.source, {**motion.meta, "gaze_deg": round(float(total), 1)})

@@ -1,0 +1,68 @@
+"""Where people look and how they stand when they lean on a wall, stand at furniture or shake
+hands: the gaze measured on the posed body's own keypoints (the line from the ears' midpoint to
+the eyes' midpoint, against the same line of a body in the rest pose), the stance by the ankles."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from datagen.humans import body_model
+from datagen.people import motions
+from datagen.people.poses import library_pose
+from datagen.people.prior import prior_pose
+from datagen.people.retarget import Motion, upright_root
+
+PHENOTYPE = {"gender": 0.5, "age": 0.5, "muscle": 0.5, "weight": 0.5, "height": 0.5,
+             "proportions": 0.5}
+
+
+@functools.cache
+def _poser() -> motions.BodyPoser:
+    return motions.BodyPoser(body_model(), PHENOTYPE)
+
+
+def _face_line_deg(joints: np.ndarray) -> float:
+    """Degrees (up > 0) of the line from the ears' midpoint to the eyes' midpoint (COCO 1-4)."""
+    line = joints[1:3].mean(axis=0) - joints[3:5].mean(axis=0)
+    return float(np.degrees(np.arctan2(line[2], np.linalg.norm(line[:2]))))
+
+
+@functools.cache
+def _rest_face_deg() -> float:
+    rest = Motion(upright_root(0.0)[None], np.zeros((1, 21, 3)), np.zeros((1, 3)), 30.0,
+                  source="rest")
+    return _face_line_deg(_poser().joints(rest))
+
+
+def gaze_up_deg(motion: Motion) -> float:
+    """How far (degrees, up > 0) the posed face looks above the rest pose's level gaze."""
+    return _face_line_deg(_poser().joints(motion)) - _rest_face_deg()
+
+
+def test_a_wall_leaner_looks_about_level_not_at_the_ceiling():
+    # Standing poses of both sources leaned back as far as a wall leaner leans: before, a head
+    # turned up (the prior's tilt reaches 22 degrees up, the library's look-around 25) went
+    # back with the body, up to 40-60 degrees up.
+    rng = np.random.default_rng(3)
+    ups = []
+    for i in range(60):
+        drawn = prior_pose(rng, activity="standing") if i % 2 else library_pose("standing", rng)
+        ups.append(gaze_up_deg(motions.lean_back(drawn, 10.0)))
+    # The face line and the head's forward axis differ by a few degrees with the neck's bend.
+    assert max(ups) < motions.LEANER_GAZE_DEG[1] + 6.0, sorted(ups)[-5:]
+    assert min(ups) > motions.LEANER_GAZE_DEG[0] - 6.0, sorted(ups)[:5]
+
+
+def test_level_gaze_keeps_a_gaze_already_in_range_and_moves_only_neck_and_head():
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        drawn = prior_pose(rng, activity="standing")
+        up = motions.gaze_elevation(drawn)
+        out = motions.level_gaze(drawn, up - 1.0, up + 1.0)
+        assert out is drawn
+        out = motions.level_gaze(drawn, -5.0, 5.0)
+        assert -5.6 < motions.gaze_elevation(out) < 5.6
+        moved = np.flatnonzero(np.abs(out.body[0] - drawn.body[0]).max(axis=1) > 1e-12)
+        assert set(moved) <= {motions.sk.BODY_JOINTS.index(j) - 1 for j in ("neck", "head")}
