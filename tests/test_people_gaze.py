@@ -66,3 +66,27 @@ def test_level_gaze_keeps_a_gaze_already_in_range_and_moves_only_neck_and_head()
         assert -5.6 < motions.gaze_elevation(out) < 5.6
         moved = np.flatnonzero(np.abs(out.body[0] - drawn.body[0]).max(axis=1) > 1e-12)
         assert set(moved) <= {motions.sk.BODY_JOINTS.index(j) - 1 for j in ("neck", "head")}
+
+
+def test_people_at_a_counter_stand_with_their_feet_together_looking_at_its_top(monkeypatch):
+    # Before, a standing prior draw was taken as it came: about half of them a step ahead or
+    # aside (the feet 0.45-0.65 m apart, a lunge at the counter), some looking up 15-25 degrees.
+    from datagen.people import furniture_contact
+    from datagen.people.placement import place_persons
+    from datagen.recipe import recipe_from_dict
+    from datagen.seeds import Seeds
+    from tests.test_people_activities import _kitchen
+
+    monkeypatch.setattr(furniture_contact, "LEAN_SHARE", 0.0)  # at the counter, not a wall
+    recipe = recipe_from_dict({"persons": {"sitting_prob": 0.0, "lying_prob": 0.0,
+                                           "near_furniture_prob": 1.0, "pair_prob": 0.0}})
+    persons = place_persons(recipe, _kitchen(), Seeds(4).child("persons"), body_model(),
+                            count=4)
+    at_counter = [p for p in persons if p.contacts and p.contacts[0]["with"] == "counter"]
+    assert len(at_counter) >= 2
+    rest = _rest_face_deg()
+    for p in at_counter:
+        joints = np.asarray(p.joints3d, float)
+        feet_apart = np.linalg.norm(joints[15, :2] - joints[16, :2])
+        assert feet_apart <= 0.42 + 1e-6  # furniture_contact.AT_FURNITURE_FEET_M
+        assert _face_line_deg(joints) - rest < 5.0 + 6.0  # AT_TOP_GAZE_DEG up, and the slack

@@ -3,11 +3,14 @@ against a wall; moved towards the target until the closest spot that collides wi
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from datagen.humans import BodyModel
 from datagen.people.collide import Obstacle, PlacedPerson, as_placed, collision, dilate
-from datagen.people.person import LocalPerson, Look, dress_body
+from datagen.people.motions import level_gaze
+from datagen.people.person import BareBody, LocalPerson, Look, dress_body, pose_body
 from datagen.people.standing import activity_of, standing_body
 from datagen.seeds import Seeds
 from datagen.spec import FloorGrid, RoomSpec
@@ -18,6 +21,16 @@ NEAR_KINDS = frozenset({"kitchen_counter", "desk", "dining_table", "coffee_table
 NEAR_TRIES = 6
 LEAN_BACK_DEG = (4.0, 10.0)
 LEAN_SHARE = 0.3  # of people placed at something, those who lean on a wall
+# Someone standing at furniture stands with the feet at most this far apart (ankle to ankle,
+# across the floor): a prior stance a step ahead or to the side is a lunge at a counter. Poses
+# are drawn up to AT_FURNITURE_DRAWS times until one does (the last is kept).
+AT_FURNITURE_FEET_M = 0.42
+AT_FURNITURE_DRAWS = 4
+# Furniture whose top is below this (m) is looked at (a counter, a desk, a table): the gaze of
+# someone standing at it is brought within AT_TOP_GAZE_DEG (up > 0; level_gaze), not tipped back.
+LOOKED_AT_BELOW_M = 1.3
+AT_TOP_GAZE_DEG = (-50.0, 5.0)
+ANKLES = (15, 16)  # COCO
 
 
 def near_targets(room: RoomSpec, obstacles: list[Obstacle]) -> list[tuple[str, np.ndarray, np.ndarray]]:
@@ -68,7 +81,8 @@ def try_near(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look
             point = np.where(np.arange(2) == axis, hi[:2] if sign > 0 else lo[:2],
                              rng.uniform(lo[:2] + 0.1, np.maximum(hi[:2] - 0.1, lo[:2] + 0.1)))
             facing = float(np.arctan2(-normal[1], -normal[0]))  # towards the furniture
-            bare = standing_body(poses.rng("near", attempt), body, look, cfg)
+            bare = at_furniture_body(poses.rng("near", attempt), body, look, cfg,
+                                     looks_at_top=float(hi[2]) < LOOKED_AT_BELOW_M)
         yaw = facing + float(rng.normal(0.0, 0.15))
         reach = reach_wall if name == "wall" else reach_furniture
         # The bare body first: where it cannot stand, the dressed person cannot either; nor
@@ -91,6 +105,26 @@ def try_near(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look
             best.spec.contacts = [{"with": name, "part": "back" if name == "wall" else "front"}]
         return best
     return None
+
+
+def at_furniture_body(rng: np.random.Generator, body: BodyModel, look: Look, cfg,
+                      looks_at_top: bool) -> BareBody:
+    """``look``'s bare body in a pose for standing at furniture (:func:`standing_body`, drawn
+    from ``rng`` until its feet are at most :data:`AT_FURNITURE_FEET_M` apart, at most
+    :data:`AT_FURNITURE_DRAWS` times); with ``looks_at_top`` its gaze brought within
+    :data:`AT_TOP_GAZE_DEG` (re-posed only when it was not)."""
+    for _ in range(AT_FURNITURE_DRAWS):
+        bare = standing_body(rng, body, look, cfg)
+        feet = bare.local.joints[list(ANKLES), :2]
+        if np.linalg.norm(feet[0] - feet[1]) <= AT_FURNITURE_FEET_M:
+            break
+    if not looks_at_top:
+        return bare
+    motion = bare.motion
+    if bare.local.hand_pose != "motion":  # the look's fingers (filled in by posing), not a clip's
+        motion = dataclasses.replace(motion, hands=None)
+    levelled = level_gaze(motion, *AT_TOP_GAZE_DEG)
+    return bare if levelled is motion else pose_body(body, look, levelled, bare.loose_ok)
 
 
 def _closest(local: LocalPerson, pid: int, point: np.ndarray, normal: np.ndarray, yaw: float,
