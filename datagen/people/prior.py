@@ -46,6 +46,7 @@ from scipy.spatial.transform import Rotation
 
 from datagen.people import skeleton as sk
 from datagen.people.phenotypes import age_years
+from datagen.people.pose_kernels import volume_moments
 from datagen.people.poses import (
     arm_gesture,
     clip_angles,
@@ -670,12 +671,12 @@ def centre_of_mass(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(3,) the centroid of the volume a closed triangle mesh encloses (signed tetrahedra
     against the origin); Anny's vertices crowd the face and hands, so their plain mean is not
     the body's mass centre. ``vertices`` (V, 3), ``faces`` (F, 3)."""
-    a, b, c = (vertices[faces[:, k]].astype(float) for k in range(3))
-    vol = np.einsum("ij,ij->i", a, np.cross(b, c)) / 6.0
-    total = vol.sum()
+    # One compiled pass over the faces, the numbers of the numpy form bit for bit
+    # (tests/test_pose_kernels.py).
+    total, moment = volume_moments(np.asarray(vertices, np.float64), faces, np.getbufsize())
     if abs(total) < 1e-9:
         return vertices.mean(axis=0)
-    return ((a + b + c) / 4.0 * vol[:, None]).sum(axis=0) / total
+    return moment / total
 
 
 def support_polygon(joints: np.ndarray) -> np.ndarray:
