@@ -186,3 +186,29 @@ def test_partners_are_drawn_standing(monkeypatch):
                                count=2)
         assert placed[1].activity == "standing"
     assert asked and set(asked) == {"standing"}
+
+
+def test_a_partner_stands_about_upright_and_balanced():
+    # Before, a partner took the standing prior draw as it came: the spine bent forward up to
+    # 35 degrees (a lean-in accent), and both people of a handshake bowed over the hands.
+    from scipy.spatial.transform import Rotation
+
+    from datagen.people import motions
+    from datagen.people.prior import balanced
+    from datagen.recipe import Recipe
+
+    body = body_model()
+    cfg = Recipe().persons
+    spine = [pairs.sk.BODY_JOINTS.index(j) - 1 for j in ("spine1", "spine2", "spine3")]
+    bends = []
+    for seed in range(12):
+        look = sample_look(Seeds(seed).child("look"), body, cfg)
+        motion = pairs.partner_pose(np.random.default_rng(seed), body, look, cfg)
+        bend = Rotation.from_rotvec(motion.body[0, spine]).as_euler("xyz", degrees=True)[:, 0]
+        bends.append(float(bend.sum()))
+        poser = motions.BodyPoser(body, look.phenotype.values)
+        joints, verts = poser(motion)
+        if motion.source == "prior":
+            assert balanced(joints, verts, body.faces)
+            assert motions.gaze_elevation(motion) < pairs.PARTNER_GAZE_DEG[1] + 0.6
+    assert max(bends) <= pairs.PARTNER_MAX_BEND_DEG + 0.5, bends

@@ -15,10 +15,12 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from datagen.humans import BodyModel
 from datagen.people import interactions as ia
 from datagen.people import motions
+from datagen.people import skeleton as sk
 from datagen.people.collide import (
     PERSON_CLEARANCE,
     DressOnFit,
@@ -29,6 +31,7 @@ from datagen.people.collide import (
 )
 from datagen.people.hugs import side_hug, sole_lift
 from datagen.people.interactions import hang_arm, shoulder_top
+from datagen.people.motions import level_gaze
 from datagen.people.person import (
     BareBody,
     Look,
@@ -37,6 +40,7 @@ from datagen.people.person import (
     pose_body,
     sample_look,
 )
+from datagen.people.prior import balanced, lean_to_balance
 from datagen.people.retarget import Motion
 from datagen.people.standing import prior_or_standing
 from datagen.seeds import Seeds
@@ -235,8 +239,8 @@ def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
         # partner stands (recorded so below): not a bending or crouching prior draw.
         bare = bare_bodies.get(attempt) if bare_bodies is not None else None
         if bare is None:
-            bare = pose_body(body, look, prior_or_standing(poses.rng("pair", attempt), body,
-                                                           look, cfg, "standing"), loose_ok=True)
+            bare = pose_body(body, look, partner_pose(poses.rng("pair", attempt), body, look,
+                                                      cfg), loose_ok=True)
             if bare_bodies is not None:
                 bare_bodies[attempt] = bare
         person = DressOnFit(body, bare)
@@ -294,6 +298,47 @@ def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
             anchor.look = held_look
         return cand
     return None
+
+
+# Someone meeting another (a partner, one shaken hands with) stands about upright: the spine
+# bent forward at most this much in all (degrees; a prior standing draw bends up to 35, and two
+# such bows over joined hands read as a ceremony), the gaze within PARTNER_GAZE_DEG (up > 0: at
+# the other's face, or down at the hands).
+PARTNER_MAX_BEND_DEG = 10.0
+PARTNER_GAZE_DEG = (-25.0, 10.0)
+_SPINE = tuple(sk.BODY_JOINTS.index(j) - 1 for j in ("spine1", "spine2", "spine3"))
+
+
+def partner_pose(rng: np.random.Generator, body: BodyModel, look: Look, cfg) -> Motion:
+    """A partner's pose: a standing one from the recipe's sources (:func:`~datagen.people.
+    standing.prior_or_standing`) stood up (:func:`upright`, leaned to balance again)."""
+    motion = prior_or_standing(rng, body, look, cfg, "standing")
+    return upright(motion, motions.BodyPoser(body, look.phenotype.values), relean=True)
+
+
+def upright(motion: Motion, poser: motions.BodyPoser, relean: bool) -> Motion:
+    """One frame with the spine's forward bend cut to :data:`PARTNER_MAX_BEND_DEG` (each spine
+    joint's share of the excess in proportion to its own bend) and the gaze brought within
+    :data:`PARTNER_GAZE_DEG` (:func:`~datagen.people.motions.level_gaze`). ``relean``: leaned
+    about the feet to balance again (:func:`~datagen.people.prior.lean_to_balance`); else kept
+    only where it still balances. ``motion`` itself when nothing changed, or the result does
+    not hold up."""
+    body = motion.body.copy()
+    euler = Rotation.from_rotvec(body[0, list(_SPINE)]).as_euler("xyz", degrees=True)
+    forward = np.maximum(euler[:, 0], 0.0)
+    excess = float(euler[:, 0].sum()) - PARTNER_MAX_BEND_DEG
+    if excess > 0.0 and forward.sum() > 0.0:
+        euler[:, 0] -= excess * forward / forward.sum()
+        body[0, list(_SPINE)] = Rotation.from_euler("xyz", euler, degrees=True).as_rotvec()
+    straight = level_gaze(dataclasses.replace(motion, body=body), *PARTNER_GAZE_DEG)
+    if excess <= 0.0 and "gaze_deg" not in straight.meta:
+        return motion
+    if relean:
+        straight, ok = lean_to_balance(straight, poser, poser.body.faces)
+    else:
+        joints, verts = poser(straight)
+        ok = balanced(joints, verts, poser.body.faces)
+    return straight if ok else motion
 
 
 def _partner_at(local, pid: int, xy: np.ndarray, yaw: float, grid, room: RoomSpec,
@@ -531,8 +576,8 @@ def handshake(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Loo
         if not budget.take():
             return None
         # The bare body first, as high as its soles will put it: dressed only once it shakes.
-        local = pose_body(body, look, prior_or_standing(poses.rng("pair", attempt), body, look,
-                                                        cfg, "standing")).local
+        local = pose_body(body, look, partner_pose(poses.rng("pair", attempt), body, look,
+                                                   cfg)).local
         sole = sole_lift(look)
         ang = float(rng.uniform(-0.35, 0.35))
         direction = np.array([facing_b[0] * np.cos(ang) - facing_b[1] * np.sin(ang),
@@ -549,6 +594,7 @@ def handshake(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Loo
         held = _posing_of(body, anchor_look, b)
         if held is None:
             return None
+        held.motion = upright(held.motion, held.poser, relean=False)
         if not ia.shake_hands(mover, held):
             continue
         if not _bare_shake(body, look, anchor_look, mover.motion, held.motion, pid, xy, yaw,
