@@ -36,7 +36,7 @@ def test_holds_follow_the_prior_s_choices():
     bent = STILL.copy()
     bent[18] = [0.0, -2.4, 0.0]  # right_elbow (body joint 19)
     assert pr.held({"family": "prior", "activity": "walking", "accent": "phone"}, bent) == [
-        pr.Hold("phone", "right", "palm")]
+        pr.Hold("phone", "right", "ear")]
     assert pr.held({"family": "standing"}, STILL) == []  # library poses hold nothing
     # A hand bent to touch someone puts nothing in it.
     assert kinds({"arms": "own", "left_arm": "phone", "right_arm": "cup", "reach": "left"}) == [
@@ -127,3 +127,28 @@ def test_held_things_reach_the_scene_json_but_not_the_accessories():
     assert simple.props is None
     assert held_props(simple, person.motion) == []
     assert held_props(dataclasses.replace(look, props=None), person.motion) == []
+
+
+def test_a_phone_at_the_ear_is_beside_the_head_never_before_the_face():
+    # The "phone" gesture bends the elbow up to the head; about one in ten of the prior's draws
+    # puts that hand before the face, where a phone on the palm read as a flat thing held up
+    # before the eyes. Measured on the posed keypoints: nearer that side's ear than the nose.
+    body = body_model()
+    look = sample_look(Seeds(11).child("person", 1), body, PersonsRecipe(age_mix={"adult": 1.0}))
+    at_ear, tried = 0, 0
+    for k in range(4000):
+        motion = pp.prior_pose(np.random.default_rng(k), activity="standing")
+        sides = [s for s in ("left", "right") if motion.meta.get(f"{s}_arm") == "phone"]
+        if motion.meta.get("arms") != "own" or not sides:
+            continue
+        tried += 1
+        person = build_local_person(body, look, motion)
+        phone = [m.vertices for m in person.meshes if m.name.startswith("phone")]
+        if phone:
+            centre = np.concatenate(phone).astype(float).mean(axis=0)
+            ear = person.joints[3 if sides[0] == "left" else 4]
+            assert np.linalg.norm(centre - ear) < np.linalg.norm(centre - person.joints[0]), k
+            at_ear += 1
+        if tried == 14:
+            break
+    assert at_ear >= 5, (at_ear, tried)

@@ -34,12 +34,15 @@ from datagen.people.hands import pose_angles
 from datagen.spec import Material, MeshPart
 
 __all__ = [
+    "EAR_AHEAD_M",
+    "EAR_BESIDE_M",
     "HOLDER_DEPTH_M",
     "MAX_GAP_M",
     "PROP_KINDS",
     "Hold",
     "PalmFrame",
     "PropParams",
+    "at_ear",
     "build_props",
     "grip_hands",
     "held",
@@ -60,8 +63,14 @@ GRIP = {"phone": ("holding", 0.8), "cup": ("holding", 0.6), "book": ("open", 1.0
         "box": ("open", 1.0)}
 # The two-hand holds of the prior and the thing each holds (texting: a phone in one hand).
 TWO_HAND_HOLDS = {"box": "box", "book": "book", "photo": "phone"}
-# Gestures of one arm that hold a thing.
+# Gestures of one arm that hold a thing, and how ("ear": a phone held to the ear).
 ONE_HAND_GESTURES = {"phone": "phone", "cup": "cup"}
+ONE_HAND_HOW = {"phone": "ear", "cup": "palm"}
+# A phone held to the ear is beside the head: its centre at least EAR_BESIDE_M to the side of
+# the eyes' midpoint and at most EAR_AHEAD_M ahead of it (the face's way); a "phone" gesture's
+# hand in front of the face holds none (a phone there reads as a flat thing before the eyes).
+EAR_BESIDE_M = 0.06
+EAR_AHEAD_M = -0.01
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,8 +92,9 @@ class PropParams:
 @dataclasses.dataclass(frozen=True)
 class Hold:
     """What a pose holds: a thing of ``kind`` in the ``hand`` ("left", "right" or "both") and
-    how ("palm": resting on the palm, screen or top away from it; "between": between both
-    palms; "out": a phone held out in both hands, on the palm that faces the eyes)."""
+    how ("palm": resting on the palm, screen or top away from it; "ear": a phone so held to
+    the ear, beside the head (:func:`at_ear`); "between": between both palms; "out": a phone
+    held out in both hands, on the palm that faces the eyes)."""
 
     kind: str
     hand: str
@@ -150,7 +160,7 @@ def _held(meta: dict, body_axis_angle: np.ndarray, phone_hand: str) -> list[Hold
             bend = [float(np.linalg.norm(body_axis_angle[sk.BODY_JOINTS.index(f"{s}_elbow") - 1]))
                     for s in ("left", "right")]
             side = "left" if bend[0] > bend[1] else "right"
-            return [Hold(ONE_HAND_GESTURES[busy], side, "palm")]
+            return [Hold(ONE_HAND_GESTURES[busy], side, ONE_HAND_HOW[busy])]
     if hold in TWO_HAND_HOLDS:
         kind = TWO_HAND_HOLDS[hold]
         return [Hold(kind, "both", "out" if kind == "phone" else "between")]
@@ -158,9 +168,10 @@ def _held(meta: dict, body_axis_angle: np.ndarray, phone_hand: str) -> list[Hold
         return [Hold("phone", phone_hand, "palm")]
     out: list[Hold] = []
     for side in ("left", "right"):
-        kind = ONE_HAND_GESTURES.get(meta.get(f"{side}_arm", ""))
+        gesture = meta.get(f"{side}_arm", "")
+        kind = ONE_HAND_GESTURES.get(gesture)
         if kind is not None and all(h.kind != kind for h in out):
-            out.append(Hold(kind, side, "palm"))
+            out.append(Hold(kind, side, ONE_HAND_HOW[gesture]))
     return out
 
 
@@ -589,6 +600,9 @@ def build_props(props: dict[str, PropParams], holds: list[Hold], heads: dict[str
                                torso)
         else:
             thing = _one_hand(hold, p, palms[hold.hand], holder)
+            if thing is not None and hold.how == "ear" and not at_ear(
+                    thing.solid.boxes[0][0], heads, hold.hand):
+                thing = None
         if thing is None:
             continue
         for name, v, f, material in thing.pieces:
@@ -597,6 +611,24 @@ def build_props(props: dict[str, PropParams], holds: list[Hold], heads: dict[str
                                   material=material, name=name))
         records.append(prop_record(hold, p))
     return parts, records
+
+
+def at_ear(centre: np.ndarray, heads: dict[str, np.ndarray], hand: str) -> bool:
+    """Whether a phone centred at ``centre`` (3,) in the ``hand`` ("left" or "right") is beside
+    the head, as at that hand's ear: at least :data:`EAR_BESIDE_M` to that side of the eyes'
+    midpoint (a hand across the face holds it at the other cheek) and at most
+    :data:`EAR_AHEAD_M` ahead of it, across the floor. The sides are along the eyes' line (the posed bone heads
+    ``heads`` "eye.L", "eye.R"), ahead is across it towards the face (away from the head
+    bone's head, at the top of the neck)."""
+    eyes = 0.5 * (heads["eye.L"] + heads["eye.R"])
+    side = np.r_[(heads["eye.L"] - heads["eye.R"])[:2], 0.0]
+    side = _unit(side)
+    forward = np.cross(side, np.array([0.0, 0.0, 1.0]))
+    if forward @ (eyes - heads["head"]) < 0:
+        forward = -forward
+    rel = np.asarray(centre, float) - eyes
+    beside = (rel @ side) * (1.0 if hand == "left" else -1.0)
+    return bool(beside >= EAR_BESIDE_M and rel @ forward <= EAR_AHEAD_M)
 
 
 def prop_record(hold: Hold, p: PropParams) -> dict:
