@@ -190,7 +190,8 @@ def test_partners_are_drawn_standing(monkeypatch):
 
 def test_a_partner_stands_about_upright_and_balanced():
     # Before, a partner took the standing prior draw as it came: the spine bent forward up to
-    # 35 degrees (a lean-in accent), and both people of a handshake bowed over the hands.
+    # 35 degrees (a lean-in accent), and both people of a handshake bowed over the hands; the
+    # feet a step apart (a foot by the other's: the partner stepped out of reach).
     from scipy.spatial.transform import Rotation
 
     from datagen.people import motions
@@ -200,15 +201,18 @@ def test_a_partner_stands_about_upright_and_balanced():
     body = body_model()
     cfg = Recipe().persons
     spine = [pairs.sk.BODY_JOINTS.index(j) - 1 for j in ("spine1", "spine2", "spine3")]
-    bends = []
-    for seed in range(12):
+    bends, wide = [], 0
+    for seed in range(20):
         look = sample_look(Seeds(seed).child("look"), body, cfg)
         motion = pairs.partner_pose(np.random.default_rng(seed), body, look, cfg)
         bend = Rotation.from_rotvec(motion.body[0, spine]).as_euler("xyz", degrees=True)[:, 0]
         bends.append(float(bend.sum()))
         poser = motions.BodyPoser(body, look.phenotype.values)
         joints, verts = poser(motion)
+        # A step ahead or aside (the ankles over 42 cm apart): about half the standing draws.
+        wide += bool(np.linalg.norm(joints[15, :2] - joints[16, :2]) > 0.42)
         if motion.source == "prior":
             assert balanced(joints, verts, body.faces)
             assert motions.gaze_elevation(motion) < pairs.PARTNER_GAZE_DEG[1] + 0.6
     assert max(bends) <= pairs.PARTNER_MAX_BEND_DEG + 0.5, bends
+    assert wide <= 4, wide

@@ -9,7 +9,7 @@ import numpy as np
 
 from datagen.humans import BodyModel
 from datagen.people.collide import Obstacle, PlacedPerson, as_placed, collision, dilate
-from datagen.people.motions import level_gaze
+from datagen.people.motions import feet_apart, level_gaze
 from datagen.people.person import BareBody, LocalPerson, Look, dress_body, pose_body
 from datagen.people.standing import activity_of, standing_body
 from datagen.seeds import Seeds
@@ -30,7 +30,6 @@ AT_FURNITURE_DRAWS = 4
 # someone standing at it is brought within AT_TOP_GAZE_DEG (up > 0; level_gaze), not tipped back.
 LOOKED_AT_BELOW_M = 1.3
 AT_TOP_GAZE_DEG = (-50.0, 5.0)
-ANKLES = (15, 16)  # COCO
 
 
 def near_targets(room: RoomSpec, obstacles: list[Obstacle]) -> list[tuple[str, np.ndarray, np.ndarray]]:
@@ -115,8 +114,7 @@ def at_furniture_body(rng: np.random.Generator, body: BodyModel, look: Look, cfg
     :data:`AT_TOP_GAZE_DEG` (re-posed only when it was not)."""
     for _ in range(AT_FURNITURE_DRAWS):
         bare = standing_body(rng, body, look, cfg)
-        feet = bare.local.joints[list(ANKLES), :2]
-        if np.linalg.norm(feet[0] - feet[1]) <= AT_FURNITURE_FEET_M:
+        if feet_apart(bare.local.joints) <= AT_FURNITURE_FEET_M:
             break
     if not looks_at_top:
         return bare

@@ -254,3 +254,13 @@ def level_gaze(motion: Motion, lowest_deg: float, highest_deg: float) -> Motion:
         return motion
     return Motion(motion.root_orient, current.body, motion.trans, motion.fps, motion.hands,
                   motion.source, {**motion.meta, "gaze_deg": round(float(total), 1)})
+
+
+ANKLES = (15, 16)  # COCO-23
+
+
+def feet_apart(joints: np.ndarray) -> float:
+    """Metres between the two ankles of ``joints`` (23, 3) across the floor: a stance a step
+    ahead or aside is wide."""
+    feet = np.asarray(joints)[list(ANKLES), :2]
+    return float(np.linalg.norm(feet[0] - feet[1]))
