@@ -216,3 +216,19 @@ def test_a_partner_stands_about_upright_and_balanced():
             assert motions.gaze_elevation(motion) < pairs.PARTNER_GAZE_DEG[1] + 0.6
     assert max(bends) <= pairs.PARTNER_MAX_BEND_DEG + 0.5, bends
     assert wide <= 4, wide
+
+
+def test_a_partner_beside_a_walker_walks_too_the_same_way():
+    # Before, the partner stood (a standing draw) beside the walker's stride.
+    recipe = recipe_from_dict({"persons": {
+        "sitting_prob": 0.0, "lying_prob": 0.0, "near_furniture_prob": 0.0, "pair_prob": 1.0,
+        "pair_kinds": {"side_by_side": 1.0}, "motion": {"library": 1.0, "prior": 0.0},
+        "pose_families": {"walking": 1.0}}})
+    room = box_room((6.0, 5.0, 2.6), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
+    walker, partner = place_persons(recipe, room, Seeds(2).child("persons"), body_model(),
+                                    count=2)
+    assert walker.activity == "walking" and partner.activity == "walking"
+    assert partner.pose["family"] == "walking"
+    gap = np.linalg.norm(np.subtract(walker.position, partner.position))
+    assert 0.6 < gap < 0.95
+    assert abs(np.angle(np.exp(1j * (walker.yaw - partner.yaw)))) < 0.5

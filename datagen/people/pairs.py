@@ -42,7 +42,8 @@ from datagen.people.person import (
 )
 from datagen.people.prior import balanced, lean_to_balance
 from datagen.people.retarget import Motion
-from datagen.people.standing import prior_or_standing
+from datagen.people.poses import library_pose
+from datagen.people.standing import activity_of, prior_or_standing, sourced_motion
 from datagen.seeds import Seeds
 from datagen.spec import PersonSpec, RoomSpec
 
@@ -232,16 +233,20 @@ def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
             return None
     hung: dict[str, tuple[PlacedPerson, Look] | None] = {}
     budget = budget or _Budget()
+    # Beside a walker, the partner walks too (a partner standing still beside a walker's stride
+    # read as a dance step); its bodies are its own, not the standing ones of the other kinds.
+    walking = kind == "side_by_side" and b.activity == "walking"
     for attempt in range(PAIR_TRIES):
         if not budget.take():
             return None
         # The bare body first: where it cannot stand, the dressed partner cannot either. A
         # partner stands (recorded so below): not a bending or crouching prior draw.
-        bare = bare_bodies.get(attempt) if bare_bodies is not None else None
+        bare = bare_bodies.get(attempt) if bare_bodies is not None and not walking else None
         if bare is None:
-            bare = pose_body(body, look, partner_pose(poses.rng("pair", attempt), body, look,
-                                                      cfg), loose_ok=True)
-            if bare_bodies is not None:
+            bare = pose_body(body, look, partner_pose(
+                poses.rng("walk beside" if walking else "pair", attempt), body, look, cfg,
+                walking), loose_ok=True)
+            if bare_bodies is not None and not walking:
                 bare_bodies[attempt] = bare
         person = DressOnFit(body, bare)
         if kind == "conversation":
@@ -263,7 +268,8 @@ def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
                               clearance, True)
             if cand is None:
                 continue
-            cand.spec.activity = "standing"
+            cand.spec.activity = "walking" if activity_of(person.bare.local.motion) == \
+                "walking" else "standing"
             return cand
         # A touch kind goes on with the bare body: only a reach that touches is dressed.
         local = person.bare.local
@@ -314,11 +320,19 @@ PARTNER_DRAWS = 3
 _SPINE = tuple(sk.BODY_JOINTS.index(j) - 1 for j in ("spine1", "spine2", "spine3"))
 
 
-def partner_pose(rng: np.random.Generator, body: BodyModel, look: Look, cfg) -> Motion:
+def partner_pose(rng: np.random.Generator, body: BodyModel, look: Look, cfg,
+                 walking: bool = False) -> Motion:
     """A partner's pose: a standing one from the recipe's sources (:func:`~datagen.people.
     standing.prior_or_standing`) with the feet at most :data:`PARTNER_FEET_M` apart (drawn up
-    to :data:`PARTNER_DRAWS` times), stood up (:func:`upright`, leaned to balance again)."""
+    to :data:`PARTNER_DRAWS` times), stood up (:func:`upright`, leaned to balance again).
+    ``walking``: a walking one instead (the prior's or AMASS's, else the library's walking
+    family), for someone walking beside a walker."""
     poser = motions.BodyPoser(body, look.phenotype.values)
+    if walking:
+        motion = sourced_motion(rng, body, look, cfg, "walking")
+        if motion is None:
+            motion = library_pose("walking", rng)
+        return upright(motion, poser, relean=True)
     for _ in range(PARTNER_DRAWS):
         motion = prior_or_standing(rng, body, look, cfg, "standing")
         if motions.feet_apart(poser.joints(motion)) <= PARTNER_FEET_M:
