@@ -42,7 +42,6 @@ from collections.abc import Callable
 
 import numpy as np
 from scipy.spatial import ConvexHull, Delaunay, QhullError
-from scipy.spatial.transform import Rotation
 
 from datagen.people import skeleton as sk
 from datagen.people.phenotypes import age_years
@@ -55,6 +54,7 @@ from datagen.people.poses import (
     to_axis_angle,
 )
 from datagen.people.retarget import Motion, upright_root
+from datagen.people.rotations import composed_rotvec, euler_rotvec, rotvec_euler
 
 # What a person does, relative weights; every activity but standing is its pose's one striking
 # element. Crouching and kneeling topple more often, so their share among balanced poses is
@@ -796,9 +796,9 @@ def _with_body(motion: Motion, body: np.ndarray, root: np.ndarray | None = None,
 def _flex(body: np.ndarray, joint: str, degrees_x: float) -> None:
     """Add ``degrees_x`` about a joint's x axis (flexion), in place; ``body`` (1, 21, 3)."""
     k = sk.BODY_JOINTS.index(joint) - 1
-    euler = Rotation.from_rotvec(body[0, k]).as_euler("xyz", degrees=True)
+    euler = rotvec_euler(body[0, k], "xyz", degrees=True)
     euler[0] += degrees_x
-    body[0, k] = Rotation.from_euler("xyz", euler, degrees=True).as_rotvec()
+    body[0, k] = euler_rotvec("xyz", euler, degrees=True)
 
 
 def _foot_gap(joints: np.ndarray) -> float:
@@ -921,8 +921,7 @@ def lean_to_balance(motion: Motion, pose: Callable[[Motion], tuple[np.ndarray, n
         body = motion.body.copy()
         for ankle in ("left_ankle", "right_ankle"):
             _flex(body, ankle, -np.degrees(alpha))  # the feet turn with the body: back to flat
-        root = (Rotation.from_rotvec([alpha, 0.0, 0.0]) * Rotation.from_rotvec([0.0, gamma, 0.0])
-                * Rotation.from_rotvec(motion.root_orient[0])).as_rotvec()[None]
+        root = composed_rotvec([alpha, 0.0, 0.0], [0.0, gamma, 0.0], motion.root_orient[0])[None]
         motion = _with_body(motion, body, root, lean_deg=round(float(np.degrees(total)), 2),
                             side_lean_deg=round(float(np.degrees(side_total)), 2))
     motion = level(motion, pose)  # the last lean may have lifted a foot

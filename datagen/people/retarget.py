@@ -22,6 +22,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from datagen.people import skeleton as sk
+from datagen.people.rotations import rotvec_matrix
 
 MAX_ANGLE_RAD = 100.0
 """The largest joint rotation accepted (radians): a fitted SMPL joint turns by a few pi at most;
@@ -84,7 +85,7 @@ def upright_root(yaw: float = 0.0) -> np.ndarray:
 
 def _rotmats(axis_angle: np.ndarray) -> np.ndarray:
     shape = axis_angle.shape[:-1]
-    return Rotation.from_rotvec(axis_angle.reshape(-1, 3)).as_matrix().reshape(*shape, 3, 3)
+    return rotvec_matrix(axis_angle.reshape(-1, 3)).reshape(*shape, 3, 3)
 
 
 def check_motion(motion: Motion) -> None:
