@@ -394,7 +394,9 @@ def clearance_gap(pattern: Pattern, frames: BodyFrames, gap: float) -> np.ndarra
     p, n = frames.posed[b], frames.posed_normals[b]
     room = np.full(len(b), np.inf)
     for t in (0.01, 0.02, 0.035, 0.05):
-        dist, _ = frames.tree.query(p + t * n)
+        # Only whether a vertex is nearer than 0.6 t matters: the search stops just beyond
+        # that (a nearer vertex's distance is found exactly, the rest come back inf).
+        dist, _ = frames.tree.query(p + t * n, distance_upper_bound=0.6 * t * (1 + 1e-9))
         closer = (dist < 0.6 * t) & np.isinf(room)
         room[closer] = t
     out[grown] = np.minimum(gap, 0.4 * room)
