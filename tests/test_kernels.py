@@ -179,3 +179,18 @@ def test_fan_witnesses_on_a_square_fan():
                               *[k.frozen(a) for a in edges], *ints, k.frozen(centres, np.int64),
                               0.0, 0.005, 1e-3)
     assert shallow[0] == _NONE  # crossed at 1 cm: outside a 5 mm depth range
+
+
+def test_face_frames_are_numpys_corners_edges_middles_and_reach():
+    v, f = _sphere()
+    v = v + np.random.default_rng(3).normal(scale=0.01, size=v.shape)  # uneven triangles
+    a, e1, e2, middle, reach = k.face_frames(k.frozen(v), k.frozen(f, np.int64))
+    want_a = v[f[:, 0]]
+    want_e1, want_e2 = v[f[:, 1]] - want_a, v[f[:, 2]] - want_a
+    np.testing.assert_array_equal(a, want_a)
+    np.testing.assert_array_equal(e1, want_e1)
+    np.testing.assert_array_equal(e2, want_e2)
+    np.testing.assert_array_equal(middle, want_a + (want_e1 + want_e2) / 3.0)
+    # The reach: the middle's distance to its farthest corner (just over it).
+    far = np.linalg.norm(v[f] - v[f].mean(axis=1, keepdims=True), axis=2).max(axis=1)
+    assert np.all(reach >= far) and np.all(reach <= far * (1 + 2e-6) + 2e-9)

@@ -372,6 +372,41 @@ def _line_face(ox: float, oy: float, oz: float, dx: float, dy: float, dz: float,
     return u, w, t, crosses
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def face_frames(vertices: np.ndarray, faces: np.ndarray,
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per face of a mesh ``vertices`` (N, 3) with ``faces`` (F, 3) int: its first corner
+    ``a`` and the edges ``e1``, ``e2`` from it (F, 3 each), its middle (the corners' mean,
+    (F, 3)) and its reach (F,): the distance from the middle to its farthest corner, a
+    millionth and a nanometre more, so that a line passing further from the middle cannot
+    cross the face. One pass over the faces, each number as numpy's vectorised
+    ``a + (e1 + e2) / 3`` and ``einsum`` of the squared distances give it."""
+    n_f = faces.shape[0]
+    a = np.empty((n_f, 3))
+    e1 = np.empty((n_f, 3))
+    e2 = np.empty((n_f, 3))
+    middle = np.empty((n_f, 3))
+    reach = np.empty(n_f)
+    for f in range(n_f):
+        i, j, k = faces[f, 0], faces[f, 1], faces[f, 2]
+        for c in range(3):
+            a[f, c] = vertices[i, c]
+            e1[f, c] = vertices[j, c] - a[f, c]
+            e2[f, c] = vertices[k, c] - a[f, c]
+            middle[f, c] = a[f, c] + (e1[f, c] + e2[f, c]) / 3.0
+        # Squared distances summed as numpy's einsum sums three terms: (x x + z z) + y y.
+        ax, ay, az = (a[f, 0] - middle[f, 0], a[f, 1] - middle[f, 1],
+                      a[f, 2] - middle[f, 2])
+        bx, by, bz = (e1[f, 0] + a[f, 0] - middle[f, 0], e1[f, 1] + a[f, 1] - middle[f, 1],
+                      e1[f, 2] + a[f, 2] - middle[f, 2])
+        cx, cy, cz = (e2[f, 0] + a[f, 0] - middle[f, 0], e2[f, 1] + a[f, 1] - middle[f, 1],
+                      e2[f, 2] + a[f, 2] - middle[f, 2])
+        far2 = max(max((ax * ax + az * az) + ay * ay, (bx * bx + bz * bz) + by * by),
+                   (cx * cx + cz * cz) + cy * cy)
+        reach[f] = np.sqrt(far2) * (1 + 1e-6) + 1e-9
+    return a, e1, e2, middle, reach
+
+
 FAN_WITNESS, NO_WITNESS = -1, -2  # a line's witness besides a face: its own fan's winding, none
 
 

@@ -22,6 +22,7 @@ from datagen.people.kernels import (
     FAN_WITNESS,
     NO_WITNESS,
     cross_pairs,
+    face_frames,
     fan_witnesses,
     frozen,
 )
@@ -153,17 +154,6 @@ def _fan_angles(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.nd
                       np.einsum("ij,ij->i", a, b) - an * bn)
 
 
-class _FaceEdges:
-    """Per face of a shell ``shell_vertices`` (N, 3) with ``faces`` (F, 3): its first corner
-    and two edges from it (each (F, 3)), for the line casts of
-    :func:`~datagen.people.kernels.fan_witnesses` and :func:`~datagen.people.kernels.cross_pairs`."""
-
-    def __init__(self, shell_vertices: np.ndarray, faces: np.ndarray):
-        self.a = shell_vertices[faces[:, 0]]
-        self.e1 = shell_vertices[faces[:, 1]] - self.a
-        self.e2 = shell_vertices[faces[:, 2]] - self.a
-
-
 def uncovered(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarray,
               faces: np.ndarray, centres: np.ndarray, probe: float,
               depth: tuple[float, float] = COVER_DEPTH) -> np.ndarray:
@@ -231,22 +221,16 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
         return np.full(0, _NONE, dtype=np.int64)
     vertices, normals = frozen(vertices), frozen(normals)
     centres = frozen(centres, np.int64)
-    edges = _FaceEdges(shell_vertices, faces)
-    a, e1, e2 = frozen(edges.a), frozen(edges.e1), frozen(edges.e2)
+    # Each face's corner, edges, middle and reach, in one pass: a line that passes further
+    # from a face's middle than its reach cannot cross the face, nor one whose corners all
+    # lie outside the depth range along it.
+    a, e1, e2, middle, reach = (frozen(v) for v in face_frames(frozen(shell_vertices),
+                                                               frozen(faces, np.int64)))
     # The own fan: a crossing well inside one of its faces, else the winding test.
     out = fan_witnesses(vertices, normals, frozen(shell_vertices), a, e1, e2,
                         frozen(corners.start, np.int64), frozen(corners.face, np.int64),
                         frozen(corners.j, np.int64), frozen(corners.k, np.int64), centres, lo,
                         hi, _HIT_MARGIN)
-    # A line that passes further from a face's middle than its farthest corner cannot cross
-    # the face, nor one whose corners all lie outside the depth range along it.
-    middle = edges.a + (edges.e1 + edges.e2) / 3.0
-    far2 = np.maximum(np.maximum(np.einsum("ij,ij->i", edges.a - middle, edges.a - middle),
-                                 np.einsum("ij,ij->i", edges.e1 + edges.a - middle,
-                                           edges.e1 + edges.a - middle)),
-                      np.einsum("ij,ij->i", edges.e2 + edges.a - middle,
-                                edges.e2 + edges.a - middle))
-    middle, reach = frozen(middle), frozen(np.sqrt(far2) * (1 + 1e-6) + 1e-9)
 
     def cross_faces(todo: np.ndarray, rows: np.ndarray, pf: np.ndarray) -> None:
         """Record witnesses of the lines ``todo[rows]`` among the faces ``pf`` (one each)."""
