@@ -23,6 +23,8 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse
 
+from datagen.people.pose_kernels import bone_turns, skinning_transforms
+
 ANNY_VERSION = "0.6.2"
 NUM_JOINTS = 23
 REST_CACHE_SIZE = 32  # rest bodies kept by BodyModel.rest (a scene has a handful of people)
@@ -173,7 +175,7 @@ class BodyModel:
         # (23, V) the keypoint regressor's weights (linear in the posed vertices).
         self._keypoint_weights = self.keypoints.regression_weights.cpu().numpy().astype(np.float64)
         self._keypoint_weights_t = np.ascontiguousarray(self._keypoint_weights.T)  # (V, 23)
-        self._bone_levels = _depth_levels(self.bone_parents)
+        self._bone_parent_index = _parents_before_children(self.bone_parents)
         self._rest_cache: dict[tuple, RestBody] = {}
 
     @functools.cached_property
@@ -278,23 +280,15 @@ class BodyModel:
         about its head and its head carried by its parent's transform; the root head moves by
         ``root_offset`` (T, 3)."""
         rotations = np.asarray(world_rotations, dtype=np.float64)
-        rest_rot = rest.bone_poses[:, :3, :3]
         heads = rest.bone_poses[:, :3, 3]
-        # G = (delta @ rest orientation) @ rest orientation^T, as Anny computes it.
-        turn = (rotations @ rest_rot) @ np.swapaxes(rest_rot, -1, -2)
-        shift = np.empty(turn.shape[:-1])  # (T, B, 3) the transforms' translations
         root = heads[0] if root_offset is None else heads[0] + np.asarray(root_offset, float)
-        shift[:, 0] = root - turn[:, 0] @ heads[0]
-        # t_c = T_p h_c - G_c h_c: the head rides on the parent, the bone turns about it. Both
-        # products of every bone at once; only the sum down the chain goes level by level.
-        parents = np.asarray(self.bone_parents)
-        # (Contiguous heads: einsum's sums over a strided operand round differently.)
-        contiguous = np.ascontiguousarray(heads)
-        on_parent = np.einsum("tbij,bj->tbi", turn[:, parents], contiguous)
-        own = np.einsum("tbij,bj->tbi", turn, contiguous)
-        for level in self._bone_levels:
-            shift[:, level] = on_parent[:, level] + shift[:, parents[level]] - own[:, level]
-        return np.concatenate([turn, shift[..., None]], axis=-1)
+        # Compiled passes over the bones, the numbers of the numpy products they replaced:
+        # G = (delta @ rest orientation) @ rest orientation^T, as Anny computes it, and
+        # t_c = T_p h_c - G_c h_c (the head rides on the parent, the bone turns about it).
+        turn = bone_turns(rotations, rest.bone_poses[:, :3, :3])
+        root_shift = root - turn[:, 0] @ heads[0]
+        return skinning_transforms(turn, heads, self._bone_parent_index,
+                                   np.ascontiguousarray(root_shift))
 
     def pose(self, rest: RestBody, world_rotations: np.ndarray,
              root_offset: np.ndarray | None = None) -> PosedBody:
@@ -418,16 +412,13 @@ def _read_only(rest: RestBody) -> RestBody:
     return rest
 
 
-def _depth_levels(parents: list[int]) -> list[np.ndarray]:
-    """The non-root bones grouped by depth in the tree (parents come before children), so the
-    kinematic chain takes one vectorised step per level."""
-    depth = np.zeros(len(parents), dtype=int)
+def _parents_before_children(parents: list[int]) -> np.ndarray:
+    """(B,) ``parents`` as an index array, checked to list each bone's parent before it (the
+    kinematic chain is composed in bone order)."""
     for b, p in enumerate(parents):
-        if b > 0:
-            if not 0 <= p < b:
-                raise RuntimeError(f"Anny bone {b}: parent {p} not before it")
-            depth[b] = depth[p] + 1
-    return [np.flatnonzero(depth == d) for d in range(1, int(depth.max()) + 1)]
+        if b > 0 and not 0 <= p < b:
+            raise RuntimeError(f"Anny bone {b}: parent {p} not before it")
+    return np.asarray(parents, dtype=np.int64)
 
 
 @functools.lru_cache(maxsize=1)

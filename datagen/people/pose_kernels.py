@@ -1,11 +1,17 @@
-"""Compiled loops of posing and balance: the volume centroid of a posed body mesh.
+"""Compiled loops of posing and balance: the volume centroid of a posed body mesh, and the
+kinematic chain (SMPL joints' world rotations, Anny bones' rotations and skinning transforms).
 
 :func:`datagen.people.prior.centre_of_mass` runs a few dozen times per scene on Anny's 27k faces;
 its numpy form gathers each corner into a (F, 3) copy and makes half a dozen more temporaries.
-Here it is one pass over the faces that gives the same numbers bit for bit: each product and sum
-in numpy's order (the einsum's dot product as ``(x0 y0 + x2 y2) + x1 y1``, ``ndarray.sum``'s
-pairwise sum per buffer of :func:`numpy.getbufsize` elements, a column sum row after row), which
-``tests/test_pose_kernels.py`` checks against the numpy reference.
+Posing a body (thousands of times per scene, mostly for its joints) composed 52 joints and 104
+bones by a dozen small numpy products level by level down the trees; their cost was numpy's
+per-call overhead. Here each is one pass that gives the numpy form's numbers bit for bit: each
+product and sum in numpy's order (einsum's three-term dot product as ``(x0 y0 + x2 y2) + x1 y1``,
+matmul's, which BLAS adds by fused multiply-adds, as ``fma(x2, y2, fma(x1, y1, x0 y0))``,
+``ndarray.sum``'s pairwise sum per buffer of :func:`numpy.getbufsize` elements, a column sum row
+after row), which ``tests/test_pose_kernels.py`` checks against the numpy forms. (On a CPU
+whose BLAS does not fuse, numpy's own products round differently; the kernels are then equal
+to them to float rounding, as the test checks there.)
 
 Compiled with ``numba.njit(cache=True)`` as :mod:`datagen.people.kernels` is (the cache next to
 this file, else numba's user cache).
@@ -14,6 +20,7 @@ this file, else numba's user cache).
 from __future__ import annotations
 
 import numba
+import numba.extending
 import numpy as np
 
 _PAIRWISE_BLOCK = 128  # numpy's PW_BLOCKSIZE: below it a sum runs in 8 interleaved partials
@@ -93,3 +100,99 @@ def volume_moments(vertices: np.ndarray, faces: np.ndarray,
         moment[1] += (ay + by + cy) / 4.0 * v
         moment[2] += (az + bz + cz) / 4.0 * v
     return array_sum(vol, bufsize), moment
+
+
+@numba.extending.intrinsic
+def _fma(typingctx, x, y, z):
+    """``x * y + z`` rounded once (LLVM's fma): numpy's matmul of small float64 matrices goes
+    to BLAS, whose kernels add each product by a fused multiply-add."""
+    sig = numba.types.float64(numba.types.float64, numba.types.float64, numba.types.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.fma(*args)
+
+    return sig, codegen
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _matmul3(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """``out = a @ b`` of (3, 3) matrices as numpy's matmul rounds it: each entry
+    ``fma(a2, b2, fma(a1, b1, a0 * b0))``."""
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = _fma(a[i, 2], b[2, j], _fma(a[i, 1], b[1, j], a[i, 0] * b[0, j]))
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def chain_rotations(local: np.ndarray, parents: np.ndarray) -> np.ndarray:
+    """(T, J, 3, 3) world rotations of joints whose local rotations are ``local`` (T, J, 3, 3),
+    composed down the tree ``parents`` (J,) (each before its children; joint 0 the root):
+    ``world[j] = world[parents[j]] @ local[j]``."""
+    world = np.empty(local.shape)
+    for t in range(local.shape[0]):
+        world[t, 0] = local[t, 0]
+        for j in range(1, local.shape[1]):
+            _matmul3(world[t, parents[j]], local[t, j], world[t, j])
+    return world
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def mapped_rotations(world: np.ndarray, joint: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """(T, B, 3, 3) ``world[:, joint[b]] @ right[b]`` per bone b: ``world`` (T, J, 3, 3),
+    ``joint`` (B,) int, ``right`` (B, 3, 3)."""
+    out = np.empty((world.shape[0], joint.shape[0], 3, 3))
+    for t in range(world.shape[0]):
+        for b in range(joint.shape[0]):
+            _matmul3(world[t, joint[b]], right[b], out[t, b])
+    return out
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _rotate_head(m: np.ndarray, h: np.ndarray, i: int) -> float:
+    """Row ``i`` of ``m @ h`` ((3, 3) by (3,)) as einsum's three-term sum rounds it:
+    ``(m0 h0 + m2 h2) + m1 h1``."""
+    return (m[i, 0] * h[0] + m[i, 2] * h[2]) + m[i, 1] * h[1]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def bone_turns(rotations: np.ndarray, rest_rot: np.ndarray) -> np.ndarray:
+    """(T, B, 3, 3) per bone the turn ``G = (delta @ R) @ R^T`` of its world rotation delta
+    ``rotations`` (T, B, 3, 3) about its rest orientation ``rest_rot`` (B, 3, 3)."""
+    n_frames, n_bones = rotations.shape[0], rotations.shape[1]
+    turn = np.empty((n_frames, n_bones, 3, 3))
+    turned = np.empty((3, 3))
+    rest_t = np.empty((3, 3))
+    for b in range(n_bones):
+        for i in range(3):
+            for j in range(3):
+                rest_t[i, j] = rest_rot[b, j, i]
+        for t in range(n_frames):
+            _matmul3(rotations[t, b], rest_rot[b], turned)
+            _matmul3(turned, rest_t, turn[t, b])
+    return turn
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def skinning_transforms(turn: np.ndarray, heads: np.ndarray, parents: np.ndarray,
+                        root_shift: np.ndarray) -> np.ndarray:
+    """(T, B, 3, 4) the skinning transforms of :meth:`datagen.humans.BodyModel.bone_transforms`:
+    each bone's turn ``turn`` (T, B, 3, 3) (:func:`bone_turns`) and the translation
+    ``t = T_parent h - G h`` that keeps its head ``heads`` (B, 3) on its parent (``parents``
+    (B,), each before its children); the root's translation is ``root_shift`` (T, 3) (numpy's
+    stacked matrix-vector product rounds by the stack's size, so the caller gives it)."""
+    n_frames, n_bones = turn.shape[0], turn.shape[1]
+    out = np.empty((n_frames, n_bones, 3, 4))
+    for t in range(n_frames):
+        for i in range(3):
+            out[t, 0, i, 3] = root_shift[t, i]
+        for b in range(1, n_bones):
+            p = parents[b]
+            for i in range(3):
+                on_parent = _rotate_head(turn[t, p], heads[b], i)
+                own = _rotate_head(turn[t, b], heads[b], i)
+                out[t, b, i, 3] = on_parent + out[t, p, i, 3] - own
+        for b in range(n_bones):
+            for i in range(3):
+                for j in range(3):
+                    out[t, b, i, j] = turn[t, b, i, j]
+    return out

@@ -22,6 +22,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from datagen.people import skeleton as sk
+from datagen.people.pose_kernels import chain_rotations, mapped_rotations
 from datagen.people.rotations import rotvec_matrix
 
 MAX_ANGLE_RAD = 100.0
@@ -124,34 +125,22 @@ def smpl_world_rotations(motion: Motion) -> np.ndarray:
                          f"(root, body and hands: {sk.NUM_BODY} or {len(sk.ALL_JOINTS)})")
     local[:, :given.shape[1]] = _rotmats(given)
     local[:, given.shape[1]:] = np.eye(3)
-    world = np.empty_like(local)
-    world[:, 0] = local[:, 0]
-    # One stacked product per depth in the tree: each 3x3 product as the joint-by-joint loop
-    # computes it (the same numbers), in a seventh of the time.
-    for joints, parents in _SMPL_LEVELS:
-        world[:, joints] = world[:, parents] @ local[:, joints]
-    return world
+    # One compiled pass down the tree, each 3x3 product as numpy's matmul rounds it.
+    return chain_rotations(local, _SMPL_PARENTS)
 
 
-def _depth_levels(parents: tuple[int, ...]) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
-    """The non-root joints grouped by depth (joint indices, their parents' indices), so the
-    chain takes one stacked step per level; ``parents`` lists each joint's parent (-1: root)."""
-    depth = [0] * len(parents)
+def _parents_before_children(parents: tuple[int, ...]) -> np.ndarray:
+    """(J,) ``parents`` (each joint's parent, -1: the root) as an index array, checked to have
+    one root, joint 0, and every parent before its children (the chain is composed in order)."""
     for j, parent in enumerate(parents):
         if parent < 0 and j != 0:
             raise RuntimeError(f"SMPL joint {j}: a second root")
-        if parent >= 0:
-            if parent >= j:
-                raise RuntimeError(f"SMPL joint {j}: parent {parent} not before it")
-            depth[j] = depth[parent] + 1
-    levels = []
-    for d in range(1, max(depth) + 1):
-        joints = np.array([j for j in range(len(parents)) if depth[j] == d])
-        levels.append((joints, np.array([parents[j] for j in joints])))
-    return tuple(levels)
+        if parent >= j:
+            raise RuntimeError(f"SMPL joint {j}: parent {parent} not before it")
+    return np.asarray(parents, dtype=np.int64)
 
 
-_SMPL_LEVELS = _depth_levels(tuple(sk.ALL_PARENTS))
+_SMPL_PARENTS = _parents_before_children(tuple(sk.ALL_PARENTS))
 
 
 # The head whose direction from a mapped bone's head is the SMPL bone's direction.
@@ -205,7 +194,7 @@ def anny_world_rotations(motion: Motion, bone_labels: list[str], bone_parents: l
     world = smpl_world_rotations(motion)
     joint, right = _bone_map(tuple(bone_labels), tuple(bone_parents),
                              np.ascontiguousarray(rest_bone_poses, dtype=np.float64).tobytes())
-    return world[:, joint] @ right
+    return mapped_rotations(world, joint, right)
 
 
 @functools.lru_cache(maxsize=64)
