@@ -66,3 +66,24 @@ def test_a_side_hug_holds_with_the_arm_behind_the_others_back():
     elbow = b.joints3d[ia.ELBOW[side]]
     level = every[np.abs(every[:, 2] - elbow[2]) < 0.05]
     assert elbow @ facing < (level @ facing).min() + 0.02
+
+
+def test_a_hugger_stands_about_upright():
+    # Before, the hugger took the standing prior draw as it came, the spine bent forward up
+    # to 35 degrees: its shoulders came down and forward, and the arm missed the other's back.
+    from scipy.spatial.transform import Rotation
+
+    from datagen.people.pairs import PARTNER_MAX_BEND_DEG
+    from datagen.recipe import Recipe
+
+    body = body_model()
+    cfg = Recipe().persons
+    spine = [motions.sk.BODY_JOINTS.index(j) - 1 for j in ("spine1", "spine2", "spine3")]
+    bends = []
+    for seed in range(10):
+        look = sample_look(Seeds(seed).child("look"), body, cfg)
+        bare = hugs._close_body(body, look, cfg, np.random.default_rng(seed), "right",
+                                np.random.default_rng(100 + seed))
+        euler = Rotation.from_rotvec(bare.motion.body[0, spine]).as_euler("xyz", degrees=True)
+        bends.append(float(euler[:, 0].sum()))
+    assert max(bends) <= PARTNER_MAX_BEND_DEG + 0.5, bends
