@@ -86,7 +86,8 @@ def draw(rng: np.random.Generator, body, cfg) -> tuple[str, str, np.ndarray, str
         motion = library_pose("lying", rng, offsets=offsets)
     elif activity == "wall":
         source = motions.pick_source(rng, cfg.motion)
-        motion = motions.prior_motion(rng, poser) if source == "prior" else None
+        # A leaner stands (placement's standing.prior_or_standing with activity "standing").
+        motion = motions.prior_motion(rng, poser, "standing") if source == "prior" else None
         motion = motions.lean_back(motion or library_pose("standing", rng),
                                    float(rng.uniform(*LEAN_BACK_DEG)))
     else:

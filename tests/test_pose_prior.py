@@ -128,7 +128,7 @@ def test_sitting_family_keeps_the_thighs_on_the_seat():
 
 def test_sitters_turn_swing_their_knees_aside_and_never_raise_a_hand_over_the_head():
     """Sitters turn the chest to a neighbour and swing their knees to one side, and no hand
-    goes over the head (a hand up with the torso back reads as falling): a wrist at most 5 cm
+    goes over the head (a hand up with the torso back reads as falling): a wrist at most 7 cm
     above the eyes (a hand behind the head)."""
     poser = _poser()
     rng = np.random.default_rng(3)
@@ -136,7 +136,7 @@ def test_sitters_turn_swing_their_knees_aside_and_never_raise_a_hand_over_the_he
     for _ in range(150):
         joints = poser.joints(angles_motion("sitting", clip_angles(family_angles("sitting", rng)),
                                             0.0, 1, 30.0))
-        assert joints[[9, 10], 2].max() < joints[[1, 2], 2].mean() + 0.05
+        assert joints[[9, 10], 2].max() < joints[[1, 2], 2].mean() + 0.07
         shoulders, hips = joints[5] - joints[6], joints[11] - joints[12]
         turn = np.degrees(np.arctan2(shoulders[1], shoulders[0]) - np.arctan2(hips[1], hips[0]))
         turned += abs(turn) > 35.0

@@ -175,10 +175,13 @@ def _look_around(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
 # (One ankle on the other knee needs more turn of the thigh about its own axis than
 # JOINT_LIMITS allow.)
 SITTING_LEGS = {"flat": 1.4, "apart": 1.0, "forward": 1.0, "one_forward": 1.0, "tucked": 1.0,
-                "independent": 2.4, "crossed": 0.6, "ankles_crossed": 1.0, "sideways": 1.0}
+                "independent": 2.4, "crossed": 0.6, "ankles_crossed": 1.0, "sideways": 1.0,
+                "wide": 0.6}
+# "wide": the thighs swung out, the knees far apart over the feet (sprawled on a sofa).
 _SIT_LEG: dict[str, tuple[Span, Span, Span, Span, Span]] = {
     "flat": ((-95, -80), (-10, 10), (0, 16), (70, 105), (-10, 15)),
     "apart": ((-95, -80), (-20, 5), (15, 32), (65, 100), (-10, 15)),
+    "wide": ((-92, -78), (12, 20), (0, 12), (65, 100), (-10, 15)),
     "forward": ((-85, -70), (-10, 10), (0, 14), (20, 60), (5, 30)),
     "tucked": ((-90, -75), (-10, 10), (0, 14), (105, 130), (15, 40)),
 }
@@ -214,7 +217,8 @@ def _sitting_legs(a: dict[str, np.ndarray], legs: str, rng: np.random.Generator)
             kind = legs
         hx, hy, hz, knee, ankle = {"crossing": _CROSSING_LEG,
                                    "ankles_crossed": _ANKLES_CROSSED}.get(kind) or _SIT_LEG[kind]
-        twist = u(-20, 20) if kind not in ("crossing", "ankles_crossed") else 0.0
+        # Each thigh turned its own way a little (a sprawled sitter's stay out).
+        twist = {"crossing": 0.0, "ankles_crossed": 0.0, "wide": u(-6, 6)}.get(kind, u(-20, 20))
         hip_y = u(*hy) + twist
         if legs == "sideways":
             hip_y = swing * (1.0 if side == lead else -1.0) + u(-6, 6)

@@ -19,12 +19,16 @@ plausible parts, each a range of SMPL joint angles (degrees, the conventions of
   over the shoulder, a pointing or raised hand, a hand behind the head, looking up, leaning in);
 - **walking**: a moment of a stride (often one foot off the floor), a stroll to a brisk walk,
   sometimes turning mid-stride (the swinging foot, chest and head lead), the arms swinging
-  against the legs or the hands busy (:data:`WALKING_HANDS`);
-- **reaching** up to a shelf (sometimes on tiptoe), ahead to a counter or out to the side (a
-  door handle), **bending** to pick something up or look into a low drawer,
-  **crouching** (a deep squat, or tying a shoe), **kneeling** on one knee (never a child:
-  :func:`suits`), **waving**, **stretching** (arms up, hands behind the head, a side stretch):
-  each that activity's one striking element;
+  against the legs or the hands busy (:data:`WALKING_HANDS`; sometimes both, each its own),
+  sometimes the head turned round to a companion walking beside;
+- **reaching** up to a shelf with one hand or both (sometimes on tiptoe), ahead to a counter or
+  out to the side (a door handle), **bending** to pick something up or look into a low drawer
+  (the legs straight, or the knees bent with the back flatter; the chest sometimes turned to
+  something beside the feet), **crouching** (a deep squat, or tying a shoe; the hands low, on
+  the knees or ahead), **kneeling** on one knee (a hand on the knee, both hands low, or upright
+  with the hands busy ahead; never a child: :func:`suits`), **waving**, **stretching** (arms up,
+  hands behind the head, a side stretch, the back arched, a lunge): each that activity's one
+  striking element;
 - **floor_sitting** (:data:`FLOOR_SITS`): on the floor with the knees up, the legs out or one
   knee up, the legs settled until the soles rest on the floor (:func:`settle_on_floor`).
 
@@ -99,18 +103,34 @@ ARM_ACCENTS = {"point": "pointing", "raised": "raised", "hand_on_head": "head"}
 BOTH_HANDS_HOLDS = ("texting", "box", "book", "photo")
 # Gestures that lift a hand above the shoulder (never with a bend).
 RAISED_GESTURES = ("raised", "overhead", "wave", "head", "reach_high")
+# How someone stretches after sitting long (:func:`_stretching`).
+STRETCHES = {"arms_up": 1.0, "hands_behind_head": 1.0, "side_stretch": 0.6, "back_arch": 0.6,
+             "lunge": 0.6}
 # How someone sits on the floor: knees drawn up (feet flat), legs stretched out, one knee up and
 # the other leg flat. (Legs crossed or folded to one side need more turn of the thigh about its
 # own axis than JOINT_LIMITS allow.)
 FLOOR_SITS = {"knees_up": 1.0, "legs_out": 0.8, "one_knee_up": 0.8}
+# Where someone reaches: up to a shelf with one hand or both, ahead to a counter, out to the
+# side (a door handle, a switch). (Down to the floor is bending.)
+REACHES = {"reach_high": 1.0, "both_high": 0.4, "reach_ahead": 0.8, "reach_side": 0.6}
 # How someone bends: to pick something up with one or both hands, a hand on a knee, or over a
 # table or a counter (hips folded 15-45 degrees, the hands on the top ahead). "table" is drawn
 # with weight 0: placement does not yet put the person at a table, and over free floor the pose
 # reads as bending over nothing.
 BENDS = {"one": 1.5, "both": 1.0, "knee": 0.8, "table": 0.0}
+BENT_KNEE_BEND_PROB = 0.35  # bending to the floor with the knees bent, the back flatter
+BEND_ASIDE_PROB = 0.35  # picking up something beside the feet: the chest turned to it
 # How someone is down low: a squat (half to full depth), staggered (one foot ahead flat, the back
 # heel up and that knee lower), or tying a shoe.
 CROUCHES = {"squat": 1.6, "staggered": 1.0, "shoe": 0.6}
+# What a kneeler's hands do: one on the front knee, both low (a shoe, something on the floor),
+# or ahead at the chest with the torso upright (talking to a child, at a low shelf), each of
+# those arms its own (KNEEL_FRONT_ARMS).
+KNEELS = {"knee": 1.0, "low": 0.7, "front": 0.7}
+KNEEL_FRONT_ARMS = {"forward": 1.0, "talk": 1.0, "cup": 0.6, "knee": 0.6, "gesture": 0.8}
+# A squatter's arms, each its own: a hand at the floor, on a knee, in the lap, round the knees,
+# or ahead at what is in front of the feet (a low drawer, a child, a box on the floor).
+CROUCH_ARMS = {"reach_low": 2.0, "knee": 1.0, "lap": 0.6, "hug": 0.4, "forward": 0.8}
 NOISE_DEG = 6.0  # Gaussian variation per arm joint and axis on top of the choices
 AXIAL_NOISE_DEG = 5.0  # the same for the spine, neck and head (their totals are capped)
 LEG_NOISE_DEG = 4.0  # the same for the hips and the knees' flexion
@@ -270,13 +290,26 @@ def _gait_leg(a: dict[str, np.ndarray], side: str, phase: float, stride: float,
 # What a walker's hands do: swing, or one or both busy.
 WALKING_HANDS = {"none": 2.0, "phone": 0.6, "cup": 0.5, "pocket": 0.6, "texting": 0.5,
                  "talk": 0.5, "pockets": 0.3, "behind": 0.2, "face": 0.2, "box": 0.35}
+# Both hands of a walker busy at once, each its own (a cup in one, the other in a pocket; a hand
+# talking, the other holding a phone at the ear): this often when one is. A hand holding a thing
+# (a phone, a cup) goes with a hand in a pocket only: the held thing's hand is told by the more
+# bent elbow (datagen/people/props.py).
+ONE_HAND_WALKING = ("phone", "cup", "pocket", "talk", "face")
+HOLDING_WALKING = ("phone", "cup")
+SECOND_HAND_PROB = 0.35
+# A walker talking to someone walking beside them: the head turned well round to them and the
+# chest a little (the rest look ahead, or glance aside), this often.
+WALK_TALK_PROB = 0.25
 
 
-def _walk(a: dict[str, np.ndarray], rng: np.random.Generator) -> tuple[str, float]:
+def _walk(a: dict[str, np.ndarray], rng: np.random.Generator,
+          ) -> tuple[str, float, str, str]:
     """A moment of a walking cycle at a random phase (most of a cycle one foot is off the
-    floor); the arms swing against the legs, or the hands are busy (:data:`WALKING_HANDS`).
-    A walker turning mid-stride turns the swinging foot the way it goes. Returns what the
-    hands do and the turn (degrees, > 0 to the left, 0 when walking straight on)."""
+    floor); the arms swing against the legs, or the hands are busy (:data:`WALKING_HANDS`; a
+    busy hand's other one busy too with :data:`SECOND_HAND_PROB`). A walker turning
+    mid-stride turns the swinging foot the way it goes. Returns what the hands do, the turn
+    (degrees, > 0 to the left, 0 when walking straight on) and the left and right arm's gesture
+    ("swing" for a swinging arm)."""
     u = rng.uniform
     phase = u(0, 1)
     stride = u(8, 32)  # the thighs' swing either way of their mean: a stroll to a brisk walk
@@ -299,13 +332,20 @@ def _walk(a: dict[str, np.ndarray], rng: np.random.Generator) -> tuple[str, floa
         a[f"{side}_wrist"] = np.array([u(-10, 10), u(-10, 10), u(-15, 15)])
     a["spine2"] = np.array([0.0, 5.0 * np.cos(2 * np.pi * phase), 0.0])
     busy = pick(rng, WALKING_HANDS)
+    arms = {"left": "swing", "right": "swing"}
     if busy in ("texting", "pockets", "behind", "box"):
-        for side in ("left", "right"):
-            arm_gesture(a, side, {"texting": "cup", "pockets": "pocket", "box": "carry"}.get(
-                busy, busy), rng)
+        for side in arms:
+            arms[side] = {"texting": "cup", "pockets": "pocket", "box": "carry"}.get(busy, busy)
     elif busy != "none":
-        arm_gesture(a, _sides(rng)[0], busy, rng)
-    return busy, turn
+        side, other = _sides(rng)
+        arms[side] = busy
+        if rng.random() < SECOND_HAND_PROB:
+            arms[other] = "pocket" if busy in HOLDING_WALKING else pick(
+                rng, {g: WALKING_HANDS[g] for g in ONE_HAND_WALKING if g != busy})
+    for side, gesture in arms.items():
+        if gesture != "swing":
+            arm_gesture(a, side, gesture, rng)
+    return busy, turn, arms["left"], arms["right"]
 
 
 def _arms(a: dict[str, np.ndarray], rng: np.random.Generator) -> tuple[str, str, str]:
@@ -392,16 +432,20 @@ def _standing(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, s
 
 
 def _reaching(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
-    """One hand up to a shelf (sometimes on tiptoe), ahead to a counter or out to the side (a
-    door handle, a switch: the chest turned to it); the other calm or steadying the body."""
+    """Reaching (:data:`REACHES`): one hand or both up to a shelf (sometimes on tiptoe), one
+    ahead to a counter or out to the side (a door handle, a switch: the chest turned to it);
+    the other hand calm or steadying the body."""
     u = rng.uniform
     sway, _ = _stance(a, pick(rng, {"neutral": 1.0, "foot_forward": 1.0, "weight_shift": 0.6,
                                     "side_step": 0.4}), rng)
     side, other = _sides(rng)
-    kind = pick(rng, {"reach_high": 1.2, "reach_ahead": 0.8, "reach_side": 0.6})
+    kind = pick(rng, REACHES)
     twist = u(-15, 15)
-    if kind == "reach_high":
+    if kind in ("reach_high", "both_high"):
         arm_gesture(a, side, "reach_high", rng)
+        if kind == "both_high":  # both hands up: a box onto a shelf, a cupboard's door
+            arm_gesture(a, other, "reach_high", rng)
+            twist = u(-8, 8)
         if rng.random() < 0.4:  # on the balls of both feet
             for leg in ("left", "right"):
                 a[f"{leg}_ankle"] = a[f"{leg}_ankle"] + np.array([u(15, 30), 0.0, 0.0])
@@ -414,10 +458,12 @@ def _reaching(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, s
         twist = u(10, 25) * (1.0 if side == "left" else -1.0)
         _head(a, u(-5, 15), twist * u(0.8, 1.5), rng)
     steady = {"down": 2.0, "hip": 0.5, "cup": 0.5, "pocket": 0.4}
-    if kind != "reach_side":  # steadying the body on the counter or shelf
+    if kind in ("reach_high", "reach_ahead"):  # steadying the body on the counter or shelf
         steady["forward"] = 0.7
-    arm_gesture(a, other, pick(rng, steady), rng)
-    _spine(a, u(-4, 10) if kind == "reach_high" else u(0, 22), twist, sway + u(-10, 10))
+    if kind != "both_high":
+        arm_gesture(a, other, pick(rng, steady), rng)
+    flex = {"reach_high": u(-4, 10), "both_high": u(-6, 6)}.get(kind, u(0, 22))
+    _spine(a, flex, twist, sway + u(-10, 10))
     return {"stance": kind, "left_arm": "", "right_arm": "", "accent": "reach"}
 
 
@@ -428,9 +474,14 @@ def _bending(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, st
     u = rng.uniform
     lead, other = _sides(rng)
     hands = pick(rng, BENDS)
-    # How far the hips fold: over a table or a counter less than down to the floor.
+    # How far the hips fold: over a table or a counter less than down to the floor; someone
+    # lifting with the knees bent folds the hips further and keeps the back flatter.
     depth = u(15, 45) if hands == "table" else u(30, 55)
     knees = u(0, 10)
+    lift = hands != "table" and rng.random() < BENT_KNEE_BEND_PROB
+    if lift:
+        knees = u(25, 55)
+        depth += knees * u(0.4, 0.7)
     width = u(0, 14)
     ahead = u(0, 18) if rng.random() < 0.4 else 0.0
     for side in ("left", "right"):
@@ -449,11 +500,14 @@ def _bending(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, st
                 a[f"{side}_shoulder"] = np.array([u(-15, 15), -u(55, 85), -u(50, 72)])
                 a[f"{side}_elbow"] = np.array([0.0, -u(0, 35), 0.0])
         return {"stance": "bend_over", "left_arm": "", "right_arm": "", "accent": hands}
-    _spine(a, u(25, 45), u(-15, 15), u(-8, 8))
-    _head(a, -u(5, 20), u(-25, 25), rng)  # looking at what the hands do
+    # What is picked up lies ahead or beside the feet: the chest turns to it, the head with it.
+    twist = _sign(rng) * u(18, 32) if rng.random() < BEND_ASIDE_PROB else u(-15, 15)
+    _spine(a, u(10, 30) if lift else u(25, 45), twist, u(-8, 8))
+    _head(a, -u(5, 20), 0.5 * twist + u(-20, 20), rng)  # looking at what the hands do
     arm_gesture(a, lead, "reach_low", rng)
     arm_gesture(a, other, {"one": "down", "both": "reach_low", "knee": "knee"}[hands], rng)
-    return {"stance": "bend", "left_arm": "", "right_arm": "", "accent": hands}
+    return {"stance": "lift" if lift else "bend", "left_arm": "", "right_arm": "",
+            "accent": hands}
 
 
 def _both_hands_low(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
@@ -497,15 +551,15 @@ def _crouching(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, 
         _both_hands_low(a, rng)
     else:
         for side in ("left", "right"):
-            arm_gesture(a, side, pick(rng, {"reach_low": 2.0, "knee": 1.0, "lap": 0.6,
-                                            "hug": 0.4}), rng)
+            arm_gesture(a, side, pick(rng, CROUCH_ARMS), rng)
     return {"stance": kind, "left_arm": "", "right_arm": "",
             "accent": "shoe" if kind == "shoe" else "crouch"}
 
 
 def _kneeling(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
-    """On one knee: the front foot flat, the back leg's toes tucked; a hand on the front knee,
-    or both hands low (at the front shoe, at something on the floor)."""
+    """On one knee (:data:`KNEELS`): the front foot flat, the back leg's toes tucked; a hand on
+    the front knee, both hands low (at the front shoe, at something on the floor), or the torso
+    upright with the hands busy ahead at the chest (a child, a low shelf)."""
     u = rng.uniform
     lead, other = _sides(rng)
     a[f"{lead}_hip"] = np.array([-u(80, 96), u(-10, 12), u(2, 14)])
@@ -514,16 +568,20 @@ def _kneeling(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, s
     a[f"{other}_hip"] = np.array([u(0, 10), u(-8, 10), u(2, 10)])
     a[f"{other}_knee"] = np.array([u(95, 108), 0.0, 0.0])
     a[f"{other}_ankle"] = np.array([-u(15, 22), 0.0, 0.0])
-    low = rng.random() < 0.4
-    _spine(a, u(20, 35) if low else u(5, 25), u(-12, 12), u(-6, 6))
-    _head(a, -u(0, 15) if low else -u(0, 20), u(-25, 25), rng)
-    if low:
+    hands = pick(rng, KNEELS)
+    flex = {"low": u(20, 35), "knee": u(5, 25), "front": u(-5, 10)}[hands]
+    _spine(a, flex, u(-25, 25) if hands == "front" else u(-12, 12), u(-6, 6))
+    _head(a, {"low": -u(0, 15), "knee": -u(0, 20), "front": u(-20, 15)}[hands], u(-30, 30), rng)
+    if hands == "low":
         _both_hands_low(a, rng)
-    else:
+    elif hands == "knee":
         arm_gesture(a, lead, "knee", rng)  # a hand on the front knee
         arm_gesture(a, other, pick(rng, {"reach_low": 1.0, "down": 1.0, "knee": 0.4}), rng)
+    else:
+        for side in (lead, other):
+            arm_gesture(a, side, pick(rng, KNEEL_FRONT_ARMS), rng)
     return {"stance": "kneel", "left_arm": "", "right_arm": "",
-            "accent": "low" if low else "kneel"}
+            "accent": {"low": "low", "knee": "kneel", "front": "front"}[hands]}
 
 
 def _waving(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
@@ -539,13 +597,39 @@ def _waving(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str
 
 
 def _stretching(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
-    """A stretch after sitting long: both arms up overhead, both hands behind the head with the
-    elbows out, or one arm over the head with the body bending away from it."""
+    """A stretch after sitting long (:data:`STRETCHES`): both arms up overhead, both hands
+    behind the head with the elbows out, one arm over the head with the body bending away from
+    it, both hands on the small of the back with the chest and head back, or a lunge (the front
+    knee bent over the foot, the back leg straight behind on its toes, the hands on the front
+    knee or the hips)."""
     u = rng.uniform
-    sway, _ = _stance(a, pick(rng, {"neutral": 1.0, "wide": 0.8, "relaxed": 0.6}), rng)
-    kind = pick(rng, {"arms_up": 1.0, "hands_behind_head": 1.0, "side_stretch": 0.6})
+    kind = pick(rng, STRETCHES)
     side, other = _sides(rng)
-    if kind == "arms_up":
+    if kind == "lunge":
+        # The back thigh behind the pelvis and the front one ahead: the feet are levelled after
+        # posing by the back knee (:func:`level_feet`), which bends it a little more.
+        a[f"{side}_hip"] = np.array([-u(45, 65), u(-5, 15), u(2, 10)])
+        a[f"{side}_knee"] = np.array([u(50, 75), 0.0, 0.0])
+        a[f"{side}_ankle"] = np.array([-u(5, 15), 0.0, 0.0])
+        a[f"{other}_hip"] = np.array([u(15, 28), u(-5, 10), u(2, 8)])
+        a[f"{other}_knee"] = np.array([u(0, 15), 0.0, 0.0])
+        a[f"{other}_ankle"] = np.array([u(25, 40), 0.0, 0.0])
+        hands = pick(rng, {"knee": 1.0, "hip": 1.0})
+        for arm in ("left", "right"):
+            arm_gesture(a, arm, hands, rng)
+        _spine(a, u(-5, 12), u(-10, 10), u(-5, 5))
+        _head(a, u(-10, 15), u(-20, 20), rng)
+        return {"stance": kind, "left_arm": "", "right_arm": "", "accent": "stretch"}
+    sway, _ = _stance(a, pick(rng, {"neutral": 1.0, "wide": 0.8, "relaxed": 0.6}), rng)
+    if kind == "back_arch":  # hands on the small of the back, the chest and head back
+        for arm in ("left", "right"):
+            arm_gesture(a, arm, "behind", rng)
+            # The upper arm swung well back, the elbow bent: the palm on the back, not behind it.
+            a[f"{arm}_shoulder"] = np.array([u(-5, 15), u(50, 58), -u(64, 74)])
+            a[f"{arm}_elbow"] = np.array([0.0, -u(70, 100), 0.0])
+        _spine(a, -u(8, 12), u(-8, 8), sway + u(-5, 5))
+        _head(a, -u(15, 30), u(-15, 15), rng)
+    elif kind == "arms_up":
         for arm in ("left", "right"):
             arm_gesture(a, arm, "reach_high", rng)
         _spine(a, u(-8, 2), u(-8, 8), sway + u(-5, 5))
@@ -606,13 +690,18 @@ def _floor_sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[s
 
 def _walking(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
     u = rng.uniform
-    busy, turn = _walk(a, rng)
-    # A turning walker's chest and head lead into the turn.
-    _spine(a, u(-3, 14), turn * 0.5 + u(-14, 14), u(-6, 6))
+    busy, turn, left, right = _walk(a, rng)
+    # A turning walker's chest and head lead into the turn; one talking to a companion beside
+    # turns the head well round to them (not while looking at a phone held low).
+    talking = busy != "texting" and rng.random() < WALK_TALK_PROB
+    aside = _sign(rng)
+    _spine(a, u(-3, 14), turn * 0.5 + (aside * u(8, 18) if talking else u(-14, 14)), u(-6, 6))
     tilt = u(20, 35) if busy == "texting" else u(-12, 20)
-    _head(a, tilt, float(np.clip(turn * 0.8 + u(-35, 35), -45.0, 45.0)), rng)
-    return {"stance": "turning" if turn else "stride", "left_arm": "", "right_arm": "",
-            "accent": busy}
+    head_turn = aside * u(45, 70) if talking else float(np.clip(turn * 0.8 + u(-35, 35),
+                                                                -45.0, 45.0))
+    _head(a, tilt, head_turn, rng)
+    return {"stance": "turning" if turn else "stride", "left_arm": left, "right_arm": right,
+            "accent": busy, "gaze": "companion" if talking else "ahead"}
 
 
 _COMPOSE = {"standing": _standing, "walking": _walking, "reaching": _reaching,
