@@ -86,6 +86,7 @@ def test_people_at_a_counter_stand_with_their_feet_together_looking_at_its_top(m
     assert len(at_counter) >= 2
     rest = _rest_face_deg()
     for p in at_counter:
+        assert p.activity != "walking"
         joints = np.asarray(p.joints3d, float)
         feet_apart = np.linalg.norm(joints[15, :2] - joints[16, :2])
         assert feet_apart <= 0.42 + 1e-6  # furniture_contact.AT_FURNITURE_FEET_M

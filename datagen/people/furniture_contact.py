@@ -109,12 +109,14 @@ def try_near(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look
 def at_furniture_body(rng: np.random.Generator, body: BodyModel, look: Look, cfg,
                       looks_at_top: bool) -> BareBody:
     """``look``'s bare body in a pose for standing at furniture (:func:`standing_body`, drawn
-    from ``rng`` until its feet are at most :data:`AT_FURNITURE_FEET_M` apart, at most
+    from ``rng`` until it does not walk and its feet are at most :data:`AT_FURNITURE_FEET_M`
+    apart, at most
     :data:`AT_FURNITURE_DRAWS` times); with ``looks_at_top`` its gaze brought within
     :data:`AT_TOP_GAZE_DEG` (re-posed only when it was not)."""
     for _ in range(AT_FURNITURE_DRAWS):
         bare = standing_body(rng, body, look, cfg)
-        if feet_apart(bare.local.joints) <= AT_FURNITURE_FEET_M:
+        if (feet_apart(bare.local.joints) <= AT_FURNITURE_FEET_M
+                and activity_of(bare.motion) != "walking"):  # no one stands there mid-stride
             break
     if not looks_at_top:
         return bare
