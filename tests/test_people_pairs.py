@@ -25,11 +25,11 @@ MAT = Material((0.5, 0.5, 0.5), (0.4, 0.4, 0.4), 0.1, 0.5)
 RIGHT_SHOULDER = 6  # COCO
 
 
-def _recipe(kind: str):
+def _recipe(kind: str, family: str = "standing"):
     return recipe_from_dict({"persons": {
         "sitting_prob": 0.0, "lying_prob": 0.0, "near_furniture_prob": 0.0, "pair_prob": 1.0,
         "pair_kinds": {kind: 1.0}, "motion": {"library": 1.0, "prior": 0.0},
-        "pose_families": {"standing": 1.0}}})
+        "pose_families": {family: 1.0}}})
 
 
 @functools.cache
@@ -220,13 +220,9 @@ def test_a_partner_stands_about_upright_and_balanced():
 
 def test_a_partner_beside_a_walker_walks_too_the_same_way():
     # Before, the partner stood (a standing draw) beside the walker's stride.
-    recipe = recipe_from_dict({"persons": {
-        "sitting_prob": 0.0, "lying_prob": 0.0, "near_furniture_prob": 0.0, "pair_prob": 1.0,
-        "pair_kinds": {"side_by_side": 1.0}, "motion": {"library": 1.0, "prior": 0.0},
-        "pose_families": {"walking": 1.0}}})
     room = box_room((6.0, 5.0, 2.6), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
-    walker, partner = place_persons(recipe, room, Seeds(2).child("persons"), body_model(),
-                                    count=2)
+    walker, partner = place_persons(_recipe("side_by_side", "walking"), room,
+                                    Seeds(2).child("persons"), body_model(), count=2)
     assert walker.activity == "walking" and partner.activity == "walking"
     assert partner.pose["family"] == "walking"
     gap = np.linalg.norm(np.subtract(walker.position, partner.position))
