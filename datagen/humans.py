@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse
 
-from datagen.people.pose_kernels import bone_turns, skinning_transforms
+from datagen.people.pose_kernels import bone_turns, skin_vertices, skinning_transforms
 
 ANNY_VERSION = "0.6.2"
 NUM_JOINTS = 23
@@ -166,12 +166,13 @@ class BodyModel:
         self.vertex_bone_indices = self.model.vertex_bone_indices.cpu().numpy()
         self.vertex_bone_weights = self.model.vertex_bone_weights.cpu().numpy()
         n_vert, n_bones = len(self.vertex_bone_indices), len(self.bone_labels)
-        # The same skinning weights as a sparse (V, B) matrix: posing is then one sparse product
-        # per frame (each vertex reads its <= 9 bones) instead of Anny's dense (V, B) one.
+        # The same skinning weights as a sparse (V, B) matrix: posing then blends each vertex's
+        # <= 9 bones (pose_kernels.skin_vertices) instead of Anny's dense (V, B) product.
         self._skin_weights = scipy.sparse.csr_matrix(
             (self.vertex_bone_weights.ravel(),
              (np.repeat(np.arange(n_vert), self.vertex_bone_indices.shape[1]),
               self.vertex_bone_indices.ravel())), shape=(n_vert, n_bones))
+        self._every_vertex = np.arange(n_vert, dtype=np.int64)
         # (23, V) the keypoint regressor's weights (linear in the posed vertices).
         self._keypoint_weights = self.keypoints.regression_weights.cpu().numpy().astype(np.float64)
         self._keypoint_weights_t = np.ascontiguousarray(self._keypoint_weights.T)  # (V, 23)
@@ -297,11 +298,7 @@ class BodyModel:
         blend skinning in float64, equal to Anny's own to float rounding."""
         transforms = self.bone_transforms(rest, world_rotations, root_offset)
         n_frames, n_bones = transforms.shape[:2]
-        # (V, T * 12): every vertex's blended 3x4 transform, all frames in one sparse product.
-        blend = self._skin_weights @ transforms.transpose(1, 0, 2, 3).reshape(n_bones, -1)
-        blend = blend.reshape(-1, n_frames, 3, 4).transpose(1, 0, 2, 3)
-        rest_v = rest.vertices.astype(np.float64, copy=False)
-        verts = np.einsum("tvij,vj->tvi", blend[..., :3], rest_v) + blend[..., 3]
+        verts = self._skin(rest, transforms, self._every_vertex)
         joints = np.einsum("kbc,tbic->tki", self._joint_basis(rest), transforms)
         poses = np.empty((n_frames, n_bones, 4, 4))
         poses[..., :3, :] = transforms[..., :3] @ rest.bone_poses[:, :3, :]  # T @ rest pose
@@ -315,12 +312,15 @@ class BodyModel:
         vertex's blend reads its own row of the skinning weights alone), for fits that follow
         a few vertices (a hand) and would otherwise skin the whole mesh at every step."""
         transforms = self.bone_transforms(rest, world_rotations)
-        n_frames, n_bones = transforms.shape[:2]
-        weights = self._skin_weights[np.asarray(index)]
-        blend = weights @ transforms.transpose(1, 0, 2, 3).reshape(n_bones, -1)
-        blend = blend.reshape(-1, n_frames, 3, 4).transpose(1, 0, 2, 3)
-        rest_v = rest.vertices.astype(np.float64, copy=False)[index]
-        return np.einsum("tvij,vj->tvi", blend[..., :3], rest_v) + blend[..., 3]
+        return self._skin(rest, transforms, np.asarray(index, dtype=np.int64))
+
+    def _skin(self, rest: RestBody, transforms: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """(T, K, 3) the vertices ``rows`` (K,) skinned by ``transforms`` (T, B, 3, 4): one
+        compiled pass per vertex over its <= 9 bones, the numbers of the sparse product and
+        einsum it replaced (each vertex's blend reads its own row of the weights alone)."""
+        weights = self._skin_weights
+        return skin_vertices(weights.indptr, weights.indices, weights.data, rows, transforms,
+                             rest.vertices.astype(np.float64, copy=False))
 
     def pose_joints(self, rest: RestBody, world_rotations: np.ndarray,
                     root_offset: np.ndarray | None = None) -> np.ndarray:

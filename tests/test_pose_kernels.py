@@ -121,3 +121,29 @@ def test_skinning_transforms_are_numpys_bone_transforms():
     carried = np.einsum("tbij,bj->tbi", parent[..., :3], heads) + parent[..., 3]
     assert np.allclose(moved[:, 1:], carried[:, 1:], atol=1e-12)
     assert np.allclose(moved[:, 0], root, atol=1e-12)
+
+
+def test_skin_vertices_is_the_sparse_product_and_einsum():
+    from scipy.sparse import csr_matrix
+
+    rng = np.random.default_rng(5)
+    n_vert, n_bones, per = 500, 40, 6
+    bones = np.stack([rng.choice(n_bones, per, replace=False) for _ in range(n_vert)])
+    w = rng.random((n_vert, per))
+    w /= w.sum(axis=1, keepdims=True)
+    weights = csr_matrix((w.ravel(), (np.repeat(np.arange(n_vert), per), bones.ravel())),
+                         shape=(n_vert, n_bones))
+    rest = rng.normal(size=(n_vert, 3))
+    rows = np.array([0, 7, 3, 499, 250], dtype=np.int64)
+    for n_frames in (1, 3):
+        transforms = rng.normal(size=(n_frames, n_bones, 3, 4))
+        # BodyModel.pose's numpy form: one sparse product for all frames, then einsum.
+        blend = weights @ transforms.transpose(1, 0, 2, 3).reshape(n_bones, -1)
+        blend = blend.reshape(-1, n_frames, 3, 4).transpose(1, 0, 2, 3)
+        want = np.einsum("tvij,vj->tvi", blend[..., :3], rest) + blend[..., 3]
+        got = pk.skin_vertices(weights.indptr, weights.indices, weights.data,
+                               np.arange(n_vert, dtype=np.int64), transforms, rest)
+        assert np.array_equal(got, want)
+        part = pk.skin_vertices(weights.indptr, weights.indices, weights.data, rows,
+                                transforms, rest)
+        assert np.array_equal(part, want[:, rows])

@@ -196,3 +196,29 @@ def skinning_transforms(turn: np.ndarray, heads: np.ndarray, parents: np.ndarray
                 for j in range(3):
                     out[t, b, i, j] = turn[t, b, i, j]
     return out
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def skin_vertices(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray,
+                  rows: np.ndarray, transforms: np.ndarray, rest: np.ndarray) -> np.ndarray:
+    """(T, K, 3) linear blend skinning of the vertices ``rows`` (K,): each one's transform
+    blended from the bone transforms ``transforms`` (T, B, 3, 4) by its row of the CSR
+    skinning weights (``indptr``, ``indices``, ``weights``: (V, B)), in the row's stored order
+    as scipy's sparse product adds it, then applied to its rest position ``rest[row]`` (V, 3)
+    in einsum's order."""
+    n_frames = transforms.shape[0]
+    out = np.empty((n_frames, rows.shape[0], 3))
+    blend = np.empty((3, 4))
+    for k in range(rows.shape[0]):
+        v = rows[k]
+        x, y, z = rest[v, 0], rest[v, 1], rest[v, 2]
+        for t in range(n_frames):
+            blend[:] = 0.0
+            for jj in range(indptr[v], indptr[v + 1]):
+                w, b = weights[jj], indices[jj]
+                for i in range(3):
+                    for j in range(4):
+                        blend[i, j] = blend[i, j] + w * transforms[t, b, i, j]
+            for i in range(3):
+                out[t, k, i] = ((blend[i, 0] * x + blend[i, 2] * z) + blend[i, 1] * y) + blend[i, 3]
+    return out
