@@ -74,7 +74,8 @@ def test_a_walker_talking_to_a_companion_turns_the_head_round_to_them(poser):
 
 def test_a_walkers_two_hands_can_both_be_busy_and_the_held_thing_is_in_its_hand():
     """A walker with a cup or a phone in one hand may have the other hand in a pocket (or
-    talking, at the face); the thing held is in the hand whose gesture holds it."""
+    talking, at the face; never both hands at the head); the thing held is in the hand whose
+    gesture holds it."""
     rng = np.random.default_rng(4)
     both = 0
     for _ in range(400):
@@ -82,6 +83,7 @@ def test_a_walkers_two_hands_can_both_be_busy_and_the_held_thing_is_in_its_hand(
         arms = {side: choices[f"{side}_arm"] for side in ("left", "right")}
         if choices["accent"] in prior.ONE_HAND_WALKING and "swing" not in arms.values():
             both += 1
+        assert not set(prior.AT_THE_HEAD) <= set(arms.values()), choices
         holding = [s for s, g in arms.items() if g in prior.HOLDING_WALKING]
         if len(holding) == 1 and choices["accent"] not in ("box", "texting"):
             holds = held(choices | {"activity": "walking"}, to_axis_angle(angles))

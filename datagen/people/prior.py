@@ -296,6 +296,7 @@ WALKING_HANDS = {"none": 2.0, "phone": 0.6, "cup": 0.5, "pocket": 0.6, "texting"
 # bent elbow (datagen/people/props.py).
 ONE_HAND_WALKING = ("phone", "cup", "pocket", "talk", "face")
 HOLDING_WALKING = ("phone", "cup")
+AT_THE_HEAD = ("phone", "face")  # never both hands (a walker holding the head reads as in pain)
 SECOND_HAND_PROB = 0.35
 # A walker talking to someone walking beside them: the head turned well round to them and the
 # chest a little (the rest look ahead, or glance aside), this often.
@@ -340,8 +341,9 @@ def _walk(a: dict[str, np.ndarray], rng: np.random.Generator,
         side, other = _sides(rng)
         arms[side] = busy
         if rng.random() < SECOND_HAND_PROB:
-            arms[other] = "pocket" if busy in HOLDING_WALKING else pick(
-                rng, {g: WALKING_HANDS[g] for g in ONE_HAND_WALKING if g != busy})
+            arms[other] = "pocket" if busy in HOLDING_WALKING else pick(rng, {
+                g: WALKING_HANDS[g] for g in ONE_HAND_WALKING
+                if g != busy and not (busy in AT_THE_HEAD and g in AT_THE_HEAD)})
     for side, gesture in arms.items():
         if gesture != "swing":
             arm_gesture(a, side, gesture, rng)
