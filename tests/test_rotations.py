@@ -56,3 +56,16 @@ def test_composed_rotvec_is_the_rotation_product():
         assert np.array_equal(rot.composed_rotvec(a, b, c), want)
         assert np.array_equal(rot.composed_rotvec(a, b),
                               (Rotation.from_rotvec(a) * Rotation.from_rotvec(b)).as_rotvec())
+
+
+def test_a_private_module_that_fails_falls_back_to_the_public_calls(monkeypatch):
+    """A scipy whose private conversions take other arguments is not used."""
+
+    class Changed:
+        def __getattr__(self, name):
+            def call(*args, **kwargs):
+                raise TypeError(f"{name}() got an unexpected keyword argument")
+            return call
+
+    monkeypatch.setattr(rot, "_compiled", Changed())
+    assert not rot._compiled_agrees()

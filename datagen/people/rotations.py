@@ -8,7 +8,8 @@ a balance fit flexes joints ~20 times per pose tried. Here the compiled conversi
 ``scipy.spatial.transform._rotation_cy`` are called as ``Rotation`` calls them (float64 input,
 one vector as a stack of one, a product's quaternion normalised), so every result is the one
 the public calls give (``tests/test_rotations.py`` compares them). Where that private module is
-missing (another scipy), the public calls are made.
+missing, or its calls fail or disagree with the public ones on a check at import (another scipy,
+whose private signatures may differ), the public calls are made.
 """
 
 from __future__ import annotations
@@ -73,3 +74,24 @@ def composed_rotvec(*rotvecs: np.ndarray) -> np.ndarray:
         quat = np.atleast_2d(np.asarray(_compiled.from_quat(product[None], normalize=True,
                                                             copy=False, scalar_first=False)))
     return np.asarray(_compiled.as_rotvec(quat))[0]
+
+
+def _compiled_agrees() -> bool:
+    """Whether the compiled path runs and gives the public calls' numbers on a few rotations
+    (a scipy release may change its private module's signatures or conventions)."""
+    vecs = np.array([[0.3, -0.2, 0.1], [0.0, 0.0, 0.0], [2.9, 0.4, -0.6]])
+    try:
+        return (np.array_equal(rotvec_matrix(vecs), Rotation.from_rotvec(vecs).as_matrix())
+                and np.array_equal(rotvec_euler(vecs[0], "xyz", degrees=True),
+                                   Rotation.from_rotvec(vecs[0]).as_euler("xyz", degrees=True))
+                and np.array_equal(euler_rotvec("xyz", vecs[2], degrees=True),
+                                   Rotation.from_euler("xyz", vecs[2], degrees=True).as_rotvec())
+                and np.array_equal(composed_rotvec(vecs[0], vecs[2]),
+                                   (Rotation.from_rotvec(vecs[0])
+                                    * Rotation.from_rotvec(vecs[2])).as_rotvec()))
+    except Exception:  # noqa: BLE001 - any failure of a private API means: use the public one
+        return False
+
+
+if _compiled is not None and not _compiled_agrees():
+    _compiled = None
