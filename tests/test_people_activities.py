@@ -272,7 +272,7 @@ def test_cloth_pressed_onto_a_seat_is_lifted_onto_it_and_a_bag_is_put_down():
 def test_a_sitters_feet_come_down_to_the_floor_where_the_shins_can_reach_it():
     """On a 47 cm bench the drawn legs (reaching forward, tucked back) often leave the feet in
     the air; the knees turn the shins towards upright until the soles are at the floor, unless
-    a shin is upright already (a foot then hangs)."""
+    even an upright shin leaves the foot in the air (short legs on a high seat: it hangs)."""
     from datagen.people.seating import FEET_FLOAT_M
 
     room, recipe = _bench_room(0.47)
@@ -283,6 +283,9 @@ def test_a_sitters_feet_come_down_to_the_floor_where_the_shins_can_reach_it():
         lowest = min(float(np.asarray(m.vertices)[:, 2].min()) for m in person.meshes)
         j = np.asarray(person.joints3d, float)
         knee, ankle = (13, 15) if j[15, 2] <= j[16, 2] else (14, 16)
-        upright = np.degrees(np.arccos((j[knee, 2] - j[ankle, 2])
-                                       / np.linalg.norm(j[knee] - j[ankle]))) < 3.0
-        assert lowest < FEET_FLOAT_M + TOLERANCE or upright, (seed, lowest)
+        # How much lower the foot would come with its shin upright: where even that leaves it
+        # floating, the legs are too short for the seat and the foot hangs.
+        shin = np.linalg.norm(j[knee] - j[ankle])
+        gain = shin - (j[knee, 2] - j[ankle, 2])
+        assert lowest < FEET_FLOAT_M + TOLERANCE or lowest - gain > FEET_FLOAT_M + TOLERANCE, \
+            (seed, lowest, gain)
