@@ -73,7 +73,7 @@ def test_a_hugger_stands_about_upright():
     # to 35 degrees: its shoulders came down and forward, and the arm missed the other's back.
     from scipy.spatial.transform import Rotation
 
-    from datagen.people.pairs import PARTNER_MAX_BEND_DEG
+    from datagen.people.standing import PARTNER_MAX_BEND_DEG
     from datagen.recipe import Recipe
 
     body = body_model()

@@ -12,7 +12,8 @@ from scipy.spatial import cKDTree
 
 from datagen.humans import body_model
 from datagen.people import interactions as ia
-from datagen.people import pairs
+from datagen.people import pairs, standing
+from datagen.people import skeleton as sk
 from datagen.people.person import pose_body, sample_look
 from datagen.people.placement import place_persons
 from datagen.people.poses import library_pose
@@ -173,13 +174,13 @@ def test_partners_are_drawn_standing(monkeypatch):
     """Every partner pose is asked of the motion sources as a standing one (a partner is recorded
     as standing: no bending or crouching prior draw beside a conversation or in a handshake)."""
     asked: list[str | None] = []
-    drawn = pairs.prior_or_standing
+    drawn = standing.prior_or_standing
 
     def recording(rng, body, look, cfg, activity=None):
         asked.append(activity)
         return drawn(rng, body, look, cfg, activity)
 
-    monkeypatch.setattr(pairs, "prior_or_standing", recording)
+    monkeypatch.setattr(standing, "prior_or_standing", recording)
     for kind in ("conversation", "handshake"):
         room = box_room((6.0, 5.0, 2.6), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
         placed = place_persons(_recipe(kind), room, Seeds(0).child("persons"), body_model(),
@@ -200,11 +201,11 @@ def test_a_partner_stands_about_upright_and_balanced():
 
     body = body_model()
     cfg = Recipe().persons
-    spine = [pairs.sk.BODY_JOINTS.index(j) - 1 for j in ("spine1", "spine2", "spine3")]
+    spine = [sk.BODY_JOINTS.index(j) - 1 for j in ("spine1", "spine2", "spine3")]
     bends, wide = [], 0
     for seed in range(20):
         look = sample_look(Seeds(seed).child("look"), body, cfg)
-        motion = pairs.partner_pose(np.random.default_rng(seed), body, look, cfg)
+        motion = standing.partner_pose(np.random.default_rng(seed), body, look, cfg)
         bend = Rotation.from_rotvec(motion.body[0, spine]).as_euler("xyz", degrees=True)[:, 0]
         bends.append(float(bend.sum()))
         poser = motions.BodyPoser(body, look.phenotype.values)
@@ -213,8 +214,8 @@ def test_a_partner_stands_about_upright_and_balanced():
         wide += bool(np.linalg.norm(joints[15, :2] - joints[16, :2]) > 0.42)
         if motion.source == "prior":
             assert balanced(joints, verts, body.faces)
-            assert motions.gaze_elevation(motion) < pairs.PARTNER_GAZE_DEG[1] + 0.6
-    assert max(bends) <= pairs.PARTNER_MAX_BEND_DEG + 0.5, bends
+            assert motions.gaze_elevation(motion) < standing.PARTNER_GAZE_DEG[1] + 0.6
+    assert max(bends) <= standing.PARTNER_MAX_BEND_DEG + 0.5, bends
     assert wide <= 4, wide
 
 

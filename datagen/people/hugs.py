@@ -32,6 +32,7 @@ from datagen.people import skeleton as sk
 from datagen.people.collide import Obstacle, PlacedPerson, as_placed, collision
 from datagen.people.person import Look, dress_body, pose_body
 from datagen.people.retarget import Motion, smpl_world_rotations
+from datagen.people.standing import partner_pose
 from datagen.seeds import Seeds
 from datagen.spec import PersonSpec, RoomSpec
 
@@ -366,10 +367,8 @@ def far_shoulder_top(person: PersonSpec, side: str) -> np.ndarray | None:
 def _close_body(body: BodyModel, look: Look, cfg, pose_rng: np.random.Generator, side: str,
                 rng: np.random.Generator):
     """The bare body in a partner's standing pose from ``pose_rng`` (about upright,
-    :func:`~datagen.people.pairs.partner_pose`), its ``side`` arm let hang and its legs
+    :func:`~datagen.people.standing.partner_pose`), its ``side`` arm let hang and its legs
     straight under the hips (:func:`_close_stance`)."""
-    from datagen.people.pairs import partner_pose  # pairs builds its side hugs here
-
     motion = ia.hang_arm(partner_pose(pose_rng, body, look, cfg), side, rng)
     return pose_body(body, look, _close_stance(motion, rng), loose_ok=True)
 

@@ -15,12 +15,10 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from datagen.humans import BodyModel
 from datagen.people import interactions as ia
 from datagen.people import motions
-from datagen.people import skeleton as sk
 from datagen.people.collide import (
     PERSON_CLEARANCE,
     DressOnFit,
@@ -31,7 +29,6 @@ from datagen.people.collide import (
 )
 from datagen.people.hugs import side_hug, sole_lift
 from datagen.people.interactions import hang_arm, shoulder_top
-from datagen.people.motions import level_gaze
 from datagen.people.person import (
     BareBody,
     Look,
@@ -40,10 +37,8 @@ from datagen.people.person import (
     pose_body,
     sample_look,
 )
-from datagen.people.prior import balanced, lean_to_balance
 from datagen.people.retarget import Motion
-from datagen.people.poses import library_pose
-from datagen.people.standing import activity_of, prior_or_standing, sourced_motion
+from datagen.people.standing import activity_of, partner_pose, upright
 from datagen.seeds import Seeds
 from datagen.spec import PersonSpec, RoomSpec
 
@@ -304,65 +299,6 @@ def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
             anchor.look = held_look
         return cand
     return None
-
-
-# Someone meeting another (a partner, one shaken hands with) stands about upright: the spine
-# bent forward at most this much in all (degrees; a prior standing draw bends up to 35, and two
-# such bows over joined hands read as a ceremony), the gaze within PARTNER_GAZE_DEG (up > 0: at
-# the other's face, or down at the hands).
-PARTNER_MAX_BEND_DEG = 10.0
-PARTNER_GAZE_DEG = (-25.0, 10.0)
-# A partner stands with the feet at most this far apart (m, :func:`~datagen.people.motions.
-# feet_apart`), drawn up to PARTNER_DRAWS times (the last kept): beside someone, a stance a step
-# ahead or aside put a foot by theirs and the partner stepped out of reach.
-PARTNER_FEET_M = 0.42
-PARTNER_DRAWS = 3
-_SPINE = tuple(sk.BODY_JOINTS.index(j) - 1 for j in ("spine1", "spine2", "spine3"))
-
-
-def partner_pose(rng: np.random.Generator, body: BodyModel, look: Look, cfg,
-                 walking: bool = False) -> Motion:
-    """A partner's pose: a standing one from the recipe's sources (:func:`~datagen.people.
-    standing.prior_or_standing`) with the feet at most :data:`PARTNER_FEET_M` apart (drawn up
-    to :data:`PARTNER_DRAWS` times), stood up (:func:`upright`, leaned to balance again).
-    ``walking``: a walking one instead (the prior's or AMASS's, else the library's walking
-    family), for someone walking beside a walker."""
-    poser = motions.BodyPoser(body, look.phenotype.values)
-    if walking:
-        motion = sourced_motion(rng, body, look, cfg, "walking")
-        if motion is None:
-            motion = library_pose("walking", rng)
-        return upright(motion, poser, relean=True)
-    for _ in range(PARTNER_DRAWS):
-        motion = prior_or_standing(rng, body, look, cfg, "standing")
-        if motions.feet_apart(poser.joints(motion)) <= PARTNER_FEET_M:
-            break
-    return upright(motion, poser, relean=True)
-
-
-def upright(motion: Motion, poser: motions.BodyPoser, relean: bool) -> Motion:
-    """One frame with the spine's forward bend cut to :data:`PARTNER_MAX_BEND_DEG` (each spine
-    joint's share of the excess in proportion to its own bend) and the gaze brought within
-    :data:`PARTNER_GAZE_DEG` (:func:`~datagen.people.motions.level_gaze`). ``relean``: leaned
-    about the feet to balance again (:func:`~datagen.people.prior.lean_to_balance`); else kept
-    only where it still balances. ``motion`` itself when nothing changed, or the result does
-    not hold up."""
-    body = motion.body.copy()
-    euler = Rotation.from_rotvec(body[0, list(_SPINE)]).as_euler("xyz", degrees=True)
-    forward = np.maximum(euler[:, 0], 0.0)
-    excess = float(euler[:, 0].sum()) - PARTNER_MAX_BEND_DEG
-    if excess > 0.0 and forward.sum() > 0.0:
-        euler[:, 0] -= excess * forward / forward.sum()
-        body[0, list(_SPINE)] = Rotation.from_euler("xyz", euler, degrees=True).as_rotvec()
-    straight = level_gaze(dataclasses.replace(motion, body=body), *PARTNER_GAZE_DEG)
-    if excess <= 0.0 and "gaze_deg" not in straight.meta:
-        return motion
-    if relean:
-        straight, ok = lean_to_balance(straight, poser, poser.body.faces)
-    else:
-        joints, verts = poser(straight)
-        ok = balanced(joints, verts, poser.body.faces)
-    return straight if ok else motion
 
 
 def _partner_at(local, pid: int, xy: np.ndarray, yaw: float, grid, room: RoomSpec,
