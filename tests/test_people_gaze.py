@@ -89,5 +89,5 @@ def test_people_at_a_counter_stand_with_their_feet_together_looking_at_its_top(m
         assert p.activity != "walking"
         joints = np.asarray(p.joints3d, float)
         feet_apart = np.linalg.norm(joints[15, :2] - joints[16, :2])
-        assert feet_apart <= 0.42 + 1e-6  # furniture_contact.AT_FURNITURE_FEET_M
+        assert feet_apart <= 0.42 + 1e-6  # motions.CLOSE_STANCE_M
         assert _face_line_deg(joints) - rest < 5.0 + 6.0  # AT_TOP_GAZE_DEG up, and the slack

@@ -9,7 +9,7 @@ import numpy as np
 
 from datagen.humans import BodyModel
 from datagen.people.collide import Obstacle, PlacedPerson, as_placed, collision, dilate
-from datagen.people.motions import feet_apart, level_gaze
+from datagen.people.motions import CLOSE_STANCE_M, feet_apart, level_gaze
 from datagen.people.person import BareBody, LocalPerson, Look, dress_body, pose_body
 from datagen.people.standing import activity_of, standing_body
 from datagen.seeds import Seeds
@@ -21,10 +21,9 @@ NEAR_KINDS = frozenset({"kitchen_counter", "desk", "dining_table", "coffee_table
 NEAR_TRIES = 6
 LEAN_BACK_DEG = (4.0, 10.0)
 LEAN_SHARE = 0.3  # of people placed at something, those who lean on a wall
-# Someone standing at furniture stands with the feet at most this far apart (ankle to ankle,
-# across the floor): a prior stance a step ahead or to the side is a lunge at a counter. Poses
-# are drawn up to AT_FURNITURE_DRAWS times until one does (the last is kept).
-AT_FURNITURE_FEET_M = 0.42
+# Someone standing at furniture stands with the feet at most motions.CLOSE_STANCE_M apart: a
+# prior stance a step ahead or to the side is a lunge at a counter. Poses are drawn up to
+# AT_FURNITURE_DRAWS times until one does (the last is kept).
 AT_FURNITURE_DRAWS = 4
 # Furniture whose top is below this (m) is looked at (a counter, a desk, a table): the gaze of
 # someone standing at it is brought within AT_TOP_GAZE_DEG (up > 0; level_gaze), not tipped back.
@@ -109,13 +108,13 @@ def try_near(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look
 def at_furniture_body(rng: np.random.Generator, body: BodyModel, look: Look, cfg,
                       looks_at_top: bool) -> BareBody:
     """``look``'s bare body in a pose for standing at furniture (:func:`standing_body`, drawn
-    from ``rng`` until it does not walk and its feet are at most :data:`AT_FURNITURE_FEET_M`
+    from ``rng`` until it does not walk and its feet are at most :data:`~datagen.people.motions.CLOSE_STANCE_M`
     apart, at most
     :data:`AT_FURNITURE_DRAWS` times); with ``looks_at_top`` its gaze brought within
     :data:`AT_TOP_GAZE_DEG` (re-posed only when it was not)."""
     for _ in range(AT_FURNITURE_DRAWS):
         bare = standing_body(rng, body, look, cfg)
-        if (feet_apart(bare.local.joints) <= AT_FURNITURE_FEET_M
+        if (feet_apart(bare.local.joints) <= CLOSE_STANCE_M
                 and activity_of(bare.motion) != "walking"):  # no one stands there mid-stride
             break
     if not looks_at_top:

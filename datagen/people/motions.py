@@ -257,6 +257,10 @@ def level_gaze(motion: Motion, lowest_deg: float, highest_deg: float) -> Motion:
 
 
 ANKLES = (15, 16)  # COCO-23
+# The widest stance (ankle to ankle across the floor, m) of someone standing close to something
+# or someone (at furniture, a partner): a step ahead or aside there is a lunge, or a foot by the
+# other's feet.
+CLOSE_STANCE_M = 0.42
 
 
 def feet_apart(joints: np.ndarray) -> float:

@@ -159,10 +159,9 @@ def standing_body(rng: np.random.Generator, body: BodyModel, look: Look, cfg,
 # the other's face, or down at the hands).
 PARTNER_MAX_BEND_DEG = 10.0
 PARTNER_GAZE_DEG = (-25.0, 10.0)
-# A partner stands with the feet at most this far apart (m, :func:`~datagen.people.motions.
-# feet_apart`), drawn up to PARTNER_DRAWS times (the last kept): beside someone, a stance a step
-# ahead or aside put a foot by theirs and the partner stepped out of reach.
-PARTNER_FEET_M = 0.42
+# A partner stands with the feet at most motions.CLOSE_STANCE_M apart, drawn up to
+# PARTNER_DRAWS times (the last kept): beside someone, a stance a step ahead or aside put a foot
+# by theirs and the partner stepped out of reach.
 PARTNER_DRAWS = 3
 _SPINE = tuple(sk.BODY_JOINTS.index(j) - 1 for j in ("spine1", "spine2", "spine3"))
 
@@ -170,7 +169,7 @@ _SPINE = tuple(sk.BODY_JOINTS.index(j) - 1 for j in ("spine1", "spine2", "spine3
 def partner_pose(rng: np.random.Generator, body: BodyModel, look: Look, cfg,
                  walking: bool = False) -> Motion:
     """A partner's pose: a standing one from the recipe's sources (:func:`~datagen.people.
-    standing.prior_or_standing`) with the feet at most :data:`PARTNER_FEET_M` apart (drawn up
+    standing.prior_or_standing`) with the feet at most :data:`~datagen.people.motions.CLOSE_STANCE_M` apart (drawn up
     to :data:`PARTNER_DRAWS` times), stood up (:func:`upright`, leaned to balance again).
     ``walking``: a walking one instead (the prior's or AMASS's, else the library's walking
     family), for someone walking beside a walker."""
@@ -182,7 +181,7 @@ def partner_pose(rng: np.random.Generator, body: BodyModel, look: Look, cfg,
         return upright(motion, poser, relean=True)
     for _ in range(PARTNER_DRAWS):
         motion = prior_or_standing(rng, body, look, cfg, "standing")
-        if motions.feet_apart(poser.joints(motion)) <= PARTNER_FEET_M:
+        if motions.feet_apart(poser.joints(motion)) <= motions.CLOSE_STANCE_M:
             break
     return upright(motion, poser, relean=True)
 
