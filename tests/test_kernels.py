@@ -73,6 +73,25 @@ def test_nearest_grid_answers_as_brute_force(k_near, upper):
     assert (idx[~found] == len(grid_points)).all()
 
 
+def test_nearest_grid_bins_points_as_a_stable_sort_by_cell():
+    """The compiled binning: every point in the cell its coordinates fall in (outliers clipped
+    into the border cells), the cells' points in input order, as numpy's stable argsort of the
+    flat cell ids gives them: the order in which equally near points are found."""
+    rng = np.random.default_rng(4)
+    v, _ = _sphere(16)
+    points = np.vstack([v, v, rng.normal(0, 0.1, (200, 3))])  # duplicates: cells shared
+    grid = k.NearestGrid(points, per_cell=1.5)
+    cell = np.clip(np.floor((points - points.min(axis=0)) / grid.cell).astype(np.int64), 0,
+                   grid.dims - 1)
+    flat = cell[:, 0] + grid.dims[0] * (cell[:, 1] + grid.dims[1] * cell[:, 2])
+    order = np.argsort(flat, kind="stable")
+    assert np.array_equal(grid.lo, points.min(axis=0))
+    assert np.array_equal(grid.order, order)
+    assert np.array_equal(grid.sorted_points, points[order])
+    assert np.array_equal(grid.start, np.concatenate([[0], np.cumsum(np.bincount(
+        flat, minlength=int(np.prod(grid.dims))))]))
+
+
 def test_nearest_grid_single_point_and_flat_sets():
     flat = np.c_[np.random.default_rng(2).random((50, 2)), np.zeros(50)]  # no extent in z
     grid = k.NearestGrid(flat)

@@ -3,9 +3,9 @@ constraint and collision passes, and nearest-vertex look-ups by a uniform grid.
 
 The numpy versions of these made one small array per step of a loop over a few hundred points
 (a settle runs 36 iterations of four passes each), so their cost was Python's and numpy's
-per-call overhead, not arithmetic. Here each is one pass over its points. The KD-tree queries
-that pick candidates stay in scipy (:mod:`datagen.people.surface_distance`); nothing here keeps
-state between calls.
+per-call overhead, not arithmetic. Here each is one pass over its points, the binning of a
+:class:`NearestGrid` included (its build is a counting sort, so a grid built for one query
+costs less than the query); nothing here keeps state between calls.
 
 Compiled with ``numba.njit(cache=True)``: the machine code is cached next to this file, or,
 where that directory is read-only, in numba's user cache (``NUMBA_CACHE_DIR`` if set). The
@@ -194,16 +194,13 @@ class NearestGrid:
         """``per_cell``: the grid has about N / ``per_cell`` cells over the points' bounds."""
         points = np.ascontiguousarray(points, dtype=float).reshape(-1, 3)
         self.n = len(points)
-        lo = points.min(axis=0) if self.n else np.zeros(3)
-        span = np.maximum((points.max(axis=0) if self.n else np.zeros(3)) - lo, 1e-9)
+        lo, hi = _bounds(points) if self.n else (np.zeros(3), np.zeros(3))
+        span = np.maximum(hi - lo, 1e-9)
         self.cell = _cell_size(span, max(self.n / per_cell, 1.0))
         self.lo = lo
         self.dims = np.minimum(np.floor(span / self.cell).astype(np.int64) + 1, 1 << 20)
-        cell_of = _cell_ids(points, lo, self.cell, self.dims)
-        self.order = np.argsort(cell_of, kind="stable")
-        self.sorted_points = points[self.order]
-        self.start = np.concatenate([[0], np.cumsum(np.bincount(
-            cell_of, minlength=int(np.prod(self.dims))))]).astype(np.int64)
+        self.start, self.order, self.sorted_points = _bin_points(points, lo, self.cell,
+                                                                 self.dims)
 
     def query(self, points: np.ndarray, k: int = 1,
               distance_upper_bound: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
@@ -238,10 +235,53 @@ def _cell_size(span: np.ndarray, cells: float) -> float:
     return hi
 
 
-def _cell_ids(points: np.ndarray, lo: np.ndarray, cell: float, dims: np.ndarray) -> np.ndarray:
-    """(N,) the flat grid cell of each of ``points`` (N, 3) (x fastest)."""
-    c = np.clip(np.floor((points - lo) / cell).astype(np.int64), 0, dims - 1)
-    return c[:, 0] + dims[0] * (c[:, 1] + dims[1] * c[:, 2])
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _bounds(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The least and greatest coordinates (3,) each of ``points`` (N, 3), N > 0."""
+    lo = points[0].copy()
+    hi = points[0].copy()
+    for p in range(1, points.shape[0]):
+        for a in range(3):
+            v = points[p, a]
+            if v < lo[a]:
+                lo[a] = v
+            if v > hi[a]:
+                hi[a] = v
+    return lo, hi
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _bin_points(points: np.ndarray, lo: np.ndarray, cell: float, dims: np.ndarray,
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The grid of :class:`NearestGrid` over ``points`` (N, 3): each point's cell (corner
+    ``lo`` (3,), cubic cells of edge ``cell``, ``dims`` (3,) per axis, x fastest; points
+    outside the grid in its border cells), then a counting sort by cell, which keeps the
+    points of a cell in their input order. Returns ``start`` (C + 1,) (the points of cell c
+    are ``start[c]:start[c + 1]``), ``order`` (N,) (their input indices) and the sorted points
+    (N, 3)."""
+    n = points.shape[0]
+    start = np.zeros(dims[0] * dims[1] * dims[2] + 1, dtype=np.int64)
+    cell_of = np.empty(n, dtype=np.int64)
+    for p in range(n):
+        flat = np.int64(0)
+        for a in range(2, -1, -1):
+            i = np.int64(np.floor((points[p, a] - lo[a]) / cell))
+            i = min(max(i, np.int64(0)), dims[a] - 1)
+            flat = flat * dims[a] + i
+        cell_of[p] = flat
+        start[flat + 1] += 1
+    for c in range(1, start.shape[0]):
+        start[c] += start[c - 1]
+    fill = start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    sorted_points = np.empty((n, 3))
+    for p in range(n):
+        s = fill[cell_of[p]]
+        fill[cell_of[p]] += 1
+        order[s] = p
+        sorted_points[s, 0], sorted_points[s, 1], sorted_points[s, 2] = (
+            points[p, 0], points[p, 1], points[p, 2])
+    return start, order, sorted_points
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
