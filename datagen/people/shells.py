@@ -21,13 +21,14 @@ import numpy as np
 from datagen.people.kernels import (
     FAN_WITNESS,
     NO_WITNESS,
+    NearestGrid,
     cross_pairs,
     face_frames,
     fan_witnesses,
     frozen,
 )
 from datagen.people.regions import BodyRegions
-from datagen.people.surface_distance import SurfaceDistance, in_crease, surface_tree
+from datagen.people.surface_distance import SurfaceDistance, in_crease
 from datagen.spec import Material, MeshPart
 
 # What depends only on a mesh's faces (neighbour means, corners, edges), kept for the last few
@@ -242,7 +243,9 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
     todo = np.flatnonzero(out == _NONE)
     if not len(todo):
         return out
-    tree = surface_tree(shell_vertices)
+    # Nearest-vertex grids (built afresh for every shell position, so their build counts): a
+    # tenth of a KD-tree's build and quicker to query on points near a surface.
+    tree = NearestGrid(shell_vertices)
     cen = centres[todo]
     _, nearest = tree.query(vertices[cen] + probe * normals[cen])
     row, idx = corners.of(np.asarray(nearest).ravel())
@@ -273,7 +276,9 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
     todo = todo[out[todo] == _NONE]
     if not len(todo):
         return out
-    centre_tree = surface_tree(shell_vertices[faces].mean(axis=1))
+    tri = shell_vertices[faces]
+    # The face centres (tri.mean(axis=1)'s sum and division, without its reduction).
+    centre_tree = NearestGrid((tri[:, 0] + tri[:, 1] + tri[:, 2]) / 3)
     n_faces = len(faces)
     for chunk in (steps[:6], steps[6:]):
         todo = todo[out[todo] == _NONE]
