@@ -313,6 +313,7 @@ def grid_nearest(queries: np.ndarray, k: int, upper: float, lo: np.ndarray, cell
     upper2 = upper * upper
     qc = np.empty(3, dtype=np.int64)
     for p in range(n_q):
+        qx, qy, qz = queries[p, 0], queries[p, 1], queries[p, 2]
         margin = np.inf  # the least distance from the query to its own cell's faces
         r0 = 0
         r_max = 0
@@ -339,29 +340,36 @@ def grid_nearest(queries: np.ndarray, k: int, upper: float, lo: np.ndarray, cell
             z0, z1 = max(qc[2] - r, 0), min(qc[2] + r, dims[2] - 1)
             for iz in range(z0, z1 + 1):
                 on_z = abs(iz - qc[2]) == r
+                # A layer (then a row) of cells whose gap along z (then y and z) alone is no
+                # nearer than the k-th best holds no cell the box test below would pass.
+                gz = _gap2(qz, lo[2], iz, cell)
+                if gz >= best2[k - 1] or gz >= upper2:
+                    continue
                 for iy in range(y0, y1 + 1):
                     on_yz = on_z or abs(iy - qc[1]) == r
+                    gyz = gz + _gap2(qy, lo[1], iy, cell)
+                    if gyz >= best2[k - 1] or gyz >= upper2:
+                        continue
+                    row = dims[0] * (iy + dims[1] * iz)
                     ix = x0
                     while ix <= x1:
                         if not on_yz and abs(ix - qc[0]) != r:
                             # Inside the ring's shell: only its two x faces are on it.
                             ix = qc[0] + r
                             continue
-                        flat = ix + dims[0] * (iy + dims[1] * iz)
+                        flat = ix + row
                         if start[flat] == start[flat + 1]:
                             ix += 1
                             continue
                         # The cell's box no nearer than the k-th best: none of its points is.
-                        box2 = (_gap2(queries[p, 0], lo[0], ix, cell)
-                                + _gap2(queries[p, 1], lo[1], iy, cell)
-                                + _gap2(queries[p, 2], lo[2], iz, cell))
+                        box2 = gyz + _gap2(qx, lo[0], ix, cell)
                         if box2 >= best2[k - 1] or box2 >= upper2:
                             ix += 1
                             continue
                         for s in range(start[flat], start[flat + 1]):
-                            dx = sorted_points[s, 0] - queries[p, 0]
-                            dy = sorted_points[s, 1] - queries[p, 1]
-                            dz = sorted_points[s, 2] - queries[p, 2]
+                            dx = sorted_points[s, 0] - qx
+                            dy = sorted_points[s, 1] - qy
+                            dz = sorted_points[s, 2] - qz
                             d2 = dx * dx + dy * dy + dz * dz
                             if d2 < best2[k - 1] and d2 < upper2:
                                 c = k - 1
