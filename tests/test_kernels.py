@@ -92,6 +92,17 @@ def test_nearest_grid_bins_points_as_a_stable_sort_by_cell():
         flat, minlength=int(np.prod(grid.dims))))]))
 
 
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_point_bounds_are_the_column_minima_and_maxima(dtype):
+    points = np.random.default_rng(5).normal(size=(500, 3)).astype(dtype)
+    for view in (points, points[::7], points[:, :2], points[3:4]):  # strided, 2 columns, one
+        lo, hi = k.point_bounds(view)
+        assert lo.dtype == view.dtype and hi.dtype == view.dtype
+        assert np.array_equal(lo, view.min(axis=0)) and np.array_equal(hi, view.max(axis=0))
+    with pytest.raises(ValueError, match="no points"):
+        k.point_bounds(points[:0])
+
+
 def test_nearest_grid_single_point_and_flat_sets():
     flat = np.c_[np.random.default_rng(2).random((50, 2)), np.zeros(50)]  # no extent in z
     grid = k.NearestGrid(flat)

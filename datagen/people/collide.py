@@ -30,6 +30,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from datagen.humans import BodyModel
+from datagen.people.kernels import point_bounds
 from datagen.people.person import BareBody, LocalPerson, Look, dress_body
 from datagen.people.surface_distance import surface_tree
 from datagen.spec import PersonSpec, RoomSpec, polygon_contains
@@ -139,7 +140,8 @@ class Obstacle(_SurfaceSamples):
         # Only the parts whose box meets the points' box can hold one (a chair's legs and
         # rails are a dozen parts, a sitter's thighs meet its seat).
         p_lo, p_hi = self._part_bounds
-        meets = ~((points.min(axis=0) > p_hi).any(axis=1) | (points.max(axis=0) < p_lo).any(axis=1))
+        lo, hi = point_bounds(points)
+        meets = ~((lo > p_hi).any(axis=1) | (hi < p_lo).any(axis=1))
         for k in np.flatnonzero(meets):
             part = self.parts[k]
             within = _in_box(points, part.lo, part.hi)
@@ -286,7 +288,7 @@ def collision(points: np.ndarray, room: RoomSpec, obstacles: list[Obstacle],
 def _collision(points: np.ndarray, room: RoomSpec, obstacles: list[Obstacle],
                others: list[PlacedPerson], clearance: float,
                bounds: tuple[np.ndarray, np.ndarray] | None = None) -> str | None:
-    lo, hi = bounds if bounds is not None else (points.min(axis=0), points.max(axis=0))
+    lo, hi = bounds if bounds is not None else point_bounds(points)
     if hi[2] > room.height - 0.03:
         return "ceiling"
     if lo[2] < -1e-4:
@@ -348,7 +350,7 @@ def _inside_outline(room: RoomSpec, xy: np.ndarray, margin: float,
     origin, cells = _interior_cells(np.ascontiguousarray(room.outline, dtype=float).tobytes(),
                                     margin)
     # Most people stand clear of the walls: all the cells under their box are inside.
-    lo, hi = bounds if bounds is not None else (xy.min(axis=0), xy.max(axis=0))
+    lo, hi = bounds if bounds is not None else point_bounds(xy)
     (i0, j0), (i1, j1) = np.floor((np.array([lo, hi], dtype=float) - origin)
                                   / OUTLINE_CELL).astype(np.int64)
     if i0 >= 0 and j0 >= 0 and i1 < cells.shape[0] and j1 < cells.shape[1] \
@@ -407,7 +409,7 @@ def lowest_free(local: LocalPerson, pid: int, xy: np.ndarray, yaw: float, seat: 
 
 def as_placed(spec: PersonSpec) -> PlacedPerson:
     pts = np.concatenate([m.vertices for m in spec.meshes], dtype=float)
-    return PlacedPerson(spec, pts, pts.min(axis=0), pts.max(axis=0))
+    return PlacedPerson(spec, pts, *point_bounds(pts))
 
 
 

@@ -194,7 +194,7 @@ class NearestGrid:
         """``per_cell``: the grid has about N / ``per_cell`` cells over the points' bounds."""
         points = np.ascontiguousarray(points, dtype=float).reshape(-1, 3)
         self.n = len(points)
-        lo, hi = _bounds(points) if self.n else (np.zeros(3), np.zeros(3))
+        lo, hi = point_bounds(points) if self.n else (np.zeros(3), np.zeros(3))
         span = np.maximum(hi - lo, 1e-9)
         self.cell = _cell_size(span, max(self.n / per_cell, 1.0))
         self.lo = lo
@@ -236,12 +236,16 @@ def _cell_size(span: np.ndarray, cells: float) -> float:
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _bounds(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The least and greatest coordinates (3,) each of ``points`` (N, 3), N > 0."""
+def point_bounds(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The least and greatest coordinates (D,) each of ``points`` (N, D), N > 0, of their
+    dtype: ``points.min(axis=0)`` and ``points.max(axis=0)`` (the same numbers, NaN aside) in
+    one pass, where numpy's column reductions over a few columns cost ten times more."""
+    if points.shape[0] == 0:
+        raise ValueError("point_bounds: no points")
     lo = points[0].copy()
     hi = points[0].copy()
     for p in range(1, points.shape[0]):
-        for a in range(3):
+        for a in range(points.shape[1]):
             v = points[p, a]
             if v < lo[a]:
                 lo[a] = v
