@@ -100,8 +100,15 @@ class LocalPerson:
             return (np.asarray(v, dtype=float) @ rot.T + shift).astype(np.float32)
 
         meshes = [dataclasses.replace(m, vertices=move(m.vertices)) for m in self.meshes]
-        allv = np.concatenate([m.vertices for m in meshes])
-        radius = float(np.linalg.norm(allv[:, :2] - shift[:2], axis=1).max())
+        # The farthest vertex from the position: the root of the largest squared distance
+        # (the square root is monotonic, so the norm's maximum to the bit, without its
+        # reduction over two columns per vertex).
+        radius = 0.0
+        for m in meshes:
+            if not len(m.vertices):
+                continue
+            d = m.vertices[:, :2] - shift[:2]
+            radius = max(radius, float(np.sqrt((d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]).max())))
         pose: dict[str, Any] = {
             "source": self.motion.source,
             "family": self.motion.meta.get("family", "amass"),
