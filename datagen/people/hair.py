@@ -197,7 +197,7 @@ def _scalp_margin(pos: np.ndarray, lm: dict[str, float], hairline: float,
     outer = np.maximum(np.abs(x) - 0.045, y - (lm["ear_y"] + 0.03))
     back = np.minimum(np.minimum(y - (lm["ear_y"] - 0.01), z - (lm["ear_z"] - 0.05)), outer)
     # The ears stay out: their folds would poke through a cap, and most hair shows them.
-    ears = np.minimum(*(np.linalg.norm(pos - [sx * lm["ear_x"], lm["ear_y"], lm["ear_z"]], axis=1)
+    ears = np.minimum(*(_norm(pos - [sx * lm["ear_x"], lm["ear_y"], lm["ear_z"]])
                         for sx in (1.0, -1.0))) - 0.035
     return np.minimum(np.maximum(front, back), ears)
 
@@ -320,7 +320,7 @@ def _face_box(regions: BodyRegions, rest: np.ndarray, centre: np.ndarray) -> np.
     chin = front & (np.abs(pos[:, 0]) < 0.015) & (pos[:, 2] < lm["eye_z"] - 0.05)
     brow = front & (np.abs(pos[:, 0]) < 1.65 * eye_x) & (np.abs(pos[:, 0]) > 0.3 * eye_x) & (
         np.abs(pos[:, 2] - lm["eye_z"] - 0.021) < 0.006)
-    ear = head & (np.linalg.norm(pos - [lm["ear_x"], lm["ear_y"], lm["ear_z"]], axis=1) < 0.02)
+    ear = head & (_norm(pos - [lm["ear_x"], lm["ear_y"], lm["ear_z"]]) < 0.02)
     q = rest - centre
     return np.array([np.abs(q[cheek, 0]).max(), q[chin, 2].min(), q[brow, 2].max(),
                      q[ear, 1].mean(), q[front, 1].min()])
@@ -336,7 +336,7 @@ def head_frame(surface: BodySurface) -> HeadFrame:
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     centre = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2] + 0.3 * (hi[2] - lo[2])])
     radii = np.array([(hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2, 0.7 * (hi[2] - lo[2])])
-    radii *= np.linalg.norm((pts - centre) / radii, axis=1).max()  # enclose every scalp vertex
+    radii *= _norm((pts - centre) / radii).max()  # enclose every scalp vertex
     h = surface.head_transform
     axes = h[:3, :3] / np.linalg.norm(h[:3, :3], axis=0)
     verts = np.asarray(surface.vertices, float)
@@ -346,21 +346,28 @@ def head_frame(surface: BodySurface) -> HeadFrame:
 
 
 def _sample_on_faces(rng: np.random.Generator, surface: BodySurface, faces: np.ndarray,
-                     count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                     count: int, keep=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``count`` points uniform by area on ``faces`` (F, 3) of the posed body: posed positions,
-    posed unit normals and template positions, each (count, 3)."""
+    posed unit normals and template positions, each (count, 3). ``keep``: a function of the
+    template positions (count, 3) returning the indices (K,) of the samples wanted; then only
+    those are interpolated on the posed body, each (K, 3) (the draws are the same either way)."""
     tri = surface.vertices[faces].astype(float)
-    area = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    area = _norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]))
     pick = rng.choice(len(faces), size=count, p=area / area.sum())
     a, b = rng.random((2, count))
     flip = a + b > 1.0
     a[flip], b[flip] = 1.0 - a[flip], 1.0 - b[flip]
     w = np.stack([1.0 - a - b, a, b], axis=1)[:, :, None]
     f = faces[pick]
+    tpl = (surface.regions.pos[f] * w).sum(axis=1)
+    if keep is not None:
+        # Most samples fall outside a hairline or brow: interpolate the posed body at the rest.
+        kept = keep(tpl)
+        f, w, tpl = f[kept], w[kept], tpl[kept]
     pos = (surface.vertices[f] * w).sum(axis=1)
     nrm = (surface.normals[f] * w).sum(axis=1)
-    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
-    return pos, nrm, (surface.regions.pos[f] * w).sum(axis=1)
+    nrm /= _norm(nrm)[:, None]
+    return pos, nrm, tpl
 
 
 def _head_faces(regions: BodyRegions) -> np.ndarray:
@@ -373,20 +380,28 @@ def _roots(rng: np.random.Generator, surface: BodySurface, hairline: float,
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``count`` strand roots inside the feathered hairline: posed positions, normals and
     template positions (count, 3)."""
-    faces = _head_faces(surface.regions)
-    pos, nrm, tpl = _sample_on_faces(rng, surface, faces, 4 * count)
-    margin = _scalp_margin(tpl, surface.regions.landmarks, hairline, temple_drop)
-    keep = np.flatnonzero(margin > FEATHER * (rng.random(len(margin)) - 0.25))[:count]
-    return pos[keep], nrm[keep], tpl[keep]
+    def inside(tpl: np.ndarray) -> np.ndarray:
+        margin = _scalp_margin(tpl, surface.regions.landmarks, hairline, temple_drop)
+        return np.flatnonzero(margin > FEATHER * (rng.random(len(margin)) - 0.25))[:count]
+
+    return _sample_on_faces(rng, surface, _head_faces(surface.regions), 4 * count, inside)
 
 
 def _tangent(d: np.ndarray, n: np.ndarray) -> np.ndarray:
     t = d - np.einsum("ij,ij->i", d, n)[:, None] * n
-    return t / np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-9)
+    return t / np.maximum(_norm(t)[:, None], 1e-9)
+
+
+def _norm(v: np.ndarray) -> np.ndarray:
+    """(...,) lengths of vectors ``v`` (..., 3): ``np.linalg.norm(v, axis=-1)`` bit for bit (the
+    squares summed in the same order) at half its cost, which hair pays thousands of times."""
+    v = np.asarray(v)
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    return np.sqrt(x * x + y * y + z * z)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
+    return v / np.maximum(_norm(v)[..., None], 1e-12)
 
 
 def _grow(head: HeadFrame, roots: np.ndarray, start: np.ndarray, length: np.ndarray, points: int,
@@ -432,7 +447,7 @@ def _curl(rng: np.random.Generator, strands: np.ndarray, radius: float, period: 
     """Strands wound round their centreline: ``radius`` m (from nothing over the first 2 cm),
     a turn every ``period`` m of strand, random phase and handedness per strand."""
     e1, e2 = _frames(strands)
-    seg = np.linalg.norm(np.diff(strands, axis=1), axis=-1)
+    seg = _norm(np.diff(strands, axis=1))
     s = np.concatenate([np.zeros((len(strands), 1)), np.cumsum(seg, axis=1)], axis=1)
     hand = rng.choice([-1.0, 1.0], size=(len(strands), 1))
     theta = hand * 2 * np.pi * s / (period * rng.uniform(0.85, 1.15, (len(strands), 1))) \
@@ -446,7 +461,7 @@ def _wander(rng: np.random.Generator, strands: np.ndarray, amount: float) -> np.
     each, ``amount`` m per metre of strand there, interpolated between (locks that kink and
     lean on each other instead of standing straight out)."""
     n, p = strands.shape[:2]
-    seg = np.linalg.norm(np.diff(strands, axis=1), axis=-1)
+    seg = _norm(np.diff(strands, axis=1))
     s = np.concatenate([np.zeros((n, 1)), np.cumsum(seg, axis=1)], axis=1)
     knots = np.concatenate([np.zeros((n, 1, 3)), rng.normal(0.0, 1.0, (n, 3, 3))], axis=1)
     at = np.linspace(0.0, 3.0, p)
@@ -457,7 +472,7 @@ def _wander(rng: np.random.Generator, strands: np.ndarray, amount: float) -> np.
 
 
 def _frizz(rng: np.random.Generator, strands: np.ndarray, amount: float) -> np.ndarray:
-    seg = np.linalg.norm(np.diff(strands, axis=1), axis=-1)
+    seg = _norm(np.diff(strands, axis=1))
     s = np.concatenate([np.zeros((len(strands), 1)), np.cumsum(seg, axis=1)], axis=1)
     return strands + rng.normal(0.0, 1.0, strands.shape) * (amount * s)[..., None] * 0.3
 
@@ -589,7 +604,7 @@ def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
         # Out of the scalp and away from a point below the head's centre: the sides stand out too.
         start = _unit(_unit(roots - head.centre + AFRO_RISE * head.radii[2] * z) + normals)
         # A round afro: strands end near one sphere round the head, whatever their root.
-        reach = np.linalg.norm(head.local(roots) / head.radii, axis=1)
+        reach = _norm(head.local(roots) / head.radii)
         length = np.maximum(params.length + head.radii.mean() * (1.0 - reach), 0.02) * \
             rng.uniform(0.9, 1.0, len(roots))
     else:
@@ -634,7 +649,7 @@ def _whorl_comb(head: HeadFrame, roots: np.ndarray, normals: np.ndarray, tpl: np
     sweep = -1.0 if parting > 0 else 1.0
     x = head.axes[:, 0]
     away = roots - head.world(WHORL * head.radii)
-    dist = np.linalg.norm(away, axis=1, keepdims=True)
+    dist = _norm(away)[:, None]
     swirl = np.cross(normals, away / np.maximum(dist, 1e-9))
     q = head.local(roots) / head.radii
     front = np.clip(-q[:, 1:2] - 0.1, 0.0, 1.0) * (q[:, 2:3] > -0.2)
@@ -664,7 +679,7 @@ def _lock_strands(rng: np.random.Generator, lead: np.ndarray, owner: np.ndarray,
     frac = (t - lo)[..., None]
     rows = owner[:, None]
     path = lead[rows, lo] * (1.0 - frac) + lead[rows, lo + 1] * frac
-    seg = np.linalg.norm(np.diff(path, axis=1), axis=-1)
+    seg = _norm(np.diff(path, axis=1))
     s = np.concatenate([np.zeros((n, 1)), np.cumsum(seg, axis=1)], axis=1)
     near = np.minimum(1.0, s / 0.03)[..., None]
     ang = rng.uniform(0.0, 2 * np.pi, (n, 1))
@@ -757,7 +772,7 @@ def _braids(rng: np.random.Generator, head: HeadFrame, ties: np.ndarray, outward
                   np.full(len(ties), params.length), points, kind.gravity, 0.012, lift=0.0)
     spine = head.off_body(spine.reshape(-1, 3), 0.012).reshape(spine.shape)
     e1, e2 = _frames(spine)
-    seg = np.linalg.norm(np.diff(spine, axis=1), axis=-1)
+    seg = _norm(np.diff(spine, axis=1))
     s = np.concatenate([np.zeros((len(spine), 1)), np.cumsum(seg, axis=1)], axis=1)
     taper = np.clip(1.0 - 0.55 * s / params.length, 0.35, 1.0)
     taper[s > 0.88 * params.length] *= 1.6  # the loose end below the tie
@@ -806,7 +821,6 @@ def build_brows(params: HairParams, surface: BodySurface) -> list[MeshPart]:
     centre = r.pos[faces].mean(axis=1)
     near = (np.abs(centre[:, 2] - lm["eye_z"] - 0.018) < 0.015) & (
         np.abs(centre[:, 0]) < 1.9 * eye_x) & (centre[:, 1] < lm["ear_y"] - 0.04)
-    pos, nrm, tpl = _sample_on_faces(rng, surface, faces[near], 12 * BROW_STRANDS)
 
     def arch(t: np.ndarray) -> np.ndarray:  # brow centre height over |x| (template metres)
         u = (np.abs(t[:, 0]) - eye_x) / (0.55 * eye_x)
@@ -817,17 +831,19 @@ def build_brows(params: HairParams, surface: BodySurface) -> list[MeshPart]:
         return (ax > 0.3 * eye_x) & (ax < 1.65 * eye_x) & (np.abs(t[:, 2] - arch(t)) < half) & (
             t[:, 1] < lm["ear_y"] - 0.05)
 
-    half = 0.005 * (1.0 - np.clip((np.abs(tpl[:, 0]) - eye_x) / eye_x, 0, 1) * 0.5)
-    keep = np.flatnonzero(inside(tpl, half))[:2 * BROW_STRANDS]
-    if len(keep) < 20:
+    def on_brow(t: np.ndarray) -> np.ndarray:
+        half = 0.005 * (1.0 - np.clip((np.abs(t[:, 0]) - eye_x) / eye_x, 0, 1) * 0.5)
+        return np.flatnonzero(inside(t, half))[:2 * BROW_STRANDS]
+
+    roots, normals, tpl = _sample_on_faces(rng, surface, faces[near], 12 * BROW_STRANDS, on_brow)
+    if len(roots) < 20:
         return []
-    roots, normals = pos[keep], nrm[keep]
     h = surface.head_transform[:3, :3]
     axes = h / np.linalg.norm(h, axis=0)  # the posed head's x left, y back, z up
-    side = np.where(tpl[keep, 0] > 0, 1.0, -1.0)[:, None]
+    side = np.where(tpl[:, 0] > 0, 1.0, -1.0)[:, None]
     x, z = axes[:, 0], axes[:, 2]
-    start = _tangent(side * x + 0.35 * z + rng.normal(0, 0.2, (len(keep), 3)), normals)
-    length = rng.uniform(0.006, 0.01, len(keep))
+    start = _tangent(side * x + 0.35 * z + rng.normal(0, 0.2, (len(roots), 3)), normals)
+    length = rng.uniform(0.006, 0.01, len(roots))
     t = np.linspace(0.0, 1.0, 4)[None, :, None]
     strands = roots[:, None] + start[:, None] * length[:, None, None] * t + normals[:, None] * (
         0.0006 + 0.0008 * t)
