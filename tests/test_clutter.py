@@ -212,3 +212,25 @@ def test_draped_clothes_state_where_they_rest():
     below = (np.abs(v[:, 1] - clothes.hang_y) < clothes.rail / 2 - 0.002) & (v[:, 2] < clothes.hang_height - 0.01) \
         & (np.abs(v[:, 0]) < clothes.width / 2)
     assert not below.any()
+
+
+def test_boxes_drawn_together_are_the_boxes_drawn_one_by_one():
+    """Books draw their covers, spine, pages and label as one part: the same corners, faces and
+    slots, bit for bit, as each box on its own, turned as a stack's books are."""
+    from datagen.rooms.geometry import Extent, MeshBuilder, rotation_z
+
+    rng = np.random.default_rng(3)
+    lying = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
+    for _ in range(50):
+        rotation = rotation_z(rng.uniform(-np.pi, np.pi)) @ lying
+        centres, sizes = rng.normal(size=(5, 3)), rng.uniform(0.001, 0.3, (5, 3))
+        slots = rng.integers(0, 4, 5)
+        one, together = MeshBuilder(), MeshBuilder()
+        for c, s, k in zip(centres, sizes, slots):
+            one.oriented_box(c, s, rotation, int(k))
+        together.oriented_boxes(centres, sizes, rotation, slots)
+        for a, b in zip(one.arrays(), together.arrays()):
+            assert a.dtype == b.dtype and np.array_equal(a, b)
+        box = Extent().oriented_boxes(centres, sizes, rotation, slots).bounds()
+        assert all(np.array_equal(a, b) for a, b in zip(box, (one.arrays()[0].min(0),
+                                                              one.arrays()[0].max(0))))

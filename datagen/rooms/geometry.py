@@ -100,12 +100,25 @@ def box_vertices(lo, hi) -> np.ndarray:
                      [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]], float)
 
 
+# The corners of a box about its centre, in units of its half size.
+_BOX_SIGNS = np.array([[-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1],
+                       [-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]], float)
+
+
 def oriented_box_vertices(centre, size, rotation: np.ndarray) -> np.ndarray:
     """(8, 3) corners of a box of ``size`` (3,) about ``centre`` (3,) rotated by (3, 3)."""
-    h = np.asarray(size, float) / 2
-    v = np.array([[-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1],
-                  [-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]], float) * h
-    return v @ rotation.T + centre
+    return _BOX_SIGNS * (np.asarray(size, float) / 2) @ rotation.T + centre
+
+
+def oriented_boxes_vertices(centres: np.ndarray, sizes: np.ndarray, rotation: np.ndarray
+                            ) -> np.ndarray:
+    """(8 B, 3) corners of B boxes of ``sizes`` (B, 3) about ``centres`` (B, 3), all rotated by
+    (3, 3): :func:`oriented_box_vertices` of each in turn, bit for bit (one product of all the
+    corners with the rotation gives each row what the box's own product gives it), for the
+    cost of one."""
+    corners = (_BOX_SIGNS[None] * (np.asarray(sizes, float) / 2)[:, None]).reshape(-1, 3)
+    return ((corners @ rotation.T).reshape(-1, 8, 3) + np.asarray(centres, float)[:, None]
+            ).reshape(-1, 3)
 
 
 def frustum_vertices(base, r0: float, r1: float, height: float, segments: int = 16,
@@ -172,6 +185,9 @@ class Extent:
     def oriented_box(self, centre, size, rotation: np.ndarray, slot: int = 0) -> Extent:
         return self.points(oriented_box_vertices(centre, size, rotation))
 
+    def oriented_boxes(self, centres, sizes, rotation: np.ndarray, slots) -> Extent:
+        return self.points(oriented_boxes_vertices(centres, sizes, rotation))
+
     def frustum(self, base, r0: float, r1: float, height: float, slot: int = 0,
                 segments: int = 16) -> Extent:
         return self.points(frustum_vertices(base, r0, r1, height, segments))
@@ -227,6 +243,15 @@ class MeshBuilder:
     def oriented_box(self, centre, size, rotation: np.ndarray, slot: int = 0) -> None:
         """Box of ``size`` (3,) about ``centre`` (3,), rotated by ``rotation`` (3, 3)."""
         self.add(oriented_box_vertices(centre, size, rotation), _BOX_FACES, slot)
+
+    def oriented_boxes(self, centres, sizes, rotation: np.ndarray, slots) -> None:
+        """Boxes of ``sizes`` (B, 3) about ``centres`` (B, 3), all rotated by ``rotation``
+        (3, 3), with material ``slots`` (B,): the mesh of :meth:`oriented_box` on each in turn,
+        as one part."""
+        count = len(centres)
+        faces = (_BOX_FACES[None] + 8 * np.arange(count)[:, None, None]).reshape(-1, 3)
+        self.add(oriented_boxes_vertices(centres, sizes, rotation), faces,
+                 np.repeat(np.asarray(slots, np.int64), len(_BOX_FACES)))
 
     def cushion(self, lo, hi, chamfer: float, slot: int = 0) -> None:
         """Box with chamfered edges (a bevelled cushion or mattress)."""

@@ -26,21 +26,22 @@ def book_parts(s, centre, size, rotation: np.ndarray, cover_slot: int, pages_slo
     """One closed book of ``size`` (thickness x, depth y, height z) about ``centre`` (3,),
     rotated by (3, 3); spine at local +y."""
     t, d, h = size
-    c = np.asarray(centre, float)
-
-    def box(lo, hi, slot):
-        lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-        s.oriented_box(c + rotation @ ((lo + hi) / 2), hi - lo, rotation, slot)
-
-    for sx in (-1, 1):
-        box((sx * t / 2 - (BOARD if sx > 0 else 0), -d / 2, -h / 2),
-            (sx * t / 2 + (BOARD if sx < 0 else 0), d / 2, h / 2), cover_slot)
-    box((-t / 2 + BOARD, d / 2 - BOARD, -h / 2), (t / 2 - BOARD, d / 2, h / 2), cover_slot)
     inset = 0.003
-    box((-t / 2 + BOARD, -d / 2 + inset, -h / 2 + inset), (t / 2 - BOARD, d / 2 - BOARD, h / 2 - inset),
-        pages_slot)
+    boxes = [((sx * t / 2 - (BOARD if sx > 0 else 0), -d / 2, -h / 2),
+              (sx * t / 2 + (BOARD if sx < 0 else 0), d / 2, h / 2), cover_slot) for sx in (-1, 1)]
+    boxes.append(((-t / 2 + BOARD, d / 2 - BOARD, -h / 2), (t / 2 - BOARD, d / 2, h / 2), cover_slot))
+    boxes.append(((-t / 2 + BOARD, -d / 2 + inset, -h / 2 + inset),
+                  (t / 2 - BOARD, d / 2 - BOARD, h / 2 - inset), pages_slot))
     if label_slot is not None and t > 0.012:
-        box((-t / 2 + 0.002, d / 2, h * 0.1), (t / 2 - 0.002, d / 2 + 0.0008, h * 0.22), label_slot)
+        boxes.append(((-t / 2 + 0.002, d / 2, h * 0.1), (t / 2 - 0.002, d / 2 + 0.0008, h * 0.22),
+                      label_slot))
+    lo = np.array([b[0] for b in boxes], float)
+    hi = np.array([b[1] for b in boxes], float)
+    c = np.asarray(centre, float)
+    # Each centre by its own product with the rotation: a matrix-vector product rounds unlike
+    # one of the matrix with all of them, and a book's parts are where its box was.
+    centres = np.array([c + rotation @ mid for mid in (lo + hi) / 2])
+    s.oriented_boxes(centres, hi - lo, rotation, [b[2] for b in boxes])
 
 
 @dataclasses.dataclass(frozen=True)
