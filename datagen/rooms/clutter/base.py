@@ -29,17 +29,23 @@ SUPPORTS = frozenset({"table", "desk", "counter", "shelf", "nightstand", "storag
 
 def _canonical(value: Any) -> Any:
     """A JSON-able, order-stable form of parameters, floats rounded to 0.1 mm / 1e-6."""
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: _canonical(getattr(value, f.name)) for f in dataclasses.fields(value)}
-    if isinstance(value, dict):
-        return {str(k): _canonical(v) for k, v in sorted(value.items())}
-    if isinstance(value, (tuple, list, np.ndarray)):
-        return [_canonical(v) for v in value]
+    # The commonest leaves first: every prototype's key walks all its numbers.
     if isinstance(value, (float, np.floating)):
         return round(float(value), 6)
+    if isinstance(value, (tuple, list, np.ndarray)):
+        return [_canonical(v) for v in value]
     if isinstance(value, (np.integer, np.bool_)):
         return value.item()
+    if isinstance(value, dict):
+        return {str(k): _canonical(v) for k, v in sorted(value.items())}
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {name: _canonical(getattr(value, name)) for name in _field_names(type(value))}
     return value
+
+
+@functools.cache
+def _field_names(cls: type) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(cls))
 
 
 @dataclasses.dataclass(frozen=True)
