@@ -10,6 +10,7 @@ order, so the order in which stages ask for their streams does not matter either
 
 from __future__ import annotations
 
+import functools
 import hashlib
 from dataclasses import dataclass
 
@@ -23,9 +24,15 @@ def _words(key: str | int) -> list[int]:
     """A path element as four uint32 words: strings and integers never collide."""
     if isinstance(key, bool) or not isinstance(key, (str, int)):
         raise TypeError(f"a seed path element is a str or int, not {type(key).__name__}: {key!r}")
-    tag = f"s:{key}" if isinstance(key, str) else f"i:{int(key)}"
+    return list(_tag_words(f"s:{key}" if isinstance(key, str) else f"i:{int(key)}"))
+
+
+@functools.lru_cache(maxsize=1 << 14)
+def _tag_words(tag: str) -> tuple[int, ...]:
+    """The four words of a tagged path element: the same few names and indices are hashed for
+    every stream a scene asks for, so each is hashed once."""
     digest = hashlib.blake2b(tag.encode(), digest_size=16).digest()
-    return [int.from_bytes(digest[k:k + 4], "little") for k in range(0, 16, 4)]
+    return tuple(int.from_bytes(digest[k:k + 4], "little") for k in range(0, 16, 4))
 
 
 @dataclass(frozen=True)
