@@ -256,11 +256,12 @@ class HeadFrame:
         out = p.copy()
         if near.any():
             k = idx[near]
-            h = np.einsum("ij,ij->i", p[near] - self.points[k], self.normals[k])
+            normals = self.normals[k]
+            h = np.einsum("ij,ij->i", p[near] - self.points[k], normals)
             want = np.broadcast_to(np.asarray(clearance, float).reshape(-1), (len(p),))[near] \
                 if np.ndim(clearance) else np.full(len(k), float(clearance))
             shift = want - h if snap else np.maximum(want - h, 0.0)
-            out[near] += shift[:, None] * self.normals[k]
+            out[near] += shift[:, None] * normals
         out[:, 2] = np.maximum(out[:, 2], self.floor + STRAND_CLEARANCE)
         return out
 
