@@ -80,14 +80,37 @@ def test_people_at_a_counter_stand_with_their_feet_together_looking_at_its_top(m
     monkeypatch.setattr(furniture_contact, "LEAN_SHARE", 0.0)  # at the counter, not a wall
     recipe = recipe_from_dict({"persons": {"sitting_prob": 0.0, "lying_prob": 0.0,
                                            "near_furniture_prob": 1.0, "pair_prob": 0.0}})
-    persons = place_persons(recipe, _kitchen(), Seeds(4).child("persons"), body_model(),
-                            count=4)
-    at_counter = [p for p in persons if p.contacts and p.contacts[0]["with"] == "counter"]
+    at_counter = []
+    for seed in (4, 5):  # the small kitchen's counter takes one or two of four people
+        persons = place_persons(recipe, _kitchen(), Seeds(seed).child("persons"), body_model(),
+                                count=4)
+        at_counter += [p for p in persons if p.contacts and p.contacts[0]["with"] == "counter"]
     assert len(at_counter) >= 2
     rest = _rest_face_deg()
     for p in at_counter:
-        assert p.activity != "walking"
+        assert p.activity not in furniture_contact.NOT_AT_FURNITURE
         joints = np.asarray(p.joints3d, float)
         feet_apart = np.linalg.norm(joints[15, :2] - joints[16, :2])
         assert feet_apart <= 0.42 + 1e-6  # motions.CLOSE_STANCE_M
         assert _face_line_deg(joints) - rest < 5.0 + 6.0  # AT_TOP_GAZE_DEG up, and the slack
+
+
+def test_at_furniture_never_keeps_a_walker_when_no_draw_stands_close(monkeypatch):
+    """When none of the draws stands with the feet close, the one kept is a stander with the
+    feet closest, not the last draw (before: a walker mid-stride at a counter)."""
+    from types import SimpleNamespace
+
+    from datagen.people import furniture_contact
+
+    def bare(activity, apart):
+        joints = np.zeros((23, 3))
+        joints[16, 0] = apart
+        return SimpleNamespace(motion=SimpleNamespace(meta={"activity": activity}),
+                               local=SimpleNamespace(joints=joints))
+
+    draws = iter([bare("standing", 0.6), bare("walking", 0.3), bare("standing", 0.5),
+                  bare("walking", 0.2)])
+    monkeypatch.setattr(furniture_contact, "standing_body", lambda *args: next(draws))
+    monkeypatch.setattr(furniture_contact, "feet_apart", lambda j: float(j[16, 0]))
+    kept = furniture_contact.at_furniture_body(None, None, None, None, looks_at_top=False)
+    assert kept.motion.meta["activity"] == "standing" and kept.local.joints[16, 0] == 0.5

@@ -25,6 +25,7 @@ LEAN_SHARE = 0.3  # of people placed at something, those who lean on a wall
 # prior stance a step ahead or to the side is a lunge at a counter. Poses are drawn up to
 # AT_FURNITURE_DRAWS times until one does (the last is kept).
 AT_FURNITURE_DRAWS = 4
+NOT_AT_FURNITURE = ("walking", "lying", "floor_sitting")  # no one at furniture does these
 # Furniture whose top is below this (m) is looked at (a counter, a desk, a table): the gaze of
 # someone standing at it is brought within AT_TOP_GAZE_DEG (up > 0; level_gaze), not tipped back.
 LOOKED_AT_BELOW_M = 1.3
@@ -108,15 +109,23 @@ def try_near(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look
 def at_furniture_body(rng: np.random.Generator, body: BodyModel, look: Look, cfg,
                       looks_at_top: bool) -> BareBody:
     """``look``'s bare body in a pose for standing at furniture (:func:`standing_body`, drawn
-    from ``rng`` until it does not walk and its feet are at most :data:`~datagen.people.motions.CLOSE_STANCE_M`
+    from ``rng`` until it does not walk or lie (:data:`NOT_AT_FURNITURE`) and its feet are at most :data:`~datagen.people.motions.CLOSE_STANCE_M`
     apart, at most
-    :data:`AT_FURNITURE_DRAWS` times); with ``looks_at_top`` its gaze brought within
+    :data:`AT_FURNITURE_DRAWS` times; when none does, the one that stands with the feet
+    closest); with ``looks_at_top`` its gaze brought within
     :data:`AT_TOP_GAZE_DEG` (re-posed only when it was not)."""
+    fallback, fallback_key = None, None
     for _ in range(AT_FURNITURE_DRAWS):
         bare = standing_body(rng, body, look, cfg)
-        if (feet_apart(bare.local.joints) <= CLOSE_STANCE_M
-                and activity_of(bare.motion) != "walking"):  # no one stands there mid-stride
+        # No one stands there mid-stride, lies or sits there; failing that, the draw that stands with
+        # the feet closest.
+        key = (activity_of(bare.motion) in NOT_AT_FURNITURE, feet_apart(bare.local.joints))
+        if key[1] <= CLOSE_STANCE_M and not key[0]:
             break
+        if fallback_key is None or key < fallback_key:
+            fallback, fallback_key = bare, key
+    else:
+        bare = fallback
     if not looks_at_top:
         return bare
     motion = bare.motion
