@@ -359,11 +359,12 @@ def _compact(p: Pattern, used: np.ndarray) -> Pattern:
                    p.body_index[used])
 
 
-def region_pattern(surface: BodySurface, mask: np.ndarray, ease: np.ndarray,
+def region_pattern(frames: BodyFrames, mask: np.ndarray, ease: np.ndarray,
                    pinned: np.ndarray, follows: np.ndarray, smoothing: int = 6) -> Pattern:
-    """The body faces of ``mask`` (V,) bool in the rest pose, pushed out along smoothed rest
-    normals by ``ease`` (V,) metres; the cut edge smoothed into a curve. ``pinned`` (V,) bool
-    marks the held band."""
+    """The body faces of ``mask`` (V,) bool in the rest pose of ``frames``' body, pushed out
+    along smoothed rest normals by ``ease`` (V,) metres; the cut edge smoothed into a curve.
+    ``pinned`` (V,) bool marks the held band."""
+    surface = frames.surface
     regions = surface.regions
     faces = regions.faces_within(mask)
     keep = np.zeros(len(mask), dtype=bool)
@@ -372,10 +373,8 @@ def region_pattern(surface: BodySurface, mask: np.ndarray, ease: np.ndarray,
     remap = np.full(len(mask), -1, dtype=np.int64)
     remap[used] = np.arange(len(used))
     local = remap[regions.faces[faces]]
-    rest = np.asarray(surface.rest_vertices, dtype=float)
-    normals = vertex_normals(rest, regions.faces)[used]
-    normals = smooth_normals(normals, local, smoothing)
-    base = smooth_boundary(rest[used], normals, local)
+    normals = smooth_normals(frames.rest_normals[used], local, smoothing)
+    base = smooth_boundary(frames.rest[used], normals, local)
     verts = base + ease[used, None] * normals
     uv = surface.face_uv[faces]
     return Pattern(verts, local, uv, pinned[used], follows, used)

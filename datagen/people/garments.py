@@ -764,7 +764,7 @@ def build_cloth(c: ClothParams, material: Material, surface: BodySurface, frames
             ease += 0.045 * around * (back > 0)
         pinned = torso & (r.pos[:, 2] > lm["shoulder_z"] - 0.06)
         follows = (torso | ~np.isnan(r.arm_s)) & ~r.is_("hand")
-        pattern = region_pattern(surface, mask, ease, pinned, follows)
+        pattern = region_pattern(frames, mask, ease, pinned, follows)
         x = drape_pattern(pattern, frames, c.gap, support, tuple(obstacles))
         x = smooth_sleeves(x, pattern, r, frames)
         cover_torso(x, pattern, r, frames, c.gap)
@@ -780,7 +780,7 @@ def build_cloth(c: ClothParams, material: Material, surface: BodySurface, frames
         ease = 0.0045 + (c.ease - 0.0045) * np.clip((s - 0.05) / 0.9, 0.0, 1.0) ** 0.8
         pinned = (r.segment == "torso") & (r.pos[:, 2] > lm["hip_z"])
         follows = (r.segment == "torso") | legs
-        pattern = region_pattern(surface, mask, ease, pinned, follows)
+        pattern = region_pattern(frames, mask, ease, pinned, follows)
         x = drape_pattern(pattern, frames, c.gap, support, tuple(obstacles))
         parts.append(_part(c.name, x, pattern, material))
     return parts
