@@ -103,6 +103,23 @@ def test_point_bounds_are_the_column_minima_and_maxima(dtype):
         k.point_bounds(points[:0])
 
 
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_points_in_box_is_the_whole_array_comparison(dtype):
+    """In order, bounds included, float32 coordinates compared in float64: a bound between
+    two float32 values keeps the point on its side of it (rounding the bound to float32 first
+    would take it in)."""
+    points = np.random.default_rng(6).uniform(-1, 1, (3000, 3)).astype(dtype)
+    lo, hi = np.full(3, -0.5), np.full(3, 0.5)
+    points[5] = lo  # on the bound below
+    points[7] = (0.3, 0.0, 0.0)
+    hi[0] = np.nextafter(float(points[7, 0]), -np.inf)  # just below its x
+    for view in (points, points[::7]):
+        inside = (view >= lo).all(axis=1) & (view <= hi).all(axis=1)
+        got = k.points_in_box(view, lo, hi)
+        assert got.dtype == np.int64 and np.array_equal(got, np.flatnonzero(inside))
+    assert 5 in k.points_in_box(points, lo, hi) and 7 not in k.points_in_box(points, lo, hi)
+
+
 def test_nearest_grid_single_point_and_flat_sets():
     flat = np.c_[np.random.default_rng(2).random((50, 2)), np.zeros(50)]  # no extent in z
     grid = k.NearestGrid(flat)

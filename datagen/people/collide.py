@@ -30,7 +30,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from datagen.humans import BodyModel
-from datagen.people.kernels import point_bounds
+from datagen.people.kernels import point_bounds, points_in_box
 from datagen.people.person import BareBody, LocalPerson, Look, dress_body
 from datagen.people.surface_distance import surface_tree
 from datagen.spec import PersonSpec, RoomSpec, polygon_contains
@@ -315,16 +315,10 @@ def _collision(points: np.ndarray, room: RoomSpec, obstacles: list[Obstacle],
 
 def _in_box(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Indices, in order, of the ``points`` (N, 3) inside the box ``lo``..``hi`` (3,), bounds
-    included: one axis at a time, each on the points the axes before it kept (a person's
-    tens of thousands of vertices, a piece of furniture's box holding a few of them)."""
-    # (1,) bounds, not scalars: compared as arrays, float32 points meet float64 bounds as the
-    # whole-array test does (NumPy 1's value-based casting would round a scalar bound first).
-    lo, hi = np.asarray(lo, dtype=float).reshape(3, 1), np.asarray(hi, dtype=float).reshape(3, 1)
-    idx = np.flatnonzero((points[:, 0] >= lo[0]) & (points[:, 0] <= hi[0]))
-    for axis in (1, 2):
-        col = points[idx, axis]
-        idx = idx[(col >= lo[axis]) & (col <= hi[axis])]
-    return idx
+    included (:func:`~datagen.people.kernels.points_in_box`: one compiled pass over a person's
+    tens of thousands of vertices, where a piece of furniture's box holds a few of them)."""
+    return points_in_box(points, np.asarray(lo, dtype=float).reshape(3),
+                         np.asarray(hi, dtype=float).reshape(3))
 
 
 def _overlapping(lo: np.ndarray, hi: np.ndarray, boxes: list, margin: float) -> np.ndarray:

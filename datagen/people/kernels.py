@@ -255,6 +255,21 @@ def point_bounds(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
+def points_in_box(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Indices (M,), in order, of the ``points`` (N, 3) (float32 or float64) inside the box
+    ``lo``..``hi`` (3,) float64, bounds included, each coordinate compared in float64 (as
+    numpy compares a float32 array with a float64 one)."""
+    out = np.empty(points.shape[0], dtype=np.int64)
+    m = 0
+    for p in range(points.shape[0]):
+        x, y, z = np.float64(points[p, 0]), np.float64(points[p, 1]), np.float64(points[p, 2])
+        if lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1] and lo[2] <= z <= hi[2]:
+            out[m] = p
+            m += 1
+    return out[:m].copy()
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _bin_points(points: np.ndarray, lo: np.ndarray, cell: float, dims: np.ndarray,
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The grid of :class:`NearestGrid` over ``points`` (N, 3): each point's cell (corner
