@@ -545,14 +545,16 @@ def _to_tie(head: HeadFrame, roots: np.ndarray, ties: np.ndarray, points: int,
     t = np.linspace(0.0, 1.0, points)[None, :, None]
     q = (np.sin((1 - t) * omega[:, None]) * q0[:, None] + np.sin(t * omega[:, None]) * q1[:, None]
          ) / np.sin(omega[:, None])
-    on_shell = head.world(_unit(q) * (head.radii + volume)).reshape(-1, 3)
-    snapped = head.off_body(on_shell, volume, snap=True)
-    w = np.clip((t - 0.7) / 0.3, 0.0, 1.0).reshape(1, -1, 1)
-    out = (1 - w) * snapped.reshape(len(roots), points, 3) + w * on_shell.reshape(
-        len(roots), points, 3)
+    on_shell = head.world(_unit(q) * (head.radii + volume))
+    # The roots stay put: only the points past them are snapped and kept off the body.
+    past = (len(roots), points - 1, 3)
+    snapped = head.off_body(on_shell[:, 1:].reshape(-1, 3), volume, snap=True).reshape(past)
+    w = np.clip((t[:, 1:] - 0.7) / 0.3, 0.0, 1.0).reshape(1, -1, 1)
+    out = np.empty_like(on_shell)
     # Near a tie low behind the ear the ellipsoid passes inside the neck or, with the head
     # turned, a shoulder: the strands stay outside.
-    out = head.off_body(out.reshape(-1, 3)).reshape(out.shape)
+    out[:, 1:] = head.off_body(((1 - w) * snapped + w * on_shell[:, 1:]).reshape(-1, 3)
+                               ).reshape(past)
     out[:, 0] = roots
     return out
 
@@ -629,13 +631,14 @@ def build_hair(params: HairParams, surface: BodySurface, simple: bool = False
             strands = _curl(rng, strands, *params.curl)
     if kind.frizz:
         strands = _frizz(rng, strands, kind.frizz)
-    flat = head.clear_of_face(strands.reshape(-1, 3))
+    # The roots stay put: only the points past them are cleared of the face and the body.
+    flat = head.clear_of_face(strands[:, 1:].reshape(-1, 3))
     # The moved points once more: a point pushed out along one vertex's normal can land nearer
     # another (the ear's folds, a shoulder), whose normal puts it inside again.
     out = head.off_body(flat)
     moved = np.flatnonzero((out != flat).any(axis=1))
     out[moved] = head.off_body(out[moved])
-    strands = out.reshape(strands.shape)
+    strands[:, 1:] = out.reshape(len(strands), -1, 3)
     strands[:, 0] = roots
     return [_with_strands(cap, strands, kind.radius)]
 
@@ -734,8 +737,8 @@ def _tail(rng: np.random.Generator, head: HeadFrame, tie: np.ndarray, outward: n
                   + rng.normal(0.0, 0.12, (n, 3)))
     length = params.length * rng.uniform(0.8, 1.0, n)
     strands = _grow(head, roots, start, length, points, kind.gravity, 0.01, lift=0.0)
-    strands = head.off_body(_frizz(rng, strands, 2 * kind.frizz).reshape(-1, 3)).reshape(
-        strands.shape)
+    strands = _frizz(rng, strands, 2 * kind.frizz)
+    strands[:, 1:] = head.off_body(strands[:, 1:].reshape(-1, 3)).reshape(n, points - 1, 3)
     strands[:, 0] = roots
     verts, faces = _torus(tie + outward * 0.008, outward, tie_r + 0.002, 0.004)
     tie_mesh = _mesh("ponytail", verts, faces, mat)
