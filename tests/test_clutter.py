@@ -234,3 +234,31 @@ def test_boxes_drawn_together_are_the_boxes_drawn_one_by_one():
         box = Extent().oriented_boxes(centres, sizes, rotation, slots).bounds()
         assert all(np.array_equal(a, b) for a, b in zip(box, (one.arrays()[0].min(0),
                                                               one.arrays()[0].max(0))))
+
+
+def test_a_shape_drawn_before_gives_its_box_to_the_same_shape_in_other_colours():
+    """Boxes are drawn once per shape: an item equal but for its materials gets the box its own
+    parts make, and so does one that differs by a number's type or a zero's sign."""
+    from datagen.rooms.clutter import base
+    from datagen.rooms.shapes import ShapesExtent
+
+    def drawn(params):
+        e = ShapesExtent()
+        params.parts(e)
+        return e.bounds()
+
+    for name in sorted(CLUTTER):
+        params = _params(name, SEEDS[0])
+        first = params.extent()
+        for a, b in zip(first, drawn(params)):
+            assert np.array_equal(a, b), name
+        mats = [f.name for f in dataclasses.fields(params)
+                if isinstance(getattr(params, f.name), base.Material)]
+        if mats:
+            recoloured = dataclasses.replace(params, **{m: dataclasses.replace(
+                getattr(params, m), base_color=(0.5, 0.1, 0.2)) for m in mats})
+            assert base._shape_key(recoloured) == base._shape_key(params), name
+            for a, b in zip(recoloured.extent(), drawn(recoloured)):
+                assert np.array_equal(a, b), name
+    assert base._shape_key((1, 0.0)) != base._shape_key((1.0, 0.0))
+    assert base._shape_key((1, 0.0)) != base._shape_key((1, -0.0))

@@ -12,6 +12,7 @@ import dataclasses
 import functools
 import hashlib
 import json
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -48,6 +49,31 @@ def _field_names(cls: type) -> tuple[str, ...]:
     return tuple(f.name for f in dataclasses.fields(cls))
 
 
+# Boxes of the clutter shapes drawn so far in this process (a pure function of the shape:
+# bounded only to keep memory flat over a long run).
+EXTENT_CACHE = 1 << 14
+_EXTENTS: dict[Any, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _shape_key(value: Any) -> Any:
+    """A hashable key of everything in parameters but their materials, equal only for equal
+    values of equal types (1 and 1.0, 0.0 and -0.0 differ): the geometry they draw."""
+    t = type(value)
+    if t is float or t is np.float64:
+        return (t, value) if value else (t, 0.0, math.copysign(1.0, value))
+    if isinstance(value, (tuple, list)):
+        return tuple(_shape_key(v) for v in value)
+    if isinstance(value, Material):
+        return None
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return (t, *(_shape_key(getattr(value, name)) for name in _field_names(t)))
+    if isinstance(value, np.ndarray):
+        return (value.dtype.str, value.shape, value.tobytes())
+    if isinstance(value, dict):
+        return (dict, tuple((k, _shape_key(v)) for k, v in sorted(value.items())))
+    return (t, value)
+
+
 @dataclasses.dataclass(frozen=True)
 class ClutterParams(PieceParams):
     """Every random choice of one clutter item (or of a group placed as one: a row of books, a
@@ -62,9 +88,19 @@ class ClutterParams(PieceParams):
         raise NotImplementedError
 
     def extent(self) -> tuple[np.ndarray, np.ndarray]:
-        e = ShapesExtent()
-        self.parts(e)
-        return e.bounds()
+        """The parts' box, drawn once per shape: most kinds draw from a few discrete sizes, so
+        items sampled again and again (most never placed) share the shape of an earlier one
+        with other colours, and materials never move a part."""
+        key = _shape_key(self)
+        box = _EXTENTS.get(key)
+        if box is None:
+            e = ShapesExtent()
+            self.parts(e)
+            box = e.bounds()
+            if len(_EXTENTS) >= EXTENT_CACHE:
+                _EXTENTS.clear()
+            _EXTENTS[key] = box
+        return box[0].copy(), box[1].copy()
 
     def draw(self) -> Drawing:
         b = Shapes()
