@@ -30,7 +30,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from datagen.humans import BodyModel
-from datagen.people.kernels import point_bounds, points_in_box
+from datagen.people.kernels import NearestGrid, point_bounds, points_in_box
 from datagen.people.person import BareBody, LocalPerson, Look, dress_body
 from datagen.people.surface_distance import surface_tree
 from datagen.spec import PersonSpec, RoomSpec, polygon_contains
@@ -43,9 +43,10 @@ SEARCH_RADIUS = 0.25
 
 
 class _SurfaceSamples:
-    """What a sampled surface exposes; ``_sampled`` is (samples, normals, KD-tree of samples)."""
+    """What a sampled surface exposes; ``_sampled`` is (samples, normals, nearest-sample grid).
+    """
 
-    _sampled: tuple[np.ndarray, np.ndarray, cKDTree]
+    _sampled: tuple[np.ndarray, np.ndarray, NearestGrid]
 
     @property
     def samples(self) -> np.ndarray:
@@ -59,7 +60,8 @@ class _SurfaceSamples:
         return self._sampled[1]
 
     @property
-    def tree(self) -> cKDTree:
+    def tree(self) -> NearestGrid:
+        """The nearest of :attr:`samples` (``query`` as ``cKDTree.query``)."""
         return self._sampled[2]
 
 
@@ -78,9 +80,9 @@ class SampledPart(_SurfaceSamples):
     seed: int
 
     @functools.cached_property
-    def _sampled(self) -> tuple[np.ndarray, np.ndarray, cKDTree]:
+    def _sampled(self) -> tuple[np.ndarray, np.ndarray, NearestGrid]:
         samples, normals = _surface_samples(self.vertices, self.faces, self.seed)
-        return samples, normals, cKDTree(samples)
+        return samples, normals, NearestGrid(samples)
 
     def inside_depth(self, points: np.ndarray) -> np.ndarray:
         """(N,) how far each point is inside the part (<= 0: outside). Points farther than
@@ -119,11 +121,11 @@ class Obstacle(_SurfaceSamples):
         return out
 
     @functools.cached_property
-    def _sampled(self) -> tuple[np.ndarray, np.ndarray, cKDTree]:
+    def _sampled(self) -> tuple[np.ndarray, np.ndarray, NearestGrid]:
         if len(self.parts) == 1:
             return self.parts[0]._sampled
         samples = np.concatenate([p.samples for p in self.parts])
-        return samples, np.concatenate([p.normals for p in self.parts]), cKDTree(samples)
+        return samples, np.concatenate([p.normals for p in self.parts]), NearestGrid(samples)
 
     @functools.cached_property
     def _part_bounds(self) -> tuple[np.ndarray, np.ndarray]:
