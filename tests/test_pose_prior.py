@@ -319,3 +319,15 @@ def test_feet_level_and_balance_in_turned_out_wide_and_side_step_stances(monkeyp
                 assert prior.feet_on_floor(joints) and prior.balanced(joints, verts, faces)
             ok += good
     assert ok >= 34, ok  # 39 of 48 (20 with the half hip flex)
+
+
+def test_sitters_look_well_aside():
+    """Sitters look about them (at a neighbour, across the room): over a tenth of them turn the
+    head more than 45 degrees (neck and head together); before, the turn was drawn within 40
+    degrees of ahead unless the torso turned too (6-8 % over 45)."""
+    from datagen.people.poses import sample_angles
+
+    rng = np.random.default_rng(0)
+    turned = [abs(a["neck"][1] + a["head"][1]) > 45.0
+              for a in (sample_angles("sitting", rng) for _ in range(300))]
+    assert np.mean(turned) > 0.1, np.mean(turned)  # 13-15 % over seeds 0-3

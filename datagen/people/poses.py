@@ -243,7 +243,7 @@ def _sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
                 else SITTING_LEGS)
     _sitting_legs(a, legs, rng)
     turn = 1.0 if rng.random() < 0.5 else -1.0  # which way a turned or leaning sitter goes
-    head_turn = u(-40, 40)
+    head_turn = u(-55, 55)
     if torso == "forward_rest":  # elbows on the knees
         bend = [u(25, 40), u(8, 18), u(0, 8)]
         twist, side_bend = u(-20, 20), u(-12, 12)

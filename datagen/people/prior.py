@@ -133,8 +133,8 @@ KNEEL_FRONT_ARMS = {"forward": 1.0, "talk": 1.0, "cup": 0.6, "knee": 0.6, "gestu
 # A squatter's arms, each its own: a hand at the floor, on a knee, in the lap, round the knees,
 # or ahead at what is in front of the feet (a low drawer, a child, a box on the floor).
 CROUCH_ARMS = {"reach_low": 2.0, "knee": 1.0, "lap": 0.6, "hug": 0.4, "forward": 0.8}
-NOISE_DEG = 6.0  # Gaussian variation per arm joint and axis on top of the choices
-AXIAL_NOISE_DEG = 5.0  # the same for the spine, neck and head (their totals are capped)
+NOISE_DEG = 8.0  # Gaussian variation per arm joint and axis on top of the choices
+AXIAL_NOISE_DEG = 6.0  # the same for the spine, neck and head (their totals are capped)
 LEG_NOISE_DEG = 4.0  # the same for the hips and the knees' flexion
 LEG_JOINTS = ("hip", "knee", "ankle", "foot")
 MAX_BACK_BEND_DEG = 12.0  # the torso's backward bend in total (spine joints)
@@ -250,7 +250,7 @@ def _stance(a: dict[str, np.ndarray], stance: str, rng: np.random.Generator,
     # (the legs slope either way, the pelvis stays between the feet), closer in or further out,
     # each turned in or out; and the pelvis turned over the planted feet (to someone or
     # something aside: both thighs turn the same way, so their left-side angles oppose).
-    step, pelvis = u(-14, 14), u(-12, 12)
+    step, pelvis = u(-14, 14), u(-18, 18)
     for side, way in (("left", 1.0), ("right", -1.0)):
         a[f"{side}_hip"] = a[f"{side}_hip"] + np.array([way * step + u(-4, 4),
                                                         u(-8, 18) + way * pelvis, u(-2, 6)])
