@@ -241,3 +241,44 @@ def test_face_frames_are_numpys_corners_edges_middles_and_reach():
     # The reach: the middle's distance to its farthest corner (just over it).
     far = np.linalg.norm(v[f] - v[f].mean(axis=1, keepdims=True), axis=2).max(axis=1)
     assert np.all(reach >= far) and np.all(reach <= far * (1 + 2e-6) + 2e-9)
+
+
+def test_cross_listed_is_cross_pairs_over_the_distinct_sorted_groups():
+    """The string stages' kernel against the vectorised pairs it replaced: per line the
+    distinct groups in ascending order, each expanded to its faces in order, the last crossing
+    face recorded (several faces of a crumpled shell cross; which one is kept must agree)."""
+    rng = np.random.default_rng(7)
+    v, f = _sphere(10)
+    n = v / np.linalg.norm(v, axis=1, keepdims=True)  # out of the sphere
+    shell = v * 1.1 + rng.normal(0, 0.004, v.shape)
+    fr = [k.frozen(x) for x in k.face_frames(k.frozen(shell), k.frozen(f, np.int64))]
+    corners = corners_of(f, len(v))
+    lines = np.arange(len(v))
+    listed = rng.integers(0, len(v), (len(v), 9))  # repeats within a line
+    listed[:, 1] = lines  # the own vertex: its fan is crossed
+    got = np.full(len(v), -2, dtype=np.int64)
+    k.cross_listed(k.frozen(v), k.frozen(n), *fr, k.frozen(lines, np.int64),
+                   k.frozen(lines, np.int64), k.frozen(listed, np.int64),
+                   k.frozen(corners.start, np.int64), k.frozen(corners.face, np.int64), 0.0,
+                   0.05, 1e-3, got)
+    pair = np.unique(np.repeat(lines, listed.shape[1]) * len(v) + listed.ravel())
+    row, idx = corners.of(pair % len(v))
+    want = np.full(len(v), -2, dtype=np.int64)
+    k.cross_pairs(k.frozen(v), k.frozen(n), *fr, k.frozen(lines, np.int64),
+                  k.frozen(lines, np.int64), k.frozen(pair[row] // len(v), np.int64),
+                  k.frozen(corners.face[idx], np.int64), 0.0, 0.05, 1e-3, want)
+    assert (want >= 0).mean() > 0.5  # most lines cross
+    assert np.array_equal(got, want)
+    # Faces as groups of their own.
+    one_each = k.frozen(np.arange(len(f) + 1), np.int64)
+    listed = k.frozen(rng.integers(0, len(f), (len(v), 12)), np.int64)
+    got[:] = -2
+    k.cross_listed(k.frozen(v), k.frozen(n), *fr, k.frozen(lines, np.int64),
+                   k.frozen(lines, np.int64), listed, one_each, one_each[:-1], 0.0, 0.05, 1e-3,
+                   got)
+    pair = np.unique(np.repeat(lines, 12) * len(f) + listed.ravel())
+    want[:] = -2
+    k.cross_pairs(k.frozen(v), k.frozen(n), *fr, k.frozen(lines, np.int64),
+                  k.frozen(lines, np.int64), k.frozen(pair // len(f), np.int64),
+                  k.frozen(pair % len(f), np.int64), 0.0, 0.05, 1e-3, want)
+    assert np.array_equal(got, want)

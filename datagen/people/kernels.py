@@ -523,6 +523,28 @@ def fan_witnesses(vertices: np.ndarray, normals: np.ndarray, shell: np.ndarray,
     return out
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _crosses_well_inside(vertices: np.ndarray, normals: np.ndarray, a: np.ndarray,
+                         e1: np.ndarray, e2: np.ndarray, middle: np.ndarray, reach: np.ndarray,
+                         c: int, f: int, lo: float, hi: float, margin: float) -> bool:
+    """Whether the normal line of body vertex ``c`` passes ``margin`` (barycentric) inside face
+    ``f`` at a depth in [``lo``, ``hi``] m (see :func:`cross_pairs`)."""
+    m = margin
+    ox, oy, oz = vertices[c, 0], vertices[c, 1], vertices[c, 2]
+    dx, dy, dz = normals[c, 0], normals[c, 1], normals[c, 2]
+    rx, ry, rz = middle[f, 0] - ox, middle[f, 1] - oy, middle[f, 2] - oz
+    dn = max(dx * dx + dy * dy + dz * dz, 1e-300)
+    along = (rx * dx + ry * dy + rz * dz) / np.sqrt(dn)
+    off2 = rx * rx + ry * ry + rz * rz - along * along
+    r = reach[f]
+    t_scale = 1.0 / np.sqrt(dn)
+    if not (off2 <= r * r and along + r >= lo / t_scale - 1e-9
+            and along - r <= hi / t_scale + 1e-9):
+        return False
+    u, w, t, crosses = _line_face(ox, oy, oz, dx, dy, dz, a, e1, e2, f)
+    return crosses and t >= lo and t <= hi and u >= m and w >= m and u + w <= 1 - m
+
+
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def cross_pairs(vertices: np.ndarray, normals: np.ndarray, a: np.ndarray, e1: np.ndarray,
                 e2: np.ndarray, middle: np.ndarray, reach: np.ndarray, line_vertex: np.ndarray,
@@ -535,21 +557,36 @@ def cross_pairs(vertices: np.ndarray, normals: np.ndarray, a: np.ndarray, e1: np
     a line wins. A face whose ``middle`` (F, 3) is further from the line than its ``reach``
     (F,) (its farthest corner), or whose reach along the line misses the depth range, is not
     cast."""
-    m = margin
     for s in range(pair_line.shape[0]):
         ln, f = pair_line[s], pair_face[s]
-        c = line_vertex[ln]
-        ox, oy, oz = vertices[c, 0], vertices[c, 1], vertices[c, 2]
-        dx, dy, dz = normals[c, 0], normals[c, 1], normals[c, 2]
-        rx, ry, rz = middle[f, 0] - ox, middle[f, 1] - oy, middle[f, 2] - oz
-        dn = max(dx * dx + dy * dy + dz * dz, 1e-300)
-        along = (rx * dx + ry * dy + rz * dz) / np.sqrt(dn)
-        off2 = rx * rx + ry * ry + rz * rz - along * along
-        r = reach[f]
-        t_scale = 1.0 / np.sqrt(dn)
-        if not (off2 <= r * r and along + r >= lo / t_scale - 1e-9
-                and along - r <= hi / t_scale + 1e-9):
-            continue
-        u, w, t, crosses = _line_face(ox, oy, oz, dx, dy, dz, a, e1, e2, f)
-        if crosses and t >= lo and t <= hi and u >= m and w >= m and u + w <= 1 - m:
+        if _crosses_well_inside(vertices, normals, a, e1, e2, middle, reach, line_vertex[ln], f,
+                                lo, hi, margin):
             out[line_out[ln]] = f
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def cross_listed(vertices: np.ndarray, normals: np.ndarray, a: np.ndarray, e1: np.ndarray,
+                 e2: np.ndarray, middle: np.ndarray, reach: np.ndarray, line_vertex: np.ndarray,
+                 line_out: np.ndarray, listed: np.ndarray, group_start: np.ndarray,
+                 group_face: np.ndarray, lo: float, hi: float, margin: float,
+                 out: np.ndarray) -> None:
+    """:func:`cross_pairs` of every line l (body vertex ``line_vertex[l]``, recorded at
+    ``out[line_out[l]]``) with the faces of the distinct groups ``listed[l]`` (L, M) names,
+    in ascending group order, each group g's faces ``group_face[group_start[g]:group_start[g +
+    1]]`` in order (a shell vertex's fan: the corners of :class:`~datagen.people.shells._Corners`;
+    faces themselves: one each): the pairs ``np.unique`` of (line, group) and their expansion
+    give, in the same order, so the same last crossing wins."""
+    groups = np.empty(listed.shape[1], dtype=np.int64)
+    for ln in range(listed.shape[0]):
+        groups[:] = listed[ln]
+        groups.sort()
+        c = line_vertex[ln]
+        for j in range(groups.shape[0]):
+            g = groups[j]
+            if j and g == groups[j - 1]:
+                continue
+            for s in range(group_start[g], group_start[g + 1]):
+                f = group_face[s]
+                if _crosses_well_inside(vertices, normals, a, e1, e2, middle, reach, c, f, lo,
+                                        hi, margin):
+                    out[line_out[ln]] = f

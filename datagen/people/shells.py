@@ -22,6 +22,7 @@ from datagen.people.kernels import (
     FAN_WITNESS,
     NO_WITNESS,
     NearestGrid,
+    cross_listed,
     cross_pairs,
     face_frames,
     fan_witnesses,
@@ -217,7 +218,7 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
     passes well inside, ``_FAN`` (the own fan's winding) or ``_NONE``. A witness stays valid
     while its shell vertices do not move."""
     lo, hi = float(depth[0]), float(depth[1])
-    n_c, n_vert = len(centres), len(vertices)
+    n_c = len(centres)
     if not n_c:
         return np.full(0, _NONE, dtype=np.int64)
     vertices, normals = frozen(vertices), frozen(normals)
@@ -238,6 +239,14 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
         cross_pairs(vertices, normals, a, e1, e2, middle, reach, frozen(centres[todo], np.int64),
                     frozen(todo, np.int64), frozen(rows, np.int64), frozen(pf, np.int64), lo,
                     hi, _HIT_MARGIN, out)
+
+    def cross_groups(todo: np.ndarray, listed: np.ndarray, start: np.ndarray,
+                     group_face: np.ndarray) -> None:
+        """Record witnesses of the lines ``todo`` among the faces of the groups ``listed``
+        (len(todo), M) names (:func:`~datagen.people.kernels.cross_listed`)."""
+        cross_listed(vertices, normals, a, e1, e2, middle, reach, frozen(centres[todo], np.int64),
+                     frozen(todo, np.int64), frozen(listed, np.int64), start, group_face, lo, hi,
+                     _HIT_MARGIN, out)
 
     # Where the shell slid sideways: faces round the shell vertex nearest the probe point.
     todo = np.flatnonzero(out == _NONE)
@@ -260,6 +269,8 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
     todo = np.flatnonzero(out == _NONE)
     if not len(todo):
         return out
+    corner_start = frozen(corners.start, np.int64)
+    corner_face = frozen(corners.face, np.int64)
     steps = np.arange(lo + 0.5 * _STRING, hi, _STRING)
     steps = steps[np.argsort(np.abs(steps - probe), kind="stable")]
     for chunk in (steps[:4], steps[4:12], steps[12:]):
@@ -269,10 +280,7 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
         cen = centres[todo]
         points = vertices[cen][:, None] + chunk[None, :, None] * normals[cen][:, None]
         _, nearest = tree.query(points.reshape(-1, 3))
-        pair = np.unique(np.repeat(np.arange(len(cen)), len(chunk)) * n_vert
-                         + np.asarray(nearest).ravel())
-        line, idx = corners.of(pair % n_vert)
-        cross_faces(todo, pair[line] // n_vert, corners.face[idx])
+        cross_groups(todo, nearest.reshape(len(todo), -1), corner_start, corner_face)
     todo = todo[out[todo] == _NONE]
     if not len(todo):
         return out
@@ -280,6 +288,7 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
     # The face centres (tri.mean(axis=1)'s sum and division, without its reduction).
     centre_tree = NearestGrid((tri[:, 0] + tri[:, 1] + tri[:, 2]) / 3)
     n_faces = len(faces)
+    one_each = frozen(np.arange(n_faces + 1), np.int64)  # every face a group of its own
     for chunk in (steps[:6], steps[6:]):
         todo = todo[out[todo] == _NONE]
         if not len(todo) or not len(chunk):
@@ -287,10 +296,7 @@ def _witness(vertices: np.ndarray, normals: np.ndarray, shell_vertices: np.ndarr
         cen = centres[todo]
         points = vertices[cen][:, None] + chunk[None, :, None] * normals[cen][:, None]
         _, near = centre_tree.query(points.reshape(-1, 3), k=min(_STRING_FACES, n_faces))
-        near = np.asarray(near).reshape(len(cen), -1)
-        pair = np.unique(np.repeat(np.arange(len(cen)), near.shape[1]) * n_faces
-                         + near.ravel())
-        cross_faces(todo, pair // n_faces, pair % n_faces)
+        cross_groups(todo, near.reshape(len(todo), -1), one_each, one_each[:-1])
     return out
 
 
