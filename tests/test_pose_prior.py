@@ -302,25 +302,6 @@ def test_a_floor_sitter_sits_on_its_buttocks_with_the_feet_on_the_floor():
     assert not seated_on_floor(*poser(standing), faces)
 
 
-def test_feet_level_and_balance_in_turned_out_wide_and_side_step_stances(monkeypatch):
-    """Levelling a toe-first foot lifts it as a whole (the hip flexes as much as the knee): the
-    stances whose lower foot meets the floor with a toe stand on both feet, most of them (with
-    the hip flexing half as much the toe dropped further and about half of them toppled)."""
-    poser = _poser()
-    faces = poser.body.faces
-    ok = 0
-    for stance in ("relaxed", "wide", "side_step", "turned_out"):
-        monkeypatch.setattr(prior, "STANCES", {stance: 1.0})
-        rng = np.random.default_rng(0)
-        for _ in range(12):
-            motion, good = lean_to_balance(prior_pose(rng, activity="standing"), poser, faces)
-            if good:
-                joints, verts = poser(motion)
-                assert prior.feet_on_floor(joints) and prior.balanced(joints, verts, faces)
-            ok += good
-    assert ok >= 34, ok  # 39 of 48 (20 with the half hip flex)
-
-
 def test_sitters_look_well_aside():
     """Sitters look about them (at a neighbour, across the room): over a tenth of them turn the
     head more than 45 degrees (neck and head together); before, the turn was drawn within 40

@@ -62,11 +62,9 @@ from datagen.people.rotations import composed_rotvec, euler_rotvec, rotvec_euler
 
 # What a person does, relative weights; every activity but standing is its pose's one striking
 # element. Crouching and kneeling topple more often, so their share among balanced poses is
-# lower still (bench/pose_diversity.py prints it): a minority, as in real rooms. (The weights
-# are set for the share of each activity's draws that balance: 70 % of the standing ones, 65 %
-# of the reaches, 57 % of the walkers, 61 % of the kneelers, 79 % of the crouchers.)
-ACTIVITIES = {"standing": 1.9, "walking": 1.6, "reaching": 0.78, "bending": 1.36,
-              "crouching": 0.52, "kneeling": 0.23, "waving": 0.26, "stretching": 0.21,
+# lower still (bench/pose_diversity.py prints it): a minority, as in real rooms.
+ACTIVITIES = {"standing": 3.0, "walking": 1.6, "reaching": 1.2, "bending": 1.4,
+              "crouching": 0.55, "kneeling": 0.3, "waving": 0.35, "stretching": 0.3,
               "floor_sitting": 0.7}
 # How a standing person's legs carry the weight (both feet on the floor).
 STANCES = {"relaxed": 2.6, "neutral": 0.8, "weight_shift": 2.2, "foot_forward": 1.3,
@@ -878,7 +876,6 @@ MAX_LEAN_DEG = 25.0
 MAX_SIDE_LEAN_DEG = 8.0  # the most the whole body tilts sideways about the feet
 FOOT_LEVEL_M = 0.012  # the two feet's lowest keypoints end this close in height
 MAX_LEVEL_KNEE_DEG = 110.0  # the most a knee bends to level the feet (a lunge's back leg)
-ON_THE_BALL_M = 0.12  # heel this far over the toes: the foot is on its ball (a lunge's back foot)
 
 
 def _with_body(motion: Motion, body: np.ndarray, root: np.ndarray | None = None,
@@ -902,29 +899,21 @@ def _foot_gap(joints: np.ndarray) -> float:
 
 def level_feet(motion: Motion, pose: Callable[[Motion], tuple[np.ndarray, np.ndarray]],
                iterations: int = 5) -> Motion:
-    """Bend the knee of the leg that reaches lower until both feet reach the floor together, by
-    secant steps on the knee angle; ``pose`` as in :func:`lean_to_balance`. The hip flexes with
-    the knee: as much as the knee where a toe is the foot's lowest point and the heel less than
-    :data:`ON_THE_BALL_M` above it (the shin keeps its slope and the foot its pitch: a foot about
-    flat rises as a whole, where a toe dropping further would keep it the lowest), half as much
-    where the heel is lowest or the foot stands on its ball (the shin tilts back by half the
-    knee's angle: the toes come down, or a back foot stays behind on its ball)."""
+    """Bend the knee of the leg that reaches lower (with the hip flexing half as much, so the
+    shin keeps its slope) until both feet reach the floor together, by secant steps on the
+    knee angle; ``pose`` as in :func:`lean_to_balance`."""
     # A poser with a joints-only path (motions.BodyPoser.joints) skips skinning the mesh.
     joints_of = getattr(pose, "joints", None) or (lambda m: pose(m)[0])
-    joints = joints_of(motion)
-    gap = _foot_gap(joints)
+    gap = _foot_gap(joints_of(motion))
     if abs(gap) <= FOOT_LEVEL_M:
         return motion
     side = "right" if gap > 0 else "left"  # the longer leg is the lower foot's
-    foot = RIGHT_FOOT if side == "right" else LEFT_FOOT
-    toes, heel = joints[list(foot[:-1]), 2].min(), joints[foot[-1], 2]
-    hip_share = 1.0 if toes < heel < toes + ON_THE_BALL_M else 0.5
     base = motion.body.copy()
 
     def bent(knee_deg: float) -> Motion:
         body = base.copy()
         _flex(body, f"{side}_knee", knee_deg)
-        _flex(body, f"{side}_hip", -knee_deg * hip_share)
+        _flex(body, f"{side}_hip", -knee_deg / 2)
         return _with_body(motion, body)
 
     sign = 1.0 if side == "right" else -1.0  # bending that leg lowers sign * gap
