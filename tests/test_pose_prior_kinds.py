@@ -188,3 +188,18 @@ def test_a_back_arch_stretch_puts_the_hands_behind_and_the_head_back(poser):
         assert np.all(wrists[:, 2] < j[[LEFT_SHOULDER, RIGHT_SHOULDER], 2].min())
         assert j[NOSE, 2] > j[[LEFT_EAR, RIGHT_EAR], 2].mean()
     assert np.median(behind) > 0.03
+
+
+def test_a_walker_with_both_feet_down_steps_out_as_in_a_walk_not_a_shuffle(poser):
+    """Both knees about straight (both feet down, between the steps): the ankles a step apart
+    along the walking direction, as a slow walk's (~0.3 of the stature, ~0.45 m here) in nine
+    of ten; the old strolls from 8 degrees of thigh swing put one in ten under 0.24 m, so close
+    to a standing pose that a walker's nearest pose was someone standing."""
+    rng = np.random.default_rng(0)
+    steps = []
+    while len(steps) < 40:
+        angles, _ = prior.sample_prior_angles(rng, "walking")
+        if angles["left_knee"][0] < 20 and angles["right_knee"][0] < 20:
+            j = _posed(poser, angles)
+            steps.append(abs(j[LEFT_ANKLE, 1] - j[RIGHT_ANKLE, 1]))
+    assert np.percentile(steps, 10) >= 0.3, np.percentile(steps, 10)

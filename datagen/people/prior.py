@@ -313,7 +313,10 @@ def _walk(a: dict[str, np.ndarray], rng: np.random.Generator,
     ("swing" for a swinging arm)."""
     u = rng.uniform
     phase = u(0, 1)
-    stride = u(8, 32)  # the thighs' swing either way of their mean: a stroll to a brisk walk
+    # The thighs' swing either way of their mean: a slow walk to a brisk one (under ~14 degrees
+    # the feet stay closer than a slow walk's step, ~0.3 of the stature, and the walker reads as
+    # someone standing).
+    stride = u(14, 32)
     swing_knee = u(30, 65)
     turn = _sign(rng) * u(10, 35) if rng.random() < 0.4 else 0.0
     for side, offset in (("left", 0.0), ("right", 0.5)):
