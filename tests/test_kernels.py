@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from scipy.sparse import coo_matrix
 
 from datagen.people import kernels as k
+from datagen.people.regions import vertex_normals
 from datagen.people.shells import _NONE, corners_of, uncovered
 from datagen.people.surface_distance import SurfaceDistance, closest_on_triangles
 
@@ -126,6 +129,55 @@ def test_nearest_grid_single_point_and_flat_sets():
     d, i = grid.query(np.array([0.5, 0.5, 0.3]))
     brute = np.linalg.norm(flat - [0.5, 0.5, 0.3], axis=1)
     assert np.ndim(d) == 0 and i == brute.argmin() and d == pytest.approx(brute.min())
+
+
+def _cell_size_integers(span, cells):
+    """The bisection of NearestGrid's cell edge with exact integer cell counts (as it was
+    written in Python)."""
+    sx, sy, sz = (float(v) for v in span)
+    lo, hi = 1e-9, max(sx, sy, sz) * 2 + 1e-9
+    for _ in range(24):
+        mid = 0.5 * (lo + hi)
+        if (math.floor(sx / mid) + 1) * (math.floor(sy / mid) + 1) * (math.floor(sz / mid) + 1) \
+                > cells:
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
+def test_cell_size_is_the_integer_bisection():
+    """Flat, thin and cubic boxes, a few cells to millions: the same edge to the last bit."""
+    rng = np.random.default_rng(8)
+    spans = np.exp(rng.uniform(-20.0, 3.0, (400, 3)))
+    spans[:50, 2] = 1e-9  # flat sets: no extent in z
+    for span, cells in zip(spans, np.exp(rng.uniform(0.0, 15.0, len(spans)))):
+        assert k._cell_size(span, float(cells)) == _cell_size_integers(span, float(cells))
+
+
+def _vertex_normals_numpy(vertices, faces):
+    """Area-weighted vertex normals as numpy's whole-array expression gives them."""
+    tri = vertices[faces]
+    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    vn = np.stack([np.bincount(faces.ravel(), weights=np.repeat(fn[:, c], 3),
+                               minlength=len(vertices)) for c in range(3)], axis=1)
+    return vn / np.maximum(np.linalg.norm(vn, axis=1, keepdims=True), 1e-12)
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_area_weighted_normals_are_numpys(dtype):
+    """Bit for bit, float32 vertices' cross products in float32, an unused vertex (no face) a
+    zero normal, a degenerate face adding nothing; and they point out of a sphere."""
+    v, faces = _sphere()
+    v = (v + np.random.default_rng(9).normal(0.0, 0.003, v.shape)).astype(dtype)
+    v = np.vstack([v, np.ones((1, 3), dtype)])  # unused
+    faces = np.vstack([faces, [[0, 0, 1]]])  # degenerate
+    got = k.area_weighted_normals(v, faces.astype(np.int64))
+    want = _vertex_normals_numpy(v, faces)
+    assert got.dtype == np.float64 and np.array_equal(got, want)
+    assert np.all(got[-1] == 0.0)
+    assert np.all(np.einsum("ij,ij->i", got[:-1], v[:-1]) > 0)
+    assert np.array_equal(vertex_normals(v, faces.astype(np.int32)), want)
 
 
 def _cloth_step_numpy(x, fall, edges, stretched, compressed, share, stiffness, passes, pins,

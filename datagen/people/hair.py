@@ -32,7 +32,7 @@ from datagen.people.catalogue import (
     HairCut,
     hair_cut,
 )
-from datagen.people.kernels import NearestGrid
+from datagen.people.kernels import NearestGrid, frozen, push_off_nearest
 from datagen.people.regions import BodyRegions, BodySurface
 from datagen.people.shells import shell
 from datagen.spec import Material, MeshPart
@@ -251,20 +251,11 @@ class HeadFrame:
         """``p`` (N, 3) pushed out along the nearest body vertex's normal to ``clearance`` (N, 1)
         or scalar metres where it is closer or inside (``snap``: moved onto that offset surface
         either way); and above the floor."""
-        d, idx = self.nearest(p)
-        near = np.isfinite(d)
-        out = p.copy()
-        if near.any():
-            k = idx[near]
-            normals = self.normals[k]
-            h = np.einsum("ij,ij->i", p[near] - self.points[k], normals)
-            want = np.broadcast_to(np.asarray(clearance, float).reshape(-1), (len(p),))[near] \
-                if np.ndim(clearance) else np.full(len(k), float(clearance))
-            shift = want - h if snap else np.maximum(want - h, 0.0)
-            out[near] += shift[:, None] * normals
-        out[:, 2] = np.maximum(out[:, 2], self.floor + STRAND_CLEARANCE)
-        return out
-
+        _, idx = self.nearest(p)
+        want = np.broadcast_to(np.asarray(clearance, float).reshape(-1), (len(p),))
+        return push_off_nearest(frozen(p), frozen(idx, np.int64), frozen(want),
+                                frozen(self.points), frozen(self.normals), bool(snap),
+                                float(self.floor + STRAND_CLEARANCE))
 
     def clear_of_face(self, p: np.ndarray) -> np.ndarray:
         """``p`` (N, 3) moved out of the face's clearance zone, so hair frames the face and never

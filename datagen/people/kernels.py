@@ -1,5 +1,6 @@
 """Compiled loops of the dressing: closest points on a body mesh's candidate faces, the drape's
-constraint and collision passes, and nearest-vertex look-ups by a uniform grid.
+constraint and collision passes, nearest-vertex look-ups by a uniform grid, area-weighted
+vertex normals and the hair's push off the body.
 
 The numpy versions of these made one small array per step of a loop over a few hundred points
 (a settle runs 36 iterations of four passes each), so their cost was Python's and numpy's
@@ -15,7 +16,6 @@ measures it); every later process loads the cache.
 
 from __future__ import annotations
 
-import math
 
 import numba
 import numpy as np
@@ -223,12 +223,21 @@ def _cell_size(span: np.ndarray, cells: float) -> float:
     """The edge (m) of cubic cells of which about ``cells`` cover a box of ``span`` (3,) (at
     least one cell along each axis, so flat and thin point sets get cells of their own
     size)."""
-    sx, sy, sz = (float(v) for v in span)
+    return _cell_edge(float(span[0]), float(span[1]), float(span[2]), float(cells))
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _cell_edge(sx: float, sy: float, sz: float, cells: float) -> float:
+    """:func:`_cell_size` for a box of ``sx`` x ``sy`` x ``sz``: a bisection (to 1e-7 of the
+    span), as the count of cells falls while the edge grows. The count is a product of whole
+    numbers in floats, exact below 2**53, and any count above that is past ``cells`` either
+    way: the same decisions as exact integers (a grid is built for every shell position, and
+    the bisection's 24 steps in Python cost as much as binning a few thousand points)."""
     lo, hi = 1e-9, max(sx, sy, sz) * 2 + 1e-9
-    for _ in range(24):  # bisection (to 1e-7 of the span): the count falls as the edge grows
+    for _ in range(24):
         mid = 0.5 * (lo + hi)
-        if (math.floor(sx / mid) + 1) * (math.floor(sy / mid) + 1) * (math.floor(sz / mid) + 1) \
-                > cells:
+        if (np.floor(sx / mid) + 1.0) * (np.floor(sy / mid) + 1.0) \
+                * (np.floor(sz / mid) + 1.0) > cells:
             lo = mid
         else:
             hi = mid
@@ -590,3 +599,60 @@ def cross_listed(vertices: np.ndarray, normals: np.ndarray, a: np.ndarray, e1: n
                 if _crosses_well_inside(vertices, normals, a, e1, e2, middle, reach, c, f, lo,
                                         hi, margin):
                     out[line_out[ln]] = f
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def area_weighted_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(V, 3) float64 unit vertex normals of a mesh ``vertices`` (V, 3) (float32 or float64)
+    with ``faces`` (F, 3): each vertex's sum of its faces' cross products (twice their area
+    times their normal, in the vertices' dtype, summed in float64 face by face and corner by
+    corner), divided by its length (at least 1e-12): the numbers of
+    :func:`datagen.people.regions.vertex_normals`' numpy expression (``np.cross``, a
+    ``bincount`` per axis and ``np.linalg.norm``) in one pass and no (F, 3, 3) copy."""
+    n_v = vertices.shape[0]
+    summed = np.zeros((n_v, 3))
+    for f in range(faces.shape[0]):
+        i, j, k = faces[f, 0], faces[f, 1], faces[f, 2]
+        ux, uy, uz = vertices[j, 0] - vertices[i, 0], vertices[j, 1] - vertices[i, 1], \
+            vertices[j, 2] - vertices[i, 2]
+        wx, wy, wz = vertices[k, 0] - vertices[i, 0], vertices[k, 1] - vertices[i, 1], \
+            vertices[k, 2] - vertices[i, 2]
+        cx, cy, cz = uy * wz - uz * wy, uz * wx - ux * wz, ux * wy - uy * wx
+        for v in (i, j, k):
+            summed[v, 0] += np.float64(cx)
+            summed[v, 1] += np.float64(cy)
+            summed[v, 2] += np.float64(cz)
+    out = np.empty((n_v, 3))
+    for v in range(n_v):
+        x, y, z = summed[v, 0], summed[v, 1], summed[v, 2]
+        length = max(np.sqrt(x * x + y * y + z * z), 1e-12)
+        out[v, 0], out[v, 1], out[v, 2] = x / length, y / length, z / length
+    return out
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def push_off_nearest(p: np.ndarray, nearest: np.ndarray, clearance: np.ndarray,
+                     vertices: np.ndarray, normals: np.ndarray, snap: bool, floor: float,
+                     ) -> np.ndarray:
+    """``p`` (N, 3) moved out along the normal of its ``nearest`` (N,) vertex (of
+    ``vertices``, ``normals`` (V, 3); V or more: none, the point stays) until its offset along
+    it is ``clearance`` (N,) where it is less (``snap``: to exactly that offset either way),
+    then raised to at least ``floor``; a new (N, 3) array. One pass with numpy's order of
+    operations (the offset's products summed x, y, z), so the numbers are those of the
+    whole-array expression hair's :meth:`~datagen.people.hair.HeadFrame.off_body` had."""
+    n_v = vertices.shape[0]
+    out = np.empty((p.shape[0], 3))
+    for i in range(p.shape[0]):
+        x, y, z = p[i, 0], p[i, 1], p[i, 2]
+        v = nearest[i]
+        if v < n_v:
+            nx, ny, nz = normals[v, 0], normals[v, 1], normals[v, 2]
+            h = (x - vertices[v, 0]) * nx + (y - vertices[v, 1]) * ny + (z - vertices[v, 2]) * nz
+            shift = clearance[i] - h
+            if not snap and shift < 0.0:
+                shift = 0.0
+            x, y, z = x + shift * nx, y + shift * ny, z + shift * nz
+        if z < floor:
+            z = floor
+        out[i, 0], out[i, 1], out[i, 2] = x, y, z
+    return out

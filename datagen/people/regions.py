@@ -15,6 +15,7 @@ import functools
 import numpy as np
 
 from datagen.humans import BodyModel, _bone_segment
+from datagen.people.kernels import area_weighted_normals
 
 
 @dataclasses.dataclass
@@ -118,10 +119,10 @@ def body_regions(body: BodyModel) -> BodyRegions:
 
 
 def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """(V, 3) unit area-weighted vertex normals (faces wound counter-clockwise outward)."""
-    tri = vertices[faces]
-    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    idx = faces.ravel()
-    vn = np.stack([np.bincount(idx, weights=np.repeat(fn[:, c], 3), minlength=len(vertices))
-                   for c in range(3)], axis=1)
-    return vn / np.maximum(np.linalg.norm(vn, axis=1, keepdims=True), 1e-12)
+    """(V, 3) float64 unit area-weighted vertex normals (faces wound counter-clockwise outward),
+    the cross products in the vertices' dtype
+    (:func:`~datagen.people.kernels.area_weighted_normals`)."""
+    vertices = np.ascontiguousarray(vertices)
+    if vertices.dtype not in (np.float32, np.float64):
+        vertices = vertices.astype(float)
+    return area_weighted_normals(vertices, np.ascontiguousarray(faces, dtype=np.int64))
