@@ -76,6 +76,25 @@ def test_nearest_grid_answers_as_brute_force(k_near, upper):
     assert (idx[~found] == len(grid_points)).all()
 
 
+@pytest.mark.parametrize("k_near,upper", [(1, 0.06), (8, np.inf)])
+def test_nearest_grid_answers_a_batch_as_each_query_alone(k_near, upper):
+    """A batch of SORTED_QUERIES or more is searched in cell order: every query gets, bit for
+    bit, what it gets asked in batches too small for that (the queries of a strand step are
+    scattered over the head, a garment's in mesh order)."""
+    rng = np.random.default_rng(3)
+    v, _ = _sphere(16)
+    queries = np.vstack([v[rng.permutation(len(v))] * rng.uniform(0.9, 1.3, (len(v), 1)),
+                         rng.normal(0, 0.5, (30, 3)), [[np.inf, 0.0, 0.0]]])
+    grid = k.NearestGrid(v)
+    assert len(queries) >= 4 * k.SORTED_QUERIES
+    dist, idx = grid.query(queries, k=k_near, distance_upper_bound=upper)
+    small = k.SORTED_QUERIES - 1
+    parts = [grid.query(queries[s:s + small], k=k_near, distance_upper_bound=upper)
+             for s in range(0, len(queries), small)]
+    assert np.array_equal(dist, np.concatenate([d for d, _ in parts]))
+    assert np.array_equal(idx, np.concatenate([i for _, i in parts]))
+
+
 def test_nearest_grid_bins_points_as_a_stable_sort_by_cell():
     """The compiled binning: every point in the cell its coordinates fall in (outliers clipped
     into the border cells), the cells' points in input order, as numpy's stable argsort of the

@@ -184,6 +184,9 @@ def push_off_vertices(x: np.ndarray, near: np.ndarray, vertices: np.ndarray,
             x[p, 2] += push * normals[best, 2]
 
 
+SORTED_QUERIES = 64  # from this many query points on, a grid answers them in cell order
+
+
 class NearestGrid:
     """The nearest of a fixed point set ``points`` (N, 3) to query points, by a uniform grid of
     cubic cells searched ring by ring outward: the same answers as ``scipy.spatial.cKDTree``
@@ -209,9 +212,20 @@ class NearestGrid:
         for ``k`` 1; only those nearer than ``distance_upper_bound`` (the rest: inf and N)."""
         q = np.ascontiguousarray(points, dtype=float)
         single = q.ndim == 1
-        dist, idx = grid_nearest(q.reshape(-1, 3), int(k), float(distance_upper_bound),
-                                 self.lo, self.cell, self.dims, self.start, self.order,
-                                 self.sorted_points)
+        q = q.reshape(-1, 3)
+        if len(q) < SORTED_QUERIES:
+            dist, idx = grid_nearest(q, int(k), float(distance_upper_bound), self.lo, self.cell,
+                                     self.dims, self.start, self.order, self.sorted_points)
+        else:
+            # The queries in cell order (the grid's own binning): neighbouring queries search
+            # the same cells while they are in cache, ~25 % less per query on a strand or
+            # garment's points; each answer is the query's alone, so the same answers.
+            _, by_cell, in_order = _bin_points(q, self.lo, self.cell, self.dims)
+            found, found_idx = grid_nearest(in_order, int(k), float(distance_upper_bound),
+                                            self.lo, self.cell, self.dims, self.start,
+                                            self.order, self.sorted_points)
+            dist, idx = np.empty_like(found), np.empty_like(found_idx)
+            dist[by_cell], idx[by_cell] = found, found_idx
         if k == 1:
             dist, idx = dist[:, 0], idx[:, 0]
         if single:
