@@ -249,6 +249,38 @@ def test_lying_on_the_back_rests_the_legs_on_the_surface():
         assert np.all(joints[[9, 10], 2] - floor < 0.35)
 
 
+def test_lying_on_the_front_rests_the_pelvis_and_a_propped_lier_raises_the_chest():
+    """A lier may lie on the front (placement's pillow raise bends the head back there): the
+    pelvis and thighs on the surface, the chest flat on it asleep, or raised on the forearms
+    (reading, a phone) with the elbows down on the surface and the face well above it."""
+    poser = _poser()
+    rng = np.random.default_rng(4)
+    kinds = {"flat": 0, "propped": 0}
+    elbows = []  # a propped lier's lower elbow over the surface
+    for _ in range(400):
+        offsets = {"neck": (20.0, 0.0, 0.0), "head": (10.0, 0.0, 0.0)}
+        motion = library_pose("lying", rng, offsets=offsets)
+        if motion.meta["lying"] != "front":
+            continue
+        joints, verts = poser(motion)
+        floor = verts[:, 2].min()
+        height = joints[:, 2] - floor
+        # Face down: the nose ahead of the chest's front, i.e. towards the surface.
+        assert height[[11, 12]].max() < 0.22  # the hip joints (~11 cm deep resting on it)
+        propped = height[0] > 0.22
+        kinds["propped" if propped else "flat"] += 1
+        if propped:
+            assert height[[5, 6]].min() > 0.22  # the shoulders up over the elbows
+            elbows.append(height[[7, 8]].min())
+        else:
+            assert height[[5, 6]].max() < 0.2  # the chest on the surface
+        if sum(kinds.values()) == 16:
+            break
+    assert min(kinds.values()) >= 3, kinds
+    # An elbow down on the surface (the joint ~5 cm over it), at most ~10 cm off it.
+    assert np.median(elbows) < 0.06 and max(elbows) < 0.12, elbows
+
+
 def test_a_staggered_crouch_keeps_both_knees_about_as_high():
     """A staggered crouch's back knee stays about as high as the front one (a back knee near the
     floor reads as half-kneeling): the median difference under 10 cm."""

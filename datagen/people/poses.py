@@ -299,10 +299,14 @@ def _sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
     a.update(clip_angles({j: a[j] for j in ("spine1", "spine2", "spine3", "neck", "head")}))
 
 
-# Lying on the back or a side; per leg on the back and per arm (left-side angles).
-LYING_SIDE_PROB = 0.3
+# Lying on the back, a side or the front; per leg on the back and per arm (left-side angles).
+LYING_POSITIONS = {"back": 2.1, "side": 0.9, "front": 0.55}
 LYING_LEGS = {"straight": 2.0, "knee_up": 1.2, "both_up": 0.6, "ankles_crossed": 0.6}
-LYING_ARMS = {"along": 2.0, "belly": 1.0, "head": 0.5}
+LYING_ARMS = {"along": 2.0, "belly": 1.0, "head": 0.5, "pillow": 0.4}
+# On the front: flat (asleep, the head turned to rest a cheek on the pillow) or propped on the
+# forearms with the chest up (reading, a phone), the shins lying or raised.
+LYING_FRONT = {"flat": 1.0, "propped": 1.0}
+LYING_FRONT_SHINS = {"down": 1.5, "one_up": 0.8, "both_up": 0.8}
 LEG_NOISE_LYING_DEG = 1.0  # a lier's bends towards the surface vary little (see below)
 UPPER_NOISE_SCALE = 2.0  # the upper body's variation against the legs' (``noise_deg``)
 _LEG_JOINTS = ("hip", "knee", "ankle", "foot")
@@ -311,6 +315,10 @@ _LEG_JOINTS = ("hip", "knee", "ankle", "foot")
 _LYING_SURFACE_AXES = {"hip": (0,), "knee": (0,), "ankle": (0,), "spine1": (0,), "spine2": (0,),
                        "spine3": (0,), "neck": (0,), "head": (0,), "collar": (0, 1),
                        "shoulder": (0, 1), "elbow": (0,)}
+# On the front the spine's twist too (it lifts a shoulder off the surface), and the elbows'
+# flexion (a propped lier's forearms lie on the surface: a hand lower lifts the elbows).
+_LYING_FRONT_SURFACE_AXES = {**_LYING_SURFACE_AXES, "spine1": (0, 1), "spine2": (0, 1),
+                             "spine3": (0, 1), "elbow": (0, 1)}
 
 
 def _lying_leg(a: dict[str, np.ndarray], side: str, knee: float, rng: np.random.Generator,
@@ -331,16 +339,67 @@ def _lying_arm(a: dict[str, np.ndarray], side: str, rng: np.random.Generator) ->
     elif kind == "belly":  # the upper arm turned in so the forearm lies across the belly
         a[f"{side}_shoulder"] = np.array([u(65, 90), u(-20, -10), u(-70, -60)])
         a[f"{side}_elbow"] = np.array([0.0, -u(80, 95), 0.0])
-    else:  # the hand under the head, the elbow out on the surface
+    elif kind == "head":  # the hand under the head, the elbow out on the surface
         a[f"{side}_shoulder"] = np.array([u(-100, -80), u(-20, -5), u(30, 50)])
         a[f"{side}_elbow"] = np.array([0.0, -u(125, 150), 0.0])
+    else:  # "pillow": the arm up on the pillow above the head, the elbow bent
+        a[f"{side}_shoulder"] = np.array([u(-100, -80), u(-10, 5), u(70, 90)])
+        a[f"{side}_elbow"] = np.array([0.0, -u(50, 90), 0.0])
+
+
+def _lying_front(a: dict[str, np.ndarray], rng: np.random.Generator) -> float:
+    """On the front (:data:`LYING_FRONT`): flat with the head turned to one side and the arms
+    up beside the head or along the body, or propped on both forearms with the chest and head
+    raised and the hands together ahead of the face; the shins lying or raised
+    (:data:`LYING_FRONT_SHINS`). Returns the roll (180)."""
+    u = rng.uniform
+    kind = pick(rng, LYING_FRONT)
+    shins = pick(rng, LYING_FRONT_SHINS) if kind == "propped" else "down"
+    raised = "left" if rng.random() < 0.5 else "right"
+    for side in ("left", "right"):
+        # The thighs on the surface (a hip's flexion would push the knee into it); a raised
+        # shin turns up about the knee, the foot pointed.
+        a[f"{side}_hip"] = np.array([u(-4, 2), u(-10, 10), u(0, 10)])
+        up = shins == "both_up" or (shins == "one_up" and side == raised)
+        a[f"{side}_knee"] = np.array([u(50, 100) if up else u(0, 12), 0.0, 0.0])
+        a[f"{side}_ankle"] = np.array([u(30, 45), 0.0, 0.0])  # the instep on the surface
+    if kind == "propped":
+        # The back arched up over the forearms; the upper arms down to the surface under the
+        # shoulders (the chest's perpendicular tilts towards the head with the arch: the arms
+        # swing back from it by about as much), the forearms ahead on it towards each other.
+        arch = u(19, 25)
+        for side in ("left", "right"):
+            a[f"{side}_shoulder"] = np.array([u(-10, 10), -(90.0 - arch * u(0.8, 1.0)),
+                                              -u(20, 40)])
+            a[f"{side}_elbow"] = np.array([0.0, -u(110, 130), 0.0])
+        a["spine1"] = np.array([-0.45 * arch, 0.0, 0.0])
+        a["spine2"] = np.array([-0.3 * arch, 0.0, 0.0])
+        a["spine3"] = np.array([-0.25 * arch, 0.0, 0.0])
+        a["neck"] = np.array([-u(5, 20), u(-15, 15), 0.0])
+        a["head"] = np.array([u(0, 15), u(-10, 10), u(-8, 8)])
+        return 180.0
+    turn = u(55, 80) * (1.0 if rng.random() < 0.5 else -1.0)  # a cheek on the pillow
+    a["neck"] = np.array([u(-5, 5), 0.55 * turn, 0.0])
+    a["head"] = np.array([u(-5, 5), 0.45 * turn, u(-8, 8)])
+    for side in ("left", "right"):
+        if rng.random() < 0.6:  # up beside the head on the pillow, the elbow bent
+            a[f"{side}_shoulder"] = np.array([u(-100, -80), u(-10, 5), u(10, 40)])
+            a[f"{side}_elbow"] = np.array([0.0, -u(60, 100), 0.0])
+        else:  # along the body, the palm up: the upper arm turned so the elbow bends in the
+            # surface's plane (unturned, it would push the hand into the surface)
+            a[f"{side}_shoulder"] = np.array([u(80, 100), u(0, 8), -u(65, 84)])
+            a[f"{side}_elbow"] = np.array([0.0, -u(0, 15), 0.0])
+    return 180.0
 
 
 def _lying(a: dict[str, np.ndarray], rng: np.random.Generator) -> float:
     """A lying pose (angles in place); returns its roll: 0 on the back, +90 on the left side,
-    -90 on the right side."""
+    -90 on the right side, 180 on the front."""
     u = rng.uniform
-    if rng.random() < LYING_SIDE_PROB:
+    position = pick(rng, LYING_POSITIONS)
+    if position == "front":
+        return _lying_front(a, rng)
+    if position == "side":
         down = "left" if rng.random() < 0.5 else "right"
         up = "right" if down == "left" else "left"
         # Curled a little: both legs drawn forward, the top one further, resting on the other.
@@ -382,7 +441,7 @@ def family_angles(family: str, rng: np.random.Generator,
 def _family_pose(family: str, rng: np.random.Generator,
                  phase: float | None = None) -> tuple[dict[str, np.ndarray], float]:
     """:func:`family_angles` and the roll (degrees about the body's long axis) of a lying pose:
-    0 on the back, +-90 on a side."""
+    0 on the back, +-90 on a side, 180 on the front."""
     pose_family(family)  # an unknown name is a ValueError naming the families
     a = empty_angles()
     roll = 0.0
@@ -509,11 +568,16 @@ def _sample_pose(family: str, rng: np.random.Generator, phase: float | None, noi
         if family == "lying":
             # The bends that would push a lier's back, legs or arms into the surface (and so
             # lift the rest off it) vary little.
-            for axis in _LYING_SURFACE_AXES.get(joint.split("_", 1)[-1], ()):
+            surface = _LYING_FRONT_SURFACE_AXES if roll == 180.0 else _LYING_SURFACE_AXES
+            for axis in surface.get(joint.split("_", 1)[-1], ()):
                 noise[axis] = rng.normal(0.0, LEG_NOISE_LYING_DEG)
         noisy[joint] = v + noise
     for joint, delta in (offsets or {}).items():
-        noisy[joint] = noisy[joint] + np.asarray(delta, dtype=float)
+        delta = np.asarray(delta, dtype=float)
+        if roll == 180.0 and joint in ("neck", "head"):
+            # A head raised on a pillow bends forward on the back and back on the front.
+            delta = delta * np.array([-1.0, 1.0, 1.0])
+        noisy[joint] = noisy[joint] + delta
     return clip_angles(noisy), roll
 
 
@@ -560,7 +624,7 @@ def angles_motion(family: str, angles: dict[str, np.ndarray] | None, yaw: float,
         # SMPL canonical with identity root lies on its back, head towards world +Y.
         root = (Rotation.from_rotvec([0.0, 0.0, yaw])
                 * Rotation.from_euler("y", roll, degrees=True)).as_rotvec()
-        meta["lying"] = "back" if roll == 0.0 else ("left_side" if roll > 0 else "right_side")
+        meta["lying"] = {0.0: "back", 90.0: "left_side", -90.0: "right_side", 180.0: "front"}[roll]
     else:
         root = upright_root(yaw)
     body = to_axis_angle(angles)[None] if angles is not None else np.zeros((frames, 21, 3))
