@@ -382,8 +382,9 @@ def _lying_front(a: dict[str, np.ndarray], rng: np.random.Generator) -> float:
     a["neck"] = np.array([u(-5, 5), 0.55 * turn, 0.0])
     a["head"] = np.array([u(-5, 5), 0.45 * turn, u(-8, 8)])
     for side in ("left", "right"):
-        if rng.random() < 0.6:  # up beside the head on the pillow, the elbow bent
-            a[f"{side}_shoulder"] = np.array([u(-100, -80), u(-10, 5), u(10, 40)])
+        if rng.random() < 0.6:  # up beside the head on the pillow, the elbow bent (the upper
+            # arm swung forward, down to the surface from the shoulder ~10 cm over it)
+            a[f"{side}_shoulder"] = np.array([u(-100, -80), -u(8, 18), u(10, 40)])
             a[f"{side}_elbow"] = np.array([0.0, -u(60, 100), 0.0])
         else:  # along the body, the palm up: the upper arm turned so the elbow bends in the
             # surface's plane (unturned, it would push the hand into the surface)
