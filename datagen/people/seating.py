@@ -228,7 +228,7 @@ def try_sit(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
             table = table_in_front(spot[0].spec, room, obstacles)
             if table is not None:
                 at_table = _at_table(body, look, angles, table, seat_json, centre, yaw, depth,
-                                     room, obstacles, placed, clearance, pid, rng)
+                                     room, obstacles, placed, clearance, pid, rng, (bare, spot))
                 if at_table is not None:
                     return at_table
             # The clothes (a skirt over the seat's front, a coat behind) may collide where the
@@ -246,12 +246,15 @@ TABLE_LEAN_DEG = (14.0, 7.0)  # spine1, spine2 forward flexion of a sitter reach
 def _at_table(body: BodyModel, look: Look, angles: dict[str, np.ndarray], table: Obstacle,
               seat_json: dict, centre: np.ndarray, yaw: float, depth: float, room: RoomSpec,
               obstacles: list[Obstacle], placed: list[PlacedPerson], clearance: float,
-              pid: int, rng: np.random.Generator) -> PlacedPerson | None:
+              pid: int, rng: np.random.Generator,
+              upright: tuple[BareBody, tuple]) -> PlacedPerson | None:
     """The sitter of ``angles`` leaning in towards ``table`` (:data:`TABLE_LEAN_DEG`, the head
     kept level) at the front-most slide that fits, its hands resting on the top
     (:func:`hands_on_table`); where the leaning pose's own arms or hands catch the table, they
     go to the lap first (``rng`` draws how, :func:`_refit`): the reach re-poses them anyway.
-    None where it does not fit or the hands do not reach."""
+    ``upright``: the bare sitter of ``angles`` as drawn (:func:`_seated_pose`) and its first
+    spot ((placed sitter, spot), :func:`_first_spot`), which the caller found to fit. None
+    where it does not fit or the hands do not reach."""
     a = dict(angles)
     a["spine1"] = a["spine1"] + np.array([TABLE_LEAN_DEG[0], 0.0, 0.0])
     a["spine2"] = a["spine2"] + np.array([TABLE_LEAN_DEG[1], 0.0, 0.0])
@@ -261,10 +264,13 @@ def _at_table(body: BodyModel, look: Look, angles: dict[str, np.ndarray], table:
     # Leaning in; with the arms on the lap where the pose's own catch the table; upright as
     # the pose was drawn (it fits: the hands reach from farther back).
     for tried in range(3):
-        bare = _seated_pose(body, look, a, centre)
-        if bare is not None:
-            found, why = _first_spot(bare.local, pid, seat_json, centre, yaw, depth, room,
-                                     obstacles, placed, clearance, margin=BARE_MARGIN_M)
+        if a is angles:  # upright as drawn: posed and fitted by the caller already
+            (bare, found), why = upright, None
+        else:
+            bare = _seated_pose(body, look, a, centre)
+            if bare is not None:
+                found, why = _first_spot(bare.local, pid, seat_json, centre, yaw, depth, room,
+                                         obstacles, placed, clearance, margin=BARE_MARGIN_M)
         if found is not None or tried == 2:
             break
         if tried == 0 and bare is not None and why is not None and why[1] in ("arms", "legs"):
