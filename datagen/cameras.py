@@ -200,6 +200,7 @@ class FreeSpace:
         self.f_lo, self.f_hi = self.lo[furniture], self.hi[furniture]
         self._wall_tris = WallTriangles(self.walls) if self.walls else None
         self._trees: dict[int, object] = {}
+        self._boxes: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     def camera_ok(self, eye: np.ndarray, close: bool = False) -> bool:
         """Whether a camera may stand at ``eye``; ``close``: people need only keep
@@ -214,21 +215,37 @@ class FreeSpace:
             return False
         for p in self.persons:
             if close:
-                if self._person_tree(p).query(eye)[0] < CLOSE_PERSON_CLEARANCE_M:
+                if self._near_box(p, eye) and \
+                        self._person_tree(p).query(eye)[0] < CLOSE_PERSON_CLEARANCE_M:
                     return False
             elif np.linalg.norm(eye[:2] - np.asarray(p.position)) < p.footprint_radius + \
                     PERSON_CLEARANCE_M:
                 return False
         return self._wall_tris is None or not self._wall_tris.within(eye, c)
 
+    def _person_points(self, p: PersonSpec) -> np.ndarray:
+        """(N, 3) every vertex of ``p``; a person without meshes (a keypoint-only spec) keeps
+        clear of its joints."""
+        return np.concatenate([m.vertices for m in p.meshes]
+                              or [np.asarray(p.joints3d, dtype=float)])
+
+    def _near_box(self, p: PersonSpec, eye: np.ndarray) -> bool:
+        """Whether ``eye`` (3,) lies within :data:`CLOSE_PERSON_CLEARANCE_M` (and a micron) of
+        the box of ``p``'s vertices: farther from the box, it is farther from every vertex, and
+        the person's tree (a build over tens of thousands of vertices) is not needed."""
+        box = self._boxes.get(p.id)
+        if box is None:
+            points = self._person_points(p)
+            box = self._boxes[p.id] = (points.min(axis=0), points.max(axis=0))
+        reach = CLOSE_PERSON_CLEARANCE_M + 1e-6
+        return bool(np.all((eye >= box[0] - reach) & (eye <= box[1] + reach)))
+
     def _person_tree(self, p: PersonSpec):
         from scipy.spatial import cKDTree
 
         tree = self._trees.get(p.id)
         if tree is None:
-            # A person without meshes (a keypoint-only spec) keeps clear of its joints.
-            points = [m.vertices for m in p.meshes] or [np.asarray(p.joints3d, dtype=float)]
-            tree = self._trees[p.id] = cKDTree(np.concatenate(points))
+            tree = self._trees[p.id] = cKDTree(self._person_points(p))
         return tree
 
     def sees_points(self, cam: CameraSpec, points: np.ndarray) -> bool:
