@@ -11,9 +11,12 @@ between two poses (all, and the prior's), per activity (a free-floor person's as
 ``floor:<the prior's activity or the library family>``), per pose source and per kind (the prior's stance, a lying pose's side, a library family), and the
 seconds per pose. ``--joints`` adds, per activity, what each joint group adds to the distance to
 the nearest neighbour (its share of the MPJPE, cm): which parts of the body make poses differ.
+``--nearest N`` lists the N people closest to another one, each with what they and that nearest
+one are (activity and the pose's choices: stance, arms, accent, lying side): the clusters to
+attack.
 
     .venv/bin/python bench/pose_diversity.py [--draws 200] [--seed 0] [--recipe manifests/demo.yaml]
-        [--joints]
+        [--joints] [--nearest 30]
 """
 
 from __future__ import annotations
@@ -72,8 +75,20 @@ def _kind(motion) -> str:
     return meta.get("stance") or meta.get("lying") or meta.get("family", "amass")
 
 
-def draw(rng: np.random.Generator, body, cfg) -> tuple[str, str, np.ndarray, str]:
-    """(activity, pose source, canonical joints (23, 3), kind: :func:`_kind`) of one person."""
+# The pose's choices --nearest prints (those a motion's meta has, in this order).
+DETAIL_KEYS = ("stance", "arms", "left_arm", "right_arm", "accent", "free_foot", "gaze", "lying")
+
+
+def _detail(motion) -> str:
+    """The pose's choices, "/"-joined (:data:`DETAIL_KEYS`; a library family's name)."""
+    meta = motion.meta
+    parts = [str(meta[k]) for k in DETAIL_KEYS if meta.get(k) not in (None, "")]
+    return "/".join(parts) or meta.get("family", "amass")
+
+
+def draw(rng: np.random.Generator, body, cfg) -> tuple[str, str, np.ndarray, str, str]:
+    """(activity, pose source, canonical joints (23, 3), kind: :func:`_kind`, the choices:
+    :func:`_detail`) of one person."""
     ph = sample_phenotype(rng, height_table(body), dict(cfg.age_mix))
     poser = motions.BodyPoser(body, ph.values)
     names = list(SHARES)
@@ -96,7 +111,7 @@ def draw(rng: np.random.Generator, body, cfg) -> tuple[str, str, np.ndarray, str
     if activity == "floor":  # what the person does there: the prior's activity, a family's
         activity = f"floor:{motion.meta.get('activity') or motion.meta.get('family', 'amass')}"
     return (activity, motion.source.split(":")[0], canonical_joints(joints, ph.stature_m),
-            _kind(motion))
+            _kind(motion), _detail(motion))
 
 
 def _summary(label: str, poses: list[np.ndarray]) -> str:
@@ -125,6 +140,8 @@ def main() -> None:
     parser.add_argument("--recipe", default=None, help="a recipe YAML (default: built-in)")
     parser.add_argument("--joints", action="store_true",
                         help="per activity, each joint group's share of the NN distance")
+    parser.add_argument("--nearest", type=int, default=0, metavar="N",
+                        help="list the N people nearest to another one and what both are")
     args = parser.parse_args()
     cfg = (load_recipe(args.recipe) if args.recipe else Recipe()).persons
     body = body_model()
@@ -161,6 +178,16 @@ def main() -> None:
             mine = np.array([p[0] == name for p in people])
             cells = " ".join(f"{v:5.1f}" for v in shares[mine].mean(axis=0))
             print(f"  joints {name:22s} {cells}  (over {mine.sum()})")
+
+    if args.nearest:
+        stacked = np.stack(poses)
+        dist = np.linalg.norm(stacked[:, None] - stacked[None], axis=-1).mean(axis=-1)
+        np.fill_diagonal(dist, np.inf)
+        print(f"  the {args.nearest} people nearest to another (cm, who, their nearest):")
+        for i in np.argsort(nn)[:args.nearest]:
+            j = int(dist[i].argmin())
+            print(f"  {nn[i] * 100:5.1f} {people[i][0]} {people[i][4]}  <->  "
+                  f"{people[j][0]} {people[j][4]}")
 
 
 if __name__ == "__main__":
