@@ -199,6 +199,17 @@ def test_area_weighted_normals_are_numpys(dtype):
     assert np.array_equal(vertex_normals(v, faces.astype(np.int32)), want)
 
 
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_farthest_xy2_is_numpys_reduction(dtype):
+    """A placed person's footprint radius: the same squared distance to the bit, NaN kept."""
+    v = np.random.default_rng(10).normal(0.0, 0.4, (5000, 3)).astype(dtype)
+    for x, y in ((0.0, 0.0), (1.3, -0.2), (1e-3, 2.5)):
+        d = v[:, :2] - np.array([x, y])
+        assert k.farthest_xy2(v, x, y) == (d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]).max()
+    v[17, 1] = np.nan
+    assert np.isnan(k.farthest_xy2(v, 0.0, 0.0))
+
+
 def _cloth_step_numpy(x, fall, edges, stretched, compressed, share, stiffness, passes, pins,
                       target, anchor, reach):
     """The settle iteration as drape.settle ran it in numpy (a sparse product per pass)."""

@@ -670,3 +670,21 @@ def push_off_nearest(p: np.ndarray, nearest: np.ndarray, clearance: np.ndarray,
             z = floor
         out[i, 0], out[i, 1], out[i, 2] = x, y, z
     return out
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def farthest_xy2(vertices: np.ndarray, x: float, y: float) -> float:
+    """The largest squared distance in the ground plane from (``x``, ``y``) to any of
+    ``vertices`` (N, 3), N > 0 (float32 or float64, each coordinate taken in float64): numpy's
+    ``((v[:, :2] - (x, y)) ** 2).sum(axis=1).max()`` as ``d0 * d0 + d1 * d1``, NaN if any is,
+    in one pass with no (N, 2) copies."""
+    best = -np.inf
+    for i in range(vertices.shape[0]):
+        dx = np.float64(vertices[i, 0]) - x
+        dy = np.float64(vertices[i, 1]) - y
+        r2 = dx * dx + dy * dy
+        if r2 != r2:
+            return r2
+        if r2 > best:
+            best = r2
+    return best

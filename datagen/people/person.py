@@ -30,6 +30,7 @@ from datagen.people import hands as hd
 from datagen.people import headwear as hw
 from datagen.people import props as pr
 from datagen.people.catalogue import pose_family
+from datagen.people.kernels import farthest_xy2
 from datagen.people.phenotypes import (
     HeightTable,
     Phenotype,
@@ -102,13 +103,13 @@ class LocalPerson:
         meshes = [dataclasses.replace(m, vertices=move(m.vertices)) for m in self.meshes]
         # The farthest vertex from the position: the root of the largest squared distance
         # (the square root is monotonic, so the norm's maximum to the bit, without its
-        # reduction over two columns per vertex).
+        # reduction over two columns per vertex, in one compiled pass).
         radius = 0.0
         for m in meshes:
             if not len(m.vertices):
                 continue
-            d = m.vertices[:, :2] - shift[:2]
-            radius = max(radius, float(np.sqrt((d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]).max())))
+            radius = max(radius, float(np.sqrt(farthest_xy2(m.vertices, float(shift[0]),
+                                                            float(shift[1])))))
         pose: dict[str, Any] = {
             "source": self.motion.source,
             "family": self.motion.meta.get("family", "amass"),
