@@ -210,6 +210,22 @@ def test_farthest_xy2_is_numpys_reduction(dtype):
     assert np.isnan(k.farthest_xy2(v, 0.0, 0.0))
 
 
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_turned_about_z_gives_numpys_float32_vertices(dtype):
+    """A placed person's vertices: the float32 of numpy's ``v @ rot.T + shift`` for yaws all
+    round and shifts across a room (on 300k coordinates none differs), z moved only."""
+    rng = np.random.default_rng(11)
+    v = rng.normal(0.0, 0.5, (20000, 3)).astype(dtype)
+    for theta in rng.uniform(-np.pi, np.pi, 5):
+        c, s = np.cos(theta), np.sin(theta)
+        rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        shift = np.array([rng.uniform(-4, 4), rng.uniform(-4, 4), rng.uniform(0, 0.6)])
+        got = k.turned_about_z(v, c, s, shift)
+        assert got.dtype == np.float32
+        assert np.array_equal(got, (np.asarray(v, float) @ rot.T + shift).astype(np.float32))
+        assert np.array_equal(got[:, 2], (v[:, 2].astype(float) + shift[2]).astype(np.float32))
+
+
 def _cloth_step_numpy(x, fall, edges, stretched, compressed, share, stiffness, passes, pins,
                       target, anchor, reach):
     """The settle iteration as drape.settle ran it in numpy (a sparse product per pass)."""

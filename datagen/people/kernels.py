@@ -688,3 +688,21 @@ def farthest_xy2(vertices: np.ndarray, x: float, y: float) -> float:
         if r2 > best:
             best = r2
     return best
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def turned_about_z(vertices: np.ndarray, c: float, s: float, shift: np.ndarray) -> np.ndarray:
+    """(N, 3) float32: ``vertices`` (N, 3) (any float dtype, taken in float64) turned about +Z
+    by the angle of cosine ``c`` and sine ``s``, then moved by ``shift`` (3,), rounded once to
+    float32 at the end: x c - y s, x s + y c and z, each plus its shift, in float64. A product
+    ``v @ rot.T`` by BLAS may fuse a multiply and an add (one rounding less), which moves a
+    float64 sum by a unit in its last place in about half the rows but leaves the float32
+    vertex the same but for about one coordinate in 10**9 (a rounding tie's neighbourhood)."""
+    out = np.empty((vertices.shape[0], 3), dtype=np.float32)
+    for i in range(vertices.shape[0]):
+        x, y, z = np.float64(vertices[i, 0]), np.float64(vertices[i, 1]), \
+            np.float64(vertices[i, 2])
+        out[i, 0] = np.float32((x * c - y * s) + shift[0])
+        out[i, 1] = np.float32((x * s + y * c) + shift[1])
+        out[i, 2] = np.float32(z + shift[2])
+    return out

@@ -30,7 +30,7 @@ from datagen.people import hands as hd
 from datagen.people import headwear as hw
 from datagen.people import props as pr
 from datagen.people.catalogue import pose_family
-from datagen.people.kernels import farthest_xy2
+from datagen.people.kernels import farthest_xy2, turned_about_z
 from datagen.people.phenotypes import (
     HeightTable,
     Phenotype,
@@ -97,10 +97,11 @@ class LocalPerson:
         rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         shift = np.array([xy[0], xy[1], z])
 
-        def move(v: np.ndarray) -> np.ndarray:
-            return (np.asarray(v, dtype=float) @ rot.T + shift).astype(np.float32)
-
-        meshes = [dataclasses.replace(m, vertices=move(m.vertices)) for m in self.meshes]
+        # The meshes' float32 vertices turned and moved in one compiled pass (a placement search
+        # places a dressed person's ~60k vertices at every spot it tries).
+        meshes = [dataclasses.replace(m, vertices=turned_about_z(np.ascontiguousarray(m.vertices),
+                                                                 c, s, shift))
+                  for m in self.meshes]
         # The farthest vertex from the position: the root of the largest squared distance
         # (the square root is monotonic, so the norm's maximum to the bit, without its
         # reduction over two columns per vertex, in one compiled pass).
