@@ -229,3 +229,39 @@ def test_a_partner_beside_a_walker_walks_too_the_same_way():
     gap = np.linalg.norm(np.subtract(walker.position, partner.position))
     assert 0.6 < gap < 0.95
     assert abs(np.angle(np.exp(1j * (walker.yaw - partner.yaw)))) < 0.5
+
+
+def test_no_partner_pose_is_drawn_for_a_spot_off_the_free_floor(monkeypatch):
+    """Beside a person whose sides are all furniture, the three spots tried are given up before
+    a partner pose is drawn for them (before, each drew and balanced one, ~0.1 s, only for its
+    feet to come off the free floor)."""
+    from datagen.people.collide import as_placed
+
+    room = box_room((6.0, 5.0, 2.6), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
+    recipe = _recipe("holding_hands")
+    (anchor_spec,) = place_persons(recipe, room, Seeds(0).child("persons"), body_model(),
+                                   count=1)
+    grid = room.free_floor
+    ny, nx = grid.free.shape
+    centres = np.asarray(grid.origin) + (np.stack(np.meshgrid(np.arange(nx), np.arange(ny)),
+                                                  axis=-1) + 0.5) * grid.cell
+    # Free floor only under the person itself: a partner 55-70 cm beside it stands on none.
+    grid.free = grid.free & (np.linalg.norm(centres - np.asarray(anchor_spec.position), axis=-1)
+                             < 0.3)
+    drawn = []
+
+    def counted(rng, body, look, cfg, walking=False):
+        drawn.append(walking)
+        return standing.partner_pose(rng, body, look, cfg, walking)
+
+    monkeypatch.setattr(pairs, "partner_pose", counted)
+    anchor = as_placed(anchor_spec)
+    person_seeds = Seeds(1).child("persons").child("person", 2)
+    look = sample_look(person_seeds, body_model(), recipe.persons)
+    budget = pairs._Budget()
+    found = pairs._beside(np.random.default_rng(3), person_seeds.child("pose"), body_model(),
+                          look, "holding_hands", room, [], [anchor], anchor, [], 2,
+                          recipe.persons, 0.05, budget, {})
+    assert found is None
+    assert budget.left == pairs.POSES_PER_PARTNER - pairs.PAIR_TRIES  # every spot was tried
+    assert drawn == []

@@ -234,16 +234,6 @@ def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
     for attempt in range(PAIR_TRIES):
         if not budget.take():
             return None
-        # The bare body first: where it cannot stand, the dressed partner cannot either. A
-        # partner stands (recorded so below): not a bending or crouching prior draw.
-        bare = bare_bodies.get(attempt) if bare_bodies is not None and not walking else None
-        if bare is None:
-            bare = pose_body(body, look, partner_pose(
-                poses.rng("walk beside" if walking else "pair", attempt), body, look, cfg,
-                walking), loose_ok=True)
-            if bare_bodies is not None and not walking:
-                bare_bodies[attempt] = bare
-        person = DressOnFit(body, bare)
         if kind == "conversation":
             dist = float(rng.uniform(0.8, 1.3))
             ang = float(rng.uniform(-0.5, 0.5))
@@ -258,6 +248,21 @@ def _beside(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Look,
             if b.activity == "sitting":  # beside the seat or behind its side
                 xy = xy - float(rng.uniform(0.0, SEATED_BEHIND_M)) * facing_b
             yaw = float(b.yaw + rng.normal(0.0, 0.1))
+        # A spot whose centre is off the free floor (a seat, furniture, a wall beside the
+        # other: over half the spots tried) is given up before a pose is drawn and balanced
+        # for it (~0.1 s): a partner's feet stand round its centre.
+        if not grid.free_at(xy[None])[0]:
+            continue
+        # Then the bare body: where it cannot stand, the dressed partner cannot either. A
+        # partner stands (recorded so below): not a bending or crouching prior draw.
+        bare = bare_bodies.get(attempt) if bare_bodies is not None and not walking else None
+        if bare is None:
+            bare = pose_body(body, look, partner_pose(
+                poses.rng("walk beside" if walking else "pair", attempt), body, look, cfg,
+                walking), loose_ok=True)
+            if bare_bodies is not None and not walking:
+                bare_bodies[attempt] = bare
+        person = DressOnFit(body, bare)
         if not touch:
             cand = person.fit(_partner_at, pid, xy, yaw, grid, room, obstacles, placed,
                               clearance, True)
@@ -535,15 +540,17 @@ def handshake(rng: np.random.Generator, poses: Seeds, body: BodyModel, look: Loo
     for attempt in range(PAIR_TRIES):
         if not budget.take():
             return None
-        # The bare body first, as high as its soles will put it: dressed only once it shakes.
-        local = pose_body(body, look, partner_pose(poses.rng("pair", attempt), body, look,
-                                                   cfg)).local
-        sole = sole_lift(look)
         ang = float(rng.uniform(-0.35, 0.35))
         direction = np.array([facing_b[0] * np.cos(ang) - facing_b[1] * np.sin(ang),
                               facing_b[0] * np.sin(ang) + facing_b[1] * np.cos(ang)])
         xy = np.asarray(b.position) + float(rng.uniform(*HANDSHAKE_DISTANCE_M)) * direction
         yaw = float(np.arctan2(-direction[1], -direction[0]) + rng.normal(0.0, 0.1))
+        if not grid.free_at(xy[None])[0]:
+            continue  # as beside someone (_beside): no pose is drawn for a spot off the floor
+        # The bare body first, as high as its soles will put it: dressed only once it shakes.
+        local = pose_body(body, look, partner_pose(poses.rng("pair", attempt), body, look,
+                                                   cfg)).local
+        sole = sole_lift(look)
         cand = as_placed(local.placed(pid, (float(xy[0]), float(xy[1])), yaw, z=sole))
         if not grid.free_at(cand.points[cand.points[:, 2] < 0.12 + sole][::5, :2]).all():
             continue
