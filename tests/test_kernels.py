@@ -87,6 +87,7 @@ def test_nearest_grid_answers_a_batch_as_each_query_alone(k_near, upper):
                          rng.normal(0, 0.5, (30, 3)), [[np.inf, 0.0, 0.0]]])
     grid = k.NearestGrid(v)
     assert len(queries) >= 4 * k.SORTED_QUERIES
+    assert len(queries) * k.SORTED_CELLS_PER_QUERY >= len(grid.start)  # the sorted path
     dist, idx = grid.query(queries, k=k_near, distance_upper_bound=upper)
     small = k.SORTED_QUERIES - 1
     parts = [grid.query(queries[s:s + small], k=k_near, distance_upper_bound=upper)

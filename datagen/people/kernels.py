@@ -184,7 +184,10 @@ def push_off_vertices(x: np.ndarray, near: np.ndarray, vertices: np.ndarray,
             x[p, 2] += push * normals[best, 2]
 
 
-SORTED_QUERIES = 64  # from this many query points on, a grid answers them in cell order
+SORTED_QUERIES = 64  # from this many query points on, a grid answers them in cell order,
+SORTED_CELLS_PER_QUERY = 16  # where it has at most this many cells per query (binning the
+# queries passes over every cell: a furniture part's grid of 10**5 cells asked for a few hundred
+# body points would spend more on it than the cache saves)
 
 
 class NearestGrid:
@@ -213,7 +216,7 @@ class NearestGrid:
         q = np.ascontiguousarray(points, dtype=float)
         single = q.ndim == 1
         q = q.reshape(-1, 3)
-        if len(q) < SORTED_QUERIES:
+        if len(q) < SORTED_QUERIES or len(q) * SORTED_CELLS_PER_QUERY < len(self.start):
             dist, idx = grid_nearest(q, int(k), float(distance_upper_bound), self.lo, self.cell,
                                      self.dims, self.start, self.order, self.sorted_points)
         else:
