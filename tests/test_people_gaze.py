@@ -108,8 +108,8 @@ def test_at_furniture_never_keeps_a_walker_when_no_draw_stands_close(monkeypatch
         return SimpleNamespace(motion=SimpleNamespace(meta={"activity": activity}),
                                local=SimpleNamespace(joints=joints))
 
-    draws = iter([bare("standing", 0.6), bare("walking", 0.3), bare("standing", 0.5),
-                  bare("walking", 0.2)])
+    draws = iter([bare("standing", 0.6), bare("walking", 0.3), bare("standing", 0.5)]
+                 + [bare("walking", 0.2)] * (furniture_contact.AT_FURNITURE_DRAWS - 3))
     monkeypatch.setattr(furniture_contact, "standing_body", lambda *args: next(draws))
     monkeypatch.setattr(furniture_contact, "feet_apart", lambda j: float(j[16, 0]))
     kept = furniture_contact.at_furniture_body(None, None, None, None, looks_at_top=False)

@@ -23,8 +23,9 @@ LEAN_BACK_DEG = (4.0, 10.0)
 LEAN_SHARE = 0.3  # of people placed at something, those who lean on a wall
 # Someone standing at furniture stands with the feet at most motions.CLOSE_STANCE_M apart: a
 # prior stance a step ahead or to the side is a lunge at a counter. Poses are drawn up to
-# AT_FURNITURE_DRAWS times until one does (the last is kept).
-AT_FURNITURE_DRAWS = 4
+# AT_FURNITURE_DRAWS times until one does (six: standing draws that level only in a half squat
+# topple, prior.STANDING_MAX_KNEE_DEG, and four left a counter's test person 47 cm apart).
+AT_FURNITURE_DRAWS = 6
 NOT_AT_FURNITURE = ("walking", "lying", "floor_sitting")  # no one at furniture does these
 # Furniture whose top is below this (m) is looked at (a counter, a desk, a table): the gaze of
 # someone standing at it is brought within AT_TOP_GAZE_DEG (up > 0; level_gaze), not tipped back.

@@ -879,6 +879,12 @@ MAX_LEAN_DEG = 25.0
 MAX_SIDE_LEAN_DEG = 8.0  # the most the whole body tilts sideways about the feet
 FOOT_LEVEL_M = 0.012  # the two feet's lowest keypoints end this close in height
 MAX_LEVEL_KNEE_DEG = 110.0  # the most a knee bends to level the feet (a lunge's back leg)
+# A standing person's lower leg is levelled to a knee flexion of at most this in all (degrees):
+# the lower leg of a weight shift, hip-out or foot-forward stance is the one carrying the weight,
+# and bending it further to bring the free foot down stood over half of the standing draws in a
+# half squat (the more bent knee's median 46 degrees, bench/standing_knees.py); a draw that does
+# not level within it is redrawn.
+STANDING_MAX_KNEE_DEG = 35.0
 
 
 def _with_body(motion: Motion, body: np.ndarray, root: np.ndarray | None = None,
@@ -904,7 +910,8 @@ def level_feet(motion: Motion, pose: Callable[[Motion], tuple[np.ndarray, np.nda
                iterations: int = 5) -> Motion:
     """Bend the knee of the leg that reaches lower (with the hip flexing half as much, so the
     shin keeps its slope) until both feet reach the floor together, by secant steps on the
-    knee angle; ``pose`` as in :func:`lean_to_balance`."""
+    knee angle (a standing person's to :data:`STANDING_MAX_KNEE_DEG` of flexion at most);
+    ``pose`` as in :func:`lean_to_balance`."""
     # A poser with a joints-only path (motions.BodyPoser.joints) skips skinning the mesh.
     joints_of = getattr(pose, "joints", None) or (lambda m: pose(m)[0])
     gap = _foot_gap(joints_of(motion))
@@ -920,7 +927,12 @@ def level_feet(motion: Motion, pose: Callable[[Motion], tuple[np.ndarray, np.nda
         return _with_body(motion, body)
 
     sign = 1.0 if side == "right" else -1.0  # bending that leg lowers sign * gap
-    k0, g0, k1 = 0.0, sign * gap, 10.0
+    limit = MAX_LEVEL_KNEE_DEG
+    if motion.meta.get("activity") == "standing":
+        knee = float(rotvec_euler(base[0, sk.BODY_JOINTS.index(f"{side}_knee") - 1], "xyz",
+                                  degrees=True)[0])
+        limit = max(0.0, STANDING_MAX_KNEE_DEG - knee)
+    k0, g0, k1 = 0.0, sign * gap, min(10.0, limit)
     best, best_gap = motion, abs(gap)
     for _ in range(iterations):
         cand = bent(k1)
@@ -929,7 +941,7 @@ def level_feet(motion: Motion, pose: Callable[[Motion], tuple[np.ndarray, np.nda
             best, best_gap = cand, abs(g1)
         if abs(g1) <= FOOT_LEVEL_M or g1 == g0:
             break
-        k0, g0, k1 = k1, g1, float(np.clip(k1 - g1 * (k1 - k0) / (g1 - g0), 0.0, MAX_LEVEL_KNEE_DEG))
+        k0, g0, k1 = k1, g1, float(np.clip(k1 - g1 * (k1 - k0) / (g1 - g0), 0.0, limit))
     return best
 
 
