@@ -26,19 +26,8 @@ import numpy as np
 
 from datagen.humans import body_model
 from datagen.people import motions
+from datagen.people.pose_stats import more_bent_knee_deg
 from datagen.people.standing import upright
-
-LEGS = ((11, 13, 15), (12, 14, 16))  # COCO-23 (hip, knee, ankle), left and right
-
-
-def bent_knee_deg(joints: np.ndarray) -> float:
-    """The more bent knee's flexion (degrees) of COCO-23 ``joints`` (23, 3)."""
-    out = []
-    for hip, knee, ankle in LEGS:
-        thigh, shin = joints[knee] - joints[hip], joints[ankle] - joints[knee]
-        cos = np.dot(thigh, shin) / (np.linalg.norm(thigh) * np.linalg.norm(shin))
-        out.append(float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))))
-    return max(out)
 
 
 def _line(label: str, knees: list[float]) -> str:
@@ -63,10 +52,10 @@ def main() -> None:
         motion = motions.prior_motion(rng, poser, "standing")
         if motion is None:
             continue
-        knee = bent_knee_deg(poser.joints(motion))
+        knee = more_bent_knee_deg(poser.joints(motion))
         standing.append(knee)
         by_stance[str(motion.meta.get("stance"))].append(knee)
-        partner.append(bent_knee_deg(poser.joints(upright(motion, poser, relean=True))))
+        partner.append(more_bent_knee_deg(poser.joints(upright(motion, poser, relean=True))))
     if not standing:
         raise SystemExit("no standing draw balanced")
     print("the more bent knee (degrees between thigh and shin) of balanced standing draws:")

@@ -20,6 +20,7 @@ from datagen.people.poses import (
     library_pose,
     to_axis_angle,
 )
+from datagen.people.pose_stats import more_bent_knee_deg
 from datagen.people.prior import (
     ACTIVITIES,
     ARM_PAIRS,
@@ -346,16 +347,6 @@ def test_sitters_look_well_aside():
     assert np.mean(turned) > 0.1, np.mean(turned)  # 13-15 % over seeds 0-3
 
 
-def _more_bent_knee_deg(joints: np.ndarray) -> float:
-    """The larger angle between thigh and shin (COCO-23 hip, knee, ankle) of ``joints``."""
-    out = []
-    for hip, knee, ankle in ((11, 13, 15), (12, 14, 16)):
-        thigh, shin = joints[knee] - joints[hip], joints[ankle] - joints[knee]
-        cos = np.dot(thigh, shin) / (np.linalg.norm(thigh) * np.linalg.norm(shin))
-        out.append(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
-    return max(out)
-
-
 def test_standing_people_balance_on_soft_knees_not_in_a_half_squat():
     # Levelling the feet bent the weight-bearing leg: here the more bent knee had a median of 26
     # degrees and 45 % of the draws bent it past 45 (now 14 and none).
@@ -365,7 +356,7 @@ def test_standing_people_balance_on_soft_knees_not_in_a_half_squat():
     while len(knees) < 40:
         motion = motions.prior_motion(rng, poser, "standing")
         if motion is not None:
-            knees.append(_more_bent_knee_deg(poser.joints(motion)))
+            knees.append(more_bent_knee_deg(poser.joints(motion)))
     knees = np.array(knees)
     assert np.median(knees) < 20.0
     assert np.mean(knees > 45.0) <= 0.1

@@ -4,7 +4,8 @@ Each person's joints are moved so the hips' midpoint is the origin, turned about
 line (right hip -> left hip) points along +X (yaw-aligned, so where someone faces in the room
 does not count), and scaled to a 1.7 m stature (a child's pose is not new for being small). The
 distance between two poses is the mean joint distance (MPJPE); a set's diversity is the median
-over people of the distance to their nearest other person.
+over people of the distance to their nearest other person. Also how far a pose bends its knees
+(:func:`more_bent_knee_deg`).
 """
 
 from __future__ import annotations
@@ -36,3 +37,17 @@ def nearest_neighbour_mpjpe(poses: np.ndarray) -> np.ndarray:
     dist = np.linalg.norm(p[:, None] - p[None], axis=-1).mean(axis=-1)
     np.fill_diagonal(dist, np.inf)
     return dist.min(axis=1)
+
+
+LEGS = ((11, 13, 15), (12, 14, 16))  # COCO-23 (hip, knee, ankle), left and right
+
+
+def more_bent_knee_deg(joints: np.ndarray) -> float:
+    """The more bent knee's flexion (degrees, 0 = straight) of COCO-23 ``joints`` (23, 3): the
+    larger angle between thigh (hip -> knee) and shin (knee -> ankle)."""
+    out = []
+    for hip, knee, ankle in LEGS:
+        thigh, shin = joints[knee] - joints[hip], joints[ankle] - joints[knee]
+        cos = np.dot(thigh, shin) / (np.linalg.norm(thigh) * np.linalg.norm(shin))
+        out.append(float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))))
+    return max(out)
