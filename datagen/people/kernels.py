@@ -16,7 +16,6 @@ measures it); every later process loads the cache.
 
 from __future__ import annotations
 
-
 import numba
 import numpy as np
 
