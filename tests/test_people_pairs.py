@@ -265,3 +265,45 @@ def test_no_partner_pose_is_drawn_for_a_spot_off_the_free_floor(monkeypatch):
     assert found is None
     assert budget.left == pairs.POSES_PER_PARTNER - pairs.PAIR_TRIES  # every spot was tried
     assert drawn == []
+
+
+def test_an_anchors_arm_that_does_not_hang_is_not_dressed(monkeypatch):
+    """:func:`pairs._hung` reads whether the re-posed arm hangs on the bare body's joints: an
+    arm still raised is turned away before the anchor is dressed again (before, it was dressed,
+    ~0.3 s, and then turned away)."""
+    from datagen.people import person as person_module
+    from datagen.people.collide import as_placed
+    from datagen.people.person import build_local_person
+
+    body = body_model()
+    recipe = _recipe("holding_hands")
+    look = sample_look(Seeds(1).child("persons").child("person", 1), body, recipe.persons)
+    waving = library_pose("waving", np.random.default_rng(0))
+    anchor = as_placed(build_local_person(body, look, waving).placed(1, (0.0, 0.0), 0.0))
+    anchor.look = look
+    side = max(("left", "right"), key=lambda s: anchor.spec.joints3d[ia.WRIST[s], 2])
+    room = box_room((6.0, 5.0, 2.6), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
+    dressed = []
+
+    def counted(body, bare):
+        dressed.append(bare)
+        return dress_body(body, bare)
+
+    dress_body = person_module.dress_body
+    monkeypatch.setattr(person_module, "dress_body", counted)
+    monkeypatch.setattr(pairs, "dress_body", counted)
+    # The arm is left as it is (raised): it does not hang.
+    monkeypatch.setattr(pairs, "hang_arm", lambda motion, side, rng: motion)
+    assert pairs._hung(body, Seeds(1).child("persons").child("person", 2).child("pose"), 2,
+                       anchor, side, np.random.default_rng(0), room, [], [], recipe.persons,
+                       0.05) is None
+    assert dressed == []
+    # Let hang (the draw of the test above that hangs), it is dressed once and hangs.
+    monkeypatch.undo()
+    monkeypatch.setattr(person_module, "dress_body", counted)
+    monkeypatch.setattr(pairs, "dress_body", counted)
+    hung = pairs._hung(body, Seeds(1).child("persons").child("person", 2).child("pose"), 2,
+                       anchor, side, np.random.default_rng(1), room, [], [], recipe.persons,
+                       0.05)
+    assert hung is not None and pairs.hand_hangs(hung[0].spec, side)
+    assert len(dressed) == 1

@@ -155,7 +155,13 @@ HANGING_M = (0.15, 0.3)  # a hanging hand: the wrist at most this above and acro
 def hand_hangs(person: PersonSpec, side: str) -> bool:
     """Whether ``person``'s ``side`` hand hangs by its hip (:data:`HANGING_M`), where a
     partner beside it can take it."""
-    joints = np.asarray(person.joints3d, float)
+    return joints_hang(person.joints3d, side)
+
+
+def joints_hang(joints: np.ndarray, side: str) -> bool:
+    """:func:`hand_hangs` of the COCO-23 ``joints`` (23, 3) in any frame turned about and moved
+    along z from the world's (a person's local frame): it reads the wrist against the hip."""
+    joints = np.asarray(joints, float)
     wrist, hip = joints[ia.WRIST[side]], joints[11 if side == "left" else 12]
     return bool(wrist[2] < hip[2] + HANGING_M[0]
                 and np.linalg.norm((wrist - hip)[:2]) < HANGING_M[1])
@@ -425,9 +431,12 @@ def _hung(body: BodyModel, poses: Seeds, pid: int, anchor: PlacedPerson, side: s
     if posing is None:
         return None
     motion = hang_arm(posing.motion, side, rng)
-    rebuilt = as_placed(_rebuilt(body, anchor_look, motion, b))
-    if not hand_hangs(rebuilt.spec, side):
+    # The hang is read on the bare body's joints (the dressed person's up to a rigid move):
+    # an arm that does not hang is not dressed.
+    bare = pose_body(body, anchor_look, motion)
+    if not joints_hang(bare.local.joints, side):
         return None
+    rebuilt = as_placed(_rebuilt(body, anchor_look, motion, b, bare))
     if collision(rebuilt.points, room, obstacles, others, clearance) is not None:
         return None
     rebuilt.look = anchor_look
@@ -637,9 +646,14 @@ def _posing_of(body: BodyModel, look: Look, spec: PersonSpec) -> ia.Posing | Non
     return posing
 
 
-def _rebuilt(body: BodyModel, look: Look, motion: Motion, spec: PersonSpec) -> PersonSpec:
-    """``spec`` built again in ``motion`` where it stands (standing people rest at z = 0)."""
-    out = build_local_person(body, look, motion).placed(spec.id, spec.position, spec.yaw)
+def _rebuilt(body: BodyModel, look: Look, motion: Motion, spec: PersonSpec,
+             bare: BareBody | None = None) -> PersonSpec:
+    """``spec`` built again in ``motion`` where it stands (standing people rest at z = 0);
+    ``bare``: its bare body in ``motion`` (:func:`~datagen.people.person.pose_body`) when the
+    caller has posed it."""
+    if bare is None:
+        bare = pose_body(body, look, motion)
+    out = dress_body(body, bare).placed(spec.id, spec.position, spec.yaw)
     out.activity = spec.activity
     out.contacts = list(spec.contacts)
     return out
