@@ -163,3 +163,78 @@ def test_count_prior_and_full_rooms():
     tiny = box_room((0.4, 0.4, 2.5), MAT, MAT, MAT, 50.0, (1.0, 1.0, 1.0))
     with pytest.raises(PlacementError, match="no room for even one person"):
         place_persons(Recipe(), tiny, Seeds(0), body_model(), count=2)
+
+
+def _long_haired_look(body, recipe):
+    """A look whose hair has strands and no hat (seeds tried in order)."""
+    from datagen.people import hair as hr
+    from datagen.people.person import sample_look
+
+    for seed in range(50):
+        look = sample_look(Seeds(seed).child("person", 1), body, recipe.persons)
+        if (hr.hair_cut(look.hair.style).strands and look.headwear.hat is None
+                and look.hair.style.startswith("long")):
+            return look
+    raise AssertionError("no long-haired look without a hat in 50 seeds")
+
+
+def test_a_sitters_hair_tested_before_dressing_is_the_hair_it_is_dressed_in(monkeypatch):
+    """:func:`person.with_hair` is the bare body with the hair the dressed person wears, up
+    to the dressed person's z shift (its soles), built once for both."""
+    from datagen.people import hair as hr
+    from datagen.people.person import dress_body, library_body, with_hair
+
+    body = body_model()
+    recipe = recipe_from_dict({"persons": {"sitting_prob": 1.0}})
+    look = _long_haired_look(body, recipe)
+    built = []
+    build_hair = hr.build_hair
+    monkeypatch.setattr(hr, "build_hair", lambda *a, **k: built.append(1) or build_hair(*a, **k))
+    bare = library_body(body, look, "sitting", np.random.default_rng(0))
+    haired = with_hair(body, bare)
+    dressed = dress_body(body, bare)
+    assert len(built) == 1
+    dz = float(np.median(dressed.meshes[0].vertices[:, 2] - haired.meshes[0].vertices[:, 2]))
+    hair = {m.name: m.vertices for m in haired.meshes[1:]}
+    worn = {m.name: m.vertices for m in dressed.meshes if m.name in hair}
+    assert hair and worn.keys() == hair.keys()
+    for name, v in hair.items():
+        assert np.abs(worn[name] - v - np.array([0.0, 0.0, dz])).max() < 1e-5
+
+
+def test_a_sitter_whose_hair_cannot_sit_is_not_dressed(monkeypatch):
+    """Where the hair alone (:func:`person.with_hair`) fits at no slide of the seat, the
+    sitter is turned away before it is dressed (the dressed sitter wears that hair there)."""
+    import dataclasses
+
+    from datagen.people import collide, seating
+    from datagen.people.collide import furniture_obstacles
+    from datagen.people.person import with_hair
+
+    body = body_model()
+    recipe = recipe_from_dict({"persons": {"sitting_prob": 1.0}})
+    look = _long_haired_look(body, recipe)
+    dressed = []
+    dress_body = collide.dress_body
+    monkeypatch.setattr(collide, "dress_body",
+                        lambda body, bare: dressed.append(1) or dress_body(body, bare))
+
+    def sit():
+        room = _furnished_room()
+        places = seating.seat_places(room)
+        return seating.try_sit(Seeds(0).child("pose"), body, look, room,
+                               furniture_obstacles(room), [], places, 1, 0.05)
+
+    assert sit() is not None and len(dressed) == 1
+    # Hair reaching out of the room wherever the sitter sits.
+    dressed.clear()
+
+    def through_walls(body, bare):
+        local = with_hair(body, bare)
+        out = local.meshes[0]
+        return dataclasses.replace(local, meshes=[*local.meshes, dataclasses.replace(
+            out, role="hair", name="hair", vertices=out.vertices * np.float32(20.0))])
+
+    monkeypatch.setattr(seating, "with_hair", through_walls)
+    assert sit() is None
+    assert dressed == []

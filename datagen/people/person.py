@@ -186,6 +186,9 @@ class BareBody:
     rest: RestBody  # with the look's expression
     posed: PosedBody  # one frame
     local: LocalPerson
+    # What dressing builds first on the posed body, kept by :func:`body_surface` and
+    # :func:`bare_hair` when placement builds it before dressing (to test the hair alone).
+    built: dict = dataclasses.field(default_factory=dict, repr=False, compare=False)
 
 
 def pose_body(body: BodyModel, look: Look, motion: Motion, loose_ok: bool = True) -> BareBody:
@@ -214,19 +217,17 @@ def dress_body(body: BodyModel, bare: BareBody) -> LocalPerson:
     """The posed body ``bare`` dressed: garments (draped), hair, headwear, face details, watch
     and bag built on it, and the whole normalised (lowest point of any mesh at z = 0); draws
     nothing."""
-    look, motion, rest, posed = bare.look, bare.motion, bare.rest, bare.posed
+    look, motion, posed = bare.look, bare.motion, bare.posed
     verts = posed.vertices[0]
     regions = body_regions(body)
-    head = body.bone_labels.index("head")
-    head_transform = posed.bone_poses[0, head] @ np.linalg.inv(rest.bone_poses[head])
-    surface = BodySurface(verts, vertex_normals(verts, body.faces), regions, body.face_uv,
-                          rest.vertices, head_transform)
+    surface = body_surface(body, bare)
     parts = [_body_part(body, look, verts)]
     clothes, clothing = gm.dress(look.garments, surface, bare.loose_ok, garment_support(
         surface, motion.meta.get("family") == "sitting"))
     parts += clothes
-    hair, headwear = hw.build_headwear(look.headwear, surface,
-                                       hr.build_hair(look.hair, surface, simple=look.simple))
+    # Copies: normalising moves each part's vertices (the kept ones stay as built).
+    hair, headwear = hw.build_headwear(look.headwear, surface, [
+        dataclasses.replace(m) for m in bare_hair(body, bare)])
     parts += hair
     if not look.simple:
         parts += hr.build_brows(look.hair, surface)
@@ -246,6 +247,44 @@ def dress_body(body: BodyModel, bare: BareBody) -> LocalPerson:
             posed.joints[0, 1:3].mean(axis=0), posed.joints[0, 5:7].mean(axis=0))
         parts += held
     return _normalised(body, look, motion, posed, parts, bare.local.hand_pose, clothing, props)
+
+
+def body_surface(body: BodyModel, bare: BareBody) -> BodySurface:
+    """The posed body of ``bare`` as garments and hair are built on it (built once per bare
+    body)."""
+    if "surface" not in bare.built:
+        rest, posed = bare.rest, bare.posed
+        verts = posed.vertices[0]
+        head = body.bone_labels.index("head")
+        head_transform = posed.bone_poses[0, head] @ np.linalg.inv(rest.bone_poses[head])
+        bare.built["surface"] = BodySurface(verts, vertex_normals(verts, body.faces),
+                                            body_regions(body), body.face_uv, rest.vertices,
+                                            head_transform)
+    return bare.built["surface"]
+
+
+def bare_hair(body: BodyModel, bare: BareBody) -> list[MeshPart]:
+    """The hair :func:`dress_body` puts on ``bare`` before any hat presses it, in the posed
+    body's frame (built once per bare body; read-only: copy a part before moving it)."""
+    if "hair" not in bare.built:
+        bare.built["hair"] = hr.build_hair(bare.look.hair, body_surface(body, bare),
+                                           simple=bare.look.simple)
+    return bare.built["hair"]
+
+
+def with_hair(body: BodyModel, bare: BareBody) -> LocalPerson | None:
+    """``bare.local`` with :func:`bare_hair` on it, moved as :func:`pose_body` normalised the
+    body: the hair as the dressed person wears it (up to the dressed person's z shift, the
+    shoe soles), the cheap part of dressing that placement can test before garments are
+    draped. None where a hat presses the hair (the dressed hair is not this)."""
+    if bare.look.headwear.hat is not None:
+        return None
+    pelvis = bare.posed.bone_poses[0, 0, :3, 3]
+    lowest = float(bare.posed.vertices[0].astype(np.float32)[:, 2].min())
+    shift = np.array([-pelvis[0], -pelvis[1], -lowest])
+    hair = [dataclasses.replace(m, vertices=(m.vertices + shift).astype(np.float32))
+            for m in bare_hair(body, bare)]
+    return dataclasses.replace(bare.local, meshes=[*bare.local.meshes, *hair])
 
 
 def held_props(look: Look, motion: Motion) -> list[pr.Hold]:
