@@ -166,50 +166,57 @@ def test_count_prior_and_full_rooms():
 
 
 def _long_haired_look(body, recipe):
-    """A look whose hair has strands and no hat (seeds tried in order)."""
+    """A look whose hair has strands, no hat, and shoes (seeds tried in order)."""
     from datagen.people import hair as hr
     from datagen.people.person import sample_look
 
-    for seed in range(50):
+    for seed in range(80):
         look = sample_look(Seeds(seed).child("person", 1), body, recipe.persons)
         if (hr.hair_cut(look.hair.style).strands and look.headwear.hat is None
-                and look.hair.style.startswith("long")):
+                and look.hair.style.startswith("long")
+                and any(g.sole is not None for g in look.garments)):
             return look
-    raise AssertionError("no long-haired look without a hat in 50 seeds")
+    raise AssertionError("no long-haired look with shoes and without a hat in 80 seeds")
 
 
-def test_a_sitters_hair_tested_before_dressing_is_the_hair_it_is_dressed_in(monkeypatch):
-    """:func:`person.with_hair` is the bare body with the hair the dressed person wears, up
-    to the dressed person's z shift (its soles), built once for both."""
+def test_what_a_sitter_is_tested_in_before_dressing_is_what_it_is_dressed_in(monkeypatch):
+    """:func:`person.undraped` is the bare body with the hair and the shoes the dressed person
+    wears, up to the dressed person's z shift, each built once for both."""
+    from datagen.people import garments as gm
     from datagen.people import hair as hr
-    from datagen.people.person import dress_body, library_body, with_hair
+    from datagen.people.person import dress_body, library_body, undraped
 
     body = body_model()
     recipe = recipe_from_dict({"persons": {"sitting_prob": 1.0}})
     look = _long_haired_look(body, recipe)
     built = []
-    build_hair = hr.build_hair
-    monkeypatch.setattr(hr, "build_hair", lambda *a, **k: built.append(1) or build_hair(*a, **k))
+    build_hair, build_garment = hr.build_hair, gm.build_garment
+    monkeypatch.setattr(hr, "build_hair",
+                        lambda *a, **k: built.append("hair") or build_hair(*a, **k))
+    monkeypatch.setattr(gm, "build_garment",
+                        lambda *a, **k: built.append(a[0].kind) or build_garment(*a, **k))
     bare = library_body(body, look, "sitting", np.random.default_rng(0))
-    haired = with_hair(body, bare)
+    before = undraped(body, bare)
     dressed = dress_body(body, bare)
-    assert len(built) == 1
-    dz = float(np.median(dressed.meshes[0].vertices[:, 2] - haired.meshes[0].vertices[:, 2]))
-    hair = {m.name: m.vertices for m in haired.meshes[1:]}
-    worn = {m.name: m.vertices for m in dressed.meshes if m.name in hair}
-    assert hair and worn.keys() == hair.keys()
-    for name, v in hair.items():
+    assert sorted(built) == sorted(["hair", *(g.kind for g in look.garments)])
+    dz = float(np.median(dressed.meshes[0].vertices[:, 2] - before.meshes[0].vertices[:, 2]))
+    tried = {m.name: m.vertices for m in before.meshes[1:]}
+    worn = {m.name: m.vertices for m in dressed.meshes if m.name in tried}
+    assert "shoes" in tried and any(m.role == "hair" for m in before.meshes)
+    assert worn.keys() == tried.keys()
+    for name, v in tried.items():
         assert np.abs(worn[name] - v - np.array([0.0, 0.0, dz])).max() < 1e-5
 
 
-def test_a_sitter_whose_hair_cannot_sit_is_not_dressed(monkeypatch):
-    """Where the hair alone (:func:`person.with_hair`) fits at no slide of the seat, the
-    sitter is turned away before it is dressed (the dressed sitter wears that hair there)."""
+def test_a_sitter_whose_hair_or_shoes_cannot_sit_is_not_dressed(monkeypatch):
+    """Where the bare body with its hair and shoes (:func:`person.undraped`) fits at no slide
+    of the seat, the sitter is turned away before it is dressed (the dressed sitter wears
+    them there)."""
     import dataclasses
 
     from datagen.people import collide, seating
     from datagen.people.collide import furniture_obstacles
-    from datagen.people.person import with_hair
+    from datagen.people.person import undraped
 
     body = body_model()
     recipe = recipe_from_dict({"persons": {"sitting_prob": 1.0}})
@@ -230,11 +237,11 @@ def test_a_sitter_whose_hair_cannot_sit_is_not_dressed(monkeypatch):
     dressed.clear()
 
     def through_walls(body, bare):
-        local = with_hair(body, bare)
+        local = undraped(body, bare)
         out = local.meshes[0]
         return dataclasses.replace(local, meshes=[*local.meshes, dataclasses.replace(
             out, role="hair", name="hair", vertices=out.vertices * np.float32(20.0))])
 
-    monkeypatch.setattr(seating, "with_hair", through_walls)
+    monkeypatch.setattr(seating, "undraped", through_walls)
     assert sit() is None
     assert dressed == []

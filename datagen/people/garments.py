@@ -660,16 +660,25 @@ def dress_person(garments: Sequence[GarmentParams], surface: BodySurface, loose_
 
 
 def dress(garments: Sequence[GarmentParams], surface: BodySurface, loose_ok: bool,
-          support: Support | None = None) -> tuple[list[MeshPart], list[dict]]:
+          support: Support | None = None, frames: BodyFrames | None = None,
+          built: dict[int, list[MeshPart]] | None = None) -> tuple[list[MeshPart], list[dict]]:
     """The meshes of every garment, in order, each loose one outside the loose ones before it,
-    and one scene-JSON clothing entry per garment (:func:`clothing_entry`)."""
-    frames = BodyFrames(surface)
+    and one scene-JSON clothing entry per garment (:func:`clothing_entry`). ``frames``: the
+    body's :class:`~datagen.people.drape.BodyFrames` where the caller has them; ``built``: the
+    meshes of garments (by index) the caller built already with :func:`build_garment` on
+    ``surface`` and ``frames`` (a garment that no other changes: shoes, see
+    :func:`stands_alone`)."""
+    frames = frames or BodyFrames(surface)
     support = support or Support(float(surface.vertices[:, 2].min()))
     parts: list[MeshPart] = []
     entries: list[dict] = []
     under: list[Obstacle] = []
     layered = any(p.layer == "outer" for p in garments)
-    for params in garments:
+    for index, params in enumerate(garments):
+        if built is not None and index in built:
+            parts += built[index]
+            entries.append(clothing_entry(params))
+            continue
         eased_top = (params.shell is not None and params.shell.cut.coverage.region == "upper"
                      and not params.simple)
         if layered and eased_top and params.layer == "base" and params.shell.ease > UNDER_EASE:
@@ -684,6 +693,15 @@ def dress(garments: Sequence[GarmentParams], surface: BodySurface, loose_ok: boo
                 under.append(Obstacle(m.vertices.astype(float), n, 0.004))
         entries.append(clothing_entry(params))
     return parts, entries
+
+
+def stands_alone(params: GarmentParams) -> bool:
+    """Whether :func:`dress` builds the garment ``params`` as :func:`build_garment` does alone
+    on the body and its frames: a garment with soles (shoes) and no cloth, which no garment
+    before it changes (it neither stays outside them nor is eased under a coat) and which
+    changes none after it."""
+    return params.sole is not None and params.cloth is None and params.shell is not None and (
+        params.shell.cut.coverage.region != "upper")
 
 
 def clothing_entry(params: GarmentParams) -> dict:

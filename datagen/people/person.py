@@ -30,6 +30,7 @@ from datagen.people import hands as hd
 from datagen.people import headwear as hw
 from datagen.people import props as pr
 from datagen.people.catalogue import pose_family
+from datagen.people.drape import BodyFrames
 from datagen.people.kernels import farthest_xy2, turned_about_z
 from datagen.people.phenotypes import (
     HeightTable,
@@ -186,8 +187,9 @@ class BareBody:
     rest: RestBody  # with the look's expression
     posed: PosedBody  # one frame
     local: LocalPerson
-    # What dressing builds first on the posed body, kept by :func:`body_surface` and
-    # :func:`bare_hair` when placement builds it before dressing (to test the hair alone).
+    # What dressing builds first on the posed body, kept (by :func:`body_surface`,
+    # :func:`body_frames`, :func:`bare_hair`, :func:`bare_shoes`) where placement builds it
+    # before dressing, to test it alone (:func:`undraped`).
     built: dict = dataclasses.field(default_factory=dict, repr=False, compare=False)
 
 
@@ -222,10 +224,11 @@ def dress_body(body: BodyModel, bare: BareBody) -> LocalPerson:
     regions = body_regions(body)
     surface = body_surface(body, bare)
     parts = [_body_part(body, look, verts)]
+    # Copies of what was built before (normalising moves each part's vertices).
     clothes, clothing = gm.dress(look.garments, surface, bare.loose_ok, garment_support(
-        surface, motion.meta.get("family") == "sitting"))
+        surface, motion.meta.get("family") == "sitting"), body_frames(body, bare),
+        {i: [dataclasses.replace(m) for m in parts] for i, parts in bare_shoes(body, bare).items()})
     parts += clothes
-    # Copies: normalising moves each part's vertices (the kept ones stay as built).
     hair, headwear = hw.build_headwear(look.headwear, surface, [
         dataclasses.replace(m) for m in bare_hair(body, bare)])
     parts += hair
@@ -272,19 +275,39 @@ def bare_hair(body: BodyModel, bare: BareBody) -> list[MeshPart]:
     return bare.built["hair"]
 
 
-def with_hair(body: BodyModel, bare: BareBody) -> LocalPerson | None:
-    """``bare.local`` with :func:`bare_hair` on it, moved as :func:`pose_body` normalised the
-    body: the hair as the dressed person wears it (up to the dressed person's z shift, the
-    shoe soles), the cheap part of dressing that placement can test before garments are
-    draped. None where a hat presses the hair (the dressed hair is not this)."""
-    if bare.look.headwear.hat is not None:
-        return None
-    pelvis = bare.posed.bone_poses[0, 0, :3, 3]
-    lowest = float(bare.posed.vertices[0].astype(np.float32)[:, 2].min())
-    shift = np.array([-pelvis[0], -pelvis[1], -lowest])
-    hair = [dataclasses.replace(m, vertices=(m.vertices + shift).astype(np.float32))
-            for m in bare_hair(body, bare)]
-    return dataclasses.replace(bare.local, meshes=[*bare.local.meshes, *hair])
+def body_frames(body: BodyModel, bare: BareBody) -> BodyFrames:
+    """The :class:`~datagen.people.drape.BodyFrames` garments are built with on ``bare``
+    (built once per bare body)."""
+    if "frames" not in bare.built:
+        bare.built["frames"] = BodyFrames(body_surface(body, bare))
+    return bare.built["frames"]
+
+
+def bare_shoes(body: BodyModel, bare: BareBody) -> dict[int, list[MeshPart]]:
+    """The meshes of the look's garments that :func:`~datagen.people.garments.dress` builds
+    alone (shoes, :func:`~datagen.people.garments.stands_alone`), by index in
+    ``look.garments``, in the posed body's frame (built once per bare body; read-only: copy a
+    part before moving it)."""
+    if "shoes" not in bare.built:
+        surface, frames = body_surface(body, bare), body_frames(body, bare)
+        bare.built["shoes"] = {i: gm.build_garment(g, surface, bare.loose_ok, frames)
+                               for i, g in enumerate(bare.look.garments) if gm.stands_alone(g)}
+    return bare.built["shoes"]
+
+
+def undraped(body: BodyModel, bare: BareBody) -> LocalPerson:
+    """The bare body with what :func:`dress_body` builds before draping any garment: the
+    hair (:func:`bare_hair`; none under a hat, which presses it) and the shoes
+    (:func:`bare_shoes`), normalised as the dressed person is (lowest point at z = 0). Every
+    mesh of it is the dressed person's up to a z shift (the dressed person may go lower), so
+    a sitter (placed by its buttocks) has them at the same place: what this cannot fit, the
+    dressed person cannot either."""
+    look = bare.look
+    hair = [] if look.headwear.hat is not None else bare_hair(body, bare)
+    shoes = [m for parts in bare_shoes(body, bare).values() for m in parts]
+    parts = [_body_part(body, look, bare.posed.vertices[0]),
+             *(dataclasses.replace(m) for m in [*hair, *shoes])]
+    return _normalised(body, look, bare.motion, bare.posed, parts, bare.local.hand_pose, [])
 
 
 def held_props(look: Look, motion: Motion) -> list[pr.Hold]:

@@ -29,7 +29,7 @@ from datagen.people.person import (
     Look,
     library_body,
     pose_body,
-    with_hair,
+    undraped,
 )
 from datagen.people.poses import angles_motion, arm_gesture, clip_angles, sample_angles
 from datagen.people.surface_distance import SurfaceDistance
@@ -232,14 +232,12 @@ def try_sit(poses: Seeds, body: BodyModel, look: Look, room: RoomSpec,
                                      room, obstacles, placed, clearance, pid, rng, (bare, spot))
                 if at_table is not None:
                     return at_table
-            # Long hair may go through the backrest or a table's edge where the bare body did
-            # not: the hair alone (built first, and kept for dressing) turns away a sitter it
-            # does not let sit at any slide, as the dressed sitter would be (it wears that
-            # hair at the same place).
-            haired = with_hair(body, bare)
-            if haired is not None and _first_spot(
-                    haired, pid, seat_json, centre, yaw, depth, room, obstacles, placed,
-                    clearance, start=spot[1][4])[0] is None:
+            # Long hair may go through the backrest or a table's edge, and shoes through the
+            # floor or a table's legs, where the bare body did not: with them alone (built
+            # first, and kept for dressing) a sitter that sits at no slide is turned away, as
+            # the dressed sitter would be (it wears them at the same place).
+            if _first_spot(undraped(body, bare), pid, seat_json, centre, yaw, depth, room,
+                           obstacles, placed, clearance, start=spot[1][4])[0] is None:
                 continue
             # The clothes (a skirt over the seat's front, a coat behind) may collide where the
             # bare body did not: slide on with the dressed sitter.
