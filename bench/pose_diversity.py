@@ -76,7 +76,7 @@ def _kind(motion) -> str:
 
 
 # The pose's choices --nearest prints (those a motion's meta has, in this order).
-DETAIL_KEYS = ("stance", "arms", "left_arm", "right_arm", "accent", "free_foot", "gaze", "lying")
+DETAIL_KEYS = ("stance", "legs", "torso", "arms", "left_arm", "right_arm", "accent", "free_foot", "gaze", "lying")
 
 
 def _detail(motion) -> str:

@@ -310,6 +310,28 @@ def test_a_wall_leaners_raised_hand_goes_behind_the_back():
     assert leaning.meta["lean_back_deg"] == 8.0
 
 
+@pytest.mark.parametrize("source", ["prior", "library"])
+def test_a_wall_leaners_hand_at_the_face_comes_down(source, monkeypatch):
+    """A hand at the chin or the ear of a pose drawn upright (the prior's, the standing
+    family's) would end on the top of the head once the leaner's head comes forward to level
+    the gaze: leaning, both hands are below the shoulders, one at the face in a pocket."""
+    from datagen.people import poses
+
+    monkeypatch.setattr(prior, "STANDING_ARMS", {"face": 1.0, "phone": 1.0})
+    monkeypatch.setattr(prior, "ARM_PAIRS", {"own": 1.0})
+    monkeypatch.setattr(prior, "ACCENTS", {"none": 1.0})
+    monkeypatch.setattr(poses, "CALM_ARMS", {"face": 1.0, "phone": 1.0})
+    poser = _poser()
+    rng = np.random.default_rng(4)
+    for _ in range(4):
+        motion = (prior_pose(rng, activity="standing") if source == "prior"
+                  else poses.library_pose("standing", rng))
+        leaning = motions.lean_back(motion, 8.0)
+        assert leaning.meta["left_arm"] == leaning.meta["right_arm"] == "pocket"
+        joints = poser.joints(leaning)
+        assert np.all(joints[[9, 10], 2] < joints[[5, 6], 2].min() - 0.15)
+
+
 def test_a_floor_sitter_sits_on_its_buttocks_with_the_feet_on_the_floor():
     """A floor sitter's legs are settled until each sole is as low as the buttocks, which are
     the lowest point; the same pose stood up (the buttocks off the floor) is no floor sit."""

@@ -203,3 +203,30 @@ def test_a_walker_with_both_feet_down_steps_out_as_in_a_walk_not_a_shuffle(poser
             j = _posed(poser, angles)
             steps.append(abs(j[LEFT_ANKLE, 1] - j[RIGHT_ANKLE, 1]))
     assert np.percentile(steps, 10) >= 0.3, np.percentile(steps, 10)
+
+
+def test_a_library_sitter_records_its_legs_torso_and_arms(poser):
+    """The sitting family's choices are in the pose's meta and say what the body does: a leg
+    crossed over the other puts one knee over 10 cm above the other (the median of flat legs
+    4 cm), a sitter leaning forward has the shoulders further ahead of the hips than one
+    reclined, and a cup drawn for a hand is held in that hand."""
+    rng = np.random.default_rng(3)
+    knees, ahead, cups = {}, {}, 0
+    for _ in range(160):
+        motion = poses.library_pose("sitting", rng)
+        meta = motion.meta
+        assert meta["torso"] in poses.SITTING_TORSO and meta["arms"] in poses.SITTING_HOLDS
+        assert meta["legs"] in poses.SITTING_LEGS
+        j = poser.joints(motion)
+        knees.setdefault(meta["legs"], []).append(abs(j[LEFT_KNEE, 2] - j[RIGHT_KNEE, 2]))
+        # The person faces -Y: ahead is -Y.
+        ahead.setdefault(meta["torso"], []).append(
+            j[[LEFT_HIP, RIGHT_HIP], 1].mean() - j[[LEFT_SHOULDER, RIGHT_SHOULDER], 1].mean())
+        cup_hands = [s for s in ("left", "right") if meta[f"{s}_arm"] == "cup"]
+        if meta["arms"] == "own" and cup_hands:  # one cup at most, in a hand that holds one
+            cups += 1
+            assert [h.hand for h in held(meta, motion.body[0], "right")
+                    if h.kind == "cup"] == cup_hands[:1]
+    assert min(knees["crossed"]) > 0.1 and np.median(knees["flat"]) < 0.06
+    assert min(ahead["forward_rest"]) > max(ahead["reclined"])
+    assert cups >= 3

@@ -171,36 +171,49 @@ def amass_motion(rng: np.random.Generator, cfg, poser: BodyPoser) -> Motion | No
     return None
 
 
-def _calm_raised_arms(motion: Motion, body: np.ndarray) -> dict[str, str]:
-    """A prior pose's arm raised to or over the head (:data:`~datagen.people.prior.RAISED_GESTURES`)
-    brought down behind the back, in place on ``body`` (1, 21, 3): someone leaning back on a wall
-    with a hand up reads as falling. Deterministic (the middle of the "behind" gesture's ranges):
-    a leaner's pose was drawn before it was leaned. Returns the meta of the arms changed."""
+# A wall leaner's arm whose recorded gesture (``meta["<side>_arm"]``) is one of these goes to
+# the gesture it maps to (:func:`_calm_leaners_arms`): a hand raised or pointing behind the back
+# (against the wall), a hand at the face or the ear into a pocket. A hand placed at an upright
+# head ends up on the top of it once the leaner's head comes forward to level the gaze
+# (:func:`level_gaze`).
+LEANER_CALMED_ARMS = {**{g: "behind" for g in RAISED_GESTURES + ("pointing",)},
+                      "face": "pocket", "phone": "pocket", "high": "pocket"}
+
+
+def _calm_leaners_arms(motion: Motion, body: np.ndarray) -> dict[str, str]:
+    """A pose's arm raised to or over the head, pointing, or with the hand at the face
+    (:data:`LEANER_CALMED_ARMS`; the prior and the standing family record their arms) brought
+    down, in place on ``body`` (1, 21, 3): someone leaning back on a wall with a hand up reads
+    as falling, and a hand at the chin goes to the top of the head. Deterministic (the middle
+    of the new gesture's ranges): a leaner's pose was drawn before it was leaned. Returns the
+    meta of the arms changed."""
     changed = {}
-    sx, sy, sz, elbow = ARM_GESTURES["behind"]
     for side in ("left", "right"):
-        if motion.meta.get(f"{side}_arm") not in RAISED_GESTURES + ("pointing",):
+        calm = LEANER_CALMED_ARMS.get(motion.meta.get(f"{side}_arm", ""))
+        if calm is None:
             continue
+        sx, sy, sz, elbow = ARM_GESTURES[calm]
         mirror = np.array([1.0, -1.0, -1.0]) if side == "right" else np.ones(3)
         for joint, euler in ((f"{side}_shoulder", [np.mean(sx), np.mean(sy), np.mean(sz)]),
                              (f"{side}_elbow", [0.0, np.mean(elbow), 0.0]),
                              (f"{side}_wrist", [0.0, 0.0, 0.0])):
             body[0, sk.BODY_JOINTS.index(joint) - 1] = Rotation.from_euler(
                 "xyz", np.asarray(euler) * mirror, degrees=True).as_rotvec()
-        changed[f"{side}_arm"] = "behind"
+        changed[f"{side}_arm"] = calm
     return changed
 
 
 def lean_back(motion: Motion, degrees: float) -> Motion:
     """One frame tilted back by ``degrees`` about the feet (a turn about +X: the person faces
-    -Y), the ankles flexing so the soles stay flat: leaning against a wall behind. A prior
-    pose's raised or pointing hand goes behind the back (:func:`_calm_raised_arms`), and the
+    -Y), the ankles flexing so the soles stay flat: leaning against a wall behind. A raised or
+    pointing hand goes behind the back, one at the face into a pocket (:func:`_calm_leaners_arms`;
+    poses that record their arms: the prior's, the standing family's), and the
     head of any pose comes forward until the gaze is within :data:`LEANER_GAZE_DEG`
     (:func:`level_gaze`): a head turned up, tilted back with the whole body, looked at the
     ceiling."""
     alpha = -np.radians(degrees)
     body = motion.body.copy()
-    calmed = _calm_raised_arms(motion, body) if motion.source == "prior" else {}
+    calmed = _calm_leaners_arms(motion, body)
     for ankle in ("left_ankle", "right_ankle"):
         k = sk.BODY_JOINTS.index(ankle) - 1
         euler = Rotation.from_rotvec(body[0, k]).as_euler("xyz")

@@ -153,9 +153,14 @@ def arm_gesture(a: dict[str, np.ndarray], side: str, gesture: str,
 
 
 def _calm_arms(a: dict[str, np.ndarray], rng: np.random.Generator,
-               sides: tuple[str, ...] = ("left", "right")) -> None:
+               sides: tuple[str, ...] = ("left", "right")) -> dict[str, str]:
+    """A gesture of :data:`CALM_ARMS` for each of ``sides``, in place; returns
+    ``{"<side>_arm": gesture}``."""
+    gestures = {}
     for side in sides:
-        arm_gesture(a, side, pick(rng, CALM_ARMS), rng)
+        gestures[f"{side}_arm"] = pick(rng, CALM_ARMS)
+        arm_gesture(a, side, gestures[f"{side}_arm"], rng)
+    return gestures
 
 
 def _look_around(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
@@ -233,10 +238,12 @@ def _sitting_legs(a: dict[str, np.ndarray], legs: str, rng: np.random.Generator)
             a[joint] = a[joint] + np.array([0.0, back * share, 0.0])
 
 
-def _sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
+def _sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, str]:
     """Legs (:data:`SITTING_LEGS`), a torso (:data:`SITTING_TORSO`), a head that keeps the gaze
     about level whatever the torso does, and arms (:data:`SITTING_HOLDS`,
-    :data:`SITTING_ARMS`), hands above the seat."""
+    :data:`SITTING_ARMS`), hands above the seat. Returns the choices ``{"legs", "torso",
+    "arms", "left_arm", "right_arm"}`` (the hold, or "own"; each arm's gesture, "on_knee" for a
+    forearm on a knee, "on_elbow" for the elbow a sitter leans on)."""
     u = rng.uniform
     torso = pick(rng, SITTING_TORSO)
     legs = pick(rng, {"forward": 1.0, "ankles_crossed": 1.0} if torso == "lounging"
@@ -275,11 +282,13 @@ def _sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
     hold = pick(rng, SITTING_HOLDS)
     if hold == "hands_behind_head" and torso not in ("upright", "reclined", "turned"):
         hold = "own"
+    gestures = {}
     for side in ("left", "right"):
         gesture = _SITTING_HOLD.get(hold) or pick(rng, SITTING_ARMS)
         if gesture == "head" and hold == "own" and torso not in ("upright", "turned"):
             gesture = "lap"
         arm_gesture(a, side, gesture, rng)
+        gestures[side] = gesture
     if hold in ("texting", "book"):  # looking down at it
         a["neck"] = a["neck"] + np.array([u(12, 25), -head_turn * 0.4, 0.0])
     if torso == "forward_rest":  # forearms on the knees, or a chin on a hand
@@ -287,16 +296,21 @@ def _sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> None:
         for side in ("left", "right"):
             if hold != "texting" and side == chin and rng.random() < 0.3:
                 arm_gesture(a, side, "face", rng)
+                gestures[side] = "face"
                 continue
             a[f"{side}_shoulder"] = np.array([u(-10, 10), u(-60, -35), u(-72, -55)])
             a[f"{side}_elbow"] = np.array([0.0, u(-100, -70), 0.0])
+            gestures[side] = "on_knee"
     elif torso == "side_lean":  # the elbow down on the side it leans to
         side = "right" if turn > 0 else "left"
         a[f"{side}_shoulder"] = np.array([u(-15, 15), u(-30, 0), u(-65, -45)])
         a[f"{side}_elbow"] = np.array([0.0, u(-110, -70), 0.0])
+        gestures[side] = "on_elbow"
     # A turn on top of the knees' counter-turn can pass the spine's limits (the sided joints
     # are still left-side angles here: they are clipped once mirrored).
     a.update(clip_angles({j: a[j] for j in ("spine1", "spine2", "spine3", "neck", "head")}))
+    return {"legs": legs, "torso": torso, "arms": hold, "left_arm": gestures["left"],
+            "right_arm": gestures["right"]}
 
 
 # Lying on the back, a side or the front; per leg on the back and per arm (left-side angles).
@@ -439,17 +453,20 @@ def family_angles(family: str, rng: np.random.Generator,
     return _family_pose(family, rng, phase)[0]
 
 
-def _family_pose(family: str, rng: np.random.Generator,
-                 phase: float | None = None) -> tuple[dict[str, np.ndarray], float]:
-    """:func:`family_angles` and the roll (degrees about the body's long axis) of a lying pose:
-    0 on the back, +-90 on a side, 180 on the front."""
+def _family_pose(family: str, rng: np.random.Generator, phase: float | None = None,
+                 ) -> tuple[dict[str, np.ndarray], float, dict[str, str]]:
+    """:func:`family_angles`, the roll (degrees about the body's long axis) of a lying pose:
+    0 on the back, +-90 on a side, 180 on the front, and the family's recorded choices (a
+    sitter's legs, torso and arms: :func:`_sitting`; a standing one's arms; empty for the
+    other families)."""
     pose_family(family)  # an unknown name is a ValueError naming the families
     a = empty_angles()
     roll = 0.0
+    choices: dict[str, str] = {}
     ph = float(rng.uniform(0, 1) if phase is None else phase)
     u = rng.uniform
     if family == "standing":
-        _calm_arms(a, rng)
+        choices = _calm_arms(a, rng)
         # Straight legs, both soles on the floor (the library does not level the feet: the
         # prior's stances bend a knee).
         stance = u(0, 8)
@@ -478,7 +495,7 @@ def _family_pose(family: str, rng: np.random.Generator,
                                             "face": 0.4}), rng)
         _look_around(a, rng)
     elif family == "sitting":
-        _sitting(a, rng)
+        choices = _sitting(a, rng)
     elif family == "crouching":
         _both(a, "hip", (-u(100, 120), 0.0, u(10, 25)))
         _both(a, "knee", (u(115, 140), 0.0, 0.0))
@@ -523,7 +540,7 @@ def _family_pose(family: str, rng: np.random.Generator,
     for joint in list(a):
         if joint.startswith("right_"):
             a[joint] = a[joint] * np.array([1.0, -1.0, -1.0])
-    return a, roll
+    return a, roll, choices
 
 
 def to_axis_angle(angles: dict[str, np.ndarray]) -> np.ndarray:
@@ -557,9 +574,9 @@ def sample_angles(family: str, rng: np.random.Generator, phase: float | None = N
 
 def _sample_pose(family: str, rng: np.random.Generator, phase: float | None, noise_deg: float,
                  offsets: dict[str, tuple[float, float, float]] | None,
-                 ) -> tuple[dict[str, np.ndarray], float]:
-    """:func:`sample_angles` and the pose's roll (:func:`_family_pose`)."""
-    angles, roll = _family_pose(family, rng, phase)
+                 ) -> tuple[dict[str, np.ndarray], float, dict[str, str]]:
+    """:func:`sample_angles`, the pose's roll and its choices (:func:`_family_pose`)."""
+    angles, roll, choices = _family_pose(family, rng, phase)
     noisy = {}
     for joint, v in angles.items():
         noise = rng.normal(0.0, noise_deg, 3)
@@ -579,16 +596,17 @@ def _sample_pose(family: str, rng: np.random.Generator, phase: float | None, noi
             # A head raised on a pillow bends forward on the back and back on the front.
             delta = delta * np.array([-1.0, 1.0, 1.0])
         noisy[joint] = noisy[joint] + delta
-    return clip_angles(noisy), roll
+    return clip_angles(noisy), roll, choices
 
 
 def library_pose(family: str, rng: np.random.Generator, yaw: float = 0.0,
                  phase: float | None = None, noise_deg: float = 4.0,
                  offsets: dict[str, tuple[float, float, float]] | None = None) -> Motion:
     """One frame of ``family`` with per-joint random variation, upright (lying: on the back or
-    a side) and turned by ``yaw`` about +Z."""
-    angles, roll = _sample_pose(family, rng, phase, noise_deg, offsets)
-    return angles_motion(family, angles, yaw, 1, 30.0, roll=roll)
+    a side) and turned by ``yaw`` about +Z; a sitter's choices (legs, torso, arms) are in its
+    meta (:func:`_sitting`)."""
+    angles, roll, choices = _sample_pose(family, rng, phase, noise_deg, offsets)
+    return angles_motion(family, angles, yaw, 1, 30.0, roll=roll, choices=choices)
 
 
 def library_motion(family: str, rng: np.random.Generator, frames: int, fps: float = 30.0,
@@ -607,7 +625,7 @@ def library_motion(family: str, rng: np.random.Generator, frames: int, fps: floa
     for t in range(frames):
         phase = (phase0 + rate * t / fps) % 1.0
         # The same base draws every frame (same child seed): only the phase moves.
-        angles, roll = _family_pose(family, np.random.default_rng(base_seed), phase)
+        angles, roll, _ = _family_pose(family, np.random.default_rng(base_seed), phase)
         wobble = np.sin(2 * np.pi * (phase0 + 0.25 * t / fps))
         angles = {j: v + offsets[j] + wobble * sway[j] for j, v in angles.items()}
         body.append(to_axis_angle(clip_angles(angles)))
@@ -617,10 +635,12 @@ def library_motion(family: str, rng: np.random.Generator, frames: int, fps: floa
 
 
 def angles_motion(family: str, angles: dict[str, np.ndarray] | None, yaw: float, frames: int,
-                  fps: float, roll: float = 0.0) -> Motion:
+                  fps: float, roll: float = 0.0, choices: dict[str, str] | None = None,
+                  ) -> Motion:
     """``frames`` frames of ``angles`` (or zeros) as a :class:`Motion`; a lying pose is turned
-    by ``roll`` degrees about its long axis (+90: on the left side) before ``yaw``."""
-    meta = {"family": family}
+    by ``roll`` degrees about its long axis (+90: on the left side) before ``yaw``.
+    ``choices``: what the pose's family chose (:func:`_family_pose`), kept in its meta."""
+    meta = {"family": family, **(choices or {})}
     if family == "lying":
         # SMPL canonical with identity root lies on its back, head towards world +Y.
         root = (Rotation.from_rotvec([0.0, 0.0, yaw])
