@@ -207,7 +207,7 @@ def test_a_walker_with_both_feet_down_steps_out_as_in_a_walk_not_a_shuffle(poser
 
 def test_a_library_sitter_records_its_legs_torso_and_arms(poser):
     """The sitting family's choices are in the pose's meta and say what the body does: a leg
-    crossed over the other puts one knee over 10 cm above the other (the median of flat legs
+    crossed over the other puts one knee over 10 cm above the other (the medians; of flat legs
     4 cm), a sitter leaning forward has the shoulders further ahead of the hips than one
     reclined, and a cup drawn for a hand is held in that hand."""
     rng = np.random.default_rng(3)
@@ -227,6 +227,43 @@ def test_a_library_sitter_records_its_legs_torso_and_arms(poser):
             cups += 1
             assert [h.hand for h in held(meta, motion.body[0], "right")
                     if h.kind == "cup"] == cup_hands[:1]
-    assert min(knees["crossed"]) > 0.1 and np.median(knees["flat"]) < 0.06
+    assert np.median(knees["crossed"]) > 0.1 and np.median(knees["flat"]) < 0.06
     assert min(ahead["forward_rest"]) > max(ahead["reclined"])
     assert cups >= 3
+
+
+def test_a_lounging_sitter_may_sprawl_or_cross_the_legs(poser, monkeypatch):
+    """Lounging (reclined far back) is not only legs ahead: among 40 lounging sitters some
+    sprawl (the knees over 30 cm apart, every one of them) and some cross a leg over the other
+    (a knee over 9 cm above the other, the median)."""
+    monkeypatch.setattr(poses, "SITTING_TORSO", {"lounging": 1.0})
+    rng = np.random.default_rng(6)
+    legs = {}
+    for _ in range(40):
+        motion = poses.library_pose("sitting", rng)
+        j = poser.joints(motion)
+        legs.setdefault(motion.meta["legs"], []).append(
+            (abs(j[LEFT_KNEE, 0] - j[RIGHT_KNEE, 0]), abs(j[LEFT_KNEE, 2] - j[RIGHT_KNEE, 2])))
+    assert len(legs.get("wide", [])) >= 2 and len(legs.get("crossed", [])) >= 2
+    assert min(apart for apart, _ in legs["wide"]) > 0.3
+    assert np.median([up for _, up in legs["crossed"]]) > 0.09
+
+
+def test_a_sitters_arm_over_the_backrest_goes_out_and_back(poser, monkeypatch):
+    """"arm_over_back": one arm along the top of the backrest: its wrist over 30 cm out to the
+    side of its shoulder, at most 8 cm ahead of it and no lower than 35 cm under it (sitting
+    upright),
+    where a hand in the lap is ahead and low."""
+    monkeypatch.setattr(poses, "SITTING_HOLDS", {"arm_over_back": 1.0})
+    monkeypatch.setattr(poses, "SITTING_TORSO", {"upright": 1.0})
+    rng = np.random.default_rng(8)
+    for _ in range(8):
+        motion = poses.library_pose("sitting", rng)
+        side = "left" if motion.meta["left_arm"] == "over_back" else "right"
+        assert motion.meta[f"{side}_arm"] == "over_back"
+        assert motion.meta["right_arm" if side == "left" else "left_arm"] != "over_back"
+        j = poser.joints(motion)
+        shoulder, wrist = (LEFT_SHOULDER, LEFT_WRIST) if side == "left" else \
+            (RIGHT_SHOULDER, RIGHT_WRIST)
+        out = j[wrist] - j[shoulder]
+        assert abs(out[0]) > 0.3 and out[1] > -0.08 and out[2] > -0.35  # faces -Y

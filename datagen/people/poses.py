@@ -125,9 +125,14 @@ SITTING_ARMS = {"lap": 1.0, "folded": 0.5, "face": 0.8, "cup": 0.8, "phone": 0.5
                 "gesture": 1.0, "belly": 0.4, "open": 0.4, "knee": 0.5}
 # Both of a sitter's arms at once, or "own" (a gesture per arm of SITTING_ARMS): arms crossed, a
 # phone in both hands low (the head bent to it), a book, hands clasped in the lap or behind the
-# head (leaning back in the chair).
+# head (leaning back in the chair), or one arm along the top of the backrest (the other its own
+# gesture).
 SITTING_HOLDS = {"own": 4.0, "crossed": 0.7, "texting": 1.0, "book": 0.4, "clasped": 0.5,
-                 "hands_behind_head": 0.25}
+                 "hands_behind_head": 0.25, "arm_over_back": 0.6}
+# The arm along the backrest, left-side degrees: the upper arm out to the side a little below
+# the horizontal and swung back (shoulder x twist, y swing, z raise), the elbow a little bent
+# (posed: the wrist 30-60 cm out from the shoulder, not ahead of it, about at its height).
+_ARM_OVER_BACK = ((-10.0, 15.0), (10.0, 30.0), (-15.0, 0.0), (-20.0, -5.0))
 _SITTING_HOLD = {"crossed": "folded", "texting": "cup", "book": "book", "clasped": "clasp",
                  "hands_behind_head": "head"}
 
@@ -200,6 +205,10 @@ _ANKLES_CROSSED = ((-82, -72), (-5, 5), (-10, -5), (30, 55), (5, 25))
 # the side), lounging (reclined further, the legs forward with the ankles crossed or not).
 SITTING_TORSO = {"upright": 1.8, "forward_rest": 1.0, "reclined": 0.9, "turned": 1.6,
                  "side_lean": 0.6, "lounging": 0.6}
+# A lounging sitter's legs (:data:`SITTING_LEGS`' names): out ahead, the ankles crossed or not,
+# sprawled with the knees far apart, one leg out, or one crossed over the other.
+LOUNGING_LEGS = {"forward": 1.0, "ankles_crossed": 1.0, "wide": 0.8, "one_forward": 0.8,
+                 "crossed": 0.5}
 
 
 def _sitting_legs(a: dict[str, np.ndarray], legs: str, rng: np.random.Generator) -> None:
@@ -246,8 +255,7 @@ def _sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, st
     forearm on a knee, "on_elbow" for the elbow a sitter leans on)."""
     u = rng.uniform
     torso = pick(rng, SITTING_TORSO)
-    legs = pick(rng, {"forward": 1.0, "ankles_crossed": 1.0} if torso == "lounging"
-                else SITTING_LEGS)
+    legs = pick(rng, LOUNGING_LEGS if torso == "lounging" else SITTING_LEGS)
     _sitting_legs(a, legs, rng)
     turn = 1.0 if rng.random() < 0.5 else -1.0  # which way a turned or leaning sitter goes
     head_turn = u(-55, 55)
@@ -282,10 +290,29 @@ def _sitting(a: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, st
     hold = pick(rng, SITTING_HOLDS)
     if hold == "hands_behind_head" and torso not in ("upright", "reclined", "turned"):
         hold = "own"
+    if hold == "arm_over_back" and torso in ("forward_rest", "side_lean"):
+        hold = "own"  # that arm rests elsewhere
+    # The arm along the backrest: on the side a turned sitter turns to (that shoulder comes
+    # back against the backrest, the chest open to someone there), else either.
+    over = None
+    if hold == "arm_over_back":
+        over = ("left" if turn > 0 else "right") if torso == "turned" else (
+            "left" if rng.random() < 0.5 else "right")
     gestures = {}
     for side in ("left", "right"):
+        if side == over:
+            sx, sy, sz, elbow = _ARM_OVER_BACK
+            # Swung back from the hips' way, not the chest's: the backrest is behind the
+            # pelvis (the chest's twist, y > 0 to the left, brings the right shoulder ahead).
+            swing = u(*sy) + (twist if side == "right" else -twist)
+            a[f"{side}_shoulder"] = np.array([u(*sx), swing, u(*sz)])
+            a[f"{side}_elbow"] = np.array([0.0, u(*elbow), 0.0])
+            a[f"{side}_wrist"] = np.array([u(-20, 10), u(-15, 15), -u(10, 35)])  # hanging
+            gestures[side] = "over_back"
+            continue
         gesture = _SITTING_HOLD.get(hold) or pick(rng, SITTING_ARMS)
-        if gesture == "head" and hold == "own" and torso not in ("upright", "turned"):
+        if gesture == "head" and hold in ("own", "arm_over_back") and torso not in (
+                "upright", "turned"):
             gesture = "lap"
         arm_gesture(a, side, gesture, rng)
         gestures[side] = gesture
