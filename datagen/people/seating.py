@@ -727,17 +727,31 @@ def hands_on_table(person: DressOnFit, table: Obstacle, body: BodyModel, room: R
                               BARE_MARGIN_M), PlacedPerson):
         return None
     # The bare sitter was slid as far forward as it fits; its clothes stand off the body, so
-    # the dressed one may go back a little (its hands move with it, over the top).
-    dressed = posed.dress()
-    out = None
-    for back in np.arange(0.0, DRESSED_BACK_OFF_M + 1e-9, SLIDE_STEP / 2):
-        if spot[4] - back < 0.0:
-            break
-        out = _sit_at(dressed, pid, (*spot[:4], float(spot[4] - back)), room, obstacles, placed,
-                      clearance, arms_on=(table, [p.split("_")[0] for p in resting]))
-        if isinstance(out, PlacedPerson):
-            break
-    if not isinstance(out, PlacedPerson):
+    # the dressed one may go back a little (its hands move with it, over the top). With its
+    # hair and shoes alone first (:func:`undraped`): where they fit at no step back, neither
+    # does the dressed sitter, which wears them at the same place.
+    arms_on = (table, [p.split("_")[0] for p in resting])
+    if _backed_off(undraped(body, posed.bare), pid, spot, room, obstacles, placed, clearance,
+                   arms_on) is None:
+        return None
+    out = _backed_off(posed.dress(), pid, spot, room, obstacles, placed, clearance, arms_on)
+    if out is None:
         return None
     out.spec.contacts = [{"with": table.name, "part": part} for part in resting]
     return out
+
+
+def _backed_off(local: LocalPerson, pid: int, spot: tuple, room: RoomSpec,
+                obstacles: list[Obstacle], placed: list[PlacedPerson], clearance: float,
+                arms_on: tuple[Obstacle, list[str]]) -> PlacedPerson | None:
+    """``local`` sitting at ``spot`` with its arms on a table (``arms_on``, see
+    :func:`_sit_at`), or as little back from it as fits, to :data:`DRESSED_BACK_OFF_M` in
+    half :data:`SLIDE_STEP` steps; None where it fits at none."""
+    for back in np.arange(0.0, DRESSED_BACK_OFF_M + 1e-9, SLIDE_STEP / 2):
+        if spot[4] - back < 0.0:
+            break
+        out = _sit_at(local, pid, (*spot[:4], float(spot[4] - back)), room, obstacles, placed,
+                      clearance, arms_on=arms_on)
+        if isinstance(out, PlacedPerson):
+            return out
+    return None
