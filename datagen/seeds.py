@@ -49,11 +49,24 @@ class Seeds:
         return Seeds(self.seed, self.path + tuple(keys))
 
     def sequence(self, *keys: str | int) -> np.random.SeedSequence:
-        node = self.child(*keys)
-        entropy = [int(self.seed) & 0xFFFFFFFF, (int(self.seed) >> 32) & 0xFFFFFFFF]
-        for key in node.path:
-            entropy += _words(key)
-        return np.random.SeedSequence(entropy)
+        """The seed sequence of the stream at ``keys`` below this node: the seed's low and high
+        32-bit words, then each path element's four. They are handed over as one uint32 array:
+        numpy turns a list's every int into an array of its own and concatenates them (most of
+        a stream's cost, paid for every drawn room piece), and an array of the same words is
+        the same entropy, so the same streams."""
+        words = list(self._node_words)
+        for key in keys:
+            words += _words(key)
+        return np.random.SeedSequence(np.array(words, dtype=np.uint32))
+
+    @functools.cached_property
+    def _node_words(self) -> tuple[int, ...]:
+        """The entropy words of this node (seed, then path): a node asked for many streams (a
+        room's dressing, one per piece) assembles them once."""
+        words = [int(self.seed) & 0xFFFFFFFF, (int(self.seed) >> 32) & 0xFFFFFFFF]
+        for key in self.path:
+            words += _words(key)
+        return tuple(words)
 
     def rng(self, *keys: str | int) -> np.random.Generator:
         """A fresh generator for the stream at ``keys`` below this node."""
