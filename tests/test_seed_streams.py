@@ -38,6 +38,26 @@ def test_streams_are_reproducible_and_independent_of_request_order():
     assert a.integer("render") == Seeds(123).integer("render") != a.integer("render2")
 
 
+def test_a_stream_is_numpys_seed_sequence_of_the_seed_and_path_words():
+    """The derivation of SEED_SCHEME: the scene seed's low and high 32-bit words, then four
+    BLAKE2b words per path element, as numpy's entropy list, so every recorded dataset's
+    streams stay what they were however the words are handed over."""
+    def words(tag: str) -> list[int]:
+        digest = hashlib.blake2b(tag.encode(), digest_size=16).digest()
+        return [int.from_bytes(digest[k:k + 4], "little") for k in range(0, 16, 4)]
+
+    seed = (7 << 40) + 12345
+    entropy = [seed & 0xFFFFFFFF, seed >> 32, *words("s:room"), *words("s:piece"),
+               *words("i:3")]
+    want = np.random.default_rng(np.random.SeedSequence(entropy)).random(5)
+    node = Seeds(seed).child("room")
+    for _ in range(2):  # the node's words assembled once and reused
+        np.testing.assert_array_equal(node.rng("piece", 3).random(5), want)
+    np.testing.assert_array_equal(Seeds(seed).rng("room", "piece", 3).random(5), want)
+    state = np.random.SeedSequence(entropy).generate_state(2, np.uint32)
+    assert node.integer("piece", 3) == ((int(state[0]) << 32) | int(state[1])) & (2 ** 31 - 1)
+
+
 def test_bad_path_element_is_refused():
     with pytest.raises(TypeError, match="str or int"):
         Seeds(1).rng(1.5)
