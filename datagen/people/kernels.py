@@ -372,12 +372,15 @@ def grid_nearest(queries: np.ndarray, k: int, upper: float, lo: np.ndarray, cell
         for c in range(k):
             best2[c] = np.inf
             best[c] = n
+        # The squared distance a point must beat: the bound, then the k-th best once k are
+        # found (each below the bound), one number for every test below.
+        worst = upper2
         for r in range(r0, r_max + 1):
             if r > 0:
                 bound = (r - 1) * cell + margin
                 if bound * bound > upper2:
                     break
-                if found == k and bound * bound >= best2[k - 1]:
+                if found == k and bound * bound >= worst:
                     break
             x0, x1 = max(qc[0] - r, 0), min(qc[0] + r, dims[0] - 1)
             y0, y1 = max(qc[1] - r, 0), min(qc[1] + r, dims[1] - 1)
@@ -387,12 +390,12 @@ def grid_nearest(queries: np.ndarray, k: int, upper: float, lo: np.ndarray, cell
                 # A layer (then a row) of cells whose gap along z (then y and z) alone is no
                 # nearer than the k-th best holds no cell the box test below would pass.
                 gz = _gap2(qz, lo[2], iz, cell)
-                if gz >= best2[k - 1] or gz >= upper2:
+                if gz >= worst:
                     continue
                 for iy in range(y0, y1 + 1):
                     on_yz = on_z or abs(iy - qc[1]) == r
                     gyz = gz + _gap2(qy, lo[1], iy, cell)
-                    if gyz >= best2[k - 1] or gyz >= upper2:
+                    if gyz >= worst:
                         continue
                     row = dims[0] * (iy + dims[1] * iz)
                     ix = x0
@@ -407,7 +410,7 @@ def grid_nearest(queries: np.ndarray, k: int, upper: float, lo: np.ndarray, cell
                             continue
                         # The cell's box no nearer than the k-th best: none of its points is.
                         box2 = gyz + _gap2(qx, lo[0], ix, cell)
-                        if box2 >= best2[k - 1] or box2 >= upper2:
+                        if box2 >= worst:
                             ix += 1
                             continue
                         for s in range(start[flat], start[flat + 1]):
@@ -415,7 +418,7 @@ def grid_nearest(queries: np.ndarray, k: int, upper: float, lo: np.ndarray, cell
                             dy = sorted_points[s, 1] - qy
                             dz = sorted_points[s, 2] - qz
                             d2 = dx * dx + dy * dy + dz * dz
-                            if d2 < best2[k - 1] and d2 < upper2:
+                            if d2 < worst:
                                 c = k - 1
                                 while c > 0 and best2[c - 1] > d2:
                                     best2[c] = best2[c - 1]
@@ -425,6 +428,8 @@ def grid_nearest(queries: np.ndarray, k: int, upper: float, lo: np.ndarray, cell
                                 best[c] = s
                                 if found < k:
                                     found += 1
+                                if found == k:
+                                    worst = best2[k - 1]
                         ix += 1
         for c in range(found):
             dist[p, c] = np.sqrt(best2[c])
