@@ -208,15 +208,24 @@ def test_what_a_sitter_is_tested_in_before_dressing_is_what_it_is_dressed_in(mon
         assert np.abs(worn[name] - v - np.array([0.0, 0.0, dz])).max() < 1e-5
 
 
+def _hair_through_walls(body, bare):
+    """:func:`person.undraped` with hair reaching out of the room wherever the person is."""
+    import dataclasses
+
+    from datagen.people.person import undraped
+
+    local = undraped(body, bare)
+    out = local.meshes[0]
+    return dataclasses.replace(local, meshes=[*local.meshes, dataclasses.replace(
+        out, role="hair", name="hair", vertices=out.vertices * np.float32(20.0))])
+
+
 def test_a_sitter_whose_hair_or_shoes_cannot_sit_is_not_dressed(monkeypatch):
     """Where the bare body with its hair and shoes (:func:`person.undraped`) fits at no slide
     of the seat, the sitter is turned away before it is dressed (the dressed sitter wears
     them there)."""
-    import dataclasses
-
     from datagen.people import collide, seating
     from datagen.people.collide import furniture_obstacles
-    from datagen.people.person import undraped
 
     body = body_model()
     recipe = recipe_from_dict({"persons": {"sitting_prob": 1.0}})
@@ -233,16 +242,9 @@ def test_a_sitter_whose_hair_or_shoes_cannot_sit_is_not_dressed(monkeypatch):
                                furniture_obstacles(room), [], places, 1, 0.05)
 
     assert sit() is not None and len(dressed) == 1
-    # Hair reaching out of the room wherever the sitter sits.
     dressed.clear()
 
-    def through_walls(body, bare):
-        local = undraped(body, bare)
-        out = local.meshes[0]
-        return dataclasses.replace(local, meshes=[*local.meshes, dataclasses.replace(
-            out, role="hair", name="hair", vertices=out.vertices * np.float32(20.0))])
-
-    monkeypatch.setattr(seating, "undraped", through_walls)
+    monkeypatch.setattr(seating, "undraped", _hair_through_walls)
     assert sit() is None
     assert dressed == []
 
@@ -251,24 +253,21 @@ def test_a_sitter_at_a_table_whose_hair_or_shoes_cannot_sit_is_not_dressed(monke
     """The sitter with its hands on a table is tested with its hair and shoes
     (:func:`person.undraped`) at each step back before it is dressed: where they fit at none,
     it is not dressed (before, it was, ~0.4 s, and then turned away)."""
-    import dataclasses
-
     from datagen.people import collide, seating
     from datagen.people.collide import furniture_obstacles
-    from datagen.people.person import undraped
 
     body = body_model()
     recipe = recipe_from_dict({"persons": {"sitting_prob": 1.0}})
     look = _long_haired_look(body, recipe)
 
-    def sit():
+    def sit(seed: int):
         # A chair facing a dining table's top, close enough for the hands to rest on it.
         room = box_room((5.0, 4.0, 2.6), MAT, MAT, MAT, 100.0, (1.0, 1.0, 1.0))
         room.meshes += [_box("table", "dining_table", (-0.6, -0.4, 0.7), (0.6, 0.4, 0.75)),
                         _box("chair_seat", "chair", (0.75, -0.22, 0.0), (1.2, 0.22, 0.46)),
                         _box("chair_back", "chair", (1.2, -0.22, 0.0), (1.3, 0.22, 0.95))]
         room.seats = [Seat("chair_seat", "chair", (0.97, 0.0, 0.46), np.pi, 0.44, 0.45)]
-        return seating.try_sit(Seeds(2).child("pose"), body, look, room,
+        return seating.try_sit(Seeds(seed).child("pose"), body, look, room,
                                furniture_obstacles(room), [], seating.seat_places(room), 1,
                                0.05)
 
@@ -276,19 +275,15 @@ def test_a_sitter_at_a_table_whose_hair_or_shoes_cannot_sit_is_not_dressed(monke
     hands_on_table = seating.hands_on_table
     monkeypatch.setattr(seating, "hands_on_table",
                         lambda *a: on_table.append(hands_on_table(*a)) or on_table[-1])
-    seated = sit()  # seed 2 rests a hand on the top (measured)
-    assert seated is not None and seated.spec.contacts[0]["with"] == "table"
+    # The first pose seed whose sitter rests a hand on the top (about half do).
+    seed = next((seed for seed in range(10) if (seated := sit(seed)) is not None
+                 and any(c["with"] == "table" for c in seated.spec.contacts)), None)
+    assert seed is not None
     dressed, on_table[:] = [], []
     dress_body = collide.dress_body
     monkeypatch.setattr(collide, "dress_body",
                         lambda body, bare: dressed.append(1) or dress_body(body, bare))
 
-    def through_walls(body, bare):
-        local = undraped(body, bare)
-        out = local.meshes[0]
-        return dataclasses.replace(local, meshes=[*local.meshes, dataclasses.replace(
-            out, role="hair", name="hair", vertices=out.vertices * np.float32(20.0))])
-
-    monkeypatch.setattr(seating, "undraped", through_walls)
-    assert sit() is None
+    monkeypatch.setattr(seating, "undraped", _hair_through_walls)
+    assert sit(seed) is None
     assert on_table and not any(on_table) and dressed == []
