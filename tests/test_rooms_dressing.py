@@ -224,3 +224,21 @@ def test_dressing_is_deterministic_and_full():
     assert np.median(counts) > 2 * np.median(bare)
     categories = {r["category"] for seed in SEEDS[:20] for r in _room(seed).instances}
     assert len(categories & set(CLUTTER)) >= 30
+
+
+def test_pick_draws_what_generator_choice_draws():
+    """The dressing's kind draw: numpy's ``choice`` with shares, index for index and stream
+    state for stream state, for share vectors with zeros, ties and one kind."""
+    from datagen.rooms.dressing import choice_cdf, pick
+
+    shares = np.random.default_rng(0)
+    for k in (1, 2, 5, 17, 40):
+        w = shares.random(k) * (shares.random(k) > 0.2)
+        w[shares.integers(k)] += 0.5
+        p = w / w.sum()
+        cdf = choice_cdf(p)
+        ours, theirs = np.random.default_rng(k), np.random.default_rng(k)
+        drawn = [pick(ours, cdf) for _ in range(500)]
+        assert drawn == [int(theirs.choice(k, p=p)) for _ in range(500)]
+        assert ours.random() == theirs.random()
+        assert all(p[i] > 0 for i in drawn)

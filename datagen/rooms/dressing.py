@@ -125,6 +125,22 @@ def usable_area(surface: Surface) -> float:
     return max(surface.area - lost, 0.0)
 
 
+def choice_cdf(p: np.ndarray) -> np.ndarray:
+    """(K,) the cumulative shares that numpy's ``Generator.choice`` searches for probabilities
+    ``p`` (K,): their running sums over the last (so they end at exactly 1)."""
+    cdf = p.cumsum()
+    cdf /= cdf[-1]
+    return cdf
+
+
+def pick(rng: np.random.Generator, cdf: np.ndarray) -> int:
+    """``int(rng.choice(K, p=p))`` for ``cdf`` = :func:`choice_cdf` of ``p``: numpy's own draw
+    (one ``random()`` searched for in the cumulative shares, right side), the same index from
+    the same stream, without its checks of ``p`` (ten times the draw's cost, paid for every
+    item a room's dressing samples with shares it has checked once)."""
+    return int(cdf.searchsorted(rng.random(), side="right"))
+
+
 class Dresser:
     """Places clutter in one room: the stage's placer and streams, the room type, and the
     built prototypes shared by equal parameters."""
@@ -141,28 +157,31 @@ class Dresser:
         self.prototypes = prototypes
         self._items = 0
         self.coverage: dict[str, list[float]] = {}  # support kind -> [usable area, covered area], m^2
-        self._kinds: dict[str, tuple[list, np.ndarray]] = {}
+        # (support, names) -> the kinds that suit and the cumulative sums of their shares
+        self._kinds: dict[tuple[str, frozenset[str] | None], tuple[list, np.ndarray]] = {}
 
     # -- sampling -------------------------------------------------------------------------
-    def _choices(self, support: str) -> tuple[list, np.ndarray]:
-        if support not in self._kinds:
+    def _choices(self, support: str, names: frozenset[str] | None) -> tuple[list, np.ndarray]:
+        """The kinds for ``support`` (those of ``names`` if given) and the :func:`choice_cdf`
+        of their shares (K,), for :func:`pick`."""
+        key = (support, names)
+        if key not in self._kinds:
             kinds = clutter.kinds_for(support, self.room_type)
             w = np.array([WEIGHTS.get((support, k.name), KIND_WEIGHTS.get(k.name, 1.0)) for k in kinds])
-            self._kinds[support] = (kinds, w / w.sum() if len(kinds) else w)
-        return self._kinds[support]
+            p = w / w.sum() if len(kinds) else w
+            if names is not None:
+                keep = [i for i, k in enumerate(kinds) if k.name in names]
+                kinds, p = [kinds[i] for i in keep], p[keep] / p[keep].sum()
+            self._kinds[key] = (kinds, choice_cdf(p) if len(kinds) else p)
+        return self._kinds[key]
 
     def sample(self, support: str, names: frozenset[str] | None = None):
         """Parameters of one item for ``support`` (one of ``names`` if given), each from a fresh
         stream; None when no kind suits."""
-        kinds, p = self._choices(support)
-        if names is not None:
-            keep = [i for i, k in enumerate(kinds) if k.name in names]
-            if not keep:
-                return None
-            kinds, p = [kinds[i] for i in keep], p[keep] / p[keep].sum()
+        kinds, cdf = self._choices(support, names)
         if not kinds:
             return None
-        k = kinds[int(self.rng.choice(len(kinds), p=p))]
+        k = kinds[pick(self.rng, cdf)]
         return k.sample(self._piece_rng(), self.style)
 
     def _prebuilt(self, params) -> tuple[str, Piece]:
