@@ -267,3 +267,44 @@ def test_a_sitters_arm_over_the_backrest_goes_out_and_back(poser, monkeypatch):
             (RIGHT_SHOULDER, RIGHT_WRIST)
         out = j[wrist] - j[shoulder]
         assert abs(out[0]) > 0.3 and out[1] > -0.08 and out[2] > -0.35  # faces -Y
+
+
+def _segment_projection(points: np.ndarray, start: np.ndarray, end: np.ndarray):
+    """(t (N,), distance (N,)) of ``points`` (N, 3) from the segment ``start``->``end``: how far
+    along it (0..1) their nearest point is, and how far from it they are."""
+    d = end - start
+    t = np.clip((points - start) @ d / (d @ d), 0.0, 1.0)
+    return t, np.linalg.norm(points - (start + t[:, None] * d), axis=1)
+
+
+def test_every_crossed_sitter_rests_the_top_thigh_on_the_other(poser, monkeypatch):
+    """Of 30 sitters with a leg crossed over the other, every one (not the median) has the top
+    knee over 10 cm above the other (a thigh's thickness) and the top thigh's far half no more
+    than 3 cm into the lower thigh (a round thigh as thick as the bare body's at rest, where
+    soft tissue gives); before, variation left some knees level, one thigh through the other."""
+    monkeypatch.setattr(poses, "SITTING_LEGS", {"crossed": 1.0})
+    monkeypatch.setattr(poses, "LOUNGING_LEGS", {"crossed": 1.0})
+    rest_joints, rest_vertices = poser(angles_motion("standing", poses.empty_angles(), 0.0, 1, 30.0))
+    thighs = {}  # hip joint: (its far half's vertices, bin edges along it, radius per bin)
+    for hip, other in ((LEFT_HIP, RIGHT_HIP), (RIGHT_HIP, LEFT_HIP)):
+        t, r = _segment_projection(rest_vertices, rest_joints[hip], rest_joints[hip + 2])
+        _, r_other = _segment_projection(rest_vertices, rest_joints[other], rest_joints[other + 2])
+        own = np.flatnonzero((t > 0.3) & (t < 0.95) & (r < 0.12) & (r < r_other))
+        edges = np.linspace(0.3, 0.95, 8)
+        bins = np.digitize(t[own], edges) - 1
+        thighs[hip] = (own, edges, np.array([np.percentile(r[own][bins == b], 25)
+                                             for b in range(len(edges) - 1)]))
+    rng = np.random.default_rng(0)
+    rises, depths = [], []
+    for _ in range(30):
+        motion = poses.library_pose("sitting", rng)
+        assert motion.meta["legs"] == "crossed"
+        j, v = poser(motion)
+        top, low = (LEFT_HIP, RIGHT_HIP) if j[LEFT_KNEE, 2] > j[RIGHT_KNEE, 2] else (RIGHT_HIP, LEFT_HIP)
+        rises.append(j[top + 2, 2] - j[low + 2, 2])
+        own, edges, radius = thighs[low]
+        t, dist = _segment_projection(v[thighs[top][0]], j[low], j[low + 2])
+        inside = radius[np.clip(np.digitize(t, edges) - 1, 0, len(radius) - 1)] - dist
+        depths.append(float(np.max(inside[(t > 0.3) & (t < 0.95)], initial=-1.0)))
+    assert min(rises) > 0.1, np.round(sorted(rises)[:5], 3)
+    assert max(depths) < 0.03, np.round(sorted(depths)[-5:], 3)

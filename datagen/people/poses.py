@@ -199,6 +199,15 @@ _SIT_LEG: dict[str, tuple[Span, Span, Span, Span, Span]] = {
 # out (hip z) so the shin hangs down beside the other shin's outer side rather than swinging back
 # out under its own thigh (the knee over the other knee, the ankle ~5 cm beyond it; posed).
 _CROSSING_LEG = ((-120, -110), (-35, -28), (10, 25), (70, 85), (5, 25))
+# How far up the top thigh rests over the lower one, as the sine of its elevation over the
+# other's: thighs of one length, so its knee is that times the thigh's length above the other
+# knee (an adult's ~0.42 m thigh: ~12 cm, about a thigh's thickness; a child's less).
+_CROSSED_RISE = 0.28
+# In thigh lengths: the hips' width (the mean body at rest) and how far a crossed sitter's top
+# thigh may press into the lower one (soft tissue gives: ~2 cm for an adult).
+_HIP_WIDTH = 0.45
+_LEAST_CROSSING = -12.0  # hip y (left side) the top thigh keeps at least: still swung across
+_THIGH_GIVE = 0.06
 _ANKLES_CROSSED = ((-82, -72), (-5, 5), (-10, -5), (30, 55), (5, 25))
 # How a sitter holds the torso: upright, elbows on the knees, reclined (slouching back), turned
 # to a neighbour (the chest and head twisted towards one side), leaning on one elbow (bent to
@@ -623,7 +632,70 @@ def _sample_pose(family: str, rng: np.random.Generator, phase: float | None, noi
             # A head raised on a pillow bends forward on the back and back on the front.
             delta = delta * np.array([-1.0, 1.0, 1.0])
         noisy[joint] = noisy[joint] + delta
-    return clip_angles(noisy), roll, choices
+    out = clip_angles(noisy)
+    if choices.get("legs") == "crossed":
+        _rest_crossed_thigh(out, angles)
+    return out, roll, choices
+
+
+def _thigh_direction(hip: np.ndarray) -> np.ndarray:
+    """(3,) the unit hip->knee direction for hip Euler degrees ``hip`` (3,), in SMPL's parent
+    frame (X the body's left, Y up, Z ahead; the thigh hangs along -Y at rest)."""
+    return Rotation.from_euler("xyz", hip, degrees=True).apply([0.0, -1.0, 0.0])
+
+
+def _thigh_radius(t: np.ndarray) -> np.ndarray:
+    """A thigh's radius in thigh lengths at ``t`` (any shape) along its hip->knee line (0 at
+    the hip): the 25th percentile of the mean rest body's thigh vertices' distance from it."""
+    return 0.2 - 0.075 * t
+
+
+def _thighs_gap(top_hip: np.ndarray, low_hip: np.ndarray, top_side: str) -> float:
+    """The least gap, in thigh lengths, between the distal part of a crossed sitter's top
+    thigh and the lower thigh, as round thighs (:func:`_thigh_radius`) (negative: one thigh in the
+    other); hip Euler degrees as posed (the right side mirrored)."""
+    side = 1.0 if top_side == "left" else -1.0
+    top0 = np.array([side * _HIP_WIDTH / 2.0, 0.0, 0.0])
+    low0 = -top0
+    top_dir, low_dir = _thigh_direction(top_hip), _thigh_direction(low_hip)
+    t = np.linspace(0.4, 1.0, 13)[:, None]
+    points = top0 + t * top_dir
+    s = np.clip((points - low0) @ low_dir, 0.0, 1.0)[:, None]
+    dist = np.linalg.norm(points - (low0 + s * low_dir), axis=1)
+    return float(np.min(dist - _thigh_radius(t[:, 0]) - _thigh_radius(s[:, 0])))
+
+
+def _rest_crossed_thigh(angles: dict[str, np.ndarray], base: dict[str, np.ndarray]) -> None:
+    """Put a crossed sitter's top thigh on the other knee after the variation, in place: the
+    top leg (the more flexed hip of ``base``, the pose before variation) stays swung across
+    (hip y of :data:`_CROSSING_LEG`), its thigh rises over the other's by
+    :data:`_CROSSED_RISE` and clears it (:func:`_thighs_gap`): by more hip flexion, then less
+    turn-out (which lowers a thigh swung across), then less swing across, last less flexion of
+    the lower hip, all within :data:`JOINT_LIMITS`. Without this the variation left some top
+    knees level with the other and one thigh through the other."""
+    top = "left" if base["left_hip"][0] < base["right_hip"][0] else "right"
+    low = "right" if top == "left" else "left"
+    mirror = np.array([1.0, -1.0, -1.0]) if top == "right" else np.ones(3)
+    (x_lo, _), _, (z_lo, _) = JOINT_LIMITS["hip"]
+    hip = angles[f"{top}_hip"] * mirror  # left-side angles
+    hip[1] = min(hip[1], _CROSSING_LEG[1][1])  # across the other thigh
+    low_mirror = np.array([1.0, -1.0, -1.0]) if low == "right" else np.ones(3)
+    low_hip = angles[f"{low}_hip"] * low_mirror
+    for _ in range(150):  # 1-degree steps: a few dozen at most
+        rise = _thigh_direction(hip * mirror)[1] - _thigh_direction(low_hip * low_mirror)[1]
+        if rise >= _CROSSED_RISE and _thighs_gap(hip * mirror, low_hip * low_mirror,
+                                                 top) >= -_THIGH_GIVE:
+            break
+        if hip[0] > x_lo:
+            hip[0] = max(hip[0] - 1.0, x_lo)
+        elif hip[2] > max(z_lo, 0.0):
+            hip[2] = max(hip[2] - 1.0, max(z_lo, 0.0))
+        elif hip[1] < _LEAST_CROSSING:
+            hip[1] += 1.0
+        else:
+            low_hip[0] += 1.0
+    angles[f"{top}_hip"] = hip * mirror
+    angles[f"{low}_hip"] = low_hip * low_mirror
 
 
 def library_pose(family: str, rng: np.random.Generator, yaw: float = 0.0,
