@@ -671,8 +671,9 @@ def _rest_crossed_thigh(angles: dict[str, np.ndarray], base: dict[str, np.ndarra
     (hip y of :data:`_CROSSING_LEG`), its thigh rises over the other's by
     :data:`_CROSSED_RISE` and clears it (:func:`_thighs_gap`): by more hip flexion, then less
     turn-out (which lowers a thigh swung across), then less swing across, last less flexion of
-    the lower hip, all within :data:`JOINT_LIMITS`. Without this the variation left some top
-    knees level with the other and one thigh through the other."""
+    the lower hip, all within :data:`JOINT_LIMITS`; the knee bends the more the hip flexed more,
+    the shin still hanging. Without this the variation left some top knees level with the other
+    and one thigh through the other."""
     top = "left" if base["left_hip"][0] < base["right_hip"][0] else "right"
     low = "right" if top == "left" else "left"
     mirror = np.array([1.0, -1.0, -1.0]) if top == "right" else np.ones(3)
@@ -694,6 +695,9 @@ def _rest_crossed_thigh(angles: dict[str, np.ndarray], base: dict[str, np.ndarra
             hip[1] += 1.0
         else:
             low_hip[0] += 1.0
+    # The shin keeps hanging as drawn: the knee bends as much more as the hip flexed more.
+    raised = angles[f"{top}_hip"][0] - hip[0]
+    angles[f"{top}_knee"] = angles[f"{top}_knee"] + np.array([raised, 0.0, 0.0])
     angles[f"{top}_hip"] = hip * mirror
     angles[f"{low}_hip"] = low_hip * low_mirror
 
