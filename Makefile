@@ -9,11 +9,18 @@ export ANNY_CACHE_DIR ?= $(CURDIR)/.cache/anny
 .PHONY: env demo test clean
 
 # The ray extra is part of the environment so that the test suite runs the Ray executor for real.
+# Anny's cache (~790 MB, about 4.5 min on one core here: datagen/anny_model.py) needs only
+# torch, anny and numpy: they are installed first, at pyproject's pins, and the cache is built on
+# one core while pip installs the rest on the other.
+EARLY_PINS = import re, tomllib; deps = tomllib.load(open("pyproject.toml", "rb"))["project"]["dependencies"]; print(" ".join(d for d in deps if re.split("[=<>!~ ]", d)[0] in ("torch", "anny", "numpy")))
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -c 'import sys; assert sys.version_info[:2] == (3, 11), "Python 3.11 is required (bpy 5.0.1)"'
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev,ray]'
+	$(BIN)/python -m pip install --quiet $$($(PYTHON) -c '$(EARLY_PINS)')
+	$(BIN)/python -m datagen.anny_model & cache=$$!; \
+	$(BIN)/python -m pip install --quiet -e '.[dev,ray]'; installed=$$?; \
+	wait $$cache && test $$installed -eq 0
 	touch $@
 
 env: $(BIN)/.installed

@@ -16,13 +16,13 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import functools
-import os
 from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import scipy.sparse
 
+from datagen.anny_model import new_anny
 from datagen.people.pose_kernels import bone_turns, skin_vertices, skinning_transforms
 
 ANNY_VERSION = "0.6.2"
@@ -79,17 +79,6 @@ def _bone_segment(label: str) -> str:
     return "torso"  # root, pelvis, spine, clavicle
 
 
-def anny_cache_dir() -> Path:
-    """The one Anny cache (~790 MB, built once): env ``ANNY_CACHE_DIR``; else ``.cache/anny`` in
-    the project checkout this package runs from; else ``~/.cache/hamgen/anny``."""
-    if "ANNY_CACHE_DIR" in os.environ:
-        return Path(os.environ["ANNY_CACHE_DIR"]).resolve()
-    checkout = Path(__file__).resolve().parents[1]
-    if (checkout / "pyproject.toml").is_file():
-        return checkout / ".cache" / "anny"
-    return Path.home() / ".cache" / "hamgen" / "anny"
-
-
 @contextlib.contextmanager
 def single_thread() -> Iterator[None]:
     """Run torch on one thread: Anny's small ops are 5-10x slower when two threads fight over
@@ -133,13 +122,10 @@ class BodyModel:
     def __init__(self) -> None:
         import torch
 
-        os.environ.setdefault("ANNY_CACHE_DIR", str(anny_cache_dir()))
         import anny
-        import anny.paths
 
-        anny.paths.set_anny_cache_path(os.environ["ANNY_CACHE_DIR"])
         self._torch = torch
-        self.model = anny.Anny(skinning_method="lbs")
+        self.model = new_anny()
         self.keypoints = anny.KeypointsRegressor.coco(self.model)
         if len(self.keypoints.labels) != NUM_JOINTS:
             raise RuntimeError(f"Anny COCO regressor has {len(self.keypoints.labels)} keypoints")
