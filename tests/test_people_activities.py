@@ -276,16 +276,23 @@ def test_a_sitters_feet_come_down_to_the_floor_where_the_shins_can_reach_it():
     from datagen.people.seating import FEET_FLOAT_M
 
     room, recipe = _bench_room(0.47)
-    for seed in (1, 2, 4, 6):
+    # Seeds 0, 3 and 13 leave a foot in the air without the knees turned (checked).
+    for seed in (0, 1, 2, 3, 4, 6, 13):
         (person,) = place_persons(recipe, room, Seeds(seed).child("persons"), body_model(),
                                   count=1)
         assert person.activity == "sitting"
         lowest = min(float(np.asarray(m.vertices)[:, 2].min()) for m in person.meshes)
         j = np.asarray(person.joints3d, float)
-        knee, ankle = (13, 15) if j[15, 2] <= j[16, 2] else (14, 16)
-        # How much lower the foot would come with its shin upright: where even that leaves it
-        # floating, the legs are too short for the seat and the foot hangs.
-        shin = np.linalg.norm(j[knee] - j[ankle])
-        gain = shin - (j[knee, 2] - j[ankle, 2])
+        hip, knee, ankle = (11, 13, 15) if j[15, 2] <= j[16, 2] else (12, 14, 16)
+        # How much lower the foot would come with its shin as upright as the knee can turn it
+        # (in the plane of thigh and shin: a leg splayed at the hip keeps its shin's lean
+        # aside): where even that leaves it floating, the legs are too short for the seat and
+        # the foot hangs.
+        thigh, shin = j[knee] - j[hip], j[ankle] - j[knee]
+        hinge = np.cross(thigh, shin)
+        hinge /= np.linalg.norm(hinge)
+        down = np.array([0.0, 0.0, -1.0])
+        lowest_reach = np.linalg.norm(shin) * np.linalg.norm(down - np.dot(down, hinge) * hinge)
+        gain = lowest_reach - (j[knee, 2] - j[ankle, 2])
         assert lowest < FEET_FLOAT_M + TOLERANCE or lowest - gain > FEET_FLOAT_M + TOLERANCE, \
             (seed, lowest, gain)
