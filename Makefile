@@ -3,7 +3,7 @@ PYTHON ?= python3.11
 VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= out
-DEMO_MINUTES ?= 3
+DEMO_MINUTES ?= 2
 export ANNY_CACHE_DIR ?= $(CURDIR)/.cache/anny
 
 .PHONY: env demo test clean
