@@ -31,6 +31,7 @@ from datagen.people import motions
 from datagen.people import skeleton as sk
 from datagen.people.collide import Obstacle, PlacedPerson, as_placed, collision
 from datagen.people.person import Look, dress_body, pose_body
+from datagen.people.poses import side_mirror
 from datagen.people.retarget import Motion, smpl_world_rotations
 from datagen.people.standing import partner_pose
 from datagen.seeds import Seeds
@@ -477,7 +478,7 @@ def _hug_arm(motion: Motion, side: str, frame: _Frame, top: np.ndarray, b: Perso
 def _raised(motion: Motion, side: str) -> Motion:
     """``motion`` with its ``side`` arm raised to the side, a little above level, swung back,
     the elbow half bent: where the fit of :func:`_hug_arm` starts."""
-    mirror = np.array([1.0, -1.0, -1.0]) if side == "right" else np.ones(3)
+    mirror = side_mirror(side)
     body = np.array(motion.body, dtype=float, copy=True)
     for joint, xyz in ((f"{side}_shoulder", np.array([0.0, 30.0, -10.0])),
                        (f"{side}_elbow", np.array([0.0, -80.0, 0.0]))):

@@ -26,7 +26,7 @@ from scipy.spatial.transform import Rotation
 
 from datagen.people import hands as hd
 from datagen.people import skeleton as sk
-from datagen.people.poses import JOINT_LIMITS
+from datagen.people.poses import JOINT_LIMITS, side_mirror
 from datagen.people.regions import vertex_normals
 from datagen.people.retarget import Motion, smpl_world_rotations
 from datagen.spec import PersonSpec
@@ -438,7 +438,7 @@ def hang_arm(motion: Motion, side: str, rng: np.random.Generator) -> Motion:
     """``motion`` (one frame) with its ``side`` arm hanging by the hip: shoulder and elbow from
     :data:`HANG_SHOULDER_DEG` and :data:`HANG_ELBOW_DEG` (drawn from ``rng``), the wrist
     straight."""
-    mirror = np.array([1.0, -1.0, -1.0]) if side == "right" else np.ones(3)
+    mirror = side_mirror(side)
     shoulder = np.array([rng.uniform(*r) for r in HANG_SHOULDER_DEG]) * mirror
     elbow = np.array([0.0, rng.uniform(*HANG_ELBOW_DEG), 0.0]) * mirror
     body = np.array(motion.body, dtype=float, copy=True)

@@ -26,7 +26,7 @@ from scipy.spatial.transform import Rotation
 from datagen.humans import BodyModel
 from datagen.people import skeleton as sk
 from datagen.people.amass import load_amass
-from datagen.people.poses import ARM_GESTURES, JOINT_LIMITS
+from datagen.people.poses import ARM_GESTURES, JOINT_LIMITS, side_mirror
 from datagen.people.prior import RAISED_GESTURES, balanced, lean_to_balance, prior_pose
 from datagen.people.retarget import (
     Motion,
@@ -193,7 +193,7 @@ def _calm_leaners_arms(motion: Motion, body: np.ndarray) -> dict[str, str]:
         if calm is None:
             continue
         sx, sy, sz, elbow = ARM_GESTURES[calm]
-        mirror = np.array([1.0, -1.0, -1.0]) if side == "right" else np.ones(3)
+        mirror = side_mirror(side)
         for joint, euler in ((f"{side}_shoulder", [np.mean(sx), np.mean(sy), np.mean(sz)]),
                              (f"{side}_elbow", [0.0, np.mean(elbow), 0.0]),
                              (f"{side}_wrist", [0.0, 0.0, 0.0])):

@@ -25,7 +25,7 @@ from datagen.people.retarget import Motion, upright_root
 # catalogue's names, importable from here too.
 __all__ = ["ARM_GESTURES", "FAMILIES", "JOINT_LIMITS", "STANDING_FAMILIES", "angles_motion",
            "arm_gesture", "clip_angles", "empty_angles", "family_angles", "library_motion",
-           "library_pose", "pick", "sample_angles", "to_axis_angle"]
+           "library_pose", "pick", "sample_angles", "side_mirror", "to_axis_angle"]
 
 # (min, max) degrees per axis (x, y, z), left side; unspecified joints are kept within +-15.
 JOINT_LIMITS: dict[str, tuple[tuple[float, float], ...]] = {
@@ -638,6 +638,12 @@ def _sample_pose(family: str, rng: np.random.Generator, phase: float | None, noi
     return out, roll, choices
 
 
+def side_mirror(side: str) -> np.ndarray:
+    """(3,) what turns ``side``'s Euler degrees into left-side ones and back: the right side
+    mirrors y and z."""
+    return np.array([1.0, -1.0, -1.0]) if side == "right" else np.ones(3)
+
+
 def _thigh_direction(hip: np.ndarray) -> np.ndarray:
     """(3,) the unit hip->knee direction for hip Euler degrees ``hip`` (3,), in SMPL's parent
     frame (X the body's left, Y up, Z ahead; the thigh hangs along -Y at rest)."""
@@ -676,11 +682,11 @@ def _rest_crossed_thigh(angles: dict[str, np.ndarray], base: dict[str, np.ndarra
     and one thigh through the other."""
     top = "left" if base["left_hip"][0] < base["right_hip"][0] else "right"
     low = "right" if top == "left" else "left"
-    mirror = np.array([1.0, -1.0, -1.0]) if top == "right" else np.ones(3)
+    mirror = side_mirror(top)
     (x_lo, _), _, (z_lo, _) = JOINT_LIMITS["hip"]
     hip = angles[f"{top}_hip"] * mirror  # left-side angles
     hip[1] = min(hip[1], _CROSSING_LEG[1][1])  # across the other thigh
-    low_mirror = np.array([1.0, -1.0, -1.0]) if low == "right" else np.ones(3)
+    low_mirror = side_mirror(low)
     low_hip = angles[f"{low}_hip"] * low_mirror
     for _ in range(150):  # 1-degree steps: a few dozen at most
         rise = _thigh_direction(hip * mirror)[1] - _thigh_direction(low_hip * low_mirror)[1]
